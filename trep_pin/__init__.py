@@ -1,0 +1,1 @@
+"""trep-pin: redundant manipulators on compliant bases, with vibration suppression."""

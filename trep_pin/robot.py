@@ -1,0 +1,401 @@
+r"""Robot model: a URDF arm on a compliant base, as seen by the controller.
+
+A :class:`Robot` wraps a Pinocchio model and splits its coordinates into
+
+* ``k`` compliant **base** coordinates :math:`\Delta\xi` (1-DoF prismatic or
+  revolute joints, each with stiffness and damping), and
+* ``n`` **arm** coordinates :math:`q` (every other 1-DoF joint),
+
+and names a **task**: a frame and the world axes along which its position is
+controlled (``m`` task coordinates).  One call to :meth:`Robot.kinematics`
+updates Pinocchio once and returns every configuration-dependent quantity of
+the paper as a frozen :class:`Kinematics`.
+
+Equation numbers refer to the paper (see ``README.md``).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import DimensionError, ModelError
+
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class Task:
+    """The controlled end-tip coordinates.
+
+    Attributes:
+        frame: Name of the end-tip frame in the URDF (a link or a joint).
+        axes: World axes of the tip position that are controlled, a subset of
+            ``("x", "y", "z")`` in that order, e.g. ``("x", "y")``.
+    """
+
+    frame: str
+    axes: tuple[str, ...] = ("x", "y")
+
+    def __post_init__(self):
+        axes = tuple(self.axes)
+        if not axes:
+            raise ModelError("task.axes: expected at least one of 'x', 'y', 'z'")
+        for a in axes:
+            if a not in AXES:
+                raise ModelError(f"task.axes: unknown axis {a!r}; expected 'x', 'y' or 'z'")
+        if len(set(axes)) != len(axes):
+            raise ModelError(f"task.axes: repeated axis in {list(axes)}")
+        object.__setattr__(self, "axes", axes)
+
+    @property
+    def rows(self) -> list[int]:
+        """Rows of a world-aligned 6-D frame Jacobian that the task keeps."""
+        return [AXES.index(a) for a in self.axes]
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    r"""Configuration-dependent quantities at one instant (one Pinocchio update).
+
+    Shapes: ``n`` arm joints, ``m`` task coordinates, ``k`` base coordinates.
+
+    Attributes:
+        xi: Base coordinates :math:`\xi` [m or rad], shape (k,).
+        dxi: Base deflection from equilibrium :math:`\Delta\xi` [m or rad], (k,).
+        q: Arm joint positions [rad or m], shape (n,).
+        p: Task coordinates of the end tip, with the base deflected [m], (m,).
+        J: End-tip Jacobian w.r.t. the arm joints, eq. (5), (m, n).
+        J_base: End-tip Jacobian w.r.t. the base coordinates, (m, k).
+        H_b: Base inertia, eq. (1), (k, k).
+        H_bm: Inertia coupling matrix, eq. (1), (k, n).
+        H_m: Arm inertia, eq. (1), (n, n).
+        K_b: Base stiffness, (k, k).
+        D_b: Base damping, (k, k).
+        det_JJt: :math:`\det(J J^T)`, zero at kinematic singularities.
+        J_vs: :math:`[J; H_{bm}]` of eq. (8) when it is square, else ``None``.
+        det_Jvs: :math:`\det J_{vs}`, zero at algorithmic singularities;
+            ``nan`` when :math:`J_{vs}` is not square.
+        n_b: Smooth null vector :math:`\tilde n_b` of :math:`J` (signed
+            cofactors, eq. (21) for TREP-R) when ``n - m == 1``, else ``None``.
+            :math:`J \tilde n_b = 0` and :math:`\det J_{vs} = H_{bm}\tilde n_b`.
+    """
+
+    xi: np.ndarray
+    dxi: np.ndarray
+    q: np.ndarray
+    p: np.ndarray
+    J: np.ndarray
+    J_base: np.ndarray
+    H_b: np.ndarray
+    H_bm: np.ndarray
+    H_m: np.ndarray
+    K_b: np.ndarray
+    D_b: np.ndarray
+    det_JJt: float
+    J_vs: np.ndarray | None
+    det_Jvs: float
+    n_b: np.ndarray | None
+
+    @property
+    def n(self) -> int:
+        return self.J.shape[1]
+
+    @property
+    def m(self) -> int:
+        return self.J.shape[0]
+
+    @property
+    def k(self) -> int:
+        return self.H_bm.shape[0]
+
+
+def cofactor_null_vector(J: np.ndarray, _cols: np.ndarray | None = None) -> np.ndarray:
+    r"""Smooth null vector of an ``m x (m+1)`` matrix: its signed maximal minors.
+
+    .. math:: \tilde n_i = (-1)^{m+i}\,\det J_{[:, \neq i]}\quad (i = 0..m)
+
+    Laplace expansion gives :math:`J\tilde n = 0` and, for any row ``h``,
+    :math:`\det [J; h] = h\cdot\tilde n`.  The entries are polynomials in the
+    entries of ``J``, so :math:`\tilde n` is smooth and does not flip sign the
+    way an SVD null vector can.  For a planar 3R arm this is eq. (21).
+
+    Args:
+        J: Matrix of shape ``(m, m + 1)``.
+        _cols: Precomputed column indices (internal, for speed).
+    """
+    m, n = J.shape
+    if n != m + 1:
+        raise DimensionError(f"cofactor null vector needs an m x (m+1) matrix, got {m} x {n}")
+    cols = _minor_columns(n) if _cols is None else _cols
+    minors = np.linalg.det(np.transpose(J[:, cols], (1, 0, 2)))
+    signs = (-1.0) ** (m + np.arange(n))
+    return signs * minors
+
+
+def _minor_columns(n: int) -> np.ndarray:
+    return np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=int)
+
+
+def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
+    """Read ``<compliance stiffness=".." damping=".."/>`` elements of URDF joints.
+
+    This element is trep-pin's one place for the stiffness [N/m or N m/rad]
+    and damping [N s/m or N m s/rad] of a compliant joint; other URDF tools
+    ignore it.  Returns ``{joint name: (stiffness, damping)}``.
+    """
+    path = Path(urdf_path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ModelError(f"{path}: cannot read URDF: {exc}") from exc
+    out = {}
+    for joint in root.iter("joint"):
+        c = joint.find("compliance")
+        if c is None:
+            continue
+        name = joint.get("name")
+        try:
+            out[name] = (float(c.get("stiffness", "0")), float(c.get("damping", "0")))
+        except ValueError as exc:
+            raise ModelError(
+                f"{path}: joint {name!r}: <compliance> stiffness and damping must be numbers"
+            ) from exc
+    return out
+
+
+def _as_matrix(value, k: int, what: str) -> np.ndarray:
+    """Scalar, length-k diagonal or k x k symmetric matrix -> k x k array."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        a = np.eye(k) * float(a)
+    elif a.ndim == 1:
+        if a.shape[0] != k:
+            raise DimensionError(f"{what}: expected {k} diagonal values, got {a.shape[0]}")
+        a = np.diag(a)
+    elif a.shape != (k, k):
+        raise DimensionError(f"{what}: expected a {k}x{k} matrix, got shape {a.shape}")
+    if not np.allclose(a, a.T):
+        raise ModelError(f"{what}: expected a symmetric matrix")
+    if np.any(np.linalg.eigvalsh(a) < -1e-12):
+        raise ModelError(f"{what}: expected a positive semi-definite matrix (no negative values)")
+    return a
+
+
+class Robot:
+    r"""A Pinocchio model split into compliant base and arm, with a task.
+
+    Args:
+        model: Pinocchio model of the whole system (base joints included).
+        base_joints: Names of the compliant base joints (1-DoF prismatic or
+            revolute), in the order of :math:`\Delta\xi`.
+        task: The controlled frame and axes.
+        stiffness: :math:`K_b` [N/m, N m/rad]: scalar, k diagonal values or a
+            k x k symmetric matrix.
+        damping: :math:`D_b` [N s/m, N m s/rad], same forms.
+        source: Where the model came from (for messages and records).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        base_joints: list[str] | tuple[str, ...],
+        task: Task,
+        stiffness,
+        damping,
+        source: str | Path = "<model>",
+    ):
+        self.model = model
+        self.data = model.createData()
+        self.source = str(source)
+        self.task = task
+        base_joints = tuple(base_joints)
+        if not base_joints:
+            raise ModelError(f"{source}: expected at least one compliant base joint")
+        names = list(model.names)
+        joint_types = {}
+        for jid in range(1, model.njoints):
+            j = model.joints[jid]
+            joint_types[names[jid]] = j.shortname()
+            if j.nq != 1 or j.nv != 1:
+                raise ModelError(
+                    f"{source}: joint {names[jid]!r} ({j.shortname()}) has nq={j.nq}, nv={j.nv}; "
+                    "expected 1-DoF revolute or prismatic joints (continuous and floating "
+                    "joints are not supported)"
+                )
+        for b in base_joints:
+            if b not in joint_types:
+                raise ModelError(
+                    f"{source}: base joint {b!r} does not exist; movable joints are "
+                    f"{list(joint_types)}"
+                )
+            if not ("P" in joint_types[b] or "R" in joint_types[b]):
+                raise ModelError(f"{source}: base joint {b!r} must be prismatic or revolute")
+        if not model.existFrame(task.frame):
+            frames = [f.name for f in model.frames if f.name != "universe"]
+            raise ModelError(
+                f"{source}: task frame {task.frame!r} does not exist; frames are {frames}"
+            )
+        self.base_joints = base_joints
+        self.arm_joints = tuple(n for n in names[1:] if n not in base_joints)
+        if not self.arm_joints:
+            raise ModelError(f"{source}: no arm joints left besides the base joints")
+        bid = [model.getJointId(b) for b in base_joints]
+        aid = [model.getJointId(a) for a in self.arm_joints]
+        self.base_q = np.array([model.joints[i].idx_q for i in bid])
+        self.base_v = np.array([model.joints[i].idx_v for i in bid])
+        self.arm_q = np.array([model.joints[i].idx_q for i in aid])
+        self.arm_v = np.array([model.joints[i].idx_v for i in aid])
+        self.frame_id = model.getFrameId(task.frame)
+        k = len(base_joints)
+        self.K_b = _as_matrix(stiffness, k, "base stiffness")
+        self.D_b = _as_matrix(damping, k, "base damping")
+        self.xi_eq = np.zeros(k)
+        self.q_min = model.lowerPositionLimit[self.arm_q].copy()
+        self.q_max = model.upperPositionLimit[self.arm_q].copy()
+        self.dq_max = model.velocityLimit[self.arm_v].copy()
+        self.tau_max = model.effortLimit[self.arm_v].copy()
+        self.xi_min = model.lowerPositionLimit[self.base_q].copy()
+        self.xi_max = model.upperPositionLimit[self.base_q].copy()
+        self._rows = np.array(task.rows)
+        self._minor_cols = _minor_columns(self.n) if self.n == self.m + 1 else None
+        self._square = self.n == self.m + k
+
+    # ------------------------------------------------------------------ build
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf: str | Path,
+        base_joints: list[str] | tuple[str, ...],
+        task: Task,
+        stiffness=None,
+        damping=None,
+    ) -> Robot:
+        """Load a URDF whose compliant base joints are already in the file.
+
+        Stiffness and damping default to the joints' ``<compliance>``
+        elements (see :func:`read_compliance`); a value given here wins.
+        """
+        path = Path(urdf)
+        if not path.is_file():
+            raise ModelError(f"{path}: URDF file not found")
+        compliance = read_compliance(path)
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
+            raise ModelError(f"{path}: Pinocchio cannot build a model: {exc}") from exc
+        base_joints = tuple(base_joints)
+        for b in base_joints:
+            if b in compliance:
+                continue
+            if b in model.names and (stiffness is None or damping is None):
+                raise ModelError(
+                    f"{path}: base joint {b!r} has no <compliance stiffness=.. damping=../> "
+                    "element; give stiffness and damping in the recipe (base.stiffness, "
+                    "base.damping)"
+                )
+        if stiffness is None:
+            stiffness = [compliance.get(b, (0.0, 0.0))[0] for b in base_joints]
+        if damping is None:
+            damping = [compliance.get(b, (0.0, 0.0))[1] for b in base_joints]
+        return cls(model, base_joints, task, stiffness, damping, source=path)
+
+    # ------------------------------------------------------------ dimensions
+    @property
+    def n(self) -> int:
+        """Number of arm joints."""
+        return len(self.arm_joints)
+
+    @property
+    def m(self) -> int:
+        """Number of task coordinates."""
+        return len(self.task.axes)
+
+    @property
+    def k(self) -> int:
+        """Number of compliant base coordinates."""
+        return len(self.base_joints)
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of everything the base carries [kg]."""
+        return float(sum(i.mass for i in self.model.inertias))
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot({Path(self.source).name!r}, base={list(self.base_joints)}, "
+            f"arm={list(self.arm_joints)}, task={self.task.frame}:{''.join(self.task.axes)})"
+        )
+
+    # -------------------------------------------------------- configurations
+    def full_q(self, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration from base coordinates and arm joints."""
+        x = np.empty(self.model.nq)
+        x[self.base_q] = xi
+        x[self.arm_q] = q
+        return x
+
+    def full_v(self, dxi: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Pinocchio velocity from base and arm velocities."""
+        v = np.empty(self.model.nv)
+        v[self.base_v] = dxi
+        v[self.arm_v] = dq
+        return v
+
+    def check_arm(self, q, what: str = "q") -> np.ndarray:
+        """Validate an arm configuration's length; returns it as an array."""
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.shape[0] != self.n:
+            raise DimensionError(
+                f"{what}: expected {self.n} values for arm joints {list(self.arm_joints)}, "
+                f"got {q.shape[0]}"
+            )
+        return q
+
+    # ------------------------------------------------------------- kinematics
+    def tip_position(self, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Task coordinates of the end tip with the base at ``xi`` [m]."""
+        pin.framesForwardKinematics(self.model, self.data, self.full_q(xi, q))
+        return self.data.oMf[self.frame_id].translation[self._rows].copy()
+
+    def kinematics(self, xi: np.ndarray, q: np.ndarray) -> Kinematics:
+        """Update Pinocchio at (xi, q) and return every quantity of the paper."""
+        model, data = self.model, self.data
+        x = self.full_q(xi, q)
+        pin.computeJointJacobians(model, data, x)  # also runs forward kinematics
+        pin.updateFramePlacement(model, data, self.frame_id)
+        J6 = pin.getFrameJacobian(model, data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        M = pin.crba(model, data, x)
+        Jt = J6[self._rows]
+        J = Jt[:, self.arm_v]
+        H_bm = M[np.ix_(self.base_v, self.arm_v)]
+        det_JJt = float(np.linalg.det(J @ J.T))
+        if self._square:
+            J_vs = np.vstack((J, H_bm))
+            det_Jvs = float(np.linalg.det(J_vs))
+        else:
+            J_vs, det_Jvs = None, float("nan")
+        n_b = None
+        if self._minor_cols is not None:
+            n_b = cofactor_null_vector(J, self._minor_cols)
+        return Kinematics(
+            xi=np.array(xi, dtype=float),
+            dxi=np.asarray(xi, dtype=float) - self.xi_eq,
+            q=np.array(q, dtype=float),
+            p=data.oMf[self.frame_id].translation[self._rows].copy(),
+            J=J,
+            J_base=Jt[:, self.base_v],
+            H_b=M[np.ix_(self.base_v, self.base_v)],
+            H_bm=H_bm,
+            H_m=M[np.ix_(self.arm_v, self.arm_v)],
+            K_b=self.K_b,
+            D_b=self.D_b,
+            det_JJt=det_JJt,
+            J_vs=J_vs,
+            det_Jvs=det_Jvs,
+            n_b=n_b,
+        )

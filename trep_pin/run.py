@@ -1,0 +1,291 @@
+r"""The control loop: reference, feedback (23), resolver, simulation, record.
+
+One control step at :math:`t_i = i\,\Delta t`:
+
+1. measure :math:`\xi`, :math:`q` and update the kinematics,
+2. :math:`v_{ref} = v_d + K (p_d - p)` (eq. 23, :math:`p` with the base
+   deflected),
+3. :math:`\dot q_{cmd}` from the resolver,
+4. record the row, then integrate the dynamics over :math:`\Delta t`.
+
+A run stops early when it diverges (non-finite state or command, base
+deflection or joint velocity beyond the :class:`Limits`) or is interrupted
+(Ctrl-C); the :class:`Trajectory` then holds what was recorded up to there
+and says why it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .exceptions import DimensionError, SimulationError
+from .paths import Path
+from .resolvers.resolver import Resolver
+from .robot import Robot
+from .simulation import Simulator
+
+
+@dataclass(frozen=True)
+class Limits:
+    """When a run counts as diverged.
+
+    Attributes:
+        max_deflection: Largest physical base deflection :math:`|\\Delta\\xi|`
+            [m or rad].
+        max_velocity_factor: Largest joint velocity, as a multiple of the
+            URDF velocity limit [-].
+    """
+
+    max_deflection: float = 0.05
+    max_velocity_factor: float = 3.0
+
+
+@dataclass
+class Experiment:
+    """Everything one run needs.
+
+    Attributes:
+        robot: Robot model, base and task.
+        path: Reference path (task coordinates).
+        resolver: Redundancy resolver.
+        K: Feedback gain of eq. (23) [1/s], (m, m).
+        G_b: Vibration suppression gain of eq. (7) [N s/m], (k, k).
+        q0: Initial arm configuration [rad].
+        duration: Length of the run [s].
+        simulator: The physics (control period, sub-steps, servo).
+        xi0: Initial base coordinates (default: equilibrium).
+        dxi0: Initial base velocity (default: zero).
+        limits: Divergence thresholds.
+        name: Name of the run (used for records).
+    """
+
+    robot: Robot
+    path: Path
+    resolver: Resolver
+    K: np.ndarray
+    G_b: np.ndarray
+    q0: np.ndarray
+    duration: float
+    simulator: Simulator
+    xi0: np.ndarray | None = None
+    dxi0: np.ndarray | None = None
+    limits: Limits = field(default_factory=Limits)
+    name: str = "run"
+    start_tolerance: float = 1e-3
+
+    def __post_init__(self):
+        r = self.robot
+        self.q0 = r.check_arm(self.q0, "initial q")
+        self.K = _square(self.K, r.m, "gains K")
+        self.G_b = _square(self.G_b, r.k, "gains g_b")
+        self.xi0 = r.xi_eq.copy() if self.xi0 is None else np.asarray(self.xi0, float).reshape(-1)
+        self.dxi0 = np.zeros(r.k) if self.dxi0 is None else np.asarray(self.dxi0, float).reshape(-1)
+        for what, a in (("initial xi", self.xi0), ("initial dxi", self.dxi0)):
+            if a.shape[0] != r.k:
+                raise DimensionError(
+                    f"{what}: expected {r.k} values for base joints {list(r.base_joints)}, "
+                    f"got {a.shape[0]}"
+                )
+        if not self.duration > 0.0:
+            raise SimulationError(f"duration: expected > 0 s, got {self.duration}")
+        bad = [
+            f"{j} = {math.degrees(v):.2f} deg not in [{math.degrees(lo):.2f}, {math.degrees(hi):.2f}]"
+            for j, v, lo, hi in zip(r.arm_joints, self.q0, r.q_min, r.q_max)
+            if not lo <= v <= hi
+        ]
+        if bad:
+            raise SimulationError("unreachable start: initial q outside joint limits: " + "; ".join(bad))
+        p0 = r.tip_position(self.xi0, self.q0)
+        pd0, _ = self.path.sample(0.0)
+        if pd0.shape[0] != r.m:
+            raise DimensionError(
+                f"path: has {pd0.shape[0]} coordinates, the task has {r.m} ({list(r.task.axes)})"
+            )
+        gap = float(np.linalg.norm(pd0 - p0))
+        if gap > self.start_tolerance:
+            raise SimulationError(
+                f"unreachable start: the path starts at {pd0.round(4).tolist()} m but the end "
+                f"tip starts at {p0.round(4).tolist()} m ({gap * 1e3:.1f} mm apart, tolerance "
+                f"{self.start_tolerance * 1e3:.1f} mm); move the path or the initial q"
+            )
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.simulator.control_period))
+
+
+def _square(value, n: int, what: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        return np.eye(n) * float(a)
+    if a.ndim == 1 and a.shape[0] == n:
+        return np.diag(a)
+    if a.shape == (n, n):
+        return a
+    raise DimensionError(f"{what}: expected a scalar, {n} diagonal values or a {n}x{n} matrix, got shape {a.shape}")
+
+
+@dataclass
+class Trajectory:
+    """Recorded run: one row per control step (state at the start of the step).
+
+    Array attributes have ``count`` rows once the run ended.
+    """
+
+    robot: Robot
+    t: np.ndarray
+    xi: np.ndarray
+    dxi_rate: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    dq_cmd: np.ndarray
+    tau: np.ndarray
+    p: np.ndarray
+    pd: np.ndarray
+    det_JJt: np.ndarray
+    det_Jvs: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    count: int = 0
+    completed: bool = False
+    diverged: bool = False
+    interrupted: bool = False
+    reason: str = ""
+    wall_time_s: float = 0.0
+
+    @classmethod
+    def allocate(cls, robot: Robot, steps: int) -> Trajectory:
+        n, m, k = robot.n, robot.m, robot.k
+
+        def z(*shape):
+            return np.full((steps, *shape), np.nan)
+
+        return cls(
+            robot,
+            t=np.full(steps, np.nan),
+            xi=z(k),
+            dxi_rate=z(k),
+            q=z(n),
+            dq=z(n),
+            dq_cmd=z(n),
+            tau=z(n),
+            p=z(m),
+            pd=z(m),
+            det_JJt=np.full(steps, np.nan),
+            det_Jvs=np.full(steps, np.nan),
+            diagnostics={},
+        )
+
+    def trim(self) -> Trajectory:
+        """Drop the rows that were never reached."""
+        c = self.count
+        for name in ("t", "xi", "dxi_rate", "q", "dq", "dq_cmd", "tau", "p", "pd", "det_JJt", "det_Jvs"):
+            setattr(self, name, getattr(self, name)[:c])
+        self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
+        return self
+
+    @property
+    def dxi(self) -> np.ndarray:
+        """Base deflection from equilibrium."""
+        return self.xi - self.robot.xi_eq
+
+    @property
+    def e_track(self) -> np.ndarray:
+        """Tracking error norm :math:`\\|p_d - p\\|` [m]."""
+        return np.linalg.norm(self.pd - self.p, axis=1)
+
+
+def simulate(
+    exp: Experiment,
+    progress: Callable[[int, int], None] | None = None,
+    progress_every: int = 100,
+) -> Trajectory:
+    """Run an experiment; never raises on divergence or Ctrl-C (see Trajectory).
+
+    Args:
+        exp: The experiment.
+        progress: Called as ``progress(step, steps)`` every ``progress_every``
+            steps.
+    """
+    robot, sim, resolver, path = exp.robot, exp.simulator, exp.resolver, exp.path
+    resolver.setup(robot, sim.control_period)
+    sim.reset(exp.xi0, exp.q0, exp.dxi0)
+    steps = exp.steps
+    tr = Trajectory.allocate(robot, steps)
+    dt = sim.control_period
+    K, G_b = exp.K, exp.G_b
+    max_dxi = exp.limits.max_deflection
+    max_dq = exp.limits.max_velocity_factor * np.where(robot.dq_max > 0, robot.dq_max, np.inf)
+    wall0 = time.perf_counter()
+    i = 0
+    try:
+        for i in range(steps):
+            t = i * dt
+            xi, q = sim.xi, sim.q
+            kin = robot.kinematics(xi, q)
+            pd, vd = path.sample(t)
+            v_ref = vd + K @ (pd - kin.p)
+            res = resolver.solve(kin, v_ref, kin.dxi, G_b)
+            dq_cmd = np.asarray(res.dq, dtype=float)
+            tr.t[i] = t
+            tr.xi[i] = xi
+            tr.dxi_rate[i] = sim.dxi
+            tr.q[i] = q
+            tr.dq[i] = sim.dq
+            tr.dq_cmd[i] = dq_cmd
+            tr.tau[i] = sim.tau_arm
+            tr.p[i] = kin.p
+            tr.pd[i] = pd
+            tr.det_JJt[i] = kin.det_JJt
+            tr.det_Jvs[i] = kin.det_Jvs
+            for key, val in res.diagnostics.items():
+                col = tr.diagnostics.get(key)
+                if col is None:
+                    col = tr.diagnostics[key] = np.full(steps, np.nan)
+                col[i] = val
+            tr.count = i + 1
+            if dq_cmd.shape != (robot.n,):
+                raise DimensionError(
+                    f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
+                    f"expected ({robot.n},)"
+                )
+            if not np.all(np.isfinite(dq_cmd)):
+                tr.diverged, tr.reason = True, f"resolver returned a non-finite command at t = {t:.3f} s"
+                break
+            sim.step(dq_cmd)
+            if progress is not None and (i + 1) % progress_every == 0:
+                progress(i + 1, steps)
+            reason = _divergence(sim, robot, max_dxi, max_dq)
+            if reason:
+                tr.diverged, tr.reason = True, f"{reason} at t = {sim.t:.3f} s"
+                break
+        else:
+            tr.completed = True
+    except KeyboardInterrupt:
+        tr.interrupted = True
+        tr.reason = f"interrupted by the user at t = {i * dt:.3f} s"
+    tr.wall_time_s = time.perf_counter() - wall0
+    if progress is not None:
+        progress(tr.count, steps)
+    return tr.trim()
+
+
+def _divergence(sim: Simulator, robot: Robot, max_dxi: float, max_dq: np.ndarray) -> str:
+    if not (np.all(np.isfinite(sim.x)) and np.all(np.isfinite(sim.v))):
+        return "non-finite state"
+    dxi = sim.xi - robot.xi_eq
+    worst = float(np.max(np.abs(dxi)))
+    if worst > max_dxi:
+        return f"base deflection {worst:.4g} beyond {max_dxi:.4g}"
+    over = np.abs(sim.dq) > max_dq
+    if np.any(over):
+        j = int(np.argmax(over))
+        return (
+            f"joint {robot.arm_joints[j]} velocity {sim.dq[j]:.4g} beyond "
+            f"{max_dq[j]:.4g} (velocity limit x factor)"
+        )
+    return ""
