@@ -20,7 +20,7 @@ TIMINGS = ("linear", "smooth")
 
 def time_law(t: float, duration: float, timing: str) -> tuple[float, float]:
     """Progress ``s`` in [0, 1] along a path and its rate ``ds/dt`` [1/s]."""
-    if t <= 0.0:
+    if t < 0.0:
         return 0.0, 0.0
     if t >= duration:
         return 1.0, 0.0
@@ -47,7 +47,9 @@ class Path(ABC):
 
     def _check_common(self, duration: float, timing: str):
         if not (duration > 0.0 and math.isfinite(duration)):
-            raise TrepPinError(f"path duration: expected a positive number of seconds, got {duration}")
+            raise TrepPinError(
+                f"path duration: expected a positive number of seconds, got {duration}"
+            )
         if timing not in TIMINGS:
             raise TrepPinError(f"path timing: expected one of {list(TIMINGS)}, got {timing!r}")
 

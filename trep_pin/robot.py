@@ -19,10 +19,12 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from . import linalg
 from .exceptions import DimensionError, ModelError
 
 AXES = ("x", "y", "z")
@@ -58,8 +60,7 @@ class Task:
         return [AXES.index(a) for a in self.axes]
 
 
-@dataclass(frozen=True)
-class Kinematics:
+class Kinematics(NamedTuple):
     r"""Configuration-dependent quantities at one instant (one Pinocchio update).
 
     Shapes: ``n`` arm joints, ``m`` task coordinates, ``k`` base coordinates.
@@ -132,6 +133,12 @@ def cofactor_null_vector(J: np.ndarray, _cols: np.ndarray | None = None) -> np.n
     if n != m + 1:
         raise DimensionError(f"cofactor null vector needs an m x (m+1) matrix, got {m} x {n}")
     cols = _minor_columns(n) if _cols is None else _cols
+    if m == 2:  # the cross product of the two rows (eq. 21 for a planar 3R arm)
+        (a, b, c), (d, e, f) = J.tolist()
+        return np.array((b * f - c * e, c * d - a * f, a * e - b * d))
+    if m == 1:
+        a, b = J[0].tolist()
+        return np.array((-b, a))
     minors = np.linalg.det(np.transpose(J[:, cols], (1, 0, 2)))
     signs = (-1.0) ** (m + np.arange(n))
     return signs * minors
@@ -166,6 +173,21 @@ def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
                 f"{path}: joint {name!r}: <compliance> stiffness and damping must be numbers"
             ) from exc
     return out
+
+
+def _fast_index(idx: np.ndarray):
+    """A slice when the indices are contiguous and increasing (faster, a view)."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
+def _block(rows, cols):
+    """Index of a matrix block, from slices or index arrays."""
+    if isinstance(rows, slice) and isinstance(cols, slice):
+        return rows, cols
+    as_idx = [np.arange(i.start, i.stop) if isinstance(i, slice) else i for i in (rows, cols)]
+    return np.ix_(*as_idx)
 
 
 def _as_matrix(value, k: int, what: str) -> np.ndarray:
@@ -261,7 +283,13 @@ class Robot:
         self.tau_max = model.effortLimit[self.arm_v].copy()
         self.xi_min = model.lowerPositionLimit[self.base_q].copy()
         self.xi_max = model.upperPositionLimit[self.base_q].copy()
-        self._rows = np.array(task.rows)
+        self._rows = _fast_index(np.array(task.rows))
+        self._bq, self._aq = _fast_index(self.base_q), _fast_index(self.arm_q)
+        self._bv, self._av = _fast_index(self.base_v), _fast_index(self.arm_v)
+        # blocks of the mass matrix (views when the indices are slices)
+        self._Mbb = _block(self._bv, self._bv)
+        self._Mbm = _block(self._bv, self._av)
+        self._Mmm = _block(self._av, self._av)
         self._minor_cols = _minor_columns(self.n) if self.n == self.m + 1 else None
         self._square = self.n == self.m + k
 
@@ -335,15 +363,15 @@ class Robot:
     def full_q(self, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration from base coordinates and arm joints."""
         x = np.empty(self.model.nq)
-        x[self.base_q] = xi
-        x[self.arm_q] = q
+        x[self._bq] = xi
+        x[self._aq] = q
         return x
 
     def full_v(self, dxi: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Pinocchio velocity from base and arm velocities."""
         v = np.empty(self.model.nv)
-        v[self.base_v] = dxi
-        v[self.arm_v] = dq
+        v[self._bv] = dxi
+        v[self._av] = dq
         return v
 
     def check_arm(self, q, what: str = "q") -> np.ndarray:
@@ -371,31 +399,32 @@ class Robot:
         J6 = pin.getFrameJacobian(model, data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
         M = pin.crba(model, data, x)
         Jt = J6[self._rows]
-        J = Jt[:, self.arm_v]
-        H_bm = M[np.ix_(self.base_v, self.arm_v)]
-        det_JJt = float(np.linalg.det(J @ J.T))
+        J = Jt[:, self._av]
+        H_bm = M[self._Mbm]
+        det_JJt = linalg.det(J @ J.T)
         if self._square:
-            J_vs = np.vstack((J, H_bm))
-            det_Jvs = float(np.linalg.det(J_vs))
+            J_vs = np.concatenate((J, H_bm))
+            det_Jvs = linalg.det(J_vs)
         else:
             J_vs, det_Jvs = None, float("nan")
         n_b = None
         if self._minor_cols is not None:
             n_b = cofactor_null_vector(J, self._minor_cols)
+        xi = np.array(xi, dtype=float)
         return Kinematics(
-            xi=np.array(xi, dtype=float),
-            dxi=np.asarray(xi, dtype=float) - self.xi_eq,
-            q=np.array(q, dtype=float),
-            p=data.oMf[self.frame_id].translation[self._rows].copy(),
-            J=J,
-            J_base=Jt[:, self.base_v],
-            H_b=M[np.ix_(self.base_v, self.base_v)],
-            H_bm=H_bm,
-            H_m=M[np.ix_(self.arm_v, self.arm_v)],
-            K_b=self.K_b,
-            D_b=self.D_b,
-            det_JJt=det_JJt,
-            J_vs=J_vs,
-            det_Jvs=det_Jvs,
-            n_b=n_b,
+            xi,
+            xi - self.xi_eq,
+            np.array(q, dtype=float),
+            data.oMf[self.frame_id].translation[self._rows].copy(),
+            J,
+            Jt[:, self._bv],
+            M[self._Mbb],
+            H_bm,
+            M[self._Mmm],
+            self.K_b,
+            self.D_b,
+            det_JJt,
+            J_vs,
+            det_Jvs,
+            n_b,
         )

@@ -99,7 +99,9 @@ class Experiment:
             if not lo <= v <= hi
         ]
         if bad:
-            raise SimulationError("unreachable start: initial q outside joint limits: " + "; ".join(bad))
+            raise SimulationError(
+                "unreachable start: initial q outside joint limits: " + "; ".join(bad)
+            )
         p0 = r.tip_position(self.xi0, self.q0)
         pd0, _ = self.path.sample(0.0)
         if pd0.shape[0] != r.m:
@@ -127,7 +129,9 @@ def _square(value, n: int, what: str) -> np.ndarray:
         return np.diag(a)
     if a.shape == (n, n):
         return a
-    raise DimensionError(f"{what}: expected a scalar, {n} diagonal values or a {n}x{n} matrix, got shape {a.shape}")
+    raise DimensionError(
+        f"{what}: expected a scalar, {n} diagonal values or a {n}x{n} matrix, got shape {a.shape}"
+    )
 
 
 @dataclass
@@ -183,7 +187,19 @@ class Trajectory:
     def trim(self) -> Trajectory:
         """Drop the rows that were never reached."""
         c = self.count
-        for name in ("t", "xi", "dxi_rate", "q", "dq", "dq_cmd", "tau", "p", "pd", "det_JJt", "det_Jvs"):
+        for name in (
+            "t",
+            "xi",
+            "dxi_rate",
+            "q",
+            "dq",
+            "dq_cmd",
+            "tau",
+            "p",
+            "pd",
+            "det_JJt",
+            "det_Jvs",
+        ):
             setattr(self, name, getattr(self, name)[:c])
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
         return self
@@ -206,6 +222,9 @@ def simulate(
 ) -> Trajectory:
     """Run an experiment; never raises on divergence or Ctrl-C (see Trajectory).
 
+    The trajectory has one row per control step plus a last row with the
+    final state (its command is nan).
+
     Args:
         exp: The experiment.
         progress: Called as ``progress(step, steps)`` every ``progress_every``
@@ -215,67 +234,81 @@ def simulate(
     resolver.setup(robot, sim.control_period)
     sim.reset(exp.xi0, exp.q0, exp.dxi0)
     steps = exp.steps
-    tr = Trajectory.allocate(robot, steps)
+    tr = Trajectory.allocate(robot, steps + 1)
     dt = sim.control_period
     K, G_b = exp.K, exp.G_b
+    xi_eq = robot.xi_eq
     max_dxi = exp.limits.max_deflection
     max_dq = exp.limits.max_velocity_factor * np.where(robot.dq_max > 0, robot.dq_max, np.inf)
+    nan_cmd = np.full(robot.n, np.nan)
     wall0 = time.perf_counter()
     i = 0
     try:
         for i in range(steps):
             t = i * dt
-            xi, q = sim.xi, sim.q
-            kin = robot.kinematics(xi, q)
+            kin = robot.kinematics(sim.xi, sim.q)
             pd, vd = path.sample(t)
             v_ref = vd + K @ (pd - kin.p)
             res = resolver.solve(kin, v_ref, kin.dxi, G_b)
             dq_cmd = np.asarray(res.dq, dtype=float)
-            tr.t[i] = t
-            tr.xi[i] = xi
-            tr.dxi_rate[i] = sim.dxi
-            tr.q[i] = q
-            tr.dq[i] = sim.dq
-            tr.dq_cmd[i] = dq_cmd
-            tr.tau[i] = sim.tau_arm
-            tr.p[i] = kin.p
-            tr.pd[i] = pd
-            tr.det_JJt[i] = kin.det_JJt
-            tr.det_Jvs[i] = kin.det_Jvs
+            _record(tr, i, t, sim, kin, pd, dq_cmd)
             for key, val in res.diagnostics.items():
                 col = tr.diagnostics.get(key)
                 if col is None:
-                    col = tr.diagnostics[key] = np.full(steps, np.nan)
+                    col = tr.diagnostics[key] = np.full(steps + 1, np.nan)
                 col[i] = val
-            tr.count = i + 1
             if dq_cmd.shape != (robot.n,):
                 raise DimensionError(
                     f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
                     f"expected ({robot.n},)"
                 )
-            if not np.all(np.isfinite(dq_cmd)):
-                tr.diverged, tr.reason = True, f"resolver returned a non-finite command at t = {t:.3f} s"
+            if not np.isfinite(dq_cmd).all():
+                tr.diverged, tr.reason = (
+                    True,
+                    f"resolver returned a non-finite command at t = {t:.3f} s",
+                )
                 break
             sim.step(dq_cmd)
             if progress is not None and (i + 1) % progress_every == 0:
                 progress(i + 1, steps)
-            reason = _divergence(sim, robot, max_dxi, max_dq)
-            if reason:
-                tr.diverged, tr.reason = True, f"{reason} at t = {sim.t:.3f} s"
+            # one cheap test per step (nan fails it too); the reason only when it fails
+            if not (np.abs(sim.xi - xi_eq).max() <= max_dxi and (np.abs(sim.dq) <= max_dq).all()):
+                tr.diverged = True
+                tr.reason = f"{_divergence(sim, robot, max_dxi, max_dq)} at t = {sim.t:.3f} s"
                 break
         else:
             tr.completed = True
     except KeyboardInterrupt:
         tr.interrupted = True
         tr.reason = f"interrupted by the user at t = {i * dt:.3f} s"
+    if tr.count and not tr.interrupted and sim.t > tr.t[tr.count - 1]:
+        # the state the last step reached, when it is still a state
+        if np.isfinite(sim.x).all() and np.isfinite(sim.v).all():
+            kin = robot.kinematics(sim.xi, sim.q)
+            _record(tr, tr.count, sim.t, sim, kin, path.sample(sim.t)[0], nan_cmd)
     tr.wall_time_s = time.perf_counter() - wall0
     if progress is not None:
-        progress(tr.count, steps)
+        progress(min(tr.count, steps), steps)
     return tr.trim()
 
 
+def _record(tr: Trajectory, i: int, t: float, sim: Simulator, kin, pd, dq_cmd) -> None:
+    tr.t[i] = t
+    tr.xi[i] = kin.xi
+    tr.dxi_rate[i] = sim.dxi
+    tr.q[i] = kin.q
+    tr.dq[i] = sim.dq
+    tr.dq_cmd[i] = dq_cmd
+    tr.tau[i] = sim.tau_arm
+    tr.p[i] = kin.p
+    tr.pd[i] = pd
+    tr.det_JJt[i] = kin.det_JJt
+    tr.det_Jvs[i] = kin.det_Jvs
+    tr.count = i + 1
+
+
 def _divergence(sim: Simulator, robot: Robot, max_dxi: float, max_dq: np.ndarray) -> str:
-    if not (np.all(np.isfinite(sim.x)) and np.all(np.isfinite(sim.v))):
+    if not (np.isfinite(sim.x).all() and np.isfinite(sim.v).all()):
         return "non-finite state"
     dxi = sim.xi - robot.xi_eq
     worst = float(np.max(np.abs(dxi)))

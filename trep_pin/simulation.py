@@ -20,9 +20,12 @@ base is what excites, and suppresses, vibration.
 
 Integration: the control period is split into ``substeps`` physics steps of
 ``semi_implicit_euler`` (symplectic Euler: velocity first, then position;
-bounded energy error) or classical ``rk4``.  Defaults: 2 sub-steps of
-0.5 ms, :math:`\omega_s = 150` rad/s, :math:`\zeta_s = 1`; the tests check
-both integrators against an energy balance and against each other.
+bounded energy error) or classical ``rk4``.  Defaults: 4 sub-steps of
+0.25 ms, :math:`\omega_s = 150` rad/s, :math:`\zeta_s = 1`.  The stiff servo
+sets the step: with 1 or 2 sub-steps the servo loop chatters near the
+kinematic singularity of TREP-R's circle; with 4 the base deflection stays
+within a few micrometres of RK4 with 20 sub-steps.  The tests check both
+integrators against an energy balance and against each other.
 """
 
 from __future__ import annotations
@@ -69,22 +72,27 @@ class Simulator:
         integrator: ``"semi_implicit_euler"`` or ``"rk4"``.
         servo: Joint velocity servo; ``None`` leaves the arm joints
             unactuated (zero torque), for free-motion checks.
+        track_energy: Accumulate the servo work and the damper dissipation
+            (:attr:`work_servo`, :attr:`dissipated`) for energy balances.
     """
 
     def __init__(
         self,
         robot: Robot,
         control_period: float = 1e-3,
-        substeps: int = 2,
+        substeps: int = 4,
         integrator: str = "semi_implicit_euler",
         servo: Servo | None = Servo(),  # noqa: B008 - frozen dataclass, immutable
+        track_energy: bool = False,
     ):
         if not control_period > 0.0:
             raise SimulationError(f"control_period: expected > 0 s, got {control_period}")
         if int(substeps) != substeps or substeps < 1:
             raise SimulationError(f"substeps: expected a positive integer, got {substeps}")
         if integrator not in INTEGRATORS:
-            raise SimulationError(f"integrator: expected one of {list(INTEGRATORS)}, got {integrator!r}")
+            raise SimulationError(
+                f"integrator: expected one of {list(INTEGRATORS)}, got {integrator!r}"
+            )
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
@@ -94,13 +102,28 @@ class Simulator:
         self.integrator = integrator
         self.servo = servo
         r = robot
-        self._bq, self._bv, self._aq, self._av = r.base_q, r.base_v, r.arm_q, r.arm_v
+        self.track_energy = track_energy
+        self._bv, self._av = r._bv, r._av  # every joint is 1-DoF: q and v indices agree
+        nv = self.model.nv
         self._vmax = np.where(r.dq_max > 0, r.dq_max, np.inf)
-        self._tmax = np.where(r.tau_max > 0, r.tau_max, np.inf)
-        self._K, self._D, self._xi_eq = r.K_b, r.D_b, r.xi_eq
+        # per-coordinate gains of one torque law for all joints:
+        #   tau = kp * (x_ref - x) + kd * (v_ref - v) - K_off (xi - xi_eq) - D_off dxi
+        # base: kp, kd = diag(K_b), diag(D_b), x_ref = xi_eq, v_ref = 0
+        # arm:  kp, kd = servo gains, x_ref = q_c, v_ref = saturated command
+        self._kp = np.zeros(nv)
+        self._kd = np.zeros(nv)
+        self._kp[self._bv] = np.diag(r.K_b)
+        self._kd[self._bv] = np.diag(r.D_b)
+        self._K_off = r.K_b - np.diag(np.diag(r.K_b))
+        self._D_off = r.D_b - np.diag(np.diag(r.D_b))
+        self._coupled = bool(np.any(self._K_off) or np.any(self._D_off))
+        self._tmax = np.full(nv, np.inf)
+        if servo is not None and servo.saturate_torque:
+            self._tmax[self._av] = np.where(r.tau_max > 0, r.tau_max, np.inf)
         self.x = np.zeros(self.model.nq)
-        self.v = np.zeros(self.model.nv)
-        self.q_c = np.zeros(r.n)
+        self.v = np.zeros(nv)
+        self.x_ref = np.zeros(nv)
+        self.v_ref = np.zeros(nv)
         self.t = 0.0
         self.tau_arm = np.zeros(r.n)
         self.work_servo = 0.0  # work done by the arm torques [J]
@@ -123,90 +146,94 @@ class Simulator:
             np.zeros(r.k) if dxi is None else np.asarray(dxi, float).reshape(r.k),
             np.zeros(r.n) if dq is None else r.check_arm(dq, "dq"),
         )
-        self.q_c = q.copy()
+        self.x_ref = self.x.copy()
+        self.x_ref[self._bv] = r.xi_eq
+        self.v_ref = np.zeros(self.model.nv)
         self.t = 0.0
         self.work_servo = 0.0
         self.dissipated = 0.0
 
     @property
     def xi(self) -> np.ndarray:
-        return self.x[self._bq]
+        """Base coordinates [m or rad]."""
+        return self.x[self._bv]
 
     @property
     def q(self) -> np.ndarray:
-        return self.x[self._aq]
+        """Arm joint positions [rad or m]."""
+        return self.x[self._av]
 
     @property
     def dxi(self) -> np.ndarray:
+        """Base velocities."""
         return self.v[self._bv]
 
     @property
     def dq(self) -> np.ndarray:
+        """Arm joint velocities."""
         return self.v[self._av]
+
+    @property
+    def q_c(self) -> np.ndarray:
+        """Servo position reference: the integral of the saturated command."""
+        return self.x_ref[self._av]
 
     def energy(self) -> float:
         """Kinetic + gravity + base spring energy [J]."""
         m, d = self.model, self.data
         T = pin.computeKineticEnergy(m, d, self.x, self.v)
         U = pin.computePotentialEnergy(m, d, self.x)
-        e = self.x[self._bq] - self._xi_eq
-        return float(T + U + 0.5 * e @ self._K @ e)
+        e = self.xi - self.robot.xi_eq
+        return float(T + U + 0.5 * e @ self.robot.K_b @ e)
 
     # --------------------------------------------------------------- dynamics
-    def _torque(self, x, v, q_c, dq_c, gains):
-        tau = np.zeros(self.model.nv)
-        e = x[self._bq] - self._xi_eq
-        tau[self._bv] = -self._K @ e - self._D @ v[self._bv]
-        if gains is not None:
-            kp, kd = gains
-            t_arm = kp * (q_c - x[self._aq]) + kd * (dq_c - v[self._av])
-            if self.servo.saturate_torque:
-                t_arm = np.clip(t_arm, -self._tmax, self._tmax)
-            tau[self._av] = t_arm
-        return tau
-
-    def _accel(self, x, v, tau):
-        return pin.aba(self.model, self.data, x, v, tau)
+    def _torque(self, x, v, x_ref):
+        tau = self._kp * (x_ref - x) + self._kd * (self.v_ref - v)
+        if self._coupled:
+            bv = self._bv
+            tau[bv] -= self._K_off @ (x[bv] - self.robot.xi_eq) + self._D_off @ v[bv]
+        return np.minimum(np.maximum(tau, -self._tmax), self._tmax)
 
     def step(self, dq_cmd: np.ndarray) -> None:
         """Advance one control period with the command ``dq_cmd`` held constant."""
-        dq_c = np.clip(dq_cmd, -self._vmax, self._vmax)
-        gains = None
-        if self.servo is not None:
-            M = pin.crba(self.model, self.data, self.x)
-            Mii = np.diag(M)[self._av]
-            w, z = self.servo.bandwidth, self.servo.damping_ratio
-            gains = (w * w * Mii, 2.0 * z * w * Mii)
-        h = self.h
         av, bv = self._av, self._bv
+        if self.servo is not None:
+            self.v_ref[av] = np.minimum(np.maximum(dq_cmd, -self._vmax), self._vmax)
+            Mii = pin.crba(self.model, self.data, self.x).diagonal()[av]
+            w, z = self.servo.bandwidth, self.servo.damping_ratio
+            self._kp[av] = w * w * Mii
+            self._kd[av] = 2.0 * z * w * Mii
+        h = self.h
+        dx_ref = h * self.v_ref
+        model, data = self.model, self.data
+        euler = self.integrator == "semi_implicit_euler"
         for _ in range(self.substeps):
-            if self.integrator == "semi_implicit_euler":
-                tau = self._torque(self.x, self.v, self.q_c, dq_c, gains)
-                self.v = self.v + h * self._accel(self.x, self.v, tau)
+            if euler:
+                tau = self._torque(self.x, self.v, self.x_ref)
+                self.v = self.v + h * pin.aba(model, data, self.x, self.v, tau)
                 self.x = self.x + h * self.v
-                self.q_c = self.q_c + h * dq_c
-                v_end = self.v
+                self.x_ref = self.x_ref + dx_ref
             else:
-                tau, v_end = self._rk4(dq_c, gains, h)
-            # energy bookkeeping (rectangle rule with the end-of-step velocity)
-            self.work_servo += h * float(tau[av] @ v_end[av])
-            vb = v_end[bv]
-            self.dissipated += h * float(vb @ self._D @ vb)
+                tau = self._rk4(h)
+            if self.track_energy:  # rectangle rule with the end-of-step velocity
+                self.work_servo += h * float(tau[av] @ self.v[av])
+                vb = self.v[bv]
+                self.dissipated += h * float(vb @ self.robot.D_b @ vb)
         self.tau_arm = tau[av]
         self.t += self.control_period
 
-    def _rk4(self, dq_c, gains, h):
-        x0, v0, c0 = self.x, self.v, self.q_c
+    def _rk4(self, h):
+        x0, v0, r0 = self.x, self.v, self.x_ref
 
-        def f(x, v, c):
-            tau = self._torque(x, v, c, dq_c, gains)
-            return v, self._accel(x, v, tau), tau
+        def f(x, v, r):
+            tau = self._torque(x, v, r)
+            return v, pin.aba(self.model, self.data, x, v, tau).copy(), tau
 
-        k1x, k1v, tau = f(x0, v0, c0)
-        k2x, k2v, _ = f(x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v, c0 + 0.5 * h * dq_c)
-        k3x, k3v, _ = f(x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v, c0 + 0.5 * h * dq_c)
-        k4x, k4v, _ = f(x0 + h * k3x, v0 + h * k3v, c0 + h * dq_c)
+        k1x, k1v, tau = f(x0, v0, r0)
+        k2x, k2v, _ = f(x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v, r0 + 0.5 * h * self.v_ref)
+        k3x, k3v, _ = f(x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v, r0 + 0.5 * h * self.v_ref)
+        k4x, k4v, _ = f(x0 + h * k3x, v0 + h * k3v, r0 + h * self.v_ref)
         self.x = x0 + h / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
         self.v = v0 + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        self.q_c = c0 + h * dq_c
-        return tau, self.v
+        self.x_ref = r0 + h * self.v_ref
+        return tau

@@ -40,6 +40,7 @@ import math
 
 import numpy as np
 
+from .. import linalg
 from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
 from .resolver import Resolution, Resolver, register_resolver
@@ -54,7 +55,7 @@ def pinv_apply(J: np.ndarray, v: np.ndarray) -> np.ndarray:
     :math:`J J^T` is singular (exactly at a kinematic singularity).
     """
     try:
-        return J.T @ np.linalg.solve(J @ J.T, v)
+        return J.T @ linalg.solve(J @ J.T, v)
     except np.linalg.LinAlgError:
         return np.linalg.lstsq(J, v, rcond=None)[0]
 

@@ -141,7 +141,9 @@ def _load_by_path(spec: str, base_dir: Path | None) -> type:
         try:
             module = importlib.import_module(target)
         except ImportError as exc:
-            raise ResolverError(f"resolver {spec!r}: cannot import module {target!r}: {exc}") from exc
+            raise ResolverError(
+                f"resolver {spec!r}: cannot import module {target!r}: {exc}"
+            ) from exc
     try:
         return getattr(module, attr)
     except AttributeError:

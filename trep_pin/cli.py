@@ -1,0 +1,149 @@
+"""Command line: ``trep-pin run RECIPE... [--out DIR]`` and friends."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .exceptions import TrepPinError
+from .recipe import build_experiment, load_recipe
+from .resolvers import available_resolvers
+
+
+class Progress:
+    """One status line per run, redrawn in place on a terminal."""
+
+    def __init__(self, name: str, stream=sys.stderr):
+        self.name = name
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.t0 = time.perf_counter()
+        self._last = -1
+
+    def __call__(self, step: int, steps: int) -> None:
+        pct = int(100 * step / steps) if steps else 100
+        if self.tty:
+            bar = "#" * (pct // 5) + "-" * (20 - pct // 5)
+            el = time.perf_counter() - self.t0
+            self.stream.write(f"\r  {self.name:<28} [{bar}] {pct:3d}%  {el:5.1f} s")
+            self.stream.flush()
+        elif pct // 25 != self._last // 25 or step == steps:
+            self.stream.write(f"  {self.name}: {pct}%\n")
+        self._last = pct
+
+    def done(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _fmt(v, scale=1.0, unit="", digits=3):
+    if v is None:
+        return "-"
+    return f"{v * scale:.{digits}g}{unit}"
+
+
+def cmd_run(args) -> int:
+    from .job import run_recipe
+
+    recipes = []
+    for path in args.recipes:  # validate all before running any
+        recipe = load_recipe(path)
+        build_experiment(recipe)
+        recipes.append(recipe)
+    names = [r.name for r in recipes]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise TrepPinError(
+            f"two recipes have the same name {sorted(dup)}: their run folders would clash"
+        )
+    rows = []
+    status = 0
+    for recipe in recipes:
+        prog = Progress(recipe.name)
+        try:
+            res = run_recipe(recipe, args.out, prog, recording=False if args.no_recording else None)
+        finally:
+            prog.done()
+        s = res.summary
+        if res.replaced:
+            print(f"  (replaced the earlier run in {res.out_dir})")
+        state = (
+            "completed" if s["completed"] else ("INTERRUPTED" if s["interrupted"] else "DIVERGED")
+        )
+        print(f"  {recipe.name}: {state} - {s['reason']}; files in {res.out_dir}/")
+        rows.append(s)
+        if s["interrupted"]:
+            status = 130
+            break
+    print()
+    header = f"{'run':<28} {'status':<11} {'t_end':>6} {'max|dxi|':>10} {'rms dxi 2s':>11} {'max e':>9} {'rms e':>9} {'AS sign':>7} {'RT x':>6}"
+    print(header)
+    print("-" * len(header))
+    for s in rows:
+        state = "ok" if s["completed"] else ("interrupt" if s["interrupted"] else "diverged")
+        print(
+            f"{s['recipe']:<28} {state:<11} {s['t_end']:6.2f} {_fmt(s['max_abs_xi'], 1e3, ' mm'):>10} "
+            f"{_fmt(s['rms_xi_last_2s'], 1e3, ' mm'):>11} {_fmt(s['max_e_track'], 1e3, ' mm'):>9} "
+            f"{_fmt(s['rms_e_track'], 1e3, ' mm'):>9} {str(s['det_Jvs_sign_changes']):>7} "
+            f"{_fmt(s['realtime_factor'], 1, '', 3):>6}"
+        )
+    return status
+
+
+def cmd_check(args) -> int:
+    for path in args.recipes:
+        exp = build_experiment(load_recipe(path))
+        print(f"{path}: ok - {exp.robot!r}, {exp.resolver!r}, {exp.path!r}")
+    return 0
+
+
+def cmd_resolvers(args) -> int:
+    from .resolvers import resolver_class
+
+    for name in available_resolvers():
+        doc = (resolver_class(name).__doc__ or "").strip().splitlines()[0]
+        print(f"{name:<10} {doc}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="trep-pin",
+        description="Redundant manipulators on compliant bases: run vibration-suppression recipes.",
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run recipes; each writes <out>/<recipe name>/")
+    r.add_argument("recipes", nargs="+", type=Path, help="YAML recipe files")
+    r.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs"),
+        help="parent folder of the run folders (default: runs)",
+    )
+    r.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
+    r.set_defaults(func=cmd_run)
+    c = sub.add_parser("check", help="validate recipes without running them")
+    c.add_argument("recipes", nargs="+", type=Path)
+    c.set_defaults(func=cmd_check)
+    s = sub.add_parser("resolvers", help="list the registered resolvers")
+    s.set_defaults(func=cmd_resolvers)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except TrepPinError as exc:
+        print(f"trep-pin: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("trep-pin: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,79 @@
+"""One recipe -> one run folder: build, simulate, write the outputs.
+
+Whatever happens in the loop (completion, divergence, Ctrl-C), the three
+files are written with what was recorded, and ``summary.json`` says how the
+run ended.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from .metrics import summarize
+from .outputs import prepare_run_dir, write_csv, write_summary
+from .recipe import Recipe, build_experiment
+from .run import Experiment, Trajectory, simulate
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """Where a run's files went and how it ended."""
+
+    out_dir: Path
+    summary: dict
+    trajectory: Trajectory
+    experiment: Experiment
+    replaced: bool
+
+
+def run_recipe(
+    recipe: Recipe,
+    out_root: Path | str = "runs",
+    progress: Callable[[int, int], None] | None = None,
+    recording: bool | None = None,
+) -> JobResult:
+    """Run a validated recipe and write ``<out_root>/<name>/``.
+
+    Args:
+        recipe: The recipe.
+        out_root: Parent folder of the run folder.
+        progress: Called as ``progress(step, steps)`` during the run.
+        recording: Write ``recording.rrd``; default from the recipe's
+            ``output.recording``.
+    """
+    t_start = time.perf_counter()
+    exp = build_experiment(recipe)
+    out_dir = Path(out_root) / recipe.name
+    replaced = prepare_run_dir(out_dir)
+    (out_dir / "recipe.yaml").write_text(recipe.text)
+    tr = simulate(exp, progress=progress)
+    summary = {
+        "recipe": recipe.name,
+        "recipe_file": recipe.source,
+        "resolver": repr(exp.resolver),
+        "completed": tr.completed,
+        "diverged": tr.diverged,
+        "interrupted": tr.interrupted,
+        "reason": tr.reason or "completed",
+        **summarize(tr),
+        "sim_wall_time_s": tr.wall_time_s,
+    }
+    out = recipe.data["output"]
+    if out["csv"]:
+        write_csv(out_dir / "timeseries.csv", tr)
+    if out["recording"] if recording is None else recording:
+        from .recording import write_recording
+
+        status = "completed" if tr.completed else ("interrupted" if tr.interrupted else "diverged")
+        write_recording(
+            out_dir / "recording.rrd", tr, exp, recipe.text, status=f"{status}: {summary['reason']}"
+        )
+    summary["wall_time_s"] = time.perf_counter() - t_start
+    summary["realtime_factor"] = (
+        summary["t_end"] / summary["wall_time_s"] if summary["wall_time_s"] else None
+    )
+    write_summary(out_dir / "summary.json", summary)
+    return JobResult(out_dir, summary, tr, exp, replaced)

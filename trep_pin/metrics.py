@@ -1,0 +1,48 @@
+"""Summary figures of a recorded trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .run import Trajectory
+
+
+def sign_changes(x: np.ndarray) -> int:
+    """Number of sign changes of a series (zeros and nan are skipped)."""
+    s = np.sign(x[np.isfinite(x)])
+    s = s[s != 0]
+    return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else float("nan")
+
+
+def summarize(tr: Trajectory, window: float = 2.0) -> dict:
+    """Metrics of a run; deflections are norms over the base coordinates.
+
+    Returns:
+        ``t_end`` [s], ``max_abs_xi`` [m or rad], ``rms_xi_last_2s`` (RMS of
+        the deflection over the last ``window`` seconds recorded),
+        ``max_e_track`` and ``rms_e_track`` [m], ``min_det_JJt``,
+        ``det_Jvs_sign_changes`` and ``steps``.
+    """
+    if tr.count == 0:
+        nan = float("nan")
+        return dict(t_end=0.0, steps=0, max_abs_xi=nan, rms_xi_last_2s=nan, max_e_track=nan,
+                    rms_e_track=nan, min_det_JJt=nan, det_Jvs_sign_changes=0)  # fmt: skip
+    defl = np.linalg.norm(tr.dxi, axis=1)
+    t = tr.t
+    late = defl[t >= t[-1] - window + 1e-12]
+    e = tr.e_track
+    det_jvs = tr.det_Jvs
+    return {
+        "t_end": float(t[-1]),
+        "steps": int(tr.count),
+        "max_abs_xi": float(np.max(defl)),
+        "rms_xi_last_2s": rms(late),
+        "max_e_track": float(np.max(e)),
+        "rms_e_track": rms(e),
+        "min_det_JJt": float(np.min(tr.det_JJt)),
+        "det_Jvs_sign_changes": sign_changes(det_jvs) if np.any(np.isfinite(det_jvs)) else None,
+    }

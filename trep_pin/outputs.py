@@ -1,0 +1,89 @@
+"""Files of a run: ``timeseries.csv``, ``summary.json`` and the run folder."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import TrepPinError
+from .run import Trajectory
+
+MARKER = ".trep-pin-run"
+RUN_FILES = ("timeseries.csv", "summary.json", "recording.rrd", "recipe.yaml")
+
+
+def prepare_run_dir(path: Path) -> bool:
+    """Create an empty run folder; returns True if an earlier run was replaced.
+
+    A folder written by an earlier trep-pin run (it holds the marker file
+    ``.trep-pin-run``) is emptied of that run's files, so that no old file is
+    mixed with new ones.  Any other non-empty folder is refused.
+    """
+    replaced = False
+    if path.exists():
+        if not path.is_dir():
+            raise TrepPinError(f"{path}: output path exists and is not a folder")
+        entries = list(path.iterdir())
+        if entries:
+            if not (path / MARKER).exists():
+                raise TrepPinError(
+                    f"{path}: output folder exists, is not empty and was not written by "
+                    "trep-pin; choose another one with --out"
+                )
+            shutil.rmtree(path)
+            replaced = True
+    path.mkdir(parents=True, exist_ok=True)
+    (path / MARKER).write_text("trep-pin run folder; its files are replaced by the next run\n")
+    return replaced
+
+
+def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
+    """(name, column) pairs of ``timeseries.csv``, in order."""
+    r = tr.robot
+    cols = [("t", tr.t)]
+    cols += [(f"xi_{b}", tr.xi[:, i]) for i, b in enumerate(r.base_joints)]
+    cols += [(f"dxi_{b}", tr.dxi_rate[:, i]) for i, b in enumerate(r.base_joints)]
+    cols += [(f"q_{j}", tr.q[:, i]) for i, j in enumerate(r.arm_joints)]
+    cols += [(f"dq_{j}", tr.dq[:, i]) for i, j in enumerate(r.arm_joints)]
+    cols += [(f"dq_cmd_{j}", tr.dq_cmd[:, i]) for i, j in enumerate(r.arm_joints)]
+    cols += [(f"tau_{j}", tr.tau[:, i]) for i, j in enumerate(r.arm_joints)]
+    cols += [(f"p_{a}", tr.p[:, i]) for i, a in enumerate(r.task.axes)]
+    cols += [(f"pd_{a}", tr.pd[:, i]) for i, a in enumerate(r.task.axes)]
+    cols += [("e_track", tr.e_track), ("det_JJt", tr.det_JJt), ("det_Jvs", tr.det_Jvs)]
+    cols += [(f"diag_{k}", v) for k, v in tr.diagnostics.items()]
+    return cols
+
+
+def write_csv(path: Path, tr: Trajectory) -> None:
+    """One row per control step, SI units and radians; nan written as empty."""
+    cols = csv_columns(tr)
+    header = ",".join(name for name, _ in cols)
+    if tr.count == 0:
+        path.write_text(header + "\n")
+        return
+    table = np.column_stack([c for _, c in cols])
+    with path.open("w") as fh:
+        fh.write(header + "\n")
+        lines = (",".join(row) for row in np.char.mod("%.9g", table))
+        fh.write("\n".join(lines).replace("nan", "") + "\n")
+
+
+def _clean(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _clean(obj.item())
+    return obj
+
+
+def write_summary(path: Path, summary: dict) -> None:
+    """JSON, with non-finite numbers written as null."""
+    path.write_text(json.dumps(_clean(summary), indent=2) + "\n")

@@ -1,0 +1,476 @@
+"""YAML recipes: what one run is, checked strictly before it starts.
+
+A recipe names the robot (URDF, compliant base, task), the initial state, the
+reference path, the gains, the resolver, the simulation settings and the
+outputs.  Every key is checked: an unknown key, a wrong type, a missing file,
+a joint or frame that does not exist or an unknown resolver raises a
+:class:`~trep_pin.exceptions.RecipeError` whose message starts with
+``<file>: <key>:`` and says what was expected.  The full schema, with units,
+is in ``README.md`` ("Recipes").
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .exceptions import RecipeError, TrepPinError
+from .paths import TIMINGS, Arc, Hold, Line
+from .resolvers.resolver import make_resolver
+from .robot import Robot, Task
+from .run import Experiment, Limits
+from .simulation import INTEGRATORS, Servo, Simulator
+
+_NUMBER = (int, float)
+
+# key -> (expected types, default); a nested dict is a sub-section.
+_REQUIRED = object()
+SCHEMA = {
+    "name": (str, None),
+    "description": (str, ""),
+    "robot": {
+        "urdf": (str, _REQUIRED),
+        "base": {
+            "joints": (list, _REQUIRED),
+            "stiffness": ((int, float, list), None),
+            "damping": ((int, float, list), None),
+        },
+        "task": {
+            "frame": (str, _REQUIRED),
+            "axes": (list, ["x", "y"]),
+        },
+    },
+    "initial": {
+        "q": ((list, dict), None),
+        "q_deg": ((list, dict), None),
+        "xi": (list, None),
+        "dxi": (list, None),
+    },
+    "path": {
+        "type": (str, _REQUIRED),
+        # arc
+        "centre": (list, None),
+        "radius": (_NUMBER, None),
+        "start_angle_deg": (_NUMBER, 0.0),
+        "sweep_deg": (_NUMBER, 360.0),
+        "direction": (str, "ccw"),
+        "plane": (list, None),
+        # line
+        "start": (list, None),
+        "end": (list, None),
+        # hold
+        "position": (list, None),
+        # all
+        "duration": (_NUMBER, _REQUIRED),
+        "timing": (str, None),
+    },
+    "gains": {
+        "K": ((int, float, list), _REQUIRED),
+        "g_b": ((int, float, list), 0.0),
+        "b_b": (_NUMBER, None),
+    },
+    "resolver": {
+        "name": (str, _REQUIRED),
+        "params": (dict, None),
+    },
+    "simulation": {
+        "duration": (_NUMBER, _REQUIRED),
+        "control_period": (_NUMBER, 1e-3),
+        "substeps": (int, 4),
+        "integrator": (str, "semi_implicit_euler"),
+        "servo": {
+            "bandwidth": (_NUMBER, Servo.bandwidth),
+            "damping_ratio": (_NUMBER, Servo.damping_ratio),
+            "saturate_torque": (bool, Servo.saturate_torque),
+        },
+        "limits": {
+            "max_deflection": (_NUMBER, None),
+            "max_velocity_factor": (_NUMBER, Limits.max_velocity_factor),
+        },
+        "start_tolerance": (_NUMBER, 1e-3),
+    },
+    "output": {
+        "recording": (bool, True),
+        "csv": (bool, True),
+    },
+}
+_OPTIONAL_SECTIONS = {"initial", "gains", "simulation.servo", "simulation.limits", "output"}
+
+
+def _type_name(types) -> str:
+    types = types if isinstance(types, tuple) else (types,)
+    names = {
+        int: "integer",
+        float: "number",
+        str: "string",
+        list: "list",
+        dict: "mapping",
+        bool: "true/false",
+    }
+    out = []
+    for t in types:
+        n = names.get(t, t.__name__)
+        if n not in out:
+            out.append(n)
+    return " or ".join(out)
+
+
+def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
+    """Check ``data`` against ``schema``; return it with defaults filled in."""
+    where = prefix.rstrip(".") or "recipe"
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise RecipeError(source, where, f"expected a mapping, got {type(data).__name__}")
+    for key in data:
+        if key not in schema:
+            raise RecipeError(
+                source, f"{prefix}{key}", f"unknown key; expected one of {sorted(schema)}"
+            )
+    out = {}
+    for key, spec in schema.items():
+        full = f"{prefix}{key}"
+        if isinstance(spec, dict):
+            if key not in data and full not in _OPTIONAL_SECTIONS:
+                raise RecipeError(source, full, f"missing section; expected keys {sorted(spec)}")
+            out[key] = _validate(data.get(key), spec, source, f"{full}.")
+            continue
+        types, default = spec
+        if key not in data or data[key] is None:
+            if default is _REQUIRED:
+                raise RecipeError(source, full, f"missing; expected a {_type_name(types)}")
+            out[key] = copy.deepcopy(default)
+            continue
+        value = data[key]
+        tt = types if isinstance(types, tuple) else (types,)
+        if isinstance(value, bool) and bool not in tt:
+            ok = False
+        elif float in tt and isinstance(value, int) and not isinstance(value, bool):
+            ok = True
+        else:
+            ok = isinstance(value, tt)
+        if not ok:
+            raise RecipeError(
+                source,
+                full,
+                f"expected a {_type_name(types)}, got {value!r} ({type(value).__name__})",
+            )
+        out[key] = value
+    return out
+
+
+def _numbers(value, source, key, length=None) -> np.ndarray:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return np.asarray(float(value))
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RecipeError(source, key, f"expected numbers, got {value!r}") from None
+    if not np.all(np.isfinite(a)):
+        raise RecipeError(source, key, f"expected finite numbers, got {value!r}")
+    if length is not None and a.shape != (length,):
+        raise RecipeError(source, key, f"expected a list of {length} numbers, got {value!r}")
+    return a
+
+
+@dataclass
+class Recipe:
+    """A validated recipe.
+
+    Attributes:
+        data: The recipe with defaults filled in.
+        source: The file it came from (or ``"<string>"``).
+        text: The YAML text as written.
+    """
+
+    data: dict
+    source: str
+    text: str
+    raw: dict
+
+    @property
+    def name(self) -> str:
+        return self.data["name"]
+
+    @property
+    def base_dir(self) -> Path:
+        return Path(self.source).parent if self.source != "<string>" else Path.cwd()
+
+    def with_overrides(self, overrides: dict[str, object]) -> Recipe:
+        """A copy with dotted keys replaced, e.g. ``{"gains.g_b": 5.0}``; re-validated."""
+        raw = copy.deepcopy(self.raw)
+        for dotted, value in overrides.items():
+            node = raw
+            parts = dotted.split(".")
+            for part in parts[:-1]:
+                if not isinstance(node.get(part, {}), dict):
+                    raise RecipeError(self.source, dotted, "is not inside a mapping")
+                node = node.setdefault(part, {})
+            node[parts[-1]] = value
+        return parse_recipe(yaml.safe_dump(raw, sort_keys=False), self.source)
+
+
+def parse_recipe(text: str, source: str = "<string>") -> Recipe:
+    """Parse and validate recipe text (``source`` is used in messages)."""
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise RecipeError(source, "recipe", f"not valid YAML: {exc}") from None
+    data = _validate(raw, SCHEMA, source)
+    if data["name"] is None:
+        data["name"] = Path(source).stem if source != "<string>" else "run"
+    recipe = Recipe(data, source, text, raw)
+    _check_values(recipe)
+    return recipe
+
+
+def load_recipe(path: str | Path) -> Recipe:
+    """Read and validate a recipe file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise RecipeError(str(path), "recipe", f"cannot read the file: {exc.strerror}") from None
+    return parse_recipe(text, str(path))
+
+
+def _check_values(recipe: Recipe) -> None:
+    """Value checks that need no model (types were checked already)."""
+    d, src = recipe.data, recipe.source
+    p = d["path"]
+    if p["type"] not in ("arc", "line", "hold"):
+        raise RecipeError(src, "path.type", f"expected 'arc', 'line' or 'hold', got {p['type']!r}")
+    allowed = {
+        "arc": {"centre", "radius", "start_angle_deg", "sweep_deg", "direction", "plane"},
+        "line": {"start", "end"},
+        "hold": {"position"},
+    }[p["type"]] | {"type", "duration", "timing"}
+    for key in recipe.raw["path"]:
+        if key not in allowed:
+            raise RecipeError(
+                src, f"path.{key}", f"not used by a {p['type']!r} path; expected {sorted(allowed)}"
+            )
+    if p["type"] == "arc" and p["radius"] is None:
+        raise RecipeError(src, "path.radius", "missing; expected the arc radius in metres")
+    if p["type"] == "arc" and not p["radius"] > 0:
+        raise RecipeError(src, "path.radius", f"expected a positive radius [m], got {p['radius']}")
+    if p["type"] == "line" and p["end"] is None:
+        raise RecipeError(src, "path.end", "missing; expected the end point of the line [m]")
+    if p["direction"] not in ("ccw", "cw"):
+        raise RecipeError(src, "path.direction", f"expected 'ccw' or 'cw', got {p['direction']!r}")
+    if p["timing"] is not None and p["timing"] not in TIMINGS:
+        raise RecipeError(
+            src, "path.timing", f"expected one of {list(TIMINGS)}, got {p['timing']!r}"
+        )
+    if not p["duration"] > 0:
+        raise RecipeError(
+            src, "path.duration", f"expected a positive time [s], got {p['duration']}"
+        )
+    ini = d["initial"]
+    if ini["q"] is not None and ini["q_deg"] is not None:
+        raise RecipeError(
+            src, "initial.q_deg", "give either initial.q [rad] or initial.q_deg, not both"
+        )
+    s = d["simulation"]
+    if not s["duration"] > 0:
+        raise RecipeError(
+            src, "simulation.duration", f"expected a positive time [s], got {s['duration']}"
+        )
+    if not s["control_period"] > 0:
+        raise RecipeError(
+            src,
+            "simulation.control_period",
+            f"expected a positive time [s], got {s['control_period']}",
+        )
+    if s["substeps"] < 1:
+        raise RecipeError(
+            src, "simulation.substeps", f"expected an integer >= 1, got {s['substeps']}"
+        )
+    if s["integrator"] not in INTEGRATORS:
+        raise RecipeError(
+            src,
+            "simulation.integrator",
+            f"expected one of {list(INTEGRATORS)}, got {s['integrator']!r}",
+        )
+    for key in ("bandwidth", "damping_ratio"):
+        if not s["servo"][key] > 0:
+            raise RecipeError(
+                src, f"simulation.servo.{key}", f"expected > 0, got {s['servo'][key]}"
+            )
+    for key in ("max_deflection", "max_velocity_factor"):
+        v = s["limits"][key]
+        if v is not None and not v > 0:
+            raise RecipeError(src, f"simulation.limits.{key}", f"expected > 0, got {v}")
+    for key in ("joints",):
+        joints = d["robot"]["base"][key]
+        if not joints or not all(isinstance(j, str) for j in joints):
+            raise RecipeError(
+                src, "robot.base.joints", f"expected a list of joint names, got {joints!r}"
+            )
+    axes = d["robot"]["task"]["axes"]
+    if not axes or not all(a in ("x", "y", "z") for a in axes) or len(set(axes)) != len(axes):
+        raise RecipeError(
+            src, "robot.task.axes", f"expected distinct axes among 'x', 'y', 'z', got {axes!r}"
+        )
+
+
+def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.ndarray:
+    if isinstance(value, dict):
+        unknown = [j for j in value if j not in robot.arm_joints]
+        if unknown:
+            raise RecipeError(
+                src, key, f"unknown joint {unknown[0]!r}; arm joints are {list(robot.arm_joints)}"
+            )
+        missing = [j for j in robot.arm_joints if j not in value]
+        if missing:
+            raise RecipeError(src, key, f"missing arm joints {missing}")
+        value = [value[j] for j in robot.arm_joints]
+    a = _numbers(value, src, key)
+    if a.shape != (robot.n,):
+        raise RecipeError(
+            src,
+            key,
+            f"expected {robot.n} values for arm joints {list(robot.arm_joints)}, got {len(value)}",
+        )
+    return a * scale
+
+
+def build_robot(recipe: Recipe) -> Robot:
+    """The robot a recipe names (URDF path relative to the recipe file)."""
+    d, src = recipe.data, recipe.source
+    rb = d["robot"]
+    urdf = Path(rb["urdf"])
+    if not urdf.is_absolute():
+        urdf = recipe.base_dir / urdf
+    if not urdf.is_file():
+        raise RecipeError(src, "robot.urdf", f"URDF file {urdf} not found")
+    base = rb["base"]
+    try:
+        task = Task(rb["task"]["frame"], tuple(rb["task"]["axes"]))
+        return Robot.from_urdf(urdf, base["joints"], task, base["stiffness"], base["damping"])
+    except TrepPinError as exc:
+        msg = str(exc)
+        key = "robot"
+        if "task frame" in msg:
+            key = "robot.task.frame"
+        elif "base joint" in msg or "compliance" in msg:
+            key = "robot.base.joints"
+        elif "stiffness" in msg:
+            key = "robot.base.stiffness"
+        elif "damping" in msg:
+            key = "robot.base.damping"
+        elif "cannot" in msg:
+            key = "robot.urdf"
+        raise RecipeError(src, key, msg) from None
+
+
+def build_path(recipe: Recipe, start: np.ndarray):
+    """The reference path; ``start`` is the initial end-tip position [m]."""
+    p, src, m = recipe.data["path"], recipe.source, start.shape[0]
+
+    def point(key, default=None):
+        if p[key] is None:
+            return default
+        return _numbers(p[key], src, f"path.{key}", m)
+
+    try:
+        if p["type"] == "arc":
+            kw = dict(
+                sweep=math.radians(p["sweep_deg"]),
+                direction=p["direction"],
+                duration=float(p["duration"]),
+                timing=p["timing"] or "linear",
+            )
+            if p["plane"] is not None:
+                plane = tuple(p["plane"])
+                axes = recipe.data["robot"]["task"]["axes"]
+                if len(plane) != 2 or not all(a in axes for a in plane):
+                    raise RecipeError(
+                        src,
+                        "path.plane",
+                        f"expected two of the task axes {axes}, got {p['plane']!r}",
+                    )
+                kw["plane"] = tuple(axes.index(a) for a in plane)
+            a0 = math.radians(p["start_angle_deg"])
+            if p["centre"] is None:
+                return Arc.through(start, float(p["radius"]), a0, **kw)
+            return Arc(point("centre"), float(p["radius"]), a0, **kw)
+        if p["type"] == "line":
+            return Line(
+                point("start", start), point("end"), float(p["duration"]), p["timing"] or "smooth"
+            )
+        return Hold(point("position", start), float(p["duration"]))
+    except RecipeError:
+        raise
+    except TrepPinError as exc:
+        raise RecipeError(src, "path", str(exc)) from None
+
+
+def build_experiment(recipe: Recipe) -> Experiment:
+    """Everything a run needs, from a validated recipe."""
+    d, src = recipe.data, recipe.source
+    robot = build_robot(recipe)
+    ini = d["initial"]
+    if ini["q_deg"] is not None:
+        q0 = _arm_values(ini["q_deg"], robot, src, "initial.q_deg", math.pi / 180.0)
+    elif ini["q"] is not None:
+        q0 = _arm_values(ini["q"], robot, src, "initial.q", 1.0)
+    else:
+        raise RecipeError(src, "initial.q_deg", "missing; expected the initial arm configuration")
+    xi0 = None if ini["xi"] is None else _numbers(ini["xi"], src, "initial.xi", robot.k)
+    dxi0 = None if ini["dxi"] is None else _numbers(ini["dxi"], src, "initial.dxi", robot.k)
+    start = robot.tip_position(robot.xi_eq if xi0 is None else xi0, q0)
+    path = build_path(recipe, start)
+
+    res = d["resolver"]
+    params = dict(res["params"] or {})
+    if d["gains"]["b_b"] is not None:
+        if "b_b" in params:
+            raise RecipeError(src, "gains.b_b", "given twice: also in resolver.params.b_b")
+        params["b_b"] = d["gains"]["b_b"]
+    try:
+        resolver = make_resolver(res["name"], params, recipe.base_dir)
+    except TrepPinError as exc:
+        key = "resolver.params" if "parameter" in str(exc) else "resolver.name"
+        raise RecipeError(src, key, str(exc)) from None
+    try:
+        resolver.setup(robot, float(d["simulation"]["control_period"]))
+    except TrepPinError as exc:
+        raise RecipeError(src, "resolver.name", str(exc)) from None
+
+    s = d["simulation"]
+    sv = s["servo"]
+    sim = Simulator(
+        robot,
+        float(s["control_period"]),
+        int(s["substeps"]),
+        s["integrator"],
+        Servo(float(sv["bandwidth"]), float(sv["damping_ratio"]), bool(sv["saturate_torque"])),
+    )
+    max_defl = s["limits"]["max_deflection"]
+    if max_defl is None:
+        span = np.minimum(np.abs(robot.xi_min), np.abs(robot.xi_max))
+        finite = span[np.isfinite(span) & (span > 0)]
+        max_defl = float(finite.min()) if finite.size else 0.1
+    limits = Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
+    g = d["gains"]
+    K = _numbers(g["K"], src, "gains.K")
+    G_b = _numbers(g["g_b"], src, "gains.g_b")
+    try:
+        return Experiment(
+            robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,
+            xi0=xi0, dxi0=dxi0, limits=limits, name=recipe.name,
+            start_tolerance=float(s["start_tolerance"]),
+        )  # fmt: skip
+    except TrepPinError as exc:
+        msg = str(exc)
+        key = {"gains K": "gains.K", "gains g_b": "gains.g_b", "initial q": "initial.q_deg"}
+        k = next((v for kk, v in key.items() if msg.startswith(kk)), None)
+        if k is None:
+            k = "path" if "path" in msg else "initial"
+        raise RecipeError(src, k, msg) from None
