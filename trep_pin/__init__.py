@@ -1,1 +1,60 @@
-"""trep-pin: redundant manipulators on compliant bases, with vibration suppression."""
+"""trep-pin: redundant manipulators on compliant bases, with vibration suppression.
+
+The core API: a :class:`Robot` (URDF + compliant base + task), reference
+paths, pluggable :class:`Resolver` s, the :class:`Simulator` and the control
+loop :func:`simulate`; recipes load all of it from YAML.
+"""
+
+from .exceptions import (
+    DimensionError,
+    ModelError,
+    RecipeError,
+    ResolverError,
+    SimulationError,
+    TrepPinError,
+)
+from .paths import Arc, Hold, Line, Path
+from .recipe import Recipe, build_experiment, load_recipe, parse_recipe
+from .resolvers import (
+    Resolution,
+    Resolver,
+    available_resolvers,
+    make_resolver,
+    register_resolver,
+)
+from .robot import Kinematics, Robot, Task
+from .run import Experiment, Limits, Trajectory, simulate
+from .simulation import Servo, Simulator
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Arc",
+    "DimensionError",
+    "Experiment",
+    "Hold",
+    "Kinematics",
+    "Limits",
+    "Line",
+    "ModelError",
+    "Path",
+    "Recipe",
+    "RecipeError",
+    "Resolution",
+    "Resolver",
+    "ResolverError",
+    "Robot",
+    "Servo",
+    "SimulationError",
+    "Simulator",
+    "Task",
+    "TrepPinError",
+    "Trajectory",
+    "available_resolvers",
+    "build_experiment",
+    "load_recipe",
+    "make_resolver",
+    "parse_recipe",
+    "register_resolver",
+    "simulate",
+]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,32 @@ from .run import Experiment, Limits
 from .simulation import INTEGRATORS, Servo, Simulator
 
 _NUMBER = (int, float)
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML loader that reads ``1e4`` and ``3.0e-5`` as numbers (YAML 1.2 style).
+
+    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent
+    (``3.0e+4``); ``3.0e4`` would silently become a string.
+    """
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _load_yaml(text: str):
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
 
 # key -> (expected types, default); a nested dict is a sub-section.
 _REQUIRED = object()
@@ -103,21 +130,19 @@ _OPTIONAL_SECTIONS = {"initial", "gains", "simulation.servo", "simulation.limits
 
 
 def _type_name(types) -> str:
+    """'a number', 'a list or a mapping', ... for messages."""
     types = types if isinstance(types, tuple) else (types,)
+    if float in types:
+        types = tuple(t for t in types if t is not int)
     names = {
-        int: "integer",
-        float: "number",
-        str: "string",
-        list: "list",
-        dict: "mapping",
-        bool: "true/false",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "a mapping",
+        bool: "true or false",
     }
-    out = []
-    for t in types:
-        n = names.get(t, t.__name__)
-        if n not in out:
-            out.append(n)
-    return " or ".join(out)
+    return " or ".join(names.get(t, t.__name__) for t in types)
 
 
 def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
@@ -143,7 +168,7 @@ def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
         types, default = spec
         if key not in data or data[key] is None:
             if default is _REQUIRED:
-                raise RecipeError(source, full, f"missing; expected a {_type_name(types)}")
+                raise RecipeError(source, full, f"missing; expected {_type_name(types)}")
             out[key] = copy.deepcopy(default)
             continue
         value = data[key]
@@ -158,7 +183,7 @@ def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
             raise RecipeError(
                 source,
                 full,
-                f"expected a {_type_name(types)}, got {value!r} ({type(value).__name__})",
+                f"expected {_type_name(types)}, got {value!r} ({type(value).__name__})",
             )
         out[key] = value
     return out
@@ -218,7 +243,7 @@ class Recipe:
 def parse_recipe(text: str, source: str = "<string>") -> Recipe:
     """Parse and validate recipe text (``source`` is used in messages)."""
     try:
-        raw = yaml.safe_load(text)
+        raw = _load_yaml(text)
     except yaml.YAMLError as exc:
         raise RecipeError(source, "recipe", f"not valid YAML: {exc}") from None
     data = _validate(raw, SCHEMA, source)

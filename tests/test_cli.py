@@ -1,0 +1,166 @@
+"""The command line end to end: run folders, files, summaries, failures."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from trep_pin.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def short_recipe(tmp_path: Path, name: str, duration: float = 0.3, **changes) -> Path:
+    data = yaml.safe_load((ROOT / "recipes" / "trep_r_pinv_sc.yaml").read_text())
+    data["name"] = name
+    data["robot"]["urdf"] = str(ROOT / "robots" / "trep_r.urdf")
+    data["simulation"]["duration"] = duration
+    for dotted, value in changes.items():
+        node = data
+        parts = dotted.split("__")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def read_csv(path: Path):
+    with path.open() as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], rows[1:]
+
+
+def test_run_writes_three_files_and_a_summary(tmp_path, capsys):
+    recipe = short_recipe(tmp_path, "short")
+    out = tmp_path / "runs"
+    assert main(["run", str(recipe), "--out", str(out)]) == 0
+    run = out / "short"
+    for f in ("timeseries.csv", "summary.json", "recording.rrd", "recipe.yaml"):
+        assert (run / f).is_file(), f
+    header, rows = read_csv(run / "timeseries.csv")
+    expected = (
+        ["t", "xi_base_x"]
+        + [f"q_joint{i}" for i in (1, 2, 3)]
+        + [f"dq_joint{i}" for i in (1, 2, 3)]
+        + [f"dq_cmd_joint{i}" for i in (1, 2, 3)]
+        + ["p_x", "p_y", "pd_x", "pd_y", "e_track", "det_JJt", "det_Jvs"]
+    )
+    for col in expected:
+        assert col in header, col
+    assert len(rows) == 301  # 300 control steps and the final state
+    t = [float(r[0]) for r in rows]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(0.3)
+    assert all(b - a == pytest.approx(1e-3) for a, b in zip(t, t[1:]))
+    s = json.loads((run / "summary.json").read_text())
+    keys = ["recipe", "resolver", "completed", "diverged", "reason", "t_end", "max_abs_xi",
+            "rms_xi_last_2s", "max_e_track", "rms_e_track", "min_det_JJt",
+            "det_Jvs_sign_changes", "wall_time_s"]  # fmt: skip
+    for k in keys:
+        assert k in s, k
+    assert s["completed"] is True and s["diverged"] is False and s["recipe"] == "short"
+    assert s["resolver"].startswith("PinvSC(mode='damped'")
+    e = [float(r[header.index("e_track")]) for r in rows]
+    assert s["max_e_track"] == pytest.approx(max(e), rel=1e-6)
+    xi = [abs(float(r[header.index("xi_base_x")])) for r in rows]
+    assert s["max_abs_xi"] == pytest.approx(max(xi), rel=1e-6)
+    printed = capsys.readouterr().out
+    assert "short: completed" in printed and "max|dxi|" in printed
+
+
+def test_rerun_replaces_the_old_folder_and_refuses_foreign_folders(tmp_path, capsys):
+    recipe = short_recipe(tmp_path, "again", duration=0.05)
+    out = tmp_path / "runs"
+    assert main(["run", str(recipe), "--out", str(out), "--no-recording"]) == 0
+    (out / "again" / "stale.txt").write_text("old")
+    assert main(["run", str(recipe), "--out", str(out), "--no-recording"]) == 0
+    assert not (out / "again" / "stale.txt").exists()
+    assert "replaced the earlier run" in capsys.readouterr().out
+    foreign = tmp_path / "mine" / "again"
+    foreign.mkdir(parents=True)
+    (foreign / "notes.txt").write_text("keep me")
+    assert main(["run", str(recipe), "--out", str(tmp_path / "mine")]) == 2
+    assert (foreign / "notes.txt").read_text() == "keep me"
+    assert "not written by trep-pin" in capsys.readouterr().err
+
+
+def test_diverged_run_still_writes_everything(tmp_path, capsys):
+    recipe = short_recipe(
+        tmp_path, "blowup", duration=2.0, simulation__limits={"max_deflection": 2e-4}
+    )
+    out = tmp_path / "runs"
+    assert main(["run", str(recipe), "--out", str(out)]) == 0
+    run = out / "blowup"
+    s = json.loads((run / "summary.json").read_text())
+    assert s["diverged"] is True and s["completed"] is False
+    assert "deflection" in s["reason"]
+    assert s["t_end"] < 2.0
+    _, rows = read_csv(run / "timeseries.csv")
+    assert float(rows[-1][0]) == pytest.approx(s["t_end"])
+    assert (run / "recording.rrd").stat().st_size > 0
+    assert "DIVERGED" in capsys.readouterr().out
+
+
+def test_ctrl_c_writes_what_was_recorded(tmp_path, capsys):
+    (tmp_path / "interrupting.py").write_text(
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class StopAt(Resolver):\n"
+        "    def __init__(self, step=100):\n"
+        "        self.step = step\n"
+        "        self.calls = 0\n"
+        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "        self.calls += 1\n"
+        "        if self.calls > self.step:\n"
+        "            raise KeyboardInterrupt\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    recipe = short_recipe(
+        tmp_path, "stopped", resolver={"name": "interrupting.py:StopAt", "params": {"step": 100}}
+    )
+    out = tmp_path / "runs"
+    assert main(["run", str(recipe), "--out", str(out)]) == 130
+    run = out / "stopped"
+    s = json.loads((run / "summary.json").read_text())
+    assert s["interrupted"] is True and s["completed"] is False
+    assert "interrupted" in s["reason"]
+    _, rows = read_csv(run / "timeseries.csv")
+    assert len(rows) == 100
+    assert (run / "recording.rrd").is_file()
+
+
+def test_bad_recipe_fails_before_any_run(tmp_path, capsys):
+    good = short_recipe(tmp_path, "good", duration=0.05)
+    bad = short_recipe(tmp_path, "bad", resolver={"name": "nope"})
+    out = tmp_path / "runs"
+    assert main(["run", str(good), str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml: resolver.name: unknown resolver 'nope'" in err
+    assert not (out / "good").exists()
+
+
+def test_check_and_resolvers_commands(capsys):
+    assert main(["check", str(ROOT / "recipes" / "trep_r_qp.yaml")]) == 0
+    assert "ok" in capsys.readouterr().out
+    assert main(["resolvers"]) == 0
+    listed = capsys.readouterr().out
+    for name in ("pinv", "pinv_sc", "exact", "qp"):
+        assert name in listed
+
+
+def test_module_entry_point(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "trep_pin", "check", str(ROOT / "recipes" / "trep_r_pinv.yaml")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "Pinv()" in r.stdout
