@@ -67,10 +67,7 @@ def run_recipe(
     if out["recording"] if recording is None else recording:
         from .recording import write_recording
 
-        status = "completed" if tr.completed else ("interrupted" if tr.interrupted else "diverged")
-        write_recording(
-            out_dir / "recording.rrd", tr, exp, recipe.text, status=f"{status}: {summary['reason']}"
-        )
+        write_recording(out_dir / "recording.rrd", tr, exp, recipe.text)
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["realtime_factor"] = (
         summary["t_end"] / summary["wall_time_s"] if summary["wall_time_s"] else None

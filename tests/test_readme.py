@@ -1,0 +1,42 @@
+"""The README's Python examples run as written, and its recipe keys exist."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import yaml
+
+from trep_pin.recipe import SCHEMA
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def blocks(lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
+
+
+def test_python_examples_run(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    code = blocks("python")
+    assert len(code) >= 2
+    namespace: dict = {}
+    for block in code:  # the blocks build on each other, as a reader would run them
+        exec(compile(block.replace(
+            "duration=8.0", "duration=0.2"), "README.md", "exec"), namespace)  # fmt: skip
+    tr = namespace["tr"]
+    assert tr.completed and tr.count == 201
+
+
+def test_recipe_reference_lists_only_real_keys():
+    ref = next(b for b in blocks("yaml") if b.startswith("name:"))
+    data = yaml.safe_load(ref.replace("[x, y]", "[0.0, 0.0]"))
+
+    def check(node, schema, where):
+        for key, value in node.items():
+            assert key in schema, f"README names {where}{key}, which recipes do not know"
+            if isinstance(schema[key], dict) and isinstance(value, dict):
+                check(value, schema[key], f"{where}{key}.")
+
+    check(data, SCHEMA, "")
