@@ -20,7 +20,7 @@ class Progress:
         self.stream = stream
         self.tty = stream.isatty()
         self.t0 = time.perf_counter()
-        self._last = -1
+        self._last = 0
 
     def __call__(self, step: int, steps: int) -> None:
         pct = int(100 * step / steps) if steps else 100
@@ -29,7 +29,7 @@ class Progress:
             el = time.perf_counter() - self.t0
             self.stream.write(f"\r  {self.name:<28} [{bar}] {pct:3d}%  {el:5.1f} s")
             self.stream.flush()
-        elif pct // 25 != self._last // 25 or step == steps:
+        elif pct // 25 != self._last // 25:
             self.stream.write(f"  {self.name}: {pct}%\n")
         self._last = pct
 
@@ -73,7 +73,8 @@ def cmd_run(args) -> int:
         state = (
             "completed" if s["completed"] else ("INTERRUPTED" if s["interrupted"] else "DIVERGED")
         )
-        print(f"  {recipe.name}: {state} - {s['reason']}; files in {res.out_dir}/")
+        why = "" if s["completed"] else f" - {s['reason']}"
+        print(f"  {recipe.name}: {state}{why}; files in {res.out_dir}/")
         rows.append(s)
         if s["interrupted"]:
             status = 130

@@ -65,11 +65,10 @@ def write_csv(path: Path, tr: Trajectory) -> None:
     if tr.count == 0:
         path.write_text(header + "\n")
         return
-    table = np.column_stack([c for _, c in cols])
-    with path.open("w") as fh:
-        fh.write(header + "\n")
-        lines = (",".join(row) for row in np.char.mod("%.9g", table))
-        fh.write("\n".join(lines).replace("nan", "") + "\n")
+    table = np.column_stack([c for _, c in cols]).tolist()
+    fmt = ",".join(["%.9g"] * len(cols))
+    body = "\n".join(fmt % tuple(row) for row in table)
+    path.write_text(header + "\n" + body.replace("nan", "") + "\n")
 
 
 def _clean(obj):

@@ -55,6 +55,7 @@ _Loader.add_implicit_resolver(
 def _load_yaml(text: str):
     return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
 
+
 # key -> (expected types, default); a nested dict is a sub-section.
 _REQUIRED = object()
 SCHEMA = {

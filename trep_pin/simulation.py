@@ -196,7 +196,7 @@ class Simulator:
 
     def step(self, dq_cmd: np.ndarray) -> None:
         """Advance one control period with the command ``dq_cmd`` held constant."""
-        av, bv = self._av, self._bv
+        av = self._av
         if self.servo is not None:
             self.v_ref[av] = np.minimum(np.maximum(dq_cmd, -self._vmax), self._vmax)
             Mii = pin.crba(self.model, self.data, self.x).diagonal()[av]
@@ -204,23 +204,37 @@ class Simulator:
             self._kp[av] = w * w * Mii
             self._kd[av] = 2.0 * z * w * Mii
         h = self.h
-        dx_ref = h * self.v_ref
-        model, data = self.model, self.data
-        euler = self.integrator == "semi_implicit_euler"
-        for _ in range(self.substeps):
-            if euler:
-                tau = self._torque(self.x, self.v, self.x_ref)
-                self.v = self.v + h * pin.aba(model, data, self.x, self.v, tau)
-                self.x = self.x + h * self.v
-                self.x_ref = self.x_ref + dx_ref
-            else:
+        if self.integrator == "rk4":
+            for _ in range(self.substeps):
                 tau = self._rk4(h)
-            if self.track_energy:  # rectangle rule with the end-of-step velocity
-                self.work_servo += h * float(tau[av] @ self.v[av])
-                vb = self.v[bv]
-                self.dissipated += h * float(vb @ self.robot.D_b @ vb)
+                self._account(tau, h)
+        else:  # semi-implicit Euler, inlined: this loop is the hot path of a run
+            model, data, aba = self.model, self.data, pin.aba
+            kp, kd, v_ref, tmax = self._kp, self._kd, self.v_ref, self._tmax
+            dx_ref = h * v_ref
+            x, v, x_ref = self.x, self.v, self.x_ref
+            for _ in range(self.substeps):
+                if self._coupled:
+                    tau = self._torque(x, v, x_ref)
+                else:
+                    tau = np.minimum(np.maximum(kp * (x_ref - x) + kd * (v_ref - v), -tmax), tmax)
+                v = v + h * aba(model, data, x, v, tau)
+                x = x + h * v
+                x_ref = x_ref + dx_ref
+                if self.track_energy:
+                    self.v = v
+                    self._account(tau, h)
+            self.x, self.v, self.x_ref = x, v, x_ref
         self.tau_arm = tau[av]
         self.t += self.control_period
+
+    def _account(self, tau, h):
+        """Energy bookkeeping: rectangle rule with the end-of-step velocity."""
+        if self.track_energy:
+            av, bv = self._av, self._bv
+            self.work_servo += h * float(tau[av] @ self.v[av])
+            vb = self.v[bv]
+            self.dissipated += h * float(vb @ self.robot.D_b @ vb)
 
     def _rk4(self, h):
         x0, v0, r0 = self.x, self.v, self.x_ref
