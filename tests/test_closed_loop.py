@@ -94,7 +94,9 @@ def test_pinv_sc_constant_injects_b_b_det_g_b(b_b):
 
 
 def test_pinv_sc_with_the_wrong_sign_of_b_b_excites():
-    tr, kin, c, robot = hold_run(make_resolver("pinv_sc", {"mode": "constant", "b_b": -1000.0}), 1.2)
+    tr, kin, c, robot = hold_run(
+        make_resolver("pinv_sc", {"mode": "constant", "b_b": -1000.0}), 1.2
+    )
     injected = -1000.0 * kin.det_Jvs * 10.0
     sigma = expected_rate(robot, kin, c, 10.0, injected)
     assert sigma > 2.0

@@ -80,7 +80,9 @@ def test_resolver_parameters_reach_the_resolver():
     assert exp.resolver.mode == "damped" and exp.resolver.lam == pytest.approx(3e-5)
     exp = build_experiment(load_recipe(ROOT / "recipes" / "trep_r_pinv_sc_constant.yaml"))
     assert exp.resolver.mode == "constant" and exp.resolver.b_b == pytest.approx(-5000.0)
-    assert isinstance(build_experiment(load_recipe(ROOT / "recipes" / "trep_r_exact.yaml")).resolver, Exact)
+    assert isinstance(
+        build_experiment(load_recipe(ROOT / "recipes" / "trep_r_exact.yaml")).resolver, Exact
+    )
 
 
 def test_yaml_numbers_without_signed_exponent_are_numbers(tmp_path):
@@ -111,7 +113,11 @@ def test_initial_q_by_joint_name(tmp_path):
 # --- bad input: (changes to the base recipe, key named in the message, expectation) ---
 BAD = {
     "unknown top-level key": ({"gainz": {"K": 1}}, "gainz", "unknown key"),
-    "unknown nested key": ({"simulation__servo__bandwith": 100}, r"simulation\.servo\.bandwith", "unknown key"),
+    "unknown nested key": (
+        {"simulation__servo__bandwith": 100},
+        r"simulation\.servo\.bandwith",
+        "unknown key",
+    ),
     "wrong type": ({"simulation__duration": "long"}, r"simulation\.duration", "expected a number"),
     "bool for number": ({"gains__K": True}, r"gains\.K", "expected"),
     "missing section": ({"path": None}, "path", "missing section"),
@@ -121,15 +127,31 @@ BAD = {
     "frame does not exist": ({"robot__task__frame": "gripper"}, r"robot\.task\.frame", "gripper"),
     "bad axis": ({"robot__task__axes": ["x", "w"]}, r"robot\.task\.axes", "'x', 'y', 'z'"),
     "unknown resolver": ({"resolver__name": "magic"}, r"resolver\.name", "pinv_sc"),
-    "unknown resolver parameter": ({"resolver__params": {"mode": "damped", "lamda": 1.0}}, r"resolver\.params", "lamda"),
-    "bad resolver mode": ({"resolver__params": {"mode": "sometimes"}}, r"resolver", "mode must be one of"),
+    "unknown resolver parameter": (
+        {"resolver__params": {"mode": "damped", "lamda": 1.0}},
+        r"resolver\.params",
+        "lamda",
+    ),
+    "bad resolver mode": (
+        {"resolver__params": {"mode": "sometimes"}},
+        r"resolver",
+        "mode must be one of",
+    ),
     "b_b twice": ({"gains__b_b": 1.0, "resolver__params": {"b_b": 2.0}}, r"gains\.b_b", "twice"),
     "path type": ({"path__type": "spiral"}, r"path\.type", "'arc', 'line' or 'hold'"),
-    "key of another path type": ({"path__end": [0.1, 0.2]}, r"path\.end", "not used by a 'arc' path"),
+    "key of another path type": (
+        {"path__end": [0.1, 0.2]},
+        r"path\.end",
+        "not used by a 'arc' path",
+    ),
     "negative radius": ({"path__radius": -0.08}, r"path\.radius", "positive"),
     "bad direction": ({"path__direction": "up"}, r"path\.direction", "'ccw' or 'cw'"),
     "q wrong length": ({"initial__q_deg": [139, -53]}, r"initial\.q_deg", "3 values"),
-    "q unknown joint": ({"initial__q_deg": {"joint1": 1, "joint9": 2, "joint3": 3}}, r"initial\.q_deg", "joint9"),
+    "q unknown joint": (
+        {"initial__q_deg": {"joint1": 1, "joint9": 2, "joint3": 3}},
+        r"initial\.q_deg",
+        "joint9",
+    ),
     "q and q_deg": ({"initial__q": [1, 2, 3]}, r"initial\.q_deg", "not both"),
     "start outside limits": ({"initial__q_deg": [139, -53, -175]}, r"initial", "unreachable start"),
     "path away from the tip": ({"path__centre": [0.5, 0.5]}, "path", "unreachable start"),

@@ -251,17 +251,17 @@ def simulate(
             v_ref = vd + K @ (pd - kin.p)
             res = resolver.solve(kin, v_ref, kin.dxi, G_b)
             dq_cmd = np.asarray(res.dq, dtype=float)
+            if dq_cmd.shape != (robot.n,):
+                raise DimensionError(
+                    f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
+                    f"expected ({robot.n},)"
+                )
             _record(tr, i, t, sim, kin, pd, dq_cmd)
             for key, val in res.diagnostics.items():
                 col = tr.diagnostics.get(key)
                 if col is None:
                     col = tr.diagnostics[key] = np.full(steps + 1, np.nan)
                 col[i] = val
-            if dq_cmd.shape != (robot.n,):
-                raise DimensionError(
-                    f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
-                    f"expected ({robot.n},)"
-                )
             if not np.isfinite(dq_cmd).all():
                 tr.diverged, tr.reason = (
                     True,

@@ -125,6 +125,7 @@ class Simulator:
         self.x_ref = np.zeros(nv)
         self.v_ref = np.zeros(nv)
         self.t = 0.0
+        self.steps = 0  # control periods done
         self.tau_arm = np.zeros(r.n)
         self.work_servo = 0.0  # work done by the arm torques [J]
         self.dissipated = 0.0  # energy taken by the base damper [J]
@@ -150,6 +151,7 @@ class Simulator:
         self.x_ref[self._bv] = r.xi_eq
         self.v_ref = np.zeros(self.model.nv)
         self.t = 0.0
+        self.steps = 0
         self.work_servo = 0.0
         self.dissipated = 0.0
 
@@ -207,7 +209,6 @@ class Simulator:
         if self.integrator == "rk4":
             for _ in range(self.substeps):
                 tau = self._rk4(h)
-                self._account(tau, h)
         else:  # semi-implicit Euler, inlined: this loop is the hot path of a run
             model, data, aba = self.model, self.data, pin.aba
             kp, kd, v_ref, tmax = self._kp, self._kd, self.v_ref, self._tmax
@@ -218,23 +219,27 @@ class Simulator:
                     tau = self._torque(x, v, x_ref)
                 else:
                     tau = np.minimum(np.maximum(kp * (x_ref - x) + kd * (v_ref - v), -tmax), tmax)
+                v_old = v
                 v = v + h * aba(model, data, x, v, tau)
                 x = x + h * v
                 x_ref = x_ref + dx_ref
                 if self.track_energy:
-                    self.v = v
-                    self._account(tau, h)
+                    self._account(h, ((tau, 0.5 * (v_old + v), 1.0),))
             self.x, self.v, self.x_ref = x, v, x_ref
         self.tau_arm = tau[av]
-        self.t += self.control_period
+        self.steps += 1
+        self.t = self.steps * self.control_period
 
-    def _account(self, tau, h):
-        """Energy bookkeeping: rectangle rule with the end-of-step velocity."""
-        if self.track_energy:
-            av, bv = self._av, self._bv
-            self.work_servo += h * float(tau[av] @ self.v[av])
-            vb = self.v[bv]
-            self.dissipated += h * float(vb @ self.robot.D_b @ vb)
+    def _account(self, h, stages):
+        """Energy bookkeeping over one sub-step from weighted (torque, velocity) samples.
+
+        Euler uses the midpoint velocity, RK4 its four stages with weights
+        1/6, 1/3, 1/3, 1/6.
+        """
+        av, bv, D = self._av, self._bv, self.robot.D_b
+        for tau, v, w in stages:
+            self.work_servo += w * h * float(tau[av] @ v[av])
+            self.dissipated += w * h * float(v[bv] @ D @ v[bv])
 
     def _rk4(self, h):
         x0, v0, r0 = self.x, self.v, self.x_ref
@@ -244,9 +249,12 @@ class Simulator:
             return v, pin.aba(self.model, self.data, x, v, tau).copy(), tau
 
         k1x, k1v, tau = f(x0, v0, r0)
-        k2x, k2v, _ = f(x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v, r0 + 0.5 * h * self.v_ref)
-        k3x, k3v, _ = f(x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v, r0 + 0.5 * h * self.v_ref)
-        k4x, k4v, _ = f(x0 + h * k3x, v0 + h * k3v, r0 + h * self.v_ref)
+        k2x, k2v, t2 = f(x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v, r0 + 0.5 * h * self.v_ref)
+        k3x, k3v, t3 = f(x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v, r0 + 0.5 * h * self.v_ref)
+        k4x, k4v, t4 = f(x0 + h * k3x, v0 + h * k3v, r0 + h * self.v_ref)
+        if self.track_energy:  # the stage velocities are k1x..k4x
+            w = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
+            self._account(h, zip((tau, t2, t3, t4), (k1x, k2x, k3x, k4x), w))
         self.x = x0 + h / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
         self.v = v0 + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
         self.x_ref = r0 + h * self.v_ref

@@ -1,0 +1,474 @@
+"""Tests of the redundancy resolvers and their registry (trep_pin.resolvers)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import TREP_R_URDF
+
+from trep_pin.exceptions import ResolverError
+from trep_pin.resolvers import (
+    QP,
+    Exact,
+    PinvSC,
+    Resolution,
+    Resolver,
+    available_resolvers,
+    make_resolver,
+    register_resolver,
+    resolver_class,
+)
+from trep_pin.resolvers.pseudoinverse import MODES, nullspace_projector, pinv_apply
+from trep_pin.robot import Robot, Task
+
+DT = 1e-3
+#: Regular configurations (far from kinematic and algorithmic singularities),
+#: one with det J_vs > 0 and one with det J_vs < 0.
+Q_POS = np.array([0.3, 1.2, -0.9])
+Q_NEG = np.array([0.5, -1.0, 1.2])
+V_REF = np.array([0.03, -0.02])  # [m/s]
+DXI = np.array([0.002])  # [m]
+G_B = np.array([[10.0]])  # [N s/m]
+G_DXI = float((G_B @ DXI)[0])  # target of eq. (7) [N s]
+
+#: Registered resolvers at collection time (the built-ins), with the
+#: parameters each case uses; pinv_sc in all of its modes.
+CASES = []
+for _name in available_resolvers():
+    if _name == "pinv_sc":
+        CASES += [(_name, {"mode": mode}) for mode in MODES]
+    elif _name == "qp":
+        CASES += [(_name, {}), (_name, {"w_vs": 1e-3})]
+    else:
+        CASES.append((_name, {}))
+#: Tracking tolerance (relative) for resolvers that trade tracking for other
+#: objectives; the others must track to rounding.
+TRACK_RTOL = {"qp": 1e-3}
+
+
+def case_id(case):
+    name, params = case
+    return name + "".join(f"-{v}" for v in params.values())
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y")))
+
+
+@pytest.fixture(scope="module")
+def kin(robot):
+    return robot.kinematics(DXI, Q_POS)
+
+
+def setup(robot, spec, params=None):
+    res = make_resolver(spec, params)
+    res.setup(robot, DT)
+    return res
+
+
+# -------------------------------------------------------------- all resolvers
+
+
+def test_builtins_registered():
+    assert {"exact", "pinv", "pinv_sc", "qp"} <= set(available_resolvers())
+
+
+@pytest.mark.parametrize("case", CASES, ids=case_id)
+def test_every_resolver_tracks(case, robot, kin):
+    name, params = case
+    res = setup(robot, name, params)
+    assert res.name == name
+    out = res.solve(kin, V_REF, kin.dxi, G_B)
+    assert isinstance(out, Resolution)
+    dq = np.asarray(out.dq)
+    assert dq.shape == (robot.n,) and np.isfinite(dq).all()
+    rtol = TRACK_RTOL.get(name, 1e-10)
+    np.testing.assert_allclose(kin.J @ dq, V_REF, rtol=rtol, atol=1e-3 * rtol)
+    assert all(np.isscalar(v) for v in out.diagnostics.values())
+
+
+@pytest.mark.parametrize("case", CASES, ids=case_id)
+def test_every_resolver_repr_and_params_round_trip(case):
+    name, params = case
+    res = make_resolver(name, params)
+    for key, val in params.items():
+        assert f"{key}={val!r}" in repr(res)
+    again = make_resolver(name, res.params())
+    assert repr(again) == repr(res)
+    assert type(again) is resolver_class(name)
+
+
+# ---------------------------------------------------------------------- exact
+
+
+def test_exact_meets_both_constraints(robot):
+    for q in (Q_POS, Q_NEG):
+        kin = robot.kinematics(DXI, q)
+        dq = setup(robot, "exact").solve(kin, V_REF, kin.dxi, G_B).dq
+        np.testing.assert_allclose(kin.J_vs @ dq, np.concatenate([V_REF, G_B @ DXI]), atol=1e-12)
+        np.testing.assert_allclose(
+            dq, np.linalg.solve(np.vstack([kin.J, kin.H_bm]), np.r_[V_REF, G_B @ DXI]), rtol=1e-10
+        )
+
+
+def test_exact_singular_J_vs_gives_non_finite(robot):
+    kin = robot.kinematics(DXI, Q_POS)
+    singular = kin._replace(J_vs=np.zeros((3, 3)))
+    dq = Exact().solve(singular, V_REF, DXI, G_B).dq
+    assert not np.isfinite(dq).any()
+
+
+def test_exact_refuses_non_square():
+    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "z")))
+    assert (robot3.n, robot3.m, robot3.k) == (3, 3, 1)
+    with pytest.raises(ResolverError, match=r"must be square.*n = 3.*m = 3.*k = 1"):
+        make_resolver("exact").setup(robot3, DT)
+
+
+# ----------------------------------------------------------------------- pinv
+
+
+def test_pinv_equals_numpy(robot):
+    for q in (Q_POS, Q_NEG):
+        kin = robot.kinematics(DXI, q)
+        dq = setup(robot, "pinv").solve(kin, V_REF, kin.dxi, G_B).dq
+        np.testing.assert_allclose(dq, np.linalg.pinv(kin.J) @ V_REF, rtol=1e-10, atol=1e-14)
+
+
+def test_pinv_apply_at_kinematic_singularity():
+    J = np.array([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]])  # rank 1: J J^T singular
+    v = np.array([0.1, 0.2])
+    np.testing.assert_allclose(pinv_apply(J, v), np.linalg.pinv(J) @ v, atol=1e-12)
+
+
+def test_nullspace_projector(rng):
+    J = rng.normal(size=(2, 4))
+    P = nullspace_projector(J)
+    np.testing.assert_allclose(J @ P, 0.0, atol=1e-12)
+    np.testing.assert_allclose(P @ P, P, atol=1e-12)
+    np.testing.assert_allclose(P, P.T, atol=1e-12)
+    assert np.trace(P) == pytest.approx(2.0)
+
+
+# -------------------------------------------------------------------- pinv_sc
+
+
+def null_part(robot, kin, params):
+    res = setup(robot, "pinv_sc", params)
+    out = res.solve(kin, V_REF, kin.dxi, G_B)
+    return out.dq - np.linalg.pinv(kin.J) @ V_REF, out, res
+
+
+@pytest.mark.parametrize("q", [Q_POS, Q_NEG], ids=["det>0", "det<0"])
+def test_pinv_sc_constant_mode(robot, q):
+    kin = robot.kinematics(DXI, q)
+    b_b = 3.0e3
+    dq_n, out, _ = null_part(robot, kin, {"mode": "constant", "b_b": b_b})
+    g_dxi = G_DXI
+    np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
+    assert kin.H_bm[0] @ dq_n == pytest.approx(b_b * kin.det_Jvs * g_dxi, rel=1e-8)
+    # the injected damping follows the sign of det J_vs (the paper's caveat)
+    assert np.sign(kin.H_bm[0] @ dq_n) == np.sign(kin.det_Jvs) * np.sign(g_dxi)
+    assert out.diagnostics["b_b"] == b_b
+
+
+@pytest.mark.parametrize("q", [Q_POS, Q_NEG], ids=["det>0", "det<0"])
+def test_pinv_sc_exact_mode(robot, q):
+    kin = robot.kinematics(DXI, q)
+    dq_n, out, _ = null_part(robot, kin, {"mode": "exact"})
+    np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
+    assert kin.H_bm[0] @ dq_n == pytest.approx(G_DXI, rel=1e-9)
+    assert out.diagnostics["b_b"] == pytest.approx(1.0 / kin.det_Jvs)
+    # eq. (22): only the null-space part meets eq. (19); the tracking part
+    # J^+ v_ref adds its own coupling momentum H_bm J^+ v_ref
+    J_pinv_v = np.linalg.pinv(kin.J) @ V_REF
+    assert kin.H_bm[0] @ out.dq == pytest.approx(kin.H_bm[0] @ J_pinv_v + G_DXI, rel=1e-9)
+
+
+@pytest.mark.parametrize("q", [Q_POS, Q_NEG], ids=["det>0", "det<0"])
+@pytest.mark.parametrize("lam", [1e-5, 3e-4])
+def test_pinv_sc_damped_mode(robot, q, lam):
+    kin = robot.kinematics(DXI, q)
+    dq_n, _, _ = null_part(robot, kin, {"mode": "damped", "lam": lam})
+    g_dxi = G_DXI
+    det = kin.det_Jvs
+    np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
+    injected = kin.H_bm[0] @ dq_n / g_dxi  # as a fraction of the target g_b
+    assert injected == pytest.approx(det**2 / (det**2 + lam**2), rel=1e-8)
+    assert 0.0 <= injected <= 1.0
+
+
+@pytest.mark.parametrize("q", [Q_POS, Q_NEG], ids=["det>0", "det<0"])
+def test_pinv_sc_proportional_mode(robot, q):
+    kin = robot.kinematics(DXI, q)
+    c = 2.0e7
+    dq_n, _, _ = null_part(robot, kin, {"mode": "proportional", "b_b": c})
+    g_dxi = G_DXI
+    np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
+    injected = kin.H_bm[0] @ dq_n / g_dxi
+    assert injected == pytest.approx(c * kin.det_Jvs**2, rel=1e-8)
+    assert injected > 0.0
+
+
+@pytest.mark.parametrize("q", [Q_POS, Q_NEG], ids=["det>0", "det<0"])
+def test_pinv_sc_projector_path_agrees_with_cofactor_path(robot, q):
+    kin = robot.kinematics(DXI, q)
+    cof = setup(robot, "pinv_sc", {"mode": "exact"})
+    assert cof._cofactor
+    gen = setup(robot, "pinv_sc", {"mode": "exact"})
+    gen._cofactor = False
+    a = cof.solve(kin, V_REF, kin.dxi, G_B).dq
+    b = gen.solve(kin, V_REF, kin.dxi, G_B).dq
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_pinv_sc_general_path_two_redundant_joints(mode):
+    """m = 1, n = 3: the projector form; the null motion stays in N(J)."""
+    robot1 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x",)))
+    kin = robot1.kinematics(DXI, Q_POS)
+    res = setup(robot1, "pinv_sc", {"mode": mode})
+    assert not res._cofactor
+    v = V_REF[:1]
+    dq = res.solve(kin, v, kin.dxi, G_B).dq
+    dq_n = dq - np.linalg.pinv(kin.J) @ v
+    np.testing.assert_allclose(kin.J @ dq, v, atol=1e-12)
+    np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
+    w = G_DXI
+    P = np.eye(3) - np.linalg.pinv(kin.J) @ kin.J
+    PH = P @ kin.H_bm[0]
+    S = kin.H_bm[0] @ PH
+    expected = {
+        "constant": res.b_b * PH * w,
+        "proportional": res.b_b * PH * w,
+        "exact": PH * w / S,
+        "damped": PH * w / (S + res.lam**2),
+    }[mode]
+    np.testing.assert_allclose(dq_n, expected, rtol=1e-8, atol=1e-14)
+    if mode == "exact":
+        assert kin.H_bm[0] @ dq_n == pytest.approx(w, rel=1e-9)
+
+
+def test_pinv_sc_zero_deflection_is_pinv(robot, kin):
+    for mode in MODES:
+        dq = setup(robot, "pinv_sc", {"mode": mode}).solve(kin, V_REF, np.zeros(1), G_B).dq
+        np.testing.assert_allclose(dq, np.linalg.pinv(kin.J) @ V_REF, atol=1e-14)
+
+
+def test_pinv_sc_refuses_no_redundancy():
+    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "z")))
+    with pytest.raises(ResolverError, match=r"no redundancy.*n = 3.*m = 3"):
+        make_resolver("pinv_sc").setup(robot3, DT)
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"mode": "wild"}, r"mode must be one of \['constant', 'exact', 'damped'"),
+        ({"mode": "damped", "lam": 0.0}, "lam must be positive"),
+        ({"b_b": float("inf")}, "b_b must be a finite number"),
+    ],
+)
+def test_pinv_sc_bad_parameters(params, message):
+    with pytest.raises(ResolverError, match=message):
+        make_resolver("pinv_sc", params)
+
+
+# ------------------------------------------------------------------------- qp
+
+
+def qp_unconstrained(kin, v_ref, w_track, w_vs, eps):
+    """Minimiser of the QP objective without bounds (normal equations)."""
+    J, H = kin.J, kin.H_bm
+    w = G_B @ kin.dxi
+    A = w_track * J.T @ J + w_vs * H.T @ H + eps * np.eye(J.shape[1])
+    return np.linalg.solve(A, w_track * J.T @ v_ref + w_vs * H.T @ w)
+
+
+@pytest.mark.parametrize("weights", [(1.0, 1.0), (1.0, 1e-6), (1.0, 50.0)])
+def test_qp_matches_normal_equations_when_bounds_inactive(robot, kin, weights):
+    w_track, w_vs = weights
+    res = setup(robot, "qp", {"w_track": w_track, "w_vs": w_vs})
+    dq = res.solve(kin, V_REF, kin.dxi, G_B).dq
+    expected = qp_unconstrained(kin, V_REF, w_track, w_vs, res.epsilon)
+    assert np.abs(expected).max() < 1.0  # bounds (6 rad/s and the position limits) inactive
+    np.testing.assert_allclose(dq, expected, rtol=1e-7, atol=1e-10)
+
+
+def test_qp_respects_velocity_limits(robot, kin):
+    res = setup(robot, "qp", {"w_vs": 1e-6})
+    v_big = np.array([5.0, -4.0])
+    assert np.abs(np.linalg.pinv(kin.J) @ v_big).max() > 6.0  # unconstrained would exceed
+    dq = res.solve(kin, v_big, kin.dxi, G_B).dq
+    assert np.all(np.abs(dq) <= robot.dq_max + 1e-9)
+    assert np.isclose(np.abs(dq), robot.dq_max, atol=1e-9).any()  # a bound is active
+    res_half = setup(robot, "qp", {"w_vs": 1e-6, "velocity_scale": 0.5})
+    dq_half = res_half.solve(kin, v_big, kin.dxi, G_B).dq
+    assert np.all(np.abs(dq_half) <= 0.5 * robot.dq_max + 1e-9)
+
+
+def test_qp_respects_position_limits(robot):
+    q = np.array([0.3, 1.2, robot.q_max[2] - 1e-3])
+    kin = robot.kinematics(DXI, q)
+    res = setup(robot, "qp", {"w_vs": 1e-6, "limit_horizon": 0.05})
+    ub3 = (robot.q_max[2] - q[2]) / 0.05  # 0.02 rad/s
+    # a task velocity whose pseudoinverse solution drives joint 3 up fast
+    v = kin.J @ np.array([0.0, 0.0, 1.0])
+    assert (np.linalg.pinv(kin.J) @ v)[2] > 10 * ub3
+    dq = res.solve(kin, v, kin.dxi, G_B).dq
+    assert dq[2] <= ub3 + 1e-9
+    lb, ub = res.bounds(q)
+    assert ub[2] == pytest.approx(ub3)
+    assert np.all(dq >= lb - 1e-9) and np.all(dq <= ub + 1e-9)
+
+
+def test_qp_hard_tracking(robot, kin):
+    res = setup(robot, "qp", {"tracking": "hard", "w_vs": 1.0})
+    out = res.solve(kin, V_REF, kin.dxi, G_B)
+    np.testing.assert_allclose(kin.J @ out.dq, V_REF, atol=1e-12)
+    assert out.diagnostics["qp_fallback"] == 0.0
+    # the equality-constrained minimiser, from its KKT system
+    J, H, n = kin.J, kin.H_bm, robot.n
+    P = res.w_vs * H.T @ H + res.epsilon * np.eye(n)
+    kkt = np.block([[P, J.T], [J, np.zeros((2, 2))]])
+    rhs = np.r_[res.w_vs * H.T @ (G_B @ DXI), V_REF]
+    np.testing.assert_allclose(out.dq, np.linalg.solve(kkt, rhs)[:n], rtol=1e-8, atol=1e-12)
+    # with a dominant vibration weight it approaches eq. (9), both constraints met
+    heavy = setup(robot, "qp", {"tracking": "hard", "w_vs": 1e6}).solve(kin, V_REF, kin.dxi, G_B)
+    np.testing.assert_allclose(
+        heavy.dq, np.linalg.solve(kin.J_vs, np.r_[V_REF, G_B @ DXI]), rtol=1e-6
+    )
+    # infeasible under the velocity bounds: falls back to the weighted form
+    out_big = res.solve(kin, np.array([50.0, 50.0]), kin.dxi, G_B)
+    assert out_big.diagnostics["qp_fallback"] == 1.0
+    assert np.all(np.abs(out_big.dq) <= robot.dq_max + 1e-9)
+
+
+def test_qp_vibration_term_alone(robot, kin):
+    res = setup(robot, "qp", {"w_track": 0.0, "w_vs": 1e4})
+    dq = res.solve(kin, V_REF, kin.dxi, G_B).dq
+    assert kin.H_bm[0] @ dq == pytest.approx(G_DXI, rel=1e-6)
+    # and it is the minimum-norm such motion: along H_bm^T
+    np.testing.assert_allclose(np.cross(dq, kin.H_bm[0]), 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"tracking": "firm"}, "tracking must be 'soft' or 'hard'"),
+        ({"w_vs": -1.0}, "w_vs must be >= 0"),
+        ({"epsilon": 0.0}, "epsilon must be > 0"),
+        ({"limit_horizon": 0.0}, "limit_horizon must be > 0"),
+        ({"velocity_scale": 1.5}, r"velocity_scale must be in \(0, 1\]"),
+    ],
+)
+def test_qp_bad_parameters(params, message):
+    with pytest.raises(ResolverError, match=message):
+        QP(**params)
+
+
+# ------------------------------------------------------------------- registry
+
+
+class MyResolver(Resolver):
+    """A user resolver: scaled pseudoinverse tracking."""
+
+    def __init__(self, gain: float = 1.0):
+        self.gain = gain
+
+    def solve(self, kin, v_ref, dxi, G_b):
+        return Resolution(self.gain * np.linalg.pinv(kin.J) @ v_ref, {"gain": self.gain})
+
+
+class OtherResolver(MyResolver):
+    pass
+
+
+def test_register_user_resolver(robot, kin):
+    register_resolver("test_user_resolver")(MyResolver)
+    assert "test_user_resolver" in available_resolvers()
+    assert MyResolver.name == "test_user_resolver"
+    register_resolver("test_user_resolver")(MyResolver)  # same class again: fine
+    res = make_resolver("test_user_resolver", {"gain": 2.0})
+    assert isinstance(res, MyResolver) and res.gain == 2.0
+    assert repr(res) == "MyResolver(gain=2.0)"
+    dq = res.solve(kin, V_REF, kin.dxi, G_B).dq
+    np.testing.assert_allclose(kin.J @ dq, 2.0 * V_REF, atol=1e-12)
+    with pytest.raises(ResolverError, match="'test_user_resolver' is already registered"):
+        register_resolver("test_user_resolver")(OtherResolver)
+    with pytest.raises(ResolverError, match=r"no parameter 'bogus'.*\['gain'\]"):
+        make_resolver("test_user_resolver", {"bogus": 1})
+
+
+def test_make_resolver_from_class():
+    res = make_resolver(MyResolver, {"gain": 0.5})
+    assert type(res) is MyResolver and res.gain == 0.5
+
+
+def test_resolver_from_file(tmp_path, robot, kin):
+    file = tmp_path / "my_resolvers.py"
+    file.write_text(
+        "import numpy as np\n"
+        "from trep_pin.resolvers import Resolution, Resolver\n\n"
+        "class FileResolver(Resolver):\n"
+        "    def __init__(self, scale=1.0):\n"
+        "        self.scale = scale\n\n"
+        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "        return Resolution(self.scale * np.linalg.pinv(kin.J) @ v_ref)\n\n"
+        "class NotAResolver:\n"
+        "    pass\n"
+    )
+    res = make_resolver(f"{file}:FileResolver", {"scale": 3.0})
+    assert type(res).__name__ == "FileResolver" and isinstance(res, Resolver)
+    res.setup(robot, DT)
+    np.testing.assert_allclose(
+        kin.J @ res.solve(kin, V_REF, kin.dxi, G_B).dq, 3 * V_REF, atol=1e-12
+    )
+    # relative to a base directory
+    rel = make_resolver("my_resolvers.py:FileResolver", base_dir=tmp_path)
+    assert type(rel).__name__ == "FileResolver"
+    with pytest.raises(ResolverError, match="is not a subclass of trep_pin.Resolver"):
+        make_resolver(f"{file}:NotAResolver")
+    with pytest.raises(ResolverError, match=r"has no 'Missing'"):
+        make_resolver(f"{file}:Missing")
+    with pytest.raises(ResolverError, match=r"file .*nowhere\.py not found"):
+        make_resolver(f"{tmp_path / 'nowhere.py'}:FileResolver")
+
+
+def test_resolver_from_broken_file(tmp_path):
+    file = tmp_path / "broken_resolver.py"
+    file.write_text("raise RuntimeError('boom')\n")
+    with pytest.raises(ResolverError, match=r"importing .*broken_resolver\.py failed: boom"):
+        make_resolver(f"{file}:Anything")
+
+
+def test_resolver_from_module_path():
+    res = make_resolver("trep_pin.resolvers.pseudoinverse:PinvSC", {"mode": "damped"})
+    assert isinstance(res, PinvSC) and res.mode == "damped"
+    with pytest.raises(ResolverError, match="cannot import module 'no_such_pkg.mod'"):
+        make_resolver("no_such_pkg.mod:Cls")
+
+
+def test_unknown_resolver_names_the_available_ones():
+    with pytest.raises(ResolverError, match=r"unknown resolver 'magic'.*'exact'.*'pinv_sc'"):
+        make_resolver("magic")
+
+
+def test_unknown_parameter_is_named():
+    with pytest.raises(ResolverError, match=r"'pinv_sc' has no parameter 'gamma'.*'mode'"):
+        make_resolver("pinv_sc", {"gamma": 1.0})
+
+
+def test_non_resolver_classes_refused():
+    with pytest.raises(ResolverError, match="is not a subclass"):
+        make_resolver(dict)
+    with pytest.raises(ResolverError, match="is not a Resolver subclass"):
+        register_resolver("not_a_resolver")(dict)
+    assert "not_a_resolver" not in available_resolvers()
+
+    class Abstract(Resolver):
+        pass
+
+    with pytest.raises(ResolverError, match=r"does not implement solve\(\)"):
+        make_resolver(Abstract)

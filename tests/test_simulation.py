@@ -1,0 +1,420 @@
+"""Tests of the dynamics (trep_pin.simulation) and of the control loop (trep_pin.run).
+
+Model checks against the paper's measured base mode, energy balances of both
+integrators, the joint velocity servo, and how a run ends (completion,
+divergence, Ctrl-C).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import Q0, TREP_R_URDF, make_trep_r
+
+from trep_pin.exceptions import DimensionError, SimulationError
+from trep_pin.paths import Arc
+from trep_pin.resolvers import Resolution, Resolver, make_resolver
+from trep_pin.robot import Robot, Task
+from trep_pin.run import Experiment, Limits, simulate
+from trep_pin.simulation import Servo, Simulator
+
+K_B, D_B, M_TOTAL = 191.0, 0.33, 1.19  # [N/m], [N s/m], [kg]
+OMEGA_PAPER = 12.66  # [rad/s], measured natural frequency (paper)
+ZETA_PAPER = 0.011  # [-], measured damping ratio (paper)
+DQ_FREE = np.array([1.0, -1.5, 2.0])  # [rad/s], initial arm velocity of free runs
+EULER, RK4 = "semi_implicit_euler", "rk4"
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return make_trep_r()
+
+
+@pytest.fixture(scope="module")
+def robot_undamped():
+    return make_trep_r(damping=0.0)
+
+
+def run_steps(sim, steps, cmd=None, record=None):
+    cmd = np.zeros(sim.robot.n) if cmd is None else np.asarray(cmd, float)
+    out = []
+    for _ in range(steps):
+        sim.step(cmd)
+        if record is not None:
+            out.append(record(sim))
+    return np.array(out)
+
+
+def moving_energy(sim):
+    """Energy minus the (constant) gravity term: kinetic + base spring [J]."""
+    return sim.energy() - pin.computePotentialEnergy(sim.model, sim.model.createData(), sim.x)
+
+
+def paper_experiment(robot, resolver, duration, simulator=None, **kwargs):
+    """The paper's circle (radius 0.08 m in 6 s, centre to -x), K = 10, g_b = 10."""
+    p0 = robot.tip_position(robot.xi_eq, Q0)
+    return Experiment(
+        robot, Arc.through(p0, 0.08, 0.0, duration=6.0), resolver, 10.0, 10.0, Q0, duration,
+        simulator or Simulator(robot), **kwargs,
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------- base free response
+
+
+def test_free_response_frequency_and_damping(robot):
+    """Arm held by the servo at the start, base released from 5 mm."""
+    dt, steps = 1e-3, 5000
+    sim = Simulator(robot, control_period=dt)
+    sim.reset([0.005], Q0)
+    x = np.r_[0.005, run_steps(sim, steps, record=lambda s: s.xi[0])]
+    t = dt * np.arange(steps + 1)
+    # damped frequency from the zero crossings (linear interpolation)
+    i = np.flatnonzero(np.sign(x[:-1]) * np.sign(x[1:]) < 0)
+    tz = t[i] - x[i] * dt / (x[i + 1] - x[i])
+    assert len(tz) >= 15
+    omega_d = math.pi * (len(tz) - 1) / (tz[-1] - tz[0])
+    # damping ratio from the logarithmic decrement of the peaks (parabolic fit)
+    k = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:])) + 1
+    y0, y1, y2 = x[k - 1], x[k], x[k + 1]
+    peaks = y1 + (y0 - y2) ** 2 / (8.0 * (2 * y1 - y0 - y2))
+    assert len(peaks) >= 8
+    delta = math.log(peaks[0] / peaks[-1]) / (len(peaks) - 1)
+    zeta = delta / math.sqrt(4 * math.pi**2 + delta**2)
+
+    zeta_model = D_B / (2.0 * math.sqrt(K_B * M_TOTAL))
+    omega_model = math.sqrt(K_B / M_TOTAL) * math.sqrt(1.0 - zeta_model**2)
+    assert omega_d == pytest.approx(OMEGA_PAPER, rel=5e-3)
+    assert omega_d == pytest.approx(omega_model, rel=5e-3)
+    assert zeta == pytest.approx(ZETA_PAPER, rel=0.05)
+    assert zeta == pytest.approx(zeta_model, rel=0.05)
+    # the servo held the arm: joints moved by much less than a degree
+    assert np.abs(sim.q - Q0).max() < 1e-3
+
+
+# ---------------------------------------------------------------- energy
+
+
+@pytest.mark.parametrize(
+    ("integrator", "substeps", "bound"),
+    [(EULER, 4, 2e-3), (RK4, 4, 1e-9)],
+    ids=["euler", "rk4"],
+)
+def test_energy_conserved_undamped_unforced(robot_undamped, integrator, substeps, bound):
+    sim = Simulator(robot_undamped, substeps=substeps, integrator=integrator, servo=None)
+    sim.reset([0.005], Q0, dq=DQ_FREE)
+    e0 = moving_energy(sim)
+    # the energy at the start, computed independently: 1/2 v' M v + 1/2 k xi^2
+    M = _mass_matrix(sim)
+    assert e0 == pytest.approx(0.5 * sim.v @ M @ sim.v + 0.5 * K_B * 0.005**2, rel=1e-12)
+    E0 = sim.energy()
+    err = np.abs(run_steps(sim, 2000, record=Simulator.energy) - E0) / e0
+    assert err.max() < bound
+    assert np.abs(sim.q - Q0).max() > 1.0  # the arm really moved
+    if integrator == EULER:  # bounded, oscillating: no growth from the first to second second
+        assert err[1000:].max() < 1.2 * err[:1000].max()
+
+
+def test_energy_error_order_of_each_integrator(robot_undamped):
+    """Energy error ~ h for semi-implicit Euler, ~ h^4 for RK4 (1 s runs)."""
+
+    def max_err(integrator, substeps):
+        sim = Simulator(robot_undamped, substeps=substeps, integrator=integrator, servo=None)
+        sim.reset([0.005], Q0, dq=DQ_FREE)
+        E0, e0 = sim.energy(), moving_energy(sim)
+        return np.abs(run_steps(sim, 1000, record=Simulator.energy) - E0).max() / e0
+
+    euler_ratio = max_err(EULER, 1) / max_err(EULER, 4)
+    assert 3.0 < euler_ratio < 5.0
+    rk4_ratio = max_err(RK4, 1) / max_err(RK4, 2)
+    assert rk4_ratio > 8.0
+
+
+def test_damped_energy_decreases(robot):
+    """Sanity check of the bounds above: with the damper the energy clearly drops."""
+    sim = Simulator(robot, servo=None, track_energy=True)
+    sim.reset([0.005], Q0, dq=DQ_FREE)
+    E0, e0 = sim.energy(), moving_energy(sim)
+    E = run_steps(sim, 2000, record=Simulator.energy)
+    assert (E0 - E[-1]) / e0 > 0.1  # far beyond the 2e-3 Euler bound
+    assert np.all(np.diff(E) < 0.0)  # it drops at every step
+    # and the drop is the damper's dissipation
+    assert E0 - E[-1] == pytest.approx(sim.dissipated, rel=0.01)
+    assert sim.work_servo == 0.0
+
+
+def test_servo_energy_balance_independent_quadrature(robot):
+    """E(T) - E(0) = servo work - damper dissipation, with a midpoint-rule work.
+
+    One physics step per control period so that each step's torque is
+    visible; the work is integrated here with the mean of the velocities at
+    both ends of each step, which matches the kinetic energy change of a
+    constant-torque step.
+    """
+    h = 0.25e-3
+    sim = Simulator(robot, control_period=h, substeps=1)
+    sim.reset([0.003], Q0)
+    cmd = np.array([0.8, -0.6, 1.0])
+    E0 = sim.energy()
+    work = dissipated = 0.0
+    for _ in range(2000):  # 0.5 s
+        dq0, dxi0 = sim.dq.copy(), sim.dxi.copy()
+        sim.step(cmd)
+        work += h * sim.tau_arm @ (0.5 * (dq0 + sim.dq))
+        dissipated += h * D_B * float(np.mean([dxi0[0], sim.dxi[0]]) ** 2)
+    dE = sim.energy() - E0
+    assert work > 0.0 and dissipated > 0.0
+    assert dE == pytest.approx(work - dissipated, rel=0.01)
+
+
+@pytest.mark.parametrize("integrator", [EULER, RK4])
+def test_servo_energy_balance_tracked(robot, integrator):
+    sim = Simulator(robot, integrator=integrator, track_energy=True)
+    sim.reset([0.003], Q0)
+    E0 = sim.energy()
+    run_steps(sim, 500, cmd=[0.8, -0.6, 1.0])
+    dE = sim.energy() - E0
+    # measured: 0.11 % (Euler, midpoint power), 0.03 % (RK4, stage powers)
+    assert dE == pytest.approx(sim.work_servo - sim.dissipated, rel=0.005)
+
+
+@pytest.mark.parametrize("damped", [False, True], ids=["undamped", "damped"])
+def test_coupled_base_stiffness_and_damping(damped):
+    """Two base joints with full (off-diagonal) K_b and D_b: the coupled torque path."""
+    K = np.array([[191.0, 5.0], [5.0, 0.5]])
+    D = np.array([[0.3, 0.05], [0.05, 0.01]]) if damped else 0.0
+    robot2 = Robot.from_urdf(TREP_R_URDF, ["base_x", "joint1"], Task("tip"), stiffness=K, damping=D)
+    sim = Simulator(robot2, integrator=RK4, servo=None, track_energy=True)
+    sim.reset([0.005, 0.1], [0.3, -0.5], dq=[1.0, -1.0])
+    E0, e0 = sim.energy(), moving_energy(sim)
+    # the spring energy uses the full matrix
+    assert e0 - 0.5 * sim.v @ _mass_matrix(sim) @ sim.v == pytest.approx(
+        0.5 * np.array([0.005, 0.1]) @ K @ np.array([0.005, 0.1]), rel=1e-12
+    )
+    E = run_steps(sim, 1000, cmd=np.zeros(2), record=Simulator.energy)
+    if not damped:
+        assert np.abs(E - E0).max() / e0 < 1e-9
+    else:
+        assert (E0 - E[-1]) / e0 > 0.1
+        assert np.all(np.diff(E) < 1e-12)
+        assert E0 - E[-1] == pytest.approx(sim.dissipated, rel=1e-3)
+
+
+def _mass_matrix(sim):
+    M = pin.crba(sim.model, sim.model.createData(), sim.x)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+# ----------------------------------------------------------------- the servo
+
+
+def test_servo_tracks_command(robot):
+    sim = Simulator(robot)
+    sim.reset([0.0], Q0)
+    cmd = np.array([0.8, -0.6, 1.0])  # below the 6 rad/s limit
+    dq = run_steps(sim, 200, cmd=cmd, record=lambda s: s.dq.copy())
+    rel_err = np.abs(dq - cmd).max(axis=1) / np.abs(cmd).max()
+    assert rel_err[0] > 0.1  # not instantaneous
+    assert rel_err[99:].max() < 0.01  # from 0.1 s on, within 1 %
+    # the position reference is the integral of the command
+    np.testing.assert_allclose(sim.q_c, Q0 + 0.2 * cmd, atol=1e-12)
+
+
+@pytest.mark.parametrize("joint", [1, 2])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_servo_saturates_at_velocity_limit(robot, joint, sign):
+    sim = Simulator(robot)
+    sim.reset([0.0], Q0)
+    cmd = np.zeros(3)
+    cmd[joint] = sign * 10.0  # above the URDF limit of 6 rad/s
+    rec = run_steps(sim, 200, cmd=cmd, record=lambda s: np.r_[s.dq, s.tau_arm])
+    dq, tau = rec[:, :3], rec[:, 3:]
+    limit = robot.dq_max[joint]
+    assert limit == 6.0
+    np.testing.assert_allclose(
+        sim.q_c - Q0, 0.2 * np.sign(cmd) * np.where(cmd, limit, 0.0), atol=1e-12
+    )
+    np.testing.assert_allclose(dq[100:, joint], sign * limit, rtol=0.01)
+    assert np.all(np.abs(tau) <= robot.tau_max + 1e-12)  # effort limit 2 N m
+
+
+def test_servo_none_leaves_arm_free(robot):
+    sim = Simulator(robot, servo=None)
+    sim.reset([0.0], Q0)
+    run_steps(sim, 10, cmd=[5.0, 5.0, 5.0])
+    np.testing.assert_array_equal(sim.tau_arm, 0.0)
+    np.testing.assert_allclose(sim.dq, 0.0, atol=1e-15)  # at rest, nothing drives it
+
+
+# ------------------------------------------------------- integrators compared
+
+
+def test_euler_and_rk4_agree_on_the_paper_run(robot):
+    def run(simulator):
+        res = make_resolver("pinv_sc", {"mode": "damped", "lam": 3e-5})
+        return simulate(paper_experiment(robot, res, 1.0, simulator))
+
+    a = run(Simulator(robot, substeps=4, integrator=EULER))
+    b = run(Simulator(robot, substeps=20, integrator=RK4))
+    assert a.completed and b.completed
+    assert np.abs(a.dxi).max() > 1e-4  # the base did deflect
+    assert np.abs(a.dxi - b.dxi).max() < 10e-6
+    assert np.abs(a.p - b.p).max() < 30e-6  # the stiff servo transient differs a little
+
+
+def test_runs_are_deterministic(robot):
+    def run():
+        res = make_resolver("pinv_sc", {"mode": "constant", "b_b": 1e4})
+        return simulate(paper_experiment(robot, res, 0.3))
+
+    a, b = run(), run()
+    for name in ("t", "xi", "dxi_rate", "q", "dq", "dq_cmd", "tau", "p", "pd", "det_Jvs"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert a.diagnostics.keys() == b.diagnostics.keys() == {"b_b"}
+    np.testing.assert_array_equal(a.diagnostics["b_b"], b.diagnostics["b_b"])
+
+
+# ------------------------------------------------------------- the run loop
+
+
+def test_trajectory_layout(robot):
+    exp = paper_experiment(robot, make_resolver("pinv"), 0.1)
+    tr = simulate(exp)
+    assert tr.completed and not tr.diverged and not tr.interrupted
+    assert tr.count == exp.steps + 1 == 101
+    np.testing.assert_allclose(tr.t, 1e-3 * np.arange(101), atol=1e-12)
+    assert np.isfinite(tr.dq_cmd[:-1]).all() and np.isnan(tr.dq_cmd[-1]).all()
+    for i in (0, 50, 100):
+        np.testing.assert_allclose(tr.p[i], robot.tip_position(tr.xi[i], tr.q[i]), atol=1e-15)
+        np.testing.assert_allclose(tr.pd[i], exp.path.sample(tr.t[i])[0], atol=1e-15)
+        kin = robot.kinematics(tr.xi[i], tr.q[i])
+        assert tr.det_Jvs[i] == pytest.approx(kin.det_Jvs, rel=1e-12)
+    # pinv tracks the circle closely over 0.1 s
+    assert tr.e_track.max() < 1e-3
+
+
+def test_divergence_stops_the_run_and_keeps_the_rows(robot):
+    limit = 2e-4  # [m]
+    full = simulate(paper_experiment(robot, make_resolver("pinv"), 1.0))
+    beyond = np.flatnonzero(np.abs(full.dxi[:, 0]) > limit)
+    assert beyond.size, "the reference run must exceed the limit for this test"
+    first = int(beyond[0])
+    tr = simulate(paper_experiment(robot, make_resolver("pinv"), 1.0,
+                                   limits=Limits(max_deflection=limit)))  # fmt: skip
+    assert tr.diverged and not tr.completed and not tr.interrupted
+    assert "deflection" in tr.reason
+    assert f"{limit:.4g}" in tr.reason
+    # rows 0 .. first-1 as in the unlimited run, plus the final state row
+    assert tr.count == first + 1
+    for name in ("xi", "q", "dq", "p"):
+        np.testing.assert_array_equal(getattr(tr, name), getattr(full, name)[: first + 1])
+    np.testing.assert_array_equal(tr.dq_cmd[:-1], full.dq_cmd[:first])
+    assert np.isnan(tr.dq_cmd[-1]).all()
+    assert abs(tr.dxi[-1, 0]) > limit >= np.abs(tr.dxi[:-1, 0]).max()
+
+
+def test_tiny_deflection_limit(robot):
+    tr = simulate(paper_experiment(robot, make_resolver("pinv"), 1.0,
+                                   limits=Limits(max_deflection=1e-5)))  # fmt: skip
+    assert tr.diverged and "deflection" in tr.reason
+    assert 1 < tr.count < 100
+    assert np.isfinite(tr.xi).all() and np.isnan(tr.dq_cmd[-1]).all()
+
+
+def test_non_finite_command_stops_the_run(robot):
+    class Bad(Resolver):
+        calls = 0
+
+        def solve(self, kin, v_ref, dxi, G_b):
+            self.calls += 1
+            return Resolution(np.linalg.pinv(kin.J) @ v_ref * (np.nan if self.calls == 2 else 1))
+
+    tr = simulate(paper_experiment(robot, Bad(), 1.0))
+    assert tr.diverged and "non-finite command" in tr.reason
+    assert tr.count == 2  # step 0 ran, step 1's command was recorded, no extra state row
+
+
+class InterruptAt(Resolver):
+    """Pseudoinverse tracking that raises KeyboardInterrupt at a given call."""
+
+    def __init__(self, at: int = 50):
+        self.at = at
+        self.calls = 0
+
+    def solve(self, kin, v_ref, dxi, G_b):
+        if self.calls == self.at:
+            raise KeyboardInterrupt
+        self.calls += 1
+        return Resolution(np.linalg.pinv(kin.J) @ v_ref)
+
+
+def test_keyboard_interrupt_keeps_what_was_recorded(robot):
+    tr = simulate(paper_experiment(robot, InterruptAt(50), 1.0))
+    assert tr.interrupted and not tr.completed and not tr.diverged
+    assert "interrupted" in tr.reason
+    assert tr.count == 50 and tr.t.shape == (50,) and tr.q.shape == (50, 3)
+    assert np.isfinite(tr.dq_cmd).all()
+    np.testing.assert_allclose(tr.t[-1], 0.049, atol=1e-12)
+
+
+@pytest.mark.parametrize("length", [1, 2, 4])
+def test_bad_command_shape_raises(robot, length):
+    class WrongLength(Resolver):
+        def solve(self, kin, v_ref, dxi, G_b):
+            return Resolution(np.zeros(length))
+
+    with pytest.raises(DimensionError, match=rf"shape \({length},\), expected \(3,\)"):
+        simulate(paper_experiment(robot, WrongLength(), 0.01))
+
+
+# ------------------------------------------------------------------ validation
+
+
+def test_experiment_validation(robot):
+    res = make_resolver("pinv")
+    with pytest.raises(SimulationError, match="duration: expected > 0 s"):
+        paper_experiment(robot, res, 0.0)
+    far = Arc.through([0.2, 0.0], 0.08)
+    with pytest.raises(SimulationError, match=r"unreachable start: the path starts at"):
+        Experiment(robot, far, res, 10.0, 10.0, Q0, 1.0, Simulator(robot))
+    with pytest.raises(SimulationError, match=r"outside joint limits: joint2"):
+        Experiment(robot, far, res, 10.0, 10.0, [0.0, 3.1, 0.0], 1.0, Simulator(robot))
+    with pytest.raises(DimensionError, match=r"gains K: expected a scalar, 2 diagonal"):
+        Experiment(robot, far, res, [1.0, 2.0, 3.0], 10.0, Q0, 1.0, Simulator(robot))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"control_period": 0.0}, "control_period: expected > 0 s"),
+        ({"substeps": 0}, "substeps: expected a positive integer"),
+        ({"substeps": 2.5}, "substeps: expected a positive integer"),
+        ({"integrator": "euler"}, r"integrator: expected one of \['semi_implicit_euler', 'rk4'\]"),
+    ],
+)
+def test_simulator_validation(robot, kwargs, message):
+    with pytest.raises(SimulationError, match=message):
+        Simulator(robot, **kwargs)
+
+
+def test_servo_validation():
+    with pytest.raises(SimulationError, match="bandwidth"):
+        Servo(bandwidth=0.0)
+    with pytest.raises(SimulationError, match="damping_ratio"):
+        Servo(damping_ratio=-1.0)
+
+
+def test_reset_sets_the_state(robot):
+    sim = Simulator(robot)
+    sim.reset([0.004], Q0, dxi=[0.1], dq=[0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(sim.xi, [0.004])
+    np.testing.assert_array_equal(sim.q, Q0)
+    np.testing.assert_array_equal(sim.dxi, [0.1])
+    np.testing.assert_array_equal(sim.dq, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(sim.q_c, Q0)
+    assert sim.t == 0.0 and sim.work_servo == 0.0
+    with pytest.raises(DimensionError, match="expected 3 values"):
+        sim.reset([0.0], Q0[:2])
