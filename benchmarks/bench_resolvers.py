@@ -69,7 +69,9 @@ def bench(recipe_path: Path, duration: float, repeat: int, out: Path) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("recipes", nargs="*", type=Path)
     ap.add_argument("--duration", type=float, default=6.0, help="simulated seconds per run")
     ap.add_argument("--repeat", type=int, default=3, help="runs per figure; the best is kept")
