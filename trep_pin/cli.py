@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from .exceptions import TrepPinError
+from .outputs import summary_table
 from .recipe import build_experiment, load_recipe
 from .resolvers import available_resolvers
 
@@ -37,12 +38,6 @@ class Progress:
         if self.tty:
             self.stream.write("\n")
             self.stream.flush()
-
-
-def _fmt(v, scale=1.0, unit="", digits=3):
-    if v is None:
-        return "-"
-    return f"{v * scale:.{digits}g}{unit}"
 
 
 def cmd_run(args) -> int:
@@ -80,17 +75,10 @@ def cmd_run(args) -> int:
             status = 130
             break
     print()
-    header = f"{'run':<28} {'status':<11} {'t_end':>6} {'max|dxi|':>10} {'rms dxi 2s':>11} {'max e':>9} {'rms e':>9} {'AS sign':>7} {'RT x':>6}"
-    print(header)
-    print("-" * len(header))
-    for s in rows:
-        state = "ok" if s["completed"] else ("interrupt" if s["interrupted"] else "diverged")
-        print(
-            f"{s['recipe']:<28} {state:<11} {s['t_end']:6.2f} {_fmt(s['max_abs_xi'], 1e3, ' mm'):>10} "
-            f"{_fmt(s['rms_xi_last_2s'], 1e3, ' mm'):>11} {_fmt(s['max_e_track'], 1e3, ' mm'):>9} "
-            f"{_fmt(s['rms_e_track'], 1e3, ' mm'):>9} {str(s['det_Jvs_sign_changes']):>7} "
-            f"{_fmt(s['realtime_factor'], 1, '', 3):>6}"
-        )
+    print(summary_table(rows))
+    wall = sum(s["wall_time_s"] for s in rows)
+    simulated = sum(s["t_end"] for s in rows)
+    print(f"\n{len(rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s of wall time")
     return status
 
 

@@ -25,7 +25,10 @@ def det(A: np.ndarray) -> float:
 
 
 def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve ``A x = b`` for square ``A``; raises ``LinAlgError`` if singular."""
+    """Solve ``A x = b`` for square ``A`` (``b`` a vector or a matrix).
+
+    Raises ``LinAlgError`` if ``A`` is singular.
+    """
     n = A.shape[0]
     if n == 1:
         a = float(A[0, 0])
@@ -37,6 +40,8 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         dt = a * e - c * d
         if dt == 0.0:
             raise np.linalg.LinAlgError("singular matrix")
-        b0, b1 = b.tolist()
-        return np.array(((e * b0 - c * b1) / dt, (a * b1 - d * b0) / dt))
+        if b.ndim == 1:
+            b0, b1 = b.tolist()
+            return np.array(((e * b0 - c * b1) / dt, (a * b1 - d * b0) / dt))
+        return np.array(((e, -c), (-d, a))) @ b / dt
     return np.linalg.solve(A, b)

@@ -86,3 +86,28 @@ def _clean(obj):
 def write_summary(path: Path, summary: dict) -> None:
     """JSON, with non-finite numbers written as null."""
     path.write_text(json.dumps(_clean(summary), indent=2) + "\n")
+
+
+def _mm(v) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{v * 1e3:.3g}"
+
+
+def summary_table(summaries: list[dict]) -> str:
+    """Markdown table of run summaries (the one ``trep-pin run`` prints)."""
+    head = (
+        "| recipe | resolver | status | t_end [s] | max \\|Δξ\\| [mm] | rms Δξ last 2 s [mm] "
+        "| max e [mm] | rms e [mm] | AS sign changes | max \\|q̇_cmd\\| [rad/s] |"
+    )
+    lines = [head, "|" + "---|" * 10]
+    for s in summaries:
+        state = "completed" if s["completed"] else ("interrupted" if s["interrupted"] else "diverged")
+        resolver = s["resolver"].split("(")[0]
+        if s["resolver"].startswith("PinvSC("):
+            resolver += f" {s['resolver'].split('mode=')[1].split(',')[0].strip(chr(39))}"
+        lines.append(
+            f"| {s['recipe']} | {resolver} | {state} | {s['t_end']:.2f} | {_mm(s['max_abs_xi'])} "
+            f"| {_mm(s['rms_xi_last_2s'])} | {_mm(s['max_e_track'])} | {_mm(s['rms_e_track'])} "
+            f"| {s['det_Jvs_sign_changes'] if s['det_Jvs_sign_changes'] is not None else '-'} "
+            f"| {s['max_abs_dq_cmd']:.3g} |"
+        )
+    return "\n".join(lines)

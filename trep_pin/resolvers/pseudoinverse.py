@@ -61,8 +61,15 @@ def pinv_apply(J: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def nullspace_projector(J: np.ndarray) -> np.ndarray:
-    r""":math:`P = I - J^+ J`, the orthogonal projector onto the null space of ``J``."""
-    return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
+    r""":math:`P = I - J^+ J`, the orthogonal projector onto the null space of ``J``.
+
+    Uses :math:`J^+ J = J^T (J J^T)^{-1} J`; falls back to the SVD-based
+    pseudoinverse when ``J`` loses rank.
+    """
+    try:
+        return np.eye(J.shape[1]) - J.T @ linalg.solve(J @ J.T, J)
+    except np.linalg.LinAlgError:
+        return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
 
 
 @register_resolver("pinv")
