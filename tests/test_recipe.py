@@ -206,3 +206,28 @@ def test_resolver_by_file_path_relative_to_recipe(tmp_path):
     data = edited(resolver={"name": "mine.py:Missing"})
     with pytest.raises(RecipeError, match=r"resolver\.name: .*has no 'Missing'"):
         build_experiment(load_recipe(write(tmp_path, data, "c.yaml")))
+
+
+def test_resolver_by_import_path(tmp_path, monkeypatch):
+    pkg = tmp_path / "lab_resolvers"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "damped.py").write_text(
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class Scaled(Resolver):\n"
+        "    def __init__(self, scale=1.0):\n"
+        "        self.scale = scale\n"
+        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "        return Resolution(self.scale * pinv_apply(kin.J, v_ref))\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for spec in ("lab_resolvers.damped:Scaled", "lab_resolvers.damped.Scaled"):
+        data = edited(resolver={"name": spec, "params": {"scale": 0.5}})
+        exp = build_experiment(load_recipe(write(tmp_path, data)))
+        assert type(exp.resolver).__name__ == "Scaled" and exp.resolver.scale == 0.5
+    data = edited(resolver={"name": "lab_resolvers.nothere:Scaled"})
+    with pytest.raises(
+        RecipeError, match=r"resolver\.name: .*cannot import module 'lab_resolvers\.nothere'"
+    ):
+        build_experiment(load_recipe(write(tmp_path, data)))
