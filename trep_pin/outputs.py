@@ -100,7 +100,9 @@ def summary_table(summaries: list[dict]) -> str:
     )
     lines = [head, "|" + "---|" * 10]
     for s in summaries:
-        state = "completed" if s["completed"] else ("interrupted" if s["interrupted"] else "diverged")
+        state = (
+            "completed" if s["completed"] else ("interrupted" if s["interrupted"] else "diverged")
+        )
         resolver = s["resolver"].split("(")[0]
         if s["resolver"].startswith("PinvSC("):
             resolver += f" {s['resolver'].split('mode=')[1].split(',')[0].strip(chr(39))}"
