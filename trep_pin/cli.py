@@ -119,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
     s = sub.add_parser("resolvers", help="list the registered resolvers")
     s.set_defaults(func=cmd_resolvers)
+    from . import compare
+
+    compare.add_subcommand(sub)
     return p
 
 

@@ -1,0 +1,326 @@
+"""``trep-pin compare``: several runs in one folder, figure, table and recording."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import io
+import math
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+import rerun as rr
+import yaml
+
+from trep_pin.compare import (
+    FILES,
+    MARKER,
+    ResolverSpec,
+    add_subcommand,
+    compare,
+    comparison_table,
+    default_out_dir,
+    parse_resolvers,
+    prepare_compare_dir,
+    run_labels,
+    with_resolver,
+)
+from trep_pin.exceptions import TrepPinError
+from trep_pin.figures import plot_run
+from trep_pin.metrics import summarize
+from trep_pin.outputs import summary_table
+from trep_pin.recipe import Recipe, build_experiment, load_recipe
+from trep_pin.run import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+RECIPES = ROOT / "recipes"
+URDF = ROOT / "robots" / "trep_r.urdf"
+DURATION = 0.5  # [s]
+STEPS = round(DURATION / 1e-3) + 1  # rows of a completed run, the final state included
+
+
+def _short(name: str, **overrides) -> Recipe:
+    return load_recipe(RECIPES / f"{name}.yaml").with_overrides(
+        {"simulation.duration": DURATION, **overrides}
+    )
+
+
+def _recipe_file(folder: Path, name: str) -> Path:
+    """A short copy of a shipped recipe, with the URDF by absolute path."""
+    recipe = _short(name, **{"robot.urdf": str(URDF)})
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(recipe.raw, sort_keys=False))
+    return path
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="trep-pin")
+    add_subcommand(parser.add_subparsers(dest="command", required=True))
+    return parser
+
+
+def _summary(recipe: Recipe) -> dict:
+    """What ``trep-pin run`` writes to ``summary.json``, from an independent run."""
+    exp = build_experiment(recipe)
+    tr = simulate(exp)
+    return {
+        "recipe": recipe.name,
+        "resolver": repr(exp.resolver),
+        "completed": tr.completed,
+        "diverged": tr.diverged,
+        "interrupted": tr.interrupted,
+        "reason": tr.reason or "completed",
+        **summarize(tr),
+    }
+
+
+def _cell(value) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return ""
+    if isinstance(value, bool):
+        return str(value).lower()
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _csv_rows(folder: Path) -> list[dict]:
+    with (folder / "comparison.csv").open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _check_rows_match(folder: Path, rows: list[dict], recipes: list[Recipe]) -> None:
+    expected = [_summary(r) for r in recipes]
+    table = _csv_rows(folder)
+    assert [row["run"] for row in table] == [row["run"] for row in rows]
+    for got, want in zip(table, expected):
+        assert set(want) <= set(got)
+        for key, value in want.items():  # the status and every metric of summarize()
+            assert got[key] == _cell(value), key
+    markdown = (folder / "comparison.md").read_text()
+    lines = summary_table(expected).split("\n")[2:]
+    for row, line in zip(rows, lines):
+        shown = line if row["run"] == row["recipe"] else f"| {row['run']} {line}"
+        assert shown in markdown
+
+
+def _rerun_cli() -> str:
+    sibling = Path(sys.executable).with_name("rerun")
+    found = str(sibling) if sibling.exists() else shutil.which("rerun")
+    if found is None:
+        pytest.skip("the rerun command line tool is not installed")
+    return found
+
+
+def _read_back(path: Path) -> tuple[dict[str, int], dict[str, list]]:
+    """Rows on the time line per entity, and the series names per static entity."""
+    rows: dict[str, int] = defaultdict(int)
+    names: dict[str, list] = {}
+    for chunk in rr.chunk.RrdReader(path).store().stream().to_chunks():
+        entity = str(chunk.entity_path)
+        if chunk.is_static:
+            batch = chunk.to_record_batch()
+            if "SeriesLines:names" in batch.schema.names:
+                names[entity] = batch.column("SeriesLines:names").to_pylist()[0]
+        else:
+            assert chunk.timeline_names == ["time"], entity
+            rows[entity] += chunk.num_rows
+    return dict(rows), names
+
+
+def _check_recording(path: Path, labels: list[str], keys: list[str], steps: list[int]) -> None:
+    res = subprocess.run(
+        [_rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60
+    )
+    assert res.returncode == 0, res.stdout + res.stderr
+    rows, names = _read_back(path)
+    deflection = sorted(e for e in rows if e.endswith("/plots/base_deflection"))
+    assert deflection == sorted(f"/runs/{k}/plots/base_deflection" for k in keys)
+    for label, key, n in zip(labels, keys, steps):
+        assert rows[f"/runs/{key}/plots/base_deflection"] == n
+        assert names[f"/runs/{key}/plots/base_deflection"] == [label]
+        assert rows[f"/runs/{key}/tf"] > 0  # the robot moves, on its own frames
+    reader = rr.chunk.RrdReader(path)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+
+
+# ------------------------------------------------------------------ fixtures
+@pytest.fixture(scope="module")
+def two_recipes(tmp_path_factory):
+    recipes = [_short("trep_r_pinv"), _short("trep_r_pinv_sc")]
+    out = tmp_path_factory.mktemp("compare") / "two"
+    return recipes, compare(recipes, out)
+
+
+@pytest.fixture(scope="module")
+def two_resolvers(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("resolvers")
+    recipe = _recipe_file(folder, "trep_r_pinv_sc")
+    args = _parser().parse_args(
+        ["compare", str(recipe), "--resolvers", "pinv,pinv_sc", "--out", str(folder / "out")]
+    )
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        status = args.func(args)
+    return load_recipe(recipe), folder / "out", status, stdout.getvalue()
+
+
+# --------------------------------------------------------------------- tests
+def test_two_recipes(two_recipes):
+    recipes, res = two_recipes
+    assert sorted(p.name for p in res.out_dir.iterdir()) == sorted([MARKER, *FILES])
+    assert [row["run"] for row in res.rows] == ["trep_r_pinv", "trep_r_pinv_sc"]
+    _check_rows_match(res.out_dir, res.rows, recipes)
+    _check_recording(
+        res.out_dir / "comparison.rrd", ["trep_r_pinv", "trep_r_pinv_sc"],
+        ["trep_r_pinv", "trep_r_pinv_sc"], [STEPS, STEPS],
+    )  # fmt: skip
+
+
+def test_one_recipe_with_two_resolvers_through_argparse(two_resolvers):
+    recipe, out, status, stdout = two_resolvers
+    assert status == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted([MARKER, *FILES])
+    rows = _csv_rows(out)
+    labels = ["pinv", "pinv_sc(mode=damped, lam=3e-05)"]
+    assert [row["run"] for row in rows] == labels
+    assert [row["recipe"] for row in rows] == ["trep_r_pinv_sc"] * 2
+    assert rows[0]["resolver"] == "Pinv()" and rows[1]["resolver"].startswith(
+        "PinvSC(mode='damped'"
+    )
+    variants = [with_resolver(recipe, ResolverSpec("pinv")), recipe]
+    _check_rows_match(out, [{"run": label, "recipe": "x"} for label in labels], variants)
+    assert "| pinv | trep_r_pinv_sc | Pinv | completed |" in stdout
+    _check_recording(out / "comparison.rrd", labels, ["pinv", "pinv_sc_mode_damped_lam_3e-05"],
+                     [STEPS, STEPS])  # fmt: skip
+
+
+def test_duplicate_names_get_distinct_labels(tmp_path):
+    pinv, pinv_sc = _short("trep_r_pinv"), _short("trep_r_pinv_sc")
+    assert run_labels([pinv, pinv]) == ["trep_r_pinv", "trep_r_pinv (2)"]
+    assert run_labels([pinv, pinv_sc, pinv]) == [
+        "trep_r_pinv",
+        "trep_r_pinv_sc",
+        "trep_r_pinv (2)",
+    ]
+    # one recipe with several resolvers: the resolvers tell the runs apart
+    variants = [with_resolver(pinv_sc, ResolverSpec(n)) for n in ("pinv", "qp", "pinv")]
+    assert run_labels(variants) == ["pinv", "qp", "pinv (2)"]
+    # same name, different recipes and resolvers: the resolver is added where names clash
+    other = pinv_sc.with_overrides({"name": "trep_r_pinv", "gains.K": 5.0})
+    assert run_labels([pinv, other, pinv_sc]) == [
+        "trep_r_pinv · pinv",
+        "trep_r_pinv · pinv_sc(mode=damped, lam=3e-05)",
+        "trep_r_pinv_sc",
+    ]
+    assert default_out_dir([pinv, pinv]) == Path("runs/compare-trep_r_pinv")
+    assert default_out_dir([pinv, pinv_sc]) == Path("runs/compare")
+
+
+def test_diverged_run_is_kept_and_marked(tmp_path):
+    # the same recipe twice (distinct labels), the second with a tight deflection limit
+    recipes = [
+        _short("trep_r_pinv_sc"),
+        _short("trep_r_pinv_sc", **{"simulation.limits": {"max_deflection": 2e-4}}),
+    ]
+    res = compare(recipes, tmp_path / "out")
+    ok, bad = res.rows
+    assert [ok["run"], bad["run"]] == ["trep_r_pinv_sc", "trep_r_pinv_sc (2)"]
+    assert ok["completed"] and not ok["diverged"]
+    assert bad["diverged"] and not bad["completed"] and not res.interrupted
+    assert bad["reason"].startswith("base deflection") and bad["t_end"] < DURATION
+    table = _csv_rows(res.out_dir)
+    assert [r["diverged"] for r in table] == ["false", "true"]
+    assert table[1]["reason"] == bad["reason"]
+    markdown = (res.out_dir / "comparison.md").read_text()
+    assert f"- **trep_r_pinv_sc (2)**: {bad['reason']}" in markdown
+    assert "| trep_r_pinv_sc (2) | trep_r_pinv_sc | PinvSC damped | diverged |" in markdown
+    rows, _ = _read_back(res.out_dir / "comparison.rrd")
+    assert rows["/runs/trep_r_pinv_sc/plots/base_deflection"] == STEPS
+    assert rows["/runs/trep_r_pinv_sc_2/plots/base_deflection"] == bad["steps"] < STEPS
+    assert (res.out_dir / "compare.png").stat().st_size > 0
+
+
+def test_unknown_resolver_fails_before_any_run(tmp_path):
+    recipe = _recipe_file(tmp_path, "trep_r_pinv")
+    out = tmp_path / "out"
+    args = _parser().parse_args(
+        ["compare", str(recipe), "--resolvers", "pinv,nope", "--out", str(out)]
+    )
+    with pytest.raises(
+        TrepPinError, match=r"^--resolvers: unknown resolver 'nope'; expected one of \[.*'pinv_sc'"
+    ):
+        args.func(args)
+    assert not out.exists()
+
+
+def test_resolver_specs():
+    specs = parse_resolvers("pinv,pinv_sc:mode=constant;b_b=-5e3,qp:w_track=2;tracking=hard")
+    assert specs == [
+        ResolverSpec("pinv"),
+        ResolverSpec("pinv_sc", {"mode": "constant", "b_b": -5000.0}),
+        ResolverSpec("qp", {"w_track": 2, "tracking": "hard"}),
+    ]
+    constant = _short("trep_r_pinv_sc_constant")  # b_b = -5000 in gains, mode in params
+    assert with_resolver(constant, ResolverSpec("pinv_sc")) is constant
+    exp = build_experiment(with_resolver(constant, ResolverSpec("pinv")))
+    assert repr(exp.resolver) == "Pinv()"  # the recipe's parameters and b_b dropped
+    exp = build_experiment(with_resolver(constant, specs[1]))
+    assert "mode='constant'" in repr(exp.resolver) and "b_b=-5000.0" in repr(exp.resolver)
+    for bad, message in (
+        ("pinv,", "empty entry"),
+        ("pinv_sc:mode", "unknown resolver|cannot import"),
+        ("pinv_sc:=3", "parameter '=3'"),
+        ("mode=damped", "expected NAME or NAME:KEY=VALUE"),
+    ):
+        with pytest.raises(TrepPinError, match=message):
+            parse_resolvers(bad)
+
+
+def test_output_folder(tmp_path):
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    with pytest.raises(TrepPinError, match="was not written by trep-pin compare"):
+        compare([_short("trep_r_pinv")], foreign)
+    assert (foreign / "notes.txt").read_text() == "mine"
+    assert prepare_compare_dir(tmp_path / "new") is False
+    (tmp_path / "new" / "old.png").write_text("")
+    assert prepare_compare_dir(tmp_path / "new") is True
+    assert [p.name for p in (tmp_path / "new").iterdir()] == [MARKER]
+
+
+def test_table_has_a_run_column_only_when_needed():
+    row = dict(recipe="a", resolver="Pinv()", completed=True, interrupted=False, t_end=1.0,
+               max_abs_xi=1e-3, rms_xi_last_2s=1e-4, max_e_track=1e-3, rms_e_track=1e-4,
+               det_Jvs_sign_changes=0, max_abs_dq_cmd=1.0)  # fmt: skip
+    assert comparison_table([dict(row, run="a")]) == summary_table([row])
+    table = comparison_table([dict(row, run="pinv")])
+    assert table.startswith("| run | recipe |") and "\n| pinv | a | Pinv |" in table
+
+
+def test_plot_run(tmp_path):
+    recipe = _short("trep_r_pinv_sc", **{"simulation.duration": 0.2})
+    exp = build_experiment(recipe)
+    plot_run(tmp_path / "run.png", recipe.name, simulate(exp), exp)
+    assert (tmp_path / "run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_ctrl_c_stops_after_the_interrupted_run(tmp_path):
+    pressed = []
+
+    def progress(label, step, steps):  # Ctrl-C once, during the second run
+        if label == "trep_r_pinv_sc" and step >= 100 and not pressed:
+            pressed.append(step)
+            raise KeyboardInterrupt
+
+    recipes = [_short("trep_r_pinv"), _short("trep_r_pinv_sc"), _short("trep_r_qp")]
+    res = compare(recipes, tmp_path / "out", progress)
+    assert res.interrupted
+    assert [row["run"] for row in res.rows] == ["trep_r_pinv", "trep_r_pinv_sc"]
+    assert res.rows[1]["reason"].startswith("interrupted by the user")
+    assert [row["run"] for row in _csv_rows(res.out_dir)] == ["trep_r_pinv", "trep_r_pinv_sc"]
+    assert all((res.out_dir / name).is_file() for name in FILES)

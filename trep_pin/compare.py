@@ -1,0 +1,708 @@
+r"""Several runs side by side: ``trep-pin compare RECIPE... [--resolvers ...] [--out DIR]``.
+
+The runs are simulated in-process, one after the other, and written into one
+folder (default ``runs/compare/``, or ``runs/compare-<recipe>/`` when all
+runs come from one recipe):
+
+==================  =========================================================
+``compare.png``     the Figs. 6/7-style figure, one line per run
+                    (:func:`trep_pin.figures.plot_runs`)
+``comparison.md``   the summary table (as ``trep-pin run`` prints it), how
+                    each run ended, the figure
+``comparison.csv``  one row per run: ``run``, ``recipe``, ``recipe_file``,
+                    ``resolver``, ``completed``, ``diverged``,
+                    ``interrupted``, ``reason``, the metrics of
+                    :func:`trep_pin.metrics.summarize` (SI units) and
+                    ``sim_wall_time_s``
+``comparison.rrd``  one Rerun recording of all runs on one ``time``
+                    timeline: the robots side by side, their end-tip paths,
+                    and one line per run in shared plots
+==================  =========================================================
+
+A run that diverges is kept and marked; after a run interrupted with Ctrl-C
+no further run starts, and the files hold the runs so far.
+
+``--resolvers`` runs every recipe once per resolver.  Each entry is
+``NAME`` or ``NAME:KEY=VALUE;KEY=VALUE``, entries separated by commas;
+values are read like YAML in a recipe (``3e-5`` is a number, ``[1, 2]`` a
+list).  ``NAME`` is a registry name or an import path, as in a recipe (a
+``file.py:Class`` relative to the current folder).  The recipe's own
+resolver given without parameters keeps the recipe's parameters; any other
+resolver, or parameters given here, replace them (``resolver.params`` and
+``gains.b_b``)::
+
+    trep-pin compare recipes/trep_r_pinv_sc.yaml --resolvers pinv,pinv_sc,exact,qp
+    trep-pin compare recipes/trep_r_pinv.yaml --resolvers 'pinv,pinv_sc:mode=damped;lam=3e-5'
+
+Entity paths of the recording: ``/runs/<run>/<robot>/...`` (geometry),
+``/runs/<run>/tf`` and ``/runs/<run>/tf_static`` (its transforms, frames
+prefixed ``<run>/``), ``/runs/<run>/paths/{reference,actual,tip}``,
+``/runs/<run>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``,
+``/runs/<run>/docs/recipe``, and ``/docs/comparison`` (the table).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+import shutil
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import yaml
+
+from .exceptions import ModelError, TrepPinError
+from .metrics import summarize
+from .outputs import MARKER as RUN_MARKER
+from .outputs import summary_table
+from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
+from .resolvers import resolver_class
+from .run import Experiment, Trajectory, simulate
+
+__all__ = [
+    "FILES",
+    "MARKER",
+    "CompareResult",
+    "RecordedRun",
+    "ResolverSpec",
+    "add_subcommand",
+    "cmd_compare",
+    "compare",
+    "comparison_table",
+    "default_out_dir",
+    "parse_resolvers",
+    "prepare_compare_dir",
+    "run_labels",
+    "with_resolver",
+    "write_comparison_recording",
+]
+
+#: Marker file of a folder written by a compare.
+MARKER = ".trep-pin-compare"
+FILES = ("compare.png", "comparison.md", "comparison.csv", "comparison.rrd")
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    """Where a comparison went and one summary row per run (in run order)."""
+
+    out_dir: Path
+    rows: list[dict]
+    replaced: bool = False
+
+    @property
+    def interrupted(self) -> bool:
+        return any(row["interrupted"] for row in self.rows)
+
+
+# ------------------------------------------------------------- resolvers
+@dataclass(frozen=True)
+class ResolverSpec:
+    """One entry of ``--resolvers``: a resolver name and, if given, its parameters."""
+
+    name: str
+    params: dict | None = None
+
+
+def _split(text: str, sep: str) -> list[str]:
+    """Split at ``sep`` outside brackets, so that list values keep their commas."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        if ch in "([{":
+            depth += 1
+        elif ch in ")]}":
+            depth -= 1
+        elif ch == sep and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    parts.append(text[start:])
+    return parts
+
+
+def _parse_entry(item: str) -> ResolverSpec:
+    usage = "expected NAME or NAME:KEY=VALUE;KEY=VALUE, e.g. 'pinv_sc:mode=damped;lam=3e-5'"
+    eq = item.find("=")
+    params = None
+    if eq < 0:
+        name = item.rstrip(":")
+    else:
+        colon = item.rfind(":", 0, eq)
+        if colon < 0:
+            raise TrepPinError(f"--resolvers: {item!r}: {usage}")
+        name, params = item[:colon].strip(), {}
+        for pair in _split(item[colon + 1 :], ";"):
+            if not pair.strip():
+                continue
+            key, sep, value = (s.strip() for s in pair.partition("="))
+            if not sep or not key or not value:
+                raise TrepPinError(f"--resolvers: {item!r}: parameter {pair.strip()!r}: {usage}")
+            try:
+                params[key] = _load_yaml(value)
+            except yaml.YAMLError:
+                raise TrepPinError(
+                    f"--resolvers: {item!r}: parameter {key}: {value!r} is not a value"
+                ) from None
+    if not name:
+        raise TrepPinError(f"--resolvers: {item!r}: no resolver name; {usage}")
+    target, colon, attr = name.rpartition(":")
+    if colon and target.endswith(".py") and not Path(target).is_absolute():
+        name = f"{Path(target).resolve()}:{attr}"  # relative to where the command runs
+    return ResolverSpec(name, params)
+
+
+def parse_resolvers(text: str) -> list[ResolverSpec]:
+    """Parse ``NAME[:KEY=VALUE;...],NAME...``; checks that every resolver exists.
+
+    Raises:
+        TrepPinError: Bad syntax, an unknown resolver or one that cannot be
+            imported.
+    """
+    specs = []
+    for item in _split(text, ","):
+        if not item.strip():
+            raise TrepPinError(f"--resolvers {text!r}: empty entry between commas")
+        spec = _parse_entry(item.strip())
+        try:
+            resolver_class(spec.name)
+        except TrepPinError as exc:
+            raise TrepPinError(f"--resolvers: {exc}") from None
+        specs.append(spec)
+    return specs
+
+
+def with_resolver(recipe: Recipe, spec: ResolverSpec) -> Recipe:
+    """The recipe run with another resolver (see the module docstring for the parameters)."""
+    if spec.name == recipe.data["resolver"]["name"] and spec.params is None:
+        return recipe
+    overrides: dict[str, object] = {"resolver.name": spec.name, "resolver.params": spec.params}
+    if "b_b" in (recipe.raw.get("gains") or {}):
+        overrides["gains.b_b"] = None
+    return recipe.with_overrides(overrides)
+
+
+def _resolver_label(recipe: Recipe) -> str:
+    """``pinv_sc(mode=damped, lam=3e-05)``: registry name or class, and parameters."""
+    res = recipe.data["resolver"]
+    name = re.split(r"[:.]", res["name"])[-1] if ":" in res["name"] else res["name"]
+    params = dict(res["params"] or {})
+    if recipe.data["gains"]["b_b"] is not None:
+        params["b_b"] = recipe.data["gains"]["b_b"]
+    if not params:
+        return name
+    text = ", ".join(
+        f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items()
+    )
+    return f"{name}({text})"
+
+
+def run_labels(recipes: Sequence[Recipe]) -> list[str]:
+    """Distinct labels of runs, for legends and entity paths.
+
+    The recipe name.  Where runs of one name have different resolvers, the
+    resolver is added (or, when all runs have one name, used alone); labels
+    still equal get ``(2)``, ``(3)``, ...
+    """
+    names = [r.name for r in recipes]
+    resolvers = [_resolver_label(r) for r in recipes]
+    told_apart = {  # names shared by runs whose resolvers differ
+        n for n in names if len({res for m, res in zip(names, resolvers) if m == n}) > 1
+    }
+    if len(set(names)) == 1 and told_apart:
+        labels = resolvers
+    else:
+        labels = [f"{n} · {res}" if n in told_apart else n for n, res in zip(names, resolvers)]
+    return _numbered(labels, " ({})")
+
+
+def _numbered(labels: list[str], suffix: str) -> list[str]:
+    out, seen = [], set(labels)
+    count: dict[str, int] = {}
+    for label in labels:
+        count[label] = count.get(label, 0) + 1
+        new = label
+        if count[label] > 1:
+            n = count[label]
+            while (new := label + suffix.format(n)) in seen:
+                n += 1
+            seen.add(new)
+        out.append(new)
+    return out
+
+
+def _keys(labels: list[str]) -> list[str]:
+    """Entity-path-safe names of the runs."""
+    keys = [re.sub(r"[^A-Za-z0-9_.-]+", "_", label).strip("_") or "run" for label in labels]
+    return _numbered(keys, "_{}")
+
+
+# ------------------------------------------------------------- the folder
+def prepare_compare_dir(path: Path) -> bool:
+    """Create an empty output folder; returns True if an earlier comparison was replaced.
+
+    A folder written by an earlier compare (it holds ``.trep-pin-compare``)
+    is emptied; any other non-empty folder, a run folder included, is refused.
+    """
+    path = Path(path)
+    replaced = False
+    if path.exists():
+        if not path.is_dir():
+            raise TrepPinError(f"{path}: output path exists and is not a folder")
+        if any(path.iterdir()):
+            if not (path / MARKER).exists():
+                what = "a trep-pin run folder" if (path / RUN_MARKER).exists() else "not empty"
+                raise TrepPinError(
+                    f"{path}: output folder exists, is {what} and was not written by "
+                    "trep-pin compare; choose another one with --out"
+                )
+            shutil.rmtree(path)
+            replaced = True
+    path.mkdir(parents=True, exist_ok=True)
+    (path / MARKER).write_text("trep-pin compare folder; its files are replaced by the next one\n")
+    return replaced
+
+
+# ---------------------------------------------------------------- compare
+def compare(
+    recipes: list[Recipe],
+    out_dir: Path,
+    progress: Callable[[str, int, int], None] | None = None,
+    *,
+    labels: list[str] | None = None,
+    title: str | None = None,
+) -> CompareResult:
+    """Run the recipes one after the other and write the comparison into ``out_dir``.
+
+    Every recipe is built first: a bad one stops everything before any run.
+
+    Args:
+        recipes: Validated recipes (e.g. from :func:`with_resolver`).
+        out_dir: Output folder (see :func:`prepare_compare_dir`).
+        progress: Called as ``progress(label, step, steps)`` during each run.
+        labels: One distinct label per run (default: :func:`run_labels`).
+        title: Figure title (default: the recipe name if there is one).
+    """
+    if not recipes:
+        raise TrepPinError("compare: no recipes given")
+    labels = run_labels(recipes) if labels is None else list(labels)
+    if len(labels) != len(recipes) or len(set(labels)) != len(labels):
+        raise TrepPinError(f"compare: expected {len(recipes)} distinct labels, got {labels}")
+    experiments = [build_experiment(r) for r in recipes]
+    names = {r.name for r in recipes}
+    if title is None:
+        title = names.pop() if len(names) == 1 else ""
+    out_dir = Path(out_dir)
+    replaced = prepare_compare_dir(out_dir)
+
+    rows, done = [], []
+    for recipe, exp, label in zip(recipes, experiments, labels):
+        step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
+        tr = simulate(exp, progress=step)
+        rows.append(_row(label, recipe, exp, tr))
+        done.append((label, tr, exp))
+        if tr.interrupted:
+            break
+
+    from .figures import plot_runs  # matplotlib (like rerun) is imported only when needed
+
+    plot_runs(out_dir / "compare.png", done, title)
+    markdown = comparison_table(rows)
+    (out_dir / "comparison.md").write_text(_markdown_file(title, rows, markdown))
+    _write_csv(out_dir / "comparison.csv", rows)
+    keys = _keys([label for label, _, _ in done])
+    recorded = [
+        RecordedRun(label, key, tr, exp, recipe.text)
+        for (label, tr, exp), key, recipe in zip(done, keys, recipes)
+    ]
+    write_comparison_recording(out_dir / "comparison.rrd", recorded, markdown, name=out_dir.name)
+    return CompareResult(out_dir, rows, replaced)
+
+
+def _row(label: str, recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
+    """One run's summary: the fields of ``summary.json`` a run folder has, plus ``run``."""
+    return {
+        "run": label,
+        "recipe": recipe.name,
+        "recipe_file": recipe.source,
+        "resolver": repr(exp.resolver),
+        "completed": tr.completed,
+        "diverged": tr.diverged,
+        "interrupted": tr.interrupted,
+        "reason": tr.reason or "completed",
+        **summarize(tr),
+        "sim_wall_time_s": tr.wall_time_s,
+    }
+
+
+def comparison_table(rows: list[dict]) -> str:
+    """The Markdown table of ``trep-pin run``, with a ``run`` column first when runs
+    are not told apart by their recipe names."""
+    table = summary_table(rows)
+    if all(row["run"] == row["recipe"] for row in rows):
+        return table
+    lines = table.split("\n")
+    out = ["| run " + lines[0], "|---" + lines[1]]
+    out += [f"| {row['run']} " + line for row, line in zip(rows, lines[2:])]
+    return "\n".join(out)
+
+
+def _markdown_file(title: str, rows: list[dict], table: str) -> str:
+    heading = f"# Comparison: {title}" if title else f"# Comparison of {len(rows)} runs"
+    lines = [heading, "", table, ""]
+    stopped = [row for row in rows if not row["completed"]]
+    if stopped:
+        lines += ["Runs that stopped early:", ""]
+        lines += [f"- **{row['run']}**: {row['reason']}" for row in stopped]
+        lines.append("")
+    lines += ["Runs:", ""]
+    lines += [
+        f"- **{row['run']}**: recipe `{row['recipe_file']}`, resolver `{row['resolver']}`"
+        for row in rows
+    ]
+    lines += ["", "![Comparison](compare.png)", ""]
+    return "\n".join(lines)
+
+
+def _csv_value(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ""
+    return str(value)
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    """One row per run; SI units; floats written exactly (``repr``), nan as empty."""
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(list(rows[0]))
+        for row in rows:
+            writer.writerow([_csv_value(v) for v in row.values()])
+
+
+# -------------------------------------------------------------- recording
+class RecordedRun(NamedTuple):
+    """One run of a comparison recording."""
+
+    label: str  #: legend and 3D label
+    key: str  #: entity path part and frame prefix: ``/runs/<key>/...``, ``<key>/<frame>``
+    trajectory: Trajectory
+    experiment: Experiment
+    recipe_text: str | None = None
+
+
+#: Common frame of the scene; each robot's root frame hangs from it at an offset.
+SCENE_FRAME = "scene"
+_REFERENCE_RGB = (150, 150, 150)
+_PLOTS = (
+    ("base_deflection", "Base deflection Δξ [{unit}]"),
+    ("det_JJt", "det(J Jᵀ): kinematic singularity"),
+    ("det_Jvs", "det J_vs: algorithmic singularity"),
+    ("tracking_error", "Tracking error ‖p_d − p‖ [mm]"),
+)
+
+
+def write_comparison_recording(
+    path: Path, runs: Sequence[RecordedRun], table: str = "", name: str = "compare"
+) -> None:
+    """Write one Rerun recording of several runs (entities: see the module docstring).
+
+    The robots stand side by side along x, each with its own frames; the
+    series of all runs share the plot views; a tab shows ``table``.  Series
+    are sent column-wise, the scalars at every control step, the 3D
+    animation thinned as in :mod:`trep_pin.recording`.
+
+    Args:
+        path: Output file; its folder must exist.
+        runs: The runs, with distinct keys.
+        table: Markdown for the comparison tab.
+        name: Recording name; the recording id is derived from it.
+
+    Raises:
+        ModelError: A robot's URDF file does not exist.
+    """
+    import rerun as rr
+
+    from .figures import STYLES
+    from .recording import APPLICATION_ID, recording_id
+
+    trees = []
+    for run in runs:
+        urdf = Path(run.experiment.robot.source)
+        if not urdf.is_file():
+            raise ModelError(f"{urdf}: URDF file of run {run.label!r} not found")
+        trees.append(rr.urdf.UrdfTree.from_file_path(urdf, frame_prefix=f"{run.key}/"))
+    # the figure's colours, black made light for the viewer's dark background
+    colors = [_rgb(STYLES[i % len(STYLES)][0]) for i in range(len(runs))]
+    colors = [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
+    boxes = [_bounding_box(run.trajectory, run.experiment) for run in runs]
+    offsets = _side_by_side(boxes)
+
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
+    rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets))
+    try:
+        rec.send_recording_name(f"compare: {name}")
+        for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
+            _log_run(rec, i, run, tree, box, offset, colors[i])
+        md = rr.MediaType.MARKDOWN
+        rec.log("docs/comparison", rr.TextDocument(table, media_type=md), static=True)
+        rec.flush()
+    finally:
+        rec.disconnect()
+
+
+def _rgb(hex_color: str) -> tuple[int, int, int]:
+    h = hex_color.lstrip("#")
+    return tuple(int(h[i : i + 2], 16) for i in (0, 2, 4))
+
+
+def _bounding_box(tr: Trajectory, exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
+    """Box around the world origin, the joints and the end tip over the run [m]."""
+    import pinocchio as pin
+
+    from .recording import _frames
+
+    robot = exp.robot
+    data = robot.model.createData()
+    rows = _frames(tr)
+    rows = rows[:: max(1, rows.size // 50)]
+    pts = [np.zeros(3)]
+    for xi, q in [(exp.xi0, exp.q0)] + [(tr.xi[i], tr.q[i]) for i in rows]:
+        if not (np.isfinite(xi).all() and np.isfinite(q).all()):
+            continue
+        pin.forwardKinematics(robot.model, data, robot.full_q(xi, q))
+        pin.updateFramePlacements(robot.model, data)
+        pts += [m.translation.copy() for m in data.oMi[1:]]
+        pts.append(data.oMf[robot.frame_id].translation.copy())
+    pts = np.array(pts)
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def _side_by_side(boxes: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
+    """Offsets [m] that put the boxes in a row along x, with gaps between them."""
+    width = max(float(hi[0] - lo[0]) for lo, hi in boxes)
+    gap = 0.35 * width + 0.1  # [m]
+    offsets, x = [], 0.0
+    for lo, hi in boxes:
+        offsets.append(np.array([x - lo[0], 0.0, 0.0]))
+        x += float(hi[0] - lo[0]) + gap
+    return offsets
+
+
+def _log_run(rec, index: int, run: RecordedRun, tree, box, offset, color) -> None:
+    import rerun as rr
+
+    from .recording import TIMELINE, _dashes, _frames, _reference_path, _send_series, _tip_world
+
+    label, key, tr, exp, recipe_text = run
+    prefix = f"runs/{key}"
+    robot = exp.robot
+    # the URDF under /runs/<key>/: the SDK's entity_path_prefix takes one path part only
+    stream = tree.stream().map(lambda c: c.with_entity_path(f"/{prefix}{c.entity_path}"))
+    rr.send_chunks(stream, recording=rec)
+    root = f"{key}/{tree.root_link().name}"
+    placement = rr.Transform3D(translation=offset, parent_frame=SCENE_FRAME, child_frame=root)
+    rec.log(f"{prefix}/placement", placement, static=True)
+    frame = rr.CoordinateFrame(root)
+    lo, hi = box
+    # above the robot, every other label a little higher so that long ones do not overlap
+    lift = 0.05 + 0.05 * (index % 2)  # [m]
+    above = np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
+    name = rr.Points3D([above], labels=[label], colors=[color], radii=rr.Radius.ui_points(4.0))
+    rec.log(f"{prefix}/label", name, frame, static=True)
+    if recipe_text is not None:
+        body = recipe_text.rstrip("\n")
+        fence = "````" if "```" in body else "```"
+        text = f"# {label}\n\n{fence}yaml\n{body}\n{fence}\n"
+        doc = rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
+        rec.log(f"{prefix}/docs/recipe", doc, static=True)
+
+    tip0 = _tip_world(robot, exp.xi0[None, :], exp.q0[None, :])[0]
+    dashes = _dashes(_reference_path(exp, tip0))
+    reference = rr.LineStrips3D(dashes, colors=_REFERENCE_RGB, radii=rr.Radius.ui_points(1.5))
+    rec.log(f"{prefix}/paths/reference", reference, frame, static=True)
+    if tr.t.shape[0] == 0:
+        return
+    rows = _frames(tr)
+    rows = rows[np.isfinite(tr.xi[rows]).all(axis=1) & np.isfinite(tr.q[rows]).all(axis=1)]
+    if rows.size:
+        time = [rr.TimeColumn(TIMELINE, duration=tr.t[rows])]
+        tip = _tip_world(robot, tr.xi[rows], tr.q[rows])
+        actual = rr.LineStrips3D([tip], colors=color, radii=rr.Radius.ui_points(1.5))
+        rec.log(f"{prefix}/paths/actual", actual, frame, static=True)
+        style = rr.Points3D.from_fields(colors=color, radii=rr.Radius.ui_points(5.0))
+        rec.log(f"{prefix}/paths/tip", style, frame, static=True)
+        points = rr.Points3D.columns(positions=tip)
+        rec.send_columns(f"{prefix}/paths/tip", indexes=time, columns=points)
+        values = np.hstack((tr.xi[rows], tr.q[rows]))
+        for j, joint_name in enumerate((*robot.base_joints, *robot.arm_joints)):
+            joint = tree.get_joint_by_name(joint_name)
+            if joint is None or joint.joint_type == "fixed":
+                continue
+            columns = joint.compute_transform_columns(values[:, j].tolist(), clamp=False)
+            rec.send_columns(f"{prefix}/tf", indexes=time, columns=columns)
+
+    time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
+    for entity, values, names in _series(label, tr):
+        _send_series(rec, f"{prefix}/plots/{entity}", time, values, names, [color] * len(names))
+
+
+def _series(label: str, tr: Trajectory) -> list[tuple[str, np.ndarray, list[str]]]:
+    """(entity, values, line names) of the plotted series of one run."""
+    robot = tr.robot
+    names = [label] if robot.k == 1 else [f"{label} {b}" for b in robot.base_joints]
+    out = [("base_deflection", tr.dxi * 1e3, names), ("det_JJt", tr.det_JJt, [label])]
+    if np.isfinite(tr.det_Jvs).any():
+        out.append(("det_Jvs", tr.det_Jvs, [label]))
+    out.append(("tracking_error", tr.e_track * 1e3, [label]))
+    return out
+
+
+def _blueprint(runs: Sequence[RecordedRun], trees, boxes, offsets):
+    import rerun.blueprint as rrb
+
+    from .figures import _deflection_unit, _units
+    from .recording import TIMELINE, _axis
+
+    contents = []
+    for run in runs:
+        k = run.key
+        contents += [f"+ /runs/{k}/**", f"- /runs/{k}/plots/**", f"- /runs/{k}/docs/**"]
+    hidden = {
+        f"/runs/{run.key}/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)
+        for run, tree in zip(runs, trees)
+    }
+    lo = np.min([box[0] + o for box, o in zip(boxes, offsets)], axis=0)
+    hi = np.max([box[1] + o for box, o in zip(boxes, offsets)], axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(0.5 * float(np.linalg.norm((hi - lo)[:2])), 0.05)
+    eye = rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        position=centre + radius * np.array([0.0, -0.9, 1.6]),
+        look_target=centre,
+        eye_up=(0.0, 0.0, 1.0),
+    )
+    scene = rrb.Spatial3DView(
+        name="Robots and end-tip paths",
+        origin="/",
+        contents=contents,
+        overrides=hidden,
+        eye_controls=eye,
+    )
+    legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
+    # the y axes are framed on the runs that completed: one that diverged runs off the axis
+    framed = {run.key for run in runs if run.trajectory.completed} or {run.key for run in runs}
+    unit = _units({_deflection_unit(run.experiment.robot) for run in runs})
+    series = {run.key: dict((e, v) for e, v, _ in _series("", run.trajectory)) for run in runs}
+    plots = []
+    for entity, title in _PLOTS:
+        keys = [run.key for run in runs if entity in series[run.key]]
+        if not keys:
+            continue
+        values = [np.ravel(series[k][entity]) for k in keys if k in framed]
+        plots.append(
+            rrb.TimeSeriesView(
+                name=title.format(unit=unit),
+                origin="/",
+                contents=[f"/runs/{k}/plots/{entity}" for k in keys],
+                axis_y=_axis(np.concatenate(values)) if values else None,
+                plot_legend=legend,
+            )
+        )
+    docs = rrb.TextDocumentView(name="Comparison", origin="/docs/comparison")
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(scene, docs, row_shares=[3, 1]),
+            rrb.Vertical(*plots),
+            column_shares=[1, 1],
+        ),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        auto_views=False,
+        auto_layout=False,
+    )
+
+
+# ------------------------------------------------------------ command line
+_RESOLVERS_HELP = (
+    "run every recipe once per resolver: NAME or NAME:KEY=VALUE;KEY=VALUE, entries separated "
+    "by commas (quote ';' in the shell), e.g. 'pinv,pinv_sc:mode=damped;lam=3e-5'; may be "
+    "repeated. The recipe's own resolver without parameters keeps the recipe's parameters; "
+    "others replace them"
+)
+
+
+def add_subcommand(subparsers) -> None:
+    """Add ``compare`` to an argparse sub-parsers object (``func=cmd_compare``)."""
+    p = subparsers.add_parser(
+        "compare",
+        help="run recipes one after the other and compare them in one figure, table and recording",
+        description=(
+            "Run recipes (or one recipe with several resolvers) in-process and write "
+            "compare.png, comparison.md, comparison.csv and comparison.rrd into one folder."
+        ),
+    )
+    p.add_argument("recipes", nargs="+", type=Path, help="YAML recipe files")
+    p.add_argument("--resolvers", action="append", metavar="SPEC", help=_RESOLVERS_HELP)
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default: runs/compare, or runs/compare-<recipe> for one recipe)",
+    )
+    p.set_defaults(func=cmd_compare)
+
+
+def default_out_dir(recipes: Sequence[Recipe]) -> Path:
+    """``runs/compare-<recipe>`` when all runs come from one recipe, else ``runs/compare``."""
+    names = {r.name for r in recipes}
+    return Path("runs") / (f"compare-{names.pop()}" if len(names) == 1 else "compare")
+
+
+def cmd_compare(args) -> int:
+    """``trep-pin compare``: exit status 0, or 130 after Ctrl-C."""
+    from .cli import Progress
+
+    specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
+    recipes = [load_recipe(path) for path in args.recipes]
+    runs = [with_resolver(r, s) for r in recipes for s in specs] if specs else recipes
+    out_dir = args.out if args.out is not None else default_out_dir(recipes)
+
+    bars: dict[str, Progress] = {}
+
+    def progress(label: str, step: int, steps: int) -> None:
+        if label not in bars:
+            for bar in bars.values():
+                bar.done()
+            bars.clear()
+            bars[label] = Progress(label)
+        bars[label](step, steps)
+
+    try:
+        res = compare(runs, out_dir, progress)
+    finally:
+        for bar in bars.values():
+            bar.done()
+    if res.replaced:
+        print(f"  (replaced the earlier comparison in {res.out_dir})")
+    for row in res.rows:
+        if row["completed"]:
+            print(f"  {row['run']}: completed")
+        else:
+            state = "INTERRUPTED" if row["interrupted"] else "DIVERGED"
+            print(f"  {row['run']}: {state} - {row['reason']}")
+    print()
+    print(comparison_table(res.rows))
+    simulated = sum(row["t_end"] for row in res.rows)
+    wall = sum(row["sim_wall_time_s"] for row in res.rows)
+    print(
+        f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s; "
+        f"files in {res.out_dir}/"
+    )
+    return 130 if res.interrupted else 0
