@@ -112,6 +112,11 @@ class PinvSC(Resolver):
             )
         self._cofactor = robot.n - robot.m == 1 and robot.k == 1
 
+    def params(self) -> dict:
+        """The parameters this mode uses (``b_b`` or ``lam`` only where they count)."""
+        used = {"constant": ("b_b",), "proportional": ("b_b",), "damped": ("lam",), "exact": ()}
+        return {"mode": self.mode, **{k: getattr(self, k) for k in used[self.mode]}}
+
     def b_b_of(self, det: float) -> float:
         """The scalar :math:`b_b` this mode uses at :math:`\\det J_{vs}` = ``det``."""
         if self.mode == "constant":

@@ -1,0 +1,437 @@
+"""Singularity maps (Fig. 2 of the paper) against independent computations on TREP-R."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import LINK, Q0, ROOT, TREP_R_URDF, make_trep_r
+
+from trep_pin.exceptions import TrepPinError
+from trep_pin.robot import Robot, Task
+from trep_pin.singularities import (
+    KINDS,
+    SingularityMap,
+    SingularityMapError,
+    _projected_coupling,
+    add_subcommand,
+    closest_approach,
+    distance_to_curves,
+    singularity_map,
+    write_csv,
+)
+
+RECIPE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
+#: Grid of the maps in these tests (the command's default is 400).
+RES = 200
+#: Largest gap allowed between a curve and the zero set it draws [m].
+ON_CURVE = 1e-4
+LIMIT = 2.967  # the URDF's joint limits [rad]
+
+
+@pytest.fixture(scope="module")
+def robot() -> Robot:
+    return make_trep_r()
+
+
+@pytest.fixture(scope="module")
+def fig2(robot) -> dict[int, SingularityMap]:
+    """The maps of Fig. 2: q1 = 0° and 45°."""
+    return {deg: singularity_map(robot, {"joint1": math.radians(deg)}, RES) for deg in (0, 45)}
+
+
+def det_Jvs(robot: Robot, q) -> float:
+    return robot.kinematics(robot.xi_eq, np.asarray(q, dtype=float)).det_Jvs
+
+
+def roots_along_lines(robot: Robot, q1: float, count: int = 12, samples: int = 241) -> np.ndarray:
+    """Zeros of det J_vs along straight lines q2 = c and q3 = c, by bisection.
+
+    An independent computation: ``Robot.kinematics`` at sign changes of
+    samples along each line, bisected to 1e-15 rad.
+    """
+    found = []
+    s = np.linspace(-LIMIT, LIMIT, samples)
+    for held in (1, 2):
+        for c in np.radians(np.linspace(-165.0, 165.0, count)):
+            Q = np.zeros((samples, 3))
+            Q[:, 0], Q[:, held], Q[:, 3 - held] = q1, c, s
+            d = np.array([det_Jvs(robot, q) for q in Q])
+            for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0):
+                a, b, fa = Q[i].copy(), Q[i + 1].copy(), d[i]
+                while np.max(np.abs(b - a)) > 1e-15:
+                    mid = 0.5 * (a + b)
+                    fm = det_Jvs(robot, mid)
+                    if fm == 0.0:
+                        a = b = mid
+                    elif np.sign(fm) == np.sign(fa):
+                        a, fa = mid, fm
+                    else:
+                        b = mid
+                found.append(0.5 * (a + b))
+    return np.array(found)
+
+
+def typical_det_Jvs(robot: Robot, q1: float) -> float:
+    rng = np.random.default_rng(7)
+    Q = np.column_stack((np.full(200, q1), rng.uniform(-LIMIT, LIMIT, (200, 2))))
+    return float(np.median(np.abs([det_Jvs(robot, q) for q in Q])))
+
+
+def curves_match(a: list[np.ndarray], b: list[np.ndarray], tol: float) -> bool:
+    """Every vertex of ``a`` lies within ``tol`` of ``b`` and the other way round."""
+    va, vb = np.concatenate(a), np.concatenate(b)
+    return bool(distance_to_curves(va, b).max() < tol and distance_to_curves(vb, a).max() < tol)
+
+
+def rotation(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, -s], [s, c]])
+
+
+# ------------------------------------------------------------ Fig. 2 curves
+@pytest.mark.parametrize("deg", [0, 45])
+def test_fig2_curves_hold_the_roots_of_det_Jvs(robot, fig2, deg):
+    smap = fig2[deg]
+    roots = roots_along_lines(robot, math.radians(deg))
+    assert len(roots) > 20
+    tips = np.array([robot.tip_position(robot.xi_eq, q) for q in roots])
+    assert distance_to_curves(tips, smap.algorithmic).max() < ON_CURVE
+    # and the curves in joint space hold the roots too
+    assert distance_to_curves(roots[:, 1:], [Q[:, 1:] for Q in smap.algorithmic_q]).max() < 0.01
+
+
+@pytest.mark.parametrize("deg", [0, 45])
+def test_curve_vertices_are_on_the_zero_set(robot, fig2, deg):
+    smap = fig2[deg]
+    assert smap.measure == "det_Jvs" and len(smap.algorithmic) >= 3
+    scale = typical_det_Jvs(robot, math.radians(deg))
+    for P, Q in zip(smap.algorithmic, smap.algorithmic_q):
+        assert Q.shape == (P.shape[0], 3) and P.shape[1] == 2
+        np.testing.assert_allclose(Q[:, 0], math.radians(deg))  # q1 held
+        assert np.all(np.abs(Q[:, 1:]) <= LIMIT + 1e-12)
+        assert max(abs(det_Jvs(robot, q)) for q in Q) < 1e-9 * scale
+        tips = np.array([robot.tip_position(robot.xi_eq, q) for q in Q[::25]])
+        np.testing.assert_allclose(tips, P[::25], atol=1e-12)
+
+
+def test_q1_0_curves_in_closed_form(fig2):
+    """At q1 = 0, det J_vs = 0 where q2 = 0, q2 + q3 = 0 or q2 + q3 = ±π: circles of 0.1 m.
+
+    Links 2 or 3 along the base axis x: q2 = 0 and q2 + q3 = 0 put the tip on
+    the circle of radius l about (2 l, 0), q2 + q3 = ±π on the one about the
+    origin.
+    """
+    for Q, P in zip(fig2[0].algorithmic_q, fig2[0].algorithmic):
+        q2, q23 = Q[:, 1], Q[:, 1] + Q[:, 2]
+        right = (np.abs(q2) < 1e-9) | (np.abs(q23) < 1e-9)
+        left = np.abs(np.abs(q23) - math.pi) < 1e-9
+        assert np.all(right | left)
+        centre = np.where(right[:, None], [2 * LINK, 0.0], [0.0, 0.0])
+        np.testing.assert_allclose(np.linalg.norm(P - centre, axis=1), LINK, atol=1e-12)
+
+
+def test_kinematic_singularities(robot, fig2):
+    for smap in fig2.values():
+        # within the joint limits only the stretched arm, on the workspace boundary
+        assert smap.kinematic.shape == (1, 2) and smap.kinematic_q.shape == (1, 3)
+        np.testing.assert_allclose(smap.kinematic_q[0, 1:], 0.0, atol=1e-9)
+        np.testing.assert_allclose(np.linalg.norm(smap.kinematic[0]), 3 * LINK, atol=1e-12)
+        assert robot.kinematics(robot.xi_eq, smap.kinematic_q[0]).det_JJt < 1e-20
+        assert distance_to_curves(smap.kinematic, smap.boundary)[0] < 1e-6
+        # the curves of det J_vs = 0 cross there
+        assert distance_to_curves(smap.kinematic, smap.algorithmic)[0] < 1e-9
+        assert smap.kinematic_curves == []
+    # over full turns the folded arms appear too: q2, q3 in {0, π}
+    turn = (-math.pi, math.pi)
+    full = singularity_map(robot, {"joint1": 0.0}, 96, ranges={"joint2": turn, "joint3": turn})
+    assert len(full.kinematic) == 4
+    folded = np.abs(np.abs(full.kinematic_q[:, 1:]) - math.pi) < 1e-9
+    stretched = np.abs(full.kinematic_q[:, 1:]) < 1e-9
+    assert np.all(folded | stretched)
+    radii = np.sort(np.linalg.norm(full.kinematic, axis=1))
+    np.testing.assert_allclose(radii, [LINK, LINK, LINK, 3 * LINK], atol=1e-12)
+    for q in full.kinematic_q:
+        assert robot.kinematics(robot.xi_eq, q).det_JJt < 1e-20
+
+
+def test_boundary_is_the_outline_of_the_reachable_region(fig2):
+    """q1 held: the tip reaches the annulus 2 l cos(85°) <= |p - joint 2| <= 2 l around joint 2."""
+    for deg, smap in fig2.items():
+        joint2 = LINK * np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
+        r = np.linalg.norm(np.concatenate(smap.boundary) - joint2, axis=1)
+        assert r.max() == pytest.approx(2 * LINK, abs=1e-9)
+        assert r.min() == pytest.approx(2 * LINK * math.cos(LIMIT / 2), abs=1e-6)
+        outer = [
+            c for c in smap.boundary if np.allclose(np.linalg.norm(c - joint2, axis=1), 2 * LINK)
+        ]
+        assert sum(len(c) for c in outer) >= RES // 2  # the outer circle is drawn
+        # no boundary curve runs through the interior of the annulus
+        inside = (r > 2 * LINK * math.cos(LIMIT / 2) + 0.02) & (r < 2 * LINK - 0.02)
+        assert not inside.any()
+
+
+# ------------------------------------------------------------ symmetries
+def test_q1_45_is_not_the_q1_0_map_rotated(fig2):
+    """The base deflects along world x: H_bm depends on q1, the map is no rigid rotation."""
+    turned = [c @ rotation(45).T for c in fig2[0].algorithmic]
+    assert distance_to_curves(np.concatenate(turned), fig2[45].algorithmic).max() > 0.02
+    # the boundary and the kinematic point do turn with q1
+    assert curves_match([c @ rotation(45).T for c in fig2[0].boundary], fig2[45].boundary, 1e-6)
+    np.testing.assert_allclose(fig2[0].kinematic @ rotation(45).T, fig2[45].kinematic, atol=1e-12)
+
+
+def test_q1_plus_half_turn_mirrors_the_map(robot, fig2):
+    """q1 -> q1 + π flips the sign of det J_vs, not its zero set: the map turns by 180°."""
+    half = singularity_map(robot, {"joint1": math.radians(45 - 180)}, RES)
+    assert curves_match([-c for c in half.algorithmic], fig2[45].algorithmic, ON_CURVE)
+
+
+def test_q1_45_is_the_q1_0_map_of_a_turned_base(tmp_path, fig2):
+    """Turning the arm by α is turning the base axis by -α: map_x(α) = R(α) map_u(0)."""
+    text = TREP_R_URDF.read_text()
+    axis = '<axis xyz="1 0 0"/>'
+    assert text.count(axis) == 1  # the base joint's
+    c = math.cos(math.radians(45))
+    urdf = tmp_path / "turned_base.urdf"
+    urdf.write_text(text.replace(axis, f'<axis xyz="{c:.17g} {-c:.17g} 0"/>'))
+    turned = Robot.from_urdf(urdf, ["base_x"], Task("tip", ("x", "y")))
+    base_map = singularity_map(turned, {"joint1": 0.0}, RES)
+    rotated = [p @ rotation(45).T for p in base_map.algorithmic]
+    assert curves_match(rotated, fig2[45].algorithmic, ON_CURVE)
+
+
+# ------------------------------------------------------------ the paper's start
+def test_start_lies_next_to_an_algorithmic_singularity(robot):
+    """q = [139°, -53°, -60°]: det J_vs > 0, a curve 1 cm away, crossed at t ≈ 0.15 s."""
+    smap = singularity_map(robot, {"joint1": Q0[0]}, RES)
+    p0 = robot.tip_position(robot.xi_eq, Q0)
+    np.testing.assert_allclose(p0, [0.021, 0.209], atol=1e-3)
+    d0 = distance_to_curves(p0[None, :], smap.algorithmic)[0]
+    assert 0.005 < d0 < 0.015
+    # a curve of the start's own elbow branch (q3 < 0), about 12° away in (q2, q3)
+    near = min(np.min(np.linalg.norm(Q[:, 1:] - Q0[1:], axis=1)) for Q in smap.algorithmic_q)
+    assert math.degrees(near) < 15.0
+    # the circle of the experiments (centre 0.08 m to -x, ccw, 6 s) crosses it at once
+    centre = p0 - [0.08, 0.0]
+
+    def circle(t):
+        a = 2 * math.pi * t / 6.0
+        return centre + 0.08 * np.array([math.cos(a), math.sin(a)])
+
+    times = np.linspace(0.0, 6.0, 601)
+    a = closest_approach(smap, np.array([circle(t) for t in times]), times, 0.005, circle)
+    first = a.passages[0]
+    assert first.distance < 1e-5 and 0.1 < first.time < 0.2
+    assert first.start > 0.0  # the start itself is not within 5 mm
+
+
+# ------------------------------------------------------------ general measure
+def test_general_measure_is_det_Jvs_squared_over_det_JJt(robot, rng):
+    """det(H_bm P H_bmᵀ) = det(J_vs)² / det(J Jᵀ) when J_vs is square."""
+    for _ in range(20):
+        kin = robot.kinematics(robot.xi_eq, rng.uniform(-LIMIT, LIMIT, 3))
+        HP = _projected_coupling(kin.J[None], kin.H_bm[None])[0]
+        general = np.linalg.det(HP @ kin.H_bm.T)
+        assert general == pytest.approx(kin.det_Jvs**2 / kin.det_JJt, rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def arm4(tmp_path_factory) -> Robot:
+    """TREP-R with a fourth link: n - m = 2 > k = 1, J_vs is not square."""
+    text = TREP_R_URDF.read_text()
+    mount = '<joint name="tip_mount" type="fixed">\n    <parent link="link3"/>'
+    assert mount in text
+    link4 = """<joint name="joint4" type="revolute">
+    <parent link="link3"/><child link="link4"/>
+    <origin xyz="0.1 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.967" upper="2.967" effort="2.0" velocity="6.0"/>
+  </joint>
+  <link name="link4">
+    <inertial><origin xyz="0.05 0 0"/><mass value="0.05"/>
+      <inertia ixx="1e-7" ixy="0" ixz="0" iyy="2e-5" iyz="0" izz="2e-5"/></inertial>
+  </link>
+  """
+    urdf = tmp_path_factory.mktemp("arm4") / "arm4.urdf"
+    urdf.write_text(text.replace(mount, link4 + mount.replace("link3", "link4")))
+    return Robot.from_urdf(urdf, ["base_x"], Task("tip", ("x", "y")))
+
+
+def projected_coupling_norm(robot: Robot, q: np.ndarray) -> float:
+    """|H_bm P| relative to |H_bm|: zero where det(H_bm P H_bmᵀ) is."""
+    kin = robot.kinematics(robot.xi_eq, q)
+    HP = _projected_coupling(kin.J[None], kin.H_bm[None])[0]
+    return float(np.linalg.norm(HP) / np.linalg.norm(kin.H_bm))
+
+
+def test_non_square_maps_have_isolated_algorithmic_points(arm4):
+    """Generic held values: det(H_bm P H_bmᵀ) = 0 at isolated points of the map."""
+    smap = singularity_map(arm4, {"joint1": 0.0, "joint2": 0.5}, 120)
+    assert smap.measure == "det_HPH" and smap.free == ("joint3", "joint4")
+    assert len(smap.algorithmic) >= 1 and all(len(c) == 1 for c in smap.algorithmic)
+    for (q,) in smap.algorithmic_q:
+        assert projected_coupling_norm(arm4, q) < 1e-9
+
+
+def test_non_square_maps_trace_curves_of_singularities(arm4):
+    """Links 1, 2 along the base axis: det(H_bm P H_bmᵀ) = 0 on lines of (q3, q4), traced.
+
+    They are q4 = -q3 (link 4 parallel to link 2), q3 = 0 and q3 + q4 = ±π.
+    """
+    smap = singularity_map(arm4, {"joint1": 0.0, "joint2": 0.0}, 80)
+    assert all(len(Q) > 40 for Q in smap.algorithmic_q)
+    lines = {
+        "q4 = -q3": lambda q3, q4: q3 + q4,
+        "q3 = 0": lambda q3, q4: q3,
+        "q3 + q4 = pi": lambda q3, q4: q3 + q4 - math.pi,
+        "q3 + q4 = -pi": lambda q3, q4: q3 + q4 + math.pi,
+    }
+    found = set()
+    for Q in smap.algorithmic_q:
+        on = [name for name, f in lines.items() if np.all(np.abs(f(Q[:, 2], Q[:, 3])) < 1e-6)]
+        assert len(on) == 1, "each traced curve lies on one of the lines"
+        found.add(on[0])
+        away = np.linalg.norm(Q[:, 2:], axis=1) > 0.05  # P jumps at the stretched arm
+        assert max(projected_coupling_norm(arm4, q) for q in Q[away]) < 1e-7
+        assert np.max(np.abs(Q[:, 2:])) > LIMIT - 1e-6  # from one joint limit to another
+    assert found == set(lines)
+
+
+# ------------------------------------------------------------ outputs
+def test_csv_long_format(tmp_path, fig2):
+    maps = [fig2[0], fig2[45]]
+    path = tmp_path / "s.csv"
+    write_csv(path, maps)
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    assert header == [
+        "map",
+        "kind",
+        "curve",
+        "point",
+        "q_joint1",
+        "q_joint2",
+        "q_joint3",
+        "p_x",
+        "p_y",
+    ]
+    rows = [line.split(",") for line in lines[1:]]
+    for smap, name in zip(maps, ("joint1=0deg", "joint1=45deg")):
+        mine = [r for r in rows if r[0] == name]
+        expected = {
+            "algorithmic": sum(len(c) for c in smap.algorithmic),
+            "kinematic": len(smap.kinematic) + sum(len(c) for c in smap.kinematic_curves),
+            "boundary": sum(len(c) for c in smap.boundary),
+        }
+        for kind in KINDS:
+            assert sum(r[1] == kind for r in mine) == expected[kind]
+        first = [r for r in mine if r[1] == "algorithmic" and r[2] == "1"]
+        values = np.array([[float(v) for v in r[4:]] for r in first])
+        np.testing.assert_allclose(values[:, :3], smap.algorithmic_q[1], atol=1e-11)
+        np.testing.assert_allclose(values[:, 3:], smap.algorithmic[1], atol=1e-11)
+        assert [int(r[3]) for r in first] == list(range(len(first)))
+    assert len(rows) == sum(
+        sum(len(c) for c in (*m.algorithmic, *m.boundary, *m.kinematic_curves)) + len(m.kinematic)
+        for m in maps
+    )
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="trep-pin")
+    add_subcommand(parser.add_subparsers(dest="command", required=True))
+    return parser.parse_args(["singularities", *argv])
+
+
+def test_command_writes_png_csv_and_a_valid_recording(tmp_path, capsys):
+    out = tmp_path / "maps"
+    args = parse([str(RECIPE), "--fixed", "joint1=0,45", "--resolution", "100", "--out", str(out)])
+    assert args.func(args) == 0
+    text = capsys.readouterr().out
+    assert "joint1 = 0°" in text and "joint1 = 45°" in text and "algorithmic curve" in text
+    assert "crosses at t = 0.4" in text  # the circle crosses the q1 = 45° curves
+    png, csv, rrd = (out / f"singularities.{e}" for e in ("png", "csv", "rrd"))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert {line.split(",")[0] for line in csv.read_text().splitlines()[1:]} == {
+        "joint1=0deg",
+        "joint1=45deg",
+    }
+    rerun = Path(sys.executable).with_name("rerun")
+    done = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+def test_command_defaults(tmp_path, monkeypatch, capsys):
+    """Default: joint1 at the recipe's 139°, files in runs/singularities-<recipe>/, kept company.
+
+    Not inside the run folder runs/<recipe>/, which `trep-pin run` replaces whole.
+    """
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "runs" / "singularities-trep_r_pinv_sc"
+    out.mkdir(parents=True)
+    (out / "notes.txt").write_text("mine")
+    args = parse([str(RECIPE), "--resolution", "64"])
+    assert args.func(args) == 0
+    text = capsys.readouterr().out
+    assert "joint1 = 139°" in text and "within 5 mm" in text
+    assert sorted(p.name for p in out.iterdir()) == [
+        "notes.txt",
+        "singularities.csv",
+        "singularities.png",
+        "singularities.rrd",
+    ]
+
+
+@pytest.mark.parametrize(
+    "fixed, message",
+    [
+        ("joint9=0", "unknown arm joint 'joint9'; arm joints are ['joint1', 'joint2', 'joint3']"),
+        ("joint1", "expected JOINT=DEG[,DEG...]"),
+        ("joint1=", "'' is not a number; expected JOINT=DEG"),
+        ("joint1=abc", "'abc' is not a number"),
+        ("=45", "missing joint name"),
+        ("joint1=0,joint2=0", "expected n - m = 3 - 2 = 1 held arm joints"),
+        ("joint1=0,joint1=5", "joint 'joint1' given twice"),
+        ("joint1=200", "joint1 = 200° is outside its joint range [-170°, 170°]"),
+    ],
+)
+def test_bad_fixed_values(tmp_path, fixed, message):
+    args = parse([str(RECIPE), "--fixed", fixed, "--out", str(tmp_path)])
+    with pytest.raises(SingularityMapError, match=None) as err:
+        args.func(args)
+    assert isinstance(err.value, TrepPinError)
+    assert message in str(err.value)
+
+
+def test_bad_maps(robot):
+    with pytest.raises(SingularityMapError, match=r"expected n - m = 3 - 2 = 1 held arm joints"):
+        singularity_map(robot, {}, RES)
+    with pytest.raises(SingularityMapError, match="resolution: expected at least 16"):
+        singularity_map(robot, {"joint1": 0.0}, 4)
+    with pytest.raises(SingularityMapError, match="'joint1' is not a free joint"):
+        singularity_map(robot, {"joint1": 0.0}, RES, ranges={"joint1": (0.0, 1.0)})
+    flat = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x",)))
+    with pytest.raises(SingularityMapError, match="expected m = 2 task coordinates"):
+        singularity_map(flat, {"joint1": 0.0, "joint2": 0.0}, RES)
+    stiff = Robot.from_urdf(TREP_R_URDF, ["base_x", "joint1"], Task("tip", ("x", "y")),
+                            stiffness=[191.0, 10.0], damping=[0.33, 0.1])  # fmt: skip
+    with pytest.raises(SingularityMapError, match="cannot be met in any configuration"):
+        singularity_map(stiff, {}, RES)
+
+
+def test_map_names_for_files_and_entities():
+    smap = SingularityMap(
+        fixed={"shoulder_pan": 0.2, "slide": 0.05},
+        algorithmic=[], algorithmic_q=[], kinematic=np.empty((0, 2)),
+        kinematic_q=np.empty((0, 3)), boundary=[], boundary_q=[],
+        joints=("shoulder_pan", "slide", "elbow"), axes=("x", "y"),
+        label="shoulder_pan = 12.5°, slide = 0.05 m",
+    )  # fmt: skip
+    assert smap.name == "shoulder_pan=12.5deg;slide=0.05m"
+    assert smap.slug == "shoulder_pan_12.5deg__slide_0.05m"
+    assert smap.free == ("elbow",)
+    assert "0 algorithmic curves" in repr(smap)
