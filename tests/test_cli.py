@@ -72,7 +72,9 @@ def test_run_writes_three_files_and_a_summary(tmp_path, capsys):
     xi = [abs(float(r[header.index("xi_base_x")])) for r in rows]
     assert s["max_abs_xi"] == pytest.approx(max(xi), rel=1e-6)
     printed = capsys.readouterr().out
-    assert "short: completed" in printed and "| short | PinvSC damped | completed | 0.30 |" in printed
+    assert (
+        "short: completed" in printed and "| short | PinvSC damped | completed | 0.30 |" in printed
+    )
 
 
 def test_rerun_replaces_the_old_folder_and_refuses_foreign_folders(tmp_path, capsys):

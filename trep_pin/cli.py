@@ -119,10 +119,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
     s = sub.add_parser("resolvers", help="list the registered resolvers")
     s.set_defaults(func=cmd_resolvers)
-    from . import compare, report, singularities
+    from . import compare, report, singularities, sweep
 
     singularities.add_subcommand(sub)
     compare.add_subcommand(sub)
+    sweep.add_subcommand(sub)
     report.add_subcommand(sub)
     return p
 

@@ -24,7 +24,7 @@ from .exceptions import RecipeError, TrepPinError
 from .paths import TIMINGS, Arc, Hold, Line
 from .resolvers.resolver import make_resolver
 from .robot import Robot, Task
-from .run import Experiment, Limits
+from .run import Experiment, Limits, SensorNoise
 from .simulation import INTEGRATORS, Servo, Simulator
 
 _NUMBER = (int, float)
@@ -72,6 +72,7 @@ SCHEMA = {
             "frame": (str, _REQUIRED),
             "axes": (list, ["x", "y"]),
         },
+        "masses": (dict, None),
     },
     "initial": {
         "q": ((list, dict), None),
@@ -121,13 +122,34 @@ SCHEMA = {
             "max_velocity_factor": (_NUMBER, Limits.max_velocity_factor),
         },
         "start_tolerance": (_NUMBER, 1e-3),
+        "sensor_noise": {
+            "deflection": (_NUMBER, 0.0),
+            "seed": (int, 0),
+        },
     },
     "output": {
         "recording": (bool, True),
         "csv": (bool, True),
     },
+    # read by ``trep-pin sweep`` only (trep_pin.sweep); ``trep-pin run`` ignores it
+    "sweep": {
+        "mode": (str, "grid"),
+        "samples": (int, None),
+        "seed": (int, 0),
+        "metric": (str, "rms_xi_last_2s"),
+        "colour_scale": (str, "auto"),
+        "parameters": (dict, None),
+    },
 }
-_OPTIONAL_SECTIONS = {"initial", "gains", "simulation.servo", "simulation.limits", "output"}
+_OPTIONAL_SECTIONS = {
+    "initial",
+    "gains",
+    "simulation.servo",
+    "simulation.limits",
+    "simulation.sensor_noise",
+    "output",
+    "sweep",
+}
 
 
 def _type_name(types) -> str:
@@ -228,16 +250,48 @@ class Recipe:
         return Path(self.source).parent if self.source != "<string>" else Path.cwd()
 
     def with_overrides(self, overrides: dict[str, object]) -> Recipe:
-        """A copy with dotted keys replaced, e.g. ``{"gains.g_b": 5.0}``; re-validated."""
+        """A copy with dotted keys replaced, e.g. ``{"gains.g_b": 5.0}``; re-validated.
+
+        Each part of a key names an entry of a mapping, or, where the recipe
+        has a list, an index into it: ``initial.q_deg.1`` is the second joint
+        of ``q_deg: [139, -53, -60]`` and ``resolver.params.lam`` an entry of
+        ``params``.  A key the recipe did not set is created (the schema must
+        still know it, e.g. ``gains.b_b``); an index must exist in the list.
+        """
         raw = copy.deepcopy(self.raw)
         for dotted, value in overrides.items():
-            node = raw
+            if isinstance(value, np.generic):
+                value = value.item()
             parts = dotted.split(".")
-            for part in parts[:-1]:
-                if not isinstance(node.get(part, {}), dict):
-                    raise RecipeError(self.source, dotted, "is not inside a mapping")
-                node = node.setdefault(part, {})
-            node[parts[-1]] = value
+            node = raw
+            for i, part in enumerate(parts):
+                last = i == len(parts) - 1
+                where = ".".join(parts[:i]) or "recipe"
+                if isinstance(node, list):
+                    if not re.fullmatch(r"\d+", part):
+                        raise RecipeError(
+                            self.source,
+                            dotted,
+                            f"{where} is a list; expected an index, got {part!r}",
+                        )
+                    if int(part) >= len(node):
+                        raise RecipeError(
+                            self.source,
+                            dotted,
+                            f"index {part} out of range: {where} has {len(node)} entries",
+                        )
+                    part = int(part)
+                elif isinstance(node, dict):
+                    if not last and node.get(part) is None:
+                        node[part] = {}
+                else:
+                    raise RecipeError(
+                        self.source, dotted, f"{where} is {node!r}, not a mapping or a list"
+                    )
+                if last:
+                    node[part] = value
+                else:
+                    node = node[part]
         return parse_recipe(yaml.safe_dump(raw, sort_keys=False), self.source)
 
 
@@ -343,6 +397,156 @@ def _check_values(recipe: Recipe) -> None:
         raise RecipeError(
             src, "robot.task.axes", f"expected distinct axes among 'x', 'y', 'z', got {axes!r}"
         )
+    for link, mass in (d["robot"]["masses"] or {}).items():
+        if not _is_number(mass) or not mass > 0 or not math.isfinite(mass):
+            raise RecipeError(
+                src, f"robot.masses.{link}", f"expected a positive mass [kg], got {mass!r}"
+            )
+    noise = s["sensor_noise"]["deflection"]
+    if not (noise >= 0 and math.isfinite(noise)):
+        raise RecipeError(
+            src,
+            "simulation.sensor_noise.deflection",
+            f"expected a standard deviation >= 0 [m or rad], got {noise}",
+        )
+    if "sweep" in recipe.raw:
+        _check_sweep(recipe)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+#: Sweep modes: every combination of the parameters' values, or random samples.
+SWEEP_MODES = ("grid", "random")
+_SWEEP_SPEC_KEYS = {"values", "range", "num", "scale"}
+
+
+def summary_metrics() -> tuple[str, ...]:
+    """Names a sweep can report: the keys of :func:`trep_pin.metrics.summarize`.
+
+    Plus ``sim_wall_time_s``, the simulation's wall time [s].
+    """
+    from types import SimpleNamespace
+
+    from .metrics import summarize
+
+    # the summary of an empty trajectory has every key and needs no model
+    return (*summarize(SimpleNamespace(count=0)), "sim_wall_time_s")
+
+
+def schema_entry(dotted: str):
+    """The schema entry of a dotted key (``(types, default)``), for sweeps.
+
+    A key may go past a leaf that holds a list or a mapping, into its entries
+    (see :meth:`Recipe.with_overrides`); then the entry is ``(None, None)``
+    (any type).  Raises ``KeyError`` with the reason for keys the schema does
+    not have, and for sections.
+    """
+    node, parts = SCHEMA, dotted.split(".")
+    for i, part in enumerate(parts):
+        where = ".".join(parts[:i])
+        if part not in node:
+            known = sorted(node)
+            raise KeyError(
+                f"unknown key {part!r}{' in ' + where if where else ''}; expected one of {known}"
+            )
+        node = node[part]
+        if isinstance(node, dict):
+            continue
+        types = node[0] if isinstance(node[0], tuple) else (node[0],)
+        if i == len(parts) - 1:
+            return node
+        if list in types or dict in types:
+            return (None, None)
+        raise KeyError(f"{'.'.join(parts[: i + 1])} holds a single value, it has no entries")
+    raise KeyError(f"{dotted} is a section; expected one of its keys {sorted(node)}")
+
+
+def _check_sweep(recipe: Recipe) -> None:
+    """The ``sweep`` section: mode, metric and the parameters' keys and values."""
+    sw, src = recipe.data["sweep"], recipe.source
+    if sw["mode"] not in SWEEP_MODES:
+        raise RecipeError(src, "sweep.mode", f"expected 'grid' or 'random', got {sw['mode']!r}")
+    if sw["mode"] == "random" and (sw["samples"] is None or sw["samples"] < 1):
+        raise RecipeError(
+            src, "sweep.samples", f"expected the number of random samples >= 1, got {sw['samples']}"
+        )
+    metrics = summary_metrics()
+    if sw["metric"] not in metrics:
+        raise RecipeError(
+            src, "sweep.metric", f"unknown metric {sw['metric']!r}; expected one of {list(metrics)}"
+        )
+    if sw["colour_scale"] not in ("auto", "linear", "log"):
+        raise RecipeError(
+            src,
+            "sweep.colour_scale",
+            f"expected 'auto', 'linear' or 'log', got {sw['colour_scale']!r}",
+        )
+    params = sw["parameters"]
+    if not params:
+        raise RecipeError(
+            src,
+            "sweep.parameters",
+            "missing; expected dotted recipe keys, each with {values: [...]} or "
+            "{range: [low, high], num: n}",
+        )
+    for key, spec in params.items():
+        full = f"sweep.parameters.{key}"
+        if not isinstance(key, str) or key.split(".")[0] == "sweep":
+            raise RecipeError(src, full, "expected a dotted key of the recipe outside 'sweep'")
+        try:
+            schema_entry(key)
+        except KeyError as exc:
+            raise RecipeError(src, full, f"not a recipe key: {exc.args[0]}") from None
+        if not isinstance(spec, dict):
+            raise RecipeError(
+                src,
+                full,
+                f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {spec!r}",
+            )
+        unknown = sorted(set(spec) - _SWEEP_SPEC_KEYS)
+        if unknown:
+            raise RecipeError(
+                src,
+                f"{full}.{unknown[0]}",
+                f"unknown key; expected one of {sorted(_SWEEP_SPEC_KEYS)}",
+            )
+        if ("values" in spec) == ("range" in spec):
+            raise RecipeError(src, full, "expected either values: [...] or range: [low, high]")
+        if "values" in spec:
+            values = spec["values"]
+            if not isinstance(values, list) or not values:
+                raise RecipeError(
+                    src, f"{full}.values", f"expected a non-empty list of values, got {values!r}"
+                )
+            for extra in ("num", "scale"):
+                if extra in spec:
+                    raise RecipeError(src, f"{full}.{extra}", "only used with range, not values")
+            continue
+        rng = spec["range"]
+        if (
+            not isinstance(rng, list)
+            or len(rng) != 2
+            or not all(_is_number(v) and math.isfinite(v) for v in rng)
+        ):
+            raise RecipeError(
+                src, f"{full}.range", f"expected two finite numbers [low, high], got {rng!r}"
+            )
+        num = spec.get("num")
+        if sw["mode"] == "grid" and num is None:
+            raise RecipeError(
+                src, f"{full}.num", "missing; expected the number of grid values >= 1"
+            )
+        if num is not None and (not isinstance(num, int) or isinstance(num, bool) or num < 1):
+            raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {num!r}")
+        scale = spec.get("scale", "linear")
+        if scale not in ("linear", "log"):
+            raise RecipeError(src, f"{full}.scale", f"expected 'linear' or 'log', got {scale!r}")
+        if scale == "log" and not (rng[0] > 0 and rng[1] > 0):
+            raise RecipeError(
+                src, f"{full}.range", f"a log scale needs a positive range, got {rng!r}"
+            )
 
 
 def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.ndarray:
@@ -378,11 +582,15 @@ def build_robot(recipe: Recipe) -> Robot:
     base = rb["base"]
     try:
         task = Task(rb["task"]["frame"], tuple(rb["task"]["axes"]))
-        return Robot.from_urdf(urdf, base["joints"], task, base["stiffness"], base["damping"])
+        return Robot.from_urdf(
+            urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"]
+        )
     except TrepPinError as exc:
         msg = str(exc)
         key = "robot"
-        if "task frame" in msg:
+        if msg.startswith(f"{urdf}: masses: "):
+            key = "robot.masses"
+        elif "task frame" in msg:
             key = "robot.task.frame"
         elif "base joint" in msg or "compliance" in msg:
             key = "robot.base.joints"
@@ -492,6 +700,8 @@ def build_experiment(recipe: Recipe) -> Experiment:
             robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,
             xi0=xi0, dxi0=dxi0, limits=limits, name=recipe.name,
             start_tolerance=float(s["start_tolerance"]),
+            sensor_noise=SensorNoise(float(s["sensor_noise"]["deflection"]),
+                                     int(s["sensor_noise"]["seed"])),
         )  # fmt: skip
     except TrepPinError as exc:
         msg = str(exc)

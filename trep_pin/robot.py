@@ -302,18 +302,49 @@ class Robot:
         task: Task,
         stiffness=None,
         damping=None,
+        masses: dict[str, float] | None = None,
     ) -> Robot:
         """Load a URDF whose compliant base joints are already in the file.
 
         Stiffness and damping default to the joints' ``<compliance>``
         elements (see :func:`read_compliance`); a value given here wins.
+
+        ``masses`` (``{link name: mass [kg]}``) replaces the ``<inertial>``
+        mass of those links and scales their rotational inertia by the same
+        factor (same shape and centre of mass, scaled density).  It is
+        applied to the URDF text, before Pinocchio lumps the links of each
+        joint body together.
         """
         path = Path(urdf)
         if not path.is_file():
             raise ModelError(f"{path}: URDF file not found")
         compliance = read_compliance(path)
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            if not masses:
+                model = pin.buildModelFromUrdf(str(path))
+            else:
+                root = ET.parse(path).getroot()
+                links = {link.get("name"): link for link in root.iter("link")}
+                for name, mass in masses.items():
+                    if name not in links:
+                        raise ModelError(
+                            f"{path}: masses: link {name!r} does not exist; links are {list(links)}"
+                        )
+                    el = links[name].find("inertial/mass")
+                    old = float(el.get("value", "0")) if el is not None else 0.0
+                    if not old > 0.0 or not float(mass) > 0.0:
+                        raise ModelError(
+                            f"{path}: masses: link {name!r}: expected a positive mass [kg] "
+                            f"replacing a positive <inertial> mass, got {mass} for {old}"
+                        )
+                    el.set("value", repr(float(mass)))
+                    inertia = links[name].find("inertial/inertia")
+                    for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                        if inertia is not None and inertia.get(key) is not None:
+                            inertia.set(key, repr(float(inertia.get(key)) * float(mass) / old))
+                model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
+        except ModelError:
+            raise
         except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
             raise ModelError(f"{path}: Pinocchio cannot build a model: {exc}") from exc
         base_joints = tuple(base_joints)

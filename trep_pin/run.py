@@ -2,7 +2,8 @@ r"""The control loop: reference, feedback (23), resolver, simulation, record.
 
 One control step at :math:`t_i = i\,\Delta t`:
 
-1. measure :math:`\xi`, :math:`q` and update the kinematics,
+1. measure :math:`\xi`, :math:`q` and update the kinematics (the controller
+   sees the deflection with the :class:`SensorNoise`, if any),
 2. :math:`v_{ref} = v_d + K (p_d - p)` (eq. 23, :math:`p` with the base
    deflected),
 3. :math:`\dot q_{cmd}` from the resolver,
@@ -45,6 +46,33 @@ class Limits:
     max_velocity_factor: float = 3.0
 
 
+@dataclass(frozen=True)
+class SensorNoise:
+    r"""Gaussian noise on the measured base deflection.
+
+    Each control step the controller measures
+    :math:`\Delta\xi_{meas} = \Delta\xi + w`, :math:`w \sim N(0,
+    \sigma^2 I_k)` drawn from ``numpy.random.default_rng(seed)``, so a run
+    stays deterministic.  The resolver gets :math:`\Delta\xi_{meas}`, and
+    the tip position fed back in eq. (23), which includes the deflection,
+    becomes :math:`p + J_{base}\, w` (exact for a prismatic base, first
+    order for a revolute one).  The trajectory records the true state.
+
+    Attributes:
+        deflection: Standard deviation :math:`\sigma` [m or rad]; 0: no noise.
+        seed: Seed of the noise generator.
+    """
+
+    deflection: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        if not (self.deflection >= 0.0 and math.isfinite(self.deflection)):
+            raise SimulationError(
+                f"sensor noise: expected a standard deviation >= 0, got {self.deflection}"
+            )
+
+
 @dataclass
 class Experiment:
     """Everything one run needs.
@@ -62,6 +90,8 @@ class Experiment:
         dxi0: Initial base velocity (default: zero).
         limits: Divergence thresholds.
         name: Name of the run (used for records).
+        start_tolerance: Largest gap between the path's start and the tip [m].
+        sensor_noise: Noise on the measured deflection (default: none).
     """
 
     robot: Robot
@@ -77,6 +107,7 @@ class Experiment:
     limits: Limits = field(default_factory=Limits)
     name: str = "run"
     start_tolerance: float = 1e-3
+    sensor_noise: SensorNoise = field(default_factory=SensorNoise)
 
     def __post_init__(self):
         r = self.robot
@@ -241,15 +272,21 @@ def simulate(
     max_dxi = exp.limits.max_deflection
     max_dq = exp.limits.max_velocity_factor * np.where(robot.dq_max > 0, robot.dq_max, np.inf)
     nan_cmd = np.full(robot.n, np.nan)
+    noise_std = exp.sensor_noise.deflection
+    noise = np.random.default_rng(exp.sensor_noise.seed) if noise_std > 0.0 else None
     wall0 = time.perf_counter()
     i = 0
     try:
         for i in range(steps):
             t = i * dt
             kin = robot.kinematics(sim.xi, sim.q)
+            meas = kin  # what the controller measures
+            if noise is not None:
+                w = noise.normal(0.0, noise_std, robot.k)
+                meas = kin._replace(xi=kin.xi + w, dxi=kin.dxi + w, p=kin.p + kin.J_base @ w)
             pd, vd = path.sample(t)
-            v_ref = vd + K @ (pd - kin.p)
-            res = resolver.solve(kin, v_ref, kin.dxi, G_b)
+            v_ref = vd + K @ (pd - meas.p)
+            res = resolver.solve(meas, v_ref, meas.dxi, G_b)
             dq_cmd = np.asarray(res.dq, dtype=float)
             if dq_cmd.shape != (robot.n,):
                 raise DimensionError(

@@ -1,0 +1,583 @@
+"""Parameter sweeps: expansion, checks before any run, backends, resume, outputs.
+
+Also the sweepable quantities the recipe gained for them: link masses, index
+overrides and sensor noise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from trep_pin import RecipeError, TrepPinError, build_experiment, load_recipe, simulate
+from trep_pin.metrics import summarize
+from trep_pin.sweep import (
+    SweepStore,
+    add_subcommand,
+    expand,
+    plan_sweep,
+    plot_sweep,
+    point_id,
+    run_point,
+    run_sweep,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+GAINS = ROOT / "recipes" / "sweeps" / "trep_r_gains.yaml"
+CONSTANT = ROOT / "recipes" / "trep_r_pinv_sc_constant.yaml"
+
+
+def recipe_file(tmp_path: Path, sweep: dict | None, base: Path = GAINS, name="s", **changes):
+    """``base`` with an absolute URDF path, a 0.2 s run, ``sweep`` and dotted ``changes``."""
+    data = yaml.safe_load(base.read_text())
+    data["name"] = name
+    data["robot"]["urdf"] = str(ROOT / "robots" / "trep_r.urdf")
+    data["simulation"]["duration"] = 0.2
+    data.pop("sweep", None)
+    if sweep is not None:
+        data["sweep"] = sweep
+    for dotted, value in changes.items():
+        node = data
+        *parents, last = dotted.split("__")
+        for p in parents:
+            node = node.setdefault(p, {})
+        if value is None:
+            node.pop(last, None)
+        else:
+            node[last] = value
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+SMALL = {"parameters": {"gains.g_b": {"values": [5.0, 10.0]}, "gains.b_b": {"values": [1e7, 1e8]}}}
+
+
+class Inline:
+    """A backend that runs points in this process and counts them."""
+
+    slots = 1
+
+    class Handle:
+        def __init__(self, row):
+            self.row = row
+
+    def __init__(self, stop_after: int | None = None):
+        self.calls: list[str] = []
+        self.stop_after = stop_after
+
+    def submit(self, task):
+        if self.stop_after is not None and len(self.calls) >= self.stop_after:
+            raise KeyboardInterrupt  # as if Ctrl-C came here
+        self.calls.append(task["id"])
+        return self.Handle(run_point(task))
+
+    def wait(self, handles, timeout):
+        return list(handles)
+
+    def result(self, handle):
+        return handle.row
+
+    def cancel(self, handles, force=False):
+        pass
+
+    def close(self, abandon=False):
+        pass
+
+
+def lines(path: Path) -> list[dict]:
+    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="trep-pin")
+    add_subcommand(p.add_subparsers(dest="command", required=True))
+    return p
+
+
+def lines_ok(path: Path) -> list[dict]:
+    """The rows of a results.jsonl, skipping a line cut short."""
+    out = []
+    for x in path.read_text().splitlines():
+        try:
+            out.append(json.loads(x))
+        except ValueError:
+            pass
+    return out
+
+
+# ------------------------------------------------------------------ expansion
+def test_shipped_sweep_recipe_has_over_200_points_with_negative_and_positive_b_b():
+    plan = plan_sweep(load_recipe(GAINS))
+    assert len(plan.points) >= 200
+    assert plan.parameters == ("gains.g_b", "gains.b_b") and plan.metric == "rms_xi_last_2s"
+    b_b = {p.overrides["gains.b_b"] for p in plan.points}
+    assert min(b_b) < 0 < max(b_b)
+
+
+def test_grid_expansion_counts_order_ranges_and_log_scale(tmp_path):
+    sweep = {
+        "parameters": {
+            "gains.g_b": {"values": [0, 5, 10, 20]},
+            "gains.b_b": {"range": [-20000, 0], "num": 15},
+            "robot.base.stiffness": {"range": [100, 400], "num": 3, "scale": "log"},
+        }
+    }
+    pts = expand(load_recipe(recipe_file(tmp_path, sweep, CONSTANT)))
+    assert len(pts) == 4 * 15 * 3
+    assert [p["gains.g_b"] for p in pts[:45]] == [0] * 45  # first parameter slowest
+    b_b = sorted({p["gains.b_b"] for p in pts})
+    np.testing.assert_allclose(b_b, np.linspace(-20000, 0, 15))
+    k = sorted({p["robot.base.stiffness"] for p in pts})
+    np.testing.assert_allclose(k, [100, 200, 400])  # geometric
+    assert len({point_id(p) for p in pts}) == len(pts)
+
+
+def test_random_expansion_is_reproducible_within_range_and_rounds_integer_keys(tmp_path):
+    def draw(seed):
+        sweep = {
+            "mode": "random",
+            "samples": 50,
+            "seed": seed,
+            "parameters": {
+                "gains.g_b": {"range": [1, 100], "scale": "log"},
+                "simulation.substeps": {"range": [2, 8]},
+                "resolver.params.mode": {"values": ["constant", "proportional"]},
+            },
+        }
+        return expand(load_recipe(recipe_file(tmp_path, sweep, name=f"r{seed}")))
+
+    a, b, c = draw(0), draw(0), draw(1)
+    assert a == b and a != c and len(a) == 50
+    g = np.array([p["gains.g_b"] for p in a])
+    assert np.all((g >= 1) & (g <= 100)) and np.median(g) < 30  # log-uniform: median ~10
+    assert all(isinstance(p["simulation.substeps"], int) for p in a)
+    assert {p["resolver.params.mode"] for p in a} == {"constant", "proportional"}
+
+
+def test_overrides_of_keys_the_recipe_did_not_set_and_of_list_entries(tmp_path):
+    # the damped recipe has no gains.b_b; the resolver takes b_b
+    damped = recipe_file(tmp_path, None, ROOT / "recipes" / "trep_r_pinv_sc.yaml")
+    r = load_recipe(damped).with_overrides(
+        {"gains.b_b": -3000.0, "resolver.params.lam": 1e-4, "initial.q_deg.1": -54}
+    )
+    exp = build_experiment(r)
+    assert exp.resolver.b_b == -3000.0 and exp.resolver.lam == 1e-4
+    np.testing.assert_allclose(np.degrees(exp.q0), [139, -54, -60])
+    with pytest.raises(RecipeError, match=r"initial\.q_deg\.3: index 3 out of range: .* 3 entries"):
+        load_recipe(damped).with_overrides({"initial.q_deg.3": 0})
+    with pytest.raises(
+        RecipeError, match=r"initial\.q_deg\.x: initial\.q_deg is a list; expected an index"
+    ):
+        load_recipe(damped).with_overrides({"initial.q_deg.x": 0})
+
+
+# ------------------------------------------------------- bad input, before runs
+BAD = {
+    "unknown key": ({"gains.gb": {"values": [1]}}, r"sweep\.parameters\.gains\.gb", "unknown key 'gb' in gains"),
+    "a section": ({"robot.base": {"values": [1]}}, r"sweep\.parameters\.robot\.base", "is a section"),
+    "entry of a number": ({"simulation.duration.0": {"values": [1]}}, r"sweep\.parameters\.simulation\.duration\.0", "single value"),
+    "empty values": ({"gains.g_b": {"values": []}}, r"sweep\.parameters\.gains\.g_b\.values", "non-empty list"),
+    "empty range": ({"gains.g_b": {"range": [], "num": 3}}, r"sweep\.parameters\.gains\.g_b\.range", r"two finite numbers \[low, high\]"),
+    "num 0": ({"gains.g_b": {"range": [0, 1], "num": 0}}, r"sweep\.parameters\.gains\.g_b\.num", "integer >= 1"),
+    "no num": ({"gains.g_b": {"range": [0, 1]}}, r"sweep\.parameters\.gains\.g_b\.num", "number of grid values"),
+    "log of negatives": ({"gains.b_b": {"range": [-1, 1], "num": 3, "scale": "log"}}, r"gains\.b_b\.range", "positive range"),
+    "values and range": ({"gains.g_b": {"values": [1], "range": [0, 1]}}, r"sweep\.parameters\.gains\.g_b", "either values"),
+    "bad spec key": ({"gains.g_b": {"valus": [1]}}, r"sweep\.parameters\.gains\.g_b\.valus", "unknown key"),
+    "not a mapping": ({"gains.g_b": [1, 2]}, r"sweep\.parameters\.gains\.g_b", r"expected \{values"),
+    "value of the wrong type": ({"simulation.substeps": {"values": ["four"]}}, r"sweep\.parameters\.simulation\.substeps", "value 'four': simulation.substeps: expected an integer"),
+    "value out of range": ({"simulation.substeps": {"values": [4, 0]}}, r"sweep\.parameters\.simulation\.substeps", ">= 1"),
+    "key in sweep": ({"sweep.seed": {"values": [1]}}, r"sweep\.parameters\.sweep\.seed", "outside 'sweep'"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("params,key,expect", BAD.values(), ids=BAD.keys())
+def test_bad_sweep_parameters_fail_before_any_run(tmp_path, params, key, expect):
+    path = recipe_file(tmp_path, {"parameters": params})
+    with pytest.raises(RecipeError) as info:
+        plan_sweep(load_recipe(path))
+    msg = str(info.value)
+    assert msg.startswith(str(path)) and info.value.key.startswith("sweep.parameters"), msg
+    assert re.search(key, msg) and re.search(expect, msg), msg
+
+
+@pytest.mark.parametrize(
+    "sweep,key,expect",
+    [
+        (
+            {"metric": "rms_vibration"},
+            "sweep.metric",
+            "unknown metric 'rms_vibration'; expected one of",
+        ),
+        ({"mode": "latin"}, "sweep.mode", "expected 'grid' or 'random', got 'latin'"),
+        ({"mode": "random"}, "sweep.samples", "expected the number of random samples >= 1"),
+        ({"colour_scale": "sqrt"}, "sweep.colour_scale", "expected 'auto', 'linear' or 'log'"),
+        ({"parameters": None}, "sweep.parameters", "missing; expected dotted recipe keys"),
+    ],
+)
+def test_bad_sweep_section(tmp_path, sweep, key, expect):
+    path = recipe_file(tmp_path, {**SMALL, **sweep})
+    with pytest.raises(RecipeError, match=re.escape(f"{path}: {key}: {expect}")):
+        load_recipe(path)
+
+
+def test_the_cli_checks_before_creating_anything(tmp_path):
+    out = tmp_path / "out"
+    path = recipe_file(tmp_path, {"parameters": {"gains.gb": {"values": [1]}}})
+    args = parser().parse_args(["sweep", str(path), "--out", str(out)])
+    with pytest.raises(RecipeError, match="gains.gb"):
+        args.func(args)
+    assert not out.exists()
+    no_sweep = recipe_file(tmp_path, None, name="plain")
+    with pytest.raises(RecipeError, match=r"plain\.yaml: sweep: missing section"):
+        args.func(parser().parse_args(["sweep", str(no_sweep)]))
+
+
+def test_run_ignores_the_sweep_section():
+    exp = build_experiment(load_recipe(GAINS))
+    assert exp.G_b[0, 0] == 10.0 and exp.resolver.b_b == 1e8 and exp.resolver.mode == "proportional"
+
+
+# ---------------------------------------------------------- running and resume
+def test_cli_options():
+    a = parser().parse_args(["sweep", "x.yaml"])
+    assert (a.out, a.workers, a.backend, a.ray_address, a.restart) == (
+        None,
+        None,
+        "local",
+        None,
+        False,
+    )
+    a = parser().parse_args(["sweep", "x.yaml", "--workers", "3", "--backend", "ray",
+                             "--ray-address", "auto", "--restart", "--out", "d"])  # fmt: skip
+    assert (a.workers, a.backend, a.ray_address, a.restart, a.out) == (
+        3,
+        "ray",
+        "auto",
+        True,
+        Path("d"),
+    )
+
+
+def test_small_sweep_on_two_local_workers(tmp_path, capsys):
+    path = recipe_file(tmp_path, SMALL)
+    out = tmp_path / "out"
+    args = parser().parse_args(["sweep", str(path), "--out", str(out), "--workers", "2"])
+    assert args.func(args) == 0
+    text = capsys.readouterr().out
+    assert (
+        "4 points over gains.g_b x gains.b_b" in text
+        and "4 run on the local backend (2 worker" in text
+    )
+    for name in ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png"):
+        assert (out / name).is_file(), name
+    with (out / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(float(r["gains.g_b"]), float(r["gains.b_b"])) for r in rows] == [
+        (5.0, 1e7), (5.0, 1e8), (10.0, 1e7), (10.0, 1e8)
+    ]  # fmt: skip
+    # the same numbers as a run of the recipe with the same overrides
+    exp = build_experiment(load_recipe(path).with_overrides({"gains.g_b": 10.0, "gains.b_b": 1e7}))
+    ref = summarize(simulate(exp))
+    row = rows[2]
+    assert row["status"] == "completed" and row["completed"] == "True"
+    assert float(row["rms_xi_last_2s"]) == pytest.approx(ref["rms_xi_last_2s"], rel=1e-12)
+    assert int(row["steps"]) == 201 and float(row["t_end"]) == pytest.approx(0.2)
+    for col in (
+        "max_abs_xi",
+        "max_e_track",
+        "det_Jvs_sign_changes",
+        "wall_time_s",
+        "cpu_time_s",
+        "worker",
+    ):
+        assert row[col] != "", col
+    assert len({r["worker"] for r in rows}) <= 2
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out / "results.parquet")
+    assert table.num_rows == 4 and "gains.b_b" in table.column_names
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["points"] == 4 and meta["parameters"] == ["gains.g_b", "gains.b_b"]
+
+
+def test_resume_runs_only_the_missing_points(tmp_path):
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    out = tmp_path / "out"
+    first = Inline()
+    res = run_sweep(plan, out, first, progress=False, figure=False)
+    assert len(first.calls) == 4 and res.ran == 4 and res.resumed == 0
+    kept = (out / "results.jsonl").read_text().splitlines()
+    # lose two rows, and leave a line cut short as a kill would
+    (out / "results.jsonl").write_text(kept[0] + "\n" + kept[2] + "\n" + kept[1][:40])
+    again = Inline()
+    res = run_sweep(plan, out, again, progress=False, figure=False)
+    lost = {json.loads(kept[1])["id"], json.loads(kept[3])["id"]}
+    assert set(again.calls) == lost and res.resumed == 2 and res.ran == 2
+    rows = lines_ok(out / "results.jsonl")
+    assert sorted(r["id"] for r in rows) == sorted(p.id for p in plan.points)
+    assert len(res.rows) == 4
+    # everything done: nothing runs, no backend is even made
+    res = run_sweep(plan, out, "no-such-backend", progress=False, figure=False)
+    assert res.ran == 0 and res.resumed == 4
+
+
+def test_interrupted_sweep_keeps_what_finished(tmp_path):
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    out = tmp_path / "out"
+    res = run_sweep(plan, out, Inline(stop_after=3), progress=False)
+    assert res.interrupted and res.ran == 3 and len(lines(out / "results.jsonl")) == 3
+    assert (out / "sweep.png").is_file()  # the figure of what finished
+    rest = Inline()
+    res = run_sweep(plan, out, rest, progress=False, figure=False)
+    assert len(rest.calls) == 1 and not res.interrupted and len(res.rows) == 4
+
+
+class Failing(Inline):
+    """Fails the first point as an unexpected worker error would."""
+
+    def result(self, handle):
+        if handle.row["id"] == self.calls[0]:
+            raise RuntimeError("worker lost")
+        return handle.row
+
+
+def test_a_failed_worker_is_reported_not_saved_and_retried(tmp_path):
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    out = tmp_path / "out"
+    res = run_sweep(plan, out, Failing(), progress=False, figure=False)
+    assert res.crashed == [(plan.points[0].id, "RuntimeError: worker lost")] and res.ran == 3
+    assert plan.points[0].id not in {r["id"] for r in lines(out / "results.jsonl")}
+    again = Inline()
+    run_sweep(plan, out, again, progress=False, figure=False)
+    assert again.calls == [plan.points[0].id]
+
+
+def test_changed_definition_is_refused_unless_restart(tmp_path):
+    path = recipe_file(tmp_path, SMALL)
+    out = tmp_path / "out"
+    run_sweep(plan_sweep(load_recipe(path)), out, Inline(), progress=False, figure=False)
+    # another metric changes no run: the rows are reused
+    metric = recipe_file(tmp_path, {**SMALL, "metric": "max_abs_xi"}, name="metric")
+    res = run_sweep(plan_sweep(load_recipe(metric)), out, Inline(), progress=False, figure=False)
+    assert res.resumed == 4 and res.ran == 0
+    longer = recipe_file(tmp_path, SMALL, name="longer", simulation__duration=0.3)
+    with pytest.raises(
+        TrepPinError, match=r"different sweep \(the recipe changed since\).*--restart"
+    ):
+        run_sweep(plan_sweep(load_recipe(longer)), out, Inline(), progress=False)
+    more = {"parameters": {**SMALL["parameters"], "gains.K": {"values": [5.0]}}}
+    more = recipe_file(tmp_path, more, name="more")
+    with pytest.raises(TrepPinError, match=r"the sweep section changed"):
+        run_sweep(plan_sweep(load_recipe(more)), out, Inline(), progress=False)
+    backend = Inline()
+    res = run_sweep(plan_sweep(load_recipe(longer)), out, backend, restart=True, progress=False)
+    assert len(backend.calls) == 4 and "discarded 4 earlier result(s)" in res.note
+    assert [r["t_end"] for r in lines(out / "results.jsonl")] == [pytest.approx(0.3)] * 4
+    # a folder no sweep wrote is never touched
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    with pytest.raises(TrepPinError, match="has no sweep.json"):
+        run_sweep(plan_sweep(load_recipe(path)), tmp_path / "other", Inline(), restart=True)
+
+
+def test_rows_of_other_points_are_not_counted(tmp_path):
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    store = SweepStore(tmp_path / "out")
+    store.prepare(plan)
+    p = plan.points[0]
+    store.append({"id": p.id, "parameters": p.overrides, "status": "completed"})
+    store.append({"id": "0123456789ab", "parameters": {"gains.g_b": 1.0}, "status": "completed"})
+    store.append(
+        {"id": plan.points[1].id, "parameters": {"gains.g_b": 99.0}, "status": "completed"}
+    )
+    store.close()
+    assert list(store.finished(plan)) == [p.id]
+
+
+def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path):
+    # 20 runs of ~0.15 s on 2 workers: the signal comes with most of them left
+    sweep = {"parameters": {"gains.g_b": {"range": [5, 20], "num": 20}}}
+    path = recipe_file(tmp_path, sweep, simulation__duration=1.5)
+    out = tmp_path / "out"
+    code = (
+        "import argparse, sys\n"
+        "from trep_pin.sweep import add_subcommand\n"
+        "if __name__ == '__main__':\n"
+        "    p = argparse.ArgumentParser(); add_subcommand(p.add_subparsers())\n"
+        "    a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))\n"
+    )
+    script = tmp_path / "cli.py"
+    script.write_text(code)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, str(script), "sweep", str(path), "--out", str(out), "--workers", "2"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    results = out / "results.jsonl"
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not (
+        results.exists() and results.read_text().count("\n") >= 2
+    ):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr
+    assert (
+        "stopping; waiting for the runs going on" in stderr
+        and "Resume with: trep-pin sweep" in stderr
+    )
+    done = {r["id"] for r in lines(results)}
+    assert 2 <= len(done) < 20
+    assert (out / "results.csv").is_file()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert f"{len(done)} found finished" in proc.stdout
+    rows = lines(results)
+    assert len(rows) == 20 and len({r["id"] for r in rows}) == 20
+
+
+def test_a_worker_on_another_machine_uses_the_shipped_files(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))  # where copies go
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    task = plan.task(plan.points[0])
+    assert [f["key"] for f in task["files"]] == ["robot.urdf"]
+    moved = [{**f, "path": str(tmp_path / "elsewhere" / f["name"])} for f in task["files"]]
+    row = run_point({**task, "files": moved})
+    assert row["status"] == "completed" and row["steps"] == 201
+    assert len(list((tmp_path / "tmp").rglob("trep_r.urdf"))) == 1
+    assert row == {
+        **run_point(task),
+        **{k: row[k] for k in ("wall_time_s", "cpu_time_s", "finished", "sim_wall_time_s")},
+    }
+
+
+def test_a_point_that_cannot_start_is_a_row_not_a_crash(tmp_path):
+    sweep = {"parameters": {"initial.q_deg.2": {"values": [-60, -175]}}}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    res = run_sweep(plan, tmp_path / "out", Inline(), progress=False)
+    status = {r["parameters"]["initial.q_deg.2"]: r["status"] for r in res.rows}
+    assert status == {-60: "completed", -175: "invalid"}
+    assert "unreachable start" in next(r["reason"] for r in res.rows if r["status"] == "invalid")
+
+
+# ------------------------------------------------------------------- figures
+def fake_rows(plan, metric=lambda o: 1e-4):
+    rows = []
+    for i, p in enumerate(plan.points):
+        status = "diverged" if i % 5 == 0 else "completed"
+        rows.append({"id": p.id, "parameters": p.overrides, "status": status,
+                     "rms_xi_last_2s": metric(p.overrides) * (1 + i)})  # fmt: skip
+    return rows
+
+
+@pytest.mark.parametrize(
+    "params,mode",
+    [
+        ({"gains.g_b": {"range": [1, 30], "num": 6, "scale": "log"}}, "grid"),
+        (
+            {
+                "gains.g_b": {"range": [0, 30], "num": 4},
+                "gains.b_b": {"values": [-1e7, 0, 1e8]},
+                "gains.K": {"values": [5.0, 10.0]},
+            },
+            "grid",
+        ),  # fmt: skip
+        ({"gains.g_b": {"range": [0, 30]}, "gains.b_b": {"range": [-1e7, 1e8]}}, "random"),
+    ],
+    ids=["line", "heat-map of three", "scatter"],
+)
+def test_figures(tmp_path, params, mode):
+    sweep = {"mode": mode, "samples": 30, "parameters": params}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    png = plot_sweep(fake_rows(plan), plan, tmp_path / "sweep.png")
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ------------------------------------------------------------- masses, noise
+def test_link_masses_override(tmp_path):
+    base = build_experiment(load_recipe(recipe_file(tmp_path, None))).robot
+    r = load_recipe(recipe_file(tmp_path, None, name="m")).with_overrides({"robot.masses.tip": 0.2})
+    robot = build_experiment(r).robot
+    assert robot.total_mass == pytest.approx(base.total_mass + 0.2 - 0.095)
+    assert robot.total_mass == pytest.approx(1.295)
+    heavy = load_recipe(recipe_file(tmp_path, None, name="h")).with_overrides(
+        {"robot.masses": {"base_tip": 0.9}}
+    )
+    i_old, i_new = base.model.inertias[1], build_experiment(heavy).robot.model.inertias[1]
+    np.testing.assert_allclose(i_new.inertia, 2.0 * i_old.inertia)  # scaled with the mass
+    np.testing.assert_allclose(i_new.lever, i_old.lever)
+    bad = load_recipe(recipe_file(tmp_path, None, name="b")).with_overrides(
+        {"robot.masses.gripper": 0.1}
+    )
+    with pytest.raises(
+        RecipeError, match=r"robot\.masses: .*link 'gripper' does not exist; links are \[.*'tip'"
+    ):
+        build_experiment(bad)
+    path = recipe_file(tmp_path, None, name="n", robot__masses={"tip": -1})
+    with pytest.raises(RecipeError, match=r"robot\.masses\.tip: expected a positive mass"):
+        load_recipe(path)
+
+
+def test_sensor_noise_changes_the_run_and_its_seed_reproduces_it(tmp_path):
+    def run(**noise):
+        path = recipe_file(tmp_path, None, name="noise", simulation__sensor_noise=noise or None)
+        tr = simulate(build_experiment(load_recipe(path)))
+        assert tr.completed
+        return tr
+
+    clean, a, b, c = (
+        run(),
+        run(deflection=2e-4, seed=1),
+        run(deflection=2e-4, seed=1),
+        run(deflection=2e-4, seed=2),
+    )
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.xi, b.xi)
+    assert not np.array_equal(a.q, clean.q) and not np.array_equal(a.q, c.q)
+    assert np.nanmax(np.abs(a.dq_cmd - clean.dq_cmd)) > 1e-3  # the noise reaches the command
+    np.testing.assert_array_equal(run(deflection=0.0, seed=5).q, clean.q)  # no noise: unchanged
+    path = recipe_file(tmp_path, None, name="neg", simulation__sensor_noise={"deflection": -1.0})
+    with pytest.raises(
+        RecipeError, match=r"simulation\.sensor_noise\.deflection: expected a standard"
+    ):
+        load_recipe(path)
+
+
+# ----------------------------------------------------------------------- ray
+def test_ray_backend_on_a_local_instance(tmp_path):
+    ray = pytest.importorskip("ray")
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": str(ROOT)}})  # fmt: skip
+    try:
+        res = run_sweep(plan, tmp_path / "out", backend="ray", progress=False, figure=False)
+        assert "ray backend" in res.backend and res.ran == 4 and not res.crashed
+        again = run_sweep(plan, tmp_path / "out", backend="ray", progress=False, figure=False)
+        assert again.ran == 0 and again.resumed == 4
+        assert ray.is_initialized()  # a Ray the caller started is left running
+    finally:
+        ray.shutdown()
+    local = run_sweep(plan, tmp_path / "local", Inline(), progress=False, figure=False)
+    for r, q in zip(res.rows, local.rows):
+        assert r["id"] == q["id"] and r["rms_xi_last_2s"] == q["rms_xi_last_2s"]
+
+
+def test_ray_backend_needs_ray(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if not installed
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    with pytest.raises(
+        TrepPinError, match=r"--backend ray needs Ray: pip install 'trep-pin\[ray\]'"
+    ):
+        run_sweep(plan, tmp_path / "out", backend="ray", progress=False)
