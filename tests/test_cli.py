@@ -138,6 +138,33 @@ def test_ctrl_c_writes_what_was_recorded(tmp_path, capsys):
     assert (run / "recording.rrd").is_file()
 
 
+def test_a_resolver_error_still_writes_what_was_recorded(tmp_path):
+    (tmp_path / "buggy.py").write_text(
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class Buggy(Resolver):\n"
+        "    def __init__(self):\n"
+        "        self.calls = 0\n"
+        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "        self.calls += 1\n"
+        "        if self.calls > 40:\n"
+        "            raise ValueError('bug in my resolver')\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    recipe = short_recipe(tmp_path, "buggy", resolver={"name": "buggy.py:Buggy"})
+    out = tmp_path / "runs"
+    with pytest.raises(ValueError, match="bug in my resolver") as info:
+        main(["run", str(recipe), "--out", str(out)])
+    assert any("what the run recorded is in" in n for n in getattr(info.value, "__notes__", []))
+    run = out / "buggy"
+    s = json.loads((run / "summary.json").read_text())
+    assert s["failed"] is True and s["completed"] is False and s["diverged"] is False
+    assert s["reason"] == "ValueError at t = 0.040 s: bug in my resolver"
+    _, rows = read_csv(run / "timeseries.csv")
+    assert len(rows) == 40
+    assert (run / "recording.rrd").is_file()
+
+
 def test_bad_recipe_fails_before_any_run(tmp_path, capsys):
     good = short_recipe(tmp_path, "good", duration=0.05)
     bad = short_recipe(tmp_path, "bad", resolver={"name": "nope"})

@@ -134,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except TrepPinError as exc:
         print(f"trep-pin: error: {exc}", file=sys.stderr)
+        for note in getattr(exc, "__notes__", ()):
+            print(note, file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("trep-pin: interrupted", file=sys.stderr)

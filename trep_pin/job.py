@@ -1,8 +1,8 @@
 """One recipe -> one run folder: build, simulate, write the outputs.
 
-Whatever happens in the loop (completion, divergence, Ctrl-C), the three
-files are written with what was recorded, and ``summary.json`` says how the
-run ended.
+Whatever happens in the loop (completion, divergence, Ctrl-C, an error in a
+resolver), the three files are written with what was recorded, and
+``summary.json`` says how the run ended; an error is raised again after.
 """
 
 from __future__ import annotations
@@ -49,7 +49,22 @@ def run_recipe(
     out_dir = Path(out_root) / recipe.name
     replaced = prepare_run_dir(out_dir)
     (out_dir / "recipe.yaml").write_text(recipe.text)
-    tr = simulate(exp, progress=progress)
+    try:
+        tr = simulate(exp, progress=progress)
+    except Exception as exc:
+        tr = getattr(exc, "trajectory", None)
+        if tr is None:
+            raise
+        _write(recipe, exp, tr, out_dir, recording, t_start)
+        if hasattr(exc, "add_note"):  # Python >= 3.11
+            exc.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
+        raise
+    summary = _write(recipe, exp, tr, out_dir, recording, t_start)
+    return JobResult(out_dir, summary, tr, exp, replaced)
+
+
+def _write(recipe: Recipe, exp: Experiment, tr: Trajectory, out_dir: Path, recording, t_start):
+    """The three files of a run, whatever way it ended; returns the summary."""
     summary = {
         "recipe": recipe.name,
         "recipe_file": recipe.source,
@@ -57,6 +72,7 @@ def run_recipe(
         "completed": tr.completed,
         "diverged": tr.diverged,
         "interrupted": tr.interrupted,
+        "failed": tr.failed,
         "reason": tr.reason or "completed",
         **summarize(tr),
         "sim_wall_time_s": tr.wall_time_s,
@@ -73,4 +89,4 @@ def run_recipe(
         summary["t_end"] / summary["wall_time_s"] if summary["wall_time_s"] else None
     )
     write_summary(out_dir / "summary.json", summary)
-    return JobResult(out_dir, summary, tr, exp, replaced)
+    return summary

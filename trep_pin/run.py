@@ -189,6 +189,7 @@ class Trajectory:
     completed: bool = False
     diverged: bool = False
     interrupted: bool = False
+    failed: bool = False
     reason: str = ""
     wall_time_s: float = 0.0
 
@@ -252,6 +253,10 @@ def simulate(
     progress_every: int = 100,
 ) -> Trajectory:
     """Run an experiment; never raises on divergence or Ctrl-C (see Trajectory).
+
+    Any other exception (a resolver's bug, a wrong command shape) is raised
+    with the trajectory recorded so far attached as ``exc.trajectory``
+    (``failed`` set, ``reason`` saying what happened).
 
     The trajectory has one row per control step plus a last row with the
     final state (its command is nan).
@@ -318,6 +323,13 @@ def simulate(
     except KeyboardInterrupt:
         tr.interrupted = True
         tr.reason = f"interrupted by the user at t = {i * dt:.3f} s"
+    except Exception as exc:
+        # a bug (in a user's resolver, say): hand back what was recorded with the error
+        tr.failed = True
+        tr.reason = f"{type(exc).__name__} at t = {i * dt:.3f} s: {exc}"
+        tr.wall_time_s = time.perf_counter() - wall0
+        exc.trajectory = tr.trim()
+        raise
     if tr.count and not tr.interrupted and sim.t > tr.t[tr.count - 1]:
         # the state the last step reached, when it is still a state
         if np.isfinite(sim.x).all() and np.isfinite(sim.v).all():
