@@ -1,0 +1,72 @@
+r"""Singularity maps: where a controller's singularities lie in the task workspace.
+
+Fig. 2 of the paper draws, for TREP-R with :math:`q_1` held at 0° and 45°,
+the end-tip positions where :math:`\det J_{vs} = 0` (Section 3.1).  A
+:class:`SingularityMap` is that picture for any robot: the arm joints named in
+``fixed`` are held, the other ``m`` arm joints (the *free* joints, as many as
+task coordinates) span a grid over their ranges, and the base sits at its
+equilibrium :math:`\xi_{eq}`.  On that grid:
+
+* **Algorithmic singularities.**  When :math:`J_{vs} = [J; H_{bm}]` of eq. (8)
+  is square (``n = m + k``), the zero set of the signed :math:`\det J_{vs}`:
+  curves, found by marching squares (``contourpy``), each vertex then moved
+  onto the zero set by bracketed root finding (Illinois regula falsi) along
+  its grid edge.  Otherwise the general measure
+  :math:`\det(H_{bm} P H_{bm}^T)`, :math:`P = I - J^+J`, which for the square
+  case equals :math:`\det(J_{vs})^2/\det(JJ^T)`.  It is non-negative, and for
+  ``k < n - m`` it vanishes where the ``k x (n-m)`` matrix
+  :math:`H_{bm} N` (``N`` a null basis of ``J``) loses rank, a set of
+  codimension ``n - m - k + 1 >= 2``: isolated points of the map, found as
+  grid minima and refined by Gauss–Newton on the ``k x k`` minors of
+  :math:`H_{bm} P` (and traced as curves where, for special values of the
+  held joints, they form curves).  For ``k > n - m`` the constraint (7)
+  cannot be met anywhere and there is no map.
+* **Kinematic singularities.**  By Cauchy–Binet
+  :math:`\det(JJ^T) = \sum_S \det(J_S)^2` over the ``m x m`` minors of
+  :math:`J`: it vanishes where all minors do, on sets of codimension
+  ``n - m + 1`` (points of a TREP-R map: :math:`q_2, q_3 \in \{0, \pi\}`).
+  They are found as grid minima of :math:`\det(JJ^T)`, refined by
+  Gauss–Newton on the minors; where the minors' Jacobian has rank one the
+  zeros form a curve, traced by continuation.  One minor is
+  :math:`\det J_{free}`: the kinematic set lies on its zero set.  Every
+  kinematic singularity is also an algorithmic one (:math:`J_{vs}` is
+  singular where :math:`J` is); the curves of :math:`\det J_{vs} = 0` cross
+  there.
+* **Workspace boundary.**  The outline of the region the tip reaches with
+  the held values: pieces of the fold curves :math:`\det J_{free} = 0`
+  (``J_free``, the ``m x m`` Jacobian with respect to the free joints) and
+  of the joint-limit edges, mapped to task space; a piece belongs to the
+  outline where the image of the grid (its cells as triangles) lies on one
+  side of it only.
+
+Every point is mapped to task coordinates by forward kinematics
+(:meth:`Robot.tip_position`).  :func:`write_csv`, :func:`plot_maps` and
+:func:`write_recording` write the maps; ``trep-pin singularities RECIPE``
+(:func:`add_subcommand`) does it all from a recipe.
+"""
+
+from .approach import NEAR, Approach, Passage, closest_approach, distance_to_curves
+from .cli import add_subcommand, cmd_singularities, parse_fixed
+from .cli import main as main
+from .map import SingularityMap, SingularityMapError, singularity_map
+from .measures import _projected_coupling as _projected_coupling
+from .outputs import KINDS, plot_maps, write_csv
+from .recording import write_recording
+
+__all__ = [
+    "KINDS",
+    "NEAR",
+    "Approach",
+    "Passage",
+    "SingularityMap",
+    "SingularityMapError",
+    "add_subcommand",
+    "closest_approach",
+    "cmd_singularities",
+    "distance_to_curves",
+    "parse_fixed",
+    "plot_maps",
+    "singularity_map",
+    "write_csv",
+    "write_recording",
+]

@@ -1,0 +1,170 @@
+"""Maps as files: a CSV table (:func:`write_csv`) and a figure like Fig. 2 (:func:`plot_maps`)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .map import SingularityMap, SingularityMapError
+
+#: The ``kind`` column of the CSV file.
+KINDS = ("algorithmic", "kinematic", "boundary")
+
+_COLORS = {
+    "algorithmic": "#d62728",
+    "kinematic": "#111111",
+    "boundary": "#8c8c8c",
+    "reference": "#1f5fd6",
+}
+
+
+def write_csv(path: str | Path, maps: Sequence[SingularityMap]) -> None:
+    """Write maps in long format, one row per point.
+
+    Columns: ``map`` (the fixed values, e.g. ``joint1=45deg``), ``kind``
+    (``algorithmic``, ``kinematic`` or ``boundary``), ``curve`` (index within
+    the map and kind; each isolated kinematic point is a curve of one point,
+    kinematic curves follow them), ``point`` (index along the curve),
+    ``q_<joint>`` for every arm joint [rad or m], ``p_<axis>`` [m].
+    """
+    if not maps:
+        raise SingularityMapError("write_csv: expected at least one map")
+    joints, axes = maps[0].joints, maps[0].axes
+    for smap in maps:
+        if smap.joints != joints or smap.axes != axes:
+            raise SingularityMapError("write_csv: the maps are of different robots or tasks")
+    header = [
+        "map",
+        "kind",
+        "curve",
+        "point",
+        *(f"q_{j}" for j in joints),
+        *(f"p_{a}" for a in axes),
+    ]
+    lines = [",".join(header)]
+    for smap in maps:
+        groups = {
+            "algorithmic": list(zip(smap.algorithmic_q, smap.algorithmic)),
+            "kinematic": [
+                (q[None, :], p[None, :]) for q, p in zip(smap.kinematic_q, smap.kinematic)
+            ]
+            + list(zip(smap.kinematic_curves_q, smap.kinematic_curves)),
+            "boundary": list(zip(smap.boundary_q, smap.boundary)),
+        }
+        for kind in KINDS:
+            for c, (Q, P) in enumerate(groups[kind]):
+                values = np.hstack((Q, P))
+                for i, row in enumerate(values):
+                    lines.append(
+                        f"{smap.name},{kind},{c},{i}," + ",".join(f"{v:.12g}" for v in row.tolist())
+                    )
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+def _limits(maps: Sequence[SingularityMap], reference: np.ndarray | None) -> tuple:
+    pts = [c for m in maps for c in (*m.boundary, *m.algorithmic) if len(c)]
+    pts += [m.kinematic for m in maps if len(m.kinematic)]
+    if reference is not None:
+        pts.append(reference)
+    P = np.concatenate(pts) if pts else np.zeros((1, 2))
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    pad = 0.05 * max(float(np.max(hi - lo)), 1e-3)
+    return (lo[0] - pad, hi[0] + pad), (lo[1] - pad, hi[1] + pad)
+
+
+def plot_maps(
+    path_png: str | Path,
+    maps: Sequence[SingularityMap],
+    reference: np.ndarray | None = None,
+    title: str = "",
+) -> None:
+    """Draw the maps side by side, like Fig. 2 (a), (b) of the paper; write a PNG.
+
+    Each subplot shows the workspace boundary (grey), the algorithmic
+    singularities (red), the kinematic ones (black) and, on top, the
+    reference path (blue, dashed) with its start marked.  Equal aspect,
+    shared axes in metres.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    if not maps:
+        raise SingularityMapError("plot_maps: expected at least one map")
+    cols = min(len(maps), 3)
+    rows = math.ceil(len(maps) / cols)
+    fig, axs = plt.subplots(
+        rows, cols, figsize=(max(5.2 * cols, 7.8), 5.0 * rows + 1.1), squeeze=False,
+        sharex=True, sharey=True, layout="constrained",
+    )  # fmt: skip
+    xlim, ylim = _limits(maps, reference)
+    ax_names = maps[0].axes
+    handles = {}
+    for n, (ax, smap) in enumerate(zip(axs.flat, maps)):
+        for c in smap.boundary:
+            (handles["boundary"],) = ax.plot(
+                c[:, 0], c[:, 1], color=_COLORS["boundary"], lw=0.9,
+                label=f"workspace boundary ({', '.join(smap.fixed)} held)",
+            )  # fmt: skip
+        alg_label = (
+            "algorithmic singularity (det J_vs = 0)"
+            if smap.measure == "det_Jvs"
+            else "algorithmic singularity (det H_bm P H_bmᵀ = 0)"
+        )
+        for c in smap.algorithmic:
+            style = dict(lw=1.8) if len(c) > 1 else dict(ls="none", marker="D", ms=6)
+            (handles["algorithmic"],) = ax.plot(
+                c[:, 0], c[:, 1], color=_COLORS["algorithmic"], label=alg_label, **style
+            )
+        for c in smap.kinematic_curves:
+            (handles["kinematic"],) = ax.plot(
+                c[:, 0], c[:, 1], color=_COLORS["kinematic"], lw=2.2,
+                label="kinematic singularity (det J Jᵀ = 0)",
+            )  # fmt: skip
+        if len(smap.kinematic):
+            (handles["kinematic"],) = ax.plot(
+                smap.kinematic[:, 0], smap.kinematic[:, 1], ls="none", marker="o", ms=7,
+                mfc=_COLORS["kinematic"], mec="white", mew=1.2, zorder=5,
+                label="kinematic singularity (det J Jᵀ = 0)",
+            )  # fmt: skip
+        if reference is not None and len(reference):
+            (handles["reference"],) = ax.plot(
+                reference[:, 0], reference[:, 1], color=_COLORS["reference"], lw=1.5, ls="--",
+                label="reference path", zorder=6,
+            )  # fmt: skip
+            (handles["start"],) = ax.plot(
+                reference[0, 0], reference[0, 1], ls="none", marker="o", ms=7,
+                mfc=_COLORS["reference"], mec="white", mew=1.0, zorder=7, label="start of the path",
+            )  # fmt: skip
+        (handles["origin"],) = ax.plot(
+            0.0, 0.0, marker="+", ms=9, color="0.35", ls="none", zorder=4, label="world origin"
+        )
+        letter = chr(ord("a") + n) if n < 26 else str(n)
+        ax.set_title(f"({letter}) {smap.label}")
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        ax.grid(True, lw=0.4, alpha=0.5)
+        ax.set_xlabel(f"{ax_names[0]} [m]")
+        ax.set_ylabel(f"{ax_names[1]} [m]")
+        ax.tick_params(labelbottom=True, labelleft=True)
+    for ax in list(axs.flat)[len(maps) :]:
+        ax.set_visible(False)
+    order = [
+        k
+        for k in ("algorithmic", "kinematic", "boundary", "reference", "start", "origin")
+        if k in handles
+    ]
+    fig.legend(
+        [handles[k] for k in order], [handles[k].get_label() for k in order],
+        loc="outside lower center", ncols=min(3 if cols > 1 else 2, len(order)), frameon=False,
+    )  # fmt: skip
+    if title:
+        fig.suptitle(title, fontsize="large")
+        fig.get_layout_engine().set(h_pad=0.08)  # room between the title and the subplots'
+    fig.savefig(path_png, dpi=130)
+    plt.close(fig)

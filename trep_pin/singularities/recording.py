@@ -1,0 +1,161 @@
+"""Maps as a Rerun recording (:func:`write_recording`), one top view per map."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..robot import AXES
+from .map import SingularityMap, SingularityMapError, _counts
+from .outputs import _limits
+
+# the viewer's background is dark: kinematic points in amber, the reference a lighter blue
+_RR_KINEMATIC = (255, 190, 40)
+_RR_REFERENCE = (70, 140, 255)
+
+
+def _world(points: np.ndarray, axes: Sequence[str]) -> np.ndarray:
+    """Task coordinates (N, m) -> world points (N, 3), the other axes at 0."""
+    out = np.zeros((points.shape[0], 3))
+    out[:, [AXES.index(a) for a in axes]] = points
+    return out
+
+
+def write_recording(
+    path_rrd: str | Path,
+    maps: Sequence[SingularityMap],
+    reference: np.ndarray | None,
+    name: str,
+) -> None:
+    """Write the maps as a Rerun recording (``.rrd``), one top view per map.
+
+    Entities: ``/singularities/<map>/algorithmic`` (line strips, isolated
+    points as points), ``.../kinematic`` (points), ``.../kinematic_curves``,
+    ``.../boundary`` (line strips); ``/reference/path`` and
+    ``/reference/start``; ``/docs/summary``.  Everything is static, in world
+    coordinates [m] (task plane at 0 along the other axis).
+    """
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    from ..recording import APPLICATION_ID, recording_id
+
+    if not maps:
+        raise SingularityMapError("write_recording: expected at least one map")
+    axes = maps[0].axes
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"{name}/singularities"))
+    views = []
+    xlim, ylim = _limits(maps, reference)
+    centre2 = np.array([0.5 * (xlim[0] + xlim[1]), 0.5 * (ylim[0] + ylim[1])])
+    span = max(xlim[1] - xlim[0], ylim[1] - ylim[0])
+    centre = _world(centre2[None, :], axes)[0]
+    up_axis = _world(np.array([[0.0, 1.0]]), axes)[0]
+    normal = np.cross(_world(np.array([[1.0, 0.0]]), axes)[0], up_axis)
+    for smap in maps:
+        views.append(
+            rrb.Spatial3DView(
+                name=smap.label,
+                origin="/",
+                contents=[f"+ /singularities/{smap.slug}/**", "+ /reference/**"],
+                eye_controls=rrb.EyeControls3D(
+                    kind=rrb.Eye3DKind.Orbital,
+                    position=centre + 1.25 * span * normal - 1e-3 * span * up_axis,
+                    look_target=centre,
+                    eye_up=up_axis,
+                ),
+                line_grid=rrb.LineGrid3D(
+                    visible=True, spacing=0.05, plane=rr.components.Plane3D(normal)
+                ),
+            )
+        )
+    blueprint = rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(*views),
+            rrb.TextDocumentView(name="Summary", origin="/docs/summary"),
+            row_shares=[4, 1],
+        ),
+        rrb.TimePanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        auto_views=False,
+        auto_layout=False,
+    )
+    rec.save(path_rrd, default_blueprint=blueprint)
+    try:
+        rec.send_recording_name(f"{name} singularities")
+        thin, thick = rr.Radius.ui_points(1.2), rr.Radius.ui_points(2.2)
+        for smap in maps:
+            base = f"singularities/{smap.slug}"
+            curves = [c for c in smap.algorithmic if len(c) > 1]
+            points = [c for c in smap.algorithmic if len(c) == 1]
+            if curves:
+                rec.log(
+                    f"{base}/algorithmic",
+                    rr.LineStrips3D(
+                        [_world(c, axes) for c in curves], colors=(214, 39, 40), radii=thick
+                    ),
+                    static=True,
+                )
+            if points:
+                rec.log(
+                    f"{base}/algorithmic_points",
+                    rr.Points3D(_world(np.concatenate(points), axes), colors=(214, 39, 40),
+                                radii=rr.Radius.ui_points(5.0)),
+                    static=True,
+                )  # fmt: skip
+            if len(smap.kinematic):
+                rec.log(
+                    f"{base}/kinematic",
+                    rr.Points3D(_world(smap.kinematic, axes), colors=_RR_KINEMATIC,
+                                radii=rr.Radius.ui_points(6.0)),
+                    static=True,
+                )  # fmt: skip
+            if smap.kinematic_curves:
+                rec.log(
+                    f"{base}/kinematic_curves",
+                    rr.LineStrips3D([_world(c, axes) for c in smap.kinematic_curves],
+                                    colors=_RR_KINEMATIC, radii=thick),
+                    static=True,
+                )  # fmt: skip
+            if smap.boundary:
+                rec.log(
+                    f"{base}/boundary",
+                    rr.LineStrips3D([_world(c, axes) for c in smap.boundary],
+                                    colors=(165, 165, 165), radii=thin),
+                    static=True,
+                )  # fmt: skip
+        if reference is not None and len(reference):
+            ref = _world(np.asarray(reference, dtype=float), axes)
+            rec.log(
+                "reference/path",
+                rr.LineStrips3D([ref], colors=_RR_REFERENCE, radii=rr.Radius.ui_points(1.6)),
+                static=True,
+            )
+            rec.log(
+                "reference/start",
+                rr.Points3D(ref[:1], colors=_RR_REFERENCE, radii=rr.Radius.ui_points(6.0)),
+                static=True,
+            )
+        rec.log(
+            "docs/summary",
+            rr.TextDocument(_summary_markdown(name, maps), media_type=rr.MediaType.MARKDOWN),
+            static=True,
+        )
+        rec.flush()
+    finally:
+        rec.disconnect()
+
+
+def _summary_markdown(name: str, maps: Sequence[SingularityMap]) -> str:
+    lines = [
+        f"# Singularity maps of {name}",
+        "",
+        "Red: algorithmic singularities (det J_vs = 0); amber: kinematic singularities; grey: "
+        "workspace boundary for the held joints; blue: reference path (dot: its start).",
+        "",
+    ]
+    for smap in maps:
+        lines.append(f"- **{smap.label}**: {_counts(smap)}")
+    return "\n".join(lines) + "\n"
