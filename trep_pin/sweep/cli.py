@@ -1,0 +1,96 @@
+"""``trep-pin sweep``: the subcommand and its report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..recipe import load_recipe
+from .driver import run_sweep
+from .plan import _fmt_parameters, plan_sweep
+from .store import _lowest, _status_counts
+
+
+def add_subcommand(subparsers) -> argparse.ArgumentParser:
+    """Add ``sweep RECIPE [--out DIR] [--workers N] [--backend local|ray] ...``."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a recipe's parameter sweep in parallel; writes results.csv and sweep.png",
+        description="Run the points of a recipe's sweep section that the folder does not "
+        "hold yet, then write results.csv, results.parquet and sweep.png.",
+    )
+    p.add_argument("recipe", type=Path, help="YAML recipe with a sweep section")
+    p.add_argument(
+        "--out", type=Path, default=None, help="sweep folder (default: runs/sweep-<recipe name>)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="runs at a time: local processes (default: all cores) or Ray tasks",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local processes, or Ray (pip install 'trep-pin[ray]')",
+    )
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        help="Ray cluster address, e.g. auto or ray://head:10001 (default: start a local Ray)",
+    )
+    p.add_argument(
+        "--restart",
+        action="store_true",
+        help="discard the folder's earlier results and run every point again",
+    )
+    p.set_defaults(func=cmd_sweep)
+    return p
+
+
+def cmd_sweep(args) -> int:
+    """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed, 130 after Ctrl-C."""
+    recipe = load_recipe(args.recipe)
+    plan = plan_sweep(recipe)
+    folder = args.out if args.out is not None else Path("runs") / f"sweep-{recipe.name}"
+    total = len(plan.points)
+    print(f"sweep {recipe.name}: {total} points over {' x '.join(plan.parameters)}")
+    out = run_sweep(plan, folder, args.backend, args.workers, args.ray_address, args.restart)
+    if out.note:
+        print(f"  {out.note}")
+    now = f"{out.ran} run on the {out.backend}" if out.ran or out.crashed else "nothing left to run"
+    print(f"  {out.resumed} found finished in {folder}/results.jsonl; {now}")
+    if out.ran:
+        print(
+            f"  wall time {out.wall_time_s:.1f} s; the runs took {out.busy_time_s:.1f} s and "
+            f"{out.cpu_time_s:.1f} s of CPU in all ({out.busy_time_s / out.wall_time_s:.2f} "
+            "at a time on average)"
+        )
+    n = _status_counts(out.rows)
+    bad = f", {n['invalid']} could not start" if n["invalid"] else ""
+    print(f"  {n['completed']} completed, {n['diverged']} diverged{bad}")
+    best = _lowest(out.rows, plan.metric)
+    if best is not None:
+        where = _fmt_parameters(best["parameters"])
+        print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}")
+    print(f"  files in {folder}/: {', '.join(p.name for p in out.files)}")
+    for pid, err in out.crashed[:3]:
+        print(f"trep-pin: point {pid} failed: {err}", file=sys.stderr)
+    if out.interrupted:
+        again = f"trep-pin sweep {args.recipe}" + (f" --out {args.out}" if args.out else "")
+        print(
+            f"trep-pin: interrupted with {total - len(out.rows)} of {total} points left; "
+            f"the finished ones are kept in {folder}/results.jsonl. Resume with: {again}",
+            file=sys.stderr,
+        )
+        return 130
+    if out.crashed:
+        print(
+            f"trep-pin: {len(out.crashed)} point(s) failed and were not saved; "
+            "a rerun retries them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

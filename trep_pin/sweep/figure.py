@@ -1,0 +1,232 @@
+"""The figure of a sweep: ``sweep.png``, the metric over the swept parameters."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from .plan import SweepPlan, _fmt, _fmt_parameters, _is_number, _sort_key, _vkey
+from .store import _completed, _lowest, _status_counts
+
+#: Metrics whose colour scale ``auto`` makes logarithmic when they span > 30x.
+_LOG_METRICS = {"max_abs_xi", "rms_xi_last_2s", "max_e_track", "rms_e_track", "max_abs_dq_cmd"}
+
+
+class _Axis(NamedTuple):
+    """One parameter on a figure axis: its values, their positions and cell edges."""
+
+    key: str
+    values: list
+    pos: np.ndarray
+    edges: np.ndarray
+    to_scale: bool  # positions are the values (else 0, 1, ... labelled with them)
+    log: bool
+    index: dict
+
+    @classmethod
+    def of(cls, plan: SweepPlan, key: str, ordinal: bool) -> _Axis:
+        vals = {_vkey(p.overrides[key]): p.overrides[key] for p in plan.points}
+        values = sorted(vals.values(), key=_sort_key)
+        to_scale = all(_is_number(v) for v in values) and not ordinal
+        log = to_scale and plan.sweep["parameters"][key].get("scale") == "log"
+        pos = np.array(values, dtype=float) if to_scale else np.arange(len(values), dtype=float)
+        t = np.log(pos) if log else pos
+        if len(t) == 1:
+            half = 0.3 if log else max(0.5, 0.1 * abs(t[0]))
+            mid = np.array([t[0] - half, t[0] + half])
+        else:
+            inner = (t[1:] + t[:-1]) / 2
+            mid = np.concatenate([[2 * t[0] - inner[0]], inner, [2 * t[-1] - inner[-1]]])
+        edges = np.exp(mid) if log else mid
+        return cls(
+            key, values, pos, edges, to_scale, log, {_vkey(v): i for i, v in enumerate(values)}
+        )
+
+    def i(self, row: dict) -> int:
+        return self.index[_vkey(row["parameters"][self.key])]
+
+    def at(self, row: dict) -> float:
+        return float(self.pos[self.i(row)])
+
+    def dress(self, ax, which: str) -> None:
+        getattr(ax, f"set_{which}label")(self.key)
+        if self.log:
+            getattr(ax, f"set_{which}scale")("log")
+        if not self.to_scale:
+            getattr(ax, f"set_{which}ticks")(self.pos, [_fmt(v) for v in self.values])
+
+
+class _SweepFigure:
+    """The figure of :func:`plot_sweep`: shared data, one method per kind."""
+
+    def __init__(self, rows: list[dict], plan: SweepPlan):
+        from matplotlib.colors import LogNorm, Normalize
+        from matplotlib.figure import Figure
+
+        self.rows, self.plan, self.metric = rows, plan, plan.metric
+        sw = plan.sweep
+        self.unit = plan.units.get(self.metric)
+        self.ok = _completed(rows, self.metric)
+        vals = np.array([r[self.metric] for r in self.ok], dtype=float)
+        vals = vals[np.isfinite(vals)]
+        positive = vals[vals > 0]
+        self.log = sw["colour_scale"] == "log" or (
+            sw["colour_scale"] == "auto"
+            and self.metric in _LOG_METRICS
+            and positive.size == vals.size > 1
+            and positive.max() > 30 * positive.min()
+        )
+        shown = positive if self.log else vals
+        norm = LogNorm if self.log else Normalize
+        self.norm = norm(shown.min(), shown.max()) if shown.size else None
+        unit = f" [{self.unit}]" if self.unit else ""
+        self.label = f"{self.metric}{unit}" + (", log scale" if self.log else "")
+        self.n = _status_counts(rows)
+        self.best = _lowest(rows, self.metric)
+        self.fig = Figure(figsize=(8.0, 6.2), dpi=120, layout="constrained")
+        self.ax = self.fig.subplots()
+        self.legend: list = []
+
+    def star(self, x: float, y: float) -> None:
+        self.ax.plot([x], [y], "*", color="gold", mec="k", ms=18, zorder=5)
+
+    def line(self, x: _Axis) -> str:
+        from matplotlib.patches import Patch
+
+        ax, m = self.ax, self.metric
+        done = sorted(self.ok, key=x.at)
+        (ln,) = ax.plot([x.at(r) for r in done], [r[m] for r in done], "o-", color="C0")
+        ln.set_label(f"completed ({self.n['completed']})")
+        self.legend.append(ln)
+        for status, colour, what in (
+            ("diverged", "C3", "diverged"),
+            ("invalid", "0.3", "could not start"),
+        ):
+            for r in self.rows:
+                if r["status"] == status:
+                    ax.axvline(x.at(r), color=colour, alpha=0.3, lw=4)
+            if self.n[status]:
+                self.legend.append(
+                    Patch(color=colour, alpha=0.3, label=f"{what} ({self.n[status]})")
+                )
+        if self.best is not None:
+            self.star(x.at(self.best), self.best[m])
+        ax.set_ylabel(self.label)
+        if self.log:
+            ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+        return f"{m} over {x.key}"
+
+    def heatmap(self, x: _Axis, y: _Axis, others: tuple[str, ...]) -> str:
+        from matplotlib.patches import Patch, Rectangle
+
+        ax, m = self.ax, self.metric
+        Z = np.full((len(y.values), len(x.values)), np.nan)
+        state = np.zeros(Z.shape, dtype=int)  # 0 not run, 1 completed, 2 diverged, 3 invalid
+        for r in self.rows:
+            i, j = y.i(r), x.i(r)
+            if r["status"] == "completed" and r.get(m) is not None:
+                Z[i, j] = np.fmin(Z[i, j], r[m])  # the minimum over the other parameters
+                state[i, j] = 1
+            elif state[i, j] != 1:
+                state[i, j] = 2 if r["status"] == "diverged" or state[i, j] == 2 else 3
+        if self.log:
+            Z[~(Z > 0)] = np.nan
+        mesh = ax.pcolormesh(
+            x.edges, y.edges, np.ma.masked_invalid(Z), cmap="viridis", norm=self.norm
+        )
+        self.fig.colorbar(mesh, ax=ax, label=self.label)
+        looks = {2: ("0.82", "xx", "diverged"), 3: ("white", "..", "could not start")}
+        for (i, j), s in np.ndenumerate(state):
+            if s in looks:
+                w, h = x.edges[j + 1] - x.edges[j], y.edges[i + 1] - y.edges[i]
+                face, hatch, _ = looks[s]
+                ax.add_patch(
+                    Rectangle((x.edges[j], y.edges[i]), w, h, lw=0, facecolor=face,
+                              edgecolor="0.45", hatch=hatch)
+                )  # fmt: skip
+        for s, status in ((2, "diverged"), (3, "invalid")):
+            if self.n[status]:
+                face, hatch, what = looks[s]
+                label = f"{what} ({self.n[status]})"
+                self.legend.append(
+                    Patch(facecolor=face, edgecolor="0.45", hatch=hatch, label=label)
+                )
+        if (state == 0).any():
+            self.legend.append(Patch(facecolor="white", edgecolor="0.6", label="not run yet"))
+        if self.best is not None:
+            self.star(x.at(self.best), y.at(self.best))
+        ax.set_xlim(x.edges[0], x.edges[-1])
+        ax.set_ylim(y.edges[0], y.edges[-1])
+        agg = f"\n(each cell: minimum over {', '.join(others)}, completed runs)" if others else ""
+        return f"{m} over {x.key} × {y.key}{agg}"
+
+    def scatter(self, x: _Axis, y: _Axis, others: tuple[str, ...]) -> str:
+        ax, m = self.ax, self.metric
+        done = sorted(self.ok, key=lambda r: -r[m])  # the lowest drawn last, on top
+        xy = ([x.at(r) for r in done], [y.at(r) for r in done])
+        sc = ax.scatter(*xy, c=[r[m] for r in done], s=36, cmap="viridis", norm=self.norm)
+        if done:
+            self.fig.colorbar(sc, ax=ax, label=self.label)
+        bad = [r for r in self.rows if r["status"] != "completed"]
+        if bad:
+            label = f"diverged or could not start ({len(bad)})"
+            xy = ([x.at(r) for r in bad], [y.at(r) for r in bad])
+            self.legend.append(ax.scatter(*xy, marker="x", color="0.35", label=label))
+        if self.best is not None:
+            self.star(x.at(self.best), y.at(self.best))
+        agg = f"\n(each dot one run, over all values of {', '.join(others)})" if others else ""
+        return f"{m} over {x.key} × {y.key}{agg}"
+
+    def finish(self, shown: str, path: Path) -> Path:
+        ax, total, where = self.ax, len(self.plan.points), ""
+        if self.best is not None:
+            (star,) = ax.plot([], [], "*", color="gold", mec="k", ms=12, ls="none")
+            where = _fmt_parameters(self.best["parameters"])
+            unit = f" {self.unit}" if self.unit else ""
+            star.set_label(f"minimum {self.best[self.metric]:.3g}{unit} at {where}")
+            self.legend.append(star)
+        if self.legend:
+            ncol = 1 if len(self.legend) < 3 and len(where) > 40 else 2
+            self.fig.legend(handles=self.legend, loc="outside lower center", ncol=ncol,
+                            frameon=False, fontsize=9)  # fmt: skip
+        n = self.n
+        counts = f"{len(self.rows)} of {total} runs" if len(self.rows) < total else f"{total} runs"
+        counts += f": {n['completed']} completed, {n['diverged']} diverged"
+        counts += f", {n['invalid']} could not start" if n["invalid"] else ""
+        ax.set_title(f"{self.plan.recipe.name}: {shown}\n{counts}", fontsize=10)
+        self.fig.savefig(path)
+        return path
+
+
+def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
+    """Draw the sweep's metric as a PNG at ``path``.
+
+    * One parameter: the metric over it, diverged points as red bands.
+    * A grid of two or more: a heat-map over the first two, each cell the
+      minimum of the metric over the other parameters' completed runs;
+      cells where no run completed are grey and hatched (diverged) or
+      dotted (could not start).  A ``range`` axis is to scale (log for
+      ``scale: log``); a ``values`` axis has evenly spaced cells labelled
+      with the values.
+    * A random sweep of two or more: a scatter of every run over the first two.
+
+    A star marks the minimum; the title says what is shown and how many
+    runs completed and diverged.  The colour (or y) scale is logarithmic for
+    ``colour_scale: log``, and for ``auto`` when a deflection or error
+    metric spans more than 30x.
+    """
+    f = _SweepFigure(rows, plan)
+    params = plan.parameters
+    heat = len(params) > 1 and plan.sweep["mode"] == "grid"
+    axes = [_Axis.of(plan, k, heat and "values" in plan.sweep["parameters"][k]) for k in params[:2]]
+    axes[0].dress(f.ax, "x")
+    if len(params) == 1:
+        shown = f.line(axes[0])
+    else:
+        axes[1].dress(f.ax, "y")
+        draw = f.heatmap if heat else f.scatter
+        shown = draw(axes[0], axes[1], params[2:])
+    return f.finish(shown, Path(path))

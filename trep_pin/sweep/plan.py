@@ -1,0 +1,241 @@
+"""The plan of a sweep: the recipe's ``sweep`` section expanded into checked points.
+
+A point is the recipe with some dotted keys replaced; its id is a hash of
+those overrides.  :func:`plan_sweep` checks every value before anything runs
+and records the hashes that tell one sweep's folder from another's.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import RecipeError
+from ..recipe import Recipe, build_experiment, schema_entry
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep: the recipe keys it replaces, and a stable id."""
+
+    id: str
+    overrides: dict
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A validated sweep: its points and what to report.
+
+    Attributes:
+        recipe: The base recipe.
+        parameters: The swept dotted keys, in the recipe's order.
+        points: Distinct points (grid: the first parameter varies slowest).
+        metric: Summary metric of the figure.
+        definition: Hashes of the recipe, the sweep section and the files.
+        files: The files the recipe names, shipped with each task.
+        units: Unit of each metric, for labels.
+    """
+
+    recipe: Recipe
+    parameters: tuple[str, ...]
+    points: tuple[Point, ...]
+    metric: str
+    definition: dict
+    files: tuple[dict, ...] = ()
+    units: dict = field(default_factory=dict)
+
+    @property
+    def sweep(self) -> dict:
+        return self.recipe.data["sweep"]
+
+    def task(self, point: Point) -> dict:
+        """The worker's input for one point: plain, picklable data."""
+        return {
+            "id": point.id,
+            "recipe_text": self.recipe.text,
+            "source": str(Path(self.recipe.source).resolve()),
+            "overrides": point.overrides,
+            "files": self.files,
+        }
+
+
+def _digest(obj) -> str:
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _vkey(value) -> str:
+    """A hashable key of a parameter value (values may be lists)."""
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _sort_key(value):
+    """Order of parameter values: numbers by value, then the rest by their JSON text."""
+    return (0, float(value), "") if _is_number(value) else (1, 0.0, _vkey(value))
+
+
+def _fmt(value) -> str:
+    return f"{value:.4g}" if _is_number(value) else str(value)
+
+
+def _fmt_parameters(parameters: dict) -> str:
+    """``key = value, ...`` of a row's parameters, for messages and labels."""
+    return ", ".join(f"{k} = {_fmt(v)}" for k, v in parameters.items())
+
+
+def point_id(overrides: dict) -> str:
+    """Stable id of a point: a hash of its overrides (12 hex digits)."""
+    return _digest(overrides)[:12]
+
+
+def _cast(key: str, x) -> int | float:
+    """A generated number as the key wants it: an int for integer keys, else a float."""
+    types = schema_entry(key)[0]
+    types = types if isinstance(types, tuple) else (types,)
+    if int in types and float not in types:
+        return int(round(float(x)))
+    return float(x)
+
+
+def _grid_values(key: str, spec: dict) -> list:
+    if "values" in spec:
+        return list(spec["values"])
+    lo, hi = spec["range"]
+    make = np.geomspace if spec.get("scale") == "log" else np.linspace
+    return [_cast(key, x) for x in make(lo, hi, spec["num"])]
+
+
+def _random_values(key: str, spec: dict, n: int, rng: np.random.Generator) -> list:
+    if "values" in spec:
+        return [spec["values"][i] for i in rng.integers(len(spec["values"]), size=n)]
+    lo, hi = spec["range"]
+    if spec.get("scale") == "log":
+        return [_cast(key, x) for x in np.exp(rng.uniform(math.log(lo), math.log(hi), n))]
+    return [_cast(key, x) for x in rng.uniform(lo, hi, n)]
+
+
+def expand(recipe: Recipe) -> list[dict]:
+    """The overrides of every point of a recipe's sweep (duplicates kept).
+
+    ``grid``: the product of the parameters' values, the first parameter
+    varying slowest; a ``range`` gives ``num`` values from ``numpy.linspace``
+    (``geomspace`` for ``scale: log``; ``num: 1`` gives the low end).
+    ``random``: ``samples`` points drawn with ``numpy.random.default_rng(seed)``,
+    parameter after parameter: a ``range`` uniformly (log-uniformly for
+    ``scale: log``), ``values`` one of them with equal chances.  Integer keys
+    get rounded values.
+    """
+    sw = recipe.data["sweep"]
+    params = sw["parameters"] or {}
+    if sw["mode"] == "grid":
+        axes = [_grid_values(k, spec) for k, spec in params.items()]
+        return [dict(zip(params, combo)) for combo in itertools.product(*axes)]
+    rng = np.random.default_rng(sw["seed"])
+    columns = [_random_values(k, spec, sw["samples"], rng) for k, spec in params.items()]
+    return [dict(zip(params, row)) for row in zip(*columns)]
+
+
+def _file_entry(key: str, written: str, path: Path, suffix: str = "") -> dict:
+    text = path.read_text()
+    return {
+        "key": key,  # the recipe key that names the file
+        "written": written,  # as the recipe writes it
+        "path": str(path.resolve()),
+        "name": path.name,
+        "sha": hashlib.sha256(text.encode()).hexdigest(),
+        "text": text,
+        "suffix": suffix,  # ":Class" of a resolver file
+    }
+
+
+def _recipe_files(recipe: Recipe, swept: tuple[str, ...]) -> tuple[dict, ...]:
+    """The URDF and the resolver file a recipe names (a swept one is not shipped)."""
+    d, out = recipe.data, []
+    if "robot.urdf" not in swept:
+        urdf = Path(d["robot"]["urdf"])
+        out.append(_file_entry("robot.urdf", str(urdf), recipe.base_dir / urdf))
+    target, _, cls = d["resolver"]["name"].rpartition(":")
+    if "resolver.name" not in swept and target.endswith(".py"):
+        out.append(_file_entry("resolver.name", target, recipe.base_dir / target, ":" + cls))
+    return tuple(out)
+
+
+def _point_error(exc: RecipeError, recipe: Recipe, key: str, where: str) -> RecipeError:
+    msg = str(exc).removeprefix(f"{exc.source}: ")
+    return RecipeError(recipe.source, key, f"{where}: {msg}")
+
+
+def plan_sweep(recipe: Recipe) -> SweepPlan:
+    """Expand and check a recipe's sweep, before anything runs.
+
+    Every value of every parameter (the two ends of a ``range``) is applied
+    alone to the recipe, which re-validates types and values; the base
+    recipe and the first point are built (model, path, resolver).  A point
+    that fails only in combination (e.g. an unreachable start) runs as a
+    row with status ``invalid``.
+
+    Raises:
+        RecipeError: No sweep section, or a value the recipe does not take.
+    """
+    if "sweep" not in recipe.raw:
+        raise RecipeError(
+            recipe.source, "sweep", "missing section; expected the parameters to sweep"
+        )
+    sw = recipe.data["sweep"]
+    params = tuple(sw["parameters"])
+    unique: dict[str, dict] = {}
+    for overrides in expand(recipe):
+        unique.setdefault(point_id(overrides), overrides)
+    points = tuple(Point(i, o) for i, o in unique.items())
+    for key in params:
+        values = {_vkey(p.overrides[key]): p.overrides[key] for p in points}
+        if "range" in sw["parameters"][key]:  # numbers between two ends: check the ends
+            values = {"lo": min(values.values()), "hi": max(values.values())}
+        for value in values.values():
+            try:
+                recipe.with_overrides({key: value})
+            except RecipeError as exc:
+                raise _point_error(
+                    exc, recipe, f"sweep.parameters.{key}", f"value {value!r}"
+                ) from None
+    exp = build_experiment(recipe)
+    try:
+        build_experiment(recipe.with_overrides(points[0].overrides))
+    except RecipeError as exc:
+        raise _point_error(exc, recipe, "sweep.parameters", f"at {points[0].overrides}") from None
+
+    files = _recipe_files(recipe, params)
+    data = copy.deepcopy(recipe.data)
+    for key in ("name", "description", "output", "sweep"):
+        data.pop(key, None)
+    unused = ("metric", "colour_scale") + (("samples", "seed") if sw["mode"] == "grid" else ())
+    definition = {
+        "recipe": _digest(data),
+        "sweep": _digest({k: v for k, v in sw.items() if k not in unused}),
+        "files": {f["written"]: f["sha"] for f in files},
+    }
+    robot = exp.robot
+    kinds = [robot.model.joints[robot.model.getJointId(b)].shortname() for b in robot.base_joints]
+    prismatic = ["P" in k for k in kinds]
+    defl = "m" if all(prismatic) else ("rad" if not any(prismatic) else "m or rad")
+    units = {
+        "t_end": "s",
+        "max_abs_xi": defl,
+        "rms_xi_last_2s": defl,
+        "max_e_track": "m",
+        "rms_e_track": "m",
+        "max_abs_dq_cmd": "rad/s",
+        "sim_wall_time_s": "s",
+    }
+    return SweepPlan(recipe, params, points, sw["metric"], definition, files, units)

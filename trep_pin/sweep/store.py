@@ -1,0 +1,202 @@
+"""The sweep folder: ``sweep.json``, ``results.jsonl`` and the tables of the rows.
+
+``sweep.json`` holds the sweep's definition (hashes, see
+:class:`~trep_pin.sweep.SweepPlan`); ``results.jsonl`` one row per finished
+point, appended as it arrives, so that a rerun resumes; at the end the rows
+go to ``results.csv`` (and ``results.parquet`` when pyarrow imports).
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import json
+import os
+import sys
+from pathlib import Path
+
+from ..exceptions import TrepPinError
+from ..recipe import summary_metrics
+from .plan import SweepPlan, _is_number
+from .worker import _clean
+
+#: Files of a sweep folder (``--restart`` removes these, nothing else).
+SWEEP_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png")
+#: Row statuses that count as finished (``invalid``: the point cannot start).
+FINISHED = ("completed", "diverged", "invalid")
+_ROW_STATUS = ("status", "completed", "diverged", "reason")
+_ROW_TIMES = ("sim_wall_time_s", "wall_time_s", "cpu_time_s", "worker", "finished")
+
+
+def _status_counts(rows: list[dict]) -> dict[str, int]:
+    """How many rows have each finished status."""
+    return {s: sum(1 for r in rows if r["status"] == s) for s in FINISHED}
+
+
+def _completed(rows: list[dict], metric: str) -> list[dict]:
+    """The completed rows that have ``metric``."""
+    return [r for r in rows if r["status"] == "completed" and r.get(metric) is not None]
+
+
+def _lowest(rows: list[dict], metric: str) -> dict | None:
+    """The completed row with the lowest ``metric``, or None."""
+    ok = _completed(rows, metric)
+    return min(ok, key=lambda r: r[metric]) if ok else None
+
+
+class SweepStore:
+    """A sweep folder: ``sweep.json`` (the definition) and ``results.jsonl`` (the rows)."""
+
+    def __init__(self, folder: Path | str):
+        self.folder = Path(folder)
+        self.meta = self.folder / "sweep.json"
+        self.results = self.folder / "results.jsonl"
+        self._fh = None
+
+    def prepare(self, plan: SweepPlan, restart: bool = False) -> tuple[dict[str, dict], str]:
+        """Check the folder against the plan; return its finished rows and a note.
+
+        Raises:
+            TrepPinError: The folder holds another sweep's results (and not
+                ``restart``), or files no sweep wrote.
+        """
+        f, note = self.folder, ""
+        if f.exists() and not f.is_dir():
+            raise TrepPinError(f"{f}: exists and is not a folder")
+        if f.is_dir() and any(f.iterdir()) and not self.meta.exists():
+            raise TrepPinError(
+                f"{f}: folder is not empty and has no sweep.json (not a sweep folder); "
+                "choose another one with --out"
+            )
+        created = None
+        if self.meta.exists():
+            try:
+                old = json.loads(self.meta.read_text())
+                created = old.get("created")
+                changed = [k for k, v in plan.definition.items() if old["definition"].get(k) != v]
+            except (ValueError, KeyError, TypeError, AttributeError):
+                changed = ["unreadable"]
+            if restart:
+                n = self._count_lines()
+                for name in SWEEP_FILES:
+                    (f / name).unlink(missing_ok=True)
+                note, created = f"--restart: discarded {n} earlier result(s) in {f}/", None
+            elif changed:
+                what = {
+                    "recipe": "the recipe",
+                    "sweep": "the sweep section",
+                    "files": "a file the recipe names",
+                    "unreadable": "sweep.json is unreadable",
+                }
+                raise TrepPinError(
+                    f"{f}: holds the results of a different sweep "
+                    f"({', '.join(what[c] for c in changed)} changed since); rerun with "
+                    "--restart to discard them, or choose another folder with --out"
+                )
+        f.mkdir(parents=True, exist_ok=True)
+        now = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+        meta = {
+            "recipe": plan.recipe.source,
+            "name": plan.recipe.name,
+            "created": created or now,
+            "mode": plan.sweep["mode"],
+            "parameters": list(plan.parameters),
+            "points": len(plan.points),
+            "metric": plan.metric,
+            "definition": plan.definition,
+        }
+        self.meta.write_text(json.dumps(meta, indent=2) + "\n")
+        return self.finished(plan), note
+
+    def _count_lines(self) -> int:
+        try:
+            with self.results.open() as fh:
+                return sum(1 for line in fh if line.strip())
+        except OSError:
+            return 0
+
+    def finished(self, plan: SweepPlan) -> dict[str, dict]:
+        """Rows of ``results.jsonl`` that are finished points of this plan (the first per id)."""
+        wanted = {p.id: p.overrides for p in plan.points}
+        rows: dict[str, dict] = {}
+        if not self.results.exists():
+            return rows
+        for line in self.results.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except ValueError:
+                continue  # a line cut short by a kill
+            rid = row.get("id") if isinstance(row, dict) else None
+            if (
+                rid in wanted
+                and rid not in rows
+                and row.get("parameters") == wanted[rid]
+                and row.get("status") in FINISHED
+            ):
+                rows[rid] = row
+        return rows
+
+    def append(self, row: dict) -> None:
+        """Add one row and flush it: a kill loses no finished point."""
+        if self._fh is None:
+            torn = False
+            if self.results.exists() and self.results.stat().st_size:
+                with self.results.open("rb") as fh:
+                    fh.seek(-1, os.SEEK_END)
+                    torn = fh.read(1) != b"\n"
+            self._fh = self.results.open("a")
+            if torn:  # end the line a kill cut short, so that it stays alone
+                self._fh.write("\n")
+        self._fh.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
+        self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def table_columns(rows: list[dict], plan: SweepPlan) -> list[str]:
+    """``id``, the parameters, the status, the metrics, then the times."""
+    known = [m for m in summary_metrics() if m not in _ROW_TIMES]
+    seen = {k for r in rows for k in r} - {"id", "parameters", *_ROW_STATUS, *_ROW_TIMES}
+    metrics = [m for m in known if m in seen] + sorted(seen - set(known))
+    return ["id", *plan.parameters, *_ROW_STATUS, *metrics, *_ROW_TIMES]
+
+
+def _flat_rows(rows: list[dict], plan: SweepPlan, cols: list[str]) -> list[dict]:
+    flat = []
+    for r in rows:
+        f = {c: r.get(c) for c in cols}
+        f.update(r["parameters"])
+        flat.append(f)
+    for key in plan.parameters:  # one type per column: ints become floats beside floats
+        vals = [f[key] for f in flat]
+        if all(_is_number(v) for v in vals) and any(isinstance(v, float) for v in vals):
+            for f in flat:
+                f[key] = float(f[key])
+    return flat
+
+
+def write_tables(rows: list[dict], plan: SweepPlan, folder: Path) -> list[Path]:
+    """``results.csv`` (None as empty) and, when pyarrow imports, ``results.parquet``."""
+    cols = table_columns(rows, plan)
+    flat = _flat_rows(rows, plan, cols)
+    path = folder / "results.csv"
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for f in flat:
+            w.writerow(["" if f[c] is None else f[c] for c in cols])
+    written = [path]
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return written
+    try:
+        pq.write_table(pa.Table.from_pylist(flat), folder / "results.parquet")
+        written.append(folder / "results.parquet")
+    except (pa.ArrowException, TypeError, ValueError) as exc:
+        print(f"trep-pin: results.parquet not written: {exc}", file=sys.stderr)
+    return written
