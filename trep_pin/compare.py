@@ -17,6 +17,7 @@ runs come from one recipe):
 ``comparison.rrd``  one Rerun recording of all runs on one ``time``
                     timeline: the robots side by side, their end-tip paths,
                     and one line per run in shared plots
+                    (:mod:`trep_pin.recording.multi`)
 ==================  =========================================================
 
 A run that diverges is kept and marked; after a run interrupted with Ctrl-C
@@ -34,11 +35,9 @@ resolver, or parameters given here, replace them (``resolver.params`` and
     trep-pin compare recipes/trep_r_pinv_sc.yaml --resolvers pinv,pinv_sc,exact,qp
     trep-pin compare recipes/trep_r_pinv.yaml --resolvers 'pinv,pinv_sc:mode=damped;lam=3e-5'
 
-Entity paths of the recording: ``/runs/<run>/<robot>/...`` (geometry),
-``/runs/<run>/tf`` and ``/runs/<run>/tf_static`` (its transforms, frames
-prefixed ``<run>/``), ``/runs/<run>/paths/{reference,actual,tip}``,
-``/runs/<run>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``,
-``/runs/<run>/docs/recipe``, and ``/docs/comparison`` (the table).
+In the recording (:func:`trep_pin.recording.write_comparison_recording`,
+entity paths in :mod:`trep_pin.recording.multi`) each run is under
+``/runs/<key>/``, its label made safe for entity paths.
 """
 
 from __future__ import annotations
@@ -50,12 +49,10 @@ import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
 
-import numpy as np
 import yaml
 
-from .exceptions import ModelError, TrepPinError
+from .exceptions import TrepPinError
 from .metrics import summarize
 from .outputs import MARKER as RUN_MARKER
 from .outputs import summary_table
@@ -67,7 +64,6 @@ __all__ = [
     "FILES",
     "MARKER",
     "CompareResult",
-    "RecordedRun",
     "ResolverSpec",
     "add_subcommand",
     "cmd_compare",
@@ -78,7 +74,6 @@ __all__ = [
     "prepare_compare_dir",
     "run_labels",
     "with_resolver",
-    "write_comparison_recording",
 ]
 
 #: Marker file of a folder written by a compare.
@@ -306,7 +301,9 @@ def compare(
         if tr.interrupted:
             break
 
-    from .figures import plot_runs  # matplotlib (like rerun) is imported only when needed
+    # matplotlib and rerun are imported only when needed
+    from .figures import plot_runs
+    from .recording import RecordedRun, write_comparison_recording
 
     plot_runs(out_dir / "compare.png", done, title)
     markdown = comparison_table(rows)
@@ -383,250 +380,6 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
         writer.writerow(list(rows[0]))
         for row in rows:
             writer.writerow([_csv_value(v) for v in row.values()])
-
-
-# -------------------------------------------------------------- recording
-class RecordedRun(NamedTuple):
-    """One run of a comparison recording."""
-
-    label: str  #: legend and 3D label
-    key: str  #: entity path part and frame prefix: ``/runs/<key>/...``, ``<key>/<frame>``
-    trajectory: Trajectory
-    experiment: Experiment
-    recipe_text: str | None = None
-
-
-#: Common frame of the scene; each robot's root frame hangs from it at an offset.
-SCENE_FRAME = "scene"
-_REFERENCE_RGB = (150, 150, 150)
-_PLOTS = (
-    ("base_deflection", "Base deflection Δξ [{unit}]"),
-    ("det_JJt", "det(J Jᵀ): kinematic singularity"),
-    ("det_Jvs", "det J_vs: algorithmic singularity"),
-    ("tracking_error", "Tracking error ‖p_d − p‖ [mm]"),
-)
-
-
-def write_comparison_recording(
-    path: Path, runs: Sequence[RecordedRun], table: str = "", name: str = "compare"
-) -> None:
-    """Write one Rerun recording of several runs (entities: see the module docstring).
-
-    The robots stand side by side along x, each with its own frames; the
-    series of all runs share the plot views; a tab shows ``table``.  Series
-    are sent column-wise, the scalars at every control step, the 3D
-    animation thinned as in :mod:`trep_pin.recording`.
-
-    Args:
-        path: Output file; its folder must exist.
-        runs: The runs, with distinct keys.
-        table: Markdown for the comparison tab.
-        name: Recording name; the recording id is derived from it.
-
-    Raises:
-        ModelError: A robot's URDF file does not exist.
-    """
-    import rerun as rr
-
-    from .figures import STYLES
-    from .recording import APPLICATION_ID, recording_id
-
-    trees = []
-    for run in runs:
-        urdf = Path(run.experiment.robot.source)
-        if not urdf.is_file():
-            raise ModelError(f"{urdf}: URDF file of run {run.label!r} not found")
-        trees.append(rr.urdf.UrdfTree.from_file_path(urdf, frame_prefix=f"{run.key}/"))
-    # the figure's colours, black made light for the viewer's dark background
-    colors = [_rgb(STYLES[i % len(STYLES)][0]) for i in range(len(runs))]
-    colors = [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
-    boxes = [_bounding_box(run.trajectory, run.experiment) for run in runs]
-    offsets = _side_by_side(boxes)
-
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
-    rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets))
-    try:
-        rec.send_recording_name(f"compare: {name}")
-        for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
-            _log_run(rec, i, run, tree, box, offset, colors[i])
-        md = rr.MediaType.MARKDOWN
-        rec.log("docs/comparison", rr.TextDocument(table, media_type=md), static=True)
-        rec.flush()
-    finally:
-        rec.disconnect()
-
-
-def _rgb(hex_color: str) -> tuple[int, int, int]:
-    h = hex_color.lstrip("#")
-    return tuple(int(h[i : i + 2], 16) for i in (0, 2, 4))
-
-
-def _bounding_box(tr: Trajectory, exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
-    """Box around the world origin, the joints and the end tip over the run [m]."""
-    import pinocchio as pin
-
-    from .recording import _frames
-
-    robot = exp.robot
-    data = robot.model.createData()
-    rows = _frames(tr)
-    rows = rows[:: max(1, rows.size // 50)]
-    pts = [np.zeros(3)]
-    for xi, q in [(exp.xi0, exp.q0)] + [(tr.xi[i], tr.q[i]) for i in rows]:
-        if not (np.isfinite(xi).all() and np.isfinite(q).all()):
-            continue
-        pin.forwardKinematics(robot.model, data, robot.full_q(xi, q))
-        pin.updateFramePlacements(robot.model, data)
-        pts += [m.translation.copy() for m in data.oMi[1:]]
-        pts.append(data.oMf[robot.frame_id].translation.copy())
-    pts = np.array(pts)
-    return pts.min(axis=0), pts.max(axis=0)
-
-
-def _side_by_side(boxes: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
-    """Offsets [m] that put the boxes in a row along x, with gaps between them."""
-    width = max(float(hi[0] - lo[0]) for lo, hi in boxes)
-    gap = 0.35 * width + 0.1  # [m]
-    offsets, x = [], 0.0
-    for lo, hi in boxes:
-        offsets.append(np.array([x - lo[0], 0.0, 0.0]))
-        x += float(hi[0] - lo[0]) + gap
-    return offsets
-
-
-def _log_run(rec, index: int, run: RecordedRun, tree, box, offset, color) -> None:
-    import rerun as rr
-
-    from .recording import TIMELINE, _dashes, _frames, _reference_path, _send_series, _tip_world
-
-    label, key, tr, exp, recipe_text = run
-    prefix = f"runs/{key}"
-    robot = exp.robot
-    # the URDF under /runs/<key>/: the SDK's entity_path_prefix takes one path part only
-    stream = tree.stream().map(lambda c: c.with_entity_path(f"/{prefix}{c.entity_path}"))
-    rr.send_chunks(stream, recording=rec)
-    root = f"{key}/{tree.root_link().name}"
-    placement = rr.Transform3D(translation=offset, parent_frame=SCENE_FRAME, child_frame=root)
-    rec.log(f"{prefix}/placement", placement, static=True)
-    frame = rr.CoordinateFrame(root)
-    lo, hi = box
-    # above the robot, every other label a little higher so that long ones do not overlap
-    lift = 0.05 + 0.05 * (index % 2)  # [m]
-    above = np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
-    name = rr.Points3D([above], labels=[label], colors=[color], radii=rr.Radius.ui_points(4.0))
-    rec.log(f"{prefix}/label", name, frame, static=True)
-    if recipe_text is not None:
-        body = recipe_text.rstrip("\n")
-        fence = "````" if "```" in body else "```"
-        text = f"# {label}\n\n{fence}yaml\n{body}\n{fence}\n"
-        doc = rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
-        rec.log(f"{prefix}/docs/recipe", doc, static=True)
-
-    tip0 = _tip_world(robot, exp.xi0[None, :], exp.q0[None, :])[0]
-    dashes = _dashes(_reference_path(exp, tip0))
-    reference = rr.LineStrips3D(dashes, colors=_REFERENCE_RGB, radii=rr.Radius.ui_points(1.5))
-    rec.log(f"{prefix}/paths/reference", reference, frame, static=True)
-    if tr.t.shape[0] == 0:
-        return
-    rows = _frames(tr)
-    rows = rows[np.isfinite(tr.xi[rows]).all(axis=1) & np.isfinite(tr.q[rows]).all(axis=1)]
-    if rows.size:
-        time = [rr.TimeColumn(TIMELINE, duration=tr.t[rows])]
-        tip = _tip_world(robot, tr.xi[rows], tr.q[rows])
-        actual = rr.LineStrips3D([tip], colors=color, radii=rr.Radius.ui_points(1.5))
-        rec.log(f"{prefix}/paths/actual", actual, frame, static=True)
-        style = rr.Points3D.from_fields(colors=color, radii=rr.Radius.ui_points(5.0))
-        rec.log(f"{prefix}/paths/tip", style, frame, static=True)
-        points = rr.Points3D.columns(positions=tip)
-        rec.send_columns(f"{prefix}/paths/tip", indexes=time, columns=points)
-        values = np.hstack((tr.xi[rows], tr.q[rows]))
-        for j, joint_name in enumerate((*robot.base_joints, *robot.arm_joints)):
-            joint = tree.get_joint_by_name(joint_name)
-            if joint is None or joint.joint_type == "fixed":
-                continue
-            columns = joint.compute_transform_columns(values[:, j].tolist(), clamp=False)
-            rec.send_columns(f"{prefix}/tf", indexes=time, columns=columns)
-
-    time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
-    for entity, values, names in _series(label, tr):
-        _send_series(rec, f"{prefix}/plots/{entity}", time, values, names, [color] * len(names))
-
-
-def _series(label: str, tr: Trajectory) -> list[tuple[str, np.ndarray, list[str]]]:
-    """(entity, values, line names) of the plotted series of one run."""
-    robot = tr.robot
-    names = [label] if robot.k == 1 else [f"{label} {b}" for b in robot.base_joints]
-    out = [("base_deflection", tr.dxi * 1e3, names), ("det_JJt", tr.det_JJt, [label])]
-    if np.isfinite(tr.det_Jvs).any():
-        out.append(("det_Jvs", tr.det_Jvs, [label]))
-    out.append(("tracking_error", tr.e_track * 1e3, [label]))
-    return out
-
-
-def _blueprint(runs: Sequence[RecordedRun], trees, boxes, offsets):
-    import rerun.blueprint as rrb
-
-    from .figures import _deflection_unit, _units
-    from .recording import TIMELINE, _axis
-
-    contents = []
-    for run in runs:
-        k = run.key
-        contents += [f"+ /runs/{k}/**", f"- /runs/{k}/plots/**", f"- /runs/{k}/docs/**"]
-    hidden = {
-        f"/runs/{run.key}/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)
-        for run, tree in zip(runs, trees)
-    }
-    lo = np.min([box[0] + o for box, o in zip(boxes, offsets)], axis=0)
-    hi = np.max([box[1] + o for box, o in zip(boxes, offsets)], axis=0)
-    centre = 0.5 * (lo + hi)
-    radius = max(0.5 * float(np.linalg.norm((hi - lo)[:2])), 0.05)
-    eye = rrb.EyeControls3D(
-        kind=rrb.Eye3DKind.Orbital,
-        position=centre + radius * np.array([0.0, -0.9, 1.6]),
-        look_target=centre,
-        eye_up=(0.0, 0.0, 1.0),
-    )
-    scene = rrb.Spatial3DView(
-        name="Robots and end-tip paths",
-        origin="/",
-        contents=contents,
-        overrides=hidden,
-        eye_controls=eye,
-    )
-    legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
-    # the y axes are framed on the runs that completed: one that diverged runs off the axis
-    framed = {run.key for run in runs if run.trajectory.completed} or {run.key for run in runs}
-    unit = _units({_deflection_unit(run.experiment.robot) for run in runs})
-    series = {run.key: dict((e, v) for e, v, _ in _series("", run.trajectory)) for run in runs}
-    plots = []
-    for entity, title in _PLOTS:
-        keys = [run.key for run in runs if entity in series[run.key]]
-        if not keys:
-            continue
-        values = [np.ravel(series[k][entity]) for k in keys if k in framed]
-        plots.append(
-            rrb.TimeSeriesView(
-                name=title.format(unit=unit),
-                origin="/",
-                contents=[f"/runs/{k}/plots/{entity}" for k in keys],
-                axis_y=_axis(np.concatenate(values)) if values else None,
-                plot_legend=legend,
-            )
-        )
-    docs = rrb.TextDocumentView(name="Comparison", origin="/docs/comparison")
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(scene, docs, row_shares=[3, 1]),
-            rrb.Vertical(*plots),
-            column_shares=[1, 1],
-        ),
-        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.BlueprintPanel(state="collapsed"),
-        auto_views=False,
-        auto_layout=False,
-    )
 
 
 # ------------------------------------------------------------ command line

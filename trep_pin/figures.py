@@ -37,7 +37,15 @@ from matplotlib.ticker import MaxNLocator, SymmetricalLogLocator
 from .robot import Robot
 from .run import Experiment, Trajectory
 
-__all__ = ["STYLES", "comparison_figure", "plot_run", "plot_runs", "run_style"]
+__all__ = [
+    "STYLES",
+    "comparison_figure",
+    "deflection_unit",
+    "plot_run",
+    "plot_runs",
+    "run_style",
+    "units",
+]
 
 #: (colour, line style) of the runs, in order: Okabe-Ito colours of different
 #: lightness, each with its own dash pattern.
@@ -169,7 +177,7 @@ def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
             ax.tick_params(labelbottom=False)
     ax_err.set_xlabel("time [s]")
 
-    unit = _units({_deflection_unit(r) for r in robots})
+    unit = units({deflection_unit(r) for r in robots})
     symbol = r"\Delta\xi" if all(r.k == 1 for r in robots) else r"\|\Delta\xi\|"
     ax_defl.set_ylabel(f"${symbol}$ [{unit}]")
     ax_defl.axhline(0.0, color="0.5", lw=0.6, zorder=2)
@@ -177,14 +185,14 @@ def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
     what = "" if linear is None else f" (linear within ±{linear:g} {unit}, logarithmic beyond)"
     ax_defl.set_title(f"(b) Base deflection{what}", loc="left")
 
-    unit = _units({_det_JJt_unit(r) for r in robots})
+    unit = units({_det_JJt_unit(r) for r in robots})
     ax_jjt.set_ylabel(r"$\det(J J^{\mathsf{T}})$" + (f" [{unit}]" if unit else ""))
     ax_jjt.set_title("(c) Kinematic singularity", loc="left")
     _sci(ax_jjt)
     ax_jjt.set_ylim(bottom=0.0)
 
     if ax_jvs is not None:
-        unit = _units({_det_Jvs_unit(r) for r in robots if r.n == r.m + r.k})
+        unit = units({_det_Jvs_unit(r) for r in robots if r.n == r.m + r.k})
         ax_jvs.set_ylabel(r"$\det J_{vs}$" + (f" [{unit}]" if unit else ""))
         ax_jvs.set_title("(d) Algorithmic singularity", loc="left")
         ax_jvs.axhline(0.0, color="0.5", lw=0.6, zorder=2)
@@ -368,7 +376,11 @@ def _power(base: str, exponent: int) -> str:
     return base if exponent == 1 else base + str(exponent).translate(_SUPERSCRIPT)
 
 
-def _deflection_unit(robot: Robot) -> str:
+def deflection_unit(robot: Robot) -> str:
+    r"""Unit of the base deflection :math:`\Delta\xi` as plotted (scaled by 1e3).
+
+    ``mm`` for a prismatic base, ``mrad`` for a revolute one, ``mm, mrad`` for both.
+    """
     kinds = {_prismatic(robot, b) for b in robot.base_joints}
     return {frozenset({True}): "mm", frozenset({False}): "mrad"}.get(frozenset(kinds), "mm, mrad")
 
@@ -395,8 +407,9 @@ def _det_Jvs_unit(robot: Robot) -> str:
     return "·".join(u for u in (_power("kg", kg), _power("m", metres)) if u)
 
 
-def _units(units: set[str]) -> str:
-    return " / ".join(sorted(u for u in units if u))
+def units(found: set[str]) -> str:
+    """The units found over several runs in one label, e.g. ``mm / mrad``; empty ones left out."""
+    return " / ".join(sorted(u for u in found if u))
 
 
 def _status(tr: Trajectory) -> str:

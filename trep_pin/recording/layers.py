@@ -1,0 +1,293 @@
+r"""Building blocks of the Rerun recordings: ids, the 3D animation, series, framing.
+
+:mod:`~trep_pin.recording.single` (one run) and
+:mod:`~trep_pin.recording.multi` (several runs side by side) put their
+recordings together from these.  Everything that varies in time goes
+column-wise (``send_columns``) on the timeline :data:`TIMELINE` [s]; the
+scalar series keep every control step, the 3D animation is thinned to about
+:data:`ANIMATION_RATE` (:func:`animation_rows`).
+"""
+
+from __future__ import annotations
+
+import math
+import uuid
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+import rerun as rr
+import rerun.blueprint as rrb
+
+from ..robot import Robot
+from ..run import Experiment, Trajectory
+
+__all__ = [
+    "ANIMATION_RATE",
+    "APPLICATION_ID",
+    "TIMELINE",
+    "TRANSFORMS",
+    "animation_rows",
+    "code_document",
+    "dashes",
+    "has_det_Jvs",
+    "log_motion",
+    "log_reference_path",
+    "orbit_eye",
+    "recording_id",
+    "reference_path",
+    "send_series",
+    "tip_world",
+    "workspace_box",
+    "y_axis",
+]
+
+APPLICATION_ID = "trep_pin"
+TIMELINE = "time"
+#: Entity of the moving joints' transforms.
+TRANSFORMS = "tf"
+#: Highest frame rate of the 3D animation [Hz]; the scalar series keep every step.
+ANIMATION_RATE = 100.0
+#: Namespace of the recording ids (uuid5 of the run name).
+_NAMESPACE = uuid.UUID("5b0e0c1e-7f4a-4d55-9b43-1f5d2f0b8a61")
+
+Color = tuple[int, int, int]
+
+
+def recording_id(name: str) -> str:
+    """Recording id of a run: the same name always gives the same id."""
+    return str(uuid.uuid5(_NAMESPACE, name))
+
+
+def has_det_Jvs(tr: Trajectory) -> bool:
+    r""":math:`\det J_{vs}` was recorded (:math:`J_{vs}` is square), not all nan."""
+    return bool(np.isfinite(tr.det_Jvs).any())
+
+
+# ------------------------------------------------------------------ 3D scene
+def animation_rows(tr: Trajectory) -> np.ndarray:
+    """Rows shown in the 3D animation: at most about ANIMATION_RATE per second, and the last."""
+    count = tr.t.shape[0]
+    if count < 2:
+        return np.arange(count)
+    dt = float(tr.t[1] - tr.t[0])
+    stride = max(1, int(round(1.0 / (ANIMATION_RATE * dt)))) if dt > 0 else 1
+    rows = np.arange(0, count, stride)
+    if rows[-1] != count - 1:
+        rows = np.append(rows, count - 1)
+    return rows
+
+
+def tip_world(robot: Robot, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """World position of the task frame at each row of (xi, q) [m], shape (rows, 3)."""
+    model = robot.model
+    data = model.createData()
+    x = np.empty((xi.shape[0], model.nq))
+    x[:, robot.base_q] = xi
+    x[:, robot.arm_q] = q
+    out = np.empty((xi.shape[0], 3))
+    fid = robot.frame_id
+    for i, xq in enumerate(x):
+        pin.framesForwardKinematics(model, data, xq)
+        out[i] = data.oMf[fid].translation
+    return out
+
+
+def _to_world(robot: Robot, p: np.ndarray, fill: np.ndarray) -> np.ndarray:
+    """Task coordinates (rows, m) -> world points (rows, 3); other axes from ``fill``."""
+    out = np.tile(np.asarray(fill, dtype=float), (p.shape[0], 1))
+    out[:, robot.task.rows] = p
+    return out
+
+
+def reference_path(exp: Experiment, fill: np.ndarray) -> np.ndarray:
+    """The whole planned path in the world [m], even past the end of a run that stopped early.
+
+    Axes outside the task are taken from ``fill`` (the initial tip).
+    """
+    steps = max(2, int(math.ceil(exp.duration * ANIMATION_RATE)) + 1)
+    pd = np.array([exp.path.sample(t)[0] for t in np.linspace(0.0, exp.duration, steps)])
+    return _to_world(exp.robot, pd, fill)
+
+
+def dashes(points: np.ndarray, count: int = 60) -> list[np.ndarray]:
+    """Cut a polyline into at most ``count`` dashes of equal length, with equal gaps.
+
+    The reference is drawn dashed so that the actual path stays visible where
+    the two coincide.
+    """
+    count = min(count, len(points) // 4)
+    s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    if count < 2 or not s[-1] > 0.0:
+        return [points]
+    piece = np.minimum((s * (2 * count / s[-1])).astype(int), 2 * count - 1)
+    cuts = np.flatnonzero(np.diff(piece)) + 1
+    strips = np.split(points, cuts)
+    out = []
+    for i, start in enumerate(np.concatenate(([0], cuts))):
+        if piece[start] % 2:
+            continue
+        dash = strips[i] if i + 1 == len(strips) else np.vstack((strips[i], strips[i + 1][:1]))
+        if len(dash) >= 2:
+            out.append(dash)
+    return out
+
+
+def log_reference_path(
+    rec: rr.RecordingStream,
+    entity: str,
+    exp: Experiment,
+    frame: rr.CoordinateFrame,
+    color: Color,
+    radius: float,
+) -> None:
+    """The planned end-tip path, dashed, as a static strip in ``frame`` (radius in UI points)."""
+    tip0 = tip_world(exp.robot, exp.xi0[None, :], exp.q0[None, :])[0]
+    strips = rr.LineStrips3D(
+        dashes(reference_path(exp, tip0)), colors=color, radii=rr.Radius.ui_points(radius)
+    )
+    rec.log(entity, strips, frame, static=True)
+
+
+def log_motion(
+    rec: rr.RecordingStream,
+    tr: Trajectory,
+    exp: Experiment,
+    tree: rr.urdf.UrdfTree,
+    *,
+    paths: str,
+    transforms: str,
+    frame: rr.CoordinateFrame,
+    color: Color,
+    radius: float,
+    reference_color: Color | None = None,
+) -> None:
+    """The robot and its end tip moving, at the animation rows where the state is finite.
+
+    Logs ``<paths>/actual`` (the end-tip path, a static strip of ``radius``
+    UI points), ``<paths>/tip`` (where the tip is now) and, with
+    ``reference_color``, ``<paths>/reference_point`` (where it should be),
+    all in ``frame``; and on ``transforms`` one ``Transform3D`` per moving
+    joint and row, told apart by their child frame (``tree``'s frames, with
+    its prefix).
+    """
+    robot = tr.robot
+    rows = animation_rows(tr)
+    rows = rows[np.isfinite(tr.xi[rows]).all(axis=1) & np.isfinite(tr.q[rows]).all(axis=1)]
+    if rows.size == 0:
+        return
+    tip = tip_world(robot, tr.xi[rows], tr.q[rows])
+    actual = rr.LineStrips3D([tip], colors=color, radii=rr.Radius.ui_points(radius))
+    rec.log(f"{paths}/actual", actual, frame, static=True)
+    time = [rr.TimeColumn(TIMELINE, duration=tr.t[rows])]
+    points = [("tip", tip, color)]
+    if reference_color is not None:
+        tip0 = tip_world(robot, exp.xi0[None, :], exp.q0[None, :])[0]
+        points.append(("reference_point", _to_world(robot, tr.pd[rows], tip0), reference_color))
+    for name, positions, point_color in points:
+        style = rr.Points3D.from_fields(colors=point_color, radii=rr.Radius.ui_points(5.0))
+        rec.log(f"{paths}/{name}", style, frame, static=True)
+        rec.send_columns(
+            f"{paths}/{name}", indexes=time, columns=rr.Points3D.columns(positions=positions)
+        )
+
+    values = np.hstack((tr.xi[rows], tr.q[rows]))
+    for j, name in enumerate((*robot.base_joints, *robot.arm_joints)):
+        joint = tree.get_joint_by_name(name)
+        if joint is None or joint.joint_type == "fixed":
+            continue
+        columns = joint.compute_transform_columns(values[:, j].tolist(), clamp=False)
+        rec.send_columns(transforms, indexes=time, columns=columns)
+
+
+def workspace_box(tr: Trajectory, exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
+    """Box (lo, hi) around the world origin, the joints and the end tip over the run [m].
+
+    Taken at the initial state and at about 50 of the animation rows.
+    """
+    robot = exp.robot
+    data = robot.model.createData()
+    rows = animation_rows(tr)
+    rows = rows[:: max(1, rows.size // 50)]
+    pts = [np.zeros(3)]
+    for xi, q in [(exp.xi0, exp.q0)] + [(tr.xi[i], tr.q[i]) for i in rows]:
+        if not (np.isfinite(xi).all() and np.isfinite(q).all()):
+            continue
+        pin.forwardKinematics(robot.model, data, robot.full_q(xi, q))
+        pin.updateFramePlacements(robot.model, data)
+        pts += [m.translation.copy() for m in data.oMi[1:]]
+        pts.append(data.oMf[robot.frame_id].translation.copy())
+    pts = np.array(pts)
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def orbit_eye(lo: np.ndarray, hi: np.ndarray, direction: Sequence[float]) -> rrb.EyeControls3D:
+    """Camera looking at the centre of the box (lo, hi), z up.
+
+    It stands at ``direction`` times the box's horizontal half-diagonal
+    (at least 5 cm) from the centre.
+    """
+    centre = 0.5 * (lo + hi)
+    radius = max(0.5 * float(np.linalg.norm((hi - lo)[:2])), 0.05)
+    return rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        position=centre + radius * np.asarray(direction, dtype=float),
+        look_target=centre,
+        eye_up=(0.0, 0.0, 1.0),
+    )
+
+
+# ------------------------------------------------------------- time series
+def send_series(
+    rec: rr.RecordingStream,
+    entity: str,
+    time: list,
+    values: np.ndarray,
+    names: Sequence[str],
+    colors: Sequence[Color] | None = None,
+    widths: Sequence[float] | None = None,
+) -> None:
+    """Lines of a plot: their static style, then all their values at once.
+
+    Args:
+        rec: The recording.
+        entity: Entity of the lines.
+        time: The index columns (e.g. one ``rr.TimeColumn`` on :data:`TIMELINE`).
+        values: One row per index value, one column per line.
+        names: Legend name of each line.
+        colors: Colour of each line (default: the viewer's).
+        widths: Width of each line [UI points] (default: the viewer's).
+    """
+    values = np.asarray(values, dtype=float)
+    rec.log(entity, rr.SeriesLines(names=list(names), colors=colors, widths=widths), static=True)
+    rec.send_columns(entity, indexes=time, columns=rr.Scalars.columns(scalars=values))
+
+
+def y_axis(values: np.ndarray, max_steps: int = 5) -> rrb.ScalarAxis | None:
+    """A y axis spanning zero and the data, cut at round values (None without finite data).
+
+    The viewer labels ticks only at powers of ten, so the range is widened to
+    whole multiples of a power of ten ``step`` chosen for at most
+    ``max_steps`` steps, plus a small margin: every plot then shows a few
+    labelled ticks.
+    """
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return None
+    lo, hi = min(float(finite.min()), 0.0), max(float(finite.max()), 0.0)
+    if not hi > lo:
+        return None
+    step = 10.0 ** math.ceil(math.log10((hi - lo) / max_steps))
+    lo, hi = math.floor(lo / step + 1e-9) * step, math.ceil(hi / step - 1e-9) * step
+    margin = 0.04 * (hi - lo)
+    return rrb.ScalarAxis(range=(lo - margin if lo < 0 else lo, hi + margin))
+
+
+# ---------------------------------------------------------------- documents
+def code_document(title: str, lang: str, body: str) -> rr.TextDocument:
+    """A Markdown document: ``# title`` and ``body`` in a fenced block of language ``lang``."""
+    body = body.rstrip("\n")
+    fence = "````" if "```" in body else "```"
+    text = f"# {title}\n\n{fence}{lang}\n{body}\n{fence}\n"
+    return rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)

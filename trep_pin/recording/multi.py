@@ -1,0 +1,246 @@
+r"""One Rerun recording of several runs: the robots side by side, shared plots.
+
+:func:`write_comparison_recording` writes the ``comparison.rrd`` of
+``trep-pin compare`` (:mod:`trep_pin.compare`): all runs on one ``time``
+timeline, each robot on its own frames (prefixed ``<key>/``) and placed
+along x in a common frame :data:`SCENE_FRAME`, and one line per run in
+shared plot views.  Colours are those of the comparison figure
+(:data:`trep_pin.figures.STYLES`).
+
+Entity paths: ``/runs/<key>/<robot>/...`` (geometry), ``/runs/<key>/tf`` and
+``/runs/<key>/tf_static`` (its transforms, frames prefixed ``<key>/``),
+``/runs/<key>/placement`` (its offset in the scene), ``/runs/<key>/label``,
+``/runs/<key>/paths/{reference,actual,tip}``,
+``/runs/<key>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``,
+``/runs/<key>/docs/recipe``, and ``/docs/comparison`` (the table).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from ..exceptions import ModelError
+from ..run import Experiment, Trajectory
+from .layers import (
+    APPLICATION_ID,
+    TIMELINE,
+    code_document,
+    has_det_Jvs,
+    log_motion,
+    log_reference_path,
+    orbit_eye,
+    recording_id,
+    send_series,
+    workspace_box,
+    y_axis,
+)
+
+__all__ = ["SCENE_FRAME", "RecordedRun", "write_comparison_recording"]
+
+
+class RecordedRun(NamedTuple):
+    """One run of a comparison recording."""
+
+    label: str  #: legend and 3D label
+    key: str  #: entity path part and frame prefix: ``/runs/<key>/...``, ``<key>/<frame>``
+    trajectory: Trajectory
+    experiment: Experiment
+    recipe_text: str | None = None
+
+
+#: Common frame of the scene; each robot's root frame hangs from it at an offset.
+SCENE_FRAME = "scene"
+_REFERENCE_RGB = (150, 150, 150)
+_PLOTS = (
+    ("base_deflection", "Base deflection Δξ [{unit}]"),
+    ("det_JJt", "det(J Jᵀ): kinematic singularity"),
+    ("det_Jvs", "det J_vs: algorithmic singularity"),
+    ("tracking_error", "Tracking error ‖p_d − p‖ [mm]"),
+)
+
+Box = tuple[np.ndarray, np.ndarray]
+
+
+def write_comparison_recording(
+    path: Path, runs: Sequence[RecordedRun], table: str = "", name: str = "compare"
+) -> None:
+    """Write one Rerun recording of several runs (entities: see the module docstring).
+
+    The robots stand side by side along x, each with its own frames; the
+    series of all runs share the plot views; a tab shows ``table``.  Series
+    are sent column-wise, the scalars at every control step, the 3D
+    animation thinned as in :func:`~trep_pin.recording.layers.animation_rows`.
+
+    Args:
+        path: Output file; its folder must exist.
+        runs: The runs, with distinct keys.
+        table: Markdown for the comparison tab.
+        name: Recording name; the recording id is derived from it.
+
+    Raises:
+        ModelError: A robot's URDF file does not exist.
+    """
+    from ..figures import STYLES  # matplotlib is imported only when needed
+
+    trees = []
+    for run in runs:
+        urdf = Path(run.experiment.robot.source)
+        if not urdf.is_file():
+            raise ModelError(f"{urdf}: URDF file of run {run.label!r} not found")
+        trees.append(rr.urdf.UrdfTree.from_file_path(urdf, frame_prefix=f"{run.key}/"))
+    # the figure's colours, black made light for the viewer's dark background
+    colors = [_rgb(STYLES[i % len(STYLES)][0]) for i in range(len(runs))]
+    colors = [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
+    boxes = [workspace_box(run.trajectory, run.experiment) for run in runs]
+    offsets = _side_by_side(boxes)
+
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
+    rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets))
+    try:
+        rec.send_recording_name(f"compare: {name}")
+        for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
+            _log_run(rec, i, run, tree, box, offset, colors[i])
+        md = rr.MediaType.MARKDOWN
+        rec.log("docs/comparison", rr.TextDocument(table, media_type=md), static=True)
+        rec.flush()
+    finally:
+        rec.disconnect()
+
+
+def _rgb(hex_color: str) -> tuple[int, int, int]:
+    h = hex_color.lstrip("#")
+    return tuple(int(h[i : i + 2], 16) for i in (0, 2, 4))
+
+
+def _side_by_side(boxes: list[Box]) -> list[np.ndarray]:
+    """Offsets [m] that put the boxes in a row along x, with gaps between them."""
+    width = max(float(hi[0] - lo[0]) for lo, hi in boxes)
+    gap = 0.35 * width + 0.1  # [m]
+    offsets, x = [], 0.0
+    for lo, hi in boxes:
+        offsets.append(np.array([x - lo[0], 0.0, 0.0]))
+        x += float(hi[0] - lo[0]) + gap
+    return offsets
+
+
+def _log_run(
+    rec: rr.RecordingStream,
+    index: int,
+    run: RecordedRun,
+    tree: rr.urdf.UrdfTree,
+    box: Box,
+    offset: np.ndarray,
+    color: tuple[int, int, int],
+) -> None:
+    label, key, tr, exp, recipe_text = run
+    prefix = f"runs/{key}"
+    # the URDF under /runs/<key>/: the SDK's entity_path_prefix takes one path part only
+    stream = tree.stream().map(lambda c: c.with_entity_path(f"/{prefix}{c.entity_path}"))
+    rr.send_chunks(stream, recording=rec)
+    root = f"{key}/{tree.root_link().name}"
+    placement = rr.Transform3D(translation=offset, parent_frame=SCENE_FRAME, child_frame=root)
+    rec.log(f"{prefix}/placement", placement, static=True)
+    frame = rr.CoordinateFrame(root)
+    lo, hi = box
+    # above the robot, every other label a little higher so that long ones do not overlap
+    lift = 0.05 + 0.05 * (index % 2)  # [m]
+    above = np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
+    name = rr.Points3D([above], labels=[label], colors=[color], radii=rr.Radius.ui_points(4.0))
+    rec.log(f"{prefix}/label", name, frame, static=True)
+    if recipe_text is not None:
+        rec.log(f"{prefix}/docs/recipe", code_document(label, "yaml", recipe_text), static=True)
+
+    log_reference_path(rec, f"{prefix}/paths/reference", exp, frame, _REFERENCE_RGB, 1.5)
+    if tr.t.shape[0] == 0:
+        return
+    log_motion(
+        rec,
+        tr,
+        exp,
+        tree,
+        paths=f"{prefix}/paths",
+        transforms=f"{prefix}/tf",
+        frame=frame,
+        color=color,
+        radius=1.5,
+    )
+    time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
+    for entity, values, names in _series(label, tr):
+        send_series(rec, f"{prefix}/plots/{entity}", time, values, names, [color] * len(names))
+
+
+def _series(label: str, tr: Trajectory) -> list[tuple[str, np.ndarray, list[str]]]:
+    """(entity, values, line names) of the plotted series of one run."""
+    robot = tr.robot
+    names = [label] if robot.k == 1 else [f"{label} {b}" for b in robot.base_joints]
+    out = [("base_deflection", tr.dxi * 1e3, names), ("det_JJt", tr.det_JJt, [label])]
+    if has_det_Jvs(tr):
+        out.append(("det_Jvs", tr.det_Jvs, [label]))
+    out.append(("tracking_error", tr.e_track * 1e3, [label]))
+    return out
+
+
+def _blueprint(
+    runs: Sequence[RecordedRun],
+    trees: Sequence[rr.urdf.UrdfTree],
+    boxes: Sequence[Box],
+    offsets: Sequence[np.ndarray],
+) -> rrb.Blueprint:
+    from ..figures import deflection_unit, units
+
+    contents = []
+    for run in runs:
+        k = run.key
+        contents += [f"+ /runs/{k}/**", f"- /runs/{k}/plots/**", f"- /runs/{k}/docs/**"]
+    hidden = {
+        f"/runs/{run.key}/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)
+        for run, tree in zip(runs, trees)
+    }
+    lo = np.min([box[0] + o for box, o in zip(boxes, offsets)], axis=0)
+    hi = np.max([box[1] + o for box, o in zip(boxes, offsets)], axis=0)
+    scene = rrb.Spatial3DView(
+        name="Robots and end-tip paths",
+        origin="/",
+        contents=contents,
+        overrides=hidden,
+        eye_controls=orbit_eye(lo, hi, (0.0, -0.9, 1.6)),
+    )
+    legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
+    # the y axes are framed on the runs that completed: one that diverged runs off the axis
+    framed = {run.key for run in runs if run.trajectory.completed} or {run.key for run in runs}
+    unit = units({deflection_unit(run.experiment.robot) for run in runs})
+    series = {run.key: {e: v for e, v, _ in _series("", run.trajectory)} for run in runs}
+    plots = []
+    for entity, title in _PLOTS:
+        keys = [run.key for run in runs if entity in series[run.key]]
+        if not keys:
+            continue
+        values = [np.ravel(series[k][entity]) for k in keys if k in framed]
+        plots.append(
+            rrb.TimeSeriesView(
+                name=title.format(unit=unit),
+                origin="/",
+                contents=[f"/runs/{k}/plots/{entity}" for k in keys],
+                axis_y=y_axis(np.concatenate(values)) if values else None,
+                plot_legend=legend,
+            )
+        )
+    docs = rrb.TextDocumentView(name="Comparison", origin="/docs/comparison")
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(scene, docs, row_shares=[3, 1]),
+            rrb.Vertical(*plots),
+            column_shares=[1, 1],
+        ),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        auto_views=False,
+        auto_layout=False,
+    )
