@@ -53,7 +53,7 @@ from pathlib import Path
 import yaml
 
 from .exceptions import TrepPinError
-from .metrics import summarize
+from .job import run_summary
 from .outputs import MARKER as RUN_MARKER
 from .outputs import summary_table
 from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
@@ -320,18 +320,7 @@ def compare(
 
 def _row(label: str, recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
     """One run's summary: the fields of ``summary.json`` a run folder has, plus ``run``."""
-    return {
-        "run": label,
-        "recipe": recipe.name,
-        "recipe_file": recipe.source,
-        "resolver": repr(exp.resolver),
-        "completed": tr.completed,
-        "diverged": tr.diverged,
-        "interrupted": tr.interrupted,
-        "reason": tr.reason or "completed",
-        **summarize(tr),
-        "sim_wall_time_s": tr.wall_time_s,
-    }
+    return {"run": label, **run_summary(recipe, exp, tr)}
 
 
 def comparison_table(rows: list[dict]) -> str:

@@ -63,9 +63,9 @@ def run_recipe(
     return JobResult(out_dir, summary, tr, exp, replaced)
 
 
-def _write(recipe: Recipe, exp: Experiment, tr: Trajectory, out_dir: Path, recording, t_start):
-    """The three files of a run, whatever way it ended; returns the summary."""
-    summary = {
+def run_summary(recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
+    """What ``summary.json`` says of a run: recipe, resolver, how it ended, metrics."""
+    return {
         "recipe": recipe.name,
         "recipe_file": recipe.source,
         "resolver": repr(exp.resolver),
@@ -77,6 +77,11 @@ def _write(recipe: Recipe, exp: Experiment, tr: Trajectory, out_dir: Path, recor
         **summarize(tr),
         "sim_wall_time_s": tr.wall_time_s,
     }
+
+
+def _write(recipe: Recipe, exp: Experiment, tr: Trajectory, out_dir: Path, recording, t_start):
+    """The three files of a run, whatever way it ended; returns the summary."""
+    summary = run_summary(recipe, exp, tr)
     out = recipe.data["output"]
     if out["csv"]:
         write_csv(out_dir / "timeseries.csv", tr)
