@@ -119,11 +119,22 @@ def test_exact_singular_J_vs_gives_non_finite(robot):
     assert not np.isfinite(dq).any()
 
 
-def test_exact_refuses_non_square():
+def test_exact_refuses_a_task_with_no_redundancy_left():
     robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "z")))
     assert (robot3.n, robot3.m, robot3.k) == (3, 3, 1)
     with pytest.raises(ResolverError, match=r"must be square.*n = 3.*m = 3.*k = 1"):
         make_resolver("exact").setup(robot3, DT)
+
+
+def test_exact_accepts_a_wide_J_vs():
+    """m = 1, n = 3, k = 1: the projector form, both constraints met, minimum norm."""
+    robot1 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x",)))
+    kin = robot1.kinematics(DXI, Q_POS)
+    assert kin.J_vs is None
+    dq = setup(robot1, "exact").solve(kin, V_REF[:1], kin.dxi, G_B).dq
+    J_vs = np.vstack([kin.J, kin.H_bm])
+    np.testing.assert_allclose(J_vs @ dq, np.r_[V_REF[:1], G_B @ DXI], atol=1e-12)
+    np.testing.assert_allclose(dq, np.linalg.pinv(J_vs) @ np.r_[V_REF[:1], G_B @ DXI], rtol=1e-8)
 
 
 # ----------------------------------------------------------------------- pinv

@@ -25,7 +25,9 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
         ``t_end`` [s], ``max_abs_xi`` [m or rad], ``rms_xi_last_2s`` (RMS of
         the deflection over the last ``window`` seconds recorded),
         ``max_e_track`` and ``rms_e_track`` [m], ``min_det_JJt``,
-        ``det_Jvs_sign_changes``, ``max_abs_dq_cmd`` (largest commanded
+        ``det_Jvs_sign_changes``, ``min_as_measure`` (smallest
+        algorithmic-singularity measure, the unit of ``det J_vs``; ``nan``
+        without redundancy), ``max_abs_dq_cmd`` (largest commanded
         joint speed), ``saturated_fraction`` (share of steps where some
         command exceeded its URDF velocity limit) and ``steps``.
     """
@@ -33,12 +35,14 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
         nan = float("nan")
         return dict(t_end=0.0, steps=0, max_abs_xi=nan, rms_xi_last_2s=nan, max_e_track=nan,
                     rms_e_track=nan, min_det_JJt=nan, det_Jvs_sign_changes=0,
-                    max_abs_dq_cmd=nan, saturated_fraction=nan)  # fmt: skip
+                    min_as_measure=nan, max_abs_dq_cmd=nan,
+                    saturated_fraction=nan)  # fmt: skip
     defl = np.linalg.norm(tr.dxi, axis=1)
     t = tr.t
     late = defl[t >= t[-1] - window + 1e-12]
     e = tr.e_track
     det_jvs = tr.det_Jvs
+    w_as = tr.as_measure[np.isfinite(tr.as_measure)]
     cmd = np.abs(tr.dq_cmd[np.isfinite(tr.dq_cmd).all(axis=1)])
     vmax = np.where(tr.robot.dq_max > 0, tr.robot.dq_max, np.inf)
     return {
@@ -50,6 +54,7 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
         "rms_e_track": rms(e),
         "min_det_JJt": float(np.min(tr.det_JJt)),
         "det_Jvs_sign_changes": sign_changes(det_jvs) if np.any(np.isfinite(det_jvs)) else None,
+        "min_as_measure": float(np.min(w_as)) if w_as.size else float("nan"),
         "max_abs_dq_cmd": float(cmd.max()) if cmd.size else float("nan"),
         "saturated_fraction": float(np.mean((cmd > vmax).any(axis=1))) if cmd.size else 0.0,
     }

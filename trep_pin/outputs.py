@@ -54,6 +54,7 @@ def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
     cols += [(f"p_{a}", tr.p[:, i]) for i, a in enumerate(r.task.axes)]
     cols += [(f"pd_{a}", tr.pd[:, i]) for i, a in enumerate(r.task.axes)]
     cols += [("e_track", tr.e_track), ("det_JJt", tr.det_JJt), ("det_Jvs", tr.det_Jvs)]
+    cols += [("as_measure", tr.as_measure)]
     cols += [(f"diag_{k}", v) for k, v in tr.diagnostics.items()]
     return cols
 

@@ -16,6 +16,9 @@ Equation numbers refer to the paper (see ``README.md``).
 
 from __future__ import annotations
 
+import functools
+import itertools
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -84,6 +87,13 @@ class Kinematics(NamedTuple):
         n_b: Smooth null vector :math:`\tilde n_b` of :math:`J` (signed
             cofactors, eq. (21) for TREP-R) when ``n - m == 1``, else ``None``.
             :math:`J \tilde n_b = 0` and :math:`\det J_{vs} = H_{bm}\tilde n_b`.
+        as_measure: Algorithmic-singularity measure :math:`w_{as} \ge 0`, any
+            ``n``, ``m``, ``k`` (see :func:`algorithmic_measure`):
+            :math:`\sqrt{\det(JJ^T)\det(H_{bm}PH_{bm}^T)}` when
+            ``k <= n - m``, which is :math:`|\det J_{vs}|` when :math:`J_{vs}`
+            is square; for ``k > n - m`` the determinant is replaced by the
+            product of the ``n - m`` nonzero eigenvalues.  Zero at algorithmic
+            (and kinematic) singularities; ``nan`` when ``n <= m``.
     """
 
     xi: np.ndarray
@@ -101,6 +111,7 @@ class Kinematics(NamedTuple):
     J_vs: np.ndarray | None
     det_Jvs: float
     n_b: np.ndarray | None
+    as_measure: float = float("nan")
 
     @property
     def n(self) -> int:
@@ -146,6 +157,75 @@ def cofactor_null_vector(J: np.ndarray, _cols: np.ndarray | None = None) -> np.n
 
 def _minor_columns(n: int) -> np.ndarray:
     return np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=int)
+
+
+def algorithmic_measure(J: np.ndarray, H_bm: np.ndarray) -> float:
+    r"""Algorithmic-singularity measure :math:`w_{as}` for any ``n``, ``m``, ``k``.
+
+    With :math:`P = I - J^+J`, :math:`r = \min(k, n - m)` and
+    :math:`\lambda_1 \ge \dots \ge \lambda_k` the eigenvalues of the
+    (positive semi-definite) null-space coupling :math:`H_{bm} P H_{bm}^T`:
+
+    .. math:: w_{as} = \sqrt{\det(J J^T)\;\prod_{i=1}^{r} \lambda_i}
+              = \Big(\sum_{S} \det J_{vs}[S]^2\Big)^{1/2},
+
+    the sum running over the maximal square submatrices of
+    :math:`J_{vs} = [J; H_{bm}]` that keep every row of :math:`J`.  Cases:
+
+    * ``k = n - m`` (square :math:`J_{vs}`): :math:`w_{as} = |\det J_{vs}|`,
+      because the Schur complement of :math:`JJ^T` in
+      :math:`J_{vs}J_{vs}^T` is :math:`H_{bm} P H_{bm}^T`, so
+      :math:`\det J_{vs}^2 = \det(JJ^T)\det(H_{bm}PH_{bm}^T)`.
+    * ``k < n - m``: the same Schur complement gives
+      :math:`w_{as} = \sqrt{\det(J_{vs}J_{vs}^T)}` (Cauchy–Binet: the sum of
+      the squared maximal minors of the wide :math:`J_{vs}`): the volume
+      of :math:`J_{vs}`, as Yoshikawa's manipulability
+      :math:`\sqrt{\det JJ^T}` is that of :math:`J`.
+    * ``k > n - m`` (suppression only partial): :math:`H_{bm}PH_{bm}^T` has
+      rank at most ``n - m`` and its ``n - m`` nonzero eigenvalues count:
+      :math:`w_{as}^2 = \sum_{|S| = n-m} \det [J; H_{bm}[S]]^2`, over the
+      subsets ``S`` of ``n - m`` base rows.
+
+    So :math:`w_{as}` is a polynomial's square root in the entries of
+    :math:`J` and :math:`H_{bm}` (continuous, also through kinematic
+    singularities where :math:`P` jumps), it is zero exactly where
+    :math:`J` loses rank or the null-space motion loses its hold on some
+    base direction it could control (:math:`H_{bm}P` of rank below ``r``),
+    and its unit is that of :math:`\det J_{vs}` (kg m^3 on TREP-R).  It is
+    unsigned: only a square :math:`J_{vs}` has a sign, in ``det_Jvs``.
+
+    Returns ``nan`` when ``n <= m`` (no null space, no measure).
+    """
+    m, n = J.shape
+    k = H_bm.shape[0]
+    if n <= m:
+        return float("nan")
+    J_vs = np.concatenate((J, H_bm))
+    if k == n - m:
+        return abs(linalg.det(J_vs))
+    if k < n - m:
+        G = J_vs @ J_vs.T
+        g = linalg.det(G)
+        if g > 1e-8 * math.prod(G.diagonal().tolist()):  # well inside Hadamard's bound
+            return math.sqrt(g)
+        # near a singularity the Gram determinant keeps only half the digits: minors
+        minors = np.linalg.det(np.swapaxes(J_vs.T[_subsets(n, m + k)], 1, 2))
+    else:  # every n x n submatrix [J; H_bm[S]], |S| = n - m
+        minors = np.linalg.det(J_vs[_rows_with_J(m, k, n - m)])
+    return math.sqrt(float(minors @ minors))
+
+
+@functools.lru_cache(maxsize=64)
+def _subsets(count: int, size: int) -> np.ndarray:
+    """All ``size``-subsets of ``range(count)``, one a row, in lexicographic order."""
+    return np.array(list(itertools.combinations(range(count), size)), dtype=int)
+
+
+@functools.lru_cache(maxsize=64)
+def _rows_with_J(m: int, k: int, r: int) -> np.ndarray:
+    """Row indices into ``[J; H_bm]`` of ``[J; H_bm[S]]``, one row per ``r``-subset ``S``."""
+    S = _subsets(k, r)
+    return np.hstack((np.broadcast_to(np.arange(m), (S.shape[0], m)), m + S))
 
 
 def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
@@ -319,6 +399,16 @@ class Robot:
         if not path.is_file():
             raise ModelError(f"{path}: URDF file not found")
         compliance = read_compliance(path)
+        kinds = {j.get("name"): j.get("type") for j in ET.parse(path).getroot().iter("joint")}
+        for b in base_joints:
+            if kinds.get(b) not in (None, "prismatic", "revolute"):
+                raise ModelError(
+                    f"{path}: base joint {b!r} is a {kinds[b]} joint; expected a prismatic or "
+                    "revolute joint"
+                )
+        from .mount import warn_missing_meshes  # mount.py builds on this module
+
+        warn_missing_meshes(path)
         try:
             if not masses:
                 model = pin.buildModelFromUrdf(str(path))
@@ -436,8 +526,10 @@ class Robot:
         if self._square:
             J_vs = np.concatenate((J, H_bm))
             det_Jvs = linalg.det(J_vs)
+            as_measure = abs(det_Jvs)
         else:
             J_vs, det_Jvs = None, float("nan")
+            as_measure = algorithmic_measure(J, H_bm)
         n_b = None
         if self._minor_cols is not None:
             n_b = cofactor_null_vector(J, self._minor_cols)
@@ -458,4 +550,5 @@ class Robot:
             J_vs,
             det_Jvs,
             n_b,
+            as_measure,
         )

@@ -169,7 +169,9 @@ def _square(value, n: int, what: str) -> np.ndarray:
 class Trajectory:
     """Recorded run: one row per control step (state at the start of the step).
 
-    Array attributes have ``count`` rows once the run ended.
+    Array attributes have ``count`` rows once the run ended.  ``det_JJt``,
+    ``det_Jvs`` and ``as_measure`` are those of :class:`~trep_pin.robot.Kinematics`
+    (``as_measure``: the algorithmic-singularity measure, any ``n``, ``m``, ``k``).
     """
 
     robot: Robot
@@ -184,6 +186,7 @@ class Trajectory:
     pd: np.ndarray
     det_JJt: np.ndarray
     det_Jvs: np.ndarray
+    as_measure: np.ndarray
     diagnostics: dict[str, np.ndarray]
     count: int = 0
     completed: bool = False
@@ -213,6 +216,7 @@ class Trajectory:
             pd=z(m),
             det_JJt=np.full(steps, np.nan),
             det_Jvs=np.full(steps, np.nan),
+            as_measure=np.full(steps, np.nan),
             diagnostics={},
         )
 
@@ -231,6 +235,7 @@ class Trajectory:
             "pd",
             "det_JJt",
             "det_Jvs",
+            "as_measure",
         ):
             setattr(self, name, getattr(self, name)[:c])
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
@@ -353,6 +358,7 @@ def _record(tr: Trajectory, i: int, t: float, sim: Simulator, kin, pd, dq_cmd) -
     tr.pd[i] = pd
     tr.det_JJt[i] = kin.det_JJt
     tr.det_Jvs[i] = kin.det_Jvs
+    tr.as_measure[i] = kin.as_measure
     tr.count = i + 1
 
 

@@ -1,12 +1,21 @@
 """Redundancy resolvers: base class, registry and the built-in resolvers."""
 
-from .exact import Exact
-from .pseudoinverse import Pinv, PinvSC, nullspace_projector, pinv_apply
+from .exact import Exact, projector_form
+from .pseudoinverse import (
+    Pinv,
+    PinvSC,
+    adjugate_apply,
+    null_basis,
+    nullspace_projector,
+    pinv_apply,
+)
 from .qp import QP
 from .resolver import (
+    PartialSuppressionWarning,
     Resolution,
     Resolver,
     available_resolvers,
+    check_redundancy,
     make_resolver,
     register_resolver,
     resolver_class,
@@ -15,14 +24,19 @@ from .resolver import (
 __all__ = [
     "QP",
     "Exact",
+    "PartialSuppressionWarning",
     "Pinv",
     "PinvSC",
     "Resolution",
     "Resolver",
+    "adjugate_apply",
     "available_resolvers",
+    "check_redundancy",
     "make_resolver",
+    "null_basis",
     "nullspace_projector",
     "pinv_apply",
+    "projector_form",
     "register_resolver",
     "resolver_class",
 ]

@@ -1,4 +1,6 @@
-r"""The exact solution of the augmented system, eq. (9).
+r"""The exact solution of the augmented system, eq. (9), and its general form.
+
+Square :math:`J_{vs}` (``k = n - m``):
 
 .. math:: \dot q = J_{vs}^{-1} \begin{bmatrix} v_{ref} \\ G_b \Delta\xi \end{bmatrix},
           \qquad J_{vs} = \begin{bmatrix} J \\ H_{bm} \end{bmatrix}
@@ -6,7 +8,20 @@ r"""The exact solution of the augmented system, eq. (9).
 It meets both the tracking constraint (5) and the vibration-suppression
 constraint (7) exactly, and so destabilises the system near algorithmic
 singularities (:math:`\det J_{vs} = 0`), where :math:`J_{vs}^{-1}` blows up.
-Needs a square :math:`J_{vs}`: ``k = n - m``.
+
+Any ``n > m`` and ``k`` (``equations.md``, "General case"): tracking first,
+then eq. (7) in the null space :math:`P = I - J^+J` of :math:`J`,
+
+.. math:: \dot q = J^+ v_{ref} + (H_{bm}P)^+ (G_b\Delta\xi - H_{bm}J^+ v_{ref}),
+
+* ``k <= n - m``: :math:`(H_{bm}P)^+ = P H_{bm}^T (H_{bm}PH_{bm}^T)^{-1}`;
+  both constraints hold exactly, and :math:`\dot q` is their minimum-norm
+  solution (it lies in the row space of :math:`J_{vs}`); for ``k = n - m``
+  it is :math:`J_{vs}^{-1}[v_{ref}; G_b\Delta\xi]`.  Singular where
+  :math:`H_{bm}PH_{bm}^T` loses rank (``as_measure`` = 0).
+* ``k > n - m``: tracking holds, eq. (7) only in the least-squares sense
+  (minimum norm among the least-squares null motions): suppression is
+  partial (:meth:`Exact.setup` warns).
 """
 
 from __future__ import annotations
@@ -15,24 +30,58 @@ import numpy as np
 
 from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
-from .resolver import Resolution, Resolver, register_resolver
+from .pseudoinverse import null_basis, nullspace_projector, pinv_apply
+from .resolver import Resolution, Resolver, check_redundancy, register_resolver
+
+
+def projector_form(J: np.ndarray, H_bm: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    r""":math:`J^+ v + (H_{bm}P)^+ (w - H_{bm}J^+ v)`, the general exact solution.
+
+    Args:
+        J: Task Jacobian (m, n), ``n > m``.
+        H_bm: Inertia coupling (k, n).
+        v: Task velocity :math:`v_{ref}` [m/s], (m,).
+        w: Target of eq. (7), :math:`G_b\Delta\xi` [N s], (k,).
+
+    Returns:
+        The joint velocities, (n,); ``inf`` where ``k <= n - m`` and
+        :math:`H_{bm}PH_{bm}^T` is singular (an algorithmic singularity).
+    """
+    m, n = J.shape
+    k = H_bm.shape[0]
+    dq_t = pinv_apply(J, v)
+    r = w - H_bm @ dq_t
+    if k <= n - m:
+        PH = nullspace_projector(J) @ H_bm.T
+        try:
+            return dq_t + PH @ np.linalg.solve(H_bm @ PH, r)
+        except np.linalg.LinAlgError:
+            return np.full(n, np.inf)
+    N = null_basis(J)  # (H_bm P)^+ = N (H_bm N)^+, of rank n - m exactly
+    return dq_t + N @ np.linalg.lstsq(H_bm @ N, r, rcond=None)[0]
 
 
 @register_resolver("exact")
 class Exact(Resolver):
-    r""":math:`\dot q = J_{vs}^{-1} [v_{ref}; G_b\Delta\xi]`, eq. (9)."""
+    r""":math:`\dot q = J_{vs}^{-1} [v_{ref}; G_b\Delta\xi]`, eq. (9); the projector form
+    :func:`projector_form` when :math:`J_{vs}` is not square."""
 
     def setup(self, robot: Robot, control_period: float) -> None:
-        if robot.n != robot.m + robot.k:
+        if robot.n <= robot.m:
             raise ResolverError(
-                f"exact: J_vs = [J; H_bm] must be square, i.e. n = m + k; here n = {robot.n} "
-                f"arm joints, m = {robot.m} task coordinates, k = {robot.k} base coordinates"
+                "exact: no redundancy left for vibration suppression: J_vs = [J; H_bm] must be "
+                "square (k = n - m) for both constraints to hold, and n > m for any "
+                f"suppression; here n = {robot.n} arm joints, m = {robot.m} task coordinates, "
+                f"k = {robot.k} base coordinates"
             )
+        check_redundancy(robot, "exact")
 
     def solve(self, kin: Kinematics, v_ref, dxi, G_b) -> Resolution:
-        rhs = np.concatenate((v_ref, G_b @ dxi))
+        w = G_b @ dxi
+        if kin.J_vs is None:
+            return Resolution(projector_form(kin.J, kin.H_bm, v_ref, w))
         try:
-            dq = np.linalg.solve(kin.J_vs, rhs)
+            dq = np.linalg.solve(kin.J_vs, np.concatenate((v_ref, w)))
         except np.linalg.LinAlgError:
             dq = np.full(kin.n, np.inf)
         return Resolution(dq)

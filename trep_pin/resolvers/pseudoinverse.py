@@ -5,33 +5,68 @@ r"""Pseudoinverse resolvers: the paper's method (Sections 4 and 5.2).
   vibration-suppression self-motion :math:`\dot q_n` in the null space of
   :math:`J`.
 
-When the redundancy is one (``n - m == 1``) and the base has one coordinate
-(``k == 1``), :math:`\dot q_n = b_b\, g_b\Delta\xi\, \tilde n_b(q)` with the
-smooth cofactor null vector :math:`\tilde n_b` (eq. 21), so that
+Every form below makes the self-motion linear in the target of eq. (7):
+:math:`H_{bm}\dot q_n = \Gamma\, G_b\Delta\xi`, with a ``k x k``
+*injected-damping matrix* :math:`\Gamma(q)`: the base receives the damping
+:math:`\Gamma G_b` (eq. 3); :math:`\Gamma = I` is eq. (7) itself.  A mode
+is *sign-consistent* when :math:`\Gamma` is symmetric positive
+semi-definite at every configuration, so that the damping it injects never
+turns into pumping.
 
-.. math:: H_{bm}\dot q_n = b_b \det J_{vs}\; g_b \Delta\xi,
+**Square** :math:`J_{vs}` (``k = n - m``), the paper's construction.  The
+kernel vector of eq. (14), of :math:`[J\;\, 0;\; H_{bm}\;\, -G_b\Delta\xi]`,
+is :math:`[\tilde N_b G_b\Delta\xi;\; \det J_{vs}]` with
+:math:`\tilde N_b = \mathrm{adj}(J_{vs})_{[:,\, m:]}` (``n x k``, the last
+``k`` columns of the adjugate): :math:`J\tilde N_b = 0`,
+:math:`H_{bm}\tilde N_b = \det J_{vs}\, I_k`, and eq. (22) is
 
-i.e. the damping injected into the base is :math:`b_b \det J_{vs}\, g_b`.
-The choice of :math:`b_b` (parameter ``mode``):
+.. math:: \dot q_n = b_b\, \tilde N_b\, G_b\Delta\xi, \qquad
+          \Gamma = b_b \det J_{vs}\, I_k.
+
+For ``n - m = k = 1`` (TREP-R) :math:`\tilde N_b` is the cofactor null
+vector :math:`\tilde n_b` of eq. (21), and the injected damping is
+:math:`b_b \det J_{vs}\, g_b`.  The choice of :math:`b_b` (parameter ``mode``):
 
 * ``constant``: :math:`b_b` fixed (Exp. 2).  Injected damping vanishes at
   an algorithmic singularity and *changes sign* with :math:`\det J_{vs}`.
-* ``exact``: :math:`b_b = 1/\det J_{vs}` (eq. 17): the null-space component
-  meets eq. (19) exactly; unbounded at an algorithmic singularity.
+* ``exact``: :math:`b_b = 1/\det J_{vs}` (eq. 17), :math:`\Gamma = I`: the
+  null-space component meets eq. (19) exactly; unbounded at an algorithmic
+  singularity.
 * ``damped``: :math:`b_b = \det J_{vs} / (\det J_{vs}^2 + \lambda^2)`:
-  exact far from singularities, bounded, and the injected damping
-  :math:`g_b \det^2/(\det^2+\lambda^2)` is never negative.
-* ``proportional``: :math:`b_b = c \det J_{vs}`: injected damping
-  :math:`c\, g_b \det^2 \ge 0`.
+  exact far from singularities, bounded, and
+  :math:`\Gamma = \det^2/(\det^2+\lambda^2)\, I` is never negative.
+* ``proportional``: :math:`b_b = c \det J_{vs}`:
+  :math:`\Gamma = c \det^2 I`, never negative for :math:`c \ge 0`.
 
-In every other case (``n - m != 1`` or ``k != 1``) the same modes use the
-null-space projector :math:`P = I - J^+J` (see ``equations.md``, "General
-case"): ``exact`` gives :math:`P H_{bm}^T (H_{bm} P H_{bm}^T)^{-1} G_b\Delta\xi`,
-``damped`` adds :math:`\lambda^2 I` inside the inverse, and ``constant`` /
-``proportional`` use the transpose form :math:`b_b P H_{bm}^T G_b\Delta\xi`.
+**Not square** (``k != n - m``): :math:`\det J_{vs}` does not exist, nor a
+sign that a constant :math:`b_b` could lose.  The modes use the null-space
+projector :math:`P = I - J^+J` (``equations.md``, "General case") and the
+null-space coupling :math:`A = H_{bm}PH_{bm}^T`, positive semi-definite:
 
-Units (SI): with :math:`g_b` in N s/m, :math:`\det J_{vs}` is in kg m^(m+1)
-(kg m^3 on TREP-R) and :math:`b_b` in its inverse, 1/(kg m^3).
+* ``constant`` and ``proportional`` (the same here): the transpose form
+  :math:`\dot q_n = b_b P H_{bm}^T G_b\Delta\xi`, :math:`\Gamma = b_b A`.
+* ``exact``: :math:`\dot q_n = (H_{bm}P)^+ G_b\Delta\xi`.  For
+  ``k < n - m`` that is :math:`P H_{bm}^T A^{-1} G_b\Delta\xi`,
+  :math:`\Gamma = I`, unbounded where :math:`A` loses rank (an algorithmic
+  singularity, ``Kinematics.as_measure = 0``).  For ``k > n - m`` eq. (7)
+  holds in the least-squares sense only: :math:`\Gamma` is the orthogonal
+  projector onto the range of :math:`H_{bm}P`, so at most ``n - m`` base
+  directions are damped (suppression is partial; ``setup`` warns).
+* ``damped``: :math:`\dot q_n = P H_{bm}^T (A + \lambda^2 I)^{-1}
+  G_b\Delta\xi`, :math:`\Gamma = A (A + \lambda^2 I)^{-1}`, eigenvalues
+  :math:`a_i/(a_i + \lambda^2) \in [0, 1)`; it tends to ``exact`` as
+  :math:`\lambda \to 0`, in the partial case too.
+
+So ``exact``, ``damped`` and ``proportional`` (:math:`c \ge 0`) are
+sign-consistent in every case; ``constant`` only where :math:`J_{vs}` is not
+square (with :math:`b_b \ge 0`).
+
+Units (SI): with :math:`g_b` in N s/m, :math:`b_b` (``constant``) has the
+inverse unit of :math:`\det J_{vs}`, :math:`c` (``proportional``) its
+inverse square, and :math:`\lambda` its unit: kg m^(m+1) for one
+translational base coordinate (kg m^3 on TREP-R).  In the projector form
+:math:`b_b` is in 1/(unit of :math:`H_{bm}`)^2 and :math:`\lambda` in the
+unit of :math:`H_{bm}` (kg m for a translating base).
 """
 
 from __future__ import annotations
@@ -43,7 +78,7 @@ import numpy as np
 from .. import linalg
 from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
-from .resolver import Resolution, Resolver, register_resolver
+from .resolver import Resolution, Resolver, check_redundancy, register_resolver
 
 MODES = ("constant", "exact", "damped", "proportional")
 
@@ -70,6 +105,42 @@ def nullspace_projector(J: np.ndarray) -> np.ndarray:
         return np.eye(J.shape[1]) - J.T @ linalg.solve(J @ J.T, J)
     except np.linalg.LinAlgError:
         return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
+
+
+def null_basis(J: np.ndarray) -> np.ndarray:
+    r"""Orthonormal basis ``N`` (n, n - m) of the null space of a wide ``J`` (m, n).
+
+    The last ``n - m`` right singular vectors: :math:`JN = 0`,
+    :math:`N^TN = I`, :math:`NN^T = P`.  Used where the rank of
+    :math:`H_{bm}P` must be known exactly (``k > n - m``): :math:`H_{bm}N`
+    has ``n - m`` columns, where :math:`H_{bm}P` has spurious singular
+    values of rounding size.
+    """
+    return np.linalg.svd(J)[2][J.shape[0] :].T
+
+
+def adjugate_apply(A: np.ndarray, y: np.ndarray, det: float | None = None) -> np.ndarray:
+    r""":math:`\mathrm{adj}(A)\, y` for a square ``A`` (:math:`\det A\; A^{-1} y`).
+
+    Defined and smooth through singular ``A`` too: there it uses the SVD,
+    :math:`\mathrm{adj}(U\Sigma V^T) = \det(UV^T)\, V\,\mathrm{adj}(\Sigma)\,U^T`
+    with :math:`\mathrm{adj}(\Sigma)_{ii} = \prod_{j \ne i}\sigma_j`.
+
+    Args:
+        A: Square matrix (n, n).
+        y: Vector (n,).
+        det: :math:`\det A`, when already known.
+    """
+    if det is None:
+        det = linalg.det(A)
+    if det != 0.0:
+        try:
+            return det * np.linalg.solve(A, y)
+        except np.linalg.LinAlgError:
+            pass
+    U, sig, Vt = np.linalg.svd(A)
+    others = np.array([np.prod(np.delete(sig, i)) for i in range(sig.size)])
+    return np.linalg.det(U @ Vt) * (Vt.T @ (others * (U.T @ y)))
 
 
 @register_resolver("pinv")
@@ -105,11 +176,8 @@ class PinvSC(Resolver):
         self._cofactor = False
 
     def setup(self, robot: Robot, control_period: float) -> None:
-        if robot.n <= robot.m:
-            raise ResolverError(
-                f"pinv_sc: the arm has no redundancy left for vibration suppression "
-                f"(n = {robot.n} joints, m = {robot.m} task coordinates)"
-            )
+        """Refuse ``n <= m``, warn when ``k > n - m`` (partial suppression)."""
+        check_redundancy(robot, "pinv_sc")
         self._cofactor = robot.n - robot.m == 1 and robot.k == 1
 
     def params(self) -> dict:
@@ -128,15 +196,33 @@ class PinvSC(Resolver):
         return self.b_b * det
 
     def null_motion(self, kin: Kinematics, dxi, G_b) -> tuple[np.ndarray, float]:
-        r"""Vibration-suppression self-motion :math:`\dot q_n` and the :math:`b_b` used."""
+        r"""Vibration-suppression self-motion :math:`\dot q_n` and the :math:`b_b` used.
+
+        The form follows the kinematics (module docstring): cofactor
+        (``n - m = k = 1``), adjugate (square :math:`J_{vs}`) or projector
+        (otherwise).  The returned :math:`b_b` is ``nan`` where the form
+        uses no scalar :math:`b_b`.
+        """
         w = G_b @ dxi  # target of eq. (7) [N s]
         if self._cofactor:
             b = self.b_b_of(kin.det_Jvs)
             return b * w[0] * kin.n_b, b
+        if kin.J_vs is not None:  # square: b_b adj(J_vs)[:, m:] w, eq. (14)
+            b = self.b_b_of(kin.det_Jvs)
+            y = np.concatenate((np.zeros(kin.m), w))
+            if self.mode == "exact":
+                try:
+                    return np.linalg.solve(kin.J_vs, y), b
+                except np.linalg.LinAlgError:
+                    return np.full(kin.n, np.inf), b
+            return b * adjugate_apply(kin.J_vs, y, kin.det_Jvs), b
         P = nullspace_projector(kin.J)
         PH = P @ kin.H_bm.T
         if self.mode in ("constant", "proportional"):
             return self.b_b * (PH @ w), self.b_b
+        if self.mode == "exact" and kin.k > kin.n - kin.m:  # partial: least squares
+            N = null_basis(kin.J)
+            return N @ np.linalg.lstsq(kin.H_bm @ N, w, rcond=None)[0], float("nan")
         S = kin.H_bm @ PH
         if self.mode == "damped":
             S = S + self.lam * self.lam * np.eye(S.shape[0])

@@ -15,6 +15,10 @@ that is infeasible.  The regulariser :math:`\epsilon` keeps the problem
 strictly convex, which also makes it well-behaved at algorithmic
 singularities (a damped least-squares solution).
 
+Any ``n``, ``m``, ``k``: with ``k > n - m`` the vibration term can be met
+only in part without giving up tracking, and with ``n <= m`` only by giving
+it up; :meth:`QP.setup` warns in both cases (the weights decide the trade).
+
 Units: :math:`w_t` [s^2/m^2], :math:`w_{vs}` [1/(N s)^2], :math:`\epsilon`
 [s^2/rad^2]; only their ratios matter.
 """
@@ -26,7 +30,7 @@ import quadprog
 
 from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
-from .resolver import Resolution, Resolver, register_resolver
+from .resolver import Resolution, Resolver, check_redundancy, register_resolver
 
 
 @register_resolver("qp")
@@ -70,6 +74,9 @@ class QP(Resolver):
         self.velocity_scale = float(velocity_scale)
 
     def setup(self, robot: Robot, control_period: float) -> None:
+        """Cache the limits; warn if ``n <= m`` or ``k > n - m`` (suppression traded or partial)."""
+        if self.w_vs > 0.0:
+            check_redundancy(robot, "qp", required=False)
         n = robot.n
         self._q_min, self._q_max = robot.q_min, robot.q_max
         vmax = robot.dq_max * self.velocity_scale

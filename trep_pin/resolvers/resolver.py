@@ -14,6 +14,7 @@ import importlib
 import importlib.util
 import inspect
 import sys
+import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,6 +81,49 @@ class Resolver(ABC):
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
         return f"{type(self).__name__}({args})"
+
+
+class PartialSuppressionWarning(UserWarning):
+    """A setup where vibration suppression can only be partial, or only traded for tracking."""
+
+
+def check_redundancy(robot: Robot, who: str, required: bool = True) -> None:
+    r"""Check that redundancy is left for vibration suppression; for :meth:`Resolver.setup`.
+
+    The null space of :math:`J` has dimension ``n - m``; the suppression
+    constraint (7), :math:`H_{bm}\dot q = G_b\Delta\xi`, has ``k`` rows.
+
+    * ``n <= m``: no null space.  Raises :class:`ResolverError` when
+      ``required`` (a resolver that suppresses in the null space), else
+      warns (a resolver that can still trade tracking for suppression).
+    * ``k > n - m``: warns with :class:`PartialSuppressionWarning`: the
+      null-space motion can act on only ``n - m`` of the ``k`` base
+      directions, and eq. (7) is met in the least-squares sense.
+
+    Args:
+        robot: The robot to control.
+        who: The resolver's name, for the messages.
+        required: Whether the resolver needs a null space.
+    """
+    n, m, k = robot.n, robot.m, robot.k
+    dims = f"n = {n} arm joints, m = {m} task coordinates, k = {k} base coordinates"
+    if n <= m:
+        msg = f"{who}: the arm has no redundancy left for vibration suppression ({dims})"
+        if required:
+            raise ResolverError(f"{msg}; it needs n > m")
+        warnings.warn(
+            f"{msg}; the vibration-suppression term can only trade tracking for suppression",
+            PartialSuppressionWarning,
+            stacklevel=3,
+        )
+    elif k > n - m:
+        warnings.warn(
+            f"{who}: vibration suppression can only be partial ({dims}): the n - m = {n - m} "
+            f"redundant joint(s) act on at most {n - m} of the {k} base coordinates, and "
+            "H_bm dq = G_b dxi is met in the least-squares sense only",
+            PartialSuppressionWarning,
+            stacklevel=3,
+        )
 
 
 _REGISTRY: dict[str, type[Resolver]] = {}
