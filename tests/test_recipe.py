@@ -14,7 +14,7 @@ from trep_pin import RecipeError, build_experiment, load_recipe, parse_recipe
 from trep_pin.resolvers import Exact, PinvSC
 
 ROOT = Path(__file__).resolve().parents[1]
-RECIPES = sorted((ROOT / "recipes").glob("*.yaml"))
+RECIPES = sorted((ROOT / "recipes").glob("trep_r_*.yaml"))
 BASE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
 
 

@@ -21,6 +21,8 @@ import numpy as np
 import yaml
 
 from .exceptions import RecipeError, TrepPinError
+from .mount import Mount, MountError, from_recipe_section, joint_name
+from .mount import mount as mount_robot
 from .paths import TIMINGS, Arc, Hold, Line
 from .resolvers.resolver import make_resolver
 from .robot import Robot, Task
@@ -63,10 +65,24 @@ SCHEMA = {
     "description": (str, ""),
     "robot": {
         "urdf": (str, _REQUIRED),
+        # the URDF's own compliant joints; or, instead, robot.mount (trep_pin.mount)
         "base": {
-            "joints": (list, _REQUIRED),
+            "joints": (list, None),
             "stiffness": ((int, float, list), None),
             "damping": ((int, float, list), None),
+        },
+        "mount": {
+            "axes": (list, _REQUIRED),
+            "stiffness": ((int, float, list), _REQUIRED),
+            "damping": ((int, float, list), 0.0),
+            "mass": (_NUMBER, _REQUIRED),
+            "inertia": ((int, float, list), 0.0),
+            "com": (list, [0.0, 0.0, 0.0]),
+            "pose": {
+                "xyz": (list, [0.0, 0.0, 0.0]),
+                "rpy": (list, [0.0, 0.0, 0.0]),
+            },
+            "max_deflection": ((int, float, list), None),
         },
         "task": {
             "frame": (str, _REQUIRED),
@@ -142,6 +158,8 @@ SCHEMA = {
     },
 }
 _OPTIONAL_SECTIONS = {
+    "robot.base",
+    "robot.mount.pose",
     "initial",
     "gains",
     "simulation.servo",
@@ -150,6 +168,8 @@ _OPTIONAL_SECTIONS = {
     "output",
     "sweep",
 }
+#: Optional sections that stay ``None`` when not given (rather than defaults).
+_ABSENT_SECTIONS = {"robot.mount"}
 
 
 def _type_name(types) -> str:
@@ -184,6 +204,9 @@ def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
     for key, spec in schema.items():
         full = f"{prefix}{key}"
         if isinstance(spec, dict):
+            if data.get(key) is None and full in _ABSENT_SECTIONS:
+                out[key] = None
+                continue
             if key not in data and full not in _OPTIONAL_SECTIONS:
                 raise RecipeError(source, full, f"missing section; expected keys {sorted(spec)}")
             out[key] = _validate(data.get(key), spec, source, f"{full}.")
@@ -386,12 +409,7 @@ def _check_values(recipe: Recipe) -> None:
         v = s["limits"][key]
         if v is not None and not v > 0:
             raise RecipeError(src, f"simulation.limits.{key}", f"expected > 0, got {v}")
-    for key in ("joints",):
-        joints = d["robot"]["base"][key]
-        if not joints or not all(isinstance(j, str) for j in joints):
-            raise RecipeError(
-                src, "robot.base.joints", f"expected a list of joint names, got {joints!r}"
-            )
+    _check_base(recipe)
     axes = d["robot"]["task"]["axes"]
     if not axes or not all(a in ("x", "y", "z") for a in axes) or len(set(axes)) != len(axes):
         raise RecipeError(
@@ -411,6 +429,46 @@ def _check_values(recipe: Recipe) -> None:
         )
     if "sweep" in recipe.raw:
         _check_sweep(recipe)
+
+
+def _check_base(recipe: Recipe) -> None:
+    """``robot.base`` (the URDF's compliant joints) or ``robot.mount``, not both."""
+    rb, src = recipe.data["robot"], recipe.source
+    if rb["mount"] is not None:
+        if (recipe.raw.get("robot") or {}).get("base") is not None:
+            raise RecipeError(
+                src,
+                "robot.base",
+                "not used with robot.mount: the mount generates the compliant joints "
+                f"({', '.join(joint_name(a) for a in rb['mount']['axes'] if isinstance(a, str))}) "
+                "and takes their stiffness and damping from robot.mount",
+            )
+        mount_of(recipe)
+        return
+    joints = rb["base"]["joints"]
+    if joints is None:
+        raise RecipeError(
+            src,
+            "robot.base.joints",
+            "missing; expected the compliant joints of the URDF, or a robot.mount section "
+            "that puts the arm on a compliant base",
+        )
+    if not joints or not all(isinstance(j, str) for j in joints):
+        raise RecipeError(
+            src, "robot.base.joints", f"expected a list of joint names, got {joints!r}"
+        )
+
+
+def mount_of(recipe: Recipe) -> Mount | None:
+    """The recipe's compliant base (:class:`~trep_pin.mount.Mount`), or None without one."""
+    section = recipe.data["robot"]["mount"]
+    if section is None:
+        return None
+    try:
+        return from_recipe_section(section)
+    except MountError as exc:
+        key = {"xyz": "pose.xyz", "rpy": "pose.rpy"}.get(exc.key, exc.key)
+        raise RecipeError(recipe.source, f"robot.mount.{key}", str(exc)) from None
 
 
 def _is_number(value) -> bool:
@@ -571,7 +629,14 @@ def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.nda
 
 
 def build_robot(recipe: Recipe) -> Robot:
-    """The robot a recipe names (URDF path relative to the recipe file)."""
+    """The robot a recipe names (URDF path relative to the recipe file).
+
+    With ``robot.mount`` the URDF is the arm alone: it is put on the
+    compliant base the section describes (:func:`trep_pin.mount.mount`), and
+    the robot's ``source`` is the composed URDF (in the cache folder).
+    Without it, the URDF has its compliant joints already, named in
+    ``robot.base.joints``.
+    """
     d, src = recipe.data, recipe.source
     rb = d["robot"]
     urdf = Path(rb["urdf"])
@@ -582,13 +647,21 @@ def build_robot(recipe: Recipe) -> Robot:
     base = rb["base"]
     try:
         task = Task(rb["task"]["frame"], tuple(rb["task"]["axes"]))
+        mount = mount_of(recipe)
+        if mount is not None:
+            return mount_robot(urdf, mount, task, rb["masses"])
         return Robot.from_urdf(
             urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"]
         )
+    except RecipeError:
+        raise
+    except MountError as exc:
+        key = "robot.urdf" if exc.key == "urdf" else f"robot.mount.{exc.key}"
+        raise RecipeError(src, key, str(exc)) from None
     except TrepPinError as exc:
         msg = str(exc)
         key = "robot"
-        if msg.startswith(f"{urdf}: masses: "):
+        if ": masses: " in msg:
             key = "robot.masses"
         elif "task frame" in msg:
             key = "robot.task.frame"
