@@ -13,6 +13,7 @@ from .exceptions import (
     SimulationError,
     TrepPinError,
 )
+from .mount import Mount, MountError, mount
 from .paths import Arc, Hold, Line, Path
 from .recipe import Recipe, build_experiment, load_recipe, parse_recipe
 from .resolvers import (
@@ -37,6 +38,8 @@ __all__ = [
     "Limits",
     "Line",
     "ModelError",
+    "Mount",
+    "MountError",
     "Path",
     "Recipe",
     "RecipeError",
@@ -54,6 +57,7 @@ __all__ = [
     "build_experiment",
     "load_recipe",
     "make_resolver",
+    "mount",
     "parse_recipe",
     "register_resolver",
     "simulate",

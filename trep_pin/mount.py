@@ -67,13 +67,16 @@ import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import yourdfpy
 from lxml import etree
 
 from .exceptions import ModelError, TrepPinError
 from .robot import Robot, Task, _as_matrix
+
+if TYPE_CHECKING:  # yourdfpy is imported where it is used: it takes 0.6 s (trimesh)
+    import yourdfpy
 
 __all__ = [
     "MOUNT_AXES",
@@ -304,6 +307,8 @@ def cache_dir() -> Path:
 # --------------------------------------------------------------------- meshes
 def _resolve_mesh(filename: str, urdf_dir: Path) -> Path | None:
     """The mesh file a URDF names, found as yourdfpy finds it, or None."""
+    import yourdfpy
+
     if filename.startswith("file://"):
         filename = filename[len("file://") :]
     logger = logging.getLogger("yourdfpy")
@@ -367,6 +372,8 @@ def _keep_found_meshes(links, urdf_dir: Path) -> list[str]:
 
 # ------------------------------------------------------------------ compose
 def _load_arm(path: Path) -> tuple[yourdfpy.URDF, ET.Element]:
+    import yourdfpy
+
     if not path.is_file():
         raise MountError("urdf", f"{path}: URDF file not found")
     try:
@@ -450,6 +457,8 @@ def compose(arm_urdf: str | Path, base: Mount) -> Composition:
         UserWarning: Mesh files that cannot be found (left out), arm names
             that had to be renamed.
     """
+    import yourdfpy
+
     path = Path(arm_urdf)
     arm, root = _load_arm(path)
     compliant = [j.get("name") for j in root.iter("joint") if j.find("compliance") is not None]
