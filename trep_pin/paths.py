@@ -4,6 +4,13 @@ Every path has a ``duration`` [s]; after it, the path holds its end point
 (:math:`v_d = 0`).  The time law along a path is ``linear`` (constant rate,
 the paper's :math:`\dot q_*`) or ``smooth`` (quintic, zero velocity and
 acceleration at both ends).
+
+:class:`Arc`, :class:`Line` and :class:`Hold` move a point in the
+coordinates they are given (2-D or 3-D positions).  A task with orientation
+axes (see :class:`~trep_pin.robot.Task`) takes a :class:`TaskPath`: such a
+position path for its position axes and an orientation reference,
+:class:`OrientationHold` or :class:`Slerp`, giving :math:`R_d(t)` and the
+angular velocity :math:`\omega_d(t)` in world axes.
 """
 
 from __future__ import annotations
@@ -12,8 +19,10 @@ import math
 from abc import ABC, abstractmethod
 
 import numpy as np
+import pinocchio as pin
 
 from .exceptions import DimensionError, TrepPinError
+from .robot import TASK_AXES, Task
 
 TIMINGS = ("linear", "smooth")
 
@@ -45,13 +54,20 @@ class Path(ABC):
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Desired position [m] and velocity [m/s] at time ``t`` [s]."""
 
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """:meth:`sample` and the desired world rotation (``None``: no orientation axes)."""
+        pd, vd = self.sample(t)
+        return pd, vd, None
+
     def _check_common(self, duration: float, timing: str):
-        if not (duration > 0.0 and math.isfinite(duration)):
-            raise TrepPinError(
-                f"path duration: expected a positive number of seconds, got {duration}"
-            )
-        if timing not in TIMINGS:
-            raise TrepPinError(f"path timing: expected one of {list(TIMINGS)}, got {timing!r}")
+        _check_timing(duration, timing)
+
+
+def _check_timing(duration: float, timing: str) -> None:
+    if not (duration > 0.0 and math.isfinite(duration)):
+        raise TrepPinError(f"path duration: expected a positive number of seconds, got {duration}")
+    if timing not in TIMINGS:
+        raise TrepPinError(f"path timing: expected one of {list(TIMINGS)}, got {timing!r}")
 
 
 class Arc(Path):
@@ -174,3 +190,149 @@ class Hold(Path):
 
     def __repr__(self):
         return f"Hold(position={self.position.round(6).tolist()}, duration={self.duration})"
+
+
+# --------------------------------------------------------------- orientation
+
+
+def _rotation(R, what: str) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-9):
+        raise DimensionError(f"{what}: expected a 3x3 rotation matrix")
+    if np.linalg.det(R) < 0.0:
+        raise DimensionError(f"{what}: expected a rotation (determinant +1)")
+    return R.copy()
+
+
+def rotation_from_rpy(rpy) -> np.ndarray:
+    """World rotation from roll, pitch, yaw [rad] (URDF convention, ``R = Rz Ry Rx``)."""
+    r, p, y = (float(a) for a in rpy)
+    return pin.rpy.rpyToMatrix(r, p, y)
+
+
+class Orientation(ABC):
+    r"""An orientation reference: world rotation :math:`R_d(t)` and :math:`\omega_d(t)`."""
+
+    duration: float
+
+    @abstractmethod
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired world rotation (3x3) and angular velocity in world axes [rad/s]."""
+
+
+class OrientationHold(Orientation):
+    r"""Hold the world rotation ``R`` (:math:`\omega_d = 0`)."""
+
+    def __init__(self, R, duration: float = 0.0):
+        self.R = _rotation(R, "orientation hold")
+        self.duration = float(duration)
+
+    def sample(self, t):
+        return self.R.copy(), np.zeros(3)
+
+    def __repr__(self):
+        return f"OrientationHold(rpy={pin.rpy.matrixToRpy(self.R).round(6).tolist()})"
+
+
+class Slerp(Orientation):
+    r"""Rotate from ``start`` to ``end`` about one fixed world axis (geodesic, slerp).
+
+    .. math:: R_d = \exp_3(s(t)\,\varphi)\,R_0, \quad
+              \varphi = \log_3(R_1 R_0^T), \quad \omega_d = \dot s\,\varphi
+
+    (world frame: :math:`\varphi` and :math:`\exp_3(s\varphi)` commute, so
+    :math:`\dot R_d R_d^T = \dot s\,[\varphi]_\times` exactly).  Then the end
+    rotation is held.
+
+    Args:
+        start: :math:`R_0`, world rotation at ``t = 0``.
+        end: :math:`R_1`, world rotation at ``t >= duration``.
+        duration: [s].
+        timing: ``"smooth"`` (default) or ``"linear"``.
+    """
+
+    def __init__(self, start, end, duration: float, timing: str = "smooth"):
+        self.start = _rotation(start, "orientation start")
+        self.end = _rotation(end, "orientation end")
+        _check_timing(duration, timing)
+        self.duration = float(duration)
+        self.timing = timing
+        self.phi = pin.log3(self.end @ self.start.T)
+
+    def sample(self, t):
+        s, ds = time_law(t, self.duration, self.timing)
+        if t >= self.duration:
+            return self.end.copy(), np.zeros(3)
+        return pin.exp3(s * self.phi) @ self.start, ds * self.phi
+
+    def __repr__(self):
+        return (
+            f"Slerp(end_rpy={pin.rpy.matrixToRpy(self.end).round(6).tolist()}, "
+            f"angle={float(np.linalg.norm(self.phi)):.6g}, duration={self.duration}, "
+            f"timing={self.timing!r})"
+        )
+
+
+class TaskPath(Path):
+    r"""Reference of a task with orientation axes: a position path and an orientation.
+
+    :meth:`sample` gives task coordinates in the order of ``task.axes``
+    (positions from ``position``; on orientation axes the components of
+    :math:`\log_3 R_d` and of :math:`\omega_d`), :meth:`reference` adds
+    :math:`R_d` for the log-map error of
+    :meth:`~trep_pin.robot.Task.error`.
+
+    Args:
+        task: The task; it must have orientation axes.
+        position: Path over the task's position axes, in their task order
+            (``None`` for an orientation-only task).
+        orientation: Orientation reference.
+    """
+
+    def __init__(self, task: Task, position: Path | None, orientation: Orientation):
+        if not task.orientation_axes:
+            raise DimensionError(
+                f"orientation path: the task {list(task.axes)} has no orientation axes (rx, ry, rz)"
+            )
+        npos = len(task.position_axes)
+        if (position is None) != (npos == 0):
+            raise DimensionError(
+                f"task path: the task has {npos} position axes; expected "
+                + ("a position path" if npos else "no position path")
+            )
+        if position is not None:
+            got = position.sample(0.0)[0].shape[0]
+            if got != npos:
+                raise DimensionError(
+                    f"task path: the position path has {got} coordinates, the task "
+                    f"{npos} position axes {list(task.position_axes)}"
+                )
+        self.task, self.position, self.orientation = task, position, orientation
+        self.duration = max(position.duration if position else 0.0, orientation.duration)
+        self._pi = task.position_index
+        self._oi = task.orientation_index
+        self._oc = [TASK_AXES.index(task.axes[i]) - 3 for i in self._oi]
+        plane = getattr(position, "plane", None)
+        if plane is not None:  # an arc's plane, as indices into the task coordinates
+            self.plane = tuple(self._pi[i] for i in plane)
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r"""Desired task coordinates, velocity :math:`[\dot p_d; \omega_d]` and :math:`R_d`."""
+        m = len(self.task.axes)
+        pd, vd = np.empty(m), np.empty(m)
+        if self.position is not None:
+            pd[self._pi], vd[self._pi] = self.position.sample(t)
+        R_d, w_d = self.orientation.sample(t)
+        pd[self._oi] = pin.log3(R_d)[self._oc]
+        vd[self._oi] = w_d[self._oc]
+        return pd, vd, R_d
+
+    def sample(self, t):
+        pd, vd, _ = self.reference(t)
+        return pd, vd
+
+    def __repr__(self):
+        return (
+            f"TaskPath(axes={list(self.task.axes)}, position={self.position!r}, "
+            f"orientation={self.orientation!r})"
+        )

@@ -23,9 +23,9 @@ import yaml
 from .exceptions import RecipeError, TrepPinError
 from .mount import Mount, MountError, from_recipe_section, joint_name
 from .mount import mount as mount_robot
-from .paths import TIMINGS, Arc, Hold, Line
+from .paths import TIMINGS, Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
 from .resolvers.resolver import make_resolver
-from .robot import Robot, Task
+from .robot import ORIENTATION_AXES, POSITION_AXES, TASK_AXES, Robot, Task
 from .run import Experiment, Limits, SensorNoise
 from .simulation import INTEGRATORS, Servo, Simulator
 
@@ -93,7 +93,10 @@ SCHEMA = {
     "initial": {
         "q": ((list, dict), None),
         "q_deg": ((list, dict), None),
+        # base start: absolute coordinates (from the spring's unloaded rest), or a
+        # perturbation from the static equilibrium under gravity; default: the equilibrium
         "xi": (list, None),
+        "xi_offset": (list, None),
         "dxi": (list, None),
     },
     "path": {
@@ -113,6 +116,9 @@ SCHEMA = {
         # all
         "duration": (_NUMBER, _REQUIRED),
         "timing": (str, None),
+        # tasks with orientation axes: {type: hold} or
+        # {type: interpolate, end_rpy_deg: [r, p, y], timing: smooth, duration: ..}
+        "orientation": (dict, None),
     },
     "gains": {
         "K": ((int, float, list), _REQUIRED),
@@ -352,7 +358,7 @@ def _check_values(recipe: Recipe) -> None:
         "arc": {"centre", "radius", "start_angle_deg", "sweep_deg", "direction", "plane"},
         "line": {"start", "end"},
         "hold": {"position"},
-    }[p["type"]] | {"type", "duration", "timing"}
+    }[p["type"]] | {"type", "duration", "timing", "orientation"}
     for key in recipe.raw["path"]:
         if key not in allowed:
             raise RecipeError(
@@ -378,6 +384,13 @@ def _check_values(recipe: Recipe) -> None:
     if ini["q"] is not None and ini["q_deg"] is not None:
         raise RecipeError(
             src, "initial.q_deg", "give either initial.q [rad] or initial.q_deg, not both"
+        )
+    if ini["xi"] is not None and ini["xi_offset"] is not None:
+        raise RecipeError(
+            src,
+            "initial.xi_offset",
+            "give either initial.xi (absolute base coordinates) or initial.xi_offset "
+            "(a perturbation from the static equilibrium), not both",
         )
     s = d["simulation"]
     if not s["duration"] > 0:
@@ -410,11 +423,7 @@ def _check_values(recipe: Recipe) -> None:
         if v is not None and not v > 0:
             raise RecipeError(src, f"simulation.limits.{key}", f"expected > 0, got {v}")
     _check_base(recipe)
-    axes = d["robot"]["task"]["axes"]
-    if not axes or not all(a in ("x", "y", "z") for a in axes) or len(set(axes)) != len(axes):
-        raise RecipeError(
-            src, "robot.task.axes", f"expected distinct axes among 'x', 'y', 'z', got {axes!r}"
-        )
+    _check_task(recipe)
     for link, mass in (d["robot"]["masses"] or {}).items():
         if not _is_number(mass) or not mass > 0 or not math.isfinite(mass):
             raise RecipeError(
@@ -429,6 +438,81 @@ def _check_values(recipe: Recipe) -> None:
         )
     if "sweep" in recipe.raw:
         _check_sweep(recipe)
+
+
+_ORIENTATION_KEYS = {
+    "hold": {"type"},
+    "interpolate": {"type", "end_rpy_deg", "timing", "duration"},
+}
+
+
+def _check_task(recipe: Recipe) -> None:
+    """``robot.task.axes`` and how the path fits them (``path.orientation``)."""
+    d, src = recipe.data, recipe.source
+    axes = d["robot"]["task"]["axes"]
+    if not axes:
+        raise RecipeError(src, "robot.task.axes", f"expected at least one of {list(TASK_AXES)}")
+    for a in axes:
+        if a not in TASK_AXES:
+            raise RecipeError(
+                src, "robot.task.axes", f"unknown axis {a!r}; expected axes among {list(TASK_AXES)}"
+            )
+    if len(set(axes)) != len(axes):
+        twice = next(a for a in axes if axes.count(a) > 1)
+        raise RecipeError(src, "robot.task.axes", f"axis {twice!r} given twice in {axes!r}")
+    p = d["path"]
+    positions = [a for a in axes if a in POSITION_AXES]
+    if not positions and p["type"] != "hold":
+        raise RecipeError(
+            src,
+            "path.type",
+            f"a {p['type']!r} path moves the position, but the task axes {axes} have no "
+            "position axis (x, y, z); use a 'hold' path with path.orientation",
+        )
+    if not positions and p["position"] is not None:
+        raise RecipeError(
+            src, "path.position", f"the task axes {axes} have no position axis (x, y, z)"
+        )
+    o = p["orientation"]
+    if o is None:
+        return
+    if not any(a in ORIENTATION_AXES for a in axes):
+        raise RecipeError(
+            src,
+            "path.orientation",
+            f"the task axes {axes} have no orientation axis (rx, ry, rz); add them to "
+            "robot.task.axes or remove path.orientation",
+        )
+    kind = o.get("type")
+    if kind not in _ORIENTATION_KEYS:
+        raise RecipeError(
+            src, "path.orientation.type", f"expected 'hold' or 'interpolate', got {kind!r}"
+        )
+    for key in o:
+        if key not in _ORIENTATION_KEYS[kind]:
+            raise RecipeError(
+                src,
+                f"path.orientation.{key}",
+                f"not used by a {kind!r} orientation; expected {sorted(_ORIENTATION_KEYS[kind])}",
+            )
+    if kind == "interpolate":
+        if o.get("end_rpy_deg") is None:
+            raise RecipeError(
+                src,
+                "path.orientation.end_rpy_deg",
+                "missing; expected the end orientation as roll, pitch, yaw [deg] (world axes)",
+            )
+        _numbers(o["end_rpy_deg"], src, "path.orientation.end_rpy_deg", 3)
+        timing = o.get("timing", "smooth")
+        if timing not in TIMINGS:
+            raise RecipeError(
+                src, "path.orientation.timing", f"expected one of {list(TIMINGS)}, got {timing!r}"
+            )
+        duration = o.get("duration", p["duration"])
+        if not _is_number(duration) or not duration > 0:
+            raise RecipeError(
+                src, "path.orientation.duration", f"expected a positive time [s], got {duration!r}"
+            )
 
 
 def _check_base(recipe: Recipe) -> None:
@@ -676,9 +760,32 @@ def build_robot(recipe: Recipe) -> Robot:
         raise RecipeError(src, key, msg) from None
 
 
-def build_path(recipe: Recipe, start: np.ndarray):
-    """The reference path; ``start`` is the initial end-tip position [m]."""
-    p, src, m = recipe.data["path"], recipe.source, start.shape[0]
+def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = None):
+    r"""The reference path.
+
+    Args:
+        recipe: A validated recipe.
+        start: Initial task coordinates of the end tip (``Robot.tip_position``).
+        rotation: Initial world rotation of the task frame
+            (``Robot.tip_rotation``); needed when the task has orientation
+            axes.
+
+    For a task with orientation axes, the ``arc``, ``line`` or ``hold``
+    section describes the position part (over the task's position axes, in
+    their order) and ``path.orientation`` the orientation: ``hold`` (the
+    default) keeps the start rotation, ``interpolate`` rotates to
+    ``end_rpy_deg`` (world roll, pitch, yaw) about one fixed axis
+    (:class:`~trep_pin.paths.Slerp`).
+    """
+    d, src = recipe.data, recipe.source
+    p = d["path"]
+    axes = d["robot"]["task"]["axes"]
+    task = Task(d["robot"]["task"]["frame"], tuple(axes))
+    oriented = bool(task.orientation_axes)
+    pos_axes = list(task.position_axes)
+    if oriented:
+        start = np.asarray(start, dtype=float)[task.position_index]
+    m = start.shape[0]
 
     def point(key, default=None):
         if p[key] is None:
@@ -686,36 +793,53 @@ def build_path(recipe: Recipe, start: np.ndarray):
         return _numbers(p[key], src, f"path.{key}", m)
 
     try:
-        if p["type"] == "arc":
-            kw = dict(
-                sweep=math.radians(p["sweep_deg"]),
-                direction=p["direction"],
-                duration=float(p["duration"]),
-                timing=p["timing"] or "linear",
-            )
-            if p["plane"] is not None:
-                plane = tuple(p["plane"])
-                axes = recipe.data["robot"]["task"]["axes"]
-                if len(plane) != 2 or not all(a in axes for a in plane):
-                    raise RecipeError(
-                        src,
-                        "path.plane",
-                        f"expected two of the task axes {axes}, got {p['plane']!r}",
-                    )
-                kw["plane"] = tuple(axes.index(a) for a in plane)
-            a0 = math.radians(p["start_angle_deg"])
-            if p["centre"] is None:
-                return Arc.through(start, float(p["radius"]), a0, **kw)
-            return Arc(point("centre"), float(p["radius"]), a0, **kw)
-        if p["type"] == "line":
-            return Line(
-                point("start", start), point("end"), float(p["duration"]), p["timing"] or "smooth"
-            )
-        return Hold(point("position", start), float(p["duration"]))
+        if not oriented:
+            return _position_path(p, start, point, axes, src)
+        position = _position_path(p, start, point, pos_axes, src) if pos_axes else None
+        if rotation is None:
+            raise RecipeError(src, "path.orientation", "the start rotation of the tip is missing")
+        o = p["orientation"] or {"type": "hold"}
+        if o["type"] == "hold":
+            orientation = OrientationHold(rotation, float(p["duration"]))
+        else:
+            end = rotation_from_rpy(np.radians(_numbers(o["end_rpy_deg"], src, "", 3)))
+            duration = float(o.get("duration", p["duration"]))
+            orientation = Slerp(rotation, end, duration, o.get("timing", "smooth"))
+        return TaskPath(task, position, orientation)
     except RecipeError:
         raise
     except TrepPinError as exc:
         raise RecipeError(src, "path", str(exc)) from None
+
+
+def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str):
+    """The ``arc``, ``line`` or ``hold`` path over the position coordinates ``axes``."""
+    if p["type"] == "arc":
+        kw = dict(
+            sweep=math.radians(p["sweep_deg"]),
+            direction=p["direction"],
+            duration=float(p["duration"]),
+            timing=p["timing"] or "linear",
+        )
+        if p["plane"] is not None:
+            plane = tuple(p["plane"])
+            if len(plane) != 2 or len(set(plane)) != 2 or not all(a in axes for a in plane):
+                raise RecipeError(
+                    src,
+                    "path.plane",
+                    f"expected two distinct position axes of the task among {axes}, "
+                    f"got {p['plane']!r}",
+                )
+            kw["plane"] = tuple(axes.index(a) for a in plane)
+        a0 = math.radians(p["start_angle_deg"])
+        if p["centre"] is None:
+            return Arc.through(start, float(p["radius"]), a0, **kw)
+        return Arc(point("centre"), float(p["radius"]), a0, **kw)
+    if p["type"] == "line":
+        return Line(
+            point("start", start), point("end"), float(p["duration"]), p["timing"] or "smooth"
+        )
+    return Hold(point("position", start), float(p["duration"]))
 
 
 def build_experiment(recipe: Recipe) -> Experiment:
@@ -731,8 +855,16 @@ def build_experiment(recipe: Recipe) -> Experiment:
         raise RecipeError(src, "initial.q_deg", "missing; expected the initial arm configuration")
     xi0 = None if ini["xi"] is None else _numbers(ini["xi"], src, "initial.xi", robot.k)
     dxi0 = None if ini["dxi"] is None else _numbers(ini["dxi"], src, "initial.dxi", robot.k)
-    start = robot.tip_position(robot.xi_eq if xi0 is None else xi0, q0)
-    path = build_path(recipe, start)
+    if xi0 is None:  # the static equilibrium under gravity at q0, perturbed if asked
+        try:
+            xi0 = robot.equilibrium(q0)
+        except TrepPinError as exc:
+            raise RecipeError(src, "initial", str(exc)) from None
+        if ini["xi_offset"] is not None:
+            xi0 = xi0 + _numbers(ini["xi_offset"], src, "initial.xi_offset", robot.k)
+    xi_start = xi0
+    start = robot.tip_position(xi_start, q0)
+    path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))
 
     res = d["resolver"]
     params = dict(res["params"] or {})

@@ -6,8 +6,8 @@ A :class:`Robot` wraps a Pinocchio model and splits its coordinates into
   revolute joints, each with stiffness and damping), and
 * ``n`` **arm** coordinates :math:`q` (every other 1-DoF joint),
 
-and names a **task**: a frame and the world axes along which its position is
-controlled (``m`` task coordinates).  One call to :meth:`Robot.kinematics`
+and names a **task**: a frame and the world axes along which its position
+and orientation are controlled (``m`` task coordinates, see :class:`Task`).  One call to :meth:`Robot.kinematics`
 updates Pinocchio once and returns every configuration-dependent quantity of
 the paper as a frozen :class:`Kinematics`.
 
@@ -30,17 +30,49 @@ import pinocchio as pin
 from . import linalg
 from .exceptions import DimensionError, ModelError
 
-AXES = ("x", "y", "z")
+POSITION_AXES = ("x", "y", "z")
+ORIENTATION_AXES = ("rx", "ry", "rz")
+#: Every task axis, in the row order of a 6-D frame Jacobian ``[linear; angular]``.
+TASK_AXES = POSITION_AXES + ORIENTATION_AXES
+AXES = POSITION_AXES  # the position axes (world x, y, z)
 
 
 @dataclass(frozen=True)
 class Task:
-    """The controlled end-tip coordinates.
+    r"""The controlled end-tip coordinates: position and orientation axes.
+
+    **Frame convention.**  Every axis is a *world* axis at the task frame's
+    origin (Pinocchio ``LOCAL_WORLD_ALIGNED``): ``x``, ``y``, ``z`` the tip
+    position :math:`p` [m], ``rx``, ``ry``, ``rz`` the orientation, whose
+    velocity is the tip's angular velocity :math:`\omega` in world axes
+    [rad/s] (rows 3..5 of the frame Jacobian).  The task Jacobian ``J`` has
+    one row per axis, in the order of ``axes``.
+
+    **Task coordinates** (``Kinematics.p``, the recorded ``p_<axis>``): the
+    position components, and for an orientation axis the component of the
+    rotation vector :math:`\log_3 R` of the tip's world rotation
+    :math:`R = R_{world,tip}` [rad].
+
+    **Task error** (:meth:`error`), fed back in eq. (23)
+    :math:`v_{ref} = v_d + K e`: :math:`p_d - p` on the position axes and,
+    on the orientation axes, the components of the world-frame rotation
+    vector
+
+    .. math:: e_R = \log_3(R_d R^T),
+
+    so that :math:`\dot e_R \approx \omega_d - \omega` and, with
+    :math:`v_d = [\dot p_d; \omega_d]` in world axes, the error decays as
+    :math:`e^{-K t}` in the linear regime.  With all three orientation axes
+    this is the exact log-map error.  With a subset (e.g. ``rz`` only, a
+    planar arm) the controlled components of :math:`e_R` are used: exact
+    when the relative rotation :math:`R_d R^T` is about one controlled
+    axis (always so for a planar arm's tip), an approximation otherwise.
 
     Attributes:
         frame: Name of the end-tip frame in the URDF (a link or a joint).
-        axes: World axes of the tip position that are controlled, a subset of
-            ``("x", "y", "z")`` in that order, e.g. ``("x", "y")``.
+        axes: Controlled axes, distinct, among ``("x", "y", "z", "rx", "ry",
+            "rz")``, in the order of the task coordinates, e.g. ``("x", "y")``
+            or ``("x", "y", "z", "rx", "ry", "rz")`` for the full pose.
     """
 
     frame: str
@@ -49,10 +81,12 @@ class Task:
     def __post_init__(self):
         axes = tuple(self.axes)
         if not axes:
-            raise ModelError("task.axes: expected at least one of 'x', 'y', 'z'")
+            raise ModelError(f"task.axes: expected at least one of {list(TASK_AXES)}")
         for a in axes:
-            if a not in AXES:
-                raise ModelError(f"task.axes: unknown axis {a!r}; expected 'x', 'y' or 'z'")
+            if a not in TASK_AXES:
+                raise ModelError(
+                    f"task.axes: unknown axis {a!r}; expected one of {list(TASK_AXES)}"
+                )
         if len(set(axes)) != len(axes):
             raise ModelError(f"task.axes: repeated axis in {list(axes)}")
         object.__setattr__(self, "axes", axes)
@@ -60,7 +94,54 @@ class Task:
     @property
     def rows(self) -> list[int]:
         """Rows of a world-aligned 6-D frame Jacobian that the task keeps."""
-        return [AXES.index(a) for a in self.axes]
+        return [TASK_AXES.index(a) for a in self.axes]
+
+    @property
+    def position_index(self) -> list[int]:
+        """Indices of the position axes among the task coordinates."""
+        return [i for i, a in enumerate(self.axes) if a in POSITION_AXES]
+
+    @property
+    def orientation_index(self) -> list[int]:
+        """Indices of the orientation axes among the task coordinates."""
+        return [i for i, a in enumerate(self.axes) if a in ORIENTATION_AXES]
+
+    @property
+    def position_axes(self) -> tuple[str, ...]:
+        """The position axes of the task, in task order."""
+        return tuple(a for a in self.axes if a in POSITION_AXES)
+
+    @property
+    def orientation_axes(self) -> tuple[str, ...]:
+        """The orientation axes of the task, in task order."""
+        return tuple(a for a in self.axes if a in ORIENTATION_AXES)
+
+    def coordinates(self, position: np.ndarray, R: np.ndarray) -> np.ndarray:
+        r"""Task coordinates of a pose: position [m] and :math:`\log_3 R` [rad] components."""
+        x6 = np.concatenate((np.asarray(position, dtype=float), pin.log3(R)))
+        return x6[self.rows]
+
+    def error(self, pd: np.ndarray, p: np.ndarray, R_d=None, R=None) -> np.ndarray:
+        r"""Task error :math:`e`: :math:`p_d - p`, orientation rows :math:`\log_3(R_d R^T)`.
+
+        Args:
+            pd: Desired task coordinates, shape (m,).
+            p: Actual task coordinates, shape (m,).
+            R_d: Desired world rotation of the task frame (needed with
+                orientation axes).
+            R: Actual world rotation of the task frame (same).
+        """
+        e = pd - p
+        oi = self.orientation_index
+        if oi:
+            if R_d is None or R is None:
+                raise DimensionError(
+                    f"task error: the task has orientation axes {list(self.orientation_axes)}; "
+                    "expected the desired and actual rotations"
+                )
+            comps = [TASK_AXES.index(self.axes[i]) - 3 for i in oi]
+            e[oi] = pin.log3(R_d @ R.T)[comps]
+        return e
 
 
 class Kinematics(NamedTuple):
@@ -72,8 +153,12 @@ class Kinematics(NamedTuple):
         xi: Base coordinates :math:`\xi` [m or rad], shape (k,).
         dxi: Base deflection from equilibrium :math:`\Delta\xi` [m or rad], (k,).
         q: Arm joint positions [rad or m], shape (n,).
-        p: Task coordinates of the end tip, with the base deflected [m], (m,).
-        J: End-tip Jacobian w.r.t. the arm joints, eq. (5), (m, n).
+        p: Task coordinates of the end tip, with the base deflected, (m,):
+            positions [m] and, for orientation axes, components of
+            :math:`\log_3 R` [rad] (see :class:`Task`).
+        J: End-tip Jacobian w.r.t. the arm joints, eq. (5), (m, n): rows in
+            the order of ``task.axes``, world-aligned (linear velocity of the
+            tip, angular velocity in world axes).
         J_base: End-tip Jacobian w.r.t. the base coordinates, (m, k).
         H_b: Base inertia, eq. (1), (k, k).
         H_bm: Inertia coupling matrix, eq. (1), (k, n).
@@ -94,6 +179,7 @@ class Kinematics(NamedTuple):
             is square; for ``k > n - m`` the determinant is replaced by the
             product of the ``n - m`` nonzero eigenvalues.  Zero at algorithmic
             (and kinematic) singularities; ``nan`` when ``n <= m``.
+        R: World rotation of the task frame :math:`R_{world,tip}`, (3, 3).
     """
 
     xi: np.ndarray
@@ -112,6 +198,7 @@ class Kinematics(NamedTuple):
     det_Jvs: float
     n_b: np.ndarray | None
     as_measure: float = float("nan")
+    R: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -356,6 +443,7 @@ class Robot:
         k = len(base_joints)
         self.K_b = _as_matrix(stiffness, k, "base stiffness")
         self.D_b = _as_matrix(damping, k, "base damping")
+        # the equilibrium kinematics() measures Δξ from; a run sets it (trep_pin.equilibrium)
         self.xi_eq = np.zeros(k)
         self.q_min = model.lowerPositionLimit[self.arm_q].copy()
         self.q_max = model.upperPositionLimit[self.arm_q].copy()
@@ -364,6 +452,7 @@ class Robot:
         self.xi_min = model.lowerPositionLimit[self.base_q].copy()
         self.xi_max = model.upperPositionLimit[self.base_q].copy()
         self._rows = _fast_index(np.array(task.rows))
+        self._oriented = bool(task.orientation_axes)
         self._bq, self._aq = _fast_index(self.base_q), _fast_index(self.arm_q)
         self._bv, self._av = _fast_index(self.base_v), _fast_index(self.arm_v)
         # blocks of the mass matrix (views when the indices are slices)
@@ -505,11 +594,33 @@ class Robot:
             )
         return q
 
+    def equilibrium(self, q, xi_start=None) -> np.ndarray:
+        r"""Static equilibrium :math:`\xi_{eq}(q)` of the base under gravity, arm held at ``q``.
+
+        Solves :math:`K_b\xi + g_b(\xi, q) = 0` (see
+        :func:`trep_pin.equilibrium.static_equilibrium`).  It does not change
+        :attr:`xi_eq`, the equilibrium :meth:`kinematics` measures
+        :math:`\Delta\xi` from (0, the unloaded rest, until a run sets it).
+        """
+        from .equilibrium import static_equilibrium  # equilibrium.py builds on this module
+
+        return static_equilibrium(self, q, xi_start).xi
+
     # ------------------------------------------------------------- kinematics
     def tip_position(self, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Task coordinates of the end tip with the base at ``xi`` [m]."""
+        """Task coordinates of the end tip with the base at ``xi`` [m, rad] (see :class:`Task`)."""
         pin.framesForwardKinematics(self.model, self.data, self.full_q(xi, q))
-        return self.data.oMf[self.frame_id].translation[self._rows].copy()
+        return self._task_coordinates(self.data.oMf[self.frame_id])
+
+    def tip_rotation(self, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """World rotation :math:`R_{world,tip}` of the task frame with the base at ``xi``."""
+        pin.framesForwardKinematics(self.model, self.data, self.full_q(xi, q))
+        return self.data.oMf[self.frame_id].rotation.copy()
+
+    def _task_coordinates(self, T_world_tip: pin.SE3) -> np.ndarray:
+        if not self._oriented:
+            return T_world_tip.translation[self._rows].copy()
+        return self.task.coordinates(T_world_tip.translation, T_world_tip.rotation)
 
     def kinematics(self, xi: np.ndarray, q: np.ndarray) -> Kinematics:
         """Update Pinocchio at (xi, q) and return every quantity of the paper."""
@@ -534,11 +645,12 @@ class Robot:
         if self._minor_cols is not None:
             n_b = cofactor_null_vector(J, self._minor_cols)
         xi = np.array(xi, dtype=float)
+        T_world_tip = data.oMf[self.frame_id]
         return Kinematics(
             xi,
             xi - self.xi_eq,
             np.array(q, dtype=float),
-            data.oMf[self.frame_id].translation[self._rows].copy(),
+            self._task_coordinates(T_world_tip),
             J,
             Jt[:, self._bv],
             M[self._Mbb],
@@ -551,4 +663,5 @@ class Robot:
             det_Jvs,
             n_b,
             as_measure,
+            T_world_tip.rotation.copy(),
         )

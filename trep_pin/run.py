@@ -4,10 +4,24 @@ One control step at :math:`t_i = i\,\Delta t`:
 
 1. measure :math:`\xi`, :math:`q` and update the kinematics (the controller
    sees the deflection with the :class:`SensorNoise`, if any),
-2. :math:`v_{ref} = v_d + K (p_d - p)` (eq. 23, :math:`p` with the base
-   deflected),
+2. :math:`v_{ref} = v_d + K e`, :math:`e = p_d - p` (eq. 23, :math:`p`
+   with the base deflected); on orientation axes :math:`e` is the
+   world-frame rotation error :math:`\log_3(R_d R^T)` and :math:`v_d` the
+   angular velocity :math:`\omega_d` in world axes
+   (:meth:`~trep_pin.robot.Task.error`),
 3. :math:`\dot q_{cmd}` from the resolver,
 4. record the row, then integrate the dynamics over :math:`\Delta t`.
+
+Under gravity the deflection fed to the resolver is measured from the static
+equilibrium, :math:`\Delta\xi = \xi - \xi_{eq}(q)`
+(:mod:`trep_pin.equilibrium`): by default :math:`\xi_{eq}` tracks the arm
+quasi-statically (``Experiment.equilibrium = "track"``: one warm-started
+Newton step per control step, before step 1), or stays at the start
+configuration's (``"start"``).  Where gravity does no work on the base
+(TREP-R) :math:`\xi_{eq} = 0` and nothing is computed per step.  The run
+starts from the equilibrium at ``q0`` with zero velocities unless the
+experiment gives ``xi0`` (absolute base coordinates, from the unloaded rest)
+or ``xi_offset`` (a perturbation added to the equilibrium).
 
 A run stops early when it diverges (non-finite state or command, base
 deflection or joint velocity beyond the :class:`Limits`) or is interrupted
@@ -23,11 +37,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
+from .equilibrium import EQUILIBRIUM_MODES, EquilibriumTracker, static_equilibrium
 from .exceptions import DimensionError, SimulationError
 from .paths import Path
 from .resolvers.resolver import Resolver
-from .robot import Robot
+from .robot import ORIENTATION_AXES, Robot
 from .simulation import Simulator
 
 
@@ -36,8 +52,8 @@ class Limits:
     """When a run counts as diverged.
 
     Attributes:
-        max_deflection: Largest physical base deflection :math:`|\\Delta\\xi|`
-            [m or rad].
+        max_deflection: Largest physical base deflection :math:`|\\xi|`, from
+            the spring's unloaded rest (the beam's range) [m or rad].
         max_velocity_factor: Largest joint velocity, as a multiple of the
             URDF velocity limit [-].
     """
@@ -86,12 +102,20 @@ class Experiment:
         q0: Initial arm configuration [rad].
         duration: Length of the run [s].
         simulator: The physics (control period, sub-steps, servo).
-        xi0: Initial base coordinates (default: equilibrium).
+        xi0: Initial base coordinates, absolute (from the spring's unloaded
+            rest) [m or rad]; default: the static equilibrium at ``q0`` plus
+            ``xi_offset``.
         dxi0: Initial base velocity (default: zero).
         limits: Divergence thresholds.
         name: Name of the run (used for records).
         start_tolerance: Largest gap between the path's start and the tip [m].
         sensor_noise: Noise on the measured deflection (default: none).
+        xi_offset: Initial perturbation from the static equilibrium
+            [m or rad] (default: none; not with ``xi0``).
+        equilibrium: ``"track"`` (the equilibrium ``xi_eq(q)`` follows the arm,
+            quasi-static) or ``"start"`` (the equilibrium at ``q0``, kept);
+            see :mod:`trep_pin.equilibrium`.
+        xi_eq: The static equilibrium at ``q0`` (computed, not an argument).
     """
 
     robot: Robot
@@ -108,15 +132,33 @@ class Experiment:
     name: str = "run"
     start_tolerance: float = 1e-3
     sensor_noise: SensorNoise = field(default_factory=SensorNoise)
+    xi_offset: np.ndarray | None = None
+    equilibrium: str = "track"
+    xi_eq: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         r = self.robot
         self.q0 = r.check_arm(self.q0, "initial q")
         self.K = _square(self.K, r.m, "gains K")
         self.G_b = _square(self.G_b, r.k, "gains g_b")
-        self.xi0 = r.xi_eq.copy() if self.xi0 is None else np.asarray(self.xi0, float).reshape(-1)
+        if self.equilibrium not in EQUILIBRIUM_MODES:
+            raise SimulationError(
+                f"equilibrium: expected one of {list(EQUILIBRIUM_MODES)}, got {self.equilibrium!r}"
+            )
+        if self.xi0 is not None and self.xi_offset is not None:
+            raise SimulationError("initial xi: give xi0 (absolute) or xi_offset, not both")
+        self.xi_eq = static_equilibrium(r, self.q0).xi
+        offset = np.zeros(r.k) if self.xi_offset is None else np.asarray(self.xi_offset, float)
+        self.xi_offset = offset.reshape(-1)
+        if self.xi0 is None and self.xi_offset.shape[0] == r.k:
+            self.xi0 = self.xi_eq + self.xi_offset
+        self.xi0 = np.asarray(self.xi_eq if self.xi0 is None else self.xi0, float).reshape(-1)
         self.dxi0 = np.zeros(r.k) if self.dxi0 is None else np.asarray(self.dxi0, float).reshape(-1)
-        for what, a in (("initial xi", self.xi0), ("initial dxi", self.dxi0)):
+        for what, a in (
+            ("initial xi", self.xi0),
+            ("initial xi_offset", self.xi_offset),
+            ("initial dxi", self.dxi0),
+        ):
             if a.shape[0] != r.k:
                 raise DimensionError(
                     f"{what}: expected {r.k} values for base joints {list(r.base_joints)}, "
@@ -167,9 +209,13 @@ def _square(value, n: int, what: str) -> np.ndarray:
 
 @dataclass
 class Trajectory:
-    """Recorded run: one row per control step (state at the start of the step).
+    r"""Recorded run: one row per control step (state at the start of the step).
 
-    Array attributes have ``count`` rows once the run ended.  ``det_JJt``,
+    Array attributes have ``count`` rows once the run ended.  ``p`` and
+    ``pd`` are task coordinates (positions [m]; on orientation axes the
+    components of :math:`\log_3 R` and :math:`\log_3 R_d` [rad]), ``e`` the
+    true task error of :meth:`~trep_pin.robot.Task.error` (no sensor noise;
+    the rotation-error components on orientation axes).  ``det_JJt``,
     ``det_Jvs`` and ``as_measure`` are those of :class:`~trep_pin.robot.Kinematics`
     (``as_measure``: the algorithmic-singularity measure, any ``n``, ``m``, ``k``).
     """
@@ -188,6 +234,7 @@ class Trajectory:
     det_Jvs: np.ndarray
     as_measure: np.ndarray
     diagnostics: dict[str, np.ndarray]
+    e: np.ndarray | None = None
     count: int = 0
     completed: bool = False
     diverged: bool = False
@@ -195,6 +242,7 @@ class Trajectory:
     failed: bool = False
     reason: str = ""
     wall_time_s: float = 0.0
+    xi_eq: np.ndarray | None = None  # the equilibrium Δξ was measured from, per row
 
     @classmethod
     def allocate(cls, robot: Robot, steps: int) -> Trajectory:
@@ -218,6 +266,8 @@ class Trajectory:
             det_Jvs=np.full(steps, np.nan),
             as_measure=np.full(steps, np.nan),
             diagnostics={},
+            e=z(m),
+            xi_eq=z(k),
         )
 
     def trim(self) -> Trajectory:
@@ -236,6 +286,8 @@ class Trajectory:
             "det_JJt",
             "det_Jvs",
             "as_measure",
+            "e",
+            "xi_eq",
         ):
             setattr(self, name, getattr(self, name)[:c])
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
@@ -243,13 +295,21 @@ class Trajectory:
 
     @property
     def dxi(self) -> np.ndarray:
-        """Base deflection from equilibrium."""
-        return self.xi - self.robot.xi_eq
+        """Base deflection from the static equilibrium of each row (see ``xi_eq``)."""
+        return self.xi - (self.robot.xi_eq if self.xi_eq is None else self.xi_eq)
 
     @property
     def e_track(self) -> np.ndarray:
-        """Tracking error norm :math:`\\|p_d - p\\|` [m]."""
-        return np.linalg.norm(self.pd - self.p, axis=1)
+        """Position tracking error norm :math:`\\|p_d - p\\|` over the position axes [m]."""
+        task = self.robot.task
+        if not task.orientation_axes:
+            return np.linalg.norm(self.pd - self.p, axis=1)
+        return np.linalg.norm(self.e[:, task.position_index], axis=1)
+
+    @property
+    def e_rot(self) -> np.ndarray:
+        """Orientation error norm over the orientation axes [rad] (0 without them)."""
+        return np.linalg.norm(self.e[:, self.robot.task.orientation_index], axis=1)
 
 
 def simulate(
@@ -274,28 +334,53 @@ def simulate(
     robot, sim, resolver, path = exp.robot, exp.simulator, exp.resolver, exp.path
     resolver.setup(robot, sim.control_period)
     sim.reset(exp.xi0, exp.q0, exp.dxi0)
+    eq = EquilibriumTracker(robot, exp.equilibrium, sim.gravity)
+    eq.xi = exp.xi_eq.copy()
+    robot.xi_eq = eq.xi  # Δξ of kinematics() is measured from here
     steps = exp.steps
     tr = Trajectory.allocate(robot, steps + 1)
     dt = sim.control_period
     K, G_b = exp.K, exp.G_b
-    xi_eq = robot.xi_eq
+    tracking = eq.tracking
     max_dxi = exp.limits.max_deflection
     max_dq = exp.limits.max_velocity_factor * np.where(robot.dq_max > 0, robot.dq_max, np.inf)
     nan_cmd = np.full(robot.n, np.nan)
     noise_std = exp.sensor_noise.deflection
     noise = np.random.default_rng(exp.sensor_noise.seed) if noise_std > 0.0 else None
+    task = robot.task
+    oriented = bool(task.orientation_axes)
+    if oriented and path.reference(0.0)[2] is None:
+        raise DimensionError(
+            f"path: the task has orientation axes {list(task.orientation_axes)}; expected a "
+            f"path with an orientation reference (trep_pin.paths.TaskPath), got {path!r}"
+        )
+    oi = task.orientation_index
     wall0 = time.perf_counter()
     i = 0
     try:
         for i in range(steps):
             t = i * dt
+            if tracking:
+                robot.xi_eq = eq.update(sim.q)
             kin = robot.kinematics(sim.xi, sim.q)
             meas = kin  # what the controller measures
             if noise is not None:
                 w = noise.normal(0.0, noise_std, robot.k)
-                meas = kin._replace(xi=kin.xi + w, dxi=kin.dxi + w, p=kin.p + kin.J_base @ w)
-            pd, vd = path.sample(t)
-            v_ref = vd + K @ (pd - meas.p)
+                dp = kin.J_base @ w
+                meas = kin._replace(xi=kin.xi + w, dxi=kin.dxi + w, p=kin.p + dp)
+                if oriented:  # first order, rotation about the task's orientation axes
+                    dw = np.zeros(3)
+                    dw[[ORIENTATION_AXES.index(a) for a in task.orientation_axes]] = dp[oi]
+                    meas = meas._replace(R=pin.exp3(dw) @ kin.R)
+            if oriented:
+                pd, vd, R_d = path.reference(t)
+                e = task.error(pd, meas.p, R_d, meas.R)
+                e_true = e if meas is kin else task.error(pd, kin.p, R_d, kin.R)
+            else:
+                pd, vd = path.sample(t)
+                e = pd - meas.p
+                e_true = e if meas is kin else pd - kin.p
+            v_ref = vd + K @ e
             res = resolver.solve(meas, v_ref, meas.dxi, G_b)
             dq_cmd = np.asarray(res.dq, dtype=float)
             if dq_cmd.shape != (robot.n,):
@@ -303,7 +388,7 @@ def simulate(
                     f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
                     f"expected ({robot.n},)"
                 )
-            _record(tr, i, t, sim, kin, pd, dq_cmd)
+            _record(tr, i, t, sim, kin, pd, dq_cmd, e_true)
             for key, val in res.diagnostics.items():
                 col = tr.diagnostics.get(key)
                 if col is None:
@@ -319,7 +404,8 @@ def simulate(
             if progress is not None and (i + 1) % progress_every == 0:
                 progress(i + 1, steps)
             # one cheap test per step (nan fails it too); the reason only when it fails
-            if not (np.abs(sim.xi - xi_eq).max() <= max_dxi and (np.abs(sim.dq) <= max_dq).all()):
+            # (the physical deflection, from the unloaded rest, against the beam's range)
+            if not (np.abs(sim.xi).max() <= max_dxi and (np.abs(sim.dq) <= max_dq).all()):
                 tr.diverged = True
                 tr.reason = f"{_divergence(sim, robot, max_dxi, max_dq)} at t = {sim.t:.3f} s"
                 break
@@ -338,15 +424,19 @@ def simulate(
     if tr.count and not tr.interrupted and sim.t > tr.t[tr.count - 1]:
         # the state the last step reached, when it is still a state
         if np.isfinite(sim.x).all() and np.isfinite(sim.v).all():
+            if tracking:
+                robot.xi_eq = eq.update(sim.q)
             kin = robot.kinematics(sim.xi, sim.q)
-            _record(tr, tr.count, sim.t, sim, kin, path.sample(sim.t)[0], nan_cmd)
+            pd, _, R_d = path.reference(sim.t)
+            e = task.error(pd, kin.p, R_d, kin.R) if oriented else pd - kin.p
+            _record(tr, tr.count, sim.t, sim, kin, pd, nan_cmd, e)
     tr.wall_time_s = time.perf_counter() - wall0
     if progress is not None:
         progress(min(tr.count, steps), steps)
     return tr.trim()
 
 
-def _record(tr: Trajectory, i: int, t: float, sim: Simulator, kin, pd, dq_cmd) -> None:
+def _record(tr: Trajectory, i: int, t: float, sim: Simulator, kin, pd, dq_cmd, e) -> None:
     tr.t[i] = t
     tr.xi[i] = kin.xi
     tr.dxi_rate[i] = sim.dxi
@@ -354,8 +444,10 @@ def _record(tr: Trajectory, i: int, t: float, sim: Simulator, kin, pd, dq_cmd) -
     tr.dq[i] = sim.dq
     tr.dq_cmd[i] = dq_cmd
     tr.tau[i] = sim.tau_arm
+    tr.xi_eq[i] = tr.robot.xi_eq
     tr.p[i] = kin.p
     tr.pd[i] = pd
+    tr.e[i] = e
     tr.det_JJt[i] = kin.det_JJt
     tr.det_Jvs[i] = kin.det_Jvs
     tr.as_measure[i] = kin.as_measure
@@ -365,7 +457,7 @@ def _record(tr: Trajectory, i: int, t: float, sim: Simulator, kin, pd, dq_cmd) -
 def _divergence(sim: Simulator, robot: Robot, max_dxi: float, max_dq: np.ndarray) -> str:
     if not (np.isfinite(sim.x).all() and np.isfinite(sim.v).all()):
         return "non-finite state"
-    dxi = sim.xi - robot.xi_eq
+    dxi = sim.xi
     worst = float(np.max(np.abs(dxi)))
     if worst > max_dxi:
         return f"base deflection {worst:.4g} beyond {max_dxi:.4g}"

@@ -1,20 +1,33 @@
 r"""Forward dynamics of the whole system with Pinocchio's ABA.
 
-The compliant base joints are free under their spring and damper,
+The compliant base joints are free under their spring and damper, about
+the *unloaded* rest :math:`\xi = 0`,
 
-.. math:: \tau_b = -K_b(\xi - \xi_{eq}) - D_b\dot\xi,
+.. math:: \tau_b = -K_b\xi - D_b\dot\xi,
+
+and gravity (``model.gravity``) acts on the whole system through ABA, so a
+loaded base settles at its static equilibrium :math:`\xi_{eq}(q)`
+(:mod:`trep_pin.equilibrium`); the controller measures its deflection from
+there (``Robot.xi_eq``), the simulated spring does not use it.
 
 and the arm joints are in **velocity-control mode**: each joint has a PI
 velocity servo (equivalently a PD loop on the integral of the command),
 
 .. math:: \tau_i = M_{ii}\,\big(\omega_s^2 (q_{c,i} - q_i)
-          + 2\zeta_s\omega_s(\dot q_{c,i} - \dot q_i)\big),
+          + 2\zeta_s\omega_s(\dot q_{c,i} - \dot q_i)\big) + g_i(x),
           \qquad \dot q_{c,i} = \mathrm{sat}(\dot q_{cmd,i}),
 
 where :math:`\dot q_{cmd}` is the resolver's command, saturated at the URDF
 velocity limit, :math:`q_c` its integral (started at the measured ``q``),
 :math:`M_{ii}` the joint's diagonal inertia (updated every control period)
-and :math:`\omega_s` the servo bandwidth.  The torque is saturated at the
+and :math:`\omega_s` the servo bandwidth.  :math:`g_i(x)` is **gravity
+feed-forward**, as servo drives apply it: the arm rows of
+``pin.computeGeneralizedGravity`` at the measured state (base deflection
+included), updated every control period like :math:`M_{ii}`.  Without it a
+PD servo would sag by :math:`g_i/(\omega_s^2 M_{ii})` under gravity; with it
+the arm holds its position.  It is skipped where gravity does no work on the
+arm joints (:func:`~trep_pin.equilibrium.gravity_load`, checked once: on
+TREP-R the joints turn about the vertical).  The torque is saturated at the
 URDF effort limit where one is given.  The reaction of these torques on the
 base is what excites, and suppresses, vibration.
 
@@ -35,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .equilibrium import gravity_load
 from .exceptions import SimulationError
 from .robot import Robot
 
@@ -107,9 +121,10 @@ class Simulator:
         nv = self.model.nv
         self._vmax = np.where(r.dq_max > 0, r.dq_max, np.inf)
         # per-coordinate gains of one torque law for all joints:
-        #   tau = kp * (x_ref - x) + kd * (v_ref - v) - K_off (xi - xi_eq) - D_off dxi
-        # base: kp, kd = diag(K_b), diag(D_b), x_ref = xi_eq, v_ref = 0
-        # arm:  kp, kd = servo gains, x_ref = q_c, v_ref = saturated command
+        #   tau = kp * (x_ref - x) + kd * (v_ref - v) + tau_ff - K_off xi - D_off dxi
+        # base: kp, kd = diag(K_b), diag(D_b), x_ref = 0 (unloaded rest), v_ref = 0, tau_ff = 0
+        # arm:  kp, kd = servo gains, x_ref = q_c, v_ref = saturated command,
+        #       tau_ff = gravity feed-forward (zero where gravity does no work on the arm)
         self._kp = np.zeros(nv)
         self._kd = np.zeros(nv)
         self._kp[self._bv] = np.diag(r.K_b)
@@ -120,6 +135,9 @@ class Simulator:
         self._tmax = np.full(nv, np.inf)
         if servo is not None and servo.saturate_torque:
             self._tmax[self._av] = np.where(r.tau_max > 0, r.tau_max, np.inf)
+        self.gravity = gravity_load(robot)
+        self._feed_forward = servo is not None and self.gravity.arm
+        self.tau_ff = np.zeros(nv)
         self.x = np.zeros(self.model.nq)
         self.v = np.zeros(nv)
         self.x_ref = np.zeros(nv)
@@ -148,7 +166,8 @@ class Simulator:
             np.zeros(r.n) if dq is None else r.check_arm(dq, "dq"),
         )
         self.x_ref = self.x.copy()
-        self.x_ref[self._bv] = r.xi_eq
+        self.x_ref[self._bv] = 0.0  # the base spring's unloaded rest
+        self.tau_ff[:] = 0.0
         self.v_ref = np.zeros(self.model.nv)
         self.t = 0.0
         self.steps = 0
@@ -185,15 +204,15 @@ class Simulator:
         m, d = self.model, self.data
         T = pin.computeKineticEnergy(m, d, self.x, self.v)
         U = pin.computePotentialEnergy(m, d, self.x)
-        e = self.xi - self.robot.xi_eq
+        e = self.xi
         return float(T + U + 0.5 * e @ self.robot.K_b @ e)
 
     # --------------------------------------------------------------- dynamics
     def _torque(self, x, v, x_ref):
-        tau = self._kp * (x_ref - x) + self._kd * (self.v_ref - v)
+        tau = self._kp * (x_ref - x) + self._kd * (self.v_ref - v) + self.tau_ff
         if self._coupled:
             bv = self._bv
-            tau[bv] -= self._K_off @ (x[bv] - self.robot.xi_eq) + self._D_off @ v[bv]
+            tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
         return np.minimum(np.maximum(tau, -self._tmax), self._tmax)
 
     def step(self, dq_cmd: np.ndarray) -> None:
@@ -205,6 +224,9 @@ class Simulator:
             w, z = self.servo.bandwidth, self.servo.damping_ratio
             self._kp[av] = w * w * Mii
             self._kd[av] = 2.0 * z * w * Mii
+            if self._feed_forward:
+                g = pin.computeGeneralizedGravity(self.model, self.data, self.x)
+                self.tau_ff[av] = g[av]
         h = self.h
         if self.integrator == "rk4":
             for _ in range(self.substeps):
@@ -215,7 +237,7 @@ class Simulator:
             dx_ref = h * v_ref
             x, v, x_ref = self.x, self.v, self.x_ref
             for _ in range(self.substeps):
-                if self._coupled:
+                if self._coupled or self._feed_forward:
                     tau = self._torque(x, v, x_ref)
                 else:
                     tau = np.minimum(np.maximum(kp * (x_ref - x) + kd * (v_ref - v), -tmax), tmax)

@@ -19,7 +19,7 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..robot import Robot
+from ..robot import POSITION_AXES, Robot
 from ..run import Experiment, Trajectory
 
 __all__ = [
@@ -94,9 +94,16 @@ def tip_world(robot: Robot, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def _to_world(robot: Robot, p: np.ndarray, fill: np.ndarray) -> np.ndarray:
-    """Task coordinates (rows, m) -> world points (rows, 3); other axes from ``fill``."""
+    """Task coordinates (rows, m) -> world points (rows, 3); other axes from ``fill``.
+
+    Only the position axes of the task place a point; orientation coordinates
+    are not positions and are left out.
+    """
+    task = robot.task
     out = np.tile(np.asarray(fill, dtype=float), (p.shape[0], 1))
-    out[:, robot.task.rows] = p
+    out[:, [POSITION_AXES.index(task.axes[i]) for i in task.position_index]] = p[
+        :, task.position_index
+    ]
     return out
 
 

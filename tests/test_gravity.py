@@ -1,0 +1,218 @@
+"""Gravity: the base's static equilibrium, starting from it, the servo's feed-forward.
+
+The vertical 3R arm (``robots/vertical_3r.urdf``) is TREP-R turned upright;
+its variants here put the base along z (a static sag independent of q) or
+about y (an equilibrium that moves with the arm).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import Q0, ROOT, make_trep_r
+
+from trep_pin.equilibrium import EquilibriumTracker, gravity_load, static_equilibrium
+from trep_pin.modal import damped_oscillation
+from trep_pin.paths import Hold, Line
+from trep_pin.recipe import build_experiment, load_recipe
+from trep_pin.resolvers import make_resolver
+from trep_pin.robot import Robot, Task
+from trep_pin.run import Experiment, simulate
+from trep_pin.simulation import Simulator
+
+VERTICAL_URDF = ROOT / "robots" / "vertical_3r.urdf"
+VERTICAL_RECIPE = ROOT / "recipes" / "vertical_3r_pinv_sc.yaml"
+G = 9.81
+
+POINT_MASS = """<?xml version="1.0"?>
+<robot name="point_mass">
+  <link name="world"/>
+  <joint name="base_z" type="prismatic">
+    <parent link="world"/><child link="carriage"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-0.1" upper="0.1" effort="0" velocity="10"/>
+    <compliance stiffness="{k}" damping="0.1"/>
+  </joint>
+  <link name="carriage">
+    <inertial><mass value="{m}"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
+  </link>
+  <joint name="spin" type="revolute">
+    <parent link="carriage"/><child link="tip"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="6"/>
+  </joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+def vertical_variant(tmp_path, axis: str, kind: str, stiffness: float) -> Robot:
+    """The vertical 3R arm with its base joint turned into ``kind`` along/about ``axis``."""
+    text = VERTICAL_URDF.read_text()
+    old = '<joint name="base_x" type="prismatic">'
+    assert old in text
+    text = text.replace(old, f'<joint name="base_x" type="{kind}">', 1)
+    i = text.index('<joint name="base_x"')
+    j = text.index("</joint>", i)
+    block = text[i:j].replace('<axis xyz="1 0 0"/>', f'<axis xyz="{axis}"/>')
+    path = tmp_path / f"vertical_{kind}.urdf"
+    path.write_text(text[:i] + block + text[j:])
+    return Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "z")), stiffness=stiffness)
+
+
+@pytest.fixture
+def sagging(tmp_path) -> Robot:
+    """Vertical 3R on a base deflecting along z, 2000 N/m: it sags by M g / k."""
+    return vertical_variant(tmp_path, "0 0 1", "prismatic", 2000.0)
+
+
+@pytest.fixture
+def tilting(tmp_path) -> Robot:
+    """Vertical 3R on a base turning about y, 60 N m/rad: its equilibrium moves with q."""
+    return vertical_variant(tmp_path, "0 1 0", "revolute", 60.0)
+
+
+def test_point_mass_on_vertical_spring_closed_form(tmp_path):
+    m, k = 0.7, 350.0
+    path = tmp_path / "point_mass.urdf"
+    path.write_text(POINT_MASS.format(k=k, m=m))
+    robot = Robot.from_urdf(path, ["base_z"], Task("tip", ("x",)))
+    eq = static_equilibrium(robot, [0.3])
+    assert eq.xi[0] == pytest.approx(-m * G / k, rel=1e-12)
+    assert eq.residual < 1e-10
+
+
+def test_equilibrium_solves_spring_against_gravity(tilting):
+    model, data = tilting.model, tilting.model.createData()
+    for q in (Q0, np.radians([120.0, 0.0, 0.0]), np.radians([30.0, 40.0, -20.0])):
+        eq = static_equilibrium(tilting, q)
+        g = pin.computeGeneralizedGravity(model, data, tilting.full_q(eq.xi, q))
+        residual = tilting.K_b @ eq.xi + g[tilting.base_v]
+        assert np.abs(residual).max() < 1e-10
+        assert 1 <= eq.iterations <= 6
+        assert abs(eq.xi[0]) > 1e-3  # a real load: a few mrad
+    # the upright arm's weight tilts the base towards the side its centre of mass is on
+    xi_left = static_equilibrium(tilting, np.radians([150.0, 0.0, 0.0])).xi[0]
+    xi_right = static_equilibrium(tilting, np.radians([30.0, 0.0, 0.0])).xi[0]
+    assert xi_left == pytest.approx(-xi_right, rel=1e-9)
+    assert xi_left != pytest.approx(0.0)
+
+
+def test_trep_r_gravity_does_no_work():
+    robot = make_trep_r()
+    assert gravity_load(robot) == (False, False)
+    assert np.array_equal(static_equilibrium(robot, Q0).xi, [0.0])
+    tracker = EquilibriumTracker(robot)
+    assert not tracker.tracking
+    assert not Simulator(robot)._feed_forward
+
+
+def test_vertical_arm_needs_feed_forward_not_base():
+    robot = Robot.from_urdf(VERTICAL_URDF, ["base_x"], Task("tip", ("x", "z")))
+    assert gravity_load(robot) == (False, True)  # base along x: its equilibrium is 0
+
+
+def test_start_from_equilibrium_holds_still(sagging):
+    robot = sagging
+    xi_eq = robot.equilibrium(Q0)
+    assert xi_eq[0] == pytest.approx(-robot.total_mass * G / 2000.0, rel=1e-12)
+    # the run starts there: a hold path, the pinv resolver, no suppression gain
+    p0 = robot.tip_position(xi_eq, Q0)
+    exp = Experiment(robot, Hold(p0, 1.0), make_resolver("pinv"), K=10.0, G_b=0.0, q0=Q0,
+                     duration=1.0, simulator=Simulator(robot))  # fmt: skip
+    assert np.array_equal(exp.xi0, xi_eq)
+    tr = simulate(exp)
+    assert tr.completed
+    assert np.abs(tr.dxi).max() < 1e-6  # [m] from the equilibrium
+    assert np.abs(tr.q - Q0).max() < 1e-4  # [rad]: the servos hold the arm up
+    assert np.abs(tr.xi - xi_eq).max() < 1e-6
+    # with a zero command, straight on the simulator
+    sim = Simulator(robot)
+    sim.reset(xi_eq, Q0)
+    for _ in range(1000):
+        sim.step(np.zeros(3))
+    assert abs(sim.xi[0] - xi_eq[0]) < 1e-6
+    assert np.abs(sim.q - Q0).max() < 1e-4
+    # a PD servo without the feed-forward sags by tau_g / (w^2 M_ii)
+    sim._feed_forward = False
+    sim.tau_ff[:] = 0.0
+    sim.reset(xi_eq, Q0)
+    for _ in range(300):
+        sim.step(np.zeros(3))
+    assert np.abs(sim.q - Q0).max() > 1e-3
+
+
+def test_perturbed_start_oscillates_about_equilibrium(sagging):
+    robot = sagging
+    xi_eq = robot.equilibrium(Q0)
+    sim = Simulator(robot)
+    sim.reset(xi_eq + 2e-3, Q0)
+    x = np.empty(3001)
+    x[0] = 2e-3
+    for i in range(3000):
+        sim.step(np.zeros(3))
+        x[i + 1] = sim.xi[0] - xi_eq[0]
+    t = sim.control_period * np.arange(x.size)
+    omega_d, zeta = damped_oscillation(t, x)
+    # the base mode with the arm locked: prismatic base, H_b = total mass; the
+    # servos hold the arm with a finite stiffness, which lowers it slightly
+    H_b = robot.kinematics(xi_eq, Q0).H_b[0, 0]
+    omega_n = math.sqrt(2000.0 / H_b)
+    assert omega_d == pytest.approx(omega_n, rel=1e-2)
+    assert 0.0 < zeta < 0.05  # lightly damped (base damper, plus the servos' damping)
+    assert abs(0.5 * (x.max() + x.min())) < 2e-4  # centred on the equilibrium, not on 0
+    # the same from an experiment's xi_offset
+    p0 = robot.tip_position(xi_eq + 2e-3, Q0)
+    exp = Experiment(robot, Hold(p0, 0.5), make_resolver("pinv"), K=0.0, G_b=0.0, q0=Q0,
+                     duration=0.5, simulator=Simulator(robot), xi_offset=[2e-3])  # fmt: skip
+    assert exp.xi0[0] == pytest.approx(xi_eq[0] + 2e-3, rel=1e-12)
+    tr = simulate(exp)
+    assert tr.dxi[0, 0] == pytest.approx(2e-3, rel=1e-9)
+    assert np.allclose(tr.xi_eq, xi_eq)
+
+
+@pytest.mark.parametrize("mode", ["track", "start"])
+def test_equilibrium_tracks_the_arm(tilting, mode):
+    robot = tilting
+    xi_eq = robot.equilibrium(Q0)
+    p0 = robot.tip_position(xi_eq, Q0)
+    path = Line(p0, p0 + np.array([-0.06, -0.04]), 1.0)
+    exp = Experiment(robot, path, make_resolver("pinv_sc", {"mode": "damped", "lam": 3e-5}),
+                     K=10.0, G_b=1.0, q0=Q0, duration=1.0, simulator=Simulator(robot),
+                     equilibrium=mode)  # fmt: skip
+    tr = simulate(exp)
+    assert tr.completed
+    exact = np.array([robot.equilibrium(q)[0] for q in tr.q[::50]])
+    assert np.ptp(exact) > 2e-3  # [rad]: the equilibrium moves with the arm
+    if mode == "track":  # one warm-started Newton step per control step
+        assert np.abs(tr.xi_eq[::50, 0] - exact).max() < 1e-9
+    else:
+        assert np.all(tr.xi_eq[:, 0] == xi_eq[0])
+
+
+def test_vertical_recipe_suppression_beats_pinv():
+    recipe = load_recipe(VERTICAL_RECIPE)
+    exp = build_experiment(recipe)
+    assert exp.simulator.gravity.arm and not exp.simulator.gravity.base
+    tr_sc = simulate(exp)
+    exp_pinv = build_experiment(recipe.with_overrides({"resolver.name": "pinv",
+                                                       "resolver.params": None}))  # fmt: skip
+    tr_pinv = simulate(exp_pinv)
+    assert tr_sc.completed
+    late_sc = np.sqrt(np.mean(tr_sc.dxi[tr_sc.t >= 6.0] ** 2))
+    late_pinv = np.sqrt(np.mean(tr_pinv.dxi[tr_pinv.t >= tr_pinv.t[-1] - 2.0] ** 2))
+    assert late_sc < 1e-3 and late_sc < 0.1 * late_pinv
+    assert tr_sc.e_track.max() < 2e-3  # [m]: the servos carry the arm around the circle
+
+
+def test_recipe_xi_offset(tmp_path):
+    text = VERTICAL_RECIPE.read_text().replace(
+        "  q_deg: [139, -53, -60]", "  q_deg: [139, -53, -60]\n  xi_offset: [0.002]"
+    )
+    path = tmp_path / "offset.yaml"
+    path.write_text(text.replace("../robots/", f"{VERTICAL_URDF.parent}/"))
+    exp = build_experiment(load_recipe(path))
+    assert exp.xi0 == pytest.approx([0.002])
