@@ -20,14 +20,16 @@ from .simulation import Simulator
 def free_response(
     robot: Robot, q: np.ndarray, xi0: float = 5e-3, duration: float = 5.0, **simulator
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Base coordinate 0 released from ``xi0`` [m or rad], arm held by its servos.
+    """Base coordinate 0 released ``xi0`` [m or rad] from its static equilibrium, arm held.
 
     Returns:
         Time [s] and deflection of the first base coordinate, one sample per
         control period.
     """
     sim = Simulator(robot, **simulator)
-    xi = robot.xi_eq.copy()
+    q = robot.check_arm(q)
+    xi_eq = robot.equilibrium(q)  # under gravity the base sags: release about that
+    xi = xi_eq.copy()
     xi[0] += xi0
     sim.reset(xi, q)
     steps = int(round(duration / sim.control_period))
@@ -36,7 +38,7 @@ def free_response(
     hold = np.zeros(robot.n)
     for i in range(steps):
         sim.step(hold)
-        x[i + 1] = sim.xi[0] - robot.xi_eq[0]
+        x[i + 1] = sim.xi[0] - xi_eq[0]
     return sim.control_period * np.arange(steps + 1), x
 
 

@@ -47,6 +47,7 @@ def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
     cols = [("t", tr.t)]
     cols += [(f"xi_{b}", tr.xi[:, i]) for i, b in enumerate(r.base_joints)]
     cols += [(f"dxi_{b}", tr.dxi_rate[:, i]) for i, b in enumerate(r.base_joints)]
+    cols += [(f"xi_eq_{b}", tr.xi_eq[:, i]) for i, b in enumerate(r.base_joints)]
     cols += [(f"q_{j}", tr.q[:, i]) for i, j in enumerate(r.arm_joints)]
     cols += [(f"dq_{j}", tr.dq[:, i]) for i, j in enumerate(r.arm_joints)]
     cols += [(f"dq_cmd_{j}", tr.dq_cmd[:, i]) for i, j in enumerate(r.arm_joints)]
