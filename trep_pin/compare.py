@@ -45,7 +45,6 @@ from __future__ import annotations
 import csv
 import math
 import re
-import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,8 +53,7 @@ import yaml
 
 from .exceptions import TrepPinError
 from .job import run_summary
-from .outputs import MARKER as RUN_MARKER
-from .outputs import summary_table
+from .outputs import prepare_output_dir, summary_table
 from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
 from .resolvers import resolver_class
 from .run import Experiment, Trajectory, simulate
@@ -241,23 +239,7 @@ def prepare_compare_dir(path: Path) -> bool:
     A folder written by an earlier compare (it holds ``.trep-pin-compare``)
     is emptied; any other non-empty folder, a run folder included, is refused.
     """
-    path = Path(path)
-    replaced = False
-    if path.exists():
-        if not path.is_dir():
-            raise TrepPinError(f"{path}: output path exists and is not a folder")
-        if any(path.iterdir()):
-            if not (path / MARKER).exists():
-                what = "a trep-pin run folder" if (path / RUN_MARKER).exists() else "not empty"
-                raise TrepPinError(
-                    f"{path}: output folder exists, is {what} and was not written by "
-                    "trep-pin compare; choose another one with --out"
-                )
-            shutil.rmtree(path)
-            replaced = True
-    path.mkdir(parents=True, exist_ok=True)
-    (path / MARKER).write_text("trep-pin compare folder; its files are replaced by the next one\n")
-    return replaced
+    return prepare_output_dir(path, MARKER, "trep-pin compare")
 
 
 # ---------------------------------------------------------------- compare

@@ -16,29 +16,35 @@ MARKER = ".trep-pin-run"
 RUN_FILES = ("timeseries.csv", "summary.json", "recording.rrd", "recipe.yaml")
 
 
-def prepare_run_dir(path: Path) -> bool:
-    """Create an empty run folder; returns True if an earlier run was replaced.
+def prepare_output_dir(path: Path, marker: str, owner: str) -> bool:
+    """Create an empty output folder that ``owner`` writes; True if an earlier one was replaced.
 
-    A folder written by an earlier trep-pin run (it holds the marker file
-    ``.trep-pin-run``) is emptied of that run's files, so that no old file is
-    mixed with new ones.  Any other non-empty folder is refused.
+    A folder holding ``marker`` (left by an earlier output of the same kind)
+    is emptied whole, so that no old file is mixed with new ones.  Any other
+    non-empty folder — another kind of trep-pin folder included — is refused.
     """
+    path = Path(path)
     replaced = False
     if path.exists():
         if not path.is_dir():
             raise TrepPinError(f"{path}: output path exists and is not a folder")
-        entries = list(path.iterdir())
-        if entries:
-            if not (path / MARKER).exists():
+        if any(path.iterdir()):
+            if not (path / marker).exists():
+                what = "a trep-pin run folder" if (path / MARKER).exists() else "not empty"
                 raise TrepPinError(
-                    f"{path}: output folder exists, is not empty and was not written by "
-                    "trep-pin; choose another one with --out"
+                    f"{path}: output folder exists, is {what} and was not written by "
+                    f"{owner}; choose another one with --out"
                 )
             shutil.rmtree(path)
             replaced = True
     path.mkdir(parents=True, exist_ok=True)
-    (path / MARKER).write_text("trep-pin run folder; its files are replaced by the next run\n")
+    (path / marker).write_text(f"{owner} folder; its files are replaced by the next one\n")
     return replaced
+
+
+def prepare_run_dir(path: Path) -> bool:
+    """Create an empty run folder (marker ``.trep-pin-run``); see :func:`prepare_output_dir`."""
+    return prepare_output_dir(path, MARKER, "trep-pin run")
 
 
 def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
