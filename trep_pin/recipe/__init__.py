@@ -1,0 +1,31 @@
+"""YAML recipes: what one run is, checked strictly before it starts.
+
+A recipe names the robot (URDF, compliant base, task), the initial state, the
+reference path, the gains, the resolver, the simulation settings and the
+outputs.  Every key is checked: an unknown key, a wrong type, a missing file,
+a joint or frame that does not exist or an unknown resolver raises a
+:class:`~trep_pin.exceptions.RecipeError` whose message starts with
+``<file>: <key>:`` and says what was expected.  The full schema, with units,
+is in ``README.md`` ("Recipes").
+"""
+
+from .build import build_experiment, build_path, build_robot
+from .checks import mount_of
+from .document import Recipe, load_recipe, parse_recipe
+from .schema import SCHEMA, _load_yaml, schema_entry
+from .sweep_section import SWEEP_MODES, summary_metrics
+
+__all__ = [
+    "SCHEMA",
+    "SWEEP_MODES",
+    "Recipe",
+    "_load_yaml",
+    "build_experiment",
+    "build_path",
+    "build_robot",
+    "load_recipe",
+    "mount_of",
+    "parse_recipe",
+    "schema_entry",
+    "summary_metrics",
+]

@@ -1,0 +1,246 @@
+"""From a validated recipe to the robot, the reference path and the experiment."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import RecipeError, TrepPinError
+from ..mount import MountError
+from ..mount import mount as mount_robot
+from ..paths import Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
+from ..resolvers.resolver import make_resolver
+from ..robot import Robot, Task
+from ..run import Experiment, Limits, SensorNoise
+from ..simulation import Servo, Simulator
+from .checks import mount_of
+from .document import Recipe
+from .schema import _numbers
+
+
+def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.ndarray:
+    if isinstance(value, dict):
+        unknown = [j for j in value if j not in robot.arm_joints]
+        if unknown:
+            raise RecipeError(
+                src, key, f"unknown joint {unknown[0]!r}; arm joints are {list(robot.arm_joints)}"
+            )
+        missing = [j for j in robot.arm_joints if j not in value]
+        if missing:
+            raise RecipeError(src, key, f"missing arm joints {missing}")
+        value = [value[j] for j in robot.arm_joints]
+    a = _numbers(value, src, key)
+    if a.shape != (robot.n,):
+        raise RecipeError(
+            src,
+            key,
+            f"expected {robot.n} values for arm joints {list(robot.arm_joints)}, got {len(value)}",
+        )
+    return a * scale
+
+
+def build_robot(recipe: Recipe) -> Robot:
+    """The robot a recipe names (URDF path relative to the recipe file).
+
+    With ``robot.mount`` the URDF is the arm alone: it is put on the
+    compliant base the section describes (:func:`trep_pin.mount.mount`), and
+    the robot's ``source`` is the composed URDF (in the cache folder).
+    Without it, the URDF has its compliant joints already, named in
+    ``robot.base.joints``.
+    """
+    d, src = recipe.data, recipe.source
+    rb = d["robot"]
+    urdf = Path(rb["urdf"])
+    if not urdf.is_absolute():
+        urdf = recipe.base_dir / urdf
+    if not urdf.is_file():
+        raise RecipeError(src, "robot.urdf", f"URDF file {urdf} not found")
+    base = rb["base"]
+    try:
+        task = Task(rb["task"]["frame"], tuple(rb["task"]["axes"]))
+        mount = mount_of(recipe)
+        if mount is not None:
+            return mount_robot(urdf, mount, task, rb["masses"])
+        return Robot.from_urdf(
+            urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"]
+        )
+    except RecipeError:
+        raise
+    except MountError as exc:
+        key = "robot.urdf" if exc.key == "urdf" else f"robot.mount.{exc.key}"
+        raise RecipeError(src, key, str(exc)) from None
+    except TrepPinError as exc:
+        msg = str(exc)
+        key = "robot"
+        if ": masses: " in msg:
+            key = "robot.masses"
+        elif "task frame" in msg:
+            key = "robot.task.frame"
+        elif "base joint" in msg or "compliance" in msg:
+            key = "robot.base.joints"
+        elif "stiffness" in msg:
+            key = "robot.base.stiffness"
+        elif "damping" in msg:
+            key = "robot.base.damping"
+        elif "cannot" in msg:
+            key = "robot.urdf"
+        raise RecipeError(src, key, msg) from None
+
+
+def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = None):
+    r"""The reference path.
+
+    Args:
+        recipe: A validated recipe.
+        start: Initial task coordinates of the end tip (``Robot.tip_position``).
+        rotation: Initial world rotation of the task frame
+            (``Robot.tip_rotation``); needed when the task has orientation
+            axes.
+
+    For a task with orientation axes, the ``arc``, ``line`` or ``hold``
+    section describes the position part (over the task's position axes, in
+    their order) and ``path.orientation`` the orientation: ``hold`` (the
+    default) keeps the start rotation, ``interpolate`` rotates to
+    ``end_rpy_deg`` (world roll, pitch, yaw) about one fixed axis
+    (:class:`~trep_pin.paths.Slerp`).
+    """
+    d, src = recipe.data, recipe.source
+    p = d["path"]
+    axes = d["robot"]["task"]["axes"]
+    task = Task(d["robot"]["task"]["frame"], tuple(axes))
+    oriented = bool(task.orientation_axes)
+    pos_axes = list(task.position_axes)
+    if oriented:
+        start = np.asarray(start, dtype=float)[task.position_index]
+    m = start.shape[0]
+
+    def point(key, default=None):
+        if p[key] is None:
+            return default
+        return _numbers(p[key], src, f"path.{key}", m)
+
+    try:
+        if not oriented:
+            return _position_path(p, start, point, axes, src)
+        position = _position_path(p, start, point, pos_axes, src) if pos_axes else None
+        if rotation is None:
+            raise RecipeError(src, "path.orientation", "the start rotation of the tip is missing")
+        o = p["orientation"] or {"type": "hold"}
+        if o["type"] == "hold":
+            orientation = OrientationHold(rotation, float(p["duration"]))
+        else:
+            end = rotation_from_rpy(np.radians(_numbers(o["end_rpy_deg"], src, "", 3)))
+            duration = float(o.get("duration", p["duration"]))
+            orientation = Slerp(rotation, end, duration, o.get("timing", "smooth"))
+        return TaskPath(task, position, orientation)
+    except RecipeError:
+        raise
+    except TrepPinError as exc:
+        raise RecipeError(src, "path", str(exc)) from None
+
+
+def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str):
+    """The ``arc``, ``line`` or ``hold`` path over the position coordinates ``axes``."""
+    if p["type"] == "arc":
+        kw = dict(
+            sweep=math.radians(p["sweep_deg"]),
+            direction=p["direction"],
+            duration=float(p["duration"]),
+            timing=p["timing"] or "linear",
+        )
+        if p["plane"] is not None:
+            plane = tuple(p["plane"])
+            if len(plane) != 2 or len(set(plane)) != 2 or not all(a in axes for a in plane):
+                raise RecipeError(
+                    src,
+                    "path.plane",
+                    f"expected two distinct position axes of the task among {axes}, "
+                    f"got {p['plane']!r}",
+                )
+            kw["plane"] = tuple(axes.index(a) for a in plane)
+        a0 = math.radians(p["start_angle_deg"])
+        if p["centre"] is None:
+            return Arc.through(start, float(p["radius"]), a0, **kw)
+        return Arc(point("centre"), float(p["radius"]), a0, **kw)
+    if p["type"] == "line":
+        return Line(
+            point("start", start), point("end"), float(p["duration"]), p["timing"] or "smooth"
+        )
+    return Hold(point("position", start), float(p["duration"]))
+
+
+def build_experiment(recipe: Recipe) -> Experiment:
+    """Everything a run needs, from a validated recipe."""
+    d, src = recipe.data, recipe.source
+    robot = build_robot(recipe)
+    ini = d["initial"]
+    if ini["q_deg"] is not None:
+        q0 = _arm_values(ini["q_deg"], robot, src, "initial.q_deg", math.pi / 180.0)
+    elif ini["q"] is not None:
+        q0 = _arm_values(ini["q"], robot, src, "initial.q", 1.0)
+    else:
+        raise RecipeError(src, "initial.q_deg", "missing; expected the initial arm configuration")
+    xi0 = None if ini["xi"] is None else _numbers(ini["xi"], src, "initial.xi", robot.k)
+    dxi0 = None if ini["dxi"] is None else _numbers(ini["dxi"], src, "initial.dxi", robot.k)
+    if xi0 is None:  # the static equilibrium under gravity at q0, perturbed if asked
+        try:
+            xi0 = robot.equilibrium(q0)
+        except TrepPinError as exc:
+            raise RecipeError(src, "initial", str(exc)) from None
+        if ini["xi_offset"] is not None:
+            xi0 = xi0 + _numbers(ini["xi_offset"], src, "initial.xi_offset", robot.k)
+    xi_start = xi0
+    start = robot.tip_position(xi_start, q0)
+    path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))
+
+    res = d["resolver"]
+    params = dict(res["params"] or {})
+    if d["gains"]["b_b"] is not None:
+        if "b_b" in params:
+            raise RecipeError(src, "gains.b_b", "given twice: also in resolver.params.b_b")
+        params["b_b"] = d["gains"]["b_b"]
+    try:
+        resolver = make_resolver(res["name"], params, recipe.base_dir)
+    except TrepPinError as exc:
+        key = "resolver.params" if "parameter" in str(exc) else "resolver.name"
+        raise RecipeError(src, key, str(exc)) from None
+    try:
+        resolver.setup(robot, float(d["simulation"]["control_period"]))
+    except TrepPinError as exc:
+        raise RecipeError(src, "resolver.name", str(exc)) from None
+
+    s = d["simulation"]
+    sv = s["servo"]
+    sim = Simulator(
+        robot,
+        float(s["control_period"]),
+        int(s["substeps"]),
+        s["integrator"],
+        Servo(float(sv["bandwidth"]), float(sv["damping_ratio"]), bool(sv["saturate_torque"])),
+    )
+    max_defl = s["limits"]["max_deflection"]
+    if max_defl is None:
+        span = np.minimum(np.abs(robot.xi_min), np.abs(robot.xi_max))
+        finite = span[np.isfinite(span) & (span > 0)]
+        max_defl = float(finite.min()) if finite.size else 0.1
+    limits = Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
+    g = d["gains"]
+    K = _numbers(g["K"], src, "gains.K")
+    G_b = _numbers(g["g_b"], src, "gains.g_b")
+    try:
+        return Experiment(
+            robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,
+            xi0=xi0, dxi0=dxi0, limits=limits, name=recipe.name,
+            start_tolerance=float(s["start_tolerance"]),
+            sensor_noise=SensorNoise(float(s["sensor_noise"]["deflection"]),
+                                     int(s["sensor_noise"]["seed"])),
+        )  # fmt: skip
+    except TrepPinError as exc:
+        msg = str(exc)
+        key = {"gains K": "gains.K", "gains g_b": "gains.g_b", "initial q": "initial.q_deg"}
+        k = next((v for kk, v in key.items() if msg.startswith(kk)), None)
+        if k is None:
+            k = "path" if "path" in msg else "initial"
+        raise RecipeError(src, k, msg) from None

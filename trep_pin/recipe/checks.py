@@ -1,0 +1,224 @@
+"""Value checks that need no robot model (the types were checked already)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from ..exceptions import RecipeError
+from ..mount import Mount, MountError, from_recipe_section, joint_name
+from ..paths import TIMINGS
+from ..robot import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
+from ..simulation import INTEGRATORS
+from .schema import _is_number, _numbers
+from .sweep_section import _check_sweep
+
+if TYPE_CHECKING:
+    from .document import Recipe
+
+
+def _check_values(recipe: Recipe) -> None:
+    """Value checks that need no model (types were checked already)."""
+    d, src = recipe.data, recipe.source
+    p = d["path"]
+    if p["type"] not in ("arc", "line", "hold"):
+        raise RecipeError(src, "path.type", f"expected 'arc', 'line' or 'hold', got {p['type']!r}")
+    allowed = {
+        "arc": {"centre", "radius", "start_angle_deg", "sweep_deg", "direction", "plane"},
+        "line": {"start", "end"},
+        "hold": {"position"},
+    }[p["type"]] | {"type", "duration", "timing", "orientation"}
+    for key in recipe.raw["path"]:
+        if key not in allowed:
+            raise RecipeError(
+                src, f"path.{key}", f"not used by a {p['type']!r} path; expected {sorted(allowed)}"
+            )
+    if p["type"] == "arc" and p["radius"] is None:
+        raise RecipeError(src, "path.radius", "missing; expected the arc radius in metres")
+    if p["type"] == "arc" and not p["radius"] > 0:
+        raise RecipeError(src, "path.radius", f"expected a positive radius [m], got {p['radius']}")
+    if p["type"] == "line" and p["end"] is None:
+        raise RecipeError(src, "path.end", "missing; expected the end point of the line [m]")
+    if p["direction"] not in ("ccw", "cw"):
+        raise RecipeError(src, "path.direction", f"expected 'ccw' or 'cw', got {p['direction']!r}")
+    if p["timing"] is not None and p["timing"] not in TIMINGS:
+        raise RecipeError(
+            src, "path.timing", f"expected one of {list(TIMINGS)}, got {p['timing']!r}"
+        )
+    if not p["duration"] > 0:
+        raise RecipeError(
+            src, "path.duration", f"expected a positive time [s], got {p['duration']}"
+        )
+    ini = d["initial"]
+    if ini["q"] is not None and ini["q_deg"] is not None:
+        raise RecipeError(
+            src, "initial.q_deg", "give either initial.q [rad] or initial.q_deg, not both"
+        )
+    if ini["xi"] is not None and ini["xi_offset"] is not None:
+        raise RecipeError(
+            src,
+            "initial.xi_offset",
+            "give either initial.xi (absolute base coordinates) or initial.xi_offset "
+            "(a perturbation from the static equilibrium), not both",
+        )
+    s = d["simulation"]
+    if not s["duration"] > 0:
+        raise RecipeError(
+            src, "simulation.duration", f"expected a positive time [s], got {s['duration']}"
+        )
+    if not s["control_period"] > 0:
+        raise RecipeError(
+            src,
+            "simulation.control_period",
+            f"expected a positive time [s], got {s['control_period']}",
+        )
+    if s["substeps"] < 1:
+        raise RecipeError(
+            src, "simulation.substeps", f"expected an integer >= 1, got {s['substeps']}"
+        )
+    if s["integrator"] not in INTEGRATORS:
+        raise RecipeError(
+            src,
+            "simulation.integrator",
+            f"expected one of {list(INTEGRATORS)}, got {s['integrator']!r}",
+        )
+    for key in ("bandwidth", "damping_ratio"):
+        if not s["servo"][key] > 0:
+            raise RecipeError(
+                src, f"simulation.servo.{key}", f"expected > 0, got {s['servo'][key]}"
+            )
+    for key in ("max_deflection", "max_velocity_factor"):
+        v = s["limits"][key]
+        if v is not None and not v > 0:
+            raise RecipeError(src, f"simulation.limits.{key}", f"expected > 0, got {v}")
+    _check_base(recipe)
+    _check_task(recipe)
+    for link, mass in (d["robot"]["masses"] or {}).items():
+        if not _is_number(mass) or not mass > 0 or not math.isfinite(mass):
+            raise RecipeError(
+                src, f"robot.masses.{link}", f"expected a positive mass [kg], got {mass!r}"
+            )
+    noise = s["sensor_noise"]["deflection"]
+    if not (noise >= 0 and math.isfinite(noise)):
+        raise RecipeError(
+            src,
+            "simulation.sensor_noise.deflection",
+            f"expected a standard deviation >= 0 [m or rad], got {noise}",
+        )
+    if "sweep" in recipe.raw:
+        _check_sweep(recipe)
+
+
+_ORIENTATION_KEYS = {
+    "hold": {"type"},
+    "interpolate": {"type", "end_rpy_deg", "timing", "duration"},
+}
+
+
+def _check_task(recipe: Recipe) -> None:
+    """``robot.task.axes`` and how the path fits them (``path.orientation``)."""
+    d, src = recipe.data, recipe.source
+    axes = d["robot"]["task"]["axes"]
+    if not axes:
+        raise RecipeError(src, "robot.task.axes", f"expected at least one of {list(TASK_AXES)}")
+    for a in axes:
+        if a not in TASK_AXES:
+            raise RecipeError(
+                src, "robot.task.axes", f"unknown axis {a!r}; expected axes among {list(TASK_AXES)}"
+            )
+    if len(set(axes)) != len(axes):
+        twice = next(a for a in axes if axes.count(a) > 1)
+        raise RecipeError(src, "robot.task.axes", f"axis {twice!r} given twice in {axes!r}")
+    p = d["path"]
+    positions = [a for a in axes if a in POSITION_AXES]
+    if not positions and p["type"] != "hold":
+        raise RecipeError(
+            src,
+            "path.type",
+            f"a {p['type']!r} path moves the position, but the task axes {axes} have no "
+            "position axis (x, y, z); use a 'hold' path with path.orientation",
+        )
+    if not positions and p["position"] is not None:
+        raise RecipeError(
+            src, "path.position", f"the task axes {axes} have no position axis (x, y, z)"
+        )
+    o = p["orientation"]
+    if o is None:
+        return
+    if not any(a in ORIENTATION_AXES for a in axes):
+        raise RecipeError(
+            src,
+            "path.orientation",
+            f"the task axes {axes} have no orientation axis (rx, ry, rz); add them to "
+            "robot.task.axes or remove path.orientation",
+        )
+    kind = o.get("type")
+    if kind not in _ORIENTATION_KEYS:
+        raise RecipeError(
+            src, "path.orientation.type", f"expected 'hold' or 'interpolate', got {kind!r}"
+        )
+    for key in o:
+        if key not in _ORIENTATION_KEYS[kind]:
+            raise RecipeError(
+                src,
+                f"path.orientation.{key}",
+                f"not used by a {kind!r} orientation; expected {sorted(_ORIENTATION_KEYS[kind])}",
+            )
+    if kind == "interpolate":
+        if o.get("end_rpy_deg") is None:
+            raise RecipeError(
+                src,
+                "path.orientation.end_rpy_deg",
+                "missing; expected the end orientation as roll, pitch, yaw [deg] (world axes)",
+            )
+        _numbers(o["end_rpy_deg"], src, "path.orientation.end_rpy_deg", 3)
+        timing = o.get("timing", "smooth")
+        if timing not in TIMINGS:
+            raise RecipeError(
+                src, "path.orientation.timing", f"expected one of {list(TIMINGS)}, got {timing!r}"
+            )
+        duration = o.get("duration", p["duration"])
+        if not _is_number(duration) or not duration > 0:
+            raise RecipeError(
+                src, "path.orientation.duration", f"expected a positive time [s], got {duration!r}"
+            )
+
+
+def _check_base(recipe: Recipe) -> None:
+    """``robot.base`` (the URDF's compliant joints) or ``robot.mount``, not both."""
+    rb, src = recipe.data["robot"], recipe.source
+    if rb["mount"] is not None:
+        if (recipe.raw.get("robot") or {}).get("base") is not None:
+            raise RecipeError(
+                src,
+                "robot.base",
+                "not used with robot.mount: the mount generates the compliant joints "
+                f"({', '.join(joint_name(a) for a in rb['mount']['axes'] if isinstance(a, str))}) "
+                "and takes their stiffness and damping from robot.mount",
+            )
+        mount_of(recipe)
+        return
+    joints = rb["base"]["joints"]
+    if joints is None:
+        raise RecipeError(
+            src,
+            "robot.base.joints",
+            "missing; expected the compliant joints of the URDF, or a robot.mount section "
+            "that puts the arm on a compliant base",
+        )
+    if not joints or not all(isinstance(j, str) for j in joints):
+        raise RecipeError(
+            src, "robot.base.joints", f"expected a list of joint names, got {joints!r}"
+        )
+
+
+def mount_of(recipe: Recipe) -> Mount | None:
+    """The recipe's compliant base (:class:`~trep_pin.mount.Mount`), or None without one."""
+    section = recipe.data["robot"]["mount"]
+    if section is None:
+        return None
+    try:
+        return from_recipe_section(section)
+    except MountError as exc:
+        key = {"xyz": "pose.xyz", "rpy": "pose.rpy"}.get(exc.key, exc.key)
+        raise RecipeError(recipe.source, f"robot.mount.{key}", str(exc)) from None

@@ -1,0 +1,115 @@
+"""The ``sweep`` section, read by ``trep-pin sweep`` only (:mod:`trep_pin.sweep`)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from ..exceptions import RecipeError
+from .schema import _is_number, schema_entry
+
+if TYPE_CHECKING:
+    from .document import Recipe
+
+#: Sweep modes: every combination of the parameters' values, or random samples.
+SWEEP_MODES = ("grid", "random")
+_SWEEP_SPEC_KEYS = {"values", "range", "num", "scale"}
+
+
+def summary_metrics() -> tuple[str, ...]:
+    """Names a sweep can report: the keys of :func:`trep_pin.metrics.summarize`.
+
+    Plus ``sim_wall_time_s``, the simulation's wall time [s].
+    """
+    from types import SimpleNamespace
+
+    from ..metrics import summarize
+
+    # the summary of an empty trajectory has every key and needs no model
+    return (*summarize(SimpleNamespace(count=0)), "sim_wall_time_s")
+
+
+def _check_sweep(recipe: Recipe) -> None:
+    """The ``sweep`` section: mode, metric and the parameters' keys and values."""
+    sw, src = recipe.data["sweep"], recipe.source
+    if sw["mode"] not in SWEEP_MODES:
+        raise RecipeError(src, "sweep.mode", f"expected 'grid' or 'random', got {sw['mode']!r}")
+    if sw["mode"] == "random" and (sw["samples"] is None or sw["samples"] < 1):
+        raise RecipeError(
+            src, "sweep.samples", f"expected the number of random samples >= 1, got {sw['samples']}"
+        )
+    metrics = summary_metrics()
+    if sw["metric"] not in metrics:
+        raise RecipeError(
+            src, "sweep.metric", f"unknown metric {sw['metric']!r}; expected one of {list(metrics)}"
+        )
+    if sw["colour_scale"] not in ("auto", "linear", "log"):
+        raise RecipeError(
+            src,
+            "sweep.colour_scale",
+            f"expected 'auto', 'linear' or 'log', got {sw['colour_scale']!r}",
+        )
+    params = sw["parameters"]
+    if not params:
+        raise RecipeError(
+            src,
+            "sweep.parameters",
+            "missing; expected dotted recipe keys, each with {values: [...]} or "
+            "{range: [low, high], num: n}",
+        )
+    for key, spec in params.items():
+        full = f"sweep.parameters.{key}"
+        if not isinstance(key, str) or key.split(".")[0] == "sweep":
+            raise RecipeError(src, full, "expected a dotted key of the recipe outside 'sweep'")
+        try:
+            schema_entry(key)
+        except KeyError as exc:
+            raise RecipeError(src, full, f"not a recipe key: {exc.args[0]}") from None
+        if not isinstance(spec, dict):
+            raise RecipeError(
+                src,
+                full,
+                f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {spec!r}",
+            )
+        unknown = sorted(set(spec) - _SWEEP_SPEC_KEYS)
+        if unknown:
+            raise RecipeError(
+                src,
+                f"{full}.{unknown[0]}",
+                f"unknown key; expected one of {sorted(_SWEEP_SPEC_KEYS)}",
+            )
+        if ("values" in spec) == ("range" in spec):
+            raise RecipeError(src, full, "expected either values: [...] or range: [low, high]")
+        if "values" in spec:
+            values = spec["values"]
+            if not isinstance(values, list) or not values:
+                raise RecipeError(
+                    src, f"{full}.values", f"expected a non-empty list of values, got {values!r}"
+                )
+            for extra in ("num", "scale"):
+                if extra in spec:
+                    raise RecipeError(src, f"{full}.{extra}", "only used with range, not values")
+            continue
+        rng = spec["range"]
+        if (
+            not isinstance(rng, list)
+            or len(rng) != 2
+            or not all(_is_number(v) and math.isfinite(v) for v in rng)
+        ):
+            raise RecipeError(
+                src, f"{full}.range", f"expected two finite numbers [low, high], got {rng!r}"
+            )
+        num = spec.get("num")
+        if sw["mode"] == "grid" and num is None:
+            raise RecipeError(
+                src, f"{full}.num", "missing; expected the number of grid values >= 1"
+            )
+        if num is not None and (not isinstance(num, int) or isinstance(num, bool) or num < 1):
+            raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {num!r}")
+        scale = spec.get("scale", "linear")
+        if scale not in ("linear", "log"):
+            raise RecipeError(src, f"{full}.scale", f"expected 'linear' or 'log', got {scale!r}")
+        if scale == "log" and not (rng[0] > 0 and rng[1] > 0):
+            raise RecipeError(
+                src, f"{full}.range", f"a log scale needs a positive range, got {rng!r}"
+            )
