@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 import sys
@@ -13,7 +14,8 @@ import pytest
 import rerun as rr
 
 from trep_pin.exceptions import ModelError
-from trep_pin.paths import Arc, Hold
+from trep_pin.paths import Arc, Hold, OrientationHold, TaskPath
+from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.recording import (
     APPLICATION_ID,
     TRANSFORMS,
@@ -21,12 +23,20 @@ from trep_pin.recording import (
     run_status,
     write_recording,
 )
+from trep_pin.recording.layers import (
+    animation_rows,
+    auto_deflection_scale,
+    shown_base,
+    tip_pose,
+    workspace_box,
+)
 from trep_pin.resolvers import make_resolver
 from trep_pin.robot import Robot, Task
 from trep_pin.run import Experiment, Limits, simulate
 from trep_pin.simulation import Simulator
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
+RECIPES = ROBOTS.parent / "recipes"
 URDF = ROBOTS / "trep_r.urdf"
 DURATION = 0.2  # [s]
 RECIPE = "name: trep_r_pinv_sc\nrobot: trep_r.urdf\nresolver: pinv_sc\n"
@@ -176,3 +186,148 @@ def test_status_and_global_recording_untouched(run, tmp_path):
     before = rr.get_global_data_recording()
     write_recording(tmp_path / "again.rrd", tr, exp)
     assert rr.get_global_data_recording() is before
+
+
+# ------------------------------------------------ base deflection and tip frame
+@pytest.fixture(scope="module")
+def paper_run():
+    """The first second of the shipped TREP-R pinv_sc recipe (its largest |Δξ|, about 1 mm)."""
+    recipe = load_recipe(RECIPES / "trep_r_pinv_sc.yaml")
+    exp = build_experiment(recipe.with_overrides({"simulation.duration": 1.0}))
+    return exp, simulate(exp)
+
+
+def _chunks(path: Path, entity: str) -> list:
+    return [
+        c.to_record_batch()
+        for c in rr.chunk.RrdReader(path).store().stream().to_chunks()
+        if str(c.entity_path) == entity and not c.is_static
+    ]
+
+
+def _base_translations(path: Path, child: str) -> np.ndarray:
+    """Translations of the transforms with child frame ``child`` on /tf, in time order."""
+    rows = []
+    for batch in _chunks(path, f"/{TRANSFORMS}"):
+        frames = batch.column("Transform3D:child_frame").to_pylist()
+        for t, f, xyz in zip(
+            batch.column("time").to_pylist(),
+            frames,
+            batch.column("Transform3D:translation").to_pylist(),
+        ):
+            if f == [child]:
+                rows.append((t, xyz[0]))
+    return np.array([xyz for _, xyz in sorted(rows, key=lambda r: r[0])])
+
+
+def test_automatic_deflection_scale_of_trep_r_is_round_and_stated(paper_run, tmp_path):
+    exp, tr = paper_run
+    lo, hi = workspace_box(tr, exp)
+    largest = float(np.max(np.abs(tr.dxi)))
+    assert 0.5e-3 < largest < 2e-3 and 0.15 < float(np.max(hi - lo)) < 0.5
+    scale = auto_deflection_scale(tr, (lo, hi))
+    assert scale > 1 and scale in {2.0, 5.0, 10.0, 20.0}
+    # drawn as about 2 % of the workspace: within the round values' steps (×2.5)
+    assert 0.008 < scale * largest / float(np.max(hi - lo)) < 0.05
+
+    path = tmp_path / "auto.rrd"
+    write_recording(path, tr, exp, recipe_text=RECIPE)
+    assert f"drawn **×{scale:g}**" in _text(path, "/docs/status")
+    # the 3D view draws the base at scale × ξ (ξ_eq = 0: no gravity on the base)
+    true = tr.xi[animation_rows(tr), 0]
+    drawn = _base_translations(path, "base_tip")[:, 0]
+    origin = _base_translations(_explicit(tmp_path, paper_run, 1.0), "base_tip")[:, 0] - true
+    np.testing.assert_allclose(drawn - origin, scale * true, atol=1e-9)
+    res = subprocess.run([_rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def _explicit(tmp_path: Path, run, scale: float) -> Path:
+    exp, tr = run
+    path = tmp_path / f"scale_{scale:g}.rrd"
+    if not path.exists():
+        write_recording(path, tr, exp, deflection_scale=scale)
+    return path
+
+
+def test_explicit_factor_one_draws_the_true_base(paper_run, tmp_path):
+    exp, tr = paper_run
+    path = _explicit(tmp_path, paper_run, 1.0)
+    rows = animation_rows(tr)
+    tree = rr.urdf.UrdfTree.from_file_path(tr.robot.source)
+    expected = tree.get_joint_by_name("base_x").compute_transform_columns(
+        tr.xi[rows, 0].tolist(), clamp=False
+    )
+    (translation,) = [c for c in expected if "translation" in str(c.component_descriptor())]
+    np.testing.assert_allclose(
+        _base_translations(path, "base_tip"),
+        np.asarray(translation.as_arrow_array().to_pylist()).reshape(-1, 3),
+        atol=1e-12,
+    )
+    assert "drawn to scale (×1)" in _text(path, "/docs/status")
+    # the plots keep the true deflection whatever the factor
+    (series,) = _chunks(_explicit(tmp_path, paper_run, 10.0), "/plots/base_deflection")
+    values = np.concatenate(series.column("Scalars:scalars").to_pylist())
+    np.testing.assert_allclose(values, tr.dxi[:, 0] * 1e3)
+
+
+def test_shown_base_scales_the_deflection_about_equilibrium(run):
+    _, tr = run
+    rows = animation_rows(tr)
+    np.testing.assert_array_equal(shown_base(tr, rows, 1.0), tr.xi[rows])
+    sagging = dataclasses.replace(tr, xi_eq=np.full_like(tr.xi, 0.01))
+    np.testing.assert_allclose(
+        shown_base(sagging, rows, 20.0), 0.01 + 20.0 * (tr.xi[rows] - 0.01), atol=1e-15
+    )
+
+
+@pytest.mark.parametrize("scale", [0.5, float("nan"), float("inf")])
+def test_bad_deflection_scale_is_refused(run, tmp_path, scale):
+    exp, tr = run
+    with pytest.raises(ValueError, match="deflection_scale: expected a finite factor >= 1"):
+        write_recording(tmp_path / "bad.rrd", tr, exp, deflection_scale=scale)
+
+
+def _arrows(path: Path, entity: str) -> tuple[np.ndarray, np.ndarray]:
+    """(origins, vectors) per row, shape (rows, 3, 3), in time order."""
+    rows = []
+    for batch in _chunks(path, entity):
+        rows += zip(
+            batch.column("time").to_pylist(),
+            batch.column("Arrows3D:origins").to_pylist(),
+            batch.column("Arrows3D:vectors").to_pylist(),
+        )
+    rows.sort(key=lambda r: r[0])
+    return np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
+
+
+def test_tip_frame_follows_forward_kinematics(run, rrd):
+    _, tr = run
+    rows = animation_rows(tr)
+    origins, vectors = _arrows(rrd, "/paths/tip_frame")
+    p, R = tip_pose(tr.robot, tr.xi[rows], tr.q[rows])
+    np.testing.assert_allclose(origins, np.repeat(p[:, None, :], 3, axis=1), atol=1e-12)
+    length = np.linalg.norm(vectors[0, 0])
+    assert 0.005 < length < 0.1
+    np.testing.assert_allclose(vectors / length, np.swapaxes(R, 1, 2), atol=1e-6)
+    assert not _chunks(rrd, "/paths/reference_frame")  # a position-only task
+
+
+def test_reference_frame_of_an_orientation_task(tmp_path):
+    robot = Robot.from_urdf(URDF, ["base_x"], Task("tip", ("x", "rz")))
+    q0 = np.deg2rad([139.0, -53.0, -60.0])
+    kin = robot.kinematics(np.zeros(1), q0)
+    path = TaskPath(robot.task, Hold(kin.p[:1], 6.0), OrientationHold(kin.R, 6.0))
+    resolver = make_resolver("pinv_sc", {"mode": "damped", "lam": 3e-5})
+    exp = Experiment(
+        robot, path, resolver, 10.0, 10.0, q0, DURATION, Simulator(robot), name="trep_r_x_rz"
+    )
+    tr = simulate(exp)
+    out = tmp_path / "rz.rrd"
+    write_recording(out, tr, exp)
+    origins, vectors = _arrows(out, "/paths/reference_frame")
+    assert origins.shape == (len(animation_rows(tr)), 3, 3)
+    length = np.linalg.norm(vectors[0, 0])
+    np.testing.assert_allclose(vectors / length, np.tile(kin.R.T, (len(vectors), 1, 1)), atol=1e-6)
+    res = subprocess.run([_rerun_cli(), "rrd", "verify", str(out)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr

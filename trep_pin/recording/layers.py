@@ -6,6 +6,11 @@ recordings together from these.  Everything that varies in time goes
 column-wise (``send_columns``) on the timeline :data:`TIMELINE` [s]; the
 scalar series keep every control step, the 3D animation is thinned to about
 :data:`ANIMATION_RATE` (:func:`animation_rows`).
+
+The compliant base of the 3D animation can be drawn with its deflection from
+the static equilibrium scaled up by a factor :math:`s`
+(:func:`auto_deflection_scale`, :func:`shown_base`) so that a deflection of a
+millimetre is visible; the plots and the CSV always hold the true values.
 """
 
 from __future__ import annotations
@@ -25,11 +30,16 @@ from ..run import Experiment, Trajectory
 __all__ = [
     "ANIMATION_RATE",
     "APPLICATION_ID",
+    "AXES_SHARE",
+    "DEFLECTION_SHARE",
     "TIMELINE",
     "TRANSFORMS",
     "animation_rows",
+    "auto_deflection_scale",
     "code_document",
     "dashes",
+    "deflection_note",
+    "frame_axes_length",
     "has_det_Jvs",
     "log_motion",
     "log_reference_path",
@@ -37,6 +47,8 @@ __all__ = [
     "recording_id",
     "reference_path",
     "send_series",
+    "shown_base",
+    "tip_pose",
     "tip_world",
     "workspace_box",
     "y_axis",
@@ -48,10 +60,17 @@ TIMELINE = "time"
 TRANSFORMS = "tf"
 #: Highest frame rate of the 3D animation [Hz]; the scalar series keep every step.
 ANIMATION_RATE = 100.0
+#: Size of the largest base deflection in the 3D view, as a share of the workspace size.
+DEFLECTION_SHARE = 0.02
+#: Length of the end-tip frame's axes, as a share of the workspace size.
+AXES_SHARE = 0.1
 #: Namespace of the recording ids (uuid5 of the run name).
 _NAMESPACE = uuid.UUID("5b0e0c1e-7f4a-4d55-9b43-1f5d2f0b8a61")
 
 Color = tuple[int, int, int]
+#: Colours of a frame's x, y, z arrows; the reference frame's are paler.
+_AXES_RGB = ((230, 50, 50), (50, 200, 50), (60, 110, 255))
+_PALE_AXES_RGB = ((255, 170, 170), (170, 240, 170), (170, 195, 255))
 
 
 def recording_id(name: str) -> str:
@@ -78,19 +97,30 @@ def animation_rows(tr: Trajectory) -> np.ndarray:
     return rows
 
 
-def tip_world(robot: Robot, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """World position of the task frame at each row of (xi, q) [m], shape (rows, 3)."""
+def tip_pose(robot: Robot, xi: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World pose of the task frame at each row of (xi, q) (forward kinematics).
+
+    Returns:
+        Positions [m], shape (rows, 3), and rotations ``R_world_tip``, shape (rows, 3, 3).
+    """
     model = robot.model
     data = model.createData()
     x = np.empty((xi.shape[0], model.nq))
     x[:, robot.base_q] = xi
     x[:, robot.arm_q] = q
-    out = np.empty((xi.shape[0], 3))
+    positions = np.empty((xi.shape[0], 3))
+    rotations = np.empty((xi.shape[0], 3, 3))
     fid = robot.frame_id
     for i, xq in enumerate(x):
         pin.framesForwardKinematics(model, data, xq)
-        out[i] = data.oMf[fid].translation
-    return out
+        positions[i] = data.oMf[fid].translation
+        rotations[i] = data.oMf[fid].rotation
+    return positions, rotations
+
+
+def tip_world(robot: Robot, xi: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """World position of the task frame at each row of (xi, q) [m], shape (rows, 3)."""
+    return tip_pose(robot, xi, q)[0]
 
 
 def _to_world(robot: Robot, p: np.ndarray, fill: np.ndarray) -> np.ndarray:
@@ -168,43 +198,138 @@ def log_motion(
     color: Color,
     radius: float,
     reference_color: Color | None = None,
+    deflection_scale: float = 1.0,
+    axes_length: float = 0.03,
 ) -> None:
-    """The robot and its end tip moving, at the animation rows where the state is finite.
+    r"""The robot and its end tip moving, at the animation rows where the state is finite.
 
     Logs ``<paths>/actual`` (the end-tip path, a static strip of ``radius``
-    UI points), ``<paths>/tip`` (where the tip is now) and, with
-    ``reference_color``, ``<paths>/reference_point`` (where it should be),
-    all in ``frame``; and on ``transforms`` one ``Transform3D`` per moving
-    joint and row, told apart by their child frame (``tree``'s frames, with
-    its prefix).
+    UI points), ``<paths>/tip`` (where the tip is now), ``<paths>/tip_frame``
+    (the task frame's x, y, z axes as red, green, blue arrows of
+    ``axes_length`` [m]) and, with ``reference_color``,
+    ``<paths>/reference_point`` (where the tip should be) and, for a task
+    with orientation axes, ``<paths>/reference_frame`` (the desired frame
+    :math:`R_d` at that point, in paler colours), all in ``frame``; and on
+    ``transforms`` one ``Transform3D`` per moving joint and row, told apart
+    by their child frame (``tree``'s frames, with its prefix).
+
+    The base joints are drawn at :func:`shown_base` with ``deflection_scale``
+    :math:`s`; the arm hangs on the drawn base, so for :math:`s > 1` it moves
+    with the scaled base.  The paths, points and frames of the tip stay at
+    their true positions (forward kinematics of the true state): the drawn
+    arm's tip is then off them by the extra base motion,
+    :math:`(s - 1)\,\Delta\xi` for a translational base.
     """
     robot = tr.robot
     rows = animation_rows(tr)
     rows = rows[np.isfinite(tr.xi[rows]).all(axis=1) & np.isfinite(tr.q[rows]).all(axis=1)]
     if rows.size == 0:
         return
-    tip = tip_world(robot, tr.xi[rows], tr.q[rows])
+    tip, R_tip = tip_pose(robot, tr.xi[rows], tr.q[rows])
     actual = rr.LineStrips3D([tip], colors=color, radii=rr.Radius.ui_points(radius))
     rec.log(f"{paths}/actual", actual, frame, static=True)
     time = [rr.TimeColumn(TIMELINE, duration=tr.t[rows])]
     points = [("tip", tip, color)]
+    frames = [("tip_frame", tip, R_tip, _AXES_RGB)]
     if reference_color is not None:
         tip0 = tip_world(robot, exp.xi0[None, :], exp.q0[None, :])[0]
-        points.append(("reference_point", _to_world(robot, tr.pd[rows], tip0), reference_color))
+        target = _to_world(robot, tr.pd[rows], tip0)
+        points.append(("reference_point", target, reference_color))
+        if robot.task.orientation_axes:
+            R_d = [exp.path.reference(float(t))[2] for t in tr.t[rows]]
+            if all(R is not None for R in R_d):
+                origin = target if robot.task.position_index else tip
+                frames.append(("reference_frame", origin, np.array(R_d), _PALE_AXES_RGB))
     for name, positions, point_color in points:
         style = rr.Points3D.from_fields(colors=point_color, radii=rr.Radius.ui_points(5.0))
         rec.log(f"{paths}/{name}", style, frame, static=True)
         rec.send_columns(
             f"{paths}/{name}", indexes=time, columns=rr.Points3D.columns(positions=positions)
         )
+    for name, origins, rotations, axes_colors in frames:
+        style = rr.Arrows3D.from_fields(colors=axes_colors, radii=rr.Radius.ui_points(2.0))
+        rec.log(f"{paths}/{name}", style, frame, static=True)
+        # per row the three columns of R_world_tip, scaled: x, y, z arrows from the origin
+        vectors = axes_length * np.swapaxes(rotations, 1, 2).reshape(-1, 3)
+        columns = rr.Arrows3D.columns(vectors=vectors, origins=np.repeat(origins, 3, axis=0))
+        rec.send_columns(
+            f"{paths}/{name}", indexes=time, columns=columns.partition([3] * rows.size)
+        )
 
-    values = np.hstack((tr.xi[rows], tr.q[rows]))
+    values = np.hstack((shown_base(tr, rows, deflection_scale), tr.q[rows]))
     for j, name in enumerate((*robot.base_joints, *robot.arm_joints)):
         joint = tree.get_joint_by_name(name)
         if joint is None or joint.joint_type == "fixed":
             continue
         columns = joint.compute_transform_columns(values[:, j].tolist(), clamp=False)
         rec.send_columns(transforms, indexes=time, columns=columns)
+
+
+def shown_base(tr: Trajectory, rows: np.ndarray, scale: float) -> np.ndarray:
+    r"""Base coordinates drawn in the 3D view at ``rows``: the deflection scaled by ``scale``.
+
+    .. math:: \xi_{shown} = \xi_{eq} + s\,(\xi - \xi_{eq}) = \xi_{eq} + s\,\Delta\xi
+
+    with :math:`\xi_{eq}` the static equilibrium of each row
+    (``Trajectory.dxi``): the static sag under gravity is drawn true, the
+    vibration about it :math:`s` times larger.  Without gravity
+    (:math:`\xi_{eq} = 0`) this is :math:`s\,\xi`; ``scale`` 1 gives ``tr.xi``.
+    """
+    xi = tr.xi[rows]
+    if scale == 1.0:
+        return xi.copy()
+    dxi = tr.dxi[rows]
+    return (xi - dxi) + scale * dxi
+
+
+def auto_deflection_scale(tr: Trajectory, box: tuple[np.ndarray, np.ndarray]) -> float:
+    r"""A round factor (1, 2, 5, 10, 20, 50, ...) for the base deflection in the 3D view.
+
+    Chosen, of the round values, nearest (on a log scale) to the one that
+    draws the largest recorded :math:`|\Delta\xi|` as :data:`DEFLECTION_SHARE`
+    (2 %) of the workspace size :math:`L` (the largest side of ``box``,
+    :func:`workspace_box`); never below 1.  A rotational base coordinate
+    counts as the arc it sweeps at :math:`L`, :math:`|\Delta\theta|\,L`.
+    """
+    robot = tr.robot
+    lo, hi = box
+    size = float(np.max(np.asarray(hi) - np.asarray(lo)))
+    dxi = np.abs(tr.dxi[animation_rows(tr)])
+    if dxi.size == 0 or not size > 0.0:
+        return 1.0
+    rotational = [
+        "P" not in robot.model.joints[robot.model.getJointId(b)].shortname()
+        for b in robot.base_joints
+    ]
+    lever = np.where(rotational, size, 1.0)
+    finite = dxi[np.isfinite(dxi).all(axis=1)]
+    largest = float(np.max(finite * lever)) if finite.size else 0.0
+    if not largest > 0.0:
+        return 1.0
+    wanted = DEFLECTION_SHARE * size / largest
+    if wanted <= 1.0:
+        return 1.0
+    decade = 10.0 ** math.floor(math.log10(wanted))
+    candidates = [m * decade for m in (1.0, 2.0, 5.0, 10.0)]
+    best = min(candidates, key=lambda c: abs(math.log(c / wanted)))
+    return float(f"{max(best, 1.0):.12g}")
+
+
+def deflection_note(scale: float) -> str:
+    """How the 3D view draws the base deflection, one Markdown line."""
+    if scale == 1.0:
+        return "- 3D view: base deflection drawn to scale (×1)"
+    return (
+        f"- 3D view: base deflection from equilibrium drawn **×{scale:g}** (3D view only; "
+        "the arm rides on the scaled base, while the end-tip paths, points and frames "
+        "stay at their true positions)"
+    )
+
+
+def frame_axes_length(box: tuple[np.ndarray, np.ndarray]) -> float:
+    """Length of the end-tip frame's arrows [m]: :data:`AXES_SHARE` of the workspace size."""
+    lo, hi = box
+    return max(AXES_SHARE * float(np.max(np.asarray(hi) - np.asarray(lo))), 0.005)
 
 
 def workspace_box(tr: Trajectory, exp: Experiment) -> tuple[np.ndarray, np.ndarray]:

@@ -5,12 +5,13 @@ r"""One Rerun recording of several runs: the robots side by side, shared plots.
 timeline, each robot on its own frames (prefixed ``<key>/``) and placed
 along x in a common frame :data:`SCENE_FRAME`, and one line per run in
 shared plot views.  Colours are those of the comparison figure
-(:data:`trep_pin.figures.STYLES`).
+(:data:`trep_pin.figures.STYLES`).  The base deflections are drawn in 3D
+with one common factor, as in :func:`~trep_pin.recording.write_recording`.
 
 Entity paths: ``/runs/<key>/<robot>/...`` (geometry), ``/runs/<key>/tf`` and
 ``/runs/<key>/tf_static`` (its transforms, frames prefixed ``<key>/``),
 ``/runs/<key>/placement`` (its offset in the scene), ``/runs/<key>/label``,
-``/runs/<key>/paths/{reference,actual,tip}``,
+``/runs/<key>/paths/{reference,actual,tip,tip_frame}``,
 ``/runs/<key>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``,
 ``/runs/<key>/docs/recipe``, and ``/docs/comparison`` (the table).
 """
@@ -30,7 +31,10 @@ from ..run import Experiment, Trajectory
 from .layers import (
     APPLICATION_ID,
     TIMELINE,
+    auto_deflection_scale,
     code_document,
+    deflection_note,
+    frame_axes_length,
     has_det_Jvs,
     log_motion,
     log_reference_path,
@@ -68,7 +72,11 @@ Box = tuple[np.ndarray, np.ndarray]
 
 
 def write_comparison_recording(
-    path: Path, runs: Sequence[RecordedRun], table: str = "", name: str = "compare"
+    path: Path,
+    runs: Sequence[RecordedRun],
+    table: str = "",
+    name: str = "compare",
+    deflection_scale: float | None = None,
 ) -> None:
     """Write one Rerun recording of several runs (entities: see the module docstring).
 
@@ -82,10 +90,23 @@ def write_comparison_recording(
         runs: The runs, with distinct keys.
         table: Markdown for the comparison tab.
         name: Recording name; the recording id is derived from it.
+        deflection_scale: One factor on every run's base deflection in the 3D
+            view (:func:`~trep_pin.recording.layers.shown_base`); ``None``: the
+            smallest of the runs' automatic factors
+            (:func:`~trep_pin.recording.layers.auto_deflection_scale`, over the
+            completed runs if any), stated in the 3D view's name and the
+            comparison tab.
 
     Raises:
         ModelError: A robot's URDF file does not exist.
+        ValueError: ``deflection_scale`` is not a finite number of at least 1.
     """
+    if deflection_scale is not None and not (
+        np.isfinite(deflection_scale) and deflection_scale >= 1.0
+    ):
+        raise ValueError(
+            f"deflection_scale: expected a finite factor >= 1 or None, got {deflection_scale!r}"
+        )
     from ..figures import STYLES  # matplotlib is imported only when needed
 
     trees = []
@@ -99,15 +120,20 @@ def write_comparison_recording(
     colors = [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
     boxes = [workspace_box(run.trajectory, run.experiment) for run in runs]
     offsets = _side_by_side(boxes)
+    if deflection_scale is None:
+        framed = [i for i, run in enumerate(runs) if run.trajectory.completed] or range(len(runs))
+        factors = [auto_deflection_scale(runs[i].trajectory, boxes[i]) for i in framed]
+        deflection_scale = min(factors, default=1.0)
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
-    rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets))
+    rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets, deflection_scale))
     try:
         rec.send_recording_name(f"compare: {name}")
         for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
-            _log_run(rec, i, run, tree, box, offset, colors[i])
+            _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale)
         md = rr.MediaType.MARKDOWN
-        rec.log("docs/comparison", rr.TextDocument(table, media_type=md), static=True)
+        text = f"{table.rstrip()}\n\n{deflection_note(deflection_scale)}\n".lstrip()
+        rec.log("docs/comparison", rr.TextDocument(text, media_type=md), static=True)
         rec.flush()
     finally:
         rec.disconnect()
@@ -137,6 +163,7 @@ def _log_run(
     box: Box,
     offset: np.ndarray,
     color: tuple[int, int, int],
+    deflection_scale: float,
 ) -> None:
     label, key, tr, exp, recipe_text = run
     prefix = f"runs/{key}"
@@ -169,6 +196,8 @@ def _log_run(
         frame=frame,
         color=color,
         radius=1.5,
+        deflection_scale=deflection_scale,
+        axes_length=frame_axes_length(box),
     )
     time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
     for entity, values, names in _series(label, tr):
@@ -191,6 +220,7 @@ def _blueprint(
     trees: Sequence[rr.urdf.UrdfTree],
     boxes: Sequence[Box],
     offsets: Sequence[np.ndarray],
+    deflection_scale: float,
 ) -> rrb.Blueprint:
     from ..figures import deflection_unit, units
 
@@ -205,7 +235,7 @@ def _blueprint(
     lo = np.min([box[0] + o for box, o in zip(boxes, offsets)], axis=0)
     hi = np.max([box[1] + o for box, o in zip(boxes, offsets)], axis=0)
     scene = rrb.Spatial3DView(
-        name="Robots and end-tip paths",
+        name=f"Robots and end-tip paths (base deflection ×{deflection_scale:g})",
         origin="/",
         contents=contents,
         overrides=hidden,

@@ -7,6 +7,13 @@ deflection, :math:`\det(J J^T)` (kinematic singularity), :math:`\det J_{vs}`
 (algorithmic singularity, eq. 8), tracking error and joint velocities
 stacked on the right; the recipe and the run's status in a tab.
 
+The compliant base's deflection is drawn in 3D scaled up by a factor
+(``deflection_scale``, automatic by default, see
+:func:`~trep_pin.recording.layers.auto_deflection_scale`) stated in the 3D
+view's name and in the status document; the tip's paths, points and frames
+stay at their true positions, so with a factor above 1 the drawn arm's tip is
+off them by the extra base motion.  Plots and the CSV hold the true values.
+
 Entity paths:
 
 * ``/<robot>/...``: the URDF's geometry (static), ``/tf_static`` its fixed
@@ -14,6 +21,8 @@ Entity paths:
   entity, told apart by their child frame);
 * ``/paths/reference``, ``/paths/actual``: end-tip paths (static strips);
   ``/paths/reference_point``, ``/paths/tip``: where they are now;
+  ``/paths/tip_frame``, ``/paths/reference_frame``: the task frame and, for a
+  task with orientation axes, the desired one (x, y, z arrows);
 * ``/plots/base_deflection``, ``/plots/det_JJt``, ``/plots/det_Jvs``,
   ``/plots/tracking_error``, ``/plots/joint_velocity/{commanded,measured}``,
   ``/plots/diagnostics/<name>``;
@@ -22,6 +31,7 @@ Entity paths:
 
 from __future__ import annotations
 
+import math
 import pathlib
 from collections.abc import Sequence
 
@@ -36,7 +46,10 @@ from .layers import (
     APPLICATION_ID,
     TIMELINE,
     TRANSFORMS,
+    auto_deflection_scale,
     code_document,
+    deflection_note,
+    frame_axes_length,
     has_det_Jvs,
     log_motion,
     log_reference_path,
@@ -83,6 +96,7 @@ def write_recording(
     recipe_text: str | None = None,
     urdf_path: pathlib.Path | None = None,
     status: str = "",
+    deflection_scale: float | None = None,
 ) -> None:
     """Write a Rerun recording (``.rrd``) of one run.
 
@@ -95,10 +109,22 @@ def write_recording(
         urdf_path: URDF to draw (default: the robot's source file).
         status: One line on how the run ended (default: from ``tr``, see
             :func:`run_status`).
+        deflection_scale: Factor on the base deflection from the static
+            equilibrium in the 3D view only (:func:`~trep_pin.recording.layers.shown_base`);
+            ``None``: a round factor that draws the largest deflection as about
+            2 % of the workspace
+            (:func:`~trep_pin.recording.layers.auto_deflection_scale`).
 
     Raises:
         ModelError: The URDF to draw does not exist.
+        ValueError: ``deflection_scale`` is not a finite number of at least 1.
     """
+    if deflection_scale is not None and not (
+        math.isfinite(deflection_scale) and deflection_scale >= 1.0
+    ):
+        raise ValueError(
+            f"deflection_scale: expected a finite factor >= 1 or None, got {deflection_scale!r}"
+        )
     robot = tr.robot
     urdf = pathlib.Path(urdf_path if urdf_path is not None else robot.source)
     if not urdf.is_file():
@@ -107,14 +133,16 @@ def write_recording(
         )
     tree = rr.urdf.UrdfTree.from_file_path(urdf)
     status = status or run_status(tr)
+    box = workspace_box(tr, exp)
+    scale = auto_deflection_scale(tr, box) if deflection_scale is None else deflection_scale
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(exp.name))
-    rec.save(path, default_blueprint=_blueprint(tr, exp, tree))
+    rec.save(path, default_blueprint=_blueprint(tr, tree, box, scale))
     try:
         rec.send_recording_name(exp.name)
-        rec.send_property("run", _properties(tr, exp, status))
+        rec.send_property("run", _properties(tr, exp, status, scale))
         tree.log_urdf_to_recording(rec)
-        _log_documents(rec, tr, exp, recipe_text, status)
+        _log_documents(rec, tr, exp, recipe_text, status, scale)
         _log_series(rec, tr)
         # the paths are drawn in the frame of the URDF's root link (the world)
         frame = rr.CoordinateFrame(tree.root_link().name)
@@ -130,6 +158,8 @@ def write_recording(
             color=_ACTUAL_COLOR,
             radius=1.2,
             reference_color=_REFERENCE_COLOR,
+            deflection_scale=scale,
+            axes_length=frame_axes_length(box),
         )
         rec.flush()
     finally:
@@ -200,7 +230,7 @@ def _log_series(rec: rr.RecordingStream, tr: Trajectory) -> None:
 
 
 # ---------------------------------------------------------------- documents
-def _properties(tr: Trajectory, exp: Experiment, status: str) -> rr.AnyValues:
+def _properties(tr: Trajectory, exp: Experiment, status: str, scale: float) -> rr.AnyValues:
     return rr.AnyValues(
         name=exp.name,
         robot=repr(tr.robot),
@@ -211,10 +241,11 @@ def _properties(tr: Trajectory, exp: Experiment, status: str) -> rr.AnyValues:
         recorded_s=float(tr.t[-1]) if tr.t.shape[0] else 0.0,
         steps=int(tr.t.shape[0]),
         wall_time_s=float(tr.wall_time_s),
+        deflection_scale=float(scale),
     )
 
 
-def _status_text(tr: Trajectory, exp: Experiment, status: str) -> str:
+def _status_text(tr: Trajectory, exp: Experiment, status: str, scale: float) -> str:
     r = tr.robot
     lines = [
         f"# {exp.name}",
@@ -236,6 +267,7 @@ def _status_text(tr: Trajectory, exp: Experiment, status: str) -> str:
             + ", ".join(f"{b} {v:.3g} {u}" for b, v, u in zip(r.base_joints, dxi, units)),
             f"- max tracking error: {np.nanmax(tr.e_track) * 1e3:.3g} mm",
         ]
+    lines.append(deflection_note(scale))
     return "\n".join(lines) + "\n"
 
 
@@ -260,8 +292,10 @@ def _log_documents(
     exp: Experiment,
     recipe_text: str | None,
     status: str,
+    scale: float,
 ) -> None:
-    status_doc = rr.TextDocument(_status_text(tr, exp, status), media_type=rr.MediaType.MARKDOWN)
+    text = _status_text(tr, exp, status, scale)
+    status_doc = rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
     rec.log("docs/status", status_doc, static=True)
     if recipe_text is None:
         recipe_doc = code_document("Experiment (no recipe file)", "text", _experiment_text(exp))
@@ -271,14 +305,19 @@ def _log_documents(
 
 
 # ---------------------------------------------------------------- blueprint
-def _blueprint(tr: Trajectory, exp: Experiment, tree: rr.urdf.UrdfTree) -> rrb.Blueprint:
+def _blueprint(
+    tr: Trajectory,
+    tree: rr.urdf.UrdfTree,
+    box: tuple[np.ndarray, np.ndarray],
+    scale: float,
+) -> rrb.Blueprint:
     scene = rrb.Spatial3DView(
-        name="Robot and end-tip paths",
+        name=f"Robot and end-tip paths (base deflection ×{scale:g})",
         origin="/",
         contents=["+ /**", "- /plots/**", "- /docs/**"],
         overrides={f"/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)},
         # above the workspace, tilted a little towards -y
-        eye_controls=orbit_eye(*workspace_box(tr, exp), (0.0, -0.6, 2.0)),
+        eye_controls=orbit_eye(*box, (0.0, -0.6, 2.0)),
     )
     legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
     plots = [
