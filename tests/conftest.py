@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -63,3 +65,12 @@ def random_arm_q(robot: Robot, rng: np.random.Generator, margin: float = 0.05) -
 def random_xi(robot: Robot, rng: np.random.Generator) -> np.ndarray:
     """A random base configuration inside the base joint limits [m]."""
     return rng.uniform(0.5 * robot.xi_min, 0.5 * robot.xi_max)
+
+
+def rerun_cli() -> str:
+    """The ``rerun`` command of this environment (skips the test where there is none)."""
+    sibling = Path(sys.executable).with_name("rerun")
+    found = str(sibling) if sibling.exists() else shutil.which("rerun")
+    if found is None:
+        pytest.skip("the rerun command line tool is not installed")
+    return found

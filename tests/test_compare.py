@@ -7,15 +7,14 @@ import contextlib
 import csv
 import io
 import math
-import shutil
 import subprocess
-import sys
 from collections import defaultdict
 from pathlib import Path
 
 import pytest
 import rerun as rr
 import yaml
+from conftest import rerun_cli
 
 from trep_pin.compare import (
     FILES,
@@ -107,14 +106,6 @@ def _check_rows_match(folder: Path, rows: list[dict], recipes: list[Recipe]) -> 
         assert shown in markdown
 
 
-def _rerun_cli() -> str:
-    sibling = Path(sys.executable).with_name("rerun")
-    found = str(sibling) if sibling.exists() else shutil.which("rerun")
-    if found is None:
-        pytest.skip("the rerun command line tool is not installed")
-    return found
-
-
 def _read_back(path: Path) -> tuple[dict[str, int], dict[str, list]]:
     """Rows on the time line per entity, and the series names per static entity."""
     rows: dict[str, int] = defaultdict(int)
@@ -133,7 +124,7 @@ def _read_back(path: Path) -> tuple[dict[str, int], dict[str, list]]:
 
 def _check_recording(path: Path, labels: list[str], keys: list[str], steps: list[int]) -> None:
     res = subprocess.run(
-        [_rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60
+        [rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60
     )
     assert res.returncode == 0, res.stdout + res.stderr
     rows, names = _read_back(path)

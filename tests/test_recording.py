@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import shutil
 import subprocess
-import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import pytest
 import rerun as rr
+from conftest import rerun_cli
 
 from trep_pin.exceptions import ModelError
 from trep_pin.paths import Arc, Hold, OrientationHold, TaskPath
@@ -68,14 +67,6 @@ def rrd(run, tmp_path_factory) -> Path:
     return path
 
 
-def _rerun_cli() -> str:
-    sibling = Path(sys.executable).with_name("rerun")
-    found = str(sibling) if sibling.exists() else shutil.which("rerun")
-    if found is None:
-        pytest.skip("the rerun command line tool is not installed")
-    return found
-
-
 def _temporal_rows(path: Path) -> tuple[dict[str, int], set[str], set[str]]:
     """Rows on the time line per entity, static entities, and all component names."""
     store = rr.chunk.RrdReader(path).store()
@@ -96,7 +87,7 @@ def _temporal_rows(path: Path) -> tuple[dict[str, int], set[str], set[str]]:
 def test_file_verifies(rrd):
     assert rrd.is_file() and rrd.stat().st_size > 0
     res = subprocess.run(
-        [_rerun_cli(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60
+        [rerun_cli(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60
     )
     assert res.returncode == 0, res.stdout + res.stderr
 
@@ -238,7 +229,7 @@ def test_automatic_deflection_scale_of_trep_r_is_round_and_stated(paper_run, tmp
     drawn = _base_translations(path, "base_tip")[:, 0]
     origin = _base_translations(_explicit(tmp_path, paper_run, 1.0), "base_tip")[:, 0] - true
     np.testing.assert_allclose(drawn - origin, scale * true, atol=1e-9)
-    res = subprocess.run([_rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True)
+    res = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
 
 
@@ -329,5 +320,5 @@ def test_reference_frame_of_an_orientation_task(tmp_path):
     assert origins.shape == (len(animation_rows(tr)), 3, 3)
     length = np.linalg.norm(vectors[0, 0])
     np.testing.assert_allclose(vectors / length, np.tile(kin.R.T, (len(vectors), 1, 1)), atol=1e-6)
-    res = subprocess.run([_rerun_cli(), "rrd", "verify", str(out)], capture_output=True, text=True)
+    res = subprocess.run([rerun_cli(), "rrd", "verify", str(out)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
