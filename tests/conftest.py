@@ -74,3 +74,18 @@ def rerun_cli() -> str:
     if found is None:
         pytest.skip("the rerun command line tool is not installed")
     return found
+
+
+#: The Franka Panda of example-robot-data (the optional extra ``robots``).
+PANDA_URI = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"
+
+
+def robot_data_file(uri: str) -> Path:
+    """A file of example-robot-data (skips the test where the extra is not installed)."""
+    from trep_pin import packages
+    from trep_pin.exceptions import ModelError
+
+    try:
+        return packages.resolve(uri)
+    except ModelError:
+        pytest.skip("example-robot-data is not installed (pip install 'trep-pin[robots]')")

@@ -39,8 +39,9 @@ generates (``world``, ``base``, ``base_x``, ..., ``base_mount``) is renamed
 ``<compliance>`` elements is refused (it has a compliant base already: use
 it as it is, naming its joints in the recipe's ``robot.base.joints``).
 
-Meshes: mesh files are looked up the way yourdfpy does (relative to the URDF,
-``package://`` stripped, parent folders) and written with absolute paths, so
+Meshes: ``package://`` mesh files are looked up in the package roots
+(:mod:`trep_pin.packages`), then, like any other, the way yourdfpy does
+(relative to the URDF, ``package://`` stripped, parent folders) and written with absolute paths, so
 the composed file can live anywhere.  A mesh that cannot be found is left
 out of the composed URDF (its ``<visual>`` or ``<collision>`` is dropped),
 with a warning naming the files: the dynamics do not need meshes, and the
@@ -72,6 +73,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from lxml import etree
 
+from . import packages
 from .exceptions import ModelError, TrepPinError
 from .robot import Robot, Task, _as_matrix
 
@@ -311,6 +313,11 @@ def _resolve_mesh(filename: str, urdf_dir: Path) -> Path | None:
 
     if filename.startswith("file://"):
         filename = filename[len("file://") :]
+    if packages.is_package_uri(filename):
+        try:
+            return packages.resolve(filename, "mesh").resolve()
+        except ModelError:
+            pass  # not in a known package root: look beside the URDF, as yourdfpy does
     logger = logging.getLogger("yourdfpy")
     level = logger.level
     logger.setLevel(logging.ERROR)  # yourdfpy warns on every miss; we warn once
@@ -587,6 +594,7 @@ def mount(
     task: Task,
     masses: dict[str, float] | None = None,
     directory: str | Path | None = None,
+    locked_joints: dict[str, float] | None = None,
 ) -> Robot:
     """The :class:`~trep_pin.robot.Robot` of an arm on a compliant base.
 
@@ -600,12 +608,20 @@ def mount(
         masses: Link masses replacing the URDF's, as in
             :meth:`Robot.from_urdf <trep_pin.robot.Robot.from_urdf>`.
         directory: Where the composed URDF goes.
+        locked_joints: Arm joints held fixed (``{name: value}``), as in
+            :meth:`Robot.from_urdf <trep_pin.robot.Robot.from_urdf>`.
     """
     composition = compose(arm_urdf, base)
     path = composition.write(directory)
     try:
         return Robot.from_urdf(
-            path, composition.base_joints, task, base.stiffness, base.damping, masses
+            path,
+            composition.base_joints,
+            task,
+            base.stiffness,
+            base.damping,
+            masses,
+            locked_joints,
         )
     except ModelError as exc:  # name the arm's file first, the composed one beside it
         message = str(exc).replace(f"{path}: ", f"{arm_urdf} (mounted as {path}): ", 1)

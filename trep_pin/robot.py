@@ -342,6 +342,112 @@ def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
     return out
 
 
+#: Position limit written for a ``continuous`` joint loaded as revolute [rad];
+#: the model's limits are then set to infinity.
+_UNLIMITED = 1.0e9
+
+
+def _set_masses(root: ET.Element, masses: dict[str, float], path: Path) -> None:
+    """Replace link masses in a URDF tree, scaling the inertia with them."""
+    links = {link.get("name"): link for link in root.iter("link")}
+    for name, mass in masses.items():
+        if name not in links:
+            raise ModelError(
+                f"{path}: masses: link {name!r} does not exist; links are {list(links)}"
+            )
+        el = links[name].find("inertial/mass")
+        old = float(el.get("value", "0")) if el is not None else 0.0
+        if not old > 0.0 or not float(mass) > 0.0:
+            raise ModelError(
+                f"{path}: masses: link {name!r}: expected a positive mass [kg] "
+                f"replacing a positive <inertial> mass, got {mass} for {old}"
+            )
+        el.set("value", repr(float(mass)))
+        inertia = links[name].find("inertial/inertia")
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            if inertia is not None and inertia.get(key) is not None:
+                inertia.set(key, repr(float(inertia.get(key)) * float(mass) / old))
+
+
+def _continuous_to_revolute(root: ET.Element) -> list[str]:
+    """Make ``continuous`` joints revolute (one coordinate); returns their names."""
+    names = []
+    for joint in root.iter("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
+        limit.set("lower", repr(-_UNLIMITED))
+        limit.set("upper", repr(_UNLIMITED))
+        names.append(joint.get("name"))
+    return names
+
+
+def _locks(
+    root: ET.Element, locked: dict[str, float], base_joints: tuple[str, ...], path: Path
+) -> dict[str, float]:
+    """Validate ``locked_joints`` against the URDF; add the mimics of locked joints."""
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    movable = [n for n, j in joints.items() if j.get("type") not in ("fixed", "floating", "planar")]
+    out = {}
+    for name, value in locked.items():
+        if name not in movable:
+            raise ModelError(
+                f"{path}: locked_joints: joint {name!r} does not exist or is fixed; movable "
+                f"joints are {movable}"
+            )
+        if name in base_joints:
+            raise ModelError(
+                f"{path}: locked_joints: {name!r} is a base joint; it cannot be locked"
+            )
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = float("nan")
+        if not math.isfinite(v):
+            raise ModelError(
+                f"{path}: locked_joints: {name}: expected a number [rad or m], got {value!r}"
+            )
+        limit = joints[name].find("limit")
+        if joints[name].get("type") != "continuous" and limit is not None:
+            lo, hi = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
+            if (lo, hi) != (0.0, 0.0) and not lo - 1e-12 <= v <= hi + 1e-12:
+                raise ModelError(
+                    f"{path}: locked_joints: {name} = {v} is outside its limits [{lo}, {hi}]"
+                )
+        out[name] = v
+    for name, joint in joints.items():
+        mimic = joint.find("mimic")
+        if mimic is None or name in out or name in base_joints:
+            continue
+        leader = mimic.get("joint")
+        if leader not in out:
+            raise ModelError(
+                f"{path}: joint {name!r} mimics {leader!r}; trep-pin does not couple joints: "
+                f"lock both in locked_joints (robot.locked_joints)"
+            )
+        out[name] = float(mimic.get("multiplier", "1")) * out[leader] + float(
+            mimic.get("offset", "0")
+        )
+    return out
+
+
+def _reduce(model: pin.Model, locks: dict[str, float], path: Path) -> pin.Model:
+    """The model with ``locks`` held at their values (``pinocchio.buildReducedModel``)."""
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in locks.items():
+        jid = model.getJointId(name)
+        joint = model.joints[jid]
+        if joint.nq != 1:
+            raise ModelError(f"{path}: locked_joints: {name!r} is not a 1-DoF joint")
+        q_ref[joint.idx_q] = value
+        ids.append(jid)
+    return pin.buildReducedModel(model, ids, q_ref)
+
+
 def _fast_index(idx: np.ndarray):
     """A slice when the indices are contiguous and increasing (faster, a view)."""
     if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
@@ -387,6 +493,8 @@ class Robot:
             k x k symmetric matrix.
         damping: :math:`D_b` [N s/m, N m s/rad], same forms.
         source: Where the model came from (for messages and records).
+        locked_joints: ``{joint name: value}`` of the URDF's joints that the
+            model holds fixed (for records and the recording).
     """
 
     def __init__(
@@ -397,8 +505,11 @@ class Robot:
         stiffness,
         damping,
         source: str | Path = "<model>",
+        locked_joints: dict[str, float] | None = None,
     ):
         self.model = model
+        #: Joints held fixed at a value, not in the model (see :meth:`from_urdf`).
+        self.locked_joints = dict(locked_joints or {})
         self.data = model.createData()
         self.source = str(source)
         self.task = task
@@ -472,6 +583,7 @@ class Robot:
         stiffness=None,
         damping=None,
         masses: dict[str, float] | None = None,
+        locked_joints: dict[str, float] | None = None,
     ) -> Robot:
         """Load a URDF whose compliant base joints are already in the file.
 
@@ -483,12 +595,27 @@ class Robot:
         factor (same shape and centre of mass, scaled density).  It is
         applied to the URDF text, before Pinocchio lumps the links of each
         joint body together.
+
+        ``locked_joints`` (``{joint name: value [rad or m]}``) holds joints
+        that are neither base nor arm, e.g. the fingers of a gripper, fixed
+        at a value (``pinocchio.buildReducedModel``): their links stay in the
+        model as rigid bodies.  A joint that mimics a locked joint
+        (``<mimic>``) is locked with it, at ``multiplier * value + offset``;
+        any other mimic joint must be locked too (trep-pin does not couple
+        joints).  The locks, mimics included, are in :attr:`locked_joints`.
+
+        A ``continuous`` joint is loaded as a revolute joint without position
+        limits (``q_min = -inf``, ``q_max = inf``), one coordinate, the angle.
         """
         path = Path(urdf)
         if not path.is_file():
             raise ModelError(f"{path}: URDF file not found")
+        try:
+            root = ET.parse(path).getroot()
+        except (OSError, ET.ParseError) as exc:
+            raise ModelError(f"{path}: cannot read URDF: {exc}") from exc
         compliance = read_compliance(path)
-        kinds = {j.get("name"): j.get("type") for j in ET.parse(path).getroot().iter("joint")}
+        kinds = {j.get("name"): j.get("type") for j in root.iter("joint")}
         for b in base_joints:
             if kinds.get(b) not in (None, "prismatic", "revolute"):
                 raise ModelError(
@@ -498,34 +625,24 @@ class Robot:
         from .mount import warn_missing_meshes  # mount.py builds on this module
 
         warn_missing_meshes(path)
+        if masses:
+            _set_masses(root, masses, path)
+        continuous = _continuous_to_revolute(root)
+        locks = _locks(root, locked_joints or {}, tuple(base_joints), path)
         try:
-            if not masses:
+            if not masses and not continuous:
                 model = pin.buildModelFromUrdf(str(path))
             else:
-                root = ET.parse(path).getroot()
-                links = {link.get("name"): link for link in root.iter("link")}
-                for name, mass in masses.items():
-                    if name not in links:
-                        raise ModelError(
-                            f"{path}: masses: link {name!r} does not exist; links are {list(links)}"
-                        )
-                    el = links[name].find("inertial/mass")
-                    old = float(el.get("value", "0")) if el is not None else 0.0
-                    if not old > 0.0 or not float(mass) > 0.0:
-                        raise ModelError(
-                            f"{path}: masses: link {name!r}: expected a positive mass [kg] "
-                            f"replacing a positive <inertial> mass, got {mass} for {old}"
-                        )
-                    el.set("value", repr(float(mass)))
-                    inertia = links[name].find("inertial/inertia")
-                    for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                        if inertia is not None and inertia.get(key) is not None:
-                            inertia.set(key, repr(float(inertia.get(key)) * float(mass) / old))
                 model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
-        except ModelError:
-            raise
         except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
             raise ModelError(f"{path}: Pinocchio cannot build a model: {exc}") from exc
+        for name in continuous:
+            if model.existJointName(name):
+                jid = model.getJointId(name)
+                i = model.joints[jid].idx_q
+                model.lowerPositionLimit[i], model.upperPositionLimit[i] = -np.inf, np.inf
+        if locks:
+            model = _reduce(model, locks, path)
         base_joints = tuple(base_joints)
         for b in base_joints:
             if b in compliance:
@@ -540,7 +657,7 @@ class Robot:
             stiffness = [compliance.get(b, (0.0, 0.0))[0] for b in base_joints]
         if damping is None:
             damping = [compliance.get(b, (0.0, 0.0))[1] for b in base_joints]
-        return cls(model, base_joints, task, stiffness, damping, source=path)
+        return cls(model, base_joints, task, stiffness, damping, source=path, locked_joints=locks)
 
     # ------------------------------------------------------------ dimensions
     @property

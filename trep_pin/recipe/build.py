@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import packages
 from ..exceptions import RecipeError, TrepPinError
 from ..mount import MountError
 from ..mount import mount as mount_robot
@@ -52,19 +53,26 @@ def build_robot(recipe: Recipe) -> Robot:
     """
     d, src = recipe.data, recipe.source
     rb = d["robot"]
-    urdf = Path(rb["urdf"])
-    if not urdf.is_absolute():
-        urdf = recipe.base_dir / urdf
+    if packages.is_package_uri(rb["urdf"]):
+        try:
+            urdf = packages.resolve(rb["urdf"], "URDF")
+        except TrepPinError as exc:
+            raise RecipeError(src, "robot.urdf", str(exc)) from None
+    else:
+        urdf = Path(rb["urdf"])
+        if not urdf.is_absolute():
+            urdf = recipe.base_dir / urdf
     if not urdf.is_file():
         raise RecipeError(src, "robot.urdf", f"URDF file {urdf} not found")
     base = rb["base"]
     try:
         task = Task(rb["task"]["frame"], tuple(rb["task"]["axes"]))
+        locked = rb["locked_joints"]
         mount = mount_of(recipe)
         if mount is not None:
-            return mount_robot(urdf, mount, task, rb["masses"])
+            return mount_robot(urdf, mount, task, rb["masses"], locked_joints=locked)
         return Robot.from_urdf(
-            urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"]
+            urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"], locked
         )
     except RecipeError:
         raise
@@ -76,6 +84,8 @@ def build_robot(recipe: Recipe) -> Robot:
         key = "robot"
         if ": masses: " in msg:
             key = "robot.masses"
+        elif "locked_joints" in msg:
+            key = "robot.locked_joints"
         elif "task frame" in msg:
             key = "robot.task.frame"
         elif "base joint" in msg or "compliance" in msg:

@@ -77,6 +77,8 @@ SCHEMA = {
             "axes": (list, ["x", "y"]),
         },
         "masses": (dict, None),
+        # joints held fixed at a value [rad or m], e.g. gripper fingers
+        "locked_joints": (dict, None),
     },
     "initial": {
         "q": ((list, dict), None),

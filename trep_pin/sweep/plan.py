@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import packages
 from ..exceptions import RecipeError
 from ..recipe import Recipe, build_experiment, schema_entry
 
@@ -162,7 +163,8 @@ def _file_entry(key: str, written: str, path: Path, suffix: str = "") -> dict:
 def _recipe_files(recipe: Recipe, swept: tuple[str, ...]) -> tuple[dict, ...]:
     """The URDF and the resolver file a recipe names (a swept one is not shipped)."""
     d, out = recipe.data, []
-    if "robot.urdf" not in swept:
+    # a package:// URDF is found by each worker in its own environment (trep_pin.packages)
+    if "robot.urdf" not in swept and not packages.is_package_uri(d["robot"]["urdf"]):
         urdf = Path(d["robot"]["urdf"])
         out.append(_file_entry("robot.urdf", str(urdf), recipe.base_dir / urdf))
     target, _, cls = d["resolver"]["name"].rpartition(":")
