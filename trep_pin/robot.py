@@ -741,11 +741,13 @@ class Robot:
 
     def kinematics(self, xi: np.ndarray, q: np.ndarray) -> Kinematics:
         """Update Pinocchio at (xi, q) and return every quantity of the paper."""
-        model, data = self.model, self.data
-        x = self.full_q(xi, q)
+        model, data, fid = self.model, self.data, self.frame_id
+        x, signs, minors = self._kinematics_buffers
+        x[self._bq] = xi
+        x[self._aq] = q
         pin.computeJointJacobians(model, data, x)  # also runs forward kinematics
-        pin.updateFramePlacement(model, data, self.frame_id)
-        J6 = pin.getFrameJacobian(model, data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        T_world_tip = pin.updateFramePlacement(model, data, fid)
+        J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
         M = pin.crba(model, data, x)
         Jt = J6[self._rows]
         J = Jt[:, self._av]
@@ -759,15 +761,21 @@ class Robot:
             J_vs, det_Jvs = None, float("nan")
             as_measure = algorithmic_measure(J, H_bm)
         n_b = None
-        if self._minor_cols is not None:
+        if signs is not None:  # cofactor_null_vector: its minors gathered and factorised at once
+            n_b = signs * linalg.dets(J6.take(minors))
+        elif self._minor_cols is not None:
             n_b = cofactor_null_vector(J, self._minor_cols)
         xi = np.array(xi, dtype=float)
-        T_world_tip = data.oMf[self.frame_id]
+        R = T_world_tip.rotation
+        if self._oriented:  # Task.coordinates
+            p = np.concatenate((T_world_tip.translation, pin.log3(R)))[self._rows]
+        else:
+            p = T_world_tip.translation[self._rows].copy()
         return Kinematics(
             xi,
             xi - self.xi_eq,
             np.array(q, dtype=float),
-            self._task_coordinates(T_world_tip),
+            p,
             J,
             Jt[:, self._bv],
             M[self._Mbb],
@@ -780,5 +788,23 @@ class Robot:
             det_Jvs,
             n_b,
             as_measure,
-            T_world_tip.rotation.copy(),
+            R.copy(),
         )
+
+    @functools.cached_property
+    def _kinematics_buffers(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """For :meth:`kinematics`: its configuration buffer and, where
+        :func:`cofactor_null_vector` takes its general branch (``n = m + 1 > 3``),
+        the signs of the minors and their entries as flat indices into the 6-D
+        frame Jacobian: ``J6.take(minors)[i] = J[:, cols[i]]``, ``J`` its task rows
+        and arm columns, ``cols[i]`` every column but ``i``."""
+        m, n = self.m, self.n
+        x = np.empty(self.model.nq)
+        if not (n == m + 1 and m > 2):
+            return x, None, None
+        signs = (-1.0) ** (m + np.arange(n))
+        nv = self.model.nv
+        rows = np.arange(6)[self._rows]
+        cols = np.arange(nv)[self._av][_minor_columns(n)]  # (n, m): model columns of minor i
+        minors = rows[None, :, None] * nv + cols[:, None, :]  # (n, m, m)
+        return x, signs, minors

@@ -43,7 +43,7 @@ from .equilibrium import EQUILIBRIUM_MODES, EquilibriumTracker, static_equilibri
 from .exceptions import DimensionError, SimulationError
 from .paths import Path
 from .resolvers.resolver import Resolver
-from .robot import ORIENTATION_AXES, Robot
+from .robot import ORIENTATION_AXES, TASK_AXES, Robot
 from .simulation import Simulator
 
 
@@ -355,6 +355,10 @@ def simulate(
             f"path with an orientation reference (trep_pin.paths.TaskPath), got {path!r}"
         )
     oi = task.orientation_index
+    error = _error_function(task)
+    references = _batched(path.reference if oriented else path.sample, dt, steps)
+    shape, n, k = (robot.n,), robot.n, robot.k
+    max_dxi_k = np.full(k, max_dxi)  # compared as arrays: no scalar conversion per step
     wall0 = time.perf_counter()
     i = 0
     try:
@@ -373,17 +377,17 @@ def simulate(
                     dw[[ORIENTATION_AXES.index(a) for a in task.orientation_axes]] = dp[oi]
                     meas = meas._replace(R=pin.exp3(dw) @ kin.R)
             if oriented:
-                pd, vd, R_d = path.reference(t)
-                e = task.error(pd, meas.p, R_d, meas.R)
-                e_true = e if meas is kin else task.error(pd, kin.p, R_d, kin.R)
+                pd, vd, R_d = next(references)
+                e = error(pd, meas.p, R_d, meas.R)
+                e_true = e if meas is kin else error(pd, kin.p, R_d, kin.R)
             else:
-                pd, vd = path.sample(t)
+                pd, vd = next(references)
                 e = pd - meas.p
                 e_true = e if meas is kin else pd - kin.p
             v_ref = vd + K @ e
             res = resolver.solve(meas, v_ref, meas.dxi, G_b)
             dq_cmd = np.asarray(res.dq, dtype=float)
-            if dq_cmd.shape != (robot.n,):
+            if dq_cmd.shape != shape:
                 raise DimensionError(
                     f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
                     f"expected ({robot.n},)"
@@ -394,18 +398,23 @@ def simulate(
                 if col is None:
                     col = tr.diagnostics[key] = np.full(steps + 1, np.nan)
                 col[i] = val
-            if not np.isfinite(dq_cmd).all():
+            if np.count_nonzero(np.isfinite(dq_cmd)) != n:  # not all finite
                 tr.diverged, tr.reason = (
                     True,
                     f"resolver returned a non-finite command at t = {t:.3f} s",
                 )
                 break
-            sim.step(dq_cmd)
+            # the servo's M_ii: the arm block of the mass matrix kinematics() just computed
+            # at this very state
+            sim.step(dq_cmd, kin.H_m.diagonal())
             if progress is not None and (i + 1) % progress_every == 0:
                 progress(i + 1, steps)
             # one cheap test per step (nan fails it too); the reason only when it fails
             # (the physical deflection, from the unloaded rest, against the beam's range)
-            if not (np.abs(sim.xi).max() <= max_dxi and (np.abs(sim.dq) <= max_dq).all()):
+            if (
+                np.count_nonzero(np.abs(sim.xi) <= max_dxi_k) != k
+                or np.count_nonzero(np.abs(sim.dq) <= max_dq) != n
+            ):
                 tr.diverged = True
                 tr.reason = f"{_divergence(sim, robot, max_dxi, max_dq)} at t = {sim.t:.3f} s"
                 break
@@ -452,6 +461,51 @@ def _record(tr: Trajectory, i: int, t: float, sim: Simulator, kin, pd, dq_cmd, e
     tr.det_Jvs[i] = kin.det_Jvs
     tr.as_measure[i] = kin.as_measure
     tr.count = i + 1
+
+
+def _error_function(task):
+    """:meth:`~trep_pin.robot.Task.error` with its indices worked out once, for the loop.
+
+    The same operations on the same numbers (bit for bit); ``None`` for a
+    position-only task, whose error is ``pd - p``.
+    """
+    oi = task.orientation_index
+    if not oi:
+        return None
+    rows = _index(oi)
+    comps = _index([TASK_AXES.index(task.axes[i]) - 3 for i in oi])
+
+    def error(pd, p, R_d, R):
+        e = pd - p
+        e[rows] = pin.log3(R_d @ R.T)[comps]
+        return e
+
+    return error
+
+
+def _index(idx: list[int]):
+    """A slice for increasing contiguous indices, else an index array (both faster than a list)."""
+    if idx == list(range(idx[0], idx[0] + len(idx))):
+        return slice(idx[0], idx[0] + len(idx))
+    return np.array(idx)
+
+
+def _batched(reference: Callable, dt: float, steps: int, size: int = 200):
+    """``reference(i * dt)`` for ``i`` in ``range(steps)``, computed ``size`` at a time.
+
+    The path does not depend on the state, and a tight loop over it runs
+    faster than its calls spread through the control loop.  An exception in
+    ``reference`` is raised at the step that asked for that value.
+    """
+    for start in range(0, steps, size):
+        batch = []
+        try:
+            for i in range(start, min(start + size, steps)):
+                batch.append(reference(i * dt))
+        except Exception:
+            yield from batch
+            raise
+        yield from batch
 
 
 def _divergence(sim: Simulator, robot: Robot, max_dxi: float, max_dq: np.ndarray) -> str:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import linalg
 from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
 from .pseudoinverse import null_basis, nullspace_projector, pinv_apply
@@ -49,12 +50,13 @@ def projector_form(J: np.ndarray, H_bm: np.ndarray, v: np.ndarray, w: np.ndarray
     """
     m, n = J.shape
     k = H_bm.shape[0]
-    dq_t = pinv_apply(J, v)
+    JJt = J @ J.T  # for J^+ v and P
+    dq_t = pinv_apply(J, v, JJt)
     r = w - H_bm @ dq_t
     if k <= n - m:
-        PH = nullspace_projector(J) @ H_bm.T
+        PH = nullspace_projector(J, JJt) @ H_bm.T
         try:
-            return dq_t + PH @ np.linalg.solve(H_bm @ PH, r)
+            return dq_t + PH @ linalg.lu_solve(H_bm @ PH, r)
         except np.linalg.LinAlgError:
             return np.full(n, np.inf)
     N = null_basis(J)  # (H_bm P)^+ = N (H_bm N)^+, of rank n - m exactly
@@ -81,7 +83,7 @@ class Exact(Resolver):
         if kin.J_vs is None:
             return Resolution(projector_form(kin.J, kin.H_bm, v_ref, w))
         try:
-            dq = np.linalg.solve(kin.J_vs, np.concatenate((v_ref, w)))
+            dq = linalg.lu_solve(kin.J_vs, np.concatenate((v_ref, w)))
         except np.linalg.LinAlgError:
             dq = np.full(kin.n, np.inf)
         return Resolution(dq)

@@ -71,6 +71,7 @@ unit of :math:`H_{bm}` (kg m for a translating base).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -83,28 +84,45 @@ from .resolver import Resolution, Resolver, check_redundancy, register_resolver
 MODES = ("constant", "exact", "damped", "proportional")
 
 
-def pinv_apply(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+def pinv_apply(J: np.ndarray, v: np.ndarray, JJt: np.ndarray | None = None) -> np.ndarray:
     r""":math:`J^+ v` for a wide matrix ``J`` (minimum-norm solution of ``J x = v``).
 
     Uses :math:`J^T (J J^T)^{-1} v`; falls back to least squares when
     :math:`J J^T` is singular (exactly at a kinematic singularity).
+
+    Args:
+        J: Wide matrix (m, n).
+        v: Vector (m,).
+        JJt: :math:`J J^T`, when already computed (``J @ J.T``).
     """
     try:
-        return J.T @ linalg.solve(J @ J.T, v)
+        return J.T @ linalg.solve(J @ J.T if JJt is None else JJt, v)
     except np.linalg.LinAlgError:
         return np.linalg.lstsq(J, v, rcond=None)[0]
 
 
-def nullspace_projector(J: np.ndarray) -> np.ndarray:
+def nullspace_projector(J: np.ndarray, JJt: np.ndarray | None = None) -> np.ndarray:
     r""":math:`P = I - J^+ J`, the orthogonal projector onto the null space of ``J``.
 
     Uses :math:`J^+ J = J^T (J J^T)^{-1} J`; falls back to the SVD-based
     pseudoinverse when ``J`` loses rank.
+
+    Args:
+        J: Wide matrix (m, n).
+        JJt: :math:`J J^T`, when already computed (``J @ J.T``).
     """
     try:
-        return np.eye(J.shape[1]) - J.T @ linalg.solve(J @ J.T, J)
+        return _eye(J.shape[1]) - J.T @ linalg.solve(J @ J.T if JJt is None else JJt, J)
     except np.linalg.LinAlgError:
-        return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
+        return _eye(J.shape[1]) - np.linalg.pinv(J) @ J
+
+
+@functools.lru_cache(maxsize=16)
+def _eye(n: int) -> np.ndarray:
+    """The identity of size ``n``, made once (read-only)."""
+    eye = np.eye(n)
+    eye.flags.writeable = False
+    return eye
 
 
 def null_basis(J: np.ndarray) -> np.ndarray:
@@ -135,7 +153,7 @@ def adjugate_apply(A: np.ndarray, y: np.ndarray, det: float | None = None) -> np
         det = linalg.det(A)
     if det != 0.0:
         try:
-            return det * np.linalg.solve(A, y)
+            return det * linalg.lu_solve(A, y)
         except np.linalg.LinAlgError:
             pass
     U, sig, Vt = np.linalg.svd(A)
@@ -195,13 +213,14 @@ class PinvSC(Resolver):
             return det / (det * det + self.lam * self.lam)
         return self.b_b * det
 
-    def null_motion(self, kin: Kinematics, dxi, G_b) -> tuple[np.ndarray, float]:
+    def null_motion(self, kin: Kinematics, dxi, G_b, JJt=None) -> tuple[np.ndarray, float]:
         r"""Vibration-suppression self-motion :math:`\dot q_n` and the :math:`b_b` used.
 
         The form follows the kinematics (module docstring): cofactor
         (``n - m = k = 1``), adjugate (square :math:`J_{vs}`) or projector
         (otherwise).  The returned :math:`b_b` is ``nan`` where the form
-        uses no scalar :math:`b_b`.
+        uses no scalar :math:`b_b`.  ``JJt``: :math:`J J^T`, when already
+        computed (the projector form uses it).
         """
         w = G_b @ dxi  # target of eq. (7) [N s]
         if self._cofactor:
@@ -212,11 +231,11 @@ class PinvSC(Resolver):
             y = np.concatenate((np.zeros(kin.m), w))
             if self.mode == "exact":
                 try:
-                    return np.linalg.solve(kin.J_vs, y), b
+                    return linalg.lu_solve(kin.J_vs, y), b
                 except np.linalg.LinAlgError:
                     return np.full(kin.n, np.inf), b
             return b * adjugate_apply(kin.J_vs, y, kin.det_Jvs), b
-        P = nullspace_projector(kin.J)
+        P = nullspace_projector(kin.J, JJt)
         PH = P @ kin.H_bm.T
         if self.mode in ("constant", "proportional"):
             return self.b_b * (PH @ w), self.b_b
@@ -225,12 +244,14 @@ class PinvSC(Resolver):
             return N @ np.linalg.lstsq(kin.H_bm @ N, w, rcond=None)[0], float("nan")
         S = kin.H_bm @ PH
         if self.mode == "damped":
-            S = S + self.lam * self.lam * np.eye(S.shape[0])
+            S = S + self.lam * self.lam * _eye(S.shape[0])
         try:
-            return PH @ np.linalg.solve(S, w), float("nan")
+            return PH @ linalg.lu_solve(S, w), float("nan")
         except np.linalg.LinAlgError:
             return np.full(kin.n, np.inf), float("nan")
 
     def solve(self, kin: Kinematics, v_ref, dxi, G_b) -> Resolution:
-        dq_n, b = self.null_motion(kin, dxi, G_b)
-        return Resolution(pinv_apply(kin.J, v_ref) + dq_n, {"b_b": b})
+        J = kin.J
+        JJt = J @ J.T  # for J^+ v_ref and, in the projector form, P
+        dq_n, b = self.null_motion(kin, dxi, G_b, JJt)
+        return Resolution(pinv_apply(J, v_ref, JJt) + dq_n, {"b_b": b})

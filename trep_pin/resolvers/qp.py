@@ -81,13 +81,14 @@ class QP(Resolver):
         self._q_min, self._q_max = robot.q_min, robot.q_max
         vmax = robot.dq_max * self.velocity_scale
         self._v_max = np.where(np.isfinite(vmax) & (vmax > 0), vmax, 1e3)
+        self._neg_v_max = -self._v_max
         self._C = np.hstack((np.eye(n), -np.eye(n)))
         self._reg = self.epsilon * np.eye(n)
 
     def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint velocity bounds at ``q`` from velocity and position limits."""
         h = self.limit_horizon
-        lb = np.maximum(-self._v_max, (self._q_min - q) / h)
+        lb = np.maximum(self._neg_v_max, (self._q_min - q) / h)
         ub = np.minimum(self._v_max, (self._q_max - q) / h)
         return np.minimum(lb, ub), ub
 
