@@ -25,7 +25,7 @@ K_B, D_B, M_TOTAL = 191.0, 0.33, 1.19  # [N/m], [N s/m], [kg]
 OMEGA_PAPER = 12.66  # [rad/s], measured natural frequency (paper)
 ZETA_PAPER = 0.011  # [-], measured damping ratio (paper)
 DQ_FREE = np.array([1.0, -1.5, 2.0])  # [rad/s], initial arm velocity of free runs
-EULER, RK4 = "semi_implicit_euler", "rk4"
+IMPLICIT, EULER, RK4 = "implicit_servo", "semi_implicit_euler", "rk4"
 
 
 @pytest.fixture(scope="module")
@@ -170,14 +170,17 @@ def test_servo_energy_balance_independent_quadrature(robot):
     assert dE == pytest.approx(work - dissipated, rel=0.01)
 
 
-@pytest.mark.parametrize("integrator", [EULER, RK4])
-def test_servo_energy_balance_tracked(robot, integrator):
-    sim = Simulator(robot, integrator=integrator, track_energy=True)
+@pytest.mark.parametrize(
+    "integrator,substeps", [(IMPLICIT, 2), (IMPLICIT, 4), (EULER, 4), (RK4, 4)]
+)
+def test_servo_energy_balance_tracked(robot, integrator, substeps):
+    sim = Simulator(robot, substeps=substeps, integrator=integrator, track_energy=True)
     sim.reset([0.003], Q0)
     E0 = sim.energy()
     run_steps(sim, 500, cmd=[0.8, -0.6, 1.0])
     dE = sim.energy() - E0
-    # measured: 0.11 % (Euler, midpoint power), 0.03 % (RK4, stage powers)
+    # measured: 0.25 % and 0.14 % (implicit servo, 2 and 4 sub-steps), 0.11 % (Euler),
+    # 0.03 % (RK4, stage powers); the power is the midpoint one except for RK4
     assert dE == pytest.approx(sim.work_servo - sim.dissipated, rel=0.005)
 
 
@@ -259,10 +262,13 @@ def test_euler_and_rk4_agree_on_the_paper_run(robot):
 
     a = run(Simulator(robot, substeps=4, integrator=EULER))
     b = run(Simulator(robot, substeps=20, integrator=RK4))
-    assert a.completed and b.completed
+    c = run(Simulator(robot))  # the default: implicit servo, 2 sub-steps
+    assert a.completed and b.completed and c.completed
     assert np.abs(a.dxi).max() > 1e-4  # the base did deflect
     assert np.abs(a.dxi - b.dxi).max() < 10e-6
     assert np.abs(a.p - b.p).max() < 30e-6  # the stiff servo transient differs a little
+    assert np.abs(c.dxi - b.dxi).max() < 10e-6
+    assert np.abs(c.p - b.p).max() < 30e-6
 
 
 def test_runs_are_deterministic(robot):
@@ -392,7 +398,10 @@ def test_experiment_validation(robot):
         ({"control_period": 0.0}, "control_period: expected > 0 s"),
         ({"substeps": 0}, "substeps: expected a positive integer"),
         ({"substeps": 2.5}, "substeps: expected a positive integer"),
-        ({"integrator": "euler"}, r"integrator: expected one of \['semi_implicit_euler', 'rk4'\]"),
+        (
+            {"integrator": "euler"},
+            r"integrator: expected one of \['implicit_servo', 'semi_implicit_euler', 'rk4'\]",
+        ),
     ],
 )
 def test_simulator_validation(robot, kwargs, message):
@@ -418,3 +427,26 @@ def test_reset_sets_the_state(robot):
     assert sim.t == 0.0 and sim.work_servo == 0.0
     with pytest.raises(DimensionError, match="expected 3 values"):
         sim.reset([0.0], Q0[:2])
+
+
+def test_implicit_servo_holds_saturated_joints_at_their_limit(robot):
+    """A command far beyond the limits: torques clipped at 2 N m, the motion as RK4's.
+
+    The implicit step solves again with the saturated joints held at their
+    limit torque; against RK4 with 40 sub-steps the base motion stays
+    within 1 % of its size (measured 0.5 %) and the joints reach the same
+    speeds once the transient is over.
+    """
+
+    def run(**kwargs):
+        sim = Simulator(robot, **kwargs)
+        sim.reset([0.0], Q0)
+        return run_steps(
+            sim, 200, cmd=[3.0, -10.0, 5.0], record=lambda s: np.r_[s.dq, s.xi, s.tau_arm]
+        )
+
+    a, b = run(), run(integrator=RK4, substeps=40)
+    assert np.abs(a[:, 4:]).max() == pytest.approx(2.0, abs=1e-12)  # the effort limit
+    assert np.isclose(np.abs(a[:, 4:]), 2.0).any()  # and it was reached
+    assert np.abs(a[:, 3] - b[:, 3]).max() < 0.01 * np.abs(b[:, 3]).max()
+    np.testing.assert_allclose(a[-1, :3], b[-1, :3], rtol=0.01, atol=1e-3)

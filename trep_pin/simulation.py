@@ -32,13 +32,28 @@ URDF effort limit where one is given.  The reaction of these torques on the
 base is what excites, and suppresses, vibration.
 
 Integration: the control period is split into ``substeps`` physics steps of
-``semi_implicit_euler`` (symplectic Euler: velocity first, then position;
-bounded energy error) or classical ``rk4``.  Defaults: 4 sub-steps of
-0.25 ms, :math:`\omega_s = 150` rad/s, :math:`\zeta_s = 1`.  The stiff servo
-sets the step: with 1 or 2 sub-steps the servo loop chatters near the
-kinematic singularity of TREP-R's circle; with 4 the base deflection stays
-within a few micrometres of RK4 with 20 sub-steps.  The tests check both
-integrators against an energy balance and against each other.
+
+* ``implicit_servo`` (default, 2 sub-steps of 0.5 ms): semi-implicit Euler
+  with the servo's PD terms taken implicitly (backward Euler), the mass
+  matrix and the nonlinear torques evaluated once per control period
+  (:meth:`Simulator._implicit_servo`).  The servo gains scale with the
+  diagonal :math:`M_{ii}` only, so against the full inertia the servo can be
+  far stiffer than :math:`\omega_s` on a real arm (light distal links
+  coupled to heavy proximal ones): on the xArm7,
+  :math:`h\,\lambda_{max}(M^{-1}K_d) = 2.4` at 0.25 ms, past the explicit
+  limit of 2, and an explicit step chatters at the effort limits.  The
+  implicit step is stable at any stiffness; the base spring and damper stay
+  explicit (symplectic), so the base's vibration gets no numerical damping.
+* ``semi_implicit_euler`` (symplectic Euler, everything explicit: velocity
+  first, then position), stable only while the servo is soft against the
+  arm's inertia (TREP-R, the 4R: 4 sub-steps give the base deflection
+  within 3 micrometres of RK4).
+* ``rk4``, classical Runge-Kutta, explicit.
+
+On TREP-R's circle the default stays within 3 micrometres of RK4 with 24
+sub-steps in base deflection, on the Panda and the xArm7 within 7.  The
+tests check the integrators against an energy balance and against each
+other.
 """
 
 from __future__ import annotations
@@ -48,11 +63,17 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from . import linalg
 from .equilibrium import gravity_load
 from .exceptions import SimulationError
 from .robot import Robot
 
-INTEGRATORS = ("semi_implicit_euler", "rk4")
+INTEGRATORS = ("implicit_servo", "semi_implicit_euler", "rk4")
+
+try:  # the ufunc behind numpy.clip: np.minimum(np.maximum(a, lo), hi) in one call
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - NumPy 1.x
+    from numpy.core.umath import clip as _clip
 
 
 @dataclass(frozen=True)
@@ -83,7 +104,8 @@ class Simulator:
         robot: The robot (its base stiffness and damping are used).
         control_period: Control period [s] (1 ms in the paper).
         substeps: Physics steps per control period.
-        integrator: ``"semi_implicit_euler"`` or ``"rk4"``.
+        integrator: ``"implicit_servo"`` (default), ``"semi_implicit_euler"``
+            or ``"rk4"`` (see the module docstring).
         servo: Joint velocity servo; ``None`` leaves the arm joints
             unactuated (zero torque), for free-motion checks.
         track_energy: Accumulate the servo work and the damper dissipation
@@ -94,8 +116,8 @@ class Simulator:
         self,
         robot: Robot,
         control_period: float = 1e-3,
-        substeps: int = 4,
-        integrator: str = "semi_implicit_euler",
+        substeps: int = 2,
+        integrator: str = "implicit_servo",
         servo: Servo | None = Servo(),  # noqa: B008 - frozen dataclass, immutable
         track_energy: bool = False,
     ):
@@ -120,21 +142,32 @@ class Simulator:
         self._bv, self._av = r._bv, r._av  # every joint is 1-DoF: q and v indices agree
         nv = self.model.nv
         self._vmax = np.where(r.dq_max > 0, r.dq_max, np.inf)
+        self._neg_vmax = -self._vmax
         # per-coordinate gains of one torque law for all joints:
         #   tau = kp * (x_ref - x) + kd * (v_ref - v) + tau_ff - K_off xi - D_off dxi
         # base: kp, kd = diag(K_b), diag(D_b), x_ref = 0 (unloaded rest), v_ref = 0, tau_ff = 0
         # arm:  kp, kd = servo gains, x_ref = q_c, v_ref = saturated command,
         #       tau_ff = gravity feed-forward (zero where gravity does no work on the arm)
-        self._kp = np.zeros(nv)
-        self._kd = np.zeros(nv)
-        self._kp[self._bv] = np.diag(r.K_b)
-        self._kd[self._bv] = np.diag(r.D_b)
         self._K_off = r.K_b - np.diag(np.diag(r.K_b))
         self._D_off = r.D_b - np.diag(np.diag(r.D_b))
         self._coupled = bool(np.any(self._K_off) or np.any(self._D_off))
         self._tmax = np.full(nv, np.inf)
         if servo is not None and servo.saturate_torque:
             self._tmax[self._av] = np.where(r.tau_max > 0, r.tau_max, np.inf)
+        # buffers of the inlined Euler sub-steps (step()): stacked so that one NumPy call
+        # does the work of two, [x, v] against [x_ref, v_ref] with the gains [kp, kd]
+        self._Z = np.zeros(2 * nv)  # [x, v]
+        self._R = np.zeros(2 * nv)  # [x_ref, v_ref]
+        self._G = np.zeros(2 * nv)  # [kp, kd]
+        self._kp = self._G[:nv]  # views: set in place (below and in step())
+        self._kd = self._G[nv:]
+        self._kp[self._bv] = np.diag(r.K_b)
+        self._kd[self._bv] = np.diag(r.D_b)
+        self._hv = np.full(nv, self.h)  # h as a vector: no scalar conversion per product
+        self._neg_tmax = -self._tmax
+        self._diag = np.diag_indices(nv)
+        self._factors_of = None  # the servo whose gain factors _servo_factors() holds
+        self._saturates = bool(np.isfinite(self._tmax).any())  # clip(tau, -inf, inf) is tau
         self.gravity = gravity_load(robot)
         self._feed_forward = servo is not None and self.gravity.arm
         self.tau_ff = np.zeros(nv)
@@ -215,42 +248,198 @@ class Simulator:
             tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
         return np.minimum(np.maximum(tau, -self._tmax), self._tmax)
 
-    def step(self, dq_cmd: np.ndarray) -> None:
-        """Advance one control period with the command ``dq_cmd`` held constant."""
+    def step(self, dq_cmd: np.ndarray, M_ii: np.ndarray | None = None) -> None:
+        """Advance one control period with the command ``dq_cmd`` held constant.
+
+        Args:
+            dq_cmd: Joint velocity command [rad/s or m/s], shape (n,).
+            M_ii: The arm joints' diagonal inertia :math:`M_{ii}` at the
+                current state, when the caller has it (the diagonal of
+                ``Kinematics.H_m`` at ``(xi, q)``); computed here otherwise.
+        """
         av = self._av
         if self.servo is not None:
-            self.v_ref[av] = np.minimum(np.maximum(dq_cmd, -self._vmax), self._vmax)
-            Mii = pin.crba(self.model, self.data, self.x).diagonal()[av]
-            w, z = self.servo.bandwidth, self.servo.damping_ratio
-            self._kp[av] = w * w * Mii
-            self._kd[av] = 2.0 * z * w * Mii
+            self.v_ref[av] = _clip(dq_cmd, self._neg_vmax, self._vmax)
+            Mii = M_ii
+            if Mii is None:
+                Mii = pin.crba(self.model, self.data, self.x).diagonal()[av]
+            c_p, c_d = self._servo_factors()
+            if isinstance(av, slice):  # straight into the gain buffers
+                np.multiply(c_p, Mii, self._kp[av])
+                np.multiply(c_d, Mii, self._kd[av])
+            else:
+                self._kp[av] = c_p * Mii
+                self._kd[av] = c_d * Mii
             if self._feed_forward:
                 g = pin.computeGeneralizedGravity(self.model, self.data, self.x)
                 self.tau_ff[av] = g[av]
-        h = self.h
-        if self.integrator == "rk4":
+        if self.integrator == "implicit_servo":
+            tau = self._implicit_servo(self.h)
+        elif self.integrator == "rk4":
             for _ in range(self.substeps):
-                tau = self._rk4(h)
-        else:  # semi-implicit Euler, inlined: this loop is the hot path of a run
-            model, data, aba = self.model, self.data, pin.aba
-            kp, kd, v_ref, tmax = self._kp, self._kd, self.v_ref, self._tmax
-            dx_ref = h * v_ref
-            x, v, x_ref = self.x, self.v, self.x_ref
-            for _ in range(self.substeps):
-                if self._coupled or self._feed_forward:
-                    tau = self._torque(x, v, x_ref)
-                else:
-                    tau = np.minimum(np.maximum(kp * (x_ref - x) + kd * (v_ref - v), -tmax), tmax)
-                v_old = v
-                v = v + h * aba(model, data, x, v, tau)
-                x = x + h * v
-                x_ref = x_ref + dx_ref
-                if self.track_energy:
-                    self._account(h, ((tau, 0.5 * (v_old + v), 1.0),))
-            self.x, self.v, self.x_ref = x, v, x_ref
+                tau = self._rk4(self.h)
+        elif self._coupled or self.track_energy:
+            tau = self._euler(self.h)
+        else:
+            tau = self._euler_fast()
         self.tau_arm = tau[av]
         self.steps += 1
         self.t = self.steps * self.control_period
+
+    def _servo_factors(self) -> tuple[np.ndarray, np.ndarray]:
+        r""":math:`\omega_s^2` and :math:`2\zeta_s\omega_s` as vectors (kp, kd = them times M_ii)."""
+        servo = self.servo
+        if self._factors_of is not servo:
+            w, z = servo.bandwidth, servo.damping_ratio
+            n = self.robot.n
+            self._factors = (np.full(n, w * w), np.full(n, 2.0 * z * w))
+            self._factors_of = servo
+        return self._factors
+
+    def _euler(self, h):
+        """Semi-implicit Euler sub-steps over one control period (any torque law)."""
+        model, data, aba = self.model, self.data, pin.aba
+        kp, kd, v_ref, tmax = self._kp, self._kd, self.v_ref, self._tmax
+        dx_ref = h * v_ref
+        x, v, x_ref = self.x, self.v, self.x_ref
+        for _ in range(self.substeps):
+            if self._coupled or self._feed_forward:
+                tau = self._torque(x, v, x_ref)
+            else:
+                tau = np.minimum(np.maximum(kp * (x_ref - x) + kd * (v_ref - v), -tmax), tmax)
+            v_old = v
+            v = v + h * aba(model, data, x, v, tau)
+            x = x + h * v
+            x_ref = x_ref + dx_ref
+            if self.track_energy:
+                self._account(h, ((tau, 0.5 * (v_old + v), 1.0),))
+        self.x, self.v, self.x_ref = x, v, x_ref
+        return tau
+
+    def _euler_fast(self):
+        """:meth:`_euler` for diagonal base gains, without energy bookkeeping: the hot path.
+
+        The same floating-point operations on the same numbers, so the result
+        is bit for bit that of :meth:`_euler`, with fewer NumPy calls: the
+        state is held in stacked buffers (``[x, v]``, ``[x_ref, v_ref]``, gains
+        ``[kp, kd]``) updated in place, so that one call computes both
+        servo terms, and ``h`` is a vector (no scalar conversion per product).
+        """
+        nv = self.model.nv
+        Z, R, G, hv = self._Z, self._R, self._G, self._hv
+        Z[:nv] = self.x
+        Z[nv:] = self.v
+        R[:nv] = self.x_ref
+        R[nv:] = self.v_ref
+        x, v, x_ref = Z[:nv], Z[nv:], R[:nv]  # views
+        dx_ref = hv * self.v_ref
+        tau_ff = self.tau_ff if self._feed_forward else None
+        tmax, neg_tmax = (self._tmax, self._neg_tmax) if self._saturates else (None, None)
+        model, data, aba = self.model, self.data, pin.aba
+        for _ in range(self.substeps):
+            e = G * (R - Z)  # [kp (x_ref - x), kd (v_ref - v)]
+            tau = e[:nv] + e[nv:]
+            if tau_ff is not None:
+                tau += tau_ff
+            if tmax is not None:
+                tau = _clip(tau, neg_tmax, tmax)
+            v += hv * aba(model, data, x, v, tau)
+            x += hv * v
+            x_ref += dx_ref
+        self.x, self.v, self.x_ref = x.copy(), v.copy(), x_ref.copy()
+        return tau
+
+    def _implicit_servo(self, h):
+        r"""Sub-steps of semi-implicit Euler with the servo terms implicit.
+
+        :math:`M` and :math:`b(x, v)` (Coriolis, centrifugal and gravity
+        torques, ``pin.nonLinearEffects``) are evaluated once per control
+        period; with the servo gains :math:`K = \mathrm{diag}(k_p)`,
+        :math:`D = \mathrm{diag}(k_d)` on the arm joints (zero on the base),
+        each sub-step solves
+
+        .. math:: \big(M + hD + h^2K\big)\,v^+ = Mv + h\big(K(x_r + h\dot x_r - x)
+                  + D\dot x_r + \tau_{ff} + \tau_b(x, v) - b\big),\qquad x^+ = x + hv^+,
+
+        the backward-Euler step of the servo (stable however stiff the
+        servo is against the arm's inertia) and the semi-implicit Euler step
+        of the base spring and damper :math:`\tau_b = -K_b\xi - D_b\dot\xi`
+        (no numerical damping of the base's vibration).  A joint whose servo
+        torque would pass its effort limit is held at the limit for the
+        sub-step: its gains leave the matrix, the limit torque joins the
+        right-hand side, and the sub-step is solved again.
+        """
+        model, data = self.model, self.data
+        bv = self._bv
+        x, v, x_ref = self.x.copy(), self.v.copy(), self.x_ref.copy()
+        v_ref, tmax = self.v_ref, self._tmax
+        kp, kd, base_k, base_d, diag = self._servo_split()
+        M = pin.crba(model, data, x)
+        b = pin.nonLinearEffects(model, data, x, v)
+        hkp = h * kp
+        A = M.copy()
+        A[diag] += h * (kd + hkp)
+        A_inv = linalg.inv(A)
+        c = h * (kd * v_ref + self.tau_ff - b)  # the right-hand side's constant part
+        tau_0 = kd * v_ref + self.tau_ff  # tau = kp (x_r^+ - x) + tau_0 - (h kp + kd) v^+
+        g = hkp + kd
+        dx_ref = h * v_ref
+        K_b, D_b = self.robot.K_b, self.robot.D_b
+        for _ in range(self.substeps):
+            x_ref = x_ref + dx_ref
+            if self._coupled:
+                tau_b = -(K_b @ x[bv] + D_b @ v[bv])
+            else:
+                tau_b = -(base_k * x[bv] + base_d * v[bv])
+            e = kp * (x_ref - x)
+            f = M @ v + h * e + c
+            f[bv] += h * tau_b
+            v_new = A_inv @ f
+            tau = e + tau_0 - g * v_new
+            if self._saturates and (np.abs(tau) > tmax).any():
+                rest = f - h * e - h * kd * v_ref  # M v + h (tau_ff + tau_b - b)
+                v_new, tau = self._hold_at_limits(M, rest, x_ref - x, tau, h)
+            tau[bv] = tau_b
+            if self.track_energy:
+                self._account(h, ((tau, 0.5 * (v + v_new), 1.0),))
+            v = v_new
+            x = x + h * v
+        self.x, self.v, self.x_ref = x, v, x_ref
+        return tau
+
+    def _hold_at_limits(self, M, f_rest, dx, tau, h):
+        """Solve a sub-step again with the joints past their effort limit held at it.
+
+        ``f_rest`` is the right-hand side without the servo's gain terms
+        (``M v + h (tau_ff + tau_b - b)``), ``dx = x_r^+ - x``.
+        """
+        kp, kd, _, _, diag = self._servo_split()
+        tmax, v_ref = self._tmax, self.v_ref
+        held = np.zeros(tau.shape[0], dtype=bool)
+        limit = np.zeros(tau.shape[0])
+        for _ in range(self.robot.n):
+            over = ~held & (np.abs(tau) > tmax)
+            if not over.any():
+                break
+            held |= over
+            limit[over] = np.clip(tau[over], -tmax[over], tmax[over])
+            g_p, g_d = np.where(held, 0.0, kp), np.where(held, 0.0, kd)
+            A = M.copy()
+            A[diag] += h * g_d + (h * h) * g_p
+            # the held joints get the limit instead of their servo torque (and feed-forward)
+            f = f_rest + h * (g_p * dx + g_d * v_ref + np.where(held, limit - self.tau_ff, 0.0))
+            v_new = np.linalg.solve(A, f)
+            tau = g_p * (dx - h * v_new) + g_d * (v_ref - v_new) + self.tau_ff
+            tau = np.where(held, limit, tau)
+        return v_new, tau
+
+    def _servo_split(self):
+        """Servo gains on the arm (zero on the base), the base's diagonal gains, the diagonal."""
+        bv = self._bv
+        kp, kd = self._kp.copy(), self._kd.copy()
+        base_k, base_d = kp[bv].copy(), kd[bv].copy()
+        kp[bv], kd[bv] = 0.0, 0.0
+        return kp, kd, base_k, base_d, self._diag
 
     def _account(self, h, stages):
         """Energy bookkeeping over one sub-step from weighted (torque, velocity) samples.
