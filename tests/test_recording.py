@@ -23,8 +23,11 @@ from trep_pin.recording import (
     write_recording,
 )
 from trep_pin.recording.layers import (
+    STATIC_TRANSFORMS,
     animation_rows,
     auto_deflection_scale,
+    is_flat,
+    orbit_eye,
     shown_base,
     tip_pose,
     workspace_box,
@@ -132,6 +135,31 @@ def test_robot_paths_and_documents(run, rrd):
     assert "Transform3D:child_frame" in columns and "TextDocument:text" in columns
 
 
+def _static_transforms(chunks) -> list[tuple]:
+    """(child, parent, translation, quaternion) of the static rows on /tf_static, sorted."""
+    rows = []
+    for chunk in chunks:
+        if str(chunk.entity_path) != f"/{STATIC_TRANSFORMS}" or not chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        names = ("child_frame", "parent_frame", "translation", "quaternion")
+        columns = [batch.column(f"Transform3D:{n}").to_pylist() for n in names]
+        rows += [tuple(map(str, (c[0] for c in row))) for row in zip(*columns)]
+    return sorted(rows)
+
+
+def test_static_transforms_of_a_robot_without_locked_joints_are_the_sdks(run, rrd):
+    """The recording logs the joints' static transforms itself: as the SDK does, in one chunk."""
+    _, tr = run
+    assert tr.robot.locked_joints == {}
+    tree = rr.urdf.UrdfTree.from_file_path(tr.robot.source)
+    chunks = list(rr.chunk.RrdReader(rrd).store().stream().to_chunks())
+    drawn = _static_transforms(chunks)
+    assert drawn == _static_transforms(tree.stream().to_chunks())
+    assert len(drawn) == len(tree.joints())
+    assert sum(str(c.entity_path) == f"/{STATIC_TRANSFORMS}" for c in chunks) == 1
+
+
 def test_det_Jvs_is_skipped_when_it_does_not_exist(tmp_path):
     exp = _experiment(axes=("x",), name="trep_r_x_only")
     tr = simulate(exp)
@@ -231,6 +259,18 @@ def test_automatic_deflection_scale_of_trep_r_is_round_and_stated(paper_run, tmp
     np.testing.assert_allclose(drawn - origin, scale * true, atol=1e-9)
     res = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_camera_looks_at_a_flat_workspace_from_above(paper_run):
+    exp, tr = paper_run
+    lo, hi = workspace_box(tr, exp)
+    assert is_flat((lo, hi)) and hi[2] - lo[2] == 0.0
+    eye = orbit_eye(lo, hi, (0.0, -0.6, 2.0))
+    centre = 0.5 * (lo + hi)
+    radius = 0.5 * float(np.linalg.norm((hi - lo)[:2]))  # the horizontal half-diagonal
+    (position,) = eye.position.as_arrow_array().to_pylist()
+    np.testing.assert_allclose(position, centre + radius * np.array([0.0, -0.6, 2.0]), atol=1e-6)
+    assert not is_flat((np.zeros(3), np.array([0.6, 0.6, 0.7])))
 
 
 def _explicit(tmp_path: Path, run, scale: float) -> Path:

@@ -7,6 +7,10 @@ column-wise (``send_columns``) on the timeline :data:`TIMELINE` [s]; the
 scalar series keep every control step, the 3D animation is thinned to about
 :data:`ANIMATION_RATE` (:func:`animation_rows`).
 
+The robot is drawn from its URDF (:func:`log_robot`): the geometry and the
+joints' static transforms once, with the locked joints at their values, then
+the moving joints' transforms column-wise (:func:`log_motion`).
+
 The compliant base of the 3D animation can be drawn with its deflection from
 the static equilibrium scaled up by a factor :math:`s`
 (:func:`auto_deflection_scale`, :func:`shown_base`) so that a deflection of a
@@ -17,7 +21,7 @@ from __future__ import annotations
 
 import math
 import uuid
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -32,6 +36,7 @@ __all__ = [
     "APPLICATION_ID",
     "AXES_SHARE",
     "DEFLECTION_SHARE",
+    "STATIC_TRANSFORMS",
     "TIMELINE",
     "TRANSFORMS",
     "animation_rows",
@@ -41,13 +46,16 @@ __all__ = [
     "deflection_note",
     "frame_axes_length",
     "has_det_Jvs",
+    "is_flat",
     "log_motion",
     "log_reference_path",
+    "log_robot",
     "orbit_eye",
     "recording_id",
     "reference_path",
     "send_series",
     "shown_base",
+    "static_joint_transforms",
     "tip_pose",
     "tip_world",
     "workspace_box",
@@ -58,6 +66,8 @@ APPLICATION_ID = "trep_pin"
 TIMELINE = "time"
 #: Entity of the moving joints' transforms.
 TRANSFORMS = "tf"
+#: Entity of the joints' static transforms: the URDF's fixed joints, the locked joints.
+STATIC_TRANSFORMS = "tf_static"
 #: Highest frame rate of the 3D animation [Hz]; the scalar series keep every step.
 ANIMATION_RATE = 100.0
 #: Size of the largest base deflection in the 3D view, as a share of the workspace size.
@@ -95,6 +105,64 @@ def animation_rows(tr: Trajectory) -> np.ndarray:
     if rows[-1] != count - 1:
         rows = np.append(rows, count - 1)
     return rows
+
+
+def static_joint_transforms(
+    tree: rr.urdf.UrdfTree, locked_joints: Mapping[str, float]
+) -> rr.ComponentColumnList:
+    """One static ``Transform3D`` row per joint of ``tree``, as columns.
+
+    A joint in ``locked_joints`` (``{name: value}`` [rad or m], see
+    :attr:`~trep_pin.robot.Robot.locked_joints`) is put at its value; every
+    other joint at zero, as the Rerun SDK's own static transforms
+    (``tree.stream()``) have it: the fixed joints at their origin, the moving
+    ones until their first transform on :data:`TRANSFORMS`.  Frames carry the
+    tree's prefix.
+    """
+    rows = [
+        joint.compute_transform(float(locked_joints.get(joint.name, 0.0)), clamp=False)
+        for joint in tree.joints()
+    ]
+
+    def field(name: str) -> list:
+        return [getattr(t, name).as_arrow_array().to_pylist()[0] for t in rows]
+
+    return rr.Transform3D.columns(
+        translation=field("translation"),
+        quaternion=field("quaternion"),
+        parent_frame=field("parent_frame"),
+        child_frame=field("child_frame"),
+    )
+
+
+def log_robot(
+    rec: rr.RecordingStream, tree: rr.urdf.UrdfTree, robot: Robot, prefix: str = ""
+) -> None:
+    """The robot's URDF, static: its geometry, and its joints' transforms on ``tf_static``.
+
+    The joints' transforms are :func:`static_joint_transforms` with
+    ``robot.locked_joints``: the locked joints are no joints of the Pinocchio
+    model but still moving joints of the URDF, drawn at their values (the
+    SDK's own static transforms would put them at zero).  They go as one chunk
+    on one entity, ``<prefix>/tf_static``, in place of the SDK's: of two static
+    chunks on one entity the viewer keeps the later only, and a child frame
+    given statically on two entities is an error in the viewer (Rerun 0.41).
+
+    Args:
+        rec: The recording.
+        tree: The URDF to draw (with its frame prefix, if any).
+        robot: The robot it draws (for its locked joints; those that ``tree``
+            does not have are left out).
+        prefix: Entity path put before the URDF's entities (``runs/<key>``), or none.
+    """
+    stream = tree.stream(include_joint_transforms=False)
+    if prefix:
+        # the SDK's entity_path_prefix takes one path part only
+        stream = stream.map(lambda c: c.with_entity_path(f"/{prefix}{c.entity_path}"))
+    rr.send_chunks(stream, recording=rec)
+    entity = f"{prefix}/{STATIC_TRANSFORMS}" if prefix else STATIC_TRANSFORMS
+    columns = static_joint_transforms(tree, robot.locked_joints)
+    rec.send_columns(entity, indexes=[], columns=columns)
 
 
 def tip_pose(robot: Robot, xi: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -353,14 +421,25 @@ def workspace_box(tr: Trajectory, exp: Experiment) -> tuple[np.ndarray, np.ndarr
     return pts.min(axis=0), pts.max(axis=0)
 
 
+def is_flat(box: tuple[np.ndarray, np.ndarray]) -> bool:
+    """The box is about horizontal: its height is under a tenth of its largest horizontal side.
+
+    A planar arm moving in the horizontal plane (TREP-R) is best seen from
+    above, an arm that rises out of it from the side.
+    """
+    lo, hi = box
+    size = np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)
+    return bool(size[2] <= 0.1 * float(np.max(size[:2])))
+
+
 def orbit_eye(lo: np.ndarray, hi: np.ndarray, direction: Sequence[float]) -> rrb.EyeControls3D:
     """Camera looking at the centre of the box (lo, hi), z up.
 
-    It stands at ``direction`` times the box's horizontal half-diagonal
-    (at least 5 cm) from the centre.
+    It stands at ``direction`` times the box's half-diagonal (at least 5 cm)
+    from the centre; for a flat box (height 0) the horizontal half-diagonal.
     """
     centre = 0.5 * (lo + hi)
-    radius = max(0.5 * float(np.linalg.norm((hi - lo)[:2])), 0.05)
+    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)
     return rrb.EyeControls3D(
         kind=rrb.Eye3DKind.Orbital,
         position=centre + radius * np.asarray(direction, dtype=float),

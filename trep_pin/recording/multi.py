@@ -9,7 +9,8 @@ shared plot views.  Colours are those of the comparison figure
 with one common factor, as in :func:`~trep_pin.recording.write_recording`.
 
 Entity paths: ``/runs/<key>/<robot>/...`` (geometry), ``/runs/<key>/tf`` and
-``/runs/<key>/tf_static`` (its transforms, frames prefixed ``<key>/``),
+``/runs/<key>/tf_static`` (its transforms, frames prefixed ``<key>/``; the
+locked joints at their values),
 ``/runs/<key>/placement`` (its offset in the scene), ``/runs/<key>/label``,
 ``/runs/<key>/paths/{reference,actual,tip,tip_frame}``,
 ``/runs/<key>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``,
@@ -36,8 +37,10 @@ from .layers import (
     deflection_note,
     frame_axes_length,
     has_det_Jvs,
+    is_flat,
     log_motion,
     log_reference_path,
+    log_robot,
     orbit_eye,
     recording_id,
     send_series,
@@ -61,6 +64,10 @@ class RecordedRun(NamedTuple):
 #: Common frame of the scene; each robot's root frame hangs from it at an offset.
 SCENE_FRAME = "scene"
 _REFERENCE_RGB = (150, 150, 150)
+#: Camera directions (times the scene's half-diagonal from its centre): in front of
+#: and above flat workspaces, in front of (-y) and a little above ones that rise.
+_TOP_VIEW = (0.0, -0.9, 1.6)
+_SIDE_VIEW = (0.0, -2.0, 0.9)
 _PLOTS = (
     ("base_deflection", "Base deflection Δξ [{unit}]"),
     ("det_JJt", "det(J Jᵀ): kinematic singularity"),
@@ -155,6 +162,22 @@ def _side_by_side(boxes: list[Box]) -> list[np.ndarray]:
     return offsets
 
 
+def _label_position(box: Box, index: int) -> np.ndarray:
+    """Where the label of run ``index`` goes, in its robot's root frame [m].
+
+    Above the robot as the camera sees it: past the far side (+y) of a flat
+    workspace seen from above, over the top of one that rises.  Every other
+    label a little higher, so that long ones do not overlap.
+    """
+    lo, hi = box
+    if is_flat(box):
+        lift = 0.05 + 0.05 * (index % 2)  # [m]
+        return np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
+    size = float(np.max(hi - lo))
+    lift = (0.25 + 0.1 * (index % 2)) * size
+    return np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2] + lift])
+
+
 def _log_run(
     rec: rr.RecordingStream,
     index: int,
@@ -167,17 +190,12 @@ def _log_run(
 ) -> None:
     label, key, tr, exp, recipe_text = run
     prefix = f"runs/{key}"
-    # the URDF under /runs/<key>/: the SDK's entity_path_prefix takes one path part only
-    stream = tree.stream().map(lambda c: c.with_entity_path(f"/{prefix}{c.entity_path}"))
-    rr.send_chunks(stream, recording=rec)
+    log_robot(rec, tree, exp.robot, prefix)
     root = f"{key}/{tree.root_link().name}"
     placement = rr.Transform3D(translation=offset, parent_frame=SCENE_FRAME, child_frame=root)
     rec.log(f"{prefix}/placement", placement, static=True)
     frame = rr.CoordinateFrame(root)
-    lo, hi = box
-    # above the robot, every other label a little higher so that long ones do not overlap
-    lift = 0.05 + 0.05 * (index % 2)  # [m]
-    above = np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
+    above = _label_position(box, index)
     name = rr.Points3D([above], labels=[label], colors=[color], radii=rr.Radius.ui_points(4.0))
     rec.log(f"{prefix}/label", name, frame, static=True)
     if recipe_text is not None:
@@ -239,7 +257,7 @@ def _blueprint(
         origin="/",
         contents=contents,
         overrides=hidden,
-        eye_controls=orbit_eye(lo, hi, (0.0, -0.9, 1.6)),
+        eye_controls=orbit_eye(lo, hi, _TOP_VIEW if is_flat((lo, hi)) else _SIDE_VIEW),
     )
     legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
     # the y axes are framed on the runs that completed: one that diverged runs off the axis

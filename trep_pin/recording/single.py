@@ -16,9 +16,10 @@ off them by the extra base motion.  Plots and the CSV hold the true values.
 
 Entity paths:
 
-* ``/<robot>/...``: the URDF's geometry (static), ``/tf_static`` its fixed
-  transforms, ``/tf`` the moving joints' transforms (all joints on one
-  entity, told apart by their child frame);
+* ``/<robot>/...``: the URDF's geometry (static), ``/tf_static`` its joints'
+  static transforms (the fixed joints, and the locked joints of
+  ``Robot.locked_joints`` at their values), ``/tf`` the moving joints'
+  transforms (all joints on one entity, told apart by their child frame);
 * ``/paths/reference``, ``/paths/actual``: end-tip paths (static strips);
   ``/paths/reference_point``, ``/paths/tip``: where they are now;
   ``/paths/tip_frame``, ``/paths/reference_frame``: the task frame and, for a
@@ -51,8 +52,10 @@ from .layers import (
     deflection_note,
     frame_axes_length,
     has_det_Jvs,
+    is_flat,
     log_motion,
     log_reference_path,
+    log_robot,
     orbit_eye,
     recording_id,
     send_series,
@@ -62,6 +65,11 @@ from .layers import (
 
 __all__ = ["run_status", "write_recording"]
 
+#: Camera directions (times the workspace's half-diagonal from its centre): above a
+#: flat workspace, tilted a little towards -y; beside one that rises (a 3D arm): from
+#: -y turned about 23 degrees towards +x, about 25 degrees up.
+_TOP_VIEW = (0.0, -0.6, 2.0)
+_SIDE_VIEW = (0.75, -1.8, 0.9)
 _REFERENCE_COLOR = (40, 120, 255)
 _ACTUAL_COLOR = (230, 40, 40)
 _PALETTE = (
@@ -141,7 +149,7 @@ def write_recording(
     try:
         rec.send_recording_name(exp.name)
         rec.send_property("run", _properties(tr, exp, status, scale))
-        tree.log_urdf_to_recording(rec)
+        log_robot(rec, tree, robot)
         _log_documents(rec, tr, exp, recipe_text, status, scale)
         _log_series(rec, tr)
         # the paths are drawn in the frame of the URDF's root link (the world)
@@ -316,8 +324,7 @@ def _blueprint(
         origin="/",
         contents=["+ /**", "- /plots/**", "- /docs/**"],
         overrides={f"/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)},
-        # above the workspace, tilted a little towards -y
-        eye_controls=orbit_eye(*box, (0.0, -0.6, 2.0)),
+        eye_controls=orbit_eye(*box, _TOP_VIEW if is_flat(box) else _SIDE_VIEW),
     )
     legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
     plots = [

@@ -1,0 +1,142 @@
+"""Recordings of real arms: locked joints drawn at their values, framing at arm size.
+
+The Panda of example-robot-data (skipped where it is not installed) has its
+two finger joints locked at 0.02 m (``robot.locked_joints`` of
+``recipes/panda_pinv_sc.yaml``): no joints of the Pinocchio model, but still
+prismatic joints of the URDF that the recording draws.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+from conftest import PANDA_URI, ROOT, rerun_cli, robot_data_file
+
+from trep_pin.recipe import build_experiment, load_recipe
+from trep_pin.recording import RecordedRun, write_comparison_recording, write_recording
+from trep_pin.recording.layers import animation_rows, frame_axes_length, is_flat, workspace_box
+from trep_pin.run import simulate
+
+FINGERS = {"panda_finger_joint1": "panda_leftfinger", "panda_finger_joint2": "panda_rightfinger"}
+OPENING = 0.02  # [m], each finger (the recipe's robot.locked_joints)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    """50 ms of the Panda recipe: (experiment, trajectory)."""
+    robot_data_file(PANDA_URI)
+    recipe = load_recipe(ROOT / "recipes" / "panda_pinv_sc.yaml")
+    exp = build_experiment(recipe.with_overrides({"simulation.duration": 0.05}))
+    assert exp.robot.locked_joints == dict.fromkeys(FINGERS, OPENING)
+    return exp, simulate(exp)
+
+
+@pytest.fixture(scope="module")
+def single(panda, tmp_path_factory) -> Path:
+    exp, tr = panda
+    path = tmp_path_factory.mktemp("panda") / "recording.rrd"
+    write_recording(path, tr, exp)
+    return path
+
+
+@pytest.fixture(scope="module")
+def multi(panda, tmp_path_factory) -> Path:
+    exp, tr = panda
+    path = tmp_path_factory.mktemp("panda_compare") / "comparison.rrd"
+    runs = [RecordedRun("first", "a", tr, exp), RecordedRun("second", "b", tr, exp)]
+    write_comparison_recording(path, runs, name="panda")
+    return path
+
+
+def _transforms(path: Path) -> dict[str, list[tuple[str, bool, list, list]]]:
+    """Per child frame: (entity, static, translation, parent frame) of each logged row."""
+    out: dict[str, list] = {}
+    for chunk in rr.chunk.RrdReader(path).store().stream().to_chunks():
+        batch = chunk.to_record_batch()
+        if "Transform3D:child_frame" not in batch.schema.names:
+            continue
+        columns = (
+            batch.column(f"Transform3D:{name}").to_pylist()
+            for name in ("child_frame", "translation", "parent_frame")
+        )
+        for child, translation, parent in zip(*columns):
+            row = (str(chunk.entity_path), chunk.is_static, translation[0], parent[0])
+            out.setdefault(child[0], []).append(row)
+    return out
+
+
+def _static_chunks(path: Path, entity: str) -> int:
+    chunks = rr.chunk.RrdReader(path).store().stream().to_chunks()
+    return sum(1 for c in chunks if str(c.entity_path) == entity and c.is_static)
+
+
+def _check_fingers(path: Path, urdf: Path, prefix: str, entity: str) -> None:
+    """Each finger: one static row on ``entity``, opened by OPENING along its joint axis."""
+    tree = rr.urdf.UrdfTree.from_file_path(urdf)
+    transforms = _transforms(path)
+    for joint_name, link in FINGERS.items():
+        joint = tree.get_joint_by_name(joint_name)
+        ((where, static, translation, parent),) = transforms[f"{prefix}{link}"]
+        assert (where, static, parent) == (entity, True, f"{prefix}panda_hand")
+        moved = np.asarray(translation) - np.asarray(joint.origin_xyz)
+        np.testing.assert_allclose(moved, OPENING * np.asarray(joint.axis), atol=1e-7)
+        assert np.linalg.norm(moved) == pytest.approx(OPENING, abs=1e-7)
+    # one chunk, and no child frame given statically on two entities (a viewer error)
+    assert _static_chunks(path, entity) == 1
+    for child, rows in transforms.items():
+        assert len({e for e, static, _, _ in rows if static}) <= 1, child
+
+
+def test_single_recording_draws_the_locked_fingers_open(panda, single):
+    exp, tr = panda
+    _check_fingers(single, exp.robot.source, "", "/tf_static")
+    # the moving joints go on /tf only, the locked ones never do
+    transforms = _transforms(single)
+    frames = len(animation_rows(tr))
+    moving = [e for rows in transforms.values() for e, static, _, _ in rows if not static]
+    assert set(moving) == {"/tf"} and len(moving) == (tr.robot.k + tr.robot.n) * frames
+    res = subprocess.run([rerun_cli(), "rrd", "verify", str(single)], capture_output=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_multi_recording_draws_the_locked_fingers_open(panda, multi):
+    exp, _ = panda
+    for key in ("a", "b"):
+        _check_fingers(multi, exp.robot.source, f"{key}/", f"/runs/{key}/tf_static")
+    res = subprocess.run([rerun_cli(), "rrd", "verify", str(multi)], capture_output=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_other_static_transforms_are_the_sdks(panda, single):
+    """Only the locked joints differ from the Rerun SDK's own static transforms."""
+    exp, _ = panda
+    tree = rr.urdf.UrdfTree.from_file_path(exp.robot.source)
+    (sdk,) = [c for c in tree.stream().to_chunks() if str(c.entity_path) == "/tf_static"]
+    batch = sdk.to_record_batch()
+    expected = dict(
+        zip(
+            [f[0] for f in batch.column("Transform3D:child_frame").to_pylist()],
+            [t[0] for t in batch.column("Transform3D:translation").to_pylist()],
+        )
+    )
+    drawn = {
+        child: rows[0][2]
+        for child, rows in _transforms(single).items()
+        if any(e == "/tf_static" for e, *_ in rows)
+    }
+    assert drawn.keys() == expected.keys()
+    differ = {c for c in drawn if not np.allclose(drawn[c], expected[c], atol=1e-12)}
+    assert differ == set(FINGERS.values())
+
+
+def test_framing_suits_an_arm_of_a_metre(panda):
+    exp, tr = panda
+    box = workspace_box(tr, exp)
+    size = float(np.max(box[1] - box[0]))
+    assert 0.5 < size < 1.2  # [m]
+    assert not is_flat(box)  # seen from the side, not from above
+    assert frame_axes_length(box) == pytest.approx(0.1 * size)
