@@ -15,8 +15,8 @@ Robots (``--robots``):
   6 s, the paper's circle;
 * ``panda``, ``ur5``, ``xarm7``: ``recipes/<robot>_pinv_sc.yaml`` with each
   resolver of ``--resolvers`` (``pinv``, ``pinv_sc`` as in the recipe,
-  ``exact``, ``qp`` with ``w_vs=1e-3, epsilon=1e-4``), run for the recipe's
-  duration (7 s at 1 kHz control, 4 physics sub-steps).
+  ``exact``, ``qp``: the entries of the recipe's ``compare`` section), run
+  for the recipe's duration (7 s at 1 kHz control, 2 physics sub-steps).
 
 Recipe files given on the command line are run as they are instead.  A run
 that diverges is timed over the steps it made (see the status column).  One
@@ -40,18 +40,15 @@ import warnings
 from pathlib import Path
 
 from trep_pin import build_experiment, load_recipe, simulate
+from trep_pin.compare import recipe_resolvers, with_resolver
 from trep_pin.job import run_recipe
+from trep_pin.recipe import Recipe
 
 ROOT = Path(__file__).resolve().parents[1]
 RECIPES = ROOT / "recipes"
 
-#: Resolver variants of the real arms: recipe overrides (``pinv_sc``: the recipe's own).
-RESOLVERS = {
-    "pinv": {"resolver.name": "pinv", "resolver.params": {}},
-    "pinv_sc": {},
-    "exact": {"resolver.name": "exact", "resolver.params": {}},
-    "qp": {"resolver.name": "qp", "resolver.params": {"w_vs": 1e-3, "epsilon": 1e-4}},
-}
+#: Resolvers of the real arms, as the recipes' ``compare`` sections give them.
+RESOLVERS = ("pinv", "pinv_sc", "exact", "qp")
 ARMS = ("panda", "ur5", "xarm7")
 ROBOTS = ("trep_r", *ARMS)
 TREP_R_DURATION = 6.0  # [s], the paper's circle
@@ -66,11 +63,16 @@ def best_of(repeat: int, fn) -> tuple[float, object]:
     return best, out
 
 
-def cases(args) -> list[tuple[str, Path, dict]]:
-    """(label, recipe file, overrides) of every run to time."""
+def cases(args) -> list[tuple[str, Recipe]]:
+    """(label, recipe) of every run to time."""
+
+    def timed(recipe: Recipe, duration: float | None) -> Recipe:
+        return (
+            recipe if duration is None else recipe.with_overrides({"simulation.duration": duration})
+        )
+
     if args.recipes:
-        dur = {} if args.duration is None else {"simulation.duration": args.duration}
-        return [(p.stem, p, dur) for p in args.recipes]
+        return [(p.stem, timed(load_recipe(p), args.duration)) for p in args.recipes]
     resolvers = args.resolvers or list(RESOLVERS)
     out = []
     for robot in args.robots:
@@ -80,21 +82,17 @@ def cases(args) -> list[tuple[str, Path, dict]]:
                 resolver = load_recipe(path).data["resolver"]["name"]
                 # a user's resolver (an import path) only when no resolver is named
                 if resolver in resolvers or (args.resolvers is None and resolver not in RESOLVERS):
-                    out.append((path.stem, path, {"simulation.duration": dur}))
+                    out.append((path.stem, timed(load_recipe(path), dur)))
             continue
-        dur = {} if args.duration is None else {"simulation.duration": args.duration}
-        for name in resolvers:
-            out.append(
-                (f"{robot} {name}", RECIPES / f"{robot}_pinv_sc.yaml", RESOLVERS[name] | dur)
-            )
+        recipe = load_recipe(RECIPES / f"{robot}_pinv_sc.yaml")
+        for spec in recipe_resolvers(recipe):
+            if spec.name in resolvers:
+                run = timed(with_resolver(recipe, spec), args.duration)
+                out.append((f"{robot} {spec.name}", run))
     return out
 
 
-def bench(recipe_path: Path, overrides: dict, repeat: int, out: Path) -> dict:
-    recipe = load_recipe(recipe_path)
-    if overrides:
-        recipe = recipe.with_overrides(overrides)
-
+def bench(recipe: Recipe, repeat: int, out: Path) -> dict:
     def sim_only():
         exp = build_experiment(recipe)
         t0 = time.perf_counter()
@@ -157,8 +155,8 @@ def main() -> None:
     print("-" * len(head))
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")  # mount renames, partial suppression: not news here
-        for label, path, overrides in cases(args):
-            r = bench(path, overrides, args.repeat, Path(tmp))
+        for label, recipe in cases(args):
+            r = bench(recipe, args.repeat, Path(tmp))
             resolver = r["resolver"] if len(r["resolver"]) <= 34 else r["resolver"][:31] + "..."
             print(
                 f"{label:<26} {resolver:<34} {r['steps_per_s']:8.0f} {r['rt_sim']:9.1f} "

@@ -39,3 +39,9 @@ resolver:
 simulation:
   duration: 8.0                    # 6 s circle + 2 s holding the end point
   control_period: 0.001            # [s]
+compare:                           # trep-pin compare recipes/planar_4r_pinv_sc.yaml runs these
+  resolvers:
+    - pinv                         # eq. (22) without vibration suppression (Exp. 1)
+    - pinv_sc                      # this recipe's resolver, as above
+    - exact                        # eq. (17): J_vs^-1 (unbounded at algorithmic singularities)
+    - qp

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -193,3 +194,54 @@ def test_module_entry_point(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "Pinv()" in r.stdout
+
+
+def test_run_deflection_scale_reaches_the_recording(tmp_path, monkeypatch, capsys):
+    import trep_pin.recording
+
+    seen = []
+    real = trep_pin.recording.write_recording
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs.get("deflection_scale"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(trep_pin.recording, "write_recording", spy)
+    recipe = short_recipe(tmp_path, "scaled")
+    out = tmp_path / "runs"
+    assert main(["run", str(recipe), "--out", str(out), "--deflection-scale", "20"]) == 0
+    assert seen == [20.0]
+    summary = json.loads((out / "scaled" / "summary.json").read_text())
+    assert summary["deflection_unit"] == "m"
+    with pytest.raises(SystemExit):
+        main(["run", str(recipe), "--deflection-scale", "0"])
+    assert "expected a finite factor >= 1, got '0'" in capsys.readouterr().err
+
+
+def test_warnings_are_one_line(tmp_path):
+    """A warning on the command line: 'trep-pin: warning: ...', without a source line."""
+    text = (ROOT / "robots" / "planar_4r.urdf").read_text()
+    missing = '<visual><geometry><mesh filename="gone.stl"/></geometry></visual>'
+    path = tmp_path / "arm.urdf"
+    path.write_text(text.replace("</link>", missing + "</link>", 1))
+    recipe = short_recipe(tmp_path, "warned")
+    data = yaml.safe_load(recipe.read_text())
+    data["robot"] = {
+        "urdf": str(path),
+        "mount": {"axes": ["x"], "stiffness": 100.0, "mass": 1.0},
+        "task": {"frame": "tip", "axes": ["x", "y"]},
+    }
+    data["initial"] = {"q_deg": [117, -40, -35, -25]}
+    recipe.write_text(yaml.safe_dump(data))
+    env = {**os.environ, "TREP_PIN_CACHE": str(tmp_path / "cache")}
+    res = subprocess.run(
+        [sys.executable, "-m", "trep_pin", "check", str(recipe)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert lines and all(line.startswith("trep-pin: warning: ") for line in lines), res.stderr
+    assert "gone.stl" in res.stderr

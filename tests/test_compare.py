@@ -7,6 +7,7 @@ import contextlib
 import csv
 import io
 import math
+import re
 import subprocess
 from collections import defaultdict
 from pathlib import Path
@@ -315,3 +316,98 @@ def test_ctrl_c_stops_after_the_interrupted_run(tmp_path):
     assert res.rows[1]["reason"].startswith("interrupted by the user")
     assert [row["run"] for row in _csv_rows(res.out_dir)] == ["trep_r_pinv", "trep_r_pinv_sc"]
     assert all((res.out_dir / name).is_file() for name in FILES)
+
+
+def test_recipe_compare_section_gives_the_resolvers(tmp_path):
+    """Without --resolvers, a recipe's compare.resolvers runs it once per entry."""
+    path = _recipe_file(tmp_path, "trep_r_pinv_sc")
+    data = yaml.safe_load(path.read_text())
+    data["compare"] = {"resolvers": ["pinv", "pinv_sc", {"name": "qp", "params": {"w_vs": 0.5}}]}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "out"
+    args = _parser().parse_args(["compare", str(path), "--out", str(out)])
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert args.func(args) == 0
+    rows = _csv_rows(out)
+    assert [row["resolver"].split("(")[0] for row in rows] == ["Pinv", "PinvSC", "QP"]
+    assert "mode='damped'" in rows[1]["resolver"]  # the recipe's own, with its parameters
+    assert "w_vs=0.5" in rows[2]["resolver"]
+    # --resolvers wins over the section
+    out2 = tmp_path / "out2"
+    args = _parser().parse_args(["compare", str(path), "--resolvers", "pinv", "--out", str(out2)])
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert args.func(args) == 0
+    assert [row["resolver"] for row in _csv_rows(out2)] == ["Pinv()"]
+
+
+@pytest.mark.parametrize(
+    "entries,key,message",
+    [
+        ([], r"compare\.resolvers", r"at least one resolver"),
+        (["pinv", "nope"], r"compare\.resolvers\[1\]", r"nope"),
+        ([{"name": "qp", "weights": 1}], r"compare\.resolvers\[0\]", r"\{name: NAME, params"),
+        ([{"name": "qp", "params": 3}], r"compare\.resolvers\[0\]\.params", r"a mapping"),
+        ([3], r"compare\.resolvers\[0\]", r"a resolver name"),
+    ],
+)
+def test_bad_compare_section_names_the_entry(tmp_path, entries, key, message):
+    path = _recipe_file(tmp_path, "trep_r_pinv_sc")
+    data = yaml.safe_load(path.read_text())
+    data["compare"] = {"resolvers": entries}
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(TrepPinError) as info:
+        load_recipe(path)
+    assert info.value.key and re.fullmatch(key, info.value.key), str(info.value)
+    assert re.search(message, str(info.value))
+
+
+def test_deflection_scale_option(tmp_path, monkeypatch):
+    """--deflection-scale S reaches the recording; a factor below 1 is refused."""
+    import trep_pin.recording
+
+    path = _recipe_file(tmp_path, "trep_r_pinv")
+    for bad in ("0.5", "nan", "x"):
+        with pytest.raises(SystemExit), contextlib.redirect_stderr(io.StringIO()) as err:
+            _parser().parse_args(["compare", str(path), "--deflection-scale", bad])
+        assert "expected a finite factor >= 1" in err.getvalue()
+    seen = []
+    real = trep_pin.recording.write_comparison_recording
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs.get("deflection_scale"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(trep_pin.recording, "write_comparison_recording", spy)
+    out = tmp_path / "out"
+    args = _parser().parse_args(
+        ["compare", str(path), "--deflection-scale", "7", "--out", str(out)]
+    )
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert args.func(args) == 0
+    assert seen == [7.0]
+    assert (out / "comparison.rrd").is_file()
+
+
+def test_table_says_mrad_for_rotational_bases():
+    from trep_pin.job import deflection_unit
+    from trep_pin.mount import Mount, mount
+    from trep_pin.robot import Task
+
+    row = dict(
+        recipe="r", resolver="Pinv()", completed=True, interrupted=False, t_end=1.0,
+        max_abs_xi=0.002, rms_xi_last_2s=0.001, max_e_track=0.0, rms_e_track=0.0,
+        det_Jvs_sign_changes=0, max_abs_dq_cmd=1.0,
+    )  # fmt: skip
+    heads = {
+        unit: summary_table([{**row, "deflection_unit": unit}]).splitlines()[0]
+        for unit in ("m", "rad", "m, rad")
+    }
+    assert "max \\|Δξ\\| [mm]" in heads["m"] and "rms Δξ last 2 s [mm]" in heads["m"]
+    assert "max \\|Δξ\\| [mrad]" in heads["rad"]
+    assert "max \\|Δξ\\| [mm, mrad]" in heads["m, rad"]
+    assert "| 2 | 1 |" in summary_table([{**row, "deflection_unit": "rad"}])  # scaled by 1e3
+    arm = ROOT / "robots" / "planar_4r.urdf"
+    tilt = mount(arm, Mount(("x", "rz"), 100.0, mass=1.0, inertia=0.01), Task("tip"))
+    assert deflection_unit(tilt) == "m, rad"
+    trep_r = build_experiment(load_recipe(RECIPES / "trep_r_pinv.yaml")).robot
+    assert deflection_unit(trep_r) == "m"

@@ -394,6 +394,11 @@ BAD = {
         r"robot\.mount\.max_deflection",
         "positive",
     ),
+    "bad plate": (
+        lambda tmp: {"mount__plate": [0.3, 0.3, 0.0]},
+        r"robot\.mount\.plate",
+        "3 positive sizes",
+    ),
     "missing stiffness": (
         lambda tmp: {"mount__stiffness": None},
         r"robot\.mount\.stiffness",
@@ -452,6 +457,20 @@ def test_mount_errors_from_python():
         Mount(("x", "y"), [[1.0, 2.0], [0.0, 1.0]], mass=1.0)
     with pytest.raises(MountError, match=r"URDF file not found"):
         compose("/nonexistent/arm.urdf", Mount(("x",), 1.0, mass=1.0))
+
+
+def test_plate_is_a_visual_box_under_the_base_frame():
+    """The plate is drawn only: the same model with and without it."""
+    with_plate = compose(ARM_4R, Mount(("x", "y"), 200.0, mass=0.5, plate=[0.3, 0.2, 0.02]))
+    without = compose(ARM_4R, Mount(("x", "y"), 200.0, mass=0.5))
+    base = with_plate.urdf.link_map["base"]
+    assert len(base.visuals) == 1 and base.collisions == []
+    np.testing.assert_array_equal(base.visuals[0].geometry.box.size, [0.3, 0.2, 0.02])
+    np.testing.assert_allclose(base.visuals[0].origin[:3, 3], [0.0, 0.0, -0.01])
+    a = pin.buildModelFromXML(with_plate.xml)
+    b = pin.buildModelFromXML(without.xml)
+    q = pin.randomConfiguration(a)
+    np.testing.assert_array_equal(pin.crba(a, a.createData(), q), pin.crba(b, b.createData(), q))
 
 
 def test_missing_meshes_warn_and_are_left_out(tmp_path):

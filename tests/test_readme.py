@@ -40,3 +40,12 @@ def test_recipe_reference_lists_only_real_keys():
                 check(value, schema[key], f"{where}{key}.")
 
     check(data, SCHEMA, "")
+
+
+def test_ci_runs_the_readme_test_command():
+    """``.ci/run`` calls the README's test command verbatim (and the README has two commands)."""
+    quick = README.split("## Quick start", 1)[1]
+    commands = [line for line in blocks("bash")[0].splitlines() if line.startswith("python3 ")]
+    assert len(commands) == 2 and commands[0] in quick
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert commands[1] in ci, "the README's test command is not in .ci/run"

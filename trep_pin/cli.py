@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from .exceptions import TrepPinError
@@ -40,6 +42,17 @@ class Progress:
             self.stream.flush()
 
 
+def _scale(text: str) -> float:
+    """A deflection scale factor: a finite number >= 1."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value >= 1.0):
+        raise argparse.ArgumentTypeError(f"expected a finite factor >= 1, got {text!r}")
+    return value
+
+
 def cmd_run(args) -> int:
     from .job import run_recipe
 
@@ -59,7 +72,13 @@ def cmd_run(args) -> int:
     for recipe in recipes:
         prog = Progress(recipe.name)
         try:
-            res = run_recipe(recipe, args.out, prog, recording=False if args.no_recording else None)
+            res = run_recipe(
+                recipe,
+                args.out,
+                prog,
+                recording=False if args.no_recording else None,
+                deflection_scale=args.deflection_scale,
+            )
         finally:
             prog.done()
         s = res.summary
@@ -113,6 +132,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="parent folder of the run folders (default: runs)",
     )
     r.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
+    r.add_argument(
+        "--deflection-scale",
+        type=_scale,
+        default=None,
+        metavar="S",
+        help="draw the base deflection S times larger in the recording's 3D view "
+        "(default: automatic, a round factor stated in the view)",
+    )
     r.set_defaults(func=cmd_run)
     c = sub.add_parser("check", help="validate recipes without running them")
     c.add_argument("recipes", nargs="+", type=Path)
@@ -128,9 +155,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _format_warning(message, category, filename, lineno, line=None) -> str:
+    """Warnings as one line for the command line (no source line)."""
+    return f"trep-pin: warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    formatwarning, warnings.formatwarning = warnings.formatwarning, _format_warning
     try:
+        args = build_parser().parse_args(argv)
         return args.func(args)
     except TrepPinError as exc:
         print(f"trep-pin: error: {exc}", file=sys.stderr)
@@ -140,6 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("trep-pin: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.formatwarning = formatwarning
 
 
 if __name__ == "__main__":

@@ -23,7 +23,9 @@ runs come from one recipe):
 A run that diverges is kept and marked; after a run interrupted with Ctrl-C
 no further run starts, and the files hold the runs so far.
 
-``--resolvers`` runs every recipe once per resolver.  Each entry is
+``--resolvers`` runs every recipe once per resolver; without it, a recipe
+with a ``compare.resolvers`` section runs once per resolver listed there
+(:func:`recipe_resolvers`), any other once.  Each entry is
 ``NAME`` or ``NAME:KEY=VALUE;KEY=VALUE``, entries separated by commas;
 values are read like YAML in a recipe (``3e-5`` is a number, ``[1, 2]`` a
 list).  ``NAME`` is a registry name or an import path, as in a recipe (a
@@ -70,6 +72,7 @@ __all__ = [
     "default_out_dir",
     "parse_resolvers",
     "prepare_compare_dir",
+    "recipe_resolvers",
     "run_labels",
     "with_resolver",
 ]
@@ -167,6 +170,23 @@ def parse_resolvers(text: str) -> list[ResolverSpec]:
     return specs
 
 
+def recipe_resolvers(recipe: Recipe) -> list[ResolverSpec]:
+    """The resolvers of the recipe's ``compare.resolvers`` section (checked at load), or [].
+
+    Each entry is a name (the recipe's own resolver keeps its parameters) or
+    ``{name: NAME, params: {...}}``; a ``file.py:Class`` is relative to the
+    recipe, as ``resolver.name`` is.
+    """
+    entries = recipe.data["compare"]["resolvers"] or []
+    out = []
+    for entry in entries:
+        if isinstance(entry, str):
+            out.append(ResolverSpec(entry))
+        else:
+            out.append(ResolverSpec(entry["name"], dict(entry.get("params") or {})))
+    return out
+
+
 def with_resolver(recipe: Recipe, spec: ResolverSpec) -> Recipe:
     """The recipe run with another resolver (see the module docstring for the parameters)."""
     if spec.name == recipe.data["resolver"]["name"] and spec.params is None:
@@ -250,6 +270,7 @@ def compare(
     *,
     labels: list[str] | None = None,
     title: str | None = None,
+    deflection_scale: float | None = None,
 ) -> CompareResult:
     """Run the recipes one after the other and write the comparison into ``out_dir``.
 
@@ -261,6 +282,9 @@ def compare(
         progress: Called as ``progress(label, step, steps)`` during each run.
         labels: One distinct label per run (default: :func:`run_labels`).
         title: Figure title (default: the recipe name if there is one).
+        deflection_scale: Factor on the base deflection in the recording's 3D
+            view (default: automatic, see
+            :func:`~trep_pin.recording.write_comparison_recording`).
     """
     if not recipes:
         raise TrepPinError("compare: no recipes given")
@@ -296,7 +320,13 @@ def compare(
         RecordedRun(label, key, tr, exp, recipe.text)
         for (label, tr, exp), key, recipe in zip(done, keys, recipes)
     ]
-    write_comparison_recording(out_dir / "comparison.rrd", recorded, markdown, name=out_dir.name)
+    write_comparison_recording(
+        out_dir / "comparison.rrd",
+        recorded,
+        markdown,
+        name=out_dir.name,
+        deflection_scale=deflection_scale,
+    )
     return CompareResult(out_dir, rows, replaced)
 
 
@@ -380,6 +410,14 @@ def add_subcommand(subparsers) -> None:
         default=None,
         help="output folder (default: runs/compare, or runs/compare-<recipe> for one recipe)",
     )
+    p.add_argument(
+        "--deflection-scale",
+        type=_scale,
+        default=None,
+        metavar="S",
+        help="draw the base deflection S times larger in the recording's 3D view "
+        "(default: automatic, a round factor stated in the view)",
+    )
     p.set_defaults(func=cmd_compare)
 
 
@@ -389,13 +427,22 @@ def default_out_dir(recipes: Sequence[Recipe]) -> Path:
     return Path("runs") / (f"compare-{names.pop()}" if len(names) == 1 else "compare")
 
 
+def _scale(text: str) -> float:
+    from .cli import _scale as scale  # cli imports this module
+
+    return scale(text)
+
+
 def cmd_compare(args) -> int:
     """``trep-pin compare``: exit status 0, or 130 after Ctrl-C."""
     from .cli import Progress
 
     specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
     recipes = [load_recipe(path) for path in args.recipes]
-    runs = [with_resolver(r, s) for r in recipes for s in specs] if specs else recipes
+    runs = []
+    for recipe in recipes:  # --resolvers, else the recipe's compare.resolvers, else itself
+        own = specs or recipe_resolvers(recipe)
+        runs += [with_resolver(recipe, s) for s in own] if own else [recipe]
     out_dir = args.out if args.out is not None else default_out_dir(recipes)
 
     bars: dict[str, Progress] = {}
@@ -409,7 +456,7 @@ def cmd_compare(args) -> int:
         bars[label](step, steps)
 
     try:
-        res = compare(runs, out_dir, progress)
+        res = compare(runs, out_dir, progress, deflection_scale=args.deflection_scale)
     finally:
         for bar in bars.values():
             bar.done()

@@ -34,7 +34,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator, SymmetricalLogLocator
 
-from .robot import Robot
+from .robot import POSITION_AXES, Robot
 from .run import Experiment, Trajectory
 
 __all__ = [
@@ -385,26 +385,42 @@ def deflection_unit(robot: Robot) -> str:
     return {frozenset({True}): "mm", frozenset({False}): "mrad"}.get(frozenset(kinds), "mm, mrad")
 
 
+def _row_metres(robot: Robot) -> list[int]:
+    """Length exponent of each task row: 1 for a position axis [m], 0 for an orientation axis."""
+    return [1 if a in POSITION_AXES else 0 for a in robot.task.axes]
+
+
 def _det_JJt_unit(robot: Robot) -> str:
-    r"""Unit of :math:`\det(J J^T)`: m^(2m) for a revolute arm, none for a prismatic one."""
+    r"""Unit of :math:`\det(J J^T)`.
+
+    An entry of :math:`J` is (task row unit) / (joint unit): m or 1 per rad
+    for a revolute joint, 1 or 1/m per metre for a prismatic one.
+    :math:`J J^T` has one unit per entry only if the arm joints are all of
+    one kind: m^(2 p) for revolute joints (``p`` position axes),
+    m^(-2 o) for prismatic ones (``o`` orientation axes); mixed: no unit.
+    """
     kinds = {_prismatic(robot, j) for j in robot.arm_joints}
+    rows = _row_metres(robot)
     if kinds == {False}:
-        return _power("m", 2 * robot.m)
-    return "-" if kinds == {True} else ""
+        return _power("m", 2 * sum(rows))
+    if kinds == {True}:
+        return _power("m", -2 * rows.count(0)) or "-"
+    return ""
 
 
 def _det_Jvs_unit(robot: Robot) -> str:
     r"""Unit of :math:`\det J_{vs}`, :math:`J_{vs} = [J; H_{bm}]`.
 
-    An entry's unit is a row factor times a column factor: rows of :math:`J`
-    1, a prismatic base row kg, a revolute one kg m; revolute arm columns m,
-    prismatic ones 1.  The determinant takes the product of all of them:
-    kg m^3 on TREP-R.
+    Length exponents, rows plus columns: a position row of :math:`J` 1, an
+    orientation row 0; a row of :math:`H_{bm}` kg m for a prismatic base
+    coordinate, kg m^2 for a revolute one; a revolute arm column 0 (per
+    rad), a prismatic one -1 (per m).  kg m^3 on TREP-R, kg m^4 for a 6-D
+    pose on a translating base.
     """
-    kg = robot.k
-    metres = sum(not _prismatic(robot, b) for b in robot.base_joints)
-    metres += sum(not _prismatic(robot, j) for j in robot.arm_joints)
-    return "·".join(u for u in (_power("kg", kg), _power("m", metres)) if u)
+    metres = sum(_row_metres(robot))
+    metres += sum(1 if _prismatic(robot, b) else 2 for b in robot.base_joints)
+    metres -= sum(_prismatic(robot, j) for j in robot.arm_joints)
+    return "·".join(u for u in (_power("kg", robot.k), _power("m", metres)) if u)
 
 
 def units(found: set[str]) -> str:

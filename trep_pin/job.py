@@ -34,6 +34,7 @@ def run_recipe(
     out_root: Path | str = "runs",
     progress: Callable[[int, int], None] | None = None,
     recording: bool | None = None,
+    deflection_scale: float | None = None,
 ) -> JobResult:
     """Run a validated recipe and write ``<out_root>/<name>/``.
 
@@ -43,6 +44,8 @@ def run_recipe(
         progress: Called as ``progress(step, steps)`` during the run.
         recording: Write ``recording.rrd``; default from the recipe's
             ``output.recording``.
+        deflection_scale: Factor on the base deflection in the recording's 3D
+            view (default: automatic, see :func:`trep_pin.recording.write_recording`).
     """
     t_start = time.perf_counter()
     exp = build_experiment(recipe)
@@ -55,11 +58,11 @@ def run_recipe(
         tr = getattr(exc, "trajectory", None)
         if tr is None:
             raise
-        _write(recipe, exp, tr, out_dir, recording, t_start)
+        _write(recipe, exp, tr, out_dir, recording, t_start, deflection_scale)
         if hasattr(exc, "add_note"):  # Python >= 3.11
             exc.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
         raise
-    summary = _write(recipe, exp, tr, out_dir, recording, t_start)
+    summary = _write(recipe, exp, tr, out_dir, recording, t_start, deflection_scale)
     return JobResult(out_dir, summary, tr, exp, replaced)
 
 
@@ -76,10 +79,27 @@ def run_summary(recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
         "reason": tr.reason or "completed",
         **summarize(tr),
         "sim_wall_time_s": tr.wall_time_s,
+        "deflection_unit": deflection_unit(exp.robot),
     }
 
 
-def _write(recipe: Recipe, exp: Experiment, tr: Trajectory, out_dir: Path, recording, t_start):
+def deflection_unit(robot) -> str:
+    """Unit of the base deflection: ``m`` (prismatic base), ``rad`` (revolute) or ``m, rad``."""
+    kinds = {
+        "P" in robot.model.joints[robot.model.getJointId(b)].shortname() for b in robot.base_joints
+    }
+    return {frozenset({True}): "m", frozenset({False}): "rad"}.get(frozenset(kinds), "m, rad")
+
+
+def _write(
+    recipe: Recipe,
+    exp: Experiment,
+    tr: Trajectory,
+    out_dir: Path,
+    recording,
+    t_start,
+    deflection_scale=None,
+):
     """The three files of a run, whatever way it ended; returns the summary."""
     summary = run_summary(recipe, exp, tr)
     out = recipe.data["output"]
@@ -88,7 +108,9 @@ def _write(recipe: Recipe, exp: Experiment, tr: Trajectory, out_dir: Path, recor
     if out["recording"] if recording is None else recording:
         from .recording import write_recording
 
-        write_recording(out_dir / "recording.rrd", tr, exp, recipe.text)
+        write_recording(
+            out_dir / "recording.rrd", tr, exp, recipe.text, deflection_scale=deflection_scale
+        )
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["realtime_factor"] = (
         summary["t_end"] / summary["wall_time_s"] if summary["wall_time_s"] else None

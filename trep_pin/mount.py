@@ -110,6 +110,8 @@ _AXIS_VECTOR = {
     "ry": (0.0, 1.0, 0.0),
     "rz": (0.0, 0.0, 1.0),
 }
+#: Colour of the base plate (a warm grey, apart from most arms' white or black).
+_PLATE_RGBA = (0.55, 0.5, 0.42, 1.0)
 _BASE_JOINT_VELOCITY = 10.0  # [m/s, rad/s]: a URDF limit trep-pin does not use
 
 
@@ -162,6 +164,10 @@ class Mount:
         max_deflection: Joint limits :math:`\pm` of each coordinate [m or
             rad]: a scalar or one value per axis; default 0.1 m for
             translations and 0.5 rad for rotations.
+        plate: Size ``[lx, ly, lz]`` [m] of a box drawn for the base (visual
+            only), centred under the base frame's origin with its top face
+            at ``z = 0``, so that the recording shows the base move; default
+            none.
 
     Raises:
         MountError: A value that is not what is expected; its ``key`` names
@@ -177,6 +183,7 @@ class Mount:
     xyz: np.ndarray = field(default_factory=lambda: np.zeros(3))
     rpy: np.ndarray = field(default_factory=lambda: np.zeros(3))
     max_deflection: np.ndarray | None = None
+    plate: np.ndarray | None = None
 
     def __post_init__(self):
         axes = (self.axes,) if isinstance(self.axes, str) else tuple(self.axes)
@@ -229,6 +236,13 @@ class Mount:
                     f"got {self.max_deflection!r}",
                 )
         set_(self, "max_deflection", np.asarray(limits, dtype=float))
+        if self.plate is not None:
+            plate = _vector3(self.plate, "plate")
+            if not np.all(plate > 0.0):
+                raise MountError(
+                    "plate", f"plate: expected 3 positive sizes [m], got {self.plate!r}"
+                )
+            set_(self, "plate", plate)
 
     @property
     def k(self) -> int:
@@ -243,7 +257,9 @@ class Mount:
             f"Mount(axes={list(self.axes)}, stiffness={short(self.stiffness)}, "
             f"damping={short(self.damping)}, mass={self.mass!r}, "
             f"inertia={short(self.inertia)}, com={short(self.com)}, xyz={short(self.xyz)}, "
-            f"rpy={short(self.rpy)}, max_deflection={short(self.max_deflection)})"
+            f"rpy={short(self.rpy)}, max_deflection={short(self.max_deflection)}"
+            + ("" if self.plate is None else f", plate={short(self.plate)}")
+            + ")"
         )
 
     @property
@@ -499,12 +515,25 @@ def compose(arm_urdf: str | Path, base: Mount) -> Composition:
         )
 
     base_links = [yourdfpy.Link(name=WORLD)] + [yourdfpy.Link(name=n) for n in links]
+    visuals = []
+    if base.plate is not None:
+        visuals.append(
+            yourdfpy.Visual(
+                name="plate",
+                origin=_transform(np.array([0.0, 0.0, -0.5 * base.plate[2]])),
+                geometry=yourdfpy.Geometry(box=yourdfpy.Box(size=base.plate.copy())),
+                material=yourdfpy.Material(
+                    name="trep_pin_base", color=yourdfpy.Color(rgba=np.array(_PLATE_RGBA))
+                ),
+            )
+        )
     base_links.append(
         yourdfpy.Link(
             name=BASE,
             inertial=yourdfpy.Inertial(
                 origin=_transform(base.com), mass=base.mass, inertia=base.inertia.copy()
             ),
+            visuals=visuals,
         )
     )
     base_joints = []
@@ -646,4 +675,5 @@ def from_recipe_section(section: dict) -> Mount:
         xyz=pose.get("xyz"),
         rpy=pose.get("rpy"),
         max_deflection=section.get("max_deflection"),
+        plate=section.get("plate"),
     )

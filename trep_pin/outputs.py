@@ -73,10 +73,16 @@ def write_csv(path: Path, tr: Trajectory) -> None:
     if tr.count == 0:
         path.write_text(header + "\n")
         return
-    table = np.column_stack([c for _, c in cols]).tolist()
-    fmt = ",".join(["%.9g"] * len(cols))
-    body = "\n".join(fmt % tuple(row) for row in table)
-    path.write_text(header + "\n" + body.replace("nan", "") + "\n")
+    table = np.column_stack([np.asarray(c, dtype=float) for _, c in cols])
+    nan = np.isnan(table)
+    empty = nan.all(axis=0)  # columns of nan only (det_Jvs of a non-square J_vs, ...)
+    fmt = ",".join("" if e else "%.9g" for e in empty.tolist())
+    if empty.any():
+        table, nan = table[:, ~empty], nan[:, ~empty]
+    rows = [fmt % row for row in map(tuple, table.tolist())]
+    for i in np.flatnonzero(nan.any(axis=1)).tolist():  # the other nan, as empty cells
+        rows[i] = rows[i].replace("nan", "")
+    path.write_text(header + "\n" + "\n".join(rows) + "\n")
 
 
 def _clean(obj):
@@ -101,9 +107,17 @@ def _mm(v) -> str:
 
 
 def summary_table(summaries: list[dict]) -> str:
-    """Markdown table of run summaries (the one ``trep-pin run`` prints)."""
+    """Markdown table of run summaries (the one ``trep-pin run`` prints).
+
+    The deflection columns are in mm for translational bases, mrad for
+    rotational ones (``deflection_unit`` of each summary), ``mm, mrad``
+    when they are mixed (a norm over both kinds of coordinates).
+    """
+    kinds = {s.get("deflection_unit", "m") for s in summaries}
+    unit = {frozenset({"m"}): "mm", frozenset({"rad"}): "mrad"}.get(frozenset(kinds), "mm, mrad")
     head = (
-        "| recipe | resolver | status | t_end [s] | max \\|Δξ\\| [mm] | rms Δξ last 2 s [mm] "
+        f"| recipe | resolver | status | t_end [s] | max \\|Δξ\\| [{unit}] "
+        f"| rms Δξ last 2 s [{unit}] "
         "| max e [mm] | rms e [mm] | AS sign changes | max \\|q̇_cmd\\| [rad/s] |"
     )
     lines = [head, "|" + "---|" * 10]

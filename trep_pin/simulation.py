@@ -166,6 +166,10 @@ class Simulator:
         self._hv = np.full(nv, self.h)  # h as a vector: no scalar conversion per product
         self._neg_tmax = -self._tmax
         self._diag = np.diag_indices(nv)
+        self._arm_mask = np.ones(nv)
+        self._arm_mask[self._bv] = 0.0
+        self._base_damping = np.zeros(nv)  # diag(D_b) on the base, zero on the arm
+        self._base_damping[self._bv] = np.diag(r.D_b)
         self._factors_of = None  # the servo whose gain factors _servo_factors() holds
         self._saturates = bool(np.isfinite(self._tmax).any())  # clip(tau, -inf, inf) is tau
         self.gravity = gravity_load(robot)
@@ -370,36 +374,35 @@ class Simulator:
         right-hand side, and the sub-step is solved again.
         """
         model, data = self.model, self.data
-        bv = self._bv
-        x, v, x_ref = self.x.copy(), self.v.copy(), self.x_ref.copy()
-        v_ref, tmax = self.v_ref, self._tmax
-        kp, kd, base_k, base_d, diag = self._servo_split()
+        x, v, x_ref = self.x, self.v, self.x_ref
+        v_ref, tmax, arm = self.v_ref, self._tmax, self._arm_mask
+        G_p = self._kp  # servo gains on the arm, diag(K_b) on the base (its rest is x_ref = 0)
+        kp, kd = G_p * arm, self._kd * arm  # the implicit (servo) part
         M = pin.crba(model, data, x)
         b = pin.nonLinearEffects(model, data, x, v)
-        hkp = h * kp
         A = M.copy()
-        A[diag] += h * (kd + hkp)
+        A[self._diag] += h * kd + (h * h) * kp
         A_inv = linalg.inv(A)
-        c = h * (kd * v_ref + self.tau_ff - b)  # the right-hand side's constant part
-        tau_0 = kd * v_ref + self.tau_ff  # tau = kp (x_r^+ - x) + tau_0 - (h kp + kd) v^+
-        g = hkp + kd
+        tau_0 = kd * v_ref + self.tau_ff
+        # v+ = A^-1 (M v + h w + h (tau_0 - b)),  w = G_p (x_ref+ - x) - D v  (D: base damper)
+        # tau = w + tau_0 - (h kp + kd) v+   (servo torques on the arm, tau_b on the base)
+        PQ = np.hstack((A_inv @ M, h * A_inv))
+        r = A_inv @ (h * (tau_0 - b))
+        g = h * kp + kd
         dx_ref = h * v_ref
-        K_b, D_b = self.robot.K_b, self.robot.D_b
+        D_base, coupled = self._base_damping, self._coupled
         for _ in range(self.substeps):
             x_ref = x_ref + dx_ref
-            if self._coupled:
-                tau_b = -(K_b @ x[bv] + D_b @ v[bv])
-            else:
-                tau_b = -(base_k * x[bv] + base_d * v[bv])
-            e = kp * (x_ref - x)
-            f = M @ v + h * e + c
-            f[bv] += h * tau_b
-            v_new = A_inv @ f
-            tau = e + tau_0 - g * v_new
+            w = G_p * (x_ref - x) - D_base * v
+            if coupled:
+                w[self._bv] -= self._K_off @ x[self._bv] + self._D_off @ v[self._bv]
+            v_new = PQ @ np.concatenate((v, w)) + r
+            tau = w + tau_0 - g * v_new
             if self._saturates and (np.abs(tau) > tmax).any():
-                rest = f - h * e - h * kd * v_ref  # M v + h (tau_ff + tau_b - b)
+                rest = M @ v + h * (
+                    w * (1.0 - arm) + self.tau_ff - b
+                )  # M v + h (tau_ff + tau_b - b)
                 v_new, tau = self._hold_at_limits(M, rest, x_ref - x, tau, h)
-            tau[bv] = tau_b
             if self.track_energy:
                 self._account(h, ((tau, 0.5 * (v + v_new), 1.0),))
             v = v_new
@@ -411,10 +414,12 @@ class Simulator:
         """Solve a sub-step again with the joints past their effort limit held at it.
 
         ``f_rest`` is the right-hand side without the servo's gain terms
-        (``M v + h (tau_ff + tau_b - b)``), ``dx = x_r^+ - x``.
+        (``M v + h (tau_ff + tau_b - b)``), ``dx = x_r^+ - x``; ``tau`` the
+        torques of the first solve (base entries: the base's ``tau_b``).
         """
-        kp, kd, _, _, diag = self._servo_split()
-        tmax, v_ref = self._tmax, self.v_ref
+        arm, tmax, v_ref = self._arm_mask, self._tmax, self.v_ref
+        kp, kd = self._kp * arm, self._kd * arm
+        tau_b = tau * (1.0 - arm)
         held = np.zeros(tau.shape[0], dtype=bool)
         limit = np.zeros(tau.shape[0])
         for _ in range(self.robot.n):
@@ -425,21 +430,13 @@ class Simulator:
             limit[over] = np.clip(tau[over], -tmax[over], tmax[over])
             g_p, g_d = np.where(held, 0.0, kp), np.where(held, 0.0, kd)
             A = M.copy()
-            A[diag] += h * g_d + (h * h) * g_p
+            A[self._diag] += h * g_d + (h * h) * g_p
             # the held joints get the limit instead of their servo torque (and feed-forward)
             f = f_rest + h * (g_p * dx + g_d * v_ref + np.where(held, limit - self.tau_ff, 0.0))
             v_new = np.linalg.solve(A, f)
-            tau = g_p * (dx - h * v_new) + g_d * (v_ref - v_new) + self.tau_ff
+            tau = g_p * (dx - h * v_new) + g_d * (v_ref - v_new) + self.tau_ff * arm + tau_b
             tau = np.where(held, limit, tau)
         return v_new, tau
-
-    def _servo_split(self):
-        """Servo gains on the arm (zero on the base), the base's diagonal gains, the diagonal."""
-        bv = self._bv
-        kp, kd = self._kp.copy(), self._kd.copy()
-        base_k, base_d = kp[bv].copy(), kd[bv].copy()
-        kp[bv], kd[bv] = 0.0, 0.0
-        return kp, kd, base_k, base_d, self._diag
 
     def _account(self, h, stages):
         """Energy bookkeeping over one sub-step from weighted (torque, velocity) samples.

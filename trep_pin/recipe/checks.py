@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..exceptions import RecipeError
+from ..exceptions import RecipeError, TrepPinError
 from ..mount import Mount, MountError, from_recipe_section, joint_name
 from ..paths import TIMINGS
 from ..robot import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
@@ -107,6 +108,48 @@ def _check_values(recipe: Recipe) -> None:
         )
     if "sweep" in recipe.raw:
         _check_sweep(recipe)
+    _check_compare(recipe)
+
+
+def _check_compare(recipe: Recipe) -> None:
+    """``compare.resolvers``: registry names or import paths, or ``{name, params}``."""
+    from ..resolvers import resolver_class
+
+    entries = recipe.data["compare"]["resolvers"]
+    if entries is None:
+        return
+    if not entries:
+        raise RecipeError(
+            recipe.source, "compare.resolvers", "expected at least one resolver, got []"
+        )
+    for i, entry in enumerate(entries):
+        key = f"compare.resolvers[{i}]"
+        if isinstance(entry, dict):
+            extra = set(entry) - {"name", "params"}
+            if extra or not isinstance(entry.get("name"), str):
+                raise RecipeError(
+                    recipe.source,
+                    key,
+                    f"expected a resolver name or {{name: NAME, params: {{...}}}}, got {entry!r}",
+                )
+            if not isinstance(entry.get("params") or {}, dict):
+                raise RecipeError(
+                    recipe.source, f"{key}.params", f"expected a mapping, got {entry['params']!r}"
+                )
+            name = entry["name"]
+        elif isinstance(entry, str):
+            name = entry
+        else:
+            raise RecipeError(
+                recipe.source, key, f"expected a resolver name or {{name, params}}, got {entry!r}"
+            )
+        target, colon, cls = name.rpartition(":")
+        if colon and target.endswith(".py") and not Path(target).is_absolute():
+            name = f"{(recipe.base_dir / target).resolve()}:{cls}"
+        try:
+            resolver_class(name)
+        except TrepPinError as exc:
+            raise RecipeError(recipe.source, key, str(exc)) from None
 
 
 _ORIENTATION_KEYS = {

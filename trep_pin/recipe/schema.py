@@ -71,6 +71,7 @@ SCHEMA = {
                 "rpy": (list, [0.0, 0.0, 0.0]),
             },
             "max_deflection": ((int, float, list), None),
+            "plate": (list, None),  # [m] a box drawn for the base (visual only)
         },
         "task": {
             "frame": (str, _REQUIRED),
@@ -122,8 +123,8 @@ SCHEMA = {
     "simulation": {
         "duration": (_NUMBER, _REQUIRED),
         "control_period": (_NUMBER, 1e-3),
-        "substeps": (int, 4),
-        "integrator": (str, "semi_implicit_euler"),
+        "substeps": (int, 2),
+        "integrator": (str, "implicit_servo"),
         "servo": {
             "bandwidth": (_NUMBER, Servo.bandwidth),
             "damping_ratio": (_NUMBER, Servo.damping_ratio),
@@ -142,6 +143,11 @@ SCHEMA = {
     "output": {
         "recording": (bool, True),
         "csv": (bool, True),
+    },
+    # read by ``trep-pin compare`` only (trep_pin.compare) when --resolvers is not given:
+    # the resolvers to run this recipe with, each a name or {name: .., params: {..}}
+    "compare": {
+        "resolvers": (list, None),
     },
     # read by ``trep-pin sweep`` only (trep_pin.sweep); ``trep-pin run`` ignores it
     "sweep": {
@@ -162,6 +168,7 @@ _OPTIONAL_SECTIONS = {
     "simulation.limits",
     "simulation.sensor_noise",
     "output",
+    "compare",
     "sweep",
 }
 #: Optional sections that stay ``None`` when not given (rather than defaults).

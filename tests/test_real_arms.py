@@ -1,0 +1,107 @@
+"""The arm recipes: pinv, pinv_sc, exact and qp on a path near a kinematic singularity.
+
+Each arm recipe lists the four resolvers in its ``compare.resolvers``
+section (what ``trep-pin compare RECIPE`` runs).  Every recipe's path
+passes near a kinematic singularity (full stretch); the tests assert what
+the README reports:
+
+* ``pinv_sc`` and ``qp`` reduce the base vibration against ``pinv`` alone,
+  overall and over the last 2 s, and track at least as well;
+* ``exact`` (:math:`J_{vs}^{-1}`) cancels the vibration while its commands
+  stay within the joint speed limits, and its commands are unbounded near
+  the singularities (the reason for the singularity-consistent form).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from conftest import PANDA_URI, ROOT, robot_data_file
+
+from trep_pin.compare import recipe_resolvers, with_resolver
+from trep_pin.metrics import summarize
+from trep_pin.recipe import build_experiment, load_recipe
+from trep_pin.run import simulate
+
+#: arm -> an example-robot-data file it needs (None: a URDF of robots/)
+ARMS = {
+    "planar_4r": None,
+    "panda": PANDA_URI,
+    "ur5": "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf",
+    "xarm7": "package://example-robot-data/robots/xarm_description/urdf/xarm7.urdf",
+}
+
+
+@pytest.fixture(scope="module", params=list(ARMS))
+def runs(request):
+    """The recipe's four runs: {resolver name: trajectory}."""
+    if ARMS[request.param] is not None:
+        robot_data_file(ARMS[request.param])
+    recipe = load_recipe(ROOT / "recipes" / f"{request.param}_pinv_sc.yaml")
+    specs = recipe_resolvers(recipe)
+    assert [s.name for s in specs] == ["pinv", "pinv_sc", "exact", "qp"]
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the partial/redundancy notes are tested elsewhere
+        for spec in specs:
+            out[spec.name] = simulate(build_experiment(with_resolver(recipe, spec)))
+    out["arm"] = request.param
+    return out
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum(np.square(x), axis=1))))
+
+
+def test_path_passes_near_a_kinematic_singularity(runs):
+    """det(J J^T) drops to under a third of its start value on the way (full stretch)."""
+    for name in ("pinv_sc", "qp"):
+        tr = runs[name]
+        assert np.min(tr.det_JJt[: tr.count]) < 0.33 * tr.det_JJt[0], name
+
+
+def test_pinv_alone_vibrates(runs):
+    s = summarize(runs["pinv"])
+    # at least 1 cm (10 mrad for the xArm7's tilting base) at some time
+    assert s["max_abs_xi"] > 0.01
+
+
+def test_pinv_sc_reduces_vibration_against_pinv(runs):
+    pinv, sc = summarize(runs["pinv"]), summarize(runs["pinv_sc"])
+    assert runs["pinv_sc"].completed
+    assert sc["max_abs_xi"] < 0.3 * pinv["max_abs_xi"]
+    assert sc["rms_xi_last_2s"] < 0.01 * pinv["rms_xi_last_2s"]
+    assert sc["max_e_track"] < pinv["max_e_track"]
+
+
+def test_qp_reduces_vibration_against_pinv(runs):
+    pinv, qp = summarize(runs["pinv"]), summarize(runs["qp"])
+    assert runs["qp"].completed
+    assert qp["max_abs_xi"] < 0.5 * pinv["max_abs_xi"]
+    assert qp["rms_xi_last_2s"] < 0.25 * pinv["rms_xi_last_2s"]
+    assert qp["max_e_track"] < pinv["max_e_track"]
+
+
+def test_exact_cancels_vibration_until_its_commands_saturate(runs):
+    """J_vs^-1 meets eq. (7) exactly, as long as the joints can follow its commands."""
+    exact, pinv = runs["exact"], runs["pinv"]
+    n = min(exact.count, pinv.count)
+    over = (np.abs(exact.dq_cmd[:n]) > exact.robot.dq_max).any(axis=1)
+    end = int(np.argmax(over)) if over.any() else n
+    if runs["arm"] == "planar_4r":
+        # the start is next to an algorithmic singularity: the commands saturate at once
+        assert end <= 5
+        return
+    assert exact.t[end] > 0.5  # a stretch of the path long enough to mean something
+    # measured: 0.08 % (Panda), 0.6 % (UR5), 0.6 % (xArm7, its tilting base under gravity)
+    bound = 0.02
+    assert _rms(exact.dxi[:end]) < bound * _rms(pinv.dxi[:end])
+
+
+def test_exact_commands_are_unbounded_near_singularities(runs):
+    """Where det J_vs (or the measure) nears zero the exact solution asks for huge speeds."""
+    exact, sc = summarize(runs["exact"]), summarize(runs["pinv_sc"])
+    assert exact["max_abs_dq_cmd"] > 100 * sc["max_abs_dq_cmd"]
+    assert exact["max_e_track"] > 5 * sc["max_e_track"]
