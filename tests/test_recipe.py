@@ -158,6 +158,7 @@ BAD = {
     "K wrong shape": ({"gains__K": [1, 2, 3]}, r"gains\.K", "2x2"),
     "g_b wrong shape": ({"gains__g_b": [[1, 0], [0, 1]]}, r"gains\.g_b", "1x1"),
     "integrator": ({"simulation__integrator": "euler"}, r"simulation\.integrator", "rk4"),
+    "equilibrium": ({"simulation__equilibrium": "moving"}, r"simulation\.equilibrium", "track"),
     "zero substeps": ({"simulation__substeps": 0}, r"simulation\.substeps", ">= 1"),
     "negative stiffness": ({"robot__base__stiffness": -1.0}, r"robot\.base\.stiffness", "negative"),
 }
@@ -231,3 +232,10 @@ def test_resolver_by_import_path(tmp_path, monkeypatch):
         RecipeError, match=r"resolver\.name: .*cannot import module 'lab_resolvers\.nothere'"
     ):
         build_experiment(load_recipe(write(tmp_path, data)))
+
+
+def test_equilibrium_mode_reaches_the_experiment():
+    recipe = load_recipe(ROOT / "recipes" / "vertical_3r_pinv_sc.yaml")
+    assert build_experiment(recipe).equilibrium == "track"  # the default
+    start = recipe.with_overrides({"simulation.equilibrium": "start"})
+    assert build_experiment(start).equilibrium == "start"

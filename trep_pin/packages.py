@@ -19,6 +19,7 @@ So the Franka Panda of example-robot-data is
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import sysconfig
@@ -38,9 +39,17 @@ def is_package_uri(text: str) -> bool:
 
 def package_roots() -> list[Path]:
     """The folders searched for packages, in order (existing folders only)."""
+    env = tuple(os.environ.get(var, "") for var in ("TREP_PIN_PACKAGE_PATH", "ROS_PACKAGE_PATH"))
+    return list(_roots(env))
+
+
+@functools.lru_cache(maxsize=8)
+def _roots(env: tuple[str, ...]) -> tuple[Path, ...]:
+    """:func:`package_roots` for given values of the two variables (cached: a URDF's
+    meshes ask once each)."""
     roots: list[Path] = []
-    for var in ("TREP_PIN_PACKAGE_PATH", "ROS_PACKAGE_PATH"):
-        roots += [Path(p) for p in os.environ.get(var, "").split(os.pathsep) if p]
+    for value in env:
+        roots += [Path(p) for p in value.split(os.pathsep) if p]
     prefixes = [sys.prefix, sys.base_prefix]
     for key in ("purelib", "platlib"):
         site = sysconfig.get_paths().get(key)
@@ -52,7 +61,7 @@ def package_roots() -> list[Path]:
         if r.is_dir() and r.resolve() not in seen:
             seen.add(r.resolve())
             out.append(r)
-    return out
+    return tuple(out)
 
 
 def _package_dir(package: str) -> Path | None:

@@ -246,6 +246,7 @@ def build_experiment(recipe: Recipe) -> Experiment:
             start_tolerance=float(s["start_tolerance"]),
             sensor_noise=SensorNoise(float(s["sensor_noise"]["deflection"]),
                                      int(s["sensor_noise"]["seed"])),
+            equilibrium=s["equilibrium"],
         )  # fmt: skip
     except TrepPinError as exc:
         msg = str(exc)

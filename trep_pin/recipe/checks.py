@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..equilibrium import EQUILIBRIUM_MODES
 from ..exceptions import RecipeError, TrepPinError
 from ..mount import Mount, MountError, from_recipe_section, joint_name
 from ..paths import TIMINGS
@@ -76,6 +77,12 @@ def _check_values(recipe: Recipe) -> None:
     if s["substeps"] < 1:
         raise RecipeError(
             src, "simulation.substeps", f"expected an integer >= 1, got {s['substeps']}"
+        )
+    if s["equilibrium"] not in EQUILIBRIUM_MODES:
+        raise RecipeError(
+            src,
+            "simulation.equilibrium",
+            f"expected one of {list(EQUILIBRIUM_MODES)}, got {s['equilibrium']!r}",
         )
     if s["integrator"] not in INTEGRATORS:
         raise RecipeError(

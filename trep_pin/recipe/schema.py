@@ -135,6 +135,9 @@ SCHEMA = {
             "max_velocity_factor": (_NUMBER, Limits.max_velocity_factor),
         },
         "start_tolerance": (_NUMBER, 1e-3),
+        # the equilibrium the deflection is measured from under gravity: "track" (follows
+        # the arm, quasi-static) or "start" (the one at the initial configuration)
+        "equilibrium": (str, "track"),
         "sensor_noise": {
             "deflection": (_NUMBER, 0.0),
             "seed": (int, 0),
