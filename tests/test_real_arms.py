@@ -95,7 +95,7 @@ def test_exact_cancels_vibration_until_its_commands_saturate(runs):
         assert end <= 5
         return
     assert exact.t[end] > 0.5  # a stretch of the path long enough to mean something
-    # measured: 0.08 % (Panda), 0.6 % (UR5), 0.6 % (xArm7, its tilting base under gravity)
+    # measured: 0.3 % (Panda), 0.7 % (UR5), 1.7 % (xArm7, its tilting base under gravity)
     bound = 0.02
     assert _rms(exact.dxi[:end]) < bound * _rms(pinv.dxi[:end])
 

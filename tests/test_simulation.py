@@ -179,7 +179,7 @@ def test_servo_energy_balance_tracked(robot, integrator, substeps):
     E0 = sim.energy()
     run_steps(sim, 500, cmd=[0.8, -0.6, 1.0])
     dE = sim.energy() - E0
-    # measured: 0.25 % and 0.14 % (implicit servo, 2 and 4 sub-steps), 0.11 % (Euler),
+    # measured: 0.23 % and 0.11 % (implicit servo, 2 and 4 sub-steps), 0.11 % (Euler),
     # 0.03 % (RK4, stage powers); the power is the midpoint one except for RK4
     assert dE == pytest.approx(sim.work_servo - sim.dissipated, rel=0.005)
 
@@ -434,7 +434,7 @@ def test_implicit_servo_holds_saturated_joints_at_their_limit(robot):
 
     The implicit step solves again with the saturated joints held at their
     limit torque; against RK4 with 40 sub-steps the base motion stays
-    within 1 % of its size (measured 0.5 %) and the joints reach the same
+    within 1 % of its size (measured 0.3 %) and the joints reach the same
     speeds once the transient is over.
     """
 

@@ -34,8 +34,8 @@ base is what excites, and suppresses, vibration.
 Integration: the control period is split into ``substeps`` physics steps of
 
 * ``implicit_servo`` (default, 2 sub-steps of 0.5 ms): semi-implicit Euler
-  with the servo's PD terms taken implicitly (backward Euler), the mass
-  matrix and the nonlinear torques evaluated once per control period
+  with the servo's PD terms taken implicitly (backward Euler), which is ABA
+  on the model with an armature added on the arm joints
   (:meth:`Simulator._implicit_servo`).  The servo gains scale with the
   diagonal :math:`M_{ii}` only, so against the full inertia the servo can be
   far stiffer than :math:`\omega_s` on a real arm (light distal links
@@ -51,7 +51,7 @@ Integration: the control period is split into ``substeps`` physics steps of
 * ``rk4``, classical Runge-Kutta, explicit.
 
 On TREP-R's circle the default stays within 3 micrometres of RK4 with 24
-sub-steps in base deflection, on the Panda and the xArm7 within 7.  The
+sub-steps in base deflection, on the Panda and the xArm7 within 5.  The
 tests check the integrators against an energy balance and against each
 other.
 """
@@ -63,7 +63,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from . import linalg
 from .equilibrium import gravity_load
 from .exceptions import SimulationError
 from .robot import Robot
@@ -170,6 +169,10 @@ class Simulator:
         self._arm_mask[self._bv] = 0.0
         self._base_damping = np.zeros(nv)  # diag(D_b) on the base, zero on the arm
         self._base_damping[self._bv] = np.diag(r.D_b)
+        # the model of the implicit servo step: the same, its armature set per control period
+        self._implicit_model = pin.Model(self.model)
+        self._implicit_data = self._implicit_model.createData()
+        self._armature = self.model.armature.copy()
         self._factors_of = None  # the servo whose gain factors _servo_factors() holds
         self._saturates = bool(np.isfinite(self._tmax).any())  # clip(tau, -inf, inf) is tau
         self.gravity = gravity_load(robot)
@@ -354,89 +357,80 @@ class Simulator:
         return tau
 
     def _implicit_servo(self, h):
-        r"""Sub-steps of semi-implicit Euler with the servo terms implicit.
+        r"""Sub-steps of semi-implicit Euler with the servo terms implicit, by ABA.
 
-        :math:`M` and :math:`b(x, v)` (Coriolis, centrifugal and gravity
-        torques, ``pin.nonLinearEffects``) are evaluated once per control
-        period; with the servo gains :math:`K = \mathrm{diag}(k_p)`,
-        :math:`D = \mathrm{diag}(k_d)` on the arm joints (zero on the base),
-        each sub-step solves
+        With the servo gains :math:`K = \mathrm{diag}(k_p)`,
+        :math:`D = \mathrm{diag}(k_d)` on the arm joints, the backward-Euler
+        step of the servo,
 
-        .. math:: \big(M + hD + h^2K\big)\,v^+ = Mv + h\big(K(x_r + h\dot x_r - x)
-                  + D\dot x_r + \tau_{ff} + \tau_b(x, v) - b\big),\qquad x^+ = x + hv^+,
+        .. math:: M a = K(x_r^+ - x - hv^+) + D(\dot x_r - v^+) + \tau_{ff}
+                  + \tau_b(x, v) - b(x, v),\qquad v^+ = v + ha,
 
-        the backward-Euler step of the servo (stable however stiff the
-        servo is against the arm's inertia) and the semi-implicit Euler step
-        of the base spring and damper :math:`\tau_b = -K_b\xi - D_b\dot\xi`
-        (no numerical damping of the base's vibration).  A joint whose servo
-        torque would pass its effort limit is held at the limit for the
-        sub-step: its gains leave the matrix, the limit torque joins the
-        right-hand side, and the sub-step is solved again.
+        is :math:`(M + hD + h^2K)\,a = K(x_r^+ - x - hv) + D(\dot x_r - v)
+        + \tau_{ff} + \tau_b - b`: forward dynamics of the same model with
+        the *armature* :math:`hD + h^2K` added on the arm joints, which
+        Pinocchio's ABA solves in one pass.  So each sub-step is one
+        ``pin.aba`` on a copy of the model whose armature is set once per
+        control period, with the servo torque taken at the predicted
+        position :math:`x + hv`.  The base spring and damper
+        :math:`\tau_b = -K_b\xi - D_b\dot\xi` stay explicit (symplectic
+        Euler: no numerical damping of the base's vibration).  The torque
+        applied is :math:`\tau - \text{armature}\cdot a`.  A joint whose
+        servo torque would pass its effort limit is held at the limit for
+        the sub-step (no armature, the limit torque) and the sub-step is
+        solved again.
         """
-        model, data = self.model, self.data
+        model, data = self._implicit_model, self._implicit_data
         x, v, x_ref = self.x, self.v, self.x_ref
         v_ref, tmax, arm = self.v_ref, self._tmax, self._arm_mask
         G_p = self._kp  # servo gains on the arm, diag(K_b) on the base (its rest is x_ref = 0)
-        kp, kd = G_p * arm, self._kd * arm  # the implicit (servo) part
-        M = pin.crba(model, data, x)
-        b = pin.nonLinearEffects(model, data, x, v)
-        A = M.copy()
-        A[self._diag] += h * kd + (h * h) * kp
-        A_inv = linalg.inv(A)
-        tau_0 = kd * v_ref + self.tau_ff
-        # v+ = A^-1 (M v + h w + h (tau_0 - b)),  w = G_p (x_ref+ - x) - D v  (D: base damper)
-        # tau = w + tau_0 - (h kp + kd) v+   (servo torques on the arm, tau_b on the base)
-        PQ = np.hstack((A_inv @ M, h * A_inv))
-        r = A_inv @ (h * (tau_0 - b))
-        g = h * kp + kd
+        kp, kd = G_p * arm, self._kd * arm
+        armature = h * kd + (h * h) * kp
+        model.armature = self._armature + armature
+        c0 = kd * v_ref + self.tau_ff
+        g = h * kp + kd + self._base_damping  # tau = G_p (x_r+ - x) + c0 - g v
         dx_ref = h * v_ref
-        D_base, coupled = self._base_damping, self._coupled
+        coupled = self._coupled
         for _ in range(self.substeps):
             x_ref = x_ref + dx_ref
-            w = G_p * (x_ref - x) - D_base * v
+            tau = G_p * (x_ref - x) + c0 - g * v
             if coupled:
-                w[self._bv] -= self._K_off @ x[self._bv] + self._D_off @ v[self._bv]
-            v_new = PQ @ np.concatenate((v, w)) + r
-            tau = w + tau_0 - g * v_new
-            if self._saturates and (np.abs(tau) > tmax).any():
-                rest = M @ v + h * (
-                    w * (1.0 - arm) + self.tau_ff - b
-                )  # M v + h (tau_ff + tau_b - b)
-                v_new, tau = self._hold_at_limits(M, rest, x_ref - x, tau, h)
+                bv = self._bv
+                tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
+            a = pin.aba(model, data, x, v, tau)
+            applied = tau - armature * a
+            if self._saturates and (np.abs(applied) > tmax).any():
+                a, applied = self._hold_at_limits(x, v, tau, applied, armature)
+            v_new = v + h * a
             if self.track_energy:
-                self._account(h, ((tau, 0.5 * (v + v_new), 1.0),))
+                self._account(h, ((applied, 0.5 * (v + v_new), 1.0),))
             v = v_new
             x = x + h * v
         self.x, self.v, self.x_ref = x, v, x_ref
-        return tau
+        return applied
 
-    def _hold_at_limits(self, M, f_rest, dx, tau, h):
+    def _hold_at_limits(self, x, v, tau, applied, armature):
         """Solve a sub-step again with the joints past their effort limit held at it.
 
-        ``f_rest`` is the right-hand side without the servo's gain terms
-        (``M v + h (tau_ff + tau_b - b)``), ``dx = x_r^+ - x``; ``tau`` the
-        torques of the first solve (base entries: the base's ``tau_b``).
+        A held joint gets no armature and its limit torque instead of the
+        servo's; the others keep their implicit servo.  Returns the
+        acceleration and the torques applied.
         """
-        arm, tmax, v_ref = self._arm_mask, self._tmax, self.v_ref
-        kp, kd = self._kp * arm, self._kd * arm
-        tau_b = tau * (1.0 - arm)
+        model, data, tmax = self._implicit_model, self._implicit_data, self._tmax
         held = np.zeros(tau.shape[0], dtype=bool)
-        limit = np.zeros(tau.shape[0])
+        tau = tau.copy()
         for _ in range(self.robot.n):
-            over = ~held & (np.abs(tau) > tmax)
+            over = ~held & (np.abs(applied) > tmax)
             if not over.any():
                 break
             held |= over
-            limit[over] = np.clip(tau[over], -tmax[over], tmax[over])
-            g_p, g_d = np.where(held, 0.0, kp), np.where(held, 0.0, kd)
-            A = M.copy()
-            A[self._diag] += h * g_d + (h * h) * g_p
-            # the held joints get the limit instead of their servo torque (and feed-forward)
-            f = f_rest + h * (g_p * dx + g_d * v_ref + np.where(held, limit - self.tau_ff, 0.0))
-            v_new = np.linalg.solve(A, f)
-            tau = g_p * (dx - h * v_new) + g_d * (v_ref - v_new) + self.tau_ff * arm + tau_b
-            tau = np.where(held, limit, tau)
-        return v_new, tau
+            tau[over] = np.clip(applied[over], -tmax[over], tmax[over])
+            arm_held = np.where(held, 0.0, armature)
+            model.armature = self._armature + arm_held
+            a = pin.aba(model, data, x, v, tau)
+            applied = tau - arm_held * a
+        model.armature = self._armature + armature
+        return a, applied
 
     def _account(self, h, stages):
         """Energy bookkeeping over one sub-step from weighted (torque, velocity) samples.
