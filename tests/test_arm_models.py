@@ -691,7 +691,8 @@ def test_explicit_servo_step_is_unstable_on_the_xarm7(experiments):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         xarm = experiments.setdefault("xarm7_pinv_sc", build_experiment(recipe))
-    _, _, tau, _ = _held_free_response(xarm, "semi_implicit_euler", 4)
+    with pytest.warns(UserWarning, match=r"h \* max eig\(M\^-1 K_d\) = 2\.4"):
+        _, _, tau, _ = _held_free_response(xarm, "semi_implicit_euler", 4)
     assert tau >= 1.0
 
 

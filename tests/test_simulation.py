@@ -8,6 +8,7 @@ divergence, Ctrl-C).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -450,3 +451,23 @@ def test_implicit_servo_holds_saturated_joints_at_their_limit(robot):
     assert np.isclose(np.abs(a[:, 4:]), 2.0).any()  # and it was reached
     assert np.abs(a[:, 3] - b[:, 3]).max() < 0.01 * np.abs(b[:, 3]).max()
     np.testing.assert_allclose(a[-1, :3], b[-1, :3], rtol=0.01, atol=1e-3)
+
+
+def test_explicit_servo_step_past_its_limit_warns(robot):
+    """h max eig(M^-1 K_d) is the explicit servo step's stability number; past 2, a warning."""
+    sim = Simulator(robot, substeps=4, integrator=EULER)
+    sim.reset([0.0], Q0)
+    number = sim.servo_stiffness()
+    # closed form of the largest eigenvalue, independently: eig(M^-1 K_d) by a dense solve
+    M = _mass_matrix(sim)
+    kd = np.zeros(4)
+    kd[1:] = 2.0 * 1.0 * 150.0 * M.diagonal()[1:]
+    assert number == pytest.approx(
+        sim.h * np.linalg.eigvals(np.linalg.solve(M, np.diag(kd))).real.max(), rel=1e-12
+    )
+    assert number < 2.0  # TREP-R, 4 sub-steps: stable (0.67)
+    with pytest.warns(UserWarning, match=r"unstable at the start .* substeps >= 2"):
+        Simulator(robot, substeps=1, integrator=EULER).reset([0.0], Q0)  # 4 x the step
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Simulator(robot, substeps=1).reset([0.0], Q0)  # implicit: no limit

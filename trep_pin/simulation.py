@@ -50,6 +50,10 @@ Integration: the control period is split into ``substeps`` physics steps of
   within 3 micrometres of RK4).
 * ``rk4``, classical Runge-Kutta, explicit.
 
+With an explicit integrator :meth:`Simulator.reset` warns when the servo
+step is past its stability limit at the start
+(:meth:`Simulator.servo_stiffness`).
+
 On TREP-R's circle the default stays within 3 micrometres of RK4 with 24
 sub-steps in base deflection, on the Panda and the xArm7 within 5.  The
 tests check the integrators against an energy balance and against each
@@ -58,6 +62,8 @@ other.
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +74,9 @@ from .exceptions import SimulationError
 from .robot import Robot
 
 INTEGRATORS = ("implicit_servo", "semi_implicit_euler", "rk4")
+#: Stability limits of :meth:`Simulator.servo_stiffness` for the explicit integrators
+#: (real negative eigenvalues: forward Euler 2, classical RK4 about 2.785).
+_EXPLICIT_LIMIT = {"semi_implicit_euler": 2.0, "rk4": 2.785}
 
 try:  # the ufunc behind numpy.clip: np.minimum(np.maximum(a, lo), hi) in one call
     from numpy._core.umath import clip as _clip
@@ -213,6 +222,31 @@ class Simulator:
         self.steps = 0
         self.work_servo = 0.0
         self.dissipated = 0.0
+        if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
+            self._warn_if_unstable()
+
+    def servo_stiffness(self) -> float:
+        r""":math:`h\,\lambda_{max}(M^{-1}K_d)` at the current state: the explicit servo step's
+        stability number (semi-implicit Euler needs it below 2, RK4 below 2.8)."""
+        M = pin.crba(self.model, self.data, self.x)
+        kd = np.zeros(self.model.nv)
+        kd[self._av] = self._servo_factors()[1] * M.diagonal()[self._av]
+        # the eigenvalues of M^-1 K_d are those of K_d^1/2 M^-1 K_d^1/2 (symmetric)
+        s = np.sqrt(kd)
+        return float(self.h * np.linalg.eigvalsh(s[:, None] * np.linalg.inv(M) * s).max())
+
+    def _warn_if_unstable(self) -> None:
+        number, limit = self.servo_stiffness(), _EXPLICIT_LIMIT[self.integrator]
+        if number < limit:
+            return
+        need = math.ceil(self.substeps * number / (0.8 * limit))
+        warnings.warn(
+            f"{self.integrator} with {self.substeps} sub-steps: the servo step is unstable "
+            f"at the start (h * max eig(M^-1 K_d) = {number:.3g} >= {limit}): the servo "
+            f"stiffness against this arm's inertia needs integrator 'implicit_servo' "
+            f"(the default) or substeps >= {need}",
+            stacklevel=3,
+        )
 
     @property
     def xi(self) -> np.ndarray:
