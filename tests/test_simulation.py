@@ -471,3 +471,17 @@ def test_explicit_servo_step_past_its_limit_warns(robot):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         Simulator(robot, substeps=1).reset([0.0], Q0)  # implicit: no limit
+
+
+def test_implicit_step_follows_gravity_set_after_the_simulator(robot):
+    """The implicit step runs ABA on a copy of the model: reset() brings its gravity along."""
+    a, b = Simulator(robot), Simulator(robot, integrator=RK4, substeps=8)
+    robot.model.gravity.linear[:] = [0.5, 0.0, 0.0]  # along the base joint: loads it
+    try:
+        for sim in (a, b):
+            sim.reset([0.0], Q0)
+            run_steps(sim, 100, cmd=np.zeros(3))
+    finally:
+        robot.model.gravity.linear[:] = [0.0, 0.0, -9.81]
+    assert np.abs(a.xi).max() > 1e-4  # the arm's weight now loads the base
+    np.testing.assert_allclose(a.xi, b.xi, rtol=0.01)

@@ -222,6 +222,9 @@ class Simulator:
         self.steps = 0
         self.work_servo = 0.0
         self.dissipated = 0.0
+        # the implicit step's model copy follows the model's gravity and armature
+        self._implicit_model.gravity = self.model.gravity
+        self._armature = self.model.armature.copy()
         if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
             self._warn_if_unstable()
 
