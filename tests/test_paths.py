@@ -8,7 +8,17 @@ import numpy as np
 import pytest
 
 from trep_pin.exceptions import DimensionError, TrepPinError
-from trep_pin.paths import Arc, Hold, Line, time_law
+from trep_pin.paths import (
+    Arc,
+    Hold,
+    Line,
+    OrientationHold,
+    Slerp,
+    TaskPath,
+    rotation_from_rpy,
+    time_law,
+)
+from trep_pin.robot import Task
 
 START = np.array([0.021, 0.209])  # [m], about TREP-R's start tip position
 RADIUS = 0.08  # [m]
@@ -208,3 +218,30 @@ def test_time_law_linear():
 def test_invalid_paths(make, message):
     with pytest.raises(TrepPinError, match=message):
         make()
+
+
+def test_sample_many_gives_the_numbers_of_sample():
+    """Every path of the module, sampled in one call, gives sample()'s numbers bit for bit."""
+    R0 = rotation_from_rpy([0.3, -0.2, 0.1])
+    R1 = rotation_from_rpy([0.5, 0.4, -0.3])
+    t = np.linspace(-0.5, 7.5, 801)  # before, during and after the paths
+    paths = [
+        Arc([0.1, 0.2], 0.08, 0.3, duration=6.0),
+        Arc([0.1, 0.2, 0.3], 0.05, 1.0, plane=(0, 2), direction="cw", timing="smooth"),
+        Line([0.0, 0.1, 0.2], [0.3, 0.2, 0.1], 5.0),
+        Line([0.0, 0.1], [0.3, 0.2], 5.0, timing="linear"),
+        Hold([0.1, 0.2, 0.3], 2.0),
+    ]
+    for path in paths:
+        P, V = path.sample_many(t)
+        for i, ti in enumerate(t):
+            p, v = path.sample(float(ti))
+            assert np.array_equal(P[i], p) and np.array_equal(V[i], v), (path, ti)
+    task = Task("tip", ("x", "y", "z", "rx", "ry", "rz"))
+    line = Line([0.0, 0.1, 0.2], [0.3, 0.2, 0.1], 5.0)
+    for orientation in (OrientationHold(R0, 5.0), Slerp(R0, R1, 4.0)):
+        path = TaskPath(task, line, orientation)
+        P, V, R = path.reference_many(t)
+        for i, ti in enumerate(t):
+            p, v, r = path.reference(float(ti))
+            assert np.array_equal(P[i], p) and np.array_equal(V[i], v) and np.array_equal(R[i], r)

@@ -34,6 +34,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator, SymmetricalLogLocator
 
+from .paths import sample_many
 from .robot import POSITION_AXES, Robot
 from .run import Experiment, Trajectory
 
@@ -232,7 +233,7 @@ def _reference(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     """Times [s] and task coordinates [m] of the whole planned path."""
     count = max(2, int(math.ceil(exp.duration * _REFERENCE_RATE)) + 1)
     t = np.linspace(0.0, exp.duration, count)
-    return t, np.array([exp.path.sample(ti)[0] for ti in t])
+    return t, sample_many(exp.path, t)[0]
 
 
 def _plane(exp: Experiment) -> tuple[str, str] | None:

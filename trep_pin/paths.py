@@ -42,6 +42,31 @@ def time_law(t: float, duration: float, timing: str) -> tuple[float, float]:
     return s, ds
 
 
+def time_law_many(t: np.ndarray, duration: float, timing: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`time_law` at many times at once (the same arithmetic, element by element)."""
+    t = np.asarray(t, dtype=float)
+    u = t / duration
+    if timing == "linear":
+        s, ds = u.copy(), np.full(u.shape, 1.0 / duration)
+    else:
+        s = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+        ds = 30.0 * u * u * (1.0 - u) * (1.0 - u) / duration
+    before, after = t < 0.0, t >= duration
+    s[before], ds[before] = 0.0, 0.0
+    s[after], ds[after] = 1.0, 0.0
+    return s, ds
+
+
+def sample_many(path, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``path.sample`` at many times, rows of positions and velocities, for any path object
+    (its ``sample_many`` where it has one)."""
+    many = getattr(path, "sample_many", None)
+    if many is not None:
+        return many(t)
+    rows = [path.sample(float(ti)) for ti in np.asarray(t, dtype=float)]
+    return np.array([p for p, _ in rows]), np.array([v for _, v in rows])
+
+
 class Path(ABC):
     """A reference path in task coordinates.
 
@@ -58,6 +83,15 @@ class Path(ABC):
         """:meth:`sample` and the desired world rotation (``None``: no orientation axes)."""
         pd, vd = self.sample(t)
         return pd, vd, None
+
+    def sample_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`sample` at many times: positions and velocities, one row per time.
+
+        This default calls :meth:`sample` per time; the paths of this module
+        compute all rows at once (the same numbers).
+        """
+        rows = [self.sample(float(ti)) for ti in np.asarray(t, dtype=float)]
+        return np.array([p for p, _ in rows]), np.array([v for _, v in rows])
 
     def _check_common(self, duration: float, timing: str):
         _check_timing(duration, timing)
@@ -143,6 +177,21 @@ class Arc(Path):
         v[j] = self.radius * c * dth
         return p, v
 
+    def sample_many(self, t):
+        s, ds = time_law_many(t, self.duration, self.timing)
+        th = self.start_angle + self._sign * self.sweep * s
+        dth = self._sign * self.sweep * ds
+        i, j = self.plane
+        p = np.tile(self.centre, (th.shape[0], 1))
+        v = np.zeros_like(p)
+        c = np.array([math.cos(a) for a in th.tolist()])  # math, as sample() does
+        sn = np.array([math.sin(a) for a in th.tolist()])
+        p[:, i] += self.radius * c
+        p[:, j] += self.radius * sn
+        v[:, i] = -self.radius * sn * dth
+        v[:, j] = self.radius * c * dth
+        return p, v
+
     def __repr__(self):
         return (
             f"Arc(centre={self.centre.round(6).tolist()}, radius={self.radius}, "
@@ -170,6 +219,11 @@ class Line(Path):
         d = self.end - self.start
         return self.start + s * d, ds * d
 
+    def sample_many(self, t):
+        s, ds = time_law_many(t, self.duration, self.timing)
+        d = self.end - self.start
+        return self.start + s[:, None] * d, ds[:, None] * d
+
     def __repr__(self):
         return (
             f"Line(start={self.start.round(6).tolist()}, end={self.end.round(6).tolist()}, "
@@ -187,6 +241,10 @@ class Hold(Path):
 
     def sample(self, t):
         return self.position.copy(), np.zeros_like(self.position)
+
+    def sample_many(self, t):
+        n = np.asarray(t).shape[0]
+        return np.tile(self.position, (n, 1)), np.zeros((n, self.position.shape[0]))
 
     def __repr__(self):
         return f"Hold(position={self.position.round(6).tolist()}, duration={self.duration})"
@@ -316,6 +374,26 @@ class TaskPath(Path):
         if plane is not None:  # an arc's plane, as indices into the task coordinates
             self.plane = tuple(self._pi[i] for i in plane)
 
+    def reference_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """:meth:`reference` at many times: rows of task coordinates and velocities, the rotations."""
+        t = np.asarray(t, dtype=float)
+        m = len(self.task.axes)
+        pd, vd = np.empty((t.shape[0], m)), np.empty((t.shape[0], m))
+        if self.position is not None:
+            pd[:, self._pi], vd[:, self._pi] = self.position.sample_many(t)
+        if isinstance(self.orientation, OrientationHold):  # one rotation for all rows
+            R = self.orientation.R
+            pd[:, self._oi] = pin.log3(R)[self._oc]
+            vd[:, self._oi] = 0.0
+            return pd, vd, [R.copy() for _ in range(t.shape[0])]
+        rotations = []
+        for k, ti in enumerate(t.tolist()):
+            R_d, w_d = self.orientation.sample(ti)
+            pd[k, self._oi] = pin.log3(R_d)[self._oc]
+            vd[k, self._oi] = w_d[self._oc]
+            rotations.append(R_d)
+        return pd, vd, rotations
+
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r"""Desired task coordinates, velocity :math:`[\dot p_d; \omega_d]` and :math:`R_d`."""
         m = len(self.task.axes)
@@ -329,6 +407,10 @@ class TaskPath(Path):
 
     def sample(self, t):
         pd, vd, _ = self.reference(t)
+        return pd, vd
+
+    def sample_many(self, t):
+        pd, vd, _ = self.reference_many(t)
         return pd, vd
 
     def __repr__(self):

@@ -356,7 +356,7 @@ def simulate(
         )
     oi = task.orientation_index
     error = _error_function(task)
-    references = _batched(path.reference if oriented else path.sample, dt, steps)
+    references = _references(path, oriented, dt, steps)
     shape, n, k = (robot.n,), robot.n, robot.k
     max_dxi_k = np.full(k, max_dxi)  # compared as arrays: no scalar conversion per step
     wall0 = time.perf_counter()
@@ -488,6 +488,24 @@ def _index(idx: list[int]):
     if idx == list(range(idx[0], idx[0] + len(idx))):
         return slice(idx[0], idx[0] + len(idx))
     return np.array(idx)
+
+
+def _references(path, oriented: bool, dt: float, steps: int, size: int = 200):
+    """The path's reference at ``i * dt`` for ``i`` in ``range(steps)``, as the loop asks.
+
+    Paths of :mod:`trep_pin.paths` compute ``size`` rows at a time
+    (``sample_many``, ``reference_many``: the same numbers as one at a time);
+    any other path is asked one time at a time (:func:`_batched`).
+    """
+    many = getattr(path, "reference_many" if oriented else "sample_many", None)
+    own = type(path).__module__ == __name__.rsplit(".", 1)[0] + ".paths"
+    if many is None or not own:
+        yield from _batched(path.reference if oriented else path.sample, dt, steps, size)
+        return
+    for start in range(0, steps, size):
+        t = np.arange(start, min(start + size, steps)) * dt
+        rows = many(t)
+        yield from zip(*rows)
 
 
 def _batched(reference: Callable, dt: float, steps: int, size: int = 200):

@@ -28,6 +28,7 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..paths import sample_many
 from ..robot import POSITION_AXES, Robot
 from ..run import Experiment, Trajectory
 
@@ -211,7 +212,7 @@ def reference_path(exp: Experiment, fill: np.ndarray) -> np.ndarray:
     Axes outside the task are taken from ``fill`` (the initial tip).
     """
     steps = max(2, int(math.ceil(exp.duration * ANIMATION_RATE)) + 1)
-    pd = np.array([exp.path.sample(t)[0] for t in np.linspace(0.0, exp.duration, steps)])
+    pd = sample_many(exp.path, np.linspace(0.0, exp.duration, steps))[0]
     return _to_world(exp.robot, pd, fill)
 
 
@@ -304,7 +305,11 @@ def log_motion(
         target = _to_world(robot, tr.pd[rows], tip0)
         points.append(("reference_point", target, reference_color))
         if robot.task.orientation_axes:
-            R_d = [exp.path.reference(float(t))[2] for t in tr.t[rows]]
+            many = getattr(exp.path, "reference_many", None)
+            if many is not None:
+                R_d = many(tr.t[rows])[2]
+            else:
+                R_d = [exp.path.reference(float(t))[2] for t in tr.t[rows]]
             if all(R is not None for R in R_d):
                 origin = target if robot.task.position_index else tip
                 frames.append(("reference_frame", origin, np.array(R_d), _PALE_AXES_RGB))
