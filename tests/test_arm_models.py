@@ -703,7 +703,8 @@ def test_recipe_simulator_holds_the_arm_during_a_free_response(arm, request):
     holds the arm at ``q0``: no joint at its effort limit, the arm within
     0.01 rad, and the base's damped frequency within 5 % of the locked arm's
     (the 150 rad/s servo is not rigid: measured -0.2 % (4R) to -0.7 %
-    (Panda), and -3.2 % on the xArm7 once stable).
+    (Panda), and -3.1 % on the xArm7, whose base mode is only 4 times
+    slower than the servo).
     """
     xi, q = np.asarray(arm.xi0, float), np.asarray(arm.q0, float)
     omega, lam = base_mode_along_first_coordinate(arm.robot, xi, q)
