@@ -524,8 +524,9 @@ class Robot:
             if j.nq != 1 or j.nv != 1:
                 raise ModelError(
                     f"{source}: joint {names[jid]!r} ({j.shortname()}) has nq={j.nq}, nv={j.nv}; "
-                    "expected 1-DoF revolute or prismatic joints (continuous and floating "
-                    "joints are not supported)"
+                    "expected 1-DoF revolute or prismatic joints (Robot.from_urdf loads "
+                    "continuous joints as revolute; floating, planar and spherical joints are "
+                    "not supported)"
                 )
         for b in base_joints:
             if b not in joint_types:
