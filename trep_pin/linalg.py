@@ -17,9 +17,8 @@ try:  # the kernels behind numpy.linalg.det and numpy.linalg.solve (NumPy 1.x an
 
     _det_kernel = _umath_linalg.det
     _solve_kernels = (_umath_linalg.solve1, _umath_linalg.solve)  # b a vector, b a matrix
-    _inv_kernel = _umath_linalg.inv
 except (ImportError, AttributeError):  # pragma: no cover - another NumPy layout
-    _det_kernel = _solve_kernels = _inv_kernel = None
+    _det_kernel = _solve_kernels = None
 
 _FLOAT = np.dtype(float)
 
@@ -94,19 +93,6 @@ def lu_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
     ):
         return _solve_kernels[b.ndim - 1](A, b)  # float64 in: the "dd->d" loop
-
-
-def inv(A: np.ndarray) -> np.ndarray:
-    """``numpy.linalg.inv(A)`` (LAPACK ``gesv`` against the identity), bit for bit.
-
-    Raises ``LinAlgError`` if ``A`` is singular.
-    """
-    if _inv_kernel is None or A.dtype != _FLOAT or A.ndim != 2 or A.shape[0] != A.shape[1]:
-        return np.linalg.inv(A)
-    with np.errstate(
-        call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
-    ):
-        return _inv_kernel(A)
 
 
 def _singular(err, flag):

@@ -173,7 +173,6 @@ class Simulator:
         self._kd[self._bv] = np.diag(r.D_b)
         self._hv = np.full(nv, self.h)  # h as a vector: no scalar conversion per product
         self._neg_tmax = -self._tmax
-        self._diag = np.diag_indices(nv)
         self._arm_mask = np.ones(nv)
         self._arm_mask[self._bv] = 0.0
         self._base_damping = np.zeros(nv)  # diag(D_b) on the base, zero on the arm
