@@ -389,7 +389,6 @@ def test_deflection_scale_option(tmp_path, monkeypatch):
 
 
 def test_table_says_mrad_for_rotational_bases():
-    from trep_pin.job import deflection_unit
     from trep_pin.mount import Mount, mount
     from trep_pin.robot import Task
 
@@ -408,6 +407,6 @@ def test_table_says_mrad_for_rotational_bases():
     assert "| 2 | 1 |" in summary_table([{**row, "deflection_unit": "rad"}])  # scaled by 1e3
     arm = ROOT / "robots" / "planar_4r.urdf"
     tilt = mount(arm, Mount(("x", "rz"), 100.0, mass=1.0, inertia=0.01), Task("tip"))
-    assert deflection_unit(tilt) == "m, rad"
+    assert tilt.deflection_unit == "m, rad"
     trep_r = build_experiment(load_recipe(RECIPES / "trep_r_pinv.yaml")).robot
-    assert deflection_unit(trep_r) == "m"
+    assert trep_r.deflection_unit == "m"

@@ -34,6 +34,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator, SymmetricalLogLocator
 
+from .outputs import milli
 from .paths import sample_many
 from .robot import POSITION_AXES, Robot
 from .run import Experiment, Trajectory
@@ -367,10 +368,6 @@ def _frame_log(ax, values: list[np.ndarray]) -> None:
 _SUPERSCRIPT = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 
 
-def _prismatic(robot: Robot, joint: str) -> bool:
-    return "P" in robot.model.joints[robot.model.getJointId(joint)].shortname()
-
-
 def _power(base: str, exponent: int) -> str:
     if exponent == 0:
         return ""
@@ -382,8 +379,7 @@ def deflection_unit(robot: Robot) -> str:
 
     ``mm`` for a prismatic base, ``mrad`` for a revolute one, ``mm, mrad`` for both.
     """
-    kinds = {_prismatic(robot, b) for b in robot.base_joints}
-    return {frozenset({True}): "mm", frozenset({False}): "mrad"}.get(frozenset(kinds), "mm, mrad")
+    return milli(robot.deflection_unit)
 
 
 def _row_metres(robot: Robot) -> list[int]:
@@ -400,7 +396,7 @@ def _det_JJt_unit(robot: Robot) -> str:
     one kind: m^(2 p) for revolute joints (``p`` position axes),
     m^(-2 o) for prismatic ones (``o`` orientation axes); mixed: no unit.
     """
-    kinds = {_prismatic(robot, j) for j in robot.arm_joints}
+    kinds = {robot.is_prismatic(j) for j in robot.arm_joints}
     rows = _row_metres(robot)
     if kinds == {False}:
         return _power("m", 2 * sum(rows))
@@ -419,8 +415,8 @@ def _det_Jvs_unit(robot: Robot) -> str:
     pose on a translating base.
     """
     metres = sum(_row_metres(robot))
-    metres += sum(1 if _prismatic(robot, b) else 2 for b in robot.base_joints)
-    metres -= sum(_prismatic(robot, j) for j in robot.arm_joints)
+    metres += sum(1 if robot.is_prismatic(b) else 2 for b in robot.base_joints)
+    metres -= sum(robot.is_prismatic(j) for j in robot.arm_joints)
     return "·".join(u for u in (_power("kg", robot.k), _power("m", metres)) if u)
 
 

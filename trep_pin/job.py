@@ -79,16 +79,8 @@ def run_summary(recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
         "reason": tr.reason or "completed",
         **summarize(tr),
         "sim_wall_time_s": tr.wall_time_s,
-        "deflection_unit": deflection_unit(exp.robot),
+        "deflection_unit": exp.robot.deflection_unit,
     }
-
-
-def deflection_unit(robot) -> str:
-    """Unit of the base deflection: ``m`` (prismatic base), ``rad`` (revolute) or ``m, rad``."""
-    kinds = {
-        "P" in robot.model.joints[robot.model.getJointId(b)].shortname() for b in robot.base_joints
-    }
-    return {frozenset({True}): "m", frozenset({False}): "rad"}.get(frozenset(kinds), "m, rad")
 
 
 def _write(

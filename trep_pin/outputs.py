@@ -106,6 +106,11 @@ def _mm(v) -> str:
     return "-" if v is None or not math.isfinite(v) else f"{v * 1e3:.3g}"
 
 
+def milli(unit: str) -> str:
+    """The unit a deflection in ``unit`` (``m``, ``rad`` or ``m, rad``) is shown in, times 1e3."""
+    return {"m": "mm", "rad": "mrad"}.get(unit, "mm, mrad")
+
+
 def summary_table(summaries: list[dict]) -> str:
     """Markdown table of run summaries (the one ``trep-pin run`` prints).
 
@@ -114,7 +119,7 @@ def summary_table(summaries: list[dict]) -> str:
     when they are mixed (a norm over both kinds of coordinates).
     """
     kinds = {s.get("deflection_unit", "m") for s in summaries}
-    unit = {frozenset({"m"}): "mm", frozenset({"rad"}): "mrad"}.get(frozenset(kinds), "mm, mrad")
+    unit = milli(kinds.pop()) if len(kinds) == 1 else "mm, mrad"
     head = (
         f"| recipe | resolver | status | t_end [s] | max \\|Δξ\\| [{unit}] "
         f"| rms Δξ last 2 s [{unit}] "

@@ -676,6 +676,16 @@ class Robot:
         """Number of compliant base coordinates."""
         return len(self.base_joints)
 
+    def is_prismatic(self, joint: str) -> bool:
+        """Whether a joint of the model (base or arm) is prismatic; else it is revolute."""
+        return "P" in self.model.joints[self.model.getJointId(joint)].shortname()
+
+    @property
+    def deflection_unit(self) -> str:
+        """Unit of the base deflection: ``m`` (prismatic base), ``rad`` (revolute) or ``m, rad``."""
+        kinds = {self.is_prismatic(b) for b in self.base_joints}
+        return {frozenset({True}): "m", frozenset({False}): "rad"}.get(frozenset(kinds), "m, rad")
+
     @property
     def total_mass(self) -> float:
         """Mass of everything the base carries [kg]."""

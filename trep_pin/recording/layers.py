@@ -370,10 +370,7 @@ def auto_deflection_scale(tr: Trajectory, box: tuple[np.ndarray, np.ndarray]) ->
     dxi = np.abs(tr.dxi[animation_rows(tr)])
     if dxi.size == 0 or not size > 0.0:
         return 1.0
-    rotational = [
-        "P" not in robot.model.joints[robot.model.getJointId(b)].shortname()
-        for b in robot.base_joints
-    ]
+    rotational = [not robot.is_prismatic(b) for b in robot.base_joints]
     lever = np.where(rotational, size, 1.0)
     finite = dxi[np.isfinite(dxi).all(axis=1)]
     largest = float(np.max(finite * lever)) if finite.size else 0.0

@@ -179,7 +179,7 @@ def _units(robot: Robot, joints: Sequence[str], scale: str) -> list[str]:
     """Per joint: ``mm``/``mrad`` (scale 'milli') or ``m/s``/``rad/s``."""
     out = []
     for name in joints:
-        prismatic = "P" in robot.model.joints[robot.model.getJointId(name)].shortname()
+        prismatic = robot.is_prismatic(name)
         if scale == "milli":
             out.append("mm" if prismatic else "mrad")
         else:

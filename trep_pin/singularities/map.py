@@ -106,8 +106,7 @@ def _counts(smap: SingularityMap) -> str:
 
 
 def _is_revolute(robot: Robot, joint: str) -> bool:
-    shortname = robot.model.joints[robot.model.getJointId(joint)].shortname()
-    return "R" in shortname.replace("JointModel", "")
+    return not robot.is_prismatic(joint)
 
 
 def _format_value(robot: Robot, joint: str, value: float) -> str:

@@ -228,8 +228,7 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
         "files": {f["written"]: f["sha"] for f in files},
     }
     robot = exp.robot
-    kinds = [robot.model.joints[robot.model.getJointId(b)].shortname() for b in robot.base_joints]
-    prismatic = ["P" in k for k in kinds]
+    prismatic = [robot.is_prismatic(b) for b in robot.base_joints]
     defl = "m" if all(prismatic) else ("rad" if not any(prismatic) else "m or rad")
     units = {
         "t_end": "s",
