@@ -53,6 +53,18 @@ def _scale(text: str) -> float:
     return value
 
 
+def add_deflection_scale(parser: argparse.ArgumentParser) -> None:
+    """The ``--deflection-scale S`` option of the commands that write recordings."""
+    parser.add_argument(
+        "--deflection-scale",
+        type=_scale,
+        default=None,
+        metavar="S",
+        help="draw the base deflection S times larger in the recording's 3D view "
+        "(default: automatic, a round factor stated in the view)",
+    )
+
+
 def cmd_run(args) -> int:
     from .job import run_recipe
 
@@ -132,14 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="parent folder of the run folders (default: runs)",
     )
     r.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
-    r.add_argument(
-        "--deflection-scale",
-        type=_scale,
-        default=None,
-        metavar="S",
-        help="draw the base deflection S times larger in the recording's 3D view "
-        "(default: automatic, a round factor stated in the view)",
-    )
+    add_deflection_scale(r)
     r.set_defaults(func=cmd_run)
     c = sub.add_parser("check", help="validate recipes without running them")
     c.add_argument("recipes", nargs="+", type=Path)

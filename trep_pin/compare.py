@@ -410,14 +410,9 @@ def add_subcommand(subparsers) -> None:
         default=None,
         help="output folder (default: runs/compare, or runs/compare-<recipe> for one recipe)",
     )
-    p.add_argument(
-        "--deflection-scale",
-        type=_scale,
-        default=None,
-        metavar="S",
-        help="draw the base deflection S times larger in the recording's 3D view "
-        "(default: automatic, a round factor stated in the view)",
-    )
+    from .cli import add_deflection_scale  # cli imports this module
+
+    add_deflection_scale(p)
     p.set_defaults(func=cmd_compare)
 
 
@@ -425,12 +420,6 @@ def default_out_dir(recipes: Sequence[Recipe]) -> Path:
     """``runs/compare-<recipe>`` when all runs come from one recipe, else ``runs/compare``."""
     names = {r.name for r in recipes}
     return Path("runs") / (f"compare-{names.pop()}" if len(names) == 1 else "compare")
-
-
-def _scale(text: str) -> float:
-    from .cli import _scale as scale  # cli imports this module
-
-    return scale(text)
 
 
 def cmd_compare(args) -> int:
