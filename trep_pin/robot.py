@@ -327,6 +327,11 @@ def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise ModelError(f"{path}: cannot read URDF: {exc}") from exc
+    return _compliance(root, path)
+
+
+def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float, float]]:
+    """:func:`read_compliance` of a parsed URDF (``path`` for messages)."""
     out = {}
     for joint in root.iter("joint"):
         c = joint.find("compliance")
@@ -615,7 +620,7 @@ class Robot:
             root = ET.parse(path).getroot()
         except (OSError, ET.ParseError) as exc:
             raise ModelError(f"{path}: cannot read URDF: {exc}") from exc
-        compliance = read_compliance(path)
+        compliance = _compliance(root, path)
         kinds = {j.get("name"): j.get("type") for j in root.iter("joint")}
         for b in base_joints:
             if kinds.get(b) not in (None, "prismatic", "revolute"):
