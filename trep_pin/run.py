@@ -498,7 +498,7 @@ def _references(path, oriented: bool, dt: float, steps: int, size: int = 200):
     any other path is asked one time at a time (:func:`_batched`).
     """
     many = getattr(path, "reference_many" if oriented else "sample_many", None)
-    own = type(path).__module__ == __name__.rsplit(".", 1)[0] + ".paths"
+    own = type(path).__module__ == Path.__module__  # a path of trep_pin.paths
     if many is None or not own:
         yield from _batched(path.reference if oriented else path.sample, dt, steps, size)
         return
