@@ -25,7 +25,7 @@
     0.05 kg end-tip mass (point mass).
   Arm mass 0.84 kg, link0 included; 0.59 kg moving with the joints.
 
-  Joint limits (those of small servo motors, as on TREP-R): +-170 deg,
+  Joint limits (those of small servo motors): +-170 deg,
   6 rad/s, 2 N m.  Visual geometry: boxes for the links, cylinders for the
   motors, a sphere for the tip; each link is drawn a little higher than the
   one before so that folded links do not overlap.  No collision geometry.

@@ -18,9 +18,21 @@
     end tip) at the distal ends.  Arm mass 0.74 kg, total moving mass 1.19 kg.
   * tip: the end-tip frame (task frame), at the distal end of link 3.
 
-  Joint position and velocity limits are not in the paper: they are those of
-  small hobby servo motors (+-170 deg, 6 rad/s) and leave the paper's circle
-  free.  Visual geometry only; no collision geometry is needed.
+  Joint limits are not in the paper; these are ones the test bed could have:
+  * joint1 +-250 deg: its motor sits in the base block under link 1 and
+    nothing in the arm's plane can hit link 1, so only the cable wrap limits
+    it.  The paper's Exp. 1 needs more than half a turn: the pseudoinverse
+    alone, a function of the path, turns joint 1 from 139 to 184 deg on the
+    paper's circle, so the real joint 1 passed 180 deg too.
+  * joint2, joint3 +-150 deg: folded further, the motor (or end tip) at the
+    end of the next link comes within 5 cm of the previous joint's motor
+    (distance 2 l cos(q/2) = 0.052 m at 150 deg), about the size of the
+    motors (0.285 kg each).
+  * 6 rad/s and 2 N m: small servo motors.
+  trep-pin enforces them in every resolver (a limit guard, on by default),
+  in the servo (software limits) and in the simulation (mechanical end stops
+  at these limits); a recipe can narrow them (robot.joint_limits).
+  Visual geometry only; no collision geometry is needed.
 -->
 <robot name="trep_r">
   <material name="frame"><color rgba="0.45 0.45 0.5 1"/></material>
@@ -77,7 +89,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.967" upper="2.967" effort="2.0" velocity="6.0"/>
+    <limit lower="-4.363" upper="4.363" effort="2.0" velocity="6.0"/>
   </joint>
 
   <link name="link1">
@@ -117,7 +129,7 @@
     <child link="link2"/>
     <origin xyz="0.1 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.967" upper="2.967" effort="2.0" velocity="6.0"/>
+    <limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>
   </joint>
 
   <link name="link2">
@@ -157,7 +169,7 @@
     <child link="link3"/>
     <origin xyz="0.1 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.967" upper="2.967" effort="2.0" velocity="6.0"/>
+    <limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>
   </joint>
 
   <link name="link3">

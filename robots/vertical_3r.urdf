@@ -21,9 +21,9 @@
     with gravity feed-forward.
   * tip: the end-tip frame (task frame, task axes x and z).
 
-  Joint limits: +-170 deg, 6 rad/s (as TREP-R); effort 5 N m, to hold the
-  arm against gravity with margin for the servo's dynamic torques.  Visual
-  geometry only.
+  Joint limits as TREP-R's (robots/trep_r.urdf says why): joint1 +-250 deg,
+  joint2 and joint3 +-150 deg, 6 rad/s; effort 5 N m, to hold the arm against
+  gravity with margin for the servo's dynamic torques.  Visual geometry only.
 -->
 <robot name="vertical_3r">
   <material name="frame"><color rgba="0.45 0.45 0.5 1"/></material>
@@ -81,7 +81,7 @@
     <!-- roll +90 deg: the arm's x-y plane is the world x-z plane, its z axis world -y -->
     <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.967" upper="2.967" effort="5.0" velocity="6.0"/>
+    <limit lower="-4.363" upper="4.363" effort="5.0" velocity="6.0"/>
   </joint>
 
   <link name="link1">
@@ -121,7 +121,7 @@
     <child link="link2"/>
     <origin xyz="0.1 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.967" upper="2.967" effort="5.0" velocity="6.0"/>
+    <limit lower="-2.618" upper="2.618" effort="5.0" velocity="6.0"/>
   </joint>
 
   <link name="link2">
@@ -161,7 +161,7 @@
     <child link="link3"/>
     <origin xyz="0.1 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.967" upper="2.967" effort="5.0" velocity="6.0"/>
+    <limit lower="-2.618" upper="2.618" effort="5.0" velocity="6.0"/>
   </joint>
 
   <link name="link3">

@@ -69,8 +69,8 @@ def test_explicit_stiffness_wins_over_urdf():
 
 
 def test_joint_limits_from_urdf(trep_r):
-    np.testing.assert_allclose(trep_r.q_min, [-2.967] * 3)
-    np.testing.assert_allclose(trep_r.q_max, [2.967] * 3)
+    np.testing.assert_allclose(trep_r.q_min, [-4.363, -2.618, -2.618])  # -250, -150, -150 deg
+    np.testing.assert_allclose(trep_r.q_max, [4.363, 2.618, 2.618])
     np.testing.assert_allclose(trep_r.dq_max, [6.0] * 3)
     np.testing.assert_allclose(trep_r.tau_max, [2.0] * 3)
     np.testing.assert_allclose(trep_r.xi_min, [-0.05])

@@ -26,7 +26,7 @@ K_B, D_B, M_TOTAL = 191.0, 0.33, 1.19  # [N/m], [N s/m], [kg]
 OMEGA_PAPER = 12.66  # [rad/s], measured natural frequency (paper)
 ZETA_PAPER = 0.011  # [-], measured damping ratio (paper)
 DQ_FREE = np.array([1.0, -1.5, 2.0])  # [rad/s], initial arm velocity of free runs
-IMPLICIT, EULER, RK4 = "implicit_servo", "semi_implicit_euler", "rk4"
+VERLET, IMPLICIT, EULER, RK4 = "verlet", "implicit_servo", "semi_implicit_euler", "rk4"
 
 
 @pytest.fixture(scope="module")
@@ -99,13 +99,18 @@ def test_free_response_frequency_and_damping(robot):
 # ---------------------------------------------------------------- energy
 
 
+def free_simulator(robot, **kwargs):
+    """No servo and no end stops: the arm moves freely, energy is conserved."""
+    return Simulator(robot, servo=None, end_stops=None, **kwargs)
+
+
 @pytest.mark.parametrize(
     ("integrator", "substeps", "bound"),
-    [(EULER, 4, 2e-3), (RK4, 4, 1e-9)],
-    ids=["euler", "rk4"],
+    [(VERLET, 2, 3e-5), (EULER, 4, 2e-3), (RK4, 4, 1e-9)],
+    ids=["verlet", "euler", "rk4"],
 )
 def test_energy_conserved_undamped_unforced(robot_undamped, integrator, substeps, bound):
-    sim = Simulator(robot_undamped, substeps=substeps, integrator=integrator, servo=None)
+    sim = free_simulator(robot_undamped, substeps=substeps, integrator=integrator)
     sim.reset([0.005], Q0, dq=DQ_FREE)
     e0 = moving_energy(sim)
     # the energy at the start, computed independently: 1/2 v' M v + 1/2 k xi^2
@@ -119,24 +124,51 @@ def test_energy_conserved_undamped_unforced(robot_undamped, integrator, substeps
         assert err[1000:].max() < 1.2 * err[:1000].max()
 
 
+@pytest.mark.parametrize("robot_name", ["trep_r", "panda"])
+def test_default_integrator_energy_drift_over_ten_seconds(robot_name, robot_undamped):
+    """The default step keeps the free, undamped energy within 1e-4 of the moving energy
+    over 10 s (measured: 3.2e-5 on TREP-R; semi-implicit Euler, first order, 3.4e-3)."""
+    if robot_name == "trep_r":
+        robot, q, dq, xi = robot_undamped, Q0, DQ_FREE, [0.005]
+    else:  # the Panda recipe's robot, undamped, gravity off
+        from conftest import PANDA_URI, ROOT, robot_data_file
+
+        from trep_pin.recipe import build_robot, load_recipe
+
+        robot_data_file(PANDA_URI)
+        robot = build_robot(load_recipe(ROOT / "recipes" / "panda_pinv_sc.yaml"))
+        robot.D_b = np.zeros_like(robot.D_b)
+        robot.model.gravity.linear[:] = 0.0
+        q, dq, xi = 0.5 * (robot.q_min + robot.q_max), np.full(robot.n, 0.5), [0.002]
+    sim = free_simulator(robot)
+    sim.reset(xi, q, dq=dq)
+    E0, e0 = sim.energy(), moving_energy(sim)
+    err = np.abs(run_steps(sim, 10000, record=Simulator.energy) - E0) / e0
+    assert np.abs(sim.q - q).max() > 1.0  # the arm really moved
+    assert err.max() < 1e-4
+    assert err.max() > 1e-9  # and it is not exact: a second-order step
+
+
 def test_energy_error_order_of_each_integrator(robot_undamped):
-    """Energy error ~ h for semi-implicit Euler, ~ h^4 for RK4 (1 s runs)."""
+    """Energy error ~ h for semi-implicit Euler, ~ h^2 for verlet, ~ h^4 for RK4 (1 s runs)."""
 
     def max_err(integrator, substeps):
-        sim = Simulator(robot_undamped, substeps=substeps, integrator=integrator, servo=None)
+        sim = free_simulator(robot_undamped, substeps=substeps, integrator=integrator)
         sim.reset([0.005], Q0, dq=DQ_FREE)
         E0, e0 = sim.energy(), moving_energy(sim)
         return np.abs(run_steps(sim, 1000, record=Simulator.energy) - E0).max() / e0
 
     euler_ratio = max_err(EULER, 1) / max_err(EULER, 4)
     assert 3.0 < euler_ratio < 5.0
+    verlet_ratio = max_err(VERLET, 1) / max_err(VERLET, 4)
+    assert 10.0 < verlet_ratio < 22.0
     rk4_ratio = max_err(RK4, 1) / max_err(RK4, 2)
     assert rk4_ratio > 8.0
 
 
 def test_damped_energy_decreases(robot):
     """Sanity check of the bounds above: with the damper the energy clearly drops."""
-    sim = Simulator(robot, servo=None, track_energy=True)
+    sim = free_simulator(robot, track_energy=True)
     sim.reset([0.005], Q0, dq=DQ_FREE)
     E0, e0 = sim.energy(), moving_energy(sim)
     E = run_steps(sim, 2000, record=Simulator.energy)
@@ -144,7 +176,7 @@ def test_damped_energy_decreases(robot):
     assert np.all(np.diff(E) < 0.0)  # it drops at every step
     # and the drop is the damper's dissipation
     assert E0 - E[-1] == pytest.approx(sim.dissipated, rel=0.01)
-    assert sim.work_servo == 0.0
+    assert sim.work_servo == 0.0 and sim.work_stops == 0.0
 
 
 def test_servo_energy_balance_independent_quadrature(robot):
@@ -172,7 +204,7 @@ def test_servo_energy_balance_independent_quadrature(robot):
 
 
 @pytest.mark.parametrize(
-    "integrator,substeps", [(IMPLICIT, 2), (IMPLICIT, 4), (EULER, 4), (RK4, 4)]
+    "integrator,substeps", [(VERLET, 2), (IMPLICIT, 2), (IMPLICIT, 4), (EULER, 4), (RK4, 4)]
 )
 def test_servo_energy_balance_tracked(robot, integrator, substeps):
     sim = Simulator(robot, substeps=substeps, integrator=integrator, track_energy=True)
@@ -182,6 +214,7 @@ def test_servo_energy_balance_tracked(robot, integrator, substeps):
     dE = sim.energy() - E0
     # measured: 0.23 % and 0.11 % (implicit servo, 2 and 4 sub-steps), 0.11 % (Euler),
     # 0.03 % (RK4, stage powers); the power is the midpoint one except for RK4
+    assert sim.work_stops == 0.0  # no joint reached a stop
     assert dE == pytest.approx(sim.work_servo - sim.dissipated, rel=0.005)
 
 
@@ -191,7 +224,7 @@ def test_coupled_base_stiffness_and_damping(damped):
     K = np.array([[191.0, 5.0], [5.0, 0.5]])
     D = np.array([[0.3, 0.05], [0.05, 0.01]]) if damped else 0.0
     robot2 = Robot.from_urdf(TREP_R_URDF, ["base_x", "joint1"], Task("tip"), stiffness=K, damping=D)
-    sim = Simulator(robot2, integrator=RK4, servo=None, track_energy=True)
+    sim = free_simulator(robot2, integrator=RK4, track_energy=True)
     sim.reset([0.005, 0.1], [0.3, -0.5], dq=[1.0, -1.0])
     E0, e0 = sim.energy(), moving_energy(sim)
     # the spring energy uses the full matrix
@@ -234,13 +267,12 @@ def test_servo_saturates_at_velocity_limit(robot, joint, sign):
     sim.reset([0.0], Q0)
     cmd = np.zeros(3)
     cmd[joint] = sign * 10.0  # above the URDF limit of 6 rad/s
-    rec = run_steps(sim, 200, cmd=cmd, record=lambda s: np.r_[s.dq, s.tau_arm])
-    dq, tau = rec[:, :3], rec[:, 3:]
+    rec = run_steps(sim, 200, cmd=cmd, record=lambda s: np.r_[s.dq, s.tau_arm, s.q_c])
+    dq, tau, q_c = rec[:, :3], rec[:, 3:6], rec[:, 6:]
     limit = robot.dq_max[joint]
     assert limit == 6.0
-    np.testing.assert_allclose(
-        sim.q_c - Q0, 0.2 * np.sign(cmd) * np.where(cmd, limit, 0.0), atol=1e-12
-    )
+    # once the joint runs at the limit speed the reference advances at exactly that rate
+    np.testing.assert_allclose(np.diff(q_c[100:, joint]), sign * limit * 1e-3, rtol=1e-12)
     np.testing.assert_allclose(dq[100:, joint], sign * limit, rtol=0.01)
     assert np.all(np.abs(tau) <= robot.tau_max + 1e-12)  # effort limit 2 N m
 
@@ -396,12 +428,13 @@ def test_experiment_validation(robot):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"control_period": 0.0}, "control_period: expected > 0 s"),
+        ({"control_period": 0.0}, "control_period: expected a finite time > 0 s"),
+        ({"control_period": math.inf}, "control_period: expected a finite time > 0 s"),
         ({"substeps": 0}, "substeps: expected a positive integer"),
         ({"substeps": 2.5}, "substeps: expected a positive integer"),
         (
             {"integrator": "euler"},
-            r"integrator: expected one of \['implicit_servo', 'semi_implicit_euler', 'rk4'\]",
+            r"integrator: expected one of \['verlet', 'implicit_servo', 'semi_implicit_euler', 'rk4'\]",
         ),
     ],
 )

@@ -8,63 +8,66 @@ the *unloaded* rest :math:`\xi = 0`,
 and gravity (``model.gravity``) acts on the whole system through ABA, so a
 loaded base settles at its static equilibrium :math:`\xi_{eq}(q)`
 (:mod:`trep_pin.equilibrium`); the controller measures its deflection from
-there (``Robot.xi_eq``), the simulated spring does not use it.
+there, the simulated spring does not use it.  The arm joints are in
+velocity-control mode, each with a PI velocity servo, software position
+limits, anti-windup and gravity feed-forward (:class:`~trep_pin.servo.Servo`,
+see :mod:`trep_pin.servo`), and with mechanical end stops at their URDF
+position limits (:class:`~trep_pin.servo.EndStops`).  Gravity feed-forward,
+as servo drives apply it, is the arm rows of ``pin.computeGeneralizedGravity``
+at the measured state, updated every control period like :math:`M_{ii}`; it
+is skipped where gravity does no work on the arm joints
+(:func:`~trep_pin.equilibrium.gravity_load`: on TREP-R the joints turn about
+the vertical).  The reaction of the arm's torques on the base is what
+excites, and suppresses, vibration.
 
-and the arm joints are in **velocity-control mode**: each joint has a PI
-velocity servo (equivalently a PD loop on the integral of the command),
+Integration (``integrator``; the control period is split into ``substeps``
+steps of length :math:`h`):
 
-.. math:: \tau_i = M_{ii}\,\big(\omega_s^2 (q_{c,i} - q_i)
-          + 2\zeta_s\omega_s(\dot q_{c,i} - \dot q_i)\big) + g_i(x),
-          \qquad \dot q_{c,i} = \mathrm{sat}(\dot q_{cmd,i}),
+* ``verlet`` (default, 2 sub-steps of 0.5 ms): **position Verlet** (drift,
+  kick, drift) with the servo's and the end stops' PD terms taken at the
+  midpoint, implicitly.  With :math:`x_{1/2} = x + \tfrac h2 v`, the kick
+  solves
 
-where :math:`\dot q_{cmd}` is the resolver's command, saturated at the URDF
-velocity limit, :math:`q_c` its integral (started at the measured ``q``),
-:math:`M_{ii}` the joint's diagonal inertia (updated every control period)
-and :math:`\omega_s` the servo bandwidth.  :math:`g_i(x)` is **gravity
-feed-forward**, as servo drives apply it: the arm rows of
-``pin.computeGeneralizedGravity`` at the measured state (base deflection
-included), updated every control period like :math:`M_{ii}`.  Without it a
-PD servo would sag by :math:`g_i/(\omega_s^2 M_{ii})` under gravity; with it
-the arm holds its position.  It is skipped where gravity does no work on the
-arm joints (:func:`~trep_pin.equilibrium.gravity_load`, checked once: on
-TREP-R the joints turn about the vertical).  The torque is saturated at the
-URDF effort limit where one is given.  The reaction of these torques on the
-base is what excites, and suppresses, vibration.
+  .. math:: M(x_{1/2})\,a + b(x_{1/2}, \hat v) = \tau_b(x_{1/2}, \hat v)
+            + K\big(x_r^{1/2} - x_{1/2} - \tfrac{h^2}{4}a\big)
+            + D\big(\dot x_r - v - \tfrac h2 a\big) + \tau_{ff},
 
-Integration: the control period is split into ``substeps`` physics steps of
-
-* ``implicit_servo`` (default, 2 sub-steps of 0.5 ms): semi-implicit Euler
-  with the servo's PD terms taken implicitly (backward Euler), which is ABA
-  on the model with an armature added on the arm joints
-  (:meth:`Simulator._implicit_servo`).  The servo gains scale with the
-  diagonal :math:`M_{ii}` only, so against the full inertia the servo can be
-  far stiffer than :math:`\omega_s` on a real arm (light distal links
-  coupled to heavy proximal ones): on the xArm7,
-  :math:`h\,\lambda_{max}(M^{-1}K_d) = 2.4` at 0.25 ms, past the explicit
-  limit of 2, and an explicit step chatters at the effort limits.  The
-  implicit step is stable at any stiffness; the base spring and damper stay
-  explicit (symplectic), so the base's vibration gets no numerical damping.
-* ``semi_implicit_euler`` (symplectic Euler, everything explicit: velocity
-  first, then position), stable only while the servo is soft against the
-  arm's inertia (TREP-R, the 4R: 4 sub-steps give the base deflection
-  within 3 micrometres of RK4).
-* ``rk4``, classical Runge-Kutta, explicit.
+  then :math:`v^+ = v + ha`, :math:`x^+ = x + \tfrac h2 (v + v^+)`.  The
+  implicit part is forward dynamics with an *armature*
+  :math:`\tfrac h2 D + \tfrac{h^2}{4}K` added on the arm joints, so each
+  sub-step is one ``pin.aba`` on a copy of the model whose armature is set
+  per control period.  :math:`\hat v = v + \tfrac h2 a_{prev}` predicts the
+  midpoint velocity for the velocity-dependent terms (Coriolis, base
+  damper) from the previous sub-step's acceleration.  The scheme is second
+  order and time-symmetric up to that prediction: on the free, undamped
+  TREP-R its energy error stays below 3e-5 of the moving energy over 10 s
+  (semi-implicit Euler, first order: 3e-3, growing), and its midpoint
+  servo is A-stable however stiff the servo is against the arm's inertia
+  (the servo gains scale with :math:`M_{ii}` only; on the xArm7
+  :math:`h\,\lambda_{max}(M^{-1}K_d) = 2.4` at 0.25 ms, past any explicit
+  step's limit).
+* ``implicit_servo``: semi-implicit Euler with the servo's and stops' PD
+  terms by backward Euler (armature :math:`hD + h^2K`, servo at
+  :math:`x + hv`), the base explicit.  First order; the default before
+  ``verlet``.
+* ``semi_implicit_euler``: symplectic Euler, everything explicit, stable
+  only while the servo is soft against the arm's inertia.
+* ``rk4``: classical Runge-Kutta, explicit; the reference of convergence
+  checks (:mod:`trep_pin.convergence`).
 
 With an explicit integrator :meth:`Simulator.reset` warns when the servo
-step is past its stability limit at the start
-(:meth:`Simulator.servo_stiffness`).
-
-On TREP-R's circle the default stays within 3 micrometres of RK4 with 24
-sub-steps in base deflection, on the Panda and the xArm7 within 5.  The
-tests check the integrators against an energy balance and against each
-other.
+step is past its stability limit at the start (:meth:`Simulator.servo_stiffness`).
+In every integrator a servo torque beyond the effort limit is held at the
+limit for the sub-step (the implicit steps are solved again with that
+joint's servo taken out of the armature), and an end-stop torque that would
+pull a joint into its stop is cut to zero.  The tests check the integrators
+against energy balances, each other and MuJoCo.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -72,37 +75,16 @@ import pinocchio as pin
 from .equilibrium import gravity_load
 from .exceptions import SimulationError
 from .robot import Robot
+from .servo import EndStops, Servo
 
-INTEGRATORS = ("implicit_servo", "semi_implicit_euler", "rk4")
+__all__ = ["INTEGRATORS", "EndStops", "Servo", "Simulator"]
+
+INTEGRATORS = ("verlet", "implicit_servo", "semi_implicit_euler", "rk4")
 #: Stability limits of :meth:`Simulator.servo_stiffness` for the explicit integrators
 #: (real negative eigenvalues: forward Euler 2, classical RK4 about 2.785).
 _EXPLICIT_LIMIT = {"semi_implicit_euler": 2.0, "rk4": 2.785}
-
-try:  # the ufunc behind numpy.clip: np.minimum(np.maximum(a, lo), hi) in one call
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover - NumPy 1.x
-    from numpy.core.umath import clip as _clip
-
-
-@dataclass(frozen=True)
-class Servo:
-    """Joint velocity servo of the arm.
-
-    Attributes:
-        bandwidth: :math:`\\omega_s` [rad/s].
-        damping_ratio: :math:`\\zeta_s` [-].
-        saturate_torque: Clip torques at the URDF effort limits (when > 0).
-    """
-
-    bandwidth: float = 150.0
-    damping_ratio: float = 1.0
-    saturate_torque: bool = True
-
-    def __post_init__(self):
-        if not self.bandwidth > 0.0:
-            raise SimulationError(f"servo bandwidth: expected > 0 rad/s, got {self.bandwidth}")
-        if not self.damping_ratio > 0.0:
-            raise SimulationError(f"servo damping_ratio: expected > 0, got {self.damping_ratio}")
+#: Where the implicit steps take the PD terms: the fraction of the sub-step (midpoint, end).
+_ALPHA = {"verlet": 0.5, "implicit_servo": 1.0}
 
 
 class Simulator:
@@ -112,12 +94,20 @@ class Simulator:
         robot: The robot (its base stiffness and damping are used).
         control_period: Control period [s] (1 ms in the paper).
         substeps: Physics steps per control period.
-        integrator: ``"implicit_servo"`` (default), ``"semi_implicit_euler"``
-            or ``"rk4"`` (see the module docstring).
+        integrator: ``"verlet"`` (default), ``"implicit_servo"``,
+            ``"semi_implicit_euler"`` or ``"rk4"`` (see the module docstring).
         servo: Joint velocity servo; ``None`` leaves the arm joints
             unactuated (zero torque), for free-motion checks.
-        track_energy: Accumulate the servo work and the damper dissipation
-            (:attr:`work_servo`, :attr:`dissipated`) for energy balances.
+        track_energy: Accumulate the servo and end-stop work and the damper
+            dissipation (:attr:`work_servo`, :attr:`work_stops`,
+            :attr:`dissipated`) for energy balances.
+        end_stops: The arm joints' mechanical end stops; ``None``: none.
+
+    After each :meth:`step`, :attr:`tau_arm` is the servo torque of the last
+    sub-step, :attr:`tau_stop` the end stops' torque, and
+    :attr:`saturated` / :attr:`in_contact` say per arm joint whether its
+    servo torque was at the effort limit / it touched an end stop in any
+    sub-step of the control period.
     """
 
     def __init__(
@@ -125,19 +115,22 @@ class Simulator:
         robot: Robot,
         control_period: float = 1e-3,
         substeps: int = 2,
-        integrator: str = "implicit_servo",
+        integrator: str = "verlet",
         servo: Servo | None = Servo(),  # noqa: B008 - frozen dataclass, immutable
         track_energy: bool = False,
+        end_stops: EndStops | None = EndStops(),  # noqa: B008 - frozen dataclass, immutable
     ):
-        if not control_period > 0.0:
-            raise SimulationError(f"control_period: expected > 0 s, got {control_period}")
-        if int(substeps) != substeps or substeps < 1:
+        if not (control_period > 0.0 and math.isfinite(control_period)):
+            raise SimulationError(
+                f"control_period: expected a finite time > 0 s, got {control_period}"
+            )
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
             raise SimulationError(f"substeps: expected a positive integer, got {substeps}")
         if integrator not in INTEGRATORS:
             raise SimulationError(
                 f"integrator: expected one of {list(INTEGRATORS)}, got {integrator!r}"
             )
-        self.robot = robot
+        self.robot = r = robot
         self.model = robot.model
         self.data = robot.model.createData()
         self.control_period = float(control_period)
@@ -145,44 +138,39 @@ class Simulator:
         self.h = self.control_period / self.substeps
         self.integrator = integrator
         self.servo = servo
-        r = robot
+        self.end_stops = end_stops
         self.track_energy = track_energy
         self._bv, self._av = r._bv, r._av  # every joint is 1-DoF: q and v indices agree
         nv = self.model.nv
         self._vmax = np.where(r.dq_max > 0, r.dq_max, np.inf)
-        self._neg_vmax = -self._vmax
-        # per-coordinate gains of one torque law for all joints:
-        #   tau = kp * (x_ref - x) + kd * (v_ref - v) + tau_ff - K_off xi - D_off dxi
-        # base: kp, kd = diag(K_b), diag(D_b), x_ref = 0 (unloaded rest), v_ref = 0, tau_ff = 0
-        # arm:  kp, kd = servo gains, x_ref = q_c, v_ref = saturated command,
-        #       tau_ff = gravity feed-forward (zero where gravity does no work on the arm)
+        # the base: its spring about the unloaded rest (diagonal here, the rest below)
         self._K_off = r.K_b - np.diag(np.diag(r.K_b))
         self._D_off = r.D_b - np.diag(np.diag(r.D_b))
         self._coupled = bool(np.any(self._K_off) or np.any(self._D_off))
+        self._kb = np.zeros(nv)
+        self._kb[self._bv] = np.diag(r.K_b)
+        self._db = np.zeros(nv)
+        self._db[self._bv] = np.diag(r.D_b)
+        # the servo's gains (arm joints, set per control period from M_ii), zero on the base
+        self._ks = np.zeros(nv)
+        self._ds = np.zeros(nv)
         self._tmax = np.full(nv, np.inf)
         if servo is not None and servo.saturate_torque:
             self._tmax[self._av] = np.where(r.tau_max > 0, r.tau_max, np.inf)
-        # buffers of the inlined Euler sub-steps (step()): stacked so that one NumPy call
-        # does the work of two, [x, v] against [x_ref, v_ref] with the gains [kp, kd]
-        self._Z = np.zeros(2 * nv)  # [x, v]
-        self._R = np.zeros(2 * nv)  # [x_ref, v_ref]
-        self._G = np.zeros(2 * nv)  # [kp, kd]
-        self._kp = self._G[:nv]  # views: set in place (below and in step())
-        self._kd = self._G[nv:]
-        self._kp[self._bv] = np.diag(r.K_b)
-        self._kd[self._bv] = np.diag(r.D_b)
-        self._hv = np.full(nv, self.h)  # h as a vector: no scalar conversion per product
-        self._neg_tmax = -self._tmax
-        self._arm_mask = np.ones(nv)
-        self._arm_mask[self._bv] = 0.0
-        self._base_damping = np.zeros(nv)  # diag(D_b) on the base, zero on the arm
-        self._base_damping[self._bv] = np.diag(r.D_b)
-        # the model of the implicit servo step: the same, its armature set per control period
+        self._saturates = bool(np.isfinite(self._tmax).any())
+        # the end stops: at the arm joints' finite position limits
+        self._lower = np.full(nv, -np.inf)
+        self._upper = np.full(nv, np.inf)
+        if end_stops is not None:
+            self._lower[self._av] = r.q_min
+            self._upper[self._av] = r.q_max
+        self._has_stops = bool(np.isfinite(self._lower).any() or np.isfinite(self._upper).any())
+        self._kc = np.zeros(nv)
+        self._dc = np.zeros(nv)
+        # the model of the implicit steps: the same, its armature set per (sub-)step
         self._implicit_model = pin.Model(self.model)
         self._implicit_data = self._implicit_model.createData()
         self._armature = self.model.armature.copy()
-        self._factors_of = None  # the servo whose gain factors _servo_factors() holds
-        self._saturates = bool(np.isfinite(self._tmax).any())  # clip(tau, -inf, inf) is tau
         self.gravity = gravity_load(robot)
         self._feed_forward = servo is not None and self.gravity.arm
         self.tau_ff = np.zeros(nv)
@@ -190,16 +178,26 @@ class Simulator:
         self.v = np.zeros(nv)
         self.x_ref = np.zeros(nv)
         self.v_ref = np.zeros(nv)
+        self._a_prev = np.zeros(nv)
         self.t = 0.0
         self.steps = 0  # control periods done
         self.tau_arm = np.zeros(r.n)
-        self.work_servo = 0.0  # work done by the arm torques [J]
+        self.tau_stop = np.zeros(r.n)
+        self.saturated = np.zeros(r.n, dtype=bool)
+        self.in_contact = np.zeros(r.n, dtype=bool)
+        self.work_servo = 0.0  # work done by the servo torques on the arm [J]
+        self.work_stops = 0.0  # work done by the end stops [J] (<= 0: they dissipate)
         self.dissipated = 0.0  # energy taken by the base damper [J]
+
+    @property
+    def _kp(self) -> np.ndarray:
+        """Position gains of every coordinate: the servo's on the arm, diag(K_b) on the base."""
+        return self._ks + self._kb
 
     def __repr__(self):
         return (
             f"Simulator(control_period={self.control_period}, substeps={self.substeps}, "
-            f"integrator={self.integrator!r}, servo={self.servo!r})"
+            f"integrator={self.integrator!r}, servo={self.servo!r}, end_stops={self.end_stops!r})"
         )
 
     # ------------------------------------------------------------------ state
@@ -217,13 +215,18 @@ class Simulator:
         self.x_ref[self._bv] = 0.0  # the base spring's unloaded rest
         self.tau_ff[:] = 0.0
         self.v_ref = np.zeros(self.model.nv)
+        self._a_prev = np.zeros(self.model.nv)
         self.t = 0.0
         self.steps = 0
-        self.work_servo = 0.0
-        self.dissipated = 0.0
+        self.work_servo = self.work_stops = self.dissipated = 0.0
+        self.tau_arm = np.zeros(r.n)
+        self.tau_stop = np.zeros(r.n)
+        self.saturated = np.zeros(r.n, dtype=bool)
+        self.in_contact = np.zeros(r.n, dtype=bool)
         # the implicit step's model copy follows the model's gravity and armature
         self._implicit_model.gravity = self.model.gravity
         self._armature = self.model.armature.copy()
+        self._set_gains(pin.crba(self.model, self.data, self.x).diagonal()[self._av])
         if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
             self._warn_if_unstable()
 
@@ -232,7 +235,7 @@ class Simulator:
         stability number (semi-implicit Euler needs it below 2, RK4 below 2.8)."""
         M = pin.crba(self.model, self.data, self.x)
         kd = np.zeros(self.model.nv)
-        kd[self._av] = self._servo_factors()[1] * M.diagonal()[self._av]
+        kd[self._av] = self.servo.gain_factors()[1] * M.diagonal()[self._av]
         # the eigenvalues of M^-1 K_d are those of K_d^1/2 M^-1 K_d^1/2 (symmetric)
         s = np.sqrt(kd)
         return float(self.h * np.linalg.eigvalsh(s[:, None] * np.linalg.inv(M) * s).max())
@@ -245,7 +248,7 @@ class Simulator:
         warnings.warn(
             f"{self.integrator} with {self.substeps} sub-steps: the servo step is unstable "
             f"at the start (h * max eig(M^-1 K_d) = {number:.3g} >= {limit}): the servo "
-            f"stiffness against this arm's inertia needs integrator 'implicit_servo' "
+            f"stiffness against this arm's inertia needs integrator 'verlet' "
             f"(the default) or substeps >= {need}",
             stacklevel=3,
         )
@@ -276,21 +279,15 @@ class Simulator:
         return self.x_ref[self._av]
 
     def energy(self) -> float:
-        """Kinetic + gravity + base spring energy [J]."""
+        """Kinetic + gravity + base spring energy [J] (the end stops' spring is not included:
+        their work, :attr:`work_stops`, is accounted as that of an external force)."""
         m, d = self.model, self.data
         T = pin.computeKineticEnergy(m, d, self.x, self.v)
         U = pin.computePotentialEnergy(m, d, self.x)
         e = self.xi
         return float(T + U + 0.5 * e @ self.robot.K_b @ e)
 
-    # --------------------------------------------------------------- dynamics
-    def _torque(self, x, v, x_ref):
-        tau = self._kp * (x_ref - x) + self._kd * (self.v_ref - v) + self.tau_ff
-        if self._coupled:
-            bv = self._bv
-            tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
-        return np.minimum(np.maximum(tau, -self._tmax), self._tmax)
-
+    # --------------------------------------------------------------- stepping
     def step(self, dq_cmd: np.ndarray, M_ii: np.ndarray | None = None) -> None:
         """Advance one control period with the command ``dq_cmd`` held constant.
 
@@ -301,199 +298,220 @@ class Simulator:
                 ``Kinematics.H_m`` at ``(xi, q)``); computed here otherwise.
         """
         av = self._av
+        if M_ii is None:
+            M_ii = pin.crba(self.model, self.data, self.x).diagonal()[av]
+        self._set_gains(M_ii)
         if self.servo is not None:
-            self.v_ref[av] = _clip(dq_cmd, self._neg_vmax, self._vmax)
-            Mii = M_ii
-            if Mii is None:
-                Mii = pin.crba(self.model, self.data, self.x).diagonal()[av]
-            c_p, c_d = self._servo_factors()
-            if isinstance(av, slice):  # straight into the gain buffers
-                np.multiply(c_p, Mii, self._kp[av])
-                np.multiply(c_d, Mii, self._kd[av])
-            else:
-                self._kp[av] = c_p * Mii
-                self._kd[av] = c_d * Mii
+            sat = np.minimum(np.maximum(dq_cmd, -self._vmax), self._vmax)
+            self.v_ref[av] = Servo.reference_rate(
+                sat, self.x_ref[av], self._lower[av], self._upper[av], self.control_period
+            )
             if self._feed_forward:
                 g = pin.computeGeneralizedGravity(self.model, self.data, self.x)
                 self.tau_ff[av] = g[av]
-        if self.integrator == "implicit_servo":
-            tau = self._implicit_servo(self.h)
-        elif self.integrator == "rk4":
-            for _ in range(self.substeps):
-                tau = self._rk4(self.h)
-        elif self._coupled or self.track_energy:
-            tau = self._euler(self.h)
-        else:
-            tau = self._euler_fast()
-        self.tau_arm = tau[av]
+        self.saturated = np.zeros(self.robot.n, dtype=bool)
+        self.in_contact = np.zeros(self.robot.n, dtype=bool)
+        count = self._contact_substeps() if self._near_stop() else self.substeps
+        h = self.control_period / count
+        for _ in range(count):
+            if self.integrator in _ALPHA:
+                servo, stop, sat, contact = self._implicit_substep(h, _ALPHA[self.integrator])
+            elif self.integrator == "rk4":
+                servo, stop, sat, contact = self._rk4(h)
+            else:
+                servo, stop, sat, contact = self._euler(h)
+            self.saturated |= sat[av]
+            self.in_contact |= contact[av]
+        if self.servo is not None:
+            # the servo's reference stays within the limits (the rate above) and, where the
+            # torque saturated in the last sub-step, within reach of the joint (anti-windup)
+            self.x_ref[av] = Servo.unwind(
+                self.x_ref[av], self.x[av], sat[av], self._ks[av], self._tmax[av]
+            )
+        self.tau_arm = servo[av]
+        self.tau_stop = stop[av]
         self.steps += 1
         self.t = self.steps * self.control_period
 
-    def _servo_factors(self) -> tuple[np.ndarray, np.ndarray]:
-        r""":math:`\omega_s^2` and :math:`2\zeta_s\omega_s` as vectors (kp, kd = them times M_ii)."""
-        servo = self.servo
-        if self._factors_of is not servo:
-            w, z = servo.bandwidth, servo.damping_ratio
-            n = self.robot.n
-            self._factors = (np.full(n, w * w), np.full(n, 2.0 * z * w))
-            self._factors_of = servo
-        return self._factors
+    def _near_stop(self) -> bool:
+        """Whether a joint is at a stop or may reach one within the next two periods."""
+        if not self._has_stops:
+            return False
+        reach = 2.0 * self.control_period * np.abs(self.v)
+        return bool(np.any(self.x > self._upper - reach) or np.any(self.x < self._lower + reach))
 
-    def _euler(self, h):
-        """Semi-implicit Euler sub-steps over one control period (any torque law)."""
-        model, data, aba = self.model, self.data, pin.aba
-        kp, kd, v_ref, tmax = self._kp, self._kd, self.v_ref, self._tmax
-        dx_ref = h * v_ref
-        x, v, x_ref = self.x, self.v, self.x_ref
-        for _ in range(self.substeps):
-            if self._coupled or self._feed_forward:
-                tau = self._torque(x, v, x_ref)
-            else:
-                tau = np.minimum(np.maximum(kp * (x_ref - x) + kd * (v_ref - v), -tmax), tmax)
-            v_old = v
-            v = v + h * aba(model, data, x, v, tau)
-            x = x + h * v
-            x_ref = x_ref + dx_ref
-            if self.track_energy:
-                self._account(h, ((tau, 0.5 * (v_old + v), 1.0),))
-        self.x, self.v, self.x_ref = x, v, x_ref
+    def _contact_substeps(self) -> int:
+        r"""Sub-steps of a control period near a stop: :math:`h\,\omega_c \le 0.1`, so the
+        contact is resolved (its dissipation converged to 0.1 %), never fewer than
+        ``substeps``."""
+        need = math.ceil(self.control_period * self.end_stops.bandwidth / 0.1 - 1e-9)
+        return max(self.substeps, need)
+
+    def _set_gains(self, M_ii: np.ndarray) -> None:
+        """Servo and end-stop gains from the arm joints' diagonal inertia :math:`M_{ii}`."""
+        av = self._av
+        if self.servo is not None:
+            c_p, c_d = self.servo.gain_factors()
+            self._ks[av] = c_p * M_ii
+            self._ds[av] = c_d * M_ii
+        if self.end_stops is not None and self._has_stops:
+            c_p, c_d = self.end_stops.gain_factors()
+            self._kc[av] = c_p * M_ii
+            self._dc[av] = c_d * M_ii
+
+    def _base_torque(self, x, v) -> np.ndarray:
+        """The base spring and damper about the unloaded rest, zero on the arm."""
+        tau = -self._kb * x - self._db * v
+        if self._coupled:
+            bv = self._bv
+            tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
         return tau
 
-    def _euler_fast(self):
-        """:meth:`_euler` for diagonal base gains, without energy bookkeeping: the hot path.
+    def _contact(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Which coordinates are past a stop, and the limit each is past."""
+        if not self._has_stops:
+            return np.zeros(x.shape[0], dtype=bool), np.zeros(x.shape[0])
+        over, under = x > self._upper, x < self._lower
+        contact = over | under
+        return contact, np.where(over, self._upper, np.where(under, self._lower, 0.0))
 
-        The same floating-point operations on the same numbers, so the result
-        is bit for bit that of :meth:`_euler`, with fewer NumPy calls: the
-        state is held in stacked buffers (``[x, v]``, ``[x_ref, v_ref]``, gains
-        ``[kp, kd]``) updated in place, so that one call computes both
-        servo terms, and ``h`` is a vector (no scalar conversion per product).
+    # --------------------------------------------------------- implicit steps
+    def _implicit_substep(self, h: float, alpha: float):
+        r"""One sub-step of ``verlet`` (:math:`\alpha = 1/2`) or ``implicit_servo`` (1).
+
+        The PD terms (servo, end stops) are taken at :math:`x + \alpha h v +
+        (\alpha h)^2 a` and :math:`v + \alpha h a`: an armature
+        :math:`\alpha h D + (\alpha h)^2 K` in one ABA.  ``verlet`` runs ABA
+        at the midpoint :math:`x + \tfrac h2 v` with the predicted velocity
+        :math:`v + \tfrac h2 a_{prev}` and closes with
+        :math:`x^+ = x + \tfrac h2 (v + v^+)`; ``implicit_servo`` runs it at
+        :math:`(x, v)` and closes with :math:`x^+ = x + hv^+`.
         """
-        nv = self.model.nv
-        Z, R, G, hv = self._Z, self._R, self._G, self._hv
-        Z[:nv] = self.x
-        Z[nv:] = self.v
-        R[:nv] = self.x_ref
-        R[nv:] = self.v_ref
-        x, v, x_ref = Z[:nv], Z[nv:], R[:nv]  # views
-        dx_ref = hv * self.v_ref
-        tau_ff = self.tau_ff if self._feed_forward else None
-        tmax, neg_tmax = (self._tmax, self._neg_tmax) if self._saturates else (None, None)
-        model, data, aba = self.model, self.data, pin.aba
-        for _ in range(self.substeps):
-            e = G * (R - Z)  # [kp (x_ref - x), kd (v_ref - v)]
-            tau = e[:nv] + e[nv:]
-            if tau_ff is not None:
-                tau += tau_ff
-            if tmax is not None:
-                tau = _clip(tau, neg_tmax, tmax)
-            v += hv * aba(model, data, x, v, tau)
-            x += hv * v
-            x_ref += dx_ref
-        self.x, self.v, self.x_ref = x.copy(), v.copy(), x_ref.copy()
-        return tau
+        x, v = self.x, self.v
+        c = alpha * h
+        p = x + c * v  # where the PD terms are predicted
+        if alpha == 0.5:
+            xa, va = p, v + c * self._a_prev
+            r = self.x_ref + c * self.v_ref
+        else:
+            xa, va = x, v
+            r = self.x_ref + h * self.v_ref
+        contact, limit = self._contact(p)
+        a, servo, stop, held = self._solve_pd(xa, va, p, v, r, c, contact, limit, alpha == 0.5)
+        v_new = v + h * a
+        if self.track_energy:
+            self._account(h, ((servo, stop, 0.5 * (v + v_new), 1.0),))
+        self.x = x + 0.5 * h * (v + v_new) if alpha == 0.5 else x + h * v_new
+        self.v = v_new
+        self.x_ref = self.x_ref + h * self.v_ref
+        self._a_prev = a
+        return servo, stop, held, contact
 
-    def _implicit_servo(self, h):
-        r"""Sub-steps of semi-implicit Euler with the servo terms implicit, by ABA.
+    def _solve_pd(self, xa, va, p, v, r, c, contact, limit, implicit_base):
+        r"""The implicit PD sub-step by ABA, with saturation and unilateral contact.
 
-        With the servo gains :math:`K = \mathrm{diag}(k_p)`,
-        :math:`D = \mathrm{diag}(k_d)` on the arm joints, the backward-Euler
-        step of the servo,
-
-        .. math:: M a = K(x_r^+ - x - hv^+) + D(\dot x_r - v^+) + \tau_{ff}
-                  + \tau_b(x, v) - b(x, v),\qquad v^+ = v + ha,
-
-        is :math:`(M + hD + h^2K)\,a = K(x_r^+ - x - hv) + D(\dot x_r - v)
-        + \tau_{ff} + \tau_b - b`: forward dynamics of the same model with
-        the *armature* :math:`hD + h^2K` added on the arm joints, which
-        Pinocchio's ABA solves in one pass.  So each sub-step is one
-        ``pin.aba`` on a copy of the model whose armature is set once per
-        control period, with the servo torque taken at the predicted
-        position :math:`x + hv`.  The base spring and damper
-        :math:`\tau_b = -K_b\xi - D_b\dot\xi` stay explicit (symplectic
-        Euler: no numerical damping of the base's vibration).  The torque
-        applied is :math:`\tau - \text{armature}\cdot a`.  A joint whose
-        servo torque would pass its effort limit is held at the limit for
-        the sub-step (no armature, the limit torque) and the sub-step is
-        solved again.
+        Servo :math:`\tau_s = K_s(r - p - c^2a) + D_s(\dot x_r - v - ca) + \tau_{ff}`,
+        stops :math:`\tau_c = K_c(\ell - p - c^2a) - D_c(v + ca)` on the
+        joints in ``contact``; the base's diagonal spring and damper likewise,
+        :math:`-K_b(p + c^2a) - D_b(v + ca)`, when ``implicit_base`` (else,
+        and its off-diagonal terms always, explicit at ``(xa, va)``).  A servo
+        torque past its effort limit is held at the limit, a stop torque
+        that pulls is dropped, and the step is solved again (at most once
+        per arm joint).  Returns the acceleration, the servo and stop torques
+        and the joints held at their effort limit.
         """
         model, data = self._implicit_model, self._implicit_data
-        x, v, x_ref = self.x, self.v, self.x_ref
-        v_ref, tmax, arm = self.v_ref, self._tmax, self._arm_mask
-        G_p = self._kp  # servo gains on the arm, diag(K_b) on the base (its rest is x_ref = 0)
-        kp, kd = G_p * arm, self._kd * arm
-        armature = h * kd + (h * h) * kp
-        model.armature = self._armature + armature
-        c0 = kd * v_ref + self.tau_ff
-        g = h * kp + kd + self._base_damping  # tau = G_p (x_r+ - x) + c0 - g v
-        dx_ref = h * v_ref
-        coupled = self._coupled
-        for _ in range(self.substeps):
-            x_ref = x_ref + dx_ref
-            tau = G_p * (x_ref - x) + c0 - g * v
-            if coupled:
+        ks, ds, kc, dc = self._ks, self._ds, self._kc, self._dc
+        servo0 = ks * (r - p) + ds * (self.v_ref - v) + self.tau_ff
+        servo_arm = c * ds + (c * c) * ks
+        stop_arm = c * dc + (c * c) * kc
+        stop0 = kc * (limit - p) - dc * v
+        if implicit_base:
+            base = -self._kb * p - self._db * v
+            base_arm = c * self._db + (c * c) * self._kb
+            if self._coupled:
                 bv = self._bv
-                tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
-            a = pin.aba(model, data, x, v, tau)
-            applied = tau - armature * a
-            if self._saturates and (np.abs(applied) > tmax).any():
-                a, applied = self._hold_at_limits(x, v, tau, applied, armature)
-            v_new = v + h * a
-            if self.track_energy:
-                self._account(h, ((applied, 0.5 * (v + v_new), 1.0),))
-            v = v_new
-            x = x + h * v
-        self.x, self.v, self.x_ref = x, v, x_ref
-        return applied
-
-    def _hold_at_limits(self, x, v, tau, applied, armature):
-        """Solve a sub-step again with the joints past their effort limit held at it.
-
-        A held joint gets no armature and its limit torque instead of the
-        servo's; the others keep their implicit servo.  Returns the
-        acceleration and the torques applied.
-        """
-        model, data, tmax = self._implicit_model, self._implicit_data, self._tmax
-        held = np.zeros(tau.shape[0], dtype=bool)
-        tau = tau.copy()
-        for _ in range(self.robot.n):
-            over = ~held & (np.abs(applied) > tmax)
-            if not over.any():
+                base[bv] -= self._K_off @ xa[bv] + self._D_off @ va[bv]
+        else:
+            base = self._base_torque(xa, va)
+            base_arm = 0.0
+        held = np.zeros(v.shape[0], dtype=bool)
+        servo_fixed = np.zeros(v.shape[0])
+        for _ in range(self.robot.n + 1):
+            free = ~held
+            s_arm = np.where(free, servo_arm, 0.0)
+            c_arm = np.where(contact, stop_arm, 0.0)
+            tau = base + np.where(free, servo0, servo_fixed) + np.where(contact, stop0, 0.0)
+            model.armature = self._armature + base_arm + s_arm + c_arm
+            a = pin.aba(model, data, xa, va, tau)
+            servo = np.where(free, servo0 - s_arm * a, servo_fixed)
+            stop = np.where(contact, stop0 - c_arm * a, 0.0)
+            over = free & (np.abs(servo) > self._tmax) if self._saturates else None
+            pulls = contact & (stop * (limit - p) < 0.0)  # pushes the joint into its stop
+            if not (pulls.any() or (over is not None and over.any())):
                 break
-            held |= over
-            tau[over] = np.clip(applied[over], -tmax[over], tmax[over])
-            arm_held = np.where(held, 0.0, armature)
-            model.armature = self._armature + arm_held
-            a = pin.aba(model, data, x, v, tau)
-            applied = tau - arm_held * a
-        model.armature = self._armature + armature
-        return a, applied
+            if over is not None and over.any():
+                held |= over
+                servo_fixed = np.where(over, np.clip(servo, -self._tmax, self._tmax), servo_fixed)
+            contact = contact & ~pulls
+        return a.copy(), servo, stop, held
 
-    def _account(self, h, stages):
-        """Energy bookkeeping over one sub-step from weighted (torque, velocity) samples.
+    # --------------------------------------------------------- explicit steps
+    def _torques(self, x, v, x_ref):
+        """The torque law at a state, explicitly: servo (saturated), end stops, base."""
+        servo = self._ks * (x_ref - x) + self._ds * (self.v_ref - v) + self.tau_ff
+        held = np.abs(servo) > self._tmax
+        if self._saturates:
+            servo = np.minimum(np.maximum(servo, -self._tmax), self._tmax)
+        contact, limit = self._contact(x)
+        stop = np.where(contact, self._kc * (limit - x) - self._dc * v, 0.0)
+        stop = np.where(stop * (limit - x) < 0.0, 0.0, stop)  # never pulls into the stop
+        return servo, stop, self._base_torque(x, v), held, contact
 
-        Euler uses the midpoint velocity, RK4 its four stages with weights
-        1/6, 1/3, 1/3, 1/6.
-        """
-        av, bv, D = self._av, self._bv, self.robot.D_b
-        for tau, v, w in stages:
-            self.work_servo += w * h * float(tau[av] @ v[av])
-            self.dissipated += w * h * float(v[bv] @ D @ v[bv])
+    def _euler(self, h):
+        """One semi-implicit Euler sub-step (velocity first, then position)."""
+        x, v = self.x, self.v
+        servo, stop, base, held, contact = self._torques(x, v, self.x_ref)
+        v_new = v + h * pin.aba(self.model, self.data, x, v, servo + stop + base)
+        if self.track_energy:
+            self._account(h, ((servo, stop, 0.5 * (v + v_new), 1.0),))
+        self.v = v_new
+        self.x = x + h * v_new
+        self.x_ref = self.x_ref + h * self.v_ref
+        return servo, stop, held, contact
 
     def _rk4(self, h):
         x0, v0, r0 = self.x, self.v, self.x_ref
 
         def f(x, v, r):
-            tau = self._torque(x, v, r)
-            return v, pin.aba(self.model, self.data, x, v, tau).copy(), tau
+            servo, stop, base, held, contact = self._torques(x, v, r)
+            a = pin.aba(self.model, self.data, x, v, servo + stop + base).copy()
+            return v, a, servo, stop, held, contact
 
-        k1x, k1v, tau = f(x0, v0, r0)
-        k2x, k2v, t2 = f(x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v, r0 + 0.5 * h * self.v_ref)
-        k3x, k3v, t3 = f(x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v, r0 + 0.5 * h * self.v_ref)
-        k4x, k4v, t4 = f(x0 + h * k3x, v0 + h * k3v, r0 + h * self.v_ref)
+        k1x, k1v, s1, c1, held, contact = f(x0, v0, r0)
+        k2x, k2v, s2, c2, _, _ = f(
+            x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v, r0 + 0.5 * h * self.v_ref
+        )
+        k3x, k3v, s3, c3, _, _ = f(
+            x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v, r0 + 0.5 * h * self.v_ref
+        )
+        k4x, k4v, s4, c4, _, _ = f(x0 + h * k3x, v0 + h * k3v, r0 + h * self.v_ref)
         if self.track_energy:  # the stage velocities are k1x..k4x
             w = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
-            self._account(h, zip((tau, t2, t3, t4), (k1x, k2x, k3x, k4x), w))
+            self._account(h, zip((s1, s2, s3, s4), (c1, c2, c3, c4), (k1x, k2x, k3x, k4x), w))
         self.x = x0 + h / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
         self.v = v0 + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
         self.x_ref = r0 + h * self.v_ref
-        return tau
+        return s1, c1, held, contact
+
+    def _account(self, h, stages):
+        """Energy bookkeeping over one sub-step from weighted (servo, stop, velocity) samples.
+
+        Euler and the implicit steps use the midpoint velocity, RK4 its four
+        stages with weights 1/6, 1/3, 1/3, 1/6.
+        """
+        av, bv, D = self._av, self._bv, self.robot.D_b
+        for servo, stop, v, w in stages:
+            self.work_servo += w * h * float(servo[av] @ v[av])
+            self.work_stops += w * h * float(stop[av] @ v[av])
+            self.dissipated += w * h * float(v[bv] @ D @ v[bv])

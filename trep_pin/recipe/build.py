@@ -15,7 +15,8 @@ from ..paths import Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_
 from ..resolvers.resolver import make_resolver
 from ..robot import Robot, Task
 from ..run import Experiment, Limits, SensorNoise
-from ..simulation import Servo, Simulator
+from ..servo import EndStops, Servo
+from ..simulation import Simulator
 from .checks import mount_of
 from .document import Recipe
 from .schema import _numbers
@@ -229,6 +230,9 @@ def build_experiment(recipe: Recipe) -> Experiment:
         int(s["substeps"]),
         s["integrator"],
         Servo(float(sv["bandwidth"]), float(sv["damping_ratio"]), bool(sv["saturate_torque"])),
+        end_stops=EndStops(
+            float(s["end_stops"]["bandwidth"]), float(s["end_stops"]["damping_ratio"])
+        ),
     )
     max_defl = s["limits"]["max_deflection"]
     if max_defl is None:

@@ -91,10 +91,25 @@ def _check_values(recipe: Recipe) -> None:
             f"expected one of {list(INTEGRATORS)}, got {s['integrator']!r}",
         )
     for key in ("bandwidth", "damping_ratio"):
-        if not s["servo"][key] > 0:
+        if not (s["servo"][key] > 0 and math.isfinite(s["servo"][key])):
             raise RecipeError(
-                src, f"simulation.servo.{key}", f"expected > 0, got {s['servo'][key]}"
+                src,
+                f"simulation.servo.{key}",
+                f"expected a finite number > 0, got {s['servo'][key]}",
             )
+    stops = s["end_stops"]
+    if not (stops["bandwidth"] > 0 and math.isfinite(stops["bandwidth"])):
+        raise RecipeError(
+            src,
+            "simulation.end_stops.bandwidth",
+            f"expected a finite number > 0 [rad/s], got {stops['bandwidth']}",
+        )
+    if not (stops["damping_ratio"] >= 0 and math.isfinite(stops["damping_ratio"])):
+        raise RecipeError(
+            src,
+            "simulation.end_stops.damping_ratio",
+            f"expected a finite number >= 0, got {stops['damping_ratio']}",
+        )
     for key in ("max_deflection", "max_velocity_factor"):
         v = s["limits"][key]
         if v is not None and not v > 0:

@@ -15,7 +15,7 @@ import yaml
 
 from ..exceptions import RecipeError
 from ..run import Limits
-from ..simulation import Servo
+from ..servo import EndStops, Servo
 
 _NUMBER = (int, float)
 
@@ -124,11 +124,16 @@ SCHEMA = {
         "duration": (_NUMBER, _REQUIRED),
         "control_period": (_NUMBER, 1e-3),
         "substeps": (int, 2),
-        "integrator": (str, "implicit_servo"),
+        "integrator": (str, "verlet"),
         "servo": {
             "bandwidth": (_NUMBER, Servo.bandwidth),
             "damping_ratio": (_NUMBER, Servo.damping_ratio),
             "saturate_torque": (bool, Servo.saturate_torque),
+        },
+        # the arm joints' mechanical stops at their position limits (trep_pin.servo.EndStops)
+        "end_stops": {
+            "bandwidth": (_NUMBER, EndStops.bandwidth),
+            "damping_ratio": (_NUMBER, EndStops.damping_ratio),
         },
         "limits": {
             "max_deflection": (_NUMBER, None),
@@ -168,6 +173,7 @@ _OPTIONAL_SECTIONS = {
     "initial",
     "gains",
     "simulation.servo",
+    "simulation.end_stops",
     "simulation.limits",
     "simulation.sensor_noise",
     "output",

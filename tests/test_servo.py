@@ -1,0 +1,162 @@
+"""Tests of the servo's guards and the end stops (trep_pin.servo, in trep_pin.simulation)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import Q0, make_trep_r
+
+from trep_pin.exceptions import SimulationError
+from trep_pin.servo import EndStops, Servo
+from trep_pin.simulation import Simulator
+
+VERLET, IMPLICIT, RK4 = "verlet", "implicit_servo", "rk4"
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return make_trep_r()
+
+
+@pytest.fixture(scope="module")
+def robot_undamped():
+    return make_trep_r(damping=0.0)
+
+
+def record(sim, steps, cmd, *fields):
+    out = []
+    for _ in range(steps):
+        sim.step(np.asarray(cmd, float))
+        out.append(np.concatenate([np.atleast_1d(getattr(sim, f)).astype(float) for f in fields]))
+    return np.array(out)
+
+
+# ------------------------------------------------------------- the pieces
+
+
+def test_reference_rate_keeps_the_integral_within_the_limits():
+    lo, hi, T = np.array([-1.0, -1.0, -np.inf]), np.array([1.0, 1.0, np.inf]), 1e-3
+    q_c = np.array([0.9995, -0.2, 5.0])
+    rate = Servo.reference_rate(np.array([6.0, -6.0, 6.0]), q_c, lo, hi, T)
+    # joint 0 lands exactly on its limit, joint 1 is far from it, joint 2 has none
+    np.testing.assert_allclose(rate, [0.5, -6.0, 6.0], rtol=1e-12)
+    assert q_c[0] + rate[0] * T == pytest.approx(1.0, abs=1e-15)
+    # at the limit: no motion outward, any motion inward
+    at = np.array([1.0, -1.0, 0.0])
+    np.testing.assert_array_equal(
+        Servo.reference_rate(np.array([3.0, -3.0, 1.0]), at, lo, hi, T), [0.0, 0.0, 1.0]
+    )
+    np.testing.assert_array_equal(
+        Servo.reference_rate(np.array([-3.0, 3.0, 1.0]), at, lo, hi, T), [-3.0, 3.0, 1.0]
+    )
+
+
+def test_unwind_holds_the_integral_within_reach_where_saturated():
+    q_c, q = np.array([0.5, 0.5, 0.5]), np.zeros(3)
+    kp, tau_max = np.array([100.0, 100.0, 0.0]), np.array([2.0, 2.0, 2.0])
+    out = Servo.unwind(q_c, q, np.array([True, False, True]), kp, tau_max)
+    # saturated: q_c within q +- tau_max / kp = 0.02; not saturated: untouched; kp = 0: free
+    np.testing.assert_allclose(out, [0.02, 0.5, 0.5])
+
+
+def test_parameter_checks():
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(SimulationError, match="bandwidth"):
+            Servo(bandwidth=bad)
+        with pytest.raises(SimulationError, match="end stops bandwidth"):
+            EndStops(bandwidth=bad)
+    with pytest.raises(SimulationError, match="end stops damping_ratio"):
+        EndStops(damping_ratio=-0.1)
+
+
+# ------------------------------------------------------------- end stops
+
+
+@pytest.mark.parametrize("integrator,substeps", [(VERLET, 2), (IMPLICIT, 2), (RK4, 40)])
+def test_free_joint_thrown_into_its_stop(robot_undamped, integrator, substeps):
+    """No servo: joint 1 hits its upper stop at 3 rad/s and is stopped within
+    v0 / (omega_c e) (a critically damped contact's largest penetration, for the
+    joint's own inertia: measured 3.3e-4 rad against 1.1e-3); the energy lost is the
+    stops' work (to 0.2 % of the moving energy: near a stop the control period is
+    split finer, h omega_c <= 0.1, so the contact is resolved)."""
+    r = robot_undamped
+    hi = r.q_max[0]
+    sim = Simulator(r, servo=None, substeps=substeps, integrator=integrator, track_energy=True)
+    q = Q0.copy()
+    q[0] = hi - 0.05
+    sim.reset([0.0], q, dq=[3.0, 0.0, 0.0])
+    E0 = sim.energy()
+    e0 = pin.computeKineticEnergy(sim.model, sim.data, sim.x, sim.v)  # the base is at rest
+    rec = record(sim, 400, np.zeros(3), "q", "in_contact")
+    assert rec[:, 3].any()  # it hit the stop
+    assert rec[:, 0].max() - hi < 3.0 / (EndStops().bandwidth * math.e)
+    assert rec[:, 0].max() > hi  # a real contact, not a software limit
+    assert sim.work_stops < -0.01 * e0  # the stop took energy
+    assert sim.energy() - E0 == pytest.approx(sim.work_stops, abs=2e-3 * e0)
+
+
+def test_servo_cannot_push_a_joint_through_its_limit(robot):
+    """A command into the limit: the servo's reference stops on the limit (software
+    limit) and the joint, braked by the stop, stays within it by the stop's give
+    under the full effort (tau_max / k_c) plus the impact (v0 / (omega_c e))."""
+    hi = robot.q_max[0]
+    sim = Simulator(robot)
+    q = Q0.copy()
+    q[0] = hi - 0.2
+    sim.reset([0.0], q)
+    rec = record(sim, 600, [6.0, 0.0, 0.0], "q", "q_c", "tau_arm", "in_contact")
+    assert rec[:, 3].max() == pytest.approx(hi, abs=1e-12)  # q_c reaches the limit ...
+    assert np.all(rec[:, 3] <= hi + 1e-12)  # ... and never passes it
+    M11 = sim.robot.kinematics(sim.xi, sim.q).H_m[0, 0]
+    give = EndStops().penetration(M11, robot.tau_max[0]) + 6.0 / (EndStops().bandwidth * math.e)
+    assert rec[:, 0].max() - hi < give
+    arrived = np.flatnonzero(rec[:, 0] > hi - 1e-4)[0]
+    # then it stays on the limit: the impact rings the base (1 cm), which rocks the joint
+    # on its stop; the servo holds it there and, once the impact is over, does not push
+    # it into the stop (in contact, its torque points away from the stop or is small)
+    assert np.abs(rec[arrived:, 0] - hi).max() < 1e-3
+    later = np.arange(rec.shape[0]) > arrived + 50
+    pressing = rec[later & (rec[:, 9] > 0), 6]
+    assert pressing.size > 0 and pressing.max() < 0.01 * robot.tau_max[0]
+
+
+def test_stops_off_lets_a_free_joint_through(robot_undamped):
+    """The control case of the test above: without stops the joint passes its limit."""
+    r = robot_undamped
+    sim = Simulator(r, servo=None, end_stops=None)
+    q = Q0.copy()
+    q[0] = r.q_max[0] - 0.05
+    sim.reset([0.0], q, dq=[3.0, 0.0, 0.0])
+    rec = record(sim, 100, np.zeros(3), "q")
+    assert rec[:, 0].max() > r.q_max[0] + 0.1
+
+
+# ------------------------------------------------------------ anti-windup
+
+
+def test_anti_windup_bounds_the_integral_while_the_torque_saturates(robot, monkeypatch):
+    """A 6 rad/s step needs more than the 2 N m the motor has: while the torque is at
+    its limit q_c stays within tau_max / k_p of q, and the joint reaches the command
+    without overshoot beyond a few %.  Without anti-windup (control case) q_c runs
+    0.1 rad ahead and the joint overshoots to 9.5 rad/s, past its velocity limit."""
+
+    def run():
+        sim = Simulator(robot)
+        sim.reset([0.0], Q0)
+        return sim, record(sim, 300, [6.0, 0.0, 0.0], "q", "q_c", "dq", "saturated")
+
+    sim, rec = run()
+    lag, dq1, sat = rec[:, 3] - rec[:, 0], rec[:, 6], rec[:, 9].astype(bool)
+    assert sat.sum() > 10  # the torque did saturate
+    kp = Servo().gain_factors()[0] * robot.kinematics(sim.xi, Q0).H_m[0, 0]
+    assert np.abs(lag).max() < 1.5 * robot.tau_max[0] / kp
+    assert dq1.max() < 1.05 * 6.0
+    np.testing.assert_allclose(dq1[-50:], 6.0, rtol=5e-3)  # the base rocks it a little
+
+    monkeypatch.setattr(Servo, "unwind", staticmethod(lambda q_c, q, s, kp, t: q_c))
+    _, rec = run()
+    assert np.abs(rec[:, 3] - rec[:, 0]).max() > 10 * robot.tau_max[0] / kp
+    assert rec[:, 6].max() > 1.3 * 6.0
