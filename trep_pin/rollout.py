@@ -1,0 +1,220 @@
+r"""Kinematic rollout: the joint path a recipe's resolver follows, without dynamics.
+
+A rigid-base, perfect-servo picture of a run: at :math:`t_i = i\,\Delta t`
+(the recipe's control period),
+
+.. math:: v_{ref} = v_d + K\,(p_d - p(q_i)), \qquad
+          \dot q_i = \mathrm{sat}\big(\mathrm{resolver}(q_i, v_{ref}, \Delta\xi = 0)\big),
+          \qquad q_{i+1} = q_i + \Delta t\,\dot q_i,
+
+with the feedback of eq. (23), the base held at its static equilibrium
+:math:`\xi_{eq}(q)` (zero deflection, so the vibration-suppression term of
+every resolver vanishes) and :math:`\mathrm{sat}` the servo's saturation at
+the URDF velocity limit.  :math:`q_{i+1}` is the servo's position reference
+(:mod:`trep_pin.simulation`): the rollout is the run an ideal servo on a rigid
+base would make.  On orientation axes :math:`p_d - p` is the rotation error of
+:meth:`~trep_pin.robot.Task.error`.
+
+Along the rolled-out :math:`q(t)`, in full joint space, it records
+:math:`\det J_{vs}` (algorithmic singularities, sign changes are crossings),
+:math:`\det JJ^T` (kinematic singularities) and the general measure
+``as_measure`` (:class:`~trep_pin.robot.Kinematics`).  A real run's joint
+path (the ``q_*`` columns of its ``timeseries.csv``) gives the same
+quantities through :func:`path_measures`.
+
+How far it follows a simulated run depends on how much of the run's motion
+the deflection drives.  With :math:`b_b = 0` (``trep_r_pinv``, Exp. 1) only
+the feedback sees the deflection, and the rollout's first sign change of
+:math:`\det J_{vs}` (0.742 s) is within 3 control periods of the simulated
+run's (0.744 s); so it is, where the deflection stays small, on the Panda's
+``panda_pinv_sc`` (1.545 s against 1.548 s).  With
+vibration suppression (``trep_r_pinv_sc``, Exp. 2) the self-motion
+:math:`b_b n_b` is driven by :math:`\Delta\xi`, which the rollout holds at
+zero: its path is the pseudoinverse's (0.742 s again), while the simulated
+run, whose start transient drives the arm along its self-motion, crosses at
+0.125 s.  ``tests/test_rollout.py`` checks both against simulations.  For a
+run's own crossings use the run's joint path (:func:`path_measures` on its
+``q`` or its ``timeseries.csv``, :func:`read_run_path`).  Cost: one
+:meth:`~trep_pin.robot.Robot.kinematics` and one resolver call per control
+period, about 0.25 s for TREP-R's 8 s at 1 ms.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from .equilibrium import EquilibriumTracker
+from .exceptions import TrepPinError
+from .robot import Robot
+from .run import Experiment
+
+
+class RolloutError(TrepPinError):
+    """A joint path that cannot be evaluated (bad columns, a resolver's bad command).
+
+    Attributes:
+        source: Where the path came from (a file, or ``"rollout"``).
+    """
+
+    def __init__(self, message: str, source: str = "rollout"):
+        super().__init__(f"{source}: {message}")
+        self.source = source
+
+
+class RolloutResult(NamedTuple):
+    r"""A joint path and the singularity measures along it, one row per sample.
+
+    Attributes:
+        t: Times [s], (N,).
+        q: Arm joint positions [rad or m], (N, n).
+        p: End-tip task coordinates with the base at equilibrium, (N, m).
+        det_JJt: :math:`\det(JJ^T)` at ``q``, zero at kinematic singularities.
+        det_Jvs: :math:`\det J_{vs}` at ``q`` (``nan`` when :math:`J_{vs}` is
+            not square), sign changes are crossings of algorithmic singularities.
+        as_measure: The algorithmic-singularity measure :math:`w_{as} \ge 0`.
+        source: ``"rollout"`` or the run folder the joint path was read from.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    p: np.ndarray
+    det_JJt: np.ndarray
+    det_Jvs: np.ndarray
+    as_measure: np.ndarray
+    source: str = "rollout"
+
+    def crossings(self) -> np.ndarray:
+        """Times [s] where :math:`\\det J_{vs}` changes sign (see :func:`sign_changes`)."""
+        return sign_changes(self.t, self.det_Jvs)
+
+
+def sign_changes(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    r"""Times [s] where a sampled series changes sign, by linear interpolation.
+
+    Between samples :math:`i` and :math:`i+1` of opposite signs the zero is put
+    at :math:`t_i + (t_{i+1} - t_i)\,x_i / (x_i - x_{i+1})`.  Exact zeros and
+    non-finite samples are skipped (a series that touches zero and comes back
+    has no sign change).
+    """
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    keep = np.isfinite(x) & (x != 0.0)
+    t, x = t[keep], x[keep]
+    i = np.flatnonzero(np.sign(x[:-1]) != np.sign(x[1:]))
+    return t[i] + (t[i + 1] - t[i]) * x[i] / (x[i] - x[i + 1])
+
+
+def rollout(experiment: Experiment) -> RolloutResult:
+    """Integrate the recipe's resolver along its path, kinematically (see the module).
+
+    Args:
+        experiment: The experiment (robot, path, resolver, ``K``, ``G_b``,
+            ``q0``, duration and control period).  Its resolver is set up
+            again (:meth:`~trep_pin.resolvers.resolver.Resolver.setup`), as
+            :func:`~trep_pin.run.simulate` does; the robot is not changed.
+
+    Returns:
+        One row per control period from 0 to the experiment's duration.
+
+    Raises:
+        RolloutError: The resolver returned a command of the wrong shape.
+    """
+    exp = experiment
+    robot, path, resolver = exp.robot, exp.path, exp.resolver
+    dt = exp.simulator.control_period
+    steps = exp.steps
+    resolver.setup(robot, dt)
+    eq = EquilibriumTracker(robot, exp.equilibrium, exp.simulator.gravity)
+    eq.xi = exp.xi_eq.copy()
+    task = robot.task
+    oriented = bool(task.orientation_axes)
+    vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
+    zero = np.zeros(robot.k)
+    n = robot.n
+    t = np.arange(steps + 1) * dt
+    Q, P = np.empty((steps + 1, n)), np.empty((steps + 1, robot.m))
+    JJ, Jvs, w = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
+    q = exp.q0.copy()
+    for i in range(steps + 1):
+        kin = robot.kinematics(eq.update(q), q)._replace(dxi=zero)
+        Q[i], P[i], JJ[i], Jvs[i], w[i] = q, kin.p, kin.det_JJt, kin.det_Jvs, kin.as_measure
+        if i == steps:
+            break
+        if oriented:
+            pd, vd, R_d = path.reference(float(t[i]))
+            e = task.error(pd, kin.p, R_d, kin.R)
+        else:
+            pd, vd = path.sample(float(t[i]))
+            e = pd - kin.p
+        dq = np.asarray(resolver.solve(kin, vd + exp.K @ e, zero, exp.G_b).dq, dtype=float)
+        if dq.shape != (n,):
+            raise RolloutError(
+                f"resolver {resolver!r} returned a command of shape {dq.shape}, expected ({n},)"
+            )
+        if not np.isfinite(dq).all():  # the run would stop here too
+            steps = i
+            break
+        q = q + dt * np.clip(dq, -vmax, vmax)
+    c = steps + 1
+    return RolloutResult(t[:c], Q[:c], P[:c], JJ[:c], Jvs[:c], w[:c])
+
+
+def path_measures(
+    robot: Robot, t: np.ndarray, q: np.ndarray, equilibrium: str = "track", source: str = "rollout"
+) -> RolloutResult:
+    r"""The singularity measures along a joint path, base at its static equilibrium.
+
+    Args:
+        robot: The robot.
+        t: Times [s], (N,).
+        q: Arm joint positions [rad or m], (N, n).
+        equilibrium: ``"track"`` (the base at :math:`\xi_{eq}(q)` of each
+            row) or ``"start"`` (at that of the first row); see
+            :mod:`trep_pin.equilibrium`.
+        source: What the path is, for records.
+    """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape != (t.shape[0], robot.n):
+        raise RolloutError(
+            f"expected {t.shape[0]} rows of {robot.n} joint values "
+            f"({list(robot.arm_joints)}), got shape {q.shape}",
+            source,
+        )
+    eq = EquilibriumTracker(robot, equilibrium)
+    if len(q):
+        eq.start(q[0])
+    N = t.shape[0]
+    P = np.empty((N, robot.m))
+    JJ, Jvs, w = np.empty(N), np.empty(N), np.empty(N)
+    for i in range(N):
+        kin = robot.kinematics(eq.update(q[i]), q[i])
+        P[i], JJ[i], Jvs[i], w[i] = kin.p, kin.det_JJt, kin.det_Jvs, kin.as_measure
+    return RolloutResult(t, q, P, JJ, Jvs, w, source)
+
+
+def read_run_path(robot: Robot, run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """The time and ``q_<joint>`` columns of a run's ``timeseries.csv``.
+
+    Raises:
+        RolloutError: No such file, or columns that do not match the robot's arm joints.
+    """
+    path = Path(run_dir) / "timeseries.csv"
+    if not path.is_file():
+        raise RolloutError("expected a run folder with a timeseries.csv", str(path))
+    with path.open() as f:
+        header = f.readline().strip().split(",")
+    wanted = ["t", *(f"q_{j}" for j in robot.arm_joints)]
+    missing = [c for c in wanted if c not in header]
+    if missing:
+        raise RolloutError(
+            f"columns {missing} missing: expected the time and the arm joints "
+            f"{list(robot.arm_joints)} of the recipe's robot",
+            str(path),
+        )
+    cols = [header.index(c) for c in wanted]
+    data = np.genfromtxt(path, delimiter=",", skip_header=1, usecols=cols, ndmin=2)
+    keep = np.isfinite(data).all(axis=1)
+    return data[keep, 0], data[keep, 1:]
