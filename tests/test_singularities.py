@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import subprocess
 import sys
@@ -13,7 +14,11 @@ import pytest
 from conftest import LINK, Q0, ROOT, TREP_R_URDF, make_trep_r
 
 from trep_pin.exceptions import TrepPinError
+from trep_pin.outputs import write_csv as write_run_csv
+from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.robot import Robot, Task
+from trep_pin.rollout import RolloutResult
+from trep_pin.run import simulate
 from trep_pin.singularities import (
     KINDS,
     SingularityMap,
@@ -22,7 +27,9 @@ from trep_pin.singularities import (
     add_subcommand,
     closest_approach,
     distance_to_curves,
+    path_crossings,
     singularity_map,
+    slice_visit,
     write_csv,
 )
 
@@ -348,18 +355,34 @@ def parse(argv: list[str]) -> argparse.Namespace:
 
 
 def test_command_writes_png_csv_and_a_valid_recording(tmp_path, capsys):
+    """The paper's slices q1 = 0°, 45°: the arm's path (q1 above 100°) lies in neither."""
     out = tmp_path / "maps"
     args = parse([str(RECIPE), "--fixed", "joint1=0,45", "--resolution", "100", "--out", str(out)])
     assert args.func(args) == 0
     text = capsys.readouterr().out
     assert "joint1 = 0°" in text and "joint1 = 45°" in text and "algorithmic curve" in text
-    assert "crosses at t = 0.4" in text  # the circle crosses the q1 = 45° curves
+    # the headline: the first crossing along the simulated path, in full joint space
+    assert "simulation of the recipe" in text
+    assert "det J_vs changes sign 1 time, first at t = 0.125 s" in text
+    # the reference circle meets the q1 = 45° curves in task space, but the arm is not there
+    assert text.count("the path never lies in this slice") == 2
+    assert "crosses this slice" not in text and "crosses at" not in text
     png, csv, rrd = (out / f"singularities.{e}" for e in ("png", "csv", "rrd"))
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert {line.split(",")[0] for line in csv.read_text().splitlines()[1:]} == {
         "joint1=0deg",
         "joint1=45deg",
     }
+    summary = json.loads((out / "singularities.json").read_text())
+    assert summary["path"]["source"] == "simulation" and summary["path"]["crossings"] == 1
+    assert summary["path"]["first_crossing_t"] == pytest.approx(0.125, abs=3e-3)
+    for sl in summary["slices"]:
+        assert sl["path_in_slice"] == [] and sl["crossings_in_slice_t"] == []
+        lo, hi = sl["held_range_along_path"]["joint1"]
+        assert math.radians(100) < lo < hi  # 0° and 45° are never reached
+    path = np.genfromtxt(out / "path.csv", delimiter=",", names=True)
+    assert path["t"][-1] == pytest.approx(8.0) and len(path) == 8001
+    assert np.count_nonzero(np.diff(np.sign(path["det_Jvs"])) != 0) == 1
     rerun = Path(sys.executable).with_name("rerun")
     done = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
@@ -368,7 +391,8 @@ def test_command_writes_png_csv_and_a_valid_recording(tmp_path, capsys):
 def test_command_defaults(tmp_path, monkeypatch, capsys):
     """Default: joint1 at the recipe's 139°, files in runs/singularities-<recipe>/, kept company.
 
-    Not inside the run folder runs/<recipe>/, which `trep-pin run` replaces whole.
+    Not inside the run folder runs/<recipe>/, which `trep-pin run` replaces whole.  The
+    simulated path is in the q1 = 139° slice when it crosses det J_vs = 0 at 0.125 s.
     """
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "runs" / "singularities-trep_r_pinv_sc"
@@ -377,13 +401,104 @@ def test_command_defaults(tmp_path, monkeypatch, capsys):
     args = parse([str(RECIPE), "--resolution", "64"])
     assert args.func(args) == 0
     text = capsys.readouterr().out
-    assert "joint1 = 139°" in text and "within 5 mm" in text
+    assert "joint1 = 139°" in text
+    assert "the path lies in this slice (|joint1 - 139.0°| <= 1.0°) for t in [0.000, " in text
+    assert "crosses this slice's algorithmic curves there, at t = 0.125 s" in text
     assert sorted(p.name for p in out.iterdir()) == [
         "notes.txt",
+        "path.csv",
         "singularities.csv",
+        "singularities.json",
         "singularities.png",
         "singularities.rrd",
     ]
+    summary = json.loads((out / "singularities.json").read_text())
+    (sl,) = summary["slices"]
+    assert sl["crossings_in_slice_t"] == [pytest.approx(0.125, abs=3e-3)]
+    assert sl["geometry"]["counts"].startswith("3 algorithmic curves")
+
+
+def test_command_with_a_rollout_or_a_run_folder(tmp_path, capsys):
+    """--joint-path rollout: no deflection, no self-motion, other crossings (and said so);
+    --run: the q_* columns of a run's timeseries.csv."""
+    args = parse([str(RECIPE), "--resolution", "32", "--joint-path", "rollout",
+                  "--out", str(tmp_path / "a")])  # fmt: skip
+    assert args.func(args) == 0
+    text = capsys.readouterr().out
+    assert "kinematic rollout of PinvSC" in text and "self-motion the deflection drives" in text
+    assert "det J_vs changes sign 2 times, first at t = 0.742 s" in text
+    assert "crosses none of this slice's algorithmic curves there" in text
+    assert "the path leaves joint1's range [-170.0°, 170.0°]" in text  # no end stops here
+    run = tmp_path / "run"
+    run.mkdir()
+    exp = build_experiment(load_recipe(RECIPE))
+    exp.duration = 0.3
+    write_run_csv(run / "timeseries.csv", simulate(exp))
+    args = parse([str(RECIPE), "--resolution", "32", "--run", str(run), "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    text = capsys.readouterr().out
+    assert f"the q_* columns of {run / 'timeseries.csv'}" in text
+    assert "det J_vs changes sign 1 time, first at t = 0.125 s" in text
+    summary = json.loads((tmp_path / "singularities.json").read_text())
+    assert summary["path"]["source"] == str(run) and summary["path"]["t_end"] == pytest.approx(0.3)
+
+
+def visit_path(robot, t, q1_deg, det_Jvs, det_JJt=None) -> RolloutResult:
+    """A hand-built joint path: q1 as given, q2 = q3 = 0, measures as given."""
+    n = len(t)
+    q = np.column_stack((np.radians(q1_deg), np.zeros(n), np.zeros(n)))
+    JJ = np.ones(n) if det_JJt is None else det_JJt
+    return RolloutResult(t, q, np.zeros((n, 2)), JJ, det_Jvs, np.abs(det_Jvs), "hand")
+
+
+def hand_map(q1_deg: float) -> SingularityMap:
+    return SingularityMap(
+        fixed={"joint1": math.radians(q1_deg)}, algorithmic=[], algorithmic_q=[],
+        kinematic=np.empty((0, 2)), kinematic_q=np.empty((0, 3)), boundary=[], boundary_q=[],
+        joints=("joint1", "joint2", "joint3"), axes=("x", "y"), label=f"joint1 = {q1_deg}°",
+    )  # fmt: skip
+
+
+def test_slices_count_only_the_crossings_made_inside_them(robot):
+    """q1 sweeps 129° -> 149° in 2 s; det J_vs = cos(πt) crosses zero at 0.5 s and 1.5 s."""
+    t = np.linspace(0.0, 2.0, 2001)
+    path = visit_path(robot, t, 129.0 + 10.0 * t, np.cos(math.pi * t), 1.0 + (t - 1.2) ** 2)
+    pc = path_crossings(path)
+    assert pc.count == 2 and pc.first == pytest.approx(0.5, abs=1e-6) and pc.square
+    assert pc.closest_kinematic == pytest.approx((1.2, 1.0))
+    # the slice the path passes at 1 s: in it for |t - 1| <= 0.1 s, no crossing there
+    mid = slice_visit(robot, hand_map(139.0), path)
+    assert mid.visited and len(mid.intervals) == 1
+    np.testing.assert_allclose(mid.intervals[0], [0.9, 1.1], atol=1.5e-3)  # one sample
+    assert mid.crossings.size == 0
+    # the slice it passes at 1.5 s holds the second crossing only
+    late = slice_visit(robot, hand_map(144.0), path)
+    np.testing.assert_allclose(late.crossings, [1.5], atol=1e-6)
+    # a wider tolerance takes in more of the path, and the first crossing with it
+    wide = slice_visit(robot, hand_map(139.0), path, {"joint1": math.radians(6.0)})
+    np.testing.assert_allclose(wide.crossings, [0.5, 1.5], atol=1e-6)
+    # a slice the path never reaches: nothing is crossed in it
+    never = slice_visit(robot, hand_map(0.0), path)
+    assert not never.visited and never.crossings.size == 0
+    np.testing.assert_allclose(np.degrees(never.held_range["joint1"]), [129.0, 149.0])
+
+
+def test_slices_of_revolute_joints_wrap_around(robot):
+    t = np.linspace(0.0, 1.0, 11)
+    path = visit_path(robot, t, np.full(11, -179.6), t - 0.55)
+    visit = slice_visit(robot, hand_map(179.9), path)  # 0.5° apart across ±180°
+    assert visit.intervals == [(0.0, 1.0)]
+    np.testing.assert_allclose(visit.crossings, [0.55])
+
+
+def test_non_square_paths_have_no_sign_to_change(robot):
+    t = np.linspace(0.0, 1.0, 101)
+    w = (t - 0.3) ** 2 + 1e-6
+    path = RolloutResult(t, np.zeros((101, 3)), np.zeros((101, 2)), np.ones(101),
+                         np.full(101, np.nan), w, "hand")  # fmt: skip
+    pc = path_crossings(path)
+    assert not pc.square and pc.count == 0 and pc.first is None
+    assert pc.closest_algorithmic == pytest.approx((0.3, 1e-6))
 
 
 @pytest.mark.parametrize(
@@ -435,3 +550,10 @@ def test_map_names_for_files_and_entities():
     assert smap.slug == "shoulder_pan_12.5deg__slide_0.05m"
     assert smap.free == ("elbow",)
     assert "0 algorithmic curves" in repr(smap)
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan"])
+def test_bad_slice_tolerance(tmp_path, value):
+    args = parse([str(RECIPE), "--slice-tolerance", value, "--out", str(tmp_path)])
+    with pytest.raises(SingularityMapError, match="--slice-tolerance: expected a positive angle"):
+        args.func(args)

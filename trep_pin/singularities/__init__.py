@@ -41,32 +41,59 @@ equilibrium :math:`\xi_{eq}`.  On that grid:
 
 Every point is mapped to task coordinates by forward kinematics
 (:meth:`Robot.tip_position`).  :func:`write_csv`, :func:`plot_maps` and
-:func:`write_recording` write the maps; ``trep-pin singularities RECIPE``
-(:func:`add_subcommand`) does it all from a recipe.
+:func:`write_recording` write the maps.
+
+A map is a slice: the held joints at fixed values.  A real joint path moves
+them too, so the crossings of a path are taken in full joint space, from the
+sign changes of :math:`\det J_{vs}(q(t))` along it (:func:`path_crossings`),
+and a slice's curves count as crossed only while the path lies in that slice
+(:func:`slice_visit`, :mod:`.crossings`).  ``trep-pin singularities RECIPE``
+(:func:`add_subcommand`) does it all from a recipe, with the joint path of a
+simulation of the recipe, of a run folder or of a kinematic rollout
+(:mod:`trep_pin.rollout`).
 """
 
 from .approach import NEAR, Approach, Passage, closest_approach, distance_to_curves
-from .cli import add_subcommand, cmd_singularities, parse_fixed
+from .cli import add_subcommand, cmd_singularities, joint_path, parse_fixed
 from .cli import main as main
+from .crossings import (
+    SLICE_TOLERANCE,
+    Interval,
+    PathCrossings,
+    SliceVisit,
+    path_crossings,
+    slice_tolerance,
+    slice_visit,
+)
 from .map import SingularityMap, SingularityMapError, singularity_map
 from .measures import _projected_coupling as _projected_coupling
-from .outputs import KINDS, plot_maps, write_csv
+from .outputs import KINDS, plot_maps, write_csv, write_path_csv, write_summary_json
 from .recording import write_recording
 
 __all__ = [
     "KINDS",
     "NEAR",
+    "SLICE_TOLERANCE",
     "Approach",
+    "Interval",
     "Passage",
+    "PathCrossings",
     "SingularityMap",
     "SingularityMapError",
+    "SliceVisit",
     "add_subcommand",
     "closest_approach",
     "cmd_singularities",
     "distance_to_curves",
+    "joint_path",
     "parse_fixed",
+    "path_crossings",
     "plot_maps",
     "singularity_map",
+    "slice_tolerance",
+    "slice_visit",
     "write_csv",
+    "write_path_csv",
     "write_recording",
+    "write_summary_json",
 ]

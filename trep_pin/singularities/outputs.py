@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from .map import SingularityMap, SingularityMapError
+from ..robot import Robot
+from ..rollout import RolloutResult
+from .crossings import PathCrossings, SliceVisit
+from .map import SingularityMap, SingularityMapError, _counts
 
 #: The ``kind`` column of the CSV file.
 KINDS = ("algorithmic", "kinematic", "boundary")
@@ -62,6 +66,85 @@ def write_csv(path: str | Path, maps: Sequence[SingularityMap]) -> None:
                         f"{smap.name},{kind},{c},{i}," + ",".join(f"{v:.12g}" for v in row.tolist())
                     )
     Path(path).write_text("\n".join(lines) + "\n")
+
+
+def write_path_csv(path: str | Path, joint_path: RolloutResult, robot: Robot) -> None:
+    """Write the joint path the crossings come from, one row per sample.
+
+    Columns: ``t`` [s], ``q_<joint>`` [rad or m], ``p_<axis>`` (tip, base at
+    equilibrium) [m], ``det_JJt``, ``det_Jvs`` (empty where :math:`J_{vs}` is
+    not square), ``as_measure``: the names of ``timeseries.csv``.
+    """
+    header = ["t", *(f"q_{j}" for j in robot.arm_joints), *(f"p_{a}" for a in robot.task.axes)]
+    header += ["det_JJt", "det_Jvs", "as_measure"]
+    jp = joint_path
+    table = np.column_stack((jp.t, jp.q, jp.p, jp.det_JJt, jp.det_Jvs, jp.as_measure))
+    rows = [
+        ",".join("" if not math.isfinite(v) else f"{v:.12g}" for v in r) for r in table.tolist()
+    ]
+    Path(path).write_text(",".join(header) + "\n" + "\n".join(rows) + "\n")
+
+
+def _finite(v):
+    return float(v) if v is not None and math.isfinite(v) else None
+
+
+def write_summary_json(
+    path: str | Path,
+    name: str,
+    source: str,
+    crossings: PathCrossings,
+    maps: Sequence[SingularityMap],
+    visits: Sequence[SliceVisit],
+) -> None:
+    r"""Write ``singularities.json``: the path's crossings, then each slice's geometry and visits.
+
+    ``path`` holds what the joint path does in full joint space (the
+    crossings of :math:`\det J_{vs} = 0`, the closest approach to a
+    kinematic singularity); ``slices`` the geometry of each map (counts of
+    its curves, from ``singularities.csv``) and, separately, when the path
+    lies in that slice and which of its crossings happen there.  Times [s],
+    joint values [rad or m].
+    """
+    pc = crossings
+    data = {
+        "recipe": name,
+        "path": {
+            "what": "crossings along the joint path, in full joint space",
+            "source": pc.source,
+            "description": source,
+            "t_end": pc.t_end,
+            "det_Jvs_square": pc.square,
+            "crossings_t": [float(c) for c in pc.crossings],
+            "crossings": pc.count,
+            "first_crossing_t": pc.first,
+            "closest_algorithmic": {
+                "t": _finite(pc.closest_algorithmic[0]),
+                "value": _finite(pc.closest_algorithmic[1]),
+                "median": _finite(pc.algorithmic_median),
+                "measure": "abs_det_Jvs" if pc.square else "as_measure",
+            },
+            "closest_kinematic": {
+                "t": _finite(pc.closest_kinematic[0]),
+                "det_JJt": _finite(pc.closest_kinematic[1]),
+                "median": _finite(pc.kinematic_median),
+            },
+        },
+        "slices": [
+            {
+                "map": smap.name,
+                "label": smap.label,
+                "geometry": {"what": "slice geometry (singularities.csv)", "counts": _counts(smap)},
+                "held": visit.held,
+                "tolerance": visit.tolerance,
+                "path_in_slice": [[a, b] for a, b in visit.intervals],
+                "held_range_along_path": {j: list(r) for j, r in visit.held_range.items()},
+                "crossings_in_slice_t": [float(c) for c in visit.crossings],
+            }
+            for smap, visit in zip(maps, visits)
+        ],
+    }
+    Path(path).write_text(json.dumps(data, indent=2) + "\n")
 
 
 def _limits(maps: Sequence[SingularityMap], reference: np.ndarray | None) -> tuple:

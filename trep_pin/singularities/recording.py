@@ -28,13 +28,15 @@ def write_recording(
     maps: Sequence[SingularityMap],
     reference: np.ndarray | None,
     name: str,
+    notes: Sequence[str] = (),
 ) -> None:
     """Write the maps as a Rerun recording (``.rrd``), one top view per map.
 
     Entities: ``/singularities/<map>/algorithmic`` (line strips, isolated
     points as points), ``.../kinematic`` (points), ``.../kinematic_curves``,
     ``.../boundary`` (line strips); ``/reference/path`` and
-    ``/reference/start``; ``/docs/summary``.  Everything is static, in world
+    ``/reference/start``; ``/docs/summary`` (the maps' counts, then ``notes``,
+    e.g. the joint path's crossings, verbatim).  Everything is static, in world
     coordinates [m] (task plane at 0 along the other axis).
     """
     import rerun as rr
@@ -140,7 +142,7 @@ def write_recording(
             )
         rec.log(
             "docs/summary",
-            rr.TextDocument(_summary_markdown(name, maps), media_type=rr.MediaType.MARKDOWN),
+            rr.TextDocument(_summary_markdown(name, maps, notes), media_type=rr.MediaType.MARKDOWN),
             static=True,
         )
         rec.flush()
@@ -148,7 +150,7 @@ def write_recording(
         rec.disconnect()
 
 
-def _summary_markdown(name: str, maps: Sequence[SingularityMap]) -> str:
+def _summary_markdown(name: str, maps: Sequence[SingularityMap], notes: Sequence[str] = ()) -> str:
     lines = [
         f"# Singularity maps of {name}",
         "",
@@ -158,4 +160,6 @@ def _summary_markdown(name: str, maps: Sequence[SingularityMap]) -> str:
     ]
     for smap in maps:
         lines.append(f"- **{smap.label}**: {_counts(smap)}")
+    if notes:
+        lines += ["", "```", *notes, "```"]
     return "\n".join(lines) + "\n"
