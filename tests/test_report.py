@@ -1,18 +1,268 @@
-"""`trep-pin report`: the paper reproduced, verdicts computed from the runs."""
+"""`trep-pin report`: verdicts from numeric criteria, on hand-built trajectories and real runs."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
+from conftest import make_trep_r
 
+from trep_pin import report as rp
 from trep_pin.cli import main
+from trep_pin.job import JobResult
+from trep_pin.report import CRITERIA, Check, Criteria, verdict_of
+from trep_pin.run import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
+DT = 1e-3
+END = 6.0  # the circle's duration [s]
+T_KS = 1.8  # closest approach to the kinematic singularity in the hand-built runs [s]
+ROBOT = make_trep_r()
 
 
+def traj(t, d, *, det_Jvs=None, dq_cmd=None, e=None, stop=None) -> Trajectory:
+    """A trajectory built by hand: deflection ``d`` [m] at times ``t``, det JJᵀ smallest at T_KS.
+
+    ``stop``: the run diverged there (rows after it dropped).
+    """
+    t, d = np.asarray(t, float), np.asarray(d, float)
+    if stop is not None:
+        keep = t <= stop + 1e-12
+        t, d = t[keep], d[keep]
+    n = t.size
+    z2, z3 = np.zeros((n, 2)), np.zeros((n, 3))
+    pd = z2.copy()
+    if e is not None:
+        pd[:, 0] = np.asarray(e, float)[:n]
+    return Trajectory(
+        ROBOT,
+        t=t,
+        xi=d[:, None],
+        dxi_rate=np.zeros((n, 1)),
+        q=z3,
+        dq=z3,
+        dq_cmd=z3 if dq_cmd is None else np.asarray(dq_cmd, float)[:n],
+        tau=z3,
+        p=z2,
+        pd=pd,
+        det_JJt=1e-5 + (t - T_KS) ** 2,
+        det_Jvs=np.full(n, 1e-4) if det_Jvs is None else np.asarray(det_Jvs, float)[:n],
+        as_measure=np.full(n, 1e-4),
+        diagnostics={},
+        e=np.column_stack((pd[:, 0], np.zeros(n))),
+        count=n,
+        completed=stop is None,
+        diverged=stop is not None,
+        reason="" if stop is None else f"base deflection 0.05 beyond 0.05 at t = {stop:.3f} s",
+        xi_eq=np.zeros((n, 1)),
+    )
+
+
+T = np.arange(0.0, 8.0 + DT / 2, DT)
+WAVE = np.sin(2 * np.pi * 2.0 * T)  # the base's ~2 Hz vibration
+
+
+def burst(t0: float, width: float = 0.3) -> np.ndarray:
+    """A bump of height 1 at t0."""
+    return np.exp(-(((T - t0) / width) ** 2))
+
+
+def exp1_like(start=1e-3, near=4e-3, after=3e-3, stop=None, growth=0.0) -> Trajectory:
+    """Slight start, a burst near the singularity, then a bounded (or growing) vibration."""
+    env = start * burst(0.2, 0.2) + near * burst(T_KS, 0.25)
+    env = np.maximum(env, np.where(T > T_KS, after, 0.0)) * np.exp(growth * np.maximum(T - 2, 0))
+    return traj(T, env * WAVE, stop=stop)
+
+
+def exp2_like(start=2e-4, near=2.5e-3, late=5e-5) -> Trajectory:
+    env = start * burst(0.2, 0.2) + near * burst(T_KS, 0.25) + late
+    return traj(T, env * WAVE)
+
+
+# ------------------------------------------------------------ verdict rules
+def check(ok: bool, gate: bool = False) -> Check:
+    return Check("c", "m", ok, gate)
+
+
+@pytest.mark.parametrize(
+    "checks, verdict",
+    [
+        ([check(True), check(True)], "agrees"),
+        ([check(True), check(False)], "partly"),
+        ([check(False), check(False)], "differs"),
+        ([check(False, gate=True), check(True), check(True)], "differs"),
+        ([check(True, gate=True), check(True), check(False)], "partly"),
+        ([check(True, gate=True), check(False)], "differs"),
+        ([check(True, gate=True)], "agrees"),
+    ],
+)
+def test_verdict_rules(checks, verdict):
+    assert verdict_of(checks) == verdict
+
+
+def test_headline_counts_each_verdict():
+    def claim(v):
+        checks = {"agrees": [check(True)], "partly": [check(True), check(False)],
+                  "differs": [check(False)]}[v]  # fmt: skip
+        return rp.Claim("s", "c", "m", tuple(checks))
+
+    claims = [claim(v) for v in ["agrees"] * 5 + ["partly"] + ["differs"] * 2]
+    assert rp.headline(claims) == "5 agree, 1 partly, 2 differ"
+    assert rp.headline([claim("agrees"), claim("differs")]) == "1 agrees, 0 partly, 1 differs"
+
+
+def test_every_criterion_is_documented():
+    """The module docstring and the report's table name every threshold with its value."""
+    table = CRITERIA.table()
+    for f in dataclasses.fields(Criteria):
+        value = getattr(CRITERIA, f.name)
+        documented = re.search(rf"``{f.name}``\s+([0-9.e+-]+)", rp.__doc__)
+        assert documented and float(documented.group(1)) == value, f.name
+        assert f"| `{f.name}` | {value:g}" in table
+
+
+# ------------------------------------------------------------ the claims on hand-built runs
+def test_free_vibration():
+    assert rp.free_vibration(12.66, 0.011).verdict == "agrees"
+    assert rp.free_vibration(12.66 * 1.004, 0.011 * 0.96).verdict == "agrees"
+    assert rp.free_vibration(12.66 * 1.01, 0.011).verdict == "partly"
+    assert rp.free_vibration(12.66 * 1.01, 0.011 * 1.1).verdict == "differs"
+
+
+def test_exp1_as_the_paper_shows_it_agrees():
+    e1 = exp1_like()
+    assert rp.exp1_vibrations(e1, END).verdict == "agrees"
+    assert rp.exp1_not_suppressed(e1, END).verdict == "agrees"
+
+
+def test_a_diverged_exp1_differs():
+    """Growing until it leaves the beam's range at 6.08 s: not the bounded run of Fig. 6."""
+    e1 = exp1_like(growth=1.2, stop=6.08)
+    assert e1.diverged and not e1.completed
+    c = rp.exp1_not_suppressed(e1, END)
+    assert c.verdict == "differs"
+    gate = next(k for k in c.checks if k.gate)
+    assert not gate.passed and "diverged at 6.08 s" in gate.measured
+    # the late vibration is large, so that check alone would pass: the gate decides
+    assert all(k.passed for k in c.checks if not k.gate)
+    # the largest deflection is far from the singularity: large near it only partly
+    v = rp.exp1_vibrations(e1, END)
+    assert v.verdict == "partly"
+    assert "largest |Δξ| of the run" in v.measured and "at t = 6.08 s" in v.measured
+
+
+def test_exp1_without_a_rise_near_the_singularity_differs():
+    flat = traj(T, 2e-3 * WAVE)  # the same vibration from the start on
+    assert rp.exp1_vibrations(flat, END).verdict == "differs"
+
+
+@pytest.mark.parametrize("ratio, passed", [(0.4, True), (0.6, False)])
+def test_slight_is_a_fraction_of_the_peak_near_the_singularity(ratio, passed):
+    """Start peak / near peak on either side of CRITERIA.slight (0.5) flips the check."""
+    d = np.where(T < 0.5, ratio * 4e-3, 0.0) + 4e-3 * burst(T_KS, 0.2)
+    c = rp.exp1_vibrations(traj(T, d), END)
+    assert c.checks[0].passed is passed
+    assert c.verdict == ("agrees" if passed else "partly")
+    # a looser threshold passes what the default fails
+    assert rp.exp1_vibrations(traj(T, d), END, Criteria(slight=0.7)).checks[0].passed
+
+
+def test_exp2_near_the_singularity():
+    e1 = exp1_like()
+    assert rp.exp2_near_singularity(exp2_like(), e1, END).verdict == "agrees"
+    # a start transient larger than the peak near the singularity, which is small besides
+    c = rp.exp2_near_singularity(exp2_like(start=1e-3, near=5e-4), e1, END)
+    assert [k.passed for k in c.checks] == [False, True, False] and c.verdict == "partly"
+    assert "(the start transient)" in c.measured
+
+
+def test_exp2_suppression_is_compared_on_the_same_window():
+    e1 = exp1_like(growth=1.2, stop=6.08)
+    c = rp.exp2_suppressed(exp2_like(), e1, END)
+    assert c.verdict == "agrees"
+    assert "over 4.00–6.00 s (the same window in both runs" in c.measured
+    # Exp. 1 stopped at 5.5 s: the window both runs have ends there, and the row says so
+    short = exp1_like(growth=1.2, stop=5.5)
+    c = rp.exp2_suppressed(exp2_like(), short, END)
+    assert "over 3.50–5.50 s" in c.measured and "Exp. 1 stopped at 5.50 s" in c.measured
+    late = rp.rms(exp2_like(), 3.5, 5.5)
+    assert f"{late * 1e3:.3g} mm" in c.checks[1].measured
+    # no decay after the singularity, and as large as Exp. 1's: differs
+    assert rp.exp2_suppressed(exp1_like(), exp1_like(), END).verdict == "differs"
+    # decayed but not below a tenth of Exp. 1's: partly
+    assert rp.exp2_suppressed(exp2_like(late=1e-3), exp1_like(), END).verdict == "partly"
+
+
+@pytest.mark.parametrize(
+    "t_cross, verdict", [(0.002, "agrees"), (0.125, "partly"), (None, "differs")]
+)
+def test_exp2_crossing(t_cross, verdict):
+    det = np.full(T.size, 1e-4) if t_cross is None else (T - t_cross) * 1e-3
+    e2 = traj(T, 1e-4 * WAVE, det_Jvs=det)
+    c = rp.exp2_crossing(e2)
+    assert c.verdict == verdict
+    if t_cross == 0.125:
+        assert "at 125 ms" in c.checks[2].measured
+        assert rp.exp2_crossing(e2, Criteria(crossing_time=0.2)).verdict == "agrees"
+    # the same crossing in a run that diverged afterwards
+    stopped = traj(T, 1e-4 * WAVE, det_Jvs=(T - 0.002) * 1e-3, stop=3.0)
+    assert rp.exp2_crossing(stopped).verdict == "differs"
+
+
+def test_constant_b_b():
+    e1 = exp1_like()
+    assert rp.constant_suppresses(exp2_like(), e1, END).verdict == "agrees"
+    diverged = exp1_like(growth=1.5, stop=5.92)
+    c = rp.constant_suppresses(diverged, e1, END)
+    assert c.verdict == "differs"
+    assert "over 3.92–5.92 s" in c.measured and "constant b_b stopped at 5.92 s" in c.measured
+
+
+def test_exact_solution():
+    near = np.abs(T - 0.3) < 0.1  # |det J_vs| small there
+    det = np.where(near, 1e-7, 1e-4)
+    cmd = np.zeros((T.size, 3))
+    cmd[near, 1] = 1e3  # [rad/s], far beyond the servo's 6 rad/s
+    lost = np.where(near, 0.02, 1e-4)  # [m], against 0.05 × 0.08 m = 4 mm
+    assert rp.exact_destabilises(traj(T, 0 * T, det_Jvs=det, dq_cmd=cmd, e=lost),
+                                 0.08).verdict == "agrees"  # fmt: skip
+    calm = traj(T, 0 * T, det_Jvs=det, dq_cmd=cmd * 1e-3, e=np.full(T.size, 1e-4))
+    assert rp.exact_destabilises(calm, 0.08).verdict == "differs"
+
+
+def test_path_tracking():
+    c = rp.path_tracking(traj(T, 0 * T, e=np.full(T.size, 1e-3)), 0.08)
+    assert c.verdict == "agrees"
+    assert "80 mm radius (160 mm diameter)" in c.measured
+    assert rp.path_tracking(traj(T, 0 * T, e=np.full(T.size, 5e-3)), 0.08).verdict == "differs"
+
+
+def test_runs_list_warnings_and_their_recordings(tmp_path):
+    tr = exp2_like()
+    out = tmp_path / "rel"
+    runs = {}
+    for role, name in rp.RECIPES.items():
+        folder = out / "runs" / name
+        folder.mkdir(parents=True)
+        (folder / "recording.rrd").write_bytes(b"")
+        summary = {"recipe": name}
+        if role == "exp1":
+            summary |= {"status": "diverged", "warnings": ["tracking_lost",
+                        {"kind": "joint_limit", "message": "joint1 beyond 170°"}]}  # fmt: skip
+        runs[role] = JobResult(folder, summary, tr, None, False)
+    lines = rp._run_lines(runs, Path("runs/report"))
+    first = lines[0]
+    assert "**warnings**: tracking_lost; joint_limit (joint1 beyond 170°)" in first
+    assert first.startswith("- `trep_r_pinv`: diverged")
+    assert "`rerun runs/report/runs/trep_r_pinv/recording.rrd`" in first
+    assert all("warnings" not in line for line in lines[1:])
+
+
+# ------------------------------------------------------------ the real report
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
@@ -32,26 +282,41 @@ def claims(text: str) -> dict[str, str]:
     rows = {}
     for line in text.splitlines():
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
-        if len(cells) == 4 and cells[3] in ("agrees", "**differs**"):
-            rows[cells[1]] = cells[3]
+        if len(cells) == 5 and cells[4] in rp.VERDICTS:
+            rows[cells[1]] = cells[4]
     return rows
 
 
 def test_verdicts_follow_the_runs(report):
     text = (report / "report.md").read_text()
     rows = claims(text)
-    assert len(rows) == 8
-    agree = sum(v == "agrees" for v in rows.values())
-    assert f"**{agree} of 8 claims agree.**" in text
+    assert len(rows) == 9
+    n = {v: sum(r == v for r in rows.values()) for v in rp.VERDICTS}
+    words = {"agrees": ("agrees", "agree"), "partly": ("partly",) * 2,
+             "differs": ("differs", "differ")}  # fmt: skip
+    assert f"**{', '.join(f'{n[v]} {words[v][n[v] != 1]}' for v in rp.VERDICTS)}**" in text
+    exp1 = json.loads((report / "runs" / "trep_r_pinv" / "summary.json").read_text())
+    verdict = next(v for k, v in rows.items() if k.startswith("These vibrations are not"))
+    assert (verdict == "differs") == exp1["diverged"]
     constant = json.loads(
         (report / "runs" / "trep_r_pinv_sc_constant" / "summary.json").read_text()
     )
     verdict = next(v for k, v in rows.items() if k.startswith("b_b set to a nonzero constant"))
-    assert (verdict == "agrees") == (constant["completed"] and constant["rms_xi_last_2s"] < 1e-3)
+    assert (verdict == "differs") == constant["diverged"]
     exp2 = json.loads((report / "runs" / "trep_r_pinv_sc" / "summary.json").read_text())
     assert f"{exp2['max_e_track'] * 1e3:.3g} mm" in text
-    # every claim that differs is explained in its own section
+    assert "80 mm radius (160 mm diameter)" in text
+    assert CRITERIA.table() in text
+    # every claim that does not agree is explained with the criteria it misses
     section = text.split("## Where the simulation differs")[1]
     for claim, verdict in rows.items():
         if verdict != "agrees":
             assert claim.replace("\\|", "|") in section
+
+
+def test_recordings_are_named_where_they_are(report):
+    text = (report / "report.md").read_text()
+    for name in rp.RECIPES.values():
+        rrd = report / "runs" / name / "recording.rrd"
+        assert f"`rerun {rrd}`" in text and rrd.is_file()
+    assert "rerun runs/<recipe>/recording.rrd" not in text
