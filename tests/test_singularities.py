@@ -38,7 +38,7 @@ RECIPE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
 RES = 200
 #: Largest gap allowed between a curve and the zero set it draws [m].
 ON_CURVE = 1e-4
-LIMIT = 2.967  # the URDF's joint limits [rad]
+LIMIT = 2.618  # the URDF's limits of joints 2 and 3, +-150 deg [rad]
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ def roots_along_lines(robot: Robot, q1: float, count: int = 12, samples: int = 2
     found = []
     s = np.linspace(-LIMIT, LIMIT, samples)
     for held in (1, 2):
-        for c in np.radians(np.linspace(-165.0, 165.0, count)):
+        for c in np.radians(np.linspace(-145.0, 145.0, count)):
             Q = np.zeros((samples, 3))
             Q[:, 0], Q[:, held], Q[:, 3 - held] = q1, c, s
             d = np.array([det_Jvs(robot, q) for q in Q])
@@ -168,19 +168,30 @@ def test_kinematic_singularities(robot, fig2):
 
 
 def test_boundary_is_the_outline_of_the_reachable_region(fig2):
-    """q1 held: the tip reaches the annulus 2 l cos(85°) <= |p - joint 2| <= 2 l around joint 2."""
+    """q1 held, |q2|, |q3| <= 150°: around joint 2 the tip is at distance r = 2 l cos(q3/2)
+    in the direction q1 + q2 + q3/2, so it reaches the annulus 2 l cos(75°) <= r <= 2 l
+    except, where |q3| = theta < 60°, the wedge |direction - q1| > 150° + theta/2 behind
+    link 1: the outline is the two circles and the two edges of that wedge."""
+    inner = 2 * LINK * math.cos(LIMIT / 2)
     for deg, smap in fig2.items():
-        joint2 = LINK * np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
-        r = np.linalg.norm(np.concatenate(smap.boundary) - joint2, axis=1)
+        q1 = math.radians(deg)
+        joint2 = LINK * np.array([math.cos(q1), math.sin(q1)])
+        d = np.concatenate(smap.boundary) - joint2
+        r = np.linalg.norm(d, axis=1)
         assert r.max() == pytest.approx(2 * LINK, abs=1e-9)
-        assert r.min() == pytest.approx(2 * LINK * math.cos(LIMIT / 2), abs=1e-6)
+        assert r.min() == pytest.approx(inner, abs=1e-6)
         outer = [
             c for c in smap.boundary if np.allclose(np.linalg.norm(c - joint2, axis=1), 2 * LINK)
         ]
-        assert sum(len(c) for c in outer) >= RES // 2  # the outer circle is drawn
-        # no boundary curve runs through the interior of the annulus
-        inside = (r > 2 * LINK * math.cos(LIMIT / 2) + 0.02) & (r < 2 * LINK - 0.02)
-        assert not inside.any()
+        assert sum(len(c) for c in outer) >= RES // 4  # the outer circle is drawn
+        # inside the annulus the outline runs only along the edges of the wedge
+        inside = (r > inner + 0.005) & (r < 2 * LINK - 0.005)
+        assert inside.sum() > 10  # the edges are drawn
+        theta = 2.0 * np.arccos(np.clip(r[inside] / (2 * LINK), -1.0, 1.0))
+        phi = np.angle(np.exp(1j * (np.arctan2(d[inside, 1], d[inside, 0]) - q1)))
+        edge = LIMIT + theta / 2
+        assert np.all(theta < math.radians(60.0) + 0.02)
+        assert np.abs(np.abs(phi) - edge).max() < math.radians(2.0)  # the grid's resolution
 
 
 # ------------------------------------------------------------ symmetries
@@ -428,7 +439,7 @@ def test_command_with_a_rollout_or_a_run_folder(tmp_path, capsys):
     assert "kinematic rollout of PinvSC" in text and "self-motion the deflection drives" in text
     assert "det J_vs changes sign 2 times, first at t = 0.742 s" in text
     assert "crosses none of this slice's algorithmic curves there" in text
-    assert "the path leaves joint1's range [-170.0°, 170.0°]" in text  # no end stops here
+    assert "the path leaves" not in text  # joint 1 turns to 184°, within its 250°
     run = tmp_path / "run"
     run.mkdir()
     exp = build_experiment(load_recipe(RECIPE))
@@ -511,7 +522,7 @@ def test_non_square_paths_have_no_sign_to_change(robot):
         ("=45", "missing joint name"),
         ("joint1=0,joint2=0", "expected n - m = 3 - 2 = 1 held arm joints"),
         ("joint1=0,joint1=5", "joint 'joint1' given twice"),
-        ("joint1=200", "joint1 = 200° is outside its joint range [-170°, 170°]"),
+        ("joint1=260", "joint1 = 260° is outside its joint range [-250°, 250°]"),
     ],
 )
 def test_bad_fixed_values(tmp_path, fixed, message):
