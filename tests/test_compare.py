@@ -36,6 +36,7 @@ from trep_pin.metrics import summarize
 from trep_pin.outputs import summary_table
 from trep_pin.recipe import Recipe, build_experiment, load_recipe
 from trep_pin.run import simulate
+from trep_pin.validity import assess
 
 ROOT = Path(__file__).resolve().parents[1]
 RECIPES = ROOT / "recipes"
@@ -71,6 +72,8 @@ def _summary(recipe: Recipe) -> dict:
     return {
         "recipe": recipe.name,
         "resolver": repr(exp.resolver),
+        "status": tr.status,
+        "warnings": [w.to_dict() for w in assess(tr, exp.validity)],
         "completed": tr.completed,
         "diverged": tr.diverged,
         "interrupted": tr.interrupted,
@@ -80,6 +83,8 @@ def _summary(recipe: Recipe) -> dict:
 
 
 def _cell(value) -> str:
+    if isinstance(value, list):  # the warnings: their codes
+        return ";".join(w["code"] for w in value)
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return ""
     if isinstance(value, bool):
@@ -286,7 +291,8 @@ def test_output_folder(tmp_path):
 
 
 def test_table_has_a_run_column_only_when_needed():
-    row = dict(recipe="a", resolver="Pinv()", completed=True, interrupted=False, t_end=1.0,
+    row = dict(recipe="a", resolver="Pinv()", status="completed", warnings=[], completed=True,
+               interrupted=False, t_end=1.0,
                max_abs_xi=1e-3, rms_xi_last_2s=1e-4, max_e_track=1e-3, rms_e_track=1e-4,
                det_Jvs_sign_changes=0, max_abs_dq_cmd=1.0)  # fmt: skip
     assert comparison_table([dict(row, run="a")]) == summary_table([row])
@@ -393,7 +399,7 @@ def test_table_says_mrad_for_rotational_bases():
     from trep_pin.robot import Task
 
     row = dict(
-        recipe="r", resolver="Pinv()", completed=True, interrupted=False, t_end=1.0,
+        recipe="r", resolver="Pinv()", status="completed", warnings=[], completed=True, interrupted=False, t_end=1.0,
         max_abs_xi=0.002, rms_xi_last_2s=0.001, max_e_track=0.0, rms_e_track=0.0,
         det_Jvs_sign_changes=0, max_abs_dq_cmd=1.0,
     )  # fmt: skip

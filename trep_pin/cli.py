@@ -96,11 +96,12 @@ def cmd_run(args) -> int:
         s = res.summary
         if res.replaced:
             print(f"  (replaced the earlier run in {res.out_dir})")
-        state = (
-            "completed" if s["completed"] else ("INTERRUPTED" if s["interrupted"] else "DIVERGED")
-        )
+        state = s["status"] if s["status"] == "completed" else s["status"].upper()
         why = "" if s["completed"] else f" - {s['reason']}"
-        print(f"  {recipe.name}: {state}{why}; files in {res.out_dir}/")
+        warned = f", {len(s['warnings'])} warning(s)" if s["warnings"] else ""
+        print(f"  {recipe.name}: {state}{why}{warned}; files in {res.out_dir}/")
+        for w in s["warnings"]:
+            print(f"    warning {w['code']}: {w['message']}")
         rows.append(s)
         if s["interrupted"]:
             status = 130

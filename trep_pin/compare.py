@@ -55,7 +55,7 @@ import yaml
 
 from .exceptions import TrepPinError
 from .job import run_summary
-from .outputs import prepare_output_dir, summary_table
+from .outputs import prepare_output_dir, summary_table, warning_lines
 from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
 from .resolvers import resolver_class
 from .run import Experiment, Trajectory, simulate
@@ -355,6 +355,9 @@ def _markdown_file(title: str, rows: list[dict], table: str) -> str:
         lines += ["Runs that stopped early:", ""]
         lines += [f"- **{row['run']}**: {row['reason']}" for row in stopped]
         lines.append("")
+    warned = warning_lines(rows, "run")
+    if warned:
+        lines += ["Warnings (these runs' figures are not a clean result):", "", *warned, ""]
     lines += ["Runs:", ""]
     lines += [
         f"- **{row['run']}**: recipe `{row['recipe_file']}`, resolver `{row['resolver']}`"
@@ -374,8 +377,17 @@ def _csv_value(value) -> str:
     return str(value)
 
 
+def _csv_row(row: dict) -> dict:
+    """A summary row flat for CSV: ``warnings`` as its codes joined by ``;``, no ``validity``."""
+    flat = {k: v for k, v in row.items() if k != "validity"}
+    flat["warnings"] = ";".join(w["code"] for w in row.get("warnings") or ())
+    return flat
+
+
 def _write_csv(path: Path, rows: list[dict]) -> None:
-    """One row per run; SI units; floats written exactly (``repr``), nan as empty."""
+    """One row per run; SI units; floats written exactly (``repr``), nan as empty;
+    ``warnings`` the codes of the run's warnings, separated by ``;``."""
+    rows = [_csv_row(row) for row in rows]
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(list(rows[0]))
@@ -452,11 +464,11 @@ def cmd_compare(args) -> int:
     if res.replaced:
         print(f"  (replaced the earlier comparison in {res.out_dir})")
     for row in res.rows:
-        if row["completed"]:
-            print(f"  {row['run']}: completed")
-        else:
-            state = "INTERRUPTED" if row["interrupted"] else "DIVERGED"
-            print(f"  {row['run']}: {state} - {row['reason']}")
+        state = row["status"] if row["completed"] else f"{row['status'].upper()} - {row['reason']}"
+        warned = f", {len(row['warnings'])} warning(s)" if row["warnings"] else ""
+        print(f"  {row['run']}: {state}{warned}")
+        for w in row["warnings"]:
+            print(f"    warning {w['code']}: {w['message']}")
     print()
     print(comparison_table(res.rows))
     simulated = sum(row["t_end"] for row in res.rows)

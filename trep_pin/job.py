@@ -16,6 +16,7 @@ from .metrics import summarize
 from .outputs import prepare_run_dir, write_csv, write_summary
 from .recipe import Recipe, build_experiment
 from .run import Experiment, Trajectory, simulate
+from .validity import assess, criteria_dict
 
 
 @dataclass(frozen=True)
@@ -67,11 +68,15 @@ def run_recipe(
 
 
 def run_summary(recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
-    """What ``summary.json`` says of a run: recipe, resolver, how it ended, metrics."""
+    """What ``summary.json`` says of a run: recipe, resolver, how it ended, its warnings
+    (:func:`trep_pin.validity.assess` with the experiment's thresholds), metrics."""
     return {
         "recipe": recipe.name,
         "recipe_file": recipe.source,
         "resolver": repr(exp.resolver),
+        "status": tr.status,
+        "warnings": [w.to_dict() for w in assess(tr, exp.validity)],
+        "validity": criteria_dict(exp.validity),
         "completed": tr.completed,
         "diverged": tr.diverged,
         "interrupted": tr.interrupted,
@@ -101,7 +106,12 @@ def _write(
         from .recording import write_recording
 
         write_recording(
-            out_dir / "recording.rrd", tr, exp, recipe.text, deflection_scale=deflection_scale
+            out_dir / "recording.rrd",
+            tr,
+            exp,
+            recipe.text,
+            deflection_scale=deflection_scale,
+            warnings=summary["warnings"],
         )
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["realtime_factor"] = (

@@ -24,7 +24,9 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
     Returns:
         ``t_end`` [s], ``max_abs_xi`` [m or rad], ``rms_xi_last_2s`` (RMS of
         the deflection over the last ``window`` seconds recorded),
-        ``max_e_track`` and ``rms_e_track`` [m], ``min_det_JJt``,
+        ``max_e_track`` and ``rms_e_track`` [m], ``max_e_rot`` and
+        ``rms_e_rot`` (orientation error norm [rad]; nan without orientation
+        axes), ``min_det_JJt``,
         ``det_Jvs_sign_changes``, ``min_as_measure`` (smallest
         algorithmic-singularity measure, the unit of ``det J_vs``; ``nan``
         without redundancy), ``max_abs_dq_cmd`` (largest commanded
@@ -34,13 +36,14 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
     if tr.count == 0:
         nan = float("nan")
         return dict(t_end=0.0, steps=0, max_abs_xi=nan, rms_xi_last_2s=nan, max_e_track=nan,
-                    rms_e_track=nan, min_det_JJt=nan, det_Jvs_sign_changes=0,
-                    min_as_measure=nan, max_abs_dq_cmd=nan,
+                    rms_e_track=nan, max_e_rot=nan, rms_e_rot=nan, min_det_JJt=nan,
+                    det_Jvs_sign_changes=0, min_as_measure=nan, max_abs_dq_cmd=nan,
                     saturated_fraction=nan)  # fmt: skip
     defl = np.linalg.norm(tr.dxi, axis=1)
     t = tr.t
     late = defl[t >= t[-1] - window + 1e-12]
     e = tr.e_track
+    e_rot = tr.e_rot if tr.robot.task.orientation_axes else None
     det_jvs = tr.det_Jvs
     w_as = tr.as_measure[np.isfinite(tr.as_measure)]
     cmd = np.abs(tr.dq_cmd[np.isfinite(tr.dq_cmd).all(axis=1)])
@@ -52,6 +55,8 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
         "rms_xi_last_2s": rms(late),
         "max_e_track": float(np.max(e)),
         "rms_e_track": rms(e),
+        "max_e_rot": float(np.max(e_rot)) if e_rot is not None else float("nan"),
+        "rms_e_rot": rms(e_rot) if e_rot is not None else float("nan"),
         "min_det_JJt": float(np.min(tr.det_JJt)),
         "det_Jvs_sign_changes": sign_changes(det_jvs) if np.any(np.isfinite(det_jvs)) else None,
         "min_as_measure": float(np.min(w_as)) if w_as.size else float("nan"),

@@ -11,6 +11,7 @@ import numpy as np
 
 from .exceptions import TrepPinError
 from .run import Trajectory
+from .validity import status_label
 
 MARKER = ".trep-pin-run"
 RUN_FILES = ("timeseries.csv", "summary.json", "recording.rrd", "recipe.yaml")
@@ -111,12 +112,24 @@ def milli(unit: str) -> str:
     return {"m": "mm", "rad": "mrad"}.get(unit, "mm, mrad")
 
 
+def warning_lines(summaries: list[dict], label: str = "recipe") -> list[str]:
+    """One Markdown list item per warning of each run (``- **name**: code: message``)."""
+    return [
+        f"- **{s[label]}**: `{w['code']}`: {w['message']}"
+        for s in summaries
+        for w in s.get("warnings") or ()
+    ]
+
+
 def summary_table(summaries: list[dict]) -> str:
     """Markdown table of run summaries (the one ``trep-pin run`` prints).
 
-    The deflection columns are in mm for translational bases, mrad for
-    rotational ones (``deflection_unit`` of each summary), ``mm, mrad``
-    when they are mixed (a norm over both kinds of coordinates).
+    The status column is the run's status, followed by the codes of its
+    warnings in brackets (:func:`trep_pin.validity.status_label`): only a
+    plain ``completed`` is a clean result.  The deflection columns are in
+    mm for translational bases, mrad for rotational ones
+    (``deflection_unit`` of each summary), ``mm, mrad`` when they are mixed
+    (a norm over both kinds of coordinates).
     """
     kinds = {s.get("deflection_unit", "m") for s in summaries}
     unit = milli(kinds.pop()) if len(kinds) == 1 else "mm, mrad"
@@ -127,9 +140,7 @@ def summary_table(summaries: list[dict]) -> str:
     )
     lines = [head, "|" + "---|" * 10]
     for s in summaries:
-        state = (
-            "completed" if s["completed"] else ("interrupted" if s["interrupted"] else "diverged")
-        )
+        state = status_label(s["status"], s.get("warnings"))
         resolver = s["resolver"].split("(")[0]
         if s["resolver"].startswith("PinvSC("):
             resolver += f" {s['resolver'].split('mode=')[1].split(',')[0].strip(chr(39))}"

@@ -45,6 +45,7 @@ from .paths import Path
 from .resolvers.resolver import Resolver
 from .robot import ORIENTATION_AXES, TASK_AXES, Robot
 from .simulation import Simulator
+from .validity import ValidityCriteria, status_of
 
 
 @dataclass(frozen=True)
@@ -115,6 +116,7 @@ class Experiment:
         equilibrium: ``"track"`` (the equilibrium ``xi_eq(q)`` follows the arm,
             quasi-static) or ``"start"`` (the equilibrium at ``q0``, kept);
             see :mod:`trep_pin.equilibrium`.
+        validity: The thresholds of the run's warnings (:mod:`trep_pin.validity`).
         xi_eq: The static equilibrium at ``q0`` (computed, not an argument).
     """
 
@@ -134,6 +136,7 @@ class Experiment:
     sensor_noise: SensorNoise = field(default_factory=SensorNoise)
     xi_offset: np.ndarray | None = None
     equilibrium: str = "track"
+    validity: ValidityCriteria = field(default_factory=ValidityCriteria)
     xi_eq: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -243,6 +246,15 @@ class Trajectory:
     reason: str = ""
     wall_time_s: float = 0.0
     xi_eq: np.ndarray | None = None  # the equilibrium Δξ was measured from, per row
+    #: per step and arm joint: the servo torque was at its effort limit / the joint touched
+    #: its end stop during the step's control period
+    torque_saturated: np.ndarray | None = None
+    in_contact: np.ndarray | None = None
+
+    @property
+    def status(self) -> str:
+        """``completed``, ``diverged``, ``interrupted`` or ``failed`` (:mod:`trep_pin.validity`)."""
+        return status_of(self)
 
     @classmethod
     def allocate(cls, robot: Robot, steps: int) -> Trajectory:
@@ -268,6 +280,8 @@ class Trajectory:
             diagnostics={},
             e=z(m),
             xi_eq=z(k),
+            torque_saturated=np.zeros((steps, n), dtype=bool),
+            in_contact=np.zeros((steps, n), dtype=bool),
         )
 
     def trim(self) -> Trajectory:
@@ -288,6 +302,8 @@ class Trajectory:
             "as_measure",
             "e",
             "xi_eq",
+            "torque_saturated",
+            "in_contact",
         ):
             setattr(self, name, getattr(self, name)[:c])
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
@@ -407,6 +423,8 @@ def simulate(
             # the servo's M_ii: the arm block of the mass matrix kinematics() just computed
             # at this very state
             sim.step(dq_cmd, kin.H_m.diagonal())
+            tr.torque_saturated[i] = sim.saturated
+            tr.in_contact[i] = sim.in_contact
             if progress is not None and (i + 1) % progress_every == 0:
                 progress(i + 1, steps)
             # one cheap test per step (nan fails it too); the reason only when it fails

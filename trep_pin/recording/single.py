@@ -43,6 +43,7 @@ import rerun.blueprint as rrb
 from ..exceptions import ModelError
 from ..robot import Robot
 from ..run import Experiment, Trajectory
+from ..validity import assess, status_label
 from .layers import (
     APPLICATION_ID,
     TIMELINE,
@@ -86,15 +87,11 @@ _PALETTE = (
 )
 
 
-def run_status(tr: Trajectory) -> str:
-    """``completed``, ``diverged: <reason>`` or ``interrupted: <reason>``."""
-    if tr.completed:
-        return "completed"
-    if tr.diverged:
-        return f"diverged: {tr.reason}"
-    if tr.interrupted:
-        return f"interrupted: {tr.reason}"
-    return f"stopped: {tr.reason}" if tr.reason else "stopped"
+def run_status(tr: Trajectory, warnings: list[dict] | None = None) -> str:
+    """``completed``, ``completed (joint_limit, ...)`` with the codes of the run's warnings,
+    ``diverged: <reason>``, ``interrupted: <reason>`` or ``failed: <reason>``."""
+    label = status_label(tr.status, warnings)
+    return label if tr.completed else f"{label}: {tr.reason}"
 
 
 def write_recording(
@@ -105,6 +102,7 @@ def write_recording(
     urdf_path: pathlib.Path | None = None,
     status: str = "",
     deflection_scale: float | None = None,
+    warnings: list[dict] | None = None,
 ) -> None:
     """Write a Rerun recording (``.rrd``) of one run.
 
@@ -122,6 +120,9 @@ def write_recording(
             ``None``: a round factor that draws the largest deflection as about
             2 % of the workspace
             (:func:`~trep_pin.recording.layers.auto_deflection_scale`).
+        warnings: The run's warnings as ``summary.json`` holds them (default:
+            :func:`trep_pin.validity.assess` with the experiment's thresholds),
+            listed in the status document.
 
     Raises:
         ModelError: The URDF to draw does not exist.
@@ -140,7 +141,9 @@ def write_recording(
             f"{urdf}: URDF file not found; pass urdf_path= for a robot not loaded from a file"
         )
     tree = rr.urdf.UrdfTree.from_file_path(urdf)
-    status = status or run_status(tr)
+    if warnings is None:
+        warnings = [w.to_dict() for w in assess(tr, exp.validity)]
+    status = status or run_status(tr, warnings)
     box = workspace_box(tr, exp)
     scale = auto_deflection_scale(tr, box) if deflection_scale is None else deflection_scale
 
@@ -148,9 +151,9 @@ def write_recording(
     rec.save(path, default_blueprint=_blueprint(tr, tree, box, scale))
     try:
         rec.send_recording_name(exp.name)
-        rec.send_property("run", _properties(tr, exp, status, scale))
+        rec.send_property("run", _properties(tr, exp, status, scale, warnings))
         log_robot(rec, tree, robot)
-        _log_documents(rec, tr, exp, recipe_text, status, scale)
+        _log_documents(rec, tr, exp, recipe_text, status, scale, warnings)
         _log_series(rec, tr)
         # the paths are drawn in the frame of the URDF's root link (the world)
         frame = rr.CoordinateFrame(tree.root_link().name)
@@ -238,13 +241,16 @@ def _log_series(rec: rr.RecordingStream, tr: Trajectory) -> None:
 
 
 # ---------------------------------------------------------------- documents
-def _properties(tr: Trajectory, exp: Experiment, status: str, scale: float) -> rr.AnyValues:
+def _properties(
+    tr: Trajectory, exp: Experiment, status: str, scale: float, warnings: list[dict]
+) -> rr.AnyValues:
     return rr.AnyValues(
         name=exp.name,
         robot=repr(tr.robot),
         resolver=repr(exp.resolver),
         path=repr(exp.path),
         status=status,
+        warnings=", ".join(w["code"] for w in warnings) or "none",
         duration_s=float(exp.duration),
         recorded_s=float(tr.t[-1]) if tr.t.shape[0] else 0.0,
         steps=int(tr.t.shape[0]),
@@ -253,13 +259,21 @@ def _properties(tr: Trajectory, exp: Experiment, status: str, scale: float) -> r
     )
 
 
-def _status_text(tr: Trajectory, exp: Experiment, status: str, scale: float) -> str:
+def _status_text(
+    tr: Trajectory, exp: Experiment, status: str, scale: float, warnings: list[dict]
+) -> str:
     r = tr.robot
     lines = [
         f"# {exp.name}",
         "",
         f"**Status:** {status}",
         "",
+    ]
+    if warnings:
+        lines += ["**Warnings** (the figures below are not a clean result):", ""]
+        lines += [f"- `{w['code']}`: {w['message']}" for w in warnings]
+        lines.append("")
+    lines += [
         f"- robot: `{r!r}`",
         f"- resolver: `{exp.resolver!r}`",
         f"- path: `{exp.path!r}`",
@@ -301,8 +315,9 @@ def _log_documents(
     recipe_text: str | None,
     status: str,
     scale: float,
+    warnings: list[dict],
 ) -> None:
-    text = _status_text(tr, exp, status, scale)
+    text = _status_text(tr, exp, status, scale, warnings)
     status_doc = rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
     rec.log("docs/status", status_doc, static=True)
     if recipe_text is None:

@@ -1,0 +1,285 @@
+r"""Whether a run's figures can be cited: its status and its warnings.
+
+A run ends in one of four states (:data:`STATUSES`): ``completed`` (it ran
+to its duration), ``diverged`` (it stopped at a divergence threshold),
+``interrupted`` (Ctrl-C, SIGTERM) or ``failed`` (an error, in a user's
+resolver say).  A completed run can still have done something that makes
+its figures unfit to quote; :func:`assess` says what, as a list of
+:class:`RunWarning`, each with a ``code`` and its figures:
+
+=====================  ======================================================
+``tracking_lost``      the tip's position error stayed above
+                       ``tracking_error`` (or the orientation error above
+                       ``orientation_error``) for longer than
+                       ``tracking_time``: the run no longer follows its path
+``joint_limit``        a joint was at a position limit (within
+                       ``limit_band``, or pressed into its end stop): the
+                       motion was the limit's, not the resolver's; seconds
+                       per joint
+``command_saturated``  the command sent to a joint was at its velocity limit
+                       (or cut there by the joint-limit guard) in more than
+                       ``saturation_fraction`` of the steps; fraction per
+                       joint
+``torque_saturated``   a joint's servo torque was at its effort limit in
+                       more than ``saturation_fraction`` of the steps;
+                       fraction per joint
+``not_converged``      the convergence check (:mod:`trep_pin.convergence`)
+                       found a summary figure that moves with the
+                       integration step beyond its tolerance
+=====================  ======================================================
+
+Only a ``completed`` run with no warning is a clean result
+(:func:`is_clean`); every table, panel and sweep of trep-pin shows the
+warnings where it shows the figures.  The thresholds are the recipe's
+``validity`` section (:class:`ValidityCriteria`, documented defaults).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .exceptions import TrepPinError
+
+__all__ = [
+    "STATUSES",
+    "WARNING_CODES",
+    "RunWarning",
+    "ValidityCriteria",
+    "assess",
+    "criteria_dict",
+    "is_clean",
+    "status_label",
+    "status_of",
+]
+
+STATUSES = ("completed", "diverged", "interrupted", "failed")
+WARNING_CODES = (
+    "tracking_lost",
+    "joint_limit",
+    "command_saturated",
+    "torque_saturated",
+    "not_converged",
+)
+
+
+@dataclass(frozen=True)
+class ValidityCriteria:
+    """Thresholds of the warnings (recipe section ``validity``).
+
+    Attributes:
+        tracking_error: Position error beyond which the tip has left its
+            path [m].
+        orientation_error: Orientation error beyond which it has [rad].
+        tracking_time: How long the error must stay beyond them [s].
+        limit_band: A joint this close to a position limit is at it
+            [rad or m].
+        saturation_fraction: Share of the steps a joint's command or torque
+            may spend at its limit without a warning [-] (0: any step warns;
+            the default 1 % lets the one-step torque peak of a start from
+            rest pass, not a run that rides its limits).
+    """
+
+    tracking_error: float = 0.01
+    orientation_error: float = 0.05
+    tracking_time: float = 0.1
+    limit_band: float = 1e-3
+    saturation_fraction: float = 0.01
+
+    def __post_init__(self):
+        for key in ("tracking_error", "orientation_error", "tracking_time", "limit_band"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and value > 0 and math.isfinite(value)):
+                raise TrepPinError(f"validity {key}: expected a finite number > 0, got {value!r}")
+        f = self.saturation_fraction
+        if not (isinstance(f, (int, float)) and 0.0 <= f < 1.0):
+            raise TrepPinError(f"validity saturation_fraction: expected 0 <= f < 1, got {f!r}")
+
+
+@dataclass(frozen=True)
+class RunWarning:
+    """One reason not to take a run's figures at face value.
+
+    Attributes:
+        code: One of :data:`WARNING_CODES`.
+        message: One line for people.
+        figures: The numbers behind it (JSON-ready: floats, strings, and
+            mappings of joint name to float).
+    """
+
+    code: str
+    message: str
+    figures: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """``{"code": ..., "message": ..., **figures}``, as ``summary.json`` holds it."""
+        return {"code": self.code, "message": self.message, **self.figures}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RunWarning:
+        rest = {k: v for k, v in d.items() if k not in ("code", "message")}
+        return cls(d["code"], d.get("message", d["code"]), rest)
+
+
+def status_of(tr) -> str:
+    """The status word of a trajectory (one of :data:`STATUSES`)."""
+    if tr.failed:
+        return "failed"
+    if tr.interrupted:
+        return "interrupted"
+    if tr.diverged:
+        return "diverged"
+    return "completed" if tr.completed else "interrupted"
+
+
+def is_clean(status: str, warnings) -> bool:
+    """Only a completed run without warnings is a clean result."""
+    return status == "completed" and not warnings
+
+
+def status_label(status: str, warnings) -> str:
+    """``completed``, ``completed, 2 warnings`` (names of the codes), ``diverged``, ..."""
+    codes = [w["code"] if isinstance(w, dict) else w.code for w in warnings or ()]
+    if not codes:
+        return status
+    return f"{status} ({', '.join(codes)})"
+
+
+def _longest_run(mask: np.ndarray) -> tuple[int, int]:
+    """Length and start index of the longest run of True in ``mask`` (0, -1 if none)."""
+    if not mask.any():
+        return 0, -1
+    m = np.concatenate(([False], mask, [False])).astype(np.int8)
+    edges = np.flatnonzero(np.diff(m))
+    starts, ends = edges[::2], edges[1::2]
+    k = int(np.argmax(ends - starts))
+    return int(ends[k] - starts[k]), int(starts[k])
+
+
+def _per_joint(names, values, keep) -> dict:
+    return {j: float(v) for j, v, k in zip(names, values, keep) if k}
+
+
+def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
+    """The warnings of a recorded run (see the module docstring).
+
+    Args:
+        tr: A :class:`~trep_pin.trajectory.Trajectory` (``t``, ``q``,
+            ``dq_cmd``, the errors, the per-step ``torque_saturated``,
+            ``in_contact`` and ``limited`` flags where recorded).
+        criteria: The thresholds (default: :class:`ValidityCriteria`).
+    """
+    c = criteria or ValidityCriteria()
+    out: list[RunWarning] = []
+    if tr.count < 2:
+        return out
+    robot = tr.robot
+    dt = float(tr.t[1] - tr.t[0])
+    steps = tr.count
+    out += _tracking(tr, c, dt)
+    # joint limits: within the band of a finite limit, or pressed into the stop
+    q = tr.q
+    lo, hi = robot.q_min, robot.q_max
+    with np.errstate(invalid="ignore"):
+        at = (q >= hi - c.limit_band) | (q <= lo + c.limit_band)
+    contact = getattr(tr, "in_contact", None)
+    if contact is not None and contact.shape == at.shape:
+        at |= contact
+    seconds = at.sum(axis=0) * dt
+    if seconds.any():
+        worst = float(np.nanmax(np.maximum(q - hi, lo - q)))
+        out.append(
+            RunWarning(
+                "joint_limit",
+                "at a joint position limit: "
+                + ", ".join(f"{j} {s:.3g} s" for j, s in zip(robot.arm_joints, seconds) if s)
+                + (f" (pressed {worst:.2g} past it, into the end stop)" if worst > 1e-6 else ""),
+                {
+                    "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
+                    "max_past_limit": max(worst, 0.0),
+                },
+            )
+        )
+    # commands at the velocity limit (or cut to it by the limit guard)
+    vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
+    cmd = tr.dq_cmd[:steps]
+    finite = np.isfinite(cmd).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        at_speed = np.abs(cmd) >= vmax * (1.0 - 1e-9)
+    limited = getattr(tr, "limited", None)
+    if limited is not None and limited.shape == at_speed.shape:
+        at_speed |= limited
+    at_speed &= finite[:, None]
+    n_cmd = max(int(finite.sum()), 1)
+    frac = at_speed.sum(axis=0) / n_cmd
+    if np.any(frac > c.saturation_fraction):
+        keep = frac > 0
+        out.append(
+            RunWarning(
+                "command_saturated",
+                "command at the velocity limit: "
+                + ", ".join(
+                    f"{j} {100 * f:.3g} % of steps"
+                    for j, f, k in zip(robot.arm_joints, frac, keep)
+                    if k
+                ),
+                {"fraction": _per_joint(robot.arm_joints, frac, keep)},
+            )
+        )
+    sat = getattr(tr, "torque_saturated", None)
+    if sat is not None and sat.size:
+        frac = sat[:steps].sum(axis=0) / steps
+        if np.any(frac > c.saturation_fraction):
+            keep = frac > 0
+            out.append(
+                RunWarning(
+                    "torque_saturated",
+                    "servo torque at the effort limit: "
+                    + ", ".join(
+                        f"{j} {100 * f:.3g} % of steps"
+                        for j, f, k in zip(robot.arm_joints, frac, keep)
+                        if k
+                    ),
+                    {"fraction": _per_joint(robot.arm_joints, frac, keep)},
+                )
+            )
+    return out
+
+
+def _tracking(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
+    """``tracking_lost`` for the position and the orientation error."""
+    out = []
+    need = int(math.floor(c.tracking_time / dt + 1e-9)) + 1  # rows spanning > tracking_time
+    checks = [("position", tr.e_track, c.tracking_error, "m", 1e3, "mm")]
+    if tr.robot.task.orientation_axes:
+        checks.append(("orientation", tr.e_rot, c.orientation_error, "rad", 1.0, "rad"))
+    for what, err, threshold, unit, scale, shown in checks:
+        with np.errstate(invalid="ignore"):
+            over = ~(err <= threshold)  # nan counts as lost
+        length, start = _longest_run(over)
+        if length < need:
+            continue
+        t0 = float(tr.t[start])
+        out.append(
+            RunWarning(
+                "tracking_lost",
+                f"{what} error above {threshold * scale:g} {shown} for {length * dt:.3g} s "
+                f"from t = {t0:.3f} s (up to {float(np.nanmax(err)) * scale:.3g} {shown})",
+                {
+                    "error": what,
+                    "threshold": threshold,
+                    "unit": unit,
+                    "longest_s": length * dt,
+                    "from_t": t0,
+                    "max_error": float(np.nanmax(err)),
+                },
+            )
+        )
+    return out
+
+
+def criteria_dict(c: ValidityCriteria) -> dict:
+    """The thresholds as ``summary.json`` records them."""
+    return asdict(c)
