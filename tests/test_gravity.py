@@ -194,7 +194,9 @@ def test_equilibrium_tracks_the_arm(tilting, mode):
 
 
 def test_vertical_recipe_suppression_beats_pinv():
-    recipe = load_recipe(VERTICAL_RECIPE)
+    # the paper's circle, upright; without the joint-limit guard, as the paper (joint 1
+    # passes 170 deg on it: with the guard the suppression stops at the limit)
+    recipe = load_recipe(VERTICAL_RECIPE).with_overrides({"resolver.joint_limits": False})
     exp = build_experiment(recipe)
     assert exp.simulator.gravity.arm and not exp.simulator.gravity.base
     tr_sc = simulate(exp)

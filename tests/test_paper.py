@@ -1,6 +1,8 @@
 """The paper's experiments on TREP-R, as the shipped recipes run them.
 
-These are the claims the README reports; each run is the full 8 s recipe.
+These are the claims the README reports; each run is the full 8 s recipe,
+without the joint-limit guard (``resolver.joint_limits: false``): the paper's
+experiments have no joint limits.  ``tests/test_limits.py`` runs them with it.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def runs():
     out = {}
     for name in ("pinv", "pinv_sc", "pinv_sc_constant", "exact", "qp", "user_resolver"):
-        tr = simulate(build_experiment(load_recipe(ROOT / "recipes" / f"trep_r_{name}.yaml")))
+        recipe = load_recipe(ROOT / "recipes" / f"trep_r_{name}.yaml")
+        tr = simulate(build_experiment(recipe.with_overrides({"resolver.joint_limits": False})))
         out[name] = (tr, summarize(tr))
     return out
 

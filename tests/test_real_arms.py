@@ -40,6 +40,8 @@ def runs(request):
     if ARMS[request.param] is not None:
         robot_data_file(ARMS[request.param])
     recipe = load_recipe(ROOT / "recipes" / f"{request.param}_pinv_sc.yaml")
+    # the resolvers' own commands, as the README reports them: no joint-limit guard
+    recipe = recipe.with_overrides({"resolver.joint_limits": False})
     specs = recipe_resolvers(recipe)
     assert [s.name for s in specs] == ["pinv", "pinv_sc", "exact", "qp"]
     out = {}

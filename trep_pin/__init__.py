@@ -13,6 +13,7 @@ from .exceptions import (
     SimulationError,
     TrepPinError,
 )
+from .limits import GuardedCommand, JointLimits, LimitGuard
 from .mount import Mount, MountError, mount
 from .paths import Arc, Hold, Line, Path
 from .recipe import Recipe, build_experiment, load_recipe, parse_recipe
@@ -33,8 +34,11 @@ __all__ = [
     "Arc",
     "DimensionError",
     "Experiment",
+    "GuardedCommand",
     "Hold",
+    "JointLimits",
     "Kinematics",
+    "LimitGuard",
     "Limits",
     "Line",
     "ModelError",

@@ -75,6 +75,7 @@ from lxml import etree
 
 from . import packages
 from .exceptions import ModelError, TrepPinError
+from .limits import JointLimitError
 from .robot import Robot, Task, _as_matrix
 
 if TYPE_CHECKING:  # yourdfpy is imported where it is used: it takes 0.6 s (trimesh)
@@ -624,6 +625,7 @@ def mount(
     masses: dict[str, float] | None = None,
     directory: str | Path | None = None,
     locked_joints: dict[str, float] | None = None,
+    joint_limits: dict[str, tuple[float, float]] | None = None,
 ) -> Robot:
     """The :class:`~trep_pin.robot.Robot` of an arm on a compliant base.
 
@@ -639,6 +641,9 @@ def mount(
         directory: Where the composed URDF goes.
         locked_joints: Arm joints held fixed (``{name: value}``), as in
             :meth:`Robot.from_urdf <trep_pin.robot.Robot.from_urdf>`.
+        joint_limits: Arm joints' position limits (``{name: (lower, upper)}``
+            [rad or m]) replacing the URDF's, as in
+            :meth:`Robot.from_urdf <trep_pin.robot.Robot.from_urdf>`.
     """
     composition = compose(arm_urdf, base)
     path = composition.write(directory)
@@ -651,7 +656,10 @@ def mount(
             base.damping,
             masses,
             locked_joints,
+            joint_limits,
         )
+    except JointLimitError as exc:  # the same error, naming the arm's file
+        raise JointLimitError(f"{arm_urdf} (mounted as {path})", exc.joint, exc.detail) from None
     except ModelError as exc:  # name the arm's file first, the composed one beside it
         message = str(exc).replace(f"{path}: ", f"{arm_urdf} (mounted as {path}): ", 1)
         raise ModelError(message) from None

@@ -590,6 +590,7 @@ class Robot:
         damping=None,
         masses: dict[str, float] | None = None,
         locked_joints: dict[str, float] | None = None,
+        joint_limits: dict[str, tuple[float, float]] | None = None,
     ) -> Robot:
         """Load a URDF whose compliant base joints are already in the file.
 
@@ -612,6 +613,11 @@ class Robot:
 
         A ``continuous`` joint is loaded as a revolute joint without position
         limits (``q_min = -inf``, ``q_max = inf``), one coordinate, the angle.
+
+        ``joint_limits`` (``{arm joint name: (lower, upper)}`` [rad or m])
+        replaces those joints' position limits in the model, and so in
+        ``q_min``, ``q_max`` (:func:`trep_pin.limits.set_position_limits`;
+        :class:`~trep_pin.limits.JointLimitError` names the joint).
         """
         path = Path(urdf)
         if not path.is_file():
@@ -650,6 +656,10 @@ class Robot:
         if locks:
             model = _reduce(model, locks, path)
         base_joints = tuple(base_joints)
+        if joint_limits:
+            from .limits import set_position_limits
+
+            set_position_limits(model, joint_limits, base_joints, str(path), locks)
         for b in base_joints:
             if b in compliance:
                 continue

@@ -9,7 +9,9 @@ One control step at :math:`t_i = i\,\Delta t`:
    world-frame rotation error :math:`\log_3(R_d R^T)` and :math:`v_d` the
    angular velocity :math:`\omega_d` in world axes
    (:meth:`~trep_pin.robot.Task.error`),
-3. :math:`\dot q_{cmd}` from the resolver,
+3. :math:`\dot q_{cmd}` from the resolver, kept within the joint limits by
+   the experiment's :class:`~trep_pin.limits.LimitGuard` (if any), the same
+   for every resolver,
 4. record the row, then integrate the dynamics over :math:`\Delta t`.
 
 Under gravity the deflection fed to the resolver is measured from the static
@@ -41,6 +43,7 @@ import pinocchio as pin
 
 from .equilibrium import EQUILIBRIUM_MODES, EquilibriumTracker, static_equilibrium
 from .exceptions import DimensionError, SimulationError
+from .limits import LimitGuard
 from .paths import Path
 from .resolvers.resolver import Resolver
 from .robot import ORIENTATION_AXES, TASK_AXES, Robot
@@ -115,6 +118,10 @@ class Experiment:
         equilibrium: ``"track"`` (the equilibrium ``xi_eq(q)`` follows the arm,
             quasi-static) or ``"start"`` (the equilibrium at ``q0``, kept);
             see :mod:`trep_pin.equilibrium`.
+        limit_guard: Keeps every resolver's command within the joint limits
+            (:class:`~trep_pin.limits.LimitGuard`; one without limits gets the
+            robot's); ``None``: off.  Its horizon must be at least the control
+            period.
         xi_eq: The static equilibrium at ``q0`` (computed, not an argument).
     """
 
@@ -134,6 +141,7 @@ class Experiment:
     sensor_noise: SensorNoise = field(default_factory=SensorNoise)
     xi_offset: np.ndarray | None = None
     equilibrium: str = "track"
+    limit_guard: LimitGuard | None = None
     xi_eq: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -147,6 +155,8 @@ class Experiment:
             )
         if self.xi0 is not None and self.xi_offset is not None:
             raise SimulationError("initial xi: give xi0 (absolute) or xi_offset, not both")
+        if self.limit_guard is not None:
+            self.limit_guard = _bound_guard(self.limit_guard, r, self.simulator.control_period)
         self.xi_eq = static_equilibrium(r, self.q0).xi
         offset = np.zeros(r.k) if self.xi_offset is None else np.asarray(self.xi_offset, float)
         self.xi_offset = offset.reshape(-1)
@@ -194,6 +204,24 @@ class Experiment:
         return int(round(self.duration / self.simulator.control_period))
 
 
+def _bound_guard(guard: LimitGuard, robot: Robot, dt: float) -> LimitGuard:
+    """The guard with the robot's limits (unless it has its own), checked against the robot."""
+    if not isinstance(guard, LimitGuard):
+        raise SimulationError(f"limit_guard: expected a LimitGuard or None, got {guard!r}")
+    if guard.limits is None:
+        guard = guard.for_robot(robot)
+    if guard.limits.n != robot.n:
+        raise DimensionError(
+            f"limit_guard: limits for {guard.limits.n} joints, the arm has {robot.n}"
+        )
+    if guard.horizon < dt:
+        raise SimulationError(
+            f"limit_guard: horizon {guard.horizon} s is shorter than the control period {dt} s; "
+            "the position bounds keep a joint within its range only for horizon >= period"
+        )
+    return guard
+
+
 def _square(value, n: int, what: str) -> np.ndarray:
     a = np.asarray(value, dtype=float)
     if a.ndim == 0:
@@ -218,6 +246,9 @@ class Trajectory:
     the rotation-error components on orientation axes).  ``det_JJt``,
     ``det_Jvs`` and ``as_measure`` are those of :class:`~trep_pin.robot.Kinematics`
     (``as_measure``: the algorithmic-singularity measure, any ``n``, ``m``, ``k``).
+    ``dq_cmd`` is the command sent (after the limit guard), ``limited`` (count,
+    n) whether the guard changed it, per joint; the guard's task scaling
+    factor is the diagnostic ``limit_scale``.
     """
 
     robot: Robot
@@ -243,6 +274,7 @@ class Trajectory:
     reason: str = ""
     wall_time_s: float = 0.0
     xi_eq: np.ndarray | None = None  # the equilibrium Δξ was measured from, per row
+    limited: np.ndarray | None = None  # (count, n): the limit guard changed the command
 
     @classmethod
     def allocate(cls, robot: Robot, steps: int) -> Trajectory:
@@ -268,6 +300,7 @@ class Trajectory:
             diagnostics={},
             e=z(m),
             xi_eq=z(k),
+            limited=np.zeros((steps, n), dtype=bool),
         )
 
     def trim(self) -> Trajectory:
@@ -288,6 +321,7 @@ class Trajectory:
             "as_measure",
             "e",
             "xi_eq",
+            "limited",
         ):
             setattr(self, name, getattr(self, name)[:c])
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
@@ -332,6 +366,7 @@ def simulate(
             steps.
     """
     robot, sim, resolver, path = exp.robot, exp.simulator, exp.resolver, exp.path
+    guard = exp.limit_guard
     resolver.setup(robot, sim.control_period)
     sim.reset(exp.xi0, exp.q0, exp.dxi0)
     eq = EquilibriumTracker(robot, exp.equilibrium, sim.gravity)
@@ -339,6 +374,8 @@ def simulate(
     robot.xi_eq = eq.xi  # Δξ of kinematics() is measured from here
     steps = exp.steps
     tr = Trajectory.allocate(robot, steps + 1)
+    if guard is not None:  # the guard's task scaling factor, a diagnostic
+        scale_col = tr.diagnostics["limit_scale"] = np.full(steps + 1, np.nan)
     dt = sim.control_period
     K, G_b = exp.K, exp.G_b
     tracking = eq.tracking
@@ -392,6 +429,12 @@ def simulate(
                     f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
                     f"expected ({robot.n},)"
                 )
+            if guard is not None:  # the same joint limits for every resolver
+                g = guard.enforce(meas, dq_cmd)
+                if g.changed:
+                    tr.limited[i] = g.dq != dq_cmd
+                    dq_cmd = g.dq
+                scale_col[i] = g.scale
             _record(tr, i, t, sim, kin, pd, dq_cmd, e_true)
             for key, val in res.diagnostics.items():
                 col = tr.diagnostics.get(key)

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import packages
 from ..exceptions import RecipeError, TrepPinError
+from ..limits import JointLimitError, LimitGuard
 from ..mount import MountError
 from ..mount import mount as mount_robot
 from ..paths import Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
@@ -68,14 +69,20 @@ def build_robot(recipe: Recipe) -> Robot:
     try:
         task = Task(rb["task"]["frame"], tuple(rb["task"]["axes"]))
         locked = rb["locked_joints"]
+        limits = {j: tuple(v) for j, v in (rb["joint_limits"] or {}).items()}
         mount = mount_of(recipe)
         if mount is not None:
-            return mount_robot(urdf, mount, task, rb["masses"], locked_joints=locked)
+            return mount_robot(
+                urdf, mount, task, rb["masses"], locked_joints=locked, joint_limits=limits
+            )
         return Robot.from_urdf(
-            urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"], locked
-        )
+            urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"], locked,
+            joint_limits=limits,
+        )  # fmt: skip
     except RecipeError:
         raise
+    except JointLimitError as exc:
+        raise RecipeError(src, f"robot.joint_limits.{exc.joint}", str(exc)) from None
     except MountError as exc:
         key = "robot.urdf" if exc.key == "urdf" else f"robot.mount.{exc.key}"
         raise RecipeError(src, key, str(exc)) from None
@@ -222,6 +229,11 @@ def build_experiment(recipe: Recipe) -> Experiment:
         raise RecipeError(src, "resolver.name", str(exc)) from None
 
     s = d["simulation"]
+    guard = res["joint_limits"]  # true, false or {horizon, velocity_scale}
+    if guard is False:
+        guard = None
+    else:  # Experiment binds it to the robot's limits
+        guard = LimitGuard(None, **(guard if isinstance(guard, dict) else {}))
     sv = s["servo"]
     sim = Simulator(
         robot,
@@ -247,6 +259,7 @@ def build_experiment(recipe: Recipe) -> Experiment:
             sensor_noise=SensorNoise(float(s["sensor_noise"]["deflection"]),
                                      int(s["sensor_noise"]["seed"])),
             equilibrium=s["equilibrium"],
+            limit_guard=guard,
         )  # fmt: skip
     except TrepPinError as exc:
         msg = str(exc)

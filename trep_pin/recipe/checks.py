@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from ..equilibrium import EQUILIBRIUM_MODES
 from ..exceptions import RecipeError, TrepPinError
+from ..limits import LimitGuard
 from ..mount import Mount, MountError, from_recipe_section, joint_name
 from ..paths import TIMINGS
 from ..robot import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
@@ -101,6 +102,7 @@ def _check_values(recipe: Recipe) -> None:
             raise RecipeError(src, f"simulation.limits.{key}", f"expected > 0, got {v}")
     _check_base(recipe)
     _check_task(recipe)
+    _check_joint_limits(recipe)
     for link, mass in (d["robot"]["masses"] or {}).items():
         if not _is_number(mass) or not mass > 0 or not math.isfinite(mass):
             raise RecipeError(
@@ -157,6 +159,51 @@ def _check_compare(recipe: Recipe) -> None:
             resolver_class(name)
         except TrepPinError as exc:
             raise RecipeError(recipe.source, key, str(exc)) from None
+
+
+_GUARD_KEYS = ("horizon", "velocity_scale")
+
+
+def _check_joint_limits(recipe: Recipe) -> None:
+    """``resolver.joint_limits`` (the guard) and ``robot.joint_limits`` (position limits)."""
+    d, src = recipe.data, recipe.source
+    guard = d["resolver"]["joint_limits"]
+    if isinstance(guard, dict):
+        for key in guard:
+            if key not in _GUARD_KEYS:
+                raise RecipeError(
+                    src,
+                    f"resolver.joint_limits.{key}",
+                    f"unknown key; expected {list(_GUARD_KEYS)}",
+                )
+        h = guard.get("horizon", LimitGuard.horizon)
+        if not (_is_number(h) and math.isfinite(h) and h > 0):
+            raise RecipeError(
+                src, "resolver.joint_limits.horizon", f"expected a positive time [s], got {h!r}"
+            )
+        dt = d["simulation"]["control_period"]
+        if h < dt:
+            raise RecipeError(
+                src,
+                "resolver.joint_limits.horizon",
+                f"expected at least the control period ({dt} s), got {h} s: a shorter horizon "
+                "lets a joint pass its limit within one period",
+            )
+        c = guard.get("velocity_scale", LimitGuard.velocity_scale)
+        if not (_is_number(c) and 0 < c <= 1):
+            raise RecipeError(
+                src,
+                "resolver.joint_limits.velocity_scale",
+                f"expected a number in (0, 1], got {c!r}",
+            )
+    for joint, value in (d["robot"]["joint_limits"] or {}).items():
+        key = f"robot.joint_limits.{joint}"
+        if not (isinstance(value, list) and len(value) == 2 and all(_is_number(x) for x in value)):
+            raise RecipeError(src, key, f"expected [lower, upper] [rad or m], got {value!r}")
+        if not all(math.isfinite(x) for x in value):
+            raise RecipeError(src, key, f"expected finite numbers, got {value!r}")
+        if not value[0] < value[1]:
+            raise RecipeError(src, key, f"expected lower < upper, got {value!r}")
 
 
 _ORIENTATION_KEYS = {

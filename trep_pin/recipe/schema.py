@@ -80,6 +80,8 @@ SCHEMA = {
         "masses": (dict, None),
         # joints held fixed at a value [rad or m], e.g. gripper fingers
         "locked_joints": (dict, None),
+        # arm joints' position limits {joint: [lower, upper]} [rad or m], replacing the URDF's
+        "joint_limits": (dict, None),
     },
     "initial": {
         "q": ((list, dict), None),
@@ -119,6 +121,9 @@ SCHEMA = {
     "resolver": {
         "name": (str, _REQUIRED),
         "params": (dict, None),
+        # the joint-limit guard on every resolver's command (trep_pin.limits.LimitGuard):
+        # true, false, or {horizon: [s], velocity_scale: (0, 1]}
+        "joint_limits": ((bool, dict), True),
     },
     "simulation": {
         "duration": (_NUMBER, _REQUIRED),

@@ -6,7 +6,10 @@ r"""Quadratic-program resolver (quadprog).
 
 subject to the joint velocity limits :math:`|\dot q| \le \dot q_{max}` and to
 the joint position limits, enforced over a horizon :math:`h`:
-:math:`(q_{min} - q)/h \le \dot q \le (q_{max} - q)/h`.
+:math:`(q_{min} - q)/h \le \dot q \le (q_{max} - q)/h` -- the bounds of
+:meth:`trep_pin.limits.LimitGuard.bounds`, which the control loop's guard
+applies to every resolver (with the same horizon by default, the QP's
+command passes it unchanged).
 
 End-tip tracking and the vibration-suppression constraint (7) are weighted
 objectives; with ``tracking="hard"`` tracking becomes an equality constraint
@@ -29,8 +32,11 @@ import numpy as np
 import quadprog
 
 from ..exceptions import ResolverError
+from ..limits import LimitGuard
 from ..robot import Kinematics, Robot
 from .resolver import Resolution, Resolver, check_redundancy, register_resolver
+
+_NO_LIMIT = 1e3  # [rad/s or m/s] the bound of a joint without any limit
 
 
 @register_resolver("qp")
@@ -78,19 +84,16 @@ class QP(Resolver):
         if self.w_vs > 0.0:
             check_redundancy(robot, "qp", required=False)
         n = robot.n
-        self._q_min, self._q_max = robot.q_min, robot.q_max
-        vmax = robot.dq_max * self.velocity_scale
-        self._v_max = np.where(np.isfinite(vmax) & (vmax > 0), vmax, 1e3)
-        self._neg_v_max = -self._v_max
+        self._guard = LimitGuard(None, self.limit_horizon, self.velocity_scale).for_robot(robot)
         self._C = np.hstack((np.eye(n), -np.eye(n)))
         self._reg = self.epsilon * np.eye(n)
 
     def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint velocity bounds at ``q`` from velocity and position limits."""
-        h = self.limit_horizon
-        lb = np.maximum(self._neg_v_max, (self._q_min - q) / h)
-        ub = np.minimum(self._v_max, (self._q_max - q) / h)
-        return np.minimum(lb, ub), ub
+        """Joint velocity bounds at ``q`` from velocity and position limits
+        (:meth:`LimitGuard.bounds <trep_pin.limits.LimitGuard.bounds>`), within
+        +-1e3 where a joint has no limit at all (quadprog takes finite bounds)."""
+        lb, ub = self._guard.bounds(q)
+        return np.clip(lb, -_NO_LIMIT, _NO_LIMIT), np.clip(ub, -_NO_LIMIT, _NO_LIMIT)
 
     def solve(self, kin: Kinematics, v_ref, dxi, G_b) -> Resolution:
         J, H = kin.J, kin.H_bm
@@ -104,13 +107,14 @@ class QP(Resolver):
             b = np.concatenate((v_ref, lb, -ub))
             try:
                 dq = quadprog.solve_qp(P, c, C, b, J.shape[0])[0]
-                return Resolution(dq, {"qp_fallback": 0.0})
+                return Resolution(np.clip(dq, lb, ub), {"qp_fallback": 0.0})
             except ValueError:
                 fallback = 1.0
         P = P + self.w_track * (J.T @ J)
         c = c + self.w_track * (J.T @ v_ref)
         try:
-            dq = quadprog.solve_qp(P, c, self._C, np.concatenate((lb, -ub)), 0)[0]
+            # within the bounds to the last bit (quadprog meets them to rounding)
+            dq = np.clip(quadprog.solve_qp(P, c, self._C, np.concatenate((lb, -ub)), 0)[0], lb, ub)
         except ValueError:  # infeasible bounds cannot happen (lb <= ub); keep robust
             dq = np.clip(np.linalg.solve(P, c), lb, ub)
             fallback = 2.0

@@ -1,0 +1,532 @@
+r"""Joint limits as a resolver must respect them: velocity bounds and a guard.
+
+Every resolver's command :math:`\dot q_r` passes the same :class:`LimitGuard`
+in the control loop (``Experiment.limit_guard``), so resolvers are compared on
+equal terms; a resolver can also call it itself.
+
+**Bounds** (:meth:`LimitGuard.bounds`).  With the joint range
+:math:`[q_{min}, q_{max}]`, the velocity limit :math:`\dot q_{max}` (scaled by
+``velocity_scale``) and a horizon :math:`h`,
+
+.. math:: l = \mathrm{clip}\Big(\frac{q_{min} - q}{h}, \pm\dot q_{max}\Big)
+          \;\le\; \dot q \;\le\;
+          u = \mathrm{clip}\Big(\frac{q_{max} - q}{h}, \pm\dot q_{max}\Big).
+
+The model is an exponential approach: a joint driven at its bound moves by
+:math:`\Delta t\,(q_{max} - q)/h` in a control period :math:`\Delta t`, so its
+distance to the limit shrinks by the factor :math:`1 - \Delta t/h \in [0, 1)`
+per period (:math:`e^{-t/h}` in continuous time).  For any :math:`\Delta t \le
+h` the command integrated over the next period never passes the limit,
+:math:`q + \Delta t\,\dot q \le q_{max}`, and the joint slows down before it
+(its speed is at most its distance over :math:`h`).  Inside the range
+:math:`l \le 0 \le u`; past a limit (a servo that lags its command) the bound
+commands the way back, at no more than the velocity limit, so :math:`l \le u`
+always.
+
+**Guard** (:meth:`LimitGuard.enforce`).  A command within the bounds is
+returned as it is (the same array).  Otherwise the guard solves, with strict
+priorities and no weights to tune,
+
+1. :math:`l \le \dot q \le u` (hard);
+2. the task velocity :math:`v = J\dot q_r` of the command: :math:`J\dot q =
+   \dot q_0 + s\,(v - J\dot q_0)` with the largest :math:`s \in [0, 1]` for
+   which that is possible within the bounds (:math:`s = 1`: the task
+   velocity is kept exactly; :math:`s < 1`: its magnitude is scaled, its
+   direction kept).  :math:`\dot q_0 = \mathrm{clip}(0, l, u)` is the
+   *hold* command, zero inside the range (so :math:`J\dot q = s\,v`), and
+   the slowest way back past a limit; :math:`s = 0` is always feasible;
+3. the base momentum :math:`H_{bm}\dot q_r` of the command (the
+   vibration-suppression part, eq. 7): the closest
+   :math:`H_{bm}\dot q` in the base's own inertia metric,
+   :math:`\|e\|^2_{H_b^{-1}} = e^T H_b^{-1} e`;
+4. the smallest change :math:`\|\dot q - \dot q_r\|^2_{H_m}` (the arm's
+   inertia metric).
+
+Level 2 is the linear program :math:`\max s` over the polytope
+:math:`\{\dot q \in [l, u] : J\dot q = \dot q_0 + s\,(v - J\dot q_0)\}`,
+solved exactly by its dual: with :math:`y = \dot q - \dot q_0 \in
+[l - \dot q_0, u - \dot q_0] =: B` (which contains 0) and
+:math:`v' = v - J\dot q_0`, :math:`s\,v' \in JB` iff
+:math:`s\,c^Tv' \le h(c)` for every :math:`c`, where
+:math:`h(c) = \sum_i \max(u_i\, l'_i, u_i\, u'_i)`, :math:`u = J^Tc`, is the
+support function of the zonotope :math:`JB`.  Hence
+
+.. math:: s^* = \min\big(1,\; \min_{c^Tv' = 1} h(c)\big).
+
+:math:`h` is convex and linear on each cell of the arrangement of the
+hyperplanes :math:`J_i^Tc = 0` (one per joint); on the affine set
+:math:`c^Tv' = 1` of dimension :math:`\rho - 1` (:math:`\rho` the rank of
+:math:`J`, in the coordinates of its row space) the minimum is attained at a
+vertex of that arrangement: :math:`\rho - 1` joints :math:`I` with
+:math:`J_I^Tc = 0`.  The guard evaluates :math:`h` at every such vertex,
+:math:`\binom{n}{\rho - 1}` small solves (3 on TREP-R, 21 on a 7-joint arm
+with a 3-D task): exact, finite, no iteration.
+
+Levels 3 and 4 then move in the null space of :math:`J`:
+:math:`\dot q = \dot q_0 + s^*(\dot q_r - \dot q_0) + N z` with an
+orthonormal null basis :math:`N`, so level 2 holds by construction, and
+:math:`z` solves one strictly convex QP (quadprog, finitely many active-set
+steps)
+
+.. math:: \min_z\; \|H_{bm}\dot q - H_{bm}\dot q_r\|^2_{H_b^{-1}}
+          + \delta\,\|\dot q - \dot q_r\|^2_{H_m}
+          \quad\text{s.t.}\quad l \le \dot q \le u.
+
+Both terms are kinetic energies [J], so the ratio :math:`\delta` is
+dimensionless; it is :math:`10^{-9}` relative to their curvatures (traces):
+level 4 only breaks the ties level 3 leaves (``k < n - m``, or at an
+algorithmic singularity), at a relative cost of :math:`10^{-9}` to level 3.
+Because each level is an optimum over the set the previous levels leave, no
+priority depends on the units of :math:`J`'s rows (m/s, rad/s) or of
+:math:`H_{bm}` (kg m, kg m^2): scaling a row changes none of the solutions.
+
+This is a hierarchical solve of the problem that Saturation in the Null Space
+(SNS; Flacco, De Luca, Khatib, "Control of Redundant Robots Under Hard Joint
+Constraints: Saturation in the Null Space", IEEE T-RO 31(3), 2015) addresses:
+SNS saturates the most critical joint, re-solves the task with the remaining
+joints in the null space, and keeps the best task scaling it met on the way.
+That greedy order can stop at a smaller scaling than the largest feasible one
+(``tests/test_limits.py`` shows cases); the dual computation above cannot,
+and the momentum level makes the vibration suppression an explicit priority
+rather than a null-space velocity that is saturated with the rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import itertools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import quadprog
+
+from . import linalg
+from .exceptions import ModelError, TrepPinError
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+
+    from .robot import Kinematics, Robot
+
+try:  # the ufunc behind numpy.clip: np.minimum(np.maximum(a, lo), hi) in one call
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - NumPy 1.x
+    from numpy.core.umath import clip as _clip
+
+#: Relative weight of level 4 (smallest change) against level 3 (base momentum).
+TIE_BREAK = 1.0e-9
+
+
+class LimitError(TrepPinError):
+    """A joint-limit guard or joint limits with values that cannot be used.
+
+    Attributes:
+        key: The parameter (``horizon``, ``velocity_scale``, ``lower``, ...).
+    """
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"joint limits: {key}: {message}")
+
+
+class JointLimitError(ModelError):
+    """Position limits set on a joint that the model cannot take.
+
+    Attributes:
+        source: The URDF.
+        joint: The joint named.
+        detail: What is wrong with it.
+    """
+
+    def __init__(self, source: str, joint: str, message: str):
+        self.source = source
+        self.joint = joint
+        self.detail = message
+        super().__init__(f"{source}: joint_limits: {joint}: {message}")
+
+
+def _frozen(a, n: int | None, what: str) -> np.ndarray:
+    a = np.array(a, dtype=float).reshape(-1)
+    if n is not None and a.shape != (n,):
+        raise LimitError(what, f"expected {n} values, got {a.shape[0]}")
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """The arm joints' limits, in the order of ``Robot.arm_joints``.
+
+    Attributes:
+        lower: Lower position limits [rad or m], ``-inf`` where none.
+        upper: Upper position limits [rad or m], ``inf`` where none.
+        velocity: Velocity limits [rad/s or m/s], ``inf`` where none (the
+            URDF gives 0 or nothing).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+
+    def __post_init__(self):
+        lower = _frozen(self.lower, None, "lower")
+        n = lower.shape[0]
+        upper = _frozen(self.upper, n, "upper")
+        velocity = _frozen(self.velocity, n, "velocity")
+        if np.isnan(lower).any() or np.isnan(upper).any() or not (lower <= upper).all():
+            raise LimitError("lower", f"expected lower <= upper, got {lower} and {upper}")
+        if not (velocity > 0.0).all():
+            raise LimitError("velocity", f"expected positive velocity limits, got {velocity}")
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "velocity", velocity)
+
+    @classmethod
+    def from_robot(cls, robot: Robot) -> JointLimits:
+        """``robot.q_min``, ``robot.q_max`` and ``robot.dq_max`` (0 read as no limit)."""
+        v = np.asarray(robot.dq_max, dtype=float)
+        return cls(robot.q_min, robot.q_max, np.where(v > 0.0, v, np.inf))
+
+    @property
+    def n(self) -> int:
+        """Number of arm joints."""
+        return self.lower.shape[0]
+
+    def range_gradient(self, q: np.ndarray) -> np.ndarray:
+        r"""Gradient of the joint-range cost :math:`w(q) = \frac{1}{2n}\sum_i
+        \big(\frac{q_i - \bar q_i}{q_{max,i} - q_{min,i}}\big)^2` [1/rad or 1/m].
+
+        :math:`\bar q` is the middle of the range; joints without a finite
+        range contribute nothing.
+        """
+        span = self.upper - self.lower
+        finite = np.isfinite(span) & (span > 0.0)
+        mid = np.where(finite, 0.5 * (self.lower + self.upper), 0.0)
+        span = np.where(finite, span, 1.0)
+        return np.where(finite, (np.asarray(q, float) - mid) / (self.n * span * span), 0.0)
+
+
+def null_space_avoidance(
+    limits: JointLimits, q: np.ndarray, P: np.ndarray, gain: float
+) -> np.ndarray:
+    r"""Joint-range avoidance self-motion :math:`-\,\mathrm{gain}\; P\,\nabla w(q)`.
+
+    The gradient of :meth:`JointLimits.range_gradient` projected into a null
+    space (``P``, e.g. :func:`~trep_pin.resolvers.nullspace_projector` of
+    :math:`J`), for a resolver that has null space to spare.  Not used by the
+    built-in resolvers: on TREP-R (``k = n - m``) the vibration suppression
+    takes the whole null space of :math:`J`.
+
+    Args:
+        limits: The joint limits.
+        q: Joint positions [rad or m].
+        P: Projector (n, n) onto the null space the motion may use.
+        gain: Gain [rad^2/s or m^2/s] (:math:`w` is dimensionless times 1/rad^2).
+
+    Returns:
+        Joint velocities [rad/s or m/s], (n,).
+    """
+    return -float(gain) * (P @ limits.range_gradient(q))
+
+
+class GuardedCommand(NamedTuple):
+    """What :meth:`LimitGuard.enforce` returns.
+
+    Attributes:
+        dq: The command sent [rad/s or m/s], (n,): the resolver's own array
+            when it was within the bounds.
+        scale: Task scaling factor :math:`s \\in [0, 1]` (1: the task
+            velocity kept).
+        saturated: Joints the guard put at a bound, (n,) booleans.
+        changed: Whether the command differs from the resolver's.
+    """
+
+    dq: np.ndarray
+    scale: float
+    saturated: np.ndarray
+    changed: bool
+
+
+@dataclass(frozen=True)
+class LimitGuard:
+    """Keeps a joint velocity command within the joint limits (module docstring).
+
+    Attributes:
+        limits: The joint limits; ``None`` until bound to a robot with
+            :meth:`for_robot` (``Experiment`` does that).
+        horizon: Horizon :math:`h` of the position limits [s], at least the
+            control period; 0.05 s, as the ``qp`` resolver's ``limit_horizon``.
+        velocity_scale: Fraction of the velocity limits the command may use,
+            in (0, 1].
+    """
+
+    limits: JointLimits | None = field(default=None, repr=False)
+    horizon: float = 0.05
+    velocity_scale: float = 1.0
+
+    def __post_init__(self):
+        h, c = self.horizon, self.velocity_scale
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0.0):
+            raise LimitError("horizon", f"expected a positive time [s], got {h!r}")
+        if not (isinstance(c, (int, float)) and 0.0 < c <= 1.0):
+            raise LimitError("velocity_scale", f"expected a number in (0, 1], got {c!r}")
+        if self.limits is not None and not isinstance(self.limits, JointLimits):
+            raise LimitError("limits", f"expected JointLimits, got {self.limits!r}")
+        object.__setattr__(self, "horizon", float(h))
+        object.__setattr__(self, "velocity_scale", float(c))
+
+    def for_robot(self, robot: Robot) -> LimitGuard:
+        """The same guard with the limits of ``robot`` (:meth:`JointLimits.from_robot`)."""
+        return dataclasses.replace(self, limits=JointLimits.from_robot(robot))
+
+    @functools.cached_property
+    def _arrays(self):
+        lim = self.limits
+        if lim is None:
+            raise LimitError(
+                "limits",
+                "this guard has no joint limits; build it with "
+                "LimitGuard(JointLimits.from_robot(robot)) or guard.for_robot(robot)",
+            )
+        v = lim.velocity * self.velocity_scale
+        none = np.zeros(lim.n, dtype=bool)
+        none.flags.writeable = False
+        return lim.lower, lim.upper, -v, v, 1.0 / self.horizon, none
+
+    def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint velocity bounds ``(l, u)`` at ``q`` [rad/s or m/s] (module docstring).
+
+        ``l <= u`` always; ``l <= 0 <= u`` inside the joint range.  Infinite
+        where a joint has neither a position nor a velocity limit.
+        """
+        lower, upper, neg_v, v, inv_h, _ = self._arrays
+        return _clip((lower - q) * inv_h, neg_v, v), _clip((upper - q) * inv_h, neg_v, v)
+
+    def enforce(self, kin: Kinematics, dq: np.ndarray) -> GuardedCommand:
+        """The command within the bounds at ``kin.q``, by the priorities of the module docstring.
+
+        Args:
+            kin: Kinematics at the measured configuration (``q``, ``J``,
+                ``H_bm``, ``H_b``, ``H_m`` are used).
+            dq: The resolver's command [rad/s or m/s], (n,).
+
+        A command that is not finite is returned unchanged: it is no command,
+        and the control loop stops on it.
+        """
+        lb, ub = self.bounds(kin.q)
+        n = lb.shape[0]
+        if np.count_nonzero((dq >= lb) & (dq <= ub)) == n or not np.isfinite(dq).all():
+            return GuardedCommand(dq, 1.0, self._arrays[-1], False)
+        x, s, saturated = guard_command(kin.J, kin.H_bm, kin.H_b, kin.H_m, dq, lb, ub)
+        return GuardedCommand(x, s, saturated, True)
+
+    def __repr__(self) -> str:
+        return f"LimitGuard(horizon={self.horizon!r}, velocity_scale={self.velocity_scale!r})"
+
+
+# ------------------------------------------------------------------------ solver
+def guard_command(
+    J: np.ndarray,
+    H_bm: np.ndarray,
+    H_b: np.ndarray,
+    H_m: np.ndarray,
+    dq: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """The guarded command ``(dq, s, saturated)`` for bounds ``lb <= dq <= ub``.
+
+    The solve behind :meth:`LimitGuard.enforce` (module docstring), for any
+    command, within the bounds or not.
+    """
+    n = dq.shape[0]
+    x0 = _clip(0.0, lb, ub)  # the hold command: zero inside the range
+    y_r = dq - x0
+    lo, hi = lb - x0, ub - x0  # bounds on y = dq - x0; they contain 0
+    U, sig, Vt = np.linalg.svd(J)
+    tol = sig[0] * max(J.shape) * np.finfo(float).eps if sig.size else 0.0
+    rho = int(np.count_nonzero(sig > tol))
+    Jr = sig[:rho, None] * Vt[:rho]  # J in the coordinates of its range: U_1^T J
+    N = Vt[rho:].T  # orthonormal null basis (n, n - rho)
+    s = max_scale(Jr, Jr @ y_r, lo, hi)
+    for shrink in (0.0, 1e-12, 1e-9, 1e-6):  # a vertex solution is a point: allow rounding
+        s_try = s * (1.0 - shrink)
+        y = _null_space_qp(H_bm, H_b, H_m, N, s_try * y_r, y_r, lo, hi)
+        if y is not None:
+            s = s_try
+            break
+    else:  # cannot happen for consistent bounds: hold
+        s, y = 0.0, np.zeros(n)
+    x = x0 + y
+    # at a bound to rounding: exactly there (a change of a few ulps, no excess left)
+    x = _clip(np.where(x <= lb + _slack(lb), lb, np.where(x >= ub - _slack(ub), ub, x)), lb, ub)
+    saturated = ((x == lb) | (x == ub)) & (x != dq)
+    return x, float(s), saturated
+
+
+@functools.lru_cache(maxsize=64)
+def _minor_index(n: int, rho: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index arrays of the arrangement's vertices for :func:`max_scale`.
+
+    ``I`` (count, rho - 1): every (rho - 1)-subset of the n joints; ``rows``,
+    ``cols`` (count, rho, rho - 1, rho - 1): ``Jr[cols, rows]`` are the minors
+    of the rows :math:`J_i^T`, i in I, without coordinate k, for each k.
+    """
+    subsets = np.array(list(itertools.combinations(range(n), rho - 1)), dtype=int)
+    I = subsets.reshape(-1, rho - 1)  # noqa: E741
+    keep = np.array([[j for j in range(rho) if j != k] for k in range(rho)], dtype=int)
+    keep = keep.reshape(rho, rho - 1)
+    rows = np.broadcast_to(I[:, None, :, None], (I.shape[0], rho, rho - 1, rho - 1))
+    cols = np.broadcast_to(keep[None, :, None, :], rows.shape)
+    return I, np.ascontiguousarray(rows), np.ascontiguousarray(cols)
+
+
+def max_scale(Jr: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    r"""The largest :math:`s \in [0, 1]` with :math:`s\,v \in J_r[lo, hi]`, exactly.
+
+    :math:`\min(1, \min_{c^Tv = 1} h(c))` over the vertices of the
+    hyperplane arrangement :math:`J_{r,i}^Tc = 0` (module docstring).  The
+    vertex of the joints ``I`` is the generalised cross product of their
+    rows, :math:`\tilde c_k = (-1)^k \det(J_I^T \text{ without column } k)`
+    (then :math:`x^T\tilde c = \det[x^T; J_I^T]`), scaled to
+    :math:`c^Tv = 1`; subsets whose rows, with :math:`v`, are dependent
+    give no vertex.
+
+    Args:
+        Jr: Full-row-rank matrix (rho, n).
+        v: Target direction (rho,).
+        lo: Lower bounds (n,), ``<= 0`` (``-inf`` allowed).
+        hi: Upper bounds (n,), ``>= 0`` (``inf`` allowed).
+    """
+    rho, n = Jr.shape
+    if rho == 0 or not np.any(v):
+        return 1.0
+    if rho == 1:
+        c = np.ones((1, 1))
+        I = np.zeros((1, 0), dtype=int)  # noqa: E741
+    else:
+        I, rows, cols = _minor_index(n, rho)  # noqa: E741
+        c = linalg.dets(Jr[cols, rows])  # (count, rho)
+        c[:, 1::2] *= -1.0
+    cv = c @ v
+    ok = np.abs(cv) > 1e-12 * np.linalg.norm(c, axis=1) * np.linalg.norm(v)
+    if not ok.any():
+        return 1.0
+    u = (c[ok] @ Jr) / cv[ok, None]  # (count, n): u_i = J_i^T c, with c^T v = 1
+    u[np.arange(u.shape[0])[:, None], I[ok]] = 0.0  # exactly: 0 * inf does not arise
+    with np.errstate(invalid="ignore"):
+        h = np.where(u > 0.0, u * hi, np.where(u < 0.0, u * lo, 0.0)).sum(axis=1)
+    return float(min(1.0, max(0.0, np.min(h))))
+
+
+def _null_space_qp(H_bm, H_b, H_m, N, y_p, y_r, lo, hi):
+    r""":math:`y = y_p + N z` with :math:`z` of the level 3-4 QP, or None if quadprog finds
+    no feasible point (rounding at a vertex).
+
+    Objective :math:`\|H_{bm}(y - y_r)\|^2_{H_b^{-1}} + \delta\|y - y_r\|^2_{H_m}`.
+    """
+    r = N.shape[1]
+    if r == 0:
+        inside = (y_p >= lo - _slack(lo)) & (y_p <= hi + _slack(hi))
+        return y_p if inside.all() else None
+    A = H_bm @ N
+    MA = linalg.solve(H_b, A)  # H_b^{-1} H_bm N
+    G3 = A.T @ MA
+    HN = H_m @ N
+    NHN = N.T @ HN
+    t3 = G3.trace()
+    delta = TIE_BREAK * t3 / NHN.trace() if t3 > 0.0 else 1.0
+    G = G3 + delta * NHN
+    G = 0.5 * (G + G.T)
+    d = y_p - y_r
+    a = -(MA.T @ (H_bm @ d) + delta * (HN.T @ d))
+    fl, fh = np.isfinite(lo), np.isfinite(hi)
+    if fl.all() and fh.all():
+        C = np.concatenate((N.T, -N.T), axis=1)
+        b = np.concatenate((lo - y_p, y_p - hi))
+    else:
+        C = np.concatenate((N[fl].T, -N[fh].T), axis=1)
+        b = np.concatenate((lo[fl] - y_p[fl], y_p[fh] - hi[fh]))
+    if not C.shape[1]:
+        return y_p + N @ linalg.solve(G, a)
+    try:
+        z, _, _, _, _, active = quadprog.solve_qp(G, a, C, b, 0)
+    except ValueError:  # "constraints are inconsistent, no solution"
+        return None
+    # polish: the active bounds exactly (quadprog meets them to cond(G) * eps), by the
+    # smallest move of z onto them; a null-space move, so J y does not change
+    act = active[active > 0] - 1
+    if act.size:
+        Ca = C[:, act]
+        r_a = b[act] - Ca.T @ z
+        try:
+            z = z + Ca @ linalg.solve(Ca.T @ Ca, r_a)
+        except np.linalg.LinAlgError:
+            z = z + Ca @ np.linalg.lstsq(Ca.T @ Ca, r_a, rcond=None)[0]
+    y = y_p + N @ z
+    if ((y < lo - 1e3 * _slack(lo)) | (y > hi + 1e3 * _slack(hi))).any():
+        return None
+    return y
+
+
+def _slack(bound: np.ndarray) -> np.ndarray:
+    """Rounding room on a bound: a few ulps of its size (0 for infinite bounds)."""
+    return np.where(np.isfinite(bound), 1e-12 * np.maximum(1.0, np.abs(bound)), 0.0)
+
+
+# --------------------------------------------------------------- position limits
+def set_position_limits(
+    model: pin.Model,
+    position_limits: Mapping[str, tuple[float, float]],
+    base_joints: tuple[str, ...],
+    source: str,
+    locked: Mapping[str, float] | None = None,
+) -> None:
+    """Set arm joints' position limits in a Pinocchio model (in place).
+
+    For :meth:`Robot.from_urdf <trep_pin.robot.Robot.from_urdf>`: the
+    robot's ``q_min``, ``q_max`` are read from the model.  The values may
+    narrow the URDF's range or replace it (a continuous joint, say).
+
+    Args:
+        model: The model, before the :class:`~trep_pin.robot.Robot` is built.
+        position_limits: ``{joint name: (lower, upper)}`` [rad or m].
+        base_joints: The compliant joints (their range is the base's).
+        source: The URDF, for messages.
+        locked: Joints held fixed (not in the model any more).
+
+    Raises:
+        JointLimitError: An unknown, base or locked joint, or values that are
+            not finite numbers with lower < upper.
+    """
+    names = list(model.names)[1:]
+    arm = [j for j in names if j not in base_joints]
+    for joint, value in position_limits.items():
+        if joint in base_joints:
+            raise JointLimitError(
+                source,
+                joint,
+                "is a compliant base joint; its range is the base's (the URDF's limit, or "
+                "robot.mount.max_deflection)",
+            )
+        if locked and joint in locked:
+            raise JointLimitError(source, joint, "is held fixed (locked_joints)")
+        if joint not in arm:
+            raise JointLimitError(source, joint, f"unknown joint; arm joints are {arm}")
+        try:
+            lower, upper = (float(x) for x in value)
+        except (TypeError, ValueError):
+            raise JointLimitError(
+                source, joint, f"expected [lower, upper] [rad or m], got {value!r}"
+            ) from None
+        if not (math.isfinite(lower) and math.isfinite(upper)):
+            raise JointLimitError(source, joint, f"expected finite numbers, got {value!r}")
+        if not lower < upper:
+            raise JointLimitError(source, joint, f"expected lower < upper, got {value!r}")
+        i = model.joints[model.getJointId(joint)].idx_q
+        model.lowerPositionLimit[i] = lower
+        model.upperPositionLimit[i] = upper
