@@ -39,8 +39,7 @@ priorities and no weights to tune,
    vibration-suppression part, eq. 7): the closest
    :math:`H_{bm}\dot q` in the base's own inertia metric,
    :math:`\|e\|^2_{H_b^{-1}} = e^T H_b^{-1} e`;
-4. the smallest change :math:`\|\dot q - \dot q_r\|^2_{H_m}` (the arm's
-   inertia metric).
+4. the smallest change :math:`\|\dot q - \dot q_r\|^2`.
 
 Level 2 is the linear program :math:`\max s` over the polytope
 :math:`\{\dot q \in [l, u] : J\dot q = \dot q_0 + s\,(v - J\dot q_0)\}`,
@@ -62,6 +61,10 @@ vertex of that arrangement: :math:`\rho - 1` joints :math:`I` with
 :math:`\binom{n}{\rho - 1}` small solves (3 on TREP-R, 21 on a 7-joint arm
 with a 3-D task): exact, finite, no iteration.
 
+Where :math:`s^* < 1` the guard uses :math:`s^*(1 - 10^{-10})`: at
+:math:`s^*` itself the task leaves a degenerate set (a vertex or an edge of
+the polytope), on which the QP below is ill-posed.
+
 Levels 3 and 4 then move in the null space of :math:`J`:
 :math:`\dot q = \dot q_0 + s^*(\dot q_r - \dot q_0) + N z` with an
 orthonormal null basis :math:`N`, so level 2 holds by construction, and
@@ -69,16 +72,19 @@ orthonormal null basis :math:`N`, so level 2 holds by construction, and
 steps)
 
 .. math:: \min_z\; \|H_{bm}\dot q - H_{bm}\dot q_r\|^2_{H_b^{-1}}
-          + \delta\,\|\dot q - \dot q_r\|^2_{H_m}
-          \quad\text{s.t.}\quad l \le \dot q \le u.
+          + \delta\,\|\dot q - \dot q_r\|^2
+          \quad\text{s.t.}\quad l \le \dot q \le u,
 
-Both terms are kinetic energies [J], so the ratio :math:`\delta` is
-dimensionless; it is :math:`10^{-9}` relative to their curvatures (traces):
+with :math:`\delta = 10^{-8}\,\mathrm{tr}(N^TH_{bm}^TH_b^{-1}H_{bm}N)/(n - \rho)`:
 level 4 only breaks the ties level 3 leaves (``k < n - m``, or at an
-algorithmic singularity), at a relative cost of :math:`10^{-9}` to level 3.
-Because each level is an optimum over the set the previous levels leave, no
-priority depends on the units of :math:`J`'s rows (m/s, rad/s) or of
-:math:`H_{bm}` (kg m, kg m^2): scaling a row changes none of the solutions.
+algorithmic singularity), at a relative cost of about :math:`10^{-8}` to
+level 3.  The momentum metric :math:`H_b^{-1}` is the base's own (twice the
+kinetic energy the base would take from that momentum), so it weighs
+prismatic and revolute base coordinates consistently.  Because each level is
+an optimum over the set the previous levels leave, no priority depends on the
+units of :math:`J`'s rows (m/s, rad/s) or of the base coordinates (:math:`H_{bm}`
+in kg m or kg m^2): scaling a row, or a base coordinate, changes none of the
+solutions (``tests/test_limits.py`` checks it).
 
 This is a hierarchical solve of the problem that Saturation in the Null Space
 (SNS; Flacco, De Luca, Khatib, "Control of Redundant Robots Under Hard Joint
@@ -118,7 +124,7 @@ except ImportError:  # pragma: no cover - NumPy 1.x
     from numpy.core.umath import clip as _clip
 
 #: Relative weight of level 4 (smallest change) against level 3 (base momentum).
-TIE_BREAK = 1.0e-9
+TIE_BREAK = 1.0e-8
 
 
 class LimitError(TrepPinError):
@@ -157,9 +163,9 @@ def _frozen(a, n: int | None, what: str) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class JointLimits:
-    """The arm joints' limits, in the order of ``Robot.arm_joints``.
+    """The arm joints' limits, in the order of ``Robot.arm_joints`` (compared by identity).
 
     Attributes:
         lower: Lower position limits [rad or m], ``-inf`` where none.
@@ -311,7 +317,7 @@ class LimitGuard:
 
         Args:
             kin: Kinematics at the measured configuration (``q``, ``J``,
-                ``H_bm``, ``H_b``, ``H_m`` are used).
+                ``H_bm``, ``H_b`` are used).
             dq: The resolver's command [rad/s or m/s], (n,).
 
         A command that is not finite is returned unchanged: it is no command,
@@ -321,7 +327,7 @@ class LimitGuard:
         n = lb.shape[0]
         if np.count_nonzero((dq >= lb) & (dq <= ub)) == n or not np.isfinite(dq).all():
             return GuardedCommand(dq, 1.0, self._arrays[-1], False)
-        x, s, saturated = guard_command(kin.J, kin.H_bm, kin.H_b, kin.H_m, dq, lb, ub)
+        x, s, saturated = guard_command(kin.J, kin.H_bm, kin.H_b, dq, lb, ub)
         return GuardedCommand(x, s, saturated, True)
 
     def __repr__(self) -> str:
@@ -333,7 +339,6 @@ def guard_command(
     J: np.ndarray,
     H_bm: np.ndarray,
     H_b: np.ndarray,
-    H_m: np.ndarray,
     dq: np.ndarray,
     lb: np.ndarray,
     ub: np.ndarray,
@@ -353,9 +358,12 @@ def guard_command(
     Jr = sig[:rho, None] * Vt[:rho]  # J in the coordinates of its range: U_1^T J
     N = Vt[rho:].T  # orthonormal null basis (n, n - rho)
     s = max_scale(Jr, Jr @ y_r, lo, hi)
-    for shrink in (0.0, 1e-12, 1e-9, 1e-6):  # a vertex solution is a point: allow rounding
+    # at s* < 1 the task leaves a degenerate set (a vertex, or an edge), where quadprog may
+    # stop at a feasible point that is not the optimum: 1e-10 less gives it an interior
+    shrinks = (0.0, 1e-9, 1e-6) if s == 1.0 else (1e-10, 1e-8, 1e-6)
+    for shrink in shrinks:
         s_try = s * (1.0 - shrink)
-        y = _null_space_qp(H_bm, H_b, H_m, N, s_try * y_r, y_r, lo, hi)
+        y = _null_space_qp(H_bm, H_b, N, s_try * y_r, y_r, lo, hi)
         if y is not None:
             s = s_try
             break
@@ -423,11 +431,11 @@ def max_scale(Jr: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> 
     return float(min(1.0, max(0.0, np.min(h))))
 
 
-def _null_space_qp(H_bm, H_b, H_m, N, y_p, y_r, lo, hi):
+def _null_space_qp(H_bm, H_b, N, y_p, y_r, lo, hi):
     r""":math:`y = y_p + N z` with :math:`z` of the level 3-4 QP, or None if quadprog finds
     no feasible point (rounding at a vertex).
 
-    Objective :math:`\|H_{bm}(y - y_r)\|^2_{H_b^{-1}} + \delta\|y - y_r\|^2_{H_m}`.
+    Objective :math:`\|H_{bm}(y - y_r)\|^2_{H_b^{-1}} + \delta\|y - y_r\|^2`.
     """
     r = N.shape[1]
     if r == 0:
@@ -436,14 +444,12 @@ def _null_space_qp(H_bm, H_b, H_m, N, y_p, y_r, lo, hi):
     A = H_bm @ N
     MA = linalg.solve(H_b, A)  # H_b^{-1} H_bm N
     G3 = A.T @ MA
-    HN = H_m @ N
-    NHN = N.T @ HN
     t3 = G3.trace()
-    delta = TIE_BREAK * t3 / NHN.trace() if t3 > 0.0 else 1.0
-    G = G3 + delta * NHN
+    delta = TIE_BREAK * t3 / r if t3 > 0.0 else 1.0
+    G = G3 + delta * np.eye(r)  # N^T N = I
     G = 0.5 * (G + G.T)
     d = y_p - y_r
-    a = -(MA.T @ (H_bm @ d) + delta * (HN.T @ d))
+    a = -(MA.T @ (H_bm @ d) + delta * (N.T @ d))
     fl, fh = np.isfinite(lo), np.isfinite(hi)
     if fl.all() and fh.all():
         C = np.concatenate((N.T, -N.T), axis=1)

@@ -1,0 +1,551 @@
+"""Joint limits as every resolver must respect them (trep_pin.limits).
+
+The guard's claims are checked against independent computations written here:
+a feasibility QP (quadprog) decides whether a task velocity is possible within
+the bounds, and bisection on it gives the largest feasible scaling.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import quadprog
+from conftest import ROOT, make_trep_r, robot_data_file
+
+from trep_pin import (
+    GuardedCommand,
+    JointLimits,
+    LimitGuard,
+    RecipeError,
+    Resolution,
+    Resolver,
+    build_experiment,
+    load_recipe,
+    make_resolver,
+    simulate,
+)
+from trep_pin.exceptions import SimulationError
+from trep_pin.limits import (
+    JointLimitError,
+    LimitError,
+    guard_command,
+    max_scale,
+    null_space_avoidance,
+)
+from trep_pin.resolvers import available_resolvers, nullspace_projector, resolver_class
+from trep_pin.robot import Robot
+
+RECIPES = ROOT / "recipes"
+JOINT1_170 = {"robot.joint_limits": {"joint1": [-2.967, 2.967]}}  # +-170 deg
+UR5 = "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
+
+
+# ------------------------------------------------------------ independent checks
+def feasible(J, v, lb, ub) -> bool:
+    """Whether some ``lb <= x <= ub`` has ``J x = v`` (a small QP; quadprog says no)."""
+    n = J.shape[1]
+    fl, fh = np.isfinite(lb), np.isfinite(ub)
+    C = np.hstack((J.T, np.eye(n)[:, fl], -np.eye(n)[:, fh]))
+    b = np.concatenate((v, lb[fl], -ub[fh]))
+    try:
+        quadprog.solve_qp(np.eye(n), np.zeros(n), C, b, J.shape[0])
+    except ValueError:
+        return False
+    return True
+
+
+def largest_scale(J, v, lb, ub) -> float:
+    """The largest ``s`` in [0, 1] with ``s v`` feasible, by bisection on :func:`feasible`."""
+    if feasible(J, v, lb, ub):
+        return 1.0
+    lo, hi = 0.0, 1.0
+    for _ in range(45):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if feasible(J, mid * v, lb, ub) else (lo, mid)
+    return lo
+
+
+def sns_scale(J, v, lb, ub) -> float:
+    """The task scaling of Saturation in the Null Space (Flacco et al. 2015, Alg. 1-2).
+
+    Greedy: saturate the most critical joint at its bound, solve the task with
+    the others, keep the best scaling met until the free joints lose rank.
+    """
+    n = J.shape[1]
+    free, dq_n, best = np.ones(n, bool), np.zeros(n), 0.0
+    while True:
+        Jw_pinv = np.linalg.pinv(J[:, free])
+        a = np.zeros(n)
+        a[free] = Jw_pinv @ v
+        b = dq_n.copy()
+        b[free] -= Jw_pinv @ (J @ dq_n)
+        dq = a + b
+        if np.all(dq >= lb - 1e-12) and np.all(dq <= ub + 1e-12):
+            return 1.0
+        scale = np.full(n, np.inf)
+        for i in np.flatnonzero(free):
+            room = (ub[i] if a[i] > 0 else lb[i]) - b[i]
+            scale[i] = 1.0 if a[i] == 0 or room / a[i] >= 1 else max(room / a[i], 0.0)
+        j = int(np.argmin(scale))
+        best = max(best, float(scale[j]))
+        free[j] = False
+        dq_n[j] = ub[j] if dq[j] > ub[j] else lb[j]
+        if np.linalg.matrix_rank(J[:, free]) < J.shape[0]:
+            return best
+
+
+def momentum_cost(kin, x, dq) -> float:
+    e = kin.H_bm @ (x - dq)
+    return float(e @ np.linalg.solve(kin.H_b, e))
+
+
+def best_momentum_cost(kin, dq, s, lb, ub) -> float:
+    """Level 3 alone, independently: min ||H_bm (x - dq)||_{H_b^-1} s.t. J x = s J dq, bounds."""
+    n = kin.n
+    P = kin.H_bm.T @ np.linalg.solve(kin.H_b, kin.H_bm) + 1e-10 * np.eye(n)
+    a = P @ dq
+    C = np.hstack((kin.J.T, np.eye(n), -np.eye(n)))
+    b = np.concatenate((s * (kin.J @ dq), lb, -ub))
+    x = quadprog.solve_qp(P, a, C, b, kin.m)[0]
+    return momentum_cost(kin, x, dq)
+
+
+# ---------------------------------------------------------------------- robots
+def _trep_r() -> Robot:
+    return make_trep_r()
+
+
+def _planar_4r() -> Robot:  # mounted, n = 4, m = 2, k = 2 (k = n - m)
+    return build_experiment(load_recipe(RECIPES / "planar_4r_pinv_sc.yaml")).robot
+
+
+def _ur5() -> Robot:  # mounted, n = 6, m = 3, k = 2 (k < n - m: level 4 breaks ties)
+    robot_data_file(UR5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_experiment(load_recipe(RECIPES / "ur5_pinv_sc.yaml")).robot
+
+
+ROBOTS = {"trep_r": _trep_r, "planar_4r": _planar_4r, "ur5": _ur5}
+
+
+@pytest.fixture(scope="module", params=list(ROBOTS))
+def robot(request) -> Robot:
+    return ROBOTS[request.param]()
+
+
+def random_case(robot, rng, spread=3.0):
+    """A state inside the limits, one joint near a limit, and a command that may not fit."""
+    q = rng.uniform(np.maximum(robot.q_min, -3.0), np.minimum(robot.q_max, 3.0))
+    j = rng.integers(robot.n)
+    if np.isfinite(robot.q_max[j]):
+        q[j] = robot.q_max[j] - rng.uniform(0.0, 0.05)
+    kin = robot.kinematics(rng.uniform(-1e-3, 1e-3, robot.k), q)
+    return kin, rng.normal(0.0, spread, robot.n)
+
+
+# ---------------------------------------------------------------------- bounds
+def test_joint_limits_from_robot_read_zero_velocity_as_none(trep_r):
+    lim = JointLimits.from_robot(trep_r)
+    np.testing.assert_array_equal(lim.lower, trep_r.q_min)
+    np.testing.assert_array_equal(lim.upper, trep_r.q_max)
+    np.testing.assert_array_equal(lim.velocity, [6.0, 6.0, 6.0])
+    trep_r.dq_max = np.array([6.0, 0.0, 6.0])
+    assert JointLimits.from_robot(trep_r).velocity[1] == np.inf
+    with pytest.raises(ValueError):
+        lim.lower[0] = 0.0  # read-only
+    with pytest.raises(LimitError, match="lower <= upper"):
+        JointLimits([1.0], [0.0], [1.0])
+    with pytest.raises(LimitError, match="positive velocity"):
+        JointLimits([0.0], [1.0], [0.0])
+
+
+def test_bounds_closed_form_and_exponential_approach():
+    lim = JointLimits([-1.0, -np.inf], [1.0, np.inf], [2.0, np.inf])
+    guard = LimitGuard(lim, horizon=0.1, velocity_scale=0.5)
+    lb, ub = guard.bounds(np.array([0.95, 5.0]))
+    np.testing.assert_allclose(lb, [-1.0, -np.inf])  # velocity limit 2 x 0.5
+    np.testing.assert_allclose(ub, [0.5, np.inf])  # (1 - 0.95) / 0.1
+    lb, ub = guard.bounds(np.array([1.02, 0.0]))  # past the limit: back, not faster than 1
+    assert ub[0] == pytest.approx(-0.2) and lb[0] == -1.0
+    lb, ub = guard.bounds(np.array([3.0, 0.0]))
+    assert lb[0] == ub[0] == -1.0
+    # driven at its bound, the gap shrinks by (1 - dt/h) per period: never reached
+    dt, q, gaps = 0.01, 0.0, []
+    for _ in range(500):
+        q += dt * guard.bounds(np.array([q, 0.0]))[1][0]
+        gaps.append(1.0 - q)
+    gaps = np.array(gaps)
+    assert (gaps >= 0).all() and gaps[-1] < 1e-15
+    # at the speed cap (1) until 0.1 from the limit (90 periods), then geometric
+    np.testing.assert_allclose(gaps[:80], 1.0 - 0.01 * np.arange(1, 81))
+    np.testing.assert_allclose(gaps[101:200] / gaps[100:199], 1.0 - dt / 0.1)
+
+
+def test_guard_without_limits_and_bad_parameters():
+    with pytest.raises(LimitError, match="no joint limits"):
+        LimitGuard().bounds(np.zeros(3))
+    for kw, key in (
+        ({"horizon": 0.0}, "horizon"),
+        ({"horizon": math.inf}, "horizon"),
+        ({"velocity_scale": 0.0}, "velocity_scale"),
+        ({"velocity_scale": 1.5}, "velocity_scale"),
+    ):
+        with pytest.raises(LimitError) as info:
+            LimitGuard(**kw)
+        assert info.value.key == key
+    assert repr(LimitGuard()) == "LimitGuard(horizon=0.05, velocity_scale=1.0)"
+
+
+# ------------------------------------------------------------------ the guard
+def test_within_bounds_the_command_is_returned_unchanged(trep_r, q0, rng):
+    guard = LimitGuard().for_robot(trep_r)
+    kin = trep_r.kinematics(np.zeros(1), q0)
+    lb, ub = guard.bounds(q0)
+    for _ in range(50):
+        dq = rng.uniform(lb, ub)
+        g = guard.enforce(kin, dq)
+        assert isinstance(g, GuardedCommand)
+        assert g.dq is dq and g.scale == 1.0 and not g.changed and not g.saturated.any()
+
+
+def test_guarded_command_keeps_bounds_then_task_then_momentum(robot, rng):
+    """Random states and commands: bounds never exceeded; J dq the command's task velocity
+    whenever that is feasible, else scaled by the largest feasible factor; then the base
+    momentum as close as the remaining freedom allows."""
+    guard = LimitGuard().for_robot(robot)
+    changed = scaled = 0
+    for _ in range(80):
+        kin, dq = random_case(robot, rng)
+        lb, ub = guard.bounds(kin.q)
+        g = guard.enforce(kin, dq)
+        assert np.all(g.dq >= lb) and np.all(g.dq <= ub)
+        v = kin.J @ dq
+        s_ref = largest_scale(kin.J, v, lb, ub)
+        assert g.scale == pytest.approx(s_ref, abs=1e-9)
+        np.testing.assert_allclose(kin.J @ g.dq, g.scale * v, atol=1e-9 * np.abs(v).max())
+        if not g.changed:
+            assert g.dq is dq
+            continue
+        changed += 1
+        scaled += g.scale < 1.0
+        assert g.saturated.any() and np.all(g.dq[g.saturated] != dq[g.saturated])
+        assert np.all(
+            (g.dq[g.saturated] == lb[g.saturated]) | (g.dq[g.saturated] == ub[g.saturated])
+        )
+        if g.scale == 1.0:  # (below 1 the task leaves about a point)
+            best = best_momentum_cost(kin, dq, 1.0, lb, ub)
+            assert momentum_cost(kin, g.dq, dq) <= best + 1e-7
+    assert changed >= 20 and scaled >= 3  # both branches were met
+
+
+def test_task_kept_exactly_on_trep_r_and_momentum_by_closed_form(trep_r, rng):
+    """n - m = k = 1: dq = dq_r + z n_b in the null space, z from an interval, closed form."""
+    guard = LimitGuard().for_robot(trep_r)
+    kept = 0
+    for _ in range(100):
+        kin, dq = random_case(trep_r, rng, spread=2.0)
+        g = guard.enforce(kin, dq)
+        if not g.changed or g.scale < 1.0:
+            continue
+        kept += 1
+        lb, ub = guard.bounds(kin.q)
+        nb = kin.n_b / np.linalg.norm(kin.n_b)
+        with np.errstate(divide="ignore"):
+            z_lo = np.max(np.where(nb > 0, (lb - dq) / nb, (ub - dq) / nb))
+            z_hi = np.min(np.where(nb > 0, (ub - dq) / nb, (lb - dq) / nb))
+        assert z_lo <= z_hi  # feasible with the task kept, so the guard kept it
+        np.testing.assert_allclose(kin.J @ g.dq, kin.J @ dq, atol=1e-12)
+        z_star = np.clip(0.0, z_lo, z_hi)  # closest momentum: closest z to 0 (k = 1)
+        np.testing.assert_allclose(g.dq, dq + z_star * nb, atol=1e-9)
+    assert kept >= 10
+
+
+def test_the_guard_makes_no_use_of_weights(robot, rng):
+    """New units for the task rows (any D) and the base coordinates (any C): same command."""
+    guard = LimitGuard().for_robot(robot)
+    done = 0
+    for _ in range(40):
+        kin, dq = random_case(robot, rng)
+        g = guard.enforce(kin, dq)
+        if not g.changed:
+            continue
+        D = np.diag(rng.uniform(1e-3, 1e3, robot.m))  # m/s -> mm/s, rad/s -> deg/s, ...
+        C = np.diag(rng.uniform(1e-2, 1e2, robot.k))  # base coordinate xi' = C xi
+        Ci = np.linalg.inv(C)
+        kin2 = kin._replace(J=D @ kin.J, H_bm=Ci @ kin.H_bm, H_b=Ci @ kin.H_b @ Ci)
+        g2 = guard.enforce(kin2, dq)
+        assert g2.scale == pytest.approx(g.scale, abs=1e-9)
+        np.testing.assert_allclose(g2.dq, g.dq, atol=1e-6 * np.abs(g.dq).max())
+        done += 1
+    assert done >= 10
+
+
+def test_past_a_limit_the_command_heads_back(trep_r, q0, rng):
+    guard = LimitGuard().for_robot(trep_r)
+    q = q0.copy()
+    q[0] = trep_r.q_max[0] + 0.002  # the servo lagged past the limit
+    kin = trep_r.kinematics(np.zeros(1), q)
+    lb, ub = guard.bounds(q)
+    assert ub[0] < 0.0
+    for _ in range(20):
+        dq = rng.normal(0.0, 1.0, 3)
+        dq[0] = abs(dq[0])
+        g = guard.enforce(kin, dq)
+        assert g.dq[0] <= ub[0] < 0.0 and np.all(g.dq >= lb) and np.all(g.dq <= ub)
+        v = kin.J @ dq
+        if feasible(kin.J, v, lb, ub):
+            assert g.scale == 1.0
+            np.testing.assert_allclose(kin.J @ g.dq, v, atol=1e-9)
+
+
+def test_sns_greedy_order_can_stop_short_of_the_largest_scaling():
+    """The exact dual solve against Saturation in the Null Space, on random small problems:
+    never smaller, sometimes larger."""
+    rng = np.random.default_rng(7)
+    larger = 0
+    for _ in range(400):
+        J = rng.normal(size=(2, 4))
+        ub = rng.uniform(0.1, 1.0, 4)
+        lb = -rng.uniform(0.1, 1.0, 4)
+        v = J @ rng.normal(0.0, 2.0, 4)
+        s = max_scale(J, v, lb, ub)
+        assert s == pytest.approx(largest_scale(J, v, lb, ub), abs=1e-9)
+        s_sns = sns_scale(J, v, lb, ub)
+        assert s_sns <= s + 1e-9
+        larger += s > s_sns + 1e-6
+    assert larger >= 5
+
+
+def test_max_scale_with_unlimited_joints():
+    J = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0]])
+    lb, ub = np.array([-1.0, -np.inf, -1.0]), np.array([1.0, np.inf, 1.0])
+    assert max_scale(J, np.array([50.0, 50.0]), lb, ub) == 1.0  # joint 2 does it all
+    assert max_scale(J, np.array([4.0, -4.0]), lb, ub) == pytest.approx(
+        largest_scale(J, np.array([4.0, -4.0]), lb, ub), abs=1e-9
+    )
+    dq = np.array([2.0, 9.0, 0.0])
+    x, s, sat = guard_command(J, np.ones((1, 3)), np.eye(1), dq, lb, ub)
+    assert s == 1.0 and np.all(x >= lb) and np.all(x <= ub) and sat[0]
+    np.testing.assert_allclose(J @ x, J @ dq)
+
+
+def test_null_space_avoidance_moves_away_from_limits_without_moving_the_tip(trep_r, q0):
+    lim = JointLimits.from_robot(trep_r)
+    q = np.array([2.8, -0.3, 0.1])
+    kin = trep_r.kinematics(np.zeros(1), q)
+    P = nullspace_projector(kin.J)
+    dq = null_space_avoidance(lim, q, P, gain=1.0)
+    np.testing.assert_allclose(kin.J @ dq, 0.0, atol=1e-14)
+
+    def w(q):
+        mid, span = 0.5 * (lim.lower + lim.upper), lim.upper - lim.lower
+        return float(np.sum(((q - mid) / span) ** 2) / (2 * lim.n))
+
+    np.testing.assert_allclose(
+        lim.range_gradient(q), [(w(q + h) - w(q - h)) / 2e-7 for h in np.eye(3) * 1e-7], rtol=1e-6
+    )
+    assert w(q + 1e-3 * dq) < w(q)
+
+
+# --------------------------------------------------------------- in the loop
+def _run(name: str, overrides: dict):
+    recipe = load_recipe(RECIPES / f"trep_r_{name}.yaml").with_overrides(overrides)
+    exp = build_experiment(recipe)
+    return exp, simulate(exp)
+
+
+#: Servo lag allowed past the limit [rad] (0.06 deg).  The velocity servo is a PD loop
+#: on the integral of the command with the command as velocity reference, so it follows
+#: a ramp without steady error; what is left is transient: the joint decelerates as the
+#: bound closes in (at up to (6 rad/s) / (0.05 s), the velocity limit over the horizon),
+#: and a PD servo of bandwidth 150 rad/s lags an acceleration a by about a / 150^2, with
+#: the reaction of the base and of the other links on top.  Measured: at most 5e-5 rad.
+SERVO_LAG = 1e-3
+
+#: The built-in resolvers of the registry, and the user resolver of examples/ (its recipe).
+BUILT_IN = [
+    n for n in available_resolvers() if resolver_class(n).__module__.startswith("trep_pin.")
+]
+
+
+def test_the_registry_has_the_built_in_resolvers():
+    assert {"pinv", "pinv_sc", "exact", "qp"} <= set(BUILT_IN)
+
+
+@pytest.mark.parametrize("name", [*BUILT_IN, "user_resolver"])
+def test_every_resolver_keeps_joint1_within_170_deg_on_the_circle(name):
+    exp, tr = _run(name, JOINT1_170)
+    if name != "user_resolver":
+        assert exp.resolver.name == name
+    q_max = exp.robot.q_max[0]
+    assert q_max == 2.967 and exp.limit_guard is not None
+    q1, cmd = tr.q[:, 0], tr.dq_cmd[:, 0]
+    assert q1.max() <= q_max + SERVO_LAG
+    assert q1.min() >= -q_max - SERVO_LAG
+    # the commanded motion over each period stays inside (exactly) where the joint is
+    # inside, and heads back where the servo lagged past the limit
+    c = tr.count - 1
+    inside = q1[:c] <= q_max
+    dt = exp.simulator.control_period
+    assert np.all(q1[:c][inside] + dt * cmd[:c][inside] <= q_max + 1e-12)
+    assert np.all(cmd[:c][~inside] < 0.0)
+    lb, ub = zip(*(exp.limit_guard.bounds(q) for q in tr.q[:c]))
+    assert np.all(tr.dq_cmd[:c] >= np.array(lb)) and np.all(tr.dq_cmd[:c] <= np.array(ub))
+    assert tr.limited.shape == (tr.count, 3) and tr.limited.dtype == bool
+    assert "limit_scale" in tr.diagnostics
+    s = tr.diagnostics["limit_scale"][:c]
+    assert np.all((s >= 0.0) & (s <= 1.0))
+
+
+def test_without_the_guard_joint1_passes_its_limit():
+    exp, tr = _run("pinv_sc", {**JOINT1_170, "resolver.joint_limits": False})
+    assert exp.limit_guard is None
+    assert math.degrees(tr.q[:, 0].max()) > 200.0  # 217 deg against a 170 deg limit
+    assert not tr.limited.any() and "limit_scale" not in tr.diagnostics
+
+
+def test_guard_on_by_default_and_configurable_per_recipe():
+    recipe = load_recipe(RECIPES / "trep_r_pinv_sc.yaml")
+    exp = build_experiment(recipe)
+    assert (exp.limit_guard.horizon, exp.limit_guard.velocity_scale) == (0.05, 1.0)
+    np.testing.assert_array_equal(exp.limit_guard.limits.upper, exp.robot.q_max)
+    guard = {"resolver.joint_limits": {"horizon": 0.1, "velocity_scale": 0.5}}
+    exp = build_experiment(recipe.with_overrides(guard))
+    assert (exp.limit_guard.horizon, exp.limit_guard.velocity_scale) == (0.1, 0.5)
+
+
+def test_a_user_resolver_can_call_the_guard_itself(q0):
+    class Guarded(Resolver):
+        def setup(self, robot, control_period):
+            self.guard = LimitGuard().for_robot(robot)
+
+        def solve(self, kin, v_ref, dxi, G_b):
+            g = self.guard.enforce(kin, np.full(kin.n, 100.0))
+            return Resolution(g.dq, {"own_scale": g.scale})
+
+    robot = make_trep_r()
+    res = make_resolver(Guarded)
+    res.setup(robot, 1e-3)
+    kin = robot.kinematics(np.zeros(1), q0)
+    out = res.solve(kin, np.zeros(2), np.zeros(1), np.eye(1))
+    lb, ub = res.guard.bounds(q0)
+    assert np.all(out.dq >= lb) and np.all(out.dq <= ub)
+
+
+def test_experiment_refuses_a_horizon_shorter_than_the_period():
+    exp = build_experiment(load_recipe(RECIPES / "trep_r_pinv.yaml"))
+    with pytest.raises(SimulationError, match="shorter than the control period"):
+        type(exp)(
+            exp.robot, exp.path, exp.resolver, exp.K, exp.G_b, exp.q0, 1.0, exp.simulator,
+            limit_guard=LimitGuard(horizon=1e-4),
+        )  # fmt: skip
+
+
+def test_qp_bounds_are_the_guards(trep_r, q0):
+    qp = make_resolver("qp", {"limit_horizon": 0.1, "velocity_scale": 0.5})
+    qp.setup(trep_r, 1e-3)
+    guard = LimitGuard(horizon=0.1, velocity_scale=0.5).for_robot(trep_r)
+    for q in (q0, np.array([2.96, 0.0, -2.9]), np.array([2.99, 0.0, 0.0])):
+        for a, b in zip(qp.bounds(q), guard.bounds(q)):
+            np.testing.assert_array_equal(a, b)
+
+
+# -------------------------------------------------------------- recipe keys
+def _recipe_error(path: Path, overrides: dict) -> RecipeError:
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(path).with_overrides(overrides))
+    return info.value
+
+
+BAD_GUARD = {
+    "negative horizon": ({"horizon": -0.05}, "resolver.joint_limits.horizon", "positive time"),
+    "infinite horizon": ({"horizon": math.inf}, "resolver.joint_limits.horizon", "positive time"),
+    "horizon under the period": (
+        {"horizon": 1e-4},
+        "resolver.joint_limits.horizon",
+        "control period",
+    ),
+    "zero velocity scale": (
+        {"velocity_scale": 0.0},
+        "resolver.joint_limits.velocity_scale",
+        r"\(0, 1\]",
+    ),
+    "velocity scale over 1": (
+        {"velocity_scale": 1.2},
+        "resolver.joint_limits.velocity_scale",
+        r"\(0, 1\]",
+    ),
+    "unknown key": ({"horizn": 0.1}, "resolver.joint_limits.horizn", "unknown key"),
+}
+
+
+@pytest.mark.parametrize("value,key,expect", BAD_GUARD.values(), ids=BAD_GUARD.keys())
+def test_bad_guard_values_name_file_and_key(value, key, expect):
+    path = RECIPES / "trep_r_pinv_sc.yaml"
+    err = _recipe_error(path, {"resolver.joint_limits": value})
+    assert (err.source, err.key) == (str(path), key)
+    assert str(err).startswith(f"{path}: {key}: ")
+    assert re.search(expect, str(err)), str(err)
+
+
+def test_guard_key_takes_true_false_or_a_mapping():
+    path = RECIPES / "trep_r_pinv_sc.yaml"
+    err = _recipe_error(path, {"resolver.joint_limits": "yes"})
+    assert err.key == "resolver.joint_limits" and "true or false or a mapping" in str(err)
+
+
+BAD_LIMITS = {
+    "unknown joint": ({"joint9": [-1.0, 1.0]}, "robot.joint_limits.joint9", "unknown joint"),
+    "base joint": ({"base_x": [-0.01, 0.01]}, "robot.joint_limits.base_x", "base joint"),
+    "lower over upper": ({"joint1": [1.0, -1.0]}, "robot.joint_limits.joint1", "lower < upper"),
+    "equal": ({"joint1": [1.0, 1.0]}, "robot.joint_limits.joint1", "lower < upper"),
+    "not finite": ({"joint1": [-math.inf, 1.0]}, "robot.joint_limits.joint1", "finite"),
+    "one number": ({"joint1": 1.0}, "robot.joint_limits.joint1", r"\[lower, upper\]"),
+    "start outside": ({"joint1": [-1.0, 1.0]}, "initial", "outside joint limits"),
+}
+
+
+@pytest.mark.parametrize("value,key,expect", BAD_LIMITS.values(), ids=BAD_LIMITS.keys())
+def test_bad_position_limits_name_file_and_key(value, key, expect):
+    path = RECIPES / "trep_r_pinv_sc.yaml"
+    err = _recipe_error(path, {"robot.joint_limits": value})
+    assert (err.source, err.key) == (str(path), key)
+    assert re.search(expect, str(err)), str(err)
+
+
+def test_position_limits_reach_robot_and_model_urdf_case():
+    recipe = load_recipe(RECIPES / "trep_r_pinv_sc.yaml")
+    robot = build_experiment(
+        recipe.with_overrides({"robot.joint_limits": {"joint2": [-1.5, 0.5]}})
+    ).robot
+    np.testing.assert_array_equal(robot.q_min, [-2.967, -1.5, -2.967])
+    np.testing.assert_array_equal(robot.q_max, [2.967, 0.5, 2.967])
+    i = robot.model.joints[robot.model.getJointId("joint2")].idx_q
+    assert (robot.model.lowerPositionLimit[i], robot.model.upperPositionLimit[i]) == (-1.5, 0.5)
+
+
+def test_position_limits_reach_robot_and_model_mounted_case():
+    path = RECIPES / "planar_4r_pinv_sc.yaml"
+    recipe = load_recipe(path).with_overrides({"robot.joint_limits": {"joint3": [-1.0, 0.2]}})
+    exp = build_experiment(recipe)
+    robot = exp.robot
+    assert robot.q_min[2] == -1.0 and robot.q_max[2] == 0.2
+    i = robot.model.joints[robot.model.getJointId("joint3")].idx_q
+    assert robot.model.upperPositionLimit[i] == 0.2
+    np.testing.assert_array_equal(exp.limit_guard.limits.upper, robot.q_max)
+    err = _recipe_error(path, {"robot.joint_limits": {"base_y": [-0.01, 0.01]}})
+    assert err.key == "robot.joint_limits.base_y" and "planar_4r.urdf" in str(err)
+
+
+def test_position_limits_from_python(q0):
+    robot = make_trep_r(joint_limits={"joint1": (-1.0, 2.5)})
+    assert robot.q_max[0] == 2.5
+    with pytest.raises(JointLimitError) as info:
+        make_trep_r(joint_limits={"joint7": (-1.0, 1.0)})
+    assert info.value.joint == "joint7" and "joint1" in str(info.value)
