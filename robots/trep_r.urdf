@@ -19,8 +19,9 @@
   * tip: the end-tip frame (task frame), at the distal end of link 3.
 
   Joint position and velocity limits are not in the paper: they are those of
-  small hobby servo motors (+-170 deg, 6 rad/s) and leave the paper's circle
-  free.  Visual geometry only; no collision geometry is needed.
+  small hobby servo motors (+-170 deg, 6 rad/s).  Without the joint-limit
+  guard (trep_pin/limits.py) pinv_sc drives joint 1 to 217 deg on the paper's
+  circle; with it, joint 1 stops at 170 deg.  Visual geometry only; no collision geometry is needed.
 -->
 <robot name="trep_r">
   <material name="frame"><color rgba="0.45 0.45 0.5 1"/></material>

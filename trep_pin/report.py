@@ -189,7 +189,9 @@ def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) 
         if not path.is_file():
             raise TrepPinError(f"{path}: recipe of the report not found")
         progress(f"  running {name}")
-        runs[role] = run_recipe(load_recipe(path), out_dir / "runs")
+        # the paper's experiments have no joint limits: the resolvers without the guard
+        recipe = load_recipe(path).with_overrides({"resolver.joint_limits": False})
+        runs[role] = run_recipe(recipe, out_dir / "runs")
     e2 = runs["exp2"]
     robot, q0 = e2.experiment.robot, e2.experiment.q0
     progress("  free vibration of the base")
