@@ -195,6 +195,7 @@ def test_guard_without_limits_and_bad_parameters():
         ({"horizon": math.inf}, "horizon"),
         ({"velocity_scale": 0.0}, "velocity_scale"),
         ({"velocity_scale": 1.5}, "velocity_scale"),
+        ({"horizon": True}, "horizon"),
     ):
         with pytest.raises(LimitError) as info:
             LimitGuard(**kw)

@@ -155,6 +155,10 @@ class JointLimitError(ModelError):
         super().__init__(f"{source}: joint_limits: {joint}: {message}")
 
 
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
 def _frozen(a, n: int | None, what: str) -> np.ndarray:
     a = np.array(a, dtype=float).reshape(-1)
     if n is not None and a.shape != (n,):
@@ -276,9 +280,9 @@ class LimitGuard:
 
     def __post_init__(self):
         h, c = self.horizon, self.velocity_scale
-        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0.0):
+        if not (_is_number(h) and math.isfinite(h) and h > 0.0):
             raise LimitError("horizon", f"expected a positive time [s], got {h!r}")
-        if not (isinstance(c, (int, float)) and 0.0 < c <= 1.0):
+        if not (_is_number(c) and 0.0 < c <= 1.0):
             raise LimitError("velocity_scale", f"expected a number in (0, 1], got {c!r}")
         if self.limits is not None and not isinstance(self.limits, JointLimits):
             raise LimitError("limits", f"expected JointLimits, got {self.limits!r}")
