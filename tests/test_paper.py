@@ -55,15 +55,28 @@ def test_exp2_pinv_sc_suppresses_through_the_algorithmic_singularity(runs):
 
 
 def test_exact_destabilises_near_the_algorithmic_singularity(runs):
+    """The exact law asks for 1e4-1e5 rad/s next to the algorithmic singularity at the
+    start; the joint-limit guard sends at most the 6 rad/s limit, keeping the path, so
+    the run completes (without the guard, below, the tip leaves the path by cm)."""
     tr, s = runs["exact"]
     early = tr.t < 1.5
     vmax = tr.robot.dq_max
-    assert np.nanmax(np.abs(tr.dq_cmd[early])) > 100 * vmax.max()
+    assert np.nanmax(np.abs(tr.dq_res[early])) > 100 * vmax.max()  # the law's own command
+    assert np.all(np.abs(tr.dq_cmd[:-1]) <= vmax + 1e-12)  # what the servos got
+    assert tr.limited[early].any(axis=1).sum() > 100  # the guard acted, many times
     assert np.abs(tr.det_Jvs[early]).min() < 1e-6  # it sits on the singularity
-    assert tr.e_track[early].max() > 0.02  # the tip leaves the path by centimetres
-    # away from the singularity it tracks and damps exactly
-    late = tr.t > 3.0
-    assert tr.e_track[late].max() < 1e-3
+    assert tr.completed and s["max_e_track"] < 5e-3
+    # away from the singularity it damps exactly (3 um late RMS)
+    assert s["rms_xi_last_2s"] < 20e-6
+
+
+def test_exact_without_the_guard_leaves_the_path():
+    recipe = load_recipe(ROOT / "recipes" / "trep_r_exact.yaml").with_overrides(
+        {"resolver.joint_limits": False, "simulation.duration": 1.5}
+    )
+    tr = simulate(build_experiment(recipe))
+    assert np.nanmax(np.abs(tr.dq_cmd)) > 100 * tr.robot.dq_max.max()
+    assert tr.e_track.max() > 0.02  # the tip leaves the path by centimetres
 
 
 def test_constant_b_b_pumps_where_det_Jvs_changes_sign(runs):
@@ -76,4 +89,11 @@ def test_constant_b_b_pumps_where_det_Jvs_changes_sign(runs):
 def test_other_suppressors(runs, name):
     tr, s = runs[name]
     assert tr.completed
-    assert s["rms_xi_last_2s"] < 0.2e-3 and s["max_e_track"] < 3e-3
+    assert s["rms_xi_last_2s"] < 0.2e-3
+    # the QP holds joint 2 on its -150 deg limit for 0.44 s near 4.6-5.1 s and gives up
+    # some tracking there (3.3 mm); elsewhere it tracks within 1.2 mm
+    at = (tr.q <= tr.robot.q_min + 1e-3) | (tr.q >= tr.robot.q_max - 1e-3)
+    near = np.convolve(at.any(axis=1), np.ones(601), mode="same") > 0  # within 0.3 s
+    assert bool(near.any()) == (name == "qp")
+    assert tr.e_track[~near].max() < (1.2e-3 if name == "qp" else 2.1e-3)
+    assert s["max_e_track"] < 5e-3

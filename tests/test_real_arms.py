@@ -9,7 +9,9 @@ the README reports:
   overall and over the last 2 s, and track at least as well;
 * ``exact`` (:math:`J_{vs}^{-1}`) cancels the vibration while its commands
   stay within the joint speed limits, and its commands are unbounded near
-  the singularities (the reason for the singularity-consistent form).
+  the singularities (the reason for the singularity-consistent form); the
+  joint-limit guard cuts them to the limits, the run completes, but on the
+  7-joint arms and the UR5 the tip leaves the path (``tracking_lost``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from trep_pin.compare import recipe_resolvers, with_resolver
 from trep_pin.metrics import summarize
 from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.run import simulate
+from trep_pin.validity import assess
 
 #: arm -> an example-robot-data file it needs (None: a URDF of robots/)
 ARMS = {
@@ -88,20 +91,32 @@ def test_exact_cancels_vibration_until_its_commands_saturate(runs):
     """J_vs^-1 meets eq. (7) exactly, as long as the joints can follow its commands."""
     exact, pinv = runs["exact"], runs["pinv"]
     n = min(exact.count, pinv.count)
-    over = (np.abs(exact.dq_cmd[:n]) > exact.robot.dq_max).any(axis=1)
+    over = (np.abs(exact.dq_res[:n]) > exact.robot.dq_max).any(axis=1)
     end = int(np.argmax(over)) if over.any() else n
     if runs["arm"] == "planar_4r":
         # the start is next to an algorithmic singularity: the commands saturate at once
         assert end <= 5
         return
     assert exact.t[end] > 0.5  # a stretch of the path long enough to mean something
-    # measured: 0.3 % (Panda), 0.7 % (UR5), 1.7 % (xArm7, its tilting base under gravity)
-    bound = 0.02
+    # measured: 0.3 % (Panda), 0.7 % (UR5), 2.3 % (xArm7, its tilting base under gravity;
+    # 2.27 % with RK4 at 32 sub-steps too: the first-order step gave 1.7 %)
+    bound = 0.03
     assert _rms(exact.dxi[:end]) < bound * _rms(pinv.dxi[:end])
 
 
 def test_exact_commands_are_unbounded_near_singularities(runs):
-    """Where det J_vs (or the measure) nears zero the exact solution asks for huge speeds."""
-    exact, sc = summarize(runs["exact"]), summarize(runs["pinv_sc"])
-    assert exact["max_abs_dq_cmd"] > 100 * sc["max_abs_dq_cmd"]
-    assert exact["max_e_track"] > 5 * sc["max_e_track"]
+    """Where det J_vs (or the measure) nears zero the exact solution asks for huge speeds;
+    the guard sends at most the velocity limits, and where that cannot keep the path
+    the run says so (measured: 58 mm Panda, 28 mm UR5, 76 mm xArm7; the 4R keeps it)."""
+    tr = runs["exact"]
+    exact, sc = summarize(tr), summarize(runs["pinv_sc"])
+    assert exact["max_abs_dq_res"] > 100 * sc["max_abs_dq_res"]
+    vmax = np.where(tr.robot.dq_max > 0, tr.robot.dq_max, np.inf)
+    assert np.all(np.abs(tr.dq_cmd[:-1]) <= vmax + 1e-12)
+    codes = [w.code for w in assess(tr)]
+    assert "command_saturated" in codes
+    if runs["arm"] == "planar_4r":
+        assert tr.completed and exact["max_e_track"] < 5e-3
+    else:
+        assert exact["max_e_track"] > 5 * sc["max_e_track"]
+        assert "tracking_lost" in codes

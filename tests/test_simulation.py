@@ -312,7 +312,7 @@ def test_runs_are_deterministic(robot):
     a, b = run(), run()
     for name in ("t", "xi", "dxi_rate", "q", "dq", "dq_cmd", "tau", "p", "pd", "det_Jvs"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    assert a.diagnostics.keys() == b.diagnostics.keys() == {"b_b"}
+    assert a.diagnostics.keys() == b.diagnostics.keys() == {"b_b", "limit_scale"}
     np.testing.assert_array_equal(a.diagnostics["b_b"], b.diagnostics["b_b"])
 
 

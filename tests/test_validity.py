@@ -228,3 +228,20 @@ def test_a_real_run_that_loses_the_path(robot):
     assert tr.status == "completed"
     lost = [w for w in assess(tr, exp.validity) if w.code == "tracking_lost"]
     assert lost and lost[0].figures["from_t"] == pytest.approx(0.101, abs=2e-3)
+
+
+def test_tracking_lost_when_the_error_oscillates_through_the_threshold(robot):
+    """A vibrating tip: 20 mm amplitude at 5 Hz for 1 s; above 10 mm only in bursts of
+    67 ms (shorter than 0.1 s), but never below it for 0.1 s: lost."""
+    tr = quiet(robot)
+    t = tr.t[500:1500]
+    tr.pd[500:1500, 0] += 0.02 * np.abs(np.sin(2 * np.pi * 5.0 * (t - t[0])))
+    (w,) = assess(tr)
+    assert w.code == "tracking_lost"
+    # from the first burst to the last: |sin| > 1/2 from t = 1/60 s to 1 - 1/60 s
+    assert w.figures["longest_s"] == pytest.approx(1.0 - 2.0 / 60.0, abs=2e-3)
+    # with gaps of 0.15 s between bursts it is not: spikes, not a lost path
+    tr = quiet(robot)
+    for start in range(200, 1800, 250):
+        tr.pd[start : start + 60, 0] += 0.02
+    assert codes(tr) == []

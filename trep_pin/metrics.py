@@ -29,16 +29,18 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
         axes), ``min_det_JJt``,
         ``det_Jvs_sign_changes``, ``min_as_measure`` (smallest
         algorithmic-singularity measure, the unit of ``det J_vs``; ``nan``
-        without redundancy), ``max_abs_dq_cmd`` (largest commanded
-        joint speed), ``saturated_fraction`` (share of steps where some
-        command exceeded its URDF velocity limit) and ``steps``.
+        without redundancy), ``max_abs_dq_cmd`` (largest joint speed
+        commanded to the servos), ``max_abs_dq_res`` (largest the resolver
+        asked for, before the joint-limit guard), ``saturated_fraction``
+        (share of steps where the resolver asked some joint for more than
+        its URDF velocity limit) and ``steps``.
     """
     if tr.count == 0:
         nan = float("nan")
         return dict(t_end=0.0, steps=0, max_abs_xi=nan, rms_xi_last_2s=nan, max_e_track=nan,
                     rms_e_track=nan, max_e_rot=nan, rms_e_rot=nan, min_det_JJt=nan,
                     det_Jvs_sign_changes=0, min_as_measure=nan, max_abs_dq_cmd=nan,
-                    saturated_fraction=nan)  # fmt: skip
+                    max_abs_dq_res=nan, saturated_fraction=nan)  # fmt: skip
     defl = np.linalg.norm(tr.dxi, axis=1)
     t = tr.t
     late = defl[t >= t[-1] - window + 1e-12]
@@ -47,6 +49,8 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
     det_jvs = tr.det_Jvs
     w_as = tr.as_measure[np.isfinite(tr.as_measure)]
     cmd = np.abs(tr.dq_cmd[np.isfinite(tr.dq_cmd).all(axis=1)])
+    raw = tr.dq_cmd if getattr(tr, "dq_res", None) is None else tr.dq_res
+    res = np.abs(raw[np.isfinite(raw).all(axis=1)])
     vmax = np.where(tr.robot.dq_max > 0, tr.robot.dq_max, np.inf)
     return {
         "t_end": float(t[-1]),
@@ -61,5 +65,6 @@ def summarize(tr: Trajectory, window: float = 2.0) -> dict:
         "det_Jvs_sign_changes": sign_changes(det_jvs) if np.any(np.isfinite(det_jvs)) else None,
         "min_as_measure": float(np.min(w_as)) if w_as.size else float("nan"),
         "max_abs_dq_cmd": float(cmd.max()) if cmd.size else float("nan"),
-        "saturated_fraction": float(np.mean((cmd > vmax).any(axis=1))) if cmd.size else 0.0,
+        "max_abs_dq_res": float(res.max()) if res.size else float("nan"),
+        "saturated_fraction": float(np.mean((res > vmax).any(axis=1))) if res.size else 0.0,
     }

@@ -58,6 +58,7 @@ def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
     cols += [(f"q_{j}", tr.q[:, i]) for i, j in enumerate(r.arm_joints)]
     cols += [(f"dq_{j}", tr.dq[:, i]) for i, j in enumerate(r.arm_joints)]
     cols += [(f"dq_cmd_{j}", tr.dq_cmd[:, i]) for i, j in enumerate(r.arm_joints)]
+    cols += [(f"dq_res_{j}", tr.dq_res[:, i]) for i, j in enumerate(r.arm_joints)]
     cols += [(f"tau_{j}", tr.tau[:, i]) for i, j in enumerate(r.arm_joints)]
     cols += [(f"p_{a}", tr.p[:, i]) for i, a in enumerate(r.task.axes)]
     cols += [(f"pd_{a}", tr.pd[:, i]) for i, a in enumerate(r.task.axes)]

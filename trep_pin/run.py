@@ -9,7 +9,9 @@ One control step at :math:`t_i = i\,\Delta t`:
    world-frame rotation error :math:`\log_3(R_d R^T)` and :math:`v_d` the
    angular velocity :math:`\omega_d` in world axes
    (:meth:`~trep_pin.robot.Task.error`),
-3. :math:`\dot q_{cmd}` from the resolver,
+3. :math:`\dot q_{cmd}` from the resolver, kept within the joint limits by
+   the experiment's :class:`~trep_pin.limits.LimitGuard` (if any), the same
+   for every resolver,
 4. record the row, then integrate the dynamics over :math:`\Delta t`.
 
 Under gravity the deflection fed to the resolver is measured from the static
@@ -41,6 +43,7 @@ import pinocchio as pin
 
 from .equilibrium import EQUILIBRIUM_MODES, EquilibriumTracker, static_equilibrium
 from .exceptions import DimensionError, SimulationError
+from .limits import LimitGuard
 from .paths import Path
 from .resolvers.resolver import Resolver
 from .robot import ORIENTATION_AXES, TASK_AXES, Robot
@@ -117,6 +120,10 @@ class Experiment:
             quasi-static) or ``"start"`` (the equilibrium at ``q0``, kept);
             see :mod:`trep_pin.equilibrium`.
         validity: The thresholds of the run's warnings (:mod:`trep_pin.validity`).
+        limit_guard: Keeps every resolver's command within the joint limits
+            (:class:`~trep_pin.limits.LimitGuard`; one without limits gets the
+            robot's); default: on, with the robot's limits; ``None``: off.
+            Its horizon must be at least the control period.
         xi_eq: The static equilibrium at ``q0`` (computed, not an argument).
     """
 
@@ -137,6 +144,7 @@ class Experiment:
     xi_offset: np.ndarray | None = None
     equilibrium: str = "track"
     validity: ValidityCriteria = field(default_factory=ValidityCriteria)
+    limit_guard: LimitGuard | None = field(default_factory=LimitGuard)
     xi_eq: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -150,6 +158,8 @@ class Experiment:
             )
         if self.xi0 is not None and self.xi_offset is not None:
             raise SimulationError("initial xi: give xi0 (absolute) or xi_offset, not both")
+        if self.limit_guard is not None:
+            self.limit_guard = _bound_guard(self.limit_guard, r, self.simulator.control_period)
         self.xi_eq = static_equilibrium(r, self.q0).xi
         offset = np.zeros(r.k) if self.xi_offset is None else np.asarray(self.xi_offset, float)
         self.xi_offset = offset.reshape(-1)
@@ -197,6 +207,24 @@ class Experiment:
         return int(round(self.duration / self.simulator.control_period))
 
 
+def _bound_guard(guard: LimitGuard, robot: Robot, dt: float) -> LimitGuard:
+    """The guard with the robot's limits (unless it has its own), checked against the robot."""
+    if not isinstance(guard, LimitGuard):
+        raise SimulationError(f"limit_guard: expected a LimitGuard or None, got {guard!r}")
+    if guard.limits is None:
+        guard = guard.for_robot(robot)
+    if guard.limits.n != robot.n:
+        raise DimensionError(
+            f"limit_guard: limits for {guard.limits.n} joints, the arm has {robot.n}"
+        )
+    if guard.horizon < dt:
+        raise SimulationError(
+            f"limit_guard: horizon {guard.horizon} s is shorter than the control period {dt} s; "
+            "the position bounds keep a joint within its range only for horizon >= period"
+        )
+    return guard
+
+
 def _square(value, n: int, what: str) -> np.ndarray:
     a = np.asarray(value, dtype=float)
     if a.ndim == 0:
@@ -221,6 +249,11 @@ class Trajectory:
     the rotation-error components on orientation axes).  ``det_JJt``,
     ``det_Jvs`` and ``as_measure`` are those of :class:`~trep_pin.robot.Kinematics`
     (``as_measure``: the algorithmic-singularity measure, any ``n``, ``m``, ``k``).
+    ``dq_cmd`` is the command sent (after the limit guard), ``dq_res`` the
+    resolver's own command (before it; the same where the guard is off or
+    did not act), ``limited`` (count,
+    n) whether the guard changed it, per joint; the guard's task scaling
+    factor is the diagnostic ``limit_scale``.
     """
 
     robot: Robot
@@ -256,6 +289,9 @@ class Trajectory:
         """``completed``, ``diverged``, ``interrupted`` or ``failed`` (:mod:`trep_pin.validity`)."""
         return status_of(self)
 
+    limited: np.ndarray | None = None  # (count, n): the limit guard changed the command
+    dq_res: np.ndarray | None = None  # (count, n): the resolver's own command
+
     @classmethod
     def allocate(cls, robot: Robot, steps: int) -> Trajectory:
         n, m, k = robot.n, robot.m, robot.k
@@ -280,13 +316,17 @@ class Trajectory:
             diagnostics={},
             e=z(m),
             xi_eq=z(k),
+            dq_res=z(n),
             torque_saturated=np.zeros((steps, n), dtype=bool),
             in_contact=np.zeros((steps, n), dtype=bool),
+            limited=np.zeros((steps, n), dtype=bool),
         )
 
     def trim(self) -> Trajectory:
         """Drop the rows that were never reached."""
         c = self.count
+        if self.dq_res is None:  # a trajectory built without it: the command sent
+            self.dq_res = self.dq_cmd
         for name in (
             "t",
             "xi",
@@ -294,6 +334,7 @@ class Trajectory:
             "q",
             "dq",
             "dq_cmd",
+            "dq_res",
             "tau",
             "p",
             "pd",
@@ -304,8 +345,11 @@ class Trajectory:
             "xi_eq",
             "torque_saturated",
             "in_contact",
+            "limited",
         ):
-            setattr(self, name, getattr(self, name)[:c])
+            value = getattr(self, name)
+            if value is not None:  # the optional per-step flags of a hand-built trajectory
+                setattr(self, name, value[:c])
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
         return self
 
@@ -348,6 +392,7 @@ def simulate(
             steps.
     """
     robot, sim, resolver, path = exp.robot, exp.simulator, exp.resolver, exp.path
+    guard = exp.limit_guard
     resolver.setup(robot, sim.control_period)
     sim.reset(exp.xi0, exp.q0, exp.dxi0)
     eq = EquilibriumTracker(robot, exp.equilibrium, sim.gravity)
@@ -355,6 +400,8 @@ def simulate(
     robot.xi_eq = eq.xi  # Δξ of kinematics() is measured from here
     steps = exp.steps
     tr = Trajectory.allocate(robot, steps + 1)
+    if guard is not None:  # the guard's task scaling factor, a diagnostic
+        scale_col = tr.diagnostics["limit_scale"] = np.full(steps + 1, np.nan)
     dt = sim.control_period
     K, G_b = exp.K, exp.G_b
     tracking = eq.tracking
@@ -408,13 +455,21 @@ def simulate(
                     f"resolver {resolver!r} returned a command of shape {dq_cmd.shape}, "
                     f"expected ({robot.n},)"
                 )
+            tr.dq_res[i] = dq_cmd
+            finite = np.count_nonzero(np.isfinite(dq_cmd)) == n
+            if guard is not None and finite:  # the same joint limits for every resolver
+                g = guard.enforce(meas, dq_cmd)
+                if g.changed:
+                    tr.limited[i] = g.dq != dq_cmd
+                    dq_cmd = g.dq
+                scale_col[i] = g.scale
             _record(tr, i, t, sim, kin, pd, dq_cmd, e_true)
             for key, val in res.diagnostics.items():
                 col = tr.diagnostics.get(key)
                 if col is None:
                     col = tr.diagnostics[key] = np.full(steps + 1, np.nan)
                 col[i] = val
-            if np.count_nonzero(np.isfinite(dq_cmd)) != n:  # not all finite
+            if not finite:
                 tr.diverged, tr.reason = (
                     True,
                     f"resolver returned a non-finite command at t = {t:.3f} s",

@@ -140,8 +140,10 @@ def is_clean(status: str, warnings) -> bool:
 
 
 def status_label(status: str, warnings) -> str:
-    """``completed``, ``completed, 2 warnings`` (names of the codes), ``diverged``, ..."""
+    """``completed``, ``completed (joint_limit, tracking_lost)`` (the codes of the
+    warnings, each once), ``diverged``, ..."""
     codes = [w["code"] if isinstance(w, dict) else w.code for w in warnings or ()]
+    codes = list(dict.fromkeys(codes))
     if not codes:
         return status
     return f"{status} ({', '.join(codes)})"
@@ -248,8 +250,28 @@ def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
     return out
 
 
+def _bridged(mask: np.ndarray, gap: int) -> np.ndarray:
+    """``mask`` with its runs of False shorter than ``gap`` between two True filled in."""
+    if not mask.any():
+        return mask
+    out = mask.copy()
+    m = np.concatenate(([True], mask, [True])).astype(np.int8)
+    edges = np.flatnonzero(np.diff(m))  # starts and ends of the False runs
+    first, last = np.flatnonzero(mask)[[0, -1]]
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a < gap and a > first and b <= last:
+            out[a:b] = True
+    return out
+
+
 def _tracking(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
-    """``tracking_lost`` for the position and the orientation error."""
+    """``tracking_lost`` for the position and the orientation error.
+
+    The error is beyond its threshold over a stretch longer than
+    ``tracking_time`` in which it never stays below it for
+    ``tracking_time`` or more: an error that oscillates through the
+    threshold (a vibrating tip) counts as lost, a single short spike does not.
+    """
     out = []
     need = int(math.floor(c.tracking_time / dt + 1e-9)) + 1  # rows spanning > tracking_time
     checks = [("position", tr.e_track, c.tracking_error, "m", 1e3, "mm")]
@@ -258,7 +280,7 @@ def _tracking(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
     for what, err, threshold, unit, scale, shown in checks:
         with np.errstate(invalid="ignore"):
             over = ~(err <= threshold)  # nan counts as lost
-        length, start = _longest_run(over)
+        length, start = _longest_run(_bridged(over, need))
         if length < need:
             continue
         t0 = float(tr.t[start])
