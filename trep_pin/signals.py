@@ -1,0 +1,175 @@
+"""Stopping cleanly: SIGINT and SIGTERM stop a run alike, never in the middle of its files.
+
+The command line handles both signals with :func:`stop_signals`: either one
+raises :class:`Stop`, a :class:`KeyboardInterrupt`, so that the control loop
+ends the run as it does on Ctrl-C (the run is kept, marked ``interrupted``)
+and no further run starts.  While a folder's files are written, the signals
+are held back by :func:`deferred` and delivered once the folder is complete.
+
+Exit statuses follow the shell's convention, 128 + the signal number: 130
+after SIGINT (Ctrl-C), 143 after SIGTERM (``kill``, a batch scheduler's time
+limit, ``docker stop``); see :func:`exit_status`.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+__all__ = [
+    "STOP_SIGNALS",
+    "Deferred",
+    "Stop",
+    "deferred",
+    "exit_status",
+    "interrupted_by",
+    "last_signal",
+    "signal_name",
+    "stop_signals",
+]
+
+#: The signals that stop a run cleanly.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+_received: list[int] = []  # stop signals received under stop_signals(), in order
+
+
+class Stop(KeyboardInterrupt):
+    """A stop signal: a :class:`KeyboardInterrupt` that says which signal it was.
+
+    Attributes:
+        signum: ``signal.SIGINT`` or ``signal.SIGTERM``.
+    """
+
+    def __init__(self, signum: int):
+        self.signum = int(signum)
+        super().__init__(signal_name(signum))
+
+
+def signal_name(signum: int) -> str:
+    """``SIGINT``, ``SIGTERM``, ..."""
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+@contextmanager
+def stop_signals() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM raise :class:`Stop` (and are recorded).
+
+    Outside the main thread (where Python cannot handle signals) it does nothing.
+    """
+    if not _main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        _received.append(signum)
+        raise Stop(signum)
+
+    _received.clear()
+    old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def last_signal() -> int | None:
+    """The last stop signal received under :func:`stop_signals`, or None."""
+    return _received[-1] if _received else None
+
+
+def interrupted_by(tr) -> int | None:
+    """The signal that interrupted a run (SIGINT unless another was received), or None.
+
+    Args:
+        tr: A :class:`~trep_pin.run.Trajectory`; when SIGTERM stopped it,
+            its ``reason`` is made to say so (the control loop cannot tell
+            the signals apart: both reach it as a :class:`KeyboardInterrupt`).
+    """
+    if not tr.interrupted:
+        return None
+    signum = last_signal() or signal.SIGINT
+    if signum != signal.SIGINT:
+        t = float(tr.t[-1]) if len(tr.t) else 0.0
+        tr.reason = f"stopped by {signal_name(signum)} after t = {t:.3f} s"
+    return signum
+
+
+def exit_status(signum: int | None = None) -> int:
+    """128 + the signal number: 130 for SIGINT, 143 for SIGTERM.
+
+    Args:
+        signum: The signal; default the last one received, else SIGINT (a
+            :class:`KeyboardInterrupt` raised without a signal).
+    """
+    if signum is None:
+        signum = last_signal() or signal.SIGINT
+    return 128 + int(signum)
+
+
+@dataclass
+class Deferred:
+    """The stop signals that arrived during a :func:`deferred` block, in order."""
+
+    pending: list[int] = field(default_factory=list)
+
+    @property
+    def signum(self) -> int | None:
+        """The first one, or None."""
+        return self.pending[0] if self.pending else None
+
+
+@contextmanager
+def deferred(what: str = "the files") -> Iterator[Deferred]:
+    """Hold SIGINT and SIGTERM back until the block ends, then deliver the first one.
+
+    Repeated signals (a second Ctrl-C) are held too.  When the block ends
+    normally the previous handlers are restored and the first held signal is
+    raised again (:func:`signal.raise_signal`): a Python handler then raises
+    (:class:`Stop`, :class:`KeyboardInterrupt`) from the ``with`` statement,
+    a default SIGTERM ends the process; either way after the files are
+    complete.  When the block raises, its exception goes on and the held
+    signals are dropped (the command stops anyway).  Outside the main thread
+    nothing is deferred.
+
+    Args:
+        what: What is being written, for the one line printed on the first
+            held signal.
+    """
+    held = Deferred()
+    if not _main_thread():
+        yield held
+        return
+
+    def handler(signum, frame):
+        if not held.pending:
+            note = f"trep-pin: {signal_name(signum)}: stopping once {what} are complete\n"
+            try:  # os.write: no buffered stream to re-enter from a signal handler
+                os.write(2, note.encode())
+            except OSError:
+                pass
+        held.pending.append(signum)
+
+    old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        yield held
+    except BaseException:
+        for s, h in old.items():
+            signal.signal(s, h)
+        raise
+    for s, h in old.items():
+        signal.signal(s, h)
+    if held.pending:
+        signal.raise_signal(held.pending[0])
