@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from ..equilibrium import EQUILIBRIUM_MODES
 from ..exceptions import RecipeError, TrepPinError
+from ..folders import name_problem
 from ..mount import Mount, MountError, from_recipe_section, joint_name
 from ..paths import TIMINGS
 from ..robot import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
@@ -22,6 +23,7 @@ if TYPE_CHECKING:
 def _check_values(recipe: Recipe) -> None:
     """Value checks that need no model (types were checked already)."""
     d, src = recipe.data, recipe.source
+    _check_name(recipe)
     p = d["path"]
     if p["type"] not in ("arc", "line", "hold"):
         raise RecipeError(src, "path.type", f"expected 'arc', 'line' or 'hold', got {p['type']!r}")
@@ -116,6 +118,22 @@ def _check_values(recipe: Recipe) -> None:
     if "sweep" in recipe.raw:
         _check_sweep(recipe)
     _check_compare(recipe)
+
+
+def _check_name(recipe: Recipe) -> None:
+    """``name``: the run folder's name, so one plain path component (see
+    :func:`~trep_pin.folders.name_problem`)."""
+    problem = name_problem(recipe.name)
+    if problem is None:
+        return
+    given = (recipe.raw or {}).get("name") is not None
+    what = f"{recipe.name!r}" if given else f"not given, and the file name gives {recipe.name!r}"
+    raise RecipeError(
+        recipe.source,
+        "name",
+        f"{what}: it {problem}; expected a folder name (the run folder is <out>/<name>), "
+        "e.g. 'trep_r_pinv'",
+    )
 
 
 def _check_compare(recipe: Recipe) -> None:
