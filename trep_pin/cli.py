@@ -1,27 +1,52 @@
-"""Command line: ``trep-pin run RECIPE... [--out DIR]`` and friends."""
+"""Command line: ``trep-pin run RECIPE... [--out DIR]`` and friends.
+
+Exit statuses (every command):
+
+===  ====================================================================
+0    done (diverged runs included: a divergence is a result)
+1    a run stopped by an error in the code (a resolver's bug; shown with
+     its traceback, the run's files are written), or sweep points whose
+     worker failed
+2    bad input or a refused output folder (a recipe error, a folder
+     trep-pin did not write, one being written by another process):
+     nothing was run or written
+3    an output could not be written (read-only or full disk, a path that
+     is not a folder): the earlier folder is kept
+130  stopped by SIGINT (Ctrl-C), 143 stopped by SIGTERM: what was
+     recorded is written, marked ``interrupted``
+===  ====================================================================
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import signal
 import sys
 import time
 import warnings
 from pathlib import Path
 
 from .exceptions import TrepPinError
+from .folders import WriteError
 from .outputs import summary_table
 from .recipe import build_experiment, load_recipe
 from .resolvers import available_resolvers
+from .signals import exit_status, signal_name, stop_signals
+
+EXIT_FAILED = 1  # a run stopped by an error in the code; sweep points that failed
+EXIT_BAD_INPUT = 2  # bad input, or a refused output folder: nothing done
+EXIT_WRITE_ERROR = 3  # an output could not be written
 
 
 class Progress:
     """One status line per run, redrawn in place on a terminal."""
 
-    def __init__(self, name: str, stream=sys.stderr):
+    def __init__(self, name: str, stream=None):
         self.name = name
-        self.stream = stream
-        self.tty = stream.isatty()
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = self.stream.isatty()
         self.t0 = time.perf_counter()
         self._last = 0
 
@@ -102,8 +127,13 @@ def cmd_run(args) -> int:
         why = "" if s["completed"] else f" - {s['reason']}"
         print(f"  {recipe.name}: {state}{why}; files in {res.out_dir}/")
         rows.append(s)
-        if s["interrupted"]:
-            status = 130
+        if s["interrupted"] or res.stop_signal:
+            if not s["interrupted"]:
+                print(
+                    f"  ({signal_name(res.stop_signal)} came while its files were written: "
+                    "they are complete; no further run started)"
+                )
+            status = exit_status(res.stop_signal)
             break
     print()
     print(summary_table(rows))
@@ -165,20 +195,71 @@ def _format_warning(message, category, filename, lineno, line=None) -> str:
     return f"trep-pin: warning: {message}\n"
 
 
+class _PipeGuard:
+    """A text stream that drops what is written once its reader has gone.
+
+    ``trep-pin run ... | head`` closes the pipe early: the runs go on and
+    their folders are written; what they would print is dropped (the file
+    descriptor is pointed at ``os.devnull``) instead of a ``BrokenPipeError``.
+    """
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.closed_early = False
+
+    def write(self, text: str) -> int:
+        if not self.closed_early:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._drop()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.closed_early:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._drop()
+
+    def _drop(self) -> None:
+        self.closed_early = True
+        try:  # what is left in the stream's buffer is flushed there at exit
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The ``trep-pin`` command; returns its exit status (see the module docstring)."""
     formatwarning, warnings.formatwarning = warnings.formatwarning, _format_warning
+    stdout, stderr = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = _PipeGuard(stdout), _PipeGuard(stderr)
     try:
-        args = build_parser().parse_args(argv)
-        return args.func(args)
+        with stop_signals():  # SIGTERM stops a run as Ctrl-C does
+            args = build_parser().parse_args(argv)
+            return args.func(args)
+    except WriteError as exc:
+        print(f"trep-pin: error: {exc}", file=sys.stderr)
+        return EXIT_WRITE_ERROR
     except TrepPinError as exc:
         print(f"trep-pin: error: {exc}", file=sys.stderr)
         for note in getattr(exc, "__notes__", ()):
             print(note, file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("trep-pin: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        how = "interrupted" if signum == signal.SIGINT else f"stopped by {signal_name(signum)}"
+        print(f"trep-pin: {how}", file=sys.stderr)
+        return exit_status(signum)
     finally:
+        sys.stdout.flush()  # here, where a closed pipe is caught, not at exit
+        sys.stdout, sys.stderr = stdout, stderr
         warnings.formatwarning = formatwarning
 
 

@@ -1,32 +1,49 @@
 """One recipe -> one run folder: build, simulate, write the outputs.
 
-Whatever happens in the loop (completion, divergence, Ctrl-C, an error in a
-resolver), the three files are written with what was recorded, and
+Whatever happens in the loop (completion, divergence, Ctrl-C or SIGTERM, an
+error in a resolver), the files are written with what was recorded, and
 ``summary.json`` says how the run ended; an error is raised again after.
+
+The folder is written whole (:class:`~trep_pin.folders.OutputFolder`):
+locked while it is written, its files go to ``<name>.incomplete`` and
+replace an earlier run in one rename once complete, with SIGINT and SIGTERM
+held back meanwhile (:func:`~trep_pin.signals.deferred`).  An earlier run
+is therefore kept until the new one is complete: a recipe that fails to
+build, a write error or a kill leaves it as it was.
 """
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .folders import OutputFolder
 from .metrics import summarize
-from .outputs import prepare_run_dir, write_csv, write_summary
+from .outputs import run_folder, write_csv, write_summary
 from .recipe import Recipe, build_experiment
 from .run import Experiment, Trajectory, simulate
+from .signals import deferred, interrupted_by
 
 
 @dataclass(frozen=True)
 class JobResult:
-    """Where a run's files went and how it ended."""
+    """Where a run's files went and how it ended.
+
+    Attributes:
+        stop_signal: The signal (SIGINT, SIGTERM) that interrupted the run or
+            arrived while its files were written, or None: no further run
+            should start.
+    """
 
     out_dir: Path
     summary: dict
     trajectory: Trajectory
     experiment: Experiment
     replaced: bool
+    stop_signal: int | None = None
 
 
 def run_recipe(
@@ -46,24 +63,39 @@ def run_recipe(
             ``output.recording``.
         deflection_scale: Factor on the base deflection in the recording's 3D
             view (default: automatic, see :func:`trep_pin.recording.write_recording`).
+
+    Raises:
+        FolderInUse: Another process is writing the run folder.
+        WriteError: A file could not be written (the earlier run is kept).
+        TrepPinError: The folder exists and no run wrote it, or the recipe
+            does not build.
     """
     t_start = time.perf_counter()
-    exp = build_experiment(recipe)
     out_dir = Path(out_root) / recipe.name
-    replaced = prepare_run_dir(out_dir)
-    (out_dir / "recipe.yaml").write_text(recipe.text)
-    try:
-        tr = simulate(exp, progress=progress)
-    except Exception as exc:
-        tr = getattr(exc, "trajectory", None)
-        if tr is None:
+    with run_folder(out_dir) as folder:
+        exp = build_experiment(recipe)
+        with folder.writing("recipe.yaml") as path:
+            path.write_text(recipe.text)
+        try:
+            tr = simulate(exp, progress=progress)
+        except Exception as exc:
+            tr = getattr(exc, "trajectory", None)
+            if tr is None:
+                raise
+            with deferred("the files of the run"):
+                _write(recipe, exp, tr, folder, recording, t_start, deflection_scale)
+                folder.commit()
+            if hasattr(exc, "add_note"):  # Python >= 3.11
+                exc.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
             raise
-        _write(recipe, exp, tr, out_dir, recording, t_start, deflection_scale)
-        if hasattr(exc, "add_note"):  # Python >= 3.11
-            exc.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
-        raise
-    summary = _write(recipe, exp, tr, out_dir, recording, t_start, deflection_scale)
-    return JobResult(out_dir, summary, tr, exp, replaced)
+        stop = interrupted_by(tr)
+        try:
+            with deferred("the files of the run"):
+                summary = _write(recipe, exp, tr, folder, recording, t_start, deflection_scale)
+                replaced = folder.commit()
+        except KeyboardInterrupt as exc:  # held back until the folder was complete
+            stop = stop or getattr(exc, "signum", signal.SIGINT)
+    return JobResult(out_dir, summary, tr, exp, replaced, stop)
 
 
 def run_summary(recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
@@ -87,25 +119,27 @@ def _write(
     recipe: Recipe,
     exp: Experiment,
     tr: Trajectory,
-    out_dir: Path,
+    folder: OutputFolder,
     recording,
     t_start,
     deflection_scale=None,
 ):
-    """The three files of a run, whatever way it ended; returns the summary."""
+    """The files of a run into ``folder``, whatever way it ended; returns the summary."""
     summary = run_summary(recipe, exp, tr)
     out = recipe.data["output"]
     if out["csv"]:
-        write_csv(out_dir / "timeseries.csv", tr)
+        with folder.writing("timeseries.csv") as path:
+            write_csv(path, tr)
     if out["recording"] if recording is None else recording:
         from .recording import write_recording
 
-        write_recording(
-            out_dir / "recording.rrd", tr, exp, recipe.text, deflection_scale=deflection_scale
-        )
+        # Rerun's file writer reports a failed write (a full disk) as a RuntimeError
+        with folder.writing("recording.rrd", (RuntimeError,), hold_log=True) as path:
+            write_recording(path, tr, exp, recipe.text, deflection_scale=deflection_scale)
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["realtime_factor"] = (
         summary["t_end"] / summary["wall_time_s"] if summary["wall_time_s"] else None
     )
-    write_summary(out_dir / "summary.json", summary)
+    with folder.writing("summary.json") as path:
+        write_summary(path, summary)
     return summary

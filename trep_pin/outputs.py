@@ -4,47 +4,25 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
 
-from .exceptions import TrepPinError
+from .folders import RUN_MARKER, OutputFolder
 from .run import Trajectory
 
-MARKER = ".trep-pin-run"
+MARKER = RUN_MARKER
 RUN_FILES = ("timeseries.csv", "summary.json", "recording.rrd", "recipe.yaml")
 
 
-def prepare_output_dir(path: Path, marker: str, owner: str) -> bool:
-    """Create an empty output folder that ``owner`` writes; True if an earlier one was replaced.
+def run_folder(path: Path) -> OutputFolder:
+    """The run folder ``path``, to be written whole (marker ``.trep-pin-run``).
 
-    A folder holding ``marker`` (left by an earlier output of the same kind)
-    is emptied whole, so that no old file is mixed with new ones.  Any other
-    non-empty folder — another kind of trep-pin folder included — is refused.
+    See :class:`~trep_pin.folders.OutputFolder`: locked while written, the
+    files go to ``<name>.incomplete`` and replace an earlier run in one
+    rename; a non-empty folder no run wrote is refused.
     """
-    path = Path(path)
-    replaced = False
-    if path.exists():
-        if not path.is_dir():
-            raise TrepPinError(f"{path}: output path exists and is not a folder")
-        if any(path.iterdir()):
-            if not (path / marker).exists():
-                what = "a trep-pin run folder" if (path / MARKER).exists() else "not empty"
-                raise TrepPinError(
-                    f"{path}: output folder exists, is {what} and was not written by "
-                    f"{owner}; choose another one with --out"
-                )
-            shutil.rmtree(path)
-            replaced = True
-    path.mkdir(parents=True, exist_ok=True)
-    (path / marker).write_text(f"{owner} folder; its files are replaced by the next one\n")
-    return replaced
-
-
-def prepare_run_dir(path: Path) -> bool:
-    """Create an empty run folder (marker ``.trep-pin-run``); see :func:`prepare_output_dir`."""
-    return prepare_output_dir(path, MARKER, "trep-pin run")
+    return OutputFolder(path, MARKER)
 
 
 def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
