@@ -23,10 +23,10 @@ from trep_pin.compare import (
     ResolverSpec,
     add_subcommand,
     compare,
+    compare_folder,
     comparison_table,
     default_out_dir,
     parse_resolvers,
-    prepare_compare_dir,
     run_labels,
     with_resolver,
 )
@@ -279,10 +279,15 @@ def test_output_folder(tmp_path):
     with pytest.raises(TrepPinError, match="was not written by trep-pin compare"):
         compare([_short("trep_r_pinv")], foreign)
     assert (foreign / "notes.txt").read_text() == "mine"
-    assert prepare_compare_dir(tmp_path / "new") is False
-    (tmp_path / "new" / "old.png").write_text("")
-    assert prepare_compare_dir(tmp_path / "new") is True
-    assert [p.name for p in (tmp_path / "new").iterdir()] == [MARKER]
+    new = tmp_path / "new"
+    with compare_folder(new) as folder:
+        folder.path("old.png").write_text("")
+        assert not new.exists()  # nothing in place until the folder is complete
+        assert folder.commit() is False
+    assert sorted(p.name for p in new.iterdir()) == [MARKER, "old.png"]
+    with compare_folder(new) as folder:
+        assert folder.commit() is True
+    assert [p.name for p in new.iterdir()] == [MARKER]
 
 
 def test_table_has_a_run_column_only_when_needed():

@@ -21,7 +21,10 @@ runs come from one recipe):
 ==================  =========================================================
 
 A run that diverges is kept and marked; after a run interrupted with Ctrl-C
-no further run starts, and the files hold the runs so far.
+(or SIGTERM) no further run starts, and the files hold the runs so far.
+The folder is written whole (:class:`~trep_pin.folders.OutputFolder`:
+locked, written beside it and renamed into place, an earlier comparison
+kept until then).
 
 ``--resolvers`` runs every recipe once per resolver; without it, a recipe
 with a ``compare.resolvers`` section runs once per resolver listed there
@@ -47,6 +50,7 @@ from __future__ import annotations
 import csv
 import math
 import re
+import signal
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,11 +58,13 @@ from pathlib import Path
 import yaml
 
 from .exceptions import TrepPinError
+from .folders import COMPARE_MARKER, OutputFolder
 from .job import run_summary
-from .outputs import prepare_output_dir, summary_table
+from .outputs import summary_table
 from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
 from .resolvers import resolver_class
 from .run import Experiment, Trajectory, simulate
+from .signals import deferred, exit_status, interrupted_by
 
 __all__ = [
     "FILES",
@@ -68,27 +74,33 @@ __all__ = [
     "add_subcommand",
     "cmd_compare",
     "compare",
+    "compare_folder",
     "comparison_table",
     "default_out_dir",
     "parse_resolvers",
-    "prepare_compare_dir",
     "recipe_resolvers",
     "run_labels",
     "with_resolver",
 ]
 
 #: Marker file of a folder written by a compare.
-MARKER = ".trep-pin-compare"
+MARKER = COMPARE_MARKER
 FILES = ("compare.png", "comparison.md", "comparison.csv", "comparison.rrd")
 
 
 @dataclass(frozen=True)
 class CompareResult:
-    """Where a comparison went and one summary row per run (in run order)."""
+    """Where a comparison went and one summary row per run (in run order).
+
+    Attributes:
+        stop_signal: The signal (SIGINT, SIGTERM) that interrupted a run or
+            arrived while the files were written, or None.
+    """
 
     out_dir: Path
     rows: list[dict]
     replaced: bool = False
+    stop_signal: int | None = None
 
     @property
     def interrupted(self) -> bool:
@@ -253,13 +265,14 @@ def _keys(labels: list[str]) -> list[str]:
 
 
 # ------------------------------------------------------------- the folder
-def prepare_compare_dir(path: Path) -> bool:
-    """Create an empty output folder; returns True if an earlier comparison was replaced.
+def compare_folder(path: Path) -> OutputFolder:
+    """The output folder of a comparison, to be written whole.
 
     A folder written by an earlier compare (it holds ``.trep-pin-compare``)
-    is emptied; any other non-empty folder, a run folder included, is refused.
+    is replaced once the new one is complete; any other non-empty folder, a
+    run folder included, is refused (see :class:`~trep_pin.folders.OutputFolder`).
     """
-    return prepare_output_dir(path, MARKER, "trep-pin compare")
+    return OutputFolder(path, MARKER)
 
 
 # ---------------------------------------------------------------- compare
@@ -296,38 +309,59 @@ def compare(
     if title is None:
         title = names.pop() if len(names) == 1 else ""
     out_dir = Path(out_dir)
-    replaced = prepare_compare_dir(out_dir)
+    with compare_folder(out_dir) as folder:
+        rows, done, stop = [], [], None
+        for recipe, exp, label in zip(recipes, experiments, labels):
+            step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
+            tr = simulate(exp, progress=step)
+            stop = interrupted_by(tr)
+            rows.append(_row(label, recipe, exp, tr))
+            done.append((label, tr, exp))
+            if tr.interrupted:
+                break
+        try:
+            with deferred("the files of the comparison"):
+                _write_files(folder, rows, done, recipes, title, deflection_scale)
+                replaced = folder.commit()
+        except KeyboardInterrupt as exc:  # held back until the folder was complete
+            stop = stop or getattr(exc, "signum", signal.SIGINT)
+    return CompareResult(out_dir, rows, replaced, stop)
 
-    rows, done = [], []
-    for recipe, exp, label in zip(recipes, experiments, labels):
-        step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
-        tr = simulate(exp, progress=step)
-        rows.append(_row(label, recipe, exp, tr))
-        done.append((label, tr, exp))
-        if tr.interrupted:
-            break
 
+def _write_files(
+    folder: OutputFolder,
+    rows: list[dict],
+    done: list[tuple[str, Trajectory, Experiment]],
+    recipes: list[Recipe],
+    title: str,
+    deflection_scale: float | None,
+) -> None:
+    """``compare.png``, ``comparison.md``, ``comparison.csv`` and ``comparison.rrd``."""
     # matplotlib and rerun are imported only when needed
     from .figures import plot_runs
     from .recording import RecordedRun, write_comparison_recording
 
-    plot_runs(out_dir / "compare.png", done, title)
+    with folder.writing("compare.png") as path:
+        plot_runs(path, done, title)
     markdown = comparison_table(rows)
-    (out_dir / "comparison.md").write_text(_markdown_file(title, rows, markdown))
-    _write_csv(out_dir / "comparison.csv", rows)
+    with folder.writing("comparison.md") as path:
+        path.write_text(_markdown_file(title, rows, markdown))
+    with folder.writing("comparison.csv") as path:
+        _write_csv(path, rows)
     keys = _keys([label for label, _, _ in done])
     recorded = [
         RecordedRun(label, key, tr, exp, recipe.text)
         for (label, tr, exp), key, recipe in zip(done, keys, recipes)
     ]
-    write_comparison_recording(
-        out_dir / "comparison.rrd",
-        recorded,
-        markdown,
-        name=out_dir.name,
-        deflection_scale=deflection_scale,
-    )
-    return CompareResult(out_dir, rows, replaced)
+    # Rerun's file writer reports a failed write (a full disk) as a RuntimeError
+    with folder.writing("comparison.rrd", (RuntimeError,), hold_log=True) as path:
+        write_comparison_recording(
+            path,
+            recorded,
+            markdown,
+            name=folder.target.name,
+            deflection_scale=deflection_scale,
+        )
 
 
 def _row(label: str, recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
@@ -423,7 +457,7 @@ def default_out_dir(recipes: Sequence[Recipe]) -> Path:
 
 
 def cmd_compare(args) -> int:
-    """``trep-pin compare``: exit status 0, or 130 after Ctrl-C."""
+    """``trep-pin compare``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
     from .cli import Progress
 
     specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
@@ -465,4 +499,6 @@ def cmd_compare(args) -> int:
         f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s; "
         f"files in {res.out_dir}/"
     )
-    return 130 if res.interrupted else 0
+    if res.stop_signal and not res.interrupted:
+        print("  (stopped while the files were written: they are complete)")
+    return exit_status(res.stop_signal) if res.interrupted or res.stop_signal else 0
