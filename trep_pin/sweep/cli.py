@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
+from ..exceptions import TrepPinError
+from ..folders import name_problem
 from ..recipe import load_recipe
+from ..signals import exit_status, signal_name
 from .driver import run_sweep
 from .plan import _fmt_parameters, plan_sweep
 from .store import _lowest, _status_counts
@@ -50,11 +54,28 @@ def add_subcommand(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def default_folder_name(name: str) -> str:
+    """``sweep-<recipe name>``, checked as a folder name (:func:`~trep_pin.folders.name_problem`).
+
+    Raises:
+        TrepPinError: The name is not a folder name (a recipe's name is
+            checked at load, so only a name set by other means can fail).
+    """
+    folder = f"sweep-{name}"
+    problem = name_problem(folder)
+    if problem is not None:
+        raise TrepPinError(
+            f"sweep {name!r}: the default folder name {folder!r} {problem}; give one with --out"
+        )
+    return folder
+
+
 def cmd_sweep(args) -> int:
-    """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed, 130 after Ctrl-C."""
+    """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed, 130 after
+    Ctrl-C (143 after SIGTERM)."""
     recipe = load_recipe(args.recipe)
     plan = plan_sweep(recipe)
-    folder = args.out if args.out is not None else Path("runs") / f"sweep-{recipe.name}"
+    folder = args.out if args.out is not None else Path("runs") / default_folder_name(recipe.name)
     total = len(plan.points)
     print(f"sweep {recipe.name}: {total} points over {' x '.join(plan.parameters)}")
     out = run_sweep(plan, folder, args.backend, args.workers, args.ray_address, args.restart)
@@ -80,12 +101,17 @@ def cmd_sweep(args) -> int:
         print(f"trep-pin: point {pid} failed: {err}", file=sys.stderr)
     if out.interrupted:
         again = f"trep-pin sweep {args.recipe}" + (f" --out {args.out}" if args.out else "")
+        how = (
+            "interrupted"
+            if out.stop_signal in (None, signal.SIGINT)
+            else f"stopped by {signal_name(out.stop_signal)}"
+        )
         print(
-            f"trep-pin: interrupted with {total - len(out.rows)} of {total} points left; "
+            f"trep-pin: {how} with {total - len(out.rows)} of {total} points left; "
             f"the finished ones are kept in {folder}/results.jsonl. Resume with: {again}",
             file=sys.stderr,
         )
-        return 130
+        return exit_status(out.stop_signal)
     if out.crashed:
         print(
             f"trep-pin: {len(out.crashed)} point(s) failed and were not saved; "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from collections import deque
@@ -9,6 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..exceptions import TrepPinError
+from ..folders import atomic_file
+from ..signals import deferred, signal_name
 from .backends import make_backend
 from .figure import plot_sweep
 from .plan import SweepPlan, _sort_key
@@ -26,14 +29,16 @@ class SweepOutcome:
         resumed: Points found finished in ``results.jsonl``.
         crashed: ``(point id, error)`` of points whose worker failed
             unexpectedly; they are not saved, so a rerun retries them.
-        interrupted: Stopped by Ctrl-C.
+        interrupted: Stopped by Ctrl-C or SIGTERM (or one came while the
+            tables were written).
         wall_time_s: Wall time of this call's runs [s].
         busy_time_s: Sum of the wall times of this call's runs [s]
             (``busy / wall``: runs at a time on average).
         cpu_time_s: Sum of their CPU times [s].
         backend: The backend's description.
         files: The files written at the end.
-        note: What ``--restart`` discarded.
+        note: What ``--restart`` discarded, or how ``sweep.json`` was rebuilt.
+        stop_signal: The signal that stopped the sweep (SIGINT, SIGTERM), or None.
     """
 
     rows: list[dict]
@@ -47,6 +52,7 @@ class SweepOutcome:
     backend: str
     files: list[Path]
     note: str = ""
+    stop_signal: int | None = None
 
 
 def run_sweep(
@@ -61,9 +67,11 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run the points of ``plan`` that ``folder`` lacks, then write the table and figure.
 
-    Ctrl-C stops submitting, waits for the runs going on (a second Ctrl-C
-    abandons them), keeps every finished row and writes the outputs of
-    what finished; a rerun resumes.
+    Ctrl-C (or SIGTERM) stops submitting, waits for the runs going on (a
+    second one abandons them), keeps every finished row and writes the
+    outputs of what finished; a rerun resumes.  The folder is locked
+    meanwhile: a second sweep on it is refused
+    (:class:`~trep_pin.folders.FolderInUse`).
 
     Args:
         plan: From :func:`plan_sweep`.
@@ -78,10 +86,16 @@ def run_sweep(
         figure: Write ``sweep.png``.
     """
     store = SweepStore(folder)
+    with store.locked():
+        return _run(plan, store, backend, workers, ray_address, restart, progress, figure)
+
+
+def _run(plan, store, backend, workers, ray_address, restart, progress, figure) -> SweepOutcome:
+    """:func:`run_sweep` once the folder is locked."""
     done, note = store.prepare(plan, restart)
     todo = deque(p for p in plan.points if p.id not in done)
     rows, new, crashed = dict(done), [], []
-    interrupted, desc = False, "no backend"
+    interrupted, desc, stop = False, "no backend", None
     prog = (
         SweepProgress(plan.recipe.name, len(plan.points), list(done.values())) if progress else None
     )
@@ -123,15 +137,15 @@ def run_sweep(
                     collect(be.wait(list(inflight), 0.5))
                     if prog:
                         prog.update()
-            except KeyboardInterrupt:
-                interrupted = True
+            except KeyboardInterrupt as exc:
+                interrupted, stop = True, getattr(exc, "signum", signal.SIGINT)
                 todo.clear()
                 be.cancel(list(inflight))
                 if prog:
                     prog.close()
                 print(
-                    "trep-pin: stopping; waiting for the runs going on to finish "
-                    "(Ctrl-C again to abandon them)",
+                    f"trep-pin: {signal_name(stop)}: stopping; waiting for the runs going on "
+                    "to finish (Ctrl-C again to abandon them)",
                     file=sys.stderr,
                 )
                 try:
@@ -151,9 +165,16 @@ def run_sweep(
     ordered = sorted(
         rows.values(), key=lambda r: [_sort_key(r["parameters"][k]) for k in plan.parameters]
     )
-    files = write_tables(ordered, plan, store.folder)
-    if figure and ordered:
-        files.append(plot_sweep(ordered, plan, store.folder / "sweep.png"))
+    try:
+        with deferred("the sweep's tables"):
+            files = write_tables(ordered, plan, store.folder)
+            if figure and ordered:
+                with atomic_file(store.folder / "sweep.png") as tmp:
+                    plot_sweep(ordered, plan, tmp)
+                files.append(store.folder / "sweep.png")
+    except KeyboardInterrupt as exc:  # held back until the files were complete
+        interrupted = True
+        stop = stop or getattr(exc, "signum", signal.SIGINT)
     return SweepOutcome(
         rows=ordered,
         ran=len(new),
@@ -166,4 +187,5 @@ def run_sweep(
         backend=desc,
         files=files,
         note=note,
+        stop_signal=stop,
     )

@@ -4,6 +4,13 @@
 :class:`~trep_pin.sweep.SweepPlan`); ``results.jsonl`` one row per finished
 point, appended as it arrives, so that a rerun resumes; at the end the rows
 go to ``results.csv`` (and ``results.parquet`` when pyarrow imports).
+
+The folder is locked while a sweep writes it (:meth:`SweepStore.locked`,
+:class:`~trep_pin.folders.FolderLock`); ``sweep.json`` and the tables are
+replaced atomically (:func:`~trep_pin.folders.atomic_file`), so a kill
+leaves the old file or the new one.  A ``sweep.json`` that is unreadable
+anyway (or missing beside a ``results.jsonl``) is rebuilt from the plan,
+keeping the rows of ``results.jsonl`` that are points of it.
 """
 
 from __future__ import annotations
@@ -16,6 +23,14 @@ import sys
 from pathlib import Path
 
 from ..exceptions import TrepPinError
+from ..folders import (
+    FolderLock,
+    WriteError,
+    atomic_file,
+    check_target,
+    is_temporary,
+    write_text_atomic,
+)
 from ..recipe import summary_metrics
 from .plan import SweepPlan, _is_number
 from .worker import _clean
@@ -53,47 +68,87 @@ class SweepStore:
         self.results = self.folder / "results.jsonl"
         self._fh = None
 
+    def locked(self) -> FolderLock:
+        """The folder's lock, to hold while the sweep runs (a context manager).
+
+        Raises:
+            FolderInUse: Another sweep is writing the folder.
+        """
+        target = check_target(self.folder)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise WriteError(self.folder.parent, exc.strerror or str(exc)) from exc
+        return FolderLock(target, "trep-pin sweep")
+
+    def _read_meta(self) -> dict | None:
+        """``sweep.json``, or None where it is unreadable (cut short, not JSON)."""
+        try:
+            meta = json.loads(self.meta.read_text())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(meta, dict) or not isinstance(meta.get("definition"), dict):
+            return None
+        return meta
+
     def prepare(self, plan: SweepPlan, restart: bool = False) -> tuple[dict[str, dict], str]:
         """Check the folder against the plan; return its finished rows and a note.
 
         Raises:
             TrepPinError: The folder holds another sweep's results (and not
                 ``restart``), or files no sweep wrote.
+            WriteError: ``sweep.json`` cannot be written.
         """
         f, note = self.folder, ""
         if f.exists() and not f.is_dir():
-            raise TrepPinError(f"{f}: exists and is not a folder")
-        if f.is_dir() and any(f.iterdir()) and not self.meta.exists():
+            raise WriteError(f, "it exists and is not a folder", "nothing was written")
+        ours = self.meta.exists() or self.results.exists()
+        if f.is_dir() and not ours and any(not is_temporary(p.name) for p in f.iterdir()):
             raise TrepPinError(
                 f"{f}: folder is not empty and has no sweep.json (not a sweep folder); "
                 "choose another one with --out"
             )
         created = None
-        if self.meta.exists():
-            try:
-                old = json.loads(self.meta.read_text())
-                created = old.get("created")
-                changed = [k for k, v in plan.definition.items() if old["definition"].get(k) != v]
-            except (ValueError, KeyError, TypeError, AttributeError):
-                changed = ["unreadable"]
+        if ours:
+            old = self._read_meta() if self.meta.exists() else None
             if restart:
                 n = self._count_lines()
                 for name in SWEEP_FILES:
                     (f / name).unlink(missing_ok=True)
-                note, created = f"--restart: discarded {n} earlier result(s) in {f}/", None
-            elif changed:
+                note = f"--restart: discarded {n} earlier result(s) in {f}/"
+            elif old is None:
+                kept = len(self.finished(plan))
+                what = "unreadable" if self.meta.exists() else "missing"
+                note = (
+                    f"{self.meta} was {what} (cut short by a kill?): rebuilt it from this sweep, "
+                    f"keeping the {kept} row(s) of results.jsonl that are points of it; rerun with "
+                    "--restart if the recipe changed since they ran"
+                )
+            else:
+                created = old.get("created")
                 what = {
                     "recipe": "the recipe",
                     "sweep": "the sweep section",
                     "files": "a file the recipe names",
-                    "unreadable": "sweep.json is unreadable",
                 }
-                raise TrepPinError(
-                    f"{f}: holds the results of a different sweep "
-                    f"({', '.join(what[c] for c in changed)} changed since); rerun with "
-                    "--restart to discard them, or choose another folder with --out"
-                )
-        f.mkdir(parents=True, exist_ok=True)
+                changed = [
+                    what.get(k, k)
+                    for k, v in plan.definition.items()
+                    if old["definition"].get(k) != v
+                ]
+                if changed:
+                    raise TrepPinError(
+                        f"{f}: holds the results of a different sweep ({', '.join(changed)} "
+                        "changed since); rerun with --restart to discard them, or choose "
+                        "another folder with --out"
+                    )
+        try:
+            f.mkdir(parents=True, exist_ok=True)
+            for p in f.iterdir():  # files a kill left half written
+                if is_temporary(p.name) and p.is_file():
+                    p.unlink()
+        except OSError as exc:
+            raise WriteError(f, exc.strerror or str(exc), "nothing was written") from exc
         now = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
         meta = {
             "recipe": plan.recipe.source,
@@ -105,7 +160,7 @@ class SweepStore:
             "metric": plan.metric,
             "definition": plan.definition,
         }
-        self.meta.write_text(json.dumps(meta, indent=2) + "\n")
+        write_text_atomic(self.meta, json.dumps(meta, indent=2) + "\n")
         return self.finished(plan), note
 
     def _count_lines(self) -> int:
@@ -137,7 +192,20 @@ class SweepStore:
         return rows
 
     def append(self, row: dict) -> None:
-        """Add one row and flush it: a kill loses no finished point."""
+        """Add one row and flush it: a kill loses no finished point.
+
+        Raises:
+            WriteError: The row cannot be written (disk full, ...); the rows
+                before it are kept.
+        """
+        try:
+            self._append(row)
+        except OSError as exc:
+            raise WriteError(
+                self.results, exc.strerror or str(exc), "the rows before this one are kept"
+            ) from exc
+
+    def _append(self, row: dict) -> None:
         if self._fh is None:
             torn = False
             if self.results.exists() and self.results.stat().st_size:
@@ -152,8 +220,11 @@ class SweepStore:
 
     def close(self) -> None:
         if self._fh is not None:
-            self._fh.close()
-            self._fh = None
+            fh, self._fh = self._fh, None
+            try:
+                fh.close()
+            except OSError as exc:  # the last buffered bytes: a full disk
+                raise WriteError(self.results, exc.strerror or str(exc)) from exc
 
 
 def table_columns(rows: list[dict], plan: SweepPlan) -> list[str]:
@@ -179,11 +250,17 @@ def _flat_rows(rows: list[dict], plan: SweepPlan, cols: list[str]) -> list[dict]
 
 
 def write_tables(rows: list[dict], plan: SweepPlan, folder: Path) -> list[Path]:
-    """``results.csv`` (None as empty) and, when pyarrow imports, ``results.parquet``."""
+    """``results.csv`` (None as empty) and, when pyarrow imports, ``results.parquet``.
+
+    Each replaces the earlier one atomically (:func:`~trep_pin.folders.atomic_file`).
+
+    Raises:
+        WriteError: A table cannot be written (the earlier one is kept).
+    """
     cols = table_columns(rows, plan)
     flat = _flat_rows(rows, plan, cols)
     path = folder / "results.csv"
-    with path.open("w", newline="") as fh:
+    with atomic_file(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for f in flat:
@@ -195,7 +272,8 @@ def write_tables(rows: list[dict], plan: SweepPlan, folder: Path) -> list[Path]:
     except ImportError:
         return written
     try:
-        pq.write_table(pa.Table.from_pylist(flat), folder / "results.parquet")
+        with atomic_file(folder / "results.parquet") as tmp:
+            pq.write_table(pa.Table.from_pylist(flat), tmp)
         written.append(folder / "results.parquet")
     except (pa.ArrowException, TypeError, ValueError) as exc:
         print(f"trep-pin: results.parquet not written: {exc}", file=sys.stderr)
