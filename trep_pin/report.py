@@ -5,12 +5,18 @@ the base's free vibration, draws equivalents of Figs. 2, 6 and 7, and writes
 ``report.md``: each of the paper's claims beside what the simulation
 measured, with a verdict (*agrees* / *differs*) computed from the data, not
 written by hand.
+
+The report folder is written whole (:class:`~trep_pin.folders.OutputFolder`,
+marker ``.trep-pin-report``): an earlier report is replaced only once the new
+one is complete; an interrupted or failed report leaves it as it was.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import signal
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,11 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from .exceptions import TrepPinError
+from .folders import REPORT_MARKER, OutputFolder
 from .job import JobResult, run_recipe
 from .metrics import sign_changes
 from .modal import damped_oscillation, free_response
 from .recipe import load_recipe
 from .run import Trajectory
+from .signals import Stop, deferred, exit_status
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The recipes of the report, by role.
@@ -34,6 +42,19 @@ RECIPES = {
     "qp": "trep_r_qp",
 }
 PAPER_OMEGA, PAPER_ZETA = 12.66, 0.011  # [rad/s], [-]
+#: What a report folder holds (one written before it had a marker holds only these).
+REPORT_FILES = frozenset(
+    {
+        "report.md",
+        "fig2_singularities.png",
+        "fig2_start.png",
+        "fig2_singularities.csv",
+        "fig6_pinv.png",
+        "fig7_pinv_sc.png",
+        "all_resolvers.png",
+        "runs",
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -174,22 +195,38 @@ def _claims(runs: dict[str, JobResult], omega: float, zeta: float) -> list[Claim
 
 
 def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) -> Path:
-    """Run everything and write ``out_dir/report.md`` with its figures."""
+    """Run everything and write ``out_dir/report.md`` with its figures.
+
+    Raises:
+        KeyboardInterrupt: A run was interrupted (Ctrl-C, SIGTERM); the
+            earlier report is kept.
+        FolderInUse, WriteError: See :class:`~trep_pin.folders.OutputFolder`.
+    """
+    recipes_dir = Path(recipes_dir or ROOT / "recipes")
+    paths = {role: recipes_dir / f"{name}.yaml" for role, name in RECIPES.items()}
+    for path in paths.values():
+        if not path.is_file():
+            raise TrepPinError(f"{path}: recipe of the report not found")
+    with OutputFolder(out_dir, REPORT_MARKER, legacy=REPORT_FILES) as folder:
+        _make_report(folder, paths, progress)
+        with deferred("the report's files"):
+            folder.commit()
+    return Path(out_dir) / "report.md"
+
+
+def _make_report(folder: OutputFolder, paths: dict[str, Path], progress) -> None:
+    """The report's runs, figures and ``report.md``, into ``folder``."""
     from .figures import plot_run, plot_runs
     from .singularities import plot_maps, singularity_map
     from .singularities import write_csv as write_singularity_csv
 
-    recipes_dir = Path(recipes_dir or ROOT / "recipes")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     runs: dict[str, JobResult] = {}
-    for role, name in RECIPES.items():
-        path = recipes_dir / f"{name}.yaml"
-        if not path.is_file():
-            raise TrepPinError(f"{path}: recipe of the report not found")
-        progress(f"  running {name}")
-        runs[role] = run_recipe(load_recipe(path), out_dir / "runs")
+    for role, path in paths.items():
+        progress(f"  running {RECIPES[role]}")
+        res = runs[role] = run_recipe(load_recipe(path), folder.path("runs"))
+        if res.summary["interrupted"] or res.stop_signal:
+            raise Stop(res.stop_signal or signal.SIGINT)
     e2 = runs["exp2"]
     robot, q0 = e2.experiment.robot, e2.experiment.q0
     progress("  free vibration of the base")
@@ -201,27 +238,27 @@ def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) 
     ]
     path = e2.experiment.path
     reference = np.array([path.sample(t)[0] for t in np.linspace(0.0, path.duration, 400)])
-    plot_maps(
-        out_dir / "fig2_singularities.png", maps[:2], None, "Algorithmic singularities (Fig. 2)"
-    )
-    plot_maps(
-        out_dir / "fig2_start.png", maps[2:], reference, f"{first} at the start, with the circle"
-    )
-    write_singularity_csv(out_dir / "fig2_singularities.csv", maps)
+    with folder.writing("fig2_singularities.png") as out:
+        plot_maps(out, maps[:2], None, "Algorithmic singularities (Fig. 2)")
+    with folder.writing("fig2_start.png") as out:
+        plot_maps(out, maps[2:], reference, f"{first} at the start, with the circle")
+    with folder.writing("fig2_singularities.csv") as out:
+        write_singularity_csv(out, maps)
     progress("  figures")
-    plot_run(
-        out_dir / "fig6_pinv.png", RECIPES["exp1"], runs["exp1"].trajectory, runs["exp1"].experiment
-    )
-    plot_run(out_dir / "fig7_pinv_sc.png", RECIPES["exp2"], e2.trajectory, e2.experiment)
-    plot_runs(
-        out_dir / "all_resolvers.png",
-        [(RECIPES[r], runs[r].trajectory, runs[r].experiment) for r in RECIPES],
-        "TREP-R circle, every resolver",
-    )
+    with folder.writing("fig6_pinv.png") as out:
+        plot_run(out, RECIPES["exp1"], runs["exp1"].trajectory, runs["exp1"].experiment)
+    with folder.writing("fig7_pinv_sc.png") as out:
+        plot_run(out, RECIPES["exp2"], e2.trajectory, e2.experiment)
+    with folder.writing("all_resolvers.png") as out:
+        plot_runs(
+            out,
+            [(RECIPES[r], runs[r].trajectory, runs[r].experiment) for r in RECIPES],
+            "TREP-R circle, every resolver",
+        )
     claims = _claims(runs, omega, zeta)
     text = _markdown(runs, claims, time.perf_counter() - t0)
-    (out_dir / "report.md").write_text(text)
-    return out_dir / "report.md"
+    with folder.writing("report.md") as out:
+        out.write_text(text)
 
 
 def _markdown(runs: dict[str, JobResult], claims: list[Claim], wall: float) -> str:
@@ -307,7 +344,11 @@ def add_subcommand(subparsers) -> None:
 
 def cmd_report(args: argparse.Namespace) -> int:
     print(f"trep-pin report -> {args.out}/")
-    path = make_report(args.out, args.recipes)
+    try:
+        path = make_report(args.out, args.recipes)
+    except KeyboardInterrupt as exc:
+        print(f"trep-pin: report stopped; {args.out} is as it was", file=sys.stderr)
+        return exit_status(getattr(exc, "signum", None))
     text = path.read_text()
     verdict = next(line for line in text.splitlines() if line.startswith("**"))
     print(f"{verdict.strip('*')}  See {path}")
