@@ -176,6 +176,29 @@ def test_bad_recipe_names_file_key_and_expectation(tmp_path, changes, key, expec
     assert re.search(expect, msg), msg
 
 
+@pytest.mark.parametrize(
+    "name, expect",
+    [
+        (".", "'.': it is '.', the folder itself"),
+        ("", "'': it is empty"),
+        ("../../x", "'../../x': it contains '/'"),
+        ("/abs/run", "'/abs/run': it is an absolute path"),
+        (".hidden", "'.hidden': it starts with '.'"),
+        ("a.incomplete", "'a.incomplete': it ends with '.incomplete'"),
+    ],
+)
+def test_name_must_be_a_folder_name(tmp_path, name, expect):
+    path = write(tmp_path, edited(name=name))
+    with pytest.raises(RecipeError) as err:
+        load_recipe(path)
+    assert (err.value.source, err.value.key) == (str(path), "name")
+    assert f"name: {expect}" in str(err.value) and "expected a folder name" in str(err.value)
+    # the name a file gives when the recipe has none is checked alike
+    nameless = write(tmp_path, edited(name=None), name="..yaml")
+    with pytest.raises(RecipeError, match=r"name: not given, and the file name gives '\.'"):
+        load_recipe(nameless)
+
+
 def test_not_yaml_and_not_a_mapping(tmp_path):
     p = tmp_path / "broken.yaml"
     p.write_text("robot: [unclosed\n")
