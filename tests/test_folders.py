@@ -281,6 +281,23 @@ def test_stop_signals_raise_stop_and_say_which():
     assert exit_status(signal.SIGINT) == 130 and exit_status(signal.SIGTERM) == 143
 
 
+def test_sighup_stops_too_and_an_ignored_signal_stays_ignored():
+    old = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as under nohup
+    try:
+        with stop_signals():
+            signal.raise_signal(signal.SIGHUP)  # nothing happens
+            assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN
+            with deferred() as held:
+                signal.raise_signal(signal.SIGHUP)
+            assert held.pending == []
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+        with stop_signals(), pytest.raises(Stop) as err:
+            signal.raise_signal(signal.SIGHUP)
+        assert exit_status(err.value.signum) == 129
+    finally:
+        signal.signal(signal.SIGHUP, old)
+
+
 def test_deferred_holds_signals_until_the_block_ends(capfd):
     done = []
     with stop_signals():

@@ -387,6 +387,11 @@ def test_changed_definition_is_refused_unless_restart(tmp_path):
     res = run_sweep(plan_sweep(load_recipe(longer)), out, backend, restart=True, progress=False)
     assert len(backend.calls) == 4 and "discarded 4 earlier result(s)" in res.note
     assert [r["t_end"] for r in lines(out / "results.jsonl")] == [pytest.approx(0.3)] * 4
+    # --restart with a backend that cannot start discards nothing
+    kept = (out / "results.jsonl").read_text()
+    with pytest.raises(TrepPinError, match="--workers: expected at least 1, got 0"):
+        run_sweep(plan_sweep(load_recipe(longer)), out, "local", workers=0, restart=True)
+    assert (out / "results.jsonl").read_text() == kept
     # a folder no sweep wrote is never touched
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "notes.txt").write_text("mine")
@@ -408,35 +413,48 @@ def test_rows_of_other_points_are_not_counted(tmp_path):
     assert list(store.finished(plan)) == [p.id]
 
 
-def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path):
+@pytest.mark.parametrize(
+    "sig, group, status, said",
+    [
+        (signal.SIGINT, False, 130, "interrupted with"),
+        # a batch scheduler or a container stop signals every process: the workers too
+        (signal.SIGTERM, True, 143, "stopped by SIGTERM with"),
+    ],
+)
+def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, status, said):
     # 20 runs of ~0.15 s on 2 workers: the signal comes with most of them left
     sweep = {"parameters": {"gains.g_b": {"range": [5, 20], "num": 20}}}
     path = recipe_file(tmp_path, sweep, simulation__duration=1.5)
     out = tmp_path / "out"
-    code = (
-        "import argparse, sys\n"
-        "from trep_pin.sweep import add_subcommand\n"
+    code = (  # the command line as installed (its main handles the signals)
+        "import sys\n"
+        "from trep_pin.cli import main\n"
         "if __name__ == '__main__':\n"
-        "    p = argparse.ArgumentParser(); add_subcommand(p.add_subparsers())\n"
-        "    a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))\n"
+        "    sys.exit(main(sys.argv[1:]))\n"
     )
     script = tmp_path / "cli.py"
     script.write_text(code)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, str(script), "sweep", str(path), "--out", str(out), "--workers", "2"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=group)  # fmt: skip
     results = out / "results.jsonl"
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not (
         results.exists() and results.read_text().count("\n") >= 2
     ):
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    if group:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=30)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == status, stderr
     assert (
         "stopping; waiting for the runs going on" in stderr
+        and f"trep-pin: {said}" in stderr
         and "Resume with: trep-pin sweep" in stderr
+        and "failed" not in stderr  # the workers finished their runs
     )
     done = {r["id"] for r in lines(results)}
     assert 2 <= len(done) < 20

@@ -12,7 +12,7 @@ Exit statuses (every command):
      nothing was run or written
 3    an output could not be written (read-only or full disk, a path that
      is not a folder): the earlier folder is kept
-130  stopped by SIGINT (Ctrl-C), 143 stopped by SIGTERM: what was
+130  stopped by SIGINT (Ctrl-C), 143 by SIGTERM, 129 by SIGHUP: what was
      recorded is written, marked ``interrupted``
 ===  ====================================================================
 """
@@ -196,11 +196,12 @@ def _format_warning(message, category, filename, lineno, line=None) -> str:
 
 
 class _PipeGuard:
-    """A text stream that drops what is written once its reader has gone.
+    """A text stream that drops what is written once it cannot be written.
 
     ``trep-pin run ... | head`` closes the pipe early: the runs go on and
     their folders are written; what they would print is dropped (the file
     descriptor is pointed at ``os.devnull``) instead of a ``BrokenPipeError``.
+    The same for other errors of the stream (a terminal that went away).
     """
 
     def __init__(self, stream):
@@ -211,7 +212,7 @@ class _PipeGuard:
         if not self.closed_early:
             try:
                 return self._stream.write(text)
-            except BrokenPipeError:
+            except OSError:
                 self._drop()
         return len(text)
 
@@ -219,7 +220,7 @@ class _PipeGuard:
         if not self.closed_early:
             try:
                 self._stream.flush()
-            except BrokenPipeError:
+            except OSError:
                 self._drop()
 
     def _drop(self) -> None:
@@ -241,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     stdout, stderr = sys.stdout, sys.stderr
     sys.stdout, sys.stderr = _PipeGuard(stdout), _PipeGuard(stderr)
     try:
-        with stop_signals():  # SIGTERM stops a run as Ctrl-C does
+        with stop_signals():  # SIGTERM and SIGHUP stop a run as Ctrl-C does
             args = build_parser().parse_args(argv)
             return args.func(args)
     except WriteError as exc:

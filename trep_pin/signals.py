@@ -1,14 +1,18 @@
-"""Stopping cleanly: SIGINT and SIGTERM stop a run alike, never in the middle of its files.
+"""Stopping cleanly: SIGINT, SIGTERM and SIGHUP stop a run alike, never in the middle
+of its files.
 
-The command line handles both signals with :func:`stop_signals`: either one
+The command line handles these signals with :func:`stop_signals`: each
 raises :class:`Stop`, a :class:`KeyboardInterrupt`, so that the control loop
 ends the run as it does on Ctrl-C (the run is kept, marked ``interrupted``)
 and no further run starts.  While a folder's files are written, the signals
 are held back by :func:`deferred` and delivered once the folder is complete.
+A signal that is ignored when the command starts (``nohup``, a background
+job's SIGINT) stays ignored.
 
 Exit statuses follow the shell's convention, 128 + the signal number: 130
 after SIGINT (Ctrl-C), 143 after SIGTERM (``kill``, a batch scheduler's time
-limit, ``docker stop``); see :func:`exit_status`.
+limit, ``docker stop``), 129 after SIGHUP (the terminal closed); see
+:func:`exit_status`.
 """
 
 from __future__ import annotations
@@ -32,8 +36,10 @@ __all__ = [
     "stop_signals",
 ]
 
-#: The signals that stop a run cleanly.
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: The signals that stop a run cleanly (SIGHUP where the system has it).
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
 
 _received: list[int] = []  # stop signals received under stop_signals(), in order
 
@@ -42,7 +48,7 @@ class Stop(KeyboardInterrupt):
     """A stop signal: a :class:`KeyboardInterrupt` that says which signal it was.
 
     Attributes:
-        signum: ``signal.SIGINT`` or ``signal.SIGTERM``.
+        signum: One of :data:`STOP_SIGNALS`.
     """
 
     def __init__(self, signum: int):
@@ -62,11 +68,21 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+def _install(handler) -> dict:
+    """``handler`` for the stop signals not ignored now; returns the handlers it replaced."""
+    old = {}
+    for s in STOP_SIGNALS:
+        if signal.getsignal(s) != signal.SIG_IGN:
+            old[s] = signal.signal(s, handler)
+    return old
+
+
 @contextmanager
 def stop_signals() -> Iterator[None]:
-    """Within the block, SIGINT and SIGTERM raise :class:`Stop` (and are recorded).
+    """Within the block, the stop signals raise :class:`Stop` (and are recorded).
 
-    Outside the main thread (where Python cannot handle signals) it does nothing.
+    Signals ignored on entry stay ignored.  Outside the main thread (where
+    Python cannot handle signals) it does nothing.
     """
     if not _main_thread():
         yield
@@ -77,7 +93,7 @@ def stop_signals() -> Iterator[None]:
         raise Stop(signum)
 
     _received.clear()
-    old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    old = _install(handler)
     try:
         yield
     finally:
@@ -108,7 +124,7 @@ def interrupted_by(tr) -> int | None:
 
 
 def exit_status(signum: int | None = None) -> int:
-    """128 + the signal number: 130 for SIGINT, 143 for SIGTERM.
+    """128 + the signal number: 130 for SIGINT, 143 for SIGTERM, 129 for SIGHUP.
 
     Args:
         signum: The signal; default the last one received, else SIGINT (a
@@ -133,7 +149,7 @@ class Deferred:
 
 @contextmanager
 def deferred(what: str = "the files") -> Iterator[Deferred]:
-    """Hold SIGINT and SIGTERM back until the block ends, then deliver the first one.
+    """Hold the stop signals back until the block ends, then deliver the first one.
 
     Repeated signals (a second Ctrl-C) are held too.  When the block ends
     normally the previous handlers are restored and the first held signal is
@@ -162,7 +178,7 @@ def deferred(what: str = "the files") -> Iterator[Deferred]:
                 pass
         held.pending.append(signum)
 
-    old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    old = _install(handler)
     try:
         yield held
     except BaseException:

@@ -17,8 +17,11 @@ from .worker import run_point
 
 
 def _worker_init(driver: int) -> None:
-    """Leave Ctrl-C to the driver (it stops the sweep cleanly); exit when it dies."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """Leave Ctrl-C, SIGTERM and SIGHUP to the driver (it stops the sweep cleanly and
+    waits for the runs going on); exit when it dies."""
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):  # a scheduler signals the whole group
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
 
     def watch():  # a killed driver would leave its workers waiting forever
         while os.getppid() == driver:
@@ -74,7 +77,7 @@ class LocalBackend:
         if abandon:
             procs = getattr(self._pool, "_processes", None) or {}
             for proc in list(procs.values()):
-                proc.terminate()
+                proc.kill()  # they ignore SIGTERM
         self._pool.shutdown(wait=not abandon, cancel_futures=True)
 
 

@@ -90,9 +90,25 @@ def run_sweep(
         return _run(plan, store, backend, workers, ray_address, restart, progress, figure)
 
 
+def _backend(backend, workers: int | None, ray_address: str | None):
+    """The backend object: made by name, or the one given."""
+    return make_backend(backend, workers, ray_address) if isinstance(backend, str) else backend
+
+
 def _run(plan, store, backend, workers, ray_address, restart, progress, figure) -> SweepOutcome:
     """:func:`run_sweep` once the folder is locked."""
-    done, note = store.prepare(plan, restart)
+    # with --restart, a backend that cannot start must fail before the results are discarded
+    be = (
+        make_backend(backend, workers, ray_address)
+        if restart and isinstance(backend, str)
+        else None
+    )
+    try:
+        done, note = store.prepare(plan, restart)
+    except BaseException:
+        if be is not None:
+            be.close()
+        raise
     todo = deque(p for p in plan.points if p.id not in done)
     rows, new, crashed = dict(done), [], []
     interrupted, desc, stop = False, "no backend", None
@@ -100,8 +116,10 @@ def _run(plan, store, backend, workers, ray_address, restart, progress, figure) 
         SweepProgress(plan.recipe.name, len(plan.points), list(done.values())) if progress else None
     )
     t0 = time.perf_counter()
+    if not todo and be is not None:
+        be.close()
     if todo:
-        be = make_backend(backend, workers, ray_address) if isinstance(backend, str) else backend
+        be = be if be is not None else _backend(backend, workers, ray_address)
         desc = repr(be)
         inflight: dict = {}
 

@@ -74,7 +74,7 @@ class SweepStore:
         Raises:
             FolderInUse: Another sweep is writing the folder.
         """
-        target = check_target(self.folder)
+        target = check_target(os.path.realpath(self.folder))  # one lock, however it is named
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
