@@ -255,6 +255,26 @@ def test_held_log_is_shown_on_success_and_gives_the_reason_of_a_failure(tmp_path
     assert capfd.readouterr().err == "native note\n"
 
 
+def test_a_target_that_changed_meanwhile_keeps_the_new_files(tmp_path):
+    target = tmp_path / "a"
+    with pytest.raises(FolderError) as err, OutputFolder(target, RUN_MARKER) as f:
+        f.path("summary.json").write_text("new")
+        target.mkdir()
+        (target / "mine.txt").write_text("keep")  # someone else's folder, made meanwhile
+        f.commit()
+    assert f"this run's files are in {tmp_path}/a.incomplete" in str(err.value)
+    assert files(target) == {"mine.txt": "keep"}
+    assert files(tmp_path / "a.incomplete")["summary.json"] == "new"
+
+
+def test_held_log_is_let_through_when_something_else_fails(tmp_path, capfd):
+    with pytest.raises(ValueError), OutputFolder(tmp_path / "a", RUN_MARKER) as f:
+        with f.writing("x", (RuntimeError,), hold_log=True):
+            os.write(2, b"what the library said\n")
+            raise ValueError("a bug")
+    assert capfd.readouterr().err == "what the library said\n"
+
+
 def test_atomic_file(tmp_path):
     path = tmp_path / "sweep.json"
     path.write_text("old")

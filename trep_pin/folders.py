@@ -400,6 +400,8 @@ def _remove(path: Path) -> bool:
 
 
 def _write_fd2(text: str) -> None:
+    if not text:
+        return
     with contextlib.suppress(OSError):
         os.write(2, text.encode("utf-8", "replace"))
 
@@ -478,6 +480,7 @@ class OutputFolder:
         self.existed = False
         self.committed = False
         self.notes: list[str] = []
+        self._keep = False  # leave tmp in place on exit
 
     def __repr__(self) -> str:
         return f"OutputFolder({str(self.given)!r}, {self.marker!r})"
@@ -597,15 +600,18 @@ class OutputFolder:
                 line of the :class:`WriteError` if it fails (its ``os error N``
                 gives the reason).
         """
-        with _held_stderr() if hold_log else contextlib.nullcontext([""]) as log:
-            try:
-                yield self.tmp / name
-                failed = None
-            except (OSError, *errors) as exc:
-                failed = exc
+        failed = None
+        try:
+            with _held_stderr() if hold_log else contextlib.nullcontext([""]) as log:
+                try:
+                    yield self.tmp / name
+                except (OSError, *errors) as exc:
+                    failed = exc
+        except BaseException:  # not a write error: what was held back may tell more
+            _write_fd2(log[0])
+            raise
         if failed is None:
-            if log[0]:
-                _write_fd2(log[0])
+            _write_fd2(log[0])
             return
         reason = _reason(failed)
         code = re.search(r"\(os error (\d+)\)", log[0])
@@ -622,6 +628,13 @@ class OutputFolder:
         """
         try:
             self.existed = self._check()
+        except FolderError as exc:  # the target changed meanwhile: keep what was written
+            self._keep = True
+            kept = f"this {self.kind}'s files are in {self.tmp}"
+            if isinstance(exc, WriteError):
+                raise WriteError(exc.path, exc.reason, kept) from exc
+            raise FolderError(exc.path, f"{exc}; {kept}") from exc
+        try:
             _fsync_tree(self.tmp)
             if not os.path.lexists(self.target):
                 os.rename(self.tmp, self.target)
@@ -639,7 +652,7 @@ class OutputFolder:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         try:
-            if self.committed:
+            if self.committed or self._keep:
                 return
             gone = _remove(self.tmp) if os.path.lexists(self.tmp) else True
             inside = _relative(exc.path, self.tmp) if isinstance(exc, WriteError) else None
