@@ -262,14 +262,16 @@ class FolderLock:
     Args:
         target: The folder (it need not exist).
         command: What writes it, e.g. ``trep-pin run`` (shown to a refused writer).
+        shown: The folder as messages name it (default ``target``).
 
     Raises:
         FolderInUse: Another process holds the lock.
         WriteError: The lock cannot be created (read-only location, ...).
     """
 
-    def __init__(self, target: Path | str, command: str):
+    def __init__(self, target: Path | str, command: str, shown: Path | str | None = None):
         self.target = Path(target)
+        self.shown = Path(shown) if shown is not None else self.target
         self.path = self.target.parent / f".{self.target.name}.lock"
         self.command = command
         self.previous: LockHolder | None = None  # a dead holder whose lock was taken over
@@ -283,13 +285,13 @@ class FolderLock:
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as exc:
-                raise WriteError(self.target.parent, _reason(exc), "nothing was written") from exc
+                raise WriteError(self.shown.parent, _reason(exc), "nothing was written") from exc
             try:
                 got = _flock(fd)
                 text = os.pread(fd, 4096, 0).decode("utf-8", "replace")
                 holder = LockHolder.parse(text) if text.strip() else None
                 if got is False or (got is None and holder is not None and holder.alive()):
-                    raise FolderInUse(self.target, holder, self.path)
+                    raise FolderInUse(self.shown, holder, self.path)
                 try:
                     same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
                 except FileNotFoundError:
@@ -308,12 +310,12 @@ class FolderLock:
                 self.previous = holder
                 who = str(holder) if holder else "a process"
                 warnings.warn(
-                    f"{self.target}: took over the lock left by {who}, which is no longer "
+                    f"{self.shown}: took over the lock left by {who}, which is no longer "
                     "running (it was stopped while writing there)",
                     stacklevel=3,
                 )
             return self
-        raise FolderInUse(self.target, None, self.path)  # pragma: no cover - a lock storm
+        raise FolderInUse(self.shown, None, self.path)  # pragma: no cover - a lock storm
 
     def release(self) -> None:
         if self._fd is None:
@@ -476,7 +478,7 @@ class OutputFolder:
         self.legacy = frozenset(legacy)
         self.tmp = self.target.parent / f"{self.target.name}{INCOMPLETE}"
         self._old = self.target.parent / f"{self.target.name}{REPLACED}"
-        self.lock = FolderLock(self.target, self.owner)
+        self.lock = FolderLock(self.target, self.owner, self.given)
         self.existed = False
         self.committed = False
         self.notes: list[str] = []

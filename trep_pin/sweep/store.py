@@ -79,7 +79,7 @@ class SweepStore:
             target.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise WriteError(self.folder.parent, exc.strerror or str(exc)) from exc
-        return FolderLock(target, "trep-pin sweep")
+        return FolderLock(target, "trep-pin sweep", self.folder)
 
     def _read_meta(self) -> dict | None:
         """``sweep.json``, or None where it is unreadable (cut short, not JSON)."""
