@@ -108,6 +108,15 @@ def cmd_run(args) -> int:
     status = 0
     for recipe in recipes:
         prog = Progress(recipe.name)
+        ref = Progress(f"{recipe.name} (reference)")
+        bars = [prog]
+
+        def reference(step, steps, ref=ref, prog=prog, bars=bars):
+            if len(bars) == 1:  # the run is over: its bar is done, the reference's starts
+                prog.done()
+                bars.append(ref)
+            ref(step, steps)
+
         try:
             res = run_recipe(
                 recipe,
@@ -115,9 +124,11 @@ def cmd_run(args) -> int:
                 prog,
                 recording=False if args.no_recording else None,
                 deflection_scale=args.deflection_scale,
+                check_convergence=True if args.check_convergence else None,
+                reference_progress=reference,
             )
         finally:
-            prog.done()
+            bars[-1].done()
         s = res.summary
         if res.replaced:
             print(f"  (replaced the earlier run in {res.out_dir})")
@@ -127,6 +138,10 @@ def cmd_run(args) -> int:
         print(f"  {recipe.name}: {state}{why}{warned}; files in {res.out_dir}/")
         for w in s["warnings"]:
             print(f"    warning {w['code']}: {w['message']}")
+        if s["convergence"] is not None and s["convergence"]["converged"]:
+            print(
+                f"    converged: every figure within its tolerance of {s['convergence']['reference']}"
+            )
         rows.append(s)
         if s["interrupted"] or res.stop_signal:
             if not s["interrupted"]:
@@ -175,6 +190,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="parent folder of the run folders (default: runs)",
     )
     r.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
+    r.add_argument(
+        "--check-convergence",
+        action="store_true",
+        help="run each recipe again with a reference integration (RK4, finer) and warn "
+        "(not_converged) where a summary figure moves beyond its tolerance "
+        "(recipe: validity.convergence)",
+    )
     add_deflection_scale(r)
     r.set_defaults(func=cmd_run)
     c = sub.add_parser("check", help="validate recipes without running them")

@@ -59,7 +59,7 @@ import yaml
 
 from .exceptions import TrepPinError
 from .folders import COMPARE_MARKER, OutputFolder
-from .job import run_summary
+from .job import convergence_of, run_summary
 from .outputs import summary_table, warning_lines
 from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
 from .resolvers import resolver_class
@@ -284,6 +284,7 @@ def compare(
     labels: list[str] | None = None,
     title: str | None = None,
     deflection_scale: float | None = None,
+    check_convergence: bool | None = None,
 ) -> CompareResult:
     """Run the recipes one after the other and write the comparison into ``out_dir``.
 
@@ -298,6 +299,10 @@ def compare(
         deflection_scale: Factor on the base deflection in the recording's 3D
             view (default: automatic, see
             :func:`~trep_pin.recording.write_comparison_recording`).
+        check_convergence: Check each run against the reference integration
+            (:func:`trep_pin.job.convergence_of`; progress labels end in
+            ``(reference)``); default from each recipe's
+            ``validity.convergence.check``.
     """
     if not recipes:
         raise TrepPinError("compare: no recipes given")
@@ -315,7 +320,16 @@ def compare(
             step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
             tr = simulate(exp, progress=step)
             stop = interrupted_by(tr)
-            rows.append(_row(label, recipe, exp, tr))
+            check = check_convergence
+            if check is None:
+                check = recipe.data["validity"]["convergence"]["check"]
+            report = None
+            if check and tr.status in ("completed", "diverged") and stop is None:
+                ref = None if progress is None else (
+                    lambda i, n, label=label: progress(f"{label} (reference)", i, n)
+                )  # fmt: skip
+                report = convergence_of(recipe, exp, tr, ref)
+            rows.append(_row(label, recipe, exp, tr, report))
             done.append((label, tr, exp))
             if tr.interrupted:
                 break
@@ -364,9 +378,9 @@ def _write_files(
         )
 
 
-def _row(label: str, recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
+def _row(label: str, recipe: Recipe, exp: Experiment, tr: Trajectory, convergence=None) -> dict:
     """One run's summary: the fields of ``summary.json`` a run folder has, plus ``run``."""
-    return {"run": label, **run_summary(recipe, exp, tr)}
+    return {"run": label, **run_summary(recipe, exp, tr, convergence)}
 
 
 def comparison_table(rows: list[dict]) -> str:
@@ -412,9 +426,12 @@ def _csv_value(value) -> str:
 
 
 def _csv_row(row: dict) -> dict:
-    """A summary row flat for CSV: ``warnings`` as its codes joined by ``;``, no ``validity``."""
-    flat = {k: v for k, v in row.items() if k != "validity"}
+    """A summary row flat for CSV: ``warnings`` as its codes joined by ``;``, ``converged``
+    (true, false or empty: not checked) for the convergence check, no ``validity``."""
+    flat = {k: v for k, v in row.items() if k not in ("validity", "convergence")}
     flat["warnings"] = ";".join(w["code"] for w in row.get("warnings") or ())
+    check = row.get("convergence")
+    flat["converged"] = None if check is None else check["converged"]
     return flat
 
 
@@ -459,6 +476,12 @@ def add_subcommand(subparsers) -> None:
     from .cli import add_deflection_scale  # cli imports this module
 
     add_deflection_scale(p)
+    p.add_argument(
+        "--check-convergence",
+        action="store_true",
+        help="check every run against a reference integration (RK4, finer): a not_converged "
+        "warning where a summary figure moves beyond its tolerance",
+    )
     p.set_defaults(func=cmd_compare)
 
 
@@ -491,7 +514,13 @@ def cmd_compare(args) -> int:
         bars[label](step, steps)
 
     try:
-        res = compare(runs, out_dir, progress, deflection_scale=args.deflection_scale)
+        res = compare(
+            runs,
+            out_dir,
+            progress,
+            deflection_scale=args.deflection_scale,
+            check_convergence=True if args.check_convergence else None,
+        )
     finally:
         for bar in bars.values():
             bar.done()

@@ -20,6 +20,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .convergence import (
+    ConvergenceReport,
+    ConvergenceTolerances,
+    compare_summaries,
+    reference_simulator,
+)
 from .folders import OutputFolder
 from .metrics import summarize
 from .outputs import run_folder, write_csv, write_summary
@@ -53,6 +59,8 @@ def run_recipe(
     progress: Callable[[int, int], None] | None = None,
     recording: bool | None = None,
     deflection_scale: float | None = None,
+    check_convergence: bool | None = None,
+    reference_progress: Callable[[int, int], None] | None = None,
 ) -> JobResult:
     """Run a validated recipe and write ``<out_root>/<name>/``.
 
@@ -64,6 +72,11 @@ def run_recipe(
             ``output.recording``.
         deflection_scale: Factor on the base deflection in the recording's 3D
             view (default: automatic, see :func:`trep_pin.recording.write_recording`).
+        check_convergence: Run the recipe again with the reference integration
+            and compare the figures (:mod:`trep_pin.convergence`); default from
+            the recipe's ``validity.convergence.check``.  Skipped for a run
+            that was interrupted or failed.
+        reference_progress: ``progress`` of the reference run.
 
     Raises:
         FolderInUse: Another process is writing the run folder.
@@ -90,25 +103,65 @@ def run_recipe(
                 exc.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
             raise
         stop = interrupted_by(tr)
+        if check_convergence is None:
+            check_convergence = recipe.data["validity"]["convergence"]["check"]
+        report = None
+        if check_convergence and tr.status in ("completed", "diverged") and stop is None:
+            report = convergence_of(recipe, exp, tr, reference_progress)
         try:
             with deferred("the files of the run"):
-                summary = _write(recipe, exp, tr, folder, recording, t_start, deflection_scale)
+                summary = _write(
+                    recipe, exp, tr, folder, recording, t_start, deflection_scale, report
+                )
                 replaced = folder.commit()
         except KeyboardInterrupt as exc:  # held back until the folder was complete
             stop = stop or getattr(exc, "signum", signal.SIGINT)
     return JobResult(out_dir, summary, tr, exp, replaced, stop)
 
 
-def run_summary(recipe: Recipe, exp: Experiment, tr: Trajectory) -> dict:
+def convergence_of(
+    recipe: Recipe,
+    exp: Experiment,
+    tr: Trajectory,
+    progress: Callable[[int, int], None] | None = None,
+) -> ConvergenceReport | None:
+    """The run's figures against the recipe run again with the reference integration.
+
+    None when the reference run was interrupted (Ctrl-C during the check:
+    the run itself is kept, unchecked).
+    """
+    ref = build_experiment(recipe)  # a fresh resolver and simulator: nothing shared
+    ref.simulator.reset(ref.xi0, ref.q0, ref.dxi0)
+    ref.simulator = reference_simulator(ref.simulator)
+    ref_tr = simulate(ref, progress=progress)
+    if ref_tr.status not in ("completed", "diverged"):
+        return None
+    run = {"status": tr.status, **summarize(tr)}
+    reference = {"status": ref_tr.status, **summarize(ref_tr)}
+    tolerances = ConvergenceTolerances(
+        **{k: v for k, v in recipe.data["validity"]["convergence"].items() if k != "check"}
+    )
+    return compare_summaries(run, reference, tolerances, repr(ref.simulator))
+
+
+def run_summary(
+    recipe: Recipe, exp: Experiment, tr: Trajectory, convergence: ConvergenceReport | None = None
+) -> dict:
     """What ``summary.json`` says of a run: recipe, resolver, how it ended, its warnings
-    (:func:`trep_pin.validity.assess` with the experiment's thresholds), metrics."""
+    (:func:`trep_pin.validity.assess` with the experiment's thresholds, and
+    ``not_converged`` from a convergence check), the check itself, metrics."""
+    warnings = assess(tr, exp.validity)
+    not_converged = convergence.warning() if convergence is not None else None
+    if not_converged is not None:
+        warnings.append(not_converged)
     return {
         "recipe": recipe.name,
         "recipe_file": recipe.source,
         "resolver": repr(exp.resolver),
         "status": tr.status,
-        "warnings": [w.to_dict() for w in assess(tr, exp.validity)],
+        "warnings": [w.to_dict() for w in warnings],
         "validity": criteria_dict(exp.validity),
+        "convergence": None if convergence is None else convergence.to_dict(),
         "completed": tr.completed,
         "diverged": tr.diverged,
         "interrupted": tr.interrupted,
@@ -128,9 +181,10 @@ def _write(
     recording,
     t_start,
     deflection_scale=None,
+    convergence: ConvergenceReport | None = None,
 ):
     """The files of a run into ``folder``, whatever way it ended; returns the summary."""
-    summary = run_summary(recipe, exp, tr)
+    summary = run_summary(recipe, exp, tr, convergence)
     out = recipe.data["output"]
     if out["csv"]:
         with folder.writing("timeseries.csv") as path:

@@ -18,6 +18,7 @@ from ..robot import Robot, Task
 from ..run import Experiment, Limits, SensorNoise
 from ..servo import EndStops, Servo
 from ..simulation import Simulator
+from ..validity import ValidityCriteria
 from .checks import mount_of
 from .document import Recipe
 from .schema import _numbers
@@ -264,6 +265,8 @@ def build_experiment(recipe: Recipe) -> Experiment:
                                      int(s["sensor_noise"]["seed"])),
             equilibrium=s["equilibrium"],
             limit_guard=guard,
+            validity=ValidityCriteria(**{k: float(v) for k, v in d["validity"].items()
+                                         if k != "convergence"}),
         )  # fmt: skip
     except TrepPinError as exc:
         msg = str(exc)

@@ -132,6 +132,7 @@ def _check_values(recipe: Recipe) -> None:
             "simulation.sensor_noise.deflection",
             f"expected a standard deviation >= 0 [m or rad], got {noise}",
         )
+    _check_validity(recipe)
     if "sweep" in recipe.raw:
         _check_sweep(recipe)
     _check_compare(recipe)
@@ -151,6 +152,26 @@ def _check_name(recipe: Recipe) -> None:
         f"{what}: it {problem}; expected a folder name (the run folder is <out>/<name>), "
         "e.g. 'trep_r_pinv'",
     )
+
+
+def _check_validity(recipe: Recipe) -> None:
+    """``validity``: positive finite thresholds, a saturation share in [0, 1)."""
+    v, src = recipe.data["validity"], recipe.source
+    for key in ("tracking_error", "orientation_error", "tracking_time", "limit_band"):
+        if not (v[key] > 0 and math.isfinite(v[key])):
+            raise RecipeError(src, f"validity.{key}", f"expected a finite number > 0, got {v[key]}")
+    f = v["saturation_fraction"]
+    if not 0 <= f < 1:
+        raise RecipeError(
+            src, "validity.saturation_fraction", f"expected a share of steps in [0, 1), got {f}"
+        )
+    for key, value in v["convergence"].items():
+        if key != "check" and not (value > 0 and math.isfinite(value)):
+            raise RecipeError(
+                src,
+                f"validity.convergence.{key}",
+                f"expected a finite relative tolerance > 0, got {value}",
+            )
 
 
 def _check_compare(recipe: Recipe) -> None:

@@ -13,9 +13,11 @@ import re
 import numpy as np
 import yaml
 
+from ..convergence import ConvergenceTolerances
 from ..exceptions import RecipeError
 from ..run import Limits
 from ..servo import EndStops, Servo
+from ..validity import ValidityCriteria
 
 _NUMBER = (int, float)
 
@@ -153,6 +155,23 @@ SCHEMA = {
             "seed": (int, 0),
         },
     },
+    # when a run's figures are not a clean result (trep_pin.validity, trep_pin.convergence)
+    "validity": {
+        "tracking_error": (_NUMBER, ValidityCriteria.tracking_error),
+        "orientation_error": (_NUMBER, ValidityCriteria.orientation_error),
+        "tracking_time": (_NUMBER, ValidityCriteria.tracking_time),
+        "limit_band": (_NUMBER, ValidityCriteria.limit_band),
+        "saturation_fraction": (_NUMBER, ValidityCriteria.saturation_fraction),
+        "convergence": {
+            "check": (bool, False),
+            "max_abs_xi": (_NUMBER, ConvergenceTolerances.max_abs_xi),
+            "max_e_track": (_NUMBER, ConvergenceTolerances.max_e_track),
+            "max_e_rot": (_NUMBER, ConvergenceTolerances.max_e_rot),
+            "rms_xi_last_2s": (_NUMBER, ConvergenceTolerances.rms_xi_last_2s),
+            "t_end": (_NUMBER, ConvergenceTolerances.t_end),
+            "floor": (_NUMBER, ConvergenceTolerances.floor),
+        },
+    },
     "output": {
         "recording": (bool, True),
         "csv": (bool, True),
@@ -179,6 +198,8 @@ _OPTIONAL_SECTIONS = {
     "gains",
     "simulation.servo",
     "simulation.end_stops",
+    "validity",
+    "validity.convergence",
     "simulation.limits",
     "simulation.sensor_noise",
     "output",

@@ -1,0 +1,174 @@
+"""Tests of the convergence check (trep_pin.convergence, job.convergence_of, --check-convergence)."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import pytest
+from conftest import Q0, ROOT, make_trep_r
+
+from trep_pin.cli import main
+from trep_pin.convergence import (
+    ConvergenceTolerances,
+    compare_summaries,
+    reference_simulator,
+)
+from trep_pin.exceptions import RecipeError, TrepPinError
+from trep_pin.job import run_recipe
+from trep_pin.recipe import load_recipe
+from trep_pin.simulation import Simulator
+
+RECIPE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
+
+
+def summary(**figures) -> dict:
+    base = {
+        "status": "completed",
+        "t_end": 8.0,
+        "max_abs_xi": 1e-3,
+        "max_e_track": 1e-3,
+        "max_e_rot": math.nan,
+        "rms_xi_last_2s": 1e-4,
+    }
+    return {**base, **figures}
+
+
+# --------------------------------------------------------------- the comparison
+def test_figures_within_their_tolerances_converge():
+    report = compare_summaries(summary(max_abs_xi=1.019e-3, rms_xi_last_2s=1.09e-4), summary())
+    assert report.converged and report.warning() is None
+    assert set(report.figures) == {"max_abs_xi", "max_e_track", "rms_xi_last_2s"}  # no nan, t_end
+    assert report.figures["max_abs_xi"]["relative"] == pytest.approx(0.019)
+
+
+@pytest.mark.parametrize(
+    ("figure", "value"),
+    [("max_abs_xi", 1.021e-3), ("max_e_track", 0.97e-3), ("rms_xi_last_2s", 1.11e-4)],
+)
+def test_a_figure_past_its_tolerance_does_not(figure, value):
+    report = compare_summaries(summary(**{figure: value}), summary())
+    assert not report.converged
+    w = report.warning()
+    assert w.code == "not_converged" and set(w.figures["figures"]) == {figure}
+    assert figure in w.message
+
+
+def test_floor_status_and_missing_figures():
+    # a late RMS of nanometres is rounding: 3 nm against 1 nm is not a difference
+    assert compare_summaries(
+        summary(rms_xi_last_2s=1.2e-9), summary(rms_xi_last_2s=0.4e-9)
+    ).converged
+    # one diverged, the other did not: not converged, whatever the figures; t_end compared
+    r = compare_summaries(summary(status="diverged", t_end=6.08), summary())
+    assert not r.converged and "t_end" in r.figures and "the run diverged" in r.warning().message
+    # both diverged at the same time: converged
+    both = compare_summaries(
+        summary(status="diverged", t_end=6.08), summary(status="diverged", t_end=6.081)
+    )
+    assert both.converged
+    # a figure finite in one run only
+    assert not compare_summaries(summary(max_e_rot=0.01), summary()).converged
+
+
+def test_tolerances_are_checked():
+    with pytest.raises(TrepPinError, match="convergence tolerance max_abs_xi"):
+        ConvergenceTolerances(max_abs_xi=-0.1)
+    with pytest.raises(TrepPinError, match="convergence tolerance floor"):
+        ConvergenceTolerances(floor=math.inf)
+    tight = ConvergenceTolerances(max_abs_xi=0.001)
+    assert not compare_summaries(summary(max_abs_xi=1.002e-3), summary(), tight).converged
+
+
+# ------------------------------------------------------------ the reference
+def test_reference_is_rk4_with_the_servo_resolved():
+    robot = make_trep_r()
+    sim = Simulator(robot)
+    sim.reset([0.0], Q0)
+    ref = reference_simulator(sim)
+    assert ref.integrator == "rk4" and ref.control_period == sim.control_period
+    assert ref.substeps >= 4 * sim.substeps
+    ref.reset([0.0], Q0)
+    assert ref.servo_stiffness() <= 0.25 + 1e-12  # the servo's stiffest mode resolved
+    assert ref.end_stops == sim.end_stops and ref.servo == sim.servo
+
+
+# ------------------------------------------------------------------ runs
+def short(tmp_path, **sim):
+    """The paper's recipe, 1.2 s, with simulation settings replaced."""
+    r = load_recipe(RECIPE).with_overrides(
+        {
+            "simulation.duration": 1.2,
+            "output.recording": False,
+            **{f"simulation.{k}": v for k, v in sim.items()},
+        }
+    )
+    return r
+
+
+def test_the_default_step_is_converged(tmp_path):
+    res = run_recipe(short(tmp_path), tmp_path, check_convergence=True)
+    check = res.summary["convergence"]
+    assert check["converged"], check
+    assert "not_converged" not in [w["code"] for w in res.summary["warnings"]]
+    assert check["reference"].startswith("Simulator(") and "'rk4'" in check["reference"]
+    on_disk = json.loads((res.out_dir / "summary.json").read_text())
+    assert on_disk["convergence"]["converged"] is True
+
+
+def test_a_coarse_step_is_caught(tmp_path):
+    """The explicit step with one sub-step per 1 ms, past its servo stability limit
+    (h max eig(M^-1 K_d) = 2.7 > 2): the servo chatters and the tracking error is 3x the
+    reference's (measured +220 %, the deflection -3 %, the late RMS -10 %); the run says so.
+    (Two sub-steps, or the default, are converged: +-0.2 %, +-0.03 %.)"""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the instability warning at the start
+        res = run_recipe(short(tmp_path, integrator="semi_implicit_euler", substeps=1), tmp_path,
+                         check_convergence=True)  # fmt: skip
+    codes = [w["code"] for w in res.summary["warnings"]]
+    assert "not_converged" in codes
+    assert res.summary["convergence"]["converged"] is False
+    bad = res.summary["convergence"]["figures"]["max_e_track"]
+    assert not bad["converged"] and bad["relative"] > 1.0
+    # without the check nothing is said (the check is what finds it)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = run_recipe(short(tmp_path, integrator="semi_implicit_euler", substeps=1),
+                           tmp_path / "b")  # fmt: skip
+    assert plain.summary["convergence"] is None
+    assert "not_converged" not in [w["code"] for w in plain.summary["warnings"]]
+
+
+def test_check_convergence_from_the_command_line(tmp_path, capsys):
+    text = RECIPE.read_text().replace("duration: 8.0", "duration: 1.0")
+    text = text.replace("../robots/", f"{ROOT / 'robots'}/")
+    path = tmp_path / "r.yaml"
+    path.write_text(text)
+    code = main(["run", str(path), "--out", str(tmp_path / "out"), "--no-recording",
+                 "--check-convergence"])  # fmt: skip
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "converged: every figure within its tolerance" in out
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "expect"),
+    [
+        ("validity.convergence.max_abs_xi", -0.02, "expected a finite relative tolerance > 0"),
+        (
+            "validity.convergence.rms_xi_last_2s",
+            math.nan,
+            "expected a finite relative tolerance > 0",
+        ),
+        ("validity.convergence.check", "yes", "expected true or false"),
+        ("validity.tracking_error", 0.0, "expected a finite number > 0"),
+        ("validity.tracking_time", math.inf, "expected a finite number > 0"),
+        ("validity.saturation_fraction", 1.5, r"expected a share of steps in \[0, 1\)"),
+        ("validity.limit_band", "1 mm", "expected a number"),
+    ],
+)
+def test_bad_validity_keys_name_file_and_key(key, value, expect):
+    with pytest.raises(RecipeError, match=expect) as err:
+        load_recipe(RECIPE).with_overrides({key: value})
+    assert err.value.key == key and err.value.source == str(RECIPE)

@@ -1,0 +1,180 @@
+r"""Is a run converged?  Its figures against a reference integration.
+
+A run's summary figures are worth citing only if they do not move with the
+integration step.  :func:`reference_simulator` builds the reference for a
+run's simulator: classical RK4 (an independent scheme: agreement is not two
+copies of one error) with at least 4x the run's sub-steps, and enough of them
+that the servo's stiffest mode is resolved,
+:math:`h\,\lambda_{max}(M^{-1}K_d) \le 0.25` at the start (the servo gains
+scale with :math:`M_{ii}` only, so against a real arm's full inertia the
+servo is far stiffer than its bandwidth; RK4 at 8 sub-steps of 1 ms is 12 %
+off on the Panda's circle where 32 agree with the default step to 0.01 %).
+:func:`compare_summaries` sets the run's figures beside the reference's and
+says which differ beyond their tolerance (:class:`ConvergenceTolerances`):
+
+=====================  ========  ==========================================
+figure                 default   why
+=====================  ========  ==========================================
+``max_abs_xi``         2 %       the largest base deflection
+``max_e_track``        2 %       the largest position tracking error
+``max_e_rot``          2 %       the largest orientation error (pose tasks)
+``rms_xi_last_2s``     10 %      the late RMS deflection: small, the end of
+                                 a decay, so more sensitive
+``t_end``              2 %       when a run that stopped, stopped
+=====================  ========  ==========================================
+
+Differences below ``floor`` (1 nm or 1 nrad in absolute terms) count as
+equal: a late RMS of a few nanometres is rounding, not physics.  A run
+whose status differs from the reference's (one diverged, the other not) is
+not converged whatever its figures.  ``trep-pin run --check-convergence``
+(or ``validity.convergence.check: true`` in a recipe) runs the reference and
+adds the ``not_converged`` warning (:mod:`trep_pin.validity`) to the
+summary when a figure is past its tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from .exceptions import TrepPinError
+from .simulation import Simulator
+from .validity import RunWarning
+
+__all__ = [
+    "ConvergenceReport",
+    "ConvergenceTolerances",
+    "compare_summaries",
+    "reference_simulator",
+]
+
+#: The servo's stiffest mode per reference RK4 step, h * max eig(M^-1 K_d).
+REFERENCE_STIFFNESS = 0.25
+#: Sub-steps of the reference, at least this many times the run's.
+REFERENCE_FACTOR = 4
+
+
+@dataclass(frozen=True)
+class ConvergenceTolerances:
+    """Relative tolerances of the figures compared (recipe ``validity.convergence``)."""
+
+    max_abs_xi: float = 0.02
+    max_e_track: float = 0.02
+    max_e_rot: float = 0.02
+    rms_xi_last_2s: float = 0.10
+    t_end: float = 0.02
+    floor: float = 1e-9
+
+    def __post_init__(self):
+        for key, value in asdict(self).items():
+            if not (isinstance(value, (int, float)) and value > 0 and math.isfinite(value)):
+                raise TrepPinError(
+                    f"convergence tolerance {key}: expected a finite number > 0, got {value!r}"
+                )
+
+    def figures(self) -> dict[str, float]:
+        """Figure name -> relative tolerance (``floor`` left out)."""
+        return {k: v for k, v in asdict(self).items() if k != "floor"}
+
+
+@dataclass(frozen=True)
+class ConvergenceReport:
+    """A run's figures against the reference's.
+
+    Attributes:
+        reference: The reference simulator (its ``repr``).
+        figures: Figure name -> ``{"run", "reference", "relative", "tolerance",
+            "converged"}``, for the figures both runs have.
+        status: The run's and the reference's status.
+    """
+
+    reference: str
+    figures: dict
+    status: tuple[str, str]
+
+    @property
+    def converged(self) -> bool:
+        return self.status[0] == self.status[1] and all(
+            f["converged"] for f in self.figures.values()
+        )
+
+    def warning(self) -> RunWarning | None:
+        """``not_converged`` with the figures past their tolerance, or None."""
+        if self.converged:
+            return None
+        bad = {k: f for k, f in self.figures.items() if not f["converged"]}
+        parts = [
+            f"{k} {f['run']:.4g} against {f['reference']:.4g} ({100 * f['relative']:+.1f} %, "
+            f"tolerance {100 * f['tolerance']:g} %)"
+            for k, f in bad.items()
+        ]
+        if self.status[0] != self.status[1]:
+            parts.insert(0, f"the run {self.status[0]}, the reference {self.status[1]}")
+        return RunWarning(
+            "not_converged",
+            "figures move with the integration step: " + "; ".join(parts) + f" ({self.reference})",
+            {"reference": self.reference, "figures": bad, "status": list(self.status)},
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "reference": self.reference,
+            "converged": self.converged,
+            "status": list(self.status),
+            "figures": self.figures,
+        }
+
+
+def reference_simulator(sim: Simulator) -> Simulator:
+    """RK4 with at least 4x ``sim``'s sub-steps and the servo resolved (module docstring).
+
+    The stiffness is measured at ``sim``'s current state: call it after
+    ``sim.reset`` at the run's start.
+    """
+    substeps = REFERENCE_FACTOR * sim.substeps
+    if sim.servo is not None:
+        number = sim.servo_stiffness() * sim.substeps  # h * lambda for one step per period
+        substeps = max(substeps, math.ceil(number / REFERENCE_STIFFNESS))
+    return Simulator(
+        sim.robot,
+        sim.control_period,
+        substeps,
+        "rk4",
+        sim.servo,
+        end_stops=sim.end_stops,
+    )
+
+
+def compare_summaries(
+    run: dict, reference: dict, tolerances: ConvergenceTolerances | None = None, name: str = ""
+) -> ConvergenceReport:
+    """The figures of ``run`` against those of ``reference`` (two summaries).
+
+    A figure missing or not finite in both is skipped; in one only, it does
+    not converge.  ``t_end`` is compared only where a run stopped early.
+    """
+    tol = tolerances or ConvergenceTolerances()
+    figures = {}
+    stopped = run.get("status") != "completed" or reference.get("status") != "completed"
+    for key, rel_tol in tol.figures().items():
+        if key == "t_end" and not stopped:
+            continue
+        a, b = run.get(key), reference.get(key)
+        fa = isinstance(a, (int, float)) and math.isfinite(a)
+        fb = isinstance(b, (int, float)) and math.isfinite(b)
+        if not fa and not fb:
+            continue
+        if fa and fb:
+            diff = abs(a - b)
+            relative = (a - b) / abs(b) if b else (0.0 if a == b else math.inf)
+            ok = diff <= tol.floor or abs(relative) <= rel_tol
+        else:
+            relative, ok = math.inf, False
+        figures[key] = {
+            "run": float(a) if fa else None,
+            "reference": float(b) if fb else None,
+            "relative": relative,
+            "tolerance": rel_tol,
+            "converged": bool(ok),
+        }
+    return ConvergenceReport(name, figures, (run.get("status", ""), reference.get("status", "")))
