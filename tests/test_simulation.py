@@ -518,3 +518,35 @@ def test_implicit_step_follows_gravity_set_after_the_simulator(robot):
         robot.model.gravity.linear[:] = [0.0, 0.0, -9.81]
     assert np.abs(a.xi).max() > 1e-4  # the arm's weight now loads the base
     np.testing.assert_allclose(a.xi, b.xi, rtol=0.01)
+
+
+def test_verlet_hot_path_agrees_with_the_general_sub_step(robot, monkeypatch):
+    """``_verlet_free`` (no contact, no saturation) is ``_implicit_substep`` in fewer NumPy
+    calls: with it switched off the same runs give the same numbers (to rounding): the
+    paper's circle, and commands that saturate the torque and run joint 1 into its stop
+    (where the hot path hands over to the general one, mid-period)."""
+
+    def circle():
+        res = make_resolver("pinv_sc", {"mode": "damped", "lam": 3e-5})
+        tr = simulate(paper_experiment(robot, res, 1.0))
+        return np.hstack((tr.xi, tr.q, tr.dq, tr.tau))
+
+    def bang():
+        sim = Simulator(robot)
+        q = Q0.copy()
+        q[0] = robot.q_max[0] - 0.15
+        sim.reset([0.0], q)
+        out, sat, contact = [], False, False
+        for i in range(400):
+            sim.step(np.array([6.0, 10.0 * (-1) ** (i // 50), 0.0]))
+            sat |= sim.saturated.any()
+            contact |= sim.in_contact.any()
+            out.append(np.r_[sim.x, sim.v, sim.tau_arm])
+        assert sat and contact  # both general-path cases occurred
+        return np.array(out)
+
+    fast = circle(), bang()
+    monkeypatch.setattr(Simulator, "_verlet_free", lambda self, count, h: (0, None))
+    slow = circle(), bang()
+    for a, b in zip(fast, slow):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-11 * np.abs(b).max())

@@ -118,10 +118,11 @@ if TYPE_CHECKING:
 
     from .robot import Kinematics, Robot
 
-try:  # the ufunc behind numpy.clip: np.minimum(np.maximum(a, lo), hi) in one call
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover - NumPy 1.x
-    from numpy.core.umath import clip as _clip
+
+def _clip(a, lo, hi):
+    """``a`` clipped to ``[lo, hi]`` elementwise (public NumPy ufuncs, no wrapper overhead)."""
+    return np.minimum(np.maximum(a, lo), hi)
+
 
 #: Relative weight of level 4 (smallest change) against level 3 (base momentum).
 TIE_BREAK = 1.0e-8

@@ -96,7 +96,7 @@ class Servo:
         q_c: np.ndarray, q: np.ndarray, saturated: np.ndarray, kp: np.ndarray, tau_max: np.ndarray
     ) -> np.ndarray:
         r"""Anti-windup: :math:`q_c` within :math:`q \pm \tau_{max}/k_p` where ``saturated``."""
-        if not saturated.any():
+        if not np.count_nonzero(saturated):
             return q_c
         gain = kp > 0.0
         band = tau_max / np.where(gain, kp, 1.0)

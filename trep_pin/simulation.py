@@ -77,12 +77,16 @@ from .exceptions import SimulationError
 from .robot import Robot
 from .servo import EndStops, Servo
 
-__all__ = ["INTEGRATORS", "EndStops", "Servo", "Simulator"]
+__all__ = ["AUTO_STIFFNESS", "INTEGRATORS", "EndStops", "Servo", "Simulator"]
 
 INTEGRATORS = ("verlet", "implicit_servo", "semi_implicit_euler", "rk4")
 #: Stability limits of :meth:`Simulator.servo_stiffness` for the explicit integrators
 #: (real negative eigenvalues: forward Euler 2, classical RK4 about 2.785).
 _EXPLICIT_LIMIT = {"semi_implicit_euler": 2.0, "rk4": 2.785}
+#: ``substeps="auto"``: the servo's stiffest mode per sub-step, h * max eig(M^-1 K_d), at most
+#: this: 4 for the implicit steps (A-stable: for accuracy; every shipped recipe's figures then
+#: agree with RK4's converged ones within 0.3 %), half the stability limit for the explicit ones.
+AUTO_STIFFNESS = {"verlet": 4.0, "implicit_servo": 4.0, "semi_implicit_euler": 1.0, "rk4": 1.4}
 #: Where the implicit steps take the PD terms: the fraction of the sub-step (midpoint, end).
 _ALPHA = {"verlet": 0.5, "implicit_servo": 1.0}
 
@@ -93,7 +97,12 @@ class Simulator:
     Args:
         robot: The robot (its base stiffness and damping are used).
         control_period: Control period [s] (1 ms in the paper).
-        substeps: Physics steps per control period.
+        substeps: Physics steps per control period, or ``"auto"`` (default):
+            chosen at :meth:`reset` from the servo's stiffness against the
+            arm's inertia at the start, :math:`\lceil T\lambda_{max}(M^{-1}K_d)/z\rceil`
+            with :math:`z` = 4 for the implicit steps (1 on TREP-R and the UR5,
+            2 on the Panda, 3 on the xArm7) and half the stability limit for the
+            explicit ones (:data:`AUTO_STIFFNESS`).
         integrator: ``"verlet"`` (default), ``"implicit_servo"``,
             ``"semi_implicit_euler"`` or ``"rk4"`` (see the module docstring).
         servo: Joint velocity servo; ``None`` leaves the arm joints
@@ -114,7 +123,7 @@ class Simulator:
         self,
         robot: Robot,
         control_period: float = 1e-3,
-        substeps: int = 2,
+        substeps: int | str = "auto",
         integrator: str = "verlet",
         servo: Servo | None = Servo(),  # noqa: B008 - frozen dataclass, immutable
         track_energy: bool = False,
@@ -124,8 +133,12 @@ class Simulator:
             raise SimulationError(
                 f"control_period: expected a finite time > 0 s, got {control_period}"
             )
-        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise SimulationError(f"substeps: expected a positive integer, got {substeps}")
+        if substeps != "auto" and (
+            isinstance(substeps, (bool, str)) or int(substeps) != substeps or substeps < 1
+        ):
+            raise SimulationError(
+                f"substeps: expected a positive integer or 'auto', got {substeps!r}"
+            )
         if integrator not in INTEGRATORS:
             raise SimulationError(
                 f"integrator: expected one of {list(INTEGRATORS)}, got {integrator!r}"
@@ -134,7 +147,8 @@ class Simulator:
         self.model = robot.model
         self.data = robot.model.createData()
         self.control_period = float(control_period)
-        self.substeps = int(substeps)
+        self.auto_substeps = substeps == "auto"
+        self.substeps = 1 if self.auto_substeps else int(substeps)  # auto: set at reset
         self.h = self.control_period / self.substeps
         self.integrator = integrator
         self.servo = servo
@@ -167,6 +181,26 @@ class Simulator:
         self._has_stops = bool(np.isfinite(self._lower).any() or np.isfinite(self._upper).any())
         self._kc = np.zeros(nv)
         self._dc = np.zeros(nv)
+        finite = np.isfinite(self._lower) & np.isfinite(self._upper)
+        lo, hi = np.where(finite, self._lower, 0.0), np.where(finite, self._upper, 0.0)
+        self._mid = 0.5 * (lo + hi)
+        self._half = np.where(finite, 0.5 * (hi - lo), np.inf)
+        one_sided = np.isfinite(self._lower) != np.isfinite(self._upper)
+        if one_sided.any():  # a joint limited on one side only: test it exactly, always
+            self._half[one_sided] = 0.0
+        av = self._av
+        self._mid_arm, self._half_arm = self._mid[av], self._half[av]
+        self._lower_arm, self._upper_arm = self._lower[av], self._upper[av]
+        self._kp = self._kb.copy()  # every coordinate's gains: the arm's set per period
+        self._kd = self._db.copy()
+        self._M_ii = np.zeros(r.n)
+        self._base_armature = (None, None)  # (h, the base's implicit armature at h)
+        self._no_stop = np.zeros(nv)
+        self._no_stop.flags.writeable = False
+        self._no_joint = np.zeros(nv, dtype=bool)
+        self._no_joint.flags.writeable = False
+        self._servo_armature = np.zeros(nv)
+        self._pd_armature = self.model.armature.copy()
         # the model of the implicit steps: the same, its armature set per (sub-)step
         self._implicit_model = pin.Model(self.model)
         self._implicit_data = self._implicit_model.createData()
@@ -178,7 +212,6 @@ class Simulator:
         self.v = np.zeros(nv)
         self.x_ref = np.zeros(nv)
         self.v_ref = np.zeros(nv)
-        self._a_prev = np.zeros(nv)
         self.t = 0.0
         self.steps = 0  # control periods done
         self.tau_arm = np.zeros(r.n)
@@ -189,14 +222,11 @@ class Simulator:
         self.work_stops = 0.0  # work done by the end stops [J] (<= 0: they dissipate)
         self.dissipated = 0.0  # energy taken by the base damper [J]
 
-    @property
-    def _kp(self) -> np.ndarray:
-        """Position gains of every coordinate: the servo's on the arm, diag(K_b) on the base."""
-        return self._ks + self._kb
 
     def __repr__(self):
         return (
-            f"Simulator(control_period={self.control_period}, substeps={self.substeps}, "
+            f"Simulator(control_period={self.control_period}, substeps="
+            f"{self.substeps if not self.auto_substeps else repr('auto')}, "
             f"integrator={self.integrator!r}, servo={self.servo!r}, end_stops={self.end_stops!r})"
         )
 
@@ -215,7 +245,6 @@ class Simulator:
         self.x_ref[self._bv] = 0.0  # the base spring's unloaded rest
         self.tau_ff[:] = 0.0
         self.v_ref = np.zeros(self.model.nv)
-        self._a_prev = np.zeros(self.model.nv)
         self.t = 0.0
         self.steps = 0
         self.work_servo = self.work_stops = self.dissipated = 0.0
@@ -227,6 +256,13 @@ class Simulator:
         self._implicit_model.gravity = self.model.gravity
         self._armature = self.model.armature.copy()
         self._set_gains(pin.crba(self.model, self.data, self.x).diagonal()[self._av])
+        if self.auto_substeps:
+            self.substeps, self.h = 1, self.control_period
+            if self.servo is not None:
+                number = self.servo_stiffness() / self.h  # the servo's lambda_max [1/s]
+                z = AUTO_STIFFNESS[self.integrator]
+                self.substeps = max(1, math.ceil(self.control_period * number / z - 1e-9))
+            self.h = self.control_period / self.substeps
         if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
             self._warn_if_unstable()
 
@@ -303,9 +339,10 @@ class Simulator:
         self._set_gains(M_ii)
         if self.servo is not None:
             sat = np.minimum(np.maximum(dq_cmd, -self._vmax), self._vmax)
-            self.v_ref[av] = Servo.reference_rate(
-                sat, self.x_ref[av], self._lower[av], self._upper[av], self.control_period
-            )
+            q_c, T = self.x_ref[av], self.control_period
+            if np.count_nonzero(np.abs(q_c + T * sat - self._mid_arm) > self._half_arm):
+                sat = Servo.reference_rate(sat, q_c, self._lower_arm, self._upper_arm, T)
+            self.v_ref[av] = sat  # q_c stays within the limits at the end of the period
             if self._feed_forward:
                 g = pin.computeGeneralizedGravity(self.model, self.data, self.x)
                 self.tau_ff[av] = g[av]
@@ -313,7 +350,13 @@ class Simulator:
         self.in_contact = np.zeros(self.robot.n, dtype=bool)
         count = self._contact_substeps() if self._near_stop() else self.substeps
         h = self.control_period / count
-        for _ in range(count):
+        done = 0
+        if self.integrator in _ALPHA:
+            self._prepare_pd(h, _ALPHA[self.integrator])
+            if self.integrator == "verlet" and not self.track_energy:
+                done, servo = self._verlet_free(count, h)
+                stop, sat = self._no_stop, self._no_joint
+        for _ in range(done, count):
             if self.integrator in _ALPHA:
                 servo, stop, sat, contact = self._implicit_substep(h, _ALPHA[self.integrator])
             elif self.integrator == "rk4":
@@ -337,8 +380,8 @@ class Simulator:
         """Whether a joint is at a stop or may reach one within the next two periods."""
         if not self._has_stops:
             return False
-        reach = 2.0 * self.control_period * np.abs(self.v)
-        return bool(np.any(self.x > self._upper - reach) or np.any(self.x < self._lower + reach))
+        reach = (2.0 * self.control_period) * np.abs(self.v)
+        return np.count_nonzero(np.abs(self.x - self._mid) + reach > self._half) > 0
 
     def _contact_substeps(self) -> int:
         r"""Sub-steps of a control period near a stop: :math:`h\,\omega_c \le 0.1`, so the
@@ -348,16 +391,26 @@ class Simulator:
         return max(self.substeps, need)
 
     def _set_gains(self, M_ii: np.ndarray) -> None:
-        """Servo and end-stop gains from the arm joints' diagonal inertia :math:`M_{ii}`."""
+        """Servo gains from the arm joints' diagonal inertia :math:`M_{ii}` (the end stops'
+        when a joint is at a stop: :meth:`_stop_gains`).  ``_ks``, ``_ds``: the servo's,
+        zero on the base; ``_kp``, ``_kd``: every coordinate's, the base spring's and
+        damper's (diagonal) on the base."""
         av = self._av
+        self._M_ii = M_ii
         if self.servo is not None:
             c_p, c_d = self.servo.gain_factors()
-            self._ks[av] = c_p * M_ii
-            self._ds[av] = c_d * M_ii
+            ks, ds = c_p * M_ii, c_d * M_ii
+            self._ks[av] = ks
+            self._ds[av] = ds
+            self._kp[av] = ks
+            self._kd[av] = ds
+
+    def _stop_gains(self) -> None:
+        r"""The end stops' gains :math:`K_c = M_{ii}\omega_c^2`, :math:`D_c` for this period."""
         if self.end_stops is not None and self._has_stops:
             c_p, c_d = self.end_stops.gain_factors()
-            self._kc[av] = c_p * M_ii
-            self._dc[av] = c_d * M_ii
+            self._kc[self._av] = c_p * self._M_ii
+            self._dc[self._av] = c_d * self._M_ii
 
     def _base_torque(self, x, v) -> np.ndarray:
         """The base spring and damper about the unloaded rest, zero on the arm."""
@@ -366,6 +419,10 @@ class Simulator:
             bv = self._bv
             tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
         return tau
+
+    def _any_contact(self, x) -> bool:
+        """Whether any coordinate is past a stop (one cheap test: ``|x - mid| > half``)."""
+        return self._has_stops and np.count_nonzero(np.abs(x - self._mid) > self._half) > 0
 
     def _contact(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Which coordinates are past a stop, and the limit each is past."""
@@ -379,33 +436,93 @@ class Simulator:
     def _implicit_substep(self, h: float, alpha: float):
         r"""One sub-step of ``verlet`` (:math:`\alpha = 1/2`) or ``implicit_servo`` (1).
 
-        The PD terms (servo, end stops) are taken at :math:`x + \alpha h v +
-        (\alpha h)^2 a` and :math:`v + \alpha h a`: an armature
-        :math:`\alpha h D + (\alpha h)^2 K` in one ABA.  ``verlet`` runs ABA
-        at the midpoint :math:`x + \tfrac h2 v` with the predicted velocity
-        :math:`v + \tfrac h2 a_{prev}` and closes with
+        The PD terms (servo, end stops; for ``verlet`` the base's spring and
+        damper too) are taken at :math:`x + \alpha h v + (\alpha h)^2 a` and
+        :math:`v + \alpha h a`: an armature :math:`\alpha h D + (\alpha h)^2 K`
+        in one ABA (:meth:`_solve_pd`).  ``verlet`` runs ABA at the midpoint
+        :math:`x + \tfrac h2 v`, twice: first with :math:`v`, then with the
+        midpoint velocity :math:`v + \tfrac h2 a_1` this gives, for the
+        velocity terms (Coriolis), and closes with
         :math:`x^+ = x + \tfrac h2 (v + v^+)`; ``implicit_servo`` runs it at
         :math:`(x, v)` and closes with :math:`x^+ = x + hv^+`.
         """
         x, v = self.x, self.v
         c = alpha * h
         p = x + c * v  # where the PD terms are predicted
-        if alpha == 0.5:
-            xa, va = p, v + c * self._a_prev
-            r = self.x_ref + c * self.v_ref
-        else:
-            xa, va = x, v
-            r = self.x_ref + h * self.v_ref
+        verlet = alpha == 0.5
+        r = self.x_ref + c * self.v_ref if verlet else self.x_ref + h * self.v_ref
+        xa = p if verlet else x
         contact, limit = self._contact(p)
-        a, servo, stop, held = self._solve_pd(xa, va, p, v, r, c, contact, limit, alpha == 0.5)
+        a, servo, stop, held = self._solve_pd(xa, v, p, v, r, c, contact, limit, verlet)
+        if verlet:  # the midpoint velocity for the velocity terms
+            a, servo, stop, held = self._solve_pd(
+                xa, v + c * a, p, v, r, c, contact, limit, verlet
+            )
+        self._implicit_model.armature = self._pd_armature
         v_new = v + h * a
         if self.track_energy:
             self._account(h, ((servo, stop, 0.5 * (v + v_new), 1.0),))
-        self.x = x + 0.5 * h * (v + v_new) if alpha == 0.5 else x + h * v_new
+        self.x = x + 0.5 * h * (v + v_new) if verlet else x + h * v_new
         self.v = v_new
         self.x_ref = self.x_ref + h * self.v_ref
-        self._a_prev = a
         return servo, stop, held, contact
+
+    def _prepare_pd(self, h: float, alpha: float) -> None:
+        """The implicit sub-steps' armature for this control period (no contact, no
+        saturation), set on the model copy."""
+        c = alpha * h
+        self._servo_armature = c * self._ds + (c * c) * self._ks
+        arm = self._armature + self._servo_armature
+        if alpha == 0.5:  # verlet: the base spring and damper are implicit too
+            if self._base_armature[0] != h:
+                self._base_armature = (h, c * self._db + (c * c) * self._kb)
+            arm = arm + self._base_armature[1]
+        self._pd_armature = arm
+        self._implicit_model.armature = arm
+
+    def _verlet_free(self, count: int, h: float) -> tuple[int, np.ndarray | None]:
+        """``verlet`` sub-steps while no joint is past a stop and no servo torque past its
+        limit: :meth:`_implicit_substep` in the fewest NumPy calls (the hot path).
+
+        The same equations (the tests check that both give the same numbers);
+        it stops before a sub-step that needs contact or saturation and
+        returns how many sub-steps it did and the last one's torques.
+        """
+        c, v_ref = 0.5 * h, self.v_ref
+        x, v = self.x, self.v
+        kp, kd, mid, half = self._kp, self._kd, self._mid, self._half
+        c0 = kd * v_ref + self.tau_ff  # kd (v_ref - v) + tau_ff = c0 - kd v
+        r, dr = self.x_ref + c * v_ref, h * v_ref
+        arm, tmax = self._servo_armature, self._tmax if self._saturates else None
+        stops, coupled = self._has_stops, self._coupled
+        model, data, aba = self._implicit_model, self._implicit_data, pin.aba
+        done, servo = 0, None
+        for _ in range(count):
+            p = x + c * v
+            if stops and np.count_nonzero(np.abs(p - mid) > half):
+                break
+            tau = kp * (r - p) + c0 - kd * v
+            if coupled:  # the base's off-diagonal spring and damper, explicit
+                bv = self._bv
+                first = tau.copy()
+                first[bv] -= self._K_off @ p[bv] + self._D_off @ v[bv]
+                vm = v + c * aba(model, data, p, v, first)
+                tau[bv] -= self._K_off @ p[bv] + self._D_off @ vm[bv]
+                a = aba(model, data, p, vm, tau)
+            else:  # ABA twice: with v, then with the midpoint velocity it gives
+                a = aba(model, data, p, v + c * aba(model, data, p, v, tau), tau)
+            torques = tau - arm * a
+            if tmax is not None and np.count_nonzero(np.abs(torques) > tmax):
+                break
+            v_new = v + h * a
+            x = x + c * (v + v_new)
+            v = v_new
+            r = r + dr
+            done, servo = done + 1, torques
+        if done:
+            self.x, self.v = x, v
+            self.x_ref = self.x_ref + (done * h) * v_ref
+        return done, servo
 
     def _solve_pd(self, xa, va, p, v, r, c, contact, limit, implicit_base):
         r"""The implicit PD sub-step by ABA, with saturation and unilateral contact.
@@ -421,6 +538,7 @@ class Simulator:
         and the joints held at their effort limit.
         """
         model, data = self._implicit_model, self._implicit_data
+        self._stop_gains()
         ks, ds, kc, dc = self._ks, self._ds, self._kc, self._dc
         servo0 = ks * (r - p) + ds * (self.v_ref - v) + self.tau_ff
         servo_arm = c * ds + (c * c) * ks
@@ -464,6 +582,8 @@ class Simulator:
         if self._saturates:
             servo = np.minimum(np.maximum(servo, -self._tmax), self._tmax)
         contact, limit = self._contact(x)
+        if np.count_nonzero(contact):
+            self._stop_gains()
         stop = np.where(contact, self._kc * (limit - x) - self._dc * v, 0.0)
         stop = np.where(stop * (limit - x) < 0.0, 0.0, stop)  # never pulls into the stop
         return servo, stop, self._base_torque(x, v), held, contact

@@ -240,7 +240,7 @@ def build_experiment(recipe: Recipe) -> Experiment:
     sim = Simulator(
         robot,
         float(s["control_period"]),
-        int(s["substeps"]),
+        s["substeps"] if s["substeps"] == "auto" else int(s["substeps"]),
         s["integrator"],
         Servo(float(sv["bandwidth"]), float(sv["damping_ratio"]), bool(sv["saturate_torque"])),
         end_stops=EndStops(

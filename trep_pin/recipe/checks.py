@@ -77,9 +77,11 @@ def _check_values(recipe: Recipe) -> None:
             "simulation.control_period",
             f"expected a positive time [s], got {s['control_period']}",
         )
-    if s["substeps"] < 1:
+    if s["substeps"] != "auto" and (isinstance(s["substeps"], str) or s["substeps"] < 1):
         raise RecipeError(
-            src, "simulation.substeps", f"expected an integer >= 1, got {s['substeps']}"
+            src,
+            "simulation.substeps",
+            f"expected an integer >= 1 or 'auto', got {s['substeps']!r}",
         )
     if s["equilibrium"] not in EQUILIBRIUM_MODES:
         raise RecipeError(

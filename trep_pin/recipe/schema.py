@@ -130,7 +130,7 @@ SCHEMA = {
     "simulation": {
         "duration": (_NUMBER, _REQUIRED),
         "control_period": (_NUMBER, 1e-3),
-        "substeps": (int, 2),
+        "substeps": ((int, str), "auto"),  # an integer >= 1, or auto (trep_pin.simulation)
         "integrator": (str, "verlet"),
         "servo": {
             "bandwidth": (_NUMBER, Servo.bandwidth),
