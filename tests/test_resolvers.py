@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 from conftest import TREP_R_URDF
@@ -14,6 +16,8 @@ from trep_pin.resolvers import (
     Resolution,
     Resolver,
     available_resolvers,
+    inspect_resolver,
+    is_user_code,
     make_resolver,
     register_resolver,
     resolver_class,
@@ -483,3 +487,106 @@ def test_non_resolver_classes_refused():
 
     with pytest.raises(ResolverError, match=r"does not implement solve\(\)"):
         make_resolver(Abstract)
+
+
+EXITING = {
+    "exit at import": ("import sys\nsys.exit(0)\n", "it called sys.exit(0) at {file}:2"),
+    "exit with a message": ("raise SystemExit('bye')\n", "it called sys.exit('bye') at {file}:1"),
+    "base exception": (
+        "class Odd(BaseException):\n    pass\nraise Odd('odd')\n",
+        "odd (Odd at {file}:3)",
+    ),
+}
+
+
+@pytest.mark.parametrize("text,expect", EXITING.values(), ids=EXITING.keys())
+def test_a_resolver_file_that_exits_at_import_is_an_error_naming_it(tmp_path, text, expect):
+    file = tmp_path / "exits.py"
+    file.write_text(text)
+    with pytest.raises(ResolverError) as info:
+        make_resolver(f"{file}:Anything")
+    assert f"importing {file} failed: " + expect.format(file=file) in str(info.value)
+    with pytest.raises(ResolverError):  # not left half-imported: it fails again
+        make_resolver(f"{file}:Anything")
+
+
+def test_a_resolver_that_exits_when_built_is_an_error_naming_its_file(tmp_path):
+    file = tmp_path / "builds.py"
+    file.write_text(
+        "import sys\n"
+        "from trep_pin.resolvers import Resolution, Resolver\n\n"
+        "class Quits(Resolver):\n"
+        "    def __init__(self, code=3):\n"
+        "        sys.exit(code)\n\n"
+        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "        return Resolution(kin.q * 0)\n"
+    )
+    with pytest.raises(ResolverError) as info:
+        make_resolver(f"{file}:Quits", {"code": 4})
+    msg = str(info.value)
+    assert f"resolver Quits ({file}): constructing it with {{'code': 4}} failed" in msg
+    assert f"it called sys.exit(4) at {file}:6" in msg
+
+
+def test_the_cli_reports_a_resolver_that_exits_with_status_2(tmp_path, capsys):
+    import yaml
+
+    from trep_pin.cli import main
+
+    (tmp_path / "exits.py").write_text("import sys\nsys.exit(0)\n")
+    data = yaml.safe_load((TREP_R_URDF.parents[1] / "recipes" / "trep_r_pinv.yaml").read_text())
+    data["robot"]["urdf"] = str(TREP_R_URDF)
+    data["resolver"] = {"name": "exits.py:Anything"}
+    recipe = tmp_path / "exits.yaml"
+    recipe.write_text(yaml.safe_dump(data))
+    assert main(["run", str(recipe), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert f"{recipe}: resolver.name: " in err and "it called sys.exit(0)" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_inspect_resolver_reads_a_file_without_running_it(tmp_path):
+    file = tmp_path / "lab.py"
+    file.write_text(
+        "raise SystemExit('this file must not run')\n"
+        "try:\n"
+        "    from numpy import ndarray as Imported\n"
+        "except ImportError:\n"
+        "    pass\n"
+        "Alias = object\n"
+        "class Lab:\n"
+        "    def __init__(self, gain=1.0, *, mode='a'):\n"
+        "        pass\n"
+        "class Open:\n"
+        "    def __init__(self, **kwargs):\n"
+        "        pass\n"
+    )
+    for name in ("Lab", "Alias", "Imported", "Open"):
+        assert inspect_resolver(f"{file}:{name}") == f"{file} read without running it"
+    assert inspect_resolver("lab.py:Lab", {"gain": 2, "mode": "b"}, tmp_path)
+    assert inspect_resolver(f"{file}:Open", {"anything": 1})
+    with pytest.raises(
+        ResolverError, match=r"has no parameter 'gian'; its parameters are \['gain', 'mode'\]"
+    ):
+        inspect_resolver(f"{file}:Lab", {"gian": 2})
+    with pytest.raises(ResolverError, match="defines no 'Nothing' at its top level"):
+        inspect_resolver(f"{file}:Nothing")
+    (tmp_path / "bad.py").write_text("class Broken(:\n")
+    with pytest.raises(ResolverError, match=r"bad\.py:1 does not parse"):
+        inspect_resolver(f"{tmp_path / 'bad.py'}:Broken")
+    with pytest.raises(ResolverError, match="not found"):
+        inspect_resolver(f"{tmp_path / 'none.py'}:X")
+
+
+def test_inspect_resolver_finds_modules_without_importing_them(tmp_path, monkeypatch):
+    pkg = tmp_path / "lab_pkg_unimported"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("raise SystemExit('must not run')\n")
+    (pkg / "mod.py").write_text("raise SystemExit('must not run')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "not imported" in inspect_resolver("lab_pkg_unimported.mod:Cls")
+    assert "lab_pkg_unimported" not in sys.modules
+    with pytest.raises(ResolverError, match="cannot find module 'lab_pkg_unimported.nope'"):
+        inspect_resolver("lab_pkg_unimported.nope:Cls")
+    assert is_user_code("lab_pkg_unimported.mod:Cls") and is_user_code("x.py:Cls")
+    assert not is_user_code("pinv_sc") and not is_user_code("trep_pin.resolvers:PinvSC")
