@@ -565,3 +565,60 @@ def test_recipe_text_with_mount_parses():
     recipe = parse_recipe(recipe_text(), "<string>")
     assert recipe.data["robot"]["base"]["joints"] is None
     assert recipe.data["robot"]["mount"]["pose"] == {"xyz": [0.0] * 3, "rpy": [0.0] * 3}
+
+
+# ------------------------------------------------------- real arms that used to crash
+ERD = "package://example-robot-data/robots/"
+SMALL_BASE = Mount(("x",), stiffness=2e4, damping=10.0, mass=5.0, inertia=0.05)
+
+
+def test_mount_takes_a_package_uri_as_text_or_path():
+    from conftest import PANDA_URI, robot_data_file
+
+    file = robot_data_file(PANDA_URI)
+    task, locks = Task("panda_hand_tcp", ("x", "y", "z")), {"panda_finger_joint1": 0.02}
+    for given in (PANDA_URI, Path(PANDA_URI)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            robot = mount(given, SMALL_BASE, task, locked_joints=locks)
+        assert robot.n == 7 and f"the arm of {file}" in Path(robot.source).read_text()
+    with pytest.raises(MountError, match=r"package 'no-such-package' not found") as info:
+        mount("package://no-such-package/arm.urdf", SMALL_BASE, task)
+    assert info.value.key == "urdf"
+
+
+@pytest.mark.parametrize(
+    "file,task,locks,arm",
+    [
+        # a task frame that is a link and a fixed joint
+        ("z1_description/urdf/z1.urdf", "gripperStator", {}, 7),
+        # a locked joint ('gripper') named like its parent link
+        ("so_arm_description/urdf/so100.urdf", "gripper", {"gripper": 0.0}, 5),
+        # fixed joints with a <mimic> of the locked gripper joint
+        (
+            "talos_data/robots/talos_left_arm.urdf",
+            "arm_left_7_link",
+            {"gripper_left_joint": 0.0},
+            6,
+        ),
+    ],
+    ids=["z1", "so100", "talos"],
+)
+def test_real_arms_that_used_to_crash(file, task, locks, arm):
+    from conftest import robot_data_file
+
+    path = robot_data_file(ERD + file)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = mount(path, SMALL_BASE, Task(task, ("x", "y", "z")), locked_joints=locks)
+    assert robot.n == arm and robot.model.frames[robot.frame_id].name == task
+    assert robot.model.frames[robot.frame_id].type == pin.FrameType.BODY
+    assert set(locks) <= set(robot.locked_joints)
+    # the tip is the link: where Pinocchio puts that body
+    q = random_arm_q(robot, np.random.default_rng(1))
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, robot.full_q([0.0], q))
+    fid = next(
+        i for i, f in enumerate(model.frames) if f.name == task and f.type == pin.FrameType.BODY
+    )
+    np.testing.assert_allclose(robot.tip_position([0.0], q), data.oMf[fid].translation[:3])

@@ -8,6 +8,7 @@ routines, and closed forms of the planar 3R arm on a sliding base.
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -412,3 +413,139 @@ def test_check_arm_length(trep_r):
 
 def test_errors_share_the_base_class():
     assert issubclass(ModelError, TrepPinError) and issubclass(DimensionError, TrepPinError)
+
+
+# ------------------------------------------------- URDFs of real arms, made small
+def trep_r_variant(tmp_path, edit, name="variant.urdf"):
+    """robots/trep_r.urdf edited as an element tree (``edit(root)``), written to tmp_path."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(TREP_R_URDF).getroot()
+    edit(root)
+    path = tmp_path / name
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    return path
+
+
+def element(root, tag, name):
+    return next(e for e in root.iter(tag) if e.get("name") == name)
+
+
+def joint3_named_link2(root):
+    """joint3 renamed 'link2', the name of its parent link (as the SO-100's 'gripper')."""
+    element(root, "joint", "joint3").set("name", "link2")
+
+
+def test_a_task_frame_that_is_a_link_and_a_joint_is_the_link(tmp_path, q0):
+    path = trep_r_variant(tmp_path, joint3_named_link2)
+    robot = Robot.from_urdf(path, ["base_x"], Task("link2", ("x", "y")))
+    frame = robot.model.frames[robot.frame_id]
+    assert frame.type == pin.FrameType.BODY
+    # the link's origin is at joint 2, one link from joint 1 (not at joint 3)
+    expect = LINK * np.array([np.cos(q0[0]), np.sin(q0[0])])
+    np.testing.assert_allclose(robot.tip_position([0.0], q0), expect, atol=1e-12)
+
+
+def test_a_task_frame_name_with_no_link_among_several_frames_is_refused(trep_r):
+    model = trep_r.model.copy()
+    jid = model.getJointId("joint3")
+    for kind in (pin.FrameType.OP_FRAME, pin.FrameType.SENSOR):
+        model.addFrame(pin.Frame("marker", jid, 0, pin.SE3.Identity(), kind))
+    with pytest.raises(
+        ModelError, match=r"task frame 'marker' names 2 frames \(op frame, sensor\)"
+    ):
+        Robot(model, ["base_x"], Task("marker", ("x", "y")), 191.0, 0.33)
+
+
+def test_locking_a_joint_named_like_its_parent_link(tmp_path):
+    path = trep_r_variant(tmp_path, joint3_named_link2)
+    robot = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")), locked_joints={"link2": 0.3})
+    assert robot.arm_joints == ("joint1", "joint2") and robot.locked_joints == {"link2": 0.3}
+    q = np.array([0.4, -0.5])
+    a = np.cumsum([0.4, -0.5, 0.3])
+    expect = LINK * np.array([np.cos(a).sum(), np.sin(a).sum()])
+    np.testing.assert_allclose(robot.tip_position([0.0], q), expect, atol=1e-12)
+    # the locked joint's frame keeps its name; the link is the body frame
+    names = [(f.name, f.type) for f in robot.model.frames if f.name == "link2"]
+    assert sorted(t.name for _, t in names) == ["BODY", "FIXED_JOINT"]
+
+
+def fixed_mimic_of_joint3(root):
+    """motor3_mount (fixed) with a <mimic> of joint3, as the Talos gripper's fixed links."""
+    import xml.etree.ElementTree as ET
+
+    ET.SubElement(element(root, "joint", "motor3_mount"), "mimic", joint="joint3")
+
+
+def test_a_mimic_on_a_fixed_joint_moves_nothing(tmp_path):
+    path = trep_r_variant(tmp_path, fixed_mimic_of_joint3)
+    locked = Robot.from_urdf(
+        path, ["base_x"], Task("tip", ("x", "y")), locked_joints={"joint3": 0.2}
+    )
+    assert locked.arm_joints == ("joint1", "joint2") and locked.locked_joints == {"joint3": 0.2}
+    free = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    assert free.arm_joints == ("joint1", "joint2", "joint3")
+
+
+def test_a_urdf_named_by_a_package_uri(tmp_path, monkeypatch):
+    import shutil
+
+    from trep_pin import packages
+
+    (tmp_path / "mybot").mkdir()
+    shutil.copy(TREP_R_URDF, tmp_path / "mybot" / "trep_r.urdf")
+    monkeypatch.setenv("TREP_PIN_PACKAGE_PATH", str(tmp_path))
+    uri = "package://mybot/trep_r.urdf"
+    for given in (uri, Path(uri)):  # pathlib writes it package:/mybot/...
+        robot = Robot.from_urdf(given, ["base_x"], Task("tip", ("x", "y")))
+        assert robot.source == str(tmp_path / "mybot" / "trep_r.urdf")
+    assert packages.is_package_uri(Path(uri)) and not packages.is_package_uri(Path("a/b"))
+
+
+# ------------------------------------------------- links that are not bodies
+def set_inertial(link, mass=None, **inertia):
+    def edit(root):
+        el = element(root, "link", link).find("inertial")
+        if mass is not None:
+            el.find("mass").set("value", str(mass))
+        for k, v in inertia.items():
+            el.find("inertia").set(k, str(v))
+
+    return edit
+
+
+BAD_LINKS = {
+    "negative mass": ("link2", {"mass": -0.025}, "expected a finite mass >= 0"),
+    "nan mass": ("link2", {"mass": "nan"}, "expected a finite mass >= 0"),
+    "zero mass, inertia kept": ("link2", {"mass": 0}, "a zero mass with a nonzero inertia"),
+    "negative inertia": ("link2", {"izz": -2e-5}, "not positive semi-definite"),
+    "indefinite inertia": ("link1", {"ixy": 1e-4}, "not positive semi-definite"),  # ixy² > ixx iyy
+    "not a number": ("link2", {"ixx": "heavy"}, "expected numbers"),
+}
+
+
+@pytest.mark.parametrize("link,values,expect", BAD_LINKS.values(), ids=BAD_LINKS.keys())
+def test_links_that_are_not_bodies_are_refused_by_name(tmp_path, link, values, expect):
+    path = trep_r_variant(tmp_path, set_inertial(link, **values))
+    with pytest.raises(ModelError) as info:
+        Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    assert str(info.value).startswith(f"{path}: link '{link}': <inertial>: ")
+    assert expect in str(info.value)
+
+
+def test_a_massless_link_is_a_frame_and_a_joint_moving_nothing_is_refused(tmp_path):
+    from trep_pin.robot import _check_moving_inertia
+
+    massless_tip = trep_r_variant(tmp_path, set_inertial("tip", mass=0))  # zero inertia already
+    robot = Robot.from_urdf(massless_tip, ["base_x"], Task("tip", ("x", "y")))
+    assert robot.total_mass == pytest.approx(M_TOTAL - 0.095)
+    _check_moving_inertia(robot.model, massless_tip)  # link3 still moves with joint 3
+
+    def massless_end(root):
+        for name in ("link3", "tip"):
+            set_inertial(name, mass=0, ixx=0, iyy=0, izz=0)(root)
+
+    path = trep_r_variant(tmp_path, massless_end, "end.urdf")
+    robot = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))  # statics need no mass
+    with pytest.raises(ModelError, match=r"joint 'joint3' moves no mass: the joint-space inertia"):
+        _check_moving_inertia(robot.model, path)

@@ -394,6 +394,16 @@ def _keep_found_meshes(links, urdf_dir: Path) -> list[str]:
 
 
 # ------------------------------------------------------------------ compose
+def _arm_file(arm_urdf: str | Path) -> Path:
+    """The arm's URDF file: a path, or a ``package://`` URI (:mod:`trep_pin.packages`)."""
+    if not packages.is_package_uri(arm_urdf):
+        return Path(arm_urdf)
+    try:
+        return packages.resolve(arm_urdf, "URDF")
+    except ModelError as exc:
+        raise MountError("urdf", str(exc)) from None
+
+
 def _load_arm(path: Path) -> tuple[yourdfpy.URDF, ET.Element]:
     import yourdfpy
 
@@ -482,7 +492,7 @@ def compose(arm_urdf: str | Path, base: Mount) -> Composition:
     """
     import yourdfpy
 
-    path = Path(arm_urdf)
+    path = _arm_file(arm_urdf)
     arm, root = _load_arm(path)
     compliant = [j.get("name") for j in root.iter("joint") if j.find("compliance") is not None]
     if compliant:
@@ -631,7 +641,7 @@ def mount(
     :func:`cache_dir`) and loads it; ``Robot.source`` is the written file.
 
     Args:
-        arm_urdf: The arm alone.
+        arm_urdf: The arm alone: a file, or a ``package://`` URI.
         base: The compliant base.
         task: The controlled frame (a link or joint of the arm) and axes.
         masses: Link masses replacing the URDF's, as in

@@ -23,7 +23,7 @@ import functools
 import os
 import sys
 import sysconfig
-from pathlib import Path
+from pathlib import Path, PurePath
 
 from .exceptions import ModelError
 
@@ -32,9 +32,18 @@ __all__ = ["PREFIX", "package_roots", "resolve", "is_package_uri"]
 PREFIX = "package://"
 
 
-def is_package_uri(text: str) -> bool:
-    """Whether ``text`` is a ``package://`` URI."""
-    return str(text).startswith(PREFIX)
+def _text(uri: str | PurePath) -> str:
+    """A URI's text; a path whose text starts ``package:/`` is a ``package://`` URI that
+    went through :mod:`pathlib`, which folds the double slash."""
+    text = str(uri)
+    if isinstance(uri, PurePath) and text.startswith("package:/") and not text.startswith(PREFIX):
+        return PREFIX + text[len("package:/") :]
+    return text
+
+
+def is_package_uri(text: str | PurePath) -> bool:
+    """Whether ``text`` is a ``package://`` URI (also as a ``Path``, see :func:`resolve`)."""
+    return _text(text).startswith(PREFIX)
 
 
 def package_roots() -> list[Path]:
@@ -73,11 +82,13 @@ def _package_dir(package: str) -> Path | None:
     return None
 
 
-def resolve(uri: str, what: str = "file") -> Path:
+def resolve(uri: str | PurePath, what: str = "file") -> Path:
     """The file a ``package://<package>/<path>`` URI names.
 
     Args:
-        uri: The URI (a plain path is returned unchanged, as a ``Path``).
+        uri: The URI (a plain path is returned unchanged, as a ``Path``).  A
+            ``Path`` made from a URI is taken as that URI, although
+            :mod:`pathlib` writes it ``package:/...``.
         what: What the file is, for the error message ("URDF", "mesh").
 
     Raises:
@@ -86,6 +97,7 @@ def resolve(uri: str, what: str = "file") -> Path:
     """
     if not is_package_uri(uri):
         return Path(uri)
+    uri = _text(uri)
     rest = uri[len(PREFIX) :]
     package, _, inner = rest.partition("/")
     folder = _package_dir(package)

@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from . import linalg
+from . import linalg, packages
 from .exceptions import DimensionError, ModelError
 
 POSITION_AXES = ("x", "y", "z")
@@ -374,6 +374,76 @@ def _set_masses(root: ET.Element, masses: dict[str, float], path: Path) -> None:
                 inertia.set(key, repr(float(inertia.get(key)) * float(mass) / old))
 
 
+def _check_inertials(root: ET.Element, path: Path) -> None:
+    """Refuse a link whose ``<inertial>`` is not a physical body, naming the link.
+
+    Expected: a finite mass >= 0 [kg] and a finite, symmetric positive
+    semi-definite rotational inertia [kg m^2] (a point mass has a zero
+    inertia).  A zero mass is a massless link (a tool or sensor frame, such
+    as the UR arms' ``tool0``) only with a zero inertia.
+    """
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"{path}: link {link.get('name')!r}: <inertial>"
+        el = inertial.find("mass")
+        text = el.get("value", "") if el is not None else "0"
+        el = inertial.find("inertia")
+        given = {k: el.get(k, "0") if el is not None else "0" for k in keys}
+        try:
+            mass = float(text)
+            xx, xy, xz, yy, yz, zz = (float(given[k]) for k in keys)
+        except ValueError:
+            raise ModelError(
+                f"{where}: expected numbers, got mass {text!r} and inertia {given}"
+            ) from None
+        inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        if not (math.isfinite(mass) and mass >= 0.0 and np.all(np.isfinite(inertia))):
+            raise ModelError(
+                f"{where}: expected a finite mass >= 0 [kg] and a finite inertia, got mass "
+                f"{text} and inertia {given}"
+            )
+        eig = np.linalg.eigvalsh(inertia)
+        if eig.min() < -1e-9 * float(np.abs(eig).max()) - 1e-12:  # beyond rounding
+            raise ModelError(
+                f"{where}: the inertia is not positive semi-definite (eigenvalues "
+                f"{[float(f'{e:.4g}') for e in eig]} kg m^2); expected a physical body"
+            )
+        if mass == 0.0 and np.any(inertia != 0.0):
+            raise ModelError(
+                f"{where}: a zero mass with a nonzero inertia {given}; expected a mass > 0 [kg], "
+                "or a zero inertia for a massless link"
+            )
+
+
+def _check_moving_inertia(model: pin.Model, path: Path) -> None:
+    """Refuse a model in which some joint moves no mass: a singular joint-space inertia.
+
+    The inertia matrix :math:`M(q)` of eq. (1) must be positive definite for
+    the forward dynamics (ABA); it is checked at the neutral configuration.
+    A joint whose links beyond it carry no mass and no inertia about its
+    axis makes it singular.  (Statics need no such check: a run does, see
+    :func:`trep_pin.recipe.build_robot`.)
+    """
+    M = pin.crba(model, model.createData(), pin.neutral(model))
+    M = np.triu(M) + np.triu(M, 1).T  # Pinocchio fills the upper triangle
+    eig, vec = np.linalg.eigh(M)
+    if model.nv and not eig[0] > 1e-12 * max(float(eig[-1]), 0.0):
+        i = int(np.argmax(np.abs(vec[:, 0])))
+        joint = next(
+            model.names[j]
+            for j in range(1, model.njoints)
+            if model.idx_vs[j] <= i < model.idx_vs[j] + model.nvs[j]
+        )
+        raise ModelError(
+            f"{path}: joint {joint!r} moves no mass: the joint-space inertia matrix is singular "
+            f"(smallest eigenvalue {eig[0]:.3g} of {eig[-1]:.3g}); expected the links it carries "
+            "to have a mass > 0 or an inertia about its axis"
+        )
+
+
 def _continuous_to_revolute(root: ET.Element) -> list[str]:
     """Make ``continuous`` joints revolute (one coordinate); returns their names."""
     names = []
@@ -425,8 +495,8 @@ def _locks(
         out[name] = v
     for name, joint in joints.items():
         mimic = joint.find("mimic")
-        if mimic is None or name in out or name in base_joints:
-            continue
+        if mimic is None or name in out or name in base_joints or name not in movable:
+            continue  # a fixed joint's <mimic> moves nothing
         leader = mimic.get("joint")
         if leader not in out:
             raise ModelError(
@@ -440,17 +510,57 @@ def _locks(
 
 
 def _reduce(model: pin.Model, locks: dict[str, float], path: Path) -> pin.Model:
-    """The model with ``locks`` held at their values (``pinocchio.buildReducedModel``)."""
+    """The model with ``locks`` held at their values (``pinocchio.buildReducedModel``).
+
+    A locked joint named like a link (the SO-100's ``gripper``) is renamed
+    for the reduction, which looks its frame up by name and cannot tell the
+    two apart, and its frame gets its name back after.
+    """
     q_ref = pin.neutral(model)
     ids = []
+    names = [f.name for f in model.frames]
+    renamed = {}
     for name, value in locks.items():
+        if not model.existJointName(name):
+            raise ModelError(f"{path}: locked_joints: {name!r} is not a joint of the model")
         jid = model.getJointId(name)
         joint = model.joints[jid]
         if joint.nq != 1:
             raise ModelError(f"{path}: locked_joints: {name!r} is not a 1-DoF joint")
         q_ref[joint.idx_q] = value
         ids.append(jid)
-    return pin.buildReducedModel(model, ids, q_ref)
+        if names.count(name) > 1:
+            tmp = f"{name}#locked"
+            while tmp in names:
+                tmp += "#"
+            model.names[jid] = tmp
+            for i, f in enumerate(model.frames):
+                if f.name == name and f.type == pin.FrameType.JOINT:
+                    f.name = tmp
+                    model.frames[i] = f
+            renamed[tmp] = name
+    reduced = pin.buildReducedModel(model, ids, q_ref)
+    for i, f in enumerate(reduced.frames):
+        if f.name in renamed:
+            f.name = renamed[f.name]
+            reduced.frames[i] = f
+    return reduced
+
+
+def _frame_id(model: pin.Model, name: str, source) -> int:
+    """Index of the task frame ``name``; where a link and a joint share the name, the link's."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
+        frames = [f.name for f in model.frames if f.name != "universe"]
+        raise ModelError(f"{source}: task frame {name!r} does not exist; frames are {frames}")
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    if len(ids) == 1 or len(bodies) == 1:
+        return bodies[0] if bodies else ids[0]
+    kinds = ", ".join(model.frames[i].type.name.lower().replace("_", " ") for i in ids)
+    raise ModelError(
+        f"{source}: task frame {name!r} names {len(ids)} frames ({kinds}) and not one link "
+        "among them; expected a unique frame name: rename them in the URDF"
+    )
 
 
 def _fast_index(idx: np.ndarray):
@@ -541,11 +651,7 @@ class Robot:
                 )
             if not ("P" in joint_types[b] or "R" in joint_types[b]):
                 raise ModelError(f"{source}: base joint {b!r} must be prismatic or revolute")
-        if not model.existFrame(task.frame):
-            frames = [f.name for f in model.frames if f.name != "universe"]
-            raise ModelError(
-                f"{source}: task frame {task.frame!r} does not exist; frames are {frames}"
-            )
+        frame_id = _frame_id(model, task.frame, source)
         self.base_joints = base_joints
         self.arm_joints = tuple(n for n in names[1:] if n not in base_joints)
         if not self.arm_joints:
@@ -556,7 +662,7 @@ class Robot:
         self.base_v = np.array([model.joints[i].idx_v for i in bid])
         self.arm_q = np.array([model.joints[i].idx_q for i in aid])
         self.arm_v = np.array([model.joints[i].idx_v for i in aid])
-        self.frame_id = model.getFrameId(task.frame)
+        self.frame_id = frame_id
         k = len(base_joints)
         self.K_b = _as_matrix(stiffness, k, "base stiffness")
         self.D_b = _as_matrix(damping, k, "base damping")
@@ -613,7 +719,7 @@ class Robot:
         A ``continuous`` joint is loaded as a revolute joint without position
         limits (``q_min = -inf``, ``q_max = inf``), one coordinate, the angle.
         """
-        path = Path(urdf)
+        path = packages.resolve(urdf, "URDF")  # a path, or a package:// URI
         if not path.is_file():
             raise ModelError(f"{path}: URDF file not found")
         try:
@@ -633,6 +739,7 @@ class Robot:
         warn_missing_meshes(path)
         if masses:
             _set_masses(root, masses, path)
+        _check_inertials(root, path)
         continuous = _continuous_to_revolute(root)
         locks = _locks(root, locked_joints or {}, tuple(base_joints), path)
         try:
