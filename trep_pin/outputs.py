@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import shutil
@@ -66,10 +68,22 @@ def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
     return cols
 
 
+def csv_header(names: list[str]) -> str:
+    """A CSV header line (no line end), names quoted where they hold a comma, quote or line end.
+
+    Joint names come from the URDF and diagnostics from resolvers: any text,
+    written so that every CSV reader (the ``csv`` module, pandas) finds the
+    names and the columns they head.
+    """
+    out = io.StringIO()
+    csv.writer(out, lineterminator="\n").writerow(names)
+    return out.getvalue()[:-1]
+
+
 def write_csv(path: Path, tr: Trajectory) -> None:
     """One row per control step, SI units and radians; nan written as empty."""
     cols = csv_columns(tr)
-    header = ",".join(name for name, _ in cols)
+    header = csv_header([name for name, _ in cols])
     if tr.count == 0:
         path.write_text(header + "\n")
         return

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..outputs import csv_header
 from .map import SingularityMap, SingularityMapError
 
 #: The ``kind`` column of the CSV file.
@@ -44,8 +45,9 @@ def write_csv(path: str | Path, maps: Sequence[SingularityMap]) -> None:
         *(f"q_{j}" for j in joints),
         *(f"p_{a}" for a in axes),
     ]
-    lines = [",".join(header)]
+    lines = [csv_header(header)]
     for smap in maps:
+        name = csv_header([smap.name])  # quoted if it holds a comma
         groups = {
             "algorithmic": list(zip(smap.algorithmic_q, smap.algorithmic)),
             "kinematic": [
@@ -59,7 +61,7 @@ def write_csv(path: str | Path, maps: Sequence[SingularityMap]) -> None:
                 values = np.hstack((Q, P))
                 for i, row in enumerate(values):
                     lines.append(
-                        f"{smap.name},{kind},{c},{i}," + ",".join(f"{v:.12g}" for v in row.tolist())
+                        f"{name},{kind},{c},{i}," + ",".join(f"{v:.12g}" for v in row.tolist())
                     )
     Path(path).write_text("\n".join(lines) + "\n")
 

@@ -1,0 +1,67 @@
+"""Files of a run (trep_pin.outputs): ``timeseries.csv`` reads right whatever the names.
+
+Joint names come from the URDF and diagnostic names from resolvers; a comma,
+a quote or a line end in one must not shift the columns after it.
+"""
+
+from __future__ import annotations
+
+import csv
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from conftest import Q0, TREP_R_URDF
+
+from trep_pin.outputs import csv_columns, csv_header, write_csv
+from trep_pin.paths import Hold
+from trep_pin.resolvers import Resolution, Resolver, pinv_apply
+from trep_pin.robot import Robot, Task
+from trep_pin.run import Experiment, simulate
+from trep_pin.simulation import Simulator
+
+ODD_NAMES = ["joint2,elbow", 'say "hi"', "two\nlines", "semi;colon", "é"]
+
+
+class Diagnosing(Resolver):
+    """``J⁺ v_ref`` with diagnostics named as badly as names can be."""
+
+    def solve(self, kin, v_ref, dxi, G_b):
+        dq = pinv_apply(kin.J, v_ref)
+        return Resolution(dq, {name: float(i) for i, name in enumerate(ODD_NAMES)})
+
+
+@pytest.fixture
+def odd_run(tmp_path):
+    """A 20-step run of TREP-R whose joint 2 is named 'joint2,elbow'."""
+    root = ET.parse(TREP_R_URDF).getroot()
+    next(j for j in root.iter("joint") if j.get("name") == "joint2").set("name", "joint2,elbow")
+    path = tmp_path / "odd.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    robot = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    hold = Hold(robot.tip_position(np.zeros(1), Q0), 0.02)
+    exp = Experiment(robot, hold, Diagnosing(), 10.0, 10.0, Q0, 0.02, Simulator(robot))
+    return simulate(exp)
+
+
+def test_csv_header_quotes_only_what_needs_it():
+    assert csv_header(["t", "xi_base_x"]) == "t,xi_base_x"
+    assert csv_header(["q_a,b", 'q_"c"', "d\ne"]) == '"q_a,b","q_""c""","d\ne"'
+
+
+def test_timeseries_columns_read_right_with_odd_joint_and_diagnostic_names(tmp_path, odd_run):
+    path = tmp_path / "timeseries.csv"
+    write_csv(path, odd_run)
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    columns = csv_columns(odd_run)
+    header = rows[0]
+    assert header == [name for name, _ in columns]
+    assert "q_joint2,elbow" in header and "diag_two\nlines" in header
+    assert all(len(r) == len(header) for r in rows[1:]) and len(rows) == 1 + odd_run.count
+    table = {name: [r[i] for r in rows[1:]] for i, name in enumerate(header)}
+    for name, column in columns:
+        written = np.array([float(v) if v else np.nan for v in table[name]])
+        np.testing.assert_allclose(written, column, rtol=1e-8, equal_nan=True)
+    for i, name in enumerate(ODD_NAMES):  # each diagnostic in its own column
+        assert {float(v) for v in table[f"diag_{name}"][:-1]} == {float(i)}
