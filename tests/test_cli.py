@@ -245,3 +245,28 @@ def test_warnings_are_one_line(tmp_path):
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert lines and all(line.startswith("trep-pin: warning: ") for line in lines), res.stderr
     assert "gone.stl" in res.stderr
+
+
+def test_check_reads_a_resolver_file_without_running_it_and_says_so(tmp_path, capsys):
+    (tmp_path / "mine.py").write_text(
+        "raise SystemExit('check must not run this file')\n"
+        "class Mine:\n"
+        "    def __init__(self, beta=1.0):\n"
+        "        self.beta = beta\n"
+    )
+    recipe = short_recipe(
+        tmp_path, "mine", resolver={"name": "mine.py:Mine", "params": {"beta": 2}}
+    )
+    assert main(["check", str(recipe)]) == 0
+    out = capsys.readouterr().out
+    assert f"mine.py:Mine ({tmp_path / 'mine.py'} read without running it)" in out
+    assert main(["run", str(recipe), "--out", str(tmp_path / "out")]) == 2  # run imports it
+    assert "it called sys.exit('check must not run this file')" in capsys.readouterr().err
+
+
+def test_help_says_that_a_recipe_naming_a_python_file_runs_it(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "A recipe whose resolver is a Python file (file.py:Class) or a module runs that" in text
+    assert "check and singularities read the file without running it" in text

@@ -2,18 +2,29 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
+import os
 import re
+import tempfile
+import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from trep_pin import RecipeError, build_experiment, load_recipe, parse_recipe
+from trep_pin import RecipeError, ResolverError, build_experiment, load_recipe, parse_recipe
+from trep_pin.recipe import SCHEMA
+from trep_pin.recipe.schema import _Loader
 from trep_pin.resolvers import Exact, PinvSC
 
 ROOT = Path(__file__).resolve().parents[1]
+NAN, INF = float("nan"), float("inf")
 RECIPES = sorted((ROOT / "recipes").glob("trep_r_*.yaml"))
 BASE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
 
@@ -239,3 +250,467 @@ def test_equilibrium_mode_reaches_the_experiment():
     assert build_experiment(recipe).equilibrium == "track"  # the default
     start = recipe.with_overrides({"simulation.equilibrium": "start"})
     assert build_experiment(start).equilibrium == "start"
+
+
+# ------------------------------------------------------ numbers: finite, integers, sizes
+NOT_FINITE = {
+    "nan start tolerance": ({"simulation__start_tolerance": NAN}, "simulation.start_tolerance"),
+    "nan start angle": ({"path__start_angle_deg": NAN}, "path.start_angle_deg"),
+    "nan sweep": ({"path__sweep_deg": NAN}, "path.sweep_deg"),
+    "inf bandwidth": ({"simulation__servo__bandwidth": INF}, "simulation.servo.bandwidth"),
+    "inf radius": ({"path__radius": INF}, "path.radius"),
+    "inf duration": ({"simulation__duration": INF}, "simulation.duration"),
+    "nan in a list": ({"initial__q_deg": [139, NAN, -60]}, r"initial.q_deg[1]"),
+    "inf in resolver params": (
+        {"resolver__params": {"mode": "damped", "lam": INF}},
+        "resolver.params.lam",
+    ),
+    "-inf in a limit": ({"simulation__limits": {"max_deflection": -INF}}, "simulation.limits"),
+    "integer beyond floats": ({"gains__K": 10**400}, "gains.K"),
+}
+
+
+@pytest.mark.parametrize("changes,key", NOT_FINITE.values(), ids=NOT_FINITE.keys())
+def test_numbers_that_are_not_finite_are_refused_at_their_key(tmp_path, changes, key):
+    path = write(tmp_path, edited(**changes))
+    with pytest.raises(RecipeError) as info:
+        load_recipe(path)
+    assert info.value.source == str(path)
+    assert info.value.key.startswith(key), str(info.value)
+    assert "expected a finite number" in str(info.value) or "below 1.8e308" in str(info.value)
+
+
+def test_inf_means_no_limit_only_in_the_limits(tmp_path):
+    data = edited(simulation__limits={"max_deflection": INF, "max_velocity_factor": INF})
+    exp = build_experiment(load_recipe(write(tmp_path, data)))
+    assert exp.limits.max_deflection == INF and exp.limits.max_velocity_factor == INF
+    with pytest.raises(RecipeError, match=r"simulation\.limits\.max_deflection: .*got nan"):
+        load_recipe(write(tmp_path, edited(simulation__limits={"max_deflection": NAN})))
+
+
+INTEGERS = {
+    "noise seed": (
+        {"simulation__sensor_noise": {"deflection": 0.0, "seed": -1}},
+        "simulation.sensor_noise.seed",
+        "an integer >= 0",
+    ),
+    "sweep seed": ({"sweep": {"seed": -3}}, "sweep.seed", "an integer >= 0"),
+    "max steps": ({"simulation__max_steps": 0}, "simulation.max_steps", ">= 1"),
+    "substeps as float": ({"simulation__substeps": 1e9}, "simulation.substeps", "an integer"),
+}
+
+
+@pytest.mark.parametrize("changes,key,expect", INTEGERS.values(), ids=INTEGERS.keys())
+def test_integer_keys_are_checked_at_load(tmp_path, changes, key, expect):
+    with pytest.raises(RecipeError) as info:
+        load_recipe(write(tmp_path, edited(**changes)))  # load alone, as trep-pin check does
+    assert info.value.key == key and expect in str(info.value), str(info.value)
+
+
+STEPS = {
+    "1e308 s": ({"simulation__duration": 1e308}, "simulation.duration", "simulation.max_steps"),
+    "1e5 s": ({"simulation__duration": 1e5}, "simulation.duration", "1e+08 control steps"),
+    "1e-12 s period": (
+        {"simulation__control_period": 1e-12},
+        "simulation.control_period",
+        "simulation.max_steps = 200000",
+    ),
+    "period past the run": (
+        {"simulation__control_period": 20.0},
+        "simulation.control_period",
+        "longer than the run",
+    ),
+    "1e9 substeps": (
+        {"simulation__substeps": 10**9},
+        "simulation.substeps",
+        "simulation.max_physics_steps",
+    ),
+    "long path": ({"path__duration": 1e9}, "path.duration", "simulation.max_steps"),
+}
+
+
+@pytest.mark.parametrize("changes,key,expect", STEPS.values(), ids=STEPS.keys())
+def test_runs_that_cannot_fit_are_refused_stating_the_limit(tmp_path, changes, key, expect):
+    with pytest.raises(RecipeError) as info:
+        load_recipe(write(tmp_path, edited(**changes)))
+    assert info.value.key == key and expect in str(info.value), str(info.value)
+
+
+def test_raising_the_limits_lets_a_long_run_through(tmp_path):
+    data = edited(simulation__duration=400.0)  # 400 000 steps
+    with pytest.raises(RecipeError, match="max_steps"):
+        load_recipe(write(tmp_path, data))
+    data["simulation"]["max_steps"] = 400_000
+    recipe = load_recipe(write(tmp_path, data))  # not run: checked only
+    assert round(recipe.data["simulation"]["duration"] / 1e-3) == 400_000
+    data["simulation"]["substeps"] = 10
+    with pytest.raises(RecipeError, match=r"substeps: .*4e\+06 physics steps"):
+        load_recipe(write(tmp_path, data))
+
+
+# ------------------------------------------------------ the YAML document
+def bomb(levels: int = 9) -> str:
+    """A flow list whose aliases expand to 10**levels numbers (a billion laughs)."""
+    items = ["&a0 [" + ", ".join(["1"] * 10) + "]"]
+    items += [f"&a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, levels)]
+    return "[" + ", ".join(items) + "]"
+
+
+def test_an_alias_bomb_in_a_list_value_is_refused_at_once(tmp_path):
+    text = BASE.read_text().replace("../robots", str(ROOT / "robots"))
+    path = tmp_path / "bomb.yaml"
+    path.write_text(text.replace("q_deg: [139, -53, -60]", f"q_deg: {bomb()}"))
+    t0 = time.perf_counter()
+    with pytest.raises(RecipeError) as info:
+        load_recipe(path)
+    assert time.perf_counter() - t0 < 1.0
+    assert info.value.key.startswith("initial.q_deg[")
+    assert "more than 100000 YAML values" in str(info.value)
+    assert len(str(info.value)) < 500
+
+
+def test_aliases_within_the_bound_still_work():
+    text = BASE.read_text().replace("../robots", str(ROOT / "robots"))
+    text = text.replace("q_deg: [139, -53, -60]", "q_deg: &q [139, -53, -60]")
+    text += "sweep: {parameters: {initial.q_deg: {values: [*q, [139, -53, -61]]}}}\n"
+    recipe = parse_recipe(text, "x.yaml")
+    values = recipe.data["sweep"]["parameters"]["initial.q_deg"]["values"]
+    assert values == [[139, -53, -60], [139, -53, -61]]
+
+
+@pytest.mark.parametrize(
+    "text,key,expect",
+    [
+        ("a: &a [*a]\n", "a[0]", "an alias inside the value it names"),
+        ("a: " + "[" * 60 + "]" * 60 + "\n", "a[0][0]", "nested too deeply; expected at most 50"),
+        ("a: " + "[" * 5000 + "]" * 5000 + "\n", "recipe", "nested too deeply"),
+        ("a: 1\n" + "#" * 1_000_001 + "\n", "recipe", "at most 1000000"),
+        ("a: " + "9" * 5000 + "\n", "recipe", "not valid YAML"),
+    ],
+    ids=["recursive alias", "deep", "deeper than the parser", "too long", "huge integer"],
+)
+def test_documents_past_the_bounds_are_refused(text, key, expect):
+    with pytest.raises(RecipeError) as info:
+        parse_recipe(text, "x.yaml")
+    assert info.value.key.startswith(key) and expect in str(info.value), str(info.value)
+    assert len(str(info.value)) < 1000
+
+
+def test_values_in_messages_are_truncated(tmp_path):
+    data = edited(description=list(range(10_000)))
+    with pytest.raises(
+        RecipeError, match=r"description: expected a string, got \[0, 1, .*\.\.\.\]"
+    ) as info:
+        load_recipe(write(tmp_path, data))
+    assert len(str(info.value)) < 300
+
+
+@pytest.mark.parametrize(
+    "old,new,key,lines",
+    [
+        ("gains:\n", "gains:\n  g_b: 3.0\n", "gains.g_b", "lines 23 and 25"),
+        ("resolver:\n", "name: again\nresolver:\n", "name", "lines 2 and 25"),
+        ("    axes: [x, y]\n", "    axes: [x, y]\n    frame: tip\n", "robot.task.frame", "lines 10 and 12"),
+        ("    mode: damped\n", "    mode: {a: 1, a: 2}\n", "resolver.params.mode.a", "line 28"),
+    ],
+    ids=["section", "top level", "nested", "flow mapping"],
+)  # fmt: skip
+def test_duplicate_keys_are_refused_naming_both_lines(tmp_path, old, new, key, lines):
+    text = BASE.read_text().replace("../robots", str(ROOT / "robots"))
+    assert old in text
+    path = tmp_path / "twice.yaml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(RecipeError) as info:
+        load_recipe(path)
+    assert info.value.source == str(path) and info.value.key == key, str(info.value)
+    assert f"given twice, on {lines}; keep one" in str(info.value)
+
+
+def test_a_recipe_that_is_not_utf8_is_refused_with_where(tmp_path):
+    text = BASE.read_text().replace("../robots", str(ROOT / "robots"))
+    path = tmp_path / "latin.yaml"
+    path.write_bytes(text.replace("# the paper's start", "# départ").encode("latin-1"))
+    with pytest.raises(RecipeError) as info:
+        load_recipe(path)
+    assert info.value.key == "recipe"
+    assert "not UTF-8 text: byte 0xe9 at line 13, column 34" in str(info.value)
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())  # a byte-order mark is fine
+    assert load_recipe(path).name == "trep_r_pinv_sc"
+
+
+# ------------------------------------------------------ gains and paths
+@pytest.mark.parametrize(
+    "changes,key",
+    [
+        ({"gains__K": -10.0}, "gains.K"),
+        ({"gains__K": [10.0, -1.0]}, "gains.K"),
+        ({"gains__K": [[1.0, 3.0], [3.0, 1.0]]}, "gains.K"),  # eigenvalues 4 and -2
+        ({"gains__g_b": -10.0}, "gains.g_b"),
+    ],
+    ids=["negative", "one negative", "indefinite", "negative g_b"],
+)
+def test_gains_must_be_positive_semi_definite(tmp_path, changes, key):
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(write(tmp_path, edited(**changes))))
+    assert info.value.key == key and "positive semi-definite" in str(info.value)
+
+
+def test_gains_must_be_symmetric(tmp_path):
+    with pytest.raises(RecipeError, match=r"gains\.K: expected a symmetric matrix"):
+        build_experiment(load_recipe(write(tmp_path, edited(gains__K=[[10.0, 1.0], [0.0, 10.0]]))))
+    exp = build_experiment(
+        load_recipe(write(tmp_path, edited(gains__K=[[10.0, 1.0], [1.0, 10.0]])))
+    )
+    np.testing.assert_array_equal(exp.K, [[10.0, 1.0], [1.0, 10.0]])
+
+
+def test_an_arc_needs_two_position_axes(tmp_path):
+    with pytest.raises(RecipeError, match=r"path\.type: an 'arc' path lies in a plane"):
+        load_recipe(write(tmp_path, edited(robot__task__axes=["x"])))
+
+
+def test_a_urdf_whose_links_are_not_bodies_names_the_link_or_joint(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(ROOT / "robots" / "trep_r.urdf").getroot()
+    for link in root.iter("link"):
+        if link.get("name") in ("link3", "tip"):  # joint 3 then moves nothing
+            link.find("inertial/mass").set("value", "0")
+            for key in link.find("inertial/inertia").attrib:
+                link.find("inertial/inertia").set(key, "0")
+    urdf = tmp_path / "massless.urdf"
+    urdf.write_text(ET.tostring(root, encoding="unicode"))
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(write(tmp_path, edited(robot__urdf=str(urdf)))))
+    assert info.value.key == "robot.urdf" and "joint 'joint3' moves no mass" in str(info.value)
+    next(x for x in root.iter("link") if x.get("name") == "link2").find("inertial/mass").set(
+        "value", "-1"
+    )
+    urdf.write_text(ET.tostring(root, encoding="unicode"))
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(write(tmp_path, edited(robot__urdf=str(urdf)))))
+    assert info.value.key == "robot.urdf" and "link 'link2': <inertial>" in str(info.value)
+
+
+# ------------------------------------------------------ code that runs
+MARKER_RESOLVER = """
+import pathlib
+pathlib.Path(__file__).with_name("imported").write_text("yes")
+from trep_pin import Resolver, Resolution
+from trep_pin.resolvers import pinv_apply
+class Half(Resolver):
+    def __init__(self, scale=0.5):
+        self.scale = scale
+    def solve(self, kin, v_ref, dxi, G_b):
+        return Resolution(self.scale * pinv_apply(kin.J, v_ref))
+"""
+
+
+def test_check_reads_a_resolver_file_without_running_it(tmp_path):
+    (tmp_path / "mine.py").write_text(MARKER_RESOLVER)
+    data = edited(resolver={"name": "mine.py:Half", "params": {"scale": 0.25}})
+    path = write(tmp_path, data)
+    exp = build_experiment(load_recipe(path), import_code=False)
+    assert "read without running it" in repr(exp.resolver)
+    assert not (tmp_path / "imported").exists()
+    with pytest.raises(ResolverError, match="was not imported"):
+        exp.resolver.solve(None, None, None, None)
+    for bad, expect in (({"scale": 1, "scael": 2}, "no parameter 'scael'"),):
+        data = edited(resolver={"name": "mine.py:Half", "params": bad})
+        with pytest.raises(RecipeError, match=expect):
+            build_experiment(load_recipe(write(tmp_path, data, "b.yaml")), import_code=False)
+    data = edited(resolver={"name": "mine.py:Other"})
+    with pytest.raises(RecipeError, match="defines no 'Other' at its top level"):
+        build_experiment(load_recipe(write(tmp_path, data, "c.yaml")), import_code=False)
+    assert not (tmp_path / "imported").exists()
+    build_experiment(load_recipe(path))  # a run imports it
+    assert (tmp_path / "imported").read_text() == "yes"
+
+
+def test_compare_section_files_are_read_not_run_by_run_and_check(tmp_path):
+    (tmp_path / "mine.py").write_text(MARKER_RESOLVER)
+    data = edited(compare={"resolvers": ["pinv", {"name": "mine.py:Half", "params": {"scale": 1}}]})
+    path = write(tmp_path, data)
+    build_experiment(load_recipe(path))
+    assert not (tmp_path / "imported").exists()
+    data = edited(compare={"resolvers": ["mine.py:Missing"]})
+    with pytest.raises(RecipeError, match=r"compare\.resolvers\[0\]: .*defines no 'Missing'"):
+        load_recipe(write(tmp_path, data, "b.yaml"))
+
+
+# --------------------------------------- property: every mutated shipped recipe ends well
+SHIPPED = sorted((ROOT / "recipes").rglob("*.yaml"))
+#: Recipes whose URDF is in robots/ (no example-robot-data, milliseconds to build).
+LOCAL = [p for p in SHIPPED if "package://" not in p.read_text()]
+EXAMPLES = int(os.environ.get("TREP_PIN_RECIPE_EXAMPLES", "60"))
+ODD = [NAN, INF, -INF, 1e308, -1e308, 5e-324, 1e-300, 1e-12, 1e12, 0.0, -0.0, -1.0, 2.5,
+       0, -1, 7, 2**64, 10**400, True, None, "", "x", "a,b", "two\nlines", "café",
+       [], [NAN], [1.0, 2.0], {}, {"x": 1}]  # fmt: skip
+NAMES = ["tip", "", "joint2,elbow", "new\nline", "é", "a" * 300, "../up", "0"]
+
+
+def _absolute(data: dict, recipe: Path) -> dict:
+    """The recipe with its URDF and resolver file named by absolute paths."""
+    robot = data["robot"]
+    if not str(robot["urdf"]).startswith("package://"):
+        robot["urdf"] = str((recipe.parent / robot["urdf"]).resolve())
+    target, colon, cls = data["resolver"]["name"].rpartition(":")
+    if colon and target.endswith(".py"):
+        data["resolver"]["name"] = f"{(recipe.parent / target).resolve()}:{cls}"
+    return data
+
+
+def _entries(node, path=()):
+    """Every (path, value) of a parsed recipe: mapping entries and list items, sections too."""
+    items = node.items() if isinstance(node, dict) else enumerate(node)
+    for key, value in items:
+        yield (*path, key), value
+        if isinstance(value, (dict, list)):
+            yield from _entries(value, (*path, key))
+
+
+def _dotted(path) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out
+
+
+def _set(data, path, value):
+    """Set (or delete) the entry at ``path``; nothing where an earlier edit removed it."""
+    node = data
+    with contextlib.suppress(KeyError, IndexError, TypeError):
+        for p in path[:-1]:
+            node = node[p]
+        if value is _DELETE:
+            del node[path[-1]]
+        else:
+            node[path[-1]] = value
+
+
+_DELETE = object()
+
+
+def _tree(root: Path, skip: tuple[Path, ...]) -> dict:
+    """Files under ``root`` (outside ``skip`` and caches) and their modification times."""
+    caches = {".git", "__pycache__", ".pytest_cache", ".ruff_cache", ".hypothesis"}
+    return {
+        p: p.stat().st_mtime_ns
+        for p in root.rglob("*")
+        if p.is_file()
+        and not caches & set(p.relative_to(root).parts)
+        and not any(p.is_relative_to(s) for s in skip)
+    }
+
+
+def _cli(args: list[str]) -> tuple[int, str, str]:
+    from trep_pin.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with (
+        contextlib.redirect_stdout(out),
+        contextlib.redirect_stderr(err),
+        warnings.catch_warnings(),
+    ):
+        warnings.simplefilter("ignore")
+        rc = main(args)
+    return rc, out.getvalue(), err.getvalue()
+
+
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,  # the first example of a recipe builds its robot: no time limit per example
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(data=st.data())
+def test_mutated_shipped_recipes_run_or_are_refused_with_file_and_key(data):
+    """Any edit of a shipped recipe runs, or is refused: exit 2, ``<file>: <key>: ...``.
+
+    Edits: a value replaced (types, nan and inf, huge and tiny numbers,
+    strings with commas and line ends), a key added, removed or written
+    twice, a name changed, the file saved as Latin-1 or UTF-16.  Mostly
+    ``check``; a recipe that passes is run now and then, capped at 0.05 s
+    of simulation, and must write nothing outside ``--out``.
+    """
+    source = data.draw(st.sampled_from(LOCAL if data.draw(st.integers(0, 9)) else SHIPPED))
+    recipe = _absolute(yaml.load(source.read_text(), Loader=_Loader), source)
+    recipe["simulation"]["duration"] = min(recipe["simulation"]["duration"], 0.05)
+    twice = data.draw(st.integers(0, 3)) == 0  # two edits: then any key may be named
+    if twice:
+        path, _ = data.draw(
+            st.sampled_from([(p, v) for p, v in _entries(recipe) if p != ("name",)])
+        )
+        _set(recipe, path, data.draw(st.sampled_from(ODD)))
+    kind = data.draw(st.sampled_from(["value", "value", "unknown", "delete", "twice", "name",
+                                      "encoding"]))  # fmt: skip
+    # the name is the run folder's: names as paths are the outputs' business, not the recipe's
+    entries = [(p, v) for p, v in _entries(recipe) if p != ("name",)]
+    expect_key = None  # the key the message must name, where it is certain
+    encoding, text = "utf-8", None
+    if kind == "value":
+        path, _ = data.draw(st.sampled_from(entries))
+        value = data.draw(st.one_of(st.sampled_from(ODD), st.floats(), st.integers(),
+                                    st.text(max_size=12)))  # fmt: skip
+        _set(recipe, path, value)
+        if isinstance(value, float) and math.isnan(value):
+            expect_key = _dotted(path)
+    elif kind == "unknown":
+        sections = [(p, v) for p, v in [((), recipe), *entries] if isinstance(v, dict)]
+        path, node = data.draw(st.sampled_from(sections))
+        node["bogus_key"] = 1.0
+        if _dotted(path) in {"", "robot", "path", "gains", "simulation", "initial", "output"}:
+            expect_key = _dotted((*path, "bogus_key"))
+    elif kind == "delete":
+        path, _ = data.draw(st.sampled_from(entries))
+        _set(recipe, path, _DELETE)
+    elif kind == "name":
+        where = data.draw(st.sampled_from([("robot", "task", "frame"), ("resolver", "name"),
+                                           ("description",)]))  # fmt: skip
+        _set(recipe, where, data.draw(st.sampled_from(NAMES)))
+    text = yaml.safe_dump(recipe, sort_keys=False, allow_unicode=True, width=10**6)
+    if kind == "twice":
+        lines = text.splitlines()
+        scalars = [i for i, line in enumerate(lines) if re.match(r"^\s*\w+: \S", line)]
+        i = data.draw(st.sampled_from(scalars))
+        lines.insert(i + 1, lines[i])
+        text = "\n".join(lines) + "\n"
+        expect_key = "given twice"
+    elif kind == "encoding":
+        encoding = data.draw(st.sampled_from(["latin-1", "utf-16"]))
+        text = "# réglage: ±5 %\n" + text
+    if twice:
+        expect_key = None
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        path = work / "recipes" / "mutated.yaml"
+        path.parent.mkdir()
+        path.write_bytes(text.encode(encoding))
+        rc, out, err = _cli(["check", str(path)])
+        assert "Traceback" not in err
+        if encoding != "utf-8":
+            assert rc == 2 and f"{path}: recipe: not UTF-8 text" in err, err
+            return
+        if rc == 2:
+            prefix = f"trep-pin: error: {path}: "
+            assert err.startswith(prefix), err
+            key = err[len(prefix) :].split(": ", 1)[0]
+            if expect_key == "given twice":
+                assert "given twice, on lines" in err, err
+            elif expect_key is not None:
+                assert key == expect_key, err
+            else:
+                assert key.split(".")[0].split("[")[0] in {*SCHEMA, "recipe", "bogus_key"}, err
+            return
+        assert rc == 0 and out.startswith(f"{path}: ok - "), (out, err)
+        assert expect_key is None, f"accepted, expected a refusal naming {expect_key}: {out}"
+        if not data.draw(st.integers(0, 3)) == 0:
+            return
+        before = _tree(ROOT, ()) | _tree(work, ())
+        rc, out, err = _cli(["run", str(path), "--out", str(work / "out"), "--no-recording"])
+        assert "Traceback" not in err
+        assert rc in (0, 2), err
+        if rc == 2:
+            assert err.startswith(f"trep-pin: error: {path}: "), err
+        after = _tree(ROOT, ()) | _tree(work, (work / "out",))
+        assert after == before

@@ -435,3 +435,26 @@ def test_map_names_for_files_and_entities():
     assert smap.slug == "shoulder_pan_12.5deg__slide_0.05m"
     assert smap.free == ("elbow",)
     assert "0 algorithmic curves" in repr(smap)
+
+
+def test_a_grid_past_the_limit_is_refused_before_it_is_computed(tmp_path):
+    args = parse([str(RECIPE), "--resolution", "4000", "--out", str(tmp_path / "maps")])
+    with pytest.raises(SingularityMapError, match=r"--resolution 4000 over 1 map\(s\) is 1.6e\+07"):
+        args.func(args)
+    args = parse([str(RECIPE), "--fixed", "joint1=0,10,20,30,40,50,60,70,80,90", "--resolution",
+                  "500", "--out", str(tmp_path / "maps")])  # fmt: skip
+    with pytest.raises(SingularityMapError, match=r"over 10 map\(s\) is 2.5e\+06 grid nodes"):
+        args.func(args)
+    assert not (tmp_path / "maps").exists()
+
+
+def test_csv_names_with_commas_are_quoted(tmp_path, fig2, monkeypatch):
+    import csv as csv_module
+
+    monkeypatch.setattr(type(fig2[0]), "name", property(lambda self: "joint1=0deg,joint2=5deg"))
+    path = tmp_path / "s.csv"
+    write_csv(path, [fig2[0]])
+    with path.open(newline="") as fh:
+        rows = list(csv_module.reader(fh))
+    assert len(rows) > 10 and all(len(r) == 9 for r in rows)
+    assert {r[0] for r in rows[1:]} == {"joint1=0deg,joint2=5deg"}

@@ -114,8 +114,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_check(args) -> int:
-    for path in args.recipes:
-        exp = build_experiment(load_recipe(path))
+    for path in args.recipes:  # a resolver of user code is read, not run
+        exp = build_experiment(load_recipe(path), import_code=False)
         print(f"{path}: ok - {exp.robot!r}, {exp.resolver!r}, {exp.path!r}")
     return 0
 
@@ -133,6 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="trep-pin",
         description="Redundant manipulators on compliant bases: run vibration-suppression recipes.",
+        epilog="A recipe whose resolver is a Python file (file.py:Class) or a module runs that "
+        "code: run, compare and sweep import it; check and singularities read the file without "
+        "running it.",
     )
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run recipes; each writes <out>/<recipe name>/")
@@ -146,7 +149,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
     add_deflection_scale(r)
     r.set_defaults(func=cmd_run)
-    c = sub.add_parser("check", help="validate recipes without running them")
+    c = sub.add_parser(
+        "check",
+        help="validate recipes without running them (a resolver file is read, not run)",
+    )
     c.add_argument("recipes", nargs="+", type=Path)
     c.set_defaults(func=cmd_check)
     s = sub.add_parser("resolvers", help="list the registered resolvers")

@@ -8,17 +8,23 @@ from pathlib import Path
 import numpy as np
 
 from .. import packages
-from ..exceptions import RecipeError, TrepPinError
+from ..exceptions import RecipeError, ResolverError, TrepPinError
 from ..mount import MountError
 from ..mount import mount as mount_robot
 from ..paths import Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
-from ..resolvers.resolver import make_resolver
-from ..robot import Robot, Task
+from ..resolvers.resolver import (
+    Resolution,
+    Resolver,
+    inspect_resolver,
+    is_user_code,
+    make_resolver,
+)
+from ..robot import Robot, Task, _check_moving_inertia
 from ..run import Experiment, Limits, SensorNoise
 from ..simulation import Servo, Simulator
 from .checks import mount_of
 from .document import Recipe
-from .schema import _numbers
+from .schema import _numbers, _show
 
 
 def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.ndarray:
@@ -26,7 +32,9 @@ def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.nda
         unknown = [j for j in value if j not in robot.arm_joints]
         if unknown:
             raise RecipeError(
-                src, key, f"unknown joint {unknown[0]!r}; arm joints are {list(robot.arm_joints)}"
+                src,
+                key,
+                f"unknown joint {_show(unknown[0])}; arm joints are {list(robot.arm_joints)}",
             )
         missing = [j for j in robot.arm_joints if j not in value]
         if missing:
@@ -49,7 +57,8 @@ def build_robot(recipe: Recipe) -> Robot:
     compliant base the section describes (:func:`trep_pin.mount.mount`), and
     the robot's ``source`` is the composed URDF (in the cache folder).
     Without it, the URDF has its compliant joints already, named in
-    ``robot.base.joints``.
+    ``robot.base.joints``.  Every joint must move some mass (a run needs a
+    positive definite inertia matrix).
     """
     d, src = recipe.data, recipe.source
     rb = d["robot"]
@@ -70,10 +79,13 @@ def build_robot(recipe: Recipe) -> Robot:
         locked = rb["locked_joints"]
         mount = mount_of(recipe)
         if mount is not None:
-            return mount_robot(urdf, mount, task, rb["masses"], locked_joints=locked)
-        return Robot.from_urdf(
-            urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"], locked
-        )
+            robot = mount_robot(urdf, mount, task, rb["masses"], locked_joints=locked)
+        else:
+            robot = Robot.from_urdf(
+                urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"], locked
+            )
+        _check_moving_inertia(robot.model, urdf)  # a run needs the dynamics
+        return robot
     except RecipeError:
         raise
     except MountError as exc:
@@ -84,6 +96,8 @@ def build_robot(recipe: Recipe) -> Robot:
         key = "robot"
         if ": masses: " in msg:
             key = "robot.masses"
+        elif "<inertial>" in msg or "moves no mass" in msg:
+            key = "robot.urdf"
         elif "locked_joints" in msg:
             key = "robot.locked_joints"
         elif "task frame" in msg:
@@ -162,12 +176,13 @@ def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str)
         )
         if p["plane"] is not None:
             plane = tuple(p["plane"])
-            if len(plane) != 2 or len(set(plane)) != 2 or not all(a in axes for a in plane):
+            names = all(isinstance(a, str) for a in plane)
+            if not names or len(set(plane)) != 2 or len(plane) != 2 or not set(plane) <= set(axes):
                 raise RecipeError(
                     src,
                     "path.plane",
                     f"expected two distinct position axes of the task among {axes}, "
-                    f"got {p['plane']!r}",
+                    f"got {_show(p['plane'])}",
                 )
             kw["plane"] = tuple(axes.index(a) for a in plane)
         a0 = math.radians(p["start_angle_deg"])
@@ -181,8 +196,105 @@ def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str)
     return Hold(point("position", start), float(p["duration"]))
 
 
-def build_experiment(recipe: Recipe) -> Experiment:
-    """Everything a run needs, from a validated recipe."""
+class _UnimportedResolver(Resolver):
+    """Stands for a resolver of user code that was checked without running it.
+
+    :func:`build_experiment` with ``import_code=False`` (``trep-pin check``)
+    puts it in the experiment instead of importing the file or module; it
+    says so in its ``repr`` and cannot solve.
+    """
+
+    def __init__(self, spec: str, note: str):
+        self.spec = spec
+        self.note = note
+
+    def solve(self, kin, v_ref, dxi, G_b) -> Resolution:
+        raise ResolverError(
+            f"resolver {self.spec!r} was not imported ({self.note}); build the experiment "
+            "with import_code=True to run it"
+        )
+
+    def __repr__(self) -> str:
+        return f"{self.spec} ({self.note})"
+
+
+def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
+    r"""A gain of eq. (23) or (7) as a ``size`` x ``size`` matrix, symmetric positive semi-definite.
+
+    ``value`` is a scalar, ``size`` diagonal values or a full matrix.  A gain
+    with a negative eigenvalue drives its error up instead of down (``K``),
+    or injects negative damping into the base (``g_b``): refused.
+    """
+    a = _numbers(value, src, key)
+    if a.ndim == 0:
+        M = np.eye(size) * float(a)
+    elif a.shape == (size,):
+        M = np.diag(a)
+    elif a.shape == (size, size):
+        M = a
+    else:
+        raise RecipeError(
+            src,
+            key,
+            f"expected a scalar, {size} diagonal values or a {size}x{size} matrix, "
+            f"got shape {a.shape}",
+        )
+    scale = max(1.0, float(np.abs(M).max()))
+    if not np.allclose(M, M.T, rtol=0.0, atol=1e-12 * scale):
+        raise RecipeError(src, key, f"expected a symmetric matrix ({what}), got {_show(value)}")
+    eig = np.linalg.eigvalsh(M)
+    if eig.min() < -1e-12 * scale:
+        raise RecipeError(
+            src,
+            key,
+            f"expected a positive semi-definite {what} (eigenvalues >= 0), got eigenvalues "
+            f"{[float(f'{e:.4g}') for e in eig]}",
+        )
+    return M
+
+
+def _build_resolver(recipe: Recipe, robot: Robot, import_code: bool) -> Resolver:
+    """The recipe's resolver, set up for the robot (user code read, not run, without
+    ``import_code``)."""
+    d, src = recipe.data, recipe.source
+    res = d["resolver"]
+    params = dict(res["params"] or {})
+    if d["gains"]["b_b"] is not None:
+        if "b_b" in params:
+            raise RecipeError(src, "gains.b_b", "given twice: also in resolver.params.b_b")
+        params["b_b"] = d["gains"]["b_b"]
+    try:
+        if not import_code and is_user_code(res["name"]):
+            note = inspect_resolver(res["name"], params, recipe.base_dir)
+            return _UnimportedResolver(res["name"], note)
+        resolver = make_resolver(res["name"], params, recipe.base_dir)
+    except TrepPinError as exc:
+        key = "resolver.params" if "parameter" in str(exc) else "resolver.name"
+        raise RecipeError(src, key, str(exc)) from None
+    try:
+        resolver.setup(robot, float(d["simulation"]["control_period"]))
+    except TrepPinError as exc:
+        raise RecipeError(src, "resolver.name", str(exc)) from None
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a user resolver's setup(): SystemExit too
+        raise RecipeError(
+            src, "resolver.name", f"{resolver!r}: setup() failed: {type(exc).__name__}: {exc}"
+        ) from None
+    return resolver
+
+
+def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
+    """Everything a run needs, from a validated recipe.
+
+    Args:
+        recipe: The recipe.
+        import_code: Load a resolver of user code (``file.py:Class``, or a
+            module outside trep_pin), which runs that code.  Without it
+            (``trep-pin check``) such a resolver is checked by reading the
+            file (:func:`~trep_pin.resolvers.inspect_resolver`) and the
+            experiment holds a stand-in that cannot solve.
+    """
     d, src = recipe.data, recipe.source
     robot = build_robot(recipe)
     ini = d["initial"]
@@ -204,22 +316,7 @@ def build_experiment(recipe: Recipe) -> Experiment:
     xi_start = xi0
     start = robot.tip_position(xi_start, q0)
     path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))
-
-    res = d["resolver"]
-    params = dict(res["params"] or {})
-    if d["gains"]["b_b"] is not None:
-        if "b_b" in params:
-            raise RecipeError(src, "gains.b_b", "given twice: also in resolver.params.b_b")
-        params["b_b"] = d["gains"]["b_b"]
-    try:
-        resolver = make_resolver(res["name"], params, recipe.base_dir)
-    except TrepPinError as exc:
-        key = "resolver.params" if "parameter" in str(exc) else "resolver.name"
-        raise RecipeError(src, key, str(exc)) from None
-    try:
-        resolver.setup(robot, float(d["simulation"]["control_period"]))
-    except TrepPinError as exc:
-        raise RecipeError(src, "resolver.name", str(exc)) from None
+    resolver = _build_resolver(recipe, robot, import_code)
 
     s = d["simulation"]
     sv = s["servo"]
@@ -237,8 +334,8 @@ def build_experiment(recipe: Recipe) -> Experiment:
         max_defl = float(finite.min()) if finite.size else 0.1
     limits = Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
     g = d["gains"]
-    K = _numbers(g["K"], src, "gains.K")
-    G_b = _numbers(g["g_b"], src, "gains.g_b")
+    K = _gain(g["K"], robot.m, src, "gains.K", "feedback gain K [1/s]")
+    G_b = _gain(g["g_b"], robot.k, src, "gains.g_b", "vibration suppression gain g_b [N s/m]")
     try:
         return Experiment(
             robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,

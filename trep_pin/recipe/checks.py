@@ -12,7 +12,7 @@ from ..mount import Mount, MountError, from_recipe_section, joint_name
 from ..paths import TIMINGS
 from ..robot import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
 from ..simulation import INTEGRATORS
-from .schema import _is_number, _numbers
+from .schema import SCHEMA, _is_number, _numbers, _show
 from .sweep_section import _check_sweep
 
 if TYPE_CHECKING:
@@ -24,7 +24,9 @@ def _check_values(recipe: Recipe) -> None:
     d, src = recipe.data, recipe.source
     p = d["path"]
     if p["type"] not in ("arc", "line", "hold"):
-        raise RecipeError(src, "path.type", f"expected 'arc', 'line' or 'hold', got {p['type']!r}")
+        raise RecipeError(
+            src, "path.type", f"expected 'arc', 'line' or 'hold', got {_show(p['type'])}"
+        )
     allowed = {
         "arc": {"centre", "radius", "start_angle_deg", "sweep_deg", "direction", "plane"},
         "line": {"start", "end"},
@@ -33,7 +35,9 @@ def _check_values(recipe: Recipe) -> None:
     for key in recipe.raw["path"]:
         if key not in allowed:
             raise RecipeError(
-                src, f"path.{key}", f"not used by a {p['type']!r} path; expected {sorted(allowed)}"
+                src,
+                f"path.{key}",
+                f"not used by a {_show(p['type'])} path; expected {sorted(allowed)}",
             )
     if p["type"] == "arc" and p["radius"] is None:
         raise RecipeError(src, "path.radius", "missing; expected the arc radius in metres")
@@ -42,10 +46,12 @@ def _check_values(recipe: Recipe) -> None:
     if p["type"] == "line" and p["end"] is None:
         raise RecipeError(src, "path.end", "missing; expected the end point of the line [m]")
     if p["direction"] not in ("ccw", "cw"):
-        raise RecipeError(src, "path.direction", f"expected 'ccw' or 'cw', got {p['direction']!r}")
+        raise RecipeError(
+            src, "path.direction", f"expected 'ccw' or 'cw', got {_show(p['direction'])}"
+        )
     if p["timing"] is not None and p["timing"] not in TIMINGS:
         raise RecipeError(
-            src, "path.timing", f"expected one of {list(TIMINGS)}, got {p['timing']!r}"
+            src, "path.timing", f"expected one of {list(TIMINGS)}, got {_show(p['timing'])}"
         )
     if not p["duration"] > 0:
         raise RecipeError(
@@ -78,17 +84,18 @@ def _check_values(recipe: Recipe) -> None:
         raise RecipeError(
             src, "simulation.substeps", f"expected an integer >= 1, got {s['substeps']}"
         )
+    _check_steps(recipe)
     if s["equilibrium"] not in EQUILIBRIUM_MODES:
         raise RecipeError(
             src,
             "simulation.equilibrium",
-            f"expected one of {list(EQUILIBRIUM_MODES)}, got {s['equilibrium']!r}",
+            f"expected one of {list(EQUILIBRIUM_MODES)}, got {_show(s['equilibrium'])}",
         )
     if s["integrator"] not in INTEGRATORS:
         raise RecipeError(
             src,
             "simulation.integrator",
-            f"expected one of {list(INTEGRATORS)}, got {s['integrator']!r}",
+            f"expected one of {list(INTEGRATORS)}, got {_show(s['integrator'])}",
         )
     for key in ("bandwidth", "damping_ratio"):
         if not s["servo"][key] > 0:
@@ -99,13 +106,25 @@ def _check_values(recipe: Recipe) -> None:
         v = s["limits"][key]
         if v is not None and not v > 0:
             raise RecipeError(src, f"simulation.limits.{key}", f"expected > 0, got {v}")
+    if not s["start_tolerance"] >= 0:
+        raise RecipeError(
+            src,
+            "simulation.start_tolerance",
+            f"expected a distance >= 0 [m], got {s['start_tolerance']}",
+        )
     _check_base(recipe)
     _check_task(recipe)
     for link, mass in (d["robot"]["masses"] or {}).items():
         if not _is_number(mass) or not mass > 0 or not math.isfinite(mass):
             raise RecipeError(
-                src, f"robot.masses.{link}", f"expected a positive mass [kg], got {mass!r}"
+                src, f"robot.masses.{link}", f"expected a positive mass [kg], got {_show(mass)}"
             )
+    for key, seed in (
+        ("simulation.sensor_noise.seed", s["sensor_noise"]["seed"]),
+        ("sweep.seed", d["sweep"]["seed"]),
+    ):
+        if seed < 0:
+            raise RecipeError(src, key, f"expected a seed: an integer >= 0, got {seed}")
     noise = s["sensor_noise"]["deflection"]
     if not (noise >= 0 and math.isfinite(noise)):
         raise RecipeError(
@@ -118,9 +137,70 @@ def _check_values(recipe: Recipe) -> None:
     _check_compare(recipe)
 
 
+def _check_steps(recipe: Recipe) -> None:
+    """The number of control and physics steps: at least one, at most the recipe's limits.
+
+    A run takes ``round(duration / control_period)`` control steps, each of
+    ``substeps`` physics steps, and keeps a row per control step; the path is
+    sampled at the control period too.  ``simulation.max_steps`` and
+    ``simulation.max_physics_steps`` bound them (see :mod:`.schema`).
+    """
+    s, src = recipe.data["simulation"], recipe.source
+    duration, period = float(s["duration"]), float(s["control_period"])
+    max_steps, max_physics = s["max_steps"], s["max_physics_steps"]
+    for key, value in (
+        ("simulation.max_steps", max_steps),
+        ("simulation.max_physics_steps", max_physics),
+    ):
+        if value < 1:
+            raise RecipeError(src, key, f"expected an integer >= 1, got {value}")
+    steps = duration / period  # finite positive numbers (checked), the ratio may be inf
+    if steps > max_steps:
+        # name the duration when it is too long even at the default period
+        default = SCHEMA["simulation"]["control_period"][1]
+        key = "duration" if duration / default > max_steps else "control_period"
+        raise RecipeError(
+            src,
+            f"simulation.{key}",
+            f"a run of {duration:g} s at a control period of {period:g} s takes {steps:.3g} "
+            f"control steps, more than simulation.max_steps = {max_steps} (the trajectory keeps "
+            "a row per step); shorten the run, lengthen the control period, or raise "
+            "simulation.max_steps",
+        )
+    if period > duration:
+        raise RecipeError(
+            src,
+            "simulation.control_period",
+            f"{period:g} s is longer than the run (simulation.duration = {duration:g} s); "
+            "expected a control period of at most the duration",
+        )
+    physics = round(steps) * s["substeps"]
+    if physics > max_physics:
+        raise RecipeError(
+            src,
+            "simulation.substeps",
+            f"{s['substeps']} sub-steps per control step make {physics:.3g} physics steps over "
+            f"the run, more than simulation.max_physics_steps = {max_physics}; lower the "
+            "sub-steps or raise simulation.max_physics_steps",
+        )
+    p = recipe.data["path"]
+    for key, value in (
+        ("path.duration", p["duration"]),
+        ("path.orientation.duration", (p["orientation"] or {}).get("duration")),
+    ):
+        if _is_number(value) and value / period > max_steps:
+            raise RecipeError(
+                src,
+                key,
+                f"a path of {value:g} s is {value / period:.3g} control periods of {period:g} s, "
+                f"more than simulation.max_steps = {max_steps}; shorten it or raise "
+                "simulation.max_steps",
+            )
+
+
 def _check_compare(recipe: Recipe) -> None:
     """``compare.resolvers``: registry names or import paths, or ``{name, params}``."""
-    from ..resolvers import resolver_class
+    from ..resolvers import inspect_resolver, is_user_code, resolver_class
 
     entries = recipe.data["compare"]["resolvers"]
     if entries is None:
@@ -137,24 +217,32 @@ def _check_compare(recipe: Recipe) -> None:
                 raise RecipeError(
                     recipe.source,
                     key,
-                    f"expected a resolver name or {{name: NAME, params: {{...}}}}, got {entry!r}",
+                    f"expected a resolver name or {{name: NAME, params: {{...}}}}, got {_show(entry)}",
                 )
             if not isinstance(entry.get("params") or {}, dict):
                 raise RecipeError(
-                    recipe.source, f"{key}.params", f"expected a mapping, got {entry['params']!r}"
+                    recipe.source,
+                    f"{key}.params",
+                    f"expected a mapping, got {_show(entry['params'])}",
                 )
             name = entry["name"]
         elif isinstance(entry, str):
             name = entry
         else:
             raise RecipeError(
-                recipe.source, key, f"expected a resolver name or {{name, params}}, got {entry!r}"
+                recipe.source,
+                key,
+                f"expected a resolver name or {{name, params}}, got {_show(entry)}",
             )
         target, colon, cls = name.rpartition(":")
         if colon and target.endswith(".py") and not Path(target).is_absolute():
             name = f"{(recipe.base_dir / target).resolve()}:{cls}"
-        try:
-            resolver_class(name)
+        try:  # user code is read, not run: only trep-pin compare runs these
+            if is_user_code(name):
+                params = entry.get("params") if isinstance(entry, dict) else None
+                inspect_resolver(name, params)
+            else:
+                resolver_class(name)
         except TrepPinError as exc:
             raise RecipeError(recipe.source, key, str(exc)) from None
 
@@ -174,19 +262,30 @@ def _check_task(recipe: Recipe) -> None:
     for a in axes:
         if a not in TASK_AXES:
             raise RecipeError(
-                src, "robot.task.axes", f"unknown axis {a!r}; expected axes among {list(TASK_AXES)}"
+                src,
+                "robot.task.axes",
+                f"unknown axis {_show(a)}; expected axes among {list(TASK_AXES)}",
             )
     if len(set(axes)) != len(axes):
         twice = next(a for a in axes if axes.count(a) > 1)
-        raise RecipeError(src, "robot.task.axes", f"axis {twice!r} given twice in {axes!r}")
+        raise RecipeError(
+            src, "robot.task.axes", f"axis {_show(twice)} given twice in {_show(axes)}"
+        )
     p = d["path"]
     positions = [a for a in axes if a in POSITION_AXES]
     if not positions and p["type"] != "hold":
         raise RecipeError(
             src,
             "path.type",
-            f"a {p['type']!r} path moves the position, but the task axes {axes} have no "
+            f"a {_show(p['type'])} path moves the position, but the task axes {axes} have no "
             "position axis (x, y, z); use a 'hold' path with path.orientation",
+        )
+    if p["type"] == "arc" and len(positions) < 2:
+        raise RecipeError(
+            src,
+            "path.type",
+            f"an 'arc' path lies in a plane of two position axes, but the task axes {axes} "
+            f"have {len(positions)}; add one to robot.task.axes or use a 'line' path",
         )
     if not positions and p["position"] is not None:
         raise RecipeError(
@@ -205,14 +304,14 @@ def _check_task(recipe: Recipe) -> None:
     kind = o.get("type")
     if kind not in _ORIENTATION_KEYS:
         raise RecipeError(
-            src, "path.orientation.type", f"expected 'hold' or 'interpolate', got {kind!r}"
+            src, "path.orientation.type", f"expected 'hold' or 'interpolate', got {_show(kind)}"
         )
     for key in o:
         if key not in _ORIENTATION_KEYS[kind]:
             raise RecipeError(
                 src,
                 f"path.orientation.{key}",
-                f"not used by a {kind!r} orientation; expected {sorted(_ORIENTATION_KEYS[kind])}",
+                f"not used by a {_show(kind)} orientation; expected {sorted(_ORIENTATION_KEYS[kind])}",
             )
     if kind == "interpolate":
         if o.get("end_rpy_deg") is None:
@@ -225,12 +324,16 @@ def _check_task(recipe: Recipe) -> None:
         timing = o.get("timing", "smooth")
         if timing not in TIMINGS:
             raise RecipeError(
-                src, "path.orientation.timing", f"expected one of {list(TIMINGS)}, got {timing!r}"
+                src,
+                "path.orientation.timing",
+                f"expected one of {list(TIMINGS)}, got {_show(timing)}",
             )
         duration = o.get("duration", p["duration"])
         if not _is_number(duration) or not duration > 0:
             raise RecipeError(
-                src, "path.orientation.duration", f"expected a positive time [s], got {duration!r}"
+                src,
+                "path.orientation.duration",
+                f"expected a positive time [s], got {_show(duration)}",
             )
 
 
@@ -258,7 +361,7 @@ def _check_base(recipe: Recipe) -> None:
         )
     if not joints or not all(isinstance(j, str) for j in joints):
         raise RecipeError(
-            src, "robot.base.joints", f"expected a list of joint names, got {joints!r}"
+            src, "robot.base.joints", f"expected a list of joint names, got {_show(joints)}"
         )
 
 

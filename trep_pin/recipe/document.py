@@ -12,7 +12,7 @@ import yaml
 
 from ..exceptions import RecipeError
 from .checks import _check_values
-from .schema import SCHEMA, _load_yaml, _validate
+from .schema import MAX_RECIPE_CHARS, SCHEMA, _check_finite, _load_yaml, _show, _validate
 
 
 @dataclass
@@ -75,7 +75,7 @@ class Recipe:
                         node[part] = {}
                 else:
                     raise RecipeError(
-                        self.source, dotted, f"{where} is {node!r}, not a mapping or a list"
+                        self.source, dotted, f"{where} is {_show(node)}, not a mapping or a list"
                     )
                 if last:
                     node[part] = value
@@ -87,10 +87,11 @@ class Recipe:
 def parse_recipe(text: str, source: str = "<string>") -> Recipe:
     """Parse and validate recipe text (``source`` is used in messages)."""
     try:
-        raw = _load_yaml(text)
+        raw = _load_yaml(text, source)
     except yaml.YAMLError as exc:
         raise RecipeError(source, "recipe", f"not valid YAML: {exc}") from None
     data = _validate(raw, SCHEMA, source)
+    _check_finite(raw, source)
     if data["name"] is None:
         data["name"] = Path(source).stem if source != "<string>" else "run"
     recipe = Recipe(data, source, text, raw)
@@ -99,10 +100,26 @@ def parse_recipe(text: str, source: str = "<string>") -> Recipe:
 
 
 def load_recipe(path: str | Path) -> Recipe:
-    """Read and validate a recipe file."""
+    """Read and validate a recipe file (UTF-8 text, at most ``MAX_RECIPE_CHARS`` bytes)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        with path.open("rb") as f:
+            data = f.read(MAX_RECIPE_CHARS + 1)
     except OSError as exc:
         raise RecipeError(str(path), "recipe", f"cannot read the file: {exc.strerror}") from None
+    if len(data) > MAX_RECIPE_CHARS:
+        raise RecipeError(
+            str(path), "recipe", f"larger than {MAX_RECIPE_CHARS} bytes; is it a recipe?"
+        )
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise RecipeError(
+            str(path),
+            "recipe",
+            f"not UTF-8 text: byte 0x{data[exc.start]:02x} at line {line}, column {column}; "
+            "save the file as UTF-8",
+        ) from None
     return parse_recipe(text, str(path))

@@ -3,12 +3,23 @@
 :data:`SCHEMA` maps each key to ``(expected types, default)``; a nested
 mapping is a sub-section.  :func:`_validate` checks a parsed recipe against
 it (unknown keys, missing keys, wrong types) and fills in the defaults.
+
+The loader (:func:`_load_yaml`) is bounded: a recipe has at most
+:data:`MAX_RECIPE_CHARS` characters and, aliases expanded each time they are
+used, :data:`MAX_RECIPE_VALUES` YAML values, nested at most
+:data:`MAX_RECIPE_DEPTH` deep; a key given twice in one mapping is refused
+with both lines.  :func:`_check_finite` refuses nan and inf anywhere in a
+recipe, except ``.inf`` for the keys of :data:`NO_LIMIT_KEYS`.  Values shown
+in messages go through :func:`_show`, which truncates them.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 import re
+import reprlib
+import sys
 
 import numpy as np
 import yaml
@@ -42,9 +53,139 @@ _Loader.add_implicit_resolver(
 )
 
 
-def _load_yaml(text: str):
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+#: Largest recipe text [characters].
+MAX_RECIPE_CHARS = 1_000_000
+#: Largest parsed recipe: YAML values (scalars, lists, mappings), an alias counted
+#: each time it is used.
+MAX_RECIPE_VALUES = 100_000
+#: Deepest nesting of lists and mappings in a recipe.
+MAX_RECIPE_DEPTH = 50
+_MERGE_TAG = "tag:yaml.org,2002:merge"
 
+
+def _load_yaml(text: str, source: str = "<string>"):
+    """Parse recipe YAML (YAML 1.2 numbers), bounded in size, without duplicate keys.
+
+    Raises:
+        yaml.YAMLError: Text that is not YAML.
+        RecipeError: A document over the bounds of this module (the text's
+            length, its values with aliases expanded, its depth) or a key
+            given twice in one mapping (``key`` names it, the message gives
+            both lines).
+    """
+    if len(text) > MAX_RECIPE_CHARS:
+        raise RecipeError(
+            source,
+            "recipe",
+            f"{len(text)} characters; a recipe has at most {MAX_RECIPE_CHARS}",
+        )
+    loader = _Loader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except RecursionError:
+            raise RecipeError(
+                source, "recipe", f"nested too deeply; expected at most {MAX_RECIPE_DEPTH} levels"
+            ) from None
+        if node is None:
+            return None
+        _check_nodes(node, source)
+        try:
+            return loader.construct_document(node)
+        except (ValueError, OverflowError) as exc:  # e.g. an integer of over 4300 digits
+            raise yaml.YAMLError(f"cannot read a value: {exc}") from None
+    finally:
+        loader.dispose()
+
+
+def _join(where: str, key) -> str:
+    """The dotted key of ``key`` inside ``where`` (``""`` at the top)."""
+    return f"{where}.{key}" if where else str(key)
+
+
+def _check_nodes(root: yaml.Node, source: str) -> None:
+    """Bound a composed YAML document and refuse duplicate keys (see :func:`_load_yaml`).
+
+    An alias is the node it names, so the size is counted over the node
+    graph once per node (memoised): the cost is that of the text, whatever
+    the aliases expand to.
+    """
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(node: yaml.Node, where: str, depth: int) -> int:
+        ident = id(node)
+        if ident in sizes:
+            return sizes[ident]
+        key = where or "recipe"
+        if ident in active:
+            raise RecipeError(source, key, "an alias inside the value it names; expected a tree")
+        if depth > MAX_RECIPE_DEPTH:
+            raise RecipeError(
+                source, key, f"nested too deeply; expected at most {MAX_RECIPE_DEPTH} levels"
+            )
+        active.add(ident)
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            for i, child in enumerate(node.value):
+                total += size(child, f"{key}[{i}]", depth + 1)
+        elif isinstance(node, yaml.MappingNode):
+            lines: dict[tuple[str, str], int] = {}  # (tag, text) of a key -> its line
+            for k, v in node.value:
+                name = _show_key(k.value) if isinstance(k, yaml.ScalarNode) else "?"
+                if isinstance(k, yaml.ScalarNode) and k.tag != _MERGE_TAG:
+                    line = k.start_mark.line + 1
+                    first = lines.get((k.tag, k.value))
+                    if first is not None:
+                        at = f"lines {first} and {line}" if first != line else f"line {line}"
+                        raise RecipeError(
+                            source, _join(where, name), f"given twice, on {at}; keep one"
+                        )
+                    lines[(k.tag, k.value)] = line
+                total += size(k, _join(where, name), depth + 1)
+                total += size(v, _join(where, name), depth + 1)
+        active.discard(ident)
+        sizes[ident] = total
+        if total > MAX_RECIPE_VALUES:
+            raise RecipeError(
+                source,
+                key,
+                f"holds more than {MAX_RECIPE_VALUES} YAML values (an alias counted each time "
+                "it is used); a recipe is limited to that",
+            )
+        return total
+
+    size(root, "", 0)
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 8
+_REPR.maxstring = _REPR.maxother = 80
+_REPR.maxlong = 40
+
+
+def _show(value) -> str:
+    """``repr(value)`` for a message, truncated (``...``) past a few dozen characters or entries."""
+    return _REPR.repr(value)
+
+
+def _show_key(key) -> str:
+    """A key for a message: as written, truncated when long."""
+    text = str(key) if isinstance(key, str) else _show(key)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+#: Default ``simulation.max_steps``: control steps of a run (its trajectory keeps a row
+#: per step; 200 000 steps of the Panda peak at 0.9 GB with the CSV, and take 40 s).
+MAX_STEPS = 200_000
+#: Default ``simulation.max_physics_steps``: control steps times sub-steps (the Panda takes
+#: about 0.1 ms for each, its control included: 2 000 000 are about 3 minutes).
+MAX_PHYSICS_STEPS = 2_000_000
+#: Default ``sweep.max_points``: points of a sweep.
+MAX_SWEEP_POINTS = 100_000
+#: Keys that take ``.inf``, meaning "no limit"; every other number must be finite.
+NO_LIMIT_KEYS = ("simulation.limits.max_deflection", "simulation.limits.max_velocity_factor")
 
 # key -> (expected types, default); a nested dict is a sub-section.
 _REQUIRED = object()
@@ -142,6 +283,9 @@ SCHEMA = {
             "deflection": (_NUMBER, 0.0),
             "seed": (int, 0),
         },
+        # refused above these, so that a run fits in memory and time (raise them at will)
+        "max_steps": (int, MAX_STEPS),
+        "max_physics_steps": (int, MAX_PHYSICS_STEPS),
     },
     "output": {
         "recording": (bool, True),
@@ -160,6 +304,7 @@ SCHEMA = {
         "metric": (str, "rms_xi_last_2s"),
         "colour_scale": (str, "auto"),
         "parameters": (dict, None),
+        "max_points": (int, MAX_SWEEP_POINTS),
     },
 }
 _OPTIONAL_SECTIONS = {
@@ -200,11 +345,15 @@ def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise RecipeError(source, where, f"expected a mapping, got {type(data).__name__}")
+        raise RecipeError(
+            source, where, f"expected a mapping, got {_show(data)} ({type(data).__name__})"
+        )
     for key in data:
         if key not in schema:
             raise RecipeError(
-                source, f"{prefix}{key}", f"unknown key; expected one of {sorted(schema)}"
+                source,
+                f"{prefix}{_show_key(key)}",
+                f"unknown key; expected one of {sorted(schema)}",
             )
     out = {}
     for key, spec in schema.items():
@@ -235,10 +384,42 @@ def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
             raise RecipeError(
                 source,
                 full,
-                f"expected {_type_name(types)}, got {value!r} ({type(value).__name__})",
+                f"expected {_type_name(types)}, got {_show(value)} ({type(value).__name__})",
             )
         out[key] = value
     return out
+
+
+def _check_finite(value, source: str, where: str = "") -> None:
+    """Refuse nan, inf and integers beyond the float range anywhere in ``value``.
+
+    ``.inf`` is taken where the key is one of :data:`NO_LIMIT_KEYS` (also as
+    a value swept over such a key, ``sweep.parameters.<key>.values``).
+    """
+    if isinstance(value, bool):
+        return
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return
+        key = where.split("[")[0]
+        swept = key.removeprefix("sweep.parameters.").removesuffix(".values")
+        if value == math.inf and (key in NO_LIMIT_KEYS or swept in NO_LIMIT_KEYS):
+            return
+        hint = "; .inf means no limit here" if key in NO_LIMIT_KEYS else ""
+        raise RecipeError(source, where or "recipe", f"expected a finite number, got {value}{hint}")
+    if isinstance(value, int):
+        if abs(value) > sys.float_info.max:
+            raise RecipeError(
+                source,
+                where or "recipe",
+                f"expected a number below 1.8e308, got an integer of {value.bit_length()} bits",
+            )
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            _check_finite(item, source, _join(where, _show_key(key)))
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            _check_finite(item, source, f"{where or 'recipe'}[{i}]")
 
 
 def _numbers(value, source, key, length=None) -> np.ndarray:
@@ -247,11 +428,11 @@ def _numbers(value, source, key, length=None) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise RecipeError(source, key, f"expected numbers, got {value!r}") from None
+        raise RecipeError(source, key, f"expected numbers, got {_show(value)}") from None
     if not np.all(np.isfinite(a)):
-        raise RecipeError(source, key, f"expected finite numbers, got {value!r}")
+        raise RecipeError(source, key, f"expected finite numbers, got {_show(value)}")
     if length is not None and a.shape != (length,):
-        raise RecipeError(source, key, f"expected a list of {length} numbers, got {value!r}")
+        raise RecipeError(source, key, f"expected a list of {length} numbers, got {_show(value)}")
     return a
 
 

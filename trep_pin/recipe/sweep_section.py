@@ -6,7 +6,7 @@ import math
 from typing import TYPE_CHECKING
 
 from ..exceptions import RecipeError
-from .schema import _is_number, schema_entry
+from .schema import _is_number, _show, schema_entry
 
 if TYPE_CHECKING:
     from .document import Recipe
@@ -30,10 +30,16 @@ def summary_metrics() -> tuple[str, ...]:
 
 
 def _check_sweep(recipe: Recipe) -> None:
-    """The ``sweep`` section: mode, metric and the parameters' keys and values."""
+    """The ``sweep`` section: mode, metric, the parameters' keys and values, the size."""
     sw, src = recipe.data["sweep"], recipe.source
+    if sw["max_points"] < 1:
+        raise RecipeError(
+            src, "sweep.max_points", f"expected an integer >= 1, got {sw['max_points']}"
+        )
     if sw["mode"] not in SWEEP_MODES:
-        raise RecipeError(src, "sweep.mode", f"expected 'grid' or 'random', got {sw['mode']!r}")
+        raise RecipeError(
+            src, "sweep.mode", f"expected 'grid' or 'random', got {_show(sw['mode'])}"
+        )
     if sw["mode"] == "random" and (sw["samples"] is None or sw["samples"] < 1):
         raise RecipeError(
             src, "sweep.samples", f"expected the number of random samples >= 1, got {sw['samples']}"
@@ -41,13 +47,15 @@ def _check_sweep(recipe: Recipe) -> None:
     metrics = summary_metrics()
     if sw["metric"] not in metrics:
         raise RecipeError(
-            src, "sweep.metric", f"unknown metric {sw['metric']!r}; expected one of {list(metrics)}"
+            src,
+            "sweep.metric",
+            f"unknown metric {_show(sw['metric'])}; expected one of {list(metrics)}",
         )
     if sw["colour_scale"] not in ("auto", "linear", "log"):
         raise RecipeError(
             src,
             "sweep.colour_scale",
-            f"expected 'auto', 'linear' or 'log', got {sw['colour_scale']!r}",
+            f"expected 'auto', 'linear' or 'log', got {_show(sw['colour_scale'])}",
         )
     params = sw["parameters"]
     if not params:
@@ -69,7 +77,7 @@ def _check_sweep(recipe: Recipe) -> None:
             raise RecipeError(
                 src,
                 full,
-                f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {spec!r}",
+                f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {_show(spec)}",
             )
         unknown = sorted(set(spec) - _SWEEP_SPEC_KEYS)
         if unknown:
@@ -84,7 +92,9 @@ def _check_sweep(recipe: Recipe) -> None:
             values = spec["values"]
             if not isinstance(values, list) or not values:
                 raise RecipeError(
-                    src, f"{full}.values", f"expected a non-empty list of values, got {values!r}"
+                    src,
+                    f"{full}.values",
+                    f"expected a non-empty list of values, got {_show(values)}",
                 )
             for extra in ("num", "scale"):
                 if extra in spec:
@@ -97,7 +107,7 @@ def _check_sweep(recipe: Recipe) -> None:
             or not all(_is_number(v) and math.isfinite(v) for v in rng)
         ):
             raise RecipeError(
-                src, f"{full}.range", f"expected two finite numbers [low, high], got {rng!r}"
+                src, f"{full}.range", f"expected two finite numbers [low, high], got {_show(rng)}"
             )
         num = spec.get("num")
         if sw["mode"] == "grid" and num is None:
@@ -105,11 +115,50 @@ def _check_sweep(recipe: Recipe) -> None:
                 src, f"{full}.num", "missing; expected the number of grid values >= 1"
             )
         if num is not None and (not isinstance(num, int) or isinstance(num, bool) or num < 1):
-            raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {num!r}")
+            raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {_show(num)}")
         scale = spec.get("scale", "linear")
         if scale not in ("linear", "log"):
-            raise RecipeError(src, f"{full}.scale", f"expected 'linear' or 'log', got {scale!r}")
+            raise RecipeError(
+                src, f"{full}.scale", f"expected 'linear' or 'log', got {_show(scale)}"
+            )
         if scale == "log" and not (rng[0] > 0 and rng[1] > 0):
             raise RecipeError(
-                src, f"{full}.range", f"a log scale needs a positive range, got {rng!r}"
+                src, f"{full}.range", f"a log scale needs a positive range, got {_show(rng)}"
             )
+    _check_size(recipe)
+
+
+def sweep_size(sweep: dict) -> int:
+    """Points of a checked ``sweep`` section before duplicates are merged.
+
+    ``grid``: the product of the parameters' numbers of values; ``random``:
+    ``samples``.  Computed without expanding anything.
+    """
+    if sweep["mode"] == "random":
+        return int(sweep["samples"])
+    counts = [
+        len(spec["values"]) if "values" in spec else int(spec["num"])
+        for spec in sweep["parameters"].values()
+    ]
+    return math.prod(counts)
+
+
+def _check_size(recipe: Recipe) -> None:
+    """A sweep of at most ``sweep.max_points`` points (each is a run)."""
+    sw, src = recipe.data["sweep"], recipe.source
+    size = sweep_size(sw)
+    if size > sw["max_points"]:
+        if sw["mode"] == "random":
+            key, what = "sweep.samples", f"{size} samples"
+        else:
+            counts = " x ".join(
+                str(len(spec["values"]) if "values" in spec else spec["num"])
+                for spec in sw["parameters"].values()
+            )
+            key, what = "sweep.parameters", f"{counts} = {size:.3g} points"
+        raise RecipeError(
+            src,
+            key,
+            f"{what}, more than sweep.max_points = {sw['max_points']} (each point is a run); "
+            "sweep fewer values or raise sweep.max_points",
+        )

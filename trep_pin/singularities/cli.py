@@ -19,6 +19,9 @@ from .map import SingularityMapError, _counts, _is_revolute, singularity_map
 from .outputs import plot_maps, write_csv
 from .recording import write_recording
 
+#: Most grid nodes of one ``trep-pin singularities`` (all maps together): 1500 x 1500.
+MAX_GRID_NODES = 1500**2
+
 
 def _approach_text(distance: float, t: float) -> str:
     if distance < 1e-5:  # below the resolution of the sampled path
@@ -125,7 +128,7 @@ def cmd_singularities(args) -> int:
 
     t0 = time.perf_counter()
     recipe = load_recipe(args.recipe)
-    exp = build_experiment(recipe)
+    exp = build_experiment(recipe, import_code=False)  # the maps need no resolver
     robot = exp.robot
     arm = list(robot.arm_joints)
     if args.fixed:
@@ -137,6 +140,13 @@ def cmd_singularities(args) -> int:
     if not tolerance > 0.0:
         raise SingularityMapError(
             f"--tolerance: expected a positive distance [mm], got {args.tolerance}"
+        )
+    nodes = len(fixed_sets) * args.resolution**2
+    if nodes > MAX_GRID_NODES:
+        raise SingularityMapError(
+            f"--resolution {args.resolution} over {len(fixed_sets)} map(s) is {nodes:.3g} grid "
+            f"nodes, more than {MAX_GRID_NODES:.3g} (about 400 bytes each, kept until the "
+            "figure is drawn); lower --resolution or hold fewer values with --fixed"
         )
     ranges = None
     if getattr(args, "full_turn", False):

@@ -148,14 +148,15 @@ def expand(recipe: Recipe) -> list[dict]:
 
 
 def _file_entry(key: str, written: str, path: Path, suffix: str = "") -> dict:
-    text = path.read_text()
+    data = path.read_bytes()
     return {
         "key": key,  # the recipe key that names the file
         "written": written,  # as the recipe writes it
         "path": str(path.resolve()),
         "name": path.name,
-        "sha": hashlib.sha256(text.encode()).hexdigest(),
-        "text": text,
+        "sha": hashlib.sha256(data).hexdigest(),  # of the bytes: the worker checks them
+        # the bytes as text (undecodable bytes kept as surrogates: they encode back the same)
+        "text": data.decode("utf-8", "surrogateescape"),
         "suffix": suffix,  # ":Class" of a resolver file
     }
 
@@ -221,7 +222,10 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
     data = copy.deepcopy(recipe.data)
     for key in ("name", "description", "output", "sweep"):
         data.pop(key, None)
-    unused = ("metric", "colour_scale") + (("samples", "seed") if sw["mode"] == "grid" else ())
+    for key in ("max_steps", "max_physics_steps"):  # limits, which change no run
+        data["simulation"].pop(key, None)
+    unused = ("metric", "colour_scale", "max_points")
+    unused += ("samples", "seed") if sw["mode"] == "grid" else ()
     definition = {
         "recipe": _digest(data),
         "sweep": _digest({k: v for k, v in sw.items() if k not in unused}),
