@@ -234,6 +234,39 @@ def test_bad_sweep_section(tmp_path, sweep, key, expect):
         load_recipe(path)
 
 
+HUGE = {
+    "grid of 10^12": (
+        {"parameters": {f"initial.q_deg.{i}": {"range": [-60, -50], "num": 10_000} for i in range(3)}},
+        "sweep.parameters",
+        "10000 x 10000 x 10000 = 1e+12 points, more than sweep.max_points = 100000",
+    ),
+    "random 10^12": (
+        {"mode": "random", "samples": 10**12, "parameters": {"gains.g_b": {"range": [0, 30]}}},
+        "sweep.samples",
+        "1000000000000 samples, more than sweep.max_points = 100000",
+    ),
+    "grid over a lowered limit": ({**SMALL, "max_points": 3}, "sweep.parameters", "2 x 2 = 4 points"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("sweep,key,expect", HUGE.values(), ids=HUGE.keys())
+def test_a_sweep_past_its_size_is_refused_at_once(tmp_path, sweep, key, expect):
+    path = recipe_file(tmp_path, sweep)
+    t0 = time.perf_counter()
+    with pytest.raises(RecipeError) as info:
+        load_recipe(path)
+    assert time.perf_counter() - t0 < 1.0  # nothing expanded
+    assert info.value.key == key and expect in str(info.value), str(info.value)
+    assert "raise sweep.max_points" in str(info.value)
+
+
+def test_a_raised_limit_lets_the_sweep_through_and_does_not_change_its_definition(tmp_path):
+    plain = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    raised = {**SMALL, "max_points": 1_000_000}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, raised, simulation__max_steps=10**6)))
+    assert len(plan.points) == 4 and plan.definition == plain.definition
+
+
 def test_the_cli_checks_before_creating_anything(tmp_path):
     out = tmp_path / "out"
     path = recipe_file(tmp_path, {"parameters": {"gains.gb": {"values": [1]}}})
@@ -461,6 +494,70 @@ def test_a_worker_on_another_machine_uses_the_shipped_files(tmp_path, monkeypatc
         **run_point(task),
         **{k: row[k] for k in ("wall_time_s", "cpu_time_s", "finished", "sim_wall_time_s")},
     }
+
+
+def test_a_planted_file_in_the_temporary_folder_is_not_used(tmp_path, monkeypatch):
+    from trep_pin.sweep.worker import _local_file, private_dir
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    resolver = ROOT / "examples" / "transpose_resolver.py"
+    sweep = {"parameters": {"gains.g_b": {"values": [5.0, 10.0]}}}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep, gains__b_b=None, resolver={
+        "name": str(resolver) + ":TransposeSuppression", "params": {"beta": 3e4}})))  # fmt: skip
+    entry = next(f for f in plan.files if f["key"] == "resolver.name")
+    assert _local_file(entry) == str(resolver)  # unchanged: the original
+    moved = {**entry, "path": str(tmp_path / "gone" / entry["name"])}
+    # another user plants code where the copy would go, and where it used to go
+    folder = private_dir()
+    assert folder.stat().st_mode & 0o777 == 0o700 and folder.stat().st_uid == os.getuid()
+    (folder / entry["sha"]).mkdir()
+    planted = folder / entry["sha"] / entry["name"]
+    planted.write_text("import os\nos.environ['PLANTED'] = '1'\n")
+    old = tmp_path / "tmp" / "trep-pin-sweep-files" / entry["sha"][:16] / entry["name"]
+    old.parent.mkdir(parents=True)
+    old.write_text(planted.read_text())
+    local = Path(_local_file(moved))
+    assert local == planted and local.read_bytes() == resolver.read_bytes()  # replaced
+    row = run_point({**plan.task(plan.points[0]), "files": [
+        {**f, "path": str(tmp_path / "gone" / f["name"])} for f in plan.files]})  # fmt: skip
+    assert row["status"] == "completed" and "PLANTED" not in os.environ
+
+
+def test_the_private_folder_must_be_this_users(tmp_path, monkeypatch):
+    from trep_pin.sweep.worker import private_dir
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    folder = tmp_path / f"trep-pin-{os.getuid()}"
+    folder.mkdir(mode=0o777)
+    os.chmod(folder, 0o777)
+    assert private_dir() == folder and folder.stat().st_mode & 0o777 == 0o700  # tightened
+    folder.rmdir()
+    (tmp_path / "elsewhere").mkdir()
+    folder.symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(TrepPinError, match="expected a folder owned by this user"):
+        private_dir()
+    folder.unlink()
+    if os.getuid() == 0:  # only root can give a folder away
+        folder.mkdir()
+        os.chown(folder, 12345, 12345)
+        with pytest.raises(TrepPinError, match="owned by uid 12345; remove it"):
+            private_dir()
+
+
+def test_shipped_files_are_hashed_as_bytes(tmp_path):
+    from trep_pin.sweep.worker import _local_file
+
+    urdf = tmp_path / "crlf.urdf"
+    urdf.write_bytes((ROOT / "robots" / "trep_r.urdf").read_bytes().replace(b"\n", b"\r\n"))
+    latin = urdf.read_bytes().replace(b"small hobby", b"small hobby \xe9")  # a Latin-1 byte
+    urdf.write_bytes(
+        latin.replace(b'<?xml version="1.0"?>', b'<?xml version="1.0" encoding="ISO-8859-1"?>')
+    )
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL, robot__urdf=str(urdf))))
+    entry = plan.files[0]
+    assert _local_file(entry) == str(urdf)  # the original's bytes are the shipped ones
+    moved = {**entry, "path": str(tmp_path / "gone.urdf")}
+    assert Path(_local_file(moved)).read_bytes() == urdf.read_bytes()
 
 
 def test_a_point_that_cannot_start_is_a_row_not_a_crash(tmp_path):

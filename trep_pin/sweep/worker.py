@@ -7,10 +7,12 @@ imports it by its path, ``trep_pin.sweep.worker.run_point``.
 
 from __future__ import annotations
 
+import getpass
 import hashlib
 import math
 import os
 import socket
+import stat
 import tempfile
 import time
 from pathlib import Path
@@ -23,28 +25,67 @@ from ..recipe import Recipe, build_experiment, parse_recipe
 from ..run import simulate
 
 _RECIPES: dict[tuple[str, str], Recipe] = {}  # per worker process
-_LOCAL_FILES: dict[tuple[str, str], str] = {}
+
+
+def private_dir() -> Path:
+    """This user's folder for shipped files: ``<temp>/trep-pin-<uid>``, mode 0700.
+
+    Created if missing.  An existing one must be a folder (not a link) that
+    this user owns and nobody else can open: a file imported from it runs as
+    this user.
+
+    Raises:
+        TrepPinError: The folder exists and is not private to this user.
+    """
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    folder = Path(tempfile.gettempdir()) / f"trep-pin-{getpass.getuser() if uid is None else uid}"
+    try:
+        folder.mkdir(mode=0o700, parents=True)
+    except FileExistsError:
+        pass
+    if uid is None:  # Windows: the temporary folder is the user's own
+        return folder
+    st = os.lstat(folder)
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != uid:
+        raise TrepPinError(
+            f"{folder}: expected a folder owned by this user (uid {uid}) for the sweep's "
+            f"shipped files, found {'a folder' if stat.S_ISDIR(st.st_mode) else 'a file or link'}"
+            f" owned by uid {st.st_uid}; remove it"
+        )
+    if st.st_mode & 0o077:
+        os.chmod(folder, 0o700)
+    return folder
+
+
+def _sha256(path: Path) -> str | None:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
 
 
 def _local_file(entry: dict) -> str:
-    """The shipped file here: the original if unchanged, else a copy in the temp folder."""
-    key = (entry["path"], entry["sha"])
-    if key not in _LOCAL_FILES:
-        path = Path(entry["path"])
-        try:
-            same = hashlib.sha256(path.read_bytes()).hexdigest() == entry["sha"]
-        except OSError:
-            same = False
-        if not same:  # another machine, or the file changed since the sweep started
-            folder = Path(tempfile.gettempdir()) / "trep-pin-sweep-files" / entry["sha"][:16]
-            folder.mkdir(parents=True, exist_ok=True)
-            path = folder / entry["name"]
-            if not path.is_file():
-                tmp = folder / f".{entry['name']}.{os.getpid()}"
-                tmp.write_text(entry["text"])
-                os.replace(tmp, path)  # atomic: workers may race
-        _LOCAL_FILES[key] = str(path)
-    return _LOCAL_FILES[key]
+    """The shipped file here: the original if its content is the one shipped, else a copy.
+
+    The copy goes to :func:`private_dir` (``<sha>/<name>``), written
+    atomically, and its content is checked against the shipped hash before
+    it is used, as the original's is.
+    """
+    path = Path(entry["path"])
+    if _sha256(path) == entry["sha"]:
+        return str(path)
+    # another machine, or the file changed since the sweep started
+    folder = private_dir() / entry["sha"]
+    path = folder / entry["name"]
+    if _sha256(path) != entry["sha"]:
+        folder.mkdir(mode=0o700, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{entry['name']}.")
+        with os.fdopen(fd, "wb") as f:
+            f.write(entry["text"].encode("utf-8", "surrogateescape"))
+        os.replace(tmp, path)  # atomic: workers may race
+        if _sha256(path) != entry["sha"]:
+            raise TrepPinError(f"{path}: the copy of {entry['path']} does not have its content")
+    return str(path)
 
 
 def _clean(value):
