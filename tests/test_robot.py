@@ -385,6 +385,8 @@ def test_as_matrix_forms():
         _as_matrix([[1.0, 2.0], [2.0, 1.0]], 2, "K")  # symmetric, eigenvalue -1
     with pytest.raises(DimensionError, match=r"2x2 matrix, got shape \(3, 3\)"):
         _as_matrix(np.eye(3), 2, "K")
+    with pytest.raises(ModelError, match=r"K: expected finite numbers, got \[\[nan, 0.0\]"):
+        _as_matrix([float("nan"), 1.0], 2, "K")  # not "symmetric": nan is not itself
 
 
 @pytest.mark.parametrize(

@@ -589,6 +589,8 @@ def _as_matrix(value, k: int, what: str) -> np.ndarray:
         a = np.diag(a)
     elif a.shape != (k, k):
         raise DimensionError(f"{what}: expected a {k}x{k} matrix, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ModelError(f"{what}: expected finite numbers, got {a.tolist()}")
     if not np.allclose(a, a.T):
         raise ModelError(f"{what}: expected a symmetric matrix")
     if np.any(np.linalg.eigvalsh(a) < -1e-12):
