@@ -546,6 +546,16 @@ EXAMPLES = int(os.environ.get("TREP_PIN_RECIPE_EXAMPLES", "60"))
 ODD = [NAN, INF, -INF, 1e308, -1e308, 5e-324, 1e-300, 1e-12, 1e12, 0.0, -0.0, -1.0, 2.5,
        0, -1, 7, 2**64, 10**400, True, None, "", "x", "a,b", "two\nlines", "café",
        [], [NAN], [1.0, 2.0], {}, {"x": 1}]  # fmt: skip
+
+
+def _schema_keys(schema: dict, path=()) -> list[tuple[str, ...]]:
+    keys = []
+    for key, spec in schema.items():
+        keys += _schema_keys(spec, (*path, key)) if isinstance(spec, dict) else [(*path, key)]
+    return keys
+
+
+SCHEMA_KEYS = [k for k in _schema_keys(SCHEMA) if k != ("name",)]
 NAMES = ["tip", "", "joint2,elbow", "new\nline", "é", "a" * 300, "../up", "0"]
 
 
@@ -642,8 +652,8 @@ def test_mutated_shipped_recipes_run_or_are_refused_with_file_and_key(data):
             st.sampled_from([(p, v) for p, v in _entries(recipe) if p != ("name",)])
         )
         _set(recipe, path, data.draw(st.sampled_from(ODD)))
-    kind = data.draw(st.sampled_from(["value", "value", "unknown", "delete", "twice", "name",
-                                      "encoding"]))  # fmt: skip
+    kind = data.draw(st.sampled_from(["value", "value", "default", "unknown", "delete", "twice",
+                                      "name", "encoding"]))  # fmt: skip
     # the name is the run folder's: names as paths are the outputs' business, not the recipe's
     entries = [(p, v) for p, v in _entries(recipe) if p != ("name",)]
     expect_key = None  # the key the message must name, where it is certain
@@ -655,6 +665,16 @@ def test_mutated_shipped_recipes_run_or_are_refused_with_file_and_key(data):
         _set(recipe, path, value)
         if isinstance(value, float) and math.isnan(value):
             expect_key = _dotted(path)
+    elif kind == "default":  # a key the recipes leave at its default, or any other one
+        path = data.draw(st.sampled_from(SCHEMA_KEYS))
+        node = recipe
+        for p in path[:-1]:
+            node = node.setdefault(p, {}) if isinstance(node, dict) else {}
+        value = data.draw(st.sampled_from(ODD))
+        if isinstance(node, dict):
+            node[path[-1]] = value
+            if isinstance(value, float) and math.isnan(value):
+                expect_key = _dotted(path)
     elif kind == "unknown":
         sections = [(p, v) for p, v in [((), recipe), *entries] if isinstance(v, dict)]
         path, node = data.draw(st.sampled_from(sections))
