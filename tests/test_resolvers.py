@@ -376,6 +376,9 @@ def test_qp_vibration_term_alone(robot, kin):
         ({"epsilon": 0.0}, "epsilon must be > 0"),
         ({"limit_horizon": 0.0}, "limit_horizon must be > 0"),
         ({"velocity_scale": 1.5}, r"velocity_scale must be in \(0, 1\]"),
+        # a Hessian singular to rounding: quadprog refused it and the fallback solve raised
+        ({"w_track": 4.5e11}, r"max\(w_track, w_vs\) / epsilon must be <= 1e\+12"),
+        ({"w_vs": 0.0, "epsilon": 1e-300}, r"got 1e\+300; raise epsilon"),
     ],
 )
 def test_qp_bad_parameters(params, message):

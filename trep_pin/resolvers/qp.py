@@ -32,6 +32,9 @@ from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
 from .resolver import Resolution, Resolver, check_redundancy, register_resolver
 
+#: Largest weight over regulariser: beyond it the Hessian is singular to double rounding.
+MAX_WEIGHT_RATIO = 1.0e12
+
 
 @register_resolver("qp")
 class QP(Resolver):
@@ -62,6 +65,12 @@ class QP(Resolver):
                 raise ResolverError(f"qp: {key} must be >= 0, got {val}")
         if not epsilon > 0.0:
             raise ResolverError(f"qp: epsilon must be > 0 (strict convexity), got {epsilon}")
+        ratio = max(w_track, w_vs) / epsilon
+        if not ratio <= MAX_WEIGHT_RATIO:  # the Hessian would be singular to rounding
+            raise ResolverError(
+                f"qp: max(w_track, w_vs) / epsilon must be <= {MAX_WEIGHT_RATIO:.0e} (else the "
+                f"problem is not strictly convex to rounding), got {ratio:.3g}; raise epsilon"
+            )
         if not limit_horizon > 0.0:
             raise ResolverError(f"qp: limit_horizon must be > 0 s, got {limit_horizon}")
         if not 0.0 < velocity_scale <= 1.0:
