@@ -18,10 +18,10 @@ from .resolvers import available_resolvers
 class Progress:
     """One status line per run, redrawn in place on a terminal."""
 
-    def __init__(self, name: str, stream=sys.stderr):
+    def __init__(self, name: str, stream=None):
         self.name = name
-        self.stream = stream
-        self.tty = stream.isatty()
+        self.stream = sys.stderr if stream is None else stream  # the one of now, not of import
+        self.tty = self.stream.isatty()
         self.t0 = time.perf_counter()
         self._last = 0
 
