@@ -464,6 +464,20 @@ def test_gains_must_be_symmetric(tmp_path):
     np.testing.assert_array_equal(exp.K, [[10.0, 1.0], [1.0, 10.0]])
 
 
+@pytest.mark.parametrize(
+    "changes,key",
+    [
+        ({"path__plane": [[], "y"]}, "path.plane"),
+        ({"robot__task__axes": ["x", "y", "rz"], "path__orientation": {"type": []}}, "path.orientation.type"),
+    ],
+    ids=["plane", "orientation type"],
+)  # fmt: skip
+def test_lists_where_names_are_expected(tmp_path, changes, key):
+    with pytest.raises(RecipeError) as info:  # not a TypeError: unhashable type 'list'
+        build_experiment(load_recipe(write(tmp_path, edited(**changes))))
+    assert info.value.key == key, str(info.value)
+
+
 def test_an_arc_needs_two_position_axes(tmp_path):
     with pytest.raises(RecipeError, match=r"path\.type: an 'arc' path lies in a plane"):
         load_recipe(write(tmp_path, edited(robot__task__axes=["x"])))
@@ -667,13 +681,15 @@ def test_mutated_shipped_recipes_run_or_are_refused_with_file_and_key(data):
             expect_key = _dotted(path)
     elif kind == "default":  # a key the recipes leave at its default, or any other one
         path = data.draw(st.sampled_from(SCHEMA_KEYS))
-        node = recipe
+        node, created = recipe, False
         for p in path[:-1]:
+            created = created or not isinstance(node, dict) or p not in node
             node = node.setdefault(p, {}) if isinstance(node, dict) else {}
         value = data.draw(st.sampled_from(ODD))
         if isinstance(node, dict):
             node[path[-1]] = value
-            if isinstance(value, float) and math.isnan(value):
+            # in a new section, its required keys are missed first
+            if isinstance(value, float) and math.isnan(value) and not created:
                 expect_key = _dotted(path)
     elif kind == "unknown":
         sections = [(p, v) for p, v in [((), recipe), *entries] if isinstance(v, dict)]

@@ -302,7 +302,7 @@ def _check_task(recipe: Recipe) -> None:
             "robot.task.axes or remove path.orientation",
         )
     kind = o.get("type")
-    if kind not in _ORIENTATION_KEYS:
+    if not isinstance(kind, str) or kind not in _ORIENTATION_KEYS:
         raise RecipeError(
             src, "path.orientation.type", f"expected 'hold' or 'interpolate', got {_show(kind)}"
         )
