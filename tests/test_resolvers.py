@@ -377,7 +377,7 @@ def test_qp_vibration_term_alone(robot, kin):
         ({"limit_horizon": 0.0}, "limit_horizon must be > 0"),
         ({"velocity_scale": 1.5}, r"velocity_scale must be in \(0, 1\]"),
         # a Hessian singular to rounding: quadprog refused it and the fallback solve raised
-        ({"w_track": 4.5e11}, r"max\(w_track, w_vs\) / epsilon must be <= 1e\+12"),
+        ({"w_track": 4.5e11}, r"max\(w_track, w_vs\) / epsilon must be <= 1e\+15"),
         ({"w_vs": 0.0, "epsilon": 1e-300}, r"got 1e\+300; raise epsilon"),
     ],
 )

@@ -32,8 +32,10 @@ from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
 from .resolver import Resolution, Resolver, check_redundancy, register_resolver
 
-#: Largest weight over regulariser: beyond it the Hessian is singular to double rounding.
-MAX_WEIGHT_RATIO = 1.0e12
+#: Largest weight over regulariser: beyond it epsilon is lost in the rounding of the
+#: weighted terms (double precision: 2.2e-16 of terms of order 1), and the Hessian can
+#: be singular to rounding.
+MAX_WEIGHT_RATIO = 1.0e15
 
 
 @register_resolver("qp")
