@@ -87,6 +87,8 @@ _EXPLICIT_LIMIT = {"semi_implicit_euler": 2.0, "rk4": 2.785}
 #: this: 4 for the implicit steps (A-stable: for accuracy; every shipped recipe's figures then
 #: agree with RK4's converged ones within 0.3 %), half the stability limit for the explicit ones.
 AUTO_STIFFNESS = {"verlet": 4.0, "implicit_servo": 4.0, "semi_implicit_euler": 1.0, "rk4": 1.4}
+#: ``substeps="auto"`` never chooses more than this.
+AUTO_MAX_SUBSTEPS = 64
 #: Where the implicit steps take the PD terms: the fraction of the sub-step (midpoint, end).
 _ALPHA = {"verlet": 0.5, "implicit_servo": 1.0}
 
@@ -99,7 +101,7 @@ class Simulator:
         control_period: Control period [s] (1 ms in the paper).
         substeps: Physics steps per control period, or ``"auto"`` (default):
             chosen at :meth:`reset` from the servo's stiffness against the
-            arm's inertia at the start, :math:`\lceil T\lambda_{max}(M^{-1}K_d)/z\rceil`
+            arm's inertia at the start, :math:`\\lceil T\\lambda_{max}(M^{-1}K_d)/z\rceil`
             with :math:`z` = 4 for the implicit steps (1 on TREP-R and the UR5,
             2 on the Panda, 3 on the xArm7) and half the stability limit for the
             explicit ones (:data:`AUTO_STIFFNESS`).
@@ -222,7 +224,6 @@ class Simulator:
         self.work_stops = 0.0  # work done by the end stops [J] (<= 0: they dissipate)
         self.dissipated = 0.0  # energy taken by the base damper [J]
 
-
     def __repr__(self):
         return (
             f"Simulator(control_period={self.control_period}, substeps="
@@ -261,7 +262,8 @@ class Simulator:
             if self.servo is not None:
                 number = self.servo_stiffness() / self.h  # the servo's lambda_max [1/s]
                 z = AUTO_STIFFNESS[self.integrator]
-                self.substeps = max(1, math.ceil(self.control_period * number / z - 1e-9))
+                need = math.ceil(self.control_period * number / z - 1e-9)
+                self.substeps = min(max(1, need), AUTO_MAX_SUBSTEPS)
             self.h = self.control_period / self.substeps
         if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
             self._warn_if_unstable()
@@ -455,9 +457,7 @@ class Simulator:
         contact, limit = self._contact(p)
         a, servo, stop, held = self._solve_pd(xa, v, p, v, r, c, contact, limit, verlet)
         if verlet:  # the midpoint velocity for the velocity terms
-            a, servo, stop, held = self._solve_pd(
-                xa, v + c * a, p, v, r, c, contact, limit, verlet
-            )
+            a, servo, stop, held = self._solve_pd(xa, v + c * a, p, v, r, c, contact, limit, verlet)
         self._implicit_model.armature = self._pd_armature
         v_new = v + h * a
         if self.track_energy:

@@ -37,6 +37,10 @@ from ..robot import Kinematics, Robot
 from .resolver import Resolution, Resolver, check_redundancy, register_resolver
 
 _NO_LIMIT = 1e3  # [rad/s or m/s] the bound of a joint without any limit
+#: Largest weight over regulariser: beyond it epsilon is lost in the rounding of the
+#: weighted terms (double precision: 2.2e-16 of terms of order 1), and the Hessian can
+#: be singular to rounding.
+MAX_WEIGHT_RATIO = 1.0e15
 
 
 @register_resolver("qp")
@@ -68,6 +72,12 @@ class QP(Resolver):
                 raise ResolverError(f"qp: {key} must be >= 0, got {val}")
         if not epsilon > 0.0:
             raise ResolverError(f"qp: epsilon must be > 0 (strict convexity), got {epsilon}")
+        ratio = max(w_track, w_vs) / epsilon
+        if not ratio <= MAX_WEIGHT_RATIO:  # the Hessian would be singular to rounding
+            raise ResolverError(
+                f"qp: max(w_track, w_vs) / epsilon must be <= {MAX_WEIGHT_RATIO:.0e} (else the "
+                f"problem is not strictly convex to rounding), got {ratio:.3g}; raise epsilon"
+            )
         if not limit_horizon > 0.0:
             raise ResolverError(f"qp: limit_horizon must be > 0 s, got {limit_horizon}")
         if not 0.0 < velocity_scale <= 1.0:

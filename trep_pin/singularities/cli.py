@@ -28,6 +28,9 @@ from .map import SingularityMapError, _counts, _is_revolute, _plural, singularit
 from .outputs import plot_maps, write_csv, write_path_csv, write_summary_json
 from .recording import write_recording
 
+#: Most grid nodes of one ``trep-pin singularities`` (all maps together): 1500 x 1500.
+MAX_GRID_NODES = 1500**2
+
 
 def parse_fixed(items: Sequence[str] | None, robot: Robot) -> list[dict[str, float]]:
     """``--fixed`` values -> one dict {joint: value [rad or m]} per map.
@@ -272,7 +275,7 @@ def cmd_singularities(args) -> int:
 
     t0 = time.perf_counter()
     recipe = load_recipe(args.recipe)
-    exp = build_experiment(recipe)
+    exp = build_experiment(recipe, import_code=False)  # the maps need no resolver
     robot = exp.robot
     arm = list(robot.arm_joints)
     if args.fixed:
@@ -284,6 +287,13 @@ def cmd_singularities(args) -> int:
     if not (tol > 0.0 and math.isfinite(tol)):
         raise SingularityMapError(
             f"--slice-tolerance: expected a positive angle [deg], got {args.slice_tolerance}"
+        )
+    nodes = len(fixed_sets) * args.resolution**2
+    if nodes > MAX_GRID_NODES:
+        raise SingularityMapError(
+            f"--resolution {args.resolution} over {len(fixed_sets)} map(s) is {nodes:.3g} grid "
+            f"nodes, more than {MAX_GRID_NODES:.3g} (about 400 bytes each, kept until the "
+            "figure is drawn); lower --resolution or hold fewer values with --fixed"
         )
     ranges = None
     if getattr(args, "full_turn", False):
