@@ -156,14 +156,10 @@ def test_check_convergence_from_the_command_line(tmp_path, capsys):
     ("key", "value", "expect"),
     [
         ("validity.convergence.max_abs_xi", -0.02, "expected a finite relative tolerance > 0"),
-        (
-            "validity.convergence.rms_xi_last_2s",
-            math.nan,
-            "expected a finite relative tolerance > 0",
-        ),
+        ("validity.convergence.rms_xi_last_2s", math.nan, "expected a finite number"),
         ("validity.convergence.check", "yes", "expected true or false"),
         ("validity.tracking_error", 0.0, "expected a finite number > 0"),
-        ("validity.tracking_time", math.inf, "expected a finite number > 0"),
+        ("validity.tracking_time", math.inf, "expected a finite number"),
         ("validity.saturation_fraction", 1.5, r"expected a share of steps in \[0, 1\)"),
         ("validity.limit_band", "1 mm", "expected a number"),
     ],

@@ -473,7 +473,11 @@ def _recipe_error(path: Path, overrides: dict) -> RecipeError:
 
 BAD_GUARD = {
     "negative horizon": ({"horizon": -0.05}, "resolver.joint_limits.horizon", "positive time"),
-    "infinite horizon": ({"horizon": math.inf}, "resolver.joint_limits.horizon", "positive time"),
+    "infinite horizon": (
+        {"horizon": math.inf},
+        "resolver.joint_limits.horizon",
+        "expected a finite number",
+    ),
     "horizon under the period": (
         {"horizon": 1e-4},
         "resolver.joint_limits.horizon",
@@ -513,7 +517,7 @@ BAD_LIMITS = {
     "base joint": ({"base_x": [-0.01, 0.01]}, "robot.joint_limits.base_x", "base joint"),
     "lower over upper": ({"joint1": [1.0, -1.0]}, "robot.joint_limits.joint1", "lower < upper"),
     "equal": ({"joint1": [1.0, 1.0]}, "robot.joint_limits.joint1", "lower < upper"),
-    "not finite": ({"joint1": [-math.inf, 1.0]}, "robot.joint_limits.joint1", "finite"),
+    "not finite": ({"joint1": [-math.inf, 1.0]}, "robot.joint_limits.joint1[0]", "finite"),
     "one number": ({"joint1": 1.0}, "robot.joint_limits.joint1", r"\[lower, upper\]"),
     "start outside": ({"joint1": [-1.0, 1.0]}, "initial", "outside joint limits"),
 }

@@ -173,7 +173,9 @@ def test_damped_energy_decreases(robot):
     E0, e0 = sim.energy(), moving_energy(sim)
     E = run_steps(sim, 2000, record=Simulator.energy)
     assert (E0 - E[-1]) / e0 > 0.1  # far beyond the 2e-3 Euler bound
-    assert np.all(np.diff(E) < 0.0)  # it drops at every step
+    # it drops at every step, but for the step's own energy error where the base turns and
+    # the damper takes almost nothing (measured 2.4e-8 of e0, against 3e-5 over 2 s undamped)
+    assert np.all(np.diff(E) < 1e-7 * e0)
     # and the drop is the damper's dissipation
     assert E0 - E[-1] == pytest.approx(sim.dissipated, rel=0.01)
     assert sim.work_servo == 0.0 and sim.work_stops == 0.0
