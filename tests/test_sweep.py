@@ -24,6 +24,7 @@ import yaml
 
 from trep_pin import RecipeError, TrepPinError, build_experiment, load_recipe, simulate
 from trep_pin.metrics import summarize
+from trep_pin.recipe.sweep_section import excluded_warnings
 from trep_pin.sweep import (
     SweepStore,
     add_subcommand,
@@ -34,6 +35,8 @@ from trep_pin.sweep import (
     run_point,
     run_sweep,
 )
+from trep_pin.sweep.store import _completed, _lowest, _status_counts
+from trep_pin.validity import assess
 
 ROOT = Path(__file__).resolve().parents[1]
 GAINS = ROOT / "recipes" / "sweeps" / "trep_r_gains.yaml"
@@ -592,9 +595,63 @@ def fake_rows(plan, metric=lambda o: 1e-4):
     rows = []
     for i, p in enumerate(plan.points):
         status = "diverged" if i % 5 == 0 else "completed"
+        warnings = ["tracking_lost"] if i % 7 == 3 else []
         rows.append({"id": p.id, "parameters": p.overrides, "status": status,
+                     "warnings": warnings,
                      "rms_xi_last_2s": metric(p.overrides) * (1 + i)})  # fmt: skip
     return rows
+
+
+def test_completed_runs_with_warnings_are_not_clean_results(tmp_path):
+    """sweep.exclude_warnings (default all): a warned run is neither a clean point of the
+    figure nor the best one; 'none' counts it again, a list excludes only those codes."""
+    rows = [
+        {"status": "completed", "warnings": ["joint_limit"], "m": 1.0},  # lowest, but warned
+        {"status": "completed", "warnings": [], "m": 2.0},
+        {"status": "completed", "warnings": ["tracking_lost"], "m": 3.0},
+        {"status": "diverged", "warnings": [], "m": 0.5},
+    ]
+    every = excluded_warnings({"exclude_warnings": "all"})
+    assert _lowest(rows, "m", every)["m"] == 2.0
+    assert [r["m"] for r in _completed(rows, "m", every)] == [2.0]
+    assert _status_counts(rows, every) == {"completed": 3, "diverged": 1, "invalid": 0,
+                                           "warned": 2}  # fmt: skip
+    assert _lowest(rows, "m", excluded_warnings({"exclude_warnings": "none"}))["m"] == 1.0
+    only = excluded_warnings({"exclude_warnings": ["tracking_lost"]})
+    assert [r["m"] for r in _completed(rows, "m", only)] == [1.0, 2.0]
+
+
+def test_rows_carry_the_runs_warnings_and_the_table_lists_them(tmp_path):
+    path = recipe_file(tmp_path, SMALL)
+    out = tmp_path / "out"
+    args = parser().parse_args(["sweep", str(path), "--out", str(out), "--workers", "1"])
+    assert args.func(args) == 0
+    rows = lines(out / "results.jsonl")
+    assert all(isinstance(r["warnings"], list) for r in rows)
+    # each row's warnings are those of the same run alone
+    r = rows[0]
+    exp = build_experiment(load_recipe(path).with_overrides(r["parameters"]))
+    expect = list(dict.fromkeys(w.code for w in assess(simulate(exp), exp.validity)))
+    assert r["warnings"] == expect
+    with (out / "results.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    by_id = {x["id"]: ";".join(x["warnings"]) for x in rows}
+    assert len(table) == len(rows) and all(t["warnings"] == by_id[t["id"]] for t in table)
+
+
+@pytest.mark.parametrize(
+    "value,expect",
+    [
+        ("some", "got 'some'"),
+        (["tracking_lost", "nope"], "unknown warning code 'nope'"),
+        (3, "got 3"),
+    ],
+)
+def test_bad_exclude_warnings(tmp_path, value, expect):
+    path = recipe_file(tmp_path, {**SMALL, "exclude_warnings": value})
+    with pytest.raises(RecipeError, match=expect) as err:
+        load_recipe(path)
+    assert err.value.key == "sweep.exclude_warnings"
 
 
 @pytest.mark.parametrize(

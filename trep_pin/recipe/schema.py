@@ -334,6 +334,9 @@ SCHEMA = {
         "colour_scale": (str, "auto"),
         "parameters": (dict, None),
         "max_points": (int, MAX_SWEEP_POINTS),
+        # completed runs with these warnings are not shown as clean results: 'all' (default),
+        # 'none' or a list of codes (trep_pin.validity.WARNING_CODES)
+        "exclude_warnings": ((str, list), "all"),
     },
 }
 _OPTIONAL_SECTIONS = {

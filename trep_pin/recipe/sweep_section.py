@@ -29,6 +29,33 @@ def summary_metrics() -> tuple[str, ...]:
     return (*summarize(SimpleNamespace(count=0)), "sim_wall_time_s")
 
 
+def excluded_warnings(sw: dict, source: str = "<sweep>") -> frozenset[str]:
+    """The warning codes of ``sweep.exclude_warnings``: ``all`` (default), ``none`` or a list.
+
+    A completed run with one of these warnings is not shown as a clean result
+    in the sweep's figure, nor chosen as its best point.
+    """
+    from ..validity import WARNING_CODES
+
+    value = sw.get("exclude_warnings", "all")
+    if value == "all":
+        return frozenset(WARNING_CODES)
+    if value == "none":
+        return frozenset()
+    if isinstance(value, list) and all(isinstance(v, str) for v in value):
+        unknown = [v for v in value if v not in WARNING_CODES]
+        if not unknown:
+            return frozenset(value)
+        what = f"unknown warning code {_show(unknown[0])}"
+    else:
+        what = f"got {_show(value)}"
+    raise RecipeError(
+        source,
+        "sweep.exclude_warnings",
+        f"{what}; expected 'all', 'none' or a list of codes among {list(WARNING_CODES)}",
+    )
+
+
 def _check_sweep(recipe: Recipe) -> None:
     """The ``sweep`` section: mode, metric, the parameters' keys and values, the size."""
     sw, src = recipe.data["sweep"], recipe.source
@@ -57,6 +84,7 @@ def _check_sweep(recipe: Recipe) -> None:
             "sweep.colour_scale",
             f"expected 'auto', 'linear' or 'log', got {_show(sw['colour_scale'])}",
         )
+    excluded_warnings(sw, src)  # checks the key
     params = sw["parameters"]
     if not params:
         raise RecipeError(

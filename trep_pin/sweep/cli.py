@@ -10,6 +10,7 @@ from pathlib import Path
 from ..exceptions import TrepPinError
 from ..folders import name_problem
 from ..recipe import load_recipe
+from ..recipe.sweep_section import excluded_warnings
 from ..signals import exit_status, signal_name
 from .driver import run_sweep
 from .plan import _fmt_parameters, plan_sweep
@@ -89,10 +90,12 @@ def cmd_sweep(args) -> int:
             f"{out.cpu_time_s:.1f} s of CPU in all ({out.busy_time_s / out.wall_time_s:.2f} "
             "at a time on average)"
         )
-    n = _status_counts(out.rows)
+    exclude = excluded_warnings(plan.sweep)
+    n = _status_counts(out.rows, exclude)
     bad = f", {n['invalid']} could not start" if n["invalid"] else ""
-    print(f"  {n['completed']} completed, {n['diverged']} diverged{bad}")
-    best = _lowest(out.rows, plan.metric)
+    warned = f" ({n['warned']} with warnings, not clean results)" if n["warned"] else ""
+    print(f"  {n['completed']} completed{warned}, {n['diverged']} diverged{bad}")
+    best = _lowest(out.rows, plan.metric, exclude)
     if best is not None:
         where = _fmt_parameters(best["parameters"])
         print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}")

@@ -7,8 +7,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..recipe.sweep_section import excluded_warnings
 from .plan import SweepPlan, _fmt, _fmt_parameters, _is_number, _sort_key, _vkey
-from .store import _completed, _lowest, _status_counts
+from .store import _completed, _lowest, _status_counts, _warned
 
 #: Metrics whose colour scale ``auto`` makes logarithmic when they span > 30x.
 _LOG_METRICS = {"max_abs_xi", "rms_xi_last_2s", "max_e_track", "rms_e_track", "max_abs_dq_cmd"}
@@ -68,7 +69,11 @@ class _SweepFigure:
         self.rows, self.plan, self.metric = rows, plan, plan.metric
         sw = plan.sweep
         self.unit = plan.units.get(self.metric)
-        self.ok = _completed(rows, self.metric)
+        self.exclude = excluded_warnings(sw)
+        self.ok = _completed(rows, self.metric, self.exclude)  # the clean results
+        self.warned = [
+            r for r in rows if _warned(r, self.exclude) and r.get(self.metric) is not None
+        ]
         vals = np.array([r[self.metric] for r in self.ok], dtype=float)
         vals = vals[np.isfinite(vals)]
         positive = vals[vals > 0]
@@ -83,11 +88,16 @@ class _SweepFigure:
         self.norm = norm(shown.min(), shown.max()) if shown.size else None
         unit = f" [{self.unit}]" if self.unit else ""
         self.label = f"{self.metric}{unit}" + (", log scale" if self.log else "")
-        self.n = _status_counts(rows)
-        self.best = _lowest(rows, self.metric)
+        self.n = _status_counts(rows, self.exclude)
+        self.best = _lowest(rows, self.metric, self.exclude)
         self.fig = Figure(figsize=(8.0, 6.2), dpi=120, layout="constrained")
         self.ax = self.fig.subplots()
         self.legend: list = []
+
+    def _codes(self) -> str:
+        """The warning codes of the warned runs, each once."""
+        codes = dict.fromkeys(c for r in self.warned for c in r.get("warnings") or ())
+        return ", ".join(c for c in codes if c in self.exclude)
 
     def star(self, x: float, y: float) -> None:
         self.ax.plot([x], [y], "*", color="gold", mec="k", ms=18, zorder=5)
@@ -98,8 +108,13 @@ class _SweepFigure:
         ax, m = self.ax, self.metric
         done = sorted(self.ok, key=x.at)
         (ln,) = ax.plot([x.at(r) for r in done], [r[m] for r in done], "o-", color="C0")
-        ln.set_label(f"completed ({self.n['completed']})")
+        ln.set_label(f"completed ({len(done)})")
         self.legend.append(ln)
+        if self.warned:
+            (w,) = ax.plot([x.at(r) for r in self.warned], [r[m] for r in self.warned], "o",
+                           mfc="none", mec="C1", ms=7, ls="none")  # fmt: skip
+            w.set_label(f"completed with warnings ({len(self.warned)}): {self._codes()}")
+            self.legend.append(w)
         for status, colour, what in (
             ("diverged", "C3", "diverged"),
             ("invalid", "0.3", "could not start"),
@@ -124,21 +139,29 @@ class _SweepFigure:
 
         ax, m = self.ax, self.metric
         Z = np.full((len(y.values), len(x.values)), np.nan)
-        state = np.zeros(Z.shape, dtype=int)  # 0 not run, 1 completed, 2 diverged, 3 invalid
+        # 0 not run, 1 completed (clean), 2 diverged, 3 invalid, 4 completed with warnings
+        state = np.zeros(Z.shape, dtype=int)
         for r in self.rows:
             i, j = y.i(r), x.i(r)
-            if r["status"] == "completed" and r.get(m) is not None:
+            if r["status"] == "completed" and r.get(m) is not None and not _warned(r, self.exclude):
                 Z[i, j] = np.fmin(Z[i, j], r[m])  # the minimum over the other parameters
                 state[i, j] = 1
             elif state[i, j] != 1:
-                state[i, j] = 2 if r["status"] == "diverged" or state[i, j] == 2 else 3
+                if _warned(r, self.exclude) or state[i, j] == 4:
+                    state[i, j] = 4
+                else:
+                    state[i, j] = 2 if r["status"] == "diverged" or state[i, j] == 2 else 3
         if self.log:
             Z[~(Z > 0)] = np.nan
         mesh = ax.pcolormesh(
             x.edges, y.edges, np.ma.masked_invalid(Z), cmap="viridis", norm=self.norm
         )
         self.fig.colorbar(mesh, ax=ax, label=self.label)
-        looks = {2: ("0.82", "xx", "diverged"), 3: ("white", "..", "could not start")}
+        looks = {
+            2: ("0.82", "xx", "diverged"),
+            3: ("white", "..", "could not start"),
+            4: ("#f3dcb5", "//", f"completed with warnings: {self._codes()}"),
+        }
         for (i, j), s in np.ndenumerate(state):
             if s in looks:
                 w, h = x.edges[j + 1] - x.edges[j], y.edges[i + 1] - y.edges[i]
@@ -147,7 +170,7 @@ class _SweepFigure:
                     Rectangle((x.edges[j], y.edges[i]), w, h, lw=0, facecolor=face,
                               edgecolor="0.45", hatch=hatch)
                 )  # fmt: skip
-        for s, status in ((2, "diverged"), (3, "invalid")):
+        for s, status in ((2, "diverged"), (3, "invalid"), (4, "warned")):
             if self.n[status]:
                 face, hatch, what = looks[s]
                 label = f"{what} ({self.n[status]})"
@@ -170,6 +193,11 @@ class _SweepFigure:
         sc = ax.scatter(*xy, c=[r[m] for r in done], s=36, cmap="viridis", norm=self.norm)
         if done:
             self.fig.colorbar(sc, ax=ax, label=self.label)
+        if self.warned:
+            xy = ([x.at(r) for r in self.warned], [y.at(r) for r in self.warned])
+            label = f"completed with warnings ({len(self.warned)}): {self._codes()}"
+            self.legend.append(ax.scatter(*xy, s=36, facecolors="none", edgecolors="C1",
+                                          label=label))  # fmt: skip
         bad = [r for r in self.rows if r["status"] != "completed"]
         if bad:
             label = f"diverged or could not start ({len(bad)})"
@@ -194,7 +222,8 @@ class _SweepFigure:
                             frameon=False, fontsize=9)  # fmt: skip
         n = self.n
         counts = f"{len(self.rows)} of {total} runs" if len(self.rows) < total else f"{total} runs"
-        counts += f": {n['completed']} completed, {n['diverged']} diverged"
+        warned = f" ({n['warned']} with warnings)" if n["warned"] else ""
+        counts += f": {n['completed']} completed{warned}, {n['diverged']} diverged"
         counts += f", {n['invalid']} could not start" if n["invalid"] else ""
         ax.set_title(f"{self.plan.recipe.name}: {shown}\n{counts}", fontsize=10)
         self.fig.savefig(path)
@@ -213,8 +242,11 @@ def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
       with the values.
     * A random sweep of two or more: a scatter of every run over the first two.
 
-    A star marks the minimum; the title says what is shown and how many
-    runs completed and diverged.  The colour (or y) scale is logarithmic for
+    Completed runs with a warning among ``sweep.exclude_warnings`` (all, by
+    default) are not clean results: they are drawn apart (hollow orange
+    markers, or cells hatched in orange where no run of the cell is clean)
+    and never chosen as the minimum.  A star marks the minimum; the title
+    says what is shown and how many runs completed (with warnings) and diverged.  The colour (or y) scale is logarithmic for
     ``colour_scale: log``, and for ``auto`` when a deflection or error
     metric spans more than 30x.
     """

@@ -224,7 +224,7 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
         data.pop(key, None)
     for key in ("max_steps", "max_physics_steps"):  # limits, which change no run
         data["simulation"].pop(key, None)
-    unused = ("metric", "colour_scale", "max_points")
+    unused = ("metric", "colour_scale", "max_points", "exclude_warnings")  # the figure's only
     unused += ("samples", "seed") if sw["mode"] == "grid" else ()
     definition = {
         "recipe": _digest(data),

@@ -39,23 +39,35 @@ from .worker import _clean
 SWEEP_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png")
 #: Row statuses that count as finished (``invalid``: the point cannot start).
 FINISHED = ("completed", "diverged", "invalid")
-_ROW_STATUS = ("status", "completed", "diverged", "reason")
+_ROW_STATUS = ("status", "completed", "diverged", "reason", "warnings")
 _ROW_TIMES = ("sim_wall_time_s", "wall_time_s", "cpu_time_s", "worker", "finished")
 
 
-def _status_counts(rows: list[dict]) -> dict[str, int]:
-    """How many rows have each finished status."""
-    return {s: sum(1 for r in rows if r["status"] == s) for s in FINISHED}
+def _warned(row: dict, exclude: frozenset[str]) -> bool:
+    """A completed row with a warning among ``exclude`` (not a clean result)."""
+    return row["status"] == "completed" and bool(set(row.get("warnings") or ()) & exclude)
 
 
-def _completed(rows: list[dict], metric: str) -> list[dict]:
-    """The completed rows that have ``metric``."""
-    return [r for r in rows if r["status"] == "completed" and r.get(metric) is not None]
+def _status_counts(rows: list[dict], exclude: frozenset[str] = frozenset()) -> dict[str, int]:
+    """How many rows have each finished status; ``warned``: the completed ones with a
+    warning among ``exclude`` (counted in ``completed`` too)."""
+    counts = {s: sum(1 for r in rows if r["status"] == s) for s in FINISHED}
+    counts["warned"] = sum(1 for r in rows if _warned(r, exclude))
+    return counts
 
 
-def _lowest(rows: list[dict], metric: str) -> dict | None:
-    """The completed row with the lowest ``metric``, or None."""
-    ok = _completed(rows, metric)
+def _completed(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> list[dict]:
+    """The completed rows that have ``metric`` and no warning among ``exclude``."""
+    return [
+        r
+        for r in rows
+        if r["status"] == "completed" and r.get(metric) is not None and not _warned(r, exclude)
+    ]
+
+
+def _lowest(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> dict | None:
+    """The clean completed row (no warning among ``exclude``) with the lowest ``metric``."""
+    ok = _completed(rows, metric, exclude)
     return min(ok, key=lambda r: r[metric]) if ok else None
 
 
@@ -240,6 +252,8 @@ def _flat_rows(rows: list[dict], plan: SweepPlan, cols: list[str]) -> list[dict]
     for r in rows:
         f = {c: r.get(c) for c in cols}
         f.update(r["parameters"])
+        if isinstance(f.get("warnings"), list):  # the codes, one cell
+            f["warnings"] = ";".join(f["warnings"])
         flat.append(f)
     for key in plan.parameters:  # one type per column: ints become floats beside floats
         vals = [f[key] for f in flat]

@@ -23,6 +23,7 @@ from ..exceptions import TrepPinError
 from ..metrics import summarize
 from ..recipe import Recipe, build_experiment, parse_recipe
 from ..run import simulate
+from ..validity import assess
 
 _RECIPES: dict[tuple[str, str], Recipe] = {}  # per worker process
 
@@ -110,7 +111,8 @@ def run_point(task: dict) -> dict:
     Returns:
         A row: ``id``, ``parameters``, ``status`` (``completed``,
         ``diverged``, or ``invalid`` for a point that cannot start, e.g. an
-        unreachable start), ``completed``, ``diverged``, ``reason``, the
+        unreachable start), ``completed``, ``diverged``, ``reason``,
+        ``warnings`` (the codes of the run's warnings, :mod:`trep_pin.validity`), the
         metrics of :func:`~trep_pin.metrics.summarize` (non-finite as None),
         ``sim_wall_time_s``, ``wall_time_s`` and ``cpu_time_s`` of the whole
         point [s], ``worker`` (``host:pid``) and ``finished`` (Unix time [s]).
@@ -123,13 +125,14 @@ def run_point(task: dict) -> dict:
             _RECIPES[key] = parse_recipe(task["recipe_text"], task["source"])
         shipped = {f["key"]: _local_file(f) + f["suffix"] for f in task["files"]}
         recipe = _RECIPES[key].with_overrides({**shipped, **task["overrides"]})
-        tr = simulate(build_experiment(recipe))
-        status = "completed" if tr.completed else ("diverged" if tr.diverged else "interrupted")
+        exp = build_experiment(recipe)
+        tr = simulate(exp)
         row.update(
-            status=status,
+            status=tr.status,
             completed=tr.completed,
             diverged=tr.diverged,
             reason=tr.reason or "completed",
+            warnings=list(dict.fromkeys(w.code for w in assess(tr, exp.validity))),
         )
         row.update({k: _clean(v) for k, v in summarize(tr).items()})
         row["sim_wall_time_s"] = tr.wall_time_s
