@@ -167,7 +167,10 @@ def test_joint_limits_from_robot_read_zero_velocity_as_none(trep_r):
 
 def test_bounds_closed_form_and_exponential_approach():
     lim = JointLimits([-1.0, -np.inf], [1.0, np.inf], [2.0, np.inf])
-    guard = LimitGuard(lim, horizon=0.1, velocity_scale=0.5)
+    # with a margin the bounds approach the limit less it: (1 - 0.01 - 0.95) / 0.1
+    margined = LimitGuard(lim, horizon=0.1, velocity_scale=0.5, margin=0.01)
+    assert margined.bounds(np.array([0.95, 5.0]))[1][0] == pytest.approx(0.4)
+    guard = LimitGuard(lim, horizon=0.1, velocity_scale=0.5, margin=0.0)  # the closed form
     lb, ub = guard.bounds(np.array([0.95, 5.0]))
     np.testing.assert_allclose(lb, [-1.0, -np.inf])  # velocity limit 2 x 0.5
     np.testing.assert_allclose(ub, [0.5, np.inf])  # (1 - 0.95) / 0.1
@@ -196,11 +199,13 @@ def test_guard_without_limits_and_bad_parameters():
         ({"velocity_scale": 0.0}, "velocity_scale"),
         ({"velocity_scale": 1.5}, "velocity_scale"),
         ({"horizon": True}, "horizon"),
+        ({"margin": -1e-3}, "margin"),
+        ({"margin": math.nan}, "margin"),
     ):
         with pytest.raises(LimitError) as info:
             LimitGuard(**kw)
         assert info.value.key == key
-    assert repr(LimitGuard()) == "LimitGuard(horizon=0.05, velocity_scale=1.0)"
+    assert repr(LimitGuard()) == "LimitGuard(horizon=0.05, velocity_scale=1.0, margin=0.0005)"
 
 
 # ------------------------------------------------------------------ the guard
@@ -472,6 +477,8 @@ def _recipe_error(path: Path, overrides: dict) -> RecipeError:
 
 
 BAD_GUARD = {
+    "negative margin": ({"margin": -1e-3}, "resolver.joint_limits.margin", r"distance >= 0"),
+    "margin not a number": ({"margin": "1 mm"}, "resolver.joint_limits.margin", "distance"),
     "negative horizon": ({"horizon": -0.05}, "resolver.joint_limits.horizon", "positive time"),
     "infinite horizon": (
         {"horizon": math.inf},
@@ -561,3 +568,18 @@ def test_position_limits_from_python(q0):
     with pytest.raises(JointLimitError) as info:
         make_trep_r(joint_limits={"joint7": (-1.0, 1.0)})
     assert info.value.joint == "joint7" and "joint1" in str(info.value)
+
+
+def test_the_margin_keeps_joints_off_their_stops():
+    """The bounds approach each limit less the margin (5e-4 rad by default), so the servo's
+    lag never reaches the end stop; a narrow range is held at its middle."""
+    robot = make_trep_r()
+    kin = robot.kinematics(np.zeros(1), np.array([robot.q_max[0] - 1e-4, -0.5, 0.5]))
+    lb, ub = LimitGuard().for_robot(robot).bounds(kin.q)
+    assert ub[0] < 0.0  # inside the margin: the bound leads back out of it
+    lb0, ub0 = LimitGuard(margin=0.0).for_robot(robot).bounds(kin.q)
+    assert ub0[0] > 0.0  # without a margin it may still go on
+    narrow = JointLimits(np.array([0.0, -1, -1]), np.array([2e-4, 1, 1]), np.full(3, 6.0))
+    g = LimitGuard(narrow)
+    lo, hi = g.bounds(np.array([1e-4, 0.0, 0.0]))
+    assert lo[0] == hi[0] == 0.0  # held at the middle of the 0.2 mrad range

@@ -97,3 +97,12 @@ def test_other_suppressors(runs, name):
     assert bool(near.any()) == (name == "qp")
     assert tr.e_track[~near].max() < (1.2e-3 if name == "qp" else 2.1e-3)
     assert s["max_e_track"] < 5e-3
+
+
+def test_no_joint_leaves_its_limits(runs):
+    """In every TREP-R run every joint stays within its URDF limits (the guard keeps a
+    0.5 mrad margin; the end stops are never touched)."""
+    for name, (tr, _) in runs.items():
+        r = tr.robot
+        assert np.all(tr.q <= r.q_max) and np.all(tr.q >= r.q_min), name
+        assert not tr.in_contact.any(), name

@@ -120,3 +120,11 @@ def test_exact_commands_are_unbounded_near_singularities(runs):
     else:
         assert exact["max_e_track"] > 5 * sc["max_e_track"]
         assert "tracking_lost" in codes
+
+
+def test_no_joint_leaves_its_limits(runs):
+    for name in ("pinv", "pinv_sc", "exact", "qp"):
+        tr = runs[name]
+        r = tr.robot
+        assert np.all(tr.q <= r.q_max) and np.all(tr.q >= r.q_min), name
+        assert not tr.in_contact.any(), name

@@ -327,7 +327,8 @@ def test_qp_respects_position_limits(robot):
     q = np.array([0.3, 1.2, robot.q_max[2] - 1e-3])
     kin = robot.kinematics(DXI, q)
     res = setup(robot, "qp", {"w_vs": 1e-6, "limit_horizon": 0.05})
-    ub3 = (robot.q_max[2] - q[2]) / 0.05  # 0.02 rad/s
+    # the shared bounds approach the limit less the guard's margin (5e-4 rad): 0.01 rad/s
+    ub3 = (robot.q_max[2] - 5e-4 - q[2]) / 0.05
     # a task velocity whose pseudoinverse solution drives joint 3 up fast
     v = kin.J @ np.array([0.0, 0.0, 1.0])
     assert (np.linalg.pinv(kin.J) @ v)[2] > 10 * ub3

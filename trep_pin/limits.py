@@ -273,11 +273,17 @@ class LimitGuard:
             control period; 0.05 s, as the ``qp`` resolver's ``limit_horizon``.
         velocity_scale: Fraction of the velocity limits the command may use,
             in (0, 1].
+        margin: Distance kept from each position limit [rad or m]: the
+            bounds approach :math:`q_{max} - margin` (:math:`q_{min} +
+            margin`), so that the servo's lag (1e-7 rad on TREP-R) never
+            takes a joint onto its end stop; 5e-4 (0.03 deg).  A range
+            narrower than two margins is held at its middle.
     """
 
     limits: JointLimits | None = field(default=None, repr=False)
     horizon: float = 0.05
     velocity_scale: float = 1.0
+    margin: float = 5e-4
 
     def __post_init__(self):
         h, c = self.horizon, self.velocity_scale
@@ -285,6 +291,10 @@ class LimitGuard:
             raise LimitError("horizon", f"expected a positive time [s], got {h!r}")
         if not (_is_number(c) and 0.0 < c <= 1.0):
             raise LimitError("velocity_scale", f"expected a number in (0, 1], got {c!r}")
+        m = self.margin
+        if not (_is_number(m) and math.isfinite(m) and m >= 0.0):
+            raise LimitError("margin", f"expected a distance >= 0 [rad or m], got {m!r}")
+        object.__setattr__(self, "margin", float(m))
         if self.limits is not None and not isinstance(self.limits, JointLimits):
             raise LimitError("limits", f"expected JointLimits, got {self.limits!r}")
         object.__setattr__(self, "horizon", float(h))
@@ -306,7 +316,12 @@ class LimitGuard:
         v = lim.velocity * self.velocity_scale
         none = np.zeros(lim.n, dtype=bool)
         none.flags.writeable = False
-        return lim.lower, lim.upper, -v, v, 1.0 / self.horizon, none
+        # the limits the bounds approach: a margin inside each (a narrow range: its middle)
+        both = np.isfinite(lim.lower) & np.isfinite(lim.upper)
+        mid = 0.5 * (np.where(both, lim.lower, 0.0) + np.where(both, lim.upper, 0.0))
+        lower = np.minimum(lim.lower + self.margin, np.where(both, mid, np.inf))
+        upper = np.maximum(lim.upper - self.margin, np.where(both, mid, -np.inf))
+        return lower, upper, -v, v, 1.0 / self.horizon, none
 
     def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint velocity bounds ``(l, u)`` at ``q`` [rad/s or m/s] (module docstring).
@@ -336,7 +351,10 @@ class LimitGuard:
         return GuardedCommand(x, s, saturated, True)
 
     def __repr__(self) -> str:
-        return f"LimitGuard(horizon={self.horizon!r}, velocity_scale={self.velocity_scale!r})"
+        return (
+            f"LimitGuard(horizon={self.horizon!r}, velocity_scale={self.velocity_scale!r}, "
+            f"margin={self.margin!r})"
+        )
 
 
 # ------------------------------------------------------------------------ solver

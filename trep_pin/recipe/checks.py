@@ -307,7 +307,7 @@ def _check_compare(recipe: Recipe) -> None:
             raise RecipeError(recipe.source, key, str(exc)) from None
 
 
-_GUARD_KEYS = ("horizon", "velocity_scale")
+_GUARD_KEYS = ("horizon", "velocity_scale", "margin")
 
 
 def _check_joint_limits(recipe: Recipe) -> None:
@@ -341,6 +341,13 @@ def _check_joint_limits(recipe: Recipe) -> None:
                 src,
                 "resolver.joint_limits.velocity_scale",
                 f"expected a number in (0, 1], got {c!r}",
+            )
+        m = guard.get("margin", LimitGuard.margin)
+        if not (_is_number(m) and math.isfinite(m) and m >= 0):
+            raise RecipeError(
+                src,
+                "resolver.joint_limits.margin",
+                f"expected a distance >= 0 [rad or m], got {m!r}",
             )
     for joint, value in (d["robot"]["joint_limits"] or {}).items():
         key = f"robot.joint_limits.{joint}"
