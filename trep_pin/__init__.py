@@ -1,8 +1,10 @@
 """trep-pin: redundant manipulators on compliant bases, with vibration suppression.
 
 The core API: a :class:`Robot` (URDF + compliant base + task), reference
-paths, pluggable :class:`Resolver` s, the :class:`Simulator` and the control
-loop :func:`simulate`; recipes load all of it from YAML.
+paths, pluggable :class:`Resolver` s and the :class:`LimitGuard` every
+command passes, the :class:`Simulator` (servo, end stops) and the control
+loop :func:`simulate`, whose :class:`Trajectory` :func:`assess` judges
+(status and warnings); recipes load all of it from YAML.
 """
 
 from .exceptions import (
@@ -26,13 +28,16 @@ from .resolvers import (
 )
 from .robot import Kinematics, Robot, Task
 from .run import Experiment, Limits, Trajectory, simulate
+from .servo import EndStops
 from .simulation import Servo, Simulator
+from .validity import RunWarning, ValidityCriteria, assess
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Arc",
     "DimensionError",
+    "EndStops",
     "Experiment",
     "GuardedCommand",
     "Hold",
@@ -47,6 +52,7 @@ __all__ = [
     "Path",
     "Recipe",
     "RecipeError",
+    "RunWarning",
     "Resolution",
     "Resolver",
     "ResolverError",
@@ -57,6 +63,8 @@ __all__ = [
     "Task",
     "TrepPinError",
     "Trajectory",
+    "ValidityCriteria",
+    "assess",
     "available_resolvers",
     "build_experiment",
     "load_recipe",

@@ -142,7 +142,10 @@ def is_clean(status: str, warnings) -> bool:
 def status_label(status: str, warnings) -> str:
     """``completed``, ``completed (joint_limit, tracking_lost)`` (the codes of the
     warnings, each once), ``diverged``, ..."""
-    codes = [w["code"] if isinstance(w, dict) else w.code for w in warnings or ()]
+    codes = [
+        w if isinstance(w, str) else (w["code"] if isinstance(w, dict) else w.code)
+        for w in warnings or ()
+    ]  # codes, the dicts of summary.json, or RunWarning
     codes = list(dict.fromkeys(codes))
     if not codes:
         return status
