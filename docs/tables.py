@@ -8,7 +8,8 @@ markers in ``README.md``:
 * ``<!-- results:begin -->`` ... ``<!-- results:end -->``: the table
   ``trep-pin run recipes/trep_r_*.yaml --check-convergence`` prints;
 * ``<!-- arms:begin -->`` ... ``<!-- arms:end -->``: one row per arm and
-  resolver.
+  resolver, and each arm's ``compare.png`` copied to
+  ``docs/figures/<arm>_compare.png``.
 
 Every figure is that of a run whose status and warnings are in the same row
 (``not_converged`` among them where the figure moves with the step).  The
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
 import sys
 import time
 import warnings
@@ -35,6 +37,7 @@ from trep_pin.validity import status_label
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "tables"
+FIGURES = ROOT / "docs" / "figures"
 ARMS = {"planar_4r": "4R", "panda": "Panda", "ur5": "UR5", "xarm7": "xArm7"}
 
 
@@ -75,6 +78,7 @@ def arm_table(progress=print) -> str:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the partial-suppression notes
             res = compare(runs, RUNS / f"compare-{arm}", check_convergence=True)
+        shutil.copyfile(res.out_dir / "compare.png", FIGURES / f"{arm}_compare.png")
         for i, row in enumerate(res.rows):
             label = status_label(row["status"], row["warnings"])
             if row["status"] != "completed":

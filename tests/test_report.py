@@ -232,6 +232,16 @@ def test_exact_solution():
                                  0.08).verdict == "agrees"  # fmt: skip
     calm = traj(T, 0 * T, det_Jvs=det, dq_cmd=cmd * 1e-3, e=np.full(T.size, 1e-4))
     assert rp.exact_destabilises(calm, 0.08).verdict == "differs"
+    # the law asks for 1e3 rad/s, the joint-limit guard sends 6 and keeps the path: the
+    # speed criterion reads what the law asked for (dq_res), the tracking one what happened
+    guarded = traj(T, 0 * T, det_Jvs=det, dq_cmd=np.clip(cmd, -6, 6), e=np.full(T.size, 1e-4))
+    guarded.dq_res = cmd
+    c = rp.exact_destabilises(guarded, 0.08)
+    assert c.verdict == "partly" and [k.passed for k in c.checks] == [True, False]
+    assert (
+        "asks for up to 1e+03 rad/s" in c.measured
+        and "sent, after the joint-limit guard: 6" in c.measured
+    )
 
 
 def test_path_tracking():

@@ -45,8 +45,8 @@ name                value       meaning
 ``crossing_time``   0.02 s      "changes sign at 2 ms": first sign change of
                                 :math:`\det J_{vs}` within this of 2 ms
 ``as_near``         1e-5 kg m³  "J_vs singular": :math:`|\det J_{vs}|` below
-``blowup``          10          "destabilises": commanded joint speed above
-                                this x the servo's velocity limit
+``blowup``          10          "destabilises": the joint speed the law asks for
+                                above this x the servo's velocity limit
 ``tracking``        0.05        "ensures path tracking": tracking error below
                                 this x the circle's radius (above it: lost)
 ``omega_tol``       0.005       natural frequency within this of the paper's
@@ -142,8 +142,8 @@ class Criteria:
     )  # fmt: skip
     as_near: float = _c(1e-5, "kg m³", '"J_vs singular": |det J_vs| below as_near')
     blowup: float = _c(
-        10.0, "-", '"destabilises": commanded joint speed above blowup × the servo\'s velocity '
-        "limit",
+        10.0, "-", '"destabilises": the joint speed the law asks for (before the joint-limit '
+        "guard) above blowup × the servo's velocity limit",
     )  # fmt: skip
     tracking: float = _c(
         0.05, "-", '"ensures path tracking": tracking error below tracking × the circle\'s '
@@ -520,16 +520,24 @@ def constant_suppresses(
 
 
 def exact_destabilises(ex: Trajectory, radius: float, c: Criteria = CRITERIA) -> Claim:
-    """Sec. 3: the exact solution J_vs⁻¹ destabilises the system near algorithmic singularities."""
+    """Sec. 3: the exact solution J_vs⁻¹ destabilises the system near algorithmic singularities.
+
+    The speed is the one the law asks for (``Trajectory.dq_res``, before the
+    joint-limit guard, which sends at most the servo limit); the tracking
+    error is what the arm then did.
+    """
     vmax = float(np.max(ex.robot.dq_max))
     near = np.abs(ex.det_Jvs) < c.as_near
-    cmd = np.abs(ex.dq_cmd[near])
+    asked = ex.dq_cmd if getattr(ex, "dq_res", None) is None else ex.dq_res
+    cmd = np.abs(asked[near])
     speed = float(np.nanmax(cmd)) if near.any() and np.isfinite(cmd).any() else 0.0
+    sent = np.abs(ex.dq_cmd[near])
+    sent_max = float(np.nanmax(sent)) if near.any() and np.isfinite(sent).any() else 0.0
     err = float(np.nanmax(ex.e_track[near])) if near.any() else 0.0
     share = float(np.mean(near)) if near.size else 0.0
     checks = (
         Check(
-            f"commanded joint speed where |det J_vs| < {c.as_near:g} kg m³ above "
+            f"joint speed the law asks for where |det J_vs| < {c.as_near:g} kg m³ above "
             f"{c.blowup:g} × the servo limit ({vmax:g} rad/s)",
             f"up to {speed:.3g} rad/s",
             speed > c.blowup * vmax,
@@ -545,8 +553,9 @@ def exact_destabilises(ex: Trajectory, radius: float, c: Criteria = CRITERIA) ->
         "The exact solution J_vs⁻¹ (eq. 9) destabilises the system when J_vs becomes singular "
         "(near algorithmic singularities).",
         f"|det J_vs| < {c.as_near:g} kg m³ on {100 * share:.1f} % of the steps; there the "
-        f"commanded joint speed reaches {speed:.3g} rad/s (servo limit {vmax:g} rad/s) and the "
-        f"tracking error {_mm(err)}; det J_vs changes sign {sign_changes(ex.det_Jvs)} times; "
+        f"law asks for up to {speed:.3g} rad/s (servo limit {vmax:g} rad/s; sent, after the "
+        f"joint-limit guard: {sent_max:.3g} rad/s) and the tracking error is {_mm(err)}; "
+        f"det J_vs changes sign {sign_changes(ex.det_Jvs)} times; "
         f"{_largest(ex, c)}; run {_state(ex)}",
         checks,
     )

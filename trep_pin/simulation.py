@@ -23,29 +23,30 @@ excites, and suppresses, vibration.
 Integration (``integrator``; the control period is split into ``substeps``
 steps of length :math:`h`):
 
-* ``verlet`` (default, 2 sub-steps of 0.5 ms): **position Verlet** (drift,
-  kick, drift) with the servo's and the end stops' PD terms taken at the
-  midpoint, implicitly.  With :math:`x_{1/2} = x + \tfrac h2 v`, the kick
-  solves
+* ``verlet`` (default): **position Verlet** (drift, kick, drift) with every
+  linear PD term — the servo, the end stops, the base's spring and damper —
+  taken at the midpoint, implicitly.  With :math:`x_{1/2} = x + \tfrac h2 v`,
+  the kick solves
 
-  .. math:: M(x_{1/2})\,a + b(x_{1/2}, \hat v) = \tau_b(x_{1/2}, \hat v)
-            + K\big(x_r^{1/2} - x_{1/2} - \tfrac{h^2}{4}a\big)
-            + D\big(\dot x_r - v - \tfrac h2 a\big) + \tau_{ff},
+  .. math:: M(x_{1/2})\,a + b(x_{1/2}, v_{1/2}) = K\big(x_r^{1/2} - x_{1/2}
+            - \tfrac{h^2}{4}a\big) + D\big(\dot x_r - v - \tfrac h2 a\big) + \tau_{ff},
 
-  then :math:`v^+ = v + ha`, :math:`x^+ = x + \tfrac h2 (v + v^+)`.  The
-  implicit part is forward dynamics with an *armature*
-  :math:`\tfrac h2 D + \tfrac{h^2}{4}K` added on the arm joints, so each
-  sub-step is one ``pin.aba`` on a copy of the model whose armature is set
-  per control period.  :math:`\hat v = v + \tfrac h2 a_{prev}` predicts the
-  midpoint velocity for the velocity-dependent terms (Coriolis, base
-  damper) from the previous sub-step's acceleration.  The scheme is second
-  order and time-symmetric up to that prediction: on the free, undamped
-  TREP-R its energy error stays below 3e-5 of the moving energy over 10 s
-  (semi-implicit Euler, first order: 3e-3, growing), and its midpoint
-  servo is A-stable however stiff the servo is against the arm's inertia
-  (the servo gains scale with :math:`M_{ii}` only; on the xArm7
-  :math:`h\,\lambda_{max}(M^{-1}K_d) = 2.4` at 0.25 ms, past any explicit
-  step's limit).
+  (:math:`K`, :math:`D`: the servo's and the stops' gains on the arm, the
+  base's spring and damper on the base, whose reference is its unloaded
+  rest), then :math:`v^+ = v + ha`, :math:`x^+ = x + \tfrac h2 (v + v^+)`.
+  The implicit part is forward dynamics with an *armature*
+  :math:`\tfrac h2 D + \tfrac{h^2}{4}K`, so each sub-step is ``pin.aba``
+  on a copy of the model whose armature is set per control period, twice:
+  first with :math:`v`, then with the midpoint velocity
+  :math:`v_{1/2} = v + \tfrac h2 a_1` this gives, for the velocity terms
+  :math:`b` (Coriolis).  The scheme is second order, self-starting and,
+  up to that midpoint estimate, time-symmetric: on the free, undamped
+  TREP-R its energy error stays below 5e-5 of the moving energy over 10 s
+  at one sub-step of 1 ms (semi-implicit Euler, first order: 3e-3,
+  growing), and it is A-stable however stiff the servo is against the
+  arm's inertia (the servo gains scale with :math:`M_{ii}` only; on the
+  xArm7 :math:`h\,\lambda_{max}(M^{-1}K_d) = 2.4` at 0.25 ms, past any
+  explicit step's limit).
 * ``implicit_servo``: semi-implicit Euler with the servo's and stops' PD
   terms by backward Euler (armature :math:`hD + h^2K`, servo at
   :math:`x + hv`), the base explicit.  First order; the default before
@@ -84,9 +85,10 @@ INTEGRATORS = ("verlet", "implicit_servo", "semi_implicit_euler", "rk4")
 #: (real negative eigenvalues: forward Euler 2, classical RK4 about 2.785).
 _EXPLICIT_LIMIT = {"semi_implicit_euler": 2.0, "rk4": 2.785}
 #: ``substeps="auto"``: the servo's stiffest mode per sub-step, h * max eig(M^-1 K_d), at most
-#: this: 4 for the implicit steps (A-stable: for accuracy; every shipped recipe's figures then
-#: agree with RK4's converged ones within 0.3 %), half the stability limit for the explicit ones.
-AUTO_STIFFNESS = {"verlet": 4.0, "implicit_servo": 4.0, "semi_implicit_euler": 1.0, "rk4": 1.4}
+#: this: 8 for the implicit steps (A-stable: for accuracy only; every shipped recipe's figures
+#: then agree with RK4's converged ones within 0.3 %, the xArm7's orientation error within 2 %),
+#: half the stability limit for the explicit ones.
+AUTO_STIFFNESS = {"verlet": 8.0, "implicit_servo": 8.0, "semi_implicit_euler": 1.0, "rk4": 1.4}
 #: ``substeps="auto"`` never chooses more than this.
 AUTO_MAX_SUBSTEPS = 64
 #: Where the implicit steps take the PD terms: the fraction of the sub-step (midpoint, end).
@@ -102,8 +104,8 @@ class Simulator:
         substeps: Physics steps per control period, or ``"auto"`` (default):
             chosen at :meth:`reset` from the servo's stiffness against the
             arm's inertia at the start, :math:`\\lceil T\\lambda_{max}(M^{-1}K_d)/z\rceil`
-            with :math:`z` = 4 for the implicit steps (1 on TREP-R and the UR5,
-            2 on the Panda, 3 on the xArm7) and half the stability limit for the
+            with :math:`z` = 8 for the implicit steps (1 on TREP-R, the UR5, the
+            Panda and the 4R, 2 on the xArm7) and half the stability limit for the
             explicit ones (:data:`AUTO_STIFFNESS`).
         integrator: ``"verlet"`` (default), ``"implicit_servo"``,
             ``"semi_implicit_euler"`` or ``"rk4"`` (see the module docstring).

@@ -1,9 +1,7 @@
 #!/usr/bin/env bash
-# Regenerate the README's arm figures: one `trep-pin compare` per arm recipe
-# (the resolvers of its compare section), its compare.png copied here.
+# Regenerate the README's results tables and arm figures: docs/tables.py runs every TREP-R
+# recipe and each arm recipe's compare section, every run checked for convergence, writes the
+# tables into README.md and copies each comparison's compare.png here.
 # Needs the optional extra: pip install -e ".[robots]".  Run from the repository root.
 set -euo pipefail
-for arm in planar_4r panda ur5 xarm7; do
-    .venv/bin/trep-pin compare "recipes/${arm}_pinv_sc.yaml" --out "runs/compare-${arm}_pinv_sc"
-    cp "runs/compare-${arm}_pinv_sc/compare.png" "docs/figures/${arm}_compare.png"
-done
+.venv/bin/python docs/tables.py "$@"

@@ -113,7 +113,7 @@ class _SweepFigure:
         if self.warned:
             (w,) = ax.plot([x.at(r) for r in self.warned], [r[m] for r in self.warned], "o",
                            mfc="none", mec="C1", ms=7, ls="none")  # fmt: skip
-            w.set_label(f"completed with warnings ({len(self.warned)}): {self._codes()}")
+            w.set_label(f"completed with warnings ({len(self.warned)})")
             self.legend.append(w)
         for status, colour, what in (
             ("diverged", "C3", "diverged"),
@@ -160,7 +160,7 @@ class _SweepFigure:
         looks = {
             2: ("0.82", "xx", "diverged"),
             3: ("white", "..", "could not start"),
-            4: ("#f3dcb5", "//", f"completed with warnings: {self._codes()}"),
+            4: ("#f3dcb5", "//", "completed with warnings"),
         }
         for (i, j), s in np.ndenumerate(state):
             if s in looks:
@@ -195,7 +195,7 @@ class _SweepFigure:
             self.fig.colorbar(sc, ax=ax, label=self.label)
         if self.warned:
             xy = ([x.at(r) for r in self.warned], [y.at(r) for r in self.warned])
-            label = f"completed with warnings ({len(self.warned)}): {self._codes()}"
+            label = f"completed with warnings ({len(self.warned)})"
             self.legend.append(ax.scatter(*xy, s=36, facecolors="none", edgecolors="C1",
                                           label=label))  # fmt: skip
         bad = [r for r in self.rows if r["status"] != "completed"]
