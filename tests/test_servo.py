@@ -160,3 +160,42 @@ def test_anti_windup_bounds_the_integral_while_the_torque_saturates(robot, monke
     _, rec = run()
     assert np.abs(rec[:, 3] - rec[:, 0]).max() > 10 * robot.tau_max[0] / kp
     assert rec[:, 6].max() > 1.3 * 6.0
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "expect"),
+    [
+        ("simulation.end_stops.bandwidth", 0.0, r"expected a finite number > 0 \[rad/s\]"),
+        ("simulation.end_stops.bandwidth", -5.0, r"expected a finite number > 0 \[rad/s\]"),
+        ("simulation.end_stops.bandwidth", math.inf, "expected a finite number"),
+        ("simulation.end_stops.damping_ratio", -0.5, "expected a finite number >= 0"),
+        ("simulation.end_stops.damping_ratio", "critical", "expected a number"),
+        ("simulation.servo.bandwidth", 0.0, "expected a finite number > 0"),
+        ("simulation.substeps", "many", "expected an integer >= 1 or 'auto'"),
+        ("simulation.substeps", 0, "expected an integer >= 1 or 'auto'"),
+        ("simulation.integrator", "euler", r"expected one of \['verlet'"),
+    ],
+)
+def test_bad_servo_and_stop_keys_name_file_and_key(key, value, expect):
+    from conftest import ROOT
+
+    from trep_pin.exceptions import RecipeError
+    from trep_pin.recipe import load_recipe
+
+    path = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
+    with pytest.raises(RecipeError, match=expect) as err:
+        load_recipe(path).with_overrides({key: value})
+    assert err.value.key == key and err.value.source == str(path)
+
+
+def test_end_stop_settings_reach_the_simulator():
+    from conftest import ROOT
+
+    from trep_pin.recipe import build_experiment, load_recipe
+
+    recipe = load_recipe(ROOT / "recipes" / "trep_r_pinv_sc.yaml").with_overrides(
+        {"simulation.end_stops": {"bandwidth": 400.0, "damping_ratio": 0.7}}
+    )
+    sim = build_experiment(recipe).simulator
+    assert sim.end_stops == EndStops(400.0, 0.7)
+    assert sim.substeps == 1 and sim.auto_substeps  # 'auto' until the run starts
