@@ -40,9 +40,10 @@ class TransposeSuppression(Resolver):
             raise ValueError(f"beta must be >= 0, got {beta}")
         self.beta = float(beta)
 
-    def solve(self, kin, v_ref, dxi, G_b) -> Resolution:
+    def solve(self, kin, v_ref, ref) -> Resolution:
         P = nullspace_projector(kin.J)
-        dq_n = self.beta * (P @ kin.H_bm.T @ (G_b @ dxi))
+        G_b = self.gains.G_b  # given once, at setup
+        dq_n = self.beta * (P @ kin.H_bm.T @ (G_b @ kin.dxi))  # kin.dxi: the measured deflection
         injected = self.beta * float(np.trace(kin.H_bm @ P @ kin.H_bm.T))
         return Resolution(pinv_apply(kin.J, v_ref) + dq_n, {"injected_fraction": injected})
 
@@ -50,9 +51,7 @@ class TransposeSuppression(Resolver):
 def main() -> None:
     from pathlib import Path
 
-    from trep_pin import load_recipe, simulate
-    from trep_pin.metrics import summarize
-    from trep_pin.recipe import build_experiment
+    from trep_pin import build_experiment, load_recipe, simulate, summarize
 
     root = Path(__file__).resolve().parents[1]
     recipe = load_recipe(root / "recipes" / "trep_r_user_resolver.yaml")

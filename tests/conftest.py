@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trep_pin.robot import Robot, Task
+from trep_pin.robot import Robot
+from trep_pin.task import Task
 
 ROOT = Path(__file__).resolve().parents[1]
 TREP_R_URDF = ROOT / "robots" / "trep_r.urdf"

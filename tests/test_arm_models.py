@@ -46,7 +46,9 @@ import yaml
 from conftest import ROOT, random_arm_q, robot_data_file
 
 from trep_pin import build_experiment, load_recipe, make_resolver
+from trep_pin.equilibrium import static_equilibrium
 from trep_pin.modal import damped_oscillation, free_response
+from trep_pin.paths import Reference
 from trep_pin.resolvers import PartialSuppressionWarning
 from trep_pin.simulation import Servo, Simulator
 
@@ -408,7 +410,7 @@ def test_pinv_sc_command_tracks_and_suppresses(arm, mode):
         res = make_resolver("pinv_sc", {"mode": "exact"})
         with warnings.catch_warnings():
             warnings.simplefilter("error", PartialSuppressionWarning)  # k <= n - m: full
-            res.setup(robot, arm.simulator.control_period)
+            res.setup(robot, arm.simulator.control_period, arm.gains)
     else:  # the recipe's own resolver, set up by build_experiment
         res = arm.resolver
         assert res.name == "pinv_sc" and res.mode == "damped"
@@ -417,7 +419,7 @@ def test_pinv_sc_command_tracks_and_suppresses(arm, mode):
         kin = robot.kinematics(xi, q)
         v_ref = rng.normal(0.0, 0.1, robot.m)
         dxi = rng.normal(0.0, 1e-3, robot.k)
-        dq = res.solve(kin, v_ref, dxi, arm.G_b).dq
+        dq = res.solve(kin._replace(dxi=dxi), v_ref, Reference(0.0, kin.p, v_ref)).dq
         assert dq.shape == (robot.n,) and np.all(np.isfinite(dq))
         np.testing.assert_allclose(kin.J @ dq, v_ref, atol=1e-10)
         dq_n = dq - np.linalg.pinv(kin.J) @ v_ref
@@ -521,7 +523,7 @@ def mode_runs(exp):
     q_random = configurations(exp, 1, seed=5)[1][1]
     return [
         (np.asarray(exp.xi0, float), np.asarray(exp.q0, float)),
-        (robot.equilibrium(q_random), q_random),
+        (static_equilibrium(robot, q_random).xi, q_random),
     ]
 
 

@@ -401,7 +401,7 @@ def test_deflection_scale_option(tmp_path, monkeypatch):
 
 def test_table_says_mrad_for_rotational_bases():
     from trep_pin.mount import Mount, mount
-    from trep_pin.robot import Task
+    from trep_pin.task import Task
 
     row = dict(
         recipe="r", resolver="Pinv()", status="completed", warnings=[], completed=True, interrupted=False, t_end=1.0,

@@ -52,7 +52,7 @@ class SignalAt(Resolver):
         self.step, self.signals, self.ready, self.go = step, list(signals), ready, go
         self.calls = 0
 
-    def solve(self, kin, v_ref, dxi, G_b):
+    def solve(self, kin, v_ref, ref):
         self.calls += 1
         if self.calls == self.step:
             if self.ready:  # tell the test we hold the folder, and wait for its go

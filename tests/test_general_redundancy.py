@@ -23,9 +23,16 @@ from trep_pin import Experiment, Hold, Robot, Simulator, Task, make_resolver, si
 from trep_pin.exceptions import ResolverError
 from trep_pin.metrics import summarize
 from trep_pin.outputs import csv_columns
-from trep_pin.resolvers import PartialSuppressionWarning, nullspace_projector, projector_form
-from trep_pin.resolvers.pseudoinverse import MODES, adjugate_apply
-from trep_pin.robot import algorithmic_measure
+from trep_pin.paths import Reference
+from trep_pin.redundancy import algorithmic_measure
+from trep_pin.resolvers import (
+    Gains,
+    PartialSuppressionWarning,
+    adjugate_apply,
+    nullspace_projector,
+    projector_form,
+)
+from trep_pin.resolvers.pseudoinverse import MODES
 
 DT = 1e-3
 AXIS = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
@@ -130,12 +137,23 @@ def configurations(robot: Robot, count: int, seed: int = 7):
         )
 
 
+def gains(robot: Robot) -> Gains:
+    """The gains of these tests: K = I, G_b = 10 I [N s/m]."""
+    return Gains(np.eye(robot.m), 10.0 * np.eye(robot.k))
+
+
 def quiet_setup(robot: Robot, name: str, params=None):
     res = make_resolver(name, params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PartialSuppressionWarning)
-        res.setup(robot, DT)
+        res.setup(robot, DT, gains(robot))
     return res
+
+
+def solve(res, kin, v, dxi):
+    """One step of ``res`` (set up with :func:`gains`) measuring the deflection ``dxi``."""
+    kin = kin._replace(dxi=np.asarray(dxi, dtype=float))
+    return res.solve(kin, v, Reference(0.0, kin.p, v))
 
 
 def injected_damping(res, kin) -> np.ndarray:
@@ -274,7 +292,7 @@ def test_null_motion_stays_in_the_null_space(robots, nmk, mode):
         tol = 1e-10 * np.linalg.norm(kin.J) * np.linalg.norm(dq_n)
         np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=tol)
         v = rng.normal(scale=0.02, size=robot.m)
-        dq = res.solve(kin, v, dxi, 10.0 * np.eye(robot.k)).dq
+        dq = solve(res, kin, v, dxi).dq
         np.testing.assert_allclose(kin.J @ dq, v, atol=1e-9 * np.abs(v).max())
 
 
@@ -349,7 +367,7 @@ def test_constant_mode_follows_the_sign_of_det_Jvs_in_the_square_case(robots):
 
 def test_adjugate_form_equals_cofactor_form_on_trep_r(robots):
     robot = robots[(3, 2, 1)]
-    v, dxi, G_b = np.array([0.03, -0.02]), np.array([0.002]), np.array([[10.0]])
+    v, dxi = np.array([0.03, -0.02]), np.array([0.002])  # G_b = 10 I: gains()
     for mode in MODES:
         cof = quiet_setup(robot, "pinv_sc", {"mode": mode, "b_b": 3e3})
         adj = quiet_setup(robot, "pinv_sc", {"mode": mode, "b_b": 3e3})
@@ -357,7 +375,7 @@ def test_adjugate_form_equals_cofactor_form_on_trep_r(robots):
         adj._cofactor = False
         for xi, q in configurations(robot, 5):
             kin = robot.kinematics(xi, q)
-            a, b = (r.solve(kin, v, dxi, G_b) for r in (cof, adj))
+            a, b = (solve(r, kin, v, dxi) for r in (cof, adj))
             np.testing.assert_allclose(a.dq, b.dq, rtol=1e-9, atol=1e-13)
             assert a.diagnostics["b_b"] == pytest.approx(b.diagnostics["b_b"])
 
@@ -392,7 +410,7 @@ def test_exact_meets_both_constraints_or_the_least_squares_one(robots, nmk):
         dxi = rng.normal(scale=1e-3, size=k)
         G_b = 10.0 * np.eye(k)
         w = G_b @ dxi
-        dq = res.solve(kin, v, dxi, G_b).dq
+        dq = solve(res, kin, v, dxi).dq
         general = projector_form(kin.J, kin.H_bm, v, w)
         np.testing.assert_allclose(kin.J @ dq, v, atol=1e-9 * np.abs(v).max())
         if k <= n - m:
@@ -434,9 +452,9 @@ def test_qp_with_two_base_and_two_redundant_coordinates(robots):
     A = J.T @ J + H.T @ H + res.epsilon * np.eye(4)
     expected = np.linalg.solve(A, J.T @ v + H.T @ w)
     assert np.abs(expected).max() < 1.0  # bounds inactive
-    np.testing.assert_allclose(res.solve(kin, v, dxi, G_b).dq, expected, rtol=1e-7, atol=1e-10)
+    np.testing.assert_allclose(solve(res, kin, v, dxi).dq, expected, rtol=1e-7, atol=1e-10)
     heavy = quiet_setup(robot, "qp", {"tracking": "hard", "w_vs": 1e8})
-    out = heavy.solve(kin, v, dxi, G_b)
+    out = solve(heavy, kin, v, dxi)
     assert out.diagnostics["qp_fallback"] == 0.0
     exact = np.linalg.solve(np.vstack((J, H)), np.r_[v, w])
     np.testing.assert_allclose(out.dq, exact, rtol=1e-5)
@@ -451,7 +469,7 @@ def test_qp_with_dominant_weight_tends_to_the_projector_form(robots, nmk):
     dxi = np.linspace(1e-3, -1e-3, robot.k)
     G_b = 10.0 * np.eye(robot.k)
     # hard tracking, w_vs >> epsilon: eq. (7) by least squares, then the minimum norm
-    out = quiet_setup(robot, "qp", {"tracking": "hard", "w_vs": 1e4}).solve(kin, v, dxi, G_b)
+    out = solve(quiet_setup(robot, "qp", {"tracking": "hard", "w_vs": 1e4}), kin, v, dxi)
     assert out.diagnostics["qp_fallback"] == 0.0
     np.testing.assert_allclose(
         out.dq, projector_form(kin.J, kin.H_bm, v, G_b @ dxi), rtol=1e-4, atol=1e-9
@@ -468,16 +486,18 @@ def no_redundancy() -> Robot:
 @pytest.mark.parametrize("name", ["pinv_sc", "exact"])
 def test_no_redundancy_is_refused(no_redundancy, name):
     with pytest.raises(ResolverError, match=rf"{name}: .*no redundancy.*n = 2.*m = 2.*k = 2"):
-        make_resolver(name).setup(no_redundancy, DT)
+        make_resolver(name).setup(no_redundancy, DT, gains(no_redundancy))
 
 
 def test_qp_and_pinv_accept_no_redundancy(no_redundancy):
     with pytest.warns(PartialSuppressionWarning, match=r"qp: .*no redundancy.*n = 2.*m = 2.*k = 2"):
-        make_resolver("qp").setup(no_redundancy, DT)
+        make_resolver("qp").setup(no_redundancy, DT, gains(no_redundancy))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        make_resolver("qp", {"w_vs": 0.0}).setup(no_redundancy, DT)  # no suppression asked
-        make_resolver("pinv").setup(no_redundancy, DT)
+        make_resolver("qp", {"w_vs": 0.0}).setup(
+            no_redundancy, DT, gains(no_redundancy)
+        )  # no suppression asked
+        make_resolver("pinv").setup(no_redundancy, DT, gains(no_redundancy))
 
 
 @pytest.mark.parametrize("name", ["pinv_sc", "exact", "qp"])
@@ -490,7 +510,7 @@ def test_partial_suppression_warns(robots, name, nmk):
         rf"redundant joint\(s\) act on at most {n - m} of the {k} base coordinates"
     )
     with pytest.warns(PartialSuppressionWarning, match=match):
-        make_resolver(name).setup(robots[nmk], DT)
+        make_resolver(name).setup(robots[nmk], DT, gains(robots[nmk]))
 
 
 @pytest.mark.parametrize("nmk", [(3, 2, 1), (4, 2, 2), (5, 2, 2), (7, 3, 1)], ids=str)
@@ -498,7 +518,7 @@ def test_full_suppression_does_not_warn(robots, nmk):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for name in ("pinv", "pinv_sc", "exact", "qp"):
-            make_resolver(name).setup(robots[nmk], DT)
+            make_resolver(name).setup(robots[nmk], DT, gains(robots[nmk]))
 
 
 # --------------------------------------------------------------- closed loop

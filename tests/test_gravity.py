@@ -15,13 +15,15 @@ import pytest
 from conftest import Q0, ROOT, make_trep_r
 
 from trep_pin.equilibrium import EquilibriumTracker, gravity_load, static_equilibrium
+from trep_pin.experiment import Experiment
 from trep_pin.modal import damped_oscillation
 from trep_pin.paths import Hold, Line
 from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.resolvers import make_resolver
-from trep_pin.robot import Robot, Task
-from trep_pin.run import Experiment, simulate
+from trep_pin.robot import Robot
+from trep_pin.run import simulate
 from trep_pin.simulation import Simulator
+from trep_pin.task import Task
 
 VERTICAL_URDF = ROOT / "robots" / "vertical_3r.urdf"
 VERTICAL_RECIPE = ROOT / "recipes" / "vertical_3r_pinv_sc.yaml"
@@ -117,7 +119,7 @@ def test_vertical_arm_needs_feed_forward_not_base():
 
 def test_start_from_equilibrium_holds_still(sagging):
     robot = sagging
-    xi_eq = robot.equilibrium(Q0)
+    xi_eq = static_equilibrium(robot, Q0).xi
     assert xi_eq[0] == pytest.approx(-robot.total_mass * G / 2000.0, rel=1e-12)
     # the run starts there: a hold path, the pinv resolver, no suppression gain
     p0 = robot.tip_position(xi_eq, Q0)
@@ -147,7 +149,7 @@ def test_start_from_equilibrium_holds_still(sagging):
 
 def test_perturbed_start_oscillates_about_equilibrium(sagging):
     robot = sagging
-    xi_eq = robot.equilibrium(Q0)
+    xi_eq = static_equilibrium(robot, Q0).xi
     sim = Simulator(robot)
     sim.reset(xi_eq + 2e-3, Q0)
     x = np.empty(3001)
@@ -177,7 +179,7 @@ def test_perturbed_start_oscillates_about_equilibrium(sagging):
 @pytest.mark.parametrize("mode", ["track", "start"])
 def test_equilibrium_tracks_the_arm(tilting, mode):
     robot = tilting
-    xi_eq = robot.equilibrium(Q0)
+    xi_eq = static_equilibrium(robot, Q0).xi
     p0 = robot.tip_position(xi_eq, Q0)
     path = Line(p0, p0 + np.array([-0.06, -0.04]), 1.0)
     exp = Experiment(robot, path, make_resolver("pinv_sc", {"mode": "damped", "lam": 3e-5}),
@@ -185,7 +187,7 @@ def test_equilibrium_tracks_the_arm(tilting, mode):
                      equilibrium=mode)  # fmt: skip
     tr = simulate(exp)
     assert tr.completed
-    exact = np.array([robot.equilibrium(q)[0] for q in tr.q[::50]])
+    exact = np.array([static_equilibrium(robot, q).xi[0] for q in tr.q[::50]])
     assert np.ptp(exact) > 2e-3  # [rad]: the equilibrium moves with the arm
     if mode == "track":  # one warm-started Newton step per control step
         assert np.abs(tr.xi_eq[::50, 0] - exact).max() < 1e-9

@@ -37,7 +37,8 @@ from trep_pin.limits import (
     max_scale,
     null_space_avoidance,
 )
-from trep_pin.resolvers import available_resolvers, nullspace_projector, resolver_class
+from trep_pin.paths import Reference
+from trep_pin.resolvers import Gains, available_resolvers, nullspace_projector, resolver_class
 from trep_pin.robot import Robot
 
 RECIPES = ROOT / "recipes"
@@ -435,18 +436,19 @@ def test_guard_on_by_default_and_configurable_per_recipe():
 
 def test_a_user_resolver_can_call_the_guard_itself(q0):
     class Guarded(Resolver):
-        def setup(self, robot, control_period):
+        def setup(self, robot, control_period, gains):
+            super().setup(robot, control_period, gains)
             self.guard = LimitGuard().for_robot(robot)
 
-        def solve(self, kin, v_ref, dxi, G_b):
+        def solve(self, kin, v_ref, ref):
             g = self.guard.enforce(kin, np.full(kin.n, 100.0))
             return Resolution(g.dq, {"own_scale": g.scale})
 
     robot = make_trep_r()
     res = make_resolver(Guarded)
-    res.setup(robot, 1e-3)
+    res.setup(robot, 1e-3, Gains(np.eye(2), np.eye(1)))
     kin = robot.kinematics(np.zeros(1), q0)
-    out = res.solve(kin, np.zeros(2), np.zeros(1), np.eye(1))
+    out = res.solve(kin, np.zeros(2), Reference(0.0, kin.p, np.zeros(2)))
     lb, ub = res.guard.bounds(q0)
     assert np.all(out.dq >= lb) and np.all(out.dq <= ub)
 
@@ -462,7 +464,7 @@ def test_experiment_refuses_a_horizon_shorter_than_the_period():
 
 def test_qp_bounds_are_the_guards(trep_r, q0):
     qp = make_resolver("qp", {"limit_horizon": 0.1, "velocity_scale": 0.5})
-    qp.setup(trep_r, 1e-3)
+    qp.setup(trep_r, 1e-3, Gains(np.eye(2), np.eye(1)))
     guard = LimitGuard(horizon=0.1, velocity_scale=0.5).for_robot(trep_r)
     for q in (q0, np.array([2.96, 0.0, -2.9]), np.array([2.99, 0.0, 0.0])):
         for a, b in zip(qp.bounds(q), guard.bounds(q)):
@@ -526,7 +528,7 @@ BAD_LIMITS = {
     "equal": ({"joint1": [1.0, 1.0]}, "robot.joint_limits.joint1", "lower < upper"),
     "not finite": ({"joint1": [-math.inf, 1.0]}, "robot.joint_limits.joint1[0]", "finite"),
     "one number": ({"joint1": 1.0}, "robot.joint_limits.joint1", r"\[lower, upper\]"),
-    "start outside": ({"joint1": [-1.0, 1.0]}, "initial", "outside joint limits"),
+    "start outside": ({"joint1": [-1.0, 1.0]}, "initial.q_deg", "outside joint limits"),
 }
 
 

@@ -22,6 +22,7 @@ import yourdfpy
 from conftest import TREP_R_URDF, make_trep_r, random_arm_q, trep_r_task
 
 from trep_pin import RecipeError, build_experiment, load_recipe, parse_recipe
+from trep_pin.equilibrium import static_equilibrium
 from trep_pin.exceptions import ModelError
 from trep_pin.metrics import summarize
 from trep_pin.modal import damped_oscillation, free_response
@@ -30,12 +31,13 @@ from trep_pin.mount import (
     Mount,
     MountError,
     compose,
-    missing_meshes,
     mount,
 )
 from trep_pin.recipe import schema_entry
-from trep_pin.robot import Robot, Task, read_compliance
+from trep_pin.robot import Robot
 from trep_pin.run import simulate
+from trep_pin.task import Task
+from trep_pin.urdf import missing_meshes, read_compliance
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM_4R = ROOT / "robots" / "planar_4r.urdf"
@@ -232,7 +234,9 @@ def test_rotating_base_inertia_is_the_inertia_about_the_axis():
 def _locked_free_vibration(robot: Robot, q: np.ndarray, mode: np.ndarray, duration=3.0):
     """The base alone (arm locked at q, Pinocchio's reduced model) released along ``mode``."""
     locked = [robot.model.getJointId(a) for a in robot.arm_joints]
-    reduced = pin.buildReducedModel(robot.model, locked, robot.full_q(robot.xi_eq, q))
+    reduced = pin.buildReducedModel(
+        robot.model, locked, robot.full_q(static_equilibrium(robot, q).xi, q)
+    )
     data = reduced.createData()
     order = [reduced.getJointId(b) - 1 for b in robot.base_joints]  # reduced v index per Δξ
     dt, steps = 1e-4, int(duration / 1e-4)
@@ -258,7 +262,7 @@ def test_base_modes_with_the_arm_locked(axes):
     stiffness = [[200.0, 20.0], [20.0, 300.0]] if axes == ("x", "y") else [[200.0, 0.0], [0.0, 8.0]]
     robot = arm_4r(axes, stiffness=stiffness, damping=[0.0, 0.0], inertia=[1e-3, 1e-3, 5e-3])
     q = np.radians([117.0, -40.0, -35.0, -25.0])
-    H_b = robot.kinematics(robot.xi_eq, q).H_b
+    H_b = robot.kinematics(static_equilibrium(robot, q).xi, q).H_b
     w2, modes = np.linalg.eig(np.linalg.solve(H_b, robot.K_b))  # ω² = eig(H_b⁻¹ K_b)
     for omega2, mode in zip(w2.real, modes.real.T):
         t, x, H_locked = _locked_free_vibration(robot, q, mode / np.abs(mode).max())
@@ -273,7 +277,7 @@ def test_free_response_with_the_servos_holding_the_arm():
     q = np.radians([117.0, -40.0, -35.0, -25.0])
     t, x = free_response(robot, q, xi0=2e-3, duration=3.0)
     omega, zeta = damped_oscillation(t, x)
-    H_b = robot.kinematics(robot.xi_eq, q).H_b
+    H_b = robot.kinematics(static_equilibrium(robot, q).xi, q).H_b
     assert omega == pytest.approx(np.sqrt(200.0 / H_b[0, 0]), rel=5e-3)
     assert zeta == pytest.approx(0.4 / (2.0 * np.sqrt(200.0 * H_b[0, 0])), rel=0.1)
 
@@ -536,7 +540,7 @@ def test_4r_recipe_builds_the_mounted_arm():
     assert (robot.n, robot.m, robot.k) == (4, 2, 2)
     assert robot.base_joints == ("base_x", "base_y")
     assert Path(robot.source).name.startswith("planar_4r_mounted-")
-    kin = robot.kinematics(robot.xi_eq, exp.q0)
+    kin = robot.kinematics(exp.xi_eq, exp.q0)
     assert kin.J_vs.shape == (4, 4) and np.isfinite(kin.det_Jvs) and kin.det_Jvs != 0.0
     assert robot.total_mass == pytest.approx(1.34)
     # the path passes near full reach (0.36 m): a kinematic singularity

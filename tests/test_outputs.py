@@ -13,12 +13,14 @@ import numpy as np
 import pytest
 from conftest import Q0, TREP_R_URDF
 
+from trep_pin.experiment import Experiment
 from trep_pin.outputs import csv_columns, csv_header, write_csv
 from trep_pin.paths import Hold
 from trep_pin.resolvers import Resolution, Resolver, pinv_apply
-from trep_pin.robot import Robot, Task
-from trep_pin.run import Experiment, simulate
+from trep_pin.robot import Robot
+from trep_pin.run import simulate
 from trep_pin.simulation import Simulator
+from trep_pin.task import Task
 
 ODD_NAMES = ["joint2,elbow", 'say "hi"', "two\nlines", "semi;colon", "é"]
 
@@ -26,7 +28,7 @@ ODD_NAMES = ["joint2,elbow", 'say "hi"', "two\nlines", "semi;colon", "é"]
 class Diagnosing(Resolver):
     """``J⁺ v_ref`` with diagnostics named as badly as names can be."""
 
-    def solve(self, kin, v_ref, dxi, G_b):
+    def solve(self, kin, v_ref, ref):
         dq = pinv_apply(kin.J, v_ref)
         return Resolution(dq, {name: float(i) for i, name in enumerate(ODD_NAMES)})
 

@@ -15,7 +15,8 @@ from trep_pin import packages
 from trep_pin.exceptions import ModelError, RecipeError
 from trep_pin.mount import Mount, compose, mount
 from trep_pin.recipe import build_robot, parse_recipe
-from trep_pin.robot import Robot, Task
+from trep_pin.robot import Robot
+from trep_pin.task import Task
 
 POSE = Task("panda_hand_tcp", ("x", "y", "z", "rx", "ry", "rz"))
 X_BASE = Mount(axes=("x",), stiffness=2.0e4, damping=13.0, mass=5.0, inertia=0.05)

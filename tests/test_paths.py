@@ -18,7 +18,7 @@ from trep_pin.paths import (
     rotation_from_rpy,
     time_law,
 )
-from trep_pin.robot import Task
+from trep_pin.task import Task
 
 START = np.array([0.021, 0.209])  # [m], about TREP-R's start tip position
 RADIUS = 0.08  # [m]

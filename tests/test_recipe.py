@@ -229,7 +229,7 @@ def test_resolver_by_file_path_relative_to_recipe(tmp_path):
         "class Half(Resolver):\n"
         "    def __init__(self, scale=0.5):\n"
         "        self.scale = scale\n"
-        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
         "        return Resolution(self.scale * pinv_apply(kin.J, v_ref))\n"
     )
     data = edited(resolver={"name": "mine.py:Half", "params": {"scale": 0.25}})
@@ -253,7 +253,7 @@ def test_resolver_by_import_path(tmp_path, monkeypatch):
         "class Scaled(Resolver):\n"
         "    def __init__(self, scale=1.0):\n"
         "        self.scale = scale\n"
-        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
         "        return Resolution(self.scale * pinv_apply(kin.J, v_ref))\n"
     )
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -538,7 +538,7 @@ from trep_pin.resolvers import pinv_apply
 class Half(Resolver):
     def __init__(self, scale=0.5):
         self.scale = scale
-    def solve(self, kin, v_ref, dxi, G_b):
+    def solve(self, kin, v_ref, ref):
         return Resolution(self.scale * pinv_apply(kin.J, v_ref))
 """
 
@@ -551,7 +551,7 @@ def test_check_reads_a_resolver_file_without_running_it(tmp_path):
     assert "read without running it" in repr(exp.resolver)
     assert not (tmp_path / "imported").exists()
     with pytest.raises(ResolverError, match="was not imported"):
-        exp.resolver.solve(None, None, None, None)
+        exp.resolver.solve(None, None, None)
     for bad, expect in (({"scale": 1, "scael": 2}, "no parameter 'scael'"),):
         data = edited(resolver={"name": "mine.py:Half", "params": bad})
         with pytest.raises(RecipeError, match=expect):

@@ -13,6 +13,7 @@ import rerun as rr
 from conftest import rerun_cli
 
 from trep_pin.exceptions import ModelError
+from trep_pin.experiment import Experiment, Limits
 from trep_pin.paths import Arc, Hold, OrientationHold, TaskPath
 from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.recording import (
@@ -33,9 +34,10 @@ from trep_pin.recording.layers import (
     workspace_box,
 )
 from trep_pin.resolvers import make_resolver
-from trep_pin.robot import Robot, Task
-from trep_pin.run import Experiment, Limits, simulate
+from trep_pin.robot import Robot
+from trep_pin.run import simulate
 from trep_pin.simulation import Simulator
+from trep_pin.task import Task
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 RECIPES = ROBOTS.parent / "recipes"

@@ -15,7 +15,7 @@ from trep_pin import report as rp
 from trep_pin.cli import main
 from trep_pin.job import JobResult
 from trep_pin.report import CRITERIA, Check, Criteria, verdict_of
-from trep_pin.run import Trajectory
+from trep_pin.trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3
@@ -42,7 +42,7 @@ def traj(t, d, *, det_Jvs=None, dq_cmd=None, e=None, stop=None) -> Trajectory:
         ROBOT,
         t=t,
         xi=d[:, None],
-        dxi_rate=np.zeros((n, 1)),
+        xi_rate=np.zeros((n, 1)),
         q=z3,
         dq=z3,
         dq_cmd=z3 if dq_cmd is None else np.asarray(dq_cmd, float)[:n],

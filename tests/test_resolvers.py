@@ -9,9 +9,11 @@ import pytest
 from conftest import TREP_R_URDF
 
 from trep_pin.exceptions import ResolverError
+from trep_pin.paths import Reference
 from trep_pin.resolvers import (
     QP,
     Exact,
+    Gains,
     PinvSC,
     Resolution,
     Resolver,
@@ -23,7 +25,8 @@ from trep_pin.resolvers import (
     resolver_class,
 )
 from trep_pin.resolvers.pseudoinverse import MODES, nullspace_projector, pinv_apply
-from trep_pin.robot import Robot, Task
+from trep_pin.robot import Robot
+from trep_pin.task import Task
 
 DT = 1e-3
 #: Regular configurations (far from kinematic and algorithmic singularities),
@@ -34,6 +37,8 @@ V_REF = np.array([0.03, -0.02])  # [m/s]
 DXI = np.array([0.002])  # [m]
 G_B = np.array([[10.0]])  # [N s/m]
 G_DXI = float((G_B @ DXI)[0])  # target of eq. (7) [N s]
+GAINS = Gains(np.eye(2), G_B)
+REF = Reference(0.0, np.zeros(2), V_REF)  # the reference of a step (the built-ins ignore it)
 
 #: Registered resolvers at collection time (the built-ins), with the
 #: parameters each case uses; pinv_sc in all of its modes.
@@ -67,7 +72,7 @@ def kin(robot):
 
 def setup(robot, spec, params=None):
     res = make_resolver(spec, params)
-    res.setup(robot, DT)
+    res.setup(robot, DT, Gains(np.eye(robot.m), G_B))
     return res
 
 
@@ -83,7 +88,7 @@ def test_every_resolver_tracks(case, robot, kin):
     name, params = case
     res = setup(robot, name, params)
     assert res.name == name
-    out = res.solve(kin, V_REF, kin.dxi, G_B)
+    out = res.solve(kin, V_REF, REF)
     assert isinstance(out, Resolution)
     dq = np.asarray(out.dq)
     assert dq.shape == (robot.n,) and np.isfinite(dq).all()
@@ -109,7 +114,7 @@ def test_every_resolver_repr_and_params_round_trip(case):
 def test_exact_meets_both_constraints(robot):
     for q in (Q_POS, Q_NEG):
         kin = robot.kinematics(DXI, q)
-        dq = setup(robot, "exact").solve(kin, V_REF, kin.dxi, G_B).dq
+        dq = setup(robot, "exact").solve(kin, V_REF, REF).dq
         np.testing.assert_allclose(kin.J_vs @ dq, np.concatenate([V_REF, G_B @ DXI]), atol=1e-12)
         np.testing.assert_allclose(
             dq, np.linalg.solve(np.vstack([kin.J, kin.H_bm]), np.r_[V_REF, G_B @ DXI]), rtol=1e-10
@@ -119,7 +124,9 @@ def test_exact_meets_both_constraints(robot):
 def test_exact_singular_J_vs_gives_non_finite(robot):
     kin = robot.kinematics(DXI, Q_POS)
     singular = kin._replace(J_vs=np.zeros((3, 3)))
-    dq = Exact().solve(singular, V_REF, DXI, G_B).dq
+    exact = Exact()
+    exact.setup(robot, DT, GAINS)
+    dq = exact.solve(singular, V_REF, REF).dq
     assert not np.isfinite(dq).any()
 
 
@@ -127,7 +134,7 @@ def test_exact_refuses_a_task_with_no_redundancy_left():
     robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "z")))
     assert (robot3.n, robot3.m, robot3.k) == (3, 3, 1)
     with pytest.raises(ResolverError, match=r"must be square.*n = 3.*m = 3.*k = 1"):
-        make_resolver("exact").setup(robot3, DT)
+        make_resolver("exact").setup(robot3, DT, GAINS)
 
 
 def test_exact_accepts_a_wide_J_vs():
@@ -135,7 +142,7 @@ def test_exact_accepts_a_wide_J_vs():
     robot1 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x",)))
     kin = robot1.kinematics(DXI, Q_POS)
     assert kin.J_vs is None
-    dq = setup(robot1, "exact").solve(kin, V_REF[:1], kin.dxi, G_B).dq
+    dq = setup(robot1, "exact").solve(kin, V_REF[:1], REF).dq
     J_vs = np.vstack([kin.J, kin.H_bm])
     np.testing.assert_allclose(J_vs @ dq, np.r_[V_REF[:1], G_B @ DXI], atol=1e-12)
     np.testing.assert_allclose(dq, np.linalg.pinv(J_vs) @ np.r_[V_REF[:1], G_B @ DXI], rtol=1e-8)
@@ -147,7 +154,7 @@ def test_exact_accepts_a_wide_J_vs():
 def test_pinv_equals_numpy(robot):
     for q in (Q_POS, Q_NEG):
         kin = robot.kinematics(DXI, q)
-        dq = setup(robot, "pinv").solve(kin, V_REF, kin.dxi, G_B).dq
+        dq = setup(robot, "pinv").solve(kin, V_REF, REF).dq
         np.testing.assert_allclose(dq, np.linalg.pinv(kin.J) @ V_REF, rtol=1e-10, atol=1e-14)
 
 
@@ -171,7 +178,7 @@ def test_nullspace_projector(rng):
 
 def null_part(robot, kin, params):
     res = setup(robot, "pinv_sc", params)
-    out = res.solve(kin, V_REF, kin.dxi, G_B)
+    out = res.solve(kin, V_REF, REF)
     return out.dq - np.linalg.pinv(kin.J) @ V_REF, out, res
 
 
@@ -233,8 +240,8 @@ def test_pinv_sc_projector_path_agrees_with_cofactor_path(robot, q):
     assert cof._cofactor
     gen = setup(robot, "pinv_sc", {"mode": "exact"})
     gen._cofactor = False
-    a = cof.solve(kin, V_REF, kin.dxi, G_B).dq
-    b = gen.solve(kin, V_REF, kin.dxi, G_B).dq
+    a = cof.solve(kin, V_REF, REF).dq
+    b = gen.solve(kin, V_REF, REF).dq
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
 
 
@@ -246,7 +253,7 @@ def test_pinv_sc_general_path_two_redundant_joints(mode):
     res = setup(robot1, "pinv_sc", {"mode": mode})
     assert not res._cofactor
     v = V_REF[:1]
-    dq = res.solve(kin, v, kin.dxi, G_B).dq
+    dq = res.solve(kin, v, REF).dq
     dq_n = dq - np.linalg.pinv(kin.J) @ v
     np.testing.assert_allclose(kin.J @ dq, v, atol=1e-12)
     np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
@@ -267,14 +274,18 @@ def test_pinv_sc_general_path_two_redundant_joints(mode):
 
 def test_pinv_sc_zero_deflection_is_pinv(robot, kin):
     for mode in MODES:
-        dq = setup(robot, "pinv_sc", {"mode": mode}).solve(kin, V_REF, np.zeros(1), G_B).dq
+        dq = (
+            setup(robot, "pinv_sc", {"mode": mode})
+            .solve(kin._replace(dxi=np.zeros(1)), V_REF, REF)
+            .dq
+        )
         np.testing.assert_allclose(dq, np.linalg.pinv(kin.J) @ V_REF, atol=1e-14)
 
 
 def test_pinv_sc_refuses_no_redundancy():
     robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "z")))
     with pytest.raises(ResolverError, match=r"no redundancy.*n = 3.*m = 3"):
-        make_resolver("pinv_sc").setup(robot3, DT)
+        make_resolver("pinv_sc").setup(robot3, DT, GAINS)
 
 
 @pytest.mark.parametrize(
@@ -305,7 +316,7 @@ def qp_unconstrained(kin, v_ref, w_track, w_vs, eps):
 def test_qp_matches_normal_equations_when_bounds_inactive(robot, kin, weights):
     w_track, w_vs = weights
     res = setup(robot, "qp", {"w_track": w_track, "w_vs": w_vs})
-    dq = res.solve(kin, V_REF, kin.dxi, G_B).dq
+    dq = res.solve(kin, V_REF, REF).dq
     expected = qp_unconstrained(kin, V_REF, w_track, w_vs, res.epsilon)
     assert np.abs(expected).max() < 1.0  # bounds (6 rad/s and the position limits) inactive
     np.testing.assert_allclose(dq, expected, rtol=1e-7, atol=1e-10)
@@ -315,11 +326,11 @@ def test_qp_respects_velocity_limits(robot, kin):
     res = setup(robot, "qp", {"w_vs": 1e-6})
     v_big = np.array([5.0, -4.0])
     assert np.abs(np.linalg.pinv(kin.J) @ v_big).max() > 6.0  # unconstrained would exceed
-    dq = res.solve(kin, v_big, kin.dxi, G_B).dq
+    dq = res.solve(kin, v_big, REF).dq
     assert np.all(np.abs(dq) <= robot.dq_max + 1e-9)
     assert np.isclose(np.abs(dq), robot.dq_max, atol=1e-9).any()  # a bound is active
     res_half = setup(robot, "qp", {"w_vs": 1e-6, "velocity_scale": 0.5})
-    dq_half = res_half.solve(kin, v_big, kin.dxi, G_B).dq
+    dq_half = res_half.solve(kin, v_big, REF).dq
     assert np.all(np.abs(dq_half) <= 0.5 * robot.dq_max + 1e-9)
 
 
@@ -332,7 +343,7 @@ def test_qp_respects_position_limits(robot):
     # a task velocity whose pseudoinverse solution drives joint 3 up fast
     v = kin.J @ np.array([0.0, 0.0, 1.0])
     assert (np.linalg.pinv(kin.J) @ v)[2] > 10 * ub3
-    dq = res.solve(kin, v, kin.dxi, G_B).dq
+    dq = res.solve(kin, v, REF).dq
     assert dq[2] <= ub3 + 1e-9
     lb, ub = res.bounds(q)
     assert ub[2] == pytest.approx(ub3)
@@ -341,7 +352,7 @@ def test_qp_respects_position_limits(robot):
 
 def test_qp_hard_tracking(robot, kin):
     res = setup(robot, "qp", {"tracking": "hard", "w_vs": 1.0})
-    out = res.solve(kin, V_REF, kin.dxi, G_B)
+    out = res.solve(kin, V_REF, REF)
     np.testing.assert_allclose(kin.J @ out.dq, V_REF, atol=1e-12)
     assert out.diagnostics["qp_fallback"] == 0.0
     # the equality-constrained minimiser, from its KKT system
@@ -351,19 +362,19 @@ def test_qp_hard_tracking(robot, kin):
     rhs = np.r_[res.w_vs * H.T @ (G_B @ DXI), V_REF]
     np.testing.assert_allclose(out.dq, np.linalg.solve(kkt, rhs)[:n], rtol=1e-8, atol=1e-12)
     # with a dominant vibration weight it approaches eq. (9), both constraints met
-    heavy = setup(robot, "qp", {"tracking": "hard", "w_vs": 1e6}).solve(kin, V_REF, kin.dxi, G_B)
+    heavy = setup(robot, "qp", {"tracking": "hard", "w_vs": 1e6}).solve(kin, V_REF, REF)
     np.testing.assert_allclose(
         heavy.dq, np.linalg.solve(kin.J_vs, np.r_[V_REF, G_B @ DXI]), rtol=1e-6
     )
     # infeasible under the velocity bounds: falls back to the weighted form
-    out_big = res.solve(kin, np.array([50.0, 50.0]), kin.dxi, G_B)
+    out_big = res.solve(kin, np.array([50.0, 50.0]), REF)
     assert out_big.diagnostics["qp_fallback"] == 1.0
     assert np.all(np.abs(out_big.dq) <= robot.dq_max + 1e-9)
 
 
 def test_qp_vibration_term_alone(robot, kin):
     res = setup(robot, "qp", {"w_track": 0.0, "w_vs": 1e4})
-    dq = res.solve(kin, V_REF, kin.dxi, G_B).dq
+    dq = res.solve(kin, V_REF, REF).dq
     assert kin.H_bm[0] @ dq == pytest.approx(G_DXI, rel=1e-6)
     # and it is the minimum-norm such motion: along H_bm^T
     np.testing.assert_allclose(np.cross(dq, kin.H_bm[0]), 0.0, atol=1e-9)
@@ -396,7 +407,7 @@ class MyResolver(Resolver):
     def __init__(self, gain: float = 1.0):
         self.gain = gain
 
-    def solve(self, kin, v_ref, dxi, G_b):
+    def solve(self, kin, v_ref, ref):
         return Resolution(self.gain * np.linalg.pinv(kin.J) @ v_ref, {"gain": self.gain})
 
 
@@ -412,7 +423,7 @@ def test_register_user_resolver(robot, kin):
     res = make_resolver("test_user_resolver", {"gain": 2.0})
     assert isinstance(res, MyResolver) and res.gain == 2.0
     assert repr(res) == "MyResolver(gain=2.0)"
-    dq = res.solve(kin, V_REF, kin.dxi, G_B).dq
+    dq = res.solve(kin, V_REF, REF).dq
     np.testing.assert_allclose(kin.J @ dq, 2.0 * V_REF, atol=1e-12)
     with pytest.raises(ResolverError, match="'test_user_resolver' is already registered"):
         register_resolver("test_user_resolver")(OtherResolver)
@@ -433,17 +444,15 @@ def test_resolver_from_file(tmp_path, robot, kin):
         "class FileResolver(Resolver):\n"
         "    def __init__(self, scale=1.0):\n"
         "        self.scale = scale\n\n"
-        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
         "        return Resolution(self.scale * np.linalg.pinv(kin.J) @ v_ref)\n\n"
         "class NotAResolver:\n"
         "    pass\n"
     )
     res = make_resolver(f"{file}:FileResolver", {"scale": 3.0})
     assert type(res).__name__ == "FileResolver" and isinstance(res, Resolver)
-    res.setup(robot, DT)
-    np.testing.assert_allclose(
-        kin.J @ res.solve(kin, V_REF, kin.dxi, G_B).dq, 3 * V_REF, atol=1e-12
-    )
+    res.setup(robot, DT, GAINS)
+    np.testing.assert_allclose(kin.J @ res.solve(kin, V_REF, REF).dq, 3 * V_REF, atol=1e-12)
     # relative to a base directory
     rel = make_resolver("my_resolvers.py:FileResolver", base_dir=tmp_path)
     assert type(rel).__name__ == "FileResolver"
@@ -522,7 +531,7 @@ def test_a_resolver_that_exits_when_built_is_an_error_naming_its_file(tmp_path):
         "class Quits(Resolver):\n"
         "    def __init__(self, code=3):\n"
         "        sys.exit(code)\n\n"
-        "    def solve(self, kin, v_ref, dxi, G_b):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
         "        return Resolution(kin.q * 0)\n"
     )
     with pytest.raises(ResolverError) as info:

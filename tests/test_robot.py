@@ -17,7 +17,11 @@ from conftest import LINK, TREP_R_URDF, make_trep_r, random_arm_q, random_xi
 
 from trep_pin import linalg
 from trep_pin.exceptions import DimensionError, ModelError, TrepPinError
-from trep_pin.robot import Robot, Task, _as_matrix, cofactor_null_vector, read_compliance
+from trep_pin.linalg import symmetric_matrix as _as_matrix
+from trep_pin.redundancy import cofactor_null_vector
+from trep_pin.robot import Robot
+from trep_pin.task import Task
+from trep_pin.urdf import read_compliance
 
 N_CONFIGS = 8
 M_BASE_TIP = 0.45  # [kg], Table 1: base tip mass m0
@@ -536,7 +540,7 @@ def test_links_that_are_not_bodies_are_refused_by_name(tmp_path, link, values, e
 
 
 def test_a_massless_link_is_a_frame_and_a_joint_moving_nothing_is_refused(tmp_path):
-    from trep_pin.robot import _check_moving_inertia
+    from trep_pin.urdf import check_moving_inertia as _check_moving_inertia
 
     massless_tip = trep_r_variant(tmp_path, set_inertial("tip", mass=0))  # zero inertia already
     robot = Robot.from_urdf(massless_tip, ["base_x"], Task("tip", ("x", "y")))

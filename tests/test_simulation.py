@@ -16,11 +16,13 @@ import pytest
 from conftest import Q0, TREP_R_URDF, make_trep_r
 
 from trep_pin.exceptions import DimensionError, SimulationError
+from trep_pin.experiment import Experiment, Limits
 from trep_pin.paths import Arc
 from trep_pin.resolvers import Resolution, Resolver, make_resolver
-from trep_pin.robot import Robot, Task
-from trep_pin.run import Experiment, Limits, simulate
+from trep_pin.robot import Robot
+from trep_pin.run import simulate
 from trep_pin.simulation import Servo, Simulator
+from trep_pin.task import Task
 
 K_B, D_B, M_TOTAL = 191.0, 0.33, 1.19  # [N/m], [N s/m], [kg]
 OMEGA_PAPER = 12.66  # [rad/s], measured natural frequency (paper)
@@ -56,7 +58,7 @@ def moving_energy(sim):
 
 def paper_experiment(robot, resolver, duration, simulator=None, **kwargs):
     """The paper's circle (radius 0.08 m in 6 s, centre to -x), K = 10, g_b = 10."""
-    p0 = robot.tip_position(robot.xi_eq, Q0)
+    p0 = robot.tip_position(np.zeros(robot.k), Q0)
     return Experiment(
         robot, Arc.through(p0, 0.08, 0.0, duration=6.0), resolver, 10.0, 10.0, Q0, duration,
         simulator or Simulator(robot), **kwargs,
@@ -196,10 +198,10 @@ def test_servo_energy_balance_independent_quadrature(robot):
     E0 = sim.energy()
     work = dissipated = 0.0
     for _ in range(2000):  # 0.5 s
-        dq0, dxi0 = sim.dq.copy(), sim.dxi.copy()
+        dq0, rate0 = sim.dq.copy(), sim.xi_rate.copy()
         sim.step(cmd)
         work += h * sim.tau_arm @ (0.5 * (dq0 + sim.dq))
-        dissipated += h * D_B * float(np.mean([dxi0[0], sim.dxi[0]]) ** 2)
+        dissipated += h * D_B * float(np.mean([rate0[0], sim.xi_rate[0]]) ** 2)
     dE = sim.energy() - E0
     assert work > 0.0 and dissipated > 0.0
     assert dE == pytest.approx(work - dissipated, rel=0.01)
@@ -312,7 +314,7 @@ def test_runs_are_deterministic(robot):
         return simulate(paper_experiment(robot, res, 0.3))
 
     a, b = run(), run()
-    for name in ("t", "xi", "dxi_rate", "q", "dq", "dq_cmd", "tau", "p", "pd", "det_Jvs"):
+    for name in ("t", "xi", "xi_rate", "q", "dq", "dq_cmd", "tau", "p", "pd", "det_Jvs"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert a.diagnostics.keys() == b.diagnostics.keys() == {"b_b", "limit_scale"}
     np.testing.assert_array_equal(a.diagnostics["b_b"], b.diagnostics["b_b"])
@@ -369,7 +371,7 @@ def test_non_finite_command_stops_the_run(robot):
     class Bad(Resolver):
         calls = 0
 
-        def solve(self, kin, v_ref, dxi, G_b):
+        def solve(self, kin, v_ref, ref):
             self.calls += 1
             return Resolution(np.linalg.pinv(kin.J) @ v_ref * (np.nan if self.calls == 2 else 1))
 
@@ -385,7 +387,7 @@ class InterruptAt(Resolver):
         self.at = at
         self.calls = 0
 
-    def solve(self, kin, v_ref, dxi, G_b):
+    def solve(self, kin, v_ref, ref):
         if self.calls == self.at:
             raise KeyboardInterrupt
         self.calls += 1
@@ -404,7 +406,7 @@ def test_keyboard_interrupt_keeps_what_was_recorded(robot):
 @pytest.mark.parametrize("length", [1, 2, 4])
 def test_bad_command_shape_raises(robot, length):
     class WrongLength(Resolver):
-        def solve(self, kin, v_ref, dxi, G_b):
+        def solve(self, kin, v_ref, ref):
             return Resolution(np.zeros(length))
 
     with pytest.raises(DimensionError, match=rf"shape \({length},\), expected \(3,\)"):
@@ -454,10 +456,10 @@ def test_servo_validation():
 
 def test_reset_sets_the_state(robot):
     sim = Simulator(robot)
-    sim.reset([0.004], Q0, dxi=[0.1], dq=[0.1, 0.2, 0.3])
+    sim.reset([0.004], Q0, xi_rate=[0.1], dq=[0.1, 0.2, 0.3])
     np.testing.assert_array_equal(sim.xi, [0.004])
     np.testing.assert_array_equal(sim.q, Q0)
-    np.testing.assert_array_equal(sim.dxi, [0.1])
+    np.testing.assert_array_equal(sim.xi_rate, [0.1])
     np.testing.assert_array_equal(sim.dq, [0.1, 0.2, 0.3])
     np.testing.assert_array_equal(sim.q_c, Q0)
     assert sim.t == 0.0 and sim.work_servo == 0.0

@@ -16,7 +16,7 @@ from conftest import LINK, Q0, ROOT, TREP_R_URDF, make_trep_r
 from trep_pin.exceptions import TrepPinError
 from trep_pin.outputs import write_csv as write_run_csv
 from trep_pin.recipe import build_experiment, load_recipe
-from trep_pin.robot import Robot, Task
+from trep_pin.robot import Robot
 from trep_pin.rollout import RolloutResult
 from trep_pin.run import simulate
 from trep_pin.singularities import (
@@ -32,6 +32,7 @@ from trep_pin.singularities import (
     slice_visit,
     write_csv,
 )
+from trep_pin.task import Task
 
 RECIPE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
 #: Grid of the maps in these tests (the command's default is 400).
@@ -53,7 +54,7 @@ def fig2(robot) -> dict[int, SingularityMap]:
 
 
 def det_Jvs(robot: Robot, q) -> float:
-    return robot.kinematics(robot.xi_eq, np.asarray(q, dtype=float)).det_Jvs
+    return robot.kinematics(np.zeros(robot.k), np.asarray(q, dtype=float)).det_Jvs
 
 
 def roots_along_lines(robot: Robot, q1: float, count: int = 12, samples: int = 241) -> np.ndarray:
@@ -107,7 +108,7 @@ def test_fig2_curves_hold_the_roots_of_det_Jvs(robot, fig2, deg):
     smap = fig2[deg]
     roots = roots_along_lines(robot, math.radians(deg))
     assert len(roots) > 20
-    tips = np.array([robot.tip_position(robot.xi_eq, q) for q in roots])
+    tips = np.array([robot.tip_position(np.zeros(robot.k), q) for q in roots])
     assert distance_to_curves(tips, smap.algorithmic).max() < ON_CURVE
     # and the curves in joint space hold the roots too
     assert distance_to_curves(roots[:, 1:], [Q[:, 1:] for Q in smap.algorithmic_q]).max() < 0.01
@@ -123,7 +124,7 @@ def test_curve_vertices_are_on_the_zero_set(robot, fig2, deg):
         np.testing.assert_allclose(Q[:, 0], math.radians(deg))  # q1 held
         assert np.all(np.abs(Q[:, 1:]) <= LIMIT + 1e-12)
         assert max(abs(det_Jvs(robot, q)) for q in Q) < 1e-9 * scale
-        tips = np.array([robot.tip_position(robot.xi_eq, q) for q in Q[::25]])
+        tips = np.array([robot.tip_position(np.zeros(robot.k), q) for q in Q[::25]])
         np.testing.assert_allclose(tips, P[::25], atol=1e-12)
 
 
@@ -149,7 +150,7 @@ def test_kinematic_singularities(robot, fig2):
         assert smap.kinematic.shape == (1, 2) and smap.kinematic_q.shape == (1, 3)
         np.testing.assert_allclose(smap.kinematic_q[0, 1:], 0.0, atol=1e-9)
         np.testing.assert_allclose(np.linalg.norm(smap.kinematic[0]), 3 * LINK, atol=1e-12)
-        assert robot.kinematics(robot.xi_eq, smap.kinematic_q[0]).det_JJt < 1e-20
+        assert robot.kinematics(np.zeros(robot.k), smap.kinematic_q[0]).det_JJt < 1e-20
         assert distance_to_curves(smap.kinematic, smap.boundary)[0] < 1e-6
         # the curves of det J_vs = 0 cross there
         assert distance_to_curves(smap.kinematic, smap.algorithmic)[0] < 1e-9
@@ -164,7 +165,7 @@ def test_kinematic_singularities(robot, fig2):
     radii = np.sort(np.linalg.norm(full.kinematic, axis=1))
     np.testing.assert_allclose(radii, [LINK, LINK, LINK, 3 * LINK], atol=1e-12)
     for q in full.kinematic_q:
-        assert robot.kinematics(robot.xi_eq, q).det_JJt < 1e-20
+        assert robot.kinematics(np.zeros(robot.k), q).det_JJt < 1e-20
 
 
 def test_boundary_is_the_outline_of_the_reachable_region(fig2):
@@ -228,7 +229,7 @@ def test_q1_45_is_the_q1_0_map_of_a_turned_base(tmp_path, fig2):
 def test_start_lies_next_to_an_algorithmic_singularity(robot):
     """q = [139°, -53°, -60°]: det J_vs > 0, a curve 1 cm away, crossed at t ≈ 0.15 s."""
     smap = singularity_map(robot, {"joint1": Q0[0]}, RES)
-    p0 = robot.tip_position(robot.xi_eq, Q0)
+    p0 = robot.tip_position(np.zeros(robot.k), Q0)
     np.testing.assert_allclose(p0, [0.021, 0.209], atol=1e-3)
     d0 = distance_to_curves(p0[None, :], smap.algorithmic)[0]
     assert 0.005 < d0 < 0.015
@@ -253,7 +254,7 @@ def test_start_lies_next_to_an_algorithmic_singularity(robot):
 def test_general_measure_is_det_Jvs_squared_over_det_JJt(robot, rng):
     """det(H_bm P H_bmᵀ) = det(J_vs)² / det(J Jᵀ) when J_vs is square."""
     for _ in range(20):
-        kin = robot.kinematics(robot.xi_eq, rng.uniform(-LIMIT, LIMIT, 3))
+        kin = robot.kinematics(np.zeros(robot.k), rng.uniform(-LIMIT, LIMIT, 3))
         HP = _projected_coupling(kin.J[None], kin.H_bm[None])[0]
         general = np.linalg.det(HP @ kin.H_bm.T)
         assert general == pytest.approx(kin.det_Jvs**2 / kin.det_JJt, rel=1e-9)
@@ -282,7 +283,7 @@ def arm4(tmp_path_factory) -> Robot:
 
 def projected_coupling_norm(robot: Robot, q: np.ndarray) -> float:
     """|H_bm P| relative to |H_bm|: zero where det(H_bm P H_bmᵀ) is."""
-    kin = robot.kinematics(robot.xi_eq, q)
+    kin = robot.kinematics(np.zeros(robot.k), q)
     HP = _projected_coupling(kin.J[None], kin.H_bm[None])[0]
     return float(np.linalg.norm(HP) / np.linalg.norm(kin.H_bm))
 

@@ -13,6 +13,7 @@ import pytest
 from conftest import ROOT, make_trep_r
 
 from trep_pin import Experiment, Robot, Simulator, Task, make_resolver, simulate
+from trep_pin.equilibrium import static_equilibrium
 from trep_pin.exceptions import ModelError, RecipeError
 from trep_pin.paths import Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
 from trep_pin.recipe import build_experiment, load_recipe
@@ -156,7 +157,7 @@ def test_task_path_orders_coordinates_as_the_task():
 
 def test_pose_hold_with_orientation_error_decays_like_exp_minus_Kt(spatial):
     K = 10.0
-    xi0 = spatial.xi_eq
+    xi0 = static_equilibrium(spatial, Q7).xi  # where the run starts
     p0 = spatial.tip_position(xi0, Q7)[:3]
     R0 = spatial.tip_rotation(xi0, Q7)
     phi = 0.05 * np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)  # 50 mrad, world axes
@@ -177,7 +178,7 @@ def test_pose_hold_with_orientation_error_decays_like_exp_minus_Kt(spatial):
 
 
 def test_pose_interpolation_tracks_on_spatial_arm(spatial):
-    xi0 = spatial.xi_eq
+    xi0 = static_equilibrium(spatial, Q7).xi  # where the run starts
     p0 = spatial.tip_position(xi0, Q7)[:3]
     R0 = spatial.tip_rotation(xi0, Q7)
     R1 = pin.exp3(np.array([0.0, 0.0, 0.3])) @ R0

@@ -14,7 +14,7 @@ import pytest
 from conftest import Q0, make_trep_r
 
 from trep_pin.exceptions import TrepPinError
-from trep_pin.run import Trajectory
+from trep_pin.trajectory import Trajectory
 from trep_pin.validity import (
     STATUSES,
     WARNING_CODES,
@@ -104,7 +104,8 @@ def test_tracking_lost_thresholds_from_the_criteria(robot):
 def test_tracking_lost_on_orientation():
     from conftest import TREP_R_URDF
 
-    from trep_pin.robot import Robot, Task
+    from trep_pin.robot import Robot
+    from trep_pin.task import Task
 
     robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")))
     tr = Trajectory.allocate(robot, STEPS)
@@ -210,9 +211,10 @@ def test_criteria_refuse_bad_values(kwargs):
 
 def test_a_real_run_that_loses_the_path(robot):
     """The paper's start with a path that jumps 5 cm away: tracking is lost, and said."""
+    from trep_pin.experiment import Experiment
     from trep_pin.paths import Hold
     from trep_pin.resolvers import make_resolver
-    from trep_pin.run import Experiment, simulate
+    from trep_pin.run import simulate
     from trep_pin.simulation import Simulator
 
     p0 = robot.tip_position([0.0], Q0)

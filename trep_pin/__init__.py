@@ -1,11 +1,15 @@
 """trep-pin: redundant manipulators on compliant bases, with vibration suppression.
 
-The core API: a :class:`Robot` (URDF + compliant base + task), reference
-paths, pluggable :class:`Resolver` s and the :class:`LimitGuard` every
-command passes, the :class:`Simulator` (servo, end stops) and the control
-loop :func:`simulate`, whose :class:`Trajectory` :func:`assess` judges
-(status and warnings); recipes load all of it from YAML.
+One run flows one way: a :class:`Robot` (URDF, compliant base, :class:`Task`)
+and a reference path make an :class:`Experiment` with a :class:`Resolver`
+and a :class:`Simulator`; :func:`simulate` runs its control loop into a
+:class:`Trajectory`, which :func:`summarize` and :func:`assess` judge.
+Recipes (:mod:`trep_pin.recipe`) build all of it from YAML, and
+:func:`run_recipe` runs one into a folder of outputs.
 """
+
+from importlib.metadata import PackageNotFoundError as _NotInstalled
+from importlib.metadata import version as _version
 
 from .exceptions import (
     DimensionError,
@@ -15,62 +19,112 @@ from .exceptions import (
     SimulationError,
     TrepPinError,
 )
+from .experiment import Experiment, Limits, SensorNoise
+from .job import run_recipe
 from .limits import GuardedCommand, JointLimits, LimitGuard
+from .metrics import summarize
 from .mount import Mount, MountError, mount
-from .paths import Arc, Hold, Line, Path
+from .paths import (
+    Arc,
+    Hold,
+    Line,
+    OrientationHold,
+    Reference,
+    ReferencePath,
+    Slerp,
+    TaskPath,
+)
 from .recipe import Recipe, build_experiment, load_recipe, parse_recipe
 from .resolvers import (
+    Gains,
+    PartialSuppressionWarning,
     Resolution,
     Resolver,
     available_resolvers,
     make_resolver,
     register_resolver,
 )
-from .robot import Kinematics, Robot, Task
-from .run import Experiment, Limits, Trajectory, simulate
+from .robot import Kinematics, Robot
+from .run import simulate
 from .servo import EndStops
 from .simulation import Servo, Simulator
+from .task import Task
+from .trajectory import Trajectory
 from .validity import RunWarning, ValidityCriteria, assess
 
-__version__ = "0.1.0"
+try:
+    __version__ = _version("trep-pin")
+except _NotInstalled:  # pragma: no cover - run from a source tree that is not installed
+    __version__ = "0+unknown"
 
 __all__ = [
-    "Arc",
-    "DimensionError",
-    "EndStops",
-    "Experiment",
-    "GuardedCommand",
-    "Hold",
-    "JointLimits",
+    # the model
     "Kinematics",
-    "LimitGuard",
-    "Limits",
-    "Line",
-    "ModelError",
     "Mount",
-    "MountError",
-    "Path",
-    "Recipe",
-    "RecipeError",
-    "RunWarning",
+    "Robot",
+    "Task",
+    "mount",
+    # reference paths
+    "Arc",
+    "Hold",
+    "Line",
+    "OrientationHold",
+    "Reference",
+    "ReferencePath",
+    "Slerp",
+    "TaskPath",
+    # resolvers
+    "Gains",
+    "PartialSuppressionWarning",
     "Resolution",
     "Resolver",
-    "ResolverError",
-    "Robot",
+    "available_resolvers",
+    "make_resolver",
+    "register_resolver",
+    # the joint limits every command passes
+    "GuardedCommand",
+    "JointLimits",
+    "LimitGuard",
+    # simulation
+    "EndStops",
+    "Experiment",
+    "Limits",
+    "SensorNoise",
     "Servo",
-    "SimulationError",
     "Simulator",
-    "Task",
-    "TrepPinError",
+    "simulate",
+    # results
+    "RunWarning",
     "Trajectory",
     "ValidityCriteria",
     "assess",
-    "available_resolvers",
+    "summarize",
+    # recipes
+    "Recipe",
     "build_experiment",
     "load_recipe",
-    "make_resolver",
-    "mount",
     "parse_recipe",
-    "register_resolver",
-    "simulate",
+    "run_recipe",
+    # errors
+    "DimensionError",
+    "ModelError",
+    "MountError",
+    "RecipeError",
+    "ResolverError",
+    "SimulationError",
+    "TrepPinError",
 ]
+
+_RENAMED = {"Path": "ReferencePath"}
+
+
+def __getattr__(name: str):
+    """Old names, still importable with a DeprecationWarning (see the README, "Renamed")."""
+    if name in _RENAMED:
+        import warnings
+
+        warnings.warn(
+            f"trep_pin.{name} is now trep_pin.{_RENAMED[name]}", DeprecationWarning, stacklevel=2
+        )
+        return globals()[_RENAMED[name]]
+    raise AttributeError(f"module 'trep_pin' has no attribute {name!r}")

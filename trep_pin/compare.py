@@ -58,13 +58,15 @@ from pathlib import Path
 import yaml
 
 from .exceptions import TrepPinError
+from .experiment import Experiment
 from .folders import COMPARE_MARKER, OutputFolder
 from .job import convergence_of, run_summary
 from .outputs import summary_table, warning_lines
 from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
 from .resolvers import resolver_class
-from .run import Experiment, Trajectory, simulate
+from .run import simulate
 from .signals import deferred, exit_status, interrupted_by
+from .trajectory import Trajectory
 
 __all__ = [
     "FILES",

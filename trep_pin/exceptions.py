@@ -2,29 +2,103 @@
 
 Every error raised on purpose by trep-pin derives from :class:`TrepPinError`,
 so that a caller can catch them all at once; the subclasses tell the family.
-Messages say what was found and what was expected.
+Messages say what was found and what was expected, and an error carries its
+context as fields, never to be parsed back out of the message: ``field`` is
+the input it is about, as a recipe key relative to its section where there
+is one (``masses``, ``task.frame``, ``gains.K``), ``source`` the file.
 """
+
+from __future__ import annotations
 
 
 class TrepPinError(Exception):
-    """Base class of all trep-pin errors."""
+    """Base class of all trep-pin errors.
+
+    Attributes:
+        field: The input the error is about (a recipe key relative to the
+            section the raising code reads, e.g. ``task.frame`` for
+            :class:`~trep_pin.robot.Robot`), or None.
+    """
+
+    def __init__(self, message: str = "", *, field: str | None = None):
+        self.field = field
+        super().__init__(message)
 
 
 class ModelError(TrepPinError):
-    """A URDF that cannot be loaded, or a joint or frame that does not exist."""
+    """A URDF that cannot be loaded, or a joint or frame that does not exist.
+
+    ``field`` is relative to the recipe's ``robot`` section (``urdf``,
+    ``masses``, ``locked_joints``, ``task.frame``, ``base.joints``, ...).
+    """
+
+
+class MountError(ModelError):
+    """A compliant mount (``robot.mount``) that cannot be built.
+
+    Attributes:
+        key: The key of the mount section (``axes``, ``stiffness``,
+            ``pose.xyz``, ...), or ``urdf`` for the arm's file.
+    """
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(message, field=f"mount.{key}" if key != "urdf" else key)
+
+
+class JointLimitError(ModelError):
+    """Position limits set on a joint that the model cannot take.
+
+    Attributes:
+        source: The URDF.
+        joint: The joint named.
+        detail: What is wrong with it.
+    """
+
+    def __init__(self, source: str, joint: str, message: str):
+        self.source = source
+        self.joint = joint
+        self.detail = message
+        super().__init__(
+            f"{source}: joint_limits: {joint}: {message}", field=f"joint_limits.{joint}"
+        )
+
+
+class LimitError(TrepPinError):
+    """A joint-limit guard or joint limits with values that cannot be used.
+
+    Attributes:
+        key: The parameter (``horizon``, ``velocity_scale``, ``lower``, ...).
+    """
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"joint limits: {key}: {message}", field=key)
 
 
 class RecipeError(TrepPinError):
-    """A recipe that is malformed: unknown key, wrong type, missing file."""
+    """A recipe that is malformed: unknown key, wrong type, missing file.
+
+    Attributes:
+        source: The recipe file (or ``<string>``).
+        key: The dotted recipe key.
+    """
 
     def __init__(self, source: str, key: str, message: str):
         self.source = source
         self.key = key
-        super().__init__(f"{source}: {key}: {message}")
+        super().__init__(f"{source}: {key}: {message}", field=key)
 
 
 class ResolverError(TrepPinError):
-    """An unknown resolver, bad resolver parameters or a resolver that fails."""
+    """An unknown resolver, bad resolver parameters or a resolver that fails.
+
+    ``field`` is ``name`` (the resolver itself, the default) or ``params``
+    (its parameters), relative to the recipe's ``resolver`` section.
+    """
+
+    def __init__(self, message: str = "", *, field: str | None = "name"):
+        super().__init__(message, field=field)
 
 
 class DimensionError(TrepPinError):

@@ -34,10 +34,12 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator, SymmetricalLogLocator
 
+from .experiment import Experiment
 from .outputs import milli
 from .paths import sample_many
-from .robot import POSITION_AXES, Robot
-from .run import Experiment, Trajectory
+from .robot import Robot
+from .task import POSITION_AXES
+from .trajectory import Trajectory
 
 __all__ = [
     "STYLES",

@@ -26,12 +26,14 @@ from .convergence import (
     compare_summaries,
     reference_simulator,
 )
+from .experiment import Experiment
 from .folders import OutputFolder
 from .metrics import summarize
 from .outputs import run_folder, write_csv, write_summary
 from .recipe import Recipe, build_experiment
-from .run import Experiment, Trajectory, simulate
+from .run import simulate
 from .signals import deferred, interrupted_by
+from .trajectory import Trajectory
 from .validity import assess, criteria_dict
 
 
@@ -131,7 +133,7 @@ def convergence_of(
     the run itself is kept, unchecked).
     """
     ref = build_experiment(recipe)  # a fresh resolver and simulator: nothing shared
-    ref.simulator.reset(ref.xi0, ref.q0, ref.dxi0)
+    ref.simulator.reset(ref.xi0, ref.q0, ref.xi_rate0)
     ref.simulator = reference_simulator(ref.simulator)
     ref_tr = simulate(ref, progress=progress)
     if ref_tr.status not in ("completed", "diverged"):

@@ -103,7 +103,6 @@ import dataclasses
 import functools
 import itertools
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -111,11 +110,9 @@ import numpy as np
 import quadprog
 
 from . import linalg
-from .exceptions import ModelError, TrepPinError
+from .exceptions import LimitError
 
 if TYPE_CHECKING:
-    import pinocchio as pin
-
     from .robot import Kinematics, Robot
 
 
@@ -126,34 +123,6 @@ def _clip(a, lo, hi):
 
 #: Relative weight of level 4 (smallest change) against level 3 (base momentum).
 TIE_BREAK = 1.0e-8
-
-
-class LimitError(TrepPinError):
-    """A joint-limit guard or joint limits with values that cannot be used.
-
-    Attributes:
-        key: The parameter (``horizon``, ``velocity_scale``, ``lower``, ...).
-    """
-
-    def __init__(self, key: str, message: str):
-        self.key = key
-        super().__init__(f"joint limits: {key}: {message}")
-
-
-class JointLimitError(ModelError):
-    """Position limits set on a joint that the model cannot take.
-
-    Attributes:
-        source: The URDF.
-        joint: The joint named.
-        detail: What is wrong with it.
-    """
-
-    def __init__(self, source: str, joint: str, message: str):
-        self.source = source
-        self.joint = joint
-        self.detail = message
-        super().__init__(f"{source}: joint_limits: {joint}: {message}")
 
 
 def _is_number(x) -> bool:
@@ -505,57 +474,3 @@ def _null_space_qp(H_bm, H_b, N, y_p, y_r, lo, hi):
 def _slack(bound: np.ndarray) -> np.ndarray:
     """Rounding room on a bound: a few ulps of its size (0 for infinite bounds)."""
     return np.where(np.isfinite(bound), 1e-12 * np.maximum(1.0, np.abs(bound)), 0.0)
-
-
-# --------------------------------------------------------------- position limits
-def set_position_limits(
-    model: pin.Model,
-    position_limits: Mapping[str, tuple[float, float]],
-    base_joints: tuple[str, ...],
-    source: str,
-    locked: Mapping[str, float] | None = None,
-) -> None:
-    """Set arm joints' position limits in a Pinocchio model (in place).
-
-    For :meth:`Robot.from_urdf <trep_pin.robot.Robot.from_urdf>`: the
-    robot's ``q_min``, ``q_max`` are read from the model.  The values may
-    narrow the URDF's range or replace it (a continuous joint, say).
-
-    Args:
-        model: The model, before the :class:`~trep_pin.robot.Robot` is built.
-        position_limits: ``{joint name: (lower, upper)}`` [rad or m].
-        base_joints: The compliant joints (their range is the base's).
-        source: The URDF, for messages.
-        locked: Joints held fixed (not in the model any more).
-
-    Raises:
-        JointLimitError: An unknown, base or locked joint, or values that are
-            not finite numbers with lower < upper.
-    """
-    names = list(model.names)[1:]
-    arm = [j for j in names if j not in base_joints]
-    for joint, value in position_limits.items():
-        if joint in base_joints:
-            raise JointLimitError(
-                source,
-                joint,
-                "is a compliant base joint; its range is the base's (the URDF's limit, or "
-                "robot.mount.max_deflection)",
-            )
-        if locked and joint in locked:
-            raise JointLimitError(source, joint, "is held fixed (locked_joints)")
-        if joint not in arm:
-            raise JointLimitError(source, joint, f"unknown joint; arm joints are {arm}")
-        try:
-            lower, upper = (float(x) for x in value)
-        except (TypeError, ValueError):
-            raise JointLimitError(
-                source, joint, f"expected [lower, upper] [rad or m], got {value!r}"
-            ) from None
-        if not (math.isfinite(lower) and math.isfinite(upper)):
-            raise JointLimitError(source, joint, f"expected finite numbers, got {value!r}")
-        if not lower < upper:
-            raise JointLimitError(source, joint, f"expected lower < upper, got {value!r}")
-        i = model.joints[model.getJointId(joint)].idx_q
-        model.lowerPositionLimit[i] = lower
-        model.upperPositionLimit[i] = upper

@@ -1,26 +1,17 @@
-"""Small dense linear algebra, fast for the tiny matrices of a control step.
+"""Small dense linear algebra for the tiny matrices of a control step, on public NumPy.
 
-NumPy's ``linalg`` routines cost several microseconds per call whatever the
-size; at 1 kHz control with a handful of joints that overhead dominates.
-These helpers use closed forms up to 3 x 3 and beyond that call the LAPACK
-kernels NumPy's ``linalg`` calls (its ``_umath_linalg`` generalized ufuncs)
-directly, without the Python-level checks around them: the results are bit
-for bit those of ``numpy.linalg``.
+NumPy's ``linalg`` routines cost a few microseconds per call whatever the
+size; at 1 kHz control with a handful of joints that overhead shows.
+:func:`det` and :func:`solve` use closed forms up to 3 x 3 (resp. 2 x 2)
+and ``numpy.linalg`` beyond; the closed forms agree with ``numpy.linalg`` to
+rounding (``tests/test_linalg.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-try:  # the kernels behind numpy.linalg.det and numpy.linalg.solve (NumPy 1.x and 2.x)
-    from numpy.linalg import _umath_linalg
-
-    _det_kernel = _umath_linalg.det
-    _solve_kernels = (_umath_linalg.solve1, _umath_linalg.solve)  # b a vector, b a matrix
-except (ImportError, AttributeError):  # pragma: no cover - another NumPy layout
-    _det_kernel = _solve_kernels = None
-
-_FLOAT = np.dtype(float)
+from .exceptions import DimensionError, ModelError
 
 
 def det(A: np.ndarray) -> float:
@@ -38,13 +29,7 @@ def det(A: np.ndarray) -> float:
 
 
 def dets(A: np.ndarray) -> np.ndarray:
-    """Determinants of square matrices stacked along the leading axes, as ``numpy.linalg.det``.
-
-    LU factorisation (LAPACK ``getrf``) for every size, no closed forms:
-    ``dets(A)`` equals ``numpy.linalg.det(A)`` exactly.
-    """
-    if _det_kernel is not None and A.dtype == _FLOAT and A.ndim >= 2 and A.shape[-1] == A.shape[-2]:
-        return _det_kernel(A)  # float64 in: the "d->d" loop numpy.linalg.det asks for
+    """Determinants of square matrices stacked along the leading axes (``numpy.linalg.det``)."""
     return np.linalg.det(A)
 
 
@@ -72,28 +57,42 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def lu_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``numpy.linalg.solve(A, b)`` (LAPACK ``gesv``, every size), bit for bit.
+    """``numpy.linalg.solve(A, b)`` (LAPACK ``gesv``, every size).
 
     Raises ``LinAlgError`` if ``A`` is singular.
     """
-    n = A.shape[0]
-    if (
-        _solve_kernels is None
-        or not (isinstance(A, np.ndarray) and isinstance(b, np.ndarray))
-        or A.dtype != _FLOAT
-        or b.dtype != _FLOAT
-        or A.shape != (n, n)
-        or b.shape[0] != n
-        or not 1 <= b.ndim <= 2
-    ):
-        return np.linalg.solve(A, b)
-    # what numpy.linalg.solve does once its arguments are checked: LAPACK gesv, and a
-    # singular matrix (nan fill, "invalid" flag) raised as LinAlgError
-    with np.errstate(
-        call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
-    ):
-        return _solve_kernels[b.ndim - 1](A, b)  # float64 in: the "dd->d" loop
+    return np.linalg.solve(A, b)
 
 
-def _singular(err, flag):
-    raise np.linalg.LinAlgError("Singular matrix")
+def fast_index(idx):
+    """A slice when the indices are contiguous and increasing (a view, faster), else an
+    index array; both select the same elements as ``idx``."""
+    idx = np.asarray(idx, dtype=int).reshape(-1)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
+def symmetric_matrix(value, k: int, what: str, field: str | None = None) -> np.ndarray:
+    """Scalar, length-k diagonal or k x k symmetric matrix -> k x k array (errors name
+    ``field``)."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        a = np.eye(k) * float(a)
+    elif a.ndim == 1:
+        if a.shape[0] != k:
+            raise DimensionError(
+                f"{what}: expected {k} diagonal values, got {a.shape[0]}", field=field
+            )
+        a = np.diag(a)
+    elif a.shape != (k, k):
+        raise DimensionError(f"{what}: expected a {k}x{k} matrix, got shape {a.shape}", field=field)
+    if not np.all(np.isfinite(a)):
+        raise ModelError(f"{what}: expected finite numbers, got {a.tolist()}", field=field)
+    if not np.allclose(a, a.T):
+        raise ModelError(f"{what}: expected a symmetric matrix", field=field)
+    if np.any(np.linalg.eigvalsh(a) < -1e-12):
+        raise ModelError(
+            f"{what}: expected a positive semi-definite matrix (no negative values)", field=field
+        )
+    return a

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .run import Trajectory
+from .trajectory import Trajectory
 
 
 def sign_changes(x: np.ndarray) -> int:

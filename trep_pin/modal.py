@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from .equilibrium import static_equilibrium
 from .robot import Robot
 from .simulation import Simulator
 
@@ -28,7 +29,7 @@ def free_response(
     """
     sim = Simulator(robot, **simulator)
     q = robot.check_arm(q)
-    xi_eq = robot.equilibrium(q)  # under gravity the base sags: release about that
+    xi_eq = static_equilibrium(robot, q).xi  # under gravity the base sags: release about that
     xi = xi_eq.copy()
     xi[0] += xi0
     sim.reset(xi, q)

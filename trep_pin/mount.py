@@ -24,7 +24,7 @@ The composed URDF, from its root::
 * each joint has limits :math:`\pm` ``max_deflection`` (default 0.1 m and
   0.5 rad) and a ``<compliance stiffness=".." damping=".."/>`` element with
   the diagonal of :math:`K_b` and :math:`D_b` (what
-  :func:`~trep_pin.robot.read_compliance` reads; other URDF tools ignore it).
+  :func:`~trep_pin.urdf.read_compliance` reads; other URDF tools ignore it).
   Off-diagonal terms of full matrices are in a comment beside it and are
   passed to the :class:`~trep_pin.robot.Robot` directly.
 * the links between the joints (``base_<axis>_link``) are massless: Pinocchio
@@ -60,7 +60,6 @@ of its text, so that the same arm and base give the same file.
 from __future__ import annotations
 
 import hashlib
-import logging
 import math
 import os
 import tempfile
@@ -74,9 +73,11 @@ import numpy as np
 from lxml import etree
 
 from . import packages
-from .exceptions import ModelError, TrepPinError
-from .limits import JointLimitError
-from .robot import Robot, Task, _as_matrix
+from .exceptions import JointLimitError, ModelError, MountError, TrepPinError
+from .linalg import symmetric_matrix
+from .robot import Robot
+from .task import Task
+from .urdf import resolve_mesh
 
 if TYPE_CHECKING:  # yourdfpy is imported where it is used: it takes 0.6 s (trimesh)
     import yourdfpy
@@ -89,8 +90,6 @@ __all__ = [
     "cache_dir",
     "compose",
     "from_recipe_section",
-    "missing_meshes",
-    "warn_missing_meshes",
     "mount",
 ]
 
@@ -114,19 +113,6 @@ _AXIS_VECTOR = {
 #: Colour of the base plate (a warm grey, apart from most arms' white or black).
 _PLATE_RGBA = (0.55, 0.5, 0.42, 1.0)
 _BASE_JOINT_VELOCITY = 10.0  # [m/s, rad/s]: a URDF limit trep-pin does not use
-
-
-class MountError(ModelError):
-    """A mount or an arm URDF that cannot be composed.
-
-    Attributes:
-        key: The mount parameter at fault (``"axes"``, ``"stiffness"``, ...),
-            or ``"urdf"`` for the arm's file.
-    """
-
-    def __init__(self, key: str, message: str):
-        self.key = key
-        super().__init__(message)
 
 
 def joint_name(axis: str) -> str:
@@ -200,7 +186,7 @@ class Mount:
         set_(self, "axes", axes)
         for key in ("stiffness", "damping"):
             try:
-                set_(self, key, _as_matrix(getattr(self, key), k, key))
+                set_(self, key, symmetric_matrix(getattr(self, key), k, key))
             except (TrepPinError, TypeError, ValueError) as exc:
                 raise MountError(key, str(exc)) from None
             if not np.all(np.isfinite(getattr(self, key))):
@@ -213,7 +199,7 @@ class Mount:
             raise MountError("mass", f"mass: expected a positive mass [kg], got {self.mass!r}")
         set_(self, "mass", mass)
         try:
-            inertia = _as_matrix(self.inertia, 3, "inertia")
+            inertia = symmetric_matrix(self.inertia, 3, "inertia")
         except (TrepPinError, TypeError, ValueError) as exc:
             raise MountError("inertia", str(exc)) from None
         if not np.all(np.isfinite(inertia)):
@@ -324,57 +310,6 @@ def cache_dir() -> Path:
 
 
 # --------------------------------------------------------------------- meshes
-def _resolve_mesh(filename: str, urdf_dir: Path) -> Path | None:
-    """The mesh file a URDF names, found as yourdfpy finds it, or None."""
-    import yourdfpy
-
-    if filename.startswith("file://"):
-        filename = filename[len("file://") :]
-    if packages.is_package_uri(filename):
-        try:
-            return packages.resolve(filename, "mesh").resolve()
-        except ModelError:
-            pass  # not in a known package root: look beside the URDF, as yourdfpy does
-    logger = logging.getLogger("yourdfpy")
-    level = logger.level
-    logger.setLevel(logging.ERROR)  # yourdfpy warns on every miss; we warn once
-    try:
-        found = yourdfpy.filename_handler_magic(filename, dir=str(urdf_dir))
-    finally:
-        logger.setLevel(level)
-    path = Path(found)
-    if not path.is_absolute():
-        path = urdf_dir / path
-    return path.resolve() if path.is_file() else None
-
-
-def missing_meshes(urdf_path: str | Path) -> list[str]:
-    """Mesh files named in a URDF that cannot be found (looked up as yourdfpy does)."""
-    path = Path(urdf_path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError):
-        return []
-    names = [m.get("filename", "") for m in root.iter("mesh")]
-    return sorted({n for n in names if _resolve_mesh(n, path.parent) is None})
-
-
-def warn_missing_meshes(urdf_path: str | Path) -> list[str]:
-    """Warn (``UserWarning``) about mesh files of a URDF that cannot be found; return them.
-
-    The model needs no meshes: a run works without them, only the recording
-    does not draw them.
-    """
-    missing = missing_meshes(urdf_path)
-    if missing:
-        warnings.warn(
-            f"{urdf_path}: mesh files not found; the run works without them, the recording "
-            f"does not draw them: {missing}",
-            stacklevel=3,
-        )
-    return missing
-
-
 def _keep_found_meshes(links, urdf_dir: Path) -> list[str]:
     """Point meshes at absolute paths; drop visuals and collisions whose file is missing."""
     missing = set()
@@ -384,7 +319,7 @@ def _keep_found_meshes(links, urdf_dir: Path) -> list[str]:
             for element in getattr(link, kind):
                 mesh = element.geometry.mesh if element.geometry is not None else None
                 if mesh is not None:
-                    found = _resolve_mesh(mesh.filename, urdf_dir)
+                    found = resolve_mesh(mesh.filename, urdf_dir)
                     if found is None:
                         missing.add(mesh.filename)
                         continue
@@ -672,7 +607,7 @@ def mount(
         raise JointLimitError(f"{arm_urdf} (mounted as {path})", exc.joint, exc.detail) from None
     except ModelError as exc:  # name the arm's file first, the composed one beside it
         message = str(exc).replace(f"{path}: ", f"{arm_urdf} (mounted as {path}): ", 1)
-        raise ModelError(message) from None
+        raise ModelError(message, field=exc.field) from None
 
 
 def from_recipe_section(section: dict) -> Mount:

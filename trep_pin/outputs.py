@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .folders import RUN_MARKER, OutputFolder
-from .run import Trajectory
+from .trajectory import Trajectory
 from .validity import status_label
 
 MARKER = RUN_MARKER
@@ -33,7 +33,7 @@ def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:
     r = tr.robot
     cols = [("t", tr.t)]
     cols += [(f"xi_{b}", tr.xi[:, i]) for i, b in enumerate(r.base_joints)]
-    cols += [(f"dxi_{b}", tr.dxi_rate[:, i]) for i, b in enumerate(r.base_joints)]
+    cols += [(f"xi_rate_{b}", tr.xi_rate[:, i]) for i, b in enumerate(r.base_joints)]
     cols += [(f"xi_eq_{b}", tr.xi_eq[:, i]) for i, b in enumerate(r.base_joints)]
     cols += [(f"q_{j}", tr.q[:, i]) for i, j in enumerate(r.arm_joints)]
     cols += [(f"dq_{j}", tr.dq[:, i]) for i, j in enumerate(r.arm_joints)]

@@ -17,14 +17,33 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import DimensionError, TrepPinError
-from .robot import TASK_AXES, Task
+from .task import TASK_AXES, Task
 
 TIMINGS = ("linear", "smooth")
+
+
+class Reference(NamedTuple):
+    r"""The reference at one control step, as a resolver is given it.
+
+    Attributes:
+        t: Time [s].
+        p_d: Desired task coordinates (positions [m]; components of
+            :math:`\log_3 R_d` [rad] on orientation axes).
+        v_d: Desired task velocity :math:`[\dot p_d; \omega_d]` (world axes).
+        R_d: Desired world rotation of the task frame, or None without
+            orientation axes.
+    """
+
+    t: float
+    p_d: np.ndarray
+    v_d: np.ndarray
+    R_d: np.ndarray | None = None
 
 
 def time_law(t: float, duration: float, timing: str) -> tuple[float, float]:
@@ -67,7 +86,7 @@ def sample_many(path, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array([p for p, _ in rows]), np.array([v for _, v in rows])
 
 
-class Path(ABC):
+class ReferencePath(ABC):
     """A reference path in task coordinates.
 
     Subclasses implement :meth:`sample`.
@@ -93,6 +112,20 @@ class Path(ABC):
         rows = [self.sample(float(ti)) for ti in np.asarray(t, dtype=float)]
         return np.array([p for p, _ in rows]), np.array([v for _, v in rows])
 
+    def reference_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+        """:meth:`reference` at many times: rows of task coordinates and velocities, and
+        the rotations (``None`` each without orientation axes).
+
+        This default calls :meth:`reference` per time; :class:`TaskPath` computes
+        the rows at once (the same numbers).
+        """
+        rows = [self.reference(float(ti)) for ti in np.asarray(t, dtype=float)]
+        return (
+            np.array([p for p, _, _ in rows]),
+            np.array([v for _, v, _ in rows]),
+            [R for _, _, R in rows],
+        )
+
     def _check_common(self, duration: float, timing: str):
         _check_timing(duration, timing)
 
@@ -104,7 +137,7 @@ def _check_timing(duration: float, timing: str) -> None:
         raise TrepPinError(f"path timing: expected one of {list(TIMINGS)}, got {timing!r}")
 
 
-class Arc(Path):
+class Arc(ReferencePath):
     r"""Circular arc in the plane of two task axes.
 
     .. math:: p_d = c + r\,[\cos\theta, \sin\theta],\quad
@@ -200,7 +233,7 @@ class Arc(Path):
         )
 
 
-class Line(Path):
+class Line(ReferencePath):
     """Straight line from ``start`` to ``end`` [m] in ``duration`` [s]."""
 
     def __init__(self, start, end, duration: float, timing: str = "smooth"):
@@ -231,7 +264,7 @@ class Line(Path):
         )
 
 
-class Hold(Path):
+class Hold(ReferencePath):
     """Hold still at ``position`` [m]."""
 
     def __init__(self, position, duration: float = 1.0):
@@ -331,7 +364,7 @@ class Slerp(Orientation):
         )
 
 
-class TaskPath(Path):
+class TaskPath(ReferencePath):
     r"""Reference of a task with orientation axes: a position path and an orientation.
 
     :meth:`sample` gives task coordinates in the order of ``task.axes``
@@ -347,7 +380,7 @@ class TaskPath(Path):
         orientation: Orientation reference.
     """
 
-    def __init__(self, task: Task, position: Path | None, orientation: Orientation):
+    def __init__(self, task: Task, position: ReferencePath | None, orientation: Orientation):
         if not task.orientation_axes:
             raise DimensionError(
                 f"orientation path: the task {list(task.axes)} has no orientation axes (rx, ry, rz)"

@@ -85,8 +85,8 @@ from .metrics import sign_changes
 from .modal import damped_oscillation, free_response
 from .recipe import load_recipe
 from .rollout import sign_changes as sign_change_times
-from .run import Trajectory
 from .signals import Stop, deferred, exit_status
+from .trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The recipes of the report, by role.

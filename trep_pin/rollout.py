@@ -48,8 +48,9 @@ import numpy as np
 
 from .equilibrium import EquilibriumTracker
 from .exceptions import TrepPinError
+from .experiment import Experiment
+from .paths import Reference
 from .robot import Robot
-from .run import Experiment
 
 
 class RolloutError(TrepPinError):
@@ -112,7 +113,7 @@ def rollout(experiment: Experiment) -> RolloutResult:
     Args:
         experiment: The experiment (robot, path, resolver, ``K``, ``G_b``,
             ``q0``, duration and control period).  Its resolver is set up
-            again (:meth:`~trep_pin.resolvers.resolver.Resolver.setup`), as
+            again (:meth:`~trep_pin.resolvers.Resolver.begin`), as
             :func:`~trep_pin.run.simulate` does; the robot is not changed.
 
     Returns:
@@ -125,30 +126,25 @@ def rollout(experiment: Experiment) -> RolloutResult:
     robot, path, resolver = exp.robot, exp.path, exp.resolver
     dt = exp.simulator.control_period
     steps = exp.steps
-    resolver.setup(robot, dt)
+    resolver.begin(robot, dt, exp.gains)
     eq = EquilibriumTracker(robot, exp.equilibrium, exp.simulator.gravity)
     eq.xi = exp.xi_eq.copy()
     task = robot.task
-    oriented = bool(task.orientation_axes)
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
-    zero = np.zeros(robot.k)
     n = robot.n
     t = np.arange(steps + 1) * dt
     Q, P = np.empty((steps + 1, n)), np.empty((steps + 1, robot.m))
     JJ, Jvs, w = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
     q = exp.q0.copy()
     for i in range(steps + 1):
-        kin = robot.kinematics(eq.update(q), q)._replace(dxi=zero)
+        xi_eq = eq.update(q)
+        kin = robot.kinematics(xi_eq, q, xi_eq)  # the base at rest there: dxi = 0
         Q[i], P[i], JJ[i], Jvs[i], w[i] = q, kin.p, kin.det_JJt, kin.det_Jvs, kin.as_measure
         if i == steps:
             break
-        if oriented:
-            pd, vd, R_d = path.reference(float(t[i]))
-            e = task.error(pd, kin.p, R_d, kin.R)
-        else:
-            pd, vd = path.sample(float(t[i]))
-            e = pd - kin.p
-        dq = np.asarray(resolver.solve(kin, vd + exp.K @ e, zero, exp.G_b).dq, dtype=float)
+        ref = Reference(float(t[i]), *path.reference(float(t[i])))
+        e = task.error(ref.p_d, kin.p, ref.R_d, kin.R)
+        dq = np.asarray(resolver.solve(kin, ref.v_d + exp.K @ e, ref).dq, dtype=float)
         if dq.shape != (n,):
             raise RolloutError(
                 f"resolver {resolver!r} returned a command of shape {dq.shape}, expected ({n},)"

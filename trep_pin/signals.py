@@ -110,7 +110,7 @@ def interrupted_by(tr) -> int | None:
     """The signal that interrupted a run (SIGINT unless another was received), or None.
 
     Args:
-        tr: A :class:`~trep_pin.run.Trajectory`; when SIGTERM stopped it,
+        tr: A :class:`~trep_pin.trajectory.Trajectory`; when SIGTERM stopped it,
             its ``reason`` is made to say so (the control loop cannot tell
             the signals apart: both reach it as a :class:`KeyboardInterrupt`).
     """

@@ -234,14 +234,15 @@ class Simulator:
         )
 
     # ------------------------------------------------------------------ state
-    def reset(self, xi, q, dxi=None, dq=None) -> None:
-        """Set the state; the servo's position reference starts at ``q``."""
+    def reset(self, xi, q, xi_rate=None, dq=None) -> None:
+        """Set the state (base coordinates and velocity, arm positions and velocities; the
+        velocities zero by default); the servo's position reference starts at ``q``."""
         r = self.robot
         q = r.check_arm(q)
         xi = np.asarray(xi, dtype=float).reshape(r.k)
         self.x = r.full_q(xi, q)
         self.v = r.full_v(
-            np.zeros(r.k) if dxi is None else np.asarray(dxi, float).reshape(r.k),
+            np.zeros(r.k) if xi_rate is None else np.asarray(xi_rate, float).reshape(r.k),
             np.zeros(r.n) if dq is None else r.check_arm(dq, "dq"),
         )
         self.x_ref = self.x.copy()
@@ -304,8 +305,8 @@ class Simulator:
         return self.x[self._av]
 
     @property
-    def dxi(self) -> np.ndarray:
-        """Base velocities."""
+    def xi_rate(self) -> np.ndarray:
+        """Base velocities :math:`\\dot\\xi` [m/s or rad/s]."""
         return self.v[self._bv]
 
     @property

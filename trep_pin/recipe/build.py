@@ -8,22 +8,25 @@ from pathlib import Path
 import numpy as np
 
 from .. import packages
+from ..equilibrium import static_equilibrium
 from ..exceptions import RecipeError, ResolverError, TrepPinError
-from ..limits import JointLimitError, LimitGuard
-from ..mount import MountError
+from ..experiment import Experiment, Limits, SensorNoise
+from ..limits import LimitGuard
 from ..mount import mount as mount_robot
 from ..paths import Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
-from ..resolvers.resolver import (
+from ..resolvers import (
+    Gains,
     Resolution,
     Resolver,
     inspect_resolver,
     is_user_code,
     make_resolver,
 )
-from ..robot import Robot, Task, _check_moving_inertia
-from ..run import Experiment, Limits, SensorNoise
+from ..robot import Robot
 from ..servo import EndStops, Servo
 from ..simulation import Simulator
+from ..task import Task
+from ..urdf import check_moving_inertia
 from ..validity import ValidityCriteria
 from .checks import mount_of
 from .document import Recipe
@@ -91,35 +94,13 @@ def build_robot(recipe: Recipe) -> Robot:
                 urdf, base["joints"], task, base["stiffness"], base["damping"], rb["masses"],
                 locked, joint_limits=limits,
             )  # fmt: skip
-        _check_moving_inertia(robot.model, urdf)  # a run needs the dynamics
+        check_moving_inertia(robot.model, urdf)  # a run needs the dynamics
         return robot
     except RecipeError:
         raise
-    except JointLimitError as exc:
-        raise RecipeError(src, f"robot.joint_limits.{exc.joint}", str(exc)) from None
-    except MountError as exc:
-        key = "robot.urdf" if exc.key == "urdf" else f"robot.mount.{exc.key}"
+    except TrepPinError as exc:  # its field is relative to the robot section
+        key = f"robot.{exc.field}" if exc.field else "robot"
         raise RecipeError(src, key, str(exc)) from None
-    except TrepPinError as exc:
-        msg = str(exc)
-        key = "robot"
-        if ": masses: " in msg:
-            key = "robot.masses"
-        elif "<inertial>" in msg or "moves no mass" in msg:
-            key = "robot.urdf"
-        elif "locked_joints" in msg:
-            key = "robot.locked_joints"
-        elif "task frame" in msg:
-            key = "robot.task.frame"
-        elif "base joint" in msg or "compliance" in msg:
-            key = "robot.base.joints"
-        elif "stiffness" in msg:
-            key = "robot.base.stiffness"
-        elif "damping" in msg:
-            key = "robot.base.damping"
-        elif "cannot" in msg:
-            key = "robot.urdf"
-        raise RecipeError(src, key, msg) from None
 
 
 def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = None):
@@ -217,7 +198,7 @@ class _UnimportedResolver(Resolver):
         self.spec = spec
         self.note = note
 
-    def solve(self, kin, v_ref, dxi, G_b) -> Resolution:
+    def solve(self, kin, v_ref, ref) -> Resolution:
         raise ResolverError(
             f"resolver {self.spec!r} was not imported ({self.note}); build the experiment "
             "with import_code=True to run it"
@@ -262,9 +243,9 @@ def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
     return M
 
 
-def _build_resolver(recipe: Recipe, robot: Robot, import_code: bool) -> Resolver:
-    """The recipe's resolver, set up for the robot (user code read, not run, without
-    ``import_code``)."""
+def _build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: bool) -> Resolver:
+    """The recipe's resolver, set up for the robot, its control period and the gains (user
+    code read, not run, without ``import_code``)."""
     d, src = recipe.data, recipe.source
     res = d["resolver"]
     params = dict(res["params"] or {})
@@ -278,10 +259,9 @@ def _build_resolver(recipe: Recipe, robot: Robot, import_code: bool) -> Resolver
             return _UnimportedResolver(res["name"], note)
         resolver = make_resolver(res["name"], params, recipe.base_dir)
     except TrepPinError as exc:
-        key = "resolver.params" if "parameter" in str(exc) else "resolver.name"
-        raise RecipeError(src, key, str(exc)) from None
-    try:
-        resolver.setup(robot, float(d["simulation"]["control_period"]))
+        raise RecipeError(src, f"resolver.{exc.field or 'name'}", str(exc)) from None
+    try:  # set up here, where its errors have a recipe key; the run does not redo it
+        resolver.begin(robot, float(d["simulation"]["control_period"]), gains)
     except TrepPinError as exc:
         raise RecipeError(src, "resolver.name", str(exc)) from None
     except KeyboardInterrupt:
@@ -313,19 +293,24 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
         q0 = _arm_values(ini["q"], robot, src, "initial.q", 1.0)
     else:
         raise RecipeError(src, "initial.q_deg", "missing; expected the initial arm configuration")
+    q_key = "initial.q_deg" if ini["q_deg"] is not None else "initial.q"
     xi0 = None if ini["xi"] is None else _numbers(ini["xi"], src, "initial.xi", robot.k)
-    dxi0 = None if ini["dxi"] is None else _numbers(ini["dxi"], src, "initial.dxi", robot.k)
-    if xi0 is None:  # the static equilibrium under gravity at q0, perturbed if asked
-        try:
-            xi0 = robot.equilibrium(q0)
-        except TrepPinError as exc:
-            raise RecipeError(src, "initial", str(exc)) from None
-        if ini["xi_offset"] is not None:
-            xi0 = xi0 + _numbers(ini["xi_offset"], src, "initial.xi_offset", robot.k)
-    xi_start = xi0
+    rate = ini["xi_rate"]
+    xi_rate0 = None if rate is None else _numbers(rate, src, "initial.xi_rate", robot.k)
+    try:  # the static equilibrium under gravity at q0: the start, unless initial.xi
+        xi_eq = static_equilibrium(robot, q0).xi
+    except TrepPinError as exc:
+        raise RecipeError(src, "initial", str(exc)) from None
+    offset = ini["xi_offset"]
+    if xi0 is None and offset is not None:
+        xi0 = xi_eq + _numbers(offset, src, "initial.xi_offset", robot.k)
+    xi_start = xi_eq if xi0 is None else xi0
     start = robot.tip_position(xi_start, q0)
     path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))
-    resolver = _build_resolver(recipe, robot, import_code)
+    g = d["gains"]
+    K = _gain(g["K"], robot.m, src, "gains.K", "feedback gain K [1/s]")
+    G_b = _gain(g["g_b"], robot.k, src, "gains.g_b", "vibration suppression gain g_b [N s/m]")
+    resolver = _build_resolver(recipe, robot, Gains(K, G_b), import_code)
 
     s = d["simulation"]
     guard = d["resolver"]["joint_limits"]  # true, false or {horizon, velocity_scale}
@@ -350,13 +335,10 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
         finite = span[np.isfinite(span) & (span > 0)]
         max_defl = float(finite.min()) if finite.size else 0.1
     limits = Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
-    g = d["gains"]
-    K = _gain(g["K"], robot.m, src, "gains.K", "feedback gain K [1/s]")
-    G_b = _gain(g["g_b"], robot.k, src, "gains.g_b", "vibration suppression gain g_b [N s/m]")
     try:
         return Experiment(
             robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,
-            xi0=xi0, dxi0=dxi0, limits=limits, name=recipe.name,
+            xi0=xi0, xi_rate0=xi_rate0, limits=limits, name=recipe.name, xi_eq=xi_eq,
             start_tolerance=float(s["start_tolerance"]),
             sensor_noise=SensorNoise(float(s["sensor_noise"]["deflection"]),
                                      int(s["sensor_noise"]["seed"])),
@@ -366,9 +348,7 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
                                          if k != "convergence"}),
         )  # fmt: skip
     except TrepPinError as exc:
-        msg = str(exc)
-        key = {"gains K": "gains.K", "gains g_b": "gains.g_b", "initial q": "initial.q_deg"}
-        k = next((v for kk, v in key.items() if msg.startswith(kk)), None)
-        if k is None:
-            k = "path" if "path" in msg else "initial"
-        raise RecipeError(src, k, msg) from None
+        key = exc.field or "initial"
+        if key == "initial.q_deg":
+            key = q_key
+        raise RecipeError(src, key, str(exc)) from None

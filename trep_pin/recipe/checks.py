@@ -12,8 +12,8 @@ from ..folders import name_problem
 from ..limits import LimitGuard
 from ..mount import Mount, MountError, from_recipe_section, joint_name
 from ..paths import TIMINGS
-from ..robot import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
 from ..simulation import INTEGRATORS
+from ..task import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
 from .schema import SCHEMA, _is_number, _numbers, _show
 from .sweep_section import _check_sweep
 

@@ -26,7 +26,7 @@ import yaml
 
 from ..convergence import ConvergenceTolerances
 from ..exceptions import RecipeError
-from ..run import Limits
+from ..experiment import Limits
 from ..servo import EndStops, Servo
 from ..validity import ValidityCriteria
 
@@ -233,7 +233,8 @@ SCHEMA = {
         # perturbation from the static equilibrium under gravity; default: the equilibrium
         "xi": (list, None),
         "xi_offset": (list, None),
-        "dxi": (list, None),
+        # base velocity at the start [m/s or rad/s]; default zero
+        "xi_rate": (list, None),
     },
     "path": {
         "type": (str, _REQUIRED),
@@ -374,6 +375,10 @@ def _type_name(types) -> str:
     return " or ".join(names.get(t, t.__name__) for t in types)
 
 
+#: Recipe keys that were renamed, with their new names.
+RENAMED_KEYS = {"initial.dxi": "initial.xi_rate"}
+
+
 def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
     """Check ``data`` against ``schema``; return it with defaults filled in."""
     where = prefix.rstrip(".") or "recipe"
@@ -384,6 +389,12 @@ def _validate(data, schema: dict, source: str, prefix: str = "") -> dict:
             source, where, f"expected a mapping, got {_show(data)} ({type(data).__name__})"
         )
     for key in data:
+        if f"{prefix}{key}" in RENAMED_KEYS:
+            raise RecipeError(
+                source,
+                f"{prefix}{_show_key(key)}",
+                f'renamed {RENAMED_KEYS[prefix + key]!r} (see the README, "Renamed")',
+            )
         if key not in schema:
             raise RecipeError(
                 source,

@@ -28,9 +28,11 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..experiment import Experiment
 from ..paths import sample_many
-from ..robot import POSITION_AXES, Robot
-from ..run import Experiment, Trajectory
+from ..robot import Robot
+from ..task import POSITION_AXES
+from ..trajectory import Trajectory
 
 __all__ = [
     "ANIMATION_RATE",

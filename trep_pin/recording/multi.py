@@ -28,7 +28,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ..exceptions import ModelError
-from ..run import Experiment, Trajectory
+from ..experiment import Experiment
+from ..trajectory import Trajectory
 from .layers import (
     APPLICATION_ID,
     TIMELINE,

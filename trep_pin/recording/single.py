@@ -1,6 +1,6 @@
 r"""Rerun recording of one run: the robot in 3D, the paths, the time series.
 
-:func:`write_recording` turns a :class:`~trep_pin.run.Trajectory` into an
+:func:`write_recording` turns a :class:`~trep_pin.trajectory.Trajectory` into an
 ``.rrd`` file that opens on a layout like the paper's Figs. 6 and 7: the
 robot and the desired and actual end-tip paths in 3D on the left; base
 deflection, :math:`\det(J J^T)` (kinematic singularity), :math:`\det J_{vs}`
@@ -41,8 +41,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ..exceptions import ModelError
+from ..experiment import Experiment
 from ..robot import Robot
-from ..run import Experiment, Trajectory
+from ..trajectory import Trajectory
 from ..validity import assess, status_label
 from .layers import (
     APPLICATION_ID,

@@ -1,21 +1,13 @@
-"""Redundancy resolvers: base class, registry and the built-in resolvers."""
+"""Redundancy resolvers: the interface, the registry, the shared linear forms and the
+built-in resolvers (``pinv``, ``pinv_sc``, ``exact``, ``qp``)."""
 
-from .exact import Exact, projector_form
-from .pseudoinverse import (
-    Pinv,
-    PinvSC,
-    adjugate_apply,
-    null_basis,
-    nullspace_projector,
-    pinv_apply,
-)
+from .base import Gains, PartialSuppressionWarning, Resolution, Resolver, check_redundancy
+from .exact import Exact
+from .forms import adjugate_apply, null_basis, nullspace_projector, pinv_apply, projector_form
+from .pseudoinverse import Pinv, PinvSC
 from .qp import QP
-from .resolver import (
-    PartialSuppressionWarning,
-    Resolution,
-    Resolver,
+from .registry import (
     available_resolvers,
-    check_redundancy,
     inspect_resolver,
     is_user_code,
     make_resolver,
@@ -26,6 +18,7 @@ from .resolver import (
 __all__ = [
     "QP",
     "Exact",
+    "Gains",
     "PartialSuppressionWarning",
     "Pinv",
     "PinvSC",

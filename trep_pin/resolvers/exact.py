@@ -31,36 +31,9 @@ import numpy as np
 from .. import linalg
 from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
-from .pseudoinverse import null_basis, nullspace_projector, pinv_apply
-from .resolver import Resolution, Resolver, check_redundancy, register_resolver
-
-
-def projector_form(J: np.ndarray, H_bm: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-    r""":math:`J^+ v + (H_{bm}P)^+ (w - H_{bm}J^+ v)`, the general exact solution.
-
-    Args:
-        J: Task Jacobian (m, n), ``n > m``.
-        H_bm: Inertia coupling (k, n).
-        v: Task velocity :math:`v_{ref}` [m/s], (m,).
-        w: Target of eq. (7), :math:`G_b\Delta\xi` [N s], (k,).
-
-    Returns:
-        The joint velocities, (n,); ``inf`` where ``k <= n - m`` and
-        :math:`H_{bm}PH_{bm}^T` is singular (an algorithmic singularity).
-    """
-    m, n = J.shape
-    k = H_bm.shape[0]
-    JJt = J @ J.T  # for J^+ v and P
-    dq_t = pinv_apply(J, v, JJt)
-    r = w - H_bm @ dq_t
-    if k <= n - m:
-        PH = nullspace_projector(J, JJt) @ H_bm.T
-        try:
-            return dq_t + PH @ linalg.lu_solve(H_bm @ PH, r)
-        except np.linalg.LinAlgError:
-            return np.full(n, np.inf)
-    N = null_basis(J)  # (H_bm P)^+ = N (H_bm N)^+, of rank n - m exactly
-    return dq_t + N @ np.linalg.lstsq(H_bm @ N, r, rcond=None)[0]
+from .base import Gains, Resolution, Resolver, check_redundancy
+from .forms import projector_form
+from .registry import register_resolver
 
 
 @register_resolver("exact")
@@ -68,7 +41,8 @@ class Exact(Resolver):
     r""":math:`\dot q = J_{vs}^{-1} [v_{ref}; G_b\Delta\xi]`, eq. (9); the projector form
     :func:`projector_form` when :math:`J_{vs}` is not square."""
 
-    def setup(self, robot: Robot, control_period: float) -> None:
+    def setup(self, robot: Robot, control_period: float, gains: Gains) -> None:
+        super().setup(robot, control_period, gains)
         if robot.n <= robot.m:
             raise ResolverError(
                 "exact: no redundancy left for vibration suppression: J_vs = [J; H_bm] must be "
@@ -78,8 +52,8 @@ class Exact(Resolver):
             )
         check_redundancy(robot, "exact")
 
-    def solve(self, kin: Kinematics, v_ref, dxi, G_b) -> Resolution:
-        w = G_b @ dxi
+    def solve(self, kin: Kinematics, v_ref, ref) -> Resolution:
+        w = self.gains.G_b @ kin.dxi
         if kin.J_vs is None:
             return Resolution(projector_form(kin.J, kin.H_bm, v_ref, w))
         try:

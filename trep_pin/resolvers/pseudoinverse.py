@@ -71,7 +71,6 @@ unit of :math:`H_{bm}` (kg m for a translating base).
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -79,93 +78,18 @@ import numpy as np
 from .. import linalg
 from ..exceptions import ResolverError
 from ..robot import Kinematics, Robot
-from .resolver import Resolution, Resolver, check_redundancy, register_resolver
+from .base import Gains, Resolution, Resolver, check_redundancy
+from .forms import adjugate_apply, identity, null_basis, nullspace_projector, pinv_apply
+from .registry import register_resolver
 
 MODES = ("constant", "exact", "damped", "proportional")
-
-
-def pinv_apply(J: np.ndarray, v: np.ndarray, JJt: np.ndarray | None = None) -> np.ndarray:
-    r""":math:`J^+ v` for a wide matrix ``J`` (minimum-norm solution of ``J x = v``).
-
-    Uses :math:`J^T (J J^T)^{-1} v`; falls back to least squares when
-    :math:`J J^T` is singular (exactly at a kinematic singularity).
-
-    Args:
-        J: Wide matrix (m, n).
-        v: Vector (m,).
-        JJt: :math:`J J^T`, when already computed (``J @ J.T``).
-    """
-    try:
-        return J.T @ linalg.solve(J @ J.T if JJt is None else JJt, v)
-    except np.linalg.LinAlgError:
-        return np.linalg.lstsq(J, v, rcond=None)[0]
-
-
-def nullspace_projector(J: np.ndarray, JJt: np.ndarray | None = None) -> np.ndarray:
-    r""":math:`P = I - J^+ J`, the orthogonal projector onto the null space of ``J``.
-
-    Uses :math:`J^+ J = J^T (J J^T)^{-1} J`; falls back to the SVD-based
-    pseudoinverse when ``J`` loses rank.
-
-    Args:
-        J: Wide matrix (m, n).
-        JJt: :math:`J J^T`, when already computed (``J @ J.T``).
-    """
-    try:
-        return _eye(J.shape[1]) - J.T @ linalg.solve(J @ J.T if JJt is None else JJt, J)
-    except np.linalg.LinAlgError:
-        return _eye(J.shape[1]) - np.linalg.pinv(J) @ J
-
-
-@functools.lru_cache(maxsize=16)
-def _eye(n: int) -> np.ndarray:
-    """The identity of size ``n``, made once (read-only)."""
-    eye = np.eye(n)
-    eye.flags.writeable = False
-    return eye
-
-
-def null_basis(J: np.ndarray) -> np.ndarray:
-    r"""Orthonormal basis ``N`` (n, n - m) of the null space of a wide ``J`` (m, n).
-
-    The last ``n - m`` right singular vectors: :math:`JN = 0`,
-    :math:`N^TN = I`, :math:`NN^T = P`.  Used where the rank of
-    :math:`H_{bm}P` must be known exactly (``k > n - m``): :math:`H_{bm}N`
-    has ``n - m`` columns, where :math:`H_{bm}P` has spurious singular
-    values of rounding size.
-    """
-    return np.linalg.svd(J)[2][J.shape[0] :].T
-
-
-def adjugate_apply(A: np.ndarray, y: np.ndarray, det: float | None = None) -> np.ndarray:
-    r""":math:`\mathrm{adj}(A)\, y` for a square ``A`` (:math:`\det A\; A^{-1} y`).
-
-    Defined and smooth through singular ``A`` too: there it uses the SVD,
-    :math:`\mathrm{adj}(U\Sigma V^T) = \det(UV^T)\, V\,\mathrm{adj}(\Sigma)\,U^T`
-    with :math:`\mathrm{adj}(\Sigma)_{ii} = \prod_{j \ne i}\sigma_j`.
-
-    Args:
-        A: Square matrix (n, n).
-        y: Vector (n,).
-        det: :math:`\det A`, when already known.
-    """
-    if det is None:
-        det = linalg.det(A)
-    if det != 0.0:
-        try:
-            return det * linalg.lu_solve(A, y)
-        except np.linalg.LinAlgError:
-            pass
-    U, sig, Vt = np.linalg.svd(A)
-    others = np.array([np.prod(np.delete(sig, i)) for i in range(sig.size)])
-    return np.linalg.det(U @ Vt) * (Vt.T @ (others * (U.T @ y)))
 
 
 @register_resolver("pinv")
 class Pinv(Resolver):
     r"""Pseudoinverse tracking only: :math:`\dot q = J^+ v_{ref}` (Exp. 1)."""
 
-    def solve(self, kin: Kinematics, v_ref, dxi, G_b) -> Resolution:
+    def solve(self, kin: Kinematics, v_ref, ref) -> Resolution:
         return Resolution(pinv_apply(kin.J, v_ref))
 
 
@@ -193,8 +117,9 @@ class PinvSC(Resolver):
         self.lam = float(lam)
         self._cofactor = False
 
-    def setup(self, robot: Robot, control_period: float) -> None:
+    def setup(self, robot: Robot, control_period: float, gains: Gains) -> None:
         """Refuse ``n <= m``, warn when ``k > n - m`` (partial suppression)."""
+        super().setup(robot, control_period, gains)
         check_redundancy(robot, "pinv_sc")
         self._cofactor = robot.n - robot.m == 1 and robot.k == 1
 
@@ -244,14 +169,14 @@ class PinvSC(Resolver):
             return N @ np.linalg.lstsq(kin.H_bm @ N, w, rcond=None)[0], float("nan")
         S = kin.H_bm @ PH
         if self.mode == "damped":
-            S = S + self.lam * self.lam * _eye(S.shape[0])
+            S = S + self.lam * self.lam * identity(S.shape[0])
         try:
             return PH @ linalg.lu_solve(S, w), float("nan")
         except np.linalg.LinAlgError:
             return np.full(kin.n, np.inf), float("nan")
 
-    def solve(self, kin: Kinematics, v_ref, dxi, G_b) -> Resolution:
+    def solve(self, kin: Kinematics, v_ref, ref) -> Resolution:
         J = kin.J
         JJt = J @ J.T  # for J^+ v_ref and, in the projector form, P
-        dq_n, b = self.null_motion(kin, dxi, G_b, JJt)
+        dq_n, b = self.null_motion(kin, kin.dxi, self.gains.G_b, JJt)
         return Resolution(pinv_apply(J, v_ref, JJt) + dq_n, {"b_b": b})

@@ -34,7 +34,8 @@ import quadprog
 from ..exceptions import ResolverError
 from ..limits import LimitGuard
 from ..robot import Kinematics, Robot
-from .resolver import Resolution, Resolver, check_redundancy, register_resolver
+from .base import Gains, Resolution, Resolver, check_redundancy
+from .registry import register_resolver
 
 _NO_LIMIT = 1e3  # [rad/s or m/s] the bound of a joint without any limit
 #: Largest weight over regulariser: beyond it epsilon is lost in the rounding of the
@@ -89,8 +90,9 @@ class QP(Resolver):
         self.limit_horizon = float(limit_horizon)
         self.velocity_scale = float(velocity_scale)
 
-    def setup(self, robot: Robot, control_period: float) -> None:
+    def setup(self, robot: Robot, control_period: float, gains: Gains) -> None:
         """Cache the limits; warn if ``n <= m`` or ``k > n - m`` (suppression traded or partial)."""
+        super().setup(robot, control_period, gains)
         if self.w_vs > 0.0:
             check_redundancy(robot, "qp", required=False)
         n = robot.n
@@ -105,9 +107,9 @@ class QP(Resolver):
         lb, ub = self._guard.bounds(q)
         return np.clip(lb, -_NO_LIMIT, _NO_LIMIT), np.clip(ub, -_NO_LIMIT, _NO_LIMIT)
 
-    def solve(self, kin: Kinematics, v_ref, dxi, G_b) -> Resolution:
+    def solve(self, kin: Kinematics, v_ref, ref) -> Resolution:
         J, H = kin.J, kin.H_bm
-        w = G_b @ dxi
+        w = self.gains.G_b @ kin.dxi
         lb, ub = self.bounds(kin.q)
         P = self.w_vs * (H.T @ H) + self._reg
         c = self.w_vs * (H.T @ w)

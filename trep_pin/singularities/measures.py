@@ -20,13 +20,15 @@ from ..robot import Robot
 class _Sampler:
     """Batch evaluation of a robot's Jacobians over configurations of the free joints."""
 
-    def __init__(self, robot: Robot, q_fixed: np.ndarray, free: np.ndarray):
+    def __init__(self, robot: Robot, q_fixed: np.ndarray, free: np.ndarray, xi=None):
+        """``xi``: the base coordinates of every sample (default: the unloaded rest)."""
         self.robot = robot
+        self.xi = np.zeros(robot.k) if xi is None else np.asarray(xi, dtype=float).reshape(-1)
         self.model = robot.model
         self.data = robot.model.createData()
         self.free = free
         self.q_template = q_fixed.copy()
-        self.x_template = robot.full_q(robot.xi_eq, q_fixed)
+        self.x_template = robot.full_q(self.xi, q_fixed)
         self.rows = np.array(robot.task.rows)
         self._xcols = robot.arm_q[free]
 
@@ -38,7 +40,7 @@ class _Sampler:
 
     def jacobians(self, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``J`` (N, m, n), ``H_bm`` (N, k, n) and tip positions (N, m) [m] at free-joint
-        values (N, m), the base at equilibrium (one Pinocchio update each)."""
+        values (N, m), the base at ``xi`` (one Pinocchio update each)."""
         r, model, data = self.robot, self.model, self.data
         X = np.tile(self.x_template, (F.shape[0], 1))
         X[:, self._xcols] = F
@@ -54,9 +56,9 @@ class _Sampler:
         return J6[:, self.rows][:, :, r.arm_v], M[:, r.base_v][:, :, r.arm_v], P[:, self.rows]
 
     def tips(self, Q: np.ndarray) -> np.ndarray:
-        """Tip positions (N, m) [m] of arm configurations (N, n), base at equilibrium."""
+        """Tip positions (N, m) [m] of arm configurations (N, n), base at ``xi``."""
         r = self.robot
-        return np.array([r.tip_position(r.xi_eq, q) for q in Q]).reshape(Q.shape[0], r.m)
+        return np.array([r.tip_position(self.xi, q) for q in Q]).reshape(Q.shape[0], r.m)
 
 
 def _minors(A: np.ndarray, size: int) -> np.ndarray:

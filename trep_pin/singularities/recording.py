@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..robot import AXES
+from ..task import AXES
 from .map import SingularityMap, SingularityMapError, _counts
 from .outputs import _limits
 

@@ -1,10 +1,8 @@
-r"""Base class and registry of redundancy resolvers.
+r"""The registry of redundancy resolvers, and the loading of a resolver by name.
 
-A resolver turns the reference end-tip velocity :math:`v_{ref}` (eq. 23) and
-the measured base deflection :math:`\Delta\xi` into a joint velocity command
-:math:`\dot q`.  Write one by subclassing :class:`Resolver` and implementing
-:meth:`Resolver.solve`; make it available by name with
-:func:`register_resolver`, or name it in a recipe by import path
+Write a resolver by subclassing :class:`~trep_pin.resolvers.Resolver`; make
+it available by name with :func:`register_resolver`, or name it in a recipe by
+import path
 (``package.module:Class`` or ``path/to/file.py:Class``).
 
 Naming a file or a module runs its code when the resolver is loaded (a
@@ -22,117 +20,10 @@ import importlib.util
 import inspect
 import sys
 import traceback
-import warnings
-from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from ..exceptions import ResolverError
-from ..robot import Kinematics, Robot
-
-
-@dataclass(frozen=True)
-class Resolution:
-    """What a resolver returns.
-
-    Attributes:
-        dq: Joint velocity command [rad/s or m/s], shape (n,).
-        diagnostics: Named scalars worth recording (written to
-            ``timeseries.csv`` as ``diag_<name>``). Keep the same keys at
-            every step.
-    """
-
-    dq: np.ndarray
-    diagnostics: dict[str, float] = field(default_factory=dict)
-
-
-class Resolver(ABC):
-    """Redundancy resolver: ``(kinematics, v_ref, Δξ, G_b) -> joint velocities``.
-
-    Subclasses take their parameters as keyword arguments of ``__init__``
-    (a recipe passes them by name) and implement :meth:`solve`.  The control
-    loop calls :meth:`setup` once before the first step.
-    """
-
-    #: Registry name, set by :func:`register_resolver`.
-    name: str = ""
-
-    def setup(self, robot: Robot, control_period: float) -> None:  # noqa: B027
-        """Check dimensions and cache robot data; raise ResolverError if unfit.
-
-        Args:
-            robot: The robot that will be controlled.
-            control_period: Control period [s].
-        """
-
-    @abstractmethod
-    def solve(
-        self, kin: Kinematics, v_ref: np.ndarray, dxi: np.ndarray, G_b: np.ndarray
-    ) -> Resolution:
-        r"""Joint velocity command for one control step.
-
-        Args:
-            kin: Kinematic quantities at the measured configuration.
-            v_ref: Reference end-tip velocity, eq. (23) [m/s], shape (m,).
-            dxi: Measured base deflection :math:`\Delta\xi` [m or rad], (k,).
-            G_b: Vibration suppression gain [N s/m], shape (k, k); the target
-                of eq. (7) is :math:`H_{bm}\dot q = G_b\Delta\xi`.
-        """
-
-    def params(self) -> dict:
-        """The constructor parameters of this resolver, for records."""
-        sig = inspect.signature(type(self).__init__)
-        return {p: getattr(self, p) for p in list(sig.parameters)[1:] if hasattr(self, p)}
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
-        return f"{type(self).__name__}({args})"
-
-
-class PartialSuppressionWarning(UserWarning):
-    """A setup where vibration suppression can only be partial, or only traded for tracking."""
-
-
-def check_redundancy(robot: Robot, who: str, required: bool = True) -> None:
-    r"""Check that redundancy is left for vibration suppression; for :meth:`Resolver.setup`.
-
-    The null space of :math:`J` has dimension ``n - m``; the suppression
-    constraint (7), :math:`H_{bm}\dot q = G_b\Delta\xi`, has ``k`` rows.
-
-    * ``n <= m``: no null space.  Raises :class:`ResolverError` when
-      ``required`` (a resolver that suppresses in the null space), else
-      warns (a resolver that can still trade tracking for suppression).
-    * ``k > n - m``: warns with :class:`PartialSuppressionWarning`: the
-      null-space motion can act on only ``n - m`` of the ``k`` base
-      directions, and eq. (7) is met in the least-squares sense.
-
-    Args:
-        robot: The robot to control.
-        who: The resolver's name, for the messages.
-        required: Whether the resolver needs a null space.
-    """
-    n, m, k = robot.n, robot.m, robot.k
-    dims = f"n = {n} arm joints, m = {m} task coordinates, k = {k} base coordinates"
-    if n <= m:
-        msg = f"{who}: the arm has no redundancy left for vibration suppression ({dims})"
-        if required:
-            raise ResolverError(f"{msg}; it needs n > m")
-        warnings.warn(
-            f"{msg}; the vibration-suppression term can only trade tracking for suppression",
-            PartialSuppressionWarning,
-            stacklevel=3,
-        )
-    elif k > n - m:
-        warnings.warn(
-            f"{who}: vibration suppression can only be partial ({dims}): the n - m = {n - m} "
-            f"redundant joint(s) act on at most {n - m} of the {k} base coordinates, and "
-            "H_bm dq = G_b dxi is met in the least-squares sense only",
-            PartialSuppressionWarning,
-            stacklevel=3,
-        )
-
+from .base import Resolver
 
 _REGISTRY: dict[str, type[Resolver]] = {}
 
@@ -143,7 +34,7 @@ def register_resolver(name: str):
     Example:
         >>> @register_resolver("my_resolver")
         ... class MyResolver(Resolver):
-        ...     def solve(self, kin, v_ref, dxi, G_b): ...
+        ...     def solve(self, kin, v_ref, ref): ...
     """
 
     def deco(cls):
@@ -310,7 +201,8 @@ def inspect_resolver(spec: str, params: dict | None = None, base_dir: Path | Non
         for key in params or {}:
             if key not in accepted:
                 raise ResolverError(
-                    f"resolver {spec!r} has no parameter {key!r}; its parameters are {accepted}"
+                    f"resolver {spec!r} has no parameter {key!r}; its parameters are {accepted}",
+                    field="params",
                 )
     return f"{file} read without running it"
 
@@ -401,14 +293,18 @@ def make_resolver(spec: str | type, params: dict | None = None, base_dir: Path |
             if key not in accepted:
                 raise ResolverError(
                     f"resolver {spec if isinstance(spec, str) else cls.__name__!r} has no "
-                    f"parameter {key!r}; its parameters are {accepted}"
+                    f"parameter {key!r}; its parameters are {accepted}",
+                    field="params",
                 )
     try:
         return cls(**params)
-    except ResolverError:
+    except ResolverError as exc:
+        exc.field = "params"  # the constructor refuses its parameters
         raise
     except (TypeError, ValueError) as exc:
-        raise ResolverError(f"resolver {cls.__name__}: bad parameters {params}: {exc}") from exc
+        raise ResolverError(
+            f"resolver {cls.__name__}: bad parameters {params}: {exc}", field="params"
+        ) from exc
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - user code: SystemExit too

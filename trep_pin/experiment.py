@@ -1,0 +1,241 @@
+r"""What one run is: the :class:`Experiment` (robot, path, resolver, gains, start,
+simulator, thresholds), checked when it is made.
+
+The start is the static equilibrium of the base at ``q0`` (:mod:`trep_pin.equilibrium`)
+unless ``xi0`` or ``xi_offset`` say otherwise; it must lie on the path within
+``start_tolerance`` and within the joint limits.  Errors carry the recipe key
+they are about as ``field`` (``gains.K``, ``initial.q_deg``, ...).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .equilibrium import EQUILIBRIUM_MODES, static_equilibrium
+from .exceptions import DimensionError, SimulationError
+from .limits import LimitGuard
+from .paths import ReferencePath
+from .resolvers.base import Gains, Resolver
+from .robot import Robot
+from .simulation import Simulator
+from .validity import ValidityCriteria
+
+__all__ = ["Experiment", "Limits", "SensorNoise"]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """When a run counts as diverged.
+
+    Attributes:
+        max_deflection: Largest physical base deflection :math:`|\\xi|`, from
+            the spring's unloaded rest (the beam's range) [m or rad].
+        max_velocity_factor: Largest joint velocity, as a multiple of the
+            URDF velocity limit [-].
+    """
+
+    max_deflection: float = 0.05
+    max_velocity_factor: float = 3.0
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    r"""Gaussian noise on the measured base deflection.
+
+    Each control step the controller measures
+    :math:`\Delta\xi_{meas} = \Delta\xi + w`, :math:`w \sim N(0,
+    \sigma^2 I_k)` drawn from ``numpy.random.default_rng(seed)``, so a run
+    stays deterministic.  The resolver gets :math:`\Delta\xi_{meas}`, and
+    the tip position fed back in eq. (23), which includes the deflection,
+    becomes :math:`p + J_{base}\, w` (exact for a prismatic base, first
+    order for a revolute one).  The trajectory records the true state.
+
+    Attributes:
+        deflection: Standard deviation :math:`\sigma` [m or rad]; 0: no noise.
+        seed: Seed of the noise generator.
+    """
+
+    deflection: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        if not (self.deflection >= 0.0 and math.isfinite(self.deflection)):
+            raise SimulationError(
+                f"sensor noise: expected a standard deviation >= 0, got {self.deflection}",
+                field="simulation.sensor_noise.deflection",
+            )
+
+
+@dataclass
+class Experiment:
+    """Everything one run needs.
+
+    Attributes:
+        robot: Robot model, base and task.
+        path: Reference path (task coordinates).
+        resolver: Redundancy resolver.
+        K: Feedback gain of eq. (23) [1/s], (m, m).
+        G_b: Vibration suppression gain of eq. (7) [N s/m], (k, k).
+        q0: Initial arm configuration [rad].
+        duration: Length of the run [s].
+        simulator: The physics (control period, sub-steps, servo).
+        xi0: Initial base coordinates, absolute (from the spring's unloaded
+            rest) [m or rad]; default: the static equilibrium at ``q0`` plus
+            ``xi_offset``.
+        xi_rate0: Initial base velocity [m/s or rad/s] (default: zero).
+        limits: Divergence thresholds.
+        name: Name of the run (used for records).
+        start_tolerance: Largest gap between the path's start and the tip [m].
+        sensor_noise: Noise on the measured deflection (default: none).
+        xi_offset: Initial perturbation from the static equilibrium
+            [m or rad] (default: none; not with ``xi0``).
+        equilibrium: ``"track"`` (the equilibrium ``xi_eq(q)`` follows the arm,
+            quasi-static) or ``"start"`` (the equilibrium at ``q0``, kept);
+            see :mod:`trep_pin.equilibrium`.
+        validity: The thresholds of the run's warnings (:mod:`trep_pin.validity`).
+        limit_guard: Keeps every resolver's command within the joint limits
+            (:class:`~trep_pin.limits.LimitGuard`; one without limits gets the
+            robot's); default: on, with the robot's limits; ``None``: off.
+            Its horizon must be at least the control period.
+        xi_eq: The static equilibrium at ``q0``
+            (:func:`~trep_pin.equilibrium.static_equilibrium`): computed unless
+            given (a builder that needed it first, for the path's start).
+    """
+
+    robot: Robot
+    path: ReferencePath
+    resolver: Resolver
+    K: np.ndarray
+    G_b: np.ndarray
+    q0: np.ndarray
+    duration: float
+    simulator: Simulator
+    xi0: np.ndarray | None = None
+    xi_rate0: np.ndarray | None = None
+    limits: Limits = field(default_factory=Limits)
+    name: str = "run"
+    start_tolerance: float = 1e-3
+    sensor_noise: SensorNoise = field(default_factory=SensorNoise)
+    xi_offset: np.ndarray | None = None
+    equilibrium: str = "track"
+    validity: ValidityCriteria = field(default_factory=ValidityCriteria)
+    limit_guard: LimitGuard | None = field(default_factory=LimitGuard)
+    xi_eq: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        r = self.robot
+        self.q0 = r.check_arm(self.q0, "initial q", "initial.q_deg")
+        self.K = _square(self.K, r.m, "gains K", "gains.K")
+        self.G_b = _square(self.G_b, r.k, "gains g_b", "gains.g_b")
+        if self.equilibrium not in EQUILIBRIUM_MODES:
+            raise SimulationError(
+                f"equilibrium: expected one of {list(EQUILIBRIUM_MODES)}, got {self.equilibrium!r}",
+                field="simulation.equilibrium",
+            )
+        if self.xi0 is not None and self.xi_offset is not None:
+            raise SimulationError(
+                "initial xi: give xi0 (absolute) or xi_offset, not both", field="initial.xi_offset"
+            )
+        if self.limit_guard is not None:
+            self.limit_guard = _bound_guard(self.limit_guard, r, self.simulator.control_period)
+        if self.xi_eq is None:
+            self.xi_eq = static_equilibrium(r, self.q0).xi
+        self.xi_eq = np.asarray(self.xi_eq, dtype=float).reshape(-1)
+        offset = np.zeros(r.k) if self.xi_offset is None else np.asarray(self.xi_offset, float)
+        self.xi_offset = offset.reshape(-1)
+        if self.xi0 is None and self.xi_offset.shape[0] == r.k:
+            self.xi0 = self.xi_eq + self.xi_offset
+        self.xi0 = np.asarray(self.xi_eq if self.xi0 is None else self.xi0, float).reshape(-1)
+        rate = self.xi_rate0
+        self.xi_rate0 = np.zeros(r.k) if rate is None else np.asarray(rate, float).reshape(-1)
+        for what, a in (
+            ("xi", self.xi0),
+            ("xi_eq", self.xi_eq),
+            ("xi_offset", self.xi_offset),
+            ("xi_rate", self.xi_rate0),
+        ):
+            if a.shape[0] != r.k:
+                raise DimensionError(
+                    f"initial {what}: expected {r.k} values for base joints "
+                    f"{list(r.base_joints)}, got {a.shape[0]}",
+                    field=f"initial.{what}",
+                )
+        if not self.duration > 0.0:
+            raise SimulationError(
+                f"duration: expected > 0 s, got {self.duration}", field="simulation.duration"
+            )
+        bad = [
+            f"{j} = {math.degrees(v):.2f} deg not in [{math.degrees(lo):.2f}, {math.degrees(hi):.2f}]"
+            for j, v, lo, hi in zip(r.arm_joints, self.q0, r.q_min, r.q_max)
+            if not lo <= v <= hi
+        ]
+        if bad:
+            raise SimulationError(
+                "unreachable start: initial q outside joint limits: " + "; ".join(bad),
+                field="initial.q_deg",
+            )
+        p0 = r.tip_position(self.xi0, self.q0)
+        pd0, _ = self.path.sample(0.0)
+        if pd0.shape[0] != r.m:
+            raise DimensionError(
+                f"path: has {pd0.shape[0]} coordinates, the task has {r.m} ({list(r.task.axes)})",
+                field="path",
+            )
+        gap = float(np.linalg.norm(pd0 - p0))
+        if gap > self.start_tolerance:
+            raise SimulationError(
+                f"unreachable start: the path starts at {pd0.round(4).tolist()} m but the end "
+                f"tip starts at {p0.round(4).tolist()} m ({gap * 1e3:.1f} mm apart, tolerance "
+                f"{self.start_tolerance * 1e3:.1f} mm); move the path or the initial q",
+                field="path",
+            )
+
+    @property
+    def steps(self) -> int:
+        """Control steps of the run."""
+        return int(round(self.duration / self.simulator.control_period))
+
+    @property
+    def gains(self) -> Gains:
+        """What a resolver is given once: ``K`` and ``G_b`` (:meth:`Resolver.setup`)."""
+        return Gains(self.K, self.G_b)
+
+
+def _bound_guard(guard: LimitGuard, robot: Robot, dt: float) -> LimitGuard:
+    """The guard with the robot's limits (unless it has its own), checked against the robot."""
+    if not isinstance(guard, LimitGuard):
+        raise SimulationError(
+            f"limit_guard: expected a LimitGuard or None, got {guard!r}",
+            field="resolver.joint_limits",
+        )
+    if guard.limits is None:
+        guard = guard.for_robot(robot)
+    if guard.limits.n != robot.n:
+        raise DimensionError(
+            f"limit_guard: limits for {guard.limits.n} joints, the arm has {robot.n}",
+            field="resolver.joint_limits",
+        )
+    if guard.horizon < dt:
+        raise SimulationError(
+            f"limit_guard: horizon {guard.horizon} s is shorter than the control period {dt} s; "
+            "the position bounds keep a joint within its range only for horizon >= period",
+            field="resolver.joint_limits.horizon",
+        )
+    return guard
+
+
+def _square(value, n: int, what: str, field: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        return np.eye(n) * float(a)
+    if a.ndim == 1 and a.shape[0] == n:
+        return np.diag(a)
+    if a.shape == (n, n):
+        return a
+    raise DimensionError(
+        f"{what}: expected a scalar, {n} diagonal values or a {n}x{n} matrix, got shape {a.shape}",
+        field=field,
+    )

@@ -1,0 +1,267 @@
+r"""The resolver interface: what a redundancy resolver is given and what it returns.
+
+A resolver turns the reference end-tip velocity :math:`v_{ref}` (eq. 23 of
+``docs/method.md``) and the measured base deflection :math:`\Delta\xi` into a
+joint velocity command :math:`\dot q`.  It is given, once per robot, control
+period and gains, everything that does not change during a run
+(:meth:`Resolver.setup`), and per control step what does
+(:meth:`Resolver.solve`: the kinematics at the measured state, the
+reference velocity and the reference itself, with its time).  Between runs
+it is :meth:`Resolver.reset`.
+
+The constructor's arguments are recorded as they were given
+(:meth:`Resolver.params`), whatever the resolver stores them as.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import math
+import warnings
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from ..exceptions import ResolverError
+from ..paths import Reference
+from ..robot import Kinematics, Robot
+
+__all__ = [
+    "Gains",
+    "PartialSuppressionWarning",
+    "Resolution",
+    "Resolver",
+    "check_redundancy",
+]
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """What a resolver returns.
+
+    Attributes:
+        dq: Joint velocity command [rad/s or m/s], shape (n,).
+        diagnostics: Named scalars worth recording (written to
+            ``timeseries.csv`` as ``diag_<name>``). Keep the same keys at
+            every step.
+    """
+
+    dq: np.ndarray
+    diagnostics: dict[str, float] = field(default_factory=dict)
+
+
+class Gains(NamedTuple):
+    r"""The controller's gains, constant during a run.
+
+    Attributes:
+        K: Feedback gain of eq. (23) [1/s], (m, m).
+        G_b: Vibration-suppression gain [N s/m], (k, k); the target of
+            eq. (7) is :math:`H_{bm}\dot q = G_b\Delta\xi`.
+    """
+
+    K: np.ndarray
+    G_b: np.ndarray
+
+
+class Resolver(ABC):
+    r"""Redundancy resolver: ``(kinematics, v_ref, reference) -> joint velocities``.
+
+    Subclasses take their parameters as keyword arguments of ``__init__``
+    (a recipe passes them by name) and implement :meth:`solve`.  Before a
+    run the control loop calls :meth:`begin`, which calls :meth:`setup`
+    (when the robot, the control period or the gains differ from the last
+    setup) and then :meth:`reset`.  After :meth:`setup` the resolver has
+    ``self.robot``, ``self.control_period`` and ``self.gains``.
+
+    Example:
+        >>> class Transpose(Resolver):
+        ...     def __init__(self, alpha: float = 1.0):
+        ...         self.alpha = alpha
+        ...     def solve(self, kin, v_ref, ref):
+        ...         return Resolution(self.alpha * kin.J.T @ v_ref)
+    """
+
+    #: Registry name, set by :func:`~trep_pin.resolvers.register_resolver`.
+    name: str = ""
+    #: The robot, control period [s] and gains of the last :meth:`setup`.
+    robot: Robot | None = None
+    control_period: float = math.nan
+    gains: Gains | None = None
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "__init__" in cls.__dict__:
+            cls.__init__ = _recording_init(cls.__dict__["__init__"])
+        _adapt_legacy(cls)
+
+    def setup(self, robot: Robot, control_period: float, gains: Gains) -> None:
+        """Check dimensions and cache what does not change; raise ResolverError if unfit.
+
+        Subclasses that override it call ``super().setup(robot,
+        control_period, gains)`` first.
+
+        Args:
+            robot: The robot that will be controlled.
+            control_period: Control period [s].
+            gains: The gains ``K`` and ``G_b`` of the run.
+        """
+        self.robot, self.control_period, self.gains = robot, float(control_period), gains
+
+    def reset(self) -> None:  # noqa: B027 - a hook: nothing to reset by default
+        """Forget what the last run left (warm starts, filters, counters)."""
+
+    def begin(self, robot: Robot, control_period: float, gains: Gains) -> None:
+        """Get ready for a run: :meth:`setup` unless already set up for these, then :meth:`reset`."""
+        if not self._set_up_for(robot, control_period, gains):
+            self.setup(robot, control_period, gains)
+            self.robot, self.control_period, self.gains = robot, float(control_period), gains
+        self.reset()
+
+    def _set_up_for(self, robot: Robot, control_period: float, gains: Gains) -> bool:
+        g = self.gains
+        return (
+            self.robot is robot
+            and self.control_period == float(control_period)
+            and g is not None
+            and np.array_equal(g.K, gains.K)
+            and np.array_equal(g.G_b, gains.G_b)
+        )
+
+    @abstractmethod
+    def solve(self, kin: Kinematics, v_ref: np.ndarray, ref: Reference) -> Resolution:
+        r"""Joint velocity command for one control step.
+
+        Args:
+            kin: Kinematic quantities at the measured state; ``kin.dxi`` is
+                the measured base deflection :math:`\Delta\xi` [m or rad],
+                from the static equilibrium.
+            v_ref: Reference end-tip velocity, eq. (23) [m/s], shape (m,).
+            ref: The reference at this step: time ``t`` [s], ``p_d``,
+                ``v_d`` and ``R_d`` (:class:`~trep_pin.paths.Reference`).
+        """
+
+    def params(self) -> dict:
+        """The constructor's parameters as given (defaults included), for records."""
+        return dict(self.__dict__.get("_init_params", {}))
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
+        return f"{type(self).__name__}({args})"
+
+
+def _recording_init(init):
+    """``init`` that first records its bound arguments (the outermost call's) as the params."""
+    sig = inspect.signature(init)
+
+    @functools.wraps(init)
+    def wrapper(self, *args, **kwargs):
+        if "_init_params" not in self.__dict__:
+            try:
+                bound = sig.bind(self, *args, **kwargs)
+            except TypeError:
+                pass  # init raises the same error below
+            else:
+                bound.apply_defaults()
+                params = {}
+                for name, value in list(bound.arguments.items())[1:]:
+                    kind = sig.parameters[name].kind
+                    if kind is inspect.Parameter.VAR_KEYWORD:
+                        params.update(value)
+                    elif kind is not inspect.Parameter.VAR_POSITIONAL:
+                        params[name] = value
+                self.__dict__["_init_params"] = params
+        init(self, *args, **kwargs)
+
+    return wrapper
+
+
+def _adapt_legacy(cls) -> None:
+    """Run a resolver written for the 0.x interface, with a DeprecationWarning.
+
+    That interface was ``setup(robot, control_period)`` and
+    ``solve(kin, v_ref, dxi, G_b)``; ``dxi`` is ``kin.dxi`` and ``G_b``
+    is ``self.gains.G_b``.
+    """
+    solve, setup = cls.__dict__.get("solve"), cls.__dict__.get("setup")
+    old_solve = solve is not None and _required(solve) == 5
+    old_setup = setup is not None and _required(setup) == 3
+    if not (old_solve or old_setup):
+        return
+    old = [s for s, o in (("setup(robot, control_period)", old_setup),
+                          ("solve(kin, v_ref, dxi, G_b)", old_solve)) if o]  # fmt: skip
+    warnings.warn(
+        f"resolver {cls.__qualname__}: {' and '.join(old)} is the old interface, which still "
+        "runs; write setup(robot, control_period, gains) and solve(kin, v_ref, ref) (dxi is "
+        "kin.dxi, G_b is self.gains.G_b)",
+        DeprecationWarning,
+        stacklevel=4,  # the class statement (through __init_subclass__ and ABCMeta.__new__)
+    )
+    if old_solve:
+
+        @functools.wraps(solve)
+        def new_solve(self, kin, v_ref, ref):
+            return solve(self, kin, v_ref, kin.dxi, self.gains.G_b)
+
+        cls.solve = new_solve
+    if old_setup:
+
+        @functools.wraps(setup)
+        def new_setup(self, robot, control_period, gains):
+            Resolver.setup(self, robot, control_period, gains)
+            setup(self, robot, control_period)
+
+        cls.setup = new_setup
+
+
+def _required(function) -> int:
+    """How many arguments ``function`` needs (``self`` included)."""
+    return sum(
+        p.default is p.empty and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+        for p in inspect.signature(function).parameters.values()
+    )
+
+
+class PartialSuppressionWarning(UserWarning):
+    """A setup where vibration suppression can only be partial, or only traded for tracking."""
+
+
+def check_redundancy(robot: Robot, who: str, required: bool = True) -> None:
+    r"""Check that redundancy is left for vibration suppression; for :meth:`Resolver.setup`.
+
+    The null space of :math:`J` has dimension ``n - m``; the suppression
+    constraint (7), :math:`H_{bm}\dot q = G_b\Delta\xi`, has ``k`` rows.
+
+    * ``n <= m``: no null space.  Raises :class:`ResolverError` when
+      ``required`` (a resolver that suppresses in the null space), else
+      warns (a resolver that can still trade tracking for suppression).
+    * ``k > n - m``: warns with :class:`PartialSuppressionWarning`: the
+      null-space motion can act on only ``n - m`` of the ``k`` base
+      directions, and eq. (7) is met in the least-squares sense.
+
+    Args:
+        robot: The robot to control.
+        who: The resolver's name, for the messages.
+        required: Whether the resolver needs a null space.
+    """
+    n, m, k = robot.n, robot.m, robot.k
+    dims = f"n = {n} arm joints, m = {m} task coordinates, k = {k} base coordinates"
+    if n <= m:
+        msg = f"{who}: the arm has no redundancy left for vibration suppression ({dims})"
+        if required:
+            raise ResolverError(f"{msg}; it needs n > m")
+        warnings.warn(
+            f"{msg}; the vibration-suppression term can only trade tracking for suppression",
+            PartialSuppressionWarning,
+            stacklevel=3,
+        )
+    elif k > n - m:
+        warnings.warn(
+            f"{who}: vibration suppression can only be partial ({dims}): the n - m = {n - m} "
+            f"redundant joint(s) act on at most {n - m} of the {k} base coordinates, and "
+            "H_bm dq = G_b dxi is met in the least-squares sense only",
+            PartialSuppressionWarning,
+            stacklevel=3,
+        )

@@ -1,0 +1,173 @@
+r"""A recorded run: one row per control step, and how the run ended.
+
+:func:`trep_pin.run.simulate` fills a :class:`Trajectory`; the metrics, the
+outputs, the figures, the recording and the sweeps read it.  Its status word
+is :func:`trep_pin.validity.status_of`'s, the one place it is computed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .robot import Robot
+from .validity import status_of
+
+__all__ = ["Trajectory"]
+
+#: The arrays of a trajectory with one row per recorded step.
+ROW_ARRAYS = (
+    "t",
+    "xi",
+    "xi_rate",
+    "q",
+    "dq",
+    "dq_cmd",
+    "dq_res",
+    "tau",
+    "p",
+    "pd",
+    "det_JJt",
+    "det_Jvs",
+    "as_measure",
+    "e",
+    "xi_eq",
+    "torque_saturated",
+    "in_contact",
+    "limited",
+)
+
+
+@dataclass
+class Trajectory:
+    r"""Recorded run: one row per control step (state at the start of the step).
+
+    Array attributes have ``count`` rows once the run ended.
+
+    Attributes:
+        robot: The robot that ran.
+        t: Time [s].
+        xi: Base coordinates :math:`\xi` [m or rad], from the unloaded rest.
+        xi_rate: Base velocity :math:`\dot\xi` [m/s or rad/s].
+        q, dq: Arm joint positions [rad or m] and velocities.
+        dq_cmd: The command sent to the servos, after the joint-limit guard.
+        dq_res: The resolver's own command, before the guard (the same where
+            the guard is off or did not act).
+        tau: Servo torque applied over the step before [N m or N].
+        p, pd: Actual (base deflected) and desired task coordinates:
+            positions [m]; on orientation axes the components of
+            :math:`\log_3 R` and :math:`\log_3 R_d` [rad].
+        e: The true task error of :meth:`~trep_pin.task.Task.error` (no
+            sensor noise).
+        det_JJt, det_Jvs, as_measure: Those of
+            :class:`~trep_pin.robot.Kinematics`.
+        diagnostics: Named series of the resolver (and the guard's
+            ``limit_scale``, its task scaling factor).
+        xi_eq: The static equilibrium :math:`\Delta\xi` was measured from, per row.
+        torque_saturated, in_contact: Per step and arm joint: the servo
+            torque was at its effort limit / the joint touched its end stop
+            during the step's control period.
+        limited: Per step and arm joint: the guard changed the command.
+        count: Rows recorded.
+        completed, diverged, interrupted, failed: How the run ended (see
+            :attr:`status`), and ``reason`` in words.
+        wall_time_s: Wall time of the simulation [s].
+    """
+
+    robot: Robot
+    t: np.ndarray
+    xi: np.ndarray
+    xi_rate: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    dq_cmd: np.ndarray
+    tau: np.ndarray
+    p: np.ndarray
+    pd: np.ndarray
+    det_JJt: np.ndarray
+    det_Jvs: np.ndarray
+    as_measure: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    e: np.ndarray | None = None
+    count: int = 0
+    completed: bool = False
+    diverged: bool = False
+    interrupted: bool = False
+    failed: bool = False
+    reason: str = ""
+    wall_time_s: float = 0.0
+    xi_eq: np.ndarray | None = None
+    torque_saturated: np.ndarray | None = None
+    in_contact: np.ndarray | None = None
+    limited: np.ndarray | None = None
+    dq_res: np.ndarray | None = None
+
+    @classmethod
+    def allocate(cls, robot: Robot, steps: int) -> Trajectory:
+        """A trajectory of ``steps`` rows of nan (flags False), to be filled."""
+        n, m, k = robot.n, robot.m, robot.k
+
+        def z(*shape):
+            return np.full((steps, *shape), np.nan)
+
+        def flags():
+            return np.zeros((steps, n), dtype=bool)
+
+        return cls(
+            robot,
+            t=np.full(steps, np.nan),
+            xi=z(k),
+            xi_rate=z(k),
+            q=z(n),
+            dq=z(n),
+            dq_cmd=z(n),
+            tau=z(n),
+            p=z(m),
+            pd=z(m),
+            det_JJt=np.full(steps, np.nan),
+            det_Jvs=np.full(steps, np.nan),
+            as_measure=np.full(steps, np.nan),
+            diagnostics={},
+            e=z(m),
+            xi_eq=z(k),
+            dq_res=z(n),
+            torque_saturated=flags(),
+            in_contact=flags(),
+            limited=flags(),
+        )
+
+    def trim(self) -> Trajectory:
+        """Drop the rows that were never reached."""
+        c = self.count
+        if self.dq_res is None:  # a trajectory built without it: the command sent
+            self.dq_res = self.dq_cmd
+        for name in ROW_ARRAYS:
+            value = getattr(self, name)
+            if value is not None:  # the optional series of a hand-built trajectory
+                setattr(self, name, value[:c])
+        self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
+        return self
+
+    @property
+    def status(self) -> str:
+        """``completed``, ``diverged``, ``interrupted`` or ``failed`` (:mod:`trep_pin.validity`)."""
+        return status_of(self)
+
+    @property
+    def dxi(self) -> np.ndarray:
+        r"""Base deflection :math:`\Delta\xi = \xi - \xi_{eq}` of each row [m or rad]."""
+        return self.xi if self.xi_eq is None else self.xi - self.xi_eq
+
+    @property
+    def e_track(self) -> np.ndarray:
+        """Position tracking error norm :math:`\\|p_d - p\\|` over the position axes [m]."""
+        task = self.robot.task
+        if not task.orientation_axes:
+            return np.linalg.norm(self.pd - self.p, axis=1)
+        return np.linalg.norm(self.e[:, task.position_index], axis=1)
+
+    @property
+    def e_rot(self) -> np.ndarray:
+        """Orientation error norm over the orientation axes [rad] (0 without them)."""
+        return np.linalg.norm(self.e[:, self.robot.task.orientation_index], axis=1)

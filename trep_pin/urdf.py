@@ -1,0 +1,465 @@
+r"""URDF files: reading, editing and loading them into a Pinocchio model.
+
+What :class:`~trep_pin.robot.Robot` and :mod:`trep_pin.mount` need of a URDF
+before it is a model: the ``<compliance stiffness=.. damping=..>`` element of
+compliant joints (trep-pin's one place for them; other tools ignore it),
+link masses replaced, ``continuous`` joints loaded as revolute ones without
+limits, locked joints (and their mimics) held at a value, links that are not
+physical bodies refused, position limits set from a recipe, and the mesh
+files a URDF names looked up as yourdfpy does (:func:`load_model` puts it
+together).  Errors are :class:`~trep_pin.exceptions.ModelError` whose
+``field`` names the recipe key they are about (``urdf``, ``masses``,
+``locked_joints``, ``base.joints``, ``joint_limits.<joint>``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from . import packages
+from .exceptions import JointLimitError, ModelError
+
+__all__ = [
+    "LoadedModel",
+    "check_moving_inertia",
+    "load_model",
+    "missing_meshes",
+    "read_compliance",
+    "resolve_mesh",
+    "set_position_limits",
+    "warn_missing_meshes",
+]
+
+
+class LoadedModel(NamedTuple):
+    """A URDF loaded by :func:`load_model`.
+
+    Attributes:
+        model: The Pinocchio model (locked joints reduced away).
+        path: The URDF file.
+        compliance: ``{joint: (stiffness, damping)}`` of its ``<compliance>`` elements.
+        locks: ``{joint: value}`` of the joints held fixed, mimics included.
+    """
+
+    model: pin.Model
+    path: Path
+    compliance: dict[str, tuple[float, float]]
+    locks: dict[str, float]
+
+
+def load_model(
+    urdf: str | Path,
+    base_joints: tuple[str, ...],
+    masses: Mapping[str, float] | None = None,
+    locked_joints: Mapping[str, float] | None = None,
+    joint_limits: Mapping[str, tuple[float, float]] | None = None,
+) -> LoadedModel:
+    """Load a URDF whose compliant base joints are in the file (see ``Robot.from_urdf``).
+
+    Raises:
+        ModelError: The file is missing or does not parse, a base joint is not
+            prismatic or revolute, a link is not a physical body, a locked or
+            limited joint cannot be, or Pinocchio cannot build the model.
+    """
+    path = packages.resolve(urdf, "URDF")  # a path, or a package:// URI
+    if not path.is_file():
+        raise ModelError(f"{path}: URDF file not found", field="urdf")
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ModelError(f"{path}: cannot read URDF: {exc}", field="urdf") from exc
+    compliance = _compliance(root, path)
+    kinds = {j.get("name"): j.get("type") for j in root.iter("joint")}
+    for b in base_joints:
+        if kinds.get(b) not in (None, "prismatic", "revolute"):
+            raise ModelError(
+                f"{path}: base joint {b!r} is a {kinds[b]} joint; expected a prismatic or "
+                "revolute joint",
+                field="base.joints",
+            )
+    warn_missing_meshes(path)
+    if masses:
+        _set_masses(root, masses, path)
+    _check_inertials(root, path)
+    continuous = _continuous_to_revolute(root)
+    locks = _locks(root, dict(locked_joints or {}), tuple(base_joints), path)
+    try:
+        if not masses and not continuous:
+            model = pin.buildModelFromUrdf(str(path))
+        else:
+            model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
+    except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
+        raise ModelError(f"{path}: Pinocchio cannot build a model: {exc}", field="urdf") from exc
+    for name in continuous:
+        if model.existJointName(name):
+            i = model.joints[model.getJointId(name)].idx_q
+            model.lowerPositionLimit[i], model.upperPositionLimit[i] = -np.inf, np.inf
+    if locks:
+        model = _reduce(model, locks, path)
+    if joint_limits:
+        set_position_limits(model, joint_limits, tuple(base_joints), str(path), locks)
+    return LoadedModel(model, path, compliance, locks)
+
+
+def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
+    """Read ``<compliance stiffness=".." damping=".."/>`` elements of URDF joints.
+
+    This element is trep-pin's one place for the stiffness [N/m or N m/rad]
+    and damping [N s/m or N m s/rad] of a compliant joint; other URDF tools
+    ignore it.  Returns ``{joint name: (stiffness, damping)}``.
+    """
+    path = Path(urdf_path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ModelError(f"{path}: cannot read URDF: {exc}", field="urdf") from exc
+    return _compliance(root, path)
+
+
+def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float, float]]:
+    """:func:`read_compliance` of a parsed URDF (``path`` for messages)."""
+    out = {}
+    for joint in root.iter("joint"):
+        c = joint.find("compliance")
+        if c is None:
+            continue
+        name = joint.get("name")
+        try:
+            out[name] = (float(c.get("stiffness", "0")), float(c.get("damping", "0")))
+        except ValueError as exc:
+            raise ModelError(
+                f"{path}: joint {name!r}: <compliance> stiffness and damping must be numbers",
+                field="base.joints",
+            ) from exc
+    return out
+
+
+#: Position limit written for a ``continuous`` joint loaded as revolute [rad];
+#: the model's limits are then set to infinity.
+_UNLIMITED = 1.0e9
+
+
+def _set_masses(root: ET.Element, masses: dict[str, float], path: Path) -> None:
+    """Replace link masses in a URDF tree, scaling the inertia with them."""
+    links = {link.get("name"): link for link in root.iter("link")}
+    for name, mass in masses.items():
+        if name not in links:
+            raise ModelError(
+                f"{path}: masses: link {name!r} does not exist; links are {list(links)}",
+                field="masses",
+            )
+        el = links[name].find("inertial/mass")
+        old = float(el.get("value", "0")) if el is not None else 0.0
+        if not old > 0.0 or not float(mass) > 0.0:
+            raise ModelError(
+                f"{path}: masses: link {name!r}: expected a positive mass [kg] "
+                f"replacing a positive <inertial> mass, got {mass} for {old}",
+                field="masses",
+            )
+        el.set("value", repr(float(mass)))
+        inertia = links[name].find("inertial/inertia")
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            if inertia is not None and inertia.get(key) is not None:
+                inertia.set(key, repr(float(inertia.get(key)) * float(mass) / old))
+
+
+def _check_inertials(root: ET.Element, path: Path) -> None:
+    """Refuse a link whose ``<inertial>`` is not a physical body, naming the link.
+
+    Expected: a finite mass >= 0 [kg] and a finite, symmetric positive
+    semi-definite rotational inertia [kg m^2] (a point mass has a zero
+    inertia).  A zero mass is a massless link (a tool or sensor frame, such
+    as the UR arms' ``tool0``) only with a zero inertia.
+    """
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"{path}: link {link.get('name')!r}: <inertial>"
+        el = inertial.find("mass")
+        text = el.get("value", "") if el is not None else "0"
+        el = inertial.find("inertia")
+        given = {k: el.get(k, "0") if el is not None else "0" for k in keys}
+        try:
+            mass = float(text)
+            xx, xy, xz, yy, yz, zz = (float(given[k]) for k in keys)
+        except ValueError:
+            raise ModelError(
+                f"{where}: expected numbers, got mass {text!r} and inertia {given}",
+                field="urdf",
+            ) from None
+        inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        if not (math.isfinite(mass) and mass >= 0.0 and np.all(np.isfinite(inertia))):
+            raise ModelError(
+                f"{where}: expected a finite mass >= 0 [kg] and a finite inertia, got mass "
+                f"{text} and inertia {given}",
+                field="urdf",
+            )
+        eig = np.linalg.eigvalsh(inertia)
+        if eig.min() < -1e-9 * float(np.abs(eig).max()) - 1e-12:  # beyond rounding
+            raise ModelError(
+                f"{where}: the inertia is not positive semi-definite (eigenvalues "
+                f"{[float(f'{e:.4g}') for e in eig]} kg m^2); expected a physical body",
+                field="urdf",
+            )
+        if mass == 0.0 and np.any(inertia != 0.0):
+            raise ModelError(
+                f"{where}: a zero mass with a nonzero inertia {given}; expected a mass > 0 [kg], "
+                "or a zero inertia for a massless link",
+                field="urdf",
+            )
+
+
+def check_moving_inertia(model: pin.Model, path: Path) -> None:
+    """Refuse a model in which some joint moves no mass: a singular joint-space inertia.
+
+    The inertia matrix :math:`M(q)` of eq. (1) must be positive definite for
+    the forward dynamics (ABA); it is checked at the neutral configuration.
+    A joint whose links beyond it carry no mass and no inertia about its
+    axis makes it singular.  (Statics need no such check: a run does, see
+    :func:`trep_pin.recipe.build_robot`.)
+    """
+    M = pin.crba(model, model.createData(), pin.neutral(model))
+    M = np.triu(M) + np.triu(M, 1).T  # Pinocchio fills the upper triangle
+    eig, vec = np.linalg.eigh(M)
+    if model.nv and not eig[0] > 1e-12 * max(float(eig[-1]), 0.0):
+        i = int(np.argmax(np.abs(vec[:, 0])))
+        joint = next(
+            model.names[j]
+            for j in range(1, model.njoints)
+            if model.idx_vs[j] <= i < model.idx_vs[j] + model.nvs[j]
+        )
+        raise ModelError(
+            f"{path}: joint {joint!r} moves no mass: the joint-space inertia matrix is singular "
+            f"(smallest eigenvalue {eig[0]:.3g} of {eig[-1]:.3g}); expected the links it carries "
+            "to have a mass > 0 or an inertia about its axis",
+            field="urdf",
+        )
+
+
+def _continuous_to_revolute(root: ET.Element) -> list[str]:
+    """Make ``continuous`` joints revolute (one coordinate); returns their names."""
+    names = []
+    for joint in root.iter("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
+        limit.set("lower", repr(-_UNLIMITED))
+        limit.set("upper", repr(_UNLIMITED))
+        names.append(joint.get("name"))
+    return names
+
+
+def _locks(
+    root: ET.Element, locked: dict[str, float], base_joints: tuple[str, ...], path: Path
+) -> dict[str, float]:
+    """Validate ``locked_joints`` against the URDF; add the mimics of locked joints."""
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    movable = [n for n, j in joints.items() if j.get("type") not in ("fixed", "floating", "planar")]
+    out = {}
+    for name, value in locked.items():
+        if name not in movable:
+            raise ModelError(
+                f"{path}: locked_joints: joint {name!r} does not exist or is fixed; movable "
+                f"joints are {movable}",
+                field="locked_joints",
+            )
+        if name in base_joints:
+            raise ModelError(
+                f"{path}: locked_joints: {name!r} is a base joint; it cannot be locked",
+                field="locked_joints",
+            )
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = float("nan")
+        if not math.isfinite(v):
+            raise ModelError(
+                f"{path}: locked_joints: {name}: expected a number [rad or m], got {value!r}",
+                field="locked_joints",
+            )
+        limit = joints[name].find("limit")
+        if joints[name].get("type") != "continuous" and limit is not None:
+            lo, hi = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
+            if (lo, hi) != (0.0, 0.0) and not lo - 1e-12 <= v <= hi + 1e-12:
+                raise ModelError(
+                    f"{path}: locked_joints: {name} = {v} is outside its limits [{lo}, {hi}]",
+                    field="locked_joints",
+                )
+        out[name] = v
+    for name, joint in joints.items():
+        mimic = joint.find("mimic")
+        if mimic is None or name in out or name in base_joints or name not in movable:
+            continue  # a fixed joint's <mimic> moves nothing
+        leader = mimic.get("joint")
+        if leader not in out:
+            raise ModelError(
+                f"{path}: joint {name!r} mimics {leader!r}; trep-pin does not couple joints: "
+                f"lock both in locked_joints (robot.locked_joints)",
+                field="locked_joints",
+            )
+        out[name] = float(mimic.get("multiplier", "1")) * out[leader] + float(
+            mimic.get("offset", "0")
+        )
+    return out
+
+
+def _reduce(model: pin.Model, locks: dict[str, float], path: Path) -> pin.Model:
+    """The model with ``locks`` held at their values (``pinocchio.buildReducedModel``).
+
+    A locked joint named like a link (the SO-100's ``gripper``) is renamed
+    for the reduction, which looks its frame up by name and cannot tell the
+    two apart, and its frame gets its name back after.
+    """
+    q_ref = pin.neutral(model)
+    ids = []
+    names = [f.name for f in model.frames]
+    renamed = {}
+    for name, value in locks.items():
+        if not model.existJointName(name):
+            raise ModelError(
+                f"{path}: locked_joints: {name!r} is not a joint of the model",
+                field="locked_joints",
+            )
+        jid = model.getJointId(name)
+        joint = model.joints[jid]
+        if joint.nq != 1:
+            raise ModelError(
+                f"{path}: locked_joints: {name!r} is not a 1-DoF joint", field="locked_joints"
+            )
+        q_ref[joint.idx_q] = value
+        ids.append(jid)
+        if names.count(name) > 1:
+            tmp = f"{name}#locked"
+            while tmp in names:
+                tmp += "#"
+            model.names[jid] = tmp
+            for i, f in enumerate(model.frames):
+                if f.name == name and f.type == pin.FrameType.JOINT:
+                    f.name = tmp
+                    model.frames[i] = f
+            renamed[tmp] = name
+    reduced = pin.buildReducedModel(model, ids, q_ref)
+    for i, f in enumerate(reduced.frames):
+        if f.name in renamed:
+            f.name = renamed[f.name]
+            reduced.frames[i] = f
+    return reduced
+
+
+def set_position_limits(
+    model: pin.Model,
+    position_limits: Mapping[str, tuple[float, float]],
+    base_joints: tuple[str, ...],
+    source: str,
+    locked: Mapping[str, float] | None = None,
+) -> None:
+    """Set arm joints' position limits in a Pinocchio model (in place).
+
+    For :meth:`Robot.from_urdf <trep_pin.robot.Robot.from_urdf>`: the
+    robot's ``q_min``, ``q_max`` are read from the model.  The values may
+    narrow the URDF's range or replace it (a continuous joint, say).
+
+    Args:
+        model: The model, before the :class:`~trep_pin.robot.Robot` is built.
+        position_limits: ``{joint name: (lower, upper)}`` [rad or m].
+        base_joints: The compliant joints (their range is the base's).
+        source: The URDF, for messages.
+        locked: Joints held fixed (not in the model any more).
+
+    Raises:
+        JointLimitError: An unknown, base or locked joint, or values that are
+            not finite numbers with lower < upper.
+    """
+    names = list(model.names)[1:]
+    arm = [j for j in names if j not in base_joints]
+    for joint, value in position_limits.items():
+        if joint in base_joints:
+            raise JointLimitError(
+                source,
+                joint,
+                "is a compliant base joint; its range is the base's (the URDF's limit, or "
+                "robot.mount.max_deflection)",
+            )
+        if locked and joint in locked:
+            raise JointLimitError(source, joint, "is held fixed (locked_joints)")
+        if joint not in arm:
+            raise JointLimitError(source, joint, f"unknown joint; arm joints are {arm}")
+        try:
+            lower, upper = (float(x) for x in value)
+        except (TypeError, ValueError):
+            raise JointLimitError(
+                source, joint, f"expected [lower, upper] [rad or m], got {value!r}"
+            ) from None
+        if not (math.isfinite(lower) and math.isfinite(upper)):
+            raise JointLimitError(source, joint, f"expected finite numbers, got {value!r}")
+        if not lower < upper:
+            raise JointLimitError(source, joint, f"expected lower < upper, got {value!r}")
+        i = model.joints[model.getJointId(joint)].idx_q
+        model.lowerPositionLimit[i] = lower
+        model.upperPositionLimit[i] = upper
+
+
+# --------------------------------------------------------------------- meshes
+def resolve_mesh(filename: str, urdf_dir: Path) -> Path | None:
+    """The mesh file a URDF names, found as yourdfpy finds it, or None."""
+    import yourdfpy
+
+    if filename.startswith("file://"):
+        filename = filename[len("file://") :]
+    if packages.is_package_uri(filename):
+        try:
+            return packages.resolve(filename, "mesh").resolve()
+        except ModelError:
+            pass  # not in a known package root: look beside the URDF, as yourdfpy does
+    logger = logging.getLogger("yourdfpy")
+    level = logger.level
+    logger.setLevel(logging.ERROR)  # yourdfpy warns on every miss; we warn once
+    try:
+        found = yourdfpy.filename_handler_magic(filename, dir=str(urdf_dir))
+    finally:
+        logger.setLevel(level)
+    path = Path(found)
+    if not path.is_absolute():
+        path = urdf_dir / path
+    return path.resolve() if path.is_file() else None
+
+
+def missing_meshes(urdf_path: str | Path) -> list[str]:
+    """Mesh files named in a URDF that cannot be found (looked up as yourdfpy does)."""
+    path = Path(urdf_path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError):
+        return []
+    names = [m.get("filename", "") for m in root.iter("mesh")]
+    return sorted({n for n in names if resolve_mesh(n, path.parent) is None})
+
+
+def warn_missing_meshes(urdf_path: str | Path) -> list[str]:
+    """Warn (``UserWarning``) about mesh files of a URDF that cannot be found; return them.
+
+    The model needs no meshes: a run works without them, only the recording
+    does not draw them.
+    """
+    missing = missing_meshes(urdf_path)
+    if missing:
+        warnings.warn(
+            f"{urdf_path}: mesh files not found; the run works without them, the recording "
+            f"does not draw them: {missing}",
+            stacklevel=3,
+        )
+    return missing
