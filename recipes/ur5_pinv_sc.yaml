@@ -1,8 +1,8 @@
 # Universal Robots UR5 (example-robot-data, `pip install 'trep-pin[robots]'`) on a base that
 # deflects in two horizontal directions (x, y), like a mobile platform on soft wheels:
 # n = 6 joints, position-only task (m = 3), k = 2 base coordinates.  k < n - m, so
-# J_vs = [J; H_bm] is 5 x 6 and the resolvers use the projector forms (equations.md,
-# "General case").  The tool draws a horizontal circle that reaches out to near full
+# J_vs = [J; H_bm] is 5 x 6 and the resolvers use the projector forms (docs/method.md,
+# §3.6).  The tool draws a horizontal circle that reaches out to near full
 # stretch (kinematic singularity); eq. (22) with the damped projector form.
 name: ur5_pinv_sc
 description: >-

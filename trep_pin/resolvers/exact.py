@@ -9,7 +9,7 @@ It meets both the tracking constraint (5) and the vibration-suppression
 constraint (7) exactly, and so destabilises the system near algorithmic
 singularities (:math:`\det J_{vs} = 0`), where :math:`J_{vs}^{-1}` blows up.
 
-Any ``n > m`` and ``k`` (``equations.md``, "General case"): tracking first,
+Any ``n > m`` and ``k`` (``docs/method.md``, §3.6): tracking first,
 then eq. (7) in the null space :math:`P = I - J^+J` of :math:`J`,
 
 .. math:: \dot q = J^+ v_{ref} + (H_{bm}P)^+ (G_b\Delta\xi - H_{bm}J^+ v_{ref}),

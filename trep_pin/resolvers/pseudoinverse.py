@@ -40,7 +40,7 @@ vector :math:`\tilde n_b` of eq. (21), and the injected damping is
 
 **Not square** (``k != n - m``): :math:`\det J_{vs}` does not exist, nor a
 sign that a constant :math:`b_b` could lose.  The modes use the null-space
-projector :math:`P = I - J^+J` (``equations.md``, "General case") and the
+projector :math:`P = I - J^+J` (``docs/method.md``, §3.6) and the
 null-space coupling :math:`A = H_{bm}PH_{bm}^T`, positive semi-definite:
 
 * ``constant`` and ``proportional`` (the same here): the transpose form
