@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trep_pin import Robot, Task, make_resolver
+from trep_pin import Gains, Robot, Task, make_resolver
 
 ROOT = Path(__file__).resolve().parents[1]
 METHOD = ROOT / "docs" / "method.md"
@@ -267,7 +267,7 @@ def test_the_sign_of_det_Jvs_is_a_convention_that_only_constant_b_b_sees(rng):
         np.testing.assert_allclose(b.n_b, -a.n_b, rtol=1e-12, atol=1e-15)
         for mode, params in modes.items():
             res = make_resolver("pinv_sc", {"mode": mode, **params})
-            res.setup(xy, 1e-3)
+            res.setup(xy, 1e-3, Gains(np.eye(2), G_b))
             dq_a = res.null_motion(a, a.dxi, G_b)[0]
             dq_b = res.null_motion(b, b.dxi, G_b)[0]
             sign = -1.0 if mode == "constant" else 1.0

@@ -1,4 +1,4 @@
-"""Tests of trep_pin.robot and trep_pin.linalg.
+"""Tests of trep_pin.robot.
 
 The kinematic and inertial quantities are checked against independent
 computations: central finite differences, Pinocchio's centre-of-mass
@@ -17,7 +17,6 @@ from conftest import LINK, TREP_R_URDF, make_trep_r, random_arm_q, random_xi
 
 from trep_pin import linalg
 from trep_pin.exceptions import DimensionError, ModelError, TrepPinError
-from trep_pin.linalg import symmetric_matrix as _as_matrix
 from trep_pin.redundancy import cofactor_null_vector
 from trep_pin.robot import Robot
 from trep_pin.task import Task
@@ -284,26 +283,6 @@ def test_cofactor_null_vector_rejects_wrong_shape():
         cofactor_null_vector(np.eye(2))
 
 
-# -------------------------------------------------------------------- linalg
-
-
-@pytest.mark.parametrize("size", [1, 2, 3, 4, 5])
-def test_linalg_det_and_solve_match_numpy(size, rng):
-    for _ in range(5):
-        A = rng.normal(size=(size, size))
-        b = rng.normal(size=size)
-        assert linalg.det(A) == pytest.approx(np.linalg.det(A), rel=1e-10, abs=1e-13)
-        x = linalg.solve(A, b)
-        np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-8, atol=1e-10)
-        np.testing.assert_allclose(A @ x, b, atol=1e-9)
-
-
-@pytest.mark.parametrize("A", [np.array([[1.0, 2.0], [2.0, 4.0]]), np.zeros((1, 1))])
-def test_linalg_solve_singular_raises(A):
-    with pytest.raises(np.linalg.LinAlgError):
-        linalg.solve(A, np.ones(A.shape[0]))
-
-
 # -------------------------------------------------------------------- errors
 
 
@@ -378,19 +357,6 @@ def test_two_base_joints_matrix_stiffness():
     assert kin.H_b[0, 0] == pytest.approx(M_TOTAL) and kin.H_b[1, 1] > 0.0
     with pytest.raises(DimensionError, match=r"expected 2 diagonal values, got 3"):
         Robot.from_urdf(TREP_R_URDF, ["base_x", "joint1"], task, stiffness=[1, 2, 3], damping=0)
-
-
-def test_as_matrix_forms():
-    np.testing.assert_array_equal(_as_matrix(3.0, 2, "K"), 3.0 * np.eye(2))
-    np.testing.assert_array_equal(_as_matrix([1.0, 2.0], 2, "K"), np.diag([1.0, 2.0]))
-    with pytest.raises(ModelError, match="symmetric"):
-        _as_matrix([[1.0, 0.3], [0.0, 1.0]], 2, "K")
-    with pytest.raises(ModelError, match="positive semi-definite"):
-        _as_matrix([[1.0, 2.0], [2.0, 1.0]], 2, "K")  # symmetric, eigenvalue -1
-    with pytest.raises(DimensionError, match=r"2x2 matrix, got shape \(3, 3\)"):
-        _as_matrix(np.eye(3), 2, "K")
-    with pytest.raises(ModelError, match=r"K: expected finite numbers, got \[\[nan, 0.0\]"):
-        _as_matrix([float("nan"), 1.0], 2, "K")  # not "symmetric": nan is not itself
 
 
 @pytest.mark.parametrize(

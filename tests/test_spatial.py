@@ -106,6 +106,21 @@ def test_jacobian_against_finite_differences(spatial):
     np.testing.assert_allclose(kin.R, spatial.tip_rotation(xi, Q7), atol=1e-14)
 
 
+def test_determinants_from_the_minors_agree_with_lu(spatial):
+    """n = m + 1 = 7: det(J J^T) by Cauchy-Binet and det J_vs by expansion along H_bm, from the
+    cofactor minors, are numpy.linalg's determinants of the same matrices."""
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q = rng.uniform(-2.5, 2.5, 7)
+        kin = spatial.kinematics(np.array([rng.uniform(-0.01, 0.01)]), q)
+        assert kin.n_b is not None and kin.J_vs.shape == (7, 7)
+        scale = np.linalg.norm(kin.J) ** 6  # of det(J J^T), m = 6
+        assert kin.det_JJt == pytest.approx(np.linalg.det(kin.J @ kin.J.T), rel=1e-9, abs=1e-13 * scale)
+        scale = scale**0.5 * np.linalg.norm(kin.H_bm)
+        assert kin.det_Jvs == pytest.approx(np.linalg.det(kin.J_vs), rel=1e-9, abs=1e-13 * scale)
+        assert kin.as_measure == abs(kin.det_Jvs)
+
+
 def test_task_error_is_world_rotation_vector():
     task = Task("tip", POSE)
     R = rotation_from_rpy([0.2, -0.4, 1.0])

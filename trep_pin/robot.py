@@ -390,19 +390,23 @@ class Robot:
         Jt = J6[self._rows]
         J = Jt[:, self._av]
         H_bm = M[self._Mbm]
-        det_JJt = linalg.det(J @ J.T)
+        n_b = None
+        if signs is not None:  # cofactor_null_vector: its minors gathered and factorised at once
+            n_b = signs * linalg.dets(J6.take(minors))
+            # n = m + 1 > 3: from the same minors, Cauchy-Binet det(J J^T) = sum of the squared
+            # m x m minors, and for k = 1 the expansion of det [J; H_bm] along its last row
+            det_JJt = float(n_b @ n_b)
+        else:
+            if self._minor_cols is not None:
+                n_b = cofactor_null_vector(J, self._minor_cols)
+            det_JJt = linalg.det(J @ J.T)
         if self._square:
             J_vs = np.concatenate((J, H_bm))
-            det_Jvs = linalg.det(J_vs)
+            det_Jvs = float(H_bm[0] @ n_b) if signs is not None else linalg.det(J_vs)
             as_measure = abs(det_Jvs)
         else:
             J_vs, det_Jvs = None, float("nan")
             as_measure = algorithmic_measure(J, H_bm)
-        n_b = None
-        if signs is not None:  # cofactor_null_vector: its minors gathered and factorised at once
-            n_b = signs * linalg.dets(J6.take(minors))
-        elif self._minor_cols is not None:
-            n_b = cofactor_null_vector(J, self._minor_cols)
         xi = np.array(xi, dtype=float)
         R = T_world_tip.rotation
         if self._oriented:  # Task.coordinates
