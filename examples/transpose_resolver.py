@@ -58,8 +58,8 @@ def main() -> None:
     tr = simulate(build_experiment(recipe))
     s = summarize(tr)
     print(
-        f"{recipe.name}: completed={tr.completed}, max |dxi| = {s['max_abs_xi'] * 1e3:.2f} mm, "
-        f"late RMS = {s['rms_xi_last_2s'] * 1e3:.3f} mm, max e = {s['max_e_track'] * 1e3:.2f} mm"
+        f"{recipe.name}: completed={tr.completed}, max |dxi| = {s.max_abs_xi * 1e3:.2f} mm, "
+        f"late RMS = {s.rms_xi_last_2s * 1e3:.3f} mm, max e = {s.max_e_track * 1e3:.2f} mm"
     )
 
 

@@ -78,7 +78,7 @@ def _summary(recipe: Recipe) -> dict:
         "diverged": tr.diverged,
         "interrupted": tr.interrupted,
         "reason": tr.reason or "completed",
-        **summarize(tr),
+        **summarize(tr).as_dict(),
     }
 
 

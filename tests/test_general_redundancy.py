@@ -551,7 +551,7 @@ def test_closed_loop_two_base_coordinates_damped_suppresses(robots):
     np.testing.assert_allclose(tr.as_measure, np.abs(tr.det_Jvs), rtol=1e-12)
     names = [name for name, _ in csv_columns(tr)]
     assert names[names.index("det_Jvs") + 1] == "as_measure"
-    assert summarize(tr)["min_as_measure"] == pytest.approx(np.min(np.abs(tr.det_Jvs)))
+    assert summarize(tr).min_as_measure == pytest.approx(np.min(np.abs(tr.det_Jvs)))
 
 
 def test_measure_recorded_where_det_Jvs_does_not_exist(robots):
@@ -565,6 +565,6 @@ def test_measure_recorded_where_det_Jvs_does_not_exist(robots):
     tr = simulate(exp)
     assert tr.completed and np.isnan(tr.det_Jvs).all()
     assert np.isfinite(tr.as_measure).all() and (tr.as_measure > 0).all()
-    assert summarize(tr)["min_as_measure"] == pytest.approx(tr.as_measure.min())
+    assert summarize(tr).min_as_measure == pytest.approx(tr.as_measure.min())
     cols = dict(csv_columns(tr))
     np.testing.assert_array_equal(cols["as_measure"], tr.as_measure)

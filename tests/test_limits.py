@@ -29,10 +29,8 @@ from trep_pin import (
     make_resolver,
     simulate,
 )
-from trep_pin.exceptions import SimulationError
+from trep_pin.exceptions import JointLimitError, LimitError, SimulationError
 from trep_pin.limits import (
-    JointLimitError,
-    LimitError,
     guard_command,
     max_scale,
     null_space_avoidance,

@@ -558,11 +558,11 @@ def test_4r_pinv_sc_suppresses_vibration_that_pinv_does_not():
     )
     s_sc, s_plain = summarize(sc), summarize(plain)
     assert sc.completed
-    assert s_sc["max_abs_xi"] < 3e-3 and s_sc["rms_xi_last_2s"] < 5e-4  # [m]
-    assert s_sc["max_e_track"] < 3e-3 and s_sc["max_abs_dq_cmd"] < 6.0
+    assert s_sc.max_abs_xi < 3e-3 and s_sc.rms_xi_last_2s < 5e-4  # [m]
+    assert s_sc.max_e_track < 3e-3 and s_sc.max_abs_dq_cmd < 6.0
     # pinv alone: the vibration grows until the base leaves its range (0.1 m)
-    assert plain.diverged or s_plain["rms_xi_last_2s"] > 20 * s_sc["rms_xi_last_2s"]
-    assert s_plain["max_abs_xi"] > 20 * s_sc["max_abs_xi"]
+    assert plain.diverged or s_plain.rms_xi_last_2s > 20 * s_sc.rms_xi_last_2s
+    assert s_plain.max_abs_xi > 20 * s_sc.max_abs_xi
 
 
 def test_recipe_text_with_mount_parses():

@@ -37,21 +37,21 @@ def test_exp1_pinv_does_not_suppress(runs):
     assert window(tr, 1.5, 2.0) > 2 * window(tr, 0.0, 0.5)
     # ... and is never suppressed: late vibration is larger than early
     assert window(tr, 4.5, 5.0) > 2 * window(tr, 1.5, 2.0)
-    assert s["rms_xi_last_2s"] > 5e-3
+    assert s.rms_xi_last_2s > 5e-3
 
 
 def test_exp2_pinv_sc_suppresses_through_the_algorithmic_singularity(runs):
     tr, s = runs["pinv_sc"]
     assert tr.completed
-    assert s["det_Jvs_sign_changes"] >= 1  # the algorithmic singularity is crossed
+    assert s.det_Jvs_sign_changes >= 1  # the algorithmic singularity is crossed
     first_crossing = tr.t[np.nonzero(np.diff(np.sign(tr.det_Jvs)))[0][0]]
     assert first_crossing < 0.5
     # deflects near the kinematic singularity, then is suppressed
     assert window(tr, 1.5, 2.0) > 2 * window(tr, 4.0, 5.5)
-    assert s["max_abs_xi"] < 2e-3 and s["rms_xi_last_2s"] < 0.3e-3
-    assert s["max_e_track"] < 2e-3
+    assert s.max_abs_xi < 2e-3 and s.rms_xi_last_2s < 0.3e-3
+    assert s.max_e_track < 2e-3
     pinv = runs["pinv"][1]
-    assert s["rms_xi_last_2s"] < pinv["rms_xi_last_2s"] / 20
+    assert s.rms_xi_last_2s < pinv.rms_xi_last_2s / 20
 
 
 def test_exact_destabilises_near_the_algorithmic_singularity(runs):
@@ -65,9 +65,9 @@ def test_exact_destabilises_near_the_algorithmic_singularity(runs):
     assert np.all(np.abs(tr.dq_cmd[:-1]) <= vmax + 1e-12)  # what the servos got
     assert tr.limited[early].any(axis=1).sum() > 100  # the guard acted, many times
     assert np.abs(tr.det_Jvs[early]).min() < 1e-6  # it sits on the singularity
-    assert tr.completed and s["max_e_track"] < 5e-3
+    assert tr.completed and s.max_e_track < 5e-3
     # away from the singularity it damps exactly (3 um late RMS)
-    assert s["rms_xi_last_2s"] < 20e-6
+    assert s.rms_xi_last_2s < 20e-6
 
 
 def test_exact_without_the_guard_leaves_the_path():
@@ -81,7 +81,7 @@ def test_exact_without_the_guard_leaves_the_path():
 
 def test_constant_b_b_pumps_where_det_Jvs_changes_sign(runs):
     tr, s = runs["pinv_sc_constant"]
-    assert s["det_Jvs_sign_changes"] > 1
+    assert s.det_Jvs_sign_changes > 1
     assert tr.diverged  # documented in the README: the paper's constant b_b fails here
 
 
@@ -89,14 +89,14 @@ def test_constant_b_b_pumps_where_det_Jvs_changes_sign(runs):
 def test_other_suppressors(runs, name):
     tr, s = runs[name]
     assert tr.completed
-    assert s["rms_xi_last_2s"] < 0.2e-3
+    assert s.rms_xi_last_2s < 0.2e-3
     # the QP holds joint 2 on its -150 deg limit for 0.44 s near 4.6-5.1 s and gives up
     # some tracking there (3.3 mm); elsewhere it tracks within 1.2 mm
     at = (tr.q <= tr.robot.q_min + 1e-3) | (tr.q >= tr.robot.q_max - 1e-3)
     near = np.convolve(at.any(axis=1), np.ones(601), mode="same") > 0  # within 0.3 s
     assert bool(near.any()) == (name == "qp")
     assert tr.e_track[~near].max() < (1.2e-3 if name == "qp" else 2.1e-3)
-    assert s["max_e_track"] < 5e-3
+    assert s.max_e_track < 5e-3
 
 
 def test_no_joint_leaves_its_limits(runs):

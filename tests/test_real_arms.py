@@ -68,23 +68,23 @@ def test_path_passes_near_a_kinematic_singularity(runs):
 def test_pinv_alone_vibrates(runs):
     s = summarize(runs["pinv"])
     # at least 1 cm (10 mrad for the xArm7's tilting base) at some time
-    assert s["max_abs_xi"] > 0.01
+    assert s.max_abs_xi > 0.01
 
 
 def test_pinv_sc_reduces_vibration_against_pinv(runs):
     pinv, sc = summarize(runs["pinv"]), summarize(runs["pinv_sc"])
     assert runs["pinv_sc"].completed
-    assert sc["max_abs_xi"] < 0.3 * pinv["max_abs_xi"]
-    assert sc["rms_xi_last_2s"] < 0.01 * pinv["rms_xi_last_2s"]
-    assert sc["max_e_track"] < pinv["max_e_track"]
+    assert sc.max_abs_xi < 0.3 * pinv.max_abs_xi
+    assert sc.rms_xi_last_2s < 0.01 * pinv.rms_xi_last_2s
+    assert sc.max_e_track < pinv.max_e_track
 
 
 def test_qp_reduces_vibration_against_pinv(runs):
     pinv, qp = summarize(runs["pinv"]), summarize(runs["qp"])
     assert runs["qp"].completed
-    assert qp["max_abs_xi"] < 0.5 * pinv["max_abs_xi"]
-    assert qp["rms_xi_last_2s"] < 0.25 * pinv["rms_xi_last_2s"]
-    assert qp["max_e_track"] < pinv["max_e_track"]
+    assert qp.max_abs_xi < 0.5 * pinv.max_abs_xi
+    assert qp.rms_xi_last_2s < 0.25 * pinv.rms_xi_last_2s
+    assert qp.max_e_track < pinv.max_e_track
 
 
 def test_exact_cancels_vibration_until_its_commands_saturate(runs):
@@ -110,15 +110,15 @@ def test_exact_commands_are_unbounded_near_singularities(runs):
     the run says so (measured: 58 mm Panda, 28 mm UR5, 76 mm xArm7; the 4R keeps it)."""
     tr = runs["exact"]
     exact, sc = summarize(tr), summarize(runs["pinv_sc"])
-    assert exact["max_abs_dq_res"] > 100 * sc["max_abs_dq_res"]
+    assert exact.max_abs_dq_res > 100 * sc.max_abs_dq_res
     vmax = np.where(tr.robot.dq_max > 0, tr.robot.dq_max, np.inf)
     assert np.all(np.abs(tr.dq_cmd[:-1]) <= vmax + 1e-12)
     codes = [w.code for w in assess(tr)]
     assert "command_saturated" in codes
     if runs["arm"] == "planar_4r":
-        assert tr.completed and exact["max_e_track"] < 5e-3
+        assert tr.completed and exact.max_e_track < 5e-3
     else:
-        assert exact["max_e_track"] > 5 * sc["max_e_track"]
+        assert exact.max_e_track > 5 * sc.max_e_track
         assert "tracking_lost" in codes
 
 

@@ -15,7 +15,7 @@ from trep_pin import report as rp
 from trep_pin.cli import main
 from trep_pin.job import JobResult
 from trep_pin.report import CRITERIA, Check, Criteria, verdict_of
-from trep_pin.trajectory import Trajectory
+from trep_pin.trajectory import Status, Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3
@@ -55,8 +55,7 @@ def traj(t, d, *, det_Jvs=None, dq_cmd=None, e=None, stop=None) -> Trajectory:
         diagnostics={},
         e=np.column_stack((pd[:, 0], np.zeros(n))),
         count=n,
-        completed=stop is None,
-        diverged=stop is not None,
+        status=Status.COMPLETED if stop is None else Status.DIVERGED,
         reason="" if stop is None else f"base deflection 0.05 beyond 0.05 at t = {stop:.3f} s",
         xi_eq=np.zeros((n, 1)),
     )

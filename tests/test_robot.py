@@ -15,7 +15,6 @@ import pinocchio as pin
 import pytest
 from conftest import LINK, TREP_R_URDF, make_trep_r, random_arm_q, random_xi
 
-from trep_pin import linalg
 from trep_pin.exceptions import DimensionError, ModelError, TrepPinError
 from trep_pin.redundancy import cofactor_null_vector
 from trep_pin.robot import Robot

@@ -115,7 +115,9 @@ def test_determinants_from_the_minors_agree_with_lu(spatial):
         kin = spatial.kinematics(np.array([rng.uniform(-0.01, 0.01)]), q)
         assert kin.n_b is not None and kin.J_vs.shape == (7, 7)
         scale = np.linalg.norm(kin.J) ** 6  # of det(J J^T), m = 6
-        assert kin.det_JJt == pytest.approx(np.linalg.det(kin.J @ kin.J.T), rel=1e-9, abs=1e-13 * scale)
+        assert kin.det_JJt == pytest.approx(
+            np.linalg.det(kin.J @ kin.J.T), rel=1e-9, abs=1e-13 * scale
+        )
         scale = scale**0.5 * np.linalg.norm(kin.H_bm)
         assert kin.det_Jvs == pytest.approx(np.linalg.det(kin.J_vs), rel=1e-9, abs=1e-13 * scale)
         assert kin.as_measure == abs(kin.det_Jvs)

@@ -330,7 +330,7 @@ def test_small_sweep_on_two_local_workers(tmp_path, capsys):
     ref = summarize(simulate(exp))
     row = rows[2]
     assert row["status"] == "completed" and row["completed"] == "True"
-    assert float(row["rms_xi_last_2s"]) == pytest.approx(ref["rms_xi_last_2s"], rel=1e-12)
+    assert float(row["rms_xi_last_2s"]) == pytest.approx(ref.rms_xi_last_2s, rel=1e-12)
     assert int(row["steps"]) == 201 and float(row["t_end"]) == pytest.approx(0.2)
     for col in (
         "max_abs_xi",

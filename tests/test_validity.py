@@ -14,7 +14,7 @@ import pytest
 from conftest import Q0, make_trep_r
 
 from trep_pin.exceptions import TrepPinError
-from trep_pin.trajectory import Trajectory
+from trep_pin.trajectory import Status, Trajectory
 from trep_pin.validity import (
     STATUSES,
     WARNING_CODES,
@@ -45,7 +45,7 @@ def quiet(robot) -> Trajectory:
     tr.p[:] = tr.pd[:] = 0.1
     tr.e[:] = 0.0
     tr.xi[:] = tr.xi_eq[:] = 0.0
-    tr.completed = True
+    tr.end(Status.COMPLETED)
     return tr
 
 
@@ -64,9 +64,9 @@ def test_a_quiet_run_is_clean(robot):
 @pytest.mark.parametrize("flag", ["diverged", "interrupted", "failed"])
 def test_status_word(robot, flag):
     tr = quiet(robot)
-    tr.completed = False
-    setattr(tr, flag, True)
-    assert tr.status == flag and flag in STATUSES
+    tr.end(Status(flag), "why")
+    assert tr.status == flag and flag in STATUSES and getattr(tr, flag)
+    assert [s.value for s in Status] == list(STATUSES)
     label = status_label(tr.status, [{"code": "tracking_lost"}])
     assert label == f"{flag} (tracking_lost)"
 
@@ -109,7 +109,8 @@ def test_tracking_lost_on_orientation():
 
     robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")))
     tr = Trajectory.allocate(robot, STEPS)
-    tr.count, tr.completed = STEPS, True
+    tr.count = STEPS
+    tr.end(Status.COMPLETED)
     tr.t[:] = DT * np.arange(STEPS)
     tr.q[:], tr.dq_cmd[:], tr.p[:], tr.pd[:] = Q0, 0.0, 0.0, 0.0
     tr.e[:] = 0.0

@@ -138,8 +138,8 @@ def convergence_of(
     ref_tr = simulate(ref, progress=progress)
     if ref_tr.status not in ("completed", "diverged"):
         return None
-    run = {"status": tr.status, **summarize(tr)}
-    reference = {"status": ref_tr.status, **summarize(ref_tr)}
+    run = {"status": tr.status, **summarize(tr).as_dict()}
+    reference = {"status": ref_tr.status, **summarize(ref_tr).as_dict()}
     tolerances = ConvergenceTolerances(
         **{k: v for k, v in recipe.data["validity"]["convergence"].items() if k != "check"}
     )
@@ -169,7 +169,7 @@ def run_summary(
         "interrupted": tr.interrupted,
         "failed": tr.failed,
         "reason": tr.reason or "completed",
-        **summarize(tr),
+        **summarize(tr).as_dict(),
         "sim_wall_time_s": tr.wall_time_s,
         "deflection_unit": exp.robot.deflection_unit,
     }

@@ -49,7 +49,7 @@ from .paths import Reference, ReferencePath
 from .robot import Kinematics, Robot
 from .simulation import Simulator
 from .task import ORIENTATION_AXES
-from .trajectory import Trajectory
+from .trajectory import Status, Trajectory
 
 __all__ = ["Experiment", "Limits", "SensorNoise", "Trajectory", "simulate"]
 
@@ -84,14 +84,12 @@ def simulate(
             if progress is not None and (i + 1) % progress_every == 0:
                 progress(i + 1, steps)
         else:
-            tr.completed = True
+            tr.end(Status.COMPLETED)
     except KeyboardInterrupt:
-        tr.interrupted = True
-        tr.reason = f"interrupted by the user at t = {i * dt:.3f} s"
+        tr.end(Status.INTERRUPTED, f"interrupted by the user at t = {i * dt:.3f} s")
     except Exception as exc:
         # a bug (in a user's resolver, say): hand back what was recorded with the error
-        tr.failed = True
-        tr.reason = f"{type(exc).__name__} at t = {i * dt:.3f} s: {exc}"
+        tr.end(Status.FAILED, f"{type(exc).__name__} at t = {i * dt:.3f} s: {exc}")
         tr.wall_time_s = time.perf_counter() - wall0
         exc.trajectory = tr.trim()
         raise
@@ -132,7 +130,7 @@ class _Run:
             )
         self.measure = _measurement(robot, exp.sensor_noise)
         self.references = _references(exp.path, self.oriented, dt, steps)
-        self.diverged = _divergence_test(robot, exp.limits)
+        self.divergence = _divergence_test(robot, exp.limits)
         self.shape = (robot.n,)
 
     def kinematics(self) -> Kinematics:
@@ -172,17 +170,15 @@ class _Run:
                 col = tr.diagnostics[key] = np.full(self.steps + 1, np.nan)
             col[i] = val
         if not finite:
-            tr.diverged = True
-            tr.reason = f"resolver returned a non-finite command at t = {ref.t:.3f} s"
+            tr.end(Status.DIVERGED, f"resolver returned a non-finite command at t = {ref.t:.3f} s")
             return False
         # the servo's M_ii: the arm block of the mass matrix kinematics() just computed
         self.sim.step(dq_cmd, kin.H_m.diagonal())
         tr.torque_saturated[i] = self.sim.saturated
         tr.in_contact[i] = self.sim.in_contact
-        reason = self.diverged(self.sim)
+        reason = self.divergence(self.sim)
         if reason:
-            tr.diverged = True
-            tr.reason = f"{reason} at t = {self.sim.t:.3f} s"
+            tr.end(Status.DIVERGED, f"{reason} at t = {self.sim.t:.3f} s")
             return False
         return True
 

@@ -1,20 +1,39 @@
-r"""A recorded run: one row per control step, and how the run ended.
+r"""A recorded run: one row per control step, and how the run ended (its :class:`Status`).
 
 :func:`trep_pin.run.simulate` fills a :class:`Trajectory`; the metrics, the
-outputs, the figures, the recording and the sweeps read it.  Its status word
-is :func:`trep_pin.validity.status_of`'s, the one place it is computed.
+outputs, the figures, the recording and the sweeps read it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
 from .robot import Robot
-from .validity import status_of
 
-__all__ = ["Trajectory"]
+__all__ = ["Status", "Trajectory"]
+
+
+class Status(str, Enum):
+    """How a run ended; a ``str`` (``Status.COMPLETED == "completed"``).
+
+    * ``completed``: it ran to its duration;
+    * ``diverged``: it stopped at a divergence threshold (or the resolver
+      returned a non-finite command);
+    * ``interrupted``: Ctrl-C or SIGTERM stopped it, or it has not ended;
+    * ``failed``: an error stopped it (in a user's resolver, say).
+    """
+
+    COMPLETED = "completed"
+    DIVERGED = "diverged"
+    INTERRUPTED = "interrupted"
+    FAILED = "failed"
+
+    def __str__(self) -> str:
+        return self.value
+
 
 #: The arrays of a trajectory with one row per recorded step.
 ROW_ARRAYS = (
@@ -70,8 +89,9 @@ class Trajectory:
             during the step's control period.
         limited: Per step and arm joint: the guard changed the command.
         count: Rows recorded.
-        completed, diverged, interrupted, failed: How the run ended (see
-            :attr:`status`), and ``reason`` in words.
+        status: How the run ended (:class:`Status`; ``interrupted`` until
+            it ends), and ``reason`` in words; ``completed``, ``diverged``,
+            ``interrupted`` and ``failed`` say whether it is that one.
         wall_time_s: Wall time of the simulation [s].
     """
 
@@ -91,10 +111,7 @@ class Trajectory:
     diagnostics: dict[str, np.ndarray]
     e: np.ndarray | None = None
     count: int = 0
-    completed: bool = False
-    diverged: bool = False
-    interrupted: bool = False
-    failed: bool = False
+    status: Status = Status.INTERRUPTED
     reason: str = ""
     wall_time_s: float = 0.0
     xi_eq: np.ndarray | None = None
@@ -149,10 +166,29 @@ class Trajectory:
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
         return self
 
+    def end(self, status: Status, reason: str = "") -> None:
+        """Say how the run ended."""
+        self.status, self.reason = Status(status), reason
+
     @property
-    def status(self) -> str:
-        """``completed``, ``diverged``, ``interrupted`` or ``failed`` (:mod:`trep_pin.validity`)."""
-        return status_of(self)
+    def completed(self) -> bool:
+        """Whether the run ran to its duration."""
+        return self.status is Status.COMPLETED
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the run stopped at a divergence threshold."""
+        return self.status is Status.DIVERGED
+
+    @property
+    def interrupted(self) -> bool:
+        """Whether Ctrl-C or SIGTERM stopped the run (or it has not ended)."""
+        return self.status is Status.INTERRUPTED
+
+    @property
+    def failed(self) -> bool:
+        """Whether an error stopped the run."""
+        return self.status is Status.FAILED
 
     @property
     def dxi(self) -> np.ndarray:

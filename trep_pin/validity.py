@@ -1,6 +1,6 @@
 r"""Whether a run's figures can be cited: its status and its warnings.
 
-A run ends in one of four states (:data:`STATUSES`): ``completed`` (it ran
+A run ends in one of four states (:class:`~trep_pin.trajectory.Status`): ``completed`` (it ran
 to its duration), ``diverged`` (it stopped at a divergence threshold),
 ``interrupted`` (Ctrl-C, SIGTERM) or ``failed`` (an error, in a user's
 resolver say).  A completed run can still have done something that makes
@@ -42,6 +42,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .exceptions import TrepPinError
+from .trajectory import Status
 
 __all__ = [
     "STATUSES",
@@ -52,10 +53,9 @@ __all__ = [
     "criteria_dict",
     "is_clean",
     "status_label",
-    "status_of",
 ]
 
-STATUSES = ("completed", "diverged", "interrupted", "failed")
+STATUSES = tuple(s.value for s in Status)  #: the words of :class:`~trep_pin.trajectory.Status`
 WARNING_CODES = (
     "tracking_lost",
     "joint_limit",
@@ -121,17 +121,6 @@ class RunWarning:
     def from_dict(cls, d: dict) -> RunWarning:
         rest = {k: v for k, v in d.items() if k not in ("code", "message")}
         return cls(d["code"], d.get("message", d["code"]), rest)
-
-
-def status_of(tr) -> str:
-    """The status word of a trajectory (one of :data:`STATUSES`)."""
-    if tr.failed:
-        return "failed"
-    if tr.interrupted:
-        return "interrupted"
-    if tr.diverged:
-        return "diverged"
-    return "completed" if tr.completed else "interrupted"
 
 
 def is_clean(status: str, warnings) -> bool:

@@ -17,16 +17,13 @@ _SWEEP_SPEC_KEYS = {"values", "range", "num", "scale"}
 
 
 def summary_metrics() -> tuple[str, ...]:
-    """Names a sweep can report: the keys of :func:`trep_pin.metrics.summarize`.
+    """Names a sweep can report: the figures of :class:`trep_pin.metrics.Summary`.
 
     Plus ``sim_wall_time_s``, the simulation's wall time [s].
     """
-    from types import SimpleNamespace
+    from ..metrics import Summary
 
-    from ..metrics import summarize
-
-    # the summary of an empty trajectory has every key and needs no model
-    return (*summarize(SimpleNamespace(count=0)), "sim_wall_time_s")
+    return (*Summary.names(), "sim_wall_time_s")
 
 
 def excluded_warnings(sw: dict, source: str = "<sweep>") -> frozenset[str]:

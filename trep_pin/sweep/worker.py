@@ -134,7 +134,7 @@ def run_point(task: dict) -> dict:
             reason=tr.reason or "completed",
             warnings=list(dict.fromkeys(w.code for w in assess(tr, exp.validity))),
         )
-        row.update({k: _clean(v) for k, v in summarize(tr).items()})
+        row.update({k: _clean(v) for k, v in summarize(tr).as_dict().items()})
         row["sim_wall_time_s"] = tr.wall_time_s
     except TrepPinError as exc:
         row.update(status="invalid", completed=False, diverged=False, reason=str(exc))
