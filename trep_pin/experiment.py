@@ -135,12 +135,22 @@ class Experiment:
                 f"equilibrium: expected one of {list(EQUILIBRIUM_MODES)}, got {self.equilibrium!r}",
                 field="simulation.equilibrium",
             )
+        if self.limit_guard is not None:
+            self.limit_guard = _bound_guard(self.limit_guard, r, self.simulator.control_period)
+        if not self.duration > 0.0:
+            raise SimulationError(
+                f"duration: expected > 0 s, got {self.duration}", field="simulation.duration"
+            )
+        self._set_base_start()
+        self._check_start()
+
+    def _set_base_start(self) -> None:
+        """``xi_eq``, ``xi0``, ``xi_offset`` and ``xi_rate0`` as arrays of the base's size."""
+        r = self.robot
         if self.xi0 is not None and self.xi_offset is not None:
             raise SimulationError(
                 "initial xi: give xi0 (absolute) or xi_offset, not both", field="initial.xi_offset"
             )
-        if self.limit_guard is not None:
-            self.limit_guard = _bound_guard(self.limit_guard, r, self.simulator.control_period)
         if self.xi_eq is None:
             self.xi_eq = static_equilibrium(r, self.q0).xi
         self.xi_eq = np.asarray(self.xi_eq, dtype=float).reshape(-1)
@@ -163,10 +173,10 @@ class Experiment:
                     f"{list(r.base_joints)}, got {a.shape[0]}",
                     field=f"initial.{what}",
                 )
-        if not self.duration > 0.0:
-            raise SimulationError(
-                f"duration: expected > 0 s, got {self.duration}", field="simulation.duration"
-            )
+
+    def _check_start(self) -> None:
+        """The start within the joint limits, on the path (within ``start_tolerance``)."""
+        r = self.robot
         bad = [
             f"{j} = {math.degrees(v):.2f} deg not in [{math.degrees(lo):.2f}, {math.degrees(hi):.2f}]"
             for j, v, lo, hi in zip(r.arm_joints, self.q0, r.q_min, r.q_max)

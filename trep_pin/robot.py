@@ -121,6 +121,38 @@ def _frame_id(model: pin.Model, name: str, source) -> int:
     )
 
 
+def _check_joints(model: pin.Model, base_joints: tuple[str, ...], source) -> None:
+    """Every joint 1-DoF; the base joints exist and are prismatic or revolute."""
+    if not base_joints:
+        raise ModelError(
+            f"{source}: expected at least one compliant base joint", field="base.joints"
+        )
+    names = list(model.names)
+    joint_types = {}
+    for jid in range(1, model.njoints):
+        j = model.joints[jid]
+        joint_types[names[jid]] = j.shortname()
+        if j.nq != 1 or j.nv != 1:
+            raise ModelError(
+                f"{source}: joint {names[jid]!r} ({j.shortname()}) has nq={j.nq}, nv={j.nv}; "
+                "expected 1-DoF revolute or prismatic joints (Robot.from_urdf loads "
+                "continuous joints as revolute; floating, planar and spherical joints are "
+                "not supported)",
+                field="urdf",
+            )
+    for b in base_joints:
+        if b not in joint_types:
+            raise ModelError(
+                f"{source}: base joint {b!r} does not exist; movable joints are "
+                f"{list(joint_types)}",
+                field="base.joints",
+            )
+        if not ("P" in joint_types[b] or "R" in joint_types[b]):
+            raise ModelError(
+                f"{source}: base joint {b!r} must be prismatic or revolute", field="base.joints"
+            )
+
+
 def _block(rows, cols):
     """Index of a matrix block, from slices or index arrays."""
     if isinstance(rows, slice) and isinstance(cols, slice):
@@ -163,34 +195,8 @@ class Robot:
         self.source = str(source)
         self.task = task
         base_joints = tuple(base_joints)
-        if not base_joints:
-            raise ModelError(
-                f"{source}: expected at least one compliant base joint", field="base.joints"
-            )
+        _check_joints(model, base_joints, source)
         names = list(model.names)
-        joint_types = {}
-        for jid in range(1, model.njoints):
-            j = model.joints[jid]
-            joint_types[names[jid]] = j.shortname()
-            if j.nq != 1 or j.nv != 1:
-                raise ModelError(
-                    f"{source}: joint {names[jid]!r} ({j.shortname()}) has nq={j.nq}, nv={j.nv}; "
-                    "expected 1-DoF revolute or prismatic joints (Robot.from_urdf loads "
-                    "continuous joints as revolute; floating, planar and spherical joints are "
-                    "not supported)",
-                    field="urdf",
-                )
-        for b in base_joints:
-            if b not in joint_types:
-                raise ModelError(
-                    f"{source}: base joint {b!r} does not exist; movable joints are "
-                    f"{list(joint_types)}",
-                    field="base.joints",
-                )
-            if not ("P" in joint_types[b] or "R" in joint_types[b]):
-                raise ModelError(
-                    f"{source}: base joint {b!r} must be prismatic or revolute", field="base.joints"
-                )
         frame_id = _frame_id(model, task.frame, source)
         self.base_joints = base_joints
         self.arm_joints = tuple(n for n in names[1:] if n not in base_joints)
@@ -263,7 +269,7 @@ class Robot:
         ``joint_limits`` (``{arm joint name: (lower, upper)}`` [rad or m])
         replaces those joints' position limits in the model, and so in
         ``q_min``, ``q_max`` (:func:`trep_pin.urdf.set_position_limits`;
-        :class:`~trep_pin.limits.JointLimitError` names the joint).
+        :class:`~trep_pin.exceptions.JointLimitError` names the joint).
         """
         base_joints = tuple(base_joints)
         model, path, compliance, locks = load_model(
