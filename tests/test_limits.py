@@ -30,11 +30,8 @@ from trep_pin import (
     simulate,
 )
 from trep_pin.exceptions import JointLimitError, LimitError, SimulationError
-from trep_pin.limits import (
-    guard_command,
-    max_scale,
-    null_space_avoidance,
-)
+from trep_pin.guard_solver import guard_command, max_scale
+from trep_pin.limits import null_space_avoidance
 from trep_pin.paths import Reference
 from trep_pin.resolvers import Gains, available_resolvers, nullspace_projector, resolver_class
 from trep_pin.robot import Robot

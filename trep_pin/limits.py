@@ -29,7 +29,7 @@ priorities and no weights to tune,
 
 1. :math:`l \le \dot q \le u` (hard);
 2. the task velocity :math:`v = J\dot q_r` of the command: :math:`J\dot q =
-   \dot q_0 + s\,(v - J\dot q_0)` with the largest :math:`s \in [0, 1]` for
+   J\dot q_0 + s\,(v - J\dot q_0)` with the largest :math:`s \in [0, 1]` for
    which that is possible within the bounds (:math:`s = 1`: the task
    velocity is kept exactly; :math:`s < 1`: its magnitude is scaled, its
    direction kept).  :math:`\dot q_0 = \mathrm{clip}(0, l, u)` is the
@@ -41,88 +41,27 @@ priorities and no weights to tune,
    :math:`\|e\|^2_{H_b^{-1}} = e^T H_b^{-1} e`;
 4. the smallest change :math:`\|\dot q - \dot q_r\|^2`.
 
-Level 2 is the linear program :math:`\max s` over the polytope
-:math:`\{\dot q \in [l, u] : J\dot q = \dot q_0 + s\,(v - J\dot q_0)\}`,
-solved exactly by its dual: with :math:`y = \dot q - \dot q_0 \in
-[l - \dot q_0, u - \dot q_0] =: B` (which contains 0) and
-:math:`v' = v - J\dot q_0`, :math:`s\,v' \in JB` iff
-:math:`s\,c^Tv' \le h(c)` for every :math:`c`, where
-:math:`h(c) = \sum_i \max(u_i\, l'_i, u_i\, u'_i)`, :math:`u = J^Tc`, is the
-support function of the zonotope :math:`JB`.  Hence
-
-.. math:: s^* = \min\big(1,\; \min_{c^Tv' = 1} h(c)\big).
-
-:math:`h` is convex and linear on each cell of the arrangement of the
-hyperplanes :math:`J_i^Tc = 0` (one per joint); on the affine set
-:math:`c^Tv' = 1` of dimension :math:`\rho - 1` (:math:`\rho` the rank of
-:math:`J`, in the coordinates of its row space) the minimum is attained at a
-vertex of that arrangement: :math:`\rho - 1` joints :math:`I` with
-:math:`J_I^Tc = 0`.  The guard evaluates :math:`h` at every such vertex,
-:math:`\binom{n}{\rho - 1}` small solves (3 on TREP-R, 21 on a 7-joint arm
-with a 3-D task): exact, finite, no iteration.
-
-Where :math:`s^* < 1` the guard uses :math:`s^*(1 - 10^{-10})`: at
-:math:`s^*` itself the task leaves a degenerate set (a vertex or an edge of
-the polytope), on which the QP below is ill-posed.
-
-Levels 3 and 4 then move in the null space of :math:`J`:
-:math:`\dot q = \dot q_0 + s^*(\dot q_r - \dot q_0) + N z` with an
-orthonormal null basis :math:`N`, so level 2 holds by construction, and
-:math:`z` solves one strictly convex QP (quadprog, finitely many active-set
-steps)
-
-.. math:: \min_z\; \|H_{bm}\dot q - H_{bm}\dot q_r\|^2_{H_b^{-1}}
-          + \delta\,\|\dot q - \dot q_r\|^2
-          \quad\text{s.t.}\quad l \le \dot q \le u,
-
-with :math:`\delta = 10^{-8}\,\mathrm{tr}(N^TH_{bm}^TH_b^{-1}H_{bm}N)/(n - \rho)`:
-level 4 only breaks the ties level 3 leaves (``k < n - m``, or at an
-algorithmic singularity), at a relative cost of about :math:`10^{-8}` to
-level 3.  The momentum metric :math:`H_b^{-1}` is the base's own (twice the
-kinetic energy the base would take from that momentum), so it weighs
-prismatic and revolute base coordinates consistently.  Because each level is
-an optimum over the set the previous levels leave, no priority depends on the
-units of :math:`J`'s rows (m/s, rad/s) or of the base coordinates (:math:`H_{bm}`
-in kg m or kg m^2): scaling a row, or a base coordinate, changes none of the
-solutions (``tests/test_limits.py`` checks it).
-
-This is a hierarchical solve of the problem that Saturation in the Null Space
-(SNS; Flacco, De Luca, Khatib, "Control of Redundant Robots Under Hard Joint
-Constraints: Saturation in the Null Space", IEEE T-RO 31(3), 2015) addresses:
-SNS saturates the most critical joint, re-solves the task with the remaining
-joints in the null space, and keeps the best task scaling it met on the way.
-That greedy order can stop at a smaller scaling than the largest feasible one
-(``tests/test_limits.py`` shows cases); the dual computation above cannot,
-and the momentum level makes the vibration suppression an explicit priority
-rather than a null-space velocity that is saturated with the rest.
+The solve (:func:`~trep_pin.guard_solver.guard_command`: the largest task
+scaling by the dual of its linear program, then one strictly convex QP in
+the null space of :math:`J`) is documented in :mod:`trep_pin.guard_solver`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import quadprog
 
-from . import linalg
 from .exceptions import LimitError
+from .guard_solver import guard_command
+from .linalg import clip
 
 if TYPE_CHECKING:
     from .robot import Kinematics, Robot
-
-
-def _clip(a, lo, hi):
-    """``a`` clipped to ``[lo, hi]`` elementwise (public NumPy ufuncs, no wrapper overhead)."""
-    return np.minimum(np.maximum(a, lo), hi)
-
-
-#: Relative weight of level 4 (smallest change) against level 3 (base momentum).
-TIE_BREAK = 1.0e-8
 
 
 def _is_number(x) -> bool:
@@ -299,7 +238,7 @@ class LimitGuard:
         where a joint has neither a position nor a velocity limit.
         """
         lower, upper, neg_v, v, inv_h, _ = self._arrays
-        return _clip((lower - q) * inv_h, neg_v, v), _clip((upper - q) * inv_h, neg_v, v)
+        return clip((lower - q) * inv_h, neg_v, v), clip((upper - q) * inv_h, neg_v, v)
 
     def enforce(self, kin: Kinematics, dq: np.ndarray) -> GuardedCommand:
         """The command within the bounds at ``kin.q``, by the priorities of the module docstring.
@@ -324,153 +263,3 @@ class LimitGuard:
             f"LimitGuard(horizon={self.horizon!r}, velocity_scale={self.velocity_scale!r}, "
             f"margin={self.margin!r})"
         )
-
-
-# ------------------------------------------------------------------------ solver
-def guard_command(
-    J: np.ndarray,
-    H_bm: np.ndarray,
-    H_b: np.ndarray,
-    dq: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-) -> tuple[np.ndarray, float, np.ndarray]:
-    """The guarded command ``(dq, s, saturated)`` for bounds ``lb <= dq <= ub``.
-
-    The solve behind :meth:`LimitGuard.enforce` (module docstring), for any
-    command, within the bounds or not.
-    """
-    n = dq.shape[0]
-    x0 = _clip(0.0, lb, ub)  # the hold command: zero inside the range
-    y_r = dq - x0
-    lo, hi = lb - x0, ub - x0  # bounds on y = dq - x0; they contain 0
-    U, sig, Vt = np.linalg.svd(J)
-    tol = sig[0] * max(J.shape) * np.finfo(float).eps if sig.size else 0.0
-    rho = int(np.count_nonzero(sig > tol))
-    Jr = sig[:rho, None] * Vt[:rho]  # J in the coordinates of its range: U_1^T J
-    N = Vt[rho:].T  # orthonormal null basis (n, n - rho)
-    s = max_scale(Jr, Jr @ y_r, lo, hi)
-    # at s* < 1 the task leaves a degenerate set (a vertex, or an edge), where quadprog may
-    # stop at a feasible point that is not the optimum: 1e-10 less gives it an interior
-    shrinks = (0.0, 1e-9, 1e-6) if s == 1.0 else (1e-10, 1e-8, 1e-6)
-    for shrink in shrinks:
-        s_try = s * (1.0 - shrink)
-        y = _null_space_qp(H_bm, H_b, N, s_try * y_r, y_r, lo, hi)
-        if y is not None:
-            s = s_try
-            break
-    else:  # cannot happen for consistent bounds: hold
-        s, y = 0.0, np.zeros(n)
-    x = x0 + y
-    # at a bound to rounding: exactly there (a change of a few ulps, no excess left)
-    x = _clip(np.where(x <= lb + _slack(lb), lb, np.where(x >= ub - _slack(ub), ub, x)), lb, ub)
-    saturated = ((x == lb) | (x == ub)) & (x != dq)
-    return x, float(s), saturated
-
-
-@functools.lru_cache(maxsize=64)
-def _minor_index(n: int, rho: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Index arrays of the arrangement's vertices for :func:`max_scale`.
-
-    ``I`` (count, rho - 1): every (rho - 1)-subset of the n joints; ``rows``,
-    ``cols`` (count, rho, rho - 1, rho - 1): ``Jr[cols, rows]`` are the minors
-    of the rows :math:`J_i^T`, i in I, without coordinate k, for each k.
-    """
-    subsets = np.array(list(itertools.combinations(range(n), rho - 1)), dtype=int)
-    I = subsets.reshape(-1, rho - 1)  # noqa: E741
-    keep = np.array([[j for j in range(rho) if j != k] for k in range(rho)], dtype=int)
-    keep = keep.reshape(rho, rho - 1)
-    rows = np.broadcast_to(I[:, None, :, None], (I.shape[0], rho, rho - 1, rho - 1))
-    cols = np.broadcast_to(keep[None, :, None, :], rows.shape)
-    return I, np.ascontiguousarray(rows), np.ascontiguousarray(cols)
-
-
-def max_scale(Jr: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    r"""The largest :math:`s \in [0, 1]` with :math:`s\,v \in J_r[lo, hi]`, exactly.
-
-    :math:`\min(1, \min_{c^Tv = 1} h(c))` over the vertices of the
-    hyperplane arrangement :math:`J_{r,i}^Tc = 0` (module docstring).  The
-    vertex of the joints ``I`` is the generalised cross product of their
-    rows, :math:`\tilde c_k = (-1)^k \det(J_I^T \text{ without column } k)`
-    (then :math:`x^T\tilde c = \det[x^T; J_I^T]`), scaled to
-    :math:`c^Tv = 1`; subsets whose rows, with :math:`v`, are dependent
-    give no vertex.
-
-    Args:
-        Jr: Full-row-rank matrix (rho, n).
-        v: Target direction (rho,).
-        lo: Lower bounds (n,), ``<= 0`` (``-inf`` allowed).
-        hi: Upper bounds (n,), ``>= 0`` (``inf`` allowed).
-    """
-    rho, n = Jr.shape
-    if rho == 0 or not np.any(v):
-        return 1.0
-    if rho == 1:
-        c = np.ones((1, 1))
-        I = np.zeros((1, 0), dtype=int)  # noqa: E741
-    else:
-        I, rows, cols = _minor_index(n, rho)  # noqa: E741
-        c = linalg.dets(Jr[cols, rows])  # (count, rho)
-        c[:, 1::2] *= -1.0
-    cv = c @ v
-    ok = np.abs(cv) > 1e-12 * np.linalg.norm(c, axis=1) * np.linalg.norm(v)
-    if not ok.any():
-        return 1.0
-    u = (c[ok] @ Jr) / cv[ok, None]  # (count, n): u_i = J_i^T c, with c^T v = 1
-    u[np.arange(u.shape[0])[:, None], I[ok]] = 0.0  # exactly: 0 * inf does not arise
-    with np.errstate(invalid="ignore"):
-        h = np.where(u > 0.0, u * hi, np.where(u < 0.0, u * lo, 0.0)).sum(axis=1)
-    return float(min(1.0, max(0.0, np.min(h))))
-
-
-def _null_space_qp(H_bm, H_b, N, y_p, y_r, lo, hi):
-    r""":math:`y = y_p + N z` with :math:`z` of the level 3-4 QP, or None if quadprog finds
-    no feasible point (rounding at a vertex).
-
-    Objective :math:`\|H_{bm}(y - y_r)\|^2_{H_b^{-1}} + \delta\|y - y_r\|^2`.
-    """
-    r = N.shape[1]
-    if r == 0:
-        inside = (y_p >= lo - _slack(lo)) & (y_p <= hi + _slack(hi))
-        return y_p if inside.all() else None
-    A = H_bm @ N
-    MA = linalg.solve(H_b, A)  # H_b^{-1} H_bm N
-    G3 = A.T @ MA
-    t3 = G3.trace()
-    delta = TIE_BREAK * t3 / r if t3 > 0.0 else 1.0
-    G = G3 + delta * np.eye(r)  # N^T N = I
-    G = 0.5 * (G + G.T)
-    d = y_p - y_r
-    a = -(MA.T @ (H_bm @ d) + delta * (N.T @ d))
-    fl, fh = np.isfinite(lo), np.isfinite(hi)
-    if fl.all() and fh.all():
-        C = np.concatenate((N.T, -N.T), axis=1)
-        b = np.concatenate((lo - y_p, y_p - hi))
-    else:
-        C = np.concatenate((N[fl].T, -N[fh].T), axis=1)
-        b = np.concatenate((lo[fl] - y_p[fl], y_p[fh] - hi[fh]))
-    if not C.shape[1]:
-        return y_p + N @ linalg.solve(G, a)
-    try:
-        z, _, _, _, _, active = quadprog.solve_qp(G, a, C, b, 0)
-    except ValueError:  # "constraints are inconsistent, no solution"
-        return None
-    # polish: the active bounds exactly (quadprog meets them to cond(G) * eps), by the
-    # smallest move of z onto them; a null-space move, so J y does not change
-    act = active[active > 0] - 1
-    if act.size:
-        Ca = C[:, act]
-        r_a = b[act] - Ca.T @ z
-        try:
-            z = z + Ca @ linalg.solve(Ca.T @ Ca, r_a)
-        except np.linalg.LinAlgError:
-            z = z + Ca @ np.linalg.lstsq(Ca.T @ Ca, r_a, rcond=None)[0]
-    y = y_p + N @ z
-    if ((y < lo - 1e3 * _slack(lo)) | (y > hi + 1e3 * _slack(hi))).any():
-        return None
-    return y
-
-
-def _slack(bound: np.ndarray) -> np.ndarray:
-    """Rounding room on a bound: a few ulps of its size (0 for infinite bounds)."""
-    return np.where(np.isfinite(bound), 1e-12 * np.maximum(1.0, np.abs(bound)), 0.0)

@@ -64,6 +64,12 @@ def lu_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.solve(A, b)
 
 
+def clip(a, lo, hi):
+    """``a`` clipped to ``[lo, hi]`` elementwise (NumPy's ufuncs, without ``np.clip``'s
+    wrapper, whose overhead shows on the tiny arrays of a control step)."""
+    return np.minimum(np.maximum(a, lo), hi)
+
+
 def fast_index(idx):
     """A slice when the indices are contiguous and increasing (a view, faster), else an
     index array; both select the same elements as ``idx``."""
