@@ -21,6 +21,7 @@ from .exceptions import (
 )
 from .experiment import Experiment, Limits, SensorNoise
 from .job import run_recipe
+from .kinematics import Kinematics
 from .limits import GuardedCommand, JointLimits, LimitGuard
 from .metrics import summarize
 from .mount import Mount, MountError, mount
@@ -44,7 +45,7 @@ from .resolvers import (
     make_resolver,
     register_resolver,
 )
-from .robot import Kinematics, Robot
+from .robot import Robot
 from .run import simulate
 from .servo import EndStops
 from .simulation import Servo, Simulator

@@ -61,7 +61,8 @@ from .guard_solver import guard_command
 from .linalg import clip
 
 if TYPE_CHECKING:
-    from .robot import Kinematics, Robot
+    from .kinematics import Kinematics
+from .robot import Robot
 
 
 def _is_number(x) -> bool:

@@ -19,87 +19,18 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from . import linalg
 from .exceptions import DimensionError, ModelError
+from .kinematics import Kinematics
 from .redundancy import algorithmic_measure, cofactor_null_vector, minor_columns
 from .task import Task
 from .urdf import load_model
 
 __all__ = ["Kinematics", "Robot"]
-
-
-class Kinematics(NamedTuple):
-    r"""Configuration-dependent quantities at one instant (one Pinocchio update).
-
-    Shapes: ``n`` arm joints, ``m`` task coordinates, ``k`` base coordinates.
-
-    Attributes:
-        xi: Base coordinates :math:`\xi` [m or rad], shape (k,).
-        dxi: Base deflection from equilibrium :math:`\Delta\xi` [m or rad], (k,).
-        q: Arm joint positions [rad or m], shape (n,).
-        p: Task coordinates of the end tip, with the base deflected, (m,):
-            positions [m] and, for orientation axes, components of
-            :math:`\log_3 R` [rad] (see :class:`Task`).
-        J: End-tip Jacobian w.r.t. the arm joints, eq. (5), (m, n): rows in
-            the order of ``task.axes``, world-aligned (linear velocity of the
-            tip, angular velocity in world axes).
-        J_base: End-tip Jacobian w.r.t. the base coordinates, (m, k).
-        H_b: Base inertia, eq. (1), (k, k).
-        H_bm: Inertia coupling matrix, eq. (1), (k, n).
-        H_m: Arm inertia, eq. (1), (n, n).
-        K_b: Base stiffness, (k, k).
-        D_b: Base damping, (k, k).
-        det_JJt: :math:`\det(J J^T)`, zero at kinematic singularities.
-        J_vs: :math:`[J; H_{bm}]` of eq. (8) when it is square, else ``None``.
-        det_Jvs: :math:`\det J_{vs}`, zero at algorithmic singularities;
-            ``nan`` when :math:`J_{vs}` is not square.
-        n_b: Smooth null vector :math:`\tilde n_b` of :math:`J` (signed
-            cofactors, eq. (21) for TREP-R) when ``n - m == 1``, else ``None``.
-            :math:`J \tilde n_b = 0` and :math:`\det J_{vs} = H_{bm}\tilde n_b`.
-        as_measure: Algorithmic-singularity measure :math:`w_{as} \ge 0`, any
-            ``n``, ``m``, ``k`` (see :func:`trep_pin.redundancy.algorithmic_measure`):
-            :math:`\sqrt{\det(JJ^T)\det(H_{bm}PH_{bm}^T)}` when
-            ``k <= n - m``, which is :math:`|\det J_{vs}|` when :math:`J_{vs}`
-            is square; for ``k > n - m`` the determinant is replaced by the
-            product of the ``n - m`` nonzero eigenvalues.  Zero at algorithmic
-            (and kinematic) singularities; ``nan`` when ``n <= m``.
-        R: World rotation of the task frame :math:`R_{world,tip}`, (3, 3).
-    """
-
-    xi: np.ndarray
-    dxi: np.ndarray
-    q: np.ndarray
-    p: np.ndarray
-    J: np.ndarray
-    J_base: np.ndarray
-    H_b: np.ndarray
-    H_bm: np.ndarray
-    H_m: np.ndarray
-    K_b: np.ndarray
-    D_b: np.ndarray
-    det_JJt: float
-    J_vs: np.ndarray | None
-    det_Jvs: float
-    n_b: np.ndarray | None
-    as_measure: float = float("nan")
-    R: np.ndarray | None = None
-
-    @property
-    def n(self) -> int:
-        return self.J.shape[1]
-
-    @property
-    def m(self) -> int:
-        return self.J.shape[0]
-
-    @property
-    def k(self) -> int:
-        return self.H_bm.shape[0]
 
 
 def _frame_id(model: pin.Model, name: str, source) -> int:

@@ -18,7 +18,7 @@ base would make.  On orientation axes :math:`p_d - p` is the rotation error of
 Along the rolled-out :math:`q(t)`, in full joint space, it records
 :math:`\det J_{vs}` (algorithmic singularities, sign changes are crossings),
 :math:`\det JJ^T` (kinematic singularities) and the general measure
-``as_measure`` (:class:`~trep_pin.robot.Kinematics`).  A real run's joint
+``as_measure`` (:class:`~trep_pin.kinematics.Kinematics`).  A real run's joint
 path (the ``q_*`` columns of its ``timeseries.csv``) gives the same
 quantities through :func:`path_measures`.
 

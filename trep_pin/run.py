@@ -45,8 +45,9 @@ import pinocchio as pin
 from .equilibrium import EquilibriumTracker
 from .exceptions import DimensionError
 from .experiment import Experiment, Limits, SensorNoise
+from .kinematics import Kinematics
 from .paths import Reference, ReferencePath
-from .robot import Kinematics, Robot
+from .robot import Robot
 from .simulation import Simulator
 from .task import ORIENTATION_AXES
 from .trajectory import Status, Trajectory

@@ -80,7 +80,7 @@ class Trajectory:
         e: The true task error of :meth:`~trep_pin.task.Task.error` (no
             sensor noise).
         det_JJt, det_Jvs, as_measure: Those of
-            :class:`~trep_pin.robot.Kinematics`.
+            :class:`~trep_pin.kinematics.Kinematics`.
         diagnostics: Named series of the resolver (and the guard's
             ``limit_scale``, its task scaling factor).
         xi_eq: The static equilibrium :math:`\Delta\xi` was measured from, per row.

@@ -26,8 +26,9 @@ from typing import NamedTuple
 import numpy as np
 
 from ..exceptions import ResolverError
+from ..kinematics import Kinematics
 from ..paths import Reference
-from ..robot import Kinematics, Robot
+from ..robot import Robot
 
 __all__ = [
     "Gains",

@@ -30,7 +30,8 @@ import numpy as np
 
 from .. import linalg
 from ..exceptions import ResolverError
-from ..robot import Kinematics, Robot
+from ..kinematics import Kinematics
+from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy
 from .forms import projector_form
 from .registry import register_resolver

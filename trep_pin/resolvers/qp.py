@@ -32,8 +32,9 @@ import numpy as np
 import quadprog
 
 from ..exceptions import ResolverError
+from ..kinematics import Kinematics
 from ..limits import LimitGuard
-from ..robot import Kinematics, Robot
+from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy
 from .registry import register_resolver
 
