@@ -23,7 +23,7 @@ from .experiment import Experiment, Limits, SensorNoise
 from .job import run_recipe
 from .kinematics import Kinematics
 from .limits import GuardedCommand, JointLimits, LimitGuard
-from .metrics import summarize
+from .metrics import Summary, register_metric, summarize
 from .mount import Mount, MountError, mount
 from .paths import (
     Arc,
@@ -98,7 +98,9 @@ __all__ = [
     "RunWarning",
     "Trajectory",
     "ValidityCriteria",
+    "Summary",
     "assess",
+    "register_metric",
     "summarize",
     # recipes
     "Recipe",

@@ -1,14 +1,43 @@
-"""Summary figures of a recorded trajectory: a typed, frozen :class:`Summary`."""
+"""Summary figures of a recorded trajectory: a typed, frozen :class:`Summary`, and metrics
+of one's own.
+
+A **metric** is a function of a :class:`~trep_pin.trajectory.Trajectory`
+returning a number.  Register one under a name (:func:`register_metric`), or
+name it in a recipe by import path (``metrics: [file.py:function]``); its
+value is in the summary (``Summary.extra``, ``summary.json``, compare tables,
+sweep figures) after the built-in figures.  ``examples/settling_time.py`` is
+one.
+"""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+import warnings
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
+from . import loading
+from .exceptions import TrepPinError
 from .trajectory import Trajectory
 
-__all__ = ["LATE_WINDOW", "Summary", "rms", "sign_changes", "summarize"]
+__all__ = [
+    "LATE_WINDOW",
+    "Metric",
+    "MetricError",
+    "Summary",
+    "available_metrics",
+    "metric_function",
+    "register_metric",
+    "rms",
+    "sign_changes",
+    "summarize",
+]
+
+#: A metric: a function of a trajectory that returns a number.
+Metric = Callable[[Trajectory], float]
 
 #: The window of ``rms_xi_last_2s``: the last 2 s recorded [s].
 LATE_WINDOW = 2.0
@@ -68,21 +97,121 @@ class Summary:
     max_abs_dq_cmd: float = _NAN
     max_abs_dq_res: float = _NAN
     saturated_fraction: float = _NAN
+    #: The metrics of one's own, by name (:func:`register_metric`), after the built-ins.
+    extra: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "extra", MappingProxyType(dict(self.extra)))
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
-        """The figures' names, in order (the keys of :meth:`as_dict`)."""
-        return tuple(f.name for f in fields(cls))
+        """The built-in figures' names, in order (the first keys of :meth:`as_dict`)."""
+        return tuple(f.name for f in fields(cls) if f.name != "extra")
 
     def as_dict(self) -> dict:
-        """The figures by name, for ``summary.json`` and tables."""
-        return asdict(self)
+        """The figures by name, for ``summary.json`` and tables: the built-ins, then
+        :attr:`extra`."""
+        return {**{n: getattr(self, n) for n in self.names()}, **self.extra}
 
 
-def summarize(tr: Trajectory) -> Summary:
-    """The :class:`Summary` of a run."""
+class MetricError(TrepPinError):
+    """A metric that cannot be registered or loaded (``field``: ``metrics``)."""
+
+    def __init__(self, message: str = "", *, field: str | None = "metrics"):
+        super().__init__(message, field=field)
+
+
+_METRICS: dict[str, Metric] = {}
+
+
+def register_metric(name: str):
+    """Function decorator that registers a metric under ``name``.
+
+    Example:
+        >>> @register_metric("peak_tau")
+        ... def peak_tau(tr):
+        ...     return float(np.abs(tr.tau).max())
+    """
+
+    def deco(function):
+        if not callable(function):
+            raise MetricError(f"register_metric({name!r}): {function!r} is not callable")
+        if not (isinstance(name, str) and name.isidentifier()):
+            raise MetricError(f"register_metric: expected a name like my_metric, got {name!r}")
+        if name in Summary.names():
+            raise MetricError(f"metric name {name!r} is a built-in figure of the summary")
+        if name in _METRICS and _METRICS[name] is not function:
+            raise MetricError(f"metric name {name!r} is already registered")
+        _METRICS[name] = function
+        return function
+
+    return deco
+
+
+def available_metrics() -> list[str]:
+    """Names of the registered metrics."""
+    return sorted(_METRICS)
+
+
+def metric_function(spec, base_dir: Path | None = None) -> tuple[str, Metric]:
+    """``(name, function)`` of a registered name, an import path (``file.py:function``,
+    ``module:function``: this runs its code; the name is the function's) or a function.
+
+    Raises:
+        MetricError: An unknown name, a file or module that does not load, or
+            something that is not callable.
+    """
+    if callable(spec):
+        return getattr(spec, "__name__", repr(spec)), spec
+    if spec in _METRICS:
+        return spec, _METRICS[spec]
+    if not isinstance(spec, str) or loading.split_spec(spec) is None:
+        raise MetricError(
+            f"unknown metric {spec!r}; expected one of {available_metrics()} or an import path "
+            "'package.module:function' or 'file.py:function'"
+        )
+    function = loading.load_by_path(spec, base_dir, "metric", MetricError)
+    if not callable(function):
+        raise MetricError(f"metric {spec!r} is not a function of a trajectory")
+    name = loading.split_spec(spec)[1]
+    if name in Summary.names():
+        raise MetricError(f"metric {spec!r}: {name!r} is a built-in figure of the summary")
+    return name, function
+
+
+def _extra(tr: Trajectory, metrics: Iterable) -> dict[str, float]:
+    """The metrics' values; a metric that raises or returns no number gives nan, with a
+    warning that names it (the run's other figures are kept)."""
+    out = {}
+    for spec in metrics:
+        name, function = spec if isinstance(spec, tuple) else metric_function(spec)
+        if tr.count == 0:
+            out[name] = _NAN
+            continue
+        try:
+            value = float(function(tr))
+        except Exception as exc:  # noqa: BLE001 - a user's metric: keep the run's figures
+            warnings.warn(
+                f"metric {name!r} failed: {type(exc).__name__}: {exc}; its value is nan",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            value = _NAN
+        out[name] = value
+    return out
+
+
+def summarize(tr: Trajectory, metrics: Iterable = ()) -> Summary:
+    """The :class:`Summary` of a run.
+
+    Args:
+        tr: The trajectory.
+        metrics: Metrics of one's own to add (``Summary.extra``): registered
+            names, import paths, functions, or ``(name, function)`` pairs.
+    """
+    extra = _extra(tr, metrics)
     if tr.count == 0:
-        return Summary()
+        return Summary(extra=extra)
     defl = np.linalg.norm(tr.dxi, axis=1)
     t = tr.t
     late = defl[t >= t[-1] - LATE_WINDOW + 1e-12]
@@ -109,4 +238,5 @@ def summarize(tr: Trajectory) -> Summary:
         max_abs_dq_cmd=float(cmd.max()) if cmd.size else float("nan"),
         max_abs_dq_res=float(res.max()) if res.size else float("nan"),
         saturated_fraction=float(np.mean((res > vmax).any(axis=1))) if res.size else 0.0,
+        extra=extra,
     )

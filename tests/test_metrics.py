@@ -1,0 +1,98 @@
+"""Tests of trep_pin.metrics: the Summary, and metrics of one's own."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trep_pin import Robot, Task
+from trep_pin.metrics import (
+    MetricError,
+    Summary,
+    available_metrics,
+    metric_function,
+    register_metric,
+    summarize,
+)
+from trep_pin.trajectory import Status, Trajectory
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def tr():
+    robot = Robot.from_urdf(ROOT / "robots" / "trep_r.urdf", ["base_x"], Task("tip", ("x", "y")))
+    n = 3001
+    tr = Trajectory.allocate(robot, n)
+    tr.t[:] = 1e-3 * np.arange(n)
+    tr.xi[:, 0] = 1e-3 * np.sin(12.0 * tr.t)
+    tr.xi_eq[:] = 0.0
+    tr.q[:], tr.dq[:], tr.dq_cmd[:], tr.dq_res[:], tr.tau[:] = 0.5, 0.1, 0.1, 0.1, 0.0
+    tr.p[:], tr.pd[:], tr.e[:] = 0.0, 1e-4, 1e-4
+    tr.det_JJt[:], tr.det_Jvs[:], tr.as_measure[:] = 1e-3, np.cos(tr.t), np.abs(np.cos(tr.t))
+    tr.count = n
+    tr.end(Status.COMPLETED)
+    return tr
+
+
+def test_summary_figures_against_closed_forms(tr):
+    s = summarize(tr)
+    assert s.max_abs_xi == pytest.approx(1e-3, rel=1e-6)
+    # the last 2 s of a sine of amplitude A: RMS A / sqrt(2) (24 rad/s over 2 s: ~3.8 periods)
+    assert s.rms_xi_last_2s == pytest.approx(1e-3 / math.sqrt(2.0), rel=2e-2)
+    assert s.max_e_track == pytest.approx(math.sqrt(2.0) * 1e-4)
+    assert s.det_Jvs_sign_changes == 1  # cos(t) on [0, 3] s crosses zero at pi/2
+    assert math.isnan(s.max_e_rot)
+    assert list(s.as_dict()) == list(Summary.names())
+    with pytest.raises(AttributeError):
+        s.max_abs_xi = 0.0  # frozen
+
+
+def test_an_empty_trajectory_has_a_summary_of_nan(tr):
+    empty = Trajectory.allocate(tr.robot, 0)
+    s = summarize(empty)
+    assert s.steps == 0 and math.isnan(s.max_abs_xi)
+    assert math.isnan(summarize(empty, [("peak", lambda tr: 1.0)]).extra["peak"])  # no rows
+
+
+def test_registered_metric_comes_after_the_built_ins(tr):
+    @register_metric("test_peak_dq")
+    def peak(trajectory):
+        return float(np.abs(trajectory.dq).max())
+
+    assert "test_peak_dq" in available_metrics()
+    s = summarize(tr, ["test_peak_dq"])
+    assert s.extra["test_peak_dq"] == pytest.approx(0.1)
+    assert list(s.as_dict())[-1] == "test_peak_dq"
+    assert list(s.as_dict())[: len(Summary.names())] == list(Summary.names())
+    with pytest.raises(TypeError):
+        s.extra["x"] = 1.0  # read-only
+    with pytest.raises(MetricError, match="already registered"):
+        register_metric("test_peak_dq")(lambda tr: 0.0)
+    with pytest.raises(MetricError, match="built-in figure"):
+        register_metric("max_abs_xi")(peak)
+
+
+def test_a_metric_by_file_path(tmp_path, tr):
+    (tmp_path / "mine.py").write_text("def late_mean(tr):\n    return float(tr.t[-1] / 2)\n")
+    name, fn = metric_function("mine.py:late_mean", tmp_path)
+    assert name == "late_mean" and fn(tr) == pytest.approx(1.5)
+    with pytest.raises(MetricError, match=r"metric 'mine.py:nothing': module .* has no 'nothing'"):
+        metric_function("mine.py:nothing", tmp_path)
+    with pytest.raises(MetricError, match="unknown metric 'nope'"):
+        metric_function("nope")
+    (tmp_path / "bad.py").write_text("x = 1\n")
+    with pytest.raises(MetricError, match="not a function"):
+        metric_function("bad.py:x", tmp_path)
+
+
+def test_a_failing_metric_gives_nan_and_a_warning_the_run_keeps_its_figures(tr):
+    def broken(trajectory):
+        raise ValueError("no such thing")
+
+    with pytest.warns(RuntimeWarning, match=r"metric 'broken' failed: ValueError: no such thing"):
+        s = summarize(tr, [broken])
+    assert math.isnan(s.extra["broken"]) and s.max_abs_xi == pytest.approx(1e-3, rel=1e-6)
