@@ -160,7 +160,7 @@ def test_an_error_or_ctrl_c_before_commit_keeps_the_earlier_folder(tmp_path):
 
 
 def test_two_renames_where_the_exchange_is_missing(tmp_path, monkeypatch):
-    monkeypatch.setattr(folders, "_exchange", lambda a, b: False)
+    monkeypatch.setattr(folders.output, "exchange", lambda a, b: False)
     target = tmp_path / "a"
     write_run(target, "old")
     assert write_run(target, "new") is True
