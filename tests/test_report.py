@@ -263,7 +263,7 @@ def test_runs_list_warnings_and_their_recordings(tmp_path):
             summary |= {"status": "diverged", "warnings": ["tracking_lost",
                         {"kind": "joint_limit", "message": "joint1 beyond 170°"}]}  # fmt: skip
         runs[role] = JobResult(folder, summary, tr, None, False)
-    lines = rp._run_lines(runs, Path("runs/report"))
+    lines = rp.run_lines(runs, Path("runs/report"))
     first = lines[0]
     assert "**warnings**: tracking_lost; joint_limit (joint1 beyond 170°)" in first
     assert first.startswith("- `trep_r_pinv`: diverged")

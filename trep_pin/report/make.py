@@ -1,0 +1,86 @@
+"""The report, made: its runs, the free vibration, the figures and ``report.md``, into one
+folder written whole (:class:`~trep_pin.folders.OutputFolder`, marker ``.trep-pin-report``)."""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+
+from ..exceptions import TrepPinError
+from ..folders import REPORT_MARKER, OutputFolder
+from ..job import JobResult, run_recipe
+from ..modal import damped_oscillation, free_response
+from ..recipe import load_recipe
+from ..signals import Stop, deferred
+from ..trajectory import Status
+from .claims import RECIPES, paper_claims
+from .markdown import markdown
+
+__all__ = ["REPORT_FILES", "ROOT", "make_report"]
+
+#: The repository (its ``recipes/`` are the report's).
+ROOT = Path(__file__).resolve().parents[2]
+#: What a report folder holds (one written before it had a marker holds only these).
+REPORT_FILES = frozenset(
+    {
+        "report.md",
+        "fig2_singularities.png",
+        "fig2_start.png",
+        "fig2_singularities.csv",
+        "fig6_pinv.png",
+        "fig7_pinv_sc.png",
+        "all_resolvers.png",
+        "runs",
+    }
+)
+
+
+def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) -> Path:
+    """Run everything and write ``out_dir/report.md`` with its figures.
+
+    Raises:
+        KeyboardInterrupt: A run was interrupted (Ctrl-C, SIGTERM); the
+            earlier report is kept.
+        FolderInUse, WriteError: See :class:`~trep_pin.folders.OutputFolder`.
+    """
+    recipes_dir = Path(recipes_dir or ROOT / "recipes")
+    paths = {role: recipes_dir / f"{name}.yaml" for role, name in RECIPES.items()}
+    for path in paths.values():
+        if not path.is_file():
+            raise TrepPinError(f"{path}: recipe of the report not found")
+    with OutputFolder(out_dir, REPORT_MARKER, legacy=REPORT_FILES) as folder:
+        _make_report(folder, paths, progress)
+        with deferred("the report's files"):
+            folder.commit()
+    return Path(out_dir) / "report.md"
+
+
+def _make_report(folder: OutputFolder, paths: dict[str, Path], progress) -> None:
+    """The report's runs, figures and ``report.md``, into ``folder``."""
+    from .plots import write_fig2, write_run_figures
+
+    t0 = time.perf_counter()
+    runs = _run_all(folder, paths, progress)
+    e2 = runs["exp2"]
+    progress("  free vibration of the base")
+    omega, zeta = damped_oscillation(*free_response(e2.experiment.robot, e2.experiment.q0))
+    progress("  singularity maps (Fig. 2)")
+    write_fig2(folder, e2.experiment)
+    progress("  figures")
+    write_run_figures(folder, runs)
+    claims = paper_claims(runs, omega, zeta)
+    text = markdown(runs, claims, time.perf_counter() - t0, folder.target)
+    with folder.writing("report.md") as out:
+        out.write_text(text)
+
+
+def _run_all(folder: OutputFolder, paths: dict[str, Path], progress) -> dict[str, JobResult]:
+    """The report's runs, by role, into ``folder/runs``; a run stopped by a signal stops it."""
+    runs: dict[str, JobResult] = {}
+    for role, path in paths.items():
+        progress(f"  running {RECIPES[role]}")
+        res = runs[role] = run_recipe(load_recipe(path), folder.path("runs"))
+        if res.summary["status"] == Status.INTERRUPTED or res.stop_signal:
+            raise Stop(res.stop_signal or signal.SIGINT)
+    return runs
