@@ -35,7 +35,7 @@ from trep_pin.sweep import (
     run_point,
     run_sweep,
 )
-from trep_pin.sweep.store import _completed, _lowest, _status_counts
+from trep_pin.sweep.store import clean_rows, lowest_row, status_counts
 from trep_pin.validity import assess
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -612,13 +612,13 @@ def test_completed_runs_with_warnings_are_not_clean_results(tmp_path):
         {"status": "diverged", "warnings": [], "m": 0.5},
     ]
     every = excluded_warnings({"exclude_warnings": "all"})
-    assert _lowest(rows, "m", every)["m"] == 2.0
-    assert [r["m"] for r in _completed(rows, "m", every)] == [2.0]
-    assert _status_counts(rows, every) == {"completed": 3, "diverged": 1, "invalid": 0,
-                                           "warned": 2}  # fmt: skip
-    assert _lowest(rows, "m", excluded_warnings({"exclude_warnings": "none"}))["m"] == 1.0
+    assert lowest_row(rows, "m", every)["m"] == 2.0
+    assert [r["m"] for r in clean_rows(rows, "m", every)] == [2.0]
+    assert status_counts(rows, every) == {"completed": 3, "diverged": 1, "invalid": 0,
+                                          "warned": 2}  # fmt: skip
+    assert lowest_row(rows, "m", excluded_warnings({"exclude_warnings": "none"}))["m"] == 1.0
     only = excluded_warnings({"exclude_warnings": ["tracking_lost"]})
-    assert [r["m"] for r in _completed(rows, "m", only)] == [1.0, 2.0]
+    assert [r["m"] for r in clean_rows(rows, "m", only)] == [1.0, 2.0]
 
 
 def test_rows_carry_the_runs_warnings_and_the_table_lists_them(tmp_path):

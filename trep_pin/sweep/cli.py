@@ -13,8 +13,8 @@ from ..recipe import load_recipe
 from ..recipe.sweep_section import excluded_warnings
 from ..signals import exit_status, signal_name
 from .driver import run_sweep
-from .plan import _fmt_parameters, plan_sweep
-from .store import _lowest, _status_counts
+from .plan import format_parameters, plan_sweep
+from .store import lowest_row, status_counts
 
 
 def add_subcommand(subparsers) -> argparse.ArgumentParser:
@@ -91,13 +91,13 @@ def cmd_sweep(args) -> int:
             "at a time on average)"
         )
     exclude = excluded_warnings(plan.sweep)
-    n = _status_counts(out.rows, exclude)
+    n = status_counts(out.rows, exclude)
     bad = f", {n['invalid']} could not start" if n["invalid"] else ""
     warned = f" ({n['warned']} with warnings, not clean results)" if n["warned"] else ""
     print(f"  {n['completed']} completed{warned}, {n['diverged']} diverged{bad}")
-    best = _lowest(out.rows, plan.metric, exclude)
+    best = lowest_row(out.rows, plan.metric, exclude)
     if best is not None:
-        where = _fmt_parameters(best["parameters"])
+        where = format_parameters(best["parameters"])
         print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}")
     print(f"  files in {folder}/: {', '.join(p.name for p in out.files)}")
     for pid, err in out.crashed[:3]:

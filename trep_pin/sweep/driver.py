@@ -14,7 +14,7 @@ from ..folders import atomic_file
 from ..signals import deferred, signal_name
 from .backends import make_backend
 from .figure import plot_sweep
-from .plan import SweepPlan, _sort_key
+from .plan import SweepPlan, sort_key
 from .progress import SweepProgress
 from .store import FINISHED, SweepStore, write_tables
 
@@ -97,6 +97,44 @@ def _backend(backend, workers: int | None, ray_address: str | None):
 
 def _run(plan, store, backend, workers, ray_address, restart, progress, figure) -> SweepOutcome:
     """:func:`run_sweep` once the folder is locked."""
+    be, done, note = _prepare(plan, store, backend, workers, ray_address, restart)
+    todo = deque(p for p in plan.points if p.id not in done)
+    prog = (
+        SweepProgress(plan.recipe.name, len(plan.points), list(done.values())) if progress else None
+    )
+    feed = _Feed(plan, store, prog, todo, dict(done))
+    t0 = time.perf_counter()
+    if not todo and be is not None:
+        be.close()
+    if todo:
+        feed.run(be if be is not None else _backend(backend, workers, ray_address))
+    if prog and not feed.interrupted:
+        prog.close()
+    wall = time.perf_counter() - t0
+    ordered = sorted(
+        feed.rows.values(), key=lambda r: [sort_key(r["parameters"][k]) for k in plan.parameters]
+    )
+    files, late = _write_outputs(ordered, plan, store.folder, figure)
+    new = feed.new
+    return SweepOutcome(
+        rows=ordered,
+        ran=len(new),
+        resumed=len(done),
+        crashed=feed.crashed,
+        interrupted=feed.interrupted or late is not None,
+        wall_time_s=wall,
+        busy_time_s=sum(r["wall_time_s"] for r in new),
+        cpu_time_s=sum(r["cpu_time_s"] for r in new),
+        backend=feed.desc,
+        files=files,
+        note=note,
+        stop_signal=feed.stop or late,
+    )
+
+
+def _prepare(plan, store, backend, workers, ray_address, restart):
+    """The folder checked against the plan (:meth:`SweepStore.prepare`): the backend made
+    first with ``restart`` (or None), the finished rows and the note."""
     # with --restart, a backend that cannot start must fail before the results are discarded
     be = (
         make_backend(backend, workers, ray_address)
@@ -109,101 +147,113 @@ def _run(plan, store, backend, workers, ray_address, restart, progress, figure) 
         if be is not None:
             be.close()
         raise
-    todo = deque(p for p in plan.points if p.id not in done)
-    rows, new, crashed = dict(done), [], []
-    interrupted, desc, stop = False, "no backend", None
-    prog = (
-        SweepProgress(plan.recipe.name, len(plan.points), list(done.values())) if progress else None
-    )
-    t0 = time.perf_counter()
-    if not todo and be is not None:
-        be.close()
-    if todo:
-        be = be if be is not None else _backend(backend, workers, ray_address)
-        desc = repr(be)
-        inflight: dict = {}
+    return be, done, note
 
-        def collect(handles, quiet=False):
-            for h in handles:
-                point = inflight.pop(h)
-                try:
-                    row = be.result(h)
-                except Exception as exc:  # noqa: BLE001 - reported, and retried by a rerun
-                    if not quiet:
-                        crashed.append((point.id, f"{type(exc).__name__}: {exc}"))
-                    continue
-                if row.get("status") not in FINISHED:
-                    continue
-                store.append(row)
-                rows[row["id"]] = row
-                new.append(row)
-                if prog:
-                    prog.update(row)
 
+class _Feed:
+    """The points of one call: submitted to a backend, collected and saved as they finish.
+
+    Attributes:
+        todo: Points not submitted yet.
+        rows: Every finished row by id (the folder's and this call's).
+        new: The rows this call ran.
+        crashed: ``(point id, error)`` of the points whose worker failed.
+        interrupted, stop: Whether a stop signal came, and which.
+        desc: The backend's description.
+    """
+
+    def __init__(self, plan: SweepPlan, store: SweepStore, prog, todo: deque, rows: dict):
+        self.plan, self.store, self.prog = plan, store, prog
+        self.todo, self.rows = todo, rows
+        self.new: list[dict] = []
+        self.crashed: list[tuple[str, str]] = []
+        self.inflight: dict = {}
+        self.interrupted, self.stop = False, None
+        self.be, self.desc = None, "no backend"
+
+    def run(self, be) -> None:
+        """Submit and collect until every point ran or a stop signal came; closes ``be``."""
+        self.be, self.desc = be, repr(be)
         try:
             try:
-                while todo or inflight:
-                    while todo and len(inflight) < 2 * be.slots:
-                        point = todo.popleft()
-                        try:
-                            inflight[be.submit(plan.task(point))] = point
-                        except Exception as exc:  # e.g. a worker process killed by the OS
-                            raise TrepPinError(
-                                f"{desc}: cannot run more points ({type(exc).__name__}: {exc}); "
-                                f"the finished ones are kept in {store.results}, a rerun resumes"
-                            ) from exc
-                    collect(be.wait(list(inflight), 0.5))
-                    if prog:
-                        prog.update()
+                while self.todo or self.inflight:
+                    self._submit()
+                    self._collect(self.be.wait(list(self.inflight), 0.5))
+                    if self.prog:
+                        self.prog.update()
             except KeyboardInterrupt as exc:
-                interrupted, stop = True, getattr(exc, "signum", signal.SIGINT)
-                todo.clear()
-                be.cancel(list(inflight))
-                if prog:
-                    prog.close()
-                print(
-                    f"trep-pin: {signal_name(stop)}: stopping; waiting for the runs going on "
-                    "to finish (Ctrl-C again to abandon them)",
-                    file=sys.stderr,
-                )
-                try:
-                    while inflight:
-                        collect(be.wait(list(inflight), 0.5), quiet=True)
-                except KeyboardInterrupt:
-                    be.cancel(list(inflight), force=True)
-                    be.close(abandon=True)
-                    be = None
+                self._stop(exc)
         finally:
-            if be is not None:
-                be.close()
-            store.close()
-    if prog and not interrupted:
-        prog.close()
-    wall = time.perf_counter() - t0
-    ordered = sorted(
-        rows.values(), key=lambda r: [_sort_key(r["parameters"][k]) for k in plan.parameters]
-    )
+            if self.be is not None:
+                self.be.close()
+            self.store.close()
+
+    def _submit(self) -> None:
+        """Keep twice the backend's slots busy."""
+        while self.todo and len(self.inflight) < 2 * self.be.slots:
+            point = self.todo.popleft()
+            try:
+                self.inflight[self.be.submit(self.plan.task(point))] = point
+            except Exception as exc:  # e.g. a worker process killed by the OS
+                raise TrepPinError(
+                    f"{self.desc}: cannot run more points ({type(exc).__name__}: {exc}); "
+                    f"the finished ones are kept in {self.store.results}, a rerun resumes"
+                ) from exc
+
+    def _collect(self, handles, quiet=False) -> None:
+        """Save the finished rows of ``handles``; a failed worker is noted (unless ``quiet``)."""
+        for h in handles:
+            point = self.inflight.pop(h)
+            try:
+                row = self.be.result(h)
+            except Exception as exc:  # noqa: BLE001 - reported, and retried by a rerun
+                if not quiet:
+                    self.crashed.append((point.id, f"{type(exc).__name__}: {exc}"))
+                continue
+            if row.get("status") not in FINISHED:
+                continue
+            self.store.append(row)
+            self.rows[row["id"]] = row
+            self.new.append(row)
+            if self.prog:
+                self.prog.update(row)
+
+    def _stop(self, exc: KeyboardInterrupt) -> None:
+        """Stop submitting and wait for the runs going on; a second signal abandons them."""
+        self.interrupted, self.stop = True, getattr(exc, "signum", signal.SIGINT)
+        self.todo.clear()
+        self.be.cancel(list(self.inflight))
+        if self.prog:
+            self.prog.close()
+        print(
+            f"trep-pin: {signal_name(self.stop)}: stopping; waiting for the runs going on "
+            "to finish (Ctrl-C again to abandon them)",
+            file=sys.stderr,
+        )
+        try:
+            while self.inflight:
+                self._collect(self.be.wait(list(self.inflight), 0.5), quiet=True)
+        except KeyboardInterrupt:
+            self.be.cancel(list(self.inflight), force=True)
+            self.be.close(abandon=True)
+            self.be = None
+
+
+def _write_outputs(
+    rows: list[dict], plan: SweepPlan, folder: Path, figure: bool
+) -> tuple[list[Path], int | None]:
+    """The tables and ``sweep.png``, a stop signal held back until they are complete.
+
+    Returns:
+        ``(files, signal)``: the files written and the signal that came meanwhile, or None.
+    """
     try:
         with deferred("the sweep's tables"):
-            files = write_tables(ordered, plan, store.folder)
-            if figure and ordered:
-                with atomic_file(store.folder / "sweep.png") as tmp:
-                    plot_sweep(ordered, plan, tmp)
-                files.append(store.folder / "sweep.png")
+            files = write_tables(rows, plan, folder)
+            if figure and rows:
+                with atomic_file(folder / "sweep.png") as tmp:
+                    plot_sweep(rows, plan, tmp)
+                files.append(folder / "sweep.png")
     except KeyboardInterrupt as exc:  # held back until the files were complete
-        interrupted = True
-        stop = stop or getattr(exc, "signum", signal.SIGINT)
-    return SweepOutcome(
-        rows=ordered,
-        ran=len(new),
-        resumed=len(done),
-        crashed=crashed,
-        interrupted=interrupted,
-        wall_time_s=wall,
-        busy_time_s=sum(r["wall_time_s"] for r in new),
-        cpu_time_s=sum(r["cpu_time_s"] for r in new),
-        backend=desc,
-        files=files,
-        note=note,
-        stop_signal=stop,
-    )
+        return files, getattr(exc, "signum", signal.SIGINT)
+    return files, None

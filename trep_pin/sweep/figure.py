@@ -8,8 +8,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..recipe.sweep_section import excluded_warnings
-from .plan import SweepPlan, _fmt, _fmt_parameters, _is_number, _sort_key, _vkey
-from .store import _completed, _lowest, _status_counts, _warned
+from .plan import SweepPlan, format_parameters, format_value, is_number, sort_key, value_key
+from .store import clean_rows, is_warned, lowest_row, status_counts
 
 #: Metrics whose colour scale ``auto`` makes logarithmic when they span > 30x.
 _LOG_METRICS = {"max_abs_xi", "rms_xi_last_2s", "max_e_track", "rms_e_track", "max_abs_dq_cmd"}
@@ -28,9 +28,9 @@ class _Axis(NamedTuple):
 
     @classmethod
     def of(cls, plan: SweepPlan, key: str, ordinal: bool) -> _Axis:
-        vals = {_vkey(p.overrides[key]): p.overrides[key] for p in plan.points}
-        values = sorted(vals.values(), key=_sort_key)
-        to_scale = all(_is_number(v) for v in values) and not ordinal
+        vals = {value_key(p.overrides[key]): p.overrides[key] for p in plan.points}
+        values = sorted(vals.values(), key=sort_key)
+        to_scale = all(is_number(v) for v in values) and not ordinal
         log = to_scale and plan.sweep["parameters"][key].get("scale") == "log"
         pos = np.array(values, dtype=float) if to_scale else np.arange(len(values), dtype=float)
         t = np.log(pos) if log else pos
@@ -42,11 +42,11 @@ class _Axis(NamedTuple):
             mid = np.concatenate([[2 * t[0] - inner[0]], inner, [2 * t[-1] - inner[-1]]])
         edges = np.exp(mid) if log else mid
         return cls(
-            key, values, pos, edges, to_scale, log, {_vkey(v): i for i, v in enumerate(values)}
+            key, values, pos, edges, to_scale, log, {value_key(v): i for i, v in enumerate(values)}
         )
 
     def i(self, row: dict) -> int:
-        return self.index[_vkey(row["parameters"][self.key])]
+        return self.index[value_key(row["parameters"][self.key])]
 
     def at(self, row: dict) -> float:
         return float(self.pos[self.i(row)])
@@ -56,7 +56,7 @@ class _Axis(NamedTuple):
         if self.log:
             getattr(ax, f"set_{which}scale")("log")
         if not self.to_scale:
-            getattr(ax, f"set_{which}ticks")(self.pos, [_fmt(v) for v in self.values])
+            getattr(ax, f"set_{which}ticks")(self.pos, [format_value(v) for v in self.values])
 
 
 class _SweepFigure:
@@ -70,9 +70,9 @@ class _SweepFigure:
         sw = plan.sweep
         self.unit = plan.units.get(self.metric)
         self.exclude = excluded_warnings(sw)
-        self.ok = _completed(rows, self.metric, self.exclude)  # the clean results
+        self.ok = clean_rows(rows, self.metric, self.exclude)  # the clean results
         self.warned = [
-            r for r in rows if _warned(r, self.exclude) and r.get(self.metric) is not None
+            r for r in rows if is_warned(r, self.exclude) and r.get(self.metric) is not None
         ]
         vals = np.array([r[self.metric] for r in self.ok], dtype=float)
         vals = vals[np.isfinite(vals)]
@@ -88,8 +88,8 @@ class _SweepFigure:
         self.norm = norm(shown.min(), shown.max()) if shown.size else None
         unit = f" [{self.unit}]" if self.unit else ""
         self.label = f"{self.metric}{unit}" + (", log scale" if self.log else "")
-        self.n = _status_counts(rows, self.exclude)
-        self.best = _lowest(rows, self.metric, self.exclude)
+        self.n = status_counts(rows, self.exclude)
+        self.best = lowest_row(rows, self.metric, self.exclude)
         self.fig = Figure(figsize=(8.0, 6.2), dpi=120, layout="constrained")
         self.ax = self.fig.subplots()
         self.legend: list = []
@@ -143,11 +143,15 @@ class _SweepFigure:
         state = np.zeros(Z.shape, dtype=int)
         for r in self.rows:
             i, j = y.i(r), x.i(r)
-            if r["status"] == "completed" and r.get(m) is not None and not _warned(r, self.exclude):
+            if (
+                r["status"] == "completed"
+                and r.get(m) is not None
+                and not is_warned(r, self.exclude)
+            ):
                 Z[i, j] = np.fmin(Z[i, j], r[m])  # the minimum over the other parameters
                 state[i, j] = 1
             elif state[i, j] != 1:
-                if _warned(r, self.exclude) or state[i, j] == 4:
+                if is_warned(r, self.exclude) or state[i, j] == 4:
                     state[i, j] = 4
                 else:
                     state[i, j] = 2 if r["status"] == "diverged" or state[i, j] == 2 else 3
@@ -212,7 +216,7 @@ class _SweepFigure:
         ax, total, where = self.ax, len(self.plan.points), ""
         if self.best is not None:
             (star,) = ax.plot([], [], "*", color="gold", mec="k", ms=12, ls="none")
-            where = _fmt_parameters(self.best["parameters"])
+            where = format_parameters(self.best["parameters"])
             unit = f" {self.unit}" if self.unit else ""
             star.set_label(f"minimum {self.best[self.metric]:.3g}{unit} at {where}")
             self.legend.append(star)

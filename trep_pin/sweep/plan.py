@@ -14,12 +14,16 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .. import packages
 from ..exceptions import RecipeError
 from ..recipe import Recipe, build_experiment, schema_entry
+
+if TYPE_CHECKING:
+    from ..robot import Robot
 
 
 @dataclass(frozen=True)
@@ -72,27 +76,29 @@ def _digest(obj) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _vkey(value) -> str:
+def value_key(value) -> str:
     """A hashable key of a parameter value (values may be lists)."""
     return json.dumps(value, sort_keys=True, default=str)
 
 
-def _is_number(value) -> bool:
+def is_number(value) -> bool:
+    """A parameter value that is a number (an int or a float, not a bool)."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _sort_key(value):
+def sort_key(value):
     """Order of parameter values: numbers by value, then the rest by their JSON text."""
-    return (0, float(value), "") if _is_number(value) else (1, 0.0, _vkey(value))
+    return (0, float(value), "") if is_number(value) else (1, 0.0, value_key(value))
 
 
-def _fmt(value) -> str:
-    return f"{value:.4g}" if _is_number(value) else str(value)
+def format_value(value) -> str:
+    """A parameter value as labels show it: numbers to 4 significant digits."""
+    return f"{value:.4g}" if is_number(value) else str(value)
 
 
-def _fmt_parameters(parameters: dict) -> str:
+def format_parameters(parameters: dict) -> str:
     """``key = value, ...`` of a row's parameters, for messages and labels."""
-    return ", ".join(f"{k} = {_fmt(v)}" for k, v in parameters.items())
+    return ", ".join(f"{k} = {format_value(v)}" for k, v in parameters.items())
 
 
 def point_id(overrides: dict) -> str:
@@ -197,12 +203,33 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
         )
     sw = recipe.data["sweep"]
     params = tuple(sw["parameters"])
+    points = _points(recipe)
+    _check_values(recipe, params, points)
+    exp = build_experiment(recipe)
+    try:
+        build_experiment(recipe.with_overrides(points[0].overrides))
+    except RecipeError as exc:
+        raise _point_error(exc, recipe, "sweep.parameters", f"at {points[0].overrides}") from None
+
+    files = _recipe_files(recipe, params)
+    definition = _definition(recipe, files)
+    units = _units(exp.robot)
+    return SweepPlan(recipe, params, points, sw["metric"], definition, files, units)
+
+
+def _points(recipe: Recipe) -> tuple[Point, ...]:
+    """The distinct points of the sweep, in the order :func:`expand` gives them first."""
     unique: dict[str, dict] = {}
     for overrides in expand(recipe):
         unique.setdefault(point_id(overrides), overrides)
-    points = tuple(Point(i, o) for i, o in unique.items())
+    return tuple(Point(i, o) for i, o in unique.items())
+
+
+def _check_values(recipe: Recipe, params: tuple[str, ...], points: tuple[Point, ...]) -> None:
+    """Apply every value of every parameter alone (the ends of a ``range``) to the recipe."""
+    sw = recipe.data["sweep"]
     for key in params:
-        values = {_vkey(p.overrides[key]): p.overrides[key] for p in points}
+        values = {value_key(p.overrides[key]): p.overrides[key] for p in points}
         if "range" in sw["parameters"][key]:  # numbers between two ends: check the ends
             values = {"lo": min(values.values()), "hi": max(values.values())}
         for value in values.values():
@@ -212,13 +239,13 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
                 raise _point_error(
                     exc, recipe, f"sweep.parameters.{key}", f"value {value!r}"
                 ) from None
-    exp = build_experiment(recipe)
-    try:
-        build_experiment(recipe.with_overrides(points[0].overrides))
-    except RecipeError as exc:
-        raise _point_error(exc, recipe, "sweep.parameters", f"at {points[0].overrides}") from None
 
-    files = _recipe_files(recipe, params)
+
+def _definition(recipe: Recipe, files: tuple[dict, ...]) -> dict:
+    """Hashes of what changes the runs: the recipe (without its name, description, outputs,
+    sweep section and step limits), the sweep section (without what only the figure
+    uses) and the files the recipe names."""
+    sw = recipe.data["sweep"]
     data = copy.deepcopy(recipe.data)
     for key in ("name", "description", "output", "sweep"):
         data.pop(key, None)
@@ -226,15 +253,18 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
         data["simulation"].pop(key, None)
     unused = ("metric", "colour_scale", "max_points", "exclude_warnings")  # the figure's only
     unused += ("samples", "seed") if sw["mode"] == "grid" else ()
-    definition = {
+    return {
         "recipe": _digest(data),
         "sweep": _digest({k: v for k, v in sw.items() if k not in unused}),
         "files": {f["written"]: f["sha"] for f in files},
     }
-    robot = exp.robot
+
+
+def _units(robot: Robot) -> dict:
+    """The unit of each metric the figure may show, for its labels."""
     prismatic = [robot.is_prismatic(b) for b in robot.base_joints]
     defl = "m" if all(prismatic) else ("rad" if not any(prismatic) else "m or rad")
-    units = {
+    return {
         "t_end": "s",
         "max_abs_xi": defl,
         "rms_xi_last_2s": defl,
@@ -243,4 +273,3 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
         "max_abs_dq_cmd": "rad/s",
         "sim_wall_time_s": "s",
     }
-    return SweepPlan(recipe, params, points, sw["metric"], definition, files, units)

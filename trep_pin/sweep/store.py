@@ -18,9 +18,12 @@ from __future__ import annotations
 import csv
 import datetime
 import json
+import math
 import os
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from ..exceptions import TrepPinError
 from ..folders import (
@@ -32,8 +35,7 @@ from ..folders import (
     write_text_atomic,
 )
 from ..recipe import summary_metrics
-from .plan import SweepPlan, _is_number
-from .worker import _clean
+from .plan import SweepPlan, is_number
 
 #: Files of a sweep folder (``--restart`` removes these, nothing else).
 SWEEP_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png")
@@ -43,31 +45,41 @@ _ROW_STATUS = ("status", "completed", "diverged", "reason", "warnings")
 _ROW_TIMES = ("sim_wall_time_s", "wall_time_s", "cpu_time_s", "worker", "finished")
 
 
-def _warned(row: dict, exclude: frozenset[str]) -> bool:
+def json_safe(value):
+    """A row's value as ``results.jsonl`` holds it: non-finite floats -> None, numpy
+    scalars -> Python numbers."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def is_warned(row: dict, exclude: frozenset[str]) -> bool:
     """A completed row with a warning among ``exclude`` (not a clean result)."""
     return row["status"] == "completed" and bool(set(row.get("warnings") or ()) & exclude)
 
 
-def _status_counts(rows: list[dict], exclude: frozenset[str] = frozenset()) -> dict[str, int]:
+def status_counts(rows: list[dict], exclude: frozenset[str] = frozenset()) -> dict[str, int]:
     """How many rows have each finished status; ``warned``: the completed ones with a
     warning among ``exclude`` (counted in ``completed`` too)."""
     counts = {s: sum(1 for r in rows if r["status"] == s) for s in FINISHED}
-    counts["warned"] = sum(1 for r in rows if _warned(r, exclude))
+    counts["warned"] = sum(1 for r in rows if is_warned(r, exclude))
     return counts
 
 
-def _completed(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> list[dict]:
+def clean_rows(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> list[dict]:
     """The completed rows that have ``metric`` and no warning among ``exclude``."""
     return [
         r
         for r in rows
-        if r["status"] == "completed" and r.get(metric) is not None and not _warned(r, exclude)
+        if r["status"] == "completed" and r.get(metric) is not None and not is_warned(r, exclude)
     ]
 
 
-def _lowest(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> dict | None:
+def lowest_row(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> dict | None:
     """The clean completed row (no warning among ``exclude``) with the lowest ``metric``."""
-    ok = _completed(rows, metric, exclude)
+    ok = clean_rows(rows, metric, exclude)
     return min(ok, key=lambda r: r[metric]) if ok else None
 
 
@@ -111,7 +123,15 @@ class SweepStore:
                 ``restart``), or files no sweep wrote.
             WriteError: ``sweep.json`` cannot be written.
         """
-        f, note = self.folder, ""
+        ours = self._check_folder()
+        created, note = self._against_earlier(plan, restart) if ours else (None, "")
+        self._clear_leftovers()
+        self._write_meta(plan, created)
+        return self.finished(plan), note
+
+    def _check_folder(self) -> bool:
+        """Raise unless the folder is absent, empty or a sweep's; True if it is a sweep's."""
+        f = self.folder
         if f.exists() and not f.is_dir():
             raise WriteError(f, "it exists and is not a folder", "nothing was written")
         ours = self.meta.exists() or self.results.exists()
@@ -120,40 +140,52 @@ class SweepStore:
                 f"{f}: folder is not empty and has no sweep.json (not a sweep folder); "
                 "choose another one with --out"
             )
-        created = None
-        if ours:
-            old = self._read_meta() if self.meta.exists() else None
-            if restart:
-                n = self._count_lines()
-                for name in SWEEP_FILES:
-                    (f / name).unlink(missing_ok=True)
-                note = f"--restart: discarded {n} earlier result(s) in {f}/"
-            elif old is None:
-                kept = len(self.finished(plan))
-                what = "unreadable" if self.meta.exists() else "missing"
-                note = (
-                    f"{self.meta} was {what} (cut short by a kill?): rebuilt it from this sweep, "
-                    f"keeping the {kept} row(s) of results.jsonl that are points of it; rerun with "
-                    "--restart if the recipe changed since they ran"
+        return ours
+
+    def _against_earlier(self, plan: SweepPlan, restart: bool) -> tuple[str | None, str]:
+        """The earlier sweep in the folder: discarded (``restart``), its unreadable
+        ``sweep.json`` noted, or its definition checked against the plan's.
+
+        Returns:
+            ``(created, note)``: when the earlier sweep was created (None if it is not
+            kept or not known) and what was done.
+        """
+        f, note, created = self.folder, "", None
+        old = self._read_meta() if self.meta.exists() else None
+        if restart:
+            n = self._count_lines()
+            for name in SWEEP_FILES:
+                (f / name).unlink(missing_ok=True)
+            note = f"--restart: discarded {n} earlier result(s) in {f}/"
+        elif old is None:
+            kept = len(self.finished(plan))
+            what = "unreadable" if self.meta.exists() else "missing"
+            note = (
+                f"{self.meta} was {what} (cut short by a kill?): rebuilt it from this sweep, "
+                f"keeping the {kept} row(s) of results.jsonl that are points of it; rerun with "
+                "--restart if the recipe changed since they ran"
+            )
+        else:
+            created = old.get("created")
+            what = {
+                "recipe": "the recipe",
+                "sweep": "the sweep section",
+                "files": "a file the recipe names",
+            }
+            changed = [
+                what.get(k, k) for k, v in plan.definition.items() if old["definition"].get(k) != v
+            ]
+            if changed:
+                raise TrepPinError(
+                    f"{f}: holds the results of a different sweep ({', '.join(changed)} "
+                    "changed since); rerun with --restart to discard them, or choose "
+                    "another folder with --out"
                 )
-            else:
-                created = old.get("created")
-                what = {
-                    "recipe": "the recipe",
-                    "sweep": "the sweep section",
-                    "files": "a file the recipe names",
-                }
-                changed = [
-                    what.get(k, k)
-                    for k, v in plan.definition.items()
-                    if old["definition"].get(k) != v
-                ]
-                if changed:
-                    raise TrepPinError(
-                        f"{f}: holds the results of a different sweep ({', '.join(changed)} "
-                        "changed since); rerun with --restart to discard them, or choose "
-                        "another folder with --out"
-                    )
+        return created, note
+
+    def _clear_leftovers(self) -> None:
+        """Create the folder, and remove the files a kill left half written."""
+        f = self.folder
         try:
             f.mkdir(parents=True, exist_ok=True)
             for p in f.iterdir():  # files a kill left half written
@@ -161,6 +193,9 @@ class SweepStore:
                     p.unlink()
         except OSError as exc:
             raise WriteError(f, exc.strerror or str(exc), "nothing was written") from exc
+
+    def _write_meta(self, plan: SweepPlan, created: str | None) -> None:
+        """``sweep.json``: the plan's definition, and when the sweep was first created."""
         now = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
         meta = {
             "recipe": plan.recipe.source,
@@ -173,7 +208,6 @@ class SweepStore:
             "definition": plan.definition,
         }
         write_text_atomic(self.meta, json.dumps(meta, indent=2) + "\n")
-        return self.finished(plan), note
 
     def _count_lines(self) -> int:
         try:
@@ -227,7 +261,7 @@ class SweepStore:
             self._fh = self.results.open("a")
             if torn:  # end the line a kill cut short, so that it stays alone
                 self._fh.write("\n")
-        self._fh.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
+        self._fh.write(json.dumps({k: json_safe(v) for k, v in row.items()}) + "\n")
         self._fh.flush()
 
     def close(self) -> None:
@@ -257,7 +291,7 @@ def _flat_rows(rows: list[dict], plan: SweepPlan, cols: list[str]) -> list[dict]
         flat.append(f)
     for key in plan.parameters:  # one type per column: ints become floats beside floats
         vals = [f[key] for f in flat]
-        if all(_is_number(v) for v in vals) and any(isinstance(v, float) for v in vals):
+        if all(is_number(v) for v in vals) and any(isinstance(v, float) for v in vals):
             for f in flat:
                 f[key] = float(f[key])
     return flat
