@@ -169,11 +169,17 @@ def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
     out: list[RunWarning] = []
     if tr.count < 2:
         return out
-    robot = tr.robot
     dt = float(tr.t[1] - tr.t[0])
-    steps = tr.count
     out += _tracking(tr, c, dt)
-    # joint limits: within the band of a finite limit, or pressed into the stop
+    out += _joint_limit(tr, c, dt)
+    out += _command_saturated(tr, c)
+    out += _torque_saturated(tr, c)
+    return out
+
+
+def _joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
+    """``joint_limit``: within the band of a finite limit, or pressed into the stop."""
+    robot = tr.robot
     q = tr.q
     lo, hi = robot.q_min, robot.q_max
     with np.errstate(invalid="ignore"):
@@ -182,23 +188,28 @@ def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
     if contact is not None and contact.shape == at.shape:
         at |= contact
     seconds = at.sum(axis=0) * dt
-    if seconds.any():
-        worst = float(np.nanmax(np.maximum(q - hi, lo - q)))
-        out.append(
-            RunWarning(
-                "joint_limit",
-                "at a joint position limit: "
-                + ", ".join(f"{j} {s:.3g} s" for j, s in zip(robot.arm_joints, seconds) if s)
-                + (f" (pressed {worst:.2g} past it, into the end stop)" if worst > 1e-6 else ""),
-                {
-                    "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
-                    "max_past_limit": max(worst, 0.0),
-                },
-            )
+    if not seconds.any():
+        return []
+    worst = float(np.nanmax(np.maximum(q - hi, lo - q)))
+    return [
+        RunWarning(
+            "joint_limit",
+            "at a joint position limit: "
+            + ", ".join(f"{j} {s:.3g} s" for j, s in zip(robot.arm_joints, seconds) if s)
+            + (f" (pressed {worst:.2g} past it, into the end stop)" if worst > 1e-6 else ""),
+            {
+                "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
+                "max_past_limit": max(worst, 0.0),
+            },
         )
-    # commands at the velocity limit (or cut to it by the limit guard)
+    ]
+
+
+def _command_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
+    """``command_saturated``: commands at the velocity limit (or cut to it by the limit guard)."""
+    robot = tr.robot
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
-    cmd = tr.dq_cmd[:steps]
+    cmd = tr.dq_cmd[: tr.count]
     finite = np.isfinite(cmd).all(axis=1)
     with np.errstate(invalid="ignore"):
         at_speed = np.abs(cmd) >= vmax * (1.0 - 1e-9)
@@ -208,38 +219,45 @@ def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
     at_speed &= finite[:, None]
     n_cmd = max(int(finite.sum()), 1)
     frac = at_speed.sum(axis=0) / n_cmd
-    if np.any(frac > c.saturation_fraction):
-        keep = frac > 0
-        out.append(
-            RunWarning(
-                "command_saturated",
-                "command at the velocity limit: "
-                + ", ".join(
-                    f"{j} {100 * f:.3g} % of steps"
-                    for j, f, k in zip(robot.arm_joints, frac, keep)
-                    if k
-                ),
-                {"fraction": _per_joint(robot.arm_joints, frac, keep)},
-            )
+    if not np.any(frac > c.saturation_fraction):
+        return []
+    keep = frac > 0
+    return [
+        RunWarning(
+            "command_saturated",
+            "command at the velocity limit: "
+            + ", ".join(
+                f"{j} {100 * f:.3g} % of steps"
+                for j, f, k in zip(robot.arm_joints, frac, keep)
+                if k
+            ),
+            {"fraction": _per_joint(robot.arm_joints, frac, keep)},
         )
+    ]
+
+
+def _torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
+    """``torque_saturated``: the servo torque at its effort limit."""
+    robot, steps = tr.robot, tr.count
     sat = getattr(tr, "torque_saturated", None)
-    if sat is not None and sat.size:
-        frac = sat[:steps].sum(axis=0) / steps
-        if np.any(frac > c.saturation_fraction):
-            keep = frac > 0
-            out.append(
-                RunWarning(
-                    "torque_saturated",
-                    "servo torque at the effort limit: "
-                    + ", ".join(
-                        f"{j} {100 * f:.3g} % of steps"
-                        for j, f, k in zip(robot.arm_joints, frac, keep)
-                        if k
-                    ),
-                    {"fraction": _per_joint(robot.arm_joints, frac, keep)},
-                )
-            )
-    return out
+    if sat is None or not sat.size:
+        return []
+    frac = sat[:steps].sum(axis=0) / steps
+    if not np.any(frac > c.saturation_fraction):
+        return []
+    keep = frac > 0
+    return [
+        RunWarning(
+            "torque_saturated",
+            "servo torque at the effort limit: "
+            + ", ".join(
+                f"{j} {100 * f:.3g} % of steps"
+                for j, f, k in zip(robot.arm_joints, frac, keep)
+                if k
+            ),
+            {"fraction": _per_joint(robot.arm_joints, frac, keep)},
+        )
+    ]
 
 
 def _bridged(mask: np.ndarray, gap: int) -> np.ndarray:
