@@ -23,7 +23,6 @@ from trep_pin.singularities import (
     KINDS,
     SingularityMap,
     SingularityMapError,
-    _projected_coupling,
     add_subcommand,
     closest_approach,
     distance_to_curves,
@@ -32,6 +31,7 @@ from trep_pin.singularities import (
     slice_visit,
     write_csv,
 )
+from trep_pin.singularities.measures import projected_coupling
 from trep_pin.task import Task
 
 RECIPE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
@@ -255,7 +255,7 @@ def test_general_measure_is_det_Jvs_squared_over_det_JJt(robot, rng):
     """det(H_bm P H_bmᵀ) = det(J_vs)² / det(J Jᵀ) when J_vs is square."""
     for _ in range(20):
         kin = robot.kinematics(np.zeros(robot.k), rng.uniform(-LIMIT, LIMIT, 3))
-        HP = _projected_coupling(kin.J[None], kin.H_bm[None])[0]
+        HP = projected_coupling(kin.J[None], kin.H_bm[None])[0]
         general = np.linalg.det(HP @ kin.H_bm.T)
         assert general == pytest.approx(kin.det_Jvs**2 / kin.det_JJt, rel=1e-9)
 
@@ -284,7 +284,7 @@ def arm4(tmp_path_factory) -> Robot:
 def projected_coupling_norm(robot: Robot, q: np.ndarray) -> float:
     """|H_bm P| relative to |H_bm|: zero where det(H_bm P H_bmᵀ) is."""
     kin = robot.kinematics(np.zeros(robot.k), q)
-    HP = _projected_coupling(kin.J[None], kin.H_bm[None])[0]
+    HP = projected_coupling(kin.J[None], kin.H_bm[None])[0]
     return float(np.linalg.norm(HP) / np.linalg.norm(kin.H_bm))
 
 

@@ -5,7 +5,8 @@ the end-tip positions where :math:`\det J_{vs} = 0` (Section 3.1).  A
 :class:`SingularityMap` is that picture for any robot: the arm joints named in
 ``fixed`` are held, the other ``m`` arm joints (the *free* joints, as many as
 task coordinates) span a grid over their ranges, and the base sits at its
-equilibrium :math:`\xi_{eq}`.  On that grid:
+unloaded rest :math:`\xi = 0` (its equilibrium where gravity does not load
+it).  On that grid:
 
 * **Algorithmic singularities.**  When :math:`J_{vs} = [J; H_{bm}]` of eq. (8)
   is square (``n = m + k``), the zero set of the signed :math:`\det J_{vs}`:
@@ -66,7 +67,6 @@ from .crossings import (
     slice_visit,
 )
 from .map import SingularityMap, SingularityMapError, singularity_map
-from .measures import _projected_coupling as _projected_coupling
 from .outputs import KINDS, plot_maps, write_csv, write_path_csv, write_summary_json
 from .recording import write_recording
 

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .map import SingularityMap
-from .outline import _runs
+from .outline import true_runs
 
 #: Default distance [m] under which the reference path counts as close to a singularity.
 NEAR = 0.005
@@ -98,7 +98,7 @@ def closest_approach(
     times = np.asarray(times, dtype=float)
     d = distance_to_curves(reference, smap.algorithmic)
     minima = [int(np.argmin(d))]
-    runs = _runs(d < tolerance, 1)
+    runs = true_runs(d < tolerance, 1)
     minima += [r.start + int(np.argmin(d[r])) for r in runs]
     found = {}
     for i in set(minima):

@@ -24,7 +24,7 @@ from .crossings import (
     slice_tolerance,
     slice_visit,
 )
-from .map import SingularityMapError, _counts, _is_revolute, _plural, singularity_map
+from .map import SingularityMapError, counts_text, is_revolute, plural, singularity_map
 from .outputs import plot_maps, write_csv, write_path_csv, write_summary_json
 from .recording import write_recording
 
@@ -69,7 +69,7 @@ def parse_fixed(items: Sequence[str] | None, robot: Robot) -> list[dict[str, flo
                 raise SingularityMapError(
                     f"--fixed {item!r}: expected finite values, got {token!r}"
                 )
-            values[joint].append(math.radians(v) if _is_revolute(robot, joint) else v)
+            values[joint].append(math.radians(v) if is_revolute(robot, joint) else v)
     joints = [j for j in arm if j in values]
     return [dict(zip(joints, combo)) for combo in itertools.product(*(values[j] for j in joints))]
 
@@ -189,7 +189,7 @@ def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[
 
 
 def _deg(robot: Robot, joint: str, value: float) -> str:
-    if _is_revolute(robot, joint):
+    if is_revolute(robot, joint):
         return f"{math.degrees(value):.1f}°"
     return f"{value * 1e3:.1f} mm"
 
@@ -204,7 +204,7 @@ def _path_lines(robot: Robot, path: RolloutResult, pc: PathCrossings) -> list[st
             where = ", ".join(f"{j} = {_deg(robot, j, v)}" for j, v in zip(arm, q1))
             lines.append(
                 f"  along the path (full joint space): det J_vs changes sign "
-                f"{_plural(pc.count, 'time')}, first at t = {t1:.3f} s ({where})"
+                f"{plural(pc.count, 'time')}, first at t = {t1:.3f} s ({where})"
             )
             if pc.count > 1:
                 lines.append(
@@ -297,7 +297,7 @@ def cmd_singularities(args) -> int:
         )
     ranges = None
     if getattr(args, "full_turn", False):
-        ranges = {j: (-math.pi, math.pi) for j in arm if _is_revolute(robot, j)}
+        ranges = {j: (-math.pi, math.pi) for j in arm if is_revolute(robot, j)}
     maps = []
     for fixed in fixed_sets:
         rng = None
@@ -333,12 +333,12 @@ def cmd_singularities(args) -> int:
     free = ", ".join(maps[0].free)
     held = ", ".join(maps[0].fixed)
     lines.append(
-        f"slice geometry: {_plural(len(maps), 'map')} of {robot!r}, {args.resolution} x "
+        f"slice geometry: {plural(len(maps), 'map')} of {robot!r}, {args.resolution} x "
         f"{args.resolution} grid over {free} with {held} held, base at equilibrium, "
         f"in {t_maps:.2f} s"
     )
     for smap, visit in zip(maps, visits):
-        lines.append(f"  {smap.label}: {_counts(smap)}")
+        lines.append(f"  {smap.label}: {counts_text(smap)}")
         lines += _slice_lines(robot, visit)
     write_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
     lines.append(

@@ -80,7 +80,7 @@ def _refine_on_edges(
     return out
 
 
-def _zero_curves(
+def zero_curves(
     xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, f: Callable[[np.ndarray], np.ndarray]
 ) -> list[np.ndarray]:
     """Zero-level curves of a sampled field, refined onto the zero set of ``f``."""
@@ -92,9 +92,7 @@ def _zero_curves(
     return np.split(V, np.cumsum([len(ln) for ln in lines])[:-1])
 
 
-def _through_points(
-    curves: list[np.ndarray], points: np.ndarray, h: np.ndarray
-) -> list[np.ndarray]:
+def through_points(curves: list[np.ndarray], points: np.ndarray, h: np.ndarray) -> list[np.ndarray]:
     r"""Insert each of ``points`` into the curve segments that pass within a grid cell of it.
 
     Where zero curves cross (a saddle of the field, e.g. at a kinematic

@@ -30,8 +30,8 @@ import numpy as np
 
 from ..robot import Robot
 from ..rollout import RolloutResult
-from .map import SingularityMap, SingularityMapError, _is_revolute
-from .outline import _runs
+from .map import SingularityMap, SingularityMapError, is_revolute
+from .outline import true_runs
 
 #: Default tolerance of "the path lies in the slice": 1° for revolute held
 #: joints [rad], 1 mm for prismatic ones [m].
@@ -145,12 +145,12 @@ def slice_tolerance(robot: Robot, smap: SingularityMap, revolute: float, prismat
     for what, v in (("revolute", revolute), ("prismatic", prismatic)):
         if not (v > 0.0 and math.isfinite(v)):
             raise SingularityMapError(f"slice tolerance ({what}): expected > 0, got {v}")
-    return {j: revolute if _is_revolute(robot, j) else prismatic for j in smap.fixed}
+    return {j: revolute if is_revolute(robot, j) else prismatic for j in smap.fixed}
 
 
 def _offset(robot: Robot, joint: str, values: np.ndarray, held: float) -> np.ndarray:
     d = np.asarray(values, dtype=float) - held
-    if _is_revolute(robot, joint):
+    if is_revolute(robot, joint):
         d = (d + math.pi) % (2.0 * math.pi) - math.pi
     return d
 
@@ -182,7 +182,7 @@ def slice_visit(
         held_range[j] = (float(np.min(col)), float(np.max(col)))
         inside &= np.abs(_offset(robot, j, col, v)) <= tolerance[j]
         at_crossing &= np.abs(_offset(robot, j, np.interp(crossings, t, col), v)) <= tolerance[j]
-    intervals = [Interval(float(t[r.start]), float(t[r.stop - 1])) for r in _runs(inside, 1)]
+    intervals = [Interval(float(t[r.start]), float(t[r.stop - 1])) for r in true_runs(inside, 1)]
     return SliceVisit(
         name=smap.name,
         label=smap.label,

@@ -16,10 +16,10 @@ import numpy as np
 
 from ..exceptions import TrepPinError
 from ..robot import Robot
-from .contours import _through_points, _zero_curves
-from .measures import _Measures, _Sampler
-from .outline import _limit_edges, _outline
-from .zeros import _zeros
+from .contours import through_points, zero_curves
+from .measures import Measures, Sampler
+from .outline import limit_edges, workspace_outline
+from .zeros import find_zeros
 
 
 class SingularityMapError(TrepPinError):
@@ -84,33 +84,37 @@ class SingularityMap:
         return re.sub(r"[^A-Za-z0-9_.-]+", "_", text)
 
     def __repr__(self) -> str:
-        return f"SingularityMap({self.label}: {_counts(self)})"
+        return f"SingularityMap({self.label}: {counts_text(self)})"
 
 
-def _plural(count: int, word: str) -> str:
+def plural(count: int, word: str) -> str:
+    """``count`` and ``word``, with an ``s`` unless the count is one: ``"3 curves"``."""
     return f"{count} {word}" + ("" if count == 1 else "s")
 
 
-def _counts(smap: SingularityMap) -> str:
+def counts_text(smap: SingularityMap) -> str:
+    """What a map holds, in words: ``"3 algorithmic curves (893 points), 1 kinematic point,
+    5 boundary curves"`` (isolated algorithmic points and kinematic curves only if any)."""
     alg_curves = sum(1 for c in smap.algorithmic if len(c) > 1)
     alg_points = sum(1 for c in smap.algorithmic if len(c) == 1)
     vertices = sum(len(c) for c in smap.algorithmic if len(c) > 1)
-    parts = [f"{_plural(alg_curves, 'algorithmic curve')} ({_plural(vertices, 'point')})"]
+    parts = [f"{plural(alg_curves, 'algorithmic curve')} ({plural(vertices, 'point')})"]
     if alg_points:
-        parts.append(_plural(alg_points, "isolated algorithmic point"))
-    parts.append(_plural(len(smap.kinematic), "kinematic point"))
+        parts.append(plural(alg_points, "isolated algorithmic point"))
+    parts.append(plural(len(smap.kinematic), "kinematic point"))
     if smap.kinematic_curves:
-        parts.append(_plural(len(smap.kinematic_curves), "kinematic curve"))
-    parts.append(_plural(len(smap.boundary), "boundary curve"))
+        parts.append(plural(len(smap.kinematic_curves), "kinematic curve"))
+    parts.append(plural(len(smap.boundary), "boundary curve"))
     return ", ".join(parts)
 
 
-def _is_revolute(robot: Robot, joint: str) -> bool:
+def is_revolute(robot: Robot, joint: str) -> bool:
+    """Whether an arm joint turns (values in radians, shown in degrees) rather than slides."""
     return not robot.is_prismatic(joint)
 
 
 def _format_value(robot: Robot, joint: str, value: float) -> str:
-    if _is_revolute(robot, joint):
+    if is_revolute(robot, joint):
         return f"{joint} = {math.degrees(value):.6g}°"
     return f"{joint} = {value:.6g} m"
 
@@ -144,7 +148,7 @@ def _check_fixed(robot: Robot, fixed: dict[str, float]) -> dict[str, float]:
         if not math.isfinite(v):
             raise SingularityMapError(f"fixed: {j}: expected a finite value, got {v}")
         if not lo - 1e-9 <= v <= hi + 1e-9:
-            show = (lambda x: f"{math.degrees(x):.4g}°") if _is_revolute(robot, j) else str
+            show = (lambda x: f"{math.degrees(x):.4g}°") if is_revolute(robot, j) else str
             raise SingularityMapError(
                 f"fixed: {j} = {show(v)} is outside its joint range [{show(lo)}, {show(hi)}]"
             )
@@ -222,14 +226,14 @@ def singularity_map(
     bounds = _free_ranges(robot, free, ranges)
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
-    periodic = np.array([_is_revolute(robot, j) for j in free])
+    periodic = np.array([is_revolute(robot, j) for j in free])
 
     q_fixed = np.zeros(robot.n)
     for j, v in fixed.items():
         q_fixed[arm.index(j)] = v
-    sampler = _Sampler(robot, q_fixed, free_idx)
+    sampler = Sampler(robot, q_fixed, free_idx)
     square = robot.n == robot.m + robot.k
-    meas = _Measures(sampler, square)
+    meas = Measures(sampler, square)
 
     xs = np.linspace(lo[0], hi[0], resolution)
     ys = np.linspace(lo[1], hi[1], resolution)
@@ -242,27 +246,27 @@ def singularity_map(
 
     # algorithmic singularities
     if square:
-        alg_F = _zero_curves(xs, ys, fields["algorithmic"], meas.det_Jvs)
+        alg_F = zero_curves(xs, ys, fields["algorithmic"], meas.det_Jvs)
     else:
-        pts, curves = _zeros(
+        pts, curves = find_zeros(
             grid, fields["algorithmic"], meas.algorithmic_residual, lo, hi, h, periodic
         )
         alg_F = curves + [p[None, :] for p in pts]
 
     # kinematic singularities: isolated points, and curves where they form curves
-    kin_F, kin_curves_F = _zeros(
+    kin_F, kin_curves_F = find_zeros(
         grid, fields["kinematic"], meas.kinematic_residual, lo, hi, h, periodic
     )
 
     # workspace boundary: the outline of the grid's image, made of pieces of the
     # fold curves det J_free = 0 (which hold the kinematic singularities) and of
     # the joint-limit edges
-    folds_F = _through_points(_zero_curves(xs, ys, fields["free"], meas.det_free), kin_F, h)
-    edges_F = _limit_edges(xs, ys, bounds, periodic)
-    bnd_q, bnd_p = _outline(sampler, folds_F + edges_F, fields["tip"])
+    folds_F = through_points(zero_curves(xs, ys, fields["free"], meas.det_free), kin_F, h)
+    edges_F = limit_edges(xs, ys, bounds, periodic)
+    bnd_q, bnd_p = workspace_outline(sampler, folds_F + edges_F, fields["tip"])
 
     if square:  # J_vs = [J; H_bm] is singular where J is: the curves cross there
-        alg_F = _through_points(alg_F, kin_F, h)
+        alg_F = through_points(alg_F, kin_F, h)
     alg_q = [sampler.q(C) for C in alg_F]
     kin_q = sampler.q(kin_F) if len(kin_F) else np.empty((0, robot.n))
     kc_q = [sampler.q(C) for C in kin_curves_F]

@@ -1,8 +1,9 @@
 r"""The fields of a map, sampled over configurations of the free joints.
 
-:class:`_Sampler` evaluates :math:`J`, :math:`H_{bm}` and the tip position in
-batches, the base at equilibrium :math:`\xi_{eq}`; :class:`_Measures` turns
-them into :math:`\det J_{vs}` (eq. 8), :math:`\det(H_{bm} P H_{bm}^T)`,
+:class:`Sampler` evaluates :math:`J`, :math:`H_{bm}` and the tip position in
+batches, the base at the coordinates :math:`\xi` it is given (default: the
+unloaded rest, :math:`\xi = 0`); :class:`Measures` turns them into
+:math:`\det J_{vs}` (eq. 8), :math:`\det(H_{bm} P H_{bm}^T)`,
 :math:`\det(JJ^T)`, :math:`\det J_{free}` and the residuals (minors) whose
 squares sum to the non-negative ones (Cauchy–Binet).
 """
@@ -17,11 +18,25 @@ import pinocchio as pin
 from ..robot import Robot
 
 
-class _Sampler:
-    """Batch evaluation of a robot's Jacobians over configurations of the free joints."""
+class Sampler:
+    r"""Batch evaluation of a robot's Jacobians over configurations of the free joints.
 
-    def __init__(self, robot: Robot, q_fixed: np.ndarray, free: np.ndarray, xi=None):
-        """``xi``: the base coordinates of every sample (default: the unloaded rest)."""
+    Args:
+        robot: The robot.
+        q_fixed: Arm configuration (n,) [rad or m] whose held joints are kept;
+            its values at ``free`` are replaced by each sample's.
+        free: Indices of the free arm joints (m,), in arm order.
+        xi: The base coordinates of every sample (k,) [m or rad]; default:
+            the unloaded rest, :math:`\xi = 0`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        q_fixed: np.ndarray,
+        free: np.ndarray,
+        xi: np.ndarray | None = None,
+    ):
         self.robot = robot
         self.xi = np.zeros(robot.k) if xi is None else np.asarray(xi, dtype=float).reshape(-1)
         self.model = robot.model
@@ -69,17 +84,34 @@ def _minors(A: np.ndarray, size: int) -> np.ndarray:
     return np.stack([np.linalg.det(A[:, :, list(c)]) for c in cols], axis=1)
 
 
-def _projected_coupling(J: np.ndarray, H: np.ndarray) -> np.ndarray:
-    r""":math:`H_{bm} P`, :math:`P = I - J^+ J` (the null-space projector of ``J``)."""
+def projected_coupling(J: np.ndarray, H: np.ndarray) -> np.ndarray:
+    r""":math:`H_{bm} P`, :math:`P = I - J^+ J` (the null-space projector of ``J``).
+
+    Args:
+        J: Task Jacobians, a stack (N, m, n).
+        H: Couplings :math:`H_{bm}`, a stack (N, k, n).
+
+    Returns:
+        :math:`H_{bm} P`, a stack (N, k, n): zero where the base coupling is
+        unreachable by self-motion; :math:`\det(H_{bm} P H_{bm}^T)` is the
+        general algorithmic measure.
+    """
     n = J.shape[2]
     P = np.eye(n) - np.linalg.pinv(J) @ J
     return H @ P
 
 
-class _Measures:
-    """The scalar fields and residuals of one map, as functions of the free joints."""
+class Measures:
+    r"""The scalar fields and residuals of one map, as functions of the free joints.
 
-    def __init__(self, sampler: _Sampler, square: bool):
+    Args:
+        sampler: The map's sampler.
+        square: Whether :math:`J_{vs}` is square (``n = m + k``): the
+            algorithmic field is then :math:`\det J_{vs}`, otherwise
+            :math:`\det(H_{bm} P H_{bm}^T)`.
+    """
+
+    def __init__(self, sampler: Sampler, square: bool):
         self.s = sampler
         self.square = square
         self.m = sampler.robot.m
@@ -96,15 +128,17 @@ class _Measures:
         if self.square:
             out["algorithmic"] = np.linalg.det(np.concatenate((J, H), axis=1))
         else:
-            HP = _projected_coupling(J, H)
+            HP = projected_coupling(J, H)
             out["algorithmic"] = np.linalg.det(HP @ np.swapaxes(H, 1, 2))
         return out
 
     def det_Jvs(self, F: np.ndarray) -> np.ndarray:
+        r""":math:`\det J_{vs}` (eq. 8) at free-joint values (N, m); ``J_vs`` must be square."""
         J, H, _ = self.s.jacobians(F)
         return np.linalg.det(np.concatenate((J, H), axis=1))
 
     def det_free(self, F: np.ndarray) -> np.ndarray:
+        r""":math:`\det J_{free}` at free-joint values (N, m): zero on the fold curves."""
         J, _, _ = self.s.jacobians(F)
         return np.linalg.det(J[:, :, self.s.free])
 
@@ -116,4 +150,4 @@ class _Measures:
     def algorithmic_residual(self, F: np.ndarray) -> np.ndarray:
         """The ``k x k`` minors of ``H_bm P``: their squares sum to det(H_bm P H_bmᵀ)."""
         J, H, _ = self.s.jacobians(F)
-        return _minors(_projected_coupling(J, H), self.k)
+        return _minors(projected_coupling(J, H), self.k)

@@ -11,10 +11,10 @@ import math
 
 import numpy as np
 
-from .measures import _Sampler
+from .measures import Sampler
 
 
-def _runs(mask: np.ndarray, length: int) -> list[slice]:
+def true_runs(mask: np.ndarray, length: int) -> list[slice]:
     """Slices of runs of True in ``mask`` at least ``length`` long."""
     edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(int), [0]))))
     return [slice(a, b) for a, b in zip(edges[::2], edges[1::2]) if b - a >= length]
@@ -119,7 +119,7 @@ def _outline_runs(P: np.ndarray, cover: _Cover, delta: float) -> list[slice | tu
     plus = cover.covered(P + delta * n)
     minus = cover.covered(P - delta * n)
     on = ok & ~(plus & minus)
-    runs = _runs(on, 2)
+    runs = true_runs(on, 2)
     closed = len(P) > 2 and np.allclose(P[0], P[-1], rtol=0.0, atol=1e-12)
     if closed and len(runs) == 1 and runs[0] == slice(0, len(P)):
         return runs
@@ -130,7 +130,7 @@ def _outline_runs(P: np.ndarray, cover: _Cover, delta: float) -> list[slice | tu
     return out
 
 
-def _limit_edges(
+def limit_edges(
     xs: np.ndarray, ys: np.ndarray, bounds: list[tuple[float, float]], periodic: np.ndarray
 ) -> list[np.ndarray]:
     """The joint-limit edges of the grid (free-joint coordinates), each (N, 2).
@@ -149,8 +149,8 @@ def _limit_edges(
     return edges
 
 
-def _outline(
-    sampler: _Sampler, candidates: list[np.ndarray], tips: np.ndarray
+def workspace_outline(
+    sampler: Sampler, candidates: list[np.ndarray], tips: np.ndarray
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The pieces of candidate curves (free-joint coordinates) on the outline of the grid's image.
 

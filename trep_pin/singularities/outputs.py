@@ -13,7 +13,7 @@ from ..outputs import csv_header
 from ..robot import Robot
 from ..rollout import RolloutResult
 from .crossings import PathCrossings, SliceVisit
-from .map import SingularityMap, SingularityMapError, _counts
+from .map import SingularityMap, SingularityMapError, counts_text
 
 #: The ``kind`` column of the CSV file.
 KINDS = ("algorithmic", "kinematic", "boundary")
@@ -136,7 +136,10 @@ def write_summary_json(
             {
                 "map": smap.name,
                 "label": smap.label,
-                "geometry": {"what": "slice geometry (singularities.csv)", "counts": _counts(smap)},
+                "geometry": {
+                    "what": "slice geometry (singularities.csv)",
+                    "counts": counts_text(smap),
+                },
                 "held": visit.held,
                 "tolerance": visit.tolerance,
                 "path_in_slice": [[a, b] for a, b in visit.intervals],
@@ -149,7 +152,12 @@ def write_summary_json(
     Path(path).write_text(json.dumps(data, indent=2) + "\n")
 
 
-def _limits(maps: Sequence[SingularityMap], reference: np.ndarray | None) -> tuple:
+def view_limits(maps: Sequence[SingularityMap], reference: np.ndarray | None) -> tuple:
+    """Axis limits ``(x_lo, x_hi), (y_lo, y_hi)`` [m] that show every map and the reference.
+
+    The box around all boundary, algorithmic and kinematic points and the
+    reference path, padded by 5 % of its larger side (at least 0.05 mm).
+    """
     pts = [c for m in maps for c in (*m.boundary, *m.algorithmic) if len(c)]
     pts += [m.kinematic for m in maps if len(m.kinematic)]
     if reference is not None:
@@ -186,7 +194,7 @@ def plot_maps(
         rows, cols, figsize=(max(5.2 * cols, 7.8), 5.0 * rows + 1.1), squeeze=False,
         sharex=True, sharey=True, layout="constrained",
     )  # fmt: skip
-    xlim, ylim = _limits(maps, reference)
+    xlim, ylim = view_limits(maps, reference)
     ax_names = maps[0].axes
     handles = {}
     for n, (ax, smap) in enumerate(zip(axs.flat, maps)):

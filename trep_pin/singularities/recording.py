@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..task import AXES
-from .map import SingularityMap, SingularityMapError, _counts
-from .outputs import _limits
+from .map import SingularityMap, SingularityMapError, counts_text
+from .outputs import view_limits
 
 # the viewer's background is dark: kinematic points in amber, the reference a lighter blue
 _RR_KINEMATIC = (255, 190, 40)
@@ -49,7 +49,7 @@ def write_recording(
     axes = maps[0].axes
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"{name}/singularities"))
     views = []
-    xlim, ylim = _limits(maps, reference)
+    xlim, ylim = view_limits(maps, reference)
     centre2 = np.array([0.5 * (xlim[0] + xlim[1]), 0.5 * (ylim[0] + ylim[1])])
     span = max(xlim[1] - xlim[0], ylim[1] - ylim[0])
     centre = _world(centre2[None, :], axes)[0]
@@ -159,7 +159,7 @@ def _summary_markdown(name: str, maps: Sequence[SingularityMap], notes: Sequence
         "",
     ]
     for smap in maps:
-        lines.append(f"- **{smap.label}**: {_counts(smap)}")
+        lines.append(f"- **{smap.label}**: {counts_text(smap)}")
     if notes:
         lines += ["", "```", *notes, "```"]
     return "\n".join(lines) + "\n"

@@ -107,7 +107,7 @@ def _unique(F: np.ndarray, periodic: np.ndarray, scale: np.ndarray) -> np.ndarra
     return np.array(keep, dtype=int)
 
 
-def _zeros(
+def find_zeros(
     grid: np.ndarray,
     values: np.ndarray,
     residual: Callable[[np.ndarray], np.ndarray],
