@@ -28,6 +28,22 @@ def _refine_on_edges(
     opposite signs; the Illinois variant of regula falsi finds the root on
     that edge, all vertices at once.  Vertices not on such an edge are kept.
     """
+    ok, A, B, fa, fb = _grid_edges(V, xs, ys, Z)
+    out = V.copy()
+    if ok.size == 0:
+        return out
+    A, D = A[ok], B[ok] - A[ok]
+    r = _illinois(f, A, D, fa[ok], fb[ok], tol, iterations)
+    out[ok] = A + r[:, None] * D
+    return out
+
+
+def _grid_edges(
+    V: np.ndarray, xs: np.ndarray, ys: np.ndarray, Z: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The grid edge each vertex of ``V`` lies on: its ends ``A``, ``B`` (N, 2), the values
+    ``fa``, ``fb`` of ``Z`` there, and the indices of the vertices whose edge brackets a
+    sign change (vertices on no edge, or on a grid node, have ``A = B = V``)."""
     hx, hy = xs[1] - xs[0], ys[1] - ys[0]
     nx, ny = xs.size, ys.size
     fi, fj = (V[:, 0] - xs[0]) / hx, (V[:, 1] - ys[0]) / hy
@@ -48,15 +64,25 @@ def _refine_on_edges(
     B[horiz] = np.column_stack((xs[i0[horiz] + 1], ys[j[horiz]]))
     fa[horiz], fb[horiz] = Z[j[horiz], i0[horiz]], Z[j[horiz], i0[horiz] + 1]
     ok = np.flatnonzero((vert | horiz) & (fa * fb < 0.0))
-    out = V.copy()
-    if ok.size == 0:
-        return out
-    A, D = A[ok], B[ok] - A[ok]
-    s, t = np.zeros(ok.size), np.ones(ok.size)  # bracket [s, t] in edge units
-    fs, ft = fa[ok], fb[ok]
-    side = np.zeros(ok.size, dtype=int)
-    r = np.full(ok.size, np.nan)  # the last estimate
-    active = np.ones(ok.size, dtype=bool)
+    return ok, A, B, fa, fb
+
+
+def _illinois(
+    f: Callable[[np.ndarray], np.ndarray],
+    A: np.ndarray,
+    D: np.ndarray,
+    fs: np.ndarray,
+    ft: np.ndarray,
+    tol: float,
+    iterations: int,
+) -> np.ndarray:
+    """Roots ``r`` in [0, 1] of ``f(A + r D)`` on each segment, ``f(A) = fs`` and
+    ``f(A + D) = ft`` of opposite signs: Illinois regula falsi, all segments at once."""
+    fs, ft = fs.copy(), ft.copy()  # halved in place by the Illinois step
+    s, t = np.zeros(A.shape[0]), np.ones(A.shape[0])  # bracket [s, t] in edge units
+    side = np.zeros(A.shape[0], dtype=int)
+    r = np.full(A.shape[0], np.nan)  # the last estimate
+    active = np.ones(A.shape[0], dtype=bool)
     for _ in range(iterations):
         idx = np.flatnonzero(active)
         if idx.size == 0:
@@ -76,8 +102,7 @@ def _refine_on_edges(
         done = (fr == 0.0) | (np.abs(r_new - r[idx]) < tol) | (t[idx] - s[idx] < tol)
         r[idx] = r_new
         active[idx[done]] = False
-    out[ok] = A + r[:, None] * D
-    return out
+    return r
 
 
 def zero_curves(

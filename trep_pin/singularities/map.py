@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -204,6 +205,41 @@ def singularity_map(
             outside the joint ranges, a task that is not planar, a bad range
             or resolution, or a :math:`J_{vs}` with more rows than columns.
     """
+    _check_dimensions(robot, resolution)
+    fixed = _check_fixed(robot, fixed)
+    arm = list(robot.arm_joints)
+    free = [j for j in arm if j not in fixed]
+    bounds = _free_ranges(robot, free, ranges)
+    periodic = np.array([is_revolute(robot, j) for j in free])
+    q_fixed = np.zeros(robot.n)
+    for j, v in fixed.items():
+        q_fixed[arm.index(j)] = v
+    sampler = Sampler(robot, q_fixed, np.array([arm.index(j) for j in free]))
+    square = robot.n == robot.m + robot.k
+    sets = _singular_sets(Measures(sampler, square), bounds, periodic, resolution)
+    alg_q = [sampler.q(C) for C in sets.algorithmic]
+    kin_q = sampler.q(sets.kinematic) if len(sets.kinematic) else np.empty((0, robot.n))
+    kc_q = [sampler.q(C) for C in sets.kinematic_curves]
+    return SingularityMap(
+        fixed=fixed,
+        algorithmic=[sampler.tips(Q) for Q in alg_q],
+        algorithmic_q=alg_q,
+        kinematic=sampler.tips(kin_q) if len(kin_q) else np.empty((0, robot.m)),
+        kinematic_q=kin_q,
+        boundary=sets.boundary,
+        boundary_q=sets.boundary_q,
+        joints=tuple(arm),
+        axes=tuple(robot.task.axes),
+        label=", ".join(_format_value(robot, j, v) for j, v in fixed.items()),
+        measure="det_Jvs" if square else "det_HPH",
+        ranges={j: (float(a), float(b)) for j, (a, b) in zip(free, bounds)},
+        kinematic_curves=[sampler.tips(Q) for Q in kc_q],
+        kinematic_curves_q=kc_q,
+    )
+
+
+def _check_dimensions(robot: Robot, resolution: int) -> None:
+    """A planar task, a grid of at least 16 x 16 nodes and a constraint (7) that can be met."""
     if robot.m != 2:
         raise SingularityMapError(
             f"singularity maps are drawn in a plane: expected m = 2 task coordinates, "
@@ -219,22 +255,26 @@ def singularity_map(
             f"the vibration suppression constraint (7) cannot be met in any configuration "
             f"(expected k <= n - m = {robot.n - robot.m})"
         )
-    fixed = _check_fixed(robot, fixed)
-    arm = list(robot.arm_joints)
-    free = [j for j in arm if j not in fixed]
-    free_idx = np.array([arm.index(j) for j in free])
-    bounds = _free_ranges(robot, free, ranges)
+
+
+class _FreeSets(NamedTuple):
+    """The singular sets of a map in free-joint coordinates, the boundary also mapped."""
+
+    algorithmic: list[np.ndarray]  # curves (N, 2); an isolated point is a curve of one
+    kinematic: np.ndarray  # isolated points (K, 2)
+    kinematic_curves: list[np.ndarray]  # (N, 2)
+    boundary_q: list[np.ndarray]  # arm joint coordinates (N, n)
+    boundary: list[np.ndarray]  # task coordinates (N, 2) [m]
+
+
+def _singular_sets(
+    meas: Measures, bounds: list[tuple[float, float]], periodic: np.ndarray, resolution: int
+) -> _FreeSets:
+    """Sample the fields on a ``resolution`` x ``resolution`` grid over ``bounds``; find the
+    algorithmic and kinematic singularities and the workspace boundary on it."""
+    sampler = meas.s
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
-    periodic = np.array([is_revolute(robot, j) for j in free])
-
-    q_fixed = np.zeros(robot.n)
-    for j, v in fixed.items():
-        q_fixed[arm.index(j)] = v
-    sampler = Sampler(robot, q_fixed, free_idx)
-    square = robot.n == robot.m + robot.k
-    meas = Measures(sampler, square)
-
     xs = np.linspace(lo[0], hi[0], resolution)
     ys = np.linspace(lo[1], hi[1], resolution)
     grid = np.stack(np.meshgrid(xs, ys), axis=-1)  # (ny, nx, 2), grid[j, i] = (xs[i], ys[j])
@@ -245,7 +285,7 @@ def singularity_map(
     h = np.array([xs[1] - xs[0], ys[1] - ys[0]])
 
     # algorithmic singularities
-    if square:
+    if meas.square:
         alg_F = zero_curves(xs, ys, fields["algorithmic"], meas.det_Jvs)
     else:
         pts, curves = find_zeros(
@@ -265,24 +305,6 @@ def singularity_map(
     edges_F = limit_edges(xs, ys, bounds, periodic)
     bnd_q, bnd_p = workspace_outline(sampler, folds_F + edges_F, fields["tip"])
 
-    if square:  # J_vs = [J; H_bm] is singular where J is: the curves cross there
+    if meas.square:  # J_vs = [J; H_bm] is singular where J is: the curves cross there
         alg_F = through_points(alg_F, kin_F, h)
-    alg_q = [sampler.q(C) for C in alg_F]
-    kin_q = sampler.q(kin_F) if len(kin_F) else np.empty((0, robot.n))
-    kc_q = [sampler.q(C) for C in kin_curves_F]
-    return SingularityMap(
-        fixed=fixed,
-        algorithmic=[sampler.tips(Q) for Q in alg_q],
-        algorithmic_q=alg_q,
-        kinematic=sampler.tips(kin_q) if len(kin_q) else np.empty((0, robot.m)),
-        kinematic_q=kin_q,
-        boundary=bnd_p,
-        boundary_q=bnd_q,
-        joints=tuple(arm),
-        axes=tuple(robot.task.axes),
-        label=", ".join(_format_value(robot, j, v) for j, v in fixed.items()),
-        measure="det_Jvs" if square else "det_HPH",
-        ranges={j: (float(a), float(b)) for j, (a, b) in zip(free, bounds)},
-        kinematic_curves=[sampler.tips(Q) for Q in kc_q],
-        kinematic_curves_q=kc_q,
-    )
+    return _FreeSets(alg_F, kin_F, kin_curves_F, bnd_q, bnd_p)

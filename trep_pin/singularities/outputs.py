@@ -198,44 +198,7 @@ def plot_maps(
     ax_names = maps[0].axes
     handles = {}
     for n, (ax, smap) in enumerate(zip(axs.flat, maps)):
-        for c in smap.boundary:
-            (handles["boundary"],) = ax.plot(
-                c[:, 0], c[:, 1], color=_COLORS["boundary"], lw=0.9,
-                label=f"workspace boundary ({', '.join(smap.fixed)} held)",
-            )  # fmt: skip
-        alg_label = (
-            "algorithmic singularity (det J_vs = 0)"
-            if smap.measure == "det_Jvs"
-            else "algorithmic singularity (det H_bm P H_bmᵀ = 0)"
-        )
-        for c in smap.algorithmic:
-            style = dict(lw=1.8) if len(c) > 1 else dict(ls="none", marker="D", ms=6)
-            (handles["algorithmic"],) = ax.plot(
-                c[:, 0], c[:, 1], color=_COLORS["algorithmic"], label=alg_label, **style
-            )
-        for c in smap.kinematic_curves:
-            (handles["kinematic"],) = ax.plot(
-                c[:, 0], c[:, 1], color=_COLORS["kinematic"], lw=2.2,
-                label="kinematic singularity (det J Jᵀ = 0)",
-            )  # fmt: skip
-        if len(smap.kinematic):
-            (handles["kinematic"],) = ax.plot(
-                smap.kinematic[:, 0], smap.kinematic[:, 1], ls="none", marker="o", ms=7,
-                mfc=_COLORS["kinematic"], mec="white", mew=1.2, zorder=5,
-                label="kinematic singularity (det J Jᵀ = 0)",
-            )  # fmt: skip
-        if reference is not None and len(reference):
-            (handles["reference"],) = ax.plot(
-                reference[:, 0], reference[:, 1], color=_COLORS["reference"], lw=1.5, ls="--",
-                label="reference path", zorder=6,
-            )  # fmt: skip
-            (handles["start"],) = ax.plot(
-                reference[0, 0], reference[0, 1], ls="none", marker="o", ms=7,
-                mfc=_COLORS["reference"], mec="white", mew=1.0, zorder=7, label="start of the path",
-            )  # fmt: skip
-        (handles["origin"],) = ax.plot(
-            0.0, 0.0, marker="+", ms=9, color="0.35", ls="none", zorder=4, label="world origin"
-        )
+        _draw_map(ax, smap, reference, handles)
         letter = chr(ord("a") + n) if n < 26 else str(n)
         ax.set_title(f"({letter}) {smap.label}")
         ax.set_aspect("equal", adjustable="box")
@@ -261,3 +224,45 @@ def plot_maps(
         fig.get_layout_engine().set(h_pad=0.08)  # room between the title and the subplots'
     fig.savefig(path_png, dpi=130)
     plt.close(fig)
+
+
+def _draw_map(ax, smap: SingularityMap, reference: np.ndarray | None, handles: dict) -> None:
+    """Draw one map and the reference path on ``ax``; ``handles`` gets one line per legend entry."""
+    for c in smap.boundary:
+        (handles["boundary"],) = ax.plot(
+            c[:, 0], c[:, 1], color=_COLORS["boundary"], lw=0.9,
+            label=f"workspace boundary ({', '.join(smap.fixed)} held)",
+        )  # fmt: skip
+    alg_label = (
+        "algorithmic singularity (det J_vs = 0)"
+        if smap.measure == "det_Jvs"
+        else "algorithmic singularity (det H_bm P H_bmᵀ = 0)"
+    )
+    for c in smap.algorithmic:
+        style = dict(lw=1.8) if len(c) > 1 else dict(ls="none", marker="D", ms=6)
+        (handles["algorithmic"],) = ax.plot(
+            c[:, 0], c[:, 1], color=_COLORS["algorithmic"], label=alg_label, **style
+        )
+    for c in smap.kinematic_curves:
+        (handles["kinematic"],) = ax.plot(
+            c[:, 0], c[:, 1], color=_COLORS["kinematic"], lw=2.2,
+            label="kinematic singularity (det J Jᵀ = 0)",
+        )  # fmt: skip
+    if len(smap.kinematic):
+        (handles["kinematic"],) = ax.plot(
+            smap.kinematic[:, 0], smap.kinematic[:, 1], ls="none", marker="o", ms=7,
+            mfc=_COLORS["kinematic"], mec="white", mew=1.2, zorder=5,
+            label="kinematic singularity (det J Jᵀ = 0)",
+        )  # fmt: skip
+    if reference is not None and len(reference):
+        (handles["reference"],) = ax.plot(
+            reference[:, 0], reference[:, 1], color=_COLORS["reference"], lw=1.5, ls="--",
+            label="reference path", zorder=6,
+        )  # fmt: skip
+        (handles["start"],) = ax.plot(
+            reference[0, 0], reference[0, 1], ls="none", marker="o", ms=7,
+            mfc=_COLORS["reference"], mec="white", mew=1.0, zorder=7, label="start of the path",
+        )  # fmt: skip
+    (handles["origin"],) = ax.plot(
+        0.0, 0.0, marker="+", ms=9, color="0.35", ls="none", zorder=4, label="world origin"
+    )

@@ -46,51 +46,83 @@ def _gauss_newton(
     quadratically there.
     """
     F = F.copy()
-    d = F.shape[1]
     r = residual(F)
     cost = np.sum(r * r, axis=1)
     active = cost > target * target
-    eye = np.eye(d)
     for _ in range(iterations):
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        Fa = F[idx]
-        stencil = np.concatenate(
-            [Fa + s * step[None, :] * eye[c] for c in range(d) for s in (1, -1)]
-        )
-        R = residual(stencil).reshape(d, 2, idx.size, -1)
-        Jr = np.moveaxis((R[:, 0] - R[:, 1]) / (2.0 * step[:, None, None]), 0, 2)  # (C, nr, d)
-        JtJ = np.swapaxes(Jr, 1, 2) @ Jr
-        mu = 1e-12 * np.trace(JtJ, axis1=1, axis2=2)[:, None, None] + 1e-300
-        g = np.einsum("crd,cr->cd", Jr, r[idx])
-        dx = -np.linalg.solve(JtJ + mu * eye, g[:, :, None])[:, :, 0]
-        # at a bound, a step that points out of the box moves along the bound instead
-        held = ((Fa <= lo) & (dx < 0.0)) | ((Fa >= hi) & (dx > 0.0))
-        if held.any():
-            keep = (~held)[:, :, None] & (~held)[:, None, :]
-            A = np.where(keep, JtJ + mu * eye, eye)
-            dx = np.where(
-                held, 0.0, -np.linalg.solve(A, np.where(held, 0.0, g)[:, :, None])[:, :, 0]
-            )
-        accepted = np.zeros(idx.size, dtype=bool)
-        for _halving in range(12):
-            todo = np.flatnonzero(~accepted)
-            if todo.size == 0:
-                break
-            trial = np.clip(Fa[todo] + dx[todo], lo, hi)
-            rt = residual(trial)
-            ct = np.sum(rt * rt, axis=1)
-            better = ct < cost[idx[todo]]
-            win = todo[better]
-            F[idx[win]] = trial[better]
-            r[idx[win]] = rt[better]
-            cost[idx[win]] = ct[better]
-            accepted[win] = True
-            dx[todo[~better]] *= 0.5
+        dx = _gauss_newton_step(residual, F[idx], r[idx], lo, hi, step)
+        accepted, dx = _halve_until_lower(residual, F, r, cost, idx, dx, lo, hi)
         small = np.max(np.abs(dx) / step, axis=1) < 1e-6
         active[idx[~accepted | small | (cost[idx] <= target * target)]] = False
     return F
+
+
+def _gauss_newton_step(
+    residual: Callable[[np.ndarray], np.ndarray],
+    Fa: np.ndarray,
+    ra: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    step: np.ndarray,
+) -> np.ndarray:
+    """The damped Gauss–Newton steps (C, d) from points ``Fa`` (C, d), residuals ``ra``.
+
+    The Jacobian is a central difference (``step`` per coordinate); at a
+    bound, a step that points out of the box moves along the bound instead.
+    """
+    d = Fa.shape[1]
+    eye = np.eye(d)
+    stencil = np.concatenate([Fa + s * step[None, :] * eye[c] for c in range(d) for s in (1, -1)])
+    R = residual(stencil).reshape(d, 2, Fa.shape[0], -1)
+    Jr = np.moveaxis((R[:, 0] - R[:, 1]) / (2.0 * step[:, None, None]), 0, 2)  # (C, nr, d)
+    JtJ = np.swapaxes(Jr, 1, 2) @ Jr
+    mu = 1e-12 * np.trace(JtJ, axis1=1, axis2=2)[:, None, None] + 1e-300
+    g = np.einsum("crd,cr->cd", Jr, ra)
+    dx = -np.linalg.solve(JtJ + mu * eye, g[:, :, None])[:, :, 0]
+    held = ((Fa <= lo) & (dx < 0.0)) | ((Fa >= hi) & (dx > 0.0))
+    if held.any():
+        keep = (~held)[:, :, None] & (~held)[:, None, :]
+        A = np.where(keep, JtJ + mu * eye, eye)
+        dx = np.where(held, 0.0, -np.linalg.solve(A, np.where(held, 0.0, g)[:, :, None])[:, :, 0])
+    return dx
+
+
+def _halve_until_lower(
+    residual: Callable[[np.ndarray], np.ndarray],
+    F: np.ndarray,
+    r: np.ndarray,
+    cost: np.ndarray,
+    idx: np.ndarray,
+    dx: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Take the steps ``dx`` from the rows ``idx`` of ``F``, each halved (up to 12 times)
+    until it lowers the cost; ``F``, ``r`` and ``cost`` are updated in place.
+
+    Returns:
+        Which steps were taken (C,), and the steps as last tried (C, d).
+    """
+    Fa = F[idx]
+    accepted = np.zeros(idx.size, dtype=bool)
+    for _halving in range(12):
+        todo = np.flatnonzero(~accepted)
+        if todo.size == 0:
+            break
+        trial = np.clip(Fa[todo] + dx[todo], lo, hi)
+        rt = residual(trial)
+        ct = np.sum(rt * rt, axis=1)
+        better = ct < cost[idx[todo]]
+        win = todo[better]
+        F[idx[win]] = trial[better]
+        r[idx[win]] = rt[better]
+        cost[idx[win]] = ct[better]
+        accepted[win] = True
+        dx[todo[~better]] *= 0.5
+    return accepted, dx
 
 
 def _unique(F: np.ndarray, periodic: np.ndarray, scale: np.ndarray) -> np.ndarray:
