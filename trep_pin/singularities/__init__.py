@@ -42,7 +42,7 @@ it).  On that grid:
 
 Every point is mapped to task coordinates by forward kinematics
 (:meth:`Robot.tip_position`).  :func:`write_csv`, :func:`plot_maps` and
-:func:`write_recording` write the maps.
+:func:`write_map_recording` write the maps.
 
 A map is a slice: the held joints at fixed values.  A real joint path moves
 them too, so the crossings of a path are taken in full joint space, from the
@@ -68,7 +68,7 @@ from .crossings import (
 )
 from .map import SingularityMap, SingularityMapError, singularity_map
 from .outputs import KINDS, plot_maps, write_csv, write_path_csv, write_summary_json
-from .recording import write_recording
+from .recording import write_map_recording
 
 __all__ = [
     "KINDS",
@@ -93,7 +93,7 @@ __all__ = [
     "slice_tolerance",
     "slice_visit",
     "write_csv",
+    "write_map_recording",
     "write_path_csv",
-    "write_recording",
     "write_summary_json",
 ]

@@ -26,7 +26,7 @@ from .crossings import (
 )
 from .map import SingularityMapError, counts_text, is_revolute, plural, singularity_map
 from .outputs import plot_maps, write_csv, write_path_csv, write_summary_json
-from .recording import write_recording
+from .recording import write_map_recording
 
 #: Most grid nodes of one ``trep-pin singularities`` (all maps together): 1500 x 1500.
 MAX_GRID_NODES = 1500**2
@@ -340,7 +340,7 @@ def cmd_singularities(args) -> int:
     for smap, visit in zip(maps, visits):
         lines.append(f"  {smap.label}: {counts_text(smap)}")
         lines += _slice_lines(robot, visit)
-    write_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
+    write_map_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
     lines.append(
         f"  files: {files['png']}, {files['csv'].name} (slice geometry), {files['path'].name} "
         f"(joint path), {files['json'].name}, {files['rrd'].name}"

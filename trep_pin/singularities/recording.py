@@ -1,4 +1,4 @@
-"""Maps as a Rerun recording (:func:`write_recording`), one top view per map."""
+"""Maps as a Rerun recording (:func:`write_map_recording`), one top view per map."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def _world(points: np.ndarray, axes: Sequence[str]) -> np.ndarray:
     return out
 
 
-def write_recording(
+def write_map_recording(
     path_rrd: str | Path,
     maps: Sequence[SingularityMap],
     reference: np.ndarray | None,
@@ -40,14 +40,36 @@ def write_recording(
     coordinates [m] (task plane at 0 along the other axis).
     """
     import rerun as rr
-    import rerun.blueprint as rrb
 
     from ..recording import APPLICATION_ID, recording_id
 
     if not maps:
-        raise SingularityMapError("write_recording: expected at least one map")
+        raise SingularityMapError("write_map_recording: expected at least one map")
     axes = maps[0].axes
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"{name}/singularities"))
+    rec.save(path_rrd, default_blueprint=_blueprint(maps, reference))
+    try:
+        rec.send_recording_name(f"{name} singularities")
+        for smap in maps:
+            _log_map(rec, smap, axes)
+        if reference is not None and len(reference):
+            _log_reference(rec, _world(np.asarray(reference, dtype=float), axes))
+        rec.log(
+            "docs/summary",
+            rr.TextDocument(_summary_markdown(name, maps, notes), media_type=rr.MediaType.MARKDOWN),
+            static=True,
+        )
+        rec.flush()
+    finally:
+        rec.disconnect()
+
+
+def _blueprint(maps: Sequence[SingularityMap], reference: np.ndarray | None):
+    """One top view per map, side by side, looking at the task plane; the summary below."""
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    axes = maps[0].axes
     views = []
     xlim, ylim = view_limits(maps, reference)
     centre2 = np.array([0.5 * (xlim[0] + xlim[1]), 0.5 * (ylim[0] + ylim[1])])
@@ -72,7 +94,7 @@ def write_recording(
                 ),
             )
         )
-    blueprint = rrb.Blueprint(
+    return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(*views),
             rrb.TextDocumentView(name="Summary", origin="/docs/summary"),
@@ -84,70 +106,66 @@ def write_recording(
         auto_views=False,
         auto_layout=False,
     )
-    rec.save(path_rrd, default_blueprint=blueprint)
-    try:
-        rec.send_recording_name(f"{name} singularities")
-        thin, thick = rr.Radius.ui_points(1.2), rr.Radius.ui_points(2.2)
-        for smap in maps:
-            base = f"singularities/{smap.slug}"
-            curves = [c for c in smap.algorithmic if len(c) > 1]
-            points = [c for c in smap.algorithmic if len(c) == 1]
-            if curves:
-                rec.log(
-                    f"{base}/algorithmic",
-                    rr.LineStrips3D(
-                        [_world(c, axes) for c in curves], colors=(214, 39, 40), radii=thick
-                    ),
-                    static=True,
-                )
-            if points:
-                rec.log(
-                    f"{base}/algorithmic_points",
-                    rr.Points3D(_world(np.concatenate(points), axes), colors=(214, 39, 40),
-                                radii=rr.Radius.ui_points(5.0)),
-                    static=True,
-                )  # fmt: skip
-            if len(smap.kinematic):
-                rec.log(
-                    f"{base}/kinematic",
-                    rr.Points3D(_world(smap.kinematic, axes), colors=_RR_KINEMATIC,
-                                radii=rr.Radius.ui_points(6.0)),
-                    static=True,
-                )  # fmt: skip
-            if smap.kinematic_curves:
-                rec.log(
-                    f"{base}/kinematic_curves",
-                    rr.LineStrips3D([_world(c, axes) for c in smap.kinematic_curves],
-                                    colors=_RR_KINEMATIC, radii=thick),
-                    static=True,
-                )  # fmt: skip
-            if smap.boundary:
-                rec.log(
-                    f"{base}/boundary",
-                    rr.LineStrips3D([_world(c, axes) for c in smap.boundary],
-                                    colors=(165, 165, 165), radii=thin),
-                    static=True,
-                )  # fmt: skip
-        if reference is not None and len(reference):
-            ref = _world(np.asarray(reference, dtype=float), axes)
-            rec.log(
-                "reference/path",
-                rr.LineStrips3D([ref], colors=_RR_REFERENCE, radii=rr.Radius.ui_points(1.6)),
-                static=True,
-            )
-            rec.log(
-                "reference/start",
-                rr.Points3D(ref[:1], colors=_RR_REFERENCE, radii=rr.Radius.ui_points(6.0)),
-                static=True,
-            )
+
+
+def _log_map(rec, smap: SingularityMap, axes: Sequence[str]) -> None:
+    """Log one map's singular sets and boundary, static, under ``singularities/<map>``."""
+    import rerun as rr
+
+    thin, thick = rr.Radius.ui_points(1.2), rr.Radius.ui_points(2.2)
+    base = f"singularities/{smap.slug}"
+    curves = [c for c in smap.algorithmic if len(c) > 1]
+    points = [c for c in smap.algorithmic if len(c) == 1]
+    if curves:
         rec.log(
-            "docs/summary",
-            rr.TextDocument(_summary_markdown(name, maps, notes), media_type=rr.MediaType.MARKDOWN),
+            f"{base}/algorithmic",
+            rr.LineStrips3D([_world(c, axes) for c in curves], colors=(214, 39, 40), radii=thick),
             static=True,
         )
-        rec.flush()
-    finally:
-        rec.disconnect()
+    if points:
+        rec.log(
+            f"{base}/algorithmic_points",
+            rr.Points3D(_world(np.concatenate(points), axes), colors=(214, 39, 40),
+                        radii=rr.Radius.ui_points(5.0)),
+            static=True,
+        )  # fmt: skip
+    if len(smap.kinematic):
+        rec.log(
+            f"{base}/kinematic",
+            rr.Points3D(_world(smap.kinematic, axes), colors=_RR_KINEMATIC,
+                        radii=rr.Radius.ui_points(6.0)),
+            static=True,
+        )  # fmt: skip
+    if smap.kinematic_curves:
+        rec.log(
+            f"{base}/kinematic_curves",
+            rr.LineStrips3D([_world(c, axes) for c in smap.kinematic_curves],
+                            colors=_RR_KINEMATIC, radii=thick),
+            static=True,
+        )  # fmt: skip
+    if smap.boundary:
+        rec.log(
+            f"{base}/boundary",
+            rr.LineStrips3D([_world(c, axes) for c in smap.boundary],
+                            colors=(165, 165, 165), radii=thin),
+            static=True,
+        )  # fmt: skip
+
+
+def _log_reference(rec, ref: np.ndarray) -> None:
+    """Log the reference path (world points (N, 3) [m]) and its start, static."""
+    import rerun as rr
+
+    rec.log(
+        "reference/path",
+        rr.LineStrips3D([ref], colors=_RR_REFERENCE, radii=rr.Radius.ui_points(1.6)),
+        static=True,
+    )
+    rec.log(
+        "reference/start",
+        rr.Points3D(ref[:1], colors=_RR_REFERENCE, radii=rr.Radius.ui_points(6.0)),
+        static=True,
+    )
 
 
 def _summary_markdown(name: str, maps: Sequence[SingularityMap], notes: Sequence[str] = ()) -> str:
