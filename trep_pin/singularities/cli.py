@@ -16,17 +16,11 @@ from ..exceptions import TrepPinError
 from ..robot import Robot
 from ..rollout import RolloutResult, path_measures, read_run_path, rollout
 from ..run import simulate
-from .crossings import (
-    SLICE_TOLERANCE,
-    PathCrossings,
-    SliceVisit,
-    path_crossings,
-    slice_tolerance,
-    slice_visit,
-)
-from .map import SingularityMapError, counts_text, is_revolute, plural, singularity_map
+from .crossings import SLICE_TOLERANCE, path_crossings, slice_tolerance, slice_visit
+from .map import SingularityMap, SingularityMapError, is_revolute, singularity_map
 from .outputs import plot_maps, write_csv, write_path_csv, write_summary_json
 from .recording import write_map_recording
+from .text import path_lines, slices_lines
 
 #: Most grid nodes of one ``trep-pin singularities`` (all maps together): 1500 x 1500.
 MAX_GRID_NODES = 1500**2
@@ -90,6 +84,19 @@ def add_subcommand(subparsers) -> None:
         ),
     )
     p.add_argument("recipe", type=Path, help="YAML recipe file")
+    _add_map_options(p)
+    _add_path_options(p)
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default: runs/singularities-<recipe name>)",
+    )
+    p.set_defaults(func=cmd_singularities)
+
+
+def _add_map_options(p: argparse.ArgumentParser) -> None:
+    """``--fixed``, ``--resolution``, ``--full-turn``: which slices, on what grid."""
     p.add_argument(
         "--fixed",
         action="append",
@@ -106,6 +113,10 @@ def add_subcommand(subparsers) -> None:
         action="store_true",
         help="sweep revolute free joints over a full turn instead of their joint limits",
     )
+
+
+def _add_path_options(p: argparse.ArgumentParser) -> None:
+    """``--run``, ``--joint-path``, ``--slice-tolerance``: the joint path and its slices."""
     p.add_argument(
         "--run",
         type=Path,
@@ -131,13 +142,6 @@ def add_subcommand(subparsers) -> None:
         "(degrees; the same number in millimetres for prismatic joints; default: "
         f"{math.degrees(SLICE_TOLERANCE['revolute']):g})",
     )
-    p.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="output folder (default: runs/singularities-<recipe name>)",
-    )
-    p.set_defaults(func=cmd_singularities)
 
 
 #: Where the joint path comes from when no run folder is given.
@@ -188,87 +192,6 @@ def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[
     )
 
 
-def _deg(robot: Robot, joint: str, value: float) -> str:
-    if is_revolute(robot, joint):
-        return f"{math.degrees(value):.1f}°"
-    return f"{value * 1e3:.1f} mm"
-
-
-def _path_lines(robot: Robot, path: RolloutResult, pc: PathCrossings) -> list[str]:
-    arm = list(robot.arm_joints)
-    lines = []
-    if pc.square:
-        if pc.count:
-            t1 = pc.first
-            q1 = [float(np.interp(t1, path.t, path.q[:, i])) for i in range(robot.n)]
-            where = ", ".join(f"{j} = {_deg(robot, j, v)}" for j, v in zip(arm, q1))
-            lines.append(
-                f"  along the path (full joint space): det J_vs changes sign "
-                f"{plural(pc.count, 'time')}, first at t = {t1:.3f} s ({where})"
-            )
-            if pc.count > 1:
-                lines.append(
-                    "    all sign changes at t = "
-                    + ", ".join(f"{c:.3f}" for c in pc.crossings[:20])
-                    + (" ..." if pc.count > 20 else "")
-                    + " s"
-                )
-        else:
-            ta, va = pc.closest_algorithmic
-            lines.append(
-                f"  along the path (full joint space): det J_vs does not change sign; smallest "
-                f"|det J_vs| {va:.3g} at t = {ta:.3f} s ({100 * va / pc.algorithmic_median:.2g} % "
-                "of its median along the path)"
-            )
-    else:
-        ta, va = pc.closest_algorithmic
-        lines.append(
-            f"  along the path (full joint space): J_vs is not square, no sign to change; the "
-            f"algorithmic measure w_as is smallest at t = {ta:.3f} s ({va:.3g}, "
-            f"{100 * va / pc.algorithmic_median:.2g} % of its median along the path)"
-        )
-    tk, vk = pc.closest_kinematic
-    lines.append(
-        f"    closest to a kinematic singularity at t = {tk:.3f} s: det(J Jᵀ) = {vk:.3g} "
-        f"({100 * vk / pc.kinematic_median:.2g} % of its median along the path)"
-    )
-    for i, j in enumerate(arm):  # a path past a joint limit is no path the arm can take
-        lo, hi = robot.q_min[i], robot.q_max[i]
-        out = (path.q[:, i] < lo) | (path.q[:, i] > hi)
-        if out.any():
-            first = float(path.t[np.argmax(out)])
-            worst = float(path.q[out, i][np.argmax(np.abs(path.q[out, i] - 0.5 * (lo + hi)))])
-            lines.append(
-                f"    the path leaves {j}'s range [{_deg(robot, j, lo)}, {_deg(robot, j, hi)}] "
-                f"at t = {first:.3f} s (up to {_deg(robot, j, worst)})"
-            )
-    return lines
-
-
-def _slice_lines(robot: Robot, visit: SliceVisit) -> list[str]:
-    tol = ", ".join(
-        f"|{j} - {_deg(robot, j, v)}| <= {_deg(robot, j, visit.tolerance[j])}"
-        for j, v in visit.held.items()
-    )
-    if not visit.visited:
-        ranges = ", ".join(
-            f"{j} from {_deg(robot, j, lo)} to {_deg(robot, j, hi)}"
-            for j, (lo, hi) in visit.held_range.items()
-        )
-        return [
-            f"    the path never lies in this slice ({tol} nowhere; {ranges} along it): "
-            "none of its curves is crossed, the reference drawn on this map is not the arm's path"
-        ]
-    spans = "; ".join(f"[{a:.3f}, {b:.3f}]" for a, b in visit.intervals)
-    lines = [f"    the path lies in this slice ({tol}) for t in {spans} s"]
-    if len(visit.crossings):
-        times = ", ".join(f"{c:.3f}" for c in visit.crossings)
-        lines.append(f"    and crosses this slice's algorithmic curves there, at t = {times} s")
-    else:
-        lines.append("    and crosses none of this slice's algorithmic curves there")
-    return lines
-
-
 def cmd_singularities(args) -> int:
     """``trep-pin singularities``: path crossings and slice maps of a recipe's robot."""
     from ..recipe import build_experiment, load_recipe
@@ -277,33 +200,14 @@ def cmd_singularities(args) -> int:
     recipe = load_recipe(args.recipe)
     exp = build_experiment(recipe, import_code=False)  # the maps need no resolver
     robot = exp.robot
-    arm = list(robot.arm_joints)
-    if args.fixed:
-        fixed_sets = parse_fixed(args.fixed, robot)
-    else:
-        count = max(robot.n - robot.m, 0)
-        fixed_sets = [{j: float(exp.q0[i]) for i, j in enumerate(arm[:count])}]
+    fixed_sets = _fixed_sets(args, exp)
     tol = float(getattr(args, "slice_tolerance", math.degrees(SLICE_TOLERANCE["revolute"])))
     if not (tol > 0.0 and math.isfinite(tol)):
         raise SingularityMapError(
             f"--slice-tolerance: expected a positive angle [deg], got {args.slice_tolerance}"
         )
-    nodes = len(fixed_sets) * args.resolution**2
-    if nodes > MAX_GRID_NODES:
-        raise SingularityMapError(
-            f"--resolution {args.resolution} over {len(fixed_sets)} map(s) is {nodes:.3g} grid "
-            f"nodes, more than {MAX_GRID_NODES:.3g} (about 400 bytes each, kept until the "
-            "figure is drawn); lower --resolution or hold fewer values with --fixed"
-        )
-    ranges = None
-    if getattr(args, "full_turn", False):
-        ranges = {j: (-math.pi, math.pi) for j in arm if is_revolute(robot, j)}
-    maps = []
-    for fixed in fixed_sets:
-        rng = None
-        if ranges is not None:
-            rng = {j: r for j, r in ranges.items() if j not in fixed}
-        maps.append(singularity_map(robot, fixed, args.resolution, ranges=rng))
+    _check_grid_nodes(args.resolution, len(fixed_sets))
+    maps = _maps(robot, fixed_sets, args.resolution, getattr(args, "full_turn", False))
     t_maps = time.perf_counter() - t0
     t1 = time.perf_counter()
     path, source = joint_path(
@@ -317,29 +221,15 @@ def cmd_singularities(args) -> int:
     t_path = time.perf_counter() - t1
     reference = _reference(exp)
 
-    out = Path(args.out) if args.out is not None else Path("runs") / f"singularities-{recipe.name}"
-    if out.exists() and not out.is_dir():
-        raise SingularityMapError(f"{out}: output path exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    files = {k: out / f for k, f in (("png", "singularities.png"), ("csv", "singularities.csv"),
-             ("path", "path.csv"), ("json", "singularities.json"), ("rrd", "singularities.rrd"))}  # fmt: skip
+    files = _output_files(args.out, recipe.name)
     title = f"{recipe.name}: singularities in the workspace, slices (base at equilibrium)"
     plot_maps(files["png"], maps, reference, title)
     write_csv(files["csv"], maps)
     write_path_csv(files["path"], path, robot)
     write_summary_json(files["json"], recipe.name, source, crossings, maps, visits)
     lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
-    lines += _path_lines(robot, path, crossings)
-    free = ", ".join(maps[0].free)
-    held = ", ".join(maps[0].fixed)
-    lines.append(
-        f"slice geometry: {plural(len(maps), 'map')} of {robot!r}, {args.resolution} x "
-        f"{args.resolution} grid over {free} with {held} held, base at equilibrium, "
-        f"in {t_maps:.2f} s"
-    )
-    for smap, visit in zip(maps, visits):
-        lines.append(f"  {smap.label}: {counts_text(smap)}")
-        lines += _slice_lines(robot, visit)
+    lines += path_lines(robot, path, crossings)
+    lines += slices_lines(robot, maps, visits, args.resolution, t_maps)
     write_map_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
     lines.append(
         f"  files: {files['png']}, {files['csv'].name} (slice geometry), {files['path'].name} "
@@ -348,6 +238,52 @@ def cmd_singularities(args) -> int:
     print("\n".join(lines))
     sys.stdout.flush()
     return 0
+
+
+def _fixed_sets(args, exp) -> list[dict[str, float]]:
+    """The held values of each map: ``--fixed``, or the first ``n - m`` arm joints at ``q0``."""
+    robot = exp.robot
+    if args.fixed:
+        return parse_fixed(args.fixed, robot)
+    count = max(robot.n - robot.m, 0)
+    return [{j: float(exp.q0[i]) for i, j in enumerate(list(robot.arm_joints)[:count])}]
+
+
+def _check_grid_nodes(resolution: int, count: int) -> None:
+    """At most :data:`MAX_GRID_NODES` grid nodes over ``count`` maps."""
+    nodes = count * resolution**2
+    if nodes > MAX_GRID_NODES:
+        raise SingularityMapError(
+            f"--resolution {resolution} over {count} map(s) is {nodes:.3g} grid "
+            f"nodes, more than {MAX_GRID_NODES:.3g} (about 400 bytes each, kept until the "
+            "figure is drawn); lower --resolution or hold fewer values with --fixed"
+        )
+
+
+def _maps(
+    robot: Robot, fixed_sets: list[dict[str, float]], resolution: int, full_turn: bool
+) -> list[SingularityMap]:
+    """One map per set of held values; revolute free joints over a full turn if asked."""
+    ranges = None
+    if full_turn:
+        ranges = {j: (-math.pi, math.pi) for j in robot.arm_joints if is_revolute(robot, j)}
+    maps = []
+    for fixed in fixed_sets:
+        rng = None
+        if ranges is not None:
+            rng = {j: r for j, r in ranges.items() if j not in fixed}
+        maps.append(singularity_map(robot, fixed, resolution, ranges=rng))
+    return maps
+
+
+def _output_files(out: Path | None, name: str) -> dict[str, Path]:
+    """The output folder (made if missing; default ``runs/singularities-<name>``) and its files."""
+    out = Path(out) if out is not None else Path("runs") / f"singularities-{name}"
+    if out.exists() and not out.is_dir():
+        raise SingularityMapError(f"{out}: output path exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    return {k: out / f for k, f in (("png", "singularities.png"), ("csv", "singularities.csv"),
+            ("path", "path.csv"), ("json", "singularities.json"), ("rrd", "singularities.rrd"))}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
