@@ -30,8 +30,14 @@ from trep_pin.singularities import (
     singularity_map,
     slice_visit,
     write_csv,
+    write_map_recording,
 )
-from trep_pin.singularities.measures import projected_coupling
+from trep_pin.singularities.contours import through_points, zero_curves
+from trep_pin.singularities.map import counts_text, plural
+from trep_pin.singularities.measures import Sampler, projected_coupling
+from trep_pin.singularities.outline import limit_edges, true_runs
+from trep_pin.singularities.outputs import view_limits
+from trep_pin.singularities.zeros import find_zeros
 from trep_pin.task import Task
 
 RECIPE = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
@@ -592,3 +598,116 @@ def test_csv_names_with_commas_are_quoted(tmp_path, fig2, monkeypatch):
         rows = list(csv_module.reader(fh))
     assert len(rows) > 10 and all(len(r) == 9 for r in rows)
     assert {r[0] for r in rows[1:]} == {"joint1=0deg,joint2=5deg"}
+
+
+# ------------------------------------------------------------ building blocks
+def test_sampler_evaluates_at_the_base_coordinates_it_is_given(robot):
+    """Sampler: J, H_bm and the tip as Robot.kinematics gives them, the base at rest by default."""
+    free = np.array([1, 2])
+    F = np.array([[0.3, -1.1], [-2.0, 0.4], [1.2, 2.5]])
+    rest = Sampler(robot, np.array([0.7, 0.0, 0.0]), free)
+    np.testing.assert_array_equal(rest.xi, np.zeros(robot.k))
+    for xi in (np.zeros(robot.k), np.array([0.01])):
+        sampler = Sampler(robot, np.array([0.7, 0.0, 0.0]), free, xi=xi)
+        J, H, tip = sampler.jacobians(F)
+        Q = sampler.q(F)
+        np.testing.assert_array_equal(Q[:, 0], 0.7)
+        np.testing.assert_array_equal(Q[:, 1:], F)
+        np.testing.assert_allclose(sampler.tips(Q), tip, atol=1e-15)
+        for i, q in enumerate(Q):
+            kin = robot.kinematics(xi, q)
+            np.testing.assert_allclose(J[i], kin.J, atol=1e-12)
+            np.testing.assert_allclose(H[i], kin.H_bm, atol=1e-12)
+            np.testing.assert_allclose(tip[i], robot.tip_position(xi, q), atol=1e-15)
+    moved = Sampler(robot, np.zeros(3), free, xi=[0.01]).tips(Q)
+    assert np.max(np.abs(moved - rest.tips(Q))) > 1e-3  # the base is not ignored
+
+
+def test_true_runs():
+    mask = np.array([0, 1, 1, 0, 1, 0, 1, 1, 1], dtype=bool)
+    assert true_runs(mask, 2) == [slice(1, 3), slice(6, 9)]
+    assert true_runs(mask, 1) == [slice(1, 3), slice(4, 5), slice(6, 9)]
+    assert true_runs(np.zeros(4, dtype=bool), 1) == []
+
+
+def test_zero_curves_are_moved_onto_the_zero_set():
+    """A circle of radius 0.5 through a coarse grid: every vertex on it, to rounding."""
+    xs, ys = np.linspace(-1.0, 1.0, 21), np.linspace(-1.0, 1.0, 17)
+    X, Y = np.meshgrid(xs, ys)
+
+    def f(P):
+        return np.sum(P * P, axis=1) - 0.25
+
+    (curve,) = zero_curves(xs, ys, X**2 + Y**2 - 0.25, f)
+    assert len(curve) > 20
+    np.testing.assert_allclose(np.linalg.norm(curve, axis=1), 0.5, atol=1e-12)
+
+
+def test_through_points_puts_a_crossing_back_on_its_chord():
+    h = np.array([0.1, 0.1])
+    chord = np.array([[0.0, 0.0], [0.1, 0.1], [0.2, 0.2]])
+    near, far = np.array([0.05, 0.06]), np.array([0.05, 0.5])
+    (out,) = through_points([chord], np.array([near, far]), h)
+    np.testing.assert_array_equal(out, [chord[0], near, chord[1], chord[2]])
+    assert through_points([chord], np.empty((0, 2)), h)[0] is chord
+
+
+def test_find_zeros_refines_points_and_traces_curves():
+    xs = ys = np.linspace(-1.0, 1.0, 41)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1)
+    lo, hi, h = np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.array([0.05, 0.05])
+    periodic = np.array([False, False])
+    p0 = np.array([0.123, -0.456])  # off the grid nodes
+
+    def point(F):
+        return F - p0
+
+    def line(F):  # zero on y = x / 2, residual Jacobian of rank one
+        d = F[:, 0] - 2.0 * F[:, 1]
+        return np.column_stack((d, 3.0 * d))
+
+    for residual in (point, line):
+        values = np.sum(residual(grid.reshape(-1, 2)) ** 2, axis=1).reshape(41, 41)
+        points, curves = find_zeros(grid, values, residual, lo, hi, h, periodic)
+        if residual is point:
+            assert curves == [] and np.allclose(points, [p0], atol=1e-12)
+        else:
+            assert len(points) == 0 and len(curves) == 1
+            (C,) = curves
+            np.testing.assert_allclose(C[:, 0], 2.0 * C[:, 1], atol=1e-9)
+            assert np.ptp(C[:, 0]) > 1.9  # from one edge of the grid to the other
+
+
+def test_limit_edges_and_full_turns():
+    xs, ys = np.linspace(-1.0, 1.0, 5), np.linspace(-math.pi, math.pi, 7)
+    edges = limit_edges(xs, ys, [(-1.0, 1.0), (-math.pi, math.pi)], np.array([True, False]))
+    assert [E.shape for E in edges] == [(7, 2)] * 2 + [(5, 2)] * 2
+    np.testing.assert_array_equal(edges[0][:, 0], -1.0)
+    np.testing.assert_array_equal(edges[3][:, 1], math.pi)
+    full = limit_edges(xs, ys, [(-1.0, 1.0), (-math.pi, math.pi)], np.array([False, True]))
+    assert len(full) == 2  # a full turn has no edge: the edges of the first joint only
+
+
+def test_view_limits_show_every_map_and_the_reference(fig2):
+    (x0, x1), (y0, y1) = view_limits([fig2[0]], None)
+    P = np.concatenate([*fig2[0].boundary, *fig2[0].algorithmic, fig2[0].kinematic])
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    pad = 0.05 * np.max(hi - lo)
+    assert (x0, x1, y0, y1) == pytest.approx((lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad))
+    far = np.array([[5.0, -4.0]])
+    (_, x1), (y0, _) = view_limits([fig2[0]], far)
+    assert x1 > 5.0 and y0 < -4.0
+
+
+def test_counts_in_words(fig2):
+    assert plural(1, "map") == "1 map" and plural(0, "map") == "0 maps"
+    assert counts_text(fig2[0]) == (
+        f"{len(fig2[0].algorithmic)} algorithmic curves "
+        f"({sum(len(c) for c in fig2[0].algorithmic)} points), 1 kinematic point, "
+        f"{len(fig2[0].boundary)} boundary curves"
+    )
+
+
+def test_a_recording_needs_a_map(tmp_path):
+    with pytest.raises(SingularityMapError, match="write_map_recording: expected at least one map"):
+        write_map_recording(tmp_path / "none.rrd", [], None, "none")
