@@ -5,7 +5,8 @@ the end-tip positions where :math:`\det J_{vs} = 0` (Section 3.1).  A
 :class:`SingularityMap` is that picture for any robot: the arm joints named in
 ``fixed`` are held, the other ``m`` arm joints (the *free* joints, as many as
 task coordinates) span a grid over their ranges, and the base sits at its
-equilibrium :math:`\xi_{eq}`.  On that grid:
+unloaded rest :math:`\xi = 0` (its equilibrium where gravity does not load
+it).  On that grid:
 
 * **Algorithmic singularities.**  When :math:`J_{vs} = [J; H_{bm}]` of eq. (8)
   is square (``n = m + k``), the zero set of the signed :math:`\det J_{vs}`:
@@ -41,7 +42,7 @@ equilibrium :math:`\xi_{eq}`.  On that grid:
 
 Every point is mapped to task coordinates by forward kinematics
 (:meth:`Robot.tip_position`).  :func:`write_csv`, :func:`plot_maps` and
-:func:`write_recording` write the maps.
+:func:`write_map_recording` write the maps.
 
 A map is a slice: the held joints at fixed values.  A real joint path moves
 them too, so the crossings of a path are taken in full joint space, from the
@@ -66,9 +67,8 @@ from .crossings import (
     slice_visit,
 )
 from .map import SingularityMap, SingularityMapError, singularity_map
-from .measures import _projected_coupling as _projected_coupling
 from .outputs import KINDS, plot_maps, write_csv, write_path_csv, write_summary_json
-from .recording import write_recording
+from .recording import write_map_recording
 
 __all__ = [
     "KINDS",
@@ -93,7 +93,7 @@ __all__ = [
     "slice_tolerance",
     "slice_visit",
     "write_csv",
+    "write_map_recording",
     "write_path_csv",
-    "write_recording",
     "write_summary_json",
 ]
