@@ -17,11 +17,11 @@ import rerun as rr
 import yaml
 from conftest import rerun_cli
 
+from trep_pin.cli.compare import add_subcommand
 from trep_pin.compare import (
     FILES,
     MARKER,
     ResolverSpec,
-    add_subcommand,
     compare,
     compare_folder,
     comparison_table,

@@ -43,6 +43,8 @@ resolver, or parameters given here, replace them (``resolver.params`` and
 In the recording (:func:`trep_pin.recording.write_comparison_recording`,
 entity paths in :mod:`trep_pin.recording.multi`) each run is under
 ``/runs/<key>/``, its label made safe for entity paths.
+
+The command is :mod:`trep_pin.cli.compare`.
 """
 
 from __future__ import annotations
@@ -62,10 +64,10 @@ from .experiment import Experiment
 from .folders import COMPARE_MARKER, OutputFolder
 from .job import convergence_of, run_summary
 from .outputs import summary_table, warning_lines
-from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
+from .recipe import Recipe, _load_yaml, build_experiment
 from .resolvers import resolver_class
 from .run import simulate
-from .signals import deferred, exit_status, interrupted_by
+from .signals import deferred, interrupted_by
 from .trajectory import Trajectory
 
 __all__ = [
@@ -73,8 +75,6 @@ __all__ = [
     "MARKER",
     "CompareResult",
     "ResolverSpec",
-    "add_subcommand",
-    "cmd_compare",
     "compare",
     "compare_folder",
     "comparison_table",
@@ -448,100 +448,7 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
             writer.writerow([_csv_value(v) for v in row.values()])
 
 
-# ------------------------------------------------------------ command line
-_RESOLVERS_HELP = (
-    "run every recipe once per resolver: NAME or NAME:KEY=VALUE;KEY=VALUE, entries separated "
-    "by commas (quote ';' in the shell), e.g. 'pinv,pinv_sc:mode=damped;lam=3e-5'; may be "
-    "repeated. The recipe's own resolver without parameters keeps the recipe's parameters; "
-    "others replace them"
-)
-
-
-def add_subcommand(subparsers) -> None:
-    """Add ``compare`` to an argparse sub-parsers object (``func=cmd_compare``)."""
-    p = subparsers.add_parser(
-        "compare",
-        help="run recipes one after the other and compare them in one figure, table and recording",
-        description=(
-            "Run recipes (or one recipe with several resolvers) in-process and write "
-            "compare.png, comparison.md, comparison.csv and comparison.rrd into one folder."
-        ),
-    )
-    p.add_argument("recipes", nargs="+", type=Path, help="YAML recipe files")
-    p.add_argument("--resolvers", action="append", metavar="SPEC", help=_RESOLVERS_HELP)
-    p.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="output folder (default: runs/compare, or runs/compare-<recipe> for one recipe)",
-    )
-    from .cli import add_deflection_scale  # cli imports this module
-
-    add_deflection_scale(p)
-    p.add_argument(
-        "--check-convergence",
-        action="store_true",
-        help="check every run against a reference integration (RK4, finer): a not_converged "
-        "warning where a summary figure moves beyond its tolerance",
-    )
-    p.set_defaults(func=cmd_compare)
-
-
 def default_out_dir(recipes: Sequence[Recipe]) -> Path:
     """``runs/compare-<recipe>`` when all runs come from one recipe, else ``runs/compare``."""
     names = {r.name for r in recipes}
     return Path("runs") / (f"compare-{names.pop()}" if len(names) == 1 else "compare")
-
-
-def cmd_compare(args) -> int:
-    """``trep-pin compare``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
-    from .cli import Progress
-
-    specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
-    recipes = [load_recipe(path) for path in args.recipes]
-    runs = []
-    for recipe in recipes:  # --resolvers, else the recipe's compare.resolvers, else itself
-        own = specs or recipe_resolvers(recipe)
-        runs += [with_resolver(recipe, s) for s in own] if own else [recipe]
-    out_dir = args.out if args.out is not None else default_out_dir(recipes)
-
-    bars: dict[str, Progress] = {}
-
-    def progress(label: str, step: int, steps: int) -> None:
-        if label not in bars:
-            for bar in bars.values():
-                bar.done()
-            bars.clear()
-            bars[label] = Progress(label)
-        bars[label](step, steps)
-
-    try:
-        res = compare(
-            runs,
-            out_dir,
-            progress,
-            deflection_scale=args.deflection_scale,
-            check_convergence=True if args.check_convergence else None,
-        )
-    finally:
-        for bar in bars.values():
-            bar.done()
-    if res.replaced:
-        print(f"  (replaced the earlier comparison in {res.out_dir})")
-    for row in res.rows:
-        state = row["status"] if row["completed"] else f"{row['status'].upper()} - {row['reason']}"
-        warned = f", {len(row['warnings'])} warning(s)" if row["warnings"] else ""
-        print(f"  {row['run']}: {state}{warned}")
-        for w in row["warnings"]:
-            print(f"    warning {w['code']}: {w['message']}")
-    print()
-    print(comparison_table(res.rows))
-    simulated = sum(row["t_end"] for row in res.rows)
-    wall = sum(row["sim_wall_time_s"] for row in res.rows)
-    print(
-        f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s; "
-        f"files in {res.out_dir}/"
-    )
-    if res.stop_signal and not res.interrupted:
-        print("  (stopped while the files were written: they are complete)")
-    return exit_status(res.stop_signal) if res.interrupted or res.stop_signal else 0

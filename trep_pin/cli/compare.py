@@ -1,0 +1,116 @@
+"""``trep-pin compare RECIPE... [--resolvers ...] [--out DIR]``: see :mod:`trep_pin.compare`."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..compare import (
+    CompareResult,
+    compare,
+    comparison_table,
+    default_out_dir,
+    parse_resolvers,
+    recipe_resolvers,
+    with_resolver,
+)
+from ..recipe import load_recipe
+from ..signals import exit_status
+from .options import (
+    add_check_convergence,
+    add_deflection_scale,
+    add_out,
+    add_recipes,
+    convergence_flag,
+)
+from .progress import Progress
+
+_RESOLVERS_HELP = (
+    "run every recipe once per resolver: NAME or NAME:KEY=VALUE;KEY=VALUE, entries separated "
+    "by commas (quote ';' in the shell), e.g. 'pinv,pinv_sc:mode=damped;lam=3e-5'; may be "
+    "repeated. The recipe's own resolver without parameters keeps the recipe's parameters; "
+    "others replace them"
+)
+
+
+def add_subcommand(subparsers) -> None:
+    """Add ``compare`` to an argparse sub-parsers object (``func=cmd_compare``)."""
+    p = subparsers.add_parser(
+        "compare",
+        help="run recipes one after the other and compare them in one figure, table and recording",
+        description=(
+            "Run recipes (or one recipe with several resolvers) in-process and write "
+            "compare.png, comparison.md, comparison.csv and comparison.rrd into one folder."
+        ),
+    )
+    add_recipes(p)
+    p.add_argument("--resolvers", action="append", metavar="SPEC", help=_RESOLVERS_HELP)
+    add_out(p, "output folder (default: runs/compare, or runs/compare-<recipe> for one recipe)")
+    add_deflection_scale(p)
+    add_check_convergence(
+        p,
+        "check every run against a reference integration (RK4, finer): a not_converged "
+        "warning where a summary figure moves beyond its tolerance",
+    )
+    p.set_defaults(func=cmd_compare)
+
+
+def progress_bars():
+    """A ``progress(label, step, steps)`` that draws one bar per label, and its bars."""
+    bars: dict[str, Progress] = {}
+
+    def progress(label: str, step: int, steps: int) -> None:
+        if label not in bars:
+            for bar in bars.values():
+                bar.done()
+            bars.clear()
+            bars[label] = Progress(label)
+        bars[label](step, steps)
+
+    return progress, bars
+
+
+def print_comparison(res: CompareResult) -> None:
+    """How each run ended, its warnings, the table, where the files are."""
+    if res.replaced:
+        print(f"  (replaced the earlier comparison in {res.out_dir})")
+    for row in res.rows:
+        state = row["status"] if row["completed"] else f"{row['status'].upper()} - {row['reason']}"
+        warned = f", {len(row['warnings'])} warning(s)" if row["warnings"] else ""
+        print(f"  {row['run']}: {state}{warned}")
+        for w in row["warnings"]:
+            print(f"    warning {w['code']}: {w['message']}")
+    print()
+    print(comparison_table(res.rows))
+    simulated = sum(row["t_end"] for row in res.rows)
+    wall = sum(row["sim_wall_time_s"] for row in res.rows)
+    print(
+        f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s; "
+        f"files in {res.out_dir}/"
+    )
+    if res.stop_signal and not res.interrupted:
+        print("  (stopped while the files were written: they are complete)")
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``trep-pin compare``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
+    specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
+    recipes = [load_recipe(path) for path in args.recipes]
+    runs = []
+    for recipe in recipes:  # --resolvers, else the recipe's compare.resolvers, else itself
+        own = specs or recipe_resolvers(recipe)
+        runs += [with_resolver(recipe, s) for s in own] if own else [recipe]
+    out_dir = args.out if args.out is not None else default_out_dir(recipes)
+    progress, bars = progress_bars()
+    try:
+        res = compare(
+            runs,
+            out_dir,
+            progress,
+            deflection_scale=args.deflection_scale,
+            check_convergence=convergence_flag(args),
+        )
+    finally:
+        for bar in bars.values():
+            bar.done()
+    print_comparison(res)
+    return exit_status(res.stop_signal) if res.interrupted or res.stop_signal else 0

@@ -1,0 +1,51 @@
+"""Options that several commands share: recipes, ``--out``, ``--deflection-scale``,
+``--check-convergence``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+
+def scale_factor(text: str) -> float:
+    """A deflection scale factor: a finite number >= 1."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value >= 1.0):
+        raise argparse.ArgumentTypeError(f"expected a finite factor >= 1, got {text!r}")
+    return value
+
+
+def add_recipes(parser: argparse.ArgumentParser, help: str | None = "YAML recipe files") -> None:
+    """The ``RECIPE...`` arguments."""
+    parser.add_argument("recipes", nargs="+", type=Path, help=help)
+
+
+def add_out(parser: argparse.ArgumentParser, help: str, default: Path | None = None) -> None:
+    """The ``--out DIR`` option."""
+    parser.add_argument("--out", type=Path, default=default, help=help)
+
+
+def add_deflection_scale(parser: argparse.ArgumentParser) -> None:
+    """The ``--deflection-scale S`` option of the commands that write recordings."""
+    parser.add_argument(
+        "--deflection-scale",
+        type=scale_factor,
+        default=None,
+        metavar="S",
+        help="draw the base deflection S times larger in the recording's 3D view "
+        "(default: automatic, a round factor stated in the view)",
+    )
+
+
+def add_check_convergence(parser: argparse.ArgumentParser, help: str) -> None:
+    """The ``--check-convergence`` flag (:func:`trep_pin.job.convergence_of`)."""
+    parser.add_argument("--check-convergence", action="store_true", help=help)
+
+
+def convergence_flag(args: argparse.Namespace) -> bool | None:
+    """``--check-convergence`` given: True; else None (the recipe's ``validity.convergence.check``)."""
+    return True if args.check_convergence else None

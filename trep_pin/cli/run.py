@@ -1,0 +1,125 @@
+"""``trep-pin run RECIPE... [--out DIR]``: each recipe into its run folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..exceptions import TrepPinError
+from ..experiment import Experiment
+from ..job import JobResult, run_recipe
+from ..outputs import summary_table
+from ..recipe import Recipe, build_experiment, load_recipe
+from ..signals import exit_status, signal_name
+from .options import (
+    add_check_convergence,
+    add_deflection_scale,
+    add_out,
+    add_recipes,
+    convergence_flag,
+)
+from .progress import Progress
+
+
+def add_subcommand(subparsers) -> None:
+    """Add ``run`` to an argparse sub-parsers object (``func=cmd_run``)."""
+    r = subparsers.add_parser("run", help="run recipes; each writes <out>/<recipe name>/")
+    add_recipes(r)
+    add_out(r, "parent folder of the run folders (default: runs)", default=Path("runs"))
+    r.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
+    add_check_convergence(
+        r,
+        "run each recipe again with a reference integration (RK4, finer) and warn "
+        "(not_converged) where a summary figure moves beyond its tolerance "
+        "(recipe: validity.convergence)",
+    )
+    add_deflection_scale(r)
+    r.set_defaults(func=cmd_run)
+
+
+def build_all(paths: list[Path]) -> list[tuple[Recipe, Experiment]]:
+    """Every recipe loaded and built, before any runs.
+
+    Raises:
+        TrepPinError: A recipe does not load or build, or two have one name
+            (their run folders would clash).
+    """
+    built = []
+    for path in paths:
+        recipe = load_recipe(path)
+        built.append((recipe, build_experiment(recipe)))
+    names = [recipe.name for recipe, _ in built]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise TrepPinError(
+            f"two recipes have the same name {sorted(dup)}: their run folders would clash"
+        )
+    return built
+
+
+def run_one(recipe: Recipe, exp: Experiment, args: argparse.Namespace) -> JobResult:
+    """One built recipe into its run folder, with a progress bar (and one for the reference)."""
+    prog = Progress(recipe.name)
+    ref = Progress(f"{recipe.name} (reference)")
+    bars = [prog]
+
+    def reference(step, steps):
+        if len(bars) == 1:  # the run is over: its bar is done, the reference's starts
+            prog.done()
+            bars.append(ref)
+        ref(step, steps)
+
+    try:
+        return run_recipe(
+            recipe,
+            args.out,
+            prog,
+            recording=False if args.no_recording else None,
+            deflection_scale=args.deflection_scale,
+            check_convergence=convergence_flag(args),
+            reference_progress=reference,
+        )
+    finally:
+        bars[-1].done()
+
+
+def print_run(res: JobResult) -> None:
+    """How the run ended, its warnings, its convergence check."""
+    s = res.summary
+    if res.replaced:
+        print(f"  (replaced the earlier run in {res.out_dir})")
+    state = s["status"] if s["status"] == "completed" else s["status"].upper()
+    why = "" if s["completed"] else f" - {s['reason']}"
+    warned = f", {len(s['warnings'])} warning(s)" if s["warnings"] else ""
+    print(f"  {s['recipe']}: {state}{why}{warned}; files in {res.out_dir}/")
+    for w in s["warnings"]:
+        print(f"    warning {w['code']}: {w['message']}")
+    if s["convergence"] is not None and s["convergence"]["converged"]:
+        print(
+            f"    converged: every figure within its tolerance of {s['convergence']['reference']}"
+        )
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``trep-pin run``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
+    rows = []
+    status = 0
+    for recipe, exp in build_all(args.recipes):
+        res = run_one(recipe, exp, args)
+        print_run(res)
+        s = res.summary
+        rows.append(s)
+        if s["interrupted"] or res.stop_signal:
+            if not s["interrupted"]:
+                print(
+                    f"  ({signal_name(res.stop_signal)} came while its files were written: "
+                    "they are complete; no further run started)"
+                )
+            status = exit_status(res.stop_signal)
+            break
+    print()
+    print(summary_table(rows))
+    wall = sum(s["wall_time_s"] for s in rows)
+    simulated = sum(s["t_end"] for s in rows)
+    print(f"\n{len(rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s of wall time")
+    return status
