@@ -415,7 +415,7 @@ def test_compare_killed_while_writing_keeps_the_earlier_comparison(tmp_path):
     compare([load_recipe(path)], out)
     before = snapshot(out)
     proc = trep_pin(tmp_path, "compare", path, "--out", out,
-                    fault="trep_pin.compare:_write_csv:after:SIGKILL")  # fmt: skip
+                    fault="trep_pin.compare.writers:write_csv:after:SIGKILL")  # fmt: skip
     assert proc.returncode == -signal.SIGKILL
     assert snapshot(out) == before
     left = set(os.listdir(tmp_path / "cmp.incomplete"))

@@ -1,4 +1,11 @@
-"""One recipe -> one run folder: build, simulate, write the outputs.
+"""One recipe -> one run: build, simulate, judge; and its run folder.
+
+:func:`simulate_recipe` is the one way a recipe is run: it builds the
+experiment (or takes one built already), simulates it, checks the
+convergence if asked, and returns a :class:`RecipeRun` (trajectory, the
+``summary.json`` dict, warnings, convergence check) without writing any
+file.  ``trep-pin compare`` and the sweep's worker use it as it is;
+:func:`run_recipe` writes the run folder of it (:func:`write_run_files`).
 
 Whatever happens in the loop (completion, divergence, Ctrl-C or SIGTERM, an
 error in a resolver), the files are written with what was recorded, and
@@ -34,7 +41,7 @@ from .recipe import Recipe, build_experiment
 from .run import simulate
 from .signals import deferred, interrupted_by
 from .trajectory import Trajectory
-from .validity import assess, criteria_dict
+from .validity import RunWarning, assess, criteria_dict
 
 
 @dataclass(frozen=True)
@@ -55,6 +62,79 @@ class JobResult:
     stop_signal: int | None = None
 
 
+@dataclass(frozen=True)
+class RecipeRun:
+    """One run of a recipe, in memory: what its files are written from.
+
+    Attributes:
+        summary: What ``summary.json`` says (:func:`run_summary`), without the
+            times of the whole job (``wall_time_s``, ``realtime_factor``).
+        warnings: The run's warnings, ``not_converged`` included.
+        convergence: The convergence check, or None when none was made.
+        stop_signal: The signal that interrupted the run
+            (:func:`~trep_pin.signals.interrupted_by`), or None.
+    """
+
+    recipe: Recipe
+    experiment: Experiment
+    trajectory: Trajectory
+    summary: dict
+    warnings: list[RunWarning]
+    convergence: ConvergenceReport | None = None
+    stop_signal: int | None = None
+
+    @classmethod
+    def of(
+        cls,
+        recipe: Recipe,
+        exp: Experiment,
+        tr: Trajectory,
+        convergence: ConvergenceReport | None = None,
+        stop_signal: int | None = None,
+    ) -> RecipeRun:
+        """The run judged: its warnings and summary."""
+        warnings = run_warnings(exp, tr, convergence)
+        summary = run_summary(recipe, exp, tr, convergence, warnings)
+        return cls(recipe, exp, tr, summary, warnings, convergence, stop_signal)
+
+
+def simulate_recipe(
+    recipe: Recipe,
+    experiment: Experiment | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    check_convergence: bool | None = None,
+    reference_progress: Callable[[int, int], None] | None = None,
+) -> RecipeRun:
+    """Build (unless ``experiment`` is given), simulate and judge a recipe; writes nothing.
+
+    Args:
+        recipe: A validated recipe.
+        experiment: The recipe's experiment, built already
+            (:func:`~trep_pin.recipe.build_experiment`); default: built here.
+        progress: Called as ``progress(step, steps)`` during the run.
+        check_convergence: Run the recipe again with the reference integration
+            and compare the figures (:func:`convergence_of`); default from the
+            recipe's ``validity.convergence.check``.  Skipped for a run that was
+            interrupted or failed.
+        reference_progress: ``progress`` of the reference run.
+
+    Raises:
+        TrepPinError: The recipe does not build.
+        Exception: An error in the loop (a resolver's bug), with what was
+            recorded as ``exc.trajectory`` (:func:`~trep_pin.run.simulate`).
+    """
+    exp = build_experiment(recipe) if experiment is None else experiment
+    tr = simulate(exp, progress=progress)
+    stop = interrupted_by(tr)
+    if check_convergence is None:
+        check_convergence = recipe.data["validity"]["convergence"]["check"]
+    report = None
+    if check_convergence and tr.status in ("completed", "diverged") and stop is None:
+        report = convergence_of(recipe, exp, tr, reference_progress)
+    return RecipeRun.of(recipe, exp, tr, report, stop)
+
+
 def run_recipe(
     recipe: Recipe,
     out_root: Path | str = "runs",
@@ -63,22 +143,18 @@ def run_recipe(
     deflection_scale: float | None = None,
     check_convergence: bool | None = None,
     reference_progress: Callable[[int, int], None] | None = None,
+    experiment: Experiment | None = None,
 ) -> JobResult:
-    """Run a validated recipe and write ``<out_root>/<name>/``.
+    """Run a validated recipe (:func:`simulate_recipe`) and write ``<out_root>/<name>/``.
 
     Args:
-        recipe: The recipe.
         out_root: Parent folder of the run folder.
-        progress: Called as ``progress(step, steps)`` during the run.
         recording: Write ``recording.rrd``; default from the recipe's
             ``output.recording``.
         deflection_scale: Factor on the base deflection in the recording's 3D
             view (default: automatic, see :func:`trep_pin.recording.write_recording`).
-        check_convergence: Run the recipe again with the reference integration
-            and compare the figures (:mod:`trep_pin.convergence`); default from
-            the recipe's ``validity.convergence.check``.  Skipped for a run
-            that was interrupted or failed.
-        reference_progress: ``progress`` of the reference run.
+        experiment, progress, check_convergence, reference_progress: As
+            :func:`simulate_recipe` takes them.
 
     Raises:
         FolderInUse: Another process is writing the run folder.
@@ -88,37 +164,37 @@ def run_recipe(
     """
     t_start = time.perf_counter()
     out_dir = Path(out_root) / recipe.name
+    files = {"recording": recording, "t_start": t_start, "deflection_scale": deflection_scale}
     with run_folder(out_dir) as folder:
-        exp = build_experiment(recipe)
+        exp = build_experiment(recipe) if experiment is None else experiment
         with folder.writing("recipe.yaml") as path:
             path.write_text(recipe.text)
         try:
-            tr = simulate(exp, progress=progress)
+            run = simulate_recipe(
+                recipe,
+                exp,
+                progress=progress,
+                check_convergence=check_convergence,
+                reference_progress=reference_progress,
+            )
         except Exception as exc:
             tr = getattr(exc, "trajectory", None)
             if tr is None:
                 raise
             with deferred("the files of the run"):
-                _write(recipe, exp, tr, folder, recording, t_start, deflection_scale)
+                write_run_files(folder, RecipeRun.of(recipe, exp, tr), **files)
                 folder.commit()
             if hasattr(exc, "add_note"):  # Python >= 3.11
                 exc.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
             raise
-        stop = interrupted_by(tr)
-        if check_convergence is None:
-            check_convergence = recipe.data["validity"]["convergence"]["check"]
-        report = None
-        if check_convergence and tr.status in ("completed", "diverged") and stop is None:
-            report = convergence_of(recipe, exp, tr, reference_progress)
+        stop = run.stop_signal
         try:
             with deferred("the files of the run"):
-                summary = _write(
-                    recipe, exp, tr, folder, recording, t_start, deflection_scale, report
-                )
+                summary = write_run_files(folder, run, **files)
                 replaced = folder.commit()
         except KeyboardInterrupt as exc:  # held back until the folder was complete
             stop = stop or getattr(exc, "signum", signal.SIGINT)
-    return JobResult(out_dir, summary, tr, exp, replaced, stop)
+    return JobResult(out_dir, summary, run.trajectory, exp, replaced, stop)
 
 
 def convergence_of(
@@ -146,16 +222,29 @@ def convergence_of(
     return compare_summaries(run, reference, tolerances, repr(ref.simulator))
 
 
-def run_summary(
-    recipe: Recipe, exp: Experiment, tr: Trajectory, convergence: ConvergenceReport | None = None
-) -> dict:
-    """What ``summary.json`` says of a run: recipe, resolver, how it ended, its warnings
-    (:func:`trep_pin.validity.assess` with the experiment's thresholds, and
-    ``not_converged`` from a convergence check), the check itself, metrics."""
+def run_warnings(
+    exp: Experiment, tr: Trajectory, convergence: ConvergenceReport | None = None
+) -> list[RunWarning]:
+    """:func:`trep_pin.validity.assess` with the experiment's thresholds, and
+    ``not_converged`` from a convergence check."""
     warnings = assess(tr, exp.validity)
     not_converged = convergence.warning() if convergence is not None else None
     if not_converged is not None:
         warnings.append(not_converged)
+    return warnings
+
+
+def run_summary(
+    recipe: Recipe,
+    exp: Experiment,
+    tr: Trajectory,
+    convergence: ConvergenceReport | None = None,
+    warnings: list[RunWarning] | None = None,
+) -> dict:
+    """What ``summary.json`` says of a run: recipe, resolver, how it ended, its warnings
+    (default :func:`run_warnings`), the convergence check, metrics."""
+    if warnings is None:
+        warnings = run_warnings(exp, tr, convergence)
     return {
         "recipe": recipe.name,
         "recipe_file": recipe.source,
@@ -175,18 +264,22 @@ def run_summary(
     }
 
 
-def _write(
-    recipe: Recipe,
-    exp: Experiment,
-    tr: Trajectory,
+def write_run_files(
     folder: OutputFolder,
-    recording,
-    t_start,
-    deflection_scale=None,
-    convergence: ConvergenceReport | None = None,
-):
-    """The files of a run into ``folder``, whatever way it ended; returns the summary."""
-    summary = run_summary(recipe, exp, tr, convergence)
+    run: RecipeRun,
+    t_start: float,
+    recording: bool | None = None,
+    deflection_scale: float | None = None,
+) -> dict:
+    """The files of a run into ``folder``, whatever way it ended; returns the summary written.
+
+    ``timeseries.csv`` and ``recording.rrd`` as the recipe's ``output`` says
+    (``recording`` given: that instead), then ``summary.json``: the run's
+    summary with ``wall_time_s`` (since ``t_start``, a
+    :func:`time.perf_counter` time) and ``realtime_factor``.
+    """
+    recipe, exp, tr = run.recipe, run.experiment, run.trajectory
+    summary = dict(run.summary)
     out = recipe.data["output"]
     if out["csv"]:
         with folder.writing("timeseries.csv") as path:

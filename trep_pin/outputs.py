@@ -79,21 +79,36 @@ def write_csv(path: Path, tr: Trajectory) -> None:
     path.write_text(header + "\n" + "\n".join(rows) + "\n")
 
 
-def _clean(obj):
+def json_safe(obj):
+    """A value JSON can hold: non-finite floats -> None, numpy scalars -> Python numbers,
+    tuples -> lists, through dicts and lists."""
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [json_safe(v) for v in obj]
     if isinstance(obj, np.generic):
-        return _clean(obj.item())
+        return json_safe(obj.item())
     return obj
+
+
+def csv_cell(value) -> str:
+    """A value as a CSV cell: :func:`json_safe`, then None (and nan) empty, ``true`` or
+    ``false``, floats written exactly (``repr``)."""
+    value = json_safe(value)
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
 
 
 def write_summary(path: Path, summary: dict) -> None:
     """JSON, with non-finite numbers written as null."""
-    path.write_text(json.dumps(_clean(summary), indent=2) + "\n")
+    path.write_text(json.dumps(json_safe(summary), indent=2) + "\n")
 
 
 def _mm(v) -> str:

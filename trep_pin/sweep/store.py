@@ -31,9 +31,9 @@ from ..folders import (
     is_temporary,
     write_text_atomic,
 )
+from ..outputs import json_safe
 from ..recipe import summary_metrics
 from .plan import SweepPlan, _is_number
-from .worker import _clean
 
 #: Files of a sweep folder (``--restart`` removes these, nothing else).
 SWEEP_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png")
@@ -227,7 +227,7 @@ class SweepStore:
             self._fh = self.results.open("a")
             if torn:  # end the line a kill cut short, so that it stays alone
                 self._fh.write("\n")
-        self._fh.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
+        self._fh.write(json.dumps({k: json_safe(v) for k, v in row.items()}) + "\n")
         self._fh.flush()
 
     def close(self) -> None:

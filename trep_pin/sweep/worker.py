@@ -2,14 +2,15 @@
 
 It takes plain data and writes no files, so that local processes and Ray
 tasks on other machines can run it: a spawned process or a Ray worker
-imports it by its path, ``trep_pin.sweep.worker.run_point``.
+imports it by its path, ``trep_pin.sweep.worker.run_point``.  A point is run
+as every recipe is, by :func:`trep_pin.job.simulate_recipe`; its row is read
+from the run's summary.
 """
 
 from __future__ import annotations
 
 import getpass
 import hashlib
-import math
 import os
 import socket
 import stat
@@ -17,13 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..exceptions import TrepPinError
-from ..metrics import summarize
-from ..recipe import Recipe, build_experiment, parse_recipe
-from ..run import simulate
-from ..validity import assess
+from ..job import simulate_recipe
+from ..metrics import Summary
+from ..outputs import json_safe
+from ..recipe import Recipe, parse_recipe
 
 _RECIPES: dict[tuple[str, str], Recipe] = {}  # per worker process
 
@@ -89,13 +88,16 @@ def _local_file(entry: dict) -> str:
     return str(path)
 
 
-def _clean(value):
-    """JSON-safe: non-finite floats -> None, numpy scalars -> Python numbers."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+def point_row(summary: dict) -> dict:
+    """The figures of a sweep's row from a run's summary (:func:`trep_pin.job.run_summary`):
+    how it ended, the codes of its warnings (each once), the metrics (non-finite as
+    None) and ``sim_wall_time_s``."""
+    return {
+        **{k: summary[k] for k in ("status", "completed", "diverged", "reason")},
+        "warnings": list(dict.fromkeys(w["code"] for w in summary["warnings"])),
+        **{k: json_safe(summary[k]) for k in Summary.names()},
+        "sim_wall_time_s": summary["sim_wall_time_s"],
+    }
 
 
 def run_point(task: dict) -> dict:
@@ -125,17 +127,7 @@ def run_point(task: dict) -> dict:
             _RECIPES[key] = parse_recipe(task["recipe_text"], task["source"])
         shipped = {f["key"]: _local_file(f) + f["suffix"] for f in task["files"]}
         recipe = _RECIPES[key].with_overrides({**shipped, **task["overrides"]})
-        exp = build_experiment(recipe)
-        tr = simulate(exp)
-        row.update(
-            status=tr.status,
-            completed=tr.completed,
-            diverged=tr.diverged,
-            reason=tr.reason or "completed",
-            warnings=list(dict.fromkeys(w.code for w in assess(tr, exp.validity))),
-        )
-        row.update({k: _clean(v) for k, v in summarize(tr).as_dict().items()})
-        row["sim_wall_time_s"] = tr.wall_time_s
+        row.update(point_row(simulate_recipe(recipe, check_convergence=False).summary))
     except TrepPinError as exc:
         row.update(status="invalid", completed=False, diverged=False, reason=str(exc))
     row["wall_time_s"] = time.perf_counter() - t0

@@ -1,0 +1,132 @@
+"""Running a comparison: the recipes one after the other, through :mod:`trep_pin.job`,
+into one folder (see :mod:`trep_pin.compare`)."""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..exceptions import TrepPinError
+from ..experiment import Experiment
+from ..folders import COMPARE_MARKER, OutputFolder
+from ..job import RecipeRun, simulate_recipe
+from ..recipe import Recipe, build_experiment
+from ..signals import deferred
+from .labels import run_labels
+from .writers import write_files
+
+#: Marker file of a folder written by a compare.
+MARKER = COMPARE_MARKER
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    """Where a comparison went and one summary row per run (in run order).
+
+    Attributes:
+        stop_signal: The signal (SIGINT, SIGTERM) that interrupted a run or
+            arrived while the files were written, or None.
+    """
+
+    out_dir: Path
+    rows: list[dict]
+    replaced: bool = False
+    stop_signal: int | None = None
+
+    @property
+    def interrupted(self) -> bool:
+        return any(row["interrupted"] for row in self.rows)
+
+
+def compare_folder(path: Path) -> OutputFolder:
+    """The output folder of a comparison, to be written whole.
+
+    A folder written by an earlier compare (it holds ``.trep-pin-compare``)
+    is replaced once the new one is complete; any other non-empty folder, a
+    run folder included, is refused (see :class:`~trep_pin.folders.OutputFolder`).
+    """
+    return OutputFolder(path, MARKER)
+
+
+def default_out_dir(recipes: Sequence[Recipe]) -> Path:
+    """``runs/compare-<recipe>`` when all runs come from one recipe, else ``runs/compare``."""
+    names = {r.name for r in recipes}
+    return Path("runs") / (f"compare-{names.pop()}" if len(names) == 1 else "compare")
+
+
+def compare(
+    recipes: list[Recipe],
+    out_dir: Path,
+    progress: Callable[[str, int, int], None] | None = None,
+    *,
+    labels: list[str] | None = None,
+    title: str | None = None,
+    deflection_scale: float | None = None,
+    check_convergence: bool | None = None,
+) -> CompareResult:
+    """Run the recipes one after the other and write the comparison into ``out_dir``.
+
+    Every recipe is built first: a bad one stops everything before any run.
+
+    Args:
+        recipes: Validated recipes (e.g. from :func:`with_resolver`).
+        out_dir: Output folder (see :func:`compare_folder`).
+        progress: Called as ``progress(label, step, steps)`` during each run.
+        labels: One distinct label per run (default: :func:`run_labels`).
+        title: Figure title (default: the recipe name if there is one).
+        deflection_scale: Factor on the base deflection in the recording's 3D
+            view (default: automatic, see
+            :func:`~trep_pin.recording.write_comparison_recording`).
+        check_convergence: Check each run against the reference integration
+            (:func:`trep_pin.job.convergence_of`; progress labels end in
+            ``(reference)``); default from each recipe's
+            ``validity.convergence.check``.
+    """
+    if not recipes:
+        raise TrepPinError("compare: no recipes given")
+    labels = run_labels(recipes) if labels is None else list(labels)
+    if len(labels) != len(recipes) or len(set(labels)) != len(labels):
+        raise TrepPinError(f"compare: expected {len(recipes)} distinct labels, got {labels}")
+    experiments = [build_experiment(r) for r in recipes]
+    names = {r.name for r in recipes}
+    if title is None:
+        title = names.pop() if len(names) == 1 else ""
+    out_dir = Path(out_dir)
+    with compare_folder(out_dir) as folder:
+        runs = run_each(recipes, experiments, labels, progress, check_convergence)
+        rows = [{"run": label, **run.summary} for label, run in zip(labels, runs)]
+        done = [(label, run.trajectory, run.experiment) for label, run in zip(labels, runs)]
+        stop = runs[-1].stop_signal
+        try:
+            with deferred("the files of the comparison"):
+                write_files(folder, rows, done, recipes, title, deflection_scale)
+                replaced = folder.commit()
+        except KeyboardInterrupt as exc:  # held back until the folder was complete
+            stop = stop or getattr(exc, "signum", signal.SIGINT)
+    return CompareResult(out_dir, rows, replaced, stop)
+
+
+def run_each(
+    recipes: Sequence[Recipe],
+    experiments: Sequence[Experiment],
+    labels: Sequence[str],
+    progress: Callable[[str, int, int], None] | None = None,
+    check_convergence: bool | None = None,
+) -> list[RecipeRun]:
+    """The built recipes run one after the other (:func:`trep_pin.job.simulate_recipe`),
+    until one is interrupted (Ctrl-C, SIGTERM): the runs so far."""
+    runs = []
+    for recipe, exp, label in zip(recipes, experiments, labels):
+        step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
+        ref = None if progress is None else (
+            lambda i, n, label=label: progress(f"{label} (reference)", i, n)
+        )  # fmt: skip
+        run = simulate_recipe(
+            recipe, exp, progress=step, check_convergence=check_convergence, reference_progress=ref
+        )
+        runs.append(run)
+        if run.trajectory.interrupted:
+            break
+    return runs

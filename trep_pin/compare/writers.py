@@ -1,0 +1,105 @@
+"""The files of a comparison: ``compare.png``, ``comparison.md``, ``comparison.csv``
+and ``comparison.rrd`` (see :mod:`trep_pin.compare`)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from ..experiment import Experiment
+from ..folders import OutputFolder
+from ..outputs import csv_cell, summary_table, warning_lines
+from ..recipe import Recipe
+from ..trajectory import Trajectory
+from .labels import entity_keys
+
+FILES = ("compare.png", "comparison.md", "comparison.csv", "comparison.rrd")
+
+
+def write_files(
+    folder: OutputFolder,
+    rows: list[dict],
+    done: list[tuple[str, Trajectory, Experiment]],
+    recipes: list[Recipe],
+    title: str,
+    deflection_scale: float | None,
+) -> None:
+    """``compare.png``, ``comparison.md``, ``comparison.csv`` and ``comparison.rrd``."""
+    # matplotlib and rerun are imported only when needed
+    from ..figures import plot_runs
+    from ..recording import RecordedRun, write_comparison_recording
+
+    with folder.writing("compare.png") as path:
+        plot_runs(path, done, title)
+    markdown = comparison_table(rows)
+    with folder.writing("comparison.md") as path:
+        path.write_text(_markdown_file(title, rows, markdown))
+    with folder.writing("comparison.csv") as path:
+        write_csv(path, rows)
+    keys = entity_keys([label for label, _, _ in done])
+    recorded = [
+        RecordedRun(label, key, tr, exp, recipe.text)
+        for (label, tr, exp), key, recipe in zip(done, keys, recipes)
+    ]
+    # Rerun's file writer reports a failed write (a full disk) as a RuntimeError
+    with folder.writing("comparison.rrd", (RuntimeError,), hold_log=True) as path:
+        write_comparison_recording(
+            path,
+            recorded,
+            markdown,
+            name=folder.target.name,
+            deflection_scale=deflection_scale,
+        )
+
+
+def comparison_table(rows: list[dict]) -> str:
+    """The Markdown table of ``trep-pin run``, with a ``run`` column first when runs
+    are not told apart by their recipe names."""
+    table = summary_table(rows)
+    if all(row["run"] == row["recipe"] for row in rows):
+        return table
+    lines = table.split("\n")
+    out = ["| run " + lines[0], "|---" + lines[1]]
+    out += [f"| {row['run']} " + line for row, line in zip(rows, lines[2:])]
+    return "\n".join(out)
+
+
+def _markdown_file(title: str, rows: list[dict], table: str) -> str:
+    heading = f"# Comparison: {title}" if title else f"# Comparison of {len(rows)} runs"
+    lines = [heading, "", table, ""]
+    stopped = [row for row in rows if not row["completed"]]
+    if stopped:
+        lines += ["Runs that stopped early:", ""]
+        lines += [f"- **{row['run']}**: {row['reason']}" for row in stopped]
+        lines.append("")
+    warned = warning_lines(rows, "run")
+    if warned:
+        lines += ["Warnings (these runs' figures are not a clean result):", "", *warned, ""]
+    lines += ["Runs:", ""]
+    lines += [
+        f"- **{row['run']}**: recipe `{row['recipe_file']}`, resolver `{row['resolver']}`"
+        for row in rows
+    ]
+    lines += ["", "![Comparison](compare.png)", ""]
+    return "\n".join(lines)
+
+
+def _csv_row(row: dict) -> dict:
+    """A summary row flat for CSV: ``warnings`` as its codes joined by ``;``, ``converged``
+    (true, false or empty: not checked) for the convergence check, no ``validity``."""
+    flat = {k: v for k, v in row.items() if k not in ("validity", "convergence")}
+    flat["warnings"] = ";".join(w["code"] for w in row.get("warnings") or ())
+    check = row.get("convergence")
+    flat["converged"] = None if check is None else check["converged"]
+    return flat
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """One row per run; SI units; floats written exactly (``repr``), nan as empty;
+    ``warnings`` the codes of the run's warnings, separated by ``;``."""
+    rows = [_csv_row(row) for row in rows]
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(list(rows[0]))
+        for row in rows:
+            writer.writerow([csv_cell(v) for v in row.values()])
