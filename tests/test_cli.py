@@ -270,3 +270,35 @@ def test_help_says_that_a_recipe_naming_a_python_file_runs_it(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "A recipe whose resolver is a Python file (file.py:Class) or a module runs that" in text
     assert "check and singularities read the file without running it" in text
+
+
+def test_run_builds_each_experiment_once(tmp_path, monkeypatch, capsys):
+    """Validating a recipe builds it; that experiment is the one run, its resolver set up once."""
+    import trep_pin.cli.run
+    import trep_pin.job
+    from trep_pin.recipe import build_experiment
+    from trep_pin.resolvers import Resolver
+
+    built, setups = [], []
+
+    def counted_build(recipe, *args, **kwargs):
+        built.append(recipe.name)
+        return build_experiment(recipe, *args, **kwargs)
+
+    setup = Resolver.setup
+
+    def counted_setup(self, *args):
+        setups.append(type(self).__name__)
+        return setup(self, *args)
+
+    for module in (trep_pin.cli.run, trep_pin.job):
+        monkeypatch.setattr(module, "build_experiment", counted_build)
+    monkeypatch.setattr(Resolver, "setup", counted_setup)
+    paths = [
+        short_recipe(tmp_path, name, duration=0.05, resolver={"name": "pinv"}) for name in "ab"
+    ]
+    out = tmp_path / "runs"
+    assert main(["run", *map(str, paths), "--out", str(out), "--no-recording"]) == 0
+    assert built == ["a", "b"]
+    assert setups == ["Pinv", "Pinv"]
+    assert json.loads((out / "b" / "summary.json").read_text())["status"] == "completed"

@@ -38,7 +38,7 @@ def add_subcommand(subparsers) -> None:
 
 
 def build_all(paths: list[Path]) -> list[tuple[Recipe, Experiment]]:
-    """Every recipe loaded and built, before any runs.
+    """Every recipe loaded and built, before any runs: what is validated is what is run.
 
     Raises:
         TrepPinError: A recipe does not load or build, or two have one name
@@ -78,6 +78,7 @@ def run_one(recipe: Recipe, exp: Experiment, args: argparse.Namespace) -> JobRes
             deflection_scale=args.deflection_scale,
             check_convergence=convergence_flag(args),
             reference_progress=reference,
+            experiment=exp,
         )
     finally:
         bars[-1].done()
