@@ -272,6 +272,15 @@ def test_help_says_that_a_recipe_naming_a_python_file_runs_it(capsys):
     assert "check and singularities read the file without running it" in text
 
 
+def test_version(capsys):
+    import trep_pin
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out == f"trep-pin {trep_pin.__version__}\n"
+
+
 def test_run_builds_each_experiment_once(tmp_path, monkeypatch, capsys):
     """Validating a recipe builds it; that experiment is the one run, its resolver set up once."""
     import trep_pin.cli.run

@@ -8,7 +8,7 @@ import signal
 import sys
 import warnings
 
-from .. import report, singularities, sweep
+from .. import __version__, report, singularities, sweep
 from ..exceptions import TrepPinError
 from ..folders import WriteError
 from ..signals import exit_status, signal_name, stop_signals
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
         "code: run, compare and sweep import it; check and singularities read the file without "
         "running it.",
     )
+    p.add_argument("--version", action="version", version=f"trep-pin {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     run.add_subcommand(sub)
     check.add_subcommand(sub)
