@@ -281,6 +281,57 @@ def test_version(capsys):
     assert capsys.readouterr().out == f"trep-pin {trep_pin.__version__}\n"
 
 
+def test_resolvers_lists_name_parameters_and_a_plain_first_sentence(monkeypatch, capsys):
+    from trep_pin.resolvers import Resolution, Resolver, pinv_apply, register_resolver, registry
+
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))  # a registration of here
+
+    @register_resolver("listed")
+    class Listed(Resolver):
+        r"""A :class:`~trep_pin.resolvers.Resolver` of ``scale`` times :math:`\dot q = J^+ v_{ref}`,
+        see :func:`pinv_apply`. Not this sentence.
+
+        Args:
+            scale: Factor.
+        """
+
+        def __init__(self, scale: float = 0.5, mode: str = "plain"):
+            self.scale, self.mode = scale, mode
+
+        def solve(self, kin, v_ref, ref):
+            return Resolution(self.scale * pinv_apply(kin.J, v_ref))
+
+    assert main(["resolvers"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split("(")[0] for line in lines] == ["exact", "listed", "pinv", "pinv_sc", "qp"]
+    assert lines[1] == (
+        "listed(scale=0.5, mode='plain'): A Resolver of scale times q̇ = J^+ v_ref, see pinv_apply."
+    )
+    assert lines[3] == (
+        "pinv_sc(mode='constant', b_b=10000.0, lam=0.0001): Pseudoinverse tracking plus "
+        "singularity-consistent vibration suppression, eq. (22)."
+    )
+    assert lines[0].startswith("exact(): q̇ = J_vs^-1 [v_ref; G_b Δξ], eq. (9); the projector")
+    assert lines[0].endswith("when J_vs is not square.")
+    assert lines[4].startswith("qp(w_track=1.0, w_vs=1.0, epsilon=1e-06, tracking='soft', ")
+    for line in lines:  # no reST left
+        assert "`" not in line and ":math:" not in line and "\\" not in line and "{" not in line
+
+
+def test_math_and_rst_as_plain_text():
+    from trep_pin.cli.resolvers import first_sentence, math_text, plain_text
+
+    assert math_text(r"\dot{q}_{res} = \frac{1}{2}\lambda_{i+1} H_{bm}\ddot\xi") == (
+        "q̇_res = 1/2 λ_(i+1) H_bm ξ̈"
+    )
+    assert math_text(r"\|\Delta\xi\| \le \mathrm{tol}") == "‖Δξ‖ ≤ tol"
+    assert plain_text(":meth:`Resolver.setup`, :func:`the loop <trep_pin.run.simulate>`, *so*") == (
+        "Resolver.setup, the loop, so"
+    )
+    assert first_sentence("One, eq. (9). Two.\n\nThree.") == "One, eq. (9)."
+    assert first_sentence(None) == ""
+
+
 def test_run_builds_each_experiment_once(tmp_path, monkeypatch, capsys):
     """Validating a recipe builds it; that experiment is the one run, its resolver set up once."""
     import trep_pin.cli.run
