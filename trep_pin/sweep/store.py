@@ -18,12 +18,9 @@ from __future__ import annotations
 import csv
 import datetime
 import json
-import math
 import os
 import sys
 from pathlib import Path
-
-import numpy as np
 
 from ..exceptions import TrepPinError
 from ..folders import (
@@ -34,6 +31,7 @@ from ..folders import (
     is_temporary,
     write_text_atomic,
 )
+from ..outputs import json_safe
 from ..recipe import summary_metrics
 from .plan import SweepPlan, is_number
 
@@ -43,16 +41,6 @@ SWEEP_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", 
 FINISHED = ("completed", "diverged", "invalid")
 _ROW_STATUS = ("status", "completed", "diverged", "reason", "warnings")
 _ROW_TIMES = ("sim_wall_time_s", "wall_time_s", "cpu_time_s", "worker", "finished")
-
-
-def json_safe(value):
-    """A row's value as ``results.jsonl`` holds it: non-finite floats -> None, numpy
-    scalars -> Python numbers."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def is_warned(row: dict, exclude: frozenset[str]) -> bool:
