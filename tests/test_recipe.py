@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from trep_pin import RecipeError, ResolverError, build_experiment, load_recipe, parse_recipe
 from trep_pin.recipe import SCHEMA
-from trep_pin.recipe.schema import _Loader
+from trep_pin.recipe.yaml_loader import RecipeLoader
 from trep_pin.resolvers import Exact, PinvSC
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -681,7 +681,7 @@ def test_mutated_shipped_recipes_run_or_are_refused_with_file_and_key(data):
     of simulation, and must write nothing outside ``--out``.
     """
     source = data.draw(st.sampled_from(LOCAL if data.draw(st.integers(0, 9)) else SHIPPED))
-    recipe = _absolute(yaml.load(source.read_text(), Loader=_Loader), source)
+    recipe = _absolute(yaml.load(source.read_text(), Loader=RecipeLoader), source)
     recipe["simulation"]["duration"] = min(recipe["simulation"]["duration"], 0.05)
     twice = data.draw(st.integers(0, 3)) == 0  # two edits: then any key may be named
     if twice:

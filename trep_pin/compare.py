@@ -62,7 +62,7 @@ from .experiment import Experiment
 from .folders import COMPARE_MARKER, OutputFolder
 from .job import convergence_of, run_summary
 from .outputs import summary_table, warning_lines
-from .recipe import Recipe, _load_yaml, build_experiment, load_recipe
+from .recipe import Recipe, build_experiment, load_recipe, load_yaml
 from .resolvers import resolver_class
 from .run import simulate
 from .signals import deferred, exit_status, interrupted_by
@@ -151,7 +151,7 @@ def _parse_entry(item: str) -> ResolverSpec:
             if not sep or not key or not value:
                 raise TrepPinError(f"--resolvers: {item!r}: parameter {pair.strip()!r}: {usage}")
             try:
-                params[key] = _load_yaml(value)
+                params[key] = load_yaml(value)
             except yaml.YAMLError:
                 raise TrepPinError(
                     f"--resolvers: {item!r}: parameter {key}: {value!r} is not a value"

@@ -12,18 +12,19 @@ is in ``README.md`` ("Recipes").
 from .build import build_experiment, build_path, build_robot
 from .checks import mount_of
 from .document import Recipe, load_recipe, parse_recipe
-from .schema import SCHEMA, _load_yaml, schema_entry
+from .schema import SCHEMA, schema_entry
 from .sweep_section import SWEEP_MODES, summary_metrics
+from .yaml_loader import load_yaml
 
 __all__ = [
     "SCHEMA",
     "SWEEP_MODES",
     "Recipe",
-    "_load_yaml",
     "build_experiment",
     "build_path",
     "build_robot",
     "load_recipe",
+    "load_yaml",
     "mount_of",
     "parse_recipe",
     "schema_entry",

@@ -30,7 +30,7 @@ from ..urdf import check_moving_inertia
 from ..validity import ValidityCriteria
 from .checks import mount_of
 from .document import Recipe
-from .schema import _numbers, _show
+from .values import show, to_numbers
 
 
 def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.ndarray:
@@ -40,13 +40,13 @@ def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.nda
             raise RecipeError(
                 src,
                 key,
-                f"unknown joint {_show(unknown[0])}; arm joints are {list(robot.arm_joints)}",
+                f"unknown joint {show(unknown[0])}; arm joints are {list(robot.arm_joints)}",
             )
         missing = [j for j in robot.arm_joints if j not in value]
         if missing:
             raise RecipeError(src, key, f"missing arm joints {missing}")
         value = [value[j] for j in robot.arm_joints]
-    a = _numbers(value, src, key)
+    a = to_numbers(value, src, key)
     if a.shape != (robot.n,):
         raise RecipeError(
             src,
@@ -133,7 +133,7 @@ def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = 
     def point(key, default=None):
         if p[key] is None:
             return default
-        return _numbers(p[key], src, f"path.{key}", m)
+        return to_numbers(p[key], src, f"path.{key}", m)
 
     try:
         if not oriented:
@@ -145,7 +145,7 @@ def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = 
         if o["type"] == "hold":
             orientation = OrientationHold(rotation, float(p["duration"]))
         else:
-            end = rotation_from_rpy(np.radians(_numbers(o["end_rpy_deg"], src, "", 3)))
+            end = rotation_from_rpy(np.radians(to_numbers(o["end_rpy_deg"], src, "", 3)))
             duration = float(o.get("duration", p["duration"]))
             orientation = Slerp(rotation, end, duration, o.get("timing", "smooth"))
         return TaskPath(task, position, orientation)
@@ -172,7 +172,7 @@ def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str)
                     src,
                     "path.plane",
                     f"expected two distinct position axes of the task among {axes}, "
-                    f"got {_show(p['plane'])}",
+                    f"got {show(p['plane'])}",
                 )
             kw["plane"] = tuple(axes.index(a) for a in plane)
         a0 = math.radians(p["start_angle_deg"])
@@ -215,7 +215,7 @@ def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
     with a negative eigenvalue drives its error up instead of down (``K``),
     or injects negative damping into the base (``g_b``): refused.
     """
-    a = _numbers(value, src, key)
+    a = to_numbers(value, src, key)
     if a.ndim == 0:
         M = np.eye(size) * float(a)
     elif a.shape == (size,):
@@ -231,7 +231,7 @@ def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
         )
     scale = max(1.0, float(np.abs(M).max()))
     if not np.allclose(M, M.T, rtol=0.0, atol=1e-12 * scale):
-        raise RecipeError(src, key, f"expected a symmetric matrix ({what}), got {_show(value)}")
+        raise RecipeError(src, key, f"expected a symmetric matrix ({what}), got {show(value)}")
     eig = np.linalg.eigvalsh(M)
     if eig.min() < -1e-12 * scale:
         raise RecipeError(
@@ -294,16 +294,16 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
     else:
         raise RecipeError(src, "initial.q_deg", "missing; expected the initial arm configuration")
     q_key = "initial.q_deg" if ini["q_deg"] is not None else "initial.q"
-    xi0 = None if ini["xi"] is None else _numbers(ini["xi"], src, "initial.xi", robot.k)
+    xi0 = None if ini["xi"] is None else to_numbers(ini["xi"], src, "initial.xi", robot.k)
     rate = ini["xi_rate"]
-    xi_rate0 = None if rate is None else _numbers(rate, src, "initial.xi_rate", robot.k)
+    xi_rate0 = None if rate is None else to_numbers(rate, src, "initial.xi_rate", robot.k)
     try:  # the static equilibrium under gravity at q0: the start, unless initial.xi
         xi_eq = static_equilibrium(robot, q0).xi
     except TrepPinError as exc:
         raise RecipeError(src, "initial", str(exc)) from None
     offset = ini["xi_offset"]
     if xi0 is None and offset is not None:
-        xi0 = xi_eq + _numbers(offset, src, "initial.xi_offset", robot.k)
+        xi0 = xi_eq + to_numbers(offset, src, "initial.xi_offset", robot.k)
     xi_start = xi_eq if xi0 is None else xi0
     start = robot.tip_position(xi_start, q0)
     path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))

@@ -14,21 +14,22 @@ from ..mount import Mount, MountError, from_recipe_section, joint_name
 from ..paths import TIMINGS
 from ..simulation import INTEGRATORS
 from ..task import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
-from .schema import SCHEMA, _is_number, _numbers, _show
-from .sweep_section import _check_sweep
+from .schema import SCHEMA
+from .sweep_section import check_sweep
+from .values import is_number, show, to_numbers
 
 if TYPE_CHECKING:
     from .document import Recipe
 
 
-def _check_values(recipe: Recipe) -> None:
+def check_values(recipe: Recipe) -> None:
     """Value checks that need no model (types were checked already)."""
     d, src = recipe.data, recipe.source
     _check_name(recipe)
     p = d["path"]
     if p["type"] not in ("arc", "line", "hold"):
         raise RecipeError(
-            src, "path.type", f"expected 'arc', 'line' or 'hold', got {_show(p['type'])}"
+            src, "path.type", f"expected 'arc', 'line' or 'hold', got {show(p['type'])}"
         )
     allowed = {
         "arc": {"centre", "radius", "start_angle_deg", "sweep_deg", "direction", "plane"},
@@ -40,7 +41,7 @@ def _check_values(recipe: Recipe) -> None:
             raise RecipeError(
                 src,
                 f"path.{key}",
-                f"not used by a {_show(p['type'])} path; expected {sorted(allowed)}",
+                f"not used by a {show(p['type'])} path; expected {sorted(allowed)}",
             )
     if p["type"] == "arc" and p["radius"] is None:
         raise RecipeError(src, "path.radius", "missing; expected the arc radius in metres")
@@ -50,11 +51,11 @@ def _check_values(recipe: Recipe) -> None:
         raise RecipeError(src, "path.end", "missing; expected the end point of the line [m]")
     if p["direction"] not in ("ccw", "cw"):
         raise RecipeError(
-            src, "path.direction", f"expected 'ccw' or 'cw', got {_show(p['direction'])}"
+            src, "path.direction", f"expected 'ccw' or 'cw', got {show(p['direction'])}"
         )
     if p["timing"] is not None and p["timing"] not in TIMINGS:
         raise RecipeError(
-            src, "path.timing", f"expected one of {list(TIMINGS)}, got {_show(p['timing'])}"
+            src, "path.timing", f"expected one of {list(TIMINGS)}, got {show(p['timing'])}"
         )
     if not p["duration"] > 0:
         raise RecipeError(
@@ -94,13 +95,13 @@ def _check_values(recipe: Recipe) -> None:
         raise RecipeError(
             src,
             "simulation.equilibrium",
-            f"expected one of {list(EQUILIBRIUM_MODES)}, got {_show(s['equilibrium'])}",
+            f"expected one of {list(EQUILIBRIUM_MODES)}, got {show(s['equilibrium'])}",
         )
     if s["integrator"] not in INTEGRATORS:
         raise RecipeError(
             src,
             "simulation.integrator",
-            f"expected one of {list(INTEGRATORS)}, got {_show(s['integrator'])}",
+            f"expected one of {list(INTEGRATORS)}, got {show(s['integrator'])}",
         )
     for key in ("bandwidth", "damping_ratio"):
         if not (s["servo"][key] > 0 and math.isfinite(s["servo"][key])):
@@ -136,9 +137,9 @@ def _check_values(recipe: Recipe) -> None:
     _check_task(recipe)
     _check_joint_limits(recipe)
     for link, mass in (d["robot"]["masses"] or {}).items():
-        if not _is_number(mass) or not mass > 0 or not math.isfinite(mass):
+        if not is_number(mass) or not mass > 0 or not math.isfinite(mass):
             raise RecipeError(
-                src, f"robot.masses.{link}", f"expected a positive mass [kg], got {_show(mass)}"
+                src, f"robot.masses.{link}", f"expected a positive mass [kg], got {show(mass)}"
             )
     for key, seed in (
         ("simulation.sensor_noise.seed", s["sensor_noise"]["seed"]),
@@ -155,7 +156,7 @@ def _check_values(recipe: Recipe) -> None:
         )
     _check_validity(recipe)
     if "sweep" in recipe.raw:
-        _check_sweep(recipe)
+        check_sweep(recipe)
     _check_compare(recipe)
 
 
@@ -248,7 +249,7 @@ def _check_steps(recipe: Recipe) -> None:
         ("path.duration", p["duration"]),
         ("path.orientation.duration", (p["orientation"] or {}).get("duration")),
     ):
-        if _is_number(value) and value / period > max_steps:
+        if is_number(value) and value / period > max_steps:
             raise RecipeError(
                 src,
                 key,
@@ -277,13 +278,13 @@ def _check_compare(recipe: Recipe) -> None:
                 raise RecipeError(
                     recipe.source,
                     key,
-                    f"expected a resolver name or {{name: NAME, params: {{...}}}}, got {_show(entry)}",
+                    f"expected a resolver name or {{name: NAME, params: {{...}}}}, got {show(entry)}",
                 )
             if not isinstance(entry.get("params") or {}, dict):
                 raise RecipeError(
                     recipe.source,
                     f"{key}.params",
-                    f"expected a mapping, got {_show(entry['params'])}",
+                    f"expected a mapping, got {show(entry['params'])}",
                 )
             name = entry["name"]
         elif isinstance(entry, str):
@@ -292,7 +293,7 @@ def _check_compare(recipe: Recipe) -> None:
             raise RecipeError(
                 recipe.source,
                 key,
-                f"expected a resolver name or {{name, params}}, got {_show(entry)}",
+                f"expected a resolver name or {{name, params}}, got {show(entry)}",
             )
         target, colon, cls = name.rpartition(":")
         if colon and target.endswith(".py") and not Path(target).is_absolute():
@@ -323,7 +324,7 @@ def _check_joint_limits(recipe: Recipe) -> None:
                     f"unknown key; expected {list(_GUARD_KEYS)}",
                 )
         h = guard.get("horizon", LimitGuard.horizon)
-        if not (_is_number(h) and math.isfinite(h) and h > 0):
+        if not (is_number(h) and math.isfinite(h) and h > 0):
             raise RecipeError(
                 src, "resolver.joint_limits.horizon", f"expected a positive time [s], got {h!r}"
             )
@@ -336,14 +337,14 @@ def _check_joint_limits(recipe: Recipe) -> None:
                 "lets a joint pass its limit within one period",
             )
         c = guard.get("velocity_scale", LimitGuard.velocity_scale)
-        if not (_is_number(c) and 0 < c <= 1):
+        if not (is_number(c) and 0 < c <= 1):
             raise RecipeError(
                 src,
                 "resolver.joint_limits.velocity_scale",
                 f"expected a number in (0, 1], got {c!r}",
             )
         m = guard.get("margin", LimitGuard.margin)
-        if not (_is_number(m) and math.isfinite(m) and m >= 0):
+        if not (is_number(m) and math.isfinite(m) and m >= 0):
             raise RecipeError(
                 src,
                 "resolver.joint_limits.margin",
@@ -351,7 +352,7 @@ def _check_joint_limits(recipe: Recipe) -> None:
             )
     for joint, value in (d["robot"]["joint_limits"] or {}).items():
         key = f"robot.joint_limits.{joint}"
-        if not (isinstance(value, list) and len(value) == 2 and all(_is_number(x) for x in value)):
+        if not (isinstance(value, list) and len(value) == 2 and all(is_number(x) for x in value)):
             raise RecipeError(src, key, f"expected [lower, upper] [rad or m], got {value!r}")
         if not all(math.isfinite(x) for x in value):
             raise RecipeError(src, key, f"expected finite numbers, got {value!r}")
@@ -376,20 +377,18 @@ def _check_task(recipe: Recipe) -> None:
             raise RecipeError(
                 src,
                 "robot.task.axes",
-                f"unknown axis {_show(a)}; expected axes among {list(TASK_AXES)}",
+                f"unknown axis {show(a)}; expected axes among {list(TASK_AXES)}",
             )
     if len(set(axes)) != len(axes):
         twice = next(a for a in axes if axes.count(a) > 1)
-        raise RecipeError(
-            src, "robot.task.axes", f"axis {_show(twice)} given twice in {_show(axes)}"
-        )
+        raise RecipeError(src, "robot.task.axes", f"axis {show(twice)} given twice in {show(axes)}")
     p = d["path"]
     positions = [a for a in axes if a in POSITION_AXES]
     if not positions and p["type"] != "hold":
         raise RecipeError(
             src,
             "path.type",
-            f"a {_show(p['type'])} path moves the position, but the task axes {axes} have no "
+            f"a {show(p['type'])} path moves the position, but the task axes {axes} have no "
             "position axis (x, y, z); use a 'hold' path with path.orientation",
         )
     if p["type"] == "arc" and len(positions) < 2:
@@ -416,14 +415,14 @@ def _check_task(recipe: Recipe) -> None:
     kind = o.get("type")
     if not isinstance(kind, str) or kind not in _ORIENTATION_KEYS:
         raise RecipeError(
-            src, "path.orientation.type", f"expected 'hold' or 'interpolate', got {_show(kind)}"
+            src, "path.orientation.type", f"expected 'hold' or 'interpolate', got {show(kind)}"
         )
     for key in o:
         if key not in _ORIENTATION_KEYS[kind]:
             raise RecipeError(
                 src,
                 f"path.orientation.{key}",
-                f"not used by a {_show(kind)} orientation; expected {sorted(_ORIENTATION_KEYS[kind])}",
+                f"not used by a {show(kind)} orientation; expected {sorted(_ORIENTATION_KEYS[kind])}",
             )
     if kind == "interpolate":
         if o.get("end_rpy_deg") is None:
@@ -432,20 +431,20 @@ def _check_task(recipe: Recipe) -> None:
                 "path.orientation.end_rpy_deg",
                 "missing; expected the end orientation as roll, pitch, yaw [deg] (world axes)",
             )
-        _numbers(o["end_rpy_deg"], src, "path.orientation.end_rpy_deg", 3)
+        to_numbers(o["end_rpy_deg"], src, "path.orientation.end_rpy_deg", 3)
         timing = o.get("timing", "smooth")
         if timing not in TIMINGS:
             raise RecipeError(
                 src,
                 "path.orientation.timing",
-                f"expected one of {list(TIMINGS)}, got {_show(timing)}",
+                f"expected one of {list(TIMINGS)}, got {show(timing)}",
             )
         duration = o.get("duration", p["duration"])
-        if not _is_number(duration) or not duration > 0:
+        if not is_number(duration) or not duration > 0:
             raise RecipeError(
                 src,
                 "path.orientation.duration",
-                f"expected a positive time [s], got {_show(duration)}",
+                f"expected a positive time [s], got {show(duration)}",
             )
 
 
@@ -473,7 +472,7 @@ def _check_base(recipe: Recipe) -> None:
         )
     if not joints or not all(isinstance(j, str) for j in joints):
         raise RecipeError(
-            src, "robot.base.joints", f"expected a list of joint names, got {_show(joints)}"
+            src, "robot.base.joints", f"expected a list of joint names, got {show(joints)}"
         )
 
 

@@ -11,8 +11,11 @@ import numpy as np
 import yaml
 
 from ..exceptions import RecipeError
-from .checks import _check_values
-from .schema import MAX_RECIPE_CHARS, SCHEMA, _check_finite, _load_yaml, _show, _validate
+from .checks import check_values
+from .schema import SCHEMA
+from .validation import check_finite, validate
+from .values import show
+from .yaml_loader import MAX_RECIPE_CHARS, load_yaml
 
 
 @dataclass
@@ -75,7 +78,7 @@ class Recipe:
                         node[part] = {}
                 else:
                     raise RecipeError(
-                        self.source, dotted, f"{where} is {_show(node)}, not a mapping or a list"
+                        self.source, dotted, f"{where} is {show(node)}, not a mapping or a list"
                     )
                 if last:
                     node[part] = value
@@ -87,15 +90,15 @@ class Recipe:
 def parse_recipe(text: str, source: str = "<string>") -> Recipe:
     """Parse and validate recipe text (``source`` is used in messages)."""
     try:
-        raw = _load_yaml(text, source)
+        raw = load_yaml(text, source)
     except yaml.YAMLError as exc:
         raise RecipeError(source, "recipe", f"not valid YAML: {exc}") from None
-    data = _validate(raw, SCHEMA, source)
-    _check_finite(raw, source)
+    data = validate(raw, SCHEMA, source)
+    check_finite(raw, source)
     if data["name"] is None:
         data["name"] = Path(source).stem if source != "<string>" else "run"
     recipe = Recipe(data, source, text, raw)
-    _check_values(recipe)
+    check_values(recipe)
     return recipe
 
 

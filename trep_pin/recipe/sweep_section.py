@@ -6,7 +6,8 @@ import math
 from typing import TYPE_CHECKING
 
 from ..exceptions import RecipeError
-from .schema import _is_number, _show, schema_entry
+from .schema import schema_entry
+from .values import is_number, show
 
 if TYPE_CHECKING:
     from .document import Recipe
@@ -43,9 +44,9 @@ def excluded_warnings(sw: dict, source: str = "<sweep>") -> frozenset[str]:
         unknown = [v for v in value if v not in WARNING_CODES]
         if not unknown:
             return frozenset(value)
-        what = f"unknown warning code {_show(unknown[0])}"
+        what = f"unknown warning code {show(unknown[0])}"
     else:
-        what = f"got {_show(value)}"
+        what = f"got {show(value)}"
     raise RecipeError(
         source,
         "sweep.exclude_warnings",
@@ -53,7 +54,7 @@ def excluded_warnings(sw: dict, source: str = "<sweep>") -> frozenset[str]:
     )
 
 
-def _check_sweep(recipe: Recipe) -> None:
+def check_sweep(recipe: Recipe) -> None:
     """The ``sweep`` section: mode, metric, the parameters' keys and values, the size."""
     sw, src = recipe.data["sweep"], recipe.source
     if sw["max_points"] < 1:
@@ -61,9 +62,7 @@ def _check_sweep(recipe: Recipe) -> None:
             src, "sweep.max_points", f"expected an integer >= 1, got {sw['max_points']}"
         )
     if sw["mode"] not in SWEEP_MODES:
-        raise RecipeError(
-            src, "sweep.mode", f"expected 'grid' or 'random', got {_show(sw['mode'])}"
-        )
+        raise RecipeError(src, "sweep.mode", f"expected 'grid' or 'random', got {show(sw['mode'])}")
     if sw["mode"] == "random" and (sw["samples"] is None or sw["samples"] < 1):
         raise RecipeError(
             src, "sweep.samples", f"expected the number of random samples >= 1, got {sw['samples']}"
@@ -73,13 +72,13 @@ def _check_sweep(recipe: Recipe) -> None:
         raise RecipeError(
             src,
             "sweep.metric",
-            f"unknown metric {_show(sw['metric'])}; expected one of {list(metrics)}",
+            f"unknown metric {show(sw['metric'])}; expected one of {list(metrics)}",
         )
     if sw["colour_scale"] not in ("auto", "linear", "log"):
         raise RecipeError(
             src,
             "sweep.colour_scale",
-            f"expected 'auto', 'linear' or 'log', got {_show(sw['colour_scale'])}",
+            f"expected 'auto', 'linear' or 'log', got {show(sw['colour_scale'])}",
         )
     excluded_warnings(sw, src)  # checks the key
     params = sw["parameters"]
@@ -102,7 +101,7 @@ def _check_sweep(recipe: Recipe) -> None:
             raise RecipeError(
                 src,
                 full,
-                f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {_show(spec)}",
+                f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {show(spec)}",
             )
         unknown = sorted(set(spec) - _SWEEP_SPEC_KEYS)
         if unknown:
@@ -119,7 +118,7 @@ def _check_sweep(recipe: Recipe) -> None:
                 raise RecipeError(
                     src,
                     f"{full}.values",
-                    f"expected a non-empty list of values, got {_show(values)}",
+                    f"expected a non-empty list of values, got {show(values)}",
                 )
             for extra in ("num", "scale"):
                 if extra in spec:
@@ -129,10 +128,10 @@ def _check_sweep(recipe: Recipe) -> None:
         if (
             not isinstance(rng, list)
             or len(rng) != 2
-            or not all(_is_number(v) and math.isfinite(v) for v in rng)
+            or not all(is_number(v) and math.isfinite(v) for v in rng)
         ):
             raise RecipeError(
-                src, f"{full}.range", f"expected two finite numbers [low, high], got {_show(rng)}"
+                src, f"{full}.range", f"expected two finite numbers [low, high], got {show(rng)}"
             )
         num = spec.get("num")
         if sw["mode"] == "grid" and num is None:
@@ -140,15 +139,15 @@ def _check_sweep(recipe: Recipe) -> None:
                 src, f"{full}.num", "missing; expected the number of grid values >= 1"
             )
         if num is not None and (not isinstance(num, int) or isinstance(num, bool) or num < 1):
-            raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {_show(num)}")
+            raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {show(num)}")
         scale = spec.get("scale", "linear")
         if scale not in ("linear", "log"):
             raise RecipeError(
-                src, f"{full}.scale", f"expected 'linear' or 'log', got {_show(scale)}"
+                src, f"{full}.scale", f"expected 'linear' or 'log', got {show(scale)}"
             )
         if scale == "log" and not (rng[0] > 0 and rng[1] > 0):
             raise RecipeError(
-                src, f"{full}.range", f"a log scale needs a positive range, got {_show(rng)}"
+                src, f"{full}.range", f"a log scale needs a positive range, got {show(rng)}"
             )
     _check_size(recipe)
 

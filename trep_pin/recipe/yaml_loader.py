@@ -1,0 +1,139 @@
+"""The recipe's YAML loader: YAML 1.2 numbers, bounded in size, no key given twice.
+
+The loader (:func:`load_yaml`) is bounded: a recipe has at most
+:data:`MAX_RECIPE_CHARS` characters and, aliases expanded each time they are
+used, :data:`MAX_RECIPE_VALUES` YAML values, nested at most
+:data:`MAX_RECIPE_DEPTH` deep; a key given twice in one mapping is refused
+with both lines.
+"""
+
+from __future__ import annotations
+
+import re
+
+import yaml
+
+from ..exceptions import RecipeError
+from .values import join_key, show_key
+
+
+class RecipeLoader(yaml.SafeLoader):
+    """YAML loader that reads ``1e4`` and ``3.0e-5`` as numbers (YAML 1.2 style).
+
+    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent
+    (``3.0e+4``); ``3.0e4`` would silently become a string.
+    """
+
+
+RecipeLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+#: Largest recipe text [characters].
+MAX_RECIPE_CHARS = 1_000_000
+#: Largest parsed recipe: YAML values (scalars, lists, mappings), an alias counted
+#: each time it is used.
+MAX_RECIPE_VALUES = 100_000
+#: Deepest nesting of lists and mappings in a recipe.
+MAX_RECIPE_DEPTH = 50
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+def load_yaml(text: str, source: str = "<string>"):
+    """Parse recipe YAML (YAML 1.2 numbers), bounded in size, without duplicate keys.
+
+    Raises:
+        yaml.YAMLError: Text that is not YAML.
+        RecipeError: A document over the bounds of this module (the text's
+            length, its values with aliases expanded, its depth) or a key
+            given twice in one mapping (``key`` names it, the message gives
+            both lines).
+    """
+    if len(text) > MAX_RECIPE_CHARS:
+        raise RecipeError(
+            source,
+            "recipe",
+            f"{len(text)} characters; a recipe has at most {MAX_RECIPE_CHARS}",
+        )
+    loader = RecipeLoader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except RecursionError:
+            raise RecipeError(
+                source, "recipe", f"nested too deeply; expected at most {MAX_RECIPE_DEPTH} levels"
+            ) from None
+        if node is None:
+            return None
+        _check_nodes(node, source)
+        try:
+            return loader.construct_document(node)
+        except (ValueError, OverflowError) as exc:  # e.g. an integer of over 4300 digits
+            raise yaml.YAMLError(f"cannot read a value: {exc}") from None
+    finally:
+        loader.dispose()
+
+
+def _check_nodes(root: yaml.Node, source: str) -> None:
+    """Bound a composed YAML document and refuse duplicate keys (see :func:`load_yaml`).
+
+    An alias is the node it names, so the size is counted over the node
+    graph once per node (memoised): the cost is that of the text, whatever
+    the aliases expand to.
+    """
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(node: yaml.Node, where: str, depth: int) -> int:
+        ident = id(node)
+        if ident in sizes:
+            return sizes[ident]
+        key = where or "recipe"
+        if ident in active:
+            raise RecipeError(source, key, "an alias inside the value it names; expected a tree")
+        if depth > MAX_RECIPE_DEPTH:
+            raise RecipeError(
+                source, key, f"nested too deeply; expected at most {MAX_RECIPE_DEPTH} levels"
+            )
+        active.add(ident)
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            for i, child in enumerate(node.value):
+                total += size(child, f"{key}[{i}]", depth + 1)
+        elif isinstance(node, yaml.MappingNode):
+            lines: dict[tuple[str, str], int] = {}  # (tag, text) of a key -> its line
+            for k, v in node.value:
+                name = show_key(k.value) if isinstance(k, yaml.ScalarNode) else "?"
+                if isinstance(k, yaml.ScalarNode) and k.tag != _MERGE_TAG:
+                    line = k.start_mark.line + 1
+                    first = lines.get((k.tag, k.value))
+                    if first is not None:
+                        at = f"lines {first} and {line}" if first != line else f"line {line}"
+                        raise RecipeError(
+                            source, join_key(where, name), f"given twice, on {at}; keep one"
+                        )
+                    lines[(k.tag, k.value)] = line
+                total += size(k, join_key(where, name), depth + 1)
+                total += size(v, join_key(where, name), depth + 1)
+        active.discard(ident)
+        sizes[ident] = total
+        if total > MAX_RECIPE_VALUES:
+            raise RecipeError(
+                source,
+                key,
+                f"holds more than {MAX_RECIPE_VALUES} YAML values (an alias counted each time "
+                "it is used); a recipe is limited to that",
+            )
+        return total
+
+    size(root, "", 0)
