@@ -10,8 +10,8 @@ is in ``README.md`` ("Recipes").
 """
 
 from .build import build_experiment, build_path, build_robot
-from .checks import mount_of
 from .document import Recipe, load_recipe, parse_recipe
+from .robot_section import mount_of
 from .schema import SCHEMA, schema_entry
 from .sweep_section import SWEEP_MODES, summary_metrics
 from .yaml_loader import load_yaml

@@ -28,8 +28,8 @@ from ..simulation import Simulator
 from ..task import Task
 from ..urdf import check_moving_inertia
 from ..validity import ValidityCriteria
-from .checks import mount_of
 from .document import Recipe
+from .robot_section import mount_of
 from .values import show, to_numbers
 
 

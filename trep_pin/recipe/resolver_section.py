@@ -1,0 +1,118 @@
+"""The resolvers a recipe names beyond ``resolver.name``: the guard and ``compare``.
+
+``resolver.joint_limits`` sets up the joint-limit guard on every resolver's
+command (:class:`~trep_pin.limits.LimitGuard`); ``compare.resolvers`` lists
+the resolvers ``trep-pin compare`` runs the recipe with.  ``resolver.name``
+and ``resolver.params`` are checked when the resolver is built
+(:func:`~.build.build_experiment`).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..exceptions import RecipeError, TrepPinError
+from ..limits import LimitGuard
+from .values import is_number, show
+
+if TYPE_CHECKING:
+    from .document import Recipe
+
+_GUARD_KEYS = ("horizon", "velocity_scale", "margin")
+
+
+def check_guard(recipe: Recipe) -> None:
+    """``resolver.joint_limits``: true, false or ``{horizon, velocity_scale, margin}``."""
+    d, src = recipe.data, recipe.source
+    guard = d["resolver"]["joint_limits"]
+    if not isinstance(guard, dict):
+        return
+    for key in guard:
+        if key not in _GUARD_KEYS:
+            raise RecipeError(
+                src,
+                f"resolver.joint_limits.{key}",
+                f"unknown key; expected {list(_GUARD_KEYS)}",
+            )
+    h = guard.get("horizon", LimitGuard.horizon)
+    if not (is_number(h) and math.isfinite(h) and h > 0):
+        raise RecipeError(
+            src, "resolver.joint_limits.horizon", f"expected a positive time [s], got {h!r}"
+        )
+    dt = d["simulation"]["control_period"]
+    if h < dt:
+        raise RecipeError(
+            src,
+            "resolver.joint_limits.horizon",
+            f"expected at least the control period ({dt} s), got {h} s: a shorter horizon "
+            "lets a joint pass its limit within one period",
+        )
+    c = guard.get("velocity_scale", LimitGuard.velocity_scale)
+    if not (is_number(c) and 0 < c <= 1):
+        raise RecipeError(
+            src,
+            "resolver.joint_limits.velocity_scale",
+            f"expected a number in (0, 1], got {c!r}",
+        )
+    m = guard.get("margin", LimitGuard.margin)
+    if not (is_number(m) and math.isfinite(m) and m >= 0):
+        raise RecipeError(
+            src,
+            "resolver.joint_limits.margin",
+            f"expected a distance >= 0 [rad or m], got {m!r}",
+        )
+
+
+def check_compare(recipe: Recipe) -> None:
+    """``compare.resolvers``: registry names or import paths, or ``{name, params}``."""
+    entries = recipe.data["compare"]["resolvers"]
+    if entries is None:
+        return
+    if not entries:
+        raise RecipeError(
+            recipe.source, "compare.resolvers", "expected at least one resolver, got []"
+        )
+    for i, entry in enumerate(entries):
+        _check_compared(recipe, f"compare.resolvers[{i}]", entry)
+
+
+def _check_compared(recipe: Recipe, key: str, entry) -> None:
+    """One entry of ``compare.resolvers`` (user code read, not run)."""
+    from ..resolvers import inspect_resolver, is_user_code, resolver_class
+
+    if isinstance(entry, dict):
+        extra = set(entry) - {"name", "params"}
+        if extra or not isinstance(entry.get("name"), str):
+            raise RecipeError(
+                recipe.source,
+                key,
+                f"expected a resolver name or {{name: NAME, params: {{...}}}}, got {show(entry)}",
+            )
+        if not isinstance(entry.get("params") or {}, dict):
+            raise RecipeError(
+                recipe.source,
+                f"{key}.params",
+                f"expected a mapping, got {show(entry['params'])}",
+            )
+        name = entry["name"]
+    elif isinstance(entry, str):
+        name = entry
+    else:
+        raise RecipeError(
+            recipe.source,
+            key,
+            f"expected a resolver name or {{name, params}}, got {show(entry)}",
+        )
+    target, colon, cls = name.rpartition(":")
+    if colon and target.endswith(".py") and not Path(target).is_absolute():
+        name = f"{(recipe.base_dir / target).resolve()}:{cls}"
+    try:  # user code is read, not run: only trep-pin compare runs these
+        if is_user_code(name):
+            params = entry.get("params") if isinstance(entry, dict) else None
+            inspect_resolver(name, params)
+        else:
+            resolver_class(name)
+    except TrepPinError as exc:
+        raise RecipeError(recipe.source, key, str(exc)) from None
