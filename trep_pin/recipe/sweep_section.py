@@ -90,66 +90,72 @@ def check_sweep(recipe: Recipe) -> None:
             "{range: [low, high], num: n}",
         )
     for key, spec in params.items():
-        full = f"sweep.parameters.{key}"
-        if not isinstance(key, str) or key.split(".")[0] == "sweep":
-            raise RecipeError(src, full, "expected a dotted key of the recipe outside 'sweep'")
-        try:
-            schema_entry(key)
-        except KeyError as exc:
-            raise RecipeError(src, full, f"not a recipe key: {exc.args[0]}") from None
-        if not isinstance(spec, dict):
-            raise RecipeError(
-                src,
-                full,
-                f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {show(spec)}",
-            )
-        unknown = sorted(set(spec) - _SWEEP_SPEC_KEYS)
-        if unknown:
-            raise RecipeError(
-                src,
-                f"{full}.{unknown[0]}",
-                f"unknown key; expected one of {sorted(_SWEEP_SPEC_KEYS)}",
-            )
-        if ("values" in spec) == ("range" in spec):
-            raise RecipeError(src, full, "expected either values: [...] or range: [low, high]")
-        if "values" in spec:
-            values = spec["values"]
-            if not isinstance(values, list) or not values:
-                raise RecipeError(
-                    src,
-                    f"{full}.values",
-                    f"expected a non-empty list of values, got {show(values)}",
-                )
-            for extra in ("num", "scale"):
-                if extra in spec:
-                    raise RecipeError(src, f"{full}.{extra}", "only used with range, not values")
-            continue
-        rng = spec["range"]
-        if (
-            not isinstance(rng, list)
-            or len(rng) != 2
-            or not all(is_number(v) and math.isfinite(v) for v in rng)
-        ):
-            raise RecipeError(
-                src, f"{full}.range", f"expected two finite numbers [low, high], got {show(rng)}"
-            )
-        num = spec.get("num")
-        if sw["mode"] == "grid" and num is None:
-            raise RecipeError(
-                src, f"{full}.num", "missing; expected the number of grid values >= 1"
-            )
-        if num is not None and (not isinstance(num, int) or isinstance(num, bool) or num < 1):
-            raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {show(num)}")
-        scale = spec.get("scale", "linear")
-        if scale not in ("linear", "log"):
-            raise RecipeError(
-                src, f"{full}.scale", f"expected 'linear' or 'log', got {show(scale)}"
-            )
-        if scale == "log" and not (rng[0] > 0 and rng[1] > 0):
-            raise RecipeError(
-                src, f"{full}.range", f"a log scale needs a positive range, got {show(rng)}"
-            )
+        _check_parameter(key, spec, sw["mode"], src)
     _check_size(recipe)
+
+
+def _check_parameter(key, spec, mode: str, src: str) -> None:
+    """``sweep.parameters.<key>``: a recipe key outside ``sweep``, with values or a range."""
+    full = f"sweep.parameters.{key}"
+    if not isinstance(key, str) or key.split(".")[0] == "sweep":
+        raise RecipeError(src, full, "expected a dotted key of the recipe outside 'sweep'")
+    try:
+        schema_entry(key)
+    except KeyError as exc:
+        raise RecipeError(src, full, f"not a recipe key: {exc.args[0]}") from None
+    if not isinstance(spec, dict):
+        raise RecipeError(
+            src,
+            full,
+            f"expected {{values: [...]}} or {{range: [low, high], num: n}}, got {show(spec)}",
+        )
+    unknown = sorted(set(spec) - _SWEEP_SPEC_KEYS)
+    if unknown:
+        raise RecipeError(
+            src,
+            f"{full}.{unknown[0]}",
+            f"unknown key; expected one of {sorted(_SWEEP_SPEC_KEYS)}",
+        )
+    if ("values" in spec) == ("range" in spec):
+        raise RecipeError(src, full, "expected either values: [...] or range: [low, high]")
+    if "values" in spec:
+        values = spec["values"]
+        if not isinstance(values, list) or not values:
+            raise RecipeError(
+                src,
+                f"{full}.values",
+                f"expected a non-empty list of values, got {show(values)}",
+            )
+        for extra in ("num", "scale"):
+            if extra in spec:
+                raise RecipeError(src, f"{full}.{extra}", "only used with range, not values")
+        return
+    _check_range(full, spec, mode, src)
+
+
+def _check_range(full: str, spec: dict, mode: str, src: str) -> None:
+    """A swept ``range: [low, high]``, its ``num`` of values and its ``scale``."""
+    rng = spec["range"]
+    if (
+        not isinstance(rng, list)
+        or len(rng) != 2
+        or not all(is_number(v) and math.isfinite(v) for v in rng)
+    ):
+        raise RecipeError(
+            src, f"{full}.range", f"expected two finite numbers [low, high], got {show(rng)}"
+        )
+    num = spec.get("num")
+    if mode == "grid" and num is None:
+        raise RecipeError(src, f"{full}.num", "missing; expected the number of grid values >= 1")
+    if num is not None and (not isinstance(num, int) or isinstance(num, bool) or num < 1):
+        raise RecipeError(src, f"{full}.num", f"expected an integer >= 1, got {show(num)}")
+    scale = spec.get("scale", "linear")
+    if scale not in ("linear", "log"):
+        raise RecipeError(src, f"{full}.scale", f"expected 'linear' or 'log', got {show(scale)}")
+    if scale == "log" and not (rng[0] > 0 and rng[1] > 0):
+        raise RecipeError(
+            src, f"{full}.range", f"a log scale needs a positive range, got {show(rng)}"
+        )
 
 
 def sweep_size(sweep: dict) -> int:
