@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -273,20 +274,19 @@ def _build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: boo
     return resolver
 
 
-def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
-    """Everything a run needs, from a validated recipe.
+class _Start(NamedTuple):
+    """The initial state a recipe gives (:func:`_initial_state`)."""
 
-    Args:
-        recipe: The recipe.
-        import_code: Load a resolver of user code (``file.py:Class``, or a
-            module outside trep_pin), which runs that code.  Without it
-            (``trep-pin check``) such a resolver is checked by reading the
-            file (:func:`~trep_pin.resolvers.inspect_resolver`) and the
-            experiment holds a stand-in that cannot solve.
-    """
-    d, src = recipe.data, recipe.source
-    robot = build_robot(recipe)
-    ini = d["initial"]
+    q0: np.ndarray  # arm joints [rad or m]
+    q_key: str  # the key it was given at: initial.q_deg or initial.q
+    xi0: np.ndarray | None  # base coordinates, None for the static equilibrium
+    xi_rate0: np.ndarray | None  # base velocity, None for zero
+    xi_eq: np.ndarray  # the static equilibrium under gravity at q0
+
+
+def _initial_state(recipe: Recipe, robot: Robot) -> _Start:
+    """The ``initial`` section for ``robot``: the arm, the base and its equilibrium."""
+    ini, src = recipe.data["initial"], recipe.source
     if ini["q_deg"] is not None:
         q0 = _arm_values(ini["q_deg"], robot, src, "initial.q_deg", math.pi / 180.0)
     elif ini["q"] is not None:
@@ -304,22 +304,23 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
     offset = ini["xi_offset"]
     if xi0 is None and offset is not None:
         xi0 = xi_eq + to_numbers(offset, src, "initial.xi_offset", robot.k)
-    xi_start = xi_eq if xi0 is None else xi0
-    start = robot.tip_position(xi_start, q0)
-    path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))
-    g = d["gains"]
-    K = _gain(g["K"], robot.m, src, "gains.K", "feedback gain K [1/s]")
-    G_b = _gain(g["g_b"], robot.k, src, "gains.g_b", "vibration suppression gain g_b [N s/m]")
-    resolver = _build_resolver(recipe, robot, Gains(K, G_b), import_code)
+    return _Start(q0, q_key, xi0, xi_rate0, xi_eq)
 
-    s = d["simulation"]
-    guard = d["resolver"]["joint_limits"]  # true, false or {horizon, velocity_scale}
+
+def _limit_guard(recipe: Recipe) -> LimitGuard | None:
+    """The joint-limit guard of ``resolver.joint_limits``, or None when it is false."""
+    guard = recipe.data["resolver"]["joint_limits"]  # true, false or {horizon, velocity_scale}
     if guard is False:
-        guard = None
-    else:  # Experiment binds it to the robot's limits
-        guard = LimitGuard(None, **(guard if isinstance(guard, dict) else {}))
+        return None
+    # Experiment binds it to the robot's limits
+    return LimitGuard(None, **(guard if isinstance(guard, dict) else {}))
+
+
+def _simulator(recipe: Recipe, robot: Robot) -> Simulator:
+    """The simulator of the ``simulation`` section: period, sub-steps, servo, end stops."""
+    s = recipe.data["simulation"]
     sv = s["servo"]
-    sim = Simulator(
+    return Simulator(
         robot,
         float(s["control_period"]),
         s["substeps"] if s["substeps"] == "auto" else int(s["substeps"]),
@@ -329,12 +330,44 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
             float(s["end_stops"]["bandwidth"]), float(s["end_stops"]["damping_ratio"])
         ),
     )
+
+
+def _limits(recipe: Recipe, robot: Robot) -> Limits:
+    """``simulation.limits``; the deflection limit defaults to the base's smallest range."""
+    s = recipe.data["simulation"]
     max_defl = s["limits"]["max_deflection"]
     if max_defl is None:
         span = np.minimum(np.abs(robot.xi_min), np.abs(robot.xi_max))
         finite = span[np.isfinite(span) & (span > 0)]
         max_defl = float(finite.min()) if finite.size else 0.1
-    limits = Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
+    return Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
+
+
+def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
+    """Everything a run needs, from a validated recipe.
+
+    Args:
+        recipe: The recipe.
+        import_code: Load a resolver of user code (``file.py:Class``, or a
+            module outside trep_pin), which runs that code.  Without it
+            (``trep-pin check``) such a resolver is checked by reading the
+            file (:func:`~trep_pin.resolvers.inspect_resolver`) and the
+            experiment holds a stand-in that cannot solve.
+    """
+    d, src = recipe.data, recipe.source
+    robot = build_robot(recipe)
+    q0, q_key, xi0, xi_rate0, xi_eq = _initial_state(recipe, robot)
+    xi_start = xi_eq if xi0 is None else xi0
+    start = robot.tip_position(xi_start, q0)
+    path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))
+    g = d["gains"]
+    K = _gain(g["K"], robot.m, src, "gains.K", "feedback gain K [1/s]")
+    G_b = _gain(g["g_b"], robot.k, src, "gains.g_b", "vibration suppression gain g_b [N s/m]")
+    resolver = _build_resolver(recipe, robot, Gains(K, G_b), import_code)
+    guard = _limit_guard(recipe)
+    sim = _simulator(recipe, robot)
+    limits = _limits(recipe, robot)
+    s = d["simulation"]
     try:
         return Experiment(
             robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,
