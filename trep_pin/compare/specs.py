@@ -13,7 +13,7 @@ from pathlib import Path
 import yaml
 
 from ..exceptions import TrepPinError
-from ..recipe import Recipe, _load_yaml
+from ..recipe import Recipe, load_yaml
 from ..resolvers import resolver_class
 
 
@@ -58,7 +58,7 @@ def _parse_entry(item: str) -> ResolverSpec:
             if not sep or not key or not value:
                 raise TrepPinError(f"--resolvers: {item!r}: parameter {pair.strip()!r}: {usage}")
             try:
-                params[key] = _load_yaml(value)
+                params[key] = load_yaml(value)
             except yaml.YAMLError:
                 raise TrepPinError(
                     f"--resolvers: {item!r}: parameter {key}: {value!r} is not a value"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,9 +29,9 @@ from ..simulation import Simulator
 from ..task import Task
 from ..urdf import check_moving_inertia
 from ..validity import ValidityCriteria
-from .checks import mount_of
 from .document import Recipe
-from .schema import _numbers, _show
+from .robot_section import mount_of
+from .values import show, to_numbers
 
 
 def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.ndarray:
@@ -40,13 +41,13 @@ def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.nda
             raise RecipeError(
                 src,
                 key,
-                f"unknown joint {_show(unknown[0])}; arm joints are {list(robot.arm_joints)}",
+                f"unknown joint {show(unknown[0])}; arm joints are {list(robot.arm_joints)}",
             )
         missing = [j for j in robot.arm_joints if j not in value]
         if missing:
             raise RecipeError(src, key, f"missing arm joints {missing}")
         value = [value[j] for j in robot.arm_joints]
-    a = _numbers(value, src, key)
+    a = to_numbers(value, src, key)
     if a.shape != (robot.n,):
         raise RecipeError(
             src,
@@ -133,7 +134,7 @@ def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = 
     def point(key, default=None):
         if p[key] is None:
             return default
-        return _numbers(p[key], src, f"path.{key}", m)
+        return to_numbers(p[key], src, f"path.{key}", m)
 
     try:
         if not oriented:
@@ -145,7 +146,7 @@ def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = 
         if o["type"] == "hold":
             orientation = OrientationHold(rotation, float(p["duration"]))
         else:
-            end = rotation_from_rpy(np.radians(_numbers(o["end_rpy_deg"], src, "", 3)))
+            end = rotation_from_rpy(np.radians(to_numbers(o["end_rpy_deg"], src, "", 3)))
             duration = float(o.get("duration", p["duration"]))
             orientation = Slerp(rotation, end, duration, o.get("timing", "smooth"))
         return TaskPath(task, position, orientation)
@@ -172,7 +173,7 @@ def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str)
                     src,
                     "path.plane",
                     f"expected two distinct position axes of the task among {axes}, "
-                    f"got {_show(p['plane'])}",
+                    f"got {show(p['plane'])}",
                 )
             kw["plane"] = tuple(axes.index(a) for a in plane)
         a0 = math.radians(p["start_angle_deg"])
@@ -215,7 +216,7 @@ def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
     with a negative eigenvalue drives its error up instead of down (``K``),
     or injects negative damping into the base (``g_b``): refused.
     """
-    a = _numbers(value, src, key)
+    a = to_numbers(value, src, key)
     if a.ndim == 0:
         M = np.eye(size) * float(a)
     elif a.shape == (size,):
@@ -231,7 +232,7 @@ def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
         )
     scale = max(1.0, float(np.abs(M).max()))
     if not np.allclose(M, M.T, rtol=0.0, atol=1e-12 * scale):
-        raise RecipeError(src, key, f"expected a symmetric matrix ({what}), got {_show(value)}")
+        raise RecipeError(src, key, f"expected a symmetric matrix ({what}), got {show(value)}")
     eig = np.linalg.eigvalsh(M)
     if eig.min() < -1e-12 * scale:
         raise RecipeError(
@@ -273,6 +274,75 @@ def _build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: boo
     return resolver
 
 
+class _Start(NamedTuple):
+    """The initial state a recipe gives (:func:`_initial_state`)."""
+
+    q0: np.ndarray  # arm joints [rad or m]
+    q_key: str  # the key it was given at: initial.q_deg or initial.q
+    xi0: np.ndarray | None  # base coordinates, None for the static equilibrium
+    xi_rate0: np.ndarray | None  # base velocity, None for zero
+    xi_eq: np.ndarray  # the static equilibrium under gravity at q0
+
+
+def _initial_state(recipe: Recipe, robot: Robot) -> _Start:
+    """The ``initial`` section for ``robot``: the arm, the base and its equilibrium."""
+    ini, src = recipe.data["initial"], recipe.source
+    if ini["q_deg"] is not None:
+        q0 = _arm_values(ini["q_deg"], robot, src, "initial.q_deg", math.pi / 180.0)
+    elif ini["q"] is not None:
+        q0 = _arm_values(ini["q"], robot, src, "initial.q", 1.0)
+    else:
+        raise RecipeError(src, "initial.q_deg", "missing; expected the initial arm configuration")
+    q_key = "initial.q_deg" if ini["q_deg"] is not None else "initial.q"
+    xi0 = None if ini["xi"] is None else to_numbers(ini["xi"], src, "initial.xi", robot.k)
+    rate = ini["xi_rate"]
+    xi_rate0 = None if rate is None else to_numbers(rate, src, "initial.xi_rate", robot.k)
+    try:  # the static equilibrium under gravity at q0: the start, unless initial.xi
+        xi_eq = static_equilibrium(robot, q0).xi
+    except TrepPinError as exc:
+        raise RecipeError(src, "initial", str(exc)) from None
+    offset = ini["xi_offset"]
+    if xi0 is None and offset is not None:
+        xi0 = xi_eq + to_numbers(offset, src, "initial.xi_offset", robot.k)
+    return _Start(q0, q_key, xi0, xi_rate0, xi_eq)
+
+
+def _limit_guard(recipe: Recipe) -> LimitGuard | None:
+    """The joint-limit guard of ``resolver.joint_limits``, or None when it is false."""
+    guard = recipe.data["resolver"]["joint_limits"]  # true, false or {horizon, velocity_scale}
+    if guard is False:
+        return None
+    # Experiment binds it to the robot's limits
+    return LimitGuard(None, **(guard if isinstance(guard, dict) else {}))
+
+
+def _simulator(recipe: Recipe, robot: Robot) -> Simulator:
+    """The simulator of the ``simulation`` section: period, sub-steps, servo, end stops."""
+    s = recipe.data["simulation"]
+    sv = s["servo"]
+    return Simulator(
+        robot,
+        float(s["control_period"]),
+        s["substeps"] if s["substeps"] == "auto" else int(s["substeps"]),
+        s["integrator"],
+        Servo(float(sv["bandwidth"]), float(sv["damping_ratio"]), bool(sv["saturate_torque"])),
+        end_stops=EndStops(
+            float(s["end_stops"]["bandwidth"]), float(s["end_stops"]["damping_ratio"])
+        ),
+    )
+
+
+def _limits(recipe: Recipe, robot: Robot) -> Limits:
+    """``simulation.limits``; the deflection limit defaults to the base's smallest range."""
+    s = recipe.data["simulation"]
+    max_defl = s["limits"]["max_deflection"]
+    if max_defl is None:
+        span = np.minimum(np.abs(robot.xi_min), np.abs(robot.xi_max))
+        finite = span[np.isfinite(span) & (span > 0)]
+        max_defl = float(finite.min()) if finite.size else 0.1
+    return Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
+
+
 def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
     """Everything a run needs, from a validated recipe.
 
@@ -286,24 +356,7 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
     """
     d, src = recipe.data, recipe.source
     robot = build_robot(recipe)
-    ini = d["initial"]
-    if ini["q_deg"] is not None:
-        q0 = _arm_values(ini["q_deg"], robot, src, "initial.q_deg", math.pi / 180.0)
-    elif ini["q"] is not None:
-        q0 = _arm_values(ini["q"], robot, src, "initial.q", 1.0)
-    else:
-        raise RecipeError(src, "initial.q_deg", "missing; expected the initial arm configuration")
-    q_key = "initial.q_deg" if ini["q_deg"] is not None else "initial.q"
-    xi0 = None if ini["xi"] is None else _numbers(ini["xi"], src, "initial.xi", robot.k)
-    rate = ini["xi_rate"]
-    xi_rate0 = None if rate is None else _numbers(rate, src, "initial.xi_rate", robot.k)
-    try:  # the static equilibrium under gravity at q0: the start, unless initial.xi
-        xi_eq = static_equilibrium(robot, q0).xi
-    except TrepPinError as exc:
-        raise RecipeError(src, "initial", str(exc)) from None
-    offset = ini["xi_offset"]
-    if xi0 is None and offset is not None:
-        xi0 = xi_eq + _numbers(offset, src, "initial.xi_offset", robot.k)
+    q0, q_key, xi0, xi_rate0, xi_eq = _initial_state(recipe, robot)
     xi_start = xi_eq if xi0 is None else xi0
     start = robot.tip_position(xi_start, q0)
     path = build_path(recipe, start, robot.tip_rotation(xi_start, q0))
@@ -311,30 +364,10 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
     K = _gain(g["K"], robot.m, src, "gains.K", "feedback gain K [1/s]")
     G_b = _gain(g["g_b"], robot.k, src, "gains.g_b", "vibration suppression gain g_b [N s/m]")
     resolver = _build_resolver(recipe, robot, Gains(K, G_b), import_code)
-
+    guard = _limit_guard(recipe)
+    sim = _simulator(recipe, robot)
+    limits = _limits(recipe, robot)
     s = d["simulation"]
-    guard = d["resolver"]["joint_limits"]  # true, false or {horizon, velocity_scale}
-    if guard is False:
-        guard = None
-    else:  # Experiment binds it to the robot's limits
-        guard = LimitGuard(None, **(guard if isinstance(guard, dict) else {}))
-    sv = s["servo"]
-    sim = Simulator(
-        robot,
-        float(s["control_period"]),
-        s["substeps"] if s["substeps"] == "auto" else int(s["substeps"]),
-        s["integrator"],
-        Servo(float(sv["bandwidth"]), float(sv["damping_ratio"]), bool(sv["saturate_torque"])),
-        end_stops=EndStops(
-            float(s["end_stops"]["bandwidth"]), float(s["end_stops"]["damping_ratio"])
-        ),
-    )
-    max_defl = s["limits"]["max_deflection"]
-    if max_defl is None:
-        span = np.minimum(np.abs(robot.xi_min), np.abs(robot.xi_max))
-        finite = span[np.isfinite(span) & (span > 0)]
-        max_defl = float(finite.min()) if finite.size else 0.1
-    limits = Limits(float(max_defl), float(s["limits"]["max_velocity_factor"]))
     try:
         return Experiment(
             robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,
