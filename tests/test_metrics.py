@@ -96,3 +96,103 @@ def test_a_failing_metric_gives_nan_and_a_warning_the_run_keeps_its_figures(tr):
     with pytest.warns(RuntimeWarning, match=r"metric 'broken' failed: ValueError: no such thing"):
         s = summarize(tr, [broken])
     assert math.isnan(s.extra["broken"]) and s.max_abs_xi == pytest.approx(1e-3, rel=1e-6)
+
+
+# --- the recipe's ``metrics`` list ---------------------------------------------------
+
+PEAK_TAU = """
+import numpy as np
+
+def peak_tau(tr):
+    return float(np.abs(tr.tau[: tr.count]).max())
+"""
+
+
+def _metrics_recipe(tmp_path: Path, metrics, sweep: dict | None = None) -> Path:
+    """TREP-R's pinv_sc recipe for 0.3 s with ``metrics`` (and a ``sweep``)."""
+    import yaml
+
+    data = yaml.safe_load((ROOT / "recipes" / "trep_r_pinv_sc.yaml").read_text())
+    data["name"] = "m"
+    data["robot"]["urdf"] = str(ROOT / "robots" / "trep_r.urdf")
+    data["simulation"]["duration"] = 0.3
+    data["output"] = {"recording": False}
+    data["metrics"] = metrics
+    if sweep is not None:
+        data["sweep"] = sweep
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_a_recipe_metric_is_in_summary_json_after_the_built_ins(tmp_path):
+    import json
+
+    from trep_pin import job
+    from trep_pin.recipe import load_recipe
+
+    (tmp_path / "peak.py").write_text(PEAK_TAU)
+    result = job.run_recipe(load_recipe(_metrics_recipe(tmp_path, ["peak.py:peak_tau"])), tmp_path)
+    summary = json.loads((tmp_path / "m" / "summary.json").read_text())
+    tr = result.trajectory
+    assert summary["peak_tau"] == float(np.abs(tr.tau[: tr.count]).max()) > 0.0
+    keys = list(summary)
+    assert keys.index("peak_tau") > max(keys.index(n) for n in Summary.names())
+
+
+@pytest.mark.parametrize(
+    ("metrics", "key", "words"),
+    [
+        ([3], "metrics[0]", "expected an import path"),
+        (["peak.py:peak_tau", "peak.py:nope"], "metrics[1]", "defines no 'nope'"),
+        (["missing.py:f"], "metrics[0]", "not found"),
+        (["max_abs_xi"], "metrics[0]", "built-in figure"),
+        (["peak.py:max_abs_xi"], "metrics[0]", "built-in figure"),
+        (["no_such_metric"], "metrics[0]", "unknown metric"),
+        (["peak.py:peak_tau", "peak.py:peak_tau"], "metrics[1]", "already metrics[0]"),
+    ],
+)
+def test_recipe_metrics_refused_naming_the_key(tmp_path, metrics, key, words):
+    from trep_pin.exceptions import RecipeError
+    from trep_pin.recipe import load_recipe
+
+    (tmp_path / "peak.py").write_text(PEAK_TAU)
+    path = _metrics_recipe(tmp_path, metrics)
+    with pytest.raises(RecipeError) as info:
+        load_recipe(path)
+    assert info.value.key == key and info.value.source == str(path)
+    assert words in str(info.value)
+
+
+def test_check_reads_a_metric_file_without_running_it(tmp_path, capsys):
+    from trep_pin import job
+    from trep_pin.cli import main
+    from trep_pin.recipe import load_recipe
+
+    marker = tmp_path / "ran"
+    (tmp_path / "peak.py").write_text(
+        f"from pathlib import Path\nPath({str(marker)!r}).write_text('x')\n" + PEAK_TAU
+    )
+    path = _metrics_recipe(tmp_path, ["peak.py:peak_tau"])
+    assert main(["check", str(path)]) == 0 and not marker.exists()
+    job.run_recipe(load_recipe(path), tmp_path / "out")
+    assert marker.exists()
+
+
+def test_a_sweep_reports_and_colours_by_a_recipe_metric(tmp_path):
+    import csv
+
+    from trep_pin.exceptions import RecipeError
+    from trep_pin.recipe import load_recipe
+    from trep_pin.sweep import plan_sweep, run_sweep
+
+    (tmp_path / "peak.py").write_text(PEAK_TAU)
+    sweep = {"parameters": {"gains.g_b": {"values": [5.0, 10.0]}}, "metric": "peak_tau"}
+    plan = plan_sweep(load_recipe(_metrics_recipe(tmp_path, ["peak.py:peak_tau"], sweep)))
+    assert [f["key"] for f in plan.files] == ["robot.urdf", "metrics.0"]  # shipped to workers
+    run_sweep(plan, tmp_path / "out", "local", progress=False, figure=False)
+    with (tmp_path / "out" / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 and all(float(r["peak_tau"]) > 0.0 for r in rows)
+    with pytest.raises(RecipeError, match="sweep.metric: unknown metric 'peak_tau'"):
+        load_recipe(_metrics_recipe(tmp_path, [], sweep))

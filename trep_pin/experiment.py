@@ -103,6 +103,8 @@ class Experiment:
         xi_eq: The static equilibrium at ``q0``
             (:func:`~trep_pin.equilibrium.static_equilibrium`): computed unless
             given (a builder that needed it first, for the path's start).
+        metrics: Metrics of one's own that the run's summary adds
+            (``(name, function)`` pairs, :func:`trep_pin.metrics.summarize`).
     """
 
     robot: Robot
@@ -124,6 +126,7 @@ class Experiment:
     validity: ValidityCriteria = field(default_factory=ValidityCriteria)
     limit_guard: LimitGuard | None = field(default_factory=LimitGuard)
     xi_eq: np.ndarray | None = field(default=None, repr=False)
+    metrics: tuple = ()
 
     def __post_init__(self):
         r = self.robot

@@ -258,7 +258,7 @@ def run_summary(
         "interrupted": tr.interrupted,
         "failed": tr.failed,
         "reason": tr.reason or "completed",
-        **summarize(tr).as_dict(),
+        **summarize(tr, exp.metrics).as_dict(),
         "sim_wall_time_s": tr.wall_time_s,
         "deflection_unit": exp.robot.deflection_unit,
     }

@@ -11,6 +11,7 @@ is in ``README.md`` ("Recipes").
 
 from .build import build_experiment, build_path, build_robot
 from .document import Recipe, load_recipe, parse_recipe
+from .metrics_section import metric_names
 from .robot_section import mount_of
 from .schema import SCHEMA, schema_entry
 from .sweep_section import SWEEP_MODES, summary_metrics
@@ -25,6 +26,7 @@ __all__ = [
     "build_robot",
     "load_recipe",
     "load_yaml",
+    "metric_names",
     "mount_of",
     "parse_recipe",
     "schema_entry",

@@ -30,6 +30,7 @@ from ..task import Task
 from ..urdf import check_moving_inertia
 from ..validity import ValidityCriteria
 from .document import Recipe
+from .metrics_section import build_metrics
 from .robot_section import mount_of
 from .values import show, to_numbers
 
@@ -352,7 +353,9 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
             module outside trep_pin), which runs that code.  Without it
             (``trep-pin check``) such a resolver is checked by reading the
             file (:func:`~trep_pin.resolvers.inspect_resolver`) and the
-            experiment holds a stand-in that cannot solve.
+            experiment holds a stand-in that cannot solve, and the
+            recipe's ``metrics`` are read (:func:`.metrics_section.check_metrics`),
+            not loaded.
     """
     d, src = recipe.data, recipe.source
     robot = build_robot(recipe)
@@ -367,6 +370,7 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
     guard = _limit_guard(recipe)
     sim = _simulator(recipe, robot)
     limits = _limits(recipe, robot)
+    metrics = build_metrics(recipe) if import_code else ()
     s = d["simulation"]
     try:
         return Experiment(
@@ -377,6 +381,7 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
                                      int(s["sensor_noise"]["seed"])),
             equilibrium=s["equilibrium"],
             limit_guard=guard,
+            metrics=metrics,
             validity=ValidityCriteria(**{k: float(v) for k, v in d["validity"].items()
                                          if k != "convergence"}),
         )  # fmt: skip

@@ -3,7 +3,7 @@
 :func:`check_values` runs them section by section, in a fixed order (the
 first problem found is the one reported): the name, the path, the initial
 state, the simulation, the robot, the resolver's guard, the validity
-criteria, the sweep and the compared resolvers.
+criteria, the metrics of one's own, the sweep and the compared resolvers.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from ..exceptions import RecipeError
 from ..folders import name_problem
 from ..paths import TIMINGS
 from ..simulation import INTEGRATORS
+from .metrics_section import check_metrics
 from .resolver_section import check_compare, check_guard
 from .robot_section import check_base, check_joint_limits, check_masses, check_task
 from .schema import SCHEMA
@@ -43,6 +44,7 @@ def check_values(recipe: Recipe) -> None:
     _check_seeds(recipe)
     _check_noise(recipe)
     _check_validity(recipe)
+    check_metrics(recipe)
     if "sweep" in recipe.raw:
         check_sweep(recipe)
     check_compare(recipe)

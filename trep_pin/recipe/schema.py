@@ -34,6 +34,8 @@ REQUIRED = object()
 SCHEMA = {
     "name": (str, None),
     "description": (str, ""),
+    # metrics of one's own for the summary: import paths or registered names (trep_pin.metrics)
+    "metrics": (list, []),
     "robot": {
         "urdf": (str, REQUIRED),
         # the URDF's own compliant joints; or, instead, robot.mount (trep_pin.mount)

@@ -6,6 +6,7 @@ import math
 from typing import TYPE_CHECKING
 
 from ..exceptions import RecipeError
+from .metrics_section import metric_names
 from .schema import schema_entry
 from .values import is_number, show
 
@@ -67,7 +68,7 @@ def check_sweep(recipe: Recipe) -> None:
         raise RecipeError(
             src, "sweep.samples", f"expected the number of random samples >= 1, got {sw['samples']}"
         )
-    metrics = summary_metrics()
+    metrics = (*summary_metrics(), *metric_names(recipe))
     if sw["metric"] not in metrics:
         raise RecipeError(
             src,

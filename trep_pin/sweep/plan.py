@@ -168,7 +168,8 @@ def _file_entry(key: str, written: str, path: Path, suffix: str = "") -> dict:
 
 
 def _recipe_files(recipe: Recipe, swept: tuple[str, ...]) -> tuple[dict, ...]:
-    """The URDF and the resolver file a recipe names (a swept one is not shipped)."""
+    """The URDF, the resolver file and the metric files a recipe names (a swept one is not
+    shipped)."""
     d, out = recipe.data, []
     # a package:// URDF is found by each worker in its own environment (trep_pin.packages)
     if "robot.urdf" not in swept and not packages.is_package_uri(d["robot"]["urdf"]):
@@ -177,6 +178,12 @@ def _recipe_files(recipe: Recipe, swept: tuple[str, ...]) -> tuple[dict, ...]:
     target, _, cls = d["resolver"]["name"].rpartition(":")
     if "resolver.name" not in swept and target.endswith(".py"):
         out.append(_file_entry("resolver.name", target, recipe.base_dir / target, ":" + cls))
+    for i, spec in enumerate(d["metrics"]):
+        target, _, function = spec.rpartition(":")
+        if target.endswith(".py"):
+            out.append(
+                _file_entry(f"metrics.{i}", target, recipe.base_dir / target, ":" + function)
+            )
     return tuple(out)
 
 

@@ -16,13 +16,14 @@ import socket
 import stat
 import tempfile
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 from ..exceptions import TrepPinError
 from ..job import simulate_recipe
 from ..metrics import Summary
 from ..outputs import json_safe
-from ..recipe import Recipe, parse_recipe
+from ..recipe import Recipe, metric_names, parse_recipe
 
 _RECIPES: dict[tuple[str, str], Recipe] = {}  # per worker process
 
@@ -88,14 +89,14 @@ def _local_file(entry: dict) -> str:
     return str(path)
 
 
-def point_row(summary: dict) -> dict:
+def point_row(summary: dict, metrics: Iterable[str] = ()) -> dict:
     """The figures of a sweep's row from a run's summary (:func:`trep_pin.job.run_summary`):
-    how it ended, the codes of its warnings (each once), the metrics (non-finite as
-    None) and ``sim_wall_time_s``."""
+    how it ended, the codes of its warnings (each once), the built-in metrics and those
+    named in ``metrics`` (the recipe's own; non-finite as None) and ``sim_wall_time_s``."""
     return {
         **{k: summary[k] for k in ("status", "completed", "diverged", "reason")},
         "warnings": list(dict.fromkeys(w["code"] for w in summary["warnings"])),
-        **{k: json_safe(summary[k]) for k in Summary.names()},
+        **{k: json_safe(summary[k]) for k in (*Summary.names(), *metrics)},
         "sim_wall_time_s": summary["sim_wall_time_s"],
     }
 
@@ -115,7 +116,8 @@ def run_point(task: dict) -> dict:
         ``diverged``, or ``invalid`` for a point that cannot start, e.g. an
         unreachable start), ``completed``, ``diverged``, ``reason``,
         ``warnings`` (the codes of the run's warnings, :mod:`trep_pin.validity`), the
-        metrics of :func:`~trep_pin.metrics.summarize` (non-finite as None),
+        metrics of :func:`~trep_pin.metrics.summarize`, the recipe's own included
+        (non-finite as None),
         ``sim_wall_time_s``, ``wall_time_s`` and ``cpu_time_s`` of the whole
         point [s], ``worker`` (``host:pid``) and ``finished`` (Unix time [s]).
     """
@@ -127,7 +129,8 @@ def run_point(task: dict) -> dict:
             _RECIPES[key] = parse_recipe(task["recipe_text"], task["source"])
         shipped = {f["key"]: _local_file(f) + f["suffix"] for f in task["files"]}
         recipe = _RECIPES[key].with_overrides({**shipped, **task["overrides"]})
-        row.update(point_row(simulate_recipe(recipe, check_convergence=False).summary))
+        run = simulate_recipe(recipe, check_convergence=False)
+        row.update(point_row(run.summary, metric_names(recipe)))
     except TrepPinError as exc:
         row.update(status="invalid", completed=False, diverged=False, reason=str(exc))
     row["wall_time_s"] = time.perf_counter() - t0
