@@ -24,6 +24,7 @@ from conftest import TREP_R_URDF, make_trep_r, random_arm_q, trep_r_task
 from trep_pin import RecipeError, build_experiment, load_recipe, parse_recipe
 from trep_pin.equilibrium import static_equilibrium
 from trep_pin.exceptions import ModelError
+from trep_pin.meshes import missing_meshes
 from trep_pin.metrics import summarize
 from trep_pin.modal import damped_oscillation, free_response
 from trep_pin.mount import (
@@ -37,7 +38,7 @@ from trep_pin.recipe import schema_entry
 from trep_pin.robot import Robot
 from trep_pin.run import simulate
 from trep_pin.task import Task
-from trep_pin.urdf import missing_meshes, read_compliance
+from trep_pin.urdf import read_compliance
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM_4R = ROOT / "robots" / "planar_4r.urdf"

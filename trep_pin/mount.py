@@ -75,9 +75,9 @@ from lxml import etree
 from . import packages
 from .exceptions import JointLimitError, ModelError, MountError, TrepPinError
 from .linalg import symmetric_matrix
+from .meshes import keep_found_meshes
 from .robot import Robot
 from .task import Task
-from .urdf import resolve_mesh
 
 if TYPE_CHECKING:  # yourdfpy is imported where it is used: it takes 0.6 s (trimesh)
     import yourdfpy
@@ -309,26 +309,6 @@ def cache_dir() -> Path:
     return Path(root) / "mounted"
 
 
-# --------------------------------------------------------------------- meshes
-def _keep_found_meshes(links, urdf_dir: Path) -> list[str]:
-    """Point meshes at absolute paths; drop visuals and collisions whose file is missing."""
-    missing = set()
-    for link in links:
-        for kind in ("visuals", "collisions"):
-            kept = []
-            for element in getattr(link, kind):
-                mesh = element.geometry.mesh if element.geometry is not None else None
-                if mesh is not None:
-                    found = resolve_mesh(mesh.filename, urdf_dir)
-                    if found is None:
-                        missing.add(mesh.filename)
-                        continue
-                    mesh.filename = str(found)
-                kept.append(element)
-            setattr(link, kind, kept)
-    return sorted(missing)
-
-
 # ------------------------------------------------------------------ compose
 def _arm_file(arm_urdf: str | Path) -> Path:
     """The arm's URDF file: a path, or a ``package://`` URI (:mod:`trep_pin.packages`)."""
@@ -452,7 +432,7 @@ def compose(arm_urdf: str | Path, base: Mount) -> Composition:
     for j in arm.robot.joints:
         if j.type == "fixed":
             j.axis = None  # yourdfpy fills in x; a fixed joint has no axis
-    missing = _keep_found_meshes(arm.robot.links, path.parent)
+    missing = keep_found_meshes(arm.robot.links, path.parent)
     if missing:
         warnings.warn(
             f"{path}: mesh files not found, left out of the composed URDF (the run works "

@@ -5,18 +5,17 @@ before it is a model: the ``<compliance stiffness=.. damping=..>`` element of
 compliant joints (trep-pin's one place for them; other tools ignore it),
 link masses replaced, ``continuous`` joints loaded as revolute ones without
 limits, locked joints (and their mimics) held at a value, links that are not
-physical bodies refused, position limits set from a recipe, and the mesh
-files a URDF names looked up as yourdfpy does (:func:`load_model` puts it
-together).  Errors are :class:`~trep_pin.exceptions.ModelError` whose
-``field`` names the recipe key they are about (``urdf``, ``masses``,
-``locked_joints``, ``base.joints``, ``joint_limits.<joint>``).
+physical bodies refused, position limits set from a recipe, and a warning
+for the mesh files it names that cannot be found (:mod:`trep_pin.meshes`;
+:func:`load_model` puts it together).  Errors are
+:class:`~trep_pin.exceptions.ModelError` whose ``field`` names the recipe key
+they are about (``urdf``, ``masses``, ``locked_joints``, ``base.joints``,
+``joint_limits.<joint>``).
 """
 
 from __future__ import annotations
 
-import logging
 import math
-import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
@@ -27,16 +26,14 @@ import pinocchio as pin
 
 from . import packages
 from .exceptions import JointLimitError, ModelError
+from .meshes import warn_missing_meshes
 
 __all__ = [
     "LoadedModel",
     "check_moving_inertia",
     "load_model",
-    "missing_meshes",
     "read_compliance",
-    "resolve_mesh",
     "set_position_limits",
-    "warn_missing_meshes",
 ]
 
 
@@ -411,55 +408,3 @@ def set_position_limits(
         i = model.joints[model.getJointId(joint)].idx_q
         model.lowerPositionLimit[i] = lower
         model.upperPositionLimit[i] = upper
-
-
-# --------------------------------------------------------------------- meshes
-def resolve_mesh(filename: str, urdf_dir: Path) -> Path | None:
-    """The mesh file a URDF names, found as yourdfpy finds it, or None."""
-    import yourdfpy
-
-    if filename.startswith("file://"):
-        filename = filename[len("file://") :]
-    if packages.is_package_uri(filename):
-        try:
-            return packages.resolve(filename, "mesh").resolve()
-        except ModelError:
-            pass  # not in a known package root: look beside the URDF, as yourdfpy does
-    logger = logging.getLogger("yourdfpy")
-    level = logger.level
-    logger.setLevel(logging.ERROR)  # yourdfpy warns on every miss; we warn once
-    try:
-        found = yourdfpy.filename_handler_magic(filename, dir=str(urdf_dir))
-    finally:
-        logger.setLevel(level)
-    path = Path(found)
-    if not path.is_absolute():
-        path = urdf_dir / path
-    return path.resolve() if path.is_file() else None
-
-
-def missing_meshes(urdf_path: str | Path) -> list[str]:
-    """Mesh files named in a URDF that cannot be found (looked up as yourdfpy does)."""
-    path = Path(urdf_path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError):
-        return []
-    names = [m.get("filename", "") for m in root.iter("mesh")]
-    return sorted({n for n in names if resolve_mesh(n, path.parent) is None})
-
-
-def warn_missing_meshes(urdf_path: str | Path) -> list[str]:
-    """Warn (``UserWarning``) about mesh files of a URDF that cannot be found; return them.
-
-    The model needs no meshes: a run works without them, only the recording
-    does not draw them.
-    """
-    missing = missing_meshes(urdf_path)
-    if missing:
-        warnings.warn(
-            f"{urdf_path}: mesh files not found; the run works without them, the recording "
-            f"does not draw them: {missing}",
-            stacklevel=3,
-        )
-    return missing
