@@ -30,6 +30,8 @@ LAYERS = [
         "redundancy",
         "kinematics",
         "robot",
+        "arm_urdf",
+        "composition",
         "mount",
         "equilibrium",
         "paths",

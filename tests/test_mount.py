@@ -22,18 +22,13 @@ import yourdfpy
 from conftest import TREP_R_URDF, make_trep_r, random_arm_q, trep_r_task
 
 from trep_pin import RecipeError, build_experiment, load_recipe, parse_recipe
+from trep_pin.composition import MOUNT_AXES, compose
 from trep_pin.equilibrium import static_equilibrium
 from trep_pin.exceptions import ModelError
 from trep_pin.meshes import missing_meshes
 from trep_pin.metrics import summarize
 from trep_pin.modal import damped_oscillation, free_response
-from trep_pin.mount import (
-    MOUNT_AXES,
-    Mount,
-    MountError,
-    compose,
-    mount,
-)
+from trep_pin.mount import Mount, MountError, mount
 from trep_pin.recipe import schema_entry
 from trep_pin.robot import Robot
 from trep_pin.run import simulate

@@ -12,8 +12,9 @@ import pytest
 from conftest import PANDA_URI, ROOT, robot_data_file
 
 from trep_pin import packages
+from trep_pin.composition import compose
 from trep_pin.exceptions import ModelError, RecipeError
-from trep_pin.mount import Mount, compose, mount
+from trep_pin.mount import Mount, mount
 from trep_pin.recipe import build_robot, parse_recipe
 from trep_pin.robot import Robot
 from trep_pin.task import Task

@@ -10,8 +10,9 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from ..composition import joint_name
 from ..exceptions import RecipeError
-from ..mount import Mount, MountError, from_recipe_section, joint_name
+from ..mount import Mount, MountError, from_recipe_section
 from ..paths import TIMINGS
 from ..task import ORIENTATION_AXES, POSITION_AXES, TASK_AXES
 from .values import is_number, show, to_numbers
