@@ -26,6 +26,7 @@ LAYERS = [
         "task",
         "packages",
         "meshes",
+        "locked_joints",
         "urdf",
         "redundancy",
         "kinematics",

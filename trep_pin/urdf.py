@@ -4,8 +4,8 @@ What :class:`~trep_pin.robot.Robot` and :mod:`trep_pin.mount` need of a URDF
 before it is a model: the ``<compliance stiffness=.. damping=..>`` element of
 compliant joints (trep-pin's one place for them; other tools ignore it),
 link masses replaced, ``continuous`` joints loaded as revolute ones without
-limits, locked joints (and their mimics) held at a value, links that are not
-physical bodies refused, position limits set from a recipe, and a warning
+limits, locked joints (and their mimics) held at a value
+(:mod:`trep_pin.locked_joints`), links that are not physical bodies refused, position limits set from a recipe, and a warning
 for the mesh files it names that cannot be found (:mod:`trep_pin.meshes`;
 :func:`load_model` puts it together).  Errors are
 :class:`~trep_pin.exceptions.ModelError` whose ``field`` names the recipe key
@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from . import packages
 from .exceptions import JointLimitError, ModelError
+from .locked_joints import joint_locks, reduce_model
 from .meshes import warn_missing_meshes
 
 __all__ = [
@@ -88,7 +89,7 @@ def load_model(
         _set_masses(root, masses, path)
     _check_inertials(root, path)
     continuous = _continuous_to_revolute(root)
-    locks = _locks(root, dict(locked_joints or {}), tuple(base_joints), path)
+    locks = joint_locks(root, dict(locked_joints or {}), tuple(base_joints), path)
     try:
         if not masses and not continuous:
             model = pin.buildModelFromUrdf(str(path))
@@ -101,7 +102,7 @@ def load_model(
             i = model.joints[model.getJointId(name)].idx_q
             model.lowerPositionLimit[i], model.upperPositionLimit[i] = -np.inf, np.inf
     if locks:
-        model = _reduce(model, locks, path)
+        model = reduce_model(model, locks, path)
     if joint_limits:
         set_position_limits(model, joint_limits, tuple(base_joints), str(path), locks)
     return LoadedModel(model, path, compliance, locks)
@@ -258,103 +259,6 @@ def _continuous_to_revolute(root: ET.Element) -> list[str]:
         limit.set("upper", repr(_UNLIMITED))
         names.append(joint.get("name"))
     return names
-
-
-def _locks(
-    root: ET.Element, locked: dict[str, float], base_joints: tuple[str, ...], path: Path
-) -> dict[str, float]:
-    """Validate ``locked_joints`` against the URDF; add the mimics of locked joints."""
-    joints = {j.get("name"): j for j in root.iter("joint")}
-    movable = [n for n, j in joints.items() if j.get("type") not in ("fixed", "floating", "planar")]
-    out = {}
-    for name, value in locked.items():
-        if name not in movable:
-            raise ModelError(
-                f"{path}: locked_joints: joint {name!r} does not exist or is fixed; movable "
-                f"joints are {movable}",
-                field="locked_joints",
-            )
-        if name in base_joints:
-            raise ModelError(
-                f"{path}: locked_joints: {name!r} is a base joint; it cannot be locked",
-                field="locked_joints",
-            )
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            v = float("nan")
-        if not math.isfinite(v):
-            raise ModelError(
-                f"{path}: locked_joints: {name}: expected a number [rad or m], got {value!r}",
-                field="locked_joints",
-            )
-        limit = joints[name].find("limit")
-        if joints[name].get("type") != "continuous" and limit is not None:
-            lo, hi = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
-            if (lo, hi) != (0.0, 0.0) and not lo - 1e-12 <= v <= hi + 1e-12:
-                raise ModelError(
-                    f"{path}: locked_joints: {name} = {v} is outside its limits [{lo}, {hi}]",
-                    field="locked_joints",
-                )
-        out[name] = v
-    for name, joint in joints.items():
-        mimic = joint.find("mimic")
-        if mimic is None or name in out or name in base_joints or name not in movable:
-            continue  # a fixed joint's <mimic> moves nothing
-        leader = mimic.get("joint")
-        if leader not in out:
-            raise ModelError(
-                f"{path}: joint {name!r} mimics {leader!r}; trep-pin does not couple joints: "
-                f"lock both in locked_joints (robot.locked_joints)",
-                field="locked_joints",
-            )
-        out[name] = float(mimic.get("multiplier", "1")) * out[leader] + float(
-            mimic.get("offset", "0")
-        )
-    return out
-
-
-def _reduce(model: pin.Model, locks: dict[str, float], path: Path) -> pin.Model:
-    """The model with ``locks`` held at their values (``pinocchio.buildReducedModel``).
-
-    A locked joint named like a link (the SO-100's ``gripper``) is renamed
-    for the reduction, which looks its frame up by name and cannot tell the
-    two apart, and its frame gets its name back after.
-    """
-    q_ref = pin.neutral(model)
-    ids = []
-    names = [f.name for f in model.frames]
-    renamed = {}
-    for name, value in locks.items():
-        if not model.existJointName(name):
-            raise ModelError(
-                f"{path}: locked_joints: {name!r} is not a joint of the model",
-                field="locked_joints",
-            )
-        jid = model.getJointId(name)
-        joint = model.joints[jid]
-        if joint.nq != 1:
-            raise ModelError(
-                f"{path}: locked_joints: {name!r} is not a 1-DoF joint", field="locked_joints"
-            )
-        q_ref[joint.idx_q] = value
-        ids.append(jid)
-        if names.count(name) > 1:
-            tmp = f"{name}#locked"
-            while tmp in names:
-                tmp += "#"
-            model.names[jid] = tmp
-            for i, f in enumerate(model.frames):
-                if f.name == name and f.type == pin.FrameType.JOINT:
-                    f.name = tmp
-                    model.frames[i] = f
-            renamed[tmp] = name
-    reduced = pin.buildReducedModel(model, ids, q_ref)
-    for i, f in enumerate(reduced.frames):
-        if f.name in renamed:
-            f.name = renamed[f.name]
-            reduced.frames[i] = f
-    return reduced
 
 
 def set_position_limits(
