@@ -302,9 +302,12 @@ class Robot:
         return data.oMf[self.frame_id]
 
     def _task_coordinates(self, T_world_tip: pin.SE3) -> np.ndarray:
+        """:meth:`Task.coordinates <trep_pin.task.Task.coordinates>` of a placement of the
+        task frame, its rows selected as :meth:`kinematics` selects them."""
         if not self._oriented:
             return T_world_tip.translation[self._rows].copy()
-        return self.task.coordinates(T_world_tip.translation, T_world_tip.rotation)
+        R = T_world_tip.rotation
+        return np.concatenate((T_world_tip.translation, pin.log3(R)))[self._rows]
 
     def kinematics(
         self, xi: np.ndarray, q: np.ndarray, xi_eq: np.ndarray | None = None
@@ -345,11 +348,7 @@ class Robot:
             J_vs, det_Jvs = None, float("nan")
             as_measure = algorithmic_measure(J, H_bm)
         xi = np.array(xi, dtype=float)
-        R = T_world_tip.rotation
-        if self._oriented:  # Task.coordinates
-            p = np.concatenate((T_world_tip.translation, pin.log3(R)))[self._rows]
-        else:
-            p = T_world_tip.translation[self._rows].copy()
+        p = self._task_coordinates(T_world_tip)
         return Kinematics(
             xi,
             xi.copy() if xi_eq is None else xi - xi_eq,
@@ -367,7 +366,7 @@ class Robot:
             det_Jvs,
             n_b,
             as_measure,
-            R.copy(),
+            T_world_tip.rotation.copy(),
         )
 
     @functools.cached_property
