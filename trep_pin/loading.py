@@ -181,6 +181,19 @@ def inspect_user_code(
             f"{what} {spec!r}: {file} defines no {attr!r} at its top level "
             "(read without running it)"
         )
+    _check_params(found, params, spec, what, error)
+    return f"{file} read without running it"
+
+
+def _check_params(
+    found: ast.AST | None,
+    params: dict | None,
+    spec: str,
+    what: str,
+    error: type[TrepPinError],
+) -> None:
+    """Where ``found`` is a class whose ``__init__`` takes no ``**kwargs``, refuse
+    ``params`` it does not take (``field="params"``)."""
     init = None
     if isinstance(found, ast.ClassDef):
         init = next(
@@ -196,7 +209,6 @@ def inspect_user_code(
                     f"{what} {spec!r} has no parameter {key!r}; its parameters are {accepted}",
                     field="params",
                 )
-    return f"{file} read without running it"
 
 
 def top_level_definition(body: list, name: str) -> tuple[ast.AST | None, bool]:
