@@ -335,7 +335,7 @@ def _xml_text(urdf: yourdfpy.URDF, base: Mount, arm: Path) -> str:
         f"\n  {urdf.robot.name}: the arm of {arm.resolve()}\n"
         f"  on a compliant base with coordinates {list(base.axes)} (joints "
         f"{list(base.joint_names)}),\n"
-        f"  base mass {base.mass!r} kg; composed by trep_pin.base.\n"
+        f"  base mass {base.mass!r} kg; composed by trep_pin.composition.\n"
     )
     root.addprevious(header)
     return etree.tostring(
