@@ -53,7 +53,7 @@ LAYERS = [
     # recipes, and one recipe -> one run folder
     {"recipe", "job"},
     # what is built on runs: comparisons, reports, maps, sweeps
-    {"compare", "report", "singularities", "sweep"},
+    {"compare", "report", "singularities", "sweep", "preview"},
     # the command line
     {"cli", "__main__", "view"},
 ]

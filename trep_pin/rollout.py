@@ -77,6 +77,11 @@ class RolloutResult(NamedTuple):
             not square), sign changes are crossings of algorithmic singularities.
         as_measure: The algorithmic-singularity measure :math:`w_{as} \ge 0`.
         source: ``"rollout"`` or the run folder the joint path was read from.
+        dq_cmd: The resolver's command [rad/s or m/s] at ``q``, before the
+            saturation (N, n; the last row ``nan``); ``None`` for a joint path read
+            from a run.
+        e: The task error :math:`p_d - p` at ``q`` (N, m; rotation error on
+            orientation axes); ``None`` for a joint path read from a run.
     """
 
     t: np.ndarray
@@ -86,6 +91,8 @@ class RolloutResult(NamedTuple):
     det_Jvs: np.ndarray
     as_measure: np.ndarray
     source: str = "rollout"
+    dq_cmd: np.ndarray | None = None
+    e: np.ndarray | None = None
 
     def crossings(self) -> np.ndarray:
         """Times [s] where :math:`\\det J_{vs}` changes sign (see :func:`sign_changes`)."""
@@ -135,15 +142,17 @@ def rollout(experiment: Experiment) -> RolloutResult:
     t = np.arange(steps + 1) * dt
     Q, P = np.empty((steps + 1, n)), np.empty((steps + 1, robot.m))
     JJ, Jvs, w = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
+    DQ, E = np.full((steps + 1, n), np.nan), np.empty((steps + 1, robot.m))
     q = exp.q0.copy()
     for i in range(steps + 1):
         xi_eq = eq.update(q)
         kin = robot.kinematics(xi_eq, q, xi_eq)  # the base at rest there: dxi = 0
-        Q[i], P[i], JJ[i], Jvs[i], w[i] = q, kin.p, kin.det_JJt, kin.det_Jvs, kin.as_measure
-        if i == steps:
-            break
         ref = Reference(float(t[i]), *path.reference(float(t[i])))
         e = task.error(ref.p_d, kin.p, ref.R_d, kin.R)
+        Q[i], P[i], JJ[i], Jvs[i], w[i] = q, kin.p, kin.det_JJt, kin.det_Jvs, kin.as_measure
+        E[i] = e
+        if i == steps:
+            break
         dq = np.asarray(resolver.solve(kin, ref.v_d + exp.K @ e, ref).dq, dtype=float)
         if dq.shape != (n,):
             raise RolloutError(
@@ -152,9 +161,10 @@ def rollout(experiment: Experiment) -> RolloutResult:
         if not np.isfinite(dq).all():  # the run would stop here too
             steps = i
             break
+        DQ[i] = dq
         q = q + dt * np.clip(dq, -vmax, vmax)
     c = steps + 1
-    return RolloutResult(t[:c], Q[:c], P[:c], JJ[:c], Jvs[:c], w[:c])
+    return RolloutResult(t[:c], Q[:c], P[:c], JJ[:c], Jvs[:c], w[:c], "rollout", DQ[:c], E[:c])
 
 
 def path_measures(

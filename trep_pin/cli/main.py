@@ -12,7 +12,7 @@ from .. import __version__, report, singularities, sweep
 from ..exceptions import TrepPinError
 from ..folders import WriteError
 from ..signals import exit_status, signal_name, stop_signals
-from . import check, compare, resolvers, run
+from . import check, compare, preview, resolvers, run
 
 EXIT_FAILED = 1  # a run stopped by an error in the code; sweep points that failed
 EXIT_BAD_INPUT = 2  # bad input, or a refused output folder: nothing done
@@ -32,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     run.add_subcommand(sub)
     check.add_subcommand(sub)
+    preview.add_subcommand(sub)
     resolvers.add_subcommand(sub)
     singularities.add_subcommand(sub)
     compare.add_subcommand(sub)

@@ -38,12 +38,20 @@ from .atomic import atomic_file, is_temporary, write_text_atomic
 from .errors import FolderError, FolderInUse, WriteError
 from .lock import FolderLock, LockHolder
 from .names import INCOMPLETE, REPLACED, check_target, name_problem
-from .output import COMPARE_MARKER, REPORT_MARKER, RUN_MARKER, SWEEP_MARKER, OutputFolder
+from .output import (
+    COMPARE_MARKER,
+    PREVIEW_MARKER,
+    REPORT_MARKER,
+    RUN_MARKER,
+    SWEEP_MARKER,
+    OutputFolder,
+)
 
 __all__ = [
     "COMPARE_MARKER",
     "INCOMPLETE",
     "REPLACED",
+    "PREVIEW_MARKER",
     "REPORT_MARKER",
     "RUN_MARKER",
     "SWEEP_MARKER",

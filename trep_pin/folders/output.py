@@ -31,6 +31,7 @@ __all__ = [
     "COMPARE_MARKER",
     "REPORT_MARKER",
     "RUN_MARKER",
+    "PREVIEW_MARKER",
     "SWEEP_MARKER",
     "OutputFolder",
 ]
@@ -40,11 +41,13 @@ RUN_MARKER = ".trep-pin-run"
 COMPARE_MARKER = ".trep-pin-compare"
 REPORT_MARKER = ".trep-pin-report"
 SWEEP_MARKER = "sweep.json"
+PREVIEW_MARKER = ".trep-pin-preview"
 _OWNERS = {
     RUN_MARKER: "trep-pin run",
     COMPARE_MARKER: "trep-pin compare",
     REPORT_MARKER: "trep-pin report",
     SWEEP_MARKER: "trep-pin sweep",
+    PREVIEW_MARKER: "trep-pin preview",
 }
 
 

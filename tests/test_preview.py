@@ -1,0 +1,155 @@
+"""``trep-pin preview``: the kinematic rollout's figures against independent computations,
+its warnings on paths made to break them, and the command on every shipped recipe."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+from conftest import robot_data_file
+
+from trep_pin.cli import main
+from trep_pin.preview import NEAR_KINEMATIC, preview
+from trep_pin.recipe import build_experiment, load_recipe
+from trep_pin.rollout import rollout
+
+ROOT = Path(__file__).resolve().parents[1]
+RECIPES = sorted((ROOT / "recipes").glob("*.yaml"))
+
+
+def _recipe(tmp_path: Path, name: str = "trep_r_pinv_sc", **changes) -> Path:
+    """A shipped TREP-R recipe with an absolute URDF path and dotted ``changes``."""
+    data = yaml.safe_load((ROOT / "recipes" / f"{name}.yaml").read_text())
+    data["robot"]["urdf"] = str(ROOT / "robots" / "trep_r.urdf")
+    for dotted, value in changes.items():
+        node = data
+        *parents, last = dotted.split("__")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[last] = value
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def trep_r():
+    exp = build_experiment(load_recipe(ROOT / "recipes" / "trep_r_pinv_sc.yaml"))
+    return exp, preview(exp)
+
+
+def test_the_preview_is_the_rollout_and_its_margins_and_speeds(trep_r):
+    exp, pv = trep_r
+    r = rollout(build_experiment(load_recipe(ROOT / "recipes" / "trep_r_pinv_sc.yaml")))
+    np.testing.assert_array_equal(pv.path.q, r.q)
+    robot = exp.robot
+    for j in range(robot.n):  # written out per joint, not with the module's expression
+        lo, hi = robot.q_min[j], robot.q_max[j]
+        expect = [min(q - lo, hi - q) for q in r.q[:, j]]
+        np.testing.assert_allclose(pv.margin[:, j], expect, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(
+            pv.speed_ratio[:-1, j], np.abs(r.dq_cmd[:-1, j]) / robot.dq_max[j], rtol=1e-15
+        )
+    # the command integrates to the joint path (no saturation on this path)
+    dt = exp.simulator.control_period
+    np.testing.assert_allclose(np.diff(r.q, axis=0), dt * r.dq_cmd[:-1], rtol=1e-12, atol=1e-15)
+    assert not pv.warnings or {w.code for w in pv.warnings} <= {
+        "kinematic_singularity",
+        "algorithmic_singularity",
+    }
+
+
+def test_torque_estimate_is_rnea_with_the_base_at_rest(trep_r):
+    exp, pv = trep_r
+    robot, model = exp.robot, exp.robot.model
+    data = model.createData()
+    dt = exp.simulator.control_period
+    dq = np.nan_to_num(pv.path.dq_cmd, nan=0.0)
+    ddq = np.gradient(dq, dt, axis=0)
+    for j, t in enumerate(pv.t_pass[::40]):
+        i = int(round(t / dt))
+        a = np.zeros(model.nv)
+        a[robot.arm_v] = ddq[i]
+        q_full = robot.full_q(exp.xi_eq, pv.path.q[i])
+        tau = pin.rnea(model, data, q_full, np.zeros(model.nv), a)[robot.arm_v]
+        np.testing.assert_allclose(pv.tau[40 * j], tau, rtol=1e-9, atol=1e-12)
+    assert np.all(pv.torque_ratio <= np.abs(pv.tau).max() / robot.tau_max.min() + 1e-12)
+
+
+def test_inverse_condition_and_crossings_against_numpy(trep_r):
+    exp, pv = trep_r
+    robot, dt = exp.robot, exp.simulator.control_period
+    for j in range(0, len(pv.t_pass), 50):
+        i = int(round(pv.t_pass[j] / dt))
+        J = robot.kinematics(exp.xi_eq, pv.path.q[i]).J
+        s = np.linalg.svd(J, compute_uv=False)
+        assert pv.inverse_condition[j] == pytest.approx(s.min() / s.max(), rel=1e-12)
+    det = pv.path.det_Jvs
+    changes = int(np.sum(np.sign(det[1:]) != np.sign(det[:-1])))
+    assert pv.figures()["det_Jvs_sign_changes"] == changes == 2  # Fig. 2: twice on the circle
+
+
+def test_a_narrowed_joint_limit_is_warned_with_its_joint_and_time(tmp_path):
+    # joint3 goes from -60 deg down to about -115 deg on the circle: a limit at -90 deg is passed
+    path = _recipe(tmp_path, robot__joint_limits={"joint3": [math.radians(-90), 2.618]})
+    pv = preview(build_experiment(load_recipe(path)))
+    warned = [w for w in pv.warnings if w.code == "joint_limit"]
+    assert len(warned) == 1 and "joint3 passes its lower limit -90.0 deg" in warned[0].message
+    i = int(np.flatnonzero(pv.path.q[:, 2] < math.radians(-90))[0])
+    assert f"at t = {pv.path.t[i]:.2f} s" in warned[0].message
+    assert pv.figures()["min_margin"]["joint3"] < 0
+
+
+def test_a_path_out_of_reach_warns_of_the_singularity_and_the_tracking(tmp_path):
+    # a line to 0.8 m from the base, beyond TREP-R's reach: the arm stretches out
+    path = _recipe(
+        tmp_path,
+        "trep_r_pinv",
+        path={"type": "line", "end": [-0.8, 0.0], "duration": 4.0},
+    )
+    pv = preview(build_experiment(load_recipe(path)))
+    codes = {w.code for w in pv.warnings}
+    assert {"kinematic_singularity", "tracking"} <= codes
+    assert pv.figures()["min_inverse_condition"] < NEAR_KINEMATIC
+    assert pv.position_error.max() > 0.1
+    tracking = next(w for w in pv.warnings if w.code == "tracking")
+    assert "out of the arm's reach" in tracking.message or "speed limits" in tracking.message
+
+
+def test_a_path_faster_than_the_joints_warns_of_their_speed(tmp_path):
+    path = _recipe(tmp_path, path__duration=0.3, simulation__duration=0.5)
+    pv = preview(build_experiment(load_recipe(path)))
+    speed = [w for w in pv.warnings if w.code == "joint_speed"]
+    assert speed and pv.figures()["saturated_fraction"] > 0
+    assert max(pv.figures()["max_speed_ratio"].values()) > 1.0
+
+
+@pytest.mark.parametrize("recipe", RECIPES, ids=[r.stem for r in RECIPES])
+def test_preview_command_on_every_shipped_recipe(recipe, tmp_path, capsys):
+    urdf = yaml.safe_load(recipe.read_text())["robot"]["urdf"]
+    if urdf.startswith("package://"):
+        robot_data_file(urdf)  # skips without the robots extra
+    assert main(["preview", str(recipe), "--out", str(tmp_path), "--no-recording"]) == 0
+    out = capsys.readouterr().out
+    name = load_recipe(recipe).name
+    folder = tmp_path / f"preview-{name}"
+    data = json.loads((folder / "preview.json").read_text())
+    assert (folder / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert data["recipe"] == name and data["figures"]["steps"] > 1
+    assert "| joint |" in out and f"preview-{name}" in out
+    for w in data["warnings"]:
+        assert f"warning {w['code']}: {w['message']}" in out
+
+
+def test_preview_writes_a_recording_of_the_rollout(tmp_path):
+    assert (
+        main(["preview", str(ROOT / "recipes" / "trep_r_pinv_sc.yaml"), "--out", str(tmp_path)])
+        == 0
+    )
+    rrd = tmp_path / "preview-trep_r_pinv_sc" / "recording.rrd"
+    assert rrd.is_file() and rrd.stat().st_size > 10_000

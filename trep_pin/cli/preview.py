@@ -1,0 +1,75 @@
+"""``trep-pin preview RECIPE... [--out DIR]``: what each recipe's path asks of the arm,
+before any simulation (:mod:`trep_pin.preview`)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from ..folders import PREVIEW_MARKER, OutputFolder
+from ..preview import preview
+from ..preview.outputs import as_trajectory, preview_figure, preview_table, write_preview_json
+from ..recipe import build_experiment, load_recipe
+from .options import add_out, add_recipes
+
+
+def add_subcommand(subparsers) -> None:
+    """Add ``preview`` to an argparse sub-parsers object (``func=cmd_preview``)."""
+    p = subparsers.add_parser(
+        "preview",
+        help="roll a recipe's resolver out along its path, kinematically, and warn on what "
+        "will not work (joint limits, speeds, torques, singularities), before any simulation",
+        description=(
+            "A kinematic rollout of each recipe's path with its resolver: rigid base at its "
+            "static equilibrium (zero deflection), an ideal servo saturating at the velocity "
+            "limits, no joint-limit guard, no dynamics. Prints per joint the smallest margin "
+            "to the position limits and the largest speed and torque against their limits, "
+            "the closest approaches to the kinematic (sigma_min/sigma_max of J) and "
+            "algorithmic (det J_vs) singularities, and plain warnings; writes "
+            "<out>/preview-<name>/ with preview.json, preview.png and recording.rrd. "
+            "The resolver's code runs (a file.py:Class resolver is imported)."
+        ),
+    )
+    add_recipes(p)
+    add_out(p, "parent folder of the preview folders (default: runs)", default=Path("runs"))
+    p.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
+    p.set_defaults(func=cmd_preview)
+
+
+def cmd_preview(args: argparse.Namespace) -> int:
+    """Preview each recipe; exit status 0 (warnings are findings, not errors)."""
+    built = [(r, build_experiment(r)) for r in map(load_recipe, args.recipes)]
+    for recipe, exp in built:
+        t0 = time.perf_counter()
+        pv = preview(exp)
+        elapsed = time.perf_counter() - t0
+        with OutputFolder(Path(args.out) / f"preview-{recipe.name}", PREVIEW_MARKER) as folder:
+            with folder.writing("preview.json") as path:
+                write_preview_json(path, pv, recipe.source)
+            with folder.writing("preview.png") as path:
+                preview_figure(path, pv)
+            if not args.no_recording:
+                from ..recording import write_recording
+
+                with folder.writing("recording.rrd", (RuntimeError,), hold_log=True) as path:
+                    write_recording(
+                        path,
+                        as_trajectory(pv),
+                        exp,
+                        recipe.text,
+                        status="preview: kinematic rollout, rigid base, no dynamics",
+                        warnings=[w.to_dict() for w in pv.warnings],
+                    )
+            folder.commit()
+        print(f"{recipe.name}: {exp.resolver!r}, {pv.path.t[-1]:.2f} s of path, "
+              f"rolled out in {elapsed:.2f} s; files in {folder.given}/")  # fmt: skip
+        print(preview_table(pv))
+        if pv.warnings:
+            for w in pv.warnings:
+                print(f"  warning {w.code}: {w.message}")
+        else:
+            print("  no warnings: the path is within the joints' limits and away from both "
+                  "singularities (on a rigid base; the vibration is not previewed)")  # fmt: skip
+        print()
+    return 0
