@@ -23,16 +23,10 @@ from trep_pin.recording import (
     run_status,
     write_recording,
 )
-from trep_pin.recording.layers import (
-    STATIC_TRANSFORMS,
-    animation_rows,
-    auto_deflection_scale,
-    is_flat,
-    orbit_eye,
-    shown_base,
-    tip_pose,
-    workspace_box,
-)
+from trep_pin.recording.framing import auto_deflection_scale, is_flat, orbit_eye, workspace_box
+from trep_pin.recording.motion import shown_base
+from trep_pin.recording.stream import STATIC_TRANSFORMS, animation_rows
+from trep_pin.recording.tip import tip_pose
 from trep_pin.resolvers import make_resolver
 from trep_pin.robot import Robot
 from trep_pin.run import simulate

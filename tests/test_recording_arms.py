@@ -18,7 +18,8 @@ from conftest import PANDA_URI, ROOT, rerun_cli, robot_data_file
 
 from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.recording import RecordedRun, write_comparison_recording, write_recording
-from trep_pin.recording.layers import animation_rows, frame_axes_length, is_flat, workspace_box
+from trep_pin.recording.framing import frame_axes_length, is_flat, workspace_box
+from trep_pin.recording.stream import animation_rows
 from trep_pin.run import simulate
 
 FINGERS = {"panda_finger_joint1": "panda_leftfinger", "panda_finger_joint2": "panda_rightfinger"}

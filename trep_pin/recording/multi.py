@@ -30,24 +30,21 @@ import rerun.blueprint as rrb
 from ..exceptions import ModelError
 from ..experiment import Experiment
 from ..trajectory import Trajectory
-from .layers import (
-    APPLICATION_ID,
-    TIMELINE,
+from .documents import code_document
+from .framing import (
     auto_deflection_scale,
-    code_document,
+    check_deflection_scale,
     deflection_note,
     frame_axes_length,
-    has_det_Jvs,
     is_flat,
-    log_motion,
-    log_reference_path,
-    log_robot,
     orbit_eye,
-    recording_id,
-    send_series,
     workspace_box,
-    y_axis,
 )
+from .geometry import log_robot
+from .motion import log_motion
+from .series import has_det_Jvs, send_series, y_axis
+from .stream import APPLICATION_ID, TIMELINE, Color, recording_id
+from .tip import log_reference_path
 
 __all__ = ["SCENE_FRAME", "RecordedRun", "write_comparison_recording"]
 
@@ -91,7 +88,7 @@ def write_comparison_recording(
     The robots stand side by side along x, each with its own frames; the
     series of all runs share the plot views; a tab shows ``table``.  Series
     are sent column-wise, the scalars at every control step, the 3D
-    animation thinned as in :func:`~trep_pin.recording.layers.animation_rows`.
+    animation thinned as in :func:`~trep_pin.recording.stream.animation_rows`.
 
     Args:
         path: Output file; its folder must exist.
@@ -99,9 +96,9 @@ def write_comparison_recording(
         table: Markdown for the comparison tab.
         name: Recording name; the recording id is derived from it.
         deflection_scale: One factor on every run's base deflection in the 3D
-            view (:func:`~trep_pin.recording.layers.shown_base`); ``None``: the
+            view (:func:`~trep_pin.recording.motion.shown_base`); ``None``: the
             smallest of the runs' automatic factors
-            (:func:`~trep_pin.recording.layers.auto_deflection_scale`, over the
+            (:func:`~trep_pin.recording.framing.auto_deflection_scale`, over the
             completed runs if any), stated in the 3D view's name and the
             comparison tab.
 
@@ -109,29 +106,13 @@ def write_comparison_recording(
         ModelError: A robot's URDF file does not exist.
         ValueError: ``deflection_scale`` is not a finite number of at least 1.
     """
-    if deflection_scale is not None and not (
-        np.isfinite(deflection_scale) and deflection_scale >= 1.0
-    ):
-        raise ValueError(
-            f"deflection_scale: expected a finite factor >= 1 or None, got {deflection_scale!r}"
-        )
-    from ..figures import STYLES  # matplotlib is imported only when needed
-
-    trees = []
-    for run in runs:
-        urdf = Path(run.experiment.robot.source)
-        if not urdf.is_file():
-            raise ModelError(f"{urdf}: URDF file of run {run.label!r} not found")
-        trees.append(rr.urdf.UrdfTree.from_file_path(urdf, frame_prefix=f"{run.key}/"))
-    # the figure's colours, black made light for the viewer's dark background
-    colors = [_rgb(STYLES[i % len(STYLES)][0]) for i in range(len(runs))]
-    colors = [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
+    check_deflection_scale(deflection_scale)
+    trees = [_urdf_tree(run) for run in runs]
+    colors = _run_colors(len(runs))
     boxes = [workspace_box(run.trajectory, run.experiment) for run in runs]
     offsets = _side_by_side(boxes)
     if deflection_scale is None:
-        framed = [i for i, run in enumerate(runs) if run.trajectory.completed] or range(len(runs))
-        factors = [auto_deflection_scale(runs[i].trajectory, boxes[i]) for i in framed]
-        deflection_scale = min(factors, default=1.0)
+        deflection_scale = _common_deflection_scale(runs, boxes)
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
     rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets, deflection_scale))
@@ -145,6 +126,29 @@ def write_comparison_recording(
         rec.flush()
     finally:
         rec.disconnect()
+
+
+def _urdf_tree(run: RecordedRun) -> rr.urdf.UrdfTree:
+    """The run's URDF, its frames prefixed ``<key>/``."""
+    urdf = Path(run.experiment.robot.source)
+    if not urdf.is_file():
+        raise ModelError(f"{urdf}: URDF file of run {run.label!r} not found")
+    return rr.urdf.UrdfTree.from_file_path(urdf, frame_prefix=f"{run.key}/")
+
+
+def _run_colors(count: int) -> list[Color]:
+    """The comparison figure's colours of ``count`` runs, black made light for the viewer."""
+    from ..figures import STYLES  # matplotlib is imported only when needed
+
+    colors = [_rgb(STYLES[i % len(STYLES)][0]) for i in range(count)]
+    return [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
+
+
+def _common_deflection_scale(runs: Sequence[RecordedRun], boxes: Sequence[Box]) -> float:
+    """The smallest automatic factor of the completed runs (of all runs if none completed)."""
+    framed = [i for i, run in enumerate(runs) if run.trajectory.completed] or range(len(runs))
+    factors = [auto_deflection_scale(runs[i].trajectory, boxes[i]) for i in framed]
+    return min(factors, default=1.0)
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:

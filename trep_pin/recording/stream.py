@@ -1,0 +1,58 @@
+"""What every recording shares: its ids, its timeline, its transform entities, its frame rate.
+
+Everything that varies in time goes column-wise (``send_columns``) on the
+timeline :data:`TIMELINE` [s]; the scalar series keep every control step, the
+3D animation is thinned to about :data:`ANIMATION_RATE`
+(:func:`animation_rows`).
+"""
+
+from __future__ import annotations
+
+import uuid
+
+import numpy as np
+
+from ..trajectory import Trajectory
+
+__all__ = [
+    "ANIMATION_RATE",
+    "APPLICATION_ID",
+    "STATIC_TRANSFORMS",
+    "TIMELINE",
+    "TRANSFORMS",
+    "Color",
+    "animation_rows",
+    "recording_id",
+]
+
+APPLICATION_ID = "trep_pin"
+TIMELINE = "time"
+#: Entity of the moving joints' transforms.
+TRANSFORMS = "tf"
+#: Entity of the joints' static transforms: the URDF's fixed joints, the locked joints.
+STATIC_TRANSFORMS = "tf_static"
+#: Highest frame rate of the 3D animation [Hz]; the scalar series keep every step.
+ANIMATION_RATE = 100.0
+#: Namespace of the recording ids (uuid5 of the run name).
+_NAMESPACE = uuid.UUID("5b0e0c1e-7f4a-4d55-9b43-1f5d2f0b8a61")
+
+#: An RGB colour, 0-255 per channel.
+Color = tuple[int, int, int]
+
+
+def recording_id(name: str) -> str:
+    """Recording id of a run: the same name always gives the same id."""
+    return str(uuid.uuid5(_NAMESPACE, name))
+
+
+def animation_rows(tr: Trajectory) -> np.ndarray:
+    """Rows shown in the 3D animation: at most about ANIMATION_RATE per second, and the last."""
+    count = tr.t.shape[0]
+    if count < 2:
+        return np.arange(count)
+    dt = float(tr.t[1] - tr.t[0])
+    stride = max(1, int(round(1.0 / (ANIMATION_RATE * dt)))) if dt > 0 else 1
+    rows = np.arange(0, count, stride)
+    if rows[-1] != count - 1:
+        rows = np.append(rows, count - 1)
+    return rows
