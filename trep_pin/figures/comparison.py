@@ -1,0 +1,124 @@
+r"""The figure of runs side by side: the end-tip path and the time series of Figs. 6 and 7.
+
+:func:`plot_runs` draws several runs, one line per run; :func:`plot_run`
+one run the same way.  Panel (a) is :mod:`~trep_pin.figures.path_panel`,
+panels (b)-(e) :mod:`~trep_pin.figures.time_panels`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from ..experiment import Experiment
+from ..trajectory import Trajectory
+from .path_panel import draw_path, dress_path_panel
+from .styles import REFERENCE, Run, run_style
+from .time_panels import TimePanels, draw_series, dress_time_panels, path_end, time_span
+
+__all__ = ["comparison_figure", "plot_run", "plot_runs"]
+
+_DPI = 150
+
+
+def plot_runs(path_png: Path | str, runs: Sequence[Run], title: str = "") -> None:
+    """Write the Figs. 6/7-style comparison of several runs as a PNG.
+
+    Args:
+        path_png: Output file; its folder must exist.
+        runs: ``(label, trajectory, experiment)`` per run; the label goes in
+            the legend.
+        title: Figure title (none if empty).
+    """
+    fig = comparison_figure(runs, title)
+    fig.savefig(path_png, dpi=_DPI)
+
+
+def plot_run(path_png: Path | str, name: str, tr: Trajectory, exp: Experiment) -> None:
+    """Write the figure of one run (a Fig. 6 or Fig. 7 equivalent) as a PNG."""
+    fig = comparison_figure([(name, tr, exp)], f"{name}: {_status(tr)}")
+    fig.savefig(path_png, dpi=_DPI)
+
+
+def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
+    """The figure of :func:`plot_runs`, to save or to add to.
+
+    Raises:
+        ValueError: ``runs`` is empty.
+    """
+    if not runs:
+        raise ValueError("comparison_figure: no runs to draw")
+    show_jvs = any(np.isfinite(tr.det_Jvs).any() for _, tr, _ in runs)
+    fig, ax_path, panels = _layout(4 if show_jvs else 3)
+
+    handles = [Line2D([], [], **REFERENCE, label="reference")]
+    peaks = []
+    for i, (label, tr, exp) in enumerate(runs):
+        line = dict(run_style(i), linewidth=1.3, zorder=3)
+        stopped = not tr.completed and tr.t.shape[0] > 0
+        text = label if not stopped else f"{label} ({_stopped(tr)})"
+        handles.append(Line2D([], [], **line, label=text))
+        draw_path(ax_path, runs[0][2], tr, exp, line, first=i == 0)
+        if tr.t.shape[0] == 0:
+            continue
+        peak = draw_series(panels, tr, line, stopped)
+        if peak is not None:
+            peaks.append(peak)
+
+    dress_path_panel(ax_path, runs)
+    end = path_end(runs, time_span(runs))
+    dress_time_panels(panels, runs, peaks, end)
+    _legend(ax_path, handles, runs, end)
+    if title:
+        fig.suptitle(title, fontsize=12)
+    return fig
+
+
+def _layout(n_time: int) -> tuple[Figure, object, TimePanels]:
+    """The path panel on the left, ``n_time`` time panels stacked on the right, shared x."""
+    fig = Figure(figsize=(11.0, 1.75 * n_time + 0.9), layout="constrained")
+    FigureCanvasAgg(fig)
+    left, right = fig.subfigures(1, 2, width_ratios=[1.0, 1.45], wspace=0.02)
+    ax_path = left.add_subplot(1, 1, 1)
+    heights = [1.35] + [1.0] * (n_time - 1)
+    grid = right.add_gridspec(n_time, 1, height_ratios=heights)
+    axes = [right.add_subplot(grid[0])]
+    axes += [right.add_subplot(grid[i], sharex=axes[0]) for i in range(1, n_time)]
+    panels = TimePanels(axes[0], axes[1], axes[2] if n_time == 4 else None, axes[-1])
+    return fig, ax_path, panels
+
+
+def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None) -> None:
+    """The runs, the reference, the end of the path and the stop cross, under the path panel."""
+    if end is not None:
+        handles.append(
+            Line2D([], [], color="0.45", lw=0.8, ls=(0, (1, 2)), label=f"end of path ({end:g} s)")
+        )
+    if any(not tr.completed and tr.t.shape[0] for _, tr, _ in runs):
+        handles.append(
+            Line2D([], [], color="0.2", marker="x", ls="none", ms=7, mew=1.8, label="run stopped")
+        )
+    ax_path.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.17),
+        frameon=False,
+        fontsize=9,
+        handlelength=3.2,
+        borderaxespad=0.0,
+    )
+
+
+def _status(tr: Trajectory) -> str:
+    if tr.completed:
+        return "completed"
+    return _stopped(tr) if tr.t.shape[0] else "no step recorded"
+
+
+def _stopped(tr: Trajectory) -> str:
+    return f"{'interrupted' if tr.interrupted else 'diverged'} at {tr.t[-1]:.3g} s"
