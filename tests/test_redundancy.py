@@ -568,3 +568,87 @@ def test_measure_recorded_where_det_Jvs_does_not_exist(robots):
     assert summarize(tr).min_as_measure == pytest.approx(tr.as_measure.min())
     cols = dict(csv_columns(tr))
     np.testing.assert_array_equal(cols["as_measure"], tr.as_measure)
+
+
+# ------------------------------------------------ direction-wise suppression (form)
+WEAK_YAW = (BASES[3], planar(5), ("x", "y"))  # (5, 2, 3): square J_vs, the yaw weakly coupled
+Q_WEAK = np.array([0.4, 1.1, -0.9, 0.7, 0.5])
+
+
+def gamma_and_motion(resolver, kin) -> np.ndarray:
+    r"""The injected-damping matrix :math:`\Gamma` of ``resolver`` at ``kin``: the
+    self-motion for each unit target :math:`G_b\Delta\xi = e_i` (with :math:`G_b = I`),
+    times :math:`H_{bm}`."""
+    k = kin.H_bm.shape[0]
+    cols = [resolver.null_motion(kin, e, np.eye(k))[0] for e in np.eye(k)]
+    return kin.H_bm @ np.column_stack(cols), np.column_stack(cols)
+
+
+@pytest.mark.parametrize("nmk", SQUARE, ids=str)
+def test_projector_form_injects_psd_damping_direction_by_direction(robots, nmk):
+    robot = robots[nmk]
+    lam = 1e-3
+    res = make_resolver("pinv_sc", {"mode": "damped", "lam": lam, "form": "projector"})
+    res.setup(robot, DT, gains(robot))
+    for xi, q in configurations(robot, 5):
+        kin = robot.kinematics(xi, q)
+        Gamma, dq = gamma_and_motion(res, kin)
+        np.testing.assert_allclose(kin.J @ dq, 0.0, atol=1e-12 * np.abs(dq).max())  # self-motion
+        np.testing.assert_allclose(Gamma, Gamma.T, atol=1e-12)
+        # eigenvalues sigma_i^2 / (sigma_i^2 + lam^2) of H_bm N, written from the SVD here
+        _, s, _ = np.linalg.svd(kin.H_bm @ np.linalg.svd(kin.J)[2][robot.m :].T)
+        expect = np.sort(s**2 / (s**2 + lam**2))
+        np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(Gamma)), expect, atol=1e-10)
+        assert np.linalg.eigvalsh(Gamma).min() >= -1e-12
+
+
+def test_adjugate_form_scales_every_direction_by_one_factor():
+    robot = make_robot(*WEAK_YAW)
+    kin = robot.kinematics(np.zeros(3), Q_WEAK)
+    lam = abs(kin.det_Jvs)
+    res = make_resolver("pinv_sc", {"mode": "damped", "lam": lam, "form": "adjugate"})
+    res.setup(robot, DT, gains(robot))
+    Gamma, _ = gamma_and_motion(res, kin)
+    np.testing.assert_allclose(Gamma, 0.5 * np.eye(3), atol=1e-9)  # det^2 / (det^2 + det^2)
+
+
+def test_form_refused_where_it_cannot_apply(robots):
+    with pytest.raises(ResolverError, match="form must be one of"):
+        make_resolver("pinv_sc", {"form": "sideways"})
+    res = make_resolver("pinv_sc", {"mode": "damped", "form": "adjugate"})
+    with pytest.raises(ResolverError, match="form 'adjugate' needs a square J_vs"):
+        res.setup(robots[(5, 2, 2)], DT, gains(robots[(5, 2, 2)]))
+
+
+def test_direction_wise_form_damps_every_coupled_base_direction_where_the_scalar_does_not():
+    """(5, 2, 3), yaw weakly coupled (singular values of H_bm N: 0.029, 0.020, 1.1e-4).
+    Both forms give up the weak direction (lam ten times its coupling); the scalar form
+    then damps none, the direction-wise form still damps x and y, each at least half as
+    fast as eq. (7) met exactly (mode exact, Gamma = I)."""
+    robot = make_robot(*WEAK_YAW)
+    kin = robot.kinematics(np.zeros(3), Q_WEAK)
+    s = np.linalg.svd(kin.H_bm @ np.linalg.svd(kin.J)[2][robot.m :].T, compute_uv=False)
+    assert s.min() < 0.01 * s.max()
+    p_d = robot.tip_position(np.zeros(3), Q_WEAK)
+
+    def decay_rates(params):
+        res = make_resolver("pinv_sc", params)
+        exp = Experiment(
+            robot, Hold(p_d, 1.2), res, 10.0, 10.0, Q_WEAK, 1.2, Simulator(robot),
+            xi0=np.array([2e-3, -1.5e-3, 0.01]), start_tolerance=5e-3,
+        )  # fmt: skip
+        tr = simulate(exp)
+        assert tr.completed, tr.reason
+        d, t = tr.dxi[: tr.count], tr.t[: tr.count]
+
+        def rms(a, b):
+            return np.sqrt(np.mean(d[(t >= a) & (t < b)] ** 2, axis=0))
+
+        return np.log(rms(0.2, 0.5) / rms(0.8, 1.1)) / 0.6  # envelope decay rate [1/s]
+
+    exact = decay_rates({"mode": "exact"})
+    directional = decay_rates({"mode": "damped", "lam": 10 * s.min(), "form": "projector"})
+    scalar = decay_rates({"mode": "damped", "lam": 10 * abs(kin.det_Jvs), "form": "adjugate"})
+    assert np.all(exact[:2] > 2.0)  # eq. (7) damps x and y
+    assert np.all(directional[:2] >= 0.5 * exact[:2])
+    assert np.all(scalar[:2] < 0.5 * exact[:2])

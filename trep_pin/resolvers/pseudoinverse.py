@@ -61,6 +61,24 @@ So ``exact``, ``damped`` and ``proportional`` (:math:`c \ge 0`) are
 sign-consistent in every case; ``constant`` only where :math:`J_{vs}` is not
 square (with :math:`b_b \ge 0`).
 
+**Direction-wise suppression** (parameter ``form``).  With a square
+:math:`J_{vs}` and ``k >= 2`` the adjugate form's scalar factor
+:math:`\det^2/(\det^2+\lambda^2)` shrinks the damping of *every* base
+direction together as soon as one of them is weakly coupled to the
+self-motion (the determinant is the product of all directions' couplings).
+``form="projector"`` uses the projector form above for a square
+:math:`J_{vs}` too: with an orthonormal null basis :math:`N` of :math:`J`
+(:math:`P = NN^T`) and the SVD :math:`H_{bm}N = U\Sigma V^T`,
+:math:`A = U\Sigma^2U^T` and the ``damped`` mode injects
+:math:`\Gamma = U\,\mathrm{diag}\big(\sigma_i^2/(\sigma_i^2+\lambda^2)\big)U^T`:
+each base direction :math:`u_i` is damped by its own factor, near 1 wherever
+its coupling :math:`\sigma_i \gg \lambda`, whatever the others' are
+(``docs/method.md``, §3.9).  ``form="adjugate"`` is the paper's form
+(cofactor for ``n - m = k = 1``); ``form="auto"`` (default) is the adjugate
+form where :math:`J_{vs}` is square, the projector form otherwise.  With
+``k = 1`` both forms damp the one direction, but :math:`\lambda` and
+:math:`b_b` have different units (below).
+
 Units (SI): with :math:`g_b` in N s/m, :math:`b_b` (``constant``) has the
 inverse unit of :math:`\det J_{vs}`, :math:`c` (``proportional``) its
 inverse square, and :math:`\lambda` its unit: kg m^(m+1) for one
@@ -84,6 +102,7 @@ from .forms import adjugate_apply, identity, null_basis, nullspace_projector, pi
 from .registry import register_resolver
 
 MODES = ("constant", "exact", "damped", "proportional")
+FORMS = ("auto", "adjugate", "projector")
 
 
 @register_resolver("pinv")
@@ -104,11 +123,20 @@ class PinvSC(Resolver):
         b_b: :math:`b_b` for ``constant`` [1/(kg m^3) on TREP-R], the factor
             :math:`c` for ``proportional`` [1/(kg m^3)^2].
         lam: :math:`\lambda` for ``damped`` [kg m^3 on TREP-R].
+        form: ``auto``, ``adjugate`` (one scalar factor for every base
+            direction; needs a square :math:`J_{vs}`) or ``projector``
+            (direction-wise; see the module docstring).
     """
 
-    def __init__(self, mode: str = "constant", b_b: float = 1.0e4, lam: float = 1.0e-4):
+    def __init__(
+        self, mode: str = "constant", b_b: float = 1.0e4, lam: float = 1.0e-4, form: str = "auto"
+    ):
         if mode not in MODES:
             raise ResolverError(f"pinv_sc: mode must be one of {list(MODES)}, got {mode!r}")
+        if form not in FORMS:
+            raise ResolverError(
+                f"pinv_sc: form must be one of {list(FORMS)}, got {form!r}", field="params"
+            )
         if not math.isfinite(b_b):
             raise ResolverError(f"pinv_sc: b_b must be a finite number, got {b_b}")
         if mode == "damped" and not lam > 0.0:
@@ -116,18 +144,28 @@ class PinvSC(Resolver):
         self.mode = mode
         self.b_b = float(b_b)
         self.lam = float(lam)
+        self.form = form
         self._cofactor = False
+        self._projector = form == "projector"
 
     def setup(self, robot: Robot, control_period: float, gains: Gains) -> None:
         """Refuse ``n <= m``, warn when ``k > n - m`` (partial suppression)."""
         super().setup(robot, control_period, gains)
         check_redundancy(robot, "pinv_sc")
-        self._cofactor = robot.n - robot.m == 1 and robot.k == 1
+        square = robot.n - robot.m == robot.k
+        if self.form == "adjugate" and not square:
+            raise ResolverError(
+                f"pinv_sc: form 'adjugate' needs a square J_vs (k = n - m), got n = {robot.n}, "
+                f"m = {robot.m}, k = {robot.k}; use form 'projector' or 'auto'",
+                field="params",
+            )
+        self._cofactor = robot.n - robot.m == 1 and robot.k == 1 and not self._projector
 
     def params(self) -> dict:
         """The parameters this mode uses (``b_b`` or ``lam`` only where they count)."""
         used = {"constant": ("b_b",), "proportional": ("b_b",), "damped": ("lam",), "exact": ()}
-        return {"mode": self.mode, **{k: getattr(self, k) for k in used[self.mode]}}
+        form = {} if self.form == "auto" else {"form": self.form}
+        return {"mode": self.mode, **{k: getattr(self, k) for k in used[self.mode]}, **form}
 
     def b_b_of(self, det: float) -> float:
         """The scalar :math:`b_b` this mode uses at :math:`\\det J_{vs}` = ``det``."""
@@ -152,7 +190,7 @@ class PinvSC(Resolver):
         if self._cofactor:
             b = self.b_b_of(kin.det_Jvs)
             return b * w[0] * kin.n_b, b
-        if kin.J_vs is not None:  # square: b_b adj(J_vs)[:, m:] w, eq. (14)
+        if kin.J_vs is not None and not self._projector:  # square: b_b adj(J_vs)[:, m:] w, (14)
             b = self.b_b_of(kin.det_Jvs)
             y = np.concatenate((np.zeros(kin.m), w))
             if self.mode == "exact":
