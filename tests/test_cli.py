@@ -303,18 +303,20 @@ def test_resolvers_lists_name_parameters_and_a_plain_first_sentence(monkeypatch,
 
     assert main(["resolvers"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [line.split("(")[0] for line in lines] == ["exact", "listed", "pinv", "pinv_sc", "qp"]
-    assert lines[1] == (
+    names = [line.split("(")[0] for line in lines]
+    assert names == ["dls", "exact", "exact_dls", "listed", "pinv", "pinv_sc", "qp", "rns", "wpinv"]
+    lines = {name: line for name, line in zip(names, lines)}
+    assert lines["listed"] == (
         "listed(scale=0.5, mode='plain'): A Resolver of scale times q̇ = J^+ v_ref, see pinv_apply."
     )
-    assert lines[3] == (
+    assert lines["pinv_sc"] == (
         "pinv_sc(mode='constant', b_b=10000.0, lam=0.0001, form='auto'): Pseudoinverse tracking plus "
         "singularity-consistent vibration suppression, eq. (22)."
     )
-    assert lines[0].startswith("exact(): q̇ = J_vs^-1 [v_ref; G_b Δξ], eq. (9); the projector")
-    assert lines[0].endswith("when J_vs is not square.")
-    assert lines[4].startswith("qp(w_track=1.0, w_vs=1.0, epsilon=1e-06, tracking='soft', ")
-    for line in lines:  # no reST left
+    assert lines["exact"].startswith("exact(): q̇ = J_vs^-1 [v_ref; G_b Δξ], eq. (9); the projector")
+    assert lines["exact"].endswith("when J_vs is not square.")
+    assert lines["qp"].startswith("qp(w_track=1.0, w_vs=1.0, epsilon=1e-06, tracking='soft', ")
+    for line in lines.values():  # no reST left
         assert "`" not in line and ":math:" not in line and "\\" not in line and "{" not in line
 
 

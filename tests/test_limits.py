@@ -357,7 +357,11 @@ def test_null_space_avoidance_moves_away_from_limits_without_moving_the_tip(trep
 
 # --------------------------------------------------------------- in the loop
 def _run(name: str, overrides: dict):
-    recipe = load_recipe(RECIPES / f"trep_r_{name}.yaml").with_overrides(overrides)
+    path = RECIPES / f"trep_r_{name}.yaml"
+    if not path.exists():  # a built-in with no recipe of its own: the paper's circle with it
+        path = RECIPES / "trep_r_pinv_sc.yaml"
+        overrides = {"resolver.name": name, "resolver.params": {}, **overrides}
+    recipe = load_recipe(path).with_overrides(overrides)
     exp = build_experiment(recipe)
     return exp, simulate(exp)
 

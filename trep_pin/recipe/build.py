@@ -264,8 +264,9 @@ def _build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: boo
         raise RecipeError(src, f"resolver.{exc.field or 'name'}", str(exc)) from None
     try:  # set up here, where its errors have a recipe key; the run does not redo it
         resolver.begin(robot, float(d["simulation"]["control_period"]), gains)
-    except TrepPinError as exc:
-        raise RecipeError(src, "resolver.name", str(exc)) from None
+    except TrepPinError as exc:  # parameters that do not fit the robot, or a robot unfit
+        key = "resolver.params" if exc.field == "params" else "resolver.name"
+        raise RecipeError(src, key, str(exc)) from None
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - a user resolver's setup(): SystemExit too

@@ -1,9 +1,12 @@
 """Redundancy resolvers: the interface, the registry, the shared linear forms and the
-built-in resolvers (``pinv``, ``pinv_sc``, ``exact``, ``qp``)."""
+built-in resolvers (``pinv``, ``pinv_sc``, ``exact``, ``qp``, ``dls``, ``exact_dls``, ``rns``,
+``wpinv``)."""
 
 from .base import Gains, PartialSuppressionWarning, Resolution, Resolver, check_redundancy
+from .dls import DLS, ExactDLS
 from .exact import Exact
 from .forms import adjugate_apply, null_basis, nullspace_projector, pinv_apply, projector_form
+from .priority import ReactionNullSpace, WeightedPinv
 from .pseudoinverse import Pinv, PinvSC
 from .qp import QP
 from .registry import (
@@ -16,14 +19,18 @@ from .registry import (
 )
 
 __all__ = [
+    "DLS",
     "QP",
     "Exact",
+    "ExactDLS",
     "Gains",
     "PartialSuppressionWarning",
     "Pinv",
     "PinvSC",
+    "ReactionNullSpace",
     "Resolution",
     "Resolver",
+    "WeightedPinv",
     "adjugate_apply",
     "available_resolvers",
     "check_redundancy",

@@ -1,0 +1,212 @@
+"""Laws from the literature (trep_pin.resolvers.dls, trep_pin.resolvers.priority): each
+against its defining property, computed here independently of the module."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+from conftest import TREP_R_URDF
+from test_redundancy import BASES, make_robot, planar
+
+from trep_pin import Robot, Task, make_resolver
+from trep_pin.exceptions import RecipeError, ResolverError
+from trep_pin.recipe import build_experiment, parse_recipe
+from trep_pin.resolvers import Gains, null_basis
+from trep_pin.resolvers.dls import damped_solve, damping
+
+DT = 1e-3
+ROOT = TREP_R_URDF.parents[1]
+
+
+@pytest.fixture(scope="module")
+def trep_r() -> Robot:
+    return Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y")))
+
+
+def setup(robot, name, params=None, g_b=10.0):
+    res = make_resolver(name, params or {})
+    res.setup(robot, DT, Gains(np.eye(robot.m), g_b * np.eye(robot.k)))
+    return res
+
+
+def kin_at(robot, q, dxi=(1e-3,)):
+    xi = np.asarray(dxi, dtype=float)
+    return robot.kinematics(xi, np.asarray(q, dtype=float), np.zeros(robot.k))
+
+
+V = np.array([0.03, -0.02])
+Q_REGULAR = [2.426, -0.925, -1.047]  # the paper's start, (139, -53, -60) deg
+
+
+# ---------------------------------------------------------------- the schedules
+def matrix_with(s: np.ndarray, rows: int, cols: int, seed: int = 3) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    U, _ = np.linalg.qr(rng.normal(size=(rows, rows)))
+    V_, _ = np.linalg.qr(rng.normal(size=(cols, cols)))
+    S = np.zeros((rows, cols))
+    S[: len(s), : len(s)] = np.diag(s)
+    return U @ S @ V_.T
+
+
+@pytest.mark.parametrize("sigma_min", [0.0, 0.002, 0.005, 0.0099999, 0.01, 0.02])
+def test_sigma_schedule(sigma_min):
+    M = matrix_with(np.array([0.3, sigma_min]), 2, 3)
+    mu2, measure = damping(M, "sigma", 0.01, 0.05)
+    assert measure == pytest.approx(sigma_min, abs=1e-15)
+    expect = (1 - (sigma_min / 0.01) ** 2) * 0.05**2 if sigma_min < 0.01 else 0.0
+    assert mu2 == pytest.approx(expect, rel=1e-9, abs=1e-16)  # continuous at the threshold
+
+
+@pytest.mark.parametrize("w", [0.0, 1e-4, 5e-4, 2e-3])
+def test_manipulability_schedule(w):
+    M = matrix_with(np.array([0.1, w / 0.1]), 2, 3)
+    mu2, measure = damping(M, "manipulability", 1e-3, 0.05)
+    assert measure == pytest.approx(w, rel=1e-9, abs=1e-15)
+    expect = 0.05**2 * (1 - w / 1e-3) ** 2 if w < 1e-3 else 0.0
+    assert mu2 == pytest.approx(expect, rel=1e-9, abs=1e-18)
+
+
+def test_damped_solve_meets_the_normal_equations_and_its_bound():
+    M = matrix_with(np.array([0.2, 1e-6]), 2, 3)
+    y = np.array([0.3, -0.1])
+    mu2 = 0.01**2
+    dq = damped_solve(M, y, mu2)
+    # (M^T M + mu^2 I) dq = M^T y: the damped least-squares normal equations
+    np.testing.assert_allclose((M.T @ M + mu2 * np.eye(3)) @ dq, M.T @ y, atol=1e-14)
+    assert np.linalg.norm(dq) <= np.linalg.norm(y) / (2 * 0.01) * (1 + 1e-12)
+    np.testing.assert_allclose(damped_solve(M, y, 0.0), np.linalg.pinv(M) @ y, rtol=1e-6)
+
+
+# ---------------------------------------------------------------- dls, exact_dls
+def test_dls_is_pinv_where_J_is_well_conditioned(trep_r):
+    kin = kin_at(trep_r, Q_REGULAR)
+    dls = setup(trep_r, "dls", {"epsilon": 1e-3, "mu_max": 0.05}).solve(kin, V, None)
+    pinv = setup(trep_r, "pinv").solve(kin, V, None)
+    assert dls.diagnostics["mu2"] == 0.0
+    np.testing.assert_allclose(dls.dq, pinv.dq, rtol=1e-12, atol=1e-15)
+
+
+def test_dls_is_bounded_at_a_kinematic_singularity(trep_r):
+    kin = kin_at(trep_r, [0.3, 0.0, 0.0])  # the arm stretched out: J loses rank
+    res = setup(trep_r, "dls", {"epsilon": 0.05, "mu_max": 0.02})
+    out = res.solve(kin, V, None)
+    assert out.diagnostics["mu2"] == pytest.approx(0.02**2, rel=1e-6)
+    assert np.linalg.norm(out.dq) <= np.linalg.norm(V) / (2 * 0.02) * (1 + 1e-9)
+
+
+def test_exact_dls_is_exact_away_from_algorithmic_singularities(trep_r):
+    kin = kin_at(trep_r, Q_REGULAR)
+    a = setup(trep_r, "exact_dls", {"epsilon": 1e-6, "mu_max": 0.01}).solve(kin, V, None)
+    b = setup(trep_r, "exact").solve(kin, V, None)
+    assert a.diagnostics["mu2"] == 0.0
+    np.testing.assert_allclose(a.dq, b.dq, rtol=1e-10)
+
+
+def test_exact_dls_bounds_the_exact_solution_near_an_algorithmic_singularity(trep_r):
+    # det J_vs changes sign along joint1's turn at this posture: find where it is smallest
+    qs = [[q1, -0.925, -1.047] for q1 in np.linspace(-2.0, 2.0, 801)]
+    dets = [abs(kin_at(trep_r, q).det_Jvs) for q in qs]
+    kin = kin_at(trep_r, qs[int(np.argmin(dets))])
+    exact = setup(trep_r, "exact").solve(kin, V, None).dq
+    res = setup(trep_r, "exact_dls", {"epsilon": 0.01, "mu_max": 0.005}).solve(kin, V, None)
+    y = np.concatenate((V, 10.0 * kin.dxi))
+    assert res.diagnostics["mu2"] > 0
+    assert np.linalg.norm(res.dq) <= np.linalg.norm(y) / (
+        2 * 0.005 * np.sqrt(1 - (res.diagnostics["measure"] / 0.01) ** 2)
+    )
+    assert np.linalg.norm(res.dq) < 0.1 * np.linalg.norm(exact)
+
+
+# ---------------------------------------------------------------- rns
+def test_rns_meets_the_base_momentum_first_then_tracks(trep_r):
+    kin = kin_at(trep_r, Q_REGULAR, dxi=(2e-3,))
+    res = setup(trep_r, "rns")
+    dq = res.solve(kin, V, None).dq
+    np.testing.assert_allclose(kin.H_bm @ dq, 10.0 * kin.dxi, rtol=1e-10)
+    np.testing.assert_allclose(kin.J @ dq, V, rtol=1e-10)  # n - k = 2 = m: both hold
+    # square J_vs: the one solution of both, the exact one
+    np.testing.assert_allclose(dq, setup(trep_r, "exact").solve(kin, V, None).dq, rtol=1e-9)
+
+
+def test_rns_angular_rows_only():
+    robot = make_robot(BASES[3], planar(4), ("x", "y"))  # x, y, yaw base; n - k = 1 < m
+    q = np.array([0.4, 1.1, -0.9, 0.7])
+    kin = robot.kinematics(np.array([1e-3, -1e-3, 2e-3]), q, np.zeros(3))
+    G = 10.0 * np.eye(3)
+    res = make_resolver("rns", {"rows": "angular"})
+    res.setup(robot, DT, Gains(np.eye(2), G))
+    dq = res.solve(kin, V, None).dq
+    assert kin.H_bm[2] @ dq == pytest.approx((G @ kin.dxi)[2], rel=1e-10)
+    # tracking in the remaining 3-dimensional space: exact, since 4 - 1 >= 2
+    np.testing.assert_allclose(kin.J @ dq, V, rtol=1e-9)
+    with pytest.raises(ResolverError, match="rows 'angular' needs a rotational base"):
+        setup(make_robot(BASES[2], planar(4), ("x", "y")), "rns", {"rows": "angular"})
+
+
+# ---------------------------------------------------------------- wpinv
+def test_wpinv_with_unit_weights_is_pinv_sc_in_its_projector_form(trep_r):
+    kin = kin_at(trep_r, Q_REGULAR, dxi=(2e-3,))
+    a = setup(trep_r, "wpinv", {"lam": 2e-3}).solve(kin, V, None).dq
+    b = setup(trep_r, "pinv_sc", {"mode": "damped", "lam": 2e-3, "form": "projector"})
+    np.testing.assert_allclose(a, b.solve(kin, V, None).dq, rtol=1e-10)
+
+
+def test_wpinv_tracks_with_the_least_weighted_norm(trep_r):
+    W = np.diag([1.0, 4.0, 9.0])
+    kin = kin_at(trep_r, Q_REGULAR, dxi=(0.0,))  # no deflection: tracking only
+    dq = setup(trep_r, "wpinv", {"weights": [1.0, 4.0, 9.0]}).solve(kin, V, None).dq
+    # KKT of min dq^T W dq s.t. J dq = v, solved here
+    J = kin.J
+    K = np.block([[2 * W, J.T], [J, np.zeros((2, 2))]])
+    expect = np.linalg.solve(K, np.concatenate((np.zeros(3), V)))[:3]
+    np.testing.assert_allclose(dq, expect, rtol=1e-10)
+    assert abs(dq[2]) < abs(setup(trep_r, "pinv").solve(kin, V, None).dq[2])  # heavy: moves less
+
+
+def test_wpinv_suppression_is_a_self_motion_with_psd_damping(trep_r):
+    res = setup(trep_r, "wpinv", {"weights": [[2.0, 0.3, 0.0], [0.3, 1.0, 0.0], [0, 0, 5.0]]})
+    kin = kin_at(trep_r, Q_REGULAR, dxi=(2e-3,))
+    dq_n = res.solve(kin, np.zeros(2), None).dq
+    np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12 * np.abs(dq_n).max())
+    gamma = (kin.H_bm @ dq_n) / (10.0 * kin.dxi)  # k = 1: the injected damping factor
+    assert 0.0 <= gamma[0] < 1.0
+
+
+@pytest.mark.parametrize(
+    ("weights", "words"),
+    [
+        ([1.0, 2.0], "expected 3 numbers"),
+        ([1.0, -2.0, 1.0], "positive definite"),
+        ([[1.0, 0.5, 0], [0.0, 1.0, 0], [0, 0, 1.0]], "symmetric"),
+        ([[1.0, 0.0], [0.0, 1.0]], "expected 3 numbers or an 3x3 matrix"),
+    ],
+)
+def test_wpinv_refuses_bad_weights_naming_the_recipe_key(tmp_path, weights, words):
+    data = yaml.safe_load((ROOT / "recipes" / "trep_r_pinv_sc.yaml").read_text())
+    data["robot"]["urdf"] = str(TREP_R_URDF)
+    data["resolver"] = {"name": "wpinv", "params": {"weights": weights}}
+    with pytest.raises(RecipeError) as info:
+        build_experiment(parse_recipe(yaml.safe_dump(data), str(tmp_path / "w.yaml")))
+    assert info.value.key == "resolver.params" and words in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "words"),
+    [
+        ("dls", {"epsilon": 0.0}, "epsilon must be a positive number"),
+        ("dls", {"mu_max": -1.0}, "mu_max must be a positive number"),
+        ("exact_dls", {"schedule": "cubic"}, "schedule must be one of"),
+        ("rns", {"rows": "some"}, "rows must be one of"),
+        ("wpinv", {"lam": 0.0}, "lam must be a positive number"),
+    ],
+)
+def test_bad_parameters_are_refused(name, params, words):
+    with pytest.raises(ResolverError, match=words):
+        make_resolver(name, params)
+
+
+def test_null_basis_is_used_consistently(trep_r):
+    # the projector forms all build on the same null space: J N = 0, N^T N = I
+    N = null_basis(kin_at(trep_r, Q_REGULAR).J)
+    np.testing.assert_allclose(N.T @ N, np.eye(1), atol=1e-14)
