@@ -310,7 +310,8 @@ def test_resolvers_lists_name_parameters_and_a_plain_first_sentence(monkeypatch,
         "listed(scale=0.5, mode='plain'): A Resolver of scale times q̇ = J^+ v_ref, see pinv_apply."
     )
     assert lines["pinv_sc"] == (
-        "pinv_sc(mode='constant', b_b=10000.0, lam=0.0001, form='auto'): Pseudoinverse tracking plus "
+        "pinv_sc(mode='constant', b_b=10000.0, lam=0.0001, form='auto', posture_gain=1.0, rest=None): "
+        "Pseudoinverse tracking plus "
         "singularity-consistent vibration suppression, eq. (22)."
     )
     assert lines["exact"].startswith("exact(): q̇ = J_vs^-1 [v_ref; G_b Δξ], eq. (9); the projector")

@@ -652,3 +652,74 @@ def test_direction_wise_form_damps_every_coupled_base_direction_where_the_scalar
     assert np.all(exact[:2] > 2.0)  # eq. (7) damps x and y
     assert np.all(directional[:2] >= 0.5 * exact[:2])
     assert np.all(scalar[:2] < 0.5 * exact[:2])
+
+
+# ------------------------------------------------ posture in the redundancy left (n > m + k)
+def test_posture_motion_leaves_tracking_and_suppression_alone(robots):
+    robot = robots[(7, 3, 1)]
+    res = quiet_setup(robot, "pinv_sc", {"mode": "damped", "lam": 1e-4, "posture_gain": 2.0})
+    off = quiet_setup(robot, "pinv_sc", {"mode": "damped", "lam": 1e-4, "posture_gain": 0.0})
+    v = np.array([0.02, -0.01, 0.03])
+    for xi, q in configurations(robot, 5):
+        kin = robot.kinematics(xi, q)
+        dq_p = res.posture_motion(kin)
+        assert np.linalg.norm(dq_p) > 0
+        np.testing.assert_allclose(kin.J @ dq_p, 0.0, atol=1e-12 * np.abs(dq_p).max())
+        np.testing.assert_allclose(kin.H_bm @ dq_p, 0.0, atol=1e-12 * np.abs(dq_p).max())
+        np.testing.assert_allclose(
+            res.solve(kin, v, None).dq - off.solve(kin, v, None).dq, dq_p, atol=1e-14
+        )
+
+
+@pytest.mark.parametrize("nmk", [c for c in CASES if c[0] <= c[1] + c[2]], ids=str)
+def test_no_posture_motion_without_redundancy_left(robots, nmk):
+    robot = robots[nmk]
+    a = quiet_setup(robot, "pinv_sc", {"mode": "damped", "posture_gain": 5.0})
+    b = quiet_setup(robot, "pinv_sc", {"mode": "damped", "posture_gain": 0.0})
+    for xi, q in configurations(robot, 2):
+        kin = robot.kinematics(xi, q)
+        v = np.full(robot.m, 0.01)
+        np.testing.assert_array_equal(a.solve(kin, v, None).dq, b.solve(kin, v, None).dq)
+
+
+def test_posture_pulls_the_self_motion_towards_rest_in_closed_loop(robots):
+    """(7, 3, 1) holding its tip: without the posture term the arm stays where it is; with
+    it the weighted distance h = (q - q_r)^T W (q - q_r) / 2 falls, tip and base untouched."""
+    robot = robots[(7, 3, 1)]
+    q0 = np.array([0.3, 0.8, -0.4, 1.2, 0.5, -0.7, 0.2])
+    half = 0.5 * (robot.q_max - robot.q_min)
+    q_r = 0.5 * (robot.q_max + robot.q_min)  # the default rest: mid-range
+    W = (1 / half**2) / np.mean(1 / half**2)
+
+    def h_along(gain):
+        res = make_resolver("pinv_sc", {"mode": "damped", "lam": 1e-4, "posture_gain": gain})
+        p_d = robot.tip_position(np.zeros(1), q0)
+        exp = Experiment(robot, Hold(p_d, 2.0), res, 10.0, 10.0, q0, 2.0, Simulator(robot))
+        tr = simulate(exp)
+        assert tr.completed
+        e = tr.q[: tr.count : 200] - q_r
+        assert np.linalg.norm(tr.e[: tr.count], axis=1).max() < 1e-4  # tracking kept
+        assert np.abs(tr.dxi[: tr.count]).max() < 1e-5  # the base barely moved
+        return 0.5 * np.einsum("ij,j,ij->i", e, W, e)
+
+    still, pulled = h_along(0.0), h_along(2.0)
+    np.testing.assert_allclose(still, still[0], rtol=1e-9)
+    assert np.all(np.diff(pulled) < 0)
+    # at the start dh/dt = -k_p |N^T W (q - q_r)|^2, N an orthonormal basis of the null
+    # space of J_vs: the measured slope over the first 0.2 s is within the servo's lag of it
+    kin = robot.kinematics(np.zeros(1), q0)
+    N = np.linalg.svd(np.vstack((kin.J, kin.H_bm)))[2][robot.m + robot.k :].T
+    rate = -2.0 * np.sum((N.T @ (W * (q0 - q_r))) ** 2)
+    assert 0.95 < ((pulled[1] - pulled[0]) / 0.2) / rate < 1.02  # measured 0.999
+
+
+@pytest.mark.parametrize(
+    ("params", "words"),
+    [
+        ({"posture_gain": -1.0}, "posture_gain must be a number >= 0"),
+        ({"rest": [0.0, 0.1]}, "rest: expected 7 finite joint values"),
+    ],
+)
+def test_posture_parameters_refused(robots, params, words):
+    with pytest.raises(ResolverError, match=words):
+        quiet_setup(robots[(7, 3, 1)], "pinv_sc", params)

@@ -254,7 +254,10 @@ def test_pinv_sc_general_path_two_redundant_joints(mode):
     assert not res._cofactor
     v = V_REF[:1]
     dq = res.solve(kin, v, REF).dq
-    dq_n = dq - np.linalg.pinv(kin.J) @ v
+    # n - m - k = 1: the posture term (on by default) acts in the redundancy left
+    dq_p = res.posture_motion(kin)
+    assert np.linalg.norm(dq_p) > 0 and abs(kin.H_bm[0] @ dq_p) < 1e-12 * np.abs(dq_p).max()
+    dq_n = dq - np.linalg.pinv(kin.J) @ v - dq_p
     np.testing.assert_allclose(kin.J @ dq, v, atol=1e-12)
     np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
     w = G_DXI

@@ -79,6 +79,22 @@ form where :math:`J_{vs}` is square, the projector form otherwise.  With
 ``k = 1`` both forms damp the one direction, but :math:`\lambda` and
 :math:`b_b` have different units (below).
 
+**Posture** (parameters ``posture_gain``, ``rest``).  Where redundancy is left
+after tracking and suppression (``n > m + k``), the self-motion that neither
+touches would drift without bound; ``pinv_sc`` adds a pull towards a rest
+posture in the null space of both constraints,
+
+.. math:: \dot q_p = -k_p\, P_{vs} W (q - q_r), \qquad
+          P_{vs} = I - J_{vs}^+ J_{vs}, \quad J_{vs} = [J;\ H_{bm}],
+
+so :math:`J\dot q_p = 0` and :math:`H_{bm}\dot q_p = 0`: neither the tracking
+nor the suppression changes.  :math:`q_r` is ``rest`` (default: the middle
+of each joint's position range), :math:`W` weighs each joint by the inverse
+square of its half-range (normalised to mean 1; a joint without limits and
+without a ``rest`` value is not pulled), :math:`k_p` [1/s] the rate
+(``docs/method.md``, §3.11).  Where ``n <= m + k``, :math:`P_{vs} = 0` and the
+term vanishes.
+
 Units (SI): with :math:`g_b` in N s/m, :math:`b_b` (``constant``) has the
 inverse unit of :math:`\det J_{vs}`, :math:`c` (``proportional``) its
 inverse square, and :math:`\lambda` its unit: kg m^(m+1) for one
@@ -105,6 +121,33 @@ MODES = ("constant", "exact", "damped", "proportional")
 FORMS = ("auto", "adjugate", "projector")
 
 
+def posture_terms(robot: Robot, rest=None) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(q_r, W)`` of the posture term (module docstring), or None where the arm has no
+    redundancy left after tracking and suppression (``n <= m + k``).
+
+    Raises:
+        ResolverError: ``rest`` not one finite value per arm joint (``field="params"``).
+    """
+    if robot.n <= robot.m + robot.k:
+        return None
+    half = 0.5 * (robot.q_max - robot.q_min)
+    bounded = np.isfinite(half) & (half > 0)
+    if rest is None:
+        q_r = np.where(bounded, 0.5 * (robot.q_max + robot.q_min), 0.0)
+        given = bounded
+    else:
+        q_r = np.asarray(rest, dtype=float)
+        if q_r.shape != (robot.n,) or not np.all(np.isfinite(q_r)):
+            raise ResolverError(
+                f"pinv_sc: rest: expected {robot.n} finite joint values "
+                f"({list(robot.arm_joints)}), got {rest!r}",
+                field="params",
+            )
+        given = np.ones(robot.n, dtype=bool)
+    w = np.where(bounded, 1.0 / np.where(bounded, half, 1.0) ** 2, 1.0) * given
+    return q_r, (w / w[w > 0].mean() if np.any(w > 0) else w)
+
+
 @register_resolver("pinv")
 class Pinv(Resolver):
     r"""Pseudoinverse tracking only: :math:`\dot q = J^+ v_{ref}` (Exp. 1)."""
@@ -126,10 +169,20 @@ class PinvSC(Resolver):
         form: ``auto``, ``adjugate`` (one scalar factor for every base
             direction; needs a square :math:`J_{vs}`) or ``projector``
             (direction-wise; see the module docstring).
+        posture_gain: :math:`k_p` [1/s] of the pull towards the rest posture in
+            the redundancy left after tracking and suppression (0: none).
+        rest: The rest posture [rad or m], one value per arm joint; default the
+            middle of each joint's position range.
     """
 
     def __init__(
-        self, mode: str = "constant", b_b: float = 1.0e4, lam: float = 1.0e-4, form: str = "auto"
+        self,
+        mode: str = "constant",
+        b_b: float = 1.0e4,
+        lam: float = 1.0e-4,
+        form: str = "auto",
+        posture_gain: float = 1.0,
+        rest=None,
     ):
         if mode not in MODES:
             raise ResolverError(f"pinv_sc: mode must be one of {list(MODES)}, got {mode!r}")
@@ -145,6 +198,15 @@ class PinvSC(Resolver):
         self.b_b = float(b_b)
         self.lam = float(lam)
         self.form = form
+        if not (isinstance(posture_gain, (int, float)) and math.isfinite(posture_gain)
+                and posture_gain >= 0):  # fmt: skip
+            raise ResolverError(
+                f"pinv_sc: posture_gain must be a number >= 0 [1/s], got {posture_gain!r}",
+                field="params",
+            )
+        self.posture_gain = float(posture_gain)
+        self.rest = rest
+        self._posture = None  # (q_r, W) where redundancy is left, else None
         self._cofactor = False
         self._projector = form == "projector"
 
@@ -160,12 +222,21 @@ class PinvSC(Resolver):
                 field="params",
             )
         self._cofactor = robot.n - robot.m == 1 and robot.k == 1 and not self._projector
+        self._posture = posture_terms(robot, self.rest) if self.posture_gain > 0 else None
 
     def params(self) -> dict:
         """The parameters this mode uses (``b_b`` or ``lam`` only where they count)."""
         used = {"constant": ("b_b",), "proportional": ("b_b",), "damped": ("lam",), "exact": ()}
         form = {} if self.form == "auto" else {"form": self.form}
-        return {"mode": self.mode, **{k: getattr(self, k) for k in used[self.mode]}, **form}
+        posture = {} if self.posture_gain == 1.0 else {"posture_gain": self.posture_gain}
+        if self.rest is not None:
+            posture["rest"] = self.rest
+        return {
+            "mode": self.mode,
+            **{k: getattr(self, k) for k in used[self.mode]},
+            **form,
+            **posture,
+        }
 
     def b_b_of(self, det: float) -> float:
         """The scalar :math:`b_b` this mode uses at :math:`\\det J_{vs}` = ``det``."""
@@ -218,4 +289,14 @@ class PinvSC(Resolver):
         J = kin.J
         JJt = J @ J.T  # for J^+ v_ref and, in the projector form, P
         dq_n, b = self.null_motion(kin, kin.dxi, self.gains.G_b, JJt)
-        return Resolution(pinv_apply(J, v_ref, JJt) + dq_n, {"b_b": b})
+        dq = pinv_apply(J, v_ref, JJt) + dq_n
+        if self._posture is not None:
+            dq = dq + self.posture_motion(kin)
+        return Resolution(dq, {"b_b": b})
+
+    def posture_motion(self, kin: Kinematics) -> np.ndarray:
+        r""":math:`\dot q_p = -k_p P_{vs} W (q - q_r)`, in the null space of :math:`J` and
+        :math:`H_{bm}` (zero where ``n <= m + k``)."""
+        q_r, W = self._posture
+        N = null_basis(np.vstack((kin.J, kin.H_bm)))
+        return -self.posture_gain * (N @ (N.T @ (W * (kin.q - q_r))))
