@@ -38,6 +38,7 @@ LAYERS = [
         "paths",
         "limits",
         "guard_solver",
+        "contacts",
         "integrators",
         "servo",
         "simulation",

@@ -35,6 +35,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 
+from .contacts import StopContacts
 from .equilibrium import gravity_load
 from .exceptions import SimulationError
 from .integrators import ExplicitSteps, ImplicitSteps
@@ -72,7 +73,7 @@ def _check_arguments(control_period, substeps, integrator) -> None:
         )
 
 
-class Simulator(ImplicitSteps, ExplicitSteps):
+class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
     """Integrates the robot's dynamics over control periods.
 
     Args:
@@ -164,32 +165,6 @@ class Simulator(ImplicitSteps, ExplicitSteps):
         self.gravity = gravity_load(r)
         self._feed_forward = servo is not None and self.gravity.arm
         self.tau_ff = np.zeros(nv)
-
-    def _init_stops(self) -> None:
-        """The end stops at the arm joints' finite position limits, and the one cheap test
-        of contact: ``|x - mid| > half``."""
-        r, nv, av = self.robot, self.model.nv, self._av
-        self._lower = np.full(nv, -np.inf)
-        self._upper = np.full(nv, np.inf)
-        if self.end_stops is not None:
-            self._lower[av] = r.q_min
-            self._upper[av] = r.q_max
-        self._has_stops = bool(np.isfinite(self._lower).any() or np.isfinite(self._upper).any())
-        self._kc = np.zeros(nv)
-        self._dc = np.zeros(nv)
-        finite = np.isfinite(self._lower) & np.isfinite(self._upper)
-        lo, hi = np.where(finite, self._lower, 0.0), np.where(finite, self._upper, 0.0)
-        self._mid = 0.5 * (lo + hi)
-        self._half = np.where(finite, 0.5 * (hi - lo), np.inf)
-        one_sided = np.isfinite(self._lower) != np.isfinite(self._upper)
-        if one_sided.any():  # a joint limited on one side only: test it exactly, always
-            self._half[one_sided] = 0.0
-        self._mid_arm, self._half_arm = self._mid[av], self._half[av]
-        self._lower_arm, self._upper_arm = self._lower[av], self._upper[av]
-        self._no_stop = np.zeros(nv)
-        self._no_stop.flags.writeable = False
-        self._no_joint = np.zeros(nv, dtype=bool)
-        self._no_joint.flags.writeable = False
 
     def _init_state(self) -> None:
         """Zero state (:meth:`reset` sets it)."""
@@ -363,20 +338,6 @@ class Simulator(ImplicitSteps, ExplicitSteps):
         self.steps += 1
         self.t = self.steps * self.control_period
 
-    def _near_stop(self) -> bool:
-        """Whether a joint is at a stop or may reach one within the next two periods."""
-        if not self._has_stops:
-            return False
-        reach = (2.0 * self.control_period) * np.abs(self.v)
-        return np.count_nonzero(np.abs(self.x - self._mid) + reach > self._half) > 0
-
-    def _contact_substeps(self) -> int:
-        r"""Sub-steps of a control period near a stop: :math:`h\,\omega_c \le 0.1`, so the
-        contact is resolved (its dissipation converged to 0.1 %), never fewer than
-        ``substeps``."""
-        need = math.ceil(self.control_period * self.end_stops.bandwidth / 0.1 - 1e-9)
-        return max(self.substeps, need)
-
     def _set_gains(self, M_ii: np.ndarray) -> None:
         """Servo gains from the arm joints' diagonal inertia :math:`M_{ii}` (the end stops'
         when a joint is at a stop: :meth:`_stop_gains`).  ``_ks``, ``_ds``: the servo's,
@@ -392,13 +353,6 @@ class Simulator(ImplicitSteps, ExplicitSteps):
             self._kp[av] = ks
             self._kd[av] = ds
 
-    def _stop_gains(self) -> None:
-        r"""The end stops' gains :math:`K_c = M_{ii}\omega_c^2`, :math:`D_c` for this period."""
-        if self.end_stops is not None and self._has_stops:
-            c_p, c_d = self.end_stops.gain_factors()
-            self._kc[self._av] = c_p * self._M_ii
-            self._dc[self._av] = c_d * self._M_ii
-
     def _base_torque(self, x, v) -> np.ndarray:
         """The base spring and damper about the unloaded rest, zero on the arm."""
         tau = -self._kb * x - self._db * v
@@ -406,18 +360,6 @@ class Simulator(ImplicitSteps, ExplicitSteps):
             bv = self._bv
             tau[bv] -= self._K_off @ x[bv] + self._D_off @ v[bv]
         return tau
-
-    def _any_contact(self, x) -> bool:
-        """Whether any coordinate is past a stop (one cheap test: ``|x - mid| > half``)."""
-        return self._has_stops and np.count_nonzero(np.abs(x - self._mid) > self._half) > 0
-
-    def _contact(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """Which coordinates are past a stop, and the limit each is past."""
-        if not self._has_stops:
-            return np.zeros(x.shape[0], dtype=bool), np.zeros(x.shape[0])
-        over, under = x > self._upper, x < self._lower
-        contact = over | under
-        return contact, np.where(over, self._upper, np.where(under, self._lower, 0.0))
 
     def _account(self, h, stages):
         """Energy bookkeeping over one sub-step from weighted (servo, stop, velocity) samples.
