@@ -177,3 +177,52 @@ def test_no_import_from_a_layer_above(module):
     assert not above, (
         f"{module} (layer {layer(module)}) imports from a layer above: {sorted(above)}"
     )
+
+
+#: One concept per module, one step per function: the sizes the layout keeps to
+#: (docstrings and comments included).
+MAX_MODULE_LINES = 400
+MAX_FUNCTION_LINES = 60
+
+
+def oversized(name: str, text: str) -> list[str]:
+    """The module ``name`` and its functions that are over their size, as messages."""
+    out = []
+    if len(text.splitlines()) > MAX_MODULE_LINES:
+        out.append(f"{name}: {len(text.splitlines())} lines")
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            size = node.end_lineno - node.lineno + 1
+            if size > MAX_FUNCTION_LINES:
+                out.append(f"{name}.{node.name}: {size} lines")
+    return out
+
+
+def test_modules_and_functions_keep_to_their_size():
+    found = [m for name, f in modules().items() for m in oversized(name, f.read_text("utf-8"))]
+    assert not found, (
+        f"over {MAX_MODULE_LINES} lines a module or {MAX_FUNCTION_LINES} a function: {found} "
+        "(split them into modules of one concept, functions of named steps)"
+    )
+
+
+def test_the_size_check_finds_a_long_function_and_a_long_module():
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
+    assert oversized("m", f"def f():\n{body}\n") == ["m.f: 61 lines"]
+    assert oversized("m", "x = 1\n" * (MAX_MODULE_LINES + 1)) == ["m: 401 lines"]
+    assert oversized("m", f"def f():\n{body[: body.rindex(chr(10))]}\n") == []
+
+
+def test_no_private_name_is_imported_from_another_module():
+    """A name another module needs is public: ``from .x import _y`` across modules is
+    refused (``__future__`` and dunder names aside)."""
+    found = []
+    for name, file in modules().items():
+        for node in ast.walk(ast.parse(file.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (
+                node.level or "trep_pin" in (node.module or "")
+            ):
+                for alias in node.names:
+                    if alias.name.startswith("_") and not alias.name.startswith("__"):
+                        found.append(f"{name}: {alias.name} from {'.' * node.level}{node.module}")
+    assert not found, f"private names imported across modules: {found}"
