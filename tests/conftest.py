@@ -1,9 +1,23 @@
-"""Shared fixtures: the TREP-R model from the local URDF and the paper's start."""
+"""Shared fixtures: the TREP-R model from the local URDF and the paper's start.
+
+The suite writes nothing outside the repository and the temporary folder: the
+composed URDFs of mounted arms (``TREP_PIN_CACHE``) and the per-user folders
+of the libraries it drives (``XDG_CACHE_HOME``, ``XDG_CONFIG_HOME``,
+``XDG_DATA_HOME``: matplotlib's font cache, Rerun's analytics) go to one
+temporary folder for the session, set before any test runs so that the
+command-line runs and sweep workers the tests start inherit it.
+
+Tests that need the optional extra ``robots`` (example-robot-data) skip where
+it is not installed; the session's summary lists them by name, and with
+``TREP_PIN_REQUIRE_ROBOTS=1`` (as in ``.ci/run``) they fail instead.
+"""
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +27,35 @@ from trep_pin.robot import Robot
 from trep_pin.task import Task
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: The session's folder for what the libraries would write under the user's home.
+USER_DIRS = Path(tempfile.mkdtemp(prefix="trep-pin-tests-"))
+for _var, _sub in [("TREP_PIN_CACHE", "trep-pin"), ("XDG_CACHE_HOME", "cache"),
+                   ("XDG_CONFIG_HOME", "config"), ("XDG_DATA_HOME", "data")]:  # fmt: skip
+    os.environ[_var] = str(USER_DIRS / _sub)
+
+#: The reason of a skip for want of the ``robots`` extra (how the summary finds them).
+ROBOTS_MISSING = "example-robot-data is not installed (pip install 'trep-pin[robots]')"
+#: Set to 1 where the ``robots`` extra must be installed: its tests fail instead of skipping.
+REQUIRE_ROBOTS = "TREP_PIN_REQUIRE_ROBOTS"
+
+
+def pytest_unconfigure(config):
+    shutil.rmtree(USER_DIRS, ignore_errors=True)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Name the tests skipped for want of the ``robots`` extra."""
+    skipped = [
+        r.nodeid
+        for r in terminalreporter.stats.get("skipped", [])
+        if ROBOTS_MISSING in str(r.longrepr)
+    ]
+    if skipped:
+        terminalreporter.section("tests that need the robots extra (skipped)")
+        for nodeid in skipped:
+            terminalreporter.line(nodeid)
+
 TREP_R_URDF = ROOT / "robots" / "trep_r.urdf"
 
 #: TREP-R link lengths l1 = l2 = l3 [m] (Table 1 of the paper).
@@ -89,4 +132,6 @@ def robot_data_file(uri: str) -> Path:
     try:
         return packages.resolve(uri)
     except ModelError:
-        pytest.skip("example-robot-data is not installed (pip install 'trep-pin[robots]')")
+        if os.environ.get(REQUIRE_ROBOTS) == "1":
+            pytest.fail(f"{REQUIRE_ROBOTS}=1 but {ROBOTS_MISSING}")
+        pytest.skip(ROBOTS_MISSING)
