@@ -56,6 +56,7 @@ def pytest_terminal_summary(terminalreporter):
         for nodeid in skipped:
             terminalreporter.line(nodeid)
 
+
 TREP_R_URDF = ROOT / "robots" / "trep_r.urdf"
 
 #: TREP-R link lengths l1 = l2 = l3 [m] (Table 1 of the paper).
