@@ -172,6 +172,21 @@ BAD = {
     "equilibrium": ({"simulation__equilibrium": "moving"}, r"simulation\.equilibrium", "track"),
     "zero substeps": ({"simulation__substeps": 0}, r"simulation\.substeps", ">= 1"),
     "negative stiffness": ({"robot__base__stiffness": -1.0}, r"robot\.base\.stiffness", "negative"),
+    "negative deflection limit": (
+        {"simulation__limits__max_deflection": -1.0},
+        r"simulation\.limits\.max_deflection",
+        r"expected > 0, got -1",
+    ),
+    "zero deflection limit": (
+        {"simulation__limits__max_deflection": 0.0},
+        r"simulation\.limits\.max_deflection",
+        r"expected > 0, got 0",
+    ),
+    "negative velocity factor": (
+        {"simulation__limits__max_velocity_factor": -3.0},
+        r"simulation\.limits\.max_velocity_factor",
+        r"expected > 0, got -3",
+    ),
 }
 
 

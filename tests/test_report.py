@@ -329,3 +329,30 @@ def test_recordings_are_named_where_they_are(report):
         rrd = report / "runs" / name / "recording.rrd"
         assert f"`rerun {rrd}`" in text and rrd.is_file()
     assert "rerun runs/<recipe>/recording.rrd" not in text
+
+
+#: Each claim's verdict today, as the README states it ("Today: 3 agree, 4 partly, 2 differ").
+README_VERDICTS = {
+    "Free vibration of the base": "agrees",
+    "Pseudoinverse only (b_b = 0): initially only slight": "partly",
+    "These vibrations are not suppressed": "differs",
+    "Pseudoinverse + SC vibration suppression: the base deflects": "partly",
+    "Thereafter vibrations are suppressed": "agrees",
+    "The system does not destabilise": "partly",
+    "b_b set to a nonzero constant": "differs",
+    "The exact solution J_vs⁻¹ (eq. 9) destabilises": "partly",
+    "Pseudoinverse-based control ensures end-tip path tracking": "agrees",
+}
+
+
+def test_each_verdict_is_the_readme_s(report):
+    rows = claims((report / "report.md").read_text())
+    got = {}
+    for start in README_VERDICTS:
+        matching = [v for k, v in rows.items() if k.startswith(start)]
+        assert len(matching) == 1, start
+        got[start] = matching[0]
+    assert got == README_VERDICTS
+    readme = (ROOT / "README.md").read_text()
+    assert "Today: 3 agree, 4 partly, 2 differ" in readme
+    assert "**3 agree, 4 partly, 2 differ**" in (report / "report.md").read_text()

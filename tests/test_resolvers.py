@@ -603,3 +603,32 @@ def test_inspect_resolver_finds_modules_without_importing_them(tmp_path, monkeyp
         inspect_resolver("lab_pkg_unimported.nope:Cls")
     assert is_user_code("lab_pkg_unimported.mod:Cls") and is_user_code("x.py:Cls")
     assert not is_user_code("pinv_sc") and not is_user_code("trep_pin.resolvers:PinvSC")
+
+
+def _urdf_limits(joint: str) -> tuple[float, float]:
+    """A joint's position limits read from the URDF file itself [rad]."""
+    import xml.etree.ElementTree as ET
+
+    j = next(j for j in ET.parse(TREP_R_URDF).getroot().iter("joint") if j.get("name") == joint)
+    limit = j.find("limit")
+    return float(limit.get("lower")), float(limit.get("upper"))
+
+
+@pytest.mark.parametrize("joint", [1, 2])
+def test_qp_respects_lower_position_limits_from_the_urdf(robot, joint):
+    """The lower bound written from the URDF's numbers, not from the code under test."""
+    lower, _ = _urdf_limits(f"joint{joint + 1}")
+    assert lower == pytest.approx(-2.618, abs=1e-3)  # -150 deg
+    q = np.array([0.3, 1.2, -0.9])
+    q[joint] = lower + 1e-3
+    kin = robot.kinematics(DXI, q)
+    res = setup(robot, "qp", {"w_vs": 1e-6, "limit_horizon": 0.05})
+    lb = (lower + 5e-4 - q[joint]) / 0.05  # -0.01 rad/s: the margin reached over the horizon
+    assert lb == pytest.approx(-0.01)
+    e = np.zeros(3)
+    e[joint] = -1.0
+    v = kin.J @ e  # a task velocity whose pseudoinverse solution drives the joint down fast
+    assert (np.linalg.pinv(kin.J) @ v)[joint] < 10 * lb
+    dq = res.solve(kin, v, REF).dq
+    assert lb - 1e-9 <= dq[joint] <= 0.0
+    assert dq[joint] == pytest.approx(lb, abs=1e-6)  # the bound is active
