@@ -218,3 +218,30 @@ def test_recipe_xi_offset(tmp_path):
     path.write_text(text.replace("../robots/", f"{VERTICAL_URDF.parent}/"))
     exp = build_experiment(load_recipe(path))
     assert exp.xi0 == pytest.approx([0.002])
+
+
+def test_tracker_with_two_base_coordinates_takes_exact_newton_steps():
+    """k = 2 (a base that drops along z and tilts about y under a high centre of mass):
+    one update from the equilibrium at a nearby q is a Newton step with the full Jacobian
+    K_b + ∂g_b/∂ξ, so the error falls quadratically (without ∂g_b/∂ξ, by the factor
+    |K_b⁻¹ ∂g_b/∂ξ| ≈ 0.2 per step)."""
+    from trep_pin.mount import Mount, mount
+
+    base = Mount(("z", "ry"), stiffness=[2000.0, 15.0], damping=[0.0, 0.0], mass=2.0,
+                 com=[0.05, 0.0, 0.2], inertia=[1e-3] * 3)  # fmt: skip
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", ("x", "y")))
+    q1 = np.radians([117.0, -40.0, -35.0, -25.0])
+    q2 = q1 + np.radians([3.0, -2.0, 2.0, 1.0])
+    tracker = EquilibriumTracker(robot, "track")
+    assert tracker.tracking and robot.k == 2
+    x = robot.full_q(tracker.start(q1), q1)
+    dg = pin.computeGeneralizedGravityDerivatives(robot.model, robot.model.createData(), x)
+    dg = dg[np.ix_(robot.base_v, robot.base_v)]
+    assert np.abs(np.linalg.solve(robot.K_b, dg)).max() > 0.1  # ∂g/∂ξ matters here
+    exact = static_equilibrium(robot, q2).xi
+    errors = [np.abs(tracker.xi - exact).max()]
+    for _ in range(2):
+        errors.append(np.abs(tracker.update(q2) - exact).max())
+    assert errors[0] > 1e-4
+    assert errors[1] < 1e-2 * errors[0]
+    assert errors[2] < 1e-10 + 10 * errors[1] ** 2 / errors[0]

@@ -626,3 +626,71 @@ def test_real_arms_that_used_to_crash(file, task, locks, arm):
         i for i, f in enumerate(model.frames) if f.name == task and f.type == pin.FrameType.BODY
     )
     np.testing.assert_allclose(robot.tip_position([0.0], q), data.oMf[fid].translation[:3])
+
+
+# ---------------------------------------- the base's inertia from the mount parameters
+def skew(c) -> np.ndarray:
+    return np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+
+
+def base_spatial_inertia(m: float, c, I_c) -> np.ndarray:
+    r"""The 6x6 spatial inertia about the base frame's origin, in (v, ω) order, of a body of
+    mass ``m``, centre of mass ``c`` and inertia ``I_c`` about it, written from the mount's
+    parameters: :math:`\begin{bmatrix} m E & -m[c]_\times \\ m[c]_\times &
+    I_c - m[c]_\times^2 \end{bmatrix}`."""
+    cx = skew(np.asarray(c, float))
+    return np.block([[m * np.eye(3), -m * cx], [m * cx, np.asarray(I_c, float) - m * cx @ cx]])
+
+
+def arm_spatial_inertia(q: np.ndarray) -> np.ndarray:
+    """The arm's spatial inertia about its root frame, from the arm's URDF alone (Pinocchio
+    on the file, not on the composed model)."""
+    model = pin.buildModelFromUrdf(str(ARM_4R))
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    total = pin.Inertia.Zero()
+    for i in range(model.njoints):
+        total += data.oMi[i].act(model.inertias[i])
+    return total.matrix()
+
+
+@pytest.mark.parametrize("q_deg", [[0.0, 0.0, 0.0, 0.0], [117.0, -40.0, -35.0, -25.0]])
+def test_base_inertia_is_placed_as_the_mount_parameters_say(q_deg):
+    """H_b of a six-axis base at ξ = 0 is the base's spatial inertia (mass, centre of mass,
+    rotational inertia with off-diagonal terms, as given) plus the arm's: a centre of mass at
+    -com, inertia axes swapped or transposed, or a wrong parallel-axis term each show."""
+    m, c = 0.7, np.array([0.03, -0.02, 0.05])
+    I_c = np.array([[2e-3, 3e-4, -2e-4], [3e-4, 3e-3, 1e-4], [-2e-4, 1e-4, 5e-3]])
+    axes = ("x", "y", "z", "rx", "ry", "rz")
+    robot = arm_4r(axes, mass=m, com=c.tolist(), inertia=I_c.tolist(),
+                   stiffness=[200.0] * 6, damping=[0.0] * 6)  # fmt: skip
+    q = np.radians(q_deg)
+    H_b = robot.kinematics(np.zeros(6), q).H_b
+    expected = base_spatial_inertia(m, c, I_c) + arm_spatial_inertia(q)
+    np.testing.assert_allclose(H_b, expected, rtol=1e-12, atol=1e-15)
+    # what the base alone contributes is not symmetric in c: the coupling terms see its sign
+    assert np.abs(base_spatial_inertia(m, c, I_c) - base_spatial_inertia(m, -c, I_c)).max() > 0.04
+
+
+def test_a_tilting_base_sags_as_its_centre_of_mass_says():
+    """A base tilting about y, its centre of mass ahead of the axis and above it, with the
+    arm's own weight: the static equilibrium from a closed form written from the parameters
+    (small angles: K ξ = -Σ m g x_c, about the tilt axis)."""
+    m, c = 2.0, np.array([0.05, 0.0, 0.1])
+    q = np.radians([117.0, -40.0, -35.0, -25.0])
+    robot = arm_4r(("ry",), mass=m, com=c.tolist(), inertia=[1e-3] * 3,
+                   stiffness=[2000.0], damping=[0.0])  # fmt: skip
+    if not robot.model.gravity.linear[2] < 0:
+        pytest.skip("gravity is along -z in the mounted model")
+    g = 9.81
+    # the arm's centre of mass from its own URDF, in the base frame (pose zero)
+    arm = pin.buildModelFromUrdf(str(ARM_4R))
+    data = arm.createData()
+    pin.centerOfMass(arm, data, q)
+    m_arm = sum(i.mass for i in arm.inertias)
+    # gravity's torque about +y of a mass at x: rotating about +y by θ lowers +x points:
+    # τ_y = m g x; the spring balances it: k θ = m g x (first order)
+    moment = g * (m * c[0] + m_arm * data.com[0][0])
+    xi = static_equilibrium(robot, q).xi[0]
+    assert xi == pytest.approx(moment / 2000.0, rel=0.05)
+    assert abs(xi) > 2e-4

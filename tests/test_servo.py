@@ -199,3 +199,122 @@ def test_end_stop_settings_reach_the_simulator():
     sim = build_experiment(recipe).simulator
     assert sim.end_stops == EndStops(400.0, 0.7)
     assert sim.substeps == 1 and sim.auto_substeps  # 'auto' until the run starts
+
+
+# ------------------------------------------------- closed-loop response, feed-forward
+ROTOR_URDF = """<robot name="rotor">
+  <link name="world"/>
+  <joint name="base_x" type="prismatic">
+    <parent link="world"/><child link="base"/><axis xyz="1 0 0"/>
+    <limit lower="-0.1" upper="0.1" effort="0" velocity="10"/>
+    <compliance stiffness="1000.0" damping="0.0"/>
+  </joint>
+  <link name="base"><inertial><mass value="1.0"/>
+    <inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="rotor" type="revolute">
+    <parent link="base"/><child link="disc"/><axis xyz="0 0 1"/>
+    <limit lower="-100" upper="100" effort="100" velocity="10"/>
+  </joint>
+  <link name="disc"><inertial><mass value="0.5"/>
+    <inertia ixx="1e-3" iyy="1e-3" izz="2e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="tip_joint" type="fixed">
+    <parent link="disc"/><child link="tip"/><origin xyz="0.1 0 0"/>
+  </joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+def servo_step_response(t, omega, zeta):
+    r"""Joint velocity over the commanded velocity after a command step, in closed form.
+
+    A joint of constant inertia :math:`M` under :math:`\tau = M(\omega^2 (q_c - q) +
+    2\zeta\omega(\dot q_c - \dot q))`, :math:`\dot q_c = v` from rest: :math:`z = q - q_c`
+    obeys :math:`\ddot z + 2\zeta\omega\dot z + \omega^2 z = 0`, :math:`z(0) = 0`,
+    :math:`\dot z(0) = -v`, and :math:`\dot q/v = 1 + \dot z/v`.
+    """
+    if zeta < 1.0:
+        wd = omega * math.sqrt(1.0 - zeta**2)
+        return 1.0 - np.exp(-zeta * omega * t) * (
+            np.cos(wd * t) - zeta * omega / wd * np.sin(wd * t)
+        )
+    if zeta == 1.0:
+        return 1.0 - np.exp(-omega * t) * (1.0 - omega * t)
+    r1, r2 = -omega * (zeta - math.sqrt(zeta**2 - 1)), -omega * (zeta + math.sqrt(zeta**2 - 1))
+    # z = a e^{r1 t} + b e^{r2 t}, a + b = 0, a r1 + b r2 = -1
+    a = -1.0 / (r1 - r2)
+    return 1.0 + a * (r1 * np.exp(r1 * t) - r2 * np.exp(r2 * t))
+
+
+def rise_and_overshoot(t, y):
+    """10-90 % rise time (linear interpolation) and overshoot of a unit step response."""
+
+    def crossing(level):
+        i = int(np.argmax(y >= level))
+        return t[i - 1] + (level - y[i - 1]) / (y[i] - y[i - 1]) * (t[i] - t[i - 1])
+
+    return crossing(0.9) - crossing(0.1), float(y.max() - 1.0)
+
+
+@pytest.fixture(scope="module")
+def rotor(tmp_path_factory):
+    """A disc turning about its own axis on a translating base: constant inertia
+    2e-3 kg m², no coupling with the base (its centre of mass stays on the axis)."""
+    from trep_pin.robot import Robot
+    from trep_pin.task import Task
+
+    path = tmp_path_factory.mktemp("rotor") / "rotor.urdf"
+    path.write_text(ROTOR_URDF)
+    return Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+
+
+@pytest.mark.parametrize("omega, zeta", [(150.0, 1.0), (150.0, 0.5), (80.0, 0.7), (150.0, 2.0)])
+def test_servo_step_response_follows_its_bandwidth_and_damping_ratio(rotor, omega, zeta):
+    """Rise time and overshoot of the simulated joint velocity against ω_s and ζ_s.
+
+    Control period 0.1 ms (h ω_s ≤ 0.015): the verlet step's second-order error,
+    ~(h ω_s)², is 2e-4 of the step; the tolerances are 10 times that.
+    """
+    assert rotor.kinematics(np.zeros(1), np.zeros(1)).H_m[0, 0] == pytest.approx(2e-3)  # M_ii
+    sim = Simulator(rotor, control_period=1e-4, substeps=1,
+                    servo=Servo(bandwidth=omega, damping_ratio=zeta))  # fmt: skip
+    sim.reset(np.zeros(1), np.zeros(1))
+    v, steps = 1.0, 800
+    y = record(sim, steps, [v], "dq")[:, 0] / v
+    t = 1e-4 * np.arange(1, steps + 1)
+    exact = servo_step_response(t, omega, zeta)
+    assert np.abs(y - exact).max() < 2e-3
+    rise, overshoot = rise_and_overshoot(t, y)
+    rise0, overshoot0 = rise_and_overshoot(t, exact)
+    assert rise == pytest.approx(rise0, rel=2e-2)
+    assert overshoot == pytest.approx(overshoot0, abs=2e-3)
+    if zeta == 1.0:  # critical damping with the servo's zero: peak 1 + e^-2 at t = 2 / ω_s
+        assert overshoot0 == pytest.approx(math.exp(-2.0), rel=1e-3)
+        assert t[np.argmax(y)] == pytest.approx(2.0 / omega, abs=2e-4)
+
+
+def test_gravity_feed_forward_follows_the_arm_every_period(root):
+    """The feed-forward is g(q) at the start of each control period, and a held vertical
+    arm sits on its servo reference (no static error)."""
+    from trep_pin.robot import Robot
+    from trep_pin.task import Task
+
+    # a stiff, well-damped base, so that the arm comes to rest
+    robot = Robot.from_urdf(root / "robots" / "vertical_3r.urdf", ["base_x"],
+                            Task("tip", ("x", "z")), 1e5, 700.0)  # fmt: skip
+    sim = Simulator(robot)
+    sim.reset(np.zeros(1), Q0)
+    data = robot.model.createData()
+    av = robot.arm_v
+    cmd = np.array([1.0, -0.5, 0.8])
+    for i in range(400):
+        g = pin.computeGeneralizedGravity(robot.model, data, sim.x.copy())
+        sim.step(cmd if i < 300 else np.zeros(3))
+        np.testing.assert_allclose(sim.tau_ff[av], g[av], rtol=1e-12, atol=1e-12)
+    assert np.abs(g[av]).max() > 0.1  # [N m]: gravity loads the joints
+    for _ in range(400):
+        sim.step(np.zeros(3))
+    # held still: q = q_c to rounding (a feed-forward frozen at the start would leave
+    # Δg / (M_ii ω_s²), 1.1e-3 rad here)
+    assert np.abs(sim.dq).max() < 1e-9
+    assert np.abs(sim.q - sim.q_c).max() < 1e-9
