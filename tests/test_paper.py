@@ -106,3 +106,44 @@ def test_no_joint_leaves_its_limits(runs):
         r = tr.robot
         assert np.all(tr.q <= r.q_max) and np.all(tr.q >= r.q_min), name
         assert not tr.in_contact.any(), name
+
+
+def readme_table(begin: str = "<!-- results:begin -->") -> list[dict[str, str]]:
+    """The rows of one of the README's generated tables, cells by column heading."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split(begin)[1].split("<!-- ")[0].strip().splitlines()
+    split = [[c.strip() for c in line.strip().strip("|").split(" | ")] for line in block]
+    return [dict(zip(split[0], row)) for row in split[2:]]
+
+
+FIGURES = {  # README column -> (summary figure, convergence tolerance key, scale)
+    "max \\|Δξ\\| [mm]": ("max_abs_xi", "max_abs_xi", 1e-3),
+    "rms Δξ last 2 s [mm]": ("rms_xi_last_2s", "rms_xi_last_2s", 1e-3),
+    "max e [mm]": ("max_e_track", "max_e_track", 1e-3),
+    "rms e [mm]": ("rms_e_track", "max_e_track", 1e-3),
+    "t_end [s]": ("t_end", "t_end", 1.0),
+}
+
+
+@pytest.mark.parametrize("name", ["pinv", "pinv_sc", "pinv_sc_constant", "qp", "user_resolver"])
+def test_figures_within_the_integration_error_of_the_readme(runs, name):
+    """Two-sided bounds on each figure of the README's table.
+
+    The tolerance of a figure is the convergence check's (``validity.convergence``:
+    2 % for the peaks and the end time, 10 % for the late RMS): what may move between the
+    default step and the RK4 reference without the run being flagged (measured: within
+    0.3 % for these recipes), plus the 0.5 % of the table's three digits. A figure
+    outside moved by more than the integration error allows: the physics or a figure's
+    definition changed. (``trep_r_exact`` is not converged and is not bounded here.)
+    """
+    tr, s = runs[name]
+    recipe = load_recipe(ROOT / "recipes" / f"trep_r_{name}.yaml")
+    tol = recipe.data["validity"]["convergence"]
+    row = next(r for r in readme_table() if r["recipe"] == f"trep_r_{name}")
+    for column, (figure, key, scale) in FIGURES.items():
+        readme = float(row[column]) * scale
+        value = getattr(s, figure)
+        rel = tol[key] + 5e-3
+        assert readme * (1 - rel) <= value <= readme * (1 + rel), (column, value, readme)
+    assert s.det_Jvs_sign_changes == int(row["AS sign changes"])
+    assert float(row["max \\|q̇_cmd\\| [rad/s]"]) == pytest.approx(s.max_abs_dq_cmd, rel=5e-3)
