@@ -29,10 +29,11 @@ import time
 import warnings
 from pathlib import Path
 
-from trep_pin.compare import compare, recipe_resolvers, with_resolver
-from trep_pin.job import run_recipe
+from trep_pin.compare import compare, recipe_resolvers, run_labels, with_resolver
+from trep_pin.compare.comparison import run_each
+from trep_pin.job import run_recipe, simulate_recipe
 from trep_pin.outputs import summary_table
-from trep_pin.recipe import load_recipe
+from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.validity import status_label
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,30 +57,50 @@ def _g(x: float | None, scale: float = 1e3) -> str:
     return f"{mantissa}·10{str(int(exponent)).translate(_SUPERSCRIPT)}"
 
 
-def trep_r_table(progress=print) -> str:
+def trep_r_table(progress=print, check_convergence: bool = True, write: bool = True) -> str:
+    """The TREP-R table; ``write``: the runs' folders in ``runs/tables/`` (else in memory
+    only); without ``check_convergence`` no run gets its ``not_converged``."""
     summaries = []
     for path in sorted((ROOT / "recipes").glob("trep_r_*.yaml")):
         progress(f"  {path.stem}")
-        res = run_recipe(load_recipe(path), RUNS, recording=False, check_convergence=True)
-        summaries.append(res.summary)
+        recipe = load_recipe(path)
+        if write:
+            res = run_recipe(recipe, RUNS, recording=False, check_convergence=check_convergence)
+            summaries.append(res.summary)
+        else:
+            summaries.append(simulate_recipe(recipe, check_convergence=check_convergence).summary)
     return summary_table(summaries)
 
 
-def arm_table(progress=print) -> str:
+def arm_rows(arm: str, check_convergence: bool = True, write: bool = True) -> list[dict]:
+    """The summaries of an arm recipe's ``compare`` runs, labelled (``run``); ``write``: the
+    comparison folder in ``runs/tables/`` and its figure in ``docs/figures/``."""
+    recipe = load_recipe(ROOT / "recipes" / f"{arm}_pinv_sc.yaml")
+    runs = [with_resolver(recipe, spec) for spec in recipe_resolvers(recipe)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the partial-suppression notes
+        if not write:
+            labels = run_labels(runs)
+            done = run_each(runs, [build_experiment(r) for r in runs], labels,
+                            check_convergence=check_convergence)  # fmt: skip
+            return [{"run": label, **run.summary} for label, run in zip(labels, done)]
+        res = compare(runs, RUNS / f"compare-{arm}", check_convergence=check_convergence)
+    shutil.copyfile(res.out_dir / "compare.png", FIGURES / f"{arm}_compare.png")
+    return res.rows
+
+
+def arm_table(progress=print, check_convergence: bool = True, write: bool = True, rows=None) -> str:
+    """The arms' table (``check_convergence``, ``write``: as :func:`arm_rows`); ``rows``:
+    each arm's rows, run already."""
     head = (
         "| arm | run | status | max \\|Δξ\\| | rms Δξ last 2 s | max e | max e_rot [mrad] "
         "| max \\|q̇\\| asked [rad/s] | max \\|q̇\\| sent [rad/s] |"
     )
     lines = [head, "|" + "---|" * 9]
     for arm, shown in ARMS.items():
-        recipe = load_recipe(ROOT / "recipes" / f"{arm}_pinv_sc.yaml")
-        runs = [with_resolver(recipe, spec) for spec in recipe_resolvers(recipe)]
-        progress(f"  {arm}: {', '.join(r.data['resolver']['name'] for r in runs)}")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the partial-suppression notes
-            res = compare(runs, RUNS / f"compare-{arm}", check_convergence=True)
-        shutil.copyfile(res.out_dir / "compare.png", FIGURES / f"{arm}_compare.png")
-        for i, row in enumerate(res.rows):
+        progress(f"  {arm}")
+        done = rows[arm] if rows is not None else arm_rows(arm, check_convergence, write)
+        for i, row in enumerate(done):
             label = status_label(row["status"], row["warnings"])
             if row["status"] != "completed":
                 label += f" at {row['t_end']:.2f} s"

@@ -14,6 +14,7 @@ it is not installed; the session's summary lists them by name, and with
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import sys
@@ -136,3 +137,24 @@ def robot_data_file(uri: str) -> Path:
         if os.environ.get(REQUIRE_ROBOTS) == "1":
             pytest.fail(f"{REQUIRE_ROBOTS}=1 but {ROBOTS_MISSING}")
         pytest.skip(ROBOTS_MISSING)
+
+
+@functools.cache
+def compare_runs(arm: str) -> tuple[tuple[str, object], ...]:
+    """The runs of an arm recipe's ``compare`` section, once per session: ((label,
+    :class:`~trep_pin.job.RecipeRun`), ...), as ``trep-pin compare`` labels and runs them
+    (without the convergence check)."""
+    import warnings
+
+    from trep_pin.compare import recipe_resolvers, run_labels, with_resolver
+    from trep_pin.compare.comparison import run_each
+    from trep_pin.recipe import build_experiment, load_recipe
+
+    recipe = load_recipe(ROOT / "recipes" / f"{arm}_pinv_sc.yaml")
+    recipes = [with_resolver(recipe, spec) for spec in recipe_resolvers(recipe)]
+    labels = run_labels(recipes)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the partial/redundancy notes are tested elsewhere
+        runs = run_each(recipes, [build_experiment(r) for r in recipes], labels,
+                        check_convergence=False)  # fmt: skip
+    return tuple(zip(labels, runs))

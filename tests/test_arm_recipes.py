@@ -16,16 +16,13 @@ the README reports:
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
-from conftest import PANDA_URI, ROOT, robot_data_file
+from conftest import PANDA_URI, ROOT, compare_runs, robot_data_file
 
-from trep_pin.compare import recipe_resolvers, with_resolver
+from trep_pin.compare import recipe_resolvers
 from trep_pin.metrics import summarize
-from trep_pin.recipe import build_experiment, load_recipe
-from trep_pin.run import simulate
+from trep_pin.recipe import load_recipe
 from trep_pin.validity import assess
 
 #: arm -> an example-robot-data file it needs (None: a URDF of robots/)
@@ -45,11 +42,8 @@ def runs(request):
     recipe = load_recipe(ROOT / "recipes" / f"{request.param}_pinv_sc.yaml")
     specs = recipe_resolvers(recipe)
     assert [s.name for s in specs] == ["pinv", "pinv_sc", "exact", "qp"]
-    out = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the partial/redundancy notes are tested elsewhere
-        for spec in specs:
-            out[spec.name] = simulate(build_experiment(with_resolver(recipe, spec)))
+    runs = compare_runs(request.param)  # shared with tests/test_readme_tables.py
+    out = {spec.name: run.trajectory for spec, (_, run) in zip(specs, runs, strict=True)}
     out["arm"] = request.param
     return out
 

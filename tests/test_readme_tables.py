@@ -1,0 +1,120 @@
+"""The README's results tables, regenerated and compared with the text.
+
+``docs/tables.py`` writes both tables with every run checked for convergence,
+which takes minutes: the RK4 reference of each run at 11 to 39 sub-steps per
+control period costs 5–40× the run.  Here every run is simulated as the table
+says (the same recipes, resolvers and code) without that check and the tables
+must equal the README's, cell by cell, but for the ``not_converged`` codes the
+check adds: those are asserted to be exactly the ``exact`` resolver's rows,
+which the README explains (tests/test_convergence.py checks the check itself).
+A change that moves a figure must update the README in the same commit
+(``docs/tables.py``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+
+import pytest
+from conftest import ROOT, compare_runs, robot_data_file
+
+spec = importlib.util.spec_from_file_location("tables", ROOT / "docs" / "tables.py")
+tables = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(tables)
+
+
+def readme_block(name: str) -> str:
+    text = (ROOT / "README.md").read_text()
+    match = re.search(rf"<!-- {name}:begin -->\n(.*?)\n<!-- {name}:end -->", text, re.S)
+    assert match, name
+    return match.group(1)
+
+
+def without_not_converged(table: str) -> tuple[str, list[str]]:
+    """The table with ``not_converged`` taken out of the status cells, and the runs it was in."""
+    rows = []
+    for line in table.splitlines():
+        if "not_converged" in line:
+            rows.append([c.strip() for c in line.strip("|").split("|")][1])
+    table = table.replace(", not_converged)", ")").replace(" (not_converged)", "")
+    return table, rows
+
+
+def quiet(*args):
+    pass
+
+
+def test_trep_r_table_is_the_readme_s():
+    text, not_converged = without_not_converged(readme_block("results"))
+    assert not_converged == ["Exact"]  # the resolver column of trep_r_exact's row
+    assert tables.trep_r_table(quiet, check_convergence=False, write=False) == text
+
+
+@pytest.fixture(scope="module")
+def arm_rows():
+    """Each arm recipe's compare runs, as the table shows them: {arm: [row, ...]}."""
+    for uri in ("panda_description/urdf/panda.urdf", "ur_description/urdf/ur5_robot.urdf",
+                "xarm_description/urdf/xarm7.urdf"):  # fmt: skip
+        robot_data_file(f"package://example-robot-data/robots/{uri}")
+    return {
+        arm: [{"run": label, **run.summary} for label, run in compare_runs(arm)]
+        for arm in tables.ARMS
+    }  # the runs tests/test_arm_recipes.py checks
+
+
+def test_arm_table_is_the_readme_s(arm_rows):
+    text, not_converged = without_not_converged(readme_block("arms"))
+    assert not_converged == ["exact"] * 4
+    generated = tables.arm_table(quiet, rows=arm_rows).splitlines()
+    for line, expected in zip(generated, text.splitlines(), strict=True):
+        assert line == expected
+
+
+def ratios(arm_rows, resolver: str, figure: str) -> dict[str, float]:
+    """pinv's figure over the resolver's, per arm."""
+    out = {}
+    for arm, rows in arm_rows.items():
+        by = {row["run"].split("(")[0]: row for row in rows}
+        out[arm] = by["pinv"][figure] / by[resolver][figure]
+    return out
+
+
+def test_readme_statements_about_the_arm_runs(arm_rows):
+    """ "pinv_sc cuts the largest deflection by 49 to 99 times and the late vibration by 200
+    (4R) to 100 000 times ... qp cuts the largest deflection by 24 (Panda) to 95 times";
+    every run completes ("no run diverges"), pinv_sc's are clean."""
+    peak = ratios(arm_rows, "pinv_sc", "max_abs_xi")
+    assert 49.0 <= min(peak.values()) < 50.0 and 98.5 <= max(peak.values()) < 99.5
+    late = ratios(arm_rows, "pinv_sc", "rms_xi_last_2s")
+    assert min(late, key=late.get) == "planar_4r" and 200.0 <= late["planar_4r"] < 250.0
+    assert 1e5 <= max(late.values()) < 1.2e5
+    qp = ratios(arm_rows, "qp", "max_abs_xi")
+    assert min(qp, key=qp.get) == "panda" and 23.5 <= qp["panda"] < 24.5
+    assert 94.5 <= max(qp.values()) < 95.5
+    for rows in arm_rows.values():
+        assert all(row["status"] == "completed" for row in rows)
+        sc = next(row for row in rows if row["run"].startswith("pinv_sc"))
+        assert sc["warnings"] == []
+
+
+def test_readme_statements_about_the_vertical_arm():
+    """ "pinv diverges at 6.08 s; pinv_sc completes, a clean result, with 1.02 mm at most and
+    0.246 mm late RMS"."""
+    from trep_pin.compare import ResolverSpec, with_resolver
+    from trep_pin.job import simulate_recipe
+    from trep_pin.recipe import load_recipe
+
+    recipe = load_recipe(ROOT / "recipes" / "vertical_3r_pinv_sc.yaml")
+    pinv = simulate_recipe(with_resolver(recipe, ResolverSpec("pinv"))).summary
+    assert pinv["status"] == "diverged" and f"{pinv['t_end']:.2f}" == "6.08"
+    sc = simulate_recipe(recipe).summary
+    assert sc["status"] == "completed" and sc["warnings"] == []
+    assert f"{sc['max_abs_xi'] * 1e3:.3g}" == "1.02"
+    assert f"{sc['rms_xi_last_2s'] * 1e3:.3g}" == "0.246"
+
+
+@pytest.mark.parametrize("name", ["results", "arms"])
+def test_the_tables_are_between_their_markers_once(name):
+    text = (ROOT / "README.md").read_text()
+    assert text.count(f"<!-- {name}:begin -->") == text.count(f"<!-- {name}:end -->") == 1
