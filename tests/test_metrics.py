@@ -54,8 +54,10 @@ def test_summary_figures_against_closed_forms(tr):
 def test_an_empty_trajectory_has_a_summary_of_nan(tr):
     empty = Trajectory.allocate(tr.robot, 0)
     s = summarize(empty)
-    assert s.steps == 0 and math.isnan(s.max_abs_xi)
+    assert s.steps == 0 and s.t_end == 0.0 and math.isnan(s.max_abs_xi)
     assert math.isnan(summarize(empty, [("peak", lambda tr: 1.0)]).extra["peak"])  # no rows
+    extra = summarize(empty, [("a", lambda tr: 1.0), ("b", lambda tr: 2.0)]).extra
+    assert list(extra) == ["a", "b"] and all(math.isnan(v) for v in extra.values())
 
 
 def test_registered_metric_comes_after_the_built_ins(tr):

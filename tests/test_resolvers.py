@@ -388,6 +388,10 @@ def test_qp_vibration_term_alone(robot, kin):
         ({"epsilon": 0.0}, "epsilon must be > 0"),
         ({"limit_horizon": 0.0}, "limit_horizon must be > 0"),
         ({"velocity_scale": 1.5}, r"velocity_scale must be in \(0, 1\]"),
+        ({"velocity_scale": -0.5}, r"velocity_scale must be in \(0, 1\]"),
+        ({"velocity_scale": 0.0}, r"velocity_scale must be in \(0, 1\]"),
+        # just past the largest weight ratio (its fractional part matters)
+        ({"w_track": 1e15 + 0.5, "epsilon": 1.0}, r"must be <= 1e\+15"),
         # a Hessian singular to rounding: quadprog refused it and the fallback solve raised
         ({"w_track": 4.5e11}, r"max\(w_track, w_vs\) / epsilon must be <= 1e\+15"),
         ({"w_vs": 0.0, "epsilon": 1e-300}, r"got 1e\+300; raise epsilon"),
@@ -632,3 +636,24 @@ def test_qp_respects_lower_position_limits_from_the_urdf(robot, joint):
     dq = res.solve(kin, v, REF).dq
     assert lb - 1e-9 <= dq[joint] <= 0.0
     assert dq[joint] == pytest.approx(lb, abs=1e-6)  # the bound is active
+
+
+def test_qp_weight_ratio_at_the_limit_is_accepted():
+    assert QP(w_track=1e15, epsilon=1.0).w_track == 1e15
+
+
+def test_qp_soft_tracking_reports_no_fallback(robot, kin):
+    out = setup(robot, "qp").solve(kin, V_REF, REF)
+    assert out.diagnostics == {"qp_fallback": 0.0}
+
+
+def test_qp_without_redundancy_warns_and_runs_and_without_w_vs_does_not_warn():
+    import warnings
+
+    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")))
+    with pytest.warns(UserWarning, match="qp: the arm has no redundancy left"):
+        res = setup(robot3, "qp")
+    assert res.solve(robot3.kinematics(DXI, Q_POS), np.zeros(3), REF).dq.shape == (3,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        setup(robot3, "qp", {"w_vs": 0.0})

@@ -1,0 +1,155 @@
+"""Mutation testing of the core modules with cosmic-ray: each module against the tests
+that should catch a wrong number in it.
+
+    python scripts/mutation.py trep_pin/metrics.py            # one module
+    python scripts/mutation.py --changed [REV]                # the core modules changed since REV
+    python scripts/mutation.py --list                         # the modules and their tests
+
+Each module is mutated in a copy of the working tree (cosmic-ray changes the file in place),
+one mutant at a time, in random order (comparison, arithmetic and unary operator flips, constants moved by
+one, booleans swapped, ``break``/``continue`` swapped, ...), and its test subset below is run
+against each.  A mutant no test fails *survives*; the survivors are written to
+``runs/mutation/<module>.txt`` with their diffs (the session, ``<module>.sqlite`` beside
+it, resumes a stopped run), to be reviewed: each is either a missing
+test or an equivalent mutant (the same behaviour, e.g. ``<`` for ``<=`` on values that
+never tie), listed with the reason in ``tests/mutation-equivalent.md``.  The score is
+killed / (mutants - equivalent).  Needs cosmic-ray (``pip install -e ".[test]"``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sqlite3
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: module -> the tests that should catch a wrong number in it (fast: run once per mutant)
+MODULES = {
+    "trep_pin/metrics.py": ["tests/test_metrics.py", "tests/test_run_files.py"],
+    "trep_pin/outputs.py": ["tests/test_outputs.py", "tests/test_run_files.py"],
+    "trep_pin/run.py": ["tests/test_loop.py", "tests/test_outputs.py", "tests/test_run_files.py"],
+    "trep_pin/simulation.py": [
+        "tests/test_servo.py",
+        "tests/test_simulation.py",
+        # the slow ones (7.6, 3.7, 2.4 s) cover nothing the others do not
+        "--deselect",
+        "tests/test_simulation.py::test_euler_and_rk4_agree_on_the_paper_run",
+        "--deselect",
+        "tests/test_servo.py::test_free_joint_thrown_into_its_stop[rk4-40]",
+        "--deselect",
+        "tests/test_simulation.py::test_default_integrator_energy_drift_over_ten_seconds[panda]",
+    ],  # fmt: skip
+    "trep_pin/resolvers/qp.py": ["tests/test_resolvers.py"],
+    "trep_pin/resolvers/pseudoinverse.py": ["tests/test_resolvers.py"],
+    "trep_pin/resolvers/exact.py": ["tests/test_resolvers.py"],
+    "trep_pin/resolvers/forms.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
+    "trep_pin/resolvers/base.py": ["tests/test_resolvers.py"],
+    "trep_pin/resolvers/registry.py": ["tests/test_resolvers.py"],
+    "trep_pin/equilibrium.py": ["tests/test_equilibrium.py"],
+    "trep_pin/recipe/checks.py": ["tests/test_recipe.py"],
+}
+
+CONFIG = """[cosmic-ray]
+module-path = "{module}"
+timeout = {timeout}
+excluded-modules = []
+test-command = "{python} -m pytest -x -q -p no:cacheprovider {tests}"
+
+[cosmic-ray.distributor]
+name = "local"
+"""
+
+
+def changed(rev: str) -> list[str]:
+    """The core modules that differ from ``rev`` (committed or not)."""
+    out = subprocess.run(["git", "diff", "--name-only", rev, "--"], cwd=ROOT, text=True,
+                         capture_output=True, check=True).stdout.split()  # fmt: skip
+    return [m for m in MODULES if m in out]
+
+
+def copy_tree(dest: Path) -> None:
+    """The working tree as it is (tracked and new files, not ignored ones) into ``dest``."""
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT,
+                           text=True, capture_output=True, check=True).stdout.split("\n")  # fmt: skip
+    for name in filter(None, files):
+        src = ROOT / name
+        if src.is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / name)
+
+
+def results(db: Path) -> tuple[int, int, list[str]]:
+    """(mutants run, killed, survivors' descriptions with their diffs) of a session; a mutant
+    that times out or breaks the import (``incompetent``) counts as killed."""
+    con = sqlite3.connect(db)
+    rows = con.execute(
+        "select m.operator_name, m.start_pos_row, r.test_outcome, r.diff "
+        "from mutation_specs m join work_results r on r.job_id = m.job_id "
+        "order by m.start_pos_row"
+    ).fetchall()
+    survived = [r for r in rows if (r[2] or "").lower() == "survived"]
+    text = [f"line {line}: {op}\n{diff}" for op, line, _, diff in survived]
+    return len(rows), len(rows) - len(survived), text
+
+
+def mutate(module: str, out: Path, timeout: float, restart: bool = False) -> tuple[int, int, int]:
+    """Run cosmic-ray on ``module``; write ``out/<module>.txt``; (mutants run, killed,
+    survived).  The session is kept as ``out/<module>.sqlite``: a stopped run resumes where
+    it was (``restart``: from the start)."""
+    cr = Path(sys.executable).with_name("cosmic-ray")
+    out.mkdir(parents=True, exist_ok=True)
+    name = module.replace("/", ".").removesuffix(".py")
+    db = (out / f"{name}.sqlite").resolve()
+    if restart:
+        db.unlink(missing_ok=True)
+    with tempfile.TemporaryDirectory(prefix="trep-pin-mutation-") as tmp:
+        work = Path(tmp)
+        copy_tree(work)
+        tests = " ".join(MODULES[module])
+        config = work / "mutation.toml"
+        config.write_text(CONFIG.format(module=module, timeout=timeout, tests=tests,
+                                        python=sys.executable))  # fmt: skip
+        env = {"PYTHONPATH": str(work), "PATH": "/usr/bin:/bin", "HOME": tmp}
+        if not db.exists():
+            subprocess.run([str(cr), "init", str(config), str(db)], cwd=work, check=True, env=env)
+        subprocess.run([str(cr), "exec", str(config), str(db)], cwd=work, check=True, env=env)
+    total, killed, survivors = results(db)
+    (out / f"{name}.txt").write_text(
+        f"{module}: {total} mutants, {killed} killed, {len(survivors)} survived\n"
+        f"tests: {' '.join(MODULES[module])}\n\n" + "\n".join(survivors)
+    )
+    return total, killed, len(survivors)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("modules", nargs="*", help="modules to mutate (keys of MODULES)")
+    parser.add_argument("--changed", nargs="?", const="main", metavar="REV",
+                        help="the core modules changed since REV (default main)")  # fmt: skip
+    parser.add_argument("--list", action="store_true", help="list the modules and their tests")
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
+    parser.add_argument("--timeout", type=float, default=120.0, help="per mutant [s]")
+    parser.add_argument("--restart", action="store_true", help="forget earlier sessions")
+    args = parser.parse_args(argv)
+    if args.list:
+        for module, tests in MODULES.items():
+            print(f"{module}: {' '.join(tests)}")
+        return 0
+    modules = list(args.modules) + (changed(args.changed) if args.changed else [])
+    unknown = [m for m in modules if m not in MODULES]
+    if unknown or not modules:
+        parser.error(f"expected modules among {list(MODULES)}, got {unknown or 'none'}")
+    for module in modules:
+        total, killed, survived = mutate(module, args.out, args.timeout, args.restart)
+        print(f"{module}: {total} mutants, {killed} killed, {survived} survived "
+              f"({100 * killed / max(total, 1):.1f} % before review)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
