@@ -97,7 +97,17 @@ def results(db: Path) -> tuple[int, int, list[str]]:
     return len(rows), len(rows) - len(survived), text
 
 
-def mutate(module: str, out: Path, timeout: float, restart: bool = False) -> tuple[int, int, int]:
+def forget_survivors(db: Path) -> int:
+    """Mark a session's survivors as not run, so that they run again (against new tests)."""
+    con = sqlite3.connect(db)
+    count = con.execute("delete from work_results where test_outcome = 'SURVIVED'").rowcount
+    con.commit()
+    return count
+
+
+def mutate(
+    module: str, out: Path, timeout: float, restart: bool = False, recheck: bool = False
+) -> tuple[int, int, int]:
     """Run cosmic-ray on ``module``; write ``out/<module>.txt``; (mutants run, killed,
     survived).  The session is kept as ``out/<module>.sqlite``: a stopped run resumes where
     it was (``restart``: from the start)."""
@@ -107,6 +117,8 @@ def mutate(module: str, out: Path, timeout: float, restart: bool = False) -> tup
     db = (out / f"{name}.sqlite").resolve()
     if restart:
         db.unlink(missing_ok=True)
+    elif recheck and db.exists():
+        forget_survivors(db)
     with tempfile.TemporaryDirectory(prefix="trep-pin-mutation-") as tmp:
         work = Path(tmp)
         copy_tree(work)
@@ -135,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
     parser.add_argument("--timeout", type=float, default=120.0, help="per mutant [s]")
     parser.add_argument("--restart", action="store_true", help="forget earlier sessions")
+    parser.add_argument("--recheck", action="store_true",
+                        help="run the survivors of the kept session again")  # fmt: skip
     args = parser.parse_args(argv)
     if args.list:
         for module, tests in MODULES.items():
@@ -145,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown or not modules:
         parser.error(f"expected modules among {list(MODULES)}, got {unknown or 'none'}")
     for module in modules:
-        total, killed, survived = mutate(module, args.out, args.timeout, args.restart)
+        total, killed, survived = mutate(module, args.out, args.timeout, args.restart,
+                                         args.recheck)  # fmt: skip
         print(f"{module}: {total} mutants, {killed} killed, {survived} survived "
               f"({100 * killed / max(total, 1):.1f} % before review)")  # fmt: skip
     return 0

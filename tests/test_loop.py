@@ -7,10 +7,13 @@ recorded rows against the state and the reference.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
-from conftest import Q0, make_trep_r
+from conftest import Q0, TREP_R_URDF, make_trep_r
 
+from trep_pin.exceptions import DimensionError
 from trep_pin.experiment import Experiment, Limits, SensorNoise
 from trep_pin.paths import Arc
 from trep_pin.resolvers import Pinv, Resolution
@@ -95,3 +98,120 @@ def test_a_deflection_beyond_the_limit_diverges():
 def test_within_the_limits_the_run_completes(limits):
     tr = simulate(experiment(duration=0.5, limits=limits))
     assert tr.completed and tr.count == 501
+
+
+def test_the_reported_joint_is_the_one_past_its_limit():
+    # 0.1 x 6 rad/s: joint 3 passes 0.6 rad/s first, in the start transient
+    tr = simulate(experiment(duration=0.5, limits=Limits(0.05, 0.1)))
+    assert tr.status == "diverged" and tr.reason.startswith("joint joint3 velocity 0.6")
+    assert np.abs(tr.dq[-1, 2]) > 0.6 >= np.abs(tr.dq[-1, :2]).max()
+
+
+class Scripted(Pinv):
+    """``J⁺ v_ref``, then what ``action(i, dq)`` makes of the step-``i`` command."""
+
+    def __init__(self, action):
+        self.action = action
+
+    def reset(self):
+        super().reset()
+        self.i = 0
+
+    def solve(self, kin, v_ref, ref):
+        dq = super().solve(kin, v_ref, ref).dq
+        self.i += 1
+        return Resolution(self.action(self.i - 1, dq), {"step": float(self.i - 1)})
+
+
+def test_progress_is_reported_every_so_many_steps_and_at_the_end():
+    calls = []
+    tr = simulate(experiment(duration=0.25), lambda i, n: calls.append((i, n)), 100)
+    assert tr.completed and tr.count == 251
+    assert calls == [(100, 250), (200, 250), (250, 250)]
+
+
+def test_an_interrupted_run_says_when_and_keeps_its_rows():
+    def stop(i, dq):
+        if i == 37:
+            raise KeyboardInterrupt
+        return dq
+
+    t0 = time.perf_counter()
+    tr = simulate(experiment(resolver=Scripted(stop), duration=0.1))
+    assert tr.status == "interrupted" and tr.reason == "interrupted by the user at t = 0.037 s"
+    assert tr.count == 37 and 0.0 < tr.wall_time_s <= time.perf_counter() - t0
+
+
+def test_a_failing_resolver_hands_back_the_rows_and_the_time():
+    def fail(i, dq):
+        if i == 12:
+            raise ValueError("a bug")
+        return dq
+
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match="a bug") as info:
+        simulate(experiment(resolver=Scripted(fail), duration=0.1))
+    tr = info.value.trajectory
+    assert tr.status == "failed" and tr.reason == "ValueError at t = 0.012 s: a bug"
+    assert tr.count == 12 and 0.0 < tr.wall_time_s <= time.perf_counter() - t0
+
+
+@pytest.mark.parametrize("shape", [(4,), (2,), (3, 1)])
+def test_a_command_of_the_wrong_shape_is_refused(shape):
+    res = Scripted(lambda i, dq: np.zeros(shape))
+    with pytest.raises(DimensionError, match=rf"returned a command of shape \({shape[0]},"):
+        simulate(experiment(resolver=res, duration=0.01))
+
+
+def test_a_run_without_the_guard_sends_the_resolver_s_command():
+    tr = simulate(experiment(duration=0.05, limit_guard=None))
+    assert tr.completed and "limit_scale" not in tr.diagnostics
+    assert np.array_equal(tr.dq_cmd[:-1], tr.dq_res[:-1]) and not tr.limited.any()
+
+
+def test_the_guard_marks_exactly_the_joints_it_changed():
+    def fast(i, dq):  # joint 1 past its 6 rad/s every other step
+        return dq + np.array([8.0, 0.0, 0.0]) * (i % 2)
+
+    tr = simulate(experiment(resolver=Scripted(fast), duration=0.05))
+    rows = slice(0, tr.count - 1)
+    changed = tr.dq_cmd[rows] != tr.dq_res[rows]
+    assert changed[1::2].any(axis=1).all() and not changed[0::2].any()
+    np.testing.assert_array_equal(tr.limited[rows], changed)
+    assert np.all(np.abs(tr.dq_cmd[rows]) <= 6.0)
+
+
+@pytest.mark.parametrize("duration", [0.051, 0.052])
+def test_diagnostics_have_a_value_per_row(duration):
+    tr = simulate(experiment(resolver=Scripted(lambda i, dq: dq), duration=duration))
+    steps = round(duration / 1e-3)
+    assert tr.count == steps + 1
+    for name in ("step", "limit_scale"):
+        assert tr.diagnostics[name].shape == (steps + 1,)
+        assert np.isnan(tr.diagnostics[name][-1])  # the final state has no command
+    np.testing.assert_array_equal(tr.diagnostics["step"][:-1], np.arange(steps))
+
+
+def test_an_orientation_task_gets_its_rotation_reference_every_step():
+    import pinocchio as pin
+
+    from trep_pin.paths import Hold, OrientationHold, TaskPath
+    from trep_pin.robot import Robot
+    from trep_pin.task import Task
+
+    robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")))
+    xi0 = np.zeros(1)
+    R_d = pin.exp3(np.array([0.0, 0.0, 0.02])) @ robot.tip_rotation(xi0, Q0)
+    path = TaskPath(robot.task, Hold(robot.tip_position(xi0, Q0)[:2], 0.1), OrientationHold(R_d))
+    exp = Experiment(robot, path, Pinv(), K, G_B, Q0, 0.1, Simulator(robot), start_tolerance=0.1)
+    tr = simulate(exp)
+    assert tr.completed
+    for i in (0, 50, tr.count - 1):
+        p_d, _, R = path.reference(tr.t[i])
+        np.testing.assert_allclose(tr.pd[i], p_d, atol=1e-15)
+        assert tr.e_rot[i] == pytest.approx(np.linalg.norm(pin.log3(R @ tr_rotation(tr, i).T)))
+    assert tr.e_rot[0] == pytest.approx(0.02) and tr.e_rot[-1] < 0.02 * np.exp(-0.9)
+
+
+def tr_rotation(tr, i):
+    return tr.robot.tip_rotation(tr.xi[i], tr.q[i])

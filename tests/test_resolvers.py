@@ -657,3 +657,69 @@ def test_qp_without_redundancy_warns_and_runs_and_without_w_vs_does_not_warn():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         setup(robot3, "qp", {"w_vs": 0.0})
+
+
+def test_qp_defaults_are_the_readme_s():
+    assert QP().params() == {"w_track": 1.0, "w_vs": 1.0, "epsilon": 1e-6, "tracking": "soft",
+                             "limit_horizon": 0.05, "velocity_scale": 1.0}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [({"epsilon": -1e-6}, "epsilon must be > 0"), ({"limit_horizon": -0.05}, "limit_horizon")],
+)
+def test_qp_negative_parameters_are_refused(params, message):
+    with pytest.raises(ResolverError, match=message):
+        QP(**params)
+
+
+def test_qp_hard_tracking_from_a_string_built_at_run_time(robot, kin):
+    """A recipe's ``tracking: hard`` is a string read from YAML, not the literal."""
+    mode = "".join(["ha", "rd"])
+    out = setup(robot, "qp", {"tracking": mode, "w_vs": 1.0}).solve(kin, V_REF, REF)
+    np.testing.assert_allclose(kin.J @ out.dq, V_REF, atol=1e-9)  # an equality: exact
+
+
+def test_qp_bounds_in_the_margin_band_and_without_any_limit(robot, tmp_path):
+    import xml.etree.ElementTree as ET
+
+    res = setup(robot, "qp", {"limit_horizon": 0.05})
+    q = np.array([0.3, 1.2, robot.q_max[2] - 1e-4])  # within the 0.5 mrad margin
+    lb, ub = res.bounds(q)
+    assert ub[2] == pytest.approx((robot.q_max[2] - 5e-4 - q[2]) / 0.05) and ub[2] < 0
+    # joint 1 continuous and with no velocity limit: the QP's finite stand-in, 1e3
+    root = ET.parse(TREP_R_URDF).getroot()
+    j1 = next(j for j in root.iter("joint") if j.get("name") == "joint1")
+    j1.set("type", "continuous")
+    limit = j1.find("limit")
+    for key in ("lower", "upper"):
+        limit.attrib.pop(key)
+    limit.set("velocity", "0")
+    path = tmp_path / "free_joint1.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    free = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    lb, ub = setup(free, "qp").bounds(Q_POS)
+    assert (lb[0], ub[0]) == (-1e3, 1e3)
+
+
+@pytest.mark.parametrize("side, scale", [("upper", 1.0), ("lower", 0.1)])
+def test_qp_at_an_active_bound_is_the_constrained_optimum(robot, side, scale):
+    """With joint 3 on its bound the QP's answer minimises the objective over the other two
+    joints: the normal equations with dq_3 fixed, solved here (not the unconstrained answer
+    clipped)."""
+    q = np.array([0.3, 1.2, (robot.q_max if side == "upper" else robot.q_min)[2]])
+    q[2] += -1e-3 if side == "upper" else 1e-3
+    kin = robot.kinematics(DXI, q)
+    res = setup(robot, "qp", {"w_vs": 1e-3, "limit_horizon": 0.05})
+    lb, ub = res.bounds(q)
+    e = np.array([0.0, 0.0, 1.0 if side == "upper" else -1.0])
+    v = kin.J @ (scale * e) + scale * np.array([0.01, -0.02])  # the other joints within 6 rad/s
+    dq = res.solve(kin, v, REF).dq
+    bound = ub[2] if side == "upper" else lb[2]
+    assert dq[2] == pytest.approx(bound, abs=1e-9)
+    # the objective w_t |J dq - v|² + w_vs |H_bm dq - G_b Δξ|² + ε |dq|² with dq_3 = bound
+    A = np.vstack((kin.J, np.sqrt(1e-3) * kin.H_bm, np.sqrt(res.epsilon) * np.eye(3)))
+    b = np.concatenate((v, np.sqrt(1e-3) * (G_B @ DXI), np.zeros(3)))
+    free = np.linalg.lstsq(A[:, :2], b - A[:, 2] * bound, rcond=None)[0]
+    np.testing.assert_allclose(dq[:2], free, rtol=1e-7, atol=1e-10)
+    assert np.all(dq[:2] > lb[:2]) and np.all(dq[:2] < ub[:2])  # only joint 3 is on a bound
