@@ -12,6 +12,7 @@ import pytest
 
 from trep_pin import build_experiment, load_recipe, simulate
 from trep_pin.metrics import summarize
+from trep_pin.validity import assess
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -90,7 +91,7 @@ def test_other_suppressors(runs, name):
     tr, s = runs[name]
     assert tr.completed
     assert s.rms_xi_last_2s < 0.2e-3
-    # the QP holds joint 2 on its -150 deg limit for 0.44 s near 4.6-5.1 s and gives up
+    # the QP holds joint 2 on its -150 deg limit for 0.39 s near 4.7-5.1 s and gives up
     # some tracking there (3.3 mm); elsewhere it tracks within 1.2 mm
     at = (tr.q <= tr.robot.q_min + 1e-3) | (tr.q >= tr.robot.q_max - 1e-3)
     near = np.convolve(at.any(axis=1), np.ones(601), mode="same") > 0  # within 0.3 s
@@ -147,3 +148,54 @@ def test_figures_within_the_integration_error_of_the_readme(runs, name):
         assert readme * (1 - rel) <= value <= readme * (1 + rel), (column, value, readme)
     assert s.det_Jvs_sign_changes == int(row["AS sign changes"])
     assert float(row["max \\|q̇_cmd\\| [rad/s]"]) == pytest.approx(s.max_abs_dq_cmd, rel=5e-3)
+
+
+def _rms(tr, a, b):
+    m = (tr.t >= a) & (tr.t < b)
+    return float(np.sqrt(np.mean(tr.dxi[m, 0] ** 2)))
+
+
+def test_readme_statements_about_the_trep_r_runs(runs):
+    """The figures the README's text gives for each run, to the digits it gives them."""
+    readme = (ROOT / "README.md").read_text()
+    pinv, sc, cst, ex, qp, user = (runs[k][0] for k in
+                                   ("pinv", "pinv_sc", "pinv_sc_constant", "exact", "qp",
+                                    "user_resolver"))  # fmt: skip
+    # Exp. 1: "slight vibration (1.7 mm)", "closest at 1.8 s, 4.45 mm", diverges "at 6.1 s"
+    assert "(1.7 mm)" in readme and "closest at 1.8 s, 4.45 mm" in readme
+    assert f"{window(pinv, 0.0, 0.5) * 1e3:.2g}" == "1.7"
+    t_ks = pinv.t[np.argmin(pinv.det_JJt)]
+    assert f"{t_ks:.1f}" == "1.8" and f"{window(pinv, t_ks - 0.5, t_ks + 0.5) * 1e3:.3g}" == "4.45"
+    assert f"{pinv.t[-1]:.1f}" == "6.1"
+    # Exp. 2: "0.08 mm RMS over 4–6 s against 14 mm for Exp. 1", "damped to 7 µm by 7.5 s
+    # and 1.4 µm at 8 s", "0.52 mm at 1.5–2 s", "1.02 mm, is the start transient at 0.33 s"
+    assert "0.08 mm RMS over 4–6 s against\n  14 mm for Exp. 1" in readme
+    assert (
+        f"{_rms(sc, 4.0, 6.0) * 1e3:.1g}" == "0.08" and f"{_rms(pinv, 4.0, 6.0) * 1e3:.2g}" == "14"
+    )
+    assert f"{window(sc, 6.0, 8.01) * 1e3:.1g}" == "0.9"
+    assert f"{np.abs(sc.dxi[(sc.t >= 7.5), 0]).max() * 1e6:.1g}" == "7"
+    assert f"{abs(sc.dxi[-1, 0]) * 1e6:.2g}" == "1.4"
+    assert f"{window(sc, 1.5, 2.0) * 1e3:.2g}" == "0.52"
+    i = int(np.argmax(np.abs(sc.dxi[:, 0])))
+    assert f"{abs(sc.dxi[i, 0]) * 1e3:.3g}" == "1.02" and f"{sc.t[i]:.2f}" == "0.33"
+    # constant b_b: "up to 8 mm in the first 2 s", "damped to 0.4 mm by 4.5 s", "diverges at 6.15 s"
+    assert f"{window(cst, 0.0, 2.0) * 1e3:.1g}" == "8"
+    assert f"{window(cst, 4.0, 4.5) * 1e3:.1g}" == "0.4"
+    assert f"{cst.t[-1]:.2f}" == "6.15" and cst.diverged
+    # exact: "up to 3·10⁶ rad/s", "3.6 mm at most", "joint 2 touches its −150° limit", 6 µm late
+    assert f"{np.nanmax(np.abs(ex.dq_res)):.0e}" == "3e+06"
+    assert f"{ex.e_track.max() * 1e3:.2g}" == "3.6"
+    assert np.degrees(ex.q[:, 1].min()) == pytest.approx(-150.0, abs=0.1)
+    # joint 1 "from 139° up to 184° (pinv), 218° (pinv_sc) and 223° (the transpose resolver)"
+    for tr, top in ((pinv, 184), (sc, 218), (user, 223)):
+        assert round(np.degrees(tr.q[:, 0].max())) == top
+        assert round(np.degrees(tr.q[0, 0])) == 139
+    # qp: "holds joint 2 on its −150° limit for 0.39 s near 4.7–5.1 s (`joint_limit`)",
+    # "3.3 mm": the warning's seconds, within its 1 mrad band
+    assert "for 0.39 s\n  near 4.7–5.1 s (`joint_limit`)" in readme
+    (w,) = [w for w in assess(qp) if w.code == "joint_limit"]
+    assert f"{w.figures['seconds']['joint2']:.2f}" == "0.39"
+    at = qp.q[:, 1] <= qp.robot.q_min[1] + 1e-3
+    assert f"{qp.t[at].min():.1f}" == "4.7" and f"{qp.t[at].max():.1f}" == "5.1"
+    assert f"{qp.e_track.max() * 1e3:.2g}" == "3.3"

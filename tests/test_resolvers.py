@@ -723,3 +723,12 @@ def test_qp_at_an_active_bound_is_the_constrained_optimum(robot, side, scale):
     free = np.linalg.lstsq(A[:, :2], b - A[:, 2] * bound, rcond=None)[0]
     np.testing.assert_allclose(dq[:2], free, rtol=1e-7, atol=1e-10)
     assert np.all(dq[:2] > lb[:2]) and np.all(dq[:2] < ub[:2])  # only joint 3 is on a bound
+
+
+@pytest.mark.parametrize("axes", [("x", "y", "rz"), ("x", "y", "z", "rz")])
+def test_exact_refuses_an_arm_without_redundancy(axes):
+    """n = m and n < m: no null space for eq. (7)."""
+    robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", axes))
+    assert robot.n <= robot.m
+    with pytest.raises(ResolverError, match="exact: no redundancy left"):
+        setup(robot, "exact")
