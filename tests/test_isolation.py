@@ -8,7 +8,8 @@ from pathlib import Path
 
 from conftest import ROOT, USER_DIRS
 
-from trep_pin.mount import Mount, cache_dir, mount
+from trep_pin.composition import cache_dir
+from trep_pin.mount import Mount, mount
 from trep_pin.task import Task
 
 
