@@ -25,6 +25,8 @@ from trep_pin.recording import (
 )
 from trep_pin.recording.framing import auto_deflection_scale, is_flat, orbit_eye, workspace_box
 from trep_pin.recording.motion import shown_base
+from trep_pin.recording.run_plots import deflection_limits, plot_units, tracking_errors
+from trep_pin.recording.series import nice_range, power_label
 from trep_pin.recording.stream import STATIC_TRANSFORMS, animation_rows
 from trep_pin.recording.tip import tip_pose
 from trep_pin.resolvers import make_resolver
@@ -358,3 +360,95 @@ def test_reference_frame_of_an_orientation_task(tmp_path):
     np.testing.assert_allclose(vectors / length, np.tile(kin.R.T, (len(vectors), 1, 1)), atol=1e-6)
     res = subprocess.run([rerun_cli(), "rrd", "verify", str(out)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+def _actual_path_rows(path: Path, entity: str = "/paths/actual") -> list[tuple[float, np.ndarray]]:
+    """(time [s], points (n, 3)) of each temporal row of the actual path, in time order."""
+    rows = []
+    for chunk in rr.chunk.RrdReader(path).store().stream().to_chunks():
+        if str(chunk.entity_path) != entity:
+            continue
+        batch = chunk.to_record_batch()
+        if chunk.is_static:
+            assert "LineStrips3D:strips" not in batch.schema.names, "a static path shows the future"
+            continue
+        times = batch.column("time").cast("int64").to_pylist()  # [ns]
+        for ns, strips in zip(times, batch.column("LineStrips3D:strips").to_pylist()):
+            rows.append((ns * 1e-9, np.array([p for strip in strips for p in strip])))
+    return sorted(rows, key=lambda row: row[0])
+
+
+def _growing_overrides(path: Path) -> set[str]:
+    """Entities the recording's blueprint shows with a visible time range up to the cursor."""
+    reader = rr.chunk.RrdReader(path)
+    found = set()
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        if "VisibleTimeRanges:ranges" not in batch.schema.names:
+            continue
+        for ranges in batch.column("VisibleTimeRanges:ranges").to_pylist():
+            if any(r["timeline"] == "time" and r["range"]["end"] == 0 for r in ranges):
+                entity = str(chunk.entity_path).split("/overrides", 1)[1]
+                found.add(entity.removesuffix("/visualizers"))
+    return found
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.37, 1.0])
+def test_the_actual_path_at_a_time_holds_no_point_of_later(run, rrd, fraction):
+    """At a time t the view draws the rows up to t (its visible range ends at the cursor):
+    every point of those is where the tip was at a time <= t, and the last is the tip at t."""
+    _, tr = run
+    assert "/paths/actual" in _growing_overrides(rrd)
+    rows = animation_rows(tr)
+    tip, _ = tip_pose(tr.robot, tr.xi[rows], tr.q[rows])
+    t = fraction * float(tr.t[-1])
+    shown = [points for time, points in _actual_path_rows(rrd) if time <= t + 1e-12]
+    assert shown, "nothing drawn at the start"
+    points = np.vstack(shown)
+    # the time of each drawn point: that of the tip position it is
+    distance = np.linalg.norm(points[:, None, :] - tip[None, :, :], axis=2)
+    assert np.all(distance.min(axis=1) < 1e-6)
+    when = tr.t[rows][distance.argmin(axis=1)]
+    assert when.max() <= t + 1e-12
+    last = np.flatnonzero(tr.t[rows] <= t + 1e-12)[-1]
+    np.testing.assert_allclose(shown[-1][-1], tip[last], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("values", "top"),
+    [([0.0, 0.391], 0.42), ([-38.6, 38.6], 43.3), ([0.0, 7.5e-4], 8.4e-4), ([-1.6, 1.2], 2.2)],
+)
+def test_a_plot_range_follows_its_data(values, top):
+    """The range ends at a round value just past the data, not at the next power of ten."""
+    lo, hi = nice_range(np.array(values))
+    assert max(values) <= hi <= top
+    assert lo <= min(min(values), 0.0) and (lo == 0.0 or -lo <= 1.1 * top)
+    assert nice_range(np.array([np.nan])) is None and nice_range(np.zeros(3)) is None
+
+
+def test_plots_name_their_units_and_draw_the_limit_only_near_it(run):
+    exp, tr = run
+    units = plot_units(tr)
+    assert units.base == ["mm"]
+    assert units.det_JJt[1] == "m⁴" and units.det_Jvs[1] == "kg·m³"
+    assert power_label(*units.det_JJt).startswith("10⁻")  # TREP-R: det(J Jᵀ) about 7e-4 m⁴
+    values, names = deflection_limits(tr, exp)  # far from 5 cm: no line
+    assert values.shape == (tr.t.shape[0], 0) and names == []
+    near = _experiment(limits=Limits(max_deflection=1.5 * np.abs(tr.xi).max()))
+    values, names = deflection_limits(tr, near)
+    assert names and values.shape == (tr.t.shape[0], len(names))
+    np.testing.assert_allclose(np.abs(values + (tr.xi - tr.dxi) * 1e3).max(axis=0),
+                               near.limits.max_deflection * 1e3)  # fmt: skip
+
+
+def test_the_orientation_error_is_plotted_for_a_pose_task():
+    robot = Robot.from_urdf(URDF, ["base_x"], Task("tip", ("x", "rz")))
+    q0 = np.deg2rad([139.0, -53.0, -60.0])
+    kin = robot.kinematics(np.zeros(1), q0)
+    path = TaskPath(robot.task, Hold(kin.p[:1], 6.0), OrientationHold(kin.R, 6.0))
+    resolver = make_resolver("pinv", {})
+    exp = Experiment(robot, path, resolver, 10.0, 10.0, q0, 0.2, Simulator(robot), name="x_rz")
+    tr = simulate(exp)
+    errors, names = tracking_errors(tr)
+    assert errors.shape == (tr.t.shape[0], 2) and "orientation [mrad]" in names[1]
+    np.testing.assert_allclose(errors[:, 1], tr.e_rot * 1e3)

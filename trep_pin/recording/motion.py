@@ -14,13 +14,21 @@ from typing import NamedTuple
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
 from ..experiment import Experiment
 from ..trajectory import Trajectory
 from .stream import TIMELINE, Color, animation_rows
 from .tip import tip_pose, tip_world, to_world
 
-__all__ = ["log_motion", "shown_base"]
+__all__ = ["GROWING", "log_motion", "shown_base"]
+
+#: Visible time range of an entity drawn as it grows: from the start to the time cursor.
+GROWING = rrb.VisibleTimeRange(
+    TIMELINE,
+    start=rrb.TimeRangeBoundary.infinite(),
+    end=rrb.TimeRangeBoundary.cursor_relative(seconds=0.0),
+)
 
 #: Colours of a frame's x, y, z arrows; the reference frame's are paler.
 _AXES_RGB = ((230, 50, 50), (50, 200, 50), (60, 110, 255))
@@ -53,8 +61,9 @@ def log_motion(
 ) -> None:
     r"""The robot and its end tip moving, at the animation rows where the state is finite.
 
-    Logs ``<paths>/actual`` (the end-tip path, a static strip of ``radius``
-    UI points), ``<paths>/tip`` (where the tip is now), ``<paths>/tip_frame``
+    Logs ``<paths>/actual`` (the end-tip path as it grows, segments of
+    ``radius`` UI points to be shown with the visible time range
+    :data:`GROWING`), ``<paths>/tip`` (where the tip is now), ``<paths>/tip_frame``
     (the task frame's x, y, z axes as red, green, blue arrows of
     ``axes_length`` [m]) and, with ``reference_color``,
     ``<paths>/reference_point`` (where the tip should be) and, for a task
@@ -75,9 +84,8 @@ def log_motion(
     if rows.size == 0:
         return
     tip, R_tip = tip_pose(tr.robot, tr.xi[rows], tr.q[rows])
-    actual = rr.LineStrips3D([tip], colors=color, radii=rr.Radius.ui_points(radius))
-    rec.log(f"{paths}/actual", actual, frame, static=True)
     time = [rr.TimeColumn(TIMELINE, duration=tr.t[rows])]
+    _log_actual_path(rec, f"{paths}/actual", tip, tr.t[rows], frame, color, radius)
     points = [("tip", tip, color)]
     frames = [_Frames("tip_frame", tip, R_tip, _AXES_RGB)]
     if reference_color is not None:
@@ -95,6 +103,30 @@ def log_motion(
     for f in frames:
         _log_frames(rec, f"{paths}/{f.name}", f, time, frame, axes_length)
     _log_joints(rec, tr, tree, rows, time, transforms, deflection_scale)
+
+
+def _log_actual_path(
+    rec: rr.RecordingStream,
+    entity: str,
+    tip: np.ndarray,
+    t: np.ndarray,
+    frame: rr.CoordinateFrame,
+    color: Color,
+    radius: float,
+) -> None:
+    """The end-tip path as it grows: at each row the segment from the row before to it.
+
+    The 3D view shows an entity's segments up to the time cursor
+    (:data:`GROWING`, a visible time range from the start to the cursor), so
+    the path is drawn as far as the tip has come, never ahead of it.  The
+    first row has a segment of length zero.
+    """
+    style = rr.LineStrips3D.from_fields(colors=color, radii=rr.Radius.ui_points(radius))
+    rec.log(entity, style, frame, static=True)
+    starts = np.vstack((tip[:1], tip[:-1]))
+    segments = np.stack((starts, tip), axis=1)  # (rows, 2, 3): one strip of two points a row
+    columns = rr.LineStrips3D.columns(strips=segments).partition([1] * len(t))
+    rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)], columns=columns)
 
 
 def _reference_point(tr: Trajectory, exp: Experiment, rows: np.ndarray) -> np.ndarray:

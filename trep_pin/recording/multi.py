@@ -30,6 +30,7 @@ import rerun.blueprint as rrb
 from ..exceptions import ModelError
 from ..experiment import Experiment
 from ..trajectory import Trajectory
+from .comparison_plots import PlottedRun, comparison_plot_views, det_decades, log_comparison_series
 from .documents import code_document
 from .framing import (
     auto_deflection_scale,
@@ -41,8 +42,7 @@ from .framing import (
     workspace_box,
 )
 from .geometry import log_robot
-from .motion import log_motion
-from .series import has_det_Jvs, send_series, y_axis
+from .motion import GROWING, log_motion
 from .stream import APPLICATION_ID, TIMELINE, Color, recording_id
 from .tip import log_reference_path
 
@@ -66,13 +66,6 @@ _REFERENCE_RGB = (150, 150, 150)
 #: and above flat workspaces, in front of (-y) and a little above ones that rise.
 _TOP_VIEW = (0.0, -0.9, 1.6)
 _SIDE_VIEW = (0.0, -2.0, 0.9)
-_PLOTS = (
-    ("base_deflection", "Base deflection Δξ [{unit}]"),
-    ("det_JJt", "det(J Jᵀ): kinematic singularity"),
-    ("det_Jvs", "det J_vs: algorithmic singularity"),
-    ("tracking_error", "Tracking error ‖p_d − p‖ [mm]"),
-)
-
 Box = tuple[np.ndarray, np.ndarray]
 
 
@@ -113,16 +106,21 @@ def write_comparison_recording(
     offsets = _side_by_side(boxes)
     if deflection_scale is None:
         deflection_scale = _common_deflection_scale(runs, boxes)
+    decades = det_decades([run.trajectory for run in runs])
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
-    rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets, deflection_scale))
+    rec.save(
+        path,
+        default_blueprint=_blueprint(runs, trees, boxes, offsets, deflection_scale, decades),
+    )
     try:
         rec.send_recording_name(f"compare: {name}")
-        for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
-            _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale)
+        # the text first: the viewer shows it while the robots' meshes load
         md = rr.MediaType.MARKDOWN
-        text = f"{table.rstrip()}\n\n{deflection_note(deflection_scale)}\n".lstrip()
-        rec.log("docs/comparison", rr.TextDocument(text, media_type=md), static=True)
+        text = f"{table.rstrip()}\n\n{_colour_key(runs)}\n{deflection_note(deflection_scale)}\n"
+        rec.log("docs/comparison", rr.TextDocument(text.lstrip(), media_type=md), static=True)
+        for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
+            _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale, decades)
         rec.flush()
     finally:
         rec.disconnect()
@@ -142,6 +140,16 @@ def _run_colors(count: int) -> list[Color]:
 
     colors = [_rgb(STYLES[i % len(STYLES)][0]) for i in range(count)]
     return [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
+
+
+#: Names of the runs' colours in the viewer (the figure's black is drawn light).
+_COLOUR_NAMES = ("white", "vermilion", "blue", "green", "pink", "orange", "sky blue", "grey")
+
+
+def _colour_key(runs: Sequence[RecordedRun]) -> str:
+    """One Markdown line naming each run's colour in the 3D view and the plots."""
+    names = [_COLOUR_NAMES[i % len(_COLOUR_NAMES)] for i in range(len(runs))]
+    return "- colours: " + ", ".join(f"**{r.label}** {c}" for r, c in zip(runs, names))
 
 
 def _common_deflection_scale(runs: Sequence[RecordedRun], boxes: Sequence[Box]) -> float:
@@ -192,6 +200,7 @@ def _log_run(
     offset: np.ndarray,
     color: tuple[int, int, int],
     deflection_scale: float,
+    decades: dict[str, int],
 ) -> None:
     label, key, tr, exp, recipe_text = run
     prefix = f"runs/{key}"
@@ -222,20 +231,19 @@ def _log_run(
         deflection_scale=deflection_scale,
         axes_length=frame_axes_length(box),
     )
-    time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
-    for entity, values, names in _series(label, tr):
-        send_series(rec, f"{prefix}/plots/{entity}", time, values, names, [color] * len(names))
+    log_comparison_series(rec, prefix, PlottedRun(label, key, tr), color, decades)
 
 
-def _series(label: str, tr: Trajectory) -> list[tuple[str, np.ndarray, list[str]]]:
-    """(entity, values, line names) of the plotted series of one run."""
-    robot = tr.robot
-    names = [label] if robot.k == 1 else [f"{label} {b}" for b in robot.base_joints]
-    out = [("base_deflection", tr.dxi * 1e3, names), ("det_JJt", tr.det_JJt, [label])]
-    if has_det_Jvs(tr):
-        out.append(("det_Jvs", tr.det_Jvs, [label]))
-    out.append(("tracking_error", tr.e_track * 1e3, [label]))
-    return out
+def _units(runs: Sequence[RecordedRun]) -> dict[str, str]:
+    """The units of the plots over all runs (``mm / mrad`` where they differ)."""
+    from ..figures.units import deflection_unit, det_JJt_unit, det_Jvs_unit, units
+
+    robots = [run.experiment.robot for run in runs]
+    return {
+        "base_deflection": units({deflection_unit(r) for r in robots}),
+        "det_JJt": units({det_JJt_unit(r) for r in robots}),
+        "det_Jvs": units({det_Jvs_unit(r) for r in robots if r.n == r.m + r.k}),
+    }
 
 
 def _blueprint(
@@ -244,8 +252,8 @@ def _blueprint(
     boxes: Sequence[Box],
     offsets: Sequence[np.ndarray],
     deflection_scale: float,
+    decades: dict[str, int],
 ) -> rrb.Blueprint:
-    from ..figures import deflection_unit, units
 
     contents = []
     for run in runs:
@@ -255,40 +263,24 @@ def _blueprint(
         f"/runs/{run.key}/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)
         for run, tree in zip(runs, trees)
     }
+    growing = {f"/runs/{run.key}/paths/actual": GROWING for run in runs}
     lo = np.min([box[0] + o for box, o in zip(boxes, offsets)], axis=0)
     hi = np.max([box[1] + o for box, o in zip(boxes, offsets)], axis=0)
     scene = rrb.Spatial3DView(
         name=f"Robots and end-tip paths (base deflection ×{deflection_scale:g})",
         origin="/",
         contents=contents,
-        overrides=hidden,
+        overrides={**hidden, **growing},
         eye_controls=orbit_eye(lo, hi, _TOP_VIEW if is_flat((lo, hi)) else _SIDE_VIEW),
     )
-    legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
-    # the y axes are framed on the runs that completed: one that diverged runs off the axis
-    framed = {run.key for run in runs if run.trajectory.completed} or {run.key for run in runs}
-    unit = units({deflection_unit(run.experiment.robot) for run in runs})
-    series = {run.key: {e: v for e, v, _ in _series("", run.trajectory)} for run in runs}
-    plots = []
-    for entity, title in _PLOTS:
-        keys = [run.key for run in runs if entity in series[run.key]]
-        if not keys:
-            continue
-        values = [np.ravel(series[k][entity]) for k in keys if k in framed]
-        plots.append(
-            rrb.TimeSeriesView(
-                name=title.format(unit=unit),
-                origin="/",
-                contents=[f"/runs/{k}/plots/{entity}" for k in keys],
-                axis_y=y_axis(np.concatenate(values)) if values else None,
-                plot_legend=legend,
-            )
-        )
+    duration = max(run.experiment.duration for run in runs)
+    plotted = [PlottedRun(run.label, run.key, run.trajectory) for run in runs]
+    plots, shares = comparison_plot_views(plotted, duration, decades, _units(runs))
     docs = rrb.TextDocumentView(name="Comparison", origin="/docs/comparison")
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(scene, docs, row_shares=[3, 1]),
-            rrb.Vertical(*plots),
+            rrb.Vertical(*plots, row_shares=shares),
             column_shares=[1, 1],
         ),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed"),

@@ -9,22 +9,29 @@ resolver's diagnostics on ``/plots/diagnostics/<name>``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
+import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..experiment import Experiment
 from ..robot import Robot
 from ..trajectory import Trajectory
-from .series import has_det_Jvs, send_series, y_axis
+from .series import decade, has_det_Jvs, legend, power_label, send_series, time_axis, y_axis
 from .stream import TIMELINE, Color
 
 __all__ = [
     "ACTUAL_COLOR",
     "PALETTE",
+    "PlotUnits",
+    "deflection_limits",
     "diagnostics_view",
     "joint_units",
     "log_run_series",
+    "plot_units",
     "run_plot_views",
+    "tracking_errors",
 ]
 
 #: Colour of the actual end-tip path and of the tracking error.
@@ -55,34 +62,102 @@ def joint_units(robot: Robot, joints: Sequence[str], scale: str) -> list[str]:
     return out
 
 
-def log_run_series(rec: rr.RecordingStream, tr: Trajectory) -> None:
-    """Every plotted series of one run, at every control step."""
+def log_run_series(rec: rr.RecordingStream, tr: Trajectory, exp: Experiment) -> None:
+    """Every plotted series of one run, at every control step (units: :func:`plot_units`)."""
     if tr.t.shape[0] == 0:
         return
     robot = tr.robot
     time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
     colors = [PALETTE[i % len(PALETTE)] for i in range(max(robot.k, robot.n))]
+    units = plot_units(tr)
 
-    units = joint_units(robot, robot.base_joints, "milli")
-    send_series(
-        rec,
-        "plots/base_deflection",
-        time,
-        tr.dxi * 1e3,
-        [f"Δξ {b} [{u}]" for b, u in zip(robot.base_joints, units)],
-        colors[: robot.k],
-    )
-    send_series(rec, "plots/det_JJt", time, tr.det_JJt, ["det(J Jᵀ)"], [(200, 200, 200)])
+    names = [f"Δξ {b} [{u}]" for b, u in zip(robot.base_joints, units.base)]
+    send_series(rec, "plots/base_deflection", time, tr.dxi * 1e3, names, colors[: robot.k])
+    _log_deflection_limit(rec, tr, exp, time)
+    det = tr.det_JJt / 10.0 ** units.det_JJt[0]
+    send_series(rec, "plots/det_JJt", time, det, [_det_name("det(J J^T)", units.det_JJt)],
+                [(200, 200, 200)])  # fmt: skip
     if has_det_Jvs(tr):
-        send_series(rec, "plots/det_Jvs", time, tr.det_Jvs, ["det J_vs"], [(170, 110, 230)])
-    send_series(
-        rec, "plots/tracking_error", time, tr.e_track * 1e3, ["‖p_d − p‖ [mm]"], [ACTUAL_COLOR]
-    )
+        det = tr.det_Jvs / 10.0 ** units.det_Jvs[0]
+        send_series(rec, "plots/det_Jvs", time, det, [_det_name("det J_vs", units.det_Jvs)],
+                    [(170, 110, 230)])  # fmt: skip
+    errors, names = tracking_errors(tr)
+    send_series(rec, "plots/tracking_error", time, errors, names, [ACTUAL_COLOR, (255, 190, 60)])
     _log_joint_velocities(rec, tr, time, colors[: robot.n])
     for i, (key, values) in enumerate(sorted(tr.diagnostics.items())):
         send_series(
             rec, f"plots/diagnostics/{key}", time, values, [key], [PALETTE[i % len(PALETTE)]]
         )
+
+
+class PlotUnits(NamedTuple):
+    """Units of the plotted series: per base coordinate, and (power of ten, unit) of the dets."""
+
+    base: list[str]
+    det_JJt: tuple[int, str]
+    det_Jvs: tuple[int, str]
+
+
+def plot_units(tr: Trajectory) -> PlotUnits:
+    r"""The units the plots use: mm or mrad for :math:`\Delta\xi`, the dets in units of
+    their largest power of ten (:func:`~trep_pin.recording.series.decade`)."""
+    from ..figures.units import det_JJt_unit, det_Jvs_unit
+
+    robot = tr.robot
+    return PlotUnits(
+        joint_units(robot, robot.base_joints, "milli"),
+        (decade(tr.det_JJt), det_JJt_unit(robot)),
+        (decade(tr.det_Jvs), det_Jvs_unit(robot)),
+    )
+
+
+def _det_name(symbol: str, unit: tuple[int, str]) -> str:
+    return f"{symbol} [{power_label(*unit)}]"
+
+
+def tracking_errors(tr: Trajectory) -> tuple[np.ndarray, list[str]]:
+    """The position error [mm] and, for a task with orientation axes, the orientation error
+    [mrad], one column each, with their line names."""
+    task = tr.robot.task
+    columns, names = [], []
+    if task.position_index:
+        columns.append(tr.e_track * 1e3)
+        names.append("‖e_p‖ position [mm]")
+    if task.orientation_axes:
+        columns.append(tr.e_rot * 1e3)
+        names.append("‖e_o‖ orientation [mrad]")
+    return np.column_stack(columns), names
+
+
+def deflection_limits(tr: Trajectory, exp: Experiment) -> tuple[np.ndarray, list[str]]:
+    r"""The divergence limit as :math:`\Delta\xi` [mm or mrad], where the run comes near it.
+
+    A run diverges at :math:`|\xi| > \xi_{max}` (``exp.limits.max_deflection``),
+    that is at :math:`\Delta\xi = \pm\xi_{max} - \xi_{eq}`.  One line per
+    base coordinate and side that the run's :math:`\xi` comes within half of;
+    none (an array of no columns) for a run that stays far from it.
+    """
+    robot, limit = tr.robot, float(exp.limits.max_deflection)
+    xi_eq = tr.xi - tr.dxi
+    columns, names = [], []
+    for j, (b, u) in enumerate(
+        zip(robot.base_joints, joint_units(robot, robot.base_joints, "milli"))
+    ):
+        xi = tr.xi[:, j][np.isfinite(tr.xi[:, j])]
+        for sign in (1.0, -1.0):
+            if xi.size and (sign * xi).max() >= 0.5 * limit:
+                columns.append((sign * limit - xi_eq[:, j]) * 1e3)
+                names.append(f"divergence limit {b} [{u}]")
+    return np.column_stack(columns) if columns else np.empty((tr.t.shape[0], 0)), names
+
+
+def _log_deflection_limit(
+    rec: rr.RecordingStream, tr: Trajectory, exp: Experiment, time: list
+) -> None:
+    values, names = deflection_limits(tr, exp)
+    if names:
+        send_series(rec, "plots/base_deflection/limit", time, values, names,
+                    [(150, 150, 150)] * len(names), [1.0] * len(names))  # fmt: skip
 
 
 def _log_joint_velocities(
@@ -98,7 +173,7 @@ def _log_joint_velocities(
         "plots/joint_velocity/commanded",
         time,
         tr.dq_cmd,
-        [f"{a} cmd [{u}]" for a, u in zip(robot.arm_joints, units)],
+        [""] * robot.n,
         light,
         [3.0] * robot.n,
     )
@@ -113,58 +188,71 @@ def _log_joint_velocities(
     )
 
 
-def _legend() -> rrb.PlotLegend:
-    return rrb.PlotLegend(rrb.Corner2D.RightTop)
+def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
+    """The stacked plot views of :func:`log_run_series`, each framed on its data.
 
-
-def run_plot_views(tr: Trajectory) -> list[rrb.TimeSeriesView]:
-    """The stacked plot views of :func:`log_run_series`, each framed on its data."""
-    legend = _legend()
+    All share the time axis 0 to the run's planned duration; a view of one
+    line has no legend (its name says what and in which unit), one of
+    several has its legend above the data.
+    """
+    units = plot_units(tr)
+    robot = tr.robot
+    limits, _ = deflection_limits(tr, exp)
+    dxi = np.column_stack((tr.dxi * 1e3, limits))
+    unit = "/".join(dict.fromkeys(units.base))
+    grey = " (grey: divergence limit)" if limits.shape[1] else ""
+    errors, names = tracking_errors(tr)
+    what = " [mm]" if len(names) == 1 else " [mm, mrad]"
+    views = [
+        (f"Base deflection Δξ [{unit}], peak {_peak(tr.dxi * 1e3)}{grey}", "base_deflection",
+         dxi, robot.k),
+        (f"Kinematic singularity {_det_name('det(J J^T)', units.det_JJt)}", "det_JJt",
+         tr.det_JJt / 10.0**units.det_JJt[0], 1),
+    ]  # fmt: skip
+    if has_det_Jvs(tr):
+        views.append((f"Algorithmic singularity {_det_name('det J_vs', units.det_Jvs)}",
+                      "det_Jvs", tr.det_Jvs / 10.0**units.det_Jvs[0], 1))  # fmt: skip
+    views.append((f"Tracking error{what}, peak {_peak(errors)}", "tracking_error", errors,
+                  len(names)))  # fmt: skip
+    axis_x = time_axis(exp.duration)
     plots = [
         rrb.TimeSeriesView(
-            name="Base deflection",
-            origin="/plots/base_deflection",
-            axis_y=y_axis(tr.dxi * 1e3),
-            plot_legend=legend,
-        ),
-        rrb.TimeSeriesView(
-            name="det(J Jᵀ): kinematic singularity",
-            origin="/plots/det_JJt",
-            axis_y=y_axis(tr.det_JJt),
-            plot_legend=legend,
-        ),
-    ]
-    if has_det_Jvs(tr):
-        plots.append(
-            rrb.TimeSeriesView(
-                name="det J_vs: algorithmic singularity",
-                origin="/plots/det_Jvs",
-                axis_y=y_axis(tr.det_Jvs),
-                plot_legend=legend,
-            )
+            name=name,
+            origin=f"/plots/{entity}",
+            axis_x=axis_x,
+            axis_y=y_axis(values, legend=entries if entries > 1 else 0),
+            plot_legend=legend(entries),
         )
-    plots += [
-        rrb.TimeSeriesView(
-            name="Tracking error",
-            origin="/plots/tracking_error",
-            axis_y=y_axis(tr.e_track * 1e3),
-            plot_legend=legend,
-        ),
-        # framed on the measured velocities: a command that spikes runs off the axis
-        rrb.TimeSeriesView(
-            name="Joint velocities",
-            origin="/plots/joint_velocity",
-            axis_y=y_axis(tr.dq, max_steps=8),
-            plot_legend=legend,
-        ),
+        for name, entity, values, entries in views
     ]
+    # framed on the measured velocities: a command that spikes runs off the axis
+    plots.append(
+        rrb.TimeSeriesView(
+            name="Joint velocities (light: commanded) [rad/s, m/s]"
+            if any(robot.is_prismatic(a) for a in robot.arm_joints)
+            else "Joint velocities (light: commanded) [rad/s]",
+            origin="/plots/joint_velocity",
+            axis_x=axis_x,
+            axis_y=y_axis(tr.dq, max_steps=8),
+            plot_legend=legend(robot.n),
+        )
+    )
     return plots
 
 
-def diagnostics_view(tr: Trajectory) -> rrb.TimeSeriesView | None:
+def _peak(values: np.ndarray) -> str:
+    """The largest finite ``|values|``, three digits."""
+    finite = np.abs(values[np.isfinite(values)])
+    return f"{finite.max():.3g}" if finite.size else "-"
+
+
+def diagnostics_view(tr: Trajectory, exp: Experiment) -> rrb.TimeSeriesView | None:
     """The view of the resolver's diagnostics, or None for a resolver without any."""
     if not tr.diagnostics:
         return None
     return rrb.TimeSeriesView(
-        name="Resolver diagnostics", origin="/plots/diagnostics", plot_legend=_legend()
+        name="Resolver diagnostics",
+        origin="/plots/diagnostics",
+        axis_x=time_axis(exp.duration),
+        plot_legend=legend(len(tr.diagnostics)),
     )

@@ -1,4 +1,4 @@
-"""Plotted time series: lines sent column-wise, y axes framed on their data."""
+"""Plotted time series: lines sent column-wise, axes framed on their data, legends."""
 
 from __future__ import annotations
 
@@ -12,7 +12,16 @@ import rerun.blueprint as rrb
 from ..trajectory import Trajectory
 from .stream import Color
 
-__all__ = ["has_det_Jvs", "send_series", "y_axis"]
+__all__ = [
+    "decade",
+    "has_det_Jvs",
+    "legend",
+    "nice_range",
+    "power_label",
+    "send_series",
+    "time_axis",
+    "y_axis",
+]
 
 
 def has_det_Jvs(tr: Trajectory) -> bool:
@@ -46,22 +55,85 @@ def send_series(
     rec.send_columns(entity, indexes=time, columns=rr.Scalars.columns(scalars=values))
 
 
-def y_axis(values: np.ndarray, max_steps: int = 5) -> rrb.ScalarAxis | None:
-    """A y axis spanning zero and the data, cut at round values (None without finite data).
+#: Round steps of an axis, times a power of ten.
+_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
+#: Share of a plot's height one legend entry takes (a plot about 170 points high).
+_LEGEND_ENTRY = 0.12
 
-    The viewer labels ticks only at powers of ten, so the range is widened to
-    whole multiples of a power of ten ``step`` chosen for at most
-    ``max_steps`` steps, plus a small margin: every plot then shows a few
-    labelled ticks.
+
+def nice_range(
+    values: np.ndarray, max_steps: int = 5, *, zero: bool = True
+) -> tuple[float, float] | None:
+    """A range around the finite ``values`` (and zero, with ``zero``), cut at round values.
+
+    The step is 1, 2, 2.5 or 5 times a power of ten, the smallest that spans
+    the data in at most ``max_steps`` steps; the range is widened to whole
+    steps plus a margin of 4 %.  None without finite data or with one value.
     """
     finite = np.asarray(values, dtype=float)
     finite = finite[np.isfinite(finite)]
     if finite.size == 0:
         return None
-    lo, hi = min(float(finite.min()), 0.0), max(float(finite.max()), 0.0)
+    lo, hi = float(finite.min()), float(finite.max())
+    if zero:
+        lo, hi = min(lo, 0.0), max(hi, 0.0)
     if not hi > lo:
         return None
-    step = 10.0 ** math.ceil(math.log10((hi - lo) / max_steps))
+    raw = (hi - lo) / max_steps
+    power = 10.0 ** math.floor(math.log10(raw))
+    step = next(s * power for s in _STEPS if s * power >= raw * (1 - 1e-9))
     lo, hi = math.floor(lo / step + 1e-9) * step, math.ceil(hi / step - 1e-9) * step
     margin = 0.04 * (hi - lo)
-    return rrb.ScalarAxis(range=(lo - margin if lo < 0 else lo, hi + margin))
+    return (lo - margin if lo < 0 or not zero else lo, hi + margin)
+
+
+def y_axis(values: np.ndarray, max_steps: int = 5, legend: int = 0) -> rrb.ScalarAxis | None:
+    """A y axis on :func:`nice_range` of the data (None without finite data).
+
+    With a legend of ``legend`` entries in the top corner, the top is raised
+    so that the legend stands above the data.
+    """
+    span = nice_range(values, max_steps)
+    if span is None:
+        return None
+    lo, hi = span
+    if 1 < legend <= 3:
+        share = min(0.6, _LEGEND_ENTRY * legend + 0.04)
+        hi = lo + (hi - lo) / (1.0 - share)
+    return rrb.ScalarAxis(range=(lo, hi), zoom_lock=False)
+
+
+def time_axis(duration: float) -> rrb.TimeAxis:
+    """The shared time axis of the plots: 0 to ``duration`` [s], also for a run that stopped."""
+    return rrb.TimeAxis(
+        link=rrb.components.LinkAxis.LinkToGlobal,
+        view_range=rr.TimeRange(
+            start=rr.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rr.TimeRangeBoundary.absolute(seconds=float(duration)),
+        ),
+    )
+
+
+def legend(entries: int) -> rrb.PlotLegend:
+    """A legend in the top right corner for several lines; none for one (the title names it)."""
+    return rrb.PlotLegend(rrb.Corner2D.RightTop, visible=entries > 1)
+
+
+_SUPERSCRIPT = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+
+
+def decade(values: np.ndarray) -> int:
+    """The power of ten of the largest finite ``|values|`` (0 without any): plotted in its units.
+
+    A determinant of 0.0002 is plotted as 2 in units of 10⁻⁴, so that every
+    plot's tick labels have a few digits and the plots' time axes line up.
+    """
+    finite = np.abs(np.asarray(values, dtype=float))
+    finite = finite[np.isfinite(finite) & (finite > 0)]
+    return int(math.floor(math.log10(float(finite.max())))) if finite.size else 0
+
+
+def power_label(exponent: int, unit: str = "") -> str:
+    """``10⁻⁴ m⁴``, ``m⁴`` for exponent 0, ``10⁻⁴`` without a unit; the unit as given."""
+    power = f"10{str(exponent).translate(_SUPERSCRIPT)}" if exponent else ""
+    return " ".join(p for p in (power, unit) if p) or "-"

@@ -21,7 +21,9 @@ Entity paths:
   static transforms (the fixed joints, and the locked joints of
   ``Robot.locked_joints`` at their values), ``/tf`` the moving joints'
   transforms (all joints on one entity, told apart by their child frame);
-* ``/paths/reference``, ``/paths/actual``: end-tip paths (static strips);
+* ``/paths/reference``: the planned end-tip path (a static dashed strip);
+  ``/paths/actual``: the path the tip took, one segment per animation row,
+  shown up to the time cursor;
   ``/paths/reference_point``, ``/paths/tip``: where they are now;
   ``/paths/tip_frame``, ``/paths/reference_frame``: the task frame and, for a
   task with orientation axes, the desired one (x, y, z arrows);
@@ -53,7 +55,7 @@ from .framing import (
     workspace_box,
 )
 from .geometry import log_robot
-from .motion import log_motion
+from .motion import GROWING, log_motion
 from .run_plots import ACTUAL_COLOR, diagnostics_view, log_run_series, run_plot_views
 from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id
 from .tip import log_reference_path
@@ -111,13 +113,13 @@ def write_recording(
     scale = auto_deflection_scale(tr, box) if deflection_scale is None else deflection_scale
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(exp.name))
-    rec.save(path, default_blueprint=_blueprint(tr, tree, box, scale))
+    rec.save(path, default_blueprint=_blueprint(tr, exp, tree, box, scale))
     try:
         rec.send_recording_name(exp.name)
         rec.send_property("run", run_properties(tr, exp, status, scale, warnings))
         log_robot(rec, tree, tr.robot)
         log_documents(rec, tr, exp, recipe_text, status, scale, warnings)
-        log_run_series(rec, tr)
+        log_run_series(rec, tr, exp)
         _log_paths(rec, tr, exp, tree, scale, frame_axes_length(box))
         rec.flush()
     finally:
@@ -163,6 +165,7 @@ def _log_paths(
 
 def _blueprint(
     tr: Trajectory,
+    exp: Experiment,
     tree: rr.urdf.UrdfTree,
     box: tuple[np.ndarray, np.ndarray],
     scale: float,
@@ -171,15 +174,18 @@ def _blueprint(
         name=f"Robot and end-tip paths (base deflection ×{scale:g})",
         origin="/",
         contents=["+ /**", "- /plots/**", "- /docs/**"],
-        overrides={f"/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)},
+        overrides={
+            f"/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False),
+            "/paths/actual": GROWING,
+        },
         eye_controls=orbit_eye(*box, _TOP_VIEW if is_flat(box) else _SIDE_VIEW),
     )
-    plots = run_plot_views(tr)
+    plots = run_plot_views(tr, exp)
     docs = [
         rrb.TextDocumentView(name="Status", origin="/docs/status"),
         rrb.TextDocumentView(name="Recipe", origin="/docs/recipe"),
     ]
-    diagnostics = diagnostics_view(tr)
+    diagnostics = diagnostics_view(tr, exp)
     if diagnostics is not None:
         docs.append(diagnostics)
     return rrb.Blueprint(
