@@ -128,6 +128,11 @@ def _read_back(path: Path) -> tuple[dict[str, int], dict[str, list]]:
     return dict(rows), names
 
 
+def _plotted(steps: int) -> int:
+    """Rows of a comparison's series of ``steps`` steps of 1 ms: at 500 Hz, and the last."""
+    return len(range(0, steps, 2)) + (steps % 2 == 0)
+
+
 def _check_recording(path: Path, labels: list[str], keys: list[str], steps: list[int]) -> None:
     res = subprocess.run(
         [rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60
@@ -137,9 +142,10 @@ def _check_recording(path: Path, labels: list[str], keys: list[str], steps: list
     deflection = sorted(e for e in rows if e.endswith("/plots/base_deflection"))
     assert deflection == sorted(f"/runs/{k}/plots/base_deflection" for k in keys)
     for label, key, n in zip(labels, keys, steps):
-        assert rows[f"/runs/{key}/plots/base_deflection"] == n
+        assert rows[f"/runs/{key}/plots/base_deflection"] == _plotted(n)
         assert names[f"/runs/{key}/plots/base_deflection"] == [label]
-        assert rows[f"/runs/{key}/tf"] > 0  # the robot moves, on its own frames
+    # the robots move: their visuals, drawn once for all, have one pose per use and row
+    assert any(e.startswith("/meshes/") for e in rows)
     reader = rr.chunk.RrdReader(path)
     assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
 
@@ -236,8 +242,9 @@ def test_diverged_run_is_kept_and_marked(tmp_path):
     assert f"- **trep_r_pinv_sc (2)**: {bad['reason']}" in markdown
     assert "| trep_r_pinv_sc (2) | trep_r_pinv_sc | PinvSC damped | diverged |" in markdown
     rows, _ = _read_back(res.out_dir / "comparison.rrd")
-    assert rows["/runs/trep_r_pinv_sc/plots/base_deflection"] == STEPS
-    assert rows["/runs/trep_r_pinv_sc_2/plots/base_deflection"] == bad["steps"] < STEPS
+    assert rows["/runs/trep_r_pinv_sc/plots/base_deflection"] == _plotted(STEPS)
+    assert rows["/runs/trep_r_pinv_sc_2/plots/base_deflection"] == _plotted(bad["steps"])
+    assert bad["steps"] < STEPS
     assert (res.out_dir / "compare.png").stat().st_size > 0
 
 

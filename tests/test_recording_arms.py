@@ -8,7 +8,9 @@ prismatic joints of the URDF that the recording draws.
 
 from __future__ import annotations
 
+import hashlib
 import subprocess
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -141,3 +143,57 @@ def test_framing_suits_an_arm_of_a_metre(panda):
     assert 0.5 < size < 1.2  # [m]
     assert not is_flat(box)  # seen from the side, not from above
     assert frame_axes_length(box) == pytest.approx(0.1 * size)
+
+
+def _mesh_blobs(path: Path) -> list[tuple[str, str]]:
+    """(entity, sha1 of the bytes) of every mesh file the recording holds."""
+    out = []
+    for chunk in rr.chunk.RrdReader(path).store().stream().to_chunks():
+        batch = chunk.to_record_batch()
+        if "Asset3D:blob" in batch.schema.names:
+            for blob in batch.column("Asset3D:blob").to_pylist():
+                out.append((str(chunk.entity_path), hashlib.sha1(bytes(blob[0])).hexdigest()))
+    return out
+
+
+def test_a_comparison_holds_each_mesh_file_once(panda, multi):
+    """Two Pandas: each visual mesh file of the URDF once (the two fingers share one)."""
+    exp, tr = panda
+    root = ET.parse(exp.robot.source).getroot()
+    files = {m.get("filename") for m in root.iterfind("link/visual/geometry/mesh")}
+    blobs = _mesh_blobs(multi)
+    assert len({h for _, h in blobs}) == len(blobs) == len(files) >= 10
+    assert all(entity.startswith("/meshes/") for entity, _ in blobs)
+    # one instance per robot and link, at each animation row
+    store = rr.chunk.RrdReader(multi).store()
+    for chunk in store.stream().to_chunks():
+        if str(chunk.entity_path).startswith("/meshes/") and not chunk.is_static:
+            poses = chunk.to_record_batch().column("InstancePoses3D:translations").to_pylist()
+            assert {len(p) for p in poses} <= {2, 4}  # the fingers' mesh: 2 links x 2 robots
+    assert len(_mesh_blobs(multi)) < len(_mesh_blobs_of_sdk(exp.robot.source))
+
+
+def _mesh_blobs_of_sdk(urdf: Path) -> list:
+    """The mesh files the Rerun SDK logs for one copy of the URDF (visual and collision)."""
+    chunks = rr.urdf.UrdfTree.from_file_path(urdf).stream().to_chunks()
+    return [c for c in chunks if "Asset3D:blob" in c.to_record_batch().schema.names]
+
+
+def test_the_comparison_instances_stand_where_the_single_recording_draws_the_links(panda, multi):
+    """The instance of a link's mesh is at the link's pose (forward kinematics) in the scene."""
+    exp, tr = panda
+    import pinocchio as pin
+
+    model, data = exp.robot.model, exp.robot.model.createData()
+    pin.framesForwardKinematics(model, data, exp.robot.full_q(tr.xi[0], tr.q[0]))
+    link7 = data.oMf[model.getFrameId("panda_link7")].translation
+    for chunk in rr.chunk.RrdReader(multi).store().stream().to_chunks():
+        if str(chunk.entity_path).endswith("_panda_link7") and not chunk.is_static:
+            first = np.array(chunk.to_record_batch().column("InstancePoses3D:translations")
+                             .to_pylist()[0])  # fmt: skip
+            break
+    else:
+        raise AssertionError("no instances of panda_link7's mesh")
+    # robot "a" at the scene's origin offset, "b" beside it along x: the same y and z
+    np.testing.assert_allclose(first[:, 1:], np.tile(link7[1:], (2, 1)), atol=1e-6)
+    assert first[1, 0] > first[0, 0]

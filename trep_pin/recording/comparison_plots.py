@@ -7,6 +7,9 @@ its peak in its name.  :math:`\det(J J^T)` and :math:`\det J_{vs}` are
 shared plots, one line per run, in the runs' colours (the colours of their
 labels in the 3D view), in units of a power of ten common to the runs.
 
+The series are thinned to at most :data:`PLOT_RATE` (the recording of one
+run keeps every control step): a comparison of four runs stays small.
+
 Entities: ``/runs/<key>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``.
 """
 
@@ -21,10 +24,19 @@ import rerun.blueprint as rrb
 
 from ..trajectory import Trajectory
 from .series import decade, has_det_Jvs, legend, power_label, send_series, time_axis, y_axis
-from .stream import TIMELINE, Color
+from .stream import TIMELINE, Color, rows_at_rate
 
-__all__ = ["PlottedRun", "comparison_plot_views", "det_decades", "log_comparison_series"]
+__all__ = [
+    "PLOT_RATE",
+    "PlottedRun",
+    "plot_rows",
+    "comparison_plot_views",
+    "det_decades",
+    "log_comparison_series",
+]
 
+#: Highest rate of a comparison's series [Hz]: every second step of a 1 kHz run.
+PLOT_RATE = 500.0
 #: The shared plots: entity, symbol, what it shows.
 _SHARED = (
     ("det_JJt", "det(J J^T)", "Kinematic singularity"),
@@ -62,6 +74,11 @@ def _shared(tr: Trajectory, decades: dict[str, int]) -> dict[str, np.ndarray]:
     return out
 
 
+def plot_rows(tr: Trajectory) -> np.ndarray:
+    """Rows of the series: at most about :data:`PLOT_RATE` per second, and the last."""
+    return rows_at_rate(tr, PLOT_RATE)
+
+
 def log_comparison_series(
     rec: rr.RecordingStream,
     prefix: str,
@@ -71,13 +88,16 @@ def log_comparison_series(
 ) -> None:
     """One run's series under ``<prefix>/plots/``, all in the run's colour."""
     tr = run.trajectory
-    time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
+    rows = plot_rows(tr)
+    time = [rr.TimeColumn(TIMELINE, duration=tr.t[rows])]
     robot = tr.robot
     names = [run.label] if robot.k == 1 else [f"{run.label} {b}" for b in robot.base_joints]
     series = {**_own(tr), **_shared(tr, decades)}
     for entity, values in series.items():
         lines = names if entity == "base_deflection" else [run.label]
-        send_series(rec, f"{prefix}/plots/{entity}", time, values, lines, [color] * len(lines))
+        send_series(
+            rec, f"{prefix}/plots/{entity}", time, values[rows], lines, [color] * len(lines)
+        )
 
 
 def _peak(values: np.ndarray) -> str:

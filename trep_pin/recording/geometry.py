@@ -13,7 +13,7 @@ import rerun as rr
 from ..robot import Robot
 from .stream import STATIC_TRANSFORMS
 
-__all__ = ["log_robot", "static_joint_transforms"]
+__all__ = ["log_robot", "log_static_transforms", "robot_chunks", "static_joint_transforms"]
 
 
 def static_joint_transforms(
@@ -64,11 +64,23 @@ def log_robot(
             does not have are left out).
         prefix: Entity path put before the URDF's entities (``runs/<key>``), or none.
     """
+    rr.send_chunks(robot_chunks(tree, prefix), recording=rec)
+    log_static_transforms(rec, tree, robot, prefix)
+
+
+def robot_chunks(tree: rr.urdf.UrdfTree, prefix: str = "") -> rr.chunk.LazyChunkStream:
+    """The URDF's static geometry chunks, under the entity path ``prefix`` (if any)."""
     stream = tree.stream(include_joint_transforms=False)
     if prefix:
         # the SDK's entity_path_prefix takes one path part only
         stream = stream.map(lambda c: c.with_entity_path(f"/{prefix}{c.entity_path}"))
-    rr.send_chunks(stream, recording=rec)
+    return stream
+
+
+def log_static_transforms(
+    rec: rr.RecordingStream, tree: rr.urdf.UrdfTree, robot: Robot, prefix: str = ""
+) -> None:
+    """:func:`static_joint_transforms` of ``robot``'s locks, as one chunk on ``<prefix>/tf_static``."""
     entity = f"{prefix}/{STATIC_TRANSFORMS}" if prefix else STATIC_TRANSFORMS
     columns = static_joint_transforms(tree, robot.locked_joints)
     rec.send_columns(entity, indexes=[], columns=columns)

@@ -18,7 +18,7 @@ import rerun.blueprint as rrb
 
 from ..experiment import Experiment
 from ..trajectory import Trajectory
-from .stream import TIMELINE, Color, animation_rows
+from .stream import TIMELINE, Color, finite_animation_rows
 from .tip import tip_pose, tip_world, to_world
 
 __all__ = ["GROWING", "log_motion", "shown_base"]
@@ -51,7 +51,7 @@ def log_motion(
     tree: rr.urdf.UrdfTree,
     *,
     paths: str,
-    transforms: str,
+    transforms: str | None,
     frame: rr.CoordinateFrame,
     color: Color,
     radius: float,
@@ -69,8 +69,8 @@ def log_motion(
     ``<paths>/reference_point`` (where the tip should be) and, for a task
     with orientation axes, ``<paths>/reference_frame`` (the desired frame
     :math:`R_d` at that point, in paler colours), all in ``frame``; and on
-    ``transforms`` one ``Transform3D`` per moving joint and row, told apart
-    by their child frame (``tree``'s frames, with its prefix).
+    ``transforms`` (unless None) one ``Transform3D`` per moving joint and
+    row, told apart by their child frame (``tree``'s frames, with its prefix).
 
     The base joints are drawn at :func:`shown_base` with ``deflection_scale``
     :math:`s`; the arm hangs on the drawn base, so for :math:`s > 1` it moves
@@ -79,8 +79,7 @@ def log_motion(
     arm's tip is then off them by the extra base motion,
     :math:`(s - 1)\,\Delta\xi` for a translational base.
     """
-    rows = animation_rows(tr)
-    rows = rows[np.isfinite(tr.xi[rows]).all(axis=1) & np.isfinite(tr.q[rows]).all(axis=1)]
+    rows = finite_animation_rows(tr)
     if rows.size == 0:
         return
     tip, R_tip = tip_pose(tr.robot, tr.xi[rows], tr.q[rows])
@@ -102,7 +101,8 @@ def log_motion(
         )
     for f in frames:
         _log_frames(rec, f"{paths}/{f.name}", f, time, frame, axes_length)
-    _log_joints(rec, tr, tree, rows, time, transforms, deflection_scale)
+    if transforms is not None:
+        _log_joints(rec, tr, tree, rows, time, transforms, deflection_scale)
 
 
 def _log_actual_path(

@@ -2,15 +2,18 @@ r"""One Rerun recording of several runs: the robots side by side, shared plots.
 
 :func:`write_comparison_recording` writes the ``comparison.rrd`` of
 ``trep-pin compare`` (:mod:`trep_pin.compare`): all runs on one ``time``
-timeline, each robot on its own frames (prefixed ``<key>/``) and placed
-along x in a common frame :data:`SCENE_FRAME`, and one line per run in
-shared plot views.  Colours are those of the comparison figure
+timeline, each robot's root frame (prefixed ``<key>/``) placed along x in
+a common frame :data:`SCENE_FRAME`, its visuals drawn once per distinct mesh
+or shape with one instance per use, and each run's series in plots of its
+own or shared (:mod:`~trep_pin.recording.comparison_plots`).  Colours are those of the comparison figure
 (:data:`trep_pin.figures.STYLES`).  The base deflections are drawn in 3D
 with one common factor, as in :func:`~trep_pin.recording.write_recording`.
 
-Entity paths: ``/runs/<key>/<robot>/...`` (geometry), ``/runs/<key>/tf`` and
-``/runs/<key>/tf_static`` (its transforms, frames prefixed ``<key>/``; the
-locked joints at their values),
+Entity paths: ``/meshes/<n>_<link>`` (each distinct visual of the robots
+once, one instance per use, :mod:`~trep_pin.recording.shared_geometry`),
+``/runs/<key>/<robot>`` (its root), ``/runs/<key>/tf_static`` (its joints'
+static transforms, frames prefixed ``<key>/``; the locked joints at their
+values),
 ``/runs/<key>/placement`` (its offset in the scene), ``/runs/<key>/label``,
 ``/runs/<key>/paths/{reference,actual,tip,tip_frame}``,
 ``/runs/<key>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``,
@@ -41,9 +44,10 @@ from .framing import (
     orbit_eye,
     workspace_box,
 )
-from .geometry import log_robot
+from .geometry import log_static_transforms, robot_chunks
 from .motion import GROWING, log_motion
-from .stream import APPLICATION_ID, TIMELINE, Color, recording_id
+from .shared_geometry import MeshUse, log_shared_geometry, robot_poses, split_visuals
+from .stream import APPLICATION_ID, TIMELINE, Color, finite_animation_rows, recording_id
 from .tip import log_reference_path
 
 __all__ = ["SCENE_FRAME", "RecordedRun", "write_comparison_recording"]
@@ -80,7 +84,8 @@ def write_comparison_recording(
 
     The robots stand side by side along x, each with its own frames; the
     series of all runs share the plot views; a tab shows ``table``.  Series
-    are sent column-wise, the scalars at every control step, the 3D
+    are sent column-wise, the scalars at up to 500 Hz
+    (:data:`~trep_pin.recording.comparison_plots.PLOT_RATE`), the 3D
     animation thinned as in :func:`~trep_pin.recording.stream.animation_rows`.
 
     Args:
@@ -119,6 +124,7 @@ def write_comparison_recording(
         md = rr.MediaType.MARKDOWN
         text = f"{table.rstrip()}\n\n{_colour_key(runs)}\n{deflection_note(deflection_scale)}\n"
         rec.log("docs/comparison", rr.TextDocument(text.lstrip(), media_type=md), static=True)
+        _log_robots(rec, runs, trees, offsets, deflection_scale)
         for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
             _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale, decades)
         rec.flush()
@@ -191,6 +197,31 @@ def _label_position(box: Box, index: int) -> np.ndarray:
     return np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2] + lift])
 
 
+def _log_robots(
+    rec: rr.RecordingStream,
+    runs: Sequence[RecordedRun],
+    trees: Sequence[rr.urdf.UrdfTree],
+    offsets: Sequence[np.ndarray],
+    deflection_scale: float,
+) -> None:
+    """The robots' geometry: each distinct visual once (:mod:`~trep_pin.recording.shared_geometry`),
+    the rest per run under ``/runs/<key>/``.  A run with no finite row keeps its own, drawn
+    at its joints' static transforms."""
+    uses, poses = [], []
+    for run, tree, offset in zip(runs, trees, offsets):
+        chunks = robot_chunks(tree, f"runs/{run.key}")
+        rows = finite_animation_rows(run.trajectory)
+        if rows.size == 0:
+            rr.send_chunks(chunks, recording=rec)
+            continue
+        keep, visuals = split_visuals(chunks, f"{run.key}/")
+        rr.send_chunks(keep, recording=rec)
+        links = sorted({v.link for v in visuals})
+        uses += [MeshUse(len(poses), v) for v in visuals]
+        poses.append(robot_poses(run.trajectory, rows, links, offset, deflection_scale))
+    log_shared_geometry(rec, uses, poses, SCENE_FRAME)
+
+
 def _log_run(
     rec: rr.RecordingStream,
     index: int,
@@ -202,9 +233,11 @@ def _log_run(
     deflection_scale: float,
     decades: dict[str, int],
 ) -> None:
+    """One run: its transforms, placement, label, recipe, paths, motion and series (not its
+    meshes, see :func:`_log_robots`)."""
     label, key, tr, exp, recipe_text = run
     prefix = f"runs/{key}"
-    log_robot(rec, tree, exp.robot, prefix)
+    log_static_transforms(rec, tree, exp.robot, prefix)
     root = f"{key}/{tree.root_link().name}"
     placement = rr.Transform3D(translation=offset, parent_frame=SCENE_FRAME, child_frame=root)
     rec.log(f"{prefix}/placement", placement, static=True)
@@ -224,7 +257,7 @@ def _log_run(
         exp,
         tree,
         paths=f"{prefix}/paths",
-        transforms=f"{prefix}/tf",
+        transforms=None,  # the robots are drawn without their link frames
         frame=frame,
         color=color,
         radius=1.5,
@@ -259,6 +292,7 @@ def _blueprint(
     for run in runs:
         k = run.key
         contents += [f"+ /runs/{k}/**", f"- /runs/{k}/plots/**", f"- /runs/{k}/docs/**"]
+    contents.append("+ /meshes/**")
     hidden = {
         f"/runs/{run.key}/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)
         for run, tree in zip(runs, trees)

@@ -22,7 +22,9 @@ __all__ = [
     "TRANSFORMS",
     "Color",
     "animation_rows",
+    "finite_animation_rows",
     "recording_id",
+    "rows_at_rate",
 ]
 
 APPLICATION_ID = "trep_pin"
@@ -47,12 +49,23 @@ def recording_id(name: str) -> str:
 
 def animation_rows(tr: Trajectory) -> np.ndarray:
     """Rows shown in the 3D animation: at most about ANIMATION_RATE per second, and the last."""
+    return rows_at_rate(tr, ANIMATION_RATE)
+
+
+def rows_at_rate(tr: Trajectory, rate: float) -> np.ndarray:
+    """Every how-many-th row gives at most about ``rate`` [Hz] rows per second; with the last."""
     count = tr.t.shape[0]
     if count < 2:
         return np.arange(count)
     dt = float(tr.t[1] - tr.t[0])
-    stride = max(1, int(round(1.0 / (ANIMATION_RATE * dt)))) if dt > 0 else 1
+    stride = max(1, int(round(1.0 / (rate * dt)))) if dt > 0 else 1
     rows = np.arange(0, count, stride)
     if rows[-1] != count - 1:
         rows = np.append(rows, count - 1)
     return rows
+
+
+def finite_animation_rows(tr: Trajectory) -> np.ndarray:
+    """The :func:`animation_rows` where the state (base and arm) is finite: those drawn."""
+    rows = animation_rows(tr)
+    return rows[np.isfinite(tr.xi[rows]).all(axis=1) & np.isfinite(tr.q[rows]).all(axis=1)]
