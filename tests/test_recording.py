@@ -24,6 +24,7 @@ from trep_pin.recording import (
     write_recording,
 )
 from trep_pin.recording.framing import auto_deflection_scale, is_flat, orbit_eye, workspace_box
+from trep_pin.recording.geometry import MIN_LUMINANCE, robot_chunks, visual_points
 from trep_pin.recording.motion import shown_base
 from trep_pin.recording.run_plots import deflection_limits, plot_units, tracking_errors
 from trep_pin.recording.series import nice_range, power_label
@@ -452,3 +453,20 @@ def test_the_orientation_error_is_plotted_for_a_pose_task():
     errors, names = tracking_errors(tr)
     assert errors.shape == (tr.t.shape[0], 2) and "orientation [mrad]" in names[1]
     np.testing.assert_allclose(errors[:, 1], tr.e_rot * 1e3)
+
+
+def test_dark_parts_are_lightened_and_the_camera_sees_the_base(run):
+    """TREP-R's motors (15 % grey) read on the dark background; its beams hang 0.445 m down."""
+    _, tr = run
+    tree = rr.urdf.UrdfTree.from_file_path(tr.robot.source)
+    chunks = robot_chunks(tree)
+    for chunk in chunks:
+        batch = chunk.to_record_batch()
+        for name in (n for n in batch.schema.names if n.endswith(":colors")):
+            for rgba in (c for row in batch.column(name).to_pylist() for c in row):
+                rgb = np.array([(rgba >> 24) & 255, (rgba >> 16) & 255, (rgba >> 8) & 255])
+                assert np.dot([0.2126, 0.7152, 0.0722], rgb) / 255 >= MIN_LUMINANCE - 0.01
+    points = visual_points(chunks, tr.robot, tr.xi[0], tr.q[0])
+    assert points[:, 2].min() == pytest.approx(-0.445, abs=1e-6)
+    box = workspace_box(tr, _experiment())
+    assert box[0][2] > -0.1  # the workspace itself: the arm's plane

@@ -52,24 +52,11 @@ def _status_text(
     tr: Trajectory, exp: Experiment, status: str, scale: float, warnings: list[dict]
 ) -> str:
     r = tr.robot
-    lines = [
-        f"# {exp.name}",
-        "",
-        f"**Status:** {status}",
-        "",
-    ]
+    lines = [f"**{exp.name}** · **Status:** {status}", ""]
     if warnings:
-        lines += ["**Warnings** (the figures below are not a clean result):", ""]
+        lines += ["**Warnings** (the figures are not a clean result):", ""]
         lines += [f"- `{w['code']}`: {w['message']}" for w in warnings]
         lines.append("")
-    lines += [
-        f"- robot: `{r!r}`",
-        f"- resolver: `{exp.resolver!r}`",
-        f"- path: `{exp.path!r}`",
-        f"- recorded: {tr.t.shape[0]} steps of {exp.steps} "
-        f"({(tr.t[-1] if tr.t.shape[0] else 0.0):.3f} s of {exp.duration:g} s), "
-        f"wall time {tr.wall_time_s:.2f} s",
-    ]
     if tr.t.shape[0]:
         dxi = np.max(np.abs(tr.dxi), axis=0) * 1e3
         units = joint_units(r, r.base_joints, "milli")
@@ -78,7 +65,15 @@ def _status_text(
             + ", ".join(f"{b} {v:.3g} {u}" for b, v, u in zip(r.base_joints, dxi, units)),
             f"- max tracking error: {np.nanmax(tr.e_track) * 1e3:.3g} mm",
         ]
-    lines.append(deflection_note(scale))
+    t_end = tr.t[-1] if tr.t.shape[0] else 0.0
+    lines += [
+        f"- simulated: {t_end:.3f} s of {exp.duration:g} s ({tr.t.shape[0]} samples from t = 0), "
+        f"wall time {tr.wall_time_s:.2f} s",
+        deflection_note(scale),
+        f"- robot: `{r!r}`",
+        f"- resolver: `{exp.resolver!r}`",
+        f"- path: `{exp.path!r}`",
+    ]
     return "\n".join(lines) + "\n"
 
 

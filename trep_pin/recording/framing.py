@@ -29,6 +29,7 @@ __all__ = [
     "frame_axes_length",
     "is_flat",
     "orbit_eye",
+    "with_points",
     "workspace_box",
 ]
 
@@ -114,6 +115,16 @@ def workspace_box(tr: Trajectory, exp: Experiment) -> tuple[np.ndarray, np.ndarr
         pts.append(data.oMf[robot.frame_id].translation.copy())
     pts = np.array(pts)
     return pts.min(axis=0), pts.max(axis=0)
+
+
+def with_points(
+    box: tuple[np.ndarray, np.ndarray], points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The box (lo, hi) widened to hold ``points`` [m], shape (n, 3)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    if points.size == 0:
+        return box
+    return np.minimum(box[0], points.min(axis=0)), np.maximum(box[1], points.max(axis=0))
 
 
 def is_flat(box: tuple[np.ndarray, np.ndarray]) -> bool:

@@ -8,12 +8,28 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
+import pinocchio as pin
+import pyarrow as pa
 import rerun as rr
 
 from ..robot import Robot
 from .stream import STATIC_TRANSFORMS
 
-__all__ = ["log_robot", "log_static_transforms", "robot_chunks", "static_joint_transforms"]
+__all__ = [
+    "MIN_LUMINANCE",
+    "log_robot",
+    "log_static_transforms",
+    "readable_colours",
+    "robot_chunks",
+    "static_joint_transforms",
+    "visual_points",
+]
+
+#: Lowest relative luminance of a robot's colours in the 3D view (the background is near black).
+MIN_LUMINANCE = 0.4
+#: Relative luminance of linear R, G, B (ITU-R BT.709).
+_LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
 def static_joint_transforms(
@@ -45,7 +61,11 @@ def static_joint_transforms(
 
 
 def log_robot(
-    rec: rr.RecordingStream, tree: rr.urdf.UrdfTree, robot: Robot, prefix: str = ""
+    rec: rr.RecordingStream,
+    tree: rr.urdf.UrdfTree,
+    robot: Robot,
+    prefix: str = "",
+    chunks: list[rr.chunk.Chunk] | None = None,
 ) -> None:
     """The robot's URDF, static: its geometry, and its joints' transforms on ``tf_static``.
 
@@ -63,18 +83,86 @@ def log_robot(
         robot: The robot it draws (for its locked joints; those that ``tree``
             does not have are left out).
         prefix: Entity path put before the URDF's entities (``runs/<key>``), or none.
+        chunks: The geometry, if already read (:func:`robot_chunks` of ``tree``
+            and ``prefix``).
     """
-    rr.send_chunks(robot_chunks(tree, prefix), recording=rec)
+    rr.send_chunks(robot_chunks(tree, prefix) if chunks is None else chunks, recording=rec)
     log_static_transforms(rec, tree, robot, prefix)
 
 
-def robot_chunks(tree: rr.urdf.UrdfTree, prefix: str = "") -> rr.chunk.LazyChunkStream:
-    """The URDF's static geometry chunks, under the entity path ``prefix`` (if any)."""
-    stream = tree.stream(include_joint_transforms=False)
-    if prefix:
-        # the SDK's entity_path_prefix takes one path part only
-        stream = stream.map(lambda c: c.with_entity_path(f"/{prefix}{c.entity_path}"))
-    return stream
+def robot_chunks(tree: rr.urdf.UrdfTree, prefix: str = "") -> list[rr.chunk.Chunk]:
+    """The URDF's static geometry chunks, under the entity path ``prefix`` (if any),
+    their dark colours lightened (:func:`readable_colours`)."""
+    out = []
+    for chunk in tree.stream(include_joint_transforms=False).to_chunks():
+        if prefix:
+            # the SDK's entity_path_prefix takes one path part only
+            chunk = chunk.with_entity_path(f"/{prefix}{chunk.entity_path}")
+        out.append(readable_colours(chunk))
+    return out
+
+
+def visual_points(chunks: list[rr.chunk.Chunk], robot: Robot, xi: np.ndarray, q: np.ndarray,
+                  frame_prefix: str = "") -> np.ndarray:  # fmt: skip
+    """Corners of the boxes among the robot's visuals at the state (xi, q), in the world [m].
+
+    For framing the camera on the whole robot, its base included (TREP-R's
+    beams hang 0.4 m below the arm's plane).  Other shapes count by their
+    origin.  Shape (n, 3); (0, 3) without visuals.
+    """
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, robot.full_q(xi, q))
+    by_entity: dict[str, dict] = {}
+    for chunk in chunks:
+        entity = str(chunk.entity_path)
+        if "/visual_geometries/" in entity:
+            batch = chunk.to_record_batch()
+            fields = by_entity.setdefault(entity, {})
+            fields.update((n, batch.column(n).to_pylist()[0]) for n in batch.schema.names[1:])
+    points = []
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+    for fields in by_entity.values():
+        link = (fields.get("CoordinateFrame:frame") or [""])[0].removeprefix(frame_prefix)
+        if not link or not model.existFrame(link):
+            continue
+        pose = data.oMf[model.getFrameId(link)]
+        origin = np.array((fields.get("InstancePoses3D:translations") or [[0.0, 0.0, 0.0]])[0])
+        half = np.array((fields.get("Boxes3D:half_sizes") or [[0.0, 0.0, 0.0]])[0])
+        for corner in origin + signs * half:
+            points.append(pose.rotation @ corner + pose.translation)
+    return np.array(points).reshape(-1, 3)
+
+
+def _lightened(rgba: int) -> int:
+    """An RGBA colour (``0xRRGGBBAA``) mixed with white up to :data:`MIN_LUMINANCE`."""
+    rgb = np.array([(rgba >> 24) & 255, (rgba >> 16) & 255, (rgba >> 8) & 255], dtype=float)
+    luminance = float(np.dot(_LUMA, rgb)) / 255.0
+    if luminance >= MIN_LUMINANCE:
+        return rgba
+    share = (MIN_LUMINANCE - luminance) / (1.0 - luminance)
+    r, g, b = (np.round(rgb + share * (255.0 - rgb))).astype(int)
+    return int(r) << 24 | int(g) << 16 | int(b) << 8 | (rgba & 255)
+
+
+def readable_colours(chunk: rr.chunk.Chunk) -> rr.chunk.Chunk:
+    """The chunk with its ``*:colors`` lightened to :data:`MIN_LUMINANCE` at least.
+
+    The viewer's background is near black: a URDF's black or dark grey parts
+    (TREP-R's motors, 15 % grey) would vanish on it.
+    """
+    batch = chunk.to_record_batch()
+    names = [n for n in batch.schema.names if n.endswith(":colors")]
+    if not names:
+        return chunk
+    for name in names:
+        i = batch.schema.get_field_index(name)
+        column = batch.column(i)
+        values = [[_lightened(c) for c in row] if row is not None else None
+                  for row in column.to_pylist()]  # fmt: skip
+        batch = batch.set_column(i, batch.schema.field(i), pa.array(values, type=column.type))
+    (out,) = rr.chunk.Chunk.from_record_batch(batch, index=None, entity_path=str(chunk.entity_path))
+    return out
 
 
 def log_static_transforms(

@@ -42,9 +42,10 @@ from .framing import (
     frame_axes_length,
     is_flat,
     orbit_eye,
+    with_points,
     workspace_box,
 )
-from .geometry import log_static_transforms, robot_chunks
+from .geometry import log_static_transforms, robot_chunks, visual_points
 from .motion import GROWING, log_motion
 from .shared_geometry import MeshUse, log_shared_geometry, robot_poses, split_visuals
 from .stream import APPLICATION_ID, TIMELINE, Color, finite_animation_rows, recording_id
@@ -67,8 +68,9 @@ class RecordedRun(NamedTuple):
 SCENE_FRAME = "scene"
 _REFERENCE_RGB = (150, 150, 150)
 #: Camera directions (times the scene's half-diagonal from its centre): in front of
-#: and above flat workspaces, in front of (-y) and a little above ones that rise.
-_TOP_VIEW = (0.0, -0.9, 1.6)
+#: and above flat workspaces (so that a base under them shows), in front of (-y) and
+#: a little above ones that rise.
+_TOP_VIEW = (0.0, -1.3, 1.4)
 _SIDE_VIEW = (0.0, -2.0, 0.9)
 Box = tuple[np.ndarray, np.ndarray]
 
@@ -108,28 +110,39 @@ def write_comparison_recording(
     trees = [_urdf_tree(run) for run in runs]
     colors = _run_colors(len(runs))
     boxes = [workspace_box(run.trajectory, run.experiment) for run in runs]
-    offsets = _side_by_side(boxes)
+    chunks = [robot_chunks(tree, f"runs/{run.key}") for run, tree in zip(runs, trees)]
+    seen = [_seen(run, c, box) for run, c, box in zip(runs, chunks, boxes)]
     if deflection_scale is None:
         deflection_scale = _common_deflection_scale(runs, boxes)
+    offsets = _side_by_side(seen, _scaled_sway(runs, deflection_scale))
     decades = det_decades([run.trajectory for run in runs])
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
     rec.save(
         path,
-        default_blueprint=_blueprint(runs, trees, boxes, offsets, deflection_scale, decades),
+        default_blueprint=_blueprint(
+            runs, trees, seen, offsets, all(map(is_flat, boxes)), deflection_scale, decades
+        ),
     )
     try:
         rec.send_recording_name(f"compare: {name}")
         # the text first: the viewer shows it while the robots' meshes load
-        md = rr.MediaType.MARKDOWN
-        text = f"{table.rstrip()}\n\n{_colour_key(runs)}\n{deflection_note(deflection_scale)}\n"
-        rec.log("docs/comparison", rr.TextDocument(text.lstrip(), media_type=md), static=True)
-        _log_robots(rec, runs, trees, offsets, deflection_scale)
+        _log_table(rec, runs, table, deflection_scale)
+        _log_robots(rec, runs, chunks, offsets, deflection_scale)
         for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
             _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale, decades)
         rec.flush()
     finally:
         rec.disconnect()
+
+
+def _log_table(
+    rec: rr.RecordingStream, runs: Sequence[RecordedRun], table: str, deflection_scale: float
+) -> None:
+    """``/docs/comparison``: the table, the runs' colours, the 3D view's deflection factor."""
+    text = f"{table.rstrip()}\n\n{_colour_key(runs)}\n{deflection_note(deflection_scale)}\n"
+    doc = rr.TextDocument(text.lstrip(), media_type=rr.MediaType.MARKDOWN)
+    rec.log("docs/comparison", doc, static=True)
 
 
 def _urdf_tree(run: RecordedRun) -> rr.urdf.UrdfTree:
@@ -170,10 +183,24 @@ def _rgb(hex_color: str) -> tuple[int, int, int]:
     return tuple(int(h[i : i + 2], 16) for i in (0, 2, 4))
 
 
-def _side_by_side(boxes: list[Box]) -> list[np.ndarray]:
-    """Offsets [m] that put the boxes in a row along x, with gaps between them."""
+def _scaled_sway(runs: Sequence[RecordedRun], scale: float) -> float:
+    r"""How far a drawn robot can stray from its place [m]: the largest extra
+    :math:`(s - 1)\,|\Delta\xi|` of a translational base coordinate over the runs."""
+    sway = 0.0
+    for run in runs:
+        tr = run.trajectory
+        for j, b in enumerate(tr.robot.base_joints):
+            dxi = np.abs(tr.dxi[:, j][np.isfinite(tr.dxi[:, j])])
+            if tr.robot.is_prismatic(b) and dxi.size:
+                sway = max(sway, (scale - 1.0) * float(dxi.max()))
+    return sway
+
+
+def _side_by_side(boxes: Sequence[Box], sway: float = 0.0) -> list[np.ndarray]:
+    """Offsets [m] that put the boxes in a row along x, with gaps between them
+    (wider by twice ``sway`` [m], so that robots drawn with a scaled deflection never meet)."""
     width = max(float(hi[0] - lo[0]) for lo, hi in boxes)
-    gap = 0.35 * width + 0.1  # [m]
+    gap = 0.35 * width + 0.1 + 2.0 * sway  # [m]
     offsets, x = [], 0.0
     for lo, hi in boxes:
         offsets.append(np.array([x - lo[0], 0.0, 0.0]))
@@ -184,23 +211,30 @@ def _side_by_side(boxes: list[Box]) -> list[np.ndarray]:
 def _label_position(box: Box, index: int) -> np.ndarray:
     """Where the label of run ``index`` goes, in its robot's root frame [m].
 
-    Above the robot as the camera sees it: past the far side (+y) of a flat
-    workspace seen from above, over the top of one that rises.  Every other
-    label a little higher, so that long ones do not overlap.
+    Beside the robot, where it covers no part of it: past the far side (+y)
+    of a flat workspace seen from above; on the floor in front of (-y) one
+    that rises, seen from the front.  Every other label a little farther out,
+    so that long ones do not overlap.
     """
     lo, hi = box
     if is_flat(box):
         lift = 0.05 + 0.05 * (index % 2)  # [m]
         return np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
     size = float(np.max(hi - lo))
-    lift = (0.25 + 0.1 * (index % 2)) * size
-    return np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2] + lift])
+    ahead = (0.35 + 0.12 * (index % 2)) * size
+    return np.array([0.5 * (lo[0] + hi[0]), lo[1] - ahead, lo[2]])
+
+
+def _seen(run: RecordedRun, chunks: list[rr.chunk.Chunk], box: Box) -> Box:
+    """What the camera frames of a run: its workspace and its robot's visuals at the start."""
+    exp = run.experiment
+    return with_points(box, visual_points(chunks, exp.robot, exp.xi0, exp.q0, f"{run.key}/"))
 
 
 def _log_robots(
     rec: rr.RecordingStream,
     runs: Sequence[RecordedRun],
-    trees: Sequence[rr.urdf.UrdfTree],
+    chunks: Sequence[list[rr.chunk.Chunk]],
     offsets: Sequence[np.ndarray],
     deflection_scale: float,
 ) -> None:
@@ -208,13 +242,12 @@ def _log_robots(
     the rest per run under ``/runs/<key>/``.  A run with no finite row keeps its own, drawn
     at its joints' static transforms."""
     uses, poses = [], []
-    for run, tree, offset in zip(runs, trees, offsets):
-        chunks = robot_chunks(tree, f"runs/{run.key}")
+    for run, robot, offset in zip(runs, chunks, offsets):
         rows = finite_animation_rows(run.trajectory)
         if rows.size == 0:
-            rr.send_chunks(chunks, recording=rec)
+            rr.send_chunks(robot, recording=rec)
             continue
-        keep, visuals = split_visuals(chunks, f"{run.key}/")
+        keep, visuals = split_visuals(robot, f"{run.key}/")
         rr.send_chunks(keep, recording=rec)
         links = sorted({v.link for v in visuals})
         uses += [MeshUse(len(poses), v) for v in visuals]
@@ -282,12 +315,14 @@ def _units(runs: Sequence[RecordedRun]) -> dict[str, str]:
 def _blueprint(
     runs: Sequence[RecordedRun],
     trees: Sequence[rr.urdf.UrdfTree],
-    boxes: Sequence[Box],
+    seen: Sequence[Box],
     offsets: Sequence[np.ndarray],
+    flat: bool,
     deflection_scale: float,
     decades: dict[str, int],
 ) -> rrb.Blueprint:
-
+    """The layout; the camera frames the boxes ``seen``, from above and in front for
+    ``flat`` (planar) workspaces, else from the front."""
     contents = []
     for run in runs:
         k = run.key
@@ -298,14 +333,14 @@ def _blueprint(
         for run, tree in zip(runs, trees)
     }
     growing = {f"/runs/{run.key}/paths/actual": GROWING for run in runs}
-    lo = np.min([box[0] + o for box, o in zip(boxes, offsets)], axis=0)
-    hi = np.max([box[1] + o for box, o in zip(boxes, offsets)], axis=0)
+    lo = np.min([box[0] + o for box, o in zip(seen, offsets)], axis=0)
+    hi = np.max([box[1] + o for box, o in zip(seen, offsets)], axis=0)
     scene = rrb.Spatial3DView(
         name=f"Robots and end-tip paths (base deflection ×{deflection_scale:g})",
         origin="/",
         contents=contents,
         overrides={**hidden, **growing},
-        eye_controls=orbit_eye(lo, hi, _TOP_VIEW if is_flat((lo, hi)) else _SIDE_VIEW),
+        eye_controls=orbit_eye(lo, hi, _TOP_VIEW if flat else _SIDE_VIEW),
     )
     duration = max(run.experiment.duration for run in runs)
     plotted = [PlottedRun(run.label, run.key, run.trajectory) for run in runs]

@@ -52,9 +52,10 @@ from .framing import (
     frame_axes_length,
     is_flat,
     orbit_eye,
+    with_points,
     workspace_box,
 )
-from .geometry import log_robot
+from .geometry import log_robot, robot_chunks, visual_points
 from .motion import GROWING, log_motion
 from .run_plots import ACTUAL_COLOR, diagnostics_view, log_run_series, run_plot_views
 from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id
@@ -62,10 +63,11 @@ from .tip import log_reference_path
 
 __all__ = ["run_status", "write_recording"]
 
-#: Camera directions (times the workspace's half-diagonal from its centre): above a
-#: flat workspace, tilted a little towards -y; beside one that rises (a 3D arm): from
-#: -y turned about 23 degrees towards +x, about 25 degrees up.
-_TOP_VIEW = (0.0, -0.6, 2.0)
+#: Camera directions (times the half-diagonal of the robot's box from its centre): above
+#: and in front of a flat workspace, about 50 degrees down, so that a base under it
+#: shows; beside one that rises (a 3D arm): from -y turned about 23 degrees towards +x,
+#: about 25 degrees up.
+_TOP_VIEW = (0.25, -1.2, 1.45)
 _SIDE_VIEW = (0.75, -1.8, 0.9)
 _REFERENCE_COLOR = (40, 120, 255)
 
@@ -113,11 +115,13 @@ def write_recording(
     scale = auto_deflection_scale(tr, box) if deflection_scale is None else deflection_scale
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(exp.name))
-    rec.save(path, default_blueprint=_blueprint(tr, exp, tree, box, scale))
+    chunks = robot_chunks(tree)
+    seen = with_points(box, visual_points(chunks, tr.robot, exp.xi0, exp.q0))
+    rec.save(path, default_blueprint=_blueprint(tr, exp, tree, box, seen, scale))
     try:
         rec.send_recording_name(exp.name)
         rec.send_property("run", run_properties(tr, exp, status, scale, warnings))
-        log_robot(rec, tree, tr.robot)
+        log_robot(rec, tree, tr.robot, chunks=chunks)
         log_documents(rec, tr, exp, recipe_text, status, scale, warnings)
         log_run_series(rec, tr, exp)
         _log_paths(rec, tr, exp, tree, scale, frame_axes_length(box))
@@ -168,8 +172,12 @@ def _blueprint(
     exp: Experiment,
     tree: rr.urdf.UrdfTree,
     box: tuple[np.ndarray, np.ndarray],
+    seen: tuple[np.ndarray, np.ndarray],
     scale: float,
 ) -> rrb.Blueprint:
+    """The layout; the camera frames ``seen`` (the workspace ``box`` and the robot's base),
+    from the side for an arm that rises out of the plane, from above and in front for a
+    planar arm."""
     scene = rrb.Spatial3DView(
         name=f"Robot and end-tip paths (base deflection ×{scale:g})",
         origin="/",
@@ -178,7 +186,7 @@ def _blueprint(
             f"/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False),
             "/paths/actual": GROWING,
         },
-        eye_controls=orbit_eye(*box, _TOP_VIEW if is_flat(box) else _SIDE_VIEW),
+        eye_controls=orbit_eye(*seen, _TOP_VIEW if is_flat(box) else _SIDE_VIEW),
     )
     plots = run_plot_views(tr, exp)
     docs = [
@@ -190,7 +198,7 @@ def _blueprint(
         docs.append(diagnostics)
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(scene, rrb.Tabs(*docs, active_tab=0), row_shares=[3, 1]),
+            rrb.Vertical(scene, rrb.Tabs(*docs, active_tab=0), row_shares=[2, 1]),
             rrb.Vertical(*plots, row_shares=[1.0] * (len(plots) - 1) + [1.6]),
             column_shares=[1, 1],
         ),
