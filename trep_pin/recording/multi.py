@@ -2,15 +2,18 @@ r"""One Rerun recording of several runs: the robots side by side, shared plots.
 
 :func:`write_comparison_recording` writes the ``comparison.rrd`` of
 ``trep-pin compare`` (:mod:`trep_pin.compare`): all runs on one ``time``
-timeline, each robot on its own frames (prefixed ``<key>/``) and placed
-along x in a common frame :data:`SCENE_FRAME`, and one line per run in
-shared plot views.  Colours are those of the comparison figure
+timeline, each robot's root frame (prefixed ``<key>/``) placed along x in
+a common frame :data:`SCENE_FRAME`, its visuals drawn once per distinct mesh
+or shape with one instance per use, and each run's series in plots of its
+own or shared (:mod:`~trep_pin.recording.comparison_plots`).  Colours are those of the comparison figure
 (:data:`trep_pin.figures.STYLES`).  The base deflections are drawn in 3D
 with one common factor, as in :func:`~trep_pin.recording.write_recording`.
 
-Entity paths: ``/runs/<key>/<robot>/...`` (geometry), ``/runs/<key>/tf`` and
-``/runs/<key>/tf_static`` (its transforms, frames prefixed ``<key>/``; the
-locked joints at their values),
+Entity paths: ``/meshes/<n>_<link>`` (each distinct visual of the robots
+once, one instance per use, :mod:`~trep_pin.recording.shared_geometry`),
+``/runs/<key>/<robot>`` (its root), ``/runs/<key>/tf_static`` (its joints'
+static transforms, frames prefixed ``<key>/``; the locked joints at their
+values),
 ``/runs/<key>/placement`` (its offset in the scene), ``/runs/<key>/label``,
 ``/runs/<key>/paths/{reference,actual,tip,tip_frame}``,
 ``/runs/<key>/plots/{base_deflection,det_JJt,det_Jvs,tracking_error}``,
@@ -30,6 +33,7 @@ import rerun.blueprint as rrb
 from ..exceptions import ModelError
 from ..experiment import Experiment
 from ..trajectory import Trajectory
+from .comparison_plots import PlottedRun, comparison_plot_views, det_decades, log_comparison_series
 from .documents import code_document
 from .framing import (
     auto_deflection_scale,
@@ -38,12 +42,13 @@ from .framing import (
     frame_axes_length,
     is_flat,
     orbit_eye,
+    with_points,
     workspace_box,
 )
-from .geometry import log_robot
-from .motion import log_motion
-from .series import has_det_Jvs, send_series, y_axis
-from .stream import APPLICATION_ID, TIMELINE, Color, recording_id
+from .geometry import log_static_transforms, robot_chunks, visual_points
+from .motion import GROWING, log_motion
+from .shared_geometry import MeshUse, log_shared_geometry, robot_poses, split_visuals
+from .stream import APPLICATION_ID, TIMELINE, Color, finite_animation_rows, recording_id
 from .tip import log_reference_path
 
 __all__ = ["SCENE_FRAME", "RecordedRun", "write_comparison_recording"]
@@ -63,16 +68,10 @@ class RecordedRun(NamedTuple):
 SCENE_FRAME = "scene"
 _REFERENCE_RGB = (150, 150, 150)
 #: Camera directions (times the scene's half-diagonal from its centre): in front of
-#: and above flat workspaces, in front of (-y) and a little above ones that rise.
-_TOP_VIEW = (0.0, -0.9, 1.6)
+#: and above flat workspaces (so that a base under them shows), in front of (-y) and
+#: a little above ones that rise.
+_TOP_VIEW = (0.0, -1.3, 1.4)
 _SIDE_VIEW = (0.0, -2.0, 0.9)
-_PLOTS = (
-    ("base_deflection", "Base deflection Δξ [{unit}]"),
-    ("det_JJt", "det(J Jᵀ): kinematic singularity"),
-    ("det_Jvs", "det J_vs: algorithmic singularity"),
-    ("tracking_error", "Tracking error ‖p_d − p‖ [mm]"),
-)
-
 Box = tuple[np.ndarray, np.ndarray]
 
 
@@ -87,7 +86,8 @@ def write_comparison_recording(
 
     The robots stand side by side along x, each with its own frames; the
     series of all runs share the plot views; a tab shows ``table``.  Series
-    are sent column-wise, the scalars at every control step, the 3D
+    are sent column-wise, the scalars at up to 500 Hz
+    (:data:`~trep_pin.recording.comparison_plots.PLOT_RATE`), the 3D
     animation thinned as in :func:`~trep_pin.recording.stream.animation_rows`.
 
     Args:
@@ -110,22 +110,39 @@ def write_comparison_recording(
     trees = [_urdf_tree(run) for run in runs]
     colors = _run_colors(len(runs))
     boxes = [workspace_box(run.trajectory, run.experiment) for run in runs]
-    offsets = _side_by_side(boxes)
+    chunks = [robot_chunks(tree, f"runs/{run.key}") for run, tree in zip(runs, trees)]
+    seen = [_seen(run, c, box) for run, c, box in zip(runs, chunks, boxes)]
     if deflection_scale is None:
         deflection_scale = _common_deflection_scale(runs, boxes)
+    offsets = _side_by_side(seen, _scaled_sway(runs, deflection_scale))
+    decades = det_decades([run.trajectory for run in runs])
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
-    rec.save(path, default_blueprint=_blueprint(runs, trees, boxes, offsets, deflection_scale))
+    rec.save(
+        path,
+        default_blueprint=_blueprint(
+            runs, trees, seen, offsets, all(map(is_flat, boxes)), deflection_scale, decades
+        ),
+    )
     try:
         rec.send_recording_name(f"compare: {name}")
+        # the text first: the viewer shows it while the robots' meshes load
+        _log_table(rec, runs, table, deflection_scale)
+        _log_robots(rec, runs, chunks, offsets, deflection_scale)
         for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
-            _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale)
-        md = rr.MediaType.MARKDOWN
-        text = f"{table.rstrip()}\n\n{deflection_note(deflection_scale)}\n".lstrip()
-        rec.log("docs/comparison", rr.TextDocument(text, media_type=md), static=True)
+            _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale, decades)
         rec.flush()
     finally:
         rec.disconnect()
+
+
+def _log_table(
+    rec: rr.RecordingStream, runs: Sequence[RecordedRun], table: str, deflection_scale: float
+) -> None:
+    """``/docs/comparison``: the table, the runs' colours, the 3D view's deflection factor."""
+    text = f"{table.rstrip()}\n\n{_colour_key(runs)}\n{deflection_note(deflection_scale)}\n"
+    doc = rr.TextDocument(text.lstrip(), media_type=rr.MediaType.MARKDOWN)
+    rec.log("docs/comparison", doc, static=True)
 
 
 def _urdf_tree(run: RecordedRun) -> rr.urdf.UrdfTree:
@@ -144,6 +161,16 @@ def _run_colors(count: int) -> list[Color]:
     return [(225, 225, 225) if c == (0, 0, 0) else c for c in colors]
 
 
+#: Names of the runs' colours in the viewer (the figure's black is drawn light).
+_COLOUR_NAMES = ("white", "vermilion", "blue", "green", "pink", "orange", "sky blue", "grey")
+
+
+def _colour_key(runs: Sequence[RecordedRun]) -> str:
+    """One Markdown line naming each run's colour in the 3D view and the plots."""
+    names = [_COLOUR_NAMES[i % len(_COLOUR_NAMES)] for i in range(len(runs))]
+    return "- colours: " + ", ".join(f"**{r.label}** {c}" for r, c in zip(runs, names))
+
+
 def _common_deflection_scale(runs: Sequence[RecordedRun], boxes: Sequence[Box]) -> float:
     """The smallest automatic factor of the completed runs (of all runs if none completed)."""
     framed = [i for i, run in enumerate(runs) if run.trajectory.completed] or range(len(runs))
@@ -156,10 +183,24 @@ def _rgb(hex_color: str) -> tuple[int, int, int]:
     return tuple(int(h[i : i + 2], 16) for i in (0, 2, 4))
 
 
-def _side_by_side(boxes: list[Box]) -> list[np.ndarray]:
-    """Offsets [m] that put the boxes in a row along x, with gaps between them."""
+def _scaled_sway(runs: Sequence[RecordedRun], scale: float) -> float:
+    r"""How far a drawn robot can stray from its place [m]: the largest extra
+    :math:`(s - 1)\,|\Delta\xi|` of a translational base coordinate over the runs."""
+    sway = 0.0
+    for run in runs:
+        tr = run.trajectory
+        for j, b in enumerate(tr.robot.base_joints):
+            dxi = np.abs(tr.dxi[:, j][np.isfinite(tr.dxi[:, j])])
+            if tr.robot.is_prismatic(b) and dxi.size:
+                sway = max(sway, (scale - 1.0) * float(dxi.max()))
+    return sway
+
+
+def _side_by_side(boxes: Sequence[Box], sway: float = 0.0) -> list[np.ndarray]:
+    """Offsets [m] that put the boxes in a row along x, with gaps between them
+    (wider by twice ``sway`` [m], so that robots drawn with a scaled deflection never meet)."""
     width = max(float(hi[0] - lo[0]) for lo, hi in boxes)
-    gap = 0.35 * width + 0.1  # [m]
+    gap = 0.35 * width + 0.1 + 2.0 * sway  # [m]
     offsets, x = [], 0.0
     for lo, hi in boxes:
         offsets.append(np.array([x - lo[0], 0.0, 0.0]))
@@ -170,17 +211,48 @@ def _side_by_side(boxes: list[Box]) -> list[np.ndarray]:
 def _label_position(box: Box, index: int) -> np.ndarray:
     """Where the label of run ``index`` goes, in its robot's root frame [m].
 
-    Above the robot as the camera sees it: past the far side (+y) of a flat
-    workspace seen from above, over the top of one that rises.  Every other
-    label a little higher, so that long ones do not overlap.
+    Beside the robot, where it covers no part of it: past the far side (+y)
+    of a flat workspace seen from above; on the floor in front of (-y) one
+    that rises, seen from the front.  Every other label a little farther out,
+    so that long ones do not overlap.
     """
     lo, hi = box
     if is_flat(box):
         lift = 0.05 + 0.05 * (index % 2)  # [m]
         return np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
     size = float(np.max(hi - lo))
-    lift = (0.25 + 0.1 * (index % 2)) * size
-    return np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2] + lift])
+    ahead = (0.35 + 0.12 * (index % 2)) * size
+    return np.array([0.5 * (lo[0] + hi[0]), lo[1] - ahead, lo[2]])
+
+
+def _seen(run: RecordedRun, chunks: list[rr.chunk.Chunk], box: Box) -> Box:
+    """What the camera frames of a run: its workspace and its robot's visuals at the start."""
+    exp = run.experiment
+    return with_points(box, visual_points(chunks, exp.robot, exp.xi0, exp.q0, f"{run.key}/"))
+
+
+def _log_robots(
+    rec: rr.RecordingStream,
+    runs: Sequence[RecordedRun],
+    chunks: Sequence[list[rr.chunk.Chunk]],
+    offsets: Sequence[np.ndarray],
+    deflection_scale: float,
+) -> None:
+    """The robots' geometry: each distinct visual once (:mod:`~trep_pin.recording.shared_geometry`),
+    the rest per run under ``/runs/<key>/``.  A run with no finite row keeps its own, drawn
+    at its joints' static transforms."""
+    uses, poses = [], []
+    for run, robot, offset in zip(runs, chunks, offsets):
+        rows = finite_animation_rows(run.trajectory)
+        if rows.size == 0:
+            rr.send_chunks(robot, recording=rec)
+            continue
+        keep, visuals = split_visuals(robot, f"{run.key}/")
+        rr.send_chunks(keep, recording=rec)
+        links = sorted({v.link for v in visuals})
+        uses += [MeshUse(len(poses), v) for v in visuals]
+        poses.append(robot_poses(run.trajectory, rows, links, offset, deflection_scale))
+    log_shared_geometry(rec, uses, poses, SCENE_FRAME)
 
 
 def _log_run(
@@ -192,10 +264,13 @@ def _log_run(
     offset: np.ndarray,
     color: tuple[int, int, int],
     deflection_scale: float,
+    decades: dict[str, int],
 ) -> None:
+    """One run: its transforms, placement, label, recipe, paths, motion and series (not its
+    meshes, see :func:`_log_robots`)."""
     label, key, tr, exp, recipe_text = run
     prefix = f"runs/{key}"
-    log_robot(rec, tree, exp.robot, prefix)
+    log_static_transforms(rec, tree, exp.robot, prefix)
     root = f"{key}/{tree.root_link().name}"
     placement = rr.Transform3D(translation=offset, parent_frame=SCENE_FRAME, child_frame=root)
     rec.log(f"{prefix}/placement", placement, static=True)
@@ -215,80 +290,66 @@ def _log_run(
         exp,
         tree,
         paths=f"{prefix}/paths",
-        transforms=f"{prefix}/tf",
+        transforms=None,  # the robots are drawn without their link frames
         frame=frame,
         color=color,
         radius=1.5,
         deflection_scale=deflection_scale,
         axes_length=frame_axes_length(box),
     )
-    time = [rr.TimeColumn(TIMELINE, duration=tr.t)]
-    for entity, values, names in _series(label, tr):
-        send_series(rec, f"{prefix}/plots/{entity}", time, values, names, [color] * len(names))
+    log_comparison_series(rec, prefix, PlottedRun(label, key, tr), color, decades)
 
 
-def _series(label: str, tr: Trajectory) -> list[tuple[str, np.ndarray, list[str]]]:
-    """(entity, values, line names) of the plotted series of one run."""
-    robot = tr.robot
-    names = [label] if robot.k == 1 else [f"{label} {b}" for b in robot.base_joints]
-    out = [("base_deflection", tr.dxi * 1e3, names), ("det_JJt", tr.det_JJt, [label])]
-    if has_det_Jvs(tr):
-        out.append(("det_Jvs", tr.det_Jvs, [label]))
-    out.append(("tracking_error", tr.e_track * 1e3, [label]))
-    return out
+def _units(runs: Sequence[RecordedRun]) -> dict[str, str]:
+    """The units of the plots over all runs (``mm / mrad`` where they differ)."""
+    from ..figures.units import deflection_unit, det_JJt_unit, det_Jvs_unit, units
+
+    robots = [run.experiment.robot for run in runs]
+    return {
+        "base_deflection": units({deflection_unit(r) for r in robots}),
+        "det_JJt": units({det_JJt_unit(r) for r in robots}),
+        "det_Jvs": units({det_Jvs_unit(r) for r in robots if r.n == r.m + r.k}),
+    }
 
 
 def _blueprint(
     runs: Sequence[RecordedRun],
     trees: Sequence[rr.urdf.UrdfTree],
-    boxes: Sequence[Box],
+    seen: Sequence[Box],
     offsets: Sequence[np.ndarray],
+    flat: bool,
     deflection_scale: float,
+    decades: dict[str, int],
 ) -> rrb.Blueprint:
-    from ..figures import deflection_unit, units
-
+    """The layout; the camera frames the boxes ``seen``, from above and in front for
+    ``flat`` (planar) workspaces, else from the front."""
     contents = []
     for run in runs:
         k = run.key
         contents += [f"+ /runs/{k}/**", f"- /runs/{k}/plots/**", f"- /runs/{k}/docs/**"]
+    contents.append("+ /meshes/**")
     hidden = {
         f"/runs/{run.key}/{tree.name}/collision_geometries": rrb.EntityBehavior(visible=False)
         for run, tree in zip(runs, trees)
     }
-    lo = np.min([box[0] + o for box, o in zip(boxes, offsets)], axis=0)
-    hi = np.max([box[1] + o for box, o in zip(boxes, offsets)], axis=0)
+    growing = {f"/runs/{run.key}/paths/actual": GROWING for run in runs}
+    lo = np.min([box[0] + o for box, o in zip(seen, offsets)], axis=0)
+    hi = np.max([box[1] + o for box, o in zip(seen, offsets)], axis=0)
     scene = rrb.Spatial3DView(
         name=f"Robots and end-tip paths (base deflection ×{deflection_scale:g})",
         origin="/",
         contents=contents,
-        overrides=hidden,
-        eye_controls=orbit_eye(lo, hi, _TOP_VIEW if is_flat((lo, hi)) else _SIDE_VIEW),
+        overrides={**hidden, **growing},
+        eye_controls=orbit_eye(lo, hi, _TOP_VIEW if flat else _SIDE_VIEW),
     )
-    legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
-    # the y axes are framed on the runs that completed: one that diverged runs off the axis
-    framed = {run.key for run in runs if run.trajectory.completed} or {run.key for run in runs}
-    unit = units({deflection_unit(run.experiment.robot) for run in runs})
-    series = {run.key: {e: v for e, v, _ in _series("", run.trajectory)} for run in runs}
-    plots = []
-    for entity, title in _PLOTS:
-        keys = [run.key for run in runs if entity in series[run.key]]
-        if not keys:
-            continue
-        values = [np.ravel(series[k][entity]) for k in keys if k in framed]
-        plots.append(
-            rrb.TimeSeriesView(
-                name=title.format(unit=unit),
-                origin="/",
-                contents=[f"/runs/{k}/plots/{entity}" for k in keys],
-                axis_y=y_axis(np.concatenate(values)) if values else None,
-                plot_legend=legend,
-            )
-        )
+    duration = max(run.experiment.duration for run in runs)
+    plotted = [PlottedRun(run.label, run.key, run.trajectory) for run in runs]
+    plots, shares = comparison_plot_views(plotted, duration, decades, _units(runs))
     docs = rrb.TextDocumentView(name="Comparison", origin="/docs/comparison")
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(scene, docs, row_shares=[3, 1]),
-            rrb.Vertical(*plots),
+            rrb.Vertical(*plots, row_shares=shares),
             column_shares=[1, 1],
         ),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
