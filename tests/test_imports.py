@@ -21,6 +21,7 @@ LAYERS = [
     # the model: errors, algebra, URDF, robot, paths, resolvers, the physics
     {
         "exceptions",
+        "lazy",
         "linalg",
         "loading",
         "task",
@@ -44,7 +45,7 @@ LAYERS = [
         "signals",
     },
     # one run: the experiment (with the criteria of its validity), its loop and what it leaves
-    {"experiment", "trajectory", "validity", "run", "rollout"},
+    {"experiment", "trajectory", "validity", "run", "rollout", "batch"},
     # judging and writing a run
     {"metrics", "convergence", "outputs", "folders", "figures", "recording"},
     # recipes, and one recipe -> one run folder

@@ -8,56 +8,54 @@ Recipes (:mod:`trep_pin.recipe`) build all of it from YAML, and
 :func:`run_recipe` runs one into a folder of outputs.
 """
 
-from importlib.metadata import PackageNotFoundError as _NotInstalled
-from importlib.metadata import version as _version
+from .lazy import exports
 
-from .exceptions import (
-    DimensionError,
-    ModelError,
-    RecipeError,
-    ResolverError,
-    SimulationError,
-    TrepPinError,
-)
-from .experiment import Experiment, Limits, SensorNoise
-from .job import run_recipe
-from .kinematics import Kinematics
-from .limits import GuardedCommand, JointLimits, LimitGuard
-from .metrics import Summary, register_metric, summarize
-from .mount import Mount, MountError, mount
-from .paths import (
-    Arc,
-    Hold,
-    Line,
-    OrientationHold,
-    Reference,
-    ReferencePath,
-    Slerp,
-    TaskPath,
-)
-from .recipe import Recipe, build_experiment, load_recipe, parse_recipe
-from .resolvers import (
-    Gains,
-    PartialSuppressionWarning,
-    Resolution,
-    Resolver,
-    available_resolvers,
-    make_resolver,
-    register_resolver,
-)
-from .robot import Robot
-from .run import simulate
-from .servo import EndStops
-from .simulation import Servo, Simulator
-from .task import Task
-from .trajectory import Trajectory
-from .validity import RunWarning, ValidityCriteria, assess
-
-try:
-    __version__ = _version("trep-pin")
-except _NotInstalled:  # pragma: no cover - run from a source tree that is not installed
-    __version__ = "0+unknown"
-
+#: Where each public name lives: a name is imported from its module when it is first used,
+#: so that ``import trep_pin`` (and ``trep-pin --help``) loads only what is asked for
+#: (:mod:`trep_pin.lazy`).
+_HOMES = {
+    "exceptions": (
+        "DimensionError",
+        "ModelError",
+        "RecipeError",
+        "ResolverError",
+        "SimulationError",
+        "TrepPinError",
+    ),
+    "experiment": ("Experiment", "Limits", "SensorNoise"),
+    "job": ("run_recipe",),
+    "kinematics": ("Kinematics",),
+    "limits": ("GuardedCommand", "JointLimits", "LimitGuard"),
+    "metrics": ("Summary", "register_metric", "summarize"),
+    "mount": ("Mount", "MountError", "mount"),
+    "paths": (
+        "Arc",
+        "Hold",
+        "Line",
+        "OrientationHold",
+        "Reference",
+        "ReferencePath",
+        "Slerp",
+        "TaskPath",
+    ),
+    "recipe": ("Recipe", "build_experiment", "load_recipe", "parse_recipe"),
+    "resolvers": (
+        "Gains",
+        "PartialSuppressionWarning",
+        "Resolution",
+        "Resolver",
+        "available_resolvers",
+        "make_resolver",
+        "register_resolver",
+    ),
+    "robot": ("Robot",),
+    "run": ("simulate",),
+    "servo": ("EndStops",),
+    "simulation": ("Servo", "Simulator"),
+    "task": ("Task",),
+    "trajectory": ("Trajectory",),
+    "validity": ("RunWarning", "ValidityCriteria", "assess"),
+}
 __all__ = [
     # the model
     "Kinematics",
@@ -121,13 +119,30 @@ __all__ = [
 _RENAMED = {"Path": "ReferencePath"}
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("trep-pin")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree not installed
+        return "0+unknown"
+
+
+_lazy_getattr, __dir__ = exports(__name__, _HOMES)
+
+
 def __getattr__(name: str):
-    """Old names, still importable with a DeprecationWarning (see the README, "Renamed")."""
+    """A public name, imported from its module on first use (:mod:`trep_pin.lazy`);
+    ``__version__``; old names, still importable with a DeprecationWarning (see the
+    README, "Renamed")."""
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     if name in _RENAMED:
         import warnings
 
         warnings.warn(
             f"trep_pin.{name} is now trep_pin.{_RENAMED[name]}", DeprecationWarning, stacklevel=2
         )
-        return globals()[_RENAMED[name]]
-    raise AttributeError(f"module 'trep_pin' has no attribute {name!r}")
+        return _lazy_getattr(_RENAMED[name])
+    return _lazy_getattr(name)

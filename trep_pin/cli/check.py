@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..recipe import build_experiment, load_recipe
 from .options import add_recipes
 
 
@@ -20,6 +19,8 @@ def add_subcommand(subparsers) -> None:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """Build each recipe; a resolver of user code is read, not run."""
+    from ..recipe import build_experiment, load_recipe
+
     for path in args.recipes:
         exp = build_experiment(load_recipe(path), import_code=False)
         print(f"{path}: ok - {exp.robot!r}, {exp.resolver!r}, {exp.path!r}")

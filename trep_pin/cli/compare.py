@@ -3,17 +3,8 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from ..compare import (
-    CompareResult,
-    compare,
-    comparison_table,
-    default_out_dir,
-    parse_resolvers,
-    recipe_resolvers,
-    with_resolver,
-)
-from ..recipe import load_recipe
 from ..signals import exit_status
 from .options import (
     add_check_convergence,
@@ -23,6 +14,9 @@ from .options import (
     convergence_flag,
 )
 from .progress import Progress
+
+if TYPE_CHECKING:  # the command's modules are imported when it runs: --help stays quick
+    from ..compare import CompareResult
 
 _RESOLVERS_HELP = (
     "run every recipe once per resolver: NAME or NAME:KEY=VALUE;KEY=VALUE, entries separated "
@@ -71,6 +65,8 @@ def progress_bars():
 
 def print_comparison(res: CompareResult) -> None:
     """How each run ended, its warnings, the table, where the files are."""
+    from ..compare import comparison_table
+
     if res.replaced:
         print(f"  (replaced the earlier comparison in {res.out_dir})")
     for row in res.rows:
@@ -93,6 +89,9 @@ def print_comparison(res: CompareResult) -> None:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """``trep-pin compare``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
+    from ..compare import compare, default_out_dir, parse_resolvers, recipe_resolvers, with_resolver
+    from ..recipe import load_recipe
+
     specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
     recipes = [load_recipe(path) for path in args.recipes]
     runs = []

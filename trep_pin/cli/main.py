@@ -8,7 +8,7 @@ import signal
 import sys
 import warnings
 
-from .. import __version__, report, singularities, sweep
+from .. import report, singularities, sweep
 from ..exceptions import TrepPinError
 from ..folders import WriteError
 from ..signals import exit_status, signal_name, stop_signals
@@ -28,7 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
         "code: run, compare and sweep import it; check and singularities read the file without "
         "running it.",
     )
-    p.add_argument("--version", action="version", version=f"trep-pin {__version__}")
+    p.add_argument(
+        "--version", action=_Version, nargs=0, help="show program's version number and exit"
+    )
     sub = p.add_subparsers(dest="command", required=True)
     run.add_subcommand(sub)
     check.add_subcommand(sub)
@@ -38,6 +40,16 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_subcommand(sub)
     report.add_subcommand(sub)
     return p
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed version, read when asked for (its metadata is slow)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from .. import __version__
+
+        print(f"trep-pin {__version__}")
+        parser.exit()
 
 
 def _format_warning(message, category, filename, lineno, line=None) -> str:

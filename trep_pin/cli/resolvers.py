@@ -13,8 +13,6 @@ import argparse
 import inspect
 import re
 
-from ..resolvers import available_resolvers, resolver_class
-
 #: LaTeX commands of ``:math:`` and what they are in plain text.
 SYMBOLS = {
     **dict(zip("alpha beta gamma delta epsilon zeta eta theta iota kappa lambda mu nu xi pi "
@@ -107,6 +105,8 @@ def parameters(cls: type) -> str:
 
 def resolver_line(name: str) -> str:
     """``name(params): first sentence``, one line."""
+    from ..resolvers import resolver_class
+
     cls = resolver_class(name)
     doc = first_sentence(cls.__doc__)
     return f"{name}{parameters(cls)}: {doc}" if doc else f"{name}{parameters(cls)}"
@@ -120,6 +120,8 @@ def add_subcommand(subparsers) -> None:
 
 def cmd_resolvers(args: argparse.Namespace) -> int:
     """Print :func:`resolver_line` of every registered resolver."""
+    from ..resolvers import available_resolvers
+
     for name in available_resolvers():
         print(resolver_line(name))
     return 0

@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..exceptions import TrepPinError
-from ..experiment import Experiment
-from ..job import JobResult, run_recipe
-from ..outputs import summary_table
-from ..recipe import Recipe, build_experiment, load_recipe
 from ..signals import exit_status, signal_name
 from .options import (
     add_check_convergence,
@@ -19,6 +16,11 @@ from .options import (
     convergence_flag,
 )
 from .progress import Progress
+
+if TYPE_CHECKING:  # the command's modules are imported when it runs: --help stays quick
+    from ..experiment import Experiment
+    from ..job import JobResult
+    from ..recipe import Recipe
 
 
 def add_subcommand(subparsers) -> None:
@@ -37,6 +39,13 @@ def add_subcommand(subparsers) -> None:
     r.set_defaults(func=cmd_run)
 
 
+def build_experiment(recipe: Recipe) -> Experiment:
+    """:func:`trep_pin.recipe.build_experiment`, imported when the command runs."""
+    from ..recipe import build_experiment
+
+    return build_experiment(recipe)
+
+
 def build_all(paths: list[Path]) -> list[tuple[Recipe, Experiment]]:
     """Every recipe loaded and built, before any runs: what is validated is what is run.
 
@@ -44,6 +53,8 @@ def build_all(paths: list[Path]) -> list[tuple[Recipe, Experiment]]:
         TrepPinError: A recipe does not load or build, or two have one name
             (their run folders would clash).
     """
+    from ..recipe import load_recipe
+
     built = []
     for path in paths:
         recipe = load_recipe(path)
@@ -59,6 +70,8 @@ def build_all(paths: list[Path]) -> list[tuple[Recipe, Experiment]]:
 
 def run_one(recipe: Recipe, exp: Experiment, args: argparse.Namespace) -> JobResult:
     """One built recipe into its run folder, with a progress bar (and one for the reference)."""
+    from ..job import run_recipe
+
     prog = Progress(recipe.name)
     ref = Progress(f"{recipe.name} (reference)")
     bars = [prog]
@@ -103,6 +116,8 @@ def print_run(res: JobResult) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``trep-pin run``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
+    from ..outputs import summary_table
+
     rows = []
     status = 0
     for recipe, exp in build_all(args.recipes):

@@ -71,28 +71,59 @@ Modules: :mod:`~trep_pin.report.criteria` (criteria, checks, verdicts),
 :mod:`~trep_pin.report.cli` (the command).
 """
 
-from .claims import (
-    PAPER_CROSSING,
-    PAPER_OMEGA,
-    PAPER_ZETA,
-    RECIPES,
-    bounded,
-    constant_suppresses,
-    exact_destabilises,
-    exp1_not_suppressed,
-    exp1_vibrations,
-    exp2_crossing,
-    exp2_near_singularity,
-    exp2_suppressed,
-    free_vibration,
-    paper_claims,
-    path_tracking,
-)
-from .cli import add_subcommand, cmd_report
-from .criteria import CRITERIA, VERDICTS, Check, Claim, Criteria, headline, verdict_of
-from .make import REPORT_FILES, ROOT, make_report
-from .markdown import markdown, run_lines
-from .measures import deflection, ks_time, late_window, peak, rms, t_end
+from ..lazy import exports
+
+#: Where each public name lives; imported on first use (:mod:`trep_pin.lazy`).
+_HOMES = {
+    "claims": (
+        "PAPER_CROSSING",
+        "PAPER_OMEGA",
+        "PAPER_ZETA",
+        "RECIPES",
+        "bounded",
+        "constant_suppresses",
+        "exact_destabilises",
+        "exp1_not_suppressed",
+        "exp1_vibrations",
+        "exp2_crossing",
+        "exp2_near_singularity",
+        "exp2_suppressed",
+        "free_vibration",
+        "paper_claims",
+        "path_tracking",
+    ),
+    "cli": (
+        "add_subcommand",
+        "cmd_report",
+    ),
+    "criteria": (
+        "CRITERIA",
+        "VERDICTS",
+        "Check",
+        "Claim",
+        "Criteria",
+        "headline",
+        "verdict_of",
+    ),
+    "make": (
+        "REPORT_FILES",
+        "ROOT",
+        "make_report",
+    ),
+    "markdown": (
+        "markdown",
+        "run_lines",
+    ),
+    "measures": (
+        "deflection",
+        "ks_time",
+        "late_window",
+        "peak",
+        "rms",
+        "t_end",
+    ),
+}
+__getattr__, __dir__ = exports(__name__, _HOMES)
 
 __all__ = [
     "CRITERIA",

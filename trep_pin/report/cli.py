@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from ..signals import exit_status
-from .make import make_report
 
 __all__ = ["add_subcommand", "cmd_report"]
 
@@ -22,6 +21,8 @@ def add_subcommand(subparsers) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from .make import make_report  # imported here: --help stays quick
+
     print(f"trep-pin report -> {args.out}/")
     try:
         path = make_report(args.out, args.recipes)

@@ -54,21 +54,48 @@ simulation of the recipe, of a run folder or of a kinematic rollout
 (:mod:`trep_pin.rollout`).
 """
 
-from .approach import NEAR, Approach, Passage, closest_approach, distance_to_curves
-from .cli import add_subcommand, cmd_singularities, joint_path, parse_fixed
-from .cli import main as main
-from .crossings import (
-    SLICE_TOLERANCE,
-    Interval,
-    PathCrossings,
-    SliceVisit,
-    path_crossings,
-    slice_tolerance,
-    slice_visit,
-)
-from .map import SingularityMap, SingularityMapError, singularity_map
-from .outputs import KINDS, plot_maps, write_csv, write_path_csv, write_summary_json
-from .recording import write_map_recording
+from ..lazy import exports
+
+#: Where each public name lives; imported on first use (:mod:`trep_pin.lazy`).
+_HOMES = {
+    "approach": (
+        "NEAR",
+        "Approach",
+        "Passage",
+        "closest_approach",
+        "distance_to_curves",
+    ),
+    "cli": (
+        "add_subcommand",
+        "cmd_singularities",
+        "joint_path",
+        "parse_fixed",
+        "main",
+    ),
+    "crossings": (
+        "SLICE_TOLERANCE",
+        "Interval",
+        "PathCrossings",
+        "SliceVisit",
+        "path_crossings",
+        "slice_tolerance",
+        "slice_visit",
+    ),
+    "map": (
+        "SingularityMap",
+        "SingularityMapError",
+        "singularity_map",
+    ),
+    "outputs": (
+        "KINDS",
+        "plot_maps",
+        "write_csv",
+        "write_path_csv",
+        "write_summary_json",
+    ),
+    "recording": ("write_map_recording",),
+}
+__getattr__, __dir__ = exports(__name__, _HOMES)
 
 __all__ = [
     "KINDS",

@@ -9,18 +9,17 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..exceptions import TrepPinError
-from ..robot import Robot
-from ..rollout import RolloutResult, path_measures, read_run_path, rollout
-from ..run import simulate
-from .crossings import SLICE_TOLERANCE, path_crossings, slice_tolerance, slice_visit
-from .map import SingularityMap, SingularityMapError, is_revolute, singularity_map
-from .outputs import plot_maps, write_csv, write_path_csv, write_summary_json
-from .recording import write_map_recording
-from .text import path_lines, slices_lines
+from .tolerance import SLICE_TOLERANCE
+
+if TYPE_CHECKING:  # the command's modules are imported when it runs: --help stays quick
+    import numpy as np
+
+    from ..robot import Robot
+    from ..rollout import RolloutResult
+    from .map import SingularityMap
 
 #: Most grid nodes of one ``trep-pin singularities`` (all maps together): 1500 x 1500.
 MAX_GRID_NODES = 1500**2
@@ -34,6 +33,8 @@ def parse_fixed(items: Sequence[str] | None, robot: Robot) -> list[dict[str, flo
     degrees for revolute joints and metres for prismatic ones.  Several
     values of a joint make several maps (all combinations).
     """
+    from .map import SingularityMapError, is_revolute
+
     values: dict[str, list[float]] = {}
     arm = list(robot.arm_joints)
     expected = "expected JOINT=DEG[,DEG...], e.g. joint1=0,45"
@@ -149,6 +150,8 @@ JOINT_PATHS = ("simulation", "rollout")
 
 
 def _reference(exp) -> np.ndarray:
+    import numpy as np
+
     duration = float(exp.path.duration)
     times = np.linspace(0.0, duration, max(201, int(math.ceil(duration * 100.0)) + 1))
     return np.array([exp.path.sample(float(t))[0] for t in times])
@@ -168,6 +171,10 @@ def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[
         The path (measures at the base's equilibrium, :func:`~trep_pin.rollout.path_measures`)
         and one line saying where it came from.
     """
+    from ..rollout import path_measures, read_run_path, rollout
+    from ..run import simulate
+    from .map import SingularityMapError
+
     robot = exp.robot
     if run is not None:
         t, q = read_run_path(robot, run)
@@ -195,6 +202,11 @@ def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[
 def cmd_singularities(args) -> int:
     """``trep-pin singularities``: path crossings and slice maps of a recipe's robot."""
     from ..recipe import build_experiment, load_recipe
+    from .crossings import path_crossings, slice_tolerance, slice_visit
+    from .map import SingularityMapError
+    from .outputs import plot_maps, write_csv, write_path_csv, write_summary_json
+    from .recording import write_map_recording
+    from .text import path_lines, slices_lines
 
     t0 = time.perf_counter()
     recipe = load_recipe(args.recipe)
@@ -251,6 +263,8 @@ def _fixed_sets(args, exp) -> list[dict[str, float]]:
 
 def _check_grid_nodes(resolution: int, count: int) -> None:
     """At most :data:`MAX_GRID_NODES` grid nodes over ``count`` maps."""
+    from .map import SingularityMapError
+
     nodes = count * resolution**2
     if nodes > MAX_GRID_NODES:
         raise SingularityMapError(
@@ -264,6 +278,8 @@ def _maps(
     robot: Robot, fixed_sets: list[dict[str, float]], resolution: int, full_turn: bool
 ) -> list[SingularityMap]:
     """One map per set of held values; revolute free joints over a full turn if asked."""
+    from .map import is_revolute, singularity_map
+
     ranges = None
     if full_turn:
         ranges = {j: (-math.pi, math.pi) for j in robot.arm_joints if is_revolute(robot, j)}
@@ -278,6 +294,8 @@ def _maps(
 
 def _output_files(out: Path | None, name: str) -> dict[str, Path]:
     """The output folder (made if missing; default ``runs/singularities-<name>``) and its files."""
+    from .map import SingularityMapError
+
     out = Path(out) if out is not None else Path("runs") / f"singularities-{name}"
     if out.exists() and not out.is_dir():
         raise SingularityMapError(f"{out}: output path exists and is not a folder")

@@ -32,10 +32,7 @@ from ..robot import Robot
 from ..rollout import RolloutResult
 from .map import SingularityMap, SingularityMapError, is_revolute
 from .outline import true_runs
-
-#: Default tolerance of "the path lies in the slice": 1° for revolute held
-#: joints [rad], 1 mm for prismatic ones [m].
-SLICE_TOLERANCE = {"revolute": math.radians(1.0), "prismatic": 1e-3}
+from .tolerance import SLICE_TOLERANCE
 
 
 class Interval(NamedTuple):

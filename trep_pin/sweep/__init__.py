@@ -47,14 +47,42 @@ and the tables), :mod:`~trep_pin.sweep.driver` (:func:`run_sweep`),
 :mod:`~trep_pin.sweep.cli`.
 """
 
-from .backends import LocalBackend, RayBackend, make_backend
-from .cli import add_subcommand, cmd_sweep
-from .driver import SweepOutcome, run_sweep
-from .figure import plot_sweep
-from .plan import Point, SweepPlan, expand, plan_sweep, point_id
-from .progress import SweepProgress
-from .store import FINISHED, SWEEP_FILES, SweepStore, table_columns, write_tables
-from .worker import run_point
+from ..lazy import exports
+
+#: Where each public name lives; imported on first use (:mod:`trep_pin.lazy`).
+_HOMES = {
+    "backends": (
+        "LocalBackend",
+        "RayBackend",
+        "make_backend",
+    ),
+    "cli": (
+        "add_subcommand",
+        "cmd_sweep",
+    ),
+    "driver": (
+        "SweepOutcome",
+        "run_sweep",
+    ),
+    "figure": ("plot_sweep",),
+    "plan": (
+        "Point",
+        "SweepPlan",
+        "expand",
+        "plan_sweep",
+        "point_id",
+    ),
+    "progress": ("SweepProgress",),
+    "store": (
+        "FINISHED",
+        "SWEEP_FILES",
+        "SweepStore",
+        "table_columns",
+        "write_tables",
+    ),
+    "worker": ("run_point",),
+}
+__getattr__, __dir__ = exports(__name__, _HOMES)
 
 __all__ = [
     "FINISHED",

@@ -9,12 +9,7 @@ from pathlib import Path
 
 from ..exceptions import TrepPinError
 from ..folders import name_problem
-from ..recipe import load_recipe
-from ..recipe.sweep_section import excluded_warnings
 from ..signals import exit_status, signal_name
-from .driver import run_sweep
-from .plan import format_parameters, plan_sweep
-from .store import lowest_row, status_counts
 
 
 def add_subcommand(subparsers) -> argparse.ArgumentParser:
@@ -71,9 +66,21 @@ def default_folder_name(name: str) -> str:
     return folder
 
 
+def run_sweep(*args, **kwargs):
+    """:func:`trep_pin.sweep.run_sweep`, imported when the command runs."""
+    from .driver import run_sweep
+
+    return run_sweep(*args, **kwargs)
+
+
 def cmd_sweep(args) -> int:
     """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed, 130 after
     Ctrl-C (143 after SIGTERM)."""
+    from ..recipe import load_recipe  # imported here: --help stays quick
+    from ..recipe.sweep_section import excluded_warnings
+    from .plan import format_parameters, plan_sweep
+    from .store import lowest_row, status_counts
+
     recipe = load_recipe(args.recipe)
     plan = plan_sweep(recipe)
     folder = args.out if args.out is not None else Path("runs") / default_folder_name(recipe.name)
