@@ -67,3 +67,40 @@ def test_timeseries_columns_read_right_with_odd_joint_and_diagnostic_names(tmp_p
         np.testing.assert_allclose(written, column, rtol=1e-8, equal_nan=True)
     for i, name in enumerate(ODD_NAMES):  # each diagnostic in its own column
         assert {float(v) for v in table[f"diag_{name}"][:-1]} == {float(i)}
+
+
+def _percent_g(table: np.ndarray) -> bytes:
+    """The text ``timeseries.csv`` had, written with Python's ``%`` row by row."""
+    rows = (",".join("" if v != v else f"{v:.9g}" for v in row) for row in table.tolist())
+    return "".join(r + "\n" for r in rows).encode()
+
+
+def test_format_table_writes_what_percent_g_writes():
+    """Every cell is ``"%.9g" % value`` (nan empty): edge cases, ties, carries, exponents."""
+    from trep_pin.csvtext import format_table
+
+    edge = [0.0, -0.0, 1.0, -1.0, 1000.0, 1e9, 999999999.5, 999999999.4, 123456789.5, 1e-4]
+    edge += [1e-5, 9.9999999995e-5, 0.5, 1e30, 1e31, 1e-30, 1e-31, np.inf, -np.inf, np.nan]
+    edge += [1.5e-5, 1234.5, 99999999.97, 1e100, 5e-324, 123456789012.0, 0.1, 2.5, 1e-100]
+    rng = np.random.default_rng(7)
+    values = np.concatenate(
+        [
+            edge,
+            rng.standard_normal(6000) * 10.0 ** rng.integers(-40, 40, 6000),
+            rng.standard_normal(6000),
+            np.round(rng.standard_normal(6000), 3),
+            rng.integers(-1000, 1000, 6000).astype(float),
+        ]
+    )
+    table = values[: values.size // 9 * 9].reshape(-1, 9)
+    assert format_table(table) == _percent_g(table)
+    assert format_table(table[:, :1]) == _percent_g(table[:, :1])
+
+
+def test_timeseries_text_is_percent_g_of_the_columns(tmp_path, odd_run):
+    path = tmp_path / "timeseries.csv"
+    write_csv(path, odd_run)
+    columns = csv_columns(odd_run)
+    table = np.column_stack([np.asarray(c, dtype=float) for _, c in columns])
+    header = (csv_header([name for name, _ in columns]) + "\n").encode()
+    assert path.read_bytes() == header + _percent_g(table)

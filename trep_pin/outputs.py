@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .csvtext import format_table
 from .folders import RUN_MARKER, OutputFolder
 from .trajectory import Trajectory
 from .validity import status_label
@@ -61,22 +62,16 @@ def csv_header(names: list[str]) -> str:
 
 
 def write_csv(path: Path, tr: Trajectory) -> None:
-    """One row per control step, SI units and radians; nan written as empty."""
+    """One row per control step, SI units and radians, ``%.9g``; nan written as empty
+    (:func:`~trep_pin.csvtext.format_table`)."""
     cols = csv_columns(tr)
     header = csv_header([name for name, _ in cols])
+    path.write_text(header + "\n")
     if tr.count == 0:
-        path.write_text(header + "\n")
         return
     table = np.column_stack([np.asarray(c, dtype=float) for _, c in cols])
-    nan = np.isnan(table)
-    empty = nan.all(axis=0)  # columns of nan only (det_Jvs of a non-square J_vs, ...)
-    fmt = ",".join("" if e else "%.9g" for e in empty.tolist())
-    if empty.any():
-        table, nan = table[:, ~empty], nan[:, ~empty]
-    rows = [fmt % row for row in map(tuple, table.tolist())]
-    for i in np.flatnonzero(nan.any(axis=1)).tolist():  # the other nan, as empty cells
-        rows[i] = rows[i].replace("nan", "")
-    path.write_text(header + "\n" + "\n".join(rows) + "\n")
+    with path.open("ab") as f:
+        f.write(format_table(table))
 
 
 def json_safe(obj):
