@@ -129,9 +129,9 @@ class _Run:
                 f"got {exp.path!r}",
                 field="path",
             )
-        self.measure = _measurement(robot, exp.sensor_noise)
-        self.references = _references(exp.path, self.oriented, dt, steps)
-        self.divergence = _divergence_test(robot, exp.limits)
+        self.measure = measurement(robot, exp.sensor_noise)
+        self.references = references(exp.path, self.oriented, dt, steps)
+        self.divergence = divergence_test(robot, exp.limits)
         self.shape = (robot.n,)
 
     def kinematics(self) -> Kinematics:
@@ -215,7 +215,7 @@ class _Run:
         self.record(tr.count, sim.t, kin, pd, np.full(self.robot.n, np.nan), e)
 
 
-def _measurement(robot: Robot, noise: SensorNoise) -> Callable[[Kinematics], Kinematics]:
+def measurement(robot: Robot, noise: SensorNoise) -> Callable[[Kinematics], Kinematics]:
     """What the controller measures of the kinematics: themselves, or with sensor noise.
 
     The noise :math:`w` is added to :math:`\\xi` and :math:`\\Delta\\xi`, and the tip
@@ -242,7 +242,7 @@ def _measurement(robot: Robot, noise: SensorNoise) -> Callable[[Kinematics], Kin
     return measure
 
 
-def _divergence_test(robot: Robot, limits: Limits) -> Callable[[Simulator], str]:
+def divergence_test(robot: Robot, limits: Limits) -> Callable[[Simulator], str]:
     """A test of the simulator's state after a step: ``""`` or why the run diverged.
 
     Diverged: a non-finite state, a physical base deflection (from the unloaded
@@ -275,7 +275,7 @@ def _divergence_test(robot: Robot, limits: Limits) -> Callable[[Simulator], str]
     return test
 
 
-def _references(path: ReferencePath, oriented: bool, dt: float, steps: int, size: int = 200):
+def references(path: ReferencePath, oriented: bool, dt: float, steps: int, size: int = 200):
     """The path's :class:`~trep_pin.paths.Reference` at ``i * dt`` for ``i`` in ``range(steps)``.
 
     A :class:`~trep_pin.paths.ReferencePath` that computes many rows at once

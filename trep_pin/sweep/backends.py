@@ -2,7 +2,9 @@
 
 A backend is any object with ``slots``, ``submit``, ``wait``, ``result``,
 ``cancel`` and ``close`` (see :class:`LocalBackend`); :func:`make_backend`
-makes the built-in ones by name.
+makes the built-in ones by name.  One whose ``batches`` is true is given
+tasks of several points by default (each a batch run in lockstep, see
+:func:`~trep_pin.sweep.worker.run_batch`); the others one point a task.
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ class LocalBackend:
     Args:
         workers: Processes; default ``os.cpu_count()``.
     """
+
+    batches = True  # tasks of several points (run_sweep's batch)
 
     def __init__(self, workers: int | None = None):
         import multiprocessing
@@ -94,6 +98,8 @@ class RayBackend:
             default: start a local Ray on this machine.
         slots: Tasks in flight at a time; default: the cluster's CPUs.
     """
+
+    batches = True  # a task carries a batch of points
 
     def __init__(self, address: str | None = None, slots: int | None = None):
         try:

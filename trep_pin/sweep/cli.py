@@ -46,6 +46,15 @@ def add_subcommand(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="discard the folder's earlier results and run every point again",
     )
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        metavar="N",
+        help="points run together in lockstep by one worker (each run's figures are those "
+        "of the run alone; 1: each point on its own; default: the points spread over four "
+        "tasks per worker, at most 64 a task)",
+    )
     p.set_defaults(func=cmd_sweep)
     return p
 
@@ -86,7 +95,10 @@ def cmd_sweep(args) -> int:
     folder = args.out if args.out is not None else Path("runs") / default_folder_name(recipe.name)
     total = len(plan.points)
     print(f"sweep {recipe.name}: {total} points over {' x '.join(plan.parameters)}")
-    out = run_sweep(plan, folder, args.backend, args.workers, args.ray_address, args.restart)
+    batch = {} if getattr(args, "batch", None) is None else {"batch": args.batch}
+    out = run_sweep(
+        plan, folder, args.backend, args.workers, args.ray_address, args.restart, **batch
+    )
     if out.note:
         print(f"  {out.note}")
     now = f"{out.ran} run on the {out.backend}" if out.ran or out.crashed else "nothing left to run"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import time
@@ -64,6 +65,7 @@ def run_sweep(
     restart: bool = False,
     progress: bool = True,
     figure: bool = True,
+    batch: int | None = None,
 ) -> SweepOutcome:
     """Run the points of ``plan`` that ``folder`` lacks, then write the table and figure.
 
@@ -84,10 +86,23 @@ def run_sweep(
         restart: Discard the folder's earlier results first.
         progress: Show the progress line on stderr.
         figure: Write ``sweep.png``.
+        batch: Points per task, run in lockstep batches
+            (:func:`trep_pin.batch.simulate_batch`); 1: one point per task,
+            each run alone; default: the points spread over four tasks per
+            slot, at most :data:`~trep_pin.batch.DEFAULT_BATCH` a task.
+
+    Raises:
+        SimulationError: ``batch`` is not a positive integer, or its runs'
+            records would not fit in half the memory available.
     """
+    if batch is not None:
+        from ..batch import check_batch_size
+        from ..recipe import build_experiment
+
+        check_batch_size(batch, build_experiment(plan.recipe) if batch > 1 else None)
     store = SweepStore(folder)
     with store.locked():
-        return _run(plan, store, backend, workers, ray_address, restart, progress, figure)
+        return _run(plan, store, backend, workers, ray_address, restart, progress, figure, batch)
 
 
 def _backend(backend, workers: int | None, ray_address: str | None):
@@ -95,14 +110,14 @@ def _backend(backend, workers: int | None, ray_address: str | None):
     return make_backend(backend, workers, ray_address) if isinstance(backend, str) else backend
 
 
-def _run(plan, store, backend, workers, ray_address, restart, progress, figure) -> SweepOutcome:
+def _run(plan, store, backend, workers, ray_address, restart, progress, figure, batch=None):
     """:func:`run_sweep` once the folder is locked."""
     be, done, note = _prepare(plan, store, backend, workers, ray_address, restart)
     todo = deque(p for p in plan.points if p.id not in done)
     prog = (
         SweepProgress(plan.recipe.name, len(plan.points), list(done.values())) if progress else None
     )
-    feed = _Feed(plan, store, prog, todo, dict(done))
+    feed = _Feed(plan, store, prog, todo, dict(done), batch)
     t0 = time.perf_counter()
     if not todo and be is not None:
         be.close()
@@ -162,8 +177,8 @@ class _Feed:
         desc: The backend's description.
     """
 
-    def __init__(self, plan: SweepPlan, store: SweepStore, prog, todo: deque, rows: dict):
-        self.plan, self.store, self.prog = plan, store, prog
+    def __init__(self, plan: SweepPlan, store: SweepStore, prog, todo, rows, batch=None):
+        self.plan, self.store, self.prog, self.batch = plan, store, prog, batch
         self.todo, self.rows = todo, rows
         self.new: list[dict] = []
         self.crashed: list[tuple[str, str]] = []
@@ -188,12 +203,25 @@ class _Feed:
                 self.be.close()
             self.store.close()
 
+    def _per_task(self) -> int:
+        """Points per task: ``batch``, or (on a backend that says it ``batches``) the points
+        left over four tasks per slot, at most :data:`~trep_pin.batch.DEFAULT_BATCH`."""
+        if self.batch is not None:
+            return self.batch
+        if not getattr(self.be, "batches", False):  # a backend of the caller's: point tasks
+            return 1
+        from ..batch import DEFAULT_BATCH
+
+        return max(1, min(DEFAULT_BATCH, math.ceil(len(self.todo) / (4 * self.be.slots))))
+
     def _submit(self) -> None:
         """Keep twice the backend's slots busy."""
         while self.todo and len(self.inflight) < 2 * self.be.slots:
-            point = self.todo.popleft()
+            per = self._per_task()
+            points = [self.todo.popleft() for _ in range(min(per, len(self.todo)))]
+            task = self.plan.task(points[0]) if per == 1 else self.plan.batch_task(points)
             try:
-                self.inflight[self.be.submit(self.plan.task(point))] = point
+                self.inflight[self.be.submit(task)] = points
             except Exception as exc:  # e.g. a worker process killed by the OS
                 raise TrepPinError(
                     f"{self.desc}: cannot run more points ({type(exc).__name__}: {exc}); "
@@ -203,20 +231,27 @@ class _Feed:
     def _collect(self, handles, quiet=False) -> None:
         """Save the finished rows of ``handles``; a failed worker is noted (unless ``quiet``)."""
         for h in handles:
-            point = self.inflight.pop(h)
+            points = self.inflight.pop(h)
             try:
-                row = self.be.result(h)
+                out = self.be.result(h)
             except Exception as exc:  # noqa: BLE001 - reported, and retried by a rerun
                 if not quiet:
-                    self.crashed.append((point.id, f"{type(exc).__name__}: {exc}"))
+                    self.crashed += [(p.id, f"{type(exc).__name__}: {exc}") for p in points]
                 continue
-            if row.get("status") not in FINISHED:
-                continue
-            self.store.append(row)
-            self.rows[row["id"]] = row
-            self.new.append(row)
-            if self.prog:
-                self.prog.update(row)
+            if not quiet:
+                self.crashed += [tuple(c) for c in out.get("crashed", ())]
+            for row in out["rows"] if "rows" in out else [out]:
+                self._save(row)
+
+    def _save(self, row: dict) -> None:
+        """Keep a finished row: in ``results.jsonl``, the rows and the progress."""
+        if row.get("status") not in FINISHED:
+            return
+        self.store.append(row)
+        self.rows[row["id"]] = row
+        self.new.append(row)
+        if self.prog:
+            self.prog.update(row)
 
     def _stop(self, exc: KeyboardInterrupt) -> None:
         """Stop submitting and wait for the runs going on; a second signal abandons them."""

@@ -60,6 +60,11 @@ class SweepPlan:
     def sweep(self) -> dict:
         return self.recipe.data["sweep"]
 
+    def batch_task(self, points: list[Point]) -> dict:
+        """The worker's input for several points, run in lockstep batches
+        (:func:`~trep_pin.sweep.worker.run_batch`)."""
+        return {"batch": [self.task(p) for p in points]}
+
     def task(self, point: Point) -> dict:
         """The worker's input for one point: plain, picklable data."""
         return {

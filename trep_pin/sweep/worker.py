@@ -4,7 +4,10 @@ It takes plain data and writes no files, so that local processes and Ray
 tasks on other machines can run it: a spawned process or a Ray worker
 imports it by its path, ``trep_pin.sweep.worker.run_point``.  A point is run
 as every recipe is, by :func:`trep_pin.job.simulate_recipe`; its row is read
-from the run's summary.
+from the run's summary.  A task of several points (``{"batch": [task, ...]}``,
+:meth:`~trep_pin.sweep.SweepPlan.batch_task`) runs them in lockstep batches
+(:func:`trep_pin.batch.simulate_batch`: each run's figures are those of the
+run alone) and returns their rows together.
 """
 
 from __future__ import annotations
@@ -18,11 +21,13 @@ import tempfile
 import time
 from pathlib import Path
 
+from ..batch import simulate_batch
 from ..exceptions import TrepPinError
-from ..job import simulate_recipe
+from ..job import RecipeRun, simulate_recipe
 from ..metrics import Summary
 from ..outputs import json_safe
-from ..recipe import Recipe, parse_recipe
+from ..recipe import Recipe, build_experiment, parse_recipe
+from ..signals import interrupted_by
 
 _RECIPES: dict[tuple[str, str], Recipe] = {}  # per worker process
 
@@ -101,7 +106,8 @@ def point_row(summary: dict) -> dict:
 
 
 def run_point(task: dict) -> dict:
-    """Run one point of a sweep: the worker of every backend.
+    """Run one point of a sweep (or a batch of them, :func:`run_batch`): the worker of every
+    backend.
 
     Args:
         task: From :meth:`~trep_pin.sweep.SweepPlan.task`: ``id``, ``recipe_text``,
@@ -119,19 +125,74 @@ def run_point(task: dict) -> dict:
         ``sim_wall_time_s``, ``wall_time_s`` and ``cpu_time_s`` of the whole
         point [s], ``worker`` (``host:pid``) and ``finished`` (Unix time [s]).
     """
+    if "batch" in task:
+        return run_batch(task)
     t0, c0 = time.perf_counter(), time.process_time()
     row = {"id": task["id"], "parameters": task["overrides"]}
-    key = (task["source"], hashlib.sha256(task["recipe_text"].encode()).hexdigest())
     try:
-        if key not in _RECIPES:
-            _RECIPES[key] = parse_recipe(task["recipe_text"], task["source"])
-        shipped = {f["key"]: _local_file(f) + f["suffix"] for f in task["files"]}
-        recipe = _RECIPES[key].with_overrides({**shipped, **task["overrides"]})
+        recipe = _point_recipe(task)
         row.update(point_row(simulate_recipe(recipe, check_convergence=False).summary))
     except TrepPinError as exc:
-        row.update(status="invalid", completed=False, diverged=False, reason=str(exc))
-    row["wall_time_s"] = time.perf_counter() - t0
-    row["cpu_time_s"] = time.process_time() - c0
+        row.update(_invalid(exc))
+    return _finished(row, time.perf_counter() - t0, time.process_time() - c0)
+
+
+def _point_recipe(task: dict) -> Recipe:
+    """The point's recipe: the sweep's, with the shipped files and the point's overrides."""
+    key = (task["source"], hashlib.sha256(task["recipe_text"].encode()).hexdigest())
+    if key not in _RECIPES:
+        _RECIPES[key] = parse_recipe(task["recipe_text"], task["source"])
+    shipped = {f["key"]: _local_file(f) + f["suffix"] for f in task["files"]}
+    return _RECIPES[key].with_overrides({**shipped, **task["overrides"]})
+
+
+def _invalid(exc: TrepPinError) -> dict:
+    return {"status": "invalid", "completed": False, "diverged": False, "reason": str(exc)}
+
+
+def _finished(row: dict, wall: float, cpu: float) -> dict:
+    row["wall_time_s"] = wall
+    row["cpu_time_s"] = cpu
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     row["finished"] = time.time()
     return row
+
+
+def run_batch(task: dict) -> dict:
+    """Run the points of ``task["batch"]`` in lockstep batches.
+
+    Returns:
+        ``rows``: the rows of the points that ran (as :func:`run_point` makes
+        them; each point's wall and CPU time its own building and judging plus
+        an equal share of the batch's simulation), and ``crashed``: ``(point
+        id, error)`` of points whose run raised an error of its code (alone,
+        their worker would have failed).
+    """
+    tasks, built, rows = task["batch"], [], {}
+    for t in tasks:
+        t0, c0 = time.perf_counter(), time.process_time()
+        rows[t["id"]] = {"id": t["id"], "parameters": t["overrides"]}
+        try:
+            recipe = _point_recipe(t)
+            exp = build_experiment(recipe)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            built.append((t["id"], recipe, exp, wall, cpu))
+        except TrepPinError as exc:
+            rows[t["id"]].update(_invalid(exc))
+            _finished(rows[t["id"]], time.perf_counter() - t0, time.process_time() - c0)
+    t1, c1 = time.perf_counter(), time.process_time()
+    results = simulate_batch([b[2] for b in built], batch_size=max(1, len(built)))
+    share = (time.perf_counter() - t1) / max(1, len(built))
+    cpu_share = (time.process_time() - c1) / max(1, len(built))
+    crashed = []
+    for (pid, recipe, exp, wall, cpu), tr in zip(built, results):
+        t2, c2 = time.perf_counter(), time.process_time()
+        if isinstance(tr, BaseException):
+            crashed.append((pid, f"{type(tr).__name__}: {tr}"))
+            del rows[pid]
+            continue
+        summary = RecipeRun.of(recipe, exp, tr, stop_signal=interrupted_by(tr)).summary
+        rows[pid].update(point_row(summary))
+        wall += share + time.perf_counter() - t2
+        _finished(rows[pid], wall, cpu + cpu_share + time.process_time() - c2)
+    return {"rows": list(rows.values()), "crashed": crashed}

@@ -1,0 +1,157 @@
+"""Lockstep batches (trep_pin.batch): each run's trajectory is the one it records alone."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trep_pin import SimulationError, build_experiment, load_recipe, simulate
+from trep_pin.batch import check_batch_size, simulate_batch
+from trep_pin.batch.kinematics import KinematicsBatch
+from trep_pin.resolvers import Pinv, Resolution
+from trep_pin.trajectory import ROW_ARRAYS
+
+ROOT = Path(__file__).resolve().parents[1]
+RECIPES = ROOT / "recipes"
+TREP_R = RECIPES / "trep_r_pinv_sc.yaml"
+
+
+def assert_same_run(alone, batched, atol=1e-12):
+    """The same rows (to ``atol``), flags, diagnostics (in order) and ending."""
+    assert (batched.status, batched.reason, batched.count) == (
+        alone.status,
+        alone.reason,
+        alone.count,
+    )
+    for name in ROW_ARRAYS:
+        a, b = getattr(alone, name), getattr(batched, name)
+        if a.dtype == bool:
+            assert np.array_equal(a, b), name
+        else:
+            np.testing.assert_allclose(b, a, rtol=0, atol=atol, equal_nan=True, err_msg=name)
+    assert list(batched.diagnostics) == list(alone.diagnostics)
+    for key, col in alone.diagnostics.items():
+        np.testing.assert_allclose(batched.diagnostics[key], col, rtol=0, atol=atol, err_msg=key)
+
+
+def runs_both_ways(recipes, **kwargs):
+    alone = [simulate(build_experiment(r)) for r in recipes]
+    batched = simulate_batch([build_experiment(r) for r in recipes], **kwargs)
+    for a, b in zip(alone, batched):
+        assert not isinstance(b, BaseException), b
+        assert_same_run(a, b)
+    return alone, batched
+
+
+def trep_r(duration=0.4, **changes):
+    return load_recipe(TREP_R).with_overrides({"simulation.duration": duration, **changes})
+
+
+def test_members_with_their_own_parameters_equal_their_runs_alone():
+    """Gains, resolver parameters, base stiffness and damping, start, noise seed, path."""
+    recipes = [
+        trep_r(),
+        trep_r(**{"gains.K": 14.0, "gains.g_b": 25.0}),
+        trep_r(**{"resolver.params.lam": 1e-4, "robot.base.stiffness": 150.0}),
+        trep_r(**{"robot.base.damping": 1.0, "initial.xi_offset": [0.002]}),
+        trep_r(**{"simulation.sensor_noise.deflection": 1e-4, "simulation.sensor_noise.seed": 3}),
+        trep_r(**{"path.radius": 0.06, "resolver.params.mode": "proportional"}),
+        trep_r(**{"resolver.name": "pinv", "resolver.params": {}}),
+    ]
+    alone, _ = runs_both_ways(recipes, batch_size=4)  # two batches
+    assert all(tr.completed for tr in alone)
+
+
+def test_a_member_that_diverges_leaves_the_batch_with_its_reason():
+    """The shipped sweep's pumping corner (b_b < 0) diverges at 0.7 s."""
+    sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
+    recipes = [
+        sweep.with_overrides({"simulation.duration": 1.0, "gains.g_b": g, "gains.b_b": b})
+        for g, b in ((30.0, -1e8), (10.0, 1e8), (30.0, 3e7))
+    ]
+    alone, batched = runs_both_ways(recipes)
+    assert batched[0].diverged and batched[0].reason.startswith("base deflection")
+    assert batched[0].count < batched[1].count and batched[1].completed
+
+
+def test_the_full_paper_run_is_bit_for_bit_the_run_alone():
+    recipes = [trep_r(8.0), trep_r(8.0, **{"gains.g_b": 20.0})]
+    alone = [simulate(build_experiment(r)) for r in recipes]
+    batched = simulate_batch([build_experiment(r) for r in recipes])
+    for a, b in zip(alone, batched):
+        assert_same_run(a, b, atol=0.0)
+
+
+class Halved(Pinv):
+    """A resolver of one's own (no batched form): run member by member."""
+
+    def solve(self, kin, v_ref, ref):
+        return Resolution(0.5 * super().solve(kin, v_ref, ref).dq, {"half": 0.5})
+
+
+class Failing(Pinv):
+    def solve(self, kin, v_ref, ref):
+        if ref.t >= 0.05:
+            raise RuntimeError("broken")
+        return super().solve(kin, v_ref, ref)
+
+
+def test_resolvers_without_a_batched_form_and_other_integrators_run_as_alone():
+    exps = [build_experiment(trep_r(0.2)) for _ in range(4)]
+    exps[0].resolver = Halved()
+    exps[2].simulator.integrator = "rk4"  # the batch steps verlet: this one runs alone
+    alone = [simulate(build_experiment(trep_r(0.2))) for _ in range(4)]
+    ref0 = build_experiment(trep_r(0.2))
+    ref0.resolver = Halved()
+    alone[0] = simulate(ref0)
+    ref2 = build_experiment(trep_r(0.2))
+    ref2.simulator.integrator = "rk4"
+    alone[2] = simulate(ref2)
+    for a, b in zip(alone, simulate_batch(exps)):
+        assert_same_run(a, b)
+    assert "half" in alone[0].diagnostics
+
+
+def test_an_error_in_a_members_resolver_fails_that_member_only():
+    exps = [build_experiment(trep_r(0.2)) for _ in range(3)]
+    exps[1].resolver = Failing()
+    out = simulate_batch(exps)
+    assert isinstance(out[1], RuntimeError) and out[1].trajectory.failed
+    assert out[1].trajectory.reason == "RuntimeError at t = 0.050 s: broken"
+    assert out[1].trajectory.count == 50
+    assert out[0].completed and out[2].completed
+
+
+def test_panda_members_equal_their_runs_alone():
+    base = load_recipe(RECIPES / "panda_pinv_sc.yaml").with_overrides({"simulation.duration": 0.1})
+    runs_both_ways([base, base.with_overrides({"gains.g_b": 100.0, "gains.K": 8.0})])
+
+
+def test_batch_kinematics_are_the_robots():
+    exp = build_experiment(trep_r(0.1))
+    r = exp.robot
+    rng = np.random.default_rng(0)
+    q = exp.q0 + 0.3 * rng.standard_normal((5, r.n))
+    xi = 1e-3 * rng.standard_normal((5, r.k))
+    X = np.stack([r.full_q(a, b) for a, b in zip(xi, q)])
+    bk = KinematicsBatch([r] * 5)(np.arange(5), X, np.zeros((5, r.k)))
+    for j in range(5):
+        one, batched = r.kinematics(xi[j], q[j]), bk.member(j)
+        for field in one._fields:
+            a, b = getattr(one, field), getattr(batched, field)
+            assert np.array_equal(np.asarray(a), np.asarray(b)), field
+
+
+@pytest.mark.parametrize("size", [0, -3, 2.5, True, "8", None])
+def test_bad_batch_sizes_are_refused(size):
+    with pytest.raises(SimulationError, match="batch size: expected a positive integer"):
+        simulate_batch([build_experiment(trep_r(0.1))], batch_size=size)
+
+
+def test_a_batch_beyond_memory_is_refused():
+    exp = build_experiment(trep_r(8.0))
+    with pytest.raises(SimulationError, match="more than half the memory available"):
+        check_batch_size(10**9, exp)
+    assert check_batch_size(8, exp) == 8

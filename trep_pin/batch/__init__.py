@@ -1,0 +1,132 @@
+r"""Lockstep batches: B runs of one robot advanced together, each its own experiment.
+
+:func:`simulate_batch` runs experiments as :func:`trep_pin.run.simulate`
+runs each, and returns what each returns: its trajectory, or the exception
+of its code with what it recorded as ``exc.trajectory``.  Experiments that
+share a robot's structure, a control period and a length run in batches
+of ``batch_size`` in lockstep (:mod:`.loop`): the controller, the servo and
+the bookkeeping in NumPy over the batch, Pinocchio once per member
+(:mod:`.kinematics`, :mod:`.physics`), the built-in ``pinv`` and
+``pinv_sc`` resolvers in their batched form (:mod:`.resolvers`) and any
+other resolver member by member.  What the batch does not step as a run
+steps itself (another integrator than ``verlet``, energy tracking, no
+servo, a coupled base: :func:`~.physics.why_alone`) runs alone, and so does a
+batch of one.  Each run's
+trajectory is the one it records alone, to 1e-12 (``tests/test_batch.py``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+
+from ..exceptions import SimulationError
+from ..experiment import Experiment
+from ..run import simulate
+from ..trajectory import Trajectory
+from .loop import run_lockstep
+from .members import Members, prepare
+from .physics import why_alone
+from .record import record_bytes
+
+__all__ = ["DEFAULT_BATCH", "check_batch_size", "simulate_batch"]
+
+#: Members of a batch unless told otherwise.
+DEFAULT_BATCH = 64
+
+
+def _free_memory() -> int | None:
+    """Bytes of memory available, where the system says (else None)."""
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_batch_size(size, exp: Experiment | None = None) -> int:
+    """``size`` as a batch size: a positive integer whose runs' records fit in half the
+    memory available (checked with ``exp``'s robot and length).
+
+    Raises:
+        SimulationError: It is not a positive integer, or too large for the memory.
+    """
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise SimulationError(f"batch size: expected a positive integer, got {size!r}")
+    free = _free_memory()
+    if exp is not None and free is not None:
+        need = record_bytes(exp.robot, size, exp.steps + 1)
+        if need > free // 2:
+            fits_in = max(1, int(size * (free // 2) / need))
+            raise SimulationError(
+                f"batch size {size}: the records of {size} runs of {exp.steps} steps take "
+                f"{need / 1e9:.2f} GB, more than half the memory available "
+                f"({free / 1e9:.2f} GB); use {fits_in} or fewer"
+            )
+    return size
+
+
+def _key(exp: Experiment) -> tuple:
+    """Experiments with one key can share a batch."""
+    r = exp.robot
+    return (
+        r.model.nq,
+        r.model.nv,
+        tuple(r.base_joints),
+        tuple(r.arm_joints),
+        r.task.axes,
+        r.frame_id,
+        exp.simulator.control_period,
+        exp.steps,
+    )
+
+
+def _alone(exp: Experiment) -> Trajectory | BaseException:
+    try:
+        return simulate(exp)
+    except Exception as exc:  # noqa: BLE001 - handed back, as a batch member's error
+        return exc
+
+
+def simulate_batch(
+    exps: list[Experiment],
+    batch_size: int = DEFAULT_BATCH,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Trajectory | BaseException]:
+    """Run ``exps``; for each its trajectory or the exception its run raised.
+
+    Args:
+        exps: The experiments, each used by one run only (their resolvers and
+            simulators are set up and stepped).
+        batch_size: Members of a batch at most (:func:`check_batch_size`).
+        progress: Called as ``progress(step, steps)`` during each batch.
+
+    Raises:
+        SimulationError: A bad batch size (nothing is run).
+    """
+    check_batch_size(batch_size)
+    out: list = [None] * len(exps)
+    groups: dict[tuple, list[int]] = {}
+    for i, exp in enumerate(exps):
+        if why_alone(exp.simulator):
+            out[i] = _alone(exp)
+            continue
+        groups.setdefault(_key(exp), []).append(i)
+    for idx in groups.values():
+        check_batch_size(batch_size, exps[idx[0]])
+    for idx in groups.values():
+        if len(idx) == 1:  # a batch of one is the loop with more bookkeeping
+            out[idx[0]] = _alone(exps[idx[0]])
+            continue
+        ready = []
+        for i in idx:
+            try:
+                prepare(exps[i])
+                ready.append(i)
+            except Exception as exc:  # noqa: BLE001 - the run would raise it at its start
+                out[i] = exc
+        for start in range(0, len(ready), batch_size):
+            part = ready[start : start + batch_size]
+            results = run_lockstep(Members([exps[i] for i in part]), progress)
+            for i, res in zip(part, results):
+                out[i] = res
+    return out

@@ -1,0 +1,327 @@
+r"""The control loop of :mod:`trep_pin.run` for B experiments of one robot, in lockstep.
+
+Every member runs the steps of :func:`trep_pin.run.simulate` — measure, the
+feedback of eq. (23), the resolver, the joint-limit guard, record, the
+physics — with the work over the batch in arrays (:mod:`.kinematics`,
+:mod:`.resolvers`, :mod:`.physics`) and the rest member by member, with the
+member's own objects: its resolver where it has no batched form, its guard
+where a command leaves the bounds, its sensor noise, its path, its
+equilibrium tracker.  A member leaves the batch when its run stops
+(divergence, an error in its resolver); the trajectory of each member is
+the one its run alone records, to rounding (``tests/test_batch.py``
+compares them to 1e-12).  Wall time is the batch's, shared equally.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from ..paths import Reference
+from ..run import divergence_test, measurement, references
+from ..trajectory import Status, Trajectory
+from .kinematics import BatchKinematics, mat_vec
+from .members import Members
+from .resolvers import solve_alone, solve_batch
+
+__all__ = ["run_lockstep"]
+
+#: Rows of each member's reference computed at a time.
+CHUNK = 200
+
+
+class _Lockstep:
+    """The loop's state over the batch (:class:`~.members.Members` holds the members)."""
+
+    def __init__(self, mem: Members):
+        self.mem = mem
+        self.dt, self.steps = mem.dt, mem.steps
+        B = len(mem.exps)
+        self.refs = [references(e.path, mem.oriented, self.dt, self.steps, CHUNK) for e in mem.exps]
+        self.measure = [measurement(e.robot, e.sensor_noise) for e in mem.exps]
+        self.noisy = np.array([e.sensor_noise.deflection > 0.0 for e in mem.exps])
+        self.tests = [divergence_test(e.robot, e.limits) for e in mem.exps]
+        lim = [e.limits for e in mem.exps]
+        self.max_xi = np.array([[x.max_deflection] * mem.k for x in lim])
+        self.max_dq = np.stack(
+            [x.max_velocity_factor * np.where(r.dq_max > 0, r.dq_max, np.inf)
+             for x, r in zip(lim, mem.robots)]
+        )  # fmt: skip
+        self.chunk: dict[int, tuple] = {}
+        self.pending: dict[int, BaseException] = {}
+        self.ended: dict[int, tuple[Status, str]] = {}
+        self.errors: dict[int, BaseException] = {}
+        self.active = np.arange(B)
+
+    def references(self, i: int, act: np.ndarray):
+        """The references of step ``i`` of ``act``: times, p_d, v_d, R_d (or None)."""
+        j = i % CHUNK
+        if j == 0:
+            for b in act.tolist():
+                self.chunk[b] = self._pull(b)
+        rows = [self.chunk[b] for b in act.tolist()]
+        short = [b for b, c in zip(act.tolist(), rows) if j >= len(c[0])]
+        for b in short:  # the path raised at this step: the run fails here, as alone
+            raise _MemberError(b, self.pending.pop(b))
+        t = [c[0][j] for c in rows]
+        pd = np.stack([c[1][j] for c in rows])
+        vd = np.stack([c[2][j] for c in rows])
+        Rd = np.stack([c[3][j] for c in rows]) if self.mem.oriented else None
+        return t, pd, vd, Rd
+
+    def _pull(self, b: int) -> tuple:
+        refs: list[Reference] = []
+        try:
+            refs.extend(itertools.islice(self.refs[b], CHUNK))
+        except Exception as exc:  # noqa: BLE001 - raised at its step (see references)
+            self.pending[b] = exc
+        return (
+            [r.t for r in refs],
+            [r.p_d for r in refs],
+            [r.v_d for r in refs],
+            [r.R_d for r in refs],
+        )
+
+
+class _MemberError(Exception):
+    """An exception of one member's code (resolver, path, guard), raised at its step."""
+
+    def __init__(self, member: int, exc: BaseException):
+        super().__init__(member, exc)
+        self.member, self.exc = member, exc
+
+
+def _measured(ls: _Lockstep, act, kin: BatchKinematics):
+    """What the controller measures: the kinematics, with each noisy member's noise."""
+    noisy = act[ls.noisy[act]]
+    if not noisy.size:
+        return kin, {}
+    xi, dxi, p, R = kin.xi.copy(), kin.dxi.copy(), kin.p.copy(), kin.R.copy()
+    alone = {}
+    for j in np.flatnonzero(ls.noisy[act]).tolist():
+        meas = ls.measure[act[j]](kin.member(j))
+        xi[j], dxi[j], p[j], R[j] = meas.xi, meas.dxi, meas.p, meas.R
+        alone[j] = meas
+    return kin._replace(xi=xi, dxi=dxi, p=p, R=R), alone
+
+
+def _errors(ls: _Lockstep, act, pd, Rd, meas: BatchKinematics, kin: BatchKinematics):
+    """The task error the controller sees, and the true one (eq. 23, Task.error)."""
+    task = ls.mem.robots[0].task
+    if not ls.mem.oriented:
+        e = pd - meas.p
+        return e, (e if meas is kin else pd - kin.p)
+    e = np.stack([task.error(pd[j], meas.p[j], Rd[j], meas.R[j]) for j in range(act.size)])
+    if meas is kin:
+        return e, e
+    return e, np.stack([task.error(pd[j], kin.p[j], Rd[j], kin.R[j]) for j in range(act.size)])
+
+
+def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, alone, v_ref):
+    """Each member's resolver command (rows of ``act``) and diagnostics (name -> rows,
+    values): batched forms by key, the others one by one."""
+    mem = ls.mem
+    dq = np.full((act.size, mem.n), np.nan)
+    diags: dict[str, tuple[list, list]] = {}
+    keys = mem.forms[act]
+    for key in np.unique(keys).tolist():
+        rows = np.flatnonzero(keys == key)
+        if key:
+            sub = BatchKinematics(*[None if f is None else f[rows] for f in meas])
+            resolvers = [mem.resolvers[b] for b in act[rows].tolist()]
+            out, d, bad = solve_batch(key, resolvers, sub, v_ref[rows])
+            dq[rows] = out
+            for name, val in d.items():
+                _add(diags, name, rows[~bad].tolist(), val[~bad].tolist())
+            rows = rows[bad]
+        for j in rows.tolist():
+            _alone(ls, act, j, t, pd, vd, Rd, meas, alone, v_ref, dq, diags)
+    return dq, diags
+
+
+def _alone(ls, act, j, t, pd, vd, Rd, meas, alone, v_ref, dq, diags) -> None:
+    """Row ``j``'s command by its member's resolver (an error: the member fails)."""
+    mem, b = ls.mem, int(act[j])
+    kin = alone.get(j) or meas.member(j)
+    ref = Reference(t[j], pd[j], vd[j], None if Rd is None else Rd[j])
+    try:
+        cmd, d = solve_alone(mem.resolvers[b], kin, v_ref[j], ref)
+        cmd = np.asarray(cmd, dtype=float)
+        if cmd.shape != (mem.n,):
+            raise DimensionError(
+                f"resolver {mem.resolvers[b]!r} returned a command of shape {cmd.shape}, "
+                f"expected ({mem.n},)"
+            )
+    except Exception as exc:  # noqa: BLE001 - this member's run fails, as alone
+        ls.errors[b] = exc
+        return
+    dq[j] = cmd
+    for name, val in d.items():
+        _add(diags, name, [j], [val])
+
+
+def _add(diags, name: str, rows: list, vals: list) -> None:
+    r, v = diags.setdefault(name, ([], []))
+    r.extend(rows)
+    v.extend(vals)
+
+
+def run_lockstep(
+    mem: Members, progress: Callable[[int, int], None] | None = None, progress_every: int = 100
+) -> list[Trajectory | BaseException]:
+    """Run the members to their ends; each member's trajectory, or the exception of its
+    code with what it recorded as ``exc.trajectory`` (as :func:`trep_pin.run.simulate`)."""
+    ls = _Lockstep(mem)
+    wall0 = time.perf_counter()
+    i = 0
+    try:
+        for i in range(ls.steps):
+            if not ls.active.size:
+                break
+            _step(ls, i)
+            if progress is not None and (i + 1) % progress_every == 0:
+                progress(i + 1, ls.steps)
+    except KeyboardInterrupt:
+        for b in ls.active.tolist():
+            ls.ended[b] = (Status.INTERRUPTED, f"interrupted by the user at t = {i * ls.dt:.3f} s")
+        ls.active = ls.active[:0]
+    for b in ls.active.tolist():
+        ls.ended[b] = (Status.COMPLETED, "")
+    out = _results(ls, (time.perf_counter() - wall0) / len(mem.exps))
+    if progress is not None:
+        progress(ls.steps, ls.steps)
+    return out
+
+
+def _step(ls: _Lockstep, i: int) -> None:
+    """Control step ``i`` of every active member (``_Run.step`` of :mod:`trep_pin.run`)."""
+    mem, act = ls.mem, ls.active
+    try:
+        t, pd, vd, Rd = ls.references(i, act)
+    except _MemberError as err:
+        _fail(ls, err.member, err.exc, i)
+        return _step(ls, i) if ls.active.size else None
+    xi_eq = mem.equilibria(act)
+    kin = mem.kinematics(act, mem.phys.x[act], xi_eq)
+    meas, alone = _measured(ls, act, kin)
+    e, e_true = _errors(ls, act, pd, Rd, meas, kin)
+    v_ref = vd + mat_vec(mem.K[act], e)
+    dq_res, diags = _commands(ls, act, t, pd, vd, Rd, meas, alone, v_ref)
+    rec = mem.record
+    rec.dq_res[i, act] = dq_res
+    finite = np.count_nonzero(np.isfinite(dq_res), axis=1) == mem.n
+    dq_cmd = _guarded(ls, i, act, finite, meas, alone, dq_res)
+    for b in [b for b in act.tolist() if b in ls.errors]:
+        _fail(ls, b, ls.errors[b], i)
+    keep = np.flatnonzero([b not in mem.failed for b in act.tolist()])
+    _record(ls, i, act, keep, t, kin, pd, dq_cmd, e_true, xi_eq)
+    for name, (rows, vals) in diags.items():
+        rows, vals = np.array(rows, dtype=int), np.array(vals, dtype=float)
+        kept = np.isin(rows, keep)
+        rec.column(name, act[rows[kept]])[i, act[rows[kept]]] = vals[kept]
+    for j in keep[~finite[keep]].tolist():
+        ls.ended[int(act[j])] = (
+            Status.DIVERGED,
+            f"resolver returned a non-finite command at t = {t[j]:.3f} s",
+        )
+    go = keep[finite[keep]]
+    H_m = kin.H_m[go]
+    mem.phys.step(act[go], dq_cmd[go], np.diagonal(H_m, axis1=1, axis2=2).copy())
+    rec.torque_saturated[i, act[go]] = mem.phys.saturated[act[go]]
+    rec.in_contact[i, act[go]] = mem.phys.in_contact[act[go]]
+    ls.active = _diverged(ls, act[go])
+    return None
+
+
+def _fail(ls: _Lockstep, b: int, exc: BaseException, i: int) -> None:
+    """Member ``b``'s code raised at step ``i``: its run fails there."""
+    ls.ended[b] = (Status.FAILED, f"{type(exc).__name__} at t = {i * ls.dt:.3f} s: {exc}")
+    ls.errors[b] = exc
+    ls.active = ls.active[ls.active != b]
+    ls.mem.failed.add(b)
+
+
+def _guarded(ls, i, act, finite, meas, alone, dq_res) -> np.ndarray:
+    """The commands within the joint limits (each member's guard, if any): unchanged where
+    within the bounds, the guard's own solution elsewhere."""
+    mem, rec = ls.mem, ls.mem.record
+    dq_cmd = dq_res.copy()
+    guarded = mem.guarded[act] & finite
+    if not guarded.any():
+        return dq_cmd
+    lb, ub = mem.bounds(act, meas.q)
+    inside = np.count_nonzero((dq_res >= lb) & (dq_res <= ub), axis=1) == mem.n
+    scale = np.ones(act.size)
+    for j in np.flatnonzero(guarded & ~inside).tolist():
+        b = act[j]
+        kin = alone.get(j) or meas.member(j)
+        try:
+            g = mem.guards[b].enforce(kin, dq_res[j])
+        except Exception as exc:  # noqa: BLE001 - this member's run fails, as alone
+            ls.errors[b] = exc
+            continue
+        if g.changed:
+            rec.limited[i, b] = g.dq != dq_res[j]
+            dq_cmd[j] = g.dq
+        scale[j] = g.scale
+    rows = np.flatnonzero(guarded)
+    rec.column("limit_scale", act[rows])[i, act[rows]] = scale[rows]
+    return dq_cmd
+
+
+def _record(ls, i, act, keep, t, kin, pd, dq_cmd, e, xi_eq) -> None:
+    """Row ``i`` of the members ``act[keep]`` (``keep``: rows of the step's arrays)."""
+    rec, phys, av, bv = ls.mem.record, ls.mem.phys, ls.mem.av, ls.mem.bv
+    b = act[keep]
+    rec.t[i, b] = np.array(t)[keep]
+    rec.xi[i, b] = kin.xi[keep]
+    rec.xi_rate[i, b] = phys.v[b][:, bv]
+    rec.q[i, b] = kin.q[keep]
+    rec.dq[i, b] = phys.v[b][:, av]
+    rec.dq_cmd[i, b] = dq_cmd[keep]
+    rec.tau[i, b] = phys.tau_arm[b]
+    rec.xi_eq[i, b] = xi_eq[keep]
+    rec.p[i, b] = kin.p[keep]
+    rec.pd[i, b] = pd[keep]
+    rec.e[i, b] = e[keep]
+    rec.det_JJt[i, b] = kin.det_JJt[keep]
+    rec.det_Jvs[i, b] = kin.det_Jvs[keep]
+    rec.as_measure[i, b] = kin.as_measure[keep]
+    rec.count[b] = i + 1
+
+
+def _diverged(ls: _Lockstep, act: np.ndarray) -> np.ndarray:
+    """The members still running after their step: the others diverged (the reason from
+    their run's own test, ``divergence_test`` of :mod:`trep_pin.run`)."""
+    phys, mem = ls.mem.phys, ls.mem
+    xi, dq = phys.x[act][:, mem.bv], phys.v[act][:, mem.av]
+    ok = (np.count_nonzero(np.abs(xi) <= ls.max_xi[act], axis=1) == mem.k) & (
+        np.count_nonzero(np.abs(dq) <= ls.max_dq[act], axis=1) == mem.n
+    )
+    for b in act[~ok].tolist():
+        sim = mem.synced(b)
+        ls.ended[b] = (Status.DIVERGED, f"{ls.tests[b](sim)} at t = {sim.t:.3f} s")
+    return act[ok]
+
+
+def _results(ls: _Lockstep, wall: float) -> list[Trajectory | BaseException]:
+    """Each member's trajectory (its last state recorded as its run does) or its error."""
+    mem, out = ls.mem, []
+    for b in range(len(mem.exps)):
+        status, reason = ls.ended[b]
+        if b not in mem.failed:
+            mem.final_state(b, status)
+        tr = mem.record.trajectory(b, mem.robots[b])
+        tr.end(status, reason)
+        tr.wall_time_s = wall
+        if b in mem.failed:
+            exc = ls.errors[b]
+            exc.trajectory = tr
+            out.append(exc)
+        else:
+            out.append(tr)
+    return out

@@ -1,0 +1,84 @@
+"""The rows of B trajectories, written a step at a time for every member, and each member's
+:class:`~trep_pin.trajectory.Trajectory` at the end.
+
+Arrays are (rows, members, ...): a step's row of every member is one
+contiguous write.  :func:`record_bytes` is what they take, for the batch's
+memory check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..robot import Robot
+from ..trajectory import Trajectory
+
+__all__ = ["BatchRecord", "record_bytes"]
+
+#: The float series of a row, by the size of a row's entry ("k", "n", "m" or 1).
+_SERIES = {
+    "t": 1,
+    "xi": "k",
+    "xi_rate": "k",
+    "xi_eq": "k",
+    "q": "n",
+    "dq": "n",
+    "dq_cmd": "n",
+    "dq_res": "n",
+    "tau": "n",
+    "p": "m",
+    "pd": "m",
+    "e": "m",
+    "det_JJt": 1,
+    "det_Jvs": 1,
+    "as_measure": 1,
+}
+_FLAGS = ("torque_saturated", "in_contact", "limited")
+
+
+def _width(robot: Robot, size) -> int:
+    return {"k": robot.k, "n": robot.n, "m": robot.m}.get(size, 1)
+
+
+def record_bytes(robot: Robot, members: int, rows: int, diagnostics: int = 2) -> int:
+    """Bytes the record of ``members`` runs of ``rows`` rows takes (diagnostics included),
+    and as much again for the trajectories made of it."""
+    floats = sum(_width(robot, s) for s in _SERIES.values()) + diagnostics
+    return 2 * members * rows * (8 * floats + len(_FLAGS) * robot.n)
+
+
+class BatchRecord:
+    """Every member's rows, in arrays over the batch."""
+
+    def __init__(self, robot: Robot, members: int, rows: int):
+        self.robot, self.rows, self.members = robot, rows, members
+        for name, size in _SERIES.items():
+            shape = (rows, members) if size == 1 else (rows, members, _width(robot, size))
+            setattr(self, name, np.full(shape, np.nan))
+        for name in _FLAGS:
+            setattr(self, name, np.zeros((rows, members, robot.n), dtype=bool))
+        self.diagnostics: dict[str, np.ndarray] = {}
+        self.keys: list[dict[str, None]] = [{} for _ in range(members)]  # each member's, in order
+        self.count = np.zeros(members, dtype=int)
+        self._has: dict[str, np.ndarray] = {}
+
+    def column(self, name: str, members) -> np.ndarray:
+        """The diagnostic ``name`` (rows, members), nan where not written; ``members``
+        (indices) have it from now on."""
+        col = self.diagnostics.get(name)
+        if col is None:
+            col = self.diagnostics[name] = np.full((self.rows, self.members), np.nan)
+            self._has[name] = np.zeros(self.members, dtype=bool)
+        has = self._has[name]
+        members = np.asarray(members).reshape(-1)
+        for b in members[~has[members]].tolist():
+            self.keys[b].setdefault(name)
+            has[b] = True
+        return col
+
+    def trajectory(self, b: int, robot: Robot) -> Trajectory:
+        """Member ``b``'s rows as its own trajectory (copies; status set by the caller)."""
+        c = int(self.count[b])
+        series = {name: getattr(self, name)[:c, b].copy() for name in (*_SERIES, *_FLAGS)}
+        diagnostics = {k: self.diagnostics[k][:c, b].copy() for k in self.keys[b]}
+        return Trajectory(robot, diagnostics=diagnostics, count=c, **series)
