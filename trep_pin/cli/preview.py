@@ -7,10 +7,6 @@ import argparse
 import time
 from pathlib import Path
 
-from ..folders import PREVIEW_MARKER, OutputFolder
-from ..preview import preview
-from ..preview.outputs import as_trajectory, preview_figure, preview_table, write_preview_json
-from ..recipe import build_experiment, load_recipe
 from .options import add_out, add_recipes
 
 
@@ -39,6 +35,12 @@ def add_subcommand(subparsers) -> None:
 
 def cmd_preview(args: argparse.Namespace) -> int:
     """Preview each recipe; exit status 0 (warnings are findings, not errors)."""
+    # the command's modules are imported when it runs: --help stays quick
+    from ..folders import PREVIEW_MARKER, OutputFolder
+    from ..preview import preview
+    from ..preview.outputs import as_trajectory, preview_figure, preview_table, write_preview_json
+    from ..recipe import build_experiment, load_recipe
+
     built = [(r, build_experiment(r)) for r in map(load_recipe, args.recipes)]
     for recipe, exp in built:
         t0 = time.perf_counter()

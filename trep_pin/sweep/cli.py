@@ -9,12 +9,7 @@ from pathlib import Path
 
 from ..exceptions import TrepPinError
 from ..folders import name_problem
-from ..recipe import load_recipe
-from ..recipe.sweep_section import excluded_warnings
 from ..signals import exit_status, signal_name
-from .driver import run_sweep
-from .plan import format_parameters, plan_sweep
-from .store import lowest_row, status_counts
 
 
 def add_subcommand(subparsers) -> argparse.ArgumentParser:
@@ -51,6 +46,15 @@ def add_subcommand(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="discard the folder's earlier results and run every point again",
     )
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        metavar="N",
+        help="points run together in lockstep by one worker (each run's figures are those "
+        "of the run alone; 1: each point on its own; default: the points spread over four "
+        "tasks per worker, at most 64 a task)",
+    )
     p.set_defaults(func=cmd_sweep)
     return p
 
@@ -71,15 +75,30 @@ def default_folder_name(name: str) -> str:
     return folder
 
 
+def run_sweep(*args, **kwargs):
+    """:func:`trep_pin.sweep.run_sweep`, imported when the command runs."""
+    from .driver import run_sweep
+
+    return run_sweep(*args, **kwargs)
+
+
 def cmd_sweep(args) -> int:
     """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed, 130 after
     Ctrl-C (143 after SIGTERM)."""
+    from ..recipe import load_recipe  # imported here: --help stays quick
+    from ..recipe.sweep_section import excluded_warnings
+    from .plan import format_parameters, plan_sweep
+    from .store import lowest_row, status_counts
+
     recipe = load_recipe(args.recipe)
     plan = plan_sweep(recipe)
     folder = args.out if args.out is not None else Path("runs") / default_folder_name(recipe.name)
     total = len(plan.points)
     print(f"sweep {recipe.name}: {total} points over {' x '.join(plan.parameters)}")
-    out = run_sweep(plan, folder, args.backend, args.workers, args.ray_address, args.restart)
+    batch = {} if getattr(args, "batch", None) is None else {"batch": args.batch}
+    out = run_sweep(
+        plan, folder, args.backend, args.workers, args.ray_address, args.restart, **batch
+    )
     if out.note:
         print(f"  {out.note}")
     now = f"{out.ran} run on the {out.backend}" if out.ran or out.crashed else "nothing left to run"
