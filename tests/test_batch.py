@@ -98,6 +98,20 @@ class Failing(Pinv):
         return super().solve(kin, v_ref, ref)
 
 
+def test_pinv_sc_in_its_projector_form_and_the_other_laws_equal_their_runs_alone():
+    """Members of forms the batch has no batched form of (direction-wise pinv_sc, the laws
+    from the literature) mixed with batched ones: each as alone."""
+    recipes = [
+        trep_r(**{"resolver.params.form": "projector", "resolver.params.lam": 1e-3}),
+        trep_r(),
+        trep_r(**{"resolver.name": "wpinv", "resolver.params": {"lam": 1e-3}}),
+        trep_r(**{"resolver.name": "exact_dls", "resolver.params": {"epsilon": 3e-3}}),
+        trep_r(**{"resolver.name": "rns", "resolver.params": {}}),
+    ]
+    alone, _ = runs_both_ways(recipes, batch_size=5)
+    assert all(tr.completed for tr in alone)
+
+
 def test_resolvers_without_a_batched_form_and_other_integrators_run_as_alone():
     exps = [build_experiment(trep_r(0.2)) for _ in range(4)]
     exps[0].resolver = Halved()
