@@ -19,7 +19,14 @@ from ..experiment import Experiment
 from ..trajectory import Trajectory
 from .path_panel import draw_path, dress_path_panel
 from .styles import REFERENCE, Run, run_style
-from .time_panels import TimePanels, draw_series, dress_time_panels, path_end, time_span
+from .time_panels import (
+    TimePanels,
+    deflection_is_log,
+    draw_series,
+    dress_time_panels,
+    path_end,
+    time_span,
+)
 
 __all__ = ["comparison_figure", "plot_run", "plot_runs"]
 
@@ -54,7 +61,8 @@ def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
     if not runs:
         raise ValueError("comparison_figure: no runs to draw")
     show_jvs = any(np.isfinite(tr.det_Jvs).any() for _, tr, _ in runs)
-    fig, ax_path, panels = _layout(4 if show_jvs else 3)
+    show_rot = any(tr.robot.task.orientation_axes for _, tr, _ in runs)
+    fig, ax_path, panels = _layout(show_jvs, show_rot, deflection_is_log(runs))
 
     handles = [Line2D([], [], **REFERENCE, label="reference")]
     peaks = []
@@ -79,8 +87,9 @@ def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
     return fig
 
 
-def _layout(n_time: int) -> tuple[Figure, object, TimePanels]:
-    """The path panel on the left, ``n_time`` time panels stacked on the right, shared x."""
+def _layout(jvs: bool, rot: bool, log: bool) -> tuple[Figure, object, TimePanels]:
+    """The path panel on the left, the time panels stacked on the right, shared x."""
+    n_time = 3 + jvs + rot
     fig = Figure(figsize=(11.0, 1.75 * n_time + 0.9), layout="constrained")
     FigureCanvasAgg(fig)
     left, right = fig.subfigures(1, 2, width_ratios=[1.0, 1.45], wspace=0.02)
@@ -89,7 +98,9 @@ def _layout(n_time: int) -> tuple[Figure, object, TimePanels]:
     grid = right.add_gridspec(n_time, 1, height_ratios=heights)
     axes = [right.add_subplot(grid[0])]
     axes += [right.add_subplot(grid[i], sharex=axes[0]) for i in range(1, n_time)]
-    panels = TimePanels(axes[0], axes[1], axes[2] if n_time == 4 else None, axes[-1])
+    ax_jvs = axes[2] if jvs else None
+    ax_err = axes[2 + jvs]
+    panels = TimePanels(axes[0], axes[1], ax_jvs, ax_err, axes[-1] if rot else None, log)
     return fig, ax_path, panels
 
 

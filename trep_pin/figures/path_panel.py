@@ -13,10 +13,18 @@ from matplotlib.ticker import MaxNLocator
 
 from ..experiment import Experiment
 from ..paths import sample_many
+from ..task import POSITION_AXES
 from ..trajectory import Trajectory
 from .styles import REFERENCE, Run
 
-__all__ = ["draw_path", "dress_path_panel", "frame_path", "plane", "reference"]
+__all__ = [
+    "draw_path",
+    "dress_path_panel",
+    "first_position",
+    "frame_path",
+    "plane",
+    "reference",
+]
 
 #: Rows of the reference path drawn per second.
 _REFERENCE_RATE = 200.0
@@ -30,21 +38,28 @@ def reference(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
 
 
 def plane(exp: Experiment) -> tuple[str, str] | None:
-    """The two task axes the path panel shows (None for a one-axis task).
+    """The two position axes of the task the path panel shows (None for fewer than two).
 
-    The plane of an arc, else the two axes along which the reference moves
-    most.
+    The plane of an arc, else the two position axes along which the reference
+    moves most.  Orientation axes are never drawn as a path.
     """
     axes = exp.robot.task.axes
-    if len(axes) < 2:
+    position = [i for i, a in enumerate(axes) if a in POSITION_AXES]
+    if len(position) < 2:
         return None
     arc_plane = getattr(exp.path, "plane", None)
-    if arc_plane is not None and len(arc_plane) == 2:
+    if arc_plane is not None and len(arc_plane) == 2 and set(arc_plane) <= set(position):
         return axes[arc_plane[0]], axes[arc_plane[1]]
     _, pd = reference(exp)
-    order = np.argsort(-np.ptp(pd, axis=0), kind="stable")[:2]
-    i, j = sorted(int(x) for x in order)
+    order = np.argsort(-np.ptp(pd[:, position], axis=0), kind="stable")[:2]
+    i, j = sorted(position[int(x)] for x in order)
     return axes[i], axes[j]
+
+
+def first_position(exp: Experiment) -> int:
+    """Index of the task's first position axis (0 for a task of orientation axes only)."""
+    axes = exp.robot.task.axes
+    return next((i for i, a in enumerate(axes) if a in POSITION_AXES), 0)
 
 
 def draw_path(ax, exp0: Experiment, tr: Trajectory, exp: Experiment, line: dict, first: bool):
@@ -56,9 +71,10 @@ def draw_path(ax, exp0: Experiment, tr: Trajectory, exp: Experiment, line: dict,
     axes = exp.robot.task.axes
     if shown is None:
         t_ref, pd = reference(exp)
-        ax.plot(t_ref, pd[:, 0], **REFERENCE)
+        i = first_position(exp)
+        ax.plot(t_ref, pd[:, i], **REFERENCE)
         if tr.t.shape[0]:
-            ax.plot(tr.t, tr.p[:, 0], **line)
+            ax.plot(tr.t, tr.p[:, i], **line)
         return
     if not all(a in axes for a in shown):
         return  # a task without these axes: nothing to draw in this plane
@@ -120,7 +136,7 @@ def dress_path_panel(ax, runs: Sequence[Run]) -> None:
     shown = plane(exp0)
     if shown is None:
         ax.set_xlabel("time [s]")
-        ax.set_ylabel(f"{exp0.robot.task.axes[0]} [m]")
+        ax.set_ylabel(f"{exp0.robot.task.axes[first_position(exp0)]} [m]")
         ax.set_title("(a) End-tip position", loc="left")
     else:
         ax.set_aspect("equal", adjustable="box")

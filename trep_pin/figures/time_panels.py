@@ -2,8 +2,11 @@ r"""Panels (b)-(e) of a figure: the time series on one shared time axis.
 
 (b) the base deflection :math:`\Delta\xi` [mm or mrad] (its norm for a base
 with several coordinates), (c) :math:`\det(J J^T)`, (d) :math:`\det J_{vs}`
-(left out when no run has a square :math:`J_{vs}`), (e) the tracking error
-:math:`\|p_d - p\|` [mm] on a log scale.
+(left out when no run has a square :math:`J_{vs}`), (e) the position error
+:math:`\|e_p\| = \|p_d - p\|` [mm] and, when a run's task has orientation axes,
+(f) the orientation error :math:`\|e_o\|` [mrad], both on a log scale.  The
+deflection is linear, or its magnitude on a log axis where the runs' peaks
+differ by more than 20× (:func:`deflection_is_log`).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from matplotlib.ticker import MaxNLocator, SymmetricalLogLocator
+from matplotlib.ticker import MaxNLocator
 
 from ..robot import Robot
 from ..trajectory import Trajectory
@@ -24,7 +27,7 @@ __all__ = [
     "TimePanels",
     "draw_series",
     "dress_time_panels",
-    "frame_deflection",
+    "deflection_is_log",
     "frame_log",
     "path_end",
     "time_span",
@@ -32,16 +35,41 @@ __all__ = [
 
 
 class TimePanels(NamedTuple):
-    """The axes of the time panels, top to bottom (``jvs`` None when left out)."""
+    r"""The axes of the time panels, top to bottom (``det_Jvs``, ``orientation`` None when
+    left out), and whether the deflection is drawn as :math:`|\Delta\xi|` on a log axis."""
 
     deflection: object
     det_JJt: object
     det_Jvs: object | None
     error: object
+    orientation: object | None = None
+    log_deflection: bool = False
 
     @property
     def all(self) -> list:
-        return [ax for ax in self if ax is not None]
+        return [ax for ax in self[:5] if ax is not None]
+
+    @property
+    def last(self):
+        """The bottom panel, which carries the time labels."""
+        return self.all[-1]
+
+
+def deflection_is_log(runs: Sequence[Run], ratio: float = 20.0) -> bool:
+    r"""The runs' peaks of :math:`|\Delta\xi|` differ by more than ``ratio``.
+
+    On a linear axis a run that diverges flattens a run that suppresses the
+    vibration into a line at zero; the deflection is then drawn as
+    :math:`|\Delta\xi|` on a log axis, clearly labelled, where every run keeps
+    its shape and its size.
+    """
+    peaks = []
+    for _, tr, _ in runs:
+        d = np.abs(deflection(tr))
+        d = d[np.isfinite(d)]
+        if d.size and d.max() > 0.0:
+            peaks.append(float(d.max()))
+    return len(peaks) >= 2 and max(peaks) > ratio * min(peaks)
 
 
 def deflection(tr: Trajectory) -> np.ndarray:
@@ -59,10 +87,13 @@ def draw_series(panels: TimePanels, tr: Trajectory, line: dict, stopped: bool) -
     defl = deflection(tr)
     finite = np.abs(defl[np.isfinite(defl)])
     peak = float(finite.max()) * 1e3 if finite.size else None
-    series = [(panels.deflection, defl * 1e3), (panels.det_JJt, tr.det_JJt)]
+    shown = np.maximum(np.abs(defl) * 1e3, 1e-12) if panels.log_deflection else defl * 1e3
+    series = [(panels.deflection, shown), (panels.det_JJt, tr.det_JJt)]
     if panels.det_Jvs is not None and np.isfinite(tr.det_Jvs).any():
         series.append((panels.det_Jvs, tr.det_Jvs))
     series.append((panels.error, np.maximum(tr.e_track * 1e3, 1e-12)))
+    if panels.orientation is not None and tr.robot.task.orientation_axes:
+        series.append((panels.orientation, np.maximum(tr.e_rot * 1e3, 1e-12)))
     for ax, y in series:
         ax.plot(t, y, **line)
         if stopped:
@@ -97,27 +128,42 @@ def dress_time_panels(
         ax.set_xlim(0.0, t_max)
         if end is not None:
             ax.axvline(end, color="0.45", lw=0.8, ls=(0, (1, 2)), zorder=2)
-        if ax is not panels.error:
+        if ax is not panels.last:
             ax.tick_params(labelbottom=False)
-    panels.error.set_xlabel("time [s]")
+    panels.last.set_xlabel("time [s]")
     robots = [exp.robot for _, _, exp in runs]
-    _dress_deflection(panels.deflection, robots, peaks)
+    _dress_deflection(panels, robots, peaks)
     _dress_singularities(panels, robots)
-    ax_err = panels.error
-    ax_err.set_yscale("log")
-    ax_err.set_ylabel(r"$\|p_d - p\|$ [mm]")
-    ax_err.set_title(f"({'e' if panels.det_Jvs is not None else 'd'}) Tracking error", loc="left")
-    frame_log(ax_err, [tr.e_track * 1e3 for _, tr, _ in runs])
+    letters = iter("cdefg"[1 if panels.det_Jvs is None else 2 :])
+    errors = [
+        (panels.error, r"$\|e_p\|$ [mm]", "Position error", [tr.e_track * 1e3 for _, tr, _ in runs]),
+        (panels.orientation, r"$\|e_o\|$ [mrad]", "Orientation error",
+         [tr.e_rot * 1e3 for _, tr, _ in runs if tr.robot.task.orientation_axes]),
+    ]  # fmt: skip
+    for ax, label, title, values in errors:
+        if ax is None:
+            continue
+        ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.set_title(f"({next(letters)}) {title}", loc="left")
+        frame_log(ax, values)
 
 
-def _dress_deflection(ax, robots: list[Robot], peaks: list[float]) -> None:
+def _dress_deflection(panels: TimePanels, robots: list[Robot], peaks: list[float]) -> None:
+    ax = panels.deflection
     unit = units({deflection_unit(r) for r in robots})
     symbol = r"\Delta\xi" if all(r.k == 1 for r in robots) else r"\|\Delta\xi\|"
-    ax.set_ylabel(f"${symbol}$ [{unit}]")
-    ax.axhline(0.0, color="0.5", lw=0.6, zorder=2)
-    linear = frame_deflection(ax, peaks)
-    what = "" if linear is None else f" (linear within ±{linear:g} {unit}, logarithmic beyond)"
-    ax.set_title(f"(b) Base deflection{what}", loc="left")
+    if not panels.log_deflection:
+        ax.set_ylabel(f"${symbol}$ [{unit}]")
+        ax.axhline(0.0, color="0.5", lw=0.6, zorder=2)
+        ax.set_title("(b) Base deflection", loc="left")
+        return
+    symbol = r"|\Delta\xi|" if all(r.k == 1 for r in robots) else symbol
+    ax.set_yscale("log")
+    ax.set_ylabel(f"${symbol}$ [{unit}], log")
+    top = 10.0 ** math.ceil(math.log10(max(peaks)) + 0.05)
+    ax.set_ylim(10.0 ** math.floor(math.log10(min(peaks))) / 100.0, top)
+    ax.set_title("(b) Base deflection, magnitude on a log axis (peaks differ > 20×)", loc="left")
 
 
 def _dress_singularities(panels: TimePanels, robots: list[Robot]) -> None:
@@ -138,30 +184,6 @@ def _dress_singularities(panels: TimePanels, robots: list[Robot]) -> None:
 def _sci(ax) -> None:
     ax.yaxis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
     ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3), useMathText=True)
-
-
-def frame_deflection(ax, peaks: list[float], ratio: float = 20.0) -> float | None:
-    """Switch to a symmetric log axis when the runs' peaks differ by more than ``ratio``.
-
-    On a linear axis a run that diverges flattens a run that suppresses the
-    vibration into a line at zero.  The symmetric log axis stays linear up to
-    the decade of the smallest peak, so that run keeps its shape, and is
-    logarithmic beyond.  Returns the end of the linear range, or None for a
-    linear axis.
-    """
-    peaks = [p for p in peaks if p > 0.0]
-    if len(peaks) < 2 or max(peaks) < ratio * min(peaks):
-        return None
-    linear = 10.0 ** math.floor(math.log10(min(peaks)))
-    ax.set_yscale("symlog", linthresh=linear, linscale=1.5)
-    top = math.ceil(math.log10(max(peaks)) - 1e-9)
-    ticks = [linear * 10.0**i for i in range(0, top - int(math.log10(linear)) + 1)]
-    ticks = [-t for t in reversed(ticks)] + [0.0] + ticks
-    ax.set_yticks(ticks, [f"{t:g}".replace("-", "−") for t in ticks])
-    ax.yaxis.set_minor_locator(
-        SymmetricalLogLocator(linthresh=linear, base=10.0, subs=range(2, 10))
-    )
-    return linear
 
 
 def frame_log(ax, values: list[np.ndarray]) -> None:

@@ -1,0 +1,91 @@
+"""Figures of runs: panels, scales and labels."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from trep_pin.experiment import Experiment
+from trep_pin.figures import comparison_figure
+from trep_pin.figures.time_panels import deflection_is_log
+from trep_pin.paths import Arc, Hold, OrientationHold, TaskPath
+from trep_pin.resolvers import make_resolver
+from trep_pin.robot import Robot
+from trep_pin.run import simulate
+from trep_pin.simulation import Simulator
+from trep_pin.task import Task
+
+URDF = ROOT / "robots" / "trep_r.urdf"
+Q0 = np.deg2rad([139.0, -53.0, -60.0])
+
+
+def _run(axes, resolver="pinv", params=None, duration=0.3):
+    robot = Robot.from_urdf(URDF, ["base_x"], Task("tip", axes))
+    kin = robot.kinematics(np.zeros(1), Q0)
+    if "rz" in axes:
+        path = TaskPath(robot.task, Hold(kin.p[:1], 6.0), OrientationHold(kin.R, 6.0))
+    else:
+        path = Arc.through(robot.tip_position(np.zeros(1), Q0), 0.08, 0.0, duration=6.0)
+    exp = Experiment(
+        robot, path, make_resolver(resolver, params or {}), 10.0, 10.0, Q0, duration,
+        Simulator(robot), name=f"{resolver}_{''.join(axes)}",
+    )  # fmt: skip
+    return exp.name, simulate(exp), exp
+
+
+def _titles(fig) -> list[str]:
+    return [ax.get_title(loc="left") for ax in fig.axes]
+
+
+def _fake(peak: float):
+    t = np.linspace(0.0, 1.0, 101)
+    dxi = (peak * np.sin(20 * t))[:, None]
+    return ("r", SimpleNamespace(dxi=dxi, robot=SimpleNamespace(k=1)), None)
+
+
+def test_the_deflection_is_on_a_log_axis_only_when_peaks_differ_by_more_than_20x():
+    assert deflection_is_log([_fake(0.04), _fake(0.0004)])
+    assert not deflection_is_log([_fake(0.04), _fake(0.01)])
+    assert not deflection_is_log([_fake(0.04)])
+
+
+def test_no_symlog_axis_and_a_clearly_labelled_log_deflection():
+    small = _run(("x", "y"), "pinv_sc", {"mode": "damped", "lam": 3e-5})
+    large = _run(("x", "y"))
+    large[1].xi[:] *= 100.0  # a run whose deflection is 100 times larger
+    fig = comparison_figure([large, small])
+    assert all(ax.get_yscale() in ("linear", "log") for ax in fig.axes)
+    (defl,) = [ax for ax in fig.axes if ax.get_title(loc="left").startswith("(b)")]
+    assert defl.get_yscale() == "log" and "log" in defl.get_ylabel()
+    assert "|\\Delta\\xi|" in defl.get_ylabel() and "[mm]" in defl.get_ylabel()
+
+
+def test_a_pose_task_shows_its_orientation_error():
+    fig = comparison_figure([_run(("x", "rz"))])
+    titles = _titles(fig)
+    assert any(t.endswith("Orientation error") for t in titles)
+    (rot,) = [ax for ax in fig.axes if ax.get_title(loc="left").endswith("Orientation error")]
+    assert "[mrad]" in rot.get_ylabel() and rot.get_yscale() == "log"
+    assert fig.axes.index(rot) == len(fig.axes) - 1 and rot.get_xlabel() == "time [s]"
+
+
+def test_a_position_task_has_no_orientation_panel():
+    fig = comparison_figure([_run(("x", "y"))])
+    assert not any("Orientation" in t for t in _titles(fig))
+    assert any(t.endswith("Position error") for t in _titles(fig))
+
+
+@pytest.mark.parametrize("axes", [("x", "y"), ("x", "rz")])
+def test_every_time_panel_has_a_unit(axes):
+    fig = comparison_figure([_run(axes)])
+    for ax in fig.axes[1:]:
+        assert "[" in ax.get_ylabel(), ax.get_title(loc="left")
+
+
+def test_an_orientation_axis_is_never_drawn_as_a_path():
+    fig = comparison_figure([_run(("x", "rz"))])
+    path = fig.axes[0]
+    assert path.get_xlabel() == "time [s]" and path.get_ylabel() == "x [m]"
