@@ -89,3 +89,21 @@ def test_an_orientation_axis_is_never_drawn_as_a_path():
     fig = comparison_figure([_run(("x", "rz"))])
     path = fig.axes[0]
     assert path.get_xlabel() == "time [s]" and path.get_ylabel() == "x [m]"
+
+
+def test_sweep_axes_have_units_and_their_true_spacing():
+    from trep_pin.recipe import load_recipe
+    from trep_pin.sweep import plan_sweep
+    from trep_pin.sweep.axes import FigureAxis
+
+    plan = plan_sweep(load_recipe(ROOT / "recipes" / "sweeps" / "trep_r_gains.yaml"))
+    g_b, b_b = FigureAxis.of(plan, "gains.g_b"), FigureAxis.of(plan, "gains.b_b")
+    assert g_b.label == "gains.g_b [N s/m]" and g_b.scale == "linear"
+    np.testing.assert_allclose(g_b.pos, np.linspace(0.0, 35.0, 15))
+    # unevenly spaced values of both signs: at their values, on a symmetric log axis
+    assert b_b.to_scale and b_b.scale == "symlog" and b_b.linthresh == 3.0e6
+    assert b_b.label == "gains.b_b [1/(kg·m³)²], symmetric log scale"
+    np.testing.assert_allclose(b_b.pos, sorted(plan.sweep["parameters"]["gains.b_b"]["values"]))
+    assert (
+        np.all(np.diff(b_b.edges) > 0) and b_b.edges[0] < b_b.pos[0] < b_b.pos[-1] < b_b.edges[-1]
+    )

@@ -3,60 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
 from ..recipe.sweep_section import excluded_warnings
-from .plan import SweepPlan, format_parameters, format_value, is_number, sort_key, value_key
+from .axes import FigureAxis
+from .plan import SweepPlan, format_parameters
 from .store import clean_rows, is_warned, lowest_row, status_counts
 
 #: Metrics whose colour scale ``auto`` makes logarithmic when they span > 30x.
 _LOG_METRICS = {"max_abs_xi", "rms_xi_last_2s", "max_e_track", "rms_e_track", "max_abs_dq_cmd"}
-
-
-class _Axis(NamedTuple):
-    """One parameter on a figure axis: its values, their positions and cell edges."""
-
-    key: str
-    values: list
-    pos: np.ndarray
-    edges: np.ndarray
-    to_scale: bool  # positions are the values (else 0, 1, ... labelled with them)
-    log: bool
-    index: dict
-
-    @classmethod
-    def of(cls, plan: SweepPlan, key: str, ordinal: bool) -> _Axis:
-        vals = {value_key(p.overrides[key]): p.overrides[key] for p in plan.points}
-        values = sorted(vals.values(), key=sort_key)
-        to_scale = all(is_number(v) for v in values) and not ordinal
-        log = to_scale and plan.sweep["parameters"][key].get("scale") == "log"
-        pos = np.array(values, dtype=float) if to_scale else np.arange(len(values), dtype=float)
-        t = np.log(pos) if log else pos
-        if len(t) == 1:
-            half = 0.3 if log else max(0.5, 0.1 * abs(t[0]))
-            mid = np.array([t[0] - half, t[0] + half])
-        else:
-            inner = (t[1:] + t[:-1]) / 2
-            mid = np.concatenate([[2 * t[0] - inner[0]], inner, [2 * t[-1] - inner[-1]]])
-        edges = np.exp(mid) if log else mid
-        return cls(
-            key, values, pos, edges, to_scale, log, {value_key(v): i for i, v in enumerate(values)}
-        )
-
-    def i(self, row: dict) -> int:
-        return self.index[value_key(row["parameters"][self.key])]
-
-    def at(self, row: dict) -> float:
-        return float(self.pos[self.i(row)])
-
-    def dress(self, ax, which: str) -> None:
-        getattr(ax, f"set_{which}label")(self.key)
-        if self.log:
-            getattr(ax, f"set_{which}scale")("log")
-        if not self.to_scale:
-            getattr(ax, f"set_{which}ticks")(self.pos, [format_value(v) for v in self.values])
 
 
 class _SweepFigure:
@@ -102,7 +58,7 @@ class _SweepFigure:
     def star(self, x: float, y: float) -> None:
         self.ax.plot([x], [y], "*", color="gold", mec="k", ms=18, zorder=5)
 
-    def line(self, x: _Axis) -> str:
+    def line(self, x: FigureAxis) -> str:
         from matplotlib.patches import Patch
 
         ax, m = self.ax, self.metric
@@ -134,7 +90,7 @@ class _SweepFigure:
         ax.grid(True, alpha=0.3)
         return f"{m} over {x.key}"
 
-    def heatmap(self, x: _Axis, y: _Axis, others: tuple[str, ...]) -> str:
+    def heatmap(self, x: FigureAxis, y: FigureAxis, others: tuple[str, ...]) -> str:
         from matplotlib.patches import Patch, Rectangle
 
         ax, m = self.ax, self.metric
@@ -190,7 +146,7 @@ class _SweepFigure:
         agg = f"\n(each cell: minimum over {', '.join(others)}, completed runs)" if others else ""
         return f"{m} over {x.key} × {y.key}{agg}"
 
-    def scatter(self, x: _Axis, y: _Axis, others: tuple[str, ...]) -> str:
+    def scatter(self, x: FigureAxis, y: FigureAxis, others: tuple[str, ...]) -> str:
         ax, m = self.ax, self.metric
         done = sorted(self.ok, key=lambda r: -r[m])  # the lowest drawn last, on top
         xy = ([x.at(r) for r in done], [y.at(r) for r in done])
@@ -241,9 +197,10 @@ def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
     * A grid of two or more: a heat-map over the first two, each cell the
       minimum of the metric over the other parameters' completed runs;
       cells where no run completed are grey and hatched (diverged) or
-      dotted (could not start).  A ``range`` axis is to scale (log for
-      ``scale: log``); a ``values`` axis has evenly spaced cells labelled
-      with the values.
+      dotted (could not start).  Every numeric axis is to scale, with its
+      unit (:mod:`~trep_pin.sweep.axes`: log for ``scale: log`` or values
+      that span more than 20x, symmetric log for such values of both
+      signs); other values get evenly spaced cells labelled with them.
     * A random sweep of two or more: a scatter of every run over the first two.
 
     Completed runs with a warning among ``sweep.exclude_warnings`` (all, by
@@ -257,7 +214,7 @@ def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
     f = _SweepFigure(rows, plan)
     params = plan.parameters
     heat = len(params) > 1 and plan.sweep["mode"] == "grid"
-    axes = [_Axis.of(plan, k, heat and "values" in plan.sweep["parameters"][k]) for k in params[:2]]
+    axes = [FigureAxis.of(plan, k) for k in params[:2]]
     axes[0].dress(f.ax, "x")
     if len(params) == 1:
         shown = f.line(axes[0])
