@@ -2,7 +2,8 @@
 
 :mod:`~trep_pin.cli.main` holds the parser and :func:`main`; one module per
 command (:mod:`~trep_pin.cli.run`, :mod:`~trep_pin.cli.check`,
-:mod:`~trep_pin.cli.resolvers`, :mod:`~trep_pin.cli.compare`), each with an
+:mod:`~trep_pin.cli.resolvers`, :mod:`~trep_pin.cli.compare`,
+:mod:`~trep_pin.cli.view`), each with an
 ``add_subcommand(subparsers)``; ``singularities``, ``sweep`` and ``report``
 add theirs from their own packages.
 

@@ -12,7 +12,7 @@ from .. import __version__, report, singularities, sweep
 from ..exceptions import TrepPinError
 from ..folders import WriteError
 from ..signals import exit_status, signal_name, stop_signals
-from . import check, compare, resolvers, run
+from . import check, compare, resolvers, run, view
 
 EXIT_FAILED = 1  # a run stopped by an error in the code; sweep points that failed
 EXIT_BAD_INPUT = 2  # bad input, or a refused output folder: nothing done
@@ -37,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_subcommand(sub)
     sweep.add_subcommand(sub)
     report.add_subcommand(sub)
+    view.add_subcommand(sub)
     return p
 
 
