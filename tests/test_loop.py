@@ -215,3 +215,69 @@ def test_an_orientation_task_gets_its_rotation_reference_every_step():
 
 def tr_rotation(tr, i):
     return tr.robot.tip_rotation(tr.xi[i], tr.q[i])
+
+
+def test_a_non_finite_command_stops_the_run_on_its_row():
+    def nan_at_5(i, dq):
+        return dq * np.nan if i == 5 else dq
+
+    tr = simulate(experiment(resolver=Scripted(nan_at_5), duration=0.05))
+    assert tr.status == "diverged"
+    assert tr.reason == "resolver returned a non-finite command at t = 0.005 s"
+    # no final-state row: the step was not taken, its row is the last
+    assert tr.count == 6 and tr.t[-1] == pytest.approx(0.005) and np.all(np.diff(tr.t) > 0)
+    assert np.isnan(tr.dq_res[-1]).all()
+
+
+class DuckPath:
+    """A path that is no :class:`~trep_pin.paths.ReferencePath`: asked one time at a time."""
+
+    def __init__(self, arc):
+        self.arc, self.duration = arc, arc.duration
+        self.asked = []
+
+    def sample(self, t):
+        self.asked.append(t)
+        return self.arc.sample(t)
+
+    def reference(self, t):
+        p, v = self.arc.sample(t)
+        return p, v, None
+
+
+def test_a_path_of_one_s_own_is_asked_every_step_in_order():
+    exp = experiment(duration=0.45)
+    path = DuckPath(exp.path)
+    robot = exp.robot
+    tr = simulate(Experiment(robot, path, Pinv(), K, G_B, Q0, 0.45, Simulator(robot)))
+    assert tr.completed and tr.count == 451
+    steps = 450  # three batches of 200: 200, 200, 50
+    assert path.asked[-steps:] == [i * 1e-3 for i in range(steps)]  # after the start checks
+    for i in (0, 199, 200, 449):
+        np.testing.assert_array_equal(tr.pd[i], exp.path.sample(i * 1e-3)[0])
+
+
+def test_the_equilibrium_follows_the_arm_under_gravity():
+    """A base tilting about y under the arm's weight: ξ_eq is tracked every step (one Newton
+    step from the last), and Δξ is measured from it."""
+    from conftest import ROOT
+
+    from trep_pin.equilibrium import static_equilibrium
+    from trep_pin.mount import Mount, mount
+    from trep_pin.paths import Line
+    from trep_pin.task import Task
+
+    base = Mount(("ry",), stiffness=[300.0], damping=[1.0], mass=1.0, com=[0.05, 0.0, 0.05],
+                 inertia=[1e-3] * 3)  # fmt: skip
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", ("x", "y")))
+    q0 = np.radians([117.0, -40.0, -35.0, -25.0])
+    xi0 = static_equilibrium(robot, q0).xi
+    p0 = robot.tip_position(xi0, q0)
+    path = Line(p0, p0 + np.array([-0.05, 0.03]), 0.3)
+    tr = simulate(Experiment(robot, path, Pinv(), K, 1.0, q0, 0.3, Simulator(robot)))
+    assert tr.completed
+    assert np.ptp(tr.xi_eq[:, 0]) > 1e-4  # it moves with the arm
+    for i in (0, 150, tr.count - 1):
+        exact = static_equilibrium(robot, tr.q[i]).xi
+        np.testing.assert_allclose(tr.xi_eq[i], exact, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr.dxi, tr.xi - tr.xi_eq, atol=1e-15)

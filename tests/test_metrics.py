@@ -55,6 +55,7 @@ def test_an_empty_trajectory_has_a_summary_of_nan(tr):
     empty = Trajectory.allocate(tr.robot, 0)
     s = summarize(empty)
     assert s.steps == 0 and s.t_end == 0.0 and math.isnan(s.max_abs_xi)
+    assert s.det_Jvs_sign_changes == 0
     assert math.isnan(summarize(empty, [("peak", lambda tr: 1.0)]).extra["peak"])  # no rows
     extra = summarize(empty, [("a", lambda tr: 1.0), ("b", lambda tr: 2.0)]).extra
     assert list(extra) == ["a", "b"] and all(math.isnan(v) for v in extra.values())
@@ -95,6 +96,68 @@ def test_a_failing_metric_gives_nan_and_a_warning_the_run_keeps_its_figures(tr):
     def broken(trajectory):
         raise ValueError("no such thing")
 
-    with pytest.warns(RuntimeWarning, match=r"metric 'broken' failed: ValueError: no such thing"):
+    with pytest.warns(
+        RuntimeWarning, match=r"metric 'broken' failed: ValueError: no such thing"
+    ) as rec:
         s = summarize(tr, [broken])
     assert math.isnan(s.extra["broken"]) and s.max_abs_xi == pytest.approx(1e-3, rel=1e-6)
+    assert rec[0].filename == __file__  # the warning names the caller of summarize
+
+
+@pytest.mark.parametrize("spec", [42, None, 1.5])
+def test_a_metric_that_is_neither_a_name_a_path_nor_a_function_is_refused(spec):
+    with pytest.raises(MetricError, match="unknown metric"):
+        metric_function(spec)
+
+
+def _robot_with_velocity_limits(tmp_path, limits: dict[str, str]) -> Robot:
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(ROOT / "robots" / "trep_r.urdf").getroot()
+    for j in root.iter("joint"):
+        if j.get("name") in limits:
+            j.find("limit").set("velocity", limits[j.get("name")])
+    path = tmp_path / "limits.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    return Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+
+
+def _commanded(robot, dq_res) -> Trajectory:
+    dq_res = np.asarray(dq_res, float)
+    n = dq_res.shape[0]
+    tr = Trajectory.allocate(robot, n)
+    tr.t[:] = 1e-3 * np.arange(n)
+    tr.xi[:], tr.xi_eq[:], tr.q[:], tr.p[:], tr.pd[:], tr.e[:] = 0.0, 0.0, 0.5, 0.0, 0.0, 0.0
+    tr.det_JJt[:], tr.det_Jvs[:], tr.as_measure[:] = 1.0, 1.0, 1.0
+    tr.dq_res[:], tr.dq_cmd[:] = dq_res, np.clip(dq_res, -0.5, 0.5)
+    tr.count = n
+    tr.end(Status.COMPLETED)
+    return tr
+
+
+def test_saturated_fraction_counts_commands_past_each_joint_s_own_limit(tmp_path):
+    """joint1 without a velocity limit (0 in the URDF), joint2 limited to 0.5 rad/s, joint3 6:
+    a step counts when the resolver asked some joint for more than its limit, not as much."""
+    robot = _robot_with_velocity_limits(tmp_path, {"joint1": "0", "joint2": "0.5"})
+    np.testing.assert_array_equal(robot.dq_max, [0.0, 0.5, 6.0])
+    rows = [[100.0, 0.0, 0.0], [0.0, 0.5, 6.0], [0.0, 0.6, 0.0], [0.0, 0.0, -6.5]]
+    s = summarize(_commanded(robot, rows))
+    assert s.saturated_fraction == 0.5  # rows 3 and 4; joint1 has no limit, row 2 is at them
+    assert s.max_abs_dq_res == 100.0 and s.max_abs_dq_cmd == 0.5
+
+
+def test_a_run_without_a_finite_command_has_no_saturated_steps(tmp_path):
+    tr = _commanded(make_trep_r_robot(), [[np.nan, np.nan, np.nan]])
+    s = summarize(tr)
+    assert s.saturated_fraction == 0.0 and math.isnan(s.max_abs_dq_cmd)
+    assert math.isnan(s.max_abs_dq_res)
+
+
+def make_trep_r_robot() -> Robot:
+    return Robot.from_urdf(ROOT / "robots" / "trep_r.urdf", ["base_x"], Task("tip", ("x", "y")))
+
+
+@pytest.mark.parametrize("name", ["my metric", "2fast", "", 3])
+def test_a_metric_name_must_be_an_identifier(name):
+    with pytest.raises(MetricError, match="expected a name like my_metric"):
+        register_metric(name)(lambda tr: 0.0)
