@@ -104,11 +104,12 @@ def robot_chunks(tree: rr.urdf.UrdfTree, prefix: str = "") -> list[rr.chunk.Chun
 
 def visual_points(chunks: list[rr.chunk.Chunk], robot: Robot, xi: np.ndarray, q: np.ndarray,
                   frame_prefix: str = "") -> np.ndarray:  # fmt: skip
-    """Corners of the boxes among the robot's visuals at the state (xi, q), in the world [m].
+    """Corners of the boxes around the robot's visuals at the state (xi, q), in the world [m].
 
     For framing the camera on the whole robot, its base included (TREP-R's
-    beams hang 0.4 m below the arm's plane).  Other shapes count by their
-    origin.  Shape (n, 3); (0, 3) without visuals.
+    beams hang 0.4 m below the arm's plane).  Boxes, cylinders and ellipsoids
+    count by their size (a cylinder as a box around it, in its own frame),
+    meshes by their origin.  Shape (n, 3); (0, 3) without visuals.
     """
     model = robot.model
     data = model.createData()
@@ -128,10 +129,21 @@ def visual_points(chunks: list[rr.chunk.Chunk], robot: Robot, xi: np.ndarray, q:
             continue
         pose = data.oMf[model.getFrameId(link)]
         origin = np.array((fields.get("InstancePoses3D:translations") or [[0.0, 0.0, 0.0]])[0])
-        half = np.array((fields.get("Boxes3D:half_sizes") or [[0.0, 0.0, 0.0]])[0])
+        half = _half_sizes(fields)
         for corner in origin + signs * half:
             points.append(pose.rotation @ corner + pose.translation)
     return np.array(points).reshape(-1, 3)
+
+
+def _half_sizes(fields: dict) -> np.ndarray:
+    """Half sizes [m] of the box around one visual's shape (zero for a mesh)."""
+    for name in ("Boxes3D:half_sizes", "Ellipsoids3D:half_sizes"):
+        if fields.get(name):
+            return np.array(fields[name][0], dtype=float)
+    if fields.get("Cylinders3D:radii") and fields.get("Cylinders3D:lengths"):
+        r, length = fields["Cylinders3D:radii"][0], fields["Cylinders3D:lengths"][0]
+        return np.array([r, r, 0.5 * length], dtype=float)
+    return np.zeros(3)
 
 
 def _lightened(rgba: int) -> int:
