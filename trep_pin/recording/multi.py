@@ -129,8 +129,9 @@ def write_comparison_recording(
         # the text first: the viewer shows it while the robots' meshes load
         _log_table(rec, runs, table, deflection_scale)
         _log_robots(rec, runs, chunks, offsets, deflection_scale)
-        for i, (run, tree, box, offset) in enumerate(zip(runs, trees, boxes, offsets)):
-            _log_run(rec, i, run, tree, box, offset, colors[i], deflection_scale, decades)
+        for i, (run, tree, offset) in enumerate(zip(runs, trees, offsets)):
+            boxes_i = (boxes[i], seen[i])
+            _log_run(rec, i, run, tree, boxes_i, offset, colors[i], deflection_scale, decades)
         rec.flush()
     finally:
         rec.disconnect()
@@ -211,17 +212,13 @@ def _side_by_side(boxes: Sequence[Box], sway: float = 0.0) -> list[np.ndarray]:
 def _label_position(box: Box, index: int) -> np.ndarray:
     """Where the label of run ``index`` goes, in its robot's root frame [m].
 
-    Beside the robot, where it covers no part of it: past the far side (+y)
-    of a flat workspace seen from above; on the floor in front of (-y) one
-    that rises, seen from the front.  Every other label a little farther out,
-    so that long ones do not overlap.
+    On the floor in front of (-y) the robot and its base (``box``: all that
+    the camera frames of it), where the label covers no part of it and no
+    path.  Every other label a little farther out, so that long ones do not
+    overlap.
     """
     lo, hi = box
-    if is_flat(box):
-        lift = 0.05 + 0.05 * (index % 2)  # [m]
-        return np.array([0.5 * (lo[0] + hi[0]), hi[1] + lift, hi[2]])
-    size = float(np.max(hi - lo))
-    ahead = (0.35 + 0.12 * (index % 2)) * size
+    ahead = (0.3 + 0.12 * (index % 2)) * float(np.max(hi - lo))
     return np.array([0.5 * (lo[0] + hi[0]), lo[1] - ahead, lo[2]])
 
 
@@ -260,22 +257,23 @@ def _log_run(
     index: int,
     run: RecordedRun,
     tree: rr.urdf.UrdfTree,
-    box: Box,
+    boxes: tuple[Box, Box],
     offset: np.ndarray,
     color: tuple[int, int, int],
     deflection_scale: float,
     decades: dict[str, int],
 ) -> None:
     """One run: its transforms, placement, label, recipe, paths, motion and series (not its
-    meshes, see :func:`_log_robots`)."""
+    meshes, see :func:`_log_robots`); ``boxes``: its workspace and what the camera frames."""
     label, key, tr, exp, recipe_text = run
+    box, seen = boxes
     prefix = f"runs/{key}"
     log_static_transforms(rec, tree, exp.robot, prefix)
     root = f"{key}/{tree.root_link().name}"
     placement = rr.Transform3D(translation=offset, parent_frame=SCENE_FRAME, child_frame=root)
     rec.log(f"{prefix}/placement", placement, static=True)
     frame = rr.CoordinateFrame(root)
-    above = _label_position(box, index)
+    above = _label_position(seen, index)
     name = rr.Points3D([above], labels=[label], colors=[color], radii=rr.Radius.ui_points(4.0))
     rec.log(f"{prefix}/label", name, frame, static=True)
     if recipe_text is not None:
