@@ -17,7 +17,7 @@ planned path), :mod:`~trep_pin.recording.motion` (the robot and tip moving),
 
 from .multi import SCENE_FRAME, RecordedRun, write_comparison_recording
 from .single import run_status, write_recording
-from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id
+from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id, rrd_file
 
 __all__ = [
     "APPLICATION_ID",
@@ -26,6 +26,7 @@ __all__ = [
     "TRANSFORMS",
     "RecordedRun",
     "recording_id",
+    "rrd_file",
     "run_status",
     "write_comparison_recording",
     "write_recording",

@@ -48,7 +48,14 @@ from .framing import (
 from .geometry import log_static_transforms, robot_chunks, visual_points
 from .motion import GROWING, log_motion
 from .shared_geometry import MeshUse, log_shared_geometry, robot_poses, split_visuals
-from .stream import APPLICATION_ID, TIMELINE, Color, finite_animation_rows, recording_id
+from .stream import (
+    APPLICATION_ID,
+    TIMELINE,
+    Color,
+    finite_animation_rows,
+    recording_id,
+    rrd_file,
+)
 from .tip import log_reference_path
 
 __all__ = ["SCENE_FRAME", "RecordedRun", "write_comparison_recording"]
@@ -118,13 +125,10 @@ def write_comparison_recording(
     decades = det_decades([run.trajectory for run in runs])
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"compare:{name}"))
-    rec.save(
-        path,
-        default_blueprint=_blueprint(
-            runs, trees, seen, offsets, all(map(is_flat, boxes)), deflection_scale, decades
-        ),
+    blueprint = _blueprint(
+        runs, trees, seen, offsets, all(map(is_flat, boxes)), deflection_scale, decades
     )
-    try:
+    with rrd_file(rec, path, blueprint):
         rec.send_recording_name(f"compare: {name}")
         # the text first: the viewer shows it while the robots' meshes load
         _log_table(rec, runs, table, deflection_scale)
@@ -132,9 +136,6 @@ def write_comparison_recording(
         for i, (run, tree, offset) in enumerate(zip(runs, trees, offsets)):
             boxes_i = (boxes[i], seen[i])
             _log_run(rec, i, run, tree, boxes_i, offset, colors[i], deflection_scale, decades)
-        rec.flush()
-    finally:
-        rec.disconnect()
 
 
 def _log_table(

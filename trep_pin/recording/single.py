@@ -58,7 +58,7 @@ from .framing import (
 from .geometry import log_robot, robot_chunks, visual_points
 from .motion import GROWING, log_motion
 from .run_plots import ACTUAL_COLOR, diagnostics_view, log_run_series, run_plot_views
-from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id
+from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id, rrd_file
 from .tip import log_reference_path
 
 __all__ = ["run_status", "write_recording"]
@@ -117,17 +117,13 @@ def write_recording(
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(exp.name))
     chunks = robot_chunks(tree)
     seen = with_points(box, visual_points(chunks, tr.robot, exp.xi0, exp.q0))
-    rec.save(path, default_blueprint=_blueprint(tr, exp, tree, box, seen, scale))
-    try:
+    with rrd_file(rec, path, _blueprint(tr, exp, tree, box, seen, scale)):
         rec.send_recording_name(exp.name)
         rec.send_property("run", run_properties(tr, exp, status, scale, warnings))
         log_robot(rec, tree, tr.robot, chunks=chunks)
         log_documents(rec, tr, exp, recipe_text, status, scale, warnings)
         log_run_series(rec, tr, exp)
         _log_paths(rec, tr, exp, tree, scale, frame_axes_length(box))
-        rec.flush()
-    finally:
-        rec.disconnect()
 
 
 def _urdf_tree(tr: Trajectory, urdf_path: pathlib.Path | None) -> rr.urdf.UrdfTree:

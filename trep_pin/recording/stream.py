@@ -8,6 +8,7 @@ timeline :data:`TIMELINE` [s]; the scalar series keep every control step, the
 
 from __future__ import annotations
 
+import contextlib
 import uuid
 
 import numpy as np
@@ -40,6 +41,28 @@ _NAMESPACE = uuid.UUID("5b0e0c1e-7f4a-4d55-9b43-1f5d2f0b8a61")
 
 #: An RGB colour, 0-255 per channel.
 Color = tuple[int, int, int]
+
+
+@contextlib.contextmanager
+def rrd_file(rec, path, blueprint):
+    """Log into ``rec`` in the block; on leaving it, the recording (``blueprint`` its
+    default layout) is written to ``path`` by Python's own file I/O.
+
+    A full disk, a read-only folder or a path that is not a file is then an
+    ``OSError`` naming the file; Rerun's own file sink (``save``) can wait for ever
+    when a write fails.  The recording is held in memory until then (the four-arm
+    comparison: about 10 MB).
+    """
+    stream = rec.binary_stream()
+    rec.send_blueprint(blueprint, make_active=False, make_default=True)
+    try:
+        yield rec
+        rec.flush()
+        data = stream.read(flush=True) or b""
+    finally:
+        rec.disconnect()
+    with open(path, "wb") as fh:
+        fh.write(data)
 
 
 def recording_id(name: str) -> str:

@@ -41,14 +41,13 @@ def write_map_recording(
     """
     import rerun as rr
 
-    from ..recording import APPLICATION_ID, recording_id
+    from ..recording import APPLICATION_ID, recording_id, rrd_file
 
     if not maps:
         raise SingularityMapError("write_map_recording: expected at least one map")
     axes = maps[0].axes
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(f"{name}/singularities"))
-    rec.save(path_rrd, default_blueprint=_blueprint(maps, reference))
-    try:
+    with rrd_file(rec, path_rrd, _blueprint(maps, reference)):
         rec.send_recording_name(f"{name} singularities")
         for smap in maps:
             _log_map(rec, smap, axes)
@@ -59,9 +58,6 @@ def write_map_recording(
             rr.TextDocument(_summary_markdown(name, maps, notes), media_type=rr.MediaType.MARKDOWN),
             static=True,
         )
-        rec.flush()
-    finally:
-        rec.disconnect()
 
 
 def _blueprint(maps: Sequence[SingularityMap], reference: np.ndarray | None):
