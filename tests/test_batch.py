@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from trep_pin import SimulationError, build_experiment, load_recipe, simulate
-from trep_pin.batch import check_batch_size, simulate_batch
+from trep_pin.batch import MIN_BATCH, check_batch_size, simulate_batch
 from trep_pin.batch.kinematics import KinematicsBatch
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.trajectory import ROW_ARRAYS
@@ -36,6 +36,11 @@ def assert_same_run(alone, batched, atol=1e-12):
         np.testing.assert_allclose(batched.diagnostics[key], col, rtol=0, atol=atol, err_msg=key)
 
 
+def in_lockstep(batched) -> bool:
+    """Members of one batch share its wall time (runs alone have their own)."""
+    return len({tr.wall_time_s for tr in batched}) == 1
+
+
 def runs_both_ways(recipes, **kwargs):
     alone = [simulate(build_experiment(r)) for r in recipes]
     batched = simulate_batch([build_experiment(r) for r in recipes], **kwargs)
@@ -60,8 +65,9 @@ def test_members_with_their_own_parameters_equal_their_runs_alone():
         trep_r(**{"path.radius": 0.06, "resolver.params.mode": "proportional"}),
         trep_r(**{"resolver.name": "pinv", "resolver.params": {}}),
     ]
-    alone, _ = runs_both_ways(recipes, batch_size=4)  # two batches
+    alone, batched = runs_both_ways(recipes, batch_size=4)  # two batches
     assert all(tr.completed for tr in alone)
+    assert in_lockstep(batched[:4]) and in_lockstep(batched[4:])
 
 
 def test_a_member_that_diverges_leaves_the_batch_with_its_reason():
@@ -69,17 +75,19 @@ def test_a_member_that_diverges_leaves_the_batch_with_its_reason():
     sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
     recipes = [
         sweep.with_overrides({"simulation.duration": 1.0, "gains.g_b": g, "gains.b_b": b})
-        for g, b in ((30.0, -1e8), (10.0, 1e8), (30.0, 3e7))
+        for g, b in ((30.0, -1e8), (10.0, 1e8), (30.0, 3e7), (20.0, 1e7))
     ]
     alone, batched = runs_both_ways(recipes)
+    assert in_lockstep(batched)
     assert batched[0].diverged and batched[0].reason.startswith("base deflection")
     assert batched[0].count < batched[1].count and batched[1].completed
 
 
 def test_the_full_paper_run_is_bit_for_bit_the_run_alone():
-    recipes = [trep_r(8.0), trep_r(8.0, **{"gains.g_b": 20.0})]
+    recipes = [trep_r(8.0, **{"gains.g_b": g}) for g in (10.0, 20.0, 5.0, 30.0)]
     alone = [simulate(build_experiment(r)) for r in recipes]
     batched = simulate_batch([build_experiment(r) for r in recipes])
+    assert in_lockstep(batched)
     for a, b in zip(alone, batched):
         assert_same_run(a, b, atol=0.0)
 
@@ -99,34 +107,38 @@ class Failing(Pinv):
 
 
 def test_resolvers_without_a_batched_form_and_other_integrators_run_as_alone():
-    exps = [build_experiment(trep_r(0.2)) for _ in range(4)]
+    exps = [build_experiment(trep_r(0.2)) for _ in range(5)]
     exps[0].resolver = Halved()
     exps[2].simulator.integrator = "rk4"  # the batch steps verlet: this one runs alone
-    alone = [simulate(build_experiment(trep_r(0.2))) for _ in range(4)]
+    alone = [simulate(build_experiment(trep_r(0.2))) for _ in range(5)]
     ref0 = build_experiment(trep_r(0.2))
     ref0.resolver = Halved()
     alone[0] = simulate(ref0)
     ref2 = build_experiment(trep_r(0.2))
     ref2.simulator.integrator = "rk4"
     alone[2] = simulate(ref2)
-    for a, b in zip(alone, simulate_batch(exps)):
+    batched = simulate_batch(exps)
+    for a, b in zip(alone, batched):
         assert_same_run(a, b)
     assert "half" in alone[0].diagnostics
+    assert in_lockstep([batched[i] for i in (0, 1, 3, 4)]) and not in_lockstep(batched)
 
 
 def test_an_error_in_a_members_resolver_fails_that_member_only():
-    exps = [build_experiment(trep_r(0.2)) for _ in range(3)]
+    exps = [build_experiment(trep_r(0.2)) for _ in range(4)]
     exps[1].resolver = Failing()
     out = simulate_batch(exps)
     assert isinstance(out[1], RuntimeError) and out[1].trajectory.failed
     assert out[1].trajectory.reason == "RuntimeError at t = 0.050 s: broken"
     assert out[1].trajectory.count == 50
-    assert out[0].completed and out[2].completed
+    assert out[0].completed and out[2].completed and in_lockstep([out[0], out[2], out[3]])
 
 
 def test_panda_members_equal_their_runs_alone():
     base = load_recipe(RECIPES / "panda_pinv_sc.yaml").with_overrides({"simulation.duration": 0.1})
-    runs_both_ways([base, base.with_overrides({"gains.g_b": 100.0, "gains.K": 8.0})])
+    variants = [{"gains.g_b": 400.0 - 100.0 * i, "gains.K": 10.0 - i} for i in range(4)]
+    _, batched = runs_both_ways([base.with_overrides(v) for v in variants])
+    assert in_lockstep(batched)
 
 
 def test_batch_kinematics_are_the_robots():
@@ -155,3 +167,8 @@ def test_a_batch_beyond_memory_is_refused():
     with pytest.raises(SimulationError, match="more than half the memory available"):
         check_batch_size(10**9, exp)
     assert check_batch_size(8, exp) == 8
+
+
+def test_a_few_runs_of_one_kind_run_alone():
+    batched = simulate_batch([build_experiment(trep_r(0.1)) for _ in range(MIN_BATCH - 1)])
+    assert not in_lockstep(batched)

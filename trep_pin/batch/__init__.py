@@ -10,8 +10,8 @@ the bookkeeping in NumPy over the batch, Pinocchio once per member
 ``pinv_sc`` resolvers in their batched form (:mod:`.resolvers`) and any
 other resolver member by member.  What the batch does not step as a run
 steps itself (another integrator than ``verlet``, energy tracking, no
-servo, a coupled base: :func:`~.physics.why_alone`) runs alone, and so does a
-batch of one.  Each run's
+servo, a coupled base: :func:`~.physics.why_alone`) runs alone, and so do
+fewer than :data:`MIN_BATCH` experiments of one kind.  Each run's
 trajectory is the one it records alone, to 1e-12 (``tests/test_batch.py``).
 """
 
@@ -29,10 +29,13 @@ from .members import Members, prepare
 from .physics import why_alone
 from .record import record_bytes
 
-__all__ = ["DEFAULT_BATCH", "check_batch_size", "simulate_batch"]
+__all__ = ["DEFAULT_BATCH", "MIN_BATCH", "check_batch_size", "simulate_batch"]
 
 #: Members of a batch unless told otherwise.
 DEFAULT_BATCH = 64
+#: Fewer experiments of one kind than this run alone: the batch's bookkeeping per step
+#: costs more than it saves on two or three runs.
+MIN_BATCH = 4
 
 
 def _free_memory() -> int | None:
@@ -114,8 +117,9 @@ def simulate_batch(
     for idx in groups.values():
         check_batch_size(batch_size, exps[idx[0]])
     for idx in groups.values():
-        if len(idx) == 1:  # a batch of one is the loop with more bookkeeping
-            out[idx[0]] = _alone(exps[idx[0]])
+        if len(idx) < MIN_BATCH:
+            for i in idx:
+                out[i] = _alone(exps[i])
             continue
         ready = []
         for i in idx:

@@ -51,7 +51,10 @@ class _Lockstep:
             [x.max_velocity_factor * np.where(r.dq_max > 0, r.dq_max, np.inf)
              for x, r in zip(lim, mem.robots)]
         )  # fmt: skip
-        self.chunk: dict[int, tuple] = {}
+        m = mem.m
+        self.t, self.rows = np.zeros((B, CHUNK)), np.zeros(B, dtype=int)
+        self.p_d, self.v_d = np.zeros((B, CHUNK, m)), np.zeros((B, CHUNK, m))
+        self.R_d = np.zeros((B, CHUNK, 3, 3)) if mem.oriented else None
         self.pending: dict[int, BaseException] = {}
         self.ended: dict[int, tuple[Status, str]] = {}
         self.errors: dict[int, BaseException] = {}
@@ -62,29 +65,27 @@ class _Lockstep:
         j = i % CHUNK
         if j == 0:
             for b in act.tolist():
-                self.chunk[b] = self._pull(b)
-        rows = [self.chunk[b] for b in act.tolist()]
-        short = [b for b, c in zip(act.tolist(), rows) if j >= len(c[0])]
-        for b in short:  # the path raised at this step: the run fails here, as alone
+                self._pull(b)
+        short = act[self.rows[act] <= j]
+        for b in short.tolist():  # the path raised at this step: the run fails here, as alone
             raise _MemberError(b, self.pending.pop(b))
-        t = [c[0][j] for c in rows]
-        pd = np.stack([c[1][j] for c in rows])
-        vd = np.stack([c[2][j] for c in rows])
-        Rd = np.stack([c[3][j] for c in rows]) if self.mem.oriented else None
-        return t, pd, vd, Rd
+        Rd = self.R_d[act, j] if self.mem.oriented else None
+        return self.t[act, j].tolist(), self.p_d[act, j], self.v_d[act, j], Rd
 
-    def _pull(self, b: int) -> tuple:
+    def _pull(self, b: int) -> None:
+        """Member ``b``'s next :data:`CHUNK` references into the arrays of the chunk."""
         refs: list[Reference] = []
         try:
             refs.extend(itertools.islice(self.refs[b], CHUNK))
         except Exception as exc:  # noqa: BLE001 - raised at its step (see references)
             self.pending[b] = exc
-        return (
-            [r.t for r in refs],
-            [r.p_d for r in refs],
-            [r.v_d for r in refs],
-            [r.R_d for r in refs],
-        )
+        c = self.rows[b] = len(refs)
+        if c:
+            self.t[b, :c] = [r.t for r in refs]
+            self.p_d[b, :c] = [r.p_d for r in refs]
+            self.v_d[b, :c] = [r.v_d for r in refs]
+            if self.mem.oriented:
+                self.R_d[b, :c] = [r.R_d for r in refs]
 
 
 class _MemberError(Exception):

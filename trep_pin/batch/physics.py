@@ -96,7 +96,8 @@ class BatchPhysics:
         v_ref[:, av] = sat
         self.v_ref[members] = v_ref
         self._feed_forward(members)
-        slow = self._near_stop(members)
+        # near a stop, or saturated in the last period (likely again): the member's simulator
+        slow = self._near_stop(members) | self.saturated[members].any(axis=1)
         for count in np.unique(self.substeps[members]).tolist():
             group = np.flatnonzero((self.substeps[members] == count) & ~slow)
             if group.size:

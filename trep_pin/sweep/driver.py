@@ -189,6 +189,7 @@ class _Feed:
     def run(self, be) -> None:
         """Submit and collect until every point ran or a stop signal came; closes ``be``."""
         self.be, self.desc = be, repr(be)
+        self.per = self._per_task()
         try:
             try:
                 while self.todo or self.inflight:
@@ -204,8 +205,9 @@ class _Feed:
             self.store.close()
 
     def _per_task(self) -> int:
-        """Points per task: ``batch``, or (on a backend that says it ``batches``) the points
-        left over four tasks per slot, at most :data:`~trep_pin.batch.DEFAULT_BATCH`."""
+        """Points per task: ``batch``, or (on a backend that says it ``batches``) the
+        points to run over four tasks per slot, at most :data:`~trep_pin.batch.DEFAULT_BATCH`
+        (worked out once: tasks of one size)."""
         if self.batch is not None:
             return self.batch
         if not getattr(self.be, "batches", False):  # a backend of the caller's: point tasks
@@ -217,7 +219,7 @@ class _Feed:
     def _submit(self) -> None:
         """Keep twice the backend's slots busy."""
         while self.todo and len(self.inflight) < 2 * self.be.slots:
-            per = self._per_task()
+            per = self.per
             points = [self.todo.popleft() for _ in range(min(per, len(self.todo)))]
             task = self.plan.task(points[0]) if per == 1 else self.plan.batch_task(points)
             try:
