@@ -45,8 +45,8 @@ MODULES = {
         "tests/test_simulation.py::test_default_integrator_energy_drift_over_ten_seconds[panda]",
     ],  # fmt: skip
     "trep_pin/resolvers/qp.py": ["tests/test_resolvers.py"],
-    "trep_pin/resolvers/pseudoinverse.py": ["tests/test_resolvers.py"],
-    "trep_pin/resolvers/exact.py": ["tests/test_resolvers.py"],
+    "trep_pin/resolvers/pseudoinverse.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
+    "trep_pin/resolvers/exact.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
     "trep_pin/resolvers/forms.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
     "trep_pin/resolvers/base.py": ["tests/test_resolvers.py"],
     "trep_pin/resolvers/registry.py": ["tests/test_resolvers.py"],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -732,3 +733,51 @@ def test_exact_refuses_an_arm_without_redundancy(axes):
     assert robot.n <= robot.m
     with pytest.raises(ResolverError, match="exact: no redundancy left"):
         setup(robot, "exact")
+
+
+@pytest.mark.parametrize("mode", ["constant", "proportional", "exact"])
+def test_pinv_sc_lam_counts_only_in_damped_mode(mode):
+    for lam in (0.0, -1.0):
+        assert make_resolver("pinv_sc", {"mode": mode, "lam": lam}).params()["mode"] == mode
+    with pytest.raises(ResolverError, match="lam must be positive for mode 'damped'"):
+        make_resolver("pinv_sc", {"mode": "damped", "lam": 0.0})
+
+
+def test_pinv_sc_damped_mode_from_a_string_built_at_run_time():
+    """A recipe's mode is a string read from YAML, not the literal: the same law, in the
+    scalar b_b and in the projector form (the 4R on a one-axis base: J_vs is 3 x 4)."""
+    from conftest import ROOT
+
+    from trep_pin.mount import Mount, mount
+
+    mode = "".join(["dam", "ped"])
+    res = make_resolver("pinv_sc", {"mode": mode, "lam": 2.0})
+    assert res.b_b_of(3.0) == pytest.approx(3.0 / (9.0 + 4.0))
+    base = Mount(("x",), stiffness=200.0, damping=0.4, mass=0.5, inertia=[1e-3] * 3)
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", ("x", "y")))
+    kin = robot.kinematics(DXI, np.radians([117.0, -40.0, -35.0, -25.0]))
+    assert kin.J_vs is None  # the projector form
+    literal = make_resolver("pinv_sc", {"mode": "damped", "lam": 2.0})
+    for r in (res, literal):
+        r.setup(robot, DT, Gains(np.eye(2), G_B))
+    np.testing.assert_array_equal(res.solve(kin, V_REF, REF).dq, literal.solve(kin, V_REF, REF).dq)
+    # the damped projector form, written out: P H_bmᵀ (H_bm P H_bmᵀ + λ²)⁻¹ G_b Δξ
+    P = nullspace_projector(kin.J)
+    PH = P @ kin.H_bm.T
+    expected = PH @ np.linalg.solve(kin.H_bm @ PH + 4.0 * np.eye(1), G_B @ DXI)
+    np.testing.assert_allclose(res.null_motion(kin, DXI, G_B)[0], expected, rtol=1e-10)
+
+
+def test_pinv_sc_defaults_and_its_scalar_b_b_in_every_mode():
+    assert make_resolver("pinv_sc").params() == {"mode": "constant", "b_b": 1e4}
+    assert make_resolver("pinv_sc", {"mode": "damped"}).params() == {"mode": "damped", "lam": 1e-4}
+    with pytest.raises(ResolverError, match="lam must be positive"):
+        make_resolver("pinv_sc", {"mode": "damped", "lam": -1.0})
+    constant = make_resolver("pinv_sc", {"mode": "".join(["con", "stant"]), "b_b": 7.0})
+    assert constant.b_b_of(0.3) == 7.0
+    exact = make_resolver("pinv_sc", {"mode": "exact"})
+    for det in (1.0, -1.0, 2.0, -0.5):
+        assert exact.b_b_of(det) == 1.0 / det
+    assert exact.b_b_of(0.0) == math.inf
+    proportional = make_resolver("pinv_sc", {"mode": "proportional", "b_b": 3.0})
+    assert proportional.b_b_of(-2.0) == -6.0
