@@ -67,3 +67,44 @@ def test_timeseries_columns_read_right_with_odd_joint_and_diagnostic_names(tmp_p
         np.testing.assert_allclose(written, column, rtol=1e-8, equal_nan=True)
     for i, name in enumerate(ODD_NAMES):  # each diagnostic in its own column
         assert {float(v) for v in table[f"diag_{name}"][:-1]} == {float(i)}
+
+
+def test_an_empty_trajectory_writes_the_header_alone(tmp_path, odd_run):
+    from trep_pin.trajectory import Trajectory
+
+    empty = Trajectory.allocate(odd_run.robot, 0)
+    path = tmp_path / "empty.csv"
+    write_csv(path, empty)
+    header = csv_header([name for name, _ in csv_columns(empty)])
+    assert path.read_text() == header + "\n"
+
+
+def test_columns_without_values_and_rows_without_a_command_are_empty_cells(tmp_path):
+    """The 4R on a one-axis base: J_vs is 3 x 4, so det_Jvs has no value in any row; the
+    final state's row has no command. Every other cell is a number."""
+    from conftest import ROOT
+
+    from trep_pin.mount import Mount, mount
+    from trep_pin.resolvers import Pinv
+
+    base = Mount(("x",), stiffness=200.0, damping=0.4, mass=0.5, inertia=[1e-3] * 3)
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", ("x", "y")))
+    q0 = np.radians([117.0, -40.0, -35.0, -25.0])
+    hold = Hold(robot.tip_position(np.zeros(1), q0), 0.01)
+    tr = simulate(Experiment(robot, hold, Pinv(), 10.0, 10.0, q0, 0.01, Simulator(robot)))
+    path = tmp_path / "timeseries.csv"
+    write_csv(path, tr)
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    assert len(body) == tr.count == 11
+    for j, name in enumerate(header):
+        cells = [row[j] for row in body]
+        if name == "det_Jvs":
+            assert cells == [""] * 11
+        elif name.startswith(("dq_cmd_", "dq_res_", "diag_")):
+            assert cells[-1] == "" and all(c != "" for c in cells[:-1]), name
+            np.testing.assert_allclose([float(c) for c in cells[:-1]],
+                                       dict(csv_columns(tr))[name][:-1], rtol=5e-9)  # fmt: skip
+        else:
+            assert all(c != "" for c in cells), name
