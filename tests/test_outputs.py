@@ -108,3 +108,19 @@ def test_columns_without_values_and_rows_without_a_command_are_empty_cells(tmp_p
                                        dict(csv_columns(tr))[name][:-1], rtol=5e-9)  # fmt: skip
         else:
             assert all(c != "" for c in cells), name
+
+
+@pytest.mark.parametrize(
+    "units, shown",
+    [(["m"], "mm"), (["rad"], "mrad"), (["m", "rad"], "mm, mrad"), (["m, rad"], "mm, mrad")],
+)
+def test_summary_table_says_the_deflection_unit(units, shown):
+    from trep_pin.outputs import summary_table
+
+    rows = [{"recipe": f"r{i}", "resolver": "Pinv()", "status": "completed", "warnings": [],
+             "t_end": 1.0, "max_abs_xi": 1e-3, "rms_xi_last_2s": 1e-4, "max_e_track": 2e-3,
+             "rms_e_track": 1e-3, "det_Jvs_sign_changes": 1, "max_abs_dq_cmd": 1.5,
+             "deflection_unit": unit} for i, unit in enumerate(units)]  # fmt: skip
+    head = summary_table(rows).splitlines()[0]
+    assert f"max \\|Δξ\\| [{shown}] | rms Δξ last 2 s [{shown}]" in head
+    assert summary_table(rows).splitlines()[2].split(" | ")[4:6] == ["1", "0.1"]
