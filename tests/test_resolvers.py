@@ -773,6 +773,8 @@ def test_pinv_sc_defaults_and_its_scalar_b_b_in_every_mode():
     assert make_resolver("pinv_sc", {"mode": "damped"}).params() == {"mode": "damped", "lam": 1e-4}
     with pytest.raises(ResolverError, match="lam must be positive"):
         make_resolver("pinv_sc", {"mode": "damped", "lam": -1.0})
+    with pytest.raises(ResolverError, match="lam must be positive"):
+        make_resolver("pinv_sc", {"mode": "".join(["dam", "ped"]), "lam": 0.0})
     constant = make_resolver("pinv_sc", {"mode": "".join(["con", "stant"]), "b_b": 7.0})
     assert constant.b_b_of(0.3) == 7.0
     exact = make_resolver("pinv_sc", {"mode": "exact"})
