@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -318,3 +319,33 @@ def test_gravity_feed_forward_follows_the_arm_every_period(root):
     # Δg / (M_ii ω_s²), 1.1e-3 rad here)
     assert np.abs(sim.dq).max() < 1e-9
     assert np.abs(sim.q - sim.q_c).max() < 1e-9
+
+
+@pytest.mark.parametrize(
+    "integrator, z", [("verlet", 8.0), ("implicit_servo", 8.0), ("semi_implicit_euler", 1.0),
+                      ("rk4", 1.4)],
+)  # fmt: skip
+@pytest.mark.parametrize("period", [1e-3, 4e-3, 2e-2])
+def test_auto_substeps_resolve_the_servo_s_stiffest_mode(robot, integrator, z, period):
+    """``substeps: auto``: ⌈T λ_max(M⁻¹K_d) / z⌉ sub-steps, z = 8 for the implicit steps and
+    half the stability limit (1, 1.4) for the explicit ones; λ_max computed here from the
+    mass matrix and K_d = 2 ζ_s ω_s M_ii."""
+    sim = Simulator(robot, control_period=period, integrator=integrator)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an explicit step past its limit warns
+        sim.reset(np.zeros(1), Q0)
+    M = pin.crba(robot.model, robot.model.createData(), sim.x)
+    kd = np.zeros(robot.model.nv)
+    kd[robot.arm_v] = 2.0 * 1.0 * 150.0 * M.diagonal()[robot.arm_v]
+    lam = np.linalg.eigvals(np.linalg.solve(M, np.diag(kd))).real.max()
+    assert sim.substeps == min(max(1, math.ceil(period * lam / z - 1e-9)), 64)
+    assert sim.h == pytest.approx(period / sim.substeps)
+    assert sim.substeps > 1 or period == 1e-3
+
+
+def test_near_a_stop_the_period_is_split_so_that_h_omega_c_is_0_1(robot):
+    sim = Simulator(robot, substeps=2)
+    sim.reset(np.zeros(1), Q0)
+    assert sim._contact_substeps() == 10  # T ω_c / 0.1 = 1e-3 * 1000 / 0.1
+    assert Simulator(robot, substeps=20)._contact_substeps() == 20  # never fewer
+    assert Simulator(robot, end_stops=EndStops(bandwidth=2000.0))._contact_substeps() == 20
