@@ -128,6 +128,9 @@ def test_progress_is_reported_every_so_many_steps_and_at_the_end():
     tr = simulate(experiment(duration=0.25), lambda i, n: calls.append((i, n)), 100)
     assert tr.completed and tr.count == 251
     assert calls == [(100, 250), (200, 250), (250, 250)]
+    calls.clear()
+    simulate(experiment(duration=0.25), lambda i, n: calls.append((i, n)))  # every 100 steps
+    assert calls == [(100, 250), (200, 250), (250, 250)]
 
 
 def test_an_interrupted_run_says_when_and_keeps_its_rows():
