@@ -284,3 +284,28 @@ def test_the_equilibrium_follows_the_arm_under_gravity():
         exact = static_equilibrium(robot, tr.q[i]).xi
         np.testing.assert_allclose(tr.xi_eq[i], exact, rtol=0, atol=1e-9)
     np.testing.assert_allclose(tr.dxi, tr.xi - tr.xi_eq, atol=1e-15)
+
+
+def test_sensor_noise_on_a_two_axis_base():
+    """k = 2: one draw of two values per step; the trajectory keeps the true error."""
+    from conftest import ROOT
+
+    from trep_pin.mount import Mount, mount
+    from trep_pin.paths import Hold
+    from trep_pin.task import Task
+
+    base = Mount(("x", "y"), stiffness=[200.0, 300.0], damping=[0.4, 0.5], mass=0.5,
+                 inertia=[1e-3] * 3)  # fmt: skip
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", ("x", "y")))
+    q0 = np.radians([117.0, -40.0, -35.0, -25.0])
+    hold = Hold(robot.tip_position(np.zeros(2), q0), 0.02)
+    res = Watching()
+    exp = Experiment(robot, hold, res, K, np.eye(2), q0, 0.02, Simulator(robot),
+                     sensor_noise=SensorNoise(1e-4, 3))  # fmt: skip
+    tr = simulate(exp)
+    rng = np.random.default_rng(3)
+    for i, (_, dxi, p, _, ref) in enumerate(res.seen):
+        w = rng.normal(0.0, 1e-4, 2)
+        np.testing.assert_allclose(dxi - tr.dxi[i], w, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(tr.e[i], ref.p_d - tr.p[i], rtol=0, atol=1e-15)
+        assert np.abs(p - tr.p[i]).max() > 0.0
