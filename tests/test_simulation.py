@@ -554,3 +554,22 @@ def test_verlet_hot_path_agrees_with_the_general_sub_step(robot, monkeypatch):
     slow = circle(), bang()
     for a, b in zip(fast, slow):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-11 * np.abs(b).max())
+
+
+def test_implicit_servo_is_the_same_step_with_and_without_energy_tracking(robot):
+    """Energy tracking only adds bookkeeping: the first-order implicit step gives the same
+    states either way (it has no hot path of its own; verlet's is for verlet alone), and
+    they differ from verlet's."""
+
+    def run(integrator, track):
+        sim = Simulator(robot, integrator=integrator, track_energy=track)
+        sim.reset([0.0], Q0)
+        out = []
+        for _ in range(200):
+            sim.step(np.array([1.0, -0.5, 0.8]))
+            out.append(np.r_[sim.x, sim.v])
+        return np.array(out)
+
+    untracked, tracked = run("implicit_servo", False), run("implicit_servo", True)
+    np.testing.assert_array_equal(untracked, tracked)
+    assert np.abs(untracked - run("verlet", False)).max() > 1e-9
