@@ -124,3 +124,18 @@ def test_summary_table_says_the_deflection_unit(units, shown):
     head = summary_table(rows).splitlines()[0]
     assert f"max \\|Δξ\\| [{shown}] | rms Δξ last 2 s [{shown}]" in head
     assert summary_table(rows).splitlines()[2].split(" | ")[4:6] == ["1", "0.1"]
+
+
+def test_cells_summary_file_and_warning_lines(tmp_path):
+    from trep_pin.outputs import csv_cell, warning_lines, write_summary
+
+    assert [csv_cell(v) for v in (None, float("nan"), True, False, 0.1, 3, "a")] == [
+        "", "", "true", "false", "0.1", "3", "a"]  # fmt: skip
+    assert csv_cell(np.float64(2.5)) == "2.5" and csv_cell(np.int64(4)) == "4"
+    write_summary(tmp_path / "s.json", {"a": 1.0, "b": [float("inf"), 2]})
+    assert (
+        tmp_path / "s.json"
+    ).read_text() == '{\n  "a": 1.0,\n  "b": [\n    null,\n    2\n  ]\n}\n'
+    runs = [{"recipe": "r1", "warnings": [{"code": "joint_limit", "message": "joint2 0.4 s"}]},
+            {"recipe": "r2", "warnings": None}, {"recipe": "r3"}]  # fmt: skip
+    assert warning_lines(runs) == ["- **r1**: `joint_limit`: joint2 0.4 s"]
