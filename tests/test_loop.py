@@ -15,7 +15,7 @@ from conftest import Q0, TREP_R_URDF, make_trep_r
 
 from trep_pin.exceptions import DimensionError
 from trep_pin.experiment import Experiment, Limits, SensorNoise
-from trep_pin.paths import Arc
+from trep_pin.paths import Arc, Hold
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.run import simulate
 from trep_pin.simulation import Simulator
@@ -195,7 +195,8 @@ def test_diagnostics_have_a_value_per_row(duration):
     np.testing.assert_array_equal(tr.diagnostics["step"][:-1], np.arange(steps))
 
 
-def test_an_orientation_task_gets_its_rotation_reference_every_step():
+@pytest.mark.parametrize("noise", [SensorNoise(), SensorNoise(1e-5, 1)])
+def test_an_orientation_task_gets_its_rotation_reference_every_step(noise):
     import pinocchio as pin
 
     from trep_pin.paths import Hold, OrientationHold, TaskPath
@@ -206,7 +207,8 @@ def test_an_orientation_task_gets_its_rotation_reference_every_step():
     xi0 = np.zeros(1)
     R_d = pin.exp3(np.array([0.0, 0.0, 0.02])) @ robot.tip_rotation(xi0, Q0)
     path = TaskPath(robot.task, Hold(robot.tip_position(xi0, Q0)[:2], 0.1), OrientationHold(R_d))
-    exp = Experiment(robot, path, Pinv(), K, G_B, Q0, 0.1, Simulator(robot), start_tolerance=0.1)
+    exp = Experiment(robot, path, Pinv(), K, G_B, Q0, 0.1, Simulator(robot), start_tolerance=0.1,
+                     sensor_noise=noise)  # fmt: skip
     tr = simulate(exp)
     assert tr.completed
     for i in (0, 50, tr.count - 1):
@@ -309,3 +311,34 @@ def test_sensor_noise_on_a_two_axis_base():
         np.testing.assert_allclose(dxi - tr.dxi[i], w, rtol=0, atol=1e-15)
         np.testing.assert_allclose(tr.e[i], ref.p_d - tr.p[i], rtol=0, atol=1e-15)
         assert np.abs(p - tr.p[i]).max() > 0.0
+
+
+def test_velocity_divergence_against_each_joint_s_own_limit(tmp_path):
+    """joint1 without a velocity limit (0 in the URDF) is never diverged for speed; joint3,
+    limited to 0.5 rad/s with a factor of 1, is as soon as its servo overshoots a 0.5 rad/s
+    command (13.5 % for ζ_s = 1)."""
+    import xml.etree.ElementTree as ET
+
+    from trep_pin.robot import Robot
+    from trep_pin.task import Task
+
+    root = ET.parse(TREP_R_URDF).getroot()
+    for j in root.iter("joint"):
+        if j.get("name") in ("joint1", "joint3"):
+            j.find("limit").set("velocity", "0" if j.get("name") == "joint1" else "0.5")
+    path = tmp_path / "limits.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    robot = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    np.testing.assert_array_equal(robot.dq_max, [0.0, 6.0, 0.5])
+    hold = Hold(robot.tip_position(np.zeros(1), Q0), 0.05)
+
+    def run(cmd, factor):
+        res = Scripted(lambda i, dq: np.asarray(cmd, float))
+        exp = Experiment(robot, hold, res, K, G_B, Q0, 0.05, Simulator(robot),
+                         limits=Limits(0.05, factor), start_tolerance=1.0)  # fmt: skip
+        return simulate(exp)
+
+    fast = run([5.0, 0.0, 0.0], 3.0)
+    assert fast.completed and np.abs(fast.dq[:, 0]).max() > 4.5
+    over = run([0.0, 0.0, 0.5], 1.0)
+    assert over.status == "diverged" and over.reason.startswith("joint joint3 velocity 0.5")
