@@ -342,3 +342,22 @@ def test_velocity_divergence_against_each_joint_s_own_limit(tmp_path):
     assert fast.completed and np.abs(fast.dq[:, 0]).max() > 4.5
     over = run([0.0, 0.0, 0.5], 1.0)
     assert over.status == "diverged" and over.reason.startswith("joint joint3 velocity 0.5")
+
+
+def test_a_path_that_changes_sample_only_is_asked_one_time_at_a_time():
+    """A subclass of a built-in path that overrides ``sample`` but not ``sample_many``: the
+    batch form of its parent would not agree with it."""
+
+    class Shifted(Arc):
+        def sample(self, t):
+            p, v = super().sample(t)
+            return p + np.array([0.0, 1e-4 * t]), v
+
+    base = experiment().path
+    path = Shifted(base.centre, base.radius, base.start_angle, base.sweep, base.direction,
+                   base.duration)  # fmt: skip
+    robot = make_trep_r()
+    tr = simulate(Experiment(robot, path, Pinv(), K, G_B, Q0, 0.25, Simulator(robot)))
+    for i in (0, 100, 249):
+        np.testing.assert_array_equal(tr.pd[i], path.sample(i * 1e-3)[0])
+    assert tr.pd[249, 1] != base.sample(0.249)[0][1]

@@ -139,3 +139,26 @@ def test_cells_summary_file_and_warning_lines(tmp_path):
     runs = [{"recipe": "r1", "warnings": [{"code": "joint_limit", "message": "joint2 0.4 s"}]},
             {"recipe": "r2", "warnings": None}, {"recipe": "r3"}]  # fmt: skip
     assert warning_lines(runs) == ["- **r1**: `joint_limit`: joint2 0.4 s"]
+
+
+def test_summary_table_rows_name_the_resolver_and_its_mode():
+    from trep_pin.outputs import summary_table
+
+    common = {"status": "completed", "t_end": 8.0, "max_abs_xi": 1.02e-3,
+              "rms_xi_last_2s": 2.46e-4, "max_e_track": 9.4e-4, "rms_e_track": 1.72e-4,
+              "det_Jvs_sign_changes": 1, "max_abs_dq_cmd": 3.18}  # fmt: skip
+    rows = [
+        {"recipe": "a", "resolver": "PinvSC(mode='damped', lam=3e-05)", "warnings": [], **common},
+        {"recipe": "b", "resolver": "QP(w_track=1.0)", **common, "status": "diverged",
+         "warnings": [{"code": "joint_limit"}], "det_Jvs_sign_changes": None},
+    ]  # fmt: skip
+    lines = summary_table(rows).splitlines()
+    assert lines[1] == "|---|---|---|---|---|---|---|---|---|---|"
+    assert (
+        lines[2]
+        == "| a | PinvSC damped | completed | 8.00 | 1.02 | 0.246 | 0.94 | 0.172 | 1 | 3.18 |"
+    )
+    assert (
+        lines[3]
+        == "| b | QP | diverged (joint_limit) | 8.00 | 1.02 | 0.246 | 0.94 | 0.172 | - | 3.18 |"
+    )
