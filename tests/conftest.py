@@ -29,8 +29,13 @@ from trep_pin.task import Task
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The session's folder for what the libraries would write under the user's home.
-USER_DIRS = Path(tempfile.mkdtemp(prefix="trep-pin-tests-"))
+#: The session's folder for what the libraries would write under the user's home; a
+#: process the session starts that imports this file (a sweep or Ray worker unpickling a
+#: test's function) finds it in the environment and uses the same folder.
+_HOME_VAR = "TREP_PIN_TEST_HOME"
+_OWN_HOME = not os.environ.get(_HOME_VAR)
+USER_DIRS = Path(os.environ.get(_HOME_VAR) or tempfile.mkdtemp(prefix="trep-pin-tests-"))
+os.environ[_HOME_VAR] = str(USER_DIRS)
 for _var, _sub in [("TREP_PIN_CACHE", "trep-pin"), ("XDG_CACHE_HOME", "cache"),
                    ("XDG_CONFIG_HOME", "config"), ("XDG_DATA_HOME", "data")]:  # fmt: skip
     os.environ[_var] = str(USER_DIRS / _sub)
@@ -42,7 +47,8 @@ REQUIRE_ROBOTS = "TREP_PIN_REQUIRE_ROBOTS"
 
 
 def pytest_unconfigure(config):
-    shutil.rmtree(USER_DIRS, ignore_errors=True)
+    if _OWN_HOME:
+        shutil.rmtree(USER_DIRS, ignore_errors=True)
 
 
 def pytest_terminal_summary(terminalreporter):
