@@ -15,7 +15,7 @@ from conftest import Q0, TREP_R_URDF, make_trep_r
 
 from trep_pin.exceptions import DimensionError
 from trep_pin.experiment import Experiment, Limits, SensorNoise
-from trep_pin.paths import Arc
+from trep_pin.paths import Arc, Hold
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.run import simulate
 from trep_pin.simulation import Simulator
@@ -128,6 +128,9 @@ def test_progress_is_reported_every_so_many_steps_and_at_the_end():
     tr = simulate(experiment(duration=0.25), lambda i, n: calls.append((i, n)), 100)
     assert tr.completed and tr.count == 251
     assert calls == [(100, 250), (200, 250), (250, 250)]
+    calls.clear()
+    simulate(experiment(duration=0.25), lambda i, n: calls.append((i, n)))  # every 100 steps
+    assert calls == [(100, 250), (200, 250), (250, 250)]
 
 
 def test_an_interrupted_run_says_when_and_keeps_its_rows():
@@ -192,7 +195,8 @@ def test_diagnostics_have_a_value_per_row(duration):
     np.testing.assert_array_equal(tr.diagnostics["step"][:-1], np.arange(steps))
 
 
-def test_an_orientation_task_gets_its_rotation_reference_every_step():
+@pytest.mark.parametrize("noise", [SensorNoise(), SensorNoise(1e-5, 1)])
+def test_an_orientation_task_gets_its_rotation_reference_every_step(noise):
     import pinocchio as pin
 
     from trep_pin.paths import Hold, OrientationHold, TaskPath
@@ -203,7 +207,8 @@ def test_an_orientation_task_gets_its_rotation_reference_every_step():
     xi0 = np.zeros(1)
     R_d = pin.exp3(np.array([0.0, 0.0, 0.02])) @ robot.tip_rotation(xi0, Q0)
     path = TaskPath(robot.task, Hold(robot.tip_position(xi0, Q0)[:2], 0.1), OrientationHold(R_d))
-    exp = Experiment(robot, path, Pinv(), K, G_B, Q0, 0.1, Simulator(robot), start_tolerance=0.1)
+    exp = Experiment(robot, path, Pinv(), K, G_B, Q0, 0.1, Simulator(robot), start_tolerance=0.1,
+                     sensor_noise=noise)  # fmt: skip
     tr = simulate(exp)
     assert tr.completed
     for i in (0, 50, tr.count - 1):
@@ -281,3 +286,78 @@ def test_the_equilibrium_follows_the_arm_under_gravity():
         exact = static_equilibrium(robot, tr.q[i]).xi
         np.testing.assert_allclose(tr.xi_eq[i], exact, rtol=0, atol=1e-9)
     np.testing.assert_allclose(tr.dxi, tr.xi - tr.xi_eq, atol=1e-15)
+
+
+def test_sensor_noise_on_a_two_axis_base():
+    """k = 2: one draw of two values per step; the trajectory keeps the true error."""
+    from conftest import ROOT
+
+    from trep_pin.mount import Mount, mount
+    from trep_pin.paths import Hold
+    from trep_pin.task import Task
+
+    base = Mount(("x", "y"), stiffness=[200.0, 300.0], damping=[0.4, 0.5], mass=0.5,
+                 inertia=[1e-3] * 3)  # fmt: skip
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", ("x", "y")))
+    q0 = np.radians([117.0, -40.0, -35.0, -25.0])
+    hold = Hold(robot.tip_position(np.zeros(2), q0), 0.02)
+    res = Watching()
+    exp = Experiment(robot, hold, res, K, np.eye(2), q0, 0.02, Simulator(robot),
+                     sensor_noise=SensorNoise(1e-4, 3))  # fmt: skip
+    tr = simulate(exp)
+    rng = np.random.default_rng(3)
+    for i, (_, dxi, p, _, ref) in enumerate(res.seen):
+        w = rng.normal(0.0, 1e-4, 2)
+        np.testing.assert_allclose(dxi - tr.dxi[i], w, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(tr.e[i], ref.p_d - tr.p[i], rtol=0, atol=1e-15)
+        assert np.abs(p - tr.p[i]).max() > 0.0
+
+
+def test_velocity_divergence_against_each_joint_s_own_limit(tmp_path):
+    """joint1 without a velocity limit (0 in the URDF) is never diverged for speed; joint3,
+    limited to 0.5 rad/s with a factor of 1, is as soon as its servo overshoots a 0.5 rad/s
+    command (13.5 % for ζ_s = 1)."""
+    import xml.etree.ElementTree as ET
+
+    from trep_pin.robot import Robot
+    from trep_pin.task import Task
+
+    root = ET.parse(TREP_R_URDF).getroot()
+    for j in root.iter("joint"):
+        if j.get("name") in ("joint1", "joint3"):
+            j.find("limit").set("velocity", "0" if j.get("name") == "joint1" else "0.5")
+    path = tmp_path / "limits.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    robot = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    np.testing.assert_array_equal(robot.dq_max, [0.0, 6.0, 0.5])
+    hold = Hold(robot.tip_position(np.zeros(1), Q0), 0.05)
+
+    def run(cmd, factor):
+        res = Scripted(lambda i, dq: np.asarray(cmd, float))
+        exp = Experiment(robot, hold, res, K, G_B, Q0, 0.05, Simulator(robot),
+                         limits=Limits(0.05, factor), start_tolerance=1.0)  # fmt: skip
+        return simulate(exp)
+
+    fast = run([5.0, 0.0, 0.0], 3.0)
+    assert fast.completed and np.abs(fast.dq[:, 0]).max() > 4.5
+    over = run([0.0, 0.0, 0.5], 1.0)
+    assert over.status == "diverged" and over.reason.startswith("joint joint3 velocity 0.5")
+
+
+def test_a_path_that_changes_sample_only_is_asked_one_time_at_a_time():
+    """A subclass of a built-in path that overrides ``sample`` but not ``sample_many``: the
+    batch form of its parent would not agree with it."""
+
+    class Shifted(Arc):
+        def sample(self, t):
+            p, v = super().sample(t)
+            return p + np.array([0.0, 1e-4 * t]), v
+
+    base = experiment().path
+    path = Shifted(base.centre, base.radius, base.start_angle, base.sweep, base.direction,
+                   base.duration)  # fmt: skip
+    robot = make_trep_r()
+    tr = simulate(Experiment(robot, path, Pinv(), K, G_B, Q0, 0.25, Simulator(robot)))
+    for i in (0, 100, 249):
+        np.testing.assert_array_equal(tr.pd[i], path.sample(i * 1e-3)[0])
+    assert tr.pd[249, 1] != base.sample(0.249)[0][1]

@@ -104,3 +104,98 @@ def test_timeseries_text_is_percent_g_of_the_columns(tmp_path, odd_run):
     table = np.column_stack([np.asarray(c, dtype=float) for _, c in columns])
     header = (csv_header([name for name, _ in columns]) + "\n").encode()
     assert path.read_bytes() == header + _percent_g(table)
+
+
+def test_an_empty_trajectory_writes_the_header_alone(tmp_path, odd_run):
+    from trep_pin.trajectory import Trajectory
+
+    empty = Trajectory.allocate(odd_run.robot, 0)
+    path = tmp_path / "empty.csv"
+    write_csv(path, empty)
+    header = csv_header([name for name, _ in csv_columns(empty)])
+    assert path.read_text() == header + "\n"
+
+
+def test_columns_without_values_and_rows_without_a_command_are_empty_cells(tmp_path):
+    """The 4R on a one-axis base: J_vs is 3 x 4, so det_Jvs has no value in any row; the
+    final state's row has no command. Every other cell is a number."""
+    from conftest import ROOT
+
+    from trep_pin.mount import Mount, mount
+    from trep_pin.resolvers import Pinv
+
+    base = Mount(("x",), stiffness=200.0, damping=0.4, mass=0.5, inertia=[1e-3] * 3)
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", ("x", "y")))
+    q0 = np.radians([117.0, -40.0, -35.0, -25.0])
+    hold = Hold(robot.tip_position(np.zeros(1), q0), 0.01)
+    tr = simulate(Experiment(robot, hold, Pinv(), 10.0, 10.0, q0, 0.01, Simulator(robot)))
+    path = tmp_path / "timeseries.csv"
+    write_csv(path, tr)
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    assert len(body) == tr.count == 11
+    for j, name in enumerate(header):
+        cells = [row[j] for row in body]
+        if name == "det_Jvs":
+            assert cells == [""] * 11
+        elif name.startswith(("dq_cmd_", "dq_res_", "diag_")):
+            assert cells[-1] == "" and all(c != "" for c in cells[:-1]), name
+            np.testing.assert_allclose([float(c) for c in cells[:-1]],
+                                       dict(csv_columns(tr))[name][:-1], rtol=5e-9)  # fmt: skip
+        else:
+            assert all(c != "" for c in cells), name
+
+
+@pytest.mark.parametrize(
+    "units, shown",
+    [(["m"], "mm"), (["rad"], "mrad"), (["m", "rad"], "mm, mrad"), (["m, rad"], "mm, mrad")],
+)
+def test_summary_table_says_the_deflection_unit(units, shown):
+    from trep_pin.outputs import summary_table
+
+    rows = [{"recipe": f"r{i}", "resolver": "Pinv()", "status": "completed", "warnings": [],
+             "t_end": 1.0, "max_abs_xi": 1e-3, "rms_xi_last_2s": 1e-4, "max_e_track": 2e-3,
+             "rms_e_track": 1e-3, "det_Jvs_sign_changes": 1, "max_abs_dq_cmd": 1.5,
+             "deflection_unit": unit} for i, unit in enumerate(units)]  # fmt: skip
+    head = summary_table(rows).splitlines()[0]
+    assert f"max \\|Δξ\\| [{shown}] | rms Δξ last 2 s [{shown}]" in head
+    assert summary_table(rows).splitlines()[2].split(" | ")[4:6] == ["1", "0.1"]
+
+
+def test_cells_summary_file_and_warning_lines(tmp_path):
+    from trep_pin.outputs import csv_cell, warning_lines, write_summary
+
+    assert [csv_cell(v) for v in (None, float("nan"), True, False, 0.1, 3, "a")] == [
+        "", "", "true", "false", "0.1", "3", "a"]  # fmt: skip
+    assert csv_cell(np.float64(2.5)) == "2.5" and csv_cell(np.int64(4)) == "4"
+    write_summary(tmp_path / "s.json", {"a": 1.0, "b": [float("inf"), 2]})
+    assert (
+        tmp_path / "s.json"
+    ).read_text() == '{\n  "a": 1.0,\n  "b": [\n    null,\n    2\n  ]\n}\n'
+    runs = [{"recipe": "r1", "warnings": [{"code": "joint_limit", "message": "joint2 0.4 s"}]},
+            {"recipe": "r2", "warnings": None}, {"recipe": "r3"}]  # fmt: skip
+    assert warning_lines(runs) == ["- **r1**: `joint_limit`: joint2 0.4 s"]
+
+
+def test_summary_table_rows_name_the_resolver_and_its_mode():
+    from trep_pin.outputs import summary_table
+
+    common = {"status": "completed", "t_end": 8.0, "max_abs_xi": 1.02e-3,
+              "rms_xi_last_2s": 2.46e-4, "max_e_track": 9.4e-4, "rms_e_track": 1.72e-4,
+              "det_Jvs_sign_changes": 1, "max_abs_dq_cmd": 3.18}  # fmt: skip
+    rows = [
+        {"recipe": "a", "resolver": "PinvSC(mode='damped', lam=3e-05)", "warnings": [], **common},
+        {"recipe": "b", "resolver": "QP(w_track=1.0)", **common, "status": "diverged",
+         "warnings": [{"code": "joint_limit"}], "det_Jvs_sign_changes": None},
+    ]  # fmt: skip
+    lines = summary_table(rows).splitlines()
+    assert lines[1] == "|---|---|---|---|---|---|---|---|---|---|"
+    assert (
+        lines[2]
+        == "| a | PinvSC damped | completed | 8.00 | 1.02 | 0.246 | 0.94 | 0.172 | 1 | 3.18 |"
+    )
+    assert (
+        lines[3]
+        == "| b | QP | diverged (joint_limit) | 8.00 | 1.02 | 0.246 | 0.94 | 0.172 | - | 3.18 |"
+    )
