@@ -14,6 +14,7 @@ it is not installed; the session's summary lists them by name, and with
 
 from __future__ import annotations
 
+import atexit
 import functools
 import os
 import shutil
@@ -46,9 +47,18 @@ ROBOTS_MISSING = "example-robot-data is not installed (pip install 'trep-pin[rob
 REQUIRE_ROBOTS = "TREP_PIN_REQUIRE_ROBOTS"
 
 
-def pytest_unconfigure(config):
+def _remove_user_dirs() -> None:
     if _OWN_HOME:
         shutil.rmtree(USER_DIRS, ignore_errors=True)
+
+
+# at the session's end, and again at the process's exit (after the libraries' own exit
+# handlers, which may still write there: Rerun's analytics)
+atexit.register(_remove_user_dirs)
+
+
+def pytest_unconfigure(config):
+    _remove_user_dirs()
 
 
 def pytest_terminal_summary(terminalreporter):
