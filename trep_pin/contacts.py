@@ -64,10 +64,6 @@ class StopContacts:
             self._kc[self._av] = c_p * self._M_ii
             self._dc[self._av] = c_d * self._M_ii
 
-    def _any_contact(self, x) -> bool:
-        """Whether any coordinate is past a stop (one cheap test: ``|x - mid| > half``)."""
-        return self._has_stops and np.count_nonzero(np.abs(x - self._mid) > self._half) > 0
-
     def _contact(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Which coordinates are past a stop, and the limit each is past."""
         if not self._has_stops:
