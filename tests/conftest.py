@@ -18,12 +18,19 @@ import atexit
 import functools
 import os
 import shutil
+import signal
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+# Ctrl-C is tested for real: a suite started with SIGINT ignored (``cmd &`` in a shell
+# without job control, ``nohup``) would pass that on to every command it runs, and
+# trep-pin keeps an ignored signal ignored.  Take it back here.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 from trep_pin.robot import Robot
 from trep_pin.task import Task
