@@ -125,40 +125,5 @@ _HOMES = {
 }
 __getattr__, __dir__ = exports(__name__, _HOMES)
 
-__all__ = [
-    "CRITERIA",
-    "PAPER_CROSSING",
-    "PAPER_OMEGA",
-    "PAPER_ZETA",
-    "RECIPES",
-    "REPORT_FILES",
-    "ROOT",
-    "VERDICTS",
-    "Check",
-    "Claim",
-    "Criteria",
-    "add_subcommand",
-    "bounded",
-    "cmd_report",
-    "constant_suppresses",
-    "deflection",
-    "exact_destabilises",
-    "exp1_not_suppressed",
-    "exp1_vibrations",
-    "exp2_crossing",
-    "exp2_near_singularity",
-    "exp2_suppressed",
-    "free_vibration",
-    "headline",
-    "ks_time",
-    "late_window",
-    "make_report",
-    "markdown",
-    "paper_claims",
-    "path_tracking",
-    "peak",
-    "rms",
-    "run_lines",
-    "t_end",
-    "verdict_of",
-]
+#: The public names: those of the homes above.
+__all__ = [name for names in _HOMES.values() for name in names]

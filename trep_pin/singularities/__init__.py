@@ -97,30 +97,5 @@ _HOMES = {
 }
 __getattr__, __dir__ = exports(__name__, _HOMES)
 
-__all__ = [
-    "KINDS",
-    "NEAR",
-    "SLICE_TOLERANCE",
-    "Approach",
-    "Interval",
-    "Passage",
-    "PathCrossings",
-    "SingularityMap",
-    "SingularityMapError",
-    "SliceVisit",
-    "add_subcommand",
-    "closest_approach",
-    "cmd_singularities",
-    "distance_to_curves",
-    "joint_path",
-    "parse_fixed",
-    "path_crossings",
-    "plot_maps",
-    "singularity_map",
-    "slice_tolerance",
-    "slice_visit",
-    "write_csv",
-    "write_map_recording",
-    "write_path_csv",
-    "write_summary_json",
-]
+#: The public names: those of the homes above (``main``, the command's entry, aside).
+__all__ = [name for names in _HOMES.values() for name in names if name != "main"]

@@ -84,25 +84,5 @@ _HOMES = {
 }
 __getattr__, __dir__ = exports(__name__, _HOMES)
 
-__all__ = [
-    "FINISHED",
-    "SWEEP_FILES",
-    "LocalBackend",
-    "Point",
-    "RayBackend",
-    "SweepOutcome",
-    "SweepPlan",
-    "SweepProgress",
-    "SweepStore",
-    "add_subcommand",
-    "cmd_sweep",
-    "expand",
-    "make_backend",
-    "plan_sweep",
-    "plot_sweep",
-    "point_id",
-    "run_point",
-    "run_sweep",
-    "table_columns",
-    "write_tables",
-]
+#: The public names: those of the homes above.
+__all__ = [name for names in _HOMES.values() for name in names]
