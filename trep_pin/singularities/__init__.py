@@ -68,10 +68,10 @@ _HOMES = {
     "cli": (
         "add_subcommand",
         "cmd_singularities",
-        "joint_path",
         "parse_fixed",
         "main",
     ),
+    "command": ("joint_path",),
     "crossings": (
         "SLICE_TOLERANCE",
         "Interval",

@@ -12,13 +12,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..exceptions import TrepPinError
+from .command import JOINT_PATHS, joint_path, output_files, reference_samples
 from .tolerance import SLICE_TOLERANCE
 
 if TYPE_CHECKING:  # the command's modules are imported when it runs: --help stays quick
-    import numpy as np
-
     from ..robot import Robot
-    from ..rollout import RolloutResult
     from .map import SingularityMap
 
 #: Most grid nodes of one ``trep-pin singularities`` (all maps together): 1500 x 1500.
@@ -145,60 +143,6 @@ def _add_path_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-#: Where the joint path comes from when no run folder is given.
-JOINT_PATHS = ("simulation", "rollout")
-
-
-def _reference(exp) -> np.ndarray:
-    import numpy as np
-
-    duration = float(exp.path.duration)
-    times = np.linspace(0.0, duration, max(201, int(math.ceil(duration * 100.0)) + 1))
-    return np.array([exp.path.sample(float(t))[0] for t in times])
-
-
-def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[RolloutResult, str]:
-    """The joint path of a recipe's experiment and the singularity measures along it.
-
-    Args:
-        exp: The experiment.
-        run: A run folder: its ``timeseries.csv`` gives the path.
-        kind: Without ``run``: ``"simulation"`` (:func:`~trep_pin.run.simulate`,
-            the run ``trep-pin run`` makes) or ``"rollout"``
-            (:func:`~trep_pin.rollout.rollout`).
-
-    Returns:
-        The path (measures at the base's equilibrium, :func:`~trep_pin.rollout.path_measures`)
-        and one line saying where it came from.
-    """
-    from ..rollout import path_measures, read_run_path, rollout
-    from ..run import simulate
-    from .map import SingularityMapError
-
-    robot = exp.robot
-    if run is not None:
-        t, q = read_run_path(robot, run)
-        res = path_measures(robot, t, q, exp.equilibrium, source=str(run))
-        return res, f"joint path: the q_* columns of {Path(run) / 'timeseries.csv'}"
-    if kind == "rollout":
-        res = rollout(exp)
-        return res, (
-            f"joint path: kinematic rollout of {exp.resolver!r} (rigid base, zero deflection, "
-            "no dynamics; a run adds the self-motion the deflection drives, which can move "
-            "the crossings: see --joint-path simulation)"
-        )
-    if kind != "simulation":
-        raise SingularityMapError(
-            f"--joint-path: expected one of {list(JOINT_PATHS)}, got {kind!r}"
-        )
-    tr = simulate(exp)
-    res = path_measures(robot, tr.t, tr.q, exp.equilibrium, source="simulation")
-    how = "completed" if tr.completed else f"stopped early: {tr.reason}"
-    return res, (
-        f"joint path: simulation of the recipe ({exp.resolver!r}, 0 to {tr.t[-1]:.3f} s, {how})"
-    )
-
-
 def cmd_singularities(args) -> int:
     """``trep-pin singularities``: path crossings and slice maps of a recipe's robot."""
     from ..recipe import build_experiment, load_recipe
@@ -231,9 +175,9 @@ def cmd_singularities(args) -> int:
         for m in maps
     ]
     t_path = time.perf_counter() - t1
-    reference = _reference(exp)
+    reference = reference_samples(exp)
 
-    files = _output_files(args.out, recipe.name)
+    files = output_files(args.out, recipe.name)
     title = f"{recipe.name}: singularities in the workspace, slices (base at equilibrium)"
     plot_maps(files["png"], maps, reference, title)
     write_csv(files["csv"], maps)
@@ -290,18 +234,6 @@ def _maps(
             rng = {j: r for j, r in ranges.items() if j not in fixed}
         maps.append(singularity_map(robot, fixed, resolution, ranges=rng))
     return maps
-
-
-def _output_files(out: Path | None, name: str) -> dict[str, Path]:
-    """The output folder (made if missing; default ``runs/singularities-<name>``) and its files."""
-    from .map import SingularityMapError
-
-    out = Path(out) if out is not None else Path("runs") / f"singularities-{name}"
-    if out.exists() and not out.is_dir():
-        raise SingularityMapError(f"{out}: output path exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    return {k: out / f for k, f in (("png", "singularities.png"), ("csv", "singularities.csv"),
-            ("path", "path.csv"), ("json", "singularities.json"), ("rrd", "singularities.rrd"))}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
