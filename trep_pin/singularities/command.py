@@ -14,6 +14,10 @@ if TYPE_CHECKING:  # imported when the command runs: --help stays quick
 
 #: Where the joint path comes from when no run folder is given.
 JOINT_PATHS = ("simulation", "rollout")
+#: Nodes along each side of a spatial task's plane map unless ``--resolution`` says.
+PLANE_RESOLUTION = 101
+#: Side of a plane map over the path's larger extent in the plane unless ``--extent`` says.
+PLANE_EXTENT = 1.5
 
 
 def reference_samples(exp) -> np.ndarray:

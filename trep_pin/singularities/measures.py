@@ -55,7 +55,17 @@ class Sampler:
 
     def jacobians(self, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``J`` (N, m, n), ``H_bm`` (N, k, n) and tip positions (N, m) [m] at free-joint
-        values (N, m), the base at ``xi`` (one Pinocchio update each)."""
+        values (N, m), the base at ``xi`` (one Pinocchio update each); a task of position
+        axes only."""
+        J, H, P = self._frames(F)
+        return J, H, P[:, self.rows]
+
+    def couplings(self, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``J`` (N, m, n) and ``H_bm`` (N, k, n) at free-joint values, any task axes."""
+        return self._frames(F)[:2]
+
+    def _frames(self, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``J``, ``H_bm`` and the task frame's world positions (N, 3) at free-joint values."""
         r, model, data = self.robot, self.model, self.data
         X = np.tile(self.x_template, (F.shape[0], 1))
         X[:, self._xcols] = F
@@ -68,7 +78,7 @@ class Sampler:
             J6[i] = pin.computeFrameJacobian(model, data, x, fid, world)  # and the placement
             P[i] = data.oMf[fid].translation
             M[i] = pin.crba(model, data, x)
-        return J6[:, self.rows][:, :, r.arm_v], M[:, r.base_v][:, :, r.arm_v], P[:, self.rows]
+        return J6[:, self.rows][:, :, r.arm_v], M[:, r.base_v][:, :, r.arm_v], P
 
     def tips(self, Q: np.ndarray) -> np.ndarray:
         """Tip positions (N, m) [m] of arm configurations (N, n), base at ``xi``."""
