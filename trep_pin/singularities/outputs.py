@@ -98,6 +98,7 @@ def write_summary_json(
     crossings: PathCrossings,
     maps: Sequence[SingularityMap],
     visits: Sequence[SliceVisit],
+    plane: dict | None = None,
 ) -> None:
     r"""Write ``singularities.json``: the path's crossings, then each slice's geometry and visits.
 
@@ -105,8 +106,9 @@ def write_summary_json(
     crossings of :math:`\det J_{vs} = 0`, the closest approach to a
     kinematic singularity); ``slices`` the geometry of each map (counts of
     its curves, from ``singularities.csv``) and, separately, when the path
-    lies in that slice and which of its crossings happen there.  Times [s],
-    joint values [rad or m].
+    lies in that slice and which of its crossings happen there; ``plane``, if
+    given, the figures of a spatial task's plane map
+    (:func:`~.plane_outputs.plane_summary`).  Times [s], joint values [rad or m].
     """
     pc = crossings
     data = {
@@ -132,24 +134,28 @@ def write_summary_json(
                 "median": _finite(pc.kinematic_median),
             },
         },
-        "slices": [
-            {
-                "map": smap.name,
-                "label": smap.label,
-                "geometry": {
-                    "what": "slice geometry (singularities.csv)",
-                    "counts": counts_text(smap),
-                },
-                "held": visit.held,
-                "tolerance": visit.tolerance,
-                "path_in_slice": [[a, b] for a, b in visit.intervals],
-                "held_range_along_path": {j: list(r) for j, r in visit.held_range.items()},
-                "crossings_in_slice_t": [float(c) for c in visit.crossings],
-            }
-            for smap, visit in zip(maps, visits)
-        ],
+        "slices": [_slice_summary(smap, visit) for smap, visit in zip(maps, visits)],
     }
+    if plane is not None:
+        data["plane"] = plane
     Path(path).write_text(json.dumps(data, indent=2) + "\n")
+
+
+def _slice_summary(smap: SingularityMap, visit: SliceVisit) -> dict:
+    """One slice in ``singularities.json``: its geometry, and when the path is in it."""
+    return {
+        "map": smap.name,
+        "label": smap.label,
+        "geometry": {
+            "what": "slice geometry (singularities.csv)",
+            "counts": counts_text(smap),
+        },
+        "held": visit.held,
+        "tolerance": visit.tolerance,
+        "path_in_slice": [[a, b] for a, b in visit.intervals],
+        "held_range_along_path": {j: list(r) for j, r in visit.held_range.items()},
+        "crossings_in_slice_t": [float(c) for c in visit.crossings],
+    }
 
 
 def view_limits(maps: Sequence[SingularityMap], reference: np.ndarray | None) -> tuple:

@@ -15,6 +15,7 @@ from ..robot import Robot
 from ..rollout import RolloutResult
 from .crossings import PathCrossings, SliceVisit
 from .map import SingularityMap, counts_text, is_revolute, plural
+from .plane_map import PlaneMap, reference_crossings
 
 
 def _deg(robot: Robot, joint: str, value: float) -> str:
@@ -122,3 +123,61 @@ def slices_lines(
         lines.append(f"  {smap.label}: {counts_text(smap)}")
         lines += _slice_lines(robot, visit)
     return lines
+
+
+def _at(pmap: PlaneMap, field: np.ndarray) -> tuple[float, str]:
+    """The smallest ``|field|`` over the reached nodes and where it is, in world metres."""
+    a = np.where(pmap.reached, np.abs(field), np.inf)
+    j, i = np.unravel_index(int(np.argmin(a)), a.shape)
+    p = ", ".join(f"{c:.3f}" for c in pmap.grid.points[j, i])
+    return float(field[j, i]), f"({p}) m"
+
+
+def plane_lines(robot: Robot, pmap: PlaneMap, units: dict[str, str], seconds: float) -> list[str]:
+    """The report's plane map: the plane and its grid, what the IK reached, where each
+    measure is smallest."""
+    g = pmap.grid
+    held = "orientation held at the path's start, " if robot.task.orientation_axes else ""
+    reached, nodes = int(pmap.reached.sum()), pmap.reached.size
+    unit = {k: f" {u}" if u else "" for k, u in units.items()}
+    lines = [
+        f"plane map: {g.plane.describe()}, a {g.side:.3g} m square around the path "
+        f"({g.us.size} x {g.vs.size} nodes, {g.spacing * 1e3:.3g} mm apart), {held}base at "
+        f"equilibrium, in {seconds:.2f} s",
+        f"  the damped IK continued from the start reaches {reached} of {nodes} nodes "
+        f"({100.0 * reached / nodes:.0f} %); the others are out of the arm's reach, past a "
+        "joint limit, or reachable only in another configuration (another branch of the "
+        "inverse kinematics, another self-motion)",
+    ]
+    if pmap.path_offset > 1e-6:
+        lines.append(
+            f"  the path is up to {pmap.path_offset * 1e3:.3g} mm off the plane (drawn projected)"
+        )
+    v, where = _at(pmap, pmap.det_JJt)
+    top = float(np.nanmax(pmap.det_JJt))
+    lines.append(f"  det(J Jᵀ): smallest {v:.3g}{unit['det_JJt']} at {where} (largest {top:.3g})")
+    v, where = _at(pmap, pmap.algorithmic)
+    if pmap.square:
+        lines.append(
+            f"  det J_vs changes sign along {plural(len(pmap.zero_curves), 'curve')} of the "
+            f"plane; smallest |det J_vs| {abs(v):.3g}{unit['det_Jvs']} at {where}"
+        )
+    else:
+        top = float(np.nanmax(pmap.det_HPH))
+        lines.append(
+            f"  det(H_bm P H_bmᵀ) (J_vs not square): smallest {v:.3g}{unit['det_HPH']} at "
+            f"{where} (largest {top:.3g})"
+        )
+    return lines + _along_reference(pmap)
+
+
+def _along_reference(pmap: PlaneMap) -> list[str]:
+    """Where the map's det J_vs changes sign along the reference, to set beside the joint
+    path's crossings (nothing unless J_vs is square and the reference lies in the plane)."""
+    if not pmap.square or pmap.path_t is None or pmap.path_offset > 1e-6:
+        return []
+    times = reference_crossings(pmap)
+    if not len(times):
+        return ["    on the map, the reference crosses no curve of det J_vs = 0"]
+    shown = ", ".join(f"{c:.3f}" for c in times[:20]) + (" ..." if len(times) > 20 else "")
+    return [f"    on the map, the reference crosses det J_vs = 0 at t = {shown} s"]
