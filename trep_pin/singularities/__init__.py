@@ -52,6 +52,20 @@ and a slice's curves count as crossed only while the path lies in that slice
 (:func:`add_subcommand`) does it all from a recipe, with the joint path of a
 simulation of the recipe, of a run folder or of a kinematic rollout
 (:mod:`trep_pin.rollout`).
+
+**Spatial tasks.**  With three position axes (``m = 3``, or ``m = 6`` with
+the orientation) a slice of held joints is one the arm never lies in.  A
+:class:`PlaneMap` (:func:`plane_map`, :func:`experiment_plane_map`) maps the
+task workspace instead: a square grid on the plane of the reference path
+(an arc's own, else the plane of least squares, :mod:`.plane`), at each node
+the configuration a damped IK reaches continued from the initial one
+(:mod:`.continuation`), the orientation held at the path's, and there
+:math:`\det(JJ^T)`, :math:`\det J_{vs}` (square) and
+:math:`\det(H_{bm} P H_{bm}^T)`; nodes the IK does not reach are marked.
+:func:`plot_plane_map`, :func:`write_plane_csv` and
+:func:`write_plane_recording` (a 3-D view with the arm at its start) write
+it; the command draws it for every task with ``m != 2``
+(:mod:`.spatial`).
 """
 
 from ..lazy import exports
@@ -72,6 +86,7 @@ _HOMES = {
         "main",
     ),
     "command": ("joint_path",),
+    "continuation": ("Continuation", "DampedIK", "continue_over_grid"),
     "crossings": (
         "SLICE_TOLERANCE",
         "Interval",
@@ -93,6 +108,16 @@ _HOMES = {
         "write_path_csv",
         "write_summary_json",
     ),
+    "plane": ("MapPlane", "PlaneGrid", "path_plane", "plane_grid"),
+    "plane_map": (
+        "PlaneMap",
+        "along_path",
+        "experiment_plane_map",
+        "plane_map",
+        "reference_crossings",
+    ),
+    "plane_outputs": ("measure_units", "plane_summary", "plot_plane_map", "write_plane_csv"),
+    "plane_recording": ("write_plane_recording",),
     "recording": ("write_map_recording",),
 }
 __getattr__, __dir__ = exports(__name__, _HOMES)

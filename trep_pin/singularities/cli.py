@@ -12,7 +12,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..exceptions import TrepPinError
-from .command import JOINT_PATHS, joint_path, output_files, reference_samples
+from .command import (
+    JOINT_PATHS,
+    PLANE_EXTENT,
+    PLANE_RESOLUTION,
+    joint_path,
+    output_files,
+    reference_samples,
+)
 from .tolerance import SLICE_TOLERANCE
 
 if TYPE_CHECKING:  # the command's modules are imported when it runs: --help stays quick
@@ -21,6 +28,8 @@ if TYPE_CHECKING:  # the command's modules are imported when it runs: --help sta
 
 #: Most grid nodes of one ``trep-pin singularities`` (all maps together): 1500 x 1500.
 MAX_GRID_NODES = 1500**2
+#: Grid nodes per free joint of a planar task's maps unless ``--resolution`` says.
+RESOLUTION = 400
 
 
 def parse_fixed(items: Sequence[str] | None, robot: Robot) -> list[dict[str, float]]:
@@ -79,7 +88,9 @@ def add_subcommand(subparsers) -> None:
             "with the recipe's reference path on top. A curve of a slice counts as crossed only "
             "while the path lies in that slice. Writes singularities.png, singularities.csv "
             "(slice geometry), path.csv (the joint path and the measures along it), "
-            "singularities.json and singularities.rrd."
+            "singularities.json and singularities.rrd. A spatial task (three position axes, "
+            "or two beside orientation axes) is mapped over a plane through its path instead "
+            "(plane.csv in place of singularities.csv; see --extent)."
         ),
     )
     p.add_argument("recipe", type=Path, help="YAML recipe file")
@@ -105,7 +116,19 @@ def _add_map_options(p: argparse.ArgumentParser) -> None:
         "(default: the first n - m arm joints at the recipe's initial values)",
     )
     p.add_argument(
-        "--resolution", type=int, default=400, help="grid nodes per free joint (default: 400)"
+        "--resolution",
+        type=int,
+        default=None,
+        help=f"grid nodes per free joint (default: {RESOLUTION}); for a spatial task, per "
+        f"side of its plane map (default: {PLANE_RESOLUTION})",
+    )
+    p.add_argument(
+        "--extent",
+        type=float,
+        default=None,
+        metavar="FACTOR",
+        help="a spatial task's plane map: the side of its square over the path's larger "
+        f"extent in the plane (default: {PLANE_EXTENT:g})",
     )
     p.add_argument(
         "--full-turn",
@@ -135,7 +158,7 @@ def _add_path_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--slice-tolerance",
         type=float,
-        default=math.degrees(SLICE_TOLERANCE["revolute"]),
+        default=None,
         metavar="DEG",
         help="the path lies in a slice while each held joint is within this of its held value "
         "(degrees; the same number in millimetres for prismatic joints; default: "
@@ -144,26 +167,44 @@ def _add_path_options(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_singularities(args) -> int:
-    """``trep-pin singularities``: path crossings and slice maps of a recipe's robot."""
+    """``trep-pin singularities``: path crossings and maps of a recipe's robot: slices for a
+    planar task, a plane through the path for a spatial one (:func:`.spatial.cmd_plane`)."""
     from ..recipe import build_experiment, load_recipe
+
+    t0 = time.perf_counter()
+    recipe = load_recipe(args.recipe)
+    exp = build_experiment(recipe, import_code=False)  # the maps need no resolver
+    if exp.robot.m != 2:
+        from .spatial import cmd_plane
+
+        return cmd_plane(args, recipe, exp)
+    return _cmd_slices(args, recipe, exp, t0)
+
+
+def _cmd_slices(args, recipe, exp, t0: float) -> int:
+    """Path crossings and slice maps of a planar task (``m = 2``)."""
     from .crossings import path_crossings, slice_tolerance, slice_visit
     from .map import SingularityMapError
     from .outputs import plot_maps, write_csv, write_path_csv, write_summary_json
     from .recording import write_map_recording
     from .text import path_lines, slices_lines
 
-    t0 = time.perf_counter()
-    recipe = load_recipe(args.recipe)
-    exp = build_experiment(recipe, import_code=False)  # the maps need no resolver
     robot = exp.robot
+    if getattr(args, "extent", None) is not None:
+        raise SingularityMapError(
+            f"--extent: only for a spatial task's plane map; the task {list(robot.task.axes)} "
+            "is planar (m = 2), mapped in slices of held joints"
+        )
     fixed_sets = _fixed_sets(args, exp)
-    tol = float(getattr(args, "slice_tolerance", math.degrees(SLICE_TOLERANCE["revolute"])))
+    tol = getattr(args, "slice_tolerance", None)
+    tol = float(math.degrees(SLICE_TOLERANCE["revolute"]) if tol is None else tol)
     if not (tol > 0.0 and math.isfinite(tol)):
         raise SingularityMapError(
             f"--slice-tolerance: expected a positive angle [deg], got {args.slice_tolerance}"
         )
-    _check_grid_nodes(args.resolution, len(fixed_sets))
-    maps = _maps(robot, fixed_sets, args.resolution, getattr(args, "full_turn", False))
+    resolution = RESOLUTION if args.resolution is None else args.resolution
+    _check_grid_nodes(resolution, len(fixed_sets))
+    maps = _maps(robot, fixed_sets, resolution, getattr(args, "full_turn", False))
     t_maps = time.perf_counter() - t0
     t1 = time.perf_counter()
     path, source = joint_path(
@@ -185,7 +226,7 @@ def cmd_singularities(args) -> int:
     write_summary_json(files["json"], recipe.name, source, crossings, maps, visits)
     lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
     lines += path_lines(robot, path, crossings)
-    lines += slices_lines(robot, maps, visits, args.resolution, t_maps)
+    lines += slices_lines(robot, maps, visits, resolution, t_maps)
     write_map_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
     lines.append(
         f"  files: {files['png']}, {files['csv'].name} (slice geometry), {files['path'].name} "
