@@ -118,7 +118,7 @@ def _blueprint(pmap: PlaneMap, robot_entity: str, seen: np.ndarray):
         n = -n
     eye = orbit_eye(seen.min(axis=0), seen.max(axis=0), 1.3 * n + np.array([0.25, -0.45, 0.35]))
     hidden = {f"/{robot_entity}/collision_geometries": rrb.EntityBehavior(visible=False)}
-    alg = "|det J_vs|" if pmap.square else "det(H_bm P H_bmᵀ)"
+    alg = "|det J_vs|" if pmap.square else "det(H_bm P H_bm^T)"
     views = [
         rrb.Spatial3DView(
             name=f"{title} over the plane",
@@ -128,7 +128,7 @@ def _blueprint(pmap: PlaneMap, robot_entity: str, seen: np.ndarray):
             overrides=hidden,
         )
         for title, hide in (
-            ("det(J Jᵀ)", ("algorithmic", "zero_curves")),
+            ("det(J J^T)", ("algorithmic", "zero_curves")),
             (alg, ("kinematic",)),
         )
     ]
@@ -153,9 +153,9 @@ def _summary_markdown(
     limits: dict[str, tuple[float, float]],
     notes: Sequence[str],
 ) -> str:
-    alg = "|det J_vs|" if pmap.square else "det(H_bm P H_bmᵀ)"
+    alg = "|det J_vs|" if pmap.square else "det(H_bm P H_bm^T)"
     scale = []
-    for key, label, unit in (("kinematic", "det(J Jᵀ)", units["det_JJt"]),
+    for key, label, unit in (("kinematic", "det(J J^T)", units["det_JJt"]),
                              ("algorithmic", alg, units[pmap.measure])):  # fmt: skip
         lo, hi = limits[key]
         scale.append(f"- **{label}**: colour log₁₀ from {lo:.2f} (dark blue) to {hi:.2f} "
