@@ -26,6 +26,7 @@ LAYERS = [
         "loading",
         "task",
         "packages",
+        "collada",
         "meshes",
         "locked_joints",
         "urdf",

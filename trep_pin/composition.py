@@ -41,7 +41,11 @@ parent folders) and written with absolute paths, so the composed file can
 live anywhere.  A mesh that cannot be found is left out of the composed URDF
 (its ``<visual>`` or ``<collision>`` is dropped), with a warning naming the
 files: the dynamics do not need meshes, and the recording then simply does
-not draw them.
+not draw them.  A Collada file the Rerun viewer would not draw as the file
+means (polygons other than triangles, nodes placed by reference, a unit other
+than the metre, an up axis it should not read: :mod:`trep_pin.collada`) is
+converted to GLB, once, in :func:`cache_dir` ``("meshes")``; the composed URDF
+names the GLB.
 
 What yourdfpy does not keep is lost in the composed file: ``<transmission>``
 and ``<gazebo>`` elements, joint calibration and safety controllers (none of
@@ -155,14 +159,15 @@ class Composition:
         return path
 
 
-def cache_dir() -> Path:
-    """Folder for composed URDFs: ``$TREP_PIN_CACHE``, ``$XDG_CACHE_HOME/trep-pin``
-    or ``~/.cache/trep-pin``, subfolder ``mounted``."""
+def cache_dir(kind: str = "mounted") -> Path:
+    """Folder for composed URDFs (``kind`` ``mounted``) or converted meshes (``meshes``):
+    subfolder ``kind`` of ``$TREP_PIN_CACHE``, ``$XDG_CACHE_HOME/trep-pin`` or
+    ``~/.cache/trep-pin``."""
     root = os.environ.get("TREP_PIN_CACHE")
     if not root:
         xdg = os.environ.get("XDG_CACHE_HOME")
         root = Path(xdg) / "trep-pin" if xdg else Path.home() / ".cache" / "trep-pin"
-    return Path(root) / "mounted"
+    return Path(root) / kind
 
 
 # ------------------------------------------------------------------ the arm
@@ -179,9 +184,10 @@ def _free_names(arm: yourdfpy.URDF, taken: set[str], path: Path) -> dict[str, st
 
 
 def _leave_out_missing_meshes(arm: yourdfpy.URDF, path: Path) -> list[str]:
-    """:func:`~trep_pin.meshes.keep_found_meshes` of the arm, with a warning naming the
-    caller of :func:`compose`; returns the missing files."""
-    missing = keep_found_meshes(arm.robot.links, path.parent)
+    """:func:`~trep_pin.meshes.keep_found_meshes` of the arm (Collada files converted for
+    the viewer in ``cache_dir("meshes")``), with a warning naming the caller of
+    :func:`compose`; returns the missing files."""
+    missing = keep_found_meshes(arm.robot.links, path.parent, cache_dir("meshes"))
     if missing:
         warnings.warn(
             f"{path}: mesh files not found, left out of the composed URDF (the run works "

@@ -7,7 +7,9 @@ then, like any other name, the way yourdfpy does (relative to the URDF,
 ``package://`` stripped, parent folders).  The model needs no meshes: a
 URDF whose meshes are missing still loads, with a warning
 (:func:`warn_missing_meshes`), and the recording then simply does not draw
-them; a composed URDF leaves them out (:func:`keep_found_meshes`).
+them; a composed URDF leaves them out (:func:`keep_found_meshes`), and points
+at a GLB in place of a Collada file the Rerun viewer would not draw as the
+file means (:func:`trep_pin.collada.drawable`).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from . import packages
+from . import collada, packages
 from .exceptions import ModelError
 
 __all__ = ["keep_found_meshes", "missing_meshes", "resolve_mesh", "warn_missing_meshes"]
@@ -75,12 +77,15 @@ def warn_missing_meshes(urdf_path: str | Path) -> list[str]:
     return missing
 
 
-def keep_found_meshes(links, urdf_dir: Path) -> list[str]:
+def keep_found_meshes(links, urdf_dir: Path, converted: Path | None = None) -> list[str]:
     """Point meshes at absolute paths; drop visuals and collisions whose file is missing.
 
     Args:
         links: yourdfpy links (:class:`yourdfpy.Link`), changed in place.
         urdf_dir: The folder of their URDF, where relative names start.
+        converted: Where Collada files the Rerun viewer would not draw as they
+            mean go, converted to GLB (:func:`trep_pin.collada.drawable`); the
+            mesh then names the GLB.  None: no conversion.
 
     Returns:
         The names of the missing files, sorted.
@@ -96,6 +101,8 @@ def keep_found_meshes(links, urdf_dir: Path) -> list[str]:
                     if found is None:
                         missing.add(mesh.filename)
                         continue
+                    if converted is not None:
+                        found = collada.drawable(found, converted)
                     mesh.filename = str(found)
                 kept.append(element)
             setattr(link, kind, kept)
