@@ -147,9 +147,11 @@ def read_collada(path: str | Path):
     import collada  # pycollada, a dependency of trimesh[easy] (yourdfpy): imported on use
     import trimesh
 
-    doc = collada.Collada(
-        str(path), ignore=[collada.common.DaeUnsupportedError, collada.common.DaeBrokenRefError]
-    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PendingDeprecationWarning)  # pycollada's numpy.matrix
+        doc = collada.Collada(
+            str(path), ignore=[collada.common.DaeUnsupportedError, collada.common.DaeBrokenRefError]
+        )
     tools = [c.authoring_tool or "" for c in doc.assetInfo.contributors]
     R = up_axis_rotation(str(doc.assetInfo.upaxis), tools)
     s = float(doc.assetInfo.unitmeter or 1.0)
