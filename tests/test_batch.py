@@ -70,6 +70,28 @@ def test_members_with_their_own_parameters_equal_their_runs_alone():
     assert in_lockstep(batched[:4]) and in_lockstep(batched[4:])
 
 
+def test_members_with_a_relative_lam_take_it_from_their_own_start():
+    """``lam_rel`` multiplies each member's |det J_vs| at its own start: members whose
+    starts differ run with different lambdas, each the one it takes alone."""
+    rel = {"resolver.params": {"mode": "damped", "lam_rel": 0.3}}
+    recipes = [
+        trep_r(**rel),
+        trep_r(**rel, **{"initial.q_deg.1": -50}),
+        trep_r(**{"resolver.params": {"mode": "damped", "lam_rel": 0.1}}),
+        trep_r(),
+    ]
+    alone = [build_experiment(r) for r in recipes]
+    trs = [simulate(e) for e in alone]
+    batched = [build_experiment(r) for r in recipes]
+    for a, b in zip(trs, simulate_batch(batched)):
+        assert_same_run(a, b, atol=0.0)
+    lams = [e.resolver.resolved().get("lam") for e in batched]
+    assert lams == [e.resolver.resolved().get("lam") for e in alone]
+    assert lams[0] != lams[1] and lams[3] is None  # the last one's lam is absolute
+    dets = [abs(e.robot.kinematics(e.xi_eq, e.q0, e.xi_eq).det_Jvs) for e in alone[:3]]
+    assert lams[:3] == pytest.approx([0.3 * dets[0], 0.3 * dets[1], 0.1 * dets[2]], rel=1e-9)
+
+
 def test_a_member_that_diverges_leaves_the_batch_with_its_reason():
     """The shipped sweep's pumping corner (b_b < 0) diverges at 0.7 s."""
     sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")

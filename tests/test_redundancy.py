@@ -447,13 +447,15 @@ def test_qp_with_two_base_and_two_redundant_coordinates(robots):
     kin = robot.kinematics(xi, q)
     v, dxi, G_b = np.array([0.005, -0.01]), np.array([5e-4, -1e-3]), 10.0 * np.eye(2)
     w = G_b @ dxi
-    res = quiet_setup(robot, "qp", {"w_track": 1.0, "w_vs": 1.0})
+    res = quiet_setup(robot, "qp", {"w_track": 1.0, "w_vs": 1.0, "epsilon": 1e-6,
+                                    "suppression": "total"})  # fmt: skip
     J, H = kin.J, kin.H_bm
-    A = J.T @ J + H.T @ H + res.epsilon * np.eye(4)
+    A = J.T @ J + H.T @ H + 1e-6 * np.eye(4)
     expected = np.linalg.solve(A, J.T @ v + H.T @ w)
     assert np.abs(expected).max() < 1.0  # bounds inactive
     np.testing.assert_allclose(solve(res, kin, v, dxi).dq, expected, rtol=1e-7, atol=1e-10)
-    heavy = quiet_setup(robot, "qp", {"tracking": "hard", "w_vs": 1e8})
+    heavy = quiet_setup(robot, "qp", {"tracking": "hard", "w_vs": 1e8, "epsilon": 1e-6,
+                                      "suppression": "total"})  # fmt: skip
     out = solve(heavy, kin, v, dxi)
     assert out.diagnostics["qp_fallback"] == 0.0
     exact = np.linalg.solve(np.vstack((J, H)), np.r_[v, w])
@@ -469,7 +471,8 @@ def test_qp_with_dominant_weight_tends_to_the_projector_form(robots, nmk):
     dxi = np.linspace(1e-3, -1e-3, robot.k)
     G_b = 10.0 * np.eye(robot.k)
     # hard tracking, w_vs >> epsilon: eq. (7) by least squares, then the minimum norm
-    out = solve(quiet_setup(robot, "qp", {"tracking": "hard", "w_vs": 1e4}), kin, v, dxi)
+    params = {"tracking": "hard", "w_vs": 1e4, "epsilon": 1e-6, "suppression": "total"}
+    out = solve(quiet_setup(robot, "qp", params), kin, v, dxi)
     assert out.diagnostics["qp_fallback"] == 0.0
     np.testing.assert_allclose(
         out.dq, projector_form(kin.J, kin.H_bm, v, G_b @ dxi), rtol=1e-4, atol=1e-9

@@ -47,8 +47,9 @@ CASES = []
 for _name in available_resolvers():
     if _name == "pinv_sc":
         CASES += [(_name, {"mode": mode}) for mode in MODES]
-    elif _name == "qp":
-        CASES += [(_name, {}), (_name, {"w_vs": 1e-3})]
+    elif _name == "qp":  # a small regulariser, so that it tracks to TRACK_RTOL
+        CASES += [(_name, {}), (_name, {"w_vs": 1.0, "epsilon": 1e-6, "suppression": "total"}),
+                  (_name, {"w_vs": 1e-3, "epsilon": 1e-6})]  # fmt: skip
     else:
         CASES.append((_name, {}))
 #: Tracking tolerance (relative) for resolvers that trade tracking for other
@@ -269,7 +270,7 @@ def test_pinv_sc_general_path_two_redundant_joints(mode):
         "constant": res.b_b * PH * w,
         "proportional": res.b_b * PH * w,
         "exact": PH * w / S,
-        "damped": PH * w / (S + res.lam**2),
+        "damped": PH * w / (S + (0.2 * np.sqrt(S)) ** 2),  # lam_rel 0.2 of |H_bm N|
     }[mode]
     np.testing.assert_allclose(dq_n, expected, rtol=1e-8, atol=1e-14)
     if mode == "exact":
@@ -308,21 +309,32 @@ def test_pinv_sc_bad_parameters(params, message):
 # ------------------------------------------------------------------------- qp
 
 
-def qp_unconstrained(kin, v_ref, w_track, w_vs, eps):
-    """Minimiser of the QP objective without bounds (normal equations)."""
+def qp_unconstrained(kin, v_ref, w_track, w_vs, eps, added=False):
+    """Minimiser of the QP objective without bounds (normal equations); the momentum
+    target G_b dxi, plus the tracking motion's own H_bm J^+ v_ref when ``added``."""
     J, H = kin.J, kin.H_bm
-    w = G_B @ kin.dxi
+    w = G_B @ kin.dxi + (H @ np.linalg.pinv(J) @ v_ref if added else 0.0)
     A = w_track * J.T @ J + w_vs * H.T @ H + eps * np.eye(J.shape[1])
     return np.linalg.solve(A, w_track * J.T @ v_ref + w_vs * H.T @ w)
 
 
-@pytest.mark.parametrize("weights", [(1.0, 1.0), (1.0, 1e-6), (1.0, 50.0)])
-def test_qp_matches_normal_equations_when_bounds_inactive(robot, kin, weights):
+@pytest.mark.parametrize("suppression", ["total", "added"])
+@pytest.mark.parametrize("weights", [(1.0, 1.0), (1.0, 1e-6), (1.0, 50.0), (2.0, None)])
+def test_qp_matches_normal_equations_when_bounds_inactive(robot, kin, weights, suppression):
+    """``epsilon`` at its relative default, 1e-5 w_t sigma_max(J)^2; ``w_vs`` absolute or
+    (None) at its default epsilon / (0.2 sigma_max(H_bm N))^2, N a null basis of J."""
     w_track, w_vs = weights
-    res = setup(robot, "qp", {"w_track": w_track, "w_vs": w_vs})
+    params = {"w_track": w_track, "suppression": suppression}
+    res = setup(robot, "qp", params if w_vs is None else {**params, "w_vs": w_vs})
     dq = res.solve(kin, V_REF, REF).dq
-    expected = qp_unconstrained(kin, V_REF, w_track, w_vs, res.epsilon)
-    assert np.abs(expected).max() < 1.0  # bounds (6 rad/s and the position limits) inactive
+    eps = 1e-5 * w_track * np.linalg.svd(kin.J, compute_uv=False)[0] ** 2
+    if w_vs is None:
+        N = np.linalg.svd(kin.J)[2][kin.m :].T  # orthonormal null basis of J, from its SVD
+        w_vs = eps / (0.2 * np.linalg.svd(kin.H_bm @ N, compute_uv=False)[0]) ** 2
+        assert res.resolved() == pytest.approx({"w_vs": w_vs, "epsilon": eps}, rel=1e-12)
+    expected = qp_unconstrained(kin, V_REF, w_track, w_vs, eps, suppression == "added")
+    lb, ub = res.bounds(kin.q)
+    assert np.all(lb < expected) and np.all(expected < ub)  # no bound active
     np.testing.assert_allclose(dq, expected, rtol=1e-7, atol=1e-10)
 
 
@@ -355,7 +367,8 @@ def test_qp_respects_position_limits(robot):
 
 
 def test_qp_hard_tracking(robot, kin):
-    res = setup(robot, "qp", {"tracking": "hard", "w_vs": 1.0})
+    res = setup(robot, "qp", {"tracking": "hard", "w_vs": 1.0, "epsilon": 1e-6,
+                              "suppression": "total"})  # fmt: skip
     out = res.solve(kin, V_REF, REF)
     np.testing.assert_allclose(kin.J @ out.dq, V_REF, atol=1e-12)
     assert out.diagnostics["qp_fallback"] == 0.0
@@ -366,7 +379,9 @@ def test_qp_hard_tracking(robot, kin):
     rhs = np.r_[res.w_vs * H.T @ (G_B @ DXI), V_REF]
     np.testing.assert_allclose(out.dq, np.linalg.solve(kkt, rhs)[:n], rtol=1e-8, atol=1e-12)
     # with a dominant vibration weight it approaches eq. (9), both constraints met
-    heavy = setup(robot, "qp", {"tracking": "hard", "w_vs": 1e6}).solve(kin, V_REF, REF)
+    heavy = setup(robot, "qp", {"tracking": "hard", "w_vs": 1e6, "epsilon": 1e-6,
+                                "suppression": "total"})  # fmt: skip
+    heavy = heavy.solve(kin, V_REF, REF)
     np.testing.assert_allclose(
         heavy.dq, np.linalg.solve(kin.J_vs, np.r_[V_REF, G_B @ DXI]), rtol=1e-6
     )
@@ -376,8 +391,34 @@ def test_qp_hard_tracking(robot, kin):
     assert np.all(np.abs(out_big.dq) <= robot.dq_max + 1e-9)
 
 
+@pytest.mark.parametrize("tracking", ["hard", "soft"])
+@pytest.mark.parametrize("task_axes", [("x", "y"), ("x",)])
+def test_qp_added_momentum_is_pinv_sc_s_damped_projector_form(tracking, task_axes):
+    """The target ``added`` with tracking met: the self-motion of ``pinv_sc``'s damped
+    projector form, lambda^2 = epsilon / w_vs (docs/method.md, section 3.12); at the
+    defaults both take lambda = 0.2 sigma_max(H_bm N) at the start."""
+    robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", task_axes))
+    kin = robot.kinematics(DXI, Q_POS)
+    v = V_REF[: len(task_axes)]
+    sc = setup(robot, "pinv_sc", {"mode": "damped", "form": "projector", "posture_gain": 0.0})
+    expected = sc.solve(kin, v, REF).dq
+    lam = sc.resolved()["lam"]
+    N = np.linalg.svd(kin.J)[2][kin.m :].T
+    assert lam == pytest.approx(0.2 * np.linalg.norm(kin.H_bm @ N, 2), rel=1e-12)
+    qp = setup(robot, "qp", {"tracking": tracking})
+    w_vs, eps = qp.weights(kin)
+    assert eps / w_vs == pytest.approx(lam**2, rel=1e-12)
+    dq = qp.solve(kin, v, REF).dq
+    # hard: exactly; soft: tracking traded by the DLS damping epsilon (1e-5 s_J^2) only
+    rtol = 1e-9 if tracking == "hard" else 1e-3
+    np.testing.assert_allclose(dq, expected, rtol=rtol, atol=rtol * np.abs(expected).max())
+    # the total target differs: it also cancels the tracking motion's own momentum
+    total = setup(robot, "qp", {"tracking": tracking, "suppression": "total"})
+    assert np.abs(total.solve(kin, v, REF).dq - expected).max() > 1e-3 * np.abs(expected).max()
+
+
 def test_qp_vibration_term_alone(robot, kin):
-    res = setup(robot, "qp", {"w_track": 0.0, "w_vs": 1e4})
+    res = setup(robot, "qp", {"w_track": 0.0, "w_vs": 1e4, "epsilon": 1e-6, "suppression": "total"})
     dq = res.solve(kin, V_REF, REF).dq
     assert kin.H_bm[0] @ dq == pytest.approx(G_DXI, rel=1e-6)
     # and it is the minimum-norm such motion: along H_bm^T
@@ -397,8 +438,18 @@ def test_qp_vibration_term_alone(robot, kin):
         # just past the largest weight ratio (its fractional part matters)
         ({"w_track": 1e15 + 0.5, "epsilon": 1.0}, r"must be <= 1e\+15"),
         # a Hessian singular to rounding: quadprog refused it and the fallback solve raised
-        ({"w_track": 4.5e11}, r"max\(w_track, w_vs\) / epsilon must be <= 1e\+15"),
+        ({"w_track": 4.5e11, "epsilon": 1e-6}, r"max\(w_track, w_vs\) / epsilon must be <= 1e\+15"),
         ({"w_vs": 0.0, "epsilon": 1e-300}, r"got 1e\+300; raise epsilon"),
+        ({"epsilon_rel": 1e-16}, r"epsilon_rel must be >= 1e-15.*raise epsilon_rel"),
+        ({"w_vs": 1.0, "lam_rel": 0.1}, "give w_vs .absolute. or lam_rel .*not both"),
+        ({"epsilon": 1e-6, "epsilon_rel": 1e-4}, "give epsilon .absolute. or epsilon_rel"),
+        ({"epsilon_rel": 0.0}, "epsilon_rel must be > 0"),
+        ({"lam_rel": 0.0}, "lam_rel must be > 0"),
+        ({"lam_rel": -0.1}, "lam_rel must be > 0"),
+        ({"lam_rel": float("nan")}, "lam_rel must be > 0"),
+        ({"w_track": 0.0}, "epsilon_rel is relative to w_track, which is 0"),
+        ({"w_track": 0.0, "w_vs": 1.0}, "epsilon_rel is relative to w_track, which is 0"),
+        ({"suppression": "partial"}, r"suppression must be one of \['added', 'total'\]"),
     ],
 )
 def test_qp_bad_parameters(params, message):
@@ -664,8 +715,12 @@ def test_qp_without_redundancy_warns_and_runs_and_without_w_vs_does_not_warn():
 
 
 def test_qp_defaults_are_the_readme_s():
-    assert QP().params() == {"w_track": 1.0, "w_vs": 1.0, "epsilon": 1e-6, "tracking": "soft",
-                             "limit_horizon": 0.05, "velocity_scale": 1.0}  # fmt: skip
+    assert QP().params() == {"w_track": 1.0, "lam_rel": 0.2, "epsilon_rel": 1e-5,
+                             "suppression": "added", "tracking": "soft", "limit_horizon": 0.05,
+                             "velocity_scale": 1.0}  # fmt: skip
+    assert QP(w_vs=1.0, epsilon=1e-6).params() == {
+        "w_track": 1.0, "w_vs": 1.0, "epsilon": 1e-6, "suppression": "added", "tracking": "soft",
+        "limit_horizon": 0.05, "velocity_scale": 1.0}  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -714,7 +769,8 @@ def test_qp_at_an_active_bound_is_the_constrained_optimum(robot, side, scale):
     q = np.array([0.3, 1.2, (robot.q_max if side == "upper" else robot.q_min)[2]])
     q[2] += -1e-3 if side == "upper" else 1e-3
     kin = robot.kinematics(DXI, q)
-    res = setup(robot, "qp", {"w_vs": 1e-3, "limit_horizon": 0.05})
+    res = setup(robot, "qp", {"w_vs": 1e-3, "epsilon": 1e-6, "suppression": "total",
+                              "limit_horizon": 0.05})  # fmt: skip
     lb, ub = res.bounds(q)
     e = np.array([0.0, 0.0, 1.0 if side == "upper" else -1.0])
     v = kin.J @ (scale * e) + scale * np.array([0.01, -0.02])  # the other joints within 6 rad/s
@@ -722,7 +778,7 @@ def test_qp_at_an_active_bound_is_the_constrained_optimum(robot, side, scale):
     bound = ub[2] if side == "upper" else lb[2]
     assert dq[2] == pytest.approx(bound, abs=1e-9)
     # the objective w_t |J dq - v|² + w_vs |H_bm dq - G_b Δξ|² + ε |dq|² with dq_3 = bound
-    A = np.vstack((kin.J, np.sqrt(1e-3) * kin.H_bm, np.sqrt(res.epsilon) * np.eye(3)))
+    A = np.vstack((kin.J, np.sqrt(1e-3) * kin.H_bm, np.sqrt(1e-6) * np.eye(3)))
     b = np.concatenate((v, np.sqrt(1e-3) * (G_B @ DXI), np.zeros(3)))
     free = np.linalg.lstsq(A[:, :2], b - A[:, 2] * bound, rcond=None)[0]
     np.testing.assert_allclose(dq[:2], free, rtol=1e-7, atol=1e-10)
@@ -772,8 +828,23 @@ def test_pinv_sc_damped_mode_from_a_string_built_at_run_time():
 
 
 def test_pinv_sc_defaults_and_its_scalar_b_b_in_every_mode():
-    assert make_resolver("pinv_sc").params() == {"mode": "constant", "b_b": 1e4}
-    assert make_resolver("pinv_sc", {"mode": "damped"}).params() == {"mode": "damped", "lam": 1e-4}
+    assert make_resolver("pinv_sc").params() == {"mode": "damped", "lam_rel": 0.2}
+    assert make_resolver("pinv_sc", {"mode": "damped"}).params() == {
+        "mode": "damped",
+        "lam_rel": 0.2,
+    }
+    # a b_b given alone is the paper's constant b_b; mode constant alone takes its 1e4
+    assert make_resolver("pinv_sc", {"b_b": 7.0}).params() == {"mode": "constant", "b_b": 7.0}
+    assert make_resolver("pinv_sc", {"mode": "constant"}).params() == {
+        "mode": "constant",
+        "b_b": 1e4,
+    }
+    with pytest.raises(ResolverError, match="b_b and lam given without a mode"):
+        make_resolver("pinv_sc", {"b_b": 7.0, "lam": 1e-5})
+    with pytest.raises(ResolverError, match="give lam .absolute. or lam_rel"):
+        make_resolver("pinv_sc", {"lam": 1e-5, "lam_rel": 0.1})
+    with pytest.raises(ResolverError, match="lam_rel must be positive"):
+        make_resolver("pinv_sc", {"lam_rel": 0.0})
     with pytest.raises(ResolverError, match="lam must be positive"):
         make_resolver("pinv_sc", {"mode": "damped", "lam": -1.0})
     with pytest.raises(ResolverError, match="lam must be positive"):

@@ -249,6 +249,7 @@ def run_summary(
         "recipe": recipe.name,
         "recipe_file": recipe.source,
         "resolver": repr(exp.resolver),
+        "resolved_params": exp.resolver.resolved(),
         "status": tr.status,
         "warnings": [w.to_dict() for w in warnings],
         "validity": criteria_dict(exp.validity),

@@ -85,7 +85,7 @@ def _b_b(resolvers: list[PinvSC], mode: str, det: np.ndarray) -> np.ndarray:
         with np.errstate(divide="ignore"):
             return np.where(det != 0.0, 1.0 / np.where(det != 0.0, det, 1.0), np.inf)
     if mode == "damped":
-        lam = np.array([r.lam for r in resolvers])
+        lam = np.array([r.lam_of(abs(d)) for r, d in zip(resolvers, det.tolist())])
         return det / (det * det + lam * lam)
     return np.array([r.b_b for r in resolvers]) * det
 

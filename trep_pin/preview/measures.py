@@ -122,6 +122,7 @@ class Preview:
             "first_det_Jvs_sign_change": float(crossings[0]) if len(crossings) else None,
             "median_abs_det_Jvs": float(np.median(det_jvs)) if det_jvs.size else None,
             "min_as_measure": _finite_min(r.as_measure),
+            "resolved_params": self.experiment.resolver.resolved(),
         }
 
 

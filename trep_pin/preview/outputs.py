@@ -78,6 +78,9 @@ def preview_table(p: Preview) -> str:
         )
         + ("" if f["min_as_measure"] is None else f"; min AS measure {_cell(f['min_as_measure'])}"),
     ]
+    if f["resolved_params"]:
+        chosen = ", ".join(f"{k} = {_cell(v)}" for k, v in f["resolved_params"].items())
+        lines.append(f"parameters from the arm's scales at the start: {chosen}")
     return "\n".join(lines)
 
 

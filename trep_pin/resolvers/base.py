@@ -148,6 +148,12 @@ class Resolver(ABC):
         """The constructor's parameters as given (defaults included), for records."""
         return dict(self.__dict__.get("_init_params", {}))
 
+    def resolved(self) -> dict:
+        """The values the last run used for parameters given relative to the arm's scales
+        (:mod:`trep_pin.resolvers.scales`), e.g. ``{"lam": 1.4e-05}``; empty when none is
+        relative, or before the run's first step."""
+        return {}
+
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
         return f"{type(self).__name__}({args})"

@@ -116,8 +116,11 @@ from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy
 from .forms import adjugate_apply, identity, null_basis, nullspace_projector, pinv_apply
 from .registry import register_resolver
+from .scales import LAM_REL, absolute_or_relative, suppression_scale
 
 MODES = ("constant", "exact", "damped", "proportional")
+#: ``b_b`` of the modes ``constant`` and ``proportional`` when none is given [1/(kg m^3)].
+PAPER_B_B = 1.0e4
 FORMS = ("auto", "adjugate", "projector")
 
 
@@ -162,10 +165,14 @@ class PinvSC(Resolver):
 
     Args:
         mode: How :math:`b_b` is chosen: ``constant``, ``exact``, ``damped``
-            or ``proportional`` (see the module docstring).
+            or ``proportional`` (see the module docstring); default ``damped``,
+            or ``constant`` when only ``b_b`` is given.
         b_b: :math:`b_b` for ``constant`` [1/(kg m^3) on TREP-R], the factor
-            :math:`c` for ``proportional`` [1/(kg m^3)^2].
-        lam: :math:`\lambda` for ``damped`` [kg m^3 on TREP-R].
+            :math:`c` for ``proportional`` [1/(kg m^3)^2]; default 1e4.
+        lam: :math:`\lambda` for ``damped``, absolute [kg m^3 on TREP-R].
+        lam_rel: :math:`\lambda` for ``damped`` relative to the coupling of the
+            self-motion to the base at the start (:mod:`~trep_pin.resolvers.scales`;
+            default 0.2 when ``lam`` is not given).
         form: ``auto``, ``adjugate`` (one scalar factor for every base
             direction; needs a square :math:`J_{vs}`) or ``projector``
             (direction-wise; see the module docstring).
@@ -177,13 +184,23 @@ class PinvSC(Resolver):
 
     def __init__(
         self,
-        mode: str = "constant",
-        b_b: float = 1.0e4,
-        lam: float = 1.0e-4,
+        mode: str | None = None,
+        b_b: float | None = None,
+        lam: float | None = None,
+        lam_rel: float | None = None,
         form: str = "auto",
         posture_gain: float = 1.0,
         rest=None,
     ):
+        if mode is None and b_b is not None and (lam is not None or lam_rel is not None):
+            raise ResolverError(
+                "pinv_sc: b_b and lam given without a mode; give mode: constant, "
+                "proportional or damped",
+                field="params",
+            )
+        if mode is None:  # a b_b given alone is the paper's constant b_b (Exp. 2)
+            mode = "constant" if b_b is not None else "damped"
+        b_b = PAPER_B_B if b_b is None else b_b
         if mode not in MODES:
             raise ResolverError(f"pinv_sc: mode must be one of {list(MODES)}, got {mode!r}")
         if form not in FORMS:
@@ -192,11 +209,20 @@ class PinvSC(Resolver):
             )
         if not math.isfinite(b_b):
             raise ResolverError(f"pinv_sc: b_b must be a finite number, got {b_b}")
-        if mode == "damped" and not lam > 0.0:
-            raise ResolverError(f"pinv_sc: lam must be positive for mode 'damped', got {lam}")
+        if mode == "damped":
+            for key, value in (("lam", lam), ("lam_rel", lam_rel)):
+                if value is not None and not (isinstance(value, (int, float))
+                                              and math.isfinite(value) and value > 0.0):  # fmt: skip
+                    raise ResolverError(
+                        f"pinv_sc: {key} must be positive for mode 'damped', got {value!r}",
+                        field="params",
+                    )
+            self.lam, self.lam_rel = absolute_or_relative("pinv_sc", "lam", lam, lam_rel, LAM_REL)
+        else:  # lam counts only in mode damped
+            self.lam, self.lam_rel = lam, lam_rel
+        self._lam = self.lam  # the run's lambda; a relative one is set at its first step
         self.mode = mode
         self.b_b = float(b_b)
-        self.lam = float(lam)
         self.form = form
         if not (isinstance(posture_gain, (int, float)) and math.isfinite(posture_gain)
                 and posture_gain >= 0):  # fmt: skip
@@ -224,9 +250,40 @@ class PinvSC(Resolver):
         self._cofactor = robot.n - robot.m == 1 and robot.k == 1 and not self._projector
         self._posture = posture_terms(robot, self.rest) if self.posture_gain > 0 else None
 
+    def reset(self) -> None:
+        r"""Forget the last run's :math:`\lambda` when it is relative."""
+        self._lam = self.lam
+
+    def resolved(self) -> dict:
+        """``{"lam": value}`` when ``lam`` is relative and the run has begun."""
+        if self.mode != "damped" or self.lam is not None or self._lam is None:
+            return {}
+        return {"lam": self._lam}
+
+    def lam_of(self, scale: float) -> float:
+        r"""The run's :math:`\lambda`; a relative one is fixed at the first call as
+        ``lam_rel * scale`` (``scale``: :func:`~trep_pin.resolvers.scales.suppression_scale`
+        at the start).
+
+        Raises:
+            ResolverError: The start's coupling is zero (an algorithmic singularity):
+                there is nothing for ``lam_rel`` to be relative to.
+        """
+        if self._lam is None:
+            lam = self.lam_rel * scale
+            if not (math.isfinite(lam) and lam > 0.0):
+                raise ResolverError(
+                    f"pinv_sc: the start is at an algorithmic singularity (coupling {scale:.3g}), "
+                    "so lam_rel has no scale; give lam (absolute)",
+                    field="params",
+                )
+            self._lam = lam
+        return self._lam
+
     def params(self) -> dict:
         """The parameters this mode uses (``b_b`` or ``lam`` only where they count)."""
-        used = {"constant": ("b_b",), "proportional": ("b_b",), "damped": ("lam",), "exact": ()}
+        lam = ("lam",) if self.lam is not None else ("lam_rel",)
+        used = {"constant": ("b_b",), "proportional": ("b_b",), "damped": lam, "exact": ()}
         form = {} if self.form == "auto" else {"form": self.form}
         posture = {} if self.posture_gain == 1.0 else {"posture_gain": self.posture_gain}
         if self.rest is not None:
@@ -245,7 +302,8 @@ class PinvSC(Resolver):
         if self.mode == "exact":
             return 1.0 / det if det != 0.0 else math.inf
         if self.mode == "damped":
-            return det / (det * det + self.lam * self.lam)
+            lam = self.lam_of(abs(det))
+            return det / (det * det + lam * lam)
         return self.b_b * det
 
     def null_motion(self, kin: Kinematics, dxi, G_b, JJt=None) -> tuple[np.ndarray, float]:
@@ -279,7 +337,8 @@ class PinvSC(Resolver):
             return N @ np.linalg.lstsq(kin.H_bm @ N, w, rcond=None)[0], float("nan")
         S = kin.H_bm @ PH
         if self.mode == "damped":
-            S = S + self.lam * self.lam * identity(S.shape[0])
+            lam = self._lam if self._lam is not None else self.lam_of(suppression_scale(kin, True))
+            S = S + lam * lam * identity(S.shape[0])
         try:
             return PH @ linalg.lu_solve(S, w), float("nan")
         except np.linalg.LinAlgError:

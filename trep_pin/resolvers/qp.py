@@ -2,7 +2,7 @@ r"""Quadratic-program resolver (quadprog).
 
 .. math::
     \min_{\dot q}\; w_t \|J\dot q - v_{ref}\|^2
-        + w_{vs} \|H_{bm}\dot q - G_b\Delta\xi\|^2 + \epsilon \|\dot q\|^2
+        + w_{vs} \|H_{bm}\dot q - h^*\|^2 + \epsilon \|\dot q\|^2
 
 subject to the joint velocity limits :math:`|\dot q| \le \dot q_{max}` and to
 the joint position limits, enforced over a horizon :math:`h`:
@@ -11,19 +11,35 @@ the joint position limits, enforced over a horizon :math:`h`:
 applies to every resolver (with the same horizon by default, the QP's
 command passes it unchanged).
 
-End-tip tracking and the vibration-suppression constraint (7) are weighted
-objectives; with ``tracking="hard"`` tracking becomes an equality constraint
-(priority), and the resolver falls back to the weighted form in a step where
-that is infeasible.  The regulariser :math:`\epsilon` keeps the problem
-strictly convex, which also makes it well-behaved at algorithmic
-singularities (a damped least-squares solution).
+The momentum target :math:`h^*` (parameter ``suppression``):
+
+* ``added`` (default): :math:`h^* = H_{bm}J^+v_{ref} + G_b\Delta\xi`, the
+  momentum of the tracking motion plus the suppression's, as eq. (22) adds
+  the self-motion to :math:`J^+v_{ref}`.  With tracking met, the momentum
+  residual is that of the self-motion alone, and the minimiser is ``pinv_sc``'s
+  damped projector form with :math:`\lambda^2 = \epsilon/w_{vs}`, within the
+  bounds (``docs/method.md``, §3.12).
+* ``total``: :math:`h^* = G_b\Delta\xi`, eq. (7) on the whole motion; with both
+  residuals met it is eq. (9) (``exact``), which also cancels the tracking
+  motion's own momentum and, near a kinematic singularity, asks for joint
+  speeds the arm does not have.
+
+End-tip tracking and the momentum target are weighted objectives; with
+``tracking="hard"`` tracking becomes an equality constraint (priority), and
+the resolver falls back to the weighted form in a step where that is
+infeasible.  The regulariser :math:`\epsilon` keeps the problem strictly
+convex, which also makes it well-behaved at singularities (a damped
+least-squares solution).
 
 Any ``n``, ``m``, ``k``: with ``k > n - m`` the vibration term can be met
 only in part without giving up tracking, and with ``n <= m`` only by giving
 it up; :meth:`QP.setup` warns in both cases (the weights decide the trade).
 
 Units: :math:`w_t` [s^2/m^2], :math:`w_{vs}` [1/(N s)^2], :math:`\epsilon`
-[s^2/rad^2]; only their ratios matter.
+[s^2/rad^2]; only their ratios matter.  ``w_vs`` and ``epsilon`` are absolute;
+by default they follow from the arm's scales at the start
+(:mod:`~trep_pin.resolvers.scales`): :math:`\epsilon = \epsilon_{rel} w_t s_J^2`
+and :math:`w_{vs} = \epsilon/\lambda^2`, :math:`\lambda = \lambda_{rel} s_0`.
 """
 
 from __future__ import annotations
@@ -36,7 +52,12 @@ from ..kinematics import Kinematics
 from ..limits import LimitGuard
 from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy
+from .forms import pinv_apply
 from .registry import register_resolver
+from .scales import EPSILON_REL, LAM_REL, absolute_or_relative, suppression_scale, tracking_scale
+
+#: The momentum targets of the QP (module docstring).
+SUPPRESSION = ("added", "total")
 
 _NO_LIMIT = 1e3  # [rad/s or m/s] the bound of a joint without any limit
 #: Largest weight over regulariser: beyond it epsilon is lost in the rounding of the
@@ -47,12 +68,18 @@ MAX_WEIGHT_RATIO = 1.0e15
 
 @register_resolver("qp")
 class QP(Resolver):
-    """Weighted tracking + vibration suppression under joint limits.
+    r"""Weighted tracking + vibration suppression under joint limits.
 
     Args:
         w_track: Weight of end-tip tracking.
-        w_vs: Weight of the vibration-suppression constraint.
-        epsilon: Joint-velocity regularisation (> 0).
+        w_vs: Weight of the momentum target, absolute [1/(N s)^2].
+        epsilon: Joint-velocity regularisation (> 0), absolute [s^2/rad^2].
+        lam_rel: ``w_vs`` from the damping it gives the suppression,
+            :math:`w_{vs} = \epsilon/(\lambda_{rel} s_0)^2` (default 0.2 when ``w_vs``
+            is not given; ``s_0`` as ``pinv_sc``'s projector form).
+        epsilon_rel: ``epsilon`` relative, :math:`\epsilon = \epsilon_{rel} w_t s_J^2`
+            (default 1e-5 when ``epsilon`` is not given).
+        suppression: The momentum target, ``added`` or ``total`` (module docstring).
         tracking: ``"soft"`` (weighted) or ``"hard"`` (equality, priority).
         limit_horizon: Horizon ``h`` of the position limits [s].
         velocity_scale: Fraction of the URDF velocity limits the QP may use.
@@ -61,32 +88,47 @@ class QP(Resolver):
     def __init__(
         self,
         w_track: float = 1.0,
-        w_vs: float = 1.0,
-        epsilon: float = 1.0e-6,
+        w_vs: float | None = None,
+        epsilon: float | None = None,
+        lam_rel: float | None = None,
+        epsilon_rel: float | None = None,
+        suppression: str = "added",
         tracking: str = "soft",
         limit_horizon: float = 0.05,
         velocity_scale: float = 1.0,
     ):
         if tracking not in ("soft", "hard"):
             raise ResolverError(f"qp: tracking must be 'soft' or 'hard', got {tracking!r}")
-        for key, val in (("w_track", w_track), ("w_vs", w_vs)):
-            if not val >= 0.0:
-                raise ResolverError(f"qp: {key} must be >= 0, got {val}")
-        if not epsilon > 0.0:
-            raise ResolverError(f"qp: epsilon must be > 0 (strict convexity), got {epsilon}")
-        ratio = max(w_track, w_vs) / epsilon
-        if not ratio <= MAX_WEIGHT_RATIO:  # the Hessian would be singular to rounding
+        if suppression not in SUPPRESSION:
             raise ResolverError(
-                f"qp: max(w_track, w_vs) / epsilon must be <= {MAX_WEIGHT_RATIO:.0e} (else the "
-                f"problem is not strictly convex to rounding), got {ratio:.3g}; raise epsilon"
+                f"qp: suppression must be one of {list(SUPPRESSION)}, got {suppression!r}",
+                field="params",
             )
+        if not w_track >= 0.0:
+            raise ResolverError(f"qp: w_track must be >= 0, got {w_track}")
+        self.w_vs, self.lam_rel = absolute_or_relative("qp", "w_vs", w_vs, lam_rel, LAM_REL,
+                                                       zero=True, relative_key="lam_rel")  # fmt: skip
+        self.epsilon, self.epsilon_rel = absolute_or_relative(
+            "qp", "epsilon", epsilon, epsilon_rel, EPSILON_REL
+        )
+        if self.epsilon is None and not w_track > 0.0:
+            raise ResolverError(
+                "qp: epsilon_rel is relative to w_track, which is 0; give epsilon", field="params"
+            )
+        if self.epsilon is not None:
+            _check_convex(max(w_track, self.w_vs or 0.0), self.epsilon)
+        elif not self.epsilon_rel >= 1.0 / MAX_WEIGHT_RATIO:
+            raise ResolverError(
+                f"qp: epsilon_rel must be >= {1.0 / MAX_WEIGHT_RATIO:.0e} (else the problem is "
+                f"not strictly convex to rounding), got {self.epsilon_rel:.3g}; raise epsilon_rel"
+            )
+        self.suppression = suppression
         if not limit_horizon > 0.0:
             raise ResolverError(f"qp: limit_horizon must be > 0 s, got {limit_horizon}")
         if not 0.0 < velocity_scale <= 1.0:
             raise ResolverError(f"qp: velocity_scale must be in (0, 1], got {velocity_scale}")
         self.w_track = float(w_track)
-        self.w_vs = float(w_vs)
-        self.epsilon = float(epsilon)
+        self._weights = None  # (w_vs, epsilon) of the run, set at its first step
         self.tracking = tracking
         self.limit_horizon = float(limit_horizon)
         self.velocity_scale = float(velocity_scale)
@@ -94,12 +136,59 @@ class QP(Resolver):
     def setup(self, robot: Robot, control_period: float, gains: Gains) -> None:
         """Cache the limits; warn if ``n <= m`` or ``k > n - m`` (suppression traded or partial)."""
         super().setup(robot, control_period, gains)
-        if self.w_vs > 0.0:
+        if self.w_vs != 0.0:
             check_redundancy(robot, "qp", required=False)
         n = robot.n
         self._guard = LimitGuard(None, self.limit_horizon, self.velocity_scale).for_robot(robot)
         self._C = np.hstack((np.eye(n), -np.eye(n)))
-        self._reg = self.epsilon * np.eye(n)
+        self._eye = np.eye(n)
+
+    def reset(self) -> None:
+        """Forget the last run's weights (relative ones are set at the next first step)."""
+        self._weights = None
+
+    def weights(self, kin: Kinematics) -> tuple[float, float]:
+        r"""The run's :math:`(w_{vs}, \epsilon)`: absolute ones as given, relative ones
+        fixed at the first call from the scales of ``kin`` (the start).
+
+        Raises:
+            ResolverError: ``J`` is zero there (``epsilon_rel`` has no scale), or the
+                weights so found are not strictly convex to rounding.
+        """
+        if self._weights is None:
+            epsilon = self.epsilon
+            if epsilon is None:
+                epsilon = self.epsilon_rel * self.w_track * tracking_scale(kin) ** 2
+                if not epsilon > 0.0:
+                    raise ResolverError(
+                        "qp: J is zero at the start, so epsilon_rel has no scale; give epsilon",
+                        field="params",
+                    )
+            w_vs = self.w_vs
+            if w_vs is None:  # no coupling left to the self-motion: nothing to weigh
+                lam = self.lam_rel * suppression_scale(kin, True)
+                w_vs = epsilon / (lam * lam) if lam > 0.0 else 0.0
+            _check_convex(max(self.w_track, w_vs), epsilon)
+            self._weights = (w_vs, epsilon)
+        return self._weights
+
+    def params(self) -> dict:
+        """The parameters as given, with the relative defaults where none was given."""
+        out = {}
+        for key, value in super().params().items():  # a subclass's own, or the QP's
+            relative = {"w_vs": "lam_rel", "epsilon": "epsilon_rel"}.get(key)
+            if relative is not None and value is None:
+                out[relative] = getattr(self, relative)
+            elif value is not None or key not in ("lam_rel", "epsilon_rel"):
+                out.setdefault(key, value)
+        return out
+
+    def resolved(self) -> dict:
+        """The weights given in relative form, as the run set them."""
+        if self._weights is None:
+            return {}
+        given = {"w_vs": self.w_vs, "epsilon": self.epsilon}
+        return {k: v for k, v in zip(given, self._weights) if given[k] is None}
 
     def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint velocity bounds at ``q`` from velocity and position limits
@@ -110,10 +199,13 @@ class QP(Resolver):
 
     def solve(self, kin: Kinematics, v_ref, ref) -> Resolution:
         J, H = kin.J, kin.H_bm
-        w = self.gains.G_b @ kin.dxi
+        w_vs, epsilon = self.weights(kin)
+        w = self.gains.G_b @ kin.dxi  # the momentum target h*, [N s]
+        if self.suppression == "added":
+            w = w + H @ pinv_apply(J, v_ref)
         lb, ub = self.bounds(kin.q)
-        P = self.w_vs * (H.T @ H) + self._reg
-        c = self.w_vs * (H.T @ w)
+        P = w_vs * (H.T @ H) + epsilon * self._eye
+        c = w_vs * (H.T @ w)
         fallback = 0.0
         if self.tracking == "hard":
             C = np.hstack((J.T, self._C))
@@ -132,3 +224,13 @@ class QP(Resolver):
             dq = np.clip(np.linalg.solve(P, c), lb, ub)
             fallback = 2.0
         return Resolution(dq, {"qp_fallback": fallback})
+
+
+def _check_convex(weight: float, epsilon: float) -> None:
+    """Refuse a regulariser lost in the rounding of the weighted terms (``MAX_WEIGHT_RATIO``)."""
+    if not weight / epsilon <= MAX_WEIGHT_RATIO:  # the Hessian would be singular to rounding
+        raise ResolverError(
+            f"qp: max(w_track, w_vs) / epsilon must be <= {MAX_WEIGHT_RATIO:.0e} (else the "
+            f"problem is not strictly convex to rounding), got {weight / epsilon:.3g}; raise "
+            "epsilon"
+        )
