@@ -39,8 +39,7 @@ gains:
 resolver:
   name: pinv_sc
   params:
-    mode: damped
-    lam: 2.0e-3                    # [kg m^4], unit of det J_vs here; |det J_vs| ~ 2e-2 on this path
+    mode: damped                   # lam: the default, 0.2 of the start's coupling (lam_rel)
 simulation:
   duration: 7.0                    # 5 s circle + 2 s holding the end point
   control_period: 0.001            # [s]
@@ -49,4 +48,4 @@ compare:                           # trep-pin compare recipes/panda_pinv_sc.yaml
     - pinv                         # eq. (22) without vibration suppression (Exp. 1)
     - pinv_sc                      # this recipe's resolver, as above
     - exact                        # eq. (17): J_vs^-1 (unbounded at algorithmic singularities)
-    - {name: qp, params: {w_vs: 1.0e-3, epsilon: 1.0e-4}}
+    - qp                           # the default weights, from the arm's scales

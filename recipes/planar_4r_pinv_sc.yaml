@@ -34,8 +34,7 @@ gains:
 resolver:
   name: pinv_sc
   params:
-    mode: damped
-    lam: 3.0e-7                    # [kg^2 m^4], unit of det J_vs here; |det J_vs| ~ 5e-7 on this path
+    mode: damped                   # lam: the default, 0.2 of the start's coupling (lam_rel)
 simulation:
   duration: 8.0                    # 6 s circle + 2 s holding the end point
   control_period: 0.001            # [s]
@@ -44,4 +43,4 @@ compare:                           # trep-pin compare recipes/planar_4r_pinv_sc.
     - pinv                         # eq. (22) without vibration suppression (Exp. 1)
     - pinv_sc                      # this recipe's resolver, as above
     - exact                        # eq. (17): J_vs^-1 (unbounded at algorithmic singularities)
-    - qp
+    - qp                           # the default weights, from the arm's scales

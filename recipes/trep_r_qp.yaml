@@ -28,6 +28,7 @@ resolver:
     w_track: 1.0
     w_vs: 1.0
     epsilon: 1.0e-6
+    suppression: total        # eq. (7) on the whole motion (the default, added: on top of J+ v_ref)
 simulation:
   duration: 8.0               # 6 s circle + 2 s holding the end point
   control_period: 0.001       # [s], as in the paper

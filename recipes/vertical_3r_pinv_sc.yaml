@@ -28,8 +28,7 @@ gains:
 resolver:
   name: pinv_sc
   params:
-    mode: damped
-    lam: 3.0e-5               # [kg m^3], as on TREP-R (same mass matrix)
+    mode: damped                   # lam: the default, 0.2 of the start's coupling (lam_rel)
 simulation:
   duration: 8.0               # 6 s circle + 2 s holding the end point
   control_period: 0.001       # [s]

@@ -81,6 +81,25 @@ def test_qp_reduces_vibration_against_pinv(runs):
     assert qp.max_e_track < pinv.max_e_track
 
 
+def test_the_defaults_cut_the_late_vibration_tenfold_and_keep_the_path(runs):
+    """The recipes give ``pinv_sc`` and ``qp`` no ``lam``, ``w_vs`` or ``epsilon``: the
+    scale-free defaults (trep_pin.resolvers.scales) cut the late RMS deflection at least
+    10x against ``pinv``, tracking within 5 mm (orientation 0.01 rad), no saturation."""
+    recipe = load_recipe(ROOT / "recipes" / f"{runs['arm']}_pinv_sc.yaml")
+    scaled = ("lam", "w_vs", "epsilon", "lam_rel", "epsilon_rel")
+    assert not set(recipe.data["resolver"]["params"] or {}) & set(scaled)
+    assert all(not set(s.params or {}) & set(scaled) for s in recipe_resolvers(recipe))
+    pinv = summarize(runs["pinv"])
+    for name in ("pinv_sc", "qp"):
+        tr, s = runs[name], summarize(runs[name])
+        assert tr.completed, name
+        assert s.rms_xi_last_2s < 0.1 * pinv.rms_xi_last_2s, name
+        assert s.max_e_track < 5e-3, name
+        assert not s.max_e_rot > 0.01, name  # nan without orientation axes
+        codes = {w.code for w in assess(tr)}
+        assert not codes & {"command_saturated", "torque_saturated", "tracking_lost"}, name
+
+
 def test_exact_cancels_vibration_until_its_commands_saturate(runs):
     """J_vs^-1 meets eq. (7) exactly, as long as the joints can follow its commands."""
     exact, pinv = runs["exact"], runs["pinv"]

@@ -310,13 +310,17 @@ def test_resolvers_lists_name_parameters_and_a_plain_first_sentence(monkeypatch,
         "listed(scale=0.5, mode='plain'): A Resolver of scale times q̇ = J^+ v_ref, see pinv_apply."
     )
     assert lines["pinv_sc"] == (
-        "pinv_sc(mode='constant', b_b=10000.0, lam=0.0001, form='auto', posture_gain=1.0, rest=None): "
+        "pinv_sc(mode='damped', b_b=None, lam=None, lam_rel=0.2, form='auto', posture_gain=1.0, "
+        "rest=None): "
         "Pseudoinverse tracking plus "
         "singularity-consistent vibration suppression, eq. (22)."
     )
     assert lines["exact"].startswith("exact(): q̇ = J_vs^-1 [v_ref; G_b Δξ], eq. (9); the projector")
     assert lines["exact"].endswith("when J_vs is not square.")
-    assert lines["qp"].startswith("qp(w_track=1.0, w_vs=1.0, epsilon=1e-06, tracking='soft', ")
+    assert lines["qp"].startswith(
+        "qp(w_track=1.0, w_vs=None, epsilon=None, lam_rel=0.2, epsilon_rel=1e-05, "
+        "suppression='added', tracking='soft', "
+    )
     for line in lines.values():  # no reST left
         assert "`" not in line and ":math:" not in line and "\\" not in line and "{" not in line
 

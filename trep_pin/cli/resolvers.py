@@ -1,10 +1,12 @@
 r"""``trep-pin resolvers``: one plain-text line per registered resolver.
 
 Each line is the resolver's registry name, its parameters with their
-defaults (from its constructor's signature) and the first sentence of its
-docstring, the reST markup turned into plain text (:func:`plain_text`)::
+defaults (from its constructor's signature; a ``None`` default that the
+resolver fills in, such as a relative ``lam_rel``, with the value it takes)
+and the first sentence of its docstring, the reST markup turned into plain
+text (:func:`plain_text`)::
 
-    pinv_sc(mode='constant', b_b=10000.0, lam=0.0001): Pseudoinverse tracking plus ...
+    pinv_sc(mode='damped', b_b=None, lam=None, lam_rel=0.2, ...): Pseudoinverse tracking plus ...
 """
 
 from __future__ import annotations
@@ -94,12 +96,24 @@ def first_sentence(doc: str | None) -> str:
 
 
 def parameters(cls: type) -> str:
-    """``(mode='constant', b_b=10000.0)``: the constructor's parameters with their defaults."""
+    """``(mode='damped', b_b=None)``: the constructor's parameters with their defaults, a
+    ``None`` one as the default instance records it (:meth:`Resolver.params`) where it does."""
     try:
         sig = inspect.signature(cls)
     except (TypeError, ValueError):
         return "(...)"
-    params = [p.replace(annotation=inspect.Parameter.empty) for p in sig.parameters.values()]
+    taken = {}
+    if any(p.default is None for p in sig.parameters.values()):
+        try:
+            taken = cls().params()
+        except Exception:  # noqa: BLE001 - a resolver that needs arguments: the signature alone
+            taken = {}
+    params = []
+    for p in sig.parameters.values():
+        p = p.replace(annotation=inspect.Parameter.empty)
+        if p.default is None and taken.get(p.name) is not None:
+            p = p.replace(default=taken[p.name])
+        params.append(p)
     return str(sig.replace(parameters=params, return_annotation=inspect.Signature.empty))
 
 
