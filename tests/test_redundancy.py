@@ -726,3 +726,44 @@ def test_posture_pulls_the_self_motion_towards_rest_in_closed_loop(robots):
 def test_posture_parameters_refused(robots, params, words):
     with pytest.raises(ResolverError, match=words):
         quiet_setup(robots[(7, 3, 1)], "pinv_sc", params)
+
+
+# ----------------------------------------------------- exact mode, edge cases
+@pytest.mark.parametrize("nmk", [(4, 2, 2), (4, 2, 3), (5, 2, 2)], ids=str)
+def test_exact_mode_from_a_string_built_at_run_time_is_the_literal_s(robots, nmk):
+    """A recipe's mode is a string read from YAML, not the interned literal: the same
+    arithmetic, bit for bit, in the adjugate (square, k = 2), least-squares (k > n - m)
+    and projector (k < n - m) forms; and each meets its defining property."""
+    robot = robots[nmk]
+    xi, q = next(configurations(robot, 1))
+    kin = robot.kinematics(xi, q)
+    dxi = np.linspace(1e-3, -1e-3, robot.k)
+    w = 10.0 * dxi
+    built = quiet_setup(robot, "pinv_sc", {"mode": "".join(["ex", "act"]), "posture_gain": 0.0})
+    literal = quiet_setup(robot, "pinv_sc", {"mode": "exact", "posture_gain": 0.0})
+    dq_n = built.null_motion(kin, dxi, 10.0 * np.eye(robot.k))[0]
+    np.testing.assert_array_equal(dq_n, literal.null_motion(kin, dxi, 10.0 * np.eye(robot.k))[0])
+    np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-12)
+    N = np.linalg.svd(kin.J)[2][kin.m :].T
+    if robot.k > robot.n - robot.m:  # least squares: the closest momentum the null space has
+        expected = N @ np.linalg.lstsq(kin.H_bm @ N, w, rcond=None)[0]
+        np.testing.assert_allclose(dq_n, expected, rtol=1e-9, atol=1e-12)
+    else:  # eq. (7) met exactly
+        np.testing.assert_allclose(kin.H_bm @ dq_n, w, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("nmk", [(4, 2, 2), (5, 2, 2)], ids=str)
+def test_exact_mode_at_an_exactly_singular_matrix_asks_for_infinite_speed(robots, nmk):
+    """J_vs (square) or H_bm P H_bm^T (projector) exactly singular, here a base the arm
+    does not couple to (H_bm = 0): the exact law has no answer and says so with an infinite
+    command (the loop's divergence check ends the run), rather than raising from deep
+    inside the step."""
+    robot = robots[nmk]
+    xi, q = next(configurations(robot, 1))
+    kin = robot.kinematics(xi, q)
+    H_bm = np.zeros_like(kin.H_bm)
+    J_vs = np.vstack((kin.J, H_bm)) if kin.J_vs is not None else None
+    kin = kin._replace(H_bm=H_bm, J_vs=J_vs, det_Jvs=0.0 if J_vs is not None else kin.det_Jvs)
+    res = quiet_setup(robot, "pinv_sc", {"mode": "exact", "posture_gain": 0.0})
+    dq_n = res.null_motion(kin, np.full(robot.k, 1e-3), np.eye(robot.k))[0]
+    assert dq_n.shape == (robot.n,) and np.all(np.isinf(dq_n))
