@@ -146,6 +146,21 @@ def test_preview_command_on_every_shipped_recipe(recipe, tmp_path, capsys):
         assert f"warning {w['code']}: {w['message']}" in out
 
 
+def test_preview_shows_the_scale_free_parameters_it_would_choose(tmp_path, capsys):
+    """``lam`` left to its default: 0.2 |det J_vs| at the start, in the table and the JSON;
+    an absolute ``lam`` is not repeated."""
+    path = _recipe(tmp_path, resolver__params={"mode": "damped"})
+    assert main(["preview", str(path), "--out", str(tmp_path), "--no-recording"]) == 0
+    exp = build_experiment(load_recipe(path))
+    det0 = exp.robot.kinematics(exp.xi_eq, exp.q0, exp.xi_eq).det_Jvs
+    data = json.loads((tmp_path / "preview-trep_r_pinv_sc" / "preview.json").read_text())
+    assert data["figures"]["resolved_params"]["lam"] == pytest.approx(0.2 * abs(det0), rel=1e-12)
+    assert "parameters from the arm's scales at the start: lam = " in capsys.readouterr().out
+    absolute = _recipe(tmp_path, resolver__params={"mode": "damped", "lam": 3e-5})
+    assert main(["preview", str(absolute), "--out", str(tmp_path / "a"), "--no-recording"]) == 0
+    assert "parameters from the arm's scales" not in capsys.readouterr().out
+
+
 def test_preview_writes_a_recording_of_the_rollout(tmp_path):
     assert (
         main(["preview", str(ROOT / "recipes" / "trep_r_pinv_sc.yaml"), "--out", str(tmp_path)])
