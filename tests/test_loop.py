@@ -361,3 +361,33 @@ def test_a_path_that_changes_sample_only_is_asked_one_time_at_a_time():
     for i in (0, 100, 249):
         np.testing.assert_array_equal(tr.pd[i], path.sample(i * 1e-3)[0])
     assert tr.pd[249, 1] != base.sample(0.249)[0][1]
+
+
+@pytest.mark.parametrize("axes", [("x", "y", "rz"), ("x", "y")])
+def test_sensor_noise_turns_the_measured_rotation_of_a_rotating_base(axes):
+    """On a base that turns about z the noise w of the measured deflection turns the
+    measured tip rotation by J_base w about the task's orientation axes (here rz), to first
+    order; without orientation axes the rotation is the true one."""
+    import pinocchio as pin
+    from conftest import ROOT
+
+    from trep_pin.mount import Mount, mount
+    from trep_pin.run import measurement
+    from trep_pin.task import Task
+
+    base = Mount(("rz",), stiffness=50.0, damping=0.1, mass=1.0, inertia=[1e-2] * 3)
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", axes))
+    kin = robot.kinematics(np.zeros(1), np.radians([30.0, -40.0, 20.0, 10.0]))
+    sigma, seed = 2e-3, 11
+    meas = measurement(robot, SensorNoise(sigma, seed))(kin)
+    w = np.random.default_rng(seed).normal(0.0, sigma, 1)  # the noise drawn, independently
+    np.testing.assert_allclose(meas.xi, kin.xi + w, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(meas.p, kin.p + kin.J_base @ w, rtol=0, atol=1e-15)
+    if "rz" in axes:
+        turn = (kin.J_base @ w)[axes.index("rz")]
+        assert turn == pytest.approx(w[0], rel=1e-9)  # the base turns the tip about z
+        np.testing.assert_allclose(meas.R, pin.exp3(np.array([0.0, 0.0, turn])) @ kin.R,
+                                   rtol=0, atol=1e-14)  # fmt: skip
+        assert np.abs(meas.R - kin.R).max() > 0.5 * abs(w[0]) > 0
+    else:
+        np.testing.assert_array_equal(meas.R, kin.R)
