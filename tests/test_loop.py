@@ -38,7 +38,9 @@ class Watching(Pinv):
 
 def experiment(duration=0.3, **kwargs) -> Experiment:
     robot = make_trep_r()
-    path = Arc.through(robot.tip_position(np.zeros(1), Q0), radius=0.08, duration=6.0)
+    path = kwargs.pop("path", None) or Arc.through(
+        robot.tip_position(np.zeros(1), Q0), radius=0.08, duration=6.0
+    )
     return Experiment(robot, path, kwargs.pop("resolver", Pinv()), K, G_B, Q0, duration,
                       Simulator(robot), **kwargs)  # fmt: skip
 
@@ -391,3 +393,27 @@ def test_sensor_noise_turns_the_measured_rotation_of_a_rotating_base(axes):
         assert np.abs(meas.R - kin.R).max() > 0.5 * abs(w[0]) > 0
     else:
         np.testing.assert_array_equal(meas.R, kin.R)
+
+
+def test_an_error_in_a_path_of_one_s_own_ends_the_run_at_the_step_that_asked():
+    """The loop asks a path for its references 200 at a time; an exception raised at
+    t = 0.0105 s reaches the run at step 11, with the ten steps before it recorded (not
+    at step 0 with the batch lost)."""
+    from trep_pin.paths import ReferencePath
+
+    start = experiment().path
+
+    class Broken(ReferencePath):
+        duration = 6.0
+
+        def sample(self, t):
+            if t > 0.0105:
+                raise RuntimeError(f"no reference at t = {t:.4f} s")
+            return start.sample(t)
+
+    with pytest.raises(RuntimeError, match="no reference at t = 0.0110 s") as info:
+        simulate(experiment(path=Broken(), duration=0.05))
+    tr = info.value.trajectory
+    assert tr.failed and tr.count >= 11
+    np.testing.assert_allclose(tr.t[:11], np.arange(11) * 1e-3, rtol=0, atol=1e-15)
+    assert np.isfinite(tr.dq_cmd[:11]).all()
