@@ -343,6 +343,16 @@ def test_auto_substeps_resolve_the_servo_s_stiffest_mode(robot, integrator, z, p
     assert sim.substeps > 1 or period == 1e-3
 
 
+@pytest.mark.parametrize(("number", "substeps"), [(16.0, 2), (16.0 * (1 + 1e-6), 3), (8.0, 1)])
+def test_a_stiffness_exactly_at_a_sub_step_s_limit_takes_that_many(robot, number, substeps):
+    """T λ_max = 16 with z = 8 (verlet) is exactly two sub-steps' worth: 2, not 3 (the
+    rounding guard of ⌈·⌉); just above it, 3."""
+    sim = Simulator(robot, control_period=1e-3)
+    sim.servo_stiffness = lambda: number  # h λ_max with h = T while the count is made
+    sim.reset(np.zeros(1), Q0)
+    assert sim.substeps == substeps and sim.h == pytest.approx(1e-3 / substeps)
+
+
 def test_near_a_stop_the_period_is_split_so_that_h_omega_c_is_0_1(robot):
     sim = Simulator(robot, substeps=2)
     sim.reset(np.zeros(1), Q0)
