@@ -81,26 +81,33 @@ def ratios(arm_rows, resolver: str, figure: str) -> dict[str, float]:
 
 
 def test_readme_statements_about_the_arm_runs(arm_rows):
-    """ "pinv_sc cuts the largest deflection by 49 to 99 times and the late vibration by 200
-    (4R) to 100 000 times ... qp cuts the largest deflection by 24 (Panda) to 95 times";
-    every run completes ("no run diverges"), pinv_sc's are clean."""
+    """ "pinv_sc ... cuts the largest deflection by 53 (UR5) to 106 times and the late
+    vibration by 230 (4R) to 100 000 times ... qp ... the largest deflection 52 (UR5) to 107
+    times smaller, the late vibration 150 (4R) to 100 000 times, tracking errors under 1 mm";
+    every run completes ("no run diverges"), pinv_sc's and qp's are clean."""
     peak = ratios(arm_rows, "pinv_sc", "max_abs_xi")
-    assert 49.0 <= min(peak.values()) < 50.0 and 98.5 <= max(peak.values()) < 99.5
+    assert min(peak, key=peak.get) == "ur5" and 52.5 <= peak["ur5"] < 53.5
+    assert 105.5 <= max(peak.values()) < 106.5
     late = ratios(arm_rows, "pinv_sc", "rms_xi_last_2s")
-    assert min(late, key=late.get) == "planar_4r" and 200.0 <= late["planar_4r"] < 250.0
+    assert min(late, key=late.get) == "planar_4r" and 230.0 <= late["planar_4r"] < 235.0
     assert 1e5 <= max(late.values()) < 1.2e5
     qp = ratios(arm_rows, "qp", "max_abs_xi")
-    assert min(qp, key=qp.get) == "panda" and 23.5 <= qp["panda"] < 24.5
-    assert 94.5 <= max(qp.values()) < 95.5
+    assert min(qp, key=qp.get) == "ur5" and 51.5 <= qp["ur5"] < 52.5
+    assert 106.5 <= max(qp.values()) < 107.5
+    late = ratios(arm_rows, "qp", "rms_xi_last_2s")
+    assert min(late, key=late.get) == "planar_4r" and 150.0 <= late["planar_4r"] < 155.0
+    assert 1e5 <= max(late.values()) < 1.2e5
     for rows in arm_rows.values():
         assert all(row["status"] == "completed" for row in rows)
-        sc = next(row for row in rows if row["run"].startswith("pinv_sc"))
-        assert sc["warnings"] == []
+        for name in ("pinv_sc", "qp"):
+            row = next(row for row in rows if row["run"].startswith(name))
+            assert row["warnings"] == [], name
+            assert name == "pinv_sc" or row["max_e_track"] < 1e-3
 
 
 def test_readme_statements_about_the_vertical_arm():
-    """ "pinv diverges at 6.08 s; pinv_sc completes, a clean result, with 1.02 mm at most and
-    0.246 mm late RMS"."""
+    """ "pinv diverges at 6.08 s; pinv_sc (its default lam) completes, a clean result, with
+    1.00 mm at most and 0.241 mm late RMS"."""
     from trep_pin.compare import ResolverSpec, with_resolver
     from trep_pin.job import simulate_recipe
     from trep_pin.recipe import load_recipe
@@ -110,8 +117,8 @@ def test_readme_statements_about_the_vertical_arm():
     assert pinv["status"] == "diverged" and f"{pinv['t_end']:.2f}" == "6.08"
     sc = simulate_recipe(recipe).summary
     assert sc["status"] == "completed" and sc["warnings"] == []
-    assert f"{sc['max_abs_xi'] * 1e3:.3g}" == "1.02"
-    assert f"{sc['rms_xi_last_2s'] * 1e3:.3g}" == "0.246"
+    assert f"{sc['max_abs_xi'] * 1e3:.2f}" == "1.00"
+    assert f"{sc['rms_xi_last_2s'] * 1e3:.3g}" == "0.241"
 
 
 @pytest.mark.parametrize("name", ["results", "arms"])
