@@ -38,7 +38,9 @@ class Watching(Pinv):
 
 def experiment(duration=0.3, **kwargs) -> Experiment:
     robot = make_trep_r()
-    path = Arc.through(robot.tip_position(np.zeros(1), Q0), radius=0.08, duration=6.0)
+    path = kwargs.pop("path", None) or Arc.through(
+        robot.tip_position(np.zeros(1), Q0), radius=0.08, duration=6.0
+    )
     return Experiment(robot, path, kwargs.pop("resolver", Pinv()), K, G_B, Q0, duration,
                       Simulator(robot), **kwargs)  # fmt: skip
 
@@ -361,3 +363,57 @@ def test_a_path_that_changes_sample_only_is_asked_one_time_at_a_time():
     for i in (0, 100, 249):
         np.testing.assert_array_equal(tr.pd[i], path.sample(i * 1e-3)[0])
     assert tr.pd[249, 1] != base.sample(0.249)[0][1]
+
+
+@pytest.mark.parametrize("axes", [("x", "y", "rz"), ("x", "y")])
+def test_sensor_noise_turns_the_measured_rotation_of_a_rotating_base(axes):
+    """On a base that turns about z the noise w of the measured deflection turns the
+    measured tip rotation by J_base w about the task's orientation axes (here rz), to first
+    order; without orientation axes the rotation is the true one."""
+    import pinocchio as pin
+    from conftest import ROOT
+
+    from trep_pin.mount import Mount, mount
+    from trep_pin.run import measurement
+    from trep_pin.task import Task
+
+    base = Mount(("rz",), stiffness=50.0, damping=0.1, mass=1.0, inertia=[1e-2] * 3)
+    robot = mount(ROOT / "robots" / "planar_4r.urdf", base, Task("tip", axes))
+    kin = robot.kinematics(np.zeros(1), np.radians([30.0, -40.0, 20.0, 10.0]))
+    sigma, seed = 2e-3, 11
+    meas = measurement(robot, SensorNoise(sigma, seed))(kin)
+    w = np.random.default_rng(seed).normal(0.0, sigma, 1)  # the noise drawn, independently
+    np.testing.assert_allclose(meas.xi, kin.xi + w, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(meas.p, kin.p + kin.J_base @ w, rtol=0, atol=1e-15)
+    if "rz" in axes:
+        turn = (kin.J_base @ w)[axes.index("rz")]
+        assert turn == pytest.approx(w[0], rel=1e-9)  # the base turns the tip about z
+        np.testing.assert_allclose(meas.R, pin.exp3(np.array([0.0, 0.0, turn])) @ kin.R,
+                                   rtol=0, atol=1e-14)  # fmt: skip
+        assert np.abs(meas.R - kin.R).max() > 0.5 * abs(w[0]) > 0
+    else:
+        np.testing.assert_array_equal(meas.R, kin.R)
+
+
+def test_an_error_in_a_path_of_one_s_own_ends_the_run_at_the_step_that_asked():
+    """The loop asks a path for its references 200 at a time; an exception raised at
+    t = 0.0105 s reaches the run at step 11, with the ten steps before it recorded (not
+    at step 0 with the batch lost)."""
+    from trep_pin.paths import ReferencePath
+
+    start = experiment().path
+
+    class Broken(ReferencePath):
+        duration = 6.0
+
+        def sample(self, t):
+            if t > 0.0105:
+                raise RuntimeError(f"no reference at t = {t:.4f} s")
+            return start.sample(t)
+
+    with pytest.raises(RuntimeError, match="no reference at t = 0.0110 s") as info:
+        simulate(experiment(path=Broken(), duration=0.05))
+    tr = info.value.trajectory
+    assert tr.failed and tr.count >= 11
+    np.testing.assert_allclose(tr.t[:11], np.arange(11) * 1e-3, rtol=0, atol=1e-15)
+    assert np.isfinite(tr.dq_cmd[:11]).all()
