@@ -50,6 +50,11 @@ MODULES = {
     "trep_pin/resolvers/forms.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
     "trep_pin/resolvers/base.py": ["tests/test_resolvers.py"],
     "trep_pin/resolvers/registry.py": ["tests/test_resolvers.py"],
+    "trep_pin/resolvers/scales.py": [
+        "tests/test_resolvers.py",
+        "tests/test_scale_free.py",
+        "tests/test_preview.py::test_preview_shows_the_scale_free_parameters_it_would_choose",
+    ],
     "trep_pin/equilibrium.py": ["tests/test_equilibrium.py"],
     "trep_pin/recipe/checks.py": ["tests/test_recipe.py"],
 }

@@ -390,6 +390,13 @@ def injected_damping(exp, kin, mode: str) -> np.ndarray:
     if mode == "exact":
         return np.eye(k)
     lam = exp.resolver.lam
+    if lam is None:  # the default: 0.2 of the coupling at the start (resolvers/scales.py)
+        start = exp.robot.kinematics(exp.xi_eq, exp.q0, exp.xi_eq)
+        if start.J_vs is not None:
+            lam = 0.2 * abs(np.linalg.det(start.J_vs))
+        else:
+            N = np.linalg.svd(start.J)[2][start.m :].T
+            lam = 0.2 * np.linalg.svd(start.H_bm @ N, compute_uv=False)[0]
     if kin.J_vs is not None:
         det = np.linalg.det(kin.J_vs)
         return det * det / (det * det + lam * lam) * np.eye(k)
@@ -411,9 +418,12 @@ def test_pinv_sc_command_tracks_and_suppresses(arm, mode):
         with warnings.catch_warnings():
             warnings.simplefilter("error", PartialSuppressionWarning)  # k <= n - m: full
             res.setup(robot, arm.simulator.control_period, arm.gains)
-    else:  # the recipe's own resolver, set up by build_experiment
+    else:  # the recipe's own resolver, set up by build_experiment, begun at the start
         res = arm.resolver
         assert res.name == "pinv_sc" and res.mode == "damped"
+        res.reset()
+        start = robot.kinematics(arm.xi_eq, arm.q0, arm.xi_eq)
+        res.solve(start, np.zeros(robot.m), Reference(0.0, start.p, np.zeros(robot.m)))
     rng = np.random.default_rng(11)
     for xi, q in configurations(arm):
         kin = robot.kinematics(xi, q)
