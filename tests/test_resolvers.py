@@ -417,6 +417,21 @@ def test_qp_added_momentum_is_pinv_sc_s_damped_projector_form(tracking, task_axe
     assert np.abs(total.solve(kin, v, REF).dq - expected).max() > 1e-3 * np.abs(expected).max()
 
 
+def test_qp_defaults_on_an_arm_without_redundancy_weigh_no_momentum():
+    """n = m (TREP-R with x, y, rz): no self-motion to couple, so the relative w_vs is 0 and
+    the QP is damped least-squares tracking, epsilon = 1e-5 sigma_max(J)^2."""
+    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")))
+    kin = robot3.kinematics(DXI, Q_POS)
+    with pytest.warns(UserWarning, match="no redundancy"):
+        res = setup(robot3, "qp")
+    v = np.array([0.03, -0.02, 0.1])
+    dq = res.solve(kin, v, REF).dq
+    eps = 1e-5 * np.linalg.svd(kin.J, compute_uv=False)[0] ** 2
+    assert res.resolved() == pytest.approx({"w_vs": 0.0, "epsilon": eps}, rel=1e-12)
+    np.testing.assert_allclose(dq, np.linalg.solve(kin.J.T @ kin.J + eps * np.eye(3), kin.J.T @ v),
+                               rtol=1e-9)  # fmt: skip
+
+
 def test_qp_vibration_term_alone(robot, kin):
     res = setup(robot, "qp", {"w_track": 0.0, "w_vs": 1e4, "epsilon": 1e-6, "suppression": "total"})
     dq = res.solve(kin, V_REF, REF).dq
@@ -447,6 +462,10 @@ def test_qp_vibration_term_alone(robot, kin):
         ({"lam_rel": 0.0}, "lam_rel must be > 0"),
         ({"lam_rel": -0.1}, "lam_rel must be > 0"),
         ({"lam_rel": float("nan")}, "lam_rel must be > 0"),
+        ({"lam_rel": float("inf")}, "lam_rel must be > 0"),
+        ({"epsilon_rel": float("inf")}, "epsilon_rel must be > 0"),
+        ({"lam_rel": True}, "lam_rel must be > 0, got True"),
+        ({"epsilon_rel": "1e-5"}, "epsilon_rel must be > 0, got '1e-5'"),
         ({"w_track": 0.0}, "epsilon_rel is relative to w_track, which is 0"),
         ({"w_track": 0.0, "w_vs": 1.0}, "epsilon_rel is relative to w_track, which is 0"),
         ({"suppression": "partial"}, r"suppression must be one of \['added', 'total'\]"),

@@ -116,7 +116,7 @@ from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy
 from .forms import adjugate_apply, identity, null_basis, nullspace_projector, pinv_apply
 from .registry import register_resolver
-from .scales import LAM_REL, absolute_or_relative, suppression_scale
+from .scales import LAM_REL, absolute_or_relative, coupling_scale
 
 MODES = ("constant", "exact", "damped", "proportional")
 #: ``b_b`` of the modes ``constant`` and ``proportional`` when none is given [1/(kg m^3)].
@@ -262,7 +262,8 @@ class PinvSC(Resolver):
 
     def lam_of(self, scale: float) -> float:
         r"""The run's :math:`\lambda`; a relative one is fixed at the first call as
-        ``lam_rel * scale`` (``scale``: :func:`~trep_pin.resolvers.scales.suppression_scale`
+        ``lam_rel * scale`` (``scale``: :math:`|\det J_{vs}|`, or
+        :func:`~trep_pin.resolvers.scales.coupling_scale` in the projector form,
         at the start).
 
         Raises:
@@ -337,7 +338,7 @@ class PinvSC(Resolver):
             return N @ np.linalg.lstsq(kin.H_bm @ N, w, rcond=None)[0], float("nan")
         S = kin.H_bm @ PH
         if self.mode == "damped":
-            lam = self._lam if self._lam is not None else self.lam_of(suppression_scale(kin, True))
+            lam = self._lam if self._lam is not None else self.lam_of(coupling_scale(kin))
             S = S + lam * lam * identity(S.shape[0])
         try:
             return PH @ linalg.lu_solve(S, w), float("nan")

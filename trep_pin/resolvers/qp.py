@@ -54,7 +54,7 @@ from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy
 from .forms import pinv_apply
 from .registry import register_resolver
-from .scales import EPSILON_REL, LAM_REL, absolute_or_relative, suppression_scale, tracking_scale
+from .scales import EPSILON_REL, LAM_REL, absolute_or_relative, coupling_scale, tracking_scale
 
 #: The momentum targets of the QP (module docstring).
 SUPPRESSION = ("added", "total")
@@ -166,7 +166,7 @@ class QP(Resolver):
                     )
             w_vs = self.w_vs
             if w_vs is None:  # no coupling left to the self-motion: nothing to weigh
-                lam = self.lam_rel * suppression_scale(kin, True)
+                lam = self.lam_rel * coupling_scale(kin)
                 w_vs = epsilon / (lam * lam) if lam > 0.0 else 0.0
             _check_convex(max(self.w_track, w_vs), epsilon)
             self._weights = (w_vs, epsilon)

@@ -57,7 +57,7 @@ __all__ = [
     "EPSILON_REL",
     "LAM_REL",
     "absolute_or_relative",
-    "suppression_scale",
+    "coupling_scale",
     "tracking_scale",
 ]
 
@@ -109,13 +109,12 @@ def absolute_or_relative(
     return None, _checked(resolver, rel_key, relative, False)
 
 
-def suppression_scale(kin: Kinematics, projector: bool) -> float:
-    r"""The coupling :math:`s_0` ``lam_rel`` multiplies (module docstring): the largest
-    singular value of :math:`H_{bm}N` in the projector form, else :math:`|\det J_{vs}|`."""
-    if projector or kin.J_vs is None:
-        HN = kin.H_bm @ null_basis(kin.J)
-        return float(np.linalg.norm(HN, 2)) if HN.size else 0.0
-    return abs(float(kin.det_Jvs))
+def coupling_scale(kin: Kinematics) -> float:
+    r"""The largest singular value of :math:`H_{bm}N`, ``N`` an orthonormal null basis of
+    :math:`J`: the projector form's :math:`s_0` (module docstring); 0 without a null space.
+    (The adjugate and cofactor forms take :math:`|\det J_{vs}|` itself.)"""
+    HN = kin.H_bm @ null_basis(kin.J)
+    return float(np.linalg.norm(HN, 2)) if HN.size else 0.0
 
 
 def tracking_scale(kin: Kinematics) -> float:
