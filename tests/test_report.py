@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import re
 from pathlib import Path
 
@@ -267,15 +268,28 @@ def test_runs_list_warnings_and_their_recordings(tmp_path):
     first = lines[0]
     assert "**warnings**: tracking_lost; joint_limit (joint1 beyond 170°)" in first
     assert first.startswith("- `trep_r_pinv`: diverged")
-    assert "`rerun runs/report/runs/trep_r_pinv/recording.rrd`" in first
+    assert "files in [`runs/trep_r_pinv/`](runs/trep_r_pinv/)" in first
+    assert first.endswith(", recording: `trep-pin view runs/report/runs/trep_r_pinv`")
     assert all("warnings" not in line for line in lines[1:])
+    (out / "runs" / "trep_r_qp" / "recording.rrd").unlink()  # --no-recording: no command
+    assert rp.run_lines(runs, Path("my report"))[-1].endswith("](runs/trep_r_qp/)")
+    spaced = rp.run_lines(runs, Path("my report"))[0]
+    assert spaced.endswith("`trep-pin view 'my report/runs/trep_r_pinv'`")
 
 
 # ------------------------------------------------------------ the real report
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
+    """The report, made as a user makes it: ``--out`` relative to the folder it runs in,
+    which holds the main command's ``runs/`` too."""
     out = tmp_path_factory.mktemp("report")
-    assert main(["report", "--out", str(out)]) == 0
+    (out.parent / "runs" / "trep_r_pinv").mkdir(parents=True, exist_ok=True)
+    cwd = os.getcwd()
+    os.chdir(out.parent)
+    try:
+        assert main(["report", "--out", out.name]) == 0
+    finally:
+        os.chdir(cwd)
     return out
 
 
@@ -323,11 +337,20 @@ def test_verdicts_follow_the_runs(report):
             assert claim.replace("\\|", "|") in section
 
 
-def test_recordings_are_named_where_they_are(report):
+def test_runs_are_named_where_they_are(report, monkeypatch):
+    """Each run's link is relative to report.md; its command, typed in the folder the report
+    ran in, opens that run's recording (not the main command's ``runs/<recipe>/``)."""
+    from trep_pin.cli.view import find_recording
+
     text = (report / "report.md").read_text()
+    monkeypatch.chdir(report.parent)
     for name in rp.RECIPES.values():
-        rrd = report / "runs" / name / "recording.rrd"
-        assert f"`rerun {rrd}`" in text and rrd.is_file()
+        line = next(x for x in text.splitlines() if x.startswith(f"- `{name}`:"))
+        link = re.search(r"\]\(([^)]+)\)", line).group(1)
+        assert link == f"runs/{name}/" and (report / link / "recording.rrd").is_file()
+        folder = re.search(r"`trep-pin view ([^`]+)`", line).group(1)
+        assert folder == f"{report.name}/runs/{name}"
+        assert find_recording(Path(folder)).resolve() == report / "runs" / name / "recording.rrd"
     assert "rerun runs/<recipe>/recording.rrd" not in text
 
 

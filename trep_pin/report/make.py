@@ -70,7 +70,7 @@ def _make_report(folder: OutputFolder, paths: dict[str, Path], progress) -> None
     progress("  figures")
     write_run_figures(folder, runs)
     claims = paper_claims(runs, omega, zeta)
-    text = markdown(runs, claims, time.perf_counter() - t0, folder.target)
+    text = markdown(runs, claims, time.perf_counter() - t0, folder.given)
     with folder.writing("report.md") as out:
         out.write_text(text)
 

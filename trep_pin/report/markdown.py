@@ -3,6 +3,7 @@ the runs, the figures, and where and why the simulation differs."""
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -25,8 +26,8 @@ def _cell(text: str) -> str:
 
 
 def _shown(path: Path) -> str:
-    """A path as a user types it from the folder the command ran in (``--out`` as given)."""
-    return path.as_posix() if not path.is_absolute() else str(path)
+    """A path as a user types it in a shell, from the folder the command ran in."""
+    return shlex.quote(path.as_posix() if not path.is_absolute() else str(path))
 
 
 def _warning_text(w) -> str:
@@ -38,7 +39,15 @@ def _warning_text(w) -> str:
 
 
 def run_lines(runs: dict[str, JobResult], out_dir: Path) -> list[str]:
-    """One line per run: how it ended, its warnings (when the summary has them), its recording."""
+    """One line per run: how it ended, its warnings (when the summary has them), its folder
+    (a link relative to ``report.md``) and the command that opens its recording.
+
+    Args:
+        runs: The report's runs by role.
+        out_dir: The report's folder as the user named it (``--out``): the
+            command ``trep-pin view <out_dir>/runs/<recipe>`` is typed in the
+            folder ``trep-pin report`` ran in.
+    """
     lines = []
     for role in RECIPES:
         job = runs[role]
@@ -50,9 +59,10 @@ def run_lines(runs: dict[str, JobResult], out_dir: Path) -> list[str]:
         warnings = s.get("warnings")
         if warnings:
             line += "; **warnings**: " + "; ".join(_warning_text(w) for w in warnings)
-        rrd = out_dir / "runs" / s["recipe"] / "recording.rrd"
+        folder = f"runs/{s['recipe']}/"
+        line += f"; files in [`{folder}`]({folder})"
         if (job.out_dir / "recording.rrd").is_file():
-            line += f"; `rerun {_shown(rrd)}`"
+            line += f", recording: `trep-pin view {_shown(out_dir / 'runs' / s['recipe'])}`"
         lines.append(line)
     return lines
 
@@ -126,8 +136,9 @@ def _criteria_and_runs(runs: dict[str, JobResult], out_dir: Path) -> list[str]:
         summary_table([runs[r].summary for r in RECIPES]),
         "",
         "Each run's files (`timeseries.csv`, `summary.json`, `recording.rrd`) are in "
-        "`runs/<recipe>/` next to this file; the commands below open the recordings from the "
-        "folder `trep-pin report` ran in.",
+        "`runs/<recipe>/` next to this file (the links below); `trep-pin view <folder>` opens "
+        "a run's recording in the Rerun viewer, and the commands below are typed in the folder "
+        "`trep-pin report` ran in.",
         "",
         *run_lines(runs, out_dir),
         "",
