@@ -247,6 +247,52 @@ def test_warnings_are_one_line(tmp_path):
     assert "gone.stl" in res.stderr
 
 
+def partial_recipe(tmp_path: Path, name: str = "partial", **extra) -> Path:
+    """The planar 4R on a base deflecting along x, y and z, 0.2 s: k = 3 > n - m = 2, so
+    every suppressing resolver warns that its suppression can only be partial."""
+    data = yaml.safe_load((ROOT / "recipes" / "planar_4r_pinv_sc.yaml").read_text())
+    data["name"] = name
+    data["robot"]["urdf"] = str(ROOT / "robots" / "planar_4r.urdf")
+    data["robot"]["mount"].update(axes=["x", "y", "z"], stiffness=[200.0, 300.0, 300.0],
+                                  damping=[0.4, 0.5, 0.5])  # fmt: skip
+    data["simulation"]["duration"] = 0.2
+    data.update(extra)
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def warning_lines(stderr: str) -> list[str]:
+    """The warnings of a command's stderr; every other line is a progress line."""
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    progress = [line for line in lines if line.startswith("  ") and "%" in line]
+    warned = [line for line in lines if line not in progress]
+    assert all(line.startswith("trep-pin: warning: ") for line in warned), stderr
+    assert "Warning:" not in stderr, stderr  # no raw 'file:line: UserWarning: ...' lines
+    return warned
+
+
+def test_each_warning_once_per_command(tmp_path):
+    """A run checked for convergence builds its experiment twice, a comparison once per
+    resolver: the command shows each warning once, on one line."""
+    recipe = partial_recipe(tmp_path)
+    env = {**os.environ, "TREP_PIN_CACHE": str(tmp_path / "cache")}
+    commands = {
+        "run": ["run", str(recipe), "--check-convergence", "--no-recording"],
+        "compare": ["compare", str(recipe)],
+    }
+    for what, args in commands.items():
+        res = subprocess.run([sys.executable, "-m", "trep_pin", *args, "--out", str(tmp_path / what)],
+                             capture_output=True, text=True, env=env, check=False)  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        warned = warning_lines(res.stderr)
+        assert len(warned) == len(set(warned)), res.stderr
+        partial = [line for line in warned if "suppression can only be partial" in line]
+        who = {line.split("warning: ")[1].split(":")[0] for line in partial}
+        assert who == ({"pinv_sc"} if what == "run" else {"pinv_sc", "exact", "qp"}), res.stderr
+        assert len(partial) == len(who)
+
+
 def test_check_reads_a_resolver_file_without_running_it_and_says_so(tmp_path, capsys):
     (tmp_path / "mine.py").write_text(
         "raise SystemExit('check must not run this file')\n"

@@ -753,3 +753,58 @@ def test_ray_backend_needs_ray(monkeypatch, tmp_path):
         TrepPinError, match=r"--backend ray needs Ray: pip install 'trep-pin\[ray\]'"
     ):
         run_sweep(plan, tmp_path / "out", backend="ray", progress=False)
+
+
+def partial_sweep(tmp_path: Path) -> Path:
+    """The planar 4R on a base along x, y, z (every point warns: the suppression can only be
+    partial), swept over g_b and the integrator (the explicit one warns at its points only)."""
+    data = yaml.safe_load((ROOT / "recipes" / "planar_4r_pinv_sc.yaml").read_text())
+    data.pop("compare")
+    data["name"] = "partial"
+    data["robot"]["urdf"] = str(ROOT / "robots" / "planar_4r.urdf")
+    data["robot"]["mount"].update(axes=["x", "y", "z"], stiffness=[200.0, 300.0, 300.0],
+                                  damping=[0.4, 0.5, 0.5])  # fmt: skip
+    data["simulation"].update(duration=0.2, substeps=1)
+    data["sweep"] = {"parameters": {
+        "gains.g_b": {"values": [5.0, 10.0, 15.0]},
+        "simulation.integrator": {"values": ["verlet", "semi_implicit_euler"]}}}  # fmt: skip
+    path = tmp_path / "partial.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_workers_warnings_are_shown_once_by_the_driver(tmp_path):
+    """Each worker meets the warnings again: the command shows each once, on one line, and
+    no worker prints a raw ``UserWarning`` line."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TREP_PIN_CACHE": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "trep_pin", "sweep", str(partial_sweep(tmp_path)),
+           "--out", str(tmp_path / "out"), "--workers", "2", "--batch", "1"]  # fmt: skip
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    text = [line for line in proc.stderr.splitlines() if line.strip()]
+    warned = [line for line in text if not (line.startswith("  partial [") and "%" in line)]
+    assert "Warning" not in proc.stderr and "self.setup(" not in proc.stderr, proc.stderr
+    assert all(line.startswith("trep-pin: warning: ") for line in warned), proc.stderr
+    assert len(warned) == 2, proc.stderr
+    assert "pinv_sc: vibration suppression can only be partial" in warned[0]
+    assert "semi_implicit_euler with 1 sub-steps: the servo step is unstable" in warned[1]
+    rows = lines(tmp_path / "out" / "results.jsonl")
+    assert len(rows) == 6 and not any("python_warnings" in r for r in rows)
+
+
+def test_the_driver_raises_a_workers_warnings_as_python_warnings(tmp_path):
+    """Through the API: the worker's warnings are the driver's, of their own class."""
+    import warnings
+
+    from trep_pin.resolvers import PartialSuppressionWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plan = plan_sweep(load_recipe(partial_sweep(tmp_path)))
+        del caught[:]
+        out = run_sweep(plan, tmp_path / "out", Inline(), progress=False, figure=False)
+    assert len(out.rows) == 6 and not any("python_warnings" in r for r in out.rows)
+    kinds = {(w.category, str(w.message).split(":")[0]) for w in caught}
+    assert kinds == {(PartialSuppressionWarning, "pinv_sc"),
+                     (UserWarning, "semi_implicit_euler with 1 sub-steps")}  # fmt: skip
+    assert all(w.filename.endswith("driver.py") for w in caught)

@@ -54,9 +54,24 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def _format_warning(message, category, filename, lineno, line=None) -> str:
-    """Warnings as one line for the command line (no source line)."""
-    return f"trep-pin: warning: {message}\n"
+class _CommandWarnings:
+    """``warnings.formatwarning`` of one command: a warning as one line,
+    ``trep-pin: warning: <message>`` (no source line), and each message once.
+
+    Python shows a warning once per place it is raised from; a command that
+    meets the same condition in several places (a recipe checked, then run;
+    the points of a sweep and their workers) shows it once.
+    """
+
+    def __init__(self):
+        self.shown: set[str] = set()
+
+    def __call__(self, message, category, filename, lineno, line=None) -> str:
+        text = " ".join(str(message).split())
+        if text in self.shown:
+            return ""
+        self.shown.add(text)
+        return f"trep-pin: warning: {text}\n"
 
 
 class _PipeGuard:
@@ -102,7 +117,7 @@ class _PipeGuard:
 
 def main(argv: list[str] | None = None) -> int:
     """The ``trep-pin`` command; returns its exit status (see :mod:`trep_pin.cli`)."""
-    formatwarning, warnings.formatwarning = warnings.formatwarning, _format_warning
+    formatwarning, warnings.formatwarning = warnings.formatwarning, _CommandWarnings()
     stdout, stderr = sys.stdout, sys.stderr
     sys.stdout, sys.stderr = _PipeGuard(stdout), _PipeGuard(stderr)
     try:

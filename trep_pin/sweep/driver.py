@@ -6,6 +6,7 @@ import math
 import signal
 import sys
 import time
+import warnings
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -240,10 +241,19 @@ class _Feed:
                 if not quiet:
                     self.crashed += [(p.id, f"{type(exc).__name__}: {exc}") for p in points]
                 continue
+            self._warn(out.pop("python_warnings", ()))
             if not quiet:
                 self.crashed += [tuple(c) for c in out.get("crashed", ())]
             for row in out["rows"] if "rows" in out else [out]:
                 self._save(row)
+
+    def _warn(self, caught) -> None:
+        """The Python warnings a worker raised (:func:`~trep_pin.sweep.worker.python_warnings`),
+        raised here, each message once (from one place: Python's filters show it once)."""
+        for module, name, text in caught:
+            if self.prog:
+                self.prog.clear()
+            warnings.warn(text, _category(module, name), stacklevel=2)
 
     def _save(self, row: dict) -> None:
         """Keep a finished row: in ``results.jsonl``, the rows and the progress."""
@@ -274,6 +284,13 @@ class _Feed:
             self.be.cancel(list(self.inflight), force=True)
             self.be.close(abandon=True)
             self.be = None
+
+
+def _category(module: str, name: str) -> type[Warning]:
+    """The warning class ``module.name`` if this process has it, else ``UserWarning``
+    (nothing is imported: a worker's module may not be here)."""
+    cls = getattr(sys.modules.get(module), name, None)
+    return cls if isinstance(cls, type) and issubclass(cls, Warning) else UserWarning
 
 
 def _write_outputs(

@@ -51,6 +51,13 @@ class SweepProgress:
             f"{self.diverged} diverged{bad}  {el:.1f} s  {eta}"
         )
 
+    def clear(self) -> None:
+        """Clear the line on a terminal, for a message of its own (redrawn on the next update)."""
+        if self.tty:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+            self._drawn = 0.0
+
     def close(self) -> None:
         if self.tty:
             self.stream.write("\n")

@@ -8,6 +8,11 @@ from the run's summary.  A task of several points (``{"batch": [task, ...]}``,
 :meth:`~trep_pin.sweep.SweepPlan.batch_task`) runs them in lockstep batches
 (:func:`trep_pin.batch.simulate_batch`: each run's figures are those of the
 run alone) and returns their rows together.
+
+The Python warnings a task raises (a partial suppression, renamed links, ...)
+are not printed by the worker: they travel back with its result
+(``python_warnings``), and the driver shows each once
+(:func:`trep_pin.sweep.driver.run_sweep`).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import socket
 import stat
 import tempfile
 import time
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -125,10 +131,28 @@ def run_point(task: dict) -> dict:
         metrics of :func:`~trep_pin.metrics.summarize`, the recipe's own included
         (non-finite as None),
         ``sim_wall_time_s``, ``wall_time_s`` and ``cpu_time_s`` of the whole
-        point [s], ``worker`` (``host:pid``) and ``finished`` (Unix time [s]).
+        point [s], ``worker`` (``host:pid``) and ``finished`` (Unix time [s]);
+        and ``python_warnings``, the Python warnings the task raised
+        (:func:`python_warnings`), which the driver shows and does not save.
     """
-    if "batch" in task:
-        return run_batch(task)
+    with warnings.catch_warnings(record=True) as caught:
+        out = run_batch(task) if "batch" in task else _run_alone(task)
+    out["python_warnings"] = python_warnings(caught)
+    return out
+
+
+def python_warnings(caught: Iterable[warnings.WarningMessage]) -> list[list[str]]:
+    """The distinct warnings of a task, in the order raised, as plain data that any
+    backend carries: ``[category's module, category's name, message]``."""
+    seen = {}
+    for w in caught:
+        key = (w.category.__module__, w.category.__qualname__, str(w.message))
+        seen.setdefault(key, list(key))
+    return list(seen.values())
+
+
+def _run_alone(task: dict) -> dict:
+    """:func:`run_point` of a task of one point."""
     t0, c0 = time.perf_counter(), time.process_time()
     row = {"id": task["id"], "parameters": task["overrides"]}
     try:
