@@ -1,4 +1,5 @@
-"""The README's Python examples run as written, and its recipe keys exist."""
+"""The README's recipe keys exist, and its test command is the one CI runs (its Python
+blocks: tests/test_readme_snippets.py)."""
 
 from __future__ import annotations
 
@@ -15,18 +16,6 @@ README = (ROOT / "README.md").read_text()
 
 def blocks(lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
-
-
-def test_python_examples_run(monkeypatch):
-    monkeypatch.chdir(ROOT)
-    code = blocks("python")
-    assert len(code) >= 2
-    namespace: dict = {}
-    for block in code:  # the blocks build on each other, as a reader would run them
-        exec(compile(block.replace(
-            "duration=8.0", "duration=0.2"), "README.md", "exec"), namespace)  # fmt: skip
-    tr = namespace["tr"]
-    assert tr.completed and tr.count == 201
 
 
 def test_recipe_reference_lists_only_real_keys():
