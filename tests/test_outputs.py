@@ -147,20 +147,34 @@ def test_columns_without_values_and_rows_without_a_command_are_empty_cells(tmp_p
             assert all(c != "" for c in cells), name
 
 
+def deflection_rows(units: list[str]) -> list[dict]:
+    return [{"recipe": f"r{i}", "resolver": "Pinv()", "status": "completed", "warnings": [],
+             "t_end": 1.0, "max_abs_xi": 1e-3, "rms_xi_last_2s": 1e-4, "max_e_track": 2e-3,
+             "rms_e_track": 1e-3, "det_Jvs_sign_changes": 1, "max_abs_dq_cmd": 1.5,
+             "deflection_unit": unit} for i, unit in enumerate(units)]  # fmt: skip
+
+
 @pytest.mark.parametrize(
-    "units, shown",
-    [(["m"], "mm"), (["rad"], "mrad"), (["m", "rad"], "mm, mrad"), (["m, rad"], "mm, mrad")],
+    "units, shown", [(["m"], "mm"), (["rad", "rad"], "mrad"), (["m, rad"], "mm, mrad")]
 )
 def test_summary_table_says_the_deflection_unit(units, shown):
     from trep_pin.outputs import summary_table
 
-    rows = [{"recipe": f"r{i}", "resolver": "Pinv()", "status": "completed", "warnings": [],
-             "t_end": 1.0, "max_abs_xi": 1e-3, "rms_xi_last_2s": 1e-4, "max_e_track": 2e-3,
-             "rms_e_track": 1e-3, "det_Jvs_sign_changes": 1, "max_abs_dq_cmd": 1.5,
-             "deflection_unit": unit} for i, unit in enumerate(units)]  # fmt: skip
-    head = summary_table(rows).splitlines()[0]
-    assert f"max \\|Δξ\\| [{shown}] | rms Δξ last 2 s [{shown}]" in head
-    assert summary_table(rows).splitlines()[2].split(" | ")[4:6] == ["1", "0.1"]
+    lines = summary_table(deflection_rows(units)).splitlines()
+    assert f"max \\|Δξ\\| [{shown}] | rms Δξ last 2 s [{shown}]" in lines[0]
+    assert lines[2].split(" | ")[4:6] == ["1", "0.1"]
+
+
+def test_summary_table_names_each_rows_unit_where_they_differ():
+    from trep_pin.outputs import summary_table
+
+    summaries = deflection_rows(["m", "rad", "m, rad"])
+    summaries[1]["rms_xi_last_2s"] = None
+    lines = summary_table(summaries).splitlines()
+    assert "| max \\|Δξ\\| | rms Δξ last 2 s | max e [mm] |" in lines[0]
+    assert "mrad" not in lines[0]
+    cells = [line.split(" | ")[4:6] for line in lines[2:]]
+    assert cells == [["1 mm", "0.1 mm"], ["1 mrad", "-"], ["1 mm, mrad", "0.1 mm, mrad"]]
 
 
 def test_cells_summary_file_and_warning_lines(tmp_path):

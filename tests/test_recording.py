@@ -26,7 +26,12 @@ from trep_pin.recording import (
 from trep_pin.recording.framing import auto_deflection_scale, is_flat, orbit_eye, workspace_box
 from trep_pin.recording.geometry import MIN_LUMINANCE, robot_chunks, visual_points
 from trep_pin.recording.motion import shown_base
-from trep_pin.recording.run_plots import deflection_limits, plot_units, tracking_errors
+from trep_pin.recording.run_plots import (
+    deflection_limits,
+    plot_units,
+    run_plot_views,
+    tracking_errors,
+)
 from trep_pin.recording.series import nice_range, power_label
 from trep_pin.recording.stream import STATIC_TRANSFORMS, animation_rows
 from trep_pin.recording.tip import tip_pose
@@ -453,6 +458,10 @@ def test_the_orientation_error_is_plotted_for_a_pose_task():
     errors, names = tracking_errors(tr)
     assert errors.shape == (tr.t.shape[0], 2) and "orientation [mrad]" in names[1]
     np.testing.assert_allclose(errors[:, 1], tr.e_rot * 1e3)
+    # the title gives each line's peak in its own unit, not one peak of mm and mrad mixed
+    title = next(v.name for v in run_plot_views(tr, exp) if "Tracking" in str(v.name))
+    position, orientation = (np.abs(c).max() for c in errors.T)
+    assert str(title) == f"Tracking error, peak {position:.3g} mm, {orientation:.3g} mrad"
 
 
 def test_dark_parts_are_lightened_and_the_camera_sees_the_base(run):

@@ -106,8 +106,11 @@ def write_summary(path: Path, summary: dict) -> None:
     path.write_text(json.dumps(json_safe(summary), indent=2) + "\n")
 
 
-def _mm(v) -> str:
-    return "-" if v is None or not math.isfinite(v) else f"{v * 1e3:.3g}"
+def _mm(v, unit: str | None = None) -> str:
+    """``v`` times 1e3, three digits, followed by ``unit`` if given; ``-`` without a value."""
+    if v is None or not math.isfinite(v):
+        return "-"
+    return f"{v * 1e3:.3g}" + (f" {unit}" if unit else "")
 
 
 def milli(unit: str) -> str:
@@ -130,15 +133,16 @@ def summary_table(summaries: list[dict]) -> str:
     The status column is the run's status, followed by the codes of its
     warnings in brackets (:func:`trep_pin.validity.status_label`): only a
     plain ``completed`` is a clean result.  The deflection columns are in
-    mm for translational bases, mrad for rotational ones
-    (``deflection_unit`` of each summary), ``mm, mrad`` when they are mixed
-    (a norm over both kinds of coordinates).
+    mm for translational bases, mrad for rotational ones (``deflection_unit``
+    of each summary, :func:`milli`), named in the header when every row has
+    the same; rows of different units each carry their own in the cell.
     """
     kinds = {s.get("deflection_unit", "m") for s in summaries}
-    unit = milli(kinds.pop()) if len(kinds) == 1 else "mm, mrad"
+    shared = milli(next(iter(kinds))) if len(kinds) == 1 else None
+    unit = f" [{shared}]" if shared else ""
     head = (
-        f"| recipe | resolver | status | t_end [s] | max \\|Δξ\\| [{unit}] "
-        f"| rms Δξ last 2 s [{unit}] "
+        f"| recipe | resolver | status | t_end [s] | max \\|Δξ\\|{unit} "
+        f"| rms Δξ last 2 s{unit} "
         "| max e [mm] | rms e [mm] | AS sign changes | max \\|q̇_cmd\\| [rad/s] |"
     )
     lines = [head, "|" + "---|" * 10]
@@ -147,9 +151,11 @@ def summary_table(summaries: list[dict]) -> str:
         resolver = s["resolver"].split("(")[0]
         if s["resolver"].startswith("PinvSC("):
             resolver += f" {s['resolver'].split('mode=')[1].split(',')[0].strip(chr(39))}"
+        own = None if shared else milli(s.get("deflection_unit", "m"))
         lines.append(
-            f"| {s['recipe']} | {resolver} | {state} | {s['t_end']:.2f} | {_mm(s['max_abs_xi'])} "
-            f"| {_mm(s['rms_xi_last_2s'])} | {_mm(s['max_e_track'])} | {_mm(s['rms_e_track'])} "
+            f"| {s['recipe']} | {resolver} | {state} | {s['t_end']:.2f} "
+            f"| {_mm(s['max_abs_xi'], own)} | {_mm(s['rms_xi_last_2s'], own)} "
+            f"| {_mm(s['max_e_track'])} | {_mm(s['rms_e_track'])} "
             f"| {s['det_Jvs_sign_changes'] if s['det_Jvs_sign_changes'] is not None else '-'} "
             f"| {s['max_abs_dq_cmd']:.3g} |"
         )

@@ -118,18 +118,18 @@ def comparison_plot_views(
         runs: The runs.
         duration: End of the shared time axis [s].
         decades: Power of ten of each shared plot (:func:`det_decades`).
-        units: Units: ``base_deflection`` (``mm``, ``mrad`` ...), ``det_JJt``, ``det_Jvs``.
+        units: Units of the shared plots: ``det_JJt``, ``det_Jvs``.
     """
+    from ..figures.units import deflection_unit
+
     axis_x = time_axis(duration)
     hide = legend(1)
     own = []
-    for entity, what, unit in (
-        ("base_deflection", "Δξ", units["base_deflection"]),
-        ("tracking_error", "‖e_p‖", "mm"),
-    ):
+    for entity, what in (("base_deflection", "Δξ"), ("tracking_error", "‖e_p‖")):
         views = []
         for run in runs:
             values = _own(run.trajectory)[entity]
+            unit = deflection_unit(run.trajectory.robot) if entity == "base_deflection" else "mm"
             views.append(
                 rrb.TimeSeriesView(
                     name=f"{what} [{unit}] peak {_peak(values)}: {run.label}",

@@ -300,12 +300,11 @@ def _log_run(
 
 
 def _units(runs: Sequence[RecordedRun]) -> dict[str, str]:
-    """The units of the plots over all runs (``mm / mrad`` where they differ)."""
-    from ..figures.units import deflection_unit, det_JJt_unit, det_Jvs_unit, units
+    """The units of the shared plots over all runs (``m⁴ / m⁶`` where they differ)."""
+    from ..figures.units import det_JJt_unit, det_Jvs_unit, units
 
     robots = [run.experiment.robot for run in runs]
     return {
-        "base_deflection": units({deflection_unit(r) for r in robots}),
         "det_JJt": units({det_JJt_unit(r) for r in robots}),
         "det_Jvs": units({det_Jvs_unit(r) for r in robots if r.n == r.m + r.k}),
     }

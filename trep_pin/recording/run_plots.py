@@ -199,12 +199,10 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
     robot = tr.robot
     limits, _ = deflection_limits(tr, exp)
     dxi = np.column_stack((tr.dxi * 1e3, limits))
-    unit = "/".join(dict.fromkeys(units.base))
     grey = " (grey: divergence limit)" if limits.shape[1] else ""
     errors, names = tracking_errors(tr)
-    what = " [mm]" if len(names) == 1 else " [mm, mrad]"
     views = [
-        (f"Base deflection Δξ [{unit}], peak {_peak(tr.dxi * 1e3)}{grey}", "base_deflection",
+        (f"Base deflection Δξ{_peaks(tr.dxi * 1e3, units.base)}{grey}", "base_deflection",
          dxi, robot.k),
         (f"Kinematic singularity {_det_name('det(J J^T)', units.det_JJt)}", "det_JJt",
          tr.det_JJt / 10.0**units.det_JJt[0], 1),
@@ -212,7 +210,8 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
     if has_det_Jvs(tr):
         views.append((f"Algorithmic singularity {_det_name('det J_vs', units.det_Jvs)}",
                       "det_Jvs", tr.det_Jvs / 10.0**units.det_Jvs[0], 1))  # fmt: skip
-    views.append((f"Tracking error{what}, peak {_peak(errors)}", "tracking_error", errors,
+    error_units = ["mm", "mrad"] if len(names) == 2 else ["mm"]
+    views.append((f"Tracking error{_peaks(errors, error_units)}", "tracking_error", errors,
                   len(names)))  # fmt: skip
     axis_x = time_axis(exp.duration)
     plots = [
@@ -244,6 +243,17 @@ def _peak(values: np.ndarray) -> str:
     """The largest finite ``|values|``, three digits."""
     finite = np.abs(values[np.isfinite(values)])
     return f"{finite.max():.3g}" if finite.size else "-"
+
+
+def _peaks(values: np.ndarray, units: Sequence[str]) -> str:
+    """A plot title's unit and peak: `` [mm], peak 1.02`` where the columns of ``values``
+    share one unit, else the peak in each unit, `` peak 0.262 mm, 0.135 mrad``."""
+    shown = list(dict.fromkeys(units))
+    if len(shown) == 1:
+        return f" [{shown[0]}], peak {_peak(values)}"
+    columns = np.asarray(units)
+    peaks = [f"{_peak(values[:, columns == u])} {u}" for u in shown]
+    return ", peak " + ", ".join(peaks)
 
 
 def diagnostics_view(tr: Trajectory, exp: Experiment) -> rrb.TimeSeriesView | None:
