@@ -199,6 +199,19 @@ def test_one_recipe_with_two_resolvers_through_argparse(two_resolvers):
     assert "| pinv | trep_r_pinv_sc | Pinv | completed |" in stdout
     _check_recording(out / "comparison.rrd", labels, ["pinv", "pinv_sc_mode_damped_lam_3e-05"],
                      [STEPS, STEPS])  # fmt: skip
+    # the viewer's tab: the narrow table (it fits the panel), each run's status below it
+    text = next(
+        c.to_record_batch().column("TextDocument:text").to_pylist()[0][0]
+        for c in rr.chunk.RrdReader(out / "comparison.rrd").store().stream().to_chunks()
+        if str(c.entity_path) == "/docs/comparison"
+    )
+    table = [line for line in text.splitlines() if line.startswith("|")]
+    assert (
+        table[0] == "| run | max \\|Δξ\\| [mm] | rms Δξ, last 2 s [mm] | max e [mm] | rms e [mm] |"
+    )
+    assert [line.split(" | ")[0] for line in table[2:]] == [f"| {label}" for label in labels]
+    assert max(len(line) for line in table) < 90
+    assert f"- **{labels[1]}**: completed" in text and "- colours: **pinv** white" in text
 
 
 def test_duplicate_names_get_distinct_labels(tmp_path):

@@ -213,3 +213,17 @@ def test_summary_table_rows_name_the_resolver_and_its_mode():
         lines[3]
         == "| b | QP | diverged (joint_limit) | 8.00 | 1.02 | 0.246 | 0.94 | 0.172 | - | 3.18 |"
     )
+
+
+def test_figures_table_is_narrow_and_names_units_as_the_summary_table_does():
+    from trep_pin.outputs import figures_table
+
+    same = figures_table(deflection_rows(["m", "m"]), label="recipe").splitlines()
+    assert (
+        same[0]
+        == "| recipe | max \\|Δξ\\| [mm] | rms Δξ, last 2 s [mm] | max e [mm] | rms e [mm] |"
+    )
+    assert same[2] == "| r0 | 1 | 0.1 | 2 | 1 |" and same[-1] == "- **r1**: completed"
+    mixed = figures_table(deflection_rows(["m", "rad"]), label="recipe").splitlines()
+    assert "| max \\|Δξ\\| | rms Δξ, last 2 s |" in mixed[0]
+    assert mixed[3] == "| r1 | 1 mrad | 0.1 mrad | 2 | 1 |"

@@ -6,6 +6,7 @@ import dataclasses
 import subprocess
 from collections import defaultdict
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -31,6 +32,7 @@ from trep_pin.recording.run_plots import (
     plot_units,
     run_plot_views,
     tracking_errors,
+    velocity_names,
 )
 from trep_pin.recording.series import nice_range, power_label
 from trep_pin.recording.stream import STATIC_TRANSFORMS, animation_rows
@@ -137,6 +139,33 @@ def test_robot_paths_and_documents(run, rrd):
     assert {"/paths/reference", "/paths/actual", "/docs/recipe", "/docs/status"} <= static
     assert any(e.startswith("/trep_r/visual_geometries/link3") for e in static)
     assert "Transform3D:child_frame" in columns and "TextDocument:text" in columns
+
+
+def _series_names(path: Path) -> dict[str, list[str]]:
+    """The legend names of each plotted entity (its static ``SeriesLines:names``)."""
+    names = {}
+    for chunk in rr.chunk.RrdReader(path).store().stream().to_chunks():
+        batch = chunk.to_record_batch()
+        if chunk.is_static and "SeriesLines:names" in batch.schema.names:
+            names[str(chunk.entity_path)] = batch.column("SeriesLines:names").to_pylist()[0]
+    return names
+
+
+def test_every_line_has_a_name_and_a_joints_two_lines_share_one(run, rrd):
+    """No empty legend entry: a joint's commanded and measured velocities share its name,
+    and so one entry (a legend of one entry per joint)."""
+    names = _series_names(rrd)
+    assert all(all(n for n in v) for v in names.values()), names
+    measured = names["/plots/joint_velocity/measured"]
+    assert names["/plots/joint_velocity/commanded"] == measured == ["joint1", "joint2", "joint3"]
+    panda = SimpleNamespace(
+        arm_joints=("panda_joint1", "panda_joint2"), is_prismatic=lambda j: False
+    )
+    assert velocity_names(panda) == ["joint1", "joint2"]  # the prefix they share, cut
+    mixed = SimpleNamespace(
+        arm_joints=("shoulder_pan_joint", "lift"), is_prismatic=lambda j: j == "lift"
+    )
+    assert velocity_names(mixed) == ["shoulder_pan_joint [rad/s]", "lift [m/s]"]
 
 
 def _static_transforms(chunks) -> list[tuple]:

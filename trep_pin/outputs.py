@@ -127,6 +127,38 @@ def warning_lines(summaries: list[dict], label: str = "recipe") -> list[str]:
     ]
 
 
+def _deflection_unit(summaries: list[dict]) -> str | None:
+    """The deflection unit every summary shares (:func:`milli`), or None where they differ."""
+    kinds = {s.get("deflection_unit", "m") for s in summaries}
+    return milli(next(iter(kinds))) if len(kinds) == 1 else None
+
+
+def figures_table(summaries: list[dict], label: str = "run") -> str:
+    """A narrow Markdown table for the viewer's comparison tab: each run's deflection and
+    tracking error, then one line per run with its status and the codes of its warnings.
+
+    Its columns are those :func:`summary_table` has too; it leaves out the
+    recipe, the resolver (the run's ``label`` names it), the singularity and
+    command columns, so that it fits a panel a third of a screen wide.
+    """
+    shared = _deflection_unit(summaries)
+    unit = f" [{shared}]" if shared else ""
+    lines = [
+        f"| {label} | max \\|Δξ\\|{unit} | rms Δξ, last 2 s{unit} | max e [mm] | rms e [mm] |",
+        "|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        own = None if shared else milli(s.get("deflection_unit", "m"))
+        cells = (_mm(s["max_abs_xi"], own), _mm(s["rms_xi_last_2s"], own),
+                 _mm(s["max_e_track"]), _mm(s["rms_e_track"]))  # fmt: skip
+        lines.append(f"| {s[label]} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines += [
+        f"- **{s[label]}**: {status_label(s['status'], s.get('warnings'))}" for s in summaries
+    ]
+    return "\n".join(lines)
+
+
 def summary_table(summaries: list[dict]) -> str:
     """Markdown table of run summaries (the one ``trep-pin run`` prints).
 
@@ -137,8 +169,7 @@ def summary_table(summaries: list[dict]) -> str:
     of each summary, :func:`milli`), named in the header when every row has
     the same; rows of different units each carry their own in the cell.
     """
-    kinds = {s.get("deflection_unit", "m") for s in summaries}
-    shared = milli(next(iter(kinds))) if len(kinds) == 1 else None
+    shared = _deflection_unit(summaries)
     unit = f" [{shared}]" if shared else ""
     head = (
         f"| recipe | resolver | status | t_end [s] | max \\|Δξ\\|{unit} "

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..experiment import Experiment
 from ..folders import OutputFolder
-from ..outputs import csv_cell, summary_table, warning_lines
+from ..outputs import csv_cell, figures_table, summary_table, warning_lines
 from ..recipe import Recipe
 from ..trajectory import Trajectory
 from .labels import entity_keys
@@ -46,7 +46,7 @@ def write_files(
         write_comparison_recording(
             path,
             recorded,
-            markdown,
+            figures_table(rows),
             name=folder.target.name,
             deflection_scale=deflection_scale,
         )

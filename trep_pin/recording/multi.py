@@ -346,7 +346,7 @@ def _blueprint(
     docs = rrb.TextDocumentView(name="Comparison", origin="/docs/comparison")
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(scene, docs, row_shares=[3, 1]),
+            rrb.Vertical(scene, docs, row_shares=[2, 1]),
             rrb.Vertical(*plots, row_shares=shares),
             column_shares=[1, 1],
         ),

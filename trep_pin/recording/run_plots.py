@@ -8,6 +8,7 @@ resolver's diagnostics on ``/plots/diagnostics/<name>``.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -32,6 +33,7 @@ __all__ = [
     "plot_units",
     "run_plot_views",
     "tracking_errors",
+    "velocity_names",
 ]
 
 #: Colour of the actual end-tip path and of the tracking error.
@@ -163,29 +165,30 @@ def _log_deflection_limit(
 def _log_joint_velocities(
     rec: rr.RecordingStream, tr: Trajectory, time: list, colors: list[Color]
 ) -> None:
-    """The commanded joint velocities as light bands, the measured ones as thin lines on them."""
+    """The commanded joint velocities as light bands, the measured ones as thin lines on them;
+    both of a joint under its name (:func:`velocity_names`): one legend entry per joint."""
     robot = tr.robot
-    units = joint_units(robot, robot.arm_joints, "rate")
+    names = velocity_names(robot)
     light = [tuple(int(c + 0.55 * (255 - c)) for c in col) for col in colors]
     # entities are drawn in path order: 'measured' after 'commanded'
-    send_series(
-        rec,
-        "plots/joint_velocity/commanded",
-        time,
-        tr.dq_cmd,
-        [""] * robot.n,
-        light,
-        [3.0] * robot.n,
-    )
-    send_series(
-        rec,
-        "plots/joint_velocity/measured",
-        time,
-        tr.dq,
-        [f"{a} [{u}]" for a, u in zip(robot.arm_joints, units)],
-        colors,
-        [1.2] * robot.n,
-    )
+    send_series(rec, "plots/joint_velocity/commanded", time, tr.dq_cmd, names, light,
+                [3.0] * robot.n)  # fmt: skip
+    send_series(rec, "plots/joint_velocity/measured", time, tr.dq, names, colors,
+                [1.2] * robot.n)  # fmt: skip
+
+
+def velocity_names(robot: Robot) -> list[str]:
+    """The legend names of the joint velocities: the arm joints' names without the prefix
+    they all share up to an ``_`` (``panda_joint1`` -> ``joint1``), with their unit only
+    where the arm has revolute and prismatic joints (the plot's title names a common one)."""
+    joints = list(robot.arm_joints)
+    common = os.path.commonprefix(joints)
+    cut = common.rfind("_") + 1 if len(joints) > 1 else 0
+    names = [j[cut:] for j in joints]
+    units = joint_units(robot, joints, "rate")
+    if len(set(units)) > 1:
+        names = [f"{n} [{u}]" for n, u in zip(names, units)]
+    return names
 
 
 def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
@@ -225,11 +228,10 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
         for name, entity, values, entries in views
     ]
     # framed on the measured velocities: a command that spikes runs off the axis
+    rates = ", ".join(sorted(set(joint_units(robot, robot.arm_joints, "rate")), reverse=True))
     plots.append(
         rrb.TimeSeriesView(
-            name="Joint velocities (light: commanded) [rad/s, m/s]"
-            if any(robot.is_prismatic(a) for a in robot.arm_joints)
-            else "Joint velocities (light: commanded) [rad/s]",
+            name=f"Joint velocities (light: commanded) [{rates}]",
             origin="/plots/joint_velocity",
             axis_x=axis_x,
             axis_y=y_axis(tr.dq, max_steps=8),
