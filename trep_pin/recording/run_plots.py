@@ -249,7 +249,7 @@ def _peak(values: np.ndarray) -> str:
 
 def _peaks(values: np.ndarray, units: Sequence[str]) -> str:
     """A plot title's unit and peak: `` [mm], peak 1.02`` where the columns of ``values``
-    share one unit, else the peak in each unit, `` peak 0.262 mm, 0.135 mrad``."""
+    share one unit, else the peak in each unit, ``, peak 0.262 mm, 0.135 mrad``."""
     shown = list(dict.fromkeys(units))
     if len(shown) == 1:
         return f" [{shown[0]}], peak {_peak(values)}"
