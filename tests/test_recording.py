@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import rerun as rr
+import rerun.blueprint as rrb
 from conftest import rerun_cli
 
 from trep_pin.exceptions import ModelError
@@ -166,6 +167,10 @@ def test_every_line_has_a_name_and_a_joints_two_lines_share_one(run, rrd):
         arm_joints=("shoulder_pan_joint", "lift"), is_prismatic=lambda j: j == "lift"
     )
     assert velocity_names(mixed) == ["shoulder_pan_joint [rad/s]", "lift [m/s]"]
+    ur5 = SimpleNamespace(
+        arm_joints=("shoulder_pan_joint", "elbow_joint"), is_prismatic=lambda j: False
+    )
+    assert velocity_names(ur5) == ["shoulder_pan", "elbow"]
 
 
 def _static_transforms(chunks) -> list[tuple]:
@@ -508,3 +513,29 @@ def test_dark_parts_are_lightened_and_the_camera_sees_the_base(run):
     assert points[:, 2].min() == pytest.approx(-0.445, abs=1e-6)
     box = workspace_box(tr, _experiment())
     assert box[0][2] > -0.1  # the workspace itself: the arm's plane
+
+
+def test_a_comparisons_plots_share_one_time_range_when_its_runs_end_apart(run):
+    """A linked axis opens on each plot's own data (a diverged run's plot would end early):
+    where runs end at different times, every plot is drawn from 0 to the duration."""
+    from trep_pin.recording.comparison_plots import PlottedRun, comparison_plot_views, det_decades
+
+    _, tr = run
+    short = SimpleNamespace(
+        **{
+            k: getattr(tr, k)[: tr.t.size // 2]
+            for k in ("t", "dxi", "e_track", "det_JJt", "det_Jvs")
+        },  # fmt: skip
+        robot=tr.robot,
+        completed=False,
+    )
+    units = {"det_JJt": "m⁴", "det_Jvs": "kg·m³"}
+
+    def links(trajectories):
+        runs = [PlottedRun(f"r{i}", f"r{i}", t) for i, t in enumerate(trajectories)]
+        containers, _ = comparison_plot_views(runs, 0.3, det_decades(trajectories), units)
+        views = [v for c in containers for v in (c.contents if isinstance(c, rrb.Grid) else [c])]
+        return {v.properties["TimeAxis"].link.as_arrow_array().to_pylist()[0] for v in views}
+
+    assert links([tr, tr]) == {rrb.components.LinkAxis.LinkToGlobal.value}
+    assert links([tr, short]) == {rrb.components.LinkAxis.Independent.value}

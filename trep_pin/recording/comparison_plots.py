@@ -116,13 +116,17 @@ def comparison_plot_views(
 
     Args:
         runs: The runs.
-        duration: End of the shared time axis [s].
+        duration: End of the shared time axis [s]: every plot is drawn from 0
+            to it where the runs end at different times (a run that stopped);
+            where they all end together, the plots zoom and pan together
+            (:func:`~trep_pin.recording.series.time_axis`).
         decades: Power of ten of each shared plot (:func:`det_decades`).
         units: Units of the shared plots: ``det_JJt``, ``det_Jvs``.
     """
     from ..figures.units import deflection_unit
 
-    axis_x = time_axis(duration)
+    ends = {float(r.trajectory.t[-1]) if r.trajectory.t.size else 0.0 for r in runs}
+    axis_x = time_axis(duration, linked=len(ends) == 1)
     hide = legend(1)
     own = []
     for entity, what in (("base_deflection", "Δξ"), ("tracking_error", "‖e_p‖")):

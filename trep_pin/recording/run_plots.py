@@ -179,13 +179,16 @@ def _log_joint_velocities(
 
 def velocity_names(robot: Robot) -> list[str]:
     """The legend names of the joint velocities: the arm joints' names without the prefix
-    they all share up to an ``_`` (``panda_joint1`` -> ``joint1``), with their unit only
-    where the arm has revolute and prismatic joints (the plot's title names a common one)."""
-    joints = list(robot.arm_joints)
-    common = os.path.commonprefix(joints)
-    cut = common.rfind("_") + 1 if len(joints) > 1 else 0
-    names = [j[cut:] for j in joints]
-    units = joint_units(robot, joints, "rate")
+    and the suffix they all share from an ``_`` on (``panda_joint1`` -> ``joint1``,
+    ``shoulder_pan_joint`` -> ``shoulder_pan``), with their unit only where the arm has
+    revolute and prismatic joints (the plot's title names a common one)."""
+    names = list(robot.arm_joints)
+    if len(names) > 1:
+        head = os.path.commonprefix(names).rfind("_") + 1
+        tail = os.path.commonprefix([n[::-1] for n in names]).rfind("_") + 1
+        if all(len(n) > head + tail for n in names):
+            names = [n[head : len(n) - tail] for n in names]
+    units = joint_units(robot, robot.arm_joints, "rate")
     if len(set(units)) > 1:
         names = [f"{n} [{u}]" for n, u in zip(names, units)]
     return names
@@ -194,7 +197,8 @@ def velocity_names(robot: Robot) -> list[str]:
 def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
     """The stacked plot views of :func:`log_run_series`, each framed on its data.
 
-    All share the time axis 0 to the run's planned duration; a view of one
+    All share one linked time axis (:func:`~trep_pin.recording.series.time_axis`: they
+    open on the time the run's series span, to where a run stopped); a view of one
     line has no legend (its name says what and in which unit), one of
     several has its legend above the data.
     """

@@ -103,10 +103,19 @@ def y_axis(values: np.ndarray, max_steps: int = 5, legend: int = 0) -> rrb.Scala
     return rrb.ScalarAxis(range=(lo, hi), zoom_lock=False)
 
 
-def time_axis(duration: float) -> rrb.TimeAxis:
-    """The shared time axis of the plots: 0 to ``duration`` [s], also for a run that stopped."""
+def time_axis(duration: float, linked: bool = True) -> rrb.TimeAxis:
+    """The time axis of a plot.
+
+    ``linked``: the plots zoom and pan together (Rerun's global axis); they
+    open on the time their data span, which all plots of one run share (up
+    to the end of a run that stopped).  Else each plot is drawn from 0 to
+    ``duration`` [s], the same for every plot also where runs of several
+    lengths are side by side (Rerun ignores the range of a linked axis), and
+    zooms on its own.
+    """
+    link = rrb.components.LinkAxis
     return rrb.TimeAxis(
-        link=rrb.components.LinkAxis.LinkToGlobal,
+        link=link.LinkToGlobal if linked else link.Independent,
         view_range=rr.TimeRange(
             start=rr.TimeRangeBoundary.absolute(seconds=0.0),
             end=rr.TimeRangeBoundary.absolute(seconds=float(duration)),
