@@ -6,10 +6,12 @@ import dataclasses
 import subprocess
 from collections import defaultdict
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import rerun as rr
+import rerun.blueprint as rrb
 from conftest import rerun_cli
 
 from trep_pin.exceptions import ModelError
@@ -26,7 +28,13 @@ from trep_pin.recording import (
 from trep_pin.recording.framing import auto_deflection_scale, is_flat, orbit_eye, workspace_box
 from trep_pin.recording.geometry import MIN_LUMINANCE, robot_chunks, visual_points
 from trep_pin.recording.motion import shown_base
-from trep_pin.recording.run_plots import deflection_limits, plot_units, tracking_errors
+from trep_pin.recording.run_plots import (
+    deflection_limits,
+    plot_units,
+    run_plot_views,
+    tracking_errors,
+    velocity_names,
+)
 from trep_pin.recording.series import nice_range, power_label
 from trep_pin.recording.stream import STATIC_TRANSFORMS, animation_rows
 from trep_pin.recording.tip import tip_pose
@@ -132,6 +140,37 @@ def test_robot_paths_and_documents(run, rrd):
     assert {"/paths/reference", "/paths/actual", "/docs/recipe", "/docs/status"} <= static
     assert any(e.startswith("/trep_r/visual_geometries/link3") for e in static)
     assert "Transform3D:child_frame" in columns and "TextDocument:text" in columns
+
+
+def _series_names(path: Path) -> dict[str, list[str]]:
+    """The legend names of each plotted entity (its static ``SeriesLines:names``)."""
+    names = {}
+    for chunk in rr.chunk.RrdReader(path).store().stream().to_chunks():
+        batch = chunk.to_record_batch()
+        if chunk.is_static and "SeriesLines:names" in batch.schema.names:
+            names[str(chunk.entity_path)] = batch.column("SeriesLines:names").to_pylist()[0]
+    return names
+
+
+def test_every_line_has_a_name_and_a_joints_two_lines_share_one(run, rrd):
+    """No empty legend entry: a joint's commanded and measured velocities share its name,
+    and so one entry (a legend of one entry per joint)."""
+    names = _series_names(rrd)
+    assert all(all(n for n in v) for v in names.values()), names
+    measured = names["/plots/joint_velocity/measured"]
+    assert names["/plots/joint_velocity/commanded"] == measured == ["joint1", "joint2", "joint3"]
+    panda = SimpleNamespace(
+        arm_joints=("panda_joint1", "panda_joint2"), is_prismatic=lambda j: False
+    )
+    assert velocity_names(panda) == ["joint1", "joint2"]  # the prefix they share, cut
+    mixed = SimpleNamespace(
+        arm_joints=("shoulder_pan_joint", "lift"), is_prismatic=lambda j: j == "lift"
+    )
+    assert velocity_names(mixed) == ["shoulder_pan_joint [rad/s]", "lift [m/s]"]
+    ur5 = SimpleNamespace(
+        arm_joints=("shoulder_pan_joint", "elbow_joint"), is_prismatic=lambda j: False
+    )
+    assert velocity_names(ur5) == ["shoulder_pan", "elbow"]
 
 
 def _static_transforms(chunks) -> list[tuple]:
@@ -453,6 +492,10 @@ def test_the_orientation_error_is_plotted_for_a_pose_task():
     errors, names = tracking_errors(tr)
     assert errors.shape == (tr.t.shape[0], 2) and "orientation [mrad]" in names[1]
     np.testing.assert_allclose(errors[:, 1], tr.e_rot * 1e3)
+    # the title gives each line's peak in its own unit, not one peak of mm and mrad mixed
+    title = next(v.name for v in run_plot_views(tr, exp) if "Tracking" in str(v.name))
+    position, orientation = (np.abs(c).max() for c in errors.T)
+    assert str(title) == f"Tracking error, peak {position:.3g} mm, {orientation:.3g} mrad"
 
 
 def test_dark_parts_are_lightened_and_the_camera_sees_the_base(run):
@@ -470,3 +513,29 @@ def test_dark_parts_are_lightened_and_the_camera_sees_the_base(run):
     assert points[:, 2].min() == pytest.approx(-0.445, abs=1e-6)
     box = workspace_box(tr, _experiment())
     assert box[0][2] > -0.1  # the workspace itself: the arm's plane
+
+
+def test_a_comparisons_plots_share_one_time_range_when_its_runs_end_apart(run):
+    """A linked axis opens on each plot's own data (a diverged run's plot would end early):
+    where runs end at different times, every plot is drawn from 0 to the duration."""
+    from trep_pin.recording.comparison_plots import PlottedRun, comparison_plot_views, det_decades
+
+    _, tr = run
+    short = SimpleNamespace(
+        **{
+            k: getattr(tr, k)[: tr.t.size // 2]
+            for k in ("t", "dxi", "e_track", "det_JJt", "det_Jvs")
+        },  # fmt: skip
+        robot=tr.robot,
+        completed=False,
+    )
+    units = {"det_JJt": "m⁴", "det_Jvs": "kg·m³"}
+
+    def links(trajectories):
+        runs = [PlottedRun(f"r{i}", f"r{i}", t) for i, t in enumerate(trajectories)]
+        containers, _ = comparison_plot_views(runs, 0.3, det_decades(trajectories), units)
+        views = [v for c in containers for v in (c.contents if isinstance(c, rrb.Grid) else [c])]
+        return {v.properties["TimeAxis"].link.as_arrow_array().to_pylist()[0] for v in views}
+
+    assert links([tr, tr]) == {rrb.components.LinkAxis.LinkToGlobal.value}
+    assert links([tr, short]) == {rrb.components.LinkAxis.Independent.value}

@@ -106,8 +106,11 @@ def write_summary(path: Path, summary: dict) -> None:
     path.write_text(json.dumps(json_safe(summary), indent=2) + "\n")
 
 
-def _mm(v) -> str:
-    return "-" if v is None or not math.isfinite(v) else f"{v * 1e3:.3g}"
+def _mm(v, unit: str | None = None) -> str:
+    """``v`` times 1e3, three digits, followed by ``unit`` if given; ``-`` without a value."""
+    if v is None or not math.isfinite(v):
+        return "-"
+    return f"{v * 1e3:.3g}" + (f" {unit}" if unit else "")
 
 
 def milli(unit: str) -> str:
@@ -124,21 +127,53 @@ def warning_lines(summaries: list[dict], label: str = "recipe") -> list[str]:
     ]
 
 
+def _deflection_unit(summaries: list[dict]) -> str | None:
+    """The deflection unit every summary shares (:func:`milli`), or None where they differ."""
+    kinds = {s.get("deflection_unit", "m") for s in summaries}
+    return milli(next(iter(kinds))) if len(kinds) == 1 else None
+
+
+def figures_table(summaries: list[dict], label: str = "run") -> str:
+    """A narrow Markdown table for the viewer's comparison tab: each run's deflection and
+    tracking error, then one line per run with its status and the codes of its warnings.
+
+    Its columns are those :func:`summary_table` has too; it leaves out the
+    recipe, the resolver (the run's ``label`` names it), the singularity and
+    command columns, so that it fits a panel a third of a screen wide.
+    """
+    shared = _deflection_unit(summaries)
+    unit = f" [{shared}]" if shared else ""
+    lines = [
+        f"| {label} | max \\|Δξ\\|{unit} | rms Δξ, last 2 s{unit} | max e [mm] | rms e [mm] |",
+        "|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        own = None if shared else milli(s.get("deflection_unit", "m"))
+        cells = (_mm(s["max_abs_xi"], own), _mm(s["rms_xi_last_2s"], own),
+                 _mm(s["max_e_track"]), _mm(s["rms_e_track"]))  # fmt: skip
+        lines.append(f"| {s[label]} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines += [
+        f"- **{s[label]}**: {status_label(s['status'], s.get('warnings'))}" for s in summaries
+    ]
+    return "\n".join(lines)
+
+
 def summary_table(summaries: list[dict]) -> str:
     """Markdown table of run summaries (the one ``trep-pin run`` prints).
 
     The status column is the run's status, followed by the codes of its
     warnings in brackets (:func:`trep_pin.validity.status_label`): only a
     plain ``completed`` is a clean result.  The deflection columns are in
-    mm for translational bases, mrad for rotational ones
-    (``deflection_unit`` of each summary), ``mm, mrad`` when they are mixed
-    (a norm over both kinds of coordinates).
+    mm for translational bases, mrad for rotational ones (``deflection_unit``
+    of each summary, :func:`milli`), named in the header when every row has
+    the same; rows of different units each carry their own in the cell.
     """
-    kinds = {s.get("deflection_unit", "m") for s in summaries}
-    unit = milli(kinds.pop()) if len(kinds) == 1 else "mm, mrad"
+    shared = _deflection_unit(summaries)
+    unit = f" [{shared}]" if shared else ""
     head = (
-        f"| recipe | resolver | status | t_end [s] | max \\|Δξ\\| [{unit}] "
-        f"| rms Δξ last 2 s [{unit}] "
+        f"| recipe | resolver | status | t_end [s] | max \\|Δξ\\|{unit} "
+        f"| rms Δξ last 2 s{unit} "
         "| max e [mm] | rms e [mm] | AS sign changes | max \\|q̇_cmd\\| [rad/s] |"
     )
     lines = [head, "|" + "---|" * 10]
@@ -147,9 +182,11 @@ def summary_table(summaries: list[dict]) -> str:
         resolver = s["resolver"].split("(")[0]
         if s["resolver"].startswith("PinvSC("):
             resolver += f" {s['resolver'].split('mode=')[1].split(',')[0].strip(chr(39))}"
+        own = None if shared else milli(s.get("deflection_unit", "m"))
         lines.append(
-            f"| {s['recipe']} | {resolver} | {state} | {s['t_end']:.2f} | {_mm(s['max_abs_xi'])} "
-            f"| {_mm(s['rms_xi_last_2s'])} | {_mm(s['max_e_track'])} | {_mm(s['rms_e_track'])} "
+            f"| {s['recipe']} | {resolver} | {state} | {s['t_end']:.2f} "
+            f"| {_mm(s['max_abs_xi'], own)} | {_mm(s['rms_xi_last_2s'], own)} "
+            f"| {_mm(s['max_e_track'])} | {_mm(s['rms_e_track'])} "
             f"| {s['det_Jvs_sign_changes'] if s['det_Jvs_sign_changes'] is not None else '-'} "
             f"| {s['max_abs_dq_cmd']:.3g} |"
         )

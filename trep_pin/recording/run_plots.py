@@ -8,6 +8,7 @@ resolver's diagnostics on ``/plots/diagnostics/<name>``.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -32,6 +33,7 @@ __all__ = [
     "plot_units",
     "run_plot_views",
     "tracking_errors",
+    "velocity_names",
 ]
 
 #: Colour of the actual end-tip path and of the tracking error.
@@ -163,35 +165,40 @@ def _log_deflection_limit(
 def _log_joint_velocities(
     rec: rr.RecordingStream, tr: Trajectory, time: list, colors: list[Color]
 ) -> None:
-    """The commanded joint velocities as light bands, the measured ones as thin lines on them."""
+    """The commanded joint velocities as light bands, the measured ones as thin lines on them;
+    both of a joint under its name (:func:`velocity_names`): one legend entry per joint."""
     robot = tr.robot
-    units = joint_units(robot, robot.arm_joints, "rate")
+    names = velocity_names(robot)
     light = [tuple(int(c + 0.55 * (255 - c)) for c in col) for col in colors]
     # entities are drawn in path order: 'measured' after 'commanded'
-    send_series(
-        rec,
-        "plots/joint_velocity/commanded",
-        time,
-        tr.dq_cmd,
-        [""] * robot.n,
-        light,
-        [3.0] * robot.n,
-    )
-    send_series(
-        rec,
-        "plots/joint_velocity/measured",
-        time,
-        tr.dq,
-        [f"{a} [{u}]" for a, u in zip(robot.arm_joints, units)],
-        colors,
-        [1.2] * robot.n,
-    )
+    send_series(rec, "plots/joint_velocity/commanded", time, tr.dq_cmd, names, light,
+                [3.0] * robot.n)  # fmt: skip
+    send_series(rec, "plots/joint_velocity/measured", time, tr.dq, names, colors,
+                [1.2] * robot.n)  # fmt: skip
+
+
+def velocity_names(robot: Robot) -> list[str]:
+    """The legend names of the joint velocities: the arm joints' names without the prefix
+    and the suffix they all share from an ``_`` on (``panda_joint1`` -> ``joint1``,
+    ``shoulder_pan_joint`` -> ``shoulder_pan``), with their unit only where the arm has
+    revolute and prismatic joints (the plot's title names a common one)."""
+    names = list(robot.arm_joints)
+    if len(names) > 1:
+        head = os.path.commonprefix(names).rfind("_") + 1
+        tail = os.path.commonprefix([n[::-1] for n in names]).rfind("_") + 1
+        if all(len(n) > head + tail for n in names):
+            names = [n[head : len(n) - tail] for n in names]
+    units = joint_units(robot, robot.arm_joints, "rate")
+    if len(set(units)) > 1:
+        names = [f"{n} [{u}]" for n, u in zip(names, units)]
+    return names
 
 
 def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
     """The stacked plot views of :func:`log_run_series`, each framed on its data.
 
-    All share the time axis 0 to the run's planned duration; a view of one
+    All share one linked time axis (:func:`~trep_pin.recording.series.time_axis`: they
+    open on the time the run's series span, to where a run stopped); a view of one
     line has no legend (its name says what and in which unit), one of
     several has its legend above the data.
     """
@@ -199,12 +206,10 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
     robot = tr.robot
     limits, _ = deflection_limits(tr, exp)
     dxi = np.column_stack((tr.dxi * 1e3, limits))
-    unit = "/".join(dict.fromkeys(units.base))
     grey = " (grey: divergence limit)" if limits.shape[1] else ""
     errors, names = tracking_errors(tr)
-    what = " [mm]" if len(names) == 1 else " [mm, mrad]"
     views = [
-        (f"Base deflection Δξ [{unit}], peak {_peak(tr.dxi * 1e3)}{grey}", "base_deflection",
+        (f"Base deflection Δξ{_peaks(tr.dxi * 1e3, units.base)}{grey}", "base_deflection",
          dxi, robot.k),
         (f"Kinematic singularity {_det_name('det(J J^T)', units.det_JJt)}", "det_JJt",
          tr.det_JJt / 10.0**units.det_JJt[0], 1),
@@ -212,7 +217,8 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
     if has_det_Jvs(tr):
         views.append((f"Algorithmic singularity {_det_name('det J_vs', units.det_Jvs)}",
                       "det_Jvs", tr.det_Jvs / 10.0**units.det_Jvs[0], 1))  # fmt: skip
-    views.append((f"Tracking error{what}, peak {_peak(errors)}", "tracking_error", errors,
+    error_units = ["mm", "mrad"] if len(names) == 2 else ["mm"]
+    views.append((f"Tracking error{_peaks(errors, error_units)}", "tracking_error", errors,
                   len(names)))  # fmt: skip
     axis_x = time_axis(exp.duration)
     plots = [
@@ -226,11 +232,10 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
         for name, entity, values, entries in views
     ]
     # framed on the measured velocities: a command that spikes runs off the axis
+    rates = ", ".join(sorted(set(joint_units(robot, robot.arm_joints, "rate")), reverse=True))
     plots.append(
         rrb.TimeSeriesView(
-            name="Joint velocities (light: commanded) [rad/s, m/s]"
-            if any(robot.is_prismatic(a) for a in robot.arm_joints)
-            else "Joint velocities (light: commanded) [rad/s]",
+            name=f"Joint velocities (light: commanded) [{rates}]",
             origin="/plots/joint_velocity",
             axis_x=axis_x,
             axis_y=y_axis(tr.dq, max_steps=8),
@@ -244,6 +249,17 @@ def _peak(values: np.ndarray) -> str:
     """The largest finite ``|values|``, three digits."""
     finite = np.abs(values[np.isfinite(values)])
     return f"{finite.max():.3g}" if finite.size else "-"
+
+
+def _peaks(values: np.ndarray, units: Sequence[str]) -> str:
+    """A plot title's unit and peak: `` [mm], peak 1.02`` where the columns of ``values``
+    share one unit, else the peak in each unit, ``, peak 0.262 mm, 0.135 mrad``."""
+    shown = list(dict.fromkeys(units))
+    if len(shown) == 1:
+        return f" [{shown[0]}], peak {_peak(values)}"
+    columns = np.asarray(units)
+    peaks = [f"{_peak(values[:, columns == u])} {u}" for u in shown]
+    return ", peak " + ", ".join(peaks)
 
 
 def diagnostics_view(tr: Trajectory, exp: Experiment) -> rrb.TimeSeriesView | None:
