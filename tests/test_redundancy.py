@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
@@ -32,7 +33,7 @@ from trep_pin.resolvers import (
     nullspace_projector,
     projector_form,
 )
-from trep_pin.resolvers.pseudoinverse import MODES
+from trep_pin.resolvers.pseudoinverse import MODES, posture_terms
 
 DT = 1e-3
 AXIS = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
@@ -714,6 +715,19 @@ def test_posture_pulls_the_self_motion_towards_rest_in_closed_loop(robots):
     N = np.linalg.svd(np.vstack((kin.J, kin.H_bm)))[2][robot.m + robot.k :].T
     rate = -2.0 * np.sum((N.T @ (W * (q0 - q_r))) ** 2)
     assert 0.95 < ((pulled[1] - pulled[0]) / 0.2) / rate < 1.02  # measured 0.999
+
+
+def test_posture_leaves_a_continuous_joint_free():
+    """A joint without position limits (continuous) has no mid-range: rest 0, weight 0, and
+    no ``inf - inf`` is formed on the way (it warned on every run of such an arm)."""
+    robot = SimpleNamespace(
+        n=3, m=1, k=1, q_min=np.array([-1.0, -np.inf, 0.0]), q_max=np.array([1.0, np.inf, 2.0])
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        q_r, W = posture_terms(robot)
+    np.testing.assert_array_equal(q_r, [0.0, 0.0, 1.0])
+    assert W[1] == 0.0 and W[0] > 0.0 and W[2] > 0.0
 
 
 @pytest.mark.parametrize(

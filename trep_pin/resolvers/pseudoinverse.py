@@ -136,7 +136,8 @@ def posture_terms(robot: Robot, rest=None) -> tuple[np.ndarray, np.ndarray] | No
     half = 0.5 * (robot.q_max - robot.q_min)
     bounded = np.isfinite(half) & (half > 0)
     if rest is None:
-        q_r = np.where(bounded, 0.5 * (robot.q_max + robot.q_min), 0.0)
+        # the mid-range of the bounded joints; a continuous joint's (inf - inf) is never formed
+        q_r = 0.5 * (np.where(bounded, robot.q_max, 0.0) + np.where(bounded, robot.q_min, 0.0))
         given = bounded
     else:
         q_r = np.asarray(rest, dtype=float)
