@@ -8,6 +8,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import rerun as rr
 from conftest import rerun_cli
@@ -43,8 +44,8 @@ DURATION = 0.2  # [s]
 RECIPE = "name: trep_r_pinv_sc\nrobot: trep_r.urdf\nresolver: pinv_sc\n"
 
 
-def _experiment(axes=("x", "y"), name="trep_r_pinv_sc", limits=None) -> Experiment:
-    robot = Robot.from_urdf(URDF, ["base_x"], Task("tip", axes))
+def _experiment(axes=("x", "y"), name="trep_r_pinv_sc", limits=None, urdf=URDF) -> Experiment:
+    robot = Robot.from_urdf(urdf, ["base_x"], Task("tip", axes))
     q0 = np.deg2rad([139.0, -53.0, -60.0])
     p0 = robot.tip_position(np.zeros(1), q0)
     path = Arc.through(p0, 0.08, 0.0, duration=6.0) if len(axes) == 2 else Hold(p0, 6.0)
@@ -470,3 +471,30 @@ def test_dark_parts_are_lightened_and_the_camera_sees_the_base(run):
     assert points[:, 2].min() == pytest.approx(-0.445, abs=1e-6)
     box = workspace_box(tr, _experiment())
     assert box[0][2] > -0.1  # the workspace itself: the arm's plane
+
+
+def test_a_link_and_a_joint_of_one_name_are_drawn_at_the_link(run, tmp_path):
+    """A fixed joint named after its child link (the Z1's ``gripperStator``) gives two frames
+    of one name; the visuals and the comparison's shared meshes take the link's.  The same
+    TREP-R with the joint ``tip_mount`` renamed ``tip`` frames and records as the original."""
+    from trep_pin.recording import RecordedRun, write_comparison_recording
+
+    _, tr = run
+    urdf = tmp_path / "trep_r_tip.urdf"
+    urdf.write_text(URDF.read_text().replace('<joint name="tip_mount"', '<joint name="tip"'))
+    exp = _experiment(urdf=urdf)
+    robot = exp.robot
+    assert [f.type for f in robot.model.frames if f.name == "tip"] == [
+        pin.FrameType.FIXED_JOINT, pin.FrameType.BODY
+    ]  # fmt: skip
+    chunks = robot_chunks(rr.urdf.UrdfTree.from_file_path(urdf))
+    np.testing.assert_allclose(
+        visual_points(chunks, robot, tr.xi[0], tr.q[0]),
+        visual_points(robot_chunks(rr.urdf.UrdfTree.from_file_path(URDF)), tr.robot, tr.xi[0],
+                      tr.q[0]),
+    )  # fmt: skip
+    renamed = simulate(exp)
+    write_recording(tmp_path / "recording.rrd", renamed, exp)
+    runs = [RecordedRun("a", "a", renamed, exp), RecordedRun("b", "b", renamed, exp)]
+    write_comparison_recording(tmp_path / "comparison.rrd", runs, name="tip")
+    assert (tmp_path / "comparison.rrd").stat().st_size > 0

@@ -19,6 +19,7 @@ from .stream import STATIC_TRANSFORMS
 __all__ = [
     "MIN_LUMINANCE",
     "log_robot",
+    "link_frame_id",
     "log_static_transforms",
     "readable_colours",
     "robot_chunks",
@@ -102,6 +103,14 @@ def robot_chunks(tree: rr.urdf.UrdfTree, prefix: str = "") -> list[rr.chunk.Chun
     return out
 
 
+def link_frame_id(model: pin.Model, link: str) -> int:
+    """Index of the frame of ``link``: its body frame where a joint shares the name (the Z1's
+    fixed joint ``gripperStator`` and its child link), else the one frame of that name."""
+    if model.existFrame(link, pin.FrameType.BODY):
+        return model.getFrameId(link, pin.FrameType.BODY)
+    return model.getFrameId(link)
+
+
 def visual_points(chunks: list[rr.chunk.Chunk], robot: Robot, xi: np.ndarray, q: np.ndarray,
                   frame_prefix: str = "") -> np.ndarray:  # fmt: skip
     """Corners of the boxes around the robot's visuals at the state (xi, q), in the world [m].
@@ -127,7 +136,7 @@ def visual_points(chunks: list[rr.chunk.Chunk], robot: Robot, xi: np.ndarray, q:
         link = (fields.get("CoordinateFrame:frame") or [""])[0].removeprefix(frame_prefix)
         if not link or not model.existFrame(link):
             continue
-        pose = data.oMf[model.getFrameId(link)]
+        pose = data.oMf[link_frame_id(model, link)]
         origin = np.array((fields.get("InstancePoses3D:translations") or [[0.0, 0.0, 0.0]])[0])
         half = _half_sizes(fields)
         for corner in origin + signs * half:

@@ -30,6 +30,7 @@ import pinocchio as pin
 import rerun as rr
 
 from ..trajectory import Trajectory
+from .geometry import link_frame_id
 from .motion import shown_base
 from .stream import TIMELINE
 
@@ -140,7 +141,7 @@ def robot_poses(
     model = robot.model
     data = model.createData()
     xi = shown_base(tr, rows, scale)
-    ids = {link: model.getFrameId(link) for link in links}
+    ids = {link: link_frame_id(model, link) for link in links}
     positions = {link: np.empty((rows.size, 3)) for link in links}
     rotations = {link: np.empty((rows.size, 3, 3)) for link in links}
     for i, row in enumerate(rows):
