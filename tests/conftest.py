@@ -127,8 +127,11 @@ def rng() -> np.random.Generator:
 
 
 def random_arm_q(robot: Robot, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
-    """A random arm configuration inside the joint limits [rad]."""
-    return rng.uniform(robot.q_min + margin, robot.q_max - margin)
+    """A random arm configuration inside the joint limits [rad]; a joint without limits
+    (continuous) within one turn, [-pi, pi]."""
+    lower = np.where(np.isfinite(robot.q_min), robot.q_min, -np.pi)
+    upper = np.where(np.isfinite(robot.q_max), robot.q_max, np.pi)
+    return rng.uniform(lower + margin, upper - margin)
 
 
 def random_xi(robot: Robot, rng: np.random.Generator) -> np.ndarray:

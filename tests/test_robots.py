@@ -1,8 +1,9 @@
 r"""Model checks of every shipped arm recipe: kinematics, inertia, null space, base modes.
 
-Each arm recipe (planar 4R, vertical 3R, Franka Panda, UR5, xArm7) is loaded
-the way a run loads it (``load_recipe`` + ``build_experiment``) and checked at
-its start ``(xi0, q0)`` and at random configurations inside the joint limits,
+Each arm recipe (planar 4R, vertical 3R, Franka Panda, UR5, xArm7, Unitree Z1,
+Kinova Jaco2, TALOS) is loaded the way a run loads it (``load_recipe`` +
+``build_experiment``) and checked at its start ``(xi0, q0)`` and at random
+configurations inside the joint limits (a continuous joint within one turn),
 against quantities computed here without :meth:`Robot.kinematics`:
 
 1. ``J`` and ``J_base`` against central differences of the task frame's pose
@@ -14,7 +15,8 @@ against quantities computed here without :meth:`Robot.kinematics`:
    against the base's generalised momentum (centroidal momentum carried to
    the base axis), and in closed form: a prismatic base along the world axis
    ``a`` has ``H_b = m`` and ``H_bm = m a^T J_CoM`` (``m`` the mass beyond
-   the joint), a revolute base the moment of inertia about its axis.
+   the joint), a revolute base the moment of inertia about its axis, two
+   revolute ones their product of inertia.
 3. Null space: the cofactor null vector ``n_b`` and the adjugate columns
    ``N_b`` (``J N_b = 0``, ``H_bm N_b = det J_vs I``), eq. (8)'s
    determinant identity :math:`\det J_{vs}^2 = \det(JJ^T)\det(H_{bm}PH_{bm}^T)`,
@@ -26,7 +28,8 @@ against quantities computed here without :meth:`Robot.kinematics`:
    model with the arm joints locked (``buildReducedModel``, RK4 on ``aba``),
    undamped without gravity and damped under gravity about the static
    equilibrium (then the gravity stiffness counts); closed forms
-   :math:`\sqrt{k/m}` and :math:`\sqrt{k/I}`; and the library's own
+   :math:`\sqrt{k/m}` and :math:`\sqrt{k/I}` (about two axes, the eigenvalues with
+   the moments and product of inertia); and the library's own
    free response (:func:`trep_pin.modal.free_response`, servo-held arm).
 """
 
@@ -58,6 +61,9 @@ RECIPES = {  # name: (n, m, k)
     "panda_pinv_sc": (7, 6, 1),
     "ur5_pinv_sc": (6, 3, 2),
     "xarm7_pinv_sc": (7, 6, 1),
+    "z1_pinv_sc": (6, 3, 2),
+    "kinova_pinv_sc": (6, 3, 2),
+    "talos_pinv_sc": (7, 3, 2),
 }
 #: Rows of a world-aligned 6-D frame Jacobian ``[linear; angular]``, by task axis.
 ROW = {a: i for i, a in enumerate(("x", "y", "z", "rx", "ry", "rz"))}
@@ -95,6 +101,11 @@ def arm(request, experiments):
 
 
 # ------------------------------------------------------------------- helpers
+def section_of(exp) -> dict:
+    """The recipe's ``robot`` section, as written."""
+    return yaml.safe_load((ROOT / "recipes" / f"{exp.name}.yaml").read_text())["robot"]
+
+
 def joint_ids(model: pin.Model, names) -> list[int]:
     return [model.getJointId(n) for n in names]
 
@@ -104,12 +115,17 @@ def v_index(model: pin.Model, names) -> np.ndarray:
 
 
 def configuration(robot, xi, q) -> np.ndarray:
-    """Pinocchio configuration, assembled from the model's joint indices (not Robot.full_q)."""
+    """Pinocchio configuration, assembled from the model's joint indices (not Robot.full_q);
+    a continuous joint's angle as its (cos, sin) pair."""
     model = robot.model
     x = pin.neutral(model)
     for names, values in ((robot.base_joints, xi), (robot.arm_joints, q)):
         for j, value in zip(joint_ids(model, names), values):
-            x[model.joints[j].idx_q] = value
+            i = model.joints[j].idx_q
+            if model.joints[j].nq == 2:
+                x[i : i + 2] = math.cos(value), math.sin(value)
+            else:
+                x[i] = value
     return x
 
 
@@ -191,12 +207,23 @@ def axis_inertia(model: pin.Model, data: pin.Data, jid: int, a, o) -> float:
     Parallel axes: :math:`\sum_b a^T R_b I_b R_b^T a + m_b |a \times (c_b - o)|^2`
     [kg m^2], from the placements in ``data`` (after forward kinematics).
     """
+    return axes_inertia(model, data, model.subtrees[jid], (a, o), (a, o))
+
+
+def axes_inertia(model: pin.Model, data: pin.Data, bodies, axis_i, axis_j) -> float:
+    r"""Product of inertia of ``bodies`` about two axes ``(a, o)`` (direction, a point on it).
+
+    :math:`\sum_b a_i^T R_b I_b R_b^T a_j + m_b (a_i \times (c_b - o_i)) \cdot
+    (a_j \times (c_b - o_j))` [kg m^2]: the kinetic energy's coupling of unit rates
+    about the two axes, ``H_b[i, j]`` of two revolute base joints for the bodies beyond both.
+    """
+    (a_i, o_i), (a_j, o_j) = axis_i, axis_j
     total = 0.0
-    for b in model.subtrees[jid]:
+    for b in bodies:
         inertia, T = model.inertias[b], data.oMi[b]
-        R = T.rotation
-        arm_ = np.cross(a, T.act(inertia.lever) - o)
-        total += a @ R @ inertia.inertia @ R.T @ a + inertia.mass * arm_ @ arm_
+        R, c = T.rotation, T.act(inertia.lever)
+        v_i, v_j = np.cross(a_i, c - o_i), np.cross(a_j, c - o_j)
+        total += a_i @ R @ inertia.inertia @ R.T @ a_j + inertia.mass * v_i @ v_j
     return float(total)
 
 
@@ -221,12 +248,14 @@ def test_dimensions_masses_and_springs(arm):
     path = robot_data_file(urdf) if urdf.startswith("package://") else ROOT / "recipes" / urdf
     path = Path(path).resolve()
     arm_mass = sum(i.mass for i in pin.buildModelFromUrdf(str(path)).inertias)
-    mount = section.get("mount")
-    # mounting (and locking the Panda's fingers) neither adds nor loses mass
+    mount, given = section.get("mount"), section.get("base") or {}
+    # mounting (and locking the Panda's fingers, TALOS's 23 joints) neither adds nor loses mass
     base_mass = mount["mass"] if mount else 0.0
     assert robot.total_mass == pytest.approx(base_mass + arm_mass, rel=1e-12)
     if mount:
         K, D = mount["stiffness"], mount["damping"]
+    elif "stiffness" in given:  # the URDF's own joints, their springs in the recipe (TALOS)
+        K, D = given["stiffness"], given["damping"]
     else:  # the URDF's <compliance> elements, read here with ElementTree
         joints = {j.get("name"): j for j in ET.parse(path).getroot().iter("joint")}
         elements = [joints[b].find("compliance") for b in robot.base_joints]
@@ -269,38 +298,57 @@ def test_inertia_blocks_match_rnea_mass_matrix(arm):
 def test_base_rows_are_the_generalised_momentum_of_the_base(arm):
     r"""Row i of ``[H_b H_bm]``: the momentum conjugate to base coordinate i, per unit velocity.
 
-    With all mass beyond the base joints, it is the system's spatial momentum
-    (``computeCentroidalMomentum``, carried from the CoM to the world origin)
-    projected on the joint's world motion axis: the linear momentum along
-    ``a`` (prismatic), the angular momentum about the axis (revolute).
+    It is the spatial momentum of the bodies beyond base joint i
+    (``computeCentroidalMomentum`` of the model with the other bodies weightless,
+    carried from their CoM to the world origin) projected on the joint's world
+    motion axis: the linear momentum along ``a`` (prismatic), the angular
+    momentum about the axis (revolute).  A mount carries every body on each of
+    its joints; where the compliant joints are the URDF's own (TALOS's torso),
+    the bodies below them (legs, pelvis) are fixed to the world, and the first
+    torso link moves with the yaw only.
     """
     robot = arm.robot
     model = robot.model
-    data = model.createData()
     bv, av = v_index(model, robot.base_joints), v_index(model, robot.arm_joints)
-    for jid in joint_ids(model, robot.base_joints):
-        assert subtree_mass(model, jid) == pytest.approx(robot.total_mass, rel=1e-12)
+    jids = joint_ids(model, robot.base_joints)
+    fixed = model.inertias[0].mass  # the bodies on the world (universe) joint [kg]
+    assert subtree_mass(model, jids[0]) + fixed == pytest.approx(robot.total_mass, rel=1e-12)
+    if section_of(arm).get("mount"):
+        assert fixed == 0.0
+        for jid in jids:
+            assert subtree_mass(model, jid) == pytest.approx(robot.total_mass, rel=1e-12)
+    beyond = [weightless_outside(model, jid) for jid in jids]
     for xi, q in configurations(arm):
         kin = robot.kinematics(xi, q)
         x = configuration(robot, xi, q)
+        data = model.createData()
         pin.computeJointJacobians(model, data, x)
-        S = [
-            pin.getJointJacobian(model, data, j, pin.WORLD)[:, v]
-            for j, v in zip(joint_ids(model, robot.base_joints), bv)
-        ]
+        S = [pin.getJointJacobian(model, data, j, pin.WORLD)[:, v] for j, v in zip(jids, bv)]
         rows = np.empty((robot.k, model.nv))
-        for col, v in enumerate(np.eye(model.nv)):
-            hg = pin.computeCentroidalMomentum(model, data, x, v)
-            c = data.com[0]
-            h_origin = np.concatenate((hg.linear, hg.angular + np.cross(c, hg.linear)))
-            rows[:, col] = [s @ h_origin for s in S]
+        for i, (s, sub) in enumerate(zip(S, beyond)):
+            data_i = sub.createData()
+            for col, v in enumerate(np.eye(model.nv)):
+                hg = pin.computeCentroidalMomentum(sub, data_i, x, v)
+                c = data_i.com[0]
+                rows[i, col] = s @ np.concatenate((hg.linear, hg.angular + np.cross(c, hg.linear)))
         tol = 1e-12 * max(1.0, np.abs(rows).max())
         np.testing.assert_allclose(kin.H_b, rows[:, bv], atol=tol)
         np.testing.assert_allclose(kin.H_bm, rows[:, av], atol=tol)
 
 
+def weightless_outside(model: pin.Model, jid: int) -> pin.Model:
+    """A copy of ``model`` whose bodies outside joint ``jid``'s subtree weigh nothing."""
+    out = pin.Model(model)
+    inside = set(model.subtrees[jid])
+    for b in range(model.njoints):
+        if b not in inside:
+            out.inertias[b] = pin.Inertia.Zero()
+    return out
+
+
 def test_base_inertia_closed_forms(arm):
-    r"""Prismatic along ``a``: ``H_b = m``, ``H_bm = m a^T J_CoM``; revolute: ``H_b = I_axis``.
+    r"""Prismatic along ``a``: ``H_b = m``, ``H_bm = m a^T J_CoM``; revolute: ``H_b = I_axis``,
+    and between two revolute joints the product of inertia (:func:`axes_inertia`).
 
     ``m`` is the mass beyond the joint, ``J_CoM`` the Jacobian of that
     subtree's centre of mass (``jacobianSubtreeCenterOfMass``);
@@ -333,10 +381,13 @@ def test_base_inertia_closed_forms(arm):
                 assert kin.H_b[i, i] == pytest.approx(I_axis, rel=1e-12)
         for i, j in itertools.permutations(range(robot.k), 2):
             (ki, ai, _), (kj, aj, _) = axes[i], axes[j]
+            both = set(model.subtrees[jids[i]]) & set(model.subtrees[jids[j]])
             if ki == kj == "P":  # two translations: the mass beyond both, times a_i . a_j
-                both = set(model.subtrees[jids[i]]) & set(model.subtrees[jids[j]])
                 m_both = sum(model.inertias[b].mass for b in both)
                 assert kin.H_b[i, j] == pytest.approx(m_both * ai @ aj, abs=1e-12)
+            elif ki == kj == "R":  # two rotations (Z1, TALOS): the product of inertia
+                I_ij = axes_inertia(model, data, both, axes[i][1:], axes[j][1:])
+                assert kin.H_b[i, j] == pytest.approx(I_ij, abs=1e-12 * kin.H_b.max())
 
 
 # ------------------------------------------------------------- 3. null space
@@ -380,16 +431,17 @@ def test_null_space_identities(arm):
             assert volume2 == pytest.approx(det_JJt * det_A, rel=1e-8)
 
 
-def injected_damping(exp, kin, mode: str) -> np.ndarray:
+def injected_damping(res, kin, mode: str) -> np.ndarray:
     r""":math:`\Gamma` of a pinv_sc mode (:math:`H_{bm}\dot q_n = \Gamma G_b\Delta\xi`) at ``kin``.
 
     ``exact``: :math:`I`.  ``damped``: :math:`\det^2/(\det^2 + \lambda^2)\,I` for a
-    square :math:`J_{vs}`, else :math:`A(A + \lambda^2 I)^{-1}`, :math:`A = H_{bm}PH_{bm}^T`.
+    square :math:`J_{vs}`, else :math:`A(A + \lambda^2 I)^{-1}`, :math:`A = H_{bm}PH_{bm}^T`;
+    :math:`\lambda` the resolver's, absolute or fixed at its first step from ``lam_rel``.
     """
     k = kin.k
     if mode == "exact":
         return np.eye(k)
-    lam = exp.resolver.lam
+    lam = res.lam if res.lam is not None else res.resolved()["lam"]
     if kin.J_vs is not None:
         det = np.linalg.det(kin.J_vs)
         return det * det / (det * det + lam * lam) * np.eye(k)
@@ -425,7 +477,7 @@ def test_pinv_sc_command_tracks_and_suppresses(arm, mode):
         dq_n = dq - np.linalg.pinv(kin.J) @ v_ref
         np.testing.assert_allclose(kin.J @ dq_n, 0.0, atol=1e-10 * max(1.0, np.abs(dq_n).max()))
         target = (
-            injected_damping(arm, kin, "exact" if mode == "exact" else "damped") @ arm.G_b @ dxi
+            injected_damping(res, kin, "exact" if mode == "exact" else "damped") @ arm.G_b @ dxi
         )
         np.testing.assert_allclose(
             kin.H_bm @ dq_n, target, rtol=1e-7, atol=1e-9 * np.abs(target).max()
@@ -495,26 +547,35 @@ def free_vibration(model, K, D, xi_rest, xi_start, dt, duration) -> tuple[np.nda
 def gravity_stiffness(robot, xi, q) -> np.ndarray:
     r"""Gravity stiffness :math:`\partial g_b / \partial\xi` of the locked system, closed form.
 
-    A translation does not change the gravity load: zero.  A rotation about
-    axis ``a`` through ``o``: :math:`V'' = -\sum_b m_b\, g \cdot (a (a\cdot r_b) - r_b)`,
-    :math:`r_b = c_b - o`.
+    Base joint ``j`` moves the CoM :math:`c_b` of a body beyond it by
+    :math:`s_j = a_j \times (c_b - o_j)` per unit rate (revolute, axis ``a_j`` through
+    ``o_j``) or :math:`s_j = a_j` (prismatic); a joint ``i`` at or before ``j`` turns
+    that motion with its angular rate :math:`\omega_i = a_i` (revolute) or 0
+    (prismatic).  :math:`V'' _{ij} = -\sum_b m_b\, g \cdot (\omega_i \times s_j)`, over the
+    bodies beyond ``j``: zero for translations, :math:`-\sum_b m_b\, g \cdot (a (a\cdot r_b) - r_b)`
+    for one rotation (:math:`r_b = c_b - o`).
     """
     model = robot.model
     x = configuration(robot, xi, q)
     axes = base_axes(robot, x)
     if all(kind == "P" for kind, _, _ in axes):
         return np.zeros((robot.k, robot.k))
-    assert robot.k == 1, "closed form for one revolute base coordinate only"
-    _, a, o = axes[0]
     data = model.createData()
     pin.forwardKinematics(model, data, x)
     g = model.gravity.linear
-    total = 0.0
-    for b in model.subtrees[joint_ids(model, robot.base_joints)[0]]:
-        inertia = model.inertias[b]
-        r = data.oMi[b].act(inertia.lever) - o
-        total -= inertia.mass * g @ (a * (a @ r) - r)
-    return np.array([[total]])
+    jids = joint_ids(model, robot.base_joints)
+    K = np.zeros((robot.k, robot.k))
+    for i, j in itertools.product(range(robot.k), repeat=2):
+        if axes[i][0] == "P" or jids[j] not in model.subtrees[jids[i]]:
+            continue  # symmetric: the pair is counted from the joint nearer the world
+        (_, a_i, _), (kind_j, a_j, o_j) = axes[i], axes[j]
+        for b in model.subtrees[jids[j]]:
+            inertia = model.inertias[b]
+            c = data.oMi[b].act(inertia.lever)
+            s = np.cross(a_j, c - o_j) if kind_j == "R" else a_j
+            K[i, j] -= inertia.mass * g @ np.cross(a_i, s)
+        K[j, i] = K[i, j]
+    return K
 
 
 def mode_runs(exp):
@@ -527,7 +588,11 @@ def mode_runs(exp):
     ]
 
 
-def identify_modes(exp, locked, K, D, xi_c, xi_rest, omega, V, amplitude=1e-3):
+#: Amplitude of the mode shapes excited in :func:`identify_modes` [m or rad].
+AMPLITUDE = 1e-3
+
+
+def identify_modes(exp, locked, K, D, xi_c, xi_rest, omega, V, amplitude=AMPLITUDE):
     """Excite each mode shape from ``xi_c``: identified (omega_d, zeta) per mode, worst leakage.
 
     Leakage: the largest modal coordinate of the other modes, relative to the
@@ -558,10 +623,14 @@ def test_base_modes_undamped_without_gravity(arm):
         np.testing.assert_allclose(pin.crba(locked, locked.createData(), xi), kin.H_b, rtol=1e-12)
         omega, V = base_modes(kin.H_b, kin.K_b)
         zero = np.zeros((robot.k, robot.k))
-        found, leak = identify_modes(arm, locked, kin.K_b, zero, xi, xi, omega, V)
+        found, leak = identify_modes(arm, locked, kin.K_b, zero, xi, xi, omega, V, AMPLITUDE)
         np.testing.assert_allclose(found[:, 0], omega, rtol=1e-4)
         np.testing.assert_allclose(found[:, 1], 0.0, atol=1e-4)
-        assert leak < 1e-6  # the eigenvectors are the mode shapes: the other mode stays at rest
+        # the eigenvectors are the mode shapes: the other mode stays at rest; about two axes
+        # (Z1, TALOS) H_b turns with the tilt, a coupling of the order of the amplitude
+        # (measured 0.83 and 0.065 times it)
+        rotations = sum(kind == "R" for kind, _, _ in base_axes(robot, configuration(robot, xi, q)))
+        assert leak < (AMPLITUDE if rotations > 1 else 1e-6)
 
 
 def test_base_modes_damped_under_gravity(arm):
@@ -602,7 +671,9 @@ def test_base_modes_damped_under_gravity(arm):
 
 
 def test_base_frequency_closed_forms(arm):
-    r"""Arm locked: :math:`\omega = \sqrt{k/m}` (translating base), :math:`\sqrt{k/I}` (tilting)."""
+    r"""Arm locked: :math:`\omega = \sqrt{k/m}` (translating base), :math:`\sqrt{k/I}` (tilting);
+    for two rotations (Z1, TALOS) :math:`\omega^2` the eigenvalues of :math:`H^{-1}K_b`, ``H``
+    the moments and the product of inertia about the two axes (:func:`axes_inertia`)."""
     robot = arm.robot
     model = robot.model
     for xi, q in mode_runs(arm):
@@ -616,11 +687,20 @@ def test_base_frequency_closed_forms(arm):
             closed = [
                 math.sqrt(robot.K_b[i, i] / subtree_mass(model, j)) for i, j in enumerate(jids)
             ]
-        else:  # one tilting coordinate: the moment of inertia about its axis
+        elif robot.k == 1:  # one tilting coordinate: the moment of inertia about its axis
             data = model.createData()
             pin.forwardKinematics(model, data, configuration(robot, xi, q))
             _, a, o = axes[0]
             closed = [math.sqrt(robot.K_b[0, 0] / axis_inertia(model, data, jids[0], a, o))]
+        else:  # rotations about several axes, the bodies beyond both joints for each pair
+            assert all(kind == "R" for kind, _, _ in axes)
+            data = model.createData()
+            pin.forwardKinematics(model, data, configuration(robot, xi, q))
+            H = np.empty((robot.k, robot.k))
+            for i, j in itertools.product(range(robot.k), repeat=2):
+                both = set(model.subtrees[jids[i]]) & set(model.subtrees[jids[j]])
+                H[i, j] = axes_inertia(model, data, both, axes[i][1:], axes[j][1:])
+            closed = np.sqrt(scipy.linalg.eigh(robot.K_b, H, eigvals_only=True))
         np.testing.assert_allclose(np.sort(omega), np.sort(closed), rtol=1e-12)
     if arm.name == "panda_pinv_sc":  # the recipe's comment: 29.8 rad/s with the 22.5 kg it carries
         assert omega[0] == pytest.approx(29.8, abs=0.05)
