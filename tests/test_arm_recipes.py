@@ -11,7 +11,8 @@ the README reports:
   stay within the joint speed limits, and its commands are unbounded near
   the singularities (the reason for the singularity-consistent form); the
   joint-limit guard cuts them to the limits, the run completes, but on the
-  7-joint arms and the UR5 the tip leaves the path (``tracking_lost``).
+  7-joint arms, the UR5, the Z1 and TALOS the tip leaves the path
+  (``tracking_lost``), and on the Z1 and TALOS joints reach their end stops.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from conftest import PANDA_URI, ROOT, compare_runs, robot_data_file
 
 from trep_pin.compare import recipe_resolvers
 from trep_pin.metrics import summarize
+from trep_pin.preview import NEAR_KINEMATIC
 from trep_pin.recipe import load_recipe
 from trep_pin.validity import assess
 
@@ -31,7 +33,18 @@ ARMS = {
     "panda": PANDA_URI,
     "ur5": "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf",
     "xarm7": "package://example-robot-data/robots/xarm_description/urdf/xarm7.urdf",
+    "z1": "package://example-robot-data/robots/z1_description/urdf/z1.urdf",
+    "kinova": "package://example-robot-data/robots/kinova_description/robots/kinova.urdf",
+    "talos": "package://example-robot-data/robots/talos_data/robots/talos_reduced.urdf",
 }
+#: Arms on which ``exact`` asks for more than the speed limits before pinv's vibration has
+#: built up: its commands pass the limits within this time [s] (the 4R's start is next to an
+#: algorithmic singularity; TALOS's exact law cancels the tracking motion's momentum too).
+EXACT_SATURATES_AT_ONCE = {"planar_4r": 0.005, "talos": 0.5}
+#: Arms on which the guard's cut ``exact`` keeps the path (the others: ``tracking_lost``).
+EXACT_KEEPS_THE_PATH = {"planar_4r", "kinova"}
+#: Arms on which ``exact`` drives joints onto their end stops (``joint_limit``).
+EXACT_ON_END_STOPS = {"z1", "talos"}
 
 
 @pytest.fixture(scope="module", params=list(ARMS))
@@ -53,15 +66,24 @@ def _rms(x: np.ndarray) -> float:
 
 
 def test_path_passes_near_a_kinematic_singularity(runs):
-    """det(J J^T) drops to under a third of its start value on the way (full stretch)."""
+    """sigma_min / sigma_max of J, the scale-free measure ``trep-pin preview`` warns on, falls
+    below its threshold 0.1 on the way (full stretch; measured 0.020 Panda to 0.082 Jaco2),
+    from half (Jaco2) to a thirteenth (Z1) of its start value (every 10 ms of the run)."""
     for name in ("pinv_sc", "qp"):
         tr = runs[name]
-        assert np.min(tr.det_JJt[: tr.count]) < 0.33 * tr.det_JJt[0], name
+        ratio = [_inverse_condition(tr, i) for i in range(0, tr.count, 10)]
+        assert min(ratio) < NEAR_KINEMATIC, name
+        assert min(ratio) < 0.55 * ratio[0], name
+
+
+def _inverse_condition(tr, i: int) -> float:
+    s = np.linalg.svd(tr.robot.kinematics(tr.xi[i], tr.q[i]).J, compute_uv=False)
+    return float(s[-1] / s[0])
 
 
 def test_pinv_alone_vibrates(runs):
     s = summarize(runs["pinv"])
-    # at least 1 cm (10 mrad for the xArm7's tilting base) at some time
+    # at least 1 cm (10 mrad for the tilting bases of the xArm7 and Z1, TALOS's torso)
     assert s.max_abs_xi > 0.01
 
 
@@ -106,13 +128,13 @@ def test_exact_cancels_vibration_until_its_commands_saturate(runs):
     n = min(exact.count, pinv.count)
     over = (np.abs(exact.dq_res[:n]) > exact.robot.dq_max).any(axis=1)
     end = int(np.argmax(over)) if over.any() else n
-    if runs["arm"] == "planar_4r":
-        # the start is next to an algorithmic singularity: the commands saturate at once
-        assert end <= 5
+    if runs["arm"] in EXACT_SATURATES_AT_ONCE:
+        assert exact.t[end] < EXACT_SATURATES_AT_ONCE[runs["arm"]]  # measured 4R 1 ms, TALOS 0.36 s
         return
     assert exact.t[end] > 0.5  # a stretch of the path long enough to mean something
     # measured: 0.3 % (Panda), 0.7 % (UR5), 2.3 % (xArm7, its tilting base under gravity;
-    # 2.27 % with RK4 at 32 sub-steps too: the first-order step gave 1.7 %)
+    # 2.27 % with RK4 at 32 sub-steps too: the first-order step gave 1.7 %), 1.7 % (Z1),
+    # 0.1 % (Jaco2)
     bound = 0.03
     assert _rms(exact.dxi[:end]) < bound * _rms(pinv.dxi[:end])
 
@@ -120,7 +142,8 @@ def test_exact_cancels_vibration_until_its_commands_saturate(runs):
 def test_exact_commands_are_unbounded_near_singularities(runs):
     """Where det J_vs (or the measure) nears zero the exact solution asks for huge speeds;
     the guard sends at most the velocity limits, and where that cannot keep the path
-    the run says so (measured: 58 mm Panda, 28 mm UR5, 76 mm xArm7; the 4R keeps it)."""
+    the run says so (measured: 58 mm Panda, 28 mm UR5, 76 mm xArm7, 57 mm Z1, 44 mm TALOS;
+    the 4R and the Jaco2 keep it, within 2.7 and 1.5 mm)."""
     tr = runs["exact"]
     exact, sc = summarize(tr), summarize(runs["pinv_sc"])
     assert exact.max_abs_dq_res > 100 * sc.max_abs_dq_res
@@ -128,7 +151,7 @@ def test_exact_commands_are_unbounded_near_singularities(runs):
     assert np.all(np.abs(tr.dq_cmd[:-1]) <= vmax + 1e-12)
     codes = [w.code for w in assess(tr)]
     assert "command_saturated" in codes
-    if runs["arm"] == "planar_4r":
+    if runs["arm"] in EXACT_KEEPS_THE_PATH:
         assert tr.completed and exact.max_e_track < 5e-3
     else:
         assert exact.max_e_track > 5 * sc.max_e_track
@@ -136,8 +159,12 @@ def test_exact_commands_are_unbounded_near_singularities(runs):
 
 
 def test_no_joint_leaves_its_limits(runs):
+    """But where ``exact`` drives joints onto their end stops (Z1, TALOS): it says so."""
     for name in ("pinv", "pinv_sc", "exact", "qp"):
         tr = runs[name]
         r = tr.robot
+        if name == "exact" and runs["arm"] in EXACT_ON_END_STOPS:
+            assert tr.in_contact.any() and "joint_limit" in {w.code for w in assess(tr)}
+            continue
         assert np.all(tr.q <= r.q_max) and np.all(tr.q >= r.q_min), name
         assert not tr.in_contact.any(), name
