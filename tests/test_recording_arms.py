@@ -197,3 +197,23 @@ def test_the_comparison_instances_stand_where_the_single_recording_draws_the_lin
     # robot "a" at the scene's origin offset, "b" beside it along x: the same y and z
     np.testing.assert_allclose(first[:, 1:], np.tile(link7[1:], (2, 1)), atol=1e-6)
     assert first[1, 0] > first[0, 0]
+
+
+def test_a_urdf_naming_package_meshes_is_drawn_from_a_copy_with_their_paths():
+    """Rerun finds ``package://`` meshes only through ``ROS_PACKAGE_PATH``: a URDF used
+    without a mount (TALOS's, whose torso joints are the base) is drawn from a copy with
+    each mesh at its absolute path, written once; the mounted URDFs, TREP-R's as they are."""
+    from trep_pin.composition import cache_dir
+    from trep_pin.recording.geometry import drawn_urdf
+
+    path = robot_data_file(PANDA_URI)  # its meshes: package://example-robot-data/...
+    drawn = drawn_urdf(path)
+    assert drawn.parent == cache_dir() and drawn.name.startswith("panda-drawn-")
+    meshes = [m.get("filename") for m in ET.parse(drawn).getroot().iter("mesh")]
+    assert len(meshes) >= 20
+    assert all(Path(m).is_absolute() and Path(m).is_file() for m in meshes)
+    names = [ln.get("name") for ln in ET.parse(path).getroot().iter("link")]
+    assert [ln.get("name") for ln in ET.parse(drawn).getroot().iter("link")] == names
+    assert drawn_urdf(path) == drawn and drawn_urdf(drawn) == drawn
+    trep_r = ROOT / "robots" / "trep_r.urdf"
+    assert drawn_urdf(trep_r) == trep_r

@@ -6,18 +6,27 @@ The moving joints' transforms follow column-wise
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pyarrow as pa
 import rerun as rr
 
+from .. import packages
+from ..composition import cache_dir
+from ..meshes import resolve_mesh
 from ..robot import Robot
 from .stream import STATIC_TRANSFORMS
 
 __all__ = [
     "MIN_LUMINANCE",
+    "drawn_urdf",
     "log_robot",
     "link_frame_id",
     "log_static_transforms",
@@ -89,6 +98,36 @@ def log_robot(
     """
     rr.send_chunks(robot_chunks(tree, prefix) if chunks is None else chunks, recording=rec)
     log_static_transforms(rec, tree, robot, prefix)
+
+
+def drawn_urdf(urdf_path: str | Path) -> Path:
+    """The URDF file the viewer draws: ``urdf_path``, or where it names meshes by
+    ``package://`` URI (example-robot-data's TALOS, used without a mount), which Rerun
+    finds only through ``ROS_PACKAGE_PATH``, a copy with every mesh found at its absolute
+    path, written once to the folder of composed URDFs
+    (:func:`~trep_pin.composition.cache_dir`).  A mounted arm's URDF has them already."""
+    path = Path(urdf_path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError):
+        return path  # the viewer says what is wrong with it
+    meshes = list(root.iter("mesh"))
+    if not any(packages.is_package_uri(m.get("filename", "")) for m in meshes):
+        return path
+    for mesh in meshes:
+        found = resolve_mesh(mesh.get("filename", ""), path.parent)
+        if found is not None:
+            mesh.set("filename", str(found))
+    text = ET.tostring(root, encoding="unicode")
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    out = folder / f"{path.stem}-drawn-{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
+    if not out.is_file():
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".urdf.tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, out)
+    return out
 
 
 def robot_chunks(tree: rr.urdf.UrdfTree, prefix: str = "") -> list[rr.chunk.Chunk]:

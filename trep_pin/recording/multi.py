@@ -45,7 +45,7 @@ from .framing import (
     with_points,
     workspace_box,
 )
-from .geometry import log_static_transforms, robot_chunks, visual_points
+from .geometry import drawn_urdf, log_static_transforms, robot_chunks, visual_points
 from .motion import GROWING, log_motion
 from .shared_geometry import MeshUse, log_shared_geometry, robot_poses, split_visuals
 from .stream import (
@@ -152,7 +152,7 @@ def _urdf_tree(run: RecordedRun) -> rr.urdf.UrdfTree:
     urdf = Path(run.experiment.robot.source)
     if not urdf.is_file():
         raise ModelError(f"{urdf}: URDF file of run {run.label!r} not found")
-    return rr.urdf.UrdfTree.from_file_path(urdf, frame_prefix=f"{run.key}/")
+    return rr.urdf.UrdfTree.from_file_path(drawn_urdf(urdf), frame_prefix=f"{run.key}/")
 
 
 def _run_colors(count: int) -> list[Color]:

@@ -55,7 +55,7 @@ from .framing import (
     with_points,
     workspace_box,
 )
-from .geometry import log_robot, robot_chunks, visual_points
+from .geometry import drawn_urdf, log_robot, robot_chunks, visual_points
 from .motion import GROWING, log_motion
 from .run_plots import ACTUAL_COLOR, diagnostics_view, log_run_series, run_plot_views
 from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id, rrd_file
@@ -133,7 +133,7 @@ def _urdf_tree(tr: Trajectory, urdf_path: pathlib.Path | None) -> rr.urdf.UrdfTr
         raise ModelError(
             f"{urdf}: URDF file not found; pass urdf_path= for a robot not loaded from a file"
         )
-    return rr.urdf.UrdfTree.from_file_path(urdf)
+    return rr.urdf.UrdfTree.from_file_path(drawn_urdf(urdf))
 
 
 def _log_paths(
