@@ -33,7 +33,10 @@ SIZE = "1600x1000"
 #: The comparisons: name -> the arguments of ``trep-pin compare``.
 COMPARISONS = {
     "trep_r": [f"recipes/trep_r_{r}.yaml" for r in ("pinv", "pinv_sc", "exact", "qp")],
-    **{arm: [f"recipes/{arm}_pinv_sc.yaml"] for arm in ("planar_4r", "panda", "ur5", "xarm7")},
+    **{
+        arm: [f"recipes/{arm}_pinv_sc.yaml"]
+        for arm in ("planar_4r", "panda", "ur5", "xarm7", "z1", "kinova", "talos")
+    },
 }
 
 

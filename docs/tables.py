@@ -39,20 +39,28 @@ from trep_pin.validity import status_label
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "tables"
 FIGURES = ROOT / "docs" / "figures"
-ARMS = {"planar_4r": "4R", "panda": "Panda", "ur5": "UR5", "xarm7": "xArm7"}
+ARMS = {
+    "planar_4r": "4R",
+    "panda": "Panda",
+    "ur5": "UR5",
+    "xarm7": "xArm7",
+    "z1": "Z1",
+    "kinova": "Jaco2",
+    "talos": "TALOS",
+}
 
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 def _g(x: float | None, scale: float = 1e3) -> str:
-    """Three significant digits, ``2.86·10⁶`` from 10⁴ on and ``5.56·10⁻⁵`` below 10⁻³;
-    ``–`` for none (mm by default)."""
+    """Three significant digits, ``1510`` below 10⁴, ``2.86·10⁶`` from 10⁴ on and
+    ``5.56·10⁻⁵`` below 10⁻³; ``–`` for none (mm by default)."""
     if x is None or x != x:
         return "–"
     v = x * scale
     if v == 0 or 1e-3 <= abs(v) < 1e4:
-        return f"{v:.3g}"
+        return f"{float(f'{v:.3g}'):g}"  # not 1.51e+03 from 10³ on
     mantissa, exponent = f"{v:.2e}".split("e")
     return f"{mantissa}·10{str(int(exponent)).translate(_SUPERSCRIPT)}"
 

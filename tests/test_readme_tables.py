@@ -5,8 +5,8 @@ which takes minutes: the RK4 reference of each run at 11 to 39 sub-steps per
 control period costs 5–40× the run.  Here every run is simulated as the table
 says (the same recipes, resolvers and code) without that check and the tables
 must equal the README's, cell by cell, but for the ``not_converged`` codes the
-check adds: those are asserted to be exactly the ``exact`` resolver's rows,
-which the README explains (tests/test_convergence.py checks the check itself).
+check adds: those are asserted to be exactly the rows the README explains (the
+``exact`` resolver's but on the Jaco2, and ``pinv`` on the Z1 and TALOS) (tests/test_convergence.py checks the check itself).
 A change that moves a figure must update the README in the same commit
 (``docs/tables.py``).
 """
@@ -55,7 +55,9 @@ def test_trep_r_table_is_the_readme_s():
 def arm_rows():
     """Each arm recipe's compare runs, as the table shows them: {arm: [row, ...]}."""
     for uri in ("panda_description/urdf/panda.urdf", "ur_description/urdf/ur5_robot.urdf",
-                "xarm_description/urdf/xarm7.urdf"):  # fmt: skip
+                "xarm_description/urdf/xarm7.urdf", "z1_description/urdf/z1.urdf",
+                "kinova_description/robots/kinova.urdf",
+                "talos_data/robots/talos_reduced.urdf"):  # fmt: skip
         robot_data_file(f"package://example-robot-data/robots/{uri}")
     return {
         arm: [{"run": label, **run.summary} for label, run in compare_runs(arm)]
@@ -65,7 +67,8 @@ def arm_rows():
 
 def test_arm_table_is_the_readme_s(arm_rows):
     text, not_converged = without_not_converged(readme_block("arms"))
-    assert not_converged == ["exact"] * 4
+    # the exact resolver's rows but the Jaco2's, and pinv's on the Z1 and TALOS
+    assert not_converged == ["exact"] * 4 + ["pinv", "exact"] + ["pinv", "exact"]
     generated = tables.arm_table(quiet, rows=arm_rows).splitlines()
     for line, expected in zip(generated, text.splitlines(), strict=True):
         assert line == expected
@@ -81,26 +84,31 @@ def ratios(arm_rows, resolver: str, figure: str) -> dict[str, float]:
 
 
 def test_readme_statements_about_the_arm_runs(arm_rows):
-    """ "pinv_sc cuts the largest deflection by 49 to 99 times and the late vibration by 200
-    (4R) to 100 000 times ... qp cuts the largest deflection by 24 (Panda) to 95 times";
-    every run completes ("no run diverges"), pinv_sc's are clean."""
-    peak = ratios(arm_rows, "pinv_sc", "max_abs_xi")
-    assert 49.0 <= min(peak.values()) < 50.0 and 98.5 <= max(peak.values()) < 99.5
-    late = ratios(arm_rows, "pinv_sc", "rms_xi_last_2s")
-    assert min(late, key=late.get) == "planar_4r" and 200.0 <= late["planar_4r"] < 250.0
-    assert 1e5 <= max(late.values()) < 1.2e5
-    qp = ratios(arm_rows, "qp", "max_abs_xi")
-    assert min(qp, key=qp.get) == "panda" and 23.5 <= qp["panda"] < 24.5
-    assert 94.5 <= max(qp.values()) < 95.5
+    """ "pinv_sc cuts the largest deflection by 41 (Z1) to 106 (Panda) times and the late
+    vibration by 230 (4R) to 100 000 (xArm7) times ... a clean result on every arm"; qp "the
+    largest deflection 41 (Z1) to 107 (Panda) times smaller, the late vibration 150 (4R) to
+    100 000 (xArm7) times, tracking within 1.2 mm, a clean result on every arm"; every run
+    completes ("no run diverges")."""
+    for resolver, peaks, lates in (
+        ("pinv_sc", (41.0, 42.0, 105.5, 106.5), (230.0, 235.0)),
+        ("qp", (41.0, 42.0, 106.5, 107.5), (150.0, 152.0)),
+    ):
+        peak = ratios(arm_rows, resolver, "max_abs_xi")
+        assert min(peak, key=peak.get) == "z1" and peaks[0] <= peak["z1"] < peaks[1]
+        assert max(peak, key=peak.get) == "panda" and peaks[2] <= peak["panda"] < peaks[3]
+        late = ratios(arm_rows, resolver, "rms_xi_last_2s")
+        assert min(late, key=late.get) == "planar_4r" and lates[0] <= late["planar_4r"] < lates[1]
+        assert max(late, key=late.get) == "xarm7" and 1e5 <= late["xarm7"] < 1.2e5
     for rows in arm_rows.values():
         assert all(row["status"] == "completed" for row in rows)
-        sc = next(row for row in rows if row["run"].startswith("pinv_sc"))
-        assert sc["warnings"] == []
+        for name in ("pinv_sc", "qp"):
+            row = next(row for row in rows if row["run"].startswith(name))
+            assert row["warnings"] == [] and row["max_e_track"] < 1.2e-3, name
 
 
 def test_readme_statements_about_the_vertical_arm():
-    """ "pinv diverges at 6.08 s; pinv_sc completes, a clean result, with 1.02 mm at most and
-    0.246 mm late RMS"."""
+    """ "pinv diverges at 6.08 s; pinv_sc completes, a clean result, with 1.00 mm at most and
+    0.241 mm late RMS"."""
     from trep_pin.compare import ResolverSpec, with_resolver
     from trep_pin.job import simulate_recipe
     from trep_pin.recipe import load_recipe
@@ -110,8 +118,8 @@ def test_readme_statements_about_the_vertical_arm():
     assert pinv["status"] == "diverged" and f"{pinv['t_end']:.2f}" == "6.08"
     sc = simulate_recipe(recipe).summary
     assert sc["status"] == "completed" and sc["warnings"] == []
-    assert f"{sc['max_abs_xi'] * 1e3:.3g}" == "1.02"
-    assert f"{sc['rms_xi_last_2s'] * 1e3:.3g}" == "0.246"
+    assert f"{sc['max_abs_xi'] * 1e3:.2f}" == "1.00"
+    assert f"{sc['rms_xi_last_2s'] * 1e3:.3g}" == "0.241"
 
 
 @pytest.mark.parametrize("name", ["results", "arms"])
