@@ -35,12 +35,12 @@ target ``added`` and tracking met the QP's self-motion is ``pinv_sc``'s damped
 projector form with this :math:`\lambda` (``docs/method.md``, §3.12): the two
 resolvers share one scale-free damping.
 
-How the defaults were chosen (``docs/method.md``, §3.12): on every shipped
-arm recipe (TREP-R, the vertical 3R, the planar 4R on two base
-coordinates, the Panda, the UR5 on two coordinates, the xArm7 on a tilting
-pedestal), the values for which the late RMS deflection falls at least 10x
-below ``pinv``'s with the tracking error under 5 mm and no saturation
-warning; the default lies inside every arm's range.
+How the defaults were chosen (``docs/method.md``, §3.12): on the shipped arm
+recipes (TREP-R, the vertical 3R, the planar 4R on two base coordinates, the
+Panda, the UR5 on two coordinates, the xArm7 on a tilting pedestal; then the
+Z1, the Jaco2 and TALOS's arm), values for which the late RMS deflection
+falls at least 10x below ``pinv``'s with the tracking error under 5 mm and no
+saturation warning; the defaults lie inside every one of these arms' ranges.
 """
 
 from __future__ import annotations
