@@ -417,6 +417,28 @@ def test_qp_added_momentum_is_pinv_sc_s_damped_projector_form(tracking, task_axe
     assert np.abs(total.solve(kin, v, REF).dq - expected).max() > 1e-3 * np.abs(expected).max()
 
 
+def test_qp_weights_at_their_bounds_are_taken():
+    """The smallest relative regulariser, 1e-15, and weights whose largest over epsilon is
+    just within 1e15 (w_vs 0 counts as nothing) are accepted."""
+    assert QP(epsilon_rel=1e-15).epsilon_rel == 1e-15
+    assert QP(w_track=1e-3, w_vs=0.0, epsilon=1e-17).epsilon == 1e-17
+
+
+def test_qp_suppression_from_a_string_built_at_run_time_is_the_literal_s(robot, kin):
+    """A recipe's ``suppression`` is a string read from YAML, not the interned literal."""
+    for value in ("added", "total"):
+        built = setup(robot, "qp", {"suppression": "".join(list(value))})
+        literal = setup(robot, "qp", {"suppression": value})
+        np.testing.assert_array_equal(built.solve(kin, V_REF, REF).dq,
+                                      literal.solve(kin, V_REF, REF).dq)  # fmt: skip
+
+
+def test_qp_with_j_zero_at_the_start_asks_for_an_absolute_epsilon(robot, kin):
+    res = setup(robot, "qp")
+    with pytest.raises(ResolverError, match="J is zero at the start.*give epsilon"):
+        res.solve(kin._replace(J=np.zeros_like(kin.J)), V_REF, REF)
+
+
 def test_qp_defaults_on_an_arm_without_redundancy_weigh_no_momentum():
     """n = m (TREP-R with x, y, rz): no self-motion to couple, so the relative w_vs is 0 and
     the QP is damped least-squares tracking, epsilon = 1e-5 sigma_max(J)^2."""
@@ -469,6 +491,7 @@ def test_qp_vibration_term_alone(robot, kin):
         ({"w_track": 0.0}, "epsilon_rel is relative to w_track, which is 0"),
         ({"w_track": 0.0, "w_vs": 1.0}, "epsilon_rel is relative to w_track, which is 0"),
         ({"suppression": "partial"}, r"suppression must be one of \['added', 'total'\]"),
+        ({"w_track": -0.5}, "w_track must be >= 0"),
     ],
 )
 def test_qp_bad_parameters(params, message):
