@@ -417,3 +417,26 @@ def test_an_error_in_a_path_of_one_s_own_ends_the_run_at_the_step_that_asked():
     assert tr.failed and tr.count >= 11
     np.testing.assert_allclose(tr.t[:11], np.arange(11) * 1e-3, rtol=0, atol=1e-15)
     assert np.isfinite(tr.dq_cmd[:11]).all()
+
+
+def test_the_guard_marks_only_the_joints_it_changed_when_one_keeps_its_command():
+    """With the last two links in line (q3 = 0) the self-motion n_b leaves joint 1 still
+    (its cofactor vanishes): a command too fast along n_b is brought within the limits by
+    changing joints 2 and 3 alone, and only they are marked."""
+
+    class Kicked(Pinv):
+        def solve(self, kin, v_ref, ref):
+            dq = super().solve(kin, v_ref, ref).dq
+            if ref.t == 0.0:
+                dq = dq + 8.0 * kin.n_b / np.abs(kin.n_b).max()  # joint 3 past its 6 rad/s
+            return Resolution(dq)
+
+    robot = make_trep_r()
+    q0 = np.array([0.5, 1.0, 0.0])
+    path = Arc.through(robot.tip_position(np.zeros(1), q0), radius=0.05, duration=6.0)
+    exp = Experiment(robot, path, Kicked(), K, G_B, q0, 0.003, Simulator(robot))
+    tr = simulate(exp)
+    assert robot.kinematics(tr.xi[0], tr.q[0]).n_b[0] == 0.0
+    changed = tr.dq_cmd[0] != tr.dq_res[0]
+    assert changed.tolist() == [False, True, True]
+    np.testing.assert_array_equal(tr.limited[0], changed)
