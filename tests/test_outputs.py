@@ -227,3 +227,14 @@ def test_figures_table_is_narrow_and_names_units_as_the_summary_table_does():
     mixed = figures_table(deflection_rows(["m", "rad"]), label="recipe").splitlines()
     assert "| max \\|Δξ\\| | rms Δξ, last 2 s |" in mixed[0]
     assert mixed[3] == "| r1 | 1 mrad | 0.1 mrad | 2 | 1 |"
+
+
+def test_deflection_units_shown_in_milli_and_an_empty_table():
+    """m -> mm, rad -> mrad, a mixed base's "m, rad" -> "mm, mrad"; a table of no runs is
+    its header alone, without a deflection unit (none is shared)."""
+    from trep_pin.outputs import milli, summary_table
+
+    assert [milli(u) for u in ("m", "rad", "m, rad")] == ["mm", "mrad", "mm, mrad"]
+    head, rule = summary_table([]).splitlines()
+    assert "max \\|Δξ\\| |" in head and "rms Δξ last 2 s |" in head and "[mm]" in head
+    assert rule == "|" + "---|" * 10
