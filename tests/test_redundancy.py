@@ -781,3 +781,38 @@ def test_exact_mode_at_an_exactly_singular_matrix_asks_for_infinite_speed(robots
     res = quiet_setup(robot, "pinv_sc", {"mode": "exact", "posture_gain": 0.0})
     dq_n = res.null_motion(kin, np.full(robot.k, 1e-3), np.eye(robot.k))[0]
     assert dq_n.shape == (robot.n,) and np.all(np.isinf(dq_n))
+
+
+# ---------------------------------------------------------------- posture terms
+def test_posture_rest_and_weights_from_the_joint_ranges():
+    """q_r the middle of each range, W the inverse square half-range normalised to mean 1
+    over the joints pulled; a joint without limits is not pulled (rest 0, weight 0) unless
+    given a rest value.  Written out here from the ranges, unequal so that each factor
+    counts."""
+    lo = np.array([-1.0, -2.0, 0.0, -0.5, -np.inf])
+    hi = np.array([1.0, 1.0, 2.0, 0.5, np.inf])
+    arm = SimpleNamespace(n=5, m=2, k=2, q_min=lo, q_max=hi, arm_joints=tuple("abcde"))
+    q_r, W = posture_terms(arm)
+    np.testing.assert_array_equal(q_r, [0.0, -0.5, 1.0, 0.0, 0.0])
+    w = np.array([1.0, 1.0 / 1.5**2, 1.0, 1.0 / 0.5**2, 0.0])
+    np.testing.assert_allclose(W, w / w[:4].mean(), rtol=1e-15)
+    q_r, W = posture_terms(arm, rest=[0.1, 0.2, 0.3, 0.4, 0.5])  # all given: e pulled too
+    np.testing.assert_array_equal(q_r, [0.1, 0.2, 0.3, 0.4, 0.5])
+    w[4] = 1.0
+    np.testing.assert_allclose(W, w / w.mean(), rtol=1e-15)
+    assert posture_terms(SimpleNamespace(**{**arm.__dict__, "n": 4})) is None  # n = m + k
+
+
+def test_posture_motion_pulls_towards_the_rest_posture_in_the_null_space(robots):
+    """dq_p = -k_p N N^T W (q - q_r), N an orthonormal null basis of [J; H_bm] (SVD here),
+    on the 5-joint arm on an x-y base, rest away from q so that its sign counts."""
+    robot = robots[(5, 2, 2)]
+    xi, q = next(configurations(robot, 1))
+    kin = robot.kinematics(xi, q)
+    rest = (q + np.linspace(0.3, -0.2, robot.n)).tolist()
+    res = quiet_setup(robot, "pinv_sc", {"posture_gain": 2.0, "rest": rest})
+    _, W = posture_terms(robot, rest)
+    N = np.linalg.svd(np.vstack((kin.J, kin.H_bm)))[2][robot.m + robot.k :].T
+    expected = -2.0 * N @ (N.T @ (W * (q - np.array(rest))))
+    np.testing.assert_allclose(res.posture_motion(kin), expected, rtol=1e-10, atol=1e-14)
+    assert np.abs(expected).max() > 1e-3
