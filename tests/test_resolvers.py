@@ -433,6 +433,16 @@ def test_qp_suppression_from_a_string_built_at_run_time_is_the_literal_s(robot, 
                                       literal.solve(kin, V_REF, REF).dq)  # fmt: skip
 
 
+def test_qp_relative_weights_near_an_algorithmic_singularity_are_refused_at_the_start(robot, kin):
+    """H_bm all but in the row space of J: the self-motion barely moves the base, so
+    w_vs = epsilon / lambda^2 would swamp epsilon in the Hessian; refused with the reason."""
+    n_b = kin.n_b / np.linalg.norm(kin.n_b)
+    H = kin.J[:1] + 1e-9 * n_b  # coupling to the self-motion 1e-9
+    res = setup(robot, "qp")
+    with pytest.raises(ResolverError, match="near an algorithmic singularity.*give w_vs"):
+        res.solve(kin._replace(H_bm=H), V_REF, REF)
+
+
 def test_qp_with_j_zero_at_the_start_asks_for_an_absolute_epsilon(robot, kin):
     res = setup(robot, "qp")
     with pytest.raises(ResolverError, match="J is zero at the start.*give epsilon"):

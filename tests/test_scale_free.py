@@ -61,7 +61,7 @@ def test_the_defaults_do_not_see_the_scale_of_the_inertia_coupling(robots, nmk, 
     xi, q = next(configurations(robot, 1))
     kin = robot.kinematics(xi, q)._replace(dxi=np.linspace(1e-3, -2e-3, robot.k))
     base = command(name, params, robot, kin, 1.0)
-    for c in (1e-3, 30.0):
+    for c in (1e-6, 1e-3, 30.0):  # a millionth: w_vs = eps / lam^2 is 1e12 times larger
         np.testing.assert_allclose(command(name, params, robot, kin, c), base, rtol=1e-7,
                                    atol=1e-10 * np.abs(base).max())  # fmt: skip
     # an absolute parameter sees the scale: on an arm 1000 times lighter it all but

@@ -168,7 +168,14 @@ class QP(Resolver):
             if w_vs is None:  # no coupling left to the self-motion: nothing to weigh
                 lam = self.lam_rel * coupling_scale(kin)
                 w_vs = epsilon / (lam * lam) if lam > 0.0 else 0.0
-            _check_convex(max(self.w_track, w_vs), epsilon)
+            if self.w_vs is None or self.epsilon is None:  # the Hessian's terms, scale-free
+                s_J, s_H = tracking_scale(kin), float(np.linalg.norm(kin.H_bm, 2))
+                _check_convex(max(self.w_track * s_J * s_J, w_vs * s_H * s_H), epsilon,
+                              "max(w_t s_J^2, w_vs s_H^2) / epsilon at the start",
+                              "the start is near an algorithmic singularity (the self-motion "
+                              "barely moves the base): give w_vs, or raise lam_rel")  # fmt: skip
+            else:
+                _check_convex(max(self.w_track, w_vs), epsilon)
             self._weights = (w_vs, epsilon)
         return self._weights
 
@@ -226,11 +233,16 @@ class QP(Resolver):
         return Resolution(dq, {"qp_fallback": fallback})
 
 
-def _check_convex(weight: float, epsilon: float) -> None:
-    """Refuse a regulariser lost in the rounding of the weighted terms (``MAX_WEIGHT_RATIO``)."""
+def _check_convex(
+    weight: float,
+    epsilon: float,
+    what: str = "max(w_track, w_vs) / epsilon",
+    hint: str = "raise epsilon",
+) -> None:
+    """Refuse a regulariser lost in the rounding of the weighted terms (``MAX_WEIGHT_RATIO``);
+    relative weights are compared as the Hessian's terms (their scales included)."""
     if not weight / epsilon <= MAX_WEIGHT_RATIO:  # the Hessian would be singular to rounding
         raise ResolverError(
-            f"qp: max(w_track, w_vs) / epsilon must be <= {MAX_WEIGHT_RATIO:.0e} (else the "
-            f"problem is not strictly convex to rounding), got {weight / epsilon:.3g}; raise "
-            "epsilon"
+            f"qp: {what} must be <= {MAX_WEIGHT_RATIO:.0e} (else the "
+            f"problem is not strictly convex to rounding), got {weight / epsilon:.3g}; {hint}"
         )
