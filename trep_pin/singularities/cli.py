@@ -18,6 +18,7 @@ from .command import (
     PLANE_RESOLUTION,
     joint_path,
     output_files,
+    print_report,
     reference_samples,
 )
 from .tolerance import SLICE_TOLERANCE
@@ -228,13 +229,7 @@ def _cmd_slices(args, recipe, exp, t0: float) -> int:
     lines += path_lines(robot, path, crossings)
     lines += slices_lines(robot, maps, visits, resolution, t_maps)
     write_map_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
-    lines.append(
-        f"  files: {files['png']}, {files['csv'].name} (slice geometry), {files['path'].name} "
-        f"(joint path), {files['json'].name}, {files['rrd'].name}"
-    )
-    print("\n".join(lines))
-    sys.stdout.flush()
-    return 0
+    return print_report(lines, files, "slice geometry")
 
 
 def _fixed_sets(args, exp) -> list[dict[str, float]]:

@@ -4,6 +4,7 @@ from, the sampled reference, the output folder."""
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -83,3 +84,18 @@ def output_files(out: Path | None, name: str, table: str = "singularities.csv") 
     out.mkdir(parents=True, exist_ok=True)
     return {k: out / f for k, f in (("png", "singularities.png"), ("csv", table),
             ("path", "path.csv"), ("json", "singularities.json"), ("rrd", "singularities.rrd"))}  # fmt: skip
+
+
+def print_report(lines: list[str], files: dict[str, Path], table: str) -> int:
+    """Print the command's report, ``lines`` and then the files it wrote (``table``: what
+    the CSV holds); the command's exit status, 0."""
+    lines = [
+        *lines,
+        (
+            f"  files: {files['png']}, {files['csv'].name} ({table}), {files['path'].name} "
+            f"(joint path), {files['json'].name}, {files['rrd'].name}"
+        ),
+    ]
+    print("\n".join(lines))
+    sys.stdout.flush()
+    return 0

@@ -12,6 +12,7 @@ from ..exceptions import ModelError
 from ..experiment import Experiment
 from .plane_map import PlaneMap
 from .plane_outputs import log_field
+from .recording import views_over_summary
 
 # the viewer's background is dark: the reference a lighter blue, the unreached nodes dim
 _REFERENCE = (70, 140, 255)
@@ -132,18 +133,7 @@ def _blueprint(pmap: PlaneMap, robot_entity: str, seen: np.ndarray):
             (alg, ("kinematic",)),
         )
     ]
-    return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Horizontal(*views),
-            rrb.TextDocumentView(name="Summary", origin="/docs/summary"),
-            row_shares=[4, 1],
-        ),
-        rrb.TimePanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.BlueprintPanel(state="collapsed"),
-        auto_views=False,
-        auto_layout=False,
-    )
+    return views_over_summary(views)
 
 
 def _summary_markdown(

@@ -90,6 +90,14 @@ def _blueprint(maps: Sequence[SingularityMap], reference: np.ndarray | None):
                 ),
             )
         )
+    return views_over_summary(views)
+
+
+def views_over_summary(views):
+    """The maps' layout (an ``rrb.Blueprint``): ``views`` side by side over the summary text
+    (``/docs/summary``), the time, selection and blueprint panels collapsed."""
+    import rerun.blueprint as rrb
+
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(*views),

@@ -4,7 +4,6 @@ and the measures over a plane through the reference path (:mod:`.plane_map`)."""
 from __future__ import annotations
 
 import math
-import sys
 import time
 
 from .command import (
@@ -12,6 +11,7 @@ from .command import (
     PLANE_RESOLUTION,
     joint_path,
     output_files,
+    print_report,
 )
 
 #: Most nodes of a plane map (an IK each, about 0.3 ms on the Panda): 400 x 400.
@@ -85,10 +85,4 @@ def cmd_plane(args, recipe, exp) -> int:
     lines += path_lines(robot, path, crossings)
     lines += plane_lines(robot, pmap, units, t_map)
     write_plane_recording(files["rrd"], pmap, exp, units, recipe.name, notes=lines)
-    lines.append(
-        f"  files: {files['png']}, {files['csv'].name} (the plane's nodes), "
-        f"{files['path'].name} (joint path), {files['json'].name}, {files['rrd'].name}"
-    )
-    print("\n".join(lines))
-    sys.stdout.flush()
-    return 0
+    return print_report(lines, files, "the plane's nodes")
