@@ -211,14 +211,9 @@ class PinvSC(Resolver):
         if not math.isfinite(b_b):
             raise ResolverError(f"pinv_sc: b_b must be a finite number, got {b_b}")
         if mode == "damped":
-            for key, value in (("lam", lam), ("lam_rel", lam_rel)):
-                if value is not None and not (isinstance(value, (int, float))
-                                              and math.isfinite(value) and value > 0.0):  # fmt: skip
-                    raise ResolverError(
-                        f"pinv_sc: {key} must be positive for mode 'damped', got {value!r}",
-                        field="params",
-                    )
-            self.lam, self.lam_rel = absolute_or_relative("pinv_sc", "lam", lam, lam_rel, LAM_REL)
+            self.lam, self.lam_rel = absolute_or_relative(
+                "pinv_sc", "lam", lam, lam_rel, LAM_REL, requirement="positive for mode 'damped'"
+            )
         else:  # lam counts only in mode damped
             self.lam, self.lam_rel = lam, lam_rel
         self._lam = self.lam  # the run's lambda; a relative one is set at its first step

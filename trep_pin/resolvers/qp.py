@@ -156,9 +156,10 @@ class QP(Resolver):
                 weights so found are not strictly convex to rounding.
         """
         if self._weights is None:
+            s_J = tracking_scale(kin)
             epsilon = self.epsilon
             if epsilon is None:
-                epsilon = self.epsilon_rel * self.w_track * tracking_scale(kin) ** 2
+                epsilon = self.epsilon_rel * self.w_track * s_J**2
                 if not epsilon > 0.0:
                     raise ResolverError(
                         "qp: J is zero at the start, so epsilon_rel has no scale; give epsilon",
@@ -169,7 +170,7 @@ class QP(Resolver):
                 lam = self.lam_rel * coupling_scale(kin)
                 w_vs = epsilon / (lam * lam) if lam > 0.0 else 0.0
             if self.w_vs is None or self.epsilon is None:  # the Hessian's terms, scale-free
-                s_J, s_H = tracking_scale(kin), float(np.linalg.norm(kin.H_bm, 2))
+                s_H = float(np.linalg.norm(kin.H_bm, 2))
                 _check_convex(max(self.w_track * s_J * s_J, w_vs * s_H * s_H), epsilon,
                               "max(w_t s_J^2, w_vs s_H^2) / epsilon at the start",
                               "the start is near an algorithmic singularity (the self-motion "

@@ -67,12 +67,12 @@ LAM_REL = 0.2
 EPSILON_REL = 1.0e-5
 
 
-def _checked(resolver: str, key: str, value, zero: bool) -> float:
+def _checked(resolver: str, key: str, value, zero: bool, requirement: str | None) -> float:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if not ok or not (value >= 0 if zero else value > 0):
+        requirement = requirement or (">= 0" if zero else "> 0")
         raise ResolverError(
-            f"{resolver}: {key} must be {'>= 0' if zero else '> 0'}, got {value!r}",
-            field="params",
+            f"{resolver}: {key} must be {requirement}, got {value!r}", field="params"
         )
     return float(value)
 
@@ -85,12 +85,14 @@ def absolute_or_relative(
     default_relative: float,
     zero: bool = False,
     relative_key: str | None = None,
+    requirement: str | None = None,
 ) -> tuple[float | None, float | None]:
     """``(absolute, relative)`` of a parameter given either way, the other None.
 
     Neither given: the relative default.  Both given: refused.  ``zero``: 0 is a
     value (a weight switched off), else the parameter must be positive.
-    ``relative_key``: the relative form's name (default ``<key>_rel``).
+    ``relative_key``: the relative form's name (default ``<key>_rel``); ``requirement``:
+    how a refusal words the range (default ``> 0`` or ``>= 0``).
 
     Raises:
         ResolverError: Both given, or one not a finite number in range (``field="params"``).
@@ -103,10 +105,10 @@ def absolute_or_relative(
             field="params",
         )
     if absolute is not None:
-        return _checked(resolver, key, absolute, zero), None
+        return _checked(resolver, key, absolute, zero, requirement), None
     if relative is None:
         return None, float(default_relative)
-    return None, _checked(resolver, rel_key, relative, False)
+    return None, _checked(resolver, rel_key, relative, False, requirement)
 
 
 def coupling_scale(kin: Kinematics) -> float:
