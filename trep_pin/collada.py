@@ -38,6 +38,7 @@ file's triangles in metres, z up, with the diffuse colours of their materials
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -106,7 +107,15 @@ def viewer_problems(path: str | Path) -> tuple[str, ...]:
     path = Path(path)
     if path.suffix.lower() != ".dae":
         return ()
-    text = path.read_bytes()
+    stat = path.stat()
+    return _problems(str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=1024)
+def _problems(path: str, mtime_ns: int, size: int) -> tuple[str, ...]:
+    """:func:`viewer_problems` of a file as it is (its time and size in the key): a
+    process that mounts an arm many times (a comparison, a sweep) reads each file once."""
+    text = Path(path).read_bytes()
     problems = [name for tag, name in _UNREAD_ELEMENTS.items() if tag in text]
     version = _VERSION.search(text)
     if version is not None and version.group(1).strip() != b"1.4.1":
