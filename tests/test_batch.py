@@ -10,6 +10,7 @@ import pytest
 from trep_pin import SimulationError, build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, check_batch_size, simulate_batch
 from trep_pin.batch.kinematics import KinematicsBatch
+from trep_pin.batch.resolvers import batched_form
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.trajectory import ROW_ARRAYS
 
@@ -174,6 +175,51 @@ def test_panda_members_equal_their_runs_alone():
     base = load_recipe(RECIPES / "panda_pinv_sc.yaml").with_overrides({"simulation.duration": 0.1})
     variants = [{"gains.g_b": 400.0 - 100.0 * i, "gains.K": 10.0 - i} for i in range(4)]
     _, batched = runs_both_ways([base.with_overrides(v) for v in variants])
+    assert in_lockstep(batched)
+
+
+def noisy(recipe, sigma, seed):
+    return recipe.with_overrides({"simulation.sensor_noise.deflection": sigma,
+                                  "simulation.sensor_noise.seed": seed})  # fmt: skip
+
+
+def test_members_with_sensor_noise_draw_their_runs_noise():
+    """Each noisy member's noise is its run's, step by step over several blocks of draws
+    (500 steps), whichever members are noisy, with the guard acting (g_b = 40) and a
+    clean member between them: bit for bit on TREP-R (k = 1)."""
+    recipes = [noisy(trep_r(0.5), 1e-4, 0), trep_r(0.5), noisy(trep_r(0.5), 3e-5, 1),
+               noisy(trep_r(0.5, **{"gains.g_b": 40.0}), 2e-4, 0)]  # fmt: skip
+    alone = [simulate(build_experiment(r)) for r in recipes]
+    batched = simulate_batch([build_experiment(r) for r in recipes])
+    assert in_lockstep(batched)
+    for a, b in zip(alone, batched):
+        assert_same_run(a, b, atol=0.0)
+    # the noise reaches the resolver: the same member without it runs differently
+    assert not np.array_equal(alone[0].dq_res, simulate(build_experiment(trep_r(0.5))).dq_res)
+    assert alone[3].limited.any() and not alone[0].limited.any()  # the guard acted
+
+
+@pytest.mark.parametrize("name", ["xarm7_pinv_sc", "planar_4r_pinv_sc"])
+def test_noisy_members_with_a_turning_base_or_two_base_coordinates(name):
+    """The xArm7's base turns about y under a 6-D task (the noise turns the measured tip);
+    the 4R's base moves along x and y (k = 2)."""
+    base = load_recipe(RECIPES / f"{name}.yaml").with_overrides({"simulation.duration": 0.25})
+    recipes = [noisy(base, 1e-4 * (i + 1), i) for i in range(3)] + [base]
+    _, batched = runs_both_ways(recipes)
+    assert in_lockstep(batched)
+
+
+@pytest.mark.parametrize("mode", ["damped", "constant", "proportional"])
+def test_the_square_form_with_two_base_coordinates_equals_its_runs_alone(mode):
+    """The 4R on its x-y base (n = m + k = 4): pinv_sc's batched square form, b_b
+    adj(J_vs)[:, m:] w, for each mode that has one (exact runs alone)."""
+    base = load_recipe(RECIPES / "planar_4r_pinv_sc.yaml").with_overrides(
+        {"simulation.duration": 0.3, "resolver.params": {"mode": mode}})  # fmt: skip
+    exp = build_experiment(base)
+    assert (exp.robot.n, exp.robot.m, exp.robot.k) == (4, 2, 2)
+    assert batched_form(exp.resolver) == f"pinv_sc:square:{mode}"
+    recipes = [base.with_overrides({"gains.g_b": 2.0 * i + 1.0}) for i in range(4)]
+    _, batched = runs_both_ways(recipes)
     assert in_lockstep(batched)
 
 

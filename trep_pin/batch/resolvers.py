@@ -108,7 +108,7 @@ def solve_batch(
         dq_n = (b * w[:, 0])[:, None] * kin.n_b
         bad = np.zeros(J.shape[0], dtype=bool)
     else:  # square: b_b adj(J_vs)[:, m:] w = b_b det(J_vs) J_vs^-1 [0; w]
-        y = np.concatenate((np.zeros((J.shape[0], kin.m)), w), axis=1)
+        y = np.concatenate((np.zeros(J.shape[:2]), w), axis=1)  # [0_m; w] per member
         x, bad = _lu_rows(kin.J_vs, y)
         bad |= kin.det_Jvs == 0.0
         dq_n = b[:, None] * (kin.det_Jvs[:, None] * x)
