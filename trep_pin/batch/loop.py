@@ -19,10 +19,12 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from ..exceptions import DimensionError
 from ..paths import Reference
-from ..run import divergence_test, measurement, references
+from ..run import divergence_test, references
+from ..task import ORIENTATION_AXES
 from ..trajectory import Status, Trajectory
 from .kinematics import BatchKinematics, mat_vec
 from .members import Members
@@ -42,8 +44,19 @@ class _Lockstep:
         self.dt, self.steps = mem.dt, mem.steps
         B = len(mem.exps)
         self.refs = [references(e.path, mem.oriented, self.dt, self.steps, CHUNK) for e in mem.exps]
-        self.measure = [measurement(e.robot, e.sensor_noise) for e in mem.exps]
-        self.noisy = np.array([e.sensor_noise.deflection > 0.0 for e in mem.exps])
+        noise = [e.sensor_noise for e in mem.exps]
+        self.noisy = np.array([x.deflection > 0.0 for x in noise])
+        self.sigma = np.array([x.deflection for x in noise])
+        # each noisy member's generator, drawn CHUNK steps at a time: the same numbers, in
+        # the same order, as its run's one draw per step (Generator.normal fills in order)
+        self.rngs = {
+            b: np.random.default_rng(x.seed) for b, x in enumerate(noise) if x.deflection > 0.0
+        }
+        self.noise = np.zeros((B, CHUNK, mem.k))
+        self.block = np.full(B, -1)
+        task = mem.robots[0].task
+        self.turn = [ORIENTATION_AXES.index(a) for a in task.orientation_axes]
+        self.oi = task.orientation_index
         self.tests = [divergence_test(e.robot, e.limits) for e in mem.exps]
         lim = [e.limits for e in mem.exps]
         self.max_xi = np.array([[x.max_deflection] * mem.k for x in lim])
@@ -96,18 +109,30 @@ class _MemberError(Exception):
         self.member, self.exc = member, exc
 
 
-def _measured(ls: _Lockstep, act, kin: BatchKinematics):
-    """What the controller measures: the kinematics, with each noisy member's noise."""
-    noisy = act[ls.noisy[act]]
-    if not noisy.size:
-        return kin, {}
-    xi, dxi, p, R = kin.xi.copy(), kin.dxi.copy(), kin.p.copy(), kin.R.copy()
-    alone = {}
-    for j in np.flatnonzero(ls.noisy[act]).tolist():
-        meas = ls.measure[act[j]](kin.member(j))
-        xi[j], dxi[j], p[j], R[j] = meas.xi, meas.dxi, meas.p, meas.R
-        alone[j] = meas
-    return kin._replace(xi=xi, dxi=dxi, p=p, R=R), alone
+def _measured(ls: _Lockstep, i: int, act, kin: BatchKinematics) -> BatchKinematics:
+    """What the controller measures at step ``i``: the kinematics, with each noisy member's
+    noise (``measurement`` of :mod:`trep_pin.run`, over the batch)."""
+    rows = np.flatnonzero(ls.noisy[act])
+    if not rows.size:
+        return kin
+    b, k = act[rows], ls.mem.k
+    for m in b[ls.block[b] != i // CHUNK].tolist():
+        ls.noise[m] = ls.rngs[m].normal(0.0, ls.sigma[m], (CHUNK, k))
+        ls.block[m] = i // CHUNK
+    w = ls.noise[b, i % CHUNK]
+    dp = mat_vec(kin.J_base[rows], w)
+    xi, dxi, p = kin.xi.copy(), kin.dxi.copy(), kin.p.copy()
+    xi[rows] += w
+    dxi[rows] += w
+    p[rows] += dp
+    R = kin.R
+    if ls.oi:  # the tip's rotation, to first order, about the task's orientation axes
+        R = R.copy()
+        for j, d in zip(rows.tolist(), dp[:, ls.oi]):
+            dw = np.zeros(3)
+            dw[ls.turn] = d
+            R[j] = pin.exp3(dw) @ kin.R[j]
+    return kin._replace(xi=xi, dxi=dxi, p=p, R=R)
 
 
 def _errors(ls: _Lockstep, act, pd, Rd, meas: BatchKinematics, kin: BatchKinematics):
@@ -122,7 +147,7 @@ def _errors(ls: _Lockstep, act, pd, Rd, meas: BatchKinematics, kin: BatchKinemat
     return e, np.stack([task.error(pd[j], kin.p[j], Rd[j], kin.R[j]) for j in range(act.size)])
 
 
-def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, alone, v_ref):
+def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, v_ref):
     """Each member's resolver command (rows of ``act``) and diagnostics (name -> rows,
     values): batched forms by key, the others one by one."""
     mem = ls.mem
@@ -140,14 +165,14 @@ def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, alone, v_ref):
                 _add(diags, name, rows[~bad].tolist(), val[~bad].tolist())
             rows = rows[bad]
         for j in rows.tolist():
-            _alone(ls, act, j, t, pd, vd, Rd, meas, alone, v_ref, dq, diags)
+            _alone(ls, act, j, t, pd, vd, Rd, meas, v_ref, dq, diags)
     return dq, diags
 
 
-def _alone(ls, act, j, t, pd, vd, Rd, meas, alone, v_ref, dq, diags) -> None:
+def _alone(ls, act, j, t, pd, vd, Rd, meas, v_ref, dq, diags) -> None:
     """Row ``j``'s command by its member's resolver (an error: the member fails)."""
     mem, b = ls.mem, int(act[j])
-    kin = alone.get(j) or meas.member(j)
+    kin = meas.member(j)
     ref = Reference(t[j], pd[j], vd[j], None if Rd is None else Rd[j])
     try:
         cmd, d = solve_alone(mem.resolvers[b], kin, v_ref[j], ref)
@@ -208,14 +233,14 @@ def _step(ls: _Lockstep, i: int) -> None:
         return _step(ls, i) if ls.active.size else None
     xi_eq = mem.equilibria(act)
     kin = mem.kinematics(act, mem.phys.x[act], xi_eq)
-    meas, alone = _measured(ls, act, kin)
+    meas = _measured(ls, i, act, kin)
     e, e_true = _errors(ls, act, pd, Rd, meas, kin)
     v_ref = vd + mat_vec(mem.K[act], e)
-    dq_res, diags = _commands(ls, act, t, pd, vd, Rd, meas, alone, v_ref)
+    dq_res, diags = _commands(ls, act, t, pd, vd, Rd, meas, v_ref)
     rec = mem.record
     rec.dq_res[i, act] = dq_res
     finite = np.count_nonzero(np.isfinite(dq_res), axis=1) == mem.n
-    dq_cmd = _guarded(ls, i, act, finite, meas, alone, dq_res)
+    dq_cmd = _guarded(ls, i, act, finite, meas, dq_res)
     for b in [b for b in act.tolist() if b in ls.errors]:
         _fail(ls, b, ls.errors[b], i)
     keep = np.flatnonzero([b not in mem.failed for b in act.tolist()])
@@ -246,7 +271,7 @@ def _fail(ls: _Lockstep, b: int, exc: BaseException, i: int) -> None:
     ls.mem.failed.add(b)
 
 
-def _guarded(ls, i, act, finite, meas, alone, dq_res) -> np.ndarray:
+def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
     """The commands within the joint limits (each member's guard, if any): unchanged where
     within the bounds, the guard's own solution elsewhere."""
     mem, rec = ls.mem, ls.mem.record
@@ -259,7 +284,7 @@ def _guarded(ls, i, act, finite, meas, alone, dq_res) -> np.ndarray:
     scale = np.ones(act.size)
     for j in np.flatnonzero(guarded & ~inside).tolist():
         b = act[j]
-        kin = alone.get(j) or meas.member(j)
+        kin = meas.member(j)
         try:
             g = mem.guards[b].enforce(kin, dq_res[j])
         except Exception as exc:  # noqa: BLE001 - this member's run fails, as alone
