@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import robot_data_file
 
 from trep_pin import SimulationError, build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, check_batch_size, simulate_batch
@@ -49,6 +51,16 @@ def runs_both_ways(recipes, **kwargs):
         assert not isinstance(b, BaseException), b
         assert_same_run(a, b)
     return alone, batched
+
+
+def arm_recipe(name: str, duration: float):
+    """An arm recipe cut to ``duration``; skips where its URDF is example-robot-data's and
+    the ``robots`` extra is not installed."""
+    text = (RECIPES / f"{name}.yaml").read_text()
+    uri = re.search(r"urdf: (package://\S+)", text)
+    if uri:
+        robot_data_file(uri.group(1))
+    return load_recipe(RECIPES / f"{name}.yaml").with_overrides({"simulation.duration": duration})
 
 
 def trep_r(duration=0.4, **changes):
@@ -172,7 +184,7 @@ def test_an_error_in_a_members_resolver_fails_that_member_only():
 
 
 def test_panda_members_equal_their_runs_alone():
-    base = load_recipe(RECIPES / "panda_pinv_sc.yaml").with_overrides({"simulation.duration": 0.1})
+    base = arm_recipe("panda_pinv_sc", 0.1)
     variants = [{"gains.g_b": 400.0 - 100.0 * i, "gains.K": 10.0 - i} for i in range(4)]
     _, batched = runs_both_ways([base.with_overrides(v) for v in variants])
     assert in_lockstep(batched)
@@ -203,7 +215,7 @@ def test_members_with_sensor_noise_draw_their_runs_noise():
 def test_noisy_members_with_a_turning_base_or_two_base_coordinates(name):
     """The xArm7's base turns about y under a 6-D task (the noise turns the measured tip);
     the 4R's base moves along x and y (k = 2)."""
-    base = load_recipe(RECIPES / f"{name}.yaml").with_overrides({"simulation.duration": 0.25})
+    base = arm_recipe(name, 0.25)
     recipes = [noisy(base, 1e-4 * (i + 1), i) for i in range(3)] + [base]
     _, batched = runs_both_ways(recipes)
     assert in_lockstep(batched)
@@ -219,6 +231,20 @@ def test_the_square_form_with_two_base_coordinates_equals_its_runs_alone(mode):
     assert (exp.robot.n, exp.robot.m, exp.robot.k) == (4, 2, 2)
     assert batched_form(exp.resolver) == f"pinv_sc:square:{mode}"
     recipes = [base.with_overrides({"gains.g_b": 2.0 * i + 1.0}) for i in range(4)]
+    _, batched = runs_both_ways(recipes)
+    assert in_lockstep(batched)
+
+
+ARM_RECIPES = sorted(p.stem for p in RECIPES.glob("*.yaml") if not p.stem.startswith("trep_r"))
+
+
+@pytest.mark.parametrize("name", ARM_RECIPES)
+def test_every_shipped_arm_in_a_batch_equals_its_runs_alone(name):
+    """Each arm recipe (gravity on the base or the arm, locked joints, two or three base
+    coordinates, oriented tasks, every form pinv_sc takes on them), four members with
+    their own gains and one with sensor noise."""
+    base = arm_recipe(name, 0.1)
+    recipes = [base.with_overrides({"gains.K": 8.0 + i}) for i in range(3)] + [noisy(base, 1e-4, 1)]
     _, batched = runs_both_ways(recipes)
     assert in_lockstep(batched)
 
