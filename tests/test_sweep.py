@@ -808,3 +808,33 @@ def test_the_driver_raises_a_workers_warnings_as_python_warnings(tmp_path):
     assert kinds == {(PartialSuppressionWarning, "pinv_sc"),
                      (UserWarning, "semi_implicit_euler with 1 sub-steps")}  # fmt: skip
     assert all(w.filename.endswith("driver.py") for w in caught)
+
+
+def test_figure_text_stays_inside_the_figure(tmp_path, monkeypatch):
+    """The shipped random sweep's six long parameter names: the title and the minimum's
+    legend entry are wrapped, so no text of sweep.png runs past its edges."""
+    from matplotlib.figure import Figure
+
+    random = yaml.safe_load((ROOT / "recipes" / "sweeps" / "trep_r_random.yaml").read_text())
+    sweep = {"mode": "random", "samples": 40, "parameters": random["sweep"]["parameters"]}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    drawn = []
+    save = Figure.savefig
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *a, **k: (drawn.append(fig), save(fig, *a, **k))
+    )
+    plot_sweep(fake_rows(plan), plan, tmp_path / "sweep.png")
+    (fig,) = drawn
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    width, height = fig.bbox.width, fig.bbox.height
+    texts = [t for ax in fig.axes for t in (ax.title, ax.xaxis.label, ax.yaxis.label)]
+    texts += [t for legend in fig.legends for t in legend.get_texts()]
+    texts = [t for t in texts if t.get_text().strip()]
+    assert any("simulation.sensor_noise.seed" in t.get_text() for t in texts)  # title, legend
+    for t in texts:
+        box = t.get_window_extent(renderer)
+        assert box.x0 >= -0.5 and box.x1 <= width + 0.5, t.get_text()
+        assert box.y0 >= -0.5 and box.y1 <= height + 0.5, t.get_text()

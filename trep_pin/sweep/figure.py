@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,16 @@ from ..recipe.sweep_section import excluded_warnings
 from .axes import FigureAxis
 from .plan import SweepPlan, format_parameters
 from .store import clean_rows, is_warned, lowest_row, status_counts
+
+#: Characters of a line of the title (fontsize 10) and of the legend (9) across the figure.
+_TITLE_WIDTH, _LEGEND_WIDTH = 100, 105
+
+
+def _wrapped(text: str, width: int) -> str:
+    """``text`` with each of its lines broken at spaces to ``width`` characters at most."""
+    return "\n".join(textwrap.fill(line, width, break_on_hyphens=False) or line
+                     for line in text.split("\n"))  # fmt: skip
+
 
 #: Metrics whose colour scale ``auto`` makes logarithmic when they span > 30x.
 _LOG_METRICS = {"max_abs_xi", "rms_xi_last_2s", "max_e_track", "rms_e_track", "max_abs_dq_cmd"}
@@ -174,10 +185,11 @@ class _SweepFigure:
             (star,) = ax.plot([], [], "*", color="gold", mec="k", ms=12, ls="none")
             where = format_parameters(self.best["parameters"])
             unit = f" {self.unit}" if self.unit else ""
-            star.set_label(f"minimum {self.best[self.metric]:.3g}{unit} at {where}")
+            label = f"minimum {self.best[self.metric]:.3g}{unit} at {where}"
+            star.set_label(_wrapped(label, _LEGEND_WIDTH))
             self.legend.append(star)
         if self.legend:
-            ncol = 1 if len(self.legend) < 3 and len(where) > 40 else 2
+            ncol = 1 if len(where) > 40 else 2
             self.fig.legend(handles=self.legend, loc="outside lower center", ncol=ncol,
                             frameon=False, fontsize=9)  # fmt: skip
         n = self.n
@@ -185,7 +197,8 @@ class _SweepFigure:
         warned = f" ({n['warned']} with warnings)" if n["warned"] else ""
         counts += f": {n['completed']} completed{warned}, {n['diverged']} diverged"
         counts += f", {n['invalid']} could not start" if n["invalid"] else ""
-        ax.set_title(f"{self.plan.recipe.name}: {shown}\n{counts}", fontsize=10)
+        title = _wrapped(f"{self.plan.recipe.name}: {shown}\n{counts}", _TITLE_WIDTH)
+        ax.set_title(title, fontsize=10)
         self.fig.savefig(path)
         return path
 
