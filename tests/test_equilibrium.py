@@ -15,6 +15,7 @@ import pytest
 from conftest import Q0, ROOT, make_trep_r
 
 from trep_pin.equilibrium import EquilibriumTracker, gravity_load, static_equilibrium
+from trep_pin.exceptions import ModelError
 from trep_pin.experiment import Experiment
 from trep_pin.modal import damped_oscillation
 from trep_pin.paths import Hold, Line
@@ -245,3 +246,119 @@ def test_tracker_with_two_base_coordinates_takes_exact_newton_steps():
     assert errors[0] > 1e-4
     assert errors[1] < 1e-2 * errors[0]
     assert errors[2] < 1e-10 + 10 * errors[1] ** 2 / errors[0]
+
+
+TILTED_BASE = """<?xml version="1.0"?>
+<robot name="tilted_base">
+  <link name="world"/>
+  <joint name="base_x" type="prismatic">
+    <parent link="world"/><child link="carriage"/>
+    <axis xyz="1 0 {s}"/>
+    <limit lower="-0.1" upper="0.1" effort="0" velocity="10"/>
+    <compliance stiffness="300" damping="0.1"/>
+  </joint>
+  <link name="carriage">
+    <inertial><mass value="5.0"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>
+  </link>
+  <joint name="pendulum" type="revolute">
+    <parent link="carriage"/><child link="bob"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="{lo}" upper="{hi}" effort="10" velocity="6"/>
+  </joint>
+  <link name="bob">
+    <inertial><origin xyz="0 0 0.3"/><mass value="{m_bob}"/><inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial>
+  </link>
+  <joint name="tip_joint" type="fixed"><parent link="bob"/><child link="tip"/><origin xyz="0 0 0.3"/></joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+def tilted_base(tmp_path, s=0.0, lo=-3.0, hi=3.0, m_bob=0.0) -> Robot:
+    """A 5 kg carriage on a spring along (1, 0, s) (horizontal for s = 0) carrying a
+    pendulum about y whose bob (``m_bob``, 0.3 m above the joint at q = 0) is loaded by
+    gravity as m g l sin q: zero at q = 0 and q = π."""
+    path = tmp_path / f"tilted_{s}_{lo}_{hi}_{m_bob}.urdf"
+    path.write_text(TILTED_BASE.format(s=s, lo=lo, hi=hi, m_bob=m_bob, i=5e-4 * m_bob))
+    return Robot.from_urdf(path, ["base_x"], Task("tip", ("x",)))
+
+
+def test_gravity_load_counts_a_billionth_of_the_weight(tmp_path):
+    """The threshold, both sides: a base axis tilted by 2e-9 rad carries 2e-9 of the
+    weight (loaded), one tilted by 0.5e-9 rad 0.5e-9 of it (not loaded)."""
+    for s, loaded in ((2e-9, True), (0.5e-9, False), (0.0, False), (1e-3, True)):
+        robot = tilted_base(tmp_path, s=s)
+        assert robot.total_mass == 5.0
+        g_b = pin.computeGeneralizedGravity(robot.model, robot.model.createData(),
+                                            robot.full_q([0.0], [0.3]))[robot.base_v]  # fmt: skip
+        assert abs(g_b[0]) == pytest.approx(5.0 * G * s, rel=1e-6, abs=1e-300)
+        assert gravity_load(robot) == (loaded, False), s
+
+
+def test_gravity_load_under_any_gravity(tmp_path):
+    """|g| = 1 m/s² is a load like any other; |g| = 0 is none."""
+    robot = tilted_base(tmp_path, s=1.0, m_bob=0.2)
+    assert gravity_load(robot) == (True, True)
+    for g, expected in ((1.0, (True, True)), (0.0, (False, False)), (1e-3, (True, True))):
+        robot.model.gravity.linear = np.array([0.0, 0.0, -g])
+        assert gravity_load(robot) == expected, g
+
+
+def test_gravity_load_samples_joints_whose_limits_are_missing_or_empty(tmp_path):
+    """The pendulum's load vanishes at q = 0 and q = π only: sampled within its limits it
+    is found; with limits lower = upper (0 or π) or infinite it is sampled over ±π."""
+    assert gravity_load(tilted_base(tmp_path, m_bob=0.2)) == (False, True)
+    for lo, hi in ((0.0, 0.0), (math.pi, math.pi), (0.5, -0.5)):
+        assert gravity_load(tilted_base(tmp_path, lo=lo, hi=hi, m_bob=0.2)) == (False, True)
+    robot = tilted_base(tmp_path, m_bob=0.2)
+    for lo, hi in ((-np.inf, np.inf), (-np.inf, 0.0), (0.0, np.inf), (np.nan, np.nan)):
+        robot.model.lowerPositionLimit[robot.arm_q] = lo
+        robot.model.upperPositionLimit[robot.arm_q] = hi
+        assert gravity_load(robot) == (False, True), (lo, hi)
+    # the pendulum sampled only where its load vanishes is not loaded: what the
+    # replacement of missing limits is for
+    robot.model.lowerPositionLimit[robot.arm_q] = math.pi
+    robot.model.upperPositionLimit[robot.arm_q] = np.nextafter(math.pi, 4.0)
+    assert gravity_load(robot) == (False, False)
+
+
+def newton_iterates(robot, q, steps):
+    """K_b ξ + g_b(ξ, q) = 0 by Newton's method from ξ = 0, written out: (ξ_i, |r_i|)."""
+    model, data = robot.model, robot.model.createData()
+    bv, xi, out = robot.base_v, np.zeros(robot.k), []
+    for _ in range(steps + 1):
+        x = robot.full_q(xi, q)
+        r = robot.K_b @ xi + pin.computeGeneralizedGravity(model, data, x)[bv]
+        out.append((xi.copy(), float(np.linalg.norm(r))))
+        dg = pin.computeGeneralizedGravityDerivatives(model, data, x)[np.ix_(bv, bv)]
+        xi = xi - np.linalg.solve(robot.K_b + dg, r)
+    return out
+
+
+def test_static_equilibrium_takes_at_most_max_iter_newton_steps(tilting):
+    """A tolerance between the residuals after two and three Newton steps: the solver
+    takes exactly three, returns the third iterate, and refuses with max_iter below 3."""
+    q = np.radians([30.0, 40.0, -20.0])
+    iterates = newton_iterates(tilting, q, 4)
+    residuals = [r for _, r in iterates]
+    assert residuals[1] > 1e3 * residuals[3] and residuals[3] > 0  # quadratic, not yet 0
+    tol = math.sqrt(residuals[2] * residuals[3])
+    for max_iter in range(6):
+        if max_iter >= 3:
+            eq = static_equilibrium(tilting, q, tol=tol, max_iter=max_iter)
+            assert eq.iterations == 3
+            assert np.array_equal(eq.xi, iterates[3][0])
+            assert eq.residual == residuals[3]
+        else:
+            with pytest.raises(ModelError, match=f"after {max_iter} Newton iterations"):
+                static_equilibrium(tilting, q, tol=tol, max_iter=max_iter)
+
+
+def test_no_equilibrium_without_a_spring(tmp_path):
+    """A vertical base with no stiffness falls: K_b + ∂g_b/∂ξ = 0 exactly, a model error
+    naming the URDF, not LAPACK's."""
+    path = tmp_path / "point_mass.urdf"
+    path.write_text(POINT_MASS.format(k=0.0, m=0.7))
+    robot = Robot.from_urdf(path, ["base_z"], Task("tip", ("x",)))
+    with pytest.raises(ModelError, match=r"point_mass\.urdf: no static equilibrium"):
+        static_equilibrium(robot, [0.3])

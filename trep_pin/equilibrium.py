@@ -79,7 +79,7 @@ def gravity_load(robot: Robot, samples: int = 8, seed: int = 0) -> GravityLoad:
     :math:`g(x)` is a trigonometric polynomial in the revolute coordinates
     and a polynomial in the prismatic ones; it is evaluated at ``samples``
     configurations drawn (deterministically) within the joint limits (±π
-    and ±0.1 m where a limit is missing), and a coordinate counts as loaded
+    and ±0.1 m where a limit is missing or the lower is not below the upper), and a coordinate counts as loaded
     when its generalized gravity exceeds :math:`10^{-9}\,m_{tot}\,|g|`
     [N or N m] at one of them.  A nonzero polynomial vanishing at every
     random sample is a probability-zero event, so this detects, once, that
@@ -98,8 +98,8 @@ def gravity_load(robot: Robot, samples: int = 8, seed: int = 0) -> GravityLoad:
         j = model.joints[jid]
         prismatic[j.idx_q] = "P" in j.shortname()
     wide = np.where(prismatic, 0.1, math.pi)
-    lo = np.where(np.isfinite(lo) & (lo < hi), lo, -wide)
-    hi = np.where(np.isfinite(hi) & (lo < hi), hi, wide)
+    given = np.isfinite(lo) & np.isfinite(hi) & (lo < hi)  # both limits, a range between
+    lo, hi = np.where(given, lo, -wide), np.where(given, hi, wide)
     tol = 1e-9 * robot.total_mass * g0
     loaded = np.zeros(model.nv, dtype=bool)
     for _ in range(samples):
