@@ -4,6 +4,7 @@ that should catch a wrong number in it.
     python scripts/mutation.py trep_pin/metrics.py            # one module
     python scripts/mutation.py --changed [REV]                # the core modules changed since REV
     python scripts/mutation.py --list                         # the modules and their tests
+    python scripts/mutation.py trep_pin/simulation.py --jobs 2  # on two cores
 
 Each module is mutated in a copy of the working tree (cosmic-ray changes the file in place),
 one mutant at a time, in random order (comparison, arithmetic and unary operator flips, constants moved by
@@ -110,12 +111,70 @@ def forget_survivors(db: Path) -> int:
     return count
 
 
+def pending(db: Path) -> list[str]:
+    """The session's mutants not run yet."""
+    con = sqlite3.connect(db)
+    rows = con.execute("select job_id from work_items where job_id not in "
+                       "(select job_id from work_results) order by job_id").fetchall()  # fmt: skip
+    con.close()
+    return [r[0] for r in rows]
+
+
+def shard(db: Path, dest: Path, keep: set[str]) -> None:
+    """A copy of session ``db`` at ``dest`` whose pending mutants are those in ``keep``."""
+    shutil.copy2(db, dest)
+    con = sqlite3.connect(dest)
+    drop = [(j,) for j in pending(dest) if j not in keep]
+    con.executemany("delete from mutation_specs where job_id = ?", drop)
+    con.executemany("delete from work_items where job_id = ?", drop)
+    con.commit()
+    con.close()
+
+
+def merge(db: Path, part: Path) -> None:
+    """The results of session copy ``part`` into ``db``."""
+    con = sqlite3.connect(db)
+    con.execute("attach database ? as part", (str(part),))
+    con.execute("insert or replace into work_results select * from part.work_results")
+    con.commit()
+    con.close()
+
+
+def exec_side_by_side(cr: Path, db: Path, works: list[tuple[Path, Path, dict]]) -> None:
+    """``cosmic-ray exec`` in each tree of ``works`` on its share of the pending mutants;
+    every share's results merged into ``db`` when it stops, however it stops."""
+    todo, procs = pending(db), []
+    try:
+        for i, (work, config, env) in enumerate(works):
+            part = work / "session.sqlite"
+            shard(db, part, set(todo[i :: len(works)]))
+            procs.append((subprocess.Popen([str(cr), "exec", str(config), str(part)],
+                                           cwd=work, env=env), part))  # fmt: skip
+        for proc, _ in procs:
+            proc.wait()
+    finally:
+        for proc, part in procs:
+            proc.terminate()
+            proc.wait()
+            merge(db, part)
+    failed = [proc.returncode for proc, _ in procs if proc.returncode]
+    if failed:
+        raise subprocess.CalledProcessError(failed[0], "cosmic-ray exec")
+
+
 def mutate(
-    module: str, out: Path, timeout: float, restart: bool = False, recheck: bool = False
+    module: str,
+    out: Path,
+    timeout: float,
+    restart: bool = False,
+    recheck: bool = False,
+    jobs: int = 1,
 ) -> tuple[int, int, int]:
     """Run cosmic-ray on ``module``; write ``out/<module>.txt``; (mutants run, killed,
     survived).  The session is kept as ``out/<module>.sqlite``: a stopped run resumes where
-    it was (``restart``: from the start)."""
+    it was (``restart``: from the start).  ``jobs`` > 1 splits the mutants not run yet
+    over that many copies of the tree run side by side, their results merged into the
+    session as they stop (also when interrupted)."""
     cr = Path(sys.executable).with_name("cosmic-ray")
     out.mkdir(parents=True, exist_ok=True)
     name = module.replace("/", ".").removesuffix(".py")
@@ -124,17 +183,25 @@ def mutate(
         db.unlink(missing_ok=True)
     elif recheck and db.exists():
         forget_survivors(db)
+    tests = " ".join(MODULES[module])
     with tempfile.TemporaryDirectory(prefix="trep-pin-mutation-") as tmp:
-        work = Path(tmp)
-        copy_tree(work)
-        tests = " ".join(MODULES[module])
-        config = work / "mutation.toml"
-        config.write_text(CONFIG.format(module=module, timeout=timeout, tests=tests,
-                                        python=sys.executable))  # fmt: skip
-        env = {"PYTHONPATH": str(work), "PATH": "/usr/bin:/bin", "HOME": tmp}
+        works = []
+        for i in range(max(jobs, 1)):
+            work = Path(tmp) / f"tree{i}"
+            work.mkdir()
+            copy_tree(work)
+            config = work / "mutation.toml"
+            config.write_text(CONFIG.format(module=module, timeout=timeout, tests=tests,
+                                            python=sys.executable))  # fmt: skip
+            env = {"PYTHONPATH": str(work), "PATH": "/usr/bin:/bin", "HOME": tmp}
+            works.append((work, config, env))
+        work, config, env = works[0]
         if not db.exists():
             subprocess.run([str(cr), "init", str(config), str(db)], cwd=work, check=True, env=env)
-        subprocess.run([str(cr), "exec", str(config), str(db)], cwd=work, check=True, env=env)
+        if jobs <= 1:
+            subprocess.run([str(cr), "exec", str(config), str(db)], cwd=work, check=True, env=env)
+        else:
+            exec_side_by_side(cr, db, works)
     total, killed, survivors = results(db)
     (out / f"{name}.txt").write_text(
         f"{module}: {total} mutants, {killed} killed, {len(survivors)} survived\n"
@@ -152,6 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
     parser.add_argument("--timeout", type=float, default=120.0, help="per mutant [s]")
     parser.add_argument("--restart", action="store_true", help="forget earlier sessions")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="copies of the tree mutated side by side (e.g. the cores)")  # fmt: skip
     parser.add_argument("--recheck", action="store_true",
                         help="run the survivors of the kept session again")  # fmt: skip
     args = parser.parse_args(argv)
@@ -161,11 +230,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     modules = list(args.modules) + (changed(args.changed) if args.changed else [])
     unknown = [m for m in modules if m not in MODULES]
+    if args.jobs < 1:
+        parser.error(f"--jobs: expected a number of trees >= 1, got {args.jobs}")
     if unknown or not modules:
         parser.error(f"expected modules among {list(MODULES)}, got {unknown or 'none'}")
     for module in modules:
         total, killed, survived = mutate(module, args.out, args.timeout, args.restart,
-                                         args.recheck)  # fmt: skip
+                                         args.recheck, args.jobs)  # fmt: skip
         print(f"{module}: {total} mutants, {killed} killed, {survived} survived "
               f"({100 * killed / max(total, 1):.1f} % before review)")  # fmt: skip
     return 0
