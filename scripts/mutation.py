@@ -45,6 +45,7 @@ MODULES = {
         "--deselect",
         "tests/test_simulation.py::test_default_integrator_energy_drift_over_ten_seconds[panda]",
     ],  # fmt: skip
+    "trep_pin/contacts.py": ["tests/test_servo.py", "tests/test_simulation.py"],
     "trep_pin/resolvers/qp.py": ["tests/test_resolvers.py"],
     "trep_pin/resolvers/pseudoinverse.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
     "trep_pin/resolvers/exact.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
