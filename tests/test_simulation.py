@@ -573,3 +573,53 @@ def test_implicit_servo_is_the_same_step_with_and_without_energy_tracking(robot)
     untracked, tracked = run("implicit_servo", False), run("implicit_servo", True)
     np.testing.assert_array_equal(untracked, tracked)
     assert np.abs(untracked - run("verlet", False)).max() > 1e-9
+
+
+def test_energy_counters_start_at_zero_and_count_only_when_tracking(robot):
+    """A simulator stepped from its zero state without a reset: its counters start at 0
+    and balance the energy (tracking on); by default they stay 0 (tracking off)."""
+    sim = Simulator(robot, track_energy=True)
+    assert (sim.work_servo, sim.work_stops, sim.dissipated) == (0.0, 0.0, 0.0)
+    assert (sim.t, sim.steps) == (0.0, 0)
+    E0 = sim.energy()
+    run_steps(sim, 300, cmd=[0.5, -0.4, 0.6])
+    assert sim.steps == 300 and sim.t == pytest.approx(0.3, abs=1e-15)
+    assert sim.work_servo > 0.0 and sim.dissipated > 0.0 and sim.work_stops == 0.0
+    dE = sim.energy() - E0
+    assert dE == pytest.approx(sim.work_servo + sim.work_stops - sim.dissipated, rel=0.005)
+    plain = Simulator(robot)
+    assert not plain.track_energy
+    run_steps(plain, 300, cmd=[0.5, -0.4, 0.6])
+    assert (plain.work_servo, plain.work_stops, plain.dissipated) == (0.0, 0.0, 0.0)
+    np.testing.assert_allclose(plain.x, sim.x, rtol=0, atol=1e-12)  # the same motion
+
+
+def test_whole_number_substeps_given_as_floats(robot):
+    """substeps = 4.0 (a YAML or computed float) is 4 sub-steps; 4.5 is refused."""
+    assert Simulator(robot, substeps=4.0).substeps == 4
+    with pytest.raises(
+        SimulationError, match=r"substeps: expected a positive integer or 'auto', got 4\.5"
+    ):
+        Simulator(robot, substeps=4.5)
+
+
+def test_a_joint_without_a_velocity_limit_is_not_clamped(tmp_path):
+    """URDF velocity = 0 (and effort = 0) means no limit: the servo follows a 20 rad/s
+    command on joint 3, which its 6 rad/s limit would clamp."""
+    text = TREP_R_URDF.read_text()
+    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
+    i = text.rindex(old)  # joint 3's
+    path = tmp_path / "unlimited.urdf"
+    path.write_text(
+        text[:i]
+        + old.replace('effort="2.0" velocity="6.0"', 'effort="0" velocity="0"')
+        + text[i + len(old) :]
+    )
+    for urdf, reached in ((TREP_R_URDF, False), (path, True)):
+        r = Robot.from_urdf(urdf, ["base_x"], Task("tip", ("x", "y")))
+        assert (r.dq_max[2] == 0.0) == reached
+        sim = Simulator(r)
+        sim.reset([0.0], Q0)
+        run_steps(sim, 30, cmd=[0.0, 0.0, 20.0])
+        moved = sim.q[2] - Q0[2]
+        assert (moved > 0.45) == reached and (moved < 0.19) == (not reached), moved
