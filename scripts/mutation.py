@@ -37,6 +37,7 @@ MODULES = {
     "trep_pin/simulation.py": [
         "tests/test_servo.py",
         "tests/test_simulation.py",
+        "tests/test_equilibrium.py",  # the gravity feed-forward's condition
         # the slow ones (7.6, 3.7, 2.4 s) cover nothing the others do not
         "--deselect",
         "tests/test_simulation.py::test_euler_and_rk4_agree_on_the_paper_run",

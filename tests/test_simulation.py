@@ -623,3 +623,32 @@ def test_a_joint_without_a_velocity_limit_is_not_clamped(tmp_path):
         run_steps(sim, 30, cmd=[0.0, 0.0, 20.0])
         moved = sim.q[2] - Q0[2]
         assert (moved > 0.45) == reached and (moved < 0.19) == (not reached), moved
+
+
+def test_the_unstable_step_warning_suggests_a_stable_count(robot):
+    """Semi-implicit Euler at a 2 ms period in one sub-step: h max eig(M^-1 K_d) = 2 x
+    4 x 0.67 = 5.4, past its limit of 2; the warning asks for ceil(5.4 / (0.8 x 2)) = 4
+    sub-steps, with which the step is stable and nothing is said."""
+    one = Simulator(robot, control_period=2e-3, substeps=1, integrator=EULER)
+    with pytest.warns(UserWarning, match=r"= 5\.\d+ >= 2\.0\).* substeps >= 4$"):
+        one.reset([0.0], Q0)
+    four = Simulator(robot, control_period=2e-3, substeps=4, integrator=EULER)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        four.reset([0.0], Q0)
+    assert four.servo_stiffness() == pytest.approx(one.servo_stiffness() / 4, rel=1e-12)
+    assert 0.8 * 2.0 * 3 < one.servo_stiffness() <= 0.8 * 2.0 * 4
+
+
+def test_auto_substeps_are_at_least_one(robot):
+    """However short the control period, "auto" takes one sub-step at least."""
+    sim = Simulator(robot, control_period=1e-12)
+    sim.reset([0.0], Q0)
+    assert sim.substeps == 1 and sim.h == 1e-12
+    sim.step(np.zeros(3))
+    assert sim.t == 1e-12
+
+
+def test_repr_names_the_substeps_or_auto(robot):
+    assert "substeps='auto'," in repr(Simulator(robot))
+    assert "substeps=4," in repr(Simulator(robot, substeps=4))
