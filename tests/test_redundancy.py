@@ -33,7 +33,7 @@ from trep_pin.resolvers import (
     nullspace_projector,
     projector_form,
 )
-from trep_pin.resolvers.pseudoinverse import MODES, posture_terms
+from trep_pin.resolvers.pseudoinverse import MODES, PinvSC, posture_terms
 
 DT = 1e-3
 AXIS = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
@@ -816,3 +816,42 @@ def test_posture_motion_pulls_towards_the_rest_posture_in_the_null_space(robots)
     expected = -2.0 * N @ (N.T @ (W * (q - np.array(rest))))
     np.testing.assert_allclose(res.posture_motion(kin), expected, rtol=1e-10, atol=1e-14)
     assert np.abs(expected).max() > 1e-3
+
+
+def _word(text: str) -> str:
+    """``text`` as a new string object, as a recipe's YAML gives it (not the interned
+    literal of the code)."""
+    return "".join(list(text))
+
+
+def test_pinv_sc_words_from_a_recipe_compare_by_value(robots):
+    """'adjugate' on a non-square J_vs is refused, and a relative lam reported, whatever
+    string object spells them."""
+    robot = robots[(5, 2, 2)]
+    assert _word("adjugate") is not "adjugate"  # noqa: F632 - the point of the test
+    res = PinvSC(form=_word("adjugate"))
+    with pytest.raises(ResolverError, match="form 'adjugate' needs a square J_vs"):
+        res.setup(robot, 1e-3, gains(robot))
+    trep = robots[(3, 2, 1)]
+    res = PinvSC(mode=_word("damped"), lam_rel=0.2)
+    res.setup(trep, 1e-3, gains(trep))
+    kin = trep.kinematics(np.array([0.002]), np.array([0.3, 1.2, -0.9]))
+    res.solve(kin, np.zeros(2), Reference(0.0, np.zeros(2), np.zeros(2)))
+    assert res.resolved() == {"lam": pytest.approx(0.2 * abs(kin.det_Jvs), rel=1e-12)}
+
+
+def test_pinv_sc_relative_lam_needs_a_coupling():
+    """lam_rel times a zero (or non-finite) coupling is no damping: refused, once."""
+    for scale in (0.0, -0.0, float("nan"), float("inf")):
+        res = PinvSC(lam_rel=0.2)
+        with pytest.raises(ResolverError, match="algorithmic singularity"):
+            res.lam_of(scale)
+    res = PinvSC(lam_rel=0.2)
+    assert res.lam_of(3e-4) == pytest.approx(6e-5, rel=1e-12)
+    assert res.lam_of(1.0) == pytest.approx(6e-5, rel=1e-12)  # fixed at its first call
+
+
+def test_pinv_sc_params_keep_a_posture_gain_other_than_one():
+    assert "posture_gain" not in PinvSC().params()
+    for k_p in (0.0, 0.5, 2.0):
+        assert PinvSC(posture_gain=k_p).params()["posture_gain"] == k_p
