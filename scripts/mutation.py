@@ -38,11 +38,10 @@ MODULES = {
         "tests/test_servo.py",
         "tests/test_simulation.py",
         "tests/test_equilibrium.py",  # the gravity feed-forward's condition
-        # the slow ones (7.6, 3.7, 2.4 s) cover nothing the others do not
+        # the slow ones (7.6, 3.7 s) cover nothing the others do not (the RK4 end-stop
+        # test, 2.4 s, is the one that weighs the stops' work by RK4's stage weights)
         "--deselect",
         "tests/test_simulation.py::test_euler_and_rk4_agree_on_the_paper_run",
-        "--deselect",
-        "tests/test_servo.py::test_free_joint_thrown_into_its_stop[rk4-40]",
         "--deselect",
         "tests/test_simulation.py::test_default_integrator_energy_drift_over_ten_seconds[panda]",
     ],  # fmt: skip

@@ -652,3 +652,26 @@ def test_auto_substeps_are_at_least_one(robot):
 def test_repr_names_the_substeps_or_auto(robot):
     assert "substeps='auto'," in repr(Simulator(robot))
     assert "substeps=4," in repr(Simulator(robot, substeps=4))
+
+
+def test_implicit_servo_step_is_backward_euler_on_the_pd_terms(robot):
+    """One implicit_servo sub-step, written out from its definition: the servo's PD terms
+    at the end of the step, (M + h D_s + h² K_s) a = τ_base + K_s(r - x - h v) + D_s(v_r -
+    v) - nle(x, v), r = x_r + h v_r, the base spring and damper at (x, v); then
+    v⁺ = v + h a, x⁺ = x + h v⁺."""
+    sim = Simulator(robot, substeps=1, integrator=IMPLICIT)
+    sim.reset([0.002], Q0, xi_rate=[0.05], dq=[0.2, -0.3, 0.4])
+    x, v, x_r = sim.x.copy(), sim.v.copy(), sim.x_ref.copy()
+    sim.step(np.array([0.5, -0.4, 0.6]))
+    h, ks, ds, v_r = sim.control_period, sim._ks, sim._ds, sim.v_ref
+    model, data = robot.model, robot.model.createData()
+    M = pin.crba(model, data, x)
+    nle = pin.rnea(model, data, x, v, np.zeros(model.nv))
+    tau_base = -robot.K_b[0, 0] * x[0] - robot.D_b[0, 0] * v[0]
+    rhs = ks * (x_r + h * v_r - x - h * v) + ds * (v_r - v) - nle
+    rhs[0] += tau_base
+    a = np.linalg.solve(M + np.diag(h * ds + h * h * ks), rhs)
+    v_new = v + h * a
+    np.testing.assert_allclose(sim.v, v_new, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.x, x + h * v_new, rtol=0, atol=1e-15)
+    assert np.abs(ks[1:]).min() > 0 and ks[0] == 0.0  # the servo acts on the arm only
