@@ -675,3 +675,42 @@ def test_implicit_servo_step_is_backward_euler_on_the_pd_terms(robot):
     np.testing.assert_allclose(sim.v, v_new, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sim.x, x + h * v_new, rtol=0, atol=1e-15)
     assert np.abs(ks[1:]).min() > 0 and ks[0] == 0.0  # the servo acts on the arm only
+
+
+def test_rk4_warns_past_its_stability_limit_only(robot):
+    """RK4's limit is 2√2 ≈ 2.785: TREP-R in one sub-step of 1 ms (h max eig = 2.7) is
+    quiet, of 1.2 ms (3.2) warns."""
+    quiet = Simulator(robot, substeps=1, integrator=RK4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet.reset([0.0], Q0)
+    assert 2.5 < quiet.servo_stiffness() < 2.785
+    loud = Simulator(robot, control_period=1.2e-3, substeps=1, integrator=RK4)
+    with pytest.warns(UserWarning, match=r"rk4 with 1 sub-steps: .*>= 2\.785") as record:
+        loud.reset([0.0], Q0)
+    assert 2.785 < loud.servo_stiffness() < 3.6
+    assert record[0].filename == __file__  # the warning points at the caller's line
+
+
+def test_auto_substeps_stop_at_their_maximum(robot):
+    """A servo a thousand times stiffer than the default asks for about 300 sub-steps of
+    the implicit step: "auto" takes 64 (AUTO_MAX_SUBSTEPS), not more; with no servo, one."""
+    stiff = Simulator(robot, servo=Servo(bandwidth=150e3))
+    stiff.reset([0.0], Q0)
+    assert stiff.substeps == 64 and stiff.h == pytest.approx(1e-3 / 64, rel=1e-15)
+    free = Simulator(robot, servo=None)
+    free.reset([0.0], Q0)
+    assert free.substeps == 1
+
+
+def test_words_from_a_recipe_compare_by_value(robot):
+    """ "auto" and "rk4" read from YAML are new string objects, not the code's literals:
+    the same simulator either way."""
+    auto, rk4 = "".join(list("auto")), "".join(list("rk4"))
+    assert auto is not "auto" and rk4 is not "rk4"  # noqa: F632 - the point of the test
+    a, b = Simulator(robot, substeps=auto, integrator=rk4), Simulator(robot, integrator="rk4")
+    for sim in (a, b):
+        sim.reset([0.002], Q0)
+        run_steps(sim, 50, cmd=[0.5, -0.4, 0.6])
+    assert a.auto_substeps and a.substeps == b.substeps
+    np.testing.assert_array_equal(a.x, b.x)
