@@ -433,6 +433,11 @@ def test_experiment_validation(robot):
     ("kwargs", "message"),
     [
         ({"control_period": 0.0}, "control_period: expected a finite time > 0 s"),
+        ({"control_period": -1e-3}, "control_period: expected a finite time > 0 s"),
+        ({"control_period": math.nan}, "control_period: expected a finite time > 0 s"),
+        ({"substeps": -2}, "substeps: expected a positive integer"),
+        ({"substeps": True}, "substeps: expected a positive integer"),
+        ({"substeps": "4"}, "substeps: expected a positive integer"),
         ({"control_period": math.inf}, "control_period: expected a finite time > 0 s"),
         ({"substeps": 0}, "substeps: expected a positive integer"),
         ({"substeps": 2.5}, "substeps: expected a positive integer"),
