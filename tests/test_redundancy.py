@@ -855,3 +855,25 @@ def test_pinv_sc_params_keep_a_posture_gain_other_than_one():
     assert "posture_gain" not in PinvSC().params()
     for k_p in (0.0, 0.5, 2.0):
         assert PinvSC(posture_gain=k_p).params()["posture_gain"] == k_p
+
+
+def test_pinv_sc_reports_only_a_lam_it_chose(robots):
+    """resolved() is {} for an absolute lam, and for a relative one before the run begins."""
+    trep = robots[(3, 2, 1)]
+    kin = trep.kinematics(np.array([0.002]), np.array([0.3, 1.2, -0.9]))
+    ref = Reference(0.0, np.zeros(2), np.zeros(2))
+    absolute, relative = PinvSC(lam=3e-5), PinvSC(lam_rel=0.2)
+    for res in (absolute, relative):
+        res.setup(trep, 1e-3, gains(trep))
+        assert res.resolved() == {}
+    for res in (absolute, relative):
+        res.solve(kin, np.zeros(2), ref)
+    assert absolute.resolved() == {} and set(relative.resolved()) == {"lam"}
+
+
+def test_no_posture_term_without_redundancy_left(robots):
+    """n <= m + k: tracking and suppression take every joint (n = m + k on TREP-R and
+    the 4R on an x-y base; n < m + k under partial suppression)."""
+    for nmk in ((3, 2, 1), (4, 2, 2), (4, 2, 3), (7, 3, 5)):
+        assert posture_terms(robots[nmk]) is None, nmk
+    assert posture_terms(robots[(5, 2, 2)]) is not None
