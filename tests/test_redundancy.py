@@ -877,3 +877,26 @@ def test_no_posture_term_without_redundancy_left(robots):
     for nmk in ((3, 2, 1), (4, 2, 2), (4, 2, 3), (7, 3, 5)):
         assert posture_terms(robots[nmk]) is None, nmk
     assert posture_terms(robots[(5, 2, 2)]) is not None
+
+
+def test_posture_weights_of_a_joint_with_no_range():
+    """A joint whose limits coincide (or are missing) has no half-range to weight by: it
+    is left out of the posture term (weight 0), the others weighted by 1/half² (mean 1)."""
+    robot = SimpleNamespace(n=4, m=2, k=1, q_min=np.array([-1.0, 0.5, -2.0, -np.inf]),
+                            q_max=np.array([1.0, 0.5, 2.0, np.inf]))  # fmt: skip
+    q_r, W = posture_terms(robot)
+    np.testing.assert_array_equal(q_r, [0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(W, np.array([1.0, 0.0, 0.25, 0.0]) / 0.625, rtol=1e-15)
+    assert np.all(np.isfinite(W))
+
+
+@pytest.mark.parametrize("rest", [[0.1] * 6, [[0.1]] * 5, [0.1] * 4])
+def test_posture_rest_of_the_wrong_shape_is_refused(robots, rest):
+    with pytest.raises(ResolverError, match=r"rest: expected 5 finite joint values"):
+        posture_terms(robots[(5, 2, 2)], rest)
+
+
+def test_pinv_sc_params_name_a_form_other_than_auto():
+    assert PinvSC(form="projector").params()["form"] == "projector"
+    assert PinvSC(form="adjugate").params()["form"] == "adjugate"
+    assert "form" not in PinvSC(form=_word("auto")).params()
