@@ -643,6 +643,11 @@ def test_the_unstable_step_warning_suggests_a_stable_count(robot):
         four.reset([0.0], Q0)
     assert four.servo_stiffness() == pytest.approx(one.servo_stiffness() / 4, rel=1e-12)
     assert 0.8 * 2.0 * 3 < one.servo_stiffness() <= 0.8 * 2.0 * 4
+    # 2.5 ms: 6.7 / 1.6 = 4.2, so five (a count from the ratio, not from a difference)
+    longer = Simulator(robot, control_period=2.5e-3, substeps=1, integrator=EULER)
+    with pytest.warns(UserWarning, match=r"substeps >= 5$"):
+        longer.reset([0.0], Q0)
+    assert 0.8 * 2.0 * 4 < longer.servo_stiffness() <= 0.8 * 2.0 * 5
 
 
 def test_auto_substeps_are_at_least_one(robot):
@@ -719,3 +724,34 @@ def test_words_from_a_recipe_compare_by_value(robot):
         run_steps(sim, 50, cmd=[0.5, -0.4, 0.6])
     assert a.auto_substeps and a.substeps == b.substeps
     np.testing.assert_array_equal(a.x, b.x)
+
+
+def test_servo_reference_stays_within_the_limits_when_every_joint_pushes(tmp_path):
+    """All three joints driven into their upper limits at once (joint 3's range made
+    asymmetric, [-2.618, 1.2]), then a creeping +1e-4 rad/s: the servo's reference q_c
+    never passes a limit (beyond rounding), however many joints are at theirs."""
+    text = TREP_R_URDF.read_text()
+    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
+    i = text.rindex(old)
+    path = tmp_path / "asymmetric.urdf"
+    path.write_text(text[:i] + old.replace('upper="2.618"', 'upper="1.2"') + text[i + len(old) :])
+    r = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    assert r.q_max[2] == 1.2
+    sim = Simulator(r)
+    sim.reset([0.0], Q0)
+    top = []
+    for cmd, steps in ((6.0, 900), (1e-4, 20)):
+        for _ in range(steps):
+            sim.step(np.full(3, cmd))
+            top.append(sim.q_c - r.q_max)
+    top = np.array(top)
+    assert np.all(top[:900].max(axis=0) > -1e-9)  # every joint reached its limit
+    assert np.all(top <= 1e-12), top.max(axis=0)
+    # joint 3 alone, the others inside their ranges
+    sim.reset([0.0], Q0)
+    alone = []
+    for _ in range(500):
+        sim.step(np.array([0.0, 0.0, 6.0]))
+        alone.append(sim.q_c[2] - r.q_max[2])
+    assert max(alone) > -1e-9 and max(alone) <= 1e-12
+    assert np.all(np.abs(sim.q_c[:2] - Q0[:2]) < 1e-9)
