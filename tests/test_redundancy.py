@@ -900,3 +900,14 @@ def test_pinv_sc_params_name_a_form_other_than_auto():
     assert PinvSC(form="projector").params()["form"] == "projector"
     assert PinvSC(form="adjugate").params()["form"] == "adjugate"
     assert "form" not in PinvSC(form=_word("auto")).params()
+
+
+def test_posture_weights_with_no_bounded_joint():
+    """Every joint continuous and no rest given: nothing to pull towards, W = 0 (not the
+    nan of a mean over no weights)."""
+    robot = SimpleNamespace(n=4, m=2, k=1, q_min=np.full(4, -np.inf), q_max=np.full(4, np.inf))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no mean of an empty slice either
+        q_r, W = posture_terms(robot)
+    np.testing.assert_array_equal(W, np.zeros(4))
+    np.testing.assert_array_equal(q_r, np.zeros(4))
