@@ -911,3 +911,19 @@ def test_posture_weights_with_no_bounded_joint():
         q_r, W = posture_terms(robot)
     np.testing.assert_array_equal(W, np.zeros(4))
     np.testing.assert_array_equal(q_r, np.zeros(4))
+
+
+def test_one_self_motion_for_two_base_coordinates_takes_the_projector_form():
+    """n - m = 1 but k = 2 (a 3R on an x-y base): the cofactor form is for k = 1 only; the
+    command is the projector form's, finite, in every mode."""
+    robot = make_robot(BASES[2], planar(3), ("x", "y"))
+    assert (robot.n, robot.m, robot.k) == (3, 2, 2)
+    kin = robot.kinematics(np.array([0.002, -0.001]), np.array([0.4, 1.1, -0.8]))
+    ref = Reference(0.0, np.zeros(2), np.zeros(2))
+    for mode in ("damped", "constant", "proportional"):
+        auto = quiet_setup(robot, "pinv_sc", {"mode": mode})
+        proj = quiet_setup(robot, "pinv_sc", {"mode": mode, "form": "projector"})
+        a = auto.solve(kin, np.array([0.03, -0.02]), ref).dq
+        b = proj.solve(kin, np.array([0.03, -0.02]), ref).dq
+        assert np.all(np.isfinite(a)), mode
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=mode)
