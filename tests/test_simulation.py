@@ -755,3 +755,23 @@ def test_servo_reference_stays_within_the_limits_when_every_joint_pushes(tmp_pat
         alone.append(sim.q_c[2] - r.q_max[2])
     assert max(alone) > -1e-9 and max(alone) <= 1e-12
     assert np.all(np.abs(sim.q_c[:2] - Q0[:2]) < 1e-9)
+
+
+def test_an_effort_limit_below_one_newton_metre_saturates(tmp_path):
+    """Joint 3 with effort 0.05 N m: a fast command holds its servo torque at 0.05 (an
+    effort limit is a limit whatever its size; 0 means none)."""
+    text = TREP_R_URDF.read_text()
+    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
+    i = text.rindex(old)
+    path = tmp_path / "weak.urdf"
+    path.write_text(text[:i] + old.replace('effort="2.0"', 'effort="0.05"') + text[i + len(old) :])
+    r = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    assert r.tau_max[2] == 0.05
+    sim = Simulator(r)
+    sim.reset([0.0], Q0)
+    peak, held = 0.0, False
+    for _ in range(50):
+        sim.step(np.array([0.0, 0.0, 6.0]))
+        peak = max(peak, abs(sim.tau_arm[2]))
+        held |= bool(sim.saturated[2])
+    assert held and peak == pytest.approx(0.05, rel=1e-12)
