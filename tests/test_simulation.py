@@ -775,3 +775,22 @@ def test_an_effort_limit_below_one_newton_metre_saturates(tmp_path):
         peak = max(peak, abs(sim.tau_arm[2]))
         held |= bool(sim.saturated[2])
     assert held and peak == pytest.approx(0.05, rel=1e-12)
+
+
+def test_a_velocity_limit_below_one_clamps(tmp_path):
+    """Joint 3 limited to 0.5 rad/s: a 2 rad/s command moves it at 0.5 (a velocity limit
+    is a limit whatever its size; 0 means none)."""
+    text = TREP_R_URDF.read_text()
+    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
+    i = text.rindex(old)
+    path = tmp_path / "slow.urdf"
+    path.write_text(
+        text[:i] + old.replace('velocity="6.0"', 'velocity="0.5"') + text[i + len(old) :]
+    )
+    r = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    assert r.dq_max[2] == 0.5
+    sim = Simulator(r)
+    sim.reset([0.0], Q0)
+    run_steps(sim, 200, cmd=[0.0, 0.0, 2.0])
+    assert sim.q_c[2] - Q0[2] == pytest.approx(0.5 * 0.2, rel=1e-9)  # the reference's rate
+    assert 0.08 < sim.q[2] - Q0[2] < 0.101
