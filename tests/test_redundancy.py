@@ -927,3 +927,13 @@ def test_one_self_motion_for_two_base_coordinates_takes_the_projector_form():
         b = proj.solve(kin, np.array([0.03, -0.02]), ref).dq
         assert np.all(np.isfinite(a)), mode
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=mode)
+
+
+@pytest.mark.parametrize("nmk", [(5, 2, 2), (4, 2, 3), (7, 3, 5)])
+def test_pinv_sc_adjugate_form_needs_a_square_J_vs(robots, nmk):
+    """k < n - m (a wide J_vs) and k > n - m (partial suppression, a tall one) alike."""
+    res = PinvSC(form="adjugate")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PartialSuppressionWarning)
+        with pytest.raises(ResolverError, match="form 'adjugate' needs a square J_vs"):
+            res.setup(robots[nmk], 1e-3, gains(robots[nmk]))
