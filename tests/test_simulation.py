@@ -608,20 +608,25 @@ def test_whole_number_substeps_given_as_floats(robot):
         Simulator(robot, substeps=4.5)
 
 
+JOINT3_LIMIT = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
+
+
+def trep_r_joint3(tmp_path, name: str, old: str, new: str) -> Robot:
+    """TREP-R with ``old`` replaced by ``new`` in joint 3's ``<limit>`` tag."""
+    text = TREP_R_URDF.read_text()
+    i = text.rindex(JOINT3_LIMIT)  # joint 3's: the last of the three arm joints
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(text[:i] + JOINT3_LIMIT.replace(old, new) + text[i + len(JOINT3_LIMIT) :])
+    return Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+
+
 def test_a_joint_without_a_velocity_limit_is_not_clamped(tmp_path):
     """URDF velocity = 0 (and effort = 0) means no limit: the servo follows a 20 rad/s
     command on joint 3, which its 6 rad/s limit would clamp."""
-    text = TREP_R_URDF.read_text()
-    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
-    i = text.rindex(old)  # joint 3's
-    path = tmp_path / "unlimited.urdf"
-    path.write_text(
-        text[:i]
-        + old.replace('effort="2.0" velocity="6.0"', 'effort="0" velocity="0"')
-        + text[i + len(old) :]
-    )
-    for urdf, reached in ((TREP_R_URDF, False), (path, True)):
-        r = Robot.from_urdf(urdf, ["base_x"], Task("tip", ("x", "y")))
+    unlimited = trep_r_joint3(tmp_path, "unlimited", 'effort="2.0" velocity="6.0"',
+                              'effort="0" velocity="0"')  # fmt: skip
+    for r, reached in ((Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y"))), False),
+                       (unlimited, True)):  # fmt: skip
         assert (r.dq_max[2] == 0.0) == reached
         sim = Simulator(r)
         sim.reset([0.0], Q0)
@@ -730,12 +735,7 @@ def test_servo_reference_stays_within_the_limits_when_every_joint_pushes(tmp_pat
     """All three joints driven into their upper limits at once (joint 3's range made
     asymmetric, [-2.618, 1.2]), then a creeping +1e-4 rad/s: the servo's reference q_c
     never passes a limit (beyond rounding), however many joints are at theirs."""
-    text = TREP_R_URDF.read_text()
-    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
-    i = text.rindex(old)
-    path = tmp_path / "asymmetric.urdf"
-    path.write_text(text[:i] + old.replace('upper="2.618"', 'upper="1.2"') + text[i + len(old) :])
-    r = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    r = trep_r_joint3(tmp_path, "asymmetric", 'upper="2.618"', 'upper="1.2"')
     assert r.q_max[2] == 1.2
     sim = Simulator(r)
     sim.reset([0.0], Q0)
@@ -760,12 +760,7 @@ def test_servo_reference_stays_within_the_limits_when_every_joint_pushes(tmp_pat
 def test_an_effort_limit_below_one_newton_metre_saturates(tmp_path):
     """Joint 3 with effort 0.05 N m: a fast command holds its servo torque at 0.05 (an
     effort limit is a limit whatever its size; 0 means none)."""
-    text = TREP_R_URDF.read_text()
-    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
-    i = text.rindex(old)
-    path = tmp_path / "weak.urdf"
-    path.write_text(text[:i] + old.replace('effort="2.0"', 'effort="0.05"') + text[i + len(old) :])
-    r = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    r = trep_r_joint3(tmp_path, "weak", 'effort="2.0"', 'effort="0.05"')
     assert r.tau_max[2] == 0.05
     sim = Simulator(r)
     sim.reset([0.0], Q0)
@@ -780,14 +775,7 @@ def test_an_effort_limit_below_one_newton_metre_saturates(tmp_path):
 def test_a_velocity_limit_below_one_clamps(tmp_path):
     """Joint 3 limited to 0.5 rad/s: a 2 rad/s command moves it at 0.5 (a velocity limit
     is a limit whatever its size; 0 means none)."""
-    text = TREP_R_URDF.read_text()
-    old = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
-    i = text.rindex(old)
-    path = tmp_path / "slow.urdf"
-    path.write_text(
-        text[:i] + old.replace('velocity="6.0"', 'velocity="0.5"') + text[i + len(old) :]
-    )
-    r = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    r = trep_r_joint3(tmp_path, "slow", 'velocity="6.0"', 'velocity="0.5"')
     assert r.dq_max[2] == 0.5
     sim = Simulator(r)
     sim.reset([0.0], Q0)
