@@ -52,11 +52,19 @@ MODULES = {
     "trep_pin/resolvers/forms.py": ["tests/test_resolvers.py", "tests/test_redundancy.py"],
     "trep_pin/resolvers/base.py": ["tests/test_resolvers.py"],
     "trep_pin/resolvers/registry.py": ["tests/test_resolvers.py"],
+    "trep_pin/resolvers/dls.py": ["tests/test_literature_laws.py", "tests/test_resolvers.py"],
+    "trep_pin/resolvers/priority.py": ["tests/test_literature_laws.py", "tests/test_resolvers.py"],
     "trep_pin/resolvers/scales.py": [
         "tests/test_resolvers.py",
         "tests/test_scale_free.py",
         "tests/test_preview.py::test_preview_shows_the_scale_free_parameters_it_would_choose",
     ],
+    "trep_pin/batch/loop.py": [
+        "tests/test_batch.py",
+        # 25 s; the shorter runs in lockstep cover the same lines
+        "--deselect",
+        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
+    ],  # fmt: skip
     "trep_pin/equilibrium.py": ["tests/test_equilibrium.py"],
     "trep_pin/recipe/checks.py": ["tests/test_recipe.py"],
 }
