@@ -31,6 +31,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: module -> the tests that should catch a wrong number in it (fast: run once per mutant)
 MODULES = {
+    "trep_pin/robot.py": ["tests/test_robot.py", "tests/test_mujoco.py"],
+    "trep_pin/mount.py": ["tests/test_mount.py"],
+    "trep_pin/servo.py": ["tests/test_servo.py"],
+    "trep_pin/validity.py": ["tests/test_validity.py", "tests/test_loop.py"],
     "trep_pin/metrics.py": ["tests/test_metrics.py", "tests/test_run_files.py"],
     "trep_pin/outputs.py": ["tests/test_outputs.py", "tests/test_run_files.py"],
     "trep_pin/run.py": ["tests/test_loop.py", "tests/test_outputs.py", "tests/test_run_files.py"],
