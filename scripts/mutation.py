@@ -37,7 +37,12 @@ MODULES = {
     "trep_pin/validity.py": ["tests/test_validity.py", "tests/test_loop.py"],
     "trep_pin/metrics.py": ["tests/test_metrics.py", "tests/test_run_files.py"],
     "trep_pin/outputs.py": ["tests/test_outputs.py", "tests/test_run_files.py"],
-    "trep_pin/run.py": ["tests/test_loop.py", "tests/test_outputs.py", "tests/test_run_files.py"],
+    "trep_pin/run.py": [
+        "tests/test_loop.py",
+        "tests/test_outputs.py",
+        "tests/test_run_files.py",
+        "tests/test_task.py::test_an_oriented_task_refuses_a_path_without_an_orientation_reference",
+    ],  # fmt: skip
     "trep_pin/simulation.py": [
         "tests/test_servo.py",
         "tests/test_simulation.py",

@@ -14,7 +14,7 @@ from conftest import ROOT, make_trep_r
 
 from trep_pin import Experiment, Robot, Simulator, Task, make_resolver, simulate
 from trep_pin.equilibrium import static_equilibrium
-from trep_pin.exceptions import ModelError, RecipeError
+from trep_pin.exceptions import DimensionError, ModelError, RecipeError
 from trep_pin.paths import Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
 from trep_pin.recipe import build_experiment, load_recipe
 
@@ -192,6 +192,18 @@ def test_pose_hold_with_orientation_error_decays_like_exp_minus_Kt(spatial):
     # the error keeps its direction (linear regime): it shrinks along phi
     i = 200
     assert np.dot(tr.e[i, 3:], phi) / (np.linalg.norm(tr.e[i, 3:]) * 0.05) > 0.99
+
+
+def test_an_oriented_task_refuses_a_path_without_an_orientation_reference(spatial):
+    xi0 = static_equilibrium(spatial, Q7).xi
+    # six coordinates, the tip's start pose (its rotation as log3), but no rotation R_d
+    pose = np.r_[spatial.tip_position(xi0, Q7)[:3], pin.log3(spatial.tip_rotation(xi0, Q7))]
+    exp = Experiment(spatial, Hold(pose, 1.0), make_resolver("pinv"), K=10.0, G_b=0.0, q0=Q7,
+                     duration=0.1, simulator=Simulator(spatial))  # fmt: skip
+    with pytest.raises(DimensionError, match=r"orientation axes \['rx', 'ry', 'rz'\]") as err:
+        simulate(exp)
+    assert err.value.field == "path"
+    assert "expected a path with an orientation reference" in str(err.value)
 
 
 def test_pose_interpolation_tracks_on_spatial_arm(spatial):
