@@ -3,6 +3,10 @@ against its defining property, computed here independently of the module."""
 
 from __future__ import annotations
 
+import inspect
+import re
+import warnings
+
 import numpy as np
 import pytest
 import yaml
@@ -12,8 +16,8 @@ from test_redundancy import BASES, make_robot, planar
 from trep_pin import Robot, Task, make_resolver
 from trep_pin.exceptions import RecipeError, ResolverError
 from trep_pin.recipe import build_experiment, parse_recipe
-from trep_pin.resolvers import Gains, null_basis
-from trep_pin.resolvers.dls import damped_solve, damping
+from trep_pin.resolvers import Gains, PartialSuppressionWarning, null_basis
+from trep_pin.resolvers.dls import DLS, ExactDLS, damped_solve, damping
 
 DT = 1e-3
 ROOT = TREP_R_URDF.parents[1]
@@ -116,6 +120,52 @@ def test_exact_dls_bounds_the_exact_solution_near_an_algorithmic_singularity(tre
         2 * 0.005 * np.sqrt(1 - (res.diagnostics["measure"] / 0.01) ** 2)
     )
     assert np.linalg.norm(res.dq) < 0.1 * np.linalg.norm(exact)
+
+
+def test_exact_dls_on_a_tall_J_vs_is_its_least_squares_solution():
+    """k > n - m (a 3R on an x-y base: J_vs is 4 x 3): away from singularities mu = 0 and
+    the command is J_vs's least-squares solution (J_vs J_vs^T is singular there, so the
+    damped form with mu = 0 is not it)."""
+    robot = make_robot(BASES[2], planar(3), ("x", "y"))
+    kin = robot.kinematics(np.array([0.002, -0.001]), np.array([0.4, 1.1, -0.8]), np.zeros(2))
+    res = make_resolver("exact_dls", {"epsilon": 1e-6, "mu_max": 0.01})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PartialSuppressionWarning)
+        res.setup(robot, DT, Gains(np.eye(2), 10.0 * np.eye(2)))
+    out = res.solve(kin, V, None)
+    J_vs = np.vstack((kin.J, kin.H_bm))
+    y = np.concatenate((V, 10.0 * kin.dxi))
+    assert out.diagnostics["mu2"] == 0.0
+    assert out.diagnostics["measure"] == pytest.approx(np.linalg.svd(J_vs)[1][-1], rel=1e-12)
+    np.testing.assert_allclose(out.dq, np.linalg.pinv(J_vs) @ y, rtol=1e-10, atol=1e-15)
+
+
+def test_schedules_are_compared_by_value():
+    """A schedule read from YAML is a new string, not the code's literal."""
+    M = matrix_with(np.array([0.3, 0.004]), 2, 3)
+    sigma = "".join(["sig", "ma"])
+    assert damping(M, sigma, 0.01, 0.05) == damping(M, "sigma", 0.01, 0.05)
+    assert damping(M, sigma, 0.01, 0.05)[1] == pytest.approx(0.004, rel=1e-9)
+
+
+def test_damped_solve_without_damping_on_a_tall_matrix_is_its_pseudoinverse():
+    M = matrix_with(np.array([0.5, 0.2, 0.05]), 4, 3)
+    y = np.array([0.3, -0.1, 0.2, 0.05])
+    np.testing.assert_allclose(damped_solve(M, y, 0.0), np.linalg.pinv(M) @ y, rtol=1e-12)
+
+
+def test_the_damped_laws_defaults_are_the_readme_s():
+    """The README's resolver table states the defaults of epsilon and mu_max."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    row = next(line for line in text.splitlines() if line.startswith("| `dls` |"))
+    stated = {
+        k: float(v) for k, v in re.findall(r"`(epsilon|mu_max)` \([^)]*default ([\d.]+)\)", row)
+    }
+    assert set(stated) == {"epsilon", "mu_max"}, row
+    for cls in (DLS, ExactDLS):
+        params = inspect.signature(cls).parameters
+        assert {k: params[k].default for k in stated} == stated, cls
+        assert params["schedule"].default == "sigma"
 
 
 # ---------------------------------------------------------------- rns
