@@ -18,6 +18,7 @@ from trep_pin.exceptions import RecipeError, ResolverError
 from trep_pin.recipe import build_experiment, parse_recipe
 from trep_pin.resolvers import Gains, PartialSuppressionWarning, null_basis
 from trep_pin.resolvers.dls import DLS, ExactDLS, damped_solve, damping
+from trep_pin.resolvers.priority import ReactionNullSpace, WeightedPinv
 
 DT = 1e-3
 ROOT = TREP_R_URDF.parents[1]
@@ -154,6 +155,14 @@ def test_damped_solve_without_damping_on_a_tall_matrix_is_its_pseudoinverse():
     np.testing.assert_allclose(damped_solve(M, y, 0.0), np.linalg.pinv(M) @ y, rtol=1e-12)
 
 
+def test_wpinv_default_lam_is_the_readme_s():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    row = next(line for line in text.splitlines() if line.startswith("| `wpinv` |"))
+    (stated,) = re.findall(r"`lam` \([^)]*default ([\d.]+)", row)
+    assert inspect.signature(WeightedPinv).parameters["lam"].default == float(stated)
+    assert inspect.signature(ReactionNullSpace).parameters["rows"].default == "all"
+
+
 def test_the_damped_laws_defaults_are_the_readme_s():
     """The README's resolver table states the defaults of epsilon and mu_max."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -179,6 +188,34 @@ def test_rns_meets_the_base_momentum_first_then_tracks(trep_r):
     np.testing.assert_allclose(dq, setup(trep_r, "exact").solve(kin, V, None).dq, rtol=1e-9)
 
 
+def test_rns_without_redundancy_warns_and_meets_the_base_target_first():
+    """n = m (a 2R on a prismatic base): no null space of J, but rns does not need one; it
+    warns and meets H_bm dq = G_b dxi, tracking in the least-squares sense."""
+    robot = make_robot(BASES[1], planar(2), ("x", "y"))
+    kin = robot.kinematics(np.array([2e-3]), np.array([0.6, 1.2]), np.zeros(1))
+    res = make_resolver("rns")
+    with pytest.warns(PartialSuppressionWarning, match="no redundancy left"):
+        res.setup(robot, DT, Gains(np.eye(2), 10.0 * np.eye(1)))
+    dq = res.solve(kin, V, None).dq
+    np.testing.assert_allclose(kin.H_bm @ dq, 10.0 * kin.dxi, rtol=1e-10)
+
+
+def test_rns_rows_are_compared_by_value():
+    robot = make_robot(BASES[3], planar(4), ("x", "y"))
+    kin = robot.kinematics(
+        np.array([1e-3, -1e-3, 2e-3]), np.array([0.4, 1.1, -0.9, 0.7]), np.zeros(3)
+    )
+    gains = Gains(np.eye(2), 10.0 * np.eye(3))
+    out = []
+    for rows in ("angular", "".join(["ang", "ular"])):
+        res = make_resolver("rns", {"rows": rows})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PartialSuppressionWarning)
+            res.setup(robot, DT, gains)
+        out.append(res.solve(kin, V, None).dq)
+    np.testing.assert_array_equal(out[0], out[1])
+
+
 def test_rns_angular_rows_only():
     robot = make_robot(BASES[3], planar(4), ("x", "y"))  # x, y, yaw base; n - k = 1 < m
     q = np.array([0.4, 1.1, -0.9, 0.7])
@@ -200,6 +237,38 @@ def test_wpinv_with_unit_weights_is_pinv_sc_in_its_projector_form(trep_r):
     a = setup(trep_r, "wpinv", {"lam": 2e-3}).solve(kin, V, None).dq
     b = setup(trep_r, "pinv_sc", {"mode": "damped", "lam": 2e-3, "form": "projector"})
     np.testing.assert_allclose(a, b.solve(kin, V, None).dq, rtol=1e-10)
+
+
+def test_wpinv_with_unit_weights_is_pinv_sc_for_two_base_coordinates():
+    """k = 2 (a 4R on an x-y base, n = m + k: no posture term in pinv_sc): the damping
+    lam^2 I of the k x k system on its diagonal only, as pinv_sc's projector form has it."""
+    robot = make_robot(BASES[2], planar(4), ("x", "y"))
+    kin = robot.kinematics(np.array([1e-3, -2e-3]), np.array([0.4, 0.1, -0.3, -0.6]), np.zeros(2))
+    gains = Gains(np.eye(2), np.diag([10.0, 7.0]))
+    a = make_resolver("wpinv", {"lam": 2e-3})
+    b = make_resolver("pinv_sc", {"mode": "damped", "lam": 2e-3, "form": "projector"})
+    for res in (a, b):
+        res.setup(robot, DT, gains)
+    dq = a.solve(kin, V, None).dq
+    np.testing.assert_allclose(dq, b.solve(kin, V, None).dq, rtol=1e-10)
+    np.testing.assert_allclose(kin.J @ dq, V, rtol=1e-10)
+
+
+def test_wpinv_accepts_a_weight_matrix_symmetric_to_rounding(trep_r):
+    """Weights written out with a last-digit difference (1e-13 apart) are symmetric."""
+    W = [[2.0, 0.3, 0.0], [0.3 * (1 + 1e-13), 1.0, 0.0], [0.0, 0.0, 5.0]]
+    W_sym = [[2.0, 0.3, 0.0], [0.3, 1.0, 0.0], [0.0, 0.0, 5.0]]
+    kin = kin_at(trep_r, Q_REGULAR, dxi=(2e-3,))
+    a = setup(trep_r, "wpinv", {"weights": W}).solve(kin, V, None).dq
+    b = setup(trep_r, "wpinv", {"weights": W_sym}).solve(kin, V, None).dq
+    np.testing.assert_allclose(a, b, rtol=1e-10)
+
+
+def test_wpinv_takes_a_full_weight_matrix_as_its_diagonal_when_it_is_one(trep_r):
+    kin = kin_at(trep_r, Q_REGULAR, dxi=(2e-3,))
+    a = setup(trep_r, "wpinv", {"weights": [1.0, 4.0, 9.0]}).solve(kin, V, None).dq
+    b = setup(trep_r, "wpinv", {"weights": np.diag([1.0, 4.0, 9.0]).tolist()})
+    np.testing.assert_allclose(a, b.solve(kin, V, None).dq, rtol=1e-12)
 
 
 def test_wpinv_tracks_with_the_least_weighted_norm(trep_r):
@@ -226,10 +295,20 @@ def test_wpinv_suppression_is_a_self_motion_with_psd_damping(trep_r):
 @pytest.mark.parametrize(
     ("weights", "words"),
     [
-        ([1.0, 2.0], "expected 3 numbers"),
+        ([1.0, 2.0], "expected 3 numbers (one per arm joint) or an 3x3 matrix, got 2 numbers"),
+        ([1.0, 2.0, 3.0, 4.0], "got 4 numbers"),
+        (2.0, "expected 3 numbers or an 3x3 matrix, got shape ()"),
         ([1.0, -2.0, 1.0], "positive definite"),
+        (
+            [1.0, 0.0, 1.0],
+            "expected a positive definite matrix (every weight > 0), smallest eigenvalue 0",
+        ),
+        ([1.0, -0.5, 1.0], "positive definite"),
         ([[1.0, 0.5, 0], [0.0, 1.0, 0], [0, 0, 1.0]], "symmetric"),
-        ([[1.0, 0.0], [0.0, 1.0]], "expected 3 numbers or an 3x3 matrix"),
+        ([[1.0, 0.5, 0], [0.4, 1.0, 0], [0, 0, 1.0]], "symmetric"),  # 20 % apart
+        ([[1.0, 0.0], [0.0, 1.0]], "expected 3 numbers or an 3x3 matrix, got shape (2, 2)"),
+        (np.eye(4).tolist(), "expected 3 numbers or an 3x3 matrix, got shape (4, 4)"),
+        (np.ones((3, 3, 1)).tolist(), "got shape (3, 3, 1)"),
     ],
 )
 def test_wpinv_refuses_bad_weights_naming_the_recipe_key(tmp_path, weights, words):
@@ -249,6 +328,7 @@ def test_wpinv_refuses_bad_weights_naming_the_recipe_key(tmp_path, weights, word
         ("exact_dls", {"schedule": "cubic"}, "schedule must be one of"),
         ("rns", {"rows": "some"}, "rows must be one of"),
         ("wpinv", {"lam": 0.0}, "lam must be a positive number"),
+        ("wpinv", {"lam": -1e-3}, "lam must be a positive number"),
     ],
 )
 def test_bad_parameters_are_refused(name, params, words):
