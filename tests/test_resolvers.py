@@ -443,6 +443,73 @@ def test_qp_relative_weights_near_an_algorithmic_singularity_are_refused_at_the_
         res.solve(kin._replace(H_bm=H), V_REF, REF)
 
 
+def _start_ratio(kin, w_track, w_vs, epsilon):
+    """max(w_t s_J^2, w_vs s_H^2) / epsilon of the QP's start check, from the SVDs."""
+    s_J = np.linalg.svd(kin.J, compute_uv=False)[0]
+    s_H = np.linalg.svd(kin.H_bm, compute_uv=False)[0]
+    return max(w_track * s_J**2, w_vs * s_H**2) / epsilon
+
+
+def _coupled(kin, c):
+    """kin with H_bm = 10 (J's first row, unit) + c (the self-motion, unit): s_H^2 = 100 + c^2
+    and sigma_max(H_bm N) = |c|."""
+    u = kin.J[0] / np.linalg.norm(kin.J[0])
+    n_b = kin.n_b / np.linalg.norm(kin.n_b)
+    return kin._replace(H_bm=(10.0 * u + c * n_b)[None, :])
+
+
+@pytest.mark.parametrize("side", [2.0, 0.5])
+def test_qp_relative_weights_are_checked_as_the_hessian_terms_at_the_start(robot, kin, side):
+    """Both weights relative: w_vs s_H^2 / epsilon = s_H^2 / (lam_rel s_0)^2, refused above
+    1e15 with its value, taken below it (H_bm set so that the ratio is ``side`` 1e15)."""
+    c = math.sqrt(100.0 / (0.04 * side * 1e15))  # s_H^2 / (0.2 c)^2 = side * 1e15 (c^2 << 100)
+    k = _coupled(kin, c)
+    res = setup(robot, "qp")
+    if side > 1.0:
+        with pytest.raises(ResolverError, match="near an algorithmic singularity") as err:
+            res.solve(k, V_REF, REF)
+        w_vs, eps = _relative_weights(k)
+        assert f"got {_start_ratio(k, 1.0, w_vs, eps):.3g};" in str(err.value)
+        assert f"got {side * 1e15:.3g};" in str(err.value)
+    else:
+        assert np.all(np.isfinite(res.solve(k, V_REF, REF).dq))
+
+
+def _relative_weights(kin):
+    """The default relative weights at ``kin``: epsilon = 1e-5 s_J^2, w_vs = epsilon / lam^2
+    with lam = 0.2 sigma_max(H_bm N)."""
+    eps = 1e-5 * np.linalg.svd(kin.J, compute_uv=False)[0] ** 2
+    N = np.linalg.svd(kin.J)[2][kin.m :].T
+    return eps / (0.2 * np.linalg.norm(kin.H_bm @ N, 2)) ** 2, eps
+
+
+@pytest.mark.parametrize("side", [2.0, 0.5])
+def test_qp_absolute_epsilon_is_checked_against_the_tracking_term_at_its_scale(robot, kin, side):
+    """epsilon given (w_t / epsilon = 1e15 exactly: taken when built), w_vs relative: at the
+    start w_t s_J^2 / epsilon decides, J scaled so that it is ``side`` 1e15."""
+    s_J = np.linalg.svd(kin.J, compute_uv=False)[0]
+    k = kin._replace(J=kin.J * math.sqrt(side) / s_J)
+    res = setup(robot, "qp", {"w_track": 4.0, "epsilon": 4e-15})
+    if side > 1.0:
+        with pytest.raises(ResolverError, match="max\\(w_t s_J\\^2, w_vs s_H\\^2\\)") as err:
+            res.solve(k, V_REF, REF)
+        assert f"got {side * 1e15:.3g};" in str(err.value)
+    else:
+        res.solve(k, V_REF, REF)
+
+
+def test_qp_absolute_w_vs_is_checked_at_its_scale_against_a_relative_epsilon(robot, kin):
+    """w_vs given, epsilon relative: w_vs s_H^2 / epsilon, not w_vs / epsilon (10x less
+    here, within the bound)."""
+    k = _coupled(kin, 1.0)  # s_H^2 = 101
+    eps = 1e-5 * np.linalg.svd(k.J, compute_uv=False)[0] ** 2
+    w_vs = 0.02e15 * eps  # w_vs / eps = 2e13; w_vs s_H^2 / eps = 2.02e15
+    res = setup(robot, "qp", {"w_vs": w_vs})
+    with pytest.raises(ResolverError, match="near an algorithmic singularity") as err:
+        res.solve(k, V_REF, REF)
+    assert f"got {_start_ratio(k, 1.0, w_vs, eps):.3g};" in str(err.value)
+
+
 def test_qp_with_j_zero_at_the_start_asks_for_an_absolute_epsilon(robot, kin):
     res = setup(robot, "qp")
     with pytest.raises(ResolverError, match="J is zero at the start.*give epsilon"):
