@@ -33,6 +33,7 @@ from trep_pin.resolvers import (
     nullspace_projector,
     projector_form,
 )
+from trep_pin.resolvers.forms import identity
 from trep_pin.resolvers.pseudoinverse import MODES, PinvSC, posture_terms
 
 DT = 1e-3
@@ -433,11 +434,46 @@ def test_exact_meets_both_constraints_or_the_least_squares_one(robots, nmk):
             np.testing.assert_allclose(dq, np.linalg.pinv(kin.J) @ v + N @ z, rtol=1e-7)
 
 
-def test_exact_singular_coupling_gives_non_finite():
-    J = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
-    H = np.array([[1.0, 2.0, 0.0, 0.0]])  # in the row space of J: H_bm P = 0
-    dq = projector_form(J, H, np.array([0.1, 0.0]), np.array([1.0]))
+@pytest.mark.parametrize(
+    "H",
+    [
+        [[1.0, 2.0, 0.0, 0.0]],  # k = 1 < n - m = 2, in the row space of J: H_bm P = 0
+        [[1.0, 2.0, 0.0]],  # k = n - m = 1 (square J_vs)
+        [[1.0, 0, 0, 0, 0], [0, 0, 1.0, 0, 0], [0, 0, 0, 1.0, 0]],  # k = n - m = 3, rank 2
+    ],
+    ids=["k<n-m", "k=n-m", "k=n-m=3"],
+)
+def test_exact_singular_coupling_gives_non_finite(H):
+    """Exactly at an algorithmic singularity (H_bm P H_bm^T singular) with k <= n - m the
+    exact solution does not exist: non-finite, not a least-squares stand-in."""
+    H = np.array(H)
+    J = np.eye(H.shape[1])[:2]
+    dq = projector_form(J, H, np.array([0.1, 0.0]), np.ones(H.shape[0]))
     assert not np.isfinite(dq).any()
+
+
+def test_nullspace_projector_of_a_rank_deficient_J():
+    """J J^T singular (a zero row): the fallback's projector, I - J^+ J."""
+    J = np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+    expect = np.eye(3) - np.outer([1.0, 1.0, 0.0], [1.0, 1.0, 0.0]) / 2.0
+    np.testing.assert_allclose(nullspace_projector(J), expect, atol=1e-15)
+
+
+def test_the_shared_identity_is_read_only():
+    """``identity(n)`` is one cached array for every caller: none may write into it."""
+    eye = identity(3)
+    with pytest.raises(ValueError, match="read-only"):
+        eye[0, 0] = 2.0
+    np.testing.assert_array_equal(identity(3), np.eye(3))
+
+
+def test_adjugate_apply_with_a_known_det_of_a_matrix_singular_to_lu():
+    """A det given by the caller (e.g. from cofactors, nonzero by rounding) where the LU has
+    an exact zero pivot: the SVD form, adj(A) y."""
+    A = np.array([[1.0, 2.0], [2.0, 4.0]])
+    y = np.array([0.3, -0.7])
+    adj = np.array([[4.0, -2.0], [-2.0, 1.0]])
+    np.testing.assert_allclose(adjugate_apply(A, y, 1e-18), adj @ y, atol=1e-14)
 
 
 # ------------------------------------------------------------------------ qp
