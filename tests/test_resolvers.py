@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import math
 import sys
+import warnings
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,10 +20,12 @@ from trep_pin.resolvers import (
     QP,
     Exact,
     Gains,
+    PartialSuppressionWarning,
     PinvSC,
     Resolution,
     Resolver,
     available_resolvers,
+    check_redundancy,
     inspect_resolver,
     is_user_code,
     make_resolver,
@@ -976,3 +983,256 @@ def test_pinv_sc_defaults_and_its_scalar_b_b_in_every_mode():
     assert exact.b_b_of(0.0) == math.inf
     proportional = make_resolver("pinv_sc", {"mode": "proportional", "b_b": 3.0})
     assert proportional.b_b_of(-2.0) == -6.0
+
+
+# ------------------------------------------------- the Resolver base class and the registry
+def test_a_resolution_is_immutable():
+    out = Resolution(np.zeros(3), {"a": 1.0})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        out.dq = np.ones(3)
+
+
+class _Counting(Resolver):
+    """Counts its setups and resets."""
+
+    def __init__(self):
+        self.setups = self.resets = 0
+
+    def setup(self, robot, control_period, gains):
+        super().setup(robot, control_period, gains)
+        self.setups += 1
+
+    def reset(self):
+        self.resets += 1
+
+    def solve(self, kin, v_ref, ref):
+        return Resolution(np.zeros(kin.n))
+
+
+def test_begin_sets_up_again_only_when_the_robot_the_period_or_a_gain_changes(robot):
+    other = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y")))
+    res = _Counting()
+    steps = [
+        (robot, DT, GAINS, 1),  # first: set up
+        (robot, DT, GAINS, 1),  # the same: not again
+        (robot, DT, Gains(np.eye(2), G_B.copy()), 1),  # equal gains, new arrays
+        (other, DT, GAINS, 2),  # an equal but other robot
+        (other, 2 * DT, GAINS, 3),
+        (other, 2 * DT, Gains(2 * np.eye(2), G_B), 4),  # K
+        (other, 2 * DT, Gains(2 * np.eye(2), 2 * G_B), 5),  # G_b
+        (other, 2 * DT, Gains(2 * np.eye(2), 2 * G_B), 5),
+        (other, DT, Gains(2 * np.eye(2), 2 * G_B), 6),  # a shorter period again
+    ]
+    for i, (rob, period, gains, setups) in enumerate(steps, start=1):
+        res.begin(rob, period, gains)
+        assert (res.setups, res.resets) == (setups, i), i
+        assert res.robot is rob and res.control_period == period
+        assert np.array_equal(res.gains.K, gains.K) and np.array_equal(res.gains.G_b, gains.G_b)
+
+
+def test_params_record_the_outermost_constructor_by_the_kind_of_each_parameter():
+    class Kinds(Resolver):
+        def __init__(self, a, *rest, b=2.0, **extra):
+            self.a = a
+
+        def solve(self, kin, v_ref, ref):
+            return Resolution(np.zeros(kin.n))
+
+    assert Kinds(1.0, 5, 6, b=3.0, c=4.0).params() == {"a": 1.0, "b": 3.0, "c": 4.0}
+    assert Kinds(a=1.0).params() == {"a": 1.0, "b": 2.0}
+
+
+def test_a_resolver_taking_any_keyword_accepts_any_parameter():
+    class Open(Resolver):
+        def __init__(self, **anything):
+            self.anything = anything
+
+        def solve(self, kin, v_ref, ref):
+            return Resolution(np.zeros(kin.n))
+
+    assert make_resolver(Open, {"gian": 2}).anything == {"gian": 2}
+
+
+def _legacy_classes():
+    """Resolvers of the 0.x interface: both methods old, only solve, only setup."""
+    with pytest.warns(DeprecationWarning) as both:
+
+        class Both(Resolver):
+            def setup(self, robot, control_period):
+                self.seen_setup = (robot, control_period)
+
+            def solve(self, kin, v_ref, dxi, G_b):
+                return Resolution(np.full(kin.n, float((G_b @ dxi)[0])))
+
+    with pytest.warns(DeprecationWarning) as old_solve:
+
+        class OldSolve(Resolver):
+            def solve(self, kin, v_ref, dxi, G_b):
+                return Resolution(np.full(kin.n, float((G_b @ dxi)[0])))
+
+    with pytest.warns(DeprecationWarning) as old_setup:
+
+        class OldSetup(Resolver):
+            def setup(self, robot, control_period):
+                self.seen_setup = (robot, control_period)
+
+            def solve(self, kin, v_ref, ref):
+                return Resolution(np.full(kin.n, float((self.gains.G_b @ kin.dxi)[0])))
+
+    return {
+        "Both": (Both, both),
+        "OldSolve": (OldSolve, old_solve),
+        "OldSetup": (OldSetup, old_setup),
+    }
+
+
+def test_a_resolver_of_the_old_interface_runs_with_a_warning_at_its_class(robot, kin):
+    old = {"Both": ["setup(robot, control_period)", "solve(kin, v_ref, dxi, G_b)"],
+           "OldSolve": ["solve(kin, v_ref, dxi, G_b)"], "OldSetup": ["setup(robot, control_period)"]}  # fmt: skip
+    source = Path(__file__).read_text(encoding="utf-8").splitlines()
+    for name, (cls, caught) in _legacy_classes().items():
+        (w,) = caught.list
+        assert w.filename == __file__, name  # the class statement
+        assert source[w.lineno - 1].strip() == f"class {name}(Resolver):"
+        for method in ("setup", "solve"):  # wrapped, still named as written
+            if method in cls.__dict__:
+                assert cls.__dict__[method].__qualname__.endswith(f"{name}.{method}"), name
+        text = str(w.message)
+        assert text.startswith(
+            f"resolver _legacy_classes.<locals>.{name}: " + " and ".join(old[name])
+        )
+        res = cls()
+        res.setup(robot, DT, GAINS)
+        assert res.gains is GAINS and res.control_period == DT
+        if name != "OldSolve":
+            assert res.seen_setup == (robot, DT)
+        dq = res.solve(kin, V_REF, REF).dq  # dxi is kin.dxi, G_b the gains'
+        np.testing.assert_array_equal(dq, np.full(3, G_DXI))
+
+
+def test_a_resolver_of_the_current_interface_with_optional_arguments_is_not_old():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+
+        class Optional(Resolver):
+            def setup(self, robot, control_period, gains, extra=None):
+                super().setup(robot, control_period, gains)
+
+            def solve(self, kin, v_ref, ref, extra=None):
+                return Resolution(np.zeros(kin.n))
+
+        class Neither(Resolver):  # neither interface: not taken for the old one either
+            def setup(self, robot):
+                pass
+
+            def solve(self, kin, v_ref, ref, a, b):
+                return Resolution(np.zeros(kin.n))
+
+    assert Neither.solve.__code__.co_argcount == 6
+
+    assert Optional.solve.__name__ == "solve" and Optional.solve.__qualname__.endswith(
+        "Optional.solve"
+    )
+
+
+class _Law(Resolver):
+    """A law that checks the redundancy in its setup, as the built-ins do."""
+
+    def __init__(self, required=True):
+        self.required = required
+
+    def setup(self, robot, control_period, gains):
+        super().setup(robot, control_period, gains)
+        check_redundancy(robot, "law", required=self.required)
+
+    def solve(self, kin, v_ref, ref):
+        return Resolution(np.zeros(kin.n))
+
+
+@pytest.mark.parametrize(
+    ("nmk", "warns"),
+    [
+        ((5, 2, 1), False),
+        ((5, 2, 2), False),
+        ((5, 2, 3), False),  # k = n - m
+        ((5, 2, 4), True),
+        ((3, 2, 1), False),
+        ((3, 2, 2), True),
+    ],
+)
+def test_check_redundancy_warns_of_partial_suppression_exactly_where_k_exceeds_n_minus_m(
+    nmk, warns
+):
+    n, m, k = nmk
+    robot = SimpleNamespace(n=n, m=m, k=k)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        line = inspect.currentframe().f_lineno + 1
+        _Law().setup(robot, DT, GAINS)
+    assert len(caught) == int(warns), nmk
+    if warns:
+        (w,) = caught
+        assert issubclass(w.category, PartialSuppressionWarning)
+        assert (w.filename, w.lineno) == (__file__, line)  # the caller of the law's setup
+        assert (
+            f"law: vibration suppression can only be partial (n = {n} arm joints, m = {m} task "
+            f"coordinates, k = {k} base coordinates): the n - m = {n - m} redundant joint(s) "
+            f"act on at most {n - m} of the {k} base coordinates"
+        ) in str(w.message)
+
+
+@pytest.mark.parametrize("nm", [(2, 2), (1, 2)])
+def test_check_redundancy_without_a_null_space(nm):
+    n, m = nm
+    robot = SimpleNamespace(n=n, m=m, k=1)
+    with pytest.raises(ResolverError, match=f"law: the arm has no redundancy .*n = {n} arm joints"):
+        _Law().setup(robot, DT, GAINS)
+    with pytest.warns(PartialSuppressionWarning, match="can only trade tracking") as caught:
+        line = inspect.currentframe().f_lineno + 1
+        _Law(required=False).setup(robot, DT, GAINS)
+    assert (caught.list[0].filename, caught.list[0].lineno) == (__file__, line)
+
+
+@pytest.mark.parametrize("spec", ["lab:", "lab.", ":Cls"])
+def test_is_user_code_refuses_a_spec_that_names_no_class(spec):
+    with pytest.raises(ResolverError, match="unknown resolver"):
+        is_user_code(spec)
+    assert not is_user_code(PinvSC)  # a class is not code to load
+
+
+def test_a_module_path_without_a_dot_is_loaded_not_unknown():
+    with pytest.raises(ResolverError, match="cannot import module 'nosuchlabmodule'"):
+        make_resolver("nosuchlabmodule:Cls")
+
+
+def test_a_spec_that_is_neither_a_name_nor_a_class_is_unknown():
+    with pytest.raises(ResolverError, match="unknown resolver 42"):
+        make_resolver(42)
+
+
+def test_a_resolver_failing_deep_in_a_library_is_located_in_its_own_file(tmp_path):
+    file = tmp_path / "parses.py"
+    file.write_text(
+        "import shutil\n"
+        "from trep_pin.resolvers import Resolution, Resolver\n\n"
+        "class Parses(Resolver):\n"
+        "    def __init__(self):\n"
+        "        shutil.copyfile('/nonexistent/a', '/nonexistent/b')\n\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        return Resolution(kin.q * 0)\n"
+    )
+    with pytest.raises(ResolverError) as info:
+        make_resolver(f"{file}:Parses")
+    assert f"(FileNotFoundError at {file}:6)" in str(info.value)  # not shutil's line
+
+
+def test_a_resolver_class_without_a_source_file_that_fails_when_built():
+    def fail(self):
+        raise RuntimeError("no")
+
+    cls = type("Nowhere", (Resolver,), {"__init__": fail, "solve": lambda *a: None})
+    cls.__module__ = "builtins"  # as a class made in C: inspect finds no file
+    with pytest.raises(
+        ResolverError, match=r"resolver Nowhere: constructing it with \{\} failed: no"
+    ):
+        make_resolver(cls)
