@@ -31,7 +31,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: module -> the tests that should catch a wrong number in it (fast: run once per mutant)
 MODULES = {
-    "trep_pin/robot.py": ["tests/test_robot.py", "tests/test_mujoco.py"],
+    "trep_pin/robot.py": [
+        "tests/test_robot.py",
+        "tests/test_mujoco.py",
+        "tests/test_redundancy.py",  # the cofactor fast path of n_b and det J_vs
+        "tests/test_task.py",  # oriented tasks
+    ],  # fmt: skip
     "trep_pin/mount.py": ["tests/test_mount.py"],
     "trep_pin/servo.py": ["tests/test_servo.py"],
     "trep_pin/validity.py": ["tests/test_validity.py", "tests/test_loop.py"],
