@@ -51,6 +51,21 @@ def test_csv_header_quotes_only_what_needs_it():
     assert csv_header(["q_a,b", 'q_"c"', "d\ne"]) == '"q_a,b","q_""c""","d\ne"'
 
 
+@pytest.mark.parametrize("rows", [0, 1, 2])
+def test_timeseries_of_a_run_that_ended_at_its_start_has_its_rows(tmp_path, odd_run, rows):
+    """No row (the header alone), one row (a run that ended at its first step), two."""
+    odd_run.count = rows
+    odd_run.trim()
+    path = tmp_path / "timeseries.csv"
+    write_csv(path, odd_run)
+    with path.open(newline="") as fh:
+        lines = list(csv.reader(fh))
+    assert lines[0] == [name for name, _ in csv_columns(odd_run)]
+    assert len(lines) == 1 + rows
+    for i, row in enumerate(lines[1:]):
+        assert float(row[0]) == pytest.approx(odd_run.t[i], abs=1e-12)
+
+
 def test_timeseries_columns_read_right_with_odd_joint_and_diagnostic_names(tmp_path, odd_run):
     path = tmp_path / "timeseries.csv"
     write_csv(path, odd_run)
