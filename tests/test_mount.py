@@ -690,3 +690,62 @@ def test_a_tilting_base_sags_as_its_centre_of_mass_says():
     xi = static_equilibrium(robot, q).xi[0]
     assert xi == pytest.approx(moment / 2000.0, rel=0.05)
     assert abs(xi) > 2e-4
+
+
+# ----------------------------------------------------------------- Mount's values
+def test_mount_defaults_are_the_readme_s():
+    """damping 0, inertia 0, com and pose at the origin, max_deflection 0.1 m / 0.5 rad."""
+    m = Mount(("x", "rz"), 1.0, mass=1.0)
+    np.testing.assert_array_equal(m.damping, np.zeros((2, 2)))
+    np.testing.assert_array_equal(m.inertia, np.zeros((3, 3)))
+    for v in (m.com, m.xyz, m.rpy):
+        np.testing.assert_array_equal(v, np.zeros(3))
+    np.testing.assert_array_equal(m.max_deflection, [0.1, 0.5])
+    assert m.plate is None
+    same = Mount(("x", "rz"), 1.0, mass=1.0, com=None, xyz=None, rpy=None)
+    np.testing.assert_array_equal(same.com, np.zeros(3))
+
+
+def test_recipe_mount_without_damping_or_inertia_takes_zero(tmp_path):
+    exp, _ = build(tmp_path, recipe_text(mount__damping=None, mount__inertia=None))
+    np.testing.assert_array_equal(exp.robot.D_b, np.zeros((2, 2)))
+
+
+@pytest.mark.parametrize("value", ["abc", {}, [0.1, "a", 0.2], [0.0, np.nan, 0.0]])
+def test_mount_vectors_that_are_not_three_numbers_are_refused(value):
+    with pytest.raises(MountError, match=r"com: expected 3 finite numbers") as info:
+        Mount(("x",), 1.0, mass=1.0, com=value)
+    assert info.value.key == "com"
+
+
+@pytest.mark.parametrize(
+    ("given", "expect"), [(0.2, [0.2, 0.2]), ([0.05, 0.3], [0.05, 0.3]), ((1e-6, 3.0), [1e-6, 3.0])]
+)
+def test_mount_max_deflection_as_given(given, expect):
+    m = Mount(("x", "rz"), 1.0, mass=1.0, max_deflection=given)
+    np.testing.assert_array_equal(m.max_deflection, expect)
+
+
+@pytest.mark.parametrize("given", [-0.1, [0.1, -0.2], [0.1, np.inf], "abc", {}, [0.1, 0.2, 0.3]])
+def test_mount_max_deflection_refused(given):
+    with pytest.raises(MountError, match="max_deflection: expected a positive limit") as info:
+        Mount(("x", "rz"), 1.0, mass=1.0, max_deflection=given)
+    assert info.value.key == "max_deflection"
+
+
+def test_mount_is_hashable_and_equal_to_itself_only():
+    """A mount compares by identity (its fields are arrays): usable as a key."""
+    a, b = Mount(("x",), 1.0, mass=1.0), Mount(("x",), 1.0, mass=1.0)
+    assert {a: 1}[a] == 1 and a == a and a != b
+
+
+def test_mount_repr_shows_its_values():
+    m = Mount(("x",), 2.0, mass=1.5, com=[0.123456789012, 0.0, 0.0])
+    assert repr(m) == (
+        "Mount(axes=['x'], stiffness=[[2.0]], damping=[[0.0]], mass=1.5, "
+        "inertia=[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], "
+        "com=[0.123456789012, 0.0, 0.0], xyz=[0.0, 0.0, 0.0], rpy=[0.0, 0.0, 0.0], "
+        "max_deflection=[0.1])"
+    )
+    plated = Mount(("x",), 2.0, mass=1.5, plate=[0.3, 0.3, 0.02])
+    assert repr(plated).endswith("max_deflection=[0.1], plate=[0.3, 0.3, 0.02])")
