@@ -711,7 +711,9 @@ def test_recipe_mount_without_damping_or_inertia_takes_zero(tmp_path):
     np.testing.assert_array_equal(exp.robot.D_b, np.zeros((2, 2)))
 
 
-@pytest.mark.parametrize("value", ["abc", {}, [0.1, "a", 0.2], [0.0, np.nan, 0.0]])
+@pytest.mark.parametrize(
+    "value", ["abc", {}, [0.1, "a", 0.2], [0.0, np.nan, 0.0], [0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
+)
 def test_mount_vectors_that_are_not_three_numbers_are_refused(value):
     with pytest.raises(MountError, match=r"com: expected 3 finite numbers") as info:
         Mount(("x",), 1.0, mass=1.0, com=value)
@@ -740,7 +742,7 @@ def test_mount_is_hashable_and_equal_to_itself_only():
 
 
 def test_mount_repr_shows_its_values():
-    m = Mount(("x",), 2.0, mass=1.5, com=[0.123456789012, 0.0, 0.0])
+    m = Mount(("x",), 2.0, mass=1.5, com=[0.1234567890123, 0.0, 0.0])  # shown to 12 places
     assert repr(m) == (
         "Mount(axes=['x'], stiffness=[[2.0]], damping=[[0.0]], mass=1.5, "
         "inertia=[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], "
@@ -749,3 +751,42 @@ def test_mount_repr_shows_its_values():
     )
     plated = Mount(("x",), 2.0, mass=1.5, plate=[0.3, 0.3, 0.02])
     assert repr(plated).endswith("max_deflection=[0.1], plate=[0.3, 0.3, 0.02])")
+
+
+def test_mount_from_a_recipe_section_with_only_what_it_needs():
+    from trep_pin.mount import from_recipe_section
+
+    m = from_recipe_section({"axes": ["x", "rz"], "stiffness": 1.0, "mass": 2.0})
+    np.testing.assert_array_equal(m.damping, np.zeros((2, 2)))
+    np.testing.assert_array_equal(m.inertia, np.zeros((3, 3)))
+    assert m.k == 2 and m.mass == 2.0 and m.plate is None
+
+
+@pytest.mark.parametrize(
+    ("changes", "key", "words"),
+    [
+        ({"mass": -1.0}, "mass", "expected a positive mass"),
+        ({"mass": "heavy"}, "mass", "expected a number"),
+        ({"mass": None}, "mass", "expected a number"),
+        ({"plate": [0.3, -0.3, 0.02]}, "plate", "expected 3 positive sizes"),
+    ],
+)
+def test_mount_values_refused_by_key(changes, key, words):
+    with pytest.raises(MountError, match=f"{key}: {words}") as info:
+        Mount(("x",), 1.0, **{"mass": 1.0, **changes})
+    assert info.value.key == key
+
+
+def test_mount_is_frozen():
+    import dataclasses
+
+    m = Mount(("x",), 1.0, mass=1.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.mass = 2.0
+
+
+def test_a_mounted_arm_that_fails_to_load_is_named_first(tmp_path):
+    base = Mount(("x",), 200.0, mass=0.5)
+    with pytest.raises(ModelError) as info:
+        mount(ARM_4R, base, Task("no_such_frame", ("x", "y")), directory=tmp_path)
+    assert str(info.value).startswith(f"{ARM_4R} (mounted as {tmp_path}"), str(info.value)
