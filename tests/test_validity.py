@@ -8,6 +8,7 @@ shown to appear exactly when its criterion is broken, and not otherwise.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -118,6 +119,9 @@ def test_tracking_lost_on_orientation():
     (w,) = assess(tr)
     assert w.code == "tracking_lost" and w.figures["error"] == "orientation"
     assert w.figures["max_error"] == pytest.approx(0.08)
+    assert (
+        w.message == "orientation error above 0.05 rad for 0.4 s from t = 0.000 s (up to 0.08 rad)"
+    )
 
 
 # -------------------------------------------------------------- joint_limit
@@ -248,3 +252,211 @@ def test_tracking_lost_when_the_error_oscillates_through_the_threshold(robot):
     for start in range(200, 1800, 250):
         tr.pd[start : start + 60, 0] += 0.02
     assert codes(tr) == []
+
+
+# ------------------------------------------------ the pieces, each against its definition
+@pytest.mark.parametrize(
+    ("mask", "expect"),
+    [
+        ([], (0, -1)),
+        ([0, 0, 0], (0, -1)),
+        ([1, 1, 0, 1, 1, 1, 0], (3, 3)),
+        ([0, 1, 1, 0, 1], (2, 1)),  # the first of the longest
+        ([1], (1, 0)),
+        ([0, 0, 1, 1, 1, 1], (4, 2)),
+        ([0, 1, 1, 1, 0, 0, 0, 0, 0, 0, 1, 1, 0], (3, 1)),  # lengths, not ends ^ starts
+        ([0, 1, 0, 0, 0, 0, 1, 1, 1, 0], (3, 6)),  # nor ends // starts
+    ],
+)
+def test_longest_run_is_its_length_and_start(mask, expect):
+    from trep_pin.validity import _longest_run
+
+    assert _longest_run(np.array(mask, dtype=bool)) == expect
+
+
+@pytest.mark.parametrize(
+    ("mask", "gap", "expect"),
+    [
+        ("0101100", 2, "0111100"),  # a gap of 1 < 2 between two: filled
+        ("0100100", 2, "0100100"),  # a gap of 2 is not shorter than 2
+        ("0100100", 3, "0111100"),
+        ("1001", 3, "1111"),  # at the ends of the mask too
+        ("0010", 5, "0010"),  # before the first and after the last: never
+        ("000", 5, "000"),
+    ],
+)
+def test_bridged_fills_only_short_gaps_between_two_trues(mask, gap, expect):
+    from trep_pin.validity import _bridged
+
+    def bits(s):
+        return np.array([c == "1" for c in s])
+
+    np.testing.assert_array_equal(_bridged(bits(mask), gap), bits(expect))
+
+
+def test_the_criteria_and_warnings_are_frozen():
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ValidityCriteria().limit_band = 1.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        RunWarning("joint_limit", "x").code = "other"
+
+
+@pytest.mark.parametrize("f", [1.5, 2.0])
+def test_criteria_refuse_a_saturation_fraction_above_one(f):
+    with pytest.raises(TrepPinError, match="saturation_fraction"):
+        ValidityCriteria(saturation_fraction=f)
+
+
+def test_is_clean_compares_the_status_by_value():
+    assert is_clean("".join(["comp", "leted"]), [])
+
+
+def _short(robot, rows, t0=0.0) -> Trajectory:
+    tr = quiet(robot)
+    tr.count = rows
+    tr.trim()
+    tr.t[:] = t0 + DT * np.arange(rows)
+    return tr
+
+
+def test_a_run_of_one_row_has_no_warnings_and_of_two_it_has(robot):
+    tr = _short(robot, 1)
+    tr.q[:, 1] = robot.q_max[1]
+    assert assess(tr) == []
+    tr = _short(robot, 2)
+    tr.q[:, 1] = robot.q_max[1]
+    (w,) = assess(tr)
+    assert w.figures["seconds"] == {"joint2": pytest.approx(2 * DT)}
+
+
+def test_the_time_step_is_taken_from_the_rows_not_from_zero(robot):
+    tr = _short(robot, 101, t0=5.0)  # a run that starts at t = 5 s
+    tr.q[:40, 0] = robot.q_min[0]
+    (w,) = assess(tr)
+    assert w.figures["seconds"] == {"joint1": pytest.approx(40 * DT)}
+
+
+def test_a_joint_exactly_at_the_band_edge_is_at_its_limit(robot):
+    c = ValidityCriteria()
+    for j, value in ((0, robot.q_max[0] - c.limit_band), (1, robot.q_min[1] + c.limit_band)):
+        tr = quiet(robot)
+        tr.q[:30, j] = value
+        (w,) = assess(tr, c)
+        assert w.figures["seconds"] == {robot.arm_joints[j]: pytest.approx(30 * DT)}
+
+
+def test_a_joint_in_the_band_but_not_past_says_no_end_stop(robot):
+    tr = quiet(robot)
+    tr.q[:30, 2] = robot.q_min[2] + 5e-4
+    (w,) = assess(tr)
+    assert w.message == "at a joint position limit: joint3 0.03 s"
+    assert w.figures["max_past_limit"] == 0.0
+    tr.q[:30, 2] = robot.q_min[2] - 0.01  # pressed past the lower limit
+    (w,) = assess(tr)
+    assert (
+        w.message
+        == "at a joint position limit: joint3 0.03 s (pressed 0.01 past it, into the end stop)"
+    )
+    assert w.figures["max_past_limit"] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("rows", [5, STEPS + 5])
+def test_flags_of_another_shape_are_not_taken(robot, rows):
+    """A hand-built trajectory's contact or limited flags that do not fit its rows."""
+    tr = quiet(robot)
+    tr.in_contact = np.ones((rows, robot.n), dtype=bool)
+    tr.limited = np.ones((rows, robot.n), dtype=bool)
+    assert assess(tr) == []
+
+
+def test_a_command_a_rounding_below_its_limit_is_at_it(robot):
+    tr = quiet(robot)
+    tr.dq_cmd[:500, 0] = robot.dq_max[0] * (1 - 1e-10)
+    assert codes(tr) == ["command_saturated"]
+
+
+def test_a_run_without_a_finite_command_has_no_saturation(robot):
+    tr = quiet(robot)
+    tr.dq_cmd[:] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # not a 0/0 either
+        assert codes(tr) == []
+
+
+def test_a_trajectory_without_torque_flags(robot):
+    tr = quiet(robot)
+    tr.torque_saturated = None
+    assert assess(tr) == []
+
+
+def _with_limits(robot, dq_max):
+    import copy
+
+    r = copy.copy(robot)
+    r.dq_max = np.asarray(dq_max, dtype=float)
+    return r
+
+
+def test_command_at_a_slow_limit_and_a_joint_without_one(robot):
+    """A limit below 1 rad/s counts; a joint with no limit (0) is never at it."""
+    tr = quiet(_with_limits(robot, [0.5, 0.0, 3.0]))
+    tr.dq_cmd[:-1] = [0.4, 50.0, 0.0]
+    assert codes(tr) == []
+    tr.dq_cmd[:1000, 0] = 0.5
+    (w,) = assess(tr)
+    assert w.message == "command at the velocity limit: joint1 50 % of steps"
+    assert w.figures["fraction"] == {"joint1": pytest.approx(0.5)}
+
+
+def test_command_fraction_of_a_run_with_one_command(robot):
+    tr = _short(robot, 2)
+    tr.dq_cmd[1] = np.nan  # the final row: no command
+    tr.dq_cmd[0, 1] = robot.dq_max[1]
+    (w,) = assess(tr)
+    assert w.figures["fraction"] == {"joint2": 1.0}
+
+
+def test_saturation_exactly_at_the_allowed_fraction_does_not_warn(robot):
+    tr = quiet(robot)  # 2000 commands, 2001 rows of torque flags
+    tr.dq_cmd[:20, 0] = robot.dq_max[0]  # 1 % exactly
+    assert codes(tr) == []
+    tr.dq_cmd[:21, 0] = robot.dq_max[0]
+    assert codes(tr) == ["command_saturated"]
+
+
+def test_torque_saturation_message(robot):
+    tr = quiet(robot)
+    tr.torque_saturated[:1000, 2] = True
+    (w,) = assess(tr)
+    assert (
+        w.message == f"servo torque at the effort limit: joint3 {100 * 1000 / STEPS:.3g} % of steps"
+    )
+
+
+def test_tracking_lost_needs_more_rows_than_the_tracking_time(robot):
+    """Beyond the threshold on 100 rows (0.099 s between the first and the last): not lost;
+    on 101 rows, spanning the 0.1 s: lost."""
+    for rows, lost in ((100, False), (101, True)):
+        tr = quiet(robot)
+        tr.pd[500 : 500 + rows, 0] += 0.02  # p stays: a 20 mm error along x
+        assert codes(tr) == (["tracking_lost"] if lost else []), rows
+    # other times: 0.3 s (300 steps of 1 ms to rounding) and 0.101 s (an odd count)
+    for time, steps in ((0.3, 300), (0.101, 101)):
+        c = ValidityCriteria(tracking_time=time)
+        for rows, lost in ((steps, False), (steps + 1, True)):
+            tr = quiet(robot)
+            tr.pd[500 : 500 + rows, 0] += 0.02
+            assert codes(tr, c) == (["tracking_lost"] if lost else []), (time, rows)
+
+
+def test_tracking_lost_message_and_an_error_exactly_at_the_threshold(robot):
+    tr = quiet(robot)
+    tr.p[:] = 0.0
+    tr.pd[:] = 0.0
+    tr.pd[:, 0] = 0.01  # exactly 10 mm everywhere: not beyond it
+    assert codes(tr) == []
+    tr.pd[500:800, 0] = 0.025
+    (w,) = assess(tr)
+    assert w.message == "position error above 10 mm for 0.3 s from t = 0.500 s (up to 25 mm)"
