@@ -359,3 +359,78 @@ def test_near_a_stop_the_period_is_split_so_that_h_omega_c_is_0_1(robot):
     assert sim._contact_substeps() == 10  # T ω_c / 0.1 = 1e-3 * 1000 / 0.1
     assert Simulator(robot, substeps=20)._contact_substeps() == 20  # never fewer
     assert Simulator(robot, end_stops=EndStops(bandwidth=2000.0))._contact_substeps() == 20
+
+
+def test_servo_and_stop_defaults_are_the_readme_s():
+    import yaml
+    from conftest import ROOT
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    lines = [line.split("#")[0] for line in text.splitlines()]
+    servo = yaml.safe_load(next(x for x in lines if x.strip().startswith("servo: {bandwidth")))
+    stops = yaml.safe_load(next(x for x in lines if x.strip().startswith("end_stops: {bandwidth")))
+    assert Servo() == Servo(**servo["servo"])
+    assert EndStops() == EndStops(**stops["end_stops"])
+
+
+def test_servo_and_stops_are_frozen():
+    import dataclasses
+
+    for obj in (Servo(), EndStops()):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            obj.bandwidth = 1.0
+
+
+def test_end_stop_gains_and_penetration():
+    stops = EndStops(bandwidth=200.0, damping_ratio=0.7)
+    assert stops.gain_factors() == (40000.0, 280.0)
+    # pressed by 3 N m on a joint of inertia 0.5 kg m^2: 3 / (0.5 * 200^2)
+    np.testing.assert_allclose(
+        stops.penetration([0.5, 2.0], [3.0, 4.0]), [1.5e-4, 5e-5], rtol=1e-15
+    )
+    assert EndStops(damping_ratio=0.0).gain_factors() == (1e6, 0.0)  # an undamped stop is allowed
+
+
+def test_end_stop_bandwidth_below_one_rad_per_second_is_allowed():
+    assert EndStops(bandwidth=0.5).gain_factors() == (0.25, 1.0)
+
+
+def test_the_servo_s_pieces_work_on_an_instance_too():
+    s = Servo()
+    lo, hi = np.array([-1.0]), np.array([1.0])
+    np.testing.assert_array_equal(
+        s.reference_rate(np.array([2.0]), np.zeros(1), lo, hi, 1e-3), [2.0]
+    )
+    out = s.unwind(
+        np.array([0.5]), np.zeros(1), np.array([True]), np.array([100.0]), np.array([2.0])
+    )
+    np.testing.assert_allclose(out, [0.02])
+
+
+def test_reference_rate_outside_the_range_stops_outward_motion_only():
+    """q_c 10 mrad below / above its range (after a limit moved, say): no command pushes it
+    further out, none pulls it back on its own, an inward one passes."""
+    lo, hi, T = np.array([-1.0, -1.0]), np.array([1.0, 1.0]), 1e-3
+    q_c = np.array([-1.01, 1.01])
+    rate = Servo.reference_rate
+    np.testing.assert_array_equal(rate(np.zeros(2), q_c, lo, hi, T), [0.0, 0.0])
+    np.testing.assert_array_equal(rate(np.array([-3.0, 3.0]), q_c, lo, hi, T), [0.0, 0.0])
+    np.testing.assert_array_equal(rate(np.array([0.5, -0.5]), q_c, lo, hi, T), [0.5, -0.5])
+
+
+def test_unwind_below_the_band_small_gains_and_joints_without_gain():
+    """q_c below q - band is raised to it; a gain below 1 still bounds it; a joint without gain
+    (kp = 0), saturated or not, is left, without a division by zero."""
+    q_c = np.array([-0.5, 0.5, 5.0, 5.0])  # the last two beyond any tau_max / 1 too
+    q = np.array([0.1, 0.0, 0.0, 0.0])
+    kp = np.array([100.0, 0.5, 0.0, 0.0])
+    tau_max = np.full(4, 2.0)
+    saturated = np.array([True, True, True, False])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = Servo.unwind(q_c, q, saturated, kp, tau_max)
+    np.testing.assert_allclose(out, [0.1 - 0.02, 0.5, 5.0, 5.0])
+    out = Servo.unwind(
+        np.array([5.0]), np.zeros(1), np.array([True]), np.array([0.5]), np.array([2.0])
+    )
+    np.testing.assert_allclose(out, [4.0])  # within q + tau_max / kp = 4
