@@ -730,7 +730,11 @@ def test_mount_max_deflection_as_given(given, expect):
 
 @pytest.mark.parametrize("given", [-0.1, [0.1, -0.2], [0.1, np.inf], "abc", {}, [0.1, 0.2, 0.3]])
 def test_mount_max_deflection_refused(given):
-    with pytest.raises(MountError, match="max_deflection: expected a positive limit") as info:
+    with (
+        warnings.catch_warnings(),
+        pytest.raises(MountError, match="max_deflection: expected a positive limit") as info,
+    ):
+        warnings.simplefilter("error")  # refused, not a NumPy warning on the way
         Mount(("x", "rz"), 1.0, mass=1.0, max_deflection=given)
     assert info.value.key == "max_deflection"
 
