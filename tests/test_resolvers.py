@@ -1128,11 +1128,9 @@ def test_a_resolver_of_the_current_interface_with_optional_arguments_is_not_old(
             def solve(self, kin, v_ref, ref, a, b):
                 return Resolution(np.zeros(kin.n))
 
+    # not wrapped: the methods are the ones written (a wrapper takes the old arguments)
+    assert Optional.solve.__code__.co_argcount == 5 and Optional.setup.__code__.co_argcount == 5
     assert Neither.solve.__code__.co_argcount == 6
-
-    assert Optional.solve.__name__ == "solve" and Optional.solve.__qualname__.endswith(
-        "Optional.solve"
-    )
 
 
 class _Law(Resolver):
