@@ -155,18 +155,22 @@ def test_damped_solve_without_damping_on_a_tall_matrix_is_its_pseudoinverse():
     np.testing.assert_allclose(damped_solve(M, y, 0.0), np.linalg.pinv(M) @ y, rtol=1e-12)
 
 
-def test_wpinv_default_lam_is_the_readme_s():
+def _readme_row(name: str) -> str:
+    """The row of resolver ``name`` in the README's resolver table."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    row = next(line for line in text.splitlines() if line.startswith("| `wpinv` |"))
-    (stated,) = re.findall(r"`lam` \([^)]*default ([\d.]+)", row)
+    return next(line for line in text.splitlines() if line.startswith(f"| `{name}` |"))
+
+
+def test_wpinv_and_rns_defaults_are_the_readme_s():
+    (stated,) = re.findall(r"`lam` \([^)]*default ([\d.]+)", _readme_row("wpinv"))
     assert inspect.signature(WeightedPinv).parameters["lam"].default == float(stated)
-    assert inspect.signature(ReactionNullSpace).parameters["rows"].default == "all"
+    (rows,) = re.findall(r"`rows`: `(\w+)` \(default\)", _readme_row("rns"))
+    assert inspect.signature(ReactionNullSpace).parameters["rows"].default == rows
 
 
 def test_the_damped_laws_defaults_are_the_readme_s():
     """The README's resolver table states the defaults of epsilon and mu_max."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    row = next(line for line in text.splitlines() if line.startswith("| `dls` |"))
+    row = _readme_row("dls")
     stated = {
         k: float(v) for k, v in re.findall(r"`(epsilon|mu_max)` \([^)]*default ([\d.]+)\)", row)
     }

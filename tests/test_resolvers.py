@@ -457,6 +457,14 @@ def _start_ratio(kin, w_track, w_vs, epsilon):
     return max(w_track * s_J**2, w_vs * s_H**2) / epsilon
 
 
+def _relative_weights(kin):
+    """The default relative weights at ``kin``: epsilon = 1e-5 s_J^2, w_vs = epsilon / lam^2
+    with lam = 0.2 sigma_max(H_bm N)."""
+    eps = 1e-5 * np.linalg.svd(kin.J, compute_uv=False)[0] ** 2
+    N = np.linalg.svd(kin.J)[2][kin.m :].T
+    return eps / (0.2 * np.linalg.norm(kin.H_bm @ N, 2)) ** 2, eps
+
+
 def _coupled(kin, c):
     """kin with H_bm = 10 (J's first row, unit) + c (the self-motion, unit): s_H^2 = 100 + c^2
     and sigma_max(H_bm N) = |c|."""
@@ -482,14 +490,6 @@ def test_qp_relative_weights_are_checked_as_the_hessian_terms_at_the_start(robot
         assert np.all(np.isfinite(res.solve(k, V_REF, REF).dq))
 
 
-def _relative_weights(kin):
-    """The default relative weights at ``kin``: epsilon = 1e-5 s_J^2, w_vs = epsilon / lam^2
-    with lam = 0.2 sigma_max(H_bm N)."""
-    eps = 1e-5 * np.linalg.svd(kin.J, compute_uv=False)[0] ** 2
-    N = np.linalg.svd(kin.J)[2][kin.m :].T
-    return eps / (0.2 * np.linalg.norm(kin.H_bm @ N, 2)) ** 2, eps
-
-
 @pytest.mark.parametrize("side", [2.0, 0.5])
 def test_qp_absolute_epsilon_is_checked_against_the_tracking_term_at_its_scale(robot, kin, side):
     """epsilon given (w_t / epsilon = 1e15 exactly: taken when built), w_vs relative: at the
@@ -509,7 +509,7 @@ def test_qp_absolute_w_vs_is_checked_at_its_scale_against_a_relative_epsilon(rob
     """w_vs given, epsilon relative: w_vs s_H^2 / epsilon, not w_vs / epsilon (10x less
     here, within the bound)."""
     k = _coupled(kin, 1.0)  # s_H^2 = 101
-    eps = 1e-5 * np.linalg.svd(k.J, compute_uv=False)[0] ** 2
+    _, eps = _relative_weights(k)
     w_vs = 0.02e15 * eps  # w_vs / eps = 2e13; w_vs s_H^2 / eps = 2.02e15
     res = setup(robot, "qp", {"w_vs": w_vs})
     with pytest.raises(ResolverError, match="near an algorithmic singularity") as err:

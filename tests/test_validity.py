@@ -435,20 +435,18 @@ def test_torque_saturation_message(robot):
     )
 
 
-def test_tracking_lost_needs_more_rows_than_the_tracking_time(robot):
-    """Beyond the threshold on 100 rows (0.099 s between the first and the last): not lost;
-    on 101 rows, spanning the 0.1 s: lost."""
-    for rows, lost in ((100, False), (101, True)):
+@pytest.mark.parametrize(
+    ("time", "steps"),
+    [(0.1, 100), (0.3, 300), (0.101, 101)],  # the default; 300 steps of 1 ms to rounding; odd
+)
+def test_tracking_lost_needs_more_rows_than_the_tracking_time(robot, time, steps):
+    """Beyond the threshold on ``steps`` rows (one interval short of the tracking time
+    between the first and the last): not lost; on one row more, spanning it: lost."""
+    c = ValidityCriteria(tracking_time=time)
+    for rows, lost in ((steps, False), (steps + 1, True)):
         tr = quiet(robot)
         tr.pd[500 : 500 + rows, 0] += 0.02  # p stays: a 20 mm error along x
-        assert codes(tr) == (["tracking_lost"] if lost else []), rows
-    # other times: 0.3 s (300 steps of 1 ms to rounding) and 0.101 s (an odd count)
-    for time, steps in ((0.3, 300), (0.101, 101)):
-        c = ValidityCriteria(tracking_time=time)
-        for rows, lost in ((steps, False), (steps + 1, True)):
-            tr = quiet(robot)
-            tr.pd[500 : 500 + rows, 0] += 0.02
-            assert codes(tr, c) == (["tracking_lost"] if lost else []), (time, rows)
+        assert codes(tr, c) == (["tracking_lost"] if lost else []), rows
 
 
 def test_tracking_lost_message_and_an_error_exactly_at_the_threshold(robot):
