@@ -520,3 +520,29 @@ def test_a_massless_link_is_a_frame_and_a_joint_moving_nothing_is_refused(tmp_pa
     robot = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))  # statics need no mass
     with pytest.raises(ModelError, match=r"joint 'joint3' moves no mass: the joint-space inertia"):
         _check_moving_inertia(robot.model, path)
+
+
+@pytest.mark.parametrize("convention", ["world", "without"])
+def test_one_update_gives_the_separate_passes_numbers(trep_r, rng, convention, monkeypatch):
+    """``update``: the placement, frame Jacobian and mass matrix of CRBA in the world
+    convention (which leaves the joint Jacobians behind) equal those of the separate
+    passes (forward kinematics and joint Jacobians, then CRBA), and where Pinocchio has
+    no conventions the separate passes are run."""
+    from trep_pin import kinematics
+
+    if convention == "without":
+        monkeypatch.setattr(kinematics, "_CRBA_WORLD", None)
+    model, fid = trep_r.model, trep_r.frame_id
+    data, ref = model.createData(), model.createData()
+    for _ in range(20):
+        x = trep_r.full_q(random_xi(trep_r, rng), random_arm_q(trep_r, rng))
+        T, J6, M = kinematics.update(model, data, x, fid)
+        pin.computeJointJacobians(model, ref, x)
+        T_ref = pin.updateFramePlacement(model, ref, fid)
+        J_ref = pin.getFrameJacobian(model, ref, fid, pin.LOCAL_WORLD_ALIGNED)
+        M_ref = pin.crba(model, ref, x)
+        assert np.array_equal(T.homogeneous, T_ref.homogeneous)
+        assert np.array_equal(J6, J_ref)
+        np.testing.assert_allclose(M, M_ref, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(M, M.T, rtol=0, atol=0)  # both triangles filled
+        assert np.array_equal(kinematics.mass_matrix(model, ref, x), M)

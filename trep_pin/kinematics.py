@@ -1,14 +1,15 @@
 r"""The quantities of one instant: :class:`Kinematics`, what :meth:`Robot.kinematics
-<trep_pin.robot.Robot.kinematics>` computes from one Pinocchio update and every resolver
-is given."""
+<trep_pin.robot.Robot.kinematics>` computes from one Pinocchio update (:func:`update`)
+and every resolver is given."""
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
-__all__ = ["Kinematics"]
+__all__ = ["Kinematics", "mass_matrix", "update"]
 
 
 class Kinematics(NamedTuple):
@@ -78,3 +79,34 @@ class Kinematics(NamedTuple):
     @property
     def k(self) -> int:
         return self.H_bm.shape[0]
+
+
+#: Pinocchio's CRBA convention that also leaves the joint Jacobians in ``data.J`` (and
+#: the joint placements in ``data.oMi``), where the package's Pinocchio has it; else
+#: :func:`update` computes the Jacobians first (one more pass over the tree).
+_CRBA_WORLD = getattr(getattr(pin, "Convention", None), "WORLD", None)
+
+
+def update(model: pin.Model, data: pin.Data, x: np.ndarray, frame_id: int):
+    """One Pinocchio update at ``x``: the frame's placement, its 6-D frame Jacobian
+    (world-aligned) and the mass matrix ``(T, J6, M)``.
+
+    CRBA in the world convention computes the joint Jacobians on its way
+    (the same numbers as :func:`pinocchio.computeJointJacobians`), so the
+    frame Jacobian needs no pass of its own.
+    """
+    if _CRBA_WORLD is None:
+        pin.computeJointJacobians(model, data, x)
+        M = pin.crba(model, data, x)
+    else:  # mass_matrix, inline: this runs once per member and step
+        M = pin.crba(model, data, x, _CRBA_WORLD)
+    T = pin.updateFramePlacement(model, data, frame_id)
+    return T, pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED), M
+
+
+def mass_matrix(model: pin.Model, data: pin.Data, x: np.ndarray) -> np.ndarray:
+    """The mass matrix at ``x`` by CRBA as :func:`update` runs it: the same numbers to the
+    last bit wherever the package computes it."""
+    if _CRBA_WORLD is None:
+        return pin.crba(model, data, x)
+    return pin.crba(model, data, x, _CRBA_WORLD)

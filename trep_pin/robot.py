@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from . import linalg
 from .exceptions import DimensionError, ModelError
-from .kinematics import Kinematics
+from .kinematics import Kinematics, update
 from .redundancy import algorithmic_measure, cofactor_null_vector, minor_columns
 from .task import Task
 from .urdf import load_model
@@ -323,10 +323,7 @@ class Robot:
         x, signs, minors = self._kinematics_buffers
         x[self._bq] = xi
         x[self._aq] = q
-        pin.computeJointJacobians(model, data, x)  # also runs forward kinematics
-        T_world_tip = pin.updateFramePlacement(model, data, fid)
-        J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-        M = pin.crba(model, data, x)
+        T_world_tip, J6, M = update(model, data, x, fid)
         Jt = J6[self._rows]
         J = Jt[:, self._av]
         H_bm = M[self._Mbm]

@@ -39,6 +39,7 @@ from .contacts import StopContacts
 from .equilibrium import gravity_load
 from .exceptions import SimulationError
 from .integrators import ExplicitSteps, ImplicitSteps
+from .kinematics import mass_matrix
 from .linalg import fast_index
 from .robot import Robot
 from .servo import EndStops, Servo
@@ -216,7 +217,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
         # the implicit step's model copy follows the model's gravity and armature
         self._implicit_model.gravity = self.model.gravity
         self._armature = self.model.armature.copy()
-        self._set_gains(pin.crba(self.model, self.data, self.x).diagonal()[self._av])
+        self._set_gains(mass_matrix(self.model, self.data, self.x).diagonal()[self._av])
         if self.auto_substeps:
             self.substeps, self.h = 1, self.control_period
             if self.servo is not None:
@@ -231,7 +232,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
     def servo_stiffness(self) -> float:
         r""":math:`h\,\lambda_{max}(M^{-1}K_d)` at the current state: the explicit servo step's
         stability number (semi-implicit Euler needs it below 2, RK4 below 2.8)."""
-        M = pin.crba(self.model, self.data, self.x)
+        M = mass_matrix(self.model, self.data, self.x)
         kd = np.zeros(self.model.nv)
         kd[self._av] = self.servo.gain_factors()[1] * M.diagonal()[self._av]
         # the eigenvalues of M^-1 K_d are those of K_d^1/2 M^-1 K_d^1/2 (symmetric)
@@ -297,7 +298,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
         """
         av = self._av
         if M_ii is None:
-            M_ii = pin.crba(self.model, self.data, self.x).diagonal()[av]
+            M_ii = mass_matrix(self.model, self.data, self.x).diagonal()[av]
         self._set_gains(M_ii)
         if self.servo is not None:
             sat = np.minimum(np.maximum(dq_cmd, -self._vmax), self._vmax)

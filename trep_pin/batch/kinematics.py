@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics import Kinematics
+from ..kinematics import Kinematics, update
 from ..linalg import fast_index
 from ..redundancy import algorithmic_measure, minor_columns
 from ..robot import Robot
@@ -125,14 +125,10 @@ class KinematicsBatch:
         M = np.empty((B, nv, nv))
         pos = np.empty((B, 3))
         rot = np.empty((B, 3, 3))
-        world = pin.LOCAL_WORLD_ALIGNED
-        for j, b in enumerate(members.tolist()):
-            r = self.robots[b]
-            model, data, x = r.model, r.data, X[j]
-            pin.computeJointJacobians(model, data, x)
-            T = pin.updateFramePlacement(model, data, fid)
-            J6[j] = pin.getFrameJacobian(model, data, fid, world)
-            M[j] = pin.crba(model, data, x)
+        robots = self.robots
+        for j, (b, x) in enumerate(zip(members.tolist(), X)):
+            r = robots[b]
+            T, J6[j], M[j] = update(r.model, r.data, x, fid)
             pos[j] = T.translation
             rot[j] = T.rotation
         return J6, M, pos, rot

@@ -13,8 +13,8 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-import pinocchio as pin
 
+from ..kinematics import update
 from ..robot import Robot
 
 
@@ -73,11 +73,10 @@ class Sampler:
         J6 = np.empty((F.shape[0], 6, nv))
         M = np.empty((F.shape[0], nv, nv))
         P = np.empty((F.shape[0], 3))
-        fid, world = r.frame_id, pin.LOCAL_WORLD_ALIGNED
+        fid = r.frame_id
         for i, x in enumerate(X):
-            J6[i] = pin.computeFrameJacobian(model, data, x, fid, world)  # and the placement
-            P[i] = data.oMf[fid].translation
-            M[i] = pin.crba(model, data, x)
+            T, J6[i], M[i] = update(model, data, x, fid)
+            P[i] = T.translation
         return J6[:, self.rows][:, :, r.arm_v], M[:, r.base_v][:, :, r.arm_v], P
 
     def tips(self, Q: np.ndarray) -> np.ndarray:
