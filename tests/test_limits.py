@@ -584,3 +584,59 @@ def test_the_margin_keeps_joints_off_their_stops():
     g = LimitGuard(narrow)
     lo, hi = g.bounds(np.array([1e-4, 0.0, 0.0]))
     assert lo[0] == hi[0] == 0.0  # held at the middle of the 0.2 mrad range
+
+
+def test_the_one_direction_null_space_solve_is_quadprog_s():
+    """A null space of one direction (TREP-R's, any n = m + 1 arm's) is solved in closed
+    form: the level 3-4 optimum as quadprog finds it, and no solution where the bounds
+    leave no point on the line; cases of each kind (a free optimum, an active bound, an
+    empty interval) are met."""
+    from trep_pin.guard_solver import TIE_BREAK, _null_space_qp
+
+    kinds = {"free": 0, "bound": 0, "empty": 0}
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        n, k = 3 + seed % 3, 1 + seed % 2
+        w = rng.normal(size=n)
+        w[rng.random(n) < 0.2] = 0.0  # joints off the line
+        w[:2] = np.where(w[:2] == 0.0, 1.0, w[:2])  # two joints on it at least
+        w /= np.linalg.norm(w)
+        H_bm, L = rng.normal(size=(k, n)), rng.normal(size=(k, k))
+        H_b = L @ L.T + k * np.eye(k)
+        y_r, y_p = rng.normal(size=n) * 2.0, rng.normal(size=n) * 0.3
+        width = 20.0 if seed % 3 == 2 else 1.0  # a wide box: the optimum inside it
+        lo, hi = -width * rng.random(n) - 0.05, width * rng.random(n) + 0.05
+        lo[rng.random(n) < 0.2] = -np.inf
+        lo, hi = np.minimum(lo, y_p - 1e-3), np.maximum(hi, y_p + 1e-3)  # y_p inside
+        if seed % 5 in (0, 1):  # y_p just below joint j's range: z must move it up
+            j = int(np.argmax(np.abs(w)))
+            lo[j] = y_p[j] + 1e-3
+            up = np.sign(w[j])  # the sign of z that does
+            i = next(i for i in range(n) if i != j and w[i] != 0.0)
+            if seed % 5 == 1:  # joint i at the bound that z of that sign leaves: empty
+                if up * w[i] > 0:
+                    hi[i] = y_p[i]
+                else:
+                    lo[i] = y_p[i]
+        y = _null_space_qp(H_bm, H_b, w[:, None], y_p, y_r, lo, hi)
+        # the same problem for quadprog: min 1/2 g z^2 - a z, lo <= y_p + w z <= hi
+        A = H_bm @ w
+        MA = np.linalg.solve(H_b, A)
+        g3 = A @ MA
+        delta = TIE_BREAK * g3
+        d = y_p - y_r
+        a = -(MA @ (H_bm @ d) + delta * (w @ d))
+        fl, fh = np.isfinite(lo), np.isfinite(hi)
+        C = np.concatenate((w[None, fl], -w[None, fh]), axis=1)
+        b = np.concatenate((lo[fl] - y_p[fl], y_p[fh] - hi[fh]))
+        try:
+            z = quadprog.solve_qp(np.array([[g3 + delta]]), np.array([a]), C, b, 0)[0][0]
+        except ValueError:  # inconsistent constraints
+            assert y is None, seed
+            kinds["empty"] += 1
+            continue
+        assert y is not None, seed
+        np.testing.assert_allclose(y, y_p + w * z, rtol=0, atol=1e-9, err_msg=str(seed))
+        assert np.all(y >= lo - 1e-12) and np.all(y <= hi + 1e-12), seed
+        kinds["free" if np.isclose(z, a / (g3 + delta), rtol=1e-12) else "bound"] += 1
+    assert min(kinds.values()) >= 3, kinds

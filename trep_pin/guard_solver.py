@@ -32,7 +32,8 @@ Levels 3 and 4 then move in the null space of :math:`J`:
 :math:`\dot q = \dot q_0 + s^*(\dot q_r - \dot q_0) + N z` with an
 orthonormal null basis :math:`N`, so level 2 holds by construction, and
 :math:`z` solves one strictly convex QP (quadprog, finitely many active-set
-steps)
+steps; in closed form where the null space has one direction, as TREP-R's:
+the minimiser clipped to the interval the bounds leave)
 
 .. math:: \min_z\; \|H_{bm}\dot q - H_{bm}\dot q_r\|^2_{H_b^{-1}}
           + \delta\,\|\dot q - \dot q_r\|^2
@@ -64,6 +65,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 
 import numpy as np
 import quadprog
@@ -71,7 +73,7 @@ import quadprog
 from . import linalg
 from .linalg import clip
 
-__all__ = ["TIE_BREAK", "guard_command", "max_scale"]
+__all__ = ["TIE_BREAK", "guard_command", "max_scale", "slack"]
 
 #: Relative weight of level 4 (smallest change) against level 3 (base momentum).
 TIE_BREAK = 1.0e-8
@@ -113,7 +115,7 @@ def guard_command(
         s, y = 0.0, np.zeros(n)
     x = x0 + y
     # at a bound to rounding: exactly there (a change of a few ulps, no excess left)
-    x = clip(np.where(x <= lb + _slack(lb), lb, np.where(x >= ub - _slack(ub), ub, x)), lb, ub)
+    x = clip(np.where(x <= lb + slack(lb), lb, np.where(x >= ub - slack(ub), ub, x)), lb, ub)
     saturated = ((x == lb) | (x == ub)) & (x != dq)
     return x, float(s), saturated
 
@@ -158,18 +160,22 @@ def max_scale(Jr: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> 
     if rho == 1:
         c = np.ones((1, 1))
         I = np.zeros((1, 0), dtype=int)  # noqa: E741
+    elif rho == 2:  # the 1 x 1 minors: c of joint i is (J_r[1, i], -J_r[0, i])
+        c = np.stack((Jr[1], -Jr[0]), axis=1)
+        I = _minor_index(n, rho)[0]  # noqa: E741
     else:
         I, rows, cols = _minor_index(n, rho)  # noqa: E741
         c = linalg.dets(Jr[cols, rows])  # (count, rho)
         c[:, 1::2] *= -1.0
     cv = c @ v
-    ok = np.abs(cv) > 1e-12 * np.linalg.norm(c, axis=1) * np.linalg.norm(v)
+    # |c| |v| as numpy.linalg.norm computes them
+    ok = np.abs(cv) > 1e-12 * np.sqrt(np.add.reduce(c * c, axis=1)) * math.sqrt(v @ v)
     if not ok.any():
         return 1.0
     u = (c[ok] @ Jr) / cv[ok, None]  # (count, n): u_i = J_i^T c, with c^T v = 1
     u[np.arange(u.shape[0])[:, None], I[ok]] = 0.0  # exactly: 0 * inf does not arise
-    with np.errstate(invalid="ignore"):
-        h = np.where(u > 0.0, u * hi, np.where(u < 0.0, u * lo, 0.0)).sum(axis=1)
+    # u_i hi_i, u_i lo_i or 0 (the bound picked first: no 0 * inf where u_i = 0)
+    h = (u * np.where(u > 0.0, hi, np.where(u < 0.0, lo, 0.0))).sum(axis=1)
     return float(min(1.0, max(0.0, np.min(h))))
 
 
@@ -181,8 +187,10 @@ def _null_space_qp(H_bm, H_b, N, y_p, y_r, lo, hi):
     """
     r = N.shape[1]
     if r == 0:
-        inside = (y_p >= lo - _slack(lo)) & (y_p <= hi + _slack(hi))
+        inside = (y_p >= lo - slack(lo)) & (y_p <= hi + slack(hi))
         return y_p if inside.all() else None
+    if r == 1:
+        return _null_space_line(H_bm, H_b, N[:, 0], y_p, y_r, lo, hi)
     A = H_bm @ N
     MA = linalg.solve(H_b, A)  # H_b^{-1} H_bm N
     G3 = A.T @ MA
@@ -215,12 +223,41 @@ def _null_space_qp(H_bm, H_b, N, y_p, y_r, lo, hi):
             z = z + Ca @ linalg.solve(Ca.T @ Ca, r_a)
         except np.linalg.LinAlgError:
             z = z + Ca @ np.linalg.lstsq(Ca.T @ Ca, r_a, rcond=None)[0]
-    y = y_p + N @ z
-    if ((y < lo - 1e3 * _slack(lo)) | (y > hi + 1e3 * _slack(hi))).any():
+    return _within(y_p + N @ z, lo, hi)
+
+
+def _null_space_line(H_bm, H_b, w, y_p, y_r, lo, hi):
+    r""":func:`_null_space_qp` for a null space of one direction ``w`` (a unit vector): the
+    same objective in the one variable :math:`z`, :math:`\tfrac12 g z^2 - a z`, whose
+    minimiser :math:`a/g` is clipped to the interval the bounds leave
+    (:math:`lo \le y_p + w z \le hi`); at an active bound :math:`z` is that bound's
+    own, :math:`(lo_i - y_{p,i})/w_i`, the point the polish of the general case moves to.
+    None if the interval is empty (the bounds cannot be met on this line).
+    """
+    A = H_bm @ w
+    MA = linalg.solve(H_b, A[:, None])[:, 0]  # H_b^{-1} H_bm w
+    g3 = float(A @ MA)
+    delta = TIE_BREAK * g3 if g3 > 0.0 else 1.0
+    d = y_p - y_r
+    a = -(float(MA @ (H_bm @ d)) + delta * float(w @ d))
+    moves = w != 0.0  # a joint off the line is checked by _within
+    wm = w[moves]
+    t_lo, t_hi = (lo[moves] - y_p[moves]) / wm, (hi[moves] - y_p[moves]) / wm
+    low = float(np.max(np.minimum(t_lo, t_hi))) if wm.size else -np.inf
+    high = float(np.min(np.maximum(t_lo, t_hi))) if wm.size else np.inf
+    if low > high:
+        return None
+    z = min(max(a / (g3 + delta), low), high)
+    return _within(y_p + w * z, lo, hi)
+
+
+def _within(y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """``y``, or None where it is past a bound by more than rounding."""
+    if ((y < lo - 1e3 * slack(lo)) | (y > hi + 1e3 * slack(hi))).any():
         return None
     return y
 
 
-def _slack(bound: np.ndarray) -> np.ndarray:
+def slack(bound: np.ndarray) -> np.ndarray:
     """Rounding room on a bound: a few ulps of its size (0 for infinite bounds)."""
     return np.where(np.isfinite(bound), 1e-12 * np.maximum(1.0, np.abs(bound)), 0.0)
