@@ -13,6 +13,7 @@ from trep_pin import SimulationError, build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, check_batch_size, simulate_batch
 from trep_pin.batch.kinematics import KinematicsBatch
 from trep_pin.batch.resolvers import batched_form
+from trep_pin.paths import ReferencePath
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.trajectory import ROW_ARRAYS
 
@@ -280,3 +281,109 @@ def test_a_batch_beyond_memory_is_refused():
 def test_a_few_runs_of_one_kind_run_alone():
     batched = simulate_batch([build_experiment(trep_r(0.1)) for _ in range(MIN_BATCH - 1)])
     assert not in_lockstep(batched)
+
+
+class BrokenLater(ReferencePath):
+    """The experiment's path, raising from t = 0.45 s on, one time at a time."""
+
+    def __init__(self, inner):
+        self.inner, self.duration = inner, inner.duration
+
+    def sample(self, t):
+        if t >= 0.45:
+            raise RuntimeError("path broken")
+        return self.inner.sample(t)
+
+
+class BrokenLaterMany(BrokenLater):
+    """The same, computing many rows at once (the loops ask it 200 steps at a time)."""
+
+    def sample_many(self, t):
+        if np.any(t >= 0.45):
+            raise RuntimeError("path broken")
+        return self.inner.sample_many(t)
+
+
+@pytest.mark.parametrize(("cls", "t_fail"), [(BrokenLater, 0.45), (BrokenLaterMany, 0.4)])
+def test_a_members_path_that_raises_fails_it_where_its_run_alone_fails(cls, t_fail):
+    """A path of many rows at once is asked in the chunks of its run alone: an error fails
+    the member at the chunk's first step, as alone; one time at a time, at that time."""
+
+    def exps():
+        out = [build_experiment(trep_r(0.6)) for _ in range(MIN_BATCH)]
+        out[1].path = cls(out[1].path)
+        return out
+
+    with pytest.raises(RuntimeError, match="path broken") as alone:
+        simulate(exps()[1])
+    batched = simulate_batch(exps())
+    assert isinstance(batched[1], RuntimeError)
+    assert_same_run(alone.value.trajectory, batched[1].trajectory, atol=0.0)
+    assert batched[1].trajectory.count == round(t_fail / 1e-3)
+    assert batched[1].trajectory.reason == f"RuntimeError at t = {t_fail:.3f} s: path broken"
+    assert all(batched[i].completed for i in (0, 2, 3))
+    assert in_lockstep([batched[i] for i in (0, 2, 3)])
+
+
+def test_runs_riding_their_limits_equal_their_runs_alone_with_the_guard_over_the_batch(
+    monkeypatch,
+):
+    """High gains drive the joints to their speed limits: the guard acts at hundreds
+    of steps, solved over the batch (batch.guard), and every member is its run alone."""
+    import trep_pin.batch.loop as loop
+
+    solved = []
+    guard_rows = loop.guard_rows
+
+    def counted(*args):
+        out = guard_rows(*args)
+        solved.append(int(out[2].sum()))
+        return out
+
+    monkeypatch.setattr(loop, "guard_rows", counted)
+    sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
+    recipes = [
+        sweep.with_overrides({"simulation.duration": 2.0, "gains.g_b": g, "gains.b_b": b})
+        for g, b in ((20.0, 3e8), (35.0, 5e8), (25.0, 2e8), (15.0, 5e8))
+    ]
+    alone = [simulate(build_experiment(r)) for r in recipes]
+    batched = simulate_batch([build_experiment(r) for r in recipes])
+    for a, b in zip(alone, batched):
+        assert_same_run(a, b, atol=0.0)
+    assert sum(solved) > 300
+    assert all(tr.limited.any() for tr in alone)
+
+
+def test_the_guard_over_the_batch_is_guard_command_row_by_row():
+    """batch.guard against the solve of one command on random problems (one and two base
+    coordinates, unlimited joints, commands far outside and just outside the bounds): the
+    same command and scaling to the last bit where it says done; a rank-deficient J and a
+    line the bounds leave no point on are left to the guard."""
+    from trep_pin.batch.guard import guard_rows
+    from trep_pin.guard_solver import guard_command
+
+    rng = np.random.default_rng(3)
+    for k in (1, 2):
+        B = 400
+        J = rng.normal(size=(B, 2, 3))
+        J[0, 1] = 2.0 * J[0, 0]  # rank 1
+        H_bm = rng.normal(size=(B, k, 3))
+        L = rng.normal(size=(B, k, k))
+        H_b = L @ L.transpose(0, 2, 1) + np.eye(k)
+        ub = rng.uniform(0.05, 2.0, (B, 3))
+        lb = -rng.uniform(0.05, 2.0, (B, 3))
+        lb[rng.random((B, 3)) < 0.1] = -np.inf
+        ub[rng.random((B, 3)) < 0.1] = np.inf
+        lb[1:40, 0] = ub[1:40, 0] = 0.3  # a joint that must move: past its stop's reach
+        dq = rng.normal(0.0, 1.0, (B, 3)) * rng.choice([0.5, 3.0, 30.0], (B, 1))
+        H_bm[40:60] = 0.0  # the null space does not move the base: no level 3 left
+        dq[60:80, 1:] = 0.0  # one joint commanded: a vertex orthogonal to the task velocity
+        dq[80:90] = np.minimum(np.maximum(0.0, lb[80:90]), ub[80:90])  # the hold command
+        x, s, done = guard_rows(J, H_bm, H_b, dq, lb, ub)
+        assert not done[0] and done.sum() > 300 and done[40:90].all()
+        for b in np.flatnonzero(done).tolist():
+            x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])
+            assert np.array_equal(x[b], x1) and s[b] == s1, (k, b)
+        for b in np.flatnonzero(~done).tolist():  # what guard_command does there still holds
+            x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])
+            assert np.all(x1 >= lb[b]) and np.all(x1 <= ub[b])

@@ -283,9 +283,8 @@ def references(path: ReferencePath, oriented: bool, dt: float, steps: int, size:
     asked ``size`` rows at a time; any other path one time at a time
     (:func:`_batched`).
     """
-    one, name = ("reference", "reference_many") if oriented else ("sample", "sample_many")
-    if isinstance(path, ReferencePath) and _computes_many(type(path), one, name):
-        many = getattr(path, name)
+    many = many_rows(path, oriented)
+    if many is not None:
         for start in range(0, steps, size):
             t = np.arange(start, min(start + size, steps)) * dt
             rows = many(t)
@@ -293,6 +292,16 @@ def references(path: ReferencePath, oriented: bool, dt: float, steps: int, size:
             yield from map(Reference, t.tolist(), rows[0], rows[1], R_d)
         return
     yield from _batched(path, oriented, dt, steps, size)
+
+
+def many_rows(path, oriented: bool) -> Callable | None:
+    """The path's method that computes many rows at once (``reference_many`` for an
+    oriented task, ``sample_many`` otherwise), or None where it has none that agrees with
+    its one-at-a-time method (:func:`_computes_many`)."""
+    one, name = ("reference", "reference_many") if oriented else ("sample", "sample_many")
+    if isinstance(path, ReferencePath) and _computes_many(type(path), one, name):
+        return getattr(path, name)
+    return None
 
 
 def _computes_many(cls: type, one: str, many: str) -> bool:

@@ -23,9 +23,10 @@ import pinocchio as pin
 
 from ..exceptions import DimensionError
 from ..paths import Reference
-from ..run import divergence_test, references
+from ..run import divergence_test, many_rows, references
 from ..task import ORIENTATION_AXES
 from ..trajectory import Status, Trajectory
+from .guard import guard_rows
 from .kinematics import BatchKinematics, mat_vec
 from .members import Members
 from .resolvers import solve_alone, solve_batch
@@ -43,7 +44,15 @@ class _Lockstep:
         self.mem = mem
         self.dt, self.steps = mem.dt, mem.steps
         B = len(mem.exps)
-        self.refs = [references(e.path, mem.oriented, self.dt, self.steps, CHUNK) for e in mem.exps]
+        # each member's path: its many-rows method, asked CHUNK rows at a time (the chunks of
+        # its run alone), or the references of its run one by one
+        self.many = [many_rows(e.path, mem.oriented) for e in mem.exps]
+        self.refs = [
+            None if f is not None else references(e.path, mem.oriented, self.dt, self.steps, CHUNK)
+            for e, f in zip(mem.exps, self.many)
+        ]
+        self.pulled = np.zeros(B, dtype=int)  # rows of each member's path computed so far
+        self.chunk = np.full(B, -1)  # the chunk of steps each member's arrays hold
         noise = [e.sensor_noise for e in mem.exps]
         self.noisy = np.array([x.deflection > 0.0 for x in noise])
         self.sigma = np.array([x.deflection for x in noise])
@@ -76,9 +85,10 @@ class _Lockstep:
     def references(self, i: int, act: np.ndarray):
         """The references of step ``i`` of ``act``: times, p_d, v_d, R_d (or None)."""
         j = i % CHUNK
-        if j == 0:
-            for b in act.tolist():
+        if j == 0:  # each member's chunk once: the step is run again when a member fails
+            for b in act[self.chunk[act] != i // CHUNK].tolist():
                 self._pull(b)
+                self.chunk[b] = i // CHUNK
         short = act[self.rows[act] <= j]
         for b in short.tolist():  # the path raised at this step: the run fails here, as alone
             raise _MemberError(b, self.pending.pop(b))
@@ -87,6 +97,24 @@ class _Lockstep:
 
     def _pull(self, b: int) -> None:
         """Member ``b``'s next :data:`CHUNK` references into the arrays of the chunk."""
+        many = self.many[b]
+        if many is not None:  # as references() computes them: the same chunks, no objects
+            start = int(self.pulled[b])
+            t = np.arange(start, min(start + CHUNK, self.steps)) * self.dt
+            self.pulled[b] = start + CHUNK
+            try:
+                rows = many(t)
+            except Exception as exc:  # noqa: BLE001 - raised at the chunk's first step
+                self.pending[b] = exc
+                self.rows[b] = 0
+                return
+            c = self.rows[b] = t.size
+            self.t[b, :c] = t
+            self.p_d[b, :c] = rows[0]
+            self.v_d[b, :c] = rows[1]
+            if self.mem.oriented:
+                self.R_d[b, :c] = rows[2]
+            return
         refs: list[Reference] = []
         try:
             refs.extend(itertools.islice(self.refs[b], CHUNK))
@@ -282,7 +310,20 @@ def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
     lb, ub = mem.bounds(act, meas.q)
     inside = np.count_nonzero((dq_res >= lb) & (dq_res <= ub), axis=1) == mem.n
     scale = np.ones(act.size)
-    for j in np.flatnonzero(guarded & ~inside).tolist():
+    todo = guarded & ~inside
+    rows = np.flatnonzero(todo & mem.batch_guard[act])
+    if rows.size:  # the built-in guard over the batch; what it leaves, one by one below
+        try:
+            x, s, done = guard_rows(
+                meas.J[rows], meas.H_bm[rows], meas.H_b[rows], dq_res[rows], lb[rows], ub[rows]
+            )
+        except np.linalg.LinAlgError:  # an SVD that did not converge: each by its guard
+            x, s, done = dq_res[rows], scale[rows], np.zeros(rows.size, dtype=bool)
+        rows, x, s = rows[done], x[done], s[done]
+        rec.limited[i, act[rows]] = x != dq_res[rows]
+        dq_cmd[rows], scale[rows] = x, s
+        todo[rows] = False
+    for j in np.flatnonzero(todo).tolist():
         b = act[j]
         kin = meas.member(j)
         try:

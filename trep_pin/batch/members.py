@@ -16,9 +16,11 @@ import numpy as np
 from ..equilibrium import EquilibriumTracker
 from ..exceptions import DimensionError
 from ..experiment import Experiment
+from ..limits import LimitGuard
 from ..linalg import fast_index
 from ..simulation import Simulator
 from ..trajectory import Status
+from .guard import handles
 from .kinematics import KinematicsBatch
 from .physics import BatchPhysics
 from .record import BatchRecord
@@ -75,6 +77,11 @@ class Members:
         self.guards = [e.limit_guard for e in exps]
         self.guarded = np.array([g is not None for g in self.guards])
         self.guard_keys = [_guard_key(g) for g in self.guards]
+        # guards the batch solves over the batch (batch.guard): the built-in one, on tasks
+        # it handles; the others (a subclass may change enforce) one by one
+        self.batch_guard = np.array([type(g) is LimitGuard for g in self.guards]) & handles(
+            self.m, self.n
+        )
         self.K = np.stack([e.K for e in exps])
         self.kinematics = KinematicsBatch(self.robots)
         self.phys = BatchPhysics([e.simulator for e in exps])

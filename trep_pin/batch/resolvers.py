@@ -22,7 +22,7 @@ import numpy as np
 from ..resolvers import Pinv, PinvSC, Resolver
 from .kinematics import BatchKinematics, mat_vec
 
-__all__ = ["batched_form", "solve_batch"]
+__all__ = ["batched_form", "solve_batch", "solve_rows"]
 
 
 def batched_form(resolver: Resolver) -> str:
@@ -39,7 +39,7 @@ def batched_form(resolver: Resolver) -> str:
     return ""
 
 
-def _solve_rows(A: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def solve_rows(A: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r""":func:`trep_pin.linalg.solve` of each member, (B, n, n) and (B, n); and which
     members' ``A`` is singular (their rows are nan: solved alone)."""
     n = A.shape[-1]
@@ -73,7 +73,7 @@ def _lu_rows(A: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _pinv(J: np.ndarray, v: np.ndarray, JJt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~trep_pin.resolvers.forms.pinv_apply` of each member; singular ones flagged."""
-    x, bad = _solve_rows(JJt, v)
+    x, bad = solve_rows(JJt, v)
     return mat_vec(J.transpose(0, 2, 1), x), bad
 
 
