@@ -458,7 +458,8 @@ def test_rows_of_other_points_are_not_counted(tmp_path):
     ],
 )
 def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, status, said):
-    # 20 runs of ~0.15 s on 2 workers: the signal comes with most of them left
+    # 20 runs of ~0.15 s on 2 workers in tasks of 3 (by default 20 points make four tasks,
+    # all started at once): the signal comes with most of them left
     sweep = {"parameters": {"gains.g_b": {"range": [5, 20], "num": 20}}}
     path = recipe_file(tmp_path, sweep, simulation__duration=1.5)
     out = tmp_path / "out"
@@ -471,7 +472,8 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, statu
     script = tmp_path / "cli.py"
     script.write_text(code)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, str(script), "sweep", str(path), "--out", str(out), "--workers", "2"]
+    cmd = [sys.executable, str(script), "sweep", str(path), "--out", str(out), "--workers", "2",
+           "--batch", "3"]  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=group)  # fmt: skip
     results = out / "results.jsonl"
@@ -838,3 +840,26 @@ def test_figure_text_stays_inside_the_figure(tmp_path, monkeypatch):
         box = t.get_window_extent(renderer)
         assert box.x0 >= -0.5 and box.x1 <= width + 0.5, t.get_text()
         assert box.y0 >= -0.5 and box.y1 <= height + 0.5, t.get_text()
+
+
+@pytest.mark.parametrize(
+    ("points", "slots", "per"),
+    [(210, 2, 53), (10_000, 2, 64), (257, 2, 64), (256, 2, 64), (255, 2, 64), (129, 2, 33),
+     (10, 2, 3), (1, 2, 1), (7, 4, 1), (1000, 3, 64)],
+)  # fmt: skip
+def test_tasks_are_two_per_slot_of_at_most_the_default_batch(points, slots, per):
+    """Two tasks per slot, each at most DEFAULT_BATCH: a lockstep batch's cost per run falls
+    with its size, and a second task per slot keeps work queued."""
+    from collections import deque
+
+    from trep_pin.batch import DEFAULT_BATCH
+    from trep_pin.sweep.driver import _Feed
+
+    feed = _Feed(None, None, None, deque(range(points)), {})
+    feed.be = type("Backend", (), {"slots": slots, "batches": True})()
+    assert feed._per_task() == per <= DEFAULT_BATCH
+    assert -(-points // per) >= min(points, 2 * slots)  # at least two tasks a slot
+    feed.be.batches = False  # a backend of the caller's: one point a task
+    assert feed._per_task() == 1
+    feed.batch = 7
+    assert feed._per_task() == 7

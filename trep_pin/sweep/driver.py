@@ -89,7 +89,7 @@ def run_sweep(
         figure: Write ``sweep.png``.
         batch: Points per task, run in lockstep batches
             (:func:`trep_pin.batch.simulate_batch`); 1: one point per task,
-            each run alone; default: the points spread over four tasks per
+            each run alone; default: the points spread over two tasks per
             slot, at most :data:`~trep_pin.batch.DEFAULT_BATCH` a task.
 
     Raises:
@@ -207,15 +207,21 @@ class _Feed:
 
     def _per_task(self) -> int:
         """Points per task: ``batch``, or (on a backend that says it ``batches``) the
-        points to run over four tasks per slot, at most :data:`~trep_pin.batch.DEFAULT_BATCH`
-        (worked out once: tasks of one size)."""
+        points spread over two tasks per slot, at most :data:`~trep_pin.batch.DEFAULT_BATCH`
+        (worked out once: tasks of one size).
+
+        A lockstep batch costs less per run the more runs it has (the shipped
+        210-run sweep on 2 workers: tasks of 27 took 95 s of CPU, of 53 took
+        73 s); a second task per slot keeps work queued, so a slot that ends
+        early takes more and a stop signal leaves tasks that never started.
+        """
         if self.batch is not None:
             return self.batch
         if not getattr(self.be, "batches", False):  # a backend of the caller's: point tasks
             return 1
         from ..batch import DEFAULT_BATCH
 
-        return max(1, min(DEFAULT_BATCH, math.ceil(len(self.todo) / (4 * self.be.slots))))
+        return max(1, min(DEFAULT_BATCH, math.ceil(len(self.todo) / (2 * self.be.slots))))
 
     def _submit(self) -> None:
         """Keep twice the backend's slots busy."""
