@@ -415,3 +415,37 @@ def test_run_builds_each_experiment_once(tmp_path, monkeypatch, capsys):
     assert built == ["a", "b"]
     assert setups == ["Pinv", "Pinv"]
     assert json.loads((out / "b" / "summary.json").read_text())["status"] == "completed"
+
+
+IMPORTED = """
+import contextlib, io, sys
+from trep_pin.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        main({argv!r})
+    except SystemExit:
+        pass
+print(" ".join(m for m in ("numpy", "pinocchio", "rerun", "matplotlib", "yourdfpy")
+               if m in sys.modules))
+"""
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["--help"], ""),  # the parsers of every command, none of the heavy libraries
+        (["run", "{recipe}", "--out", "{out}"], "numpy pinocchio rerun"),  # no figure, no mesh
+    ],
+)
+def test_a_command_imports_only_the_libraries_it_uses(tmp_path, argv, expected):
+    recipe = tmp_path / "short.yaml"
+    data = yaml.safe_load((ROOT / "recipes" / "trep_r_pinv_sc.yaml").read_text())
+    data["robot"]["urdf"] = str(ROOT / "robots" / "trep_r.urdf")
+    data["simulation"]["duration"] = 0.05
+    recipe.write_text(yaml.safe_dump(data))
+    argv = [a.format(recipe=recipe, out=tmp_path / "run") for a in argv]
+    code = IMPORTED.format(argv=argv)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[-2] == expected

@@ -26,9 +26,15 @@ canvas, without ``pyplot``: no display is needed and no global matplotlib
 state is touched.
 """
 
-from .comparison import comparison_figure, plot_run, plot_runs
-from .styles import STYLES, run_style
-from .units import deflection_unit, units
+from ..lazy import exports
+
+# imported on first use: the units (which a recording needs) without matplotlib
+_HOMES = {
+    "comparison": ("comparison_figure", "plot_run", "plot_runs"),
+    "styles": ("STYLES", "run_style"),
+    "units": ("deflection_unit", "units"),
+}
+__getattr__, __dir__ = exports(__name__, _HOMES)
 
 __all__ = [
     "STYLES",
