@@ -73,10 +73,24 @@ import quadprog
 from . import linalg
 from .linalg import clip
 
-__all__ = ["TIE_BREAK", "guard_command", "max_scale", "slack"]
+__all__ = [
+    "SHRINKS_AT_ONE",
+    "SHRINKS_BELOW_ONE",
+    "TIE_BREAK",
+    "beyond",
+    "guard_command",
+    "max_scale",
+    "slack",
+    "snap_to_bounds",
+]
 
 #: Relative weight of level 4 (smallest change) against level 3 (base momentum).
 TIE_BREAK = 1.0e-8
+#: The scalings :func:`guard_command` tries, as fractions taken off :math:`s^*`, when
+#: :math:`s^* = 1` and when :math:`s^* < 1` (module docstring): the first that quadprog
+#: (or the line step) solves is kept.
+SHRINKS_AT_ONE = (0.0, 1e-9, 1e-6)
+SHRINKS_BELOW_ONE = (1e-10, 1e-8, 1e-6)
 
 
 def guard_command(
@@ -104,8 +118,7 @@ def guard_command(
     s = max_scale(Jr, Jr @ y_r, lo, hi)
     # at s* < 1 the task leaves a degenerate set (a vertex, or an edge), where quadprog may
     # stop at a feasible point that is not the optimum: 1e-10 less gives it an interior
-    shrinks = (0.0, 1e-9, 1e-6) if s == 1.0 else (1e-10, 1e-8, 1e-6)
-    for shrink in shrinks:
+    for shrink in SHRINKS_AT_ONE if s == 1.0 else SHRINKS_BELOW_ONE:
         s_try = s * (1.0 - shrink)
         y = _null_space_qp(H_bm, H_b, N, s_try * y_r, y_r, lo, hi)
         if y is not None:
@@ -113,9 +126,7 @@ def guard_command(
             break
     else:  # cannot happen for consistent bounds: hold
         s, y = 0.0, np.zeros(n)
-    x = x0 + y
-    # at a bound to rounding: exactly there (a change of a few ulps, no excess left)
-    x = clip(np.where(x <= lb + slack(lb), lb, np.where(x >= ub - slack(ub), ub, x)), lb, ub)
+    x = snap_to_bounds(x0 + y, lb, ub)
     saturated = ((x == lb) | (x == ub)) & (x != dq)
     return x, float(s), saturated
 
@@ -253,9 +264,19 @@ def _null_space_line(H_bm, H_b, w, y_p, y_r, lo, hi):
 
 def _within(y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
     """``y``, or None where it is past a bound by more than rounding."""
-    if ((y < lo - 1e3 * slack(lo)) | (y > hi + 1e3 * slack(hi))).any():
-        return None
-    return y
+    return None if beyond(y, lo, hi).any() else y
+
+
+def beyond(y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Where ``y`` is past a bound by more than rounding (a thousand times :func:`slack`),
+    elementwise: the test of a solution the solve of levels 3-4 gives."""
+    return (y < lo - 1e3 * slack(lo)) | (y > hi + 1e3 * slack(hi))
+
+
+def snap_to_bounds(x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """``x`` at a bound to rounding put exactly there (a change of a few ulps, no excess
+    left), elementwise: the guarded command."""
+    return clip(np.where(x <= lb + slack(lb), lb, np.where(x >= ub - slack(ub), ub, x)), lb, ub)
 
 
 def slack(bound: np.ndarray) -> np.ndarray:

@@ -97,9 +97,7 @@ def update(model: pin.Model, data: pin.Data, x: np.ndarray, frame_id: int):
     """
     if _CRBA_WORLD is None:
         pin.computeJointJacobians(model, data, x)
-        M = pin.crba(model, data, x)
-    else:  # mass_matrix, inline: this runs once per member and step
-        M = pin.crba(model, data, x, _CRBA_WORLD)
+    M = mass_matrix(model, data, x)
     T = pin.updateFramePlacement(model, data, frame_id)
     return T, pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED), M
 

@@ -286,12 +286,18 @@ def references(path: ReferencePath, oriented: bool, dt: float, steps: int, size:
     many = many_rows(path, oriented)
     if many is not None:
         for start in range(0, steps, size):
-            t = np.arange(start, min(start + size, steps)) * dt
+            t = chunk_times(start, size, steps, dt)
             rows = many(t)
             R_d = rows[2] if oriented else [None] * t.size
             yield from map(Reference, t.tolist(), rows[0], rows[1], R_d)
         return
     yield from _batched(path, oriented, dt, steps, size)
+
+
+def chunk_times(start: int, size: int, steps: int, dt: float) -> np.ndarray:
+    """The times of steps ``start`` to ``start + size`` (the last chunk shorter) [s]: where
+    :func:`references` asks a path for many rows at once (the batch too: the same numbers)."""
+    return np.arange(start, min(start + size, steps)) * dt
 
 
 def many_rows(path, oriented: bool) -> Callable | None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..guard_solver import TIE_BREAK, slack
+from ..guard_solver import SHRINKS_AT_ONE, SHRINKS_BELOW_ONE, TIE_BREAK, beyond, snap_to_bounds
 from ..linalg import clip
 from .kinematics import mat_vec
 from .resolvers import solve_rows
@@ -59,8 +59,7 @@ def _line(H_bm, H_b, w, y_p, y_r, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     high = np.min(np.where(moves, np.maximum(t_lo, t_hi), np.inf), axis=1)
     z = np.minimum(np.maximum(a / (g3 + delta), low), high)
     y = y_p + w * z[:, None]
-    inside = (y >= lo - 1e3 * slack(lo)) & (y <= hi + 1e3 * slack(hi))
-    return y, (low <= high) & inside.all(axis=1) & ~bad
+    return y, (low <= high) & ~beyond(y, lo, hi).any(axis=1) & ~bad
 
 
 def guard_rows(J, H_bm, H_b, dq, lb, ub) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,8 +75,7 @@ def guard_rows(J, H_bm, H_b, dq, lb, ub) -> tuple[np.ndarray, np.ndarray, np.nda
     full = np.count_nonzero(sig > tol[:, None], axis=1) == m
     Jr = sig[:, :, None] * Vt[:, :m]
     s = _max_scale(Jr, mat_vec(Jr, y_r), lo, hi)
-    s = s * (1.0 - np.where(s == 1.0, 0.0, 1e-10))  # the first of guard_command's tries
+    # the first of guard_command's tries
+    s = s * (1.0 - np.where(s == 1.0, SHRINKS_AT_ONE[0], SHRINKS_BELOW_ONE[0]))
     y, found = _line(H_bm, H_b, Vt[:, m], s[:, None] * y_r, y_r, lo, hi)
-    x = x0 + y
-    x = clip(np.where(x <= lb + slack(lb), lb, np.where(x >= ub - slack(ub), ub, x)), lb, ub)
-    return x, s, full & found
+    return snap_to_bounds(x0 + y, lb, ub), s, full & found

@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from ..exceptions import DimensionError
 from ..paths import Reference
-from ..run import divergence_test, many_rows, references
+from ..run import chunk_times, divergence_test, many_rows, references
 from ..task import ORIENTATION_AXES
 from ..trajectory import Status, Trajectory
 from .guard import guard_rows
@@ -51,7 +51,6 @@ class _Lockstep:
             None if f is not None else references(e.path, mem.oriented, self.dt, self.steps, CHUNK)
             for e, f in zip(mem.exps, self.many)
         ]
-        self.pulled = np.zeros(B, dtype=int)  # rows of each member's path computed so far
         self.chunk = np.full(B, -1)  # the chunk of steps each member's arrays hold
         noise = [e.sensor_noise for e in mem.exps]
         self.noisy = np.array([x.deflection > 0.0 for x in noise])
@@ -87,7 +86,7 @@ class _Lockstep:
         j = i % CHUNK
         if j == 0:  # each member's chunk once: the step is run again when a member fails
             for b in act[self.chunk[act] != i // CHUNK].tolist():
-                self._pull(b)
+                self._pull(b, i)
                 self.chunk[b] = i // CHUNK
         short = act[self.rows[act] <= j]
         for b in short.tolist():  # the path raised at this step: the run fails here, as alone
@@ -95,13 +94,12 @@ class _Lockstep:
         Rd = self.R_d[act, j] if self.mem.oriented else None
         return self.t[act, j].tolist(), self.p_d[act, j], self.v_d[act, j], Rd
 
-    def _pull(self, b: int) -> None:
-        """Member ``b``'s next :data:`CHUNK` references into the arrays of the chunk."""
+    def _pull(self, b: int, start: int) -> None:
+        """Member ``b``'s :data:`CHUNK` references from step ``start`` on into the arrays of
+        the chunk."""
         many = self.many[b]
         if many is not None:  # as references() computes them: the same chunks, no objects
-            start = int(self.pulled[b])
-            t = np.arange(start, min(start + CHUNK, self.steps)) * self.dt
-            self.pulled[b] = start + CHUNK
+            t = chunk_times(start, CHUNK, self.steps, self.dt)
             try:
                 rows = many(t)
             except Exception as exc:  # noqa: BLE001 - raised at the chunk's first step

@@ -36,12 +36,5 @@ _HOMES = {
 }
 __getattr__, __dir__ = exports(__name__, _HOMES)
 
-__all__ = [
-    "STYLES",
-    "comparison_figure",
-    "deflection_unit",
-    "plot_run",
-    "plot_runs",
-    "run_style",
-    "units",
-]
+#: The public names: those of the homes above.
+__all__ = sorted(name for names in _HOMES.values() for name in names)
