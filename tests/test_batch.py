@@ -387,3 +387,28 @@ def test_the_guard_over_the_batch_is_guard_command_row_by_row():
         for b in np.flatnonzero(~done).tolist():  # what guard_command does there still holds
             x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])
             assert np.all(x1 >= lb[b]) and np.all(x1 <= ub[b])
+
+
+def test_members_with_different_guards_and_forms_as_the_batch_shrinks():
+    """Members that ride their limits with guards of their own bounds (or none), next to a
+    member without a batched form, while others diverge and leave the batch: the batch
+    groups its members by form and by guard once per set of members, and each member is
+    its run alone before and after the others leave."""
+    sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
+    riding = {"simulation.duration": 1.5, "gains.g_b": 20.0, "gains.b_b": 3e8}
+    recipes = [
+        sweep.with_overrides(riding),
+        sweep.with_overrides({**riding, "resolver.joint_limits": {"horizon": 0.05}}),
+        sweep.with_overrides({**riding, "resolver.joint_limits": {"velocity_scale": 0.8}}),
+        sweep.with_overrides({**riding, "resolver.joint_limits": False}),
+        sweep.with_overrides({**riding, "gains.b_b": -1e8}),  # diverges at 0.79 s
+        sweep.with_overrides({**riding, "gains.b_b": -3e8}),  # and this one at 0.86 s
+        sweep.with_overrides({**riding, "resolver.params.form": "projector"}),
+    ]
+    alone, batched = runs_both_ways(recipes)
+    ends = [tr.count for tr in alone]
+    assert alone[4].diverged and alone[5].diverged and ends[4] < ends[5] < ends[0]
+    assert all(alone[i].limited.any() for i in (0, 1, 2))
+    assert not alone[3].limited.any()
+    assert batched_form(build_experiment(recipes[6]).resolver) == ""
+    assert in_lockstep(batched)

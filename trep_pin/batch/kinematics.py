@@ -123,15 +123,13 @@ class KinematicsBatch:
         B, nv, fid = members.shape[0], self.nv, self.frame_id
         J6 = np.empty((B, 6, nv))
         M = np.empty((B, nv, nv))
-        pos = np.empty((B, 3))
-        rot = np.empty((B, 3, 3))
+        placements = np.empty((B, 4, 4))  # one accessor call, not translation and rotation
         robots = self.robots
         for j, (b, x) in enumerate(zip(members.tolist(), X)):
             r = robots[b]
             T, J6[j], M[j] = update(r.model, r.data, x, fid)
-            pos[j] = T.translation
-            rot[j] = T.rotation
-        return J6, M, pos, rot
+            placements[j] = T.homogeneous
+        return J6, M, placements[:, :3, 3], np.ascontiguousarray(placements[:, :3, :3])
 
     def __call__(self, members: np.ndarray, X: np.ndarray, xi_eq: np.ndarray) -> BatchKinematics:
         r"""The kinematics of ``members`` at ``X`` (B, nq), :math:`\Delta\xi` from ``xi_eq``."""

@@ -138,7 +138,7 @@ class _MemberError(Exception):
 def _measured(ls: _Lockstep, i: int, act, kin: BatchKinematics) -> BatchKinematics:
     """What the controller measures at step ``i``: the kinematics, with each noisy member's
     noise (``measurement`` of :mod:`trep_pin.run`, over the batch)."""
-    rows = np.flatnonzero(ls.noisy[act])
+    rows = ls.noisy[act].nonzero()[0]
     if not rows.size:
         return kin
     b, k = act[rows], ls.mem.k
@@ -176,16 +176,14 @@ def _errors(ls: _Lockstep, act, pd, Rd, meas: BatchKinematics, kin: BatchKinemat
 def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, v_ref):
     """Each member's resolver command (rows of ``act``) and diagnostics (name -> rows,
     values): batched forms by key, the others one by one."""
-    mem = ls.mem
-    dq = np.full((act.size, mem.n), np.nan)
+    dq = np.full((act.size, ls.mem.n), np.nan)
     diags: dict[str, tuple[list, list]] = {}
-    keys = mem.forms[act]
-    for key in np.unique(keys).tolist():
-        rows = np.flatnonzero(keys == key)
+    for key, rows, resolvers, constants in ls.mem.forms(act):
         if key:
-            sub = BatchKinematics(*[None if f is None else f[rows] for f in meas])
-            resolvers = [mem.resolvers[b] for b in act[rows].tolist()]
-            out, d, bad = solve_batch(key, resolvers, sub, v_ref[rows])
+            sub = meas  # every row, or the rows of this form
+            if rows.size < act.size:
+                sub = BatchKinematics(*[None if f is None else f[rows] for f in meas])
+            out, d, bad = solve_batch(key, resolvers, sub, v_ref[rows], constants)
             dq[rows] = out
             for name, val in d.items():
                 _add(diags, name, rows[~bad].tolist(), val[~bad].tolist())
@@ -265,16 +263,20 @@ def _step(ls: _Lockstep, i: int) -> None:
     dq_res, diags = _commands(ls, act, t, pd, vd, Rd, meas, v_ref)
     rec = mem.record
     rec.dq_res[i, act] = dq_res
-    finite = np.count_nonzero(np.isfinite(dq_res), axis=1) == mem.n
+    finite = np.isfinite(dq_res).all(axis=1)
     dq_cmd = _guarded(ls, i, act, finite, meas, dq_res)
-    for b in [b for b in act.tolist() if b in ls.errors]:
-        _fail(ls, b, ls.errors[b], i)
-    keep = np.flatnonzero([b not in mem.failed for b in act.tolist()])
+    failing = [j for j, b in enumerate(act.tolist()) if b in ls.errors]
+    for j in failing:
+        _fail(ls, int(act[j]), ls.errors[int(act[j])], i)
+    kept = np.ones(act.size, dtype=bool)  # the rows of the members whose code did not raise
+    kept[failing] = False
+    keep = kept.nonzero()[0]
     _record(ls, i, act, keep, t, kin, pd, dq_cmd, e_true, xi_eq)
     for name, (rows, vals) in diags.items():
         rows, vals = np.array(rows, dtype=int), np.array(vals, dtype=float)
-        kept = np.isin(rows, keep)
-        rec.column(name, act[rows[kept]])[i, act[rows[kept]]] = vals[kept]
+        if failing:
+            rows, vals = rows[kept[rows]], vals[kept[rows]]
+        rec.column(name, act[rows])[i, act[rows]] = vals
     for j in keep[~finite[keep]].tolist():
         ls.ended[int(act[j])] = (
             Status.DIVERGED,
@@ -306,10 +308,10 @@ def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
     if not guarded.any():
         return dq_cmd
     lb, ub = mem.bounds(act, meas.q)
-    inside = np.count_nonzero((dq_res >= lb) & (dq_res <= ub), axis=1) == mem.n
+    inside = ((dq_res >= lb) & (dq_res <= ub)).all(axis=1)
     scale = np.ones(act.size)
     todo = guarded & ~inside
-    rows = np.flatnonzero(todo & mem.batch_guard[act])
+    rows = (todo & mem.batch_guard[act]).nonzero()[0]
     if rows.size:  # the built-in guard over the batch; what it leaves, one by one below
         try:
             x, s, done = guard_rows(
@@ -321,7 +323,7 @@ def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
         rec.limited[i, act[rows]] = x != dq_res[rows]
         dq_cmd[rows], scale[rows] = x, s
         todo[rows] = False
-    for j in np.flatnonzero(todo).tolist():
+    for j in todo.nonzero()[0].tolist():
         b = act[j]
         kin = meas.member(j)
         try:
@@ -333,7 +335,7 @@ def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
             rec.limited[i, b] = g.dq != dq_res[j]
             dq_cmd[j] = g.dq
         scale[j] = g.scale
-    rows = np.flatnonzero(guarded)
+    rows = guarded.nonzero()[0]
     rec.column("limit_scale", act[rows])[i, act[rows]] = scale[rows]
     return dq_cmd
 
@@ -364,9 +366,7 @@ def _diverged(ls: _Lockstep, act: np.ndarray) -> np.ndarray:
     their run's own test, ``divergence_test`` of :mod:`trep_pin.run`)."""
     phys, mem = ls.mem.phys, ls.mem
     xi, dq = phys.x[act][:, mem.bv], phys.v[act][:, mem.av]
-    ok = (np.count_nonzero(np.abs(xi) <= ls.max_xi[act], axis=1) == mem.k) & (
-        np.count_nonzero(np.abs(dq) <= ls.max_dq[act], axis=1) == mem.n
-    )
+    ok = (np.abs(xi) <= ls.max_xi[act]).all(axis=1) & (np.abs(dq) <= ls.max_dq[act]).all(axis=1)
     for b in act[~ok].tolist():
         sim = mem.synced(b)
         ls.ended[b] = (Status.DIVERGED, f"{ls.tests[b](sim)} at t = {sim.t:.3f} s")

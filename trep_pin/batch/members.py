@@ -24,7 +24,7 @@ from .guard import handles
 from .kinematics import KinematicsBatch
 from .physics import BatchPhysics
 from .record import BatchRecord
-from .resolvers import batched_form
+from .resolvers import FormGroups
 
 __all__ = ["Members", "prepare"]
 
@@ -73,7 +73,7 @@ class Members:
         self.xi_eq = np.stack([eq.xi for eq in self.eqs])
         self.tracking = np.array([eq.tracking for eq in self.eqs])
         self.resolvers = [e.resolver for e in exps]
-        self.forms = np.array([batched_form(x) for x in self.resolvers])
+        self.forms = FormGroups(self.resolvers)
         self.guards = [e.limit_guard for e in exps]
         self.guarded = np.array([g is not None for g in self.guards])
         self.guard_keys = [_guard_key(g) for g in self.guards]
@@ -89,6 +89,7 @@ class Members:
         if self.guarded.any():  # the guard's diagnostic comes first, as in a run alone
             self.record.column("limit_scale", np.flatnonzero(self.guarded))
         self.failed: set[int] = set()
+        self._grouped: tuple[bytes, list] = (b"", [])
 
     def equilibria(self, act: np.ndarray) -> np.ndarray:
         """:math:`\\xi_{eq}` of ``act``, one Newton step for the members that track it."""
@@ -99,11 +100,26 @@ class Members:
     def bounds(self, act: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each guarded member's joint velocity bounds at ``q`` (rows of ``act``)."""
         lb, ub = np.full(q.shape, -np.inf), np.full(q.shape, np.inf)
-        keys = [self.guard_keys[b] for b in act.tolist()]
-        for key in set(keys) - {b""}:
-            rows = np.array([j for j, k in enumerate(keys) if k == key])
-            lb[rows], ub[rows] = self.guards[int(act[rows[0]])].bounds(q[rows])
+        for guard, rows in self._guard_rows(act):
+            if rows.size == act.size:
+                lb, ub = guard.bounds(q)
+            else:
+                lb[rows], ub[rows] = guard.bounds(q[rows])
         return lb, ub
+
+    def _guard_rows(self, act: np.ndarray) -> list[tuple[LimitGuard, np.ndarray]]:
+        """The rows of ``act`` by guard bounds (:func:`_guard_key`), each with the guard of
+        its first row: the same at every step until a member leaves."""
+        key = act.tobytes()
+        if self._grouped[0] != key:
+            keys = [self.guard_keys[b] for b in act.tolist()]
+            out = []
+            for k in dict.fromkeys(keys):
+                if k:
+                    rows = np.array([j for j, x in enumerate(keys) if x == k])
+                    out.append((self.guards[int(act[rows[0]])], rows))
+            self._grouped = (key, out)
+        return self._grouped[1]
 
     def synced(self, b: int) -> Simulator:
         """Member ``b``'s simulator with the batch's state of it."""

@@ -69,6 +69,7 @@ class BatchPhysics:
         self.saturates = np.array([s._saturates for s in sims])
         self.feed_forward = np.array([s._feed_forward for s in sims])
         self.substeps = np.array([s.substeps for s in sims])
+        self.one_count = bool((self.substeps == self.substeps[0]).all())
         self.steps = np.array([s.steps for s in sims])
         factors = np.array([s.servo.gain_factors() for s in sims])
         self.c_p, self.c_d = factors[:, :1], factors[:, 1:]
@@ -88,7 +89,7 @@ class BatchPhysics:
         sat = np.minimum(np.maximum(dq_cmd, -vmax), vmax)
         q_c = self.x_ref[members][:, av]
         near = np.abs(q_c + T * sat - self.mid_arm[members]) > self.half_arm[members]
-        cut = np.flatnonzero(np.count_nonzero(near, axis=1))
+        cut = near.any(axis=1).nonzero()[0]
         for j in cut.tolist():  # Servo.reference_rate, per member as its simulator does
             b = members[j]
             sat[j] = Servo.reference_rate(sat[j], q_c[j], self.lower_arm[b], self.upper_arm[b], T)
@@ -98,14 +99,18 @@ class BatchPhysics:
         self._feed_forward(members)
         # near a stop, or saturated in the last period (likely again): the member's simulator
         slow = self._near_stop(members) | self.saturated[members].any(axis=1)
-        for count in np.unique(self.substeps[members]).tolist():
-            group = np.flatnonzero((self.substeps[members] == count) & ~slow)
-            if group.size:
+        counts = self.substeps[members]
+        for count in [int(counts[0])] if self.one_count else np.unique(counts).tolist():
+            fast = ~slow if self.one_count else (counts == count) & ~slow
+            if fast.all():  # every member: the arrays as they are
+                slow = ~self._verlet(members, kp, kd, ks, ds, count)
+            elif fast.any():
+                group = fast.nonzero()[0]
                 done = self._verlet(
                     members[group], kp[group], kd[group], ks[group], ds[group], count
                 )
                 slow[group] = ~done
-        for j in np.flatnonzero(slow).tolist():
+        for j in slow.nonzero()[0].tolist():
             self._alone(members[j], dq_cmd[j], M_ii[j])
         self.steps[members] += 1
 
@@ -122,7 +127,7 @@ class BatchPhysics:
         x, v = self.x[members], self.v[members]
         reach = (2.0 * self.T) * np.abs(v)
         near = np.abs(x - self.mid[members]) + reach > self.half[members]
-        return self.has_stops[members] & (np.count_nonzero(near, axis=1) > 0)
+        return self.has_stops[members] & near.any(axis=1)
 
     def _verlet(self, members, kp, kd, ks, ds, count) -> np.ndarray:
         """``count`` free ``verlet`` sub-steps of ``members`` (``Simulator._prepare_pd`` and
@@ -131,7 +136,7 @@ class BatchPhysics:
         h = self.T / count
         c = 0.5 * h
         av = self.av
-        KS, DS = np.zeros_like(kp), np.zeros_like(kd)
+        KS, DS = np.zeros(kp.shape), np.zeros(kd.shape)
         KS[:, av], DS[:, av] = ks, ds
         servo_arm = c * DS + (c * c) * KS
         pd_arm = (self.armature[members] + servo_arm) + (
@@ -148,16 +153,16 @@ class BatchPhysics:
         stops, tmax = self.has_stops[members], self.tmax[members]
         saturates = self.saturates[members]
         ok = np.ones(members.shape[0], dtype=bool)
-        torques = np.zeros_like(x)
-        a1, a = np.zeros_like(x), np.zeros_like(x)
+        torques = np.zeros(x.shape)
+        a1, a = np.zeros(x.shape), np.zeros(x.shape)
         for _ in range(count):
             p = x + c * v
-            ok &= ~(stops & (np.count_nonzero(np.abs(p - mid) > half, axis=1) > 0))
+            ok &= ~(stops & (np.abs(p - mid) > half).any(axis=1))
             tau = kp * (r - p) + c0 - kd * v
             _aba(sims, ok, p, v, tau, a1)
             _aba(sims, ok, p, v + c * a1, tau, a)
             torques = tau - servo_arm * a
-            ok &= ~(saturates & (np.count_nonzero(np.abs(torques) > tmax, axis=1) > 0))
+            ok &= ~(saturates & (np.abs(torques) > tmax).any(axis=1))
             v_new = v + h * a
             x = x + c * (v + v_new)
             v = v_new
@@ -186,6 +191,6 @@ class BatchPhysics:
 def _aba(sims, ok, x, v, tau, out) -> None:
     """``pin.aba`` of each member still on the fast path, on its simulator's model copy
     (the armature of this period set)."""
-    for j in np.flatnonzero(ok).tolist():
+    for j in ok.nonzero()[0].tolist():
         s = sims[j]
         out[j] = pin.aba(s._implicit_model, s._implicit_data, x[j], v[j], tau[j])

@@ -22,7 +22,7 @@ import numpy as np
 from ..resolvers import Pinv, PinvSC, Resolver
 from .kinematics import BatchKinematics, mat_vec
 
-__all__ = ["batched_form", "solve_batch", "solve_rows"]
+__all__ = ["FormGroups", "batch_constants", "batched_form", "solve_batch", "solve_rows"]
 
 
 def batched_form(resolver: Resolver) -> str:
@@ -37,6 +37,34 @@ def batched_form(resolver: Resolver) -> str:
         if r.n == r.m + r.k and resolver.mode != "exact":
             return f"pinv_sc:square:{resolver.mode}"
     return ""
+
+
+class FormGroups:
+    """The members of a batch by batched form (:func:`batched_form`; ``""``: none).
+
+    Called with the active members, it gives for each form the rows of
+    ``act`` that have it, their resolvers and their :func:`batch_constants`;
+    computed once per set of members (a batch only loses members).
+
+    Args:
+        resolvers: Each member's resolver.
+    """
+
+    def __init__(self, resolvers: list[Resolver]):
+        self.resolvers = resolvers
+        self.forms = np.array([batched_form(x) for x in resolvers])
+        self._of: tuple[bytes, list] = (b"", [])
+
+    def __call__(self, act: np.ndarray) -> list[tuple[str, np.ndarray, list, dict]]:
+        key = act.tobytes()
+        if self._of[0] != key:
+            forms, out = self.forms[act], []
+            for form in np.unique(forms).tolist():
+                rows = (forms == form).nonzero()[0]
+                resolvers = [self.resolvers[b] for b in act[rows].tolist()]
+                out.append((form, rows, resolvers, batch_constants(form, resolvers)))
+            self._of = (key, out)
+        return self._of[1]
 
 
 def solve_rows(A: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -77,33 +105,51 @@ def _pinv(J: np.ndarray, v: np.ndarray, JJt: np.ndarray) -> tuple[np.ndarray, np
     return mat_vec(J.transpose(0, 2, 1), x), bad
 
 
-def _b_b(resolvers: list[PinvSC], mode: str, det: np.ndarray) -> np.ndarray:
-    """:meth:`PinvSC.b_b_of` of each member at its :math:`\\det J_{vs}`."""
+def batch_constants(key: str, resolvers: list[Resolver]) -> dict[str, np.ndarray]:
+    """What :func:`solve_batch` reads of the members' resolvers (form ``key``) that a run
+    does not change, in arrays: their gains :math:`G_b` and, in the modes ``constant``
+    and ``proportional``, their :math:`b_b` (set by ``begin``, read at every step)."""
+    if not key.startswith("pinv_sc:"):
+        return {}
+    out = {"G_b": np.stack([r.gains.G_b for r in resolvers])}
+    if key.split(":")[2] in ("constant", "proportional"):
+        out["b_b"] = np.array([r.b_b for r in resolvers])
+    return out
+
+
+def _b_b(resolvers: list[PinvSC], mode: str, det: np.ndarray, b_b) -> np.ndarray:
+    """:meth:`PinvSC.b_b_of` of each member at its :math:`\\det J_{vs}` (``b_b``: their
+    parameters, :func:`batch_constants`)."""
     if mode == "constant":
-        return np.array([r.b_b for r in resolvers])
+        return b_b
     if mode == "exact":
         with np.errstate(divide="ignore"):
             return np.where(det != 0.0, 1.0 / np.where(det != 0.0, det, 1.0), np.inf)
     if mode == "damped":
         lam = np.array([r.lam_of(abs(d)) for r, d in zip(resolvers, det.tolist())])
         return det / (det * det + lam * lam)
-    return np.array([r.b_b for r in resolvers]) * det
+    return b_b * det
 
 
 def solve_batch(
-    key: str, resolvers: list[Resolver], kin: BatchKinematics, v_ref: np.ndarray
+    key: str,
+    resolvers: list[Resolver],
+    kin: BatchKinematics,
+    v_ref: np.ndarray,
+    constants: dict[str, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """The commands (B, n) and diagnostics of members with the batched form ``key``, and
-    which members must be solved alone (a singular matrix on the way)."""
+    which members must be solved alone (a singular matrix on the way); ``constants``:
+    :func:`batch_constants` of ``resolvers``, computed here if not given."""
     J = kin.J
     JJt = np.matmul(J, J.transpose(0, 2, 1))
     if key == "pinv":
         dq, bad = _pinv(J, v_ref, JJt)
         return dq, {}, bad
     _, form, mode = key.split(":")
-    G = np.stack([r.gains.G_b for r in resolvers])
-    w = mat_vec(G, kin.dxi)  # target of eq. (7) [N s]
-    b = _b_b(resolvers, mode, kin.det_Jvs)
+    c = batch_constants(key, resolvers) if constants is None else constants
+    w = mat_vec(c["G_b"], kin.dxi)  # target of eq. (7) [N s]
+    b = _b_b(resolvers, mode, kin.det_Jvs, c.get("b_b"))
     if form == "cofactor":
         dq_n = (b * w[:, 0])[:, None] * kin.n_b
         bad = np.zeros(J.shape[0], dtype=bool)
