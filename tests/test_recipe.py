@@ -112,6 +112,28 @@ def test_overrides_revalidate():
         load_recipe(BASE).with_overrides({"gains.gb": 5.0})
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "recipes").rglob("*.yaml")), ids=lambda p: p.stem)
+def test_overrides_are_written_and_read_as_pythons_yaml_would(path):
+    """with_overrides writes its text and reads it back with libyaml where PyYAML has it:
+    Python's YAML reads from that text what it reads from its own (libyaml wraps long
+    strings elsewhere), and parse_recipe the same recipe."""
+    tricky = {
+        "name": "x_1e4",
+        "description": "1e4, yes, null, ~, 'quoted' \"too\", é, # not a comment: [1, {a: b}]\n2nd",
+        "simulation.duration": 2.5,
+    }
+    recipe = load_recipe(path).with_overrides(tricky)
+    raw = yaml.load(recipe.text, Loader=RecipeLoader)
+    assert raw == recipe.raw
+    assert yaml.load(yaml.safe_dump(raw, sort_keys=False), Loader=RecipeLoader) == raw
+    again = parse_recipe(recipe.text, recipe.source)
+    assert (again.raw, again.data) == (recipe.raw, recipe.data)
+    assert recipe.data["description"] == tricky["description"]
+    assert recipe.data["simulation"]["duration"] == 2.5
+    # a string that YAML 1.2 numbers, unlike YAML 1.1's, would read as a number
+    assert load_recipe(path).with_overrides({"description": "3.0e4"}).data["description"] == "3.0e4"
+
+
 def test_initial_q_by_joint_name(tmp_path):
     data = edited(initial__q_deg={"joint1": 139, "joint2": -53, "joint3": -60})
     exp = build_experiment(load_recipe(write(tmp_path, data)))

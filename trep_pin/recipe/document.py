@@ -15,7 +15,7 @@ from .checks import check_values
 from .schema import SCHEMA
 from .validation import check_finite, validate
 from .values import show
-from .yaml_loader import MAX_RECIPE_CHARS, load_yaml
+from .yaml_loader import MAX_RECIPE_CHARS, RecipeLoader, WrittenDumper, WrittenLoader, load_yaml
 
 
 @dataclass
@@ -84,13 +84,15 @@ class Recipe:
                     node[part] = value
                 else:
                     node = node[part]
-        return parse_recipe(yaml.safe_dump(raw, sort_keys=False), self.source)
+        text = yaml.dump(raw, Dumper=WrittenDumper, sort_keys=False)
+        return parse_recipe(text, self.source, WrittenLoader)
 
 
-def parse_recipe(text: str, source: str = "<string>") -> Recipe:
-    """Parse and validate recipe text (``source`` is used in messages)."""
+def parse_recipe(text: str, source: str = "<string>", loader: type = RecipeLoader) -> Recipe:
+    """Parse and validate recipe text (``source`` is used in messages; ``loader``: see
+    :func:`~trep_pin.recipe.yaml_loader.load_yaml`)."""
     try:
-        raw = load_yaml(text, source)
+        raw = load_yaml(text, source, loader)
     except yaml.YAMLError as exc:
         raise RecipeError(source, "recipe", f"not valid YAML: {exc}") from None
     data = validate(raw, SCHEMA, source)

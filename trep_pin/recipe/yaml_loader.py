@@ -25,18 +25,32 @@ class RecipeLoader(yaml.SafeLoader):
     """
 
 
-RecipeLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
+class WrittenLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """:class:`RecipeLoader`'s values on libyaml's parser, where PyYAML has it: for text the
+    package wrote itself (:meth:`Recipe.with_overrides
+    <trep_pin.recipe.Recipe.with_overrides>`), several times faster; its messages
+    for text that is not YAML are libyaml's."""
+
+
+_FLOAT = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
 )
+
+
+class WrittenDumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
+    """The dumper of the text :class:`WrittenLoader` reads: libyaml's emitter where PyYAML
+    has it (``yaml.safe_dump``'s text but for where it wraps long strings), and the
+    loaders' numbers, so that a string such as ``"1e4"`` is written quoted and read back
+    as a string."""
+
+
+for _cls in (RecipeLoader, WrittenLoader, WrittenDumper):
+    _cls.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
 
 
 #: Largest recipe text [characters].
@@ -49,8 +63,9 @@ MAX_RECIPE_DEPTH = 50
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
-def load_yaml(text: str, source: str = "<string>"):
-    """Parse recipe YAML (YAML 1.2 numbers), bounded in size, without duplicate keys.
+def load_yaml(text: str, source: str = "<string>", loader: type = RecipeLoader):
+    """Parse recipe YAML (YAML 1.2 numbers), bounded in size, without duplicate keys
+    (``loader``: :class:`RecipeLoader`, or :class:`WrittenLoader` for text the package wrote).
 
     Raises:
         yaml.YAMLError: Text that is not YAML.
@@ -65,7 +80,7 @@ def load_yaml(text: str, source: str = "<string>"):
             "recipe",
             f"{len(text)} characters; a recipe has at most {MAX_RECIPE_CHARS}",
         )
-    loader = RecipeLoader(text)
+    loader = loader(text)
     try:
         try:
             node = loader.get_single_node()
