@@ -79,6 +79,16 @@ MODULES = {
         "--deselect",
         "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
     ],  # fmt: skip
+    "trep_pin/batch/resolvers.py": [
+        "tests/test_batch.py",
+        "--deselect",
+        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
+    ],  # fmt: skip
+    "trep_pin/batch/members.py": [
+        "tests/test_batch.py",
+        "--deselect",
+        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
+    ],  # fmt: skip
     "trep_pin/equilibrium.py": ["tests/test_equilibrium.py"],
     "trep_pin/recipe/checks.py": ["tests/test_recipe.py"],
 }

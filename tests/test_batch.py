@@ -236,6 +236,35 @@ def test_the_square_form_with_two_base_coordinates_equals_its_runs_alone(mode):
     assert in_lockstep(batched)
 
 
+@pytest.mark.parametrize("mode", ["exact", "constant", "proportional", "damped"])
+def test_the_cofactor_form_in_each_mode_equals_its_runs_alone(mode):
+    """TREP-R (n - m = k = 1): pinv_sc's batched cofactor form, b_b w n_b, in each mode of
+    b_b, members with their own g_b."""
+    recipes = [
+        trep_r(**{"resolver.params": {"mode": mode}, "gains.g_b": 5.0 + 5.0 * i}) for i in range(4)
+    ]
+    assert batched_form(build_experiment(recipes[0]).resolver) == f"pinv_sc:cofactor:{mode}"
+    _, batched = runs_both_ways(recipes)
+    assert in_lockstep(batched)
+
+
+@pytest.mark.parametrize(
+    "n, m, k, form",
+    [(3, 2, 1, "cofactor"), (7, 6, 1, "cofactor"), (2, 1, 1, "cofactor"), (4, 2, 2, "square"),
+     (6, 3, 3, "square"), (5, 2, 1, ""), (7, 3, 1, ""), (7, 2, 1, ""), (4, 2, 1, "")],
+)  # fmt: skip
+def test_the_batched_form_of_pinv_sc_follows_the_arms_redundancy(n, m, k, form):
+    """Cofactor where n - m = k = 1, square where n = m + k, none elsewhere (n % m = 1 is
+    not n - m = 1)."""
+    from types import SimpleNamespace
+
+    from trep_pin.resolvers import PinvSC
+
+    res = PinvSC()
+    res.robot = SimpleNamespace(n=n, m=m, k=k)
+    assert batched_form(res) == (f"pinv_sc:{form}:{res.mode}" if form else "")
+
+
 ARM_RECIPES = sorted(p.stem for p in RECIPES.glob("*.yaml") if not p.stem.startswith("trep_r"))
 
 
@@ -401,14 +430,16 @@ def test_members_with_different_guards_and_forms_as_the_batch_shrinks():
         sweep.with_overrides({**riding, "resolver.joint_limits": {"horizon": 0.05}}),
         sweep.with_overrides({**riding, "resolver.joint_limits": {"velocity_scale": 0.8}}),
         sweep.with_overrides({**riding, "resolver.joint_limits": False}),
-        sweep.with_overrides({**riding, "gains.b_b": -1e8}),  # diverges at 0.79 s
-        sweep.with_overrides({**riding, "gains.b_b": -3e8}),  # and this one at 0.86 s
         sweep.with_overrides({**riding, "resolver.params.form": "projector"}),
+        sweep.with_overrides({**riding, "gains.b_b": -3e8}),  # diverges at 0.86 s
+        sweep.with_overrides({**riding, "gains.b_b": -1e8}),  # and the last one at 0.79 s
     ]
     alone, batched = runs_both_ways(recipes)
     ends = [tr.count for tr in alone]
-    assert alone[4].diverged and alone[5].diverged and ends[4] < ends[5] < ends[0]
+    # the last member leaves first (the set's key then a prefix of the one before), then
+    # one in the middle
+    assert alone[5].diverged and alone[6].diverged and ends[6] < ends[5] < ends[0]
     assert all(alone[i].limited.any() for i in (0, 1, 2))
     assert not alone[3].limited.any()
-    assert batched_form(build_experiment(recipes[6]).resolver) == ""
+    assert batched_form(build_experiment(recipes[4]).resolver) == ""
     assert in_lockstep(batched)
