@@ -265,6 +265,47 @@ def test_the_batched_form_of_pinv_sc_follows_the_arms_redundancy(n, m, k, form):
     assert batched_form(res) == (f"pinv_sc:{form}:{res.mode}" if form else "")
 
 
+def test_the_batched_solves_flag_their_singular_members():
+    """solve_rows (closed forms for 1 x 1 and 2 x 2, LU beyond, more members than rows):
+    each regular member's solution, each singular one flagged to be solved alone."""
+    from trep_pin.batch.resolvers import solve_rows
+
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 3):
+        A = rng.normal(size=(5, n, n))
+        A = A @ A.transpose(0, 2, 1) + np.eye(n)
+        A[3] = 0.0
+        y = rng.normal(size=(5, n))
+        x, bad = solve_rows(A, y)
+        assert bad.tolist() == [False, False, False, True, False]
+        for i in (0, 1, 2, 4):
+            np.testing.assert_allclose(x[i], np.linalg.solve(A[i], y[i]), rtol=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["exact", "constant", "proportional", "damped"])
+def test_solve_batch_takes_b_b_of_each_member_and_flags_a_singular_jacobian(mode):
+    """The cofactor form's b_b is PinvSC.b_b_of at each member's det J_vs (here 0, 1,
+    -1 and a run's own), and a member whose J J^T is singular is left to its resolver."""
+    from trep_pin.batch.members import Members, prepare
+    from trep_pin.batch.resolvers import solve_batch
+
+    exps = [build_experiment(trep_r(**{"resolver.params.mode": mode})) for _ in range(4)]
+    for e in exps:
+        prepare(e)
+    mem = Members(exps)
+    act = np.arange(4)
+    kin = mem.kinematics(act, mem.phys.x, mem.xi_eq)
+    det = np.array([0.0, 1.0, -1.0, kin.det_Jvs[3]])
+    J = kin.J.copy()
+    J[2] = 0.0
+    kin = kin._replace(det_Jvs=det, J=J)
+    ((key, rows, resolvers, constants),) = mem.forms(act)
+    with np.errstate(invalid="ignore"):  # mode exact: b_b = inf at det 0, times 0
+        _, diags, bad = solve_batch(key, resolvers, kin, np.ones((4, 2)), constants)
+    assert bad.tolist() == [False, False, True, False]
+    assert diags["b_b"].tolist() == [r.b_b_of(d) for r, d in zip(resolvers, det.tolist())]
+
+
 ARM_RECIPES = sorted(p.stem for p in RECIPES.glob("*.yaml") if not p.stem.startswith("trep_r"))
 
 
