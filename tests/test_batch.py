@@ -251,7 +251,8 @@ def test_the_cofactor_form_in_each_mode_equals_its_runs_alone(mode):
 @pytest.mark.parametrize(
     "n, m, k, form",
     [(3, 2, 1, "cofactor"), (7, 6, 1, "cofactor"), (2, 1, 1, "cofactor"), (4, 2, 2, "square"),
-     (6, 3, 3, "square"), (5, 2, 1, ""), (7, 3, 1, ""), (7, 2, 1, ""), (4, 2, 1, "")],
+     (6, 3, 3, "square"), (5, 2, 1, ""), (7, 3, 1, ""), (7, 2, 1, ""), (4, 2, 1, ""),
+     (2, 2, 1, ""), (3, 3, 1, ""), (3, 2, 2, "")],
 )  # fmt: skip
 def test_the_batched_form_of_pinv_sc_follows_the_arms_redundancy(n, m, k, form):
     """Cofactor where n - m = k = 1, square where n = m + k, none elsewhere (n % m = 1 is
@@ -267,7 +268,9 @@ def test_the_batched_form_of_pinv_sc_follows_the_arms_redundancy(n, m, k, form):
 
 def test_the_batched_solves_flag_their_singular_members():
     """solve_rows (closed forms for 1 x 1 and 2 x 2, LU beyond, more members than rows):
-    each regular member's solution, each singular one flagged to be solved alone."""
+    each regular member's solution that of trep_pin.linalg.solve to the last bit, each
+    singular one flagged to be solved alone."""
+    from trep_pin import linalg
     from trep_pin.batch.resolvers import solve_rows
 
     rng = np.random.default_rng(0)
@@ -279,7 +282,7 @@ def test_the_batched_solves_flag_their_singular_members():
         x, bad = solve_rows(A, y)
         assert bad.tolist() == [False, False, False, True, False]
         for i in (0, 1, 2, 4):
-            np.testing.assert_allclose(x[i], np.linalg.solve(A[i], y[i]), rtol=1e-12)
+            np.testing.assert_array_equal(x[i], linalg.solve(A[i], y[i]))
 
 
 @pytest.mark.parametrize("mode", ["exact", "constant", "proportional", "damped"])
@@ -303,6 +306,36 @@ def test_solve_batch_takes_b_b_of_each_member_and_flags_a_singular_jacobian(mode
     with np.errstate(invalid="ignore"):  # mode exact: b_b = inf at det 0, times 0
         _, diags, bad = solve_batch(key, resolvers, kin, np.ones((4, 2)), constants)
     assert bad.tolist() == [False, False, True, False]
+    assert diags["b_b"].tolist() == [r.b_b_of(d) for r, d in zip(resolvers, det.tolist())]
+    with np.errstate(invalid="ignore"):  # the constants, computed when not given
+        again = solve_batch(key, resolvers, kin, np.ones((4, 2)))
+    assert again[1]["b_b"].tolist() == diags["b_b"].tolist() and again[2].tolist() == bad.tolist()
+
+
+@pytest.mark.parametrize("mode", ["constant", "proportional", "damped"])
+def test_solve_batch_leaves_singular_members_of_the_square_form_to_their_resolver(mode):
+    """The 4R on its x-y base (square J_vs): a member at det J_vs = 0, or whose J is
+    zero, is left to its resolver; the others are not, b_b is b_b_of at their det."""
+    from trep_pin.batch.members import Members, prepare
+    from trep_pin.batch.resolvers import solve_batch
+
+    base = load_recipe(RECIPES / "planar_4r_pinv_sc.yaml").with_overrides(
+        {"simulation.duration": 0.3, "resolver.params.mode": mode})  # fmt: skip
+    exps = [build_experiment(base) for _ in range(5)]
+    for e in exps:
+        prepare(e)
+    mem = Members(exps)
+    act = np.arange(5)
+    kin = mem.kinematics(act, mem.phys.x, mem.xi_eq)
+    ((key, rows, resolvers, constants),) = mem.forms(act)
+    solve_batch(key, resolvers, kin, np.ones((5, 2)), constants)  # a lam_rel fixed at the start
+    det = np.array([0.0, 1.0, -1.0, kin.det_Jvs[3], kin.det_Jvs[4]])
+    J = kin.J.copy()
+    J[4] = 0.0
+    kin = kin._replace(det_Jvs=det, J=J, J_vs=np.concatenate((J, kin.H_bm), axis=1))
+    assert key == f"pinv_sc:square:{mode}"
+    _, diags, bad = solve_batch(key, resolvers, kin, np.ones((5, 2)), constants)
+    assert bad.tolist() == [True, False, False, False, True]
     assert diags["b_b"].tolist() == [r.b_b_of(d) for r, d in zip(resolvers, det.tolist())]
 
 
