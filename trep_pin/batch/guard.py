@@ -72,7 +72,7 @@ def guard_rows(J, H_bm, H_b, dq, lb, ub) -> tuple[np.ndarray, np.ndarray, np.nda
     lo, hi = lb - x0, ub - x0
     _, sig, Vt = np.linalg.svd(J)
     tol = sig[:, 0] * max(m, n) * np.finfo(float).eps
-    full = np.count_nonzero(sig > tol[:, None], axis=1) == m
+    full = (sig > tol[:, None]).all(axis=1)  # m singular values above the tolerance
     Jr = sig[:, :, None] * Vt[:, :m]
     s = _max_scale(Jr, mat_vec(Jr, y_r), lo, hi)
     # the first of guard_command's tries

@@ -99,12 +99,12 @@ class Members:
 
     def bounds(self, act: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each guarded member's joint velocity bounds at ``q`` (rows of ``act``)."""
+        groups = self._guard_rows(act)
+        if len(groups) == 1 and groups[0][1].size == act.size:  # one guard for every member
+            return groups[0][0].bounds(q)
         lb, ub = np.full(q.shape, -np.inf), np.full(q.shape, np.inf)
-        for guard, rows in self._guard_rows(act):
-            if rows.size == act.size:
-                lb, ub = guard.bounds(q)
-            else:
-                lb[rows], ub[rows] = guard.bounds(q[rows])
+        for guard, rows in groups:
+            lb[rows], ub[rows] = guard.bounds(q[rows])
         return lb, ub
 
     def _guard_rows(self, act: np.ndarray) -> list[tuple[LimitGuard, np.ndarray]]:
