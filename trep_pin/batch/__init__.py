@@ -10,7 +10,8 @@ the bookkeeping in NumPy over the batch, Pinocchio once per member
 ``pinv_sc`` resolvers in their batched form (:mod:`.resolvers`) and any
 other resolver member by member.  What the batch does not step as a run
 steps itself (another integrator than ``verlet``, energy tracking, no
-servo, a coupled base: :func:`~.physics.why_alone`) runs alone, and so do
+servo, a coupled base, a subclass of the simulator, its servo, the robot
+or its task: :func:`~.physics.why_alone`) runs alone, and so do
 fewer than :data:`MIN_BATCH` experiments of one kind.  Each run's
 trajectory is the one it records alone, to 1e-12 (``tests/test_batch.py``).
 """

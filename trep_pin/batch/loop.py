@@ -301,7 +301,8 @@ def _fail(ls: _Lockstep, b: int, exc: BaseException, i: int) -> None:
 
 def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
     """The commands within the joint limits (each member's guard, if any): unchanged where
-    within the bounds, the guard's own solution elsewhere."""
+    within a built-in guard's bounds, its solution elsewhere; a guard of another type's
+    ``enforce`` at every step (:attr:`~.members.Members.own_guard`)."""
     mem, rec = ls.mem, ls.mem.record
     dq_cmd = dq_res.copy()
     guarded = mem.guarded[act] & finite
@@ -310,7 +311,7 @@ def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
     lb, ub = mem.bounds(act, meas.q)
     inside = ((dq_res >= lb) & (dq_res <= ub)).all(axis=1)
     scale = np.ones(act.size)
-    todo = guarded & ~inside
+    todo = guarded & (~inside | mem.own_guard[act])
     rows = (todo & mem.batch_guard[act]).nonzero()[0]
     if rows.size:  # the built-in guard over the batch; what it leaves, one by one below
         try:

@@ -46,8 +46,9 @@ def prepare(exp: Experiment) -> None:
 
 
 def _guard_key(guard) -> bytes:
-    """Equal for guards that give the same bounds (empty: no guard)."""
-    if guard is None:
+    """Equal for built-in guards that give the same bounds; empty for no guard and for a
+    guard of another type, which the batch does not read bounds of (:attr:`Members.own_guard`)."""
+    if type(guard) is not LimitGuard:
         return b""
     return pickle.dumps((guard.horizon, guard.velocity_scale, guard.margin, guard.limits))
 
@@ -78,10 +79,11 @@ class Members:
         self.guarded = np.array([g is not None for g in self.guards])
         self.guard_keys = [_guard_key(g) for g in self.guards]
         # guards the batch solves over the batch (batch.guard): the built-in one, on tasks
-        # it handles; the others (a subclass may change enforce) one by one
-        self.batch_guard = np.array([type(g) is LimitGuard for g in self.guards]) & handles(
-            self.m, self.n
-        )
+        # it handles, where a command is outside its bounds; any other guard (a subclass may
+        # change enforce and bounds) by its own enforce at every step, as in its run alone
+        builtin = np.array([type(g) is LimitGuard for g in self.guards])
+        self.batch_guard = builtin & handles(self.m, self.n)
+        self.own_guard = self.guarded & ~builtin
         self.K = np.stack([e.K for e in exps])
         self.kinematics = KinematicsBatch(self.robots)
         self.phys = BatchPhysics([e.simulator for e in exps])
@@ -98,7 +100,8 @@ class Members:
         return self.xi_eq[act]
 
     def bounds(self, act: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each guarded member's joint velocity bounds at ``q`` (rows of ``act``)."""
+        """The joint velocity bounds at ``q`` (rows of ``act``) of each member with a built-in
+        guard; infinite for the others."""
         groups = self._guard_rows(act)
         if len(groups) == 1 and groups[0][1].size == act.size:  # one guard for every member
             return groups[0][0].bounds(q)

@@ -18,14 +18,26 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..robot import Robot
 from ..servo import Servo
 from ..simulation import Simulator
+from ..task import Task
 
 __all__ = ["BatchPhysics", "why_alone"]
 
 
 def why_alone(sim: Simulator) -> str:
-    """``""`` if the batch steps ``sim`` as it steps itself, else why not."""
+    """``""`` if the batch steps ``sim`` as it steps itself, else why not.
+
+    The batch computes in its own code what the simulator, its servo, its
+    robot and task compute, so a subclass of any of them (which may compute
+    otherwise) runs alone.
+    """
+    for part, cls in ((sim, Simulator), (sim.servo, Servo), (sim.robot, Robot)):
+        if part is not None and type(part) is not cls:
+            return f"a {cls.__name__} of its own ({type(part).__name__})"
+    if type(sim.robot.task) is not Task:
+        return f"a Task of its own ({type(sim.robot.task).__name__})"
     if sim.integrator != "verlet":
         return f"integrator {sim.integrator!r} (the batch steps 'verlet')"
     if sim.track_energy:

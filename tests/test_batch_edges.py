@@ -1,0 +1,180 @@
+"""Lockstep batches off the common path: joint limits reached without a guard, guards and
+parts of the user's own, Ctrl-C, commands that are no commands, a guard solve that fails.
+In each, every member's trajectory is the one its run records alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from lockstep import RECIPES, assert_same_run, in_lockstep, trep_r
+
+from trep_pin import build_experiment, load_recipe, simulate
+from trep_pin.batch import MIN_BATCH, simulate_batch
+from trep_pin.limits import GuardedCommand, LimitGuard
+from trep_pin.robot import Robot
+from trep_pin.servo import Servo
+from trep_pin.simulation import Simulator
+from trep_pin.task import Task
+
+
+def both_ways(make, count=MIN_BATCH, **kwargs):
+    """``make(i)``: member ``i``'s experiment, made twice: run alone and in one batch."""
+    alone = []
+    for i in range(count):
+        try:
+            alone.append(simulate(make(i)))
+        except Exception as exc:  # noqa: BLE001 - compared with the batch's below
+            alone.append(exc)
+    batched = simulate_batch([make(i) for i in range(count)], **kwargs)
+    for a, b in zip(alone, batched):
+        assert type(a) is type(b), (a, b)
+        if isinstance(a, BaseException):
+            assert str(a) == str(b)
+            a, b = a.trajectory, b.trajectory
+        assert_same_run(a, b, atol=0.0)
+    return alone, batched
+
+
+class Halving(LimitGuard):
+    """Halves every command, within the bounds or not."""
+
+    def enforce(self, kin, dq):
+        g = super().enforce(kin, dq)
+        return GuardedCommand(0.5 * g.dq, g.scale, g.saturated, True)
+
+
+class Narrow(LimitGuard):
+    """The built-in guard with bounds half as wide."""
+
+    def bounds(self, q):
+        lb, ub = super().bounds(q)
+        return 0.5 * lb, 0.5 * ub
+
+
+class BreaksLater(LimitGuard):
+    """Raises at its 120th command."""
+
+    calls = 0
+
+    def enforce(self, kin, dq):
+        self.calls += 1
+        if self.calls == 120:
+            raise RuntimeError("guard broken")
+        return super().enforce(kin, dq)
+
+
+def own_guard(exp, cls):
+    g = exp.limit_guard
+    exp.limit_guard = cls(g.limits, g.horizon, g.velocity_scale, g.margin)
+    return exp
+
+
+def test_guards_of_their_own_are_enforced_at_every_step_as_in_their_runs_alone():
+    """A guard subclass may change commands within the bounds, or the bounds: the batch
+    calls its ``enforce`` at every step, beside built-in guards of the same parameters
+    solved over the batch; one that raises fails its member only."""
+    sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
+    riding = sweep.with_overrides({"simulation.duration": 0.6, "gains.g_b": 20.0, "gains.b_b": 3e8})
+    kinds = [None, Halving, Narrow, BreaksLater, None]
+
+    def make(i):
+        exp = build_experiment(riding)
+        return exp if kinds[i] is None else own_guard(exp, kinds[i])
+
+    alone, batched = both_ways(make, count=len(kinds))
+    plain = alone[0]
+    for i in (1, 2):
+        assert np.abs(alone[i].q - plain.q).max() > 1e-3  # the guard changes the run
+    assert isinstance(batched[3], RuntimeError) and batched[3].trajectory.count == 119
+    assert in_lockstep([batched[i] for i in (0, 1, 2, 4)])
+
+
+class Kicked(Simulator):
+    """A simulator whose base is pushed at its 100th step."""
+
+    def step(self, dq_cmd, M_ii=None):
+        super().step(dq_cmd, M_ii)
+        if self.steps == 100:
+            self.v = self.v.copy()
+            self.v[self._bv] += 0.01
+
+
+class Softening(Servo):
+    """A servo whose gains fall as it is used."""
+
+    def gain_factors(self):
+        calls = self.__dict__.get("calls", 0) + 1
+        object.__setattr__(self, "calls", calls)
+        c_p, c_d = super().gain_factors()
+        return c_p / (1.0 + 1e-3 * calls), c_d / (1.0 + 1e-3 * calls)
+
+
+class Offset(Robot):
+    """A robot whose tip is measured 0.1 mm off along x."""
+
+    def kinematics(self, xi, q, xi_eq=None):
+        kin = super().kinematics(xi, q, xi_eq)
+        return kin._replace(p=kin.p + np.array([1e-4, 0.0]))
+
+
+class Halved(Task):
+    """A task whose error is half the true one."""
+
+    def error(self, pd, p, R_d=None, R=None):
+        return 0.5 * super().error(pd, p, R_d, R)
+
+
+def with_energy(exp):
+    exp.simulator.track_energy = True
+    return exp
+
+
+def subclassed(part, cls):
+    def change(exp):
+        obj = {"simulator": exp.simulator, "servo": exp.simulator.servo}.get(part)
+        obj = exp.robot.task if part == "task" else exp.robot if part == "robot" else obj
+        object.__setattr__(obj, "__class__", cls)  # frozen dataclasses too
+        return exp
+
+    return change
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        with_energy,
+        subclassed("simulator", Kicked),
+        subclassed("servo", Softening),
+        subclassed("robot", Offset),
+        subclassed("task", Halved),
+    ],
+    ids=["track_energy", "simulator", "servo", "robot", "task"],
+)
+def test_members_the_batch_does_not_step_as_they_step_run_alone(change):
+    """Energy tracking, or a simulator, servo, robot or task of the user's own (the batch
+    computes what they compute in its own code): that member runs alone, the others in
+    lockstep."""
+
+    def make(i):
+        exp = build_experiment(trep_r(0.3))
+        return change(exp) if i == 1 else exp
+
+    alone, batched = both_ways(make, count=5)
+    assert not in_lockstep(batched) and in_lockstep([batched[i] for i in (0, 2, 3, 4)])
+    if change is not with_energy:  # the part changes the run
+        assert np.abs(alone[1].q - alone[0].q).max() > 1e-6
+
+
+def test_a_member_with_a_coupled_base_runs_alone():
+    """Off-diagonal base stiffness (planar 4R on a two-direction base): the batch steps
+    diagonal springs only, so that member runs alone, as itself."""
+    base = load_recipe(RECIPES / "planar_4r_pinv_sc.yaml").with_overrides(
+        {"simulation.duration": 0.3}
+    )
+    coupled = base.with_overrides({"robot.mount.stiffness": [[200.0, 60.0], [60.0, 300.0]]})
+
+    def make(i):
+        return build_experiment(coupled if i == 0 else base.with_overrides({"gains.K": 9.0 + i}))
+
+    _, batched = both_ways(make, count=5)
+    assert not in_lockstep(batched) and in_lockstep(batched[1:])
