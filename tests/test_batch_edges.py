@@ -11,6 +11,7 @@ from lockstep import RECIPES, assert_same_run, in_lockstep, trep_r
 from trep_pin import build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, simulate_batch
 from trep_pin.limits import GuardedCommand, LimitGuard
+from trep_pin.paths import ReferencePath
 from trep_pin.robot import Robot
 from trep_pin.servo import Servo
 from trep_pin.simulation import Simulator
@@ -178,3 +179,32 @@ def test_a_member_with_a_coupled_base_runs_alone():
 
     _, batched = both_ways(make, count=5)
     assert not in_lockstep(batched) and in_lockstep(batched[1:])
+
+
+class NanLater(ReferencePath):
+    """The experiment's path, with a velocity that is nan from ``t_nan`` on."""
+
+    def __init__(self, inner, t_nan):
+        self.inner, self.duration, self.t_nan = inner, inner.duration, t_nan
+
+    def sample(self, t):
+        p, v = self.inner.sample(t)
+        return p, (v * np.nan if t >= self.t_nan else v)
+
+
+def test_members_whose_command_turns_non_finite_diverge_as_their_runs_alone():
+    """A nan reference velocity makes the batched pinv_sc's command nan: each member
+    diverges at its own step, the last one ends the batch before its end."""
+
+    def make(i):
+        exp = build_experiment(trep_r(0.5))
+        exp.path = NanLater(exp.path, 0.1 + 0.05 * i)
+        return exp
+
+    alone, _ = both_ways(make)
+    ends = [tr.count for tr in alone]  # the row of the nan command is the last one
+    assert all(tr.diverged for tr in alone) and ends == sorted(set(ends)) and ends[-1] < 500
+    t_end = alone[3].t[ends[-1] - 1]
+    assert t_end >= 0.25 and alone[3].reason == (
+        f"resolver returned a non-finite command at t = {t_end:.3f} s"
+    )

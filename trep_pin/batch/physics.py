@@ -92,7 +92,10 @@ class BatchPhysics:
 
     def step(self, members: np.ndarray, dq_cmd: np.ndarray, M_ii: np.ndarray) -> None:
         """Advance ``members`` (indices) one control period with their commands (B, n) and
-        diagonal arm inertias (B, n)."""
+        diagonal arm inertias (B, n); none: nothing to do (every member's command at this
+        step was no command)."""
+        if not members.size:
+            return
         av, T = self.av, self.T
         ks, ds = self.c_p[members] * M_ii, self.c_d[members] * M_ii
         kp, kd = self.kb[members], self.db[members]
