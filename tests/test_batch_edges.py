@@ -8,10 +8,13 @@ import numpy as np
 import pytest
 from lockstep import RECIPES, assert_same_run, in_lockstep, trep_r
 
+import trep_pin.batch.loop as loop
 from trep_pin import build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, simulate_batch
+from trep_pin.exceptions import DimensionError
 from trep_pin.limits import GuardedCommand, LimitGuard
 from trep_pin.paths import ReferencePath
+from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.robot import Robot
 from trep_pin.servo import Servo
 from trep_pin.simulation import Simulator
@@ -208,3 +211,124 @@ def test_members_whose_command_turns_non_finite_diverge_as_their_runs_alone():
     assert t_end >= 0.25 and alone[3].reason == (
         f"resolver returned a non-finite command at t = {t_end:.3f} s"
     )
+
+
+def test_members_driven_into_their_joint_limits_without_a_guard_equal_their_runs_alone(
+    monkeypatch,
+):
+    """No guard, a fast circle: the servo's reference is cut at the software limits
+    (``Servo.reference_rate``), the joints reach their end stops and the servo torque
+    saturates; the batch does each as the member's simulator does."""
+    recipes = [
+        load_recipe(RECIPES / "trep_r_pinv_sc.yaml").with_overrides(
+            {
+                "resolver.joint_limits": False,
+                "gains.g_b": g_b,
+                "path.duration": 2.0,
+                "simulation.duration": 1.6,
+            }
+        )
+        for g_b in (20.0, 25.0, 30.0, 35.0)
+    ]
+    alone = [simulate(build_experiment(r)) for r in recipes]
+    cut = []
+    rate = Servo.reference_rate
+
+    def counted(*args):
+        cut.append(args)
+        return rate(*args)
+
+    monkeypatch.setattr(Servo, "reference_rate", staticmethod(counted))
+    batched = simulate_batch([build_experiment(r) for r in recipes])
+    for a, b in zip(alone, batched):
+        assert_same_run(a, b, atol=0.0)
+    assert all(tr.torque_saturated.any() for tr in alone)
+    assert sum(tr.in_contact.any() for tr in alone) >= 3
+    assert len(cut) > 100 and in_lockstep(batched)
+
+
+def test_ctrl_c_in_a_batch_keeps_what_each_member_recorded_as_its_run_alone():
+    """Ctrl-C (here from the progress callback at step 300) ends every member as
+    interrupted, with the rows it recorded: those of its run interrupted there."""
+
+    def ctrl_c():
+        pressed = []
+
+        def progress(step, steps):
+            if step == 300 and not pressed:
+                pressed.append(step)
+                raise KeyboardInterrupt
+
+        return progress
+
+    recipes = [trep_r(0.5, **{"gains.K": 8.0 + i}) for i in range(MIN_BATCH)]
+    alone = [simulate(build_experiment(r), progress=ctrl_c()) for r in recipes]
+    batched = simulate_batch([build_experiment(r) for r in recipes], progress=ctrl_c())
+    for a, b in zip(alone, batched):
+        assert_same_run(a, b, atol=0.0)
+        assert b.interrupted and b.count == 300
+        assert b.reason == "interrupted by the user at t = 0.299 s"
+
+
+class Shortened(Pinv):
+    """Pinv that returns a command one joint short from t = 0.1 s on."""
+
+    def solve(self, kin, v_ref, ref=None):
+        res = super().solve(kin, v_ref, ref)
+        if ref is not None and ref.t >= 0.1:
+            return Resolution(res.dq[:-1], res.diagnostics)
+        return res
+
+
+def test_a_command_of_the_wrong_shape_fails_that_member_as_its_run_alone():
+    def make(i):
+        exp = build_experiment(trep_r(0.3))
+        if i == 2:
+            exp.resolver = Shortened()
+        return exp
+
+    alone, batched = both_ways(make)
+    assert isinstance(batched[2], DimensionError)
+    assert batched[2].trajectory.count == 100 and "shape (2,)" in str(batched[2])
+    assert in_lockstep([batched[i] for i in (0, 1, 3)])
+
+
+def test_a_guard_solve_over_the_batch_that_fails_leaves_each_member_to_its_guard(monkeypatch):
+    """An SVD that does not converge in the guard over the batch: every member's command
+    is its guard's, as alone."""
+
+    def fails(*args):
+        raise np.linalg.LinAlgError("SVD did not converge")
+
+    sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
+    recipes = [
+        sweep.with_overrides({"simulation.duration": 0.6, "gains.g_b": g, "gains.b_b": 3e8})
+        for g in (15.0, 20.0, 25.0, 30.0)
+    ]
+    alone = [simulate(build_experiment(r)) for r in recipes]
+    monkeypatch.setattr(loop, "guard_rows", fails)
+    batched = simulate_batch([build_experiment(r) for r in recipes])
+    for a, b in zip(alone, batched):
+        assert_same_run(a, b, atol=0.0)
+    assert all(tr.limited.any() for tr in alone)
+
+
+def test_two_joints_and_a_task_of_one_row_equal_their_runs_alone():
+    """TREP-R with joint 3 locked and the tip's x alone (n = 2, m = 1, J_vs square): the
+    null vector of J by its cofactors over the batch, as alone."""
+    line = trep_r(
+        0.3,
+        **{
+            "robot.locked_joints": {"joint3": -1.047},
+            "robot.task.axes": ["x"],
+            "initial.q_deg": [139, -53],
+            "path": {"type": "line", "end": [0.02], "duration": 0.5},
+        },
+    )
+
+    def make(i):
+        return build_experiment(line.with_overrides({"gains.K": 8.0 + i}))
+
+    assert (make(0).robot.n, make(0).robot.m) == (2, 1)
+    _, batched = both_ways(make)
+    assert in_lockstep(batched) and all(tr.completed for tr in batched)

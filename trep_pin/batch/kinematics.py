@@ -108,14 +108,13 @@ class KinematicsBatch:
         self.K_b = np.stack([x.K_b for x in robots])
         self.D_b = np.stack([x.D_b for x in robots])
         n, m = self.n, self.m
-        self.signs = self.minors = self.cols = None
+        self.signs = self.minors = None
+        self.cofactors = n == m + 1 and m <= 2  # _cofactors
         if n == m + 1 and m > 2:  # Robot.kinematics: the minors of the frame Jacobian at once
             self.signs = (-1.0) ** (m + np.arange(n))
             rows = np.arange(6)[self.rows]
             cols = np.arange(self.nv)[self.av][minor_columns(n)]
             self.minors = rows[None, :, None] * self.nv + cols[:, None, :]
-        elif n == m + 1:
-            self.cols = minor_columns(n)
 
     def pinocchio(self, members: np.ndarray, X: np.ndarray):
         """Frame Jacobians (B, 6, nv), mass matrices (B, nv, nv), tip positions and rotations
@@ -143,8 +142,8 @@ class KinematicsBatch:
             n_b = self.signs * np.linalg.det(J6.reshape(J6.shape[0], -1)[:, self.minors])
             det_JJt = _dots(n_b, n_b)
         else:
-            if self.cols is not None:
-                n_b = _cofactors(J, self.cols)
+            if self.cofactors:
+                n_b = _cofactors(J)
             det_JJt = dets(np.matmul(J, J.transpose(0, 2, 1)))
         if self.square:
             J_vs = np.concatenate((J, H_bm), axis=1)
@@ -183,17 +182,14 @@ class KinematicsBatch:
         )
 
 
-def _cofactors(J: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """:func:`~trep_pin.redundancy.cofactor_null_vector` of each member's ``J`` (B, m, m+1)."""
-    m = J.shape[1]
-    if m == 2:
+def _cofactors(J: np.ndarray) -> np.ndarray:
+    """:func:`~trep_pin.redundancy.cofactor_null_vector` of each member's ``J`` (B, m, m+1),
+    ``m`` 1 or 2 (beyond, :class:`KinematicsBatch` takes the frame Jacobian's minors)."""
+    if J.shape[1] == 2:
         a, b, c = J[:, 0, 0], J[:, 0, 1], J[:, 0, 2]
         d, e, f = J[:, 1, 0], J[:, 1, 1], J[:, 1, 2]
         return np.stack((b * f - c * e, c * d - a * f, a * e - b * d), axis=1)
-    if m == 1:
-        return np.stack((-J[:, 0, 1], J[:, 0, 0]), axis=1)
-    minors = np.linalg.det(np.transpose(J[:, :, cols], (0, 2, 1, 3)))
-    return (-1.0) ** (m + np.arange(m + 1)) * minors
+    return np.stack((-J[:, 0, 1], J[:, 0, 0]), axis=1)
 
 
 def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
