@@ -75,17 +75,32 @@ MODULES = {
     ],
     "trep_pin/batch/loop.py": [
         "tests/test_batch.py",
+        "tests/test_batch_edges.py",
         # 25 s; the shorter runs in lockstep cover the same lines
         "--deselect",
         "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
     ],  # fmt: skip
     "trep_pin/batch/resolvers.py": [
         "tests/test_batch.py",
+        "tests/test_batch_edges.py",
         "--deselect",
         "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
     ],  # fmt: skip
     "trep_pin/batch/members.py": [
         "tests/test_batch.py",
+        "tests/test_batch_edges.py",
+        "--deselect",
+        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
+    ],  # fmt: skip
+    "trep_pin/batch/guard.py": [
+        "tests/test_batch.py",
+        "tests/test_batch_edges.py",
+        "--deselect",
+        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
+    ],  # fmt: skip
+    "trep_pin/batch/physics.py": [
+        "tests/test_batch.py",
+        "tests/test_batch_edges.py",
         "--deselect",
         "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
     ],  # fmt: skip
