@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from lockstep import RECIPES, assert_same_run, in_lockstep, trep_r
+from lockstep import RECIPES, arm_recipe, assert_same_run, in_lockstep, trep_r
 
 import trep_pin.batch.loop as loop
 from trep_pin import build_experiment, load_recipe, simulate
@@ -16,6 +16,7 @@ from trep_pin.limits import GuardedCommand, LimitGuard
 from trep_pin.paths import ReferencePath
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.robot import Robot
+from trep_pin.run import many_rows
 from trep_pin.servo import Servo
 from trep_pin.simulation import Simulator
 from trep_pin.task import Task
@@ -332,3 +333,25 @@ def test_two_joints_and_a_task_of_one_row_equal_their_runs_alone():
     assert (make(0).robot.n, make(0).robot.m) == (2, 1)
     _, batched = both_ways(make)
     assert in_lockstep(batched) and all(tr.completed for tr in batched)
+
+
+def one_at_a_time(path):
+    """``path`` as a subclass that changes ``reference`` only: asked one time at a time."""
+    cls = type(path)
+    path.__class__ = type(f"OneAtATime{cls.__name__}", (cls,), {"reference": cls.reference})
+    return path
+
+
+def test_an_oriented_task_whose_path_gives_one_row_at_a_time_equals_its_runs_alone():
+    """The Panda's 6-D pose task with a path asked one time at a time: the batch gathers
+    each member's orientation references as its run alone asks them."""
+    base = arm_recipe("panda_pinv_sc", 0.1)
+
+    def make(i):
+        exp = build_experiment(base.with_overrides({"gains.K": 8.0 + i}))
+        exp.path = one_at_a_time(exp.path)
+        return exp
+
+    assert many_rows(make(0).path, oriented=True) is None
+    _, batched = both_ways(make)
+    assert in_lockstep(batched)
