@@ -13,7 +13,7 @@ from trep_pin import build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, simulate_batch
 from trep_pin.exceptions import DimensionError
 from trep_pin.limits import GuardedCommand, LimitGuard
-from trep_pin.paths import ReferencePath
+from trep_pin.paths import Hold, ReferencePath
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.robot import Robot
 from trep_pin.run import many_rows
@@ -35,6 +35,9 @@ def both_ways(make, count=MIN_BATCH, **kwargs):
         assert type(a) is type(b), (a, b)
         if isinstance(a, BaseException):
             assert str(a) == str(b)
+            if not hasattr(a, "trajectory"):  # raised before its first step
+                assert not hasattr(b, "trajectory")
+                continue
             a, b = a.trajectory, b.trajectory
         assert_same_run(a, b, atol=0.0)
     return alone, batched
@@ -134,6 +137,11 @@ def with_energy(exp):
     return exp
 
 
+def unactuated(exp):
+    exp.simulator.servo = None  # the arm joints free: a free-motion check
+    return exp
+
+
 def subclassed(part, cls):
     def change(exp):
         obj = {"simulator": exp.simulator, "servo": exp.simulator.servo}.get(part)
@@ -148,15 +156,16 @@ def subclassed(part, cls):
     "change",
     [
         with_energy,
+        unactuated,
         subclassed("simulator", Kicked),
         subclassed("servo", Softening),
         subclassed("robot", Offset),
         subclassed("task", Halved),
     ],
-    ids=["track_energy", "simulator", "servo", "robot", "task"],
+    ids=["track_energy", "no_servo", "simulator", "servo", "robot", "task"],
 )
 def test_members_the_batch_does_not_step_as_they_step_run_alone(change):
-    """Energy tracking, or a simulator, servo, robot or task of the user's own (the batch
+    """Energy tracking, no servo, or a simulator, servo, robot or task of the user's own (the batch
     computes what they compute in its own code): that member runs alone, the others in
     lockstep."""
 
@@ -355,3 +364,33 @@ def test_an_oriented_task_whose_path_gives_one_row_at_a_time_equals_its_runs_alo
     assert many_rows(make(0).path, oriented=True) is None
     _, batched = both_ways(make)
     assert in_lockstep(batched)
+
+
+class Failing(Pinv):
+    """Pinv that raises at t = 0.05 s."""
+
+    def solve(self, kin, v_ref, ref=None):
+        if ref is not None and ref.t >= 0.05:
+            raise RuntimeError("broken")
+        return super().solve(kin, v_ref, ref)
+
+
+@pytest.mark.parametrize("count", [MIN_BATCH - 1, MIN_BATCH + 1])
+def test_a_run_that_raises_at_its_start_or_on_its_way_is_handed_back_as_alone(count):
+    """A pose task given a path without orientation (raised before the first step) and a
+    resolver that raises on its way: in a batch and below its size (runs alone), each
+    member's exception is its run's, with what it recorded."""
+    base = arm_recipe("panda_pinv_sc", 0.1)
+
+    def make(i):
+        exp = build_experiment(base.with_overrides({"gains.K": 8.0 + i}))
+        if i == 0:
+            exp.path = Hold(np.zeros(3), 1.0)
+        if i == 1:
+            exp.resolver = Failing()
+        return exp
+
+    _, batched = both_ways(make, count=count)
+    assert isinstance(batched[0], DimensionError) and "orientation reference" in str(batched[0])
+    assert isinstance(batched[1], RuntimeError) and batched[1].trajectory.count == 50
+    assert all(tr.completed for tr in batched[2:])
