@@ -14,7 +14,7 @@ from lockstep import (
 )
 
 from trep_pin import SimulationError, build_experiment, load_recipe, simulate
-from trep_pin.batch import MIN_BATCH, check_batch_size, simulate_batch
+from trep_pin.batch import MIN_BATCH, LockstepWarning, check_batch_size, simulate_batch
 from trep_pin.batch.kinematics import KinematicsBatch
 from trep_pin.batch.resolvers import batched_form
 from trep_pin.paths import ReferencePath
@@ -120,7 +120,8 @@ def test_resolvers_without_a_batched_form_and_other_integrators_run_as_alone():
     ref2 = build_experiment(trep_r(0.2))
     ref2.simulator.integrator = "rk4"
     alone[2] = simulate(ref2)
-    batched = simulate_batch(exps)
+    with pytest.warns(LockstepWarning, match=r"runs with integrator 'rk4' \(the batch steps"):
+        batched = simulate_batch(exps)
     for a, b in zip(alone, batched):
         assert_same_run(a, b)
     assert "half" in alone[0].diagnostics
@@ -332,6 +333,15 @@ def test_a_batch_beyond_memory_is_refused():
     with pytest.raises(SimulationError, match="more than half the memory available"):
         check_batch_size(10**9, exp)
     assert check_batch_size(8, exp) == 8
+
+
+def test_a_batch_beyond_memory_is_refused_before_anything_runs():
+    """Not even the runs that would run alone (another integrator) have started."""
+    exps = [build_experiment(trep_r(8.0)) for _ in range(MIN_BATCH + 1)]
+    exps[0].simulator.integrator = "rk4"
+    with pytest.raises(SimulationError, match="more than half the memory available"):
+        simulate_batch(exps, batch_size=10**9)
+    assert all(e.simulator.steps == 0 for e in exps)
 
 
 def test_a_few_runs_of_one_kind_run_alone():

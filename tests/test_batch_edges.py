@@ -10,7 +10,7 @@ from lockstep import RECIPES, arm_recipe, assert_same_run, in_lockstep, trep_r
 
 import trep_pin.batch.loop as loop
 from trep_pin import build_experiment, load_recipe, simulate
-from trep_pin.batch import MIN_BATCH, simulate_batch
+from trep_pin.batch import MIN_BATCH, LockstepWarning, simulate_batch
 from trep_pin.exceptions import DimensionError
 from trep_pin.limits import GuardedCommand, LimitGuard
 from trep_pin.paths import Hold, ReferencePath
@@ -22,15 +22,21 @@ from trep_pin.simulation import Simulator
 from trep_pin.task import Task
 
 
-def both_ways(make, count=MIN_BATCH, **kwargs):
-    """``make(i)``: member ``i``'s experiment, made twice: run alone and in one batch."""
+def both_ways(make, count=MIN_BATCH, warns=None, **kwargs):
+    """``make(i)``: member ``i``'s experiment, made twice: run alone and in one batch (which
+    warns ``LockstepWarning`` with ``warns`` in its message, where given)."""
     alone = []
     for i in range(count):
         try:
             alone.append(simulate(make(i)))
         except Exception as exc:  # noqa: BLE001 - compared with the batch's below
             alone.append(exc)
-    batched = simulate_batch([make(i) for i in range(count)], **kwargs)
+    exps = [make(i) for i in range(count)]
+    if warns is None:
+        batched = simulate_batch(exps, **kwargs)
+    else:
+        with pytest.warns(LockstepWarning, match=warns):
+            batched = simulate_batch(exps, **kwargs)
     for a, b in zip(alone, batched):
         assert type(a) is type(b), (a, b)
         if isinstance(a, BaseException):
@@ -153,27 +159,27 @@ def subclassed(part, cls):
 
 
 @pytest.mark.parametrize(
-    "change",
+    ("change", "why"),
     [
-        with_energy,
-        unactuated,
-        subclassed("simulator", Kicked),
-        subclassed("servo", Softening),
-        subclassed("robot", Offset),
-        subclassed("task", Halved),
+        (with_energy, r"track_energy \(the batch keeps no energy account\)"),
+        (unactuated, "no servo"),
+        (subclassed("simulator", Kicked), r"a Simulator of its own \(Kicked\)"),
+        (subclassed("servo", Softening), r"a Servo of its own \(Softening\)"),
+        (subclassed("robot", Offset), r"a Robot of its own \(Offset\)"),
+        (subclassed("task", Halved), r"a Task of its own \(Halved\)"),
     ],
     ids=["track_energy", "no_servo", "simulator", "servo", "robot", "task"],
 )
-def test_members_the_batch_does_not_step_as_they_step_run_alone(change):
+def test_members_the_batch_does_not_step_as_they_step_run_alone(change, why):
     """Energy tracking, no servo, or a simulator, servo, robot or task of the user's own (the batch
     computes what they compute in its own code): that member runs alone, the others in
-    lockstep."""
+    lockstep; the batch says why."""
 
     def make(i):
         exp = build_experiment(trep_r(0.3))
         return change(exp) if i == 1 else exp
 
-    alone, batched = both_ways(make, count=5)
+    alone, batched = both_ways(make, count=5, warns=f"runs with {why} run one by one")
     assert not in_lockstep(batched) and in_lockstep([batched[i] for i in (0, 2, 3, 4)])
     if change is not with_energy:  # the part changes the run
         assert np.abs(alone[1].q - alone[0].q).max() > 1e-6
@@ -190,7 +196,7 @@ def test_a_member_with_a_coupled_base_runs_alone():
     def make(i):
         return build_experiment(coupled if i == 0 else base.with_overrides({"gains.K": 9.0 + i}))
 
-    _, batched = both_ways(make, count=5)
+    _, batched = both_ways(make, count=5, warns="runs with a base with off-diagonal stiffness")
     assert not in_lockstep(batched) and in_lockstep(batched[1:])
 
 

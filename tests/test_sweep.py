@@ -863,3 +863,36 @@ def test_tasks_are_two_per_slot_of_at_most_the_default_batch(points, slots, per)
     assert feed._per_task() == 1
     feed.batch = 7
     assert feed._per_task() == 7
+
+
+def test_points_a_batch_cannot_step_run_one_by_one_and_the_sweep_says_why(tmp_path):
+    """Batches of six points, three with the explicit integrator: those run one by one
+    with a LockstepWarning raised by the driver (once), the same rows as point tasks."""
+    import warnings
+
+    from trep_pin.batch import LockstepWarning
+
+    class Batches(Inline):
+        batches = True
+
+        def submit(self, task):
+            return self.Handle(run_point(task))
+
+    plan = plan_sweep(load_recipe(partial_sweep(tmp_path)))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = run_sweep(plan, tmp_path / "batched", Batches(), progress=False, figure=False,
+                        batch=6)  # fmt: skip
+    said = [str(w.message) for w in caught if w.category is LockstepWarning]
+    assert said == [
+        "runs with integrator 'semi_implicit_euler' (the batch steps 'verlet') run one by "
+        "one, not in lockstep batches (the same results, without the batch's speed)"
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        alone = run_sweep(plan, tmp_path / "alone", Inline(), progress=False, figure=False)
+
+    def by_id(rows):
+        return {r["id"]: (r["status"], r["max_e_track"], r["rms_xi_last_2s"]) for r in rows}
+
+    assert len(out.rows) == 6 and by_id(out.rows) == by_id(alone.rows)

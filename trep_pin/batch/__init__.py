@@ -19,6 +19,7 @@ trajectory is the one it records alone, to 1e-12 (``tests/test_batch.py``).
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable
 
 from ..exceptions import SimulationError
@@ -30,7 +31,7 @@ from .members import Members, prepare
 from .physics import why_alone
 from .record import record_bytes
 
-__all__ = ["DEFAULT_BATCH", "MIN_BATCH", "check_batch_size", "simulate_batch"]
+__all__ = ["DEFAULT_BATCH", "MIN_BATCH", "LockstepWarning", "check_batch_size", "simulate_batch"]
 
 #: Members of a batch unless told otherwise.
 DEFAULT_BATCH = 64
@@ -45,6 +46,11 @@ def _free_memory() -> int | None:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return None
+
+
+class LockstepWarning(UserWarning):
+    """Runs that :func:`simulate_batch` runs one by one where a batch would not step them as
+    they step themselves: their results are the same, their speed that of runs alone."""
 
 
 def check_batch_size(size, exp: Experiment | None = None) -> int:
@@ -104,19 +110,35 @@ def simulate_batch(
         batch_size: Members of a batch at most (:func:`check_batch_size`).
         progress: Called as ``progress(step, steps)`` during each batch.
 
+    Warns:
+        LockstepWarning: Experiments the batch does not step as they step
+            themselves (:func:`~.physics.why_alone`) run one by one; once per
+            reason.
+
     Raises:
         SimulationError: A bad batch size (nothing is run).
     """
     check_batch_size(batch_size)
     out: list = [None] * len(exps)
     groups: dict[tuple, list[int]] = {}
+    alone: dict[str, list[int]] = {}  # why_alone -> the experiments it holds back
     for i, exp in enumerate(exps):
-        if why_alone(exp.simulator):
-            out[i] = _alone(exp)
-            continue
-        groups.setdefault(_key(exp), []).append(i)
+        why = why_alone(exp.simulator)
+        if why:
+            alone.setdefault(why, []).append(i)
+        else:
+            groups.setdefault(_key(exp), []).append(i)
     for idx in groups.values():
         check_batch_size(batch_size, exps[idx[0]])
+    for why, idx in alone.items():
+        warnings.warn(
+            f"runs with {why} run one by one, not in lockstep batches "
+            "(the same results, without the batch's speed)",
+            LockstepWarning,
+            stacklevel=2,
+        )
+        for i in idx:
+            out[i] = _alone(exps[i])
     for idx in groups.values():
         if len(idx) < MIN_BATCH:
             for i in idx:
