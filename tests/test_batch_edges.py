@@ -5,6 +5,7 @@ In each, every member's trajectory is the one its run records alone."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from lockstep import RECIPES, arm_recipe, assert_same_run, in_lockstep, trep_r
 
@@ -400,3 +401,26 @@ def test_a_run_that_raises_at_its_start_or_on_its_way_is_handed_back_as_alone(co
     assert isinstance(batched[0], DimensionError) and "orientation reference" in str(batched[0])
     assert isinstance(batched[1], RuntimeError) and batched[1].trajectory.count == 50
     assert all(tr.completed for tr in batched[2:])
+
+
+def test_members_with_their_own_masses_limits_and_start_equal_their_runs_alone():
+    """Each member on its own model: the planar 4R on bases of four masses, with joint
+    limits and start configurations of its own (servo gains, end stops and the guard's
+    bounds per member)."""
+    base = load_recipe(RECIPES / "planar_4r_pinv_sc.yaml").with_overrides(
+        {"simulation.duration": 0.4}
+    )
+    changes = [
+        {"robot.mount.mass": 0.5},
+        {"robot.mount.mass": 1.2, "robot.joint_limits": {"joint2": [-1.0, -0.5]}},
+        {"robot.mount.mass": 2.0, "initial.q_deg": [112, -36, -38, -22]},
+        {"robot.mount.mass": 0.8, "robot.joint_limits": {"joint4": [-0.6, -0.2]}},
+    ]
+
+    def make(i):
+        return build_experiment(base.with_overrides(changes[i]))
+
+    alone, batched = both_ways(make)
+    masses = [pin.computeTotalMass(make(i).robot.model) for i in range(4)]
+    assert len(set(masses)) == 4 and in_lockstep(batched)
+    assert alone[1].limited.any() and alone[3].limited.any() and not alone[0].limited.any()
