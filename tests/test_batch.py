@@ -423,8 +423,9 @@ def test_runs_riding_their_limits_equal_their_runs_alone_with_the_guard_over_the
 def test_the_guard_over_the_batch_is_guard_command_row_by_row():
     """batch.guard against the solve of one command on random problems (one and two base
     coordinates, unlimited joints, commands far outside and just outside the bounds): the
-    same command and scaling to the last bit where it says done; a rank-deficient J and a
-    line the bounds leave no point on are left to the guard."""
+    same command and scaling to the last bit where it says done (also where the null space
+    is one joint alone: a line off the other joints); a rank-deficient J, a singular H_b and
+    a line the bounds leave no point on are left to the guard."""
     from trep_pin.batch.guard import guard_rows
     from trep_pin.guard_solver import guard_command
 
@@ -445,12 +446,17 @@ def test_the_guard_over_the_batch_is_guard_command_row_by_row():
         H_bm[40:60] = 0.0  # the null space does not move the base: no level 3 left
         dq[60:80, 1:] = 0.0  # one joint commanded: a vertex orthogonal to the task velocity
         dq[80:90] = np.minimum(np.maximum(0.0, lb[80:90]), ub[80:90])  # the hold command
+        J[90:110, :, 2] = 0.0  # joint 2 does not move the tip: the null space is it alone
+        lb[90:110], ub[90:110] = -1.0, 1.0
+        dq[90:110] = rng.normal(0.0, 3.0, (20, 3))
+        H_b[110:115] = 0.0  # singular: left to the guard (which raises, as its run does)
         x, s, done = guard_rows(J, H_bm, H_b, dq, lb, ub)
-        assert not done[0] and done.sum() > 300 and done[40:90].all()
+        assert not done[0] and done.sum() > 300 and done[40:110].all()
+        assert not done[110:115].any()
         for b in np.flatnonzero(done).tolist():
             x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])
             assert np.array_equal(x[b], x1) and s[b] == s1, (k, b)
-        for b in np.flatnonzero(~done).tolist():  # what guard_command does there still holds
+        for b in np.flatnonzero(~done[:110]).tolist():  # what guard_command does there holds
             x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])
             assert np.all(x1 >= lb[b]) and np.all(x1 <= ub[b])
 

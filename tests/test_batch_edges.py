@@ -424,3 +424,21 @@ def test_members_with_their_own_masses_limits_and_start_equal_their_runs_alone()
     masses = [pin.computeTotalMass(make(i).robot.model) for i in range(4)]
     assert len(set(masses)) == 4 and in_lockstep(batched)
     assert alone[1].limited.any() and alone[3].limited.any() and not alone[0].limited.any()
+
+
+def test_a_task_of_one_row_on_three_joints_rides_its_limits_as_alone():
+    """TREP-R with the tip's x alone (m = 1, two null-space directions): the guard over the
+    batch handles two rows and three joints only, so each member's guard acts by itself
+    (at nearly every step here), as in its run alone."""
+    sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
+    line = {"type": "line", "end": [0.05], "duration": 0.5}
+
+    def make(i):
+        return build_experiment(
+            sweep.with_overrides({"simulation.duration": 0.3, "gains.g_b": 15.0 + 5.0 * i,
+                                  "gains.b_b": 3e8, "robot.task.axes": ["x"], "path": line})
+        )  # fmt: skip
+
+    alone, batched = both_ways(make)
+    assert make(0).robot.m == 1 and all(tr.limited.any(axis=1).sum() > 250 for tr in alone)
+    assert in_lockstep(batched)

@@ -246,7 +246,7 @@ def _null_space_line(H_bm, H_b, w, y_p, y_r, lo, hi):
     None if the interval is empty (the bounds cannot be met on this line).
     """
     A = H_bm @ w
-    MA = linalg.solve(H_b, A[:, None])[:, 0]  # H_b^{-1} H_bm w
+    MA = linalg.solve(H_b, A)  # H_b^{-1} H_bm w (a vector: the closed form up to 2 x 2)
     g3 = float(A @ MA)
     delta = TIE_BREAK * g3 if g3 > 0.0 else 1.0
     d = y_p - y_r
