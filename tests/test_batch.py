@@ -450,8 +450,9 @@ def test_the_guard_over_the_batch_is_guard_command_row_by_row():
         lb[90:110], ub[90:110] = -1.0, 1.0
         dq[90:110] = rng.normal(0.0, 3.0, (20, 3))
         H_b[110:115] = 0.0  # singular: left to the guard (which raises, as its run does)
+        lb[115:135, 0], ub[115:135, 0] = 0.1, 0.6  # joint 0 must move: its hold command is 0.1
         x, s, done = guard_rows(J, H_bm, H_b, dq, lb, ub)
-        assert not done[0] and done.sum() > 300 and done[40:110].all()
+        assert not done[0] and done.sum() > 300 and done[40:110].all() and done[115:135].any()
         assert not done[110:115].any()
         for b in np.flatnonzero(done).tolist():
             x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])

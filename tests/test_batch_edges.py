@@ -442,3 +442,24 @@ def test_a_task_of_one_row_on_three_joints_rides_its_limits_as_alone():
     alone, batched = both_ways(make)
     assert make(0).robot.m == 1 and all(tr.limited.any(axis=1).sum() > 250 for tr in alone)
     assert in_lockstep(batched)
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [
+        {"robot.task.axes": ["x", "y", "rz"]},  # n = m = 3
+        {"robot.locked_joints": {"joint3": -1.047}, "initial.q_deg": [139, -53]},  # n = m = 2
+    ],
+    ids=["three_rows_three_joints", "two_rows_two_joints"],
+)
+def test_square_arms_riding_their_limits_are_guarded_one_by_one_as_alone(shape):
+    """No null space (pinv on n = m): the guard over the batch does not take these shapes;
+    each member's guard acts by itself, at nearly every step of a circle run in 0.3 s."""
+    fast = {"resolver.name": "pinv", "resolver.params": {}, "path.duration": 0.3}
+
+    def make(i):
+        return build_experiment(trep_r(0.3, **{**fast, **shape, "gains.K": 8.0 + i}))
+
+    alone, batched = both_ways(make)
+    assert make(0).robot.n == make(0).robot.m
+    assert all(tr.limited.any(axis=1).sum() > 250 for tr in alone) and in_lockstep(batched)
