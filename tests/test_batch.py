@@ -451,8 +451,14 @@ def test_the_guard_over_the_batch_is_guard_command_row_by_row():
         dq[90:110] = rng.normal(0.0, 3.0, (20, 3))
         H_b[110:115] = 0.0  # singular: left to the guard (which raises, as its run does)
         lb[115:135, 0], ub[115:135, 0] = 0.1, 0.6  # joint 0 must move: its hold command is 0.1
+        # joint 0 alone commanded (its vertex orthogonal to the task velocity to rounding),
+        # joints 1 and 2 held at 0: that vertex must not count (it would give s = 0)
+        dq[135:150] = 0.0
+        dq[135:150, 0] = rng.choice([-3.0, 3.0], 15)
+        lb[135:150, 1:] = ub[135:150, 1:] = 0.0
         x, s, done = guard_rows(J, H_bm, H_b, dq, lb, ub)
         assert not done[0] and done.sum() > 300 and done[40:110].all() and done[115:135].any()
+        assert done[135:150].all() and (s[135:150] > 0.0).all()
         assert not done[110:115].any()
         for b in np.flatnonzero(done).tolist():
             x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])
