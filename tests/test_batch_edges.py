@@ -310,6 +310,19 @@ def test_a_command_of_the_wrong_shape_fails_that_member_as_its_run_alone():
     assert in_lockstep([batched[i] for i in (0, 1, 3)])
 
 
+def test_a_batch_whose_guards_are_all_of_their_own_reads_no_built_in_bounds():
+    """Every member with a guard subclass: no built-in bounds to group, each guard's own
+    ``enforce`` at every step."""
+    sweep = load_recipe(RECIPES / "sweeps" / "trep_r_gains.yaml")
+    riding = sweep.with_overrides({"simulation.duration": 0.3, "gains.g_b": 20.0, "gains.b_b": 3e8})
+
+    def make(i):
+        return own_guard(build_experiment(riding), (Halving, Narrow)[i % 2])
+
+    _, batched = both_ways(make)
+    assert in_lockstep(batched)
+
+
 def test_a_guard_solve_over_the_batch_that_fails_leaves_each_member_to_its_guard(monkeypatch):
     """An SVD that does not converge in the guard over the batch: every member's command
     is its guard's, as alone."""
@@ -408,7 +421,7 @@ def test_members_with_their_own_masses_limits_and_start_equal_their_runs_alone()
     limits and start configurations of its own (servo gains, end stops and the guard's
     bounds per member)."""
     base = load_recipe(RECIPES / "planar_4r_pinv_sc.yaml").with_overrides(
-        {"simulation.duration": 0.4}
+        {"simulation.duration": 0.401}  # an odd number of steps, and the last state's row
     )
     changes = [
         {"robot.mount.mass": 0.5},
