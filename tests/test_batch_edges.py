@@ -491,3 +491,13 @@ def test_square_arms_riding_their_limits_are_guarded_one_by_one_as_alone(shape):
     alone, batched = both_ways(make)
     assert make(0).robot.n == make(0).robot.m
     assert all(tr.limited.any(axis=1).sum() > 250 for tr in alone) and in_lockstep(batched)
+
+
+def test_a_batch_of_one_member_left_over_by_the_batch_size_is_its_run_alone():
+    """Five runs in batches of four: the last batch holds one member."""
+
+    def make(i):
+        return build_experiment(trep_r(0.2, **{"gains.K": 8.0 + i}))
+
+    _, batched = both_ways(make, count=5, batch_size=4)
+    assert in_lockstep(batched[:4]) and not in_lockstep(batched)
