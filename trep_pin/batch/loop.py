@@ -6,10 +6,11 @@ physics — with the work over the batch in arrays (:mod:`.kinematics`,
 :mod:`.resolvers`, :mod:`.physics`) and the rest member by member, with the
 member's own objects: its resolver where it has no batched form, its guard
 where a command leaves the bounds (a guard of its own at every step), its
-sensor noise, its path, its equilibrium tracker.  A member leaves the batch when its run stops
-(divergence, an error in its resolver); the trajectory of each member is
-the one its run alone records, to rounding (``tests/test_batch.py``
-compares them to 1e-12).  Wall time is the batch's, shared equally.
+sensor noise, its path, its equilibrium tracker.  A member leaves the batch
+when its run stops (divergence, an error in its resolver); the trajectory of
+each member is the one its run alone records, to rounding
+(``tests/test_batch.py`` and ``tests/test_batch_edges.py`` compare them to
+1e-12).  Wall time is the batch's, shared equally.
 """
 
 from __future__ import annotations
