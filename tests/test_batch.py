@@ -458,6 +458,8 @@ def test_the_guard_over_the_batch_is_guard_command_row_by_row():
         lb[135:150, 1:] = ub[135:150, 1:] = 0.0
         x, s, done = guard_rows(J, H_bm, H_b, dq, lb, ub)
         assert not done[0] and done.sum() > 300 and done[40:110].all() and done[115:135].any()
+        assert done[135:150].all() and (s[135:150] > 0.0).all()
+        assert not done[110:115].any()
         # J of rank 1 to rounding (its second singular value at 1e-16 of the first, or 0):
         # below the rank tolerance, every one left to the guard
         J1 = rng.normal(size=(300, 2, 3))
@@ -466,8 +468,6 @@ def test_the_guard_over_the_batch_is_guard_command_row_by_row():
         H1, Hb1 = rng.normal(size=(300, k, 3)), np.broadcast_to(np.eye(k), (300, k, k))
         _, _, done1 = guard_rows(J1, H1, Hb1, rng.normal(0.0, 3.0, (300, 3)), -wide, wide)
         assert not done1.any()
-        assert done[135:150].all() and (s[135:150] > 0.0).all()
-        assert not done[110:115].any()
         for b in np.flatnonzero(done).tolist():
             x1, s1, _ = guard_command(J[b], H_bm[b], H_b[b], dq[b], lb[b], ub[b])
             assert np.array_equal(x[b], x1) and s[b] == s1, (k, b)
