@@ -50,21 +50,6 @@ def both_ways(make, count=MIN_BATCH, warns=None, **kwargs):
     return alone, batched
 
 
-def test_guarded_members_without_a_command_at_their_first_step_keep_their_columns_order():
-    """Every member's command nan from the start: each diverges at step 0 with the
-    guard's diagnostic first among its columns, as alone (where the guard acted on no
-    step)."""
-
-    def make(i):
-        exp = build_experiment(trep_r(0.1, **{"gains.K": 8.0 + i}))
-        exp.path = NanLater(exp.path, 0.0)
-        return exp
-
-    alone, _ = both_ways(make)
-    assert all(tr.count == 1 and tr.diverged for tr in alone)
-    assert list(alone[0].diagnostics)[0] == "limit_scale"
-
-
 class Halving(LimitGuard):
     """Halves every command, within the bounds or not."""
 
@@ -243,6 +228,21 @@ def test_members_whose_command_turns_non_finite_diverge_as_their_runs_alone():
     assert t_end >= 0.25 and alone[3].reason == (
         f"resolver returned a non-finite command at t = {t_end:.3f} s"
     )
+
+
+def test_guarded_members_without_a_command_at_their_first_step_keep_their_columns_order():
+    """Every member's command nan from the start: each diverges at step 0 with the
+    guard's diagnostic first among its columns, as alone (where the guard acted on no
+    step)."""
+
+    def make(i):
+        exp = build_experiment(trep_r(0.1, **{"gains.K": 8.0 + i}))
+        exp.path = NanLater(exp.path, 0.0)
+        return exp
+
+    alone, _ = both_ways(make)
+    assert all(tr.count == 1 and tr.diverged for tr in alone)
+    assert list(alone[0].diagnostics)[0] == "limit_scale"
 
 
 def test_members_driven_into_their_joint_limits_without_a_guard_equal_their_runs_alone(
