@@ -29,6 +29,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: The batch's modules' tests: the lockstep tests but the full paper run (25 s; the shorter
+#: runs in lockstep cover the same lines).
+BATCH_TESTS = [
+    "tests/test_batch.py",
+    "tests/test_batch_edges.py",
+    "--deselect",
+    "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
+]
+
 #: module -> the tests that should catch a wrong number in it (fast: run once per mutant)
 MODULES = {
     "trep_pin/robot.py": [
@@ -73,37 +82,11 @@ MODULES = {
         "tests/test_scale_free.py",
         "tests/test_preview.py::test_preview_shows_the_scale_free_parameters_it_would_choose",
     ],
-    "trep_pin/batch/loop.py": [
-        "tests/test_batch.py",
-        "tests/test_batch_edges.py",
-        # 25 s; the shorter runs in lockstep cover the same lines
-        "--deselect",
-        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
-    ],  # fmt: skip
-    "trep_pin/batch/resolvers.py": [
-        "tests/test_batch.py",
-        "tests/test_batch_edges.py",
-        "--deselect",
-        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
-    ],  # fmt: skip
-    "trep_pin/batch/members.py": [
-        "tests/test_batch.py",
-        "tests/test_batch_edges.py",
-        "--deselect",
-        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
-    ],  # fmt: skip
-    "trep_pin/batch/guard.py": [
-        "tests/test_batch.py",
-        "tests/test_batch_edges.py",
-        "--deselect",
-        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
-    ],  # fmt: skip
-    "trep_pin/batch/physics.py": [
-        "tests/test_batch.py",
-        "tests/test_batch_edges.py",
-        "--deselect",
-        "tests/test_batch.py::test_the_full_paper_run_is_bit_for_bit_the_run_alone",
-    ],  # fmt: skip
+    "trep_pin/batch/loop.py": BATCH_TESTS,
+    "trep_pin/batch/resolvers.py": BATCH_TESTS,
+    "trep_pin/batch/members.py": BATCH_TESTS,
+    "trep_pin/batch/guard.py": BATCH_TESTS,
+    "trep_pin/batch/physics.py": BATCH_TESTS,
     "trep_pin/equilibrium.py": ["tests/test_equilibrium.py"],
     "trep_pin/recipe/checks.py": ["tests/test_recipe.py"],
 }
