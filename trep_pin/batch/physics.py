@@ -33,11 +33,10 @@ def why_alone(sim: Simulator) -> str:
     robot and task compute, so a subclass of any of them (which may compute
     otherwise) runs alone.
     """
-    for part, cls in ((sim, Simulator), (sim.servo, Servo), (sim.robot, Robot)):
+    parts = ((sim, Simulator), (sim.servo, Servo), (sim.robot, Robot), (sim.robot.task, Task))
+    for part, cls in parts:
         if part is not None and type(part) is not cls:
             return f"a {cls.__name__} of its own ({type(part).__name__})"
-    if type(sim.robot.task) is not Task:
-        return f"a Task of its own ({type(sim.robot.task).__name__})"
     if sim.integrator != "verlet":
         return f"integrator {sim.integrator!r} (the batch steps 'verlet')"
     if sim.track_energy:
