@@ -149,11 +149,18 @@ def unactuated(exp):
     return exp
 
 
+#: The experiment's parts a user may replace by a subclass, by name.
+PARTS = {
+    "simulator": lambda exp: exp.simulator,
+    "servo": lambda exp: exp.simulator.servo,
+    "robot": lambda exp: exp.robot,
+    "task": lambda exp: exp.robot.task,
+}
+
+
 def subclassed(part, cls):
     def change(exp):
-        obj = {"simulator": exp.simulator, "servo": exp.simulator.servo}.get(part)
-        obj = exp.robot.task if part == "task" else exp.robot if part == "robot" else obj
-        object.__setattr__(obj, "__class__", cls)  # frozen dataclasses too
+        object.__setattr__(PARTS[part](exp), "__class__", cls)  # frozen dataclasses too
         return exp
 
     return change
