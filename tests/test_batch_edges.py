@@ -4,6 +4,8 @@ In each, every member's trajectory is the one its run records alone."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -508,3 +510,79 @@ def test_a_batch_of_one_member_left_over_by_the_batch_size_is_its_run_alone():
 
     _, batched = both_ways(make, count=5, batch_size=4)
     assert in_lockstep(batched[:4]) and not in_lockstep(batched)
+
+
+class CtrlCOnce(Pinv):
+    """Pinv whose run is interrupted (Ctrl-C) at t = 0.1 s, once in all."""
+
+    pressed: list = []
+
+    def solve(self, kin, v_ref, ref=None):
+        if ref is not None and ref.t >= 0.1 and not CtrlCOnce.pressed:
+            CtrlCOnce.pressed.append(ref.t)
+            raise KeyboardInterrupt
+        return super().solve(kin, v_ref, ref)
+
+
+@pytest.mark.parametrize(
+    "how", ["batches", "alone first", "small group"], ids=lambda s: s.replace(" ", "-")
+)
+def test_ctrl_c_starts_no_further_run(monkeypatch, how):
+    """Ctrl-C in one run of ``simulate_batch`` (its batch, or a run that goes alone) ends it
+    as interrupted and starts no run after it: those not started come back interrupted,
+    without rows, saying so, as a sweep's or ``trep-pin run``'s later runs are not
+    started; a second Ctrl-C is not needed for each batch."""
+    monkeypatch.setattr(CtrlCOnce, "pressed", [])
+    count, size, rk4 = {"batches": (8, 4, 0), "alone first": (6, 4, 2), "small group": (3, 4, 0)}[
+        how
+    ]
+
+    def make(i):
+        r = trep_r(0.3, **{"gains.K": 8.0 + i})
+        if i < rk4:  # run alone, before the batch
+            r = r.with_overrides({"simulation.integrator": "rk4"})
+        exp = build_experiment(r)
+        if i == 0:
+            exp.resolver = CtrlCOnce()
+        return exp
+
+    exps = [make(i) for i in range(count)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LockstepWarning)
+        out = simulate_batch(exps, batch_size=size)
+    assert CtrlCOnce.pressed == [pytest.approx(0.1)]
+    CtrlCOnce.pressed.clear()
+    first = simulate(make(0))  # the run alone, interrupted as in the batch
+    assert first.interrupted and first.count == 100
+    assert_same_run(first, out[0], atol=0.0)
+    ran = {"batches": 4, "alone first": 1, "small group": 1}[how]
+    for tr in out[1:ran]:  # the batch's other members, interrupted at the same step
+        assert (tr.status, tr.reason, tr.count) == (first.status, first.reason, first.count)
+    for tr in out[ran:]:
+        assert tr.interrupted and tr.count == 0 and tr.t.shape == (0,), tr.reason
+        assert tr.reason == "not started: interrupted by the user before its turn"
+
+
+def test_ctrl_c_between_runs_keeps_the_runs_done_and_starts_no_other(monkeypatch):
+    """A Ctrl-C that comes outside any run's loop (here as a batch's members are set up,
+    after two runs alone) loses nothing: the runs done are returned, the others are
+    interrupted without rows."""
+    import trep_pin.batch as batch
+
+    def make(i):
+        r = trep_r(0.2, **{"gains.K": 8.0 + i})
+        return build_experiment(r.with_overrides({"simulation.integrator": "rk4"}) if i < 2 else r)
+
+    def ctrl_c(exp):
+        raise KeyboardInterrupt
+
+    alone = [simulate(make(i)) for i in range(2)]
+    monkeypatch.setattr(batch, "prepare", ctrl_c)
+    with pytest.warns(LockstepWarning, match="rk4"):
+        out = simulate_batch([make(i) for i in range(2 + MIN_BATCH)])
+    for a, b in zip(alone, out):
+        assert b.completed
+        assert_same_run(a, b, atol=0.0)
+    for tr in out[2:]:
+        assert tr.interrupted and tr.count == 0
+        assert tr.reason == "not started: interrupted by the user before its turn"

@@ -25,7 +25,7 @@ from collections.abc import Callable
 from ..exceptions import SimulationError
 from ..experiment import Experiment
 from ..run import simulate
-from ..trajectory import Trajectory
+from ..trajectory import Status, Trajectory
 from .loop import run_lockstep
 from .members import Members, prepare
 from .physics import why_alone
@@ -115,6 +115,10 @@ def simulate_batch(
             themselves (:func:`~.physics.why_alone`) run one by one; once per
             reason.
 
+    Ctrl-C (SIGTERM) ends the runs going on as interrupted (as in
+    :func:`~trep_pin.run.simulate`) and starts no further run: those come back
+    interrupted, without rows.
+
     Raises:
         SimulationError: A bad batch size (nothing is run).
     """
@@ -130,19 +134,35 @@ def simulate_batch(
             groups.setdefault(_key(exp), []).append(i)
     for idx in groups.values():
         check_batch_size(batch_size, exps[idx[0]])
+    try:
+        for lockstep, part in _parts(exps, out, alone, groups, batch_size):
+            if lockstep:
+                results = run_lockstep(Members([exps[i] for i in part]), progress)
+            else:
+                results = [_alone(exps[i]) for i in part]
+            for i, res in zip(part, results):
+                out[i] = res
+            if any(isinstance(res, Trajectory) and res.interrupted for res in results):
+                break  # Ctrl-C (SIGTERM): no further run starts, as in `trep-pin run`
+    except KeyboardInterrupt:  # between two runs' loops: the runs not started say so
+        pass
+    return [_not_started(exps[i]) if res is None else res for i, res in enumerate(out)]
+
+
+def _parts(exps, out, alone, groups, batch_size):
+    """The runs in the order they run: ``(False, [i])`` for a run alone, ``(True,
+    indices)`` for a batch's members (those whose start raises are set in ``out`` here)."""
     for why, idx in alone.items():
         warnings.warn(
             f"runs with {why} run one by one, not in lockstep batches "
             "(the same results, without the batch's speed)",
             LockstepWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
-        for i in idx:
-            out[i] = _alone(exps[i])
+        yield from ((False, [i]) for i in idx)
     for idx in groups.values():
         if len(idx) < MIN_BATCH:
-            for i in idx:
-                out[i] = _alone(exps[i])
+            yield from ((False, [i]) for i in idx)
             continue
         ready = []
         for i in idx:
@@ -152,8 +172,11 @@ def simulate_batch(
             except Exception as exc:  # noqa: BLE001 - the run would raise it at its start
                 out[i] = exc
         for start in range(0, len(ready), batch_size):
-            part = ready[start : start + batch_size]
-            results = run_lockstep(Members([exps[i] for i in part]), progress)
-            for i, res in zip(part, results):
-                out[i] = res
-    return out
+            yield True, ready[start : start + batch_size]
+
+
+def _not_started(exp: Experiment) -> Trajectory:
+    """The trajectory of a run that a Ctrl-C (SIGTERM) kept from starting: no rows."""
+    tr = Trajectory.allocate(exp.robot, 0)
+    tr.end(Status.INTERRUPTED, "not started: interrupted by the user before its turn")
+    return tr.trim()
