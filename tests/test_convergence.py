@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import warnings
 
 import pytest
@@ -168,3 +169,75 @@ def test_bad_validity_keys_name_file_and_key(key, value, expect):
     with pytest.raises(RecipeError, match=expect) as err:
         load_recipe(RECIPE).with_overrides({key: value})
     assert err.value.key == key and err.value.source == str(RECIPE)
+
+
+# ------------------------------------------------- a check that does not finish
+def cut_reference(monkeypatch, exc_type, at=0.2):
+    """Make the reference run raise ``exc_type`` (KeyboardInterrupt: a Ctrl-C) at ``at``."""
+    import trep_pin.job as job
+
+    def reference(sim):
+        ref = reference_simulator(sim)
+        step = ref.step
+
+        def step_or_raise(*args, **kwargs):
+            if ref.t >= at:
+                raise exc_type("in the reference")
+            return step(*args, **kwargs)
+
+        ref.step = step_or_raise
+        return ref
+
+    monkeypatch.setattr(job, "reference_simulator", reference)
+
+
+@pytest.mark.parametrize("exc_type", [KeyboardInterrupt, RuntimeError])
+def test_a_check_cut_short_is_no_check_and_keeps_the_run(tmp_path, monkeypatch, exc_type):
+    """A Ctrl-C in the reference run (or an error of its code) leaves the run as it ran,
+    its files the run's own, and the check unmade, saying why: not converged, not
+    unconverged (no ``not_converged``); the Ctrl-C is the job's stop signal."""
+    plain = run_recipe(short(tmp_path), tmp_path / "plain")
+    cut_reference(monkeypatch, exc_type)
+    res = run_recipe(short(tmp_path), tmp_path / "cut", check_convergence=True)
+    assert res.summary["status"] == "completed" and res.trajectory.count == plain.trajectory.count
+    assert (res.trajectory.q == plain.trajectory.q).all()
+    check = res.summary["convergence"]
+    assert check["converged"] is None and check["figures"] == {}
+    why = "interrupted by the user" if exc_type is KeyboardInterrupt else "RuntimeError"
+    assert check["status"][1] == ("interrupted" if exc_type is KeyboardInterrupt else "failed")
+    assert why in check["reason"] and "t = 0.2" in check["reason"]
+    assert "not_converged" not in [w["code"] for w in res.summary["warnings"]]
+    assert res.stop_signal == (signal.SIGINT if exc_type is KeyboardInterrupt else None)
+    on_disk = json.loads((res.out_dir / "summary.json").read_text())
+    assert on_disk["convergence"]["converged"] is None
+
+
+def test_ctrl_c_in_a_check_starts_no_further_run(tmp_path, monkeypatch, capsys):
+    """``trep-pin run A B --check-convergence``: a Ctrl-C in A's reference run stops there
+    (exit 130), says the check was not made, and B does not start."""
+    text = RECIPE.read_text().replace("duration: 8.0", "duration: 0.5")
+    text = text.replace("../robots/", f"{ROOT / 'robots'}/")
+    paths = []
+    for name in ("a", "b"):
+        paths.append(tmp_path / f"{name}.yaml")
+        paths[-1].write_text(text.replace("name: trep_r_pinv_sc", f"name: {name}"))
+    cut_reference(monkeypatch, KeyboardInterrupt)
+    code = main(["run", *map(str, paths), "--out", str(tmp_path / "out"), "--no-recording",
+                 "--check-convergence"])  # fmt: skip
+    assert code == 130
+    out = capsys.readouterr().out
+    assert "convergence not checked: the reference run was interrupted by the user" in out
+    assert (tmp_path / "out" / "a" / "summary.json").exists()
+    assert not (tmp_path / "out" / "b").exists()
+    assert "1 run(s)" in out
+
+
+def test_ctrl_c_in_a_check_ends_a_comparison(tmp_path, monkeypatch):
+    from trep_pin.compare import compare, parse_resolvers, with_resolver
+
+    recipe = short(tmp_path)
+    recipes = [with_resolver(recipe, spec) for spec in parse_resolvers("pinv,pinv_sc")]
+    cut_reference(monkeypatch, KeyboardInterrupt)
+    res = compare(recipes, tmp_path / "cmp", check_convergence=True)
+    assert res.stop_signal == signal.SIGINT
+    assert len(res.rows) == 1 and res.rows[0]["convergence"]["converged"] is None

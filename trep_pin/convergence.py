@@ -86,21 +86,35 @@ class ConvergenceReport:
         figures: Figure name -> ``{"run", "reference", "relative", "tolerance",
             "converged"}``, for the figures both runs have.
         status: The run's and the reference's status.
+        reason: Why the check was not made, when the reference run did not
+            run to its end (``interrupted`` by Ctrl-C or SIGTERM, or
+            ``failed``: an error of its code); empty otherwise.
     """
 
     reference: str
     figures: dict
     status: tuple[str, str]
+    reason: str = ""
 
     @property
-    def converged(self) -> bool:
+    def checked(self) -> bool:
+        """Whether the reference ran to its end (completed or diverged), so that there was
+        something to compare."""
+        return self.status[1] in ("completed", "diverged")
+
+    @property
+    def converged(self) -> bool | None:
+        """Whether the run's figures are those of the reference; None: not checked."""
+        if not self.checked:
+            return None
         return self.status[0] == self.status[1] and all(
             f["converged"] for f in self.figures.values()
         )
 
     def warning(self) -> RunWarning | None:
-        """``not_converged`` with the figures past their tolerance, or None."""
-        if self.converged:
+        """``not_converged`` with the figures past their tolerance, or None (converged,
+        or not checked)."""
+        if self.converged is not False:
             return None
         bad = {k: f for k, f in self.figures.items() if not f["converged"]}
         parts = [
@@ -117,12 +131,16 @@ class ConvergenceReport:
         )
 
     def to_dict(self) -> dict:
-        return {
+        """As ``summary.json`` holds it; ``reason`` only for a check not made."""
+        out = {
             "reference": self.reference,
             "converged": self.converged,
             "status": list(self.status),
             "figures": self.figures,
         }
+        if not self.checked:
+            out["reason"] = self.reason
+        return out
 
 
 def reference_simulator(sim: Simulator) -> Simulator:

@@ -39,8 +39,8 @@ from .metrics import summarize
 from .outputs import run_folder, write_csv, write_summary
 from .recipe import Recipe, build_experiment
 from .run import simulate
-from .signals import deferred, interrupted_by
-from .trajectory import Trajectory
+from .signals import deferred, interrupted_by, last_signal
+from .trajectory import Status, Trajectory
 from .validity import RunWarning, assess, criteria_dict
 
 
@@ -116,7 +116,8 @@ def simulate_recipe(
         check_convergence: Run the recipe again with the reference integration
             and compare the figures (:func:`convergence_of`); default from the
             recipe's ``validity.convergence.check``.  Skipped for a run that was
-            interrupted or failed.
+            interrupted or failed; a Ctrl-C (SIGTERM) in the reference run
+            leaves the check unmade and is the run's ``stop_signal``.
         reference_progress: ``progress`` of the reference run.
 
     Raises:
@@ -132,6 +133,8 @@ def simulate_recipe(
     report = None
     if check_convergence and tr.status in ("completed", "diverged") and stop is None:
         report = convergence_of(recipe, exp, tr, reference_progress)
+        if report.status[1] == Status.INTERRUPTED:  # no further run should start
+            stop = last_signal() or signal.SIGINT
     return RecipeRun.of(recipe, exp, tr, report, stop)
 
 
@@ -202,24 +205,36 @@ def convergence_of(
     exp: Experiment,
     tr: Trajectory,
     progress: Callable[[int, int], None] | None = None,
-) -> ConvergenceReport | None:
+) -> ConvergenceReport:
     """The run's figures against the recipe run again with the reference integration.
 
-    None when the reference run was interrupted (Ctrl-C during the check:
-    the run itself is kept, unchecked).
+    A reference run that does not run to its end — interrupted (Ctrl-C,
+    SIGTERM during the check) or failed (an error of its code) — makes a
+    report that is no check (``converged`` None) and says why; the run itself
+    is kept as it ran.
     """
     ref = build_experiment(recipe)  # a fresh resolver and simulator: nothing shared
     ref.simulator.reset(ref.xi0, ref.q0, ref.xi_rate0)
     ref.simulator = reference_simulator(ref.simulator)
-    ref_tr = simulate(ref, progress=progress)
+    name = repr(ref.simulator)
+    try:
+        ref_tr = simulate(ref, progress=progress)
+    except Exception as exc:  # noqa: BLE001 - the run is kept; the check says why it is none
+        why = getattr(getattr(exc, "trajectory", None), "reason", "") or f"{exc!r}"
+        return ConvergenceReport(
+            name, {}, (tr.status, "failed"), f"the reference run failed: {why}"
+        )
     if ref_tr.status not in ("completed", "diverged"):
-        return None
+        interrupted_by(ref_tr)  # its reason names SIGTERM where that stopped it
+        return ConvergenceReport(
+            name, {}, (tr.status, ref_tr.status), f"the reference run was {ref_tr.reason}"
+        )
     run = {"status": tr.status, **summarize(tr).as_dict()}
     reference = {"status": ref_tr.status, **summarize(ref_tr).as_dict()}
     tolerances = ConvergenceTolerances(
         **{k: v for k, v in recipe.data["validity"]["convergence"].items() if k != "check"}
     )
-    return compare_summaries(run, reference, tolerances, repr(ref.simulator))
+    return compare_summaries(run, reference, tolerances, name)
 
 
 def run_warnings(

@@ -11,7 +11,9 @@ from .options import (
     add_deflection_scale,
     add_out,
     add_recipes,
+    check_interrupted,
     convergence_flag,
+    unchecked,
 )
 from .progress import Progress
 
@@ -75,6 +77,8 @@ def print_comparison(res: CompareResult) -> None:
         print(f"  {row['run']}: {state}{warned}")
         for w in row["warnings"]:
             print(f"    warning {w['code']}: {w['message']}")
+        if unchecked(row):
+            print(unchecked(row))
     print()
     print(comparison_table(res.rows))
     simulated = sum(row["t_end"] for row in res.rows)
@@ -84,7 +88,10 @@ def print_comparison(res: CompareResult) -> None:
         f"files in {res.out_dir}/"
     )
     if res.stop_signal and not res.interrupted:
-        print("  (stopped while the files were written: they are complete)")
+        if check_interrupted(res.rows[-1]):
+            print("  (stopped during the last run's convergence check: no further run started)")
+        else:
+            print("  (stopped while the files were written: they are complete)")
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

@@ -49,3 +49,18 @@ def add_check_convergence(parser: argparse.ArgumentParser, help: str) -> None:
 def convergence_flag(args: argparse.Namespace) -> bool | None:
     """``--check-convergence`` given: True; else None (the recipe's ``validity.convergence.check``)."""
     return True if args.check_convergence else None
+
+
+def unchecked(summary: dict) -> str | None:
+    """The line saying a convergence check was asked for and not made (its reference run
+    interrupted or failed), or None."""
+    check = summary.get("convergence")
+    if check is None or check["converged"] is not None:
+        return None
+    return f"    convergence not checked: {check['reason']}"
+
+
+def check_interrupted(summary: dict) -> bool:
+    """Whether a Ctrl-C (SIGTERM) came during the run's convergence check."""
+    check = summary.get("convergence") or {}
+    return check.get("status", [None, None])[1] == "interrupted"

@@ -13,7 +13,9 @@ from .options import (
     add_deflection_scale,
     add_out,
     add_recipes,
+    check_interrupted,
     convergence_flag,
+    unchecked,
 )
 from .progress import Progress
 
@@ -112,6 +114,8 @@ def print_run(res: JobResult) -> None:
         print(
             f"    converged: every figure within its tolerance of {s['convergence']['reference']}"
         )
+    if unchecked(s):
+        print(unchecked(s))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -127,10 +131,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         rows.append(s)
         if s["interrupted"] or res.stop_signal:
             if not s["interrupted"]:
-                print(
-                    f"  ({signal_name(res.stop_signal)} came while its files were written: "
-                    "they are complete; no further run started)"
+                when = (
+                    "during its convergence check"
+                    if check_interrupted(s)
+                    else "while its files were written: they are complete"
                 )
+                print(f"  ({signal_name(res.stop_signal)} came {when}; no further run started)")
             status = exit_status(res.stop_signal)
             break
     print()

@@ -116,7 +116,8 @@ def run_each(
     check_convergence: bool | None = None,
 ) -> list[RecipeRun]:
     """The built recipes run one after the other (:func:`trep_pin.job.simulate_recipe`),
-    until one is interrupted (Ctrl-C, SIGTERM): the runs so far."""
+    until one is interrupted (Ctrl-C, SIGTERM; in its convergence check too): the runs so
+    far."""
     runs = []
     for recipe, exp, label in zip(recipes, experiments, labels):
         step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
@@ -127,6 +128,6 @@ def run_each(
             recipe, exp, progress=step, check_convergence=check_convergence, reference_progress=ref
         )
         runs.append(run)
-        if run.trajectory.interrupted:
+        if run.trajectory.interrupted or run.stop_signal:  # in the run or its check
             break
     return runs
