@@ -711,3 +711,24 @@ def test_counts_in_words(fig2):
 def test_a_recording_needs_a_map(tmp_path):
     with pytest.raises(SingularityMapError, match="write_map_recording: expected at least one map"):
         write_map_recording(tmp_path / "none.rrd", [], None, "none")
+
+
+def test_ctrl_c_in_the_simulation_stops_the_command(tmp_path, monkeypatch, capsys):
+    """A Ctrl-C in the simulation that gives the joint path stops ``trep-pin singularities``
+    (exit 130) instead of mapping the part of the path run so far as if it were the path."""
+    from trep_pin.cli import main
+    from trep_pin.simulation import Simulator
+
+    step = Simulator.step
+
+    def ctrl_c(self, *args, **kwargs):
+        if self.t >= 0.1:
+            raise KeyboardInterrupt
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(Simulator, "step", ctrl_c)
+    recipe = ROOT / "recipes" / "trep_r_pinv_sc.yaml"
+    code = main(["singularities", str(recipe), "--out", str(tmp_path / "s"), "--resolution", "41"])
+    assert code == 130
+    assert "trep-pin: interrupted" in capsys.readouterr().err
+    assert not (tmp_path / "s" / "singularities.json").exists()

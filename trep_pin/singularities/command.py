@@ -44,9 +44,13 @@ def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[
     Returns:
         The path (measures at the base's equilibrium, :func:`~trep_pin.rollout.path_measures`)
         and one line saying where it came from.
+
+    Raises:
+        Stop: The simulation was interrupted (Ctrl-C, SIGTERM).
     """
     from ..rollout import path_measures, read_run_path, rollout
     from ..run import simulate
+    from ..signals import Stop, interrupted_by
     from .map import SingularityMapError
 
     robot = exp.robot
@@ -66,6 +70,8 @@ def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[
             f"--joint-path: expected one of {list(JOINT_PATHS)}, got {kind!r}"
         )
     tr = simulate(exp)
+    if tr.interrupted:  # Ctrl-C (SIGTERM): the command stops, its part of a path unmapped
+        raise Stop(interrupted_by(tr))
     res = path_measures(robot, tr.t, tr.q, exp.equilibrium, source="simulation")
     how = "completed" if tr.completed else f"stopped early: {tr.reason}"
     return res, (
