@@ -241,3 +241,32 @@ def test_ctrl_c_in_a_check_ends_a_comparison(tmp_path, monkeypatch):
     res = compare(recipes, tmp_path / "cmp", check_convergence=True)
     assert res.stop_signal == signal.SIGINT
     assert len(res.rows) == 1 and res.rows[0]["convergence"]["converged"] is None
+
+
+# ---------------------------------------------------------------- in a sweep
+COARSE = {"simulation.integrator": "semi_implicit_euler", "simulation.substeps": 1}
+
+
+@pytest.mark.parametrize("batched", [False, True], ids=["one-point-tasks", "a-batch"])
+def test_a_sweep_checks_the_points_whose_recipe_asks(tmp_path, batched):
+    """``validity.convergence.check: true`` in a sweep's recipe is honoured by its worker,
+    point by point and in a batch: a point whose figures move with the step says
+    ``not_converged`` (as ``trep-pin run`` says it), the default step's points do not."""
+    from trep_pin.sweep.worker import run_point
+
+    text = RECIPE.read_text().replace("duration: 8.0", "duration: 0.5")
+    text = text.replace("../robots/", f"{ROOT / 'robots'}/")
+    text += "validity:\n  convergence:\n    check: true\n"
+    points = [COARSE] + [{"gains.K": 10.0 + i} for i in range(4 if batched else 1)]
+    tasks = [
+        {"id": str(i), "recipe_text": text, "source": str(tmp_path / "r.yaml"),
+         "overrides": o, "files": []}
+        for i, o in enumerate(points)
+    ]  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the explicit step's instability, the lone rk4
+        rows = run_point({"batch": tasks})["rows"] if batched else [run_point(t) for t in tasks]
+    codes = {row["id"]: row["warnings"] for row in rows}
+    assert "not_converged" in codes["0"]
+    assert all("not_converged" not in codes[str(i)] for i in range(1, len(points)))
+    assert all(row["status"] == "completed" for row in rows)

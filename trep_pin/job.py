@@ -127,6 +127,18 @@ def simulate_recipe(
     """
     exp = build_experiment(recipe) if experiment is None else experiment
     tr = simulate(exp, progress=progress)
+    return judge_run(recipe, exp, tr, check_convergence, reference_progress)
+
+
+def judge_run(
+    recipe: Recipe,
+    exp: Experiment,
+    tr: Trajectory,
+    check_convergence: bool | None = None,
+    reference_progress: Callable[[int, int], None] | None = None,
+) -> RecipeRun:
+    """A run simulated (by :func:`~trep_pin.run.simulate` or in a lockstep batch) judged as
+    :func:`simulate_recipe` judges it: its convergence check, warnings and summary."""
     stop = interrupted_by(tr)
     if check_convergence is None:
         check_convergence = recipe.data["validity"]["convergence"]["check"]

@@ -30,11 +30,10 @@ from pathlib import Path
 
 from ..batch import simulate_batch
 from ..exceptions import TrepPinError
-from ..job import RecipeRun, simulate_recipe
+from ..job import judge_run, simulate_recipe
 from ..metrics import Summary
 from ..outputs import json_safe
 from ..recipe import Recipe, build_experiment, metric_names, parse_recipe
-from ..signals import interrupted_by
 
 _RECIPES: dict[tuple[str, str], Recipe] = {}  # per worker process
 
@@ -157,7 +156,7 @@ def _run_alone(task: dict) -> dict:
     row = {"id": task["id"], "parameters": task["overrides"]}
     try:
         recipe = _point_recipe(task)
-        run = simulate_recipe(recipe, check_convergence=False)
+        run = simulate_recipe(recipe)  # checked for convergence where the recipe asks
         row.update(point_row(run.summary, metric_names(recipe)))
     except TrepPinError as exc:
         row.update(_invalid(exc))
@@ -218,7 +217,7 @@ def run_batch(task: dict) -> dict:
             crashed.append((pid, f"{type(tr).__name__}: {tr}"))
             del rows[pid]
             continue
-        summary = RecipeRun.of(recipe, exp, tr, stop_signal=interrupted_by(tr)).summary
+        summary = judge_run(recipe, exp, tr).summary
         rows[pid].update(point_row(summary, metric_names(recipe)))
         wall += share + time.perf_counter() - t2
         _finished(rows[pid], wall, cpu + cpu_share + time.process_time() - c2)
