@@ -4,7 +4,8 @@
 experiment (or takes one built already), simulates it, checks the
 convergence if asked, and returns a :class:`RecipeRun` (trajectory, the
 ``summary.json`` dict, warnings, convergence check) without writing any
-file.  ``trep-pin compare`` and the sweep's worker use it as it is;
+file.  ``trep-pin compare`` and the sweep's worker use it as it is (a
+lockstep batch's runs are judged by its second half, :func:`judge_run`);
 :func:`run_recipe` writes the run folder of it (:func:`write_run_files`).
 
 Whatever happens in the loop (completion, divergence, Ctrl-C or SIGTERM, an
