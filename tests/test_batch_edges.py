@@ -586,3 +586,54 @@ def test_ctrl_c_between_runs_keeps_the_runs_done_and_starts_no_other(monkeypatch
     for tr in out[2:]:
         assert tr.interrupted and tr.count == 0
         assert tr.reason == "not started: interrupted by the user before its turn"
+
+
+def test_members_with_their_own_substeps_step_as_alone():
+    """Members with 1, 2 and 3 verlet sub-steps a period in one batch (each count's
+    members stepped together, once): each the run alone."""
+    counts = [1, 2, 3, 2, 1, 3]
+
+    def make(i):
+        return build_experiment(trep_r(0.3, **{"simulation.substeps": counts[i]}))
+
+    alone, batched = both_ways(make, count=len(counts))
+    assert in_lockstep(batched)
+    # the sub-steps matter: the runs of one count differ from those of another
+    assert np.abs(alone[0].xi - alone[1].xi).max() > 1e-9
+
+
+def test_clean_runs_take_the_fast_path():
+    """A batch's members are stepped over the batch (``BatchPhysics._verlet``), not each by
+    its own simulator, where nothing asks for it (no stop within reach, no torque at its
+    limit the period before), and their servo references are cut at the limits only near
+    them: on clean runs of the paper's circle (1, 2 and 3 sub-steps a period), at every
+    step. The results cannot tell (the simulator's step and the cut give the same
+    numbers): a wrong fast path that sent members to their simulators would only be slow."""
+    from trep_pin.batch.physics import BatchPhysics
+
+    calls, cuts = [], []
+    own, cut = BatchPhysics._alone, Servo.reference_rate
+
+    def counted(self, b, dq_cmd, M_ii):
+        calls.append(b)
+        return own(self, b, dq_cmd, M_ii)
+
+    def counted_cut(*args):
+        cuts.append(args)
+        return cut(*args)
+
+    substeps = [1, 2, 3, 1, 2]
+    recipes = [
+        trep_r(1.0, **{"gains.K": 8.0 + i, "simulation.substeps": n})
+        for i, n in enumerate(substeps)
+    ]
+    alone = [simulate(build_experiment(r)) for r in recipes]
+    for tr in alone:  # clean: never at a stop or an effort limit
+        assert tr.completed and not tr.in_contact.any() and not tr.torque_saturated.any()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(BatchPhysics, "_alone", counted)
+        mp.setattr(Servo, "reference_rate", staticmethod(counted_cut))
+        batched = simulate_batch([build_experiment(r) for r in recipes])
+    for a, b in zip(alone, batched):
+        assert_same_run(a, b, atol=0.0)
+    assert calls == [] and cuts == []
