@@ -637,3 +637,17 @@ def test_clean_runs_take_the_fast_path():
     for a, b in zip(alone, batched):
         assert_same_run(a, b, atol=0.0)
     assert calls == [] and cuts == []
+
+
+def test_an_integrator_named_at_run_time_runs_in_lockstep():
+    """``integrator`` is compared by value: a name built at run time (as a recipe's text
+    gives it) is the batch's ``verlet``."""
+    name = "".join(["ver", "let"])
+
+    def make(i):
+        return build_experiment(trep_r(0.2, **{"simulation.integrator": name, "gains.K": 9 + i}))
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LockstepWarning)
+        _, batched = both_ways(make)
+    assert in_lockstep(batched)
