@@ -1,5 +1,5 @@
 """Options that several commands share: recipes, ``--out``, ``--deflection-scale``,
-``--check-convergence``."""
+``--check-convergence`` (and what ``run`` and ``compare`` say of a check not made)."""
 
 from __future__ import annotations
 
