@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import signal
@@ -232,15 +233,23 @@ def test_ctrl_c_in_a_check_starts_no_further_run(tmp_path, monkeypatch, capsys):
     assert "1 run(s)" in out
 
 
-def test_ctrl_c_in_a_check_ends_a_comparison(tmp_path, monkeypatch):
-    from trep_pin.compare import compare, parse_resolvers, with_resolver
-
-    recipe = short(tmp_path)
-    recipes = [with_resolver(recipe, spec) for spec in parse_resolvers("pinv,pinv_sc")]
+def test_ctrl_c_in_a_check_ends_a_comparison(tmp_path, monkeypatch, capsys):
+    """``trep-pin compare --check-convergence``: a Ctrl-C in the first run's reference run
+    ends the comparison there (exit 130), with that run, unchecked, and says so."""
+    text = RECIPE.read_text().replace("duration: 8.0", "duration: 0.5")
+    path = tmp_path / "r.yaml"
+    path.write_text(text.replace("../robots/", f"{ROOT / 'robots'}/"))
     cut_reference(monkeypatch, KeyboardInterrupt)
-    res = compare(recipes, tmp_path / "cmp", check_convergence=True)
-    assert res.stop_signal == signal.SIGINT
-    assert len(res.rows) == 1 and res.rows[0]["convergence"]["converged"] is None
+    out = tmp_path / "cmp"
+    code = main(["compare", str(path), "--resolvers", "pinv,pinv_sc", "--out", str(out),
+                 "--check-convergence"])  # fmt: skip
+    assert code == 130
+    printed = capsys.readouterr().out
+    assert "convergence not checked: the reference run was interrupted by the user" in printed
+    assert "stopped during the last run's convergence check: no further run started" in printed
+    with (out / "comparison.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [row["resolver"] for row in rows] == ["Pinv()"] and rows[0]["converged"] == ""
 
 
 # ---------------------------------------------------------------- in a sweep
