@@ -590,24 +590,34 @@ def test_ctrl_c_between_runs_keeps_the_runs_done_and_starts_no_other(monkeypatch
 
 def test_members_with_their_own_substeps_step_as_alone():
     """Members with 1, 2 and 3 verlet sub-steps a period in one batch (each count's
-    members stepped together, once): each the run alone."""
+    members stepped together, once), two of them on a fast circle without a guard that
+    takes them to their stops and effort limits (those periods by their simulators, the
+    others of their count over the batch): each the run alone."""
     counts = [1, 2, 3, 2, 1, 3]
+    fast = {1: 25.0, 2: 30.0}  # member -> g_b of the fast circle
 
     def make(i):
-        return build_experiment(trep_r(0.3, **{"simulation.substeps": counts[i]}))
+        r = trep_r(1.6, **{"simulation.substeps": counts[i]})
+        if i in fast:
+            r = r.with_overrides(
+                {"resolver.joint_limits": False, "gains.g_b": fast[i], "path.duration": 2.0}
+            )
+        return build_experiment(r)
 
     alone, batched = both_ways(make, count=len(counts))
     assert in_lockstep(batched)
+    for i in fast:
+        assert alone[i].in_contact.any() or alone[i].torque_saturated.any()
     # the sub-steps matter: the runs of one count differ from those of another
-    assert np.abs(alone[0].xi - alone[1].xi).max() > 1e-9
+    assert np.abs(alone[0].xi - alone[3].xi).max() > 1e-9
 
 
 def test_clean_runs_take_the_fast_path():
     """A batch's members are stepped over the batch (``BatchPhysics._verlet``), not each by
     its own simulator, where nothing asks for it (no stop within reach, no torque at its
     limit the period before), and their servo references are cut at the limits only near
-    them: on clean runs of the paper's circle (1, 2 and 3 sub-steps a period), at every
-    step. The results cannot tell (the simulator's step and the cut give the same
+    them: on clean runs of the paper's circle (1, 2 and 3 sub-steps a period, limits
+    centred and off centre), at every step. The results cannot tell (the simulator's step and the cut give the same
     numbers): a wrong fast path that sent members to their simulators would only be slow."""
     from trep_pin.batch.physics import BatchPhysics
 
@@ -623,8 +633,12 @@ def test_clean_runs_take_the_fast_path():
         return cut(*args)
 
     substeps = [1, 2, 3, 1, 2]
+    # limits off centre (a stop's test that forgot the mid-range would misplace them)
+    limits = {"joint1": [-0.5, 3.1], "joint2": [-2.9, 1.0], "joint3": [-2.9, 1.2]}
     recipes = [
-        trep_r(1.0, **{"gains.K": 8.0 + i, "simulation.substeps": n})
+        trep_r(1.0, **{"gains.K": 8.0 + i, "simulation.substeps": n}).with_overrides(
+            {"robot.joint_limits": limits} if i % 2 else {}
+        )
         for i, n in enumerate(substeps)
     ]
     alone = [simulate(build_experiment(r)) for r in recipes]
