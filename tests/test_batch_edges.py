@@ -593,7 +593,7 @@ def test_members_with_their_own_substeps_step_as_alone():
     members stepped together, once), two of them on a fast circle without a guard that
     takes them to their stops and effort limits (those periods by their simulators, the
     others of their count over the batch): each the run alone."""
-    counts = [1, 2, 3, 2, 1, 3]
+    counts = [3, 1, 2, 2, 1, 3]  # the first member's not the smallest nor the only one
     fast = {1: 25.0, 2: 30.0}  # member -> g_b of the fast circle
 
     def make(i):
