@@ -263,7 +263,7 @@ def test_a_sweep_checks_the_points_whose_recipe_asks(tmp_path, batched):
     ``not_converged`` (as ``trep-pin run`` says it), the default step's points do not."""
     from trep_pin.sweep.worker import run_point
 
-    text = RECIPE.read_text().replace("duration: 8.0", "duration: 0.5")
+    text = RECIPE.read_text().replace("duration: 8.0", "duration: 0.3")
     text = text.replace("../robots/", f"{ROOT / 'robots'}/")
     text += "validity:\n  convergence:\n    check: true\n"
     points = [COARSE] + [{"gains.K": 10.0 + i} for i in range(4 if batched else 1)]
