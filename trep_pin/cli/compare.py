@@ -77,8 +77,8 @@ def print_comparison(res: CompareResult) -> None:
         print(f"  {row['run']}: {state}{warned}")
         for w in row["warnings"]:
             print(f"    warning {w['code']}: {w['message']}")
-        if unchecked(row):
-            print(unchecked(row))
+        if line := unchecked(row):
+            print(line)
     print()
     print(comparison_table(res.rows))
     simulated = sum(row["t_end"] for row in res.rows)

@@ -114,8 +114,8 @@ def print_run(res: JobResult) -> None:
         print(
             f"    converged: every figure within its tolerance of {s['convergence']['reference']}"
         )
-    if unchecked(s):
-        print(unchecked(s))
+    if line := unchecked(s):
+        print(line)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
