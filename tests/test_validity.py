@@ -187,6 +187,50 @@ def test_torque_saturated_fraction(robot):
     assert w.figures["fraction"]["joint2"] == pytest.approx(100 / STEPS)
 
 
+def test_torque_beyond_the_limit_unclipped_counts(robot):
+    """A servo that does not clip (``saturate_torque: false``) sets no flag: the torque
+    itself past the effort limit is what counts; at the limit exactly is a clipped one's."""
+    tr = quiet(robot)
+    limit = robot.tau_max[1]
+    tr.tau[:100, 1] = limit  # what a clipping servo records (with its flags, not here)
+    assert codes(tr) == []
+    tr.tau[:100, 1] = -1.5 * limit  # 5 % of the steps, beyond, unflagged
+    (w,) = assess(tr)
+    assert w.code == "torque_saturated"
+    assert w.figures["fraction"] == {"joint2": pytest.approx(100 / STEPS)}
+    assert w.figures["max_over_limit"] == {"joint2": pytest.approx(1.5)}
+    assert "beyond it: not clipped" in w.message
+    tr.tau[:19, 1], tr.tau[19:100, 1] = 2 * limit, 0.0  # 0.95 %: allowed, as a flag's
+    assert codes(tr) == []
+
+
+def test_a_run_with_an_unclipped_servo_past_its_effort_limit_warns():
+    """End to end: TREP-R with 0.05 N m effort limits and a servo that does not clip runs
+    its circle with torques many times the limit, and is not a clean result."""
+    from trep_pin.experiment import Experiment
+    from trep_pin.paths import Arc
+    from trep_pin.resolvers import make_resolver
+    from trep_pin.run import simulate
+    from trep_pin.servo import Servo
+    from trep_pin.simulation import Simulator
+
+    weak = make_trep_r()
+    weak.tau_max = np.full(weak.n, 0.05)
+    sims = {clip: Simulator(weak, servo=Servo(saturate_torque=clip)) for clip in (False, True)}
+    runs = {}
+    for clip, sim in sims.items():
+        path = Arc.through(weak.tip_position([0.0], Q0), 0.04, duration=1.0)
+        exp = Experiment(weak, path, make_resolver("pinv_sc"), K=10.0, G_b=10.0, q0=Q0,
+                         duration=0.4, simulator=sim)  # fmt: skip
+        runs[clip] = simulate(exp)
+    free = runs[False]
+    assert not free.torque_saturated.any()  # nothing clipped: no flag
+    assert np.abs(free.tau[: free.count]).max() > 2 * 0.05
+    (w,) = [w for w in assess(free) if w.code == "torque_saturated"]
+    assert max(w.figures["max_over_limit"].values()) > 2.0
+    assert "torque_saturated" in codes(runs[True])
+
+
 # -------------------------------------------------------------- the pieces
 def test_warning_round_trip_and_codes():
     w = RunWarning("joint_limit", "at a limit", {"seconds": {"j": 1.0}})

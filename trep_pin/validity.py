@@ -21,8 +21,9 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        ``saturation_fraction`` of the steps; fraction per
                        joint
 ``torque_saturated``   a joint's servo torque was at its effort limit in
-                       more than ``saturation_fraction`` of the steps;
-                       fraction per joint
+                       more than ``saturation_fraction`` of the steps (or
+                       beyond it, with a servo that does not clip:
+                       ``saturate_torque: false``); fraction per joint
 ``not_converged``      the convergence check (:mod:`trep_pin.convergence`)
                        found a summary figure that moves with the
                        integration step beyond its tolerance
@@ -237,27 +238,49 @@ def _command_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
 
 
 def _torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
-    """``torque_saturated``: the servo torque at its effort limit."""
+    """``torque_saturated``: the servo torque at its effort limit (clipped there), or beyond
+    it (a servo that does not clip, ``saturate_torque: false``)."""
     robot, steps = tr.robot, tr.count
     sat = getattr(tr, "torque_saturated", None)
-    if sat is None or not sat.size:
-        return []
-    frac = sat[:steps].sum(axis=0) / steps
+    clipped = np.zeros((steps, robot.n), dtype=bool)
+    if sat is not None and sat.ndim == 2 and sat.shape[0] >= steps and sat.shape[1] == robot.n:
+        clipped = sat[:steps].astype(bool)
+    tmax = np.where(robot.tau_max > 0, robot.tau_max, np.inf)
+    with np.errstate(invalid="ignore"):
+        beyond = np.abs(tr.tau[:steps]) > tmax * (1.0 + 1e-9)
+    frac = (clipped | beyond).sum(axis=0) / max(steps, 1)
     if not np.any(frac > c.saturation_fraction):
         return []
     keep = frac > 0
+    over = beyond.any(axis=0) & keep
+    message = "servo torque at the effort limit: "
+    if over.any():
+        message = "servo torque at or beyond the effort limit (beyond it: not clipped): "
     return [
         RunWarning(
             "torque_saturated",
-            "servo torque at the effort limit: "
+            message
             + ", ".join(
                 f"{j} {100 * f:.3g} % of steps"
                 for j, f, k in zip(robot.arm_joints, frac, keep)
                 if k
             ),
-            {"fraction": _per_joint(robot.arm_joints, frac, keep)},
+            {
+                "fraction": _per_joint(robot.arm_joints, frac, keep),
+                **_beyond(robot, tr.tau[:steps], tmax, over),
+            },
         )
     ]
+
+
+def _beyond(robot, tau: np.ndarray, tmax: np.ndarray, over: np.ndarray) -> dict:
+    """The largest torque of each joint that went past its effort limit unclipped, as a
+    multiple of the limit (``{}`` when none did)."""
+    if not over.any():
+        return {}
+    ratio = np.zeros(over.shape)
+    ratio[over] = np.nanmax(np.abs(tau[:, over]), axis=0) / tmax[over]  # a value past it each
+    return {"max_over_limit": _per_joint(robot.arm_joints, ratio, over)}
 
 
 def _bridged(mask: np.ndarray, gap: int) -> np.ndarray:
