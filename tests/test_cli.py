@@ -293,6 +293,25 @@ def test_each_warning_once_per_command(tmp_path):
         assert len(partial) == len(who)
 
 
+def test_two_recipes_warnings_from_one_line_are_both_shown(tmp_path):
+    """Two recipes whose step is too coarse for their stiff bases: each recipe's warning
+    (another message from the same line of code) is shown, on one line."""
+    recipes = [
+        short_recipe(tmp_path, f"stiff{i}", 0.1, robot__base__stiffness=k,
+                     simulation__substeps=2, output__recording=False)
+        for i, k in enumerate((1e6, 1e7))
+    ]  # fmt: skip
+    env = {**os.environ, "TREP_PIN_CACHE": str(tmp_path / "cache")}
+    res = subprocess.run(
+        [sys.executable, "-m", "trep_pin", "run", *map(str, recipes), "--out", str(tmp_path)],
+        capture_output=True, text=True, env=env, check=False,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    coarse = [line for line in warning_lines(res.stderr) if "base spring's mode" in line]
+    assert len(coarse) == 2 and "5 sub-steps resolve it" in coarse[0], res.stderr
+    assert "16 sub-steps resolve it" in coarse[1], res.stderr
+
+
 def test_check_reads_a_resolver_file_without_running_it_and_says_so(tmp_path, capsys):
     (tmp_path / "mine.py").write_text(
         "raise SystemExit('check must not run this file')\n"

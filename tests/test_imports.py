@@ -43,6 +43,7 @@ LAYERS = [
         "contacts",
         "integrators",
         "servo",
+        "step_rule",
         "simulation",
         "modal",
         "resolvers",

@@ -231,6 +231,24 @@ def test_a_run_with_an_unclipped_servo_past_its_effort_limit_warns():
     assert "torque_saturated" in codes(runs[True])
 
 
+# -------------------------------------------------------- base_unresolved
+def test_base_unresolved_above_the_control_rates_nyquist_frequency():
+    """TREP-R's base at 1e8 N/m: sqrt(k / m) = 1.46 kHz with the arm held (m the whole
+    mass), past the 500 Hz of a 1 ms control period; at 0.1 ms (5 kHz), or on the
+    paper's 191 N/m, no warning."""
+    stiff = make_trep_r(stiffness=[1e8])
+    tr = quiet(stiff)
+    (w,) = assess(tr)
+    m = stiff.kinematics([0.0], Q0).H_b[0, 0]
+    assert w.code == "base_unresolved"
+    assert w.figures["frequency_hz"] == pytest.approx(math.sqrt(1e8 / m) / (2 * math.pi))
+    assert w.figures["nyquist_hz"] == pytest.approx(500.0)
+    assert "1459 Hz with the arm held" in w.message
+    tr.t[:] = 1e-4 * np.arange(STEPS)
+    assert codes(tr) == []
+    assert codes(quiet(make_trep_r())) == []
+
+
 # -------------------------------------------------------------- the pieces
 def test_warning_round_trip_and_codes():
     w = RunWarning("joint_limit", "at a limit", {"seconds": {"j": 1.0}})

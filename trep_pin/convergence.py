@@ -4,8 +4,9 @@ A run's summary figures are worth citing only if they do not move with the
 integration step.  :func:`reference_simulator` builds the reference for a
 run's simulator: classical RK4 (an independent scheme: agreement is not two
 copies of one error) with at least 4x the run's sub-steps, and enough of them
-that the servo's stiffest mode is resolved,
-:math:`h\,\lambda_{max}(M^{-1}K_d) \le 0.25` at the start (the servo gains
+that the servo's and the base's stiffest modes are resolved,
+:math:`h\,\lambda_{max}(M^{-1}K_d) \le 0.25` and :math:`h\,\omega_b \le 0.25`
+at the start (the servo gains
 scale with :math:`M_{ii}` only, so against a real arm's full inertia the
 servo is far stiffer than its bandwidth; RK4 at 8 sub-steps of 1 ms is 12 %
 off on the Panda's circle where 32 agree with the default step to 0.01 %).
@@ -39,6 +40,7 @@ from dataclasses import asdict, dataclass
 
 from .exceptions import TrepPinError
 from .simulation import Simulator
+from .step_rule import substeps_for
 from .validity import RunWarning
 
 __all__ = [
@@ -48,7 +50,8 @@ __all__ = [
     "reference_simulator",
 ]
 
-#: The servo's stiffest mode per reference RK4 step, h * max eig(M^-1 K_d).
+#: The servo's stiffest mode per reference RK4 step, h * max eig(M^-1 K_d), and the base
+#: spring's, h * omega_b (:mod:`trep_pin.step_rule`).
 REFERENCE_STIFFNESS = 0.25
 #: Sub-steps of the reference, at least this many times the run's.
 REFERENCE_FACTOR = 4
@@ -150,9 +153,12 @@ def reference_simulator(sim: Simulator) -> Simulator:
     ``sim.reset`` at the run's start.
     """
     substeps = REFERENCE_FACTOR * sim.substeps
+    T = sim.control_period
+    omega, rate = sim.base_modes()
     if sim.servo is not None:
-        number = sim.servo_stiffness() * sim.substeps  # h * lambda for one step per period
-        substeps = max(substeps, math.ceil(number / REFERENCE_STIFFNESS))
+        rate = max(rate, sim.servo_stiffness() / sim.h)  # the servo's lambda_max [1/s]
+    need = substeps_for(T, rate, omega, REFERENCE_STIFFNESS, REFERENCE_STIFFNESS)[0]
+    substeps = max(substeps, need)
     return Simulator(
         sim.robot,
         sim.control_period,

@@ -43,6 +43,7 @@ from .kinematics import mass_matrix
 from .linalg import fast_index
 from .robot import Robot
 from .servo import EndStops, Servo
+from .step_rule import AUTO_BASE, AUTO_MAX_SUBSTEPS, AUTO_STIFFNESS, base_modes, substeps_for
 
 __all__ = ["AUTO_STIFFNESS", "INTEGRATORS", "EndStops", "Servo", "Simulator"]
 
@@ -50,13 +51,6 @@ INTEGRATORS = ("verlet", "implicit_servo", "semi_implicit_euler", "rk4")
 #: Stability limits of :meth:`Simulator.servo_stiffness` for the explicit integrators
 #: (real negative eigenvalues: forward Euler 2, classical RK4 about 2.785).
 _EXPLICIT_LIMIT = {"semi_implicit_euler": 2.0, "rk4": 2.785}
-#: ``substeps="auto"``: the servo's stiffest mode per sub-step, h * max eig(M^-1 K_d), at most
-#: this: 8 for the implicit steps (A-stable: for accuracy only; every shipped recipe's figures
-#: then agree with RK4's converged ones within 0.3 %, the xArm7's orientation error within 2 %),
-#: half the stability limit for the explicit ones.
-AUTO_STIFFNESS = {"verlet": 8.0, "implicit_servo": 8.0, "semi_implicit_euler": 1.0, "rk4": 1.4}
-#: ``substeps="auto"`` never chooses more than this.
-AUTO_MAX_SUBSTEPS = 64
 #: Where the implicit steps take the PD terms: the fraction of the sub-step (midpoint, end).
 _ALPHA = {"verlet": 0.5, "implicit_servo": 1.0}
 
@@ -81,11 +75,9 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
         robot: The robot (its base stiffness and damping are used).
         control_period: Control period [s] (1 ms in the paper).
         substeps: Physics steps per control period, or ``"auto"`` (default):
-            chosen at :meth:`reset` from the servo's stiffness against the
-            arm's inertia at the start, :math:`\\lceil T\\lambda_{max}(M^{-1}K_d)/z\rceil`
-            with :math:`z` = 8 for the implicit steps (1 on TREP-R, the UR5, the
-            Panda and the 4R, 2 on the xArm7) and half the stability limit for the
-            explicit ones (:data:`AUTO_STIFFNESS`).
+            chosen at :meth:`reset` from the servo's and the base's stiffest
+            modes against the arm's inertia at the start (:mod:`trep_pin.step_rule`:
+            1 on TREP-R, the UR5, the Panda and the 4R, 2 on the xArm7).
         integrator: ``"verlet"`` (default), ``"implicit_servo"``,
             ``"semi_implicit_euler"`` or ``"rk4"`` (see the module docstring).
         servo: Joint velocity servo; ``None`` leaves the arm joints
@@ -219,15 +211,47 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
         self._armature = self.model.armature.copy()
         self._set_gains(mass_matrix(self.model, self.data, self.x).diagonal()[self._av])
         if self.auto_substeps:
-            self.substeps, self.h = 1, self.control_period
-            if self.servo is not None:
-                number = self.servo_stiffness() / self.h  # the servo's lambda_max [1/s]
-                z = AUTO_STIFFNESS[self.integrator]
-                need = math.ceil(self.control_period * number / z - 1e-9)
-                self.substeps = min(max(1, need), AUTO_MAX_SUBSTEPS)
+            self.substeps = self._auto_substeps()
             self.h = self.control_period / self.substeps
+        elif self.control_period * self.base_modes()[0] > AUTO_BASE * self.substeps:
+            self._warn_base_unresolved()
         if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
             self._warn_if_unstable()
+
+    def base_modes(self) -> tuple[float, float]:
+        r"""The base spring's stiffest mode :math:`\omega_b` [rad/s] and its damper's rate
+        [1/s], with the arm free, at the current state (:func:`~trep_pin.step_rule.base_modes`)."""
+        M = mass_matrix(self.model, self.data, self.x)
+        return base_modes(M, self.robot.base_v, self.robot.K_b, self.robot.D_b)
+
+    def _auto_substeps(self) -> int:
+        """``substeps="auto"``: the servo's and the base's modes resolved
+        (:mod:`trep_pin.step_rule`), at most :data:`AUTO_MAX_SUBSTEPS`, which warns."""
+        T = self.control_period
+        omega, rate = self.base_modes()
+        if self.servo is not None:  # the servo's lambda_max [1/s], at one sub-step per period
+            self.h = T
+            rate = max(rate, self.servo_stiffness() / T)
+        need, what = substeps_for(T, rate, omega, AUTO_STIFFNESS[self.integrator], AUTO_BASE)
+        if need > AUTO_MAX_SUBSTEPS:
+            warnings.warn(
+                f"substeps 'auto': {what} {need} sub-steps of the {T:g} s control period, "
+                f"more than the {AUTO_MAX_SUBSTEPS} 'auto' takes: the run takes "
+                f"{AUTO_MAX_SUBSTEPS} and may not be converged; set simulation.substeps, or "
+                "check it (--check-convergence)",
+                stacklevel=3,
+            )
+        return min(need, AUTO_MAX_SUBSTEPS)
+
+    def _warn_base_unresolved(self) -> None:
+        omega = self.base_modes()[0]
+        need = substeps_for(self.control_period, 0.0, omega, 1.0, AUTO_BASE)[0]
+        warnings.warn(
+            f"substeps {self.substeps}: the base spring's mode (up to {omega:.4g} rad/s with "
+            f"the arm free) takes h * omega = {self.h * omega:.3g} per sub-step, past "
+            f"{AUTO_BASE}: {need} sub-steps resolve it (substeps: auto)",
+            stacklevel=3,
+        )
 
     def servo_stiffness(self) -> float:
         r""":math:`h\,\lambda_{max}(M^{-1}K_d)` at the current state: the explicit servo step's

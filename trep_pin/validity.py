@@ -24,6 +24,10 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        more than ``saturation_fraction`` of the steps (or
                        beyond it, with a servo that does not clip:
                        ``saturate_torque: false``); fraction per joint
+``base_unresolved``    the base's natural frequency (arm held, at the
+                       start) is above the Nyquist frequency of the
+                       control period: the controller cannot act on the
+                       mode, and the rows, one per period, alias it
 ``not_converged``      the convergence check (:mod:`trep_pin.convergence`)
                        found a summary figure that moves with the
                        integration step beyond its tolerance
@@ -62,6 +66,7 @@ WARNING_CODES = (
     "joint_limit",
     "command_saturated",
     "torque_saturated",
+    "base_unresolved",
     "not_converged",
 )
 
@@ -175,6 +180,7 @@ def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
     out += _joint_limit(tr, c, dt)
     out += _command_saturated(tr, c)
     out += _torque_saturated(tr, c)
+    out += _base_unresolved(tr, dt)
     return out
 
 
@@ -281,6 +287,27 @@ def _beyond(robot, tau: np.ndarray, tmax: np.ndarray, over: np.ndarray) -> dict:
     ratio = np.zeros(over.shape)
     ratio[over] = np.nanmax(np.abs(tau[:, over]), axis=0) / tmax[over]  # a value past it each
     return {"max_over_limit": _per_joint(robot.arm_joints, ratio, over)}
+
+
+def _base_unresolved(tr, dt: float) -> list[RunWarning]:
+    """``base_unresolved``: the base mode, the arm held, above the control's Nyquist rate."""
+    robot = tr.robot
+    if not robot.k or not np.any(robot.K_b) or not np.isfinite(tr.xi[0]).all():
+        return []
+    H_b = robot.kinematics(tr.xi[0], tr.q[0]).H_b
+    omega = math.sqrt(max(float(np.linalg.eigvals(np.linalg.solve(H_b, robot.K_b)).real.max()), 0))
+    if omega * dt <= math.pi:
+        return []
+    f, nyquist = omega / (2.0 * math.pi), 0.5 / dt
+    return [
+        RunWarning(
+            "base_unresolved",
+            f"the base's natural frequency, {f:.4g} Hz with the arm held, is above the "
+            f"control rate's Nyquist frequency ({nyquist:.4g} Hz): the controller cannot act "
+            "on that mode, and the deflection recorded once a period aliases it",
+            {"frequency_hz": f, "nyquist_hz": nyquist},
+        )
+    ]
 
 
 def _bridged(mask: np.ndarray, gap: int) -> np.ndarray:
