@@ -157,9 +157,31 @@ BAD = {
     "missing required key": ({"robot__task__frame": None}, r"robot\.task\.frame", "missing"),
     "missing URDF": ({"robot__urdf": "/nonexistent/robot.urdf"}, r"robot\.urdf", "not found"),
     "joint does not exist": ({"robot__base__joints": ["base_y"]}, r"robot\.base\.joints", "base_y"),
+    "joint twice": ({"robot__base__joints": ["base_x"] * 2}, r"robot\.base\.joints", "twice"),
+    "base starts beyond its range": ({"initial__xi": [0.2]}, r"initial\.xi", "unreachable start"),
+    "offset beyond the range": (
+        {"initial__xi_offset": [-1.0]},
+        r"initial\.xi_offset",
+        r"base_x starts at -1, outside its range \[-0\.05, 0\.05\]",
+    ),
     "frame does not exist": ({"robot__task__frame": "gripper"}, r"robot\.task\.frame", "gripper"),
+    "frame the arm does not move": (
+        {"robot__task__frame": "world"},
+        r"robot\.task\.frame",
+        "no arm joint moves task frame 'world' along x, y",
+    ),
+    "axis the arm cannot move": (
+        {"robot__task__axes": ["x", "z"]},
+        r"robot\.task\.axes",
+        "moves task frame 'tip' along z;",
+    ),
     "bad axis": ({"robot__task__axes": ["x", "w"]}, r"robot\.task\.axes", "'x', 'y', 'z'"),
     "unknown resolver": ({"resolver__name": "magic"}, r"resolver\.name", "pinv_sc"),
+    "compared resolver's unknown parameter": (
+        {"compare": {"resolvers": ["pinv", {"name": "pinv_sc", "params": {"zz": 1}}]}},
+        r"compare\.resolvers\[1\]\.params",
+        "no parameter 'zz'",
+    ),
     "unknown resolver parameter": (
         {"resolver__params": {"mode": "damped", "lamda": 1.0}},
         r"resolver\.params",

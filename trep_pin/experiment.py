@@ -190,6 +190,7 @@ class Experiment:
                 "unreachable start: initial q outside joint limits: " + "; ".join(bad),
                 field="initial.q_deg",
             )
+        self._check_base_start()
         p0 = r.tip_position(self.xi0, self.q0)
         pd0, _ = self.path.sample(0.0)
         if pd0.shape[0] != r.m:
@@ -205,6 +206,19 @@ class Experiment:
                 f"{self.start_tolerance * 1e3:.1f} mm); move the path or the initial q",
                 field="path",
             )
+
+    def _check_base_start(self) -> None:
+        """The base's start within its joint's range and the divergence threshold: a start
+        past either would stop the run at its first step."""
+        r, xi, limit = self.robot, self.xi0, self.limits.max_deflection
+        for j, v, lo, hi in zip(r.base_joints, xi, r.xi_min, r.xi_max):
+            if not (lo <= v <= hi and abs(v) <= limit):
+                raise SimulationError(
+                    f"unreachable start: base joint {j} starts at {v:.4g}, outside its range "
+                    f"[{max(lo, -limit):.4g}, {min(hi, limit):.4g}] (the joint's limits and "
+                    "simulation.limits.max_deflection): the run would diverge at its first step",
+                    field="initial.xi",
+                )
 
     @property
     def steps(self) -> int:

@@ -9,7 +9,9 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Kinematics", "mass_matrix", "update"]
+from .task import TASK_AXES
+
+__all__ = ["Kinematics", "mass_matrix", "unmoved_axes", "update"]
 
 
 class Kinematics(NamedTuple):
@@ -108,3 +110,23 @@ def mass_matrix(model: pin.Model, data: pin.Data, x: np.ndarray) -> np.ndarray:
     if _CRBA_WORLD is None:
         return pin.crba(model, data, x)
     return pin.crba(model, data, x, _CRBA_WORLD)
+
+
+def unmoved_axes(model: pin.Model, frame_id: int, arm_q, arm_v, axes, samples: int = 4):
+    """The task ``axes`` (names of :data:`~trep_pin.task.TASK_AXES`) along which no arm
+    joint moves the frame: its Jacobian row is zero at each of ``samples`` configurations
+    drawn (seeded) within the arm's limits, the base at rest."""
+    data = model.createData()
+    lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
+    hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
+    rng = np.random.default_rng(0)
+    rows = [TASK_AXES.index(a) for a in axes]
+    moved = np.zeros(len(rows), dtype=bool)
+    for _ in range(samples):
+        x = np.zeros(model.nq)
+        x[arm_q] = rng.uniform(lo[arm_q], hi[arm_q])
+        pin.computeJointJacobians(model, data, x)
+        pin.updateFramePlacements(model, data)
+        J = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[rows][:, arm_v]
+        moved |= np.abs(J).max(axis=1, initial=0.0) > 1e-9 * max(1.0, float(np.abs(J).max()))
+    return [a for a, m in zip(axes, moved) if not m]

@@ -390,4 +390,6 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
         key = exc.field or "initial"
         if key == "initial.q_deg":
             key = q_key
+        if key == "initial.xi" and d["initial"]["xi"] is None:  # from the offset or ξ_eq(q0)
+            key = "initial" if d["initial"]["xi_offset"] is None else "initial.xi_offset"
         raise RecipeError(src, key, str(exc)) from None

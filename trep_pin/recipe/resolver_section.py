@@ -80,7 +80,7 @@ def check_compare(recipe: Recipe) -> None:
 
 def _check_compared(recipe: Recipe, key: str, entry) -> None:
     """One entry of ``compare.resolvers`` (user code read, not run)."""
-    from ..resolvers import inspect_resolver, is_user_code, resolver_class
+    from ..resolvers import inspect_resolver, is_user_code, make_resolver
 
     if isinstance(entry, dict):
         extra = set(entry) - {"name", "params"}
@@ -108,11 +108,12 @@ def _check_compared(recipe: Recipe, key: str, entry) -> None:
     target, colon, cls = name.rpartition(":")
     if colon and target.endswith(".py") and not Path(target).is_absolute():
         name = f"{(recipe.base_dir / target).resolve()}:{cls}"
+    params = entry.get("params") if isinstance(entry, dict) else None
     try:  # user code is read, not run: only trep-pin compare runs these
         if is_user_code(name):
-            params = entry.get("params") if isinstance(entry, dict) else None
             inspect_resolver(name, params)
-        else:
-            resolver_class(name)
+        else:  # a built-in: built, so its parameters are checked as compare checks them
+            make_resolver(name, params)
     except TrepPinError as exc:
-        raise RecipeError(recipe.source, key, str(exc)) from None
+        where = f"{key}.params" if getattr(exc, "field", None) == "params" and params else key
+        raise RecipeError(recipe.source, where, str(exc)) from None
