@@ -204,6 +204,8 @@ BAD = {
     "value of the wrong type": ({"simulation.substeps": {"values": ["four"]}}, r"sweep\.parameters\.simulation\.substeps", "value 'four': simulation.substeps: expected an integer"),
     "value out of range": ({"simulation.substeps": {"values": [4, 0]}}, r"sweep\.parameters\.simulation\.substeps", ">= 1"),
     "key in sweep": ({"sweep.seed": {"values": [1]}}, r"sweep\.parameters\.sweep\.seed", "outside 'sweep'"),
+    "a value the build refuses": ({"gains.g_b": {"values": [5, -10]}}, r"sweep\.parameters\.gains\.g_b", "value -10: gains.g_b: expected a positive semi-definite"),
+    "a start past a limit": ({"initial.q_deg.1": {"values": [-53, -170]}}, r"sweep\.parameters\.initial\.q_deg\.1", "value -170: initial.q_deg: unreachable start"),
 }  # fmt: skip
 
 
@@ -584,11 +586,19 @@ def test_shipped_files_are_hashed_as_bytes(tmp_path):
 
 
 def test_a_point_that_cannot_start_is_a_row_not_a_crash(tmp_path):
-    sweep = {"parameters": {"initial.q_deg.2": {"values": [-60, -175]}}}
+    """Each value is a start the run takes alone; one combination (the base 4 cm out, the
+    divergence threshold at 3 cm) is not: that point is a row, the others run."""
+    sweep = {"parameters": {"initial.xi": {"values": [[0.0], [0.04]]},
+                            "simulation.limits.max_deflection": {"values": [0.05, 0.03]}}}  # fmt: skip
     plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
     res = run_sweep(plan, tmp_path / "out", Inline(), progress=False)
-    status = {r["parameters"]["initial.q_deg.2"]: r["status"] for r in res.rows}
-    assert status == {-60: "completed", -175: "invalid"}
+    status = {
+        (r["parameters"]["initial.xi"][0], r["parameters"]["simulation.limits.max_deflection"]):
+        r["status"] for r in res.rows
+    }  # fmt: skip
+    assert status[(0.04, 0.03)] == "invalid"
+    assert {s for p, s in status.items() if p != (0.04, 0.03)} <= {"completed", "diverged"}
+    assert len(status) == 4
     assert "unreachable start" in next(r["reason"] for r in res.rows if r["status"] == "invalid")
 
 
@@ -896,3 +906,29 @@ def test_points_a_batch_cannot_step_run_one_by_one_and_the_sweep_says_why(tmp_pa
         return {r["id"]: (r["status"], r["max_e_track"], r["rms_xi_last_2s"]) for r in rows}
 
     assert len(out.rows) == 6 and by_id(out.rows) == by_id(alone.rows)
+
+
+def test_check_refuses_what_the_sweep_would_refuse_and_runs_no_code(tmp_path, capsys):
+    """``trep-pin check`` checks a sweep's values as ``trep-pin sweep`` does before its first
+    run; a resolver of user code in a swept recipe is read, not run."""
+    from trep_pin.cli import main
+
+    bad = recipe_file(tmp_path, {"parameters": {"gains.g_b": {"values": [5, -10]}}}, name="b")
+    assert main(["check", str(bad)]) == 2
+    assert "sweep.parameters.gains.g_b: value -10" in capsys.readouterr().err
+    code = tmp_path / "mine.py"
+    code.write_text(
+        "raise SystemExit('check must not run this file')\n"
+        "from trep_pin.resolvers import Resolver\n"
+        "class Mine(Resolver):\n"
+        "    def __init__(self, beta=1.0):\n"
+        "        self.beta = beta\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        raise NotImplementedError\n"
+    )
+    sweep = {"parameters": {"resolver.params.beta": {"values": [1.0, 2.0]}}}
+    good = recipe_file(
+        tmp_path, sweep, name="g", resolver={"name": "mine.py:Mine"}, gains__b_b=None
+    )
+    assert main(["check", str(good)]) == 0
+    assert "a sweep of 2 points" in capsys.readouterr().out

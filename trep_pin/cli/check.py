@@ -18,10 +18,17 @@ def add_subcommand(subparsers) -> None:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    """Build each recipe; a resolver of user code is read, not run."""
+    """Build each recipe (and check its sweep's values); a resolver of user code is read,
+    not run."""
     from ..recipe import build_experiment, load_recipe
 
     for path in args.recipes:
-        exp = build_experiment(load_recipe(path), import_code=False)
-        print(f"{path}: ok - {exp.robot!r}, {exp.resolver!r}, {exp.path!r}")
+        recipe = load_recipe(path)
+        exp = build_experiment(recipe, import_code=False)
+        swept = ""
+        if "sweep" in recipe.raw:  # its values, as trep-pin sweep checks them before a run
+            from ..sweep import plan_sweep
+
+            swept = f", a sweep of {len(plan_sweep(recipe, import_code=False).points)} points"
+        print(f"{path}: ok - {exp.robot!r}, {exp.resolver!r}, {exp.path!r}{swept}")
     return 0

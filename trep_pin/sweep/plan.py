@@ -197,14 +197,18 @@ def _point_error(exc: RecipeError, recipe: Recipe, key: str, where: str) -> Reci
     return RecipeError(recipe.source, key, f"{where}: {msg}")
 
 
-def plan_sweep(recipe: Recipe) -> SweepPlan:
+def plan_sweep(recipe: Recipe, import_code: bool = True) -> SweepPlan:
     """Expand and check a recipe's sweep, before anything runs.
 
     Every value of every parameter (the two ends of a ``range``) is applied
-    alone to the recipe, which re-validates types and values; the base
-    recipe and the first point are built (model, path, resolver).  A point
-    that fails only in combination (e.g. an unreachable start) runs as a
-    row with status ``invalid``.
+    alone to the recipe, which re-validates types and values, and built
+    (model, path, resolver; user code read, not run): an error about the
+    value's own key refuses the sweep.  The base recipe and the first point
+    are built.  A point that fails only in combination (e.g. a start that
+    another value puts beyond the path) runs as a row with status ``invalid``.
+
+    ``import_code=False`` (``trep-pin check``) reads a resolver of user code
+    without running it, as :func:`~trep_pin.recipe.build_experiment` does.
 
     Raises:
         RecipeError: No sweep section, or a value the recipe does not take.
@@ -217,9 +221,9 @@ def plan_sweep(recipe: Recipe) -> SweepPlan:
     params = tuple(sw["parameters"])
     points = _points(recipe)
     _check_values(recipe, params, points)
-    exp = build_experiment(recipe)
+    exp = build_experiment(recipe, import_code)
     try:
-        build_experiment(recipe.with_overrides(points[0].overrides))
+        build_experiment(recipe.with_overrides(points[0].overrides), import_code)
     except RecipeError as exc:
         raise _point_error(exc, recipe, "sweep.parameters", f"at {points[0].overrides}") from None
 
@@ -245,12 +249,21 @@ def _check_values(recipe: Recipe, params: tuple[str, ...], points: tuple[Point, 
         if "range" in sw["parameters"][key]:  # numbers between two ends: check the ends
             values = {"lo": min(values.values()), "hi": max(values.values())}
         for value in values.values():
-            try:
-                recipe.with_overrides({key: value})
+            try:  # the value's types and ranges, then what building it checks of the value
+                build_experiment(recipe.with_overrides({key: value}), import_code=False)
             except RecipeError as exc:
+                if exc.key == "sweep" or not _about(exc.key, key):
+                    continue  # an error of the value with the others: its point is invalid
                 raise _point_error(
                     exc, recipe, f"sweep.parameters.{key}", f"value {value!r}"
                 ) from None
+
+
+def _about(error_key: str, key: str) -> bool:
+    """Whether an error at ``error_key`` is about the swept ``key`` (the same key, one
+    within it, or the list or section it is an entry of: ``initial.q_deg`` for
+    ``initial.q_deg.1``)."""
+    return any(a == b or a.startswith(b + ".") for a, b in ((error_key, key), (key, error_key)))
 
 
 def _definition(recipe: Recipe, files: tuple[dict, ...]) -> dict:
