@@ -932,3 +932,19 @@ def test_check_refuses_what_the_sweep_would_refuse_and_runs_no_code(tmp_path, ca
     )
     assert main(["check", str(good)]) == 0
     assert "a sweep of 2 points" in capsys.readouterr().out
+
+
+def test_a_ray_that_cannot_start_is_one_line(monkeypatch):
+    """``ray.init`` refusing its address (no Ray Client, nothing listening) is an error of
+    ``--ray-address``, not a traceback."""
+    ray = pytest.importorskip("ray")
+    from trep_pin.sweep.backends import make_backend
+
+    def refuse(address=None, **kwargs):
+        raise ConnectionError(f"nothing listens at\n {address}")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", refuse)
+    with pytest.raises(TrepPinError, match=r"--ray-address: could not start or reach Ray at "
+                       r"ray://127\.0\.0\.1:1: nothing listens at ray://127\.0\.0\.1:1$"):  # fmt: skip
+        make_backend("ray", ray_address="ray://127.0.0.1:1")

@@ -111,7 +111,15 @@ class RayBackend:
         self._ray = ray
         self._owned = not ray.is_initialized()
         if self._owned:
-            ray.init(address=address, log_to_driver=False)
+            try:
+                ray.init(address=address, log_to_driver=False)
+            except (ConnectionError, ValueError, RuntimeError, OSError) as exc:
+                where = f"at {address}" if address else "on this machine"
+                raise TrepPinError(
+                    f"--ray-address: could not start or reach Ray {where}: "
+                    f"{' '.join(str(exc).split())}",
+                    field="ray_address",
+                ) from None
         self._remote = ray.remote(num_cpus=1)(run_point)
         self.slots = int(slots or max(1, int(ray.cluster_resources().get("CPU", 1))))
         self.address = address or ("a local Ray" if self._owned else "the running Ray")
