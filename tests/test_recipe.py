@@ -177,6 +177,21 @@ BAD = {
     ),
     "bad axis": ({"robot__task__axes": ["x", "w"]}, r"robot\.task\.axes", "'x', 'y', 'z'"),
     "unknown resolver": ({"resolver__name": "magic"}, r"resolver\.name", "pinv_sc"),
+    "a resolver file without its class": (
+        {"resolver__name": "mine.py"},
+        r"resolver\.name",
+        "expected the file and the name in it, 'mine.py:Name'",
+    ),
+    "rest of the wrong length, unused": (
+        {"resolver__params": {"rest": [1, 2]}},
+        r"resolver\.params",
+        "rest: expected 3 finite joint values",
+    ),
+    "rest not numbers": (
+        {"resolver__params": {"rest": [1, 2, "a"]}},
+        r"resolver\.params",
+        "rest: expected 3 finite joint values",
+    ),
     "compared resolver's unknown parameter": (
         {"compare": {"resolvers": ["pinv", {"name": "pinv_sc", "params": {"zz": 1}}]}},
         r"compare\.resolvers\[1\]\.params",

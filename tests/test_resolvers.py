@@ -140,7 +140,7 @@ def test_exact_singular_J_vs_gives_non_finite(robot):
 
 
 def test_exact_refuses_a_task_with_no_redundancy_left():
-    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "z")))
+    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")))
     assert (robot3.n, robot3.m, robot3.k) == (3, 3, 1)
     with pytest.raises(ResolverError, match=r"must be square.*n = 3.*m = 3.*k = 1"):
         make_resolver("exact").setup(robot3, DT, GAINS)
@@ -295,7 +295,7 @@ def test_pinv_sc_zero_deflection_is_pinv(robot, kin):
 
 
 def test_pinv_sc_refuses_no_redundancy():
-    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "z")))
+    robot3 = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")))
     with pytest.raises(ResolverError, match=r"no redundancy.*n = 3.*m = 3"):
         make_resolver("pinv_sc").setup(robot3, DT, GAINS)
 
@@ -911,10 +911,11 @@ def test_qp_at_an_active_bound_is_the_constrained_optimum(robot, side, scale):
     assert np.all(dq[:2] > lb[:2]) and np.all(dq[:2] < ub[:2])  # only joint 3 is on a bound
 
 
-@pytest.mark.parametrize("axes", [("x", "y", "rz"), ("x", "y", "z", "rz")])
-def test_exact_refuses_an_arm_without_redundancy(axes):
-    """n = m and n < m: no null space for eq. (7)."""
-    robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", axes))
+@pytest.mark.parametrize("locked", [{}, {"joint3": 0.0}])
+def test_exact_refuses_an_arm_without_redundancy(locked):
+    """n = m and n < m (joint 3 held): no null space for eq. (7)."""
+    robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y", "rz")),
+                            locked_joints=locked)  # fmt: skip
     assert robot.n <= robot.m
     with pytest.raises(ResolverError, match="exact: no redundancy left"):
         setup(robot, "exact")

@@ -33,6 +33,8 @@ __all__ = [
 
 
 def _parts(spec: str, what: str, error: type[TrepPinError]) -> tuple[str, str]:
+    if spec.endswith(".py") and ":" not in spec:
+        raise error(f"{what} {spec!r}: expected the file and the name in it, '{spec}:Name'")
     parts = split_spec(spec)
     if parts is None:
         raise error(

@@ -131,6 +131,7 @@ def posture_terms(robot: Robot, rest=None) -> tuple[np.ndarray, np.ndarray] | No
     Raises:
         ResolverError: ``rest`` not one finite value per arm joint (``field="params"``).
     """
+    q_rest = None if rest is None else rest_posture(robot, rest)
     if robot.n <= robot.m + robot.k:
         return None
     half = 0.5 * (robot.q_max - robot.q_min)
@@ -140,16 +141,28 @@ def posture_terms(robot: Robot, rest=None) -> tuple[np.ndarray, np.ndarray] | No
         q_r = 0.5 * (np.where(bounded, robot.q_max, 0.0) + np.where(bounded, robot.q_min, 0.0))
         given = bounded
     else:
-        q_r = np.asarray(rest, dtype=float)
-        if q_r.shape != (robot.n,) or not np.all(np.isfinite(q_r)):
-            raise ResolverError(
-                f"pinv_sc: rest: expected {robot.n} finite joint values "
-                f"({list(robot.arm_joints)}), got {rest!r}",
-                field="params",
-            )
-        given = np.ones(robot.n, dtype=bool)
+        q_r, given = q_rest, np.ones(robot.n, dtype=bool)
     w = np.where(bounded, 1.0 / np.where(bounded, half, 1.0) ** 2, 1.0) * given
     return q_r, (w / w[w > 0].mean() if np.any(w > 0) else w)
+
+
+def rest_posture(robot: Robot, rest) -> np.ndarray:
+    """``rest`` as one finite value per arm joint.
+
+    Raises:
+        ResolverError: Anything else (``field="params"``).
+    """
+    try:
+        q_r = np.asarray(rest, dtype=float)
+    except (TypeError, ValueError):
+        q_r = None
+    if q_r is None or q_r.shape != (robot.n,) or not np.all(np.isfinite(q_r)):
+        raise ResolverError(
+            f"pinv_sc: rest: expected {robot.n} finite joint values "
+            f"({list(robot.arm_joints)}), got {rest!r}",
+            field="params",
+        )
+    return q_r
 
 
 @register_resolver("pinv")
@@ -244,6 +257,8 @@ class PinvSC(Resolver):
                 field="params",
             )
         self._cofactor = robot.n - robot.m == 1 and robot.k == 1 and not self._projector
+        if self.rest is not None:  # checked where no posture term uses it, too
+            rest_posture(robot, self.rest)
         self._posture = posture_terms(robot, self.rest) if self.posture_gain > 0 else None
 
     def reset(self) -> None:
