@@ -468,3 +468,13 @@ def test_a_command_imports_only_the_libraries_it_uses(tmp_path, argv, expected):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split("\n")[-2] == expected
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "sweep"])
+def test_an_empty_out_folder_is_refused(tmp_path, capsys, command):
+    """``--out ''`` would write into the current folder without a word."""
+    recipe = short_recipe(tmp_path, "short")
+    with pytest.raises(SystemExit) as info:
+        main([command, str(recipe), "--out", " "])
+    assert info.value.code == 2
+    assert "argument --out: expected a folder, got ' '" in capsys.readouterr().err

@@ -948,3 +948,12 @@ def test_a_ray_that_cannot_start_is_one_line(monkeypatch):
     with pytest.raises(TrepPinError, match=r"--ray-address: could not start or reach Ray at "
                        r"ray://127\.0\.0\.1:1: nothing listens at ray://127\.0\.0\.1:1$"):  # fmt: skip
         make_backend("ray", ray_address="ray://127.0.0.1:1")
+
+
+def test_a_worker_count_past_the_machine_is_refused():
+    from trep_pin.sweep.backends import MAX_WORKERS_PER_CPU, make_backend
+
+    most = max(MAX_WORKERS_PER_CPU * (os.cpu_count() or 1), 64)
+    with pytest.raises(TrepPinError, match=rf"--workers: {most + 1} processes .* at most {most}"):
+        make_backend("local", most + 1)
+    assert make_backend("local", 2).slots == 2

@@ -7,6 +7,8 @@ import argparse
 import math
 from pathlib import Path
 
+from ..folders import folder_argument
+
 
 def scale_factor(text: str) -> float:
     """A deflection scale factor: a finite number >= 1."""
@@ -26,7 +28,7 @@ def add_recipes(parser: argparse.ArgumentParser, help: str | None = "YAML recipe
 
 def add_out(parser: argparse.ArgumentParser, help: str, default: Path | None = None) -> None:
     """The ``--out DIR`` option."""
-    parser.add_argument("--out", type=Path, default=default, help=help)
+    parser.add_argument("--out", type=folder_argument, default=default, help=help)
 
 
 def add_deflection_scale(parser: argparse.ArgumentParser) -> None:

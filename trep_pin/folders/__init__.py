@@ -37,7 +37,7 @@ of a file or a folder) and :mod:`~trep_pin.folders.output`
 from .atomic import atomic_file, is_temporary, write_text_atomic
 from .errors import FolderError, FolderInUse, WriteError
 from .lock import FolderLock, LockHolder
-from .names import INCOMPLETE, REPLACED, check_target, name_problem
+from .names import INCOMPLETE, REPLACED, check_target, folder_argument, name_problem
 from .output import (
     COMPARE_MARKER,
     PREVIEW_MARKER,
@@ -64,6 +64,7 @@ __all__ = [
     "atomic_file",
     "check_target",
     "is_temporary",
+    "folder_argument",
     "name_problem",
     "write_text_atomic",
 ]

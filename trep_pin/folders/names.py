@@ -9,12 +9,13 @@ says whether a path can be an output folder.
 
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 
 from .errors import FolderError
 
-__all__ = ["INCOMPLETE", "REPLACED", "check_target", "name_problem"]
+__all__ = ["INCOMPLETE", "REPLACED", "check_target", "folder_argument", "name_problem"]
 
 #: Suffix of the folder being written, and of an earlier one being replaced.
 INCOMPLETE = ".incomplete"
@@ -75,3 +76,11 @@ def check_target(path: Path | str) -> Path:
             given, f"{given}: not usable as an output folder: its name {problem}; choose another"
         )
     return target
+
+
+def folder_argument(text: str) -> Path:
+    """An ``--out`` folder of the command line (an ``argparse`` type): not an empty name,
+    which would be the current folder, unsaid."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a folder, got {text!r}")
+    return Path(text)

@@ -154,12 +154,22 @@ class RayBackend:
             self._ray.shutdown()
 
 
+#: The local backend's processes, at most this many per CPU (or 64).
+MAX_WORKERS_PER_CPU = 8
+
+
 def make_backend(name: str, workers: int | None = None, ray_address: str | None = None):
     """A backend by name, ``local`` or ``ray``."""
     if ray_address is not None and name != "ray":
         raise TrepPinError("--ray-address is for --backend ray")
     if workers is not None and workers < 1:
         raise TrepPinError(f"--workers: expected at least 1, got {workers}")
+    cpus = os.cpu_count() or 1
+    if name == "local" and workers is not None and workers > max(MAX_WORKERS_PER_CPU * cpus, 64):
+        raise TrepPinError(
+            f"--workers: {workers} processes on a machine of {cpus} CPUs; expected at most "
+            f"{max(MAX_WORKERS_PER_CPU * cpus, 64)} ({MAX_WORKERS_PER_CPU} per CPU, or 64)"
+        )
     if name == "local":
         return LocalBackend(workers)
     if name == "ray":

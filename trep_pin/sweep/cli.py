@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..exceptions import TrepPinError
-from ..folders import name_problem
+from ..folders import folder_argument, name_problem
 from ..signals import exit_status, signal_name
 
 
@@ -22,7 +22,10 @@ def add_subcommand(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("recipe", type=Path, help="YAML recipe with a sweep section")
     p.add_argument(
-        "--out", type=Path, default=None, help="sweep folder (default: runs/sweep-<recipe name>)"
+        "--out",
+        type=folder_argument,
+        default=None,
+        help="sweep folder (default: runs/sweep-<recipe name>)",
     )
     p.add_argument(
         "--workers",
