@@ -709,9 +709,11 @@ def test_rk4_warns_past_its_stability_limit_only(robot):
 
 def test_auto_substeps_stop_at_their_maximum(robot):
     """A servo a thousand times stiffer than the default asks for about 300 sub-steps of
-    the implicit step: "auto" takes 64 (AUTO_MAX_SUBSTEPS), not more; with no servo, one."""
+    the implicit step: "auto" takes 64 (AUTO_MAX_SUBSTEPS), not more, and says so; with no
+    servo, one."""
     stiff = Simulator(robot, servo=Servo(bandwidth=150e3))
-    stiff.reset([0.0], Q0)
+    with pytest.warns(UserWarning, match=r"the servo's stiffness asks 333 sub-steps.*takes 64"):
+        stiff.reset([0.0], Q0)
     assert stiff.substeps == 64 and stiff.h == pytest.approx(1e-3 / 64, rel=1e-15)
     free = Simulator(robot, servo=None)
     free.reset([0.0], Q0)
