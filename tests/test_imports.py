@@ -33,6 +33,7 @@ LAYERS = [
         "redundancy",
         "kinematics",
         "robot",
+        "reach",
         "arm_urdf",
         "composition",
         "mount",

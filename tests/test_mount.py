@@ -142,7 +142,9 @@ def test_composed_urdf_loads_alone_in_yourdfpy_and_pinocchio(tmp_path):
 
 def test_mount_pose_places_the_arm(tmp_path):
     xyz, rpy = np.array([0.01, -0.02, 0.03]), np.array([0.1, -0.2, 0.3])
-    robot = mount(ARM_4R, Mount(("x",), 200.0, mass=0.5, xyz=xyz, rpy=rpy), Task("link0"))
+    robot = mount(
+        ARM_4R, Mount(("x",), 200.0, mass=0.5, xyz=xyz, rpy=rpy), Task("tip")
+    )  # link0 is read below
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.full_q([0.0], np.zeros(4)))
     placement = data.oMf[robot.model.getFrameId("link0")]

@@ -225,6 +225,7 @@ BAD = {
     "q and q_deg": ({"initial__q": [1, 2, 3]}, r"initial\.q_deg", "not both"),
     "start outside limits": ({"initial__q_deg": [139, -53, -175]}, r"initial", "unreachable start"),
     "path away from the tip": ({"path__centre": [0.5, 0.5]}, "path", "unreachable start"),
+    "path beyond reach": ({"path__radius": 0.25}, r"path", "unreachable path: at t = "),
     "K wrong shape": ({"gains__K": [1, 2, 3]}, r"gains\.K", "2x2"),
     "g_b wrong shape": ({"gains__g_b": [[1, 0], [0, 1]]}, r"gains\.g_b", "1x1"),
     "integrator": ({"simulation__integrator": "euler"}, r"simulation\.integrator", "rk4"),

@@ -17,10 +17,12 @@ import numpy as np
 from .equilibrium import EQUILIBRIUM_MODES, static_equilibrium
 from .exceptions import DimensionError, SimulationError
 from .limits import LimitGuard
-from .paths import ReferencePath
+from .paths import ReferencePath, sample_many
+from .reach import reach_bound
 from .resolvers.base import Gains, Resolver
 from .robot import Robot
 from .simulation import Simulator
+from .task import POSITION_AXES
 from .validity import ValidityCriteria
 
 __all__ = ["Experiment", "Limits", "SensorNoise"]
@@ -204,6 +206,32 @@ class Experiment:
                 f"unreachable start: the path starts at {pd0.round(4).tolist()} m but the end "
                 f"tip starts at {p0.round(4).tolist()} m ({gap * 1e3:.1f} mm apart, tolerance "
                 f"{self.start_tolerance * 1e3:.1f} mm); move the path or the initial q",
+                field="path",
+            )
+        self._check_reach()
+
+    def _check_reach(self) -> None:
+        """Every point of the path (400 along it) within :func:`~trep_pin.reach.reach_bound`
+        in the task's position axes; a path whose code raises is left to the run."""
+        r = self.robot
+        axes = [a for a in r.task.axes if a in POSITION_AXES]
+        if not axes:
+            return
+        origin, radius = reach_bound(r)
+        t = np.linspace(0.0, self.duration, 400)
+        try:
+            pd = sample_many(self.path, t)[0][:, r.task.position_index]
+        except Exception:  # noqa: BLE001 - the path's own error, at its step in the run
+            return
+        rows = [POSITION_AXES.index(a) for a in axes]
+        far = np.linalg.norm(pd - origin[rows], axis=1)
+        worst = int(np.argmax(far))
+        if far[worst] > radius * (1.0 + 1e-9) + 1e-9:
+            raise SimulationError(
+                f"unreachable path: at t = {t[worst]:.3g} s it is at "
+                f"{np.round(pd[worst], 4).tolist()} m, {far[worst]:.4g} m from the first "
+                f"joint of the chain to {r.task.frame!r}, beyond the {radius:.4g} m its links "
+                "and travels can reach",
                 field="path",
             )
 
