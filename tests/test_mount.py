@@ -256,7 +256,7 @@ def _locked_free_vibration(robot: Robot, q: np.ndarray, mode: np.ndarray, durati
 @pytest.mark.parametrize("axes", [("x", "y"), ("x", "rz")], ids=["xy", "x-rz"])
 def test_base_modes_with_the_arm_locked(axes):
     stiffness = [[200.0, 20.0], [20.0, 300.0]] if axes == ("x", "y") else [[200.0, 0.0], [0.0, 8.0]]
-    robot = arm_4r(axes, stiffness=stiffness, damping=[0.0, 0.0], inertia=[1e-3, 1e-3, 5e-3])
+    robot = arm_4r(axes, stiffness=stiffness, damping=[0.0, 0.0], inertia=[3e-3, 3e-3, 5e-3])
     q = np.radians([117.0, -40.0, -35.0, -25.0])
     H_b = robot.kinematics(static_equilibrium(robot, q).xi, q).H_b
     w2, modes = np.linalg.eig(np.linalg.solve(H_b, robot.K_b))  # ω² = eig(H_b⁻¹ K_b)
@@ -656,7 +656,7 @@ def test_base_inertia_is_placed_as_the_mount_parameters_say(q_deg):
     rotational inertia with off-diagonal terms, as given) plus the arm's: a centre of mass at
     -com, inertia axes swapped or transposed, or a wrong parallel-axis term each show."""
     m, c = 0.7, np.array([0.03, -0.02, 0.05])
-    I_c = np.array([[2e-3, 3e-4, -2e-4], [3e-4, 3e-3, 1e-4], [-2e-4, 1e-4, 5e-3]])
+    I_c = np.array([[2e-3, 3e-4, -2e-4], [3e-4, 3e-3, 1e-4], [-2e-4, 1e-4, 4e-3]])
     axes = ("x", "y", "z", "rx", "ry", "rz")
     robot = arm_4r(axes, mass=m, com=c.tolist(), inertia=I_c.tolist(),
                    stiffness=[200.0] * 6, damping=[0.0] * 6)  # fmt: skip
