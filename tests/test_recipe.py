@@ -156,6 +156,7 @@ BAD = {
     "missing section": ({"path": None}, "path", "missing section"),
     "missing required key": ({"robot__task__frame": None}, r"robot\.task\.frame", "missing"),
     "missing URDF": ({"robot__urdf": "/nonexistent/robot.urdf"}, r"robot\.urdf", "not found"),
+    "URDF a folder": ({"robot__urdf": "."}, r"robot\.urdf", "is a folder; expected a URDF file"),
     "joint does not exist": ({"robot__base__joints": ["base_y"]}, r"robot\.base\.joints", "base_y"),
     "frame does not exist": ({"robot__task__frame": "gripper"}, r"robot\.task\.frame", "gripper"),
     "bad axis": ({"robot__task__axes": ["x", "w"]}, r"robot\.task\.axes", "'x', 'y', 'z'"),

@@ -56,6 +56,8 @@ def _parse(path: Path) -> tuple[yourdfpy.URDF, ET.Element]:
     """The URDF as yourdfpy loads it, and its XML root."""
     import yourdfpy
 
+    if path.is_dir():
+        raise MountError("urdf", f"{path} is a folder; expected a URDF file")
     if not path.is_file():
         raise MountError("urdf", f"{path}: URDF file not found")
     try:

@@ -110,6 +110,8 @@ def resolve(uri: str | PurePath, what: str = "file") -> Path:
         )
         raise ModelError(f"{uri}: package {package!r} not found{hint}; looked in {roots}")
     path = folder / inner
+    if path.is_dir():
+        raise ModelError(f"{uri}: {path} is a folder; expected a {what} file")
     if not path.is_file():
         raise ModelError(f"{uri}: {what} not found: no file {path}")
     return path

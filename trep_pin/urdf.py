@@ -69,6 +69,8 @@ def load_model(
             limited joint cannot be, or Pinocchio cannot build the model.
     """
     path = packages.resolve(urdf, "URDF")  # a path, or a package:// URI
+    if path.is_dir():
+        raise ModelError(f"{path} is a folder; expected a URDF file", field="urdf")
     if not path.is_file():
         raise ModelError(f"{path}: URDF file not found", field="urdf")
     try:

@@ -79,6 +79,8 @@ def build_robot(recipe: Recipe) -> Robot:
         urdf = Path(rb["urdf"])
         if not urdf.is_absolute():
             urdf = recipe.base_dir / urdf
+    if urdf.is_dir():
+        raise RecipeError(src, "robot.urdf", f"{urdf} is a folder; expected a URDF file")
     if not urdf.is_file():
         raise RecipeError(src, "robot.urdf", f"URDF file {urdf} not found")
     base = rb["base"]
