@@ -321,6 +321,27 @@ def test_base_joint_without_compliance(tmp_path):
     np.testing.assert_array_equal(robot.K_b, [[191.0]])
 
 
+def test_compliance_without_stiffness_or_damping(tmp_path):
+    """Each of stiffness and damping comes from <compliance> or is given: no default 0."""
+    element = '<compliance stiffness="191.0" damping="0.33"/>'
+    path = tmp_path / "soft.urdf"
+    path.write_text(TREP_R_URDF.read_text().replace(element, '<compliance damping="0.33"/>'))
+    with pytest.raises(ModelError) as info:
+        Robot.from_urdf(path, ["base_x"], Task("tip"))
+    assert str(info.value).startswith(
+        f"{path}: base joint 'base_x' has a <compliance> element without stiffness"
+    )
+    assert "base.stiffness" in str(info.value) and info.value.field == "base.joints"
+    robot = Robot.from_urdf(path, ["base_x"], Task("tip"), stiffness=150.0)  # given instead
+    np.testing.assert_array_equal(robot.K_b, [[150.0]])
+    np.testing.assert_array_equal(robot.D_b, [[0.33]])
+    path.write_text(TREP_R_URDF.read_text().replace(element, '<compliance stiffness="191.0"/>'))
+    with pytest.raises(ModelError, match=r"'base_x' has a <compliance> element without damping"):
+        Robot.from_urdf(path, ["base_x"], Task("tip"))
+    path.write_text(TREP_R_URDF.read_text().replace('stiffness="191.0"', 'stiffness="0"'))
+    np.testing.assert_array_equal(Robot.from_urdf(path, ["base_x"], Task("tip")).K_b, [[0.0]])
+
+
 def test_bad_compliance_values(tmp_path):
     path = tmp_path / "bad.urdf"
     path.write_text(TREP_R_URDF.read_text().replace('stiffness="191.0"', 'stiffness="soft"'))

@@ -28,7 +28,7 @@ from .exceptions import DimensionError, ModelError
 from .kinematics import Kinematics, update
 from .redundancy import algorithmic_measure, cofactor_null_vector, minor_columns
 from .task import Task
-from .urdf import load_model
+from .urdf import base_compliance, load_model
 
 __all__ = ["Kinematics", "Robot"]
 
@@ -179,6 +179,9 @@ class Robot:
 
         Stiffness and damping default to the joints' ``<compliance>``
         elements (see :func:`trep_pin.urdf.read_compliance`); a value given here wins.
+        Each must come from one or the other: a base joint without
+        ``<compliance>``, or whose element lacks an attribute that is not
+        given here, is an error (``stiffness="0"`` is a joint without spring).
 
         ``masses`` (``{link name: mass [kg]}``) replaces the ``<inertial>``
         mass of those links and scales their rotational inertia by the same
@@ -206,20 +209,9 @@ class Robot:
         model, path, compliance, locks = load_model(
             urdf, base_joints, masses, locked_joints, joint_limits
         )
-        for b in base_joints:
-            if b in compliance:
-                continue
-            if b in model.names and (stiffness is None or damping is None):
-                raise ModelError(
-                    f"{path}: base joint {b!r} has no <compliance stiffness=.. damping=../> "
-                    "element; give stiffness and damping in the recipe (base.stiffness, "
-                    "base.damping)",
-                    field="base.joints",
-                )
-        if stiffness is None:
-            stiffness = [compliance.get(b, (0.0, 0.0))[0] for b in base_joints]
-        if damping is None:
-            damping = [compliance.get(b, (0.0, 0.0))[1] for b in base_joints]
+        stiffness, damping = base_compliance(
+            compliance, base_joints, stiffness, damping, path, set(model.names)
+        )
         return cls(model, base_joints, task, stiffness, damping, source=path, locked_joints=locks)
 
     # ------------------------------------------------------------ dimensions

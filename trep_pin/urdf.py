@@ -31,6 +31,7 @@ from .meshes import warn_missing_meshes
 
 __all__ = [
     "LoadedModel",
+    "base_compliance",
     "check_moving_inertia",
     "load_model",
     "read_compliance",
@@ -44,13 +45,14 @@ class LoadedModel(NamedTuple):
     Attributes:
         model: The Pinocchio model (locked joints reduced away).
         path: The URDF file.
-        compliance: ``{joint: (stiffness, damping)}`` of its ``<compliance>`` elements.
+        compliance: ``{joint: (stiffness, damping)}`` of its ``<compliance>`` elements
+            (None where an attribute is not given).
         locks: ``{joint: value}`` of the joints held fixed, mimics included.
     """
 
     model: pin.Model
     path: Path
-    compliance: dict[str, tuple[float, float]]
+    compliance: dict[str, tuple[float | None, float | None]]
     locks: dict[str, float]
 
 
@@ -110,12 +112,14 @@ def load_model(
     return LoadedModel(model, path, compliance, locks)
 
 
-def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
+def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float | None, float | None]]:
     """Read ``<compliance stiffness=".." damping=".."/>`` elements of URDF joints.
 
     This element is trep-pin's one place for the stiffness [N/m or N m/rad]
     and damping [N s/m or N m s/rad] of a compliant joint; other URDF tools
-    ignore it.  Returns ``{joint name: (stiffness, damping)}``.
+    ignore it.  Returns ``{joint name: (stiffness, damping)}``, None for an
+    attribute the element does not give (it has no default: a base joint
+    needs both, from the URDF or the recipe).
     """
     path = Path(urdf_path)
     try:
@@ -125,7 +129,7 @@ def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
     return _compliance(root, path)
 
 
-def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float, float]]:
+def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float | None, float | None]]:
     """:func:`read_compliance` of a parsed URDF (``path`` for messages)."""
     out = {}
     for joint in root.iter("joint"):
@@ -134,13 +138,55 @@ def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float, float]]:
             continue
         name = joint.get("name")
         try:
-            out[name] = (float(c.get("stiffness", "0")), float(c.get("damping", "0")))
+            out[name] = tuple(
+                float(c.get(key)) if c.get(key) is not None else None
+                for key in ("stiffness", "damping")
+            )
         except ValueError as exc:
             raise ModelError(
                 f"{path}: joint {name!r}: <compliance> stiffness and damping must be numbers",
                 field="base.joints",
             ) from exc
     return out
+
+
+def base_compliance(
+    compliance: Mapping[str, tuple[float | None, float | None]],
+    base_joints: tuple[str, ...],
+    stiffness,
+    damping,
+    path: Path,
+    joints: set[str],
+) -> tuple:
+    """The base stiffness and damping: those given, else the ``<compliance>`` elements'.
+
+    Each must come from one or the other: a base joint (among ``joints``, the
+    model's) without ``<compliance>``, or whose element lacks an attribute
+    that is not given, is an error naming the joint and the attribute.
+    """
+    given = {"stiffness": stiffness, "damping": damping}
+    for b in base_joints:
+        for i, key in enumerate(given):
+            if (
+                b not in joints
+                or given[key] is not None
+                or compliance.get(b, (None,) * 2)[i] is not None
+            ):
+                continue
+            found = (
+                f"has a <compliance> element without {key}; give {key} there"
+                if b in compliance
+                else 'has no <compliance stiffness=".." damping=".."/> element; add one'
+            )
+            raise ModelError(
+                f"{path}: base joint {b!r} {found}, or give {key} in the recipe (base.{key})",
+                field="base.joints",
+            )
+    values = [given[key] for key in given]
+    for i, value in enumerate(values):
+        if value is None:  # a joint that does not exist: Robot names it
+            values[i] = [compliance.get(b, (0.0, 0.0))[i] or 0.0 for b in base_joints]
+    return tuple(values)
 
 
 #: Position limit written for a ``continuous`` joint loaded as revolute [rad];
