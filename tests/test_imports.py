@@ -29,6 +29,8 @@ LAYERS = [
         "collada",
         "meshes",
         "locked_joints",
+        "native_stderr",
+        "urdf_checks",
         "urdf",
         "redundancy",
         "kinematics",

@@ -347,6 +347,39 @@ BAD = {
         r"robot\.urdf",
         r"already has compliant joints \['j1'\].*robot\.base\.joints",
     ),
+    "arm joint limits lower above upper": (
+        lambda tmp: {
+            "urdf": bad_arm(
+                tmp, small_arm().replace('lower="-3" upper="3"', 'lower="3" upper="-3"', 1)
+            )
+        },
+        r"robot\.urdf",
+        r"arm\.urdf: joint 'j1': <limit> lower 3 > upper -3; expected lower <= upper",
+    ),
+    "arm joint without velocity limit": (
+        lambda tmp: {"urdf": bad_arm(tmp, small_arm().replace(' velocity="6"', "", 1))},
+        r"robot\.urdf",
+        r"arm\.urdf: joint 'j1': <limit> without velocity",
+    ),
+    "arm joint to a link that does not exist": (
+        lambda tmp: {
+            "urdf": bad_arm(tmp, small_arm().replace('child link="l2"', 'child link="l9"'))
+        },
+        r"robot\.urdf",
+        r"arm\.urdf: joint 'j2': child link 'l9' does not exist",
+    ),
+    "arm link defined twice": (
+        lambda tmp: {
+            "urdf": bad_arm(tmp, small_arm().replace('<link name="l2">', '<link name="l1">'))
+        },
+        r"robot\.urdf",
+        r"arm\.urdf: link 'l1' is defined twice",
+    ),
+    "arm link that is not a body": (
+        lambda tmp: {"urdf": bad_arm(tmp, small_arm().replace('ixx="1e-6"', 'ixx="1e-3"', 1))},
+        r"robot\.urdf",
+        r"arm\.urdf: link 'l1': <inertial>: the principal moments .* triangle inequality",
+    ),
     "task frame does not exist": (
         lambda tmp: {"task__frame": "gripper"},
         r"robot\.task\.frame",
@@ -384,6 +417,11 @@ BAD = {
         r"robot\.mount\.inertia",
         "negative",
     ),
+    "inertia no body has": (
+        lambda tmp: {"mount__inertia": [1e-3, 1e-3, 5e-3]},
+        r"robot\.mount\.inertia",
+        "triangle inequality",
+    ),
     "bad pose": (
         lambda tmp: {"mount__pose": {"xyz": [0.0, 0.0]}},
         r"robot\.mount\.pose\.xyz",
@@ -415,6 +453,16 @@ BAD = {
         "missing.*robot.mount",
     ),
 }
+
+
+def test_arm_joint_without_speed_limit_warns_naming_the_arm(tmp_path):
+    """velocity="0" is no limit: the warning names the arm's file, the composed one beside it."""
+    arm = bad_arm(tmp_path, small_arm().replace('velocity="6"', 'velocity="0"', 1))
+    with pytest.warns(UserWarning) as caught:
+        robot = mount(arm, Mount(("x",), stiffness=100.0, mass=1.0), Task("l2"))
+    expect = re.escape(f"{arm} (mounted as {robot.source}): joint 'j1': velocity limit 0")
+    assert any(re.match(expect, str(w.message)) for w in caught), [str(w.message) for w in caught]
+    np.testing.assert_array_equal(robot.dq_max, [0.0, 6.0])
 
 
 @pytest.mark.parametrize("changes,key,expect", BAD.values(), ids=BAD.keys())

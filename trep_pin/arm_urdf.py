@@ -1,7 +1,8 @@
 """The arm a mount carries: its URDF loaded with yourdfpy, checked, its names freed.
 
 :func:`load_arm` reads the arm's URDF (a file or a ``package://`` URI) and
-refuses one that does not parse, that yourdfpy finds invalid, or whose
+refuses one that does not parse, that is not a tree of well-formed joints and
+physical bodies (:mod:`trep_pin.urdf_checks`), that yourdfpy finds invalid, or whose
 joints already carry ``<compliance>`` elements (it has a compliant base
 already); :func:`rename_clashes` frees the names the mount generates and
 :func:`root_link` finds the link the base carries.  Errors are
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING
 
 from . import packages
 from .exceptions import ModelError, MountError
+from .urdf_checks import check_inertials, check_tree
 
 if TYPE_CHECKING:  # yourdfpy is imported where it is used: it takes 0.6 s (trimesh)
     import yourdfpy
@@ -68,6 +70,11 @@ def _parse(path: Path) -> tuple[yourdfpy.URDF, ET.Element]:
         raise MountError(
             "urdf", f"{path}: the URDF does not parse: root element <{root.tag}>, expected <robot>"
         )
+    try:  # what Pinocchio would refuse in the composed file, named in the arm's
+        check_tree(root, path)
+        check_inertials(root, path)
+    except ModelError as exc:
+        raise MountError("urdf", str(exc)) from None
     try:
         arm = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
     except Exception as exc:  # yourdfpy raises KeyError, AttributeError, ValueError, ...

@@ -17,6 +17,7 @@ Rerun recording and any other URDF tool see the mounted robot.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from .exceptions import JointLimitError, ModelError, MountError, TrepPinError
 from .linalg import symmetric_matrix
 from .robot import Robot
 from .task import Task
+from .urdf_checks import inertia_problem
 
 __all__ = ["Mount", "MountError", "from_recipe_section", "mount"]
 
@@ -118,6 +120,8 @@ class Mount:
             raise MountError("inertia", str(exc)) from None
         if not np.all(np.isfinite(inertia)):
             raise MountError("inertia", "inertia: expected finite numbers")
+        if inertia_problem(inertia):
+            raise MountError("inertia", f"inertia: {inertia_problem(inertia)}; expected a body's")
         set_(self, "inertia", inertia)
         for key in ("com", "xyz", "rpy"):
             set_(self, key, _vector3(getattr(self, key), key))
@@ -199,22 +203,30 @@ def mount(
     """
     composition = compose(arm_urdf, base)
     path = composition.write(directory)
-    try:
-        return Robot.from_urdf(
-            path,
-            composition.base_joints,
-            task,
-            base.stiffness,
-            base.damping,
-            masses,
-            locked_joints,
-            joint_limits,
-        )
-    except JointLimitError as exc:  # the same error, naming the arm's file
-        raise JointLimitError(f"{arm_urdf} (mounted as {path})", exc.joint, exc.detail) from None
-    except ModelError as exc:  # name the arm's file first, the composed one beside it
-        message = str(exc).replace(f"{path}: ", f"{arm_urdf} (mounted as {path}): ", 1)
-        raise ModelError(message, field=exc.field) from None
+    named = f"{arm_urdf} (mounted as {path})"
+    error = None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            robot = Robot.from_urdf(
+                path,
+                composition.base_joints,
+                task,
+                base.stiffness,
+                base.damping,
+                masses,
+                locked_joints,
+                joint_limits,
+            )
+        except ModelError as exc:
+            error = exc
+    for w in caught:  # the composed file's warnings (zero limits, ...), naming the arm's file
+        warnings.warn(str(w.message).replace(f"{path}: ", f"{named}: ", 1), w.category, 2)
+    if isinstance(error, JointLimitError):  # the same error, naming the arm's file
+        raise JointLimitError(named, error.joint, error.detail) from None
+    if error is not None:  # name the arm's file first, the composed one beside it
+        raise ModelError(str(error).replace(f"{path}: ", f"{named}: ", 1), field=error.field)
+    return robot
 
 
 def from_recipe_section(section: dict) -> Mount:

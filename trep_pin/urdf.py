@@ -1,12 +1,16 @@
 r"""URDF files: reading, editing and loading them into a Pinocchio model.
 
 What :class:`~trep_pin.robot.Robot` and :mod:`trep_pin.mount` need of a URDF
-before it is a model: the ``<compliance stiffness=.. damping=..>`` element of
+before it is a model: a tree of well-formed joints and physical bodies
+(:mod:`trep_pin.urdf_checks`; what else Pinocchio's parser refuses, it says in
+the error: :mod:`trep_pin.native_stderr`), the
+``<compliance stiffness=.. damping=..>`` element of
 compliant joints (trep-pin's one place for them; other tools ignore it),
 link masses replaced, ``continuous`` joints loaded as revolute ones without
 limits, locked joints (and their mimics) held at a value
-(:mod:`trep_pin.locked_joints`), links that are not physical bodies refused, position limits set from a recipe, and a warning
-for the mesh files it names that cannot be found (:mod:`trep_pin.meshes`;
+(:mod:`trep_pin.locked_joints`), position limits set from a recipe, a warning
+for arm joints whose velocity or effort limit is 0 (no limit) and one for the
+mesh files it names that cannot be found (:mod:`trep_pin.meshes`;
 :func:`load_model` puts it together).  Errors are
 :class:`~trep_pin.exceptions.ModelError` whose ``field`` names the recipe key
 they are about (``urdf``, ``masses``, ``locked_joints``, ``base.joints``,
@@ -16,6 +20,7 @@ they are about (``urdf``, ``masses``, ``locked_joints``, ``base.joints``,
 from __future__ import annotations
 
 import math
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
@@ -28,6 +33,8 @@ from . import packages
 from .exceptions import JointLimitError, ModelError
 from .locked_joints import joint_locks, reduce_model
 from .meshes import warn_missing_meshes
+from .native_stderr import captured_stderr, parser_messages
+from .urdf_checks import check_inertials, check_tree, zero_limits
 
 __all__ = [
     "LoadedModel",
@@ -66,9 +73,14 @@ def load_model(
     """Load a URDF whose compliant base joints are in the file (see ``Robot.from_urdf``).
 
     Raises:
-        ModelError: The file is missing or does not parse, a base joint is not
-            prismatic or revolute, a link is not a physical body, a locked or
-            limited joint cannot be, or Pinocchio cannot build the model.
+        ModelError: The file is missing or does not parse, is not a tree of
+            well-formed joints (:func:`~trep_pin.urdf_checks.check_tree`), a base
+            joint is not prismatic or revolute, a link is not a physical body, a
+            locked or limited joint cannot be, or Pinocchio cannot build the model.
+
+    Warns:
+        UserWarning: Arm joints whose ``velocity`` or ``effort`` is 0 (taken as
+            no limit), once per kind; mesh files that cannot be found.
     """
     path = packages.resolve(urdf, "URDF")  # a path, or a package:// URI
     if path.is_dir():
@@ -79,6 +91,7 @@ def load_model(
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise ModelError(f"{path}: cannot read URDF: {exc}", field="urdf") from exc
+    check_tree(root, path)
     compliance = _compliance(root, path)
     kinds = {j.get("name"): j.get("type") for j in root.iter("joint")}
     for b in base_joints:
@@ -91,16 +104,11 @@ def load_model(
     warn_missing_meshes(path)
     if masses:
         _set_masses(root, masses, path)
-    _check_inertials(root, path)
-    continuous = _continuous_to_revolute(root)
+    check_inertials(root, path)
     locks = joint_locks(root, dict(locked_joints or {}), tuple(base_joints), path)
-    try:
-        if not masses and not continuous:
-            model = pin.buildModelFromUrdf(str(path))
-        else:
-            model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
-    except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
-        raise ModelError(f"{path}: Pinocchio cannot build a model: {exc}", field="urdf") from exc
+    _warn_zero_limits(root, path, {*base_joints, *locks})
+    continuous = _continuous_to_revolute(root)
+    model = _build(root, path, rewritten=bool(masses or continuous))
     for name in continuous:
         if model.existJointName(name):
             i = model.joints[model.getJointId(name)].idx_q
@@ -110,6 +118,45 @@ def load_model(
     if joint_limits:
         set_position_limits(model, joint_limits, tuple(base_joints), str(path), locks)
     return LoadedModel(model, path, compliance, locks)
+
+
+def _build(root: ET.Element, path: Path, rewritten: bool) -> pin.Model:
+    """Pinocchio's model of the URDF (of its tree ``root`` where it was ``rewritten``).
+
+    What the URDF parser writes to the standard error stream (its reasons
+    for refusing a file) is captured and goes into the error, or a warning.
+    """
+    with captured_stderr() as out:
+        try:
+            if rewritten:
+                model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
+            else:
+                model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
+            error = exc
+        else:
+            error = None
+    said = "; ".join(parser_messages(out.text))
+    if error is not None:
+        reason = f"the URDF parser says: {said}" if said else str(error)
+        raise ModelError(
+            f"{path}: Pinocchio cannot build a model: {reason}", field="urdf"
+        ) from error
+    if said:
+        warnings.warn(f"{path}: the URDF parser says: {said}", stacklevel=4)
+    return model
+
+
+def _warn_zero_limits(root: ET.Element, path: Path, skip: set[str]) -> None:
+    """Warn once about arm joints whose URDF velocity or effort limit is 0 (no limit)."""
+    for key, joints in zero_limits(root, skip).items():
+        if joints:
+            names = ", ".join(repr(j) for j in joints)
+            warnings.warn(
+                f"{path}: joint{'s' if len(joints) > 1 else ''} {names}: {key} limit 0 taken "
+                "as no limit",
+                stacklevel=4,
+            )
 
 
 def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float | None, float | None]]:
@@ -216,54 +263,6 @@ def _set_masses(root: ET.Element, masses: dict[str, float], path: Path) -> None:
         for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
             if inertia is not None and inertia.get(key) is not None:
                 inertia.set(key, repr(float(inertia.get(key)) * float(mass) / old))
-
-
-def _check_inertials(root: ET.Element, path: Path) -> None:
-    """Refuse a link whose ``<inertial>`` is not a physical body, naming the link.
-
-    Expected: a finite mass >= 0 [kg] and a finite, symmetric positive
-    semi-definite rotational inertia [kg m^2] (a point mass has a zero
-    inertia).  A zero mass is a massless link (a tool or sensor frame, such
-    as the UR arms' ``tool0``) only with a zero inertia.
-    """
-    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        where = f"{path}: link {link.get('name')!r}: <inertial>"
-        el = inertial.find("mass")
-        text = el.get("value", "") if el is not None else "0"
-        el = inertial.find("inertia")
-        given = {k: el.get(k, "0") if el is not None else "0" for k in keys}
-        try:
-            mass = float(text)
-            xx, xy, xz, yy, yz, zz = (float(given[k]) for k in keys)
-        except ValueError:
-            raise ModelError(
-                f"{where}: expected numbers, got mass {text!r} and inertia {given}",
-                field="urdf",
-            ) from None
-        inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-        if not (math.isfinite(mass) and mass >= 0.0 and np.all(np.isfinite(inertia))):
-            raise ModelError(
-                f"{where}: expected a finite mass >= 0 [kg] and a finite inertia, got mass "
-                f"{text} and inertia {given}",
-                field="urdf",
-            )
-        eig = np.linalg.eigvalsh(inertia)
-        if eig.min() < -1e-9 * float(np.abs(eig).max()) - 1e-12:  # beyond rounding
-            raise ModelError(
-                f"{where}: the inertia is not positive semi-definite (eigenvalues "
-                f"{[float(f'{e:.4g}') for e in eig]} kg m^2); expected a physical body",
-                field="urdf",
-            )
-        if mass == 0.0 and np.any(inertia != 0.0):
-            raise ModelError(
-                f"{where}: a zero mass with a nonzero inertia {given}; expected a mass > 0 [kg], "
-                "or a zero inertia for a massless link",
-                field="urdf",
-            )
 
 
 def check_moving_inertia(model: pin.Model, path: Path) -> None:

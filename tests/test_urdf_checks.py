@@ -1,0 +1,191 @@
+"""A URDF checked before Pinocchio reads it: tree, limits, bodies, the parser's own words.
+
+Each case is TREP-R's URDF with one edit; the error names the file, the joint
+or link and what was expected, and nothing reaches the terminal from the C++
+parser (file descriptor 2).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+
+import numpy as np
+import pytest
+from conftest import TREP_R_URDF
+
+from trep_pin import build_experiment, load_recipe
+from trep_pin.exceptions import ModelError, RecipeError
+from trep_pin.limits import JointLimits
+from trep_pin.native_stderr import captured_stderr, parser_messages
+from trep_pin.robot import Robot
+from trep_pin.task import Task
+from trep_pin.urdf_checks import TRIANGLE_TOLERANCE, inertia_problem
+
+JOINT2_LIMIT = '<limit lower="-2.618" upper="2.618" effort="2.0" velocity="6.0"/>'
+LINK2_INERTIA = 'ixx="1e-7" ixy="0" ixz="0" iyy="2.083e-5" iyz="0" izz="2.083e-5"'
+
+
+def edited(tmp_path, old: str, new: str, count: int = 1):
+    text = TREP_R_URDF.read_text()
+    assert old in text
+    path = tmp_path / "trep_r.urdf"
+    path.write_text(text.replace(old, new, count))
+    return path
+
+
+def load(path, **kwargs) -> Robot:
+    return Robot.from_urdf(path, ["base_x"], Task("tip"), **kwargs)
+
+
+BAD = {  # (old text, new text, what the message says after "<file>: ")
+    "lower above upper": (
+        JOINT2_LIMIT,
+        JOINT2_LIMIT.replace('lower="-2.618" upper="2.618"', 'lower="2.618" upper="-2.618"'),
+        "joint 'joint2': <limit> lower 2.618 > upper -2.618; expected lower <= upper",
+    ),
+    "revolute joint without limit": (
+        JOINT2_LIMIT,
+        "",
+        "joint 'joint2': a revolute joint without <limit>; expected <limit",
+    ),
+    "limit without velocity": (
+        JOINT2_LIMIT,
+        JOINT2_LIMIT.replace(' velocity="6.0"', ""),
+        "joint 'joint2': <limit> without velocity",
+    ),
+    "limit without effort": (
+        JOINT2_LIMIT,
+        JOINT2_LIMIT.replace(' effort="2.0"', ""),
+        "joint 'joint2': <limit> without effort",
+    ),
+    "negative velocity": (
+        JOINT2_LIMIT,
+        JOINT2_LIMIT.replace('velocity="6.0"', 'velocity="-6"'),
+        r"joint 'joint2': <limit> velocity -6; expected a number >= 0 \(0: no limit\)",
+    ),
+    "limit not a number": (
+        JOINT2_LIMIT,
+        JOINT2_LIMIT.replace('upper="2.618"', 'upper="lots"'),
+        "joint 'joint2': <limit> upper 'lots'; expected a number",
+    ),
+    "parent link missing": (
+        '<parent link="link1"/>\n    <child link="link2"/>',
+        '<parent link="link9"/>\n    <child link="link2"/>',
+        "joint 'joint2': parent link 'link9' does not exist",
+    ),
+    "child link missing": (
+        '<child link="link2"/>',
+        '<child link="link9"/>',
+        "joint 'joint2': child link 'link9' does not exist",
+    ),
+    "link twice": ('<link name="link2">', '<link name="link1">', "link 'link1' is defined twice"),
+    "joint twice": (
+        '<joint name="joint2" type="revolute">',
+        '<joint name="joint1" type="revolute">',
+        "joint 'joint1' is defined twice",
+    ),
+    "unknown joint type": (
+        '<joint name="joint2" type="revolute">',
+        '<joint name="joint2" type="hinge">',
+        "joint 'joint2': type 'hinge'; expected one of",
+    ),
+    "link with two parents": (
+        '<child link="link2"/>',
+        '<child link="link1"/>',
+        "joint 'joint2': link 'link1' is already the child of joint 'joint1'",
+    ),
+    "inertia no body has": (
+        LINK2_INERTIA,
+        'ixx="1e-3" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"',
+        r"link 'link1': <inertial>: the principal moments \[1e-06, 1e-06, 0.001\] kg m\^2 "
+        "break the triangle inequality",
+    ),
+}
+
+
+@pytest.mark.parametrize("old,new,expect", BAD.values(), ids=BAD.keys())
+def test_bad_urdf_names_file_and_joint_or_link(tmp_path, capfd, old, new, expect):
+    path = edited(tmp_path, old, new)
+    with pytest.raises(ModelError) as info:
+        load(path)
+    assert re.match(re.escape(f"{path}: ") + expect, str(info.value)), str(info.value)
+    assert info.value.field == "urdf"
+    assert capfd.readouterr().err == ""  # no line of the C++ parser on the terminal
+
+
+def test_what_only_the_parser_refuses_is_in_the_error_not_on_the_terminal(tmp_path, capfd):
+    path = edited(
+        tmp_path,
+        '<axis xyz="0 0 1"/>\n    <limit lower="-2.618"',
+        '<axis xyz="0 0 a"/>\n    <limit lower="-2.618"',
+    )
+    with pytest.raises(ModelError) as info:
+        load(path)
+    msg = str(info.value)
+    assert msg.startswith(f"{path}: Pinocchio cannot build a model: the URDF parser says: "), msg
+    assert "Malformed axis element for joint [joint2]" in msg
+    assert "at line" not in msg  # the parser's own source lines are left out
+    assert capfd.readouterr().err == ""
+
+
+def test_recipe_names_the_urdf_and_the_joint(tmp_path):
+    """`trep-pin check` of a recipe whose URDF has joint limits lower > upper: the key is
+    robot.urdf, and the message names the URDF and the joint (not a key `lower`)."""
+    urdf = edited(tmp_path, JOINT2_LIMIT, JOINT2_LIMIT.replace('lower="-2.618"', 'lower="2.7"'))
+    recipe = (TREP_R_URDF.parents[1] / "recipes" / "trep_r_pinv_sc.yaml").read_text()
+    path = tmp_path / "recipe.yaml"
+    path.write_text(recipe.replace("../robots/trep_r.urdf", urdf.name))
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(path))
+    assert info.value.key == "robot.urdf"
+    assert f"{urdf}: joint 'joint2': <limit> lower 2.7 > upper 2.618" in str(info.value)
+
+
+def test_zero_velocity_or_effort_is_no_limit_with_one_warning(tmp_path):
+    path = edited(tmp_path, 'effort="2.0" velocity="6.0"', 'effort="0" velocity="0"', count=2)
+    with pytest.warns(UserWarning) as caught:
+        robot = load(path)
+    messages = [str(w.message) for w in caught]
+    assert f"{path}: joints 'joint1', 'joint2': velocity limit 0 taken as no limit" in messages
+    assert f"{path}: joints 'joint1', 'joint2': effort limit 0 taken as no limit" in messages
+    assert len(messages) == 2
+    np.testing.assert_array_equal(robot.dq_max, [0.0, 0.0, 6.0])
+    np.testing.assert_array_equal(JointLimits.from_robot(robot).velocity, [np.inf, np.inf, 6.0])
+
+
+def test_no_warning_for_a_base_joint_without_effort():
+    """TREP-R's base joint has effort="0": a base joint has no servo, nothing to warn about."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load(TREP_R_URDF)
+
+
+def test_a_folder_is_not_a_urdf(tmp_path):
+    with pytest.raises(
+        ModelError, match=re.escape(f"{tmp_path} is a folder; expected a URDF file")
+    ):
+        load(tmp_path)
+
+
+def test_inertia_problem():
+    assert inertia_problem(np.diag([1e-7, 2.083e-5, 2.083e-5])) is None  # a thin rod
+    assert inertia_problem(np.diag([1.0, 1.0, 2.0])) is None  # a flat disc: I1 + I2 = I3
+    assert inertia_problem(np.diag([1.0, 1.0, 2.0 * (1.0 + 0.5 * TRIANGLE_TOLERANCE)])) is None
+    assert "triangle" in inertia_problem(
+        np.diag([1.0, 1.0, 2.0 * (1.0 + 2.0 * TRIANGLE_TOLERANCE)])
+    )
+    assert "positive semi-definite" in inertia_problem(np.diag([1.0, -1.0, 1.0]))
+    R = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))[0]  # in any axes
+    assert "triangle" in inertia_problem(R @ np.diag([1e-3, 1e-6, 1e-6]) @ R.T)
+
+
+def test_captured_stderr(capfd):
+    with captured_stderr() as out:
+        os.write(2, b"Error:   it went wrong\n         at line 7 in /src/x.cpp\n")
+    assert out.text.startswith("Error:   it went wrong")
+    assert capfd.readouterr().err == ""
+    assert parser_messages(out.text) == ["it went wrong"]
+    os.write(2, b"after\n")  # the descriptor is back
+    assert capfd.readouterr().err == "after\n"
