@@ -258,7 +258,7 @@ def _locked_free_vibration(robot: Robot, q: np.ndarray, mode: np.ndarray, durati
 @pytest.mark.parametrize("axes", [("x", "y"), ("x", "rz")], ids=["xy", "x-rz"])
 def test_base_modes_with_the_arm_locked(axes):
     stiffness = [[200.0, 20.0], [20.0, 300.0]] if axes == ("x", "y") else [[200.0, 0.0], [0.0, 8.0]]
-    robot = arm_4r(axes, stiffness=stiffness, damping=[0.0, 0.0], inertia=[1e-3, 1e-3, 5e-3])
+    robot = arm_4r(axes, stiffness=stiffness, damping=[0.0, 0.0], inertia=[3e-3, 3e-3, 5e-3])
     q = np.radians([117.0, -40.0, -35.0, -25.0])
     H_b = robot.kinematics(static_equilibrium(robot, q).xi, q).H_b
     w2, modes = np.linalg.eig(np.linalg.solve(H_b, robot.K_b))  # ω² = eig(H_b⁻¹ K_b)
@@ -349,6 +349,39 @@ BAD = {
         r"robot\.urdf",
         r"already has compliant joints \['j1'\].*robot\.base\.joints",
     ),
+    "arm joint limits lower above upper": (
+        lambda tmp: {
+            "urdf": bad_arm(
+                tmp, small_arm().replace('lower="-3" upper="3"', 'lower="3" upper="-3"', 1)
+            )
+        },
+        r"robot\.urdf",
+        r"arm\.urdf: joint 'j1': <limit> lower 3 > upper -3; expected lower <= upper",
+    ),
+    "arm joint without velocity limit": (
+        lambda tmp: {"urdf": bad_arm(tmp, small_arm().replace(' velocity="6"', "", 1))},
+        r"robot\.urdf",
+        r"arm\.urdf: joint 'j1': <limit> without velocity",
+    ),
+    "arm joint to a link that does not exist": (
+        lambda tmp: {
+            "urdf": bad_arm(tmp, small_arm().replace('child link="l2"', 'child link="l9"'))
+        },
+        r"robot\.urdf",
+        r"arm\.urdf: joint 'j2': child link 'l9' does not exist",
+    ),
+    "arm link defined twice": (
+        lambda tmp: {
+            "urdf": bad_arm(tmp, small_arm().replace('<link name="l2">', '<link name="l1">'))
+        },
+        r"robot\.urdf",
+        r"arm\.urdf: link 'l1' is defined twice",
+    ),
+    "arm link that is not a body": (
+        lambda tmp: {"urdf": bad_arm(tmp, small_arm().replace('ixx="1e-6"', 'ixx="1e-3"', 1))},
+        r"robot\.urdf",
+        r"arm\.urdf: link 'l1': <inertial>: the principal moments .* triangle inequality",
+    ),
     "task frame does not exist": (
         lambda tmp: {"task__frame": "gripper"},
         r"robot\.task\.frame",
@@ -386,6 +419,11 @@ BAD = {
         r"robot\.mount\.inertia",
         "negative",
     ),
+    "inertia no body has": (
+        lambda tmp: {"mount__inertia": [1e-3, 1e-3, 5e-3]},
+        r"robot\.mount\.inertia",
+        "triangle inequality",
+    ),
     "bad pose": (
         lambda tmp: {"mount__pose": {"xyz": [0.0, 0.0]}},
         r"robot\.mount\.pose\.xyz",
@@ -417,6 +455,16 @@ BAD = {
         "missing.*robot.mount",
     ),
 }
+
+
+def test_arm_joint_without_speed_limit_warns_naming_the_arm(tmp_path):
+    """velocity="0" is no limit: the warning names the arm's file, the composed one beside it."""
+    arm = bad_arm(tmp_path, small_arm().replace('velocity="6"', 'velocity="0"', 1))
+    with pytest.warns(UserWarning) as caught:
+        robot = mount(arm, Mount(("x",), stiffness=100.0, mass=1.0), Task("l2"))
+    expect = re.escape(f"{arm} (mounted as {robot.source}): joint 'j1': velocity limit 0")
+    assert any(re.match(expect, str(w.message)) for w in caught), [str(w.message) for w in caught]
+    np.testing.assert_array_equal(robot.dq_max, [0.0, 6.0])
 
 
 @pytest.mark.parametrize("changes,key,expect", BAD.values(), ids=BAD.keys())
@@ -658,7 +706,7 @@ def test_base_inertia_is_placed_as_the_mount_parameters_say(q_deg):
     rotational inertia with off-diagonal terms, as given) plus the arm's: a centre of mass at
     -com, inertia axes swapped or transposed, or a wrong parallel-axis term each show."""
     m, c = 0.7, np.array([0.03, -0.02, 0.05])
-    I_c = np.array([[2e-3, 3e-4, -2e-4], [3e-4, 3e-3, 1e-4], [-2e-4, 1e-4, 5e-3]])
+    I_c = np.array([[2e-3, 3e-4, -2e-4], [3e-4, 3e-3, 1e-4], [-2e-4, 1e-4, 4e-3]])
     axes = ("x", "y", "z", "rx", "ry", "rz")
     robot = arm_4r(axes, mass=m, com=c.tolist(), inertia=I_c.tolist(),
                    stiffness=[200.0] * 6, damping=[0.0] * 6)  # fmt: skip

@@ -1,12 +1,16 @@
 r"""URDF files: reading, editing and loading them into a Pinocchio model.
 
 What :class:`~trep_pin.robot.Robot` and :mod:`trep_pin.mount` need of a URDF
-before it is a model: the ``<compliance stiffness=.. damping=..>`` element of
+before it is a model: a tree of well-formed joints and physical bodies
+(:mod:`trep_pin.urdf_checks`; what else Pinocchio's parser refuses, it says in
+the error: :mod:`trep_pin.native_stderr`), the
+``<compliance stiffness=.. damping=..>`` element of
 compliant joints (trep-pin's one place for them; other tools ignore it),
 link masses replaced, ``continuous`` joints loaded as revolute ones without
 limits, locked joints (and their mimics) held at a value
-(:mod:`trep_pin.locked_joints`), links that are not physical bodies refused, position limits set from a recipe, and a warning
-for the mesh files it names that cannot be found (:mod:`trep_pin.meshes`;
+(:mod:`trep_pin.locked_joints`), position limits set from a recipe, a warning
+for arm joints whose velocity or effort limit is 0 (no limit) and one for the
+mesh files it names that cannot be found (:mod:`trep_pin.meshes`;
 :func:`load_model` puts it together).  Errors are
 :class:`~trep_pin.exceptions.ModelError` whose ``field`` names the recipe key
 they are about (``urdf``, ``masses``, ``locked_joints``, ``base.joints``,
@@ -16,6 +20,7 @@ they are about (``urdf``, ``masses``, ``locked_joints``, ``base.joints``,
 from __future__ import annotations
 
 import math
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
@@ -28,9 +33,12 @@ from . import packages
 from .exceptions import JointLimitError, ModelError
 from .locked_joints import joint_locks, reduce_model
 from .meshes import warn_missing_meshes
+from .native_stderr import captured_stderr, parser_messages
+from .urdf_checks import check_inertials, check_tree, zero_limits
 
 __all__ = [
     "LoadedModel",
+    "base_compliance",
     "check_moving_inertia",
     "load_model",
     "read_compliance",
@@ -44,13 +52,14 @@ class LoadedModel(NamedTuple):
     Attributes:
         model: The Pinocchio model (locked joints reduced away).
         path: The URDF file.
-        compliance: ``{joint: (stiffness, damping)}`` of its ``<compliance>`` elements.
+        compliance: ``{joint: (stiffness, damping)}`` of its ``<compliance>`` elements
+            (None where an attribute is not given).
         locks: ``{joint: value}`` of the joints held fixed, mimics included.
     """
 
     model: pin.Model
     path: Path
-    compliance: dict[str, tuple[float, float]]
+    compliance: dict[str, tuple[float | None, float | None]]
     locks: dict[str, float]
 
 
@@ -64,17 +73,25 @@ def load_model(
     """Load a URDF whose compliant base joints are in the file (see ``Robot.from_urdf``).
 
     Raises:
-        ModelError: The file is missing or does not parse, a base joint is not
-            prismatic or revolute, a link is not a physical body, a locked or
-            limited joint cannot be, or Pinocchio cannot build the model.
+        ModelError: The file is missing or does not parse, is not a tree of
+            well-formed joints (:func:`~trep_pin.urdf_checks.check_tree`), a base
+            joint is not prismatic or revolute, a link is not a physical body, a
+            locked or limited joint cannot be, or Pinocchio cannot build the model.
+
+    Warns:
+        UserWarning: Arm joints whose ``velocity`` or ``effort`` is 0 (taken as
+            no limit), once per kind; mesh files that cannot be found.
     """
     path = packages.resolve(urdf, "URDF")  # a path, or a package:// URI
+    if path.is_dir():
+        raise ModelError(f"{path} is a folder; expected a URDF file", field="urdf")
     if not path.is_file():
         raise ModelError(f"{path}: URDF file not found", field="urdf")
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise ModelError(f"{path}: cannot read URDF: {exc}", field="urdf") from exc
+    check_tree(root, path)
     compliance = _compliance(root, path)
     kinds = {j.get("name"): j.get("type") for j in root.iter("joint")}
     for b in base_joints:
@@ -87,16 +104,11 @@ def load_model(
     warn_missing_meshes(path)
     if masses:
         _set_masses(root, masses, path)
-    _check_inertials(root, path)
-    continuous = _continuous_to_revolute(root)
+    check_inertials(root, path)
     locks = joint_locks(root, dict(locked_joints or {}), tuple(base_joints), path)
-    try:
-        if not masses and not continuous:
-            model = pin.buildModelFromUrdf(str(path))
-        else:
-            model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
-    except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
-        raise ModelError(f"{path}: Pinocchio cannot build a model: {exc}", field="urdf") from exc
+    _warn_zero_limits(root, path, {*base_joints, *locks})
+    continuous = _continuous_to_revolute(root)
+    model = _build(root, path, rewritten=bool(masses or continuous))
     for name in continuous:
         if model.existJointName(name):
             i = model.joints[model.getJointId(name)].idx_q
@@ -108,12 +120,53 @@ def load_model(
     return LoadedModel(model, path, compliance, locks)
 
 
-def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
+def _build(root: ET.Element, path: Path, rewritten: bool) -> pin.Model:
+    """Pinocchio's model of the URDF (of its tree ``root`` where it was ``rewritten``).
+
+    What the URDF parser writes to the standard error stream (its reasons
+    for refusing a file) is captured and goes into the error, or a warning.
+    """
+    with captured_stderr() as out:
+        try:
+            if rewritten:
+                model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
+            else:
+                model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
+            error = exc
+        else:
+            error = None
+    said = "; ".join(parser_messages(out.text))
+    if error is not None:
+        reason = f"the URDF parser says: {said}" if said else str(error)
+        raise ModelError(
+            f"{path}: Pinocchio cannot build a model: {reason}", field="urdf"
+        ) from error
+    if said:
+        warnings.warn(f"{path}: the URDF parser says: {said}", stacklevel=4)
+    return model
+
+
+def _warn_zero_limits(root: ET.Element, path: Path, skip: set[str]) -> None:
+    """Warn once about arm joints whose URDF velocity or effort limit is 0 (no limit)."""
+    for key, joints in zero_limits(root, skip).items():
+        if joints:
+            names = ", ".join(repr(j) for j in joints)
+            warnings.warn(
+                f"{path}: joint{'s' if len(joints) > 1 else ''} {names}: {key} limit 0 taken "
+                "as no limit",
+                stacklevel=4,
+            )
+
+
+def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float | None, float | None]]:
     """Read ``<compliance stiffness=".." damping=".."/>`` elements of URDF joints.
 
     This element is trep-pin's one place for the stiffness [N/m or N m/rad]
     and damping [N s/m or N m s/rad] of a compliant joint; other URDF tools
-    ignore it.  Returns ``{joint name: (stiffness, damping)}``.
+    ignore it.  Returns ``{joint name: (stiffness, damping)}``, None for an
+    attribute the element does not give (it has no default: a base joint
+    needs both, from the URDF or the recipe).
     """
     path = Path(urdf_path)
     try:
@@ -123,7 +176,7 @@ def read_compliance(urdf_path: str | Path) -> dict[str, tuple[float, float]]:
     return _compliance(root, path)
 
 
-def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float, float]]:
+def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float | None, float | None]]:
     """:func:`read_compliance` of a parsed URDF (``path`` for messages)."""
     out = {}
     for joint in root.iter("joint"):
@@ -132,13 +185,55 @@ def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float, float]]:
             continue
         name = joint.get("name")
         try:
-            out[name] = (float(c.get("stiffness", "0")), float(c.get("damping", "0")))
+            out[name] = tuple(
+                float(c.get(key)) if c.get(key) is not None else None
+                for key in ("stiffness", "damping")
+            )
         except ValueError as exc:
             raise ModelError(
                 f"{path}: joint {name!r}: <compliance> stiffness and damping must be numbers",
                 field="base.joints",
             ) from exc
     return out
+
+
+def base_compliance(
+    compliance: Mapping[str, tuple[float | None, float | None]],
+    base_joints: tuple[str, ...],
+    stiffness,
+    damping,
+    path: Path,
+    joints: set[str],
+) -> tuple:
+    """The base stiffness and damping: those given, else the ``<compliance>`` elements'.
+
+    Each must come from one or the other: a base joint (among ``joints``, the
+    model's) without ``<compliance>``, or whose element lacks an attribute
+    that is not given, is an error naming the joint and the attribute.
+    """
+    given = {"stiffness": stiffness, "damping": damping}
+    for b in base_joints:
+        for i, key in enumerate(given):
+            if (
+                b not in joints
+                or given[key] is not None
+                or compliance.get(b, (None,) * 2)[i] is not None
+            ):
+                continue
+            found = (
+                f"has a <compliance> element without {key}; give {key} there"
+                if b in compliance
+                else 'has no <compliance stiffness=".." damping=".."/> element; add one'
+            )
+            raise ModelError(
+                f"{path}: base joint {b!r} {found}, or give {key} in the recipe (base.{key})",
+                field="base.joints",
+            )
+    values = [given[key] for key in given]
+    for i, value in enumerate(values):
+        if value is None:  # a joint that does not exist: Robot names it
+            values[i] = [compliance.get(b, (0.0, 0.0))[i] or 0.0 for b in base_joints]
+    return tuple(values)
 
 
 #: Position limit written for a ``continuous`` joint loaded as revolute [rad];
@@ -168,54 +263,6 @@ def _set_masses(root: ET.Element, masses: dict[str, float], path: Path) -> None:
         for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
             if inertia is not None and inertia.get(key) is not None:
                 inertia.set(key, repr(float(inertia.get(key)) * float(mass) / old))
-
-
-def _check_inertials(root: ET.Element, path: Path) -> None:
-    """Refuse a link whose ``<inertial>`` is not a physical body, naming the link.
-
-    Expected: a finite mass >= 0 [kg] and a finite, symmetric positive
-    semi-definite rotational inertia [kg m^2] (a point mass has a zero
-    inertia).  A zero mass is a massless link (a tool or sensor frame, such
-    as the UR arms' ``tool0``) only with a zero inertia.
-    """
-    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        where = f"{path}: link {link.get('name')!r}: <inertial>"
-        el = inertial.find("mass")
-        text = el.get("value", "") if el is not None else "0"
-        el = inertial.find("inertia")
-        given = {k: el.get(k, "0") if el is not None else "0" for k in keys}
-        try:
-            mass = float(text)
-            xx, xy, xz, yy, yz, zz = (float(given[k]) for k in keys)
-        except ValueError:
-            raise ModelError(
-                f"{where}: expected numbers, got mass {text!r} and inertia {given}",
-                field="urdf",
-            ) from None
-        inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-        if not (math.isfinite(mass) and mass >= 0.0 and np.all(np.isfinite(inertia))):
-            raise ModelError(
-                f"{where}: expected a finite mass >= 0 [kg] and a finite inertia, got mass "
-                f"{text} and inertia {given}",
-                field="urdf",
-            )
-        eig = np.linalg.eigvalsh(inertia)
-        if eig.min() < -1e-9 * float(np.abs(eig).max()) - 1e-12:  # beyond rounding
-            raise ModelError(
-                f"{where}: the inertia is not positive semi-definite (eigenvalues "
-                f"{[float(f'{e:.4g}') for e in eig]} kg m^2); expected a physical body",
-                field="urdf",
-            )
-        if mass == 0.0 and np.any(inertia != 0.0):
-            raise ModelError(
-                f"{where}: a zero mass with a nonzero inertia {given}; expected a mass > 0 [kg], "
-                "or a zero inertia for a massless link",
-                field="urdf",
-            )
 
 
 def check_moving_inertia(model: pin.Model, path: Path) -> None:
