@@ -111,11 +111,48 @@ def test_path_measures_of_a_run_are_its_recorded_measures(tmp_path):
     np.testing.assert_allclose(q, tr.q, rtol=1e-8, atol=1e-12)
 
 
+@pytest.mark.parametrize(
+    "header, have",
+    [
+        ("t,q_joint1,q_joint2,q_joint3,q_joint4", "joint columns ['q_joint1', 'q_joint2', "
+         "'q_joint3', 'q_joint4']"),
+        ("t,q_joint1,q_joint2,q_elbow", "joint columns ['q_joint1', 'q_joint2', 'q_elbow']"),
+        ("t,x,y", "no joint columns (q_*)"),
+        ("q_joint1,q_joint2,q_joint3", "no time column t"),
+    ],
+)  # fmt: skip
+def test_a_run_of_another_robot_is_refused(tmp_path, trep_r, header, have):
+    """Its joint columns must be those of the robot's arm joints, names and count: a 4R's
+    run holds TREP-R's three and one more."""
+    path = tmp_path / "timeseries.csv"
+    path.write_text(header + "\n" + ",".join(["0"] * len(header.split(","))) + "\n")
+    with pytest.raises(RolloutError) as err:
+        read_run_path(trep_r, tmp_path)
+    assert str(err.value) == (
+        f"{path}: {have}; expected t and the 3 arm joints of the recipe's robot "
+        "(trep_r.urdf): ['q_joint1', 'q_joint2', 'q_joint3']; is it a run of another robot?"
+    )
+
+
+@pytest.mark.parametrize("body", ["", "\n\n", "nan,nan,nan,nan\n"])
+def test_a_table_without_rows_is_one_line_and_no_warning(tmp_path, trep_r, body, recwarn):
+    path = tmp_path / "timeseries.csv"
+    path.write_text("t,q_joint1,q_joint2,q_joint3\n" + body)
+    with pytest.raises(RolloutError) as err:
+        read_run_path(trep_r, tmp_path)
+    assert str(err.value) == (
+        f"{path}: no rows of values below the header: expected one row per control step"
+    )
+    assert [str(w.message) for w in recwarn] == []
+
+
 def test_bad_paths(tmp_path, trep_r):
     with pytest.raises(RolloutError, match="expected a run folder with a timeseries.csv"):
         read_run_path(trep_r, tmp_path)
     (tmp_path / "timeseries.csv").write_text("t,q_joint1,q_joint2\n0,0,0\n")
-    with pytest.raises(RolloutError, match=r"columns \['q_joint3'\] missing") as err:
+    with pytest.raises(
+        RolloutError, match=r"joint columns \['q_joint1', 'q_joint2'\]; expec"
+    ) as err:
         read_run_path(trep_r, tmp_path)
     assert err.value.source == str(tmp_path / "timeseries.csv")
     with pytest.raises(RolloutError, match="expected 2 rows of 3 joint values"):

@@ -41,6 +41,8 @@ period, about 0.25 s for TREP-R's 8 s at 1 ms.
 
 from __future__ import annotations
 
+import csv
+import io
 from pathlib import Path
 from typing import NamedTuple
 
@@ -205,22 +207,38 @@ def read_run_path(robot: Robot, run_dir: str | Path) -> tuple[np.ndarray, np.nda
     """The time and ``q_<joint>`` columns of a run's ``timeseries.csv``.
 
     Raises:
-        RolloutError: No such file, or columns that do not match the robot's arm joints.
+        RolloutError: No such file, joint columns that are not those of the robot's
+            arm joints (a run of another robot), or no rows of values.
     """
     path = Path(run_dir) / "timeseries.csv"
     if not path.is_file():
         raise RolloutError("expected a run folder with a timeseries.csv", str(path))
-    with path.open() as f:
-        header = f.readline().strip().split(",")
-    wanted = ["t", *(f"q_{j}" for j in robot.arm_joints)]
-    missing = [c for c in wanted if c not in header]
-    if missing:
+    with path.open(newline="") as f:
+        header = next(csv.reader(f), [])
+        body = f.read()
+    wanted = [f"q_{j}" for j in robot.arm_joints]
+    joints = [c for c in header if c.startswith("q_")]
+    if "t" not in header or sorted(joints) != sorted(wanted):
+        have = f"joint columns {joints}" if joints else "no joint columns (q_*)"
+        if sorted(joints) == sorted(wanted):
+            have = "no time column t"
         raise RolloutError(
-            f"columns {missing} missing: expected the time and the arm joints "
-            f"{list(robot.arm_joints)} of the recipe's robot",
+            f"{have}; expected t and the {robot.n} arm joints of the recipe's robot "
+            f"({Path(robot.source).name}): {wanted}; is it a run of another robot?",
             str(path),
         )
-    cols = [header.index(c) for c in wanted]
-    data = np.genfromtxt(path, delimiter=",", skip_header=1, usecols=cols, ndmin=2)
-    keep = np.isfinite(data).all(axis=1)
-    return data[keep, 0], data[keep, 1:]
+    cols = [header.index(c) for c in ["t", *wanted]]
+    data = np.empty((0, len(cols)))
+    if body.strip():  # genfromtxt warns of an empty input
+        try:
+            data = np.genfromtxt(io.StringIO(body), delimiter=",", usecols=cols, ndmin=2)
+        except ValueError as exc:
+            raise RolloutError(
+                f"unreadable rows: {' '.join(str(exc).split())}", str(path)
+            ) from None
+    data = data[np.isfinite(data).all(axis=1)]
+    if not len(data):
+        raise RolloutError(
+            "no rows of values below the header: expected one row per control step", str(path)
+        )
+    return data[:, 0], data[:, 1:]
