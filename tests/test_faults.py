@@ -30,7 +30,7 @@ from trep_pin.cli import main
 from trep_pin.compare import FILES as COMPARE_FILES
 from trep_pin.compare import MARKER as COMPARE_MARKER
 from trep_pin.compare import compare
-from trep_pin.folders import FolderInUse, FolderLock
+from trep_pin.folders import SINGULARITIES_MARKER, FolderInUse, FolderLock
 from trep_pin.outputs import MARKER, RUN_FILES
 from trep_pin.recipe import load_recipe
 from trep_pin.report import RECIPES, make_report
@@ -376,6 +376,105 @@ def test_write_errors_of_a_patched_writer(tmp_path, monkeypatch, capsys, code):
     )
     assert snapshot(out / "a") == before
     assert_alone(out, "a")
+
+
+# ------------------------------------------------------- singularity maps
+SINGULARITY_FILES = {
+    SINGULARITIES_MARKER,
+    "singularities.png",
+    "singularities.csv",
+    "path.csv",
+    "singularities.json",
+    "singularities.rrd",
+}
+
+
+def singularities(path: Path, out: Path) -> int:
+    """``trep-pin singularities`` of a recipe on a small grid, in-process."""
+    return main(["singularities", str(path), "--resolution", "24", "--out", str(out)])
+
+
+def test_singularities_on_a_full_disk_write_nothing(small_disk, tmp_path, capfd):
+    path = recipe(tmp_path, "a")
+    assert singularities(path, small_disk / "s") == 3
+    err = capfd.readouterr().err
+    said = [line for line in err.splitlines() if line.startswith("trep-pin")]
+    assert len(said) == 1 and said[0].startswith(f"trep-pin: error: cannot write {small_disk}/s/")
+    assert said[0].endswith(": No space left on device; nothing was written")
+    assert "Traceback" not in err and "ERROR" not in err
+    assert_alone(small_disk)  # no empty folder, no temporary one, no lock
+
+
+def test_singularities_on_a_read_only_disk_is_one_line(small_disk, tmp_path, capfd):
+    path = recipe(tmp_path, "a")
+    subprocess.run(["mount", "-o", "remount,ro", str(small_disk)], check=True)
+    assert singularities(path, small_disk / "s") == 3
+    assert capfd.readouterr().err.strip().splitlines() == [
+        f"trep-pin: error: cannot write {small_disk}: Read-only file system; nothing was written"
+    ]
+
+
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EROFS])
+def test_singularities_keep_the_earlier_folder_when_a_write_fails(
+    tmp_path, monkeypatch, capsys, code
+):
+    """A writer that fails half-way, as a full disk does: one line, exit 3, the earlier
+    maps kept whole."""
+    from trep_pin.singularities import outputs
+
+    path, out = recipe(tmp_path, "a"), tmp_path / "out" / "s"
+    assert singularities(path, out) == 0
+    assert set(os.listdir(out)) == SINGULARITY_FILES
+    before = snapshot(out)
+
+    def half(target, *args, **kwargs):
+        target.write_text("t,q_joint1\n0,0.1")  # cut mid-row
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(outputs, "write_path_csv", half)
+    capsys.readouterr()
+    assert singularities(path, out) == 3
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"trep-pin: error: cannot write {out}/path.csv: {os.strerror(code)}; "
+        f"the earlier singularities folder in {out} is kept"
+    ]
+    assert snapshot(out) == before
+    assert_alone(out.parent, "s")
+
+
+def test_singularities_out_is_a_file_or_under_one(tmp_path, capsys):
+    path = recipe(tmp_path, "a")
+    (tmp_path / "afile").write_text("mine")
+    for out, why in (
+        ("afile", "it exists and is not a folder"),
+        ("afile/x", "it (or a folder above it) exists and is not a folder"),
+    ):
+        assert singularities(path, tmp_path / out) == 3
+        assert capsys.readouterr().err.strip().splitlines() == [
+            f"trep-pin: error: cannot write {tmp_path / 'afile'}: {why}; nothing was written"
+        ]
+    assert (tmp_path / "afile").read_text() == "mine"
+
+
+def test_singularities_refuse_a_folder_they_did_not_write(tmp_path, capsys):
+    """Replaced whole, so a folder of other files is refused (exit 2); one written before
+    folders had markers (only the command's files) is replaced."""
+    path, out = recipe(tmp_path, "a"), tmp_path / "s"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert singularities(path, out) == 2
+    assert "output folder exists, is not empty and was not written by trep-pin singularities" in (
+        capsys.readouterr().err
+    )
+    assert snapshot(out) == {"notes.txt": b"mine"}
+    (out / "notes.txt").unlink()
+    (out / "singularities.json").write_text("{}")  # an earlier version's folder
+    assert singularities(path, out) == 0
+    assert f"(replaced the earlier singularities folder in {out})" in capsys.readouterr().out
+    assert set(os.listdir(out)) == SINGULARITY_FILES
+    assert main(["run", str(path), "--out", str(tmp_path / "r"), "--no-recording"]) == 0
+    assert singularities(path, tmp_path / "r" / "a") == 2  # a run's folder is not the maps'
+    assert "is a trep-pin run folder" in capsys.readouterr().err
 
 
 # --------------------------------------------------------- a closed stdout

@@ -407,15 +407,13 @@ def test_command_writes_png_csv_and_a_valid_recording(tmp_path, capsys):
 
 
 def test_command_defaults(tmp_path, monkeypatch, capsys):
-    """Default: joint1 at the recipe's 139°, files in runs/singularities-<recipe>/, kept company.
+    """Default: joint1 at the recipe's 139°, files in runs/singularities-<recipe>/.
 
     Not inside the run folder runs/<recipe>/, which `trep-pin run` replaces whole.  The
     simulated path is in the q1 = 139° slice when it crosses det J_vs = 0 at 0.125 s.
     """
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "runs" / "singularities-trep_r_pinv_sc"
-    out.mkdir(parents=True)
-    (out / "notes.txt").write_text("mine")
     args = parse([str(RECIPE), "--resolution", "64"])
     assert args.func(args) == 0
     text = capsys.readouterr().out
@@ -423,13 +421,14 @@ def test_command_defaults(tmp_path, monkeypatch, capsys):
     assert "the path lies in this slice (|joint1 - 139.0°| <= 1.0°) for t in [0.000, " in text
     assert "crosses this slice's algorithmic curves there, at t = 0.125 s" in text
     assert sorted(p.name for p in out.iterdir()) == [
-        "notes.txt",
+        ".trep-pin-singularities",
         "path.csv",
         "singularities.csv",
         "singularities.json",
         "singularities.png",
         "singularities.rrd",
     ]
+    assert sorted(p.name for p in out.parent.iterdir()) == [out.name]  # no lock, no leftover
     summary = json.loads((out / "singularities.json").read_text())
     (sl,) = summary["slices"]
     assert sl["crossings_in_slice_t"] == [pytest.approx(0.125, abs=3e-3)]
@@ -452,12 +451,14 @@ def test_command_with_a_rollout_or_a_run_folder(tmp_path, capsys):
     exp = build_experiment(load_recipe(RECIPE))
     exp.duration = 0.3
     write_run_csv(run / "timeseries.csv", simulate(exp))
-    args = parse([str(RECIPE), "--resolution", "32", "--run", str(run), "--out", str(tmp_path)])
+    args = parse(
+        [str(RECIPE), "--resolution", "32", "--run", str(run), "--out", str(tmp_path / "b")]
+    )
     assert args.func(args) == 0
     text = capsys.readouterr().out
     assert f"the q_* columns of {run / 'timeseries.csv'}" in text
     assert "det J_vs changes sign 1 time, first at t = 0.125 s" in text
-    summary = json.loads((tmp_path / "singularities.json").read_text())
+    summary = json.loads((tmp_path / "b" / "singularities.json").read_text())
     assert summary["path"]["source"] == str(run) and summary["path"]["t_end"] == pytest.approx(0.3)
 
 

@@ -384,7 +384,7 @@ def test_command_writes_the_plane_map(arm_recipe, tmp_path, capsys):
     assert "(31 x 31 nodes, 15 mm apart)" in text and "the damped IK continued" in text
     assert "det J_vs changes sign along" in text and "along the path (full joint space)" in text
     assert sorted(p.name for p in out.iterdir()) == [
-        "path.csv", "plane.csv", "singularities.json", "singularities.png", "singularities.rrd",
+        ".trep-pin-singularities", "path.csv", "plane.csv", "singularities.json", "singularities.png", "singularities.rrd",
     ]  # fmt: skip
     table = np.genfromtxt(out / "plane.csv", delimiter=",", names=True)
     assert len(table) == 31 * 31

@@ -1,7 +1,7 @@
 r"""Output folders: written whole or not at all, by one process at a time.
 
 Every folder trep-pin writes (a run's, a comparison's, a sweep's, the
-report's) goes through this module:
+report's, the singularity maps') goes through this module:
 
 * **Names.**  A name that becomes a folder (a recipe's ``name``) must be one
   plain path component (:func:`name_problem`): not empty, not ``.`` or
@@ -43,6 +43,7 @@ from .output import (
     PREVIEW_MARKER,
     REPORT_MARKER,
     RUN_MARKER,
+    SINGULARITIES_MARKER,
     SWEEP_MARKER,
     OutputFolder,
 )
@@ -54,6 +55,7 @@ __all__ = [
     "PREVIEW_MARKER",
     "REPORT_MARKER",
     "RUN_MARKER",
+    "SINGULARITIES_MARKER",
     "SWEEP_MARKER",
     "FolderError",
     "FolderInUse",

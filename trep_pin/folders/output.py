@@ -32,6 +32,7 @@ __all__ = [
     "REPORT_MARKER",
     "RUN_MARKER",
     "PREVIEW_MARKER",
+    "SINGULARITIES_MARKER",
     "SWEEP_MARKER",
     "OutputFolder",
 ]
@@ -42,13 +43,17 @@ COMPARE_MARKER = ".trep-pin-compare"
 REPORT_MARKER = ".trep-pin-report"
 SWEEP_MARKER = "sweep.json"
 PREVIEW_MARKER = ".trep-pin-preview"
+SINGULARITIES_MARKER = ".trep-pin-singularities"
 _OWNERS = {
     RUN_MARKER: "trep-pin run",
     COMPARE_MARKER: "trep-pin compare",
     REPORT_MARKER: "trep-pin report",
     SWEEP_MARKER: "trep-pin sweep",
     PREVIEW_MARKER: "trep-pin preview",
+    SINGULARITIES_MARKER: "trep-pin singularities",
 }
+#: What a folder of a kind is called in messages, where its command's name does not say it.
+_KINDS = {SINGULARITIES_MARKER: "singularities folder"}
 
 
 def _entries(folder: Path) -> list[str]:
@@ -150,7 +155,7 @@ class OutputFolder:
 
     @property
     def kind(self) -> str:
-        return self.owner.removeprefix("trep-pin ")
+        return _KINDS.get(self.marker, self.owner.removeprefix("trep-pin "))
 
     def __enter__(self) -> OutputFolder:
         parent = self.target.parent

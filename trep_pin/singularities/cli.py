@@ -17,9 +17,10 @@ from .command import (
     PLANE_EXTENT,
     PLANE_RESOLUTION,
     joint_path,
-    output_files,
+    output_folder,
     print_report,
     reference_samples,
+    write_files,
 )
 from .tolerance import SLICE_TOLERANCE
 
@@ -205,31 +206,35 @@ def _cmd_slices(args, recipe, exp, t0: float) -> int:
         )
     resolution = RESOLUTION if args.resolution is None else args.resolution
     _check_grid_nodes(resolution, len(fixed_sets))
-    maps = _maps(robot, fixed_sets, resolution, getattr(args, "full_turn", False))
-    t_maps = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    path, source = joint_path(
-        exp, getattr(args, "run", None), getattr(args, "joint_path", "simulation")
-    )
-    crossings = path_crossings(path)
-    visits = [
-        slice_visit(robot, m, path, slice_tolerance(robot, m, math.radians(tol), tol * 1e-3))
-        for m in maps
-    ]
-    t_path = time.perf_counter() - t1
-    reference = reference_samples(exp)
-
-    files = output_files(args.out, recipe.name)
-    title = f"{recipe.name}: singularities in the workspace, slices (base at equilibrium)"
-    plot_maps(files["png"], maps, reference, title)
-    write_csv(files["csv"], maps)
-    write_path_csv(files["path"], path, robot)
-    write_summary_json(files["json"], recipe.name, source, crossings, maps, visits)
-    lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
-    lines += path_lines(robot, path, crossings)
-    lines += slices_lines(robot, maps, visits, resolution, t_maps)
-    write_map_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
-    return print_report(lines, files, "slice geometry")
+    with output_folder(args.out, recipe.name) as folder:
+        maps = _maps(robot, fixed_sets, resolution, getattr(args, "full_turn", False))
+        t_maps = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        path, source = joint_path(
+            exp, getattr(args, "run", None), getattr(args, "joint_path", "simulation")
+        )
+        crossings = path_crossings(path)
+        tolerances = [slice_tolerance(robot, m, math.radians(tol), tol * 1e-3) for m in maps]
+        visits = [slice_visit(robot, m, path, tt) for m, tt in zip(maps, tolerances)]
+        t_path = time.perf_counter() - t1
+        reference = reference_samples(exp)
+        lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
+        lines += path_lines(robot, path, crossings)
+        lines += slices_lines(robot, maps, visits, resolution, t_maps)
+        title = f"{recipe.name}: singularities in the workspace, slices (base at equilibrium)"
+        writers = {
+            "singularities.png": lambda p: plot_maps(p, maps, reference, title),
+            "singularities.csv": lambda p: write_csv(p, maps),
+            "path.csv": lambda p: write_path_csv(p, path, robot),
+            "singularities.json": lambda p: write_summary_json(
+                p, recipe.name, source, crossings, maps, visits
+            ),
+            "singularities.rrd": lambda p: write_map_recording(
+                p, maps, reference, recipe.name, notes=lines
+            ),
+        }
+        replaced = write_files(folder, writers)
+    return print_report(lines, folder, "singularities.csv", "slice geometry", replaced)
 
 
 def _fixed_sets(args, exp) -> list[dict[str, float]]:

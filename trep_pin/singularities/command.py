@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # imported when the command runs: --help stays quick
     import numpy as np
 
+    from ..folders import OutputFolder
     from ..rollout import RolloutResult
 
 #: Where the joint path comes from when no run folder is given.
@@ -79,29 +81,56 @@ def joint_path(exp, run: Path | None = None, kind: str = "simulation") -> tuple[
     )
 
 
-def output_files(out: Path | None, name: str, table: str = "singularities.csv") -> dict[str, Path]:
-    """The output folder (made if missing; default ``runs/singularities-<name>``) and its
-    files: ``png``, ``csv`` (named ``table``), ``path``, ``json``, ``rrd``."""
-    from .map import SingularityMapError
+#: The files of an output folder; a folder holding only these (written before folders had
+#: markers) is taken as one the command wrote.
+FILES = frozenset(
+    {"singularities.png", "singularities.csv", "plane.csv", "path.csv", "singularities.json",
+     "singularities.rrd"}
+)  # fmt: skip
+
+
+def output_folder(out: Path | None, name: str) -> OutputFolder:
+    """The output folder (default ``runs/singularities-<name>``), written whole or not at
+    all (:class:`~trep_pin.folders.OutputFolder`): locked while written, its files in
+    ``<folder>.incomplete`` until they are all written, then swapped into place; a
+    non-empty folder the command did not write is refused."""
+    from ..folders import SINGULARITIES_MARKER, OutputFolder
 
     out = Path(out) if out is not None else Path("runs") / f"singularities-{name}"
-    if out.exists() and not out.is_dir():
-        raise SingularityMapError(f"{out}: output path exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    return {k: out / f for k, f in (("png", "singularities.png"), ("csv", table),
-            ("path", "path.csv"), ("json", "singularities.json"), ("rrd", "singularities.rrd"))}  # fmt: skip
+    return OutputFolder(out, SINGULARITIES_MARKER, legacy=FILES)
 
 
-def print_report(lines: list[str], files: dict[str, Path], table: str) -> int:
-    """Print the command's report, ``lines`` and then the files it wrote (``table``: what
-    the CSV holds); the command's exit status, 0."""
+def write_files(folder: OutputFolder, writers: dict[str, Callable[[Path], None]]) -> bool:
+    """Each file written by its writer (``{name: write(path)}``), then the folder swapped
+    into place, stop signals held back until it is; True if an earlier folder was replaced.
+
+    Raises:
+        WriteError: A file could not be written (the earlier folder is kept).
+    """
+    from ..signals import deferred
+
+    with deferred("the files of the maps"):
+        for name, write in writers.items():
+            recording = name.endswith(".rrd")  # Rerun's writer raises RuntimeError, logs on fd 2
+            with folder.writing(name, (RuntimeError,) if recording else (), recording) as path:
+                write(path)
+        return folder.commit()
+
+
+def print_report(
+    lines: list[str], folder: OutputFolder, table: str, what: str, replaced: bool
+) -> int:
+    """Print the command's report, ``lines`` and then the files it wrote into ``folder``
+    (``table``: the CSV of the geometry, holding ``what``); the exit status, 0."""
     lines = [
         *lines,
         (
-            f"  files: {files['png']}, {files['csv'].name} ({table}), {files['path'].name} "
-            f"(joint path), {files['json'].name}, {files['rrd'].name}"
+            f"  files: {folder.given / 'singularities.png'}, {table} ({what}), path.csv "
+            "(joint path), singularities.json, singularities.rrd"
         ),
     ]
+    if replaced:
+        lines.append(f"  (replaced the earlier singularities folder in {folder.given})")
     print("\n".join(lines))
     sys.stdout.flush()
     return 0

@@ -10,8 +10,9 @@ from .command import (
     PLANE_EXTENT,
     PLANE_RESOLUTION,
     joint_path,
-    output_files,
+    output_folder,
     print_report,
+    write_files,
 )
 
 #: Most nodes of a plane map (an IK each, about 0.3 ms on the Panda): 400 x 400.
@@ -63,26 +64,32 @@ def cmd_plane(args, recipe, exp) -> int:
     robot = exp.robot
     check_task(robot)
     resolution, extent = plane_options(args, list(robot.task.axes))
-    t0 = time.perf_counter()
-    pmap = experiment_plane_map(exp, resolution, extent)
-    t_map = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    path, source = joint_path(
-        exp, getattr(args, "run", None), getattr(args, "joint_path", "simulation")
-    )
-    crossings = path_crossings(path)
-    t_path = time.perf_counter() - t1
-
-    files = output_files(args.out, recipe.name, table="plane.csv")
-    units = measure_units(robot)
-    title = f"{recipe.name}: singularity measures over {pmap.grid.plane.describe()}"
-    plot_plane_map(files["png"], pmap, units, title)
-    write_plane_csv(files["csv"], pmap)
-    write_path_csv(files["path"], path, robot)
-    write_summary_json(files["json"], recipe.name, source, crossings, [], [],
-                       plane=plane_summary(pmap, units))  # fmt: skip
-    lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
-    lines += path_lines(robot, path, crossings)
-    lines += plane_lines(robot, pmap, units, t_map)
-    write_plane_recording(files["rrd"], pmap, exp, units, recipe.name, notes=lines)
-    return print_report(lines, files, "the plane's nodes")
+    with output_folder(args.out, recipe.name) as folder:
+        t0 = time.perf_counter()
+        pmap = experiment_plane_map(exp, resolution, extent)
+        t_map = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        path, source = joint_path(
+            exp, getattr(args, "run", None), getattr(args, "joint_path", "simulation")
+        )
+        crossings = path_crossings(path)
+        t_path = time.perf_counter() - t1
+        units = measure_units(robot)
+        lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
+        lines += path_lines(robot, path, crossings)
+        lines += plane_lines(robot, pmap, units, t_map)
+        title = f"{recipe.name}: singularity measures over {pmap.grid.plane.describe()}"
+        summary = plane_summary(pmap, units)
+        writers = {
+            "singularities.png": lambda p: plot_plane_map(p, pmap, units, title),
+            "plane.csv": lambda p: write_plane_csv(p, pmap),
+            "path.csv": lambda p: write_path_csv(p, path, robot),
+            "singularities.json": lambda p: write_summary_json(
+                p, recipe.name, source, crossings, [], [], plane=summary
+            ),
+            "singularities.rrd": lambda p: write_plane_recording(
+                p, pmap, exp, units, recipe.name, notes=lines
+            ),
+        }
+        replaced = write_files(folder, writers)
+    return print_report(lines, folder, "plane.csv", "the plane's nodes", replaced)
