@@ -34,9 +34,10 @@ from trep_pin.singularities import (
 )
 from trep_pin.singularities.contours import through_points, zero_curves
 from trep_pin.singularities.map import counts_text, plural
-from trep_pin.singularities.measures import Sampler, projected_coupling
+from trep_pin.singularities.measures import Sampler, projected_coupling, task_rank
 from trep_pin.singularities.outline import limit_edges, true_runs
 from trep_pin.singularities.outputs import view_limits
+from trep_pin.singularities.text import path_lines
 from trep_pin.singularities.zeros import find_zeros
 from trep_pin.task import Task
 
@@ -500,6 +501,102 @@ def test_slices_count_only_the_crossings_made_inside_them(robot):
     never = slice_visit(robot, hand_map(0.0), path)
     assert not never.visited and never.crossings.size == 0
     np.testing.assert_allclose(np.degrees(never.held_range["joint1"]), [129.0, 149.0])
+
+
+def test_a_path_at_a_singularity_throughout_is_reported(robot):
+    """Measures zero along the whole path: no share of a zero median to give."""
+    t = np.linspace(0.0, 1.0, 11)
+    path = visit_path(robot, t, np.full(11, 139.0), np.zeros(11), np.zeros(11))
+    lines = path_lines(robot, path, path_crossings(path))
+    assert lines[0] == (
+        "  along the path (full joint space): det J_vs does not change sign; smallest "
+        "|det J_vs| 0 at t = 0.000 s (its median along the path is 0 too)"
+    )
+    assert lines[1] == (
+        "    closest to a kinematic singularity at t = 0.000 s: det(J Jᵀ) = 0 (its median "
+        "along the path is 0 too)"
+    )
+    w = RolloutResult(t, path.q, path.p, np.ones(11), np.full(11, np.nan), np.zeros(11), "hand")
+    assert lines_with(path_lines(robot, w, path_crossings(w)), "w_as is smallest at t = 0.000 s (0,"
+                      " its median along the path is 0 too)")  # fmt: skip
+
+
+def lines_with(lines: list[str], text: str) -> bool:
+    return any(text in line for line in lines)
+
+
+@pytest.mark.parametrize(
+    "frame, axes, rank",
+    [("world", ["x", "y"], 0), ("base_tip", ["x", "y"], 0), ("tip", ["x", "z"], 1),
+     ("link2", ["x", "y"], 1)],
+)  # fmt: skip
+def test_a_task_the_arm_cannot_serve_is_refused(tmp_path, capsys, frame, axes, rank):
+    """A frame no arm joint moves (or joint 1 only: link2), or an axis the planar arm cannot move
+    it along: det(J Jᵀ) and det J_vs are zero everywhere; one line, before any work."""
+    from trep_pin.cli import main
+
+    path = short_recipe(tmp_path, task={"frame": frame, "axes": axes})
+    assert main(["singularities", str(path), "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        f"trep-pin: error: {path}: robot.task: the arm joints do not move frame {frame!r} "
+        f"along every axis of {axes}: J has rank {rank} of 2 at the start and at 63 "
+        "configurations across the joint ranges, so det(J Jᵀ) and det J_vs are zero "
+        "everywhere and there are no singularities to map; give a frame the arm joints "
+        "move, and axes they move it along"
+    ]
+    assert not (tmp_path / "s").exists()
+
+
+def test_task_rank(robot):
+    Q = np.radians([[139.0, -53.0, -60.0], [0.0, 0.0, 0.0], [10.0, 20.0, 30.0]])
+    assert task_rank(robot, Q) == 2
+    assert task_rank(robot, Q[1]) == 1  # outstretched: a kinematic singularity
+    assert task_rank(make_trep_r_task(Task("tip", ("x", "z"))), Q) == 1
+    assert task_rank(make_trep_r_task(Task("world", ("x", "y"))), Q) == 0
+
+
+def make_trep_r_task(task: Task) -> Robot:
+    return Robot.from_urdf(TREP_R_URDF, ["base_x"], task)
+
+
+def short_recipe(tmp_path: Path, **robot) -> Path:
+    """The TREP-R recipe of Exp. 2 over 0.3 s, ``robot`` keys replaced."""
+    import yaml
+
+    data = yaml.safe_load(RECIPE.read_text())
+    data["robot"]["urdf"] = str(TREP_R_URDF)
+    data["robot"].update(robot)
+    data["simulation"]["duration"] = 0.3
+    path = tmp_path / "recipe.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_a_resolver_of_ones_own_needs_a_run_folder(tmp_path, capsys):
+    """The command reads a resolver file without running it: without --run it says how to
+    get the joint path; with --run it maps it."""
+    from trep_pin.cli import main
+
+    recipe = ROOT / "recipes" / "trep_r_user_resolver.yaml"
+    out = tmp_path / "s"
+    assert main(["singularities", str(recipe), "--out", str(out)]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"trep-pin: error: {recipe}: resolver '../examples/transpose_resolver.py:"
+        "TransposeSuppression' is code of one's own, which `trep-pin singularities` reads "
+        "without running it, so it cannot simulate or roll out the joint path; run the recipe "
+        f"first (`trep-pin run {recipe}` writes runs/trep_r_user_resolver/) and give its "
+        "folder: --run runs/trep_r_user_resolver"
+    ]
+    assert not out.exists()
+    run = tmp_path / "run"
+    run.mkdir()
+    exp = build_experiment(load_recipe(short_recipe(tmp_path)))
+    write_run_csv(run / "timeseries.csv", simulate(exp))
+    argv = ["singularities", str(recipe), "--resolution", "24", "--run", str(run)]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert f"the q_* columns of {run / 'timeseries.csv'}" in capsys.readouterr().out
+    assert json.loads((out / "singularities.json").read_text())["path"]["source"] == str(run)
 
 
 def test_slices_of_revolute_joints_wrap_around(robot):

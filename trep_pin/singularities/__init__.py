@@ -99,6 +99,7 @@ _HOMES = {
     "map": (
         "SingularityMap",
         "SingularityMapError",
+        "TaskNotServed",
         "singularity_map",
     ),
     "outputs": (

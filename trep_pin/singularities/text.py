@@ -25,6 +25,14 @@ def _deg(robot: Robot, joint: str, value: float) -> str:
     return f"{value * 1e3:.1f} mm"
 
 
+def _of_median(value: float, median: float) -> str:
+    """``value`` as a share of the median of its measure along the path (none to give where
+    the median is zero: a path at a singularity half of its time or more)."""
+    if median == 0.0:
+        return "its median along the path is 0 too"
+    return f"{100 * value / median:.2g} % of its median along the path"
+
+
 def path_lines(robot: Robot, path: RolloutResult, pc: PathCrossings) -> list[str]:
     """What the joint path does in full joint space: the sign changes of det J_vs (or the
     smallest algorithmic measure), the closest approach to a kinematic singularity, and
@@ -51,20 +59,19 @@ def path_lines(robot: Robot, path: RolloutResult, pc: PathCrossings) -> list[str
             ta, va = pc.closest_algorithmic
             lines.append(
                 f"  along the path (full joint space): det J_vs does not change sign; smallest "
-                f"|det J_vs| {va:.3g} at t = {ta:.3f} s ({100 * va / pc.algorithmic_median:.2g} % "
-                "of its median along the path)"
+                f"|det J_vs| {va:.3g} at t = {ta:.3f} s ({_of_median(va, pc.algorithmic_median)})"
             )
     else:
         ta, va = pc.closest_algorithmic
         lines.append(
             f"  along the path (full joint space): J_vs is not square, no sign to change; the "
             f"algorithmic measure w_as is smallest at t = {ta:.3f} s ({va:.3g}, "
-            f"{100 * va / pc.algorithmic_median:.2g} % of its median along the path)"
+            f"{_of_median(va, pc.algorithmic_median)})"
         )
     tk, vk = pc.closest_kinematic
     lines.append(
         f"    closest to a kinematic singularity at t = {tk:.3f} s: det(J Jᵀ) = {vk:.3g} "
-        f"({100 * vk / pc.kinematic_median:.2g} % of its median along the path)"
+        f"({_of_median(vk, pc.kinematic_median)})"
     )
     for i, j in enumerate(arm):  # a path past a joint limit is no path the arm can take
         lo, hi = robot.q_min[i], robot.q_max[i]
