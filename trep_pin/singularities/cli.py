@@ -17,9 +17,10 @@ from .command import (
     PLANE_EXTENT,
     PLANE_RESOLUTION,
     joint_path,
-    output_files,
+    output_folder,
     print_report,
     reference_samples,
+    write_files,
 )
 from .tolerance import SLICE_TOLERANCE
 
@@ -145,7 +146,8 @@ def _add_path_options(p: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="RUN_FOLDER",
-        help="take the joint path from the q_* columns of a run's timeseries.csv",
+        help="take the joint path from the q_* columns of a run's timeseries.csv (of the "
+        "recipe's robot; the only way for a resolver of one's own, which is not run here)",
     )
     p.add_argument(
         "--joint-path",
@@ -175,11 +177,51 @@ def cmd_singularities(args) -> int:
     t0 = time.perf_counter()
     recipe = load_recipe(args.recipe)
     exp = build_experiment(recipe, import_code=False)  # the maps need no resolver
+    check_task_served(recipe.source, exp)
+    if getattr(args, "run", None) is None:
+        check_resolver_runs(recipe)
     if exp.robot.m != 2:
         from .spatial import cmd_plane
 
         return cmd_plane(args, recipe, exp)
     return _cmd_slices(args, recipe, exp, t0)
+
+
+def check_task_served(source: str, exp, samples: int = 64) -> None:
+    """Refuse a task the arm cannot serve (:class:`~.map.TaskNotServed`): the rank of ``J``
+    below ``m`` at the start and at ``samples - 1`` configurations drawn (seeded) across
+    the joint ranges (a full turn where a revolute joint has none, ±1 m for a prismatic
+    one), the base at its equilibrium."""
+    import numpy as np
+
+    from .map import TaskNotServed, is_revolute
+    from .measures import task_rank
+
+    robot = exp.robot
+    wide = [math.pi if is_revolute(robot, j) else 1.0 for j in robot.arm_joints]
+    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.array(wide))
+    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.array(wide))
+    drawn = np.random.default_rng(0).uniform(lo, hi, size=(samples - 1, robot.n))
+    rank = task_rank(robot, np.vstack([exp.q0, drawn]), exp.xi_eq)
+    if rank < robot.m:
+        raise TaskNotServed(source, robot.task.frame, robot.task.axes, rank, samples)
+
+
+def check_resolver_runs(recipe) -> None:
+    """Refuse to simulate or roll out a recipe whose resolver is code of one's own: the
+    command reads that file without running it, so the joint path must come from a run
+    of the recipe (``--run``)."""
+    from ..resolvers import is_user_code
+    from .map import SingularityMapError
+
+    name = recipe.data["resolver"]["name"]
+    if is_user_code(name):
+        raise SingularityMapError(
+            f"{recipe.source}: resolver {name!r} is code of one's own, which "
+            "`trep-pin singularities` reads without running it, so it cannot simulate or "
+            f"roll out the joint path; run the recipe first (`trep-pin run {recipe.source}` "
+            f"writes runs/{recipe.name}/) and give its folder: --run runs/{recipe.name}"
+        )
 
 
 def _cmd_slices(args, recipe, exp, t0: float) -> int:
@@ -205,31 +247,35 @@ def _cmd_slices(args, recipe, exp, t0: float) -> int:
         )
     resolution = RESOLUTION if args.resolution is None else args.resolution
     _check_grid_nodes(resolution, len(fixed_sets))
-    maps = _maps(robot, fixed_sets, resolution, getattr(args, "full_turn", False))
-    t_maps = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    path, source = joint_path(
-        exp, getattr(args, "run", None), getattr(args, "joint_path", "simulation")
-    )
-    crossings = path_crossings(path)
-    visits = [
-        slice_visit(robot, m, path, slice_tolerance(robot, m, math.radians(tol), tol * 1e-3))
-        for m in maps
-    ]
-    t_path = time.perf_counter() - t1
-    reference = reference_samples(exp)
-
-    files = output_files(args.out, recipe.name)
-    title = f"{recipe.name}: singularities in the workspace, slices (base at equilibrium)"
-    plot_maps(files["png"], maps, reference, title)
-    write_csv(files["csv"], maps)
-    write_path_csv(files["path"], path, robot)
-    write_summary_json(files["json"], recipe.name, source, crossings, maps, visits)
-    lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
-    lines += path_lines(robot, path, crossings)
-    lines += slices_lines(robot, maps, visits, resolution, t_maps)
-    write_map_recording(files["rrd"], maps, reference, recipe.name, notes=lines)
-    return print_report(lines, files, "slice geometry")
+    with output_folder(args.out, recipe.name) as folder:
+        maps = _maps(robot, fixed_sets, resolution, getattr(args, "full_turn", False))
+        t_maps = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        path, source = joint_path(
+            exp, getattr(args, "run", None), getattr(args, "joint_path", "simulation")
+        )
+        crossings = path_crossings(path)
+        tolerances = [slice_tolerance(robot, m, math.radians(tol), tol * 1e-3) for m in maps]
+        visits = [slice_visit(robot, m, path, tt) for m, tt in zip(maps, tolerances)]
+        t_path = time.perf_counter() - t1
+        reference = reference_samples(exp)
+        lines = [f"{recipe.name}: {source}, in {t_path:.2f} s"]
+        lines += path_lines(robot, path, crossings)
+        lines += slices_lines(robot, maps, visits, resolution, t_maps)
+        title = f"{recipe.name}: singularities in the workspace, slices (base at equilibrium)"
+        writers = {
+            "singularities.png": lambda p: plot_maps(p, maps, reference, title),
+            "singularities.csv": lambda p: write_csv(p, maps),
+            "path.csv": lambda p: write_path_csv(p, path, robot),
+            "singularities.json": lambda p: write_summary_json(
+                p, recipe.name, source, crossings, maps, visits
+            ),
+            "singularities.rrd": lambda p: write_map_recording(
+                p, maps, reference, recipe.name, notes=lines
+            ),
+        }
+        replaced = write_files(folder, writers)
+    return print_report(lines, folder, "singularities.csv", "slice geometry", replaced)
 
 
 def _fixed_sets(args, exp) -> list[dict[str, float]]:
