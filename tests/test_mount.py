@@ -461,7 +461,7 @@ def test_arm_joint_without_speed_limit_warns_naming_the_arm(tmp_path):
     """velocity="0" is no limit: the warning names the arm's file, the composed one beside it."""
     arm = bad_arm(tmp_path, small_arm().replace('velocity="6"', 'velocity="0"', 1))
     with pytest.warns(UserWarning) as caught:
-        robot = mount(arm, Mount(("x",), stiffness=100.0, mass=1.0), Task("l2"))
+        robot = mount(arm, Mount(("x",), stiffness=100.0, mass=1.0), Task("l2", ("x", "rz")))
     expect = re.escape(f"{arm} (mounted as {robot.source}): joint 'j1': velocity limit 0")
     assert any(re.match(expect, str(w.message)) for w in caught), [str(w.message) for w in caught]
     np.testing.assert_array_equal(robot.dq_max, [0.0, 6.0])
@@ -536,7 +536,7 @@ def test_missing_meshes_warn_and_are_left_out(tmp_path):
     assert missing_meshes(arm) == ["lost_too.stl", "package://nowhere/meshes/lost.stl"]
     base = Mount(("x",), 100.0, mass=0.5)
     with pytest.warns(UserWarning, match=r"mesh files not found.*lost_too\.stl.*lost\.stl"):
-        robot = mount(arm, base, Task("l2", ("x", "y")), directory=tmp_path / "out")
+        robot = mount(arm, base, Task("l2", ("x", "rz")), directory=tmp_path / "out")
     assert robot.n == 2
     meshes = [m.get("filename") for m in ET.parse(robot.source).getroot().iter("mesh")]
     assert meshes == [str((tmp_path / "found.stl").resolve())]  # absolute: the file moved
@@ -547,7 +547,7 @@ def test_missing_meshes_warn_and_are_left_out(tmp_path):
     given = tmp_path / "given.urdf"
     given.write_text(ET.tostring(with_base, encoding="unicode"))
     with pytest.warns(UserWarning, match=r"given\.urdf: mesh files not found.*lost\.stl"):
-        Robot.from_urdf(given, ["base_x"], Task("l2", ("x", "y")))
+        Robot.from_urdf(given, ["base_x"], Task("l2", ("x", "rz")))
 
 
 def test_arm_names_that_the_mount_uses_are_renamed(tmp_path):
@@ -557,7 +557,7 @@ def test_arm_names_that_the_mount_uses_are_renamed(tmp_path):
         comp = compose(arm, base)
     assert comp.renamed == {"base": "arm_base", "base_x": "arm_base_x", "world": "arm_world"}
     with pytest.warns(UserWarning, match="renamed"):
-        robot = mount(arm, base, Task("l2", ("x", "y")))
+        robot = mount(arm, base, Task("l2", ("x", "rz")))
     assert robot.base_joints == ("base_x",)
     assert robot.arm_joints == ("arm_base_x", "j2")
     urdf = yourdfpy.URDF.load(robot.source, load_meshes=False)

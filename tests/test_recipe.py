@@ -174,7 +174,7 @@ BAD = {
     "axis the arm cannot move": (
         {"robot__task__axes": ["x", "z"]},
         r"robot\.task\.axes",
-        "moves task frame 'tip' along z;",
+        r"no arm joint moves task frame 'tip' along z \(J has rank 1 of 2",
     ),
     "bad axis": ({"robot__task__axes": ["x", "w"]}, r"robot\.task\.axes", "'x', 'y', 'z'"),
     "unknown resolver": ({"resolver__name": "magic"}, r"resolver\.name", "pinv_sc"),

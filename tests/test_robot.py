@@ -430,11 +430,11 @@ def joint3_named_link2(root):
 
 def test_a_task_frame_that_is_a_link_and_a_joint_is_the_link(tmp_path, q0):
     path = trep_r_variant(tmp_path, joint3_named_link2)
-    robot = Robot.from_urdf(path, ["base_x"], Task("link2", ("x", "y")))
+    robot = Robot.from_urdf(path, ["base_x"], Task("link2", ("x",)))  # moved by joint 1 only
     frame = robot.model.frames[robot.frame_id]
     assert frame.type == pin.FrameType.BODY
     # the link's origin is at joint 2, one link from joint 1 (not at joint 3)
-    expect = LINK * np.array([np.cos(q0[0]), np.sin(q0[0])])
+    expect = LINK * np.array([np.cos(q0[0])])
     np.testing.assert_allclose(robot.tip_position([0.0], q0), expect, atol=1e-12)
 
 

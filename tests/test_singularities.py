@@ -526,25 +526,22 @@ def lines_with(lines: list[str], text: str) -> bool:
 
 
 @pytest.mark.parametrize(
-    "frame, axes, rank",
-    [("world", ["x", "y"], 0), ("base_tip", ["x", "y"], 0), ("tip", ["x", "z"], 1),
-     ("link2", ["x", "y"], 1)],
+    "frame, axes, key, what",
+    [("world", ["x", "y"], "robot.task.frame", "no arm joint moves task frame 'world' along x, y"),
+     ("base_tip", ["x", "y"], "robot.task.frame", "no arm joint moves task frame 'base_tip'"),
+     ("tip", ["x", "z"], "robot.task.axes", "no arm joint moves task frame 'tip' along z "),
+     ("link2", ["x", "y"], "robot.task.frame",
+      "the arm joints do not move task frame 'link2' along its 2 axes apart (J has rank 1")],
 )  # fmt: skip
-def test_a_task_the_arm_cannot_serve_is_refused(tmp_path, capsys, frame, axes, rank):
+def test_a_task_the_arm_cannot_serve_is_refused(tmp_path, capsys, frame, axes, key, what):
     """A frame no arm joint moves (or joint 1 only: link2), or an axis the planar arm cannot move
     it along: det(J Jᵀ) and det J_vs are zero everywhere; one line, before any work."""
     from trep_pin.cli import main
 
     path = short_recipe(tmp_path, task={"frame": frame, "axes": axes})
     assert main(["singularities", str(path), "--out", str(tmp_path / "s")]) == 2
-    err = capsys.readouterr().err
-    assert err.splitlines() == [
-        f"trep-pin: error: {path}: robot.task: the arm joints do not move frame {frame!r} "
-        f"along every axis of {axes}: J has rank {rank} of 2 at the start and at 63 "
-        "configurations across the joint ranges, so det(J Jᵀ) and det J_vs are zero "
-        "everywhere and there are no singularities to map; give a frame the arm joints "
-        "move, and axes they move it along"
-    ]
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith(f"trep-pin: error: {path}: {key}: ") and what in line, line
     assert not (tmp_path / "s").exists()
 
 
@@ -552,8 +549,6 @@ def test_task_rank(robot):
     Q = np.radians([[139.0, -53.0, -60.0], [0.0, 0.0, 0.0], [10.0, 20.0, 30.0]])
     assert task_rank(robot, Q) == 2
     assert task_rank(robot, Q[1]) == 1  # outstretched: a kinematic singularity
-    assert task_rank(make_trep_r_task(Task("tip", ("x", "z"))), Q) == 1
-    assert task_rank(make_trep_r_task(Task("world", ("x", "y"))), Q) == 0
 
 
 def make_trep_r_task(task: Task) -> Robot:

@@ -9,9 +9,10 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import ModelError
 from .task import TASK_AXES
 
-__all__ = ["Kinematics", "mass_matrix", "unmoved_axes", "update"]
+__all__ = ["Kinematics", "mass_matrix", "check_task", "task_reach", "update"]
 
 
 class Kinematics(NamedTuple):
@@ -112,21 +113,49 @@ def mass_matrix(model: pin.Model, data: pin.Data, x: np.ndarray) -> np.ndarray:
     return pin.crba(model, data, x, _CRBA_WORLD)
 
 
-def unmoved_axes(model: pin.Model, frame_id: int, arm_q, arm_v, axes, samples: int = 4):
-    """The task ``axes`` (names of :data:`~trep_pin.task.TASK_AXES`) along which no arm
-    joint moves the frame: its Jacobian row is zero at each of ``samples`` configurations
-    drawn (seeded) within the arm's limits, the base at rest."""
+def task_reach(model: pin.Model, frame_id: int, arm_q, arm_v, axes, samples: int = 16):
+    """How the arm joints move the frame along the task ``axes`` (names of
+    :data:`~trep_pin.task.TASK_AXES`) at ``samples`` configurations drawn (seeded) within
+    the arm's limits (a full turn, or 1 m, where a joint has none), the base at rest: the
+    largest rank of the task Jacobian and the axes along which its row is zero at every
+    one of them (no arm joint moves the frame along them)."""
     data = model.createData()
     lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
     hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
     rng = np.random.default_rng(0)
     rows = [TASK_AXES.index(a) for a in axes]
-    moved = np.zeros(len(rows), dtype=bool)
-    for _ in range(samples):
+    Js = np.empty((samples, len(rows), len(arm_v)))
+    for i in range(samples):
         x = np.zeros(model.nq)
         x[arm_q] = rng.uniform(lo[arm_q], hi[arm_q])
         pin.computeJointJacobians(model, data, x)
         pin.updateFramePlacements(model, data)
-        J = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[rows][:, arm_v]
-        moved |= np.abs(J).max(axis=1, initial=0.0) > 1e-9 * max(1.0, float(np.abs(J).max()))
-    return [a for a, m in zip(axes, moved) if not m]
+        Js[i] = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[rows][:, arm_v]
+    tol = 1e-9 * max(1.0, float(np.abs(Js).max(initial=0.0)))
+    moved = (np.abs(Js) > tol).any(axis=(0, 2))
+    sv = np.linalg.svd(Js, compute_uv=False)
+    rank = int((sv > tol).sum(axis=1).max(initial=0))
+    return rank, [a for a, m in zip(axes, moved) if not m]
+
+
+def check_task(model: pin.Model, frame_id: int, arm_q, arm_v, task, source) -> None:
+    """The arm joints move the task frame along every axis of ``task``, independently
+    somewhere (:func:`task_reach`; with fewer joints than axes, as far as they can).
+
+    Raises:
+        ModelError: Not so (``field`` ``task.axes`` for axes no joint moves the frame
+            along, ``task.frame`` otherwise).
+    """
+    rank, unmoved = task_reach(model, frame_id, arm_q, arm_v, task.axes)
+    m = len(task.axes)
+    if not unmoved and rank >= min(m, len(arm_v)):
+        return
+    what = f"no arm joint moves task frame {task.frame!r} along {', '.join(unmoved)}"
+    if not unmoved:
+        what = f"the arm joints do not move task frame {task.frame!r} along its {m} axes apart"
+    raise ModelError(
+        f"{source}: {what} (J has rank {rank} of {m} at every configuration tried across the "
+        "joint ranges: det(J Jᵀ) is zero everywhere); expected a frame the arm joints move, "
+        f"and task axes they move it along (of {list(task.axes)})",
+        field="task.axes" if unmoved and len(unmoved) < m else "task.frame",
+    )

@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from . import linalg
 from .exceptions import DimensionError, ModelError
-from .kinematics import Kinematics, unmoved_axes, update
+from .kinematics import Kinematics, check_task, update
 from .redundancy import algorithmic_measure, cofactor_null_vector, minor_columns
 from .task import Task
 from .urdf import base_compliance, load_model
@@ -148,13 +148,7 @@ class Robot:
         self.arm_q = np.array([model.joints[i].idx_q for i in aid])
         self.arm_v = np.array([model.joints[i].idx_v for i in aid])
         self.frame_id = frame_id
-        unmoved = unmoved_axes(model, frame_id, self.arm_q, self.arm_v, task.axes)
-        if unmoved:
-            raise ModelError(
-                f"{source}: no arm joint moves task frame {task.frame!r} along "
-                f"{', '.join(unmoved)}; expected task axes the arm can move (of {list(task.axes)})",
-                field="task.frame" if len(unmoved) == len(task.axes) else "task.axes",
-            )
+        check_task(model, frame_id, self.arm_q, self.arm_v, task, source)
         k = len(base_joints)
         self.K_b = linalg.symmetric_matrix(stiffness, k, "base stiffness", "base.stiffness")
         self.D_b = linalg.symmetric_matrix(damping, k, "base damping", "base.damping")

@@ -99,7 +99,6 @@ _HOMES = {
     "map": (
         "SingularityMap",
         "SingularityMapError",
-        "TaskNotServed",
         "singularity_map",
     ),
     "outputs": (

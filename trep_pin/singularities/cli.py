@@ -177,7 +177,6 @@ def cmd_singularities(args) -> int:
     t0 = time.perf_counter()
     recipe = load_recipe(args.recipe)
     exp = build_experiment(recipe, import_code=False)  # the maps need no resolver
-    check_task_served(recipe.source, exp)
     if getattr(args, "run", None) is None:
         check_resolver_runs(recipe)
     if exp.robot.m != 2:
@@ -185,26 +184,6 @@ def cmd_singularities(args) -> int:
 
         return cmd_plane(args, recipe, exp)
     return _cmd_slices(args, recipe, exp, t0)
-
-
-def check_task_served(source: str, exp, samples: int = 64) -> None:
-    """Refuse a task the arm cannot serve (:class:`~.map.TaskNotServed`): the rank of ``J``
-    below ``m`` at the start and at ``samples - 1`` configurations drawn (seeded) across
-    the joint ranges (a full turn where a revolute joint has none, ±1 m for a prismatic
-    one), the base at its equilibrium."""
-    import numpy as np
-
-    from .map import TaskNotServed, is_revolute
-    from .measures import task_rank
-
-    robot = exp.robot
-    wide = [math.pi if is_revolute(robot, j) else 1.0 for j in robot.arm_joints]
-    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.array(wide))
-    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.array(wide))
-    drawn = np.random.default_rng(0).uniform(lo, hi, size=(samples - 1, robot.n))
-    rank = task_rank(robot, np.vstack([exp.q0, drawn]), exp.xi_eq)
-    if rank < robot.m:
-        raise TaskNotServed(source, robot.task.frame, robot.task.axes, rank, samples)
 
 
 def check_resolver_runs(recipe) -> None:

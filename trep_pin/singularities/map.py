@@ -27,31 +27,6 @@ class SingularityMapError(TrepPinError):
     """Bad input to a singularity map: joints, fixed values, ranges or dimensions."""
 
 
-class TaskNotServed(SingularityMapError):
-    """A task the arm cannot serve: its joints do not move the task frame along every
-    task axis, so ``det(J Jᵀ)`` and ``det J_vs`` are zero everywhere and there is nothing
-    to map.
-
-    Attributes:
-        source: The recipe file.
-        frame: The task frame.
-        axes: The task axes.
-        rank: The largest rank of ``J`` found (``< m``).
-        samples: At how many configurations it was looked for.
-    """
-
-    def __init__(self, source: str, frame: str, axes: tuple[str, ...], rank: int, samples: int):
-        self.source, self.frame, self.axes = source, frame, tuple(axes)
-        self.rank, self.samples = rank, samples
-        super().__init__(
-            f"{source}: robot.task: the arm joints do not move frame {frame!r} along "
-            f"every axis of {list(axes)}: J has rank {rank} of {len(axes)} at the start and "
-            f"at {samples - 1} configurations across the joint ranges, so det(J Jᵀ) and "
-            "det J_vs are zero everywhere and there are no singularities to map; give a "
-            "frame the arm joints move, and axes they move it along"
-        )
-
-
 @dataclass(frozen=True, eq=False)
 class SingularityMap:
     r"""Singular sets of one map, in task and joint coordinates.
