@@ -14,7 +14,7 @@ from lockstep import RECIPES, arm_recipe, assert_same_run, in_lockstep, trep_r
 import trep_pin.batch.loop as loop
 from trep_pin import build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, LockstepWarning, simulate_batch
-from trep_pin.exceptions import DimensionError
+from trep_pin.exceptions import DimensionError, ResolverError
 from trep_pin.limits import GuardedCommand, LimitGuard
 from trep_pin.paths import Hold, ReferencePath
 from trep_pin.resolvers import Pinv, Resolution
@@ -332,6 +332,31 @@ def test_a_command_of_the_wrong_shape_fails_that_member_as_its_run_alone():
     assert isinstance(batched[2], DimensionError)
     assert batched[2].trajectory.count == 100 and "shape (2,)" in str(batched[2])
     assert in_lockstep([batched[i] for i in (0, 1, 3)])
+
+
+class ReturnsNone(Pinv):
+    """Pinv that returns None from t = 0.1 s on."""
+
+    def solve(self, kin, v_ref, ref=None):
+        res = super().solve(kin, v_ref, ref)
+        return None if ref is not None and ref.t >= 0.1 else res
+
+
+def test_a_solve_that_returns_no_resolution_fails_that_member_as_its_run_alone():
+    def make(i):
+        exp = build_experiment(trep_r(0.3))
+        if i == 1:
+            exp.resolver = ReturnsNone()
+        return exp
+
+    alone, batched = both_ways(make)
+    assert isinstance(batched[1], ResolverError) and str(batched[1]) == str(alone[1])
+    assert str(batched[1]) == (
+        "resolver ReturnsNone.solve() returned NoneType; expected a trep_pin.Resolution "
+        "(dq, diagnostics)"
+    )
+    assert batched[1].trajectory.count == 100 and batched[1].trajectory.status == "failed"
+    assert in_lockstep([batched[i] for i in (0, 2, 3)])
 
 
 def test_a_batch_whose_guards_are_all_of_their_own_reads_no_built_in_bounds():

@@ -166,6 +166,48 @@ def test_a_resolver_error_still_writes_what_was_recorded(tmp_path):
     assert (run / "recording.rrd").is_file()
 
 
+@pytest.mark.parametrize(
+    "returned, message",
+    [
+        (
+            "Resolution(np.zeros(2))",
+            "resolver Wrong() returned a command of shape (2,), expected (3,)",
+        ),
+        (
+            "None",
+            "resolver Wrong.solve() returned NoneType; expected a trep_pin.Resolution "
+            "(dq, diagnostics)",
+        ),
+    ],
+)
+def test_a_solve_that_returns_no_command_fails_the_run_with_its_files(
+    tmp_path, capsys, returned, message
+):
+    """A run stopped by what the user's solve() returned: its files are written, and the
+    exit status is that of a failed run (1), not of bad input (2: nothing written)."""
+    (tmp_path / "wrong.py").write_text(
+        "import numpy as np\n"
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class Wrong(Resolver):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t >= 0.04:\n"
+        f"            return {returned}\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    recipe = short_recipe(tmp_path, "wrong", resolver={"name": "wrong.py:Wrong"})
+    out = tmp_path / "runs"
+    assert main(["run", str(recipe), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"trep-pin: error: {message}\n" in err
+    assert f"what the run recorded is in {out / 'wrong'}/" in err
+    s = json.loads((out / "wrong" / "summary.json").read_text())
+    assert s["status"] == "failed" and s["reason"].endswith(f"at t = 0.040 s: {message}")
+    _, rows = read_csv(out / "wrong" / "timeseries.csv")
+    assert len(rows) == 40
+    assert (out / "wrong" / "recording.rrd").is_file()
+
+
 def test_bad_recipe_fails_before_any_run(tmp_path, capsys):
     good = short_recipe(tmp_path, "good", duration=0.05)
     bad = short_recipe(tmp_path, "bad", resolver={"name": "nope"})

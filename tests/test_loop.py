@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from conftest import Q0, TREP_R_URDF, make_trep_r
 
-from trep_pin.exceptions import DimensionError
+from trep_pin.exceptions import DimensionError, ResolverError
 from trep_pin.experiment import Experiment, Limits, SensorNoise
 from trep_pin.paths import Arc, Hold
 from trep_pin.resolvers import Pinv, Resolution
@@ -166,6 +166,50 @@ def test_a_command_of_the_wrong_shape_is_refused(shape):
     res = Scripted(lambda i, dq: np.zeros(shape))
     with pytest.raises(DimensionError, match=rf"returned a command of shape \({shape[0]},"):
         simulate(experiment(resolver=res, duration=0.01))
+
+
+class Returning(Pinv):
+    """``J⁺ v_ref`` for 20 steps, then ``what(dq)`` as what ``solve()`` returns."""
+
+    def __init__(self, what):
+        self.what = what
+
+    def reset(self):
+        super().reset()
+        self.i = 0
+
+    def solve(self, kin, v_ref, ref):
+        res = super().solve(kin, v_ref, ref)
+        self.i += 1
+        return res if self.i <= 20 else self.what(res.dq)
+
+
+@pytest.mark.parametrize(
+    "what, message",
+    [
+        (lambda dq: None, r"Returning\.solve\(\) returned NoneType; expected a trep_pin\.Resolution"),
+        (lambda dq: dq, r"Returning\.solve\(\) returned ndarray; expected a trep_pin\.Resolution"),
+        (lambda dq: (dq, {}), r"returned tuple; expected a trep_pin\.Resolution \(dq, diagnostics\)"),
+        (lambda dq: Resolution(["a", "b", "c"]), r"a Resolution whose dq is not 3 numbers"),
+        (lambda dq: Resolution(dq, [1.0]), r"diagnostics of type list; expected a dict"),
+        (lambda dq: Resolution(dq, {"v": dq}), r"the diagnostic 'v' = array\(.*ndarray.*real number"),
+        (lambda dq: Resolution(dq, {"v": "x"}), r"the diagnostic 'v' = 'x' \(str\)"),
+    ],
+)  # fmt: skip
+def test_what_is_not_a_command_fails_the_run_with_what_it_recorded(what, message):
+    with pytest.raises(ResolverError, match=message) as info:
+        simulate(experiment(resolver=Returning(what), duration=0.05))
+    tr = info.value.trajectory
+    assert tr.status == "failed" and tr.count == 20
+    assert tr.reason.startswith("ResolverError at t = 0.020 s: resolver Returning.solve()")
+
+
+def test_diagnostics_of_numpy_scalars_are_numbers():
+    diag = {"f": np.float32(0.5), "i": np.int64(2), "b": True, "a": np.array(1.5)}
+    tr = simulate(experiment(resolver=Returning(lambda dq: Resolution(dq, diag)), duration=0.03))
+    assert tr.completed
+    for key, value in (("f", 0.5), ("i", 2.0), ("b", 1.0), ("a", 1.5)):
+        assert np.all(tr.diagnostics[key][20:30] == value), key
 
 
 def test_a_run_without_the_guard_sends_the_resolver_s_command():

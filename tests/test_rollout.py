@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
+from trep_pin.exceptions import ResolverError
 from trep_pin.outputs import write_csv
 from trep_pin.recipe import build_experiment, load_recipe
+from trep_pin.resolvers import Pinv
 from trep_pin.rollout import (
     RolloutError,
     RolloutResult,
@@ -120,3 +122,24 @@ def test_bad_paths(tmp_path, trep_r):
     assert err.value.source == str(tmp_path / "timeseries.csv")
     with pytest.raises(RolloutError, match="expected 2 rows of 3 joint values"):
         path_measures(trep_r, [0.0, 1.0], np.zeros((2, 2)))
+
+
+class ReturnsNone(Pinv):
+    """Pinv that returns None from t = 0.1 s on."""
+
+    def solve(self, kin, v_ref, ref):
+        res = super().solve(kin, v_ref, ref)
+        return None if ref.t >= 0.1 else res
+
+
+def test_a_solve_that_returns_no_resolution_is_refused_as_in_a_run():
+    exp = experiment("trep_r_pinv", 0.2)
+    exp.resolver = ReturnsNone()
+    message = (
+        r"^resolver ReturnsNone\.solve\(\) returned NoneType; expected a trep_pin\.Resolution "
+        r"\(dq, diagnostics\)$"
+    )
+    with pytest.raises(ResolverError, match=message):
+        rollout(exp)
+    with pytest.raises(ResolverError, match=message):
+        simulate(exp)

@@ -50,11 +50,12 @@ from .equilibrium import EquilibriumTracker
 from .exceptions import TrepPinError
 from .experiment import Experiment
 from .paths import Reference
+from .resolvers.command import solve_step
 from .robot import Robot
 
 
 class RolloutError(TrepPinError):
-    """A joint path that cannot be evaluated (bad columns, a resolver's bad command).
+    """A joint path that cannot be evaluated (a run folder without it, bad columns).
 
     Attributes:
         source: Where the path came from (a file, or ``"rollout"``).
@@ -127,7 +128,8 @@ def rollout(experiment: Experiment) -> RolloutResult:
         One row per control period from 0 to the experiment's duration.
 
     Raises:
-        RolloutError: The resolver returned a command of the wrong shape.
+        ResolverError, DimensionError: The resolver returned something that is not a
+            command (:func:`~trep_pin.resolvers.solve_step`).
     """
     exp = experiment
     robot, path, resolver = exp.robot, exp.path, exp.resolver
@@ -153,11 +155,7 @@ def rollout(experiment: Experiment) -> RolloutResult:
         E[i] = e
         if i == steps:
             break
-        dq = np.asarray(resolver.solve(kin, ref.v_d + exp.K @ e, ref).dq, dtype=float)
-        if dq.shape != (n,):
-            raise RolloutError(
-                f"resolver {resolver!r} returned a command of shape {dq.shape}, expected ({n},)"
-            )
+        dq, _ = solve_step(resolver, kin, ref.v_d + exp.K @ e, ref, n)
         if not np.isfinite(dq).all():  # the run would stop here too
             steps = i
             break

@@ -47,6 +47,7 @@ from .exceptions import DimensionError
 from .experiment import Experiment, Limits, SensorNoise
 from .kinematics import Kinematics
 from .paths import Reference, ReferencePath
+from .resolvers.command import solve_step
 from .robot import Robot
 from .simulation import Simulator
 from .task import ORIENTATION_AXES
@@ -132,7 +133,7 @@ class _Run:
         self.measure = measurement(robot, exp.sensor_noise)
         self.references = references(exp.path, self.oriented, dt, steps)
         self.divergence = divergence_test(robot, exp.limits)
-        self.shape = (robot.n,)
+        self.n = robot.n
 
     def kinematics(self) -> Kinematics:
         """The true kinematics at the simulator's state (ξ_eq updated first when tracking)."""
@@ -148,16 +149,10 @@ class _Run:
         ref = next(self.references)
         e = self.task.error(ref.p_d, meas.p, ref.R_d, meas.R)
         e_true = e if meas is kin else self.task.error(ref.p_d, kin.p, ref.R_d, kin.R)
-        res = self.resolver.solve(meas, ref.v_d + self.K @ e, ref)
-        dq_cmd = np.asarray(res.dq, dtype=float)
-        if dq_cmd.shape != self.shape:
-            raise DimensionError(
-                f"resolver {self.resolver!r} returned a command of shape {dq_cmd.shape}, "
-                f"expected ({self.robot.n},)"
-            )
+        dq_cmd, diagnostics = solve_step(self.resolver, meas, ref.v_d + self.K @ e, ref, self.n)
         tr = self.tr
         tr.dq_res[i] = dq_cmd
-        finite = np.count_nonzero(np.isfinite(dq_cmd)) == self.robot.n
+        finite = np.count_nonzero(np.isfinite(dq_cmd)) == self.n
         if self.guard is not None and finite:  # the same joint limits for every resolver
             g = self.guard.enforce(meas, dq_cmd)
             if g.changed:
@@ -165,7 +160,7 @@ class _Run:
                 dq_cmd = g.dq
             self.scale[i] = g.scale
         self.record(i, ref.t, kin, ref.p_d, dq_cmd, e_true)
-        for key, val in res.diagnostics.items():
+        for key, val in diagnostics.items():
             col = tr.diagnostics.get(key)
             if col is None:
                 col = tr.diagnostics[key] = np.full(self.steps + 1, np.nan)

@@ -22,15 +22,15 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import DimensionError
 from ..paths import Reference
+from ..resolvers import solve_step
 from ..run import chunk_times, divergence_test, many_rows, references
 from ..task import ORIENTATION_AXES
 from ..trajectory import Status, Trajectory
 from .guard import guard_rows
 from .kinematics import BatchKinematics, mat_vec
 from .members import Members
-from .resolvers import solve_alone, solve_batch
+from .resolvers import solve_batch
 
 __all__ = ["run_lockstep"]
 
@@ -200,13 +200,7 @@ def _alone(ls, act, j, t, pd, vd, Rd, meas, v_ref, dq, diags) -> None:
     kin = meas.member(j)
     ref = Reference(t[j], pd[j], vd[j], None if Rd is None else Rd[j])
     try:
-        cmd, d = solve_alone(mem.resolvers[b], kin, v_ref[j], ref)
-        cmd = np.asarray(cmd, dtype=float)
-        if cmd.shape != (mem.n,):
-            raise DimensionError(
-                f"resolver {mem.resolvers[b]!r} returned a command of shape {cmd.shape}, "
-                f"expected ({mem.n},)"
-            )
+        cmd, d = solve_step(mem.resolvers[b], kin, v_ref[j], ref, mem.n)
     except Exception as exc:  # noqa: BLE001 - this member's run fails, as alone
         ls.errors[b] = exc
         return

@@ -162,10 +162,4 @@ def solve_batch(
     return dq_t + dq_n, {"b_b": b}, bad | singular
 
 
-def solve_alone(resolver: Resolver, kin, v_ref, ref) -> tuple[np.ndarray, dict]:
-    """A member's resolver on its own: its command and diagnostics."""
-    res = resolver.solve(kin, v_ref, ref)
-    return res.dq, res.diagnostics
-
-
 Solver = Callable[..., tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]]

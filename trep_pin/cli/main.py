@@ -14,7 +14,7 @@ from ..folders import WriteError
 from ..signals import exit_status, signal_name, stop_signals
 from . import check, compare, preview, resolvers, run, view
 
-EXIT_FAILED = 1  # a run stopped by an error in the code; sweep points that failed
+EXIT_FAILED = 1  # a run stopped by an error in the code (files written); sweep points that failed
 EXIT_BAD_INPUT = 2  # bad input, or a refused output folder: nothing done
 EXIT_WRITE_ERROR = 3  # an output could not be written
 
@@ -131,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"trep-pin: error: {exc}", file=sys.stderr)
         for note in getattr(exc, "__notes__", ()):
             print(note, file=sys.stderr)
-        return EXIT_BAD_INPUT
+        # raised in a run (what it returned was not a command, say): its files are written
+        return EXIT_FAILED if getattr(exc, "trajectory", None) is not None else EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
         signum = getattr(exc, "signum", signal.SIGINT)
         how = "interrupted" if signum == signal.SIGINT else f"stopped by {signal_name(signum)}"

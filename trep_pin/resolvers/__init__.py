@@ -3,6 +3,7 @@ built-in resolvers (``pinv``, ``pinv_sc``, ``exact``, ``qp``, ``dls``, ``exact_d
 ``wpinv``)."""
 
 from .base import Gains, PartialSuppressionWarning, Resolution, Resolver, check_redundancy
+from .command import solve_step
 from .dls import DLS, ExactDLS
 from .exact import Exact
 from .forms import adjugate_apply, null_basis, nullspace_projector, pinv_apply, projector_form
@@ -43,4 +44,5 @@ __all__ = [
     "projector_form",
     "register_resolver",
     "resolver_class",
+    "solve_step",
 ]
