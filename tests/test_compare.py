@@ -30,6 +30,7 @@ from trep_pin.compare import (
     run_labels,
     with_resolver,
 )
+from trep_pin.compare.comparison import run_each
 from trep_pin.exceptions import TrepPinError
 from trep_pin.figures import plot_run
 from trep_pin.metrics import summarize
@@ -347,6 +348,96 @@ def test_ctrl_c_stops_after_the_interrupted_run(tmp_path):
     assert res.rows[1]["reason"].startswith("interrupted by the user")
     assert [row["run"] for row in _csv_rows(res.out_dir)] == ["trep_r_pinv", "trep_r_pinv_sc"]
     assert all((res.out_dir / name).is_file() for name in FILES)
+
+
+MINE = """\
+from trep_pin import Resolution, Resolver
+from trep_pin.resolvers import pinv_apply
+
+
+class Buggy(Resolver):
+    def solve(self, kin, v_ref, ref):
+        if ref.t >= 0.04:
+            raise ValueError("bug in my resolver")
+        return Resolution(pinv_apply(kin.J, v_ref))
+
+
+class NoCommand(Resolver):
+    def solve(self, kin, v_ref, ref):
+        if ref.t >= 0.04:
+            return None
+        return Resolution(pinv_apply(kin.J, v_ref))
+"""
+
+
+def _failing_compare(tmp_path, resolver: str):
+    """``trep-pin compare`` of pinv, ``resolver`` (of MINE) and pinv_sc: its folder and
+    ``main``'s arguments."""
+    from trep_pin.cli import main
+
+    (tmp_path / "mine.py").write_text(MINE)
+    recipe = _recipe_file(tmp_path, "trep_r_pinv")
+    out = tmp_path / "out"
+    specs = f"pinv,{tmp_path / 'mine.py'}:{resolver},pinv_sc"
+    return out, main, ["compare", str(recipe), "--resolvers", specs, "--out", str(out)]
+
+
+def _check_failed_run_kept(out: Path, label: str, reason: str) -> None:
+    """The comparison written whole, the failed run in it with its 40 rows and its reason,
+    the run after it run to its end."""
+    assert all((out / name).is_file() for name in FILES)
+    rows = _csv_rows(out)
+    assert [row["run"] for row in rows] == ["pinv", label, "pinv_sc"]
+    assert [row["status"] for row in rows] == ["completed", "failed", "completed"]
+    assert rows[1]["failed"] == "true" and rows[1]["reason"] == reason
+    assert rows[1]["steps"] == "40" and rows[2]["steps"] == str(STEPS)
+    markdown = (out / "comparison.md").read_text()
+    assert f"- **{label}**: {reason}" in markdown
+    assert f"| {label} | trep_r_pinv | {label} | failed |" in markdown
+    recorded, _ = _read_back(out / "comparison.rrd")
+    assert recorded[f"/runs/{label}/plots/base_deflection"] == _plotted(40)
+
+
+def test_a_run_whose_resolver_raises_is_kept_failed_and_its_error_raised(tmp_path, capsys):
+    out, main, argv = _failing_compare(tmp_path, "Buggy")
+    with pytest.raises(ValueError) as info:
+        main(argv)  # the traceback is the user's, as trep-pin run shows it: exit status 1
+    assert str(info.value) == "bug in my resolver"
+    note = f"trep-pin: the comparison, with what the run recorded, is in {out}/"
+    assert info.value.__notes__ == [note]
+    reason = "ValueError at t = 0.040 s: bug in my resolver"
+    _check_failed_run_kept(out, "Buggy", reason)
+    printed = capsys.readouterr().out
+    assert f"  Buggy: FAILED - {reason}\n" in printed and "3 run(s)" in printed
+
+
+def test_a_run_whose_resolver_returns_no_command_is_kept_failed(tmp_path, capsys):
+    out, main, argv = _failing_compare(tmp_path, "NoCommand")
+    assert main(argv) == 1  # a run failed, what it recorded written: not "bad input" (2)
+    message = (
+        "resolver NoCommand.solve() returned NoneType; expected a trep_pin.Resolution "
+        "(dq, diagnostics)"
+    )
+    err = capsys.readouterr().err
+    assert f"trep-pin: error: {message}\n" in err
+    assert f"trep-pin: the comparison, with what the run recorded, is in {out}/" in err
+    _check_failed_run_kept(out, "NoCommand", f"ResolverError at t = 0.040 s: {message}")
+
+
+def test_compare_hands_back_the_errors_of_the_failed_runs(tmp_path):
+    (tmp_path / "mine.py").write_text(MINE)
+    plain = _short("trep_r_pinv")
+    spec = parse_resolvers(f"{tmp_path / 'mine.py'}:Buggy")[0]
+    res = compare([plain, with_resolver(plain, spec)], tmp_path / "out")
+    assert len(res.errors) == 1 and isinstance(res.errors[0], ValueError)
+    assert res.errors[0].trajectory.count == 40 and not res.interrupted
+    assert [row["status"] for row in res.rows] == ["completed", "failed"]
+    assert compare([plain], tmp_path / "clean").errors == ()
+    buggy = with_resolver(plain, spec)
+    runs = run_each([buggy, plain], [build_experiment(buggy), build_experiment(plain)], "ab")
+    assert isinstance(runs[0].error, ValueError) and runs[0].summary["status"] == "failed"
+    assert runs[0].error.trajectory is runs[0].trajectory
+    assert runs[1].error is None and runs[1].summary["status"] == "completed"
 
 
 def test_recipe_compare_section_gives_the_resolvers(tmp_path):

@@ -74,6 +74,8 @@ class RecipeRun:
         convergence: The convergence check, or None when none was made.
         stop_signal: The signal that interrupted the run
             (:func:`~trep_pin.signals.interrupted_by`), or None.
+        error: The error of its code that stopped a ``failed`` run (raised in the
+            loop, the trajectory as ``error.trajectory``), or None.
     """
 
     recipe: Recipe
@@ -83,6 +85,7 @@ class RecipeRun:
     warnings: list[RunWarning]
     convergence: ConvergenceReport | None = None
     stop_signal: int | None = None
+    error: Exception | None = None
 
     @classmethod
     def of(
@@ -92,11 +95,12 @@ class RecipeRun:
         tr: Trajectory,
         convergence: ConvergenceReport | None = None,
         stop_signal: int | None = None,
+        error: Exception | None = None,
     ) -> RecipeRun:
         """The run judged: its warnings and summary."""
         warnings = run_warnings(exp, tr, convergence)
         summary = run_summary(recipe, exp, tr, convergence, warnings)
-        return cls(recipe, exp, tr, summary, warnings, convergence, stop_signal)
+        return cls(recipe, exp, tr, summary, warnings, convergence, stop_signal, error)
 
 
 def simulate_recipe(

@@ -95,7 +95,12 @@ def print_comparison(res: CompareResult) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    """``trep-pin compare``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
+    """``trep-pin compare``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM).
+
+    Raises:
+        Exception: The error that stopped the first failed run, once the comparison is
+            written and shown (exit status 1, as ``trep-pin run``'s).
+    """
     from ..compare import compare, default_out_dir, parse_resolvers, recipe_resolvers, with_resolver
     from ..recipe import load_recipe
 
@@ -119,4 +124,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
         for bar in bars.values():
             bar.done()
     print_comparison(res)
-    return exit_status(res.stop_signal) if res.interrupted or res.stop_signal else 0
+    if res.interrupted or res.stop_signal:
+        return exit_status(res.stop_signal)
+    if res.errors:  # shown as trep-pin run shows it: raised, the files written
+        exc = res.errors[0]
+        if len(res.errors) > 1:
+            exc.add_note(f"trep-pin: {len(res.errors)} runs failed; each one's reason is above")
+        exc.add_note(f"trep-pin: the comparison, with what the run recorded, is in {res.out_dir}/")
+        raise exc
+    return 0

@@ -10,8 +10,8 @@ runs come from one recipe):
 ``comparison.md``   the summary table (as ``trep-pin run`` prints it), how
                     each run ended, the figure
 ``comparison.csv``  one row per run: ``run``, ``recipe``, ``recipe_file``,
-                    ``resolver``, ``completed``, ``diverged``,
-                    ``interrupted``, ``reason``, the metrics of
+                    ``resolver``, ``status``, ``completed``, ``diverged``,
+                    ``interrupted``, ``failed``, ``reason``, the metrics of
                     :func:`trep_pin.metrics.summarize` (SI units) and
                     ``sim_wall_time_s``
 ``comparison.rrd``  one Rerun recording of all runs on one ``time``
@@ -20,7 +20,9 @@ runs come from one recipe):
                     (:mod:`trep_pin.recording.multi`)
 ==================  =========================================================
 
-A run that diverges is kept and marked; after a run interrupted with Ctrl-C
+A run that diverges is kept and marked, as is a run stopped by an error of
+its code (``failed``, with its reason; the runs after it run, and the errors
+are in :attr:`CompareResult.errors`); after a run interrupted with Ctrl-C
 (or SIGTERM) no further run starts, and the files hold the runs so far.
 The folder is written whole (:class:`~trep_pin.folders.OutputFolder`:
 locked, written beside it and renamed into place, an earlier comparison

@@ -28,12 +28,16 @@ class CompareResult:
     Attributes:
         stop_signal: The signal (SIGINT, SIGTERM) that interrupted a run or
             arrived while the files were written, or None.
+        errors: The errors that stopped runs (a resolver's bug, a ``solve()`` that
+            returned no command), in run order, each with what its run recorded as
+            ``exc.trajectory``; those runs are in the files, ``failed``.
     """
 
     out_dir: Path
     rows: list[dict]
     replaced: bool = False
     stop_signal: int | None = None
+    errors: tuple[Exception, ...] = ()
 
     @property
     def interrupted(self) -> bool:
@@ -68,7 +72,9 @@ def compare(
 ) -> CompareResult:
     """Run the recipes one after the other and write the comparison into ``out_dir``.
 
-    Every recipe is built first: a bad one stops everything before any run.
+    Every recipe is built first: a bad one stops everything before any run.  A run
+    stopped by an error of its code is kept, ``failed`` with its reason, and the next
+    runs run; the errors are in :attr:`CompareResult.errors`.
 
     Args:
         recipes: Validated recipes (e.g. from :func:`with_resolver`).
@@ -105,7 +111,8 @@ def compare(
                 replaced = folder.commit()
         except KeyboardInterrupt as exc:  # held back until the folder was complete
             stop = stop or getattr(exc, "signum", signal.SIGINT)
-    return CompareResult(out_dir, rows, replaced, stop)
+    errors = tuple(run.error for run in runs if run.error is not None)
+    return CompareResult(out_dir, rows, replaced, stop, errors)
 
 
 def run_each(
@@ -117,16 +124,27 @@ def run_each(
 ) -> list[RecipeRun]:
     """The built recipes run one after the other (:func:`trep_pin.job.simulate_recipe`),
     until one is interrupted (Ctrl-C, SIGTERM; in its convergence check too): the runs so
-    far."""
+    far.  A run stopped by an error of its code is judged as it ended (``failed``), the
+    error its :attr:`~trep_pin.job.RecipeRun.error`, and the next runs run."""
     runs = []
     for recipe, exp, label in zip(recipes, experiments, labels):
         step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
         ref = None if progress is None else (
             lambda i, n, label=label: progress(f"{label} (reference)", i, n)
         )  # fmt: skip
-        run = simulate_recipe(
-            recipe, exp, progress=step, check_convergence=check_convergence, reference_progress=ref
-        )
+        try:
+            run = simulate_recipe(
+                recipe,
+                exp,
+                progress=step,
+                check_convergence=check_convergence,
+                reference_progress=ref,
+            )
+        except Exception as exc:
+            tr = getattr(exc, "trajectory", None)
+            if tr is None:  # not raised in the loop: nothing recorded
+                raise
+            run = RecipeRun.of(recipe, exp, tr, error=exc)
         runs.append(run)
         if run.trajectory.interrupted or run.stop_signal:  # in the run or its check
             break
