@@ -429,7 +429,6 @@ def test_math_and_rst_as_plain_text():
 
 def test_run_builds_each_experiment_once(tmp_path, monkeypatch, capsys):
     """Validating a recipe builds it; that experiment is the one run, its resolver set up once."""
-    import trep_pin.cli.run
     import trep_pin.job
     from trep_pin.recipe import build_experiment
     from trep_pin.resolvers import Resolver
@@ -446,8 +445,7 @@ def test_run_builds_each_experiment_once(tmp_path, monkeypatch, capsys):
         setups.append(type(self).__name__)
         return setup(self, *args)
 
-    for module in (trep_pin.cli.run, trep_pin.job):
-        monkeypatch.setattr(module, "build_experiment", counted_build)
+    monkeypatch.setattr(trep_pin.job, "build_experiment", counted_build)  # checks and runs
     monkeypatch.setattr(Resolver, "setup", counted_setup)
     paths = [
         short_recipe(tmp_path, name, duration=0.05, resolver={"name": "pinv"}) for name in "ab"

@@ -277,6 +277,28 @@ def test_runs_list_warnings_and_their_recordings(tmp_path):
     assert spaced.endswith("`trep-pin view 'my report/runs/trep_r_pinv'`")
 
 
+def test_every_recipe_is_checked_before_any_run(tmp_path, capsys):
+    """A bad recipe in --recipes (the last one run, here) stops the report before its
+    first run: nothing is run or written, as with trep-pin run's recipes."""
+    recipes = tmp_path / "recipes"
+    recipes.mkdir()
+    for name in rp.RECIPES.values():
+        text = (rp.ROOT / "recipes" / f"{name}.yaml").read_text()
+        text = text.replace("../robots/", f"{rp.ROOT / 'robots'}/")
+        if name == "trep_r_qp":
+            assert "  K: 10.0 " in text
+            text = text.replace("  K: 10.0 ", "  K: .nan ")
+        (recipes / f"{name}.yaml").write_text(text)
+    out = tmp_path / "report"
+    assert main(["report", "--recipes", str(recipes), "--out", str(out)]) == 2
+    printed = capsys.readouterr()
+    assert "running" not in printed.out
+    assert f"{recipes / 'trep_r_qp.yaml'}: gains.K: expected a finite number, got nan" in (
+        printed.err
+    )
+    assert list(tmp_path.iterdir()) == [recipes]
+
+
 # ------------------------------------------------------------ the real report
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,11 +34,12 @@ from .convergence import (
     compare_summaries,
     reference_simulator,
 )
+from .exceptions import TrepPinError
 from .experiment import Experiment
 from .folders import OutputFolder
 from .metrics import summarize
 from .outputs import run_folder, write_csv, write_summary
-from .recipe import Recipe, build_experiment
+from .recipe import Recipe, build_experiment, load_recipe
 from .run import simulate
 from .signals import deferred, interrupted_by, last_signal
 from .trajectory import Status, Trajectory
@@ -101,6 +102,26 @@ class RecipeRun:
         warnings = run_warnings(exp, tr, convergence)
         summary = run_summary(recipe, exp, tr, convergence, warnings)
         return cls(recipe, exp, tr, summary, warnings, convergence, stop_signal, error)
+
+
+def build_recipes(paths: Sequence[Path | str]) -> list[tuple[Recipe, Experiment]]:
+    """Every recipe loaded and built, before any runs: what is validated is what is run.
+
+    Raises:
+        TrepPinError: A recipe does not load or build, or two have one name
+            (their run folders would clash).
+    """
+    built = []
+    for path in paths:
+        recipe = load_recipe(path)
+        built.append((recipe, build_experiment(recipe)))
+    names = [recipe.name for recipe, _ in built]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise TrepPinError(
+            f"two recipes have the same name {sorted(dup)}: their run folders would clash"
+        )
+    return built
 
 
 def simulate_recipe(

@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..exceptions import TrepPinError
 from ..signals import exit_status, signal_name
 from .options import (
     add_check_convergence,
@@ -41,33 +40,11 @@ def add_subcommand(subparsers) -> None:
     r.set_defaults(func=cmd_run)
 
 
-def build_experiment(recipe: Recipe) -> Experiment:
-    """:func:`trep_pin.recipe.build_experiment`, imported when the command runs."""
-    from ..recipe import build_experiment
-
-    return build_experiment(recipe)
-
-
 def build_all(paths: list[Path]) -> list[tuple[Recipe, Experiment]]:
-    """Every recipe loaded and built, before any runs: what is validated is what is run.
+    """:func:`trep_pin.job.build_recipes`, imported when the command runs."""
+    from ..job import build_recipes
 
-    Raises:
-        TrepPinError: A recipe does not load or build, or two have one name
-            (their run folders would clash).
-    """
-    from ..recipe import load_recipe
-
-    built = []
-    for path in paths:
-        recipe = load_recipe(path)
-        built.append((recipe, build_experiment(recipe)))
-    names = [recipe.name for recipe, _ in built]
-    dup = {n for n in names if names.count(n) > 1}
-    if dup:
-        raise TrepPinError(
-            f"two recipes have the same name {sorted(dup)}: their run folders would clash"
-        )
-    return built
+    return build_recipes(paths)
 
 
 def run_one(recipe: Recipe, exp: Experiment, args: argparse.Namespace) -> JobResult:

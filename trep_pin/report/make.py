@@ -8,16 +8,20 @@ import time
 from pathlib import Path
 
 from ..exceptions import TrepPinError
+from ..experiment import Experiment
 from ..folders import REPORT_MARKER, OutputFolder
-from ..job import JobResult, run_recipe
+from ..job import JobResult, build_recipes, run_recipe
 from ..modal import damped_oscillation, free_response
-from ..recipe import load_recipe
+from ..recipe import Recipe
 from ..signals import Stop, deferred
 from ..trajectory import Status
 from .claims import RECIPES, paper_claims
 from .markdown import markdown
 
 __all__ = ["REPORT_FILES", "ROOT", "make_report"]
+
+#: A recipe of the report, loaded, and its experiment, built.
+Built = tuple[Recipe, Experiment]
 
 #: The repository (its ``recipes/`` are the report's).
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,7 +43,11 @@ REPORT_FILES = frozenset(
 def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) -> Path:
     """Run everything and write ``out_dir/report.md`` with its figures.
 
+    Every recipe is loaded and built first (:func:`~trep_pin.job.build_recipes`): a bad
+    one stops the report before any run.
+
     Raises:
+        TrepPinError: A recipe is missing, or does not load or build; nothing is run.
         KeyboardInterrupt: A run was interrupted (Ctrl-C, SIGTERM); the
             earlier report is kept.
         FolderInUse, WriteError: See :class:`~trep_pin.folders.OutputFolder`.
@@ -49,19 +57,20 @@ def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) 
     for path in paths.values():
         if not path.is_file():
             raise TrepPinError(f"{path}: recipe of the report not found")
+    built = dict(zip(paths, build_recipes(list(paths.values()))))  # all, before any run
     with OutputFolder(out_dir, REPORT_MARKER, legacy=REPORT_FILES) as folder:
-        _make_report(folder, paths, progress)
+        _make_report(folder, built, progress)
         with deferred("the report's files"):
             folder.commit()
     return Path(out_dir) / "report.md"
 
 
-def _make_report(folder: OutputFolder, paths: dict[str, Path], progress) -> None:
+def _make_report(folder: OutputFolder, built: dict[str, Built], progress) -> None:
     """The report's runs, figures and ``report.md``, into ``folder``."""
     from .plots import write_fig2, write_run_figures
 
     t0 = time.perf_counter()
-    runs = _run_all(folder, paths, progress)
+    runs = _run_all(folder, built, progress)
     e2 = runs["exp2"]
     progress("  free vibration of the base")
     omega, zeta = damped_oscillation(*free_response(e2.experiment.robot, e2.experiment.q0))
@@ -75,12 +84,12 @@ def _make_report(folder: OutputFolder, paths: dict[str, Path], progress) -> None
         out.write_text(text)
 
 
-def _run_all(folder: OutputFolder, paths: dict[str, Path], progress) -> dict[str, JobResult]:
+def _run_all(folder: OutputFolder, built: dict[str, Built], progress) -> dict[str, JobResult]:
     """The report's runs, by role, into ``folder/runs``; a run stopped by a signal stops it."""
     runs: dict[str, JobResult] = {}
-    for role, path in paths.items():
+    for role, (recipe, exp) in built.items():
         progress(f"  running {RECIPES[role]}")
-        res = runs[role] = run_recipe(load_recipe(path), folder.path("runs"))
+        res = runs[role] = run_recipe(recipe, folder.path("runs"), experiment=exp)
         if res.summary["status"] == Status.INTERRUPTED or res.stop_signal:
             raise Stop(res.stop_signal or signal.SIGINT)
     return runs
