@@ -129,6 +129,39 @@ def test_a_path_faster_than_the_joints_warns_of_their_speed(tmp_path):
     assert max(pv.figures()["max_speed_ratio"].values()) > 1.0
 
 
+def test_a_command_that_becomes_non_finite_is_warned_with_its_time(tmp_path, capsys):
+    """A resolver that returns nan from t = 0.1 s: the rollout stops there, and the preview
+    says so rather than "no warnings"."""
+    (tmp_path / "nan_later.py").write_text(
+        "import numpy as np\n"
+        "from trep_pin import Resolution, Resolver\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class NanLater(Resolver):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        dq = pinv_apply(kin.J, v_ref)\n"
+        "        return Resolution(dq * np.nan if ref.t >= 0.1 else dq)\n"
+    )
+    path = _recipe(tmp_path, resolver={"name": "nan_later.py:NanLater"})
+    pv = preview(build_experiment(load_recipe(path)))
+    assert pv.path.non_finite_at == pytest.approx(0.1, abs=1e-12)
+    assert pv.path.t[-1] == pv.path.non_finite_at
+    assert pv.figures()["non_finite_at"] == pv.path.non_finite_at
+    assert [w.code for w in pv.warnings][0] == "non_finite_command"
+    assert pv.warnings[0].message.startswith(
+        "the resolver's command became non-finite at t = 0.100 s: the rollout stops there "
+        "(the figures cover 0.100 s of 8 s)"
+    )
+    assert main(["preview", str(path), "--out", str(tmp_path), "--no-recording"]) == 0
+    out = capsys.readouterr().out
+    assert "warning non_finite_command: the resolver's command became non-finite" in out
+    assert "no warnings" not in out
+    data = json.loads((tmp_path / "preview-trep_r_pinv_sc" / "preview.json").read_text())
+    assert data["warnings"][0]["code"] == "non_finite_command"
+    clean = preview(build_experiment(load_recipe(_recipe(tmp_path))))
+    assert clean.path.non_finite_at is None and clean.figures()["non_finite_at"] is None
+    assert "non_finite_command" not in {w.code for w in clean.warnings}
+
+
 @pytest.mark.parametrize("recipe", RECIPES, ids=[r.stem for r in RECIPES])
 def test_preview_command_on_every_shipped_recipe(recipe, tmp_path, capsys):
     urdf = yaml.safe_load(recipe.read_text())["robot"]["urdf"]

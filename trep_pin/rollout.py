@@ -83,6 +83,9 @@ class RolloutResult(NamedTuple):
             from a run.
         e: The task error :math:`p_d - p` at ``q`` (N, m; rotation error on
             orientation axes); ``None`` for a joint path read from a run.
+        non_finite_at: The time [s] at which the resolver's command became
+            non-finite: the rollout stops there (its last row), as a run would
+            diverge; ``None`` where it went the whole way.
     """
 
     t: np.ndarray
@@ -94,6 +97,7 @@ class RolloutResult(NamedTuple):
     source: str = "rollout"
     dq_cmd: np.ndarray | None = None
     e: np.ndarray | None = None
+    non_finite_at: float | None = None
 
     def crossings(self) -> np.ndarray:
         """Times [s] where :math:`\\det J_{vs}` changes sign (see :func:`sign_changes`)."""
@@ -125,7 +129,8 @@ def rollout(experiment: Experiment) -> RolloutResult:
             :func:`~trep_pin.run.simulate` does; the robot is not changed.
 
     Returns:
-        One row per control period from 0 to the experiment's duration.
+        One row per control period from 0 to the experiment's duration, or to the
+        step whose command was not finite (``non_finite_at``).
 
     Raises:
         ResolverError, DimensionError: The resolver returned something that is not a
@@ -146,6 +151,7 @@ def rollout(experiment: Experiment) -> RolloutResult:
     JJ, Jvs, w = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
     DQ, E = np.full((steps + 1, n), np.nan), np.empty((steps + 1, robot.m))
     q = exp.q0.copy()
+    non_finite_at = None
     for i in range(steps + 1):
         xi_eq = eq.update(q)
         kin = robot.kinematics(xi_eq, q, xi_eq)  # the base at rest there: dxi = 0
@@ -157,12 +163,14 @@ def rollout(experiment: Experiment) -> RolloutResult:
             break
         dq, _ = solve_step(resolver, kin, ref.v_d + exp.K @ e, ref, n)
         if not np.isfinite(dq).all():  # the run would stop here too
-            steps = i
+            steps, non_finite_at = i, float(t[i])
             break
         DQ[i] = dq
         q = q + dt * np.clip(dq, -vmax, vmax)
     c = steps + 1
-    return RolloutResult(t[:c], Q[:c], P[:c], JJ[:c], Jvs[:c], w[:c], "rollout", DQ[:c], E[:c])
+    return RolloutResult(
+        t[:c], Q[:c], P[:c], JJ[:c], Jvs[:c], w[:c], "rollout", DQ[:c], E[:c], non_finite_at
+    )
 
 
 def path_measures(

@@ -16,7 +16,9 @@ no joint-limit guard), and along the joint path it measures
 * the algorithmic singularities: the sign changes of :math:`\det J_{vs}` and the
   smallest algorithmic-singularity measure (:mod:`trep_pin.redundancy`),
 * the task error of the rollout (a path the arm cannot follow even on a rigid
-  base).
+  base),
+* where the resolver's command stops being finite: the rollout stops there, as a
+  run would diverge, and so do the figures.
 
 :func:`preview_warnings` turns these into plain warnings (a :class:`PreviewWarning`
 per problem).  The vibration is not previewed: the deflection is held at zero,
@@ -107,6 +109,7 @@ class Preview:
         e_rot = self.orientation_error
         return {
             "duration": float(r.t[-1]),
+            "non_finite_at": r.non_finite_at,
             "steps": int(len(r.t)),
             "max_position_error": float(self.position_error.max()),
             "max_orientation_error": None if e_rot is None else float(e_rot.max()),
@@ -195,11 +198,26 @@ def preview_warnings(p: Preview) -> list[PreviewWarning]:
     """Plain warnings on what the path asks that the arm cannot give, or gives near a
     singularity."""
     return [
+        *_stop_warnings(p),
         *_limit_warnings(p),
         *_speed_warnings(p),
         *_torque_warnings(p),
         *_singularity_warnings(p),
         *_tracking_warnings(p),
+    ]
+
+
+def _stop_warnings(p: Preview) -> list[PreviewWarning]:
+    t = p.path.non_finite_at
+    if t is None:
+        return []
+    return [
+        PreviewWarning(
+            "non_finite_command",
+            f"the resolver's command became non-finite at t = {t:.3f} s: the rollout stops "
+            f"there (the figures cover {t:.3f} s of {p.experiment.duration:g} s) and a run "
+            "diverges there",
+        )
     ]
 
 
