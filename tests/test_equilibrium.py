@@ -43,10 +43,12 @@ POINT_MASS = """<?xml version="1.0"?>
     <inertial><mass value="{m}"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
   </link>
   <joint name="spin" type="revolute">
-    <parent link="carriage"/><child link="tip"/>
+    <parent link="carriage"/><child link="rotor"/>
     <axis xyz="0 0 1"/>
     <limit lower="-3" upper="3" effort="1" velocity="6"/>
   </joint>
+  <link name="rotor"/>
+  <joint name="arm" type="fixed"><parent link="rotor"/><child link="tip"/><origin xyz="0.1 0 0"/></joint>
   <link name="tip"/>
 </robot>
 """
@@ -308,10 +310,10 @@ def test_gravity_load_samples_joints_whose_limits_are_missing_or_empty(tmp_path)
     """The pendulum's load vanishes at q = 0 and q = π only: sampled within its limits it
     is found; with limits lower = upper (0 or π) or infinite it is sampled over ±π."""
     assert gravity_load(tilted_base(tmp_path, m_bob=0.2)) == (False, True)
-    for lo, hi in ((0.0, 0.0), (math.pi, math.pi), (0.5, -0.5)):
+    for lo, hi in ((0.0, 0.0), (math.pi, math.pi)):
         assert gravity_load(tilted_base(tmp_path, lo=lo, hi=hi, m_bob=0.2)) == (False, True)
-    robot = tilted_base(tmp_path, m_bob=0.2)
-    for lo, hi in ((-np.inf, np.inf), (-np.inf, 0.0), (0.0, np.inf), (np.nan, np.nan)):
+    robot = tilted_base(tmp_path, m_bob=0.2)  # limits a URDF may not have, on the model
+    for lo, hi in ((0.5, -0.5), (-np.inf, np.inf), (-np.inf, 0.0), (0.0, np.inf), (np.nan, np.nan)):
         robot.model.lowerPositionLimit[robot.arm_q] = lo
         robot.model.upperPositionLimit[robot.arm_q] = hi
         assert gravity_load(robot) == (False, True), (lo, hi)

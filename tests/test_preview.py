@@ -106,17 +106,18 @@ def test_a_narrowed_joint_limit_is_warned_with_its_joint_and_time(tmp_path):
 
 
 def test_a_path_out_of_reach_warns_of_the_singularity_and_the_tracking(tmp_path):
-    # a line to 0.8 m from the base, beyond TREP-R's reach: the arm stretches out
+    # a line to 0.33 m from the base, beyond TREP-R's 0.3 m of links (inside the 0.35 m
+    # bound the recipe check refuses beyond): the arm stretches out
     path = _recipe(
         tmp_path,
         "trep_r_pinv",
-        path={"type": "line", "end": [-0.8, 0.0], "duration": 4.0},
+        path={"type": "line", "end": [-0.33, 0.0], "duration": 4.0},
     )
     pv = preview(build_experiment(load_recipe(path)))
     codes = {w.code for w in pv.warnings}
     assert {"kinematic_singularity", "tracking"} <= codes
     assert pv.figures()["min_inverse_condition"] < NEAR_KINEMATIC
-    assert pv.position_error.max() > 0.1
+    assert pv.position_error.max() > 0.03  # 3 cm beyond the links
     tracking = next(w for w in pv.warnings if w.code == "tracking")
     assert "out of the arm's reach" in tracking.message or "speed limits" in tracking.message
 

@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import TREP_R_URDF
+from conftest import TREP_R_URDF, make_trep_r
 
 from trep_pin import build_experiment, load_recipe
 from trep_pin.exceptions import ModelError, RecipeError
@@ -189,3 +189,15 @@ def test_captured_stderr(capfd):
     assert parser_messages(out.text) == ["it went wrong"]
     os.write(2, b"after\n")  # the descriptor is back
     assert capfd.readouterr().err == "after\n"
+
+
+def test_a_missing_temporary_folder_loads_the_urdf_uncaptured(tmp_path, monkeypatch):
+    """No temporary file to capture into (``TMPDIR`` gone): the block runs, nothing is
+    captured, and a URDF still loads."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "gone"))
+    with captured_stderr() as out:
+        pass
+    assert out.text == ""
+    assert make_trep_r().n == 3

@@ -33,16 +33,23 @@ def captured_stderr() -> Iterator[Captured]:
 
     Python's own ``sys.stderr`` is flushed before and after, so that nothing
     written before the block is captured.  Where descriptor 2 cannot be
-    duplicated (closed), nothing is captured.
+    duplicated (closed), or no temporary file can be made (``TMPDIR`` missing
+    or read-only), nothing is captured.
     """
     captured = Captured()
     sys.stderr.flush()
     try:
-        saved = os.dup(2)
-    except OSError:
+        tmp = tempfile.TemporaryFile()  # noqa: SIM115 - closed below, after descriptor 2
+    except OSError:  # no writable temporary folder: nothing is captured
         yield captured
         return
-    with tempfile.TemporaryFile() as tmp:
+    try:
+        saved = os.dup(2)
+    except OSError:
+        tmp.close()
+        yield captured
+        return
+    with tmp:
         os.dup2(tmp.fileno(), 2)
         try:
             yield captured
