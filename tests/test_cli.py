@@ -510,11 +510,11 @@ def test_a_command_imports_only_the_libraries_it_uses(tmp_path, argv, expected):
     assert out.stdout.split("\n")[-2] == expected
 
 
-@pytest.mark.parametrize("command", ["run", "compare", "sweep"])
+@pytest.mark.parametrize("command", ["run", "compare", "sweep", "singularities", "report"])
 def test_an_empty_out_folder_is_refused(tmp_path, capsys, command):
     """``--out ''`` would write into the current folder without a word."""
-    recipe = short_recipe(tmp_path, "short")
+    recipe = [] if command == "report" else [str(short_recipe(tmp_path, "short"))]
     with pytest.raises(SystemExit) as info:
-        main([command, str(recipe), "--out", " "])
+        main([command, *recipe, "--out", " "])
     assert info.value.code == 2
     assert "argument --out: expected a folder, got ' '" in capsys.readouterr().err

@@ -277,6 +277,37 @@ def test_runs_list_warnings_and_their_recordings(tmp_path):
     assert spaced.endswith("`trep-pin view 'my report/runs/trep_r_pinv'`")
 
 
+@pytest.mark.parametrize(
+    ("convergence", "said"),
+    [(None, "convergence not checked"),
+     ({"converged": True}, "converged"),
+     ({"converged": False}, "**not converged**"),
+     ({"converged": None, "reason": "the reference run was interrupted"},
+      "convergence not checked (the reference run was interrupted)")],
+)  # fmt: skip
+def test_each_run_says_whether_it_was_checked_for_convergence(tmp_path, convergence, said):
+    runs = {role: JobResult(tmp_path, {"recipe": name, "convergence": convergence},
+                            exp2_like(), None, False) for role, name in rp.RECIPES.items()}  # fmt: skip
+    assert all(f"; {said}; files in" in line for line in rp.run_lines(runs, tmp_path))
+    assert rp.convergence_state(runs["exp1"].summary) == said
+
+
+def test_a_claim_on_a_run_completed_with_warnings_says_it_is_not_clean(tmp_path):
+    """The claim measured on the exact run, completed at a joint limit: its measurement says
+    so; one on a run that diverged says that in its measurement, not as a caveat."""
+    summaries = {role: {"recipe": name, "status": "completed", "warnings": []}
+                 for role, name in rp.RECIPES.items()}  # fmt: skip
+    summaries["exact"]["warnings"] = [{"code": "joint_limit"}, {"code": "not_converged"}]
+    summaries["exp1"] |= {"status": "diverged", "warnings": [{"code": "tracking_lost"}]}
+    runs = {r: JobResult(tmp_path, s, exp2_like(), None, False) for r, s in summaries.items()}
+    exact = rp.Claim("Sec. 3", "destabilises", "3.59 mm", (check(True),), runs=("exact",))
+    assert rp.claim_caveats(exact, runs) == (
+        " — **not a clean result**: `trep_r_exact` completed (joint_limit, not_converged)"
+    )
+    exp1 = rp.Claim("Exp. 1", "bounded", "50 mm", (check(False),), runs=("exp1", "exp2"))
+    assert rp.claim_caveats(exp1, runs) == ""
+
+
 def test_every_recipe_is_checked_before_any_run(tmp_path, capsys):
     """A bad recipe in --recipes (the last one run, here) stops the report before its
     first run: nothing is run or written, as with trep-pin run's recipes."""
@@ -313,6 +344,16 @@ def report(tmp_path_factory):
     finally:
         os.chdir(cwd)
     return out
+
+
+def test_the_exact_runs_claim_is_not_a_clean_result_and_no_run_was_checked(report):
+    text = (report / "report.md").read_text()
+    assert "The convergence of the runs was not checked" in text
+    assert "`trep-pin report --check-convergence`" in text
+    row = next(line for line in text.splitlines() if line.startswith("| Sec. 3 |"))
+    assert "**not a clean result**: `trep_r_exact` completed (joint_limit" in row
+    runs = [line for line in text.splitlines() if line.startswith("- `trep_r_")]
+    assert len(runs) == 5 and all("; convergence not checked; " in line for line in runs)
 
 
 def test_files(report):

@@ -111,6 +111,8 @@ _HOMES = {
         "make_report",
     ),
     "markdown": (
+        "claim_caveats",
+        "convergence_state",
         "markdown",
         "run_lines",
     ),

@@ -4,6 +4,7 @@ evaluates them all on the report's runs (the roles of :data:`RECIPES`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -344,14 +345,20 @@ def paper_claims(
     path = runs["exp2"].experiment.path
     end, radius = float(path.duration), float(path.radius)
     cst = runs["constant"]
-    return [
-        free_vibration(omega, zeta, c),
-        exp1_vibrations(e1, end, c),
-        exp1_not_suppressed(e1, end, c),
-        exp2_near_singularity(e2, e1, end, c),
-        exp2_suppressed(e2, e1, end, c),
-        exp2_crossing(e2, c),
-        constant_suppresses(cst.trajectory, e1, end, c, f"constant {cst.experiment.resolver!r}"),
-        exact_destabilises(runs["exact"].trajectory, radius, c),
-        path_tracking(e2, radius, c),
+    measured_on = [
+        (free_vibration(omega, zeta, c), ()),
+        (exp1_vibrations(e1, end, c), ("exp1",)),
+        (exp1_not_suppressed(e1, end, c), ("exp1",)),
+        (exp2_near_singularity(e2, e1, end, c), ("exp2", "exp1")),
+        (exp2_suppressed(e2, e1, end, c), ("exp2", "exp1")),
+        (exp2_crossing(e2, c), ("exp2",)),
+        (
+            constant_suppresses(
+                cst.trajectory, e1, end, c, f"constant {cst.experiment.resolver!r}"
+            ),
+            ("constant", "exp1"),
+        ),
+        (exact_destabilises(runs["exact"].trajectory, radius, c), ("exact",)),
+        (path_tracking(e2, radius, c), ("exp2",)),
     ]
+    return [dataclasses.replace(claim, runs=roles) for claim, roles in measured_on]

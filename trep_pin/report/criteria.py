@@ -117,6 +117,8 @@ class Claim:
     claim: str
     measured: str
     checks: tuple[Check, ...]
+    #: The roles (:data:`~trep_pin.report.claims.RECIPES`) of the runs it is measured on.
+    runs: tuple[str, ...] = ()
 
     @property
     def verdict(self) -> str:

@@ -40,11 +40,16 @@ REPORT_FILES = frozenset(
 )
 
 
-def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) -> Path:
+def make_report(
+    out_dir: Path, recipes_dir: Path | None = None, progress=print, check_convergence=False
+) -> Path:
     """Run everything and write ``out_dir/report.md`` with its figures.
 
     Every recipe is loaded and built first (:func:`~trep_pin.job.build_recipes`): a bad
-    one stops the report before any run.
+    one stops the report before any run.  ``check_convergence`` checks every run against
+    its reference integration (:func:`~trep_pin.job.convergence_of`; otherwise as each
+    recipe's ``validity.convergence.check`` says); ``report.md`` says which runs were not
+    checked.
 
     Raises:
         TrepPinError: A recipe is missing, or does not load or build; nothing is run.
@@ -59,18 +64,18 @@ def make_report(out_dir: Path, recipes_dir: Path | None = None, progress=print) 
             raise TrepPinError(f"{path}: recipe of the report not found")
     built = dict(zip(paths, build_recipes(list(paths.values()))))  # all, before any run
     with OutputFolder(out_dir, REPORT_MARKER, legacy=REPORT_FILES) as folder:
-        _make_report(folder, built, progress)
+        _make_report(folder, built, progress, check_convergence)
         with deferred("the report's files"):
             folder.commit()
     return Path(out_dir) / "report.md"
 
 
-def _make_report(folder: OutputFolder, built: dict[str, Built], progress) -> None:
+def _make_report(folder: OutputFolder, built: dict[str, Built], progress, check) -> None:
     """The report's runs, figures and ``report.md``, into ``folder``."""
     from .plots import write_fig2, write_run_figures
 
     t0 = time.perf_counter()
-    runs = _run_all(folder, built, progress)
+    runs = _run_all(folder, built, progress, check)
     e2 = runs["exp2"]
     progress("  free vibration of the base")
     omega, zeta = damped_oscillation(*free_response(e2.experiment.robot, e2.experiment.q0))
@@ -84,12 +89,14 @@ def _make_report(folder: OutputFolder, built: dict[str, Built], progress) -> Non
         out.write_text(text)
 
 
-def _run_all(folder: OutputFolder, built: dict[str, Built], progress) -> dict[str, JobResult]:
-    """The report's runs, by role, into ``folder/runs``; a run stopped by a signal stops it."""
+def _run_all(folder: OutputFolder, built: dict[str, Built], progress, check: bool):
+    """The report's runs, by role, into ``folder/runs`` (each checked for convergence with
+    ``check``); a run stopped by a signal stops it."""
     runs: dict[str, JobResult] = {}
     for role, (recipe, exp) in built.items():
         progress(f"  running {RECIPES[role]}")
-        res = runs[role] = run_recipe(recipe, folder.path("runs"), experiment=exp)
+        res = runs[role] = run_recipe(recipe, folder.path("runs"), experiment=exp,
+                                      check_convergence=True if check else None)  # fmt: skip
         if res.summary["status"] == Status.INTERRUPTED or res.stop_signal:
             raise Stop(res.stop_signal or signal.SIGINT)
     return runs

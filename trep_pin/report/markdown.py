@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..rollout import sign_changes as sign_change_times
+from ..validity import status_label
 from .claims import RECIPES
 from .criteria import CRITERIA, Claim, headline
 from .measures import run_state
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
     from ..job import JobResult
     from ..trajectory import Trajectory
 
-__all__ = ["markdown", "run_lines"]
+__all__ = ["claim_caveats", "convergence_state", "markdown", "run_lines"]
 
 
 def _cell(text: str) -> str:
@@ -59,6 +60,7 @@ def run_lines(runs: dict[str, JobResult], out_dir: Path) -> list[str]:
         warnings = s.get("warnings")
         if warnings:
             line += "; **warnings**: " + "; ".join(_warning_text(w) for w in warnings)
+        line += f"; {convergence_state(s)}"
         folder = f"runs/{s['recipe']}/"
         line += f"; files in [`{folder}`]({folder})"
         if (job.out_dir / "recording.rrd").is_file():
@@ -67,12 +69,37 @@ def run_lines(runs: dict[str, JobResult], out_dir: Path) -> list[str]:
     return lines
 
 
+def convergence_state(summary: dict) -> str:
+    """``converged``, ``not converged`` or ``convergence not checked`` (with why, when a
+    check was asked for and not made)."""
+    check = summary.get("convergence")
+    if check is None:
+        return "convergence not checked"
+    if check["converged"] is None:
+        return f"convergence not checked ({check.get('reason', '')})"
+    return "converged" if check["converged"] else "**not converged**"
+
+
+def claim_caveats(claim: Claim, runs: dict[str, JobResult]) -> str:
+    """What the claim's measurement rests on that is not a clean result: its completed runs
+    with warnings, named with them ("" when there are none; a run that stopped says so in
+    the measurement, and its warnings are those of its end)."""
+    unclean = []
+    for role in claim.runs:
+        s = runs[role].summary
+        if s.get("warnings") and s["status"] == "completed":
+            unclean.append(f"`{s['recipe']}` {status_label(s['status'], s['warnings'])}")
+    if not unclean:
+        return ""
+    return " — **not a clean result**: " + "; ".join(unclean)
+
+
 def markdown(runs: dict[str, JobResult], claims: list[Claim], wall: float, out_dir: Path) -> str:
     """The text of ``report.md``: the runs by role, their claims, the wall time of the
     report [s] and the folder as the user named it (for the recordings' commands)."""
     lines = [
-        *_intro(claims, wall),
-        *_claims_table(claims),
+        *_intro(claims, wall, runs),
+        *_claims_table(claims, runs),
         *_criteria_and_runs(runs, out_dir),
         *_figures(runs["exp2"].trajectory),
         *_differences(claims),
@@ -80,8 +107,25 @@ def markdown(runs: dict[str, JobResult], claims: list[Claim], wall: float, out_d
     return "\n".join(lines)
 
 
-def _intro(claims: list[Claim], wall: float) -> list[str]:
-    """The title, what was reproduced and how, and the headline of the verdicts."""
+def _intro(claims: list[Claim], wall: float, runs: dict[str, JobResult]) -> list[str]:
+    """The title, what was reproduced and how, the headline of the verdicts, and whether the
+    runs' convergence was checked."""
+    unchecked = [runs[r].summary["recipe"] for r in RECIPES
+                 if convergence_state(runs[r].summary).startswith("convergence not checked")]  # fmt: skip
+    note = []
+    if unchecked:
+        note = [
+            "The convergence of "
+            + (
+                "the runs"
+                if len(unchecked) == len(RECIPES)
+                else ", ".join(f"`{u}`" for u in unchecked)
+            )
+            + " was not checked: a figure below may move with the integration step. "
+            "`trep-pin report --check-convergence` runs each against a reference integration "
+            "(about ten times the time) and marks the runs whose figures move `not_converged`.",
+            "",
+        ]
     return [
         "# TREP-R: the paper's experiments in simulation",
         "",
@@ -93,24 +137,27 @@ def _intro(claims: list[Claim], wall: float) -> list[str]:
         "",
         f"**{headline(claims)}** (of {len(claims)} claims).",
         "",
+        *note,
     ]
 
 
-def _claims_table(claims: list[Claim]) -> list[str]:
+def _claims_table(claims: list[Claim], runs: dict[str, JobResult]) -> list[str]:
     """The table of the claims: where, the paper's words, the measurement, criteria, verdict."""
     lines = [
         "## The paper's claims",
         "",
         "Each claim is scored by the criteria in its row (✓ met, ✗ not): *agrees* when all are "
         "met, *partly* when some are, *differs* when none are, or when a run diverges where the "
-        "paper's stayed bounded (the *stays bounded* criterion).",
+        "paper's stayed bounded (the *stays bounded* criterion). A measurement on a run that "
+        "completed with warnings says so: its figures are not a clean result.",
         "",
         "| where | the paper says | the simulation measures | criteria | verdict |",
         "|---|---|---|---|---|",
     ]
     for c in claims:
         checks = "<br>".join(_cell(str(k)) for k in c.checks)
-        cells = (c.source, _cell(c.claim), _cell(c.measured), checks, c.verdict)
+        cells = (c.source, _cell(c.claim), _cell(c.measured + claim_caveats(c, runs)), checks,
+                 c.verdict)  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 

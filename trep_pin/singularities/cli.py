@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..exceptions import TrepPinError
+from ..folders import folder_argument
 from .command import (
     JOINT_PATHS,
     PLANE_EXTENT,
@@ -100,7 +101,7 @@ def add_subcommand(subparsers) -> None:
     _add_path_options(p)
     p.add_argument(
         "--out",
-        type=Path,
+        type=folder_argument,
         default=None,
         help="output folder (default: runs/singularities-<recipe name>)",
     )
