@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import signal
+import time
 import warnings
 
 import pytest
@@ -250,6 +251,24 @@ def test_ctrl_c_in_a_check_ends_a_comparison(tmp_path, monkeypatch, capsys):
     with (out / "comparison.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [row["resolver"] for row in rows] == ["Pinv()"] and rows[0]["converged"] == ""
+
+
+def test_a_converged_run_says_so_in_a_comparison_and_the_time_counts_its_check(tmp_path, capsys):
+    """``trep-pin compare --check-convergence`` says "converged" as ``run`` does, and its
+    wall time is the command's, the reference runs in it."""
+    text = RECIPE.read_text().replace("duration: 8.0", "duration: 0.3")
+    path = tmp_path / "r.yaml"
+    path.write_text(text.replace("../robots/", f"{ROOT / 'robots'}/"))
+    t0 = time.perf_counter()
+    assert main(["compare", str(path), "--resolvers", "pinv_sc", "--out", str(tmp_path / "c"),
+                 "--check-convergence"]) == 0  # fmt: skip
+    elapsed = time.perf_counter() - t0
+    printed = capsys.readouterr().out
+    line = next(x for x in printed.splitlines() if x.startswith("    converged: "))
+    assert "integrator='rk4'" in line and "the same control period" in line
+    footer = next(x for x in printed.splitlines() if x.startswith("1 run(s), 0.3 s simulated"))
+    wall = float(footer.split(" in ")[1].split(" s of wall time")[0])
+    assert 0.5 * elapsed <= wall <= elapsed + 0.05, (wall, elapsed)
 
 
 # ---------------------------------------------------------------- in a sweep

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 from typing import TYPE_CHECKING
 
 from ..signals import exit_status
@@ -12,6 +13,7 @@ from .options import (
     add_out,
     add_recipes,
     check_interrupted,
+    converged,
     convergence_flag,
     unchecked,
 )
@@ -65,8 +67,9 @@ def progress_bars():
     return progress, bars
 
 
-def print_comparison(res: CompareResult) -> None:
-    """How each run ended, its warnings, the table, where the files are."""
+def print_comparison(res: CompareResult, wall: float | None = None) -> None:
+    """How each run ended, its warnings, its convergence check, the table, where the files
+    are; ``wall``: the command's wall time [s] (default: the runs' simulations')."""
     from ..compare import comparison_table
 
     if res.replaced:
@@ -77,14 +80,16 @@ def print_comparison(res: CompareResult) -> None:
         print(f"  {row['run']}: {state}{warned}")
         for w in row["warnings"]:
             print(f"    warning {w['code']}: {w['message']}")
-        if line := unchecked(row):
-            print(line)
+        for line in (converged(row), unchecked(row)):
+            if line:
+                print(line)
     print()
     print(comparison_table(res.rows))
     simulated = sum(row["t_end"] for row in res.rows)
-    wall = sum(row["sim_wall_time_s"] for row in res.rows)
+    if wall is None:
+        wall = sum(row["sim_wall_time_s"] for row in res.rows)
     print(
-        f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s; "
+        f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s of wall time; "
         f"files in {res.out_dir}/"
     )
     if res.stop_signal and not res.interrupted:
@@ -104,6 +109,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..compare import compare, default_out_dir, parse_resolvers, recipe_resolvers, with_resolver
     from ..recipe import load_recipe
 
+    t0 = time.perf_counter()
     specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
     recipes = [load_recipe(path) for path in args.recipes]
     runs = []
@@ -123,7 +129,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     finally:
         for bar in bars.values():
             bar.done()
-    print_comparison(res)
+    print_comparison(res, time.perf_counter() - t0)  # with the convergence checks' runs
     if res.interrupted or res.stop_signal:
         return exit_status(res.stop_signal)
     if res.errors:  # shown as trep-pin run shows it: raised, the files written

@@ -53,6 +53,18 @@ def convergence_flag(args: argparse.Namespace) -> bool | None:
     return True if args.check_convergence else None
 
 
+def converged(summary: dict) -> str | None:
+    """The line saying a run's convergence check found every figure within its tolerance,
+    or None (no check, a figure beyond it, or a check not made)."""
+    check = summary.get("convergence")
+    if check is None or not check["converged"]:
+        return None
+    return (
+        f"    converged: every figure within its tolerance of {check['reference']} "
+        "(the same control period: it is the controller's, part of the recipe)"
+    )
+
+
 def unchecked(summary: dict) -> str | None:
     """The line saying a convergence check was asked for and not made (its reference run
     interrupted or failed), or None."""

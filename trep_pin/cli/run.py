@@ -13,6 +13,7 @@ from .options import (
     add_out,
     add_recipes,
     check_interrupted,
+    converged,
     convergence_flag,
     unchecked,
 )
@@ -87,12 +88,9 @@ def print_run(res: JobResult) -> None:
     print(f"  {s['recipe']}: {state}{why}{warned}; files in {res.out_dir}/")
     for w in s["warnings"]:
         print(f"    warning {w['code']}: {w['message']}")
-    if s["convergence"] is not None and s["convergence"]["converged"]:
-        print(
-            f"    converged: every figure within its tolerance of {s['convergence']['reference']}"
-        )
-    if line := unchecked(s):
-        print(line)
+    for line in (converged(s), unchecked(s)):
+        if line:
+            print(line)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
