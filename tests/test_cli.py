@@ -166,6 +166,31 @@ def test_a_resolver_error_still_writes_what_was_recorded(tmp_path):
     assert (run / "recording.rrd").is_file()
 
 
+def test_a_run_whose_code_fails_does_not_stop_the_next_recipes(tmp_path, capsys):
+    """``trep-pin run A B C``: A's resolver raises at 40 ms; A's files are written, B and C
+    run, the table has all three, and then A's error is shown (exit 1, as compare does)."""
+    (tmp_path / "buggy.py").write_text(
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class Buggy(Resolver):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t >= 0.04:\n"
+        "            raise ValueError('bug in my resolver')\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    recipes = [short_recipe(tmp_path, "a", 0.1, resolver={"name": "buggy.py:Buggy"}),
+               short_recipe(tmp_path, "b", 0.1), short_recipe(tmp_path, "c", 0.1)]  # fmt: skip
+    out = tmp_path / "runs"
+    with pytest.raises(ValueError, match="bug in my resolver") as info:
+        main(["run", *map(str, recipes), "--out", str(out), "--no-recording"])
+    assert any("what the run recorded is in" in n for n in info.value.__notes__)
+    printed = capsys.readouterr().out
+    assert "  a: FAILED - ValueError at t = 0.040 s: bug in my resolver; files in" in printed
+    assert "3 run(s)" in printed and "| a | Buggy | failed |" in printed
+    for name, status in (("a", "failed"), ("b", "completed"), ("c", "completed")):
+        assert json.loads((out / name / "summary.json").read_text())["status"] == status
+
+
 @pytest.mark.parametrize(
     "returned, message",
     [

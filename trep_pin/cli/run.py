@@ -97,10 +97,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     """``trep-pin run``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
     from ..outputs import summary_table
 
-    rows = []
+    rows, errors = [], []
     status = 0
     for recipe, exp in build_all(args.recipes):
-        res = run_one(recipe, exp, args)
+        try:
+            res = run_one(recipe, exp, args)
+        except Exception as exc:  # a run stopped by its code's error: kept, the next runs
+            if getattr(exc, "trajectory", None) is None:
+                raise
+            errors.append(exc)
+            rows.append(_failed(recipe, exc, Path(args.out)))
+            continue
         print_run(res)
         s = res.summary
         rows.append(s)
@@ -119,4 +126,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     wall = sum(s["wall_time_s"] for s in rows)
     simulated = sum(s["t_end"] for s in rows)
     print(f"\n{len(rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s of wall time")
+    if errors and not status:  # shown as one run's error is: raised, the files written
+        if len(errors) > 1:
+            errors[0].add_note(f"trep-pin: {len(errors)} runs failed; each one's reason is above")
+        raise errors[0]
     return status
+
+
+def _failed(recipe, exc: Exception, out_root: Path) -> dict:
+    """The summary a run stopped by its code's error wrote, its line printed."""
+    import json
+
+    folder = out_root / recipe.name
+    summary = json.loads((folder / "summary.json").read_text())
+    print(f"  {recipe.name}: FAILED - {summary['reason']}; files in {folder}/")
+    return summary
