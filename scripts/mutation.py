@@ -49,6 +49,8 @@ MODULES = {
     "trep_pin/mount.py": ["tests/test_mount.py"],
     "trep_pin/servo.py": ["tests/test_servo.py"],
     "trep_pin/validity.py": ["tests/test_validity.py", "tests/test_loop.py"],
+    "trep_pin/step_rule.py": ["tests/test_step_rule.py", "tests/test_simulation.py"],
+    "trep_pin/reach.py": ["tests/test_reach.py"],
     "trep_pin/metrics.py": ["tests/test_metrics.py", "tests/test_run_files.py"],
     "trep_pin/outputs.py": ["tests/test_outputs.py", "tests/test_run_files.py"],
     "trep_pin/run.py": [
