@@ -131,6 +131,7 @@ def simulate_recipe(
     progress: Callable[[int, int], None] | None = None,
     check_convergence: bool | None = None,
     reference_progress: Callable[[int, int], None] | None = None,
+    keep_failed: bool = False,
 ) -> RecipeRun:
     """Build (unless ``experiment`` is given), simulate and judge a recipe; writes nothing.
 
@@ -145,14 +146,23 @@ def simulate_recipe(
             interrupted or failed; a Ctrl-C (SIGTERM) in the reference run
             leaves the check unmade and is the run's ``stop_signal``.
         reference_progress: ``progress`` of the reference run.
+        keep_failed: An error in the loop makes the run as it ended (``failed``,
+            the error its :attr:`RecipeRun.error`) instead of being raised.
 
     Raises:
         TrepPinError: The recipe does not build.
         Exception: An error in the loop (a resolver's bug), with what was
-            recorded as ``exc.trajectory`` (:func:`~trep_pin.run.simulate`).
+            recorded as ``exc.trajectory`` (:func:`~trep_pin.run.simulate`), unless
+            ``keep_failed``.
     """
     exp = build_experiment(recipe) if experiment is None else experiment
-    tr = simulate(exp, progress=progress)
+    try:
+        tr = simulate(exp, progress=progress)
+    except Exception as exc:
+        failed = getattr(exc, "trajectory", None)
+        if failed is None or not keep_failed:  # not raised in the loop: nothing recorded
+            raise
+        return RecipeRun.of(recipe, exp, failed, error=exc)
     return judge_run(recipe, exp, tr, check_convergence, reference_progress)
 
 
@@ -210,24 +220,21 @@ def run_recipe(
         exp = build_experiment(recipe) if experiment is None else experiment
         with folder.writing("recipe.yaml") as path:
             path.write_text(recipe.text)
-        try:
-            run = simulate_recipe(
-                recipe,
-                exp,
-                progress=progress,
-                check_convergence=check_convergence,
-                reference_progress=reference_progress,
-            )
-        except Exception as exc:
-            tr = getattr(exc, "trajectory", None)
-            if tr is None:
-                raise
+        run = simulate_recipe(
+            recipe,
+            exp,
+            progress=progress,
+            check_convergence=check_convergence,
+            reference_progress=reference_progress,
+            keep_failed=True,
+        )
+        if run.error is not None:  # its files written, then its error raised
             with deferred("the files of the run"):
-                write_run_files(folder, RecipeRun.of(recipe, exp, tr), **files)
+                write_run_files(folder, run, **files)
                 folder.commit()
-            if hasattr(exc, "add_note"):  # Python >= 3.11
-                exc.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
-            raise
+            if hasattr(run.error, "add_note"):  # Python >= 3.11
+                run.error.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
+            raise run.error
         stop = run.stop_signal
         try:
             with deferred("the files of the run"):

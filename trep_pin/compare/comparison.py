@@ -132,19 +132,14 @@ def run_each(
         ref = None if progress is None else (
             lambda i, n, label=label: progress(f"{label} (reference)", i, n)
         )  # fmt: skip
-        try:
-            run = simulate_recipe(
-                recipe,
-                exp,
-                progress=step,
-                check_convergence=check_convergence,
-                reference_progress=ref,
-            )
-        except Exception as exc:
-            tr = getattr(exc, "trajectory", None)
-            if tr is None:  # not raised in the loop: nothing recorded
-                raise
-            run = RecipeRun.of(recipe, exp, tr, error=exc)
+        run = simulate_recipe(
+            recipe,
+            exp,
+            progress=step,
+            check_convergence=check_convergence,
+            reference_progress=ref,
+            keep_failed=True,
+        )
         runs.append(run)
         if run.trajectory.interrupted or run.stop_signal:  # in the run or its check
             break
