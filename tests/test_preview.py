@@ -202,3 +202,15 @@ def test_preview_writes_a_recording_of_the_rollout(tmp_path):
     )
     rrd = tmp_path / "preview-trep_r_pinv_sc" / "recording.rrd"
     assert rrd.is_file() and rrd.stat().st_size > 10_000
+
+
+def test_a_base_mode_past_the_control_rates_nyquist_frequency_is_warned(tmp_path):
+    """A 1e8 N/m base under TREP-R (1.46 kHz with the arm held, 500 Hz Nyquist at 1 ms):
+    the preview says base_unresolved, as the run will; the paper's base does not."""
+    (tmp_path / "stiff").mkdir()
+    stiff = _recipe(tmp_path / "stiff", robot__base__stiffness=1e8)
+    (w,) = [w for w in preview(build_experiment(load_recipe(stiff))).warnings
+            if w.code == "base_unresolved"]  # fmt: skip
+    assert "1459 Hz with the arm held" in w.message and "(500 Hz)" in w.message
+    plain = preview(build_experiment(load_recipe(_recipe(tmp_path))))
+    assert "base_unresolved" not in {w.code for w in plain.warnings}

@@ -55,6 +55,7 @@ __all__ = [
     "RunWarning",
     "ValidityCriteria",
     "assess",
+    "base_unresolved",
     "criteria_dict",
     "is_clean",
     "status_label",
@@ -290,24 +291,28 @@ def _beyond(robot, tau: np.ndarray, tmax: np.ndarray, over: np.ndarray) -> dict:
 
 
 def _base_unresolved(tr, dt: float) -> list[RunWarning]:
-    """``base_unresolved``: the base mode, the arm held, above the control's Nyquist rate."""
-    robot = tr.robot
-    if not robot.k or not np.any(robot.K_b) or not np.isfinite(tr.xi[0]).all():
-        return []
-    H_b = robot.kinematics(tr.xi[0], tr.q[0]).H_b
+    """``base_unresolved`` of a recorded run, at its first row (:func:`base_unresolved`)."""
+    w = base_unresolved(tr.robot, tr.xi[0], tr.q[0], dt)
+    return [] if w is None else [w]
+
+
+def base_unresolved(robot, xi, q, dt: float) -> RunWarning | None:
+    """``base_unresolved``: the base's natural frequency at ``(xi, q)``, the arm held, above
+    the Nyquist frequency of the control period ``dt``; None if it is not."""
+    if not robot.k or not np.any(robot.K_b) or not np.isfinite(xi).all():
+        return None
+    H_b = robot.kinematics(xi, q).H_b
     omega = math.sqrt(max(float(np.linalg.eigvals(np.linalg.solve(H_b, robot.K_b)).real.max()), 0))
     if omega * dt <= math.pi:
-        return []
+        return None
     f, nyquist = omega / (2.0 * math.pi), 0.5 / dt
-    return [
-        RunWarning(
-            "base_unresolved",
-            f"the base's natural frequency, {f:.4g} Hz with the arm held, is above the "
-            f"control rate's Nyquist frequency ({nyquist:.4g} Hz): the controller cannot act "
-            "on that mode, and the deflection recorded once a period aliases it",
-            {"frequency_hz": f, "nyquist_hz": nyquist},
-        )
-    ]
+    return RunWarning(
+        "base_unresolved",
+        f"the base's natural frequency, {f:.4g} Hz with the arm held, is above the "
+        f"control rate's Nyquist frequency ({nyquist:.4g} Hz): the controller cannot act "
+        "on that mode, and the deflection recorded once a period aliases it",
+        {"frequency_hz": f, "nyquist_hz": nyquist},
+    )
 
 
 def _bridged(mask: np.ndarray, gap: int) -> np.ndarray:

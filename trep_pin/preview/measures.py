@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from ..experiment import Experiment
 from ..rollout import RolloutResult, rollout
+from ..validity import base_unresolved
 
 #: Inverse condition number of J below which the path counts as near a kinematic singularity.
 NEAR_KINEMATIC = 0.1
@@ -204,7 +205,16 @@ def preview_warnings(p: Preview) -> list[PreviewWarning]:
         *_torque_warnings(p),
         *_singularity_warnings(p),
         *_tracking_warnings(p),
+        *_base_warnings(p),
     ]
+
+
+def _base_warnings(p: Preview) -> list[PreviewWarning]:
+    """The base's mode beyond what the control rate resolves (``base_unresolved`` of
+    :mod:`trep_pin.validity`, which the run will have too)."""
+    exp = p.experiment
+    w = base_unresolved(exp.robot, exp.xi0, exp.q0, exp.simulator.control_period)
+    return [] if w is None else [PreviewWarning(w.code, w.message)]
 
 
 def _stop_warnings(p: Preview) -> list[PreviewWarning]:
