@@ -123,3 +123,38 @@ def test_the_convergence_reference_resolves_the_base_too():
     soft = Simulator(make_trep_r(), substeps=1)
     soft.reset([0.0], Q0)
     assert reference_simulator(soft).substeps == 11  # the servo's, as before
+
+
+def test_a_soft_base_mode_below_one_radian_per_second():
+    """0.1 N/m: omega_b = sqrt(k / m_free) < 1 rad/s, not rounded up to anything."""
+    r = make_trep_r(stiffness=[0.1], damping=[0.01])
+    m_free, M = _schur(r, r.full_q([0.0], Q0))
+    omega, rate = base_modes(M, r.base_v, r.K_b, r.D_b)
+    assert omega == pytest.approx(math.sqrt(0.1 / m_free[0, 0]), rel=1e-12) and omega < 1.0
+    assert rate == pytest.approx(0.01 / m_free[0, 0], rel=1e-12)
+
+
+def test_a_tie_names_the_base():
+    assert substeps_for(1e-3, 64e3, 2e3, 8.0, 0.25) == (8, "the base spring's mode asks")
+
+
+@pytest.mark.parametrize("integrator", ["semi_implicit_euler", "rk4", "implicit_servo"])
+def test_auto_takes_the_fewest_substeps_within_each_integrators_bound(integrator):
+    """A servo of 3500 rad/s on TREP-R (T lambda_max = 62): "auto" takes the fewest
+    sub-steps whose h lambda_max(M^-1 K_d) is within half the explicit step's stability
+    limit (2 for semi-implicit Euler, 2.785 for RK4), or within 8 for the implicit
+    steps, as for verlet (8 sub-steps, where 7 would ask 9 and 9 ask 7)."""
+    from trep_pin.servo import Servo
+
+    sim = Simulator(make_trep_r(), integrator=integrator, servo=Servo(bandwidth=3500.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim.reset([0.0], Q0)
+    number = sim.servo_stiffness() * sim.substeps  # T lambda_max
+    bound = {"semi_implicit_euler": 1.0, "rk4": 2.785 / 2, "implicit_servo": 8.0}[integrator]
+    assert number / sim.substeps <= bound * (1 + 0.01)
+    assert number / (sim.substeps - 1) > bound * (1 - 0.01)
+    if integrator == "implicit_servo":
+        verlet = Simulator(make_trep_r(), servo=Servo(bandwidth=3500.0))
+        verlet.reset([0.0], Q0)
+        assert 56 < number < 63 and verlet.substeps == sim.substeps == 8

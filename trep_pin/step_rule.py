@@ -51,8 +51,8 @@ def base_modes(M: np.ndarray, bv, K_b: np.ndarray, D_b: np.ndarray) -> tuple[flo
     inverse of the base's inertia with the arm free, its Schur complement).
     """
     W = np.linalg.inv(M)[np.ix_(bv, bv)]
-    omega2 = float(np.linalg.eigvals(W @ K_b).real.max(initial=0.0))
-    rate = float(np.linalg.eigvals(W @ D_b).real.max(initial=0.0))
+    omega2 = float(np.linalg.eigvals(W @ K_b).real.max())
+    rate = float(np.linalg.eigvals(W @ D_b).real.max())
     return math.sqrt(max(omega2, 0.0)), max(rate, 0.0)
 
 
