@@ -53,3 +53,25 @@ def test_a_path_beyond_reach_is_refused_and_one_within_runs():
     with pytest.raises(SimulationError, match=r"unreachable path: at t = .* 0\.35 m") as info:
         experiment(0.25)
     assert info.value.field == "path"
+
+
+def test_offsets_before_the_first_arm_joint_count_and_the_base_origin_is_the_origin(tmp_path):
+    """TREP-R with its base joint placed at (0.2, 0.1, 0) in the world and joint 1 at
+    (0, 0.03, 0) on the base: the origin is the base joint's, and the radius takes the
+    3 cm offset, the three links and the base's travel — and no configuration passes it."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(ROOT / "robots" / "trep_r.urdf").getroot()
+    for name, xyz in (("base_x", "0.2 0.1 0"), ("joint1", "0 0.03 0")):
+        joint = next(j for j in root.iter("joint") if j.get("name") == name)
+        joint.find("origin").set("xyz", xyz)
+    path = tmp_path / "offset.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    r = Robot.from_urdf(path, ["base_x"], Task("tip", ("x", "y")))
+    origin, radius = reach_bound(r)
+    np.testing.assert_allclose(origin, [0.2, 0.1, 0.0], atol=1e-15)
+    assert radius == pytest.approx(0.03 + 3 * LINK + r.xi_max[0], rel=1e-12)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        xi = rng.uniform(r.xi_min, r.xi_max)
+        assert np.linalg.norm(r.tip_position(xi, random_arm_q(r, rng)) - origin[:2]) <= radius
