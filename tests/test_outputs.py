@@ -253,3 +253,15 @@ def test_deflection_units_shown_in_milli_and_an_empty_table():
     head, rule = summary_table([]).splitlines()
     assert "max \\|Δξ\\| |" in head and "rms Δξ last 2 s |" in head and "[mm]" in head
     assert rule == "|" + "---|" * 10
+
+
+def test_figures_table_says_why_and_when_a_run_stopped():
+    """The viewer's table shows a failed run's figures: its line says they are of the part
+    it ran, with its reason."""
+    from trep_pin.outputs import figures_table
+
+    rows = deflection_rows(["m", "m"])
+    rows[1] |= {"status": "failed", "reason": "ValueError at t = 1.000 s: bug in my resolver"}
+    lines = figures_table(rows, label="recipe").splitlines()
+    assert lines[-2] == "- **r0**: completed"
+    assert lines[-1] == "- **r1**: failed — ValueError at t = 1.000 s: bug in my resolver"

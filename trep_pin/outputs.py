@@ -135,7 +135,8 @@ def _deflection_unit(summaries: list[dict]) -> str | None:
 
 def figures_table(summaries: list[dict], label: str = "run") -> str:
     """A narrow Markdown table for the viewer's comparison tab: each run's deflection and
-    tracking error, then one line per run with its status and the codes of its warnings.
+    tracking error, then one line per run with its status and the codes of its warnings
+    (and why and when it stopped, for a run that stopped early).
 
     Its columns are those :func:`summary_table` has too; it leaves out the
     recipe, the resolver (the run's ``label`` names it), the singularity and
@@ -153,10 +154,17 @@ def figures_table(summaries: list[dict], label: str = "run") -> str:
                  _mm(s["max_e_track"]), _mm(s["rms_e_track"]))  # fmt: skip
         lines.append(f"| {s[label]} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines += [
-        f"- **{s[label]}**: {status_label(s['status'], s.get('warnings'))}" for s in summaries
-    ]
+    lines += [f"- **{s[label]}**: {_status_line(s)}" for s in summaries]
     return "\n".join(lines)
+
+
+def _status_line(s: dict) -> str:
+    """The run's status and warning codes, and for a run that stopped early, why and when
+    (the figures beside it are of the part it ran)."""
+    text = status_label(s["status"], s.get("warnings"))
+    if s["status"] != "completed" and s.get("reason"):
+        text += f" — {s['reason']}"
+    return text
 
 
 def summary_table(summaries: list[dict]) -> str:
