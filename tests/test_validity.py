@@ -12,9 +12,10 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import Q0, make_trep_r
+from conftest import Q0, ROOT, make_trep_r
 
 from trep_pin.exceptions import TrepPinError
+from trep_pin.task import Task
 from trep_pin.trajectory import Status, Trajectory
 from trep_pin.validity import (
     STATUSES,
@@ -247,6 +248,75 @@ def test_base_unresolved_above_the_control_rates_nyquist_frequency():
     tr.t[:] = 1e-4 * np.arange(STEPS)
     assert codes(tr) == []
     assert codes(quiet(make_trep_r())) == []
+
+
+@pytest.mark.parametrize("shape", [(STEPS - 5, 3), (STEPS,), (STEPS, 3, 1), (STEPS, 4), (STEPS, 2)])
+def test_torque_flags_of_another_shape_are_not_taken(robot, shape):
+    tr = quiet(robot)
+    tr.torque_saturated = np.ones(shape, dtype=bool)
+    assert assess(tr) == []
+
+
+def test_torque_flags_of_a_run_that_stopped_early_are_counted(robot):
+    """A run that stopped at row 1000 of its 2001: its flags are counted over its rows."""
+    tr = quiet(robot)
+    tr.count = 1000
+    tr.torque_saturated[:100, 0] = True  # 10 % of the rows it ran
+    (w,) = assess(tr)
+    assert w.code == "torque_saturated" and w.figures["fraction"] == {"joint1": 0.1}
+
+
+def test_a_joint_without_an_effort_limit_is_never_beyond_it(robot):
+    import copy
+
+    r = copy.copy(robot)
+    r.tau_max = np.array([0.0, 2.0, 2.0])  # 0: no limit
+    tr = quiet(r)
+    tr.tau[:, 0] = 50.0
+    assert assess(tr) == []
+
+
+def test_a_torque_a_rounding_above_its_limit_is_not_beyond_it(robot):
+    """A clipped torque recorded a rounding above its limit (0.5 N m) is not past it."""
+    import copy
+
+    r = copy.copy(robot)
+    r.tau_max = np.full(3, 0.5)
+    tr = quiet(r)
+    tr.tau[:200, 1] = 0.5 * (1 + 1e-10)
+    assert assess(tr) == []
+    tr.tau[:200, 1] = 0.5 * (1 + 1e-8)
+    assert codes(tr) == ["torque_saturated"]
+
+
+def test_base_unresolved_at_the_start_of_a_base_whose_inertia_moves_with_the_arm(tmp_path):
+    """The planar 4R on a base that turns about z: folded at the start, stretched after,
+    with a stiffness between the two Nyquist stiffnesses: the start's mode is the one."""
+    from trep_pin.mount import Mount, mount
+
+    def inertia(robot, q):
+        return float(robot.kinematics(np.zeros(1), q).H_b[0, 0])
+
+    probe = mount(ROOT / "robots" / "planar_4r.urdf", Mount(("rz",), 1.0, mass=1.0),
+                  Task("tip", ("x", "y")), directory=tmp_path)  # fmt: skip
+    folded, stretched = np.array([0.0, 2.5, -2.5, 2.5]), np.zeros(4)
+    i_f, i_s = inertia(probe, folded), inertia(probe, stretched)
+    assert i_s > 1.5 * i_f
+    k = (math.pi / DT) ** 2 * math.sqrt(i_f * i_s)  # the folded arm's mode above, the other's below
+    r = mount(ROOT / "robots" / "planar_4r.urdf", Mount(("rz",), k, mass=1.0),
+              Task("tip", ("x", "y")), directory=tmp_path)  # fmt: skip
+    tr = Trajectory.allocate(r, STEPS)
+    tr.count = STEPS
+    tr.t[:] = DT * np.arange(STEPS)
+    tr.q[:] = stretched
+    tr.q[0] = folded
+    tr.dq[:] = tr.e[:] = tr.xi[:] = tr.xi_eq[:] = 0.0
+    tr.dq_cmd[:] = 0.0
+    tr.p[:] = tr.pd[:] = 0.1
+    tr.end(Status.COMPLETED)
+    assert codes(tr) == ["base_unresolved"]
+    tr.q[0] = stretched
+    assert codes(tr) == []
 
 
 # -------------------------------------------------------------- the pieces

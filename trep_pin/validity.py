@@ -255,11 +255,11 @@ def _torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
     tmax = np.where(robot.tau_max > 0, robot.tau_max, np.inf)
     with np.errstate(invalid="ignore"):
         beyond = np.abs(tr.tau[:steps]) > tmax * (1.0 + 1e-9)
-    frac = (clipped | beyond).sum(axis=0) / max(steps, 1)
+    frac = (clipped | beyond).sum(axis=0) / steps  # assess: steps >= 2
     if not np.any(frac > c.saturation_fraction):
         return []
     keep = frac > 0
-    over = beyond.any(axis=0) & keep
+    over = beyond.any(axis=0)  # such joints are among those kept
     message = "servo torque at the effort limit: "
     if over.any():
         message = "servo torque at or beyond the effort limit (beyond it: not clipped): "
@@ -299,7 +299,7 @@ def _base_unresolved(tr, dt: float) -> list[RunWarning]:
 def base_unresolved(robot, xi, q, dt: float) -> RunWarning | None:
     """``base_unresolved``: the base's natural frequency at ``(xi, q)``, the arm held, above
     the Nyquist frequency of the control period ``dt``; None if it is not."""
-    if not robot.k or not np.any(robot.K_b) or not np.isfinite(xi).all():
+    if not np.isfinite(xi).all():
         return None
     H_b = robot.kinematics(xi, q).H_b
     omega = math.sqrt(max(float(np.linalg.eigvals(np.linalg.solve(H_b, robot.K_b)).real.max()), 0))
