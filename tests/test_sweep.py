@@ -957,3 +957,20 @@ def test_a_worker_count_past_the_machine_is_refused():
     with pytest.raises(TrepPinError, match=rf"--workers: {most + 1} processes .* at most {most}"):
         make_backend("local", most + 1)
     assert make_backend("local", 2).slots == 2
+
+
+def test_warnings_that_differ_only_in_their_numbers_are_shown_once(tmp_path):
+    """Three stiff bases at one sub-step each warn that the step is too coarse, each with
+    its own numbers: the sweep shows the first, not three."""
+    import warnings
+
+    sweep = {"parameters": {"robot.base.stiffness": {"values": [1e6, 2e6, 4e6]}}}
+    path = recipe_file(tmp_path, sweep, simulation__substeps=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plan = plan_sweep(load_recipe(path))
+        del caught[:]
+        out = run_sweep(plan, tmp_path / "out", Inline(), progress=False, figure=False)
+    assert len(out.rows) == 3
+    coarse = [str(w.message) for w in caught if "the base spring's mode" in str(w.message)]
+    assert len(coarse) == 1 and coarse[0].startswith("substeps 1: the base spring's mode (up to")

@@ -116,7 +116,7 @@ def mass_matrix(model: pin.Model, data: pin.Data, x: np.ndarray) -> np.ndarray:
 def task_reach(model: pin.Model, frame_id: int, arm_q, arm_v, axes, samples: int = 16):
     """How the arm joints move the frame along the task ``axes`` (names of
     :data:`~trep_pin.task.TASK_AXES`) at ``samples`` configurations drawn (seeded) within
-    the arm's limits (a full turn, or 1 m, where a joint has none), the base at rest: the
+    the arm's limits (±π, rad or m, where a joint has none), the base at rest: the
     largest rank of the task Jacobian and the axes along which its row is zero at every
     one of them (no arm joint moves the frame along them)."""
     data = model.createData()

@@ -214,7 +214,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
             self.substeps = self._auto_substeps()
             self.h = self.control_period / self.substeps
         elif self.control_period * self.base_modes()[0] > AUTO_BASE * self.substeps:
-            self._warn_base_unresolved()
+            self._warn_coarse_for_base()
         if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
             self._warn_if_unstable()
 
@@ -243,7 +243,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
             )
         return min(need, AUTO_MAX_SUBSTEPS)
 
-    def _warn_base_unresolved(self) -> None:
+    def _warn_coarse_for_base(self) -> None:
         omega = self.base_modes()[0]
         need = substeps_for(self.control_period, 0.0, omega, 1.0, AUTO_BASE)[0]
         warnings.warn(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import signal
 import sys
 import time
@@ -19,6 +20,9 @@ from .figure import plot_sweep
 from .plan import SweepPlan, sort_key
 from .progress import SweepProgress
 from .store import FINISHED, SweepStore, write_tables
+
+#: A number in a message (``16``, ``0.608``, ``1.2e+04``, ``-3``).
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
 @dataclass
@@ -183,6 +187,7 @@ class _Feed:
         self.todo, self.rows = todo, rows
         self.new: list[dict] = []
         self.crashed: list[tuple[str, str]] = []
+        self.warned: set[tuple[str, str]] = set()
         self.inflight: dict = {}
         self.interrupted, self.stop = False, None
         self.be, self.desc = None, "no backend"
@@ -255,8 +260,14 @@ class _Feed:
 
     def _warn(self, caught) -> None:
         """The Python warnings a worker raised (:func:`~trep_pin.sweep.worker.python_warnings`),
-        raised here, each message once (from one place: Python's filters show it once)."""
+        raised here, each message once, and of messages that differ only in their numbers
+        (each point's own stiffness, say) the first: a sweep of 200 stiffnesses warns once
+        that its step is too coarse, not 200 times."""
         for module, name, text in caught:
+            key = (name, _NUMBER.sub("#", text))
+            if key in self.warned:
+                continue
+            self.warned.add(key)
             if self.prog:
                 self.prog.clear()
             warnings.warn(text, _category(module, name), stacklevel=2)
