@@ -97,7 +97,7 @@ CONFIG = """[cosmic-ray]
 module-path = "{module}"
 timeout = {timeout}
 excluded-modules = []
-test-command = "{python} -m pytest -x -q -p no:cacheprovider {tests}"
+test-command = "{python} -m pytest -x -q -n 0 -p no:cacheprovider {tests}"
 
 [cosmic-ray.distributor]
 name = "local"
