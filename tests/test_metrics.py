@@ -61,7 +61,11 @@ def test_an_empty_trajectory_has_a_summary_of_nan(tr):
     assert list(extra) == ["a", "b"] and all(math.isnan(v) for v in extra.values())
 
 
-def test_registered_metric_comes_after_the_built_ins(tr):
+def test_registered_metric_comes_after_the_built_ins(tr, monkeypatch):
+    import trep_pin.metrics as metrics
+
+    monkeypatch.setattr(metrics, "_METRICS", dict(metrics._METRICS))  # gone after the test
+
     @register_metric("test_peak_dq")
     def peak(trajectory):
         return float(np.abs(trajectory.dq).max())

@@ -600,7 +600,11 @@ class OtherResolver(MyResolver):
     pass
 
 
-def test_register_user_resolver(robot, kin):
+def test_register_user_resolver(robot, kin, monkeypatch):
+    from trep_pin.resolvers import registry
+
+    # a registration of here, gone after it (other tests list the registered resolvers)
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
     register_resolver("test_user_resolver")(MyResolver)
     assert "test_user_resolver" in available_resolvers()
     assert MyResolver.name == "test_user_resolver"
