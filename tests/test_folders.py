@@ -291,13 +291,16 @@ def test_atomic_file(tmp_path):
 
 # ---------------------------------------------------------------- signals
 def test_stop_signals_raise_stop_and_say_which():
+    """Each signal raises Stop naming it; the handler before (the default, or one a
+    library of the process set: Ray's) is back after."""
+    before = signal.getsignal(signal.SIGTERM)
     with stop_signals():
         for sig in (signal.SIGINT, signal.SIGTERM):
             with pytest.raises(Stop) as err:
                 signal.raise_signal(sig)
             assert err.value.signum == sig and last_signal() == sig
             assert isinstance(err.value, KeyboardInterrupt)
-    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    assert signal.getsignal(signal.SIGTERM) == before
     assert exit_status(signal.SIGINT) == 130 and exit_status(signal.SIGTERM) == 143
 
 
