@@ -106,7 +106,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             if getattr(exc, "trajectory", None) is None:
                 raise
             errors.append(exc)
-            rows.append(_failed(recipe, exc, Path(args.out)))
+            rows.append(_failed(recipe, Path(args.out)))
             continue
         print_run(res)
         s = res.summary
@@ -133,7 +133,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
-def _failed(recipe, exc: Exception, out_root: Path) -> dict:
+def _failed(recipe: Recipe, out_root: Path) -> dict:
     """The summary a run stopped by its code's error wrote, its line printed."""
     import json
 
