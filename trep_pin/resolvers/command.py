@@ -37,16 +37,16 @@ def solve_step(
         Exception: Whatever ``solve()`` raised.
     """
     res = resolver.solve(kin, v_ref, ref)
-    who = f"resolver {type(resolver).__name__}.solve()"
     if not isinstance(res, Resolution):
         raise ResolverError(
-            f"{who} returned {type(res).__name__}; expected a trep_pin.Resolution (dq, diagnostics)"
+            f"{_who(resolver)} returned {type(res).__name__}; expected a trep_pin.Resolution "
+            "(dq, diagnostics)"
         )
     try:
         dq = np.asarray(res.dq, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ResolverError(
-            f"{who} returned a Resolution whose dq is not {n} numbers: {exc}"
+            f"{_who(resolver)} returned a Resolution whose dq is not {n} numbers: {exc}"
         ) from None
     if dq.shape != (n,):
         raise DimensionError(
@@ -55,16 +55,22 @@ def solve_step(
     diagnostics = res.diagnostics
     if not isinstance(diagnostics, dict):
         raise ResolverError(
-            f"{who} returned diagnostics of type {type(diagnostics).__name__}; expected a "
+            f"{_who(resolver)} returned diagnostics of type {type(diagnostics).__name__}; expected a "
             "dict of names to numbers"
         )
     for key, val in diagnostics.items():
         if not (isinstance(val, _SCALARS) or _real_0d(val)):
             raise ResolverError(
-                f"{who} returned the diagnostic {key!r} = {_short(val)} "
+                f"{_who(resolver)} returned the diagnostic {key!r} = {_short(val)} "
                 f"({type(val).__name__}); expected a real number"
             )
     return dq, diagnostics
+
+
+def _who(resolver: Resolver) -> str:
+    """The resolver's ``solve()``, named for a message (formed only when one is raised:
+    :func:`solve_step` runs at every control step)."""
+    return f"resolver {type(resolver).__name__}.solve()"
 
 
 def _real_0d(value) -> bool:
