@@ -567,3 +567,21 @@ def test_one_update_gives_the_separate_passes_numbers(trep_r, rng, convention, m
         np.testing.assert_allclose(M, M_ref, rtol=0, atol=1e-15)
         np.testing.assert_allclose(M, M.T, rtol=0, atol=0)  # both triangles filled
         assert np.array_equal(kinematics.mass_matrix(model, ref, x), M)
+
+
+@pytest.mark.parametrize(
+    ("frame", "axes", "rank", "unmoved"),
+    [("tip", ("x", "y"), 2, []), ("tip", ("x", "z"), 1, ["z"]),
+     ("world", ("x", "y"), 0, ["x", "y"]), ("link2", ("x", "y"), 1, [])],
+)  # fmt: skip
+def test_task_reach_is_the_rank_of_j_over_the_joint_ranges(frame, axes, rank, unmoved):
+    """What the check of a task reads: the largest rank of J over configurations drawn
+    across the joint ranges, and the axes no arm joint moves the frame along (link2,
+    moved by joint 1 only: rank 1 with no zero row)."""
+    from trep_pin.kinematics import task_reach
+
+    model = pin.buildModelFromUrdf(str(TREP_R_URDF))
+    arm = [model.getJointId(j) for j in ("joint1", "joint2", "joint3")]
+    arm_q = [model.joints[i].idx_q for i in arm]
+    fid = model.getFrameId(frame)
+    assert task_reach(model, fid, arm_q, arm_q, axes) == (rank, unmoved)

@@ -34,7 +34,7 @@ from trep_pin.singularities import (
 )
 from trep_pin.singularities.contours import through_points, zero_curves
 from trep_pin.singularities.map import counts_text, plural
-from trep_pin.singularities.measures import Sampler, projected_coupling, task_rank
+from trep_pin.singularities.measures import Sampler, projected_coupling
 from trep_pin.singularities.outline import limit_edges, true_runs
 from trep_pin.singularities.outputs import view_limits
 from trep_pin.singularities.text import path_lines
@@ -543,16 +543,6 @@ def test_a_task_the_arm_cannot_serve_is_refused(tmp_path, capsys, frame, axes, k
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith(f"trep-pin: error: {path}: {key}: ") and what in line, line
     assert not (tmp_path / "s").exists()
-
-
-def test_task_rank(robot):
-    Q = np.radians([[139.0, -53.0, -60.0], [0.0, 0.0, 0.0], [10.0, 20.0, 30.0]])
-    assert task_rank(robot, Q) == 2
-    assert task_rank(robot, Q[1]) == 1  # outstretched: a kinematic singularity
-
-
-def make_trep_r_task(task: Task) -> Robot:
-    return Robot.from_urdf(TREP_R_URDF, ["base_x"], task)
 
 
 def short_recipe(tmp_path: Path, **robot) -> Path:

@@ -85,27 +85,6 @@ class Sampler:
         return np.array([r.tip_position(self.xi, q) for q in Q]).reshape(Q.shape[0], r.m)
 
 
-def task_rank(robot: Robot, Q: np.ndarray, xi: np.ndarray | None = None) -> int:
-    r"""The largest rank of the task Jacobian :math:`J` (m x n) over arm configurations.
-
-    ``m`` where the arm joints move the task frame along every task axis
-    somewhere; less for a frame no arm joint moves (rank 0) or axes the arm
-    cannot move it along (``z`` of a planar arm): there :math:`\det(JJ^T)`
-    and :math:`\det J_{vs}` are zero everywhere.  A singular value counts
-    above ``1e-9`` of the largest one over all the configurations.
-
-    Args:
-        robot: The robot.
-        Q: Arm configurations (N, n) [rad or m].
-        xi: The base coordinates (k,); default the unloaded rest.
-    """
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    J, _ = Sampler(robot, Q[0], np.arange(robot.n), xi).couplings(Q)
-    sv = np.linalg.svd(J, compute_uv=False)
-    top = float(sv.max(initial=0.0))
-    return int((sv > 1e-9 * top).sum(axis=1).max()) if top > 0.0 else 0
-
-
 def _minors(A: np.ndarray, size: int) -> np.ndarray:
     """All ``size x size`` column minors of a stack of ``size x c`` matrices, (N, C(c, size))."""
     cols = list(itertools.combinations(range(A.shape[2]), size))
