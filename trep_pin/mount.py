@@ -120,8 +120,8 @@ class Mount:
             raise MountError("inertia", str(exc)) from None
         if not np.all(np.isfinite(inertia)):
             raise MountError("inertia", "inertia: expected finite numbers")
-        if inertia_problem(inertia):
-            raise MountError("inertia", f"inertia: {inertia_problem(inertia)}; expected a body's")
+        if problem := inertia_problem(inertia):
+            raise MountError("inertia", f"inertia: {problem}; expected a body's")
         set_(self, "inertia", inertia)
         for key in ("com", "xyz", "rpy"):
             set_(self, key, _vector3(getattr(self, key), key))
