@@ -321,14 +321,20 @@ class Shortened(Pinv):
         return res
 
 
-def test_a_command_of_the_wrong_shape_fails_that_member_as_its_run_alone():
+def one_member_with(member: int, resolver_class):
+    """``both_ways``'s ``make``: 0.3 s TREP-R runs, member ``member``'s resolver replaced."""
+
     def make(i):
         exp = build_experiment(trep_r(0.3))
-        if i == 2:
-            exp.resolver = Shortened()
+        if i == member:
+            exp.resolver = resolver_class()
         return exp
 
-    alone, batched = both_ways(make)
+    return make
+
+
+def test_a_command_of_the_wrong_shape_fails_that_member_as_its_run_alone():
+    alone, batched = both_ways(one_member_with(2, Shortened))
     assert isinstance(batched[2], DimensionError)
     assert batched[2].trajectory.count == 100 and "shape (2,)" in str(batched[2])
     assert in_lockstep([batched[i] for i in (0, 1, 3)])
@@ -343,13 +349,7 @@ class ReturnsNone(Pinv):
 
 
 def test_a_solve_that_returns_no_resolution_fails_that_member_as_its_run_alone():
-    def make(i):
-        exp = build_experiment(trep_r(0.3))
-        if i == 1:
-            exp.resolver = ReturnsNone()
-        return exp
-
-    alone, batched = both_ways(make)
+    alone, batched = both_ways(one_member_with(1, ReturnsNone))
     assert isinstance(batched[1], ResolverError) and str(batched[1]) == str(alone[1])
     assert str(batched[1]) == (
         "resolver ReturnsNone.solve() returned NoneType; expected a trep_pin.Resolution "
