@@ -153,6 +153,15 @@ def test_check_convergence_from_the_command_line(tmp_path, capsys):
     assert code == 0
     out = capsys.readouterr().out
     assert "converged: every figure within its tolerance" in out
+    assert "convergence not checked" not in out
+    # without the check, the line under the table says the figures were not checked
+    assert main(["run", str(path), "--out", str(tmp_path / "plain"), "--no-recording"]) == 0
+    out = capsys.readouterr().out
+    assert "converged:" not in out
+    assert out.rstrip().splitlines()[-1] == (
+        "convergence not checked: --check-convergence runs each again with a reference "
+        "integration (5-40x its time)"
+    )
 
 
 @pytest.mark.parametrize(
@@ -248,6 +257,7 @@ def test_ctrl_c_in_a_check_ends_a_comparison(tmp_path, monkeypatch, capsys):
     printed = capsys.readouterr().out
     assert "convergence not checked: the reference run was interrupted by the user" in printed
     assert "stopped during the last run's convergence check: no further run started" in printed
+    assert "convergence not checked: --check-convergence" not in printed  # it was asked for
     with (out / "comparison.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [row["resolver"] for row in rows] == ["Pinv()"] and rows[0]["converged"] == ""
@@ -266,9 +276,14 @@ def test_a_converged_run_says_so_in_a_comparison_and_the_time_counts_its_check(t
     printed = capsys.readouterr().out
     line = next(x for x in printed.splitlines() if x.startswith("    converged: "))
     assert "integrator='rk4'" in line and "the same control period" in line
+    assert "convergence not checked" not in printed
     footer = next(x for x in printed.splitlines() if x.startswith("1 run(s), 0.3 s simulated"))
     wall = float(footer.split(" in ")[1].split(" s of wall time")[0])
     assert 0.5 * elapsed <= wall <= elapsed + 0.05, (wall, elapsed)
+    # without the check, the footer says the runs were not checked
+    assert main(["compare", str(path), "--resolvers", "pinv_sc", "--out", str(tmp_path / "d")]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[-1].startswith("convergence not checked: --check-convergence runs each again")
 
 
 # ---------------------------------------------------------------- in a sweep

@@ -238,7 +238,7 @@ def test_figures_table_is_narrow_and_names_units_as_the_summary_table_does():
         same[0]
         == "| recipe | max \\|Δξ\\| [mm] | rms Δξ, last 2 s [mm] | max e [mm] | rms e [mm] |"
     )
-    assert same[2] == "| r0 | 1 | 0.1 | 2 | 1 |" and same[-1] == "- **r1**: completed"
+    assert same[2] == "| r0 | 1 | 0.1 | 2 | 1 |" and same[-3] == "- **r1**: completed"
     mixed = figures_table(deflection_rows(["m", "rad"]), label="recipe").splitlines()
     assert "| max \\|Δξ\\| | rms Δξ, last 2 s |" in mixed[0]
     assert mixed[3] == "| r1 | 1 mrad | 0.1 mrad | 2 | 1 |"
@@ -263,5 +263,33 @@ def test_figures_table_says_why_and_when_a_run_stopped():
     rows = deflection_rows(["m", "m"])
     rows[1] |= {"status": "failed", "reason": "ValueError at t = 1.000 s: bug in my resolver"}
     lines = figures_table(rows, label="recipe").splitlines()
-    assert lines[-2] == "- **r0**: completed"
-    assert lines[-1] == "- **r1**: failed — ValueError at t = 1.000 s: bug in my resolver"
+    assert lines[-4] == "- **r0**: completed"
+    assert lines[-3] == "- **r1**: failed — ValueError at t = 1.000 s: bug in my resolver"
+
+
+def test_figures_table_says_whether_the_runs_convergence_was_checked():
+    """No check: a line says so under the runs; a check: each run's line says how it came
+    out (a run found not converged carries the warning's code instead)."""
+    from trep_pin.outputs import figures_table
+
+    rows = deflection_rows(["m", "m"])
+    assert figures_table(rows, label="recipe").splitlines()[-2:] == [
+        "",
+        "Convergence not checked (`--check-convergence`).",
+    ]
+    rows[0] |= {"convergence": {"converged": True, "reference": "rk4"}}
+    rows[1] |= {
+        "status": "interrupted",
+        "reason": "Ctrl-C",
+        "convergence": {"converged": None, "reason": "the reference run was interrupted"},
+    }
+    lines = figures_table(rows, label="recipe").splitlines()
+    assert lines[-2:] == [
+        "- **r0**: completed; converged",
+        "- **r1**: interrupted — Ctrl-C; convergence not checked (the reference run was "
+        "interrupted)",
+    ]
+    rows[0] |= {"convergence": {"converged": False}, "warnings": [{"code": "not_converged"}]}
+    assert figures_table(rows, label="recipe").splitlines()[-2] == (
+        "- **r0**: completed (not_converged)"
+    )

@@ -320,6 +320,12 @@ def test_small_sweep_on_two_local_workers(tmp_path, capsys):
         "4 points over gains.g_b x gains.b_b" in text
         and "4 run on the local backend (2 worker" in text
     )
+    # the recipe does not check its points' convergence: the lowest figure's line is followed
+    # by a line saying so
+    lowest = text.splitlines().index(next(x for x in text.splitlines() if "lowest " in x))
+    assert text.splitlines()[lowest + 1].startswith(
+        "  convergence not checked: validity.convergence.check: true in the recipe"
+    )
     for name in ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png"):
         assert (out / name).is_file(), name
     with (out / "results.csv").open() as fh:

@@ -47,6 +47,7 @@ __all__ = [
     "ConvergenceReport",
     "ConvergenceTolerances",
     "compare_summaries",
+    "convergence_state",
     "reference_simulator",
 ]
 
@@ -202,3 +203,14 @@ def compare_summaries(
             "converged": bool(ok),
         }
     return ConvergenceReport(name, figures, (run.get("status", ""), reference.get("status", "")))
+
+
+def convergence_state(check: dict | None) -> str:
+    """How a run stands on convergence, from its summary's ``convergence`` (``None``: no
+    check was asked for): ``converged``, ``not converged``, ``convergence not checked``, or
+    ``convergence not checked (<why>)`` for a check asked for and not made."""
+    if check is None:
+        return "convergence not checked"
+    if check["converged"] is None:
+        return f"convergence not checked ({check.get('reason', '')})"
+    return "converged" if check["converged"] else "not converged"

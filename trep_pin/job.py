@@ -357,6 +357,7 @@ def write_run_files(
                 recipe.text,
                 deflection_scale=deflection_scale,
                 warnings=summary["warnings"],
+                convergence=summary["convergence"],
             )
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["realtime_factor"] = (

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .convergence import convergence_state
 from .csvtext import format_table
 from .folders import RUN_MARKER, OutputFolder
 from .trajectory import Trajectory
@@ -155,6 +156,8 @@ def figures_table(summaries: list[dict], label: str = "run") -> str:
         lines.append(f"| {s[label]} | " + " | ".join(cells) + " |")
     lines.append("")
     lines += [f"- **{s[label]}**: {_status_line(s)}" for s in summaries]
+    if all(s.get("convergence") is None for s in summaries):
+        lines += ["", "Convergence not checked (`--check-convergence`)."]
     return "\n".join(lines)
 
 
@@ -164,6 +167,9 @@ def _status_line(s: dict) -> str:
     text = status_label(s["status"], s.get("warnings"))
     if s["status"] != "completed" and s.get("reason"):
         text += f" — {s['reason']}"
+    check = s.get("convergence")
+    if check is not None and check["converged"] is not False:  # not converged: a warning
+        text += f"; {convergence_state(check)}"
     return text
 
 

@@ -15,6 +15,7 @@ from .options import (
     check_interrupted,
     converged,
     convergence_flag,
+    none_checked,
     unchecked,
 )
 from .progress import Progress
@@ -92,6 +93,8 @@ def print_comparison(res: CompareResult, wall: float | None = None) -> None:
         f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s of wall time; "
         f"files in {res.out_dir}/"
     )
+    if note := none_checked(res.rows):
+        print(note)
     if res.stop_signal and not res.interrupted:
         if check_interrupted(res.rows[-1]):
             print("  (stopped during the last run's convergence check: no further run started)")

@@ -74,6 +74,16 @@ def unchecked(summary: dict) -> str | None:
     return f"    convergence not checked: {check['reason']}"
 
 
+def none_checked(rows: list[dict]) -> str | None:
+    """The footer line saying that no run's convergence was checked, or None."""
+    if any(row.get("convergence") is not None for row in rows):
+        return None
+    return (
+        "convergence not checked: --check-convergence runs each again with a reference "
+        "integration (5-40x its time)"
+    )
+
+
 def check_interrupted(summary: dict) -> bool:
     """Whether a Ctrl-C (SIGTERM) came during the run's convergence check."""
     check = summary.get("convergence") or {}

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
+from ..convergence import convergence_state
 from ..experiment import Experiment
 from ..trajectory import Trajectory
 from ..validity import status_label
 from .framing import deflection_note
 from .run_plots import joint_units
 
-__all__ = ["code_document", "log_documents", "run_properties", "run_status"]
+__all__ = ["code_document", "convergence_line", "log_documents", "run_properties", "run_status"]
 
 
 def run_status(tr: Trajectory, warnings: list[dict] | None = None) -> str:
@@ -48,8 +49,24 @@ def run_properties(
     )
 
 
+def convergence_line(check: dict | None) -> str:
+    """The status document's line on the run's convergence check (``summary.json``'s
+    ``convergence``; ``None``: none made)."""
+    state = convergence_state(check)
+    if check is None:
+        return f"- {state}: `--check-convergence` compares the run with a reference integration"
+    if check["converged"] is None:
+        return f"- {state}"
+    return f"- {state}, against `{check['reference']}`"
+
+
 def _status_text(
-    tr: Trajectory, exp: Experiment, status: str, scale: float, warnings: list[dict]
+    tr: Trajectory,
+    exp: Experiment,
+    status: str,
+    scale: float,
+    warnings: list[dict],
+    convergence: dict | None = None,
 ) -> str:
     r = tr.robot
     lines = [f"**{exp.name}** · **Status:** {status}", ""]
@@ -57,6 +74,7 @@ def _status_text(
         lines += ["**Warnings** (the figures are not a clean result):", ""]
         lines += [f"- `{w['code']}`: {w['message']}" for w in warnings]
         lines.append("")
+    lines += [convergence_line(convergence), ""]
     if tr.t.shape[0]:
         dxi = np.max(np.abs(tr.dxi), axis=0) * 1e3
         units = joint_units(r, r.base_joints, "milli")
@@ -100,12 +118,14 @@ def log_documents(
     status: str,
     scale: float,
     warnings: list[dict],
+    convergence: dict | None = None,
 ) -> None:
-    """``/docs/status`` (how the run ended, its warnings) and ``/docs/recipe``, static.
+    """``/docs/status`` (how the run ended, its warnings, its convergence check) and
+    ``/docs/recipe``, static.
 
     Without ``recipe_text`` the experiment's parameters stand in for the recipe.
     """
-    text = _status_text(tr, exp, status, scale, warnings)
+    text = _status_text(tr, exp, status, scale, warnings, convergence)
     status_doc = rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
     rec.log("docs/status", status_doc, static=True)
     if recipe_text is None:

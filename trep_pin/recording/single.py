@@ -81,6 +81,7 @@ def write_recording(
     status: str = "",
     deflection_scale: float | None = None,
     warnings: list[dict] | None = None,
+    convergence: dict | None = None,
 ) -> None:
     """Write a Rerun recording (``.rrd``) of one run.
 
@@ -101,6 +102,9 @@ def write_recording(
         warnings: The run's warnings as ``summary.json`` holds them (default:
             :func:`trep_pin.validity.assess` with the experiment's thresholds),
             listed in the status document.
+        convergence: The run's convergence check as ``summary.json`` holds it
+            (``None``: no check made), said in the status document
+            (:func:`trep_pin.convergence.convergence_state`).
 
     Raises:
         ModelError: The URDF to draw does not exist.
@@ -121,7 +125,7 @@ def write_recording(
         rec.send_recording_name(exp.name)
         rec.send_property("run", run_properties(tr, exp, status, scale, warnings))
         log_robot(rec, tree, tr.robot, chunks=chunks)
-        log_documents(rec, tr, exp, recipe_text, status, scale, warnings)
+        log_documents(rec, tr, exp, recipe_text, status, scale, warnings, convergence)
         log_run_series(rec, tr, exp)
         _log_paths(rec, tr, exp, tree, scale, frame_axes_length(box))
 

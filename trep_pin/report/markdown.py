@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import convergence
 from ..rollout import sign_changes as sign_change_times
 from ..validity import status_label
 from .claims import RECIPES
@@ -70,14 +71,10 @@ def run_lines(runs: dict[str, JobResult], out_dir: Path) -> list[str]:
 
 
 def convergence_state(summary: dict) -> str:
-    """``converged``, ``not converged`` or ``convergence not checked`` (with why, when a
-    check was asked for and not made)."""
-    check = summary.get("convergence")
-    if check is None:
-        return "convergence not checked"
-    if check["converged"] is None:
-        return f"convergence not checked ({check.get('reason', '')})"
-    return "converged" if check["converged"] else "**not converged**"
+    """``converged``, ``**not converged**`` or ``convergence not checked`` (with why, when a
+    check was asked for and not made): :func:`trep_pin.convergence.convergence_state`."""
+    state = convergence.convergence_state(summary.get("convergence"))
+    return "**not converged**" if state == "not converged" else state
 
 
 def claim_caveats(claim: Claim, runs: dict[str, JobResult]) -> str:

@@ -121,6 +121,11 @@ def cmd_sweep(args) -> int:
     if best is not None:
         where = format_parameters(best["parameters"])
         print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}")
+        if not recipe.data["validity"]["convergence"]["check"]:
+            print(
+                "  convergence not checked: validity.convergence.check: true in the recipe "
+                "checks each point (5-40x its time)"
+            )
     print(f"  files in {folder}/: {', '.join(p.name for p in out.files)}")
     for pid, err in out.crashed[:3]:
         print(f"trep-pin: point {pid} failed: {err}", file=sys.stderr)
