@@ -85,13 +85,34 @@ def run_sweep(*args, **kwargs):
     return run_sweep(*args, **kwargs)
 
 
+def print_outcome(recipe, plan, rows: list[dict]) -> None:
+    """The sweep's counts by status, its best point, and whether its points' convergence
+    was checked."""
+    from ..recipe.sweep_section import excluded_warnings
+    from .plan import format_parameters
+    from .store import lowest_row, status_counts
+
+    exclude = excluded_warnings(plan.sweep)
+    n = status_counts(rows, exclude)
+    bad = f", {n['invalid']} could not start" if n["invalid"] else ""
+    warned = f" ({n['warned']} with warnings, not clean results)" if n["warned"] else ""
+    print(f"  {n['completed']} completed{warned}, {n['diverged']} diverged{bad}")
+    best = lowest_row(rows, plan.metric, exclude)
+    if best is not None:
+        where = format_parameters(best["parameters"])
+        print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}")
+        if not recipe.data["validity"]["convergence"]["check"]:
+            print(
+                "  convergence not checked: validity.convergence.check: true in the recipe "
+                "checks each point (5-40x its time)"
+            )
+
+
 def cmd_sweep(args) -> int:
     """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed, 130 after
     Ctrl-C (143 after SIGTERM)."""
     from ..recipe import load_recipe  # imported here: --help stays quick
-    from ..recipe.sweep_section import excluded_warnings
-    from .plan import format_parameters, plan_sweep
-    from .store import lowest_row, status_counts
+    from .plan import plan_sweep
 
     recipe = load_recipe(args.recipe)
     plan = plan_sweep(recipe)
@@ -112,20 +133,7 @@ def cmd_sweep(args) -> int:
             f"{out.cpu_time_s:.1f} s of CPU in all ({out.busy_time_s / out.wall_time_s:.2f} "
             "at a time on average)"
         )
-    exclude = excluded_warnings(plan.sweep)
-    n = status_counts(out.rows, exclude)
-    bad = f", {n['invalid']} could not start" if n["invalid"] else ""
-    warned = f" ({n['warned']} with warnings, not clean results)" if n["warned"] else ""
-    print(f"  {n['completed']} completed{warned}, {n['diverged']} diverged{bad}")
-    best = lowest_row(out.rows, plan.metric, exclude)
-    if best is not None:
-        where = format_parameters(best["parameters"])
-        print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}")
-        if not recipe.data["validity"]["convergence"]["check"]:
-            print(
-                "  convergence not checked: validity.convergence.check: true in the recipe "
-                "checks each point (5-40x its time)"
-            )
+    print_outcome(recipe, plan, out.rows)
     print(f"  files in {folder}/: {', '.join(p.name for p in out.files)}")
     for pid, err in out.crashed[:3]:
         print(f"trep-pin: point {pid} failed: {err}", file=sys.stderr)
