@@ -260,6 +260,19 @@ def test_diverged_run_is_kept_and_marked(tmp_path):
     assert rows["/runs/trep_r_pinv_sc_2/plots/base_deflection"] == _plotted(bad["steps"])
     assert bad["steps"] < STEPS
     assert (res.out_dir / "compare.png").stat().st_size > 0
+    assert "\nConvergence not checked (`--check-convergence`).\n" in markdown
+
+
+def test_the_comparison_says_each_runs_convergence_when_checked(tmp_path):
+    """With the check, comparison.md's list of runs says how each came out, and no line
+    says the check was not made."""
+    res = compare([_short("trep_r_pinv_sc", **{"simulation.duration": 0.1})], tmp_path / "out",
+                  check_convergence=True)  # fmt: skip
+    (row,) = res.rows
+    assert row["convergence"]["converged"] is True
+    markdown = (res.out_dir / "comparison.md").read_text()
+    assert "resolver `PinvSC(mode='damped', lam=3e-05)`; converged\n" in markdown
+    assert "Convergence not checked" not in markdown
 
 
 def test_unknown_resolver_fails_before_any_run(tmp_path):

@@ -107,3 +107,43 @@ def test_sweep_axes_have_units_and_their_true_spacing():
     assert (
         np.all(np.diff(b_b.edges) > 0) and b_b.edges[0] < b_b.pos[0] < b_b.pos[-1] < b_b.edges[-1]
     )
+
+
+def _legend_texts(fig) -> list[str]:
+    return [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+
+
+def test_the_legend_ends_with_the_note_and_keeps_to_the_path_panels_width():
+    """A long label (a run's warnings) and the note are broken at spaces, so the legend
+    does not squeeze the path panel; the note is its last line."""
+    name, tr, exp = _run(("x", "y"))
+    label = "exact\n(not clean: tracking_lost, command_saturated, torque_saturated)"
+    fig = comparison_figure(
+        [(label, tr, exp)], note="convergence not checked (--check-convergence)"
+    )
+    texts = _legend_texts(fig)
+    assert texts[-1] == "convergence not checked (--check-convergence)"
+    (run,) = [t for t in texts if t.startswith("exact")]
+    assert run.split("\n")[1:] == [
+        "(not clean: tracking_lost, command_saturated,",
+        " torque_saturated)",
+    ]
+    assert not any("convergence" in t for t in _legend_texts(comparison_figure([(name, tr, exp)])))
+
+
+def test_a_run_figures_title_says_a_completed_run_with_warnings_is_not_clean(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    from trep_pin.figures import plot_run
+
+    titles = []
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *a, **k: titles.append(fig.texts[-1].get_text())
+    )
+    name, tr, exp = _run(("x", "y"))
+    plot_run(tmp_path / "a.png", name, tr, exp)
+    plot_run(tmp_path / "b.png", name, tr, exp, ["joint_limit", "joint_limit", "torque_saturated"])
+    assert titles == [
+        f"{name}: completed",
+        f"{name}: completed, not clean (joint_limit, torque_saturated)",
+    ]

@@ -261,6 +261,8 @@ def test_figures_table_says_why_and_when_a_run_stopped():
     from trep_pin.outputs import figures_table
 
     rows = deflection_rows(["m", "m"])
+    # a completed run's reason is "completed" (summary.json's), its status a string of its own
+    rows[0] |= {"status": "".join(["comp", "leted"]), "reason": "completed"}
     rows[1] |= {"status": "failed", "reason": "ValueError at t = 1.000 s: bug in my resolver"}
     lines = figures_table(rows, label="recipe").splitlines()
     assert lines[-4] == "- **r0**: completed"
@@ -292,4 +294,41 @@ def test_figures_table_says_whether_the_runs_convergence_was_checked():
     rows[0] |= {"convergence": {"converged": False}, "warnings": [{"code": "not_converged"}]}
     assert figures_table(rows, label="recipe").splitlines()[-2] == (
         "- **r0**: completed (not_converged)"
+    )
+
+
+def test_a_figure_label_says_a_completed_run_with_warnings_is_not_clean():
+    """The legend of compare.png and the report's figures: the codes under the label of a
+    run that completed with warnings, each once; a clean or stopped run keeps its label
+    (the figure marks a stopped one itself)."""
+    from trep_pin.outputs import figure_label
+
+    warned = {"status": "completed", "warnings": [{"code": "joint_limit"}] * 2
+              + [{"code": "torque_saturated"}]}  # fmt: skip
+    assert figure_label("exact", warned) == "exact\n(not clean: joint_limit, torque_saturated)"
+    assert figure_label("pinv_sc", {"status": "completed", "warnings": []}) == "pinv_sc"
+    stopped = {"status": "diverged", "warnings": [{"code": "tracking_lost"}]}
+    assert figure_label("pinv", stopped) == "pinv"
+    # summary.json's status read back is a string of its own, not the literal
+    read_back = dict(warned, status="".join(["comp", "leted"]))
+    assert figure_label("exact", read_back).endswith("(not clean: joint_limit, torque_saturated)")
+
+
+def test_a_figures_convergence_note_counts_the_runs_checked():
+    from trep_pin.outputs import convergence_note
+
+    unchecked = {"convergence": None}
+    converged = {"convergence": {"converged": True}}
+    failed = {"convergence": {"converged": False}}
+    cut = {"convergence": {"converged": None, "reason": "the reference run was interrupted"}}
+    assert convergence_note([unchecked, unchecked]) == (
+        "convergence not checked (--check-convergence)"
+    )
+    assert convergence_note([cut]) == "convergence not checked (--check-convergence)"
+    assert convergence_note([converged, failed]) == (
+        "convergence checked against a reference integration"
+    )
+    assert convergence_note([converged, cut, unchecked]) == "convergence checked for 1 of 3 runs"
+    assert convergence_note([converged] * 300) == (  # beyond the small integers
+        "convergence checked against a reference integration"
     )

@@ -308,6 +308,40 @@ def test_a_claim_on_a_run_completed_with_warnings_says_it_is_not_clean(tmp_path)
     assert rp.claim_caveats(exp1, runs) == ""
 
 
+def test_the_run_figures_say_which_runs_are_not_clean_and_if_they_were_checked(monkeypatch):
+    """fig6/fig7 are titled with the run's warnings, all_resolvers.png labels each warned
+    run so, and each says whether convergence was checked."""
+    import contextlib
+    from types import SimpleNamespace
+
+    from trep_pin.report import plots
+
+    drawn = []
+    monkeypatch.setattr(plots, "plot_run", lambda out, name, tr, exp, codes, note:
+                        drawn.append((out, name, list(codes), note)))  # fmt: skip
+    monkeypatch.setattr(plots, "plot_runs", lambda out, runs, title, note:
+                        drawn.append((out, [r[0] for r in runs], title, note)))  # fmt: skip
+    folder = SimpleNamespace(writing=contextlib.contextmanager(lambda name: iter([name])))
+
+    def run(warnings=(), convergence=None):
+        summary = {"status": "completed", "warnings": [{"code": c} for c in warnings],
+                   "convergence": convergence}  # fmt: skip
+        return SimpleNamespace(summary=summary, trajectory=None, experiment=None)
+
+    runs = {key: run() for key in rp.RECIPES} | {"exact": run(["joint_limit"])}
+    runs["exp1"] = run(["tracking_lost"], {"converged": True})
+    plots.write_run_figures(folder, runs)
+    unchecked = "convergence not checked (--check-convergence)"
+    fig6, fig7, every = drawn
+    assert fig6 == ("fig6_pinv.png", "trep_r_pinv", ["tracking_lost"],
+                    "convergence checked against a reference integration")  # fmt: skip
+    assert fig7 == ("fig7_pinv_sc.png", "trep_r_pinv_sc", [], unchecked)
+    assert every[0] == "all_resolvers.png" and every[3] == "convergence checked for 1 of 5 runs"
+    assert every[1][0] == "trep_r_pinv\n(not clean: tracking_lost)"
+    assert "trep_r_exact\n(not clean: joint_limit)" in every[1]
+    assert "trep_r_pinv_sc" in every[1]
+
+
 def test_every_recipe_is_checked_before_any_run(tmp_path, capsys):
     """A bad recipe in --recipes (the last one run, here) stops the report before its
     first run: nothing is run or written, as with trep-pin run's recipes."""

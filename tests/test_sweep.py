@@ -695,6 +695,25 @@ def test_figures(tmp_path, params, mode):
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize("check", [False, True])
+def test_the_figures_title_says_whether_each_run_was_checked_for_convergence(
+    tmp_path, monkeypatch, check
+):
+    from matplotlib.figure import Figure
+
+    sweep = {"mode": "grid", "parameters": {"gains.g_b": {"values": [5.0, 10.0]}}}
+    changes = {"validity__convergence__check": check}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep, **changes)))
+    titles = []
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *a, **k: titles.append(fig.axes[0].get_title())
+    )
+    plot_sweep(fake_rows(plan), plan, tmp_path / "sweep.png")
+    (title,) = titles
+    end = "; each checked for convergence" if check else "; convergence not checked"
+    assert title.replace("\n", " ").endswith("1 diverged" + end)
+
+
 # ------------------------------------------------------------- masses, noise
 def test_link_masses_override(tmp_path):
     base = build_experiment(load_recipe(recipe_file(tmp_path, None))).robot

@@ -161,6 +161,29 @@ def figures_table(summaries: list[dict], label: str = "run") -> str:
     return "\n".join(lines)
 
 
+def figure_label(label: str, summary: dict) -> str:
+    """A run's label in a figure's legend: ``label``, and under it, for a run that completed
+    with warnings, ``(not clean: <codes>)`` (a run that stopped early the figure marks
+    itself)."""
+    codes = dict.fromkeys(w["code"] for w in summary.get("warnings") or ())
+    if summary["status"] != "completed" or not codes:
+        return label
+    return f"{label}\n(not clean: {', '.join(codes)})"
+
+
+def convergence_note(summaries: list[dict]) -> str:
+    """The line a figure of these runs carries on their convergence: ``convergence not
+    checked (--check-convergence)``, ``convergence checked against a reference integration``
+    (a run that did not converge has ``not_converged`` among its warnings), or for how many
+    of the runs it was."""
+    checked = sum((s.get("convergence") or {}).get("converged") is not None for s in summaries)
+    if not checked:
+        return "convergence not checked (--check-convergence)"
+    if checked == len(summaries):
+        return "convergence checked against a reference integration"
+    return f"convergence checked for {checked} of {len(summaries)} runs"
+
+
 def _status_line(s: dict) -> str:
     """The run's status and warning codes, and for a run that stopped early, why and when
     (the figures beside it are of the part it ran)."""

@@ -6,9 +6,17 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from ..convergence import convergence_state
 from ..experiment import Experiment
 from ..folders import OutputFolder
-from ..outputs import csv_cell, figures_table, summary_table, warning_lines
+from ..outputs import (
+    convergence_note,
+    csv_cell,
+    figure_label,
+    figures_table,
+    summary_table,
+    warning_lines,
+)
 from ..recipe import Recipe
 from ..trajectory import Trajectory
 from .labels import entity_keys
@@ -29,8 +37,9 @@ def write_files(
     from ..figures import plot_runs
     from ..recording import RecordedRun, write_comparison_recording
 
+    labelled = [(figure_label(label, row), tr, exp) for (label, tr, exp), row in zip(done, rows)]
     with folder.writing("compare.png") as path:
-        plot_runs(path, done, title)
+        plot_runs(path, labelled, title, convergence_note(rows))
     markdown = comparison_table(rows)
     with folder.writing("comparison.md") as path:
         path.write_text(_markdown_file(title, rows, markdown))
@@ -78,8 +87,11 @@ def _markdown_file(title: str, rows: list[dict], table: str) -> str:
     lines += ["Runs:", ""]
     lines += [
         f"- **{row['run']}**: recipe `{row['recipe_file']}`, resolver `{row['resolver']}`"
+        + ("" if row.get("convergence") is None else f"; {convergence_state(row['convergence'])}")
         for row in rows
     ]
+    if all(row.get("convergence") is None for row in rows):
+        lines += ["", "Convergence not checked (`--check-convergence`)."]
     lines += ["", "![Comparison](compare.png)", ""]
     return "\n".join(lines)
 

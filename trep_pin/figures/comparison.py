@@ -7,6 +7,7 @@ panels (b)-(e) :mod:`~trep_pin.figures.time_panels`.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -33,26 +34,38 @@ __all__ = ["comparison_figure", "plot_run", "plot_runs"]
 _DPI = 150
 
 
-def plot_runs(path_png: Path | str, runs: Sequence[Run], title: str = "") -> None:
+def plot_runs(path_png: Path | str, runs: Sequence[Run], title: str = "", note: str = "") -> None:
     """Write the Figs. 6/7-style comparison of several runs as a PNG.
 
     Args:
         path_png: Output file; its folder must exist.
         runs: ``(label, trajectory, experiment)`` per run; the label goes in
-            the legend.
+            the legend (:func:`trep_pin.outputs.figure_label` adds a run's
+            warnings to it).
         title: Figure title (none if empty).
+        note: A last line of the legend, e.g. whether the runs' convergence was
+            checked (:func:`trep_pin.outputs.convergence_note`); none if empty.
     """
-    fig = comparison_figure(runs, title)
+    fig = comparison_figure(runs, title, note)
     fig.savefig(path_png, dpi=_DPI)
 
 
-def plot_run(path_png: Path | str, name: str, tr: Trajectory, exp: Experiment) -> None:
-    """Write the figure of one run (a Fig. 6 or Fig. 7 equivalent) as a PNG."""
-    fig = comparison_figure([(name, tr, exp)], f"{name}: {_status(tr)}")
+def plot_run(
+    path_png: Path | str,
+    name: str,
+    tr: Trajectory,
+    exp: Experiment,
+    warnings: Sequence[str] = (),
+    note: str = "",
+) -> None:
+    """Write the figure of one run (a Fig. 6 or Fig. 7 equivalent) as a PNG, titled with
+    how the run ended and, for a run that completed with ``warnings`` (their codes), that it
+    is not a clean result; ``note`` as in :func:`plot_runs`."""
+    fig = comparison_figure([(name, tr, exp)], f"{name}: {_status(tr, warnings)}", note)
     fig.savefig(path_png, dpi=_DPI)
 
 
-def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
+def comparison_figure(runs: Sequence[Run], title: str = "", note: str = "") -> Figure:
     """The figure of :func:`plot_runs`, to save or to add to.
 
     Raises:
@@ -70,7 +83,7 @@ def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
         line = dict(run_style(i), linewidth=1.3, zorder=3)
         stopped = not tr.completed and tr.t.shape[0] > 0
         text = label if not stopped else f"{label} ({_stopped(tr)})"
-        handles.append(Line2D([], [], **line, label=text))
+        handles.append(Line2D([], [], **line, label=_wrapped(text)))
         draw_path(ax_path, runs[0][2], tr, exp, line, first=i == 0)
         if tr.t.shape[0] == 0:
             continue
@@ -81,7 +94,7 @@ def comparison_figure(runs: Sequence[Run], title: str = "") -> Figure:
     dress_path_panel(ax_path, runs)
     end = path_end(runs, time_span(runs))
     dress_time_panels(panels, runs, peaks, end)
-    _legend(ax_path, handles, runs, end)
+    _legend(ax_path, handles, runs, end, note)
     if title:
         fig.suptitle(title, fontsize=12)
     return fig
@@ -104,8 +117,9 @@ def _layout(jvs: bool, rot: bool, log: bool) -> tuple[Figure, object, TimePanels
     return fig, ax_path, panels
 
 
-def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None) -> None:
-    """The runs, the reference, the end of the path and the stop cross, under the path panel."""
+def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None, note: str) -> None:
+    """The runs, the reference, the end of the path, the stop cross and the note, under the
+    path panel."""
     if end is not None:
         handles.append(
             Line2D([], [], color="0.45", lw=0.8, ls=(0, (1, 2)), label=f"end of path ({end:g} s)")
@@ -114,6 +128,8 @@ def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None) -> N
         handles.append(
             Line2D([], [], color="0.2", marker="x", ls="none", ms=7, mew=1.8, label="run stopped")
         )
+    if note:
+        handles.append(Line2D([], [], ls="none", label=_wrapped(note)))
     ax_path.legend(
         handles=handles,
         loc="upper center",
@@ -125,9 +141,23 @@ def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None) -> N
     )
 
 
-def _status(tr: Trajectory) -> str:
+#: Characters of a line of the legend under the path panel (fontsize 9).
+_LEGEND_WIDTH = 46
+
+
+def _wrapped(text: str) -> str:
+    """``text`` with each of its lines broken at spaces to :data:`_LEGEND_WIDTH` characters
+    at most, so that the legend stays as wide as the path panel."""
+    return "\n".join(
+        textwrap.fill(line, _LEGEND_WIDTH, break_on_hyphens=False, subsequent_indent=" ") or line
+        for line in text.split("\n")
+    )
+
+
+def _status(tr: Trajectory, warnings: Sequence[str] = ()) -> str:
     if tr.completed:
-        return "completed"
+        codes = ", ".join(dict.fromkeys(warnings))
+        return f"completed, not clean ({codes})" if codes else "completed"
     return _stopped(tr) if tr.t.shape[0] else "no step recorded"
 
 

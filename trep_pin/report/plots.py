@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..figures import plot_run, plot_runs
+from ..outputs import convergence_note, figure_label
 from ..singularities import plot_maps, singularity_map
 from ..singularities import write_csv as write_singularity_csv
 from .claims import RECIPES
@@ -40,15 +41,21 @@ def write_fig2(folder: OutputFolder, exp: Experiment) -> None:
 
 
 def write_run_figures(folder: OutputFolder, runs: dict[str, JobResult]) -> None:
-    """Fig. 6 (Exp. 1), Fig. 7 (Exp. 2) and every run of the report in one figure."""
-    e1, e2 = runs["exp1"], runs["exp2"]
-    with folder.writing("fig6_pinv.png") as out:
-        plot_run(out, RECIPES["exp1"], e1.trajectory, e1.experiment)
-    with folder.writing("fig7_pinv_sc.png") as out:
-        plot_run(out, RECIPES["exp2"], e2.trajectory, e2.experiment)
+    """Fig. 6 (Exp. 1), Fig. 7 (Exp. 2) and every run of the report in one figure, each
+    saying which runs are not clean results and whether their convergence was checked."""
+    for key, name in (("exp1", "fig6_pinv.png"), ("exp2", "fig7_pinv_sc.png")):
+        run = runs[key]
+        codes = [w["code"] for w in run.summary.get("warnings") or ()]
+        note = convergence_note([run.summary])
+        with folder.writing(name) as out:
+            plot_run(out, RECIPES[key], run.trajectory, run.experiment, codes, note)
     with folder.writing("all_resolvers.png") as out:
         plot_runs(
             out,
-            [(RECIPES[r], runs[r].trajectory, runs[r].experiment) for r in RECIPES],
+            [
+                (figure_label(RECIPES[r], runs[r].summary), runs[r].trajectory, runs[r].experiment)
+                for r in RECIPES
+            ],
             "TREP-R circle, every resolver",
+            convergence_note([runs[r].summary for r in RECIPES]),
         )

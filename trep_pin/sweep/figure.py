@@ -197,6 +197,8 @@ class _SweepFigure:
         warned = f" ({n['warned']} with warnings)" if n["warned"] else ""
         counts += f": {n['completed']} completed{warned}, {n['diverged']} diverged"
         counts += f", {n['invalid']} could not start" if n["invalid"] else ""
+        checked = self.plan.recipe.data["validity"]["convergence"]["check"]
+        counts += "; each checked for convergence" if checked else "; convergence not checked"
         title = _wrapped(f"{self.plan.recipe.name}: {shown}\n{counts}", _TITLE_WIDTH)
         ax.set_title(title, fontsize=10)
         self.fig.savefig(path)
@@ -220,7 +222,8 @@ def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
     default) are not clean results: they are drawn apart (hollow orange
     markers, or cells hatched in orange where no run of the cell is clean)
     and never chosen as the minimum.  A star marks the minimum; the title
-    says what is shown and how many runs completed (with warnings) and diverged.  The colour (or y) scale is logarithmic for
+    says what is shown, how many runs completed (with warnings) and diverged, and whether
+    each run's convergence was checked (``validity.convergence.check``).  The colour (or y) scale is logarithmic for
     ``colour_scale: log``, and for ``auto`` when a deflection or error
     metric spans more than 30x.
     """
