@@ -147,3 +147,19 @@ def test_a_run_figures_title_says_a_completed_run_with_warnings_is_not_clean(tmp
         f"{name}: completed",
         f"{name}: completed, not clean (joint_limit, torque_saturated)",
     ]
+
+
+def test_a_long_legend_makes_the_figure_taller_and_stays_inside_it():
+    """Eight runs, each with three lines of warnings: the legend under the path panel would
+    run past the figure's lower edge at its usual height."""
+    name, tr, exp = _run(("x", "y"))
+    label = "(not clean: tracking_lost, joint_limit, command_saturated, torque_saturated)"
+    runs = [(f"run {i}\n{label}", tr, exp) for i in range(8)]
+    usual = comparison_figure(runs[:1]).get_size_inches()
+    fig = comparison_figure(runs, note="convergence not checked (--check-convergence)")
+    assert fig.get_size_inches()[0] == usual[0] and fig.get_size_inches()[1] > usual[1] + 1.0
+    fig.canvas.draw()
+    (legend,) = [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    box = legend.get_window_extent()
+    assert box.y0 >= 0.0 and box.y1 <= fig.bbox.height
+    assert legend.get_texts()[-1].get_window_extent().y0 >= 0.0

@@ -32,6 +32,8 @@ from .time_panels import (
 __all__ = ["comparison_figure", "plot_run", "plot_runs"]
 
 _DPI = 150
+#: Space kept under the legend, and above it for the path panel with its titles [in].
+_MARGIN, _PATH_PANEL = 0.1, 5.0
 
 
 def plot_runs(path_png: Path | str, runs: Sequence[Run], title: str = "", note: str = "") -> None:
@@ -94,10 +96,22 @@ def comparison_figure(runs: Sequence[Run], title: str = "", note: str = "") -> F
     dress_path_panel(ax_path, runs)
     end = path_end(runs, time_span(runs))
     dress_time_panels(panels, runs, peaks, end)
-    _legend(ax_path, handles, runs, end, note)
+    legend = _legend(ax_path, handles, runs, end, note)
     if title:
         fig.suptitle(title, fontsize=12)
+    _fit_legend(fig, legend)
     return fig
+
+
+def _fit_legend(fig: Figure, legend) -> None:
+    """Make the figure taller where the legend under the path panel (the runs' labels, their
+    warnings, the note) would squeeze the path panel or run past the figure's lower edge."""
+    fig.canvas.draw()
+    box = legend.get_window_extent()
+    width, height = fig.get_size_inches()
+    needed = max(box.height / fig.dpi + _PATH_PANEL, height + _MARGIN - box.y0 / fig.dpi)
+    if needed > height:
+        fig.set_size_inches(width, needed)
 
 
 def _layout(jvs: bool, rot: bool, log: bool) -> tuple[Figure, object, TimePanels]:
@@ -117,7 +131,7 @@ def _layout(jvs: bool, rot: bool, log: bool) -> tuple[Figure, object, TimePanels
     return fig, ax_path, panels
 
 
-def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None, note: str) -> None:
+def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None, note: str):
     """The runs, the reference, the end of the path, the stop cross and the note, under the
     path panel."""
     if end is not None:
@@ -130,7 +144,7 @@ def _legend(ax_path, handles: list, runs: Sequence[Run], end: float | None, note
         )
     if note:
         handles.append(Line2D([], [], ls="none", label=_wrapped(note)))
-    ax_path.legend(
+    return ax_path.legend(
         handles=handles,
         loc="upper center",
         bbox_to_anchor=(0.5, -0.17),
