@@ -362,5 +362,43 @@ def test_no_equilibrium_without_a_spring(tmp_path):
     path = tmp_path / "point_mass.urdf"
     path.write_text(POINT_MASS.format(k=0.0, m=0.7))
     robot = Robot.from_urdf(path, ["base_z"], Task("tip", ("x",)))
-    with pytest.raises(ModelError, match=r"point_mass\.urdf: no static equilibrium"):
-        static_equilibrium(robot, [0.3])
+    with pytest.raises(ModelError, match=r"point_mass\.urdf: no static equilibrium") as info:
+        static_equilibrium(robot, [0.123456])
+    # refused at the first singular step, the configuration to four decimals
+    assert "at q = [0.1235] (residual 6.87 after 0 Newton iterations)" in str(info.value)
+
+
+def test_a_non_finite_residual_is_refused_at_once(tilting):
+    with pytest.raises(ModelError, match="residual nan after 0 Newton iterations"):
+        static_equilibrium(tilting, Q0, xi_start=[math.nan])
+
+
+def test_the_newton_iterations_are_thirty_at_most_by_default(tilting):
+    """A tolerance no residual meets: the solver stops after its default 30 iterations."""
+    with pytest.raises(ModelError, match=r"after 30 Newton iterations"):
+        static_equilibrium(tilting, Q0, tol=-1.0)
+
+
+def test_an_unloaded_base_is_at_rest_at_zero_even_with_a_zero_tolerance():
+    """TREP-R's base carries no weight: the residual at ξ = 0 is exactly 0, which meets
+    tol = 0 at once."""
+    eq = static_equilibrium(make_trep_r(), Q0, tol=0.0)
+    assert eq.iterations == 0 and eq.residual == 0.0 and np.array_equal(eq.xi, [0.0])
+
+
+def test_a_one_kilogram_robot_is_loaded_too(tmp_path):
+    """gravity_load's shortcut is for no gravity or no mass, not for a mass of 1."""
+    path = tmp_path / "point_mass.urdf"
+    path.write_text(POINT_MASS.format(k=350.0, m=1.0))
+    robot = Robot.from_urdf(path, ["base_z"], Task("tip", ("x",)))
+    assert robot.total_mass == 1.0
+    assert gravity_load(robot) == (True, False)
+
+
+def test_the_tracker_starts_at_the_equilibrium_and_tracks_by_the_modes_value(sagging):
+    """start() solves the equilibrium in full; the mode is compared by value (a string
+    read from a recipe is not the literal)."""
+    tracker = EquilibriumTracker(sagging, "".join(["tr", "ack"]))
+    assert tracker.tracking
+    xi = static_equilibrium(sagging, Q0).xi
+    assert xi[0] < -1e-3 and np.array_equal(tracker.start(Q0), xi)
