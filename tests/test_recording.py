@@ -235,17 +235,17 @@ def test_documents_hold_recipe_and_how_the_run_ended(rrd, tmp_path):
 def test_the_status_says_whether_the_run_was_checked_for_convergence(rrd, run, tmp_path):
     """By default no check was made, and the Status tab says so; with the check's result
     (``summary.json``'s ``convergence``) it says how it came out, against what."""
-    assert "- convergence not checked: `--check-convergence`" in _text(rrd, "/docs/status")
+    assert "\n**Convergence:** not checked: `--check-convergence`" in _text(rrd, "/docs/status")
     exp, tr = run
     path = tmp_path / "checked.rrd"
     check = {"converged": True, "reference": "Simulator(rk4, 44 sub-steps)"}
     write_recording(path, tr, exp, convergence=check)
     status = _text(path, "/docs/status")
-    assert "- converged, against `Simulator(rk4, 44 sub-steps)`" in status
+    assert "**Convergence:** converged, against `Simulator(rk4, 44 sub-steps)`" in status
     assert "not checked" not in status
     cut = {"converged": None, "reason": "the reference run was interrupted by the user"}
     write_recording(path, tr, exp, convergence=cut)
-    assert "- convergence not checked (the reference run was interrupted by the user)" in (
+    assert "**Convergence:** not checked (the reference run was interrupted by the user)" in (
         _text(path, "/docs/status")
     )
 

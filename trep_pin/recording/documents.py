@@ -50,14 +50,15 @@ def run_properties(
 
 
 def convergence_line(check: dict | None) -> str:
-    """The status document's line on the run's convergence check (``summary.json``'s
+    """The status document's paragraph on the run's convergence check (``summary.json``'s
     ``convergence``; ``None``: none made)."""
-    state = convergence_state(check)
+    state = convergence_state(check).removeprefix("convergence ")
     if check is None:
-        return f"- {state}: `--check-convergence` compares the run with a reference integration"
+        how = "`--check-convergence` compares the run with a reference integration"
+        return f"**Convergence:** {state}: {how}"
     if check["converged"] is None:
-        return f"- {state}"
-    return f"- {state}, against `{check['reference']}`"
+        return f"**Convergence:** {state}"
+    return f"**Convergence:** {state}, against `{check['reference']}`"
 
 
 def _status_text(
@@ -69,12 +70,12 @@ def _status_text(
     convergence: dict | None = None,
 ) -> str:
     r = tr.robot
-    lines = [f"**{exp.name}** · **Status:** {status}", ""]
+    lines = [f"**{exp.name}** · **Status:** {status}", "", convergence_line(convergence), ""]
     if warnings:
         lines += ["**Warnings** (the figures are not a clean result):", ""]
         lines += [f"- `{w['code']}`: {w['message']}" for w in warnings]
         lines.append("")
-    lines += [convergence_line(convergence), ""]
+    lines += ["**The run:**", ""]
     if tr.t.shape[0]:
         dxi = np.max(np.abs(tr.dxi), axis=0) * 1e3
         units = joint_units(r, r.base_joints, "milli")
