@@ -76,27 +76,83 @@ def test_parameter_checks():
 # ------------------------------------------------------------- end stops
 
 
+@pytest.mark.parametrize("side", [1.0, -1.0], ids=["upper", "lower"])
 @pytest.mark.parametrize("integrator,substeps", [(VERLET, 2), (IMPLICIT, 2), (RK4, 40)])
-def test_free_joint_thrown_into_its_stop(robot_undamped, integrator, substeps):
-    """No servo: joint 1 hits its upper stop at 3 rad/s and is stopped within
+def test_free_joint_thrown_into_its_stop(robot_undamped, integrator, substeps, side):
+    """No servo: joint 1 hits its upper (lower) stop at 3 rad/s and is stopped within
     v0 / (omega_c e) (a critically damped contact's largest penetration, for the
     joint's own inertia: measured 3.3e-4 rad against 1.1e-3); the energy lost is the
     stops' work (to 0.2 % of the moving energy: near a stop the control period is
     split finer, h omega_c <= 0.1, so the contact is resolved)."""
     r = robot_undamped
-    hi = r.q_max[0]
+    stop = r.q_max[0] if side > 0 else r.q_min[0]
     sim = Simulator(r, servo=None, substeps=substeps, integrator=integrator, track_energy=True)
     q = Q0.copy()
-    q[0] = hi - 0.05
-    sim.reset([0.0], q, dq=[3.0, 0.0, 0.0])
+    q[0] = stop - side * 0.05
+    sim.reset([0.0], q, dq=[3.0 * side, 0.0, 0.0])
     E0 = sim.energy()
     e0 = pin.computeKineticEnergy(sim.model, sim.data, sim.x, sim.v)  # the base is at rest
     rec = record(sim, 400, np.zeros(3), "q", "in_contact")
     assert rec[:, 3].any()  # it hit the stop
-    assert rec[:, 0].max() - hi < 3.0 / (EndStops().bandwidth * math.e)
-    assert rec[:, 0].max() > hi  # a real contact, not a software limit
+    past = side * (rec[:, 0] - stop)
+    assert past.max() < 3.0 / (EndStops().bandwidth * math.e)
+    assert past.max() > 0.0  # a real contact, not a software limit
     assert sim.work_stops < -0.01 * e0  # the stop took energy
     assert sim.energy() - E0 == pytest.approx(sim.work_stops, abs=2e-3 * e0)
+
+
+def test_near_a_stop_means_within_two_periods_at_the_joints_speed():
+    """Joint 1 limited to (-1, 2.5) rad, off centre: at rest anywhere inside it is not near
+    a stop; 0.01 rad below the upper one it is near at 7 rad/s (two periods cover 0.014
+    rad), not at 4 rad/s (0.008 rad)."""
+    robot = make_trep_r(joint_limits={"joint1": (-1.0, 2.5)})
+    sim = Simulator(robot)
+    for q1 in (-0.9, 0.0, 0.75, 1.2, 2.4):
+        sim.reset([0.0], [q1, *Q0[1:]])
+        assert not sim._near_stop(), q1
+    for speed, near in ((4.0, False), (7.0, True), (-7.0, True)):
+        sim.reset([0.0], [2.49, *Q0[1:]], dq=[speed, 0.0, 0.0])
+        assert bool(sim._near_stop()) is near, speed
+    sim.reset([0.0], [2.51, *Q0[1:]])  # past it, at rest
+    assert sim._near_stop()
+
+
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_a_joint_limited_on_one_side_is_tested_for_its_stop_at_every_period(side):
+    """A limit set on the model on one side only (the other infinite, on every joint):
+    no cheap range test can tell such a joint far from its stop, so it is always near
+    one, and a position past its stop is in contact with it."""
+    robot = make_trep_r()
+    keep = robot.q_min.copy() if side == "lower" else robot.q_max.copy()
+    robot.q_min, robot.q_max = np.full(3, -np.inf), np.full(3, np.inf)
+    if side == "lower":
+        robot.q_min = keep
+    else:
+        robot.q_max = keep
+    sim = Simulator(robot)
+    sim.reset([0.0], [0.5, 0.3, -0.3])
+    assert sim._near_stop()  # at rest, mid-way
+    first, *others = np.arange(sim.model.nv)[sim._av]  # the arm's coordinates
+    x = sim.x.copy()
+    x[first] = keep[0] - 0.01 if side == "lower" else keep[0] + 0.01
+    contact, limit = sim._contact(x)
+    assert contact[first] and limit[first] == keep[0]
+    assert not contact[others].any()
+
+
+@pytest.mark.parametrize("integrator", [VERLET, RK4])
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_a_joint_at_rest_exactly_on_its_limit_is_not_in_contact(robot, side, integrator):
+    """Nothing moves TREP-R held still (no gravity in its plane): a joint started on its
+    limit to the bit stays there, touching its stop without pressing it (a contact is a
+    position past the limit)."""
+    q = Q0.copy()
+    q[0] = robot.q_min[0] if side == "lower" else robot.q_max[0]
+    sim = Simulator(robot, integrator=integrator)
+    sim.reset([0.0], q)
+    rec = record(sim, 5, np.zeros(3), "q", "in_contact", "tau_stop")
+    assert np.all(rec[:, 0] == q[0])
+    assert not rec[:, 3:].any()
 
 
 def test_servo_cannot_push_a_joint_through_its_limit(robot):
