@@ -106,7 +106,7 @@ def comparison_figure(runs: Sequence[Run], title: str = "", note: str = "") -> F
 def _fit_legend(fig: Figure, legend) -> None:
     """Make the figure taller where the legend under the path panel (the runs' labels, their
     warnings, the note) would squeeze the path panel or run past the figure's lower edge."""
-    fig.canvas.draw()
+    fig.draw_without_rendering()  # the layout, to measure the legend: no pixels drawn
     box = legend.get_window_extent()
     width, height = fig.get_size_inches()
     needed = max(box.height / fig.dpi + _PATH_PANEL, height + _MARGIN - box.y0 / fig.dpi)
