@@ -156,9 +156,16 @@ def figures_table(summaries: list[dict], label: str = "run") -> str:
         lines.append(f"| {s[label]} | " + " | ".join(cells) + " |")
     lines.append("")
     lines += [f"- **{s[label]}**: {_status_line(s)}" for s in summaries]
-    if all(s.get("convergence") is None for s in summaries):
-        lines += ["", "Convergence not checked (`--check-convergence`)."]
+    lines += unchecked_footnote(summaries)
     return "\n".join(lines)
+
+
+def unchecked_footnote(summaries: list[dict]) -> list[str]:
+    """The Markdown lines under a list of runs none of which was checked for convergence
+    (none where some were: each one's line says how it came out)."""
+    if any(s.get("convergence") is not None for s in summaries):
+        return []
+    return ["", "Convergence not checked (`--check-convergence`)."]
 
 
 def figure_label(label: str, summary: dict) -> str:

@@ -15,6 +15,7 @@ from ..outputs import (
     figure_label,
     figures_table,
     summary_table,
+    unchecked_footnote,
     warning_lines,
 )
 from ..recipe import Recipe
@@ -90,8 +91,7 @@ def _markdown_file(title: str, rows: list[dict], table: str) -> str:
         + ("" if row.get("convergence") is None else f"; {convergence_state(row['convergence'])}")
         for row in rows
     ]
-    if all(row.get("convergence") is None for row in rows):
-        lines += ["", "Convergence not checked (`--check-convergence`)."]
+    lines += unchecked_footnote(rows)
     lines += ["", "![Comparison](compare.png)", ""]
     return "\n".join(lines)
 
