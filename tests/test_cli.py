@@ -233,6 +233,43 @@ def test_a_solve_that_returns_no_command_fails_the_run_with_its_files(
     assert (out / "wrong" / "recording.rrd").is_file()
 
 
+def test_a_run_that_fails_at_its_first_step_shows_no_figures_and_keeps_its_files(tmp_path, capsys):
+    """A resolver that refuses its first command: no step recorded, so no figure — the
+    table shows ``-`` where ``run`` and ``compare`` have none (``run`` once raised a
+    TypeError formatting None), the files are written, the exit status says it failed."""
+    (tmp_path / "refuses.py").write_text(
+        "from trep_pin import Resolver\n"
+        "from trep_pin.exceptions import ResolverError\n"
+        "class Refuses(Resolver):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        raise ResolverError('no command here')\n"
+    )
+    recipe = short_recipe(tmp_path, "refuses", resolver={"name": "refuses.py:Refuses"})
+    good = short_recipe(tmp_path, "good", duration=0.05)
+    out = tmp_path / "runs"
+    assert main(["run", str(recipe), "--out", str(out)]) == 1
+    captured = capsys.readouterr()
+    row = next(line for line in captured.out.splitlines() if line.startswith("| refuses |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2] == "failed" and cells[3] == "0.00"
+    assert cells[4:8] == ["-"] * 4 and cells[9] == "-", row
+    assert "no command here" in captured.err
+    nothing = "convergence not checked: no run completed or diverged (nothing to check)"
+    assert captured.out.splitlines()[-1] == nothing  # not: pass --check-convergence
+    assert main(["run", str(recipe), "--out", str(out), "--check-convergence"]) == 1
+    assert capsys.readouterr().out.splitlines()[-1] == nothing
+    s = json.loads((out / "refuses" / "summary.json").read_text())
+    assert s["steps"] == 0 and s["failed"] is True and s["max_abs_dq_cmd"] is None
+    header, rows = read_csv(out / "refuses" / "timeseries.csv")
+    assert header[0] == "t" and rows == []
+    assert (out / "refuses" / "recording.rrd").stat().st_size > 0
+    assert main(["compare", str(good), str(recipe), "--out", str(tmp_path / "cmp")]) == 1
+    table = capsys.readouterr().out
+    row = next(line for line in table.splitlines() if line.startswith("| refuses |"))
+    assert [c.strip() for c in row.strip("|").split("|")][9] == "-", row  # not nan
+    assert (tmp_path / "cmp" / "compare.png").is_file()
+
+
 def test_bad_recipe_fails_before_any_run(tmp_path, capsys):
     good = short_recipe(tmp_path, "good", duration=0.05)
     bad = short_recipe(tmp_path, "bad", resolver={"name": "nope"})

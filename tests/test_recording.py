@@ -250,6 +250,19 @@ def test_the_status_says_whether_the_run_was_checked_for_convergence(rrd, run, t
     )
 
 
+def test_a_run_that_is_never_checked_is_not_sent_to_the_check():
+    """A run that failed or was interrupted is not checked for convergence (only one that
+    completed or diverged is): its Status says so instead of pointing to the flag."""
+    from trep_pin.recording.documents import convergence_line
+
+    for status in ("failed", "interrupted"):
+        line = convergence_line(None, status)
+        assert line == f"**Convergence:** not checked: {status} runs are not checked"
+    for status in ("completed", "diverged"):
+        assert "`--check-convergence` compares" in convergence_line(None, status)
+    assert convergence_line({"converged": True, "reference": "R"}, "diverged").endswith("`R`")
+
+
 def test_missing_urdf_is_reported(run, tmp_path):
     exp, tr = run
     with pytest.raises(ModelError, match="URDF file not found"):

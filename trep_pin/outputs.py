@@ -114,6 +114,14 @@ def _mm(v, unit: str | None = None) -> str:
     return f"{v * 1e3:.3g}" + (f" {unit}" if unit else "")
 
 
+def _figure(v) -> str:
+    """``v`` in three digits; ``-`` without a value (a run that stopped before its first
+    step has none)."""
+    if v is None or not math.isfinite(v):
+        return "-"
+    return f"{v:.3g}"
+
+
 def milli(unit: str) -> str:
     """The unit a deflection in ``unit`` (``m``, ``rad`` or ``m, rad``) is shown in, times 1e3."""
     return {"m": "mm", "rad": "mrad"}.get(unit, "mm, mrad")
@@ -232,6 +240,6 @@ def summary_table(summaries: list[dict]) -> str:
             f"| {_mm(s['max_abs_xi'], own)} | {_mm(s['rms_xi_last_2s'], own)} "
             f"| {_mm(s['max_e_track'])} | {_mm(s['rms_e_track'])} "
             f"| {s['det_Jvs_sign_changes'] if s['det_Jvs_sign_changes'] is not None else '-'} "
-            f"| {s['max_abs_dq_cmd']:.3g} |"
+            f"| {_figure(s['max_abs_dq_cmd'])} |"
         )
     return "\n".join(lines)

@@ -75,9 +75,14 @@ def unchecked(summary: dict) -> str | None:
 
 
 def none_checked(rows: list[dict]) -> str | None:
-    """The footer line saying that no run's convergence was checked, or None."""
+    """The footer line saying that no run's convergence was checked, or None.
+
+    Only a run that completed or diverged is checked (:func:`trep_pin.job.judge_run`):
+    where none did, the check was not missing, so the line does not ask for it."""
     if any(row.get("convergence") is not None for row in rows):
         return None
+    if not any(row["status"] in ("completed", "diverged") for row in rows):
+        return "convergence not checked: no run completed or diverged (nothing to check)"
     return (
         "convergence not checked: --check-convergence runs each again with a reference "
         "integration (5-40x its time)"

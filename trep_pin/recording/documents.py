@@ -49,10 +49,13 @@ def run_properties(
     )
 
 
-def convergence_line(check: dict | None) -> str:
+def convergence_line(check: dict | None, status: str = "completed") -> str:
     """The status document's paragraph on the run's convergence check (``summary.json``'s
-    ``convergence``; ``None``: none made)."""
+    ``convergence``; ``None``: none made) for a run of ``status``: only a run that
+    completed or diverged is checked, so only there does it point to the check."""
     state = convergence_state(check).removeprefix("convergence ")
+    if check is None and status not in ("completed", "diverged"):
+        return f"**Convergence:** {state}: {status} runs are not checked"
     if check is None:
         how = "`--check-convergence` compares the run with a reference integration"
         return f"**Convergence:** {state}: {how}"
@@ -70,7 +73,8 @@ def _status_text(
     convergence: dict | None = None,
 ) -> str:
     r = tr.robot
-    lines = [f"**{exp.name}** · **Status:** {status}", "", convergence_line(convergence), ""]
+    check = convergence_line(convergence, str(tr.status))
+    lines = [f"**{exp.name}** · **Status:** {status}", "", check, ""]
     if warnings:
         lines += ["**Warnings** (the figures are not a clean result):", ""]
         lines += [f"- `{w['code']}`: {w['message']}" for w in warnings]
