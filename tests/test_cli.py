@@ -270,6 +270,51 @@ def test_a_run_that_fails_at_its_first_step_shows_no_figures_and_keeps_its_files
     assert (tmp_path / "cmp" / "compare.png").is_file()
 
 
+def test_check_and_run_refuse_a_start_where_a_relative_parameter_has_no_scale(tmp_path, capsys):
+    """pinv_sc's lam_rel at a start on an algorithmic singularity (det J_vs = 0 with links
+    2 and 3 along the base's axis): ``check`` passed it and the run failed at t = 0; both
+    now refuse it with the file and key, before any run. An absolute lam there is run."""
+    bad = short_recipe(
+        tmp_path, "singular", initial={"q_deg": [139, -139, 0]},
+        resolver={"name": "pinv_sc", "params": {"mode": "damped", "lam_rel": 0.2}},
+    )  # fmt: skip
+    out = tmp_path / "runs"
+    for argv in (["check", str(bad)], ["run", str(bad), "--out", str(out)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert f"{bad}: resolver.params: at the start: pinv_sc: the start is at an " in err
+        assert "lam_rel has no scale; give lam (absolute)" in err
+    assert not out.exists()
+    absolute = short_recipe(
+        tmp_path, "absolute", duration=0.05, initial={"q_deg": [139, -139, 0]},
+        resolver={"name": "pinv_sc", "params": {"mode": "damped", "lam": 3e-5}},
+    )  # fmt: skip
+    assert main(["check", str(absolute)]) == 0
+    assert main(["run", str(absolute), "--out", str(out)]) in (0, 1)  # ran: a result, not refused
+    assert (out / "absolute" / "summary.json").is_file()
+
+
+def test_the_start_command_tried_at_build_leaves_the_run_as_it_was(monkeypatch):
+    """build_experiment asks the resolver for its start command once (then resets it):
+    the run gives the same numbers as one built without that trial, relative lam and QP
+    weights included."""
+    import numpy as np
+
+    from trep_pin import build_experiment, load_recipe, simulate
+    from trep_pin.recipe import resolver_section
+
+    for name in ("trep_r_pinv_sc.yaml", "trep_r_qp.yaml"):
+        recipe = load_recipe(ROOT / "recipes" / name).with_overrides({"simulation.duration": 0.3})
+        tried = simulate(build_experiment(recipe))
+        with monkeypatch.context() as m:
+            m.setattr(resolver_section, "first_command", lambda exp: None)
+            plain = simulate(build_experiment(recipe))
+        assert tried.count == plain.count > 0
+        for field in ("q", "xi", "dq_cmd", "dq_res"):
+            a, b = getattr(tried, field), getattr(plain, field)
+            assert np.array_equal(a, b, equal_nan=True), (name, field)
+
+
 def test_bad_recipe_fails_before_any_run(tmp_path, capsys):
     good = short_recipe(tmp_path, "good", duration=0.05)
     bad = short_recipe(tmp_path, "bad", resolver={"name": "nope"})

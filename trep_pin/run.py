@@ -289,6 +289,22 @@ def references(path: ReferencePath, oriented: bool, dt: float, steps: int, size:
     yield from _batched(path, oriented, dt, steps, size)
 
 
+def first_command(exp: Experiment) -> np.ndarray:
+    """The resolver's command at the start, as the run's first step asks for it (without
+    sensor noise), the resolver reset after: what a run of ``exp`` would refuse at its
+    first step (``lam_rel`` of a start at an algorithmic singularity, ...) raised before
+    the run.  Raises what the resolver raises."""
+    robot, res, sim = exp.robot, exp.resolver, exp.simulator
+    kin = robot.kinematics(exp.xi0, exp.q0, exp.xi_eq)
+    ref = next(references(exp.path, bool(robot.task.orientation_axes), sim.control_period, 1))
+    v_ref = ref.v_d + exp.K @ robot.task.error(ref.p_d, kin.p, ref.R_d, kin.R)
+    res.begin(robot, sim.control_period, exp.gains)
+    try:
+        return solve_step(res, kin, v_ref, ref, robot.n)[0]
+    finally:
+        res.reset()
+
+
 def chunk_times(start: int, size: int, steps: int, dt: float) -> np.ndarray:
     """The times of steps ``start`` to ``start + size`` (the last chunk shorter) [s]: where
     :func:`references` asks a path for many rows at once (the batch too: the same numbers)."""

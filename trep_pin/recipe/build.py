@@ -10,19 +10,12 @@ import numpy as np
 
 from .. import packages
 from ..equilibrium import static_equilibrium
-from ..exceptions import RecipeError, ResolverError, TrepPinError
+from ..exceptions import RecipeError, TrepPinError
 from ..experiment import Experiment, Limits, SensorNoise
 from ..limits import LimitGuard
 from ..mount import mount as mount_robot
 from ..paths import Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
-from ..resolvers import (
-    Gains,
-    Resolution,
-    Resolver,
-    inspect_resolver,
-    is_user_code,
-    make_resolver,
-)
+from ..resolvers import Gains
 from ..robot import Robot
 from ..servo import EndStops, Servo
 from ..simulation import Simulator
@@ -31,6 +24,7 @@ from ..urdf import check_moving_inertia
 from ..validity import ValidityCriteria
 from .document import Recipe
 from .metrics_section import build_metrics
+from .resolver_section import build_resolver, check_first_command
 from .robot_section import mount_of
 from .values import show, to_numbers
 
@@ -190,28 +184,6 @@ def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str)
     return Hold(point("position", start), float(p["duration"]))
 
 
-class _UnimportedResolver(Resolver):
-    """Stands for a resolver of user code that was checked without running it.
-
-    :func:`build_experiment` with ``import_code=False`` (``trep-pin check``)
-    puts it in the experiment instead of importing the file or module; it
-    says so in its ``repr`` and cannot solve.
-    """
-
-    def __init__(self, spec: str, note: str):
-        self.spec = spec
-        self.note = note
-
-    def solve(self, kin, v_ref, ref) -> Resolution:
-        raise ResolverError(
-            f"resolver {self.spec!r} was not imported ({self.note}); build the experiment "
-            "with import_code=True to run it"
-        )
-
-    def __repr__(self) -> str:
-        return f"{self.spec} ({self.note})"
-
-
 def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
     r"""A gain of eq. (23) or (7) as a ``size`` x ``size`` matrix, symmetric positive semi-definite.
 
@@ -245,37 +217,6 @@ def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
             f"{[float(f'{e:.4g}') for e in eig]}",
         )
     return M
-
-
-def _build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: bool) -> Resolver:
-    """The recipe's resolver, set up for the robot, its control period and the gains (user
-    code read, not run, without ``import_code``)."""
-    d, src = recipe.data, recipe.source
-    res = d["resolver"]
-    params = dict(res["params"] or {})
-    if d["gains"]["b_b"] is not None:
-        if "b_b" in params:
-            raise RecipeError(src, "gains.b_b", "given twice: also in resolver.params.b_b")
-        params["b_b"] = d["gains"]["b_b"]
-    try:
-        if not import_code and is_user_code(res["name"]):
-            note = inspect_resolver(res["name"], params, recipe.base_dir)
-            return _UnimportedResolver(res["name"], note)
-        resolver = make_resolver(res["name"], params, recipe.base_dir)
-    except TrepPinError as exc:
-        raise RecipeError(src, f"resolver.{exc.field or 'name'}", str(exc)) from None
-    try:  # set up here, where its errors have a recipe key; the run does not redo it
-        resolver.begin(robot, float(d["simulation"]["control_period"]), gains)
-    except TrepPinError as exc:  # parameters that do not fit the robot, or a robot unfit
-        key = "resolver.params" if exc.field == "params" else "resolver.name"
-        raise RecipeError(src, key, str(exc)) from None
-    except KeyboardInterrupt:
-        raise
-    except BaseException as exc:  # noqa: BLE001 - a user resolver's setup(): SystemExit too
-        raise RecipeError(
-            src, "resolver.name", f"{resolver!r}: setup() failed: {type(exc).__name__}: {exc}"
-        ) from None
-    return resolver
 
 
 class _Start(NamedTuple):
@@ -369,14 +310,14 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
     g = d["gains"]
     K = _gain(g["K"], robot.m, src, "gains.K", "feedback gain K [1/s]")
     G_b = _gain(g["g_b"], robot.k, src, "gains.g_b", "vibration suppression gain g_b [N s/m]")
-    resolver = _build_resolver(recipe, robot, Gains(K, G_b), import_code)
+    resolver = build_resolver(recipe, robot, Gains(K, G_b), import_code)
     guard = _limit_guard(recipe)
     sim = _simulator(recipe, robot)
     limits = _limits(recipe, robot)
     metrics = build_metrics(recipe) if import_code else ()
     s = d["simulation"]
     try:
-        return Experiment(
+        exp = Experiment(
             robot, path, resolver, K, G_b, q0, float(s["duration"]), sim,
             xi0=xi0, xi_rate0=xi_rate0, limits=limits, name=recipe.name, xi_eq=xi_eq,
             start_tolerance=float(s["start_tolerance"]),
@@ -395,3 +336,5 @@ def build_experiment(recipe: Recipe, import_code: bool = True) -> Experiment:
         if key == "initial.xi" and d["initial"]["xi"] is None:  # from the offset or ξ_eq(q0)
             key = "initial" if d["initial"]["xi_offset"] is None else "initial.xi_offset"
         raise RecipeError(src, key, str(exc)) from None
+    check_first_command(recipe, exp)
+    return exp

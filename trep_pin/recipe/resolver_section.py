@@ -13,11 +13,22 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..exceptions import RecipeError, TrepPinError
+from ..exceptions import RecipeError, ResolverError, TrepPinError
 from ..limits import LimitGuard
+from ..resolvers import (
+    Gains,
+    Resolution,
+    Resolver,
+    inspect_resolver,
+    is_user_code,
+    make_resolver,
+)
+from ..run import first_command
 from .values import is_number, show
 
 if TYPE_CHECKING:
+    from ..experiment import Experiment
+    from ..robot import Robot
     from .document import Recipe
 
 _GUARD_KEYS = ("horizon", "velocity_scale", "margin")
@@ -117,3 +128,70 @@ def _check_compared(recipe: Recipe, key: str, entry) -> None:
     except TrepPinError as exc:
         where = f"{key}.params" if getattr(exc, "field", None) == "params" and params else key
         raise RecipeError(recipe.source, where, str(exc)) from None
+
+
+def build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: bool) -> Resolver:
+    """The recipe's resolver, set up for the robot, its control period and the gains (user
+    code read, not run, without ``import_code``)."""
+    d, src = recipe.data, recipe.source
+    res = d["resolver"]
+    params = dict(res["params"] or {})
+    if d["gains"]["b_b"] is not None:
+        if "b_b" in params:
+            raise RecipeError(src, "gains.b_b", "given twice: also in resolver.params.b_b")
+        params["b_b"] = d["gains"]["b_b"]
+    try:
+        if not import_code and is_user_code(res["name"]):
+            note = inspect_resolver(res["name"], params, recipe.base_dir)
+            return _UnimportedResolver(res["name"], note)
+        resolver = make_resolver(res["name"], params, recipe.base_dir)
+    except TrepPinError as exc:
+        raise RecipeError(src, f"resolver.{exc.field or 'name'}", str(exc)) from None
+    try:  # set up here, where its errors have a recipe key; the run does not redo it
+        resolver.begin(robot, float(d["simulation"]["control_period"]), gains)
+    except TrepPinError as exc:  # parameters that do not fit the robot, or a robot unfit
+        key = "resolver.params" if exc.field == "params" else "resolver.name"
+        raise RecipeError(src, key, str(exc)) from None
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a user resolver's setup(): SystemExit too
+        raise RecipeError(
+            src, "resolver.name", f"{resolver!r}: setup() failed: {type(exc).__name__}: {exc}"
+        ) from None
+    return resolver
+
+
+def check_first_command(recipe: Recipe, exp: Experiment) -> None:
+    """The built-in resolver's command at the start, tried (:func:`~trep_pin.run.first_command`):
+    what its run would refuse at the first step (``lam_rel`` of a start at an algorithmic
+    singularity, ``epsilon_rel`` where J is zero) refused here, with the recipe's key.  A
+    resolver of user code is not run before its run."""
+    if is_user_code(recipe.data["resolver"]["name"]):
+        return
+    try:
+        first_command(exp)
+    except ResolverError as exc:
+        key = "resolver.params" if exc.field == "params" else "resolver.name"
+        raise RecipeError(recipe.source, key, f"at the start: {exc}") from None
+
+
+class _UnimportedResolver(Resolver):
+    """Stands for a resolver of user code that was checked without running it.
+
+    :func:`build_experiment` with ``import_code=False`` (``trep-pin check``)
+    puts it in the experiment instead of importing the file or module; it
+    says so in its ``repr`` and cannot solve.
+    """
+
+    def __init__(self, spec: str, note: str):
+        self.spec = spec
+        self.note = note
+
+    def solve(self, kin, v_ref, ref) -> Resolution:
+        raise ResolverError(
+            f"resolver {self.spec!r} was not imported ({self.note}); build the experiment "
+            "with import_code=True to run it"
+        )
+
+    def __repr__(self) -> str:
+        return f"{self.spec} ({self.note})"
