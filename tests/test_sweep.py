@@ -85,7 +85,7 @@ class Inline:
     def submit(self, task):
         if self.stop_after is not None and len(self.calls) >= self.stop_after:
             raise KeyboardInterrupt  # as if Ctrl-C came here
-        self.calls.append(task["id"])
+        self.calls.append(task.get("id", "batch"))
         return self.Handle(run_point(task))
 
     def wait(self, handles, timeout):
@@ -608,6 +608,55 @@ def test_a_point_that_cannot_start_is_a_row_not_a_crash(tmp_path):
     assert "unreachable start" in next(r["reason"] for r in res.rows if r["status"] == "invalid")
 
 
+def test_a_run_its_code_stops_is_a_failed_row_with_what_it_ran_alone_or_in_a_batch(tmp_path):
+    """A resolver that raises at its 41st step: the point is ``failed`` at t = 0.040 s with
+    the figures of its 40 steps, as ``trep-pin run`` keeps it — alone it was ``invalid``
+    ('could not start', no time, no figures), in a batch dropped as a crashed worker."""
+    from trep_pin.job import simulate_recipe
+    from trep_pin.sweep.store import status_counts
+
+    (tmp_path / "late.py").write_text(
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.exceptions import ResolverError\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class Late(Resolver):\n"
+        "    def reset(self):\n"
+        "        self.calls = 0\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        self.calls += 1\n"
+        "        g = self.gains.G_b[0, 0]\n"
+        "        if self.calls > 40 and g > 15:\n"
+        "            raise ValueError('a bug')\n"
+        "        if self.calls > 40 and g > 7:\n"
+        "            raise ResolverError('late refusal')\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    sweep = {"parameters": {"gains.g_b": {"values": [5.0, 10.0, 20.0]}}}
+    path = recipe_file(tmp_path, sweep, resolver={"name": "late.py:Late"}, gains__b_b=None)
+    plan = plan_sweep(load_recipe(path))
+    runs = {}
+    for batch in (1, 3):
+        res = run_sweep(plan, tmp_path / f"out{batch}", Inline(), progress=False, batch=batch)
+        assert not res.crashed
+        runs[batch] = {r["parameters"]["gains.g_b"]: r for r in res.rows}
+        assert status_counts(res.rows)["failed"] == 2
+    reasons = {10.0: "ResolverError at t = 0.040 s: late refusal",
+               20.0: "ValueError at t = 0.040 s: a bug"}  # fmt: skip
+    alone = simulate_recipe(load_recipe(path).with_overrides({"gains.g_b": 10.0}), keep_failed=True)
+    for g, reason in reasons.items():
+        for rows in runs.values():
+            r = rows[g]
+            assert (r["status"], r["reason"], r["steps"]) == ("failed", reason, 40)
+            assert r["max_abs_xi"] > 0.0 and r["t_end"] == pytest.approx(0.039)
+        keys = ("status", "t_end", "steps", "max_abs_xi", "max_e_track", "max_abs_dq_cmd")
+        assert {k: runs[1][g][k] for k in keys} == {k: runs[3][g][k] for k in keys}
+    assert {k: runs[1][10.0][k] for k in ("t_end", "max_abs_xi", "max_abs_dq_cmd")} == {
+        k: alone.summary[k] for k in ("t_end", "max_abs_xi", "max_abs_dq_cmd")
+    }
+    assert runs[1][5.0]["status"] == runs[3][5.0]["status"] == "completed"
+    assert (tmp_path / "out3" / "sweep.png").is_file()
+
+
 # ------------------------------------------------------------------- figures
 def fake_rows(plan, metric=lambda o: 1e-4):
     rows = []
@@ -632,8 +681,8 @@ def test_completed_runs_with_warnings_are_not_clean_results(tmp_path):
     every = excluded_warnings({"exclude_warnings": "all"})
     assert lowest_row(rows, "m", every)["m"] == 2.0
     assert [r["m"] for r in clean_rows(rows, "m", every)] == [2.0]
-    assert status_counts(rows, every) == {"completed": 3, "diverged": 1, "invalid": 0,
-                                          "warned": 2}  # fmt: skip
+    assert status_counts(rows, every) == {"completed": 3, "diverged": 1, "failed": 0,
+                                          "invalid": 0, "warned": 2}  # fmt: skip
     assert lowest_row(rows, "m", excluded_warnings({"exclude_warnings": "none"}))["m"] == 1.0
     only = excluded_warnings({"exclude_warnings": ["tracking_lost"]})
     assert [r["m"] for r in clean_rows(rows, "m", only)] == [1.0, 2.0]

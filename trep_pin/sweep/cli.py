@@ -94,7 +94,8 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
 
     exclude = excluded_warnings(plan.sweep)
     n = status_counts(rows, exclude)
-    bad = f", {n['invalid']} could not start" if n["invalid"] else ""
+    bad = f", {n['failed']} failed" if n["failed"] else ""
+    bad += f", {n['invalid']} could not start" if n["invalid"] else ""
     warned = f" ({n['warned']} with warnings, not clean results)" if n["warned"] else ""
     print(f"  {n['completed']} completed{warned}, {n['diverged']} diverged{bad}")
     best = lowest_row(rows, plan.metric, exclude)

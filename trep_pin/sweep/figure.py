@@ -84,6 +84,7 @@ class _SweepFigure:
             self.legend.append(w)
         for status, colour, what in (
             ("diverged", "C3", "diverged"),
+            ("failed", "C4", "failed"),
             ("invalid", "0.3", "could not start"),
         ):
             for r in self.rows:
@@ -106,7 +107,8 @@ class _SweepFigure:
 
         ax, m = self.ax, self.metric
         Z = np.full((len(y.values), len(x.values)), np.nan)
-        # 0 not run, 1 completed (clean), 2 diverged, 3 invalid, 4 completed with warnings
+        # 0 not run, 1 completed (clean), 2 diverged, 3 invalid or failed, 4 completed with
+        # warnings
         state = np.zeros(Z.shape, dtype=int)
         for r in self.rows:
             i, j = y.i(r), x.i(r)
@@ -130,7 +132,7 @@ class _SweepFigure:
         self.fig.colorbar(mesh, ax=ax, label=self.label)
         looks = {
             2: ("0.82", "xx", "diverged"),
-            3: ("white", "..", "could not start"),
+            3: ("white", "..", "failed or could not start"),
             4: ("#f3dcb5", "//", "completed with warnings"),
         }
         for (i, j), s in np.ndenumerate(state):
@@ -141,10 +143,10 @@ class _SweepFigure:
                     Rectangle((x.edges[j], y.edges[i]), w, h, lw=0, facecolor=face,
                               edgecolor="0.45", hatch=hatch)
                 )  # fmt: skip
-        for s, status in ((2, "diverged"), (3, "invalid"), (4, "warned")):
-            if self.n[status]:
+        for s, statuses in ((2, ("diverged",)), (3, ("failed", "invalid")), (4, ("warned",))):
+            if count := sum(self.n[status] for status in statuses):
                 face, hatch, what = looks[s]
-                label = f"{what} ({self.n[status]})"
+                label = f"{what} ({count})"
                 self.legend.append(
                     Patch(facecolor=face, edgecolor="0.45", hatch=hatch, label=label)
                 )
@@ -171,7 +173,7 @@ class _SweepFigure:
                                           label=label))  # fmt: skip
         bad = [r for r in self.rows if r["status"] != "completed"]
         if bad:
-            label = f"diverged or could not start ({len(bad)})"
+            label = f"diverged, failed or could not start ({len(bad)})"
             xy = ([x.at(r) for r in bad], [y.at(r) for r in bad])
             self.legend.append(ax.scatter(*xy, marker="x", color="0.35", label=label))
         if self.best is not None:
@@ -196,6 +198,7 @@ class _SweepFigure:
         counts = f"{len(self.rows)} of {total} runs" if len(self.rows) < total else f"{total} runs"
         warned = f" ({n['warned']} with warnings)" if n["warned"] else ""
         counts += f": {n['completed']} completed{warned}, {n['diverged']} diverged"
+        counts += f", {n['failed']} failed" if n["failed"] else ""
         counts += f", {n['invalid']} could not start" if n["invalid"] else ""
         checked = self.plan.recipe.data["validity"]["convergence"]["check"]
         counts += "; each checked for convergence" if checked else "; convergence not checked"
@@ -212,7 +215,7 @@ def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
     * A grid of two or more: a heat-map over the first two, each cell the
       minimum of the metric over the other parameters' completed runs;
       cells where no run completed are grey and hatched (diverged) or
-      dotted (could not start).  Every numeric axis is to scale, with its
+      dotted (failed, or could not start).  Every numeric axis is to scale, with its
       unit (:mod:`~trep_pin.sweep.axes`: log for ``scale: log`` or values
       that span more than 20x, symmetric log for such values of both
       signs); other values get evenly spaced cells labelled with them.

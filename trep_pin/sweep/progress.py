@@ -16,7 +16,7 @@ class SweepProgress:
         self.name, self.total, self.start = name, total, len(done)
         self.done = len(done)
         self.diverged = sum(r.get("status") == "diverged" for r in done)
-        self.invalid = sum(r.get("status") == "invalid" for r in done)
+        self.invalid = sum(r.get("status") in ("failed", "invalid") for r in done)
         self.stream = stream if stream is not None else sys.stderr
         self.tty = self.stream.isatty()
         self.t0 = time.perf_counter()
@@ -27,7 +27,7 @@ class SweepProgress:
         if row is not None:
             self.done += 1
             self.diverged += row.get("status") == "diverged"
-            self.invalid += row.get("status") == "invalid"
+            self.invalid += row.get("status") in ("failed", "invalid")
         now = time.perf_counter()
         decile = 10 * self.done // max(self.total, 1)
         if self.tty and (now - self._drawn > 0.1 or self.done == self.total):
@@ -45,7 +45,7 @@ class SweepProgress:
         eta = "done" if not left else (f"ETA {el / ran * left:.0f} s" if ran else "ETA ?")
         pct = 100 * self.done // max(self.total, 1)
         bar = "#" * (pct // 5) + "-" * (20 - pct // 5)
-        bad = f", {self.invalid} invalid" if self.invalid else ""
+        bad = f", {self.invalid} failed or invalid" if self.invalid else ""
         return (
             f"  {self.name} [{bar}] {self.done}/{self.total} {pct:3d}%  "
             f"{self.diverged} diverged{bad}  {el:.1f} s  {eta}"

@@ -37,8 +37,9 @@ from .plan import SweepPlan, is_number
 
 #: Files of a sweep folder (``--restart`` removes these, nothing else).
 SWEEP_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png")
-#: Row statuses that count as finished (``invalid``: the point cannot start).
-FINISHED = ("completed", "diverged", "invalid")
+#: Row statuses that count as finished (``failed``: its code raised at a step;
+#: ``invalid``: the point cannot start).
+FINISHED = ("completed", "diverged", "failed", "invalid")
 _ROW_STATUS = ("status", "completed", "diverged", "reason", "warnings")
 _ROW_TIMES = ("sim_wall_time_s", "wall_time_s", "cpu_time_s", "worker", "finished")
 

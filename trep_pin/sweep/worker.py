@@ -124,8 +124,10 @@ def run_point(task: dict) -> dict:
 
     Returns:
         A row: ``id``, ``parameters``, ``status`` (``completed``,
-        ``diverged``, or ``invalid`` for a point that cannot start, e.g. an
-        unreachable start), ``completed``, ``diverged``, ``reason``,
+        ``diverged``, ``failed`` for a run stopped by its code's error (a
+        resolver that raised at some step: the figures of what it ran, as
+        ``trep-pin run`` writes them), or ``invalid`` for a point that cannot
+        start, e.g. an unreachable start), ``completed``, ``diverged``, ``reason``,
         ``warnings`` (the codes of the run's warnings, :mod:`trep_pin.validity`), the
         metrics of :func:`~trep_pin.metrics.summarize`, the recipe's own included
         (non-finite as None),
@@ -156,7 +158,8 @@ def _run_alone(task: dict) -> dict:
     row = {"id": task["id"], "parameters": task["overrides"]}
     try:
         recipe = _point_recipe(task)
-        run = simulate_recipe(recipe)  # checked for convergence where the recipe asks
+        # checked for convergence where the recipe asks; an error of its code: ``failed``
+        run = simulate_recipe(recipe, keep_failed=True)
         row.update(point_row(run.summary, metric_names(recipe)))
     except TrepPinError as exc:
         row.update(_invalid(exc))
@@ -189,10 +192,10 @@ def run_batch(task: dict) -> dict:
 
     Returns:
         ``rows``: the rows of the points that ran (as :func:`run_point` makes
-        them; each point's wall and CPU time its own building and judging plus
-        an equal share of the batch's simulation), and ``crashed``: ``(point
-        id, error)`` of points whose run raised an error of its code (alone,
-        their worker would have failed).
+        them, a run stopped by its code's error ``failed``; each point's wall
+        and CPU time its own building and judging plus an equal share of the
+        batch's simulation), and ``crashed``: ``(point id, error)`` of points
+        whose run raised without a record of it.
     """
     tasks, built, rows = task["batch"], [], {}
     for t in tasks:
@@ -214,9 +217,11 @@ def run_batch(task: dict) -> dict:
     for (pid, recipe, exp, wall, cpu), tr in zip(built, results):
         t2, c2 = time.perf_counter(), time.process_time()
         if isinstance(tr, BaseException):
-            crashed.append((pid, f"{type(tr).__name__}: {tr}"))
-            del rows[pid]
-            continue
+            if getattr(tr, "trajectory", None) is None:
+                crashed.append((pid, f"{type(tr).__name__}: {tr}"))
+                del rows[pid]
+                continue
+            tr = tr.trajectory  # failed at a step: judged as simulate_recipe keeps it
         summary = judge_run(recipe, exp, tr).summary
         rows[pid].update(point_row(summary, metric_names(recipe)))
         wall += share + time.perf_counter() - t2
