@@ -496,6 +496,34 @@ def test_bad_compare_section_names_the_entry(tmp_path, entries, key, message):
     assert re.search(message, str(info.value))
 
 
+def test_a_compared_resolver_refused_at_the_start_is_named_by_its_entry(tmp_path, capsys):
+    """The start on an algorithmic singularity: the recipe's own resolver (an absolute lam)
+    is fine there, its second compared one (lam_rel) is not. ``check`` refused nothing and
+    ``compare`` named ``resolver.params``, the key of the resolver that was fine; both now
+    name the entry, and --resolvers its entry, before any run."""
+    from trep_pin.cli import main
+
+    path = _recipe_file(tmp_path, "trep_r_pinv_sc")
+    data = yaml.safe_load(path.read_text())
+    data["initial"]["q_deg"] = [139, -139, 0]
+    data["resolver"] = {"name": "pinv_sc", "params": {"mode": "damped", "lam": 3e-5}}
+    data["compare"] = {"resolvers": ["pinv", {"name": "pinv_sc", "params": {"lam_rel": 0.2}}]}
+    path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    said = "at the start: pinv_sc: the start is at an algorithmic singularity"
+    for argv in (["check", str(path)], ["compare", str(path), "--out", str(out)]):
+        assert main(argv) == 2
+        assert f"{path}: compare.resolvers[1].params: {said}" in capsys.readouterr().err
+    argv = ["compare", str(path), "--resolvers", "pinv,pinv_sc:lam_rel=0.3", "--out", str(out)]
+    assert main(argv) == 2
+    assert f"{path}: --resolvers 'pinv_sc': {said}" in capsys.readouterr().err
+    assert not out.exists()
+    data["compare"]["resolvers"][1]["params"] = {"lam": 1e-5}
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 0
+    assert "2 resolvers to compare" in capsys.readouterr().out
+
+
 def test_deflection_scale_option(tmp_path, monkeypatch):
     """--deflection-scale S reaches the recording; a factor below 1 is refused."""
     import trep_pin.recording

@@ -18,17 +18,22 @@ def add_subcommand(subparsers) -> None:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    """Build each recipe (and check its sweep's values); a resolver of user code is read,
-    not run."""
+    """Build each recipe (and check its sweep's values) and each of its ``compare.resolvers``
+    with it; a resolver of user code is read, not run."""
+    from ..compare import recipe_resolvers, with_resolver
+    from ..compare.specs import build_compared
     from ..recipe import build_experiment, load_recipe
 
     for path in args.recipes:
         recipe = load_recipe(path)
         exp = build_experiment(recipe, import_code=False)
-        swept = ""
+        compared = recipe_resolvers(recipe)
+        for i, spec in enumerate(compared):  # as trep-pin compare builds them before a run
+            build_compared(with_resolver(recipe, spec), f"compare.resolvers[{i}]", False)
+        swept = f", {len(compared)} resolvers to compare" if compared else ""
         if "sweep" in recipe.raw:  # its values, as trep-pin sweep checks them before a run
             from ..sweep import plan_sweep
 
-            swept = f", a sweep of {len(plan_sweep(recipe, import_code=False).points)} points"
+            swept += f", a sweep of {len(plan_sweep(recipe, import_code=False).points)} points"
         print(f"{path}: ok - {exp.robot!r}, {exp.resolver!r}, {exp.path!r}{swept}")
     return 0

@@ -115,10 +115,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     specs = [spec for text in args.resolvers or [] for spec in parse_resolvers(text)]
     recipes = [load_recipe(path) for path in args.recipes]
-    runs = []
+    runs, origins = [], []
     for recipe in recipes:  # --resolvers, else the recipe's compare.resolvers, else itself
         own = specs or recipe_resolvers(recipe)
         runs += [with_resolver(recipe, s) for s in own] if own else [recipe]
+        origins += (
+            [f"--resolvers '{s.name}'" for s in own]
+            if specs
+            else [f"compare.resolvers[{i}]" for i in range(len(own))] or [None]
+        )
     out_dir = args.out if args.out is not None else default_out_dir(recipes)
     progress, bars = progress_bars()
     try:
@@ -128,6 +133,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             progress,
             deflection_scale=args.deflection_scale,
             check_convergence=convergence_flag(args),
+            origins=origins,
         )
     finally:
         for bar in bars.values():

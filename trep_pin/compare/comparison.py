@@ -12,9 +12,10 @@ from ..exceptions import TrepPinError
 from ..experiment import Experiment
 from ..folders import COMPARE_MARKER, OutputFolder
 from ..job import RecipeRun, simulate_recipe
-from ..recipe import Recipe, build_experiment
+from ..recipe import Recipe
 from ..signals import deferred
 from .labels import run_labels
+from .specs import build_compared
 from .writers import write_files
 
 #: Marker file of a folder written by a compare.
@@ -69,6 +70,7 @@ def compare(
     title: str | None = None,
     deflection_scale: float | None = None,
     check_convergence: bool | None = None,
+    origins: Sequence[str | None] | None = None,
 ) -> CompareResult:
     """Run the recipes one after the other and write the comparison into ``out_dir``.
 
@@ -89,13 +91,17 @@ def compare(
             (:func:`trep_pin.job.convergence_of`; progress labels end in
             ``(reference)``); default from each recipe's
             ``validity.convergence.check``.
+        origins: Where each recipe's resolver came from (``compare.resolvers[i]``,
+            ``--resolvers 'NAME'``, None for the recipe's own): the key a build
+            error of it names (:func:`~.specs.build_compared`).
     """
     if not recipes:
         raise TrepPinError("compare: no recipes given")
     labels = run_labels(recipes) if labels is None else list(labels)
     if len(labels) != len(recipes) or len(set(labels)) != len(labels):
         raise TrepPinError(f"compare: expected {len(recipes)} distinct labels, got {labels}")
-    experiments = [build_experiment(r) for r in recipes]
+    origins = [None] * len(recipes) if origins is None else list(origins)
+    experiments = [build_compared(r, o) for r, o in zip(recipes, origins)]
     names = {r.name for r in recipes}
     if title is None:
         title = names.pop() if len(names) == 1 else ""

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import yaml
 
-from ..exceptions import TrepPinError
-from ..recipe import Recipe, load_yaml
+from ..exceptions import RecipeError, TrepPinError
+from ..experiment import Experiment
+from ..recipe import Recipe, build_experiment, load_yaml
 from ..resolvers import resolver_class
 
 
@@ -116,3 +117,20 @@ def with_resolver(recipe: Recipe, spec: ResolverSpec) -> Recipe:
     if "b_b" in (recipe.raw.get("gains") or {}):
         overrides["gains.b_b"] = None
     return recipe.with_overrides(overrides)
+
+
+def build_compared(
+    recipe: Recipe, origin: str | None = None, import_code: bool = True
+) -> Experiment:
+    """:func:`~trep_pin.recipe.build_experiment` of a recipe run with another resolver
+    (:func:`with_resolver`), an error of its resolver section named by ``origin``, where
+    the entry came from (``compare.resolvers[1]``, with ``.params`` where the error is
+    in them; ``--resolvers 'NAME'``), not by the ``resolver`` key it stands in for."""
+    try:
+        return build_experiment(recipe, import_code=import_code)
+    except RecipeError as exc:
+        if origin is None or not exc.key.startswith("resolver"):
+            raise
+        text = str(exc).removeprefix(f"{exc.source}: {exc.key}: ")
+        key = origin + exc.key.removeprefix("resolver") if origin.startswith("compare.") else origin
+        raise RecipeError(exc.source, key, text) from None
