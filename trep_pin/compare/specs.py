@@ -129,7 +129,8 @@ def build_compared(
     try:
         return build_experiment(recipe, import_code=import_code)
     except RecipeError as exc:
-        if origin is None or not exc.key.startswith("resolver"):
+        entry = exc.key in ("resolver", "resolver.name") or exc.key.startswith("resolver.params")
+        if origin is None or not entry:  # not what the entry gives (joint_limits, ...)
             raise
         text = str(exc).removeprefix(f"{exc.source}: {exc.key}: ")
         key = origin + exc.key.removeprefix("resolver") if origin.startswith("compare.") else origin
