@@ -285,6 +285,11 @@ def test_check_and_run_refuse_a_start_where_a_relative_parameter_has_no_scale(tm
         assert f"{bad}: resolver.params: at the start: pinv_sc: the start is at an " in err
         assert "lam_rel has no scale; give lam (absolute)" in err
     assert not out.exists()
+    qp = short_recipe(tmp_path, "singular_qp", initial={"q_deg": [139, -139, 0]},
+                      resolver={"name": "qp"})  # fmt: skip
+    assert main(["check", str(qp)]) == 2  # its w_vs was 0: a run without suppression
+    err = capsys.readouterr().err
+    assert f"{qp}: resolver.params: at the start: qp: the start is at an algorithmic " in err
     absolute = short_recipe(
         tmp_path, "absolute", duration=0.05, initial={"q_deg": [139, -139, 0]},
         resolver={"name": "pinv_sc", "params": {"mode": "damped", "lam": 3e-5}},

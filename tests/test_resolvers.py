@@ -32,6 +32,7 @@ from trep_pin.resolvers import (
     register_resolver,
     resolver_class,
 )
+from trep_pin.resolvers.forms import null_basis
 from trep_pin.resolvers.pseudoinverse import MODES, nullspace_projector, pinv_apply
 from trep_pin.robot import Robot
 from trep_pin.task import Task
@@ -521,6 +522,23 @@ def test_qp_with_j_zero_at_the_start_asks_for_an_absolute_epsilon(robot, kin):
     res = setup(robot, "qp")
     with pytest.raises(ResolverError, match="J is zero at the start.*give epsilon"):
         res.solve(kin._replace(J=np.zeros_like(kin.J)), V_REF, REF)
+
+
+def test_qp_relative_w_vs_at_a_start_whose_self_motion_moves_no_base_is_refused(robot, kin):
+    """A self-motion that moves no base (H_bm N = 0): lam_rel times a zero coupling. The QP
+    took w_vs = 0 there, so the whole run went without suppression, silently, where pinv_sc
+    refuses the same start; it now refuses too, and takes an absolute w_vs. H_bm in J's
+    row space (H_bm N of rounding size) is refused as near one, both as parameters."""
+    k = kin._replace(H_bm=np.zeros_like(kin.H_bm))
+    with pytest.raises(ResolverError, match="at an algorithmic singularity.*give w_vs$") as err:
+        setup(robot, "qp").solve(k, V_REF, REF)
+    assert err.value.field == "params"
+    assert np.all(np.isfinite(setup(robot, "qp", {"w_vs": 1e-3}).solve(k, V_REF, REF).dq))
+    near = _coupled(kin, 0.0)
+    assert 0.0 < np.linalg.norm(near.H_bm @ null_basis(near.J)) < 1e-12
+    with pytest.raises(ResolverError, match="near an algorithmic singularity") as err:
+        setup(robot, "qp").solve(near, V_REF, REF)
+    assert err.value.field == "params"  # the recipe's resolver.params, not resolver.name
 
 
 def test_qp_defaults_on_an_arm_without_redundancy_weigh_no_momentum():

@@ -152,7 +152,8 @@ class QP(Resolver):
         fixed at the first call from the scales of ``kin`` (the start).
 
         Raises:
-            ResolverError: ``J`` is zero there (``epsilon_rel`` has no scale), or the
+            ResolverError: ``J`` is zero there (``epsilon_rel`` has no scale), the
+                self-motion does not move the base there (``lam_rel`` has none), or the
                 weights so found are not strictly convex to rounding.
         """
         if self._weights is None:
@@ -166,8 +167,14 @@ class QP(Resolver):
                         field="params",
                     )
             w_vs = self.w_vs
-            if w_vs is None:  # no coupling left to the self-motion: nothing to weigh
+            if w_vs is None:  # no self-motion (n = m): nothing to weigh
                 lam = self.lam_rel * coupling_scale(kin)
+                if not lam > 0.0 and kin.n > kin.m:  # a self-motion that moves no base
+                    raise ResolverError(
+                        "qp: the start is at an algorithmic singularity (the self-motion "
+                        "does not move the base), so lam_rel has no scale; give w_vs",
+                        field="params",
+                    )
                 w_vs = epsilon / (lam * lam) if lam > 0.0 else 0.0
             if self.w_vs is None or self.epsilon is None:  # the Hessian's terms, scale-free
                 s_H = float(np.linalg.norm(kin.H_bm, 2))
@@ -245,5 +252,6 @@ def _check_convex(
     if not weight / epsilon <= MAX_WEIGHT_RATIO:  # the Hessian would be singular to rounding
         raise ResolverError(
             f"qp: {what} must be <= {MAX_WEIGHT_RATIO:.0e} (else the "
-            f"problem is not strictly convex to rounding), got {weight / epsilon:.3g}; {hint}"
+            f"problem is not strictly convex to rounding), got {weight / epsilon:.3g}; {hint}",
+            field="params",
         )
