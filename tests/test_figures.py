@@ -149,6 +149,35 @@ def test_a_run_figures_title_says_a_completed_run_with_warnings_is_not_clean(tmp
     ]
 
 
+def test_a_run_that_failed_is_labelled_failed_not_diverged_nor_left_bare(tmp_path, monkeypatch):
+    """A run its resolver stopped was labelled ``diverged at ...`` in the comparison's legend
+    and the run figure's title; one stopped before its first step had its bare name, as a
+    clean run has. Each now says how and when it stopped."""
+    import copy
+
+    from matplotlib.figure import Figure
+
+    from trep_pin.figures import plot_run
+    from trep_pin.trajectory import Status
+
+    name, tr, exp = _run(("x", "y"))
+    failed = copy.deepcopy(tr)
+    failed.end(Status.FAILED, "ValueError at t = 0.300 s: a bug")
+    empty = copy.deepcopy(failed)
+    empty.count = 0
+    empty.trim()
+    assert empty.t.shape[0] == 0
+    texts = _legend_texts(comparison_figure([("a", failed, exp), ("b", empty, exp)]))
+    t_end = f"{failed.t[-1]:.3g}"
+    assert f"a (failed at {t_end} s)" in texts and "b (failed before its first step)" in texts
+    titles = []
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *a, **k: titles.append(fig.texts[-1].get_text())
+    )
+    plot_run(tmp_path / "a.png", name, failed, exp)
+    assert titles == [f"{name}: failed at {t_end} s"]
+
+
 def test_a_long_legend_makes_the_figure_taller_and_stays_inside_it():
     """Eight runs, each with three lines of warnings: the legend under the path panel would
     run past the figure's lower edge at its usual height."""

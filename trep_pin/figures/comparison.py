@@ -84,7 +84,7 @@ def comparison_figure(runs: Sequence[Run], title: str = "", note: str = "") -> F
     for i, (label, tr, exp) in enumerate(runs):
         line = dict(run_style(i), linewidth=1.3, zorder=3)
         stopped = not tr.completed and tr.t.shape[0] > 0
-        text = label if not stopped else f"{label} ({_stopped(tr)})"
+        text = label if tr.completed else f"{label} ({_stopped(tr)})"
         handles.append(Line2D([], [], **line, label=_wrapped(text)))
         draw_path(ax_path, runs[0][2], tr, exp, line, first=i == 0)
         if tr.t.shape[0] == 0:
@@ -172,8 +172,12 @@ def _status(tr: Trajectory, warnings: Sequence[str] = ()) -> str:
     if tr.completed:
         codes = ", ".join(dict.fromkeys(warnings))
         return f"completed, not clean ({codes})" if codes else "completed"
-    return _stopped(tr) if tr.t.shape[0] else "no step recorded"
+    return _stopped(tr)
 
 
 def _stopped(tr: Trajectory) -> str:
-    return f"{'interrupted' if tr.interrupted else 'diverged'} at {tr.t[-1]:.3g} s"
+    """How and when a run that did not complete stopped: ``diverged at 6.08 s``, ``failed
+    at 0.039 s``, ``interrupted ...``, ``failed before its first step``."""
+    if not tr.t.shape[0]:
+        return f"{tr.status} before its first step"
+    return f"{tr.status} at {tr.t[-1]:.3g} s"
