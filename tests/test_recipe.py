@@ -251,6 +251,110 @@ BAD = {
 }
 
 
+_SWEEP = {"parameters": {"gains.g_b": {"values": [1.0]}}}
+_LINE = {"type": "line", "end": [0.0, 0.2], "duration": 6.0}
+#: (what, changes taken at the edge of a check, changes just past it, the key refused there)
+EDGES = [
+    ("arc radius", {"path__radius": 1e-9}, {"path__radius": 0.0}, "path.radius"),
+    ("arc without radius", {}, {"path__radius": None}, "path.radius"),
+    ("line without end", {"path": _LINE}, {"path": {**_LINE, "end": None}}, "path.end"),
+    ("path timing", {"path__timing": "linear"}, {"path__timing": "constant"}, "path.timing"),
+    ("path duration", {"path__duration": 1e-3}, {"path__duration": 0.0}, "path.duration"),
+    ("run duration", {"simulation__duration": 1e-3}, {"simulation__duration": 0.0},
+     "simulation.duration"),
+    ("control period", {"simulation__control_period": 1e-4},
+     {"simulation__control_period": 0.0}, "simulation.control_period"),
+    ("substeps", {"simulation__substeps": 1}, {"simulation__substeps": 0}, "simulation.substeps"),
+    ("substeps word", {"simulation__substeps": "auto"}, {"simulation__substeps": "two"},
+     "simulation.substeps"),
+    ("max_steps", {"simulation__max_steps": 8000}, {"simulation__max_steps": 7999},
+     "simulation.duration"),  # 8 s at 1 ms; too long at the default period too
+    ("max_steps, the period", {"simulation__control_period": 5e-4, "simulation__max_steps": 16000},
+     {"simulation__control_period": 5e-4, "simulation__max_steps": 15999},
+     "simulation.control_period"),  # 8 000 steps at the default period: the period's
+    ("max_steps of one",
+     {"simulation__duration": 1e-3, "path__duration": 1e-3, "simulation__max_steps": 1},
+     {"simulation__duration": 1e-3, "path__duration": 1e-3, "simulation__max_steps": 0},
+     "simulation.max_steps"),
+    ("max_physics_steps", {"simulation__substeps": 2, "simulation__max_physics_steps": 16000},
+     {"simulation__substeps": 3, "simulation__max_physics_steps": 16000}, "simulation.substeps"),
+    ("max_physics_steps of one", {"simulation__duration": 1e-3, "simulation__max_physics_steps": 1},
+     {"simulation__duration": 1e-3, "simulation__max_physics_steps": 0},
+     "simulation.max_physics_steps"),
+    ("period beyond the run", {"simulation__duration": 0.5, "simulation__control_period": 0.5},
+     {"simulation__duration": 0.5, "simulation__control_period": 0.6}, "simulation.control_period"),
+    ("path steps", {"simulation__max_steps": 8000, "path__duration": 8.0},
+     {"simulation__max_steps": 8000, "path__duration": 8.0005}, "path.duration"),
+    ("max_steps, a tie at the default period",
+     {"simulation__control_period": 5e-4, "simulation__max_steps": 16000},
+     {"simulation__control_period": 5e-4, "simulation__max_steps": 8000},
+     "simulation.control_period"),  # 8 s at 1 ms is 8 000 steps, not more: the period's
+    ("auto substeps count as one",
+     {"simulation__substeps": "auto", "simulation__max_physics_steps": 8000},
+     {"simulation__substeps": "auto", "simulation__max_physics_steps": 7999},
+     "simulation.substeps"),
+    ("noise seed above zero", {"simulation__sensor_noise__seed": 1},
+     {"simulation__sensor_noise__seed": -1}, "simulation.sensor_noise.seed"),
+    ("noise above zero", {"simulation__sensor_noise__deflection": 1e-4},
+     {"simulation__sensor_noise__deflection": -1e-12}, "simulation.sensor_noise.deflection"),
+    ("saturation share past one", {"validity__saturation_fraction": 0.5},
+     {"validity__saturation_fraction": 1.5}, "validity.saturation_fraction"),
+    *[(f"small {k}", {f"simulation__limits__{k}": 1e-9}, {f"simulation__limits__{k}": 0.0},
+       f"simulation.limits.{k}") for k in ("max_deflection", "max_velocity_factor")],
+    *[(f"negative {key}", {}, {key.replace(".", "__"): -1.0}, key)
+      for key in ("path.duration", "simulation.duration", "simulation.control_period",
+                  "simulation.servo.bandwidth", "simulation.end_stops.bandwidth",
+                  *[f"validity.{k}" for k in ("tracking_error", "orientation_error",
+                                             "tracking_time", "limit_band")],
+                  *[f"validity.convergence.{k}" for k in ("max_abs_xi", "max_e_track",
+                                                         "max_e_rot", "rms_xi_last_2s",
+                                                         "t_end", "floor")])],
+    ("start tolerance", {"simulation__start_tolerance": 0.0},
+     {"simulation__start_tolerance": -1e-9}, "simulation.start_tolerance"),
+    ("servo bandwidth", {"simulation__servo__bandwidth": 1e-9},
+     {"simulation__servo__bandwidth": 0.0}, "simulation.servo.bandwidth"),
+    ("servo damping", {"simulation__servo__damping_ratio": 1e-9},
+     {"simulation__servo__damping_ratio": 0.0}, "simulation.servo.damping_ratio"),
+    ("stop bandwidth", {"simulation__end_stops__bandwidth": 1e-9},
+     {"simulation__end_stops__bandwidth": 0.0}, "simulation.end_stops.bandwidth"),
+    ("stop damping", {"simulation__end_stops__damping_ratio": 0.0},
+     {"simulation__end_stops__damping_ratio": -1e-9}, "simulation.end_stops.damping_ratio"),
+    ("noise seed", {"simulation__sensor_noise__seed": 0},
+     {"simulation__sensor_noise__seed": -1}, "simulation.sensor_noise.seed"),
+    ("sweep seed", {"sweep": {**_SWEEP, "seed": 0}}, {"sweep": {**_SWEEP, "seed": -1}},
+     "sweep.seed"),
+    ("noise", {"simulation__sensor_noise__deflection": 0.0},
+     {"simulation__sensor_noise__deflection": -1e-12}, "simulation.sensor_noise.deflection"),
+    *[(f"validity {k}", {f"validity__{k}": 1e-12}, {f"validity__{k}": 0.0}, f"validity.{k}")
+      for k in ("tracking_error", "orientation_error", "tracking_time", "limit_band")],
+    ("saturation share", {"validity__saturation_fraction": 0.0},
+     {"validity__saturation_fraction": -1e-9}, "validity.saturation_fraction"),
+    ("saturation share below one", {"validity__saturation_fraction": 0.999},
+     {"validity__saturation_fraction": 1.0}, "validity.saturation_fraction"),
+    *[(f"convergence {k}", {f"validity__convergence__{k}": 1e-12, "validity__convergence__check": True},
+       {f"validity__convergence__{k}": 0.0}, f"validity.convergence.{k}")
+      for k in ("max_abs_xi", "max_e_track", "max_e_rot", "rms_xi_last_2s", "t_end", "floor")],
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("what", "taken", "refused", "key"), EDGES, ids=[e[0] for e in EDGES])
+def test_each_value_check_takes_its_edge_and_refuses_just_past_it(
+    tmp_path, what, taken, refused, key
+):
+    """Every check of recipe/checks.py at its boundary: the value on it loads, the next one
+    past it is refused at its key (a check moved by one, or its comparison flipped, fails)."""
+    load_recipe(write(tmp_path, edited(**taken), "taken.yaml"))
+    with pytest.raises(RecipeError) as info:
+        load_recipe(write(tmp_path, edited(**refused)))
+    assert info.value.key == key, str(info.value)
+
+
+def test_a_path_longer_than_max_steps_says_how_many_periods_it_is(tmp_path):
+    changes = {"simulation__duration": 0.01, "simulation__max_steps": 10, "path__duration": 0.0125}
+    with pytest.raises(RecipeError, match=r"a path of 0.0125 s is 12.5 control periods of 0.001 s"):
+        load_recipe(write(tmp_path, edited(**changes)))
+
+
 @pytest.mark.parametrize("changes,key,expect", BAD.values(), ids=BAD.keys())
 def test_bad_recipe_names_file_key_and_expectation(tmp_path, changes, key, expect):
     path = write(tmp_path, edited(**changes))
