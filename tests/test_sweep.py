@@ -608,7 +608,9 @@ def test_a_point_that_cannot_start_is_a_row_not_a_crash(tmp_path):
     assert "unreachable start" in next(r["reason"] for r in res.rows if r["status"] == "invalid")
 
 
-def test_a_run_its_code_stops_is_a_failed_row_with_what_it_ran_alone_or_in_a_batch(tmp_path):
+def test_a_run_its_code_stops_is_a_failed_row_with_what_it_ran_alone_or_in_a_batch(
+    tmp_path, capsys
+):
     """A resolver that raises at its 41st step: the point is ``failed`` at t = 0.040 s with
     the figures of its 40 steps, as ``trep-pin run`` keeps it — alone it was ``invalid``
     ('could not start', no time, no figures), in a batch dropped as a crashed worker."""
@@ -655,6 +657,11 @@ def test_a_run_its_code_stops_is_a_failed_row_with_what_it_ran_alone_or_in_a_bat
     }
     assert runs[1][5.0]["status"] == runs[3][5.0]["status"] == "completed"
     assert (tmp_path / "out3" / "sweep.png").is_file()
+    args = parser().parse_args(["sweep", str(path), "--out", str(tmp_path / "out1")])
+    assert args.func(args) == 1  # resumed, every point finished: two stopped by their code
+    err = capsys.readouterr().err
+    assert "trep-pin: point" in err and "failed: ResolverError at t = 0.040 s" in err
+    assert "2 point(s) stopped by an error of their code" in err
 
 
 # ------------------------------------------------------------------- figures

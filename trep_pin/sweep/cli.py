@@ -110,8 +110,8 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
 
 
 def cmd_sweep(args) -> int:
-    """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed, 130 after
-    Ctrl-C (143 after SIGTERM)."""
+    """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed or some point's
+    code stopped its run (``failed``), 130 after Ctrl-C (143 after SIGTERM)."""
     from ..recipe import load_recipe  # imported here: --help stays quick
     from .plan import plan_sweep
 
@@ -155,6 +155,16 @@ def cmd_sweep(args) -> int:
         print(
             f"trep-pin: {len(out.crashed)} point(s) failed and were not saved; "
             "a rerun retries them",
+            file=sys.stderr,
+        )
+        return 1
+    failed = [r for r in out.rows if r["status"] == "failed"]
+    for r in failed[:3]:  # its code raised: an error, as trep-pin run's exit status says
+        print(f"trep-pin: point {r['id']} failed: {r['reason']}", file=sys.stderr)
+    if failed:
+        print(
+            f"trep-pin: {len(failed)} point(s) stopped by an error of their code; their rows "
+            f"(what they ran) are in {folder}/results.csv",
             file=sys.stderr,
         )
         return 1
