@@ -270,6 +270,35 @@ def test_a_run_that_fails_at_its_first_step_shows_no_figures_and_keeps_its_files
     assert (tmp_path / "cmp" / "compare.png").is_file()
 
 
+def test_a_resolver_that_calls_sys_exit_fails_its_run_and_ends_nothing_else(tmp_path, capsys):
+    """sys.exit() in solve() ended the whole command: no files, no message, the recipes
+    after it never run, the exit status the resolver's (0 read as success). It is now an
+    error of the run: its files written, the next recipe run, exit 1; preview names the
+    recipe."""
+    (tmp_path / "quits.py").write_text(
+        "import sys\n"
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class Quits(Resolver):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t >= 0.02:\n"
+        "            sys.exit(0)\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    quits = short_recipe(tmp_path, "quits", resolver={"name": "quits.py:Quits"})
+    good = short_recipe(tmp_path, "good", duration=0.05)
+    out = tmp_path / "runs"
+    assert main(["run", str(quits), str(good), "--out", str(out)]) == 1
+    assert "Quits.solve() raised SystemExit(0); a resolver may not end" in capsys.readouterr().err
+    s = json.loads((out / "quits" / "summary.json").read_text())
+    assert s["status"] == "failed" and s["steps"] == 20
+    assert json.loads((out / "good" / "summary.json").read_text())["status"] == "completed"
+    capsys.readouterr()
+    assert main(["preview", str(quits), "--out", str(tmp_path / "pv")]) == 2
+    err = capsys.readouterr().err
+    assert f"{quits}: resolver.name: in the rollout: resolver Quits.solve() raised" in err
+
+
 def test_check_and_run_refuse_a_start_where_a_relative_parameter_has_no_scale(tmp_path, capsys):
     """pinv_sc's lam_rel at a start on an algorithmic singularity (det J_vs = 0 with links
     2 and 3 along the base's axis): ``check`` passed it and the run failed at t = 0; both

@@ -36,6 +36,7 @@ def add_subcommand(subparsers) -> None:
 def cmd_preview(args: argparse.Namespace) -> int:
     """Preview each recipe; exit status 0 (warnings are findings, not errors)."""
     # the command's modules are imported when it runs: --help stays quick
+    from ..exceptions import DimensionError, RecipeError, ResolverError
     from ..folders import PREVIEW_MARKER, OutputFolder
     from ..preview import preview
     from ..preview.outputs import as_trajectory, preview_figure, preview_table, write_preview_json
@@ -44,7 +45,10 @@ def cmd_preview(args: argparse.Namespace) -> int:
     built = [(r, build_experiment(r)) for r in map(load_recipe, args.recipes)]
     for recipe, exp in built:
         t0 = time.perf_counter()
-        pv = preview(exp)
+        try:
+            pv = preview(exp)
+        except (ResolverError, DimensionError) as exc:  # its solve() returned no command
+            raise RecipeError(recipe.source, "resolver.name", f"in the rollout: {exc}") from None
         elapsed = time.perf_counter() - t0
         with OutputFolder(Path(args.out) / f"preview-{recipe.name}", PREVIEW_MARKER) as folder:
             with folder.writing("preview.json") as path:

@@ -34,9 +34,16 @@ def solve_step(
             :class:`~trep_pin.resolvers.Resolution`, a ``dq`` that is not numbers, or
             diagnostics that are not a dict of real scalars.
         DimensionError: ``dq`` does not have ``n`` values.
-        Exception: Whatever ``solve()`` raised.
+        Exception: Whatever ``solve()`` raised; a ``SystemExit`` as a ResolverError (a
+            resolver does not end the program: its run fails, its files written).
     """
-    res = resolver.solve(kin, v_ref, ref)
+    try:
+        res = resolver.solve(kin, v_ref, ref)
+    except SystemExit as exc:  # sys.exit() in solve(): an error of the run, not an exit
+        raise ResolverError(
+            f"{_who(resolver)} raised SystemExit({exc.code!r}); a resolver may not end the "
+            "program"
+        ) from exc
     if not isinstance(res, Resolution):
         raise ResolverError(
             f"{_who(resolver)} returned {type(res).__name__}; expected a trep_pin.Resolution "
