@@ -93,6 +93,26 @@ def test_tracking_lost_needs_both_size_and_duration(robot, seconds, error, warne
         assert w.figures["error"] == "position"
 
 
+@pytest.mark.parametrize("status", ["completed", "diverged"])
+def test_a_completed_run_that_ends_off_its_path_has_lost_it(robot, status):
+    """Above 10 mm for the last 0.05 s only: shorter than tracking_time, so the stretch the
+    end cuts off was never counted and a run that ended 20 mm off its path was clean. A
+    completed run now warns; a diverged one says how it ended already."""
+    tr = quiet(robot)
+    tr.pd[-50:, 0] += 0.02
+    tr.end(Status(status), "" if status == "completed" else "why")
+    found = [w for w in assess(tr) if w.code == "tracking_lost"]
+    if status == "diverged":
+        assert found == []
+        return
+    (w,) = found
+    assert w.figures["from_t"] == pytest.approx((STEPS - 50) * DT)
+    assert w.figures["longest_s"] == pytest.approx(50 * DT)
+    assert "to the end of the run" in w.message
+    tr.pd[-1, 0] -= 0.02  # back on the path at the last row: not lost
+    assert "tracking_lost" not in codes(tr)
+
+
 def test_tracking_lost_thresholds_from_the_criteria(robot):
     tr = quiet(robot)
     tr.pd[100:400, 1] += 0.004  # 4 mm for 0.3 s

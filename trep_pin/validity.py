@@ -11,7 +11,8 @@ its figures unfit to quote; :func:`assess` says what, as a list of
 ``tracking_lost``      the tip's position error stayed above
                        ``tracking_error`` (or the orientation error above
                        ``orientation_error``) for longer than
-                       ``tracking_time``: the run no longer follows its path
+                       ``tracking_time``, or a completed run ended above it:
+                       the run no longer follows its path
 ``joint_limit``        a joint was at a position limit (within
                        ``limit_band``, or pressed into its end stop): the
                        motion was the limit's, not the resolver's; seconds
@@ -336,6 +337,8 @@ def _tracking(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
     ``tracking_time`` in which it never stays below it for
     ``tracking_time`` or more: an error that oscillates through the
     threshold (a vibrating tip) counts as lost, a single short spike does not.
+    A completed run that ends beyond it has lost its path however short the
+    last stretch (a stretch the end cuts off could never grow long enough).
     """
     out = []
     need = int(math.floor(c.tracking_time / dt + 1e-9)) + 1  # rows spanning > tracking_time
@@ -346,14 +349,18 @@ def _tracking(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
         with np.errstate(invalid="ignore"):
             over = ~(err <= threshold)  # nan counts as lost
         length, start = _longest_run(_bridged(over, need))
+        end = ""
         if length < need:
-            continue
+            if not (tr.completed and over.size and over[-1]):
+                continue
+            start = int(np.flatnonzero(~over)[-1]) + 1 if not over.all() else 0
+            length, end = over.size - start, " to the end of the run"
         t0 = float(tr.t[start])
         out.append(
             RunWarning(
                 "tracking_lost",
                 f"{what} error above {threshold * scale:g} {shown} for {length * dt:.3g} s "
-                f"from t = {t0:.3f} s (up to {float(np.nanmax(err)) * scale:.3g} {shown})",
+                f"from t = {t0:.3f} s{end} (up to {float(np.nanmax(err)) * scale:.3g} {shown})",
                 {
                     "error": what,
                     "threshold": threshold,
