@@ -306,6 +306,7 @@ def test_resolver_specs():
         ("pinv_sc:mode", "unknown resolver|cannot import"),
         ("pinv_sc:=3", "parameter '=3'"),
         ("mode=damped", "expected NAME or NAME:KEY=VALUE"),
+        ("pinv_sc:lam=1e-5;lam=2e-5", "parameter lam given twice; keep one"),  # was: the last
     ):
         with pytest.raises(TrepPinError, match=message):
             parse_resolvers(bad)

@@ -58,6 +58,8 @@ def _parse_entry(item: str) -> ResolverSpec:
             key, sep, value = (s.strip() for s in pair.partition("="))
             if not sep or not key or not value:
                 raise TrepPinError(f"--resolvers: {item!r}: parameter {pair.strip()!r}: {usage}")
+            if key in params:  # as a recipe refuses a key given twice
+                raise TrepPinError(f"--resolvers: {item!r}: parameter {key} given twice; keep one")
             try:
                 params[key] = load_yaml(value)
             except yaml.YAMLError:
