@@ -512,6 +512,31 @@ def test_check_reads_a_resolver_file_without_running_it_and_says_so(tmp_path, ca
     assert "it called sys.exit('check must not run this file')" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("bases", "refused"), [("Resolver", True), ("", True), ("object", True), ("Mine", False)]
+)
+def test_check_refuses_parameters_a_resolver_without_init_does_not_take(
+    tmp_path, capsys, bases, refused
+):
+    """A Resolver subclass with no __init__ of its own takes no parameters: check said
+    'ok' for params run refuses. A base the file's reading cannot see into is left to run."""
+    (tmp_path / "noinit.py").write_text(
+        "from trep_pin import Resolver\n"
+        f"class NoInit({bases}):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        raise NotImplementedError\n"
+    )
+    recipe = short_recipe(
+        tmp_path, "noinit", resolver={"name": "noinit.py:NoInit", "params": {"beta": 2}}
+    )
+    assert main(["check", str(recipe)]) == (2 if refused else 0)
+    if refused:
+        err = capsys.readouterr().err
+        assert "resolver.params: resolver 'noinit.py:NoInit' has no parameter 'beta'" in err
+    without = short_recipe(tmp_path, "plain", resolver={"name": "noinit.py:NoInit"})
+    assert main(["check", str(without)]) == 0
+
+
 def test_help_says_that_a_recipe_naming_a_python_file_runs_it(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])

@@ -195,13 +195,20 @@ def _check_params(
     error: type[TrepPinError],
 ) -> None:
     """Where ``found`` is a class whose ``__init__`` takes no ``**kwargs``, refuse
-    ``params`` it does not take (``field="params"``)."""
+    ``params`` it does not take (``field="params"``); a class with no ``__init__`` of its
+    own on ``Resolver`` (or no base) takes none."""
     init = None
     if isinstance(found, ast.ClassDef):
         init = next(
             (f for f in found.body if isinstance(f, ast.FunctionDef) and f.name == "__init__"),
             None,
         )
+        if init is None and params and _plain_bases(found):
+            raise error(
+                f"{what} {spec!r} has no parameter {next(iter(params))!r}: it defines no "
+                "__init__ and its base's takes none",
+                field="params",
+            )
     if init is not None and init.args.kwarg is None:
         a = init.args
         accepted = [x.arg for x in (a.posonlyargs + a.args)[1:] + a.kwonlyargs]
@@ -211,6 +218,13 @@ def _check_params(
                     f"{what} {spec!r} has no parameter {key!r}; its parameters are {accepted}",
                     field="params",
                 )
+
+
+def _plain_bases(cls: ast.ClassDef) -> bool:
+    """Whether ``cls``'s bases are only ``Resolver`` and ``object`` (by name, as written),
+    whose ``__init__`` takes no parameters: no other base, keyword or metaclass."""
+    names = [b.id if isinstance(b, ast.Name) else getattr(b, "attr", None) for b in cls.bases]
+    return not cls.keywords and all(n in ("Resolver", "object") for n in names)
 
 
 def top_level_definition(body: list, name: str) -> tuple[ast.AST | None, bool]:
