@@ -410,6 +410,31 @@ def test_a_failed_worker_is_reported_not_saved_and_retried(tmp_path):
     assert again.calls == [plan.points[0].id]
 
 
+class Breaks(Inline):
+    """A backend that takes two points, then refuses more (a pool whose worker was killed)."""
+
+    def submit(self, task):
+        if len(self.calls) >= 2:
+            raise RuntimeError("pool broken")
+        return super().submit(task)
+
+
+def test_a_backend_that_cannot_take_more_points_keeps_what_ran_and_writes_the_tables(tmp_path):
+    """The submit that fails raised out of the sweep (exit 2, 'nothing run or written'):
+    no results.csv, the finished rows only in results.jsonl. The points left are reported
+    as not run (exit 1, a rerun runs them) and the tables are written."""
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    out = tmp_path / "out"
+    res = run_sweep(plan, out, Breaks(), progress=False, figure=False)
+    assert res.ran == 2 and len(res.rows) == 2
+    assert [pid for pid, _ in res.crashed] == [p.id for p in plan.points[2:]]
+    assert all("not run: " in why and "pool broken" in why for _, why in res.crashed)
+    assert len((out / "results.csv").read_text().splitlines()) == 3  # header and two rows
+    again = Inline()
+    run_sweep(plan, out, again, progress=False, figure=False)
+    assert again.calls == [p.id for p in plan.points[2:]]
+
+
 def test_changed_definition_is_refused_unless_restart(tmp_path):
     path = recipe_file(tmp_path, SMALL)
     out = tmp_path / "out"

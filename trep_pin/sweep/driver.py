@@ -12,7 +12,6 @@ from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..exceptions import TrepPinError
 from ..folders import atomic_file
 from ..signals import deferred, signal_name
 from .backends import make_backend
@@ -236,11 +235,12 @@ class _Feed:
             task = self.plan.task(points[0]) if per == 1 else self.plan.batch_task(points)
             try:
                 self.inflight[self.be.submit(task)] = points
-            except Exception as exc:  # e.g. a worker process killed by the OS
-                raise TrepPinError(
-                    f"{self.desc}: cannot run more points ({type(exc).__name__}: {exc}); "
-                    f"the finished ones are kept in {self.store.results}, a rerun resumes"
-                ) from exc
+            except Exception as exc:  # e.g. a worker process killed by the OS (or by its code)
+                # no more points: the ones running are collected, the outputs written, and
+                # these reported as not saved (a rerun runs them)
+                why = f"not run: {self.desc} cannot run more points ({type(exc).__name__}: {exc})"
+                self.crashed += [(p.id, why) for p in [*points, *self.todo]]
+                self.todo.clear()
 
     def _collect(self, handles, quiet=False) -> None:
         """Save the finished rows of ``handles``; a failed worker is noted (unless ``quiet``)."""
