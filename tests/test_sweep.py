@@ -795,6 +795,28 @@ def test_the_figures_title_says_whether_each_run_was_checked_for_convergence(
     assert title.replace("\n", " ").endswith("1 diverged" + end)
 
 
+@pytest.mark.parametrize(("exclude", "said"), [("all", "clean completed runs"),
+                                               ("none", "completed runs")])  # fmt: skip
+def test_the_heat_maps_cells_say_which_runs_they_are_the_minimum_of(
+    tmp_path, monkeypatch, exclude, said
+):
+    """Each cell is the minimum over the clean completed runs when warned ones are left out
+    (the default): the title said 'completed runs', and a warned run's lower value was not
+    the cell's."""
+    from matplotlib.figure import Figure
+
+    params = {"gains.g_b": {"values": [5.0, 10.0]}, "gains.b_b": {"values": [1e7, 1e8]},
+              "gains.K": {"values": [5.0, 10.0]}}  # fmt: skip
+    sweep = {"mode": "grid", "parameters": params, "exclude_warnings": exclude}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    titles = []
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *a, **k: titles.append(fig.axes[0].get_title())
+    )
+    plot_sweep(fake_rows(plan), plan, tmp_path / "sweep.png")
+    assert f"(each cell: minimum over gains.K, {said})" in titles[0].replace("\n", " ")
+
+
 # ------------------------------------------------------------- masses, noise
 def test_link_masses_override(tmp_path):
     base = build_experiment(load_recipe(recipe_file(tmp_path, None))).robot

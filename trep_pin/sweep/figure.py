@@ -156,7 +156,8 @@ class _SweepFigure:
             self.star(x.at(self.best), y.at(self.best))
         ax.set_xlim(x.edges[0], x.edges[-1])
         ax.set_ylim(y.edges[0], y.edges[-1])
-        agg = f"\n(each cell: minimum over {', '.join(others)}, completed runs)" if others else ""
+        runs = "clean completed runs" if self.exclude else "completed runs"  # as the star
+        agg = f"\n(each cell: minimum over {', '.join(others)}, {runs})" if others else ""
         return f"{m} over {x.key} × {y.key}{agg}"
 
     def scatter(self, x: FigureAxis, y: FigureAxis, others: tuple[str, ...]) -> str:
@@ -213,7 +214,7 @@ def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
 
     * One parameter: the metric over it, diverged points as red bands.
     * A grid of two or more: a heat-map over the first two, each cell the
-      minimum of the metric over the other parameters' completed runs;
+      minimum of the metric over the other parameters' clean completed runs;
       cells where no run completed are grey and hatched (diverged) or
       dotted (failed, or could not start).  Every numeric axis is to scale, with its
       unit (:mod:`~trep_pin.sweep.axes`: log for ``scale: log`` or values
