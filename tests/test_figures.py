@@ -63,6 +63,28 @@ def test_no_symlog_axis_and_a_clearly_labelled_log_deflection():
     assert "|\\Delta\\xi|" in defl.get_ylabel() and "[mm]" in defl.get_ylabel()
 
 
+def test_a_one_coordinate_base_beside_a_two_coordinate_one_is_drawn_unsigned():
+    """TREP-R's signed deflection beside the planar 4R's (an x-y base) went below zero on an
+    axis labelled as the norm; each run is drawn as its magnitude there, signed alone."""
+    from trep_pin import build_experiment, load_recipe
+
+    recipe = load_recipe(ROOT / "recipes" / "planar_4r_pinv_sc.yaml")
+    exp4 = build_experiment(recipe.with_overrides({"simulation.duration": 0.3}))
+    four = ("4r", simulate(exp4), exp4)
+    trep = _run(("x", "y"))
+
+    def deflection_lines(fig):
+        (ax,) = [a for a in fig.axes if a.get_title(loc="left").startswith("(b)")]
+        return ax, [ln.get_ydata() for ln in ax.get_lines() if len(ln.get_ydata()) > 2]
+
+    ax, alone = deflection_lines(comparison_figure([trep]))
+    assert alone[0].min() < 0.0 < alone[0].max()  # signed: the base swings both ways
+    ax, mixed = deflection_lines(comparison_figure([trep, four]))
+    assert ax.get_yscale() == "linear" and "\\|\\Delta\\xi\\|" in ax.get_ylabel()
+    np.testing.assert_allclose(mixed[0], np.abs(alone[0]))
+    assert all((y[np.isfinite(y)] >= 0.0).all() for y in mixed)
+
+
 def test_a_pose_task_shows_its_orientation_error():
     fig = comparison_figure([_run(("x", "rz"))])
     titles = _titles(fig)

@@ -78,6 +78,7 @@ def comparison_figure(runs: Sequence[Run], title: str = "", note: str = "") -> F
     show_jvs = any(np.isfinite(tr.det_Jvs).any() for _, tr, _ in runs)
     show_rot = any(tr.robot.task.orientation_axes for _, tr, _ in runs)
     fig, ax_path, panels = _layout(show_jvs, show_rot, deflection_is_log(runs))
+    panels = panels._replace(magnitude=any(tr.robot.k > 1 for _, tr, _ in runs))
 
     handles = [Line2D([], [], **REFERENCE, label="reference")]
     peaks = []

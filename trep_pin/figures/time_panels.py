@@ -36,7 +36,9 @@ __all__ = [
 
 class TimePanels(NamedTuple):
     r"""The axes of the time panels, top to bottom (``det_Jvs``, ``orientation`` None when
-    left out), and whether the deflection is drawn as :math:`|\Delta\xi|` on a log axis."""
+    left out), whether the deflection is drawn as :math:`|\Delta\xi|` on a log axis, and
+    whether as a magnitude (``magnitude``: a base of several coordinates among the runs,
+    whose axis is :math:`\|\Delta\xi\|`, so a one-coordinate base's is drawn unsigned)."""
 
     deflection: object
     det_JJt: object
@@ -44,6 +46,7 @@ class TimePanels(NamedTuple):
     error: object
     orientation: object | None = None
     log_deflection: bool = False
+    magnitude: bool = False
 
     @property
     def all(self) -> list:
@@ -87,7 +90,10 @@ def draw_series(panels: TimePanels, tr: Trajectory, line: dict, stopped: bool) -
     defl = deflection(tr)
     finite = np.abs(defl[np.isfinite(defl)])
     peak = float(finite.max()) * 1e3 if finite.size else None
-    shown = np.maximum(np.abs(defl) * 1e3, 1e-12) if panels.log_deflection else defl * 1e3
+    if panels.log_deflection:
+        shown = np.maximum(np.abs(defl) * 1e3, 1e-12)
+    else:  # signed where every base has one coordinate, else each run's magnitude
+        shown = (np.abs(defl) if panels.magnitude else defl) * 1e3
     series = [(panels.deflection, shown), (panels.det_JJt, tr.det_JJt)]
     if panels.det_Jvs is not None and np.isfinite(tr.det_Jvs).any():
         series.append((panels.det_Jvs, tr.det_Jvs))
