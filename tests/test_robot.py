@@ -349,6 +349,24 @@ def test_bad_compliance_values(tmp_path):
         Robot.from_urdf(path, ["base_x"], Task("tip"))
 
 
+@pytest.mark.parametrize(
+    ("attribute", "value"),
+    [("stiffness", "-191.0"), ("stiffness", "nan"), ("damping", "inf"), ("damping", "-0.33")],
+)
+def test_a_compliance_that_is_no_spring_or_damper_is_refused_naming_the_urdf(
+    tmp_path, attribute, value
+):
+    """A negative or non-finite <compliance> value was refused as the recipe's
+    robot.base.stiffness (a key the recipe did not set), naming neither file nor joint."""
+    path = tmp_path / "bad.urdf"
+    old = 'stiffness="191.0"' if attribute == "stiffness" else 'damping="0.33"'
+    path.write_text(TREP_R_URDF.read_text().replace(old, f'{attribute}="{value}"'))
+    with pytest.raises(ModelError) as info:
+        Robot.from_urdf(path, ["base_x"], Task("tip"))
+    assert str(info.value).startswith(f"{path}: joint 'base_x': <compliance> {attribute}=")
+    assert "expected a finite number >= 0" in str(info.value)
+
+
 def test_negative_stiffness():
     with pytest.raises(ModelError, match=r"base stiffness.*positive semi-definite"):
         make_trep_r(stiffness=-1.0)

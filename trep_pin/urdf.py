@@ -194,6 +194,13 @@ def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float | None, f
                 f"{path}: joint {name!r}: <compliance> stiffness and damping must be numbers",
                 field="base.joints",
             ) from exc
+        for key, value in zip(("stiffness", "damping"), out[name]):
+            if value is not None and not (math.isfinite(value) and value >= 0.0):
+                raise ModelError(
+                    f'{path}: joint {name!r}: <compliance> {key}="{c.get(key)}": expected a '
+                    "finite number >= 0 (a spring, a damper)",
+                    field="base.joints",
+                )
     return out
 
 
