@@ -41,8 +41,7 @@ def solve_step(
         res = resolver.solve(kin, v_ref, ref)
     except SystemExit as exc:  # sys.exit() in solve(): an error of the run, not an exit
         raise ResolverError(
-            f"{_who(resolver)} raised SystemExit({exc.code!r}); a resolver may not end the "
-            "program"
+            f"{_who(resolver)} raised SystemExit({exc.code!r}); a resolver may not end the program"
         ) from exc
     if not isinstance(res, Resolution):
         raise ResolverError(
