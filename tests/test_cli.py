@@ -33,6 +33,17 @@ def short_recipe(tmp_path: Path, name: str, duration: float = 0.3, **changes) ->
     return path
 
 
+def own_resolver(tmp_path: Path, name: str, solve: str, imports: str = "") -> Path:
+    """A short recipe whose resolver is ``name.py:Name`` (tmp_path), ``solve``'s body given."""
+    (tmp_path / f"{name}.py").write_text(
+        f"{imports}\nfrom trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        f"class {name.title()}(Resolver):\n"
+        f"    def solve(self, kin, v_ref, ref):\n        {solve}\n"
+    )
+    return short_recipe(tmp_path, name, resolver={"name": f"{name}.py:{name.title()}"})
+
+
 def read_csv(path: Path):
     with path.open() as fh:
         rows = list(csv.reader(fh))
@@ -237,14 +248,10 @@ def test_a_run_that_fails_at_its_first_step_shows_no_figures_and_keeps_its_files
     """A resolver that refuses its first command: no step recorded, so no figure — the
     table shows ``-`` where ``run`` and ``compare`` have none (``run`` once raised a
     TypeError formatting None), the files are written, the exit status says it failed."""
-    (tmp_path / "refuses.py").write_text(
-        "from trep_pin import Resolver\n"
-        "from trep_pin.exceptions import ResolverError\n"
-        "class Refuses(Resolver):\n"
-        "    def solve(self, kin, v_ref, ref):\n"
-        "        raise ResolverError('no command here')\n"
+    solve = "raise ResolverError('no command here')"
+    recipe = own_resolver(
+        tmp_path, "refuses", solve, "from trep_pin.exceptions import ResolverError"
     )
-    recipe = short_recipe(tmp_path, "refuses", resolver={"name": "refuses.py:Refuses"})
     good = short_recipe(tmp_path, "good", duration=0.05)
     out = tmp_path / "runs"
     assert main(["run", str(recipe), "--out", str(out)]) == 1
@@ -275,20 +282,14 @@ def test_a_resolver_that_calls_sys_exit_fails_its_run_and_ends_nothing_else(tmp_
     after it never run, the exit status the resolver's (0 read as success). It is now an
     error of the run: its files written, the next recipe run, exit 1; preview names the
     recipe."""
-    (tmp_path / "quits.py").write_text(
-        "import sys\n"
-        "from trep_pin import Resolver, Resolution\n"
-        "from trep_pin.resolvers import pinv_apply\n"
-        "class Quits(Resolver):\n"
-        "    def solve(self, kin, v_ref, ref):\n"
-        "        if ref.t >= 0.02:\n"
-        "            sys.exit(0)\n"
-        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    solve = (
+        "if ref.t >= 0.02:\n            sys.exit(0)\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))"
     )
-    quits = short_recipe(tmp_path, "quits", resolver={"name": "quits.py:Quits"})
-    good = short_recipe(tmp_path, "good", duration=0.05)
+    quits = own_resolver(tmp_path, "quits", solve, "import sys")
+    assert main(["run", str(quits), str(short_recipe(tmp_path, "good", duration=0.05)),
+                 "--out", str(tmp_path / "runs")]) == 1  # fmt: skip
     out = tmp_path / "runs"
-    assert main(["run", str(quits), str(good), "--out", str(out)]) == 1
     assert "Quits.solve() raised SystemExit(0); a resolver may not end" in capsys.readouterr().err
     s = json.loads((out / "quits" / "summary.json").read_text())
     assert s["status"] == "failed" and s["steps"] == 20
