@@ -435,6 +435,35 @@ def test_a_backend_that_cannot_take_more_points_keeps_what_ran_and_writes_the_ta
     assert again.calls == [p.id for p in plan.points[2:]]
 
 
+def test_a_worker_killed_by_its_point_costs_the_points_it_held_not_the_sweep(tmp_path):
+    """A resolver that kills its worker process (as the OS's out-of-memory killer would):
+    the local pool broke and every later point was lost to the call. The points it held
+    fail (reported, a rerun runs them); the next ones run on a new pool."""
+    from trep_pin.sweep.backends import LocalBackend
+
+    (tmp_path / "kill.py").write_text(
+        "import os\n"
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "class Kill(Resolver):\n"
+        "    def __init__(self, t_kill=0.1):\n"
+        "        self.t_kill = t_kill\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t >= self.t_kill:\n"
+        "            os._exit(3)\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    sweep = {"parameters": {"resolver.params.t_kill": {"values": [0.1, 5.0, 6.0]}}}
+    path = recipe_file(tmp_path, sweep, resolver={"name": "kill.py:Kill"}, gains__b_b=None)
+    plan = plan_sweep(load_recipe(path))
+    by_value = {p.overrides["resolver.params.t_kill"]: p.id for p in plan.points}
+    res = run_sweep(plan, tmp_path / "out", LocalBackend(1), progress=False, figure=False, batch=1)
+    crashed = dict(res.crashed)
+    assert "BrokenProcessPool" in crashed[by_value[0.1]]
+    assert [r["id"] for r in res.rows] == [by_value[6.0]]  # submitted after: a new pool
+    assert res.rows[0]["status"] == "completed"
+
+
 def test_changed_definition_is_refused_unless_restart(tmp_path):
     path = recipe_file(tmp_path, SMALL)
     out = tmp_path / "out"

@@ -54,16 +54,27 @@ class LocalBackend:
 
         self.slots = int(workers or os.cpu_count() or 1)
         # "spawn": fresh interpreters, nothing inherited from the driver's threads
-        ctx = multiprocessing.get_context("spawn")
-        self._pool = ProcessPoolExecutor(
-            self.slots, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+        self._new_pool = lambda: ProcessPoolExecutor(
+            self.slots,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
         )
+        self._pool = self._new_pool()
 
     def __repr__(self) -> str:
         return f"local backend ({self.slots} worker process{'es' if self.slots > 1 else ''})"
 
     def submit(self, task: dict):
-        return self._pool.submit(run_point, task)
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            return self._pool.submit(run_point, task)
+        except BrokenProcessPool:  # a worker died (killed by the OS, or by its code):
+            # the tasks it held fail (reported, a rerun runs them); the next ones get a new pool
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool()
+            return self._pool.submit(run_point, task)
 
     def wait(self, handles: list, timeout: float) -> list:
         from concurrent.futures import FIRST_COMPLETED, wait
