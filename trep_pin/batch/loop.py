@@ -81,6 +81,8 @@ class _Lockstep:
         self.ended: dict[int, tuple[Status, str]] = {}
         self.errors: dict[int, BaseException] = {}
         self.active = np.arange(B)
+        if mem.guarded.any():  # the guard's column first, as a run alone makes it at its start
+            mem.record.column("limit_scale", mem.guarded.nonzero()[0])
 
     def references(self, i: int, act: np.ndarray):
         """The references of step ``i`` of ``act``: times, p_d, v_d, R_d (or None)."""
@@ -186,7 +188,8 @@ def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, v_ref):
                 sub = BatchKinematics(*[None if f is None else f[rows] for f in meas])
             out, d, bad = solve_batch(key, resolvers, sub, v_ref[rows], constants)
             dq[rows] = out
-            for name, val in d.items():
+            for name, val in d.items():  # each member's columns in its form's order
+                ls.mem.record.column(name, act[rows[~bad]])
                 _add(diags, name, rows[~bad].tolist(), val[~bad].tolist())
             rows = rows[bad]
         for j in rows.tolist():
@@ -205,7 +208,8 @@ def _alone(ls, act, j, t, pd, vd, Rd, meas, v_ref, dq, diags) -> None:
         ls.errors[b] = exc
         return
     dq[j] = cmd
-    for name, val in d.items():
+    for name, val in d.items():  # its columns in its own order, as its run alone has them
+        mem.record.column(name, [b])
         _add(diags, name, [j], [val])
 
 
