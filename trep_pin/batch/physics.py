@@ -26,17 +26,30 @@ from ..task import Task
 __all__ = ["BatchPhysics", "why_alone"]
 
 
+def own_methods(obj) -> list[str]:
+    """The methods of ``obj``'s class that ``obj`` replaces with attributes of its own (a
+    ``solve`` set on the instance, say): the batch, which computes what the class's methods
+    compute, would not call them."""
+    try:
+        names = vars(obj)
+    except TypeError:  # no __dict__ (slots, named tuples): nothing of its own
+        return []
+    return [k for k in names if callable(getattr(type(obj), k, None))]
+
+
 def why_alone(sim: Simulator) -> str:
     """``""`` if the batch steps ``sim`` as it steps itself, else why not.
 
     The batch computes in its own code what the simulator, its servo, its
-    robot and task compute, so a subclass of any of them (which may compute
-    otherwise) runs alone.
+    robot and task compute, so a subclass of any of them, or one whose object
+    replaces a method (:func:`own_methods`), which may compute otherwise, runs alone.
     """
     parts = ((sim, Simulator), (sim.servo, Servo), (sim.robot, Robot), (sim.robot.task, Task))
     for part, cls in parts:
         if part is not None and type(part) is not cls:
             return f"a {cls.__name__} of its own ({type(part).__name__})"
+        if part is not None and (own := own_methods(part)):
+            return f"a {cls.__name__} with a method of its own ({', '.join(own)})"
     if sim.integrator != "verlet":
         return f"integrator {sim.integrator!r} (the batch steps 'verlet')"
     if sim.track_energy:

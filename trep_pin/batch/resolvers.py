@@ -21,13 +21,17 @@ import numpy as np
 
 from ..resolvers import Pinv, PinvSC, Resolver
 from .kinematics import BatchKinematics, mat_vec
+from .physics import own_methods
 
 __all__ = ["FormGroups", "batch_constants", "batched_form", "solve_batch", "solve_rows"]
 
 
 def batched_form(resolver: Resolver) -> str:
     """The key of the batched form of ``resolver`` (members with one key are solved
-    together), or ``""`` when it has none."""
+    together), or ``""`` when it has none (a resolver that replaces a method of its class
+    on itself, :func:`~.physics.own_methods`, is solved by its own ``solve``)."""
+    if own_methods(resolver):
+        return ""
     if type(resolver) is Pinv:
         return "pinv"
     if type(resolver) is PinvSC and resolver.form != "projector":
