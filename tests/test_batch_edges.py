@@ -690,3 +690,76 @@ def test_an_integrator_named_at_run_time_runs_in_lockstep():
         warnings.simplefilter("error", LockstepWarning)
         _, batched = both_ways(make)
     assert in_lockstep(batched)
+
+
+class Ordered(Pinv):
+    """Pinv with two diagnostics, in the order its parameter says."""
+
+    def __init__(self, first: str = "a"):
+        self.first = first
+
+    def solve(self, kin, v_ref, ref):
+        res = super().solve(kin, v_ref, ref)
+        d = {"a": 1.0, "b": 2.0} if self.first == "a" else {"b": 2.0, "a": 1.0}
+        return Resolution(res.dq, d)
+
+
+def test_each_member_keeps_the_order_of_its_diagnostics():
+    """A member whose resolver names its diagnostics in another order than the others had
+    its columns in the batch's order (the CSV's columns of a sweep point and of the run
+    alone differed); each member now keeps its own."""
+
+    def make(i):
+        exp = build_experiment(trep_r(0.1))
+        exp.resolver = Ordered("b" if i == 3 else "a")
+        return exp
+
+    alone, batched = both_ways(make)
+    assert list(batched[3].diagnostics) == ["limit_scale", "b", "a"]
+    assert list(batched[0].diagnostics) == ["limit_scale", "a", "b"]
+    assert in_lockstep(batched)
+
+
+def test_a_resolver_whose_object_replaces_solve_is_solved_by_it():
+    """A Pinv whose solve() is set on the object: the batch took its batched pinv, the
+    replaced solve never called, every command twice the member's own."""
+
+    def make(i):
+        exp = build_experiment(trep_r(0.2, **{"resolver.name": "pinv", "resolver.params": {}}))
+        pinv = exp.resolver.solve
+        exp.resolver.solve = lambda kin, v_ref, ref: Resolution(0.5 * pinv(kin, v_ref, ref).dq)
+        return exp
+
+    alone, batched = both_ways(make)
+    assert np.nanmax(np.abs(alone[0].dq_res)) > 0.0
+
+
+def test_a_simulator_that_replaces_a_method_runs_alone():
+    def make(i):
+        exp = build_experiment(trep_r(0.1))
+        step = exp.simulator.step
+        exp.simulator.step = lambda dq, M_ii: step(0.5 * dq, M_ii)
+        return exp
+
+    both_ways(make, warns="a Simulator with a method of its own \\(step\\)")
+
+
+def test_one_experiment_or_its_parts_given_twice_is_refused():
+    """The same experiment four times (or two sharing a resolver) stepped together shared
+    its state, where runs one after another reset it: different results, no warning."""
+    from trep_pin.exceptions import SimulationError
+
+    exp = build_experiment(trep_r(0.1))
+    with pytest.raises(SimulationError, match="experiments 0 and 1 share one experiment object"):
+        simulate_batch([exp] * 4)
+    a, b, c = (build_experiment(trep_r(0.1)) for _ in range(3))
+    c.resolver = a.resolver
+    with pytest.raises(SimulationError, match="experiments 0 and 2 share one resolver object"):
+        simulate_batch([a, b, c])
+    assert all(not isinstance(x, BaseException) for x in simulate_batch([a, b]))
+
+
+def test_a_numpy_integer_is_a_batch_size():
+    exps = [build_experiment(trep_r(0.1)) for _ in range(4)]
+    out = simulate_batch(exps, batch_size=np.arange(8)[4])
+    assert all(not isinstance(x, BaseException) for x in out) and in_lockstep(out)

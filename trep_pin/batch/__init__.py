@@ -22,6 +22,8 @@ import os
 import warnings
 from collections.abc import Callable
 
+import numpy as np
+
 from ..exceptions import SimulationError
 from ..experiment import Experiment
 from ..run import simulate
@@ -60,8 +62,9 @@ def check_batch_size(size, exp: Experiment | None = None) -> int:
     Raises:
         SimulationError: It is not a positive integer, or too large for the memory.
     """
-    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
         raise SimulationError(f"batch size: expected a positive integer, got {size!r}")
+    size = int(size)
     free = _free_memory()
     if exp is not None and free is not None:
         need = record_bytes(exp.robot, size, exp.steps + 1)
@@ -122,7 +125,8 @@ def simulate_batch(
     Raises:
         SimulationError: A bad batch size (nothing is run).
     """
-    check_batch_size(batch_size)
+    batch_size = check_batch_size(batch_size)
+    _check_own_parts(exps)
     out: list = [None] * len(exps)
     groups: dict[tuple, list[int]] = {}
     alone: dict[str, list[int]] = {}  # why_alone -> the experiments it holds back
@@ -147,6 +151,21 @@ def simulate_batch(
     except KeyboardInterrupt:  # between two runs' loops: the runs not started say so
         pass
     return [_not_started(exps[i]) if res is None else res for i, res in enumerate(out)]
+
+
+def _check_own_parts(exps: list[Experiment]) -> None:
+    """Each experiment, its resolver and its simulator given once: members step together,
+    so two that share one would share its state, where runs one after the other reset it."""
+    for what in ("experiment", "resolver", "simulator"):
+        seen: dict[int, int] = {}
+        for i, exp in enumerate(exps):
+            obj = exp if what == "experiment" else getattr(exp, what)
+            j = seen.setdefault(id(obj), i)
+            if j != i:
+                raise SimulationError(
+                    f"simulate_batch: experiments {j} and {i} share one {what} object; "
+                    "each run needs its own (build each experiment anew)"
+                )
 
 
 def _parts(exps, out, alone, groups, batch_size):
