@@ -66,6 +66,19 @@ def recipe_file(tmp_path: Path, sweep: dict | None, base: Path = GAINS, name="s"
     return path
 
 
+def own_resolver(tmp_path: Path, name: str, body: str, imports: str = "") -> dict:
+    """A recipe's ``resolver`` naming ``name.py:Name``, written in tmp_path: a Resolver
+    with ``body`` (its methods, indented), whose ``solve`` ends in the pseudoinverse."""
+    (tmp_path / f"{name}.py").write_text(
+        f"{imports}\nfrom trep_pin import Resolver, Resolution\n"
+        "from trep_pin.exceptions import ResolverError\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        f"class {name.title()}(Resolver):\n{body}"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    return {"name": f"{name}.py:{name.title()}"}
+
+
 SMALL = {"parameters": {"gains.g_b": {"values": [5.0, 10.0]}, "gains.b_b": {"values": [1e7, 1e8]}}}
 
 
@@ -441,20 +454,14 @@ def test_a_worker_killed_by_its_point_costs_the_points_it_held_not_the_sweep(tmp
     fail (reported, a rerun runs them); the next ones run on a new pool."""
     from trep_pin.sweep.backends import LocalBackend
 
-    (tmp_path / "kill.py").write_text(
-        "import os\n"
-        "from trep_pin import Resolver, Resolution\n"
-        "from trep_pin.resolvers import pinv_apply\n"
-        "class Kill(Resolver):\n"
-        "    def __init__(self, t_kill=0.1):\n"
-        "        self.t_kill = t_kill\n"
+    body = (
+        "    def __init__(self, t_kill=0.1):\n        self.t_kill = t_kill\n"
         "    def solve(self, kin, v_ref, ref):\n"
-        "        if ref.t >= self.t_kill:\n"
-        "            os._exit(3)\n"
-        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+        "        if ref.t >= self.t_kill:\n            os._exit(3)\n"
     )
+    resolver = own_resolver(tmp_path, "kill", body, "import os")
     sweep = {"parameters": {"resolver.params.t_kill": {"values": [0.1, 5.0, 6.0]}}}
-    path = recipe_file(tmp_path, sweep, resolver={"name": "kill.py:Kill"}, gains__b_b=None)
+    path = recipe_file(tmp_path, sweep, resolver=resolver, gains__b_b=None)
     plan = plan_sweep(load_recipe(path))
     by_value = {p.overrides["resolver.params.t_kill"]: p.id for p in plan.points}
     res = run_sweep(plan, tmp_path / "out", LocalBackend(1), progress=False, figure=False, batch=1)
@@ -671,24 +678,17 @@ def test_a_run_its_code_stops_is_a_failed_row_with_what_it_ran_alone_or_in_a_bat
     from trep_pin.job import simulate_recipe
     from trep_pin.sweep.store import status_counts
 
-    (tmp_path / "late.py").write_text(
-        "from trep_pin import Resolver, Resolution\n"
-        "from trep_pin.exceptions import ResolverError\n"
-        "from trep_pin.resolvers import pinv_apply\n"
-        "class Late(Resolver):\n"
-        "    def reset(self):\n"
-        "        self.calls = 0\n"
-        "    def solve(self, kin, v_ref, ref):\n"
-        "        self.calls += 1\n"
-        "        g = self.gains.G_b[0, 0]\n"
-        "        if self.calls > 40 and g > 15:\n"
+    body = (
+        "    def reset(self):\n        self.calls = 0\n"
+        "    def solve(self, kin, v_ref, ref):\n        self.calls += 1\n"
+        "        if self.calls > 40 and self.gains.G_b[0, 0] > 15:\n"
         "            raise ValueError('a bug')\n"
-        "        if self.calls > 40 and g > 7:\n"
+        "        if self.calls > 40 and self.gains.G_b[0, 0] > 7:\n"
         "            raise ResolverError('late refusal')\n"
-        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
     )
+    resolver = own_resolver(tmp_path, "late", body)
     sweep = {"parameters": {"gains.g_b": {"values": [5.0, 10.0, 20.0]}}}
-    path = recipe_file(tmp_path, sweep, resolver={"name": "late.py:Late"}, gains__b_b=None)
+    path = recipe_file(tmp_path, sweep, resolver=resolver, gains__b_b=None)
     plan = plan_sweep(load_recipe(path))
     runs = {}
     for batch in (1, 3):
