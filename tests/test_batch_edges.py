@@ -763,3 +763,38 @@ def test_a_numpy_integer_is_a_batch_size():
     exps = [build_experiment(trep_r(0.1)) for _ in range(4)]
     out = simulate_batch(exps, batch_size=np.arange(8)[4])
     assert all(not isinstance(x, BaseException) for x in out) and in_lockstep(out)
+
+
+class LateKey(Pinv):
+    """Pinv with a diagnostic from its sixth step on."""
+
+    def reset(self):
+        self.calls = 0
+
+    def solve(self, kin, v_ref, ref):
+        self.calls += 1
+        res = super().solve(kin, v_ref, ref)
+        return Resolution(res.dq, {"late": 1.0} if self.calls > 5 else {})
+
+
+class BreaksAtSix(LimitGuard):
+    def enforce(self, kin, dq):
+        self.calls = getattr(self, "calls", 0) + 1
+        if self.calls == 6:
+            raise RuntimeError("guard broken")
+        return super().enforce(kin, dq)
+
+
+def test_a_member_whose_guard_raises_where_its_resolver_names_a_new_diagnostic_has_no_column():
+    """Its run alone stops before it records that step's diagnostics, so it has no column
+    of the new name; the batch made it one (all nan) while making columns in the member's
+    own order, before the guard's error."""
+
+    def make(i):
+        exp = build_experiment(trep_r(0.1))
+        exp.resolver = LateKey()
+        return own_guard(exp, BreaksAtSix) if i == 2 else exp
+
+    alone, batched = both_ways(make)
+    assert list(alone[2].trajectory.diagnostics) == ["limit_scale"]
+    assert list(batched[0].diagnostics) == ["limit_scale", "late"]

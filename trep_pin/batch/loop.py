@@ -30,6 +30,7 @@ from ..trajectory import Status, Trajectory
 from .guard import guard_rows
 from .kinematics import BatchKinematics, mat_vec
 from .members import Members
+from .record import StepDiagnostics
 from .resolvers import solve_batch
 
 __all__ = ["run_lockstep"]
@@ -177,10 +178,10 @@ def _errors(ls: _Lockstep, act, pd, Rd, meas: BatchKinematics, kin: BatchKinemat
 
 
 def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, v_ref):
-    """Each member's resolver command (rows of ``act``) and diagnostics (name -> rows,
-    values): batched forms by key, the others one by one."""
+    """Each member's resolver command (rows of ``act``) and diagnostics
+    (:class:`~.record.StepDiagnostics`): batched forms by key, the others one by one."""
     dq = np.full((act.size, ls.mem.n), np.nan)
-    diags: dict[str, tuple[list, list]] = {}
+    diags = StepDiagnostics()
     for key, rows, resolvers, constants in ls.mem.forms(act):
         if key:
             sub = meas  # every row, or the rows of this form
@@ -188,9 +189,8 @@ def _commands(ls: _Lockstep, act, t, pd, vd, Rd, meas, v_ref):
                 sub = BatchKinematics(*[None if f is None else f[rows] for f in meas])
             out, d, bad = solve_batch(key, resolvers, sub, v_ref[rows], constants)
             dq[rows] = out
-            for name, val in d.items():  # each member's columns in its form's order
-                ls.mem.record.column(name, act[rows[~bad]])
-                _add(diags, name, rows[~bad].tolist(), val[~bad].tolist())
+            if d:
+                diags.add(rows[~bad].tolist(), {k: v[~bad].tolist() for k, v in d.items()})
             rows = rows[bad]
         for j in rows.tolist():
             _alone(ls, act, j, t, pd, vd, Rd, meas, v_ref, dq, diags)
@@ -208,15 +208,8 @@ def _alone(ls, act, j, t, pd, vd, Rd, meas, v_ref, dq, diags) -> None:
         ls.errors[b] = exc
         return
     dq[j] = cmd
-    for name, val in d.items():  # its columns in its own order, as its run alone has them
-        mem.record.column(name, [b])
-        _add(diags, name, [j], [val])
-
-
-def _add(diags, name: str, rows: list, vals: list) -> None:
-    r, v = diags.setdefault(name, ([], []))
-    r.extend(rows)
-    v.extend(vals)
+    if d:
+        diags.add([j], {name: [val] for name, val in d.items()})
 
 
 def run_lockstep(
@@ -271,11 +264,7 @@ def _step(ls: _Lockstep, i: int) -> None:
     kept[failing] = False
     keep = kept.nonzero()[0]
     _record(ls, i, act, keep, t, kin, pd, dq_cmd, e_true, xi_eq)
-    for name, (rows, vals) in diags.items():
-        rows, vals = np.array(rows, dtype=int), np.array(vals, dtype=float)
-        if failing:
-            rows, vals = rows[kept[rows]], vals[kept[rows]]
-        rec.column(name, act[rows])[i, act[rows]] = vals
+    diags.write(rec, i, act, kept)
     for j in keep[~finite[keep]].tolist():
         ls.ended[int(act[j])] = (
             Status.DIVERGED,

@@ -13,7 +13,7 @@ import numpy as np
 from ..robot import Robot
 from ..trajectory import Trajectory
 
-__all__ = ["BatchRecord", "record_bytes"]
+__all__ = ["BatchRecord", "StepDiagnostics", "record_bytes"]
 
 #: The float series of a row, by the size of a row's entry ("k", "n", "m" or 1).
 _SERIES = {
@@ -82,3 +82,40 @@ class BatchRecord:
         series = {name: getattr(self, name)[:c, b].copy() for name in (*_SERIES, *_FLAGS)}
         diagnostics = {k: self.diagnostics[k][:c, b].copy() for k in self.keys[b]}
         return Trajectory(robot, diagnostics=diagnostics, count=c, **series)
+
+
+class StepDiagnostics:
+    """A step's diagnostics: by name, the rows that gave it and their values (written over
+    the batch in one assignment each), and each group of rows with the order it gave its
+    names in, so that a member's new columns are made in its resolver's order, as its run
+    alone makes them (a batched form: one group; a member solved alone: its own)."""
+
+    def __init__(self):
+        self.values: dict[str, tuple[list, list]] = {}
+        self.groups: list[tuple[list, tuple]] = []
+
+    def add(self, rows: list, values: dict[str, list]) -> None:
+        self.groups.append((rows, tuple(values)))
+        for name, vals in values.items():
+            r, v = self.values.setdefault(name, ([], []))
+            r.extend(rows)
+            v.extend(vals)
+
+    def write(self, rec: BatchRecord, i: int, act: np.ndarray, kept: np.ndarray) -> None:
+        """Row ``i`` of the members ``act[kept]`` (those whose code raised: none of it)."""
+        for rows, names in self.groups:
+            if len(rows) == 1:  # a member alone: only its new names (a lookup, each step)
+                if not kept[rows[0]]:
+                    continue
+                keys = rec.keys[int(act[rows[0]])]
+                names = [n for n in names if n not in keys]
+            members = act[rows][kept[rows]]
+            for name in names:
+                rec.column(name, members)
+        every = kept.all()
+        for name, (rows, vals) in self.values.items():
+            rows, vals = np.array(rows, dtype=int), np.array(vals, dtype=float)
+            if not every:
+                rows, vals = rows[kept[rows]], vals[kept[rows]]
+            if rows.size:
+                rec.diagnostics[name][i, act[rows]] = vals
