@@ -44,6 +44,7 @@ from .step_rule import substeps_for
 from .validity import RunWarning
 
 __all__ = [
+    "CHECKED_STATUSES",
     "ConvergenceReport",
     "ConvergenceTolerances",
     "compare_summaries",
@@ -51,6 +52,9 @@ __all__ = [
     "reference_simulator",
 ]
 
+#: The statuses of the runs a convergence check compares: a run (and its reference) that ran
+#: to its end or to a divergence; a failed or interrupted one has nothing to compare.
+CHECKED_STATUSES = ("completed", "diverged")
 #: The servo's stiffest mode per reference RK4 step, h * max eig(M^-1 K_d), and the base
 #: spring's, h * omega_b (:mod:`trep_pin.step_rule`).
 REFERENCE_STIFFNESS = 0.25
@@ -104,7 +108,7 @@ class ConvergenceReport:
     def checked(self) -> bool:
         """Whether the reference ran to its end (completed or diverged), so that there was
         something to compare."""
-        return self.status[1] in ("completed", "diverged")
+        return self.status[1] in CHECKED_STATUSES
 
     @property
     def converged(self) -> bool | None:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .convergence import (
+    CHECKED_STATUSES,
     ConvergenceReport,
     ConvergenceTolerances,
     compare_summaries,
@@ -179,7 +180,7 @@ def judge_run(
     if check_convergence is None:
         check_convergence = recipe.data["validity"]["convergence"]["check"]
     report = None
-    if check_convergence and tr.status in ("completed", "diverged") and stop is None:
+    if check_convergence and tr.status in CHECKED_STATUSES and stop is None:
         report = convergence_of(recipe, exp, tr, reference_progress)
         if report.status[1] == Status.INTERRUPTED:  # no further run should start
             stop = last_signal() or signal.SIGINT
@@ -269,7 +270,7 @@ def convergence_of(
         return ConvergenceReport(
             name, {}, (tr.status, "failed"), f"the reference run failed: {why}"
         )
-    if ref_tr.status not in ("completed", "diverged"):
+    if ref_tr.status not in CHECKED_STATUSES:
         interrupted_by(ref_tr)  # its reason names SIGTERM where that stopped it
         return ConvergenceReport(
             name, {}, (tr.status, ref_tr.status), f"the reference run was {ref_tr.reason}"

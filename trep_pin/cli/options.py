@@ -79,9 +79,11 @@ def none_checked(rows: list[dict]) -> str | None:
 
     Only a run that completed or diverged is checked (:func:`trep_pin.job.judge_run`):
     where none did, the check was not missing, so the line does not ask for it."""
+    from ..convergence import CHECKED_STATUSES  # here: --help does not import it
+
     if any(row.get("convergence") is not None for row in rows):
         return None
-    if not any(row["status"] in ("completed", "diverged") for row in rows):
+    if not any(row["status"] in CHECKED_STATUSES for row in rows):
         return "convergence not checked: no run completed or diverged (nothing to check)"
     return (
         "convergence not checked: --check-convergence runs each again with a reference "

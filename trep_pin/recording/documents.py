@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from ..convergence import convergence_state
+from ..convergence import CHECKED_STATUSES, convergence_state
 from ..experiment import Experiment
 from ..trajectory import Trajectory
 from ..validity import status_label
@@ -54,7 +54,7 @@ def convergence_line(check: dict | None, status: str = "completed") -> str:
     ``convergence``; ``None``: none made) for a run of ``status``: only a run that
     completed or diverged is checked, so only there does it point to the check."""
     state = convergence_state(check).removeprefix("convergence ")
-    if check is None and status not in ("completed", "diverged"):
+    if check is None and status not in CHECKED_STATUSES:
         return f"**Convergence:** {state}: {status} runs are not checked"
     if check is None:
         how = "`--check-convergence` compares the run with a reference integration"
