@@ -107,19 +107,17 @@ def write_summary(path: Path, summary: dict) -> None:
     path.write_text(json.dumps(json_safe(summary), indent=2) + "\n")
 
 
+def _figure(v, scale: float = 1.0, unit: str | None = None) -> str:
+    """``v`` times ``scale`` in three digits, followed by ``unit`` if given; ``-`` without a
+    value (a run that stopped before its first step has none)."""
+    if v is None or not math.isfinite(v):
+        return "-"
+    return f"{v * scale:.3g}" + (f" {unit}" if unit else "")
+
+
 def _mm(v, unit: str | None = None) -> str:
-    """``v`` times 1e3, three digits, followed by ``unit`` if given; ``-`` without a value."""
-    if v is None or not math.isfinite(v):
-        return "-"
-    return f"{v * 1e3:.3g}" + (f" {unit}" if unit else "")
-
-
-def _figure(v) -> str:
-    """``v`` in three digits; ``-`` without a value (a run that stopped before its first
-    step has none)."""
-    if v is None or not math.isfinite(v):
-        return "-"
-    return f"{v:.3g}"
+    """``v`` times 1e3 (:func:`_figure`): m as mm, rad as mrad."""
+    return _figure(v, 1e3, unit)
 
 
 def milli(unit: str) -> str:

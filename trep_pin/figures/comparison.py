@@ -77,8 +77,8 @@ def comparison_figure(runs: Sequence[Run], title: str = "", note: str = "") -> F
         raise ValueError("comparison_figure: no runs to draw")
     show_jvs = any(np.isfinite(tr.det_Jvs).any() for _, tr, _ in runs)
     show_rot = any(tr.robot.task.orientation_axes for _, tr, _ in runs)
-    fig, ax_path, panels = _layout(show_jvs, show_rot, deflection_is_log(runs))
-    panels = panels._replace(magnitude=any(tr.robot.k > 1 for _, tr, _ in runs))
+    magnitude = any(tr.robot.k > 1 for _, tr, _ in runs)
+    fig, ax_path, panels = _layout(show_jvs, show_rot, deflection_is_log(runs), magnitude)
 
     handles = [Line2D([], [], **REFERENCE, label="reference")]
     peaks = []
@@ -115,7 +115,7 @@ def _fit_legend(fig: Figure, legend) -> None:
         fig.set_size_inches(width, needed)
 
 
-def _layout(jvs: bool, rot: bool, log: bool) -> tuple[Figure, object, TimePanels]:
+def _layout(jvs: bool, rot: bool, log: bool, magnitude: bool) -> tuple[Figure, object, TimePanels]:
     """The path panel on the left, the time panels stacked on the right, shared x."""
     n_time = 3 + jvs + rot
     fig = Figure(figsize=(11.0, 1.75 * n_time + 0.9), layout="constrained")
@@ -128,7 +128,7 @@ def _layout(jvs: bool, rot: bool, log: bool) -> tuple[Figure, object, TimePanels
     axes += [right.add_subplot(grid[i], sharex=axes[0]) for i in range(1, n_time)]
     ax_jvs = axes[2] if jvs else None
     ax_err = axes[2 + jvs]
-    panels = TimePanels(axes[0], axes[1], ax_jvs, ax_err, axes[-1] if rot else None, log)
+    panels = TimePanels(axes[0], axes[1], ax_jvs, ax_err, axes[-1] if rot else None, log, magnitude)
     return fig, ax_path, panels
 
 

@@ -150,8 +150,7 @@ def build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: bool
     try:  # set up here, where its errors have a recipe key; the run does not redo it
         resolver.begin(robot, float(d["simulation"]["control_period"]), gains)
     except TrepPinError as exc:  # parameters that do not fit the robot, or a robot unfit
-        key = "resolver.params" if exc.field == "params" else "resolver.name"
-        raise RecipeError(src, key, str(exc)) from None
+        raise RecipeError(src, _resolver_key(exc), str(exc)) from None
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - a user resolver's setup(): SystemExit too
@@ -171,8 +170,12 @@ def check_first_command(recipe: Recipe, exp: Experiment) -> None:
     try:
         first_command(exp)
     except ResolverError as exc:
-        key = "resolver.params" if exc.field == "params" else "resolver.name"
-        raise RecipeError(recipe.source, key, f"at the start: {exc}") from None
+        raise RecipeError(recipe.source, _resolver_key(exc), f"at the start: {exc}") from None
+
+
+def _resolver_key(exc: TrepPinError) -> str:
+    """The recipe key of an error the set-up or the start of a resolver raised."""
+    return "resolver.params" if exc.field == "params" else "resolver.name"
 
 
 class _UnimportedResolver(Resolver):
