@@ -209,7 +209,7 @@ def _alone(ls, act, j, t, pd, vd, Rd, meas, v_ref, dq, diags) -> None:
         return
     dq[j] = cmd
     if d:
-        diags.add([j], {name: [val] for name, val in d.items()})
+        diags.add_one(j, d)
 
 
 def run_lockstep(

@@ -95,20 +95,31 @@ class StepDiagnostics:
         self.groups: list[tuple[list, tuple]] = []
 
     def add(self, rows: list, values: dict[str, list]) -> None:
+        """The values of rows ``rows`` (a batched form's), by name."""
         self.groups.append((rows, tuple(values)))
         for name, vals in values.items():
             r, v = self.values.setdefault(name, ([], []))
             r.extend(rows)
             v.extend(vals)
 
+    def add_one(self, j: int, values: dict) -> None:
+        """The values of row ``j`` (a member solved alone), by name."""
+        self.groups.append(([j], tuple(values)))
+        for name, val in values.items():
+            r, v = self.values.setdefault(name, ([], []))
+            r.append(j)
+            v.append(val)
+
     def write(self, rec: BatchRecord, i: int, act: np.ndarray, kept: np.ndarray) -> None:
         """Row ``i`` of the members ``act[kept]`` (those whose code raised: none of it)."""
         for rows, names in self.groups:
-            if len(rows) == 1:  # a member alone: only its new names (a lookup, each step)
-                if not kept[rows[0]]:
-                    continue
-                keys = rec.keys[int(act[rows[0]])]
-                names = [n for n in names if n not in keys]
+            if len(rows) == 1:  # one member: its new names only (a lookup, each step)
+                if kept[rows[0]]:
+                    b = int(act[rows[0]])
+                    for name in names:
+                        if name not in rec.keys[b]:
+                            rec.column(name, [b])
+                continue
             members = act[rows][kept[rows]]
             for name in names:
                 rec.column(name, members)
