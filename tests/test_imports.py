@@ -56,7 +56,16 @@ LAYERS = [
     # one run: the experiment (with the criteria of its validity), its loop and what it leaves
     {"experiment", "trajectory", "validity", "run", "rollout", "batch"},
     # judging and writing a run
-    {"metrics", "convergence", "csvtext", "outputs", "folders", "figures", "recording"},
+    {
+        "metrics",
+        "convergence",
+        "csvtext",
+        "outputs",
+        "folders",
+        "figures",
+        "recording",
+        "recording_process",
+    },
     # recipes, and one recipe -> one run folder
     {"recipe", "job"},
     # what is built on runs: comparisons, reports, maps, sweeps
