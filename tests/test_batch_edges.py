@@ -14,7 +14,7 @@ from lockstep import RECIPES, arm_recipe, assert_same_run, in_lockstep, trep_r
 import trep_pin.batch.loop as loop
 from trep_pin import build_experiment, load_recipe, simulate
 from trep_pin.batch import MIN_BATCH, LockstepWarning, simulate_batch
-from trep_pin.exceptions import DimensionError, ResolverError
+from trep_pin.exceptions import DimensionError, ResolverError, SimulationError
 from trep_pin.limits import GuardedCommand, LimitGuard
 from trep_pin.paths import Hold, ReferencePath
 from trep_pin.resolvers import Pinv, Resolution
@@ -211,18 +211,19 @@ def test_a_member_with_a_coupled_base_runs_alone():
 
 
 class NanLater(ReferencePath):
-    """The experiment's path, with a velocity that is nan from ``t_nan`` on."""
+    """The experiment's path, with a velocity of 1e308 from ``t_nan`` on: finite (a path
+    that is not is refused), but the command a resolver makes of it is not."""
 
     def __init__(self, inner, t_nan):
         self.inner, self.duration, self.t_nan = inner, inner.duration, t_nan
 
     def sample(self, t):
         p, v = self.inner.sample(t)
-        return p, (v * np.nan if t >= self.t_nan else v)
+        return p, (v + 1e308 if t >= self.t_nan else v)
 
 
 def test_members_whose_command_turns_non_finite_diverge_as_their_runs_alone():
-    """A nan reference velocity makes the batched pinv_sc's command nan: each member
+    """A huge reference velocity makes the batched pinv_sc's command inf: each member
     diverges at its own step, the last one ends the batch before its end."""
 
     def make(i):
@@ -237,6 +238,43 @@ def test_members_whose_command_turns_non_finite_diverge_as_their_runs_alone():
     assert t_end >= 0.25 and alone[3].reason == (
         f"resolver returned a non-finite command at t = {t_end:.3f} s"
     )
+
+
+class Rows(ReferencePath):
+    """The experiment's path with its velocity nan from ``t_nan`` on, one row at a time or
+    (``many``) 200 at a time."""
+
+    def __init__(self, inner, t_nan, many):
+        self.inner, self.duration, self.t_nan = inner, inner.duration, t_nan
+        if many:
+            self.__class__ = RowsMany
+
+    def sample(self, t):
+        p, v = self.inner.sample(t)
+        return p, (v * np.nan if t >= self.t_nan else v)
+
+
+class RowsMany(Rows):
+    def sample_many(self, t):
+        rows = [self.sample(float(ti)) for ti in t]
+        return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+
+@pytest.mark.parametrize("many", [False, True])
+def test_members_whose_path_turns_non_finite_fail_as_their_runs_alone(many):
+    """A path of one's own that gives nan fails its run where it does (a chunk of rows at
+    its first step), saying so, in a batch as alone."""
+
+    def make(i):
+        exp = build_experiment(trep_r(0.5))
+        exp.path = Rows(exp.path, 0.1005 + 0.1 * i, many)
+        return exp
+
+    alone, _ = both_ways(make)
+    assert all(isinstance(a, SimulationError) for a in alone)
+    ends = [a.trajectory.count for a in alone]
+    assert ends == ([0, 200, 200, 400] if many else [101, 201, 301, 401])
+    assert "gave a reference that is not finite" in str(alone[0])
 
 
 def test_guarded_members_without_a_command_at_their_first_step_keep_their_columns_order():
@@ -747,7 +785,6 @@ def test_a_simulator_that_replaces_a_method_runs_alone():
 def test_one_experiment_or_its_parts_given_twice_is_refused():
     """The same experiment four times (or two sharing a resolver) stepped together shared
     its state, where runs one after another reset it: different results, no warning."""
-    from trep_pin.exceptions import SimulationError
 
     exp = build_experiment(trep_r(0.1))
     with pytest.raises(SimulationError, match="experiments 0 and 1 share one experiment object"):

@@ -402,3 +402,46 @@ def test_the_tracker_starts_at_the_equilibrium_and_tracks_by_the_modes_value(sag
     assert tracker.tracking
     xi = static_equilibrium(sagging, Q0).xi
     assert xi[0] < -1e-3 and np.array_equal(tracker.start(Q0), xi)
+
+
+def _potential(robot: Robot, xi, q, d: float) -> float:
+    """Gravity's and the spring's energy with the base at ``xi + d`` [J]."""
+    model, data = robot.model, robot.model.createData()
+    x = robot.full_q(xi + d, q)
+    return pin.computePotentialEnergy(model, data, x) + 0.5 * robot.K_b[0, 0] * (xi[0] + d) ** 2
+
+
+def test_the_stiffness_about_an_equilibrium_is_the_potentials_curvature(tilting):
+    """K_b + dg_b/dxi against a central difference of the potential energy (another of
+    Pinocchio's functions): spring plus gravity's negative stiffness of the upright arm."""
+    from trep_pin.equilibrium import equilibrium_stiffness
+
+    for q in (np.radians([90.0, 0.0, 0.0]), np.radians([30.0, 40.0, -20.0])):
+        xi = static_equilibrium(tilting, q).xi
+        h = 1e-4
+        U = [_potential(tilting, xi, q, d) for d in (-h, 0.0, h)]
+        curvature = (U[0] - 2.0 * U[1] + U[2]) / h**2
+        K = equilibrium_stiffness(tilting, xi, q)
+        assert K[0, 0] == pytest.approx(curvature, rel=1e-6)
+    assert K[0, 0] < tilting.K_b[0, 0]  # gravity pulls the leaning arm further over
+
+
+def _held(robot: Robot, q) -> Experiment:
+    xi = static_equilibrium(robot, q).xi
+    return Experiment(robot, Hold(robot.tip_position(xi, q), 0.1), make_resolver("pinv"),
+                      K=10.0, G_b=0.0, q0=q, duration=0.1, simulator=Simulator(robot))  # fmt: skip
+
+
+def test_a_start_that_gravity_tips_over_its_spring_is_refused(tmp_path):
+    """The upright arm on a base about y whose spring is weaker than its weight's
+    leverage (k < M g z_com): balanced at xi = 0, but unstable; refused, not run."""
+    from trep_pin.equilibrium import equilibrium_stiffness
+    from trep_pin.exceptions import SimulationError
+
+    q = np.radians([90.0, 0.0, 0.0])
+    soft = vertical_variant(tmp_path, "0 1 0", "revolute", 1.0)
+    assert equilibrium_stiffness(soft, static_equilibrium(soft, q).xi, q)[0, 0] < 0.0
+    with pytest.raises(SimulationError, match=r"unstable start: .* eigenvalues \[-") as info:
+        _held(soft, q)
+    assert info.value.field == "initial.q_deg"
+    assert simulate(_held(vertical_variant(tmp_path, "0 1 0", "revolute", 60.0), q)).completed

@@ -15,7 +15,7 @@ from conftest import Q0, TREP_R_URDF, make_trep_r
 
 from trep_pin.exceptions import DimensionError, ResolverError
 from trep_pin.experiment import Experiment, Limits, SensorNoise
-from trep_pin.paths import Arc, Hold
+from trep_pin.paths import Arc, Hold, ReferencePath
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.run import simulate
 from trep_pin.simulation import Simulator
@@ -191,6 +191,11 @@ class Returning(Pinv):
         (lambda dq: dq, r"Returning\.solve\(\) returned ndarray; expected a trep_pin\.Resolution"),
         (lambda dq: (dq, {}), r"returned tuple; expected a trep_pin\.Resolution \(dq, diagnostics\)"),
         (lambda dq: Resolution(["a", "b", "c"]), r"a Resolution whose dq is not 3 numbers"),
+        (lambda dq: Resolution(np.array(["1", "0", "0"])), r"dq is not 3 numbers: .*dtype <U1"),
+        (lambda dq: Resolution(dq > 0), r"dq is not 3 numbers: .*dtype bool"),
+        (lambda dq: Resolution(dq + 0j), r"dq is not 3 numbers: .*dtype complex128"),
+        (lambda dq: Resolution([0.1, None, 0.0]), r"dq is not 3 numbers: .*dtype object"),
+        (lambda dq: Resolution(dq, {"limit_scale": 7.0}), r"'limit_scale': the name of the joint-limit guard's"),
         (lambda dq: Resolution(dq, [1.0]), r"diagnostics of type list; expected a dict"),
         (lambda dq: Resolution(dq, {"v": dq}), r"the diagnostic 'v' = array\(.*ndarray.*real number"),
         (lambda dq: Resolution(dq, {"v": "x"}), r"the diagnostic 'v' = 'x' \(str\)"),
@@ -202,6 +207,86 @@ def test_what_is_not_a_command_fails_the_run_with_what_it_recorded(what, message
     tr = info.value.trajectory
     assert tr.status == "failed" and tr.count == 20
     assert tr.reason.startswith("ResolverError at t = 0.020 s: resolver Returning.solve()")
+
+
+class Changing(Pinv):
+    """``J⁺ v_ref``, then, at step 20, ``change(self, kin, ref, v_ref)``: an array it is given
+    changed in place."""
+
+    def __init__(self, change):
+        self.change = change
+
+    def reset(self):
+        super().reset()
+        self.i = 0
+
+    def solve(self, kin, v_ref, ref):
+        res = super().solve(kin, v_ref, ref)
+        self.i += 1
+        if self.i > 20:
+            self.change(self, kin, ref, v_ref)
+        return res
+
+
+def _sub(a, b):
+    a -= b
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda self, kin, ref, v: _sub(ref.p_d, kin.p),  # p = ref.p_d; p -= kin.p
+        lambda self, kin, ref, v: kin.q.fill(0.0),
+        lambda self, kin, ref, v: kin.J.__setitem__((0, 0), 0.0),
+        lambda self, kin, ref, v: kin.H_m.__setitem__((0, 0), 1.0),
+        lambda self, kin, ref, v: kin.K_b.__setitem__((0, 0), 0.0),
+        lambda self, kin, ref, v: v.fill(0.0),
+        lambda self, kin, ref, v: self.gains.G_b.fill(0.0),
+    ],
+)
+def test_a_resolver_cannot_change_what_it_is_given(change):
+    """The loop records the kinematics and reference a resolver is given and takes the
+    servo's gains from them: changed in place they would change the record (a path error
+    of 279 mm for a 2 mm run) and the physics, silently; the run fails instead."""
+    exp = experiment(resolver=Changing(change), duration=0.05)
+    G_b, K_b = exp.G_b.copy(), exp.robot.K_b.copy()
+    with pytest.raises(ValueError, match="read-only") as info:
+        simulate(exp)
+    assert any("copy one before changing it" in note for note in info.value.__notes__)
+    tr = info.value.trajectory
+    assert tr.status == "failed" and tr.count == 20
+    clean = simulate(experiment(resolver=Pinv(), duration=0.05))
+    for name in ("q", "p", "pd", "e", "xi", "dq_cmd"):
+        np.testing.assert_array_equal(getattr(tr, name), getattr(clean, name)[:20], err_msg=name)
+    np.testing.assert_array_equal(exp.G_b, G_b)
+    np.testing.assert_array_equal(exp.robot.K_b, K_b)
+
+
+def test_a_shipped_resolver_is_given_writable_arrays_a_path_its_own():
+    """Only a resolver of one's own pays for read-only arrays; a path of one's own that
+    writes each reference into the array it returned keeps doing so."""
+    from trep_pin.paths import Reference, ReferencePath
+    from trep_pin.resolvers.command import solve_step
+
+    class Buffered(ReferencePath):
+        def __init__(self, p0):
+            self.p0, self.duration, self.out = p0, 0.05, np.zeros(2)
+
+        def sample(self, t):
+            self.out[:] = self.p0  # the same array every time
+            return self.out, np.zeros(2)
+
+    base = experiment(duration=0.05)
+    p0 = base.robot.tip_position(base.xi0, base.q0)
+    own = Scripted(lambda i, dq: dq)
+    tr = simulate(experiment(resolver=own, duration=0.05, path=Buffered(p0)))
+    held = simulate(experiment(resolver=Scripted(lambda i, dq: dq), duration=0.05,
+                               path=Hold(p0, 0.05)))  # fmt: skip
+    assert tr.completed
+    np.testing.assert_array_equal(tr.dq_cmd, held.dq_cmd)
+    kin = base.robot.kinematics(base.xi0, base.q0)
+    solve_step(Pinv(), kin, np.zeros(2), Reference(0.0, p0, np.zeros(2)), 3)
+    assert kin.q.flags.writeable and kin.J.flags.writeable
 
 
 def test_diagnostics_of_numpy_scalars_are_numbers():
@@ -484,3 +569,109 @@ def test_the_guard_marks_only_the_joints_it_changed_when_one_keeps_its_command()
     changed = tr.dq_cmd[0] != tr.dq_res[0]
     assert changed.tolist() == [False, True, True]
     np.testing.assert_array_equal(tr.limited[0], changed)
+
+
+@pytest.mark.parametrize(
+    "change, field, words",
+    [
+        ({"K": -10.0}, "gains.K", "positive semi-definite"),
+        ({"K": np.nan}, "gains.K", "finite"),
+        ({"G_b": -10.0}, "gains.g_b", "positive semi-definite"),
+        ({"G_b": [[np.inf]]}, "gains.g_b", "finite"),
+        ({"q0": [np.nan, 0.0, 0.0]}, "initial.q_deg", "finite joint positions"),
+        ({"sensor_noise": lambda: SensorNoise(seed=-1)}, "simulation.sensor_noise.seed", "seed"),
+        ({"sensor_noise": lambda: SensorNoise(seed=1.5)}, "simulation.sensor_noise.seed", "seed"),
+        ({"sensor_noise": lambda: SensorNoise(seed=True)}, "simulation.sensor_noise.seed", "seed"),
+        ({"limits": lambda: Limits(max_deflection=np.nan)}, "simulation.limits.max_deflection", "> 0"),
+        ({"limits": lambda: Limits(max_velocity_factor=0.0)}, "simulation.limits.max_velocity_factor", "> 0"),
+        ({"path": lambda: Hold([np.nan, 0.2], 1.0)}, "path", "start is not finite"),
+    ],
+)  # fmt: skip
+def test_an_experiment_refuses_what_a_recipe_refuses(change, field, words):
+    """Made in Python, an experiment is checked as a recipe is: a negative or nan gain, a
+    nan start, a seed that is not a natural number, a nan threshold, a nan path once ran
+    (a nan path as a divergence blamed on the resolver)."""
+    from trep_pin.exceptions import TrepPinError
+
+    ((key, value),) = change.items()
+    kwargs = {}
+    with pytest.raises(TrepPinError, match=words) as info:
+        value = value() if callable(value) else value
+        if key in ("K", "G_b", "q0"):
+            robot = make_trep_r()
+            args = {"K": K, "G_b": G_B, "q0": Q0, key: value}
+            path = Arc.through(robot.tip_position(np.zeros(1), Q0), radius=0.08, duration=6.0)
+            Experiment(robot, path, Pinv(), args["K"], args["G_b"], args["q0"], 0.1,
+                       Simulator(robot), start_tolerance=10.0)  # fmt: skip
+        else:
+            kwargs[key] = value
+            experiment(duration=0.1, start_tolerance=10.0, **kwargs)
+    assert info.value.field == field
+
+
+class OwnPath(ReferencePath):
+    """The experiment's path, with ``change(t, p, v)`` made of its rows, one at a time."""
+
+    def __init__(self, inner, change):
+        self.inner, self.change, self.duration = inner, change, inner.duration
+
+    def sample(self, t):
+        p, v = self.inner.sample(t)
+        return self.change(t, p, v)
+
+
+class OwnManyPath(OwnPath):
+    """:class:`OwnPath` with a ``sample_many`` (asked 200 rows at a time), a row short from
+    0.2 s on if ``short``."""
+
+    short = False
+
+    def sample_many(self, t):
+        rows = [self.sample(float(ti)) for ti in t]
+        p, v = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+        return (p[:-1], v[:-1]) if self.short and t[0] > 0.1 else (p, v)
+
+
+@pytest.mark.parametrize(
+    "change, at, error, words, many",
+    [
+        (lambda t, p, v: (list(p), list(v)), None, None, None, False),  # lists: numbers alike
+        (lambda t, p, v: (p, v * np.nan) if t >= 0.05 else (p, v), 50, "SimulationError",
+         "gave a reference that is not finite at t = 0.050 s", False),
+        (lambda t, p, v: (p, v * np.nan) if t >= 0.05 else (p, v), 50, "SimulationError",
+         "gave a reference that is not finite at t = 0.050 s", True),
+        (lambda t, p, v: (np.append(p, 0.0), v) if t >= 0.03 else (p, v), 30, "DimensionError",
+         r"positions of shape \(1, 3\)", False),  # one at a time: another size from 0.03 s
+    ],
+)  # fmt: skip
+def test_a_path_of_ones_own_that_gives_bad_rows_fails_the_run_where_it_does(
+    change, at, error, words, many
+):
+    """Rows of another size or non-finite ones from a path of one's own: the run fails at
+    their step (a sample_many's chunk: at its first), saying what the path gave; lists are
+    numbers like arrays."""
+    base = experiment(duration=0.3)
+    exp = experiment(duration=0.3, path=(OwnManyPath if many else OwnPath)(base.path, change))
+    if at is None:
+        tr = simulate(exp)
+        np.testing.assert_array_equal(tr.dq_cmd, simulate(base).dq_cmd)
+        return
+    with pytest.raises(Exception, match=words) as info:
+        simulate(exp)
+    tr = info.value.trajectory
+    step = 0 if many else at  # sample_many: its chunk of steps 0 to 199 is refused at its first
+    assert tr.status == "failed" and tr.count == step
+    assert tr.reason.startswith(
+        f"{error} at t = {step * 1e-3:.3f} s: path: {type(exp.path).__name__} gave"
+    )
+
+
+def test_a_sample_many_a_row_short_fails_the_run_at_its_chunk():
+    base = experiment(duration=0.3)
+    path = OwnManyPath(base.path, lambda t, p, v: (p, v))
+    path.short = True
+    exp = experiment(duration=0.3, path=path)
+    with pytest.raises(
+        DimensionError, match=r"shape \(99, 2\) .* for 100 time\(s\) from t = 0.200 s"
+    ):
+        simulate(exp)

@@ -55,7 +55,7 @@ def test_an_empty_trajectory_has_a_summary_of_nan(tr):
     empty = Trajectory.allocate(tr.robot, 0)
     s = summarize(empty)
     assert s.steps == 0 and s.t_end == 0.0 and math.isnan(s.max_abs_xi)
-    assert s.det_Jvs_sign_changes == 0
+    assert s.det_Jvs_sign_changes is None  # shown '-' as the other figures are
     assert math.isnan(summarize(empty, [("peak", lambda tr: 1.0)]).extra["peak"])  # no rows
     extra = summarize(empty, [("a", lambda tr: 1.0), ("b", lambda tr: 2.0)]).extra
     assert list(extra) == ["a", "b"] and all(math.isnan(v) for v in extra.values())
@@ -81,6 +81,34 @@ def test_registered_metric_comes_after_the_built_ins(tr, monkeypatch):
         register_metric("test_peak_dq")(lambda tr: 0.0)
     with pytest.raises(MetricError, match="built-in figure"):
         register_metric("max_abs_xi")(peak)
+    with pytest.raises(MetricError, match="key of the run's summary"):
+        register_metric("completed")(peak)
+
+
+def test_no_metric_of_ones_own_can_overwrite_a_key_of_a_summary_or_a_sweep_row(tmp_path):
+    """Every key ``summary.json`` and a sweep's row give other things than figures is
+    reserved (a metric ``status`` once overwrote the run's status)."""
+    import json
+
+    from trep_pin import job
+    from trep_pin.metrics import RESERVED_NAMES
+    from trep_pin.recipe import load_recipe
+    from trep_pin.sweep.worker import run_point
+
+    (tmp_path / "peak.py").write_text(PEAK_TAU)
+    recipe = load_recipe(_metrics_recipe(tmp_path, ["peak.py:peak_tau"]))
+    job.run_recipe(recipe, tmp_path)
+    summary = json.loads((tmp_path / "m" / "summary.json").read_text())
+    row = run_point(
+        {"id": 0, "recipe_text": recipe.text, "source": recipe.source, "overrides": {}, "files": []}
+    )
+    assert row["status"] == summary["status"] == "completed"
+    others = (set(summary) | set(row)) - set(Summary.names()) - {"peak_tau"}
+    assert others and others <= RESERVED_NAMES, others - RESERVED_NAMES
+    for name in sorted(RESERVED_NAMES):
+        (tmp_path / f"{name}.py").write_text(f"def {name}(tr):\n    return 1.0\n")
+        with pytest.raises(MetricError, match="key of the run's summary"):
+            metric_function(f"{name}.py:{name}", tmp_path)
 
 
 def test_a_metric_by_file_path(tmp_path, tr):
@@ -217,6 +245,9 @@ def test_a_recipe_metric_is_in_summary_json_after_the_built_ins(tmp_path):
         (["missing.py:f"], "metrics[0]", "not found"),
         (["max_abs_xi"], "metrics[0]", "built-in figure"),
         (["peak.py:max_abs_xi"], "metrics[0]", "built-in figure"),
+        (["peak.py:status"], "metrics[0]", "key of the run's summary"),
+        (["peak.py:sim_wall_time_s"], "metrics[0]", "key of the run's summary"),
+        (["peak.py:parameters"], "metrics[0]", "of a sweep's rows"),
         (["no_such_metric"], "metrics[0]", "unknown metric"),
         (["peak.py:peak_tau", "peak.py:peak_tau"], "metrics[1]", "already metrics[0]"),
     ],

@@ -69,7 +69,9 @@ def test_torque_estimate_is_rnea_with_the_base_at_rest(trep_r):
     robot, model = exp.robot, exp.robot.model
     data = model.createData()
     dt = exp.simulator.control_period
-    dq = np.nan_to_num(pv.path.dq_cmd, nan=0.0)
+    dq = pv.path.dq_cmd.copy()
+    assert np.isnan(dq[-1]).all() and np.isfinite(dq[:-1]).all()
+    dq[-1] = dq[-2]  # the final state has no command: the servo holds the last one
     ddq = np.gradient(dq, dt, axis=0)
     for j, t in enumerate(pv.t_pass[::40]):
         i = int(round(t / dt))
@@ -79,6 +81,18 @@ def test_torque_estimate_is_rnea_with_the_base_at_rest(trep_r):
         tau = pin.rnea(model, data, q_full, np.zeros(model.nv), a)[robot.arm_v]
         np.testing.assert_allclose(pv.tau[40 * j], tau, rtol=1e-9, atol=1e-12)
     assert np.all(pv.torque_ratio <= np.abs(pv.tau).max() / robot.tau_max.min() + 1e-12)
+
+
+def test_a_path_still_moving_at_the_end_has_no_torque_spike_there(tmp_path):
+    """The run ends mid-circle: the final state's missing command once read as the joints
+    stopping within 1 ms, a torque estimate of H_m dq/dt there (a false effort warning)."""
+    exp = build_experiment(load_recipe(_recipe(tmp_path, simulation__duration=1.0)))
+    pv = preview(exp)
+    assert np.abs(pv.path.dq_cmd[-2]).max() > 0.1  # still moving [rad/s]
+    assert pv.t_pass[-1] == pytest.approx(1.0)
+    before = np.abs(pv.tau[:-1]).max(axis=0)
+    np.testing.assert_array_less(np.abs(pv.tau[-1]), 1.5 * before)
+    assert not any(w.code == "effort" for w in pv.warnings)
 
 
 def test_inverse_condition_and_crossings_against_numpy(trep_r):

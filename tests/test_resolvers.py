@@ -701,6 +701,10 @@ def test_non_resolver_classes_refused():
     with pytest.raises(ResolverError, match="is not a Resolver subclass"):
         register_resolver("not_a_resolver")(dict)
     assert "not_a_resolver" not in available_resolvers()
+    for name in (3, None, "my resolver", "mine.py:Mine", ""):  # the registry stays sortable
+        with pytest.raises(ResolverError, match="expected a name like my_resolver"):
+            register_resolver(name)
+    assert available_resolvers() == sorted(available_resolvers())
 
     class Abstract(Resolver):
         pass
@@ -773,13 +777,20 @@ def test_inspect_resolver_reads_a_file_without_running_it(tmp_path):
         "    from numpy import ndarray as Imported\n"
         "except ImportError:\n"
         "    pass\n"
+        "from trep_pin import Resolver\n"
         "Alias = object\n"
-        "class Lab:\n"
+        "class Lab(Resolver):\n"
         "    def __init__(self, gain=1.0, *, mode='a'):\n"
         "        pass\n"
-        "class Open:\n"
+        "class Open(Resolver):\n"
         "    def __init__(self, **kwargs):\n"
         "        pass\n"
+        "class NoBase:\n"
+        "    pass\n"
+        "class Plain(object):\n"
+        "    pass\n"
+        "def solve(kin, v_ref, ref):\n"
+        "    pass\n"
     )
     for name in ("Lab", "Alias", "Imported", "Open"):
         assert inspect_resolver(f"{file}:{name}") == f"{file} read without running it"
@@ -791,6 +802,11 @@ def test_inspect_resolver_reads_a_file_without_running_it(tmp_path):
         inspect_resolver(f"{file}:Lab", {"gian": 2})
     with pytest.raises(ResolverError, match="defines no 'Nothing' at its top level"):
         inspect_resolver(f"{file}:Nothing")
+    for name in ("NoBase", "Plain"):  # run refuses them: "not a subclass of trep_pin.Resolver"
+        with pytest.raises(ResolverError, match=f"class '{name}' of .* has no base class"):
+            inspect_resolver(f"{file}:{name}")
+    with pytest.raises(ResolverError, match="defines 'solve' as a function; expected a class"):
+        inspect_resolver(f"{file}:solve")
     (tmp_path / "bad.py").write_text("class Broken(:\n")
     with pytest.raises(ResolverError, match=r"bad\.py:1 does not parse"):
         inspect_resolver(f"{tmp_path / 'bad.py'}:Broken")
@@ -1257,3 +1273,36 @@ def test_a_resolver_class_without_a_source_file_that_fails_when_built():
         ResolverError, match=r"resolver Nowhere: constructing it with \{\} failed: no"
     ):
         make_resolver(cls)
+
+
+@pytest.mark.parametrize(
+    "body, method, error",
+    [
+        ("    def setup(self, robot, dt, gains):\n        super().setup(robot, dt, gains)\n"
+         "        self.gains.nope\n", "setup", "AttributeError"),
+        ("    def reset(self):\n        raise RuntimeError('reset bug')\n", "reset", "RuntimeError"),
+    ],
+)  # fmt: skip
+def test_a_set_up_error_names_its_method_and_its_line(tmp_path, body, method, error):
+    """A bug in a resolver's setup() or reset(): the recipe is refused naming the method
+    that raised and the line of the code where it did (there is no run to show it)."""
+    import yaml
+
+    from trep_pin.exceptions import RecipeError
+    from trep_pin.recipe import build_experiment, load_recipe
+
+    root = Path(__file__).resolve().parents[1]
+    code = "from trep_pin.resolvers import Pinv\n\n\nclass Mine(Pinv):\n" + body
+    (tmp_path / "mine.py").write_text(code)
+    data = yaml.safe_load((root / "recipes" / "trep_r_pinv_sc.yaml").read_text())
+    data["robot"]["urdf"] = str(root / "robots" / "trep_r.urdf")
+    data["resolver"] = {"name": "mine.py:Mine"}
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(tmp_path / "r.yaml"))
+    line = code.splitlines().index(
+        next(x for x in code.splitlines() if "nope" in x or "raise" in x)
+    )
+    assert info.value.key == "resolver.name"
+    assert f"{method}() failed: {error}" in str(info.value)
+    assert f"(mine.py, line {line + 1}, in {method})" in str(info.value)

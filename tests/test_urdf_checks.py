@@ -96,6 +96,16 @@ BAD = {  # (old text, new text, what the message says after "<file>: ")
         '<child link="link1"/>',
         "joint 'joint2': link 'link1' is already the child of joint 'joint1'",
     ),
+    "axis of no direction": (
+        '<axis xyz="0 0 1"/>\n    <limit lower="-2.618"',
+        '<axis xyz="0 0 0"/>\n    <limit lower="-2.618"',
+        r"joint 'joint2': <axis xyz='0 0 0'> has no direction; expected a nonzero axis",
+    ),
+    "axis not three numbers": (
+        '<axis xyz="0 0 1"/>\n    <limit lower="-2.618"',
+        '<axis xyz="0 0 a"/>\n    <limit lower="-2.618"',
+        r"joint 'joint2': <axis xyz='0 0 a'>; expected three numbers",
+    ),
     "inertia no body has": (
         LINK2_INERTIA,
         'ixx="1e-3" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"',
@@ -118,14 +128,14 @@ def test_bad_urdf_names_file_and_joint_or_link(tmp_path, capfd, old, new, expect
 def test_what_only_the_parser_refuses_is_in_the_error_not_on_the_terminal(tmp_path, capfd):
     path = edited(
         tmp_path,
-        '<axis xyz="0 0 1"/>\n    <limit lower="-2.618"',
-        '<axis xyz="0 0 a"/>\n    <limit lower="-2.618"',
+        '<child link="base_tip"/>\n    <origin xyz="0 0 0"',
+        '<child link="base_tip"/>\n    <origin xyz="0 0 a"',
     )
     with pytest.raises(ModelError) as info:
         load(path)
     msg = str(info.value)
     assert msg.startswith(f"{path}: Pinocchio cannot build a model: the URDF parser says: "), msg
-    assert "Malformed axis element for joint [joint2]" in msg
+    assert "Malformed parent origin element for joint [base_x]" in msg
     assert "at line" not in msg  # the parser's own source lines are left out
     assert capfd.readouterr().err == ""
 

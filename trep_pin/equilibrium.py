@@ -154,6 +154,19 @@ def static_equilibrium(
     )
 
 
+def equilibrium_stiffness(robot: Robot, xi, q) -> np.ndarray:
+    r"""The base's stiffness about a static equilibrium with the arm held at ``q``:
+    :math:`K_b + \partial g_b/\partial\xi` at :math:`(\xi, q)`, the spring's and
+    gravity's (the Hessian of the potential energy in :math:`\xi`, symmetric).  The
+    equilibrium is stable where it is positive definite; where gravity tips the base
+    over its spring (an arm standing on a soft pedestal) it is not."""
+    model, data = robot.model, robot.model.createData()
+    x = robot.full_q(np.asarray(xi, dtype=float), robot.check_arm(q))
+    dg = pin.computeGeneralizedGravityDerivatives(model, data, x)
+    K = robot.K_b + dg[np.ix_(robot.base_v, robot.base_v)]
+    return 0.5 * (K + K.T)
+
+
 class EquilibriumTracker:
     r""":math:`\xi_{eq}(q)` during a run, for the controller's :math:`\Delta\xi`.
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .equilibrium import EQUILIBRIUM_MODES, static_equilibrium
+from .equilibrium import EQUILIBRIUM_MODES, equilibrium_stiffness, static_equilibrium
 from .exceptions import DimensionError, SimulationError
 from .limits import LimitGuard
 from .paths import ReferencePath, sample_many
@@ -42,6 +42,15 @@ class Limits:
     max_deflection: float = 0.05
     max_velocity_factor: float = 3.0
 
+    def __post_init__(self):
+        for key in ("max_deflection", "max_velocity_factor"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float, np.number)) and value > 0):  # inf: no limit
+                raise SimulationError(
+                    f"limits: expected {key} > 0 (inf: no limit), got {value!r}",
+                    field=f"simulation.limits.{key}",
+                )
+
 
 @dataclass(frozen=True)
 class SensorNoise:
@@ -68,6 +77,12 @@ class SensorNoise:
             raise SimulationError(
                 f"sensor noise: expected a standard deviation >= 0, got {self.deflection}",
                 field="simulation.sensor_noise.deflection",
+            )
+        seed = self.seed
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise SimulationError(
+                f"sensor noise: expected a seed: an integer >= 0, got {seed!r}",
+                field="simulation.sensor_noise.seed",
             )
 
 
@@ -133,8 +148,15 @@ class Experiment:
     def __post_init__(self):
         r = self.robot
         self.q0 = r.check_arm(self.q0, "initial q", "initial.q_deg")
-        self.K = _square(self.K, r.m, "gains K", "gains.K")
-        self.G_b = _square(self.G_b, r.k, "gains g_b", "gains.g_b")
+        if not np.isfinite(self.q0).all():
+            raise SimulationError(
+                f"initial q: expected finite joint positions, got {self.q0.tolist()}",
+                field="initial.q_deg",
+            )
+        self.K = gain_matrix(self.K, r.m, "feedback gain K [1/s]", "gains.K", "gains K: ")
+        self.G_b = gain_matrix(
+            self.G_b, r.k, "vibration suppression gain g_b [N s/m]", "gains.g_b", "gains g_b: "
+        )
         if self.equilibrium not in EQUILIBRIUM_MODES:
             raise SimulationError(
                 f"equilibrium: expected one of {list(EQUILIBRIUM_MODES)}, got {self.equilibrium!r}",
@@ -159,6 +181,8 @@ class Experiment:
         if self.xi_eq is None:
             self.xi_eq = static_equilibrium(r, self.q0).xi
         self.xi_eq = np.asarray(self.xi_eq, dtype=float).reshape(-1)
+        if self.simulator.gravity.base and self.xi_eq.shape[0] == r.k:
+            self._check_stable()
         offset = np.zeros(r.k) if self.xi_offset is None else np.asarray(self.xi_offset, float)
         self.xi_offset = offset.reshape(-1)
         if self.xi0 is None and self.xi_offset.shape[0] == r.k:
@@ -179,6 +203,23 @@ class Experiment:
                     field=f"initial.{what}",
                 )
 
+    def _check_stable(self) -> None:
+        """The base's static equilibrium at ``q0`` stable: gravity does not tip it over its
+        spring (:func:`~trep_pin.equilibrium.equilibrium_stiffness` positive definite)."""
+        r = self.robot
+        K = equilibrium_stiffness(r, self.xi_eq, self.q0)
+        eig = np.linalg.eigvalsh(K)
+        scale = float(np.abs(np.linalg.eigvalsh(0.5 * (r.K_b + r.K_b.T))).max())
+        if eig.min() <= 1e-9 * scale:
+            raise SimulationError(
+                f"unstable start: gravity tips the base over its spring at the initial q: the "
+                f"stiffness about the static equilibrium, K_b + dg_b/dxi, has eigenvalues "
+                f"{[float(f'{e:.4g}') for e in eig]} (K_b's "
+                f"{[float(f'{e:.4g}') for e in np.linalg.eigvalsh(r.K_b)]}); the base would "
+                "fall away from it: stiffen the base or start the arm elsewhere",
+                field="initial.q_deg",
+            )
+
     def _check_start(self) -> None:
         """The start within the joint limits, on the path (within ``start_tolerance``)."""
         r = self.robot
@@ -194,10 +235,16 @@ class Experiment:
             )
         self._check_base_start()
         p0 = r.tip_position(self.xi0, self.q0)
-        pd0, _ = self.path.sample(0.0)
-        if pd0.shape[0] != r.m:
+        pd0, vd0 = (np.asarray(a, dtype=float) for a in self.path.sample(0.0))
+        if pd0.ndim != 1 or pd0.shape != vd0.shape or pd0.shape[0] != r.m:
             raise DimensionError(
-                f"path: has {pd0.shape[0]} coordinates, the task has {r.m} ({list(r.task.axes)})",
+                f"path: has {pd0.shape[0] if pd0.ndim == 1 else pd0.shape} coordinates (its "
+                f"velocity {vd0.shape}), the task has {r.m} ({list(r.task.axes)})",
+                field="path",
+            )
+        if not (np.isfinite(pd0).all() and np.isfinite(vd0).all()):
+            raise SimulationError(
+                f"path: its start is not finite: p_d = {pd0.tolist()}, v_d = {vd0.tolist()}",
                 field="path",
             )
         gap = float(np.linalg.norm(pd0 - p0))
@@ -255,8 +302,12 @@ class Experiment:
 
     @property
     def gains(self) -> Gains:
-        """What a resolver is given once: ``K`` and ``G_b`` (:meth:`Resolver.setup`)."""
-        return Gains(self.K, self.G_b)
+        """What a resolver is given once: ``K`` and ``G_b`` (:meth:`Resolver.setup`), as
+        read-only views (a resolver that changed them would change the experiment's)."""
+        K, G_b = np.asarray(self.K).view(), np.asarray(self.G_b).view()
+        K.setflags(write=False)
+        G_b.setflags(write=False)
+        return Gains(K, G_b)
 
 
 def _bound_guard(guard: LimitGuard, robot: Robot, dt: float) -> LimitGuard:
@@ -282,15 +333,49 @@ def _bound_guard(guard: LimitGuard, robot: Robot, dt: float) -> LimitGuard:
     return guard
 
 
-def _square(value, n: int, what: str, field: str) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
+def gain_matrix(value, n: int, what: str, field: str | None = None, name: str = "") -> np.ndarray:
+    r"""A gain of eq. (23) or (7) as an ``n`` x ``n`` matrix: finite, symmetric, positive
+    semi-definite.
+
+    ``value`` is a scalar, ``n`` diagonal values or a full matrix.  A gain
+    with a negative eigenvalue drives its error up instead of down (``K``),
+    or injects negative damping into the base (``g_b``): refused.  ``what``
+    says what it is in a message, ``name`` (``"gains K: "``) begins it.
+
+    Raises:
+        DimensionError: Another shape.
+        SimulationError: Not numbers, not finite, not symmetric, or a negative eigenvalue.
+    """
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SimulationError(
+            f"{name}expected numbers ({what}), got {value!r}", field=field
+        ) from None
     if a.ndim == 0:
-        return np.eye(n) * float(a)
-    if a.ndim == 1 and a.shape[0] == n:
-        return np.diag(a)
-    if a.shape == (n, n):
-        return a
-    raise DimensionError(
-        f"{what}: expected a scalar, {n} diagonal values or a {n}x{n} matrix, got shape {a.shape}",
-        field=field,
-    )
+        M = np.eye(n) * float(a)
+    elif a.shape == (n,):
+        M = np.diag(a)
+    elif a.shape == (n, n):
+        M = a
+    else:
+        raise DimensionError(
+            f"{name}expected a scalar, {n} diagonal values or a {n}x{n} matrix, "
+            f"got shape {a.shape}",
+            field=field,
+        )
+    if not np.isfinite(M).all():
+        raise SimulationError(f"{name}expected finite numbers ({what}), got {value!r}", field=field)
+    scale = max(1.0, float(np.abs(M).max()))
+    if not np.allclose(M, M.T, rtol=0.0, atol=1e-12 * scale):
+        raise SimulationError(
+            f"{name}expected a symmetric matrix ({what}), got {value!r}", field=field
+        )
+    eig = np.linalg.eigvalsh(M)
+    if eig.min() < -1e-12 * scale:
+        raise SimulationError(
+            f"{name}expected a positive semi-definite {what} (eigenvalues >= 0), got eigenvalues "
+            f"{[float(f'{e:.4g}') for e in eig]}",
+            field=field,
+        )
+    return M

@@ -143,13 +143,16 @@ def inspect_user_code(
     base_dir: Path | None,
     what: str,
     error: type[TrepPinError],
+    base: str | None = None,
 ) -> str:
     """Check user code without running it; returns how it was checked.
 
     * ``file.py:Name``: the file must exist and parse (:mod:`ast`), and
       define ``Name`` at its top level (a class, a function, an assignment
       or an import); where a class defines ``__init__``, ``params`` must be
-      among its arguments.  Nothing in the file runs.
+      among its arguments; with ``base`` (a class expected, ``"Resolver"``),
+      a function, or a class with no base but ``object``, is refused.  Nothing
+      in the file runs.
     * ``package.module:Name``: the module must be found by the import
       system's finders (``importlib.machinery.PathFinder``), which import
       nothing.
@@ -182,6 +185,13 @@ def inspect_user_code(
         raise error(
             f"{what} {spec!r}: {file} defines no {attr!r} at its top level "
             "(read without running it)"
+        )
+    if base is not None and isinstance(found, (ast.FunctionDef, ast.AsyncFunctionDef)):
+        raise error(f"{what} {spec!r}: {file} defines {attr!r} as a function; expected a class")
+    if base is not None and isinstance(found, ast.ClassDef) and _no_base(found):
+        raise error(
+            f"{what} {spec!r}: class {attr!r} of {file} has no base class; expected a "
+            f"subclass of trep_pin.{base} (read without running it)"
         )
     _check_params(found, params, spec, what, error)
     return f"{file} read without running it"
@@ -218,6 +228,12 @@ def _check_params(
                     f"{what} {spec!r} has no parameter {key!r}; its parameters are {accepted}",
                     field="params",
                 )
+
+
+def _no_base(cls: ast.ClassDef) -> bool:
+    """Whether ``cls`` is written with no base (or ``object`` alone) and no metaclass."""
+    names = [b.id if isinstance(b, ast.Name) else None for b in cls.bases]
+    return not cls.keywords and all(n == "object" for n in names)
 
 
 def _plain_bases(cls: ast.ClassDef) -> bool:

@@ -27,9 +27,11 @@ __all__ = [
     "LATE_WINDOW",
     "Metric",
     "MetricError",
+    "RESERVED_NAMES",
     "Summary",
     "available_metrics",
     "metric_function",
+    "name_taken",
     "register_metric",
     "rms",
     "sign_changes",
@@ -43,6 +45,28 @@ Metric = Callable[[Trajectory], float]
 LATE_WINDOW = 2.0
 
 _NAN = float("nan")
+
+#: Keys that a run's ``summary.json`` and a sweep's rows give to other things than
+#: figures: no metric of one's own may take them (it would overwrite them).
+RESERVED_NAMES = frozenset(
+    {
+        # summary.json (trep_pin.job.run_summary, run_recipe)
+        "recipe", "recipe_file", "resolver", "resolved_params", "status", "warnings",
+        "validity", "convergence", "completed", "diverged", "interrupted", "failed",
+        "reason", "sim_wall_time_s", "deflection_unit", "wall_time_s", "realtime_factor",
+        # a sweep's rows (trep_pin.sweep.worker.run_point)
+        "id", "parameters", "cpu_time_s", "worker", "finished", "python_warnings",
+    }
+)  # fmt: skip
+
+
+def name_taken(name: str) -> str | None:
+    """Why a metric of one's own cannot be called ``name`` (None: it can)."""
+    if name in Summary.names():
+        return f"{name!r} is a built-in figure of the summary"
+    if name in RESERVED_NAMES:
+        return f"{name!r} is a key of the run's summary (summary.json) or of a sweep's rows"
+    return None
 
 
 def sign_changes(x: np.ndarray) -> int:
@@ -74,7 +98,7 @@ class Summary:
         max_e_rot, rms_e_rot: Orientation error norm [rad].
         min_det_JJt: Smallest :math:`\det(JJ^T)` (kinematic singularity at 0).
         det_Jvs_sign_changes: Sign changes of :math:`\det J_{vs}` (None
-            without a square :math:`J_{vs}`).
+            without a square :math:`J_{vs}`, or without a recorded row).
         min_as_measure: Smallest algorithmic-singularity measure (the unit of
             :math:`\det J_{vs}`).
         max_abs_dq_cmd: Largest joint speed commanded to the servos.
@@ -138,8 +162,8 @@ def register_metric(name: str):
             raise MetricError(f"register_metric({name!r}): {function!r} is not callable")
         if not (isinstance(name, str) and name.isidentifier()):
             raise MetricError(f"register_metric: expected a name like my_metric, got {name!r}")
-        if name in Summary.names():
-            raise MetricError(f"metric name {name!r} is a built-in figure of the summary")
+        if why := name_taken(name):
+            raise MetricError(f"metric name {why}")
         if name in _METRICS and _METRICS[name] is not function:
             raise MetricError(f"metric name {name!r} is already registered")
         _METRICS[name] = function
@@ -174,8 +198,8 @@ def metric_function(spec, base_dir: Path | None = None) -> tuple[str, Metric]:
     if not callable(function):
         raise MetricError(f"metric {spec!r} is not a function of a trajectory")
     name = loading.split_spec(spec)[1]
-    if name in Summary.names():
-        raise MetricError(f"metric {spec!r}: {name!r} is a built-in figure of the summary")
+    if why := name_taken(name):
+        raise MetricError(f"metric {spec!r}: {why}")
     return name, function
 
 
@@ -210,8 +234,8 @@ def summarize(tr: Trajectory, metrics: Iterable = ()) -> Summary:
             names, import paths, functions, or ``(name, function)`` pairs.
     """
     extra = _extra(tr, metrics)
-    if tr.count == 0:
-        return Summary(extra=extra)
+    if tr.count == 0:  # no row: no figure, not even a count of sign changes
+        return Summary(det_Jvs_sign_changes=None, extra=extra)
     defl = np.linalg.norm(tr.dxi, axis=1)
     t = tr.t
     late = defl[t >= t[-1] - LATE_WINDOW + 1e-12]

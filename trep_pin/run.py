@@ -43,12 +43,13 @@ import numpy as np
 import pinocchio as pin
 
 from .equilibrium import EquilibriumTracker
-from .exceptions import DimensionError
+from .exceptions import DimensionError, SimulationError
 from .experiment import Experiment, Limits, SensorNoise
 from .kinematics import Kinematics
 from .paths import Reference, ReferencePath
 from .resolvers.command import solve_step
 from .robot import Robot
+from .signals import interruptible
 from .simulation import Simulator
 from .task import ORIENTATION_AXES
 from .trajectory import Status, Trajectory
@@ -80,13 +81,14 @@ def simulate(
     wall0 = time.perf_counter()
     i = 0
     try:
-        for i in range(steps):
-            if not run.step(i):
-                break
-            if progress is not None and (i + 1) % progress_every == 0:
-                progress(i + 1, steps)
-        else:
-            tr.end(Status.COMPLETED)
+        with interruptible():  # a stop signal ends the run here, and only here
+            for i in range(steps):
+                if not run.step(i):
+                    break
+                if progress is not None and (i + 1) % progress_every == 0:
+                    progress(i + 1, steps)
+            else:
+                tr.end(Status.COMPLETED)
     except KeyboardInterrupt:
         tr.end(Status.INTERRUPTED, f"interrupted by the user at t = {i * dt:.3f} s")
     except Exception as exc:
@@ -131,7 +133,7 @@ class _Run:
                 field="path",
             )
         self.measure = measurement(robot, exp.sensor_noise)
-        self.references = references(exp.path, self.oriented, dt, steps)
+        self.references = references(exp.path, self.oriented, dt, steps, m=robot.m)
         self.divergence = divergence_test(robot, exp.limits)
         self.n = robot.n
 
@@ -270,23 +272,61 @@ def divergence_test(robot: Robot, limits: Limits) -> Callable[[Simulator], str]:
     return test
 
 
-def references(path: ReferencePath, oriented: bool, dt: float, steps: int, size: int = 200):
+def references(
+    path: ReferencePath,
+    oriented: bool,
+    dt: float,
+    steps: int,
+    size: int = 200,
+    m: int | None = None,
+):
     """The path's :class:`~trep_pin.paths.Reference` at ``i * dt`` for ``i`` in ``range(steps)``.
 
     A :class:`~trep_pin.paths.ReferencePath` that computes many rows at once
     (``reference_many``, ``sample_many``: the same numbers as one at a time) is
     asked ``size`` rows at a time; any other path one time at a time
-    (:func:`_batched`).
+    (:func:`_batched`).  With ``m`` (the task's coordinates) each row is checked
+    (:func:`checked_rows`): a path of one's own that gives rows of another size
+    or non-finite ones fails the run where it does, saying so.
     """
     many = many_rows(path, oriented)
     if many is not None:
         for start in range(0, steps, size):
             t = chunk_times(start, size, steps, dt)
-            rows = many(t)
+            rows = many(t) if m is None else checked_rows(path, t, many(t), m)
             R_d = rows[2] if oriented else [None] * t.size
             yield from map(Reference, t.tolist(), rows[0], rows[1], R_d)
         return
-    yield from _batched(path, oriented, dt, steps, size)
+    yield from _batched(path, oriented, dt, steps, size, m)
+
+
+def checked_rows(path, t: np.ndarray, rows: tuple, m: int) -> tuple:
+    """``rows``, what ``path`` gave for the times ``t`` (positions, velocities and, for an
+    oriented task, rotations), as float arrays of ``t.size`` rows of ``m`` values, checked.
+
+    Raises:
+        DimensionError: Not one row of ``m`` positions and velocities per time.
+        SimulationError: A position or velocity that is not finite (a resolver would be
+            blamed for the non-finite command it makes of it).
+    """
+    p, v = np.asarray(rows[0], dtype=float), np.asarray(rows[1], dtype=float)
+    want = (t.size, m)
+    if p.shape != want or v.shape != want or (len(rows) > 2 and len(rows[2]) != t.size):
+        raise DimensionError(
+            f"path: {type(path).__name__} gave positions of shape {p.shape} and velocities of "
+            f"shape {v.shape} for {t.size} time(s) from t = {t[0]:.3f} s; expected {want} "
+            f"each (the task has {m} coordinates)",
+            field="path",
+        )
+    finite = np.isfinite(p).all(axis=1) & np.isfinite(v).all(axis=1)
+    if not finite.all():
+        i = int(np.argmin(finite))
+        raise SimulationError(
+            f"path: {type(path).__name__} gave a reference that is not finite at "
+            f"t = {t[i]:.3f} s: p_d = {p[i].tolist()}, v_d = {v[i].tolist()}",
+            field="path",
+        )
+    return (p, v, *rows[2:])
 
 
 def first_command(exp: Experiment) -> np.ndarray:
@@ -296,7 +336,8 @@ def first_command(exp: Experiment) -> np.ndarray:
     the run.  Raises what the resolver raises."""
     robot, res, sim = exp.robot, exp.resolver, exp.simulator
     kin = robot.kinematics(exp.xi0, exp.q0, exp.xi_eq)
-    ref = next(references(exp.path, bool(robot.task.orientation_axes), sim.control_period, 1))
+    oriented = bool(robot.task.orientation_axes)
+    ref = next(references(exp.path, oriented, sim.control_period, 1, m=robot.m))
     v_ref = ref.v_d + exp.K @ robot.task.error(ref.p_d, kin.p, ref.R_d, kin.R)
     res.begin(robot, sim.control_period, exp.gains)
     try:
@@ -332,22 +373,27 @@ def _computes_many(cls: type, one: str, many: str) -> bool:
     return owner(many) is not ReferencePath and issubclass(owner(many), owner(one))
 
 
-def _batched(path, oriented: bool, dt: float, steps: int, size: int = 200) -> Iterator[Reference]:
+def _batched(
+    path, oriented: bool, dt: float, steps: int, size: int = 200, m: int | None = None
+) -> Iterator[Reference]:
     """``path.reference(i * dt)`` for ``i`` in ``range(steps)``, computed ``size`` at a time.
 
     The path does not depend on the state, and a tight loop over it runs
     faster than its calls spread through the control loop.  An exception in
-    the path is raised at the step that asked for that value.
+    the path (with ``m``, a row that :func:`checked_rows` refuses) is raised at
+    the step that asked for that value.
     """
     for start in range(0, steps, size):
         batch = []
         try:
             for i in range(start, min(start + size, steps)):
                 t = i * dt
-                if oriented:
-                    batch.append(Reference(t, *path.reference(t)))
-                else:
-                    batch.append(Reference(t, *path.sample(t)))
+                ref = Reference(t, *(path.reference(t) if oriented else path.sample(t)))
+                if m is not None:
+                    rows = ([ref.p_d], [ref.v_d], [ref.R_d]) if oriented else ([ref.p_d], [ref.v_d])
+                    p, v, *_ = checked_rows(path, np.array([t]), rows, m)
+                    ref = ref._replace(p_d=p[0], v_d=v[0])
+                batch.append(ref)
         except Exception:
             yield from batch
             raise

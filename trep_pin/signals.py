@@ -6,6 +6,9 @@ raises :class:`Stop`, a :class:`KeyboardInterrupt`, so that the control loop
 ends the run as it does on Ctrl-C (the run is kept, marked ``interrupted``)
 and no further run starts.  While a folder's files are written, the signals
 are held back by :func:`deferred` and delivered once the folder is complete.
+A run holds them from its start to its files' end (its judging, its
+convergence check's set-up: a signal there once lost the run whole) but for
+its control loop's steps, :func:`interruptible`, where they stop it at once.
 A signal that is ignored when the command starts (``nohup``, a background
 job's SIGINT) stays ignored.
 
@@ -30,6 +33,7 @@ __all__ = [
     "Stop",
     "deferred",
     "exit_status",
+    "interruptible",
     "interrupted_by",
     "last_signal",
     "signal_name",
@@ -42,6 +46,8 @@ STOP_SIGNALS = tuple(
 )
 
 _received: list[int] = []  # stop signals received under stop_signals(), in order
+_holding: list[Deferred] = []  # the deferred() blocks open, innermost last
+_open: list[bool] = []  # interruptible() blocks open: a held signal raises now
 
 
 class Stop(KeyboardInterrupt):
@@ -170,6 +176,9 @@ def deferred(what: str = "the files") -> Iterator[Deferred]:
         return
 
     def handler(signum, frame):
+        if _open:  # a control loop's steps (interruptible): the run stops now
+            _received.append(signum)
+            raise Stop(signum)
         if not held.pending:
             note = f"trep-pin: {signal_name(signum)}: stopping once {what} are complete\n"
             try:  # os.write: no buffered stream to re-enter from a signal handler
@@ -179,13 +188,40 @@ def deferred(what: str = "the files") -> Iterator[Deferred]:
         held.pending.append(signum)
 
     old = _install(handler)
+    _holding.append(held)
     try:
         yield held
     except BaseException:
+        _holding.remove(held)
         for s, h in old.items():
             signal.signal(s, h)
         raise
+    _holding.remove(held)
     for s, h in old.items():
         signal.signal(s, h)
     if held.pending:
         signal.raise_signal(held.pending[0])
+
+
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """Within a :func:`deferred` block, a block that the stop signals stop at once: a
+    run's control loop, which ends the run as interrupted on the :class:`Stop` raised.
+
+    A signal held before the block (after the run was built, say) is raised at its
+    start, and delivered: the enclosing block does not raise it again.  Outside a
+    :func:`deferred` block (or the main thread) the signals raise anyway: nothing to do.
+    """
+    if not (_holding and _main_thread()):
+        yield
+        return
+    held = _holding[-1]
+    if held.pending:
+        signum = held.pending.pop(0)
+        _received.append(signum)
+        raise Stop(signum)
+    _open.append(True)
+    try:
+        yield
+    finally:
+        _open.pop()

@@ -70,6 +70,28 @@ def check_tree(root: ET.Element, path: Path) -> None:
             )
         parent_of[child] = name
         _check_limit(joint, kind, where)
+        _check_axis(joint, kind, where)
+
+
+def _check_axis(joint: ET.Element, kind: str, where: str) -> None:
+    """A moving joint's ``<axis xyz>``: three finite numbers, not all zero (URDF's default
+    when the element is missing is ``1 0 0``)."""
+    axis = joint.find("axis")
+    if kind in ("fixed", "floating", "planar") or axis is None:
+        return
+    text = axis.get("xyz", "1 0 0")
+    try:
+        xyz = [float(v) for v in text.split()]
+    except ValueError:
+        xyz = []
+    if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
+        raise ModelError(f"{where}: <axis xyz={text!r}>; expected three numbers", field="urdf")
+    if not any(xyz):
+        raise ModelError(
+            f"{where}: <axis xyz={text!r}> has no direction; expected a nonzero axis (its "
+            "length does not matter: it is normalised)",
+            field="urdf",
+        )
 
 
 def _names(root: ET.Element, tag: str, path: Path) -> set[str]:

@@ -24,7 +24,8 @@ import pinocchio as pin
 
 from ..paths import Reference
 from ..resolvers import solve_step
-from ..run import chunk_times, divergence_test, many_rows, references
+from ..run import checked_rows, chunk_times, divergence_test, many_rows, references
+from ..signals import interruptible
 from ..task import ORIENTATION_AXES
 from ..trajectory import Status, Trajectory
 from .guard import guard_rows
@@ -50,7 +51,9 @@ class _Lockstep:
         # its run alone), or the references of its run one by one
         self.many = [many_rows(e.path, mem.oriented) for e in mem.exps]
         self.refs = [
-            None if f is not None else references(e.path, mem.oriented, self.dt, self.steps, CHUNK)
+            None
+            if f is not None
+            else references(e.path, mem.oriented, self.dt, self.steps, CHUNK, e.robot.m)
             for e, f in zip(mem.exps, self.many)
         ]
         self.chunk = np.full(B, -1)  # the chunk of steps each member's arrays hold
@@ -105,7 +108,7 @@ class _Lockstep:
         if many is not None:  # as references() computes them: the same chunks, no objects
             t = chunk_times(start, CHUNK, self.steps, self.dt)
             try:
-                rows = many(t)
+                rows = checked_rows(self.mem.exps[b].path, t, many(t), self.mem.exps[b].robot.m)
             except Exception as exc:  # noqa: BLE001 - raised at the chunk's first step
                 self.pending[b] = exc
                 self.rows[b] = 0
@@ -221,12 +224,13 @@ def run_lockstep(
     wall0 = time.perf_counter()
     i = 0
     try:
-        for i in range(ls.steps):
-            if not ls.active.size:
-                break
-            _step(ls, i)
-            if progress is not None and (i + 1) % progress_every == 0:
-                progress(i + 1, ls.steps)
+        with interruptible():  # as a run's loop alone
+            for i in range(ls.steps):
+                if not ls.active.size:
+                    break
+                _step(ls, i)
+                if progress is not None and (i + 1) % progress_every == 0:
+                    progress(i + 1, ls.steps)
     except KeyboardInterrupt:
         for b in ls.active.tolist():
             ls.ended[b] = (Status.INTERRUPTED, f"interrupted by the user at t = {i * ls.dt:.3f} s")

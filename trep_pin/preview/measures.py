@@ -177,7 +177,7 @@ def _torque_pass(
     stride = max(1, round(1.0 / (PASS_RATE * dt)))
     rows = np.arange(0, len(r.t), stride)
     data = robot.model.createData()  # the robot's own data is left alone
-    dq = np.nan_to_num(r.dq_cmd, nan=0.0)
+    dq = _held_commands(r.dq_cmd)
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
     dq = np.clip(dq, -vmax, vmax)  # what the servo follows
     ddq = np.gradient(dq, dt, axis=0) if len(dq) > 1 else np.zeros_like(dq)
@@ -193,6 +193,19 @@ def _torque_pass(
         s = np.linalg.svd(kin.J, compute_uv=False)
         inv_cond[j] = s[-1] / s[0] if s[0] > 0 else 0.0
     return r.t[rows], tau, tau_g, inv_cond
+
+
+def _held_commands(dq_cmd: np.ndarray) -> np.ndarray:
+    """The commands, a row without one (the final state's, nan) holding the one before: the
+    servo keeps following it.  Taken as zero it would read as the joints stopped within a
+    control period, a torque spike of ``H_m dq / dt`` at the end of a path still moving."""
+    dq = np.array(dq_cmd, dtype=float)
+    have = np.isfinite(dq).all(axis=1)
+    if have.all():
+        return dq
+    last = np.maximum.accumulate(np.where(have, np.arange(len(dq)), -1))
+    held = np.where(last[:, None] >= 0, dq[np.maximum(last, 0)], 0.0)
+    return held
 
 
 def preview_warnings(p: Preview) -> list[PreviewWarning]:

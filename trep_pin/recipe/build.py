@@ -11,7 +11,7 @@ import numpy as np
 from .. import packages
 from ..equilibrium import static_equilibrium
 from ..exceptions import RecipeError, TrepPinError
-from ..experiment import Experiment, Limits, SensorNoise
+from ..experiment import Experiment, Limits, SensorNoise, gain_matrix
 from ..limits import LimitGuard
 from ..mount import mount as mount_robot
 from ..paths import Arc, Hold, Line, OrientationHold, Slerp, TaskPath, rotation_from_rpy
@@ -185,38 +185,12 @@ def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str)
 
 
 def _gain(value, size: int, src: str, key: str, what: str) -> np.ndarray:
-    r"""A gain of eq. (23) or (7) as a ``size`` x ``size`` matrix, symmetric positive semi-definite.
-
-    ``value`` is a scalar, ``size`` diagonal values or a full matrix.  A gain
-    with a negative eigenvalue drives its error up instead of down (``K``),
-    or injects negative damping into the base (``g_b``): refused.
-    """
-    a = to_numbers(value, src, key)
-    if a.ndim == 0:
-        M = np.eye(size) * float(a)
-    elif a.shape == (size,):
-        M = np.diag(a)
-    elif a.shape == (size, size):
-        M = a
-    else:
-        raise RecipeError(
-            src,
-            key,
-            f"expected a scalar, {size} diagonal values or a {size}x{size} matrix, "
-            f"got shape {a.shape}",
-        )
-    scale = max(1.0, float(np.abs(M).max()))
-    if not np.allclose(M, M.T, rtol=0.0, atol=1e-12 * scale):
-        raise RecipeError(src, key, f"expected a symmetric matrix ({what}), got {show(value)}")
-    eig = np.linalg.eigvalsh(M)
-    if eig.min() < -1e-12 * scale:
-        raise RecipeError(
-            src,
-            key,
-            f"expected a positive semi-definite {what} (eigenvalues >= 0), got eigenvalues "
-            f"{[float(f'{e:.4g}') for e in eig]}",
-        )
-    return M
+    """:func:`~trep_pin.experiment.gain_matrix` of the recipe's ``key``, refused naming it."""
+    to_numbers(value, src, key)  # numbers, or refused as a recipe refuses them
+    try:
+        return gain_matrix(value, size, what)
+    except TrepPinError as exc:
+        raise RecipeError(src, key, str(exc)) from None
 
 
 class _Start(NamedTuple):

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 from .. import loading
 from ..exceptions import RecipeError, TrepPinError
-from ..metrics import MetricError, Summary, available_metrics, metric_function
+from ..metrics import MetricError, available_metrics, metric_function, name_taken
 from .values import show
 
 if TYPE_CHECKING:
@@ -37,8 +37,8 @@ def metric_names(recipe: Recipe) -> tuple[str, ...]:
 
 def check_metrics(recipe: Recipe) -> None:
     """``metrics``: strings; registered names or import paths whose file or module
-    exists and defines the function (read, not run); no built-in figure's name and
-    no name twice."""
+    exists and defines the function (read, not run); no name of a built-in figure
+    or of a key of the summary (:func:`~trep_pin.metrics.name_taken`), and no name twice."""
     src, seen = recipe.source, {}
     for i, spec in enumerate(recipe.data.get("metrics") or ()):
         key = f"metrics[{i}]"
@@ -48,8 +48,8 @@ def check_metrics(recipe: Recipe) -> None:
             )
         parts = loading.split_spec(spec)
         name = parts[1] if parts is not None else spec
-        if name in Summary.names():
-            raise RecipeError(src, key, f"{name!r} is a built-in figure of the summary")
+        if why := name_taken(name):
+            raise RecipeError(src, key, why)
         if parts is None and spec not in available_metrics():
             raise RecipeError(
                 src,

@@ -10,6 +10,7 @@ and ``resolver.params`` are checked when the resolver is built
 from __future__ import annotations
 
 import math
+import traceback
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -154,10 +155,22 @@ def build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: bool
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - a user resolver's setup(): SystemExit too
-        raise RecipeError(
-            src, "resolver.name", f"{resolver!r}: setup() failed: {type(exc).__name__}: {exc}"
-        ) from None
+        raise RecipeError(src, "resolver.name", _set_up_failed(resolver, exc)) from None
     return resolver
+
+
+def _set_up_failed(resolver: Resolver, exc: BaseException) -> str:
+    """What a resolver's ``setup()`` or ``reset()`` raised, the method named, and where in
+    its code (the line a traceback would end on)."""
+    method, tb = "setup", exc.__traceback__
+    while tb is not None:
+        frame = tb.tb_frame
+        if frame.f_code.co_name in ("setup", "reset") and frame.f_locals.get("self") is resolver:
+            method = frame.f_code.co_name
+        tb = tb.tb_next
+    last = traceback.extract_tb(exc.__traceback__)[-1]
+    where = f" ({Path(last.filename).name}, line {last.lineno}, in {last.name})"
+    return f"{resolver!r}: {method}() failed: {type(exc).__name__}: {exc}{where}"
 
 
 def check_first_command(recipe: Recipe, exp: Experiment) -> None:

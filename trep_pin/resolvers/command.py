@@ -6,6 +6,13 @@ ask a resolver through :func:`solve_step`, so that a ``solve()`` that returns
 something else than a :class:`~trep_pin.resolvers.Resolution` of ``n`` joint
 velocities and named scalars stops the run with one message, whoever runs it.
 A non-finite command is a command: the loop judges it (the run diverges).
+
+A resolver of one's own is given its arrays read-only (:func:`read_only`): the
+loop records the kinematics and the reference it was given and computes the
+servo's gains from them, so a resolver that changed them in place (``p =
+ref.p_d; p -= kin.p``) would change the record and the physics without a word;
+it raises instead, with a note saying to copy.  The built-in resolvers, which
+change nothing they are given, are spared the cost.
 """
 
 from __future__ import annotations
@@ -17,8 +24,10 @@ from ..kinematics import Kinematics
 from ..paths import Reference
 from .base import Resolution, Resolver
 
-__all__ = ["solve_step"]
+__all__ = ["read_only", "solve_step"]
 
+#: The diagnostic the joint-limit guard records (its task scaling factor): not a resolver's.
+GUARD_DIAGNOSTIC = "limit_scale"
 #: Scalar types a diagnostic may have (``bool`` is an ``int``, ``numpy.float64`` a ``float``).
 _SCALARS = (float, int, np.floating, np.integer)
 
@@ -37,8 +46,17 @@ def solve_step(
         Exception: Whatever ``solve()`` raised; a ``SystemExit`` as a ResolverError (a
             resolver does not end the program: its run fails, its files written).
     """
+    if not _shipped(resolver):
+        ref = read_only(kin, ref, v_ref)
     try:
         res = resolver.solve(kin, v_ref, ref)
+    except ValueError as exc:
+        if "read-only" in str(exc):
+            exc.add_note(
+                "trep-pin: a resolver is given its arrays read-only (the run records them); "
+                "copy one before changing it: p = ref.p_d.copy()"
+            )
+        raise
     except SystemExit as exc:  # sys.exit() in solve(): an error of the run, not an exit
         raise ResolverError(
             f"{_who(resolver)} raised SystemExit({exc.code!r}); a resolver may not end the program"
@@ -49,7 +67,10 @@ def solve_step(
             "(dq, diagnostics)"
         )
     try:
-        dq = np.asarray(res.dq, dtype=float)
+        raw = np.asarray(res.dq)
+        if raw.dtype.kind not in "iuf":  # strings, booleans, complex, objects (None -> nan)
+            raise TypeError(f"got {_short(res.dq)} (dtype {raw.dtype}), expected real numbers")
+        dq = np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ResolverError(
             f"{_who(resolver)} returned a Resolution whose dq is not {n} numbers: {exc}"
@@ -58,11 +79,20 @@ def solve_step(
         raise DimensionError(
             f"resolver {resolver!r} returned a command of shape {dq.shape}, expected ({n},)"
         )
-    diagnostics = res.diagnostics
+    return dq, _checked_diagnostics(resolver, res.diagnostics)
+
+
+def _checked_diagnostics(resolver: Resolver, diagnostics) -> dict:
+    """A Resolution's diagnostics: a dict of real scalars, none named as the guard's."""
     if not isinstance(diagnostics, dict):
         raise ResolverError(
             f"{_who(resolver)} returned diagnostics of type {type(diagnostics).__name__}; expected a "
             "dict of names to numbers"
+        )
+    if GUARD_DIAGNOSTIC in diagnostics:
+        raise ResolverError(
+            f"{_who(resolver)} returned the diagnostic {GUARD_DIAGNOSTIC!r}: the name of the "
+            "joint-limit guard's task scaling factor; give yours another name"
         )
     for key, val in diagnostics.items():
         if not (isinstance(val, _SCALARS) or _real_0d(val)):
@@ -70,7 +100,33 @@ def solve_step(
                 f"{_who(resolver)} returned the diagnostic {key!r} = {_short(val)} "
                 f"({type(val).__name__}); expected a real number"
             )
-    return dq, diagnostics
+    return diagnostics
+
+
+def read_only(kin: Kinematics, ref: Reference, v_ref: np.ndarray) -> Reference:
+    """Make the arrays of ``kin`` and ``v_ref`` read-only in place (the loop's own, made
+    for this step) and return ``ref`` with read-only views of its arrays (a path of one's
+    own may write the next reference into the array it returned)."""
+    for value in kin:
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    v_ref.setflags(write=False)
+    return Reference(*(_view(value) for value in ref))
+
+
+def _view(value):
+    if not isinstance(value, np.ndarray):
+        return value
+    view = value.view()
+    view.setflags(write=False)
+    return view
+
+
+def _shipped(resolver: Resolver) -> bool:
+    """One of trep-pin's resolvers, its ``solve`` its class's: it changes nothing it is given."""
+    return type(resolver).__module__.startswith("trep_pin.resolvers.") and "solve" not in getattr(
+        resolver, "__dict__", ()
+    )
 
 
 def _who(resolver: Resolver) -> str:

@@ -31,7 +31,14 @@ def register_resolver(name: str):
         >>> @register_resolver("my_resolver")
         ... class MyResolver(Resolver):
         ...     def solve(self, kin, v_ref, ref): ...
+
+    Raises:
+        ResolverError: ``name`` is not a name like ``my_resolver`` (a recipe's
+            ``resolver.name`` could not tell it from an import path, a sorted list of
+            names would fail), or the class is not a :class:`Resolver`.
     """
+    if not (isinstance(name, str) and name.isidentifier()):
+        raise ResolverError(f"register_resolver: expected a name like my_resolver, got {name!r}")
 
     def deco(cls):
         if not (isinstance(cls, type) and issubclass(cls, Resolver)):
@@ -82,7 +89,7 @@ def inspect_resolver(spec: str, params: dict | None = None, base_dir: Path | Non
             no ``Class`` in it, or a parameter its ``__init__`` does not take.
     """
     _check_spec(spec)
-    return loading.inspect_user_code(spec, params, base_dir, "resolver", ResolverError)
+    return loading.inspect_user_code(spec, params, base_dir, "resolver", ResolverError, "Resolver")
 
 
 def resolver_class(spec: str | type, base_dir: Path | None = None) -> type[Resolver]:
