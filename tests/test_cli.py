@@ -244,6 +244,43 @@ def test_a_solve_that_returns_no_command_fails_the_run_with_its_files(
     assert (out / "wrong" / "recording.rrd").is_file()
 
 
+@pytest.mark.parametrize("blocker", ["foreign folder", "file"])
+def test_a_run_folder_that_may_not_be_replaced_stops_the_command_before_any_run(
+    tmp_path, capsys, blocker
+):
+    """The second recipe's folder is another's (or a file): refused before the first run,
+    which once ran and was written before the exit status said that nothing was."""
+    first, second = short_recipe(tmp_path, "first"), short_recipe(tmp_path, "second")
+    out = tmp_path / "runs"
+    out.mkdir()
+    if blocker == "file":
+        (out / "second").write_text("mine\n")
+    else:
+        (out / "second").mkdir()
+        (out / "second" / "notes.txt").write_text("mine\n")
+    code = main(["run", str(first), str(second), "--out", str(out)])
+    assert code == (3 if blocker == "file" else 2)
+    assert "second" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["second"]  # the first did not run
+
+
+def test_the_footer_says_whose_convergence_was_not_checked():
+    """A check asked for whose reference run was interrupted checked nothing: the footer
+    says so (it once said nothing, as if every figure had been checked)."""
+    from trep_pin.cli.options import none_checked
+
+    made = {"status": "completed", "convergence": {"converged": True}}
+    off = {"status": "completed", "convergence": {"converged": False}}
+    cut = {"status": "completed", "convergence": {"converged": None}}
+    unasked = {"status": "diverged", "convergence": None}
+    failed = {"status": "failed", "convergence": None}
+    assert none_checked([made, off, failed]) is None
+    assert none_checked([made, cut]).startswith("convergence not checked for 1 of 2 run(s)")
+    assert none_checked([cut]).startswith("convergence not checked for 1 of 1 run(s)")
+    assert "--check-convergence" in none_checked([unasked, failed])
+    assert "nothing to check" in none_checked([failed])
+
+
 def test_a_run_that_fails_at_its_first_step_shows_no_figures_and_keeps_its_files(tmp_path, capsys):
     """A resolver that refuses its first command: no step recorded, so no figure — the
     table shows ``-`` where ``run`` and ``compare`` have none (``run`` once raised a
@@ -259,7 +296,7 @@ def test_a_run_that_fails_at_its_first_step_shows_no_figures_and_keeps_its_files
     row = next(line for line in captured.out.splitlines() if line.startswith("| refuses |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[2] == "failed" and cells[3] == "0.00"
-    assert cells[4:8] == ["-"] * 4 and cells[9] == "-", row
+    assert cells[4:10] == ["-"] * 6, row  # the AS sign changes too: no row to count in
     assert "no command here" in captured.err
     nothing = "convergence not checked: no run completed or diverged (nothing to check)"
     assert captured.out.splitlines()[-1] == nothing  # not: pass --check-convergence
@@ -380,21 +417,19 @@ def test_module_entry_point(tmp_path):
     assert "Pinv()" in r.stdout
 
 
-def test_run_deflection_scale_reaches_the_recording(tmp_path, monkeypatch, capsys):
-    import trep_pin.recording
+def test_run_deflection_scale_reaches_the_recording(tmp_path, capsys):
+    import rerun as rr
 
-    seen = []
-    real = trep_pin.recording.write_recording
-
-    def spy(*args, **kwargs):
-        seen.append(kwargs.get("deflection_scale"))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(trep_pin.recording, "write_recording", spy)
     recipe = short_recipe(tmp_path, "scaled")
     out = tmp_path / "runs"
     assert main(["run", str(recipe), "--out", str(out), "--deflection-scale", "20"]) == 0
-    assert seen == [20.0]
+    store = rr.chunk.RrdReader(out / "scaled" / "recording.rrd").store()
+    scales = [
+        chunk.to_record_batch().column("deflection_scale").to_pylist()
+        for chunk in store.stream().to_chunks()
+        if str(chunk.entity_path) == "/__properties/run"
+    ]
+    assert scales == [[[20.0]]]
     summary = json.loads((out / "scaled" / "summary.json").read_text())
     assert summary["deflection_unit"] == "m"
     with pytest.raises(SystemExit):
@@ -499,7 +534,8 @@ def test_two_recipes_warnings_from_one_line_are_both_shown(tmp_path):
 def test_check_reads_a_resolver_file_without_running_it_and_says_so(tmp_path, capsys):
     (tmp_path / "mine.py").write_text(
         "raise SystemExit('check must not run this file')\n"
-        "class Mine:\n"
+        "from trep_pin import Resolver\n"
+        "class Mine(Resolver):\n"
         "    def __init__(self, beta=1.0):\n"
         "        self.beta = beta\n"
     )
@@ -514,13 +550,15 @@ def test_check_reads_a_resolver_file_without_running_it_and_says_so(tmp_path, ca
 
 
 @pytest.mark.parametrize(
-    ("bases", "refused"), [("Resolver", True), ("", True), ("object", True), ("Mine", False)]
+    ("bases", "refused"),
+    [("Resolver", "params"), ("", "base"), ("object", "base"), ("Mine", None)],
 )
 def test_check_refuses_parameters_a_resolver_without_init_does_not_take(
     tmp_path, capsys, bases, refused
 ):
     """A Resolver subclass with no __init__ of its own takes no parameters: check said
-    'ok' for params run refuses. A base the file's reading cannot see into is left to run."""
+    'ok' for params run refuses; a class with no base is no Resolver at all, which run
+    refuses too. A base the file's reading cannot see into is left to run."""
     (tmp_path / "noinit.py").write_text(
         "from trep_pin import Resolver\n"
         f"class NoInit({bases}):\n"
@@ -531,11 +569,16 @@ def test_check_refuses_parameters_a_resolver_without_init_does_not_take(
         tmp_path, "noinit", resolver={"name": "noinit.py:NoInit", "params": {"beta": 2}}
     )
     assert main(["check", str(recipe)]) == (2 if refused else 0)
-    if refused:
-        err = capsys.readouterr().err
+    err = capsys.readouterr().err
+    if refused == "params":
         assert "resolver.params: resolver 'noinit.py:NoInit' has no parameter 'beta'" in err
+    if refused == "base":
+        assert "resolver.name: resolver 'noinit.py:NoInit': class 'NoInit' of" in err
+        assert "has no base class; expected a subclass of trep_pin.Resolver" in err
+        assert main(["run", str(recipe), "--out", str(tmp_path / "out")]) == 2  # as run says
+        assert "is not a subclass of trep_pin.Resolver" in capsys.readouterr().err
     without = short_recipe(tmp_path, "plain", resolver={"name": "noinit.py:NoInit"})
-    assert main(["check", str(without)]) == 0
+    assert main(["check", str(without)]) == (2 if refused == "base" else 0)
 
 
 def test_help_says_that_a_recipe_naming_a_python_file_runs_it(capsys):
@@ -660,7 +703,9 @@ print(" ".join(m for m in ("numpy", "pinocchio", "rerun", "matplotlib", "yourdfp
     ("argv", "expected"),
     [
         (["--help"], ""),  # the parsers of every command, none of the heavy libraries
-        (["run", "{recipe}", "--out", "{out}"], "numpy pinocchio rerun"),  # no figure, no mesh
+        # no figure, no mesh; Rerun in the process forked to write the recording
+        (["run", "{recipe}", "--out", "{out}"], "numpy pinocchio"),
+        (["run", "{recipe}", "--out", "{out}", "--no-recording"], "numpy pinocchio"),
     ],
 )
 def test_a_command_imports_only_the_libraries_it_uses(tmp_path, argv, expected):
@@ -675,6 +720,19 @@ def test_a_command_imports_only_the_libraries_it_uses(tmp_path, argv, expected):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split("\n")[-2] == expected
+    if "--out" in argv and "--no-recording" not in argv:  # the recording is there all the same
+        assert (tmp_path / "run" / data["name"] / "recording.rrd").stat().st_size > 0
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "sweep", "singularities", "report"])
+def test_an_out_folder_utf8_cannot_write_is_refused_before_any_run(tmp_path, capsys, command):
+    """A byte that is not UTF-8 in --out (as the shell passes $'cmp\\xff'): compare and
+    report once ran every run, then failed naming the recording or report, nothing kept."""
+    recipe = [] if command == "report" else [str(short_recipe(tmp_path, "short"))]
+    with pytest.raises(SystemExit) as info:
+        main([command, *recipe, "--out", str(tmp_path / "cmp\udcff")])
+    assert info.value.code == 2
+    assert "argument --out: expected a folder name in UTF-8" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("command", ["run", "compare", "sweep", "singularities", "report"])

@@ -190,6 +190,54 @@ def test_a_signal_during_the_simulation_writes_what_was_recorded(tmp_path, sig, 
     assert_alone(folder.parent, "a")  # b never started
 
 
+@pytest.mark.parametrize(
+    "fault, status, checked",
+    [
+        ("trep_pin.run:_Run.record_final_state:before:SIGINT", 130, False),  # the loop just ended
+        ("trep_pin.job:run_summary:before:SIGINT", 130, False),  # judging the run
+        ("trep_pin.job:run_summary:before:SIGINT,SIGINT", 130, False),  # twice
+        ("trep_pin.job:convergence_of:before:SIGTERM", 143, True),  # before the reference run
+        ("trep_pin.job:write_run_files:before:SIGINT", 130, False),  # the files not begun
+    ],
+)
+def test_a_signal_between_the_loop_and_the_files_keeps_the_run(tmp_path, fault, status, checked):
+    """A stop signal after the run's loop ended, before its files were begun: once raised
+    there, it left no folder (the run lost, exit 130); it is held until the folder is
+    written, the run kept whole, and no further run starts."""
+    folder, _ = old_run(tmp_path)
+    first, second = recipe(tmp_path, "a"), recipe(tmp_path, "b")
+    extra = ["--check-convergence"] if checked else []
+    proc = trep_pin(tmp_path, "run", first, second, "--out", folder.parent, *extra, fault=fault)
+    assert proc.returncode == status, proc.stderr
+    summary = assert_complete_run(folder, first, recording=True)
+    assert summary["status"] == "completed" and summary["steps"] == 51
+    if checked:  # the reference run, held back from its start, checked nothing
+        assert summary["convergence"]["converged"] is None
+        assert summary["convergence"]["status"] == ["completed", "interrupted"]
+    assert "Traceback" not in proc.stderr
+    assert_alone(folder.parent, "a")  # b never started
+
+
+def test_a_signal_that_python_dropped_still_gives_the_signals_exit_status(
+    tmp_path, monkeypatch, capsys
+):
+    """A stop signal raised where Python drops the exception (a garbage collector's
+    callback during a report's figures): the command ran on and once exited 0."""
+    import trep_pin.cli.check as check
+
+    def swallowing(args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)  # the handler runs here and raises
+        except KeyboardInterrupt:
+            pass  # as Python's "Exception ignored in ..." does
+        return 0
+
+    monkeypatch.setattr(check, "cmd_check", swallowing)
+    assert main(["check", str(recipe(tmp_path, "a"))]) == 143
+    assert "SIGTERM came where it could not stop the command" in capsys.readouterr().err
+
+
 def test_sigkill_during_the_simulation_leaves_the_earlier_run(tmp_path):
     folder, before = old_run(tmp_path)
     path = recipe(tmp_path, "a", step=10, signals=["SIGKILL"])
@@ -508,6 +556,23 @@ def test_compare_stopped_by_sigterm_keeps_the_runs_so_far(tmp_path):
     assert "INTERRUPTED - stopped by SIGTERM" in proc.stdout
 
 
+def test_compare_stopped_between_two_runs_keeps_the_first(tmp_path):
+    """SIGINT as the first run is judged (its loop ended): once it left no comparison,
+    the finished run lost; the comparison of the first run is written, the second not
+    started."""
+    path = recipe(tmp_path, "c")
+    out = tmp_path / "cmp"
+    fault = "trep_pin.job:run_summary:before:SIGINT"
+    proc = trep_pin(tmp_path, "compare", path, "--resolvers", "pinv,pinv_sc", "--out", out,
+                    cwd=tmp_path, fault=fault)  # fmt: skip
+    assert proc.returncode == 130, proc.stderr
+    assert set(os.listdir(out)) == {COMPARE_MARKER, *COMPARE_FILES}
+    with (out / "comparison.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["status"], r["steps"]) for r in rows] == [("completed", "51")]
+    assert "Traceback" not in proc.stderr
+
+
 def test_compare_killed_while_writing_keeps_the_earlier_comparison(tmp_path):
     path = recipe(tmp_path, "c", duration=0.02)
     out = tmp_path / "cmp"
@@ -554,6 +619,27 @@ def test_sweep_stopped_by_sigterm_then_resumed_after_sweep_json_was_torn(tmp_pat
     assert json.loads((out / "sweep.json").read_text())["definition"] == plan.definition
     assert len(lines(out / "results.jsonl")) == 4
     assert not (out / ".results.incomplete.csv").exists()
+
+
+def test_sweep_stopped_before_its_tables_writes_them(tmp_path):
+    """SIGINT once the points are in, before the tables are begun (after the last point
+    was collected, say): once it left results.jsonl without results.csv (a rerun made
+    them); the tables are written, the exit status 130."""
+    from test_sweep import SMALL, Inline, recipe_file
+
+    from trep_pin.sweep import plan_sweep, run_sweep
+
+    path = recipe_file(tmp_path, SMALL)
+    out = tmp_path / "swp"
+    run_sweep(plan_sweep(load_recipe(path)), out, Inline(), progress=False, figure=False)
+    (out / "results.csv").unlink()  # the points finished, their table not yet written
+    proc = trep_pin(tmp_path, "sweep", path, "--out", out,
+                    fault="trep_pin.sweep.driver:_write_outputs:before:SIGINT")  # fmt: skip
+    assert proc.returncode == 130, proc.stderr
+    with (out / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4 and all(r["status"] == "completed" for r in rows)
+    assert "stopping once the sweep's tables are complete" in proc.stderr
 
 
 def test_sweep_killed_while_writing_its_table(tmp_path):

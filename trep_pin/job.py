@@ -12,16 +12,15 @@ Whatever happens in the loop (completion, divergence, Ctrl-C or SIGTERM, an
 error in a resolver), the files are written with what was recorded, and
 ``summary.json`` says how the run ended; an error is raised again after.
 
-The folder is written whole (:class:`~trep_pin.folders.OutputFolder`):
-locked while it is written, its files go to ``<name>.incomplete`` and
-replace an earlier run in one rename once complete, with SIGINT and SIGTERM
-held back meanwhile (:func:`~trep_pin.signals.deferred`).  An earlier run
-is therefore kept until the new one is complete: a recipe that fails to
-build, a write error or a kill leaves it as it was.
+The folder is written whole (:class:`~trep_pin.folders.OutputFolder`, locked,
+into ``<name>.incomplete``, swapped into place once complete), the stop signals
+held back but in the control loop (:func:`~trep_pin.signals.deferred`): an
+earlier run is kept until the new one is complete.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import time
 from collections.abc import Callable, Sequence
@@ -41,6 +40,7 @@ from .folders import OutputFolder
 from .metrics import summarize
 from .outputs import run_folder, write_csv, write_summary
 from .recipe import Recipe, build_experiment, load_recipe
+from .recording_process import RecordingProcess, forked_writer
 from .run import simulate
 from .signals import deferred, interrupted_by, last_signal
 from .trajectory import Status, Trajectory
@@ -196,6 +196,7 @@ def run_recipe(
     check_convergence: bool | None = None,
     reference_progress: Callable[[int, int], None] | None = None,
     experiment: Experiment | None = None,
+    recording_process: bool = False,
 ) -> JobResult:
     """Run a validated recipe (:func:`simulate_recipe`) and write ``<out_root>/<name>/``.
 
@@ -207,12 +208,19 @@ def run_recipe(
             view (default: automatic, see :func:`trep_pin.recording.write_recording`).
         experiment, progress, check_convergence, reference_progress: As
             :func:`simulate_recipe` takes them.
+        recording_process: Write ``recording.rrd`` in a process forked before
+            the run, which imports Rerun while the run simulates
+            (:class:`~trep_pin.recording_process.RecordingProcess`; ``trep-pin
+            run`` does); the same file, the parent writing it where the child
+            cannot.
 
     Raises:
         FolderInUse: Another process is writing the run folder.
         WriteError: A file could not be written (the earlier run is kept).
         TrepPinError: The folder exists and no run wrote it, or the recipe
             does not build.
+        Exception: What the run's code raised (a resolver's error), once the run
+            folder, with what the run recorded, is written (``trajectory`` on it).
     """
     t_start = time.perf_counter()
     out_dir = Path(out_root) / recipe.name
@@ -221,29 +229,43 @@ def run_recipe(
         exp = build_experiment(recipe) if experiment is None else experiment
         with folder.writing("recipe.yaml") as path:
             path.write_text(recipe.text)
-        run = simulate_recipe(
-            recipe,
-            exp,
-            progress=progress,
-            check_convergence=check_convergence,
-            reference_progress=reference_progress,
-            keep_failed=True,
-        )
-        if run.error is not None:  # its files written, then its error raised
-            with deferred("the files of the run"):
-                write_run_files(folder, run, **files)
-                folder.commit()
-            if hasattr(run.error, "add_note"):  # Python >= 3.11
-                run.error.add_note(f"trep-pin: what the run recorded is in {out_dir}/")
-            raise run.error
-        stop = run.stop_signal
-        try:
-            with deferred("the files of the run"):
-                summary = write_run_files(folder, run, **files)
-                replaced = folder.commit()
-        except KeyboardInterrupt as exc:  # held back until the folder was complete
-            stop = stop or getattr(exc, "signum", signal.SIGINT)
+        wanted = recipe.data["output"]["recording"] if recording is None else recording
+        with forked_writer(exp, wanted and recording_process) as files["worker"]:
+            run, summary, replaced, stop = _run_and_write(
+                folder, recipe, exp, files, progress, check_convergence, reference_progress
+            )
     return JobResult(out_dir, summary, run.trajectory, exp, replaced, stop)
+
+
+def _run_and_write(folder, recipe, exp, files, progress, check, reference) -> tuple:
+    """:func:`simulate_recipe`, the run's files, the folder swapped into place: the run, its
+    summary, whether an earlier run was replaced, the stop signal.  The stop signals are
+    held throughout but in the control loops (:func:`~trep_pin.signals.interruptible`): one
+    as a loop ended once lost the run.  A run its code stopped: its error raised once its
+    files are written (a signal held meanwhile raised instead: the command stops)."""
+    stop, summary, replaced, run = None, None, False, None
+    try:
+        with deferred("the files of the run"):
+            run = simulate_recipe(
+                recipe,
+                exp,
+                progress=progress,
+                check_convergence=check,
+                reference_progress=reference,
+                keep_failed=True,
+            )
+            stop = run.stop_signal
+            summary = write_run_files(folder, run, **files)
+            replaced = folder.commit()
+    except KeyboardInterrupt as exc:  # held back until the folder was complete
+        if run is None or run.error is not None or summary is None:
+            raise
+        stop = stop or getattr(exc, "signum", signal.SIGINT)
+    if run.error is not None:  # its files written, then its error raised
+        if hasattr(run.error, "add_note"):  # Python >= 3.11
+            run.error.add_note(f"trep-pin: what the run recorded is in {folder.given}/")
+        raise run.error
+    return run, summary, replaced, stop
 
 
 def convergence_of(
@@ -332,34 +354,43 @@ def write_run_files(
     t_start: float,
     recording: bool | None = None,
     deflection_scale: float | None = None,
+    worker: RecordingProcess | None = None,
 ) -> dict:
     """The files of a run into ``folder``, whatever way it ended; returns the summary written.
 
     ``timeseries.csv`` and ``recording.rrd`` as the recipe's ``output`` says
     (``recording`` given: that instead), then ``summary.json``: the run's
     summary with ``wall_time_s`` (since ``t_start``, a
-    :func:`time.perf_counter` time) and ``realtime_factor``.
+    :func:`time.perf_counter` time) and ``realtime_factor``.  With a
+    ``worker`` forked before the run, it writes the recording while the CSV
+    is written here (where it cannot, it is written here after the CSV).
     """
     recipe, exp, tr = run.recipe, run.experiment, run.trajectory
     summary = dict(run.summary)
     out = recipe.data["output"]
+    options = {
+        "deflection_scale": deflection_scale,
+        "warnings": summary["warnings"],
+        "convergence": summary["convergence"],
+    }
+    wanted = out["recording"] if recording is None else recording
+    name = "recording.rrd"
+    sent = (
+        wanted and worker is not None and worker.send(folder.tmp / name, tr, recipe.text, **options)
+    )
     if out["csv"]:
         with folder.writing("timeseries.csv") as path:
             write_csv(path, tr)
-    if out["recording"] if recording is None else recording:
-        from .recording import write_recording
-
+    if wanted:
         # Rerun's file writer reports a failed write (a full disk) as a RuntimeError
-        with folder.writing("recording.rrd", (RuntimeError,), hold_log=True) as path:
-            write_recording(
-                path,
-                tr,
-                exp,
-                recipe.text,
-                deflection_scale=deflection_scale,
-                warnings=summary["warnings"],
-                convergence=summary["convergence"],
-            )
+        with folder.writing(name, (RuntimeError,), hold_log=True) as path:
+            log = worker.result() if sent else None
+            if log is None:  # no child, or it did not write it: written here
+                from .recording import write_recording
+
+                write_recording(path, tr, exp, recipe.text, **options)
+            elif log:  # what Rerun printed in the child, held as it would be here
+                os.write(2, log.encode("utf-8", "replace"))
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["realtime_factor"] = (
         summary["t_end"] / summary["wall_time_s"] if summary["wall_time_s"] else None

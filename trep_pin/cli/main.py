@@ -11,7 +11,7 @@ import warnings
 from .. import report, singularities, sweep
 from ..exceptions import TrepPinError
 from ..folders import WriteError
-from ..signals import exit_status, signal_name, stop_signals
+from ..signals import exit_status, last_signal, signal_name, stop_signals
 from . import check, compare, preview, resolvers, run, view
 
 EXIT_FAILED = 1  # a run stopped by an error in the code (files written); sweep points that failed
@@ -115,6 +115,21 @@ class _PipeGuard:
         return getattr(self._stream, name)
 
 
+def _swallowed(status: int) -> int:
+    """The exit status of a command that ended well though a stop signal came: one raised
+    where Python drops what is raised (a garbage collector's callback, in a figure's
+    drawing) ran the command to its end; it says so and exits as stopped by it."""
+    signum = last_signal()
+    if status != 0 or signum is None:
+        return status
+    print(
+        f"trep-pin: {signal_name(signum)} came where it could not stop the command, which "
+        "ran to its end: its files are complete",
+        file=sys.stderr,
+    )
+    return exit_status(signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     """The ``trep-pin`` command; returns its exit status (see :mod:`trep_pin.cli`)."""
     formatwarning, warnings.formatwarning = warnings.formatwarning, _CommandWarnings()
@@ -123,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with stop_signals():  # SIGTERM and SIGHUP stop a run as Ctrl-C does
             args = build_parser().parse_args(argv)
-            return args.func(args)
+            status = args.func(args)
+        return _swallowed(status)
     except WriteError as exc:
         print(f"trep-pin: error: {exc}", file=sys.stderr)
         return EXIT_WRITE_ERROR

@@ -75,16 +75,27 @@ def unchecked(summary: dict) -> str | None:
 
 
 def none_checked(rows: list[dict]) -> str | None:
-    """The footer line saying that no run's convergence was checked, or None.
+    """The footer line saying which runs' convergence was not checked, or None (every run
+    that can be was).
 
     Only a run that completed or diverged is checked (:func:`trep_pin.job.judge_run`):
-    where none did, the check was not missing, so the line does not ask for it."""
+    where none did, the check was not missing, so the line does not ask for it; a check
+    asked for whose reference run did not finish (interrupted, failed) checked nothing."""
     from ..convergence import CHECKED_STATUSES  # here: --help does not import it
 
-    if any(row.get("convergence") is not None for row in rows):
-        return None
-    if not any(row["status"] in CHECKED_STATUSES for row in rows):
+    checkable = [row for row in rows if row["status"] in CHECKED_STATUSES]
+    if not checkable:
         return "convergence not checked: no run completed or diverged (nothing to check)"
+    unchecked_rows = [
+        row for row in checkable if (row.get("convergence") or {}).get("converged") is None
+    ]
+    if not unchecked_rows:
+        return None
+    if any(row.get("convergence") is not None for row in rows):
+        return (
+            f"convergence not checked for {len(unchecked_rows)} of {len(checkable)} run(s): "
+            "their reference runs did not finish (see above); their figures are unchecked"
+        )
     return (
         "convergence not checked: --check-convergence runs each again with a reference "
         "integration (5-40x its time)"

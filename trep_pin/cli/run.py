@@ -49,6 +49,16 @@ def build_all(paths: list[Path]) -> list[tuple[Recipe, Experiment]]:
     return build_recipes(paths)
 
 
+def check_folders(out: Path, recipes: list[Recipe]) -> None:
+    """Every run folder the recipes will write, checked before the first run: one that may
+    not be replaced (another command's, not empty, a file) once stopped the command after
+    the runs before it were written, its exit status saying that nothing was."""
+    from ..outputs import run_folder
+
+    for recipe in recipes:
+        run_folder(Path(out) / recipe.name).check()
+
+
 def run_one(recipe: Recipe, exp: Experiment, args: argparse.Namespace) -> JobResult:
     """One built recipe into its run folder, with a progress bar (and one for the reference)."""
     from ..job import run_recipe
@@ -73,6 +83,7 @@ def run_one(recipe: Recipe, exp: Experiment, args: argparse.Namespace) -> JobRes
             check_convergence=convergence_flag(args),
             reference_progress=reference,
             experiment=exp,
+            recording_process=True,  # Rerun imported by a child while the run simulates
         )
     finally:
         bars[-1].done()
@@ -100,7 +111,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     rows, errors = [], []
     status = 0
-    for recipe, exp in build_all(args.recipes):
+    built = build_all(args.recipes)
+    check_folders(args.out, [recipe for recipe, _ in built])
+    for recipe, exp in built:
         try:
             res = run_one(recipe, exp, args)
         except Exception as exc:  # a run stopped by its code's error: kept, the next runs

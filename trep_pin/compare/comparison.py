@@ -13,7 +13,7 @@ from ..experiment import Experiment
 from ..folders import COMPARE_MARKER, OutputFolder
 from ..job import RecipeRun, simulate_recipe
 from ..recipe import Recipe
-from ..signals import deferred
+from ..signals import Deferred, deferred
 from .labels import run_labels
 from .specs import build_compared
 from .writers import write_files
@@ -107,18 +107,33 @@ def compare(
         title = names.pop() if len(names) == 1 else ""
     out_dir = Path(out_dir)
     with compare_folder(out_dir) as folder:
-        runs = run_each(recipes, experiments, labels, progress, check_convergence)
-        rows = [{"run": label, **run.summary} for label, run in zip(labels, runs)]
-        done = [(label, run.trajectory, run.experiment) for label, run in zip(labels, runs)]
-        stop = runs[-1].stop_signal
-        try:
-            with deferred("the files of the comparison"):
-                write_files(folder, rows, done, recipes, title, deflection_scale)
-                replaced = folder.commit()
-        except KeyboardInterrupt as exc:  # held back until the folder was complete
-            stop = stop or getattr(exc, "signum", signal.SIGINT)
+        runs, rows, replaced, stop = _run_and_write(
+            folder, recipes, experiments, labels, progress, check_convergence,
+            lambda rows, done: write_files(folder, rows, done, recipes, title, deflection_scale),
+        )  # fmt: skip
     errors = tuple(run.error for run in runs if run.error is not None)
     return CompareResult(out_dir, rows, replaced, stop, errors)
+
+
+def _run_and_write(folder, recipes, experiments, labels, progress, check, write) -> tuple:
+    """:func:`run_each`, then ``write(rows, done)`` and the folder swapped into place: the
+    runs, their rows, whether an earlier comparison was replaced, the stop signal.  The
+    signals are held throughout but in the runs' loops: one between two runs keeps them."""
+    stop, replaced, written = None, False, False
+    try:
+        with deferred("the files of the comparison") as held:
+            runs = run_each(recipes, experiments, labels, progress, check, held)
+            rows = [{"run": label, **run.summary} for label, run in zip(labels, runs)]
+            write(
+                rows, [(label, run.trajectory, run.experiment) for label, run in zip(labels, runs)]
+            )
+            stop = runs[-1].stop_signal
+            replaced, written = folder.commit(), True
+    except KeyboardInterrupt as exc:  # held back until the folder was complete
+        if not written:
+            raise
+        stop = stop or getattr(exc, "signum", signal.SIGINT)
+    return runs, rows, replaced, stop
 
 
 def run_each(
@@ -127,13 +142,18 @@ def run_each(
     labels: Sequence[str],
     progress: Callable[[str, int, int], None] | None = None,
     check_convergence: bool | None = None,
+    held: Deferred | None = None,
 ) -> list[RecipeRun]:
     """The built recipes run one after the other (:func:`trep_pin.job.simulate_recipe`),
-    until one is interrupted (Ctrl-C, SIGTERM; in its convergence check too): the runs so
-    far.  A run stopped by an error of its code is judged as it ended (``failed``), the
-    error its :attr:`~trep_pin.job.RecipeRun.error`, and the next runs run."""
+    until one is interrupted (Ctrl-C, SIGTERM; in its convergence check too), or a signal
+    is ``held`` (by the :func:`~trep_pin.signals.deferred` block around, after a run's
+    loop): the runs so far.  A run stopped by an error of its code is judged as it ended
+    (``failed``), the error its :attr:`~trep_pin.job.RecipeRun.error`, and the next runs
+    run."""
     runs = []
     for recipe, exp, label in zip(recipes, experiments, labels):
+        if runs and held is not None and held.pending:  # no further run starts
+            break
         step = None if progress is None else (lambda i, n, label=label: progress(label, i, n))
         ref = None if progress is None else (
             lambda i, n, label=label: progress(f"{label} (reference)", i, n)

@@ -80,7 +80,14 @@ def check_target(path: Path | str) -> Path:
 
 def folder_argument(text: str) -> Path:
     """An ``--out`` folder of the command line (an ``argparse`` type): not an empty name,
-    which would be the current folder, unsaid."""
+    which would be the current folder, unsaid, and one that UTF-8 can write (recordings
+    and reports store it, and failed to at their very end, the runs lost)."""
     if not text.strip():
         raise argparse.ArgumentTypeError(f"expected a folder, got {text!r}")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise argparse.ArgumentTypeError(
+            f"expected a folder name in UTF-8, got {text!r} (a byte that is not UTF-8)"
+        ) from None
     return Path(text)

@@ -76,7 +76,7 @@ def _write_fd2(text: str) -> None:
 
 
 @contextlib.contextmanager
-def _held_stderr() -> Iterator[list[str]]:
+def held_stderr() -> Iterator[list[str]]:
     """File descriptor 2 goes to memory in the block; yields ``[text]``, filled at the end."""
     log = [""]
     with contextlib.suppress(OSError, ValueError, AttributeError):
@@ -213,6 +213,12 @@ class OutputFolder:
             self.notes.append(note)
             warnings.warn(note, stacklevel=3)
 
+    def check(self) -> bool:
+        """Raise as entering the block would where the target may not be replaced (not a
+        folder, a link, a folder of another kind): a command checks every folder it will
+        write before it runs anything.  True if it holds an earlier folder of this kind."""
+        return self._check()
+
     def _check(self) -> bool:
         """Raise unless the target may be replaced; True if it holds an earlier folder."""
         t, given = self.target, self.given
@@ -270,7 +276,7 @@ class OutputFolder:
         """
         failed = None
         try:
-            with _held_stderr() if hold_log else contextlib.nullcontext([""]) as log:
+            with held_stderr() if hold_log else contextlib.nullcontext([""]) as log:
                 try:
                     yield self.tmp / name
                 except (OSError, *errors) as exc:

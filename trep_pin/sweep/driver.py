@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..folders import atomic_file
-from ..signals import deferred, signal_name
+from ..signals import deferred, interruptible, signal_name
 from .backends import make_backend
 from .figure import plot_sweep
 from .plan import SweepPlan, sort_key
@@ -123,17 +123,25 @@ def _run(plan, store, backend, workers, ray_address, restart, progress, figure, 
     )
     feed = _Feed(plan, store, prog, todo, dict(done), batch)
     t0 = time.perf_counter()
-    if not todo and be is not None:
-        be.close()
-    if todo:
-        feed.run(be if be is not None else _backend(backend, workers, ray_address))
-    if prog and not feed.interrupted:
-        prog.close()
-    wall = time.perf_counter() - t0
-    ordered = sorted(
-        feed.rows.values(), key=lambda r: [sort_key(r["parameters"][k]) for k in plan.parameters]
-    )
-    files, late = _write_outputs(ordered, plan, store.folder, figure)
+    files, late, wall = [], None, 0.0
+    try:  # the signals held but where points are collected (_Feed.run): none is lost
+        with deferred("the sweep's tables"):
+            if not todo and be is not None:
+                be.close()
+            if todo:
+                feed.run(be if be is not None else _backend(backend, workers, ray_address))
+            if prog and not feed.interrupted:
+                prog.close()
+            wall = time.perf_counter() - t0
+            ordered = sorted(
+                feed.rows.values(),
+                key=lambda r: [sort_key(r["parameters"][k]) for k in plan.parameters],
+            )
+            files = _write_outputs(ordered, plan, store.folder, figure)
+    except KeyboardInterrupt as exc:  # held back until the files were complete
+        if not files:
+            raise
+        late = getattr(exc, "signum", signal.SIGINT)
     new = feed.new
     return SweepOutcome(
         rows=ordered,
@@ -197,11 +205,12 @@ class _Feed:
         self.per = self._per_task()
         try:
             try:
-                while self.todo or self.inflight:
-                    self._submit()
-                    self._collect(self.be.wait(list(self.inflight), 0.5))
-                    if self.prog:
-                        self.prog.update()
+                with interruptible():  # here a stop signal stops the sweep at once
+                    while self.todo or self.inflight:
+                        self._submit()
+                        self._collect(self.be.wait(list(self.inflight), 0.5))
+                        if self.prog:
+                            self.prog.update()
             except KeyboardInterrupt as exc:
                 self._stop(exc)
         finally:
@@ -295,8 +304,9 @@ class _Feed:
             file=sys.stderr,
         )
         try:
-            while self.inflight:
-                self._collect(self.be.wait(list(self.inflight), 0.5), quiet=True)
+            with interruptible():  # a second signal abandons them
+                while self.inflight:
+                    self._collect(self.be.wait(list(self.inflight), 0.5), quiet=True)
         except KeyboardInterrupt:
             self.be.cancel(list(self.inflight), force=True)
             self.be.close(abandon=True)
@@ -310,21 +320,12 @@ def _category(module: str, name: str) -> type[Warning]:
     return cls if isinstance(cls, type) and issubclass(cls, Warning) else UserWarning
 
 
-def _write_outputs(
-    rows: list[dict], plan: SweepPlan, folder: Path, figure: bool
-) -> tuple[list[Path], int | None]:
-    """The tables and ``sweep.png``, a stop signal held back until they are complete.
-
-    Returns:
-        ``(files, signal)``: the files written and the signal that came meanwhile, or None.
-    """
-    try:
-        with deferred("the sweep's tables"):
-            files = write_tables(rows, plan, folder)
-            if figure and rows:
-                with atomic_file(folder / "sweep.png") as tmp:
-                    plot_sweep(rows, plan, tmp)
-                files.append(folder / "sweep.png")
-    except KeyboardInterrupt as exc:  # held back until the files were complete
-        return files, getattr(exc, "signum", signal.SIGINT)
-    return files, None
+def _write_outputs(rows: list[dict], plan: SweepPlan, folder: Path, figure: bool) -> list[Path]:
+    """The tables and ``sweep.png`` (the caller holds the stop signals back meanwhile);
+    returns the files written."""
+    files = write_tables(rows, plan, folder)
+    if figure and rows:
+        with atomic_file(folder / "sweep.png") as tmp:
+            plot_sweep(rows, plan, tmp)
+        files.append(folder / "sweep.png")
+    return files
