@@ -69,7 +69,8 @@ def simulate(
     (``failed`` set, ``reason`` saying what happened).
 
     The trajectory has one row per control step plus a last row with the
-    final state (its command is nan).
+    final state (its command is nan); a failed run's ends at the last step it
+    completed (the state of the step that raised is not recorded).
 
     Args:
         exp: The experiment.
