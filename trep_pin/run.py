@@ -68,9 +68,8 @@ def simulate(
     with the trajectory recorded so far attached as ``exc.trajectory``
     (``failed`` set, ``reason`` saying what happened).
 
-    The trajectory has one row per control step plus a last row with the
-    final state (its command is nan); a failed run's ends at the last step it
-    completed (the state of the step that raised is not recorded).
+    The trajectory has one row per control step plus a last row with the final
+    state (its command is nan); a failed run's ends at the last step it completed.
 
     Args:
         exp: The experiment.
