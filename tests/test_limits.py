@@ -640,3 +640,40 @@ def test_the_one_direction_null_space_solve_is_quadprog_s():
         assert np.all(y >= lo - 1e-12) and np.all(y <= hi + 1e-12), seed
         kinds["free" if np.isclose(z, a / (g3 + delta), rtol=1e-12) else "bound"] += 1
     assert min(kinds.values()) >= 3, kinds
+
+
+def test_a_resolver_that_calls_the_guard_itself_is_warned_as_the_loops_guard_warns():
+    """A resolver of one's own that keeps its command within the guard's bounds (as the
+    README shows: guard.enforce in solve) sends the same commands as pinv_sc cut by the
+    run's guard; the run was clean (the run's guard changed nothing), the other warned
+    command_saturated. Both are warned now: the command is on the bound either way."""
+    from trep_pin import build_experiment, load_recipe, simulate
+    from trep_pin.job import run_warnings
+    from trep_pin.resolvers import PinvSC
+
+    class SelfGuarded(PinvSC):
+        def setup(self, robot, control_period, gains):
+            super().setup(robot, control_period, gains)
+            self.own_guard = LimitGuard().for_robot(robot)
+
+        def solve(self, kin, v_ref, ref):
+            res = super().solve(kin, v_ref, ref)
+            return Resolution(self.own_guard.enforce(kin, res.dq).dq, res.diagnostics)
+
+    recipe = load_recipe(ROOT / "recipes" / "trep_r_pinv_sc.yaml").with_overrides(
+        {"robot.joint_limits": {"joint1": [-2.967, 2.967]}, "path.duration": 2.0,
+         "simulation.duration": 2.5}
+    )  # fmt: skip
+    cut = build_experiment(recipe)
+    own = build_experiment(recipe)
+    own.resolver = SelfGuarded(mode="damped", lam=3e-5)
+    tr_cut, tr_own = simulate(cut), simulate(own)
+    np.testing.assert_array_equal(tr_own.dq_cmd, tr_cut.dq_cmd)
+    assert tr_cut.limited.any() and not tr_own.limited.any()  # the run's guard: idle here
+    warned = [
+        {w.code: w.figures for w in run_warnings(e, t)} for e, t in ((cut, tr_cut), (own, tr_own))
+    ]
+    # the run's guard changed every joint's command (it scales the task), the joint on its
+    # bound is the same one, as often
+    cut_fraction = warned[0]["command_saturated"]["fraction"]
+    assert warned[1]["command_saturated"]["fraction"] == {"joint3": cut_fraction["joint3"]}

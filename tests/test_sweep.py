@@ -825,7 +825,8 @@ def test_the_figures_title_says_whether_each_run_was_checked_for_convergence(
 
 
 @pytest.mark.parametrize(("exclude", "said"), [("all", "clean completed runs"),
-                                               ("none", "completed runs")])  # fmt: skip
+                                               ("none", "completed runs"),
+                                               (["tracking_lost"], "completed runs without tracking_lost")])  # fmt: skip
 def test_the_heat_maps_cells_say_which_runs_they_are_the_minimum_of(
     tmp_path, monkeypatch, exclude, said
 ):
@@ -844,6 +845,25 @@ def test_the_heat_maps_cells_say_which_runs_they_are_the_minimum_of(
     )
     plot_sweep(fake_rows(plan), plan, tmp_path / "sweep.png")
     assert f"(each cell: minimum over gains.K, {said})" in titles[0].replace("\n", " ")
+
+
+def test_a_minimum_with_warnings_let_through_says_so(tmp_path, capsys):
+    """A sweep that excludes only tracking_lost: its minimum may carry other warnings
+    (saturated, not converged); the line and the star's label say them, the minimum once
+    read as a clean one."""
+    from trep_pin.sweep.cli import print_outcome
+
+    sweep = {"mode": "grid", "parameters": {"gains.g_b": {"values": [5.0, 10.0]}},
+             "exclude_warnings": ["tracking_lost"]}  # fmt: skip
+    recipe = load_recipe(recipe_file(tmp_path, sweep))
+    plan = plan_sweep(recipe)
+    rows = fake_rows(plan)
+    rows[0].update(status="completed", warnings=["command_saturated", "not_converged"])
+    rows[1].update(status="completed", warnings=["tracking_lost"])  # excluded: not the minimum
+    print_outcome(recipe, plan, rows)
+    out = capsys.readouterr().out
+    assert "(not clean: command_saturated, not_converged)" in out
+    assert "lowest rms_xi_last_2s: 0.0001 at gains.g_b = 5" in out
 
 
 # ------------------------------------------------------------- masses, noise

@@ -558,8 +558,33 @@ def test_command_at_a_slow_limit_and_a_joint_without_one(robot):
     assert codes(tr) == []
     tr.dq_cmd[:1000, 0] = 0.5
     (w,) = assess(tr)
-    assert w.message == "command at the velocity limit: joint1 50 % of steps"
+    assert w.message == (
+        "command at its limit (the velocity limit, or the joint-limit guard's bound): "
+        "joint1 50 % of steps"
+    )
     assert w.figures["fraction"] == {"joint1": pytest.approx(0.5)}
+
+
+def test_a_command_on_the_guards_bound_is_saturated_whoever_put_it_there(robot):
+    """A joint near its limit, its command exactly the guard's bound there (as the QP's
+    constraints or a resolver calling the guard leave it, the guard changing nothing):
+    saturated with the run's guard, as a command the guard cut is; not without a guard,
+    nor a command just inside the bound."""
+    from trep_pin.limits import LimitGuard
+
+    guard = LimitGuard().for_robot(robot)
+    tr = quiet(robot)
+    tr.q[:, 2] = robot.q_max[2] - 0.01  # 10 mrad from its upper limit
+    lb, ub = guard.bounds(tr.q[0])
+    assert 0.0 < ub[2] < robot.dq_max[2]  # the position's bound, tighter than the speed's
+    tr.dq_cmd[:-1] = 0.0
+    tr.dq_cmd[:300, 2] = ub[2]  # 15 % of the steps on the bound
+    assert codes(tr) == []  # no guard: no bound to be on
+    (w,) = assess(tr, guard=guard)
+    assert w.code == "command_saturated"
+    assert w.figures["fraction"] == {"joint3": pytest.approx(0.15)}
+    tr.dq_cmd[:300, 2] = ub[2] * (1.0 - 1e-5)  # inside it, by more than the solver's tolerance
+    assert assess(tr, guard=guard) == []
 
 
 def test_command_fraction_of_a_run_with_one_command(robot):

@@ -310,7 +310,7 @@ def run_warnings(
 ) -> list[RunWarning]:
     """:func:`trep_pin.validity.assess` with the experiment's thresholds, and
     ``not_converged`` from a convergence check."""
-    warnings = assess(tr, exp.validity)
+    warnings = assess(tr, exp.validity, exp.limit_guard)
     not_converged = convergence.warning() if convergence is not None else None
     if not_converged is not None:
         warnings.append(not_converged)

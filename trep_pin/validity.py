@@ -17,8 +17,11 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        ``limit_band``, or pressed into its end stop): the
                        motion was the limit's, not the resolver's; seconds
                        per joint
-``command_saturated``  the command sent to a joint was at its velocity limit
-                       (or cut there by the joint-limit guard) in more than
+``command_saturated``  the command sent to a joint was at its velocity limit,
+                       cut by the joint-limit guard, or on one of the
+                       guard's bounds near a position limit whoever put it
+                       there (the QP's constraints, a resolver that calls
+                       the guard itself) in more than
                        ``saturation_fraction`` of the steps; fraction per
                        joint
 ``torque_saturated``   a joint's servo torque was at its effort limit in
@@ -164,7 +167,7 @@ def _per_joint(names, values, keep) -> dict:
     return {j: float(v) for j, v, k in zip(names, values, keep) if k}
 
 
-def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
+def assess(tr, criteria: ValidityCriteria | None = None, guard=None) -> list[RunWarning]:
     """The warnings of a recorded run (see the module docstring).
 
     Args:
@@ -172,6 +175,9 @@ def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
             ``dq_cmd``, the errors, the per-step ``torque_saturated``,
             ``in_contact`` and ``limited`` flags where recorded).
         criteria: The thresholds (default: :class:`ValidityCriteria`).
+        guard: The run's joint-limit guard (:class:`~trep_pin.limits.LimitGuard`,
+            bound to the robot), if any: a command on one of its bounds at the
+            recorded ``q`` counts as saturated, whoever put it there.
     """
     c = criteria or ValidityCriteria()
     out: list[RunWarning] = []
@@ -180,7 +186,7 @@ def assess(tr, criteria: ValidityCriteria | None = None) -> list[RunWarning]:
     dt = float(tr.t[1] - tr.t[0])
     out += _tracking(tr, c, dt)
     out += _joint_limit(tr, c, dt)
-    out += _command_saturated(tr, c)
+    out += _command_saturated(tr, c, guard)
     out += _torque_saturated(tr, c)
     out += _base_unresolved(tr, dt)
     return out
@@ -214,8 +220,9 @@ def _joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
     ]
 
 
-def _command_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
-    """``command_saturated``: commands at the velocity limit (or cut to it by the limit guard)."""
+def _command_saturated(tr, c: ValidityCriteria, guard=None) -> list[RunWarning]:
+    """``command_saturated``: commands at the velocity limit, cut by the limit guard, or on
+    one of its bounds (the same bounds at the recorded ``q`` as the guard computed)."""
     robot = tr.robot
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
     cmd = tr.dq_cmd[: tr.count]
@@ -225,6 +232,8 @@ def _command_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
     limited = getattr(tr, "limited", None)
     if limited is not None and limited.shape == at_speed.shape:
         at_speed |= limited
+    if guard is not None and getattr(guard, "limits", None) is not None:
+        at_speed |= _on_bounds(guard, tr.q[: tr.count], cmd)
     at_speed &= finite[:, None]
     n_cmd = max(int(finite.sum()), 1)
     frac = at_speed.sum(axis=0) / n_cmd
@@ -234,7 +243,7 @@ def _command_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
     return [
         RunWarning(
             "command_saturated",
-            "command at the velocity limit: "
+            "command at its limit (the velocity limit, or the joint-limit guard's bound): "
             + ", ".join(
                 f"{j} {100 * f:.3g} % of steps"
                 for j, f, k in zip(robot.arm_joints, frac, keep)
@@ -243,6 +252,16 @@ def _command_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
             {"fraction": _per_joint(robot.arm_joints, frac, keep)},
         )
     ]
+
+
+def _on_bounds(guard, q: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+    """Per step and joint: the command on a bound of ``guard`` at ``q`` (to 1e-7 of the
+    bound, at least 1e-7 rad/s: a QP's solution sits there to its solver's tolerance)."""
+    lb, ub = guard.bounds(q)
+    with np.errstate(invalid="ignore"):
+        on_upper = ub - cmd <= 1e-7 * np.maximum(np.abs(ub), 1.0)
+        on_lower = cmd - lb <= 1e-7 * np.maximum(np.abs(lb), 1.0)
+    return (on_upper & np.isfinite(ub)) | (on_lower & np.isfinite(lb))
 
 
 def _torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:

@@ -90,7 +90,7 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
     was checked."""
     from ..recipe.sweep_section import excluded_warnings
     from .plan import format_parameters
-    from .store import lowest_row, status_counts
+    from .store import lowest_row, not_clean, status_counts
 
     exclude = excluded_warnings(plan.sweep)
     n = status_counts(rows, exclude)
@@ -101,7 +101,7 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
     best = lowest_row(rows, plan.metric, exclude)
     if best is not None:
         where = format_parameters(best["parameters"])
-        print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}")
+        print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}{not_clean(best)}")
         if not recipe.data["validity"]["convergence"]["check"]:
             print(
                 "  convergence not checked: validity.convergence.check: true in the recipe "

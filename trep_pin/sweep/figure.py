@@ -8,12 +8,23 @@ from pathlib import Path
 import numpy as np
 
 from ..recipe.sweep_section import excluded_warnings
+from ..validity import WARNING_CODES
 from .axes import FigureAxis
 from .plan import SweepPlan, format_parameters
-from .store import clean_rows, is_warned, lowest_row, status_counts
+from .store import clean_rows, is_warned, lowest_row, not_clean, status_counts
 
 #: Characters of a line of the title (fontsize 10) and of the legend (9) across the figure.
 _TITLE_WIDTH, _LEGEND_WIDTH = 100, 105
+
+
+def _runs_shown(exclude: frozenset[str]) -> str:
+    """Which completed runs a cell's minimum is over: the clean ones where every warning is
+    excluded, else those without the excluded ones (the others are in it, warned)."""
+    if set(WARNING_CODES) <= exclude:
+        return "clean completed runs"
+    if exclude:
+        return f"completed runs without {', '.join(c for c in WARNING_CODES if c in exclude)}"
+    return "completed runs"
 
 
 def _wrapped(text: str, width: int) -> str:
@@ -156,7 +167,7 @@ class _SweepFigure:
             self.star(x.at(self.best), y.at(self.best))
         ax.set_xlim(x.edges[0], x.edges[-1])
         ax.set_ylim(y.edges[0], y.edges[-1])
-        runs = "clean completed runs" if self.exclude else "completed runs"  # as the star
+        runs = _runs_shown(self.exclude)  # as the star
         agg = f"\n(each cell: minimum over {', '.join(others)}, {runs})" if others else ""
         return f"{m} over {x.key} × {y.key}{agg}"
 
@@ -188,7 +199,7 @@ class _SweepFigure:
             (star,) = ax.plot([], [], "*", color="gold", mec="k", ms=12, ls="none")
             where = format_parameters(self.best["parameters"])
             unit = f" {self.unit}" if self.unit else ""
-            label = f"minimum {self.best[self.metric]:.3g}{unit} at {where}"
+            label = f"minimum {self.best[self.metric]:.3g}{unit} at {where}{not_clean(self.best)}"
             star.set_label(_wrapped(label, _LEGEND_WIDTH))
             self.legend.append(star)
         if self.legend:

@@ -66,6 +66,13 @@ def clean_rows(rows: list[dict], metric: str, exclude: frozenset[str] = frozense
     ]
 
 
+def not_clean(row: dict) -> str:
+    """``" (not clean: <codes>)"`` for a row with warnings that a sweep's
+    ``exclude_warnings`` let through (its minimum is shown with them), else ``""``."""
+    codes = row.get("warnings") or []
+    return f" (not clean: {', '.join(codes)})" if codes else ""
+
+
 def lowest_row(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> dict | None:
     """The clean completed row (no warning among ``exclude``) with the lowest ``metric``."""
     ok = clean_rows(rows, metric, exclude)
