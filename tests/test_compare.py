@@ -255,9 +255,13 @@ def test_diverged_run_is_kept_and_marked(tmp_path):
     markdown = (res.out_dir / "comparison.md").read_text()
     assert f"- **trep_r_pinv_sc (2)**: {bad['reason']}" in markdown
     assert "| trep_r_pinv_sc (2) | trep_r_pinv_sc | PinvSC damped | diverged |" in markdown
-    rows, _ = _read_back(res.out_dir / "comparison.rrd")
+    rows, names = _read_back(res.out_dir / "comparison.rrd")
     assert rows["/runs/trep_r_pinv_sc/plots/base_deflection"] == _plotted(STEPS)
     assert rows["/runs/trep_r_pinv_sc_2/plots/base_deflection"] == _plotted(bad["steps"])
+    # the viewer says which run diverged and when, where it shows its series
+    stopped = f"trep_r_pinv_sc (2) (diverged at {bad['t_end']:.3g} s)"
+    assert names["/runs/trep_r_pinv_sc_2/plots/base_deflection"] == [stopped]
+    assert names["/runs/trep_r_pinv_sc/plots/base_deflection"] == ["trep_r_pinv_sc"]
     assert bad["steps"] < STEPS
     assert (res.out_dir / "compare.png").stat().st_size > 0
     assert "\nConvergence not checked (`--check-convergence`).\n" in markdown
@@ -574,3 +578,33 @@ def test_table_says_mrad_for_rotational_bases():
     assert tilt.deflection_unit == "m, rad"
     trep_r = build_experiment(load_recipe(RECIPES / "trep_r_pinv.yaml")).robot
     assert trep_r.deflection_unit == "m"
+
+
+def test_a_comparisons_deflection_factor_fits_its_diverged_run_too(tmp_path):
+    """The 3D view's one factor is the smallest of every run's: taken over the completed
+    runs only, a diverged run's 50 mm swing was drawn x5, its stand torn from its foot."""
+    import copy
+
+    from trep_pin.recording import RecordedRun, write_comparison_recording
+    from trep_pin.recording.framing import auto_deflection_scale, workspace_box
+    from trep_pin.trajectory import Status
+
+    exp = build_experiment(_short("trep_r_pinv_sc"))
+    calm = simulate(exp)
+    wild = copy.deepcopy(calm)
+    wild.xi = calm.xi * 40.0  # a swing 40 times as large, as before a divergence
+    wild.xi_eq = calm.xi_eq * 40.0
+    wild.end(Status.DIVERGED, "base deflection beyond its limit")
+    factors = [auto_deflection_scale(tr, workspace_box(tr, exp)) for tr in (calm, wild)]
+    assert factors[1] < factors[0]
+    runs = [RecordedRun("calm", "calm", calm, exp), RecordedRun("wild", "wild", wild, exp)]
+    write_comparison_recording(tmp_path / "c.rrd", runs, "table")
+    texts = [
+        str(v)
+        for chunk in rr.chunk.RrdReader(tmp_path / "c.rrd").store().stream().to_chunks()
+        if str(chunk.entity_path) == "/docs/comparison"
+        for v in chunk.to_record_batch().column("TextDocument:text").to_pylist()
+    ]
+    scale = factors[1]
+    shown = "drawn to scale (×1)" if scale == 1.0 else f"drawn **×{scale:g}**"
+    assert any(shown in t for t in texts), texts

@@ -338,6 +338,7 @@ def test_camera_looks_at_a_flat_workspace_from_above(paper_run):
     eye = orbit_eye(lo, hi, (0.0, -0.6, 2.0))
     centre = 0.5 * (lo + hi)
     radius = 0.5 * float(np.linalg.norm((hi - lo)[:2]))  # the horizontal half-diagonal
+    radius *= 1.15  # with room at the view's edges (the tip was cut at its top)
     (position,) = eye.position.as_arrow_array().to_pylist()
     np.testing.assert_allclose(position, centre + radius * np.array([0.0, -0.6, 2.0]), atol=1e-6)
     assert not is_flat((np.zeros(3), np.array([0.6, 0.6, 0.7])))
@@ -598,3 +599,27 @@ def test_a_link_and_a_joint_of_one_name_are_drawn_at_the_link(run, tmp_path):
     runs = [RecordedRun("a", "a", renamed, exp), RecordedRun("b", "b", renamed, exp)]
     write_comparison_recording(tmp_path / "comparison.rrd", runs, name="tip")
     assert (tmp_path / "comparison.rrd").stat().st_size > 0
+
+
+def test_a_two_coordinate_bases_peak_is_the_summarys_norm(tmp_path):
+    """The planar 4R's base deflects along x and y: the status tab gave the peaks per
+    coordinate only (1 mm, 0.808 mm) where the summary's max |Δξ| is the norm's (1.26 mm)."""
+    from trep_pin.metrics import summarize
+
+    exp = build_experiment(
+        load_recipe(RECIPES / "planar_4r_pinv_sc.yaml").with_overrides({"simulation.duration": 0.3})
+    )
+    tr = simulate(exp)
+    path = tmp_path / "p4r.rrd"
+    write_recording(path, tr, exp)
+    texts = [
+        v
+        for chunk in rr.chunk.RrdReader(path).store().stream().to_chunks()
+        if str(chunk.entity_path) == "/docs/status"
+        for v in chunk.to_record_batch().column("TextDocument:text").to_pylist()
+    ]
+    norm = summarize(tr).max_abs_xi * 1e3
+    per = np.max(np.abs(tr.dxi), axis=0) * 1e3
+    assert norm > per.max()  # the norm is not a coordinate's peak
+    assert any(f"max |Δξ|: {norm:.3g} mm (the norm; per coordinate: base_x {per[0]:.3g} mm" in str(t)
+               for t in texts), texts  # fmt: skip

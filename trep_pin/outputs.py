@@ -184,6 +184,20 @@ def figure_label(label: str, summary: dict) -> str:
     return f"{label}\n(not clean: {', '.join(codes)})"
 
 
+def recording_label(label: str, summary: dict) -> str:
+    """A run's label in a comparison recording's 3D view and plots, on one line: ``label``,
+    with ``(diverged at 6.08 s)``, ``(failed before its first step)``, ... for a run that
+    stopped early, ``(not clean: <codes>)`` for one that completed with warnings (the
+    viewer showed a failed run's frozen robot and a diverged run's peak under its bare
+    name)."""
+    codes = ", ".join(dict.fromkeys(w["code"] for w in summary.get("warnings") or ()))
+    if summary["status"] == "completed":
+        return f"{label} (not clean: {codes})" if codes else label
+    if not summary.get("steps"):
+        return f"{label} ({summary['status']} before its first step)"
+    return f"{label} ({summary['status']} at {summary['t_end']:.3g} s)"
+
+
 def convergence_note(summaries: list[dict]) -> str:
     """The line a figure of these runs carries on their convergence: ``convergence not
     checked (--check-convergence)``, ``convergence checked against a reference integration``

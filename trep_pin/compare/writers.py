@@ -14,6 +14,7 @@ from ..outputs import (
     csv_cell,
     figure_label,
     figures_table,
+    recording_label,
     summary_table,
     unchecked_footnote,
     warning_lines,
@@ -48,8 +49,8 @@ def write_files(
         write_csv(path, rows)
     keys = entity_keys([label for label, _, _ in done])
     recorded = [
-        RecordedRun(label, key, tr, exp, recipe.text)
-        for (label, tr, exp), key, recipe in zip(done, keys, recipes)
+        RecordedRun(recording_label(label, row), key, tr, exp, recipe.text)
+        for (label, tr, exp), key, recipe, row in zip(done, keys, recipes, rows)
     ]
     # Rerun's file writer reports a failed write (a full disk) as a RuntimeError
     with folder.writing("comparison.rrd", (RuntimeError,), hold_log=True) as path:

@@ -83,9 +83,12 @@ def _status_text(
     if tr.t.shape[0]:
         dxi = np.max(np.abs(tr.dxi), axis=0) * 1e3
         units = joint_units(r, r.base_joints, "milli")
+        each = ", ".join(f"{b} {v:.3g} {u}" for b, v, u in zip(r.base_joints, dxi, units))
+        if len(units) > 1 and len(set(units)) == 1:  # the summary's figure: the norm's peak
+            norm = float(np.nanmax(np.linalg.norm(tr.dxi, axis=1))) * 1e3
+            each = f"{norm:.3g} {units[0]} (the norm; per coordinate: {each})"
         lines += [
-            "- max |Δξ|: "
-            + ", ".join(f"{b} {v:.3g} {u}" for b, v, u in zip(r.base_joints, dxi, units)),
+            f"- max |Δξ|: {each}",
             f"- max tracking error: {np.nanmax(tr.e_track) * 1e3:.3g} mm",
         ]
     t_end = tr.t[-1] if tr.t.shape[0] else 0.0

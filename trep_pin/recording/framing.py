@@ -138,14 +138,21 @@ def is_flat(box: tuple[np.ndarray, np.ndarray]) -> bool:
     return bool(size[2] <= 0.1 * float(np.max(size[:2])))
 
 
+#: The camera this much farther from the box's centre than its half-diagonal (x its
+#: direction): room around the box at the view's edges.
+FRAME_MARGIN = 1.15
+
+
 def orbit_eye(lo: np.ndarray, hi: np.ndarray, direction: Sequence[float]) -> rrb.EyeControls3D:
     """Camera looking at the centre of the box (lo, hi), z up.
 
-    It stands at ``direction`` times the box's half-diagonal (at least 5 cm)
-    from the centre; for a flat box (height 0) the horizontal half-diagonal.
+    It stands at ``direction`` times the box's half-diagonal (at least 5 cm),
+    and a :data:`FRAME_MARGIN` more, from the centre; for a flat box (height 0)
+    the horizontal half-diagonal.  Without the margin the view cut the tip off
+    at its top edge where the arm reached the box's corner.
     """
     centre = 0.5 * (lo + hi)
-    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)
+    radius = FRAME_MARGIN * max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)
     return rrb.EyeControls3D(
         kind=rrb.Eye3DKind.Orbital,
         position=centre + radius * np.asarray(direction, dtype=float),

@@ -105,8 +105,8 @@ def write_comparison_recording(
         deflection_scale: One factor on every run's base deflection in the 3D
             view (:func:`~trep_pin.recording.motion.shown_base`); ``None``: the
             smallest of the runs' automatic factors
-            (:func:`~trep_pin.recording.framing.auto_deflection_scale`, over the
-            completed runs if any), stated in the 3D view's name and the
+            (:func:`~trep_pin.recording.framing.auto_deflection_scale`, every run's,
+            a diverged one's too), stated in the 3D view's name and the
             comparison tab.
 
     Raises:
@@ -174,9 +174,10 @@ def _colour_key(runs: Sequence[RecordedRun]) -> str:
 
 
 def _common_deflection_scale(runs: Sequence[RecordedRun], boxes: Sequence[Box]) -> float:
-    """The smallest automatic factor of the completed runs (of all runs if none completed)."""
-    framed = [i for i, run in enumerate(runs) if run.trajectory.completed] or range(len(runs))
-    factors = [auto_deflection_scale(runs[i].trajectory, boxes[i]) for i in framed]
+    """The smallest automatic factor of the runs, a diverged one's too: taken over the
+    completed runs only, a diverged run's swing was drawn 5 times its 50 mm, its stand
+    torn from its foot, its arm 10 cm off its own tip's path."""
+    factors = [auto_deflection_scale(run.trajectory, box) for run, box in zip(runs, boxes)]
     return min(factors, default=1.0)
 
 
