@@ -244,7 +244,7 @@ def test_a_solve_that_returns_no_command_fails_the_run_with_its_files(
     assert (out / "wrong" / "recording.rrd").is_file()
 
 
-@pytest.mark.parametrize("blocker", ["foreign folder", "file"])
+@pytest.mark.parametrize("blocker", ["foreign folder", "file", "locked"])
 def test_a_run_folder_that_may_not_be_replaced_stops_the_command_before_any_run(
     tmp_path, capsys, blocker
 ):
@@ -253,15 +253,24 @@ def test_a_run_folder_that_may_not_be_replaced_stops_the_command_before_any_run(
     first, second = short_recipe(tmp_path, "first"), short_recipe(tmp_path, "second")
     out = tmp_path / "runs"
     out.mkdir()
+    lock = None
     if blocker == "file":
         (out / "second").write_text("mine\n")
+    elif blocker == "locked":  # another process writing it (this one, by another lock)
+        from trep_pin.folders import FolderLock
+
+        lock = FolderLock(out / "second", "trep-pin run").acquire()
     else:
         (out / "second").mkdir()
         (out / "second" / "notes.txt").write_text("mine\n")
-    code = main(["run", str(first), str(second), "--out", str(out)])
+    try:
+        code = main(["run", str(first), str(second), "--out", str(out)])
+    finally:
+        if lock is not None:
+            lock.release()
     assert code == (3 if blocker == "file" else 2)
     assert "second" in capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == ["second"]  # the first did not run
+    assert "first" not in [p.name for p in out.iterdir()]  # the first did not run
 
 
 def test_the_footer_says_whose_convergence_was_not_checked():

@@ -218,6 +218,73 @@ def test_a_signal_between_the_loop_and_the_files_keeps_the_run(tmp_path, fault, 
     assert_alone(folder.parent, "a")  # b never started
 
 
+FORK_HOOK = """
+import os, signal, sys, time
+from trep_pin.cli import main
+
+def hook():  # in the parent, right after a fork: where a raised Stop is dropped by Python
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.2)  # the handler would run here
+
+os.register_at_fork(after_in_parent=hook)
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_signal_as_the_recording_process_forks_stops_the_command(tmp_path):
+    """A stop signal that came while trep-pin run forked its recording process ran in
+    Python's at-fork hooks, which drop what is raised: the run and every recipe after it
+    ran on. The signals are blocked around the fork and delivered after it."""
+    first, second = recipe(tmp_path, "a"), recipe(tmp_path, "b")
+    (tmp_path / "hooked.py").write_text(FORK_HOOK)
+    out = tmp_path / "runs"
+    proc = subprocess.run(
+        [sys.executable, str(tmp_path / "hooked.py"), "run", str(first), str(second),
+         "--out", str(out)],
+        env=ENV, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 130, proc.stdout + proc.stderr
+    assert "Exception ignored" not in proc.stderr
+    assert not (out / "b").exists()  # no further run started
+
+
+SWALLOWING = """
+import os, signal, time
+from trep_pin import Resolution, Resolver
+from trep_pin.resolvers import pinv_apply
+
+class Swallowing(Resolver):
+    \"\"\"The pseudoinverse; at step 10 a SIGTERM is raised in it and dropped (as Python
+    drops what a garbage collector's callback raises).\"\"\"
+
+    def solve(self, kin, v_ref, ref):
+        if round(ref.t * 1000) == 10:
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)
+            except KeyboardInterrupt:
+                pass
+        return Resolution(pinv_apply(kin.J, v_ref))
+"""
+
+
+def test_a_signal_dropped_in_a_run_starts_no_further_run(tmp_path):
+    """A stop signal raised where Python dropped it: the run goes on to its end, its files
+    written, and no further run starts (the recipes after it once ran to their ends)."""
+    (tmp_path / "swallowing.py").write_text(SWALLOWING)
+    first = recipe(tmp_path, "a")
+    data = yaml.safe_load(first.read_text())
+    data["resolver"] = {"name": "swallowing.py:Swallowing"}
+    first.write_text(yaml.safe_dump(data))
+    second = recipe(tmp_path, "b")
+    out = tmp_path / "runs"
+    proc = trep_pin(tmp_path, "run", first, second, "--out", out, "--no-recording")
+    assert proc.returncode == 143, proc.stdout + proc.stderr
+    assert "SIGTERM came where it could not stop the run" in proc.stdout
+    assert json.loads((out / "a" / "summary.json").read_text())["status"] == "completed"
+    assert not (out / "b").exists()
+
+
 def test_a_signal_that_python_dropped_still_gives_the_signals_exit_status(
     tmp_path, monkeypatch, capsys
 ):

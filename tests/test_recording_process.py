@@ -152,3 +152,61 @@ def test_a_warning_of_the_childs_write_is_issued_in_the_parent(recipe, tmp_path,
             assert worker.result() == ""
     assert len(caught) == 1 and caught[0].filename == __file__
     assert (tmp_path / "child.rrd").stat().st_size > 0
+
+
+def test_a_stopped_child_does_not_hold_a_command_that_was_asked_to_stop(
+    ran, recipe, tmp_path, monkeypatch
+):
+    """The child stopped (SIGSTOP) after it took the job: once a stop signal is held the
+    parent waits SIGNAL_GRACE for it, then writes the recording itself (it waited forever;
+    only SIGKILL ended the command, the run lost)."""
+    import time
+
+    import trep_pin.recording_process as rp
+    from trep_pin.signals import deferred
+
+    monkeypatch.setattr(rp, "SIGNAL_GRACE", 0.3)
+    exp, _, tr = ran
+    worker = RecordingProcess.start(exp)
+    with pytest.raises(KeyboardInterrupt):
+        with deferred("the files of the test"):
+            assert worker.send(tmp_path / "child.rrd", tr, recipe.text, **OPTIONS)
+            os.kill(worker.pid, signal.SIGSTOP)
+            os.kill(os.getpid(), signal.SIGINT)  # held until the block ends
+            t0 = time.monotonic()
+            assert worker.result() is None  # not written by the child: the parent's to do
+            assert time.monotonic() - t0 < 5.0
+            worker.close()
+    assert _gone(worker.pid)
+
+
+def _links(pid: int) -> list[str]:
+    out = []
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            out.append(os.readlink(f"/proc/{pid}/fd/{fd}"))
+        except OSError:
+            pass
+    return out
+
+
+def test_the_child_holds_no_descriptor_of_the_parents_but_its_pipes(recipe, tmp_path):
+    """A run folder's lock held by the parent: its inherited copy in the child outlived a
+    killed parent and refused the next run as 'being written'. The child closes it at once
+    (within 5 s here: before it is ready)."""
+    import time
+
+    from trep_pin.folders import FolderLock
+
+    lock = FolderLock(tmp_path / "run", "trep-pin run").acquire()
+    try:
+        assert any(t.endswith(".run.lock") for t in _links(os.getpid()))
+        worker = RecordingProcess.start(build_experiment(recipe))
+        end = time.monotonic() + 5.0
+        while any(t.endswith(".run.lock") for t in _links(worker.pid)):
+            assert time.monotonic() < end, _links(worker.pid)
+            time.sleep(0.01)
+        worker.close()
+        assert _gone(worker.pid)
+    finally:
+        lock.release()

@@ -13,9 +13,15 @@ Where the child cannot do it — no ``fork`` (not Linux), not the main
 thread, its import or its write failed, it died or did not answer — the
 parent writes the recording itself, as it would without a child: the file
 is the same either way, and so is an error (the parent's own write raises
-it).  The child ignores the stop signals (the parent holds them back while
-it writes the files, :func:`trep_pin.signals.deferred`) and leaves when the
-parent closes its pipe.
+it).  The parent waits for the child at most :data:`READY_TIMEOUT` to be
+ready and :data:`WRITE_TIMEOUT` to write, and :data:`SIGNAL_GRACE` once a
+stop signal is held (a stopped or hung child does not hold the command).
+The stop signals are blocked while it forks (a signal raised in Python's
+at-fork hooks was dropped, the next runs run); the child ignores them (the
+parent holds them back while it writes the files,
+:func:`trep_pin.signals.deferred`), closes what it inherited but its pipes
+(the run folder's lock among them: it outlived a killed parent), dies with
+its parent and leaves when the parent closes its pipe.
 """
 
 from __future__ import annotations
@@ -28,11 +34,14 @@ import signal
 import struct
 import sys
 import threading
+import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from .signals import held
 
 if TYPE_CHECKING:
     from .experiment import Experiment
@@ -41,7 +50,11 @@ if TYPE_CHECKING:
 __all__ = ["RecordingProcess", "forked_writer"]
 
 #: Longest wait [s] for the child to have imported Rerun once the parent needs it.
-READY_TIMEOUT = 60.0
+READY_TIMEOUT = 30.0
+#: Longest wait [s] for the child's write (a recording of an hour takes about 30 s).
+WRITE_TIMEOUT = 600.0
+#: Longest wait [s] for the child once a stop signal is held (it writes in about 0.1 s).
+SIGNAL_GRACE = 3.0
 _READY, _WRITTEN, _FAILED = b"R", b"W", b"F"
 _LENGTH = struct.Struct("<Q")
 _STOP_SIGNALS = tuple(
@@ -79,29 +92,41 @@ class RecordingProcess:
             return None
         job_r, job_w = os.pipe()
         ans_r, ans_w = os.pipe()
+        parent = os.getpid()
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
         try:
             pid = os.fork()
         except OSError:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
             for fd in (job_r, job_w, ans_r, ans_w):
                 os.close(fd)
             return None
         if pid == 0:  # the child: never returns
             code = 1
             try:
-                os.close(job_w)
-                os.close(ans_r)
+                for signum in _STOP_SIGNALS:
+                    signal.signal(signum, signal.SIG_IGN)
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+                _detach(parent, (job_r, ans_w))
                 _serve(exp, job_r, ans_w)
                 code = 0
             finally:
                 os._exit(code)
         os.close(job_r)
         os.close(ans_w)
-        return cls(pid, job_w, ans_r, exp.robot)
+        worker = cls(pid, job_w, ans_r, exp.robot)
+        try:  # a stop signal that came meanwhile is raised here
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        except BaseException:
+            worker.close()
+            raise
+        return worker
 
     def send(self, path: Path, tr: Trajectory, recipe_text: str | None, **options) -> bool:
         """Give the child the recording to write: ``write_recording(path, tr, exp,
         recipe_text, **options)``.  False if it cannot take it (then write it here)."""
         if self._jobs < 0 or not _wait_for(self._answers, _READY, READY_TIMEOUT):
+            self.close()  # not ready: it hangs, or it died
             return False
         robot = self._robot
 
@@ -128,6 +153,9 @@ class RecordingProcess:
         if not self._sent:
             return None
         self._sent = False
+        if not _readable(self._answers, WRITE_TIMEOUT):
+            self.close()  # stopped, hung, or the user asked to stop: written here
+            return None
         try:
             head = _read_exactly(self._answers, 1 + _LENGTH.size)
             self._answered = head is not None
@@ -176,10 +204,32 @@ def forked_writer(exp: Experiment, wanted: bool = True) -> Iterator[RecordingPro
             worker.close()
 
 
+def _detach(parent: int, keep: tuple[int, ...]) -> None:
+    """The child: die with the parent (Linux's ``PR_SET_PDEATHSIG``), and close every file
+    descriptor but 0-2 and ``keep`` (the run folder's lock, held by an inherited copy,
+    outlived a killed parent and refused the next run)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before the line above
+        os._exit(1)
+    try:
+        fds = [int(name) for name in os.listdir("/proc/self/fd")]
+    except OSError:
+        fds = []
+    for fd in fds:
+        if fd > 2 and fd not in keep:
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
 def _serve(exp: Experiment, jobs: int, answers: int) -> None:
     """The child: import, say ready, write the one recording it is sent, answer."""
-    for signum in _STOP_SIGNALS:
-        signal.signal(signum, signal.SIG_IGN)
     from .folders.output import held_stderr
     from .recording import write_recording
 
@@ -245,10 +295,26 @@ _ELSEWHERE: dict = {}
 
 def _wait_for(fd: int, token: bytes, timeout: float) -> bool:
     """True once ``token`` is read from ``fd`` within ``timeout`` seconds."""
-    ready, _, _ = select.select([fd], [], [], timeout)
-    if not ready:
-        return False
-    return _read_exactly(fd, len(token)) == token
+    return _readable(fd, timeout) and _read_exactly(fd, len(token)) == token
+
+
+def _readable(fd: int, timeout: float) -> bool:
+    """Whether ``fd`` has something to read (or its end) within ``timeout`` seconds, and
+    within :data:`SIGNAL_GRACE` of a stop signal held meanwhile."""
+    start = time.monotonic()
+    signalled = None
+    while True:
+        now = time.monotonic()
+        if held() and signalled is None:
+            signalled = now
+        end = (
+            start + timeout if signalled is None else min(start + timeout, signalled + SIGNAL_GRACE)
+        )
+        if now >= end:
+            return False
+        ready, _, _ = select.select([fd], [], [], min(0.1, end - now))
+        if ready:
+            return True
 
 
 def _write_all(fd: int, data: bytes) -> None:

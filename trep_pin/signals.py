@@ -33,9 +33,11 @@ __all__ = [
     "Stop",
     "deferred",
     "exit_status",
+    "held",
     "interruptible",
     "interrupted_by",
     "last_signal",
+    "received",
     "signal_name",
     "stop_signals",
 ]
@@ -105,6 +107,13 @@ def stop_signals() -> Iterator[None]:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+def received() -> tuple[int, ...]:
+    """Every stop signal received under :func:`stop_signals`, in order: one more than a
+    command handled was raised where Python drops what is raised (a garbage collector's
+    callback), and no further run should start."""
+    return tuple(_received)
 
 
 def last_signal() -> int | None:
@@ -201,6 +210,12 @@ def deferred(what: str = "the files") -> Iterator[Deferred]:
         signal.signal(s, h)
     if held.pending:
         signal.raise_signal(held.pending[0])
+
+
+def held() -> list[int]:
+    """The stop signals the innermost :func:`deferred` block holds now (empty outside one):
+    for a wait that should give up once the user has asked to stop."""
+    return list(_holding[-1].pending) if _holding else []
 
 
 @contextmanager

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..signals import exit_status, signal_name
+from ..signals import exit_status, received, signal_name
 from .options import (
     add_check_convergence,
     add_deflection_scale,
@@ -114,6 +114,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     built = build_all(args.recipes)
     check_folders(args.out, [recipe for recipe, _ in built])
     for recipe, exp in built:
+        seen = len(received())
         try:
             res = run_one(recipe, exp, args)
         except Exception as exc:  # a run stopped by its code's error: kept, the next runs
@@ -125,6 +126,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         print_run(res)
         s = res.summary
         rows.append(s)
+        if len(received()) > seen and not (s["interrupted"] or res.stop_signal):
+            signum = received()[seen]  # raised where Python dropped it: the run went on
+            print(f"  ({signal_name(signum)} came where it could not stop the run, which "
+                  "ran to its end; no further run started)")  # fmt: skip
+            status = exit_status(signum)
+            break
         if s["interrupted"] or res.stop_signal:
             if not s["interrupted"]:
                 when = (

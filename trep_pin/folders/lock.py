@@ -147,6 +147,22 @@ class FolderLock:
             return self
         raise FolderInUse(self.shown, None, self.path)  # pragma: no cover - a lock storm
 
+    def check(self) -> None:
+        """Raise :class:`FolderInUse` if another running process holds the lock now; takes
+        nothing (a command checks every folder it will write before its first run)."""
+        try:
+            fd = os.open(self.path, os.O_RDONLY)
+        except OSError:  # no lock file (or none to read): acquire() says what is wrong
+            return
+        try:
+            got = _flock(fd)
+            text = os.pread(fd, 4096, 0).decode("utf-8", "replace")
+            holder = LockHolder.parse(text) if text.strip() else None
+            if got is False or (got is None and holder is not None and holder.alive()):
+                raise FolderInUse(self.shown, holder, self.path)
+        finally:
+            os.close(fd)  # a lock taken here goes with it
+
     def release(self) -> None:
         if self._fd is None:
             return

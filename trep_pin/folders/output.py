@@ -215,9 +215,12 @@ class OutputFolder:
 
     def check(self) -> bool:
         """Raise as entering the block would where the target may not be replaced (not a
-        folder, a link, a folder of another kind): a command checks every folder it will
-        write before it runs anything.  True if it holds an earlier folder of this kind."""
-        return self._check()
+        folder, a link, a folder of another kind, another process writing it): a command
+        checks every folder it will write before it runs anything.  True if it holds an
+        earlier folder of this kind."""
+        existed = self._check()
+        self.lock.check()
+        return existed
 
     def _check(self) -> bool:
         """Raise unless the target may be replaced; True if it holds an earlier folder."""
