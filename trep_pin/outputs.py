@@ -187,12 +187,12 @@ def figure_label(label: str, summary: dict) -> str:
 def recording_label(label: str, summary: dict) -> str:
     """A run's label in a comparison recording's 3D view and plots, on one line: ``label``,
     with ``(diverged at 6.08 s)``, ``(failed before its first step)``, ... for a run that
-    stopped early, ``(not clean: <codes>)`` for one that completed with warnings (the
+    stopped early, ``(not clean)`` for one that completed with warnings (their codes are
+    in the comparison tab: with them, the labels of the 3D view ran into each other).  The
     viewer showed a failed run's frozen robot and a diverged run's peak under its bare
-    name)."""
-    codes = ", ".join(dict.fromkeys(w["code"] for w in summary.get("warnings") or ()))
+    name."""
     if summary["status"] == "completed":
-        return f"{label} (not clean: {codes})" if codes else label
+        return f"{label} (not clean)" if summary.get("warnings") else label
     if not summary.get("steps"):
         return f"{label} ({summary['status']} before its first step)"
     return f"{label} ({summary['status']} at {summary['t_end']:.3g} s)"
