@@ -313,3 +313,49 @@ def test_a_sweep_checks_the_points_whose_recipe_asks(tmp_path, batched):
     assert "not_converged" in codes["0"]
     assert all("not_converged" not in codes[str(i)] for i in range(1, len(points)))
     assert all(row["status"] == "completed" for row in rows)
+
+
+def test_a_warning_one_integration_gives_and_the_other_not_is_no_convergence():
+    """The warnings compared as the figures are: a clean run whose reference saturates a
+    torque (or the other way round) was 'converged' with every figure within tolerance."""
+    from trep_pin.convergence import compare_summaries
+
+    base = {"status": "completed", "max_abs_xi": 1e-3, "max_e_track": 1e-3}
+    same = compare_summaries({**base, "warnings": ["joint_limit"]},
+                             {**base, "warnings": ["joint_limit", "not_converged"]})  # fmt: skip
+    assert same.converged is True and same.warnings == {}
+    moved = compare_summaries({**base, "warnings": []}, {**base, "warnings": ["torque_saturated"]})
+    assert moved.converged is False
+    assert moved.warnings == {"torque_saturated": {"run": False, "reference": True}}
+    w = moved.warning()
+    assert "torque_saturated: the run does not, the reference warns" in w.message
+    assert moved.to_dict()["warnings"] == moved.warnings
+    assert compare_summaries(base, base).converged is True  # no codes given: figures only
+
+
+def test_a_clean_run_whose_reference_saturates_its_torque_is_not_converged(tmp_path):
+    """TREP-R with joint 2's effort limit at 0.4 N m and g_b 40: the run is at the limit
+    on 4 of 2000 steps (clean), its RK4 reference on 26 (torque_saturated)."""
+    import yaml
+
+    from trep_pin.job import simulate_recipe
+
+    urdf = (ROOT / "robots" / "trep_r.urdf").read_text()
+    joint2 = urdf.index('<joint name="joint2"')
+    end = urdf.index("</joint>", joint2)
+    block = urdf[joint2:end]
+    effort = block[block.index('effort="') :].split('"')[1]
+    (tmp_path / "weak.urdf").write_text(
+        urdf[:joint2] + block.replace(f'effort="{effort}"', 'effort="0.4"') + urdf[end:]
+    )
+    data = yaml.safe_load((ROOT / "recipes" / "trep_r_pinv_sc.yaml").read_text())
+    data["robot"]["urdf"] = str(tmp_path / "weak.urdf")
+    data["gains"]["g_b"] = 40.0
+    data["simulation"]["duration"] = 2.0
+    (tmp_path / "weak.yaml").write_text(yaml.safe_dump(data))
+    run = simulate_recipe(load_recipe(tmp_path / "weak.yaml"), check_convergence=True)
+    codes = [w["code"] for w in run.summary["warnings"]]
+    assert codes == ["not_converged"], run.summary["warnings"]
+    check = run.summary["convergence"]
+    assert check["warnings"] == {"torque_saturated": {"run": False, "reference": True}}
+    assert all(f["converged"] for f in check["figures"].values())  # the figures did converge

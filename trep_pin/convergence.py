@@ -36,7 +36,7 @@ summary when a figure is past its tolerance.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 from .exceptions import TrepPinError
 from .simulation import Simulator
@@ -45,6 +45,7 @@ from .validity import RunWarning
 
 __all__ = [
     "CHECKED_STATUSES",
+    "COMPARED_WARNINGS",
     "ConvergenceReport",
     "ConvergenceTolerances",
     "compare_summaries",
@@ -60,6 +61,8 @@ CHECKED_STATUSES = ("completed", "diverged")
 REFERENCE_STIFFNESS = 0.25
 #: Sub-steps of the reference, at least this many times the run's.
 REFERENCE_FACTOR = 4
+#: The warnings a convergence check compares: a run's label must not move with the step.
+COMPARED_WARNINGS = ("tracking_lost", "joint_limit", "command_saturated", "torque_saturated")
 
 
 @dataclass(frozen=True)
@@ -97,12 +100,17 @@ class ConvergenceReport:
         reason: Why the check was not made, when the reference run did not
             run to its end (``interrupted`` by Ctrl-C or SIGTERM, or
             ``failed``: an error of its code); empty otherwise.
+        warnings: The warning codes of :data:`COMPARED_WARNINGS` that one run
+            has and the other has not: code -> ``{"run": bool, "reference": bool}``
+            (a label that moves with the step: a run clean where its reference
+            saturates its torque is not converged).
     """
 
     reference: str
     figures: dict
     status: tuple[str, str]
     reason: str = ""
+    warnings: dict = field(default_factory=dict)
 
     @property
     def checked(self) -> bool:
@@ -115,8 +123,10 @@ class ConvergenceReport:
         """Whether the run's figures are those of the reference; None: not checked."""
         if not self.checked:
             return None
-        return self.status[0] == self.status[1] and all(
-            f["converged"] for f in self.figures.values()
+        return (
+            self.status[0] == self.status[1]
+            and not self.warnings
+            and all(f["converged"] for f in self.figures.values())
         )
 
     def warning(self) -> RunWarning | None:
@@ -130,13 +140,17 @@ class ConvergenceReport:
             f"tolerance {100 * f['tolerance']:g} %)"
             for k, f in bad.items()
         ]
+        for code, has in self.warnings.items():
+            run, ref = ("warns" if has[k] else "does not" for k in ("run", "reference"))
+            parts.append(f"{code}: the run {run}, the reference {ref}")
         if self.status[0] != self.status[1]:
             parts.insert(0, f"the run {self.status[0]}, the reference {self.status[1]}")
         return RunWarning(
             "not_converged",
             "figures move with the integration step: " + "; ".join(parts) + f" ({self.reference})",
-            {"reference": self.reference, "figures": bad, "status": list(self.status)},
-        )
+            {"reference": self.reference, "figures": bad, "status": list(self.status),
+             "warnings": self.warnings},
+        )  # fmt: skip
 
     def to_dict(self) -> dict:
         """As ``summary.json`` holds it; ``reason`` only for a check not made."""
@@ -145,6 +159,7 @@ class ConvergenceReport:
             "converged": self.converged,
             "status": list(self.status),
             "figures": self.figures,
+            "warnings": self.warnings,
         }
         if not self.checked:
             out["reason"] = self.reason
@@ -180,7 +195,9 @@ def compare_summaries(
     """The figures of ``run`` against those of ``reference`` (two summaries).
 
     A figure missing or not finite in both is skipped; in one only, it does
-    not converge.  ``t_end`` is compared only where a run stopped early.
+    not converge.  ``t_end`` is compared only where a run stopped early.  Where
+    both give their ``warnings`` (codes), those of :data:`COMPARED_WARNINGS`
+    one has and the other has not do not converge either.
     """
     tol = tolerances or ConvergenceTolerances()
     figures = {}
@@ -206,7 +223,14 @@ def compare_summaries(
             "tolerance": rel_tol,
             "converged": bool(ok),
         }
-    return ConvergenceReport(name, figures, (run.get("status", ""), reference.get("status", "")))
+    differ = {}
+    if "warnings" in run and "warnings" in reference:
+        for code in COMPARED_WARNINGS:
+            has = {"run": code in run["warnings"], "reference": code in reference["warnings"]}
+            if has["run"] != has["reference"]:
+                differ[code] = has
+    status = (run.get("status", ""), reference.get("status", ""))
+    return ConvergenceReport(name, figures, status, warnings=differ)
 
 
 def convergence_state(check: dict | None) -> str:

@@ -274,13 +274,9 @@ def convergence_of(
     tr: Trajectory,
     progress: Callable[[int, int], None] | None = None,
 ) -> ConvergenceReport:
-    """The run's figures against the recipe run again with the reference integration.
-
-    A reference run that does not run to its end — interrupted (Ctrl-C,
-    SIGTERM during the check) or failed (an error of its code) — makes a
-    report that is no check (``converged`` None) and says why; the run itself
-    is kept as it ran.
-    """
+    """The run's figures and warnings against the recipe run again with the reference
+    integration.  A reference run that does not run to its end (interrupted, failed)
+    makes a report that is no check (``converged`` None) and says why."""
     ref = build_experiment(recipe)  # a fresh resolver and simulator: nothing shared
     ref.simulator.reset(ref.xi0, ref.q0, ref.xi_rate0)
     ref.simulator = reference_simulator(ref.simulator)
@@ -297,8 +293,10 @@ def convergence_of(
         return ConvergenceReport(
             name, {}, (tr.status, ref_tr.status), f"the reference run was {ref_tr.reason}"
         )
-    run = {"status": tr.status, **summarize(tr).as_dict()}
-    reference = {"status": ref_tr.status, **summarize(ref_tr).as_dict()}
+    codes = [w.code for w in assess(tr, exp.validity, exp.limit_guard)]
+    ref_codes = [w.code for w in assess(ref_tr, ref.validity, ref.limit_guard)]
+    run = {"status": tr.status, "warnings": codes, **summarize(tr).as_dict()}
+    reference = {"status": ref_tr.status, "warnings": ref_codes, **summarize(ref_tr).as_dict()}
     tolerances = ConvergenceTolerances(
         **{k: v for k, v in recipe.data["validity"]["convergence"].items() if k != "check"}
     )

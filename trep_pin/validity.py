@@ -34,7 +34,8 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        mode, and the rows, one per period, alias it
 ``not_converged``      the convergence check (:mod:`trep_pin.convergence`)
                        found a summary figure that moves with the
-                       integration step beyond its tolerance
+                       integration step beyond its tolerance, or a
+                       warning one integration gives and the other not
 =====================  ======================================================
 
 Only a ``completed`` run with no warning is a clean result
