@@ -638,6 +638,12 @@ def test_compare_stopped_between_two_runs_keeps_the_first(tmp_path):
         rows = list(csv.DictReader(fh))
     assert [(r["status"], r["steps"]) for r in rows] == [("completed", "51")]
     assert "Traceback" not in proc.stderr
+    # the run it did not start is named (the comparison once said nothing of it)
+    assert "not run (stopped before them): pinv_sc" in proc.stdout
+    assert (
+        "Not run (the comparison was stopped before them): **pinv_sc**"
+        in (out / "comparison.md").read_text()
+    )
 
 
 def test_compare_killed_while_writing_keeps_the_earlier_comparison(tmp_path):

@@ -95,6 +95,8 @@ def print_comparison(res: CompareResult, wall: float | None = None) -> None:
     )
     if note := none_checked(res.rows):
         print(note)
+    if res.not_run:
+        print(f"  not run (stopped before them): {', '.join(res.not_run)}")
     if res.stop_signal and not res.interrupted:
         if check_interrupted(res.rows[-1]):
             print("  (stopped during the last run's convergence check: no further run started)")

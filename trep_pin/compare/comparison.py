@@ -39,6 +39,8 @@ class CompareResult:
     replaced: bool = False
     stop_signal: int | None = None
     errors: tuple[Exception, ...] = ()
+    #: The labels of the runs a stop signal kept from starting, in run order.
+    not_run: tuple[str, ...] = ()
 
     @property
     def interrupted(self) -> bool:
@@ -109,10 +111,11 @@ def compare(
     with compare_folder(out_dir) as folder:
         runs, rows, replaced, stop = _run_and_write(
             folder, recipes, experiments, labels, progress, check_convergence,
-            lambda rows, done: write_files(folder, rows, done, recipes, title, deflection_scale),
+            lambda rows, done: write_files(folder, rows, done, recipes, title, deflection_scale,
+                                           not_run=labels[len(rows):]),
         )  # fmt: skip
     errors = tuple(run.error for run in runs if run.error is not None)
-    return CompareResult(out_dir, rows, replaced, stop, errors)
+    return CompareResult(out_dir, rows, replaced, stop, errors, tuple(labels[len(rows) :]))
 
 
 def _run_and_write(folder, recipes, experiments, labels, progress, check, write) -> tuple:

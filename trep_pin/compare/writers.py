@@ -4,6 +4,7 @@ and ``comparison.rrd`` (see :mod:`trep_pin.compare`)."""
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from pathlib import Path
 
 from ..convergence import convergence_state
@@ -33,8 +34,11 @@ def write_files(
     recipes: list[Recipe],
     title: str,
     deflection_scale: float | None,
+    not_run: Sequence[str] = (),
 ) -> None:
-    """``compare.png``, ``comparison.md``, ``comparison.csv`` and ``comparison.rrd``."""
+    """``compare.png``, ``comparison.md``, ``comparison.csv`` and ``comparison.rrd``;
+    ``not_run``: the labels of the runs a stop signal kept from starting (said in
+    ``comparison.md`` and the recording's tab)."""
     # matplotlib and rerun are imported only when needed
     from ..figures import plot_runs
     from ..recording import RecordedRun, write_comparison_recording
@@ -44,7 +48,7 @@ def write_files(
         plot_runs(path, labelled, title, convergence_note(rows))
     markdown = comparison_table(rows)
     with folder.writing("comparison.md") as path:
-        path.write_text(_markdown_file(title, rows, markdown))
+        path.write_text(_markdown_file(title, rows, markdown, not_run))
     with folder.writing("comparison.csv") as path:
         write_csv(path, rows)
     keys = entity_keys([label for label, _, _ in done])
@@ -57,7 +61,7 @@ def write_files(
         write_comparison_recording(
             path,
             recorded,
-            figures_table(rows),
+            figures_table(rows) + _not_run_note(not_run),
             name=folder.target.name,
             deflection_scale=deflection_scale,
         )
@@ -75,9 +79,19 @@ def comparison_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-def _markdown_file(title: str, rows: list[dict], table: str) -> str:
+def _not_run_note(not_run: Sequence[str]) -> str:
+    if not not_run:
+        return ""
+    return "\n\nNot run (the comparison was stopped before them): " + ", ".join(
+        f"**{label}**" for label in not_run
+    )
+
+
+def _markdown_file(title: str, rows: list[dict], table: str, not_run: Sequence[str] = ()) -> str:
     heading = f"# Comparison: {title}" if title else f"# Comparison of {len(rows)} runs"
     lines = [heading, "", table, ""]
+    if not_run:
+        lines += [_not_run_note(not_run).strip(), ""]
     stopped = [row for row in rows if not row["completed"]]
     if stopped:
         lines += ["Runs that stopped early:", ""]
