@@ -168,11 +168,8 @@ def test_a_command_of_the_wrong_shape_is_refused(shape):
         simulate(experiment(resolver=res, duration=0.01))
 
 
-class Returning(Pinv):
-    """``J⁺ v_ref`` for 20 steps, then ``what(dq)`` as what ``solve()`` returns."""
-
-    def __init__(self, what):
-        self.what = what
+class AfterTwenty(Pinv):
+    """``J⁺ v_ref`` for 20 steps, then what :meth:`after` makes of each step."""
 
     def reset(self):
         super().reset()
@@ -181,7 +178,17 @@ class Returning(Pinv):
     def solve(self, kin, v_ref, ref):
         res = super().solve(kin, v_ref, ref)
         self.i += 1
-        return res if self.i <= 20 else self.what(res.dq)
+        return res if self.i <= 20 else self.after(res, kin, ref, v_ref)
+
+
+class Returning(AfterTwenty):
+    """``what(dq)`` as what ``solve()`` returns after 20 steps."""
+
+    def __init__(self, what):
+        self.what = what
+
+    def after(self, res, kin, ref, v_ref):
+        return self.what(res.dq)
 
 
 @pytest.mark.parametrize(
@@ -209,22 +216,15 @@ def test_what_is_not_a_command_fails_the_run_with_what_it_recorded(what, message
     assert tr.reason.startswith("ResolverError at t = 0.020 s: resolver Returning.solve()")
 
 
-class Changing(Pinv):
-    """``J⁺ v_ref``, then, at step 20, ``change(self, kin, ref, v_ref)``: an array it is given
-    changed in place."""
+class Changing(AfterTwenty):
+    """After 20 steps, ``change(self, kin, ref, v_ref)``: an array it is given changed in
+    place."""
 
     def __init__(self, change):
         self.change = change
 
-    def reset(self):
-        super().reset()
-        self.i = 0
-
-    def solve(self, kin, v_ref, ref):
-        res = super().solve(kin, v_ref, ref)
-        self.i += 1
-        if self.i > 20:
-            self.change(self, kin, ref, v_ref)
+    def after(self, res, kin, ref, v_ref):
+        self.change(self, kin, ref, v_ref)
         return res
 
 

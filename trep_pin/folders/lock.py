@@ -117,11 +117,7 @@ class FolderLock:
             except OSError as exc:
                 raise WriteError(self.shown.parent, reason_of(exc), "nothing was written") from exc
             try:
-                got = _flock(fd)
-                text = os.pread(fd, 4096, 0).decode("utf-8", "replace")
-                holder = LockHolder.parse(text) if text.strip() else None
-                if got is False or (got is None and holder is not None and holder.alive()):
-                    raise FolderInUse(self.shown, holder, self.path)
+                text, holder = self._take(fd)
                 try:
                     same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
                 except FileNotFoundError:
@@ -155,13 +151,19 @@ class FolderLock:
         except OSError:  # no lock file (or none to read): acquire() says what is wrong
             return
         try:
-            got = _flock(fd)
-            text = os.pread(fd, 4096, 0).decode("utf-8", "replace")
-            holder = LockHolder.parse(text) if text.strip() else None
-            if got is False or (got is None and holder is not None and holder.alive()):
-                raise FolderInUse(self.shown, holder, self.path)
+            self._take(fd)
         finally:
             os.close(fd)  # a lock taken here goes with it
+
+    def _take(self, fd: int) -> tuple[str, LockHolder | None]:
+        """The flock on ``fd`` and what the lock file says; raises :class:`FolderInUse`
+        where another running process holds it."""
+        got = _flock(fd)
+        text = os.pread(fd, 4096, 0).decode("utf-8", "replace")
+        holder = LockHolder.parse(text) if text.strip() else None
+        if got is False or (got is None and holder is not None and holder.alive()):
+            raise FolderInUse(self.shown, holder, self.path)
+        return text, holder
 
     def release(self) -> None:
         if self._fd is None:
