@@ -218,6 +218,20 @@ def test_preview_writes_a_recording_of_the_rollout(tmp_path):
     assert rrd.is_file() and rrd.stat().st_size > 10_000
 
 
+def test_the_preview_recordings_final_state_keeps_the_joints_moving(tmp_path):
+    """The rollout's final state has no command: the recording's trajectory once took it
+    as zero, the joint speeds dropping to 0 at the end of a path still moving; they hold
+    the last command (the ideal servo), the final command is nan as a run's."""
+    from trep_pin.preview.outputs import as_trajectory
+
+    exp = build_experiment(load_recipe(_recipe(tmp_path, simulation__duration=1.0)))
+    pv = preview(exp)
+    tr = as_trajectory(pv)
+    assert np.isnan(tr.dq_cmd[-1]).all() and np.isfinite(tr.dq_cmd[:-1]).all()
+    np.testing.assert_array_equal(tr.dq[-1], tr.dq[-2])
+    assert np.abs(tr.dq[-1]).max() > 0.1  # still moving [rad/s]
+
+
 def test_a_base_mode_past_the_control_rates_nyquist_frequency_is_warned(tmp_path):
     """A 1e8 N/m base under TREP-R (1.46 kHz with the arm held, 500 Hz Nyquist at 1 ms):
     the preview says base_unresolved, as the run will; the paper's base does not."""

@@ -177,7 +177,7 @@ def _torque_pass(
     stride = max(1, round(1.0 / (PASS_RATE * dt)))
     rows = np.arange(0, len(r.t), stride)
     data = robot.model.createData()  # the robot's own data is left alone
-    dq = _held_commands(r.dq_cmd)
+    dq = held_commands(r.dq_cmd)
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
     dq = np.clip(dq, -vmax, vmax)  # what the servo follows
     ddq = np.gradient(dq, dt, axis=0) if len(dq) > 1 else np.zeros_like(dq)
@@ -195,7 +195,7 @@ def _torque_pass(
     return r.t[rows], tau, tau_g, inv_cond
 
 
-def _held_commands(dq_cmd: np.ndarray) -> np.ndarray:
+def held_commands(dq_cmd: np.ndarray) -> np.ndarray:
     """The commands, a row without one (the final state's, nan) holding the one before: the
     servo keeps following it.  Taken as zero it would read as the joints stopped within a
     control period, a torque spike of ``H_m dq / dt`` at the end of a path still moving."""

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..outputs import json_safe
 from ..trajectory import Status, Trajectory
-from .measures import NEAR_KINEMATIC, Preview
+from .measures import NEAR_KINEMATIC, Preview, held_commands
 
 
 def as_trajectory(p: Preview) -> Trajectory:
@@ -21,8 +21,16 @@ def as_trajectory(p: Preview) -> Trajectory:
     robot, n = exp.robot, len(r.t)
     tr = Trajectory.allocate(robot, n)
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
-    dq = np.clip(np.nan_to_num(r.dq_cmd, nan=0.0), -vmax, vmax)
-    tr.t[:], tr.q[:], tr.dq[:], tr.dq_cmd[:], tr.dq_res[:] = r.t, r.q, dq, dq, r.dq_cmd
+    # the final state has no command (nan, as a run's): the ideal servo holds the last one
+    # (taken as zero, the recording's joint speeds dropped to 0 at the end)
+    cmd = np.clip(r.dq_cmd, -vmax, vmax)
+    tr.t[:], tr.q[:], tr.dq[:], tr.dq_cmd[:], tr.dq_res[:] = (
+        r.t,
+        r.q,
+        held_commands(cmd),
+        cmd,
+        r.dq_cmd,
+    )
     tr.xi[:] = exp.xi_eq
     tr.xi_eq[:] = exp.xi_eq
     tr.xi_rate[:] = 0.0
