@@ -47,7 +47,7 @@ from .exceptions import DimensionError, SimulationError
 from .experiment import Experiment, Limits, SensorNoise
 from .kinematics import Kinematics
 from .paths import Reference, ReferencePath
-from .resolvers.command import solve_step
+from .resolvers.command import GUARD_DIAGNOSTIC, solve_step
 from .robot import Robot
 from .signals import interruptible
 from .simulation import Simulator
@@ -122,7 +122,7 @@ class _Run:
         self.tr = Trajectory.allocate(robot, steps + 1)
         self.scale = None
         if self.guard is not None:  # the guard's task scaling factor, a diagnostic
-            self.scale = self.tr.diagnostics["limit_scale"] = np.full(steps + 1, np.nan)
+            self.scale = self.tr.diagnostics[GUARD_DIAGNOSTIC] = np.full(steps + 1, np.nan)
         self.task = robot.task
         self.oriented = bool(self.task.orientation_axes)
         if self.oriented and exp.path.reference(0.0)[2] is None:

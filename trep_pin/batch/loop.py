@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from ..paths import Reference
 from ..resolvers import solve_step
+from ..resolvers.command import GUARD_DIAGNOSTIC
 from ..run import checked_rows, chunk_times, divergence_test, many_rows, references
 from ..signals import interruptible
 from ..task import ORIENTATION_AXES
@@ -86,7 +87,7 @@ class _Lockstep:
         self.errors: dict[int, BaseException] = {}
         self.active = np.arange(B)
         if mem.guarded.any():  # the guard's column first, as a run alone makes it at its start
-            mem.record.column("limit_scale", mem.guarded.nonzero()[0])
+            mem.record.column(GUARD_DIAGNOSTIC, mem.guarded.nonzero()[0])
 
     def references(self, i: int, act: np.ndarray):
         """The references of step ``i`` of ``act``: times, p_d, v_d, R_d (or None)."""
@@ -329,7 +330,7 @@ def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
             dq_cmd[j] = g.dq
         scale[j] = g.scale
     rows = guarded.nonzero()[0]
-    rec.column("limit_scale", act[rows])[i, act[rows]] = scale[rows]
+    rec.column(GUARD_DIAGNOSTIC, act[rows])[i, act[rows]] = scale[rows]
     return dq_cmd
 
 

@@ -18,6 +18,7 @@ from ..exceptions import DimensionError
 from ..experiment import Experiment
 from ..limits import LimitGuard
 from ..linalg import fast_index
+from ..resolvers.command import GUARD_DIAGNOSTIC
 from ..simulation import Simulator
 from ..trajectory import Status
 from .guard import handles
@@ -89,7 +90,7 @@ class Members:
         self.phys = BatchPhysics([e.simulator for e in exps])
         self.record = BatchRecord(r, len(exps), self.steps + 1)
         if self.guarded.any():  # the guard's diagnostic comes first, as in a run alone
-            self.record.column("limit_scale", np.flatnonzero(self.guarded))
+            self.record.column(GUARD_DIAGNOSTIC, np.flatnonzero(self.guarded))
         self.failed: set[int] = set()
         self._grouped: tuple[bytes, list] = (b"", [])
 
