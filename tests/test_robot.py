@@ -83,6 +83,43 @@ def test_joint_limits_from_urdf(trep_r):
 # -------------------------------------------------------------------- masses
 
 
+def test_the_robots_limits_and_base_are_read_only(trep_r):
+    """A resolver's setup() that wrote ``lo = self.robot.q_min; lo -= 1.0`` (a copy meant)
+    widened every joint limit at once — the guard's, the servo's, the end stops', the
+    judging's — and a run 17 deg past its URDF limit was a clean result."""
+    from trep_pin.robot import READ_ONLY
+
+    for name in READ_ONLY:
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(trep_r, name)[...] += 1
+    lo = trep_r.q_min.copy()  # a copy is the resolver's to change
+    lo -= 1.0
+    assert np.all(trep_r.q_min == lo + 1.0)
+
+
+def test_a_resolver_that_widens_the_limits_in_place_fails_its_run():
+    from conftest import Q0
+
+    from trep_pin.experiment import Experiment
+    from trep_pin.paths import Hold
+    from trep_pin.resolvers import Pinv
+    from trep_pin.run import simulate
+    from trep_pin.simulation import Simulator
+
+    class Widen(Pinv):
+        def setup(self, robot, control_period, gains):
+            lo = robot.q_min
+            lo -= 1.0
+
+    robot = make_trep_r()
+    exp = Experiment(robot, Hold(robot.tip_position([0.0], Q0), 0.1), Widen(), K=10.0,
+                     G_b=0.0, q0=Q0, duration=0.1, simulator=Simulator(robot))  # fmt: skip
+
+    with pytest.raises(ValueError, match="read-only"):
+        simulate(exp)
+    assert np.all(robot.q_min == make_trep_r().q_min)
+
+
 def test_total_mass(trep_r):
     assert trep_r.total_mass == pytest.approx(M_TOTAL, abs=1e-12)
     assert pin.computeTotalMass(trep_r.model) == pytest.approx(M_TOTAL, abs=1e-12)

@@ -90,6 +90,12 @@ def _check_joints(model: pin.Model, base_joints: tuple[str, ...], source) -> Non
             )
 
 
+#: The robot's arrays, read-only: the limits the guard, the servo, the end stops and the
+#: judging of a run share, the base's stiffness and damping, the coordinates' indices.
+READ_ONLY = ("base_q", "base_v", "arm_q", "arm_v", "K_b", "D_b", "q_min", "q_max", "dq_max",
+             "tau_max", "xi_min", "xi_max")  # fmt: skip
+
+
 def _block(rows, cols):
     """Index of a matrix block, from slices or index arrays."""
     if isinstance(rows, slice) and isinstance(cols, slice):
@@ -158,6 +164,8 @@ class Robot:
         self.tau_max = model.effortLimit[self.arm_v].copy()
         self.xi_min = model.lowerPositionLimit[self.base_q].copy()
         self.xi_max = model.upperPositionLimit[self.base_q].copy()
+        for name in READ_ONLY:  # a resolver that edits one in place would move every limit
+            getattr(self, name).flags.writeable = False
         self._rows = linalg.fast_index(np.array(task.rows))
         self._oriented = bool(task.orientation_axes)
         self._bq, self._aq = linalg.fast_index(self.base_q), linalg.fast_index(self.arm_q)
