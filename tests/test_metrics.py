@@ -136,6 +136,46 @@ def test_a_failing_metric_gives_nan_and_a_warning_the_run_keeps_its_figures(tr):
     assert rec[0].filename == __file__  # the warning names the caller of summarize
 
 
+@pytest.mark.parametrize("code", [0, 1])
+def test_a_metric_that_calls_sys_exit_is_a_failed_metric_not_the_end_of_the_program(
+    tmp_path, code, capsys
+):
+    """``sys.exit()`` in a metric ended ``trep-pin run`` silently (exit 0 or 1) after the
+    run, its folder never written; it is a metric that failed, as in a resolver."""
+    import json
+
+    from conftest import ROOT
+
+    from trep_pin.cli import main
+
+    (tmp_path / "mine.py").write_text(f"def leave(tr):\n    raise SystemExit({code})\n")
+    text = (ROOT / "recipes" / "trep_r_pinv_sc.yaml").read_text()
+    text = text.replace("urdf: ../robots/", f"urdf: {ROOT}/robots/")
+    text += "\nmetrics: [mine.py:leave]\n"
+    recipe = tmp_path / "exits.yaml"
+    recipe.write_text(text.replace("duration: 8.0", "duration: 0.2"))
+    with pytest.warns(RuntimeWarning, match=rf"metric 'leave' raised SystemExit\({code}\)"):
+        assert main(["run", str(recipe), "--out", str(tmp_path / "out"), "--no-recording"]) == 0
+    summary = json.loads((tmp_path / "out" / "trep_r_pinv_sc" / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["leave"] is None  # nan
+    assert "trep_r_pinv_sc" in capsys.readouterr().out
+
+
+def test_a_resolver_whose_params_fail_is_still_named():
+    """repr(resolver) is in every record of a run: a params() of one's own that raises
+    (SystemExit too) lost the finished run; the name says what failed."""
+    from trep_pin.resolvers import Resolver
+
+    class Broken(Resolver):
+        def solve(self, kin, v_ref, ref):
+            return np.zeros(kin.q.shape[0])
+
+        def params(self):
+            raise SystemExit(3)
+
+    assert repr(Broken()) == "Broken(<params() failed: SystemExit: 3>)"
+
+
 @pytest.mark.parametrize("spec", [42, None, 1.5])
 def test_a_metric_that_is_neither_a_name_a_path_nor_a_function_is_refused(spec):
     with pytest.raises(MetricError, match="unknown metric"):

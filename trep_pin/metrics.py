@@ -214,9 +214,14 @@ def _extra(tr: Trajectory, metrics: Iterable) -> dict[str, float]:
             continue
         try:
             value = float(function(tr))
-        except Exception as exc:  # noqa: BLE001 - a user's metric: keep the run's figures
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - a user's metric: keep the run
+            what = (
+                f"raised SystemExit({exc.code!r}); a metric may not end the program"
+                if isinstance(exc, SystemExit)
+                else f"failed: {type(exc).__name__}: {exc}"
+            )
             warnings.warn(
-                f"metric {name!r} failed: {type(exc).__name__}: {exc}; its value is nan",
+                f"metric {name!r} {what}; its value is nan",
                 RuntimeWarning,
                 stacklevel=3,
             )

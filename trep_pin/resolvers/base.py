@@ -155,7 +155,10 @@ class Resolver(ABC):
         return {}
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
+        try:  # a params() of one's own that fails must not lose the run it names in records
+            args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - user code
+            args = f"<params() failed: {type(exc).__name__}: {exc}>"
         return f"{type(self).__name__}({args})"
 
 
