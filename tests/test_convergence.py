@@ -359,3 +359,33 @@ def test_a_clean_run_whose_reference_saturates_its_torque_is_not_converged(tmp_p
     check = run.summary["convergence"]
     assert check["warnings"] == {"torque_saturated": {"run": False, "reference": True}}
     assert all(f["converged"] for f in check["figures"].values())  # the figures did converge
+
+
+@pytest.mark.parametrize(
+    ("figure", "run", "reference", "converged"),
+    [
+        ("max_abs_dq_cmd", 1.021, 1.0, False),  # a command spike one step makes
+        ("max_abs_dq_cmd", 1.019, 1.0, True),
+        ("det_Jvs_sign_changes", 45, 3, False),  # chattering at an algorithmic singularity
+        ("det_Jvs_sign_changes", 4, 3, False),  # one crossing more: below 10, any difference
+        ("det_Jvs_sign_changes", 1, 0, False),
+        ("det_Jvs_sign_changes", 3, 3, True),
+        ("det_Jvs_sign_changes", 105, 100, True),  # within 10 % of many
+    ],
+)
+def test_the_command_peak_and_the_singularity_crossings_are_compared(
+    figure, run, reference, converged
+):
+    report = compare_summaries(summary(**{figure: run}), summary(**{figure: reference}))
+    assert report.figures[figure]["converged"] is converged
+    assert report.converged is converged
+    if not converged:
+        assert figure in report.warning().message
+
+
+def test_no_square_j_vs_has_no_crossings_to_compare():
+    # det_Jvs_sign_changes is None without a square J_vs (n != m + k): skipped, not failed
+    report = compare_summaries(
+        summary(det_Jvs_sign_changes=None), summary(det_Jvs_sign_changes=None)
+    )
+    assert report.converged and "det_Jvs_sign_changes" not in report.figures

@@ -21,6 +21,12 @@ figure                 default   why
 ``max_e_rot``          2 %       the largest orientation error (pose tasks)
 ``rms_xi_last_2s``     10 %      the late RMS deflection: small, the end of
                                  a decay, so more sensitive
+``max_abs_dq_cmd``     2 %       the largest joint speed commanded: a spike
+                                 near a singularity that one step makes and
+                                 another not
+``det_Jvs_sign_changes``  10 %   the crossings of the algorithmic
+                                 singularity: a count, so any difference
+                                 below 10 crossings (3 against 4) is one
 ``t_end``              2 %       when a run that stopped, stopped
 =====================  ========  ==========================================
 
@@ -73,6 +79,8 @@ class ConvergenceTolerances:
     max_e_track: float = 0.02
     max_e_rot: float = 0.02
     rms_xi_last_2s: float = 0.10
+    max_abs_dq_cmd: float = 0.02
+    det_Jvs_sign_changes: float = 0.10
     t_end: float = 0.02
     floor: float = 1e-9
 
