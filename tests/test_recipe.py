@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from trep_pin import RecipeError, ResolverError, build_experiment, load_recipe, parse_recipe
+from trep_pin.convergence import ConvergenceTolerances
 from trep_pin.recipe import SCHEMA
 from trep_pin.recipe.yaml_loader import RecipeLoader
 from trep_pin.resolvers import Exact, PinvSC
@@ -102,6 +103,20 @@ def test_yaml_numbers_without_signed_exponent_are_numbers(tmp_path):
     text = text.replace("../robots", str(ROOT / "robots"))
     recipe = parse_recipe(text, "x.yaml")
     assert recipe.data["resolver"]["params"]["lam"] == 3.0e4
+
+
+def test_yaml_integers_are_decimal_as_in_yaml_1_2():
+    """YAML 1.1 (PyYAML) reads -053 as octal (-43) and 10:00 as base 60 (600): a start of
+    [139, -053, -060] deg ran at -43 and -48 deg, a gain 10:00 at 600, silently."""
+    from trep_pin.recipe import load_yaml
+
+    assert load_yaml("[139, -053, -060, 0o10, 0x1F, 1_000, +7]") == [139, -53, -60, 8, 31, 1000, 7]
+    assert load_yaml("[10:00, 190:20:30.15]") == ["10:00", "190:20:30.15"]  # strings, refused
+    text = BASE.read_text().replace("../robots", str(ROOT / "robots"))
+    start = parse_recipe(text.replace("q_deg: [139, -53, -60]", "q_deg: [139, -053, -060]"))
+    assert start.data["initial"]["q_deg"] == [139, -53, -60]
+    with pytest.raises(RecipeError, match=r"gains.K: expected .*got '10:00'"):
+        parse_recipe(re.sub(r"\n  K: [^\n]*", "\n  K: 10:00", text, count=1), "x.yaml")
 
 
 def test_overrides_revalidate():
@@ -217,7 +232,11 @@ BAD = {
     ),
     "negative radius": ({"path__radius": -0.08}, r"path\.radius", "positive"),
     "bad direction": ({"path__direction": "up"}, r"path\.direction", "'ccw' or 'cw'"),
-    "q wrong length": ({"initial__q_deg": [139, -53]}, r"initial\.q_deg", "3 values"),
+    "q wrong length": (
+        {"initial__q_deg": [139, -53]},
+        r"initial\.q_deg",
+        "a list of 3 numbers .* got \\[139, -53\\]",
+    ),
     "q unknown joint": (
         {"initial__q_deg": {"joint1": 1, "joint9": 2, "joint3": 3}},
         r"initial\.q_deg",
@@ -252,6 +271,8 @@ BAD = {
 
 
 _SWEEP = {"parameters": {"gains.g_b": {"values": [1.0]}}}
+#: Every tolerance of the convergence check (recipe validity.convergence), floor included.
+_TOLERANCES = (*ConvergenceTolerances().figures(), "floor")
 _LINE = {"type": "line", "end": [0.0, 0.2], "duration": 6.0}
 #: (what, changes taken at the edge of a check, changes just past it, the key refused there)
 EDGES = [
@@ -306,9 +327,7 @@ EDGES = [
                   "simulation.servo.bandwidth", "simulation.end_stops.bandwidth",
                   *[f"validity.{k}" for k in ("tracking_error", "orientation_error",
                                              "tracking_time", "limit_band")],
-                  *[f"validity.convergence.{k}" for k in ("max_abs_xi", "max_e_track",
-                                                         "max_e_rot", "rms_xi_last_2s",
-                                                         "t_end", "floor")])],
+                  *[f"validity.convergence.{k}" for k in _TOLERANCES])],
     ("start tolerance", {"simulation__start_tolerance": 0.0},
      {"simulation__start_tolerance": -1e-9}, "simulation.start_tolerance"),
     ("servo bandwidth", {"simulation__servo__bandwidth": 1e-9},
@@ -333,7 +352,7 @@ EDGES = [
      {"validity__saturation_fraction": 1.0}, "validity.saturation_fraction"),
     *[(f"convergence {k}", {f"validity__convergence__{k}": 1e-12, "validity__convergence__check": True},
        {f"validity__convergence__{k}": 0.0}, f"validity.convergence.{k}")
-      for k in ("max_abs_xi", "max_e_track", "max_e_rot", "rms_xi_last_2s", "t_end", "floor")],
+      for k in _TOLERANCES],
 ]  # fmt: skip
 
 
@@ -953,3 +972,39 @@ def test_mutated_shipped_recipes_run_or_are_refused_with_file_and_key(data):
             assert err.startswith(f"trep-pin: error: {path}: "), err
         after = _tree(ROOT, ()) | _tree(work, (work / "out",))
         assert after == before
+
+
+#: Lists and mappings of numbers with an item that is no number (each was read as one: a
+#: stiffness of [true] ran at 1 N/m, q_deg ['139', ...] at 139 deg).
+NOT_NUMBERS = {
+    "bool in stiffness": ({"robot__base__stiffness": [True]}, "robot.base.stiffness[0]"),
+    "bool in q_deg": ({"initial__q_deg": [True, -53, -60]}, "initial.q_deg[0]"),
+    "strings in q_deg": ({"initial__q_deg": ["139", "-53", "-60"]}, "initial.q_deg[0]"),
+    "bool in K": ({"gains__K": [True, 10]}, "gains.K[0]"),
+    "string in xi": ({"initial__xi": ["0.0"]}, "initial.xi[0]"),
+    "q_deg by name": ({"initial__q_deg": {"joint1": 139, "joint2": "-53", "joint3": -60}},
+                      "initial.q_deg.joint2"),
+    "bool lock": ({"robot__locked_joints": {"joint4": True}}, "robot.locked_joints.joint4"),
+    "string mass": ({"robot__masses": {"link1": "0.2"}}, "robot.masses.link1"),
+    "bool in a joint limit": ({"robot__joint_limits": {"joint1": [True, 2.0]}},
+                              r"robot.joint_limits.joint1[0]"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("changes,key", NOT_NUMBERS.values(), ids=NOT_NUMBERS.keys())
+def test_an_item_of_a_list_of_numbers_that_is_no_number_is_refused_at_its_key(
+    tmp_path, changes, key
+):
+    path = write(tmp_path, edited(**changes))
+    with pytest.raises(RecipeError) as info:
+        load_recipe(path)
+    assert info.value.source == str(path)
+    assert info.value.key == key, str(info.value)
+    assert "expected a number, got" in str(info.value)
+
+
+def test_a_nested_start_is_refused_for_its_shape(tmp_path):
+    """[[139], [-53], [-60]] said 'expected 3 values ..., got 3'."""
+    path = write(tmp_path, edited(initial__q_deg=[[139], [-53], [-60]]))
+    with pytest.raises(RecipeError, match=r"expected a list of 3 numbers .* got \[\[139\]"):
+        build_experiment(load_recipe(path))

@@ -47,7 +47,8 @@ def _arm_values(value, robot: Robot, src: str, key: str, scale: float) -> np.nda
         raise RecipeError(
             src,
             key,
-            f"expected {robot.n} values for arm joints {list(robot.arm_joints)}, got {len(value)}",
+            f"expected a list of {robot.n} numbers for arm joints {list(robot.arm_joints)}, "
+            f"got {show(value)}",
         )
     return a * scale
 

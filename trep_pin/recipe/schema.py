@@ -155,6 +155,8 @@ SCHEMA = {
             "max_e_track": (_NUMBER, ConvergenceTolerances.max_e_track),
             "max_e_rot": (_NUMBER, ConvergenceTolerances.max_e_rot),
             "rms_xi_last_2s": (_NUMBER, ConvergenceTolerances.rms_xi_last_2s),
+            "max_abs_dq_cmd": (_NUMBER, ConvergenceTolerances.max_abs_dq_cmd),
+            "det_Jvs_sign_changes": (_NUMBER, ConvergenceTolerances.det_Jvs_sign_changes),
             "t_end": (_NUMBER, ConvergenceTolerances.t_end),
             "floor": (_NUMBER, ConvergenceTolerances.floor),
         },
@@ -182,6 +184,22 @@ SCHEMA = {
         "exclude_warnings": ((str, list), "all"),
     },
 }
+#: Keys whose values are numbers throughout: a list of them (nested for a matrix), or a
+#: mapping of joints or links to them; ``true`` or ``'10'`` in one is refused, as alone.
+NUMERIC_KEYS = frozenset(
+    {
+        *(f"robot.base.{k}" for k in ("stiffness", "damping")),
+        *(f"robot.mount.{k}" for k in ("stiffness", "damping", "inertia", "com", "max_deflection",
+                                        "plate", "pose.xyz", "pose.rpy")),
+        "robot.masses",
+        "robot.locked_joints",
+        "robot.joint_limits",
+        *(f"initial.{k}" for k in ("q", "q_deg", "xi", "xi_offset", "xi_rate")),
+        *(f"path.{k}" for k in ("centre", "start", "end", "position")),
+        "gains.K",
+        "gains.g_b",
+    }
+)  # fmt: skip
 #: Sections that may be left out: their keys take their defaults.
 OPTIONAL_SECTIONS = {
     "robot.base",

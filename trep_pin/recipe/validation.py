@@ -12,8 +12,15 @@ import math
 import sys
 
 from ..exceptions import RecipeError
-from .schema import ABSENT_SECTIONS, NO_LIMIT_KEYS, OPTIONAL_SECTIONS, RENAMED_KEYS, REQUIRED
-from .values import join_key, show, show_key
+from .schema import (
+    ABSENT_SECTIONS,
+    NO_LIMIT_KEYS,
+    NUMERIC_KEYS,
+    OPTIONAL_SECTIONS,
+    RENAMED_KEYS,
+    REQUIRED,
+)
+from .values import is_number, join_key, show, show_key
 
 
 def _type_name(types) -> str:
@@ -85,8 +92,25 @@ def validate(data, schema: dict, source: str, prefix: str = "") -> dict:
                 full,
                 f"expected {_type_name(types)}, got {show(value)} ({type(value).__name__})",
             )
+        if full in NUMERIC_KEYS:
+            _check_numbers(value, source, full)
         out[key] = value
     return out
+
+
+def _check_numbers(value, source: str, where: str) -> None:
+    """Refuse anything but numbers in the lists and mappings of ``value`` (a key of
+    :data:`NUMERIC_KEYS`): ``[true, 10]`` or ``['139', '-53']`` were read as numbers."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _check_numbers(item, source, join_key(where, show_key(key)))
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            _check_numbers(item, source, f"{where}[{i}]")
+    elif not is_number(value):
+        raise RecipeError(
+            source, where, f"expected a number, got {show(value)} ({type(value).__name__})"
+        )
 
 
 def check_finite(value, source: str, where: str = "") -> None:

@@ -18,10 +18,14 @@ from .values import join_key, show_key
 
 
 class RecipeLoader(yaml.SafeLoader):
-    """YAML loader that reads ``1e4`` and ``3.0e-5`` as numbers (YAML 1.2 style).
+    """YAML loader with YAML 1.2's numbers: ``1e4`` and ``3.0e-5`` are numbers, ``-053``
+    is -53 and ``10:00`` a string.
 
     PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent
-    (``3.0e+4``); ``3.0e4`` would silently become a string.
+    (``3.0e+4``; ``3.0e4`` silently became a string), an integer with a leading
+    zero is octal (a start angle of ``-053`` deg ran at -43) and ``10:00`` is
+    base 60 (a gain of 600).  YAML 1.2's core schema: decimal integers, leading
+    zeros and all, ``0o`` octal and ``0x`` hexadecimal.
     """
 
 
@@ -49,8 +53,28 @@ class WrittenDumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
     as a string."""
 
 
+_INT = re.compile(r"^(?:[-+]?[0-9][0-9_]*|0o[0-7]+|0x[0-9a-fA-F]+)$")
+_NUMBER_TAGS = ("tag:yaml.org,2002:float", "tag:yaml.org,2002:int")
+
+
+def _construct_int(loader, node) -> int:
+    """A YAML 1.2 core integer (:data:`_INT`): decimal, ``0o`` octal, ``0x`` hexadecimal."""
+    text = loader.construct_scalar(node)
+    if text.startswith(("0o", "0x")):
+        return int(text[2:], 8 if text[1] == "o" else 16)
+    return int(text, 10)
+
+
 for _cls in (RecipeLoader, WrittenLoader, WrittenDumper):
+    # YAML 1.1's number resolvers (octal, base 60, floats with a signed exponent) out
+    _cls.yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers if tag not in _NUMBER_TAGS]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+    }
     _cls.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
+    _cls.add_implicit_resolver("tag:yaml.org,2002:int", _INT, list("-+0123456789"))
+for _cls in (RecipeLoader, WrittenLoader):
+    _cls.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
 #: Largest recipe text [characters].
