@@ -96,6 +96,21 @@ BAD = {  # (old text, new text, what the message says after "<file>: ")
         '<child link="link1"/>',
         "joint 'joint2': link 'link1' is already the child of joint 'joint1'",
     ),
+    # the parser took a link its own parent as a second root (the error blamed the task
+    # frame), and dropped a detached cycle of links with their masses, silently
+    "link its own parent": (
+        '<parent link="link2"/>\n    <child link="link3"/>',
+        '<parent link="link3"/>\n    <child link="link3"/>',
+        "joint 'joint3': link 'link3' is both its parent and its child; expected a tree",
+    ),
+    "detached cycle": (
+        "</robot>",
+        '<link name="la"><inertial><mass value="1"/><inertia ixx="1e-3" ixy="0" ixz="0" '
+        'iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link><link name="lb"/>'
+        '<joint name="ja" type="fixed"><parent link="la"/><child link="lb"/></joint>'
+        '<joint name="jb" type="fixed"><parent link="lb"/><child link="la"/></joint></robot>',
+        r"joints \['ja', 'jb'\] close a loop through links \['lb', 'la'\]; expected a tree",
+    ),
     "axis of no direction": (
         '<axis xyz="0 0 1"/>\n    <limit lower="-2.618"',
         '<axis xyz="0 0 0"/>\n    <limit lower="-2.618"',
@@ -211,3 +226,17 @@ def test_a_missing_temporary_folder_loads_the_urdf_uncaptured(tmp_path, monkeypa
         pass
     assert out.text == ""
     assert make_trep_r().n == 3
+
+
+def test_a_joint_with_two_compliance_elements_is_refused(tmp_path):
+    """The first was used and the second ignored, silently (a recipe's key given twice is
+    refused too)."""
+    text = TREP_R_URDF.read_text()
+    old = '<compliance stiffness="191.0"'
+    assert old in text
+    path = tmp_path / "twice.urdf"
+    path.write_text(text.replace(old, '<compliance stiffness="5.0"/>' + old, 1))
+    with pytest.raises(
+        ModelError, match=r"joint 'base_x' has 2 <compliance> elements; expected one"
+    ):
+        load(path)

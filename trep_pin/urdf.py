@@ -184,6 +184,12 @@ def _compliance(root: ET.Element, path: Path) -> dict[str, tuple[float | None, f
         if c is None:
             continue
         name = joint.get("name")
+        if len(joint.findall("compliance")) > 1:  # which one would be a guess
+            raise ModelError(
+                f"{path}: joint {name!r} has {len(joint.findall('compliance'))} <compliance> "
+                "elements; expected one",
+                field="urdf",
+            )
         try:
             out[name] = tuple(
                 float(c.get(key)) if c.get(key) is not None else None

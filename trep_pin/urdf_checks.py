@@ -4,7 +4,7 @@ r"""What a URDF must be before Pinocchio reads it: a tree of links and joints, b
 parser (urdfdom) would refuse with lines of its own on the terminal: links
 or joints without a name or named twice, a joint of unknown type, a joint
 whose parent or child link does not exist, a link that is the child of two
-joints, a revolute or prismatic joint without ``<limit>``, a ``<limit>``
+joints, joints that close a loop (a link its own parent, or a detached cycle), a revolute or prismatic joint without ``<limit>``, a ``<limit>``
 without ``velocity`` or ``effort``; and what it would accept but trep-pin
 cannot use: a ``<limit>`` whose ``lower`` is above its ``upper``, or a
 negative or non-numeric limit.  :func:`check_inertials` refuses a link whose
@@ -42,7 +42,8 @@ def check_tree(root: ET.Element, path: Path) -> None:
     """
     links = _names(root, "link", path)
     _names(root, "joint", path)
-    parent_of: dict[str, str] = {}
+    parent_of: dict[str, str] = {}  # link -> its parent joint
+    above: dict[str, str] = {}  # link -> its parent link
     for joint in root.findall("joint"):
         name = joint.get("name")
         where = f"{path}: joint {name!r}"
@@ -69,8 +70,35 @@ def check_tree(root: ET.Element, path: Path) -> None:
                 field="urdf",
             )
         parent_of[child] = name
+        above[child] = joint.find("parent").get("link")
+        if above[child] == child:
+            raise ModelError(
+                f"{where}: link {child!r} is both its parent and its child; expected a tree",
+                field="urdf",
+            )
         _check_limit(joint, kind, where)
         _check_axis(joint, kind, where)
+    _check_acyclic(above, parent_of, path)
+
+
+def _check_acyclic(above: dict[str, str], parent_of: dict[str, str], path: Path) -> None:
+    """Refuse links whose parent joints close a loop (``above``: link -> its parent link,
+    ``parent_of``: link -> its parent joint): the links of a loop have no root, and
+    the URDF parser drops them, their masses with them."""
+    rooted: set[str] = set()
+    for start in above:
+        chain, link = [], start
+        while link in above and link not in rooted:
+            if link in chain:
+                loop = chain[chain.index(link) :]
+                raise ModelError(
+                    f"{path}: joints {[parent_of[k] for k in loop]} close a loop through links "
+                    f"{loop}; expected a tree (every link below the root)",
+                    field="urdf",
+                )
+            chain.append(link)
+            link = above[link]
+        rooted.update(chain)
 
 
 def _check_axis(joint: ET.Element, kind: str, where: str) -> None:
