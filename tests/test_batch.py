@@ -88,6 +88,14 @@ class Halved(Pinv):
         return Resolution(0.5 * super().solve(kin, v_ref, ref).dq, {"half": 0.5})
 
 
+class Huge(Pinv):
+    """Commands of 1e300 rad/s from 0.05 s on: the guard takes their direction."""
+
+    def solve(self, kin, v_ref, ref):
+        dq = super().solve(kin, v_ref, ref).dq
+        return Resolution(dq * 1e300 if ref.t >= 0.05 else dq, {})
+
+
 class Failing(Pinv):
     def solve(self, kin, v_ref, ref):
         if ref.t >= 0.05:
@@ -126,6 +134,18 @@ def test_resolvers_without_a_batched_form_and_other_integrators_run_as_alone():
         assert_same_run(a, b)
     assert "half" in alone[0].diagnostics
     assert in_lockstep([batched[i] for i in (0, 1, 3, 4)]) and not in_lockstep(batched)
+
+
+def test_members_whose_commands_overflow_the_guard_equal_their_runs_alone():
+    """The guard over the batch scales a command too large for floats as LimitGuard does."""
+    exps = [build_experiment(trep_r(0.2)) for _ in range(4)]
+    ref = build_experiment(trep_r(0.2))
+    exps[1].resolver, ref.resolver = Huge(), Huge()
+    alone = simulate(ref)
+    batched = simulate_batch(exps)
+    assert_same_run(alone, batched[1])
+    late = alone.t >= 0.05
+    assert np.abs(alone.dq_cmd[late][:-1]).max() > 1.0  # moving at its bounds, not frozen
 
 
 def test_an_error_in_a_members_resolver_fails_that_member_only():

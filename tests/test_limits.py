@@ -216,6 +216,21 @@ def test_within_bounds_the_command_is_returned_unchanged(trep_r, q0, rng):
         assert g.dq is dq and g.scale == 1.0 and not g.changed and not g.saturated.any()
 
 
+@pytest.mark.parametrize("size", [1e300, -1e200, 1e101])
+def test_a_command_too_large_for_floats_is_guarded_by_its_direction(trep_r, q0, size):
+    """1e300 rad/s overflowed J dq: the guard sent 0 (the arm froze, 'saturated'); it sends
+    what it sends for the same direction at a size floats hold."""
+    guard = LimitGuard().for_robot(trep_r)
+    kin = trep_r.kinematics(np.zeros(1), q0)
+    direction = np.array([1.0, -0.5, 0.25])
+    g = guard.enforce(kin, size * direction)
+    ref = guard.enforce(kin, math.copysign(1e100, size) * direction)
+    assert np.abs(g.dq).max() > 1.0 and np.isfinite(g.dq).all()
+    np.testing.assert_allclose(g.dq, ref.dq, rtol=1e-9, atol=1e-12)
+    lb, ub = guard.bounds(q0)
+    assert np.all(g.dq >= lb) and np.all(g.dq <= ub)
+
+
 def test_guarded_command_keeps_bounds_then_task_then_momentum(robot, rng):
     """Random states and commands: bounds never exceeded; J dq the command's task velocity
     whenever that is feasible, else scaled by the largest feasible factor; then the base

@@ -153,6 +153,11 @@ def null_space_avoidance(
     return -float(gain) * (P @ limits.range_gradient(q))
 
 
+#: Largest command the guard solves with as it is [rad/s or m/s]; beyond it, scaled to it
+#: (its direction kept), so that ``J dq`` and the QP's squares stay finite.
+HUGE_COMMAND = 1e100
+
+
 class GuardedCommand(NamedTuple):
     """What :meth:`LimitGuard.enforce` returns.
 
@@ -256,7 +261,16 @@ class LimitGuard:
         n = lb.shape[0]
         if np.count_nonzero((dq >= lb) & (dq <= ub)) == n or not np.isfinite(dq).all():
             return GuardedCommand(dq, 1.0, self._arrays[-1], False)
-        x, s, saturated = guard_command(kin.J, kin.H_bm, kin.H_b, dq, lb, ub)
+        big = float(np.abs(dq).max())
+        # a finite command so large that J dq overflows (1e300): its direction, within floats
+        x, s, saturated = guard_command(
+            kin.J,
+            kin.H_bm,
+            kin.H_b,
+            dq * (HUGE_COMMAND / big) if big > HUGE_COMMAND else dq,
+            lb,
+            ub,
+        )
         return GuardedCommand(x, s, saturated, True)
 
     def __repr__(self) -> str:
