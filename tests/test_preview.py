@@ -242,3 +242,29 @@ def test_a_base_mode_past_the_control_rates_nyquist_frequency_is_warned(tmp_path
     assert "1459 Hz with the arm held" in w.message and "(500 Hz)" in w.message
     plain = preview(build_experiment(load_recipe(_recipe(tmp_path))))
     assert "base_unresolved" not in {w.code for w in plain.warnings}
+
+
+def test_the_preview_recording_shows_no_deflection_it_did_not_simulate(tmp_path):
+    """A kinematic rollout holds the base at its equilibrium: its recording once drew a flat
+    'Base deflection [mm], peak 0' (perfect suppression, to the eye), a wall time of 0.00 s
+    and a ``--check-convergence`` that preview has not.  It draws no deflection and says
+    why; a run's recording keeps all three (tests/test_recording.py)."""
+    from test_recording import _temporal_rows, _text
+
+    from trep_pin.preview.outputs import as_trajectory
+    from trep_pin.recording import write_recording
+    from trep_pin.recording.run_plots import run_plot_views
+
+    exp = build_experiment(load_recipe(_recipe(tmp_path, simulation__duration=0.5)))
+    tr = as_trajectory(preview(exp))
+    assert not tr.dynamics
+    title = str(run_plot_views(tr, exp)[0].name)
+    assert title.startswith("Base deflection") and "not simulated" in title and "peak" not in title
+    path = tmp_path / "preview.rrd"
+    write_recording(path, tr, exp, status="preview")
+    rows, _, _ = _temporal_rows(path)
+    assert "/plots/base_deflection" not in rows and rows["/plots/tracking_error"] == tr.t.shape[0]
+    status = _text(path, "/docs/status")
+    assert "kinematic rollout" in status and "no integration to check" in status
+    assert "--check-convergence" not in status and "wall time" not in status
+    assert "max |Δξ|" not in status and "rolled out: 0.500 s" in status

@@ -93,6 +93,8 @@ class Trajectory:
             it ends), and ``reason`` in words; ``completed``, ``diverged``,
             ``interrupted`` and ``failed`` say whether it is that one.
         wall_time_s: Wall time of the simulation [s].
+        dynamics: False for a kinematic rollout (``trep-pin preview``): the base
+            held at its equilibrium, no deflection simulated, no wall time.
     """
 
     robot: Robot
@@ -119,6 +121,7 @@ class Trajectory:
     in_contact: np.ndarray | None = None
     limited: np.ndarray | None = None
     dq_res: np.ndarray | None = None
+    dynamics: bool = True
 
     @classmethod
     def allocate(cls, robot: Robot, steps: int) -> Trajectory:

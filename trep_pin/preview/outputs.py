@@ -38,7 +38,7 @@ def as_trajectory(p: Preview) -> Trajectory:
     tr.p[:], tr.e[:] = r.p, r.e
     tr.pd[:] = exp.path.reference_many(r.t)[0]
     tr.det_JJt[:], tr.det_Jvs[:], tr.as_measure[:] = r.det_JJt, r.det_Jvs, r.as_measure
-    tr.count = n
+    tr.count, tr.dynamics = n, False
     tr.end(Status.COMPLETED, "preview: kinematic rollout, rigid base, no dynamics")
     return tr
 

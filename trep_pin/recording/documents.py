@@ -49,6 +49,13 @@ def run_properties(
     )
 
 
+#: The status document's convergence paragraph for a kinematic rollout (``Trajectory.dynamics``).
+ROLLOUT = (
+    "**Convergence:** a kinematic rollout (rigid base, ideal servo): no integration to check, "
+    "no vibration; `trep-pin run` simulates it"
+)
+
+
 def convergence_line(check: dict | None, status: str = "completed") -> str:
     """The status document's paragraph on the run's convergence check (``summary.json``'s
     ``convergence``; ``None``: none made) for a run of ``status``: only a run that
@@ -73,29 +80,30 @@ def _status_text(
     convergence: dict | None = None,
 ) -> str:
     r = tr.robot
-    check = convergence_line(convergence, str(tr.status))
+    check = convergence_line(convergence, str(tr.status)) if tr.dynamics else ROLLOUT
     lines = [f"**{exp.name}** · **Status:** {status}", "", check, ""]
     if warnings:
         lines += ["**Warnings** (the figures are not a clean result):", ""]
         lines += [f"- `{w['code']}`: {w['message']}" for w in warnings]
         lines.append("")
-    lines += ["**The run:**", ""]
-    if tr.t.shape[0]:
+    lines += ["**The run:**" if tr.dynamics else "**The rollout:**", ""]
+    if tr.t.shape[0] and tr.dynamics:
         dxi = np.max(np.abs(tr.dxi), axis=0) * 1e3
         units = joint_units(r, r.base_joints, "milli")
         each = ", ".join(f"{b} {v:.3g} {u}" for b, v, u in zip(r.base_joints, dxi, units))
         if len(units) > 1 and len(set(units)) == 1:  # the summary's figure: the norm's peak
             norm = float(np.nanmax(np.linalg.norm(tr.dxi, axis=1))) * 1e3
             each = f"{norm:.3g} {units[0]} (the norm; per coordinate: {each})"
-        lines += [
-            f"- max |Δξ|: {each}",
-            f"- max tracking error: {np.nanmax(tr.e_track) * 1e3:.3g} mm",
-        ]
+        lines.append(f"- max |Δξ|: {each}")
+    if tr.t.shape[0]:
+        lines.append(f"- max tracking error: {np.nanmax(tr.e_track) * 1e3:.3g} mm")
     t_end = tr.t[-1] if tr.t.shape[0] else 0.0
+    samples = f"{t_end:.3f} s of {exp.duration:g} s ({tr.t.shape[0]} samples from t = 0)"
     lines += [
-        f"- simulated: {t_end:.3f} s of {exp.duration:g} s ({tr.t.shape[0]} samples from t = 0), "
-        f"wall time {tr.wall_time_s:.2f} s",
-        deflection_note(scale),
+        f"- simulated: {samples}, wall time {tr.wall_time_s:.2f} s"
+        if tr.dynamics
+        else f"- rolled out: {samples}",
+        deflection_note(scale) if tr.dynamics else "- 3D view: the base rigid at its equilibrium",
         f"- robot: `{r!r}`",
         f"- resolver: `{exp.resolver!r}`",
         f"- path: `{exp.path!r}`",

@@ -64,6 +64,10 @@ def joint_units(robot: Robot, joints: Sequence[str], scale: str) -> list[str]:
     return out
 
 
+#: The deflection plot's title in a kinematic rollout's recording (``Trajectory.dynamics``).
+NOT_SIMULATED = ": not simulated (a kinematic rollout on a rigid base)"
+
+
 def log_run_series(rec: rr.RecordingStream, tr: Trajectory, exp: Experiment) -> None:
     """Every plotted series of one run, at every control step (units: :func:`plot_units`)."""
     if tr.t.shape[0] == 0:
@@ -73,9 +77,10 @@ def log_run_series(rec: rr.RecordingStream, tr: Trajectory, exp: Experiment) -> 
     colors = [PALETTE[i % len(PALETTE)] for i in range(max(robot.k, robot.n))]
     units = plot_units(tr)
 
-    names = [f"Δξ {b} [{u}]" for b, u in zip(robot.base_joints, units.base)]
-    send_series(rec, "plots/base_deflection", time, tr.dxi * 1e3, names, colors[: robot.k])
-    _log_deflection_limit(rec, tr, exp, time)
+    if tr.dynamics:  # a kinematic rollout's zero deflection is none simulated: not drawn
+        names = [f"Δξ {b} [{u}]" for b, u in zip(robot.base_joints, units.base)]
+        send_series(rec, "plots/base_deflection", time, tr.dxi * 1e3, names, colors[: robot.k])
+        _log_deflection_limit(rec, tr, exp, time)
     det = tr.det_JJt / 10.0 ** units.det_JJt[0]
     send_series(rec, "plots/det_JJt", time, det, [_det_name("det(J J^T)", units.det_JJt)],
                 [(200, 200, 200)])  # fmt: skip
@@ -208,9 +213,9 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
     dxi = np.column_stack((tr.dxi * 1e3, limits))
     grey = " (grey: divergence limit)" if limits.shape[1] else ""
     errors, names = tracking_errors(tr)
+    shown = f"{_peaks(tr.dxi * 1e3, units.base)}{grey}" if tr.dynamics else NOT_SIMULATED
     views = [
-        (f"Base deflection Δξ{_peaks(tr.dxi * 1e3, units.base)}{grey}", "base_deflection",
-         dxi, robot.k),
+        (f"Base deflection Δξ{shown}", "base_deflection", dxi, robot.k),
         (f"Kinematic singularity {_det_name('det(J J^T)', units.det_JJt)}", "det_JJt",
          tr.det_JJt / 10.0**units.det_JJt[0], 1),
     ]  # fmt: skip

@@ -179,7 +179,9 @@ def _blueprint(
     from the side for an arm that rises out of the plane, from above and in front for a
     planar arm."""
     scene = rrb.Spatial3DView(
-        name=f"Robot and end-tip paths (base deflection ×{scale:g})",
+        name=f"Robot and end-tip paths (base deflection ×{scale:g})"
+        if tr.dynamics
+        else "Robot and end-tip paths (rigid base at its equilibrium)",
         origin="/",
         contents=["+ /**", "- /plots/**", "- /docs/**"],
         overrides={
