@@ -669,6 +669,21 @@ def test_a_point_that_cannot_start_is_a_row_not_a_crash(tmp_path):
     assert "unreachable start" in next(r["reason"] for r in res.rows if r["status"] == "invalid")
 
 
+def test_a_value_that_fails_at_every_point_it_is_in_is_refused(tmp_path):
+    """A swept URDF without the recipe's base joint fails at robot.base.joints, another key
+    than its own: it ran as 'invalid' rows, 'completed' with '1 could not start'.  Every
+    point with it fails, so the sweep is refused before anything runs; a value that fails
+    with some values only stays a combination (the test above)."""
+    four = str(ROOT / "robots" / "planar_4r.urdf")
+    sweep = {"parameters": {"robot.urdf": {"values": [str(ROOT / "robots" / "trep_r.urdf"), four]},
+                            "gains.K": {"values": [8.0, 12.0]}}}  # fmt: skip
+    with pytest.raises(RecipeError) as info:
+        plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    assert info.value.key == "sweep.parameters.robot.urdf"
+    assert "in each of the 2 points that have it" in str(info.value)
+    assert "base joint 'base_x' does not exist" in str(info.value)
+
+
 def test_a_run_its_code_stops_is_a_failed_row_with_what_it_ran_alone_or_in_a_batch(
     tmp_path, capsys
 ):

@@ -241,6 +241,10 @@ def _points(recipe: Recipe) -> tuple[Point, ...]:
     return tuple(Point(i, o) for i, o in unique.items())
 
 
+#: Points a value that failed alone is built at, to tell a combination from a bad value.
+EVERYWHERE_TRIES = 64
+
+
 def _check_values(recipe: Recipe, params: tuple[str, ...], points: tuple[Point, ...]) -> None:
     """Apply every value of every parameter alone (the ends of a ``range``) to the recipe."""
     sw = recipe.data["sweep"]
@@ -253,10 +257,30 @@ def _check_values(recipe: Recipe, params: tuple[str, ...], points: tuple[Point, 
                 build_experiment(recipe.with_overrides({key: value}), import_code=False)
             except RecipeError as exc:
                 if exc.key == "sweep" or not _about(exc.key, key):
+                    _fails_everywhere(recipe, key, value, points, exc)
                     continue  # an error of the value with the others: its point is invalid
                 raise _point_error(
                     exc, recipe, f"sweep.parameters.{key}", f"value {value!r}"
                 ) from None
+
+
+def _fails_everywhere(recipe, key: str, value, points, exc: RecipeError) -> None:
+    """Refuse ``value`` of ``key``, which failed alone at another key, where every point
+    that has it fails too: a URDF that lacks the recipe's base joints is no combination, it
+    is a value the recipe does not take.  Only where the value meets others (two points or
+    more) and at most :data:`EVERYWHERE_TRIES` points have it; else its points run as
+    rows ``invalid``."""
+    mine = [p for p in points if value_key(p.overrides[key]) == value_key(value)]
+    if not 2 <= len(mine) <= EVERYWHERE_TRIES:
+        return
+    for point in mine:
+        try:
+            build_experiment(recipe.with_overrides(point.overrides), import_code=False)
+        except RecipeError:
+            continue
+        return  # a point where it works: the others are combinations, rows 'invalid'
+    where = f"value {value!r}, in each of the {len(mine)} points that have it"
+    raise _point_error(exc, recipe, f"sweep.parameters.{key}", where) from None
 
 
 def _about(error_key: str, key: str) -> bool:
