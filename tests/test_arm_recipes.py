@@ -12,7 +12,8 @@ the README reports:
   the singularities (the reason for the singularity-consistent form); the
   joint-limit guard cuts them to the limits, the run completes, but on the
   7-joint arms, the UR5, the Z1 and TALOS the tip leaves the path
-  (``tracking_lost``), and on the Z1 and TALOS joints reach their end stops.
+  (``tracking_lost``), and on the Z1 joints reach their end stops (TALOS's their
+  limits' band: ``joint_limit``).
 """
 
 from __future__ import annotations
@@ -43,8 +44,9 @@ ARMS = {
 EXACT_SATURATES_AT_ONCE = {"planar_4r": 0.005, "talos": 0.5}
 #: Arms on which the guard's cut ``exact`` keeps the path (the others: ``tracking_lost``).
 EXACT_KEEPS_THE_PATH = {"planar_4r", "kinova"}
-#: Arms on which ``exact`` drives joints onto their end stops (``joint_limit``).
-EXACT_ON_END_STOPS = {"z1", "talos"}
+#: Arms on which ``exact`` drives joints onto their end stops (``joint_limit``; TALOS did too
+#: while its periods with a torque held at the limit were integrated at the coarse step).
+EXACT_ON_END_STOPS = {"z1"}
 
 
 @pytest.fixture(scope="module", params=list(ARMS))

@@ -17,7 +17,7 @@ from conftest import Q0, ROOT, make_trep_r
 from trep_pin.equilibrium import EquilibriumTracker, gravity_load, static_equilibrium
 from trep_pin.exceptions import ModelError
 from trep_pin.experiment import Experiment
-from trep_pin.modal import damped_oscillation
+from trep_pin.modal import damped_oscillation, free_response
 from trep_pin.paths import Hold, Line
 from trep_pin.recipe import build_experiment, load_recipe
 from trep_pin.resolvers import make_resolver
@@ -445,3 +445,41 @@ def test_a_start_that_gravity_tips_over_its_spring_is_refused(tmp_path):
         _held(soft, q)
     assert info.value.field == "initial.q_deg"
     assert simulate(_held(vertical_variant(tmp_path, "0 1 0", "revolute", 60.0), q)).completed
+
+
+@pytest.mark.parametrize(("q_deg", "stiffer"), [(90.0, False), (-90.0, True)])
+def test_the_base_frequency_behind_the_step_rules_counts_gravity(tmp_path, q_deg, stiffer):
+    """A soft tilting base (2.4 N m/rad): gravity halves its stiffness under the upright
+    arm and adds half under the hanging one.  The frequency ``base_unresolved`` reports
+    (arm held) is the simulated free response's (trep_pin.modal, measured from zero
+    crossings: 6.94 and 12.07 rad/s, where the spring alone gives 9.76); the simulator's
+    arm-free mode (``substeps: auto``, the convergence reference) takes the potential
+    energy's curvature by central differences as its stiffness."""
+    from trep_pin.servo import Servo
+    from trep_pin.step_rule import base_modes
+    from trep_pin.validity import base_unresolved
+
+    vertical_variant(tmp_path, "0 1 0", "revolute", 60.0)  # writes the URDF
+    soft = Robot.from_urdf(
+        tmp_path / "vertical_revolute.urdf", ["base_x"], Task("tip", ("x", "z")),
+        stiffness=2.4, damping=0.001,
+    )  # fmt: skip
+    q = np.radians([q_deg, 0.0, 0.0])
+    xi = static_equilibrium(soft, q).xi
+    omega = 2.0 * math.pi * base_unresolved(soft, xi, q, 10.0).figures["frequency_hz"]
+    spring_only = math.sqrt(soft.K_b[0, 0] / soft.kinematics(xi, q).H_b[0, 0])
+    assert (omega > 1.2 * spring_only) if stiffer else (omega < 0.8 * spring_only)
+    servo = Servo(600.0, 1.0, saturate_torque=False)
+    t, x = free_response(soft, q, 1e-3, 12.0 * math.pi / omega, substeps=8, servo=servo)
+    omega_d, zeta = damped_oscillation(t, x)
+    assert omega_d / math.sqrt(1.0 - zeta**2) == pytest.approx(omega, rel=2e-3)
+    assert base_unresolved(soft, xi, q, 0.99 * math.pi / omega) is None  # Nyquist's edge
+
+    sim = Simulator(soft)
+    sim.reset(xi, q)
+    h = 1e-4
+    U = [_potential(soft, xi, q, d) for d in (-h, 0.0, h)]
+    curvature = np.array([[(U[0] - 2.0 * U[1] + U[2]) / h**2]])
+    M = pin.crba(soft.model, soft.model.createData(), soft.full_q(xi, q))
+    free = base_modes(0.5 * (M + M.T), soft.base_v, curvature, soft.D_b)[0]
+    assert sim.base_modes()[0] == pytest.approx(free, rel=1e-5)

@@ -47,6 +47,7 @@ LAYERS = [
         "integrators",
         "servo",
         "step_rule",
+        "step_sizes",
         "simulation",
         "modal",
         "resolvers",

@@ -183,9 +183,9 @@ def test_readme_statements_about_the_trep_r_runs(runs):
     assert f"{window(cst, 0.0, 2.0) * 1e3:.1g}" == "8"
     assert f"{window(cst, 4.0, 4.5) * 1e3:.1g}" == "0.4"
     assert f"{cst.t[-1]:.2f}" == "6.15" and cst.diverged
-    # exact: "up to 3·10⁶ rad/s", "3.6 mm at most", "joint 2 touches its −150° limit", 6 µm late
-    assert f"{np.nanmax(np.abs(ex.dq_res)):.0e}" == "3e+06"
-    assert f"{ex.e_track.max() * 1e3:.2g}" == "3.6"
+    # exact: "up to 4·10⁴ rad/s", "3.1 mm at most", "joint 2 touches its −150° limit", 6 µm late
+    assert f"{np.nanmax(np.abs(ex.dq_res)):.0e}" == "4e+04"
+    assert f"{ex.e_track.max() * 1e3:.2g}" == "3.1"
     assert np.degrees(ex.q[:, 1].min()) == pytest.approx(-150.0, abs=0.1)
     # joint 1 "from 139° up to 184° (pinv), 218° (pinv_sc) and 223° (the transpose resolver)"
     for tr, top in ((pinv, 184), (sc, 218), (user, 223)):

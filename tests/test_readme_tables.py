@@ -6,7 +6,7 @@ control period costs 5–40× the run.  Here every run is simulated as the table
 says (the same recipes, resolvers and code) without that check and the tables
 must equal the README's, cell by cell, but for the ``not_converged`` codes the
 check adds: those are asserted to be exactly the rows the README explains (the
-``exact`` resolver's but on the Jaco2, and ``pinv`` on the Z1 and TALOS) (tests/test_convergence.py checks the check itself).
+``exact`` resolver's but on the Jaco2, and ``pinv`` on TALOS) (tests/test_convergence.py checks the check itself).
 A change that moves a figure must update the README in the same commit
 (``docs/tables.py``).
 """
@@ -67,8 +67,9 @@ def arm_rows():
 
 def test_arm_table_is_the_readme_s(arm_rows):
     text, not_converged = without_not_converged(readme_block("arms"))
-    # the exact resolver's rows but the Jaco2's, and pinv's on the Z1 and TALOS
-    assert not_converged == ["exact"] * 4 + ["pinv", "exact"] + ["pinv", "exact"]
+    # the exact resolver's rows but the Jaco2's, and pinv's on TALOS (the Z1's converged once
+    # a period with a torque held at its limit took a finer step)
+    assert not_converged == ["exact"] * 5 + ["pinv", "exact"]
     generated = tables.arm_table(quiet, rows=arm_rows).splitlines()
     for line, expected in zip(generated, text.splitlines(), strict=True):
         assert line == expected
@@ -90,8 +91,8 @@ def test_readme_statements_about_the_arm_runs(arm_rows):
     100 000 (xArm7) times, tracking within 1.2 mm, a clean result on every arm"; every run
     completes ("no run diverges")."""
     for resolver, peaks, lates in (
-        ("pinv_sc", (41.0, 42.0, 105.5, 106.5), (230.0, 235.0)),
-        ("qp", (41.0, 42.0, 106.5, 107.5), (150.0, 152.0)),
+        ("pinv_sc", (40.5, 41.5, 105.5, 106.5), (230.0, 235.0)),  # what rounds to the text's
+        ("qp", (40.5, 41.5, 106.5, 107.5), (150.0, 152.0)),
     ):
         peak = ratios(arm_rows, resolver, "max_abs_xi")
         assert min(peak, key=peak.get) == "z1" and peaks[0] <= peak["z1"] < peaks[1]

@@ -189,10 +189,12 @@ def test_servo_energy_balance_independent_quadrature(robot):
     One physics step per control period so that each step's torque is
     visible; the work is integrated here with the mean of the velocities at
     both ends of each step, which matches the kinetic energy change of a
-    constant-torque step.
+    constant-torque step.  The servo does not clip: a period with a torque
+    held at its limit is run at a finer step (step_rule.HELD_STIFFNESS), whose
+    last sub-step's torque is not the period's.
     """
     h = 0.25e-3
-    sim = Simulator(robot, control_period=h, substeps=1)
+    sim = Simulator(robot, control_period=h, substeps=1, servo=Servo(saturate_torque=False))
     sim.reset([0.003], Q0)
     cmd = np.array([0.8, -0.6, 1.0])
     E0 = sim.energy()

@@ -72,7 +72,9 @@ def test_substeps_for_takes_the_stricter_mode_and_says_which():
 def test_auto_resolves_a_stiff_base_where_one_step_is_off():
     """A base of 1e7 N/m under TREP-R on the paper's circle (0.3 s): "auto" takes
     ceil(T omega_b / 0.25) sub-steps and its largest deflection is within 0.5 % of 48
-    sub-steps'; one sub-step, what the servo alone asks, is more than 3 % off."""
+    sub-steps'; one sub-step, what the servo alone asks, is more than 1 % off (1.9 %; 3 %
+    before the periods with a torque held at its limit took the finer step of
+    step_rule.HELD_STIFFNESS, which the start's transient has)."""
     r = make_trep_r(stiffness=[STIFF])
     m_free, _ = _schur(r, r.full_q([0.0], Q0))
     expect = math.ceil(1e-3 * math.sqrt(STIFF / m_free[0, 0]) / AUTO_BASE)
@@ -88,7 +90,7 @@ def test_auto_resolves_a_stiff_base_where_one_step_is_off():
         if n == "auto":
             assert sim.substeps == expect and 10 < expect < 64
     assert peaks["auto"] == pytest.approx(peaks[48], rel=5e-3)
-    assert abs(peaks[1] / peaks[48] - 1.0) > 0.03
+    assert abs(peaks[1] / peaks[48] - 1.0) > 0.01
 
 
 def test_too_few_substeps_for_the_base_warn_and_the_default_base_does_not():

@@ -221,7 +221,14 @@ def test_torque_beyond_the_limit_unclipped_counts(robot):
     assert w.figures["fraction"] == {"joint2": pytest.approx(100 / STEPS)}
     assert w.figures["max_over_limit"] == {"joint2": pytest.approx(1.5)}
     assert "beyond it: not clipped" in w.message
-    tr.tau[:19, 1], tr.tau[19:100, 1] = 2 * limit, 0.0  # 0.95 %: allowed, as a flag's
+    # beyond it in one step: a torque the motor cannot give, however brief (at the limit a
+    # clipping servo is allowed its 1 %; 1.93 N m against 0.5, in 0.04 % of the steps, was
+    # a clean result)
+    tr.tau[:100, 1] = 0.0
+    tr.tau[50, 1] = 2 * limit
+    (w,) = assess(tr)
+    assert w.code == "torque_saturated" and w.figures["max_over_limit"] == {"joint2": 2.0}
+    tr.tau[50, 1] = limit
     assert codes(tr) == []
 
 

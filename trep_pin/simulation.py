@@ -30,7 +30,6 @@ integrators against energy balances, each other and MuJoCo.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -43,14 +42,12 @@ from .kinematics import mass_matrix
 from .linalg import fast_index
 from .robot import Robot
 from .servo import EndStops, Servo
-from .step_rule import AUTO_BASE, AUTO_MAX_SUBSTEPS, AUTO_STIFFNESS, base_modes, substeps_for
+from .step_rule import AUTO_BASE, AUTO_STIFFNESS
+from .step_sizes import EXPLICIT_LIMIT, StepSizes
 
 __all__ = ["AUTO_STIFFNESS", "INTEGRATORS", "EndStops", "Servo", "Simulator"]
 
 INTEGRATORS = ("verlet", "implicit_servo", "semi_implicit_euler", "rk4")
-#: Stability limits of :meth:`Simulator.servo_stiffness` for the explicit integrators
-#: (real negative eigenvalues: forward Euler 2, classical RK4 about 2.785).
-_EXPLICIT_LIMIT = {"semi_implicit_euler": 2.0, "rk4": 2.785}
 #: Where the implicit steps take the PD terms: the fraction of the sub-step (midpoint, end).
 _ALPHA = {"verlet": 0.5, "implicit_servo": 1.0}
 
@@ -68,7 +65,7 @@ def _check_arguments(control_period, substeps, integrator) -> None:
         )
 
 
-class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
+class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
     """Integrates the robot's dynamics over control periods.
 
     Args:
@@ -168,6 +165,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
         self.v_ref = np.zeros(nv)
         self.t = 0.0
         self.steps = 0  # control periods done
+        self._held_substeps = 0  # a period with a torque held at its limit: set at reset
         self.tau_arm = np.zeros(r.n)
         self.tau_stop = np.zeros(r.n)
         self.saturated = np.zeros(r.n, dtype=bool)
@@ -215,66 +213,9 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
             self.h = self.control_period / self.substeps
         elif self.control_period * self.base_modes()[0] > AUTO_BASE * self.substeps:
             self._warn_coarse_for_base()
-        if self.servo is not None and self.integrator in _EXPLICIT_LIMIT:
+        if self.servo is not None and self.integrator in EXPLICIT_LIMIT:
             self._warn_if_unstable()
-
-    def base_modes(self) -> tuple[float, float]:
-        r"""The base spring's stiffest mode :math:`\omega_b` [rad/s] and its damper's rate
-        [1/s], with the arm free, at the current state (:func:`~trep_pin.step_rule.base_modes`)."""
-        M = mass_matrix(self.model, self.data, self.x)
-        return base_modes(M, self.robot.base_v, self.robot.K_b, self.robot.D_b)
-
-    def _auto_substeps(self) -> int:
-        """``substeps="auto"``: the servo's and the base's modes resolved
-        (:mod:`trep_pin.step_rule`), at most :data:`AUTO_MAX_SUBSTEPS`, which warns."""
-        T = self.control_period
-        omega, rate = self.base_modes()
-        if self.servo is not None:  # the servo's lambda_max [1/s], at one sub-step per period
-            self.h = T
-            rate = max(rate, self.servo_stiffness() / T)
-        need, what = substeps_for(T, rate, omega, AUTO_STIFFNESS[self.integrator], AUTO_BASE)
-        if need > AUTO_MAX_SUBSTEPS:
-            warnings.warn(
-                f"substeps 'auto': {what} {need} sub-steps of the {T:g} s control period, "
-                f"more than the {AUTO_MAX_SUBSTEPS} 'auto' takes: the run takes "
-                f"{AUTO_MAX_SUBSTEPS} and may not be converged; set simulation.substeps, or "
-                "check it (--check-convergence)",
-                stacklevel=3,
-            )
-        return min(need, AUTO_MAX_SUBSTEPS)
-
-    def _warn_coarse_for_base(self) -> None:
-        omega = self.base_modes()[0]
-        need = substeps_for(self.control_period, 0.0, omega, 1.0, AUTO_BASE)[0]
-        warnings.warn(
-            f"substeps {self.substeps}: the base spring's mode (up to {omega:.4g} rad/s with "
-            f"the arm free) takes h * omega = {self.h * omega:.3g} per sub-step, past "
-            f"{AUTO_BASE}: {need} sub-steps resolve it (substeps: auto)",
-            stacklevel=3,
-        )
-
-    def servo_stiffness(self) -> float:
-        r""":math:`h\,\lambda_{max}(M^{-1}K_d)` at the current state: the explicit servo step's
-        stability number (semi-implicit Euler needs it below 2, RK4 below 2.8)."""
-        M = mass_matrix(self.model, self.data, self.x)
-        kd = np.zeros(self.model.nv)
-        kd[self._av] = self.servo.gain_factors()[1] * M.diagonal()[self._av]
-        # the eigenvalues of M^-1 K_d are those of K_d^1/2 M^-1 K_d^1/2 (symmetric)
-        s = np.sqrt(kd)
-        return float(self.h * np.linalg.eigvalsh(s[:, None] * np.linalg.inv(M) * s).max())
-
-    def _warn_if_unstable(self) -> None:
-        number, limit = self.servo_stiffness(), _EXPLICIT_LIMIT[self.integrator]
-        if number < limit:
-            return
-        need = math.ceil(self.substeps * number / (0.8 * limit))
-        warnings.warn(
-            f"{self.integrator} with {self.substeps} sub-steps: the servo step is unstable "
-            f"at the start (h * max eig(M^-1 K_d) = {number:.3g} >= {limit}): the servo "
-            f"stiffness against this arm's inertia needs integrator 'verlet' "
-            f"(the default) or substeps >= {need}",
-            stacklevel=3,
-        )
+        self._held_substeps = self._held_count()
 
     @property
     def xi(self) -> np.ndarray:
@@ -333,9 +274,22 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
             if self._feed_forward:
                 g = pin.computeGeneralizedGravity(self.model, self.data, self.x)
                 self.tau_ff[av] = g[av]
+        count = self._contact_substeps() if self._near_stop() else self.substeps
+        start = (self.x, self.v, self.x_ref, self.work_servo, self.work_stops, self.dissipated)
+        self._period(count)
+        if count < self._held_substeps and self.saturated.any():
+            # a torque held at its effort limit: the period again at the finer step (step_rule)
+            self.x, self.v, self.x_ref, self.work_servo, self.work_stops, self.dissipated = start
+            self._period(self._held_substeps)
+        self.steps += 1
+        self.t = self.steps * self.control_period
+
+    def _period(self, count: int) -> None:
+        """The control period's ``count`` sub-steps, from the state at its start (the state is
+        rebound, never written in place: :meth:`step` may run a period again)."""
+        av = self._av
         self.saturated = np.zeros(self.robot.n, dtype=bool)
         self.in_contact = np.zeros(self.robot.n, dtype=bool)
-        count = self._contact_substeps() if self._near_stop() else self.substeps
         h = self.control_period / count
         done = 0
         if self.integrator in _ALPHA:
@@ -360,8 +314,6 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts):
             )
         self.tau_arm = servo[av]
         self.tau_stop = stop[av]
-        self.steps += 1
-        self.t = self.steps * self.control_period
 
     def _set_gains(self, M_ii: np.ndarray) -> None:
         """Servo gains from the arm joints' diagonal inertia :math:`M_{ii}` (the end stops'

@@ -11,11 +11,19 @@ reference of :mod:`trep_pin.convergence`):
   :data:`AUTO_STIFFNESS` (8 for the A-stable implicit steps, for accuracy only;
   half the stability limit for the explicit ones);
 * the *frequency* of the base spring's mode, :math:`\omega_b^2 =
-  \lambda_{max}(M^{-1}K)` with the arm free (the bound of the mode's
+  \lambda_{max}(M^{-1}K)` with the arm free (:math:`K` the spring's
+  stiffness and gravity's, :math:`K_b + \partial g_b/\partial\xi`: a hanging
+  arm stiffens a tilting base, an upright one softens it) (the bound of the mode's
   frequency, whatever the servo: held, it is lower): :math:`h\omega_b \le`
   :data:`AUTO_BASE` = 0.25, a frequency error of 0.5 % for the midpoint
   step.  A base stiff enough to need more than one sub-step of 1 ms is past
   4.2·10⁴ N/m on TREP-R (its own: 191 N/m); every shipped robot's base takes one.
+
+In the implicit steps a period in which a servo torque is held at its
+effort limit takes the servo's rate to :data:`HELD_STIFFNESS` per sub-step:
+the held torque is a constant, the implicit step's damping of that joint
+gone, and at the coarse step the joints chatter between their limits.  The simulator runs
+such a period again at that step (the first pass is how it knows).
 
 A mode above the control rate's Nyquist frequency, :math:`\omega_b T > \pi`
 with the arm held, is not one the controller can act on, nor one the
@@ -29,7 +37,14 @@ import math
 
 import numpy as np
 
-__all__ = ["AUTO_BASE", "AUTO_MAX_SUBSTEPS", "AUTO_STIFFNESS", "base_modes", "substeps_for"]
+__all__ = [
+    "AUTO_BASE",
+    "AUTO_MAX_SUBSTEPS",
+    "AUTO_STIFFNESS",
+    "HELD_STIFFNESS",
+    "base_modes",
+    "substeps_for",
+]
 
 #: The damped modes' rate per sub-step, h * lambda_max, at most this: 8 for the implicit steps
 #: (A-stable: for accuracy only; every shipped recipe's figures then agree with RK4's converged
@@ -38,6 +53,12 @@ __all__ = ["AUTO_BASE", "AUTO_MAX_SUBSTEPS", "AUTO_STIFFNESS", "base_modes", "su
 AUTO_STIFFNESS = {"verlet": 8.0, "implicit_servo": 8.0, "semi_implicit_euler": 1.0, "rk4": 1.4}
 #: The base spring's mode per sub-step, h * omega_b, at most this.
 AUTO_BASE = 0.25
+#: The servo's rate per sub-step, h * lambda_max, at most this in a control period in which a
+#: servo torque is held at its effort limit (the period is run again at that step): the held
+#: torque is explicit, and TREP-R's servo at its default 1 ms step (h lambda = 2.7) chattered
+#: between the limits, its joint speeds 2.5 rad/s off the converged ones (0.39 at 4 sub-steps,
+#: 0.006 at 8; 0.25 is 11); the Panda's at 1 ms (7.7) 1.2 rad/s off, 0.004 at 0.25 (31).
+HELD_STIFFNESS = 0.25
 #: ``substeps="auto"`` never chooses more than this.
 AUTO_MAX_SUBSTEPS = 64
 

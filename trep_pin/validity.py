@@ -25,11 +25,11 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        ``saturation_fraction`` of the steps; fraction per
                        joint
 ``torque_saturated``   a joint's servo torque was at its effort limit in
-                       more than ``saturation_fraction`` of the steps (or
-                       beyond it, with a servo that does not clip:
+                       more than ``saturation_fraction`` of the steps, or
+                       beyond it in any step (a servo that does not clip:
                        ``saturate_torque: false``); fraction per joint
 ``base_unresolved``    the base's natural frequency (arm held, at the
-                       start) is above the Nyquist frequency of the
+                       start; the spring's and gravity's stiffness) is above the Nyquist frequency of the
                        control period: the controller cannot act on the
                        mode, and the rows, one per period, alias it
 ``not_converged``      the convergence check (:mod:`trep_pin.convergence`)
@@ -51,6 +51,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .equilibrium import equilibrium_stiffness
 from .exceptions import TrepPinError
 from .trajectory import Status
 
@@ -266,8 +267,8 @@ def _on_bounds(guard, q: np.ndarray, cmd: np.ndarray) -> np.ndarray:
 
 
 def _torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
-    """``torque_saturated``: the servo torque at its effort limit (clipped there), or beyond
-    it (a servo that does not clip, ``saturate_torque: false``)."""
+    """``torque_saturated``: the servo torque at its effort limit (clipped) in more than the
+    criterion's share of steps, or beyond it (unclipped: no such motor) in any step."""
     robot, steps = tr.robot, tr.count
     sat = getattr(tr, "torque_saturated", None)
     clipped = np.zeros((steps, robot.n), dtype=bool)
@@ -277,7 +278,7 @@ def _torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
     with np.errstate(invalid="ignore"):
         beyond = np.abs(tr.tau[:steps]) > tmax * (1.0 + 1e-9)
     frac = (clipped | beyond).sum(axis=0) / steps  # assess: steps >= 2
-    if not np.any(frac > c.saturation_fraction):
+    if not (np.any(frac > c.saturation_fraction) or beyond.any()):
         return []
     keep = frac > 0
     over = beyond.any(axis=0)  # such joints are among those kept
@@ -318,12 +319,12 @@ def _base_unresolved(tr, dt: float) -> list[RunWarning]:
 
 
 def base_unresolved(robot, xi, q, dt: float) -> RunWarning | None:
-    """``base_unresolved``: the base's natural frequency at ``(xi, q)``, the arm held, above
-    the Nyquist frequency of the control period ``dt``; None if it is not."""
+    """``base_unresolved``: the base's natural frequency at ``(xi, q)``, the arm held (spring
+    and gravity), above the Nyquist frequency of the control period ``dt``; or None."""
     if not np.isfinite(xi).all():
         return None
-    H_b = robot.kinematics(xi, q).H_b
-    omega = math.sqrt(max(float(np.linalg.eigvals(np.linalg.solve(H_b, robot.K_b)).real.max()), 0))
+    H_b, K = robot.kinematics(xi, q).H_b, equilibrium_stiffness(robot, xi, q)
+    omega = math.sqrt(max(float(np.linalg.eigvals(np.linalg.solve(H_b, K)).real.max()), 0))
     if omega * dt <= math.pi:
         return None
     f, nyquist = omega / (2.0 * math.pi), 0.5 / dt
