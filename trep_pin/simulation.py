@@ -23,8 +23,10 @@ excites, and suppresses, vibration.
 Integration: the control period is split into ``substeps`` sub-steps of
 length :math:`h`, each integrated by ``integrator`` (``verlet``, the default,
 ``implicit_servo``, ``semi_implicit_euler`` or ``rk4``; the schemes, their
-order and stability are in :mod:`trep_pin.integrators`).  The tests check the
-integrators against energy balances, each other and MuJoCo.
+order and stability are in :mod:`trep_pin.integrators`); a period near an end
+stop, or in which a servo torque is held at its effort limit, takes finer
+sub-steps (:mod:`trep_pin.step_sizes`).  The tests check the integrators
+against energy balances, each other and MuJoCo.
 """
 
 from __future__ import annotations
