@@ -262,6 +262,34 @@ def test_a_resolver_cannot_change_what_it_is_given(change):
     np.testing.assert_array_equal(exp.robot.K_b, K_b)
 
 
+def test_a_resolver_set_up_by_its_recipe_has_read_only_gains_too(tmp_path):
+    """A recipe sets its resolver up (build_resolver) with the gains it built: they were
+    writable there, and the run, finding it set up, left them so — ``self.gains.G_b *= 3``
+    tripled the run's gain (and the experiment's, for the next run) silently."""
+    from conftest import ROOT
+
+    from trep_pin.recipe import build_experiment, load_recipe
+
+    (tmp_path / "mine.py").write_text(
+        "from trep_pin.resolvers import Pinv\n"
+        "class Triple(Pinv):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        self.gains.G_b[...] *= 3.0\n"
+        "        return super().solve(kin, v_ref, ref)\n"
+    )
+    text = (ROOT / "recipes" / "trep_r_pinv.yaml").read_text()
+    text = text.replace("urdf: ../robots/", f"urdf: {ROOT}/robots/")
+    text = text.replace("name: pinv", "name: mine.py:Triple").replace(
+        "duration: 8.0", "duration: 0.05"
+    )
+    (tmp_path / "triple.yaml").write_text(text)
+    exp = build_experiment(load_recipe(tmp_path / "triple.yaml"))
+    G_b = exp.G_b.copy()
+    with pytest.raises(ValueError, match="read-only"):
+        simulate(exp)
+    np.testing.assert_array_equal(exp.G_b, G_b)
+
+
 def test_a_shipped_resolver_is_given_writable_arrays_a_path_its_own():
     """Only a resolver of one's own pays for read-only arrays; a path of one's own that
     writes each reference into the array it returned keeps doing so."""

@@ -638,6 +638,33 @@ def test_register_user_resolver(robot, kin, monkeypatch):
         make_resolver("test_user_resolver", {"bogus": 1})
 
 
+def test_a_registered_module_imported_again_by_its_path_registers_its_class_again(
+    tmp_path, monkeypatch
+):
+    """``import my_resolvers`` (which registers ``my_dls``), then a recipe naming
+    ``my_resolvers.py:DampedLS``, or a notebook cell run twice: the same class defined a
+    second time was 'already registered'; another class under the name still is."""
+    import importlib
+    import sys
+
+    from trep_pin.resolvers import registry
+
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
+    (tmp_path / "my_regs.py").write_text(
+        "from trep_pin.resolvers import Pinv, register_resolver\n"
+        "@register_resolver('my_dls_twice')\n"
+        "class DampedLS(Pinv):\n"
+        "    pass\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    by_name = importlib.import_module("my_regs")
+    by_path = make_resolver(str(tmp_path / "my_regs.py") + ":DampedLS")
+    assert type(by_path).__qualname__ == "DampedLS" and type(by_path) is not by_name.DampedLS
+    importlib.reload(sys.modules["my_regs"])  # the cell again
+    with pytest.raises(ResolverError, match=r"'my_dls_twice' is already registered, by DampedLS"):
+        register_resolver("my_dls_twice")(OtherResolver)
+
+
 def test_make_resolver_from_class():
     res = make_resolver(MyResolver, {"gain": 0.5})
     assert type(res) is MyResolver and res.gain == 0.5
@@ -1079,6 +1106,29 @@ def test_params_record_the_outermost_constructor_by_the_kind_of_each_parameter()
 
     assert Kinds(1.0, 5, 6, b=3.0, c=4.0).params() == {"a": 1.0, "b": 3.0, "c": 4.0}
     assert Kinds(a=1.0).params() == {"a": 1.0, "b": 2.0}
+
+
+def test_a_subclass_of_a_shipped_resolver_keeps_its_own_and_its_bases_parameters():
+    """A PinvSC of one's own with a ``ramp`` was recorded as a plain PinvSC (two runs of
+    other ramps had the same resolver cell in a comparison); a QP of one's own that passes
+    ``**kwargs`` on lost the QP's parameters.  The outermost call's are kept as given, its
+    bases' added where it did not name them."""
+    from trep_pin.resolvers import QP, PinvSC
+
+    class Ramped(PinvSC):
+        def __init__(self, ramp=1.0, **kwargs):
+            super().__init__(**kwargs)
+            self.ramp = ramp
+
+    class Weighted(QP):
+        def __init__(self, ramp=1.0, **kwargs):
+            super().__init__(**kwargs)
+
+    assert repr(Ramped(ramp=0.5, lam=3e-5)) == "Ramped(mode='damped', lam=3e-05, ramp=0.5)"
+    assert repr(Ramped(ramp=2.0, lam=3e-5)) != repr(Ramped(ramp=0.5, lam=3e-5))
+    w = Weighted(ramp=0.5, w_track=2.0).params()
+    assert w["ramp"] == 0.5 and w["w_track"] == 2.0 and w["tracking"] == "soft"
+    assert w == {"ramp": 0.5, **QP(w_track=2.0).params()}
 
 
 def test_a_resolver_taking_any_keyword_accepts_any_parameter():

@@ -67,6 +67,12 @@ class Gains(NamedTuple):
     G_b: np.ndarray
 
 
+def _read_only_view(a) -> np.ndarray:
+    view = np.asarray(a, dtype=float).view()
+    view.setflags(write=False)
+    return view
+
+
 class Resolver(ABC):
     r"""Redundancy resolver: ``(kinematics, v_ref, reference) -> joint velocities``.
 
@@ -115,7 +121,11 @@ class Resolver(ABC):
         """Forget what the last run left (warm starts, filters, counters)."""
 
     def begin(self, robot: Robot, control_period: float, gains: Gains) -> None:
-        """Get ready for a run: :meth:`setup` unless already set up for these, then :meth:`reset`."""
+        """Get ready for a run: :meth:`setup` unless already set up for these, then :meth:`reset`.
+
+        The resolver is given the gains as read-only views, whoever passes them (a resolver
+        that changed them in place would change the run's controller)."""
+        gains = Gains(*(_read_only_view(g) for g in gains))
         if not self._set_up_for(robot, control_period, gains):
             self.setup(robot, control_period, gains)
             self.robot, self.control_period, self.gains = robot, float(control_period), gains
@@ -162,27 +172,38 @@ class Resolver(ABC):
         return f"{type(self).__name__}({args})"
 
 
+def subclass_params(resolver: Resolver, cls: type) -> dict:
+    """The recorded constructor arguments of ``resolver`` that ``cls.__init__`` does not take:
+    those of a subclass of ``cls`` whose :meth:`Resolver.params` ``cls`` rewrites (a
+    ``PinvSC`` of one's own with a ``ramp`` of its own keeps it in its records)."""
+    taken = inspect.signature(cls.__init__).parameters
+    return {k: v for k, v in Resolver.params(resolver).items() if k not in taken}
+
+
 def _recording_init(init):
-    """``init`` that first records its bound arguments (the outermost call's) as the params."""
+    """``init`` that first records its bound arguments as the params: the outermost call's as
+    given, then those of the base classes' ``__init__`` it calls that it did not name (a
+    ``QP`` of one's own that passes ``**kwargs`` on keeps the QP's defaults)."""
     sig = inspect.signature(init)
 
     @functools.wraps(init)
     def wrapper(self, *args, **kwargs):
-        if "_init_params" not in self.__dict__:
-            try:
-                bound = sig.bind(self, *args, **kwargs)
-            except TypeError:
-                pass  # init raises the same error below
-            else:
-                bound.apply_defaults()
-                params = {}
-                for name, value in list(bound.arguments.items())[1:]:
-                    kind = sig.parameters[name].kind
-                    if kind is inspect.Parameter.VAR_KEYWORD:
-                        params.update(value)
-                    elif kind is not inspect.Parameter.VAR_POSITIONAL:
-                        params[name] = value
-                self.__dict__["_init_params"] = params
+        try:
+            bound = sig.bind(self, *args, **kwargs)
+        except TypeError:
+            pass  # init raises the same error below
+        else:
+            bound.apply_defaults()
+            params = {}
+            for name, value in list(bound.arguments.items())[1:]:
+                kind = sig.parameters[name].kind
+                if kind is inspect.Parameter.VAR_KEYWORD:
+                    params.update(value)
+                elif kind is not inspect.Parameter.VAR_POSITIONAL:
+                    params[name] = value
+            recorded = self.__dict__.setdefault("_init_params", {})
+            for name, value in params.items():
+                recorded.setdefault(name, value)
         init(self, *args, **kwargs)
 
     return wrapper

@@ -113,7 +113,7 @@ from .. import linalg
 from ..exceptions import ResolverError
 from ..kinematics import Kinematics
 from ..robot import Robot
-from .base import Gains, Resolution, Resolver, check_redundancy
+from .base import Gains, Resolution, Resolver, check_redundancy, subclass_params
 from .forms import adjugate_apply, identity, null_basis, nullspace_projector, pinv_apply
 from .registry import register_resolver
 from .scales import LAM_REL, absolute_or_relative, coupling_scale
@@ -293,7 +293,8 @@ class PinvSC(Resolver):
         return self._lam
 
     def params(self) -> dict:
-        """The parameters this mode uses (``b_b`` or ``lam`` only where they count)."""
+        """The parameters this mode uses (``b_b`` or ``lam`` only where they count), and a
+        subclass's own, as given."""
         lam = ("lam",) if self.lam is not None else ("lam_rel",)
         used = {"constant": ("b_b",), "proportional": ("b_b",), "damped": lam, "exact": ()}
         form = {} if self.form == "auto" else {"form": self.form}
@@ -305,6 +306,7 @@ class PinvSC(Resolver):
             **{k: getattr(self, k) for k in used[self.mode]},
             **form,
             **posture,
+            **subclass_params(self, PinvSC),
         }
 
     def b_b_of(self, det: float) -> float:

@@ -43,13 +43,28 @@ def register_resolver(name: str):
     def deco(cls):
         if not (isinstance(cls, type) and issubclass(cls, Resolver)):
             raise ResolverError(f"register_resolver({name!r}): {cls!r} is not a Resolver subclass")
-        if name in _REGISTRY and _REGISTRY[name] is not cls:
-            raise ResolverError(f"resolver name {name!r} is already registered")
-        cls.name = name
+        old = _REGISTRY.get(name)
+        if old is not None and old is not cls and _origin(old) != _origin(cls):
+            raise ResolverError(
+                f"resolver name {name!r} is already registered, by {_origin(old)[1]} in "
+                f"{_origin(old)[0]}"
+            )
+        cls.name = name  # the same class defined again (its module imported again): the new one
         _REGISTRY[name] = cls
         return cls
 
     return deco
+
+
+def _origin(cls: type) -> tuple[str, str]:
+    """Where a class is defined: its file (resolved) and qualified name.  A module imported
+    by name and again by path (a recipe's ``my_resolvers.py:Class``), or re-run in a
+    notebook, defines the same class twice."""
+    try:
+        where = str(Path(inspect.getfile(cls)).resolve())
+    except (TypeError, OSError):
+        where = cls.__module__
+    return where, cls.__qualname__
 
 
 def available_resolvers() -> list[str]:
