@@ -6,6 +6,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 import trep_pin.job
@@ -72,3 +73,15 @@ def test_run_compare_and_sweep_rows_come_from_one_runner(tmp_path, monkeypatch):
     for key in ("completed", "diverged", "reason", *Summary.names()):
         assert point[key] == summary[key], key
     assert point["warnings"] == list(dict.fromkeys(w["code"] for w in summary["warnings"]))
+
+
+def test_json_safe_takes_what_a_resolver_of_ones_own_may_give():
+    """A resolver whose resolved() returned a NumPy array lost its finished run:
+    json.dumps raised after the simulation, and no folder was written."""
+    import pathlib
+
+    out = json_safe({"lam": np.array([1e-5, np.nan]), 3: {1, 2}, "p": pathlib.Path("/x"),
+                     "m": np.eye(2), "b": np.bool_(True), "t": (1, 2.5)})  # fmt: skip
+    assert out == {"lam": [1e-5, None], "3": [1, 2], "p": "PosixPath('/x')",
+                   "m": [[1.0, 0.0], [0.0, 1.0]], "b": True, "t": [1, 2.5]}  # fmt: skip
+    json.dumps(out)

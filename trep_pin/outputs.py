@@ -76,17 +76,21 @@ def write_csv(path: Path, tr: Trajectory) -> None:
 
 
 def json_safe(obj):
-    """A value JSON can hold: non-finite floats -> None, numpy scalars -> Python numbers,
-    tuples -> lists, through dicts and lists."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
+    """A value JSON can hold: non-finite floats -> None, numpy scalars and arrays -> Python
+    numbers and lists, tuples and sets -> lists, keys -> strings, through dicts and lists;
+    anything else (a value of a resolver of one's own: its ``resolved()``, its parameters)
+    -> its ``repr``, so that a record is never lost to it."""
+    if obj is None or isinstance(obj, (str, bool, int)):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
+        return {k if isinstance(k, str) else str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, set, frozenset)):
         return [json_safe(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return json_safe(obj.item())
-    return obj
+    if isinstance(obj, (np.ndarray, np.generic)):
+        return json_safe(obj.tolist())
+    return repr(obj)
 
 
 def csv_cell(value) -> str:
