@@ -86,11 +86,14 @@ def test_registered_metric_comes_after_the_built_ins(tr, monkeypatch):
 
 
 def test_no_metric_of_ones_own_can_overwrite_a_key_of_a_summary_or_a_sweep_row(tmp_path):
-    """Every key ``summary.json`` and a sweep's row give other things than figures is
-    reserved (a metric ``status`` once overwrote the run's status)."""
+    """Every key ``summary.json``, a sweep's row and a comparison's rows give other things
+    than figures is reserved (a metric ``status`` once overwrote the run's status, one named
+    ``run`` every run's label in a comparison)."""
+    import csv
     import json
 
     from trep_pin import job
+    from trep_pin.cli import main
     from trep_pin.metrics import RESERVED_NAMES
     from trep_pin.recipe import load_recipe
     from trep_pin.sweep.worker import run_point
@@ -103,7 +106,14 @@ def test_no_metric_of_ones_own_can_overwrite_a_key_of_a_summary_or_a_sweep_row(t
         {"id": 0, "recipe_text": recipe.text, "source": recipe.source, "overrides": {}, "files": []}
     )
     assert row["status"] == summary["status"] == "completed"
-    others = (set(summary) | set(row)) - set(Summary.names()) - {"peak_tau"}
+    recipe_path = _metrics_recipe(tmp_path, ["peak.py:peak_tau"])
+    assert (
+        main(["compare", str(recipe_path), "--resolvers", "pinv", "--out", str(tmp_path / "c")])
+        == 0
+    )
+    with open(tmp_path / "c" / "comparison.csv", newline="") as f:
+        columns = set(next(csv.reader(f)))
+    others = (set(summary) | set(row) | columns) - set(Summary.names()) - {"peak_tau"}
     assert others and others <= RESERVED_NAMES, others - RESERVED_NAMES
     for name in sorted(RESERVED_NAMES):
         (tmp_path / f"{name}.py").write_text(f"def {name}(tr):\n    return 1.0\n")

@@ -56,6 +56,8 @@ RESERVED_NAMES = frozenset(
         "reason", "sim_wall_time_s", "deflection_unit", "wall_time_s", "realtime_factor",
         # a sweep's rows (trep_pin.sweep.worker.run_point)
         "id", "parameters", "cpu_time_s", "worker", "finished", "python_warnings",
+        # a comparison's rows and comparison.csv (trep_pin.compare)
+        "run", "converged",
     }
 )  # fmt: skip
 
@@ -65,7 +67,10 @@ def name_taken(name: str) -> str | None:
     if name in Summary.names():
         return f"{name!r} is a built-in figure of the summary"
     if name in RESERVED_NAMES:
-        return f"{name!r} is a key of the run's summary (summary.json) or of a sweep's rows"
+        return (
+            f"{name!r} is a key of the run's summary (summary.json), of a sweep's rows or of a "
+            "comparison's"
+        )
     return None
 
 
