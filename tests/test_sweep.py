@@ -35,7 +35,7 @@ from trep_pin.sweep import (
     run_point,
     run_sweep,
 )
-from trep_pin.sweep.store import clean_rows, lowest_row, status_counts
+from trep_pin.sweep.store import clean_rows, lowest_row, status_counts, warned_text
 from trep_pin.validity import assess
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -758,7 +758,15 @@ def test_completed_runs_with_warnings_are_not_clean_results(tmp_path):
     assert lowest_row(rows, "m", every)["m"] == 2.0
     assert [r["m"] for r in clean_rows(rows, "m", every)] == [2.0]
     assert status_counts(rows, every) == {"completed": 3, "diverged": 1, "failed": 0,
-                                          "invalid": 0, "warned": 2}  # fmt: skip
+                                          "invalid": 0, "warned": 2, "with_warnings": 2}  # fmt: skip
+    assert warned_text(status_counts(rows, every)) == " (2 with warnings, not clean results)"
+    # a list lets the others through: they are counted as warned all the same (5 of 24 was
+    # said where 24 had warnings)
+    some = status_counts(rows, excluded_warnings({"exclude_warnings": ["tracking_lost"]}))
+    assert some["warned"] == 1 and some["with_warnings"] == 2
+    assert warned_text(some) == (
+        " (2 with warnings, not clean results: 1 of them shown by sweep.exclude_warnings)"
+    )
     assert lowest_row(rows, "m", excluded_warnings({"exclude_warnings": "none"}))["m"] == 1.0
     only = excluded_warnings({"exclude_warnings": ["tracking_lost"]})
     assert [r["m"] for r in clean_rows(rows, "m", only)] == [1.0, 2.0]

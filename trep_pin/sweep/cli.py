@@ -90,14 +90,13 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
     was checked."""
     from ..recipe.sweep_section import excluded_warnings
     from .plan import format_parameters
-    from .store import lowest_row, not_clean, status_counts
+    from .store import lowest_row, not_clean, status_counts, warned_text
 
     exclude = excluded_warnings(plan.sweep)
     n = status_counts(rows, exclude)
     bad = f", {n['failed']} failed" if n["failed"] else ""
     bad += f", {n['invalid']} could not start" if n["invalid"] else ""
-    warned = f" ({n['warned']} with warnings, not clean results)" if n["warned"] else ""
-    print(f"  {n['completed']} completed{warned}, {n['diverged']} diverged{bad}")
+    print(f"  {n['completed']} completed{warned_text(n)}, {n['diverged']} diverged{bad}")
     best = lowest_row(rows, plan.metric, exclude)
     if best is not None:
         where = format_parameters(best["parameters"])

@@ -11,7 +11,7 @@ from ..recipe.sweep_section import excluded_warnings
 from ..validity import WARNING_CODES
 from .axes import FigureAxis
 from .plan import SweepPlan, format_parameters
-from .store import clean_rows, is_warned, lowest_row, not_clean, status_counts
+from .store import clean_rows, is_warned, lowest_row, not_clean, status_counts, warned_text
 
 #: Characters of a line of the title (fontsize 10) and of the legend (9) across the figure.
 _TITLE_WIDTH, _LEGEND_WIDTH = 100, 105
@@ -208,8 +208,7 @@ class _SweepFigure:
                             frameon=False, fontsize=9)  # fmt: skip
         n = self.n
         counts = f"{len(self.rows)} of {total} runs" if len(self.rows) < total else f"{total} runs"
-        warned = f" ({n['warned']} with warnings)" if n["warned"] else ""
-        counts += f": {n['completed']} completed{warned}, {n['diverged']} diverged"
+        counts += f": {n['completed']} completed{warned_text(n)}, {n['diverged']} diverged"
         counts += f", {n['failed']} failed" if n["failed"] else ""
         counts += f", {n['invalid']} could not start" if n["invalid"] else ""
         checked = self.plan.recipe.data["validity"]["convergence"]["check"]

@@ -51,10 +51,24 @@ def is_warned(row: dict, exclude: frozenset[str]) -> bool:
 
 def status_counts(rows: list[dict], exclude: frozenset[str] = frozenset()) -> dict[str, int]:
     """How many rows have each finished status; ``warned``: the completed ones with a
-    warning among ``exclude`` (counted in ``completed`` too)."""
+    warning among ``exclude``, ``with_warnings``: with any warning (both counted in
+    ``completed`` too)."""
     counts = {s: sum(1 for r in rows if r["status"] == s) for s in FINISHED}
     counts["warned"] = sum(1 for r in rows if is_warned(r, exclude))
+    counts["with_warnings"] = sum(
+        1 for r in rows if r["status"] == "completed" and (r.get("warnings") or ())
+    )
     return counts
+
+
+def warned_text(n: dict[str, int]) -> str:
+    """`` (24 with warnings, not clean results: 19 of them shown by exclude_warnings)`` for
+    the counts of :func:`status_counts`, ``""`` without any."""
+    if not n["with_warnings"]:
+        return ""
+    shown = n["with_warnings"] - n["warned"]
+    let = f": {shown} of them shown by sweep.exclude_warnings" if shown else ""
+    return f" ({n['with_warnings']} with warnings, not clean results{let})"
 
 
 def clean_rows(rows: list[dict], metric: str, exclude: frozenset[str] = frozenset()) -> list[dict]:
