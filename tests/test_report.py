@@ -294,18 +294,26 @@ def test_each_run_says_whether_it_was_checked_for_convergence(tmp_path, converge
 
 def test_a_claim_on_a_run_completed_with_warnings_says_it_is_not_clean(tmp_path):
     """The claim measured on the exact run, completed at a joint limit: its measurement says
-    so; one on a run that diverged says that in its measurement, not as a caveat."""
+    so; one on a run that diverged says so too (a measurement that compared Exp. 2's peak
+    with that of an Exp. 1 diverged before the singularity did not say it)."""
     summaries = {role: {"recipe": name, "status": "completed", "warnings": []}
                  for role, name in rp.RECIPES.items()}  # fmt: skip
     summaries["exact"]["warnings"] = [{"code": "joint_limit"}, {"code": "not_converged"}]
-    summaries["exp1"] |= {"status": "diverged", "warnings": [{"code": "tracking_lost"}]}
+    summaries["exp1"] |= {
+        "status": "diverged",
+        "warnings": [{"code": "tracking_lost"}],
+        "t_end": 1.03,
+    }
     runs = {r: JobResult(tmp_path, s, exp2_like(), None, False) for r, s in summaries.items()}
     exact = rp.Claim("Sec. 3", "destabilises", "3.59 mm", (check(True),), runs=("exact",))
     assert rp.claim_caveats(exact, runs) == (
         " — **not a clean result**: `trep_r_exact` completed (joint_limit, not_converged)"
     )
     exp1 = rp.Claim("Exp. 1", "bounded", "50 mm", (check(False),), runs=("exp1", "exp2"))
-    assert rp.claim_caveats(exp1, runs) == ""
+    assert (
+        rp.claim_caveats(exp1, runs)
+        == " — rests on a run that stopped: `trep_r_pinv` diverged at 1.03 s"
+    )
 
 
 def test_the_run_figures_say_which_runs_are_not_clean_and_if_they_were_checked(monkeypatch):

@@ -79,16 +79,19 @@ def convergence_state(summary: dict) -> str:
 
 def claim_caveats(claim: Claim, runs: dict[str, JobResult]) -> str:
     """What the claim's measurement rests on that is not a clean result: its completed runs
-    with warnings, named with them ("" when there are none; a run that stopped says so in
-    the measurement, and its warnings are those of its end)."""
-    unclean = []
+    with warnings, named with them, and its runs that stopped, with how and when ("" when
+    there are none: a measurement that compares with a run that diverged before the moment
+    it measures says so here even where its own text does not)."""
+    unclean, stopped = [], []
     for role in claim.runs:
         s = runs[role].summary
         if s.get("warnings") and s["status"] == "completed":
             unclean.append(f"`{s['recipe']}` {status_label(s['status'], s['warnings'])}")
-    if not unclean:
-        return ""
-    return " — **not a clean result**: " + "; ".join(unclean)
+        elif s["status"] != "completed":
+            when = f" at {s['t_end']:.2f} s" if isinstance(s.get("t_end"), float) else ""
+            stopped.append(f"`{s['recipe']}` {s['status']}{when}")
+    out = " — **not a clean result**: " + "; ".join(unclean) if unclean else ""
+    return out + (" — rests on a run that stopped: " + "; ".join(stopped) if stopped else "")
 
 
 def markdown(runs: dict[str, JobResult], claims: list[Claim], wall: float, out_dir: Path) -> str:

@@ -68,7 +68,7 @@ def late_window(path_end: float, runs: dict[str, Trajectory], length: float):
     """
     b = min([path_end] + [t_end(tr) for tr in runs.values()])
     early = [f"{n} stopped at {t_end(tr):.2f} s" for n, tr in runs.items() if t_end(tr) < path_end]
-    return b - length, b, "; ".join(early)
+    return max(b - length, 0.0), b, "; ".join(early)  # a run that stopped before `length`
 
 
 def mm(x: float) -> str:
