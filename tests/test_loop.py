@@ -703,3 +703,20 @@ def test_a_sample_many_a_row_short_fails_the_run_at_its_chunk():
         DimensionError, match=r"shape \(99, 2\) .* for 100 time\(s\) from t = 0.200 s"
     ):
         simulate(exp)
+
+
+def test_a_path_whose_sample_gives_the_position_alone_says_what_it_must_give():
+    """``sample()`` returning ``p_d`` only was unpacked into two scalars: 'path: has ()
+    coordinates (its velocity ())'."""
+    from trep_pin.exceptions import DimensionError
+    from trep_pin.paths import ReferencePath
+
+    class PositionOnly(ReferencePath):
+        duration = 1.0
+
+        def sample(self, t):
+            return make_trep_r().tip_position(np.zeros(1), Q0)
+
+    with pytest.raises(DimensionError, match=r"PositionOnly.sample\(0.0\) returned .*expected "
+                                             r"a pair \(p_d, v_d\), 2 values each"):  # fmt: skip
+        experiment(path=PositionOnly())

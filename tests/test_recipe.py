@@ -224,6 +224,12 @@ BAD = {
         "mode must be one of",
     ),
     "b_b twice": ({"gains__b_b": 1.0, "resolver__params": {"b_b": 2.0}}, r"gains\.b_b", "twice"),
+    # the user wrote gains.b_b, not resolver.params: the error names it
+    "b_b for pinv": (
+        {"gains__b_b": 1.0, "resolver__name": "pinv", "resolver__params": None},
+        r"gains\.b_b",
+        "Pinv.. takes no arguments .gains.b_b is a parameter of",
+    ),
     "path type": ({"path__type": "spiral"}, r"path\.type", "'arc', 'line' or 'hold'"),
     "key of another path type": (
         {"path__end": [0.1, 0.2]},

@@ -235,7 +235,14 @@ class Experiment:
             )
         self._check_base_start()
         p0 = r.tip_position(self.xi0, self.q0)
-        pd0, vd0 = (np.asarray(a, dtype=float) for a in self.path.sample(0.0))
+        sample = self.path.sample(0.0)
+        if not (isinstance(sample, (tuple, list)) and len(sample) == 2):  # not p alone
+            raise DimensionError(
+                f"path: {type(self.path).__name__}.sample(0.0) returned {sample!r}; expected "
+                f"a pair (p_d, v_d), {r.m} values each",
+                field="path",
+            )
+        pd0, vd0 = (np.asarray(a, dtype=float) for a in sample)
         if pd0.ndim != 1 or pd0.shape != vd0.shape or pd0.shape[0] != r.m:
             raise DimensionError(
                 f"path: has {pd0.shape[0] if pd0.ndim == 1 else pd0.shape} coordinates (its "

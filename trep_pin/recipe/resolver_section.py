@@ -147,6 +147,12 @@ def build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: bool
             return _UnimportedResolver(res["name"], note)
         resolver = make_resolver(res["name"], params, recipe.base_dir)
     except TrepPinError as exc:
+        if d["gains"]["b_b"] is not None and exc.field == "params" and "b_b" in str(exc):
+            raise RecipeError(
+                src,
+                "gains.b_b",
+                f"{exc} (gains.b_b is a parameter of pinv_sc's constant and proportional modes)",
+            ) from None
         raise RecipeError(src, f"resolver.{exc.field or 'name'}", str(exc)) from None
     try:  # set up here, where its errors have a recipe key; the run does not redo it
         resolver.begin(robot, float(d["simulation"]["control_period"]), gains)
