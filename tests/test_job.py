@@ -81,7 +81,9 @@ def test_json_safe_takes_what_a_resolver_of_ones_own_may_give():
     import pathlib
 
     out = json_safe({"lam": np.array([1e-5, np.nan]), 3: {1, 2}, "p": pathlib.Path("/x"),
-                     "m": np.eye(2), "b": np.bool_(True), "t": (1, 2.5)})  # fmt: skip
+                     "m": np.eye(2), "b": np.bool_(True), "t": (1, 2.5),
+                     "f": np.float64(2.5), "i": np.int64(4)})  # fmt: skip
     assert out == {"lam": [1e-5, None], "3": [1, 2], "p": "PosixPath('/x')",
-                   "m": [[1.0, 0.0], [0.0, 1.0]], "b": True, "t": [1, 2.5]}  # fmt: skip
+                   "m": [[1.0, 0.0], [0.0, 1.0]], "b": True, "t": [1, 2.5], "f": 2.5, "i": 4}  # fmt: skip
+    assert type(out["f"]) is float and type(out["i"]) is int
     json.dumps(out)

@@ -80,6 +80,8 @@ def json_safe(obj):
     numbers and lists, tuples and sets -> lists, keys -> strings, through dicts and lists;
     anything else (a value of a resolver of one's own: its ``resolved()``, its parameters)
     -> its ``repr``, so that a record is never lost to it."""
+    if isinstance(obj, (np.ndarray, np.generic)):  # np.float64 is a float: first
+        return json_safe(obj.tolist())
     if obj is None or isinstance(obj, (str, bool, int)):
         return obj
     if isinstance(obj, float):
@@ -88,8 +90,6 @@ def json_safe(obj):
         return {k if isinstance(k, str) else str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple, set, frozenset)):
         return [json_safe(v) for v in obj]
-    if isinstance(obj, (np.ndarray, np.generic)):
-        return json_safe(obj.tolist())
     return repr(obj)
 
 
