@@ -1174,3 +1174,18 @@ def test_warnings_that_differ_only_in_their_numbers_are_shown_once(tmp_path):
     assert len(out.rows) == 3
     coarse = [str(w.message) for w in caught if "the base spring's mode" in str(w.message)]
     assert len(coarse) == 1 and coarse[0].startswith("substeps 1: the base spring's mode (up to")
+
+
+@pytest.mark.parametrize(("sign", "log"), [(1.0, True), (-1.0, False)])
+def test_a_log_colour_scale_of_values_not_all_positive_is_linear_and_says_so(tmp_path, sign, log):
+    """colour_scale: log with a metric of negative values drew a linear bar labelled 'log
+    scale'; it says the scale is linear and why."""
+    from trep_pin.sweep.figure import _SweepFigure
+
+    sweep = {"mode": "grid", "colour_scale": "log",
+             "parameters": {"gains.g_b": {"values": [5.0, 10.0, 20.0]}}}  # fmt: skip
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    fig = _SweepFigure(fake_rows(plan, metric=lambda o: sign * 1e-4), plan)
+    assert fig.log is log
+    assert fig.label.endswith(", log scale") is log
+    assert ("(linear: 2 values <= 0, which a log scale cannot show)" in fig.label) is not log

@@ -55,7 +55,9 @@ class _SweepFigure:
         vals = np.array([r[self.metric] for r in self.ok], dtype=float)
         vals = vals[np.isfinite(vals)]
         positive = vals[vals > 0]
-        self.log = sw["colour_scale"] == "log" or (
+        # a log scale asked for values that are not all positive cannot show them: linear
+        refused = sw["colour_scale"] == "log" and positive.size < vals.size
+        self.log = (sw["colour_scale"] == "log" and not refused) or (
             sw["colour_scale"] == "auto"
             and self.metric in _LOG_METRICS
             and positive.size == vals.size > 1
@@ -66,6 +68,10 @@ class _SweepFigure:
         self.norm = norm(shown.min(), shown.max()) if shown.size else None
         unit = f" [{self.unit}]" if self.unit else ""
         self.label = f"{self.metric}{unit}" + (", log scale" if self.log else "")
+        if refused:
+            self.label += (
+                f" (linear: {vals.size - positive.size} values <= 0, which a log scale cannot show)"
+            )
         self.n = status_counts(rows, self.exclude)
         self.best = lowest_row(rows, self.metric, self.exclude)
         self.fig = Figure(figsize=(8.0, 6.2), dpi=120, layout="constrained")
