@@ -311,10 +311,7 @@ class Experiment:
     def gains(self) -> Gains:
         """What a resolver is given once: ``K`` and ``G_b`` (:meth:`Resolver.setup`), as
         read-only views (a resolver that changed them would change the experiment's)."""
-        K, G_b = np.asarray(self.K).view(), np.asarray(self.G_b).view()
-        K.setflags(write=False)
-        G_b.setflags(write=False)
-        return Gains(K, G_b)
+        return Gains(self.K, self.G_b).read_only()
 
 
 def _bound_guard(guard: LimitGuard, robot: Robot, dt: float) -> LimitGuard:

@@ -158,6 +158,14 @@ def null_space_avoidance(
 HUGE_COMMAND = 1e100
 
 
+def within_floats(dq: np.ndarray) -> np.ndarray:
+    """``dq`` (one command, or one per row) with a largest entry beyond :data:`HUGE_COMMAND`
+    scaled to it, its direction kept (1e300 rad/s overflowed ``J dq``: the guard sent 0);
+    the same numbers otherwise (a factor of exactly 1)."""
+    big = np.abs(dq).max(axis=-1, keepdims=True)
+    return dq * (HUGE_COMMAND / np.maximum(big, HUGE_COMMAND))
+
+
 class GuardedCommand(NamedTuple):
     """What :meth:`LimitGuard.enforce` returns.
 
@@ -261,16 +269,7 @@ class LimitGuard:
         n = lb.shape[0]
         if np.count_nonzero((dq >= lb) & (dq <= ub)) == n or not np.isfinite(dq).all():
             return GuardedCommand(dq, 1.0, self._arrays[-1], False)
-        big = float(np.abs(dq).max())
-        # a finite command so large that J dq overflows (1e300): its direction, within floats
-        x, s, saturated = guard_command(
-            kin.J,
-            kin.H_bm,
-            kin.H_b,
-            dq * (HUGE_COMMAND / big) if big > HUGE_COMMAND else dq,
-            lb,
-            ub,
-        )
+        x, s, saturated = guard_command(kin.J, kin.H_bm, kin.H_b, within_floats(dq), lb, ub)
         return GuardedCommand(x, s, saturated, True)
 
     def __repr__(self) -> str:

@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from ..limits import HUGE_COMMAND
+from ..limits import within_floats
 from ..paths import Reference
 from ..resolvers import solve_step
 from ..resolvers.command import GUARD_DIAGNOSTIC
@@ -308,8 +308,7 @@ def _guarded(ls, i, act, finite, meas, dq_res) -> np.ndarray:
     todo = guarded & (~inside | mem.own_guard[act])
     rows = (todo & mem.batch_guard[act]).nonzero()[0]
     if rows.size:  # the built-in guard over the batch; what it leaves, one by one below
-        big = np.abs(dq_res[rows]).max(axis=1, keepdims=True)  # as LimitGuard.enforce
-        cmd = dq_res[rows] * (HUGE_COMMAND / np.maximum(big, HUGE_COMMAND))  # 1 up to it
+        cmd = within_floats(dq_res[rows])  # as LimitGuard.enforce
         try:
             x, s, done = guard_rows(
                 meas.J[rows], meas.H_bm[rows], meas.H_b[rows], cmd, lb[rows], ub[rows]

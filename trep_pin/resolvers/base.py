@@ -66,11 +66,13 @@ class Gains(NamedTuple):
     K: np.ndarray
     G_b: np.ndarray
 
-
-def _read_only_view(a) -> np.ndarray:
-    view = np.asarray(a, dtype=float).view()
-    view.setflags(write=False)
-    return view
+    def read_only(self) -> Gains:
+        """The gains as read-only float views (what a resolver is given: one that changed
+        them in place would change the run's controller)."""
+        views = [np.asarray(g, dtype=float).view() for g in self]
+        for v in views:
+            v.setflags(write=False)
+        return Gains(*views)
 
 
 class Resolver(ABC):
@@ -125,7 +127,7 @@ class Resolver(ABC):
 
         The resolver is given the gains as read-only views, whoever passes them (a resolver
         that changed them in place would change the run's controller)."""
-        gains = Gains(*(_read_only_view(g) for g in gains))
+        gains = Gains(*gains).read_only()
         if not self._set_up_for(robot, control_period, gains):
             self.setup(robot, control_period, gains)
             self.robot, self.control_period, self.gains = robot, float(control_period), gains

@@ -44,10 +44,9 @@ def register_resolver(name: str):
         if not (isinstance(cls, type) and issubclass(cls, Resolver)):
             raise ResolverError(f"register_resolver({name!r}): {cls!r} is not a Resolver subclass")
         old = _REGISTRY.get(name)
-        if old is not None and old is not cls and _origin(old) != _origin(cls):
+        if old is not None and old is not cls and (where := _origin(old)) != _origin(cls):
             raise ResolverError(
-                f"resolver name {name!r} is already registered, by {_origin(old)[1]} in "
-                f"{_origin(old)[0]}"
+                f"resolver name {name!r} is already registered, by {where[1]} in {where[0]}"
             )
         cls.name = name  # the same class defined again (its module imported again): the new one
         _REGISTRY[name] = cls
