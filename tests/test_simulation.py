@@ -557,7 +557,7 @@ def test_verlet_hot_path_agrees_with_the_general_sub_step(robot, monkeypatch):
         return np.array(out)
 
     fast = circle(), bang()
-    monkeypatch.setattr(Simulator, "_verlet_free", lambda self, count, h: (0, None))
+    monkeypatch.setattr(Simulator, "_verlet_free", lambda self, count, h: (0, None, None))
     slow = circle(), bang()
     for a, b in zip(fast, slow):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-11 * np.abs(b).max())

@@ -103,16 +103,19 @@ class ImplicitSteps:
             if self._base_armature[0] != h:
                 self._base_armature = (h, c * self._db + (c * c) * self._kb)
             arm = arm + self._base_armature[1]
+            self._held_armature = self._armature + self._base_armature[1]
         self._pd_armature = arm
         self._implicit_model.armature = arm
 
-    def _verlet_free(self, count: int, h: float) -> tuple[int, np.ndarray | None]:
-        """``verlet`` sub-steps while no joint is past a stop and no servo torque past its
-        limit: :meth:`_implicit_substep` in the fewest NumPy calls (the hot path).
+    def _verlet_free(self, count: int, h: float):
+        """``verlet`` sub-steps while no joint is past a stop: :meth:`_implicit_substep` in
+        the fewest NumPy calls (the hot path), a servo torque past its effort limit held
+        there as :meth:`_solve_pd` holds it (:meth:`_hold`).
 
         The same equations (the tests check that both give the same numbers);
-        it stops before a sub-step that needs contact or saturation and
-        returns how many sub-steps it did and the last one's torques.
+        it stops before a sub-step that needs contact, accumulates
+        :attr:`saturated` and returns how many sub-steps it did, the last one's
+        torques and the joints it held (``None``: none).
         """
         c, v_ref = 0.5 * h, self.v_ref
         x, v = self.x, self.v
@@ -120,26 +123,29 @@ class ImplicitSteps:
         c0 = kd * v_ref + self.tau_ff  # kd (v_ref - v) + tau_ff = c0 - kd v
         r, dr = self.x_ref + c * v_ref, h * v_ref
         arm, tmax = self._servo_armature, self._tmax if self._saturates else None
-        stops, coupled = self._has_stops, self._coupled
+        stops, coupled, bv = self._has_stops, self._coupled, self._bv
         model, data, aba = self._implicit_model, self._implicit_data, pin.aba
-        done, servo = 0, None
+        done, servo, held = 0, None, None
         for _ in range(count):
             p = x + c * v
             if stops and np.count_nonzero(np.abs(p - mid) > half):
                 break
             tau = kp * (r - p) + c0 - kd * v
+            first = tau
             if coupled:  # the base's off-diagonal spring and damper, explicit
-                bv = self._bv
                 first = tau.copy()
                 first[bv] -= self._K_off @ p[bv] + self._D_off @ v[bv]
-                vm = v + c * aba(model, data, p, v, first)
+            a = aba(model, data, p, v, first)
+            if tmax is not None and np.count_nonzero(np.abs(first - arm * a) > tmax):
+                a = self._hold(p, v, first, a)[0]
+            vm = v + c * a  # the midpoint velocity, for the velocity terms
+            if coupled:
                 tau[bv] -= self._K_off @ p[bv] + self._D_off @ vm[bv]
-                a = aba(model, data, p, vm, tau)
-            else:  # ABA twice: with v, then with the midpoint velocity it gives
-                a = aba(model, data, p, v + c * aba(model, data, p, v, tau), tau)
-            torques = tau - arm * a
+            a = aba(model, data, p, vm, tau)
+            torques, held = tau - arm * a, None
             if tmax is not None and np.count_nonzero(np.abs(torques) > tmax):
-                break
+                a, torques, held = self._hold(p, vm, tau, a)
+                self.saturated |= held[self._av]
             v_new = v + h * a
             x = x + c * (v + v_new)
             v = v_new
@@ -148,7 +154,32 @@ class ImplicitSteps:
         if done:
             self.x, self.v = x, v
             self.x_ref = self.x_ref + (done * h) * v_ref
-        return done, servo
+        return done, servo, held
+
+    def _hold(self, p, va, tau, a):
+        """:meth:`_solve_pd` of a ``verlet`` sub-step out of contact, from its free solution
+        ``a`` (the torques ``tau`` with the period's armature): a servo torque past its
+        effort limit is held at the limit, that joint's servo taken out of the armature,
+        and the step solved again, at most once per arm joint.  Returns the acceleration,
+        the torques and the joints held."""
+        model, data = self._implicit_model, self._implicit_data
+        arm, tmax, held_armature = self._servo_armature, self._tmax, self._held_armature
+        torques = tau - arm * a
+        over = np.abs(torques) > tmax
+        held, fixed = np.zeros(tau.shape[0], dtype=bool), tau
+        for _ in range(self.robot.n):
+            if not np.count_nonzero(over):
+                break
+            held = held | over
+            # the limit, signed: clip(torques, -tmax, tmax) where over
+            fixed = np.where(over, np.copysign(tmax, torques), fixed)
+            s_arm = np.where(held, 0.0, arm)
+            model.armature = held_armature + s_arm
+            a = pin.aba(model, data, p, va, fixed).copy()
+            torques = fixed - s_arm * a
+            over = ~held & (np.abs(torques) > tmax)
+        model.armature = self._pd_armature
+        return a, torques, held
 
     def _solve_pd(self, xa, va, p, v, r, c, contact, limit, implicit_base):
         r"""The implicit PD sub-step by ABA, with saturation and unilateral contact.

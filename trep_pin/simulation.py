@@ -150,6 +150,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
         self._M_ii = np.zeros(r.n)
         self._servo_armature = np.zeros(nv)
         self._pd_armature = self.model.armature.copy()
+        self._held_armature = self.model.armature.copy()  # without the servo's
         # the model of the implicit steps: the same, its armature set per (sub-)step
         self._implicit_model = pin.Model(self.model)
         self._implicit_data = self._implicit_model.createData()
@@ -297,8 +298,9 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
         if self.integrator in _ALPHA:
             self._prepare_pd(h, _ALPHA[self.integrator])
             if self.integrator == "verlet" and not self.track_energy:
-                done, servo = self._verlet_free(count, h)
-                stop, sat = self._no_stop, self._no_joint
+                done, servo, sat = self._verlet_free(count, h)
+                stop = self._no_stop
+                sat = self._no_joint if sat is None else sat
         for _ in range(done, count):
             if self.integrator in _ALPHA:
                 servo, stop, sat, contact = self._implicit_substep(h, _ALPHA[self.integrator])

@@ -6,7 +6,7 @@ gains, stops, sub-steps and the model copy of the implicit step, with the
 armature of this member); the batch holds the state ``x, v, x_ref`` of all
 of them in arrays and advances them with the servo of
 :mod:`trep_pin.servo` and the ``verlet`` sub-steps free of contact and
-saturation (``ImplicitSteps._verlet_free``) in operations over the batch,
+saturation (as ``ImplicitSteps._verlet_free`` makes them) in operations over the batch,
 the same operations the simulator makes for one, ``pin.aba`` once per
 member and evaluation.  A member whose period touches an end stop or
 saturates a torque is stepped by its own simulator, from the state at the
@@ -187,6 +187,7 @@ class BatchPhysics:
             ok &= ~(stops & (np.abs(p - mid) > half).any(axis=1))
             tau = kp * (r - p) + c0 - kd * v
             _aba(sims, ok, p, v, tau, a1)
+            ok &= ~(saturates & (np.abs(tau - servo_arm * a1) > tmax).any(axis=1))
             _aba(sims, ok, p, v + c * a1, tau, a)
             torques = tau - servo_arm * a
             ok &= ~(saturates & (np.abs(torques) > tmax).any(axis=1))
