@@ -17,9 +17,9 @@ from trep_pin.batch import MIN_BATCH, LockstepWarning, simulate_batch
 from trep_pin.exceptions import DimensionError, ResolverError, SimulationError
 from trep_pin.limits import GuardedCommand, LimitGuard
 from trep_pin.paths import Hold, ReferencePath
+from trep_pin.references import many_rows
 from trep_pin.resolvers import Pinv, Resolution
 from trep_pin.robot import Robot
-from trep_pin.run import many_rows
 from trep_pin.servo import Servo
 from trep_pin.simulation import Simulator
 from trep_pin.task import Task

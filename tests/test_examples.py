@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from trep_pin import Hold, Robot, Task
-from trep_pin.run import _computes_many
+from trep_pin.references import _computes_many
 from trep_pin.trajectory import Status, Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]

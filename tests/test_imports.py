@@ -41,6 +41,7 @@ LAYERS = [
         "mount",
         "equilibrium",
         "paths",
+        "references",
         "limits",
         "guard_solver",
         "contacts",

@@ -83,7 +83,7 @@ def test_a_joint_faster_than_the_factor_times_its_limit_diverges():
     tr = simulate(experiment(duration=6.0, limits=Limits(0.05, 0.2)))
     assert tr.status == "diverged"
     assert tr.reason.startswith("joint joint1 velocity -1.2")
-    assert "beyond 1.2 (velocity limit x factor)" in tr.reason
+    assert "rad/s beyond 1.2 rad/s (velocity limit x factor)" in tr.reason
     # the last row is the state past the limit, the step after which the run stopped
     assert np.abs(tr.dq[:-1]).max() <= 1.2 < np.abs(tr.dq[-1]).max()
     assert 5.0 < tr.t[-1] < 6.0
@@ -92,7 +92,7 @@ def test_a_joint_faster_than_the_factor_times_its_limit_diverges():
 def test_a_deflection_beyond_the_limit_diverges():
     tr = simulate(experiment(duration=2.0, limits=Limits(2e-4, 3.0)))
     assert tr.status == "diverged" and tr.reason.startswith("base deflection")
-    assert "beyond 0.0002" in tr.reason
+    assert " mm beyond 0.2 mm" in tr.reason  # a prismatic base: in mm, not bare metres
     assert np.abs(tr.xi[:-1]).max() <= 2e-4 < np.abs(tr.xi).max() + 1e-3
 
 

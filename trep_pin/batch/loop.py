@@ -24,9 +24,10 @@ import pinocchio as pin
 
 from ..limits import within_floats
 from ..paths import Reference
+from ..references import checked_rows, chunk_times, many_rows, references
 from ..resolvers import solve_step
 from ..resolvers.command import GUARD_DIAGNOSTIC
-from ..run import checked_rows, chunk_times, divergence_test, many_rows, references
+from ..run import divergence_test
 from ..signals import interruptible
 from ..task import ORIENTATION_AXES
 from ..trajectory import Status, Trajectory
