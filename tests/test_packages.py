@@ -99,7 +99,10 @@ def test_locked_joint_errors(tmp_path):
         ({"panda_finger_joint1": 0.2}, r"panda_finger_joint1 = 0.2 is outside its limits"),
         ({"panda_finger_joint1": "open"}, r"expected a number \[rad or m\], got 'open'"),
         ({"base_x": 0.0}, r"'base_x' is a base joint"),
-        ({}, r"'panda_finger_joint2' mimics 'panda_finger_joint1'.*lock both"),
+        (
+            {},
+            r"'panda_finger_joint2' mimics 'panda_finger_joint1': 'panda_finger_joint1' moves.*lock 'panda_finger_joint1'",
+        ),
     ]
     for locks, message in cases:
         with pytest.raises(ModelError, match=message):

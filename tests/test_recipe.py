@@ -158,6 +158,29 @@ def test_initial_q_by_joint_name(tmp_path):
     np.testing.assert_allclose(exp2.q0, exp.q0)
 
 
+def test_a_prismatic_arm_joint_takes_its_start_in_metres_not_degrees(tmp_path):
+    """``initial.q_deg`` of an arm with a prismatic joint: the length was read as degrees and
+    multiplied by pi/180, a start 57x off, silently; refused, naming the joint.  In
+    ``initial.q`` it is metres, and a start past its range says so in mm, not degrees."""
+    text = (ROOT / "robots" / "trep_r.urdf").read_text()
+    old = '<joint name="joint3" type="revolute">'
+    head, tail = text.split(old)
+    tail = tail.replace('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>', 1)
+    (tmp_path / "slider.urdf").write_text(head + '<joint name="joint3" type="prismatic">' + tail)
+    data = edited(robot__urdf=str(tmp_path / "slider.urdf"))
+    data["initial"] = {"q_deg": [139, -53, 0.01]}
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(write(tmp_path, data)))
+    assert info.value.key == "initial.q_deg"
+    assert "arm joint ['joint3'] is prismatic (a length, not an angle)" in str(info.value)
+    data["initial"] = {"q": [math.radians(139), math.radians(-53), 0.01]}
+    exp = build_experiment(load_recipe(write(tmp_path, data, "m.yaml")))
+    assert exp.q0[2] == 0.01  # metres, as given
+    data["initial"] = {"q": [math.radians(139), math.radians(-53), 3.0]}
+    with pytest.raises(RecipeError, match=r"joint3 = 3000\.00 mm not in \[-2618\.00 mm, 2618"):
+        build_experiment(load_recipe(write(tmp_path, data, "far.yaml")))
+
+
 # --- bad input: (changes to the base recipe, key named in the message, expectation) ---
 BAD = {
     "unknown top-level key": ({"gainz": {"K": 1}}, "gainz", "unknown key"),

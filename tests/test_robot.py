@@ -263,9 +263,12 @@ def test_kinematics_inputs_copied(trep_r, q0):
     np.testing.assert_array_equal(kin.q, q0)
 
 
-def test_non_contiguous_split_uses_right_blocks(rng):
-    """A base joint in the middle of the chain: index arrays instead of slices."""
-    robot = Robot.from_urdf(TREP_R_URDF, ["joint2"], Task("tip"), stiffness=1.0, damping=0.1)
+def test_non_contiguous_split_uses_right_blocks(rng, tmp_path):
+    """A base joint in the middle of the chain: index arrays instead of slices (base_x an
+    arm joint: its <compliance> taken out, which would refuse it)."""
+    urdf = tmp_path / "trep_r.urdf"
+    urdf.write_text(re.sub(r"<compliance[^>]*/>", "", TREP_R_URDF.read_text()))
+    robot = Robot.from_urdf(urdf, ["joint2"], Task("tip"), stiffness=1.0, damping=0.1)
     assert robot.arm_joints == ("base_x", "joint1", "joint3")
     model, data = robot.model, robot.model.createData()
     for _ in range(3):

@@ -180,6 +180,23 @@ def test_zero_velocity_or_effort_is_no_limit_with_one_warning(tmp_path):
     np.testing.assert_array_equal(JointLimits.from_robot(robot).velocity, [np.inf, np.inf, 6.0])
 
 
+def test_a_continuous_joint_without_limit_warns_that_it_has_none(tmp_path):
+    """A continuous joint may leave out <limit> (legal URDF): no velocity or effort limit, as
+    for a limit of 0, and one warning says so (it was silent)."""
+    text = TREP_R_URDF.read_text()
+    head, tail = text.split('<joint name="joint2" type="revolute">', 1)
+    tail = tail.replace(JOINT2_LIMIT, "", 1)
+    path = tmp_path / "trep_r.urdf"
+    path.write_text(head + '<joint name="joint2" type="continuous">' + tail)
+    with pytest.warns(UserWarning) as caught:
+        robot = load(path)
+    messages = [str(w.message) for w in caught]
+    assert messages == [
+        f"{path}: continuous joint 'joint2' without <limit>: no velocity or effort limit"
+    ]
+    assert robot.dq_max[1] == 0.0 and robot.tau_max[1] == 0.0 and robot.q_max[1] == np.inf
+
+
 def test_no_warning_for_a_base_joint_without_effort():
     """TREP-R's base joint has effort="0": a base joint has no servo, nothing to warn about."""
     with warnings.catch_warnings():
@@ -240,3 +257,83 @@ def test_a_joint_with_two_compliance_elements_is_refused(tmp_path):
         ModelError, match=r"joint 'base_x' has 2 <compliance> elements; expected one"
     ):
         load(path)
+
+
+def test_a_compliant_joint_left_out_of_the_base_joints_is_refused(tmp_path):
+    """A <compliance> on a joint the recipe does not name as a base joint made it an arm
+    joint, servo-driven, its spring dropped, silently: refused at robot.base.joints, naming
+    the URDF and the joint; holding it fixed (locked_joints) is what may be meant instead."""
+    path = edited(
+        tmp_path, JOINT2_LIMIT, JOINT2_LIMIT + '\n    <compliance stiffness="50" damping="0.1"/>'
+    )
+    with pytest.raises(ModelError) as info:
+        load(path)
+    msg = str(info.value)
+    assert msg.startswith(f"{path}: joint ['joint2'] carries a <compliance> element"), msg
+    assert "base.joints names ['base_x']" in msg and info.value.field == "base.joints"
+    locked = load(path, locked_joints={"joint2": 0.0})  # held fixed: no servo, no spring
+    assert locked.arm_joints == ("joint1", "joint3")
+    recipe = (TREP_R_URDF.parents[1] / "recipes" / "trep_r_pinv_sc.yaml").read_text()
+    yaml_path = tmp_path / "recipe.yaml"
+    yaml_path.write_text(recipe.replace("../robots/trep_r.urdf", path.name))
+    with pytest.raises(RecipeError) as info:
+        build_experiment(load_recipe(yaml_path))
+    assert info.value.key == "robot.base.joints" and str(yaml_path) in str(info.value)
+
+
+MIMIC_FINGERS = """
+  <joint name="g3" type="prismatic">
+    <parent link="f2"/><child link="f3"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+    <mimic joint="g2" multiplier="2"/>
+  </joint>
+  <link name="f3"><inertial><mass value="0.01"/>
+    <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
+  <joint name="g1" type="prismatic">
+    <parent link="link3"/><child link="f1"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+  <link name="f1"><inertial><mass value="0.01"/>
+    <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
+  <joint name="g2" type="prismatic">
+    <parent link="f1"/><child link="f2"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+    <mimic joint="g1" multiplier="-1" offset="0.1"/>
+  </joint>
+  <link name="f2"><inertial><mass value="0.01"/>
+    <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
+</robot>"""
+
+
+def test_chains_of_mimic_joints_follow_their_leader_in_any_order(tmp_path):
+    """g3 mimics g2 mimics g1, g3 first in the file: locking g1 was refused ('g3 mimics g2 ...
+    lock both', g2 already following g1), and values of one's own were kept though they
+    broke the mimic (g2 = 0.5 where g1 = 0.3 makes it -0.2)."""
+    path = tmp_path / "fingers.urdf"
+    path.write_text(TREP_R_URDF.read_text().replace("</robot>", MIMIC_FINGERS))
+    robot = load(path, locked_joints={"g1": 0.3})
+    assert robot.locked_joints == pytest.approx({"g1": 0.3, "g2": -0.2, "g3": -0.4})
+    assert robot.arm_joints == ("joint1", "joint2", "joint3")
+    same = load(path, locked_joints={"g1": 0.3, "g2": -0.2, "g3": -0.4})  # consistent: kept
+    assert same.locked_joints == pytest.approx(robot.locked_joints)
+    with pytest.raises(ModelError, match=r"g2 = 0.5 but it mimics 'g1' \(-1 x 0.3 \+ 0.1 = -0.2\)"):
+        load(path, locked_joints={"g1": 0.3, "g2": 0.5, "g3": 0.9})
+    with pytest.raises(ModelError, match=r"joint 'g3' mimics 'g2' mimics 'g1': 'g1' moves"):
+        load(path, locked_joints={"g2": -0.2, "g3": -0.4})  # their leader is left free
+
+
+def test_an_arm_joint_with_an_empty_range_warns_that_it_cannot_move(tmp_path):
+    """lower = upper: an arm joint that cannot move, loaded without a word (its run said so
+    only after, by joint_limit and command_saturated warnings); unless joint_limits gives
+    it a range."""
+    path = edited(tmp_path, JOINT2_LIMIT, JOINT2_LIMIT.replace("-2.618", "0").replace("2.618", "0"))
+    with pytest.warns(UserWarning) as caught:
+        load(path)
+    assert [str(w.message) for w in caught] == [
+        f"{path}: joint 'joint2': an empty range (lower = upper): it cannot move; hold it "
+        "fixed (locked_joints) or give it a range (joint_limits)"
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = load(path, joint_limits={"joint2": (-1.0, 1.0)})
+    assert (robot.q_min[1], robot.q_max[1]) == (-1.0, 1.0)

@@ -224,7 +224,8 @@ class Experiment:
         """The start within the joint limits, on the path (within ``start_tolerance``)."""
         r = self.robot
         bad = [
-            f"{j} = {math.degrees(v):.2f} deg not in [{math.degrees(lo):.2f}, {math.degrees(hi):.2f}]"
+            f"{j} = {r.show_value(j, v, 2)} not in [{r.show_value(j, lo, 2)}, "
+            f"{r.show_value(j, hi, 2)}]"
             for j, v, lo, hi in zip(r.arm_joints, self.q0, r.q_min, r.q_max)
             if not lo <= v <= hi
         ]

@@ -57,19 +57,55 @@ def joint_locks(
                     field="locked_joints",
                 )
         out[name] = v
+    return _with_mimics(joints, out, base_joints, movable, path)
+
+
+def _with_mimics(joints, locked, base_joints, movable, path) -> dict[str, float]:
+    """The locks with the joints that mimic a locked one, along chains in any order
+    (``multiplier * value + offset``); a mimic joint locked by value must agree with its
+    leader, and one whose leader moves is refused (trep-pin does not couple joints)."""
+    mimics = {}
     for name, joint in joints.items():
         mimic = joint.find("mimic")
-        if mimic is None or name in out or name in base_joints or name not in movable:
-            continue  # a fixed joint's <mimic> moves nothing
-        leader = mimic.get("joint")
-        if leader not in out:
-            raise ModelError(
-                f"{path}: joint {name!r} mimics {leader!r}; trep-pin does not couple joints: "
-                f"lock both in locked_joints (robot.locked_joints)",
-                field="locked_joints",
+        if mimic is not None and name not in base_joints and name in movable:
+            # a fixed joint's <mimic> moves nothing
+            mimic_of = (float(mimic.get("multiplier", "1")), float(mimic.get("offset", "0")))
+            mimics[name] = (mimic.get("joint"), *mimic_of)
+    out = {k: v for k, v in locked.items() if k not in mimics}
+    pending = dict(mimics)
+    while pending:
+        ready = {n: m for n, m in pending.items() if m[0] in out}
+        if not ready:
+            break
+        for name, (leader, k, c) in ready.items():
+            value = k * out[leader] + c
+            given = locked.get(name)
+            if given is not None and not math.isclose(given, value, rel_tol=1e-9, abs_tol=1e-12):
+                raise ModelError(
+                    f"{path}: locked_joints: {name} = {given} but it mimics {leader!r} "
+                    f"({k:g} x {out[leader]:g} + {c:g} = {value:g}): give {value:g} or leave "
+                    f"{name!r} out (it follows {leader!r})",
+                    field="locked_joints",
+                )
+            out[name] = value
+            del pending[name]
+    for name in pending:
+        root, seen = name, [name]
+        while root in mimics and mimics[root][0] not in seen:
+            root = mimics[root][0]
+            seen.append(root)
+        if root in mimics:
+            why = "a cycle of <mimic> elements: remove one"
+        elif root in base_joints:
+            why = f"{root!r} is a base joint; trep-pin does not couple joints: remove the <mimic>"
+        else:
+            why = (
+                f"{root!r} moves; trep-pin does not couple joints: lock {root!r} in "
+                "locked_joints (robot.locked_joints), its mimics follow"
             )
-        out[name] = float(mimic.get("multiplier", "1")) * out[leader] + float(
-            mimic.get("offset", "0")
+        raise ModelError(
+            f"{path}: joint {' mimics '.join(repr(j) for j in seen)}: {why}",
+            field="locked_joints",
         )
     return out
 

@@ -18,6 +18,7 @@ in ``docs/method.md``.
 from __future__ import annotations
 
 import functools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -248,6 +249,12 @@ class Robot:
     def is_prismatic(self, joint: str) -> bool:
         """Whether a joint of the model (base or arm) is prismatic; else it is revolute."""
         return "P" in self.model.joints[self.model.getJointId(joint)].shortname()
+
+    def show_value(self, joint: str, value: float, decimals: int = 1) -> str:
+        """A value of a joint as one reads it: in degrees (revolute) or millimetres (prismatic)."""
+        if self.is_prismatic(joint):
+            return f"{value * 1e3:.{decimals}f} mm"
+        return f"{math.degrees(value):.{decimals}f} deg"
 
     @property
     def deflection_unit(self) -> str:

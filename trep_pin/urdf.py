@@ -106,7 +106,7 @@ def load_model(
         _set_masses(root, masses, path)
     check_inertials(root, path)
     locks = joint_locks(root, dict(locked_joints or {}), tuple(base_joints), path)
-    _warn_zero_limits(root, path, {*base_joints, *locks})
+    _warn_zero_limits(root, path, {*base_joints, *locks}, set(joint_limits or ()))
     continuous = _continuous_to_revolute(root)
     model = _build(root, path, rewritten=bool(masses or continuous))
     for name in continuous:
@@ -147,14 +147,23 @@ def _build(root: ET.Element, path: Path, rewritten: bool) -> pin.Model:
     return model
 
 
-def _warn_zero_limits(root: ET.Element, path: Path, skip: set[str]) -> None:
-    """Warn once about arm joints whose URDF velocity or effort limit is 0 (no limit)."""
+def _warn_zero_limits(root: ET.Element, path: Path, skip: set[str], ranged=()) -> None:
+    """Warn once about arm joints whose URDF velocity or effort limit is 0 (no limit), once
+    about the continuous ones without a ``<limit>`` (no limit either), and once about those
+    with an empty range, but those given one (``ranged``, ``joint_limits``)."""
     for key, joints in zero_limits(root, skip).items():
+        if key == "range":
+            joints = [j for j in joints if j not in ranged]
         if joints:
-            names = ", ".join(repr(j) for j in joints)
+            s, names = "s" if len(joints) > 1 else "", ", ".join(repr(j) for j in joints)
             warnings.warn(
-                f"{path}: joint{'s' if len(joints) > 1 else ''} {names}: {key} limit 0 taken "
-                "as no limit",
+                {
+                    "none": f"{path}: continuous joint{s} {names} without <limit>: no "
+                    "velocity or effort limit",
+                    "range": f"{path}: joint{s} {names}: an empty range (lower = upper): "
+                    "it cannot move; hold it fixed (locked_joints) or give it a range "
+                    "(joint_limits)",
+                }.get(key, f"{path}: joint{s} {names}: {key} limit 0 taken as no limit"),
                 stacklevel=4,
             )
 
@@ -222,9 +231,21 @@ def base_compliance(
 
     Each must come from one or the other: a base joint (among ``joints``, the
     model's) without ``<compliance>``, or whose element lacks an attribute
-    that is not given, is an error naming the joint and the attribute.
+    that is not given, is an error naming the joint and the attribute; so is a
+    ``<compliance>`` on a joint of the model that is not a base joint.
     """
     given = {"stiffness": stiffness, "damping": damping}
+    stray = [j for j in compliance if j in joints and j not in base_joints]
+    if stray and base_joints and set(base_joints) <= joints:  # else Robot names the base's
+        # a spring the run would drop, on a joint its servo would drive
+        raise ModelError(
+            f"{path}: joint{'s' if len(stray) > 1 else ''} {stray} carr"
+            f"{'y' if len(stray) > 1 else 'ies'} a <compliance> element (a compliant base "
+            f"joint) but base.joints names {list(base_joints)}: as an arm joint its spring "
+            "would be dropped and a servo would drive it; add it to base.joints, hold it "
+            "fixed (locked_joints) or remove its <compliance>",
+            field="base.joints",
+        )
     for b in base_joints:
         for i, key in enumerate(given):
             if (

@@ -180,16 +180,25 @@ def _check_limit(joint: ET.Element, kind: str, where: str) -> None:
 
 
 def zero_limits(root: ET.Element, skip: set[str]) -> dict[str, list[str]]:
-    """``{"velocity": [joint, ...], "effort": [...]}``: the movable joints, but those in
-    ``skip``, whose ``<limit>`` gives that limit as 0 (taken as no limit)."""
-    out: dict[str, list[str]] = {"velocity": [], "effort": []}
+    """``{"velocity": [joint, ...], "effort": [...], "none": [...], "range": [...]}``: the
+    movable joints, but those in ``skip``, whose ``<limit>`` gives that limit as 0 (taken
+    as no limit), (``"none"``) the continuous joints without a ``<limit>`` (no limit
+    either) and (``"range"``) the joints whose range is empty (lower = upper)."""
+    out: dict[str, list[str]] = {"velocity": [], "effort": [], "none": [], "range": []}
     for joint in root.findall("joint"):
         limit = joint.find("limit")
-        if joint.get("name") in skip or joint.get("type") == "fixed" or limit is None:
+        if joint.get("name") in skip or joint.get("type") == "fixed":
             continue
-        for key, names in out.items():
+        if limit is None:
+            if joint.get("type") == "continuous":
+                out["none"].append(joint.get("name"))
+            continue
+        for key in ("velocity", "effort"):
             if limit.get(key) is not None and float(limit.get(key)) == 0.0:
-                names.append(joint.get("name"))
+                out[key].append(joint.get("name"))
+        if joint.get("type") in ("revolute", "prismatic"):
+            if float(limit.get("lower", "0")) == float(limit.get("upper", "0")):
+                out["range"].append(joint.get("name"))
     return out
 
 

@@ -246,9 +246,7 @@ def _stop_warnings(p: Preview) -> list[PreviewWarning]:
 
 def _joint_value(robot, j: int, value: float) -> str:
     """A joint value in degrees (revolute) or millimetres (prismatic)."""
-    if robot.is_prismatic(robot.arm_joints[j]):
-        return f"{value * 1e3:.1f} mm"
-    return f"{math.degrees(value):.1f} deg"
+    return robot.show_value(robot.arm_joints[j], value)
 
 
 def _limit_warnings(p: Preview) -> list[PreviewWarning]:

@@ -208,6 +208,15 @@ def _initial_state(recipe: Recipe, robot: Robot) -> _Start:
     """The ``initial`` section for ``robot``: the arm, the base and its equilibrium."""
     ini, src = recipe.data["initial"], recipe.source
     if ini["q_deg"] is not None:
+        prismatic = [j for j in robot.arm_joints if robot.is_prismatic(j)]
+        if prismatic:  # a length in degrees: read as radians it was a start 57x off
+            raise RecipeError(
+                src,
+                "initial.q_deg",
+                f"arm joint{'s' if len(prismatic) > 1 else ''} {prismatic} "
+                f"{'are' if len(prismatic) > 1 else 'is'} prismatic (a length, not an angle): "
+                "give the start as initial.q [rad for revolute joints, m for prismatic ones]",
+            )
         q0 = _arm_values(ini["q_deg"], robot, src, "initial.q_deg", math.pi / 180.0)
     elif ini["q"] is not None:
         q0 = _arm_values(ini["q"], robot, src, "initial.q", 1.0)
