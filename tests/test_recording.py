@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import subprocess
 from collections import defaultdict
 from pathlib import Path
@@ -36,7 +37,7 @@ from trep_pin.recording.run_plots import (
     tracking_errors,
     velocity_names,
 )
-from trep_pin.recording.series import nice_range, power_label
+from trep_pin.recording.series import labelled_range, nice_range, power_label
 from trep_pin.recording.stream import STATIC_TRANSFORMS, animation_rows
 from trep_pin.recording.tip import tip_pose
 from trep_pin.resolvers import make_resolver
@@ -499,6 +500,23 @@ def test_a_plot_range_follows_its_data(values, top):
     assert nice_range(np.array([np.nan])) is None and nice_range(np.zeros(3)) is None
 
 
+@pytest.mark.parametrize(
+    "values", [[0.0, 6.89], [0.0, 3.2], [0.0, 1.0], [-6.0, 6.0], [0.0, 0.02], [-1e-4, 4.5e-4]]
+)
+def test_a_plot_range_has_two_values_the_viewer_labels(values):
+    """The viewer labels a y axis at multiples of a power of ten whose lines are not too
+    close (at most 5.5 steps in a plot) and not at the top edge: 0 to 8.3 (det(J J^T) of
+    trep_r_exact, 6.89) had lines at every 1, too close, and at 10, past the top: "0" was
+    the only label.  Each range now holds two such values, and the data."""
+    lo, hi = labelled_range(*nice_range(np.array(values)))
+    assert lo <= min(values) and max(values) <= hi
+    step = 10.0 ** math.ceil(math.log10((hi - lo) / 5.5))
+    top = lo + 0.92 * (hi - lo)
+    labelled = [k * step for k in range(math.ceil(lo / step - 1e-9), math.floor(top / step) + 1)]
+    assert len(labelled) >= 2, (lo, hi, labelled)
+    assert (hi - lo) <= 2.5 * (max(values) - min(min(values), 0.0))  # not framed on air
+
+
 def test_plots_name_their_units_and_draw_the_limit_only_near_it(run):
     exp, tr = run
     units = plot_units(tr)
@@ -572,6 +590,22 @@ def test_a_comparisons_plots_share_one_time_range_when_its_runs_end_apart(run):
 
     assert links([tr, tr]) == {rrb.components.LinkAxis.LinkToGlobal.value}
     assert links([tr, short]) == {rrb.components.LinkAxis.Independent.value}
+
+
+def test_a_comparisons_run_panels_name_the_run_and_its_status_first(run):
+    """A narrow panel cuts its title's end: 'Δξ [mm] peak 50.1: trep_r_pinv (diverged a▸'
+    hid the divergence; the run and its status now come first, the peak after."""
+    from trep_pin.recording.comparison_plots import PlottedRun, comparison_plot_views, det_decades
+
+    _, tr = run
+    units = {"det_JJt": "m⁴", "det_Jvs": "kg·m³"}
+    runs = [PlottedRun("a (diverged at 0.15 s)", "a", tr), PlottedRun("b", "b", tr)]
+    containers, _ = comparison_plot_views(runs, 0.3, det_decades([tr, tr]), units)
+    names = [str(v.name) for c in containers if isinstance(c, rrb.Grid) for v in c.contents]
+    peak = f"{np.abs(tr.dxi).max() * 1e3:.3g}"
+    assert names[0] == f"a (diverged at 0.15 s): Δξ peak {peak} mm"
+    assert names[2].startswith("a (diverged at 0.15 s): ‖e_p‖ peak ")
+    assert names[1].startswith("b: Δξ peak ")
 
 
 def test_a_link_and_a_joint_of_one_name_are_drawn_at_the_link(run, tmp_path):

@@ -265,7 +265,8 @@ def _limit_warnings(p: Preview) -> list[PreviewWarning]:
                 f"{name} passes its {'upper' if upper else 'lower'} limit "
                 f"{_joint_value(robot, j, limit)} at t = {r.t[i]:.2f} s and reaches "
                 f"{_joint_value(robot, j, worst)}: in a run the joint-limit guard holds it "
-                "and the tip leaves the path",
+                "within it, through the arm's redundancy where it can (else the tip leaves "
+                "the path: see the run's joint_limit and tracking_lost warnings)",
             )
         )
     return out

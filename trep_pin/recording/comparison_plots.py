@@ -136,7 +136,8 @@ def comparison_plot_views(
             unit = deflection_unit(run.trajectory.robot) if entity == "base_deflection" else "mm"
             views.append(
                 rrb.TimeSeriesView(
-                    name=f"{what} [{unit}] peak {_peak(values)}: {run.label}",
+                    # the run and its status first: a narrow panel cuts the title's end
+                    name=f"{run.label}: {what} peak {_peak(values)} {unit}",
                     origin=f"/runs/{run.key}/plots/{entity}",
                     axis_x=axis_x,
                     axis_y=y_axis(values),

@@ -243,7 +243,7 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
             name=f"Joint velocities (light: commanded) [{rates}]",
             origin="/plots/joint_velocity",
             axis_x=axis_x,
-            axis_y=y_axis(tr.dq, max_steps=8),
+            axis_y=y_axis(tr.dq, max_steps=8, legend=robot.n),  # the legend above the data
             plot_legend=legend(robot.n),
         )
     )

@@ -15,6 +15,7 @@ from .stream import Color
 __all__ = [
     "decade",
     "has_det_Jvs",
+    "labelled_range",
     "legend",
     "nice_range",
     "power_label",
@@ -90,8 +91,10 @@ def nice_range(
 def y_axis(values: np.ndarray, max_steps: int = 5, legend: int = 0) -> rrb.ScalarAxis | None:
     """A y axis on :func:`nice_range` of the data (None without finite data).
 
-    With a legend of ``legend`` entries in the top corner, the top is raised
-    so that the legend stands above the data.
+    With a legend of 2 or 3 entries in the top corner, the top is raised so
+    that the legend stands above the data (more entries would take most of
+    the plot: they stand over it); then the range is widened where the viewer
+    would label one value only (:func:`labelled_range`).
     """
     span = nice_range(values, max_steps)
     if span is None:
@@ -100,7 +103,36 @@ def y_axis(values: np.ndarray, max_steps: int = 5, legend: int = 0) -> rrb.Scala
     if 1 < legend <= 3:
         share = min(0.6, _LEGEND_ENTRY * legend + 0.04)
         hi = lo + (hi - lo) / (1.0 - share)
-    return rrb.ScalarAxis(range=(lo, hi), zoom_lock=False)
+    return rrb.ScalarAxis(range=labelled_range(lo, hi), zoom_lock=False)
+
+
+#: The viewer labels a y axis at multiples of a power of ten only, those whose lines
+#: stand about 20 points apart or more: at most this many steps in a stacked plot (about
+#: 115 points high in a 1000-pixel window; measured with rrd-screenshot, Rerun 0.47).
+_LABEL_STEPS = 5.5
+#: The top share of a plot where the viewer leaves a label out (cut by the edge).
+_TOP_EDGE = 0.08
+
+
+def labelled_range(lo: float, hi: float) -> tuple[float, float]:
+    """``(lo, hi)`` (``lo <= 0 <= hi``), widened where the viewer would label one value
+    only (``0``: a range of 0 to 8 has lines at every 1, too close for labels, and at
+    10, past its top): to the next labelled multiple, so that two values are read off it.
+    """
+    for _ in range(3):
+        span = hi - lo
+        step = 10.0 ** math.ceil(math.log10(span / _LABEL_STEPS))
+        top = lo + (1.0 - _TOP_EDGE) * span
+        first, last = math.ceil(lo / step - 1e-9), math.floor(top / step + 1e-9)
+        if last - first >= 1:
+            break
+        up = lo + ((last + 1) * step - lo) / (1.0 - _TOP_EDGE)  # the next one above in
+        down = (first - 1) * step  # or the next one below, at the bottom edge
+        if up - hi <= lo - down:
+            hi = up
+        else:
+            lo = down
+    return lo, hi
 
 
 def time_axis(duration: float, linked: bool = True) -> rrb.TimeAxis:
