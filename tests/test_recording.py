@@ -657,3 +657,16 @@ def test_a_two_coordinate_bases_peak_is_the_summarys_norm(tmp_path):
     assert norm > per.max()  # the norm is not a coordinate's peak
     assert any(f"max |Δξ|: {norm:.3g} mm (the norm; per coordinate: base_x {per[0]:.3g} mm" in str(t)
                for t in texts), texts  # fmt: skip
+
+
+def test_a_diagnostic_without_a_value_is_named_not_drawn_empty(run):
+    """TALOS's pinv_sc (the projector form) has no scalar b_b: its series was all nan, an
+    empty line under a legend entry; the view's title names it instead."""
+    from trep_pin.recording.run_plots import diagnostics_view
+
+    exp, tr = run
+    nan = np.full(tr.t.shape, np.nan)
+    empty = SimpleNamespace(diagnostics={"b_b": nan, "limit_scale": np.ones(tr.t.shape)})
+    view = diagnostics_view(empty, exp)
+    assert str(view.name) == "Resolver diagnostics (b_b: no value in this run)"
+    assert str(diagnostics_view(tr, exp).name) == "Resolver diagnostics"  # b_b has values

@@ -92,9 +92,17 @@ def log_run_series(rec: rr.RecordingStream, tr: Trajectory, exp: Experiment) -> 
     send_series(rec, "plots/tracking_error", time, errors, names, [ACTUAL_COLOR, (255, 190, 60)])
     _log_joint_velocities(rec, tr, time, colors[: robot.n])
     for i, (key, values) in enumerate(sorted(tr.diagnostics.items())):
+        if key in _empty_diagnostics(tr):  # named in the view's title instead
+            continue
         send_series(
             rec, f"plots/diagnostics/{key}", time, values, [key], [PALETTE[i % len(PALETTE)]]
         )
+
+
+def _empty_diagnostics(tr: Trajectory) -> list[str]:
+    """The diagnostics without a finite value in the run (``b_b`` of ``pinv_sc``'s
+    projector form, which has no scalar gain): an empty line in a legend, else."""
+    return sorted(k for k, v in tr.diagnostics.items() if not np.isfinite(v).any())
 
 
 class PlotUnits(NamedTuple):
@@ -271,9 +279,11 @@ def diagnostics_view(tr: Trajectory, exp: Experiment) -> rrb.TimeSeriesView | No
     """The view of the resolver's diagnostics, or None for a resolver without any."""
     if not tr.diagnostics:
         return None
+    empty = _empty_diagnostics(tr)
     return rrb.TimeSeriesView(
-        name="Resolver diagnostics",
+        name="Resolver diagnostics"
+        + (f" ({', '.join(empty)}: no value in this run)" if empty else ""),
         origin="/plots/diagnostics",
         axis_x=time_axis(exp.duration),
-        plot_legend=legend(len(tr.diagnostics)),
+        plot_legend=legend(len(tr.diagnostics) - len(empty)),
     )
