@@ -588,6 +588,38 @@ def test_a_worker_on_another_machine_uses_the_shipped_files(tmp_path, monkeypatc
     }
 
 
+def test_swept_files_are_hashed_and_shipped_as_the_recipe_s_own_are(tmp_path, monkeypatch):
+    """Swept robot.urdf values were neither hashed nor shipped: after an edit of one of them
+    a rerun took its earlier rows, a clean row where the file now saturates its torques,
+    and a worker on another machine had no file.  Each value's file is hashed (an edit
+    refuses the rerun, naming it) and shipped for the points of that value."""
+    text = (ROOT / "robots" / "trep_r.urdf").read_text()
+    for name in ("a.urdf", "b.urdf"):
+        (tmp_path / name).write_text(text)
+    sweep = {"parameters": {"robot.urdf": {"values": ["a.urdf", "b.urdf"]}}}
+    path = recipe_file(tmp_path, sweep)
+    plan = plan_sweep(load_recipe(path))
+    assert sorted(f["value"] for f in plan.files if f["key"] == "robot.urdf") == [
+        "a.urdf", "b.urdf"
+    ]  # fmt: skip
+    out = tmp_path / "out"
+    run_sweep(plan, out, Inline(), progress=False, figure=False)
+    (tmp_path / "b.urdf").write_text(text.replace('effort="2.0"', 'effort="0.02"'))
+    with pytest.raises(TrepPinError, match=r"a file the recipe names changed since"):
+        run_sweep(plan_sweep(load_recipe(path)), out, Inline(), progress=False)
+    # a worker elsewhere: each point takes its value's shipped file, not the other's
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    plan = plan_sweep(load_recipe(path))
+    rows = {}
+    for point in plan.points:
+        task = plan.task(point)
+        moved = [{**f, "path": str(tmp_path / "gone" / f["name"])} for f in task["files"]]
+        rows[point.overrides["robot.urdf"]] = run_point({**task, "files": moved})
+    assert "torque_saturated" in rows["b.urdf"]["warnings"]
+    assert "torque_saturated" not in rows["a.urdf"]["warnings"]
+    assert sorted(p.name for p in (tmp_path / "tmp").rglob("*.urdf")) == ["a.urdf", "b.urdf"]
+
+
 def test_a_planted_file_in_the_temporary_folder_is_not_used(tmp_path, monkeypatch):
     from trep_pin.sweep.worker import _local_file, private_dir
 

@@ -158,35 +158,50 @@ def expand(recipe: Recipe) -> list[dict]:
     return [dict(zip(params, row)) for row in zip(*columns)]
 
 
-def _file_entry(key: str, written: str, path: Path, suffix: str = "") -> dict:
+def _file_entry(key: str, written: str, path: Path, suffix: str = "", swept=None) -> list[dict]:
+    """The file a recipe key names, as the plan ships it (``[]`` for a swept value whose file
+    is not there: its points are 'invalid' rows, saying so)."""
+    if swept is not None and not path.is_file():
+        return []
     data = path.read_bytes()
-    return {
-        "key": key,  # the recipe key that names the file
-        "written": written,  # as the recipe writes it
-        "path": str(path.resolve()),
-        "name": path.name,
-        "sha": hashlib.sha256(data).hexdigest(),  # of the bytes: the worker checks them
-        # the bytes as text (undecodable bytes kept as surrogates: they encode back the same)
-        "text": data.decode("utf-8", "surrogateescape"),
-        "suffix": suffix,  # ":Class" of a resolver file
-    }
+    return [
+        {
+            "key": key,  # the recipe key that names the file
+            "written": written,  # as the recipe writes it
+            "path": str(path.resolve()),
+            "name": path.name,
+            "sha": hashlib.sha256(data).hexdigest(),  # of the bytes: the worker checks them
+            # the bytes as text (undecodable bytes kept as surrogates: they encode back the same)
+            "text": data.decode("utf-8", "surrogateescape"),
+            "suffix": suffix,  # ":Class" of a resolver file
+            # the swept value it is the file of (None: the recipe's own)
+            "value": None if swept is None else written + suffix,
+        }
+    ]
 
 
-def _recipe_files(recipe: Recipe, swept: tuple[str, ...]) -> tuple[dict, ...]:
-    """The URDF, the resolver file and the metric files a recipe names (a swept one is not
-    shipped)."""
+def _recipe_files(recipe: Recipe, points: tuple[Point, ...]) -> tuple[dict, ...]:
+    """The URDF, the resolver file and the metric files a recipe names, and those its swept
+    ``robot.urdf`` and ``resolver.name`` values name (each with the ``value`` it is the file
+    of: the worker takes it for the points of that value), hashed and shipped alike."""
     d, out = recipe.data, []
-    # a package:// URDF is found by each worker in its own environment (trep_pin.packages)
-    if "robot.urdf" not in swept and not packages.is_package_uri(d["robot"]["urdf"]):
-        urdf = Path(d["robot"]["urdf"])
-        out.append(_file_entry("robot.urdf", str(urdf), recipe.base_dir / urdf))
-    target, _, cls = d["resolver"]["name"].rpartition(":")
-    if "resolver.name" not in swept and target.endswith(".py"):
-        out.append(_file_entry("resolver.name", target, recipe.base_dir / target, ":" + cls))
+    swept = points[0].overrides if points else {}
+    urdfs = {p.overrides["robot.urdf"] for p in points} if "robot.urdf" in swept else None
+    names = {p.overrides["resolver.name"] for p in points} if "resolver.name" in swept else None
+    for urdf in sorted(urdfs, key=str) if urdfs is not None else [d["robot"]["urdf"]]:
+        # a package:// URDF is found by each worker in its own environment (trep_pin.packages)
+        if isinstance(urdf, str) and not packages.is_package_uri(urdf):
+            entry = _file_entry("robot.urdf", urdf, recipe.base_dir / urdf, swept=urdfs)
+            out.extend(entry)
+    for name in sorted(names, key=str) if names is not None else [d["resolver"]["name"]]:
+        target, _, cls = name.rpartition(":") if isinstance(name, str) else ("", "", "")
+        if target.endswith(".py"):
+            path = recipe.base_dir / target
+            out.extend(_file_entry("resolver.name", target, path, ":" + cls, swept=names))
     for i, spec in enumerate(d["metrics"]):
         target, _, function = spec.rpartition(":")
         if target.endswith(".py"):
-            out.append(
+            out.extend(
                 _file_entry(f"metrics.{i}", target, recipe.base_dir / target, ":" + function)
             )
     return tuple(out)
@@ -227,7 +242,7 @@ def plan_sweep(recipe: Recipe, import_code: bool = True) -> SweepPlan:
     except RecipeError as exc:
         raise _point_error(exc, recipe, "sweep.parameters", f"at {points[0].overrides}") from None
 
-    files = _recipe_files(recipe, params)
+    files = _recipe_files(recipe, points)
     definition = _definition(recipe, files)
     units = _units(exp.robot)
     return SweepPlan(recipe, params, points, sw["metric"], definition, files, units)

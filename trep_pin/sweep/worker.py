@@ -171,8 +171,13 @@ def _point_recipe(task: dict) -> Recipe:
     key = (task["source"], hashlib.sha256(task["recipe_text"].encode()).hexdigest())
     if key not in _RECIPES:
         _RECIPES[key] = parse_recipe(task["recipe_text"], task["source"])
-    shipped = {f["key"]: _local_file(f) + f["suffix"] for f in task["files"]}
-    return _RECIPES[key].with_overrides({**shipped, **task["overrides"]})
+    overrides = task["overrides"]
+    shipped = {  # a swept file's entry is taken for the points of its value only
+        f["key"]: _local_file(f) + f["suffix"]
+        for f in task["files"]
+        if f.get("value") is None or overrides.get(f["key"]) == f["value"]
+    }
+    return _RECIPES[key].with_overrides({**overrides, **shipped})
 
 
 def _invalid(exc: TrepPinError) -> dict:
