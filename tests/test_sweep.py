@@ -519,16 +519,19 @@ def test_rows_of_other_points_are_not_counted(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "sig, group, status, said",
+    "sig, group, status, said, batch",
     [
-        (signal.SIGINT, False, 130, "interrupted with"),
+        (signal.SIGINT, False, 130, "interrupted with", ["--batch", "3"]),
         # a batch scheduler or a container stop signals every process: the workers too
-        (signal.SIGTERM, True, 143, "stopped by SIGTERM with"),
+        (signal.SIGTERM, True, 143, "stopped by SIGTERM with", ["--batch", "3"]),
+        # by default four tasks of 5: all four were handed to the pool at once, and ran
+        # after the signal (the pool had moved them to its workers' queue: not cancelled)
+        (signal.SIGINT, False, 130, "interrupted with", []),
     ],
 )
-def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, status, said):
-    # 20 runs of ~0.15 s on 2 workers in tasks of 3 (by default 20 points make four tasks,
-    # all started at once): the signal comes with most of them left
+def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, status, said, batch):
+    # 20 runs of ~0.15 s on 2 workers in tasks of 3 (or 5): the signal comes with most of
+    # them left, and the tasks not yet started never start
     sweep = {"parameters": {"gains.g_b": {"range": [5, 20], "num": 20}}}
     path = recipe_file(tmp_path, sweep, simulation__duration=1.5)
     out = tmp_path / "out"
@@ -542,7 +545,7 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, statu
     script.write_text(code)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, str(script), "sweep", str(path), "--out", str(out), "--workers", "2",
-           "--batch", "3"]  # fmt: skip
+           *batch]  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=group)  # fmt: skip
     results = out / "results.jsonl"
@@ -564,7 +567,8 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, statu
         and "failed" not in stderr  # the workers finished their runs
     )
     done = {r["id"] for r in lines(results)}
-    assert 2 <= len(done) < 20
+    # by default: the first task that finished and the two going on, never the fourth
+    assert 2 <= len(done) < 20 if batch else len(done) <= 15
     assert (out / "results.csv").is_file()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
@@ -1221,3 +1225,26 @@ def test_a_log_colour_scale_of_values_not_all_positive_is_linear_and_says_so(tmp
     assert fig.log is log
     assert fig.label.endswith(", log scale") is log
     assert ("(linear: 2 values <= 0, which a log scale cannot show)" in fig.label) is not log
+
+
+def test_a_sweep_stopped_before_any_point_finished_says_what_is_left(tmp_path, monkeypatch, capsys):
+    """A second Ctrl-C abandons the runs going on: none finished, yet the summary said
+    'nothing left to run' above 'interrupted with 4 of 4 points left'."""
+    import trep_pin.sweep.cli as sweep_cli
+    from trep_pin.sweep.driver import SweepOutcome
+
+    path = recipe_file(tmp_path, SMALL)
+
+    def stopped(plan, folder, *args, **kwargs):
+        return SweepOutcome(
+            rows=[], ran=0, resumed=0, crashed=[], interrupted=True, wall_time_s=1.0,
+            busy_time_s=0.0, cpu_time_s=0.0, backend="local backend", files=[], note="",
+            stop_signal=signal.SIGINT,
+        )  # fmt: skip
+
+    monkeypatch.setattr(sweep_cli, "run_sweep", stopped)
+    args = parser().parse_args(["sweep", str(path), "--out", str(tmp_path / "out")])
+    assert sweep_cli.cmd_sweep(args) == 130
+    out, err = capsys.readouterr()
+    assert "none run, 4 left (stopped)" in out and "nothing left to run" not in out
+    assert "interrupted with 4 of 4 points left" in err

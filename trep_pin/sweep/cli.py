@@ -55,7 +55,7 @@ def add_subcommand(subparsers) -> argparse.ArgumentParser:
         default=None,
         metavar="N",
         help="points run together in lockstep by one worker (each run's figures are those "
-        "of the run alone; 1: each point on its own; default: the points spread over four "
+        "of the run alone; 1: each point on its own; default: the points spread over two "
         "tasks per worker, at most 64 a task)",
     )
     p.set_defaults(func=cmd_sweep)
@@ -125,7 +125,14 @@ def cmd_sweep(args) -> int:
     )
     if out.note:
         print(f"  {out.note}")
-    now = f"{out.ran} run on the {out.backend}" if out.ran or out.crashed else "nothing left to run"
+    left = total - len(out.rows)
+    now = (
+        f"{out.ran} run on the {out.backend}"
+        if out.ran or out.crashed
+        else f"none run, {left} left (stopped)"
+        if out.interrupted and left
+        else "nothing left to run"
+    )
     print(f"  {out.resumed} found finished in {folder}/results.jsonl; {now}")
     if out.ran:
         print(

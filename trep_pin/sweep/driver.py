@@ -225,8 +225,8 @@ class _Feed:
 
         A lockstep batch costs less per run the more runs it has (the shipped
         210-run sweep on 2 workers: tasks of 27 took 95 s of CPU, of 53 took
-        73 s); a second task per slot keeps work queued, so a slot that ends
-        early takes more and a stop signal leaves tasks that never started.
+        73 s); a second task per slot waits here, so a slot that ends early
+        takes more and a stop signal leaves tasks that never started.
         """
         if self.batch is not None:
             return self.batch
@@ -237,8 +237,10 @@ class _Feed:
         return max(1, min(DEFAULT_BATCH, math.ceil(len(self.todo) / (2 * self.be.slots))))
 
     def _submit(self) -> None:
-        """Keep twice the backend's slots busy."""
-        while self.todo and len(self.inflight) < 2 * self.be.slots:
+        """Keep the backend's slots busy, one task each: a task handed over cannot be taken
+        back (a process pool moves it to a worker's queue at once, Ray cannot tell waiting
+        tasks from running ones), so a stop signal leaves the rest here, never started."""
+        while self.todo and len(self.inflight) < self.be.slots:
             per = self.per
             points = [self.todo.popleft() for _ in range(min(per, len(self.todo)))]
             task = self.plan.task(points[0]) if per == 1 else self.plan.batch_task(points)
