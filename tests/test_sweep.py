@@ -416,7 +416,11 @@ def test_a_failed_worker_is_reported_not_saved_and_retried(tmp_path):
     plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
     out = tmp_path / "out"
     res = run_sweep(plan, out, Failing(), progress=False, figure=False)
-    assert res.crashed == [(plan.points[0].id, "RuntimeError: worker lost")] and res.ran == 3
+    # failed in its task, then alone: its own failure (as a worker that dies on it)
+    p = plan.points[0]
+    why = "its worker failed running it alone (RuntimeError: worker lost) at gains.g_b = "
+    assert res.crashed == [(p.id, why + f"{p.overrides['gains.g_b']:g}, gains.b_b = 1e+07")]
+    assert res.ran == 3
     assert plan.points[0].id not in {r["id"] for r in lines(out / "results.jsonl")}
     again = Inline()
     run_sweep(plan, out, again, progress=False, figure=False)
@@ -450,8 +454,8 @@ def test_a_backend_that_cannot_take_more_points_keeps_what_ran_and_writes_the_ta
 
 def test_a_worker_killed_by_its_point_costs_the_points_it_held_not_the_sweep(tmp_path):
     """A resolver that kills its worker process (as the OS's out-of-memory killer would):
-    the local pool broke and every later point was lost to the call. The points it held
-    fail (reported, a rerun runs them); the next ones run on a new pool."""
+    the local pool broke and every later point was lost to the call. The point is named
+    (reported, a rerun runs it); the others run on a new pool."""
     from trep_pin.sweep.backends import LocalBackend
 
     body = (
@@ -466,9 +470,9 @@ def test_a_worker_killed_by_its_point_costs_the_points_it_held_not_the_sweep(tmp
     by_value = {p.overrides["resolver.params.t_kill"]: p.id for p in plan.points}
     res = run_sweep(plan, tmp_path / "out", LocalBackend(1), progress=False, figure=False, batch=1)
     crashed = dict(res.crashed)
-    assert "BrokenProcessPool" in crashed[by_value[0.1]]
-    assert [r["id"] for r in res.rows] == [by_value[6.0]]  # submitted after: a new pool
-    assert res.rows[0]["status"] == "completed"
+    assert list(crashed) == [by_value[0.1]] and "BrokenProcessPool" in crashed[by_value[0.1]]
+    assert sorted(r["id"] for r in res.rows) == sorted([by_value[5.0], by_value[6.0]])
+    assert {r["status"] for r in res.rows} == {"completed"}
 
 
 def test_changed_definition_is_refused_unless_restart(tmp_path):
@@ -1248,3 +1252,29 @@ def test_a_sweep_stopped_before_any_point_finished_says_what_is_left(tmp_path, m
     out, err = capsys.readouterr()
     assert "none run, 4 left (stopped)" in out and "nothing left to run" not in out
     assert "interrupted with 4 of 4 points left" in err
+
+
+def test_a_point_that_kills_its_worker_is_named_and_the_others_are_saved(tmp_path):
+    """A resolver that ends its process (os._exit) at one value: every task of the pool
+    failed with it ('BrokenProcessPool', no point named), 0 of 6 saved, and the same on
+    every rerun.  The failed tasks' points run again one at a time: the culprit is named
+    with its parameters, the others are saved."""
+    code = tmp_path / "crash.py"
+    code.write_text(
+        "import os\n"
+        "from trep_pin.resolvers import Pinv\n"
+        "class Crash(Pinv):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if self.gains.G_b[0, 0] == 7.0 and ref.t > 0.05:\n"
+        "            os._exit(3)\n"
+        "        return super().solve(kin, v_ref, ref)\n"
+    )
+    sweep = {"parameters": {"gains.g_b": {"values": [5.0, 6.0, 7.0, 8.0, 9.0, 10.0]}}}
+    path = recipe_file(tmp_path, sweep, resolver={"name": "crash.py:Crash"}, gains__b_b=None)
+    plan = plan_sweep(load_recipe(path))
+    res = run_sweep(plan, tmp_path / "out", "local", workers=2, progress=False, figure=False)
+    assert sorted(r["parameters"]["gains.g_b"] for r in res.rows) == [5.0, 6.0, 8.0, 9.0, 10.0]
+    ((pid, why),) = res.crashed
+    assert pid == next(p.id for p in plan.points if p.overrides["gains.g_b"] == 7.0)
+    assert why.startswith("its worker failed running it alone (BrokenProcessPool")
+    assert why.endswith("at gains.g_b = 7")

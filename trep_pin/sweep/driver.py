@@ -16,7 +16,7 @@ from ..folders import atomic_file
 from ..signals import deferred, interruptible, signal_name
 from .backends import make_backend
 from .figure import plot_sweep
-from .plan import SweepPlan, sort_key
+from .plan import SweepPlan, format_parameters, sort_key
 from .progress import SweepProgress
 from .store import FINISHED, SweepStore, write_tables
 
@@ -196,6 +196,9 @@ class _Feed:
         self.crashed: list[tuple[str, str]] = []
         self.warned: set[tuple[str, str]] = set()
         self.inflight: dict = {}
+        # the points of tasks whose worker failed, run again one at a time, nothing beside
+        self.suspects: deque = deque()
+        self.alone: set[str] = set()  # the points that ran (or run) so
         self.interrupted, self.stop = False, None
         self.be, self.desc = None, "no backend"
 
@@ -206,7 +209,7 @@ class _Feed:
         try:
             try:
                 with interruptible():  # here a stop signal stops the sweep at once
-                    while self.todo or self.inflight:
+                    while self.todo or self.inflight or self.suspects:
                         self._submit()
                         self._collect(self.be.wait(list(self.inflight), 0.5))
                         if self.prog:
@@ -239,19 +242,33 @@ class _Feed:
     def _submit(self) -> None:
         """Keep the backend's slots busy, one task each: a task handed over cannot be taken
         back (a process pool moves it to a worker's queue at once, Ray cannot tell waiting
-        tasks from running ones), so a stop signal leaves the rest here, never started."""
+        tasks from running ones), so a stop signal leaves the rest here, never started.
+
+        After a worker failed (its process killed, by the OS or by a point's code: every
+        task of the pool fails with it), the points of the failed tasks run again one at a
+        time with nothing beside them: a point that fails so is the culprit, named, and
+        the others are saved."""
+        if self.suspects:
+            if not self.inflight:
+                point = self.suspects.popleft()
+                self.alone.add(point.id)
+                self._hand([point])
+            return
         while self.todo and len(self.inflight) < self.be.slots:
-            per = self.per
-            points = [self.todo.popleft() for _ in range(min(per, len(self.todo)))]
-            task = self.plan.task(points[0]) if per == 1 else self.plan.batch_task(points)
-            try:
-                self.inflight[self.be.submit(task)] = points
-            except Exception as exc:  # e.g. a worker process killed by the OS (or by its code)
-                # no more points: the ones running are collected, the outputs written, and
-                # these reported as not saved (a rerun runs them)
-                why = f"not run: {self.desc} cannot run more points ({type(exc).__name__}: {exc})"
-                self.crashed += [(p.id, why) for p in [*points, *self.todo]]
-                self.todo.clear()
+            self._hand([self.todo.popleft() for _ in range(min(self.per, len(self.todo)))])
+
+    def _hand(self, points: list) -> None:
+        """Submit one task of ``points`` (one point: a point task)."""
+        task = self.plan.task(points[0]) if len(points) == 1 else self.plan.batch_task(points)
+        try:
+            self.inflight[self.be.submit(task)] = points
+        except Exception as exc:  # e.g. a worker process killed by the OS (or by its code)
+            # no more points: the ones running are collected, the outputs written, and
+            # these reported as not saved (a rerun runs them)
+            why = f"not run: {self.desc} cannot run more points ({type(exc).__name__}: {exc})"
+            self.crashed += [(p.id, why) for p in [*points, *self.suspects, *self.todo]]
+            self.todo.clear()
+            self.suspects.clear()
 
     def _collect(self, handles, quiet=False) -> None:
         """Save the finished rows of ``handles``; a failed worker is noted (unless ``quiet``)."""
@@ -260,8 +277,16 @@ class _Feed:
             try:
                 out = self.be.result(h)
             except Exception as exc:  # noqa: BLE001 - reported, and retried by a rerun
-                if not quiet:
-                    self.crashed += [(p.id, f"{type(exc).__name__}: {exc}") for p in points]
+                if quiet:
+                    continue
+                if len(points) == 1 and points[0].id in self.alone:  # its own doing
+                    why = f"{type(exc).__name__}: {exc}".rstrip(": ")
+                    self.crashed.append(
+                        (points[0].id, f"its worker failed running it alone ({why}) at "
+                         f"{format_parameters(points[0].overrides)}")
+                    )  # fmt: skip
+                else:  # which of them? each again, alone
+                    self.suspects.extend(points)
                 continue
             self._warn(out.pop("python_warnings", ()))
             if not quiet:
@@ -297,6 +322,7 @@ class _Feed:
         """Stop submitting and wait for the runs going on; a second signal abandons them."""
         self.interrupted, self.stop = True, getattr(exc, "signum", signal.SIGINT)
         self.todo.clear()
+        self.suspects.clear()
         self.be.cancel(list(self.inflight))
         if self.prog:
             self.prog.close()
