@@ -528,14 +528,10 @@ def test_rows_of_other_points_are_not_counted(tmp_path):
         (signal.SIGINT, False, 130, "interrupted with", ["--batch", "3"]),
         # a batch scheduler or a container stop signals every process: the workers too
         (signal.SIGTERM, True, 143, "stopped by SIGTERM with", ["--batch", "3"]),
-        # by default four tasks of 5: all four were handed to the pool at once, and ran
-        # after the signal (the pool had moved them to its workers' queue: not cancelled)
-        (signal.SIGINT, False, 130, "interrupted with", []),
     ],
 )
 def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, status, said, batch):
-    # 20 runs of ~0.15 s on 2 workers in tasks of 3 (or 5): the signal comes with most of
-    # them left, and the tasks not yet started never start
+    # 20 runs of ~0.15 s on 2 workers in tasks of 3: the signal comes with most of them left
     sweep = {"parameters": {"gains.g_b": {"range": [5, 20], "num": 20}}}
     path = recipe_file(tmp_path, sweep, simulation__duration=1.5)
     out = tmp_path / "out"
@@ -569,10 +565,9 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, sig, group, statu
         and f"trep-pin: {said}" in stderr
         and "Resume with: trep-pin sweep" in stderr
         and "failed" not in stderr  # the workers finished their runs
-    )
+    ), stderr
     done = {r["id"] for r in lines(results)}
-    # by default: the first task that finished and the two going on, never the fourth
-    assert 2 <= len(done) < 20 if batch else len(done) <= 15
+    assert 2 <= len(done) < 20
     assert (out / "results.csv").is_file()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
@@ -1278,3 +1273,69 @@ def test_a_point_that_kills_its_worker_is_named_and_the_others_are_saved(tmp_pat
     assert pid == next(p.id for p in plan.points if p.overrides["gains.g_b"] == 7.0)
     assert why.startswith("its worker failed running it alone (BrokenProcessPool")
     assert why.endswith("at gains.g_b = 7")
+
+
+def test_values_that_differ_only_as_int_and_float_are_one_point(tmp_path):
+    """gains.g_b: [10, 10.0, 1.0e+1, 20] made 3 points (two rows of 10.0, each run); a
+    number key takes 10 as 10.0: 2 points, the first one's id kept (a folder's earlier
+    rows resume), in lists too."""
+    sweep = {"parameters": {"gains.g_b": {"values": [10, 10.0, 1.0e1, 20]}}}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    assert [p.overrides["gains.g_b"] for p in plan.points] == [10, 20]
+    assert plan.points[0].id == point_id({"gains.g_b": 10})
+    lists = {"parameters": {"initial.q_deg": {"values": [[139, -53, -60], [139.0, -53, -60.0]]}}}
+    assert len(plan_sweep(load_recipe(recipe_file(tmp_path, lists, name="q"))).points) == 1
+
+
+def test_a_column_of_text_and_numbers_goes_to_parquet_as_text(tmp_path):
+    """simulation.substeps: [auto, 3] could not be written to results.parquet ('Could not
+    convert auto'), and an earlier one, of other rows, stayed beside the new results.csv."""
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "out"
+    sweep = {"parameters": {"simulation.substeps": {"values": ["auto", 3]}}}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    res = run_sweep(plan, out, Inline(), progress=False, figure=False)
+    assert [p.name for p in res.files] == ["results.csv", "results.parquet"]
+    table = pq.read_table(out / "results.parquet").to_pylist()
+    assert sorted(r["simulation.substeps"] for r in table) == ["3", "auto"]
+    # a table Parquet refuses: the earlier one goes, not left beside the CSV
+    import trep_pin.sweep.store as store
+
+    monkey = pytest.MonkeyPatch()
+    monkey.setattr(store, "_one_type_per_column", lambda flat, plan: [{"x": object()}])
+    try:
+        store.write_tables(res.rows, plan, out)
+    finally:
+        monkey.undo()
+    assert not (out / "results.parquet").exists() and (out / "results.csv").is_file()
+
+
+class Queued(Inline):
+    """Two slots, batch tasks, one finishing per wait; a stop signal at the second wait."""
+
+    slots = 2
+    batches = True
+
+    def __init__(self):
+        super().__init__()
+        self.waits, self.most = 0, 0
+
+    def wait(self, handles, timeout):
+        self.waits += 1
+        self.most = max(self.most, len(handles))
+        if self.waits == 2:
+            raise KeyboardInterrupt  # as the signal handler raises it
+        return list(handles[:1]) if self.waits == 1 else list(handles)
+
+
+def test_a_stop_signal_leaves_the_tasks_not_started_unstarted(tmp_path):
+    """All four default tasks of 5 points were handed to the backend at once (twice its
+    slots), where a process pool moves them to its workers' queue past cancel(): after
+    Ctrl-C all 20 points ran.  One task a slot in flight: the signal after the first task
+    finished lets the two going on end, the fourth never starts."""
+    sweep = {"parameters": {"gains.g_b": {"range": [5, 20], "num": 20}}}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep, simulation__duration=0.05)))
+    backend = Queued()
+    res = run_sweep(plan, tmp_path / "out", backend, progress=False, figure=False)
+    assert backend.most == 2 and backend.calls == ["batch"] * 3
+    assert res.interrupted and res.ran == 15

@@ -249,11 +249,28 @@ def plan_sweep(recipe: Recipe, import_code: bool = True) -> SweepPlan:
 
 
 def _points(recipe: Recipe) -> tuple[Point, ...]:
-    """The distinct points of the sweep, in the order :func:`expand` gives them first."""
-    unique: dict[str, dict] = {}
+    """The distinct points of the sweep, in the order :func:`expand` gives them first
+    (``10``, ``10.0`` and ``1.0e+1`` of a number key are one point, its id the first's)."""
+    unique: dict[str, tuple[str, dict]] = {}
     for overrides in expand(recipe):
-        unique.setdefault(point_id(overrides), overrides)
-    return tuple(Point(i, o) for i, o in unique.items())
+        same = {k: _as_number_of(k, v) for k, v in overrides.items()}
+        unique.setdefault(point_id(same), (point_id(overrides), overrides))
+    return tuple(Point(i, o) for i, o in unique.values())
+
+
+def _as_number_of(key: str, value):
+    """A value as its key takes it, for telling points apart: an int of a key that takes
+    floats is that float (in lists too)."""
+    if isinstance(value, list):
+        return [_as_number_of(key, v) for v in value]
+    if not is_number(value) or isinstance(value, float):
+        return value
+    try:
+        types = schema_entry(key)[0]
+    except (KeyError, TypeError, ValueError):
+        return value
+    types = types if isinstance(types, tuple) else (types,)
+    return float(value) if float in types or list in types else value
 
 
 #: Points a value that failed alone is built at, to tell a combination from a bad value.

@@ -33,7 +33,7 @@ from ..folders import (
 )
 from ..outputs import json_safe
 from ..recipe import summary_metrics
-from .plan import SweepPlan, is_number
+from .plan import SweepPlan, is_number, value_key
 
 #: Files of a sweep folder (``--restart`` removes these, nothing else).
 SWEEP_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "sweep.png")
@@ -331,8 +331,23 @@ def write_tables(rows: list[dict], plan: SweepPlan, folder: Path) -> list[Path]:
         return written
     try:
         with atomic_file(folder / "results.parquet") as tmp:
-            pq.write_table(pa.Table.from_pylist(flat), tmp)
+            pq.write_table(pa.Table.from_pylist(_one_type_per_column(flat, plan)), tmp)
         written.append(folder / "results.parquet")
     except (pa.ArrowException, TypeError, ValueError) as exc:
+        # an earlier one would stand beside this results.csv with other rows
+        (folder / "results.parquet").unlink(missing_ok=True)
         print(f"trep-pin: results.parquet not written: {exc}", file=sys.stderr)
     return written
+
+
+def _one_type_per_column(flat: list[dict], plan: SweepPlan) -> list[dict]:
+    """The rows with a parameter column of values of several types (``substeps: [auto,
+    3]``, a list beside a number) as text, the CSV's cells: Parquet takes one type a column."""
+    out = [dict(f) for f in flat]
+    for key in plan.parameters:
+        kinds = {type(f[key]) for f in flat if f[key] is not None}
+        if len(kinds) > 1:
+            for f in out:
+                v = f[key]
+                f[key] = v if v is None or isinstance(v, str) else value_key(v)
+    return out
