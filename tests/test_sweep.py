@@ -1173,6 +1173,7 @@ def test_a_ray_that_cannot_start_is_one_line(monkeypatch):
     """``ray.init`` refusing its address (no Ray Client, nothing listening) is an error of
     ``--ray-address``, not a traceback."""
     ray = pytest.importorskip("ray")
+    from trep_pin.sweep import backends
     from trep_pin.sweep.backends import make_backend
 
     def refuse(address=None, **kwargs):
@@ -1180,9 +1181,26 @@ def test_a_ray_that_cannot_start_is_one_line(monkeypatch):
 
     monkeypatch.setattr(ray, "is_initialized", lambda: False)
     monkeypatch.setattr(ray, "init", refuse)
+    monkeypatch.setattr(backends, "_check_reachable", lambda address: None)
     with pytest.raises(TrepPinError, match=r"--ray-address: could not start or reach Ray at "
                        r"ray://127\.0\.0\.1:1: nothing listens at ray://127\.0\.0\.1:1$"):  # fmt: skip
         make_backend("ray", ray_address="ray://127.0.0.1:1")
+
+
+def test_a_ray_address_where_nothing_answers_is_refused_before_ray_tries_it(monkeypatch):
+    """Ray retries an address where nothing listens for minutes (the sweep hung 400 s until
+    killed): a host:port that does not answer is refused at once, Ray not asked."""
+    ray = pytest.importorskip("ray")
+    from trep_pin.sweep.backends import make_backend
+
+    def never(*args, **kwargs):
+        raise AssertionError("ray.init was called")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", never)
+    for address in ("127.0.0.1:1", "ray://127.0.0.1:1"):
+        with pytest.raises(TrepPinError, match=rf"--ray-address: nothing answers at {address} "):
+            make_backend("ray", ray_address=address)
 
 
 def test_a_worker_count_past_the_machine_is_refused():
@@ -1339,3 +1357,12 @@ def test_a_stop_signal_leaves_the_tasks_not_started_unstarted(tmp_path):
     res = run_sweep(plan, tmp_path / "out", backend, progress=False, figure=False)
     assert backend.most == 2 and backend.calls == ["batch"] * 3
     assert res.interrupted and res.ran == 15
+
+
+def test_a_backend_that_cannot_start_writes_nothing_in_a_new_folder(tmp_path):
+    """Exit 2 says nothing was run or written, yet a new folder got its sweep.json."""
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, SMALL)))
+    out = tmp_path / "new"
+    with pytest.raises(TrepPinError, match="--workers: expected at least 1, got 0"):
+        run_sweep(plan, out, "local", workers=0, progress=False, figure=False)
+    assert not out.exists()

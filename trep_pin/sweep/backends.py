@@ -122,6 +122,7 @@ class RayBackend:
         self._ray = ray
         self._owned = not ray.is_initialized()
         if self._owned:
+            _check_reachable(address)
             try:
                 ray.init(address=address, log_to_driver=False)
             except (ConnectionError, ValueError, RuntimeError, OSError) as exc:
@@ -163,6 +164,29 @@ class RayBackend:
     def close(self, abandon: bool = False) -> None:
         if self._owned:
             self._ray.shutdown()
+
+
+#: How long :func:`_check_reachable` waits for a Ray address to answer [s].
+CONNECT_TIMEOUT = 10.0
+
+
+def _check_reachable(address: str | None) -> None:
+    """Refuse a ``host:port`` (or ``ray://host:port``) Ray address where nothing answers:
+    Ray itself retries such an address for minutes, the sweep hanging meanwhile."""
+    import socket
+
+    host, _, port = (address or "").removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return  # "auto", "local", none: Ray finds its own
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as exc:
+        raise TrepPinError(
+            f"--ray-address: nothing answers at {address} "
+            f"({exc.strerror or exc} within {CONNECT_TIMEOUT:g} s); start Ray there "
+            "(ray start --head) or give its address",
+            field="ray_address",
+        ) from None
 
 
 #: The local backend's processes, at most this many per CPU (or 64).

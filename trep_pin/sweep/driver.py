@@ -161,11 +161,13 @@ def _run(plan, store, backend, workers, ray_address, restart, progress, figure, 
 
 def _prepare(plan, store, backend, workers, ray_address, restart):
     """The folder checked against the plan (:meth:`SweepStore.prepare`): the backend made
-    first with ``restart`` (or None), the finished rows and the note."""
-    # with --restart, a backend that cannot start must fail before the results are discarded
+    first with ``restart`` or in a new folder (or None), the finished rows and the note."""
+    # with --restart, a backend that cannot start must fail before the results are
+    # discarded, and in a new folder before sweep.json is written ("nothing run or written")
+    fresh = not (store.meta.exists() or store.results.exists())
     be = (
         make_backend(backend, workers, ray_address)
-        if restart and isinstance(backend, str)
+        if (restart or fresh) and isinstance(backend, str)
         else None
     )
     try:
