@@ -1366,3 +1366,30 @@ def test_a_backend_that_cannot_start_writes_nothing_in_a_new_folder(tmp_path):
     with pytest.raises(TrepPinError, match="--workers: expected at least 1, got 0"):
         run_sweep(plan, out, "local", workers=0, progress=False, figure=False)
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"gains.g_b": {"values": [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0]}},  # a line
+        {"gains.g_b": {"values": [5.0, 10.0, 15.0, 20.0]}, "gains.K": {"values": [5.0, 10.0]}},
+    ],
+    ids=["line", "heatmap"],
+)
+def test_runs_shown_with_warnings_are_ringed_in_the_figure(tmp_path, monkeypatch, params):
+    """exclude_warnings: none shows the warned runs among the results (as asked), but they
+    were drawn as the clean ones, only the title's count hinting at them: ringed, with
+    their count in the legend."""
+    from matplotlib.figure import Figure
+
+    sweep = {"mode": "grid", "parameters": params, "exclude_warnings": "none"}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    drawn = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: drawn.append(fig))
+    rows = fake_rows(plan)
+    warned = [r for r in rows if r["status"] == "completed" and r["warnings"]]
+    assert warned
+    plot_sweep(rows, plan, tmp_path / "sweep.png")
+    labels = [t.get_text() for legend in drawn[0].legends for t in legend.get_texts()]
+    rings = [t for t in labels if t.startswith("shown with warnings, not clean (")]
+    assert rings == [f"shown with warnings, not clean ({len(warned)}: exclude_warnings)"]

@@ -14,7 +14,7 @@ from .plan import SweepPlan, format_parameters
 from .store import clean_rows, is_warned, lowest_row, not_clean, status_counts, warned_text
 
 #: Characters of a line of the title (fontsize 10) and of the legend (9) across the figure.
-_TITLE_WIDTH, _LEGEND_WIDTH = 100, 105
+_TITLE_WIDTH, _LEGEND_WIDTH = 86, 105
 
 
 def _runs_shown(exclude: frozenset[str]) -> str:
@@ -52,6 +52,8 @@ class _SweepFigure:
         self.warned = [
             r for r in rows if is_warned(r, self.exclude) and r.get(self.metric) is not None
         ]
+        # shown as results though they have warnings (exclude_warnings let theirs through)
+        self.let_through = [r for r in self.ok if r.get("warnings")]
         vals = np.array([r[self.metric] for r in self.ok], dtype=float)
         vals = vals[np.isfinite(vals)]
         positive = vals[vals > 0]
@@ -86,6 +88,15 @@ class _SweepFigure:
     def star(self, x: float, y: float) -> None:
         self.ax.plot([x], [y], "*", color="gold", mec="k", ms=18, zorder=5)
 
+    def mark_let_through(self, xs: list, ys: list) -> None:
+        """Ring the shown values of runs with warnings, in the legend with their count: a
+        value among the clean ones, not one of them."""
+        if xs:
+            (ring,) = self.ax.plot(xs, ys, "o", mfc="none", mec="C3", mew=1.6, ms=11,
+                                   ls="none", zorder=4)  # fmt: skip
+            ring.set_label(f"shown with warnings, not clean ({len(xs)}: exclude_warnings)")
+            self.legend.append(ring)
+
     def line(self, x: FigureAxis) -> str:
         from matplotlib.patches import Patch
 
@@ -99,6 +110,7 @@ class _SweepFigure:
                            mfc="none", mec="C1", ms=7, ls="none")  # fmt: skip
             w.set_label(f"completed with warnings ({len(self.warned)})")
             self.legend.append(w)
+        self.mark_let_through([x.at(r) for r in self.let_through], [r[m] for r in self.let_through])
         for status, colour, what in (
             ("diverged", "C3", "diverged"),
             ("failed", "C4", "failed"),
@@ -127,6 +139,7 @@ class _SweepFigure:
         # 0 not run, 1 completed (clean), 2 diverged, 3 invalid or failed, 4 completed with
         # warnings
         state = np.zeros(Z.shape, dtype=int)
+        shown: dict[tuple[int, int], dict] = {}  # the run of each cell's value
         for r in self.rows:
             i, j = y.i(r), x.i(r)
             if (
@@ -134,7 +147,8 @@ class _SweepFigure:
                 and r.get(m) is not None
                 and not is_warned(r, self.exclude)
             ):
-                Z[i, j] = np.fmin(Z[i, j], r[m])  # the minimum over the other parameters
+                if not r[m] >= Z[i, j] and r[m] == r[m]:  # the minimum over the others
+                    Z[i, j], shown[i, j] = r[m], r
                 state[i, j] = 1
             elif state[i, j] != 1:
                 if is_warned(r, self.exclude) or state[i, j] == 4:
@@ -169,6 +183,9 @@ class _SweepFigure:
                 )
         if (state == 0).any():
             self.legend.append(Patch(facecolor="white", edgecolor="0.6", label="not run yet"))
+        cells = [(i, j) for (i, j), r in shown.items() if r.get("warnings")]
+        self.mark_let_through([(x.edges[j] + x.edges[j + 1]) / 2 for _, j in cells],
+                              [(y.edges[i] + y.edges[i + 1]) / 2 for i, _ in cells])  # fmt: skip
         if self.best is not None:
             self.star(x.at(self.best), y.at(self.best))
         ax.set_xlim(x.edges[0], x.edges[-1])
@@ -189,6 +206,8 @@ class _SweepFigure:
             label = f"completed with warnings ({len(self.warned)})"
             self.legend.append(ax.scatter(*xy, s=36, facecolors="none", edgecolors="C1",
                                           label=label))  # fmt: skip
+        self.mark_let_through([x.at(r) for r in self.let_through],
+                              [y.at(r) for r in self.let_through])  # fmt: skip
         bad = [r for r in self.rows if r["status"] != "completed"]
         if bad:
             label = f"diverged, failed or could not start ({len(bad)})"
@@ -241,7 +260,9 @@ def plot_sweep(rows: list[dict], plan: SweepPlan, path: Path | str) -> Path:
     Completed runs with a warning among ``sweep.exclude_warnings`` (all, by
     default) are not clean results: they are drawn apart (hollow orange
     markers, or cells hatched in orange where no run of the cell is clean)
-    and never chosen as the minimum.  A star marks the minimum; the title
+    and never chosen as the minimum; those shown among the results though
+    they have warnings (the codes ``exclude_warnings`` lets through) are
+    ringed in red.  A star marks the minimum; the title
     says what is shown, how many runs completed (with warnings) and diverged, and whether
     each run's convergence was checked (``validity.convergence.check``).  The colour (or y) scale is logarithmic for
     ``colour_scale: log``, and for ``auto`` when a deflection or error
