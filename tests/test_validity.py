@@ -196,6 +196,21 @@ def test_command_cut_by_the_limit_guard_counts(robot):
     assert w.code == "command_saturated" and set(w.figures["fraction"]) == {"joint3"}
 
 
+def test_a_command_on_the_resolver_s_own_bounds_counts(robot):
+    """A QP with velocity_scale 0.5 rode its own bound (3 rad/s of 6) in 3.6 % of the steps
+    of a run judged clean and converged: the guard's bounds are the URDF's; the QP's own
+    (Resolver.command_bounds) count as well, at the recorded q."""
+    from trep_pin.resolvers import QP
+
+    tr = quiet(robot)
+    tr.dq_cmd[:300, 1] = 0.5 * robot.dq_max[1]  # 15 %: on the QP's bound, far from the URDF's
+    assert codes(tr) == []
+    qp = QP(velocity_scale=0.5)
+    (w,) = assess(tr, None, None, qp)
+    assert w.code == "command_saturated" and set(w.figures["fraction"]) == {"joint2"}
+    assert [x.code for x in assess(tr, None, None, QP(velocity_scale=0.8))] == []
+
+
 # -------------------------------------------------------- torque_saturated
 def test_torque_saturated_fraction(robot):
     tr = quiet(robot)

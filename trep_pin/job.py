@@ -293,8 +293,8 @@ def convergence_of(
         return ConvergenceReport(
             name, {}, (tr.status, ref_tr.status), f"the reference run was {ref_tr.reason}"
         )
-    codes = [w.code for w in assess(tr, exp.validity, exp.limit_guard)]
-    ref_codes = [w.code for w in assess(ref_tr, ref.validity, ref.limit_guard)]
+    codes = [w.code for w in assess(tr, exp.validity, exp.limit_guard, exp.resolver)]
+    ref_codes = [w.code for w in assess(ref_tr, ref.validity, ref.limit_guard, ref.resolver)]
     run = {"status": tr.status, "warnings": codes, **summarize(tr).as_dict()}
     reference = {"status": ref_tr.status, "warnings": ref_codes, **summarize(ref_tr).as_dict()}
     tolerances = ConvergenceTolerances(
@@ -308,7 +308,7 @@ def run_warnings(
 ) -> list[RunWarning]:
     """:func:`trep_pin.validity.assess` with the experiment's thresholds, and
     ``not_converged`` from a convergence check."""
-    warnings = assess(tr, exp.validity, exp.limit_guard)
+    warnings = assess(tr, exp.validity, exp.limit_guard, exp.resolver)
     not_converged = convergence.warning() if convergence is not None else None
     if not_converged is not None:
         warnings.append(not_converged)

@@ -21,9 +21,9 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        cut by the joint-limit guard, or on one of the
                        guard's bounds near a position limit whoever put it
                        there (the QP's constraints, a resolver that calls
-                       the guard itself) in more than
-                       ``saturation_fraction`` of the steps; fraction per
-                       joint
+                       the guard itself), or on the resolver's own bounds
+                       (the QP's ``velocity_scale``) in more than
+                       ``saturation_fraction`` of the steps (per joint)
 ``torque_saturated``   a joint's servo torque was at its effort limit in
                        more than ``saturation_fraction`` of the steps, or
                        beyond it in any step (a servo that does not clip:
@@ -169,29 +169,27 @@ def _per_joint(names, values, keep) -> dict:
     return {j: float(v) for j, v, k in zip(names, values, keep) if k}
 
 
-def assess(tr, criteria: ValidityCriteria | None = None, guard=None) -> list[RunWarning]:
-    """The warnings of a recorded run (see the module docstring).
-
-    Args:
-        tr: A :class:`~trep_pin.trajectory.Trajectory` (``t``, ``q``,
-            ``dq_cmd``, the errors, the per-step ``torque_saturated``,
-            ``in_contact`` and ``limited`` flags where recorded).
-        criteria: The thresholds (default: :class:`ValidityCriteria`).
-        guard: The run's joint-limit guard (:class:`~trep_pin.limits.LimitGuard`,
-            bound to the robot), if any: a command on one of its bounds at the
-            recorded ``q`` counts as saturated, whoever put it there.
-    """
+def assess(
+    tr, criteria: ValidityCriteria | None = None, guard=None, resolver=None
+) -> list[RunWarning]:
+    """The warnings of a recorded run ``tr`` (a :class:`~trep_pin.trajectory.Trajectory`;
+    see the module docstring) by ``criteria`` (default :class:`ValidityCriteria`).  A
+    command on a bound of ``guard`` (the run's :class:`~trep_pin.limits.LimitGuard`,
+    bound to the robot) or of the ``resolver``'s own
+    (:meth:`~trep_pin.resolvers.Resolver.command_bounds`, the QP's) at the recorded ``q``
+    counts as saturated, whoever put it there."""
     c = criteria or ValidityCriteria()
-    out: list[RunWarning] = []
     if tr.count < 2:
-        return out
+        return []
     dt = float(tr.t[1] - tr.t[0])
-    out += _tracking(tr, c, dt)
-    out += _joint_limit(tr, c, dt)
-    out += _command_saturated(tr, c, guard)
-    out += _torque_saturated(tr, c)
-    out += _base_unresolved(tr, dt)
-    return out
+    own = resolver.command_bounds(tr.robot) if resolver is not None else None
+    return [
+        *_tracking(tr, c, dt),
+        *_joint_limit(tr, c, dt),
+        *_command_saturated(tr, c, [g for g in (guard, own) if g is not None]),
+        *_torque_saturated(tr, c),
+        *_base_unresolved(tr, dt),
+    ]
 
 
 def _joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
@@ -222,9 +220,10 @@ def _joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
     ]
 
 
-def _command_saturated(tr, c: ValidityCriteria, guard=None) -> list[RunWarning]:
+def _command_saturated(tr, c: ValidityCriteria, guards=()) -> list[RunWarning]:
     """``command_saturated``: commands at the velocity limit, cut by the limit guard, or on
-    one of its bounds (the same bounds at the recorded ``q`` as the guard computed)."""
+    one of the bounds of ``guards`` (the run's guard, the resolver's own: the same bounds at
+    the recorded ``q`` as they computed)."""
     robot = tr.robot
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
     cmd = tr.dq_cmd[: tr.count]
@@ -234,8 +233,9 @@ def _command_saturated(tr, c: ValidityCriteria, guard=None) -> list[RunWarning]:
     limited = getattr(tr, "limited", None)
     if limited is not None and limited.shape == at_speed.shape:
         at_speed |= limited
-    if guard is not None and getattr(guard, "limits", None) is not None:
-        at_speed |= _on_bounds(guard, tr.q[: tr.count], cmd)
+    for guard in guards:
+        if getattr(guard, "limits", None) is not None:
+            at_speed |= _on_bounds(guard, tr.q[: tr.count], cmd)
     at_speed &= finite[:, None]
     n_cmd = max(int(finite.sum()), 1)
     frac = at_speed.sum(axis=0) / n_cmd

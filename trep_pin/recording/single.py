@@ -113,7 +113,7 @@ def write_recording(
     check_deflection_scale(deflection_scale)
     tree = _urdf_tree(tr, urdf_path)
     if warnings is None:
-        warnings = [w.to_dict() for w in assess(tr, exp.validity, exp.limit_guard)]
+        warnings = [w.to_dict() for w in assess(tr, exp.validity, exp.limit_guard, exp.resolver)]
     status = status or run_status(tr, warnings)
     box = workspace_box(tr, exp)
     scale = auto_deflection_scale(tr, box) if deflection_scale is None else deflection_scale

@@ -122,6 +122,12 @@ class Resolver(ABC):
     def reset(self) -> None:  # noqa: B027 - a hook: nothing to reset by default
         """Forget what the last run left (warm starts, filters, counters)."""
 
+    def command_bounds(self, robot: Robot):
+        """The bounds this resolver keeps its command within, tighter than the run's guard
+        may be (a :class:`~trep_pin.limits.LimitGuard` bound to ``robot``), or None: a
+        command on them is saturated too (``command_saturated``)."""
+        return None
+
     def begin(self, robot: Robot, control_period: float, gains: Gains) -> None:
         """Get ready for a run: :meth:`setup` unless already set up for these, then :meth:`reset`.
 

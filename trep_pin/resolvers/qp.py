@@ -139,13 +139,18 @@ class QP(Resolver):
         if self.w_vs != 0.0:
             check_redundancy(robot, "qp", required=False)
         n = robot.n
-        self._guard = LimitGuard(None, self.limit_horizon, self.velocity_scale).for_robot(robot)
+        self._guard = self.command_bounds(robot)
         self._C = np.hstack((np.eye(n), -np.eye(n)))
         self._eye = np.eye(n)
 
     def reset(self) -> None:
         """Forget the last run's weights (relative ones are set at the next first step)."""
         self._weights = None
+
+    def command_bounds(self, robot: Robot) -> LimitGuard:
+        """The QP's bounds: the position limits over ``limit_horizon``, ``velocity_scale``
+        of the velocity limits."""
+        return LimitGuard(None, self.limit_horizon, self.velocity_scale).for_robot(robot)
 
     def weights(self, kin: Kinematics) -> tuple[float, float]:
         r"""The run's :math:`(w_{vs}, \epsilon)`: absolute ones as given, relative ones
