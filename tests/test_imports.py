@@ -31,6 +31,7 @@ LAYERS = [
         "locked_joints",
         "native_stderr",
         "urdf_checks",
+        "compliance",
         "urdf",
         "redundancy",
         "kinematics",

@@ -337,3 +337,16 @@ def test_an_arm_joint_with_an_empty_range_warns_that_it_cannot_move(tmp_path):
         warnings.simplefilter("error")
         robot = load(path, joint_limits={"joint2": (-1.0, 1.0)})
     assert (robot.q_min[1], robot.q_max[1]) == (-1.0, 1.0)
+
+
+def test_a_compliance_on_a_fixed_joint_is_refused(tmp_path):
+    """A fixed joint cannot deflect: its <compliance> was dropped without a word."""
+    text = TREP_R_URDF.read_text()
+    head, tail = text.split('<joint name="tip_mount" type="fixed">', 1)
+    path = tmp_path / "fixed.urdf"
+    path.write_text(
+        head + '<joint name="tip_mount" type="fixed">\n    <compliance stiffness="5"/>' + tail
+    )
+    with pytest.raises(ModelError, match=r"joint 'tip_mount' carries a <compliance> element "
+                       r"but does not move \(fixed\)"):  # fmt: skip
+        load(path)

@@ -25,11 +25,12 @@ import numpy as np
 import pinocchio as pin
 
 from . import linalg
+from .compliance import base_compliance
 from .exceptions import DimensionError, ModelError
 from .kinematics import Kinematics, check_task, update
 from .redundancy import algorithmic_measure, cofactor_null_vector, minor_columns
 from .task import Task
-from .urdf import base_compliance, load_model
+from .urdf import load_model
 
 __all__ = ["Kinematics", "Robot"]
 
@@ -226,7 +227,7 @@ class Robot:
             urdf, base_joints, masses, locked_joints, joint_limits
         )
         stiffness, damping = base_compliance(
-            compliance, base_joints, stiffness, damping, path, set(model.names)
+            compliance, base_joints, stiffness, damping, path, set(model.names), set(locks)
         )
         return cls(model, base_joints, task, stiffness, damping, source=path, locked_joints=locks)
 
