@@ -57,7 +57,7 @@ def traj(t, d, *, det_Jvs=None, dq_cmd=None, e=None, stop=None) -> Trajectory:
         e=np.column_stack((pd[:, 0], np.zeros(n))),
         count=n,
         status=Status.COMPLETED if stop is None else Status.DIVERGED,
-        reason="" if stop is None else f"base deflection 0.05 beyond 0.05 at t = {stop:.3f} s",
+        reason="" if stop is None else f"base deflection 50 mm beyond 50 mm at t = {stop:.3f} s",
         xi_eq=np.zeros((n, 1)),
     )
 

@@ -351,7 +351,7 @@ def test_divergence_stops_the_run_and_keeps_the_rows(robot):
                                    limits=Limits(max_deflection=limit)))  # fmt: skip
     assert tr.diverged and not tr.completed and not tr.interrupted
     assert "deflection" in tr.reason
-    assert f"{limit:.4g}" in tr.reason
+    assert "beyond 0.2 mm" in tr.reason  # the limit, in the base's mm
     # rows 0 .. first-1 as in the unlimited run, plus the final state row
     assert tr.count == first + 1
     for name in ("xi", "q", "dq", "p"):

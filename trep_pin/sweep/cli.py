@@ -108,21 +108,8 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
             )
 
 
-def cmd_sweep(args) -> int:
-    """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed or some point's
-    code stopped its run (``failed``), 130 after Ctrl-C (143 after SIGTERM)."""
-    from ..recipe import load_recipe  # imported here: --help stays quick
-    from .plan import plan_sweep
-
-    recipe = load_recipe(args.recipe)
-    plan = plan_sweep(recipe)
-    folder = args.out if args.out is not None else Path("runs") / default_folder_name(recipe.name)
-    total = len(plan.points)
-    print(f"sweep {recipe.name}: {total} points over {' x '.join(plan.parameters)}")
-    batch = {} if getattr(args, "batch", None) is None else {"batch": args.batch}
-    out = run_sweep(
-        plan, folder, args.backend, args.workers, args.ray_address, args.restart, **batch
-    )
+def _print_runs(out, folder: Path, total: int) -> None:
+    """What this call ran, found finished, or left, and its times."""
     if out.note:
         print(f"  {out.note}")
     left = total - len(out.rows)
@@ -140,6 +127,24 @@ def cmd_sweep(args) -> int:
             f"{out.cpu_time_s:.1f} s of CPU in all ({out.busy_time_s / out.wall_time_s:.2f} "
             "at a time on average)"
         )
+
+
+def cmd_sweep(args) -> int:
+    """``trep-pin sweep``: 0 when every point ran, 1 if some worker failed or some point's
+    code stopped its run (``failed``), 130 after Ctrl-C (143 after SIGTERM)."""
+    from ..recipe import load_recipe  # imported here: --help stays quick
+    from .plan import plan_sweep
+
+    recipe = load_recipe(args.recipe)
+    plan = plan_sweep(recipe)
+    folder = args.out if args.out is not None else Path("runs") / default_folder_name(recipe.name)
+    total = len(plan.points)
+    print(f"sweep {recipe.name}: {total} points over {' x '.join(plan.parameters)}")
+    batch = {} if getattr(args, "batch", None) is None else {"batch": args.batch}
+    out = run_sweep(
+        plan, folder, args.backend, args.workers, args.ray_address, args.restart, **batch
+    )
+    _print_runs(out, folder, total)
     print_outcome(recipe, plan, out.rows)
     print(f"  files in {folder}/: {', '.join(p.name for p in out.files)}")
     for pid, err in out.crashed[:3]:

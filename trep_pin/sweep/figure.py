@@ -131,15 +131,14 @@ class _SweepFigure:
         ax.grid(True, alpha=0.3)
         return f"{m} over {x.key}"
 
-    def heatmap(self, x: FigureAxis, y: FigureAxis, others: tuple[str, ...]) -> str:
-        from matplotlib.patches import Patch, Rectangle
-
-        ax, m = self.ax, self.metric
+    def _cells(self, x: FigureAxis, y: FigureAxis):
+        """The heat-map's values (the minimum over the other parameters' shown runs), each
+        cell's state (0 not run, 1 completed (clean), 2 diverged, 3 invalid or failed, 4
+        completed with warnings) and the run of each cell's value."""
+        m = self.metric
         Z = np.full((len(y.values), len(x.values)), np.nan)
-        # 0 not run, 1 completed (clean), 2 diverged, 3 invalid or failed, 4 completed with
-        # warnings
         state = np.zeros(Z.shape, dtype=int)
-        shown: dict[tuple[int, int], dict] = {}  # the run of each cell's value
+        shown: dict[tuple[int, int], dict] = {}
         for r in self.rows:
             i, j = y.i(r), x.i(r)
             if (
@@ -147,7 +146,7 @@ class _SweepFigure:
                 and r.get(m) is not None
                 and not is_warned(r, self.exclude)
             ):
-                if not r[m] >= Z[i, j] and r[m] == r[m]:  # the minimum over the others
+                if not r[m] >= Z[i, j] and r[m] == r[m]:  # the lowest, not nan
                     Z[i, j], shown[i, j] = r[m], r
                 state[i, j] = 1
             elif state[i, j] != 1:
@@ -155,6 +154,13 @@ class _SweepFigure:
                     state[i, j] = 4
                 else:
                     state[i, j] = 2 if r["status"] == "diverged" or state[i, j] == 2 else 3
+        return Z, state, shown
+
+    def heatmap(self, x: FigureAxis, y: FigureAxis, others: tuple[str, ...]) -> str:
+        from matplotlib.patches import Patch, Rectangle
+
+        ax = self.ax
+        Z, state, shown = self._cells(x, y)
         if self.log:
             Z[~(Z > 0)] = np.nan
         mesh = ax.pcolormesh(
@@ -192,7 +198,7 @@ class _SweepFigure:
         ax.set_ylim(y.edges[0], y.edges[-1])
         runs = _runs_shown(self.exclude)  # as the star
         agg = f"\n(each cell: minimum over {', '.join(others)}, {runs})" if others else ""
-        return f"{m} over {x.key} × {y.key}{agg}"
+        return f"{self.metric} over {x.key} × {y.key}{agg}"
 
     def scatter(self, x: FigureAxis, y: FigureAxis, others: tuple[str, ...]) -> str:
         ax, m = self.ax, self.metric
