@@ -371,6 +371,10 @@ def test_a_clean_run_whose_reference_saturates_its_torque_is_not_converged(tmp_p
         ("det_Jvs_sign_changes", 1, 0, False),
         ("det_Jvs_sign_changes", 3, 3, True),
         ("det_Jvs_sign_changes", 105, 100, True),  # within 10 % of many
+        # the RMS errors: semi-implicit Euler at 2 sub-steps, 37 % off while max e was 0.1 %
+        ("rms_e_track", 1.37e-3, 1.0e-3, False),
+        ("rms_e_track", 1.04e-3, 1.0e-3, True),
+        ("rms_e_rot", 0.94e-3, 1.0e-3, False),
     ],
 )
 def test_the_command_peak_and_the_singularity_crossings_are_compared(

@@ -19,6 +19,9 @@ figure                 default   why
 ``max_abs_xi``         2 %       the largest base deflection
 ``max_e_track``        2 %       the largest position tracking error
 ``max_e_rot``          2 %       the largest orientation error (pose tasks)
+``rms_e_track``        5 %       the RMS position error over the run (and
+``rms_e_rot``                    orientation error): a run whose error moves
+                                 with the step between its peaks
 ``rms_xi_last_2s``     10 %      the late RMS deflection: small, the end of
                                  a decay, so more sensitive
 ``max_abs_dq_cmd``     2 %       the largest joint speed commanded: a spike
@@ -78,6 +81,8 @@ class ConvergenceTolerances:
     max_abs_xi: float = 0.02
     max_e_track: float = 0.02
     max_e_rot: float = 0.02
+    rms_e_track: float = 0.05
+    rms_e_rot: float = 0.05
     rms_xi_last_2s: float = 0.10
     max_abs_dq_cmd: float = 0.02
     det_Jvs_sign_changes: float = 0.10

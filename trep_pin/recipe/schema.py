@@ -154,6 +154,8 @@ SCHEMA = {
             "max_abs_xi": (_NUMBER, ConvergenceTolerances.max_abs_xi),
             "max_e_track": (_NUMBER, ConvergenceTolerances.max_e_track),
             "max_e_rot": (_NUMBER, ConvergenceTolerances.max_e_rot),
+            "rms_e_track": (_NUMBER, ConvergenceTolerances.rms_e_track),
+            "rms_e_rot": (_NUMBER, ConvergenceTolerances.rms_e_rot),
             "rms_xi_last_2s": (_NUMBER, ConvergenceTolerances.rms_xi_last_2s),
             "max_abs_dq_cmd": (_NUMBER, ConvergenceTolerances.max_abs_dq_cmd),
             "det_Jvs_sign_changes": (_NUMBER, ConvergenceTolerances.det_Jvs_sign_changes),
