@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -184,6 +185,76 @@ def test_a_resolver_whose_params_fail_is_still_named():
             raise SystemExit(3)
 
     assert repr(Broken()) == "Broken(<params() failed: SystemExit: 3>)"
+
+
+def _short_run_with(tmp_path, extra: str, resolver: str | None = None) -> Path:
+    from conftest import ROOT
+
+    text = (ROOT / "recipes" / "trep_r_pinv_sc.yaml").read_text()
+    text = text.replace("urdf: ../robots/", f"urdf: {ROOT}/robots/")
+    if resolver:
+        text = text.replace("name: pinv_sc", f"name: {resolver}", 1).replace("b_b:", "# b_b:")
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(text.replace("duration: 8.0", "duration: 0.2") + extra)
+    return recipe
+
+
+def test_a_metric_sees_the_rows_read_only(tmp_path):
+    """A metric that wrote into the trajectory (tr.xi[:] = 0) made every figure and the CSV
+    say the base never moved, in a clean run: its rows are read-only views, and the
+    metric that tries fails (nan, a warning), the run's figures untouched."""
+    import json
+
+    from trep_pin.cli import main
+
+    (tmp_path / "mine.py").write_text("def flat(tr):\n    tr.xi[:] = 0.0\n    return 1.0\n")
+    recipe = _short_run_with(tmp_path, "\nmetrics: [mine.py:flat]\n")
+    with pytest.warns(RuntimeWarning, match=r"metric 'flat' failed: ValueError: .*read-only"):
+        assert main(["run", str(recipe), "--out", str(tmp_path / "out"), "--no-recording"]) == 0
+    summary = json.loads((tmp_path / "out" / "trep_r_pinv_sc" / "summary.json").read_text())
+    assert summary["flat"] is None and summary["max_abs_xi"] > 1e-4
+
+
+def test_a_metric_that_raises_keyboard_interrupt_is_a_failed_metric(tmp_path):
+    """raise KeyboardInterrupt in a metric (no signal: the stop signals are held there)
+    ended the command as interrupted, exit 130, the finished run never written."""
+    import json
+
+    from trep_pin.cli import main
+
+    (tmp_path / "mine.py").write_text("def stop(tr):\n    raise KeyboardInterrupt\n")
+    recipe = _short_run_with(tmp_path, "\nmetrics: [mine.py:stop]\n")
+    with pytest.warns(RuntimeWarning, match=r"metric 'stop' raised KeyboardInterrupt; a metric"):
+        assert main(["run", str(recipe), "--out", str(tmp_path / "out"), "--no-recording"]) == 0
+    summary = json.loads((tmp_path / "out" / "trep_r_pinv_sc" / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["stop"] is None
+
+
+@pytest.mark.parametrize("method", ["__repr__", "resolved"])
+def test_a_resolver_whose_repr_or_resolved_fails_keeps_its_run(tmp_path, method):
+    """repr(resolver) and resolved() are written after the run: one of one's own that
+    raised lost the finished run (and a comparison's runs before it), exit 1, a traceback.
+    Now its name says what failed (resolved(): not recorded, a warning)."""
+    import json
+
+    from trep_pin.cli import main
+
+    (tmp_path / "own.py").write_text(
+        "from trep_pin.resolvers import PinvSC\n"
+        "class Own(PinvSC):\n"
+        f"    def {method}(self):\n"
+        "        raise RuntimeError('oops')\n"
+    )
+    recipe = _short_run_with(tmp_path, "", resolver="own.py:Own")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        assert main(["run", str(recipe), "--out", str(tmp_path / "out"), "--no-recording"]) == 0
+    summary = json.loads((tmp_path / "out" / "trep_r_pinv_sc" / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    if method == "__repr__":
+        assert summary["resolver"] == "Own(<__repr__() failed: RuntimeError: oops>)"
+    else:
+        assert summary["resolved_params"] == {}
 
 
 @pytest.mark.parametrize("spec", [42, None, 1.5])

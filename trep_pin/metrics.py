@@ -212,17 +212,22 @@ def _extra(tr: Trajectory, metrics: Iterable) -> dict[str, float]:
     """The metrics' values; a metric that raises or returns no number gives nan, with a
     warning that names it (the run's other figures are kept)."""
     out = {}
+    shown = tr.read_only() if hasattr(tr, "read_only") else tr  # its rows are the run's
     for spec in metrics:
         name, function = spec if isinstance(spec, tuple) else metric_function(spec)
         if tr.count == 0:
             out[name] = _NAN
             continue
         try:
-            value = float(function(tr))
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - a user's metric: keep the run
+            value = float(function(shown))
+        except (Exception, SystemExit, KeyboardInterrupt) as exc:  # noqa: BLE001 - user code
+            if isinstance(exc, KeyboardInterrupt) and not _its_own(exc):
+                raise  # a stop signal: the command stops
             what = (
                 f"raised SystemExit({exc.code!r}); a metric may not end the program"
                 if isinstance(exc, SystemExit)
+                else f"raised {type(exc).__name__}; a metric may not stop the program"
+                if isinstance(exc, KeyboardInterrupt)
                 else f"failed: {type(exc).__name__}: {exc}"
             )
             warnings.warn(
@@ -233,6 +238,15 @@ def _extra(tr: Trajectory, metrics: Iterable) -> dict[str, float]:
             value = _NAN
         out[name] = value
     return out
+
+
+def _its_own(exc: KeyboardInterrupt) -> bool:
+    """A KeyboardInterrupt the metric raised itself: not a stop signal's (:class:`Stop`),
+    and while the stop signals are held (:func:`~trep_pin.signals.deferred`: a Ctrl-C
+    would have been held, not raised in the metric)."""
+    from .signals import Stop, holding
+
+    return holding() and not isinstance(exc, Stop)
 
 
 def summarize(tr: Trajectory, metrics: Iterable = ()) -> Summary:

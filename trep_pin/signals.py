@@ -34,6 +34,7 @@ __all__ = [
     "deferred",
     "exit_status",
     "held",
+    "holding",
     "interruptible",
     "interrupted_by",
     "last_signal",
@@ -210,6 +211,12 @@ def deferred(what: str = "the files") -> Iterator[Deferred]:
         signal.signal(s, h)
     if held.pending:
         signal.raise_signal(held.pending[0])
+
+
+def holding() -> bool:
+    """Whether a :func:`deferred` block holds the stop signals now (in this thread): a
+    KeyboardInterrupt raised there is no signal's."""
+    return bool(_holding) and _main_thread() and not _open
 
 
 def held() -> list[int]:

@@ -6,6 +6,7 @@ outputs, the figures, the recording and the sweeps read it.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from enum import Enum
 
@@ -168,6 +169,23 @@ class Trajectory:
                 setattr(self, name, value[:c])
         self.diagnostics = {k: v[:c] for k, v in self.diagnostics.items()}
         return self
+
+    def read_only(self) -> Trajectory:
+        """A copy that shares the rows, as read-only views: what a metric of one's own is
+        given (one that wrote into the rows falsified the run's files and figures)."""
+        out = copy.copy(self)
+        for name in ROW_ARRAYS:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                view = value.view()
+                view.flags.writeable = False
+                setattr(out, name, view)
+        out.diagnostics = {}
+        for key, value in self.diagnostics.items():
+            view = np.asarray(value).view()
+            view.flags.writeable = False
+            out.diagnostics[key] = view
+        return out
 
     def end(self, status: Status, reason: str = "") -> None:
         """Say how the run ended."""

@@ -104,6 +104,9 @@ class Resolver(ABC):
         super().__init_subclass__(**kwargs)
         if "__init__" in cls.__dict__:
             cls.__init__ = _recording_init(cls.__dict__["__init__"])
+        for name in ("__repr__", "resolved"):  # of one's own: a failure must not lose the run
+            if name in cls.__dict__ and not getattr(cls.__dict__[name], "_kept", False):
+                setattr(cls, name, _kept(cls.__dict__[name]))
         _adapt_legacy(cls)
 
     def setup(self, robot: Robot, control_period: float, gains: Gains) -> None:
@@ -186,6 +189,26 @@ def subclass_params(resolver: Resolver, cls: type) -> dict:
     ``PinvSC`` of one's own with a ``ramp`` of its own keeps it in its records)."""
     taken = inspect.signature(cls.__init__).parameters
     return {k: v for k, v in Resolver.params(resolver).items() if k not in taken}
+
+
+def _kept(method):
+    """``__repr__`` or ``resolved`` of one's own that, where it raises, says so instead (a
+    name, an empty dict and a warning): the run's records are written after the run, which
+    was lost whole for it."""
+
+    @functools.wraps(method)
+    def wrapper(self):
+        try:
+            return method(self)
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - user code
+            why = f"{method.__name__}() failed: {type(exc).__name__}: {exc}"
+            if method.__name__ == "__repr__":
+                return f"{type(self).__name__}(<{why}>)"
+            warnings.warn(f"{type(self).__name__}: {why}; not recorded", RuntimeWarning, 2)
+            return {}
+
+    wrapper._kept = True
+    return wrapper
 
 
 def _recording_init(init):
