@@ -1037,3 +1037,16 @@ def test_a_nested_start_is_refused_for_its_shape(tmp_path):
     path = write(tmp_path, edited(initial__q_deg=[[139], [-53], [-60]]))
     with pytest.raises(RecipeError, match=r"expected a list of 3 numbers .* got \[\[139\]"):
         build_experiment(load_recipe(path))
+
+
+def test_an_end_rotation_about_an_axis_the_task_does_not_control_is_refused():
+    """The planar 4R controls rz only: end_rpy_deg [90, 0, 0] ran as [0, 0, 0] (the task's
+    error drops the turn about x), its figures those of another path; refused."""
+    recipe = load_recipe(ROOT / "recipes" / "planar_4r_pinv_sc.yaml").with_overrides(
+        {"robot.task.axes": ["x", "y", "rz"]}
+    )
+    turn = {"path.orientation": {"type": "interpolate", "end_rpy_deg": [90, 0, 0]}}
+    with pytest.raises(RecipeError, match=r"turns the tip 89\.\d deg about the world's x axis"):
+        build_experiment(recipe.with_overrides(turn))
+    level = {"path.orientation": {"type": "interpolate", "end_rpy_deg": [0, 0, 30]}}
+    assert build_experiment(recipe.with_overrides(level)).path is not None  # about z: kept

@@ -145,6 +145,7 @@ def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = 
             orientation = OrientationHold(rotation, float(p["duration"]))
         else:
             end = rotation_from_rpy(np.radians(to_numbers(o["end_rpy_deg"], src, "", 3)))
+            _check_controlled(rotation, end, task, src)
             duration = float(o.get("duration", p["duration"]))
             orientation = Slerp(rotation, end, duration, o.get("timing", "smooth"))
         return TaskPath(task, position, orientation)
@@ -152,6 +153,24 @@ def build_path(recipe: Recipe, start: np.ndarray, rotation: np.ndarray | None = 
         raise
     except TrepPinError as exc:
         raise RecipeError(src, "path", str(exc)) from None
+
+
+def _check_controlled(start: np.ndarray, end: np.ndarray, task: Task, src: str) -> None:
+    """Refuse an end rotation about a world axis the task does not control: the task's
+    error drops it, and the run went on as if it had been asked for nothing."""
+    import pinocchio as pin
+
+    turn = pin.log3(end @ start.T)  # world axes, as the task's error
+    for i, axis in enumerate(("rx", "ry", "rz")):
+        if axis not in task.orientation_axes and abs(turn[i]) > 1e-6:
+            raise RecipeError(
+                src,
+                "path.orientation.end_rpy_deg",
+                f"turns the tip {math.degrees(turn[i]):.3g} deg about the world's "
+                f"{axis[1]} axis from its start, which robot.task.axes "
+                f"{list(task.axes)} does not control (its error would be dropped): "
+                f"expected a turn about {', '.join(task.orientation_axes)} only",
+            )
 
 
 def _position_path(p: dict, start: np.ndarray, point, axes: list[str], src: str):
