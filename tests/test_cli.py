@@ -444,6 +444,11 @@ def test_run_deflection_scale_reaches_the_recording(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["run", str(recipe), "--deflection-scale", "0"])
     assert "expected a finite factor >= 1, got '0'" in capsys.readouterr().err
+    # with --no-recording it scaled nothing, silently: refused, nothing run
+    args = ["run", str(recipe), "--out", str(tmp_path / "none"), "--no-recording"]
+    assert main([*args, "--deflection-scale", "5"]) == 2
+    assert "which --no-recording leaves out" in capsys.readouterr().err
+    assert not (tmp_path / "none").exists()
 
 
 def test_warnings_are_one_line(tmp_path):

@@ -50,7 +50,7 @@ def write_run(target: Path, text: str, **kw) -> bool:
         ("../../x", "contains '/'"),
         ("a/b", "contains '/'"),
         ("/abs", "absolute path"),
-        ("a\\b", "contains '/'"),
+        ("a\\b", "contains '\\', so"),  # not '/': it has none
         (".hidden", "starts with '.'"),
         (" a", "blank"),
         ("a\n", "control character"),

@@ -332,3 +332,16 @@ def test_a_figures_convergence_note_counts_the_runs_checked():
     assert convergence_note([converged] * 300) == (  # beyond the small integers
         "convergence checked against a reference integration"
     )
+
+
+def test_a_pipe_in_a_name_stays_in_its_cell_and_a_short_run_shows_its_end():
+    """name: 'a|b' split its row of the printed table and comparison.md into one column
+    more; a 0.02 s run's end read 0.00 s."""
+    from trep_pin.outputs import figures_table, summary_table
+
+    (row,) = deflection_rows(["m"])
+    row.update(recipe="a|b", run="a|b", t_end=0.02)
+    line = summary_table([row]).splitlines()[2]
+    assert line.startswith("| a\\|b | Pinv | completed | 0.02 |")
+    assert line.replace("\\|", "").count("|") == 11  # ten cells
+    assert figures_table([row]).splitlines()[2].startswith("| a\\|b | 1 |")

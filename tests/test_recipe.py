@@ -443,6 +443,12 @@ def test_not_yaml_and_not_a_mapping(tmp_path):
     p.write_text("robot: [unclosed\n")
     with pytest.raises(RecipeError, match=r"broken\.yaml: recipe: not valid YAML"):
         load_recipe(p)
+    # one line, at its line and column (the parser's text named '<unicode string>')
+    p.write_text("name: x\nrobot:\n\turdf: a\n")
+    with pytest.raises(RecipeError) as info:
+        load_recipe(p)
+    assert "not valid YAML: line 3, column 1: found character '\\t'" in str(info.value)
+    assert "\n" not in str(info.value) and "<unicode string>" not in str(info.value)
     p.write_text("- just\n- a list\n")
     with pytest.raises(RecipeError, match=r"recipe: expected a mapping"):
         load_recipe(p)

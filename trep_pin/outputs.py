@@ -163,7 +163,7 @@ def figures_table(summaries: list[dict], label: str = "run") -> str:
         own = None if shared else milli(s.get("deflection_unit", "m"))
         cells = (_mm(s["max_abs_xi"], own), _mm(s["rms_xi_last_2s"], own),
                  _mm(s["max_e_track"]), _mm(s["rms_e_track"]))  # fmt: skip
-        lines.append(f"| {s[label]} | " + " | ".join(cells) + " |")
+        lines.append(f"| {_cell(s[label])} | " + " | ".join(cells) + " |")
     lines.append("")
     lines += [f"- **{s[label]}**: {_status_line(s)}" for s in summaries]
     lines += unchecked_footnote(summaries)
@@ -227,6 +227,16 @@ def _status_line(s: dict) -> str:
     return text
 
 
+def _cell(text) -> str:
+    """Text as one Markdown table cell: a ``|`` of a recipe's name would split it."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _seconds(t: float) -> str:
+    """A run's end [s]: two decimals, three digits below 0.1 s (a 0.02 s run read 0.00)."""
+    return f"{t:.2f}" if not abs(t) < 0.1 else f"{t:.3g}"
+
+
 def summary_table(summaries: list[dict]) -> str:
     """Markdown table of run summaries (the one ``trep-pin run`` prints).
 
@@ -252,7 +262,7 @@ def summary_table(summaries: list[dict]) -> str:
             resolver += f" {s['resolver'].split('mode=')[1].split(',')[0].strip(chr(39))}"
         own = None if shared else milli(s.get("deflection_unit", "m"))
         lines.append(
-            f"| {s['recipe']} | {resolver} | {state} | {s['t_end']:.2f} "
+            f"| {_cell(s['recipe'])} | {_cell(resolver)} | {state} | {_seconds(s['t_end'])} "
             f"| {_mm(s['max_abs_xi'], own)} | {_mm(s['rms_xi_last_2s'], own)} "
             f"| {_mm(s['max_e_track'])} | {_mm(s['rms_e_track'])} "
             f"| {s['det_Jvs_sign_changes'] if s['det_Jvs_sign_changes'] is not None else '-'} "

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..exceptions import TrepPinError
 from ..signals import exit_status, received, signal_name
 from .options import (
     add_check_convergence,
@@ -109,6 +110,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     """``trep-pin run``: exit status 0, or 130 after Ctrl-C (143 after SIGTERM)."""
     from ..outputs import summary_table
 
+    if args.no_recording and args.deflection_scale is not None:
+        raise TrepPinError(
+            "--deflection-scale: it scales the recording's 3D view, which --no-recording "
+            "leaves out; give one of them"
+        )
     rows, errors = [], []
     status = 0
     built = build_all(args.recipes)

@@ -41,8 +41,9 @@ def name_problem(name: object) -> str | None:
         return "is '..', the folder above"
     if Path(name).is_absolute():
         return "is an absolute path, not a name"
-    if any(sep in name for sep in {"/", "\\", os.sep, os.altsep or "/"}):
-        return "contains '/', so it is a path, not one folder name"
+    for sep in sorted({"/", "\\", os.sep, os.altsep or "/"}):
+        if sep in name:
+            return f"contains '{sep}', so it is a path, not one folder name"
     if any(ord(c) < 32 or ord(c) == 127 for c in name):
         return "contains a control character"
     if name != name.strip():

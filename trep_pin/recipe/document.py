@@ -88,13 +88,25 @@ class Recipe:
         return parse_recipe(text, self.source, WrittenLoader)
 
 
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """The parser's error in one line, at its line and column (its own text names the
+    string it read, ``<unicode string>``, and quotes the line over several)."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None)
+    if mark is None or problem is None:
+        return " ".join(str(exc).split())
+    context = getattr(exc, "context", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}"
+    return f"{where}: {problem}" + (f" ({context})" if context else "")
+
+
 def parse_recipe(text: str, source: str = "<string>", loader: type = RecipeLoader) -> Recipe:
     """Parse and validate recipe text (``source`` is used in messages; ``loader``: see
     :func:`~trep_pin.recipe.yaml_loader.load_yaml`)."""
     try:
         raw = load_yaml(text, source, loader)
     except yaml.YAMLError as exc:
-        raise RecipeError(source, "recipe", f"not valid YAML: {exc}") from None
+        raise RecipeError(source, "recipe", f"not valid YAML: {_yaml_problem(exc)}") from None
     data = validate(raw, SCHEMA, source)
     check_finite(raw, source)
     if data["name"] is None:
