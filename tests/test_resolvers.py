@@ -1356,3 +1356,20 @@ def test_a_set_up_error_names_its_method_and_its_line(tmp_path, body, method, er
     assert info.value.key == "resolver.name"
     assert f"{method}() failed: {error}" in str(info.value)
     assert f"(mine.py, line {line + 1}, in {method})" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("lam", "abc"), ("lam", [1, 2]), ("lam", True), ("posture_gain", "x")]
+)
+def test_a_built_in_resolver_s_number_given_no_number_names_its_key(tmp_path, key, value):
+    """lam: abc said 'lam must be positive for mode damped, got abc' at resolver.params;
+    b_b: abc a TypeError naming no parameter: 'expected a number', at its own key."""
+    from conftest import ROOT
+
+    from trep_pin import RecipeError, build_experiment, load_recipe
+
+    recipe = load_recipe(ROOT / "recipes" / "trep_r_pinv_sc.yaml")
+    with pytest.raises(RecipeError) as info:
+        build_experiment(recipe.with_overrides({f"resolver.params.{key}": value}))
+    assert info.value.key == f"resolver.params.{key}"
+    assert f"PinvSC: {key}: expected a number, got {value!r}" in str(info.value)

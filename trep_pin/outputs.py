@@ -234,7 +234,7 @@ def _cell(text) -> str:
 
 def _seconds(t: float) -> str:
     """A run's end [s]: two decimals, three digits below 0.1 s (a 0.02 s run read 0.00)."""
-    return f"{t:.2f}" if not abs(t) < 0.1 else f"{t:.3g}"
+    return f"{t:.3g}" if 0.0 < abs(t) < 0.1 else f"{t:.2f}"
 
 
 def summary_table(summaries: list[dict]) -> str:

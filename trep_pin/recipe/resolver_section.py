@@ -147,7 +147,11 @@ def build_resolver(recipe: Recipe, robot: Robot, gains: Gains, import_code: bool
             return _UnimportedResolver(res["name"], note)
         resolver = make_resolver(res["name"], params, recipe.base_dir)
     except TrepPinError as exc:
-        if d["gains"]["b_b"] is not None and exc.field == "params" and "b_b" in str(exc):
+        if (
+            d["gains"]["b_b"] is not None
+            and exc.field in ("params", "params.b_b")
+            and "b_b" in str(exc)
+        ):
             raise RecipeError(
                 src,
                 "gains.b_b",

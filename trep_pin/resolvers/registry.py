@@ -127,6 +127,22 @@ def resolver_class(spec: str | type, base_dir: Path | None = None) -> type[Resol
     return cls
 
 
+def _check_numbers(cls: type, sig: inspect.Signature, params: dict) -> None:
+    """A built-in resolver's number parameters (annotated ``float`` or ``int``, maybe
+    ``None``) given a number: ``lam: abc`` was 'lam must be positive, got abc', and
+    ``b_b: abc`` a TypeError that named no parameter."""
+    for key, value in params.items():
+        kind = str(sig.parameters[key].annotation) if key in sig.parameters else ""
+        numeric = ("float" in kind or "int" in kind) and "str" not in kind
+        if not numeric or (value is None and "None" in kind):
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ResolverError(
+                f"{cls.__name__}: {key}: expected a number, got {value!r}",
+                field=f"params.{key}",
+            )
+
+
 def make_resolver(spec: str | type, params: dict | None = None, base_dir: Path | None = None):
     """Build a resolver from its name (or import path) and parameters.
 
@@ -150,10 +166,12 @@ def make_resolver(spec: str | type, params: dict | None = None, base_dir: Path |
                     f"parameter {key!r}; its parameters are {accepted}",
                     field="params",
                 )
+    if cls.__module__.startswith("trep_pin."):  # a built-in's numbers: numbers, named
+        _check_numbers(cls, sig, params)
     try:
         return cls(**params)
     except ResolverError as exc:
-        exc.field = "params"  # the constructor refuses its parameters
+        exc.field = exc.field if (exc.field or "").startswith("params.") else "params"
         raise
     except (TypeError, ValueError) as exc:
         raise ResolverError(
