@@ -608,3 +608,18 @@ def test_a_comparisons_deflection_factor_fits_its_diverged_run_too(tmp_path):
     scale = factors[1]
     shown = "drawn to scale (×1)" if scale == 1.0 else f"drawn **×{scale:g}**"
     assert any(shown in t for t in texts), texts
+
+
+def test_a_resolvers_value_the_recipe_refuses_is_the_option_s_error(tmp_path, capsys):
+    """compare RECIPE --resolvers 'qp:w_vs=.inf' said 'RECIPE: resolver.params.w_vs:
+    expected a finite number', blaming a file that has no such key; nothing is run."""
+    from conftest import ROOT
+
+    from trep_pin.cli import main
+
+    recipe = ROOT / "recipes" / "trep_r_pinv.yaml"
+    out = tmp_path / "out"
+    assert main(["compare", str(recipe), "--resolvers", "qp:w_vs=.inf", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "error: --resolvers 'qp': resolver.params.w_vs: expected a finite number" in err
+    assert f"(with {recipe})" in err and not out.exists()

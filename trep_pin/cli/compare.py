@@ -120,7 +120,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     runs, origins = [], []
     for recipe in recipes:  # --resolvers, else the recipe's compare.resolvers, else itself
         own = specs or recipe_resolvers(recipe)
-        runs += [with_resolver(recipe, s) for s in own] if own else [recipe]
+        runs += [_with(recipe, s, bool(specs), with_resolver) for s in own] if own else [recipe]
         origins += (
             [f"--resolvers '{s.name}'" for s in own]
             if specs
@@ -150,3 +150,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
         exc.add_note(f"trep-pin: the comparison, with what the run recorded, is in {res.out_dir}/")
         raise exc
     return 0
+
+
+def _with(recipe, spec, given: bool, with_resolver):
+    """The recipe with the resolver of ``spec``; a value of ``--resolvers`` (``given``) that
+    the recipe refuses is that option's error, not the recipe file's."""
+    from ..exceptions import RecipeError, TrepPinError
+
+    try:
+        return with_resolver(recipe, spec)
+    except RecipeError as exc:
+        if not given:
+            raise
+        why = str(exc).removeprefix(f"{exc.source}: {exc.key}: ")
+        raise TrepPinError(
+            f"--resolvers {spec.name!r}: {exc.key}: {why} (with {exc.source})"
+        ) from None
