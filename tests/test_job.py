@@ -87,3 +87,25 @@ def test_json_safe_takes_what_a_resolver_of_ones_own_may_give():
                    "m": [[1.0, 0.0], [0.0, 1.0]], "b": True, "t": [1, 2.5], "f": 2.5, "i": 4}  # fmt: skip
     assert type(out["f"]) is float and type(out["i"]) is int
     json.dumps(out)
+
+
+def test_two_recipes_of_one_name_are_named_by_file_and_an_empty_urdf_is_refused(tmp_path):
+    """'two recipes have the same name [base]' named neither file; robot.urdf: '' said
+    '. is a folder'."""
+    import pytest
+
+    from trep_pin.exceptions import RecipeError, TrepPinError
+    from trep_pin.job import build_recipes
+
+    a = short_recipe(tmp_path)
+    (tmp_path / "b").mkdir()
+    b = tmp_path / "b" / a.name
+    b.write_text(a.read_text())
+    with pytest.raises(TrepPinError, match=rf"the same name '\w+' \({a}, {b}\)"):
+        build_recipes([a, b])
+    data = yaml.safe_load(a.read_text())
+    data["robot"]["urdf"] = ""
+    empty = tmp_path / "empty.yaml"
+    empty.write_text(yaml.safe_dump(data))
+    with pytest.raises(RecipeError, match=r"robot\.urdf: empty; expected the path of a URDF"):
+        build_experiment(load_recipe(empty))

@@ -117,10 +117,12 @@ def build_recipes(paths: Sequence[Path | str]) -> list[tuple[Recipe, Experiment]
         recipe = load_recipe(path)
         built.append((recipe, build_experiment(recipe)))
     names = [recipe.name for recipe, _ in built]
-    dup = {n for n in names if names.count(n) > 1}
+    dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
+        files = [recipe.source for recipe, _ in built if recipe.name == dup[0]]
         raise TrepPinError(
-            f"two recipes have the same name {sorted(dup)}: their run folders would clash"
+            f"two recipes have the same name {dup[0]!r} ({', '.join(files)}): their run "
+            "folders would clash; give one another name"
         )
     return built
 

@@ -71,6 +71,8 @@ def build_robot(recipe: Recipe) -> Robot:
         except TrepPinError as exc:
             raise RecipeError(src, "robot.urdf", str(exc)) from None
     else:
+        if not str(rb["urdf"]).strip():
+            raise RecipeError(src, "robot.urdf", "empty; expected the path of a URDF file")
         urdf = Path(rb["urdf"])
         if not urdf.is_absolute():
             urdf = recipe.base_dir / urdf
