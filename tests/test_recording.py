@@ -670,3 +670,25 @@ def test_a_diagnostic_without_a_value_is_named_not_drawn_empty(run):
     view = diagnostics_view(empty, exp)
     assert str(view.name) == "Resolver diagnostics (b_b: no value in this run)"
     assert str(diagnostics_view(tr, exp).name) == "Resolver diagnostics"  # b_b has values
+
+
+def test_a_legend_raises_the_top_only_over_data_and_a_taller_plot_labels_closer_values():
+    """The joint velocities' legend raised the top though the run ended at rest below it,
+    and the range so raised went past what a stacked plot labels, to 0 and 10: the data in
+    its lower third.  Raised only where the last fifth of the rows reaches the legend's
+    corner; the plot 1.6 times as tall labels the steps of 1 over -2.2 to 4.2."""
+    from trep_pin.recording.series import y_axis
+
+    t = np.linspace(0.0, 8.0, 8001)
+    rest = np.c_[3.1 * np.sin(3 * t) * (t < 6), -1.5 * np.sin(t) * (t < 6), 0 * t]
+    grows = np.c_[np.sin(5 * t) * np.exp(t / 2) / 30, 0 * t, 0 * t]
+
+    def span(axis):
+        return axis.range.as_arrow_array().to_pylist()[0]
+
+    lo, hi = span(y_axis(rest, max_steps=8, legend=3, height=1.6))
+    assert -5 < lo and hi < 5  # not raised (it would be past 7), labelled at every 1
+    lo, hi = span(y_axis(grows, max_steps=8, legend=3, height=1.6))
+    assert hi > 1.5 * np.abs(grows).max()  # raised over the growing end
+    lo, hi = span(y_axis(rest, max_steps=8, legend=3))  # as short as the others: to 10
+    assert lo <= -10 or hi >= 10

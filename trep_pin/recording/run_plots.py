@@ -26,6 +26,7 @@ __all__ = [
     "ACTUAL_COLOR",
     "PALETTE",
     "PlotUnits",
+    "VELOCITY_SHARE",
     "deflection_limits",
     "diagnostics_view",
     "joint_units",
@@ -103,6 +104,10 @@ def _empty_diagnostics(tr: Trajectory) -> list[str]:
     """The diagnostics without a finite value in the run (``b_b`` of ``pinv_sc``'s
     projector form, which has no scalar gain): an empty line in a legend, else."""
     return sorted(k for k, v in tr.diagnostics.items() if not np.isfinite(v).any())
+
+
+#: The joint velocities' plot's height against each other stacked plot's.
+VELOCITY_SHARE = 1.6
 
 
 class PlotUnits(NamedTuple):
@@ -251,7 +256,7 @@ def run_plot_views(tr: Trajectory, exp: Experiment) -> list[rrb.TimeSeriesView]:
             name=f"Joint velocities (light: commanded) [{rates}]",
             origin="/plots/joint_velocity",
             axis_x=axis_x,
-            axis_y=y_axis(tr.dq, max_steps=8, legend=robot.n),  # the legend above the data
+            axis_y=y_axis(tr.dq, max_steps=8, legend=robot.n, height=VELOCITY_SHARE),
             plot_legend=legend(robot.n),
         )
     )

@@ -88,13 +88,17 @@ def nice_range(
     return (lo - margin if lo < 0 or not zero else lo, hi + margin)
 
 
-def y_axis(values: np.ndarray, max_steps: int = 5, legend: int = 0) -> rrb.ScalarAxis | None:
+def y_axis(
+    values: np.ndarray, max_steps: int = 5, legend: int = 0, height: float = 1.0
+) -> rrb.ScalarAxis | None:
     """A y axis on :func:`nice_range` of the data (None without finite data).
 
-    With a legend of 2 or 3 entries in the top corner, the top is raised so
-    that the legend stands above the data (more entries would take most of
-    the plot: they stand over it); then the range is widened where the viewer
-    would label one value only (:func:`labelled_range`).
+    With a legend of 2 or 3 entries in the top right corner and data there
+    (in the last fifth of the rows), the top is raised so that the legend
+    stands above the data (more entries would take most of the plot: they
+    stand over it); then the range is widened where the viewer would label
+    one value only (:func:`labelled_range`; ``height``: the plot's height
+    against a stacked plot's, a taller one labels closer values).
     """
     span = nice_range(values, max_steps)
     if span is None:
@@ -102,8 +106,11 @@ def y_axis(values: np.ndarray, max_steps: int = 5, legend: int = 0) -> rrb.Scala
     lo, hi = span
     if 1 < legend <= 3:
         share = min(0.6, _LEGEND_ENTRY * legend + 0.04)
-        hi = lo + (hi - lo) / (1.0 - share)
-    return rrb.ScalarAxis(range=labelled_range(lo, hi), zoom_lock=False)
+        tail = np.asarray(values, dtype=float)[-max(1, len(values) // 5) :]
+        tail = tail[np.isfinite(tail)]
+        if tail.size and tail.max() > hi - share * (hi - lo):  # data under the legend
+            hi = lo + (hi - lo) / (1.0 - share)
+    return rrb.ScalarAxis(range=labelled_range(lo, hi, _LABEL_STEPS * height), zoom_lock=False)
 
 
 #: The viewer labels a y axis at multiples of a power of ten only, those whose lines
@@ -114,14 +121,14 @@ _LABEL_STEPS = 5.5
 _TOP_EDGE = 0.08
 
 
-def labelled_range(lo: float, hi: float) -> tuple[float, float]:
+def labelled_range(lo: float, hi: float, steps: float = _LABEL_STEPS) -> tuple[float, float]:
     """``(lo, hi)`` (``lo <= 0 <= hi``), widened where the viewer would label one value
     only (``0``: a range of 0 to 8 has lines at every 1, too close for labels, and at
     10, past its top): to the next labelled multiple, so that two values are read off it.
     """
     for _ in range(3):
         span = hi - lo
-        step = 10.0 ** math.ceil(math.log10(span / _LABEL_STEPS))
+        step = 10.0 ** math.ceil(math.log10(span / steps))
         top = lo + (1.0 - _TOP_EDGE) * span
         first, last = math.ceil(lo / step - 1e-9), math.floor(top / step + 1e-9)
         if last - first >= 1:

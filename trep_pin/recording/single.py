@@ -57,7 +57,13 @@ from .framing import (
 )
 from .geometry import drawn_urdf, log_robot, robot_chunks, visual_points
 from .motion import GROWING, log_motion
-from .run_plots import ACTUAL_COLOR, diagnostics_view, log_run_series, run_plot_views
+from .run_plots import (
+    ACTUAL_COLOR,
+    VELOCITY_SHARE,
+    diagnostics_view,
+    log_run_series,
+    run_plot_views,
+)
 from .stream import APPLICATION_ID, TIMELINE, TRANSFORMS, recording_id, rrd_file
 from .tip import log_reference_path
 
@@ -201,7 +207,7 @@ def _blueprint(
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(scene, rrb.Tabs(*docs, active_tab=0), row_shares=[2, 1]),
-            rrb.Vertical(*plots, row_shares=[1.0] * (len(plots) - 1) + [1.6]),
+            rrb.Vertical(*plots, row_shares=[1.0] * (len(plots) - 1) + [VELOCITY_SHARE]),
             column_shares=[1, 1],
         ),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
