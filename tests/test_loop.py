@@ -325,6 +325,15 @@ def test_diagnostics_of_numpy_scalars_are_numbers():
         assert np.all(tr.diagnostics[key][20:30] == value), key
 
 
+@pytest.mark.parametrize("name", ["", "  ", 3])
+def test_a_diagnostic_without_a_name_is_refused_saying_so(name):
+    """A diagnostic named '' made a CSV column 'diag_' and an unnamed plot; 3 a column
+    '3': refused at the first step, naming what was returned."""
+    res = Returning(lambda dq: Resolution(dq, {name: 1.0}))
+    with pytest.raises(ResolverError, match=rf"returned a diagnostic named {name!r}; expected"):
+        simulate(experiment(resolver=res, duration=0.03))
+
+
 def test_a_run_without_the_guard_sends_the_resolver_s_command():
     tr = simulate(experiment(duration=0.05, limit_guard=None))
     assert tr.completed and "limit_scale" not in tr.diagnostics

@@ -692,3 +692,19 @@ def test_a_legend_raises_the_top_only_over_data_and_a_taller_plot_labels_closer_
     assert hi > 1.5 * np.abs(grows).max()  # raised over the growing end
     lo, hi = span(y_axis(rest, max_steps=8, legend=3))  # as short as the others: to 10
     assert lo <= -10 or hi >= 10
+
+
+def test_a_diagnostic_named_with_blanks_is_one_plot_without_a_warning(run, tmp_path, capfd):
+    """A diagnostic 'a b,c' made the entity path /plots/diagnostics/a b,c, which Rerun
+    escaped with a coloured WARN line on the terminal; its name is escaped first."""
+    import copy
+
+    exp, tr = run
+    named = copy.copy(tr)
+    named.diagnostics = {"a b,c": np.ones(tr.t.shape)}
+    path = tmp_path / "named.rrd"
+    capfd.readouterr()
+    write_recording(path, named, exp)
+    assert "WARN" not in capfd.readouterr().err
+    rows, static, _ = _temporal_rows(path)
+    assert rows.get("/plots/diagnostics/a\\ b\\,c") == tr.t.shape[0]

@@ -96,7 +96,12 @@ def log_run_series(rec: rr.RecordingStream, tr: Trajectory, exp: Experiment) -> 
         if key in _empty_diagnostics(tr):  # named in the view's title instead
             continue
         send_series(
-            rec, f"plots/diagnostics/{key}", time, values, [key], [PALETTE[i % len(PALETTE)]]
+            rec,
+            f"plots/diagnostics/{rr.escape_entity_path_part(key)}",  # 'a b': one part
+            time,
+            values,
+            [key],
+            [PALETTE[i % len(PALETTE)]],
         )
 
 

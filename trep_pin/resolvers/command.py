@@ -95,6 +95,11 @@ def _checked_diagnostics(resolver: Resolver, diagnostics) -> dict:
             "joint-limit guard's task scaling factor; give yours another name"
         )
     for key, val in diagnostics.items():
+        if not (isinstance(key, str) and key.strip()):  # a column and a plot are named by it
+            raise ResolverError(
+                f"{_who(resolver)} returned a diagnostic named {key!r}; expected a name "
+                "(a string, not blank)"
+            )
         if not (isinstance(val, _SCALARS) or _real_0d(val)):
             raise ResolverError(
                 f"{_who(resolver)} returned the diagnostic {key!r} = {_short(val)} "
