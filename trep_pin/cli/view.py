@@ -37,7 +37,12 @@ def find_recording(path: Path) -> Path:
             below a folder of run folders are named in the message).
     """
     path = Path(path)
+    if not path.exists():
+        raise TrepPinError(f"{path}: no such file or folder")
     if path.is_file() and path.suffix == ".rrd":
+        with path.open("rb") as fh:
+            if not fh.read(4).startswith(b"RRF"):  # Rerun's files begin with their magic
+                raise TrepPinError(f"{path}: not a Rerun recording (no RRF header)")
         return path
     if path.is_dir():
         for name in RECORDINGS:
@@ -72,6 +77,22 @@ def add_subcommand(subparsers) -> None:
 def cmd_view(args: argparse.Namespace) -> int:
     """Open the recording; returns the viewer's exit status."""
     recording = find_recording(args.path)
+    if not args.web and _no_display():
+        raise TrepPinError(
+            "view: no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are not "
+            f"set): use --web to serve it to a browser, or open {recording} where there is one"
+        )
     print(f"opening {recording}" + (" in the web viewer" if args.web else ""))
     sys.stdout.flush()
     return subprocess.run(viewer_command(recording, args.web), check=False).returncode
+
+
+def _no_display() -> bool:
+    """On Linux, neither an X nor a Wayland display (a server, an SSH session): the native
+    viewer would fail after dumping its window system's log."""
+    import os
+
+    env = os.environ
+    return sys.platform.startswith("linux") and not (
+        env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")
+    )
