@@ -23,7 +23,7 @@ from .resolvers.base import Gains, Resolver
 from .robot import Robot
 from .simulation import Simulator
 from .task import POSITION_AXES
-from .validity import ValidityCriteria
+from .validity import RunWarning, ValidityCriteria, assess
 
 __all__ = ["Experiment", "Limits", "SensorNoise"]
 
@@ -307,6 +307,11 @@ class Experiment:
     def steps(self) -> int:
         """Control steps of the run."""
         return int(round(self.duration / self.simulator.control_period))
+
+    def warnings_of(self, tr) -> list[RunWarning]:
+        """The warnings of a run of this experiment (:func:`~trep_pin.validity.assess`): by
+        its thresholds, a command on its guard's bounds or its resolver's own saturated."""
+        return assess(tr, self.validity, self.limit_guard, self.resolver)
 
     @property
     def gains(self) -> Gains:

@@ -44,7 +44,7 @@ from .recording_process import RecordingProcess, forked_writer
 from .run import simulate
 from .signals import deferred, interrupted_by, last_signal
 from .trajectory import Status, Trajectory
-from .validity import RunWarning, assess, criteria_dict
+from .validity import RunWarning, criteria_dict
 
 
 @dataclass(frozen=True)
@@ -295,8 +295,8 @@ def convergence_of(
         return ConvergenceReport(
             name, {}, (tr.status, ref_tr.status), f"the reference run was {ref_tr.reason}"
         )
-    codes = [w.code for w in assess(tr, exp.validity, exp.limit_guard, exp.resolver)]
-    ref_codes = [w.code for w in assess(ref_tr, ref.validity, ref.limit_guard, ref.resolver)]
+    codes = [w.code for w in exp.warnings_of(tr)]
+    ref_codes = [w.code for w in ref.warnings_of(ref_tr)]
     run = {"status": tr.status, "warnings": codes, **summarize(tr).as_dict()}
     reference = {"status": ref_tr.status, "warnings": ref_codes, **summarize(ref_tr).as_dict()}
     tolerances = ConvergenceTolerances(
@@ -310,7 +310,7 @@ def run_warnings(
 ) -> list[RunWarning]:
     """:func:`trep_pin.validity.assess` with the experiment's thresholds, and
     ``not_converged`` from a convergence check."""
-    warnings = assess(tr, exp.validity, exp.limit_guard, exp.resolver)
+    warnings = exp.warnings_of(tr)
     not_converged = convergence.warning() if convergence is not None else None
     if not_converged is not None:
         warnings.append(not_converged)

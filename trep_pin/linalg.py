@@ -102,3 +102,11 @@ def symmetric_matrix(value, k: int, what: str, field: str | None = None) -> np.n
             f"{what}: expected a positive semi-definite matrix (no negative values)", field=field
         )
     return a
+
+
+def read_only_view(a, dtype=None) -> np.ndarray:
+    """A read-only view of ``a`` (as an array of ``dtype``): what code of one's own is given
+    of the run's arrays, which it must not change (the array itself stays writable)."""
+    view = np.asarray(a, dtype=dtype).view()
+    view.flags.writeable = False
+    return view

@@ -12,6 +12,7 @@ from enum import Enum
 
 import numpy as np
 
+from .linalg import read_only_view
 from .robot import Robot
 
 __all__ = ["Status", "Trajectory"]
@@ -177,14 +178,8 @@ class Trajectory:
         for name in ROW_ARRAYS:
             value = getattr(self, name)
             if isinstance(value, np.ndarray):
-                view = value.view()
-                view.flags.writeable = False
-                setattr(out, name, view)
-        out.diagnostics = {}
-        for key, value in self.diagnostics.items():
-            view = np.asarray(value).view()
-            view.flags.writeable = False
-            out.diagnostics[key] = view
+                setattr(out, name, read_only_view(value))
+        out.diagnostics = {k: read_only_view(v) for k, v in self.diagnostics.items()}
         return out
 
     def end(self, status: Status, reason: str = "") -> None:

@@ -92,8 +92,9 @@ def log_run_series(rec: rr.RecordingStream, tr: Trajectory, exp: Experiment) -> 
     errors, names = tracking_errors(tr)
     send_series(rec, "plots/tracking_error", time, errors, names, [ACTUAL_COLOR, (255, 190, 60)])
     _log_joint_velocities(rec, tr, time, colors[: robot.n])
+    empty = _empty_diagnostics(tr)  # named in the view's title instead
     for i, (key, values) in enumerate(sorted(tr.diagnostics.items())):
-        if key in _empty_diagnostics(tr):  # named in the view's title instead
+        if key in empty:
             continue
         send_series(
             rec,

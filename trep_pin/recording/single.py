@@ -44,7 +44,6 @@ import rerun.blueprint as rrb
 from ..exceptions import ModelError
 from ..experiment import Experiment
 from ..trajectory import Trajectory
-from ..validity import assess
 from .documents import log_documents, run_properties, run_status
 from .framing import (
     auto_deflection_scale,
@@ -119,7 +118,7 @@ def write_recording(
     check_deflection_scale(deflection_scale)
     tree = _urdf_tree(tr, urdf_path)
     if warnings is None:
-        warnings = [w.to_dict() for w in assess(tr, exp.validity, exp.limit_guard, exp.resolver)]
+        warnings = [w.to_dict() for w in exp.warnings_of(tr)]
     status = status or run_status(tr, warnings)
     box = workspace_box(tr, exp)
     scale = auto_deflection_scale(tr, box) if deflection_scale is None else deflection_scale

@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import linalg
 from ..exceptions import ResolverError
 from ..kinematics import Kinematics
 from ..paths import Reference
@@ -69,10 +70,7 @@ class Gains(NamedTuple):
     def read_only(self) -> Gains:
         """The gains as read-only float views (what a resolver is given: one that changed
         them in place would change the run's controller)."""
-        views = [np.asarray(g, dtype=float).view() for g in self]
-        for v in views:
-            v.setflags(write=False)
-        return Gains(*views)
+        return Gains(*(linalg.read_only_view(g, float) for g in self))
 
 
 class Resolver(ABC):

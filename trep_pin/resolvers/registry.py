@@ -14,6 +14,7 @@ is parsed, not imported.
 from __future__ import annotations
 
 import inspect
+import re
 from pathlib import Path
 
 from .. import loading
@@ -133,8 +134,9 @@ def _check_numbers(cls: type, sig: inspect.Signature, params: dict) -> None:
     ``b_b: abc`` a TypeError that named no parameter."""
     for key, value in params.items():
         kind = str(sig.parameters[key].annotation) if key in sig.parameters else ""
-        numeric = ("float" in kind or "int" in kind) and "str" not in kind
-        if not numeric or (value is None and "None" in kind):
+        words = set(re.findall(r"\w+", kind))  # 'float | None': {'float', 'None'}
+        numeric = bool(words & {"float", "int"}) and "str" not in words
+        if not numeric or (value is None and "None" in words):
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ResolverError(
