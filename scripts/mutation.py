@@ -48,7 +48,10 @@ MODULES = {
     ],  # fmt: skip
     "trep_pin/mount.py": ["tests/test_mount.py"],
     "trep_pin/servo.py": ["tests/test_servo.py"],
-    "trep_pin/validity.py": ["tests/test_validity.py", "tests/test_loop.py"],
+    **{
+        f"trep_pin/validity/{name}.py": ["tests/test_validity.py", "tests/test_loop.py"]
+        for name in ("__init__", "criteria", "limits", "tracking", "base")
+    },
     "trep_pin/step_rule.py": ["tests/test_step_rule.py", "tests/test_simulation.py"],
     "trep_pin/reach.py": ["tests/test_reach.py"],
     "trep_pin/metrics.py": ["tests/test_metrics.py", "tests/test_run_files.py"],

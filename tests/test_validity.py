@@ -211,6 +211,49 @@ def test_a_command_on_the_resolver_s_own_bounds_counts(robot):
     assert [x.code for x in assess(tr, None, None, QP(velocity_scale=0.8))] == []
 
 
+# ---------------------------------------------------------- speed_exceeded
+def test_speed_beyond_the_velocity_limit_fraction_and_peak(robot):
+    """The measured velocity, not the command: a servo that overshoots a command at its
+    limit moves the joint faster than the motor can (trep_r_exact: joint3 at 1.41x its
+    6 rad/s in 2.6 % of the steps, the commands all within it)."""
+    tr = quiet(robot)
+    vmax = robot.dq_max[2]
+    tr.dq[:, 2] = vmax  # at the limit exactly: allowed however long
+    assert codes(tr) == []
+    tr.dq[:15, 2] = -1.2 * vmax  # 0.75 %: below the default 1 %
+    assert codes(tr) == []
+    assert codes(tr, ValidityCriteria(saturation_fraction=0.0)) == ["speed_exceeded"]
+    tr.dq[100:130, 2] = 1.5 * vmax  # 45 steps beyond in all: 2.2 %
+    (w,) = assess(tr)
+    assert w.code == "speed_exceeded"
+    assert w.figures["fraction"] == {"joint3": pytest.approx(45 / STEPS)}
+    assert w.figures["max_over_limit"] == {"joint3": pytest.approx(1.5)}
+    assert "joint3 2.25 % of steps (up to 1.5x the limit)" in w.message
+
+
+def test_speed_of_a_joint_without_a_velocity_limit_never_warns(robot):
+    tr = quiet(_with_limits(robot, [0.0, *robot.dq_max[1:]]))
+    tr.dq[:, 0] = 1e3  # no limit (0 in the URDF): any speed
+    tr.dq[:500, 1] = np.nan  # a diverged state's rows count as not beyond
+    assert codes(tr) == []
+    tr.dq[:500, 1] = 2 * robot.dq_max[1]
+    assert [w.figures["fraction"] for w in assess(tr)] == [{"joint2": pytest.approx(500 / STEPS)}]
+
+
+def test_the_exact_recipe_rides_past_its_speed_limit():
+    """End to end: the shipped ``trep_r_exact`` recipe's joint 3 overshoots its 6 rad/s,
+    commanded at 6 rad/s at most, and the run says so."""
+    from trep_pin.job import simulate_recipe
+    from trep_pin.recipe import load_recipe
+
+    run = simulate_recipe(load_recipe(ROOT / "recipes" / "trep_r_exact.yaml"))
+    tr = run.trajectory
+    assert np.nanmax(np.abs(tr.dq_cmd[: tr.count - 1, 2])) <= tr.robot.dq_max[2] * (1 + 1e-9)
+    (w,) = [w for w in run.summary["warnings"] if w["code"] == "speed_exceeded"]
+    assert "joint1" not in w["fraction"] and w["fraction"]["joint3"] > 0.01
+    assert w["max_over_limit"]["joint3"] > 1.2
+
+
 # -------------------------------------------------------- torque_saturated
 def test_torque_saturated_fraction(robot):
     tr = quiet(robot)
@@ -443,7 +486,7 @@ def test_tracking_lost_when_the_error_oscillates_through_the_threshold(robot):
     ],
 )
 def test_longest_run_is_its_length_and_start(mask, expect):
-    from trep_pin.validity import _longest_run
+    from trep_pin.validity.tracking import _longest_run
 
     assert _longest_run(np.array(mask, dtype=bool)) == expect
 
@@ -460,7 +503,7 @@ def test_longest_run_is_its_length_and_start(mask, expect):
     ],
 )
 def test_bridged_fills_only_short_gaps_between_two_trues(mask, gap, expect):
-    from trep_pin.validity import _bridged
+    from trep_pin.validity.tracking import _bridged
 
     def bits(s):
         return np.array([c == "1" for c in s])

@@ -71,7 +71,13 @@ REFERENCE_STIFFNESS = 0.25
 #: Sub-steps of the reference, at least this many times the run's.
 REFERENCE_FACTOR = 4
 #: The warnings a convergence check compares: a run's label must not move with the step.
-COMPARED_WARNINGS = ("tracking_lost", "joint_limit", "command_saturated", "torque_saturated")
+COMPARED_WARNINGS = (
+    "tracking_lost",
+    "joint_limit",
+    "command_saturated",
+    "speed_exceeded",
+    "torque_saturated",
+)
 
 
 @dataclass(frozen=True)

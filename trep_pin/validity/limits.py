@@ -1,0 +1,160 @@
+"""The warnings of a run's limits: ``joint_limit``, ``command_saturated``,
+``speed_exceeded`` and ``torque_saturated``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .criteria import RunWarning, ValidityCriteria
+from .criteria import per_joint as _per_joint
+
+
+def joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
+    """``joint_limit``: within the band of a finite limit, or pressed into the stop."""
+    robot = tr.robot
+    q = tr.q
+    lo, hi = robot.q_min, robot.q_max
+    with np.errstate(invalid="ignore"):
+        at = (q >= hi - c.limit_band) | (q <= lo + c.limit_band)
+    contact = getattr(tr, "in_contact", None)
+    if contact is not None and contact.shape == at.shape:
+        at |= contact
+    seconds = at.sum(axis=0) * dt
+    if not seconds.any():
+        return []
+    worst = float(np.nanmax(np.maximum(q - hi, lo - q)))
+    return [
+        RunWarning(
+            "joint_limit",
+            "at a joint position limit: "
+            + ", ".join(f"{j} {s:.3g} s" for j, s in zip(robot.arm_joints, seconds) if s)
+            + (f" (pressed {worst:.2g} past it, into the end stop)" if worst > 1e-6 else ""),
+            {
+                "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
+                "max_past_limit": max(worst, 0.0),
+            },
+        )
+    ]
+
+
+def command_saturated(tr, c: ValidityCriteria, guards=()) -> list[RunWarning]:
+    """``command_saturated``: commands at the velocity limit, cut by the limit guard, or on
+    one of the bounds of ``guards`` (the run's guard, the resolver's own: the same bounds at
+    the recorded ``q`` as they computed)."""
+    robot = tr.robot
+    vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
+    cmd = tr.dq_cmd[: tr.count]
+    finite = np.isfinite(cmd).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        at_speed = np.abs(cmd) >= vmax * (1.0 - 1e-9)
+    limited = getattr(tr, "limited", None)
+    if limited is not None and limited.shape == at_speed.shape:
+        at_speed |= limited
+    for guard in guards:
+        if getattr(guard, "limits", None) is not None:
+            at_speed |= _on_bounds(guard, tr.q[: tr.count], cmd)
+    at_speed &= finite[:, None]
+    n_cmd = max(int(finite.sum()), 1)
+    frac = at_speed.sum(axis=0) / n_cmd
+    if not np.any(frac > c.saturation_fraction):
+        return []
+    keep = frac > 0
+    return [
+        RunWarning(
+            "command_saturated",
+            "command at its limit (the velocity limit, or the joint-limit guard's bound): "
+            + ", ".join(
+                f"{j} {100 * f:.3g} % of steps"
+                for j, f, k in zip(robot.arm_joints, frac, keep)
+                if k
+            ),
+            {"fraction": _per_joint(robot.arm_joints, frac, keep)},
+        )
+    ]
+
+
+def _on_bounds(guard, q: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+    """Per step and joint: the command on a bound of ``guard`` at ``q`` (to 1e-7 of the
+    bound, at least 1e-7 rad/s: a QP's solution sits there to its solver's tolerance)."""
+    lb, ub = guard.bounds(q)
+    with np.errstate(invalid="ignore"):
+        on_upper = ub - cmd <= 1e-7 * np.maximum(np.abs(ub), 1.0)
+        on_lower = cmd - lb <= 1e-7 * np.maximum(np.abs(lb), 1.0)
+    return (on_upper & np.isfinite(ub)) | (on_lower & np.isfinite(lb))
+
+
+def speed_exceeded(tr, c: ValidityCriteria) -> list[RunWarning]:
+    """``speed_exceeded``: the measured joint velocity beyond the velocity limit in more than
+    the criterion's share of the recorded steps."""
+    robot = tr.robot
+    vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
+    dq = tr.dq[: tr.count]
+    with np.errstate(invalid="ignore"):
+        beyond = np.abs(dq) > vmax * (1.0 + 1e-9)
+    frac = beyond.sum(axis=0) / max(tr.count, 1)
+    if not np.any(frac > c.saturation_fraction):
+        return []
+    keep = frac > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        peak = np.nanmax(np.abs(np.where(beyond, dq, 0.0)), axis=0) / vmax
+    return [
+        RunWarning(
+            "speed_exceeded",
+            "measured joint velocity beyond its velocity limit: "
+            + ", ".join(
+                f"{j} {100 * f:.3g} % of steps (up to {p:.3g}x the limit)"
+                for j, f, p, k in zip(robot.arm_joints, frac, peak, keep)
+                if k
+            ),
+            {
+                "fraction": _per_joint(robot.arm_joints, frac, keep),
+                "max_over_limit": _per_joint(robot.arm_joints, peak, keep),
+            },
+        )
+    ]
+
+
+def torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
+    """``torque_saturated``: the servo torque at its effort limit (clipped) in more than the
+    criterion's share of steps, or beyond it (unclipped: no such motor) in any step."""
+    robot, steps = tr.robot, tr.count
+    sat = getattr(tr, "torque_saturated", None)
+    clipped = np.zeros((steps, robot.n), dtype=bool)
+    if sat is not None and sat.ndim == 2 and sat.shape[0] >= steps and sat.shape[1] == robot.n:
+        clipped = sat[:steps].astype(bool)
+    tmax = np.where(robot.tau_max > 0, robot.tau_max, np.inf)
+    with np.errstate(invalid="ignore"):
+        beyond = np.abs(tr.tau[:steps]) > tmax * (1.0 + 1e-9)
+    frac = (clipped | beyond).sum(axis=0) / steps  # assess: steps >= 2
+    if not (np.any(frac > c.saturation_fraction) or beyond.any()):
+        return []
+    keep = frac > 0
+    over = beyond.any(axis=0)  # such joints are among those kept
+    message = "servo torque at the effort limit: "
+    if over.any():
+        message = "servo torque at or beyond the effort limit (beyond it: not clipped): "
+    return [
+        RunWarning(
+            "torque_saturated",
+            message
+            + ", ".join(
+                f"{j} {100 * f:.3g} % of steps"
+                for j, f, k in zip(robot.arm_joints, frac, keep)
+                if k
+            ),
+            {
+                "fraction": _per_joint(robot.arm_joints, frac, keep),
+                **_beyond(robot, tr.tau[:steps], tmax, over),
+            },
+        )
+    ]
+
+
+def _beyond(robot, tau: np.ndarray, tmax: np.ndarray, over: np.ndarray) -> dict:
+    """The largest torque of each joint that went past its effort limit unclipped, as a
+    multiple of the limit (``{}`` when none did)."""
+    if not over.any():
+        return {}
+    ratio = np.zeros(over.shape)
+    ratio[over] = np.nanmax(np.abs(tau[:, over]), axis=0) / tmax[over]  # a value past it each
+    return {"max_over_limit": _per_joint(robot.arm_joints, ratio, over)}
