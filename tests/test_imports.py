@@ -55,6 +55,7 @@ LAYERS = [
         "resolvers",
         "units",
         "signals",
+        "settings",
     },
     # one run: the experiment (with the criteria of its validity), its loop and what it leaves
     {"experiment", "trajectory", "validity", "run", "rollout", "batch"},

@@ -622,6 +622,10 @@ def test_the_guard_marks_only_the_joints_it_changed_when_one_keeps_its_command()
         ({"limits": lambda: Limits(max_deflection=np.nan)}, "simulation.limits.max_deflection", "> 0"),
         ({"limits": lambda: Limits(max_velocity_factor=0.0)}, "simulation.limits.max_velocity_factor", "> 0"),
         ({"path": lambda: Hold([np.nan, 0.2], 1.0)}, "path", "start is not finite"),
+        ({"sensor_noise": lambda: SensorNoise("1e-4")}, "simulation.sensor_noise.deflection", "standard deviation"),
+        ({"limits": lambda: Limits(max_deflection=True)}, "simulation.limits.max_deflection", "> 0"),
+        ({"K": "10"}, "gains.K", "expected numbers"),
+        ({"q0": np.array([2.43, -0.93, -1.05])}, None, None),  # a copy, checked: not aliased
     ],
 )  # fmt: skip
 def test_an_experiment_refuses_what_a_recipe_refuses(change, field, words):
@@ -632,6 +636,10 @@ def test_an_experiment_refuses_what_a_recipe_refuses(change, field, words):
 
     ((key, value),) = change.items()
     kwargs = {}
+    if words is None:  # accepted: the experiment's own copy, read-only
+        exp = experiment(duration=0.1, start_tolerance=10.0)
+        assert not np.shares_memory(exp.q0, Q0) and not exp.q0.flags.writeable
+        return
     with pytest.raises(TrepPinError, match=words) as info:
         value = value() if callable(value) else value
         if key in ("K", "G_b", "q0"):
@@ -644,6 +652,64 @@ def test_an_experiment_refuses_what_a_recipe_refuses(change, field, words):
             kwargs[key] = value
             experiment(duration=0.1, start_tolerance=10.0, **kwargs)
     assert info.value.field == field
+
+
+@pytest.mark.parametrize(
+    "change, field, words",
+    [
+        ({"resolver": Pinv}, "resolver.name", r"the class itself: write Pinv\(\)"),
+        ({"sensor_noise": {"deflection": 1e-4}}, "simulation.sensor_noise", "expected a SensorNoise"),
+        ({"limits": {"max_deflection": 0.01}}, "simulation.limits", "expected a Limits"),
+        ({"validity": {"tracking_error": 0.1}}, "validity", "expected a ValidityCriteria"),
+        ({"duration": float("inf")}, "simulation.duration", "finite number > 0"),
+        ({"duration": "1"}, "simulation.duration", "finite number > 0"),
+        ({"duration": 0.0004}, "simulation.duration", "shorter than one control period"),
+        ({"duration": 1.0006}, "simulation.duration", r"1000.6 control periods .* e.g. 1 or 1.001 s"),
+        ({"start_tolerance": -1.0}, "simulation.start_tolerance", "distance >= 0"),
+        ({"start_tolerance": float("nan")}, "simulation.start_tolerance", "distance >= 0"),
+        ({"name": 3}, "name", "expected a string"),
+        ({"simulator": "other"}, "simulation", "built for another Robot object"),
+    ],
+)  # fmt: skip
+def test_an_experiment_names_the_part_given_wrong(change, field, words):
+    """A part of another kind (a resolver class, a dict for a dataclass), a duration that is
+    not a whole number of periods (1.0006 s ran 1001 steps, to 1.001 s, unsaid) or shorter
+    than one (0 rows, completed and clean), a negative tolerance, and a simulator built for
+    another robot (the physics that one's, the controller this one's: clean, and wrong) are
+    refused, each naming its key; before, raw TypeErrors and AttributeErrors."""
+    from trep_pin.exceptions import TrepPinError
+
+    ((key, value),) = change.items()
+    robot = make_trep_r()
+    path = Arc.through(robot.tip_position(np.zeros(1), Q0), radius=0.08, duration=6.0)
+    args = {"resolver": Pinv(), "duration": 0.1, "simulator": Simulator(robot), key: value}
+    if key == "simulator":
+        args[key] = Simulator(make_trep_r())  # the same URDF, another Robot
+    with pytest.raises(TrepPinError, match=words) as info:
+        Experiment(
+            robot, path, args.pop("resolver"), K, G_B, Q0, **{"start_tolerance": 10.0, **args}
+        )
+    assert info.value.field == field
+
+
+def test_an_experiment_keeps_copies_of_the_arrays_it_is_given():
+    """Three experiments made in a loop over one gain array each keep their own gain (they
+    all ran with the last one's), and an edit of the caller's arrays after the checks
+    changes nothing (a negative K, a start off the path ran)."""
+    robot = make_trep_r()
+    path = Arc.through(robot.tip_position(np.zeros(1), Q0), radius=0.08, duration=6.0)
+    G, k, q0 = np.array([[1.0]]), np.diag([10.0, 10.0]), Q0.copy()
+    made = []
+    for g in (1.0, 10.0, 100.0):
+        G[0, 0] = g
+        made.append(Experiment(robot, path, Pinv(), k, G, q0, 0.1, Simulator(robot)))
+    k[:] = -10.0
+    q0[0] += 0.3
+    assert [e.G_b[0, 0] for e in made] == [1.0, 10.0, 100.0]
+    assert all((e.K == np.diag([10.0, 10.0])).all() and (e.q0 == Q0).all() for e in made)
+    for key in ("q0", "K", "G_b", "xi0", "xi_rate0", "xi_offset", "xi_eq"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(made[0], key)[...] = 0.0
 
 
 class OwnPath(ReferencePath):
@@ -679,6 +745,8 @@ class OwnManyPath(OwnPath):
          "gave a reference that is not finite at t = 0.050 s", True),
         (lambda t, p, v: (np.append(p, 0.0), v) if t >= 0.03 else (p, v), 30, "DimensionError",
          r"positions of shape \(1, 3\)", False),  # one at a time: another size from 0.03 s
+        (lambda t, p, v: p if t >= 0.04 else (p, v), 40, "DimensionError",
+         r"OwnPath.sample\(0.04\) returned array\(\[.*expected a pair", False),  # p_d alone
     ],
 )  # fmt: skip
 def test_a_path_of_ones_own_that_gives_bad_rows_fails_the_run_where_it_does(
@@ -699,7 +767,7 @@ def test_a_path_of_ones_own_that_gives_bad_rows_fails_the_run_where_it_does(
     step = 0 if many else at  # sample_many: its chunk of steps 0 to 199 is refused at its first
     assert tr.status == "failed" and tr.count == step
     assert tr.reason.startswith(
-        f"{error} at t = {step * 1e-3:.3f} s: path: {type(exp.path).__name__} gave"
+        f"{error} at t = {step * 1e-3:.3f} s: path: {type(exp.path).__name__}"
     )
 
 
@@ -726,6 +794,6 @@ def test_a_path_whose_sample_gives_the_position_alone_says_what_it_must_give():
         def sample(self, t):
             return make_trep_r().tip_position(np.zeros(1), Q0)
 
-    with pytest.raises(DimensionError, match=r"PositionOnly.sample\(0.0\) returned .*expected "
+    with pytest.raises(DimensionError, match=r"PositionOnly.sample\(0\) returned .*expected "
                                              r"a pair \(p_d, v_d\), 2 values each"):  # fmt: skip
         experiment(path=PositionOnly())

@@ -122,6 +122,49 @@ def test_no_metric_of_ones_own_can_overwrite_a_key_of_a_summary_or_a_sweep_row(t
             metric_function(f"{name}.py:{name}", tmp_path)
 
 
+def test_functions_and_pairs_are_named_as_strictly_as_recipes(tr):
+    """A function or a ``(name, function)`` pair was never name-checked: ``max_abs_xi``
+    replaced the figure in ``as_dict()`` (the attribute kept the real one), ``steps`` the
+    count, of two lambdas one was dropped; in an experiment's ``metrics``, ``status`` and
+    ``diverged`` wrote a diverged run as ``"status": 1.0``."""
+
+    def max_abs_xi(tr):
+        return 0.0
+
+    for metrics, words in [
+        ([max_abs_xi], "'max_abs_xi' is a built-in figure"),
+        ([("steps", lambda tr: -1.0)], "'steps' is a built-in figure"),
+        ([("status", lambda tr: 1.0)], "'status' is a key of the run's summary"),
+        ([lambda tr: 1.0, lambda tr: 2.0], "'<lambda>' given twice"),
+        ([("a", lambda tr: 1.0), ("a", lambda tr: 2.0)], "'a' given twice"),
+        ([(" ", lambda tr: 1.0)], "its name is blank"),
+        ([("a", 1.0)], r"expected a pair \(name, function\)"),
+        ([(1, lambda tr: 1.0)], r"expected a pair \(name, function\)"),
+    ]:
+        with pytest.raises(MetricError, match=words):
+            summarize(tr, metrics)
+    assert summarize(tr, [("a", lambda tr: 1.0), ("b", lambda tr: 2.0)]).extra == {
+        "a": 1.0,
+        "b": 2.0,
+    }
+
+
+def test_an_experiment_s_metric_named_as_a_summary_key_is_refused_before_the_run(tmp_path):
+    from trep_pin import build_experiment, job
+    from trep_pin.recipe import load_recipe
+
+    recipe = load_recipe(ROOT / "recipes" / "trep_r_pinv.yaml")
+    exp = build_experiment(recipe.with_overrides({"simulation.duration": 0.05}))
+    exp.metrics = (("diverged", lambda tr: 0.0),)
+    ran = []
+    with pytest.raises(MetricError, match="'diverged' is a key of the run's summary"):
+        job.run_recipe(recipe, tmp_path, experiment=exp, progress=lambda i, n: ran.append(i))
+    assert not ran and not (tmp_path / recipe.name).exists()
+    exp.metrics = ()
+    job.run_recipe(recipe, tmp_path, experiment=exp, progress=lambda i, n: ran.append(i))
+    assert ran and (tmp_path / recipe.name / "summary.json").is_file()
+
+
 def test_a_metric_by_file_path(tmp_path, tr):
     (tmp_path / "mine.py").write_text("def late_mean(tr):\n    return float(tr.t[-1] / 2)\n")
     name, fn = metric_function("mine.py:late_mean", tmp_path)

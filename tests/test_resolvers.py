@@ -1096,6 +1096,24 @@ def test_begin_sets_up_again_only_when_the_robot_the_period_or_a_gain_changes(ro
         assert np.array_equal(res.gains.K, gains.K) and np.array_equal(res.gains.G_b, gains.G_b)
 
 
+def test_a_setup_that_refused_is_made_again_by_the_next_begin(robot):
+    """``super().setup()`` stores the robot before a subclass's own check refuses it: the
+    next ``begin()`` took it as set up and ran (a resolver for 6 joints on TREP-R's 3, the
+    built-in ``pinv_sc`` on an arm without redundancy, on a rerun of the cell)."""
+
+    class SixJoints(_Counting):
+        def setup(self, robot, control_period, gains):
+            super().setup(robot, control_period, gains)
+            if robot.n != 6:
+                raise ResolverError(f"expected 6 arm joints, got {robot.n}")
+
+    res = SixJoints()
+    for _ in range(2):
+        with pytest.raises(ResolverError, match="expected 6 arm joints, got 3"):
+            res.begin(robot, DT, GAINS)
+    assert res.setups == 2 and res.resets == 0
+
+
 def test_params_record_the_outermost_constructor_by_the_kind_of_each_parameter():
     class Kinds(Resolver):
         def __init__(self, a, *rest, b=2.0, **extra):

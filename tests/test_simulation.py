@@ -420,7 +420,9 @@ def test_bad_command_shape_raises(robot, length):
 
 def test_experiment_validation(robot):
     res = make_resolver("pinv")
-    with pytest.raises(SimulationError, match="duration: expected > 0 s"):
+    with pytest.raises(
+        SimulationError, match=r"duration: expected a finite number > 0 \[s\], got 0.0"
+    ):
         paper_experiment(robot, res, 0.0)
     far = Arc.through([0.2, 0.0], 0.08)
     with pytest.raises(SimulationError, match=r"unreachable start: the path starts at"):

@@ -423,6 +423,8 @@ def test_warning_round_trip_and_codes():
         {"limit_band": "1"},
         {"saturation_fraction": 1.0},
         {"saturation_fraction": -0.1},
+        {"tracking_error": True},  # a bool is no number (True was 1 m)
+        {"saturation_fraction": False},
     ],
 )
 def test_criteria_refuse_bad_values(kwargs):

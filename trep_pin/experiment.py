@@ -17,73 +17,16 @@ import numpy as np
 from .equilibrium import EQUILIBRIUM_MODES, equilibrium_stiffness, static_equilibrium
 from .exceptions import DimensionError, SimulationError
 from .limits import LimitGuard
-from .paths import ReferencePath, sample_many
+from .paths import ReferencePath, sample_many, sampled
 from .reach import reach_bound
 from .resolvers.base import Gains, Resolver
 from .robot import Robot
+from .settings import Limits, SensorNoise, gain_matrix, is_real
 from .simulation import Simulator
 from .task import POSITION_AXES
 from .validity import RunWarning, ValidityCriteria, assess
 
 __all__ = ["Experiment", "Limits", "SensorNoise"]
-
-
-@dataclass(frozen=True)
-class Limits:
-    """When a run counts as diverged.
-
-    Attributes:
-        max_deflection: Largest physical base deflection :math:`|\\xi|`, from
-            the spring's unloaded rest (the beam's range) [m or rad].
-        max_velocity_factor: Largest joint velocity, as a multiple of the
-            URDF velocity limit [-].
-    """
-
-    max_deflection: float = 0.05
-    max_velocity_factor: float = 3.0
-
-    def __post_init__(self):
-        for key in ("max_deflection", "max_velocity_factor"):
-            value = getattr(self, key)
-            if not (isinstance(value, (int, float, np.number)) and value > 0):  # inf: no limit
-                raise SimulationError(
-                    f"limits: expected {key} > 0 (inf: no limit), got {value!r}",
-                    field=f"simulation.limits.{key}",
-                )
-
-
-@dataclass(frozen=True)
-class SensorNoise:
-    r"""Gaussian noise on the measured base deflection.
-
-    Each control step the controller measures
-    :math:`\Delta\xi_{meas} = \Delta\xi + w`, :math:`w \sim N(0,
-    \sigma^2 I_k)` drawn from ``numpy.random.default_rng(seed)``, so a run
-    stays deterministic.  The resolver gets :math:`\Delta\xi_{meas}`, and
-    the tip position fed back in eq. (23), which includes the deflection,
-    becomes :math:`p + J_{base}\, w` (exact for a prismatic base, first
-    order for a revolute one).  The trajectory records the true state.
-
-    Attributes:
-        deflection: Standard deviation :math:`\sigma` [m or rad]; 0: no noise.
-        seed: Seed of the noise generator.
-    """
-
-    deflection: float = 0.0
-    seed: int = 0
-
-    def __post_init__(self):
-        if not (self.deflection >= 0.0 and math.isfinite(self.deflection)):
-            raise SimulationError(
-                f"sensor noise: expected a standard deviation >= 0, got {self.deflection}",
-                field="simulation.sensor_noise.deflection",
-            )
-        seed = self.seed
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise SimulationError(
-                f"sensor noise: expected a seed: an integer >= 0, got {seed!r}",
-                field="simulation.sensor_noise.seed",
-            )
 
 
 @dataclass
@@ -146,8 +89,9 @@ class Experiment:
     metrics: tuple = ()
 
     def __post_init__(self):
+        self._check_parts()
         r = self.robot
-        self.q0 = r.check_arm(self.q0, "initial q", "initial.q_deg")
+        self.q0 = np.array(r.check_arm(self.q0, "initial q", "initial.q_deg"), dtype=float)
         if not np.isfinite(self.q0).all():
             raise SimulationError(
                 f"initial q: expected finite joint positions, got {self.q0.tolist()}",
@@ -164,12 +108,72 @@ class Experiment:
             )
         if self.limit_guard is not None:
             self.limit_guard = _bound_guard(self.limit_guard, r, self.simulator.control_period)
-        if not self.duration > 0.0:
-            raise SimulationError(
-                f"duration: expected > 0 s, got {self.duration}", field="simulation.duration"
-            )
+        self._check_duration()
         self._set_base_start()
         self._check_start()
+        for key in ("q0", "K", "G_b", "xi0", "xi_rate0", "xi_offset", "xi_eq"):
+            getattr(self, key).flags.writeable = False  # its own copies, checked: not edited
+
+    def _check_parts(self) -> None:
+        """Each part of the type it must be, the simulator the robot's own."""
+        parts = (
+            ("robot", Robot, "robot"),
+            ("resolver", Resolver, "resolver.name"),
+            ("simulator", Simulator, "simulation"),
+            ("limits", Limits, "simulation.limits"),
+            ("sensor_noise", SensorNoise, "simulation.sensor_noise"),
+            ("validity", ValidityCriteria, "validity"),
+        )
+        for key, kind, where in parts:
+            value = getattr(self, key)
+            if not isinstance(value, kind):
+                hint = (
+                    f" (the class itself: write {value.__name__}())"
+                    if isinstance(value, type)
+                    else ""
+                )
+                raise SimulationError(
+                    f"{key}: expected a {kind.__name__}, got {value!r}{hint}", field=where
+                )
+        if self.simulator.robot is not self.robot:
+            raise SimulationError(
+                f"simulator: built for another Robot object than the experiment's "
+                f"({self.robot!r}): the physics would be that one's while the controller uses "
+                "this one's; build it as Simulator(robot, ...) with the experiment's robot",
+                field="simulation",
+            )
+        if not isinstance(self.name, str):
+            raise SimulationError(f"name: expected a string, got {self.name!r}", field="name")
+        tol = self.start_tolerance
+        if not (is_real(tol) and 0.0 <= tol < math.inf):
+            raise SimulationError(
+                f"start_tolerance: expected a distance >= 0 [m], got {tol!r}",
+                field="simulation.start_tolerance",
+            )
+        self.metrics = tuple(self.metrics)
+
+    def _check_duration(self) -> None:
+        """A finite duration of a whole number of control periods (one at least)."""
+        d, dt = self.duration, self.simulator.control_period
+        if not (is_real(d) and 0.0 < d < math.inf):
+            raise SimulationError(
+                f"duration: expected a finite number > 0 [s], got {d!r}",
+                field="simulation.duration",
+            )
+        periods = d / dt
+        if periods < 1.0 - 1e-9:
+            raise SimulationError(
+                f"duration: {d:g} s is shorter than one control period ({dt:g} s): the run "
+                "would have no step",
+                field="simulation.duration",
+            )
+        if abs(periods - round(periods)) > 1e-6 * max(1.0, periods):
+            n = math.floor(periods)
+            raise SimulationError(
+                f"duration: {d:g} s is {periods:.6g} control periods of {dt:g} s, not a whole "
+                f"number; expected e.g. {n * dt:.12g} or {(n + 1) * dt:.12g} s",
+                field="simulation.duration",
+            )
 
     def _set_base_start(self) -> None:
         """``xi_eq``, ``xi0``, ``xi_offset`` and ``xi_rate0`` as arrays of the base's size."""
@@ -180,16 +184,16 @@ class Experiment:
             )
         if self.xi_eq is None:
             self.xi_eq = static_equilibrium(r, self.q0).xi
-        self.xi_eq = np.asarray(self.xi_eq, dtype=float).reshape(-1)
+        self.xi_eq = np.array(self.xi_eq, dtype=float).reshape(-1)
         if self.simulator.gravity.base and self.xi_eq.shape[0] == r.k:
             self._check_stable()
-        offset = np.zeros(r.k) if self.xi_offset is None else np.asarray(self.xi_offset, float)
+        offset = np.zeros(r.k) if self.xi_offset is None else np.array(self.xi_offset, float)
         self.xi_offset = offset.reshape(-1)
         if self.xi0 is None and self.xi_offset.shape[0] == r.k:
             self.xi0 = self.xi_eq + self.xi_offset
-        self.xi0 = np.asarray(self.xi_eq if self.xi0 is None else self.xi0, float).reshape(-1)
+        self.xi0 = np.array(self.xi_eq if self.xi0 is None else self.xi0, float).reshape(-1)
         rate = self.xi_rate0
-        self.xi_rate0 = np.zeros(r.k) if rate is None else np.asarray(rate, float).reshape(-1)
+        self.xi_rate0 = np.zeros(r.k) if rate is None else np.array(rate, float).reshape(-1)
         for what, a in (
             ("xi", self.xi0),
             ("xi_eq", self.xi_eq),
@@ -236,14 +240,7 @@ class Experiment:
             )
         self._check_base_start()
         p0 = r.tip_position(self.xi0, self.q0)
-        sample = self.path.sample(0.0)
-        if not (isinstance(sample, (tuple, list)) and len(sample) == 2):  # not p alone
-            raise DimensionError(
-                f"path: {type(self.path).__name__}.sample(0.0) returned {sample!r}; expected "
-                f"a pair (p_d, v_d), {r.m} values each",
-                field="path",
-            )
-        pd0, vd0 = (np.asarray(a, dtype=float) for a in sample)
+        pd0, vd0 = (np.asarray(a, dtype=float) for a in sampled(self.path, 0.0, r.m))
         if pd0.ndim != 1 or pd0.shape != vd0.shape or pd0.shape[0] != r.m:
             raise DimensionError(
                 f"path: has {pd0.shape[0] if pd0.ndim == 1 else pd0.shape} coordinates (its "
@@ -341,51 +338,3 @@ def _bound_guard(guard: LimitGuard, robot: Robot, dt: float) -> LimitGuard:
             field="resolver.joint_limits.horizon",
         )
     return guard
-
-
-def gain_matrix(value, n: int, what: str, field: str | None = None, name: str = "") -> np.ndarray:
-    r"""A gain of eq. (23) or (7) as an ``n`` x ``n`` matrix: finite, symmetric, positive
-    semi-definite.
-
-    ``value`` is a scalar, ``n`` diagonal values or a full matrix.  A gain
-    with a negative eigenvalue drives its error up instead of down (``K``),
-    or injects negative damping into the base (``g_b``): refused.  ``what``
-    says what it is in a message, ``name`` (``"gains K: "``) begins it.
-
-    Raises:
-        DimensionError: Another shape.
-        SimulationError: Not numbers, not finite, not symmetric, or a negative eigenvalue.
-    """
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise SimulationError(
-            f"{name}expected numbers ({what}), got {value!r}", field=field
-        ) from None
-    if a.ndim == 0:
-        M = np.eye(n) * float(a)
-    elif a.shape == (n,):
-        M = np.diag(a)
-    elif a.shape == (n, n):
-        M = a
-    else:
-        raise DimensionError(
-            f"{name}expected a scalar, {n} diagonal values or a {n}x{n} matrix, "
-            f"got shape {a.shape}",
-            field=field,
-        )
-    if not np.isfinite(M).all():
-        raise SimulationError(f"{name}expected finite numbers ({what}), got {value!r}", field=field)
-    scale = max(1.0, float(np.abs(M).max()))
-    if not np.allclose(M, M.T, rtol=0.0, atol=1e-12 * scale):
-        raise SimulationError(
-            f"{name}expected a symmetric matrix ({what}), got {value!r}", field=field
-        )
-    eig = np.linalg.eigvalsh(M)
-    if eig.min() < -1e-12 * scale:
-        raise SimulationError(
-            f"{name}expected a positive semi-definite {what} (eigenvalues >= 0), got eigenvalues "
-            f"{[float(f'{e:.4g}') for e in eig]}",
-            field=field,
-        )
-    return M

@@ -37,7 +37,7 @@ from .convergence import (
 from .exceptions import TrepPinError
 from .experiment import Experiment
 from .folders import OutputFolder
-from .metrics import summarize
+from .metrics import resolve_metrics, summarize
 from .outputs import run_folder, write_csv, write_summary
 from .recipe import Recipe, build_experiment, load_recipe
 from .recording_process import RecordingProcess, forked_writer
@@ -153,12 +153,12 @@ def simulate_recipe(
             the error its :attr:`RecipeRun.error`) instead of being raised.
 
     Raises:
-        TrepPinError: The recipe does not build.
-        Exception: An error in the loop (a resolver's bug), with what was
-            recorded as ``exc.trajectory`` (:func:`~trep_pin.run.simulate`), unless
-            ``keep_failed``.
+        TrepPinError: The recipe does not build, or a metric's name is taken.
+        Exception: An error in the loop (a resolver's bug), with what was recorded
+            as ``exc.trajectory`` (:func:`~trep_pin.run.simulate`), unless ``keep_failed``.
     """
     exp = build_experiment(recipe) if experiment is None else experiment
+    resolve_metrics(exp.metrics)  # a name the summary cannot hold: refused before the run
     try:
         tr = simulate(exp, progress=progress)
     except Exception as exc:

@@ -81,8 +81,8 @@ def fast_index(idx):
 
 def symmetric_matrix(value, k: int, what: str, field: str | None = None) -> np.ndarray:
     """Scalar, length-k diagonal or k x k symmetric matrix -> k x k array (errors name
-    ``field``)."""
-    a = np.asarray(value, dtype=float)
+    ``field``); a new array, never the caller's."""
+    a = np.array(value, dtype=float)
     if a.ndim == 0:
         a = np.eye(k) * float(a)
     elif a.ndim == 1:

@@ -33,6 +33,7 @@ __all__ = [
     "metric_function",
     "name_taken",
     "register_metric",
+    "resolve_metrics",
     "rms",
     "sign_changes",
     "summarize",
@@ -208,13 +209,44 @@ def metric_function(spec, base_dir: Path | None = None) -> tuple[str, Metric]:
     return name, function
 
 
+def resolve_metrics(metrics: Iterable) -> tuple[tuple[str, Metric], ...]:
+    """``(name, function)`` of each metric (a registered name, an import path, a function
+    or a ``(name, function)`` pair), checked as a recipe's are: a name that is a string,
+    not a figure or key of the summary (:func:`name_taken`), and not twice (two lambdas
+    are both ``'<lambda>'``: name them with a pair).
+
+    Raises:
+        MetricError: An unknown metric, a pair that is not ``(str, callable)``, a name
+            taken or given twice.
+    """
+    out, seen = [], set()
+    for spec in metrics:
+        if isinstance(spec, tuple):
+            if not (len(spec) == 2 and isinstance(spec[0], str) and callable(spec[1])):
+                raise MetricError(f"metric {spec!r}: expected a pair (name, function)")
+            name, function = spec
+        else:
+            name, function = metric_function(spec)
+        if not name.strip():
+            raise MetricError(f"metric {spec!r}: its name is blank")
+        if why := name_taken(name):
+            raise MetricError(f"metric name {why}")
+        if name in seen:
+            raise MetricError(
+                f"metric {name!r} given twice (a summary holds one value per name; give "
+                "each function its own name with a pair (name, function))"
+            )
+        seen.add(name)
+        out.append((name, function))
+    return tuple(out)
+
+
 def _extra(tr: Trajectory, metrics: Iterable) -> dict[str, float]:
     """The metrics' values; a metric that raises or returns no number gives nan, with a
     warning that names it (the run's other figures are kept)."""
     out = {}
     shown = tr.read_only() if hasattr(tr, "read_only") else tr  # its rows are the run's
-    for spec in metrics:
-        name, function = spec if isinstance(spec, tuple) else metric_function(spec)
+    for name, function in resolve_metrics(metrics):
         if tr.count == 0:
             out[name] = _NAN
             continue
@@ -256,6 +288,10 @@ def summarize(tr: Trajectory, metrics: Iterable = ()) -> Summary:
         tr: The trajectory.
         metrics: Metrics of one's own to add (``Summary.extra``): registered
             names, import paths, functions, or ``(name, function)`` pairs.
+
+    Raises:
+        MetricError: A metric that cannot be resolved, or whose name is taken
+            (:func:`resolve_metrics`).
     """
     extra = _extra(tr, metrics)
     if tr.count == 0:  # no row: no figure, not even a count of sign changes

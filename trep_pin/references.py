@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from .exceptions import DimensionError, SimulationError
-from .paths import Reference, ReferencePath
+from .paths import Reference, ReferencePath, sampled
 
 __all__ = ["checked_rows", "chunk_times", "many_rows", "references"]
 
@@ -118,7 +118,7 @@ def _batched(
         try:
             for i in range(start, min(start + size, steps)):
                 t = i * dt
-                ref = Reference(t, *(path.reference(t) if oriented else path.sample(t)))
+                ref = Reference(t, *(_referenced(path, t) if oriented else sampled(path, t, m)))
                 if m is not None:
                     rows = ([ref.p_d], [ref.v_d], [ref.R_d]) if oriented else ([ref.p_d], [ref.v_d])
                     p, v, *_ = checked_rows(path, np.array([t]), rows, m)
@@ -128,3 +128,15 @@ def _batched(
             yield from batch
             raise
         yield from batch
+
+
+def _referenced(path, t: float) -> tuple:
+    """``path.reference(t)``, checked to be ``(p_d, v_d, R_d)``."""
+    got = path.reference(t)
+    if not (isinstance(got, (tuple, list)) and len(got) == 3):
+        raise DimensionError(
+            f"path: {type(path).__name__}.reference({t:g}) returned {got!r}; expected "
+            "(p_d, v_d, R_d)",
+            field="path",
+        )
+    return got

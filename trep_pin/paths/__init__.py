@@ -19,6 +19,7 @@ from .base import (
     ReferencePath,
     check_timing,
     sample_many,
+    sampled,
     time_law,
     time_law_many,
 )
@@ -47,6 +48,7 @@ __all__ = [
     "check_timing",
     "rotation_from_rpy",
     "sample_many",
+    "sampled",
     "time_law",
     "time_law_many",
 ]

@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..exceptions import TrepPinError
+from ..exceptions import DimensionError, TrepPinError
 
 __all__ = [
     "TIMINGS",
@@ -17,6 +17,7 @@ __all__ = [
     "ReferencePath",
     "check_timing",
     "sample_many",
+    "sampled",
     "time_law",
     "time_law_many",
 ]
@@ -78,8 +79,26 @@ def sample_many(path, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     many = getattr(path, "sample_many", None)
     if many is not None:
         return many(t)
-    rows = [path.sample(float(ti)) for ti in np.asarray(t, dtype=float)]
+    rows = [sampled(path, float(ti)) for ti in np.asarray(t, dtype=float)]
     return np.array([p for p, _ in rows]), np.array([v for _, v in rows])
+
+
+def sampled(path, t: float, m: int | None = None) -> tuple:
+    """``path.sample(t)``, checked to be a pair ``(p_d, v_d)`` (of ``m`` values each, the
+    message says; a path that returns ``p_d`` alone would have its coordinates unpacked
+    as the pair).
+
+    Raises:
+        DimensionError: Not a pair.
+    """
+    got = path.sample(t)
+    if not (isinstance(got, (tuple, list)) and len(got) == 2):
+        raise DimensionError(
+            f"path: {type(path).__name__}.sample({t:g}) returned {got!r}; expected a pair "
+            f"(p_d, v_d), {'one value per task coordinate' if m is None else f'{m} values'} each",
+            field="path",
+        )
+    return got
 
 
 class ReferencePath(ABC):
@@ -96,7 +115,7 @@ class ReferencePath(ABC):
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """:meth:`sample` and the desired world rotation (``None``: no orientation axes)."""
-        pd, vd = self.sample(t)
+        pd, vd = sampled(self, t)
         return pd, vd, None
 
     def sample_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

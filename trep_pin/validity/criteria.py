@@ -6,6 +6,7 @@ import math
 from dataclasses import asdict, dataclass, field
 
 from ..exceptions import TrepPinError
+from ..settings import is_real
 
 
 @dataclass(frozen=True)
@@ -34,10 +35,10 @@ class ValidityCriteria:
     def __post_init__(self):
         for key in ("tracking_error", "orientation_error", "tracking_time", "limit_band"):
             value = getattr(self, key)
-            if not (isinstance(value, (int, float)) and value > 0 and math.isfinite(value)):
+            if not (is_real(value) and value > 0 and math.isfinite(value)):
                 raise TrepPinError(f"validity {key}: expected a finite number > 0, got {value!r}")
         f = self.saturation_fraction
-        if not (isinstance(f, (int, float)) and 0.0 <= f < 1.0):
+        if not (is_real(f) and 0.0 <= f < 1.0):
             raise TrepPinError(f"validity saturation_fraction: expected 0 <= f < 1, got {f!r}")
 
 
