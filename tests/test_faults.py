@@ -305,6 +305,57 @@ def test_a_signal_that_python_dropped_still_gives_the_signals_exit_status(
     assert "SIGTERM came where it could not stop the command" in capsys.readouterr().err
 
 
+def test_a_signal_a_library_swallows_while_the_recipes_are_built_starts_no_run(
+    tmp_path, monkeypatch, capsys
+):
+    """trimesh (imported by yourdfpy while a recipe is built) guards its optional imports
+    with ``except BaseException``: a Ctrl-C in them was swallowed and every run of the
+    command ran to its end. A signal received while the recipes are built stops the
+    command before the first run, wherever it was swallowed."""
+    import trep_pin.job as job_module
+
+    build = job_module.build_experiment
+
+    def swallowing(recipe):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        except BaseException:  # as trimesh's optional imports do
+            pass
+        return build(recipe)
+
+    monkeypatch.setattr(job_module, "build_experiment", swallowing)
+    out = tmp_path / "runs"
+    paths = [str(recipe(tmp_path, name)) for name in ("a", "b")]
+    assert main(["run", *paths, "--out", str(out), "--no-recording"]) == 130
+    assert "trep-pin: interrupted" in capsys.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_an_import_held_delivers_the_signal_its_module_swallowed(tmp_path, monkeypatch):
+    """:func:`trep_pin.signals.import_held`: the module is imported whole, the Ctrl-C that
+    came during its import (which it swallowed) is raised after it."""
+    from trep_pin.signals import Stop, import_held
+
+    (tmp_path / "greedy_module.py").write_text(
+        "import os, signal, time\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    time.sleep(1.0)\n"
+        "except BaseException:\n"
+        "    pass\n"
+        "LOADED = True\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "greedy_module", raising=False)
+    t0 = time.perf_counter()
+    with stop_signals(), pytest.raises(Stop):
+        import_held("greedy_module")
+    assert time.perf_counter() - t0 >= 0.95  # held: not raised in its sleep, which ran whole
+    assert sys.modules["greedy_module"].LOADED
+    assert import_held("greedy_module") is sys.modules["greedy_module"]
+
+
 def test_sigkill_during_the_simulation_leaves_the_earlier_run(tmp_path):
     folder, before = old_run(tmp_path)
     path = recipe(tmp_path, "a", step=10, signals=["SIGKILL"])

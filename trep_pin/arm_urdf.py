@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 from . import packages
 from .exceptions import ModelError, MountError
+from .signals import import_held
 from .urdf_checks import check_inertials, check_tree
 
 if TYPE_CHECKING:  # yourdfpy is imported where it is used: it takes 0.6 s (trimesh)
@@ -56,7 +57,7 @@ def _arm_file(arm_urdf: str | Path) -> Path:
 
 def _parse(path: Path) -> tuple[yourdfpy.URDF, ET.Element]:
     """The URDF as yourdfpy loads it, and its XML root."""
-    import yourdfpy
+    yourdfpy = import_held("yourdfpy")  # a Ctrl-C in its 0.6 s import: not swallowed
 
     if path.is_dir():
         raise MountError("urdf", f"{path} is a folder; expected a URDF file")

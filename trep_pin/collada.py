@@ -48,6 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .signals import import_held
+
 __all__ = [
     "UNREAD_UP_AXIS",
     "convert",
@@ -153,8 +155,8 @@ def read_collada(path: str | Path):
     Returns:
         A :class:`trimesh.Scene` of the meshes (no transforms: they are baked in).
     """
+    trimesh = import_held("trimesh")  # a Ctrl-C in its import: not swallowed
     import collada  # pycollada, a dependency of trimesh[easy] (yourdfpy): imported on use
-    import trimesh
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PendingDeprecationWarning)  # pycollada's numpy.matrix

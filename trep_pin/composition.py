@@ -72,6 +72,7 @@ from lxml import etree
 
 from .arm_urdf import load_arm, rename_clashes, root_link
 from .meshes import keep_found_meshes
+from .signals import import_held
 
 if TYPE_CHECKING:  # yourdfpy is imported where it is used: it takes 0.6 s (trimesh)
     import yourdfpy
@@ -217,7 +218,7 @@ def _transform(xyz: np.ndarray, rpy: np.ndarray | None = None) -> np.ndarray:
 
 def _base_links(base: Mount, links: list[str]) -> list[yourdfpy.Link]:
     """``world``, the massless links between the base joints, and ``base`` (with its plate)."""
-    import yourdfpy
+    yourdfpy = import_held("yourdfpy")
 
     base_links = [yourdfpy.Link(name=WORLD)] + [yourdfpy.Link(name=n) for n in links]
     visuals = []
@@ -248,7 +249,7 @@ def _base_joints(
     base: Mount, order: list[str], links: list[str], arm_root: str
 ) -> list[yourdfpy.Joint]:
     """The compliant joints, chained in ``order`` through ``links``, and ``base_mount``."""
-    import yourdfpy
+    yourdfpy = import_held("yourdfpy")
 
     base_joints = []
     parents = [WORLD, *links]
@@ -292,7 +293,7 @@ def compose(arm_urdf: str | Path, base: Mount) -> Composition:
         UserWarning: Mesh files that cannot be found (left out), arm names
             that had to be renamed.
     """
-    import yourdfpy
+    yourdfpy = import_held("yourdfpy")  # a Ctrl-C in its 0.6 s import: not swallowed
 
     arm, path = load_arm(arm_urdf)
     order = [a for a in MOUNT_AXES if a in base.axes]

@@ -42,7 +42,7 @@ from .outputs import run_folder, write_csv, write_summary
 from .recipe import Recipe, build_experiment, load_recipe
 from .recording_process import RecordingProcess, forked_writer
 from .run import simulate
-from .signals import deferred, interrupted_by, last_signal
+from .signals import Stop, deferred, interrupted_by, last_signal, received
 from .trajectory import Status, Trajectory
 from .validity import RunWarning, criteria_dict
 
@@ -109,13 +109,16 @@ def build_recipes(paths: Sequence[Path | str]) -> list[tuple[Recipe, Experiment]
     """Every recipe loaded and built, before any runs: what is validated is what is run.
 
     Raises:
-        TrepPinError: A recipe does not load or build, or two have one name
-            (their run folders would clash).
+        TrepPinError: A recipe does not load or build, or two have one name (their
+            folders would clash).
+        Stop: A stop signal came while they were built (one a library swallowed).
     """
-    built = []
+    built, signals_before = [], len(received())
     for path in paths:
         recipe = load_recipe(path)
         built.append((recipe, build_experiment(recipe)))
+    if len(received()) > signals_before:  # a stop signal a library's code swallowed
+        raise Stop(received()[signals_before])
     names = [recipe.name for recipe, _ in built]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -391,10 +394,8 @@ def write_run_files(
                 write_recording(path, tr, exp, recipe.text, **options)
             elif log:  # what Rerun printed in the child, held as it would be here
                 os.write(2, log.encode("utf-8", "replace"))
-    summary["wall_time_s"] = time.perf_counter() - t_start
-    summary["realtime_factor"] = (
-        summary["t_end"] / summary["wall_time_s"] if summary["wall_time_s"] else None
-    )
+    wall = summary["wall_time_s"] = time.perf_counter() - t_start
+    summary["realtime_factor"] = summary["t_end"] / wall if wall else None
     with folder.writing("summary.json") as path:
         write_summary(path, summary)
     return summary

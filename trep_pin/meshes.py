@@ -21,13 +21,14 @@ from pathlib import Path
 
 from . import collada, packages
 from .exceptions import ModelError
+from .signals import import_held
 
 __all__ = ["keep_found_meshes", "missing_meshes", "resolve_mesh", "warn_missing_meshes"]
 
 
 def resolve_mesh(filename: str, urdf_dir: Path) -> Path | None:
     """The mesh file a URDF names, found as yourdfpy finds it, or None."""
-    import yourdfpy  # imported where it is used: it takes 0.6 s (trimesh)
+    yourdfpy = import_held("yourdfpy")  # imported where it is used: 0.6 s (trimesh)
 
     if filename.startswith("file://"):
         filename = filename[len("file://") :]

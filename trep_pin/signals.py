@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from importlib import import_module
 
 __all__ = [
     "STOP_SIGNALS",
@@ -35,6 +37,7 @@ __all__ = [
     "exit_status",
     "held",
     "holding",
+    "import_held",
     "interruptible",
     "interrupted_by",
     "last_signal",
@@ -247,3 +250,19 @@ def interruptible() -> Iterator[None]:
         yield
     finally:
         _open.pop()
+
+
+def import_held(name: str):
+    """``import name``, the stop signals held until it is imported, then delivered.
+
+    Some libraries guard their optional imports with ``except BaseException``
+    (trimesh, which yourdfpy imports, in 46 places): a Ctrl-C in the half second
+    they take to import was swallowed there, and the command ran every run to its
+    end.  Held, it stops the command once the import is done.
+    """
+    module = sys.modules.get(name)
+    if module is not None:
+        return module
+    with deferred(f"{name}'s imports"):
+        module = import_module(name)
+    return module
