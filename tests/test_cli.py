@@ -93,10 +93,18 @@ def test_rerun_replaces_the_old_folder_and_refuses_foreign_folders(tmp_path, cap
     recipe = short_recipe(tmp_path, "again", duration=0.05)
     out = tmp_path / "runs"
     assert main(["run", str(recipe), "--out", str(out), "--no-recording"]) == 0
-    (out / "again" / "stale.txt").write_text("old")
     assert main(["run", str(recipe), "--out", str(out), "--no-recording"]) == 0
-    assert not (out / "again" / "stale.txt").exists()
     assert "replaced the earlier run" in capsys.readouterr().out
+    # what the run did not write in its folder is not deleted with it: refused, named
+    (out / "again" / "notes.txt").write_text("mine")
+    (out / "again" / "preview-again").mkdir()
+    assert main(["run", str(recipe), "--out", str(out), "--no-recording"]) == 2
+    err = capsys.readouterr().err
+    assert "holds what trep-pin run did not write (notes.txt, preview-again)" in err
+    assert (out / "again" / "notes.txt").read_text() == "mine"
+    (out / "again" / "notes.txt").unlink()
+    (out / "again" / "preview-again").rmdir()
+    assert main(["run", str(recipe), "--out", str(out), "--no-recording"]) == 0
     foreign = tmp_path / "mine" / "again"
     foreign.mkdir(parents=True)
     (foreign / "notes.txt").write_text("keep me")

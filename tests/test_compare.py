@@ -307,7 +307,7 @@ def test_resolver_specs():
     assert "mode='constant'" in repr(exp.resolver) and "b_b=-5000.0" in repr(exp.resolver)
     for bad, message in (
         ("pinv,", "empty entry"),
-        ("pinv_sc:mode", "unknown resolver|cannot import"),
+        ("pinv_sc:mode", "parameter 'mode' has no value; expected NAME or NAME:KEY=VALUE"),
         ("pinv_sc:=3", "parameter '=3'"),
         ("mode=damped", "expected NAME or NAME:KEY=VALUE"),
         ("pinv_sc:lam=1e-5;lam=2e-5", "parameter lam given twice; keep one"),  # was: the last
@@ -325,13 +325,17 @@ def test_output_folder(tmp_path):
     assert (foreign / "notes.txt").read_text() == "mine"
     new = tmp_path / "new"
     with compare_folder(new) as folder:
-        folder.path("old.png").write_text("")
+        folder.path("compare.png").write_text("")
         assert not new.exists()  # nothing in place until the folder is complete
         assert folder.commit() is False
-    assert sorted(p.name for p in new.iterdir()) == [MARKER, "old.png"]
-    with compare_folder(new) as folder:
+    assert sorted(p.name for p in new.iterdir()) == [MARKER, "compare.png"]
+    with compare_folder(new) as folder:  # replaced whole: the earlier figure goes
         assert folder.commit() is True
     assert [p.name for p in new.iterdir()] == [MARKER]
+    (new / "notes.txt").write_text("mine")  # what compare did not write: refused, kept
+    with pytest.raises(TrepPinError, match=r"holds what trep-pin compare did not write \(notes"):
+        compare_folder(new).__enter__()
+    assert (new / "notes.txt").read_text() == "mine"
 
 
 def test_table_has_a_run_column_only_when_needed():

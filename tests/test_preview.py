@@ -119,6 +119,39 @@ def test_a_narrowed_joint_limit_is_warned_with_its_joint_and_time(tmp_path):
     assert pv.figures()["min_margin"]["joint3"] < 0
 
 
+def test_a_joint_within_the_limit_band_is_warned_as_the_run_would(tmp_path):
+    """trep_r_qp's rollout holds joint 2 0.5 mrad from its -150 deg limit, inside the 1 mrad
+    band where the run counts it at the limit (joint_limit, 0.39 s): the preview showed a
+    0.0 deg margin and no warning. A joint that stays outside the band is not warned."""
+    pv = preview(build_experiment(load_recipe(ROOT / "recipes" / "trep_r_qp.yaml")))
+    (w,) = [w for w in pv.warnings if w.code == "joint_limit"]
+    band = pv.experiment.validity.limit_band
+    near = pv.margin[:, 1] <= band
+    assert pv.margin.min() >= 0 and near.any() and not (pv.margin[:, [0, 2]] <= band).any()
+    i = int(np.flatnonzero(near)[0])
+    assert w.message.startswith("joint2 comes within 0.057 deg of its lower limit -150.0 deg")
+    assert f"at t = {pv.path.t[i]:.2f} s" in w.message
+    wide = _recipe(tmp_path, "trep_r_qp", validity={"limit_band": 1e-4})
+    pv = preview(build_experiment(load_recipe(wide)))
+    assert [w for w in pv.warnings if w.code == "joint_limit"] == []
+
+
+def test_a_resolver_that_raises_in_the_rollout_is_a_recipe_error_with_its_time(tmp_path, capsys):
+    (tmp_path / "buggy.py").write_text(
+        "from trep_pin.resolvers import Pinv\n"
+        "class Buggy(Pinv):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t > 0.5:\n"
+        "            raise ZeroDivisionError('oops')\n"
+        "        return super().solve(kin, v_ref, ref)\n"
+    )
+    path = _recipe(tmp_path, "trep_r_pinv", resolver={"name": "buggy.py:Buggy"})
+    assert main(["preview", str(path), "--out", str(tmp_path / "p"), "--no-recording"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"trep-pin: error: {path}: resolver.name: in the rollout: ")
+    assert "Buggy.solve() raised ZeroDivisionError at t = 0.501 s: oops" in err
+
+
 def test_a_path_out_of_reach_warns_of_the_singularity_and_the_tracking(tmp_path):
     # a line to 0.33 m from the base, beyond TREP-R's 0.3 m of links (inside the 0.35 m
     # bound the recipe check refuses beyond): the arm stretches out

@@ -114,8 +114,7 @@ def build_recipes(paths: Sequence[Path | str]) -> list[tuple[Recipe, Experiment]
         Stop: A stop signal came while they were built (one a library swallowed).
     """
     built, signals_before = [], len(received())
-    for path in paths:
-        recipe = load_recipe(path)
+    for recipe in map(load_recipe, paths):
         built.append((recipe, build_experiment(recipe)))
     if len(received()) > signals_before:  # a stop signal a library's code swallowed
         raise Stop(received()[signals_before])

@@ -27,7 +27,7 @@ def run_folder(path: Path) -> OutputFolder:
     files go to ``<name>.incomplete`` and replace an earlier run in one
     rename; a non-empty folder no run wrote is refused.
     """
-    return OutputFolder(path, MARKER)
+    return OutputFolder(path, MARKER, files=RUN_FILES)
 
 
 def csv_columns(tr: Trajectory) -> list[tuple[str, np.ndarray]]:

@@ -49,7 +49,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .equilibrium import EquilibriumTracker
-from .exceptions import TrepPinError
+from .exceptions import ResolverError, TrepPinError
 from .experiment import Experiment
 from .paths import Reference
 from .resolvers.command import solve_step
@@ -136,7 +136,7 @@ def rollout(experiment: Experiment) -> RolloutResult:
 
     Raises:
         ResolverError, DimensionError: The resolver returned something that is not a
-            command (:func:`~trep_pin.resolvers.solve_step`).
+            command (:func:`~trep_pin.resolvers.solve_step`), or raised (at which time).
     """
     exp = experiment
     robot, path, resolver = exp.robot, exp.path, exp.resolver
@@ -163,7 +163,15 @@ def rollout(experiment: Experiment) -> RolloutResult:
         E[i] = e
         if i == steps:
             break
-        dq, _ = solve_step(resolver, kin, ref.v_d + exp.K @ e, ref, n)
+        try:
+            dq, _ = solve_step(resolver, kin, ref.v_d + exp.K @ e, ref, n)
+        except TrepPinError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the resolver's own code: said where
+            raise ResolverError(
+                f"{type(resolver).__name__}.solve() raised {type(exc).__name__} at "
+                f"t = {t[i]:.3f} s: {exc}"
+            ) from exc
         if not np.isfinite(dq).all():  # the run would stop here too
             steps, non_finite_at = i, float(t[i])
             break

@@ -9,6 +9,9 @@ from pathlib import Path
 
 from .options import add_out, add_recipes
 
+#: What a preview folder holds besides its marker.
+FILES = frozenset({"preview.json", "preview.png", "recording.rrd"})
+
 
 def add_subcommand(subparsers) -> None:
     """Add ``preview`` to an argparse sub-parsers object (``func=cmd_preview``)."""
@@ -50,7 +53,10 @@ def cmd_preview(args: argparse.Namespace) -> int:
         except (ResolverError, DimensionError) as exc:  # its solve() returned no command
             raise RecipeError(recipe.source, "resolver.name", f"in the rollout: {exc}") from None
         elapsed = time.perf_counter() - t0
-        with OutputFolder(Path(args.out) / f"preview-{recipe.name}", PREVIEW_MARKER) as folder:
+        folder = OutputFolder(
+            Path(args.out) / f"preview-{recipe.name}", PREVIEW_MARKER, files=FILES
+        )
+        with folder:
             with folder.writing("preview.json") as path:
                 write_preview_json(path, pv, recipe.source)
             with folder.writing("preview.png") as path:

@@ -16,7 +16,7 @@ from ..recipe import Recipe
 from ..signals import Deferred, deferred
 from .labels import run_labels
 from .specs import build_compared
-from .writers import write_files
+from .writers import FILES, write_files
 
 #: Marker file of a folder written by a compare.
 MARKER = COMPARE_MARKER
@@ -54,7 +54,7 @@ def compare_folder(path: Path) -> OutputFolder:
     is replaced once the new one is complete; any other non-empty folder, a
     run folder included, is refused (see :class:`~trep_pin.folders.OutputFolder`).
     """
-    return OutputFolder(path, MARKER)
+    return OutputFolder(path, MARKER, files=FILES)
 
 
 def default_out_dir(recipes: Sequence[Recipe]) -> Path:

@@ -15,7 +15,7 @@ import yaml
 from ..exceptions import RecipeError, TrepPinError
 from ..experiment import Experiment
 from ..recipe import Recipe, build_experiment, load_yaml
-from ..resolvers import resolver_class
+from ..resolvers import available_resolvers, resolver_class
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,11 @@ def _parse_entry(item: str) -> ResolverSpec:
     params = None
     if eq < 0:
         name = item.rstrip(":")
+        head, colon, rest = name.partition(":")
+        if colon and head.strip() in available_resolvers():  # 'pinv_sc:lam', no '=': no import
+            raise TrepPinError(
+                f"--resolvers: {item!r}: parameter {rest.strip()!r} has no value; {usage}"
+            )
     else:
         colon = item.rfind(":", 0, eq)
         if colon < 0:

@@ -128,6 +128,10 @@ class OutputFolder:
             first into the new folder.
         legacy: Names that a folder written before markers existed may hold
             (it is then taken as one of this kind).
+        files: The names a folder of this kind holds (its files and folders); an
+            earlier one that holds anything else (a note, a folder another
+            command wrote into it) is refused, not deleted with it.  None: not
+            checked.
 
     Attributes:
         target: The folder (absolute).
@@ -136,8 +140,15 @@ class OutputFolder:
         notes: What was cleaned up on entry (also given as warnings).
     """
 
-    def __init__(self, target: Path | str, marker: str, legacy: frozenset[str] = frozenset()):
+    def __init__(
+        self,
+        target: Path | str,
+        marker: str,
+        legacy: frozenset[str] = frozenset(),
+        files: frozenset[str] | None = None,
+    ):
         self.given = Path(target)
+        self.files = None if files is None else frozenset(files) | {marker}
         self.target = check_target(target)
         self.marker = marker
         self.owner = _OWNERS.get(marker, "trep-pin")
@@ -249,6 +260,17 @@ class OutputFolder:
                 given,
                 f"{given}: output folder exists, {what} and was not written by {self.owner}; "
                 "choose another one with --out",
+            )
+        foreign = [e for e in entries if e not in self.files] if self.files is not None else []
+        if foreign:
+            shown = ", ".join(foreign[:5]) + (
+                f" and {len(foreign) - 5} more" if foreign[5:] else ""
+            )
+            raise FolderError(
+                given,
+                f"{given}: the earlier {self.kind} there holds what {self.owner} did not write "
+                f"({shown}), which replacing it would delete; move that out, or choose another "
+                "folder with --out",
             )
         return True
 

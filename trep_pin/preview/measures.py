@@ -251,8 +251,24 @@ def _joint_value(robot, j: int, value: float) -> str:
 
 def _limit_warnings(p: Preview) -> list[PreviewWarning]:
     robot, r, out = p.experiment.robot, p.path, []
+    band = p.experiment.validity.limit_band
     for j, name in enumerate(robot.arm_joints):
         beyond = np.flatnonzero(p.margin[:, j] < 0.0)
+        near = np.flatnonzero(p.margin[:, j] <= band)
+        if near.size and not beyond.size:  # within the band a run counts as at the limit
+            i = near[0]
+            upper = robot.q_max[j] - r.q[i, j] <= r.q[i, j] - robot.q_min[j]
+            limit = robot.q_max[j] if upper else robot.q_min[j]
+            out.append(
+                PreviewWarning(
+                    "joint_limit",
+                    f"{name} comes within {robot.show_value(name, band, 3)} of its "
+                    f"{'upper' if upper else 'lower'} limit {_joint_value(robot, j, limit)} at "
+                    f"t = {r.t[i]:.2f} s (validity.limit_band), for "
+                    f"{near.size * p.experiment.simulator.control_period:.3g} s: a run there "
+                    "warns joint_limit",
+                )
+            )
         if not beyond.size:
             continue
         i = beyond[0]

@@ -63,7 +63,8 @@ def make_report(
         if not path.is_file():
             raise TrepPinError(f"{path}: recipe of the report not found")
     built = dict(zip(paths, build_recipes(list(paths.values()))))  # all, before any run
-    with OutputFolder(out_dir, REPORT_MARKER, legacy=REPORT_FILES) as folder:
+    folder = OutputFolder(out_dir, REPORT_MARKER, REPORT_FILES, REPORT_FILES | {"runs"})
+    with folder:
         _make_report(folder, built, progress, check_convergence)
         with deferred("the report's files"):
             folder.commit()

@@ -97,7 +97,7 @@ def output_folder(out: Path | None, name: str) -> OutputFolder:
     from ..folders import SINGULARITIES_MARKER, OutputFolder
 
     out = Path(out) if out is not None else Path("runs") / f"singularities-{name}"
-    return OutputFolder(out, SINGULARITIES_MARKER, legacy=FILES)
+    return OutputFolder(out, SINGULARITIES_MARKER, legacy=FILES, files=FILES)
 
 
 def write_files(folder: OutputFolder, writers: dict[str, Callable[[Path], None]]) -> bool:
