@@ -71,6 +71,17 @@ def test_explicit_stiffness_wins_over_urdf():
     np.testing.assert_array_equal(robot.D_b, [[0.33]])  # still from <compliance>
 
 
+def test_the_stiffness_given_is_copied_not_frozen_in_the_caller_s_hands():
+    """A stiffness study edits one array between robots: Robot.from_urdf(stiffness=S) made
+    the caller's S read-only ('assignment destination is read-only' at the next edit)."""
+    S = np.array([[100.0]])
+    robots = []
+    for k in (100.0, 200.0):
+        S[0, 0] = k
+        robots.append(make_trep_r(stiffness=S))
+    assert S.flags.writeable and [r.K_b[0, 0] for r in robots] == [100.0, 200.0]
+
+
 def test_joint_limits_from_urdf(trep_r):
     np.testing.assert_allclose(trep_r.q_min, [-4.363, -2.618, -2.618])  # -250, -150, -150 deg
     np.testing.assert_allclose(trep_r.q_max, [4.363, 2.618, 2.618])
