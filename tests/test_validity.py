@@ -402,6 +402,33 @@ def test_base_unresolved_at_the_start_of_a_base_whose_inertia_moves_with_the_arm
     assert codes(tr) == ["base_unresolved"]
     tr.q[0] = stretched
     assert codes(tr) == []
+    # folded later on (at 1.2 s of 2): unresolved from there, though resolved at the start
+    # (a run whose arm folded on the way was clean, its first row the only one checked)
+    tr.q[1200:] = folded
+    (w,) = assess(tr)
+    assert w.code == "base_unresolved" and w.figures["from_t"] == pytest.approx(1.2, abs=0.04)
+    assert w.figures["share_of_rows"] == pytest.approx(0.4, abs=0.03)
+    assert "from t = 1.2" in w.message
+
+
+def test_a_base_past_its_joint_range_is_at_a_joint_limit(robot):
+    """A base's range is the beam's: TREP-R's base_x swung to 81 mm against its +-50 mm in
+    a clean run whose max_deflection was raised to 0.2 m. The last row of a diverged run
+    is its divergence (said by its status), not counted."""
+    tr = quiet(robot)
+    assert robot.xi_max[0] == pytest.approx(0.05)
+    tr.xi[:, 0] = 0.05  # on the range's edge: allowed
+    assert codes(tr) == []
+    tr.xi[100:600, 0] = -0.081
+    (w,) = assess(tr)
+    assert w.code == "joint_limit" and w.figures["seconds"] == {}
+    assert w.figures["base_seconds"] == {"base_x": pytest.approx(0.5)}
+    assert w.figures["base_max_past_range"] == {"base_x": pytest.approx(0.031)}
+    assert w.message == "base past its joint range: base_x 0.5 s (up to 31.0 mm past it)"
+    tr.xi[:, 0] = 0.0
+    tr.xi[-1, 0] = 0.0501
+    tr.status = Status.DIVERGED
+    assert codes(tr) == []
 
 
 # -------------------------------------------------------------- the pieces

@@ -15,8 +15,8 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        the run no longer follows its path
 ``joint_limit``        a joint was at a position limit (within
                        ``limit_band``, or pressed into its end stop): the
-                       motion was the limit's, not the resolver's; seconds
-                       per joint
+                       motion was the limit's, not the resolver's; or a
+                       base joint was past its URDF range; seconds per joint
 ``command_saturated``  the command sent to a joint was at its velocity limit,
                        cut by the joint-limit guard, or on one of the
                        guard's bounds near a position limit whoever put it
@@ -33,10 +33,11 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        more than ``saturation_fraction`` of the steps, or
                        beyond it in any step (a servo that does not clip:
                        ``saturate_torque: false``); fraction per joint
-``base_unresolved``    the base's natural frequency (arm held, at the
-                       start; the spring's and gravity's stiffness) is above the Nyquist frequency of the
-                       control period: the controller cannot act on the
-                       mode, and the rows, one per period, alias it
+``base_unresolved``    the base's natural frequency (arm held; the spring's
+                       and gravity's stiffness), at the start or at rows
+                       spread over the run, is above the Nyquist frequency
+                       of the control period: the controller cannot act on
+                       the mode, and the rows, one per period, alias it
 ``not_converged``      the convergence check (:mod:`trep_pin.convergence`)
                        found a summary figure that moves with the
                        integration step beyond its tolerance, or a

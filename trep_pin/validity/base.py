@@ -9,11 +9,38 @@ import numpy as np
 from ..equilibrium import equilibrium_stiffness
 from .criteria import RunWarning
 
+#: Rows of a run at which :func:`recorded_base_unresolved` computes the base's mode.
+CHECKED_ROWS = 64
+
 
 def recorded_base_unresolved(tr, dt: float) -> list[RunWarning]:
-    """``base_unresolved`` of a recorded run, at its first row (:func:`base_unresolved`)."""
-    w = base_unresolved(tr.robot, tr.xi[0], tr.q[0], dt)
-    return [] if w is None else [w]
+    """``base_unresolved`` of a recorded run: at its first row and at :data:`CHECKED_ROWS`
+    rows spread over it (a base whose inertia moves with the arm's pose can take its mode
+    across the Nyquist frequency on the way: 225 Hz at the start, 326 Hz from 2.6 s on,
+    against 250 Hz, was a clean run); the first row where it is, and the share of the rows
+    checked (:func:`base_unresolved`)."""
+    rows = np.unique(np.linspace(0, tr.count - 1, CHECKED_ROWS).round().astype(int))
+    found = [(i, base_unresolved(tr.robot, tr.xi[i], tr.q[i], dt)) for i in rows.tolist()]
+    found = [(i, w) for i, w in found if w is not None]
+    if not found:
+        return []
+    i, w = found[0]
+    if i == 0 and len(found) == len(rows):
+        return [w]
+    f_max = max(x.figures["frequency_hz"] for _, x in found)
+    share = len(found) / len(rows)
+    t = float(tr.t[i])
+    return [
+        RunWarning(
+            "base_unresolved",
+            f"the base's natural frequency with the arm held is above the control rate's "
+            f"Nyquist frequency ({w.figures['nyquist_hz']:.4g} Hz) from t = {t:.3g} s, in "
+            f"{100 * share:.3g} % of the {len(rows)} rows checked (up to {f_max:.4g} Hz): the "
+            "controller cannot act on that mode there, and the deflection recorded once a "
+            "period aliases it",
+            {**w.figures, "frequency_hz": f_max, "from_t": t, "share_of_rows": share},
+        )
+    ]
 
 
 def base_unresolved(robot, xi, q, dt: float) -> RunWarning | None:

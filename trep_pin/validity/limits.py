@@ -10,7 +10,9 @@ from .criteria import per_joint as _per_joint
 
 
 def joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
-    """``joint_limit``: within the band of a finite limit, or pressed into the stop."""
+    """``joint_limit``: an arm joint within the band of a finite limit, or pressed into the
+    stop; a base joint past its range (the beam cannot deflect so far: a run whose
+    ``max_deflection`` is beyond the range lets it)."""
     robot = tr.robot
     q = tr.q
     lo, hi = robot.q_min, robot.q_max
@@ -20,21 +22,44 @@ def joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
     if contact is not None and contact.shape == at.shape:
         at |= contact
     seconds = at.sum(axis=0) * dt
-    if not seconds.any():
+    base_seconds, base_worst = _base_past_range(tr, dt)
+    if not (seconds.any() or base_seconds.any()):
         return []
     worst = float(np.nanmax(np.maximum(q - hi, lo - q)))
-    return [
-        RunWarning(
-            "joint_limit",
-            "at a joint position limit: "
-            + ", ".join(f"{j} {s:.3g} s" for j, s in zip(robot.arm_joints, seconds) if s)
-            + (f" (pressed {worst:.2g} past it, into the end stop)" if worst > 1e-6 else ""),
-            {
-                "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
-                "max_past_limit": max(worst, 0.0),
-            },
+    parts = [f"{j} {s:.3g} s" for j, s in zip(robot.arm_joints, seconds) if s]
+    message = "at a joint position limit: " + ", ".join(parts) if parts else ""
+    if worst > 1e-6 and parts:
+        message += f" (pressed {worst:.2g} past it, into the end stop)"
+    if base_seconds.any():
+        past = ", ".join(
+            f"{j} {s:.3g} s (up to {robot.show_value(j, w, 1)} past it)"
+            for j, s, w in zip(robot.base_joints, base_seconds, base_worst)
+            if s
         )
-    ]
+        message += ("; " if parts else "") + f"base past its joint range: {past}"
+    figures = {
+        "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
+        "max_past_limit": max(worst, 0.0),
+    }
+    if base_seconds.any():
+        figures["base_seconds"] = _per_joint(robot.base_joints, base_seconds, base_seconds > 0)
+        figures["base_max_past_range"] = _per_joint(robot.base_joints, base_worst, base_seconds > 0)
+    return [RunWarning("joint_limit", message, figures)]
+
+
+def _base_past_range(tr, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Seconds each base joint spent past its URDF range, and how far past at most; the
+    last row of a diverged run (its divergence, said by its status) left out."""
+    robot = tr.robot
+    rows = tr.count - 1 if tr.diverged else tr.count
+    xi = tr.xi[: max(rows, 0)]
+    lo, hi = robot.xi_min, robot.xi_max
+    tol = 1e-9 * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
+    with np.errstate(invalid="ignore"):
+        over = np.where(np.isfinite(xi), np.maximum(xi - hi, lo - xi), 0.0)
+    past = over > tol
+    worst = np.where(past, over, 0.0).max(axis=0) if xi.shape[0] else np.zeros(robot.k)
+    return past.sum(axis=0) * dt, worst
 
 
 def command_saturated(tr, c: ValidityCriteria, guards=()) -> list[RunWarning]:
