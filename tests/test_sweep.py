@@ -403,6 +403,48 @@ def test_interrupted_sweep_keeps_what_finished(tmp_path):
     assert len(rest.calls) == 1 and not res.interrupted and len(res.rows) == 4
 
 
+def test_a_swept_key_the_resolver_does_not_use_is_warned(tmp_path, capsys):
+    """pinv_sc in mode damped uses no b_b: a sweep of b_b x K gave rows equal in pairs, and
+    its flat figure read as 'b_b has no effect'. A key that the others vary with is not."""
+    sweep = {"parameters": {"gains.b_b": {"values": [1e7, 1e8]}, "gains.K": {"values": [5, 10]}}}
+    path = recipe_file(tmp_path, sweep, resolver={"name": "pinv_sc", "params": {"mode": "damped"}})
+    out = tmp_path / "out"
+    args = parser().parse_args(["sweep", str(path), "--out", str(out), "--workers", "1"])
+    assert args.func(args) == 0
+    err = capsys.readouterr().err
+    assert "warning: gains.b_b changed no run: the points that differ in it alone" in err
+    assert "gains.K changed no run" not in err
+    args = parser().parse_args(
+        ["sweep", str(path.with_name("p.yaml")), "--out", str(tmp_path / "o2"), "--workers", "1"]
+    )
+    path.with_name("p.yaml").write_text(
+        path.read_text().replace("mode: damped", "mode: proportional")
+    )
+    assert args.func(args) == 0
+    assert "changed no run" not in capsys.readouterr().err
+
+
+def test_a_stop_that_came_once_every_point_ran_says_so_not_resume(tmp_path, monkeypatch, capsys):
+    """A Ctrl-C as the tables were written, every point saved: 'interrupted with 0 of 4
+    points left ... Resume with: ...' sent the user to a rerun with nothing to run."""
+    import dataclasses
+
+    import trep_pin.sweep.cli as sweep_cli
+
+    real = sweep_cli.run_sweep
+
+    def stopped_at_the_end(*args, **kwargs):
+        return dataclasses.replace(real(*args, **kwargs), interrupted=True, stop_signal=2)
+
+    monkeypatch.setattr(sweep_cli, "run_sweep", stopped_at_the_end)
+    path, out = recipe_file(tmp_path, SMALL), tmp_path / "out"
+    args = parser().parse_args(["sweep", str(path), "--out", str(out), "--workers", "1"])
+    assert args.func(args) == 130
+    err = capsys.readouterr().err
+    assert f"interrupted once every point had run: the 4 are saved in {out}/" in err
+    assert "Resume with" not in err
+
+
 class Failing(Inline):
     """Fails the first point as an unexpected worker error would."""
 
@@ -1326,6 +1368,25 @@ def test_a_column_of_text_and_numbers_goes_to_parquet_as_text(tmp_path):
     finally:
         monkey.undo()
     assert not (out / "results.parquet").exists() and (out / "results.csv").is_file()
+
+
+def test_dict_and_list_values_are_the_same_json_text_in_every_table(tmp_path):
+    """A swept resolver.params was Python's repr in results.csv ({'mode': 'damped'}) and a
+    struct of every key in results.parquet, the keys a point did not give as nulls."""
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "out"
+    params = [{"mode": "damped", "lam": 3e-5}, {"mode": "exact"}]
+    sweep = {"parameters": {"resolver.params": {"values": params}}}
+    plan = plan_sweep(load_recipe(recipe_file(tmp_path, sweep)))
+    run_sweep(plan, out, Inline(), progress=False, figure=False)
+    with (out / "results.csv").open() as fh:
+        cells = sorted(r["resolver.params"] for r in csv.DictReader(fh))
+    table = sorted(r["resolver.params"] for r in pq.read_table(out / "results.parquet").to_pylist())
+    saved = sorted(
+        json.dumps(r["parameters"]["resolver.params"]) for r in lines(out / "results.jsonl")
+    )
+    assert cells == table == saved
+    assert sorted((json.loads(c) for c in cells), key=len) == sorted(params, key=len)
 
 
 class Queued(Inline):

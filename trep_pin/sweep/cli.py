@@ -90,13 +90,19 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
     was checked."""
     from ..recipe.sweep_section import excluded_warnings
     from .plan import format_parameters
-    from .store import lowest_row, not_clean, status_counts, warned_text
+    from .store import idle_parameters, lowest_row, not_clean, status_counts, warned_text
 
     exclude = excluded_warnings(plan.sweep)
     n = status_counts(rows, exclude)
     bad = f", {n['failed']} failed" if n["failed"] else ""
     bad += f", {n['invalid']} could not start" if n["invalid"] else ""
     print(f"  {n['completed']} completed{warned_text(n)}, {n['diverged']} diverged{bad}")
+    for key in idle_parameters(rows, plan):
+        print(
+            f"trep-pin: warning: {key} changed no run: the points that differ in it alone have "
+            "the same figures (does the resolver, in its mode, use it?)",
+            file=sys.stderr,
+        )
     best = lowest_row(rows, plan.metric, exclude)
     if best is not None:
         where = format_parameters(best["parameters"])
@@ -156,9 +162,12 @@ def cmd_sweep(args) -> int:
             if out.stop_signal in (None, signal.SIGINT)
             else f"stopped by {signal_name(out.stop_signal)}"
         )
+        left = total - len(out.rows)
         print(
-            f"trep-pin: {how} with {total - len(out.rows)} of {total} points left; "
-            f"the finished ones are kept in {folder}/results.jsonl. Resume with: {again}",
+            f"trep-pin: {how} with {left} of {total} points left; the finished ones are kept "
+            f"in {folder}/results.jsonl. Resume with: {again}"
+            if left
+            else f"trep-pin: {how} once every point had run: the {total} are saved in {folder}/",
             file=sys.stderr,
         )
         return exit_status(out.stop_signal)

@@ -93,6 +93,29 @@ def lowest_row(rows: list[dict], metric: str, exclude: frozenset[str] = frozense
     return min(ok, key=lambda r: r[metric]) if ok else None
 
 
+def idle_parameters(rows: list[dict], plan: SweepPlan) -> list[str]:
+    """The swept keys that changed no run: every two points that differ in that key alone
+    (and ran: completed or diverged) have the same status and figures.  A resolver, or a
+    resolver's mode, that does not use a parameter (``pinv_sc``'s ``b_b`` in mode
+    ``damped``) makes such a key, whose flat figure would read as 'no effect'."""
+    from ..metrics import Summary
+
+    ran = [r for r in rows if r.get("status") in ("completed", "diverged")]
+    figures = ("status", *Summary.names())
+    idle = []
+    for key in plan.parameters:
+        groups: dict[str, dict[str, str]] = {}  # the other keys' values -> {value: outcome}
+        for r in ran:
+            p = r["parameters"]
+            others = value_key({k: v for k, v in p.items() if k != key})
+            outcome = value_key([json_safe(r.get(f)) for f in figures])
+            groups.setdefault(others, {})[value_key(p.get(key))] = outcome
+        compared = [g for g in groups.values() if len(g) > 1]
+        if compared and all(len(set(g.values())) == 1 for g in compared):
+            idle.append(key)
+    return idle
+
+
 class SweepStore:
     """A sweep folder: ``sweep.json`` (the definition) and ``results.jsonl`` (the rows)."""
 
@@ -304,6 +327,10 @@ def _flat_rows(rows: list[dict], plan: SweepPlan, cols: list[str]) -> list[dict]
         if all(is_number(v) for v in vals) and any(isinstance(v, float) for v in vals):
             for f in flat:
                 f[key] = float(f[key])
+        elif any(isinstance(v, (dict, list)) for v in vals):  # JSON text, as results.jsonl
+            for f in flat:  # holds it (a dict was Python's repr in the CSV, a null-filled
+                v = f[key]  # struct in the Parquet)
+                f[key] = v if v is None or isinstance(v, str) else json.dumps(v)
     return flat
 
 
