@@ -26,6 +26,9 @@ def assert_same_run(alone, batched, atol=1e-12):
     )
     for name in ROW_ARRAYS:
         a, b = getattr(alone, name), getattr(batched, name)
+        if a is None or b is None:  # an optional series (tau_peak): both or neither
+            assert a is None and b is None, name
+            continue
         if a.dtype == bool:
             assert np.array_equal(a, b), name
         else:

@@ -151,6 +151,16 @@ def unactuated(exp):
     return exp
 
 
+def unclipped(exp):
+    """A servo that does not clip: its simulator keeps each period's largest torque."""
+    import dataclasses
+
+    sim = exp.simulator
+    sim.servo = dataclasses.replace(sim.servo, saturate_torque=False)
+    sim._init_servo()
+    return exp
+
+
 #: The experiment's parts a user may replace by a subclass, by name.
 PARTS = {
     "simulator": lambda exp: exp.simulator,
@@ -173,12 +183,16 @@ def subclassed(part, cls):
     [
         (with_energy, r"track_energy \(the batch keeps no energy account\)"),
         (unactuated, "no servo"),
+        (
+            unclipped,
+            r"a servo that does not clip its torque \(its simulator keeps each period.s peak\)",
+        ),
         (subclassed("simulator", Kicked), r"a Simulator of its own \(Kicked\)"),
         (subclassed("servo", Softening), r"a Servo of its own \(Softening\)"),
         (subclassed("robot", Offset), r"a Robot of its own \(Offset\)"),
         (subclassed("task", Halved), r"a Task of its own \(Halved\)"),
     ],
-    ids=["track_energy", "no_servo", "simulator", "servo", "robot", "task"],
+    ids=["track_energy", "no_servo", "unclipped", "simulator", "servo", "robot", "task"],
 )
 def test_members_the_batch_does_not_step_as_they_step_run_alone(change, why):
     """Energy tracking, no servo, or a simulator, servo, robot or task of the user's own (the batch
@@ -191,7 +205,10 @@ def test_members_the_batch_does_not_step_as_they_step_run_alone(change, why):
 
     alone, batched = both_ways(make, count=5, warns=f"runs with {why} run one by one")
     assert not in_lockstep(batched) and in_lockstep([batched[i] for i in (0, 2, 3, 4)])
-    if change is not with_energy:  # the part changes the run
+    if change is unclipped:  # the same motion (no torque reaches the limit), its peaks kept
+        assert alone[1].tau_peak is not None and batched[1].tau_peak is not None
+        assert alone[0].tau_peak is None
+    elif change is not with_energy:  # the part changes the run
         assert np.abs(alone[1].q - alone[0].q).max() > 1e-6
 
 

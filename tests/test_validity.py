@@ -317,6 +317,33 @@ def test_a_run_with_an_unclipped_servo_past_its_effort_limit_warns():
     assert "torque_saturated" in codes(runs[True])
 
 
+def test_an_unclipped_torque_past_the_limit_between_two_rows_warns():
+    """The paper's circle at a 50 ms control period with a servo that does not clip: within
+    a period the torque rose to 2.44 N m against 2, while the rows (each period's last
+    sub-step) held at most 0.05 N m: clean, and converged. Each period's largest torque
+    (tau_peak) counts; the sub-steps' torques are checked against it."""
+    from trep_pin.job import simulate_recipe
+    from trep_pin.recipe import load_recipe
+
+    recipe = load_recipe(ROOT / "recipes" / "trep_r_pinv_sc.yaml").with_overrides(
+        {"simulation.control_period": 0.05, "simulation.servo.saturate_torque": False}
+    )
+    run = simulate_recipe(recipe)
+    tr, tmax = run.trajectory, run.trajectory.robot.tau_max
+    assert np.abs(tr.tau[: tr.count]).max() < tmax.min()  # no row past the limit
+    # row i's peak is of its step's period (as its flags), whose last torque is row i + 1's
+    c = tr.count
+    assert tr.tau_peak is not None and (tr.tau_peak[: c - 1] >= np.abs(tr.tau[1:c])).all()
+    assert tr.tau_peak.max() > 1.1 * tmax.max()
+    (w,) = [w for w in run.summary["warnings"] if w["code"] == "torque_saturated"]
+    assert max(w["max_over_limit"].values()) == pytest.approx((tr.tau_peak / tmax).max())
+    # a servo that clips keeps no peak: its flags say it
+    clipped = simulate_recipe(
+        recipe.with_overrides({"simulation.servo.saturate_torque": True})
+    ).trajectory
+    assert clipped.tau_peak is None and clipped.torque_saturated.any()
+
+
 # -------------------------------------------------------- base_unresolved
 def test_base_unresolved_above_the_control_rates_nyquist_frequency():
     """TREP-R's base at 1e8 N/m: sqrt(k / m) = 1.46 kHz with the arm held (m the whole

@@ -120,6 +120,8 @@ class _Run:
         self.eq.xi = exp.xi_eq.copy()
         self.xi_eq = self.eq.xi  # Δξ = ξ - ξ_eq, ξ_eq updated per step when tracking
         self.tr = Trajectory.allocate(robot, steps + 1)
+        if sim._peaks:  # a servo that does not clip: each period's largest torque
+            self.tr.tau_peak = np.zeros((steps + 1, robot.n))
         self.scale = None
         if self.guard is not None:  # the guard's task scaling factor, a diagnostic
             self.scale = self.tr.diagnostics[GUARD_DIAGNOSTIC] = np.full(steps + 1, np.nan)
@@ -174,6 +176,8 @@ class _Run:
         self.sim.step(dq_cmd, kin.H_m.diagonal())
         tr.torque_saturated[i] = self.sim.saturated
         tr.in_contact[i] = self.sim.in_contact
+        if tr.tau_peak is not None:
+            tr.tau_peak[i] = self.sim.tau_peak
         reason = self.divergence(self.sim)
         if reason:
             tr.end(Status.DIVERGED, f"{reason} at t = {self.sim.t:.3f} s")

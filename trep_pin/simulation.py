@@ -90,7 +90,9 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
     sub-step, :attr:`tau_stop` the end stops' torque, and
     :attr:`saturated` / :attr:`in_contact` say per arm joint whether its
     servo torque was at the effort limit / it touched an end stop in any
-    sub-step of the control period.
+    sub-step of the control period; for a servo that does not clip
+    (``saturate_torque=False``), :attr:`tau_peak` is each arm joint's largest
+    servo torque magnitude over the period's sub-steps (None otherwise).
     """
 
     def __init__(
@@ -145,6 +147,12 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
         if servo is not None and servo.saturate_torque:
             self._tmax[self._av] = np.where(r.tau_max > 0, r.tau_max, np.inf)
         self._saturates = bool(np.isfinite(self._tmax).any())
+        # a servo that does not clip, on joints that have an effort limit: the largest
+        # torque of each period's sub-steps is kept (a torque past the limit between two
+        # rows would go unseen: the rows hold a period's last sub-step)
+        self._peaks = (
+            servo is not None and not servo.saturate_torque and bool((r.tau_max > 0).any())
+        )
         self._kp = self._kb.copy()  # every coordinate's gains: the arm's set per period
         self._kd = self._db.copy()
         self._M_ii = np.zeros(r.n)
@@ -173,6 +181,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
         self.tau_stop = np.zeros(r.n)
         self.saturated = np.zeros(r.n, dtype=bool)
         self.in_contact = np.zeros(r.n, dtype=bool)
+        self.tau_peak = None  # a servo that does not clip: the period's largest |torque|
         self.work_servo = 0.0  # work done by the servo torques on the arm [J]
         self.work_stops = 0.0  # work done by the end stops [J] (<= 0: they dissipate)
         self.dissipated = 0.0  # energy taken by the base damper [J]
@@ -293,11 +302,12 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
         av = self._av
         self.saturated = np.zeros(self.robot.n, dtype=bool)
         self.in_contact = np.zeros(self.robot.n, dtype=bool)
+        peak = np.zeros(self.robot.n) if self._peaks else None
         h = self.control_period / count
         done = 0
         if self.integrator in _ALPHA:
             self._prepare_pd(h, _ALPHA[self.integrator])
-            if self.integrator == "verlet" and not self.track_energy:
+            if self.integrator == "verlet" and not self.track_energy and peak is None:
                 done, servo, sat = self._verlet_free(count, h)
                 stop = self._no_stop
                 sat = self._no_joint if sat is None else sat
@@ -310,6 +320,9 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
                 servo, stop, sat, contact = self._euler(h)
             self.saturated |= sat[av]
             self.in_contact |= contact[av]
+            if peak is not None:
+                np.maximum(peak, np.abs(servo[av]), out=peak)
+        self.tau_peak = peak
         if self.servo is not None:
             # the servo's reference stays within the limits (the rate above) and, where the
             # torque saturated in the last sub-step, within reach of the joint (anti-windup)

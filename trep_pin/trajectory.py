@@ -57,6 +57,7 @@ ROW_ARRAYS = (
     "torque_saturated",
     "in_contact",
     "limited",
+    "tau_peak",
 )
 
 
@@ -90,6 +91,9 @@ class Trajectory:
             torque was at its effort limit / the joint touched its end stop
             during the step's control period.
         limited: Per step and arm joint: the guard changed the command.
+        tau_peak: Per step and arm joint, for a servo that does not clip: the largest
+            servo torque magnitude over the sub-steps of the step's control period (the
+            next row's ``tau`` is the last one's); None for a servo that clips.
         count: Rows recorded.
         status: How the run ended (:class:`Status`; ``interrupted`` until
             it ends), and ``reason`` in words; ``completed``, ``diverged``,
@@ -123,6 +127,7 @@ class Trajectory:
     in_contact: np.ndarray | None = None
     limited: np.ndarray | None = None
     dq_res: np.ndarray | None = None
+    tau_peak: np.ndarray | None = None
     dynamics: bool = True
 
     @classmethod

@@ -56,6 +56,8 @@ def why_alone(sim: Simulator) -> str:
         return "track_energy (the batch keeps no energy account)"
     if sim.servo is None:
         return "no servo"
+    if sim._peaks:
+        return "a servo that does not clip its torque (its simulator keeps each period's peak)"
     if sim._coupled:
         return "a base with off-diagonal stiffness or damping"
     return ""

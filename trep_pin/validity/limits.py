@@ -141,15 +141,20 @@ def speed_exceeded(tr, c: ValidityCriteria) -> list[RunWarning]:
 
 def torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
     """``torque_saturated``: the servo torque at its effort limit (clipped) in more than the
-    criterion's share of steps, or beyond it (unclipped: no such motor) in any step."""
+    criterion's share of steps, or beyond it (unclipped: no such motor) in any step, at a
+    row or, for a servo that does not clip, at any sub-step between (``tau_peak``)."""
     robot, steps = tr.robot, tr.count
     sat = getattr(tr, "torque_saturated", None)
     clipped = np.zeros((steps, robot.n), dtype=bool)
     if sat is not None and sat.ndim == 2 and sat.shape[0] >= steps and sat.shape[1] == robot.n:
         clipped = sat[:steps].astype(bool)
     tmax = np.where(robot.tau_max > 0, robot.tau_max, np.inf)
+    tau = np.abs(tr.tau[:steps])
+    peak = getattr(tr, "tau_peak", None)
+    if peak is not None and peak.shape[0] >= steps and peak.shape[1:] == tau.shape[1:]:
+        tau = np.fmax(tau, peak[:steps])  # the sub-steps' largest, where the servo keeps it
     with np.errstate(invalid="ignore"):
-        beyond = np.abs(tr.tau[:steps]) > tmax * (1.0 + 1e-9)
+        beyond = tau > tmax * (1.0 + 1e-9)
     frac = (clipped | beyond).sum(axis=0) / steps  # assess: steps >= 2
     if not (np.any(frac > c.saturation_fraction) or beyond.any()):
         return []
@@ -169,7 +174,7 @@ def torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
             ),
             {
                 "fraction": _per_joint(robot.arm_joints, frac, keep),
-                **_beyond(robot, tr.tau[:steps], tmax, over),
+                **_beyond(robot, tau, tmax, over),
             },
         )
     ]
