@@ -229,6 +229,10 @@ def test_speed_beyond_the_velocity_limit_fraction_and_peak(robot):
     assert w.figures["fraction"] == {"joint3": pytest.approx(45 / STEPS)}
     assert w.figures["max_over_limit"] == {"joint3": pytest.approx(1.5)}
     assert "joint3 2.25 % of steps (up to 1.5x the limit)" in w.message
+    tr.dq[:, 2] = vmax
+    tr.dq[100:145, 2] = 1.0004 * vmax  # 1x, to three digits: said as the excess
+    (w,) = assess(tr)
+    assert "joint3 2.25 % of steps (up to 0.04 % above the limit)" in w.message
 
 
 def test_speed_of_a_joint_without_a_velocity_limit_never_warns(robot):

@@ -127,7 +127,7 @@ def speed_exceeded(tr, c: ValidityCriteria) -> list[RunWarning]:
             "speed_exceeded",
             "measured joint velocity beyond its velocity limit: "
             + ", ".join(
-                f"{j} {100 * f:.3g} % of steps (up to {p:.3g}x the limit)"
+                f"{j} {100 * f:.3g} % of steps (up to {_times(p)} the limit)"
                 for j, f, p, k in zip(robot.arm_joints, frac, peak, keep)
                 if k
             ),
@@ -188,3 +188,8 @@ def _beyond(robot, tau: np.ndarray, tmax: np.ndarray, over: np.ndarray) -> dict:
     ratio = np.zeros(over.shape)
     ratio[over] = np.nanmax(np.abs(tau[:, over]), axis=0) / tmax[over]  # a value past it each
     return {"max_over_limit": _per_joint(robot.arm_joints, ratio, over)}
+
+
+def _times(ratio: float) -> str:
+    """``1.41x``, or ``0.04 % above`` for a ratio that ``x`` would show as 1."""
+    return f"{ratio:.3g}x" if ratio >= 1.005 else f"{100 * (ratio - 1):.2g} % above"
