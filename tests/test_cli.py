@@ -113,6 +113,19 @@ def test_rerun_replaces_the_old_folder_and_refuses_foreign_folders(tmp_path, cap
     assert "not written by trep-pin" in capsys.readouterr().err
 
 
+def test_a_run_shorter_than_the_late_window_says_its_rms_is_the_whole_run_s(tmp_path, capsys):
+    """'rms Δξ last 2 s' of a 1.5 s run is its whole run's, transient included, and was
+    quoted as the last 2 s, clean and converged: the table's footer says so."""
+    short = short_recipe(tmp_path, "short", duration=1.5)
+    out = tmp_path / "runs"
+    assert main(["run", str(short), "--out", str(out), "--no-recording"]) == 0
+    text = capsys.readouterr().out
+    assert "rms Δξ last 2 s of short (1.5 s): over the whole run, shorter than the window" in text
+    long = short_recipe(tmp_path, "long", duration=2.0)
+    assert main(["run", str(long), "--out", str(out), "--no-recording"]) == 0
+    assert "shorter than the window" not in capsys.readouterr().out
+
+
 def test_diverged_run_still_writes_everything(tmp_path, capsys):
     recipe = short_recipe(
         tmp_path, "blowup", duration=2.0, simulation__limits={"max_deflection": 2e-4}

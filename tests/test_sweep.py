@@ -336,6 +336,10 @@ def test_small_sweep_on_two_local_workers(tmp_path, capsys):
     # the recipe does not check its points' convergence: the lowest figure's line is followed
     # by a line saying so
     lowest = text.splitlines().index(next(x for x in text.splitlines() if "lowest " in x))
+    # its runs of 0.2 s are shorter than the late window: the figure is the whole run's
+    assert text.splitlines()[lowest].endswith(
+        "(over its whole run of 0.2 s, shorter than the window)"
+    )
     assert text.splitlines()[lowest + 1].startswith(
         "  convergence not checked: validity.convergence.check: true in the recipe"
     )

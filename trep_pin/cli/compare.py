@@ -16,6 +16,7 @@ from .options import (
     converged,
     convergence_flag,
     none_checked,
+    short_window,
     unchecked,
 )
 from .progress import Progress
@@ -93,8 +94,9 @@ def print_comparison(res: CompareResult, wall: float | None = None) -> None:
         f"\n{len(res.rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s of wall time; "
         f"files in {res.out_dir}/"
     )
-    if note := none_checked(res.rows):
-        print(note)
+    for note in (short_window(res.rows), none_checked(res.rows)):
+        if note:
+            print(note)
     if res.not_run:
         print(f"  not run (stopped before them): {', '.join(res.not_run)}")
     if res.stop_signal and not res.interrupted:

@@ -102,6 +102,28 @@ def none_checked(rows: list[dict]) -> str | None:
     )
 
 
+def short_window(rows: list[dict]) -> str | None:
+    """The footer line naming the runs shorter than the window of ``rms Δξ last 2 s`` (its
+    figure is then the whole run's, the start's transient in it), or None."""
+    from ..metrics import LATE_WINDOW  # here: --help does not import it
+
+    short = [
+        r
+        for r in rows
+        if r.get("rms_xi_last_2s") is not None
+        and math.isfinite(r["rms_xi_last_2s"])
+        and r["t_end"] < LATE_WINDOW - 1e-9
+    ]
+    if not short:
+        return None
+    names = ", ".join(f"{r.get('run') or r['recipe']} ({r['t_end']:.3g} s)" for r in short[:3])
+    more = f" and {len(short) - 3} more" if short[3:] else ""
+    return (
+        f"rms Δξ last {LATE_WINDOW:g} s of {names}{more}: over the whole run, shorter than "
+        "the window (the start's transient in it)"
+    )
+
+
 def check_interrupted(summary: dict) -> bool:
     """Whether a Ctrl-C (SIGTERM) came during the run's convergence check."""
     check = summary.get("convergence") or {}

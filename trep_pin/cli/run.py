@@ -17,6 +17,7 @@ from .options import (
     converged,
     convergence_flag,
     none_checked,
+    short_window,
     unchecked,
 )
 from .progress import Progress
@@ -153,8 +154,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     wall = sum(s["wall_time_s"] for s in rows)
     simulated = sum(s["t_end"] for s in rows)
     print(f"\n{len(rows)} run(s), {simulated:.1f} s simulated in {wall:.1f} s of wall time")
-    if note := none_checked(rows):
-        print(note)
+    for note in (short_window(rows), none_checked(rows)):
+        if note:
+            print(note)
     if errors and not status:  # shown as one run's error is: raised, the files written
         if len(errors) > 1:
             errors[0].add_note(f"trep-pin: {len(errors)} runs failed; each one's reason is above")

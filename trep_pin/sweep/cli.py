@@ -106,7 +106,12 @@ def print_outcome(recipe, plan, rows: list[dict]) -> None:
     best = lowest_row(rows, plan.metric, exclude)
     if best is not None:
         where = format_parameters(best["parameters"])
-        print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}{not_clean(best)}")
+        from ..metrics import LATE_WINDOW
+
+        short = ""
+        if plan.metric == "rms_xi_last_2s" and best.get("t_end", LATE_WINDOW) < LATE_WINDOW - 1e-9:
+            short = f" (over its whole run of {best['t_end']:.3g} s, shorter than the window)"
+        print(f"  lowest {plan.metric}: {best[plan.metric]:.4g} at {where}{not_clean(best)}{short}")
         if not recipe.data["validity"]["convergence"]["check"]:
             print(
                 "  convergence not checked: validity.convergence.check: true in the recipe "
