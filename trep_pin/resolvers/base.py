@@ -139,19 +139,20 @@ class Resolver(ABC):
             self.__dict__.pop("_set_up", None)  # a setup() that raises is not one done
             self.setup(robot, control_period, gains)
             self.robot, self.control_period, self.gains = robot, float(control_period), gains
-            self._set_up = (robot, float(control_period), gains)
+            self._set_up = True
         self.reset()
 
     def _set_up_for(self, robot: Robot, control_period: float, gains: Gains) -> bool:
-        """A :meth:`setup` by :meth:`begin` for these returned (not only began: a subclass's
+        """A :meth:`setup` by :meth:`begin` returned for these (not only began: a subclass's
         ``super().setup()`` stores them before its own checks)."""
-        done = self.__dict__.get("_set_up")
+        g = self.gains
         return (
-            done is not None
-            and done[0] is robot
-            and done[1] == float(control_period)
-            and np.array_equal(done[2].K, gains.K)
-            and np.array_equal(done[2].G_b, gains.G_b)
+            self.__dict__.get("_set_up", False)
+            and self.robot is robot
+            and self.control_period == float(control_period)
+            and g is not None
+            and np.array_equal(g.K, gains.K)
+            and np.array_equal(g.G_b, gains.G_b)
         )
 
     @abstractmethod

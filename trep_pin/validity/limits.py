@@ -30,6 +30,10 @@ def joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
     message = "at a joint position limit: " + ", ".join(parts) if parts else ""
     if worst > 1e-6 and parts:
         message += f" (pressed {worst:.2g} past it, into the end stop)"
+    figures = {
+        "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
+        "max_past_limit": max(worst, 0.0),
+    }
     if base_seconds.any():
         past = ", ".join(
             f"{j} {s:.3g} s (up to {robot.show_value(j, w, 1)} past it)"
@@ -37,11 +41,6 @@ def joint_limit(tr, c: ValidityCriteria, dt: float) -> list[RunWarning]:
             if s
         )
         message += ("; " if parts else "") + f"base past its joint range: {past}"
-    figures = {
-        "seconds": _per_joint(robot.arm_joints, seconds, seconds > 0),
-        "max_past_limit": max(worst, 0.0),
-    }
-    if base_seconds.any():
         figures["base_seconds"] = _per_joint(robot.base_joints, base_seconds, base_seconds > 0)
         figures["base_max_past_range"] = _per_joint(robot.base_joints, base_worst, base_seconds > 0)
     return [RunWarning("joint_limit", message, figures)]
