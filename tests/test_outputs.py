@@ -91,16 +91,22 @@ def _percent_g(table: np.ndarray) -> bytes:
 
 
 def test_format_table_writes_what_percent_g_writes():
-    """Every cell is ``"%.9g" % value`` (nan empty): edge cases, ties, carries, exponents."""
+    """Every cell is ``"%.9g" % value`` (nan empty): edge cases, ties, carries, exponents,
+    over more than one chunk (:data:`~trep_pin.csvtext.CHUNK_CELLS`)."""
     from trep_pin.csvtext import format_table
 
     edge = [0.0, -0.0, 1.0, -1.0, 1000.0, 1e9, 999999999.5, 999999999.4, 123456789.5, 1e-4]
     edge += [1e-5, 9.9999999995e-5, 0.5, 1e30, 1e31, 1e-30, 1e-31, np.inf, -np.inf, np.nan]
     edge += [1.5e-5, 1234.5, 99999999.97, 1e100, 5e-324, 123456789012.0, 0.1, 2.5, 1e-100]
+    # a tie of nine digits that carries to the next power of ten (the double below it)
+    edge += [999.9999995, 9.999999995e24, 9.999999995e-17, -9.999999995e-5, 99999999.95]
     rng = np.random.default_rng(7)
+    powers = 10.0 ** rng.integers(-32, 32, 6000)  # each side of a power of ten, at ties
+    powers *= 1 + rng.choice([-1, 1], 6000) * rng.choice([1e-9, 5e-9, 5e-10, 1e-16], 6000)
     values = np.concatenate(
         [
             edge,
+            powers,
             rng.standard_normal(6000) * 10.0 ** rng.integers(-40, 40, 6000),
             rng.standard_normal(6000),
             np.round(rng.standard_normal(6000), 3),
