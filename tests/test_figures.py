@@ -63,6 +63,22 @@ def test_no_symlog_axis_and_a_clearly_labelled_log_deflection():
     assert "|\\Delta\\xi|" in defl.get_ylabel() and "[mm]" in defl.get_ylabel()
 
 
+def test_a_run_without_deflection_beside_a_log_axis_is_said_not_drawn():
+    """A resolver that held the arm still (its deflection exactly 0) beside two runs whose
+    peaks differ by more than 20x: the axis's floor was taken from log10(0), and compare
+    and report lost every run to the error."""
+    small = _run(("x", "y"), "pinv_sc", {"mode": "damped", "lam": 3e-5})
+    large = _run(("x", "y"))
+    large[1].xi[:] *= 100.0
+    still = _run(("x", "y"))
+    still[1].xi[:] = still[1].xi_eq
+    fig = comparison_figure([large, small, still])
+    (defl,) = [ax for ax in fig.axes if ax.get_title(loc="left").startswith("(b)")]
+    assert defl.get_yscale() == "log" and np.isfinite(defl.get_ylim()).all()
+    assert defl.get_ylim()[0] > 0.0
+    assert "without deflection is not on it" in defl.get_title(loc="left")
+
+
 def test_a_one_coordinate_base_beside_a_two_coordinate_one_is_drawn_unsigned():
     """TREP-R's signed deflection beside the planar 4R's (an x-y base) went below zero on an
     axis labelled as the norm; each run is drawn as its magnitude there, signed alone."""

@@ -167,9 +167,13 @@ def _dress_deflection(panels: TimePanels, robots: list[Robot], peaks: list[float
     symbol = r"|\Delta\xi|" if all(r.k == 1 for r in robots) else symbol
     ax.set_yscale("log")
     ax.set_ylabel(f"${symbol}$ [{unit}], log")
-    top = 10.0 ** math.ceil(math.log10(max(peaks)) + 0.05)
-    ax.set_ylim(10.0 ** math.floor(math.log10(min(peaks))) / 100.0, top)
-    ax.set_title("(b) Base deflection, magnitude on a log axis (peaks differ > 20×)", loc="left")
+    shown = [p for p in peaks if p > 0.0]  # two at least (deflection_is_log)
+    top = 10.0 ** math.ceil(math.log10(max(shown)) + 0.05)
+    ax.set_ylim(10.0 ** math.floor(math.log10(min(shown))) / 100.0, top)
+    title = "(b) Base deflection, magnitude on a log axis (peaks differ > 20×)"
+    if len(shown) < len(peaks):
+        title += "; a run without deflection is not on it"
+    ax.set_title(title, loc="left")
 
 
 def _dress_singularities(panels: TimePanels, robots: list[Robot]) -> None:
