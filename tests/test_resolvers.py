@@ -812,6 +812,9 @@ def test_inspect_resolver_reads_a_file_without_running_it(tmp_path):
         "class Open(Resolver):\n"
         "    def __init__(self, **kwargs):\n"
         "        pass\n"
+        "class Needs(Resolver):\n"
+        "    def __init__(self, beta, mode='a', *, w, scale=1.0, **more):\n"
+        "        pass\n"
         "class NoBase:\n"
         "    pass\n"
         "class Plain(object):\n"
@@ -827,6 +830,13 @@ def test_inspect_resolver_reads_a_file_without_running_it(tmp_path):
         ResolverError, match=r"has no parameter 'gian'; its parameters are \['gain', 'mode'\]"
     ):
         inspect_resolver(f"{file}:Lab", {"gian": 2})
+    # check said "ok" where run refused: __init__() missing a required argument
+    with pytest.raises(ResolverError, match=r"__init__ needs 'beta', 'w' \(no default\)") as err:
+        inspect_resolver(f"{file}:Needs", {})
+    assert err.value.field == "params"
+    with pytest.raises(ResolverError, match=r"needs 'w' \("):
+        inspect_resolver(f"{file}:Needs", {"beta": 1, "extra": 2})
+    assert inspect_resolver(f"{file}:Needs", {"beta": 1, "w": 2})
     with pytest.raises(ResolverError, match="defines no 'Nothing' at its top level"):
         inspect_resolver(f"{file}:Nothing")
     for name in ("NoBase", "Plain"):  # run refuses them: "not a subclass of trep_pin.Resolver"

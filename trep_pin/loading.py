@@ -204,9 +204,10 @@ def _check_params(
     what: str,
     error: type[TrepPinError],
 ) -> None:
-    """Where ``found`` is a class whose ``__init__`` takes no ``**kwargs``, refuse
-    ``params`` it does not take (``field="params"``); a class with no ``__init__`` of its
-    own on ``Resolver`` (or no base) takes none."""
+    """Where ``found`` is a class, refuse ``params`` that leave out an argument of its
+    ``__init__`` without a default, and, where it takes no ``**kwargs``, ``params`` it
+    does not take (``field="params"``); a class with no ``__init__`` of its own on
+    ``Resolver`` (or no base) takes none."""
     init = None
     if isinstance(found, ast.ClassDef):
         init = next(
@@ -219,8 +220,20 @@ def _check_params(
                 "__init__ and its base's takes none",
                 field="params",
             )
-    if init is not None and init.args.kwarg is None:
-        a = init.args
+    if init is None:
+        return
+    a = init.args
+    positional = a.posonlyargs + a.args
+    required = [x.arg for x in positional[1 : len(positional) - len(a.defaults)]]
+    required += [x.arg for x, d in zip(a.kwonlyargs, a.kw_defaults) if d is None]
+    missing = [name for name in required if name not in (params or {})]
+    if missing and params is not None:  # None: not given as keywords (a metric's arguments)
+        raise error(
+            f"{what} {spec!r}: its __init__ needs {', '.join(map(repr, missing))} (no "
+            "default), not given in params",
+            field="params",
+        )
+    if a.kwarg is None:
         accepted = [x.arg for x in (a.posonlyargs + a.args)[1:] + a.kwonlyargs]
         for key in params or {}:
             if key not in accepted:

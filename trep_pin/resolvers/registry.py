@@ -101,9 +101,11 @@ def inspect_resolver(spec: str, params: dict | None = None, base_dir: Path | Non
 
     Raises:
         ResolverError: A missing file or module, a file that does not parse,
-            no ``Class`` in it, or a parameter its ``__init__`` does not take.
+            no ``Class`` in it, a parameter its ``__init__`` does not take, or one
+            without a default it is not given.
     """
     _check_spec(spec)
+    params = {} if params is None else params  # a resolver is made as Class(**params)
     return loading.inspect_user_code(spec, params, base_dir, "resolver", ResolverError, "Resolver")
 
 
