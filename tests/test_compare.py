@@ -627,3 +627,22 @@ def test_a_resolvers_value_the_recipe_refuses_is_the_option_s_error(tmp_path, ca
     err = capsys.readouterr().err
     assert "error: --resolvers 'qp': resolver.params.w_vs: expected a finite number" in err
     assert f"(with {recipe})" in err and not out.exists()
+
+
+def test_comparison_csv_has_every_runs_columns_in_place(tmp_path):
+    """Recipes with metrics of their own: the header was the first run's keys, so a later
+    run's extra metric shifted its cells under the wrong names; the error record (a
+    traceback) stays in the run's summary."""
+    from trep_pin.compare.writers import write_csv
+
+    rows = [
+        {"run": "a", "status": "completed", "warnings": [], "max_x": 1.5, "error": None},
+        {"run": "b", "status": "failed", "warnings": [], "rms_y": 2.5, "max_x": 3.5,
+         "error": {"type": "ValueError", "traceback": "Traceback ...\n"}},
+    ]  # fmt: skip
+    path = tmp_path / "comparison.csv"
+    write_csv(path, rows)
+    table = list(csv.DictReader(path.open()))
+    assert [r["max_x"] for r in table] == ["1.5", "3.5"]
+    assert [r["rms_y"] for r in table] == ["", "2.5"]
+    assert "error" not in table[0]

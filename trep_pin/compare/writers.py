@@ -113,8 +113,9 @@ def _markdown_file(title: str, rows: list[dict], table: str, not_run: Sequence[s
 
 def _csv_row(row: dict) -> dict:
     """A summary row flat for CSV: ``warnings`` as its codes joined by ``;``, ``converged``
-    (true, false or empty: not checked) for the convergence check, no ``validity``."""
-    flat = {k: v for k, v in row.items() if k not in ("validity", "convergence")}
+    (true, false or empty: not checked) for the convergence check, no ``validity``, no
+    ``error`` (its traceback is in the run's summary; ``reason`` says it in one line)."""
+    flat = {k: v for k, v in row.items() if k not in ("validity", "convergence", "error")}
     flat["warnings"] = ";".join(w["code"] for w in row.get("warnings") or ())
     check = row.get("convergence")
     flat["converged"] = None if check is None else check["converged"]
@@ -123,10 +124,12 @@ def _csv_row(row: dict) -> dict:
 
 def write_csv(path: Path, rows: list[dict]) -> None:
     """One row per run; SI units; floats written exactly (``repr``), nan as empty;
-    ``warnings`` the codes of the run's warnings, separated by ``;``."""
+    ``warnings`` the codes of the run's warnings, separated by ``;``.  The columns are every
+    run's (recipes with metrics of their own): a run without one has an empty cell."""
     rows = [_csv_row(row) for row in rows]
+    columns = list(dict.fromkeys(key for row in rows for key in row))
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(list(rows[0]))
+        writer.writerow(columns)
         for row in rows:
-            writer.writerow([csv_cell(v) for v in row.values()])
+            writer.writerow([csv_cell(row.get(key)) for key in columns])
