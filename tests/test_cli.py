@@ -223,6 +223,43 @@ def test_a_run_whose_code_fails_does_not_stop_the_next_recipes(tmp_path, capsys)
         assert json.loads((out / name / "summary.json").read_text())["status"] == status
 
 
+def test_every_failed_run_keeps_its_traceback(tmp_path, capsys):
+    """``trep-pin run A B C`` with A and C stopped by their code's errors: only A's error
+    was shown and C's traceback was nowhere; now C's is printed before A's is raised, and
+    each one's is in its summary.json (a completed run's ``error`` is null)."""
+    (tmp_path / "buggy.py").write_text(
+        "from trep_pin import Resolver, Resolution\n"
+        "from trep_pin.resolvers import pinv_apply\n"
+        "def first_bug():\n"
+        "    raise ValueError('first bug')\n"
+        "def second_bug():\n"
+        "    raise KeyError('second bug')\n"
+        "class First(Resolver):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t >= 0.04:\n"
+        "            first_bug()\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+        "class Second(First):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t >= 0.02:\n"
+        "            second_bug()\n"
+        "        return Resolution(pinv_apply(kin.J, v_ref))\n"
+    )
+    recipes = [short_recipe(tmp_path, "a", 0.1, resolver={"name": "buggy.py:First"}),
+               short_recipe(tmp_path, "b", 0.1),
+               short_recipe(tmp_path, "c", 0.1, resolver={"name": "buggy.py:Second"})]  # fmt: skip
+    out = tmp_path / "runs"
+    with pytest.raises(ValueError, match="first bug") as info:
+        main(["run", *map(str, recipes), "--out", str(out), "--no-recording"])
+    assert any("2 runs failed" in n for n in info.value.__notes__)
+    err = capsys.readouterr().err
+    assert "failed run 2 of 2" in err and "in second_bug" in err and "KeyError" in err
+    for name, kind, where in (("a", "ValueError", "first_bug"), ("c", "KeyError", "second_bug")):
+        error = json.loads((out / name / "summary.json").read_text())["error"]
+        assert error["type"] == kind and f"in {where}" in error["traceback"]
+    assert json.loads((out / "b" / "summary.json").read_text())["error"] is None
+
+
 @pytest.mark.parametrize(
     "returned, message",
     [
@@ -362,9 +399,9 @@ def test_a_resolver_that_calls_sys_exit_fails_its_run_and_ends_nothing_else(tmp_
     assert s["status"] == "failed" and s["steps"] == 20
     assert json.loads((out / "good" / "summary.json").read_text())["status"] == "completed"
     capsys.readouterr()
-    assert main(["preview", str(quits), "--out", str(tmp_path / "pv")]) == 2
+    assert main(["preview", str(quits), "--out", str(tmp_path / "pv")]) == 1  # as the run
     err = capsys.readouterr().err
-    assert f"{quits}: resolver.name: in the rollout: resolver Quits.solve() raised" in err
+    assert f"{quits}: in the rollout: resolver Quits.solve() raised SystemExit(0)" in err
 
 
 def test_check_and_run_refuse_a_start_where_a_relative_parameter_has_no_scale(tmp_path, capsys):

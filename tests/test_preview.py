@@ -136,7 +136,9 @@ def test_a_joint_within_the_limit_band_is_warned_as_the_run_would(tmp_path):
     assert [w for w in pv.warnings if w.code == "joint_limit"] == []
 
 
-def test_a_resolver_that_raises_in_the_rollout_is_a_recipe_error_with_its_time(tmp_path, capsys):
+def test_a_resolver_that_raises_in_the_rollout_is_its_error_with_its_time(tmp_path, capsys):
+    """A bug in the resolver's code: its own error with its traceback, exit status 1 as a
+    run it stops (it was exit status 2, bad input, and no traceback)."""
     (tmp_path / "buggy.py").write_text(
         "from trep_pin.resolvers import Pinv\n"
         "class Buggy(Pinv):\n"
@@ -146,10 +148,27 @@ def test_a_resolver_that_raises_in_the_rollout_is_a_recipe_error_with_its_time(t
         "        return super().solve(kin, v_ref, ref)\n"
     )
     path = _recipe(tmp_path, "trep_r_pinv", resolver={"name": "buggy.py:Buggy"})
-    assert main(["preview", str(path), "--out", str(tmp_path / "p"), "--no-recording"]) == 2
+    with pytest.raises(ZeroDivisionError, match="oops") as info:
+        main(["preview", str(path), "--out", str(tmp_path / "p"), "--no-recording"])
+    (note,) = info.value.__notes__
+    assert note.startswith(f"trep-pin: {path}: in the rollout: ")
+    assert "Buggy.solve() raised ZeroDivisionError at t = 0.501 s: oops" in note
+    assert info.traceback[-1].name == "solve"  # where it was raised, in the user's file
+    assert not (tmp_path / "p").exists()
+
+
+def test_a_resolver_that_returns_no_command_in_the_rollout_is_one_line(tmp_path, capsys):
+    (tmp_path / "wrong.py").write_text(
+        "from trep_pin.resolvers import Pinv\n"
+        "class Wrong(Pinv):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        return None if ref.t > 0.5 else super().solve(kin, v_ref, ref)\n"
+    )
+    path = _recipe(tmp_path, "trep_r_pinv", resolver={"name": "wrong.py:Wrong"})
+    assert main(["preview", str(path), "--out", str(tmp_path / "p"), "--no-recording"]) == 1
     err = capsys.readouterr().err
-    assert err.startswith(f"trep-pin: error: {path}: resolver.name: in the rollout: ")
-    assert "Buggy.solve() raised ZeroDivisionError at t = 0.501 s: oops" in err
+    assert err.startswith(f"trep-pin: error: {path}: in the rollout: resolver Wrong.solve() ")
+    assert "Traceback" not in err
 
 
 def test_a_path_out_of_reach_warns_of_the_singularity_and_the_tracking(tmp_path):

@@ -372,6 +372,47 @@ def test_every_recipe_is_checked_before_any_run(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == [recipes]
 
 
+def test_a_run_its_resolver_stops_is_kept_in_the_report(tmp_path, capsys):
+    """Exp. 2's resolver raising at 0.2 s: the report stopped, and its message named the
+    run's folder inside the report being written, which was then deleted with the finished
+    runs.  Now the report is written with the run ``failed`` (its claims say they rest on
+    a run that stopped), then the error is raised (exit status 1), as ``run`` does."""
+    recipes = tmp_path / "recipes"
+    recipes.mkdir()
+    (recipes / "raising.py").write_text(
+        "from trep_pin.resolvers import PinvSC\n"
+        "class RaisingSC(PinvSC):\n"
+        "    def solve(self, kin, v_ref, ref):\n"
+        "        if ref.t >= 0.2:\n"
+        "            raise FloatingPointError('my bug')\n"
+        "        return super().solve(kin, v_ref, ref)\n"
+    )
+    for name in rp.RECIPES.values():
+        text = (rp.ROOT / "recipes" / f"{name}.yaml").read_text()
+        text = text.replace("../robots/", f"{rp.ROOT / 'robots'}/")
+        text = re.sub(r"(\nsimulation:\n  duration:) 8.0", r"\1 0.5", text)
+        if name == "trep_r_pinv_sc":
+            assert "  name: pinv_sc\n" in text
+            text = text.replace("  name: pinv_sc\n", "  name: raising.py:RaisingSC\n")
+        (recipes / f"{name}.yaml").write_text(text)
+    out = tmp_path / "report"
+    with pytest.raises(FloatingPointError, match="my bug") as info:
+        main(["report", "--recipes", str(recipes), "--out", str(out)])
+    assert any(f"the report, with what each run recorded, is in {out}/" in n
+               for n in info.value.__notes__)  # fmt: skip
+    assert not any("incomplete" in n for n in info.value.__notes__)
+    s = json.loads((out / "runs" / "trep_r_pinv_sc" / "summary.json").read_text())
+    assert s["status"] == "failed" and s["error"]["type"] == "FloatingPointError"
+    assert s["t_end"] == pytest.approx(0.199)  # its last row: the step before the error
+    text = (out / "report.md").read_text()
+    assert "`trep_r_pinv_sc` failed at 0.20 s" in text
+    for name in rp.RECIPES.values():
+        assert (out / "runs" / name / "summary.json").is_file()
+    # the command that finds the crossings: this report's recipe, and the run it wrote
+    assert (f"`trep-pin singularities {recipes / 'trep_r_pinv_sc.yaml'} --run "
+            f"{out / 'runs' / 'trep_r_pinv_sc'}`") in text  # fmt: skip
+
+
 # ------------------------------------------------------------ the real report
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):

@@ -107,3 +107,37 @@ class DimensionError(TrepPinError):
 
 class SimulationError(TrepPinError):
     """A simulation that cannot start (for example an unreachable start)."""
+
+
+def error_record(exc: BaseException | None) -> dict | None:
+    """What ``summary.json`` keeps of the error of its code that stopped a run (``error``):
+    its type, message and traceback; None for a run no such error stopped."""
+    if exc is None:
+        return None
+    import traceback
+
+    return {
+        "type": type(exc).__name__,
+        "message": str(exc),
+        "traceback": "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
+    }
+
+
+def first_of_failures(errors: list[BaseException], stream=None) -> BaseException:
+    """The error a command raises when several of its runs were stopped by an error of
+    their code: the first, once the tracebacks of the others are printed to ``stream``
+    (default ``sys.stderr``), each one's also in its run's ``summary.json``."""
+    import sys
+    import traceback
+
+    stream = sys.stderr if stream is None else stream
+    for i, exc in enumerate(errors[1:], 2):
+        print(f"trep-pin: failed run {i} of {len(errors)}:", file=stream)
+        traceback.print_exception(type(exc), exc, exc.__traceback__, file=stream)
+    first = errors[0]
+    if len(errors) > 1 and hasattr(first, "add_note"):  # Python >= 3.11
+        first.add_note(
+            f"trep-pin: {len(errors)} runs failed; this is the first, the others' tracebacks "
+            "are above, each one's in its run's summary.json (error.traceback)"
+        )
+    return first

@@ -1,21 +1,20 @@
 """One recipe -> one run: build, simulate, judge; and its run folder.
 
-:func:`simulate_recipe` is the one way a recipe is run: it builds the
-experiment (or takes one built already), simulates it, checks the
-convergence if asked, and returns a :class:`RecipeRun` (trajectory, the
-``summary.json`` dict, warnings, convergence check) without writing any
-file.  ``trep-pin compare`` and the sweep's worker use it as it is (a
+:func:`simulate_recipe` is the one way a recipe is run: it builds the experiment (or
+takes one built already), simulates it, checks the convergence if asked, and returns a
+:class:`RecipeRun` (trajectory, the ``summary.json`` dict, warnings, convergence check)
+without writing any file.  ``trep-pin compare`` and the sweep's worker use it as it is (a
 lockstep batch's runs are judged by its second half, :func:`judge_run`);
 :func:`run_recipe` writes the run folder of it (:func:`write_run_files`).
 
-Whatever happens in the loop (completion, divergence, Ctrl-C or SIGTERM, an
-error in a resolver), the files are written with what was recorded, and
-``summary.json`` says how the run ended; an error is raised again after.
+Whatever happens in the loop (completion, divergence, Ctrl-C or SIGTERM, an error in a
+resolver), the files are written with what was recorded, and ``summary.json`` says how
+the run ended (an error's traceback too); the error is raised again after.
 
-The folder is written whole (:class:`~trep_pin.folders.OutputFolder`, locked,
-into ``<name>.incomplete``, swapped into place once complete), the stop signals
-held back but in the control loop (:func:`~trep_pin.signals.deferred`): an
-earlier run is kept until the new one is complete.
+The folder is written whole (:class:`~trep_pin.folders.OutputFolder`, locked, into
+``<name>.incomplete``, swapped into place once complete), the stop signals held back but
+in the control loop (:func:`~trep_pin.signals.deferred`): an earlier run is kept until
+the new one is complete.
 """
 
 from __future__ import annotations
@@ -34,7 +33,7 @@ from .convergence import (
     compare_summaries,
     reference_simulator,
 )
-from .exceptions import TrepPinError
+from .exceptions import TrepPinError, error_record
 from .experiment import Experiment
 from .folders import OutputFolder
 from .metrics import resolve_metrics, summarize
@@ -52,9 +51,8 @@ class JobResult:
     """Where a run's files went and how it ended.
 
     Attributes:
-        stop_signal: The signal (SIGINT, SIGTERM) that interrupted the run or
-            arrived while its files were written, or None: no further run
-            should start.
+        stop_signal: The signal (SIGINT, SIGTERM) that interrupted the run or arrived
+            while its files were written, or None: no further run should start.
     """
 
     out_dir: Path
@@ -70,14 +68,13 @@ class RecipeRun:
     """One run of a recipe, in memory: what its files are written from.
 
     Attributes:
-        summary: What ``summary.json`` says (:func:`run_summary`), without the
-            times of the whole job (``wall_time_s``, ``realtime_factor``).
+        summary: What ``summary.json`` says (:func:`run_summary`), without the times of
+            the whole job (``wall_time_s``, ``realtime_factor``).
         warnings: The run's warnings, ``not_converged`` included.
         convergence: The convergence check, or None when none was made.
-        stop_signal: The signal that interrupted the run
-            (:func:`~trep_pin.signals.interrupted_by`), or None.
-        error: The error of its code that stopped a ``failed`` run (raised in the
-            loop, the trajectory as ``error.trajectory``), or None.
+        stop_signal: The signal that stopped the run (:func:`~.signals.interrupted_by`), or None.
+        error: The error of its code that stopped a ``failed`` run (raised in the loop, the
+            trajectory as ``error.trajectory``), or None.
     """
 
     recipe: Recipe
@@ -101,7 +98,7 @@ class RecipeRun:
     ) -> RecipeRun:
         """The run judged: its warnings and summary."""
         warnings = run_warnings(exp, tr, convergence)
-        summary = run_summary(recipe, exp, tr, convergence, warnings)
+        summary = run_summary(recipe, exp, tr, convergence, warnings, error)
         return cls(recipe, exp, tr, summary, warnings, convergence, stop_signal, error)
 
 
@@ -325,9 +322,11 @@ def run_summary(
     tr: Trajectory,
     convergence: ConvergenceReport | None = None,
     warnings: list[RunWarning] | None = None,
+    error: BaseException | None = None,
 ) -> dict:
     """What ``summary.json`` says of a run: recipe, resolver, how it ended, its warnings
-    (default :func:`run_warnings`), the convergence check, metrics."""
+    (default :func:`run_warnings`), the convergence check, the ``error`` of its code that
+    stopped it (:func:`~trep_pin.exceptions.error_record`), metrics."""
     if warnings is None:
         warnings = run_warnings(exp, tr, convergence)
     return {
@@ -344,6 +343,7 @@ def run_summary(
         "interrupted": tr.interrupted,
         "failed": tr.failed,
         "reason": tr.reason or "completed",
+        "error": error_record(error),
         **summarize(tr, exp.metrics).as_dict(),
         "sim_wall_time_s": tr.wall_time_s,
         "deflection_unit": exp.robot.deflection_unit,

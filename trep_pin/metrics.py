@@ -54,7 +54,7 @@ RESERVED_NAMES = frozenset(
         # summary.json (trep_pin.job.run_summary, run_recipe)
         "recipe", "recipe_file", "resolver", "resolved_params", "status", "warnings",
         "validity", "convergence", "completed", "diverged", "interrupted", "failed",
-        "reason", "sim_wall_time_s", "deflection_unit", "wall_time_s", "realtime_factor",
+        "reason", "error", "sim_wall_time_s", "deflection_unit", "wall_time_s", "realtime_factor",
         # a sweep's rows (trep_pin.sweep.worker.run_point)
         "id", "parameters", "cpu_time_s", "worker", "finished", "python_warnings",
         # a comparison's rows and comparison.csv (trep_pin.compare)

@@ -13,7 +13,8 @@ Exit statuses (every command):
 0    done (diverged runs included: a divergence is a result)
 1    a run stopped by an error in the code (a resolver's bug, shown with
      its traceback; a solve() that returned no command, a one-line error):
-     the run's files are written; or sweep points whose worker failed
+     the run's files are written (a comparison's, a report's); or sweep
+     points whose worker failed
 2    bad input or a refused output folder (a recipe error, a folder
      trep-pin did not write, one being written by another process):
      nothing was run or written

@@ -37,9 +37,10 @@ def add_subcommand(subparsers) -> None:
 
 
 def cmd_preview(args: argparse.Namespace) -> int:
-    """Preview each recipe; exit status 0 (warnings are findings, not errors)."""
+    """Preview each recipe; exit status 0 (warnings are findings, not errors), 1 where a
+    resolver's code stopped a rollout (the recipes after it not previewed)."""
     # the command's modules are imported when it runs: --help stays quick
-    from ..exceptions import DimensionError, RecipeError, ResolverError
+    from ..exceptions import DimensionError, ResolverError
     from ..folders import PREVIEW_MARKER, OutputFolder
     from ..preview import preview
     from ..preview.outputs import as_trajectory, preview_figure, preview_table, write_preview_json
@@ -50,8 +51,8 @@ def cmd_preview(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         try:
             pv = preview(exp)
-        except (ResolverError, DimensionError) as exc:  # its solve() returned no command
-            raise RecipeError(recipe.source, "resolver.name", f"in the rollout: {exc}") from None
+        except (ResolverError, DimensionError) as exc:
+            return _failed(recipe, exc)
         elapsed = time.perf_counter() - t0
         folder = OutputFolder(
             Path(args.out) / f"preview-{recipe.name}", PREVIEW_MARKER, files=FILES
@@ -85,3 +86,21 @@ def cmd_preview(args: argparse.Namespace) -> int:
                   "singularities (on a rigid base; the vibration is not previewed)")  # fmt: skip
         print()
     return 0
+
+
+def _failed(recipe, exc: Exception) -> int:
+    """A rollout the resolver's code stopped, as a run it stops is shown (exit status 1):
+    what its ``solve()`` raised, raised again with its traceback and when; what it
+    returned that is no command, in one line (returns the exit status)."""
+    import sys
+
+    from ..exceptions import TrepPinError
+
+    said = f"{recipe.source}: in the rollout: {exc}"
+    cause = exc.__cause__
+    if isinstance(cause, Exception) and not isinstance(cause, TrepPinError):  # a bug in it
+        if hasattr(cause, "add_note"):  # Python >= 3.11
+            cause.add_note(f"trep-pin: {said}; nothing was written")
+        raise cause
+    print(f"trep-pin: error: {said}; nothing was written", file=sys.stderr)
+    return 1  # as a run stopped by an error in the code (cli.main.EXIT_FAILED)

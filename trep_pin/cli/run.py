@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..exceptions import TrepPinError
+from ..exceptions import TrepPinError, first_of_failures
 from ..signals import exit_status, received, signal_name
 from .options import (
     add_check_convergence,
@@ -158,9 +158,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if note:
             print(note)
     if errors and not status:  # shown as one run's error is: raised, the files written
-        if len(errors) > 1:
-            errors[0].add_note(f"trep-pin: {len(errors)} runs failed; each one's reason is above")
-        raise errors[0]
+        raise first_of_failures(errors)
     return status
 
 

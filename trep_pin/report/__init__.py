@@ -62,7 +62,10 @@ the report's runs.
 
 The report folder is written whole (:class:`~trep_pin.folders.OutputFolder`,
 marker ``.trep-pin-report``): an earlier report is replaced only once the new
-one is complete; an interrupted or failed report leaves it as it was.
+one is complete; an interrupted report leaves it as it was.  A run stopped by
+an error of its resolver's code is kept in the report, ``failed`` (its claims
+say they rest on a run that stopped), and the error raised once the report is
+written, as :func:`~trep_pin.job.run_recipe` raises it once the run's files are.
 Modules: :mod:`~trep_pin.report.criteria` (criteria, checks, verdicts),
 :mod:`~trep_pin.report.measures` (what is measured on a run),
 :mod:`~trep_pin.report.claims` (the paper's statements),

@@ -3,11 +3,12 @@ folder written whole (:class:`~trep_pin.folders.OutputFolder`, marker ``.trep-pi
 
 from __future__ import annotations
 
+import json
 import signal
 import time
 from pathlib import Path
 
-from ..exceptions import TrepPinError
+from ..exceptions import TrepPinError, first_of_failures
 from ..experiment import Experiment
 from ..folders import REPORT_MARKER, OutputFolder
 from ..job import JobResult, build_recipes, run_recipe
@@ -53,6 +54,9 @@ def make_report(
 
     Raises:
         TrepPinError: A recipe is missing, or does not load or build; nothing is run.
+        Exception: What a run's code raised (a resolver's error), once the report, that
+            run ``failed`` in it, is written; with several, the first (the others'
+            tracebacks printed, :func:`~trep_pin.exceptions.first_of_failures`).
         KeyboardInterrupt: A run was interrupted (Ctrl-C, SIGTERM); the
             earlier report is kept.
         FolderInUse, WriteError: See :class:`~trep_pin.folders.OutputFolder`.
@@ -65,18 +69,24 @@ def make_report(
     built = dict(zip(paths, build_recipes(list(paths.values()))))  # all, before any run
     folder = OutputFolder(out_dir, REPORT_MARKER, REPORT_FILES, REPORT_FILES | {"runs"})
     with folder:
-        _make_report(folder, built, progress, check_convergence)
+        errors = _make_report(folder, built, progress, check_convergence)
         with deferred("the report's files"):
             folder.commit()
+    if errors:  # the report written, with what the failed runs recorded: then their error
+        exc = first_of_failures(errors)
+        if hasattr(exc, "add_note"):  # Python >= 3.11
+            exc.add_note(f"trep-pin: the report, with what each run recorded, is in {out_dir}/")
+        raise exc
     return Path(out_dir) / "report.md"
 
 
-def _make_report(folder: OutputFolder, built: dict[str, Built], progress, check) -> None:
-    """The report's runs, figures and ``report.md``, into ``folder``."""
+def _make_report(folder: OutputFolder, built: dict[str, Built], progress, check) -> list:
+    """The report's runs, figures and ``report.md``, into ``folder``; the errors of their
+    code that stopped runs."""
     from .plots import write_fig2, write_run_figures
 
     t0 = time.perf_counter()
-    runs = _run_all(folder, built, progress, check)
+    runs, errors = _run_all(folder, built, progress, check)
     e2 = runs["exp2"]
     progress("  free vibration of the base")
     omega, zeta = damped_oscillation(*free_response(e2.experiment.robot, e2.experiment.q0))
@@ -88,16 +98,36 @@ def _make_report(folder: OutputFolder, built: dict[str, Built], progress, check)
     text = markdown(runs, claims, time.perf_counter() - t0, folder.given)
     with folder.writing("report.md") as out:
         out.write_text(text)
+    return errors
 
 
 def _run_all(folder: OutputFolder, built: dict[str, Built], progress, check: bool):
     """The report's runs, by role, into ``folder/runs`` (each checked for convergence with
-    ``check``); a run stopped by a signal stops it."""
+    ``check``), and the errors of their code that stopped some (each run kept ``failed``
+    with what it recorded, as ``trep-pin run`` keeps it); a run stopped by a signal stops
+    the report."""
     runs: dict[str, JobResult] = {}
+    errors = []
     for role, (recipe, exp) in built.items():
         progress(f"  running {RECIPES[role]}")
-        res = runs[role] = run_recipe(recipe, folder.path("runs"), experiment=exp,
-                                      check_convergence=True if check else None)  # fmt: skip
+        try:
+            res = run_recipe(recipe, folder.path("runs"), experiment=exp,
+                             check_convergence=True if check else None)  # fmt: skip
+        except Exception as exc:
+            if getattr(exc, "trajectory", None) is None:  # not raised in the run's loop
+                raise
+            res = _failed(folder.path("runs") / recipe.name, exc, exp)
+            errors.append(exc)
+        runs[role] = res
         if res.summary["status"] == Status.INTERRUPTED or res.stop_signal:
             raise Stop(res.stop_signal or signal.SIGINT)
-    return runs
+    return runs, errors
+
+
+def _failed(out_dir: Path, exc: Exception, exp: Experiment) -> JobResult:
+    """The run its code's error stopped, as its folder (written) holds it; the error's
+    note of where that folder is dropped (in the report folder while it is written)."""
+    if getattr(exc, "__notes__", None):
+        exc.__notes__ = [n for n in exc.__notes__ if "what the run recorded is in" not in n]
+    summary = json.loads((out_dir / "summary.json").read_text())
+    return JobResult(out_dir, summary, exc.trajectory, exp, replaced=False)

@@ -18,7 +18,6 @@ from .measures import run_state
 
 if TYPE_CHECKING:
     from ..job import JobResult
-    from ..trajectory import Trajectory
 
 __all__ = ["claim_caveats", "convergence_state", "markdown", "run_lines"]
 
@@ -101,7 +100,7 @@ def markdown(runs: dict[str, JobResult], claims: list[Claim], wall: float, out_d
         *_intro(claims, wall, runs),
         *_claims_table(claims, runs),
         *_criteria_and_runs(runs, out_dir),
-        *_figures(runs["exp2"].trajectory),
+        *_figures(runs["exp2"], out_dir),
         *_differences(claims),
     ]
     return "\n".join(lines)
@@ -192,9 +191,13 @@ def _criteria_and_runs(runs: dict[str, JobResult], out_dir: Path) -> list[str]:
     ]
 
 
-def _figures(e2: Trajectory) -> list[str]:
-    """Fig. 2 with what Exp. 2's joint 1 and its crossings of det J_vs = 0 say of it, Figs. 6
-    and 7, and every resolver."""
+def _figures(job: JobResult, out_dir: Path) -> list[str]:
+    """Fig. 2 with what Exp. 2's joint 1 and its crossings of det J_vs = 0 say of it (and
+    the command that finds them along its run, which the report wrote), Figs. 6 and 7, and
+    every resolver."""
+    e2 = job.trajectory
+    recipe = _shown(Path(job.summary["recipe_file"]))
+    run = _shown(out_dir / "runs" / job.summary["recipe"])
     crossing = sign_change_times(e2.t, e2.det_Jvs)
     q1 = np.degrees(e2.q[:, 0])
     lo, hi = np.degrees(e2.robot.q_min[0]), np.degrees(e2.robot.q_max[0])
@@ -218,7 +221,7 @@ def _figures(e2: Trajectory) -> list[str]:
             if len(crossing)
             else "nowhere"
         )
-        + " (`trep-pin singularities recipes/trep_r_pinv_sc.yaml` finds the crossings along "
+        + f" (`trep-pin singularities {recipe} --run {run}` finds the crossings along "
         "the run's joint path).",
         "",
         "![Start](fig2_start.png)",
