@@ -51,7 +51,7 @@ def solve_step(
     try:
         res = resolver.solve(kin, v_ref, ref)
     except ValueError as exc:
-        if "read-only" in str(exc):
+        if "read-only" in str(exc) and hasattr(exc, "add_note"):  # Python >= 3.11
             exc.add_note(
                 "trep-pin: a resolver is given its arrays read-only (the run records them); "
                 "copy one before changing it: p = ref.p_d.copy()"
