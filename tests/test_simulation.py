@@ -549,17 +549,21 @@ def test_verlet_hot_path_agrees_with_the_general_sub_step(robot, monkeypatch):
         q = Q0.copy()
         q[0] = robot.q_max[0] - 0.15
         sim.reset([0.0], q)
-        out, sat, contact = [], False, False
+        out, sat, contact, peaks = [], False, False, 0
         for i in range(400):
             sim.step(np.array([6.0, 10.0 * (-1) ** (i // 50), 0.0]))
             sat |= sim.saturated.any()
             contact |= sim.in_contact.any()
-            out.append(np.r_[sim.x, sim.v, sim.tau_arm])
-        assert sat and contact  # both general-path cases occurred
+            peak = np.zeros(robot.n) if sim.dq_peak is None else sim.dq_peak
+            peaks += sim.dq_peak is not None
+            out.append(np.r_[sim.x, sim.v, sim.tau_arm, peak])
+        assert sat and contact and peaks  # both general-path cases occurred, with sub-steps
         return np.array(out)
 
     fast = circle(), bang()
-    monkeypatch.setattr(Simulator, "_verlet_free", lambda self, count, h: (0, None, None))
+    monkeypatch.setattr(
+        Simulator, "_verlet_free", lambda self, count, h, speed=None: (0, None, None)
+    )
     slow = circle(), bang()
     for a, b in zip(fast, slow):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-11 * np.abs(b).max())

@@ -348,6 +348,40 @@ def test_an_unclipped_torque_past_the_limit_between_two_rows_warns():
     assert clipped.tau_peak is None and clipped.torque_saturated.any()
 
 
+def test_a_joint_speed_past_the_limit_between_two_rows_warns(tmp_path):
+    """The paper's circle at a 50 ms control period (17 sub-steps a period), joint 3's
+    velocity limit 3.8 rad/s: every command and every row stays below it (3.16 rad/s at
+    most), while within periods the joint reached 4.4 rad/s, and the run was clean. Each
+    period of sub-steps keeps its largest speed (dq_peak), which speed_exceeded counts."""
+    import re
+
+    from trep_pin.job import simulate_recipe
+    from trep_pin.recipe import load_recipe
+
+    text = (ROOT / "robots" / "trep_r.urdf").read_text()
+    joint3 = re.findall(r"<limit[^>]*>", text)[3]
+    assert 'velocity="6.0"' in joint3
+    urdf = tmp_path / "trep_r_slow3.urdf"
+    urdf.write_text(text.replace(joint3, joint3.replace('velocity="6.0"', 'velocity="3.8"')))
+    recipe = load_recipe(ROOT / "recipes" / "trep_r_pinv_sc.yaml").with_overrides(
+        {"simulation.control_period": 0.05, "robot.urdf": str(urdf)}
+    )
+    run = simulate_recipe(recipe)
+    tr, c = run.trajectory, run.trajectory.count
+    assert run.experiment.simulator.substeps > 1
+    assert np.nanmax(np.abs(tr.dq_cmd[:c, 2])) < 3.8 and np.abs(tr.dq[:c, 2]).max() < 3.8
+    # row i's peak is of its step's period: the next row's speed among its sub-steps' ends
+    assert tr.dq_peak is not None and (tr.dq_peak[: c - 1] >= np.abs(tr.dq[1:c]) - 1e-12).all()
+    beyond = tr.dq_peak[:, 2] > 3.8
+    assert beyond.sum() / c > 0.01
+    (w,) = [w for w in run.warnings if w.code == "speed_exceeded"]
+    assert w.figures["fraction"] == {"joint3": pytest.approx(beyond.sum() / c)}
+    assert w.figures["max_over_limit"]["joint3"] == pytest.approx(tr.dq_peak[:, 2].max() / 3.8)
+    # at one sub-step a period (the recipe's 1 ms), the rows are every sub-step's end
+    fine = simulate_recipe(recipe.with_overrides({"simulation.control_period": 0.001}))
+    assert fine.experiment.simulator.substeps == 1 and fine.trajectory.dq_peak is None
+
+
 # -------------------------------------------------------- base_unresolved
 def test_base_unresolved_above_the_control_rates_nyquist_frequency():
     """TREP-R's base at 1e8 N/m: sqrt(k / m) = 1.46 kHz with the arm held (m the whole

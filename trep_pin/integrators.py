@@ -107,15 +107,16 @@ class ImplicitSteps:
         self._pd_armature = arm
         self._implicit_model.armature = arm
 
-    def _verlet_free(self, count: int, h: float):
+    def _verlet_free(self, count: int, h: float, speed: np.ndarray | None = None):
         """``verlet`` sub-steps while no joint is past a stop: :meth:`_implicit_substep` in
         the fewest NumPy calls (the hot path), a servo torque past its effort limit held
         there as :meth:`_solve_pd` holds it (:meth:`_hold`).
 
         The same equations (the tests check that both give the same numbers);
         it stops before a sub-step that needs contact, accumulates
-        :attr:`saturated` and returns how many sub-steps it did, the last one's
-        torques and the joints it held (``None``: none).
+        :attr:`saturated` (and into ``speed``, if given, the arm joints' largest
+        speed at the sub-steps' ends) and returns how many sub-steps it did, the
+        last one's torques and the joints it held (``None``: none).
         """
         c, v_ref = 0.5 * h, self.v_ref
         x, v = self.x, self.v
@@ -151,6 +152,8 @@ class ImplicitSteps:
             v = v_new
             r = r + dr
             done, servo = done + 1, torques
+            if speed is not None:
+                np.maximum(speed, np.abs(v[self._av]), out=speed)
         if done:
             self.x, self.v = x, v
             self.x_ref = self.x_ref + (done * h) * v_ref

@@ -178,6 +178,10 @@ class _Run:
         tr.in_contact[i] = self.sim.in_contact
         if tr.tau_peak is not None:
             tr.tau_peak[i] = self.sim.tau_peak
+        if self.sim.dq_peak is not None:  # a period of sub-steps: their largest speed
+            if tr.dq_peak is None:
+                tr.dq_peak = np.zeros((self.steps + 1, self.n))
+            tr.dq_peak[i] = self.sim.dq_peak
         reason = self.divergence(self.sim)
         if reason:
             tr.end(Status.DIVERGED, f"{reason} at t = {self.sim.t:.3f} s")

@@ -92,7 +92,9 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
     servo torque was at the effort limit / it touched an end stop in any
     sub-step of the control period; for a servo that does not clip
     (``saturate_torque=False``), :attr:`tau_peak` is each arm joint's largest
-    servo torque magnitude over the period's sub-steps (None otherwise).
+    servo torque magnitude over the period's sub-steps (None otherwise), and in a
+    period of more than one sub-step :attr:`dq_peak` each arm joint's largest speed
+    at their ends (None in a period of one: its end is the next row's own).
     """
 
     def __init__(
@@ -182,6 +184,7 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
         self.saturated = np.zeros(r.n, dtype=bool)
         self.in_contact = np.zeros(r.n, dtype=bool)
         self.tau_peak = None  # a servo that does not clip: the period's largest |torque|
+        self.dq_peak = None  # a period of sub-steps: its largest |dq| at their ends
         self.work_servo = 0.0  # work done by the servo torques on the arm [J]
         self.work_stops = 0.0  # work done by the end stops [J] (<= 0: they dissipate)
         self.dissipated = 0.0  # energy taken by the base damper [J]
@@ -303,12 +306,13 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
         self.saturated = np.zeros(self.robot.n, dtype=bool)
         self.in_contact = np.zeros(self.robot.n, dtype=bool)
         peak = np.zeros(self.robot.n) if self._peaks else None
+        speed = np.zeros(self.robot.n) if count > 1 else None  # rows hold only the last
         h = self.control_period / count
         done = 0
         if self.integrator in _ALPHA:
             self._prepare_pd(h, _ALPHA[self.integrator])
             if self.integrator == "verlet" and not self.track_energy and peak is None:
-                done, servo, sat = self._verlet_free(count, h)
+                done, servo, sat = self._verlet_free(count, h, speed)
                 stop = self._no_stop
                 sat = self._no_joint if sat is None else sat
         for _ in range(done, count):
@@ -322,7 +326,10 @@ class Simulator(ImplicitSteps, ExplicitSteps, StopContacts, StepSizes):
             self.in_contact |= contact[av]
             if peak is not None:
                 np.maximum(peak, np.abs(servo[av]), out=peak)
+            if speed is not None:
+                np.maximum(speed, np.abs(self.v[av]), out=speed)
         self.tau_peak = peak
+        self.dq_peak = speed
         if self.servo is not None:
             # the servo's reference stays within the limits (the rate above) and, where the
             # torque saturated in the last sub-step, within reach of the joint (anti-windup)

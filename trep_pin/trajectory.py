@@ -58,6 +58,7 @@ ROW_ARRAYS = (
     "in_contact",
     "limited",
     "tau_peak",
+    "dq_peak",
 )
 
 
@@ -94,6 +95,9 @@ class Trajectory:
         tau_peak: Per step and arm joint, for a servo that does not clip: the largest
             servo torque magnitude over the sub-steps of the step's control period (the
             next row's ``tau`` is the last one's); None for a servo that clips.
+        dq_peak: Per step and arm joint, once a control period had more than one
+            sub-step: the largest joint speed at its sub-steps' ends (0 for a period
+            of one, whose end is the next row's ``dq``); None if none had.
         count: Rows recorded.
         status: How the run ended (:class:`Status`; ``interrupted`` until
             it ends), and ``reason`` in words; ``completed``, ``diverged``,
@@ -128,6 +132,7 @@ class Trajectory:
     limited: np.ndarray | None = None
     dq_res: np.ndarray | None = None
     tau_peak: np.ndarray | None = None
+    dq_peak: np.ndarray | None = None
     dynamics: bool = True
 
     @classmethod

@@ -282,6 +282,7 @@ def _step(ls: _Lockstep, i: int) -> None:
     mem.phys.step(act[go], dq_cmd[go], np.diagonal(H_m, axis1=1, axis2=2).copy())
     rec.torque_saturated[i, act[go]] = mem.phys.saturated[act[go]]
     rec.in_contact[i, act[go]] = mem.phys.in_contact[act[go]]
+    rec.peaks(i, act[go], mem.phys)
     ls.active = _diverged(ls, act[go])
     return None
 

@@ -103,6 +103,9 @@ class BatchPhysics:
         self.tau_arm = np.zeros((len(sims), n))
         self.saturated = np.zeros((len(sims), n), dtype=bool)
         self.in_contact = np.zeros((len(sims), n), dtype=bool)
+        # Simulator.dq_peak of the last period, of the members that had sub-steps in it
+        self.dq_peak = np.zeros((len(sims), n))
+        self.peaked = np.zeros(len(sims), dtype=bool)
 
     def step(self, members: np.ndarray, dq_cmd: np.ndarray, M_ii: np.ndarray) -> None:
         """Advance ``members`` (indices) one control period with their commands (B, n) and
@@ -111,6 +114,7 @@ class BatchPhysics:
         if not members.size:
             return
         av, T = self.av, self.T
+        self.peaked[members] = False
         ks, ds = self.c_p[members] * M_ii, self.c_d[members] * M_ii
         kp, kd = self.kb[members], self.db[members]
         kp[:, av], kd[:, av] = ks, ds
@@ -184,6 +188,7 @@ class BatchPhysics:
         ok = np.ones(members.shape[0], dtype=bool)
         torques = np.zeros(x.shape)
         a1, a = np.zeros(x.shape), np.zeros(x.shape)
+        speed = np.zeros((x.shape[0], self.tau_arm.shape[1])) if count > 1 else None
         for _ in range(count):
             p = x + c * v
             ok &= ~(stops & (np.abs(p - mid) > half).any(axis=1))
@@ -197,7 +202,11 @@ class BatchPhysics:
             x = x + c * (v + v_new)
             v = v_new
             r = r + dr
+            if speed is not None:
+                np.maximum(speed, np.abs(v[:, av]), out=speed)
         done = members[ok]
+        if speed is not None:
+            self.dq_peak[done], self.peaked[done] = speed[ok], True
         self.x[done], self.v[done] = x[ok], v[ok]
         self.x_ref[done] = self.x_ref[done] + (count * h) * v_ref[ok]
         self.tau_arm[done] = torques[ok][:, av]
@@ -216,6 +225,8 @@ class BatchPhysics:
         self.tau_arm[b] = s.tau_arm
         self.saturated[b] = s.saturated
         self.in_contact[b] = s.in_contact
+        if s.dq_peak is not None:
+            self.dq_peak[b], self.peaked[b] = s.dq_peak, True
 
 
 def _aba(sims, ok, x, v, tau, out) -> None:

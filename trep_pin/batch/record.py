@@ -61,6 +61,14 @@ class BatchRecord:
         self.keys: list[dict[str, None]] = [{} for _ in range(members)]  # each member's, in order
         self.count = np.zeros(members, dtype=int)
         self._has: dict[str, np.ndarray] = {}
+        #: each member's ``dq_peak`` rows (its periods of more than one sub-step), by row
+        self.dq_peak: list[dict[int, np.ndarray]] = [{} for _ in range(members)]
+
+    def peaks(self, i: int, members: np.ndarray, phys) -> None:
+        """Row ``i``'s ``dq_peak`` of the ``members`` whose period had sub-steps (few rows
+        in most runs: kept by row, not in an array over the batch)."""
+        for b in members[phys.peaked[members]].tolist():
+            self.dq_peak[b][i] = phys.dq_peak[b].copy()
 
     def column(self, name: str, members) -> np.ndarray:
         """The diagnostic ``name`` (rows, members), nan where not written; ``members``
@@ -81,7 +89,13 @@ class BatchRecord:
         c = int(self.count[b])
         series = {name: getattr(self, name)[:c, b].copy() for name in (*_SERIES, *_FLAGS)}
         diagnostics = {k: self.diagnostics[k][:c, b].copy() for k in self.keys[b]}
-        return Trajectory(robot, diagnostics=diagnostics, count=c, **series)
+        peak = None
+        if self.dq_peak[b]:  # as a run alone keeps it: rows from the first such period
+            peak = np.zeros((c, robot.n))
+            for i, row in self.dq_peak[b].items():
+                if i < c:
+                    peak[i] = row
+        return Trajectory(robot, diagnostics=diagnostics, count=c, dq_peak=peak, **series)
 
 
 class StepDiagnostics:

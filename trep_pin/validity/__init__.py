@@ -26,9 +26,10 @@ its figures unfit to quote; :func:`assess` says what, as a list of
                        ``saturation_fraction`` of the steps (per joint)
 ``speed_exceeded``     a joint's measured velocity was beyond its velocity
                        limit in more than ``saturation_fraction`` of the
-                       steps (the servo overshot a command at or near it:
-                       no such motor); share per joint and the peak as a
-                       multiple of the limit
+                       steps, at a row or at a sub-step's end between two
+                       (``dq_peak``) (the servo overshot a command at or
+                       near it: no such motor); share per joint and the
+                       peak as a multiple of the limit
 ``torque_saturated``   a joint's servo torque was at its effort limit in
                        more than ``saturation_fraction`` of the steps, or
                        beyond it in any step (a servo that does not clip:

@@ -109,10 +109,14 @@ def _on_bounds(guard, q: np.ndarray, cmd: np.ndarray) -> np.ndarray:
 
 def speed_exceeded(tr, c: ValidityCriteria) -> list[RunWarning]:
     """``speed_exceeded``: the measured joint velocity beyond the velocity limit in more than
-    the criterion's share of the recorded steps."""
+    the criterion's share of the recorded steps, at a row or at the end of a sub-step
+    between two (``dq_peak``, kept for control periods of more than one)."""
     robot = tr.robot
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
-    dq = tr.dq[: tr.count]
+    dq = np.abs(tr.dq[: tr.count])
+    peak = getattr(tr, "dq_peak", None)
+    if peak is not None and peak.shape[0] >= tr.count and peak.shape[1:] == dq.shape[1:]:
+        dq = np.fmax(dq, peak[: tr.count])  # the sub-steps' largest, where there were some
     with np.errstate(invalid="ignore"):
         beyond = np.abs(dq) > vmax * (1.0 + 1e-9)
     frac = beyond.sum(axis=0) / max(tr.count, 1)
