@@ -302,7 +302,11 @@ def test_solve_batch_leaves_singular_members_of_the_square_form_to_their_resolve
     act = np.arange(5)
     kin = mem.kinematics(act, mem.phys.x, mem.xi_eq)
     ((key, rows, resolvers, constants),) = mem.forms(act)
-    solve_batch(key, resolvers, kin, np.ones((5, 2)), constants)  # a lam_rel fixed at the start
+    _, _, first = solve_batch(key, resolvers, kin, np.ones((5, 2)), constants)
+    if mode == "damped":  # the first step: each member's own solve fixes lam_rel's scale
+        assert first.all()
+        for j, r in enumerate(resolvers):
+            r.lam_of(abs(float(kin.det_Jvs[j])))
     det = np.array([0.0, 1.0, -1.0, kin.det_Jvs[3], kin.det_Jvs[4]])
     J = kin.J.copy()
     J[4] = 0.0
@@ -476,10 +480,11 @@ def test_the_guard_over_the_batch_is_guard_command_row_by_row():
         dq[135:150] = 0.0
         dq[135:150, 0] = rng.choice([-3.0, 3.0], 15)
         lb[135:150, 1:] = ub[135:150, 1:] = 0.0
+        dq[150:155] *= 1e12  # beyond ABSURD times the bounds: scaled whole by the guard
         x, s, done = guard_rows(J, H_bm, H_b, dq, lb, ub)
         assert not done[0] and done.sum() > 300 and done[40:110].all() and done[115:135].any()
         assert done[135:150].all() and (s[135:150] > 0.0).all()
-        assert not done[110:115].any()
+        assert not done[110:115].any() and not done[150:155].any()
         # J of rank 1 to rounding (its second singular value at 1e-16 of the first, or 0):
         # below the rank tolerance, every one left to the guard
         J1 = rng.normal(size=(300, 2, 3))

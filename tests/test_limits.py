@@ -692,3 +692,28 @@ def test_a_resolver_that_calls_the_guard_itself_is_warned_as_the_loops_guard_war
     # bound is the same one, as often
     cut_fraction = warned[0]["command_saturated"]["fraction"]
     assert warned[1]["command_saturated"]["fraction"] == {"joint3": cut_fraction["joint3"]}
+
+
+def test_a_command_beyond_any_the_bounds_resolve_is_scaled_into_them():
+    """A pinv_sc with a round-off coupling asked 1e15 rad/s of self-motion on a planar 4R:
+    the level 3-4 QP's constraints (a bound less that command) lost the bounds in rounding
+    and quadprog cycled without end, the run deaf to Ctrl-C. A command beyond ABSURD times
+    the bounds is scaled into them as a whole: its direction, task and self-motion, kept."""
+    from trep_pin.guard_solver import ABSURD
+
+    rng = np.random.default_rng(3)
+    J = rng.standard_normal((2, 4))
+    null = np.linalg.svd(J)[2][2:].T  # (4, 2)
+    dq = 1e15 * null @ np.array([0.6, -0.8]) + rng.standard_normal(4)
+    lb, ub = np.full(4, -3.0), np.full(4, 3.0)
+    H_bm, H_b = 1e-20 * rng.standard_normal((1, 4)), np.array([[0.5]])
+    assert np.abs(dq).max() > ABSURD * 3.0
+    x, s, saturated = guard_command(J, H_bm, H_b, dq, lb, ub)
+    assert (x >= lb).all() and (x <= ub).all() and saturated.any()
+    np.testing.assert_allclose(x, s * dq, rtol=1e-12, atol=1e-12)  # one factor on all
+    assert s == pytest.approx(np.min(3.0 / np.abs(dq)))
+    # below ABSURD the exact solve: the task kept where the bounds allow it
+    moderate = 5.0 * null[:, 0] + 0.1 * rng.standard_normal(4)
+    x, s, _ = guard_command(J, np.ones((1, 4)), H_b, moderate, lb, ub)
+    np.testing.assert_allclose(J @ x, s * (J @ moderate), atol=1e-9)
+    assert (x >= lb - 1e-12).all() and (x <= ub + 1e-12).all()

@@ -528,9 +528,10 @@ def test_qp_relative_w_vs_at_a_start_whose_self_motion_moves_no_base_is_refused(
     """A self-motion that moves no base (H_bm N = 0): lam_rel times a zero coupling. The QP
     took w_vs = 0 there, so the whole run went without suppression, silently, where pinv_sc
     refuses the same start; it now refuses too, and takes an absolute w_vs. H_bm in J's
-    row space (H_bm N of rounding size) is refused as near one, both as parameters."""
+    row space (H_bm N of rounding size) is refused as near one, both as parameters; an
+    H_bm of zero as no coupling at all (:func:`~trep_pin.resolvers.scales.check_coupled`)."""
     k = kin._replace(H_bm=np.zeros_like(kin.H_bm))
-    with pytest.raises(ResolverError, match="at an algorithmic singularity.*give w_vs$") as err:
+    with pytest.raises(ResolverError, match="no motion of the arm moves base .*give w_vs") as err:
         setup(robot, "qp").solve(k, V_REF, REF)
     assert err.value.field == "params"
     assert np.all(np.isfinite(setup(robot, "qp", {"w_vs": 1e-3}).solve(k, V_REF, REF).dq))
@@ -1401,3 +1402,95 @@ def test_a_built_in_resolver_s_number_given_no_number_names_its_key(tmp_path, ke
         build_experiment(recipe.with_overrides({f"resolver.params.{key}": value}))
     assert info.value.key == f"resolver.params.{key}"
     assert f"PinvSC: {key}: expected a number, got {value!r}" in str(info.value)
+
+
+def test_base_coupling_is_the_arms_share_of_the_base_inertia():
+    """c^2 = H_bm H_m^-1 H_bm^T / H_b is 1 - S / H_b, S the Schur complement, the base's
+    effective mass with the arm free: 1 / (M^-1)_bb of the whole mass matrix."""
+    from trep_pin.resolvers.scales import base_coupling
+
+    robot = Robot.from_urdf(TREP_R_URDF, ["base_x"], Task("tip", ("x", "y")))
+    kin = robot.kinematics([0.0], np.radians([139.0, -53.0, -60.0]))
+    M = np.block([[kin.H_b, kin.H_bm], [kin.H_bm.T, kin.H_m]])
+    (c,) = base_coupling(kin)
+    assert c * c == pytest.approx(1.0 - 1.0 / (kin.H_b[0, 0] * np.linalg.inv(M)[0, 0]), rel=1e-12)
+    assert 0.6 < c < 0.7
+
+
+def test_a_relative_lam_on_a_base_the_arm_does_not_move_is_refused(tmp_path, capsys):
+    """A horizontal planar 4R on a base tilting about y: no motion of the arm moves it, its
+    H_bm row (and |det J_vs|) round-off, 1e-23. lam_rel took that as its scale, lam 7e-24,
+    b_b -7e21, commands of 1e15 rad/s: check said ok, and the run hung in the guard's QP
+    (or diverged in milliseconds). check and run refuse it now, naming the coordinate; an
+    absolute lam runs, its huge commands scaled into the bounds by the guard."""
+    import json
+    import subprocess
+
+    import yaml
+    from conftest import ROOT
+
+    from trep_pin.cli import main
+
+    recipe = yaml.safe_load((ROOT / "recipes" / "planar_4r_pinv_sc.yaml").read_text())
+    recipe["robot"]["urdf"] = str(ROOT / "robots" / "planar_4r.urdf")
+    recipe["robot"]["mount"].update(
+        {"axes": ["ry"], "stiffness": 30.0, "damping": 0.1, "max_deflection": 0.5}
+    )
+    recipe["simulation"]["duration"] = 0.2
+    for name, axes in (("tilt", ["ry"]), ("both", ["x", "ry"])):
+        recipe["name"] = name
+        recipe["robot"]["mount"]["axes"] = axes
+        if axes == ["x", "ry"]:
+            recipe["robot"]["mount"].update(
+                {"stiffness": [200.0, 30.0], "damping": [0.4, 0.1], "max_deflection": [0.1, 0.5]}
+            )
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(recipe))
+        assert main(["check", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert "resolver.params" in err and "no motion of the arm moves base coordinate" in err
+        assert "'base_ry'" in err and "'base_x'" not in err
+        assert ("form: projector" in err) == (name == "both")  # square J_vs: det is round-off
+    # the lam lam_rel took, given: this arm's run hung at 76 % in quadprog, for good
+    (tmp_path / "planar4.urdf").write_text(_planar4_urdf())
+    tilt = {
+        "name": "tilt",
+        "robot": {"urdf": "planar4.urdf", "task": {"frame": "tip", "axes": ["x", "y"]},
+                  "mount": {"axes": ["ry"], "stiffness": 30.0, "damping": 0.1, "mass": 0.5,
+                            "inertia": 1.0e-3}},
+        "initial": {"q_deg": [30, -40, 20, 30]},
+        "path": {"type": "arc", "radius": 0.04, "duration": 4.0},
+        "gains": {"K": 10.0, "g_b": 10.0},
+        "resolver": {"name": "pinv_sc", "params": {"mode": "damped", "lam": 7.08e-24}},
+        "simulation": {"duration": 5.0, "control_period": 0.001},
+    }  # fmt: skip
+    path = tmp_path / "tilt.yaml"
+    path.write_text(yaml.safe_dump(tilt))
+    run = [sys.executable, "-m", "trep_pin", "run", str(path), "--out", str(tmp_path / "runs")]
+    done = subprocess.run([*run, "--no-recording"], capture_output=True, timeout=300)
+    assert done.returncode == 0, done.stderr.decode()
+    s = json.loads((tmp_path / "runs" / "tilt" / "summary.json").read_text())
+    assert s["status"] == "completed" and s["max_abs_dq_cmd"] <= 3.0
+    assert "command_saturated" in [w["code"] for w in s["warnings"]]
+
+
+def _planar4_urdf() -> str:
+    """A horizontal planar 4R (axes z), links of 0.1 m and 0.1 kg, limits 2.9 rad, 3 rad/s."""
+    inertia = 'ixx="1e-5" ixy="0" ixz="0" iyy="8.3e-5" iyz="0" izz="8.3e-5"'
+    limit = '<limit lower="-2.9" upper="2.9" effort="10" velocity="3"/>'
+    parts = ['<?xml version="1.0"?>', '<robot name="planar4">',
+             '<link name="link0"><inertial><mass value="0.2"/><inertia ixx="1e-4" ixy="0" '
+             'ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>']  # fmt: skip
+    for i in range(1, 5):
+        x = 0.0 if i == 1 else 0.1
+        parts += [
+            f'<joint name="joint{i}" type="revolute"><parent link="link{i - 1}"/>'
+            f'<child link="link{i}"/><origin xyz="{x} 0 0"/><axis xyz="0 0 1"/>{limit}</joint>',
+            f'<link name="link{i}"><inertial><origin xyz="0.05 0 0"/><mass value="0.1"/>'
+            f"<inertia {inertia}/></inertial></link>",
+        ]
+    parts += ['<joint name="tip_joint" type="fixed"><parent link="link4"/><child link="tip"/>'
+              '<origin xyz="0.1 0 0"/></joint>',
+              '<link name="tip"><inertial><mass value="0.05"/><inertia ixx="0" ixy="0" ixz="0" '
+              'iyy="0" iyz="0" izz="0"/></inertial></link>', "</robot>"]  # fmt: skip
+    return "\n".join(parts)

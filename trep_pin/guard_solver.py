@@ -26,7 +26,10 @@ with a 3-D task): exact, finite, no iteration.
 
 Where :math:`s^* < 1` the guard uses :math:`s^*(1 - 10^{-10})`: at
 :math:`s^*` itself the task leaves a degenerate set (a vertex or an edge of
-the polytope), on which the QP below is ill-posed.
+the polytope), on which the QP below is ill-posed.  A command beyond
+:data:`ABSURD` times the bounds' size is scaled into the bounds as a whole
+(the largest :math:`s` with :math:`s\,\dot q_r` within them): the QP's
+constraints, a bound less such a command, hold the bounds below rounding.
 
 Levels 3 and 4 then move in the null space of :math:`J`:
 :math:`\dot q = \dot q_0 + s^*(\dot q_r - \dot q_0) + N z` with an
@@ -74,6 +77,7 @@ from . import linalg
 from .linalg import clip
 
 __all__ = [
+    "ABSURD",
     "SHRINKS_AT_ONE",
     "SHRINKS_BELOW_ONE",
     "TIE_BREAK",
@@ -91,6 +95,11 @@ TIE_BREAK = 1.0e-8
 #: (or the line step) solves is kept.
 SHRINKS_AT_ONE = (0.0, 1e-9, 1e-6)
 SHRINKS_BELOW_ONE = (1e-10, 1e-8, 1e-6)
+#: A command this many times the bounds' size (the largest finite bound, at least 1) is
+#: scaled into the bounds as a whole instead of solved for: the QP's constraints, a bound
+#: less the command, lose the bounds in rounding there, and quadprog can cycle on them
+#: without end (a run hung in it, deaf to Ctrl-C, at 1e15 rad/s a command).
+ABSURD = 1e8
 
 
 def guard_command(
@@ -110,6 +119,10 @@ def guard_command(
     x0 = clip(0.0, lb, ub)  # the hold command: zero inside the range
     y_r = dq - x0
     lo, hi = lb - x0, ub - x0  # bounds on y = dq - x0; they contain 0
+    if np.abs(y_r).max() > ABSURD * _size(lo, hi):
+        s = _box_scale(y_r, lo, hi)  # the whole command scaled: task and self-motion
+        x = snap_to_bounds(x0 + s * y_r, lb, ub)
+        return x, s, ((x == lb) | (x == ub)) & (x != dq)
     U, sig, Vt = np.linalg.svd(J)
     tol = sig[0] * max(J.shape) * np.finfo(float).eps if sig.size else 0.0
     rho = int(np.count_nonzero(sig > tol))
@@ -129,6 +142,20 @@ def guard_command(
     x = snap_to_bounds(x0 + y, lb, ub)
     saturated = ((x == lb) | (x == ub)) & (x != dq)
     return x, float(s), saturated
+
+
+def _size(lo: np.ndarray, hi: np.ndarray) -> float:
+    """The bounds' size: the largest finite one's magnitude, at least 1."""
+    finite = np.abs(np.concatenate((lo[np.isfinite(lo)], hi[np.isfinite(hi)])))
+    return max(1.0, float(finite.max())) if finite.size else 1.0
+
+
+def _box_scale(y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    r"""The largest :math:`s \in [0, 1]` with :math:`s\,y` within ``[lo, hi]`` (which
+    contain 0)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(y > 0.0, hi / y, np.where(y < 0.0, lo / y, np.inf))
+    return float(min(1.0, max(0.0, np.nanmin(room))))
 
 
 @functools.lru_cache(maxsize=64)

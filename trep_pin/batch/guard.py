@@ -7,15 +7,23 @@ vertices of the arrangement (for :math:`\rho = 2` the vertex of joint
 :math:`i` is :math:`(J_{r,1i}, -J_{r,0i})`), and the level 3-4 optimum on the
 null-space line, clipped to the interval the bounds leave.  A member whose
 :math:`J` is rank-deficient, or whose first try finds no point on the line
-(the solve of one command then tries smaller scalings), is left to its guard
-(``done`` false): its command is then the one its run alone computes.
+(the solve of one command then tries smaller scalings), or whose command is
+beyond :data:`~trep_pin.guard_solver.ABSURD` times its bounds, is left to its
+guard (``done`` false): its command is then the one its run alone computes.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..guard_solver import SHRINKS_AT_ONE, SHRINKS_BELOW_ONE, TIE_BREAK, beyond, snap_to_bounds
+from ..guard_solver import (
+    ABSURD,
+    SHRINKS_AT_ONE,
+    SHRINKS_BELOW_ONE,
+    TIE_BREAK,
+    beyond,
+    snap_to_bounds,
+)
 from ..linalg import clip
 from .kinematics import mat_vec
 from .resolvers import solve_rows
@@ -78,4 +86,8 @@ def guard_rows(J, H_bm, H_b, dq, lb, ub) -> tuple[np.ndarray, np.ndarray, np.nda
     # the first of guard_command's tries
     s = s * (1.0 - np.where(s == 1.0, SHRINKS_AT_ONE[0], SHRINKS_BELOW_ONE[0]))
     y, found = _line(H_bm, H_b, Vt[:, m], s[:, None] * y_r, y_r, lo, hi)
-    return snap_to_bounds(x0 + y, lb, ub), s, full & found
+    # a command beyond the bounds' size by ABSURD: scaled whole, by the guard of one
+    size = np.maximum(1.0, np.max(np.abs(np.where(np.isfinite(lo), lo, 0.0)), axis=1))
+    size = np.maximum(size, np.max(np.abs(np.where(np.isfinite(hi), hi, 0.0)), axis=1))
+    sane = np.abs(y_r).max(axis=1) <= ABSURD * size
+    return snap_to_bounds(x0 + y, lb, ub), s, full & found & sane

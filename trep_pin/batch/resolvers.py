@@ -151,6 +151,9 @@ def solve_batch(
         dq, bad = _pinv(J, v_ref, JJt)
         return dq, {}, bad
     _, form, mode = key.split(":")
+    if mode == "damped" and any(r._lam is None for r in resolvers):
+        # the first step: each member's own solve fixes lam_rel's scale, and checks it
+        return np.full(v_ref.shape[:1] + J.shape[2:], np.nan), {}, np.ones(J.shape[0], bool)
     c = batch_constants(key, resolvers) if constants is None else constants
     w = mat_vec(c["G_b"], kin.dxi)  # target of eq. (7) [N s]
     b = _b_b(resolvers, mode, kin.det_Jvs, c.get("b_b"))

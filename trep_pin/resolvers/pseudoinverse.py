@@ -116,7 +116,7 @@ from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy, subclass_params
 from .forms import adjugate_apply, identity, null_basis, nullspace_projector, pinv_apply
 from .registry import register_resolver
-from .scales import LAM_REL, absolute_or_relative, coupling_scale
+from .scales import LAM_REL, absolute_or_relative, check_coupled, coupling_scale
 
 MODES = ("constant", "exact", "damped", "proportional")
 #: ``b_b`` of the modes ``constant`` and ``proportional`` when none is given [1/(kg m^3)].
@@ -271,6 +271,13 @@ class PinvSC(Resolver):
             return {}
         return {"lam": self._lam}
 
+    def check_coupled(self, kin: Kinematics) -> None:
+        """Refuse ``lam_rel`` where its scale is round-off (:func:`~.scales.check_coupled`:
+        a base coordinate the arm does not move; in the projector form, none it moves)."""
+        projector = self._projector or kin.J_vs is None  # the form null_motion takes
+        form = "lam (absolute)" if projector else "lam (absolute), or form: projector"
+        check_coupled(kin, self.robot, "pinv_sc", projector, form)
+
     def lam_of(self, scale: float) -> float:
         r"""The run's :math:`\lambda`; a relative one is fixed at the first call as
         ``lam_rel * scale`` (``scale``: :math:`|\det J_{vs}|`, or
@@ -359,6 +366,8 @@ class PinvSC(Resolver):
             return np.full(kin.n, np.inf), float("nan")
 
     def solve(self, kin: Kinematics, v_ref, ref) -> Resolution:
+        if self._lam is None and self.mode == "damped":  # lam_rel's scale, at the start
+            self.check_coupled(kin)
         J = kin.J
         JJt = J @ J.T  # for J^+ v_ref and, in the projector form, P
         dq_n, b = self.null_motion(kin, kin.dxi, self.gains.G_b, JJt)

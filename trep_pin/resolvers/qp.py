@@ -54,7 +54,14 @@ from ..robot import Robot
 from .base import Gains, Resolution, Resolver, check_redundancy
 from .forms import pinv_apply
 from .registry import register_resolver
-from .scales import EPSILON_REL, LAM_REL, absolute_or_relative, coupling_scale, tracking_scale
+from .scales import (
+    EPSILON_REL,
+    LAM_REL,
+    absolute_or_relative,
+    check_coupled,
+    coupling_scale,
+    tracking_scale,
+)
 
 #: The momentum targets of the QP (module docstring).
 SUPPRESSION = ("added", "total")
@@ -173,6 +180,8 @@ class QP(Resolver):
                     )
             w_vs = self.w_vs
             if w_vs is None:  # no self-motion (n = m): nothing to weigh
+                if kin.n > kin.m:
+                    check_coupled(kin, self.robot, "qp", True, "w_vs")
                 lam = self.lam_rel * coupling_scale(kin)
                 if not lam > 0.0 and kin.n > kin.m:  # a self-motion that moves no base
                     raise ResolverError(

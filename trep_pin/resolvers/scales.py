@@ -56,7 +56,10 @@ from .forms import null_basis
 __all__ = [
     "EPSILON_REL",
     "LAM_REL",
+    "UNCOUPLED",
     "absolute_or_relative",
+    "base_coupling",
+    "check_coupled",
     "coupling_scale",
     "tracking_scale",
 ]
@@ -65,6 +68,9 @@ __all__ = [
 LAM_REL = 0.2
 #: Default ``epsilon_rel`` of ``qp``: regulariser against tracking (squared DLS damping).
 EPSILON_REL = 1.0e-5
+#: A base coordinate coupled to the arm by less than this (:func:`base_coupling`) is not
+#: coupled at all: its row of :math:`H_{bm}` is round-off.
+UNCOUPLED = 1.0e-8
 
 
 def _checked(resolver: str, key: str, value, zero: bool, requirement: str | None) -> float:
@@ -117,6 +123,46 @@ def coupling_scale(kin: Kinematics) -> float:
     (The adjugate and cofactor forms take :math:`|\det J_{vs}|` itself.)"""
     HN = kin.H_bm @ null_basis(kin.J)
     return float(np.linalg.norm(HN, 2)) if HN.size else 0.0
+
+
+def base_coupling(kin: Kinematics) -> np.ndarray:
+    r"""Per base coordinate, :math:`c_i = \sqrt{H_{bm,i} H_m^{-1} H_{bm,i}^T / H_{b,ii}}`: the
+    share of the coordinate's inertia that the arm's motion is coupled to, a pure number
+    in :math:`[0, 1)` (the mass matrix is positive definite; 0.66 on TREP-R).  It is
+    round-off (below :data:`UNCOUPLED`) where no motion of the arm moves the coordinate: a
+    horizontal planar arm on a base tilting about an axis in its plane."""
+    X = np.linalg.solve(kin.H_m, kin.H_bm.T)  # (n, k)
+    c2 = np.einsum("ij,ji->i", kin.H_bm, X) / np.diag(kin.H_b)
+    return np.sqrt(np.maximum(c2, 0.0))
+
+
+def check_coupled(kin: Kinematics, robot, resolver: str, every: bool, give: str) -> None:
+    r"""Refuse a relative parameter whose scale is the start's coupling where that is
+    round-off: with a base coordinate the arm's motion does not move (``every``: only
+    where none of them moves), :math:`|\det J_{vs}|` is round-off (the largest singular
+    value of :math:`H_{bm}N` too), and ``lam_rel`` times it asked for self-motions of
+    1e15 rad/s.  ``robot``: the resolver's (its base joints' names), or None; ``give``:
+    what to give instead.
+
+    Raises:
+        ResolverError: Naming the coordinates and their coupling (``field="params"``).
+    """
+    c = base_coupling(kin)
+    loose = c < UNCOUPLED
+    if not (loose.all() if every else loose.any()):
+        return
+    base_joints = robot.base_joints if robot is not None else ()
+    names = ", ".join(
+        f"{base_joints[i]!r} ({c[i]:.1e})" if i < len(base_joints) else f"{i} ({c[i]:.1e})"
+        for i in np.flatnonzero(loose).tolist()
+    )
+    raise ResolverError(
+        f"{resolver}: no motion of the arm moves base coordinate {names} (the share of "
+        "its inertia coupled to the arm, below 1e-8: round-off), so lam_rel's scale, the "
+        f"coupling at the start, is round-off; give {give}, or mount the arm on axes its "
+        "motion moves",
+        field="params",
+    )
 
 
 def tracking_scale(kin: Kinematics) -> float:
