@@ -1056,3 +1056,15 @@ def test_an_end_rotation_about_an_axis_the_task_does_not_control_is_refused():
         build_experiment(recipe.with_overrides(turn))
     level = {"path.orientation": {"type": "interpolate", "end_rpy_deg": [0, 0, 30]}}
     assert build_experiment(recipe.with_overrides(level)).path is not None  # about z: kept
+
+
+def test_a_mass_of_a_mount_link_is_refused_where_the_mount_gives_it():
+    """robot.mount.mass 0.5 and robot.masses.base 1.0: check said ok and the second won
+    (H_b from 1.15 to 1.65 kg). A link of the mount (base, its axes' links, world) takes
+    its mass from robot.mount, once; the arm's own links still take robot.masses."""
+    recipe = load_recipe(ROOT / "recipes" / "planar_4r_pinv_sc.yaml")
+    for link in ("base", "base_x_link", "world"):
+        with pytest.raises(RecipeError, match="is a link of the mount") as info:
+            recipe.with_overrides({"robot.masses": {link: 1.0}})  # validated as a file is
+        assert info.value.key == f"robot.masses.{link}"
+    assert recipe.with_overrides({"robot.masses": {"link2": 0.2}}).data["robot"]["masses"]

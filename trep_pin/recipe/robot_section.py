@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from ..composition import joint_name
+from ..composition import BASE, MOUNT_AXES, WORLD, joint_name
 from ..exceptions import RecipeError
 from ..mount import Mount, MountError, from_recipe_section
 from ..paths import TIMINGS
@@ -182,8 +182,18 @@ def check_joint_limits(recipe: Recipe) -> None:
 
 
 def check_masses(recipe: Recipe) -> None:
-    """``robot.masses``: ``{link: mass}``, each positive and finite [kg]."""
-    for link, mass in (recipe.data["robot"]["masses"] or {}).items():
+    """``robot.masses``: ``{link: mass}``, each positive and finite [kg]; not a link of the
+    ``mount``, whose mass is ``robot.mount.mass`` (given twice, one silently won)."""
+    robot = recipe.data["robot"]
+    mount_links = {WORLD, BASE} | {f"{joint_name(a)}_link" for a in MOUNT_AXES}
+    for link, mass in (robot["masses"] or {}).items():
+        if robot.get("mount") and link in mount_links:
+            raise RecipeError(
+                recipe.source,
+                f"robot.masses.{link}",
+                f"{link!r} is a link of the mount, whose mass and inertia robot.mount gives "
+                "(mass, inertia, com); give it there, once",
+            )
         if not is_number(mass) or not mass > 0 or not math.isfinite(mass):
             raise RecipeError(
                 recipe.source,
