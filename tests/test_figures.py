@@ -76,7 +76,7 @@ def test_a_run_without_deflection_beside_a_log_axis_is_said_not_drawn():
     (defl,) = [ax for ax in fig.axes if ax.get_title(loc="left").startswith("(b)")]
     assert defl.get_yscale() == "log" and np.isfinite(defl.get_ylim()).all()
     assert defl.get_ylim()[0] > 0.0
-    assert "without deflection is not on it" in defl.get_title(loc="left")
+    assert "a run without deflection (0) is not on it" in defl.get_title(loc="left")
 
 
 def test_a_one_coordinate_base_beside_a_two_coordinate_one_is_drawn_unsigned():

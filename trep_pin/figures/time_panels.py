@@ -172,7 +172,7 @@ def _dress_deflection(panels: TimePanels, robots: list[Robot], peaks: list[float
     ax.set_ylim(10.0 ** math.floor(math.log10(min(shown))) / 100.0, top)
     title = "(b) Base deflection, magnitude on a log axis (peaks differ > 20×)"
     if len(shown) < len(peaks):
-        title += "; a run without deflection is not on it"
+        title += "\n     a run without deflection (0) is not on it"
     ax.set_title(title, loc="left")
 
 
