@@ -372,18 +372,18 @@ def test_every_recipe_is_checked_before_any_run(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == [recipes]
 
 
-def test_a_run_its_resolver_stops_is_kept_in_the_report(tmp_path, capsys):
-    """Exp. 2's resolver raising at 0.2 s: the report stopped, and its message named the
-    run's folder inside the report being written, which was then deleted with the finished
-    runs.  Now the report is written with the run ``failed`` (its claims say they rest on
-    a run that stopped), then the error is raised (exit status 1), as ``run`` does."""
+def _short_recipes(tmp_path: Path, fail_at: float | None) -> Path:
+    """The report's recipes, 0.5 s long; Exp. 2's resolver raising from ``fail_at`` [s]."""
     recipes = tmp_path / "recipes"
     recipes.mkdir()
     (recipes / "raising.py").write_text(
         "from trep_pin.resolvers import PinvSC\n"
         "class RaisingSC(PinvSC):\n"
+        "    def __init__(self, fail_at=0.2, **kw):\n"
+        "        super().__init__(**kw)\n"
+        "        self.fail_at = fail_at\n"
         "    def solve(self, kin, v_ref, ref):\n"
-        "        if ref.t >= 0.2:\n"
+        "        if ref.t >= self.fail_at:\n"
         "            raise FloatingPointError('my bug')\n"
         "        return super().solve(kin, v_ref, ref)\n"
     )
@@ -391,10 +391,22 @@ def test_a_run_its_resolver_stops_is_kept_in_the_report(tmp_path, capsys):
         text = (rp.ROOT / "recipes" / f"{name}.yaml").read_text()
         text = text.replace("../robots/", f"{rp.ROOT / 'robots'}/")
         text = re.sub(r"(\nsimulation:\n  duration:) 8.0", r"\1 0.5", text)
-        if name == "trep_r_pinv_sc":
-            assert "  name: pinv_sc\n" in text
-            text = text.replace("  name: pinv_sc\n", "  name: raising.py:RaisingSC\n")
+        if name == "trep_r_pinv_sc" and fail_at is not None:
+            assert "  name: pinv_sc\n  params:\n" in text
+            text = text.replace(
+                "  name: pinv_sc\n  params:\n",
+                f"  name: raising.py:RaisingSC\n  params:\n    fail_at: {fail_at}\n",
+            )
         (recipes / f"{name}.yaml").write_text(text)
+    return recipes
+
+
+def test_a_run_its_resolver_stops_is_kept_in_the_report(tmp_path, capsys):
+    """Exp. 2's resolver raising at 0.2 s: the report stopped, and its message named the
+    run's folder inside the report being written, which was then deleted with the finished
+    runs.  Now the report is written with the run ``failed`` (its claims say they rest on
+    a run that stopped), then the error is raised (exit status 1), as ``run`` does."""
+    recipes = _short_recipes(tmp_path, 0.2)
     out = tmp_path / "report"
     with pytest.raises(FloatingPointError, match="my bug") as info:
         main(["report", "--recipes", str(recipes), "--out", str(out)])
@@ -411,6 +423,38 @@ def test_a_run_its_resolver_stops_is_kept_in_the_report(tmp_path, capsys):
     # the command that finds the crossings: this report's recipe, and the run it wrote
     assert (f"`trep-pin singularities {recipes / 'trep_r_pinv_sc.yaml'} --run "
             f"{out / 'runs' / 'trep_r_pinv_sc'}`") in text  # fmt: skip
+
+
+def test_a_report_whose_exp2_recorded_no_step_is_written(tmp_path):
+    """Exp. 2's resolver raising at its first step (no row): report.md took the range of
+    joint 1 over no rows and raised, losing every run; it says so now."""
+    recipes = _short_recipes(tmp_path, 0.0)
+    out = tmp_path / "report"
+    with pytest.raises(FloatingPointError, match="my bug"):
+        main(["report", "--recipes", str(recipes), "--out", str(out)])
+    text = (out / "report.md").read_text()
+    assert "Exp. 2 recorded no step (it stopped at its start)" in text
+    assert "`trep_r_pinv_sc` failed at 0.00 s" in text
+
+
+def test_an_error_in_making_the_report_keeps_its_runs(tmp_path, monkeypatch):
+    """Any error of the report's own after its runs (a claim, a figure): the runs were lost
+    with the folder; they are kept, report.md says the report could not be made and why,
+    and the error is raised once the folder is written."""
+    from trep_pin.report import make
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a claim's bug")
+
+    monkeypatch.setattr(make, "paper_claims", broken)
+    out = tmp_path / "report"
+    with pytest.raises(ZeroDivisionError, match="a claim's bug"):
+        main(["report", "--recipes", str(_short_recipes(tmp_path, None)), "--out", str(out)])
+    text = (out / "report.md").read_text()
+    assert text.startswith("# The report could not be made")
+    assert "ZeroDivisionError: a claim's bug" in text
+    for name in rp.RECIPES.values():
+        assert json.loads((out / "runs" / name / "summary.json").read_text())["error"] is None
 
 
 # ------------------------------------------------------------ the real report

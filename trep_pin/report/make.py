@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..exceptions import TrepPinError, first_of_failures
 from ..experiment import Experiment
-from ..folders import REPORT_MARKER, OutputFolder
+from ..folders import REPORT_MARKER, OutputFolder, WriteError
 from ..job import JobResult, build_recipes, run_recipe
 from ..modal import damped_oscillation, free_response
 from ..recipe import Recipe
@@ -87,15 +87,24 @@ def _make_report(folder: OutputFolder, built: dict[str, Built], progress, check)
 
     t0 = time.perf_counter()
     runs, errors = _run_all(folder, built, progress, check)
-    e2 = runs["exp2"]
-    progress("  free vibration of the base")
-    omega, zeta = damped_oscillation(*free_response(e2.experiment.robot, e2.experiment.q0))
-    progress("  singularity maps (Fig. 2)")
-    write_fig2(folder, e2.experiment)
-    progress("  figures")
-    write_run_figures(folder, runs)
-    claims = paper_claims(runs, omega, zeta)
-    text = markdown(runs, claims, time.perf_counter() - t0, folder.given)
+    try:
+        e2 = runs["exp2"]
+        progress("  free vibration of the base")
+        omega, zeta = damped_oscillation(*free_response(e2.experiment.robot, e2.experiment.q0))
+        progress("  singularity maps (Fig. 2)")
+        write_fig2(folder, e2.experiment)
+        progress("  figures")
+        write_run_figures(folder, runs)
+        claims = paper_claims(runs, omega, zeta)
+        text = markdown(runs, claims, time.perf_counter() - t0, folder.given)
+    except WriteError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the report's own error: its runs are kept
+        text = (
+            "# The report could not be made\n\nIts runs are in [`runs/`](runs/), each with "
+            f"its files; making the report of them failed: {type(exc).__name__}: {exc}\n"
+        )
+        errors.append(exc)  # raised once the folder is written
     with folder.writing("report.md") as out:
         out.write_text(text)
     return errors

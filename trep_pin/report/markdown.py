@@ -213,9 +213,13 @@ def _figures(job: JobResult, out_dir: Path) -> list[str]:
         "![Fig. 2](fig2_singularities.png)",
         "",
         "With joint 1 at its start value, and the reference circle on top. The map is a slice: "
-        f"along Exp. 2 joint 1 moves from {q1.min():.0f}° to {q1.max():.0f}°{limit}, so where the "
-        "circle meets a red curve here is not where the run crosses det J_vs = 0; the run "
-        "crosses it "
+        + (
+            f"along Exp. 2 joint 1 moves from {q1.min():.0f}° to {q1.max():.0f}°{limit}, so "
+            "where the circle meets a red curve here is not where the run crosses det J_vs = "
+            "0; the run crosses it "
+            if q1.size
+            else "Exp. 2 recorded no step (it stopped at its start), so it crosses det J_vs = 0 "
+        )
         + (
             f"{len(crossing)} time(s), first at t = {crossing[0]:.3f} s"
             if len(crossing)
