@@ -646,3 +646,23 @@ def test_comparison_csv_has_every_runs_columns_in_place(tmp_path):
     assert [r["max_x"] for r in table] == ["1.5", "3.5"]
     assert [r["rms_y"] for r in table] == ["", "2.5"]
     assert "error" not in table[0]
+
+
+def test_an_error_in_drawing_the_comparison_keeps_its_table(tmp_path, monkeypatch):
+    """The figure's own error (the log axis of a run with no deflection raised so) lost the
+    whole comparison, its runs made; the table, the CSV and the recording are now written,
+    then the error is raised."""
+    import trep_pin.figures
+
+    def broken(*args, **kwargs):
+        raise ValueError("math domain error")
+
+    monkeypatch.setattr(trep_pin.figures, "plot_runs", broken)
+    runs = [_short("trep_r_pinv"), _short("trep_r_pinv_sc")]
+    with pytest.raises(ValueError, match="math domain error") as info:
+        compare(runs, tmp_path / "out")
+    assert any("table and CSV are in" in n for n in info.value.__notes__)
+    out = tmp_path / "out"
+    assert {p.name for p in out.iterdir()} >= {"comparison.md", "comparison.csv", "comparison.rrd"}
+    assert not (out / "compare.png").exists()
+    assert len(list(csv.DictReader((out / "comparison.csv").open()))) == 2

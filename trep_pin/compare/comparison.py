@@ -108,12 +108,21 @@ def compare(
     if title is None:
         title = names.pop() if len(names) == 1 else ""
     out_dir = Path(out_dir)
+    drawn = []  # what drawing the figure or the recording raised: raised once written
     with compare_folder(out_dir) as folder:
         runs, rows, replaced, stop = _run_and_write(
             folder, recipes, experiments, labels, progress, check_convergence,
-            lambda rows, done: write_files(folder, rows, done, recipes, title, deflection_scale,
-                                           not_run=labels[len(rows):]),
+            lambda rows, done: drawn.extend(write_files(
+                folder, rows, done, recipes, title, deflection_scale, not_run=labels[len(rows):]
+            )),
         )  # fmt: skip
+    if drawn:
+        if hasattr(drawn[0], "add_note"):  # Python >= 3.11
+            drawn[0].add_note(
+                f"trep-pin: the comparison's table and CSV are in {out_dir}/; its "
+                "figure or recording could not be made"
+            )
+        raise drawn[0]
     errors = tuple(run.error for run in runs if run.error is not None)
     return CompareResult(out_dir, rows, replaced, stop, errors, tuple(labels[len(rows) :]))
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..convergence import convergence_state
 from ..experiment import Experiment
-from ..folders import OutputFolder
+from ..folders import OutputFolder, WriteError
 from ..outputs import (
     convergence_note,
     csv_cell,
@@ -35,36 +35,49 @@ def write_files(
     title: str,
     deflection_scale: float | None,
     not_run: Sequence[str] = (),
-) -> None:
-    """``compare.png``, ``comparison.md``, ``comparison.csv`` and ``comparison.rrd``;
+) -> list[Exception]:
+    """``comparison.md``, ``comparison.csv``, ``compare.png`` and ``comparison.rrd``;
     ``not_run``: the labels of the runs a stop signal kept from starting (said in
-    ``comparison.md`` and the recording's tab)."""
+    ``comparison.md`` and the recording's tab).  An error in drawing the figure or the
+    recording (not in writing a file) leaves that file out, the others written: the
+    errors are returned, to be raised once the folder is in place."""
     # matplotlib and rerun are imported only when needed
     from ..figures import plot_runs
     from ..recording import RecordedRun, write_comparison_recording
 
-    labelled = [(figure_label(label, row), tr, exp) for (label, tr, exp), row in zip(done, rows)]
-    with folder.writing("compare.png") as path:
-        plot_runs(path, labelled, title, convergence_note(rows))
     markdown = comparison_table(rows)
     with folder.writing("comparison.md") as path:
         path.write_text(_markdown_file(title, rows, markdown, not_run))
     with folder.writing("comparison.csv") as path:
         write_csv(path, rows)
+    labelled = [(figure_label(label, row), tr, exp) for (label, tr, exp), row in zip(done, rows)]
     keys = entity_keys([label for label, _, _ in done])
     recorded = [
         RecordedRun(recording_label(label, row), key, tr, exp, recipe.text)
         for (label, tr, exp), key, recipe, row in zip(done, keys, recipes, rows)
     ]
-    # Rerun's file writer reports a failed write (a full disk) as a RuntimeError
-    with folder.writing("comparison.rrd", (RuntimeError,), hold_log=True) as path:
-        write_comparison_recording(
-            path,
-            recorded,
-            figures_table(rows) + _not_run_note(not_run),
-            name=folder.target.name,
-            deflection_scale=deflection_scale,
-        )
+    errors = []
+    try:
+        with folder.writing("compare.png") as path:
+            plot_runs(path, labelled, title, convergence_note(rows))
+    except WriteError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the figure's own error: the tables are kept
+        errors.append(exc)
+    try:  # Rerun's file writer reports a failed write (a full disk) as a RuntimeError
+        with folder.writing("comparison.rrd", (RuntimeError,), hold_log=True) as path:
+            write_comparison_recording(
+                path,
+                recorded,
+                figures_table(rows) + _not_run_note(not_run),
+                name=folder.target.name,
+                deflection_scale=deflection_scale,
+            )
+    except WriteError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the recording's own error: the rest is kept
+        errors.append(exc)
+    return errors
 
 
 def comparison_table(rows: list[dict]) -> str:
