@@ -823,3 +823,45 @@ def test_sweep_command_says_which_signal_stopped_it(tmp_path, monkeypatch, capsy
     path = recipe_file(tmp_path, SMALL)
     assert main(["sweep", str(path), "--out", str(tmp_path / "swp")]) == 143
     assert "trep-pin: stopped by SIGTERM with 4 of 4 points left" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_a_run_is_said_stopped_by_what_stopped_it_not_by_an_earlier_signal(batched):
+    """A SIGTERM an earlier command received in this process (a test, a notebook) made a
+    later run, stopped by a KeyboardInterrupt raised without a signal, 'stopped by SIGTERM'
+    (its stop signal and exit status too): the loop keeps what stopped it."""
+    from trep_pin import signals
+    from trep_pin.batch import simulate_batch
+    from trep_pin.recipe import build_experiment, load_recipe
+    from trep_pin.run import simulate
+    from trep_pin.signals import Stop, interrupted_by
+
+    root = Path(__file__).resolve().parents[1]
+    recipe = load_recipe(root / "recipes" / "trep_r_pinv_sc.yaml")
+    recipe = recipe.with_overrides({"simulation.duration": 0.2})
+
+    def stopping(exc):
+        raised = []
+
+        def progress(i, n):  # once, in the loop (its last call comes after it)
+            if i >= 50 and not raised:
+                raised.append(i)
+                raise exc
+
+        return progress
+
+    signals._received.append(signal.SIGTERM)  # an earlier command's
+    try:
+        for exc, signum, said in (
+            (KeyboardInterrupt(), signal.SIGINT, "interrupted by the user"),
+            (Stop(signal.SIGTERM), signal.SIGTERM, "stopped by SIGTERM"),
+        ):
+            exps = [build_experiment(recipe) for _ in range(4 if batched else 1)]
+            if batched:
+                (tr, *_) = simulate_batch(exps, progress=stopping(exc))
+            else:
+                tr = simulate(exps[0], progress=stopping(exc))
+            assert tr.interrupted and interrupted_by(tr) == signum
+            assert tr.reason.startswith(said), tr.reason
+    finally:
+        signals._received.clear()

@@ -36,6 +36,7 @@ state in a :class:`_Run` for the run's length and in nothing that outlives it.
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Callable
 
@@ -89,8 +90,9 @@ def simulate(
                     progress(i + 1, steps)
             else:
                 tr.end(Status.COMPLETED)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         tr.end(Status.INTERRUPTED, f"interrupted by the user at t = {i * dt:.3f} s")
+        tr.stop_signal = getattr(exc, "signum", signal.SIGINT)  # a Stop says which
     except Exception as exc:
         # a bug (in a user's resolver, say): hand back what was recorded with the error
         tr.end(Status.FAILED, f"{type(exc).__name__} at t = {i * dt:.3f} s: {exc}")

@@ -126,16 +126,19 @@ def last_signal() -> int | None:
 
 
 def interrupted_by(tr) -> int | None:
-    """The signal that interrupted a run (SIGINT unless another was received), or None.
+    """The signal that interrupted a run, or None.
 
     Args:
         tr: A :class:`~trep_pin.trajectory.Trajectory`; when SIGTERM stopped it,
-            its ``reason`` is made to say so (the control loop cannot tell
-            the signals apart: both reach it as a :class:`KeyboardInterrupt`).
+            its ``reason`` is made to say so.  The signal is the one its control
+            loop was stopped by (:attr:`~trep_pin.trajectory.Trajectory.stop_signal`:
+            a :class:`Stop` says which; a plain ``KeyboardInterrupt`` is SIGINT), not
+            the last one received, which may be an earlier command's in this process;
+            for a trajectory without it, the last one received, else SIGINT.
     """
     if not tr.interrupted:
         return None
-    signum = last_signal() or signal.SIGINT
+    signum = getattr(tr, "stop_signal", None) or last_signal() or signal.SIGINT
     if signum != signal.SIGINT:
         t = float(tr.t[-1]) if len(tr.t) else 0.0
         tr.reason = f"stopped by {signal_name(signum)} after t = {t:.3f} s"

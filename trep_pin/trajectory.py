@@ -103,6 +103,8 @@ class Trajectory:
             it ends), and ``reason`` in words; ``completed``, ``diverged``,
             ``interrupted`` and ``failed`` say whether it is that one.
         wall_time_s: Wall time of the simulation [s].
+        stop_signal: The signal that interrupted the run (SIGINT for a Ctrl-C, or a
+            ``KeyboardInterrupt`` raised without one), None if none did.
         dynamics: False for a kinematic rollout (``trep-pin preview``): the base
             held at its equilibrium, no deflection simulated, no wall time.
     """
@@ -133,6 +135,7 @@ class Trajectory:
     dq_res: np.ndarray | None = None
     tau_peak: np.ndarray | None = None
     dq_peak: np.ndarray | None = None
+    stop_signal: int | None = None
     dynamics: bool = True
 
     @classmethod

@@ -16,6 +16,7 @@ each member is the one its run alone records, to rounding
 from __future__ import annotations
 
 import itertools
+import signal
 import time
 from collections.abc import Callable
 
@@ -60,6 +61,7 @@ class _Lockstep:
             for e, f in zip(mem.exps, self.many)
         ]
         self.chunk = np.full(B, -1)  # the chunk of steps each member's arrays hold
+        self.stop_signal = None  # what stopped the loop (Trajectory.stop_signal)
         noise = [e.sensor_noise for e in mem.exps]
         self.noisy = np.array([x.deflection > 0.0 for x in noise])
         self.sigma = np.array([x.deflection for x in noise])
@@ -234,7 +236,8 @@ def run_lockstep(
                 _step(ls, i)
                 if progress is not None and (i + 1) % progress_every == 0:
                     progress(i + 1, ls.steps)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
+        ls.stop_signal = getattr(exc, "signum", signal.SIGINT)  # a Stop says which
         for b in ls.active.tolist():
             ls.ended[b] = (Status.INTERRUPTED, f"interrupted by the user at t = {i * ls.dt:.3f} s")
         ls.active = ls.active[:0]
@@ -381,6 +384,8 @@ def _results(ls: _Lockstep, wall: float) -> list[Trajectory | BaseException]:
         tr = mem.record.trajectory(b, mem.robots[b])
         tr.end(status, reason)
         tr.wall_time_s = wall
+        if status == Status.INTERRUPTED:
+            tr.stop_signal = ls.stop_signal
         if b in mem.failed:
             exc = ls.errors[b]
             exc.trajectory = tr
