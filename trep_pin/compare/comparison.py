@@ -116,15 +116,22 @@ def compare(
                 folder, rows, done, recipes, title, deflection_scale, not_run=labels[len(rows):]
             )),
         )  # fmt: skip
-    if drawn:
-        if hasattr(drawn[0], "add_note"):  # Python >= 3.11
-            drawn[0].add_note(
-                f"trep-pin: the comparison's table and CSV are in {out_dir}/; its "
-                "figure or recording could not be made"
-            )
-        raise drawn[0]
+    _raise_drawn(drawn, out_dir)
     errors = tuple(run.error for run in runs if run.error is not None)
     return CompareResult(out_dir, rows, replaced, stop, errors, tuple(labels[len(rows) :]))
+
+
+def _raise_drawn(drawn: list[Exception], out_dir: Path) -> None:
+    """Raise the first error of drawing the figure or the recording, once the comparison's
+    folder is written without them."""
+    if not drawn:
+        return
+    if hasattr(drawn[0], "add_note"):  # Python >= 3.11
+        drawn[0].add_note(
+            f"trep-pin: the comparison's table and CSV are in {out_dir}/; its figure or "
+            "recording could not be made"
+        )
+    raise drawn[0]
 
 
 def _run_and_write(folder, recipes, experiments, labels, progress, check, write) -> tuple:
