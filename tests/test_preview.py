@@ -138,7 +138,8 @@ def test_a_joint_within_the_limit_band_is_warned_as_the_run_would(tmp_path):
 
 def test_a_resolver_that_raises_in_the_rollout_is_its_error_with_its_time(tmp_path, capsys):
     """A bug in the resolver's code: its own error with its traceback, exit status 1 as a
-    run it stops (it was exit status 2, bad input, and no traceback)."""
+    run it stops (it was exit status 2, bad input, and no traceback); the recipes after it
+    are previewed, as run runs them, and the error shown at the end."""
     (tmp_path / "buggy.py").write_text(
         "from trep_pin.resolvers import Pinv\n"
         "class Buggy(Pinv):\n"
@@ -148,13 +149,15 @@ def test_a_resolver_that_raises_in_the_rollout_is_its_error_with_its_time(tmp_pa
         "        return super().solve(kin, v_ref, ref)\n"
     )
     path = _recipe(tmp_path, "trep_r_pinv", resolver={"name": "buggy.py:Buggy"})
+    after = _recipe(tmp_path, "trep_r_pinv_sc")
     with pytest.raises(ZeroDivisionError, match="oops") as info:
-        main(["preview", str(path), "--out", str(tmp_path / "p"), "--no-recording"])
+        main(["preview", str(path), str(after), "--out", str(tmp_path / "p"), "--no-recording"])
     (note,) = info.value.__notes__
     assert note.startswith(f"trep-pin: {path}: in the rollout: ")
     assert "Buggy.solve() raised ZeroDivisionError at t = 0.501 s: oops" in note
     assert info.traceback[-1].name == "solve"  # where it was raised, in the user's file
-    assert not (tmp_path / "p").exists()
+    assert [p.name for p in (tmp_path / "p").iterdir()] == ["preview-trep_r_pinv_sc"]
+    assert "trep_r_pinv: FAILED - Buggy.solve() raised ZeroDivisionError" in capsys.readouterr().out
 
 
 def test_a_resolver_that_returns_no_command_in_the_rollout_is_one_line(tmp_path, capsys):

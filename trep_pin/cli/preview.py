@@ -38,7 +38,8 @@ def add_subcommand(subparsers) -> None:
 
 def cmd_preview(args: argparse.Namespace) -> int:
     """Preview each recipe; exit status 0 (warnings are findings, not errors), 1 where a
-    resolver's code stopped a rollout (the recipes after it not previewed)."""
+    resolver's code stopped a rollout (the recipes after it previewed, as ``run`` runs
+    them; the error shown at the end)."""
     # the command's modules are imported when it runs: --help stays quick
     from ..exceptions import DimensionError, ResolverError
     from ..folders import PREVIEW_MARKER, OutputFolder
@@ -47,12 +48,15 @@ def cmd_preview(args: argparse.Namespace) -> int:
     from ..recipe import build_experiment, load_recipe
 
     built = [(r, build_experiment(r)) for r in map(load_recipe, args.recipes)]
+    failed = []
     for recipe, exp in built:
         t0 = time.perf_counter()
         try:
             pv = preview(exp)
         except (ResolverError, DimensionError) as exc:
-            return _failed(recipe, exc)
+            print(f"{recipe.name}: FAILED - {exc}; nothing written\n")
+            failed.append((recipe, exc))
+            continue
         elapsed = time.perf_counter() - t0
         folder = OutputFolder(
             Path(args.out) / f"preview-{recipe.name}", PREVIEW_MARKER, files=FILES
@@ -85,7 +89,7 @@ def cmd_preview(args: argparse.Namespace) -> int:
             print("  no warnings: the path is within the joints' limits and away from both "
                   "singularities (on a rigid base; the vibration is not previewed)")  # fmt: skip
         print()
-    return 0
+    return _failed(*failed[0]) if failed else 0
 
 
 def _failed(recipe, exc: Exception) -> int:
