@@ -109,6 +109,13 @@ class SimulationError(TrepPinError):
     """A simulation that cannot start (for example an unreachable start)."""
 
 
+def add_note(exc: BaseException, note: str) -> None:
+    """``exc.add_note(note)`` where Python has it (3.11 and later); nothing on 3.10, where
+    calling it raised an ``AttributeError`` in place of ``exc``."""
+    if hasattr(exc, "add_note"):
+        exc.add_note(note)
+
+
 def error_record(exc: BaseException | None) -> dict | None:
     """What ``summary.json`` keeps of the error of its code that stopped a run (``error``):
     its type, message and traceback; None for a run no such error stopped."""
@@ -135,9 +142,10 @@ def first_of_failures(errors: list[BaseException], stream=None) -> BaseException
         print(f"trep-pin: failed run {i} of {len(errors)}:", file=stream)
         traceback.print_exception(type(exc), exc, exc.__traceback__, file=stream)
     first = errors[0]
-    if len(errors) > 1 and hasattr(first, "add_note"):  # Python >= 3.11
-        first.add_note(
+    if len(errors) > 1:
+        add_note(
+            first,
             f"trep-pin: {len(errors)} runs failed; this is the first, the others' tracebacks "
-            "are above, each one's in its run's summary.json (error.traceback)"
+            "are above, each one's in its run's summary.json (error.traceback)",
         )
     return first

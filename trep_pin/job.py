@@ -33,7 +33,7 @@ from .convergence import (
     compare_summaries,
     reference_simulator,
 )
-from .exceptions import TrepPinError, error_record
+from .exceptions import TrepPinError, add_note, error_record
 from .experiment import Experiment
 from .folders import OutputFolder
 from .metrics import resolve_metrics, summarize
@@ -263,8 +263,7 @@ def _run_and_write(folder, recipe, exp, files, progress, check, reference) -> tu
             raise
         stop = stop or getattr(exc, "signum", signal.SIGINT)
     if run.error is not None:  # its files written, then its error raised
-        if hasattr(run.error, "add_note"):  # Python >= 3.11
-            run.error.add_note(f"trep-pin: what the run recorded is in {folder.given}/")
+        add_note(run.error, f"trep-pin: what the run recorded is in {folder.given}/")
         raise run.error
     return run, summary, replaced, stop
 

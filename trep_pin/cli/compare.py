@@ -6,7 +6,7 @@ import argparse
 import time
 from typing import TYPE_CHECKING
 
-from ..exceptions import first_of_failures
+from ..exceptions import add_note, first_of_failures
 from ..signals import exit_status
 from .options import (
     add_check_convergence,
@@ -148,10 +148,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         return exit_status(res.stop_signal)
     if res.errors:  # shown as trep-pin run shows it: raised, the files written
         exc = first_of_failures(list(res.errors))
-        if hasattr(exc, "add_note"):  # Python >= 3.11
-            exc.add_note(
-                f"trep-pin: the comparison, with what the run recorded, is in {res.out_dir}/"
-            )
+        add_note(exc, f"trep-pin: the comparison, with what the run recorded, is in {res.out_dir}/")
         raise exc
     return 0
 

@@ -98,13 +98,12 @@ def _failed(recipe, exc: Exception) -> int:
     returned that is no command, in one line (returns the exit status)."""
     import sys
 
-    from ..exceptions import TrepPinError
+    from ..exceptions import TrepPinError, add_note
 
     said = f"{recipe.source}: in the rollout: {exc}"
     cause = exc.__cause__
     if isinstance(cause, Exception) and not isinstance(cause, TrepPinError):  # a bug in it
-        if hasattr(cause, "add_note"):  # Python >= 3.11
-            cause.add_note(f"trep-pin: {said}; nothing was written")
+        add_note(cause, f"trep-pin: {said}; nothing was written")
         raise cause
     print(f"trep-pin: error: {said}; nothing was written", file=sys.stderr)
     return 1  # as a run stopped by an error in the code (cli.main.EXIT_FAILED)

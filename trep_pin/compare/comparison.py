@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..exceptions import TrepPinError
+from ..exceptions import TrepPinError, add_note
 from ..experiment import Experiment
 from ..folders import COMPARE_MARKER, OutputFolder
 from ..job import RecipeRun, simulate_recipe
@@ -126,11 +126,11 @@ def _raise_drawn(drawn: list[Exception], out_dir: Path) -> None:
     folder is written without them."""
     if not drawn:
         return
-    if hasattr(drawn[0], "add_note"):  # Python >= 3.11
-        drawn[0].add_note(
-            f"trep-pin: the comparison's table and CSV are in {out_dir}/; its figure or "
-            "recording could not be made"
-        )
+    add_note(
+        drawn[0],
+        f"trep-pin: the comparison's table and CSV are in {out_dir}/; its figure or "
+        "recording could not be made",
+    )
     raise drawn[0]
 
 

@@ -8,7 +8,7 @@ import signal
 import time
 from pathlib import Path
 
-from ..exceptions import TrepPinError, first_of_failures
+from ..exceptions import TrepPinError, add_note, first_of_failures
 from ..experiment import Experiment
 from ..folders import REPORT_MARKER, OutputFolder, WriteError
 from ..job import JobResult, build_recipes, run_recipe
@@ -74,8 +74,7 @@ def make_report(
             folder.commit()
     if errors:  # the report written, with what the failed runs recorded: then their error
         exc = first_of_failures(errors)
-        if hasattr(exc, "add_note"):  # Python >= 3.11
-            exc.add_note(f"trep-pin: the report, with what each run recorded, is in {out_dir}/")
+        add_note(exc, f"trep-pin: the report, with what each run recorded, is in {out_dir}/")
         raise exc
     return Path(out_dir) / "report.md"
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import DimensionError, ResolverError
+from ..exceptions import DimensionError, ResolverError, add_note
 from ..kinematics import Kinematics
 from ..paths import Reference
 from .base import Resolution, Resolver
@@ -51,10 +51,11 @@ def solve_step(
     try:
         res = resolver.solve(kin, v_ref, ref)
     except ValueError as exc:
-        if "read-only" in str(exc) and hasattr(exc, "add_note"):  # Python >= 3.11
-            exc.add_note(
+        if "read-only" in str(exc):
+            add_note(
+                exc,
                 "trep-pin: a resolver is given its arrays read-only (the run records them); "
-                "copy one before changing it: p = ref.p_d.copy()"
+                "copy one before changing it: p = ref.p_d.copy()",
             )
         raise
     except SystemExit as exc:  # sys.exit() in solve(): an error of the run, not an exit
