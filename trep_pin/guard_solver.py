@@ -82,6 +82,7 @@ __all__ = [
     "SHRINKS_BELOW_ONE",
     "TIE_BREAK",
     "beyond",
+    "bounds_size",
     "guard_command",
     "max_scale",
     "slack",
@@ -119,7 +120,7 @@ def guard_command(
     x0 = clip(0.0, lb, ub)  # the hold command: zero inside the range
     y_r = dq - x0
     lo, hi = lb - x0, ub - x0  # bounds on y = dq - x0; they contain 0
-    if np.abs(y_r).max() > ABSURD * _size(lo, hi):
+    if np.abs(y_r).max() > ABSURD * bounds_size(lo, hi):
         s = _box_scale(y_r, lo, hi)  # the whole command scaled: task and self-motion
         x = snap_to_bounds(x0 + s * y_r, lb, ub)
         return x, s, ((x == lb) | (x == ub)) & (x != dq)
@@ -144,10 +145,11 @@ def guard_command(
     return x, float(s), saturated
 
 
-def _size(lo: np.ndarray, hi: np.ndarray) -> float:
-    """The bounds' size: the largest finite one's magnitude, at least 1."""
-    finite = np.abs(np.concatenate((lo[np.isfinite(lo)], hi[np.isfinite(hi)])))
-    return max(1.0, float(finite.max())) if finite.size else 1.0
+def bounds_size(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The bounds' size, over their last axis (a command's, or each of a batch's): the
+    largest finite bound's magnitude, at least 1."""
+    finite = np.abs(np.where(np.isfinite(lo), lo, 0.0)), np.abs(np.where(np.isfinite(hi), hi, 0.0))
+    return np.maximum(1.0, np.maximum(finite[0].max(axis=-1), finite[1].max(axis=-1)))
 
 
 def _box_scale(y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:

@@ -22,6 +22,7 @@ from ..guard_solver import (
     SHRINKS_BELOW_ONE,
     TIE_BREAK,
     beyond,
+    bounds_size,
     snap_to_bounds,
 )
 from ..linalg import clip
@@ -87,7 +88,5 @@ def guard_rows(J, H_bm, H_b, dq, lb, ub) -> tuple[np.ndarray, np.ndarray, np.nda
     s = s * (1.0 - np.where(s == 1.0, SHRINKS_AT_ONE[0], SHRINKS_BELOW_ONE[0]))
     y, found = _line(H_bm, H_b, Vt[:, m], s[:, None] * y_r, y_r, lo, hi)
     # a command beyond the bounds' size by ABSURD: scaled whole, by the guard of one
-    size = np.maximum(1.0, np.max(np.abs(np.where(np.isfinite(lo), lo, 0.0)), axis=1))
-    size = np.maximum(size, np.max(np.abs(np.where(np.isfinite(hi), hi, 0.0)), axis=1))
-    sane = np.abs(y_r).max(axis=1) <= ABSURD * size
+    sane = np.abs(y_r).max(axis=1) <= ABSURD * bounds_size(lo, hi)
     return snap_to_bounds(x0 + y, lb, ub), s, full & found & sane
