@@ -107,24 +107,30 @@ def _on_bounds(guard, q: np.ndarray, cmd: np.ndarray) -> np.ndarray:
     return (on_upper & np.isfinite(ub)) | (on_lower & np.isfinite(lb))
 
 
+def _with_peaks(rows: np.ndarray, peak: np.ndarray | None) -> np.ndarray:
+    """The rows' magnitudes with, where the run kept one (``tau_peak``, ``dq_peak``) of the
+    shape they need, the largest of each period's sub-steps."""
+    steps = rows.shape[0]
+    if peak is not None and peak.shape[0] >= steps and peak.shape[1:] == rows.shape[1:]:
+        return np.fmax(rows, peak[:steps])
+    return rows
+
+
 def speed_exceeded(tr, c: ValidityCriteria) -> list[RunWarning]:
     """``speed_exceeded``: the measured joint velocity beyond the velocity limit in more than
     the criterion's share of the recorded steps, at a row or at the end of a sub-step
     between two (``dq_peak``, kept for control periods of more than one)."""
     robot = tr.robot
     vmax = np.where(robot.dq_max > 0, robot.dq_max, np.inf)
-    dq = np.abs(tr.dq[: tr.count])
-    peak = getattr(tr, "dq_peak", None)
-    if peak is not None and peak.shape[0] >= tr.count and peak.shape[1:] == dq.shape[1:]:
-        dq = np.fmax(dq, peak[: tr.count])  # the sub-steps' largest, where there were some
+    dq = _with_peaks(np.abs(tr.dq[: tr.count]), getattr(tr, "dq_peak", None))
     with np.errstate(invalid="ignore"):
-        beyond = np.abs(dq) > vmax * (1.0 + 1e-9)
+        beyond = dq > vmax * (1.0 + 1e-9)
     frac = beyond.sum(axis=0) / max(tr.count, 1)
     if not np.any(frac > c.saturation_fraction):
         return []
     keep = frac > 0
     with np.errstate(invalid="ignore", divide="ignore"):
-        peak = np.nanmax(np.abs(np.where(beyond, dq, 0.0)), axis=0) / vmax
+        peak = np.nanmax(np.where(beyond, dq, 0.0), axis=0) / vmax
     return [
         RunWarning(
             "speed_exceeded",
@@ -152,10 +158,7 @@ def torque_saturated(tr, c: ValidityCriteria) -> list[RunWarning]:
     if sat is not None and sat.ndim == 2 and sat.shape[0] >= steps and sat.shape[1] == robot.n:
         clipped = sat[:steps].astype(bool)
     tmax = np.where(robot.tau_max > 0, robot.tau_max, np.inf)
-    tau = np.abs(tr.tau[:steps])
-    peak = getattr(tr, "tau_peak", None)
-    if peak is not None and peak.shape[0] >= steps and peak.shape[1:] == tau.shape[1:]:
-        tau = np.fmax(tau, peak[:steps])  # the sub-steps' largest, where the servo keeps it
+    tau = _with_peaks(np.abs(tr.tau[:steps]), getattr(tr, "tau_peak", None))
     with np.errstate(invalid="ignore"):
         beyond = tau > tmax * (1.0 + 1e-9)
     frac = (clipped | beyond).sum(axis=0) / steps  # assess: steps >= 2
